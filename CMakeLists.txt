@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.25)
+project(terrain_atlas VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(TA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+# Every third-party package is found once, here.
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(CGAL 5.5 REQUIRED)
+find_package(draco REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(Boost 1.74 REQUIRED COMPONENTS system)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(Catch2 2.13 REQUIRED)
+
+# Warnings live on an interface target so they apply to our code only.
+add_library(ta_warnings INTERFACE)
+target_compile_options(ta_warnings INTERFACE -Wall -Wextra -Werror -Wpedantic -Wshadow=local)
+
+add_library(ta_sanitize INTERFACE)
+if(TA_SANITIZE)
+  target_compile_options(ta_sanitize INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
+                                               -fno-sanitize-recover=undefined)
+  target_link_options(ta_sanitize INTERFACE -fsanitize=address,undefined)
+endif()
+
+add_subdirectory(meshing)
+add_subdirectory(tools/sim)
+add_subdirectory(storage)
+add_subdirectory(api)
+add_subdirectory(server)
+add_subdirectory(tools)
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
+add_subdirectory(bench)

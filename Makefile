@@ -1,0 +1,63 @@
+# terrain-atlas front door. Every target installs what it needs first.
+#   make run            build and start atlasd on ./atlas.db
+#   make test           build and run every test through ctest
+#   make bench          build and run the benchmarks
+#   SANITIZE=1          ASan+UBSan build in its own folder (build-asan)
+
+SHELL := /bin/bash
+SANITIZE ?= 0
+BUILD_TYPE ?= RelWithDebInfo
+ifeq ($(SANITIZE),1)
+  BUILD_DIR ?= build-asan
+  CMAKE_FLAGS += -DTA_SANITIZE=ON
+else
+  BUILD_DIR ?= build
+endif
+JOBS ?= $(shell nproc)
+DB ?= atlas.db
+LISTEN ?= 127.0.0.1:8080
+
+# Debian 12 packages, one per line of purpose (see README "Dependencies").
+DEB_PACKAGES := \
+  build-essential cmake ninja-build ccache pkg-config \
+  libeigen3-dev libcgal-dev libgmp-dev libmpfr-dev \
+  libdraco-dev libsqlite3-dev libzstd-dev \
+  libboost-dev libboost-system-dev nlohmann-json3-dev \
+  libcli11-dev libspdlog-dev libfmt-dev \
+  catch2 curl
+
+.PHONY: deps configure build test run bench clean format
+
+deps:
+	@missing=$$(for p in $(DEB_PACKAGES); do \
+	    dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q '^install ok installed' || echo $$p; \
+	  done); \
+	if [ -n "$$missing" ]; then \
+	  echo "installing:" $$missing; \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
+	fi
+
+$(BUILD_DIR)/build.ninja: | deps
+	cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) $(CMAKE_FLAGS)
+
+configure: deps $(BUILD_DIR)/build.ninja
+
+build: configure
+	cmake --build $(BUILD_DIR) -j $(JOBS)
+
+test: build
+	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) --timeout 900
+
+run: build
+	@BUILD_DIR=$(BUILD_DIR) DB=$(DB) LISTEN=$(LISTEN) tools/run.sh
+
+bench: build
+	@BUILD_DIR=$(BUILD_DIR) bench/run.sh
+
+format:
+	git ls-files '*.cpp' '*.hpp' | xargs clang-format -i
+
+clean:
+	rm -rf build build-asan

@@ -1,0 +1,1 @@
+# Benchmarks: programs run by `make bench` (bench/run.sh), never by ctest.

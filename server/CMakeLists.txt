@@ -1,0 +1,6 @@
+# atlasd: Boost.Asio/Beast transport around the api.
+add_executable(atlasd
+  main.cpp
+)
+target_link_libraries(atlasd PRIVATE ta_api Boost::system Threads::Threads CLI11::CLI11
+                                     spdlog::spdlog ta_warnings ta_sanitize)

@@ -1,0 +1,39 @@
+include(Catch)
+
+# Catch2's main is compiled once and shared by every test binary.
+add_library(ta_catch_main OBJECT support/catch_main.cpp)
+target_link_libraries(ta_catch_main PUBLIC Catch2::Catch2)
+
+function(ta_add_test_binary name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES} $<TARGET_OBJECTS:ta_catch_main>)
+  target_link_libraries(${name} PRIVATE Catch2::Catch2 ta_warnings ta_sanitize ${ARG_LIBS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES TIMEOUT 600)
+endfunction()
+
+ta_add_test_binary(meshing_tests
+  SOURCES
+    meshing/result_test.cpp
+    meshing/time_test.cpp
+    meshing/sidecar_test.cpp
+    meshing/ply_test.cpp
+    meshing/xyz_test.cpp
+  LIBS ta_meshing)
+
+ta_add_test_binary(sim_tests
+  SOURCES
+    sim/site_test.cpp
+    sim/lidar_test.cpp
+    sim/campaign_test.cpp
+  LIBS ta_sim)
+
+ta_add_test_binary(api_tests
+  SOURCES api/router_test.cpp
+  LIBS ta_api)
+
+ta_add_test_binary(server_tests
+  SOURCES server/health_test.cpp
+  LIBS ta_meshing Boost::system Threads::Threads)
+target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
+add_dependencies(server_tests atlasd)

@@ -1,0 +1,26 @@
+#pragma once
+// How `atlas` subcommands plug in: each command file offers one add*Command
+// that declares its typed options on a CLI11 subcommand and, when that
+// subcommand is chosen, sets `runner` to the function that does the work and
+// returns the process exit code. Only tools/main.cpp exits.
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+#include "ta/meshing/result.hpp"
+
+namespace ta::tools {
+
+using CommandRunner = std::function<int()>;
+
+// Exit codes: 0 success, 1 the work failed (a reason was printed), 2 bad usage
+// or bad input, 3 not found, 4 corrupt data, 5 I/O.
+int exitCodeFor(ErrorCode code);
+
+// Prints "atlas: <where>: <detail>" to stderr and returns exitCodeFor(code).
+int reportError(const Error& error);
+
+void addSimulateCommand(CLI::App& root, CommandRunner& runner);
+
+}  // namespace ta::tools

@@ -1,0 +1,40 @@
+// `atlas`: the offline command line (simulate, and more as they land).
+#include <cstdio>
+#include <iostream>
+
+#include "command.hpp"
+
+namespace ta::tools {
+
+int exitCodeFor(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::kInvalid:
+    case ErrorCode::kUnsupported:
+    case ErrorCode::kTooLarge: return 2;
+    case ErrorCode::kNotFound: return 3;
+    case ErrorCode::kCorrupt: return 4;
+    case ErrorCode::kIo: return 5;
+    default: return 1;
+  }
+}
+
+int reportError(const Error& error) {
+  std::cerr << "atlas: " << error.message() << "\n";
+  return exitCodeFor(error.code);
+}
+
+}  // namespace ta::tools
+
+int main(int argc, char** argv) {
+  CLI::App app{"atlas: offline tools for the terrain atlas"};
+  app.require_subcommand(1);
+  ta::tools::CommandRunner runner;
+  ta::tools::addSimulateCommand(app, runner);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  if (!runner) return 2;
+  return runner();
+}
