@@ -46,8 +46,8 @@ add_subdirectory(api)
 add_subdirectory(server)
 add_subdirectory(tools)
 
-include(CTest)
-if(BUILD_TESTING)
-  add_subdirectory(tests)
-endif()
+# enable_testing rather than include(CTest): a dependency's config resets
+# BUILD_TESTING, and the tests are always part of the build.
+enable_testing()
+add_subdirectory(tests)
 add_subdirectory(bench)

@@ -1,1 +1,101 @@
+#include "ta/meshing/sidecar.hpp"
+
 #include <catch2/catch.hpp>
+
+#include "ta/meshing/json_limits.hpp"
+
+namespace {
+
+const char* kGood = R"({
+  "scan_id": "3f2b8c1e-0d4a-4e5b-9c6d-7e8f9a0b1c2d",
+  "rover_id": "rover-1",
+  "captured_at": "2026-12-12T14:13:43.250Z",
+  "pose": {"t": [10.5, 4.25, 0.75], "q": [0.9238795325112867, 0, 0, 0.3826834323650898]},
+  "sensor": {"model": "ilris-3d", "mast_height_m": 0.6, "hfov_deg": 40, "vfov_deg": 30},
+  "future_field": {"ignored": true}
+})";
+
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  REQUIRE(at != std::string::npos);
+  text.replace(at, from.size(), to);
+  return text;
+}
+
+}  // namespace
+
+TEST_CASE("a sidecar parses into scan metadata with defaults for missing sensor fields") {
+  const auto meta = ta::parseSidecar(kGood);
+  REQUIRE(meta.ok());
+  CHECK(meta->scan_id.str() == "3f2b8c1e-0d4a-4e5b-9c6d-7e8f9a0b1c2d");
+  CHECK(meta->rover_id == "rover-1");
+  CHECK(meta->captured_at_ms == 1797084823250);
+  CHECK(meta->T_WS.translation_m.y() == 4.25);
+  CHECK(meta->T_WS.rotation.z() == Approx(0.3826834323650898));
+  CHECK(meta->sensor.mast_height_m == 0.6);
+  CHECK(meta->sensor.vfov_deg == 30);
+  CHECK(meta->sensor.max_range_m == 50);  // default
+  CHECK_FALSE(meta->T_WS.covariance);
+  CHECK_FALSE(meta->truth);
+}
+
+TEST_CASE("a sidecar written and read back is unchanged") {
+  ta::ScanMeta meta = ta::parseSidecar(kGood).value();
+  Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Identity() * 0.01;
+  cov(0, 1) = cov(1, 0) = 0.002;
+  meta.T_WS.covariance = cov;
+  meta.truth = ta::ScanTruth{ta::TerrainClass::kHill, {0.25, 0.7, 0.05}};
+  const std::string text = ta::writeSidecar(meta);
+  const auto back = ta::parseSidecar(text);
+  REQUIRE(back.ok());
+  CHECK(back->scan_id == meta.scan_id);
+  CHECK(back->captured_at_ms == meta.captured_at_ms);
+  CHECK(back->T_WS.translation_m == meta.T_WS.translation_m);
+  CHECK(back->T_WS.rotation.coeffs() == meta.T_WS.rotation.coeffs());
+  REQUIRE(back->T_WS.covariance);
+  CHECK(*back->T_WS.covariance == cov);
+  REQUIRE(back->truth);
+  CHECK(back->truth->terrain_class == ta::TerrainClass::kHill);
+  CHECK(back->truth->fraction[1] == 0.7);
+  CHECK(ta::writeSidecar(*back) == text);
+}
+
+TEST_CASE("bad sidecars are rejected with the offending field named") {
+  struct Case {
+    std::string text;
+    std::string where;
+  };
+  const std::string g = kGood;
+  const std::vector<Case> cases = {
+      {"not json", "sidecar"},
+      {"[1, 2]", "sidecar"},
+      {replaced(g, "\"scan_id\": \"3f2b8c1e-0d4a-4e5b-9c6d-7e8f9a0b1c2d\",", ""), "scan_id"},
+      {replaced(g, "3f2b8c1e-0d4a", "3f2b8c1e-0d4"), "scan_id"},
+      {replaced(g, "\"rover-1\"", "\"rover 1\""), "rover_id"},
+      {replaced(g, "\"rover-1\"", "7"), "rover_id"},
+      {replaced(g, "2026-12-12T14:13:43.250Z", "last tuesday"), "captured_at"},
+      {replaced(g, "[10.5, 4.25, 0.75]", "[10.5, 4.25]"), "pose.t"},
+      {replaced(g, "[10.5, 4.25, 0.75]", "[10.5, \"x\", 0.75]"), "pose.t[1]"},
+      {replaced(g, "0.9238795325112867", "1.5"), "pose.q"},
+      {replaced(g, "\"q\": [0.9238795325112867, 0, 0, 0.3826834323650898]", "\"r\": 1"), "pose.q"},
+      {replaced(g, "0.3826834323650898]}", "0.3826834323650898], \"covariance\": [1, 2]}"),
+       "pose.covariance"},
+      {replaced(g, "\"mast_height_m\": 0.6", "\"mast_height_m\": -1"), "sensor.mast_height_m"},
+      {replaced(g, "\"hfov_deg\": 40", "\"hfov_deg\": 400"), "sensor.hfov_deg"},
+      {replaced(g, "\"vfov_deg\": 30", "\"vfov_deg\": \"wide\""), "sensor.vfov_deg"},
+      {std::string(100, '[') + std::string(100, ']'), "sidecar"},
+  };
+  for (const auto& c : cases) {
+    INFO(c.text);
+    const auto r = ta::parseSidecar(c.text);
+    REQUIRE_FALSE(r.ok());
+    CHECK(r.error().code == ta::ErrorCode::kInvalid);
+    CHECK(r.error().where == c.where);
+  }
+}
+
+TEST_CASE("JSON nesting is limited before any parser recursion") {
+  CHECK(ta::checkJsonNesting(R"({"a": [[["]]]]]]"]]]})", "body", 4).ok());
+  CHECK_FALSE(ta::checkJsonNesting("[[[[[]]]]]", "body", 4).ok());
+  CHECK(ta::checkJsonNesting("[[[[[]]]]]", "body", 5).ok());
+}
