@@ -1,8 +1,19 @@
 # storage: the atlas in SQLite. sqlite3.h and Draco stay in src/.
+file(GLOB ta_schema_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/*.sql)
+set(ta_migrations_cpp ${CMAKE_CURRENT_BINARY_DIR}/migrations_embedded.cpp)
+add_custom_command(
+  OUTPUT ${ta_migrations_cpp}
+  COMMAND ${CMAKE_COMMAND} -DSCHEMA_DIR=${PROJECT_SOURCE_DIR}/schema -DOUT=${ta_migrations_cpp}
+          -P ${PROJECT_SOURCE_DIR}/schema/embed.cmake
+  DEPENDS ${ta_schema_files} ${PROJECT_SOURCE_DIR}/schema/embed.cmake
+  COMMENT "Embedding schema migrations")
+
 add_library(ta_storage STATIC
   src/database.cpp
+  src/atlas.cpp
+  ${ta_migrations_cpp}
 )
-target_include_directories(ta_storage PUBLIC include)
+target_include_directories(ta_storage PUBLIC include PRIVATE src)
 target_link_libraries(ta_storage
   PUBLIC ta_meshing
   PRIVATE ta_warnings ta_sanitize SQLite::SQLite3 draco::draco)

@@ -30,10 +30,14 @@ ta_add_test_binary(sim_tests
 
 ta_add_test_binary(api_tests
   SOURCES api/router_test.cpp
-  LIBS ta_api)
+  LIBS ta_api nlohmann_json::nlohmann_json)
 
 ta_add_test_binary(server_tests
   SOURCES server/health_test.cpp
   LIBS ta_meshing Boost::system Threads::Threads)
 target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
 add_dependencies(server_tests atlasd)
+
+ta_add_test_binary(storage_tests
+  SOURCES storage/atlas_test.cpp
+  LIBS ta_storage SQLite::SQLite3)

@@ -1,0 +1,141 @@
+#include "database.hpp"
+
+namespace ta::storage {
+
+Error sqliteError(sqlite3* db, int rc, std::string_view where) {
+  const std::string detail = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
+  const std::string w(where);
+  switch (rc & 0xff) {
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED: return Error::busy(w, detail);
+    case SQLITE_CORRUPT:
+    case SQLITE_NOTADB: return Error::corrupt(w, detail);
+    case SQLITE_CONSTRAINT: return Error::conflict(w, detail);
+    case SQLITE_TOOBIG: return Error::tooLarge(w, detail);
+    case SQLITE_CANTOPEN:
+    case SQLITE_IOERR:
+    case SQLITE_FULL:
+    case SQLITE_READONLY:
+    case SQLITE_PERM: return Error::io(w, detail);
+    default: return Error::internal(w, detail);
+  }
+}
+
+Statement& Statement::bind(int i, std::int64_t v) {
+  sqlite3_bind_int64(stmt_, i, v);
+  return *this;
+}
+Statement& Statement::bind(int i, double v) {
+  sqlite3_bind_double(stmt_, i, v);
+  return *this;
+}
+Statement& Statement::bind(int i, std::string_view text) {
+  sqlite3_bind_text64(stmt_, i, text.data(), text.size(), SQLITE_TRANSIENT, SQLITE_UTF8);
+  return *this;
+}
+Statement& Statement::bindBlob(int i, std::string_view bytes) {
+  sqlite3_bind_blob64(stmt_, i, bytes.data(), bytes.size(), SQLITE_TRANSIENT);
+  return *this;
+}
+Statement& Statement::bindNull(int i) {
+  sqlite3_bind_null(stmt_, i);
+  return *this;
+}
+
+Result<bool> Statement::step() {
+  const int rc = sqlite3_step(stmt_);
+  if (rc == SQLITE_ROW) return true;
+  if (rc == SQLITE_DONE) return false;
+  return sqliteError(db_, rc, "sqlite");
+}
+
+Status Statement::run() {
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const bool row, step());
+    if (!row) return {};
+  }
+}
+
+void Statement::reset() {
+  sqlite3_reset(stmt_);
+  sqlite3_clear_bindings(stmt_);
+}
+
+std::string Statement::columnText(int i) const {
+  const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(stmt_, i));
+  return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt_, i))) : std::string();
+}
+
+Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode mode) {
+  int flags = SQLITE_OPEN_NOMUTEX;
+  switch (mode) {
+    case Mode::kReadWriteCreate: flags |= SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE; break;
+    case Mode::kReadWrite: flags |= SQLITE_OPEN_READWRITE; break;
+    case Mode::kReadOnly: flags |= SQLITE_OPEN_READONLY; break;
+  }
+  sqlite3* raw = nullptr;
+  const int rc = sqlite3_open_v2(path.c_str(), &raw, flags, nullptr);
+  if (rc != SQLITE_OK) {
+    Error e = sqliteError(raw, rc, "atlas");
+    e.detail = "cannot open '" + path + "': " + e.detail;
+    sqlite3_close_v2(raw);
+    return e;
+  }
+  std::unique_ptr<Database> db(new Database(raw, path));
+  sqlite3_extended_result_codes(raw, 1);
+  sqlite3_busy_timeout(raw, 5000);
+  // Durability as promised: a reported commit survives power loss.
+  std::string pragmas = "PRAGMA foreign_keys = ON; PRAGMA synchronous = FULL;";
+  if (mode != Mode::kReadOnly && path != ":memory:") pragmas += " PRAGMA journal_mode = WAL;";
+  TA_RETURN_IF_ERROR(db->exec(pragmas, "atlas"));
+  return db;
+}
+
+Database::~Database() {
+  cache_.clear();  // statements must be finalized before the connection closes
+  sqlite3_close_v2(db_);
+}
+
+Status Database::exec(const std::string& sql, std::string_view where) {
+  char* message = nullptr;
+  const int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &message);
+  if (rc != SQLITE_OK) {
+    Error e = sqliteError(db_, rc, where);
+    if (message) e.detail = message;
+    sqlite3_free(message);
+    return e;
+  }
+  return {};
+}
+
+Result<Statement*> Database::prepare(const std::string& sql) {
+  if (const auto it = cache_.find(sql); it != cache_.end()) {
+    it->second->reset();
+    return it->second.get();
+  }
+  sqlite3_stmt* stmt = nullptr;
+  const int rc = sqlite3_prepare_v3(db_, sql.c_str(), static_cast<int>(sql.size()),
+                                    SQLITE_PREPARE_PERSISTENT, &stmt, nullptr);
+  if (rc != SQLITE_OK) return sqliteError(db_, rc, "sqlite");
+  auto [it, inserted] = cache_.emplace(sql, std::make_unique<Statement>(db_, stmt));
+  return it->second.get();
+}
+
+Transaction::Transaction(Database& db, Kind kind) : db_(db) {
+  begun_ = db_.exec(kind == kImmediate ? "BEGIN IMMEDIATE" : "BEGIN DEFERRED");
+  open_ = begun_.ok();
+}
+
+Transaction::~Transaction() {
+  if (open_) static_cast<void>(db_.exec("ROLLBACK"));
+}
+
+Status Transaction::commit() {
+  if (!open_) return Error::internal("transaction", "commit without an open transaction");
+  open_ = false;
+  auto s = db_.exec("COMMIT");
+  if (!s.ok()) static_cast<void>(db_.exec("ROLLBACK"));
+  return s;
+}
+
+}  // namespace ta::storage

@@ -1,1 +1,94 @@
+// Integration tests: a real atlasd on a loopback port, real HTTP.
+#include <sys/wait.h>
+
+#include <chrono>
+
 #include <catch2/catch.hpp>
+
+#include "support/atlasd_process.hpp"
+#include "support/http_client.hpp"
+#include "support/temp_dir.hpp"
+
+namespace {
+
+const std::string kAtlasd = TA_ATLASD_PATH;
+
+}  // namespace
+
+TEST_CASE("atlasd answers the health check on keep-alive connections and stops on SIGTERM") {
+  ta::test::TempDir dir;
+  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
+  REQUIRE(server.port() != 0);
+  ta::test::HttpClient client(server.port());
+  for (int i = 0; i < 3; ++i) {
+    const auto reply = client.request("GET", "/healthz");
+    CHECK(reply.status == 200);
+    CHECK(reply.content_type == "application/json");
+    CHECK_THAT(reply.body, Catch::Contains("\"status\":\"ok\""));
+    CHECK(reply.keep_alive);
+  }
+  const auto missing = client.request("GET", "/v1/nothing-here");
+  CHECK(missing.status == 404);
+  CHECK(missing.content_type == "application/problem+json");
+
+  const int status = server.stop(SIGTERM);
+  REQUIRE(status != -1);
+  CHECK(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
+  CHECK(std::filesystem::exists(dir.path() / "atlas.db"));
+}
+
+TEST_CASE("atlasd enforces its size limits before reading a body") {
+  ta::test::TempDir dir;
+  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(),
+                                 {"--body-limit-bytes", "1000", "--uri-limit-bytes", "200",
+                                  "--header-limit-bytes", "2000"});
+  {
+    // Only the header is sent: the 413 must come without the body.
+    ta::test::HttpClient client(server.port());
+    client.sendRaw("PUT /v1/scans/x HTTP/1.1\r\nHost: a\r\nContent-Length: 5000000\r\n\r\n");
+    const auto reply = client.read();
+    CHECK(reply.status == 413);
+    CHECK(reply.content_type == "application/problem+json");
+  }
+  {
+    ta::test::HttpClient client(server.port());
+    CHECK(client.request("GET", "/" + std::string(300, 'a')).status == 414);
+  }
+  {
+    ta::test::HttpClient client(server.port());
+    CHECK(client.request("GET", "/healthz", {}, {{"X-Filler", std::string(3000, 'b')}}).status == 431);
+  }
+  {
+    ta::test::HttpClient client(server.port());
+    client.sendRaw("NOT HTTP AT ALL\r\n\r\n");
+    CHECK(client.read().status == 400);
+  }
+  // The server is still healthy after all of that.
+  ta::test::HttpClient client(server.port());
+  CHECK(client.request("GET", "/healthz").status == 200);
+}
+
+TEST_CASE("a client that sends its header too slowly is cut off") {
+  ta::test::TempDir dir;
+  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(),
+                                 {"--header-timeout-ms", "300", "--idle-timeout-ms", "300"});
+  ta::test::HttpClient slow(server.port());
+  const auto start = std::chrono::steady_clock::now();
+  slow.sendRaw("GET /healthz HTTP/1.1\r\nHost: a\r\n");  // never finishes the header
+  CHECK(slow.closedByPeer());
+  const auto waited = std::chrono::steady_clock::now() - start;
+  CHECK(waited < std::chrono::seconds(5));
+
+  ta::test::HttpClient idle(server.port());  // connects and says nothing
+  CHECK(idle.closedByPeer());
+}
+
+TEST_CASE("atlasd refuses a malformed listen address with a usage error") {
+  ta::test::TempDir dir;
+  const std::string cmd = kAtlasd + " --db " + (dir.path() / "a.db").string() +
+                          " --listen nonsense >/dev/null 2>&1";
+  const int status = std::system(cmd.c_str());
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 2);
+}

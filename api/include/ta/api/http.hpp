@@ -1,0 +1,42 @@
+#pragma once
+// Transport-free HTTP messages: the server turns bytes into a Request, the
+// api turns a Request into a Response. Nothing here knows about sockets.
+
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "ta/meshing/result.hpp"
+
+namespace ta::api {
+
+struct Request {
+  std::string method;  // "GET", "PUT", ...
+  std::string target;  // path and query, as sent: "/v1/submaps?bbox=0,0,1,1"
+  std::vector<std::pair<std::string, std::string>> headers;  // names lower-case
+  std::string body;
+
+  // The first header of that (lower-case) name, or empty.
+  std::string_view header(std::string_view name) const;
+};
+
+struct Response {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::vector<std::pair<std::string, std::string>> headers;  // extra headers
+  std::string body;
+};
+
+// An RFC 9457 application/problem+json response. `field` (when not empty)
+// names the offending input, e.g. "bbox" or "pose.q".
+Response problem(int status, std::string_view title, std::string_view detail,
+                 std::string_view field = {});
+
+// The HTTP status for an error code (one table for the whole api).
+int httpStatusFor(ErrorCode code);
+
+// problem() for an Error, with its status from httpStatusFor.
+Response problemFor(const Error& error);
+
+}  // namespace ta::api

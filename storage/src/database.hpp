@@ -1,0 +1,94 @@
+#pragma once
+// RAII over SQLite: a connection, cached prepared statements, and
+// transactions that roll back unless committed. Private to storage.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+
+#include <sqlite3.h>
+
+#include "ta/meshing/result.hpp"
+
+namespace ta::storage {
+
+// Maps a SQLite result code to our error codes (busy, corrupt, io...).
+Error sqliteError(sqlite3* db, int rc, std::string_view where);
+
+class Statement {
+ public:
+  Statement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  // Binding indexes are 1-based, as in SQLite.
+  Statement& bind(int i, std::int64_t v);
+  Statement& bind(int i, double v);
+  Statement& bind(int i, std::string_view text);
+  Statement& bindBlob(int i, std::string_view bytes);
+  Statement& bindNull(int i);
+
+  // One step: true when a row is ready, false when done.
+  Result<bool> step();
+  // Steps to the end, for statements that return no rows.
+  Status run();
+  void reset();
+
+  std::int64_t columnInt(int i) const { return sqlite3_column_int64(stmt_, i); }
+  double columnDouble(int i) const { return sqlite3_column_double(stmt_, i); }
+  std::string columnText(int i) const;
+  bool columnIsNull(int i) const { return sqlite3_column_type(stmt_, i) == SQLITE_NULL; }
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* stmt_;
+};
+
+class Database {
+ public:
+  enum class Mode { kReadWriteCreate, kReadWrite, kReadOnly };
+
+  // Opens with WAL, synchronous=FULL, foreign keys on and a busy timeout.
+  static Result<std::unique_ptr<Database>> open(const std::string& path, Mode mode);
+  ~Database();
+  Database(const Database&) = delete;
+  Database& operator=(const Database&) = delete;
+
+  // Runs one or more statements that return no rows.
+  Status exec(const std::string& sql, std::string_view where = "sqlite");
+
+  // A statement prepared once per connection and reused (reset on return).
+  Result<Statement*> prepare(const std::string& sql);
+
+  sqlite3* handle() { return db_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  Database(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
+  sqlite3* db_;
+  std::string path_;
+  std::unordered_map<std::string, std::unique_ptr<Statement>> cache_;
+};
+
+class Transaction {
+ public:
+  enum Kind { kDeferred, kImmediate };
+  // Begins; check ok() before use.
+  Transaction(Database& db, Kind kind);
+  ~Transaction();
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+
+  const Status& begun() const { return begun_; }
+  Status commit();
+
+ private:
+  Database& db_;
+  Status begun_;
+  bool open_ = false;
+};
+
+}  // namespace ta::storage
