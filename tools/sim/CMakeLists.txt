@@ -3,8 +3,10 @@
 add_library(ta_sim STATIC
   src/noise.cpp
   src/site.cpp
+  src/raycast.cpp
   src/lidar.cpp
   src/campaign.cpp
+  src/dem.cpp
 )
 target_include_directories(ta_sim PUBLIC include)
 target_link_libraries(ta_sim
