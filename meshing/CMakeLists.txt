@@ -11,6 +11,14 @@ add_library(ta_meshing STATIC
   src/ply.cpp
   src/xyz.cpp
   src/files.cpp
+  src/mesh.cpp
+  src/triangulate.cpp
+  src/shadow.cpp
+  src/decimate.cpp
+  src/measure.cpp
+  src/statistics.cpp
+  src/pipeline.cpp
+  src/report_json.cpp
 )
 target_include_directories(ta_meshing PUBLIC include)
 target_link_libraries(ta_meshing

@@ -19,7 +19,13 @@ ta_add_test_binary(meshing_tests
     meshing/sidecar_test.cpp
     meshing/ply_test.cpp
     meshing/xyz_test.cpp
-  LIBS ta_meshing)
+    meshing/mesh_test.cpp
+    meshing/triangulate_test.cpp
+    meshing/shadow_test.cpp
+    meshing/decimate_test.cpp
+    meshing/statistics_test.cpp
+    meshing/pipeline_test.cpp
+  LIBS ta_meshing ta_sim)
 
 ta_add_test_binary(sim_tests
   SOURCES

@@ -1,0 +1,10 @@
+#include "ta/meshing/pipeline.hpp"
+
+namespace ta {
+
+std::string meshingReportJson(const MeshedScan& meshed) {
+  (void)meshed;
+  return "{}";
+}
+
+}  // namespace ta

@@ -1,0 +1,1 @@
+#include "ta/meshing/pipeline.hpp"
