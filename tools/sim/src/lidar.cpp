@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <thread>
 
@@ -209,8 +210,11 @@ Result<RoverPlacement> placeRover(const Site& site, const RoverPose2d& pose, con
     return Error::invalid("pose", "x, y and yaw must be finite");
   }
   if (!site.contains(pose.x_m, pose.y_m)) {
-    return Error::invalid("pose", "(" + std::to_string(pose.x_m) + ", " + std::to_string(pose.y_m) +
-                                      ") is outside the 60 m x 30 m site");
+    // Built with snprintf: GCC 12 at -O3 raises a false -Wrestrict on
+    // "literal" + std::string&& (GCC bug 105329), which -Werror turns fatal.
+    char where[96];
+    std::snprintf(where, sizeof where, "(%g, %g) is outside the 60 m x 30 m site", pose.x_m, pose.y_m);
+    return Error::invalid("pose", where);
   }
   const double yaw = pose.yaw_deg * kDegToRad;
   const Eigen::Vector2d fwd(std::cos(yaw), std::sin(yaw));
