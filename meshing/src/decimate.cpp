@@ -1,17 +1,571 @@
+// Error-bounded decimation by half-edge collapses (decimate.hpp).
+//
+// Bookkeeping that makes the bound a guarantee rather than a hope:
+//  - every removed vertex is an input point that must stay within the bound;
+//    it is assigned to one live triangle and its distance to that triangle is
+//    kept <= bound. A collapse of v onto u rewrites only the triangles around
+//    v, so only the points assigned to them (and v itself) can change: they
+//    are re-assigned among the new triangles around u, and the collapse is
+//    refused if any of them would end farther than the bound;
+//  - a boundary edge remembers the input boundary vertices it replaced; a
+//    boundary collapse is refused unless all of them lie within the bound of
+//    the new edge. That bounds the move of the outer boundary and of every
+//    hole in both directions (the old polyline lies in the bound's tube
+//    around the new edge, and so the new edge lies within the bound of it);
+//  - a collapse must keep every new triangle facing the sensor (its direction
+//    triangle positively oriented on the unit sphere), so the mesh stays a
+//    fold-free picture of what the sensor saw, and keep the link condition,
+//    so it stays manifold.
+// The order of collapses comes from quadric error metrics (Garland and
+// Heckbert 1997), which are cheap; the exact check above runs only on the
+// collapse about to be taken. A vertex whose every collapse fails waits until
+// a neighbouring collapse changes its triangles.
 #include "ta/meshing/decimate.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <queue>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Geometry>
+
 namespace ta {
+namespace {
+
+using V3 = Eigen::Vector3d;
+constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+
+// Squared distance from p to triangle abc (Ericson, Real-Time Collision
+// Detection, 5.1.5), exact up to rounding for any triangle, degenerate ones
+// included.
+double pointTriangleDistanceSq(const V3& p, const V3& a, const V3& b, const V3& c) {
+  const V3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return ap.squaredNorm();
+  const V3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return bp.squaredNorm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    return (ap - v * ab).squaredNorm();
+  }
+  const V3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return cp.squaredNorm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double w = d2 / (d2 - d6);
+    return (ap - w * ac).squaredNorm();
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return (bp - w * (c - b)).squaredNorm();
+  }
+  const double denom = va + vb + vc;
+  if (!(std::abs(denom) > 0)) {
+    // Degenerate triangle with p "inside" by rounding: fall back to its edges.
+    auto seg = [&](const V3& s0, const V3& s1) {
+      const V3 d = s1 - s0;
+      const double len2 = d.squaredNorm();
+      const double t = len2 > 0 ? std::clamp((p - s0).dot(d) / len2, 0.0, 1.0) : 0.0;
+      return (p - (s0 + t * d)).squaredNorm();
+    };
+    return std::min({seg(a, b), seg(b, c), seg(c, a)});
+  }
+  const double v = vb / denom, w = vc / denom;
+  return (ap - ab * v - ac * w).squaredNorm();
+}
+
+double pointSegmentDistanceSq(const V3& p, const V3& a, const V3& b) {
+  const V3 d = b - a;
+  const double len2 = d.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - a).dot(d) / len2, 0.0, 1.0) : 0.0;
+  return (p - (a + t * d)).squaredNorm();
+}
+
+// A symmetric 4x4 quadric, upper triangle.
+struct Quadric {
+  double q[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+
+  void addPlane(const V3& n, double d, double w) {
+    q[0] += w * n.x() * n.x();
+    q[1] += w * n.x() * n.y();
+    q[2] += w * n.x() * n.z();
+    q[3] += w * n.x() * d;
+    q[4] += w * n.y() * n.y();
+    q[5] += w * n.y() * n.z();
+    q[6] += w * n.y() * d;
+    q[7] += w * n.z() * n.z();
+    q[8] += w * n.z() * d;
+    q[9] += w * d * d;
+  }
+  Quadric& operator+=(const Quadric& o) {
+    for (int i = 0; i < 10; ++i) q[i] += o.q[i];
+    return *this;
+  }
+  double eval(const V3& p) const {
+    const double x = p.x(), y = p.y(), z = p.z();
+    return q[0] * x * x + 2 * q[1] * x * y + 2 * q[2] * x * z + 2 * q[3] * x + q[4] * y * y + 2 * q[5] * y * z +
+           2 * q[6] * y + q[7] * z * z + 2 * q[8] * z + q[9];
+  }
+};
+
+enum class VertexState : std::uint8_t { kInterior, kBoundary, kLocked, kDead };
+
+std::uint64_t edgeKey(std::uint32_t a, std::uint32_t b) { return (std::uint64_t{a} << 32) | b; }
+
+int cornerOf(const Triangle& t, std::uint32_t v) { return t[0] == v ? 0 : (t[1] == v ? 1 : (t[2] == v ? 2 : -1)); }
+
+class Decimator {
+ public:
+  // The working bound sits a hair under the promised one, so rounding in the
+  // independent measurement can never push a point over it.
+  Decimator(Mesh& mesh, double bound_m) : mesh_(mesh), bound_sq_(std::pow(bound_m * (1.0 - 1e-6), 2)) {
+    const std::size_t n = mesh.vertices_s.size();
+    pos_.resize(n);
+    dir_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      pos_[i] = mesh.vertices_s[i].cast<double>();
+      const double len = pos_[i].norm();
+      dir_[i] = len > 0 ? V3(pos_[i] / len) : V3(1, 0, 0);
+    }
+    tris_ = mesh.triangles;
+    tri_alive_.assign(tris_.size(), 1);
+    tri_head_.assign(tris_.size(), kNone);
+    point_next_.assign(n, kNone);
+    fan_.resize(n);
+    for (std::uint32_t t = 0; t < tris_.size(); ++t) {
+      for (const auto v : tris_[t]) fan_[v].push_back(t);
+    }
+    // Which way "facing the sensor" turns on the sphere: the sign most input
+    // triangles have (triangulateScan winds them negative; accept either).
+    std::size_t negative = 0;
+    for (const auto& t : tris_) negative += orient(t[0], t[1], t[2]) < 0;
+    facing_sign_ = 2 * negative >= tris_.size() ? -1.0 : 1.0;
+
+    quadric_.resize(n);
+    for (const auto& t : tris_) {
+      const V3 nrm = (pos_[t[1]] - pos_[t[0]]).cross(pos_[t[2]] - pos_[t[0]]);
+      const double len = nrm.norm();
+      if (!(len > 0)) continue;
+      const V3 unit = nrm / len;
+      const double d = -unit.dot(pos_[t[0]]);
+      for (const auto v : t) quadric_[v].addPlane(unit, d, 1.0);
+    }
+    state_.resize(n);
+    used_.assign(n, 0);
+    for (const auto& t : tris_) {
+      for (const auto v : t) used_[v] = 1;
+    }
+    for (std::uint32_t v = 0; v < n; ++v) {
+      state_[v] = used_[v] ? classify(v) : VertexState::kDead;
+      if (used_[v]) ++alive_;
+    }
+    // Boundary edges hold their own line in the quadrics (an edge-aligned
+    // plane perpendicular to the face) so collapses prefer to keep outlines.
+    for (std::uint32_t v = 0; v < n; ++v) {
+      if (state_[v] == VertexState::kDead) continue;
+      for (const auto t : fan_[v]) {
+        const int c = cornerOf(tris_[t], v);
+        const std::uint32_t next = tris_[t][(c + 1) % 3];
+        if (!hasDirectedEdge(next, v)) addBoundaryQuadric(v, next, t);
+      }
+    }
+    stamp_.assign(n, 0);
+  }
+
+  // Collapses until at most target_vertices remain or no collapse keeps the
+  // bound. Returns whether the target was reached.
+  bool run(std::size_t target_vertices) {
+    for (std::uint32_t v = 0; v < pos_.size(); ++v) push(v);
+    while (alive_ > target_vertices && !heap_.empty()) {
+      const Entry e = heap_.top();
+      heap_.pop();
+      if (state_[e.v] == VertexState::kDead || e.stamp != stamp_[e.v]) continue;
+      if (!tryCollapse(e.v)) ++stamp_[e.v];  // blocked until its triangles change
+    }
+    return alive_ <= target_vertices;
+  }
+
+  std::size_t alive() const { return alive_; }
+
+  void writeBack() {
+    std::vector<Triangle> out;
+    out.reserve(tris_.size());
+    for (std::uint32_t t = 0; t < tris_.size(); ++t) {
+      if (tri_alive_[t]) out.push_back(tris_[t]);
+    }
+    mesh_.triangles = std::move(out);
+    compactVertices(mesh_);
+  }
+
+ private:
+  struct Entry {
+    double cost;
+    std::uint32_t v;
+    std::uint32_t stamp;
+    bool operator<(const Entry& o) const { return cost > o.cost; }  // min-heap
+  };
+
+  double orient(std::uint32_t a, std::uint32_t b, std::uint32_t c) const {
+    return dir_[a].dot(dir_[b].cross(dir_[c]));
+  }
+
+  bool hasDirectedEdge(std::uint32_t a, std::uint32_t b) const {
+    for (const auto t : fan_[a]) {
+      const int c = cornerOf(tris_[t], a);
+      if (tris_[t][(c + 1) % 3] == b) return true;
+    }
+    return false;
+  }
+
+  void addBoundaryQuadric(std::uint32_t a, std::uint32_t b, std::uint32_t t) {
+    const Triangle& tri = tris_[t];
+    const V3 face = (pos_[tri[1]] - pos_[tri[0]]).cross(pos_[tri[2]] - pos_[tri[0]]);
+    const V3 edge = pos_[b] - pos_[a];
+    V3 m = edge.cross(face);
+    const double len = m.norm();
+    if (!(len > 0)) return;
+    m /= len;
+    const double d = -m.dot(pos_[a]);
+    quadric_[a].addPlane(m, d, 1.0);
+    quadric_[b].addPlane(m, d, 1.0);
+  }
+
+  // Interior: the triangles around v close into one disk. Boundary: one open
+  // fan. Anything else (two fans meeting at v, inconsistent winding) is left
+  // as it is.
+  VertexState classify(std::uint32_t v) const {
+    const auto& fan = fan_[v];
+    if (fan.empty()) return VertexState::kDead;
+    int out_boundary = 0, in_boundary = 0;
+    for (const auto t : fan) {
+      const int c = cornerOf(tris_[t], v);
+      const std::uint32_t next = tris_[t][(c + 1) % 3];
+      const std::uint32_t prev = tris_[t][(c + 2) % 3];
+      int next_as_prev = 0, prev_as_next = 0, next_dup = 0;
+      for (const auto s : fan) {
+        const int d = cornerOf(tris_[s], v);
+        if (tris_[s][(d + 2) % 3] == next) ++next_as_prev;
+        if (tris_[s][(d + 1) % 3] == prev) ++prev_as_next;
+        if (tris_[s][(d + 1) % 3] == next) ++next_dup;
+      }
+      if (next_as_prev > 1 || prev_as_next > 1 || next_dup > 1) return VertexState::kLocked;
+      out_boundary += next_as_prev == 0;
+      in_boundary += prev_as_next == 0;
+    }
+    if (out_boundary == 0 && in_boundary == 0) {
+      // One closed cycle, not two: walking next-links from the first triangle
+      // must visit every triangle.
+      std::size_t steps = 0;
+      std::uint32_t t = fan[0];
+      do {
+        const int c = cornerOf(tris_[t], v);
+        const std::uint32_t next = tris_[t][(c + 1) % 3];
+        std::uint32_t found = kNone;
+        for (const auto s : fan) {
+          const int d = cornerOf(tris_[s], v);
+          if (tris_[s][(d + 2) % 3] == next) found = s;
+        }
+        t = found;
+        ++steps;
+      } while (t != fan[0] && t != kNone && steps <= fan.size());
+      return steps == fan.size() && t == fan[0] ? VertexState::kInterior : VertexState::kLocked;
+    }
+    if (out_boundary == 1 && in_boundary == 1) return VertexState::kBoundary;
+    return VertexState::kLocked;
+  }
+
+  // Neighbours of v that v may collapse onto, by the cheap rules.
+  void candidates(std::uint32_t v, std::vector<std::pair<double, std::uint32_t>>& out) const {
+    out.clear();
+    if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) return;
+    for (const auto t : fan_[v]) {
+      const int c = cornerOf(tris_[t], v);
+      for (const std::uint32_t u : {tris_[t][(c + 1) % 3], tris_[t][(c + 2) % 3]}) {
+        if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) continue;
+        if (std::any_of(out.begin(), out.end(), [u](const auto& p) { return p.second == u; })) continue;
+        // A boundary vertex moves only along its boundary.
+        if (state_[v] == VertexState::kBoundary && hasDirectedEdge(v, u) == hasDirectedEdge(u, v)) continue;
+        Quadric q = quadric_[v];
+        q += quadric_[u];
+        out.emplace_back(std::max(0.0, q.eval(pos_[u])), u);
+      }
+    }
+    std::sort(out.begin(), out.end());
+  }
+
+  void push(std::uint32_t v) {
+    ++stamp_[v];
+    candidates(v, scratch_candidates_);
+    if (scratch_candidates_.empty()) return;
+    heap_.push({scratch_candidates_.front().first, v, stamp_[v]});
+  }
+
+  bool tryCollapse(std::uint32_t v) {
+    std::vector<std::pair<double, std::uint32_t>> cands;
+    candidates(v, cands);
+    for (const auto& c : cands) {
+      if (checkCollapse(v, c.second)) {
+        applyCollapse(v, c.second);
+        return true;
+      }
+    }
+    return false;
+  }
+
+  // Exact test of collapsing v onto u; on success leaves its plan in the
+  // scratch members for applyCollapse.
+  bool checkCollapse(std::uint32_t v, std::uint32_t u) {
+    // Link condition: the common neighbours of u and v are exactly the
+    // vertices opposite edge uv.
+    neighbours(v, nv_);
+    neighbours(u, nu_);
+    std::size_t common = 0;
+    for (const auto x : nv_) common += std::binary_search(nu_.begin(), nu_.end(), x);
+    std::size_t shared = 0;
+    for (const auto t : fan_[v]) shared += cornerOf(tris_[t], u) >= 0;
+    if (common != shared) return false;
+
+    // The new triangles around u: v's triangles without u, v replaced by u.
+    new_tris_.clear();
+    for (const auto t : fan_[v]) {
+      if (cornerOf(tris_[t], u) >= 0) continue;
+      Triangle nt = tris_[t];
+      nt[static_cast<std::size_t>(cornerOf(nt, v))] = u;
+      const double o = orient(nt[0], nt[1], nt[2]) * facing_sign_;
+      const double e = std::max({(dir_[nt[0]] - dir_[nt[1]]).squaredNorm(), (dir_[nt[1]] - dir_[nt[2]]).squaredNorm(),
+                                 (dir_[nt[2]] - dir_[nt[0]]).squaredNorm()});
+      // Positive with a margin: slivers this thin would flip under rounding.
+      if (!(o > 1e-6 * e)) return false;
+      new_tris_.push_back({t, nt});
+    }
+    if (new_tris_.empty()) return false;
+
+    // Every point assigned to v's triangles, and v itself, within the bound.
+    points_.clear();
+    points_.push_back(v);
+    for (const auto t : fan_[v]) {
+      for (std::uint32_t p = tri_head_[t]; p != kNone; p = point_next_[p]) points_.push_back(p);
+    }
+    assign_.resize(points_.size());
+    for (std::size_t i = 0; i < points_.size(); ++i) {
+      const std::uint32_t p = points_[i];
+      const V3& pp = pos_[p];
+      std::size_t best = kNone;
+      // First the triangle the point projects into from the sensor: nearly
+      // always the nearest, and cheap to find.
+      for (std::size_t k = 0; k < new_tris_.size(); ++k) {
+        const Triangle& nt = new_tris_[k].tri;
+        if (orient(nt[0], nt[1], p) * facing_sign_ >= 0 && orient(nt[1], nt[2], p) * facing_sign_ >= 0 &&
+            orient(nt[2], nt[0], p) * facing_sign_ >= 0) {
+          best = k;
+          break;
+        }
+      }
+      double best_sq = std::numeric_limits<double>::infinity();
+      if (best != kNone) {
+        const Triangle& nt = new_tris_[best].tri;
+        best_sq = pointTriangleDistanceSq(pp, pos_[nt[0]], pos_[nt[1]], pos_[nt[2]]);
+      }
+      if (!(best_sq <= bound_sq_)) {
+        for (std::size_t k = 0; k < new_tris_.size(); ++k) {
+          const Triangle& nt = new_tris_[k].tri;
+          const double d = pointTriangleDistanceSq(pp, pos_[nt[0]], pos_[nt[1]], pos_[nt[2]]);
+          if (d < best_sq) {
+            best_sq = d;
+            best = k;
+          }
+        }
+        if (!(best_sq <= bound_sq_)) return false;
+      }
+      assign_[i] = new_tris_[best].id;
+    }
+
+    // A boundary collapse replaces edges a->v->b by the chord a->b: the input
+    // boundary vertices it stands for must lie within the bound of the chord.
+    chord_.active = false;
+    if (state_[v] == VertexState::kBoundary) {
+      std::uint32_t next = kNone, prev = kNone;
+      for (const auto t : fan_[v]) {
+        const int c = cornerOf(tris_[t], v);
+        const std::uint32_t n1 = tris_[t][(c + 1) % 3];
+        const std::uint32_t p1 = tris_[t][(c + 2) % 3];
+        if (!hasDirectedEdge(n1, v)) next = n1;
+        if (!hasDirectedEdge(v, p1)) prev = p1;
+      }
+      if (next == kNone || prev == kNone || next == prev) return false;
+      chord_ = {true, u == next ? prev : u, u == next ? u : next, {}};
+      const auto append = [this](std::uint32_t a, std::uint32_t b) {
+        const auto it = between_.find(edgeKey(a, b));
+        if (it != between_.end()) chord_.between.insert(chord_.between.end(), it->second.begin(), it->second.end());
+      };
+      append(prev, v);
+      chord_.between.push_back(v);
+      append(v, next);
+      const V3& a = pos_[chord_.from];
+      const V3& b = pos_[chord_.to];
+      for (const auto p : chord_.between) {
+        if (!(pointSegmentDistanceSq(pos_[p], a, b) <= bound_sq_)) return false;
+      }
+      chord_.prev = prev;
+      chord_.next = next;
+    }
+    return true;
+  }
+
+  void applyCollapse(std::uint32_t v, std::uint32_t u) {
+    // Triangles on edge uv die; the others move from v to u.
+    for (const auto t : fan_[v]) {
+      if (cornerOf(tris_[t], u) >= 0) {
+        tri_alive_[t] = 0;
+        tri_head_[t] = kNone;
+        for (const auto w : tris_[t]) {
+          if (w == v) continue;
+          auto& f = fan_[w];
+          f.erase(std::find(f.begin(), f.end(), t));
+        }
+      } else {
+        tris_[t][static_cast<std::size_t>(cornerOf(tris_[t], v))] = u;
+        tri_head_[t] = kNone;
+        fan_[u].push_back(t);
+      }
+    }
+    for (std::size_t i = 0; i < points_.size(); ++i) {
+      point_next_[points_[i]] = tri_head_[assign_[i]];
+      tri_head_[assign_[i]] = points_[i];
+    }
+    if (chord_.active) {
+      between_.erase(edgeKey(chord_.prev, v));
+      between_.erase(edgeKey(v, chord_.next));
+      between_[edgeKey(chord_.from, chord_.to)] = std::move(chord_.between);
+    }
+    quadric_[u] += quadric_[v];
+    std::vector<std::uint32_t> affected = nv_;
+    fan_[v].clear();
+    fan_[v].shrink_to_fit();
+    state_[v] = VertexState::kDead;
+    --alive_;
+    for (const auto w : affected) {
+      if (state_[w] != VertexState::kDead) state_[w] = classify(w);
+    }
+    for (const auto w : affected) {
+      if (state_[w] != VertexState::kDead) push(w);
+    }
+  }
+
+  void neighbours(std::uint32_t v, std::vector<std::uint32_t>& out) const {
+    out.clear();
+    for (const auto t : fan_[v]) {
+      for (const auto w : tris_[t]) {
+        if (w != v) out.push_back(w);
+      }
+    }
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+  }
+
+  struct NewTriangle {
+    std::uint32_t id;
+    Triangle tri;
+  };
+  struct Chord {
+    bool active = false;
+    std::uint32_t from = kNone, to = kNone;
+    std::vector<std::uint32_t> between;
+    std::uint32_t prev = kNone, next = kNone;
+  };
+
+  Mesh& mesh_;
+  double bound_sq_;
+  double facing_sign_ = -1.0;
+  std::vector<V3> pos_;
+  std::vector<V3> dir_;
+  std::vector<Triangle> tris_;
+  std::vector<std::uint8_t> tri_alive_;
+  std::vector<std::uint32_t> tri_head_;    // first point assigned to a triangle
+  std::vector<std::uint32_t> point_next_;  // next point on the same triangle
+  std::vector<std::vector<std::uint32_t>> fan_;
+  std::vector<Quadric> quadric_;
+  std::vector<VertexState> state_;
+  std::vector<std::uint8_t> used_;
+  std::vector<std::uint32_t> stamp_;
+  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> between_;  // boundary edge -> replaced vertices
+  std::priority_queue<Entry> heap_;
+  std::size_t alive_ = 0;
+
+  std::vector<std::pair<double, std::uint32_t>> scratch_candidates_;
+  std::vector<std::uint32_t> nv_, nu_;
+  std::vector<NewTriangle> new_tris_;
+  std::vector<std::uint32_t> points_;
+  std::vector<std::uint32_t> assign_;
+  Chord chord_;
+};
+
+}  // namespace
 
 Status validateDecimationParams(const DecimationParams& params, const std::string& where) {
-  (void)params;
-  (void)where;
+  if (!std::isfinite(params.target_ratio) || params.target_ratio < 0 || params.target_ratio >= 1) {
+    return Error::invalid(where + ".target_ratio", "must be within [0, 1)");
+  }
+  if (!std::isfinite(params.max_error_m) || params.max_error_m <= 0 || params.max_error_m > 10) {
+    return Error::invalid(where + ".max_error_m", "must be within (0, 10] m");
+  }
+  if (!std::isfinite(params.reserved_error_m) || params.reserved_error_m < 0 ||
+      params.reserved_error_m >= params.max_error_m) {
+    return Error::invalid(where + ".reserved_error_m", "must be within [0, max_error_m)");
+  }
   return {};
 }
 
 Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
-  (void)mesh;
-  (void)params;
-  return Error::unsupported("decimate", "not built yet");
+  TA_RETURN_IF_ERROR(validateDecimationParams(params));
+  for (const auto& t : mesh.triangles) {
+    for (const auto v : t) {
+      if (v >= mesh.vertices_s.size()) return Error::invalid("decimate", "a triangle refers to a missing vertex");
+    }
+  }
+  DecimationReport report;
+  report.bound_m = params.max_error_m - params.reserved_error_m;
+  report.triangles_before = mesh.triangles.size();
+  // The points the bound is promised for: the vertices some triangle uses.
+  std::vector<std::uint8_t> used(mesh.vertices_s.size(), 0);
+  for (const auto& t : mesh.triangles) {
+    for (const auto v : t) used[v] = 1;
+  }
+  std::vector<Eigen::Vector3f> input_points;
+  input_points.reserve(mesh.vertices_s.size());
+  for (std::size_t i = 0; i < used.size(); ++i) {
+    if (used[i]) input_points.push_back(mesh.vertices_s[i]);
+  }
+  report.vertices_before = input_points.size();
+  if (report.vertices_before == 0) {
+    mesh.vertices_s.clear();
+    return report;
+  }
+  const auto target_vertices = static_cast<std::size_t>(
+      std::ceil(static_cast<double>(report.vertices_before) * (1.0 - params.target_ratio) - 1e-9));
+  {
+    Decimator decimator(mesh, report.bound_m);
+    report.stopped_by_bound = !decimator.run(target_vertices);
+    decimator.writeBack();
+  }
+  report.vertices_after = mesh.vertices_s.size();
+  report.triangles_after = mesh.triangles.size();
+  report.achieved_ratio =
+      1.0 - static_cast<double>(report.vertices_after) / static_cast<double>(report.vertices_before);
+  report.measured_max_error_m = measureMaxError(input_points, mesh);
+  if (!(report.measured_max_error_m <= report.bound_m)) {
+    return Error::internal("decimate", "measured max error " + std::to_string(report.measured_max_error_m) +
+                                           " m exceeds the bound " + std::to_string(report.bound_m) + " m");
+  }
+  return report;
 }
 
 }  // namespace ta

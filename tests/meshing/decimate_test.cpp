@@ -1,1 +1,208 @@
 #include "ta/meshing/decimate.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <random>
+#include <set>
+
+#include <Eigen/Geometry>
+#include <catch2/catch.hpp>
+
+namespace {
+
+using ta::Mesh;
+
+// Ground seen from a sensor 1 m above it: a grid over x in [x0, x0 + nx h],
+// y in [-ny h / 2, ny h / 2] with height z(x, y) - 1, wound counter-clockwise
+// from above (so facing the sensor). `skip` drops the triangles of cells it
+// returns true for, to make holes.
+template <typename Height, typename Skip>
+Mesh groundGrid(int nx, int ny, double h, double x0, Height z, Skip skip) {
+  Mesh mesh;
+  for (int j = 0; j <= ny; ++j) {
+    for (int i = 0; i <= nx; ++i) {
+      const double x = x0 + i * h, y = (j - ny / 2.0) * h;
+      mesh.vertices_s.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z(x, y) - 1.0));
+    }
+  }
+  auto id = [nx](int i, int j) { return static_cast<std::uint32_t>(j * (nx + 1) + i); };
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      if (skip(i, j)) continue;
+      mesh.triangles.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      mesh.triangles.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  }
+  return mesh;
+}
+
+auto noSkip = [](int, int) { return false; };
+
+// Rough terrain: two rocks and a swell, plus Gaussian noise of sigma_m.
+Mesh roughGround(double sigma_m, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, sigma_m);
+  auto z = [&](double x, double y) {
+    const double rock1 = 0.25 * std::exp(-((x - 3) * (x - 3) + (y - 0.3) * (y - 0.3)) / 0.02);
+    const double rock2 = 0.15 * std::exp(-((x - 4.5) * (x - 4.5) + (y + 0.5) * (y + 0.5)) / 0.01);
+    return 0.1 * std::sin(x) * std::cos(2 * y) + rock1 + rock2 + (sigma_m > 0 ? noise(rng) : 0.0);
+  };
+  return groundGrid(80, 60, 0.05, 1.5, z, noSkip);
+}
+
+double segmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b);
+
+// Exact point-to-mesh distance by another route than the library's: the
+// projection on each triangle's plane when it falls inside, else the edges.
+double brutePointMeshDistance(const Eigen::Vector3f& pf, const Mesh& mesh) {
+  const Eigen::Vector3d p = pf.cast<double>();
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d a = mesh.vertices_s[t[0]].cast<double>(), b = mesh.vertices_s[t[1]].cast<double>(),
+                          c = mesh.vertices_s[t[2]].cast<double>();
+    const Eigen::Vector3d n = (b - a).cross(c - a);
+    if (n.squaredNorm() > 0) {
+      const Eigen::Vector3d q = p - n * (n.dot(p - a) / n.squaredNorm());
+      if ((b - a).cross(q - a).dot(n) >= 0 && (c - b).cross(q - b).dot(n) >= 0 && (a - c).cross(q - c).dot(n) >= 0) {
+        best = std::min(best, (p - q).norm());
+      }
+    }
+    best = std::min({best, segmentDistance(p, a, b), segmentDistance(p, b, c), segmentDistance(p, c, a)});
+  }
+  return best;
+}
+
+// Undirected boundary edges (one incident triangle).
+std::vector<std::pair<std::uint32_t, std::uint32_t>> boundaryEdges(const Mesh& mesh) {
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> count;
+  for (const auto& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      const auto a = t[k], b = t[(k + 1) % 3];
+      ++count[{std::min(a, b), std::max(a, b)}];
+    }
+  }
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> out;
+  for (const auto& [e, c] : count) {
+    if (c == 1) out.push_back(e);
+  }
+  return out;
+}
+
+double segmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const Eigen::Vector3d d = b - a;
+  const double t = std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0);
+  return (p - (a + t * d)).norm();
+}
+
+}  // namespace
+
+TEST_CASE("decimation keeps every retained point within max_error_m at every target ratio") {
+  for (const double sigma : {0.0, 0.005}) {
+    const Mesh input = roughGround(sigma, 7);
+    for (const double target : {0.75, 0.8, 0.9, 0.95, 0.99}) {
+      Mesh mesh = input;
+      const auto report = ta::decimate(mesh, {target, 0.015, 0.0});
+      REQUIRE(report.ok());
+      INFO("sigma " << sigma << " target " << target << " achieved " << report->achieved_ratio);
+      CHECK(report->measured_max_error_m <= 0.015);
+      CHECK(report->vertices_before == input.vertices_s.size());
+      CHECK(report->vertices_after == mesh.vertices_s.size());
+      CHECK(report->triangles_after == mesh.triangles.size());
+      CHECK(report->achieved_ratio <= target + 1e-9);
+      // The independent measurement agrees with a brute-force one.
+      CHECK(std::abs(ta::measureMaxError(input.vertices_s, mesh) - report->measured_max_error_m) < 1e-9);
+      if (!report->stopped_by_bound) CHECK(report->achieved_ratio >= target - 1e-3);
+    }
+  }
+}
+
+TEST_CASE("the AABB measurement matches a brute-force point-to-mesh distance") {
+  Mesh mesh = roughGround(0.005, 3);
+  const Mesh input = mesh;
+  REQUIRE(ta::decimate(mesh, {0.95, 0.015, 0.0}).ok());
+  double brute = 0;
+  for (std::size_t i = 0; i < input.vertices_s.size(); i += 37) {
+    brute = std::max(brute, brutePointMeshDistance(input.vertices_s[i], mesh));
+  }
+  std::vector<Eigen::Vector3f> sample;
+  for (std::size_t i = 0; i < input.vertices_s.size(); i += 37) sample.push_back(input.vertices_s[i]);
+  const double measured = ta::measureMaxError(sample, mesh);
+  CHECK(measured == Approx(brute).margin(1e-9));
+}
+
+TEST_CASE("a noise-free plane decimates to a handful of vertices and keeps the bound") {
+  Mesh mesh = groundGrid(60, 40, 0.05, 1.5, [](double x, double) { return 0.3 * x; }, noSkip);
+  const std::size_t before = mesh.vertices_s.size();
+  const auto report = ta::decimate(mesh, {0.99, 0.015, 0.0});
+  REQUIRE(report.ok());
+  CHECK_FALSE(report->stopped_by_bound);
+  CHECK(mesh.vertices_s.size() <= static_cast<std::size_t>(std::ceil(before * 0.01)));
+  CHECK(report->measured_max_error_m <= 1e-4);
+}
+
+TEST_CASE("a hole's boundary moves no more than max_error_m") {
+  // A 10 x 10-cell square hole in noisy ground.
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.004);
+  auto z = [&](double, double) { return noise(rng); };
+  const Mesh input = groundGrid(60, 60, 0.05, 1.5, z, [](int i, int j) { return i >= 25 && i < 35 && j >= 25 && j < 35; });
+  Mesh mesh = input;
+  const auto report = ta::decimate(mesh, {0.95, 0.015, 0.0});
+  REQUIRE(report.ok());
+  CHECK(report->achieved_ratio > 0.5);
+  const auto before = boundaryEdges(input);
+  const auto after = boundaryEdges(mesh);
+  REQUIRE(!after.empty());
+  // Every input boundary vertex lies within the bound of the final boundary...
+  for (const auto& e : before) {
+    const Eigen::Vector3d p = input.vertices_s[e.first].cast<double>();
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& f : after) {
+      best = std::min(best, segmentDistance(p, mesh.vertices_s[f.first].cast<double>(),
+                                            mesh.vertices_s[f.second].cast<double>()));
+    }
+    CHECK(best <= 0.015);
+  }
+  // ...and no part of the hole is covered: no final triangle's centroid falls
+  // inside the hole shrunk by the bound.
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3f c = (mesh.vertices_s[t[0]] + mesh.vertices_s[t[1]] + mesh.vertices_s[t[2]]) / 3.0f;
+    const bool inside = c.x() > 1.5 + 25 * 0.05 + 0.015 && c.x() < 1.5 + 35 * 0.05 - 0.015 &&
+                        c.y() > (25 - 30) * 0.05 + 0.015 && c.y() < (35 - 30) * 0.05 - 0.015;
+    CHECK_FALSE(inside);
+  }
+}
+
+TEST_CASE("decimation refuses invalid parameters and names the field") {
+  Mesh mesh = roughGround(0.0, 1);
+  auto bad = ta::decimate(mesh, {1.0, 0.015, 0.0});
+  REQUIRE_FALSE(bad.ok());
+  CHECK(bad.error().where == "decimate.target_ratio");
+  bad = ta::decimate(mesh, {0.9, -1.0, 0.0});
+  REQUIRE_FALSE(bad.ok());
+  CHECK(bad.error().where == "decimate.max_error_m");
+  bad = ta::decimate(mesh, {0.9, 0.015, 0.02});
+  REQUIRE_FALSE(bad.ok());
+  CHECK(bad.error().where == "decimate.reserved_error_m");
+  Mesh broken;
+  broken.vertices_s.emplace_back(1, 0, 0);
+  broken.triangles.push_back({0, 1, 2});
+  CHECK_FALSE(ta::decimate(broken, {}).ok());
+}
+
+TEST_CASE("reserved error tightens the bound decimation works to") {
+  Mesh mesh = roughGround(0.005, 11);
+  const auto report = ta::decimate(mesh, {0.95, 0.015, 0.005});
+  REQUIRE(report.ok());
+  CHECK(report->bound_m == Approx(0.010));
+  CHECK(report->measured_max_error_m <= 0.010);
+}
+
+TEST_CASE("an empty mesh decimates to an empty mesh") {
+  Mesh mesh;
+  const auto report = ta::decimate(mesh, {});
+  REQUIRE(report.ok());
+  CHECK(report->vertices_after == 0);
+  CHECK(ta::measureMaxError({}, mesh) == 0.0);
+}
