@@ -18,7 +18,11 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 constexpr std::uint64_t kPoseStream = 0x504F5345ULL;
+// Previews (1k rays each) of valid draws per scan, and the cap on draws: the
+// validity rules are cheap (microseconds), and in the rock field only ~1 % of
+// draws pass them, so invalid draws must not use up the preview budget.
 constexpr int kPoseAttempts = 60;
+constexpr int kMaxPoseDraws = 20000;
 constexpr std::size_t kPreviewRays = 1024;
 // A draw that sees at least this share of its intended zone is taken at once.
 constexpr double kGoodEnoughFraction = 0.6;
@@ -193,11 +197,13 @@ Result<RoverPose2d> chooseCampaignPose(const Site& site, const CampaignParams& p
   bool found = false;
   RoverPose2d best;
   double best_score = -1.0;
-  for (int attempt = 0; attempt < kPoseAttempts; ++attempt) {
+  int previews = 0;
+  for (int draw = 0; draw < kMaxPoseDraws && previews < kPoseAttempts; ++draw) {
     const RoverPose2d pose = samplePose(rng, intended, params.edge_margin_m);
     auto placed = placeRover(site, pose, preview_lidar);
     if (!placed.ok()) continue;
     if (!checkCampaignPose(site, *placed, params.edge_margin_m).ok()) continue;
+    ++previews;
     const ScanPreview preview = previewScan(site, *placed, preview_lidar, kPreviewRays);
     if (preview.hit_fraction < 0.05) continue;
     const double score = preview.truth.fraction[static_cast<int>(intended)];
@@ -210,7 +216,8 @@ Result<RoverPose2d> chooseCampaignPose(const Site& site, const CampaignParams& p
   }
   if (!found) {
     return Error::internal("campaign", "no valid pose found for scan " + std::to_string(index) + " (intended " +
-                                           terrainClassName(intended) + ")");
+                                           terrainClassName(intended) + ") in " + std::to_string(kMaxPoseDraws) +
+                                           " draws");
   }
   return best;
 }

@@ -12,8 +12,10 @@
 //
 // Class balance: scan i intends zone i mod 3 (flat, hill, obstacles); its pose
 // is drawn in a region that looks at that zone, then kept only if it is valid
-// (checkCampaignPose) and a coarse preview sees mostly the intended zone (up
-// to 60 draws; the best draw wins otherwise). The label in the sidecar is
+// (checkCampaignPose) and a coarse preview sees mostly the intended zone. Up
+// to 60 valid draws are previewed (invalid ones are skipped cheaply, at most
+// 20000 draws in all: in the rock field only ~1 % of draws are valid); the
+// best previewed draw wins if none is good enough. The label in the sidecar is
 // always computed from what the full scan saw, never copied from the intent.
 
 #include <cstdint>
