@@ -171,10 +171,9 @@ class Decimator {
     // plane perpendicular to the face) so collapses prefer to keep outlines.
     for (std::uint32_t v = 0; v < n; ++v) {
       if (state_[v] == VertexState::kDead) continue;
-      for (const auto t : fan_[v]) {
-        const int c = cornerOf(tris_[t], v);
-        const std::uint32_t next = tris_[t][(c + 1) % 3];
-        if (!hasDirectedEdge(next, v)) addBoundaryQuadric(v, next, t);
+      ring(v, ring_a_);
+      for (const auto& c : ring_a_) {
+        if (!hasPrev(ring_a_, c.next)) addBoundaryQuadric(v, c.next, c.tri);
       }
     }
     stamp_.assign(n, 0);
@@ -217,12 +216,23 @@ class Decimator {
     return dir_[a].dot(dir_[b].cross(dir_[c]));
   }
 
-  bool hasDirectedEdge(std::uint32_t a, std::uint32_t b) const {
-    for (const auto t : fan_[a]) {
-      const int c = cornerOf(tris_[t], a);
-      if (tris_[t][(c + 1) % 3] == b) return true;
+  // The corners of v's triangles: for each, the vertex after and before v in
+  // its winding. Directed edge v->next and prev->v belong to that triangle.
+  struct Corner {
+    std::uint32_t tri, next, prev;
+  };
+  void ring(std::uint32_t v, std::vector<Corner>& out) const {
+    out.clear();
+    for (const auto t : fan_[v]) {
+      const int c = cornerOf(tris_[t], v);
+      out.push_back({t, tris_[t][(c + 1) % 3], tris_[t][(c + 2) % 3]});
     }
-    return false;
+  }
+  static bool hasNext(const std::vector<Corner>& r, std::uint32_t x) {
+    return std::any_of(r.begin(), r.end(), [x](const Corner& c) { return c.next == x; });
+  }
+  static bool hasPrev(const std::vector<Corner>& r, std::uint32_t x) {
+    return std::any_of(r.begin(), r.end(), [x](const Corner& c) { return c.prev == x; });
   }
 
   void addBoundaryQuadric(std::uint32_t a, std::uint32_t b, std::uint32_t t) {
@@ -241,58 +251,55 @@ class Decimator {
   // Interior: the triangles around v close into one disk. Boundary: one open
   // fan. Anything else (two fans meeting at v, inconsistent winding) is left
   // as it is.
-  VertexState classify(std::uint32_t v) const {
-    const auto& fan = fan_[v];
-    if (fan.empty()) return VertexState::kDead;
+  VertexState classify(std::uint32_t v) {
+    ring(v, ring_a_);
+    const auto& r = ring_a_;
+    if (r.empty()) return VertexState::kDead;
     int out_boundary = 0, in_boundary = 0;
-    for (const auto t : fan) {
-      const int c = cornerOf(tris_[t], v);
-      const std::uint32_t next = tris_[t][(c + 1) % 3];
-      const std::uint32_t prev = tris_[t][(c + 2) % 3];
+    for (const auto& c : r) {
       int next_as_prev = 0, prev_as_next = 0, next_dup = 0;
-      for (const auto s : fan) {
-        const int d = cornerOf(tris_[s], v);
-        if (tris_[s][(d + 2) % 3] == next) ++next_as_prev;
-        if (tris_[s][(d + 1) % 3] == prev) ++prev_as_next;
-        if (tris_[s][(d + 1) % 3] == next) ++next_dup;
+      for (const auto& d : r) {
+        next_as_prev += d.prev == c.next;
+        prev_as_next += d.next == c.prev;
+        next_dup += d.next == c.next;
       }
       if (next_as_prev > 1 || prev_as_next > 1 || next_dup > 1) return VertexState::kLocked;
       out_boundary += next_as_prev == 0;
       in_boundary += prev_as_next == 0;
     }
     if (out_boundary == 0 && in_boundary == 0) {
-      // One closed cycle, not two: walking next-links from the first triangle
-      // must visit every triangle.
-      std::size_t steps = 0;
-      std::uint32_t t = fan[0];
+      // One closed cycle, not two: following next -> prev links from the
+      // first corner must visit every corner before it returns.
+      std::size_t steps = 0, at = 0;
       do {
-        const int c = cornerOf(tris_[t], v);
-        const std::uint32_t next = tris_[t][(c + 1) % 3];
-        std::uint32_t found = kNone;
-        for (const auto s : fan) {
-          const int d = cornerOf(tris_[s], v);
-          if (tris_[s][(d + 2) % 3] == next) found = s;
+        const std::uint32_t next = r[at].next;
+        std::size_t found = r.size();
+        for (std::size_t k = 0; k < r.size(); ++k) {
+          if (r[k].prev == next) found = k;
         }
-        t = found;
+        at = found;
         ++steps;
-      } while (t != fan[0] && t != kNone && steps <= fan.size());
-      return steps == fan.size() && t == fan[0] ? VertexState::kInterior : VertexState::kLocked;
+      } while (at != 0 && at != r.size() && steps <= r.size());
+      return steps == r.size() && at == 0 ? VertexState::kInterior : VertexState::kLocked;
     }
     if (out_boundary == 1 && in_boundary == 1) return VertexState::kBoundary;
     return VertexState::kLocked;
   }
 
-  // Neighbours of v that v may collapse onto, by the cheap rules.
-  void candidates(std::uint32_t v, std::vector<std::pair<double, std::uint32_t>>& out) const {
+  // Neighbours of v that v may collapse onto, by the cheap rules, cheapest
+  // first by the quadric cost.
+  void candidates(std::uint32_t v, std::vector<std::pair<double, std::uint32_t>>& out) {
     out.clear();
     if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) return;
-    for (const auto t : fan_[v]) {
-      const int c = cornerOf(tris_[t], v);
-      for (const std::uint32_t u : {tris_[t][(c + 1) % 3], tris_[t][(c + 2) % 3]}) {
+    ring(v, ring_b_);
+    const bool boundary = state_[v] == VertexState::kBoundary;
+    for (const auto& c : ring_b_) {
+      for (const std::uint32_t u : {c.next, c.prev}) {
         if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) continue;
         if (std::any_of(out.begin(), out.end(), [u](const auto& p) { return p.second == u; })) continue;
-        // A boundary vertex moves only along its boundary.
-        if (state_[v] == VertexState::kBoundary && hasDirectedEdge(v, u) == hasDirectedEdge(u, v)) continue;
+        // A boundary vertex moves only along its boundary: edge uv must have
+        // a triangle on one side only.
+        if (boundary && hasNext(ring_b_, u) == hasPrev(ring_b_, u)) continue;
         Quadric q = quadric_[v];
         q += quadric_[u];
         out.emplace_back(std::max(0.0, q.eval(pos_[u])), u);
@@ -344,7 +351,9 @@ class Decimator {
                                  (dir_[nt[2]] - dir_[nt[0]]).squaredNorm()});
       // Positive with a margin: slivers this thin would flip under rounding.
       if (!(o > 1e-6 * e)) return false;
-      new_tris_.push_back({t, nt});
+      new_tris_.push_back({t, nt,
+                           {dir_[nt[0]].cross(dir_[nt[1]]) * facing_sign_, dir_[nt[1]].cross(dir_[nt[2]]) * facing_sign_,
+                            dir_[nt[2]].cross(dir_[nt[0]]) * facing_sign_}});
     }
     if (new_tris_.empty()) return false;
 
@@ -362,9 +371,9 @@ class Decimator {
       // First the triangle the point projects into from the sensor: nearly
       // always the nearest, and cheap to find.
       for (std::size_t k = 0; k < new_tris_.size(); ++k) {
-        const Triangle& nt = new_tris_[k].tri;
-        if (orient(nt[0], nt[1], p) * facing_sign_ >= 0 && orient(nt[1], nt[2], p) * facing_sign_ >= 0 &&
-            orient(nt[2], nt[0], p) * facing_sign_ >= 0) {
+        const NewTriangle& nt = new_tris_[k];
+        const V3& d = dir_[p];
+        if (nt.edge[0].dot(d) >= 0 && nt.edge[1].dot(d) >= 0 && nt.edge[2].dot(d) >= 0) {
           best = k;
           break;
         }
@@ -393,12 +402,10 @@ class Decimator {
     chord_.active = false;
     if (state_[v] == VertexState::kBoundary) {
       std::uint32_t next = kNone, prev = kNone;
-      for (const auto t : fan_[v]) {
-        const int c = cornerOf(tris_[t], v);
-        const std::uint32_t n1 = tris_[t][(c + 1) % 3];
-        const std::uint32_t p1 = tris_[t][(c + 2) % 3];
-        if (!hasDirectedEdge(n1, v)) next = n1;
-        if (!hasDirectedEdge(v, p1)) prev = p1;
+      ring(v, ring_a_);
+      for (const auto& c : ring_a_) {
+        if (!hasPrev(ring_a_, c.next)) next = c.next;
+        if (!hasNext(ring_a_, c.prev)) prev = c.prev;
       }
       if (next == kNone || prev == kNone || next == prev) return false;
       chord_ = {true, u == next ? prev : u, u == next ? u : next, {}};
@@ -474,6 +481,7 @@ class Decimator {
   struct NewTriangle {
     std::uint32_t id;
     Triangle tri;
+    V3 edge[3];  // inward normals of the edges' great circles: p is inside if all dot >= 0
   };
   struct Chord {
     bool active = false;
@@ -501,6 +509,7 @@ class Decimator {
   std::size_t alive_ = 0;
 
   std::vector<std::pair<double, std::uint32_t>> scratch_candidates_;
+  std::vector<Corner> ring_a_, ring_b_;
   std::vector<std::uint32_t> nv_, nu_;
   std::vector<NewTriangle> new_tris_;
   std::vector<std::uint32_t> points_;

@@ -1,16 +1,67 @@
 #include "ta/meshing/pipeline.hpp"
 
+#include <algorithm>
+#include <chrono>
+
 namespace ta {
+namespace {
+
+class StageClock {
+ public:
+  explicit StageClock(MeshingReport& report) : report_(report), start_(Clock::now()), last_(start_) {}
+
+  void lap(const char* stage) {
+    const auto now = Clock::now();
+    report_.stages.push_back({stage, std::chrono::duration<double>(now - last_).count()});
+    report_.total_seconds = std::chrono::duration<double>(now - start_).count();
+    last_ = now;
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  MeshingReport& report_;
+  Clock::time_point start_, last_;
+};
+
+}  // namespace
 
 Status validateMeshingParams(const MeshingParams& params) {
-  (void)params;
+  TA_RETURN_IF_ERROR(validateCropParams(params.crop, "crop"));
+  TA_RETURN_IF_ERROR(validateShadowParams(params.shadow, "shadow"));
+  TA_RETURN_IF_ERROR(validateDecimationParams(params.decimation, "decimation"));
+  TA_RETURN_IF_ERROR(validateStatisticsParams(params.statistics, "statistics"));
   return {};
 }
 
 Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
-  (void)scan;
-  (void)params;
-  return Error::unsupported("meshScan", "not built yet");
+  TA_RETURN_IF_ERROR(validateMeshingParams(params));
+  TA_RETURN_IF_ERROR(validateSensorInfo(scan.meta.sensor, "sensor"));
+  TA_RETURN_IF_ERROR(validatePose(scan.meta.T_WS, "pose"));
+  MeshedScan out;
+  StageClock clock(out.report);
+
+  CropParams crop = params.crop;
+  crop.max_range_m = std::min(crop.max_range_m, scan.meta.sensor.max_range_m);
+  TA_ASSIGN_OR_RETURN(Triangulation triangulation, triangulateScan(scan.cloud, crop));
+  out.report.triangulation = triangulation.report;
+  clock.lap("triangulate");
+
+  out.report.shadow = removeShadowTriangles(triangulation.mesh, params.shadow);
+  if (triangulation.mesh.triangles.empty()) {
+    return Error::invalid("shadow", "no triangle is left after the shadow filter (" +
+                                        std::to_string(out.report.shadow.triangles_before) + " removed)");
+  }
+  clock.lap("shadow");
+
+  out.mesh = triangulation.mesh;
+  out.full_resolution = std::move(triangulation.mesh);
+  TA_ASSIGN_OR_RETURN(out.report.decimation, decimate(out.mesh, params.decimation));
+  clock.lap("decimate");
+
+  out.statistics =
+      computeStatistics(out.mesh, out.full_resolution, scan.meta.T_WS, scan.meta.sensor, params.statistics);
+  clock.lap("statistics");
+  return out;
 }
 
 }  // namespace ta
