@@ -1,21 +1,290 @@
+// The scan statistics (DESIGN.md, "Scan statistics"). Choices the table
+// leaves open, made here:
+//  - Degenerate (zero-area) triangles are counted: they are in the triangle
+//    count, the histogram counts and the count-weighted slope statistics, at
+//    the least slope a plane through them can have (the inclination of the
+//    line they lie on). With no area they weigh nothing in the area-weighted
+//    statistics and the area fractions.
+//  - max_elevation_m and relief_m use every vertex of the final mesh (the
+//    pipeline's meshes are compact: every vertex is in a triangle).
+//  - A zero viewable area (effective_range_m = 0) gives coverage 0; a mesh of
+//    zero area gives area fractions of 0.
+// Every pass is linear in the mesh size, with no hashing: this runs on the
+// full-resolution mesh of 500k-point scans.
 #include "ta/meshing/statistics.hpp"
 
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
 namespace ta {
+namespace {
+
+// Slopes this far below a bin edge count in the bin above it: the slope
+// computed for a plane at exactly 45 deg can round to 44.99999999999 deg, and
+// it belongs in the bin that starts at 45.
+constexpr double kBinEdgeSlackDeg = 1e-9;
+
+// A triangle whose doubled area is at most this fraction of its longest edge
+// squared (the sine of its largest angle, roughly) is degenerate: its normal
+// is rounding noise, so it has no slope of its own.
+constexpr double kDegenerateSine = 1e-12;
+
+// The most bins a histogram may have (slope_bin_deg >= 0.01 deg).
+constexpr double kMaxBins = 9000;
+
+std::size_t binCount(double bin_deg) {
+  // validateStatisticsParams guarantees a whole number in [1, kMaxBins]; the
+  // clamp keeps a release build defined if a caller skipped validation.
+  const double bins = std::round(90.0 / bin_deg);
+  return static_cast<std::size_t>(std::clamp(std::isfinite(bins) ? bins : 1.0, 1.0, kMaxBins));
+}
+
+// Mean and population variance under non-negative weights, one pass
+// (West 1979): no per-triangle storage and no E[x^2] - E[x]^2 cancellation,
+// which would swamp the ~0 spread of a plane.
+class WeightedMoments {
+ public:
+  void add(double x, double w) {
+    if (!(w > 0)) return;
+    weight_ += w;
+    const double delta = x - mean_;
+    mean_ += (w / weight_) * delta;
+    m2_ += w * delta * (x - mean_);
+  }
+  double mean() const { return weight_ > 0 ? mean_ : 0.0; }
+  double stddev() const { return weight_ > 0 ? std::sqrt(std::max(0.0, m2_ / weight_)) : 0.0; }
+
+ private:
+  double weight_ = 0;
+  double mean_ = 0;
+  double m2_ = 0;
+};
+
+struct TriangleGeometry {
+  double area_m2 = 0;
+  double projected_area_m2 = 0;  // on the site xy plane
+  double cos_slope = 1;          // |n_z| of the unit normal in W: the slope is its acos
+  bool degenerate = false;
+};
+
+// Geometry of one triangle, computed from its vertices in S with the normal
+// turned into W by R_WS: lengths, areas and angles are invariant under the
+// rigid T_WS, so mapping the normal alone equals mapping every vertex, with
+// less rounding (float inputs stay exact in double) and a third of the work.
+TriangleGeometry triangleGeometry(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                  const Eigen::Vector3d& c, const Eigen::Matrix3d& R_WS) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, bc = c - b;
+  const Eigen::Vector3d cross_s = ab.cross(ac);
+  const double twice_area = cross_s.norm();
+  TriangleGeometry g;
+  g.area_m2 = 0.5 * twice_area;
+  const double n_z = R_WS.row(2).dot(cross_s);  // z of the (unnormalized) normal in W
+  g.projected_area_m2 = 0.5 * std::abs(n_z);
+  // Longest edge: the reference scale for degeneracy, and the line a
+  // degenerate triangle lies on.
+  Eigen::Vector3d longest = ab;
+  if (ac.squaredNorm() > longest.squaredNorm()) longest = ac;
+  if (bc.squaredNorm() > longest.squaredNorm()) longest = bc;
+  const double longest_sq = longest.squaredNorm();
+  g.degenerate = !(twice_area > kDegenerateSine * longest_sq);
+  if (!g.degenerate) {
+    g.cos_slope = std::min(1.0, std::abs(n_z) / twice_area);
+  } else if (longest_sq > 0) {
+    // Every plane through the line holds the triangle; take the least steep,
+    // whose slope is the line's own inclination (flat for a single point).
+    const double rise = std::min(1.0, std::abs(R_WS.row(2).dot(longest)) / std::sqrt(longest_sq));
+    g.cos_slope = std::sqrt(1.0 - rise * rise);
+  }
+  return g;
+}
+
+double slopeDeg(const TriangleGeometry& g) { return std::acos(g.cos_slope) * (180.0 / std::numbers::pi); }
+
+Eigen::Vector3d vertexAt(const Mesh& mesh, std::uint32_t i) {
+  assert(i < mesh.vertices_s.size() && "triangle index out of range");
+  return mesh.vertices_s[i].cast<double>();
+}
+
+// Counts triangles into slope bins from the cosine of their slope, against
+// the cosines of the bin edges: no acos per triangle (the full-resolution
+// mesh needs none otherwise), and both histograms bin alike.
+class SlopeBinner {
+ public:
+  explicit SlopeBinner(double bin_deg) {
+    histogram_.bin_deg = bin_deg;
+    const std::size_t bins = binCount(bin_deg);
+    histogram_.counts.assign(bins, 0);
+    histogram_.area_fraction.assign(bins, 0.0);
+    bin_area_m2_.assign(bins, 0.0);
+    // Edge k (k = 1 .. bins - 1) starts bin k; the slack moves it down so a
+    // slope within rounding of the edge lands above it. Decreasing in k.
+    for (std::size_t k = 1; k < bins; ++k) {
+      cos_edge_.push_back(std::cos((static_cast<double>(k) * bin_deg - kBinEdgeSlackDeg) * std::numbers::pi / 180));
+    }
+  }
+
+  void add(const TriangleGeometry& g) {
+    // Bin = the number of edges at or below the slope. A slope of exactly
+    // 90 deg passes every edge and lands in the last bin, not past it.
+    const auto past = std::partition_point(cos_edge_.begin(), cos_edge_.end(),
+                                           [c = g.cos_slope](double edge) { return c <= edge; });
+    const auto bin = static_cast<std::size_t>(past - cos_edge_.begin());
+    ++histogram_.counts[bin];
+    bin_area_m2_[bin] += g.area_m2;
+    total_area_m2_ += g.area_m2;
+  }
+
+  SlopeHistogram finish() && {
+    // A mesh of zero area has no area to share out: the fractions stay 0.
+    if (total_area_m2_ > 0) {
+      for (std::size_t i = 0; i < bin_area_m2_.size(); ++i) {
+        histogram_.area_fraction[i] = bin_area_m2_[i] / total_area_m2_;
+      }
+    }
+    return std::move(histogram_);
+  }
+
+ private:
+  SlopeHistogram histogram_;
+  std::vector<double> cos_edge_;
+  std::vector<double> bin_area_m2_;
+  double total_area_m2_ = 0;
+};
+
+SlopeHistogram slopeHistogram(const Mesh& mesh, const Eigen::Matrix3d& R_WS, double bin_deg) {
+  SlopeBinner binner(bin_deg);
+  for (const Triangle& t : mesh.triangles) {
+    binner.add(triangleGeometry(vertexAt(mesh, t[0]), vertexAt(mesh, t[1]), vertexAt(mesh, t[2]), R_WS));
+  }
+  return std::move(binner).finish();
+}
+
+// Total length of the edges used by exactly one triangle. Hash-free and
+// linear for bounded vertex degree: each undirected edge is filed under its
+// lower vertex (a counting sort into a CSR table), then each vertex's short
+// list of upper vertices is sorted and runs of length one are boundary edges.
+// Self-loops (a triangle naming a vertex twice) have no length and are skipped.
+double boundaryLength(const Mesh& mesh) {
+  const std::size_t n = mesh.vertices_s.size();
+  std::vector<std::uint32_t> start(n + 1, 0);
+  for (const Triangle& t : mesh.triangles) {
+    for (int e = 0; e < 3; ++e) {
+      const std::uint32_t u = t[e], v = t[(e + 1) % 3];
+      assert(u < n && v < n && "triangle index out of range");
+      if (u != v) ++start[std::min(u, v) + 1];
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+  std::vector<std::uint32_t> upper(start[n]);
+  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+  for (const Triangle& t : mesh.triangles) {
+    for (int e = 0; e < 3; ++e) {
+      const std::uint32_t u = t[e], v = t[(e + 1) % 3];
+      if (u != v) upper[fill[std::min(u, v)]++] = std::max(u, v);
+    }
+  }
+  double length_m = 0;
+  for (std::size_t lo = 0; lo < n; ++lo) {
+    const auto first = upper.begin() + start[lo], last = upper.begin() + start[lo + 1];
+    std::sort(first, last);
+    for (auto it = first; it != last;) {
+      auto run_end = it + 1;
+      while (run_end != last && *run_end == *it) ++run_end;
+      if (run_end - it == 1) {
+        length_m += (vertexAt(mesh, *it) - vertexAt(mesh, static_cast<std::uint32_t>(lo))).norm();
+      }
+      it = run_end;
+    }
+  }
+  return length_m;
+}
+
+// Depth of field: the largest sensor-to-point distance once the `drop`
+// farthest points are set aside; 0 when no point remains. The sensor is the
+// origin of S and T_WS is rigid, so distances in S are the distances in W.
+double effectiveRange(const Mesh& full_mesh, std::size_t drop) {
+  const std::size_t n = full_mesh.vertices_s.size();
+  if (drop >= n) return 0.0;
+  std::vector<double> range_sq(n);
+  for (std::size_t i = 0; i < n; ++i) range_sq[i] = full_mesh.vertices_s[i].cast<double>().squaredNorm();
+  const auto kept_last = range_sq.begin() + static_cast<std::ptrdiff_t>(n - drop - 1);
+  std::nth_element(range_sq.begin(), kept_last, range_sq.end());
+  return std::sqrt(*kept_last);
+}
+
+// Projected area over the sensor's viewable area at range R, in percent:
+// (hfov_rad / 2) R^2 is the area of the circular sector of the field of view.
+double coveragePct(double projected_area_m2, double hfov_deg, double range_m) {
+  const double viewable_m2 = (hfov_deg * std::numbers::pi / 180.0) / 2.0 * range_m * range_m;
+  return viewable_m2 > 0 ? projected_area_m2 / viewable_m2 * 100.0 : 0.0;
+}
+
+}  // namespace
 
 Status validateStatisticsParams(const StatisticsParams& params, const std::string& where) {
-  (void)params;
-  (void)where;
+  const double bin = params.slope_bin_deg;
+  if (!std::isfinite(bin) || bin < 90.0 / kMaxBins || bin > 90.0) {
+    return Error::invalid(where + ".slope_bin_deg", "must be within [0.01, 90] degrees");
+  }
+  const double bins = std::round(90.0 / bin);
+  if (std::abs(bins * bin - 90.0) > 1e-9 * 90.0) {
+    return Error::invalid(where + ".slope_bin_deg",
+                          "must divide 90 degrees into whole bins (" + std::to_string(bin) + " does not)");
+  }
   return {};
 }
 
 ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
                                  const SensorInfo& sensor, const StatisticsParams& params) {
-  (void)final_mesh;
-  (void)full_mesh;
-  (void)T_WS;
-  (void)sensor;
-  (void)params;
-  return {};
+  assert(validateStatisticsParams(params).ok());
+  const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
+  ScanStatistics s;
+
+  SlopeBinner binner(params.slope_bin_deg);
+  WeightedMoments by_count, by_area;
+  for (const Triangle& t : final_mesh.triangles) {
+    const TriangleGeometry g = triangleGeometry(vertexAt(final_mesh, t[0]), vertexAt(final_mesh, t[1]),
+                                                vertexAt(final_mesh, t[2]), R_WS);
+    s.total_area_m2 += g.area_m2;
+    s.projected_area_m2 += g.projected_area_m2;
+    // A degenerate triangle still counts as a triangle (the paper's
+    // count-weighted statistics and the histogram counts sum to the triangle
+    // count), at the least slope its line allows; it has no area, hence no
+    // weight in the area-weighted statistics or the area fractions.
+    const double slope_deg = slopeDeg(g);
+    by_count.add(slope_deg, 1.0);
+    if (!g.degenerate) by_area.add(slope_deg, g.area_m2);
+    binner.add(g);
+  }
+  s.slope_histogram = std::move(binner).finish();
+  s.mean_slope_deg = by_count.mean();
+  s.slope_std_deg = by_count.stddev();
+  s.mean_slope_area_deg = by_area.mean();
+  s.slope_std_area_deg = by_area.stddev();
+  s.slope_histogram_full = slopeHistogram(full_mesh, R_WS, params.slope_bin_deg);
+
+  s.perimeter_m = boundaryLength(final_mesh);
+
+  if (!final_mesh.vertices_s.empty()) {
+    // Only z in W is needed: z_w = row 2 of R_WS . p_s + t_z.
+    double z_min = std::numeric_limits<double>::infinity(), z_max = -z_min;
+    for (const auto& p : final_mesh.vertices_s) {
+      const double z_w = R_WS.row(2).dot(p.cast<double>()) + T_WS.translation_m.z();
+      z_min = std::min(z_min, z_w);
+      z_max = std::max(z_max, z_w);
+    }
+    const double ground_z_w = T_WS.translation_m.z() - sensor.mast_height_m;
+    s.max_elevation_m = z_max - ground_z_w;
+    s.relief_m = z_max - z_min;
+  }
+
+  s.effective_range_m = effectiveRange(full_mesh, params.effective_range_drop);
+  s.coverage_pct = coveragePct(s.projected_area_m2, sensor.hfov_deg, s.effective_range_m);
+  s.coverage_max_range_pct = coveragePct(s.projected_area_m2, sensor.hfov_deg, sensor.max_range_m);
+  return s;
 }
 
 }  // namespace ta
