@@ -187,7 +187,7 @@ class Decimator {
       const Entry e = heap_.top();
       heap_.pop();
       if (state_[e.v] == VertexState::kDead || e.stamp != stamp_[e.v]) continue;
-      if (!tryCollapse(e.v)) ++stamp_[e.v];  // blocked until its triangles change
+      if (!tryCollapse(e.v, e.u)) ++stamp_[e.v];  // blocked until its triangles change
     }
     return alive_ <= target_vertices;
   }
@@ -209,6 +209,7 @@ class Decimator {
     double cost;
     std::uint32_t v;
     std::uint32_t stamp;
+    std::uint32_t u;  // the neighbour v collapses onto
     bool operator<(const Entry& o) const { return cost > o.cost; }  // min-heap
   };
 
@@ -308,17 +309,41 @@ class Decimator {
     std::sort(out.begin(), out.end());
   }
 
+  // Queues v under its cheapest collapse, or not at all if it has none.
   void push(std::uint32_t v) {
     ++stamp_[v];
-    candidates(v, scratch_candidates_);
-    if (scratch_candidates_.empty()) return;
-    heap_.push({scratch_candidates_.front().first, v, stamp_[v]});
+    if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) return;
+    ring(v, ring_b_);
+    const bool boundary = state_[v] == VertexState::kBoundary;
+    double best = std::numeric_limits<double>::infinity();
+    std::uint32_t best_u = kNone;
+    for (const auto& c : ring_b_) {
+      for (const std::uint32_t u : {c.next, c.prev}) {
+        if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) continue;
+        if (boundary && hasNext(ring_b_, u) == hasPrev(ring_b_, u)) continue;
+        Quadric q = quadric_[v];
+        q += quadric_[u];
+        const double cost = q.eval(pos_[u]);
+        if (cost < best) {
+          best = cost;
+          best_u = u;
+        }
+      }
+    }
+    if (best_u != kNone) heap_.push({std::max(0.0, best), v, stamp_[v], best_u});
   }
 
-  bool tryCollapse(std::uint32_t v) {
-    std::vector<std::pair<double, std::uint32_t>> cands;
-    candidates(v, cands);
+  // The queued collapse first; if the exact check refuses it, the others in
+  // order of cost.
+  bool tryCollapse(std::uint32_t v, std::uint32_t first) {
+    if (checkCollapse(v, first)) {
+      applyCollapse(v, first);
+      return true;
+    }
+    candidates(v, scratch_candidates_);
+    const std::vector<std::pair<double, std::uint32_t>> cands = scratch_candidates_;
     for (const auto& c : cands) {
+      if (c.second == first) continue;
       if (checkCollapse(v, c.second)) {
         applyCollapse(v, c.second);
         return true;
@@ -335,7 +360,7 @@ class Decimator {
     neighbours(v, nv_);
     neighbours(u, nu_);
     std::size_t common = 0;
-    for (const auto x : nv_) common += std::binary_search(nu_.begin(), nu_.end(), x);
+    for (const auto x : nv_) common += std::find(nu_.begin(), nu_.end(), x) != nu_.end();
     std::size_t shared = 0;
     for (const auto t : fan_[v]) shared += cornerOf(tris_[t], u) >= 0;
     if (common != shared) return false;
@@ -428,13 +453,18 @@ class Decimator {
   }
 
   void applyCollapse(std::uint32_t v, std::uint32_t u) {
-    // Triangles on edge uv die; the others move from v to u.
+    // Triangles on edge uv die; the others move from v to u. Only u and the
+    // vertices opposite uv can change state (interior, boundary, locked): the
+    // others keep their edges, renamed.
+    reclassify_.clear();
+    reclassify_.push_back(u);
     for (const auto t : fan_[v]) {
       if (cornerOf(tris_[t], u) >= 0) {
         tri_alive_[t] = 0;
         tri_head_[t] = kNone;
         for (const auto w : tris_[t]) {
           if (w == v) continue;
+          if (w != u) reclassify_.push_back(w);
           auto& f = fan_[w];
           f.erase(std::find(f.begin(), f.end(), t));
         }
@@ -459,23 +489,21 @@ class Decimator {
     fan_[v].shrink_to_fit();
     state_[v] = VertexState::kDead;
     --alive_;
-    for (const auto w : affected) {
-      if (state_[w] != VertexState::kDead) state_[w] = classify(w);
-    }
+    for (const auto w : reclassify_) state_[w] = classify(w);
     for (const auto w : affected) {
       if (state_[w] != VertexState::kDead) push(w);
     }
   }
 
+  // The distinct neighbours of v; rings are small, so a linear scan beats
+  // sorting.
   void neighbours(std::uint32_t v, std::vector<std::uint32_t>& out) const {
     out.clear();
     for (const auto t : fan_[v]) {
       for (const auto w : tris_[t]) {
-        if (w != v) out.push_back(w);
+        if (w != v && std::find(out.begin(), out.end(), w) == out.end()) out.push_back(w);
       }
     }
-    std::sort(out.begin(), out.end());
-    out.erase(std::unique(out.begin(), out.end()), out.end());
   }
 
   struct NewTriangle {
@@ -510,6 +538,7 @@ class Decimator {
 
   std::vector<std::pair<double, std::uint32_t>> scratch_candidates_;
   std::vector<Corner> ring_a_, ring_b_;
+  std::vector<std::uint32_t> reclassify_;
   std::vector<std::uint32_t> nv_, nu_;
   std::vector<NewTriangle> new_tris_;
   std::vector<std::uint32_t> points_;
