@@ -1,1 +1,7 @@
 # Benchmarks: programs run by `make bench` (bench/run.sh), never by ctest.
+
+# The simulator: site build, single scans (31k and 500k points, 1 thread and
+# all), a 91-scan campaign. Figures in docs/BENCHMARKS.md.
+add_executable(sim_bench sim_bench.cpp)
+target_link_libraries(sim_bench PRIVATE ta_sim ta_warnings)
+target_compile_definitions(sim_bench PRIVATE TA_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
