@@ -1,5 +1,6 @@
 add_executable(atlas
   main.cpp
   simulate.cpp
+  mesh.cpp
 )
 target_link_libraries(atlas PRIVATE ta_sim ta_meshing CLI11::CLI11 ta_warnings ta_sanitize)

@@ -23,4 +23,7 @@ int reportError(const Error& error);
 
 void addSimulateCommand(CLI::App& root, CommandRunner& runner);
 
+// `atlas mesh SCAN -o MESH.ply`: one scan through the meshing pipeline (tools/mesh.cpp).
+void addMeshCommand(CLI::App& root, CommandRunner& runner);
+
 }  // namespace ta::tools

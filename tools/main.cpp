@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   ta::tools::CommandRunner runner;
   ta::tools::addSimulateCommand(app, runner);
+  ta::tools::addMeshCommand(app, runner);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
