@@ -16,7 +16,9 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <string>
 #include <numbers>
 
 namespace ta {
@@ -231,8 +233,10 @@ Status validateStatisticsParams(const StatisticsParams& params, const std::strin
   }
   const double bins = std::round(90.0 / bin);
   if (std::abs(bins * bin - 90.0) > 1e-9 * 90.0) {
+    char shown[32];
+    std::snprintf(shown, sizeof(shown), "%.10g", bin);
     return Error::invalid(where + ".slope_bin_deg",
-                          "must divide 90 degrees into whole bins (" + std::to_string(bin) + " does not)");
+                          std::string("must divide 90 degrees into whole bins (") + shown + " does not)");
   }
   return {};
 }
