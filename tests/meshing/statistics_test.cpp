@@ -1,1 +1,513 @@
 #include "ta/meshing/statistics.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <iostream>
+#include <limits>
+#include <numbers>
+#include <numeric>
+#include <random>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include "ta/meshing/pipeline.hpp"
+
+namespace {
+
+using ta::Mesh;
+using ta::Pose;
+using ta::ScanStatistics;
+using ta::SensorInfo;
+using ta::StatisticsParams;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// A grid of nx x ny cells, vertex (i, j) placed by `vertex`, two triangles per
+// cell wound counter-clockwise when i runs along x and j along y (seen from
+// +z). Cells `keep_cell` refuses are left out (a hole); unused vertices are
+// then compacted away, as the pipeline's meshes are.
+Mesh gridMesh(int nx, int ny, const std::function<Eigen::Vector3f(int, int)>& vertex,
+              const std::function<bool(int, int)>& keep_cell = {}) {
+  Mesh mesh;
+  for (int j = 0; j <= ny; ++j) {
+    for (int i = 0; i <= nx; ++i) mesh.vertices_s.push_back(vertex(i, j));
+  }
+  const auto id = [nx](int i, int j) { return static_cast<std::uint32_t>(j * (nx + 1) + i); };
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      if (keep_cell && !keep_cell(i, j)) continue;
+      mesh.triangles.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      mesh.triangles.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  }
+  (void)ta::compactVertices(mesh);
+  return mesh;
+}
+
+// A flat square of side `side_m` in front of the sensor, at height z_m in S,
+// cut into `cells` x `cells` squares.
+Mesh flatSquare(double side_m, int cells, double x0_m, double z_m) {
+  const double step = side_m / cells;
+  return gridMesh(cells, cells, [=](int i, int j) {
+    return Eigen::Vector3f(static_cast<float>(x0_m + i * step), static_cast<float>(-side_m / 2 + j * step),
+                           static_cast<float>(z_m));
+  });
+}
+
+// Rolling ground with slopes from 0 to ~50 deg, for tests that need variety.
+Mesh bumpyGround(int cells) {
+  return gridMesh(cells, cells, [](int i, int j) {
+    const double x = 2.0 + 0.25 * i, y = -5.0 + 0.25 * j;
+    return Eigen::Vector3f(static_cast<float>(x), static_cast<float>(y),
+                           static_cast<float>(-0.5 + 0.6 * std::sin(1.3 * x) * std::cos(0.9 * y)));
+  });
+}
+
+ScanStatistics stats(const Mesh& mesh, const Pose& pose = Pose::identity(), const SensorInfo& sensor = {},
+                     const StatisticsParams& params = {}) {
+  return ta::computeStatistics(mesh, mesh, pose, sensor, params);
+}
+
+std::uint64_t sum(const std::vector<std::uint32_t>& v) {
+  return std::accumulate(v.begin(), v.end(), std::uint64_t{0});
+}
+double sum(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0); }
+
+Pose poseOf(const Eigen::Quaterniond& q, const Eigen::Vector3d& t) {
+  Pose pose;
+  pose.rotation = q;
+  pose.translation_m = t;
+  return pose;
+}
+
+}  // namespace
+
+TEST_CASE("slope bins must divide 90 degrees into whole bins") {
+  StatisticsParams params;
+  for (const double ok : {5.0, 2.5, 7.5, 10.0, 90.0, 0.01, 1.0 / 3.0}) {
+    params.slope_bin_deg = ok;
+    CHECK(ta::validateStatisticsParams(params).ok());
+  }
+  for (const double bad : {7.0, 0.0, -5.0, 100.0, 0.001, std::numeric_limits<double>::quiet_NaN(),
+                           std::numeric_limits<double>::infinity()}) {
+    params.slope_bin_deg = bad;
+    const ta::Status status = ta::validateStatisticsParams(params, "params.statistics");
+    REQUIRE_FALSE(status.ok());
+    CHECK(status.error().code == ta::ErrorCode::kInvalid);
+    CHECK(status.error().where == "params.statistics.slope_bin_deg");
+  }
+}
+
+TEST_CASE("a flat square seen from the mast has its exact area and perimeter and no slope") {
+  // 10 m x 10 m at the rover's ground: 0.5 m below the sensor.
+  const Mesh mesh = flatSquare(10.0, 20, 1.0, -0.5);
+  const ScanStatistics s = stats(mesh);
+  CHECK(s.total_area_m2 == Approx(100.0).epsilon(1e-6));
+  CHECK(s.projected_area_m2 == Approx(100.0).epsilon(1e-6));
+  CHECK(s.perimeter_m == Approx(40.0).epsilon(1e-6));
+  CHECK(s.mean_slope_deg == Approx(0.0).margin(1e-9));
+  CHECK(s.slope_std_deg == Approx(0.0).margin(1e-9));
+  CHECK(s.mean_slope_area_deg == Approx(0.0).margin(1e-9));
+  CHECK(s.slope_std_area_deg == Approx(0.0).margin(1e-9));
+  CHECK(s.max_elevation_m == Approx(0.0).margin(1e-6));
+  CHECK(s.relief_m == Approx(0.0).margin(1e-6));
+  REQUIRE(s.slope_histogram.counts.size() == 18);
+  CHECK(s.slope_histogram.bin_deg == 5.0);
+  CHECK(s.slope_histogram.counts[0] == 800);
+  CHECK(s.slope_histogram.area_fraction[0] == Approx(1.0));
+}
+
+TEST_CASE("a plane tilted 30 degrees has mean slope 30 and its exact area") {
+  const double tan30 = std::tan(30 * kDeg);
+  // 10 m x 10 m in plan, rising along x.
+  const Mesh mesh = gridMesh(40, 40, [=](int i, int j) {
+    const double x = 1.0 + 0.25 * i;
+    return Eigen::Vector3f(static_cast<float>(x), static_cast<float>(-5.0 + 0.25 * j),
+                           static_cast<float>(-0.5 + tan30 * (x - 1.0)));
+  });
+  const ScanStatistics s = stats(mesh);
+  CHECK(s.mean_slope_deg == Approx(30.0).margin(0.01));
+  CHECK(s.mean_slope_area_deg == Approx(30.0).margin(0.01));
+  CHECK(s.slope_std_deg == Approx(0.0).margin(0.01));
+  CHECK(s.slope_std_area_deg == Approx(0.0).margin(0.01));
+  CHECK(s.projected_area_m2 == Approx(100.0).epsilon(1e-6));
+  CHECK(s.total_area_m2 == Approx(100.0 / std::cos(30 * kDeg)).epsilon(1e-6));
+  CHECK(s.relief_m == Approx(10.0 * tan30).epsilon(1e-6));
+  // Float vertices put the slope within rounding of the 30 deg bin edge.
+  CHECK(s.slope_histogram.counts[5] + s.slope_histogram.counts[6] == mesh.triangleCount());
+}
+
+TEST_CASE("a flat grid seen through a pose pitched 30 degrees has slope 30 in the site frame") {
+  const Mesh mesh = flatSquare(10.0, 20, 1.0, -0.5);
+  const Pose pitched = poseOf(Eigen::Quaterniond(Eigen::AngleAxisd(30 * kDeg, Eigen::Vector3d::UnitY())),
+                              Eigen::Vector3d::Zero());
+  const ScanStatistics s = stats(mesh, pitched);
+  CHECK(s.mean_slope_deg == Approx(30.0).margin(1e-6));
+  CHECK(s.total_area_m2 == Approx(100.0).epsilon(1e-6));
+  CHECK(s.projected_area_m2 == Approx(100.0 * std::cos(30 * kDeg)).epsilon(1e-6));
+  CHECK(s.relief_m == Approx(10.0 * std::sin(30 * kDeg)).epsilon(1e-6));
+}
+
+TEST_CASE("a grid with a square hole has the outer boundary plus the hole as perimeter") {
+  // 10 x 10 cells of 1 m; a 2 m x 2 m hole in the middle.
+  const Mesh mesh = gridMesh(
+      10, 10, [](int i, int j) { return Eigen::Vector3f(1.0f + i, -5.0f + j, -0.5f); },
+      [](int i, int j) { return !(i >= 4 && i < 6 && j >= 4 && j < 6); });
+  const ScanStatistics s = stats(mesh);
+  CHECK(s.perimeter_m == Approx(40.0 + 8.0).epsilon(1e-9));
+  CHECK(s.total_area_m2 == Approx(96.0).epsilon(1e-9));
+}
+
+TEST_CASE("edges shared by two triangles are not boundary, however the triangles are wound") {
+  Mesh mesh;
+  mesh.vertices_s = {{1, 0, 0}, {2, 0, 0}, {2, 1, 0}, {1, 1, 0}};
+  // The second triangle is wound against the first: the shared edge 0-2 is
+  // still interior.
+  mesh.triangles = {{0, 1, 2}, {0, 3, 2}};
+  CHECK(stats(mesh).perimeter_m == Approx(4.0));
+  // A lone triangle is all boundary.
+  mesh.triangles = {{0, 1, 2}};
+  CHECK(stats(mesh).perimeter_m == Approx(2.0 + std::sqrt(2.0)));
+}
+
+TEST_CASE("a pose applies to the statistics as it would to the vertices") {
+  const Mesh mesh = bumpyGround(32);
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()));
+  const Eigen::Vector3d t(10.0, -4.0, 2.0);
+  // The same points moved into W by hand, seen from a pose that only
+  // translates: the sensor stays at t, so ranges and ground match too.
+  Mesh moved = mesh;
+  for (auto& p : moved.vertices_s) p = (q * p.cast<double>()).cast<float>();
+  SensorInfo sensor;
+  sensor.hfov_deg = 120;
+  const ScanStatistics a = stats(mesh, poseOf(q, t), sensor);
+  const ScanStatistics b = stats(moved, poseOf(Eigen::Quaterniond::Identity(), t), sensor);
+  CHECK(a.effective_range_m == Approx(b.effective_range_m).epsilon(1e-6));
+  CHECK(a.total_area_m2 == Approx(b.total_area_m2).epsilon(1e-5));
+  CHECK(a.projected_area_m2 == Approx(b.projected_area_m2).epsilon(1e-5));
+  CHECK(a.coverage_pct == Approx(b.coverage_pct).epsilon(1e-5));
+  CHECK(a.coverage_max_range_pct == Approx(b.coverage_max_range_pct).epsilon(1e-5));
+  CHECK(a.perimeter_m == Approx(b.perimeter_m).epsilon(1e-6));
+  CHECK(a.max_elevation_m == Approx(b.max_elevation_m).margin(1e-5));
+  CHECK(a.relief_m == Approx(b.relief_m).margin(1e-5));
+  CHECK(a.mean_slope_deg == Approx(b.mean_slope_deg).margin(1e-3));
+  CHECK(a.slope_std_deg == Approx(b.slope_std_deg).margin(1e-3));
+  CHECK(a.mean_slope_area_deg == Approx(b.mean_slope_area_deg).margin(1e-3));
+  CHECK(a.slope_std_area_deg == Approx(b.slope_std_area_deg).margin(1e-3));
+  CHECK(a.slope_histogram.counts == b.slope_histogram.counts);
+  // The rotation really changed something: the same mesh unrotated differs.
+  const ScanStatistics level = stats(mesh, poseOf(Eigen::Quaterniond::Identity(), t), sensor);
+  CHECK(std::abs(level.mean_slope_deg - a.mean_slope_deg) > 1.0);
+}
+
+TEST_CASE("effective range sets aside exactly the 100 farthest retained points") {
+  Mesh full;
+  // Ranges 1..500 m in shuffled order and scattered directions.
+  std::vector<int> ranges(500);
+  std::iota(ranges.begin(), ranges.end(), 1);
+  std::mt19937 rng(7);
+  std::shuffle(ranges.begin(), ranges.end(), rng);
+  std::uniform_real_distribution<double> angle(-1.0, 1.0);
+  for (const int r : ranges) {
+    const Eigen::Vector3d dir = Eigen::Vector3d(1.5, angle(rng), 0.3 * angle(rng)).normalized();
+    full.vertices_s.push_back((r * dir).cast<float>());
+  }
+  const Mesh final_mesh;  // effective range looks only at the full-resolution mesh
+  ScanStatistics s = ta::computeStatistics(final_mesh, full, Pose::identity(), {}, {});
+  CHECK(s.effective_range_m == Approx(400.0).epsilon(1e-6));
+
+  StatisticsParams params;
+  params.effective_range_drop = 0;
+  s = ta::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
+  CHECK(s.effective_range_m == Approx(500.0).epsilon(1e-6));
+  params.effective_range_drop = 499;
+  s = ta::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
+  CHECK(s.effective_range_m == Approx(1.0).epsilon(1e-6));
+  params.effective_range_drop = 500;
+  s = ta::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
+  CHECK(s.effective_range_m == 0.0);
+}
+
+TEST_CASE("effective range with ties among the farthest points keeps the tied range") {
+  Mesh full;
+  for (int i = 0; i < 150; ++i) full.vertices_s.emplace_back(30.0f, 0.0f, 0.0f);
+  for (int i = 0; i < 50; ++i) full.vertices_s.emplace_back(10.0f, 0.0f, 0.0f);
+  const ScanStatistics s = ta::computeStatistics(Mesh{}, full, Pose::identity(), {}, {});
+  CHECK(s.effective_range_m == Approx(30.0));
+}
+
+TEST_CASE("coverage is the projected area over the field of view's sector area") {
+  const Mesh mesh = flatSquare(10.0, 10, -5.0, -0.5);  // centred on the sensor
+  SensorInfo sensor;
+  sensor.hfov_deg = 360;
+  sensor.max_range_m = 50;
+  StatisticsParams params;
+  params.effective_range_drop = 0;
+  ScanStatistics s = stats(mesh, Pose::identity(), sensor, params);
+  const double corner_m = std::sqrt(5.0 * 5.0 * 2 + 0.25);
+  REQUIRE(s.effective_range_m == Approx(corner_m).epsilon(1e-6));
+  // A full circle's sector is pi R^2.
+  CHECK(s.coverage_pct == Approx(100.0 / (std::numbers::pi * corner_m * corner_m) * 100.0).epsilon(1e-6));
+  CHECK(s.coverage_max_range_pct == Approx(100.0 / (std::numbers::pi * 2500.0) * 100.0).epsilon(1e-6));
+
+  sensor.hfov_deg = 40;
+  s = stats(mesh, Pose::identity(), sensor, params);
+  CHECK(s.coverage_max_range_pct == Approx(100.0 / (40 * kDeg / 2 * 2500.0) * 100.0).epsilon(1e-6));
+}
+
+TEST_CASE("coverage is zero when no point is left for the effective range") {
+  const Mesh mesh = flatSquare(1.0, 2, 1.0, -0.5);  // 9 vertices, fewer than the 100 dropped
+  const ScanStatistics s = stats(mesh);
+  CHECK(s.effective_range_m == 0.0);
+  CHECK(s.coverage_pct == 0.0);
+  CHECK(s.coverage_max_range_pct > 0.0);
+}
+
+TEST_CASE("slope histogram counts sum to the triangle count and area fractions to one") {
+  const Mesh final_mesh = bumpyGround(16);
+  const Mesh full = bumpyGround(48);
+  for (const double bin : {5.0, 2.0, 30.0, 90.0}) {
+    StatisticsParams params;
+    params.slope_bin_deg = bin;
+    const ScanStatistics s = ta::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
+    const auto bins = static_cast<std::size_t>(std::lround(90.0 / bin));
+    for (const ta::SlopeHistogram* h : {&s.slope_histogram, &s.slope_histogram_full}) {
+      CHECK(h->bin_deg == bin);
+      REQUIRE(h->counts.size() == bins);
+      REQUIRE(h->area_fraction.size() == bins);
+      CHECK(sum(h->area_fraction) == Approx(1.0).epsilon(1e-12));
+    }
+    CHECK(sum(s.slope_histogram.counts) == final_mesh.triangleCount());
+    CHECK(sum(s.slope_histogram_full.counts) == full.triangleCount());
+  }
+}
+
+TEST_CASE("the slope histogram puts steeper triangles in higher bins") {
+  // Two planes, 10 deg and 50 deg, side by side as separate patches.
+  Mesh mesh = gridMesh(4, 4, [](int i, int j) {
+    return Eigen::Vector3f(1.0f + i, static_cast<float>(j), static_cast<float>(std::tan(10 * kDeg) * i));
+  });
+  const Mesh steep = gridMesh(4, 4, [](int i, int j) {
+    return Eigen::Vector3f(1.0f + i, 10.0f + j, static_cast<float>(std::tan(50 * kDeg) * i));
+  });
+  const auto offset = static_cast<std::uint32_t>(mesh.vertexCount());
+  mesh.vertices_s.insert(mesh.vertices_s.end(), steep.vertices_s.begin(), steep.vertices_s.end());
+  for (auto t : steep.triangles) mesh.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+  StatisticsParams params;
+  params.slope_bin_deg = 15;
+  const ScanStatistics s = stats(mesh, Pose::identity(), {}, params);
+  CHECK(s.slope_histogram.counts == std::vector<std::uint32_t>{32, 0, 0, 32, 0, 0});
+  const double flat_area = 16 / std::cos(10 * kDeg), steep_area = 16 / std::cos(50 * kDeg);
+  CHECK(s.slope_histogram.area_fraction[0] == Approx(flat_area / (flat_area + steep_area)));
+  CHECK(s.slope_histogram.area_fraction[3] == Approx(steep_area / (flat_area + steep_area)));
+  CHECK(s.mean_slope_deg == Approx(30.0).margin(1e-4));
+  CHECK(s.slope_std_deg == Approx(20.0).margin(1e-4));
+  const double area_mean = (10 * flat_area + 50 * steep_area) / (flat_area + steep_area);
+  CHECK(s.mean_slope_area_deg == Approx(area_mean).margin(1e-4));
+}
+
+TEST_CASE("a slope exactly on a bin edge lands in the bin above it") {
+  Mesh mesh;
+  // Normal (-1, 0, 1): 45 deg, and 5 deg bins start one at 45.
+  mesh.vertices_s = {{1, 0, 0}, {2, 0, 1}, {1, 1, 0}};
+  mesh.triangles = {{0, 1, 2}};
+  const ScanStatistics s = stats(mesh);
+  CHECK(s.mean_slope_deg == Approx(45.0).margin(1e-9));
+  CHECK(s.slope_histogram.counts[9] == 1);
+}
+
+TEST_CASE("a vertical wall has slope 90 in the last bin") {
+  // A wall 5 m ahead, facing the sensor, 4 m wide and 3 m tall.
+  const Mesh wall = gridMesh(8, 6, [](int i, int j) {
+    return Eigen::Vector3f(5.0f, -2.0f + 0.5f * i, -0.5f + 0.5f * j);
+  });
+  const ScanStatistics s = stats(wall);
+  CHECK(s.mean_slope_deg == Approx(90.0).margin(1e-9));
+  CHECK(s.mean_slope_area_deg == Approx(90.0).margin(1e-9));
+  CHECK(s.slope_histogram.counts.back() == wall.triangleCount());
+  CHECK(s.slope_histogram.area_fraction.back() == Approx(1.0));
+  CHECK(s.total_area_m2 == Approx(12.0));
+  CHECK(s.projected_area_m2 == Approx(0.0).margin(1e-9));
+}
+
+TEST_CASE("the roof of a tunnel counts as flat") {
+  // Wound clockwise seen from above: the normal points down, as under a roof.
+  Mesh roof;
+  roof.vertices_s = {{1, 0, 2}, {2, 0, 2}, {2, 1, 2}};
+  roof.triangles = {{0, 2, 1}};
+  CHECK(stats(roof).mean_slope_deg == Approx(0.0).margin(1e-9));
+}
+
+TEST_CASE("max elevation is measured from the rover's ground under the sensor") {
+  // The sensor is 2 m up in W on a 0.5 m mast: the ground is at 1.5 m. The
+  // patch rises from the ground (z_s = -0.5) to 1.1 m above it.
+  const Mesh mesh = gridMesh(10, 4, [](int i, int j) {
+    return Eigen::Vector3f(1.0f + i, -2.0f + j, -0.5f + 0.11f * i);
+  });
+  const Pose pose = poseOf(Eigen::Quaterniond::Identity(), Eigen::Vector3d(3.0, 4.0, 2.0));
+  ScanStatistics s = stats(mesh, pose);
+  CHECK(s.max_elevation_m == Approx(1.1).epsilon(1e-6));
+  CHECK(s.relief_m == Approx(1.1).epsilon(1e-6));
+  SensorInfo tall;
+  tall.mast_height_m = 1.5;
+  s = stats(mesh, pose, tall);
+  CHECK(s.max_elevation_m == Approx(2.1).epsilon(1e-6));
+}
+
+TEST_CASE("degenerate triangles count as triangles but carry no area weight") {
+  Mesh mesh = flatSquare(4.0, 4, 1.0, -0.5);  // 32 flat triangles
+  const auto n = static_cast<std::uint32_t>(mesh.vertexCount());
+  // Three collinear points on a line rising at 45 degrees, and a triangle
+  // that names one vertex twice.
+  mesh.vertices_s.insert(mesh.vertices_s.end(), {{1, 0, 0}, {2, 0, 1}, {3, 0, 2}});
+  mesh.triangles.push_back({n, n + 1, n + 2});
+  mesh.triangles.push_back({0, 0, 1});
+  const ScanStatistics s = stats(mesh);
+  CHECK(sum(s.slope_histogram.counts) == 34);
+  // The collinear one takes its line's inclination, the repeated-vertex one
+  // its flat edge's.
+  CHECK(s.slope_histogram.counts[9] == 1);
+  CHECK(s.slope_histogram.counts[0] == 33);
+  CHECK(s.mean_slope_deg == Approx(45.0 / 34).margin(1e-9));
+  CHECK(s.mean_slope_area_deg == Approx(0.0).margin(1e-9));
+  CHECK(s.slope_histogram.area_fraction[0] == Approx(1.0));
+  CHECK(s.slope_histogram.area_fraction[9] == 0.0);
+  CHECK(s.total_area_m2 == Approx(16.0).epsilon(1e-6));
+  CHECK(std::isfinite(s.slope_std_deg));
+}
+
+TEST_CASE("an empty mesh has zero statistics and empty bins") {
+  const ScanStatistics s = stats(Mesh{});
+  CHECK(s.total_area_m2 == 0.0);
+  CHECK(s.perimeter_m == 0.0);
+  CHECK(s.mean_slope_deg == 0.0);
+  CHECK(s.slope_std_area_deg == 0.0);
+  CHECK(s.effective_range_m == 0.0);
+  CHECK(s.coverage_pct == 0.0);
+  CHECK(s.relief_m == 0.0);
+  CHECK(s.slope_histogram.counts == std::vector<std::uint32_t>(18, 0));
+  CHECK(s.slope_histogram.area_fraction == std::vector<double>(18, 0.0));
+}
+
+// Not run by ctest (hidden tag); `meshing_tests "[.benchmark]"` in a Release
+// build prints the times for ~250k and ~1M triangles (final and full mesh
+// alike, the worst case: the pipeline's final mesh is ~10x smaller).
+TEST_CASE("statistics take time linear in the triangle count", "[.benchmark]") {
+  double ms[2] = {0, 0};
+  std::size_t triangles[2] = {0, 0};
+  int k = 0;
+  for (const int cells : {354, 708}) {
+    const Mesh mesh = bumpyGround(cells);
+    ScanStatistics s;
+    double best_s = std::numeric_limits<double>::infinity();
+    for (int run = 0; run < 5; ++run) {
+      const auto start = std::chrono::steady_clock::now();
+      s = stats(mesh);
+      best_s = std::min(best_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    }
+    CHECK(sum(s.slope_histogram.counts) == mesh.triangleCount());
+    ms[k] = best_s * 1000.0;
+    triangles[k++] = mesh.triangleCount();
+    std::cout << "computeStatistics: " << mesh.triangleCount() << " triangles, best of 5: " << best_s * 1000.0
+              << " ms\n";
+  }
+  std::cout << "time ratio " << ms[1] / ms[0] << " for size ratio "
+            << static_cast<double>(triangles[1]) / static_cast<double>(triangles[0]) << "\n";
+}
+
+TEST_CASE("the meshing report JSON holds every statistic and count under its field name") {
+  ta::MeshedScan meshed;
+  meshed.full_resolution = bumpyGround(8);
+  meshed.mesh = bumpyGround(4);
+  meshed.statistics = ta::computeStatistics(meshed.mesh, meshed.full_resolution, Pose::identity(), {}, {});
+  meshed.statistics.effective_range_m = 28.6;
+  meshed.report.triangulation.input_points = 1000;
+  meshed.report.triangulation.dropped_beyond_range = 7;
+  meshed.report.triangulation.full_circle = true;
+  meshed.report.shadow.removed_incidence = 12;
+  meshed.report.shadow.angular_spacing_rad = 0.002;
+  meshed.report.decimation.vertices_before = 81;
+  meshed.report.decimation.vertices_after = 25;
+  meshed.report.decimation.triangles_before = 128;
+  meshed.report.decimation.triangles_after = 32;
+  meshed.report.decimation.achieved_ratio = 1 - 25.0 / 81;
+  meshed.report.decimation.bound_m = 0.015;
+  meshed.report.decimation.measured_max_error_m = 0.0123;
+  meshed.report.decimation.stopped_by_bound = true;
+  meshed.report.stages = {{"triangulate", 0.01}, {"shadow", 0.002}, {"decimate", 0.03}, {"statistics", 0.001}};
+  meshed.report.total_seconds = 0.043;
+
+  const nlohmann::json j = nlohmann::json::parse(ta::meshingReportJson(meshed));
+  const auto& st = j.at("statistics");
+  for (const char* key : {"effective_range_m", "total_area_m2", "projected_area_m2", "coverage_pct",
+                          "coverage_max_range_pct", "perimeter_m", "max_elevation_m", "relief_m",
+                          "mean_slope_deg", "slope_std_deg", "mean_slope_area_deg", "slope_std_area_deg"}) {
+    INFO(key);
+    CHECK(st.at(key).is_number());
+  }
+  CHECK(st.at("effective_range_m").get<double>() == 28.6);
+  CHECK(st.at("mean_slope_deg").get<double>() == meshed.statistics.mean_slope_deg);
+  CHECK(st.at("perimeter_m").get<double>() == meshed.statistics.perimeter_m);
+  for (const char* key : {"slope_histogram", "slope_histogram_full"}) {
+    INFO(key);
+    const auto& h = st.at(key);
+    CHECK(h.at("bin_deg").get<double>() == 5.0);
+    CHECK(h.at("counts").size() == 18);
+    CHECK(h.at("area_fraction").size() == 18);
+  }
+  CHECK(st.at("slope_histogram").at("counts").get<std::vector<std::uint32_t>>() ==
+        meshed.statistics.slope_histogram.counts);
+  CHECK(st.at("slope_histogram_full").at("counts").get<std::vector<std::uint32_t>>() ==
+        meshed.statistics.slope_histogram_full.counts);
+
+  const auto& counts = j.at("counts");
+  CHECK(counts.at("input_points").get<int>() == 1000);
+  CHECK(counts.at("retained_points").get<std::size_t>() == meshed.full_resolution.vertexCount());
+  CHECK(counts.at("vertices_before").get<int>() == 81);
+  CHECK(counts.at("vertices_after").get<int>() == 25);
+  CHECK(counts.at("triangles_before").get<int>() == 128);
+  CHECK(counts.at("triangles_after").get<int>() == 32);
+  CHECK(counts.at("achieved_ratio").get<double>() == meshed.report.decimation.achieved_ratio);
+  CHECK(counts.at("measured_max_error_m").get<double>() == 0.0123);
+  CHECK(counts.at("bound_m").get<double>() == 0.015);
+
+  CHECK(j.at("triangulation").at("dropped_beyond_range").get<int>() == 7);
+  CHECK(j.at("triangulation").at("full_circle").get<bool>());
+  for (const char* key : {"input_points", "dropped_non_finite", "dropped_zero_range", "merged_duplicates",
+                          "vertices", "triangles"}) {
+    INFO(key);
+    CHECK(j.at("triangulation").contains(key));
+  }
+  CHECK(j.at("shadow").at("removed_incidence").get<int>() == 12);
+  CHECK(j.at("shadow").at("angular_spacing_rad").get<double>() == 0.002);
+  for (const char* key : {"triangles_before", "removed_range_jump", "removed_size", "triangles_after",
+                          "vertices_dropped"}) {
+    INFO(key);
+    CHECK(j.at("shadow").contains(key));
+  }
+  CHECK(j.at("decimation").at("stopped_by_bound").get<bool>());
+  CHECK(j.at("decimation").at("measured_max_error_m").get<double>() == 0.0123);
+
+  REQUIRE(j.at("stages").size() == 4);
+  CHECK(j.at("stages")[2].at("stage") == "decimate");
+  CHECK(j.at("stages")[2].at("seconds").get<double>() == 0.03);
+  CHECK(j.at("total_seconds").get<double>() == 0.043);
+}
+
+TEST_CASE("numbers that are not finite are written to the report as null") {
+  ta::MeshedScan meshed;
+  meshed.statistics.mean_slope_deg = std::numeric_limits<double>::quiet_NaN();
+  meshed.statistics.slope_histogram.area_fraction = {std::numeric_limits<double>::quiet_NaN()};
+  meshed.report.decimation.measured_max_error_m = std::numeric_limits<double>::infinity();
+  meshed.report.total_seconds = -std::numeric_limits<double>::infinity();
+  const nlohmann::json j = nlohmann::json::parse(ta::meshingReportJson(meshed));
+  CHECK(j.at("statistics").at("mean_slope_deg").is_null());
+  CHECK(j.at("statistics").at("slope_histogram").at("area_fraction")[0].is_null());
+  CHECK(j.at("counts").at("measured_max_error_m").is_null());
+  CHECK(j.at("decimation").at("measured_max_error_m").is_null());
+  CHECK(j.at("total_seconds").is_null());
+  CHECK(j.at("statistics").at("relief_m").get<double>() == 0.0);
+}
