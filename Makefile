@@ -25,11 +25,14 @@ DEB_PACKAGES := \
   libboost-dev libboost-system-dev nlohmann-json3-dev \
   libcli11-dev libspdlog-dev libfmt-dev \
   catch2 curl
+# Only `make bench` needs these: the source work's VTK pipeline, run beside ours.
+BENCH_PACKAGES := python3-vtk9 python3-numpy
 
-.PHONY: deps configure build test run bench clean format
+.PHONY: deps deps-bench configure build test run bench clean format
 
-deps:
-	@missing=$$(for p in $(DEB_PACKAGES); do \
+# Installs the packages of $(1) that are missing; apt-get update only if any are.
+define install_missing
+	@missing=$$(for p in $(1); do \
 	    dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q '^install ok installed' || echo $$p; \
 	  done); \
 	if [ -n "$$missing" ]; then \
@@ -38,6 +41,13 @@ deps:
 	  $$SUDO apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
+endef
+
+deps:
+	$(call install_missing,$(DEB_PACKAGES))
+
+deps-bench:
+	$(call install_missing,$(BENCH_PACKAGES))
 
 $(BUILD_DIR)/build.ninja: | deps
 	cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) $(CMAKE_FLAGS)
@@ -53,7 +63,7 @@ test: build
 run: build
 	@BUILD_DIR=$(BUILD_DIR) DB=$(DB) LISTEN=$(LISTEN) tools/run.sh
 
-bench: build
+bench: build deps-bench
 	@BUILD_DIR=$(BUILD_DIR) bench/run.sh
 
 format:

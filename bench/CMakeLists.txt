@@ -5,3 +5,8 @@
 add_executable(sim_bench sim_bench.cpp)
 target_link_libraries(sim_bench PRIVATE ta_sim ta_warnings)
 target_compile_definitions(sim_bench PRIVATE TA_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+
+# Meshing: per-stage speed and memory, the source work's Table 1, and the VTK
+# pipeline side by side (bench/vtk_pipeline.py, Debian's python3-vtk9).
+add_executable(mesh_bench mesh_bench.cpp)
+target_link_libraries(mesh_bench PRIVATE ta_sim ta_meshing ta_warnings)

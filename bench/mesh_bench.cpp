@@ -1,0 +1,341 @@
+// `mesh_bench`: the meshing pipeline's speed, memory and decimation quality
+// on simulator scans, and the source work's Table 1 on a simulated campaign,
+// side by side with the source work's own pipeline as VTK does it
+// (bench/vtk_pipeline.py) on the same scans, both measured the same way.
+//
+//   build/bench/mesh_bench [--quick] [--no-vtk] [--scans N]
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ta/meshing/pipeline.hpp"
+#include "ta/meshing/point_io.hpp"
+#include "ta/sim/campaign.hpp"
+#include "ta/sim/lidar.hpp"
+#include "ta/sim/site.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Options {
+  bool quick = false;
+  bool vtk = true;
+  std::size_t scans = 91;
+};
+
+const ta::sim::Site& site() {
+  static const ta::sim::Site s = [] {
+    auto built = ta::sim::Site::build({});
+    if (!built.ok()) {
+      std::fprintf(stderr, "mesh_bench: %s\n", built.error().message().c_str());
+      std::exit(1);
+    }
+    return std::move(built).value();
+  }();
+  return s;
+}
+
+ta::Scan simulate(double x, double y, double yaw, std::size_t points, double max_range_m = 50.0) {
+  ta::sim::LidarParams lidar;
+  lidar.target_points = points;
+  lidar.threads = 0;
+  lidar.max_range_m = max_range_m;
+  ta::sim::ScanRequest request;
+  request.rover = {x, y, yaw};
+  auto sim = ta::sim::simulateScan(site(), request, lidar);
+  if (!sim.ok()) {
+    std::fprintf(stderr, "mesh_bench: %s\n", sim.error().message().c_str());
+    std::exit(1);
+  }
+  return std::move(sim->scan);
+}
+
+long maxRssKb() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_maxrss;
+}
+
+// Peak resident memory growth of one meshScan, measured in a forked child so
+// earlier runs do not hide it. Bytes per input point.
+double peakBytesPerPoint(const ta::Scan& scan) {
+  int fds[2];
+  if (pipe(fds) != 0) return -1;
+  const pid_t pid = fork();
+  if (pid == 0) {
+    close(fds[0]);
+    const long before = maxRssKb();
+    auto meshed = ta::meshScan(scan, {});
+    const long after = maxRssKb();
+    const double per_point =
+        meshed.ok() ? static_cast<double>(after - before) * 1024.0 / static_cast<double>(scan.cloud.size()) : -1;
+    if (write(fds[1], &per_point, sizeof per_point) != sizeof per_point) _exit(1);
+    _exit(0);
+  }
+  close(fds[1]);
+  double per_point = -1;
+  if (read(fds[0], &per_point, sizeof per_point) != sizeof per_point) per_point = -1;
+  close(fds[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return per_point;
+}
+
+double stageSeconds(const ta::MeshingReport& r, const std::string& name) {
+  for (const auto& s : r.stages) {
+    if (s.stage == name) return s.seconds;
+  }
+  return 0;
+}
+
+// Median of `runs` pipeline runs; returns the report of the median run.
+ta::MeshedScan timedMesh(const ta::Scan& scan, const ta::MeshingParams& params, int runs) {
+  std::vector<ta::MeshedScan> results;
+  for (int i = 0; i < runs; ++i) {
+    auto meshed = ta::meshScan(scan, params);
+    if (!meshed.ok()) {
+      std::fprintf(stderr, "mesh_bench: %s\n", meshed.error().message().c_str());
+      std::exit(1);
+    }
+    results.push_back(std::move(meshed).value());
+  }
+  std::sort(results.begin(), results.end(),
+            [](const auto& a, const auto& b) { return a.report.total_seconds < b.report.total_seconds; });
+  return std::move(results[results.size() / 2]);
+}
+
+void printStageRow(const char* label, const ta::Scan& scan, const ta::MeshedScan& m, double bytes_per_point) {
+  const auto& r = m.report;
+  std::printf("| %s | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %.2f %% | %.2f | %.0f |\n", label, scan.cloud.size(),
+              1e3 * stageSeconds(r, "triangulate"), 1e3 * stageSeconds(r, "shadow"),
+              1e3 * stageSeconds(r, "decimate"), 1e3 * stageSeconds(r, "statistics"), 1e3 * r.total_seconds,
+              100 * r.decimation.achieved_ratio, 1e3 * r.decimation.measured_max_error_m, bytes_per_point);
+}
+
+struct Aggregate {
+  std::vector<double> points_before, points_after, tris_before, tris_after, ratio, err, seconds;
+  void add(const ta::MeshedScan& m) {
+    const auto& d = m.report.decimation;
+    points_before.push_back(static_cast<double>(d.vertices_before));
+    points_after.push_back(static_cast<double>(d.vertices_after));
+    tris_before.push_back(static_cast<double>(d.triangles_before));
+    tris_after.push_back(static_cast<double>(d.triangles_after));
+    ratio.push_back(d.achieved_ratio);
+    err.push_back(d.measured_max_error_m);
+    seconds.push_back(m.report.total_seconds);
+  }
+};
+
+double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (const double x : v) s += x;
+  return v.empty() ? 0 : s / static_cast<double>(v.size());
+}
+double stddev(const std::vector<double>& v) {
+  const double m = mean(v);
+  double s = 0;
+  for (const double x : v) s += (x - m) * (x - m);
+  return v.empty() ? 0 : std::sqrt(s / static_cast<double>(v.size()));
+}
+double maxOf(const std::vector<double>& v) { return v.empty() ? 0 : *std::max_element(v.begin(), v.end()); }
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// Raw little-endian mesh files shared with bench/vtk_pipeline.py:
+// uint32 vertex count, uint32 triangle count, float32 xyz..., uint32 abc...
+bool writeRawPoints(const std::filesystem::path& path, const std::vector<Eigen::Vector3f>& points) {
+  std::ofstream out(path, std::ios::binary);
+  const std::uint32_t n = static_cast<std::uint32_t>(points.size()), t = 0;
+  out.write(reinterpret_cast<const char*>(&n), 4);
+  out.write(reinterpret_cast<const char*>(&t), 4);
+  for (const auto& p : points) out.write(reinterpret_cast<const char*>(p.data()), 12);
+  return static_cast<bool>(out);
+}
+
+bool readRawMesh(const std::filesystem::path& path, ta::Mesh& mesh) {
+  std::ifstream in(path, std::ios::binary);
+  std::uint32_t n = 0, t = 0;
+  in.read(reinterpret_cast<char*>(&n), 4);
+  in.read(reinterpret_cast<char*>(&t), 4);
+  if (!in || n > (1u << 26) || t > (1u << 27)) return false;
+  mesh.vertices_s.resize(n);
+  mesh.triangles.resize(t);
+  in.read(reinterpret_cast<char*>(mesh.vertices_s.data()), static_cast<std::streamsize>(n) * 12);
+  in.read(reinterpret_cast<char*>(mesh.triangles.data()), static_cast<std::streamsize>(t) * 12);
+  if (!in) return false;
+  for (const auto& tri : mesh.triangles) {
+    for (const auto v : tri) {
+      if (v >= n) return false;
+    }
+  }
+  return true;
+}
+
+std::string sourceDir() {
+  // The benchmark runs from the build tree; the script sits beside this file.
+  return std::filesystem::path(__FILE__).parent_path().string();
+}
+
+void runVtkComparison(const std::vector<ta::Scan>& scans, const std::map<double, Aggregate>& ours,
+                      const std::vector<double>& targets) {
+  const auto dir = std::filesystem::temp_directory_path() / ("mesh_bench_vtk_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    writeRawPoints(dir / ("scan_" + std::to_string(i) + ".points"), scans[i].cloud.points_s);
+  }
+  const ta::ShadowParams shadow;
+  char targets_arg[128] = {0};
+  std::string targets_list;
+  for (const double t : targets) targets_list += (targets_list.empty() ? "" : ",") + std::to_string(t);
+  std::snprintf(targets_arg, sizeof targets_arg, "%s", targets_list.c_str());
+  const std::string command = "/usr/bin/python3 " + sourceDir() + "/vtk_pipeline.py --dir " + dir.string() +
+                              " --scans " + std::to_string(scans.size()) + " --targets " + targets_arg +
+                              " --max-error-m 0.015 --max-range-jump " + std::to_string(shadow.max_range_jump) +
+                              " --max-incidence-deg " + std::to_string(shadow.max_incidence_deg) +
+                              " --max-edge-factor " + std::to_string(shadow.max_edge_factor);
+  std::printf("\nVTK pipeline (vtkDelaunay2D in angle space + the same shadow filter + vtkDecimatePro,\n"
+              "absolute error 1.5 cm), same scans: `%s`\n\n",
+              command.c_str());
+  std::fflush(stdout);
+  if (std::system(command.c_str()) != 0) {
+    std::printf("VTK pipeline failed or python3-vtk9 is missing (make bench installs it); comparison skipped.\n");
+    std::filesystem::remove_all(dir);
+    return;
+  }
+  std::printf("| target | VTK ratio | VTK max error (median / max) | VTK time/scan | ours ratio | ours max error (max) | "
+              "ours time/scan | time ours/VTK |\n|---|---|---|---|---|---|---|---|\n");
+  for (const double target : targets) {
+    std::vector<double> ratio, err, seconds;
+    for (std::size_t i = 0; i < scans.size(); ++i) {
+      const std::string stem = "scan_" + std::to_string(i) + "_" + std::to_string(std::lround(target * 100));
+      ta::Mesh full, final_mesh;
+      if (!readRawMesh(dir / (stem + ".full"), full) || !readRawMesh(dir / (stem + ".final"), final_mesh)) continue;
+      std::ifstream t(dir / (stem + ".seconds"));
+      double s = 0;
+      t >> s;
+      seconds.push_back(s);
+      // Every point VTK's full-resolution mesh kept, against VTK's final mesh.
+      std::vector<std::uint8_t> used(full.vertices_s.size(), 0);
+      for (const auto& tri : full.triangles) {
+        for (const auto v : tri) used[v] = 1;
+      }
+      std::vector<Eigen::Vector3f> kept;
+      for (std::size_t k = 0; k < used.size(); ++k) {
+        if (used[k]) kept.push_back(full.vertices_s[k]);
+      }
+      std::vector<std::uint8_t> used_final(final_mesh.vertices_s.size(), 0);
+      std::size_t final_vertices = 0;
+      for (const auto& tri : final_mesh.triangles) {
+        for (const auto v : tri) {
+          final_vertices += !used_final[v];
+          used_final[v] = 1;
+        }
+      }
+      ratio.push_back(kept.empty() ? 0 : 1.0 - static_cast<double>(final_vertices) / static_cast<double>(kept.size()));
+      err.push_back(ta::measureMaxError(kept, final_mesh));
+    }
+    const Aggregate& o = ours.at(target);
+    const double vtk_time = mean(seconds);
+    std::printf("| %.0f %% | %.2f %% | %.1f / %.1f mm | %.1f ms | %.2f %% | %.1f mm | %.1f ms | %.2f |\n", target * 100,
+                100 * mean(ratio), 1e3 * median(err), 1e3 * maxOf(err), 1e3 * vtk_time, 100 * mean(o.ratio),
+                1e3 * maxOf(o.err), 1e3 * mean(o.seconds), vtk_time > 0 ? mean(o.seconds) / vtk_time : 0);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--quick")) opt.quick = true;
+    else if (!std::strcmp(argv[i], "--no-vtk")) opt.vtk = false;
+    else if (!std::strcmp(argv[i], "--scans") && i + 1 < argc) opt.scans = std::strtoul(argv[++i], nullptr, 10);
+    else {
+      std::fprintf(stderr, "usage: mesh_bench [--quick] [--no-vtk] [--scans N]\n");
+      return 2;
+    }
+  }
+  if (opt.quick) opt.scans = std::min<std::size_t>(opt.scans, 12);
+  std::printf("mesh_bench on %u hardware threads; pipeline single-threaded; median of 3 runs per row\n\n",
+              std::thread::hardware_concurrency());
+
+  std::printf("| scan | points | triangulate ms | shadow ms | decimate ms | statistics ms | total ms | ratio | max err mm "
+              "| peak bytes/point |\n|---|---|---|---|---|---|---|---|---|---|\n");
+  const ta::Scan s31 = simulate(30.0, 6.0, 60.0, 31000);
+  printStageRow("31k, 40x40", s31, timedMesh(s31, {}, 3), peakBytesPerPoint(s31));
+  std::vector<std::size_t> series = {125'000, 500'000};
+  if (!opt.quick) {
+    series.push_back(1'000'000);
+    series.push_back(2'000'000);
+  }
+  for (const std::size_t n : series) {
+    const ta::Scan s = simulate(30.0, 6.0, 60.0, n);
+    const std::string label = std::to_string(n / 1000) + "k, 40x40";
+    printStageRow(label.c_str(), s, timedMesh(s, {}, n > 600'000 ? 1 : 3), peakBytesPerPoint(s));
+  }
+  std::fflush(stdout);
+
+  // Table 1 on a simulated campaign.
+  ta::sim::CampaignParams campaign;
+  campaign.scan_count = opt.scans;
+  campaign.lidar.threads = 0;
+  std::vector<ta::Scan> scans;
+  for (std::size_t i = 0; i < opt.scans; ++i) {
+    const auto intended = static_cast<ta::TerrainClass>(i % ta::kTerrainClassCount);
+    auto pose = ta::sim::chooseCampaignPose(site(), campaign, i, intended);
+    if (!pose.ok()) continue;
+    ta::sim::ScanRequest request;
+    request.rover = *pose;
+    request.scan_index = i;
+    auto sim = ta::sim::simulateScan(site(), request, campaign.lidar);
+    if (sim.ok()) scans.push_back(std::move(sim->scan));
+  }
+  const std::vector<double> targets = {0.75, 0.80, 0.90, 0.95};
+  std::map<double, Aggregate> ours;
+  for (const double target : targets) {
+    for (const auto& scan : scans) {
+      ta::MeshingParams params;
+      params.decimation.target_ratio = target;
+      auto meshed = ta::meshScan(scan, params);
+      if (meshed.ok()) ours[target].add(*meshed);
+    }
+  }
+  std::printf("\nTable 1 (source work: 91 scans, 1.5 cm): %zu simulated scans (seed 1, ~31k points, 5 mm noise), "
+              "max error 1.5 cm\n\n",
+              scans.size());
+  std::printf("| | original | target 75 %% | 80 %% | 90 %% | 95 %% |\n|---|---|---|---|---|---|\n");
+  const Aggregate& any = ours[targets[0]];
+  std::printf("| avg points | %.1f |", mean(any.points_before));
+  for (const double t : targets) std::printf(" %.1f |", mean(ours[t].points_after));
+  std::printf("\n| avg triangles | %.1f |", mean(any.tris_before));
+  for (const double t : targets) std::printf(" %.1f |", mean(ours[t].tris_after));
+  std::printf("\n| avg effective ratio | - |");
+  for (const double t : targets) std::printf(" %.2f %% |", 100 * mean(ours[t].ratio));
+  std::printf("\n| std of effective ratio | - |");
+  for (const double t : targets) std::printf(" %.2f %% |", 100 * stddev(ours[t].ratio));
+  std::printf("\n| max measured error | - |");
+  for (const double t : targets) std::printf(" %.2f mm |", 1e3 * maxOf(ours[t].err));
+  std::printf("\n| paper: avg effective ratio | - | 74.06 %% | 79.00 %% | 88.86 %% | 93.01 %% |\n");
+  std::fflush(stdout);
+
+  if (opt.vtk) runVtkComparison(scans, ours, targets);
+  return 0;
+}
