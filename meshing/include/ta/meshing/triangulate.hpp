@@ -38,6 +38,10 @@ struct TriangulationReport {
 // (azimuth, elevation). Vertex i of the mesh is input point source_index[i].
 // A scan whose azimuths cover the full circle (largest azimuth gap below
 // 30 deg) is meshed with no seam: triangles cross azimuth +-pi like any other.
+// Left out: hull slivers along a border row that, seen from the sensor,
+// cover no solid angle or fold back (no winding of theirs would face it),
+// and near the seam of a 360 deg scan triangles with a circumradius over
+// about 5 deg (sky, big shadows: what the shadow filter removes anyway).
 // Errors ("crop" / "triangulate"): fewer than 3 usable points, all usable
 // points collinear in angular space, invalid params.
 struct Triangulation {
