@@ -23,9 +23,20 @@
 
 namespace ta {
 
+// Defaults, for flat ground seen from a 0.5 m mast: a raster triangle there
+// spans one row in range, so its range jump is about cot(g) / sqrt(2) at
+// grazing angle g: 71 at 50 m (g = 0.57 deg), where incidence is 89.43 deg.
 struct ShadowParams {
-  double max_range_jump = 150.0;
+  // 100 keeps ground down to 0.4 deg from grazing; a bridge spans one raster
+  // step, so it goes when the ground it hides is longer than about
+  // 100 * sqrt(2) * step of its range: half the range at the paper's 0.2 deg
+  // raster (31k points), an eighth at 0.05 deg (500k points).
+  double max_range_jump = 100.0;
+  // 0.3 deg from grazing: ground to 50 m stays; it catches bridges whose
+  // jump is spread over a wide angle, which the range test lets through.
   double max_incidence_deg = 89.7;
+  // A raster cell's diagonal is about 1.45 spacings: 4 leaves room for a
+  // missing point and removes what spans sky, the range cut or a hole.
   double max_edge_factor = 4.0;
 };
 
