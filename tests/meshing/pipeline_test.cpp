@@ -1,1 +1,121 @@
 #include "ta/meshing/pipeline.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include <catch2/catch.hpp>
+
+#include "ta/sim/lidar.hpp"
+#include "ta/sim/site.hpp"
+
+namespace {
+
+const ta::sim::Site& site() {
+  static const ta::sim::Site s = [] {
+    auto built = ta::sim::Site::build({});
+    REQUIRE(built.ok());
+    return std::move(built).value();
+  }();
+  return s;
+}
+
+ta::Scan simulated(double x, double y, double yaw_deg, double noise_m, std::size_t points) {
+  ta::sim::LidarParams lidar;
+  lidar.target_points = points;
+  lidar.noise_sigma_m = noise_m;
+  ta::sim::ScanRequest request;
+  request.rover = {x, y, yaw_deg};
+  auto sim = ta::sim::simulateScan(site(), request, lidar);
+  REQUIRE(sim.ok());
+  return std::move(sim->scan);
+}
+
+// Flat zone, the hill's gentle side, the rock field.
+struct Look {
+  const char* name;
+  double x, y, yaw_deg;
+};
+constexpr Look kLooks[] = {{"flat", 4.0, 8.0, 20.0}, {"hill", 24.0, 15.0, 0.0}, {"rocks", 42.0, 15.0, 0.0}};
+
+}  // namespace
+
+TEST_CASE("the pipeline holds max_error_m on simulator scans at every target ratio, with and without noise") {
+  for (const double noise : {0.0, 0.005}) {
+    for (const auto& look : kLooks) {
+      const ta::Scan scan = simulated(look.x, look.y, look.yaw_deg, noise, 8000);
+      for (const double target : {0.75, 0.8, 0.9, 0.95, 0.99}) {
+        ta::MeshingParams params;
+        params.decimation.target_ratio = target;
+        auto meshed = ta::meshScan(scan, params);
+        INFO(look.name << " noise " << noise << " target " << target);
+        REQUIRE(meshed.ok());
+        const auto& d = meshed->report.decimation;
+        CHECK(d.measured_max_error_m <= 0.015);
+        // Checked again here, from the outputs alone.
+        CHECK(ta::measureMaxError(meshed->full_resolution.vertices_s, meshed->mesh) <= 0.015);
+        CHECK(d.vertices_before == meshed->full_resolution.vertexCount());
+        CHECK(d.vertices_after == meshed->mesh.vertexCount());
+        CHECK(d.achieved_ratio <= target + 1e-9);
+        CHECK(d.achieved_ratio > 0.5);
+        if (!d.stopped_by_bound) CHECK(d.achieved_ratio >= target - 1e-3);
+      }
+    }
+  }
+}
+
+TEST_CASE("the pipeline reports each stage with its time") {
+  const ta::Scan scan = simulated(4.0, 8.0, 20.0, 0.005, 5000);
+  auto meshed = ta::meshScan(scan, {});
+  REQUIRE(meshed.ok());
+  const auto& r = meshed->report;
+  REQUIRE(r.stages.size() == 4);
+  CHECK(r.stages[0].stage == "triangulate");
+  CHECK(r.stages[1].stage == "shadow");
+  CHECK(r.stages[2].stage == "decimate");
+  CHECK(r.stages[3].stage == "statistics");
+  double sum = 0;
+  for (const auto& s : r.stages) {
+    CHECK(s.seconds >= 0);
+    sum += s.seconds;
+  }
+  CHECK(r.total_seconds == Approx(sum).margin(1e-9));
+  CHECK(r.triangulation.input_points == scan.cloud.size());
+  CHECK(r.shadow.triangles_before == r.triangulation.triangles);
+  CHECK(r.decimation.triangles_before == r.shadow.triangles_after);
+  CHECK(meshed->statistics.total_area_m2 > 0);
+  CHECK(meshed->statistics.effective_range_m > 0);
+}
+
+TEST_CASE("the pipeline names the stage that refused the input") {
+  ta::Scan scan;
+  scan.cloud.points_s = {{1, 0, 0}, {2, 0, 0}};
+  auto meshed = ta::meshScan(scan, {});
+  REQUIRE_FALSE(meshed.ok());
+  CHECK(meshed.error().where == "crop");
+
+  scan.cloud.points_s = {{1, 0, 0}, {1, 0.1f, 0}, {1, 0.2f, 0}, {1, 0.3f, 0}};  // one elevation
+  meshed = ta::meshScan(scan, {});
+  REQUIRE_FALSE(meshed.ok());
+  CHECK(meshed.error().where == "triangulate");
+
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  scan.cloud.points_s = {{nan, 0, 0}, {1, nan, 0}, {1, 0, nan}};
+  meshed = ta::meshScan(scan, {});
+  REQUIRE_FALSE(meshed.ok());
+  CHECK(meshed.error().where == "crop");
+
+  ta::MeshingParams bad;
+  bad.decimation.max_error_m = 0;
+  meshed = ta::meshScan(simulated(4.0, 8.0, 20.0, 0.0, 2000), bad);
+  REQUIRE_FALSE(meshed.ok());
+  CHECK(meshed.error().where == "decimation.max_error_m");
+}
+
+TEST_CASE("the sensor's max range crops the scan when it is shorter than the crop parameter") {
+  ta::Scan scan = simulated(4.0, 8.0, 20.0, 0.0, 5000);
+  scan.meta.sensor.max_range_m = 10.0;
+  auto meshed = ta::meshScan(scan, {});
+  REQUIRE(meshed.ok());
+  CHECK(meshed->report.triangulation.dropped_beyond_range > 0);
+  for (const auto& v : meshed->full_resolution.vertices_s) CHECK(v.norm() <= 10.0f + 1e-4f);
+}
