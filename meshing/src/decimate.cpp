@@ -140,6 +140,14 @@ class Decimator {
     tri_head_.assign(tris_.size(), kNone);
     point_next_.assign(n, kNone);
     fan_.resize(n);
+    {
+      // One allocation per fan, with room for the triangles collapses bring.
+      std::vector<std::uint32_t> degree(n, 0);
+      for (const auto& t : tris_) {
+        for (const auto v : t) ++degree[v];
+      }
+      for (std::size_t v = 0; v < n; ++v) fan_[v].reserve(degree[v] + 4);
+    }
     for (std::uint32_t t = 0; t < tris_.size(); ++t) {
       for (const auto v : tris_[t]) fan_[v].push_back(t);
     }
@@ -176,6 +184,8 @@ class Decimator {
         if (!hasPrev(ring_a_, c.next)) addBoundaryQuadric(v, c.next, c.tri);
       }
     }
+    self_cost_.resize(n);
+    for (std::uint32_t v = 0; v < n; ++v) self_cost_[v] = quadric_[v].eval(pos_[v]);
     stamp_.assign(n, 0);
   }
 
@@ -301,33 +311,38 @@ class Decimator {
         // A boundary vertex moves only along its boundary: edge uv must have
         // a triangle on one side only.
         if (boundary && hasNext(ring_b_, u) == hasPrev(ring_b_, u)) continue;
-        Quadric q = quadric_[v];
-        q += quadric_[u];
-        out.emplace_back(std::max(0.0, q.eval(pos_[u])), u);
+        out.emplace_back(std::max(0.0, quadric_[v].eval(pos_[u]) + self_cost_[u]), u);
       }
     }
     std::sort(out.begin(), out.end());
   }
 
   // Queues v under its cheapest collapse, or not at all if it has none.
+  // Cost of v -> u: (Q_v + Q_u)(p_u) = Q_v(p_u) + self_cost_[u].
   void push(std::uint32_t v) {
     ++stamp_[v];
     if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) return;
     ring(v, ring_b_);
-    const bool boundary = state_[v] == VertexState::kBoundary;
     double best = std::numeric_limits<double>::infinity();
     std::uint32_t best_u = kNone;
-    for (const auto& c : ring_b_) {
-      for (const std::uint32_t u : {c.next, c.prev}) {
-        if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) continue;
-        if (boundary && hasNext(ring_b_, u) == hasPrev(ring_b_, u)) continue;
-        Quadric q = quadric_[v];
-        q += quadric_[u];
-        const double cost = q.eval(pos_[u]);
-        if (cost < best) {
-          best = cost;
-          best_u = u;
-        }
+    const auto consider = [&](std::uint32_t u) {
+      if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) return;
+      const double cost = quadric_[v].eval(pos_[u]) + self_cost_[u];
+      if (cost < best) {
+        best = cost;
+        best_u = u;
+      }
+    };
+    if (state_[v] == VertexState::kInterior) {
+      // Around an interior vertex every neighbour is some corner's next.
+      for (const auto& c : ring_b_) consider(c.next);
+    } else {
+      // A boundary vertex moves only along its boundary: onto the next of
+      // the corner whose next has no triangle behind it, or the prev of the
+      // corner whose prev has none.
+      for (const auto& c : ring_b_) {
+        if (!hasPrev(ring_b_, c.next)) consider(c.next);
+        if (!hasNext(ring_b_, c.prev)) consider(c.prev);
       }
     }
     if (best_u != kNone) heap_.push({std::max(0.0, best), v, stamp_[v], best_u});
@@ -484,13 +499,13 @@ class Decimator {
       between_[edgeKey(chord_.from, chord_.to)] = std::move(chord_.between);
     }
     quadric_[u] += quadric_[v];
-    std::vector<std::uint32_t> affected = nv_;
-    fan_[v].clear();
-    fan_[v].shrink_to_fit();
+    self_cost_[u] = quadric_[u].eval(pos_[u]);
+    affected_.swap(nv_);
+    fan_[v] = {};
     state_[v] = VertexState::kDead;
     --alive_;
     for (const auto w : reclassify_) state_[w] = classify(w);
-    for (const auto w : affected) {
+    for (const auto w : affected_) {
       if (state_[w] != VertexState::kDead) push(w);
     }
   }
@@ -529,6 +544,7 @@ class Decimator {
   std::vector<std::uint32_t> point_next_;  // next point on the same triangle
   std::vector<std::vector<std::uint32_t>> fan_;
   std::vector<Quadric> quadric_;
+  std::vector<double> self_cost_;  // Q_v(p_v), part of every collapse onto v
   std::vector<VertexState> state_;
   std::vector<std::uint8_t> used_;
   std::vector<std::uint32_t> stamp_;
@@ -539,6 +555,7 @@ class Decimator {
   std::vector<std::pair<double, std::uint32_t>> scratch_candidates_;
   std::vector<Corner> ring_a_, ring_b_;
   std::vector<std::uint32_t> reclassify_;
+  std::vector<std::uint32_t> affected_;
   std::vector<std::uint32_t> nv_, nu_;
   std::vector<NewTriangle> new_tris_;
   std::vector<std::uint32_t> points_;
