@@ -14,6 +14,7 @@
 
 #include <CGAL/Delaunay_triangulation_2.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_data_structure_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
 #include <Eigen/Geometry>
@@ -26,7 +27,6 @@ using VertexBase = CGAL::Triangulation_vertex_base_with_info_2<std::uint32_t, Ke
 using Tds = CGAL::Triangulation_data_structure_2<VertexBase>;
 using Delaunay = CGAL::Delaunay_triangulation_2<Kernel, Tds>;
 using Point2 = Kernel::Point_2;
-using Site = std::pair<Point2, std::uint32_t>;
 
 constexpr double kPi = std::numbers::pi;
 constexpr double kZeroRangeM = 1e-3;
@@ -183,6 +183,77 @@ std::size_t mergeDuplicates(AngularPoints& pts, double tol_rad) {
   return n - out;
 }
 
+// Spreads the 16 bits of x to the even bits of the result.
+std::uint32_t spreadBits(std::uint32_t x) {
+  x = (x | (x << 8)) & 0x00FF00FFu;
+  x = (x | (x << 4)) & 0x0F0F0F0Fu;
+  x = (x | (x << 2)) & 0x33333333u;
+  x = (x | (x << 1)) & 0x55555555u;
+  return x;
+}
+
+// Sorts keys[begin, end) (Morton code in the high 32 bits, site index in
+// the low ones) by the code, stably.
+void sortByCode(std::vector<std::uint64_t>& keys, std::size_t begin, std::size_t end,
+                std::vector<std::uint64_t>& scratch, std::vector<std::uint32_t>& counts) {
+  if (end - begin < 4096) {
+    std::sort(keys.begin() + static_cast<std::ptrdiff_t>(begin), keys.begin() + static_cast<std::ptrdiff_t>(end));
+    return;
+  }
+  std::uint64_t* data = keys.data() + begin;
+  const std::size_t n = end - begin;
+  scratch.resize(n);
+  for (const int shift : {32, 48}) {  // two LSD radix passes of 16 bits
+    std::fill(counts.begin(), counts.end(), 0u);
+    for (std::size_t i = 0; i < n; ++i) ++counts[(data[i] >> shift) & 0xFFFFu];
+    std::uint32_t sum = 0;
+    for (auto& c : counts) sum += std::exchange(c, sum);
+    for (std::size_t i = 0; i < n; ++i) scratch[counts[(data[i] >> shift) & 0xFFFFu]++] = data[i];
+    std::copy(scratch.begin(), scratch.end(), data);
+  }
+}
+
+// The order to insert the sites in: a biased randomized insertion order
+// (BRIO: a shuffle, then rounds of a quarter of the remaining size, as
+// CGAL's spatial_sort does), each round in Morton order on a 16-bit grid.
+// CGAL's own sort (Hilbert order by median splits over 8-byte indices)
+// takes a third of its insertion time on a 500k-point raster; this takes
+// under a tenth, and the insertion is as fast. Delaunay with CGAL's symbolic
+// perturbation does not depend on the order, so neither does the mesh.
+std::vector<std::uint32_t> insertionOrder(const std::vector<Point2>& sites) {
+  const std::size_t n = sites.size();
+  std::vector<std::uint32_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<std::uint32_t>(i);
+  std::uint64_t state = 0x9E3779B97F4A7C15ULL;  // fixed seed: the same order every run
+  for (std::size_t i = n; i > 1; --i) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    std::swap(order[i - 1], order[static_cast<std::size_t>(((state >> 32) * i) >> 32)]);
+  }
+
+  double x0 = std::numeric_limits<double>::infinity(), y0 = x0, x1 = -x0, y1 = -x0;
+  for (const Point2& p : sites) {
+    x0 = std::min(x0, p.x()), x1 = std::max(x1, p.x());
+    y0 = std::min(y0, p.y()), y1 = std::max(y1, p.y());
+  }
+  const double scale = 65535.0 / std::max({x1 - x0, y1 - y0, 1e-300});
+  const auto code = [&](const Point2& p) {
+    const auto qx = static_cast<std::uint32_t>(std::min(65535.0, (p.x() - x0) * scale));
+    const auto qy = static_cast<std::uint32_t>(std::min(65535.0, (p.y() - y0) * scale));
+    return static_cast<std::uint64_t>(spreadBits(qx) | (spreadBits(qy) << 1)) << 32;
+  };
+  std::vector<std::uint64_t> keys(n), scratch;
+  std::vector<std::uint32_t> counts(1u << 16);
+  const auto sortRound = [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) keys[i] = code(sites[order[i]]) | order[i];
+    sortByCode(keys, begin, end, scratch, counts);
+    for (std::size_t i = begin; i < end; ++i) order[i] = static_cast<std::uint32_t>(keys[i]);
+  };
+  std::size_t end = n;
+  for (; end > 64; end /= 4) sortRound(end / 4, end);
+  sortRound(0, end);
+  return order;
+}
+
 enum class Outcome { kDone, kDuplicates, kCollinear };
 
 // Delaunay-triangulates the points in angular space into `triangles`
@@ -195,29 +266,50 @@ Outcome triangulateAngular(const std::vector<Eigen::Vector3f>& points_s, const A
   const double period = std::round(2 * kPi / kAzimuthQuantum) * kAzimuthQuantum;
   const double half = 0.5 * period;
 
-  std::vector<Site> sites;
+  // One point per site and, for the seam copies, which point they copy. The
+  // vertex info is the point's index, with kCopyBit on copies.
+  std::vector<Point2> sites;
+  std::vector<std::uint32_t> copy_of;
   sites.reserve(full_circle ? n + n / 8 + 16 : n);
   for (std::size_t k = 0; k < n; ++k) {
     double az = std::round(pts.azimuth_rad[k] / kAzimuthQuantum) * kAzimuthQuantum;
     if (az >= half) az -= period;  // exact on the grid
     if (az < -half) az += period;
-    sites.emplace_back(Point2(az, pts.elevation_rad[k]), static_cast<std::uint32_t>(k));
+    sites.emplace_back(az, pts.elevation_rad[k]);
   }
   if (full_circle) {
     // Copy the points near the seam to the far side, so the triangles that
     // cross +-pi are built like any other.
     for (std::size_t k = 0; k < n; ++k) {
-      const double az = sites[k].first.x(), el = sites[k].first.y();
-      const auto info = static_cast<std::uint32_t>(k) | kCopyBit;
-      if (az < -half + kSeamBandRad) sites.emplace_back(Point2(az + period, el), info);
-      if (az >= half - kSeamBandRad) sites.emplace_back(Point2(az - period, el), info);
+      const double az = sites[k].x(), el = sites[k].y();
+      if (az < -half + kSeamBandRad) {
+        sites.emplace_back(az + period, el);
+        copy_of.push_back(static_cast<std::uint32_t>(k));
+      }
+      if (az >= half - kSeamBandRad) {
+        sites.emplace_back(az - period, el);
+        copy_of.push_back(static_cast<std::uint32_t>(k));
+      }
     }
   }
 
+  // What CGAL's range-of-pairs insert does (spatial sort, then insertion
+  // with the last vertex as hint), with a faster sort and without its
+  // copies of the points and infos.
   Delaunay dt;
-  dt.insert(sites.begin(), sites.end());  // spatially sorted bulk insertion
+  {
+    const std::vector<std::uint32_t> order = insertionOrder(sites);
+    Delaunay::Face_handle hint;
+    for (const std::uint32_t i : order) {
+      const Delaunay::Vertex_handle v = dt.insert(sites[i], hint);
+      v->info() = i < n ? i : (copy_of[i - n] | kCopyBit);
+      hint = v->face();
+    }
+  }
   // CGAL merges exactly equal points into one vertex.
   if (dt.number_of_vertices() != sites.size()) return Outcome::kDuplicates;
+  std::vector<Point2>().swap(sites);  // the triangulation holds its own copy
+  std::vector<std::uint32_t>().swap(copy_of);
   if (dt.dimension() < 2) return Outcome::kCollinear;
 
   // The nearest neighbour of every point is one of its Delaunay neighbours,
