@@ -41,36 +41,34 @@ def angular(p):
     return az, el
 
 
-def shadow_keep(p, tri, az, el, max_range_jump, max_incidence_deg, max_edge_factor):
-    """Mask of triangles the three filters keep (shadow.hpp's definitions)."""
-    a, b, c = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
-    r = np.stack([np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1), np.linalg.norm(c, axis=1)], axis=1)
-    ang = np.stack([az[tri], el[tri]], axis=2)  # (t, 3, 2)
+def shadow_keep(p, tri, max_range_jump, max_incidence_deg, max_edge_factor):
+    """Mask of triangles the three filters keep, as meshing/src/shadow.cpp
+    computes them: angles from chords between unit directions."""
+    r = np.linalg.norm(p, axis=1)
+    d = p / np.where(r > 0, r, 1.0)[:, None]
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
 
-    def edge(i, j):
-        d = ang[:, i] - ang[:, j]
-        d[:, 0] = (d[:, 0] + np.pi) % (2 * np.pi) - np.pi
-        return np.hypot(d[:, 0], d[:, 1])
+    def chord(i, j):
+        return np.linalg.norm(d[i] - d[j], axis=1)
 
-    e = np.stack([edge(0, 1), edge(1, 2), edge(2, 0)], axis=1)
-    theta = e.max(axis=1)
+    e = np.stack([chord(a, b), chord(b, c), chord(c, a)], axis=1)
     # Typical spacing: median over vertices of the shortest incident edge.
     shortest = np.full(len(p), np.inf)
-    for k, (i, j) in enumerate([(0, 1), (1, 2), (2, 0)]):
-        np.minimum.at(shortest, tri[:, i], e[:, k])
-        np.minimum.at(shortest, tri[:, j], e[:, k])
-    spacing = np.median(shortest[np.isfinite(shortest)])
-    rmin, rmax = r.min(axis=1), r.max(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        jump = (rmax - rmin) / (rmin * theta)
-        n = np.cross(b - a, c - a)
-        centroid = (a + b + c) / 3.0
-        cosang = np.abs(np.sum(n * centroid, axis=1)) / (np.linalg.norm(n, axis=1) * np.linalg.norm(centroid, axis=1))
-        incidence = np.degrees(np.arccos(np.clip(cosang, 0.0, 1.0)))
-    keep = ~(jump > max_range_jump)
-    keep &= ~(incidence > max_incidence_deg) & np.isfinite(incidence)
-    keep &= ~(theta > max_edge_factor * spacing)
-    return keep
+    for k, (i, j) in enumerate([(a, b), (b, c), (c, a)]):
+        np.minimum.at(shortest, i, e[:, k])
+        np.minimum.at(shortest, j, e[:, k])
+    finite = shortest[np.isfinite(shortest)]
+    spacing = 2 * np.arcsin(np.minimum(1.0, np.median(finite) / 2)) if len(finite) else 0.0
+    theta = 2 * np.arcsin(np.minimum(1.0, e.max(axis=1) / 2))
+    rt = np.stack([r[a], r[b], r[c]], axis=1)
+    rmin, rmax = rt.min(axis=1), rt.max(axis=1)
+    jump = rmax - rmin > max_range_jump * rmin * theta
+    n = np.cross(p[b] - p[a], p[c] - p[a])
+    centroid = (p[a] + p[b] + p[c]) / 3.0
+    scale = np.linalg.norm(n, axis=1) * np.linalg.norm(centroid, axis=1)
+    grazing = ~(scale > 0) | (np.abs(np.sum(n * centroid, axis=1)) < np.cos(np.radians(max_incidence_deg)) * scale)
+    large = theta > max_edge_factor * spacing if spacing > 0 else np.zeros(len(tri), bool)
+    return ~(jump | grazing | large)
 
 
 def polydata(points, triangles):
@@ -101,7 +99,7 @@ def run(points, target, args):
     d2.SetInputData(polydata(flat, np.zeros((0, 3), dtype=np.uint32)))
     d2.Update()
     tri = triangles_of(d2.GetOutput())
-    keep = shadow_keep(p, tri, az, el, args.max_range_jump, args.max_incidence_deg, args.max_edge_factor)
+    keep = shadow_keep(p, tri, args.max_range_jump, args.max_incidence_deg, args.max_edge_factor)
     tri = tri[keep]
     full = polydata(p, tri)
     dec = vtk.vtkDecimatePro()
