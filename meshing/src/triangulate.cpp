@@ -115,7 +115,10 @@ bool nearlyCollinear(const AngularPoints& pts, double tol_rad) {
   for (std::size_t i = 1; i < pts.size(); ++i) {
     const double dx = pts.azimuth_rad[i] - x0, dy = pts.elevation_rad[i] - y0;
     const double d2 = dx * dx + dy * dy;
-    if (d2 > far2) far2 = d2, far = i;
+    if (d2 > far2) {
+      far2 = d2;
+      far = i;
+    }
   }
   if (far2 <= tol_rad * tol_rad) return true;
   const double ux = pts.azimuth_rad[far] - x0, uy = pts.elevation_rad[far] - y0;
@@ -471,6 +474,7 @@ Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams&
     return collinear();
   }
 
+  std::size_t usable = pts.size();
   try {
     std::vector<Triangle> triangles;
     // Most scans hold no duplicates: look for them in the triangulation, and
@@ -485,6 +489,7 @@ Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams&
       // Merged points lie at least the tolerance apart (a pair right at it
       // would trip the short-edge test), so only coincidence is checked.
       outcome = triangulateAngular(cloud.points_s, pts, report.full_circle, 0.0, triangles);
+      usable = pts.size();
       if (outcome == Outcome::kDuplicates) {
         return Error::internal("triangulate", "coincident points survived duplicate merging");
       }
@@ -515,7 +520,9 @@ Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams&
   report.vertices = out.mesh.vertices_s.size();
   report.triangles = out.mesh.triangles.size();
   if (report.triangles == 0) {
-    return Error::invalid("triangulate", "no triangle left: the usable points of this 360 deg scan are too sparse");
+    return Error::invalid("triangulate",
+                          "no triangle faces the sensor: the directions of the " + std::to_string(usable) +
+                              " usable points lie in one plane through it (a great circle), or are too sparse");
   }
   return out;
 }

@@ -262,11 +262,19 @@ TEST_CASE("usable points all collinear in angle space are a triangulate error", 
   SECTION("a slanted line, three points") {
     cloud.points_s = {pointAt(4, 0.1, 0.1), pointAt(4, 0.2, 0.2), pointAt(4, 0.3, 0.3)};
   }
+  SECTION("a tilted great circle: a curve in angle space, but no solid angle") {
+    // Directions in the plane z = 0.5 y through the sensor.
+    for (int i = 0; i < 100; ++i) {
+      const double t = (i - 50) * 0.5 * kDegToRad;
+      const Eigen::Vector3d d(std::cos(t), std::sin(t), 0.5 * std::sin(t));
+      cloud.points_s.push_back((5.0 * d.normalized()).cast<float>());
+    }
+  }
   const auto r = triangulateScan(cloud, CropParams{});
   REQUIRE_FALSE(r.ok());
   CHECK(r.error().code == ta::ErrorCode::kInvalid);
   CHECK(r.error().where == "triangulate");
-  CHECK_THAT(r.error().detail, Catch::Contains("collinear"));
+  CHECK_THAT(r.error().detail, Catch::Contains("collinear") || Catch::Contains("plane through"));
 }
 
 TEST_CASE("a raster triangulates into two triangles per cell, wound counter-clockwise from the sensor",
