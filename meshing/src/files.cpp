@@ -114,8 +114,13 @@ Status writeFileBytes(const std::filesystem::path& path, std::string_view bytes)
   std::filesystem::path tmp;
   int raw_fd = -1;
   for (int attempt = 0; attempt < 16 && raw_fd < 0; ++attempt) {
-    tmp = dir / ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()) + "." +
-                 std::to_string(stamp) + "." + std::to_string(counter.fetch_add(1)));
+    // Appended piecewise: GCC 12 at -O3 misreads `"." + string` as an
+    // overlapping copy (-Wrestrict) and warnings are errors.
+    std::string name = ".";
+    name += path.filename().string();
+    name += ".tmp." + std::to_string(::getpid()) + "." + std::to_string(stamp) + "." +
+            std::to_string(counter.fetch_add(1));
+    tmp = dir / name;
     raw_fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (raw_fd < 0 && errno != EEXIST) {
       return Error::io(path.string(), "cannot create temporary file: " + errnoText(errno));
