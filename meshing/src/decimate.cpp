@@ -122,11 +122,86 @@ std::uint64_t edgeKey(std::uint32_t a, std::uint32_t b) { return (std::uint64_t{
 
 int cornerOf(const Triangle& t, std::uint32_t v) { return t[0] == v ? 0 : (t[1] == v ? 1 : (t[2] == v ? 2 : -1)); }
 
+// A min-queue of vertices keyed by their cheapest collapse, one entry per
+// vertex (an indexed binary heap): re-keying replaces the old entry instead
+// of leaving a stale one behind, which keeps memory at 20 bytes per vertex.
+class VertexQueue {
+ public:
+  explicit VertexQueue(std::size_t n) : cost_(n), onto_(n), where_(n, kNone) { heap_.reserve(n); }
+
+  bool empty() const { return heap_.empty(); }
+  std::uint32_t top() const { return heap_.front(); }
+  std::uint32_t onto(std::uint32_t v) const { return onto_[v]; }
+
+  void set(std::uint32_t v, double cost, std::uint32_t onto) {
+    onto_[v] = onto;
+    if (where_[v] == kNone) {
+      cost_[v] = cost;
+      where_[v] = static_cast<std::uint32_t>(heap_.size());
+      heap_.push_back(v);
+      up(where_[v]);
+      return;
+    }
+    const double old = cost_[v];
+    cost_[v] = cost;
+    if (cost < old) up(where_[v]);
+    else down(where_[v]);
+  }
+
+  void remove(std::uint32_t v) {
+    const std::uint32_t i = where_[v];
+    if (i == kNone) return;
+    where_[v] = kNone;
+    const std::uint32_t last = heap_.back();
+    heap_.pop_back();
+    if (i == heap_.size()) return;
+    heap_[i] = last;
+    where_[last] = i;
+    up(i);
+    down(where_[last]);
+  }
+
+ private:
+  void place(std::uint32_t i, std::uint32_t v) {
+    heap_[i] = v;
+    where_[v] = i;
+  }
+  void up(std::uint32_t i) {
+    const std::uint32_t v = heap_[i];
+    while (i > 0) {
+      const std::uint32_t parent = (i - 1) / 2;
+      if (!(cost_[v] < cost_[heap_[parent]])) break;
+      place(i, heap_[parent]);
+      i = parent;
+    }
+    place(i, v);
+  }
+  void down(std::uint32_t i) {
+    const std::uint32_t v = heap_[i];
+    const auto n = static_cast<std::uint32_t>(heap_.size());
+    for (;;) {
+      std::uint32_t child = 2 * i + 1;
+      if (child >= n) break;
+      if (child + 1 < n && cost_[heap_[child + 1]] < cost_[heap_[child]]) ++child;
+      if (!(cost_[heap_[child]] < cost_[v])) break;
+      place(i, heap_[child]);
+      i = child;
+    }
+    place(i, v);
+  }
+
+  std::vector<double> cost_;
+  std::vector<std::uint32_t> onto_;
+  std::vector<std::uint32_t> where_;  // position in heap_, or kNone
+  std::vector<std::uint32_t> heap_;
+};
+
 class Decimator {
  public:
   // The working bound sits a hair under the promised one, so rounding in the
   // independent measurement can never push a point over it.
-  Decimator(Mesh& mesh, double bound_m) : mesh_(mesh), bound_sq_(std::pow(bound_m * (1.0 - 1e-6), 2)) {
+  Decimator(Mesh& mesh, double bound_m)
+      : mesh_(mesh), bound_sq_(std::pow(bound_m * (1.0 - 1e-6), 2)), queue_(mesh.vertices_s.size()) {
     const std::size_t n = mesh.vertices_s.size();
     pos_.resize(n);
     dir_.resize(n);
@@ -186,18 +261,17 @@ class Decimator {
     }
     self_cost_.resize(n);
     for (std::uint32_t v = 0; v < n; ++v) self_cost_[v] = quadric_[v].eval(pos_[v]);
-    stamp_.assign(n, 0);
   }
 
   // Collapses until at most target_vertices remain or no collapse keeps the
   // bound. Returns whether the target was reached.
   bool run(std::size_t target_vertices) {
     for (std::uint32_t v = 0; v < pos_.size(); ++v) push(v);
-    while (alive_ > target_vertices && !heap_.empty()) {
-      const Entry e = heap_.top();
-      heap_.pop();
-      if (state_[e.v] == VertexState::kDead || e.stamp != stamp_[e.v]) continue;
-      if (!tryCollapse(e.v, e.u)) ++stamp_[e.v];  // blocked until its triangles change
+    while (alive_ > target_vertices && !queue_.empty()) {
+      const std::uint32_t v = queue_.top();
+      queue_.remove(v);
+      // A refused vertex waits, out of the queue, until its triangles change.
+      tryCollapse(v, queue_.onto(v));
     }
     return alive_ <= target_vertices;
   }
@@ -215,13 +289,6 @@ class Decimator {
   }
 
  private:
-  struct Entry {
-    double cost;
-    std::uint32_t v;
-    std::uint32_t stamp;
-    std::uint32_t u;  // the neighbour v collapses onto
-    bool operator<(const Entry& o) const { return cost > o.cost; }  // min-heap
-  };
 
   double orient(std::uint32_t a, std::uint32_t b, std::uint32_t c) const {
     return dir_[a].dot(dir_[b].cross(dir_[c]));
@@ -320,8 +387,10 @@ class Decimator {
   // Queues v under its cheapest collapse, or not at all if it has none.
   // Cost of v -> u: (Q_v + Q_u)(p_u) = Q_v(p_u) + self_cost_[u].
   void push(std::uint32_t v) {
-    ++stamp_[v];
-    if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) return;
+    if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) {
+      queue_.remove(v);
+      return;
+    }
     ring(v, ring_b_);
     double best = std::numeric_limits<double>::infinity();
     std::uint32_t best_u = kNone;
@@ -345,7 +414,8 @@ class Decimator {
         if (!hasNext(ring_b_, c.prev)) consider(c.prev);
       }
     }
-    if (best_u != kNone) heap_.push({std::max(0.0, best), v, stamp_[v], best_u});
+    if (best_u != kNone) queue_.set(v, std::max(0.0, best), best_u);
+    else queue_.remove(v);
   }
 
   // The queued collapse first; if the exact check refuses it, the others in
@@ -547,9 +617,8 @@ class Decimator {
   std::vector<double> self_cost_;  // Q_v(p_v), part of every collapse onto v
   std::vector<VertexState> state_;
   std::vector<std::uint8_t> used_;
-  std::vector<std::uint32_t> stamp_;
   std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> between_;  // boundary edge -> replaced vertices
-  std::priority_queue<Entry> heap_;
+  VertexQueue queue_;
   std::size_t alive_ = 0;
 
   std::vector<std::pair<double, std::uint32_t>> scratch_candidates_;
