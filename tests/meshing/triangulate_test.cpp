@@ -327,6 +327,33 @@ TEST_CASE("a raster triangulates into two triangles per cell, wound counter-cloc
   CHECK(long_edges < 0.02 * mesh.triangleCount());
 }
 
+TEST_CASE("a plane tilted 30 deg comes out flat, every triangle facing the sensor along the plane normal",
+          "[triangulate]") {
+  const ta::scenes::ScenePoints scene =
+      ta::scenes::scan(ta::scenes::tiltedPlane(30, 0.5), ta::scenes::squareRaster(30, 30, 0.5, -10));
+  REQUIRE(scene.size() == 61u * 61u);
+  const auto r = triangulateScan(scene.cloud, CropParams{});
+  REQUIRE(r.ok());
+  // The plane's normal in R is +z turned 30 deg toward the sensor (-x);
+  // in S, pitched by -10 deg, it is that rotated back.
+  const double t = 30 * kDegToRad, p = -10 * kDegToRad;
+  const Eigen::Vector3d n_r(-std::sin(t), 0, std::cos(t));
+  const Eigen::Vector3d n_s(std::cos(p) * n_r.x() + std::sin(p) * n_r.z(), n_r.y(),
+                            -std::sin(p) * n_r.x() + std::cos(p) * n_r.z());
+  std::size_t checked = 0, off = 0;
+  for (const auto& tri : r->mesh.triangles) {
+    if (inOneRasterLine(scene, r->source_index, tri)) continue;  // border slivers: no usable normal
+    const Eigen::Vector3d a = r->mesh.vertices_s[tri[0]].cast<double>();
+    const Eigen::Vector3d n = (r->mesh.vertices_s[tri[1]].cast<double>() - a)
+                                  .cross(r->mesh.vertices_s[tri[2]].cast<double>() - a)
+                                  .normalized();
+    ++checked;
+    off += n.dot(n_s) > 0.9999 ? 0 : 1;
+  }
+  CHECK(checked >= 2u * 60u * 60u);
+  CHECK(off == 0);
+}
+
 TEST_CASE("the tunnel comes out as a tube: floor and roof at the same x, y, no triangle from floor to roof",
           "[triangulate]") {
   constexpr double kRadius = 0.8, kAxisZ = 0.3;
