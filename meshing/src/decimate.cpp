@@ -201,16 +201,17 @@ class Decimator {
   // The working bound sits a hair under the promised one, so rounding in the
   // independent measurement can never push a point over it.
   Decimator(Mesh& mesh, double bound_m)
-      : mesh_(mesh), bound_sq_(std::pow(bound_m * (1.0 - 1e-6), 2)), queue_(mesh.vertices_s.size()) {
+      : mesh_(mesh),
+        bound_sq_(std::pow(bound_m * (1.0 - 1e-6), 2)),
+        tris_(mesh.triangles),
+        queue_(mesh.vertices_s.size()) {
     const std::size_t n = mesh.vertices_s.size();
-    pos_.resize(n);
     dir_.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
-      pos_[i] = mesh.vertices_s[i].cast<double>();
-      const double len = pos_[i].norm();
-      dir_[i] = len > 0 ? V3(pos_[i] / len) : V3(1, 0, 0);
+      const V3 p = pos(static_cast<std::uint32_t>(i));
+      const double len = p.norm();
+      dir_[i] = len > 0 ? Eigen::Vector3f((p / len).cast<float>()) : Eigen::Vector3f(1, 0, 0);
     }
-    tris_ = mesh.triangles;
     tri_alive_.assign(tris_.size(), 1);
     tri_head_.assign(tris_.size(), kNone);
     point_next_.assign(n, kNone);
@@ -234,11 +235,11 @@ class Decimator {
 
     quadric_.resize(n);
     for (const auto& t : tris_) {
-      const V3 nrm = (pos_[t[1]] - pos_[t[0]]).cross(pos_[t[2]] - pos_[t[0]]);
+      const V3 nrm = (pos(t[1]) - pos(t[0])).cross(pos(t[2]) - pos(t[0]));
       const double len = nrm.norm();
       if (!(len > 0)) continue;
       const V3 unit = nrm / len;
-      const double d = -unit.dot(pos_[t[0]]);
+      const double d = -unit.dot(pos(t[0]));
       for (const auto v : t) quadric_[v].addPlane(unit, d, 1.0);
     }
     state_.resize(n);
@@ -260,13 +261,13 @@ class Decimator {
       }
     }
     self_cost_.resize(n);
-    for (std::uint32_t v = 0; v < n; ++v) self_cost_[v] = quadric_[v].eval(pos_[v]);
+    for (std::uint32_t v = 0; v < n; ++v) self_cost_[v] = quadric_[v].eval(pos(v));
   }
 
   // Collapses until at most target_vertices remain or no collapse keeps the
   // bound. Returns whether the target was reached.
   bool run(std::size_t target_vertices) {
-    for (std::uint32_t v = 0; v < pos_.size(); ++v) push(v);
+    for (std::uint32_t v = 0; v < dir_.size(); ++v) push(v);
     while (alive_ > target_vertices && !queue_.empty()) {
       const std::uint32_t v = queue_.top();
       queue_.remove(v);
@@ -279,20 +280,20 @@ class Decimator {
   std::size_t alive() const { return alive_; }
 
   void writeBack() {
-    std::vector<Triangle> out;
-    out.reserve(tris_.size());
-    for (std::uint32_t t = 0; t < tris_.size(); ++t) {
-      if (tri_alive_[t]) out.push_back(tris_[t]);
+    std::size_t kept = 0;
+    for (std::size_t t = 0; t < tris_.size(); ++t) {
+      if (tri_alive_[t]) tris_[kept++] = tris_[t];
     }
-    mesh_.triangles = std::move(out);
+    tris_.resize(kept);
     compactVertices(mesh_);
   }
 
  private:
 
-  double orient(std::uint32_t a, std::uint32_t b, std::uint32_t c) const {
-    return dir_[a].dot(dir_[b].cross(dir_[c]));
-  }
+  V3 pos(std::uint32_t v) const { return mesh_.vertices_s[v].cast<double>(); }
+  V3 dir(std::uint32_t v) const { return dir_[v].cast<double>(); }
+
+  double orient(std::uint32_t a, std::uint32_t b, std::uint32_t c) const { return dir(a).dot(dir(b).cross(dir(c))); }
 
   // The corners of v's triangles: for each, the vertex after and before v in
   // its winding. Directed edge v->next and prev->v belong to that triangle.
@@ -315,13 +316,13 @@ class Decimator {
 
   void addBoundaryQuadric(std::uint32_t a, std::uint32_t b, std::uint32_t t) {
     const Triangle& tri = tris_[t];
-    const V3 face = (pos_[tri[1]] - pos_[tri[0]]).cross(pos_[tri[2]] - pos_[tri[0]]);
-    const V3 edge = pos_[b] - pos_[a];
+    const V3 face = (pos(tri[1]) - pos(tri[0])).cross(pos(tri[2]) - pos(tri[0]));
+    const V3 edge = pos(b) - pos(a);
     V3 m = edge.cross(face);
     const double len = m.norm();
     if (!(len > 0)) return;
     m /= len;
-    const double d = -m.dot(pos_[a]);
+    const double d = -m.dot(pos(a));
     quadric_[a].addPlane(m, d, 1.0);
     quadric_[b].addPlane(m, d, 1.0);
   }
@@ -378,7 +379,7 @@ class Decimator {
         // A boundary vertex moves only along its boundary: edge uv must have
         // a triangle on one side only.
         if (boundary && hasNext(ring_b_, u) == hasPrev(ring_b_, u)) continue;
-        out.emplace_back(std::max(0.0, quadric_[v].eval(pos_[u]) + self_cost_[u]), u);
+        out.emplace_back(std::max(0.0, quadric_[v].eval(pos(u)) + self_cost_[u]), u);
       }
     }
     std::sort(out.begin(), out.end());
@@ -396,7 +397,7 @@ class Decimator {
     std::uint32_t best_u = kNone;
     const auto consider = [&](std::uint32_t u) {
       if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) return;
-      const double cost = quadric_[v].eval(pos_[u]) + self_cost_[u];
+      const double cost = quadric_[v].eval(pos(u)) + self_cost_[u];
       if (cost < best) {
         best = cost;
         best_u = u;
@@ -457,13 +458,13 @@ class Decimator {
       Triangle nt = tris_[t];
       nt[static_cast<std::size_t>(cornerOf(nt, v))] = u;
       const double o = orient(nt[0], nt[1], nt[2]) * facing_sign_;
-      const double e = std::max({(dir_[nt[0]] - dir_[nt[1]]).squaredNorm(), (dir_[nt[1]] - dir_[nt[2]]).squaredNorm(),
-                                 (dir_[nt[2]] - dir_[nt[0]]).squaredNorm()});
+      const double e = std::max({(dir(nt[0]) - dir(nt[1])).squaredNorm(), (dir(nt[1]) - dir(nt[2])).squaredNorm(),
+                                 (dir(nt[2]) - dir(nt[0])).squaredNorm()});
       // Positive with a margin: slivers this thin would flip under rounding.
       if (!(o > 1e-6 * e)) return false;
       new_tris_.push_back({t, nt,
-                           {dir_[nt[0]].cross(dir_[nt[1]]) * facing_sign_, dir_[nt[1]].cross(dir_[nt[2]]) * facing_sign_,
-                            dir_[nt[2]].cross(dir_[nt[0]]) * facing_sign_}});
+                           {dir(nt[0]).cross(dir(nt[1])) * facing_sign_, dir(nt[1]).cross(dir(nt[2])) * facing_sign_,
+                            dir(nt[2]).cross(dir(nt[0])) * facing_sign_}});
     }
     if (new_tris_.empty()) return false;
 
@@ -476,13 +477,13 @@ class Decimator {
     assign_.resize(points_.size());
     for (std::size_t i = 0; i < points_.size(); ++i) {
       const std::uint32_t p = points_[i];
-      const V3& pp = pos_[p];
+      const V3& pp = pos(p);
       std::size_t best = kNone;
       // First the triangle the point projects into from the sensor: nearly
       // always the nearest, and cheap to find.
       for (std::size_t k = 0; k < new_tris_.size(); ++k) {
         const NewTriangle& nt = new_tris_[k];
-        const V3& d = dir_[p];
+        const V3 d = dir(p);
         if (nt.edge[0].dot(d) >= 0 && nt.edge[1].dot(d) >= 0 && nt.edge[2].dot(d) >= 0) {
           best = k;
           break;
@@ -491,12 +492,12 @@ class Decimator {
       double best_sq = std::numeric_limits<double>::infinity();
       if (best != kNone) {
         const Triangle& nt = new_tris_[best].tri;
-        best_sq = pointTriangleDistanceSq(pp, pos_[nt[0]], pos_[nt[1]], pos_[nt[2]]);
+        best_sq = pointTriangleDistanceSq(pp, pos(nt[0]), pos(nt[1]), pos(nt[2]));
       }
       if (!(best_sq <= bound_sq_)) {
         for (std::size_t k = 0; k < new_tris_.size(); ++k) {
           const Triangle& nt = new_tris_[k].tri;
-          const double d = pointTriangleDistanceSq(pp, pos_[nt[0]], pos_[nt[1]], pos_[nt[2]]);
+          const double d = pointTriangleDistanceSq(pp, pos(nt[0]), pos(nt[1]), pos(nt[2]));
           if (d < best_sq) {
             best_sq = d;
             best = k;
@@ -526,10 +527,10 @@ class Decimator {
       append(prev, v);
       chord_.between.push_back(v);
       append(v, next);
-      const V3& a = pos_[chord_.from];
-      const V3& b = pos_[chord_.to];
+      const V3& a = pos(chord_.from);
+      const V3& b = pos(chord_.to);
       for (const auto p : chord_.between) {
-        if (!(pointSegmentDistanceSq(pos_[p], a, b) <= bound_sq_)) return false;
+        if (!(pointSegmentDistanceSq(pos(p), a, b) <= bound_sq_)) return false;
       }
       chord_.prev = prev;
       chord_.next = next;
@@ -569,7 +570,7 @@ class Decimator {
       between_[edgeKey(chord_.from, chord_.to)] = std::move(chord_.between);
     }
     quadric_[u] += quadric_[v];
-    self_cost_[u] = quadric_[u].eval(pos_[u]);
+    self_cost_[u] = quadric_[u].eval(pos(u));
     affected_.swap(nv_);
     fan_[v] = {};
     state_[v] = VertexState::kDead;
@@ -606,9 +607,10 @@ class Decimator {
   Mesh& mesh_;
   double bound_sq_;
   double facing_sign_ = -1.0;
-  std::vector<V3> pos_;
-  std::vector<V3> dir_;
-  std::vector<Triangle> tris_;
+  // Unit directions as float: 12 bytes a vertex, and float rounding (6e-8)
+  // is far below the orientation margin (1e-6 of a triangle's angular size).
+  std::vector<Eigen::Vector3f> dir_;
+  std::vector<Triangle>& tris_;  // the mesh's own triangles, edited in place
   std::vector<std::uint8_t> tri_alive_;
   std::vector<std::uint32_t> tri_head_;    // first point assigned to a triangle
   std::vector<std::uint32_t> point_next_;  // next point on the same triangle
