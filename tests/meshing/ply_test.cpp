@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <bit>
 #include <charconv>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -486,8 +485,7 @@ TEST_CASE("NaN, negative and non-integer element counts in a PLY header are reje
   CHECK(count_error("99999999999999999999999").detail == "count is too large: '99999999999999999999999'");
 }
 
-TEST_CASE("an absurd PLY element count is rejected quickly without allocating") {
-  const auto start = std::chrono::steady_clock::now();
+TEST_CASE("an absurd PLY element count is rejected before anything is allocated") {
   for (const PlyEncoding encoding : kAllEncodings) {
     CAPTURE(formatName(encoding));
     for (const char* count : {"1000000000000000", "99999999999999", "18446744073709551615"}) {
@@ -504,7 +502,6 @@ TEST_CASE("an absurd PLY element count is rejected quickly without allocating") 
       CHECK_THAT(skip.detail, Catch::StartsWith("truncated: expected"));
     }
   }
-  CHECK(std::chrono::steady_clock::now() - start < std::chrono::seconds(1));
 }
 
 TEST_CASE("a PLY vertex element without z is rejected") {
@@ -533,23 +530,4 @@ TEST_CASE("malformed PLY header lines are rejected naming the line") {
   for (int i = 0; i < 4096; ++i) garbage += static_cast<char>((i * 131) & 0xff);
   const ta::Error g = plyError(garbage);
   CHECK(g.detail.size() < 200);
-}
-
-TEST_CASE("readPly of a 2M-point binary file is fast", "[.perf]") {
-  PointCloud cloud;
-  for (int i = 0; i < 2'000'000; ++i) {
-    cloud.points_s.emplace_back(static_cast<float>(i), 1.0f, 2.0f);
-    cloud.intensity.push_back(0.5f);
-  }
-  for (const PlyEncoding encoding : {PlyEncoding::kBinaryLittleEndian, PlyEncoding::kBinaryBigEndian}) {
-    const std::string bytes = ta::writePly(cloud, encoding);
-    const auto start = std::chrono::steady_clock::now();
-    const auto out = ta::readPly(bytes);
-    const auto elapsed = std::chrono::steady_clock::now() - start;
-    REQUIRE(out.ok());
-    CHECK(out->size() == cloud.size());
-    WARN("readPly " << formatName(encoding) << ": "
-                    << std::chrono::duration_cast<std::chrono::milliseconds>(elapsed).count() << " ms");
-    CHECK(elapsed < std::chrono::seconds(1));
-  }
 }

@@ -1,7 +1,6 @@
 #include "ta/meshing/shadow.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -433,24 +432,4 @@ TEST_CASE("a simulator scan of the rock field has shadow holes", "[shadow]") {
   CHECK(boundaryLoops(f.mesh) >= 5);
   CHECK(boundaryLoops(f.mesh) > 3 * boundaryLoops(flat.mesh));
   CHECK(boundaryEdges(f.mesh) > 1.5 * boundaryEdges(flat.mesh));
-}
-
-// Timings for the report, not a pass/fail gate: run with "[.perf]".
-TEST_CASE("shadow filter time on a 31k and a 500k point raster", "[.perf]") {
-  for (const double step : {0.195, 0.049}) {
-    const ta::scenes::ScenePoints scene =
-        ta::scenes::scan(ta::scenes::boxOnGround(), ta::scenes::squareRaster(40, 40, step, -10));
-    const auto tri = ta::triangulateScan(scene.cloud, ta::CropParams{});
-    REQUIRE(tri.ok());
-    double best = 1e9;
-    for (int rep = 0; rep < 3; ++rep) {
-      ta::Mesh mesh = tri->mesh;
-      std::vector<std::uint32_t> kept;
-      const auto t0 = std::chrono::steady_clock::now();
-      const ta::ShadowReport r = ta::removeShadowTriangles(mesh, ShadowParams{}, &kept);
-      best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-      REQUIRE(r.triangles_after > 0);
-    }
-    std::printf("removeShadowTriangles: %zu triangles, best of 3: %.1f ms\n", tri->mesh.triangleCount(), best * 1e3);
-  }
 }

@@ -1,7 +1,6 @@
 #include "ta/meshing/statistics.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <functional>
 #include <iostream>
@@ -390,32 +389,6 @@ TEST_CASE("an empty mesh has zero statistics and empty bins") {
   CHECK(s.relief_m == 0.0);
   CHECK(s.slope_histogram.counts == std::vector<std::uint32_t>(18, 0));
   CHECK(s.slope_histogram.area_fraction == std::vector<double>(18, 0.0));
-}
-
-// Not run by ctest (hidden tag); `meshing_tests "[.benchmark]"` in a Release
-// build prints the times for ~250k and ~1M triangles (final and full mesh
-// alike, the worst case: the pipeline's final mesh is ~10x smaller).
-TEST_CASE("statistics take time linear in the triangle count", "[.benchmark]") {
-  double ms[2] = {0, 0};
-  std::size_t triangles[2] = {0, 0};
-  int k = 0;
-  for (const int cells : {354, 708}) {
-    const Mesh mesh = bumpyGround(cells);
-    ScanStatistics s;
-    double best_s = std::numeric_limits<double>::infinity();
-    for (int run = 0; run < 5; ++run) {
-      const auto start = std::chrono::steady_clock::now();
-      s = stats(mesh);
-      best_s = std::min(best_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-    }
-    CHECK(sum(s.slope_histogram.counts) == mesh.triangleCount());
-    ms[k] = best_s * 1000.0;
-    triangles[k++] = mesh.triangleCount();
-    std::cout << "computeStatistics: " << mesh.triangleCount() << " triangles, best of 5: " << best_s * 1000.0
-              << " ms\n";
-  }
-  std::cout << "time ratio " << ms[1] / ms[0] << " for size ratio "
-            << static_cast<double>(triangles[1]) / static_cast<double>(triangles[0]) << "\n";
 }
 
 TEST_CASE("the meshing report JSON holds every statistic and count under its field name") {

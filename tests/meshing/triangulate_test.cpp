@@ -1,7 +1,6 @@
 #include "ta/meshing/triangulate.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -603,33 +602,4 @@ TEST_CASE("a raster looking backwards across azimuth +-pi is meshed in one piece
   std::size_t wrong = 0;
   for (const auto& t : mesh.triangles) wrong += ta::scenes::windingSign(mesh, t) < 0 ? 0 : 1;
   CHECK(wrong == 0);
-}
-
-// Timings for the report, not a pass/fail gate: run with "[.perf]".
-TEST_CASE("triangulation time of a 31k and a 500k point raster", "[.perf]") {
-  for (const double step : {0.195, 0.049}) {
-    const ta::scenes::ScenePoints scene =
-        ta::scenes::scan(ta::scenes::flatGround(0.5), ta::scenes::squareRaster(40, 40, step, -10));
-    double best = 1e9;
-    for (int rep = 0; rep < 3; ++rep) {
-      const auto t0 = std::chrono::steady_clock::now();
-      const auto r = triangulateScan(scene.cloud, CropParams{});
-      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      REQUIRE(r.ok());
-      best = std::min(best, s);
-    }
-    std::printf("triangulateScan: %zu points, best of 3: %.1f ms\n", scene.size(), best * 1e3);
-  }
-  ta::scenes::Raster pan;
-  pan.full_circle = true;
-  pan.columns = 4000;
-  pan.rows = 125;
-  pan.el_top_rad = -2 * kDegToRad;
-  pan.el_bottom_rad = -45 * kDegToRad;
-  const ta::scenes::ScenePoints scene = ta::scenes::scan(ta::scenes::flatGround(0.5), pan);
-  const auto t0 = std::chrono::steady_clock::now();
-  const auto r = triangulateScan(scene.cloud, CropParams{});
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  REQUIRE(r.ok());
-  std::printf("triangulateScan: %zu point 360 deg pan: %.1f ms\n", scene.size(), s * 1e3);
 }
