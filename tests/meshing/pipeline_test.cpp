@@ -2,9 +2,13 @@
 
 #include <cmath>
 #include <limits>
+#include <numbers>
+
+#include <Eigen/Geometry>
 
 #include <catch2/catch.hpp>
 
+#include "support/scenes.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
 
@@ -118,4 +122,82 @@ TEST_CASE("the sensor's max range crops the scan when it is shorter than the cro
   REQUIRE(meshed.ok());
   CHECK(meshed->report.triangulation.dropped_beyond_range > 0);
   for (const auto& v : meshed->full_resolution.vertices_s) CHECK(v.norm() <= 10.0f + 1e-4f);
+}
+
+namespace {
+
+// A scene scan as a Scan whose pose puts R's origin mast_height_m above the
+// site origin: S is R pitched by the raster's pitch, as the simulator does.
+ta::Scan sceneScan(const ta::scenes::ScenePoints& points, double mast_height_m) {
+  ta::Scan scan;
+  scan.cloud = points.cloud;
+  scan.meta.T_WS.translation_m = Eigen::Vector3d(0, 0, mast_height_m);
+  scan.meta.T_WS.rotation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(-points.raster.pitch_deg * ta::scenes::kDegToRad, Eigen::Vector3d::UnitY()));
+  scan.meta.sensor.mast_height_m = mast_height_m;
+  return scan;
+}
+
+}  // namespace
+
+TEST_CASE("a plane tilted 30 degrees meshes to slope 30, its analytic area, and a handful of vertices") {
+  namespace tt = ta::scenes;
+  const tt::Raster raster = tt::squareRaster(40, 40, 0.4);
+  const tt::ScenePoints points = tt::scan(tt::tiltedPlane(30.0), raster);
+  REQUIRE(points.size() == static_cast<std::size_t>(raster.rows * raster.columns));
+  ta::MeshingParams params;
+  params.decimation.target_ratio = 0.99;
+  auto meshed = ta::meshScan(sceneScan(points, 0.5), params);
+  REQUIRE(meshed.ok());
+  const auto& st = meshed->statistics;
+  CHECK(st.mean_slope_deg == Approx(30.0).margin(0.5));
+  CHECK(st.mean_slope_area_deg == Approx(30.0).margin(0.5));
+
+  // The analytic area of the plane seen through the raster's angular
+  // rectangle: the integral of r^2 cos(el) / |cos(incidence)| over it.
+  const double t = 30.0 * tt::kDegToRad;
+  const Eigen::Vector3d normal(-std::sin(t), 0, std::cos(t));
+  const int n = 400;
+  double area = 0;
+  const double daz = (raster.az_left_rad - raster.az_right_rad) / n;
+  const double del = (raster.el_top_rad - raster.el_bottom_rad) / n;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const double az = raster.az_right_rad + (i + 0.5) * daz, el = raster.el_bottom_rad + (j + 0.5) * del;
+      const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      const double r = 0.5 * std::cos(t) / std::abs(normal.dot(d));  // plane through (0, 0, -0.5)
+      area += r * r * std::cos(el) / std::abs(normal.dot(d)) * daz * del;
+    }
+  }
+  CHECK(st.total_area_m2 == Approx(area).epsilon(0.01));
+  // A plane needs few vertices, and the bound still holds.
+  CHECK(meshed->report.decimation.vertices_after <= static_cast<std::size_t>(0.011 * points.size()));
+  CHECK(meshed->report.decimation.measured_max_error_m <= 0.015);
+}
+
+TEST_CASE("a box in front of a wall: the perimeter is the wall's outline, the shadow hole and the box's outline") {
+  namespace tt = ta::scenes;
+  const tt::Raster raster = tt::squareRaster(40, 40, 0.4);
+  const tt::ScenePoints points = tt::scan(tt::boxInFrontOfWall(), raster);
+  auto meshed = ta::meshScan(sceneScan(points, 0.5), {});
+  REQUIRE(meshed.ok());
+  // The wall's outline: the polyline through the raster's border rays.
+  double outline = 0;
+  auto wallPoint = [&](int row, int col) {
+    const double az = raster.azimuthOf(col), el = raster.elevationOf(row);
+    const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+    return Eigen::Vector3d(d * (8.0 / d.x()));
+  };
+  for (int c = 0; c + 1 < raster.columns; ++c) {
+    outline += (wallPoint(0, c) - wallPoint(0, c + 1)).norm();
+    outline += (wallPoint(raster.rows - 1, c) - wallPoint(raster.rows - 1, c + 1)).norm();
+  }
+  for (int r = 0; r + 1 < raster.rows; ++r) {
+    outline += (wallPoint(r, 0) - wallPoint(r + 1, 0)).norm();
+    outline += (wallPoint(r, raster.columns - 1) - wallPoint(r + 1, raster.columns - 1)).norm();
+  }
+  // The box's 1 m front face, and its shadow on the wall at twice the distance.
+  const double expected = outline + 4.0 + 8.0;
+  CHECK(meshed->statistics.perimeter_m == Approx(expected).epsilon(0.05));
+  CHECK(meshed->report.decimation.measured_max_error_m <= 0.015);
 }
