@@ -20,6 +20,7 @@ cat <<MSG
     health:     curl http://$host:$port/healthz
     demo scans: $DEMO_DIR/ (PLY + sidecar JSON per scan, manifest.json, dem.asc, classes.asc)
     simulate:   $BUILD_DIR/tools/atlas simulate --help
+    mesh one:   $BUILD_DIR/tools/atlas mesh $DEMO_DIR/scan_000.ply --sidecar $DEMO_DIR/scan_000.json -o /tmp/mesh.ply --stats /tmp/stats.json
   Stop with Ctrl-C.
 
 MSG
