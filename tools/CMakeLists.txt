@@ -1,5 +1,6 @@
 add_executable(atlas
   main.cpp
+  options.cpp
   simulate.cpp
   mesh.cpp
 )

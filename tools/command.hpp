@@ -21,6 +21,10 @@ int exitCodeFor(ErrorCode code);
 // Prints "atlas: <where>: <detail>" to stderr and returns exitCodeFor(code).
 int reportError(const Error& error);
 
+// What a subcommand's parse callback sets its runner to: `run` when the usage
+// checks done after parsing passed, else a runner that reports their error.
+CommandRunner runnerFor(Status usage, CommandRunner run);
+
 void addSimulateCommand(CLI::App& root, CommandRunner& runner);
 
 // `atlas mesh SCAN -o MESH.ply`: one scan through the meshing pipeline (tools/mesh.cpp).

@@ -23,6 +23,11 @@ int reportError(const Error& error) {
   return exitCodeFor(error.code);
 }
 
+CommandRunner runnerFor(Status usage, CommandRunner run) {
+  if (usage.ok()) return run;
+  return [error = usage.error()] { return reportError(error); };
+}
+
 }  // namespace ta::tools
 
 int main(int argc, char** argv) {

@@ -3,12 +3,11 @@
 // frame, optionally the full-resolution mesh (so an outside tool can check the
 // error bound against the points it kept) and the statistics and stage report.
 //
-// Usage errors follow `atlas simulate`: a number that does not parse is
-// rejected at parse time, ranges by the pipeline's own validateMeshingParams,
-// whose field names ("decimation.max_error_m") are mapped back to the flag
-// that set them; both exit with 2 and name the flag.
+// Usage errors as in `atlas simulate` (tools/options.hpp): a number that does
+// not parse is rejected at parse time, ranges by the pipeline's own
+// validateMeshingParams, whose field names ("decimation.max_error_m") are
+// mapped back to the flag that set them; both exit with 2 and name the flag.
 
-#include <charconv>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -16,13 +15,10 @@
 #include <memory>
 #include <optional>
 #include <string>
-#include <string_view>
-#include <system_error>
-#include <type_traits>
 #include <utility>
-#include <vector>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/meshing/point_io.hpp"
 #include "ta/meshing/sidecar.hpp"
@@ -42,9 +38,6 @@ struct MeshOptions {
   MeshingParams params;
 };
 
-// Field path ("decimation.max_error_m") -> the flag that sets it.
-using FlagTable = std::vector<std::pair<std::string, std::string>>;
-
 struct MeshCommand {
   MeshOptions options;
   FlagTable flags;
@@ -52,61 +45,6 @@ struct MeshCommand {
   CLI::Option* scan_arg = nullptr;
   CLI::Option* output_flag = nullptr;
 };
-
-// Parse-time rejection with exit code 2: CLI11 turns a validator's message
-// into its own exit code, but passes a ParseError with ours through to main.
-[[noreturn]] void throwUsage(const std::string& flag, const std::string& detail) {
-  throw CLI::ParseError("atlas: " + flag + ": " + detail, 2);
-}
-
-// Strict number syntax: digits only for unsigned integers (CLI11 alone would
-// wrap "-3" to 2^64 - 3), a plain decimal or exponent form for reals.
-template <typename T>
-bool parsesAs(std::string_view text) {
-  if (text.empty()) return false;
-  T value{};
-  const char* end = text.data() + text.size();
-  if constexpr (std::is_integral_v<T>) {
-    if (text.front() < '0' || text.front() > '9') return false;
-    const auto [ptr, ec] = std::from_chars(text.data(), end, value);
-    return ec == std::errc() && ptr == end;
-  } else {
-    const auto [ptr, ec] = std::from_chars(text.data(), end, value, std::chars_format::general);
-    return ec == std::errc() && ptr == end;
-  }
-}
-
-// Declares a numeric option bound to `target` (its current value is the
-// default shown in --help) and records that it sets `field`.
-template <typename T>
-void addNumber(MeshCommand& cmd, const std::string& flag, const std::string& field, T& target,
-               const std::string& help) {
-  cmd.flags.emplace_back(field, flag);
-  cmd.app->add_option(flag, target, help + " [" + field + "]")
-      ->capture_default_str()
-      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)
-      ->check(
-          [flag](const std::string& text) -> std::string {
-            if (!parsesAs<T>(text)) {
-              throwUsage(flag, "'" + text + "' is not " +
-                                   (std::is_integral_v<T> ? "a whole number >= 0" : "a number"));
-            }
-            return {};
-          },
-          "", "");
-}
-
-// Maps a params error on a field to the flag that set it, keeping the field.
-Error onFlag(const FlagTable& flags, Error error) {
-  for (const auto& [field, flag] : flags) {
-    if (error.where == field) {
-      error.detail += " (" + field + ")";
-      error.where = flag;
-      break;
-    }
-  }
-  return error;
-}
 
 // Usage CLI11 cannot check with our exit code: stray arguments and the two
 // required paths.
@@ -210,29 +148,28 @@ void addMeshCommand(CLI::App& root, CommandRunner& runner) {
   app->add_option("--stats", o.stats_path, "Also write the statistics and stage report as JSON")
       ->type_name("STATS.json");
 
-  addNumber(*cmd, "--target-ratio", "decimation.target_ratio", p.decimation.target_ratio,
-            "Fraction of the vertices to remove, [0, 1)");
-  addNumber(*cmd, "--max-error-m", "decimation.max_error_m", p.decimation.max_error_m,
+  addNumber(*app, cmd->flags, "--target-ratio", "decimation.target_ratio",
+            p.decimation.target_ratio, "Fraction of the vertices to remove, [0, 1)");
+  addNumber(*app, cmd->flags, "--max-error-m", "decimation.max_error_m", p.decimation.max_error_m,
             "The bound: every retained point within this distance of the final mesh, m");
-  addNumber(*cmd, "--max-range-m", "crop.max_range_m", p.crop.max_range_m,
+  addNumber(*app, cmd->flags, "--max-range-m", "crop.max_range_m", p.crop.max_range_m,
             "Drop points farther than this, m (the sensor's max_range_m wins when smaller)");
-  addNumber(*cmd, "--max-range-jump", "shadow.max_range_jump", p.shadow.max_range_jump,
+  addNumber(*app, cmd->flags, "--max-range-jump", "shadow.max_range_jump", p.shadow.max_range_jump,
             "Shadow filter: range jump over range times angular size");
-  addNumber(*cmd, "--max-incidence-deg", "shadow.max_incidence_deg", p.shadow.max_incidence_deg,
+  addNumber(*app, cmd->flags, "--max-incidence-deg", "shadow.max_incidence_deg",
+            p.shadow.max_incidence_deg,
             "Shadow filter: largest angle between a triangle's normal and the sensor ray, deg");
-  addNumber(*cmd, "--max-edge-factor", "shadow.max_edge_factor", p.shadow.max_edge_factor,
+  addNumber(*app, cmd->flags, "--max-edge-factor", "shadow.max_edge_factor",
+            p.shadow.max_edge_factor,
             "Shadow filter: longest angular edge over the scan's typical angular spacing");
-  addNumber(*cmd, "--slope-bin-deg", "statistics.slope_bin_deg", p.statistics.slope_bin_deg,
-            "Slope histogram bin width, deg; must divide 90");
-  addNumber(*cmd, "--effective-range-drop", "statistics.effective_range_drop", p.statistics.effective_range_drop,
+  addNumber(*app, cmd->flags, "--slope-bin-deg", "statistics.slope_bin_deg",
+            p.statistics.slope_bin_deg, "Slope histogram bin width, deg; must divide 90");
+  addNumber(*app, cmd->flags, "--effective-range-drop", "statistics.effective_range_drop",
+            p.statistics.effective_range_drop,
             "Farthest retained points set aside for effective_range_m");
 
   app->callback([cmd, &runner] {
-    if (Status st = finishUsage(*cmd); !st.ok()) {
-      runner = [error = st.error()] { return reportError(error); };
-      return;
-    }
-    runner = [cmd] { return runMesh(cmd->options, cmd->flags); };
+    runner = runnerFor(finishUsage(*cmd), [cmd] { return runMesh(cmd->options, cmd->flags); });
   });
 }
 

@@ -21,11 +21,11 @@
 #include <string>
 #include <string_view>
 #include <system_error>
-#include <type_traits>
 #include <utility>
 #include <vector>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/dem.hpp"
 #include "ta/sim/lidar.hpp"
@@ -42,9 +42,6 @@ struct SimulateOptions {
   double dem_cell_m = 1.0;
 };
 
-// Field path ("lidar.noise_sigma_m") -> the flag that sets it ("--noise-m").
-using FlagTable = std::vector<std::pair<std::string, std::string>>;
-
 // The parser's state: values, the flag table, and what is needed to check
 // usage once parsing is done.
 struct SimulateCommand {
@@ -55,67 +52,6 @@ struct SimulateCommand {
   CLI::Option* out_flag = nullptr;
   CLI::App* app = nullptr;
 };
-
-// Parse-time rejection with exit code 2. CLI11 catches only ValidationError
-// from validators; a ParseError carrying its own exit code reaches main.
-[[noreturn]] void throwUsage(const std::string& flag, const std::string& detail) {
-  throw CLI::ParseError("atlas: " + flag + ": " + detail, 2);
-}
-
-// Strict number syntax: digits only for unsigned integers (CLI11 alone would
-// wrap "-3" to 2^64 - 3), a plain decimal or exponent form for reals.
-template <typename T>
-bool parsesAs(std::string_view text) {
-  if (text.empty()) return false;
-  T value{};
-  const char* end = text.data() + text.size();
-  if constexpr (std::is_integral_v<T>) {
-    if (text.front() < '0' || text.front() > '9') return false;
-    const auto [ptr, ec] = std::from_chars(text.data(), end, value);
-    return ec == std::errc() && ptr == end;
-  } else {
-    const auto [ptr, ec] = std::from_chars(text.data(), end, value, std::chars_format::general);
-    return ec == std::errc() && ptr == end;
-  }
-}
-
-template <typename T>
-const char* typeWords() {
-  if constexpr (std::is_integral_v<T>) return "a whole number >= 0";
-  return "a number";
-}
-
-std::string firstName(const std::string& names) { return names.substr(0, names.find(',')); }
-
-// Declares a numeric option bound to `target` (its current value is the
-// default shown in --help) and records that it sets `field`.
-template <typename T>
-CLI::Option* addNumber(SimulateCommand& cmd, const std::string& names, const std::string& field, T& target,
-                       const std::string& help) {
-  const std::string flag = firstName(names);
-  cmd.flags.emplace_back(field, flag);
-  return cmd.app->add_option(names, target, help + " [" + field + "]")
-      ->capture_default_str()
-      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)
-      ->check(
-          [flag](const std::string& text) -> std::string {
-            if (!parsesAs<T>(text)) throwUsage(flag, "'" + text + "' is not " + typeWords<T>());
-            return {};
-          },
-          "", "");
-}
-
-// Maps a simulator error on a field to the flag that set it, keeping the field.
-Error onFlag(const FlagTable& flags, Error error) {
-  for (const auto& [field, flag] : flags) {
-    if (error.where == field) {
-      error.detail += " (" + field + ")";
-      error.where = flag;
-      break;
-    }
-  }
-  return error;
-}
 
 // "X,Y,YAW_DEG": a rover pose in W (metres) and heading (degrees from east).
 Result<sim::RoverPose2d> parseAt(const std::string& text) {
@@ -232,47 +168,53 @@ void addSimulateCommand(CLI::App& root, CommandRunner& runner) {
 
   cmd->out_flag = app->add_option("--out", o.out_dir, "Folder to write into, created if missing (required)")
                       ->type_name("DIR");
-  addNumber(*cmd, "--seed", "site.seed", o.site.seed, "Site and scan seed: terrain, rocks, poses, noise, scan ids");
-  cmd->campaign_flag =
-      addNumber(*cmd, "--campaign,--scan-count", "campaign.scan_count", o.campaign.scan_count,
-                "Scans to write from sampled poses, balanced flat/hill/obstacles; a bare --campaign means 91")
-          ->expected(0, 1);
+  addNumber(*app, cmd->flags, "--seed", "site.seed", o.site.seed,
+            "Site and scan seed: terrain, rocks, poses, noise, scan ids");
+  cmd->campaign_flag = addNumber(*app, cmd->flags, "--campaign,--scan-count", "campaign.scan_count",
+                                 o.campaign.scan_count,
+                                 "Scans to write from sampled poses, balanced flat/hill/obstacles; "
+                                 "a bare --campaign means 91")
+                           ->expected(0, 1);
   app->add_option("--at", cmd->at, "One scan from this rover pose instead of a campaign (written as scan_000)")
       ->type_name("X,Y,YAW_DEG");
   app->add_option("--rover-id", o.campaign.rover_id, "Rover id written into every sidecar [campaign.rover_id]")
       ->capture_default_str();
   cmd->flags.emplace_back("campaign.rover_id", "--rover-id");
   app->add_flag("--dem", o.dem, "Also write the coarse DEM and the ground-truth class grid");
-  addNumber(*cmd, "--dem-cell-m", "dem.cell_m", o.dem_cell_m, "DEM cell size, m");
+  addNumber(*app, cmd->flags, "--dem-cell-m", "dem.cell_m", o.dem_cell_m, "DEM cell size, m");
 
   sim::LidarParams& l = o.campaign.lidar;
-  addNumber(*cmd, "--points,--target-points", "lidar.target_points", l.target_points,
+  addNumber(*app, cmd->flags, "--points,--target-points", "lidar.target_points", l.target_points,
             "Returned points wanted per scan");
   app->add_flag("--pan", l.pan, "360 deg pan instead of the 40 x 40 deg raster");
-  addNumber(*cmd, "--hfov-deg", "lidar.hfov_deg", l.hfov_deg, "Horizontal field of view, deg (ignored with --pan)");
-  addNumber(*cmd, "--vfov-deg", "lidar.vfov_deg", l.vfov_deg, "Vertical field of view, deg");
-  addNumber(*cmd, "--pitch-deg,--sensor-pitch-deg", "lidar.sensor_pitch_deg", l.sensor_pitch_deg,
+  addNumber(*app, cmd->flags, "--hfov-deg", "lidar.hfov_deg", l.hfov_deg,
+            "Horizontal field of view, deg (ignored with --pan)");
+  addNumber(*app, cmd->flags, "--vfov-deg", "lidar.vfov_deg", l.vfov_deg,
+            "Vertical field of view, deg");
+  addNumber(*app, cmd->flags, "--pitch-deg,--sensor-pitch-deg", "lidar.sensor_pitch_deg",
+            l.sensor_pitch_deg,
             "Sensor boresight elevation relative to the rover, deg (negative looks down)");
-  addNumber(*cmd, "--mast-height-m", "lidar.mast_height_m", l.mast_height_m, "Sensor height above the ground, m");
-  addNumber(*cmd, "--noise-m,--noise-sigma-m", "lidar.noise_sigma_m", l.noise_sigma_m,
+  addNumber(*app, cmd->flags, "--mast-height-m", "lidar.mast_height_m", l.mast_height_m,
+            "Sensor height above the ground, m");
+  addNumber(*app, cmd->flags, "--noise-m,--noise-sigma-m", "lidar.noise_sigma_m", l.noise_sigma_m,
             "Gaussian range noise, 1 sigma, m");
-  addNumber(*cmd, "--max-range-m", "lidar.max_range_m", l.max_range_m, "Returns beyond this range are dropped, m");
-  addNumber(*cmd, "--threads", "lidar.threads", l.threads, "Worker threads, 0 = all cores (output does not change)");
+  addNumber(*app, cmd->flags, "--max-range-m", "lidar.max_range_m", l.max_range_m,
+            "Returns beyond this range are dropped, m");
+  addNumber(*app, cmd->flags, "--threads", "lidar.threads", l.threads,
+            "Worker threads, 0 = all cores (output does not change)");
 
   sim::SiteParams& s = o.site;
-  addNumber(*cmd, "--roughness-m", "site.roughness_m", s.roughness_m, "Amplitude of the ground's fractal noise, m");
-  addNumber(*cmd, "--rock-k-flat,--flat-rock-k", "site.flat_rock_k", s.flat_rock_k,
+  addNumber(*app, cmd->flags, "--roughness-m", "site.roughness_m", s.roughness_m,
+            "Amplitude of the ground's fractal noise, m");
+  addNumber(*app, cmd->flags, "--rock-k-flat,--flat-rock-k", "site.flat_rock_k", s.flat_rock_k,
             "Golombek-Rapp rock coverage k of the flat zone and the hill");
-  addNumber(*cmd, "--rock-k-field,--field-rock-k", "site.field_rock_k", s.field_rock_k,
+  addNumber(*app, cmd->flags, "--rock-k-field,--field-rock-k", "site.field_rock_k", s.field_rock_k,
             "Golombek-Rapp rock coverage k of the rock field (x >= 40 m)");
-  addNumber(*cmd, "--hill-height-m", "site.hill_height_m", s.hill_height_m, "Hill crest above the ground, m");
+  addNumber(*app, cmd->flags, "--hill-height-m", "site.hill_height_m", s.hill_height_m,
+            "Hill crest above the ground, m");
 
   app->callback([cmd, &runner] {
-    if (auto st = finishUsage(*cmd); !st.ok()) {
-      runner = [error = st.error()] { return reportError(error); };
-      return;
-    }
-    runner = [cmd] { return runSimulate(cmd->options, cmd->flags); };
+    runner = runnerFor(finishUsage(*cmd), [cmd] { return runSimulate(cmd->options, cmd->flags); });
   });
 }
 
