@@ -39,7 +39,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // CLI11 prints the help or the message; its own codes for usage errors
+    // (106, 114, ...) become ours (command.hpp): 2.
+    return app.exit(e) == 0 ? 0 : 2;
   }
   if (!runner) return 2;
   return runner();
