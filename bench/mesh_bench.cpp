@@ -203,7 +203,11 @@ void runVtkComparison(const std::vector<ta::Scan>& scans, const std::map<double,
   const ta::ShadowParams shadow;
   char targets_arg[128] = {0};
   std::string targets_list;
-  for (const double t : targets) targets_list += (targets_list.empty() ? "" : ",") + std::to_string(t);
+  for (const double t : targets) {
+    // Piecewise: GCC 12 at -O3 misreads `"," + string` as an overlapping copy (-Wrestrict).
+    if (!targets_list.empty()) targets_list += ',';
+    targets_list += std::to_string(t);
+  }
   std::snprintf(targets_arg, sizeof targets_arg, "%s", targets_list.c_str());
   const std::string command = "/usr/bin/python3 " + sourceDir() + "/vtk_pipeline.py --dir " + dir.string() +
                               " --scans " + std::to_string(scans.size()) + " --targets " + targets_arg +
