@@ -604,20 +604,7 @@ std::string writePly(const PointCloud& cloud, PlyEncoding encoding) {
 
   const std::size_t n = cloud.size();
   if (encoding == PlyEncoding::kAscii) {
-    out.reserve(out.size() + n * (with_intensity ? 48 : 36));
-    for (std::size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3f& p = cloud.points_s[i];
-      text::appendShortest(out, p.x());
-      out += ' ';
-      text::appendShortest(out, p.y());
-      out += ' ';
-      text::appendShortest(out, p.z());
-      if (with_intensity) {
-        out += ' ';
-        text::appendShortest(out, cloud.intensity[i]);
-      }
-      out += '\n';
-    }
+    text::appendPointLines(out, cloud, with_intensity);
     return out;
   }
   const bool file_little = encoding == PlyEncoding::kBinaryLittleEndian;

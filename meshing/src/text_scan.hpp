@@ -14,6 +14,8 @@
 #include <system_error>
 #include <type_traits>
 
+#include "ta/meshing/scan.hpp"
+
 namespace ta::text {
 
 // Walks `text` line by line. Lines end at "\n"; a trailing "\r" is dropped so
@@ -122,6 +124,25 @@ inline void appendShortest(std::string& out, float value) {
   const auto [ptr, ec] = std::to_chars(buf, buf + sizeof(buf), value);
   (void)ec;  // 32 bytes always hold a float
   out.append(buf, static_cast<std::size_t>(ptr - buf));
+}
+
+// One "x y z[ intensity]\n" line per point, shortest round-trip form: the
+// body of an XYZ file and of an ascii PLY alike.
+inline void appendPointLines(std::string& out, const PointCloud& cloud, bool with_intensity) {
+  out.reserve(out.size() + cloud.size() * (with_intensity ? 48 : 36));
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.points_s[i];
+    appendShortest(out, p.x());
+    out += ' ';
+    appendShortest(out, p.y());
+    out += ' ';
+    appendShortest(out, p.z());
+    if (with_intensity) {
+      out += ' ';
+      appendShortest(out, cloud.intensity[i]);
+    }
+    out += '\n';
+  }
 }
 
 }  // namespace ta::text

@@ -114,20 +114,7 @@ std::string writeXyz(const PointCloud& cloud) {
   assert(cloud.intensity.empty() || cloud.intensity.size() == cloud.points_s.size());
   const bool with_intensity = cloud.hasIntensity() && cloud.intensity.size() == cloud.points_s.size();
   std::string out;
-  out.reserve(cloud.size() * (with_intensity ? 48 : 36));
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const Eigen::Vector3f& p = cloud.points_s[i];
-    text::appendShortest(out, p.x());
-    out += ' ';
-    text::appendShortest(out, p.y());
-    out += ' ';
-    text::appendShortest(out, p.z());
-    if (with_intensity) {
-      out += ' ';
-      text::appendShortest(out, cloud.intensity[i]);
-    }
-    out += '\n';
-  }
+  text::appendPointLines(out, cloud, with_intensity);
   return out;
 }
 
