@@ -25,6 +25,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <queue>
@@ -658,8 +659,10 @@ Status validateDecimationParams(const DecimationParams& params, const std::strin
   if (!std::isfinite(params.target_ratio) || params.target_ratio < 0 || params.target_ratio >= 1) {
     return Error::invalid(where + ".target_ratio", "must be within [0, 1)");
   }
-  if (!std::isfinite(params.max_error_m) || params.max_error_m <= 0 || params.max_error_m > 10) {
-    return Error::invalid(where + ".max_error_m", "must be within (0, 10] m");
+  // Below a micrometre the bound is lost in the rounding of float vertices
+  // and of the measurement itself.
+  if (!std::isfinite(params.max_error_m) || params.max_error_m < 1e-6 || params.max_error_m > 10) {
+    return Error::invalid(where + ".max_error_m", "must be within [1e-6, 10] m");
   }
   if (!std::isfinite(params.reserved_error_m) || params.reserved_error_m < 0 ||
       params.reserved_error_m >= params.max_error_m) {
@@ -673,6 +676,7 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   for (const auto& t : mesh.triangles) {
     for (const auto v : t) {
       if (v >= mesh.vertices_s.size()) return Error::invalid("decimate", "a triangle refers to a missing vertex");
+      if (!mesh.vertices_s[v].allFinite()) return Error::invalid("decimate", "a vertex is not finite");
     }
   }
   DecimationReport report;
@@ -706,8 +710,10 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
       1.0 - static_cast<double>(report.vertices_after) / static_cast<double>(report.vertices_before);
   report.measured_max_error_m = measureMaxError(input_points, mesh);
   if (!(report.measured_max_error_m <= report.bound_m)) {
-    return Error::internal("decimate", "measured max error " + std::to_string(report.measured_max_error_m) +
-                                           " m exceeds the bound " + std::to_string(report.bound_m) + " m");
+    char detail[128];
+    std::snprintf(detail, sizeof detail, "measured max error %.9g m exceeds the bound %.9g m",
+                  report.measured_max_error_m, report.bound_m);
+    return Error::internal("decimate", detail);
   }
   return report;
 }

@@ -28,11 +28,13 @@ Status validateSensorInfo(const SensorInfo& s, const std::string& where) {
   if (!std::isfinite(s.mast_height_m) || s.mast_height_m < 0 || s.mast_height_m > 10) {
     return bad("mast_height_m", "must be within [0, 10] m");
   }
-  if (!std::isfinite(s.hfov_deg) || s.hfov_deg <= 0 || s.hfov_deg > 360) {
-    return bad("hfov_deg", "must be within (0, 360] degrees");
+  // A field of view under 0.01 deg is no scanner, and would make the
+  // coverage statistics divide by next to nothing.
+  if (!std::isfinite(s.hfov_deg) || s.hfov_deg < 0.01 || s.hfov_deg > 360) {
+    return bad("hfov_deg", "must be within [0.01, 360] degrees");
   }
-  if (!std::isfinite(s.vfov_deg) || s.vfov_deg <= 0 || s.vfov_deg > 180) {
-    return bad("vfov_deg", "must be within (0, 180] degrees");
+  if (!std::isfinite(s.vfov_deg) || s.vfov_deg < 0.01 || s.vfov_deg > 180) {
+    return bad("vfov_deg", "must be within [0.01, 180] degrees");
   }
   if (!std::isfinite(s.max_range_m) || s.max_range_m <= 0 || s.max_range_m > 10000) {
     return bad("max_range_m", "must be within (0, 10000] m");

@@ -1104,3 +1104,49 @@ TEST_CASE("decimate on the pipeline's own mesh of a random cloud keeps the bound
   const ta::MeshedScan meshed = meshOk(scanOf(field), keep_all);
   checkDecimateEverywhere(meshed.full_resolution, false);
 }
+
+TEST_CASE("a bound below a micrometre is refused, naming the field, not failed as an internal error") {
+  ta::Scan scan;
+  scan.cloud.points_s = {{5.03f, -0.67f, -0.42f}, {5.2f, 0.42f, -0.65f}, {5.01f, 0.03f, 0.66f}};
+  for (const double bound : {1e-17, 1e-300, 9e-7}) {
+    ta::MeshingParams params;
+    params.decimation.max_error_m = bound;
+    params.decimation.target_ratio = 0;
+    const auto meshed = ta::meshScan(scan, params);
+    REQUIRE_FALSE(meshed.ok());
+    CHECK(meshed.error().code == ta::ErrorCode::kInvalid);
+    CHECK(meshed.error().where == "decimation.max_error_m");
+  }
+  ta::MeshingParams params;
+  params.decimation.max_error_m = 1e-6;
+  CHECK(ta::meshScan(scan, params).ok());
+}
+
+TEST_CASE("a field of view too narrow for a scanner is refused before it can blow up the coverage") {
+  ta::Scan scan;
+  scan.cloud.points_s = {{2, -1, -0.5f}, {2, 1, -0.5f}, {4, 0, -0.5f}, {3, 0.2f, -0.5f}};
+  for (const double fov : {1e-310, 5e-324, 0.001}) {
+    scan.meta.sensor.hfov_deg = fov;
+    const auto meshed = ta::meshScan(scan, {});
+    REQUIRE_FALSE(meshed.ok());
+    CHECK(meshed.error().where == "sensor.hfov_deg");
+  }
+  scan.meta.sensor.hfov_deg = 40;
+  scan.meta.sensor.vfov_deg = 1e-9;
+  const auto meshed = ta::meshScan(scan, {});
+  REQUIRE_FALSE(meshed.ok());
+  CHECK(meshed.error().where == "sensor.vfov_deg");
+}
+
+TEST_CASE("decimate refuses a mesh with a non-finite vertex and leaves it unchanged") {
+  Mesh mesh;
+  mesh.vertices_s = {{5, 0, 0}, {5, 1, 0}, {5, 0, 1}, {5, 1, std::numeric_limits<float>::quiet_NaN()}};
+  mesh.triangles = {{0, 1, 2}, {1, 3, 2}};
+  const Mesh before = mesh;
+  const auto report = ta::decimate(mesh, {0.9, 0.015, 0.0});
+  REQUIRE_FALSE(report.ok());
+  CHECK(report.error().code == ta::ErrorCode::kInvalid);
+  CHECK(report.error().where == "decimate");
+  CHECK(mesh.triangles == before.triangles);
+  CHECK(mesh.vertices_s.size() == before.vertices_s.size());
+}
