@@ -28,7 +28,6 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
-#include <queue>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -296,7 +295,6 @@ class Decimator {
     return alive_ <= target_vertices;
   }
 
-  std::size_t alive() const { return alive_; }
 
   void writeBack() {
     std::size_t kept = 0;
@@ -446,8 +444,7 @@ class Decimator {
       return true;
     }
     candidates(v, scratch_candidates_);
-    const std::vector<std::pair<double, std::uint32_t>> cands = scratch_candidates_;
-    for (const auto& c : cands) {
+    for (const auto& c : scratch_candidates_) {  // nothing below refills it before we return
       if (c.second == first) continue;
       if (checkCollapse(v, c.second)) {
         applyCollapse(v, c.second);

@@ -24,6 +24,8 @@
 namespace ta {
 namespace {
 
+using text::showText;
+
 enum class ScalarType : std::uint8_t { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, kFloat64 };
 
 struct TypeName {
@@ -103,19 +105,6 @@ struct VertexLayout {
 
 std::string lineWhere(std::size_t line_no) { return "ply: line " + std::to_string(line_no); }
 std::string byteWhere(std::size_t offset) { return "ply: byte " + std::to_string(offset); }
-
-// Quotes input text for an error message, short and printable even when the
-// "text" is binary garbage.
-std::string showText(std::string_view s) {
-  constexpr std::size_t kMax = 40;
-  std::string out = "'";
-  for (std::size_t i = 0; i < s.size() && i < kMax; ++i) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    out += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
-  }
-  if (s.size() > kMax) out += "...";
-  return out + "'";
-}
 
 bool parseType(std::string_view name, ScalarType& out) {
   for (const auto& t : kTypeNames) {

@@ -117,6 +117,19 @@ inline CountParse parseCount(std::string_view token, std::uint64_t& out) {
   return CountParse::kOk;
 }
 
+// Quotes input text for an error message, short and printable even when the
+// "text" is binary garbage.
+inline std::string showText(std::string_view s) {
+  constexpr std::size_t kMax = 40;
+  std::string out = "'";
+  for (std::size_t i = 0; i < s.size() && i < kMax; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    out += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  if (s.size() > kMax) out += "...";
+  return out + "'";
+}
+
 // Shortest text that reads back as exactly `value` ("nan", "inf", "-inf" for
 // non-finite values, which parseReal accepts).
 inline void appendShortest(std::string& out, float value) {

@@ -25,19 +25,10 @@
 namespace ta {
 namespace {
 
+using text::showText;
+
 std::string lineWhere(std::string_view stage, std::size_t line_no) {
   return std::string(stage) + ": line " + std::to_string(line_no);
-}
-
-std::string showText(std::string_view s) {
-  constexpr std::size_t kMax = 40;
-  std::string out = "'";
-  for (std::size_t i = 0; i < s.size() && i < kMax; ++i) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    out += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
-  }
-  if (s.size() > kMax) out += "...";
-  return out + "'";
 }
 
 std::string formatNumber(double v) {
