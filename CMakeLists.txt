@@ -26,6 +26,9 @@ find_package(Boost 1.74 REQUIRED COMPONENTS system)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(SQLite3 REQUIRED)
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
+find_package(zstd REQUIRED)
+find_package(ZLIB REQUIRED)
 find_package(Catch2 2.13 REQUIRED)
 
 # Warnings live on an interface target so they apply to our code only.

@@ -8,12 +8,10 @@ add_custom_command(
   DEPENDS ${ta_schema_files} ${PROJECT_SOURCE_DIR}/schema/embed.cmake
   COMMENT "Embedding schema migrations")
 
-add_library(ta_storage STATIC
-  src/database.cpp
-  src/atlas.cpp
-  ${ta_migrations_cpp}
-)
+# Every .cpp under src/ is part of the library.
+file(GLOB ta_storage_sources CONFIGURE_DEPENDS src/*.cpp)
+add_library(ta_storage STATIC ${ta_storage_sources} ${ta_migrations_cpp})
 target_include_directories(ta_storage PUBLIC include PRIVATE src)
 target_link_libraries(ta_storage
   PUBLIC ta_meshing
-  PRIVATE ta_warnings ta_sanitize SQLite::SQLite3 draco::draco)
+  PRIVATE ta_warnings ta_sanitize SQLite::SQLite3 draco::draco OpenSSL::Crypto zstd::libzstd_shared)

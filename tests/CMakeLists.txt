@@ -45,6 +45,9 @@ ta_add_test_binary(server_tests
 target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
 add_dependencies(server_tests atlasd)
 
+# Storage tests may reach the module's private headers (codec, migrations).
+file(GLOB ta_storage_test_sources CONFIGURE_DEPENDS storage/*_test.cpp)
 ta_add_test_binary(storage_tests
-  SOURCES storage/atlas_test.cpp
-  LIBS ta_storage SQLite::SQLite3)
+  SOURCES ${ta_storage_test_sources}
+  LIBS ta_storage ta_sim SQLite::SQLite3)
+target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
