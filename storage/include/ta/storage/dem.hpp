@@ -1,0 +1,132 @@
+#pragma once
+// The site's coarse DEM: a raster of heights in the site frame W, its ESRI
+// ASCII grid text form, bilinear sampling, and its cut into tiles for storage
+// as blobs. Pure logic: no SQL, no files.
+//
+//   y (north)
+//   ^      col 0    col 1          col ncols-1
+//   |    +--------+--------+ ... +--------+  <- y0_m + nrows * cell_m
+//   |    | row nrows-1 (northmost; the FIRST line of an ESRI grid)
+//   |    +--------+--------+ ... +--------+
+//   |    |   ...  |   x = centre of (1, 0): (x0 + 1.5 cell, y0 + 0.5 cell)
+//   |    +--------+--------+ ... +--------+
+//   |    | row 0 (southmost; heights_m[0 .. ncols-1]; the LAST ESRI line)
+//   |    +--------+--------+ ... +--------+  <- y0_m
+//   |    ^ x0_m                           ^ x0_m + ncols * cell_m
+//   +--------------------------------------------> x (east)
+//
+// Limits (checked by validateDemGrid, parseEsriAscii and assembleDem):
+// - 1 <= ncols, 1 <= nrows, ncols * nrows <= kMaxDemCells (2^28 cells,
+//   1 GiB of float32; a 0.05 m grid of 800 m x 800 m fits);
+// - kMinDemCellM <= cell_m, finite;
+// - the whole grid, corners included, lies within +-kMaxDemCoordM of W's
+//   origin, so a double holds any position in it to better than 2e-8 m.
+// Heights are float32 (7 significant digits: 0.5 mm at 4 km of relief);
+// positions and cell sizes are doubles and are written and read back bit
+// for bit.
+
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "ta/meshing/result.hpp"
+
+namespace ta::storage {
+
+inline constexpr std::size_t kMaxDemCells = std::size_t{1} << 28;
+inline constexpr double kMinDemCellM = 1e-4;
+inline constexpr double kMaxDemCoordM = 1e8;
+
+// A raster of heights in the site frame W (x east, y north, z up, metres).
+struct DemGrid {
+  // W position of the lower-left corner of the lower-left cell (ESRI
+  // xllcorner/yllcorner).
+  double x0_m = 0, y0_m = 0;
+  double cell_m = 1;  // square cells
+  std::size_t ncols = 0, nrows = 0;
+  // ncols*nrows, row-major, row 0 = the SOUTHMOST row; NaN where nodata.
+  std::vector<float> heights_m;
+
+  // Height of cell (col, row), NaN for nodata. Precondition: col < ncols,
+  // row < nrows, heights_m sized ncols * nrows (asserted).
+  float at(std::size_t col, std::size_t row) const;
+};
+
+// Checks a grid against the limits above and that heights_m holds exactly
+// ncols * nrows values, each finite or NaN (an infinity is not nodata).
+// Errors: kInvalid naming the field under `where` ("dem.cell_m",
+// "dem.x0_m", "dem.heights_m", ...); kTooLarge ("dem") past kMaxDemCells.
+Status validateDemGrid(const DemGrid& grid, const std::string& where = "dem");
+
+// Reads an ESRI ASCII grid: header lines "key value" for ncols, nrows,
+// xllcorner or xllcenter, yllcorner or yllcenter, cellsize and the optional
+// NODATA_value (keys case-insensitive, in any order, each once), then nrows
+// lines of ncols whitespace-separated numbers, the NORTH row first. Blank
+// lines are skipped, "\r\n" reads as "\n", a UTF-8 byte order mark is
+// skipped. Numbers are parsed locale-free (std::from_chars; a leading "+"
+// is accepted). A value is nodata (NaN) when it equals NODATA_value once both
+// are rounded to float32; every other value must be finite and within the
+// float32 range. xllcenter/yllcenter give x0_m = xllcenter - cellsize / 2.
+// The header counts are checked against the limits and against the bytes that
+// follow (at least 2 per value) before anything is allocated.
+// Errors: kInvalid with where "dem: line N" naming the problem (unknown,
+// duplicate or missing key, bad or non-finite number, too few or too many
+// values on a line, too few or too many rows, a value out of range);
+// kTooLarge ("dem: line N") when ncols * nrows is over kMaxDemCells.
+Result<DemGrid> parseEsriAscii(std::string_view text);
+
+// Writes `grid` as an ESRI ASCII grid (xllcorner/yllcorner, keys as ESRI
+// spells them, "\n" line ends) that parseEsriAscii reads back bit for bit:
+// positions and cell size in shortest round-trip decimal, heights as the
+// shortest decimal of their float32, NaN cells as the NODATA_value. `nodata`
+// is used unless it is not finite or equals a valid height as float32; then
+// the float32 just below the lowest height is used instead (-9999 for a grid
+// without valid heights; -1e39, which reads as float32 -inf, in the absurd
+// case that the lowest height is the lowest float32).
+// Precondition: validateDemGrid(grid) passes (heights size asserted).
+std::string writeEsriAscii(const DemGrid& grid, double nodata = -9999);
+
+// Height at W (x_m, y_m), exactly:
+// - Outside the grid's rectangle [x0, x0 + ncols cell] x [y0, y0 + nrows cell]
+//   (edges included, tested in cell units (x - x0) / cell_m), or for a
+//   non-finite x or y: std::nullopt.
+// - Inside: bilinear interpolation between the four cell centres around the
+//   point; within half a cell of the grid's edge the position is clamped to
+//   the outermost centres (so a sample in that band does not change across it, and a
+//   grid one cell wide is constant along that axis). Only cells with a
+//   non-zero weight are needed: at a cell centre the result is that cell's
+//   height, even beside nodata. A plane z = a x + b y + c sampled at the
+//   centres is reproduced inside the centres' hull (to rounding).
+// - When a needed cell is nodata: the height of the nearest cell (the one
+//   containing the point; a point on a shared cell edge belongs to the cell
+//   east/north of it, the grid's own east/north edge to the last cell) if it
+//   is valid, else std::nullopt.
+// Precondition: validateDemGrid(grid) passes (an empty grid gives nullopt).
+std::optional<double> sampleDem(const DemGrid& grid, double x_m, double y_m);
+
+// A rectangle of cells of a DemGrid for storage as a blob: `bytes` holds
+// cols * rows little-endian float32 (4 bytes each), row-major, its row 0 the
+// tile's southmost row (grid row row0), NaN (written as 0x7fc00000) for nodata.
+struct DemTile {
+  std::size_t col0 = 0, row0 = 0, cols = 0, rows = 0;
+  std::string bytes;
+};
+
+// Cuts `grid` into tiles of tile_cells x tile_cells cells (0 counts as 1);
+// the last tile of each row and column of tiles is smaller when the grid's
+// size is not a multiple. Tiles come south to north, west to east within a
+// row of tiles. Precondition: validateDemGrid(grid) passes (heights size
+// asserted).
+std::vector<DemTile> tileDem(const DemGrid& grid, std::size_t tile_cells = 256);
+
+// Rebuilds the grid from its header fields (x0_m, y0_m, cell_m, ncols, nrows;
+// heights_m is ignored) and tiles in any order. Errors, all kCorrupt: header
+// fields outside the limits ("dem header.cell_m", ...); a tile that is empty, does not
+// fit inside the grid, has not cols * rows * 4 bytes, overlaps an earlier
+// tile or holds an infinite height ("dem tile (col0, row0)"); cells that no
+// tile covers ("dem tiles", naming the first such cell).
+Result<DemGrid> assembleDem(DemGrid header, const std::vector<DemTile>& tiles);
+
+}  // namespace ta::storage

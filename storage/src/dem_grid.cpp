@@ -1,0 +1,711 @@
+// The coarse DEM: validation, ESRI ASCII grid text, bilinear sampling, tiles.
+//
+// Reading choices (parseEsriAscii):
+// - A header line is one whose first token starts with a letter and is not a
+//   number ("nan" and "inf" are numbers, so such a body line is reported as a
+//   non-finite value, not as an unknown key).
+// - Each grid row is one line: a writer that wraps rows is refused with "too
+//   few values" rather than silently shifting every later row.
+// - Integers in the header are whole decimal numbers ("60", not "60.0").
+
+#include <algorithm>
+#include <cassert>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <system_error>
+
+#include "ta/storage/dem.hpp"
+
+namespace ta::storage {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr float kInf = std::numeric_limits<float>::infinity();
+// The smallest double magnitude that rounds to float32 infinity: FLT_MAX plus
+// half its ulp (a tie rounds to the even "2^128").
+constexpr double kFloatOverflow = 0x1.ffffffp127;
+
+// ---- text helpers --------------------------------------------------------
+
+// Walks text line by line; a trailing "\r" is dropped; a last line without
+// "\n" counts.
+class LineCursor {
+ public:
+  LineCursor(std::string_view text, std::size_t offset) : text_(text), pos_(offset) {}
+
+  bool next(std::string_view& line) {
+    if (pos_ >= text_.size()) return false;
+    const std::size_t nl = text_.find('\n', pos_);
+    const std::size_t end = nl == std::string_view::npos ? text_.size() : nl;
+    line = text_.substr(pos_, end - pos_);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    pos_ = nl == std::string_view::npos ? text_.size() : nl + 1;
+    ++line_no_;
+    return true;
+  }
+  std::size_t lineNo() const { return line_no_; }  // 1-based number of the last line returned
+  std::size_t offset() const { return pos_; }      // byte offset of the next line
+
+ private:
+  std::string_view text_;
+  std::size_t pos_;
+  std::size_t line_no_ = 0;
+};
+
+bool isSpace(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v';
+}
+bool isAlpha(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
+}
+
+std::string_view nextToken(std::string_view& rest) {
+  std::size_t i = 0;
+  while (i < rest.size() && isSpace(rest[i])) ++i;
+  std::size_t j = i;
+  while (j < rest.size() && !isSpace(rest[j])) ++j;
+  const std::string_view token = rest.substr(i, j - i);
+  rest.remove_prefix(j);
+  return token;
+}
+
+// Quotes input for an error message, short and printable even for binary.
+std::string showText(std::string_view s) {
+  constexpr std::size_t kMax = 40;
+  std::string out = "'";
+  for (std::size_t i = 0; i < s.size() && i < kMax; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    out += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  if (s.size() > kMax) out += "...";
+  return out + "'";
+}
+
+void appendShortest(std::string& out, double v) {
+  char buf[40];
+  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  (void)ec;  // 40 bytes hold any double's shortest form
+  out.append(buf, static_cast<std::size_t>(ptr - buf));
+}
+
+void appendShortest(std::string& out, float v) {
+  char buf[32];
+  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  (void)ec;  // 32 bytes hold any float's shortest form
+  out.append(buf, static_cast<std::size_t>(ptr - buf));
+}
+
+// A double in messages, in the same shortest form the writer uses.
+std::string formatG(double v) {
+  std::string out;
+  appendShortest(out, v);
+  return out;
+}
+
+enum class RealParse { kOk, kNotANumber, kOutOfRange };
+
+// The whole token as a double, locale-free. "nan" and "inf" parse (callers
+// check finiteness); a leading "+" is accepted.
+RealParse parseReal(std::string_view token, double& out) {
+  if (!token.empty() && token.front() == '+') {
+    token.remove_prefix(1);
+    if (!token.empty() && (token.front() == '+' || token.front() == '-'))
+      return RealParse::kNotANumber;
+  }
+  if (token.empty()) return RealParse::kNotANumber;
+  const char* last = token.data() + token.size();
+  const auto [ptr, ec] = std::from_chars(token.data(), last, out, std::chars_format::general);
+  if (ptr != last) return RealParse::kNotANumber;
+  if (ec == std::errc::result_out_of_range) return RealParse::kOutOfRange;
+  if (ec != std::errc()) return RealParse::kNotANumber;
+  return RealParse::kOk;
+}
+
+enum class CountParse { kOk, kNotANumber, kNegative, kTooLarge };
+
+// A whole non-negative decimal integer.
+CountParse parseCount(std::string_view token, std::uint64_t& out) {
+  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
+  if (token.empty()) return CountParse::kNotANumber;
+  if (token.front() == '-') {
+    std::uint64_t magnitude = 0;
+    const char* last = token.data() + token.size();
+    const auto [ptr, ec] = std::from_chars(token.data() + 1, last, magnitude);
+    const bool numeric = token.size() > 1 && ptr == last &&
+                         (ec == std::errc() || ec == std::errc::result_out_of_range);
+    return numeric ? CountParse::kNegative : CountParse::kNotANumber;
+  }
+  const char* last = token.data() + token.size();
+  const auto [ptr, ec] = std::from_chars(token.data(), last, out);
+  if (ptr != last) return CountParse::kNotANumber;
+  if (ec == std::errc::result_out_of_range) return CountParse::kTooLarge;
+  if (ec != std::errc()) return CountParse::kNotANumber;
+  return CountParse::kOk;
+}
+
+// double -> float32 rounded to nearest, without the undefined behaviour of
+// an out-of-range cast: magnitudes that round past FLT_MAX become +-inf.
+float toFloat32(double v) {
+  if (std::isnan(v)) return kNaN;
+  if (v >= kFloatOverflow) return kInf;
+  if (v <= -kFloatOverflow) return -kInf;
+  return static_cast<float>(v);
+}
+
+enum class Float32Parse { kOk, kNotANumber, kNotFinite, kOutOfDoubleRange };
+
+// The whole token rounded once, decimal to float32 (rounding through a double
+// first could land on a float32 midpoint and round the wrong way); +-inf past
+// the float32 range, 0 or a subnormal below it. "nan" and "inf" are
+// kNotFinite; past the double range is kOutOfDoubleRange.
+Float32Parse parseFloat32(std::string_view token, float& out) {
+  if (!token.empty() && token.front() == '+') {
+    token.remove_prefix(1);
+    if (!token.empty() && (token.front() == '+' || token.front() == '-'))
+      return Float32Parse::kNotANumber;
+  }
+  if (token.empty()) return Float32Parse::kNotANumber;
+  const char* last = token.data() + token.size();
+  const auto [ptr, ec] = std::from_chars(token.data(), last, out, std::chars_format::general);
+  if (ptr != last) return Float32Parse::kNotANumber;
+  if (ec == std::errc()) return std::isfinite(out) ? Float32Parse::kOk : Float32Parse::kNotFinite;
+  if (ec != std::errc::result_out_of_range) return Float32Parse::kNotANumber;
+  double wide = 0;
+  const auto [wide_ptr, wide_ec] =
+      std::from_chars(token.data(), last, wide, std::chars_format::general);
+  (void)wide_ptr;  // the same token, already known to be all number
+  if (wide_ec != std::errc()) return Float32Parse::kOutOfDoubleRange;
+  out = std::fabs(wide) >= 1 ? (wide > 0 ? kInf : -kInf) : static_cast<float>(wide);
+  return Float32Parse::kOk;
+}
+
+// ---- the limits, shared by validation, parsing and assembly --------------
+
+// nullopt when ncols x nrows is within the limits, else what is wrong.
+std::optional<std::string> countsProblem(std::size_t ncols, std::size_t nrows) {
+  if (ncols > kMaxDemCells / nrows) {
+    return "ncols x nrows = " + std::to_string(ncols) + " x " + std::to_string(nrows) +
+           " cells is over the limit of 2^28 = " + std::to_string(kMaxDemCells);
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> cellProblem(double cell_m) {
+  if (!std::isfinite(cell_m) || cell_m <= 0)
+    return "must be a finite number > 0, not " + formatG(cell_m);
+  if (cell_m < kMinDemCellM)
+    return formatG(cell_m) + " m is below the minimum of " + formatG(kMinDemCellM) + " m";
+  return std::nullopt;
+}
+
+// The grid along one axis spans [origin, origin + count * cell]; both ends
+// must be within +-kMaxDemCoordM. Precondition: cell is valid.
+std::optional<std::string> axisProblem(char axis, double origin_m, std::size_t count,
+                                       double cell_m) {
+  if (!std::isfinite(origin_m)) return std::string("must be finite, not ") + formatG(origin_m);
+  const double end_m = origin_m + static_cast<double>(count) * cell_m;
+  if (origin_m < -kMaxDemCoordM || end_m > kMaxDemCoordM) {
+    return std::string("the grid spans ") + axis + " in [" + formatG(origin_m) + ", " +
+           formatG(end_m) + "] m, beyond the +-" + formatG(kMaxDemCoordM) + " m limit";
+  }
+  return std::nullopt;
+}
+
+// Everything validateDemGrid checks except heights_m.
+Status checkHeaderFields(const DemGrid& g, const std::string& where) {
+  if (g.ncols == 0) return Error::invalid(where + ".ncols", "must be at least 1");
+  if (g.nrows == 0) return Error::invalid(where + ".nrows", "must be at least 1");
+  if (auto p = countsProblem(g.ncols, g.nrows)) return Error::tooLarge(where, *p);
+  if (auto p = cellProblem(g.cell_m)) return Error::invalid(where + ".cell_m", *p);
+  if (auto p = axisProblem('x', g.x0_m, g.ncols, g.cell_m))
+    return Error::invalid(where + ".x0_m", *p);
+  if (auto p = axisProblem('y', g.y0_m, g.nrows, g.cell_m))
+    return Error::invalid(where + ".y0_m", *p);
+  return {};
+}
+
+std::string cellName(std::size_t col, std::size_t row) {
+  return "(" + std::to_string(col) + ", " + std::to_string(row) + ")";
+}
+
+// ---- tile bytes ----------------------------------------------------------
+
+void appendFloat32Le(std::string& out, float v) {
+  std::uint32_t bits = 0x7fc00000u;  // one NaN pattern, so equal grids give equal blobs
+  if (!std::isnan(v)) std::memcpy(&bits, &v, sizeof bits);
+  const char b[4] = {static_cast<char>(bits & 0xffu), static_cast<char>((bits >> 8) & 0xffu),
+                     static_cast<char>((bits >> 16) & 0xffu),
+                     static_cast<char>((bits >> 24) & 0xffu)};
+  out.append(b, 4);
+}
+
+float readFloat32Le(const char* p) {
+  const auto u = [p](int i) {
+    return static_cast<std::uint32_t>(static_cast<unsigned char>(p[i]));
+  };
+  const std::uint32_t bits = u(0) | (u(1) << 8) | (u(2) << 16) | (u(3) << 24);
+  float v = 0;
+  std::memcpy(&v, &bits, sizeof v);
+  return v;
+}
+
+// ---- ESRI header ---------------------------------------------------------
+
+enum Key {
+  kNcols,
+  kNrows,
+  kXllcorner,
+  kXllcenter,
+  kYllcorner,
+  kYllcenter,
+  kCellsize,
+  kNodata,
+  kKeyCount
+};
+constexpr const char* kKeyNames[kKeyCount] = {"ncols",     "nrows",       "xllcorner",
+                                              "xllcenter", "yllcorner",   "yllcenter",
+                                              "cellsize",  "NODATA_value"};
+
+std::optional<Key> keyOf(std::string_view token) {
+  for (int k = 0; k < kKeyCount; ++k) {
+    const std::string_view name = kKeyNames[k];
+    if (name.size() != token.size()) continue;
+    bool same = true;
+    for (std::size_t i = 0; i < name.size() && same; ++i) {
+      const auto lower = [](char c) {
+        return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c;
+      };
+      same = lower(name[i]) == lower(token[i]);
+    }
+    if (same) return static_cast<Key>(k);
+  }
+  return std::nullopt;
+}
+
+struct HeaderEntry {
+  bool seen = false;
+  std::size_t line_no = 0;
+  std::string_view value;
+};
+
+std::string lineWhere(std::size_t line_no) {
+  return "dem: line " + std::to_string(line_no);
+}
+
+Result<std::size_t> headerCount(const HeaderEntry& e, Key key) {
+  std::uint64_t v = 0;
+  const std::string name = kKeyNames[key];
+  switch (parseCount(e.value, v)) {
+    case CountParse::kOk:
+      break;
+    case CountParse::kNotANumber:
+      return Error::invalid(lineWhere(e.line_no),
+                            name + " " + showText(e.value) + " is not a whole number");
+    case CountParse::kNegative:
+      return Error::invalid(lineWhere(e.line_no), name + " " + showText(e.value) + " is negative");
+    case CountParse::kTooLarge:
+      return Error::tooLarge(lineWhere(e.line_no),
+                             name + " " + showText(e.value) +
+                                 " is over the limit of 2^28 = " + std::to_string(kMaxDemCells));
+  }
+  if (v == 0) return Error::invalid(lineWhere(e.line_no), name + " must be at least 1");
+  if (v > kMaxDemCells) {
+    return Error::tooLarge(lineWhere(e.line_no),
+                           name + " " + std::to_string(v) +
+                               " is over the limit of 2^28 = " + std::to_string(kMaxDemCells));
+  }
+  return static_cast<std::size_t>(v);
+}
+
+Result<double> headerReal(const HeaderEntry& e, Key key) {
+  double v = 0;
+  const std::string name = kKeyNames[key];
+  switch (parseReal(e.value, v)) {
+    case RealParse::kOk:
+      break;
+    case RealParse::kNotANumber:
+      return Error::invalid(lineWhere(e.line_no),
+                            name + " " + showText(e.value) + " is not a number");
+    case RealParse::kOutOfRange:
+      return Error::invalid(lineWhere(e.line_no),
+                            name + " " + showText(e.value) + " is out of the double range");
+  }
+  if (!std::isfinite(v))
+    return Error::invalid(lineWhere(e.line_no), name + " " + showText(e.value) + " is not finite");
+  return v;
+}
+
+// Which of the pair (corner, centre) the header gave; exactly one is required.
+Result<Key> cornerOrCentre(const HeaderEntry* entries, Key corner, Key centre,
+                           std::size_t end_line) {
+  if (entries[corner].seen && entries[centre].seen) {
+    return Error::invalid(
+        lineWhere(std::max(entries[corner].line_no, entries[centre].line_no)),
+        std::string("both ") + kKeyNames[corner] + " and " + kKeyNames[centre] + " are given");
+  }
+  if (!entries[corner].seen && !entries[centre].seen) {
+    return Error::invalid(lineWhere(end_line), std::string("missing header key '") +
+                                                   kKeyNames[corner] + "' (or '" +
+                                                   kKeyNames[centre] + "')");
+  }
+  return entries[corner].seen ? corner : centre;
+}
+
+// How the writer spells a nodata value: a float32 in its shortest form, any
+// other double in its own.
+std::string nodataText(double v) {
+  std::string out;
+  if (static_cast<double>(toFloat32(v)) == v) {
+    appendShortest(out, static_cast<float>(v));
+  } else {
+    appendShortest(out, v);
+  }
+  return out;
+}
+
+// The NODATA_value text writeEsriAscii writes (see the header's contract):
+// one whose float32 reading, exactly as parseEsriAscii will read it, equals
+// no valid height.
+std::string chooseNodataText(const DemGrid& g, double requested) {
+  if (std::isfinite(requested)) {
+    std::string text = nodataText(requested);
+    float key = 0;
+    (void)parseFloat32(text, key);  // finite, so kOk
+    if (std::none_of(g.heights_m.begin(), g.heights_m.end(), [key](float h) { return h == key; }))
+      return text;
+  }
+  float lowest = kInf;
+  for (const float h : g.heights_m) {
+    if (!std::isnan(h)) lowest = std::min(lowest, h);
+  }
+  if (std::isinf(lowest)) return "-9999";  // no valid height at all
+  const float below = std::nextafter(lowest, -kInf);
+  return std::isfinite(below) ? nodataText(below) : "-1e+39";
+}
+
+}  // namespace
+
+float DemGrid::at(std::size_t col, std::size_t row) const {
+  assert(col < ncols && row < nrows && heights_m.size() == ncols * nrows);
+  return heights_m[row * ncols + col];
+}
+
+Status validateDemGrid(const DemGrid& grid, const std::string& where) {
+  TA_RETURN_IF_ERROR(checkHeaderFields(grid, where));
+  const std::size_t cells = grid.ncols * grid.nrows;
+  if (grid.heights_m.size() != cells) {
+    return Error::invalid(where + ".heights_m",
+                          "holds " + std::to_string(grid.heights_m.size()) +
+                              " values, ncols x nrows = " + std::to_string(cells));
+  }
+  for (std::size_t i = 0; i < cells; ++i) {
+    if (std::isinf(grid.heights_m[i])) {
+      return Error::invalid(
+          where + ".heights_m",
+          "cell " + cellName(i % grid.ncols, i / grid.ncols) + " is infinite (nodata is NaN)");
+    }
+  }
+  return {};
+}
+
+Result<DemGrid> parseEsriAscii(std::string_view text) {
+  const std::size_t start = text.substr(0, 3) == "\xEF\xBB\xBF" ? 3 : 0;
+  LineCursor cursor(text, start);
+  HeaderEntry entries[kKeyCount];
+  std::string_view line;
+  bool have_data_line = false;
+  std::size_t data_offset = text.size();  // where the first data line starts
+  for (std::size_t line_start = cursor.offset(); cursor.next(line); line_start = cursor.offset()) {
+    std::string_view rest = line;
+    const std::string_view first = nextToken(rest);
+    if (first.empty()) continue;
+    double ignored = 0;
+    if (!isAlpha(first.front()) || parseReal(first, ignored) == RealParse::kOk) {
+      have_data_line = true;
+      data_offset = line_start;
+      break;
+    }
+    const std::size_t line_no = cursor.lineNo();
+    const std::optional<Key> key = keyOf(first);
+    if (!key) return Error::invalid(lineWhere(line_no), "unknown header key " + showText(first));
+    HeaderEntry& e = entries[*key];
+    if (e.seen) {
+      return Error::invalid(lineWhere(line_no), std::string("duplicate header key '") +
+                                                    kKeyNames[*key] + "' (first on line " +
+                                                    std::to_string(e.line_no) + ")");
+    }
+    e.seen = true;
+    e.line_no = line_no;
+    e.value = nextToken(rest);
+    if (e.value.empty())
+      return Error::invalid(lineWhere(line_no), std::string(kKeyNames[*key]) + " has no value");
+    const std::string_view extra = nextToken(rest);
+    if (!extra.empty()) {
+      return Error::invalid(lineWhere(line_no), "unexpected " + showText(extra) +
+                                                    " after the value of " + kKeyNames[*key]);
+    }
+  }
+  // Problems of the header as a whole are reported on the first data line, or
+  // on the line after the text's end.
+  const std::size_t end_line = have_data_line ? cursor.lineNo() : cursor.lineNo() + 1;
+  for (const Key required : {kNcols, kNrows}) {
+    if (!entries[required].seen) {
+      return Error::invalid(lineWhere(end_line),
+                            std::string("missing header key '") + kKeyNames[required] + "'");
+    }
+  }
+  TA_ASSIGN_OR_RETURN(const Key x_key, cornerOrCentre(entries, kXllcorner, kXllcenter, end_line));
+  TA_ASSIGN_OR_RETURN(const Key y_key, cornerOrCentre(entries, kYllcorner, kYllcenter, end_line));
+  if (!entries[kCellsize].seen)
+    return Error::invalid(lineWhere(end_line), "missing header key 'cellsize'");
+
+  DemGrid grid;
+  TA_ASSIGN_OR_RETURN(grid.ncols, headerCount(entries[kNcols], kNcols));
+  TA_ASSIGN_OR_RETURN(grid.nrows, headerCount(entries[kNrows], kNrows));
+  if (auto p = countsProblem(grid.ncols, grid.nrows)) {
+    return Error::tooLarge(lineWhere(std::max(entries[kNcols].line_no, entries[kNrows].line_no)),
+                           *p);
+  }
+  TA_ASSIGN_OR_RETURN(grid.cell_m, headerReal(entries[kCellsize], kCellsize));
+  if (auto p = cellProblem(grid.cell_m))
+    return Error::invalid(lineWhere(entries[kCellsize].line_no), "cellsize " + *p);
+  TA_ASSIGN_OR_RETURN(const double x_ll, headerReal(entries[x_key], x_key));
+  TA_ASSIGN_OR_RETURN(const double y_ll, headerReal(entries[y_key], y_key));
+  grid.x0_m = x_key == kXllcenter ? x_ll - grid.cell_m / 2 : x_ll;
+  grid.y0_m = y_key == kYllcenter ? y_ll - grid.cell_m / 2 : y_ll;
+  if (auto p = axisProblem('x', grid.x0_m, grid.ncols, grid.cell_m)) {
+    return Error::invalid(lineWhere(entries[x_key].line_no), *p);
+  }
+  if (auto p = axisProblem('y', grid.y0_m, grid.nrows, grid.cell_m)) {
+    return Error::invalid(lineWhere(entries[y_key].line_no), *p);
+  }
+  bool has_nodata = false;
+  float nodata_key = 0;  // NODATA_value as float32, the form values are compared in
+  if (entries[kNodata].seen) {
+    TA_RETURN_IF_ERROR(headerReal(entries[kNodata], kNodata));
+    has_nodata = true;
+    (void)parseFloat32(entries[kNodata].value, nodata_key);  // a finite double, so kOk
+  }
+
+  // Every value takes at least one character and a separator (the last one no
+  // separator), so the text bounds the allocation.
+  const std::size_t cells = grid.ncols * grid.nrows;
+  const std::size_t body_bytes = text.size() - data_offset;
+  if (cells > (body_bytes + 1) / 2) {
+    return Error::invalid(lineWhere(end_line),
+                          "the header promises " + std::to_string(cells) + " values (" +
+                              std::to_string(grid.ncols) + " x " + std::to_string(grid.nrows) +
+                              ") but only " + std::to_string(body_bytes) + " bytes follow");
+  }
+  grid.heights_m.assign(cells, kNaN);
+
+  std::size_t rows_read = 0;
+  for (bool more = have_data_line; more; more = cursor.next(line)) {
+    const std::size_t line_no = cursor.lineNo();
+    std::string_view rest = line;
+    std::string_view token = nextToken(rest);
+    if (token.empty()) continue;
+    if (rows_read == grid.nrows) {
+      return Error::invalid(lineWhere(line_no),
+                            "too many rows: more than nrows = " + std::to_string(grid.nrows));
+    }
+    const std::size_t row = grid.nrows - 1 - rows_read;  // the north row comes first
+    float* out = grid.heights_m.data() + row * grid.ncols;
+    std::size_t col = 0;
+    for (; !token.empty(); token = nextToken(rest), ++col) {
+      if (col == grid.ncols) {
+        return Error::invalid(lineWhere(line_no),
+                              "too many values: more than ncols = " + std::to_string(grid.ncols));
+      }
+      float f = 0;
+      switch (parseFloat32(token, f)) {
+        case Float32Parse::kOk:
+          break;
+        case Float32Parse::kNotANumber:
+          return Error::invalid(lineWhere(line_no), showText(token) + " is not a number");
+        case Float32Parse::kNotFinite:
+          return Error::invalid(lineWhere(line_no), showText(token) + " is not finite");
+        case Float32Parse::kOutOfDoubleRange:
+          return Error::invalid(lineWhere(line_no),
+                                showText(token) + " is out of the double range");
+      }
+      if (has_nodata && f == nodata_key) {
+        out[col] = kNaN;
+      } else if (!std::isfinite(f)) {
+        return Error::invalid(lineWhere(line_no),
+                              showText(token) + " is outside the float32 range");
+      } else {
+        out[col] = f;
+      }
+    }
+    if (col < grid.ncols) {
+      return Error::invalid(lineWhere(line_no), "too few values: " + std::to_string(col) +
+                                                    " of ncols = " + std::to_string(grid.ncols));
+    }
+    ++rows_read;
+  }
+  if (rows_read < grid.nrows) {
+    return Error::invalid(lineWhere(cursor.lineNo() + 1),
+                          "too few rows: the text ends after " + std::to_string(rows_read) +
+                              " of nrows = " + std::to_string(grid.nrows));
+  }
+  return grid;
+}
+
+std::string writeEsriAscii(const DemGrid& grid, double nodata) {
+  assert(grid.heights_m.size() == grid.ncols * grid.nrows);
+  const std::string nodata_text = chooseNodataText(grid, nodata);
+  std::string out;
+  out.reserve(256 + grid.heights_m.size() * 12);  // a hint: most heights print in 11 bytes or fewer
+  out += "ncols " + std::to_string(grid.ncols) + "\nnrows " + std::to_string(grid.nrows) +
+         "\nxllcorner ";
+  appendShortest(out, grid.x0_m);
+  out += "\nyllcorner ";
+  appendShortest(out, grid.y0_m);
+  out += "\ncellsize ";
+  appendShortest(out, grid.cell_m);
+  out += "\nNODATA_value " + nodata_text + "\n";
+  // A row at a time through a plain buffer: appending each number to the
+  // string costs more than formatting it.
+  constexpr std::size_t kMaxFloatChars = 16;  // "-1.17549435e-38"
+  std::vector<char> row_text(grid.ncols * (std::max(kMaxFloatChars, nodata_text.size()) + 1) + 1);
+  for (std::size_t k = 0; k < grid.nrows; ++k) {
+    const std::size_t row = grid.nrows - 1 - k;  // north row first
+    const float* h = grid.heights_m.data() + row * grid.ncols;
+    char* p = row_text.data();
+    char* const end = row_text.data() + row_text.size();
+    for (std::size_t col = 0; col < grid.ncols; ++col) {
+      if (col) *p++ = ' ';
+      if (std::isnan(h[col])) {
+        p = std::copy(nodata_text.begin(), nodata_text.end(), p);
+      } else {
+        p = std::to_chars(p, end, h[col]).ptr;
+      }
+    }
+    *p++ = '\n';
+    out.append(row_text.data(), static_cast<std::size_t>(p - row_text.data()));
+  }
+  return out;
+}
+
+std::optional<double> sampleDem(const DemGrid& grid, double x_m, double y_m) {
+  const std::size_t nc = grid.ncols, nr = grid.nrows;
+  if (nc == 0 || nr == 0 || grid.heights_m.size() != nc * nr) return std::nullopt;
+  if (!std::isfinite(x_m) || !std::isfinite(y_m)) return std::nullopt;
+  // Offsets from the origin first: at kilometres from W's origin the
+  // subtraction is exact where x_m / cell_m would not be.
+  const double gx = (x_m - grid.x0_m) / grid.cell_m;  // in cells from the west edge
+  const double gy = (y_m - grid.y0_m) / grid.cell_m;  // in cells from the south edge
+  if (!(gx >= 0 && gy >= 0 && gx <= static_cast<double>(nc) && gy <= static_cast<double>(nr)))
+    return std::nullopt;
+
+  // Centre coordinates: cell c's centre is at u = c.
+  const double u = std::clamp(gx - 0.5, 0.0, static_cast<double>(nc - 1));
+  const double v = std::clamp(gy - 0.5, 0.0, static_cast<double>(nr - 1));
+  const std::size_t c0 = std::min(static_cast<std::size_t>(u), nc >= 2 ? nc - 2 : 0);
+  const std::size_t r0 = std::min(static_cast<std::size_t>(v), nr >= 2 ? nr - 2 : 0);
+  const double s = u - static_cast<double>(c0);  // in [0, 1]; 0 for one column
+  const double t = v - static_cast<double>(r0);
+  double sum = 0;
+  bool complete = true;
+  const auto add = [&](std::size_t c, std::size_t r, double w) {
+    if (w == 0) return;  // not needed (and maybe past the grid's last column or row)
+    const float h = grid.heights_m[r * nc + c];
+    if (std::isnan(h)) {
+      complete = false;
+    } else {
+      sum += w * h;
+    }
+  };
+  add(c0, r0, (1 - s) * (1 - t));
+  add(c0 + 1, r0, s * (1 - t));
+  add(c0, r0 + 1, (1 - s) * t);
+  add(c0 + 1, r0 + 1, s * t);
+  if (complete) return sum;
+
+  const std::size_t col = std::min(static_cast<std::size_t>(gx), nc - 1);
+  const std::size_t row = std::min(static_cast<std::size_t>(gy), nr - 1);
+  const float nearest = grid.heights_m[row * nc + col];
+  if (std::isnan(nearest)) return std::nullopt;
+  return static_cast<double>(nearest);
+}
+
+std::vector<DemTile> tileDem(const DemGrid& grid, std::size_t tile_cells) {
+  assert(grid.heights_m.size() == grid.ncols * grid.nrows);
+  tile_cells = std::max<std::size_t>(tile_cells, 1);
+  std::vector<DemTile> tiles;
+  for (std::size_t row0 = 0; row0 < grid.nrows; row0 += tile_cells) {
+    for (std::size_t col0 = 0; col0 < grid.ncols; col0 += tile_cells) {
+      DemTile tile;
+      tile.col0 = col0;
+      tile.row0 = row0;
+      tile.cols = std::min(tile_cells, grid.ncols - col0);
+      tile.rows = std::min(tile_cells, grid.nrows - row0);
+      tile.bytes.reserve(tile.cols * tile.rows * 4);
+      for (std::size_t r = row0; r < row0 + tile.rows; ++r) {
+        for (std::size_t c = col0; c < col0 + tile.cols; ++c)
+          appendFloat32Le(tile.bytes, grid.heights_m[r * grid.ncols + c]);
+      }
+      tiles.push_back(std::move(tile));
+    }
+  }
+  return tiles;
+}
+
+Result<DemGrid> assembleDem(DemGrid header, const std::vector<DemTile>& tiles) {
+  header.heights_m.clear();
+  if (Status s = checkHeaderFields(header, "dem header"); !s.ok()) {
+    Error e = std::move(s).takeError();
+    e.code = ErrorCode::kCorrupt;
+    return e;
+  }
+  const std::size_t nc = header.ncols, nr = header.nrows;
+  const std::size_t cells = nc * nr;
+  std::vector<bool> covered(cells, false);
+  header.heights_m.assign(cells, kNaN);
+  std::size_t covered_count = 0;
+  for (const DemTile& tile : tiles) {
+    const std::string where = "dem tile " + cellName(tile.col0, tile.row0);
+    const std::string size = std::to_string(tile.cols) + " x " + std::to_string(tile.rows);
+    if (tile.cols == 0 || tile.rows == 0)
+      return Error::corrupt(where, "is empty (" + size + " cells)");
+    if (tile.col0 >= nc || tile.cols > nc - tile.col0 || tile.row0 >= nr ||
+        tile.rows > nr - tile.row0) {
+      return Error::corrupt(where, size + " cells do not fit the " + std::to_string(nc) + " x " +
+                                       std::to_string(nr) + " grid");
+    }
+    const std::size_t expected = tile.cols * tile.rows * 4;
+    if (tile.bytes.size() != expected) {
+      return Error::corrupt(where, std::to_string(tile.bytes.size()) + " bytes, expected " +
+                                       std::to_string(expected) + " (" + size + " float32)");
+    }
+    const char* p = tile.bytes.data();
+    for (std::size_t r = tile.row0; r < tile.row0 + tile.rows; ++r) {
+      for (std::size_t c = tile.col0; c < tile.col0 + tile.cols; ++c, p += 4) {
+        const std::size_t i = r * nc + c;
+        if (covered[i])
+          return Error::corrupt(where, "overlaps an earlier tile at cell " + cellName(c, r));
+        covered[i] = true;
+        const float h = readFloat32Le(p);
+        if (std::isinf(h))
+          return Error::corrupt(where, "cell " + cellName(c, r) + " holds an infinite height");
+        header.heights_m[i] = h;
+      }
+    }
+    covered_count += tile.cols * tile.rows;
+  }
+  if (covered_count != cells) {
+    const std::size_t i = static_cast<std::size_t>(
+        std::find(covered.begin(), covered.end(), false) - covered.begin());
+    return Error::corrupt("dem tiles", "cell " + cellName(i % nc, i / nc) +
+                                           " is covered by no tile (" +
+                                           std::to_string(covered_count) + " of " +
+                                           std::to_string(cells) + " cells covered)");
+  }
+  return header;
+}
+
+}  // namespace ta::storage
