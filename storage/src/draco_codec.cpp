@@ -1,0 +1,248 @@
+#include "draco_codec.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cassert>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <exception>
+#include <limits>
+#include <new>
+#include <string>
+
+#include "draco/compression/decode.h"
+#include "draco/compression/encode.h"
+#include "draco/core/decoder_buffer.h"
+#include "draco/core/encoder_buffer.h"
+#include "draco/mesh/mesh.h"
+
+namespace ta::storage {
+namespace {
+
+constexpr int kMinBits = 1;
+// Draco accepts up to 30 bits, but its symbol coder counts frequencies in a
+// table as long as the largest quantized value, so encoding costs O(2^bits)
+// time and memory whatever the mesh: on a 256-vertex mesh 20 ms / 8 MB at 20
+// bits, 80 ms / 19 MB at 22, 0.5 s / 124 MB at 25, doubling per bit (4 GB at
+// 30). Past 22 bits the step is under an eighth of the float-rounding term of
+// the bound, so bits 23-30 would improve the finest reachable bound by at
+// most 11 % at that price; they are not offered.
+constexpr int kMaxBits = 22;
+constexpr double kFloatUnitRoundoff = 0x1.0p-24;
+
+bool finitePositive(double v) { return std::isfinite(v) && v > 0; }
+
+// What Draco quantizes over: the largest side of the bounding box, each side
+// computed in float as Draco's ComputeParameters does, 1 when it is 0.
+struct QuantizationBox {
+  double range_m = 0;
+  double max_abs_m = 0;
+};
+
+QuantizationBox quantizationBoxOf(const Mesh& mesh) {
+  Eigen::Vector3f lo = mesh.vertices_s.front(), hi = lo;
+  float max_abs = 0;
+  for (const auto& v : mesh.vertices_s) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+    max_abs = std::max(max_abs, v.cwiseAbs().maxCoeff());
+  }
+  float range = 0;
+  for (int c = 0; c < 3; ++c) range = std::max(range, hi[c] - lo[c]);
+  if (range == 0.f) range = 1.f;
+  return {static_cast<double>(range), static_cast<double>(max_abs)};
+}
+
+Status validateForEncoding(const Mesh& mesh) {
+  if (mesh.vertices_s.empty() || mesh.triangles.empty()) {
+    return Error::invalid("draco", "the mesh has " + std::to_string(mesh.vertexCount()) + " vertices and " +
+                                       std::to_string(mesh.triangleCount()) + " triangles; nothing to encode");
+  }
+  // Draco's corner indices are 32-bit signed (3 per face); its point ids 32-bit.
+  if (mesh.triangles.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max() / 3) ||
+      mesh.vertices_s.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
+    return Error::invalid("draco", "the mesh is too large for Draco (" + std::to_string(mesh.triangleCount()) +
+                                       " triangles, " + std::to_string(mesh.vertexCount()) + " vertices)");
+  }
+  for (std::size_t i = 0; i < mesh.vertices_s.size(); ++i) {
+    if (!mesh.vertices_s[i].allFinite()) {
+      return Error::invalid("draco", "vertex " + std::to_string(i) + " has a non-finite coordinate");
+    }
+  }
+  const std::size_t n = mesh.vertices_s.size();
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+    const auto& t = mesh.triangles[i];
+    if (t[0] >= n || t[1] >= n || t[2] >= n) {
+      return Error::invalid("draco", "triangle " + std::to_string(i) + " indexes past the " + std::to_string(n) +
+                                         " vertices");
+    }
+    // Draco would drop such a face silently; say so instead.
+    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
+      return Error::invalid("draco", "triangle " + std::to_string(i) + " repeats a vertex");
+    }
+  }
+  return {};
+}
+
+// draco::Mesh can be neither copied nor moved: filled in place.
+void fillDraco(const Mesh& mesh, draco::Mesh& out) {
+  const auto n = static_cast<std::uint32_t>(mesh.vertices_s.size());
+  out.set_num_points(n);
+  draco::GeometryAttribute position;
+  position.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, sizeof(float) * 3, 0);
+  const int att_id = out.AddAttribute(position, /*identity_mapping=*/true, n);
+  draco::PointAttribute* att = out.attribute(att_id);
+  // Eigen::Vector3f is three packed floats, the attribute's layout.
+  static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float));
+  att->buffer()->Write(0, mesh.vertices_s.data(), mesh.vertices_s.size() * sizeof(Eigen::Vector3f));
+  out.SetNumFaces(mesh.triangles.size());
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+    const auto& t = mesh.triangles[i];
+    out.SetFace(draco::FaceIndex(static_cast<std::uint32_t>(i)),
+                {draco::PointIndex(t[0]), draco::PointIndex(t[1]), draco::PointIndex(t[2])});
+  }
+}
+
+Result<Mesh> fromDraco(const draco::Mesh& in, const std::string& where) {
+  const draco::PointAttribute* att = in.GetNamedAttribute(draco::GeometryAttribute::POSITION);
+  if (att == nullptr) return Error::corrupt(where, "Draco mesh has no POSITION attribute");
+  if (att->num_components() != 3 || att->data_type() != draco::DT_FLOAT32) {
+    return Error::corrupt(where, "Draco POSITION is not float xyz (" + std::to_string(att->num_components()) +
+                                     " components of type " + std::to_string(att->data_type()) + ")");
+  }
+  const std::uint32_t n = in.num_points();
+  if (n == 0 || in.num_faces() == 0) {
+    return Error::corrupt(where, "Draco mesh has " + std::to_string(n) + " points and " +
+                                     std::to_string(in.num_faces()) + " faces");
+  }
+  Mesh out;
+  out.vertices_s.resize(n);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const draco::AttributeValueIndex avi = att->mapped_index(draco::PointIndex(i));
+    std::array<float, 3> v{};
+    // The checked GetValue: it refuses to read past the attribute's buffer.
+    if (avi.value() >= att->size() || !att->GetValue<float, 3>(avi, &v)) {
+      return Error::corrupt(where, "Draco point " + std::to_string(i) + " maps past the POSITION values");
+    }
+    out.vertices_s[i] = Eigen::Vector3f(v[0], v[1], v[2]);
+    if (!out.vertices_s[i].allFinite()) {
+      return Error::corrupt(where, "Draco point " + std::to_string(i) + " has a non-finite coordinate");
+    }
+  }
+  out.triangles.resize(in.num_faces());
+  for (std::uint32_t f = 0; f < in.num_faces(); ++f) {
+    const draco::Mesh::Face& face = in.face(draco::FaceIndex(f));
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t p = face[k].value();
+      if (p >= n) {
+        return Error::corrupt(where, "Draco face " + std::to_string(f) + " indexes point " + std::to_string(p) +
+                                         " of " + std::to_string(n));
+      }
+      out.triangles[f][k] = p;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+// With u = 2^-24 (float's unit roundoff), per coordinate, Draco 1.5.5
+// (AttributeQuantizationTransform, Quantizer, Dequantizer) computes
+//   encode: d = fl(x - min), v = fl(d * fl(M / R)), q = floor(fl(v + 0.5))
+//   decode: y = fl(fl(float(q) * fl(R / M)) + min)
+// v is off the exact (x - min) M / R by at most 3u M (three roundings), and
+// fl(v + 0.5) by u (M + 1.5), so q is within 0.5 + 4u M + 1.5u quanta; the
+// decode's product adds 3u R metres and its sum u (A + R). In metres:
+//   |y - x| <= step / 2 + u (A + 9.6 R),
+// taken here as step / 2 + u (2 A + 16 R) for margin, times sqrt(3) in 3D.
+double quantizationErrorBound(int position_bits, double extent_m, double max_abs_coordinate_m) {
+  assert(position_bits >= kMinBits && position_bits <= kMaxBits);
+  // M as Draco holds it, a float (exact up to 24 bits).
+  const auto max_quantized = static_cast<double>(static_cast<float>((1u << position_bits) - 1));
+  const double step = extent_m / max_quantized;
+  const double per_coordinate = 0.5 * step + kFloatUnitRoundoff * (2 * max_abs_coordinate_m + 16 * extent_m);
+  return std::sqrt(3.0) * per_coordinate;
+}
+
+Result<int> positionBitsFor(double extent_m, double max_quantization_error_m) {
+  return positionBitsFor(extent_m, max_quantization_error_m, extent_m);
+}
+
+Result<int> positionBitsFor(double extent_m, double max_quantization_error_m, double max_abs_coordinate_m) {
+  if (!finitePositive(extent_m) || !finitePositive(max_quantization_error_m) ||
+      !std::isfinite(max_abs_coordinate_m) || max_abs_coordinate_m < 0) {
+    char detail[192];
+    std::snprintf(detail, sizeof detail,
+                  "extent_m %g and max_quantization_error_m %g must be finite and positive, max_abs_coordinate_m %g "
+                  "finite and not negative",
+                  extent_m, max_quantization_error_m, max_abs_coordinate_m);
+    return Error::invalid("draco.quantization", detail);
+  }
+  for (int bits = kMinBits; bits <= kMaxBits; ++bits) {
+    if (quantizationErrorBound(bits, extent_m, max_abs_coordinate_m) <= max_quantization_error_m) return bits;
+  }
+  char detail[192];
+  std::snprintf(detail, sizeof detail,
+                "%d position bits bound the error by %g m over an extent of %g m, more than the %g m allowed",
+                kMaxBits, quantizationErrorBound(kMaxBits, extent_m, max_abs_coordinate_m), extent_m,
+                max_quantization_error_m);
+  return Error::invalid("draco.quantization", detail);
+}
+
+Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_error_m) {
+  return encodeDraco(mesh, max_quantization_error_m, DracoSpeed{});
+}
+
+Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_error_m, const DracoSpeed& speed) {
+  TA_RETURN_IF_ERROR(validateForEncoding(mesh));
+  const QuantizationBox box = quantizationBoxOf(mesh);
+  TA_ASSIGN_OR_RETURN(const int bits, positionBitsFor(box.range_m, max_quantization_error_m, box.max_abs_m));
+  DracoEncoding out;
+  out.position_bits = bits;
+  out.quantization_error_m = quantizationErrorBound(bits, box.range_m, box.max_abs_m);
+  try {
+    draco::Mesh dm;
+    fillDraco(mesh, dm);
+    draco::Encoder encoder;
+    // Edgebreaker explicitly: at speed 10 Draco would pick the sequential coder.
+    encoder.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
+    encoder.SetSpeedOptions(std::clamp(speed.encoding, 0, 10), std::clamp(speed.decoding, 0, 10));
+    encoder.SetAttributeQuantization(draco::GeometryAttribute::POSITION, bits);
+    draco::EncoderBuffer buffer;
+    const draco::Status status = encoder.EncodeMeshToBuffer(dm, &buffer);
+    if (!status.ok()) return Error::internal("draco", std::string("Draco encoding failed: ") + status.error_msg());
+    out.bytes.assign(buffer.data(), buffer.size());
+  } catch (const std::bad_alloc&) {
+    return Error::internal("draco", "out of memory encoding " + std::to_string(mesh.triangleCount()) + " triangles");
+  } catch (const std::exception& e) {
+    return Error::internal("draco", std::string("Draco threw: ") + e.what());
+  }
+  return out;
+}
+
+Result<Mesh> decodeDraco(std::string_view bytes, const std::string& where) {
+  if (bytes.empty()) return Error::corrupt(where, "empty Draco blob");
+  try {
+    draco::DecoderBuffer buffer;
+    buffer.Init(bytes.data(), bytes.size());
+    auto type = draco::Decoder::GetEncodedGeometryType(&buffer);
+    if (!type.ok()) return Error::corrupt(where, std::string("not a Draco blob: ") + type.status().error_msg());
+    if (type.value() != draco::TRIANGULAR_MESH) return Error::corrupt(where, "the Draco blob is not a triangle mesh");
+    draco::Decoder decoder;
+    auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
+    if (!decoded.ok()) {
+      return Error::corrupt(where, std::string("Draco decoding failed: ") + decoded.status().error_msg());
+    }
+    const std::unique_ptr<draco::Mesh>& dm = decoded.value();
+    if (dm == nullptr) return Error::corrupt(where, "Draco decoded no mesh");
+    return fromDraco(*dm, where);
+  } catch (const std::bad_alloc&) {
+    // A forged count can make Draco ask for more memory than there is.
+    return Error::corrupt(where, "Draco ran out of memory decoding " + std::to_string(bytes.size()) + " bytes");
+  } catch (const std::exception& e) {
+    return Error::corrupt(where, std::string("Draco threw: ") + e.what());
+  }
+}
+
+}  // namespace ta::storage
