@@ -10,3 +10,10 @@ target_compile_definitions(sim_bench PRIVATE TA_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
 # pipeline side by side (bench/vtk_pipeline.py, Debian's python3-vtk9).
 add_executable(mesh_bench mesh_bench.cpp)
 target_link_libraries(mesh_bench PRIVATE ta_sim ta_meshing ta_warnings)
+
+# The submap codec: Draco bytes per triangle and encode / decode time next to
+# binary PLY and gzip'd PLY, Draco's speed settings and quantization budgets.
+# The codec is storage's private header (our own code, linked privately).
+add_executable(draco_bench draco_bench.cpp)
+target_link_libraries(draco_bench PRIVATE ta_storage ta_sim ta_meshing ta_warnings ZLIB::ZLIB)
+target_include_directories(draco_bench PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
