@@ -76,8 +76,9 @@ Result<int> positionBitsFor(double extent_m, double max_quantization_error_m, do
 // not kept, and the decoder may renumber vertices and split non-manifold ones.
 // Errors, where = "draco": kInvalid for no vertices or triangles, a triangle
 // index out of range or repeated within its triangle, a non-finite
-// coordinate, a mesh too large for Draco's 32-bit corner indices or a budget
-// 22 bits cannot meet; kInternal when Draco itself fails.
+// coordinate or a mesh too large for Draco's 32-bit corner indices;
+// kInternal when Draco itself fails. A budget 22 bits cannot meet (or not
+// finite and positive) is kInvalid at "draco.quantization".
 Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_error_m);
 Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_error_m, const DracoSpeed& speed);
 
