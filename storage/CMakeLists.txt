@@ -12,6 +12,7 @@ add_custom_command(
 file(GLOB ta_storage_sources CONFIGURE_DEPENDS src/*.cpp)
 add_library(ta_storage STATIC ${ta_storage_sources} ${ta_migrations_cpp})
 target_include_directories(ta_storage PUBLIC include PRIVATE src)
+target_compile_definitions(ta_storage PRIVATE TA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ta_storage
   PUBLIC ta_meshing
   PRIVATE ta_warnings ta_sanitize SQLite::SQLite3 draco::draco OpenSSL::Crypto zstd::libzstd_shared)

@@ -1,18 +1,19 @@
 #include "ta/storage/atlas.hpp"
 
-#include "database.hpp"
+#include <chrono>
+#include <cstring>
+
+#include "atlas_impl.hpp"
 #include "migrations.hpp"
 
 namespace ta::storage {
 namespace {
 
 Result<int> userVersion(Database& db) {
-  TA_ASSIGN_OR_RETURN(Statement * st, db.prepare("PRAGMA user_version"));
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("PRAGMA user_version"));
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
   if (!row) return Error::internal("atlas", "PRAGMA user_version returned no row");
-  const auto v = static_cast<int>(st->columnInt(0));
-  st->reset();
-  return v;
+  return static_cast<int>(st->columnInt(0));
 }
 
 Status migrate(Database& db) {
@@ -28,8 +29,7 @@ Status migrate(Database& db) {
   if (current == latest) return {};
   for (const auto& m : migrations()) {
     if (m.version <= current) continue;
-    auto s = db.exec(m.sql, std::string("schema/") + m.name);
-    if (!s.ok()) return s;
+    TA_RETURN_IF_ERROR(db.exec(m.sql, std::string("schema/") + m.name));
     TA_RETURN_IF_ERROR(db.exec("PRAGMA user_version = " + std::to_string(m.version)));
   }
   return tx.commit();
@@ -37,20 +37,61 @@ Status migrate(Database& db) {
 
 }  // namespace
 
-struct Atlas::Impl {
-  std::unique_ptr<Database> db;
-};
+std::int64_t nowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// ---- Connections -------------------------------------------------------------
+
+Atlas::Impl::Reader::Reader(Impl& impl, std::unique_ptr<Database> own) : impl_(&impl), own_(std::move(own)) {}
+Atlas::Impl::Reader::Reader(Impl& impl) : impl_(&impl), lock_(impl.write_mu) {}
+Atlas::Impl::Reader::~Reader() {
+  if (!own_) return;
+  std::lock_guard lock(impl_->pool_mu);
+  if (impl_->idle_readers.size() < impl_->max_readers) impl_->idle_readers.push_back(std::move(own_));
+}
+
+Result<Atlas::Impl::Reader> Atlas::Impl::reader() {
+  if (memory) return Reader(*this);
+  {
+    std::lock_guard lock(pool_mu);
+    if (!idle_readers.empty()) {
+      auto db = std::move(idle_readers.back());
+      idle_readers.pop_back();
+      return Reader(*this, std::move(db));
+    }
+  }
+  TA_ASSIGN_OR_RETURN(auto db, Database::open(path, Database::Mode::kReadOnly));
+  return Reader(*this, std::move(db));
+}
+
+Result<Atlas::Impl::Writer> Atlas::Impl::writerLock() {
+  if (read_only) return Error::unsupported("atlas", "the atlas is open read-only");
+  return Writer{std::unique_lock(write_mu), writer.get()};
+}
+
+// ---- Open ----------------------------------------------------------------------
 
 Atlas::Atlas(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Atlas::~Atlas() = default;
 
 int Atlas::latestSchemaVersion() { return migrations().empty() ? 0 : migrations().back().version; }
 
-const std::string& Atlas::path() const { return impl_->db->path(); }
+const std::string& Atlas::path() const { return impl_->path; }
 
-Result<int> Atlas::schemaVersion() { return userVersion(*impl_->db); }
+Result<int> Atlas::schemaVersion() {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  return userVersion(r.db());
+}
 
 Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOptions& options) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  impl->memory = path == ":memory:";
+  impl->read_only = options.read_only;
+  impl->max_readers = options.max_readers;
   const auto mode = options.read_only ? Database::Mode::kReadOnly
                     : options.create  ? Database::Mode::kReadWriteCreate
                                       : Database::Mode::kReadWrite;
@@ -58,16 +99,297 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
   if (options.read_only) {
     TA_ASSIGN_OR_RETURN(const int v, userVersion(*db));
     if (v != latestSchemaVersion()) {
-      return Error::unsupported("atlas", "read-only atlas is at schema version " +
-                                             std::to_string(v) + ", this program needs " +
+      return Error::unsupported("atlas", "read-only atlas is at schema version " + std::to_string(v) +
+                                             ", this program needs " +
                                              std::to_string(latestSchemaVersion()));
     }
+    impl->idle_readers.push_back(std::move(db));
   } else {
     TA_RETURN_IF_ERROR(migrate(*db));
+    impl->writer = std::move(db);
   }
-  auto impl = std::make_unique<Impl>();
-  impl->db = std::move(db);
   return std::unique_ptr<Atlas>(new Atlas(std::move(impl)));
+}
+
+// ---- Site ----------------------------------------------------------------------
+
+Status Atlas::setSite(const SiteAnchor& s) {
+  if (s.name.empty() || s.name.size() > 200) return Error::invalid("site.name", "must be 1 to 200 characters");
+  if (s.body.empty() || s.body.size() > 64) return Error::invalid("site.body", "must be 1 to 64 characters");
+  if (!std::isfinite(s.latitude_deg) || std::abs(s.latitude_deg) > 90) {
+    return Error::invalid("site.latitude_deg", "must be within [-90, 90]");
+  }
+  if (!std::isfinite(s.longitude_deg) || std::abs(s.longitude_deg) > 360) {
+    return Error::invalid("site.longitude_deg", "must be within [-360, 360]");
+  }
+  if (!std::isfinite(s.height_m)) return Error::invalid("site.height_m", "must be finite");
+  if (s.crs.empty() || s.crs.size() > 2000) return Error::invalid("site.crs", "must be 1 to 2000 characters");
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                    "INSERT OR REPLACE INTO site (id, name, body, latitude_deg, longitude_deg, "
+                                    "height_m, crs, updated_at_ms) VALUES (1, ?, ?, ?, ?, ?, ?, ?)"));
+  st->bind(1, s.name).bind(2, s.body).bind(3, s.latitude_deg).bind(4, s.longitude_deg);
+  st->bind(5, s.height_m).bind(6, s.crs).bind(7, nowMs());
+  TA_RETURN_IF_ERROR(st->run());
+  return tx.commit();
+}
+
+Result<std::optional<SiteAnchor>> Atlas::site() {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(
+                                    "SELECT name, body, latitude_deg, longitude_deg, height_m, crs FROM site"));
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return std::optional<SiteAnchor>();
+  SiteAnchor s;
+  s.name = st->columnText(0);
+  s.body = st->columnText(1);
+  s.latitude_deg = st->columnDouble(2);
+  s.longitude_deg = st->columnDouble(3);
+  s.height_m = st->columnDouble(4);
+  s.crs = st->columnText(5);
+  return std::optional<SiteAnchor>(std::move(s));
+}
+
+// ---- Tokens --------------------------------------------------------------------
+
+const char* roleName(Role role) {
+  switch (role) {
+    case Role::kRover: return "rover";
+    case Role::kOperator: return "operator";
+    case Role::kAdmin: return "admin";
+  }
+  return "?";
+}
+
+Result<Role> parseRole(const std::string& name, const std::string& where) {
+  if (name == "rover") return Role::kRover;
+  if (name == "operator") return Role::kOperator;
+  if (name == "admin") return Role::kAdmin;
+  return Error::invalid(where, "unknown role '" + name + "' (rover, operator, admin)");
+}
+
+namespace {
+
+ApiToken tokenFromRow(Statement& st) {
+  ApiToken t;
+  t.id = st.columnInt(0);
+  t.name = st.columnText(1);
+  t.role = parseRole(st.columnText(2), "role").value();
+  const auto digest = st.columnBlob(3);
+  std::memcpy(t.token_sha256.data(), digest.data(), std::min(digest.size(), t.token_sha256.size()));
+  t.created_at_ms = st.columnInt(4);
+  if (!st.columnIsNull(5)) t.revoked_at_ms = st.columnInt(5);
+  return t;
+}
+
+constexpr const char* kTokenColumns = "id, name, role, token_sha256, created_at_ms, revoked_at_ms";
+
+std::string_view digestView(const Sha256Digest& d) {
+  return {reinterpret_cast<const char*>(d.data()), d.size()};
+}
+
+}  // namespace
+
+Result<ApiToken> Atlas::addToken(const std::string& name, Role role, const Sha256Digest& token_sha256) {
+  if (name.empty() || name.size() > 64) return Error::invalid("token.name", "must be 1 to 64 characters");
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  {
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("SELECT 1 FROM api_tokens WHERE name = ?"));
+    st->bind(1, name);
+    TA_ASSIGN_OR_RETURN(const bool taken, st->step());
+    if (taken) return Error::conflict("token.name", "a token named '" + name + "' exists");
+  }
+  ApiToken t;
+  t.name = name;
+  t.role = role;
+  t.token_sha256 = token_sha256;
+  t.created_at_ms = nowMs();
+  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                    "INSERT INTO api_tokens (name, role, token_sha256, created_at_ms) "
+                                    "VALUES (?, ?, ?, ?)"));
+  st->bind(1, name).bind(2, std::string_view(roleName(role))).bindBlob(3, digestView(token_sha256));
+  st->bind(4, t.created_at_ms);
+  TA_RETURN_IF_ERROR(st->run());
+  t.id = sqlite3_last_insert_rowid(w.db->handle());
+  TA_RETURN_IF_ERROR(tx.commit());
+  return t;
+}
+
+Result<std::optional<ApiToken>> Atlas::findToken(const Sha256Digest& token_sha256) {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(std::string("SELECT ") + kTokenColumns +
+                                               " FROM api_tokens WHERE token_sha256 = ? AND "
+                                               "revoked_at_ms IS NULL"));
+  st->bindBlob(1, digestView(token_sha256));
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return std::optional<ApiToken>();
+  return std::optional<ApiToken>(tokenFromRow(*st));
+}
+
+Result<std::vector<ApiToken>> Atlas::listTokens() {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(Query st,
+                      r.db().prepare(std::string("SELECT ") + kTokenColumns + " FROM api_tokens ORDER BY id"));
+  std::vector<ApiToken> out;
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) break;
+    out.push_back(tokenFromRow(*st));
+  }
+  return out;
+}
+
+Status Atlas::revokeToken(const std::string& name) {
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                    "UPDATE api_tokens SET revoked_at_ms = ? WHERE name = ? AND "
+                                    "revoked_at_ms IS NULL"));
+  st->bind(1, nowMs()).bind(2, name);
+  TA_RETURN_IF_ERROR(st->run());
+  if (sqlite3_changes(w.db->handle()) == 0) {
+    return Error::notFound("token.name", "no unrevoked token named '" + name + "'");
+  }
+  return tx.commit();
+}
+
+// ---- Models --------------------------------------------------------------------
+
+namespace {
+
+constexpr const char* kModelColumns = "version, params, created_at_ms, active, note";
+
+ClassModel modelFromRow(Statement& st) {
+  ClassModel m;
+  m.version = static_cast<int>(st.columnInt(0));
+  m.params = st.columnText(1);
+  m.created_at_ms = st.columnInt(2);
+  m.active = st.columnInt(3) != 0;
+  m.note = st.columnText(4);
+  return m;
+}
+
+}  // namespace
+
+Result<ClassModel> Atlas::addModel(const std::string& params_json, const std::string& note, bool activate) {
+  if (params_json.empty()) return Error::invalid("model.params", "is empty");
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  if (activate) TA_RETURN_IF_ERROR(w.db->exec("UPDATE class_models SET active = 0 WHERE active = 1"));
+  ClassModel m;
+  m.params = params_json;
+  m.note = note;
+  m.active = activate;
+  m.created_at_ms = nowMs();
+  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                    "INSERT INTO class_models (version, params, created_at_ms, active, note) "
+                                    "VALUES ((SELECT coalesce(max(version), 0) + 1 FROM class_models), "
+                                    "?, ?, ?, ?) RETURNING version"));
+  st->bind(1, params_json).bind(2, m.created_at_ms).bind(3, std::int64_t{activate ? 1 : 0}).bind(4, note);
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return Error::internal("model", "insert returned no version");
+  m.version = static_cast<int>(st->columnInt(0));
+  TA_RETURN_IF_ERROR(st->run());
+  TA_RETURN_IF_ERROR(tx.commit());
+  return m;
+}
+
+Result<std::optional<ClassModel>> Atlas::activeModel() {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(std::string("SELECT ") + kModelColumns +
+                                               " FROM class_models WHERE active = 1"));
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return std::optional<ClassModel>();
+  return std::optional<ClassModel>(modelFromRow(*st));
+}
+
+Result<std::vector<ClassModel>> Atlas::listModels() {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(std::string("SELECT ") + kModelColumns +
+                                               " FROM class_models ORDER BY version"));
+  std::vector<ClassModel> out;
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) break;
+    out.push_back(modelFromRow(*st));
+  }
+  return out;
+}
+
+Status Atlas::activateModel(int version) {
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  {
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("SELECT 1 FROM class_models WHERE version = ?"));
+    st->bind(1, std::int64_t{version});
+    TA_ASSIGN_OR_RETURN(const bool found, st->step());
+    if (!found) return Error::notFound("model.version", "no model version " + std::to_string(version));
+  }
+  TA_RETURN_IF_ERROR(w.db->exec("UPDATE class_models SET active = 0 WHERE active = 1"));
+  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("UPDATE class_models SET active = 1 WHERE version = ?"));
+  st->bind(1, std::int64_t{version});
+  TA_RETURN_IF_ERROR(st->run());
+  return tx.commit();
+}
+
+// ---- Summary -------------------------------------------------------------------
+
+Result<AtlasSummary> Atlas::summary() {
+  AtlasSummary s;
+  {
+    TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+    Database& db = r.db();
+    // One read transaction so the numbers agree with each other.
+    Transaction tx(db, Transaction::kDeferred);
+    TA_RETURN_IF_ERROR(tx.begun());
+    {
+      TA_ASSIGN_OR_RETURN(Query st, db.prepare(
+                                        "SELECT count(*), min(min_x_m), min(min_y_m), min(min_z_m), "
+                                        "max(max_x_m), max(max_y_m), max(max_z_m) FROM submaps"));
+      TA_ASSIGN_OR_RETURN(const bool row, st->step());
+      if (row && st->columnInt(0) > 0) {
+        s.submaps = static_cast<std::size_t>(st->columnInt(0));
+        s.extent_w.min_m = {st->columnDouble(1), st->columnDouble(2), st->columnDouble(3)};
+        s.extent_w.max_m = {st->columnDouble(4), st->columnDouble(5), st->columnDouble(6)};
+      }
+    }
+    {
+      TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT status, count(*) FROM scans GROUP BY status"));
+      while (true) {
+        TA_ASSIGN_OR_RETURN(const bool row, st->step());
+        if (!row) break;
+        const std::string status = st->columnText(0);
+        const auto n = static_cast<std::size_t>(st->columnInt(1));
+        if (status == "queued") s.scans_queued = n;
+        if (status == "processing") s.scans_processing = n;
+        if (status == "done") s.scans_done = n;
+        if (status == "failed") s.scans_failed = n;
+      }
+    }
+    {
+      TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT class, count(*) FROM submaps GROUP BY class"));
+      while (true) {
+        TA_ASSIGN_OR_RETURN(const bool row, st->step());
+        if (!row) break;
+        const auto n = static_cast<std::size_t>(st->columnInt(1));
+        if (st->columnIsNull(0)) {
+          s.unclassified = n;
+          continue;
+        }
+        auto c = parseTerrainClass(st->columnText(0), "class");
+        if (c.ok()) s.class_counts[static_cast<std::size_t>(*c)] = n;
+      }
+    }
+  }
+  TA_ASSIGN_OR_RETURN(s.dem, demInfo());
+  return s;
 }
 
 }  // namespace ta::storage

@@ -66,6 +66,12 @@ std::string Statement::columnText(int i) const {
   return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt_, i))) : std::string();
 }
 
+std::string_view Statement::columnBlob(int i) const {
+  const void* p = sqlite3_column_blob(stmt_, i);
+  const auto n = static_cast<std::size_t>(sqlite3_column_bytes(stmt_, i));
+  return p ? std::string_view(static_cast<const char*>(p), n) : std::string_view();
+}
+
 Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode mode) {
   int flags = SQLITE_OPEN_NOMUTEX;
   switch (mode) {
@@ -108,17 +114,17 @@ Status Database::exec(const std::string& sql, std::string_view where) {
   return {};
 }
 
-Result<Statement*> Database::prepare(const std::string& sql) {
+Result<Query> Database::prepare(const std::string& sql) {
   if (const auto it = cache_.find(sql); it != cache_.end()) {
     it->second->reset();
-    return it->second.get();
+    return Query(it->second.get());
   }
   sqlite3_stmt* stmt = nullptr;
   const int rc = sqlite3_prepare_v3(db_, sql.c_str(), static_cast<int>(sql.size()),
                                     SQLITE_PREPARE_PERSISTENT, &stmt, nullptr);
   if (rc != SQLITE_OK) return sqliteError(db_, rc, "sqlite");
   auto [it, inserted] = cache_.emplace(sql, std::make_unique<Statement>(db_, stmt));
-  return it->second.get();
+  return Query(it->second.get());
 }
 
 Transaction::Transaction(Database& db, Kind kind) : db_(db) {

@@ -7,6 +7,7 @@
 #include <string>
 #include <string_view>
 #include <unordered_map>
+#include <utility>
 
 #include <sqlite3.h>
 
@@ -40,11 +41,31 @@ class Statement {
   std::int64_t columnInt(int i) const { return sqlite3_column_int64(stmt_, i); }
   double columnDouble(int i) const { return sqlite3_column_double(stmt_, i); }
   std::string columnText(int i) const;
+  // Valid until the next step or reset.
+  std::string_view columnBlob(int i) const;
   bool columnIsNull(int i) const { return sqlite3_column_type(stmt_, i) == SQLITE_NULL; }
 
  private:
   sqlite3* db_;
   sqlite3_stmt* stmt_;
+};
+
+// A cached statement in use: reset (and its bindings cleared) when it goes
+// out of scope, so no read snapshot outlives the code that reads.
+class Query {
+ public:
+  explicit Query(Statement* st) : st_(st) {}
+  ~Query() {
+    if (st_) st_->reset();
+  }
+  Query(Query&& other) noexcept : st_(std::exchange(other.st_, nullptr)) {}
+  Query& operator=(Query&&) = delete;
+  Query(const Query&) = delete;
+  Statement* operator->() const { return st_; }
+  Statement& operator*() const { return *st_; }
+
+ private:
+  Statement* st_;
 };
 
 class Database {
@@ -60,8 +81,8 @@ class Database {
   // Runs one or more statements that return no rows.
   Status exec(const std::string& sql, std::string_view where = "sqlite");
 
-  // A statement prepared once per connection and reused (reset on return).
-  Result<Statement*> prepare(const std::string& sql);
+  // A statement prepared once per connection and reused.
+  Result<Query> prepare(const std::string& sql);
 
   sqlite3* handle() { return db_; }
   const std::string& path() const { return path_; }

@@ -1,26 +1,80 @@
 #pragma once
-// The atlas: one SQLite file holding scans, submaps, the coarse DEM and the
-// atlas graph. Opening applies the embedded schema migrations in order.
+// The atlas: one SQLite file holding the scan queue, submaps and their
+// spatial index, the coarse DEM, the atlas graph, API tokens and
+// classification models. Opening applies the embedded schema migrations.
+//
+// Threads: every method may be called from any thread. Writes go through one
+// writer connection, one at a time, each in its own IMMEDIATE transaction
+// committed with synchronous=FULL (a returned success is on disk); reads use
+// a small pool of reader connections and see the last committed state (WAL),
+// so queries never wait for a write in progress. A ":memory:" atlas has a
+// single connection.
+//
+// Meshes are Draco-encoded by the atlas itself, and a blob is decoded only
+// after its stored SHA-256 matches; a mismatch or a failed decode is
+// kCorrupt naming the submap, never data.
 
 #include <filesystem>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
+#include "ta/meshing/mesh.hpp"
+#include "ta/meshing/pipeline.hpp"
 #include "ta/meshing/result.hpp"
+#include "ta/meshing/scan.hpp"
+#include "ta/storage/dem.hpp"
+#include "ta/storage/records.hpp"
 
 namespace ta::storage {
 
 struct OpenOptions {
-  bool create = true;      // create the file when it does not exist
-  bool read_only = false;  // no migrations, no writes
+  bool create = true;          // create the file when it does not exist
+  bool read_only = false;      // no migrations, no writes
+  std::size_t max_readers = 4; // reader connections kept open
 };
+
+// What enqueueScan did.
+struct EnqueueOutcome {
+  bool inserted = false;       // false: the same scan was already there
+  ScanRecord record;
+};
+
+// A scan a worker claimed (status now processing).
+struct ClaimedScan {
+  Scan scan;
+  int attempts = 0;            // including this claim
+};
+
+// What storeSubmap needs beside the meshed scan.
+struct SubmapSource {
+  ScanMeta meta;               // the scan's metadata (its id must be queued or processing)
+  std::size_t input_points = 0;
+  DecimationParams decimation; // as used: max_error_m is the promise kept
+  std::string software;        // provenance
+};
+
+// Per-submap findings of checkAtlas.
+struct CheckIssue {
+  std::string where;           // "submap 17", "scan 3f2b...", "sqlite", "rtree"
+  std::string detail;
+};
+struct CheckReport {
+  std::size_t submaps_checked = 0;
+  std::size_t scans_checked = 0;
+  std::vector<CheckIssue> issues;  // empty: the atlas is sound
+  bool ok() const { return issues.empty(); }
+};
+using CheckProgress = std::function<void(std::size_t done, std::size_t total)>;
 
 class Atlas {
  public:
   // Opens (or creates) the atlas at `path` (":memory:" for a private in-memory
   // one) and brings its schema up to date in one transaction. An atlas whose
-  // schema is newer than this program is refused with Error::unsupported; one
-  // that is not SQLite with Error::corrupt. Nothing is changed on failure.
+  // schema is newer than this program is refused with kUnsupported; one that
+  // is not SQLite with kCorrupt. Nothing is changed on failure.
   static Result<std::unique_ptr<Atlas>> open(const std::string& path, const OpenOptions& options = {});
   ~Atlas();
   Atlas(const Atlas&) = delete;
@@ -31,8 +85,122 @@ class Atlas {
   static int latestSchemaVersion();
   const std::string& path() const;
 
- private:
+  // ---- The scan queue ------------------------------------------------------
+
+  // Commits a scan (metadata and raw points, compressed) as queued, durably.
+  // Idempotent on scan id: the same id with the same payload (sidecar fields
+  // and points) returns the stored record with inserted = false; the same id
+  // with another payload is kConflict ("scan_id"). Errors: invalid meta
+  // (kInvalid naming the field), kBusy, kIo.
+  Result<EnqueueOutcome> enqueueScan(const Scan& scan, std::int64_t received_at_ms);
+
+  // The SHA-256 that enqueueScan keys idempotency on, for a scan as given.
+  static Sha256Digest payloadDigest(const Scan& scan);
+
+  Result<ScanRecord> scanRecord(const ScanId& id);  // kNotFound
+  // The raw scan back, verified against its payload hash (kCorrupt if it
+  // does not match; kNotFound if unknown or its points were dropped).
+  Result<Scan> loadScan(const ScanId& id);
+
+  // Claims the oldest queued scan for processing (attempts + 1), or nothing.
+  Result<std::optional<ClaimedScan>> claimNextScan();
+  // Marks a claimed scan failed with a reason. kNotFound if unknown.
+  Status failScan(const ScanId& id, const std::string& error);
+  // Puts a failed or processing scan back in the queue (for a retry).
+  Status requeueScan(const ScanId& id);
+  // After a crash: scans left 'processing' go back to 'queued', except those
+  // already claimed max_attempts times, which fail ("gave up after N
+  // attempts"). Returns how many were requeued.
+  Result<std::size_t> recoverInterrupted(int max_attempts);
+  Result<std::vector<ScanRecord>> listScans(std::optional<ScanStatus> status, std::size_t limit);
+  // Drops the raw points of done scans received before `before_ms`
+  // (retention); returns how many.
+  Result<std::size_t> dropRawPoints(std::int64_t before_ms);
+
+  // ---- Submaps -------------------------------------------------------------
+
+  // Stores the submap of a scan and marks the scan done, in one transaction.
+  // Before it commits, the mesh is Draco-encoded with a quantization error of
+  // at most source.decimation.reserved_error_m, decoded again, and the exact
+  // distance from every retained point (meshed.full_resolution's vertices) to
+  // the decoded mesh is measured: over source.decimation.max_error_m is
+  // kInternal ("draco") and nothing is stored. Errors: the scan is not in the
+  // queue (kNotFound) or already done (kConflict).
+  Result<SubmapRecord> storeSubmap(const SubmapSource& source, const MeshedScan& meshed);
+
+  Result<SubmapRecord> submap(SubmapId id);                 // kNotFound
+  Result<std::optional<SubmapId>> submapOfScan(const ScanId& id);
+  // The mesh in the sensor frame S (checksum verified, decoded).
+  Result<Mesh> submapMesh(SubmapId id);
+  // The Draco blob as stored, checksum verified.
+  Result<std::string> submapDraco(SubmapId id);
+
+  // Submaps in a region, with filters, paged by id (records.hpp). Errors:
+  // limit outside 1..kMaxRegionLimit, an inverted or non-finite box (kInvalid).
+  Result<SubmapPage> querySubmaps(const RegionQuery& query);
+
+  // Re-localizes a submap: a new T_WS, its W box and every statistic of the
+  // stored mesh recomputed in the new frame (the full-resolution slope
+  // histogram stays as built: that mesh is not kept), version bumped; the
+  // blob is untouched. `if_version` makes it conditional (kPrecondition on a
+  // mismatch). Errors: kNotFound, invalid pose.
+  Result<SubmapRecord> updateSubmapPose(SubmapId id, const Pose& T_WS,
+                                        std::optional<std::int64_t> if_version = std::nullopt);
+  // Sets the terrain class (version bumped).
+  Result<SubmapRecord> setSubmapClass(SubmapId id, const SubmapClass& classification);
+  // Deletes a submap, its index entry and its graph edges. The scan row stays.
+  Status deleteSubmap(SubmapId id, std::optional<std::int64_t> if_version = std::nullopt);
+
+  // ---- Elevation -----------------------------------------------------------
+
+  // Height of the terrain at W (x, y): from the finest submap whose mesh
+  // covers the point (smallest mean triangle footprint; a vertical ray from
+  // above, the highest surface wins), else the coarse DEM (dem.hpp
+  // sampleDem), else kUnknown.
+  Result<Elevation> elevationAt(double x_m, double y_m);
+
+  // ---- Site, DEM, graph ----------------------------------------------------
+
+  Status setSite(const SiteAnchor& site);
+  Result<std::optional<SiteAnchor>> site();
+
+  // Replaces the coarse DEM (validated first; kInvalid names the problem).
+  Status importDem(const DemGrid& grid, const std::string& source);
+  Result<std::optional<DemGrid>> dem();
+  Result<std::optional<DemInfo>> demInfo();
+
+  // Adds an edge (both submaps must exist: kNotFound) and returns its id.
+  Result<std::int64_t> addGraphEdge(const GraphEdge& edge);
+  // Edges touching `submap` (all when absent), by id.
+  Result<std::vector<GraphEdge>> graphEdges(std::optional<SubmapId> submap = std::nullopt);
+  Status deleteGraphEdge(std::int64_t id);
+
+  // ---- Tokens and models ---------------------------------------------------
+
+  // Stores a token's hash under a unique name (kConflict if taken).
+  Result<ApiToken> addToken(const std::string& name, Role role, const Sha256Digest& token_sha256);
+  // The unrevoked token with this hash, if any.
+  Result<std::optional<ApiToken>> findToken(const Sha256Digest& token_sha256);
+  Result<std::vector<ApiToken>> listTokens();
+  Status revokeToken(const std::string& name);
+
+  // Stores a model as the next version; `activate` makes it the active one.
+  Result<ClassModel> addModel(const std::string& params_json, const std::string& note, bool activate);
+  Result<std::optional<ClassModel>> activeModel();
+  Result<std::vector<ClassModel>> listModels();
+  Status activateModel(int version);
+
+  // ---- The whole atlas -----------------------------------------------------
+
+  Result<AtlasSummary> summary();
+  // PRAGMA integrity_check, the R*Tree against the submap boxes (both ways),
+  // every blob's checksum and decode (and its counts), every kept raw scan's
+  // payload hash, and queue consistency (done scans have submaps).
+  Result<CheckReport> check(const CheckProgress& progress = {});
+
   struct Impl;
+
+ private:
   explicit Atlas(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };

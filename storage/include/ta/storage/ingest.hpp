@@ -1,0 +1,50 @@
+#pragma once
+// The one orchestrator that turns a queued scan into a stored submap; the
+// server's meshing pool and `atlas ingest` both call it:
+//   claim -> meshScan (pure) -> Draco encode -> decode + measure -> one commit.
+
+#include <optional>
+#include <string>
+
+#include "ta/meshing/pipeline.hpp"
+#include "ta/meshing/result.hpp"
+#include "ta/storage/atlas.hpp"
+
+namespace ta::storage {
+
+struct IngestParams {
+  // decimation.max_error_m is the promise; decimation.reserved_error_m is
+  // replaced by quantization_share * max_error_m, the part Draco may use.
+  MeshingParams meshing;
+  double quantization_share = 0.1;  // (0, 0.5]: 1.5 mm of 1.5 cm by default
+  int max_attempts = 3;             // claims of one scan before it is failed
+  std::string software;             // provenance; empty: softwareVersion()
+};
+
+// Checks ranges; errors name the field ("meshing.decimation.max_error_m",
+// "quantization_share", "max_attempts").
+Status validateIngestParams(const IngestParams& params);
+
+// "terrain-atlas <version>", recorded with every submap.
+std::string softwareVersion();
+
+struct ProcessOutcome {
+  ScanId scan_id;
+  std::optional<SubmapRecord> submap;  // stored
+  std::optional<Error> failure;        // the scan was marked failed (bad scan)
+  MeshingReport report;                // when meshing ran
+};
+
+// Meshes a claimed scan and stores its submap. A scan the pipeline refuses
+// (too few points, nothing left after the shadow filter...) is marked failed
+// with the reason and reported in `failure`, not as an error. A storage
+// failure (busy, I/O) puts the scan back in the queue, or fails it once it
+// has been claimed max_attempts times, and is returned as the error.
+Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, const IngestParams& params);
+
+// Claims the oldest queued scan and processes it; nothing when the queue is
+// empty. A raw scan that cannot be read back (kCorrupt) is failed by the
+// claim and returned as a failure outcome.
+Result<std::optional<ProcessOutcome>> processNextScan(Atlas& atlas, const IngestParams& params);
+
+}  // namespace ta::storage

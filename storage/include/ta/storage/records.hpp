@@ -1,0 +1,181 @@
+#pragma once
+// What the atlas stores, as plain values: scans in the ingest queue, submaps,
+// graph edges, the site anchor, API tokens and classification models. One
+// spelling across these fields and the SQL columns of schema/*.sql.
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ta/meshing/ids.hpp"
+#include "ta/meshing/pose.hpp"
+#include "ta/meshing/scan.hpp"
+#include "ta/meshing/statistics.hpp"
+
+namespace ta::storage {
+
+using Sha256Digest = std::array<std::uint8_t, 32>;
+
+enum class ScanStatus { kQueued, kProcessing, kDone, kFailed };
+const char* scanStatusName(ScanStatus status);  // "queued", "processing", ...
+
+// A scan as the queue knows it (without its points).
+struct ScanRecord {
+  ScanId scan_id;
+  std::string rover_id;
+  std::int64_t captured_at_ms = 0;
+  std::int64_t received_at_ms = 0;
+  std::int64_t updated_at_ms = 0;
+  std::size_t point_count = 0;
+  bool points_kept = true;          // false once retention dropped the raw points
+  Sha256Digest payload_sha256{};
+  ScanStatus status = ScanStatus::kQueued;
+  std::string error;                // why it failed, when it did
+  int attempts = 0;                 // times a worker claimed it
+  std::optional<SubmapId> submap;   // when done (and not deleted since)
+};
+
+// An axis-aligned box in the site frame W, metres. A 2D query box has
+// z = -inf..+inf.
+struct Box3 {
+  Eigen::Vector3d min_m = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d max_m = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+
+  static Box3 of2d(double min_x, double min_y, double max_x, double max_y);
+  bool empty() const { return (min_m.array() > max_m.array()).any(); }
+  bool intersects(const Box3& other) const;
+  void extend(const Eigen::Vector3d& p);
+};
+
+struct SubmapCounts {
+  std::size_t input_points = 0;     // points in the raw scan
+  std::size_t retained_points = 0;  // vertices of the full-resolution mesh
+  std::size_t vertices_full = 0;
+  std::size_t triangles_full = 0;
+  std::size_t vertices = 0;         // of the stored mesh
+  std::size_t triangles = 0;
+};
+
+struct SubmapClass {
+  TerrainClass terrain_class = TerrainClass::kFlat;
+  std::array<double, kTerrainClassCount> probability{};  // flat, hill, obstacles
+  int model_version = 0;
+};
+
+// A submap without its mesh blob.
+struct SubmapRecord {
+  SubmapId id;
+  ScanId scan_id;
+  std::string rover_id;
+  std::int64_t captured_at_ms = 0;
+  Pose T_WS;
+  SensorInfo sensor;
+  Box3 box_w;                       // of the mesh in W at the current pose
+  std::size_t mesh_bytes = 0;       // size of the Draco blob
+  int position_bits = 0;            // Draco position quantization
+  double quantization_error_m = 0;  // bound on how far quantization moved a vertex
+  SubmapCounts counts;
+  double target_ratio = 0;          // decimation asked for
+  double max_error_m = 0;
+  double achieved_ratio = 0;
+  double measured_error_m = 0;      // retained points to the decoded stored mesh
+  ScanStatistics statistics;        // in W at the current pose
+  std::optional<SubmapClass> classification;
+  std::int64_t version = 1;         // bumped on every change (ETag)
+  std::int64_t created_at_ms = 0;
+  std::int64_t updated_at_ms = 0;
+  std::string software;             // provenance: the program that built it
+};
+
+// Submaps whose W box meets `box` (all when absent) and that pass every
+// filter given, in ascending id order, at most `limit`, after the cursor.
+struct RegionQuery {
+  std::optional<Box3> box;
+  std::optional<TerrainClass> terrain_class;
+  std::optional<std::string> rover_id;
+  std::optional<std::int64_t> captured_from_ms;  // inclusive
+  std::optional<std::int64_t> captured_to_ms;    // exclusive
+  std::size_t limit = 100;                       // 1..kMaxRegionLimit
+  std::optional<SubmapId> after;                 // the cursor: ids greater than this
+};
+inline constexpr std::size_t kMaxRegionLimit = 10000;
+
+struct SubmapPage {
+  std::vector<SubmapRecord> submaps;
+  std::optional<SubmapId> next_after;  // the cursor of the next page, if there is one
+};
+
+// An edge of the atlas graph: T_from_to maps points in the `to` submap's
+// sensor frame into the `from` submap's (its covariance in the pose).
+struct GraphEdge {
+  std::int64_t id = 0;              // assigned by the atlas
+  SubmapId from;
+  SubmapId to;
+  Pose T_from_to;
+  std::string source;               // "icp", "visual-odometry", "operator"...
+  std::int64_t created_at_ms = 0;
+};
+
+// Where the site frame W sits on its body, so exports can be georeferenced.
+struct SiteAnchor {
+  std::string name = "site";
+  std::string body = "Mars";
+  double latitude_deg = 0;
+  double longitude_deg = 0;
+  double height_m = 0;
+  std::string crs = "IAU_2015:49900";
+};
+
+enum class Role { kRover, kOperator, kAdmin };
+const char* roleName(Role role);
+Result<Role> parseRole(const std::string& name, const std::string& where);
+
+struct ApiToken {
+  std::int64_t id = 0;
+  std::string name;
+  Role role = Role::kOperator;
+  Sha256Digest token_sha256{};
+  std::int64_t created_at_ms = 0;
+  std::optional<std::int64_t> revoked_at_ms;
+};
+
+struct ClassModel {
+  int version = 0;                  // assigned by the atlas: 1, 2, ...
+  std::string params;               // JSON
+  std::int64_t created_at_ms = 0;
+  bool active = false;
+  std::string note;
+};
+
+struct DemInfo {
+  double x0_m = 0, y0_m = 0, cell_m = 0;
+  std::size_t ncols = 0, nrows = 0;
+  std::string source;
+  std::int64_t imported_at_ms = 0;
+};
+
+// Where an elevation answer came from.
+enum class ElevationSource { kSubmap, kDem, kUnknown };
+const char* elevationSourceName(ElevationSource source);
+
+struct Elevation {
+  ElevationSource source = ElevationSource::kUnknown;
+  double z_m = 0;                   // meaningful unless kUnknown
+  std::optional<SubmapId> submap;   // when source is kSubmap
+};
+
+struct AtlasSummary {
+  std::size_t submaps = 0;
+  std::size_t scans_queued = 0, scans_processing = 0, scans_done = 0, scans_failed = 0;
+  Box3 extent_w;                    // union of the submap boxes
+  std::array<std::size_t, kTerrainClassCount> class_counts{};  // classified submaps per class
+  std::size_t unclassified = 0;
+  std::optional<DemInfo> dem;
+};
+
+}  // namespace ta::storage

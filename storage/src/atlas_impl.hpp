@@ -1,0 +1,94 @@
+#pragma once
+// Atlas internals shared by its .cpp files: the writer connection, the reader
+// pool, and the caches of decoded data. Private to storage.
+
+#include <list>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "database.hpp"
+#include "ta/storage/atlas.hpp"
+
+namespace ta::storage {
+
+// A submap's mesh in W with a uniform xy grid over its triangles, for
+// vertical ray casts (elevation queries).
+struct SiteMesh {
+  std::vector<Eigen::Vector3d> vertices_w;
+  std::vector<Triangle> triangles;
+  double x0 = 0, y0 = 0, cell = 1;
+  std::size_t cols = 0, rows = 0;
+  std::vector<std::uint32_t> cell_start;  // cols*rows + 1 offsets into cell_triangles
+  std::vector<std::uint32_t> cell_triangles;
+};
+
+// Highest z of the mesh at (x, y), if a triangle covers it.
+std::optional<double> castDown(const SiteMesh& mesh, double x_m, double y_m);
+SiteMesh buildSiteMesh(const Mesh& mesh_s, const Pose& T_WS);
+
+struct Atlas::Impl {
+  std::string path;
+  bool memory = false;     // one connection for everything
+  bool read_only = false;
+  std::size_t max_readers = 4;
+
+  std::mutex write_mu;     // one writer at a time
+  std::unique_ptr<Database> writer;
+
+  std::mutex pool_mu;
+  std::vector<std::unique_ptr<Database>> idle_readers;
+
+  // Caches for elevation queries, keyed by (submap id, version) and by the
+  // DEM import time.
+  std::mutex cache_mu;
+  std::list<std::pair<std::pair<std::int64_t, std::int64_t>, std::shared_ptr<const SiteMesh>>> mesh_lru;
+  std::optional<std::int64_t> dem_cached_at;
+  std::shared_ptr<const DemGrid> dem_cache;
+
+  // A connection for reading, returned to the pool on destruction. On a
+  // memory or read-only-less setup it is the writer, held under write_mu.
+  class Reader {
+   public:
+    Reader(Impl& impl, std::unique_ptr<Database> own);
+    explicit Reader(Impl& impl);  // the writer, locked
+    ~Reader();
+    Reader(Reader&&) = default;
+    Database& db() { return own_ ? *own_ : *impl_->writer; }
+
+   private:
+    Impl* impl_;
+    std::unique_ptr<Database> own_;
+    std::unique_lock<std::mutex> lock_;
+  };
+  Result<Reader> reader();
+
+  // The writer, locked for the caller's scope.
+  struct Writer {
+    std::unique_lock<std::mutex> lock;
+    Database* db;
+  };
+  Result<Writer> writerLock();
+};
+
+// Shared row readers and writers (submaps.cpp).
+extern const char* const kSubmapColumns;  // the columns submapFromRow reads, in order
+SubmapRecord submapFromRow(Statement& st);
+Result<SubmapRecord> loadSubmap(Database& db, SubmapId id);
+Result<std::string> loadVerifiedBlob(Database& db, SubmapId id);
+
+// Little-endian blobs of numbers (histograms, covariances).
+std::string packU32(const std::vector<std::uint32_t>& v);
+std::string packF64(const double* v, std::size_t n);
+std::vector<std::uint32_t> unpackU32(std::string_view bytes);
+std::vector<double> unpackF64(std::string_view bytes);
+
+std::string scanIdBlob(const ScanId& id);
+ScanId scanIdFromBlob(std::string_view bytes);
+
+std::int64_t nowMs();
+
+}  // namespace ta::storage

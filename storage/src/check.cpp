@@ -1,0 +1,133 @@
+// `atlas check`: the atlas verified end to end, from one snapshot.
+#include <cmath>
+
+#include "atlas_impl.hpp"
+#include "draco_codec.hpp"
+#include "hash.hpp"
+#include "raw_points.hpp"
+
+namespace ta::storage {
+namespace {
+
+// Rows of a one-column query, as text (for the SQLite check pragmas).
+Result<std::vector<std::string>> textRows(Database& db, const std::string& sql) {
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare(sql));
+  std::vector<std::string> out;
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) break;
+    out.push_back(st->columnText(0));
+  }
+  return out;
+}
+
+Result<std::vector<std::int64_t>> idRows(Database& db, const std::string& sql) {
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare(sql));
+  std::vector<std::int64_t> out;
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) break;
+    out.push_back(st->columnInt(0));
+  }
+  return out;
+}
+
+}  // namespace
+
+Result<CheckReport> Atlas::check(const CheckProgress& progress) {
+  CheckReport report;
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  Database& db = r.db();
+  Transaction tx(db, Transaction::kDeferred);
+  TA_RETURN_IF_ERROR(tx.begun());
+  auto issue = [&](std::string where, std::string detail) {
+    report.issues.push_back({std::move(where), std::move(detail)});
+  };
+
+  TA_ASSIGN_OR_RETURN(const auto integrity, textRows(db, "PRAGMA integrity_check"));
+  for (const auto& line : integrity) {
+    if (line != "ok") issue("sqlite", line);
+  }
+  TA_ASSIGN_OR_RETURN(const auto rtree, textRows(db, "SELECT rtreecheck('submap_rtree')"));
+  for (const auto& line : rtree) {
+    if (line != "ok") issue("rtree", line);
+  }
+  TA_ASSIGN_OR_RETURN(const auto unindexed, idRows(db, "SELECT s.id FROM submaps s WHERE NOT EXISTS "
+                                                       "(SELECT 1 FROM submap_rtree r WHERE r.id = s.id)"));
+  for (auto id : unindexed) issue("submap " + std::to_string(id), "missing from the spatial index");
+  TA_ASSIGN_OR_RETURN(const auto orphans, idRows(db, "SELECT r.id FROM submap_rtree r WHERE NOT EXISTS "
+                                                     "(SELECT 1 FROM submaps s WHERE s.id = r.id)"));
+  for (auto id : orphans) issue("rtree", "entry " + std::to_string(id) + " has no submap");
+  // The float32 copy must contain the exact box (SQLite rounds outward).
+  TA_ASSIGN_OR_RETURN(const auto misplaced,
+                      idRows(db, "SELECT s.id FROM submaps s JOIN submap_rtree r ON r.id = s.id WHERE "
+                                 "r.min_x > s.min_x_m OR r.max_x < s.max_x_m OR r.min_y > s.min_y_m OR "
+                                 "r.max_y < s.max_y_m OR r.min_z > s.min_z_m OR r.max_z < s.max_z_m"));
+  for (auto id : misplaced) issue("submap " + std::to_string(id), "spatial index box does not contain its box");
+  TA_ASSIGN_OR_RETURN(const auto not_done,
+                      idRows(db, "SELECT s.id FROM submaps s JOIN scans c ON c.id = s.scan_row "
+                                 "WHERE c.status <> 'done'"));
+  for (auto id : not_done) issue("submap " + std::to_string(id), "its scan is not marked done");
+
+  TA_ASSIGN_OR_RETURN(const auto ids, idRows(db, "SELECT id FROM submaps ORDER BY id"));
+  TA_ASSIGN_OR_RETURN(const auto scan_rows, idRows(db, "SELECT id FROM scans WHERE points IS NOT NULL ORDER BY id"));
+  const std::size_t total = ids.size() + scan_rows.size();
+  std::size_t done = 0;
+  for (const auto raw_id : ids) {
+    const SubmapId id{raw_id};
+    const std::string where = "submap " + std::to_string(raw_id);
+    ++report.submaps_checked;
+    if (progress) progress(++done, total);
+    TA_ASSIGN_OR_RETURN(const SubmapRecord record, loadSubmap(db, id));
+    auto blob = loadVerifiedBlob(db, id);
+    if (!blob.ok()) {
+      issue(where, blob.error().detail);
+      continue;
+    }
+    auto mesh = decodeDraco(*blob, where);
+    if (!mesh.ok()) {
+      issue(where, mesh.error().detail);
+      continue;
+    }
+    if (mesh->vertexCount() != record.counts.vertices || mesh->triangleCount() != record.counts.triangles) {
+      issue(where, "mesh has " + std::to_string(mesh->vertexCount()) + " vertices and " +
+                       std::to_string(mesh->triangleCount()) + " triangles, the row says " +
+                       std::to_string(record.counts.vertices) + " and " + std::to_string(record.counts.triangles));
+    }
+    Box3 box;
+    for (const auto& v : mesh->vertices_s) box.extend(record.T_WS.apply(v.cast<double>()));
+    const double off = std::max((box.min_m - record.box_w.min_m).cwiseAbs().maxCoeff(),
+                                (box.max_m - record.box_w.max_m).cwiseAbs().maxCoeff());
+    if (!(off <= 1e-6)) issue(where, "stored box does not match its mesh at its pose");
+  }
+  for (const auto row_id : scan_rows) {
+    ++report.scans_checked;
+    if (progress) progress(++done, total);
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT scan_id, sidecar, points, payload_sha256, point_count "
+                                             "FROM scans WHERE id = ?"));
+    st->bind(1, row_id);
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) continue;
+    const std::string where = "scan " + scanIdFromBlob(st->columnBlob(0)).str();
+    const std::string sidecar = st->columnText(1);
+    auto packed = decompressBytes(st->columnBlob(2), std::size_t{1} << 30, where);
+    if (!packed.ok()) {
+      issue(where, packed.error().detail);
+      continue;
+    }
+    const Sha256Digest digest = payloadDigestOf(sidecar, *packed);
+    if (st->columnBlob(3) != std::string_view(reinterpret_cast<const char*>(digest.data()), digest.size())) {
+      issue(where, "raw scan does not match its payload hash");
+      continue;
+    }
+    auto cloud = unpackPoints(*packed, where);
+    if (!cloud.ok()) {
+      issue(where, cloud.error().detail);
+    } else if (cloud->size() != static_cast<std::size_t>(st->columnInt(4))) {
+      issue(where, "point count does not match its points");
+    }
+  }
+  return report;
+}
+
+}  // namespace ta::storage

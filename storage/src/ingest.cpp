@@ -1,0 +1,83 @@
+#include "ta/storage/ingest.hpp"
+
+namespace ta::storage {
+
+std::string softwareVersion() { return std::string("terrain-atlas ") + TA_VERSION; }
+
+Status validateIngestParams(const IngestParams& params) {
+  if (!(params.quantization_share > 0 && params.quantization_share <= 0.5)) {
+    return Error::invalid("quantization_share", "must be within (0, 0.5]");
+  }
+  if (params.max_attempts < 1 || params.max_attempts > 100) {
+    return Error::invalid("max_attempts", "must be within 1..100");
+  }
+  MeshingParams m = params.meshing;
+  m.decimation.reserved_error_m = params.quantization_share * m.decimation.max_error_m;
+  auto s = validateMeshingParams(m);
+  if (!s.ok()) {
+    Error e = std::move(s).takeError();
+    e.where = "meshing." + e.where;
+    return e;
+  }
+  return {};
+}
+
+Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, const IngestParams& params) {
+  TA_RETURN_IF_ERROR(validateIngestParams(params));
+  const Scan& scan = claimed.scan;
+  ProcessOutcome out;
+  out.scan_id = scan.meta.scan_id;
+  MeshingParams meshing = params.meshing;
+  meshing.decimation.reserved_error_m = params.quantization_share * meshing.decimation.max_error_m;
+
+  auto meshed = meshScan(scan, meshing);
+  if (!meshed.ok()) {
+    Error e = std::move(meshed).takeError();
+    TA_RETURN_IF_ERROR(atlas.failScan(out.scan_id, e.message()));
+    out.failure = std::move(e);
+    return out;
+  }
+  out.report = meshed->report;
+  SubmapSource source;
+  source.meta = scan.meta;
+  source.input_points = scan.cloud.size();
+  source.decimation = meshing.decimation;
+  source.software = params.software.empty() ? softwareVersion() : params.software;
+  auto stored = atlas.storeSubmap(source, *meshed);
+  if (stored.ok()) {
+    out.submap = std::move(stored).value();
+    return out;
+  }
+  Error e = std::move(stored).takeError();
+  if (e.code == ErrorCode::kInvalid || e.code == ErrorCode::kInternal) {
+    // Nothing a retry would change (e.g. the bound not met after encoding).
+    TA_RETURN_IF_ERROR(atlas.failScan(out.scan_id, e.message()));
+    out.failure = std::move(e);
+    return out;
+  }
+  if (e.code != ErrorCode::kConflict) {
+    if (claimed.attempts >= params.max_attempts) {
+      static_cast<void>(atlas.failScan(out.scan_id, "gave up after " + std::to_string(claimed.attempts) +
+                                                        " attempts: " + e.message()));
+    } else {
+      static_cast<void>(atlas.requeueScan(out.scan_id));
+    }
+  }
+  return e;
+}
+
+Result<std::optional<ProcessOutcome>> processNextScan(Atlas& atlas, const IngestParams& params) {
+  TA_RETURN_IF_ERROR(validateIngestParams(params));
+  auto claimed = atlas.claimNextScan();
+  if (!claimed.ok()) {
+    if (claimed.error().code != ErrorCode::kCorrupt) return std::move(claimed).takeError();
+    ProcessOutcome out;
+    out.failure = claimed.error();
+    return std::optional<ProcessOutcome>(std::move(out));
+  }
+  if (!claimed->has_value()) return std::optional<ProcessOutcome>();
+  TA_ASSIGN_OR_RETURN(ProcessOutcome out, processClaimed(atlas, **claimed, params));
+  return std::optional<ProcessOutcome>(std::move(out));
+}
+
+}  // namespace ta::storage

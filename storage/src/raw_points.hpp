@@ -1,0 +1,29 @@
+#pragma once
+// The raw points of a queued scan as stored: the 'ta-points-1' layout
+//   "TAP1" | u32 flags (bit 0: intensity) | u64 count |
+//   count x (f32 x, f32 y, f32 z) | count x f32 intensity (if flagged)
+// little-endian, then zstd-compressed. Private to storage.
+
+#include <string>
+#include <string_view>
+
+#include "hash.hpp"
+#include "ta/meshing/result.hpp"
+#include "ta/meshing/scan.hpp"
+
+namespace ta::storage {
+
+// The uncompressed layout (what the payload hash covers).
+std::string packPoints(const PointCloud& cloud);
+Result<PointCloud> unpackPoints(std::string_view packed, const std::string& where);
+
+// The payload hash of a queued scan: SHA-256 of its canonical sidecar JSON,
+// a NUL byte, and its packed points.
+Sha256Digest payloadDigestOf(std::string_view sidecar, std::string_view packed);
+
+// zstd at a fast level: raw scans are written once and read about once.
+Result<std::string> compressBytes(std::string_view bytes);
+// Refuses frames that claim more than max_bytes (kCorrupt naming `where`).
+Result<std::string> decompressBytes(std::string_view frame, std::size_t max_bytes, const std::string& where);
+
+}  // namespace ta::storage

@@ -1,0 +1,310 @@
+// The durable ingest queue (schema/0002_scans.sql).
+#include <algorithm>
+#include <cstring>
+
+#include "atlas_impl.hpp"
+#include "hash.hpp"
+#include "raw_points.hpp"
+#include "ta/meshing/sidecar.hpp"
+
+namespace ta::storage {
+namespace {
+
+// Past this a scan is refused: 16M points is 8x the largest scan the server
+// accepts and keeps one queue row under SQLite's 1 GB blob limit.
+constexpr std::size_t kMaxScanPoints = std::size_t{16} << 20;
+
+constexpr const char* kScanColumns =
+    "scan_id, rover_id, captured_at_ms, received_at_ms, updated_at_ms, point_count, "
+    "points IS NOT NULL, payload_sha256, status, error, attempts, "
+    "(SELECT id FROM submaps WHERE submaps.scan_row = scans.id)";
+
+Result<ScanStatus> parseStatus(const std::string& s) {
+  if (s == "queued") return ScanStatus::kQueued;
+  if (s == "processing") return ScanStatus::kProcessing;
+  if (s == "done") return ScanStatus::kDone;
+  if (s == "failed") return ScanStatus::kFailed;
+  return Error::corrupt("scans.status", "unknown status '" + s + "'");
+}
+
+ScanRecord scanFromRow(Statement& st) {
+  ScanRecord r;
+  r.scan_id = scanIdFromBlob(st.columnBlob(0));
+  r.rover_id = st.columnText(1);
+  r.captured_at_ms = st.columnInt(2);
+  r.received_at_ms = st.columnInt(3);
+  r.updated_at_ms = st.columnInt(4);
+  r.point_count = static_cast<std::size_t>(st.columnInt(5));
+  r.points_kept = st.columnInt(6) != 0;
+  const auto digest = st.columnBlob(7);
+  std::memcpy(r.payload_sha256.data(), digest.data(), std::min(digest.size(), r.payload_sha256.size()));
+  // The schema's CHECK admits only the four names.
+  auto status = parseStatus(st.columnText(8));
+  r.status = status.ok() ? *status : ScanStatus::kFailed;
+  r.error = st.columnText(9);
+  r.attempts = static_cast<int>(st.columnInt(10));
+  if (!st.columnIsNull(11)) r.submap = SubmapId{st.columnInt(11)};
+  return r;
+}
+
+Result<ScanRecord> findScan(Database& db, const ScanId& id) {
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare(std::string("SELECT ") + kScanColumns +
+                                           " FROM scans WHERE scan_id = ?"));
+  st->bindBlob(1, scanIdBlob(id));
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return Error::notFound("scan_id", "no scan " + id.str());
+  return scanFromRow(*st);
+}
+
+bool validRoverId(const std::string& id) {
+  if (id.empty() || id.size() > 64) return false;
+  return std::all_of(id.begin(), id.end(), [](char c) {
+    return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '.' ||
+           c == '_' || c == '-';
+  });
+}
+
+Status validateScan(const Scan& scan) {
+  if (scan.meta.scan_id.isNil()) return Error::invalid("scan_id", "must not be the nil UUID");
+  if (!validRoverId(scan.meta.rover_id)) {
+    return Error::invalid("rover_id", "must be 1-64 characters of A-Z a-z 0-9 . _ -");
+  }
+  TA_RETURN_IF_ERROR(validatePose(scan.meta.T_WS, "pose"));
+  TA_RETURN_IF_ERROR(validateSensorInfo(scan.meta.sensor, "sensor"));
+  if (scan.cloud.size() == 0) return Error::invalid("points", "the scan has no points");
+  if (scan.cloud.size() > kMaxScanPoints) {
+    return Error::tooLarge("points", std::to_string(scan.cloud.size()) + " points; at most " +
+                                         std::to_string(kMaxScanPoints));
+  }
+  if (scan.cloud.hasIntensity() && scan.cloud.intensity.size() != scan.cloud.size()) {
+    return Error::invalid("points.intensity", "one intensity per point is required");
+  }
+  return {};
+}
+
+std::string_view digestView(const Sha256Digest& d) {
+  return {reinterpret_cast<const char*>(d.data()), d.size()};
+}
+
+// Reads, decompresses and verifies a stored raw scan.
+Result<Scan> decodeStoredScan(const ScanId& id, const std::string& sidecar, std::string_view frame,
+                              std::string_view digest) {
+  const std::string where = "scan " + id.str();
+  TA_ASSIGN_OR_RETURN(std::string packed, decompressBytes(frame, std::size_t{1} << 30, where));
+  const Sha256Digest actual = payloadDigestOf(sidecar, packed);
+  if (digest != digestView(actual)) return Error::corrupt(where, "raw scan does not match its payload hash");
+  TA_ASSIGN_OR_RETURN(PointCloud cloud, unpackPoints(packed, where));
+  auto meta = parseSidecar(sidecar);
+  if (!meta.ok()) return Error::corrupt(where, "stored sidecar: " + meta.error().message());
+  return Scan{std::move(meta).value(), std::move(cloud)};
+}
+
+}  // namespace
+
+const char* scanStatusName(ScanStatus status) {
+  switch (status) {
+    case ScanStatus::kQueued: return "queued";
+    case ScanStatus::kProcessing: return "processing";
+    case ScanStatus::kDone: return "done";
+    case ScanStatus::kFailed: return "failed";
+  }
+  return "?";
+}
+
+std::string scanIdBlob(const ScanId& id) {
+  return {reinterpret_cast<const char*>(id.bytes().data()), id.bytes().size()};
+}
+
+ScanId scanIdFromBlob(std::string_view bytes) {
+  std::array<std::uint8_t, 16> b{};
+  std::memcpy(b.data(), bytes.data(), std::min(bytes.size(), b.size()));
+  return ScanId(b);
+}
+
+Sha256Digest Atlas::payloadDigest(const Scan& scan) {
+  return payloadDigestOf(writeSidecar(scan.meta), packPoints(scan.cloud));
+}
+
+Result<EnqueueOutcome> Atlas::enqueueScan(const Scan& scan, std::int64_t received_at_ms) {
+  TA_RETURN_IF_ERROR(validateScan(scan));
+  // Hashing and compression happen before the write lock is taken.
+  const std::string sidecar = writeSidecar(scan.meta);
+  const std::string packed = packPoints(scan.cloud);
+  const Sha256Digest digest = payloadDigestOf(sidecar, packed);
+  TA_ASSIGN_OR_RETURN(const std::string frame, compressBytes(packed));
+
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  auto existing = findScan(*w.db, scan.meta.scan_id);
+  if (existing.ok()) {
+    if (existing->payload_sha256 != digest) {
+      return Error::conflict("scan_id", "scan " + scan.meta.scan_id.str() +
+                                            " was already pushed with other content");
+    }
+    return EnqueueOutcome{false, std::move(existing).value()};
+  }
+  if (existing.error().code != ErrorCode::kNotFound) return std::move(existing).takeError();
+  {
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                      "INSERT INTO scans (scan_id, rover_id, captured_at_ms, received_at_ms, "
+                                      "sidecar, point_count, points, payload_sha256, status, attempts, "
+                                      "updated_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, 'queued', 0, ?)"));
+    st->bindBlob(1, scanIdBlob(scan.meta.scan_id)).bind(2, scan.meta.rover_id);
+    st->bind(3, scan.meta.captured_at_ms).bind(4, received_at_ms).bind(5, sidecar);
+    st->bind(6, static_cast<std::int64_t>(scan.cloud.size())).bindBlob(7, frame).bindBlob(8, digestView(digest));
+    st->bind(9, received_at_ms);
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  TA_ASSIGN_OR_RETURN(ScanRecord record, findScan(*w.db, scan.meta.scan_id));
+  TA_RETURN_IF_ERROR(tx.commit());
+  return EnqueueOutcome{true, std::move(record)};
+}
+
+Result<ScanRecord> Atlas::scanRecord(const ScanId& id) {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  return findScan(r.db(), id);
+}
+
+Result<Scan> Atlas::loadScan(const ScanId& id) {
+  std::string sidecar, frame, digest;
+  {
+    TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+    TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(
+                                      "SELECT sidecar, points, payload_sha256 FROM scans WHERE scan_id = ?"));
+    st->bindBlob(1, scanIdBlob(id));
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) return Error::notFound("scan_id", "no scan " + id.str());
+    if (st->columnIsNull(1)) return Error::notFound("scan_id", "the raw points of scan " + id.str() + " were dropped");
+    sidecar = st->columnText(0);
+    frame = std::string(st->columnBlob(1));
+    digest = std::string(st->columnBlob(2));
+  }
+  return decodeStoredScan(id, sidecar, frame, digest);
+}
+
+Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
+  ScanId id;
+  std::string sidecar, frame, digest;
+  int attempts = 0;
+  {
+    TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+    Transaction tx(*w.db, Transaction::kImmediate);
+    TA_RETURN_IF_ERROR(tx.begun());
+    std::int64_t row_id = 0;
+    {
+      TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                        "SELECT id, scan_id, sidecar, points, payload_sha256, attempts FROM scans "
+                                        "WHERE status = 'queued' ORDER BY id LIMIT 1"));
+      TA_ASSIGN_OR_RETURN(const bool row, st->step());
+      if (!row) return std::optional<ClaimedScan>();
+      row_id = st->columnInt(0);
+      id = scanIdFromBlob(st->columnBlob(1));
+      sidecar = st->columnText(2);
+      frame = std::string(st->columnBlob(3));
+      digest = std::string(st->columnBlob(4));
+      attempts = static_cast<int>(st->columnInt(5)) + 1;
+    }
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                      "UPDATE scans SET status = 'processing', attempts = attempts + 1, "
+                                      "error = NULL, updated_at_ms = ? WHERE id = ?"));
+    st->bind(1, nowMs()).bind(2, row_id);
+    TA_RETURN_IF_ERROR(st->run());
+    TA_RETURN_IF_ERROR(tx.commit());
+  }
+  auto scan = decodeStoredScan(id, sidecar, frame, digest);
+  if (!scan.ok()) {
+    // A raw scan that cannot be read will never mesh: fail it, keep the row.
+    static_cast<void>(failScan(id, scan.error().message()));
+    return std::move(scan).takeError();
+  }
+  return std::optional<ClaimedScan>(ClaimedScan{std::move(scan).value(), attempts});
+}
+
+Status Atlas::failScan(const ScanId& id, const std::string& error) {
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                    "UPDATE scans SET status = 'failed', error = ?, updated_at_ms = ? "
+                                    "WHERE scan_id = ? AND status IN ('queued', 'processing')"));
+  st->bind(1, error.substr(0, 4000)).bind(2, nowMs()).bindBlob(3, scanIdBlob(id));
+  TA_RETURN_IF_ERROR(st->run());
+  if (sqlite3_changes(w.db->handle()) == 0) {
+    return Error::notFound("scan_id", "no queued or processing scan " + id.str());
+  }
+  return tx.commit();
+}
+
+Status Atlas::requeueScan(const ScanId& id) {
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                    "UPDATE scans SET status = 'queued', error = NULL, updated_at_ms = ? "
+                                    "WHERE scan_id = ? AND status IN ('failed', 'processing') AND points IS NOT NULL"));
+  st->bind(1, nowMs()).bindBlob(2, scanIdBlob(id));
+  TA_RETURN_IF_ERROR(st->run());
+  if (sqlite3_changes(w.db->handle()) == 0) {
+    return Error::notFound("scan_id", "no failed or processing scan " + id.str() + " with its points kept");
+  }
+  return tx.commit();
+}
+
+Result<std::size_t> Atlas::recoverInterrupted(int max_attempts) {
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  const std::int64_t now = nowMs();
+  {
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                      "UPDATE scans SET status = 'failed', updated_at_ms = ?1, "
+                                      "error = 'gave up after ' || attempts || ' attempts' "
+                                      "WHERE status = 'processing' AND attempts >= ?2"));
+    st->bind(1, now).bind(2, std::int64_t{max_attempts});
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                    "UPDATE scans SET status = 'queued', updated_at_ms = ? "
+                                    "WHERE status = 'processing'"));
+  st->bind(1, now);
+  TA_RETURN_IF_ERROR(st->run());
+  const auto requeued = static_cast<std::size_t>(sqlite3_changes(w.db->handle()));
+  TA_RETURN_IF_ERROR(tx.commit());
+  return requeued;
+}
+
+Result<std::vector<ScanRecord>> Atlas::listScans(std::optional<ScanStatus> status, std::size_t limit) {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(std::string("SELECT ") + kScanColumns +
+                                               " FROM scans WHERE ?1 IS NULL OR status = ?1 ORDER BY id LIMIT ?2"));
+  if (status) {
+    st->bind(1, std::string_view(scanStatusName(*status)));
+  } else {
+    st->bindNull(1);
+  }
+  st->bind(2, static_cast<std::int64_t>(std::min<std::size_t>(limit, INT64_MAX)));
+  std::vector<ScanRecord> out;
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) break;
+    out.push_back(scanFromRow(*st));
+  }
+  return out;
+}
+
+Result<std::size_t> Atlas::dropRawPoints(std::int64_t before_ms) {
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                    "UPDATE scans SET points = NULL, updated_at_ms = ? "
+                                    "WHERE status = 'done' AND received_at_ms < ? AND points IS NOT NULL"));
+  st->bind(1, nowMs()).bind(2, before_ms);
+  TA_RETURN_IF_ERROR(st->run());
+  const auto n = static_cast<std::size_t>(sqlite3_changes(w.db->handle()));
+  TA_RETURN_IF_ERROR(tx.commit());
+  return n;
+}
+
+}  // namespace ta::storage

@@ -1,0 +1,500 @@
+// Submaps and their spatial index (schema/0003_submaps.sql).
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+
+#include "atlas_impl.hpp"
+#include "draco_codec.hpp"
+#include "hash.hpp"
+
+namespace ta::storage {
+
+const char* const kSubmapColumns =
+    "s.id, s.scan_id, s.rover_id, s.captured_at_ms, s.tx_m, s.ty_m, s.tz_m, s.qw, s.qx, s.qy, s.qz, "
+    "s.pose_covariance, s.sensor_model, s.mast_height_m, s.hfov_deg, s.vfov_deg, s.max_range_m, "
+    "s.min_x_m, s.min_y_m, s.min_z_m, s.max_x_m, s.max_y_m, s.max_z_m, length(s.mesh_draco), "
+    "s.position_bits, s.quantization_error_m, s.input_points, s.retained_points, s.vertices_full, "
+    "s.triangles_full, s.vertices, s.triangles, s.target_ratio, s.max_error_m, s.achieved_ratio, "
+    "s.measured_error_m, s.effective_range_m, s.total_area_m2, s.projected_area_m2, s.coverage_pct, "
+    "s.coverage_max_range_pct, s.perimeter_m, s.max_elevation_m, s.relief_m, s.mean_slope_deg, "
+    "s.slope_std_deg, s.mean_slope_area_deg, s.slope_std_area_deg, s.slope_bin_deg, s.slope_counts, "
+    "s.slope_area_fraction, s.slope_counts_full, s.slope_area_fraction_full, s.class, s.p_flat, "
+    "s.p_hill, s.p_obstacles, s.class_model_version, s.version, s.created_at_ms, s.updated_at_ms, "
+    "s.software";
+
+// ---- Packing -------------------------------------------------------------------
+
+std::string packU32(const std::vector<std::uint32_t>& v) {
+  std::string out(v.size() * 4, '\0');
+  if (!v.empty()) std::memcpy(out.data(), v.data(), out.size());
+  return out;
+}
+
+std::string packF64(const double* v, std::size_t n) {
+  std::string out(n * 8, '\0');
+  if (n) std::memcpy(out.data(), v, out.size());
+  return out;
+}
+
+std::vector<std::uint32_t> unpackU32(std::string_view bytes) {
+  std::vector<std::uint32_t> v(bytes.size() / 4);
+  if (!v.empty()) std::memcpy(v.data(), bytes.data(), v.size() * 4);
+  return v;
+}
+
+std::vector<double> unpackF64(std::string_view bytes) {
+  std::vector<double> v(bytes.size() / 8);
+  if (!v.empty()) std::memcpy(v.data(), bytes.data(), v.size() * 8);
+  return v;
+}
+
+namespace {
+
+std::string_view digestView(const Sha256Digest& d) {
+  return {reinterpret_cast<const char*>(d.data()), d.size()};
+}
+
+std::string submapWhere(SubmapId id) { return "submap " + std::to_string(id.value); }
+
+// Binds consecutive parameters, counting for the caller.
+class Binder {
+ public:
+  explicit Binder(Statement& st, int first = 1) : st_(st), i_(first) {}
+  Binder& operator()(double v) { return st_.bind(i_++, v), *this; }
+  Binder& operator()(std::int64_t v) { return st_.bind(i_++, v), *this; }
+  Binder& operator()(std::size_t v) { return st_.bind(i_++, static_cast<std::int64_t>(v)), *this; }
+  Binder& operator()(int v) { return st_.bind(i_++, std::int64_t{v}), *this; }
+  Binder& operator()(std::string_view v) { return st_.bind(i_++, v), *this; }
+  Binder& blob(std::string_view v) { return st_.bindBlob(i_++, v), *this; }
+  Binder& null() { return st_.bindNull(i_++), *this; }
+  int next() const { return i_; }
+
+ private:
+  Statement& st_;
+  int i_;
+};
+
+void bindPose(Binder& b, const Pose& p) {
+  b(p.translation_m.x())(p.translation_m.y())(p.translation_m.z());
+  b(p.rotation.w())(p.rotation.x())(p.rotation.y())(p.rotation.z());
+  if (p.covariance) {
+    // Row-major on disk; Eigen is column-major, and the matrix is symmetric
+    // anyway, but say what is meant.
+    const Eigen::Matrix<double, 6, 6, Eigen::RowMajor> rm = *p.covariance;
+    b.blob(packF64(rm.data(), 36));
+  } else {
+    b.null();
+  }
+}
+
+Pose poseFromRow(Statement& st, int first) {
+  Pose p;
+  p.translation_m = {st.columnDouble(first), st.columnDouble(first + 1), st.columnDouble(first + 2)};
+  p.rotation = Eigen::Quaterniond(st.columnDouble(first + 3), st.columnDouble(first + 4),
+                                  st.columnDouble(first + 5), st.columnDouble(first + 6));
+  if (!st.columnIsNull(first + 7)) {
+    const auto v = unpackF64(st.columnBlob(first + 7));
+    if (v.size() == 36) p.covariance = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(v.data());
+  }
+  return p;
+}
+
+// Box, statistics columns in the order of the UPDATE and INSERT lists below.
+void bindBoxAndStatistics(Binder& b, const Box3& box, const ScanStatistics& s) {
+  b(box.min_m.x())(box.min_m.y())(box.min_m.z())(box.max_m.x())(box.max_m.y())(box.max_m.z());
+  b(s.effective_range_m)(s.total_area_m2)(s.projected_area_m2)(s.coverage_pct)(s.coverage_max_range_pct);
+  b(s.perimeter_m)(s.max_elevation_m)(s.relief_m)(s.mean_slope_deg)(s.slope_std_deg);
+  b(s.mean_slope_area_deg)(s.slope_std_area_deg)(s.slope_histogram.bin_deg);
+  b.blob(packU32(s.slope_histogram.counts));
+  b.blob(packF64(s.slope_histogram.area_fraction.data(), s.slope_histogram.area_fraction.size()));
+  b.blob(packU32(s.slope_histogram_full.counts));
+  b.blob(packF64(s.slope_histogram_full.area_fraction.data(), s.slope_histogram_full.area_fraction.size()));
+}
+
+constexpr const char* kBoxAndStatisticsSet =
+    "min_x_m = ?, min_y_m = ?, min_z_m = ?, max_x_m = ?, max_y_m = ?, max_z_m = ?, "
+    "effective_range_m = ?, total_area_m2 = ?, projected_area_m2 = ?, coverage_pct = ?, "
+    "coverage_max_range_pct = ?, perimeter_m = ?, max_elevation_m = ?, relief_m = ?, "
+    "mean_slope_deg = ?, slope_std_deg = ?, mean_slope_area_deg = ?, slope_std_area_deg = ?, "
+    "slope_bin_deg = ?, slope_counts = ?, slope_area_fraction = ?, slope_counts_full = ?, "
+    "slope_area_fraction_full = ?";
+
+Box3 boxInSite(const Mesh& mesh_s, const Pose& T_WS) {
+  Box3 box;
+  for (const auto& v : mesh_s.vertices_s) box.extend(T_WS.apply(v.cast<double>()));
+  return box;
+}
+
+Status checkVersion(Database& db, SubmapId id, std::optional<std::int64_t> if_version) {
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT version FROM submaps WHERE id = ?"));
+  st->bind(1, id.value);
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return Error::notFound("submap_id", "no submap " + std::to_string(id.value));
+  if (if_version && st->columnInt(0) != *if_version) {
+    return Error::precondition("version", submapWhere(id) + " is at version " + std::to_string(st->columnInt(0)) +
+                                              ", not " + std::to_string(*if_version));
+  }
+  return {};
+}
+
+}  // namespace
+
+// ---- Rows ----------------------------------------------------------------------
+
+SubmapRecord submapFromRow(Statement& st) {
+  SubmapRecord r;
+  r.id = SubmapId{st.columnInt(0)};
+  r.scan_id = scanIdFromBlob(st.columnBlob(1));
+  r.rover_id = st.columnText(2);
+  r.captured_at_ms = st.columnInt(3);
+  r.T_WS = poseFromRow(st, 4);
+  r.sensor.model = st.columnText(12);
+  r.sensor.mast_height_m = st.columnDouble(13);
+  r.sensor.hfov_deg = st.columnDouble(14);
+  r.sensor.vfov_deg = st.columnDouble(15);
+  r.sensor.max_range_m = st.columnDouble(16);
+  r.box_w.min_m = {st.columnDouble(17), st.columnDouble(18), st.columnDouble(19)};
+  r.box_w.max_m = {st.columnDouble(20), st.columnDouble(21), st.columnDouble(22)};
+  r.mesh_bytes = static_cast<std::size_t>(st.columnInt(23));
+  r.position_bits = static_cast<int>(st.columnInt(24));
+  r.quantization_error_m = st.columnDouble(25);
+  auto count = [&](int i) { return static_cast<std::size_t>(st.columnInt(i)); };
+  r.counts = {count(26), count(27), count(28), count(29), count(30), count(31)};
+  r.target_ratio = st.columnDouble(32);
+  r.max_error_m = st.columnDouble(33);
+  r.achieved_ratio = st.columnDouble(34);
+  r.measured_error_m = st.columnDouble(35);
+  auto& s = r.statistics;
+  s.effective_range_m = st.columnDouble(36);
+  s.total_area_m2 = st.columnDouble(37);
+  s.projected_area_m2 = st.columnDouble(38);
+  s.coverage_pct = st.columnDouble(39);
+  s.coverage_max_range_pct = st.columnDouble(40);
+  s.perimeter_m = st.columnDouble(41);
+  s.max_elevation_m = st.columnDouble(42);
+  s.relief_m = st.columnDouble(43);
+  s.mean_slope_deg = st.columnDouble(44);
+  s.slope_std_deg = st.columnDouble(45);
+  s.mean_slope_area_deg = st.columnDouble(46);
+  s.slope_std_area_deg = st.columnDouble(47);
+  s.slope_histogram.bin_deg = s.slope_histogram_full.bin_deg = st.columnDouble(48);
+  s.slope_histogram.counts = unpackU32(st.columnBlob(49));
+  s.slope_histogram.area_fraction = unpackF64(st.columnBlob(50));
+  s.slope_histogram_full.counts = unpackU32(st.columnBlob(51));
+  s.slope_histogram_full.area_fraction = unpackF64(st.columnBlob(52));
+  if (!st.columnIsNull(53)) {
+    auto c = parseTerrainClass(st.columnText(53), "class");
+    if (c.ok()) {
+      SubmapClass k;
+      k.terrain_class = *c;
+      k.probability = {st.columnDouble(54), st.columnDouble(55), st.columnDouble(56)};
+      k.model_version = static_cast<int>(st.columnInt(57));
+      r.classification = k;
+    }
+  }
+  r.version = st.columnInt(58);
+  r.created_at_ms = st.columnInt(59);
+  r.updated_at_ms = st.columnInt(60);
+  r.software = st.columnText(61);
+  return r;
+}
+
+Result<SubmapRecord> loadSubmap(Database& db, SubmapId id) {
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare(std::string("SELECT ") + kSubmapColumns +
+                                           " FROM submaps s WHERE s.id = ?"));
+  st->bind(1, id.value);
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return Error::notFound("submap_id", "no submap " + std::to_string(id.value));
+  return submapFromRow(*st);
+}
+
+Result<std::string> loadVerifiedBlob(Database& db, SubmapId id) {
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT mesh_draco, mesh_sha256 FROM submaps WHERE id = ?"));
+  st->bind(1, id.value);
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return Error::notFound("submap_id", "no submap " + std::to_string(id.value));
+  std::string blob(st->columnBlob(0));
+  if (st->columnBlob(1) != digestView(sha256(blob))) {
+    return Error::corrupt(submapWhere(id), "mesh blob fails its checksum");
+  }
+  return blob;
+}
+
+// ---- Box3 ----------------------------------------------------------------------
+
+Box3 Box3::of2d(double min_x, double min_y, double max_x, double max_y) {
+  Box3 b;
+  const double inf = std::numeric_limits<double>::infinity();
+  b.min_m = {min_x, min_y, -inf};
+  b.max_m = {max_x, max_y, inf};
+  return b;
+}
+
+bool Box3::intersects(const Box3& o) const {
+  return (min_m.array() <= o.max_m.array()).all() && (o.min_m.array() <= max_m.array()).all();
+}
+
+void Box3::extend(const Eigen::Vector3d& p) {
+  min_m = min_m.cwiseMin(p);
+  max_m = max_m.cwiseMax(p);
+}
+
+// ---- Store ---------------------------------------------------------------------
+
+Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const MeshedScan& meshed) {
+  TA_RETURN_IF_ERROR(validatePose(source.meta.T_WS, "pose"));
+  TA_RETURN_IF_ERROR(validateDecimationParams(source.decimation, "decimation"));
+  if (meshed.mesh.triangles.empty()) return Error::invalid("mesh", "the submap mesh has no triangles");
+  if (!(source.decimation.reserved_error_m > 0)) {
+    return Error::invalid("decimation.reserved_error_m",
+                          "must be > 0: it is the share of max_error_m left for Draco quantization");
+  }
+  // Encode, decode and measure outside the write lock: the bound is checked
+  // on exactly what a reader will get back.
+  TA_ASSIGN_OR_RETURN(DracoEncoding encoding, encodeDraco(meshed.mesh, source.decimation.reserved_error_m));
+  TA_ASSIGN_OR_RETURN(Mesh decoded, decodeDraco(encoding.bytes, "draco"));
+  const double measured = measureMaxError(meshed.full_resolution.vertices_s, decoded);
+  if (!(measured <= source.decimation.max_error_m)) {
+    return Error::internal("draco", "the decoded mesh is " + std::to_string(measured) +
+                                        " m from a retained point, over the bound of " +
+                                        std::to_string(source.decimation.max_error_m) + " m");
+  }
+  const Box3 box = boxInSite(decoded, source.meta.T_WS);
+  const Sha256Digest checksum = sha256(encoding.bytes);
+  const ScanMeta& meta = source.meta;
+  const auto& report = meshed.report.decimation;
+
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  std::int64_t scan_row = 0;
+  {
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("SELECT id, status FROM scans WHERE scan_id = ?"));
+    st->bindBlob(1, scanIdBlob(meta.scan_id));
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) return Error::notFound("scan_id", "scan " + meta.scan_id.str() + " is not in the queue");
+    if (st->columnText(1) == "done") {
+      return Error::conflict("scan_id", "scan " + meta.scan_id.str() + " already has its submap");
+    }
+    scan_row = st->columnInt(0);
+  }
+  const std::int64_t now = nowMs();
+  {
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        w.db->prepare(
+            "INSERT INTO submaps (scan_row, scan_id, rover_id, captured_at_ms, tx_m, ty_m, tz_m, qw, qx, qy, "
+            "qz, pose_covariance, sensor_model, mast_height_m, hfov_deg, vfov_deg, max_range_m, "
+            "min_x_m, min_y_m, min_z_m, max_x_m, max_y_m, max_z_m, effective_range_m, total_area_m2, "
+            "projected_area_m2, coverage_pct, coverage_max_range_pct, perimeter_m, max_elevation_m, relief_m, "
+            "mean_slope_deg, slope_std_deg, mean_slope_area_deg, slope_std_area_deg, slope_bin_deg, "
+            "slope_counts, slope_area_fraction, slope_counts_full, slope_area_fraction_full, "
+            "mesh_draco, mesh_sha256, position_bits, quantization_error_m, input_points, retained_points, "
+            "vertices_full, triangles_full, vertices, triangles, target_ratio, max_error_m, achieved_ratio, "
+            "measured_error_m, version, created_at_ms, updated_at_ms, software) VALUES (?, ?, ?, ?, ?, ?, ?, "
+            "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
+            "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 1, ?, ?, ?)"));
+    Binder b(*st);
+    b(scan_row).blob(scanIdBlob(meta.scan_id))(std::string_view(meta.rover_id))(meta.captured_at_ms);
+    bindPose(b, meta.T_WS);
+    b(std::string_view(meta.sensor.model))(meta.sensor.mast_height_m)(meta.sensor.hfov_deg);
+    b(meta.sensor.vfov_deg)(meta.sensor.max_range_m);
+    bindBoxAndStatistics(b, box, meshed.statistics);
+    b.blob(encoding.bytes).blob(digestView(checksum))(encoding.position_bits)(encoding.quantization_error_m);
+    b(source.input_points)(meshed.full_resolution.vertexCount())(report.vertices_before)(report.triangles_before);
+    b(decoded.vertexCount())(decoded.triangleCount());
+    b(source.decimation.target_ratio)(source.decimation.max_error_m)(report.achieved_ratio)(measured);
+    b(now)(now)(std::string_view(source.software));
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  const SubmapId id{sqlite3_last_insert_rowid(w.db->handle())};
+  {
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                      "UPDATE scans SET status = 'done', error = NULL, updated_at_ms = ? "
+                                      "WHERE id = ?"));
+    st->bind(1, now).bind(2, scan_row);
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  TA_ASSIGN_OR_RETURN(SubmapRecord record, loadSubmap(*w.db, id));
+  TA_RETURN_IF_ERROR(tx.commit());
+  return record;
+}
+
+// ---- Read ----------------------------------------------------------------------
+
+Result<SubmapRecord> Atlas::submap(SubmapId id) {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  return loadSubmap(r.db(), id);
+}
+
+Result<std::optional<SubmapId>> Atlas::submapOfScan(const ScanId& id) {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare("SELECT id FROM submaps WHERE scan_id = ?"));
+  st->bindBlob(1, scanIdBlob(id));
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return std::optional<SubmapId>();
+  return std::optional<SubmapId>(SubmapId{st->columnInt(0)});
+}
+
+Result<std::string> Atlas::submapDraco(SubmapId id) {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  return loadVerifiedBlob(r.db(), id);
+}
+
+Result<Mesh> Atlas::submapMesh(SubmapId id) {
+  TA_ASSIGN_OR_RETURN(const std::string blob, submapDraco(id));
+  return decodeDraco(blob, submapWhere(id));
+}
+
+Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
+  if (q.limit < 1 || q.limit > kMaxRegionLimit) {
+    return Error::invalid("limit", "must be within 1.." + std::to_string(kMaxRegionLimit));
+  }
+  const bool has_box = q.box.has_value();
+  bool has_z = false;
+  if (has_box) {
+    const Box3& b = *q.box;
+    if (std::isnan(b.min_m.sum()) || std::isnan(b.max_m.sum()) || !b.min_m.head<2>().allFinite() ||
+        !b.max_m.head<2>().allFinite()) {
+      return Error::invalid("bbox", "has a non-finite x or y bound");
+    }
+    if (b.empty()) return Error::invalid("bbox", "min is greater than max");
+    has_z = std::isfinite(b.min_m.z()) || std::isfinite(b.max_m.z());
+  }
+  // The R*Tree narrows by its float32 boxes (rounded outward), the exact
+  // double columns decide. CROSS JOIN keeps the R*Tree the outer loop.
+  std::string sql = std::string("SELECT ") + kSubmapColumns;
+  if (has_box) {
+    sql += " FROM submap_rtree r CROSS JOIN submaps s ON s.id = r.id WHERE r.id > ?1"
+           " AND r.max_x >= ?2 AND r.min_x <= ?3 AND r.max_y >= ?4 AND r.min_y <= ?5"
+           " AND s.max_x_m >= ?2 AND s.min_x_m <= ?3 AND s.max_y_m >= ?4 AND s.min_y_m <= ?5";
+    if (has_z) sql += " AND r.max_z >= ?6 AND r.min_z <= ?7 AND s.max_z_m >= ?6 AND s.min_z_m <= ?7";
+  } else {
+    sql += " FROM submaps s WHERE s.id > ?1";
+  }
+  sql += " AND (?8 IS NULL OR s.class = ?8) AND (?9 IS NULL OR s.rover_id = ?9)"
+         " AND (?10 IS NULL OR s.captured_at_ms >= ?10) AND (?11 IS NULL OR s.captured_at_ms < ?11)"
+         " ORDER BY s.id LIMIT ?12";
+
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(sql));
+  st->bind(1, q.after ? q.after->value : std::int64_t{0});
+  if (has_box) {
+    st->bind(2, q.box->min_m.x()).bind(3, q.box->max_m.x()).bind(4, q.box->min_m.y()).bind(5, q.box->max_m.y());
+    if (has_z) {
+      // An open side of the z range is a very large number: R*Tree
+      // comparisons with infinity are fine, but keep it explicit.
+      st->bind(6, std::isfinite(q.box->min_m.z()) ? q.box->min_m.z() : -1e300);
+      st->bind(7, std::isfinite(q.box->max_m.z()) ? q.box->max_m.z() : 1e300);
+    }
+  }
+  if (q.terrain_class) {
+    st->bind(8, std::string_view(terrainClassName(*q.terrain_class)));
+  } else {
+    st->bindNull(8);
+  }
+  if (q.rover_id) {
+    st->bind(9, *q.rover_id);
+  } else {
+    st->bindNull(9);
+  }
+  if (q.captured_from_ms) {
+    st->bind(10, *q.captured_from_ms);
+  } else {
+    st->bindNull(10);
+  }
+  if (q.captured_to_ms) {
+    st->bind(11, *q.captured_to_ms);
+  } else {
+    st->bindNull(11);
+  }
+  st->bind(12, static_cast<std::int64_t>(q.limit + 1));
+  SubmapPage page;
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) break;
+    if (page.submaps.size() == q.limit) {
+      page.next_after = page.submaps.back().id;
+      break;
+    }
+    page.submaps.push_back(submapFromRow(*st));
+  }
+  return page;
+}
+
+// ---- Change --------------------------------------------------------------------
+
+Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS, std::optional<std::int64_t> if_version) {
+  TA_RETURN_IF_ERROR(validatePose(T_WS, "pose"));
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_RETURN_IF_ERROR(checkVersion(*w.db, id, if_version));
+  TA_ASSIGN_OR_RETURN(const SubmapRecord old, loadSubmap(*w.db, id));
+  TA_ASSIGN_OR_RETURN(const std::string blob, loadVerifiedBlob(*w.db, id));
+  TA_ASSIGN_OR_RETURN(const Mesh mesh, decodeDraco(blob, submapWhere(id)));
+
+  // Everything of the stored mesh that depends on the frame, again. The
+  // effective range (a distance from the sensor) does not change, and the
+  // full-resolution histogram cannot be redone without that mesh.
+  StatisticsParams params;
+  params.slope_bin_deg = old.statistics.slope_histogram.bin_deg;
+  ScanStatistics s = computeStatistics(mesh, mesh, T_WS, old.sensor, params);
+  s.effective_range_m = old.statistics.effective_range_m;
+  const double hfov_rad = std::min(old.sensor.hfov_deg, 360.0) * std::numbers::pi / 180.0;
+  const double viewable = hfov_rad / 2 * s.effective_range_m * s.effective_range_m;
+  s.coverage_pct = viewable > 0 ? 100.0 * s.projected_area_m2 / viewable : 0.0;
+  s.slope_histogram_full = old.statistics.slope_histogram_full;
+  const Box3 box = boxInSite(mesh, T_WS);
+  {
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(std::string("UPDATE submaps SET tx_m = ?, ty_m = ?, tz_m = ?, "
+                                                            "qw = ?, qx = ?, qy = ?, qz = ?, pose_covariance = ?, ") +
+                                                kBoxAndStatisticsSet +
+                                                ", version = version + 1, updated_at_ms = ? WHERE id = ?"));
+    Binder b(*st);
+    bindPose(b, T_WS);
+    bindBoxAndStatistics(b, box, s);
+    b(nowMs())(id.value);
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  TA_ASSIGN_OR_RETURN(SubmapRecord record, loadSubmap(*w.db, id));
+  TA_RETURN_IF_ERROR(tx.commit());
+  return record;
+}
+
+Result<SubmapRecord> Atlas::setSubmapClass(SubmapId id, const SubmapClass& c) {
+  for (double p : c.probability) {
+    if (!(p >= 0 && p <= 1)) return Error::invalid("class.probability", "each probability must be within [0, 1]");
+  }
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_RETURN_IF_ERROR(checkVersion(*w.db, id, std::nullopt));
+  {
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                      "UPDATE submaps SET class = ?, p_flat = ?, p_hill = ?, p_obstacles = ?, "
+                                      "class_model_version = ?, version = version + 1, updated_at_ms = ? "
+                                      "WHERE id = ?"));
+    Binder b(*st);
+    b(std::string_view(terrainClassName(c.terrain_class)))(c.probability[0])(c.probability[1])(c.probability[2]);
+    b(c.model_version)(nowMs())(id.value);
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  TA_ASSIGN_OR_RETURN(SubmapRecord record, loadSubmap(*w.db, id));
+  TA_RETURN_IF_ERROR(tx.commit());
+  return record;
+}
+
+Status Atlas::deleteSubmap(SubmapId id, std::optional<std::int64_t> if_version) {
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_RETURN_IF_ERROR(checkVersion(*w.db, id, if_version));
+  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("DELETE FROM submaps WHERE id = ?"));
+  st->bind(1, id.value);
+  TA_RETURN_IF_ERROR(st->run());
+  return tx.commit();
+}
+
+}  // namespace ta::storage

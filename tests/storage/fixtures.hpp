@@ -1,0 +1,134 @@
+#pragma once
+// Shared fixtures of the storage tests: simulator scans, tiny hand-made
+// submaps for index tests, and raw SQLite access to files under test.
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include <catch2/catch.hpp>
+#include <sqlite3.h>
+
+#include "ta/meshing/pipeline.hpp"
+#include "ta/sim/lidar.hpp"
+#include "ta/sim/site.hpp"
+#include "ta/storage/atlas.hpp"
+
+namespace ta::test {
+
+inline const sim::Site& site() {
+  static const sim::Site s = [] {
+    auto built = sim::Site::build({});
+    REQUIRE(built.ok());
+    return std::move(built).value();
+  }();
+  return s;
+}
+
+// A simulator scan of about `points` points from rover pose (x, y, yaw).
+inline Scan simScan(std::uint64_t index, double x, double y, double yaw_deg, std::size_t points = 4000) {
+  sim::LidarParams lidar;
+  lidar.target_points = points;
+  sim::ScanRequest request;
+  request.rover = {x, y, yaw_deg};
+  request.scan_index = index;
+  request.captured_at_ms = sim::kSimBaseTimeMs + static_cast<std::int64_t>(index) * 1000;
+  auto s = sim::simulateScan(site(), request, lidar);
+  REQUIRE(s.ok());
+  return std::move(s->scan);
+}
+
+inline ScanId idOf(std::uint64_t n) {
+  std::array<std::uint8_t, 16> b{};
+  for (int i = 0; i < 8; ++i) b[15 - i] = static_cast<std::uint8_t>(n >> (8 * i));
+  b[6] = 0x40;  // version 4
+  b[8] = 0x80;  // RFC 4122 variant
+  b[0] = 0xa7;
+  return ScanId(b);
+}
+
+// A three-point scan at a pose: enough to queue, never meshed.
+inline Scan tinyScan(std::uint64_t n, const Pose& pose, const std::string& rover = "rover-1") {
+  Scan s;
+  s.meta.scan_id = idOf(n);
+  s.meta.rover_id = rover;
+  s.meta.captured_at_ms = 1'800'000'000'000 + static_cast<std::int64_t>(n) * 1000;
+  s.meta.T_WS = pose;
+  s.cloud.points_s = {{2, 0, -0.5f}, {2, 1, -0.5f}, {3, 0, -0.5f}};
+  return s;
+}
+
+// A hand-made "meshed scan": a square of side_m metres, 2 m ahead of the
+// sensor and 0.5 m below it, as two triangles (full resolution = final).
+inline MeshedScan squareMeshed(double side_m) {
+  MeshedScan m;
+  const float s = static_cast<float>(side_m);
+  m.mesh.vertices_s = {{2, -s / 2, -0.5f}, {2 + s, -s / 2, -0.5f}, {2 + s, s / 2, -0.5f}, {2, s / 2, -0.5f}};
+  m.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  m.full_resolution = m.mesh;
+  m.report.decimation.vertices_before = 4;
+  m.report.decimation.triangles_before = 2;
+  m.statistics.total_area_m2 = side_m * side_m;
+  m.statistics.projected_area_m2 = side_m * side_m;
+  m.statistics.slope_histogram.counts.assign(18, 0);
+  m.statistics.slope_histogram.counts[0] = 2;
+  m.statistics.slope_histogram.area_fraction.assign(18, 0.0);
+  m.statistics.slope_histogram.area_fraction[0] = 1.0;
+  m.statistics.slope_histogram_full = m.statistics.slope_histogram;
+  return m;
+}
+
+inline storage::SubmapSource sourceOf(const Scan& scan) {
+  storage::SubmapSource src;
+  src.meta = scan.meta;
+  src.input_points = scan.cloud.size();
+  src.decimation.reserved_error_m = 0.0015;
+  src.software = "test";
+  return src;
+}
+
+// Queues a tiny scan and stores a square submap for it.
+inline storage::SubmapRecord addSquare(storage::Atlas& atlas, std::uint64_t n, const Pose& pose, double side_m = 1.0,
+                                       const std::string& rover = "rover-1") {
+  const Scan scan = tinyScan(n, pose, rover);
+  REQUIRE(atlas.enqueueScan(scan, 1).ok());
+  auto stored = atlas.storeSubmap(sourceOf(scan), squareMeshed(side_m));
+  REQUIRE(stored.ok());
+  return std::move(stored).value();
+}
+
+inline Pose poseAt(double x, double y, double z = 0.5, double yaw_rad = 0) {
+  Pose p;
+  p.translation_m = {x, y, z};
+  p.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()));
+  return p;
+}
+
+inline void rawExec(const std::string& path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+  char* msg = nullptr;
+  const int rc = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &msg);
+  INFO((msg ? msg : ""));
+  sqlite3_free(msg);
+  sqlite3_close(db);
+  REQUIRE(rc == SQLITE_OK);
+}
+
+// Flips one byte of a blob in place (row by rowid), as disk damage would.
+inline void flipBlobByte(const std::string& path, const char* table, const char* column, std::int64_t rowid,
+                         int offset) {
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+  sqlite3_blob* blob = nullptr;
+  REQUIRE(sqlite3_blob_open(db, "main", table, column, rowid, 1, &blob) == SQLITE_OK);
+  REQUIRE(offset < sqlite3_blob_bytes(blob));
+  unsigned char byte = 0;
+  REQUIRE(sqlite3_blob_read(blob, &byte, 1, offset) == SQLITE_OK);
+  byte ^= 0x5a;
+  REQUIRE(sqlite3_blob_write(blob, &byte, 1, offset) == SQLITE_OK);
+  sqlite3_blob_close(blob);
+  sqlite3_close(db);
+}
+
+}  // namespace ta::test

@@ -1,0 +1,171 @@
+#include "ta/storage/atlas.hpp"
+
+#include <atomic>
+#include <random>
+#include <thread>
+
+#include <catch2/catch.hpp>
+
+#include "fixtures.hpp"
+#include "support/temp_dir.hpp"
+
+using namespace ta;
+using storage::Atlas;
+using storage::Box3;
+using storage::RegionQuery;
+
+namespace {
+
+struct Placed {
+  SubmapId id;
+  Box3 box;
+  std::string rover;
+  std::int64_t captured_at_ms;
+  std::optional<TerrainClass> terrain_class;
+};
+
+// All pages of a query, following the cursor.
+std::vector<SubmapId> allPages(Atlas& atlas, RegionQuery q) {
+  std::vector<SubmapId> ids;
+  for (int guard = 0; guard < 100000; ++guard) {
+    auto page = atlas.querySubmaps(q);
+    REQUIRE(page.ok());
+    for (const auto& s : page->submaps) ids.push_back(s.id);
+    if (!page->next_after) break;
+    q.after = page->next_after;
+  }
+  return ids;
+}
+
+}  // namespace
+
+TEST_CASE("region queries over 10,000 submaps match a brute-force filter, page by page") {
+  auto opened = Atlas::open(":memory:");
+  REQUIRE(opened.ok());
+  Atlas& atlas = **opened;
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> xy(0, 1000), yaw(-3.14159, 3.14159), side(0.5, 20);
+  std::vector<Placed> placed;
+  const char* rovers[] = {"rover-1", "rover-2", "rover-3"};
+  for (std::uint64_t i = 0; i < 10000; ++i) {
+    const auto rec = test::addSquare(atlas, i, test::poseAt(xy(rng), xy(rng), 0.5, yaw(rng)), side(rng), rovers[i % 3]);
+    std::optional<TerrainClass> c;
+    if (i % 4 != 0) {
+      storage::SubmapClass k;
+      k.terrain_class = static_cast<TerrainClass>(i % 3);
+      k.probability = {1, 0, 0};
+      REQUIRE(atlas.setSubmapClass(rec.id, k).ok());
+      c = k.terrain_class;
+    }
+    placed.push_back({rec.id, rec.box_w, rec.rover_id, rec.captured_at_ms, c});
+  }
+  std::uniform_real_distribution<double> extent(1, 300);
+  for (int trial = 0; trial < 60; ++trial) {
+    RegionQuery q;
+    const double x0 = xy(rng), y0 = xy(rng);
+    q.box = Box3::of2d(x0, y0, x0 + extent(rng), y0 + extent(rng));
+    if (trial % 3 == 1) q.box->min_m.z() = -0.4, q.box->max_m.z() = 0.2;  // 3D: the squares sit at z = 0
+    if (trial % 5 == 2) q.terrain_class = static_cast<TerrainClass>(trial % 3);
+    if (trial % 7 == 3) q.rover_id = rovers[trial % 3];
+    if (trial % 4 == 1) {
+      q.captured_from_ms = 1'800'000'000'000 + 2'000'000;
+      q.captured_to_ms = 1'800'000'000'000 + 7'000'000;
+    }
+    q.limit = 1 + static_cast<std::size_t>(trial * 7 % 50);
+    std::vector<SubmapId> expected;
+    for (const auto& p : placed) {
+      if (!p.box.intersects(*q.box)) continue;
+      if (q.terrain_class && p.terrain_class != q.terrain_class) continue;
+      if (q.rover_id && p.rover != *q.rover_id) continue;
+      if (q.captured_from_ms && p.captured_at_ms < *q.captured_from_ms) continue;
+      if (q.captured_to_ms && p.captured_at_ms >= *q.captured_to_ms) continue;
+      expected.push_back(p.id);
+    }
+    INFO("trial " << trial);
+    CHECK(allPages(atlas, q) == expected);
+  }
+  // No box: everything, in id order.
+  RegionQuery all;
+  all.limit = 999;
+  CHECK(allPages(atlas, all).size() == 10000);
+}
+
+TEST_CASE("region queries refuse bad limits and boxes") {
+  auto atlas = Atlas::open(":memory:");
+  REQUIRE(atlas.ok());
+  RegionQuery q;
+  q.limit = 0;
+  CHECK((*atlas)->querySubmaps(q).error().where == "limit");
+  q.limit = storage::kMaxRegionLimit + 1;
+  CHECK((*atlas)->querySubmaps(q).error().where == "limit");
+  q.limit = 10;
+  q.box = Box3::of2d(5, 0, 1, 1);
+  CHECK((*atlas)->querySubmaps(q).error().where == "bbox");
+  q.box = Box3::of2d(0, 0, NAN, 1);
+  CHECK((*atlas)->querySubmaps(q).error().where == "bbox");
+}
+
+TEST_CASE("readers keep answering, with consistent pages, while a writer stores submaps") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  auto opened = Atlas::open(path);
+  REQUIRE(opened.ok());
+  Atlas& atlas = **opened;
+  for (std::uint64_t i = 0; i < 20; ++i) test::addSquare(atlas, i, test::poseAt(static_cast<double>(i), 0));
+
+  std::atomic<bool> done{false};
+  std::atomic<int> reads{0}, errors{0}, shrank{0};
+  auto reader = [&] {
+    std::size_t last = 0;
+    while (!done) {
+      RegionQuery q;
+      q.limit = storage::kMaxRegionLimit;
+      auto page = atlas.querySubmaps(q);
+      if (!page.ok()) {
+        ++errors;
+        continue;
+      }
+      if (page->submaps.size() < last) ++shrank;
+      last = page->submaps.size();
+      ++reads;
+    }
+  };
+  std::thread r1(reader), r2(reader);
+  // Each store is its own durable transaction (fsync), the slow path.
+  for (std::uint64_t i = 20; i < 80; ++i) test::addSquare(atlas, i, test::poseAt(static_cast<double>(i), 0));
+  done = true;
+  r1.join();
+  r2.join();
+  CHECK(errors == 0);
+  CHECK(shrank == 0);
+  CHECK(reads > 10);
+  CHECK(atlas.summary()->submaps == 80);
+  CHECK(atlas.check()->ok());
+}
+
+TEST_CASE("the spatial index stays in step through inserts, pose updates and deletes") {
+  auto opened = Atlas::open(":memory:");
+  REQUIRE(opened.ok());
+  Atlas& atlas = **opened;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> xy(0, 100);
+  std::vector<SubmapId> ids;
+  for (std::uint64_t i = 0; i < 200; ++i) ids.push_back(test::addSquare(atlas, i, test::poseAt(xy(rng), xy(rng))).id);
+  for (std::size_t i = 0; i < ids.size(); i += 3) REQUIRE(atlas.updateSubmapPose(ids[i], test::poseAt(xy(rng), xy(rng))).ok());
+  for (std::size_t i = 1; i < ids.size(); i += 5) REQUIRE(atlas.deleteSubmap(ids[i]).ok());
+  auto report = atlas.check();
+  REQUIRE(report.ok());
+  CHECK(report->ok());
+  // Every remaining submap is found by a query on its own box.
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    auto rec = atlas.submap(ids[i]);
+    if (!rec.ok()) continue;
+    RegionQuery q;
+    q.box = rec->box_w;
+    q.limit = 1000;
+    auto page = atlas.querySubmaps(q);
+    bool found = false;
+    for (const auto& s : page->submaps) found = found || s.id == ids[i];
+    CHECK(found);
+  }
+}

@@ -1,0 +1,184 @@
+#include "ta/storage/atlas.hpp"
+
+#include <catch2/catch.hpp>
+
+#include "fixtures.hpp"
+#include "support/temp_dir.hpp"
+
+using namespace ta;
+using storage::Atlas;
+using storage::ScanStatus;
+
+namespace {
+
+std::unique_ptr<Atlas> memoryAtlas() {
+  auto a = Atlas::open(":memory:");
+  REQUIRE(a.ok());
+  return std::move(a).value();
+}
+
+}  // namespace
+
+TEST_CASE("a queued scan comes back exactly, points, intensity and metadata") {
+  auto atlas = memoryAtlas();
+  Scan scan = test::simScan(1, 4.0, 8.0, 20.0, 3000);
+  scan.cloud.intensity.assign(scan.cloud.size(), 0.25f);
+  auto out = atlas->enqueueScan(scan, 1234);
+  REQUIRE(out.ok());
+  CHECK(out->inserted);
+  CHECK(out->record.status == ScanStatus::kQueued);
+  CHECK(out->record.point_count == scan.cloud.size());
+  CHECK(out->record.received_at_ms == 1234);
+  CHECK(out->record.payload_sha256 == Atlas::payloadDigest(scan));
+  CHECK_FALSE(out->record.submap);
+
+  auto back = atlas->loadScan(scan.meta.scan_id);
+  REQUIRE(back.ok());
+  CHECK(back->cloud.points_s == scan.cloud.points_s);
+  CHECK(back->cloud.intensity == scan.cloud.intensity);
+  CHECK(back->meta.rover_id == scan.meta.rover_id);
+  CHECK(back->meta.captured_at_ms == scan.meta.captured_at_ms);
+  CHECK(back->meta.T_WS.translation_m == scan.meta.T_WS.translation_m);
+  CHECK(back->meta.T_WS.rotation.coeffs() == scan.meta.T_WS.rotation.coeffs());
+  CHECK(back->meta.sensor.hfov_deg == scan.meta.sensor.hfov_deg);
+  REQUIRE(back->meta.truth);
+  CHECK(back->meta.truth->terrain_class == scan.meta.truth->terrain_class);
+}
+
+TEST_CASE("pushing the same scan twice stores it once; the same id with other content is a conflict") {
+  auto atlas = memoryAtlas();
+  const Scan scan = test::tinyScan(7, test::poseAt(1, 2));
+  REQUIRE(atlas->enqueueScan(scan, 10).ok());
+  auto again = atlas->enqueueScan(scan, 20);
+  REQUIRE(again.ok());
+  CHECK_FALSE(again->inserted);
+  CHECK(again->record.received_at_ms == 10);  // the first push's record
+
+  Scan other = scan;
+  other.cloud.points_s[0].x() += 0.001f;
+  auto conflict = atlas->enqueueScan(other, 30);
+  REQUIRE_FALSE(conflict.ok());
+  CHECK(conflict.error().code == ErrorCode::kConflict);
+  CHECK(conflict.error().where == "scan_id");
+
+  Scan moved = scan;
+  moved.meta.T_WS.translation_m.x() += 1;
+  CHECK(atlas->enqueueScan(moved, 30).error().code == ErrorCode::kConflict);
+  CHECK(atlas->listScans(std::nullopt, 100)->size() == 1);
+}
+
+TEST_CASE("invalid scans are refused with the field named and nothing stored") {
+  auto atlas = memoryAtlas();
+  struct Case {
+    const char* where;
+    std::function<void(Scan&)> spoil;
+  };
+  const Case cases[] = {
+      {"scan_id", [](Scan& s) { s.meta.scan_id = ScanId(); }},
+      {"rover_id", [](Scan& s) { s.meta.rover_id = "bad rover"; }},
+      {"pose.q", [](Scan& s) { s.meta.T_WS.rotation.coeffs() << 0, 0, 0, 2; }},
+      {"pose.t", [](Scan& s) { s.meta.T_WS.translation_m.x() = NAN; }},
+      {"points", [](Scan& s) { s.cloud.points_s.clear(); }},
+      {"points.intensity", [](Scan& s) { s.cloud.intensity = {1.0f}; }},
+      {"sensor.max_range_m", [](Scan& s) { s.meta.sensor.max_range_m = -1; }},
+  };
+  for (const auto& c : cases) {
+    Scan s = test::tinyScan(1, test::poseAt(0, 0));
+    c.spoil(s);
+    auto r = atlas->enqueueScan(s, 1);
+    INFO(c.where);
+    REQUIRE_FALSE(r.ok());
+    CHECK(r.error().where == c.where);
+  }
+  CHECK(atlas->listScans(std::nullopt, 100)->empty());
+}
+
+TEST_CASE("workers claim scans oldest first, and failures and retries move them through the states") {
+  auto atlas = memoryAtlas();
+  for (int i = 0; i < 3; ++i) REQUIRE(atlas->enqueueScan(test::tinyScan(i, test::poseAt(i, 0)), i).ok());
+
+  auto first = atlas->claimNextScan();
+  REQUIRE(first.ok());
+  REQUIRE(first->has_value());
+  CHECK((*first)->scan.meta.scan_id == test::idOf(0));
+  CHECK((*first)->attempts == 1);
+  CHECK(atlas->scanRecord(test::idOf(0))->status == ScanStatus::kProcessing);
+
+  REQUIRE(atlas->failScan(test::idOf(0), "crop: too few points").ok());
+  auto failed = atlas->scanRecord(test::idOf(0));
+  CHECK(failed->status == ScanStatus::kFailed);
+  CHECK(failed->error == "crop: too few points");
+  // A failed scan is not failed twice, and can be put back.
+  CHECK(atlas->failScan(test::idOf(0), "again").error().code == ErrorCode::kNotFound);
+  REQUIRE(atlas->requeueScan(test::idOf(0)).ok());
+  CHECK(atlas->scanRecord(test::idOf(0))->status == ScanStatus::kQueued);
+  CHECK(atlas->scanRecord(test::idOf(0))->error.empty());
+
+  // Queue order is arrival order, so the requeued scan is still first.
+  CHECK((*atlas->claimNextScan())->scan.meta.scan_id == test::idOf(0));
+  CHECK((*atlas->claimNextScan())->scan.meta.scan_id == test::idOf(1));
+  CHECK((*atlas->claimNextScan())->scan.meta.scan_id == test::idOf(2));
+  CHECK_FALSE(atlas->claimNextScan()->has_value());
+  CHECK(atlas->listScans(ScanStatus::kProcessing, 10)->size() == 3);
+}
+
+TEST_CASE("after a crash, processing scans are queued again until they have used their attempts") {
+  auto atlas = memoryAtlas();
+  REQUIRE(atlas->enqueueScan(test::tinyScan(1, test::poseAt(0, 0)), 1).ok());
+  REQUIRE(atlas->enqueueScan(test::tinyScan(2, test::poseAt(1, 0)), 2).ok());
+  for (int i = 0; i < 3; ++i) {
+    REQUIRE(atlas->claimNextScan()->has_value());  // scan 1, "crashing" each time
+    auto recovered = atlas->recoverInterrupted(3);
+    REQUIRE(recovered.ok());
+    CHECK(*recovered == (i < 2 ? 1u : 0u));
+  }
+  auto gave_up = atlas->scanRecord(test::idOf(1));
+  CHECK(gave_up->status == ScanStatus::kFailed);
+  CHECK(gave_up->attempts == 3);
+  CHECK(gave_up->error == "gave up after 3 attempts");
+  CHECK(atlas->scanRecord(test::idOf(2))->status == ScanStatus::kQueued);
+}
+
+TEST_CASE("retention drops the raw points of done scans only") {
+  auto atlas = memoryAtlas();
+  const Scan a = test::tinyScan(1, test::poseAt(0, 0));
+  const Scan b = test::tinyScan(2, test::poseAt(5, 0));
+  REQUIRE(atlas->enqueueScan(a, 100).ok());
+  REQUIRE(atlas->enqueueScan(b, 100).ok());
+  REQUIRE(atlas->storeSubmap(test::sourceOf(a), test::squareMeshed(1)).ok());
+  auto dropped = atlas->dropRawPoints(200);
+  REQUIRE(dropped.ok());
+  CHECK(*dropped == 1);
+  CHECK_FALSE(atlas->scanRecord(a.meta.scan_id)->points_kept);
+  CHECK(atlas->scanRecord(b.meta.scan_id)->points_kept);
+  CHECK(atlas->loadScan(a.meta.scan_id).error().code == ErrorCode::kNotFound);
+  CHECK(atlas->loadScan(b.meta.scan_id).ok());
+  // The done scan still answers with its submap.
+  CHECK(atlas->scanRecord(a.meta.scan_id)->submap.has_value());
+}
+
+TEST_CASE("a raw scan damaged on disk is reported corrupt and its claim fails it") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  const Scan scan = test::simScan(3, 4.0, 8.0, 20.0, 2000);
+  {
+    auto atlas = Atlas::open(path);
+    REQUIRE(atlas.ok());
+    REQUIRE((*atlas)->enqueueScan(scan, 1).ok());
+  }
+  // Flip bits inside the compressed points.
+  test::flipBlobByte(path, "scans", "points", 1, 40);
+  auto atlas = Atlas::open(path);
+  REQUIRE(atlas.ok());
+  auto loaded = (*atlas)->loadScan(scan.meta.scan_id);
+  REQUIRE_FALSE(loaded.ok());
+  CHECK(loaded.error().code == ErrorCode::kCorrupt);
+  CHECK_THAT(loaded.error().where, Catch::Contains(scan.meta.scan_id.str()));
+  auto claimed = (*atlas)->claimNextScan();
+  REQUIRE_FALSE(claimed.ok());
+  CHECK(claimed.error().code == ErrorCode::kCorrupt);
+  CHECK((*atlas)->scanRecord(scan.meta.scan_id)->status == ScanStatus::kFailed);
+  auto report = (*atlas)->check();
+  REQUIRE(report.ok());
+  CHECK_FALSE(report->ok());
+}
