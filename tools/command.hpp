@@ -30,4 +30,11 @@ void addSimulateCommand(CLI::App& root, CommandRunner& runner);
 // `atlas mesh SCAN -o MESH.ply`: one scan through the meshing pipeline (tools/mesh.cpp).
 void addMeshCommand(CLI::App& root, CommandRunner& runner);
 
+// `atlas ingest PATH... --db ATLAS` (tools/ingest.cpp), `atlas check --db ATLAS`
+// (tools/check.cpp), `atlas dem import FILE.asc --db ATLAS` (tools/dem.cpp).
+void addIngestCommand(CLI::App& root, CommandRunner& runner);
+void addCheckCommand(CLI::App& root, CommandRunner& runner);
+void addDemCommand(CLI::App& root, CommandRunner& runner);
+void addInfoCommand(CLI::App& root, CommandRunner& runner);  // tools/info.cpp
+
 }  // namespace ta::tools

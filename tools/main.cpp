@@ -1,4 +1,4 @@
-// `atlas`: the offline command line (simulate, and more as they land).
+// `atlas`: the offline command line (simulate, mesh, ingest, check, dem, info).
 #include <cstdio>
 #include <iostream>
 
@@ -36,6 +36,10 @@ int main(int argc, char** argv) {
   ta::tools::CommandRunner runner;
   ta::tools::addSimulateCommand(app, runner);
   ta::tools::addMeshCommand(app, runner);
+  ta::tools::addIngestCommand(app, runner);
+  ta::tools::addCheckCommand(app, runner);
+  ta::tools::addDemCommand(app, runner);
+  ta::tools::addInfoCommand(app, runner);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -18,16 +18,14 @@
 #include <utility>
 
 #include "command.hpp"
+#include "meshing_options.hpp"
 #include "options.hpp"
+#include "scan_files.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/meshing/point_io.hpp"
-#include "ta/meshing/sidecar.hpp"
 
 namespace ta::tools {
 namespace {
-
-// A sidecar is a few hundred bytes; anything near this is not one.
-constexpr std::uintmax_t kMaxSidecarBytes = std::uintmax_t{1} << 20;
 
 struct MeshOptions {
   std::filesystem::path scan_path;
@@ -62,26 +60,6 @@ Status finishUsage(const MeshCommand& cmd) {
   return {};
 }
 
-Result<Scan> loadScan(const MeshOptions& options) {
-  Scan scan;
-  // Without a sidecar the scan is its own site frame: identity pose and the
-  // default sensor (scan.hpp: 50 m range, 0.5 m mast, 40 deg field of view).
-  scan.meta.T_WS = Pose::identity();
-  if (options.sidecar_path) {
-    TA_ASSIGN_OR_RETURN(const std::string json, readFileBytes(*options.sidecar_path, kMaxSidecarBytes));
-    Result<ScanMeta> meta = parseSidecar(json);
-    if (!meta.ok()) {
-      // Say which file, keeping the field ("pose.q").
-      Error error = std::move(meta).takeError();
-      error.where = options.sidecar_path->string() + ": " + error.where;
-      return error;
-    }
-    scan.meta = std::move(meta).value();
-  }
-  TA_ASSIGN_OR_RETURN(scan.cloud, readPointFile(options.scan_path));
-  return scan;
-}
-
 void printSummary(const MeshOptions& options, const MeshedScan& meshed) {
   const DecimationReport& d = meshed.report.decimation;
   std::printf("%s: %zu points -> %zu vertices, %zu triangles -> %zu vertices, %zu triangles\n",
@@ -98,7 +76,7 @@ void printSummary(const MeshOptions& options, const MeshedScan& meshed) {
 // written unless meshing succeeded, and each file is replaced atomically.
 int runMesh(const MeshOptions& options, const FlagTable& flags) {
   if (Status st = validateMeshingParams(options.params); !st.ok()) return reportError(onFlag(flags, st.error()));
-  Result<Scan> scan = loadScan(options);
+  Result<Scan> scan = loadScanFiles(options.scan_path, options.sidecar_path);
   if (!scan.ok()) return reportError(scan.error());
   Result<MeshedScan> meshed = meshScan(*scan, options.params);
   if (!meshed.ok()) return reportError(onFlag(flags, meshed.error()));
@@ -148,25 +126,7 @@ void addMeshCommand(CLI::App& root, CommandRunner& runner) {
   app->add_option("--stats", o.stats_path, "Also write the statistics and stage report as JSON")
       ->type_name("STATS.json");
 
-  addNumber(*app, cmd->flags, "--target-ratio", "decimation.target_ratio",
-            p.decimation.target_ratio, "Fraction of the vertices to remove, [0, 1)");
-  addNumber(*app, cmd->flags, "--max-error-m", "decimation.max_error_m", p.decimation.max_error_m,
-            "The bound: every retained point within this distance of the final mesh, m");
-  addNumber(*app, cmd->flags, "--max-range-m", "crop.max_range_m", p.crop.max_range_m,
-            "Drop points farther than this, m (the sensor's max_range_m wins when smaller)");
-  addNumber(*app, cmd->flags, "--max-range-jump", "shadow.max_range_jump", p.shadow.max_range_jump,
-            "Shadow filter: range jump over range times angular size");
-  addNumber(*app, cmd->flags, "--max-incidence-deg", "shadow.max_incidence_deg",
-            p.shadow.max_incidence_deg,
-            "Shadow filter: largest angle between a triangle's normal and the sensor ray, deg");
-  addNumber(*app, cmd->flags, "--max-edge-factor", "shadow.max_edge_factor",
-            p.shadow.max_edge_factor,
-            "Shadow filter: longest angular edge over the scan's typical angular spacing");
-  addNumber(*app, cmd->flags, "--slope-bin-deg", "statistics.slope_bin_deg",
-            p.statistics.slope_bin_deg, "Slope histogram bin width, deg; must divide 90");
-  addNumber(*app, cmd->flags, "--effective-range-drop", "statistics.effective_range_drop",
-            p.statistics.effective_range_drop,
-            "Farthest retained points set aside for effective_range_m");
+  addMeshingOptions(*app, cmd->flags, p);
 
   app->callback([cmd, &runner] {
     runner = runnerFor(finishUsage(*cmd), [cmd] { return runMesh(cmd->options, cmd->flags); });

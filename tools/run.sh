@@ -12,6 +12,16 @@ if [ ! -f "$DEMO_DIR/manifest.json" ]; then
   "$BUILD_DIR/tools/atlas" simulate --campaign 91 --dem --out "$DEMO_DIR"
 fi
 
+# Seed an atlas that holds no scans (or whose seeding was interrupted: the
+# marker stays until it finishes; ingest skips what is already there).
+if [ ! -f "$DB" ] || [ -f "$DB.seeding" ] || "$BUILD_DIR/tools/atlas" info --db "$DB" | grep -qx 'scans: 0'; then
+  echo "make run: seeding $DB with the demo campaign (meshing 91 scans into submaps, and the DEM)"
+  touch "$DB.seeding"
+  "$BUILD_DIR/tools/atlas" ingest "$DEMO_DIR" --db "$DB" | tail -n 1
+  "$BUILD_DIR/tools/atlas" dem import "$DEMO_DIR/dem.asc" --db "$DB"
+  rm -f "$DB.seeding"
+fi
+
 host=${LISTEN%:*}
 port=${LISTEN##*:}
 cat <<MSG
@@ -21,6 +31,7 @@ cat <<MSG
     demo scans: $DEMO_DIR/ (PLY + sidecar JSON per scan, manifest.json, dem.asc, classes.asc)
     simulate:   $BUILD_DIR/tools/atlas simulate --help
     mesh one:   $BUILD_DIR/tools/atlas mesh $DEMO_DIR/scan_000.ply --sidecar $DEMO_DIR/scan_000.json -o /tmp/mesh.ply --stats /tmp/stats.json
+    the atlas:  $BUILD_DIR/tools/atlas check --db $DB      (ingest more: atlas ingest DIR --db $DB)
   Stop with Ctrl-C.
 
 MSG

@@ -1,0 +1,98 @@
+// The storage commands of `atlas` as a user runs them: exit codes, messages,
+// and that bad input changes nothing.
+
+#include <fstream>
+
+#include <catch2/catch.hpp>
+
+#include "storage/fixtures.hpp"
+#include "support/temp_dir.hpp"
+#include "ta/sim/campaign.hpp"
+#include "ta/sim/dem.hpp"
+#include "tools/run_atlas.hpp"
+
+using ta::test::exitCode;
+using ta::test::runAtlas;
+
+namespace {
+
+constexpr std::chrono::seconds kTimeout{120};
+
+}  // namespace
+
+TEST_CASE("atlas ingest fills an atlas from a campaign folder that atlas check passes, and skips it the second time") {
+  ta::test::TempDir dir;
+  const auto campaign = dir.path() / "c";
+  ta::sim::CampaignParams params;
+  params.scan_count = 4;
+  params.lidar.target_points = 5000;
+  REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
+  REQUIRE(ta::sim::writeDem(ta::test::site(), 1.0, campaign).ok());
+  const std::string db = (dir.path() / "a.db").string();
+
+  const auto first = runAtlas({"ingest", campaign.string(), "--db", db, "--target-ratio", "0.8"}, kTimeout);
+  INFO(first.output);
+  CHECK(exitCode(first) == 0);
+  CHECK_THAT(first.output, Catch::Contains("4 stored, 0 skipped"));
+  const auto dem = runAtlas({"dem", "import", (campaign / "dem.asc").string(), "--db", db}, kTimeout);
+  CHECK(exitCode(dem) == 0);
+  const auto check = runAtlas({"check", "--db", db}, kTimeout);
+  CHECK(exitCode(check) == 0);
+  CHECK_THAT(check.output, Catch::Contains("ok (4 submaps, 4 raw scans checked, 0 problems)"));
+  const auto info = runAtlas({"info", "--db", db}, kTimeout);
+  CHECK_THAT(info.output, Catch::Contains("submaps: 4\n") && Catch::Contains("dem: 60 x 30 cells of 1 m"));
+
+  const auto again = runAtlas({"ingest", campaign.string(), "--db", db}, kTimeout);
+  CHECK(exitCode(again) == 0);
+  CHECK_THAT(again.output, Catch::Contains("0 stored, 4 skipped"));
+
+  auto atlas = ta::storage::Atlas::open(db);
+  REQUIRE(atlas.ok());
+  auto page = (*atlas)->querySubmaps({});
+  REQUIRE(page->submaps.size() == 4);
+  for (const auto& s : page->submaps) {
+    CHECK(s.target_ratio == 0.8);
+    CHECK(s.measured_error_m <= 0.015);
+  }
+}
+
+TEST_CASE("atlas ingest and dem import refuse bad usage and bad files with exit 2, naming the problem") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "a.db").string();
+  const auto no_db = runAtlas({"ingest", dir.path().string()}, kTimeout);
+  CHECK(exitCode(no_db) == 2);
+  CHECK_THAT(no_db.output, Catch::Contains("--db"));
+  const auto bad_ratio = runAtlas({"ingest", dir.path().string(), "--db", db, "--target-ratio", "1.5"}, kTimeout);
+  CHECK(exitCode(bad_ratio) == 2);
+  CHECK_THAT(bad_ratio.output, Catch::Contains("--target-ratio"));
+  const auto empty = runAtlas({"ingest", dir.path().string(), "--db", db}, kTimeout);
+  CHECK(exitCode(empty) == 3);
+  CHECK_THAT(empty.output, Catch::Contains("no scans here"));
+
+  std::ofstream(dir.path() / "bad.asc") << "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n3\n";
+  const auto dem = runAtlas({"dem", "import", (dir.path() / "bad.asc").string(), "--db", db}, kTimeout);
+  CHECK(exitCode(dem) == 2);
+  CHECK_THAT(dem.output, Catch::Contains("bad.asc: dem: line 6"));
+  CHECK_FALSE(std::filesystem::exists(db));  // nothing was created for a file that did not parse
+}
+
+TEST_CASE("atlas check exits 4 and names the submap whose blob is damaged") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "a.db").string();
+  ta::SubmapId id;
+  {
+    auto atlas = ta::storage::Atlas::open(db);
+    REQUIRE(atlas.ok());
+    ta::test::addSquare(**atlas, 1, ta::test::poseAt(0, 0));
+    id = ta::test::addSquare(**atlas, 2, ta::test::poseAt(5, 0)).id;
+  }
+  CHECK(exitCode(runAtlas({"check", "--db", db}, kTimeout)) == 0);
+  ta::test::flipBlobByte(db, "submaps", "mesh_draco", id.value, 5);
+  const auto check = runAtlas({"check", "--db", db}, kTimeout);
+  CHECK(exitCode(check) == 4);
+  CHECK_THAT(check.output, Catch::Contains("submap " + std::to_string(id.value) + ": mesh blob fails its checksum"));
+  CHECK_THAT(check.output, Catch::Contains("CORRUPT"));
+  const auto missing = runAtlas({"check", "--db", (dir.path() / "none.db").string()}, kTimeout);
+  CHECK(exitCode(missing) == 5);
+  CHECK_FALSE(std::filesystem::exists(dir.path() / "none.db"));
+}

@@ -1,0 +1,51 @@
+// `atlas check --db ATLAS`: the atlas verified end to end (SQLite integrity,
+// the spatial index against the submaps, every mesh blob's checksum and
+// decode, every kept raw scan's payload hash). Exit 0 when sound, 4 when
+// anything is wrong (each finding printed), as other errors otherwise.
+
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "command.hpp"
+#include "progress.hpp"
+#include "ta/storage/atlas.hpp"
+
+namespace ta::tools {
+namespace {
+
+struct CheckOptions {
+  std::string db;
+};
+
+int runCheck(const CheckOptions& o) {
+  // Never create or migrate what is being checked.
+  auto opened = storage::Atlas::open(o.db, {.create = false, .read_only = true});
+  if (!opened.ok()) return reportError(opened.error());
+  std::unique_ptr<Progress> progress;
+  auto report = (*opened)->check([&](std::size_t done, std::size_t total) {
+    if (!progress) progress = std::make_unique<Progress>("items", total);
+    progress->update(done);
+  });
+  progress.reset();
+  if (!report.ok()) return reportError(report.error());
+  for (const auto& issue : report->issues) std::printf("%s: %s\n", issue.where.c_str(), issue.detail.c_str());
+  std::printf("%s: %s (%zu submaps, %zu raw scans checked, %zu problem%s)\n", o.db.c_str(),
+              report->ok() ? "ok" : "CORRUPT", report->submaps_checked, report->scans_checked,
+              report->issues.size(), report->issues.size() == 1 ? "" : "s");
+  return report->ok() ? 0 : exitCodeFor(ErrorCode::kCorrupt);
+}
+
+}  // namespace
+
+void addCheckCommand(CLI::App& root, CommandRunner& runner) {
+  auto o = std::make_shared<CheckOptions>();
+  CLI::App* app = root.add_subcommand(
+      "check",
+      "Verify an atlas: PRAGMA integrity_check, the R*Tree against the submap boxes, every mesh blob's checksum "
+      "and decode, every kept raw scan's payload hash. Exit 0 when sound, 4 when not.");
+  app->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
+  app->callback([o, &runner] { runner = [o] { return runCheck(*o); }; });
+}
+
+}  // namespace ta::tools
