@@ -11,9 +11,6 @@ CREATE TABLE scans (
   sidecar         TEXT NOT NULL,        -- the metadata as canonical sidecar JSON
                                         -- (pose T_WS, sensor info, truth): sidecar.hpp
   point_count     INTEGER NOT NULL CHECK (point_count >= 0),
-  points          BLOB,                 -- raw points, zstd-compressed 'ta-points-1'
-                                        -- layout (raw_points.cpp); NULL once
-                                        -- dropped by the retention policy
   payload_sha256  BLOB NOT NULL CHECK (length(payload_sha256) = 32),
                                         -- SHA-256 of sidecar + uncompressed points:
                                         -- a retry with other content is a conflict,
@@ -22,6 +19,15 @@ CREATE TABLE scans (
   error           TEXT,                 -- why it failed ("stage: detail"), else NULL
   attempts        INTEGER NOT NULL DEFAULT 0,  -- times a worker claimed it
   updated_at_ms   INTEGER NOT NULL      -- last status change
+) STRICT;
+
+-- The raw points, apart from the queue rows so that reading a row's status
+-- never walks a blob's overflow pages. A scan whose points retention dropped
+-- has no row here.
+CREATE TABLE scan_points (
+  scan_row        INTEGER PRIMARY KEY REFERENCES scans (id),
+  points          BLOB NOT NULL         -- zstd-compressed 'ta-points-1' layout
+                                        -- (storage/src/raw_points.hpp)
 ) STRICT;
 
 -- Workers claim the oldest queued scan; recovery finds 'processing' ones.

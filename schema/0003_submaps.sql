@@ -23,10 +23,8 @@ CREATE TABLE submaps (
   -- rounded outward).
   min_x_m REAL NOT NULL, min_y_m REAL NOT NULL, min_z_m REAL NOT NULL,
   max_x_m REAL NOT NULL, max_y_m REAL NOT NULL, max_z_m REAL NOT NULL,
-  -- The mesh, in S, Draco-encoded.
-  mesh_draco            BLOB NOT NULL,
-  mesh_sha256           BLOB NOT NULL CHECK (length(mesh_sha256) = 32),
-                                              -- checked before every decode
+  -- The mesh, in S, Draco-encoded: the blob is in submap_meshes.
+  mesh_bytes            INTEGER NOT NULL,     -- size of the blob
   position_bits         INTEGER NOT NULL,     -- Draco position quantization
   quantization_error_m  REAL NOT NULL,        -- bound on a vertex's move by it
   -- Counts and decimation.
@@ -68,6 +66,15 @@ CREATE TABLE submaps (
   created_at_ms         INTEGER NOT NULL,
   updated_at_ms         INTEGER NOT NULL,
   software              TEXT NOT NULL         -- provenance: the program that built it
+) STRICT;
+
+-- Mesh blobs, apart from the submap rows so that region queries read small
+-- rows only.
+CREATE TABLE submap_meshes (
+  submap_id       INTEGER PRIMARY KEY REFERENCES submaps (id) ON DELETE CASCADE,
+  mesh_draco      BLOB NOT NULL,        -- Draco mesh, sensor frame S
+  mesh_sha256     BLOB NOT NULL CHECK (length(mesh_sha256) = 32)
+                                        -- checked before every decode
 ) STRICT;
 
 CREATE INDEX submaps_by_capture ON submaps (captured_at_ms);

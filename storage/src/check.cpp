@@ -64,13 +64,16 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
                                  "r.min_x > s.min_x_m OR r.max_x < s.max_x_m OR r.min_y > s.min_y_m OR "
                                  "r.max_y < s.max_y_m OR r.min_z > s.min_z_m OR r.max_z < s.max_z_m"));
   for (auto id : misplaced) issue("submap " + std::to_string(id), "spatial index box does not contain its box");
+  TA_ASSIGN_OR_RETURN(const auto meshless, idRows(db, "SELECT s.id FROM submaps s WHERE NOT EXISTS "
+                                                      "(SELECT 1 FROM submap_meshes m WHERE m.submap_id = s.id)"));
+  for (auto id : meshless) issue("submap " + std::to_string(id), "has no mesh blob");
   TA_ASSIGN_OR_RETURN(const auto not_done,
                       idRows(db, "SELECT s.id FROM submaps s JOIN scans c ON c.id = s.scan_row "
                                  "WHERE c.status <> 'done'"));
   for (auto id : not_done) issue("submap " + std::to_string(id), "its scan is not marked done");
 
   TA_ASSIGN_OR_RETURN(const auto ids, idRows(db, "SELECT id FROM submaps ORDER BY id"));
-  TA_ASSIGN_OR_RETURN(const auto scan_rows, idRows(db, "SELECT id FROM scans WHERE points IS NOT NULL ORDER BY id"));
+  TA_ASSIGN_OR_RETURN(const auto scan_rows, idRows(db, "SELECT scan_row FROM scan_points ORDER BY scan_row"));
   const std::size_t total = ids.size() + scan_rows.size();
   std::size_t done = 0;
   for (const auto raw_id : ids) {
@@ -103,8 +106,8 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
   for (const auto row_id : scan_rows) {
     ++report.scans_checked;
     if (progress) progress(++done, total);
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT scan_id, sidecar, points, payload_sha256, point_count "
-                                             "FROM scans WHERE id = ?"));
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT s.scan_id, s.sidecar, p.points, s.payload_sha256, s.point_count "
+                                             "FROM scans s JOIN scan_points p ON p.scan_row = s.id WHERE s.id = ?"));
     st->bind(1, row_id);
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     if (!row) continue;

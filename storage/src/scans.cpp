@@ -16,7 +16,7 @@ constexpr std::size_t kMaxScanPoints = std::size_t{16} << 20;
 
 constexpr const char* kScanColumns =
     "scan_id, rover_id, captured_at_ms, received_at_ms, updated_at_ms, point_count, "
-    "points IS NOT NULL, payload_sha256, status, error, attempts, "
+    "EXISTS (SELECT 1 FROM scan_points p WHERE p.scan_row = scans.id), payload_sha256, status, error, attempts, "
     "(SELECT id FROM submaps WHERE submaps.scan_row = scans.id)";
 
 Result<ScanStatus> parseStatus(const std::string& s) {
@@ -148,12 +148,17 @@ Result<EnqueueOutcome> Atlas::enqueueScan(const Scan& scan, std::int64_t receive
   {
     TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
                                       "INSERT INTO scans (scan_id, rover_id, captured_at_ms, received_at_ms, "
-                                      "sidecar, point_count, points, payload_sha256, status, attempts, "
-                                      "updated_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, 'queued', 0, ?)"));
+                                      "sidecar, point_count, payload_sha256, status, attempts, "
+                                      "updated_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, 'queued', 0, ?)"));
     st->bindBlob(1, scanIdBlob(scan.meta.scan_id)).bind(2, scan.meta.rover_id);
     st->bind(3, scan.meta.captured_at_ms).bind(4, received_at_ms).bind(5, sidecar);
-    st->bind(6, static_cast<std::int64_t>(scan.cloud.size())).bindBlob(7, frame).bindBlob(8, digestView(digest));
-    st->bind(9, received_at_ms);
+    st->bind(6, static_cast<std::int64_t>(scan.cloud.size())).bindBlob(7, digestView(digest));
+    st->bind(8, received_at_ms);
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  {
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("INSERT INTO scan_points (scan_row, points) VALUES (?, ?)"));
+    st->bind(1, static_cast<std::int64_t>(sqlite3_last_insert_rowid(w.db->handle()))).bindBlob(2, frame);
     TA_RETURN_IF_ERROR(st->run());
   }
   TA_ASSIGN_OR_RETURN(ScanRecord record, findScan(*w.db, scan.meta.scan_id));
@@ -171,7 +176,8 @@ Result<Scan> Atlas::loadScan(const ScanId& id) {
   {
     TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
     TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(
-                                      "SELECT sidecar, points, payload_sha256 FROM scans WHERE scan_id = ?"));
+                                      "SELECT s.sidecar, p.points, s.payload_sha256 FROM scans s "
+                                      "LEFT JOIN scan_points p ON p.scan_row = s.id WHERE s.scan_id = ?"));
     st->bindBlob(1, scanIdBlob(id));
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     if (!row) return Error::notFound("scan_id", "no scan " + id.str());
@@ -194,8 +200,9 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
     std::int64_t row_id = 0;
     {
       TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                        "SELECT id, scan_id, sidecar, points, payload_sha256, attempts FROM scans "
-                                        "WHERE status = 'queued' ORDER BY id LIMIT 1"));
+                                        "SELECT s.id, s.scan_id, s.sidecar, p.points, s.payload_sha256, s.attempts "
+                                        "FROM scans s LEFT JOIN scan_points p ON p.scan_row = s.id "
+                                        "WHERE s.status = 'queued' ORDER BY s.id LIMIT 1"));
       TA_ASSIGN_OR_RETURN(const bool row, st->step());
       if (!row) return std::optional<ClaimedScan>();
       row_id = st->columnInt(0);
@@ -242,7 +249,8 @@ Status Atlas::requeueScan(const ScanId& id) {
   TA_RETURN_IF_ERROR(tx.begun());
   TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
                                     "UPDATE scans SET status = 'queued', error = NULL, updated_at_ms = ? "
-                                    "WHERE scan_id = ? AND status IN ('failed', 'processing') AND points IS NOT NULL"));
+                                    "WHERE scan_id = ? AND status IN ('failed', 'processing') "
+                                    "AND EXISTS (SELECT 1 FROM scan_points WHERE scan_row = scans.id)"));
   st->bind(1, nowMs()).bindBlob(2, scanIdBlob(id));
   TA_RETURN_IF_ERROR(st->run());
   if (sqlite3_changes(w.db->handle()) == 0) {
@@ -298,9 +306,9 @@ Result<std::size_t> Atlas::dropRawPoints(std::int64_t before_ms) {
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
   TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                    "UPDATE scans SET points = NULL, updated_at_ms = ? "
-                                    "WHERE status = 'done' AND received_at_ms < ? AND points IS NOT NULL"));
-  st->bind(1, nowMs()).bind(2, before_ms);
+                                    "DELETE FROM scan_points WHERE scan_row IN "
+                                    "(SELECT id FROM scans WHERE status = 'done' AND received_at_ms < ?)"));
+  st->bind(1, before_ms);
   TA_RETURN_IF_ERROR(st->run());
   const auto n = static_cast<std::size_t>(sqlite3_changes(w.db->handle()));
   TA_RETURN_IF_ERROR(tx.commit());

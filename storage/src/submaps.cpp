@@ -13,7 +13,7 @@ namespace ta::storage {
 const char* const kSubmapColumns =
     "s.id, s.scan_id, s.rover_id, s.captured_at_ms, s.tx_m, s.ty_m, s.tz_m, s.qw, s.qx, s.qy, s.qz, "
     "s.pose_covariance, s.sensor_model, s.mast_height_m, s.hfov_deg, s.vfov_deg, s.max_range_m, "
-    "s.min_x_m, s.min_y_m, s.min_z_m, s.max_x_m, s.max_y_m, s.max_z_m, length(s.mesh_draco), "
+    "s.min_x_m, s.min_y_m, s.min_z_m, s.max_x_m, s.max_y_m, s.max_z_m, s.mesh_bytes, "
     "s.position_bits, s.quantization_error_m, s.input_points, s.retained_points, s.vertices_full, "
     "s.triangles_full, s.vertices, s.triangles, s.target_ratio, s.max_error_m, s.achieved_ratio, "
     "s.measured_error_m, s.effective_range_m, s.total_area_m2, s.projected_area_m2, s.coverage_pct, "
@@ -210,10 +210,10 @@ Result<SubmapRecord> loadSubmap(Database& db, SubmapId id) {
 }
 
 Result<std::string> loadVerifiedBlob(Database& db, SubmapId id) {
-  TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT mesh_draco, mesh_sha256 FROM submaps WHERE id = ?"));
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT mesh_draco, mesh_sha256 FROM submap_meshes WHERE submap_id = ?"));
   st->bind(1, id.value);
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
-  if (!row) return Error::notFound("submap_id", "no submap " + std::to_string(id.value));
+  if (!row) return Error::notFound("submap_id", "no submap " + std::to_string(id.value) + " (or no mesh for it)");
   std::string blob(st->columnBlob(0));
   if (st->columnBlob(1) != digestView(sha256(blob))) {
     return Error::corrupt(submapWhere(id), "mesh blob fails its checksum");
@@ -290,18 +290,18 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const Meshed
             "projected_area_m2, coverage_pct, coverage_max_range_pct, perimeter_m, max_elevation_m, relief_m, "
             "mean_slope_deg, slope_std_deg, mean_slope_area_deg, slope_std_area_deg, slope_bin_deg, "
             "slope_counts, slope_area_fraction, slope_counts_full, slope_area_fraction_full, "
-            "mesh_draco, mesh_sha256, position_bits, quantization_error_m, input_points, retained_points, "
+            "mesh_bytes, position_bits, quantization_error_m, input_points, retained_points, "
             "vertices_full, triangles_full, vertices, triangles, target_ratio, max_error_m, achieved_ratio, "
             "measured_error_m, version, created_at_ms, updated_at_ms, software) VALUES (?, ?, ?, ?, ?, ?, ?, "
             "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
-            "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 1, ?, ?, ?)"));
+            "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 1, ?, ?, ?)"));
     Binder b(*st);
     b(scan_row).blob(scanIdBlob(meta.scan_id))(std::string_view(meta.rover_id))(meta.captured_at_ms);
     bindPose(b, meta.T_WS);
     b(std::string_view(meta.sensor.model))(meta.sensor.mast_height_m)(meta.sensor.hfov_deg);
     b(meta.sensor.vfov_deg)(meta.sensor.max_range_m);
     bindBoxAndStatistics(b, box, meshed.statistics);
-    b.blob(encoding.bytes).blob(digestView(checksum))(encoding.position_bits)(encoding.quantization_error_m);
+    b(encoding.bytes.size())(encoding.position_bits)(encoding.quantization_error_m);
     b(source.input_points)(meshed.full_resolution.vertexCount())(report.vertices_before)(report.triangles_before);
     b(decoded.vertexCount())(decoded.triangleCount());
     b(source.decimation.target_ratio)(source.decimation.max_error_m)(report.achieved_ratio)(measured);
@@ -309,6 +309,12 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const Meshed
     TA_RETURN_IF_ERROR(st->run());
   }
   const SubmapId id{sqlite3_last_insert_rowid(w.db->handle())};
+  {
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
+                                      "INSERT INTO submap_meshes (submap_id, mesh_draco, mesh_sha256) VALUES (?, ?, ?)"));
+    st->bind(1, id.value).bindBlob(2, encoding.bytes).bindBlob(3, digestView(checksum));
+    TA_RETURN_IF_ERROR(st->run());
+  }
   {
     TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
                                       "UPDATE scans SET status = 'done', error = NULL, updated_at_ms = ? "

@@ -167,7 +167,7 @@ TEST_CASE("a raw scan damaged on disk is reported corrupt and its claim fails it
     REQUIRE((*atlas)->enqueueScan(scan, 1).ok());
   }
   // Flip bits inside the compressed points.
-  test::flipBlobByte(path, "scans", "points", 1, 40);
+  test::flipBlobByte(path, "scan_points", "points", 1, 40);
   auto atlas = Atlas::open(path);
   REQUIRE(atlas.ok());
   auto loaded = (*atlas)->loadScan(scan.meta.scan_id);

@@ -195,7 +195,7 @@ TEST_CASE("a mesh blob damaged on disk is reported corrupt with its submap id, n
     REQUIRE(atlas.ok());
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
   }
-  test::flipBlobByte(path, "submaps", "mesh_draco", id.value, 3);
+  test::flipBlobByte(path, "submap_meshes", "mesh_draco", id.value, 3);
   auto atlas = Atlas::open(path);
   REQUIRE(atlas.ok());
   auto mesh = (*atlas)->submapMesh(id);

@@ -87,7 +87,7 @@ TEST_CASE("atlas check exits 4 and names the submap whose blob is damaged") {
     id = ta::test::addSquare(**atlas, 2, ta::test::poseAt(5, 0)).id;
   }
   CHECK(exitCode(runAtlas({"check", "--db", db}, kTimeout)) == 0);
-  ta::test::flipBlobByte(db, "submaps", "mesh_draco", id.value, 5);
+  ta::test::flipBlobByte(db, "submap_meshes", "mesh_draco", id.value, 5);
   const auto check = runAtlas({"check", "--db", db}, kTimeout);
   CHECK(exitCode(check) == 4);
   CHECK_THAT(check.output, Catch::Contains("submap " + std::to_string(id.value) + ": mesh blob fails its checksum"));
