@@ -17,3 +17,8 @@ target_link_libraries(mesh_bench PRIVATE ta_sim ta_meshing ta_warnings)
 add_executable(draco_bench draco_bench.cpp)
 target_link_libraries(draco_bench PRIVATE ta_storage ta_sim ta_meshing ta_warnings ZLIB::ZLIB)
 target_include_directories(draco_bench PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
+
+# Storage: region query latency over 1k/10k/100k submaps, insert throughput,
+# bytes per submap on disk for a simulated campaign.
+add_executable(storage_bench storage_bench.cpp)
+target_link_libraries(storage_bench PRIVATE ta_storage ta_sim ta_meshing SQLite::SQLite3 Threads::Threads ta_warnings)

@@ -95,7 +95,7 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
   const auto mode = options.read_only ? Database::Mode::kReadOnly
                     : options.create  ? Database::Mode::kReadWriteCreate
                                       : Database::Mode::kReadWrite;
-  TA_ASSIGN_OR_RETURN(auto db, Database::open(path, mode));
+  TA_ASSIGN_OR_RETURN(auto db, Database::open(path, mode, options.fsync_each_commit));
   if (options.read_only) {
     TA_ASSIGN_OR_RETURN(const int v, userVersion(*db));
     if (v != latestSchemaVersion()) {

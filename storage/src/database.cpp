@@ -72,7 +72,7 @@ std::string_view Statement::columnBlob(int i) const {
   return p ? std::string_view(static_cast<const char*>(p), n) : std::string_view();
 }
 
-Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode mode) {
+Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode mode, bool fsync_each_commit) {
   int flags = SQLITE_OPEN_NOMUTEX;
   switch (mode) {
     case Mode::kReadWriteCreate: flags |= SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE; break;
@@ -91,7 +91,8 @@ Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode m
   sqlite3_extended_result_codes(raw, 1);
   sqlite3_busy_timeout(raw, 5000);
   // Durability as promised: a reported commit survives power loss.
-  std::string pragmas = "PRAGMA foreign_keys = ON; PRAGMA synchronous = FULL;";
+  std::string pragmas = std::string("PRAGMA foreign_keys = ON; PRAGMA synchronous = ") +
+                        (fsync_each_commit ? "FULL;" : "NORMAL;");
   if (mode != Mode::kReadOnly && path != ":memory:") pragmas += " PRAGMA journal_mode = WAL;";
   TA_RETURN_IF_ERROR(db->exec(pragmas, "atlas"));
   return db;

@@ -72,8 +72,9 @@ class Database {
  public:
   enum class Mode { kReadWriteCreate, kReadWrite, kReadOnly };
 
-  // Opens with WAL, synchronous=FULL, foreign keys on and a busy timeout.
-  static Result<std::unique_ptr<Database>> open(const std::string& path, Mode mode);
+  // Opens with WAL, synchronous=FULL (NORMAL if !fsync_each_commit), foreign
+  // keys on and a busy timeout.
+  static Result<std::unique_ptr<Database>> open(const std::string& path, Mode mode, bool fsync_each_commit = true);
   ~Database();
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;

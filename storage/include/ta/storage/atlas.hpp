@@ -34,6 +34,11 @@ struct OpenOptions {
   bool create = true;          // create the file when it does not exist
   bool read_only = false;      // no migrations, no writes
   std::size_t max_readers = 4; // reader connections kept open
+  // true: every commit is fsynced before it returns (synchronous=FULL), the
+  // promise the queue makes. false (synchronous=NORMAL): a power loss may
+  // drop the last commits but never corrupts; only for bulk loads that can
+  // be redone from their source (benchmarks, rebuilds).
+  bool fsync_each_commit = true;
 };
 
 // What enqueueScan did.
