@@ -113,7 +113,7 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
     if (!row) continue;
     const std::string where = "scan " + scanIdFromBlob(st->columnBlob(0)).str();
     const std::string sidecar = st->columnText(1);
-    auto packed = decompressBytes(st->columnBlob(2), std::size_t{1} << 30, where);
+    auto packed = decompressPoints(st->columnBlob(2), std::size_t{1} << 30, where);
     if (!packed.ok()) {
       issue(where, packed.error().detail);
       continue;

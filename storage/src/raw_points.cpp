@@ -14,6 +14,26 @@ static_assert(std::endian::native == std::endian::little, "the stored layouts ar
 constexpr char kMagic[4] = {'T', 'A', 'P', '1'};
 constexpr std::size_t kHeader = 16;
 
+std::uint64_t pointCount(std::string_view packed) {
+  std::uint64_t count = 0;
+  std::memcpy(&count, packed.data() + 8, 8);
+  return count;
+}
+
+Status checkHeader(std::string_view packed, const std::string& where) {
+  if (packed.size() < kHeader || std::memcmp(packed.data(), kMagic, 4) != 0) {
+    return Error::corrupt(where, "raw points are not in the ta-points-1 layout");
+  }
+  std::uint32_t flags = 0;
+  std::memcpy(&flags, packed.data() + 4, 4);
+  const std::uint64_t count = pointCount(packed);
+  const std::uint64_t per_point = (flags & 1u) ? 16 : 12;
+  if (flags > 1u || count > (packed.size() - kHeader) / per_point || kHeader + count * per_point != packed.size()) {
+    return Error::corrupt(where, "raw points header does not match their size");
+  }
+  return {};
+}
+
 }  // namespace
 
 std::string packPoints(const PointCloud& cloud) {
@@ -33,18 +53,10 @@ std::string packPoints(const PointCloud& cloud) {
 }
 
 Result<PointCloud> unpackPoints(std::string_view packed, const std::string& where) {
-  if (packed.size() < kHeader || std::memcmp(packed.data(), kMagic, 4) != 0) {
-    return Error::corrupt(where, "raw points are not in the ta-points-1 layout");
-  }
+  TA_RETURN_IF_ERROR(checkHeader(packed, where));
   std::uint32_t flags = 0;
-  std::uint64_t count = 0;
   std::memcpy(&flags, packed.data() + 4, 4);
-  std::memcpy(&count, packed.data() + 8, 8);
-  const std::uint64_t per_point = (flags & 1u) ? 16 : 12;
-  if (flags > 1u || count > (packed.size() - kHeader) / per_point ||
-      kHeader + count * per_point != packed.size()) {
-    return Error::corrupt(where, "raw points header does not match their size");
-  }
+  const std::uint64_t count = pointCount(packed);
   PointCloud cloud;
   cloud.points_s.resize(count);
   const char* p = packed.data() + kHeader;
@@ -67,26 +79,62 @@ Sha256Digest payloadDigestOf(std::string_view sidecar, std::string_view packed) 
   return h.finish();
 }
 
-Result<std::string> compressBytes(std::string_view bytes) {
-  std::string out(ZSTD_compressBound(bytes.size()), '\0');
-  const std::size_t n = ZSTD_compress(out.data(), out.size(), bytes.data(), bytes.size(), 3);
-  if (ZSTD_isError(n)) return Error::internal("zstd", ZSTD_getErrorName(n));
-  out.resize(n);
-  return out;
+Result<std::string> compressPoints(std::string_view packed) {
+  if (packed.size() < kHeader) return Error::internal("raw points", "packed points shorter than their header");
+  const std::size_t n = pointCount(packed);
+  std::string shuffled(packed.size(), '\0');
+  std::memcpy(shuffled.data(), packed.data(), kHeader);
+  if (n > 0) {
+    const std::size_t per_point = (packed.size() - kHeader) / 4 / n;  // 3, or 4 with intensity
+    const char* in = packed.data() + kHeader;
+    char* out = shuffled.data() + kHeader;
+    for (std::size_t c = 0; c < per_point; ++c) {
+      // xyz are interleaved per point; intensity (c == 3) is its own array.
+      for (std::size_t b = 0; b < 4; ++b) {
+        for (std::size_t i = 0; i < n; ++i) {
+          const std::size_t word = c < 3 ? i * 3 + c : 3 * n + i;
+          *out++ = in[word * 4 + b];
+        }
+      }
+    }
+  }
+  std::string frame(ZSTD_compressBound(shuffled.size()), '\0');
+  const std::size_t size = ZSTD_compress(frame.data(), frame.size(), shuffled.data(), shuffled.size(), 3);
+  if (ZSTD_isError(size)) return Error::internal("zstd", ZSTD_getErrorName(size));
+  frame.resize(size);
+  return frame;
 }
 
-Result<std::string> decompressBytes(std::string_view frame, std::size_t max_bytes, const std::string& where) {
+Result<std::string> decompressPoints(std::string_view frame, std::size_t max_bytes, const std::string& where) {
   const unsigned long long size = ZSTD_getFrameContentSize(frame.data(), frame.size());
   if (size == ZSTD_CONTENTSIZE_ERROR || size == ZSTD_CONTENTSIZE_UNKNOWN) {
-    return Error::corrupt(where, "not a zstd frame of known size");
+    return Error::corrupt(where, "raw points are not a zstd frame of known size");
   }
   if (size > max_bytes) return Error::corrupt(where, "zstd frame claims " + std::to_string(size) + " bytes");
-  std::string out(size, '\0');
-  const std::size_t n = ZSTD_decompress(out.data(), out.size(), frame.data(), frame.size());
-  if (ZSTD_isError(n) || n != size) {
-    return Error::corrupt(where, std::string("zstd: ") + (ZSTD_isError(n) ? ZSTD_getErrorName(n) : "short frame"));
+  std::string shuffled(size, '\0');
+  const std::size_t n_out = ZSTD_decompress(shuffled.data(), shuffled.size(), frame.data(), frame.size());
+  if (ZSTD_isError(n_out) || n_out != size) {
+    return Error::corrupt(where, std::string("zstd: ") + (ZSTD_isError(n_out) ? ZSTD_getErrorName(n_out) : "short frame"));
   }
-  return out;
+  // The header is stored as is: check it describes the bytes before using it.
+  TA_RETURN_IF_ERROR(checkHeader(shuffled, where));
+  const std::size_t n = pointCount(shuffled);
+  std::string packed(shuffled.size(), '\0');
+  std::memcpy(packed.data(), shuffled.data(), kHeader);
+  if (n > 0) {
+    const std::size_t per_point = (shuffled.size() - kHeader) / 4 / n;
+    const char* in = shuffled.data() + kHeader;
+    char* out = packed.data() + kHeader;
+    for (std::size_t c = 0; c < per_point; ++c) {
+      for (std::size_t b = 0; b < 4; ++b) {
+        for (std::size_t i = 0; i < n; ++i) {
+          const std::size_t word = c < 3 ? i * 3 + c : 3 * n + i;
+          out[word * 4 + b] = *in++;
+        }
+      }
+    }
+  }
+  return packed;
 }
 
 }  // namespace ta::storage

@@ -21,9 +21,14 @@ Result<PointCloud> unpackPoints(std::string_view packed, const std::string& wher
 // a NUL byte, and its packed points.
 Sha256Digest payloadDigestOf(std::string_view sidecar, std::string_view packed);
 
-// zstd at a fast level: raw scans are written once and read about once.
-Result<std::string> compressBytes(std::string_view bytes);
-// Refuses frames that claim more than max_bytes (kCorrupt naming `where`).
-Result<std::string> decompressBytes(std::string_view frame, std::size_t max_bytes, const std::string& where);
+// The stored form of packed points: the header as is, then the floats as
+// byte planes (every x's lowest byte, then the next byte..., then y, z and
+// intensity), zstd-compressed at a fast level. Grouping the bytes by
+// significance lets zstd find the redundancy of neighbouring points' signs,
+// exponents and high mantissa bits (the figure is in docs/BENCHMARKS.md).
+Result<std::string> compressPoints(std::string_view packed);
+// The inverse; refuses frames that claim more than max_bytes or whose content
+// is not a packed point layout (kCorrupt naming `where`).
+Result<std::string> decompressPoints(std::string_view frame, std::size_t max_bytes, const std::string& where);
 
 }  // namespace ta::storage

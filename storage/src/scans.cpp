@@ -90,7 +90,7 @@ std::string_view digestView(const Sha256Digest& d) {
 Result<Scan> decodeStoredScan(const ScanId& id, const std::string& sidecar, std::string_view frame,
                               std::string_view digest) {
   const std::string where = "scan " + id.str();
-  TA_ASSIGN_OR_RETURN(std::string packed, decompressBytes(frame, std::size_t{1} << 30, where));
+  TA_ASSIGN_OR_RETURN(std::string packed, decompressPoints(frame, std::size_t{1} << 30, where));
   const Sha256Digest actual = payloadDigestOf(sidecar, packed);
   if (digest != digestView(actual)) return Error::corrupt(where, "raw scan does not match its payload hash");
   TA_ASSIGN_OR_RETURN(PointCloud cloud, unpackPoints(packed, where));
@@ -131,7 +131,7 @@ Result<EnqueueOutcome> Atlas::enqueueScan(const Scan& scan, std::int64_t receive
   const std::string sidecar = writeSidecar(scan.meta);
   const std::string packed = packPoints(scan.cloud);
   const Sha256Digest digest = payloadDigestOf(sidecar, packed);
-  TA_ASSIGN_OR_RETURN(const std::string frame, compressBytes(packed));
+  TA_ASSIGN_OR_RETURN(const std::string frame, compressPoints(packed));
 
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
