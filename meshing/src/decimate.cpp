@@ -34,6 +34,8 @@
 
 #include <Eigen/Geometry>
 
+#include "decimate_measure.hpp"
+
 namespace ta {
 namespace {
 
@@ -296,10 +298,27 @@ class Decimator {
   }
 
 
-  void writeBack() {
-    std::size_t kept = 0;
+  // Compacts the mesh. `hints` receives, for each vertex some triangle used
+  // before (in order), a triangle of the final mesh near it: one of its own
+  // if it is kept, else the one its point is assigned to (kNone if none).
+  void writeBack(std::vector<std::uint32_t>& hints) {
+    std::vector<std::uint32_t> new_index(tris_.size(), kNone);
+    std::uint32_t kept = 0;
     for (std::size_t t = 0; t < tris_.size(); ++t) {
-      if (tri_alive_[t]) tris_[kept++] = tris_[t];
+      if (tri_alive_[t]) new_index[t] = kept++;
+    }
+    std::vector<std::uint32_t> near(dir_.size(), kNone);
+    for (std::uint32_t t = 0; t < tris_.size(); ++t) {
+      if (!tri_alive_[t]) continue;
+      for (std::uint32_t p = tri_head_[t]; p != kNone; p = point_next_[p]) near[p] = new_index[t];
+    }
+    hints.clear();
+    for (std::uint32_t v = 0; v < dir_.size(); ++v) {
+      if (!used_[v]) continue;
+      hints.push_back(fan_[v].empty() ? near[v] : new_index[fan_[v].front()]);
+    }
+    for (std::size_t t = 0; t < tris_.size(); ++t) {
+      if (tri_alive_[t]) tris_[new_index[t]] = tris_[t];
     }
     tris_.resize(kept);
     compactVertices(mesh_);
@@ -696,16 +715,17 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   }
   const auto target_vertices = static_cast<std::size_t>(
       std::ceil(static_cast<double>(report.vertices_before) * (1.0 - params.target_ratio) - 1e-9));
+  std::vector<std::uint32_t> hints;  // a final triangle near each input point: a start for the measurement
   {
     Decimator decimator(mesh, report.bound_m);
     report.stopped_by_bound = !decimator.run(target_vertices);
-    decimator.writeBack();
+    decimator.writeBack(hints);
   }
   report.vertices_after = mesh.vertices_s.size();
   report.triangles_after = mesh.triangles.size();
   report.achieved_ratio =
       1.0 - static_cast<double>(report.vertices_after) / static_cast<double>(report.vertices_before);
-  report.measured_max_error_m = measureMaxError(input_points, mesh);
+  report.measured_max_error_m = measureMaxErrorFrom(input_points, mesh, hints);
   if (!(report.measured_max_error_m <= report.bound_m)) {
     char detail[128];
     std::snprintf(detail, sizeof detail, "measured max error %.9g m exceeds the bound %.9g m",

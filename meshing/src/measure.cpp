@@ -8,16 +8,28 @@
 // an excellent first guess for the next, and starting each search from it
 // prunes nearly the whole tree. That made the measurement several times
 // faster than CGAL's tree with its own kd-tree hints, with the same answer.
+//
+// Only the largest distance is asked for, so a point whose distance to its
+// starting triangle is already at most the largest found so far cannot
+// change the answer and needs no search (its nearest distance is no larger),
+// and a search may stop at the first triangle that close. Given a starting
+// triangle per point (decimate passes the one the collapse bookkeeping
+// assigned it), the points are taken farthest-start first, so after the first
+// few the rest fall under that rule and cost one triangle distance each. The
+// answer is the same exact maximum either way; the starts only save work.
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <numeric>
+#include <optional>
+#include <utility>
 #include <vector>
 
 #include <CGAL/Simple_cartesian.h>
 
+#include "decimate_measure.hpp"
 #include "ta/meshing/decimate.hpp"
 
 namespace ta {
@@ -67,7 +79,7 @@ struct Item {
 
 class Bvh {
  public:
-  explicit Bvh(std::vector<Item> items) : items_(std::move(items)) {
+  explicit Bvh(const std::vector<Item>& items) : items_(items) {
     boxes_.reserve(items_.size());
     centers_.reserve(items_.size());
     for (const auto& it : items_) {
@@ -86,10 +98,10 @@ class Bvh {
     build(0, 0, static_cast<std::uint32_t>(items_.size()));
   }
 
-  // Exact squared distance from p to the nearest item; `hint` is an item
-  // index whose distance starts the search (and receives the nearest one).
-  double squaredDistance(const Point& p, std::uint32_t& hint) const {
-    double best = items_[hint].squaredDistance(p);
+  // Exact squared distance from p to the nearest item, given `best`, the
+  // squared distance to item `hint` (which receives the nearest one). Returns
+  // early, with some distance <= enough, once an item is that close.
+  double squaredDistance(const Point& p, double best, std::uint32_t& hint, double enough) const {
     std::uint32_t stack[64];
     int top = 0;
     stack[top++] = 0;
@@ -103,6 +115,7 @@ class Bvh {
           if (d < best) {
             best = d;
             hint = item;
+            if (best <= enough) return best;
           }
         }
         continue;
@@ -159,7 +172,7 @@ class Bvh {
     build(left + 1, mid, end);
   }
 
-  std::vector<Item> items_;
+  const std::vector<Item>& items_;
   std::vector<Box> boxes_;
   std::vector<std::array<double, 3>> centers_;
   std::vector<std::uint32_t> order_;
@@ -168,11 +181,11 @@ class Bvh {
 
 Point toPoint(const Eigen::Vector3f& p) { return {p.x(), p.y(), p.z()}; }
 
-}  // namespace
-
-double measureMaxError(const std::vector<Eigen::Vector3f>& points, const Mesh& mesh) {
-  if (points.empty()) return 0.0;
-  if (mesh.triangles.empty()) return std::numeric_limits<double>::infinity();
+// The largest over points of the exact distance to the nearest triangle,
+// squared. hints: a starting triangle per point, or null to start each point
+// from the previous one's nearest.
+double maxSquaredError(const std::vector<Eigen::Vector3f>& points, const Mesh& mesh,
+                       const std::vector<std::uint32_t>* hints) {
   std::vector<Item> items;
   items.reserve(mesh.triangles.size());
   for (const auto& t : mesh.triangles) {
@@ -180,11 +193,64 @@ double measureMaxError(const std::vector<Eigen::Vector3f>& points, const Mesh& m
                 c = toPoint(mesh.vertices_s[t[2]]);
     items.push_back({Kernel::Triangle_3(a, b, c), CGAL::collinear(a, b, c)});
   }
-  const Bvh tree(std::move(items));
-  double worst_sq = 0.0;
-  std::uint32_t hint = 0;
-  for (const auto& p : points) worst_sq = std::max(worst_sq, tree.squaredDistance(toPoint(p), hint));
-  return std::sqrt(worst_sq);
+  const auto count = static_cast<std::uint32_t>(items.size());
+  // Built on the first search that needs it: with good starts there are few.
+  std::optional<Bvh> tree;
+  const auto search = [&](const Point& p, double start, std::uint32_t& hint, double enough) {
+    if (!tree) tree.emplace(items);
+    return tree->squaredDistance(p, start, hint, enough);
+  };
+  double worst = 0.0;
+  if (hints == nullptr) {
+    std::uint32_t hint = 0;
+    for (const auto& pf : points) {
+      const Point p = toPoint(pf);
+      const double start = items[hint].squaredDistance(p);
+      if (start <= worst) continue;
+      worst = std::max(worst, search(p, start, hint, worst));
+    }
+    return worst;
+  }
+  // Farthest start first (a max-heap, popped only while it can matter).
+  std::vector<std::pair<double, std::uint32_t>> starts;
+  starts.reserve(points.size());
+  for (std::uint32_t i = 0; i < points.size(); ++i) {
+    const std::uint32_t h = (*hints)[i];
+    const double d = h < count ? items[h].squaredDistance(toPoint(points[i])) : std::numeric_limits<double>::infinity();
+    if (d > 0) starts.emplace_back(d, i);  // 0 (a kept vertex) cannot be the maximum; NaN never counts
+  }
+  std::make_heap(starts.begin(), starts.end());
+  while (!starts.empty() && starts.front().first > worst) {
+    std::pop_heap(starts.begin(), starts.end());
+    const std::uint32_t i = starts.back().second;
+    starts.pop_back();
+    const Point p = toPoint(points[i]);
+    std::uint32_t hint = (*hints)[i];
+    double start = 0;
+    if (hint < count) {
+      start = items[hint].squaredDistance(p);
+    } else {
+      hint = 0;
+      start = items[0].squaredDistance(p);
+    }
+    worst = std::max(worst, search(p, start, hint, worst));
+  }
+  return worst;
+}
+
+}  // namespace
+
+double measureMaxError(const std::vector<Eigen::Vector3f>& points, const Mesh& mesh) {
+  if (points.empty()) return 0.0;
+  if (mesh.triangles.empty()) return std::numeric_limits<double>::infinity();
+  return std::sqrt(maxSquaredError(points, mesh, nullptr));
+}
+
+double measureMaxErrorFrom(const std::vector<Eigen::Vector3f>& points, const Mesh& mesh,
+                           const std::vector<std::uint32_t>& hints) {
+  if (points.empty()) return 0.0;
+  if (mesh.triangles.empty()) return std::numeric_limits<double>::infinity();
+  return std::sqrt(maxSquaredError(points, mesh, hints.size() == points.size() ? &hints : nullptr));
 }
 
 }  // namespace ta

@@ -1,0 +1,20 @@
+#pragma once
+// Private to decimate.cpp and measure.cpp: measureMaxError with a starting
+// triangle per point.
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ta/meshing/mesh.hpp"
+
+namespace ta {
+
+// measureMaxError(points, mesh), the same exact value, with `hints[i]` a
+// triangle of `mesh` likely nearest to points[i] (out of range: none). The
+// hints only choose where each search starts; any hints give the same answer.
+double measureMaxErrorFrom(const std::vector<Eigen::Vector3f>& points, const Mesh& mesh,
+                           const std::vector<std::uint32_t>& hints);
+
+}  // namespace ta
