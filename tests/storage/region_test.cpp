@@ -169,3 +169,33 @@ TEST_CASE("the spatial index stays in step through inserts, pose updates and del
     CHECK(found);
   }
 }
+
+TEST_CASE("queries are answered while one long write transaction is open") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  auto opened = Atlas::open(path);
+  REQUIRE(opened.ok());
+  Atlas& atlas = **opened;
+  for (std::uint64_t i = 0; i < 10; ++i) test::addSquare(atlas, i, test::poseAt(static_cast<double>(i), 0));
+  // A 3000 x 3000 DEM: one transaction writing ~36 MB of tiles.
+  storage::DemGrid big;
+  big.cell_m = 0.05;
+  big.ncols = big.nrows = 3000;
+  big.heights_m.assign(big.ncols * big.nrows, 1.0f);
+
+  std::atomic<bool> writing{true};
+  std::atomic<int> during{0}, errors{0};
+  std::thread writer([&] {
+    CHECK(atlas.importDem(big, "big").ok());
+    writing = false;
+  });
+  while (writing) {
+    auto page = atlas.querySubmaps({});
+    if (!page.ok() || page->submaps.size() != 10) ++errors;
+    ++during;
+  }
+  writer.join();
+  CHECK(errors == 0);
+  CHECK(during > 10);  // queries kept finishing while the import ran (~2 s; a query takes ~1 ms)
+  CHECK(atlas.demInfo()->value().ncols == 3000);
+}
