@@ -234,13 +234,7 @@ Result<std::vector<ApiToken>> Atlas::listTokens() {
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
   TA_ASSIGN_OR_RETURN(Query st,
                       r.db().prepare(std::string("SELECT ") + kTokenColumns + " FROM api_tokens ORDER BY id"));
-  std::vector<ApiToken> out;
-  while (true) {
-    TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (!row) break;
-    out.push_back(tokenFromRow(*st));
-  }
-  return out;
+  return collectRows<ApiToken>(st, tokenFromRow);
 }
 
 Status Atlas::revokeToken(const std::string& name) {
@@ -313,13 +307,7 @@ Result<std::vector<ClassModel>> Atlas::listModels() {
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
   TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(std::string("SELECT ") + kModelColumns +
                                                " FROM class_models ORDER BY version"));
-  std::vector<ClassModel> out;
-  while (true) {
-    TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (!row) break;
-    out.push_back(modelFromRow(*st));
-  }
-  return out;
+  return collectRows<ClassModel>(st, modelFromRow);
 }
 
 Status Atlas::activateModel(int version) {
@@ -362,30 +350,26 @@ Result<AtlasSummary> Atlas::summary() {
     }
     {
       TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT status, count(*) FROM scans GROUP BY status"));
-      while (true) {
-        TA_ASSIGN_OR_RETURN(const bool row, st->step());
-        if (!row) break;
-        const std::string status = st->columnText(0);
-        const auto n = static_cast<std::size_t>(st->columnInt(1));
+      TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
+        const std::string status = row.columnText(0);
+        const auto n = static_cast<std::size_t>(row.columnInt(1));
         if (status == "queued") s.scans_queued = n;
         if (status == "processing") s.scans_processing = n;
         if (status == "done") s.scans_done = n;
         if (status == "failed") s.scans_failed = n;
-      }
+      }));
     }
     {
       TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT class, count(*) FROM submaps GROUP BY class"));
-      while (true) {
-        TA_ASSIGN_OR_RETURN(const bool row, st->step());
-        if (!row) break;
-        const auto n = static_cast<std::size_t>(st->columnInt(1));
-        if (st->columnIsNull(0)) {
+      TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
+        const auto n = static_cast<std::size_t>(row.columnInt(1));
+        if (row.columnIsNull(0)) {
           s.unclassified = n;
-          continue;
+          return;
         }
-        auto c = parseTerrainClass(st->columnText(0), "class");
+        auto c = parseTerrainClass(row.columnText(0), "class");
         if (c.ok()) s.class_counts[static_cast<std::size_t>(*c)] = n;
-      }
+      }));
     }
   }
   TA_ASSIGN_OR_RETURN(s.dem, demInfo());

@@ -12,24 +12,12 @@ namespace {
 // Rows of a one-column query, as text (for the SQLite check pragmas).
 Result<std::vector<std::string>> textRows(Database& db, const std::string& sql) {
   TA_ASSIGN_OR_RETURN(Query st, db.prepare(sql));
-  std::vector<std::string> out;
-  while (true) {
-    TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (!row) break;
-    out.push_back(st->columnText(0));
-  }
-  return out;
+  return collectRows<std::string>(st, [](Statement& row) { return row.columnText(0); });
 }
 
 Result<std::vector<std::int64_t>> idRows(Database& db, const std::string& sql) {
   TA_ASSIGN_OR_RETURN(Query st, db.prepare(sql));
-  std::vector<std::int64_t> out;
-  while (true) {
-    TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (!row) break;
-    out.push_back(st->columnInt(0));
-  }
-  return out;
+  return collectRows<std::int64_t>(st, [](Statement& row) { return row.columnInt(0); });
 }
 
 }  // namespace

@@ -4,10 +4,12 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <unordered_map>
 #include <utility>
+#include <vector>
 
 #include <sqlite3.h>
 
@@ -31,6 +33,11 @@ class Statement {
   Statement& bind(int i, std::string_view text);
   Statement& bindBlob(int i, std::string_view bytes);
   Statement& bindNull(int i);
+  // A value, or NULL when absent.
+  template <typename T>
+  Statement& bindOptional(int i, const std::optional<T>& v) {
+    return v ? bind(i, *v) : bindNull(i);
+  }
 
   // One step: true when a row is ready, false when done.
   Result<bool> step();
@@ -67,6 +74,24 @@ class Query {
  private:
   Statement* st_;
 };
+
+// Steps through the rows of `q`, calling f(statement) for each.
+template <typename F>
+Status forEachRow(Query& q, F&& f) {
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const bool row, q->step());
+    if (!row) return {};
+    f(*q);
+  }
+}
+
+// The rows of `q`, each made into a T by f(statement).
+template <typename T, typename F>
+Result<std::vector<T>> collectRows(Query& q, F&& f) {
+  std::vector<T> out;
+  TA_RETURN_IF_ERROR(forEachRow(q, [&](Statement& st) { out.push_back(f(st)); }));
+  return out;
+}
 
 class Database {
  public:

@@ -70,18 +70,8 @@ Result<std::vector<GraphEdge>> Atlas::graphEdges(std::optional<SubmapId> submap)
   TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(std::string("SELECT ") + kEdgeColumns +
                                                " FROM graph_edges WHERE ?1 IS NULL OR from_submap = ?1 OR "
                                                "to_submap = ?1 ORDER BY id"));
-  if (submap) {
-    st->bind(1, submap->value);
-  } else {
-    st->bindNull(1);
-  }
-  std::vector<GraphEdge> out;
-  while (true) {
-    TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (!row) break;
-    out.push_back(edgeFromRow(*st));
-  }
-  return out;
+  st->bindOptional(1, submap ? std::optional<std::int64_t>(submap->value) : std::nullopt);
+  return collectRows<GraphEdge>(st, edgeFromRow);
 }
 
 Status Atlas::deleteGraphEdge(std::int64_t id) {

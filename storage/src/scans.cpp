@@ -286,19 +286,9 @@ Result<std::vector<ScanRecord>> Atlas::listScans(std::optional<ScanStatus> statu
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
   TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(std::string("SELECT ") + kScanColumns +
                                                " FROM scans WHERE ?1 IS NULL OR status = ?1 ORDER BY id LIMIT ?2"));
-  if (status) {
-    st->bind(1, std::string_view(scanStatusName(*status)));
-  } else {
-    st->bindNull(1);
-  }
+  st->bindOptional(1, status ? std::optional<std::string_view>(scanStatusName(*status)) : std::nullopt);
   st->bind(2, static_cast<std::int64_t>(std::min<std::size_t>(limit, INT64_MAX)));
-  std::vector<ScanRecord> out;
-  while (true) {
-    TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (!row) break;
-    out.push_back(scanFromRow(*st));
-  }
-  return out;
+  return collectRows<ScanRecord>(st, scanFromRow);
 }
 
 Result<std::size_t> Atlas::dropRawPoints(std::int64_t before_ms) {

@@ -395,26 +395,9 @@ Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
       st->bind(7, std::isfinite(q.box->max_m.z()) ? q.box->max_m.z() : 1e300);
     }
   }
-  if (q.terrain_class) {
-    st->bind(8, std::string_view(terrainClassName(*q.terrain_class)));
-  } else {
-    st->bindNull(8);
-  }
-  if (q.rover_id) {
-    st->bind(9, *q.rover_id);
-  } else {
-    st->bindNull(9);
-  }
-  if (q.captured_from_ms) {
-    st->bind(10, *q.captured_from_ms);
-  } else {
-    st->bindNull(10);
-  }
-  if (q.captured_to_ms) {
-    st->bind(11, *q.captured_to_ms);
-  } else {
-    st->bindNull(11);
-  }
+  st->bindOptional(8, q.terrain_class ? std::optional<std::string_view>(terrainClassName(*q.terrain_class))
+                                       : std::nullopt);
+  st->bindOptional(9, q.rover_id).bindOptional(10, q.captured_from_ms).bindOptional(11, q.captured_to_ms);
   st->bind(12, static_cast<std::int64_t>(q.limit + 1));
   SubmapPage page;
   while (true) {

@@ -25,6 +25,13 @@ inline const sim::Site& site() {
   return s;
 }
 
+// A private in-memory atlas.
+inline std::unique_ptr<storage::Atlas> memoryAtlas() {
+  auto a = storage::Atlas::open(":memory:");
+  REQUIRE(a.ok());
+  return std::move(a).value();
+}
+
 // A simulator scan of about `points` points from rover pose (x, y, yaw).
 inline Scan simScan(std::uint64_t index, double x, double y, double yaw_deg, std::size_t points = 4000) {
   sim::LidarParams lidar;

@@ -9,15 +9,7 @@ using namespace ta;
 using storage::Atlas;
 using storage::ScanStatus;
 
-namespace {
-
-std::unique_ptr<Atlas> memoryAtlas() {
-  auto a = Atlas::open(":memory:");
-  REQUIRE(a.ok());
-  return std::move(a).value();
-}
-
-}  // namespace
+using test::memoryAtlas;
 
 TEST_CASE("a queued scan comes back exactly, points, intensity and metadata") {
   auto atlas = memoryAtlas();

@@ -11,15 +11,7 @@
 using namespace ta;
 using storage::Atlas;
 
-namespace {
-
-std::unique_ptr<Atlas> memoryAtlas() {
-  auto a = Atlas::open(":memory:");
-  REQUIRE(a.ok());
-  return std::move(a).value();
-}
-
-}  // namespace
+using test::memoryAtlas;
 
 TEST_CASE("ingest meshes a queued scan into a submap whose decoded mesh keeps the bound") {
   auto atlas = memoryAtlas();
