@@ -28,6 +28,7 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <span>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -127,7 +128,7 @@ int cornerOf(const Triangle& t, std::uint32_t v) { return t[0] == v ? 0 : (t[1] 
 
 // A min-queue of vertices keyed by their cheapest collapse, one entry per
 // vertex (an indexed binary heap): re-keying replaces the old entry instead
-// of leaving a stale one behind, which keeps memory at 16 bytes per vertex.
+// of leaving a stale one behind, which keeps memory at 24 bytes per vertex.
 //
 // Costs are compared at 3 significant bits (8 steps per factor of two), and
 // equal costs in vertex order. Vertices come in the scan's raster order, so
@@ -138,83 +139,199 @@ int cornerOf(const Triangle& t, std::uint32_t v) { return t[0] == v ? 0 : (t[1] 
 // as far as the bound cares (it is checked exactly anyway).
 class VertexQueue {
  public:
-  explicit VertexQueue(std::size_t n) : key_(n), onto_(n), where_(n, kNone) { heap_.reserve(n); }
+  explicit VertexQueue(std::size_t n) : entry_(n) { heap_.reserve(n); }
 
   bool empty() const { return heap_.empty(); }
-  std::uint32_t top() const { return heap_.front(); }
-  std::uint32_t onto(std::uint32_t v) const { return onto_[v]; }
+  std::uint32_t top() const { return vertexOf(heap_.front()); }
+  std::uint32_t onto(std::uint32_t v) const { return entry_[v].onto; }
 
   void set(std::uint32_t v, double cost, std::uint32_t onto) {
-    onto_[v] = onto;
+    Entry& e = entry_[v];
+    e.onto = onto;
     const std::uint64_t key = keyOf(cost, v);
-    if (where_[v] == kNone) {
-      key_[v] = key;
-      where_[v] = static_cast<std::uint32_t>(heap_.size());
-      heap_.push_back(v);
-      up(where_[v]);
+    if (e.where == kNone) {
+      e.key = key;
+      heap_.push_back(key);
+      up(static_cast<std::uint32_t>(heap_.size() - 1), key);
       return;
     }
-    const std::uint64_t old = key_[v];
-    key_[v] = key;
-    if (key < old) up(where_[v]);
-    else down(where_[v]);
+    // Most re-queued vertices keep their key at 3 bits: then the heap, far
+    // away in memory, is not touched at all.
+    const std::uint64_t old = e.key;
+    if (key == old) return;
+    e.key = key;
+    if (key < old) up(e.where, key);
+    else down(e.where, key);
   }
 
   void remove(std::uint32_t v) {
-    const std::uint32_t i = where_[v];
+    const std::uint32_t i = entry_[v].where;
     if (i == kNone) return;
-    where_[v] = kNone;
-    const std::uint32_t last = heap_.back();
+    entry_[v].where = kNone;
+    const std::uint64_t last = heap_.back();
     heap_.pop_back();
     if (i == heap_.size()) return;
-    heap_[i] = last;
-    where_[last] = i;
-    up(i);
-    down(where_[last]);
+    if (last < heap_[i]) up(i, last);
+    else down(i, last);
   }
 
  private:
   // Non-negative floats order like their bit patterns; the top 12 bits are
-  // the exponent and 3 bits of mantissa.
+  // the exponent and 3 bits of mantissa. The vertex sits in the low half, so
+  // keys are unique and the heap holds nothing but them: a comparison reads
+  // the heap itself, not a per-vertex array somewhere else in memory.
   static std::uint64_t keyOf(double cost, std::uint32_t v) {
     const float c = static_cast<float>(std::clamp(cost, 0.0, 1e30));
     std::uint32_t bits = 0;
     std::memcpy(&bits, &c, sizeof bits);
     return (std::uint64_t{bits >> 20} << 32) | v;
   }
-  void place(std::uint32_t i, std::uint32_t v) {
-    heap_[i] = v;
-    where_[v] = i;
+  static std::uint32_t vertexOf(std::uint64_t key) { return static_cast<std::uint32_t>(key); }
+  void place(std::uint32_t i, std::uint64_t key) {
+    heap_[i] = key;
+    entry_[vertexOf(key)].where = i;
   }
-  void up(std::uint32_t i) {
-    const std::uint32_t v = heap_[i];
+  // Sift `key` from hole i toward the root / the leaves. Four children a
+  // node: half the levels of a binary heap, and the children share a cache
+  // line.
+  void up(std::uint32_t i, std::uint64_t key) {
     while (i > 0) {
-      const std::uint32_t parent = (i - 1) / 2;
-      if (!(key_[v] < key_[heap_[parent]])) break;
+      const std::uint32_t parent = (i - 1) / 4;
+      if (!(key < heap_[parent])) break;
       place(i, heap_[parent]);
       i = parent;
     }
-    place(i, v);
+    place(i, key);
   }
-  void down(std::uint32_t i) {
-    const std::uint32_t v = heap_[i];
-    const auto n = static_cast<std::uint32_t>(heap_.size());
+  void down(std::uint32_t i, std::uint64_t key) {
+    const std::size_t n = heap_.size();
     for (;;) {
-      std::uint32_t child = 2 * i + 1;
-      if (child >= n) break;
-      if (child + 1 < n && key_[heap_[child + 1]] < key_[heap_[child]]) ++child;
-      if (!(key_[heap_[child]] < key_[v])) break;
+      const std::size_t first = 4 * std::size_t{i} + 1;
+      if (first >= n) break;
+      std::size_t child = first;
+      const std::size_t last = std::min(first + 4, n);
+      for (std::size_t c = first + 1; c < last; ++c) {
+        if (heap_[c] < heap_[child]) child = c;
+      }
+      if (!(heap_[child] < key)) break;
       place(i, heap_[child]);
-      i = child;
+      i = static_cast<std::uint32_t>(child);
     }
-    place(i, v);
+    place(i, key);
   }
 
-  std::vector<std::uint64_t> key_;
-  std::vector<std::uint32_t> onto_;
-  std::vector<std::uint32_t> where_;  // position in heap_, or kNone
-  std::vector<std::uint32_t> heap_;
+  // Per vertex, side by side: its key, where the key is in heap_ (or kNone),
+  // and the collapse it stands for.
+  struct Entry {
+    std::uint64_t key = 0;
+    std::uint32_t where = kNone;
+    std::uint32_t onto = kNone;
+  };
+  std::vector<Entry> entry_;
+  std::vector<std::uint64_t> heap_;
 };
+
+// Fans hold corners, (triangle << 2) | slot: the slot of the triangle that
+// holds the fan's vertex. A collapse writes u into v's slot, so a corner of
+// v's fan moves to u's fan unchanged.
+constexpr std::uint32_t triOf(std::uint32_t corner) { return corner >> 2; }
+constexpr std::uint32_t slotOf(std::uint32_t corner) { return corner & 3; }
+constexpr std::uint32_t nextSlot(std::uint32_t s) { return s == 2 ? 0 : s + 1; }
+constexpr std::uint32_t prevSlot(std::uint32_t s) { return s == 0 ? 2 : s - 1; }
+
+// Every vertex's corners in one array, each fan a slice with room to grow
+// (contiguous in vertex order, so neighbours' fans sit side by side). A fan
+// that outgrows its slice moves to the free end of the array with twice the
+// room; when the array's capacity runs out it is rebuilt tight, in vertex
+// order, rather than grown: collapses only shrink the mesh, so the rebuilt
+// array is smaller than the first, and memory never exceeds the two.
+class Fans {
+ public:
+  using Span = std::span<const std::uint32_t>;
+
+  // `degree[v]`: the corners v starts with.
+  explicit Fans(const std::vector<std::uint32_t>& degree) : slices_(degree.size()) {
+    std::size_t off = 0;
+    for (std::size_t v = 0; v < degree.size(); ++v) {
+      const std::uint32_t cap = degree[v] > 0 ? degree[v] + kRoom : 0;
+      slices_[v] = {off, 0, cap};
+      off += cap;
+    }
+    pool_.reserve(off + off / 2);
+    pool_.resize(off);
+  }
+
+  Span operator[](std::uint32_t v) const {
+    const Slice& s = slices_[v];
+    return {pool_.data() + s.off, s.size};
+  }
+  bool empty(std::uint32_t v) const { return slices_[v].size == 0; }
+  // Room for `extra` more corners in v's fan, so pushes do not move the pool.
+  void reserve(std::uint32_t v, std::size_t extra) {
+    Slice& s = slices_[v];
+    if (s.size + extra <= s.cap) return;
+    const auto cap = static_cast<std::uint32_t>(std::max<std::size_t>(2 * std::size_t{s.cap}, s.size + extra));
+    if (pool_.size() + cap > pool_.capacity()) {
+      rebuild(v, cap);
+      return;
+    }
+    const std::size_t off = pool_.size();
+    pool_.resize(off + cap);
+    std::copy_n(pool_.begin() + static_cast<std::ptrdiff_t>(s.off), s.size, pool_.begin() + static_cast<std::ptrdiff_t>(off));
+    s.off = off;
+    s.cap = cap;
+  }
+  void push(std::uint32_t v, std::uint32_t corner) {
+    reserve(v, 1);
+    Slice& s = slices_[v];
+    pool_[s.off + s.size++] = corner;
+  }
+  // Removes the corner of triangle t, keeping the order of the others.
+  void erase(std::uint32_t v, std::uint32_t t) {
+    Slice& s = slices_[v];
+    const auto begin = pool_.begin() + static_cast<std::ptrdiff_t>(s.off);
+    const auto end = begin + s.size;
+    const auto it = std::find_if(begin, end, [t](std::uint32_t c) { return (c >> 2) == t; });
+    if (it == end) return;
+    std::copy(it + 1, end, it);
+    --s.size;
+  }
+  void clear(std::uint32_t v) { slices_[v].size = 0; }
+
+ private:
+  static constexpr std::uint32_t kRoom = 4;  // spare corners a live fan gets
+
+  // A fresh tight array: every live fan with kRoom to spare, v's with cap.
+  void rebuild(std::uint32_t v, std::uint32_t cap) {
+    std::size_t total = 0;
+    for (std::size_t w = 0; w < slices_.size(); ++w) {
+      const Slice& s = slices_[w];
+      total += w == v ? cap : (s.size > 0 ? s.size + kRoom : 0);
+    }
+    std::vector<std::uint32_t> pool;
+    pool.reserve(total + total / 2);
+    pool.resize(total);
+    std::size_t off = 0;
+    for (std::size_t w = 0; w < slices_.size(); ++w) {
+      Slice& s = slices_[w];
+      const std::uint32_t room = w == v ? cap : (s.size > 0 ? s.size + kRoom : 0);
+      std::copy_n(pool_.begin() + static_cast<std::ptrdiff_t>(s.off), s.size, pool.begin() + static_cast<std::ptrdiff_t>(off));
+      s.off = off;
+      s.cap = room;
+      off += room;
+    }
+    pool_.swap(pool);
+  }
+
+  struct Slice {
+    std::size_t off;
+    std::uint32_t size, cap;
+  };
+  std::vector<Slice> slices_;
+  std::vector<std::uint32_t> pool_;
+};
+
+constexpr std::size_t kSmallRing = 255;  // fans classify counts in 8 bits
 
 class Decimator {
  public:
@@ -224,28 +341,31 @@ class Decimator {
       : mesh_(mesh),
         bound_sq_(std::pow(bound_m * (1.0 - 1e-6), 2)),
         tris_(mesh.triangles),
+        fan_(degrees(mesh)),
         queue_(mesh.vertices_s.size()) {
     const std::size_t n = mesh.vertices_s.size();
-    dir_.resize(n);
+    hot_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3f& p = mesh.vertices_s[i];
+      hot_[i].x = p.x();
+      hot_[i].y = p.y();
+      hot_[i].z = p.z();
+    }
     for (std::size_t i = 0; i < n; ++i) {
       const V3 p = pos(static_cast<std::uint32_t>(i));
       const double len = p.norm();
-      dir_[i] = len > 0 ? Eigen::Vector3f((p / len).cast<float>()) : Eigen::Vector3f(1, 0, 0);
+      const Eigen::Vector3f d = len > 0 ? Eigen::Vector3f((p / len).cast<float>()) : Eigen::Vector3f(1, 0, 0);
+      hot_[i].dx = d.x();
+      hot_[i].dy = d.y();
+      hot_[i].dz = d.z();
     }
     tri_alive_.assign(tris_.size(), 1);
     tri_head_.assign(tris_.size(), kNone);
-    point_next_.assign(n, kNone);
-    fan_.resize(n);
-    {
-      // One allocation per fan, with room for the triangles collapses bring.
-      std::vector<std::uint32_t> degree(n, 0);
-      for (const auto& t : tris_) {
-        for (const auto v : t) ++degree[v];
-      }
-      for (std::size_t v = 0; v < n; ++v) fan_[v].reserve(degree[v] + 4);
-    }
+    mark_.assign(n, 0);
+    // A triangle that names a vertex twice gives it the same corner twice
+    // (its first slot), which keeps that vertex locked (see classify).
     for (std::uint32_t t = 0; t < tris_.size(); ++t) {
-      for (const auto v : tris_[t]) fan_[v].push_back(t);
+      for (const auto v : tris_[t]) fan_.push(v, t << 2 | static_cast<std::uint32_t>(cornerOf(tris_[t], v)));
     }
     // Which way "facing the sensor" turns on the sphere: the sign most input
     // triangles have (triangulateScan winds them negative; accept either).
@@ -262,32 +382,28 @@ class Decimator {
       const double d = -unit.dot(pos(t[0]));
       for (const auto v : t) quadric_[v].addPlane(unit, d, 1.0);
     }
-    state_.resize(n);
-    used_.assign(n, 0);
-    for (const auto& t : tris_) {
-      for (const auto v : t) used_[v] = 1;
-    }
+    used_.resize(n);
     for (std::uint32_t v = 0; v < n; ++v) {
-      state_[v] = used_[v] ? classify(v) : VertexState::kDead;
+      used_[v] = !fan_.empty(v);
+      hot_[v].state = used_[v] ? classify(v) : VertexState::kDead;
       if (used_[v]) ++alive_;
     }
     // Boundary edges hold their own line in the quadrics (an edge-aligned
     // plane perpendicular to the face) so collapses prefer to keep outlines.
     for (std::uint32_t v = 0; v < n; ++v) {
-      if (state_[v] == VertexState::kDead) continue;
+      if (hot_[v].state == VertexState::kDead) continue;
       ring(v, ring_a_);
-      for (const auto& c : ring_a_) {
-        if (!hasPrev(ring_a_, c.next)) addBoundaryQuadric(v, c.next, c.tri);
+      for (std::size_t k = 0; k < ring_a_.size(); ++k) {
+        if (!ring_a_.hasPrev(ring_a_.next[k])) addBoundaryQuadric(v, ring_a_.next[k], triOf(fan_[v][k]));
       }
     }
-    self_cost_.resize(n);
-    for (std::uint32_t v = 0; v < n; ++v) self_cost_[v] = quadric_[v].eval(pos(v));
+    for (std::uint32_t v = 0; v < n; ++v) hot_[v].self_cost = quadric_[v].eval(pos(v));
   }
 
   // Collapses until at most target_vertices remain or no collapse keeps the
   // bound. Returns whether the target was reached.
   bool run(std::size_t target_vertices) {
-    for (std::uint32_t v = 0; v < dir_.size(); ++v) push(v);
+    for (std::uint32_t v = 0; v < hot_.size(); ++v) push(v);
     while (alive_ > target_vertices && !queue_.empty()) {
       const std::uint32_t v = queue_.top();
       queue_.remove(v);
@@ -296,7 +412,6 @@ class Decimator {
     }
     return alive_ <= target_vertices;
   }
-
 
   // Compacts the mesh. `hints` receives, for each vertex some triangle used
   // before (in order), a triangle of the final mesh near it: one of its own
@@ -307,15 +422,15 @@ class Decimator {
     for (std::size_t t = 0; t < tris_.size(); ++t) {
       if (tri_alive_[t]) new_index[t] = kept++;
     }
-    std::vector<std::uint32_t> near(dir_.size(), kNone);
+    std::vector<std::uint32_t> near(hot_.size(), kNone);
     for (std::uint32_t t = 0; t < tris_.size(); ++t) {
       if (!tri_alive_[t]) continue;
-      for (std::uint32_t p = tri_head_[t]; p != kNone; p = point_next_[p]) near[p] = new_index[t];
+      for (std::uint32_t p = tri_head_[t]; p != kNone; p = hot_[p].point_next) near[p] = new_index[t];
     }
     hints.clear();
-    for (std::uint32_t v = 0; v < dir_.size(); ++v) {
+    for (std::uint32_t v = 0; v < hot_.size(); ++v) {
       if (!used_[v]) continue;
-      hints.push_back(fan_[v].empty() ? near[v] : new_index[fan_[v].front()]);
+      hints.push_back(fan_.empty(v) ? near[v] : new_index[triOf(fan_[v].front())]);
     }
     for (std::size_t t = 0; t < tris_.size(); ++t) {
       if (tri_alive_[t]) tris_[new_index[t]] = tris_[t];
@@ -325,29 +440,46 @@ class Decimator {
   }
 
  private:
+  static std::vector<std::uint32_t> degrees(const Mesh& mesh) {
+    std::vector<std::uint32_t> degree(mesh.vertices_s.size(), 0);
+    for (const auto& t : mesh.triangles) {
+      for (const auto v : t) ++degree[v];
+    }
+    return degree;
+  }
 
-  V3 pos(std::uint32_t v) const { return mesh_.vertices_s[v].cast<double>(); }
-  V3 dir(std::uint32_t v) const { return dir_[v].cast<double>(); }
+  V3 pos(std::uint32_t v) const { return {hot_[v].x, hot_[v].y, hot_[v].z}; }
+  V3 dir(std::uint32_t v) const { return {hot_[v].dx, hot_[v].dy, hot_[v].dz}; }
 
   double orient(std::uint32_t a, std::uint32_t b, std::uint32_t c) const { return dir(a).dot(dir(b).cross(dir(c))); }
 
-  // The corners of v's triangles: for each, the vertex after and before v in
-  // its winding. Directed edge v->next and prev->v belong to that triangle.
-  struct Corner {
-    std::uint32_t tri, next, prev;
+  std::uint32_t nextOf(std::uint32_t corner) const { return tris_[triOf(corner)][nextSlot(slotOf(corner))]; }
+  std::uint32_t prevOf(std::uint32_t corner) const { return tris_[triOf(corner)][prevSlot(slotOf(corner))]; }
+
+  // The corners of v's triangles, in fan order: for each, the vertex after
+  // and before v in its winding. Directed edge v->next and prev->v belong to
+  // that triangle. Kept as two plain arrays: the searches below are over
+  // a handful of values.
+  struct Ring {
+    std::vector<std::uint32_t> next, prev;  // grown to the largest fan seen; n in use
+    std::size_t n = 0;
+    std::size_t size() const { return n; }
+    bool hasNext(std::uint32_t x) const { return std::find(next.begin(), next.begin() + n, x) != next.begin() + n; }
+    bool hasPrev(std::uint32_t x) const { return std::find(prev.begin(), prev.begin() + n, x) != prev.begin() + n; }
   };
-  void ring(std::uint32_t v, std::vector<Corner>& out) const {
-    out.clear();
-    for (const auto t : fan_[v]) {
-      const int c = cornerOf(tris_[t], v);
-      out.push_back({t, tris_[t][(c + 1) % 3], tris_[t][(c + 2) % 3]});
+  void ring(std::uint32_t v, Ring& out) const {
+    const auto f = fan_[v];
+    if (out.next.size() < f.size()) {
+      out.next.resize(2 * f.size());
+      out.prev.resize(2 * f.size());
     }
-  }
-  static bool hasNext(const std::vector<Corner>& r, std::uint32_t x) {
-    return std::any_of(r.begin(), r.end(), [x](const Corner& c) { return c.next == x; });
-  }
-  static bool hasPrev(const std::vector<Corner>& r, std::uint32_t x) {
-    return std::any_of(r.begin(), r.end(), [x](const Corner& c) { return c.prev == x; });
+    out.n = f.size();
+    for (std::size_t k = 0; k < f.size(); ++k) {
+      const Triangle& t = tris_[triOf(f[k])];
+      const std::uint32_t s = slotOf(f[k]);
+      out.next[k] = t[nextSlot(s)];
+      out.prev[k] = t[prevSlot(s)];
+    }
   }
 
   void addBoundaryQuadric(std::uint32_t a, std::uint32_t b, std::uint32_t t) {
@@ -365,37 +497,85 @@ class Decimator {
 
   // Interior: the triangles around v close into one disk. Boundary: one open
   // fan. Anything else (two fans meeting at v, inconsistent winding) is left
-  // as it is.
+  // as it is. In terms of the corners: locked if two share a next, or a next
+  // is the prev of two; interior if every next is some corner's prev and the
+  // links close into one cycle; boundary if exactly one next is no prev and
+  // one prev no next.
   VertexState classify(std::uint32_t v) {
     ring(v, ring_a_);
-    const auto& r = ring_a_;
-    if (r.empty()) return VertexState::kDead;
+    const std::size_t n = ring_a_.size();
+    if (n == 0) return VertexState::kDead;
+    if (n > kSmallRing) return classifyLarge();
+    const std::uint32_t* next = ring_a_.next.data();
+    const std::uint32_t* prev = ring_a_.prev.data();
+    // Per neighbour, in its mark: how often it is a prev (bits 0-7), whether
+    // it is a next (bit 8), and the corner it is the prev of (bits 16-31).
+    const std::uint64_t stamp = std::uint64_t{freshMark()} << 32;
+    const auto tally = [&](std::uint32_t x) -> std::uint32_t {
+      const std::uint64_t m = mark_[x];
+      return (m & ~std::uint64_t{0xffffffff}) == stamp ? static_cast<std::uint32_t>(m) : 0;
+    };
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::uint32_t t = tally(prev[k]);
+      mark_[prev[k]] = stamp | (((t & 0xff) + 1) | static_cast<std::uint32_t>(k) << 16);
+    }
+    std::uint32_t succ[kSmallRing];  // the corner whose prev is corner k's next
+    int out_boundary = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::uint32_t t = tally(next[k]);
+      if ((t & 0x100) != 0 || (t & 0xff) > 1) return VertexState::kLocked;  // a repeated next, or a next twice a prev
+      out_boundary += (t & 0xff) == 0;
+      succ[k] = t >> 16;
+      mark_[next[k]] = stamp | (t | 0x100);
+    }
+    if (out_boundary == 0) {
+      // Every next is exactly one prev, so the prevs are the nexts: no prev
+      // lacks a next either. One closed cycle, not two: following next ->
+      // prev links from the first corner must visit every corner before it
+      // returns.
+      std::size_t steps = 0, at = 0;
+      do {
+        at = succ[at];
+        ++steps;
+      } while (at != 0 && steps <= n);
+      return steps == n && at == 0 ? VertexState::kInterior : VertexState::kLocked;
+    }
+    if (out_boundary > 1) return VertexState::kLocked;
+    int in_boundary = 0;
+    for (std::size_t k = 0; k < n; ++k) in_boundary += (tally(prev[k]) & 0x100) == 0;
+    return in_boundary == 1 ? VertexState::kBoundary : VertexState::kLocked;
+  }
+
+  // classify for large fans, the same tests by plain pairs (ring_a_ holds
+  // the ring).
+  VertexState classifyLarge() const {
+    const std::size_t n = ring_a_.size();
+    const std::uint32_t* next = ring_a_.next.data();
+    const std::uint32_t* prev = ring_a_.prev.data();
     int out_boundary = 0, in_boundary = 0;
-    for (const auto& c : r) {
+    for (std::size_t i = 0; i < n; ++i) {
       int next_as_prev = 0, prev_as_next = 0, next_dup = 0;
-      for (const auto& d : r) {
-        next_as_prev += d.prev == c.next;
-        prev_as_next += d.next == c.prev;
-        next_dup += d.next == c.next;
+      for (std::size_t j = 0; j < n; ++j) {
+        next_as_prev += prev[j] == next[i];
+        prev_as_next += next[j] == prev[i];
+        next_dup += next[j] == next[i];
       }
       if (next_as_prev > 1 || prev_as_next > 1 || next_dup > 1) return VertexState::kLocked;
       out_boundary += next_as_prev == 0;
       in_boundary += prev_as_next == 0;
     }
     if (out_boundary == 0 && in_boundary == 0) {
-      // One closed cycle, not two: following next -> prev links from the
-      // first corner must visit every corner before it returns.
       std::size_t steps = 0, at = 0;
       do {
-        const std::uint32_t next = r[at].next;
-        std::size_t found = r.size();
-        for (std::size_t k = 0; k < r.size(); ++k) {
-          if (r[k].prev == next) found = k;
+        const std::uint32_t x = next[at];
+        std::size_t found = n;
+        for (std::size_t k = 0; k < n; ++k) {
+          if (prev[k] == x) found = k;
         }
         at = found;
         ++steps;
-      } while (at != 0 && at != r.size() && steps <= r.size());
-      return steps == r.size() && at == 0 ? VertexState::kInterior : VertexState::kLocked;
+      } while (at != 0 && at != n && steps <= n);
+      return steps == n && at == 0 ? VertexState::kInterior : VertexState::kLocked;
     }
     if (out_boundary == 1 && in_boundary == 1) return VertexState::kBoundary;
     return VertexState::kLocked;
@@ -405,50 +585,51 @@ class Decimator {
   // first by the quadric cost.
   void candidates(std::uint32_t v, std::vector<std::pair<double, std::uint32_t>>& out) {
     out.clear();
-    if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) return;
+    if (hot_[v].state != VertexState::kInterior && hot_[v].state != VertexState::kBoundary) return;
     ring(v, ring_b_);
-    const bool boundary = state_[v] == VertexState::kBoundary;
-    for (const auto& c : ring_b_) {
-      for (const std::uint32_t u : {c.next, c.prev}) {
-        if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) continue;
+    const bool boundary = hot_[v].state == VertexState::kBoundary;
+    for (std::size_t k = 0; k < ring_b_.size(); ++k) {
+      for (const std::uint32_t u : {ring_b_.next[k], ring_b_.prev[k]}) {
+        if (hot_[u].state == VertexState::kLocked || hot_[u].state == VertexState::kDead) continue;
         if (std::any_of(out.begin(), out.end(), [u](const auto& p) { return p.second == u; })) continue;
         // A boundary vertex moves only along its boundary: edge uv must have
         // a triangle on one side only.
-        if (boundary && hasNext(ring_b_, u) == hasPrev(ring_b_, u)) continue;
-        out.emplace_back(std::max(0.0, quadric_[v].eval(pos(u)) + self_cost_[u]), u);
+        if (boundary && ring_b_.hasNext(u) == ring_b_.hasPrev(u)) continue;
+        out.emplace_back(std::max(0.0, quadric_[v].eval(pos(u)) + hot_[u].self_cost), u);
       }
     }
     std::sort(out.begin(), out.end());
   }
 
   // Queues v under its cheapest collapse, or not at all if it has none.
-  // Cost of v -> u: (Q_v + Q_u)(p_u) = Q_v(p_u) + self_cost_[u].
+  // Cost of v -> u: (Q_v + Q_u)(p_u) = Q_v(p_u) + Q_u(p_u).
   void push(std::uint32_t v) {
-    if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) {
+    if (hot_[v].state != VertexState::kInterior && hot_[v].state != VertexState::kBoundary) {
       queue_.remove(v);
       return;
     }
-    ring(v, ring_b_);
     double best = std::numeric_limits<double>::infinity();
     std::uint32_t best_u = kNone;
+    const Quadric& q = quadric_[v];
     const auto consider = [&](std::uint32_t u) {
-      if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) return;
-      const double cost = quadric_[v].eval(pos(u)) + self_cost_[u];
+      if (hot_[u].state == VertexState::kLocked || hot_[u].state == VertexState::kDead) return;
+      const double cost = q.eval(pos(u)) + hot_[u].self_cost;
       if (cost < best) {
         best = cost;
         best_u = u;
       }
     };
-    if (state_[v] == VertexState::kInterior) {
+    if (hot_[v].state == VertexState::kInterior) {
       // Around an interior vertex every neighbour is some corner's next.
-      for (const auto& c : ring_b_) consider(c.next);
+      for (const auto corner : fan_[v]) consider(nextOf(corner));
     } else {
       // A boundary vertex moves only along its boundary: onto the next of
       // the corner whose next has no triangle behind it, or the prev of the
       // corner whose prev has none.
-      for (const auto& c : ring_b_) {
-        if (!hasPrev(ring_b_, c.next)) consider(c.next);
-        if (!hasNext(ring_b_, c.prev)) consider(c.prev);
+      ring(v, ring_b_);
+      for (std::size_t k = 0; k < ring_b_.size(); ++k) {
+        if (!ring_b_.hasPrev(ring_b_.next[k])) consider(ring_b_.next[k]);
+        if (!ring_b_.hasNext(ring_b_.prev[k])) consider(ring_b_.prev[k]);
       }
     }
     if (best_u != kNone) queue_.set(v, std::max(0.0, best), best_u);
@@ -473,52 +654,75 @@ class Decimator {
     return false;
   }
 
+  // A stamp no mark holds yet: a mark is (stamp << 32) | what its user
+  // records, and counts only with the current stamp.
+  std::uint32_t freshMark() {
+    if (stamp_ == std::numeric_limits<std::uint32_t>::max()) {
+      std::fill(mark_.begin(), mark_.end(), 0);
+      stamp_ = 0;
+    }
+    return ++stamp_;
+  }
+
   // Exact test of collapsing v onto u; on success leaves its plan in the
   // scratch members for applyCollapse.
   bool checkCollapse(std::uint32_t v, std::uint32_t u) {
     // Link condition: the common neighbours of u and v are exactly the
-    // vertices opposite edge uv.
-    neighbours(v, nv_);
-    neighbours(u, nu_);
-    std::size_t common = 0;
-    for (const auto x : nv_) common += std::find(nu_.begin(), nu_.end(), x) != nu_.end();
-    std::size_t shared = 0;
-    for (const auto t : fan_[v]) shared += cornerOf(tris_[t], u) >= 0;
+    // vertices opposite edge uv. nv_ receives v's distinct neighbours.
+    const std::uint64_t stamp = std::uint64_t{freshMark()} << 32;
+    const std::uint64_t in_u = stamp | 1, in_v = stamp | 2;  // in_v: already in nv_
+    for (const auto corner : fan_[u]) {
+      mark_[nextOf(corner)] = in_u;
+      mark_[prevOf(corner)] = in_u;
+    }
+    nv_.clear();
+    std::size_t common = 0, shared = 0;
+    for (const auto corner : fan_[v]) {
+      const std::uint32_t a = nextOf(corner), b = prevOf(corner);
+      shared += a == u || b == u;
+      for (const std::uint32_t w : {a, b}) {
+        if (mark_[w] == in_v) continue;
+        common += mark_[w] == in_u && w != v;
+        mark_[w] = in_v;
+        nv_.push_back(w);
+      }
+    }
     if (common != shared) return false;
 
     // The new triangles around u: v's triangles without u, v replaced by u.
     new_tris_.clear();
-    for (const auto t : fan_[v]) {
-      if (cornerOf(tris_[t], u) >= 0) continue;
+    for (const auto corner : fan_[v]) {
+      const std::uint32_t t = triOf(corner);
       Triangle nt = tris_[t];
-      nt[static_cast<std::size_t>(cornerOf(nt, v))] = u;
-      const double o = orient(nt[0], nt[1], nt[2]) * facing_sign_;
-      const double e = std::max({(dir(nt[0]) - dir(nt[1])).squaredNorm(), (dir(nt[1]) - dir(nt[2])).squaredNorm(),
-                                 (dir(nt[2]) - dir(nt[0])).squaredNorm()});
+      if (nt[0] == u || nt[1] == u || nt[2] == u) continue;
+      nt[slotOf(corner)] = u;
+      const V3 d0 = dir(nt[0]), d1 = dir(nt[1]), d2 = dir(nt[2]);
+      const double o = d0.dot(d1.cross(d2)) * facing_sign_;
+      const double e = std::max({(d0 - d1).squaredNorm(), (d1 - d2).squaredNorm(), (d2 - d0).squaredNorm()});
       // Positive with a margin: slivers this thin would flip under rounding.
       if (!(o > 1e-6 * e)) return false;
-      new_tris_.push_back({t, nt,
-                           {dir(nt[0]).cross(dir(nt[1])) * facing_sign_, dir(nt[1]).cross(dir(nt[2])) * facing_sign_,
-                            dir(nt[2]).cross(dir(nt[0])) * facing_sign_}});
+      new_tris_.push_back({t,
+                           {d0.cross(d1) * facing_sign_, d1.cross(d2) * facing_sign_, d2.cross(d0) * facing_sign_},
+                           {pos(nt[0]), pos(nt[1]), pos(nt[2])}});
     }
     if (new_tris_.empty()) return false;
 
     // Every point assigned to v's triangles, and v itself, within the bound.
     points_.clear();
     points_.push_back(v);
-    for (const auto t : fan_[v]) {
-      for (std::uint32_t p = tri_head_[t]; p != kNone; p = point_next_[p]) points_.push_back(p);
+    for (const auto corner : fan_[v]) {
+      for (std::uint32_t p = tri_head_[triOf(corner)]; p != kNone; p = hot_[p].point_next) points_.push_back(p);
     }
     assign_.resize(points_.size());
     for (std::size_t i = 0; i < points_.size(); ++i) {
       const std::uint32_t p = points_[i];
-      const V3& pp = pos(p);
+      const V3 pp = pos(p);
+      const V3 d = dir(p);
       std::size_t best = kNone;
       // First the triangle the point projects into from the sensor: nearly
       // always the nearest, and cheap to find.
       for (std::size_t k = 0; k < new_tris_.size(); ++k) {
         const NewTriangle& nt = new_tris_[k];
-        const V3 d = dir(p);
         if (nt.edge[0].dot(d) >= 0 && nt.edge[1].dot(d) >= 0 && nt.edge[2].dot(d) >= 0) {
           best = k;
           break;
@@ -526,15 +730,15 @@ class Decimator {
       }
       double best_sq = std::numeric_limits<double>::infinity();
       if (best != kNone) {
-        const Triangle& nt = new_tris_[best].tri;
-        best_sq = pointTriangleDistanceSq(pp, pos(nt[0]), pos(nt[1]), pos(nt[2]));
+        const NewTriangle& nt = new_tris_[best];
+        best_sq = pointTriangleDistanceSq(pp, nt.p[0], nt.p[1], nt.p[2]);
       }
       if (!(best_sq <= bound_sq_)) {
         for (std::size_t k = 0; k < new_tris_.size(); ++k) {
-          const Triangle& nt = new_tris_[k].tri;
-          const double d = pointTriangleDistanceSq(pp, pos(nt[0]), pos(nt[1]), pos(nt[2]));
-          if (d < best_sq) {
-            best_sq = d;
+          const NewTriangle& nt = new_tris_[k];
+          const double dsq = pointTriangleDistanceSq(pp, nt.p[0], nt.p[1], nt.p[2]);
+          if (dsq < best_sq) {
+            best_sq = dsq;
             best = k;
           }
         }
@@ -546,15 +750,18 @@ class Decimator {
     // A boundary collapse replaces edges a->v->b by the chord a->b: the input
     // boundary vertices it stands for must lie within the bound of the chord.
     chord_.active = false;
-    if (state_[v] == VertexState::kBoundary) {
+    if (hot_[v].state == VertexState::kBoundary) {
       std::uint32_t next = kNone, prev = kNone;
       ring(v, ring_a_);
-      for (const auto& c : ring_a_) {
-        if (!hasPrev(ring_a_, c.next)) next = c.next;
-        if (!hasNext(ring_a_, c.prev)) prev = c.prev;
+      for (std::size_t k = 0; k < ring_a_.size(); ++k) {
+        if (!ring_a_.hasPrev(ring_a_.next[k])) next = ring_a_.next[k];
+        if (!ring_a_.hasNext(ring_a_.prev[k])) prev = ring_a_.prev[k];
       }
       if (next == kNone || prev == kNone || next == prev) return false;
-      chord_ = {true, u == next ? prev : u, u == next ? u : next, {}};
+      chord_.active = true;
+      chord_.from = u == next ? prev : u;
+      chord_.to = u == next ? u : next;
+      chord_.between.clear();
       const auto append = [this](std::uint32_t a, std::uint32_t b) {
         const auto it = between_.find(edgeKey(a, b));
         if (it != between_.end()) chord_.between.insert(chord_.between.end(), it->second.begin(), it->second.end());
@@ -562,10 +769,13 @@ class Decimator {
       append(prev, v);
       chord_.between.push_back(v);
       append(v, next);
-      const V3& a = pos(chord_.from);
-      const V3& b = pos(chord_.to);
+      const V3 a = pos(chord_.from);
+      const V3 b = pos(chord_.to);
       for (const auto p : chord_.between) {
-        if (!(pointSegmentDistanceSq(pos(p), a, b) <= bound_sq_)) return false;
+        if (!(pointSegmentDistanceSq(pos(p), a, b) <= bound_sq_)) {
+          chord_.active = false;
+          return false;
+        }
       }
       chord_.prev = prev;
       chord_.next = next;
@@ -579,58 +789,48 @@ class Decimator {
     // others keep their edges, renamed.
     reclassify_.clear();
     reclassify_.push_back(u);
-    for (const auto t : fan_[v]) {
-      if (cornerOf(tris_[t], u) >= 0) {
+    fan_.reserve(u, fan_[v].size());  // v's fan stays where it is while u's grows
+    for (const auto corner : fan_[v]) {
+      const std::uint32_t t = triOf(corner);
+      Triangle& tri = tris_[t];
+      tri_head_[t] = kNone;
+      if (tri[0] == u || tri[1] == u || tri[2] == u) {
         tri_alive_[t] = 0;
-        tri_head_[t] = kNone;
-        for (const auto w : tris_[t]) {
+        for (const auto w : tri) {
           if (w == v) continue;
           if (w != u) reclassify_.push_back(w);
-          auto& f = fan_[w];
-          f.erase(std::find(f.begin(), f.end(), t));
+          fan_.erase(w, t);
         }
       } else {
-        tris_[t][static_cast<std::size_t>(cornerOf(tris_[t], v))] = u;
-        tri_head_[t] = kNone;
-        fan_[u].push_back(t);
+        tri[slotOf(corner)] = u;
+        fan_.push(u, corner);
       }
     }
     for (std::size_t i = 0; i < points_.size(); ++i) {
-      point_next_[points_[i]] = tri_head_[assign_[i]];
+      hot_[points_[i]].point_next = tri_head_[assign_[i]];
       tri_head_[assign_[i]] = points_[i];
     }
     if (chord_.active) {
       between_.erase(edgeKey(chord_.prev, v));
       between_.erase(edgeKey(v, chord_.next));
-      between_[edgeKey(chord_.from, chord_.to)] = std::move(chord_.between);
+      auto& slot = between_[edgeKey(chord_.from, chord_.to)];
+      slot.swap(chord_.between);
     }
     quadric_[u] += quadric_[v];
-    self_cost_[u] = quadric_[u].eval(pos(u));
-    affected_.swap(nv_);
-    fan_[v] = {};
-    state_[v] = VertexState::kDead;
+    hot_[u].self_cost = quadric_[u].eval(pos(u));
+    fan_.clear(v);
+    hot_[v].state = VertexState::kDead;
     --alive_;
-    for (const auto w : reclassify_) state_[w] = classify(w);
-    for (const auto w : affected_) {
-      if (state_[w] != VertexState::kDead) push(w);
-    }
-  }
-
-  // The distinct neighbours of v; rings are small, so a linear scan beats
-  // sorting.
-  void neighbours(std::uint32_t v, std::vector<std::uint32_t>& out) const {
-    out.clear();
-    for (const auto t : fan_[v]) {
-      for (const auto w : tris_[t]) {
-        if (w != v && std::find(out.begin(), out.end(), w) == out.end()) out.push_back(w);
-      }
+    for (const auto w : reclassify_) hot_[w].state = classify(w);
+    for (const auto w : nv_) {
+      if (hot_[w].state != VertexState::kDead) push(w);
     }
   }
 
   struct NewTriangle {
     std::uint32_t id;
-    Triangle tri;
     V3 edge[3];  // inward normals of the edges' great circles: p is inside if all dot >= 0
+    V3 p[3];     // corner positions
   };
   struct Chord {
     bool active = false;
@@ -642,27 +842,36 @@ class Decimator {
   Mesh& mesh_;
   double bound_sq_;
   double facing_sign_ = -1.0;
-  // Unit directions as float: 12 bytes a vertex, and float rounding (6e-8)
-  // is far below the orientation margin (1e-6 of a triangle's angular size).
-  std::vector<Eigen::Vector3f> dir_;
   std::vector<Triangle>& tris_;  // the mesh's own triangles, edited in place
   std::vector<std::uint8_t> tri_alive_;
   std::vector<std::uint32_t> tri_head_;    // first point assigned to a triangle
-  std::vector<std::uint32_t> point_next_;  // next point on the same triangle
-  std::vector<std::vector<std::uint32_t>> fan_;
+  Fans fan_;  // corners around each vertex
   std::vector<Quadric> quadric_;
-  std::vector<double> self_cost_;  // Q_v(p_v), part of every collapse onto v
-  std::vector<VertexState> state_;
-  std::vector<std::uint8_t> used_;
+  // What the sweep reads of a vertex, side by side in one record (40 bytes,
+  // mostly one cache line, where separate arrays cost a miss each): its
+  // position; its unit direction, as float (float rounding, 6e-8, is far
+  // below the orientation margin, 1e-6 of a triangle's angular size);
+  // Q_v(p_v), part of every collapse onto v; once removed, the next point
+  // assigned to the same triangle; and its state.
+  struct Hot {
+    float x = 0, y = 0, z = 0;
+    float dx = 1, dy = 0, dz = 0;
+    double self_cost = 0;
+    std::uint32_t point_next = kNone;
+    VertexState state = VertexState::kDead;
+  };
+  std::vector<Hot> hot_;
+  std::vector<std::uint8_t> used_;  // the input points: vertices some triangle used
+  std::vector<std::uint64_t> mark_;  // per-vertex scratch marks, see freshMark
+  std::uint32_t stamp_ = 0;
   std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> between_;  // boundary edge -> replaced vertices
   VertexQueue queue_;
   std::size_t alive_ = 0;
 
   std::vector<std::pair<double, std::uint32_t>> scratch_candidates_;
-  std::vector<Corner> ring_a_, ring_b_;
+  Ring ring_a_, ring_b_;
   std::vector<std::uint32_t> reclassify_;
-  std::vector<std::uint32_t> affected_;
-  std::vector<std::uint32_t> nv_, nu_;
+  std::vector<std::uint32_t> nv_;
   std::vector<NewTriangle> new_tris_;
   std::vector<std::uint32_t> points_;
   std::vector<std::uint32_t> assign_;
@@ -689,6 +898,11 @@ Status validateDecimationParams(const DecimationParams& params, const std::strin
 
 Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   TA_RETURN_IF_ERROR(validateDecimationParams(params));
+  // Corners pack a triangle index in 30 bits (triOf); 2^30 triangles is
+  // 12 GiB of indices, far past any scan.
+  if (mesh.triangles.size() >= (std::size_t{1} << 30) || mesh.vertices_s.size() >= kNone) {
+    return Error::invalid("decimate", "too many triangles or vertices");
+  }
   for (const auto& t : mesh.triangles) {
     for (const auto v : t) {
       if (v >= mesh.vertices_s.size()) return Error::invalid("decimate", "a triangle refers to a missing vertex");
