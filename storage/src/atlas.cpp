@@ -87,6 +87,10 @@ Result<int> Atlas::schemaVersion() {
 }
 
 Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOptions& options) {
+  if (path == ":memory:" && options.read_only) {
+    return Error::invalid("atlas", "a private in-memory atlas cannot be opened read-only");
+  }
+  if (options.max_readers < 1) return Error::invalid("atlas.max_readers", "must be at least 1");
   auto impl = std::make_unique<Impl>();
   impl->path = path;
   impl->memory = path == ":memory:";

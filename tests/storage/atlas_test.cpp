@@ -85,3 +85,9 @@ TEST_CASE("opening without create fails cleanly when the file is missing") {
   CHECK(atlas.error().code == ta::ErrorCode::kIo);
   CHECK_FALSE(std::filesystem::exists(dir.path() / "missing.db"));
 }
+
+TEST_CASE("an in-memory atlas cannot be opened read-only") {
+  const auto atlas = ta::storage::Atlas::open(":memory:", {.read_only = true});
+  REQUIRE_FALSE(atlas.ok());
+  CHECK(atlas.error().code == ta::ErrorCode::kInvalid);
+}
