@@ -3,7 +3,7 @@
 // (durable and bulk), and the bytes per submap on disk for a simulated
 // 91-scan campaign ingested through the real pipeline.
 //
-//   build/bench/storage_bench [--quick]      (--quick: 1k and 10k only, 30 scans)
+//   build/bench/storage_bench [--quick] [--region-only]   (--quick: 1k and 10k only, 30 scans)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -49,21 +49,26 @@ ta::ScanId idOf(std::uint64_t n) {
   return ta::ScanId(b);
 }
 
-// A submap the size of a real one's box (a 12 m square ahead of the sensor),
-// at a pose: queued as a tiny scan, stored with a two-triangle mesh. Region
-// queries read rows and the index, never blobs, so the mesh size does not
-// matter to them.
-void addSubmap(ta::storage::Atlas& atlas, std::uint64_t n, double x, double y, double yaw) {
+// A submap the size of a real one's box (a 12 m square ahead of the sensor,
+// rising by relief_m across it), at a pose: queued as a tiny scan, stored
+// with a two-triangle mesh. Region queries read rows and the index, never
+// blobs, so the mesh size does not matter to them. Real boxes differ in
+// height and relief; boxes all in one plane would degrade the R*Tree (its
+// split heuristics compare volumes, all zero then), which no atlas of real
+// terrain does.
+void addSubmap(ta::storage::Atlas& atlas, std::uint64_t n, double x, double y, double yaw, double z = 0.5,
+               double relief_m = 1.0) {
   ta::Scan scan;
   scan.meta.scan_id = idOf(n);
   scan.meta.rover_id = "rover-" + std::to_string(n % 3);
   scan.meta.captured_at_ms = 1'800'000'000'000 + static_cast<std::int64_t>(n) * 180'000;
-  scan.meta.T_WS.translation_m = {x, y, 0.5};
+  scan.meta.T_WS.translation_m = {x, y, z};
   scan.meta.T_WS.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
   scan.cloud.points_s = {{2, 0, -0.5f}, {2, 1, -0.5f}, {3, 0, -0.5f}};
   must(atlas.enqueueScan(scan, scan.meta.captured_at_ms));
   ta::MeshedScan m;
-  m.mesh.vertices_s = {{2, -6, -0.5f}, {14, -6, -0.5f}, {14, 6, -0.5f}, {2, 6, -0.5f}};
+  const float top = static_cast<float>(relief_m - 0.5);
+  m.mesh.vertices_s = {{2, -6, -0.5f}, {14, -6, top}, {14, 6, top}, {2, 6, -0.5f}};
   m.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
   m.full_resolution = m.mesh;
   m.statistics.slope_histogram.counts.assign(18, 0);
@@ -91,9 +96,9 @@ void regionQueries(const fs::path& dir, std::size_t n) {
   // every few metres, over a square that grows with n.
   const double side = std::sqrt(static_cast<double>(n) * 100.0);
   std::mt19937_64 rng(n);
-  std::uniform_real_distribution<double> xy(0, side), yaw(-3.14159, 3.14159);
+  std::uniform_real_distribution<double> xy(0, side), yaw(-3.14159, 3.14159), z(-2, 2), relief(0.2, 3);
   const auto t0 = Clock::now();
-  for (std::uint64_t i = 0; i < n; ++i) addSubmap(*atlas, i, xy(rng), xy(rng), yaw(rng));
+  for (std::uint64_t i = 0; i < n; ++i) addSubmap(*atlas, i, xy(rng), xy(rng), yaw(rng), z(rng), relief(rng));
   const double build_s = secondsSince(t0);
 
   auto measure = [&](double box_m, std::size_t limit, int count) {
@@ -213,12 +218,14 @@ void campaignBytes(const fs::path& dir, std::size_t scans) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool quick = false;
+  bool quick = false, region_only = false;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--quick") == 0) {
       quick = true;
+    } else if (std::strcmp(argv[i], "--region-only") == 0) {
+      region_only = true;
     } else {
-      std::fprintf(stderr, "usage: storage_bench [--quick]\n");
+      std::fprintf(stderr, "usage: storage_bench [--quick] [--region-only]\n");
       return 2;
     }
   }
@@ -231,6 +238,7 @@ int main(int argc, char** argv) {
     if (quick && n > 10000) continue;
     regionQueries(dir, n);
   }
+  if (region_only) return 0;
   std::printf("\n## Submap inserts (queue the scan, store the submap: two commits)\n\n");
   std::printf("| durability | submaps | per second | ms each |\n| --- | ---: | ---: | ---: |\n");
   insertThroughput(dir, true, quick ? 100 : 500);
