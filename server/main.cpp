@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
     std::cerr << "atlasd: " << atlas.error().message() << "\n";
     return 1;
   }
-  const ta::api::Service service({kVersion, opt.db_path});
+  const ta::api::Service service({kVersion, opt.db_path}, **atlas);
   ta::server::HttpServer server(opt.http, service, [](const ta::server::HttpServer::AccessRecord& r) {
     spdlog::info("request method={} path={} status={} bytes={} ms={:.2f} remote={}", r.method, r.path,
                  r.status, r.response_bytes, r.duration_ms, r.remote);

@@ -36,8 +36,8 @@ ta_add_test_binary(sim_tests
   LIBS ta_sim)
 
 ta_add_test_binary(api_tests
-  SOURCES api/router_test.cpp
-  LIBS ta_api nlohmann_json::nlohmann_json)
+  SOURCES api/router_test.cpp api/submaps_test.cpp api/elevation_test.cpp api/atlas_info_test.cpp
+  LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 
 ta_add_test_binary(server_tests
   SOURCES server/health_test.cpp

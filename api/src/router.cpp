@@ -1,23 +1,119 @@
-#include <nlohmann/json.hpp>
+// The dispatcher: one table of routes, problem+json for every error, and the
+// error code -> HTTP status table.
 
+#include <array>
+#include <exception>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "handlers.hpp"
+#include "json.hpp"
 #include "ta/api/http.hpp"
 #include "ta/api/service.hpp"
 
 namespace ta::api {
 namespace {
 
-using nlohmann::json;
+struct MethodHandler {
+  std::string_view method;  // HEAD is answered wherever GET is
+  Handler handler = nullptr;
+};
 
-std::string_view pathOf(std::string_view target) {
-  const auto q = target.find('?');
-  return q == std::string_view::npos ? target : target.substr(0, q);
+// "{}" in a pattern matches one non-empty path segment, passed to the
+// handler (percent-decoded) in Call::captures.
+struct Route {
+  std::string_view pattern;
+  std::array<MethodHandler, 2> methods;
+};
+
+constexpr std::array kRoutes = {
+    Route{"/healthz", {{{"GET", getHealth}}}},
+    Route{"/v1/atlas", {{{"GET", getAtlas}}}},
+    Route{"/v1/submaps", {{{"GET", listSubmaps}}}},
+    Route{"/v1/submaps/{}", {{{"GET", getSubmap}}}},
+    Route{"/v1/submaps/{}/mesh", {{{"GET", getSubmapMesh}}}},
+    Route{"/v1/scans/{}", {{{"GET", getScan}}}},
+    Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
+    Route{"/v1/graph", {{{"GET", getGraph}}}},
+};
+
+std::vector<std::string_view> segments(std::string_view path) {
+  std::vector<std::string_view> out;
+  if (path.empty() || path.front() != '/') return out;
+  std::size_t start = 1;
+  while (true) {
+    const auto slash = path.find('/', start);
+    out.push_back(path.substr(start, slash == std::string_view::npos ? std::string_view::npos : slash - start));
+    if (slash == std::string_view::npos) break;
+    start = slash + 1;
+  }
+  return out;
 }
 
-Response jsonResponse(int status, const json& body) {
-  Response r;
-  r.status = status;
-  r.body = body.dump(-1, ' ', false, json::error_handler_t::replace);
-  return r;
+// The raw captured segments, or nullopt when `path` does not match.
+std::optional<std::vector<std::string_view>> match(std::string_view pattern,
+                                                   const std::vector<std::string_view>& path) {
+  const auto want = segments(pattern);
+  if (want.size() != path.size()) return std::nullopt;
+  std::vector<std::string_view> captures;
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    if (want[i] == "{}") {
+      if (path[i].empty()) return std::nullopt;
+      captures.push_back(path[i]);
+    } else if (want[i] != path[i]) {
+      return std::nullopt;
+    }
+  }
+  return captures;
+}
+
+std::string allowOf(const Route& route) {
+  std::string allow;
+  for (const auto& m : route.methods) {
+    if (m.handler == nullptr) continue;
+    if (!allow.empty()) allow += ", ";
+    allow += m.method;
+    if (m.method == "GET") allow += ", HEAD";
+  }
+  return allow;
+}
+
+Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, const Request& request) {
+  const std::string_view target = request.target;
+  const auto q = target.find('?');
+  const std::string_view path = target.substr(0, q);
+  const std::string_view query = q == std::string_view::npos ? std::string_view{} : target.substr(q + 1);
+  const auto path_segments = segments(path);
+
+  for (const auto& route : kRoutes) {
+    const auto captures = match(route.pattern, path_segments);
+    if (!captures) continue;
+    const std::string_view method = request.method == "HEAD" ? "GET" : std::string_view(request.method);
+    Handler handler = nullptr;
+    for (const auto& m : route.methods) {
+      if (m.handler != nullptr && m.method == method) handler = m.handler;
+    }
+    if (handler == nullptr) {
+      const std::string allow = allowOf(route);
+      Response r = problem(405, "method_not_allowed",
+                           std::string(route.pattern) + " answers " + allow + ", not " + quoteInput(request.method));
+      r.headers.emplace_back("Allow", allow);
+      return r;
+    }
+    auto params = QueryParams::parse(query);
+    if (!params.ok()) return problemFor(params.error());
+    Call call{info, atlas, request, *params, {}};
+    for (const auto raw : *captures) {
+      auto decoded = percentDecode(raw, "path");
+      if (!decoded.ok()) return problemFor(decoded.error());
+      call.captures.push_back(std::move(decoded).value());
+    }
+    auto response = handler(call);
+    if (!response.ok()) return problemFor(response.error());
+    return std::move(response).value();
+  }
+  return problem(404, "not_found", "no route for " + quoteInput(path));
 }
 
 }  // namespace
@@ -49,7 +145,7 @@ int httpStatusFor(ErrorCode code) {
 
 Response problem(int status, std::string_view title, std::string_view detail,
                  std::string_view field) {
-  json body = {{"type", "about:blank"}, {"title", title}, {"status", status}, {"detail", detail}};
+  Json body = {{"type", "about:blank"}, {"title", title}, {"status", status}, {"detail", detail}};
   if (!field.empty()) body["field"] = field;
   Response r = jsonResponse(status, body);
   r.content_type = "application/problem+json";
@@ -60,19 +156,16 @@ Response problemFor(const Error& error) {
   return problem(httpStatusFor(error.code), errorCodeName(error.code), error.detail, error.where);
 }
 
-Service::Service(ServiceInfo info) : info_(std::move(info)) {}
+Service::Service(ServiceInfo info, storage::Atlas& atlas) : info_(std::move(info)), atlas_(&atlas) {}
 
 Response Service::handle(const Request& request) const {
-  const std::string_view path = pathOf(request.target);
-  if (path == "/healthz") {
-    if (request.method != "GET" && request.method != "HEAD") {
-      Response r = problem(405, "method_not_allowed", "/healthz answers GET only");
-      r.headers.emplace_back("Allow", "GET, HEAD");
-      return r;
-    }
-    return jsonResponse(200, {{"status", "ok"}, {"version", info_.version}});
+  // Nothing thrown (an allocation failure, a library bug) may cross into the
+  // transport: it becomes a 500 like any other internal error.
+  try {
+    return dispatch(info_, *atlas_, request);
+  } catch (const std::exception& e) {
+    return problem(500, "internal", std::string("unexpected error: ") + e.what());
   }
-  return problem(404, "not_found", "no route for " + std::string(path.substr(0, 200)));
 }
 
 }  // namespace ta::api

@@ -1,12 +1,62 @@
 #pragma once
 // The atlas API without a transport: handle() maps a Request to a Response.
-// It is safe to call from several threads at once.
+// It is safe to call from several threads at once (the Atlas is).
+//
+// Routes (all JSON unless said; every error is application/problem+json with
+// a "field" naming the offending input; HEAD is answered wherever GET is,
+// with GET's headers and body — the transport drops the body):
+//
+//   GET  /healthz                     {status: "ok", version}
+//   GET  /v1/atlas                    the summary: submaps, scans_queued,
+//                                     scans_processing, scans_done,
+//                                     scans_failed, extent {min, max} | null,
+//                                     class_counts {flat, hill, obstacles},
+//                                     unclassified, dem {x0_m, y0_m, cell_m,
+//                                     ncols, nrows, source, imported_at(_ms)} | null
+//   GET  /v1/submaps                  a page of submaps, ascending id:
+//        ?bbox=minx,miny,maxx,maxy[,minz,maxz]   (W, metres; min <= max)
+//        &class=flat|hill|obstacles &rover=ROVER_ID
+//        &from=RFC3339 (inclusive) &to=RFC3339 (exclusive)
+//        &limit=1..10000 (default 100) &cursor=NEXT_CURSOR
+//                                     {submaps: [submap...], next_cursor: string | null}
+//   GET  /v1/submaps/{id}             one submap, ETag "<id>-<version>";
+//                                     If-None-Match with it answers 304, no body
+//   GET  /v1/submaps/{id}/mesh        the mesh as bytes:
+//        ?format=ply (default)        binary little-endian PLY (float x y z,
+//                                     uchar/uint faces), application/octet-stream
+//        ?format=draco                the stored Draco blob, application/x-draco,
+//                                     sensor frame only
+//        &frame=sensor (default)|site vertices in S, or mapped by the submap's T_WS
+//                                     Content-Disposition names the file
+//   GET  /v1/scans/{scan_id}          the queue's record: status, error | null,
+//                                     attempts, received_at(_ms), submap_id | null, ...
+//   GET  /v1/elevation?x=&y=          {x, y, z_m | null, source: submap|dem|unknown,
+//                                     submap_id | null}
+//   POST /v1/elevation                body {"points": [[x, y], ...]} (at most
+//                                     kMaxElevationPoints), {results: [...]}
+//   GET  /v1/graph?submap=ID          {submap, edges: [{id, from, to, T_from_to,
+//                                     source, created_at(_ms)}]}
+//
+// A submap: {id, scan_id, rover_id, captured_at(_ms), pose {t, q,
+// covariance?}, sensor, box {min, max}, counts, decimation {target_ratio,
+// max_error_m, achieved_ratio, measured_error_m}, mesh {mesh_bytes,
+// position_bits, quantization_error_m}, statistics {... slope_histogram
+// {bin_deg, counts, area_fraction}, slope_histogram_full}, class {name,
+// probability {flat, hill, obstacles}, model_version} | null, version,
+// created_at(_ms), updated_at(_ms), software}.
+//
+// Unknown paths answer 404, known paths with another method 405 with Allow,
+// unknown query parameters 400 naming them.
 
+#include <cstddef>
 #include <string>
 
 #include "ta/api/http.hpp"
+#include "ta/storage/atlas.hpp"
 
 namespace ta::api {
+
+inline constexpr std::size_t kMaxElevationPoints = 10000;
 
 struct ServiceInfo {
   std::string version;     // program version, reported by /healthz
@@ -15,14 +65,15 @@ struct ServiceInfo {
 
 class Service {
  public:
-  explicit Service(ServiceInfo info);
+  // `atlas` must outlive the service.
+  Service(ServiceInfo info, storage::Atlas& atlas);
 
-  // Routes the request. Unknown paths answer 404 and known paths with the
-  // wrong method 405 (with Allow), both as problem+json.
+  // Routes the request (see above). Never throws.
   Response handle(const Request& request) const;
 
  private:
   ServiceInfo info_;
+  storage::Atlas* atlas_;
 };
 
 }  // namespace ta::api

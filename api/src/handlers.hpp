@@ -1,0 +1,45 @@
+#pragma once
+// The route handlers behind router.cpp's table. Each one parses and
+// validates its input, makes (as far as storage allows) one storage call and
+// turns the result into JSON; an Error it returns becomes a problem+json
+// response through problemFor (router.cpp), so a handler never builds error
+// responses itself.
+
+#include <string>
+#include <vector>
+
+#include "query.hpp"
+#include "ta/api/http.hpp"
+#include "ta/api/service.hpp"
+#include "ta/storage/atlas.hpp"
+
+namespace ta::api {
+
+struct Call {
+  const ServiceInfo& info;
+  storage::Atlas& atlas;
+  const Request& request;
+  const QueryParams& query;
+  std::vector<std::string> captures;  // the decoded "{...}" path segments, in order
+};
+
+using Handler = Result<Response> (*)(const Call& call);
+
+// atlas_info.cpp
+Result<Response> getHealth(const Call& call);  // GET /healthz
+Result<Response> getAtlas(const Call& call);   // GET /v1/atlas
+Result<Response> getGraph(const Call& call);   // GET /v1/graph?submap=ID
+
+// submaps.cpp
+Result<Response> listSubmaps(const Call& call);    // GET /v1/submaps?bbox=...
+Result<Response> getSubmap(const Call& call);      // GET /v1/submaps/{id}
+Result<Response> getSubmapMesh(const Call& call);  // GET /v1/submaps/{id}/mesh
+
+// scans.cpp
+Result<Response> getScan(const Call& call);  // GET /v1/scans/{scan_id}
+
+// elevation.cpp
+Result<Response> getElevation(const Call& call);   // GET /v1/elevation?x=&y=
+Result<Response> postElevation(const Call& call);  // POST /v1/elevation {"points": [[x, y], ...]}
+
+}  // namespace ta::api

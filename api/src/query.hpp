@@ -1,0 +1,62 @@
+#pragma once
+// Query strings and path segments from outside: percent-decoding and the
+// scalar parsers every handler shares. Every error names the parameter.
+//
+// Decoding follows RFC 3986: "%hh" is a byte, every other character stands
+// for itself; "+" is a plus sign, not a space (so an RFC 3339 offset such as
+// "+02:00" survives unencoded; a space must be sent as "%20"). Decoded
+// control characters (below 0x20, and 0x7f) are refused.
+
+#include <cstdint>
+#include <initializer_list>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "ta/meshing/ids.hpp"
+#include "ta/meshing/result.hpp"
+
+namespace ta::api {
+
+inline constexpr std::size_t kMaxQueryParams = 32;
+
+// Percent-decodes `text`; errors name `where`.
+Result<std::string> percentDecode(std::string_view text, const std::string& where);
+
+// At most 60 characters of user input, quoted, for error details.
+std::string quoteInput(std::string_view text);
+
+// The decoded parameters of a query string ("a=1&b=2", without the "?"), in
+// order. A name appears at most once; a parameter without "=" has an empty
+// value; empty pieces ("a=1&&b=2") are skipped.
+class QueryParams {
+ public:
+  // Errors: bad percent-encoding (naming the parameter), a repeated name,
+  // more than kMaxQueryParams parameters ("query").
+  static Result<QueryParams> parse(std::string_view query);
+
+  // The value of `name`, or nullptr.
+  const std::string* find(std::string_view name) const;
+  // kInvalid naming the first parameter not in `names`.
+  Status allowOnly(std::initializer_list<std::string_view> names) const;
+
+ private:
+  std::vector<std::pair<std::string, std::string>> items_;
+};
+
+// A finite decimal number (std::from_chars, locale-free; one leading "+"
+// allowed; the whole text must be the number).
+Result<double> parseFiniteNumber(std::string_view text, const std::string& where);
+
+// Comma-separated finite numbers.
+Result<std::vector<double>> parseNumberList(std::string_view text, const std::string& where);
+
+// A base-10 integer within [min, max].
+Result<std::int64_t> parseInteger(std::string_view text, const std::string& where, std::int64_t min,
+                                  std::int64_t max);
+
+// A submap id: a positive base-10 integer.
+Result<SubmapId> parseSubmapId(std::string_view text, const std::string& where);
+
+}  // namespace ta::api

@@ -1,0 +1,189 @@
+// Submaps: region queries, one submap with its ETag, and its mesh.
+
+#include <cstdio>
+#include <string>
+
+#include "handlers.hpp"
+#include "json.hpp"
+#include "ta/meshing/mesh.hpp"
+#include "ta/meshing/time.hpp"
+
+namespace ta::api {
+namespace {
+
+const char* const kAxes[] = {"x", "y", "z"};
+
+std::string number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+// minx,miny,maxx,maxy: a 2D box (every z); with ,minz,maxz: a 3D box.
+Result<storage::Box3> parseBbox(const std::string& text) {
+  TA_ASSIGN_OR_RETURN(const auto v, parseNumberList(text, "bbox"));
+  if (v.size() != 4 && v.size() != 6) {
+    return Error::invalid("bbox", "expected 4 numbers (minx,miny,maxx,maxy) or 6 (minx,miny,maxx,maxy,minz,maxz), got " +
+                                      std::to_string(v.size()));
+  }
+  storage::Box3 box = storage::Box3::of2d(v[0], v[1], v[2], v[3]);
+  if (v.size() == 6) {
+    box.min_m.z() = v[4];
+    box.max_m.z() = v[5];
+  }
+  for (int k = 0; k < (v.size() == 4 ? 2 : 3); ++k) {
+    if (box.min_m[k] > box.max_m[k]) {
+      return Error::invalid("bbox", std::string("min") + kAxes[k] + " is greater than max" + kAxes[k] + " (" +
+                                        number(box.min_m[k]) + " > " + number(box.max_m[k]) + ")");
+    }
+  }
+  return box;
+}
+
+// The character set of a sidecar's rover_id.
+Status checkRoverId(const std::string& rover) {
+  bool ok = !rover.empty() && rover.size() <= 64;
+  for (const char c : rover) {
+    ok = ok && ((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '.' ||
+                c == '_' || c == '-');
+  }
+  if (!ok) return Error::invalid("rover", "must be 1-64 characters of A-Z a-z 0-9 . _ -");
+  return {};
+}
+
+Result<storage::RegionQuery> regionQueryOf(const QueryParams& q) {
+  TA_RETURN_IF_ERROR(q.allowOnly({"bbox", "class", "rover", "from", "to", "limit", "cursor"}));
+  storage::RegionQuery rq;
+  if (const auto* v = q.find("bbox")) {
+    TA_ASSIGN_OR_RETURN(rq.box, parseBbox(*v));
+  }
+  if (const auto* v = q.find("class")) {
+    TA_ASSIGN_OR_RETURN(rq.terrain_class, parseTerrainClass(v->substr(0, 60), "class"));
+  }
+  if (const auto* v = q.find("rover")) {
+    TA_RETURN_IF_ERROR(checkRoverId(*v));
+    rq.rover_id = *v;
+  }
+  if (const auto* v = q.find("from")) {
+    TA_ASSIGN_OR_RETURN(rq.captured_from_ms, parseRfc3339(*v, "from"));
+  }
+  if (const auto* v = q.find("to")) {
+    TA_ASSIGN_OR_RETURN(rq.captured_to_ms, parseRfc3339(*v, "to"));
+  }
+  if (rq.captured_from_ms && rq.captured_to_ms && *rq.captured_from_ms > *rq.captured_to_ms) {
+    return Error::invalid("from", "is later than 'to'");
+  }
+  if (const auto* v = q.find("limit")) {
+    TA_ASSIGN_OR_RETURN(const auto limit,
+                        parseInteger(*v, "limit", 1, static_cast<std::int64_t>(storage::kMaxRegionLimit)));
+    rq.limit = static_cast<std::size_t>(limit);
+  }
+  if (const auto* v = q.find("cursor")) {
+    auto after = parseSubmapId(*v, "cursor");
+    if (!after.ok()) return Error::invalid("cursor", "not a next_cursor this service gave: " + quoteInput(*v));
+    rq.after = *after;
+  }
+  return rq;
+}
+
+// The cursor is the last id of the page in base 10; clients treat it as
+// opaque, so it may change form later.
+Json cursorJson(const std::optional<SubmapId>& next) {
+  return next ? Json(std::to_string(next->value)) : Json(nullptr);
+}
+
+std::string etagOf(const storage::SubmapRecord& s) {
+  return "\"" + std::to_string(s.id.value) + "-" + std::to_string(s.version) + "\"";
+}
+
+// RFC 9110 13.1.2: "*" or a list of (weakly compared) entity tags.
+bool noneMatchHits(std::string_view header, const std::string& etag) {
+  std::size_t start = 0;
+  while (start < header.size()) {
+    auto comma = header.find(',', start);
+    if (comma == std::string_view::npos) comma = header.size();
+    std::string_view tag = header.substr(start, comma - start);
+    start = comma + 1;
+    while (!tag.empty() && (tag.front() == ' ' || tag.front() == '\t')) tag.remove_prefix(1);
+    while (!tag.empty() && (tag.back() == ' ' || tag.back() == '\t')) tag.remove_suffix(1);
+    if (tag == "*") return true;
+    if (tag.substr(0, 2) == "W/") tag.remove_prefix(2);
+    if (tag == etag) return true;
+  }
+  return false;
+}
+
+Response bytesResponse(std::string bytes, std::string content_type, const std::string& filename) {
+  Response r;
+  r.content_type = std::move(content_type);
+  r.body = std::move(bytes);
+  r.headers.emplace_back("Content-Disposition", "attachment; filename=\"" + filename + "\"");
+  return r;
+}
+
+}  // namespace
+
+Result<Response> listSubmaps(const Call& call) {
+  TA_ASSIGN_OR_RETURN(const auto query, regionQueryOf(call.query));
+  TA_ASSIGN_OR_RETURN(const auto page, call.atlas.querySubmaps(query));
+  Json list = Json::array();
+  for (const auto& s : page.submaps) list.push_back(submapJson(s));
+  return jsonResponse(200, {{"submaps", std::move(list)}, {"next_cursor", cursorJson(page.next_after)}});
+}
+
+Result<Response> getSubmap(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({}));
+  TA_ASSIGN_OR_RETURN(const SubmapId id, parseSubmapId(call.captures.at(0), "id"));
+  TA_ASSIGN_OR_RETURN(const auto record, call.atlas.submap(id));
+  const std::string etag = etagOf(record);
+  if (noneMatchHits(call.request.header("if-none-match"), etag)) {
+    Response r;
+    r.status = 304;
+    r.headers.emplace_back("ETag", etag);
+    return r;
+  }
+  Response r = jsonResponse(200, submapJson(record));
+  r.headers.emplace_back("ETag", etag);
+  return r;
+}
+
+Result<Response> getSubmapMesh(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({"format", "frame"}));
+  TA_ASSIGN_OR_RETURN(const SubmapId id, parseSubmapId(call.captures.at(0), "id"));
+  const std::string* format_text = call.query.find("format");
+  const std::string* frame_text = call.query.find("frame");
+  const std::string format = format_text ? *format_text : "ply";
+  const std::string frame = frame_text ? *frame_text : "sensor";
+  if (format == "glb") return Error::invalid("format", "glb is not served yet; ask format=ply or format=draco");
+  if (format != "ply" && format != "draco") {
+    return Error::invalid("format", "must be ply or draco, got " + quoteInput(format));
+  }
+  if (frame != "sensor" && frame != "site") {
+    return Error::invalid("frame", "must be sensor or site, got " + quoteInput(frame));
+  }
+  const std::string name = "submap-" + std::to_string(id.value) + "-" + frame;
+
+  if (format == "draco") {
+    // The blob is served as stored; re-encoding it in W would need a new
+    // quantization bound, so site-frame Draco is refused rather than faked.
+    if (frame == "site") {
+      return Error::invalid("frame", "draco meshes are served in the sensor frame only; ask frame=sensor and "
+                                     "apply the submap's pose, or ask format=ply");
+    }
+    TA_ASSIGN_OR_RETURN(auto bytes, call.atlas.submapDraco(id));
+    return bytesResponse(std::move(bytes), "application/x-draco", name + ".drc");
+  }
+
+  std::optional<Pose> T_WS;
+  if (frame == "site") {
+    TA_ASSIGN_OR_RETURN(const auto record, call.atlas.submap(id));
+    T_WS = record.T_WS;
+  }
+  TA_ASSIGN_OR_RETURN(auto mesh, call.atlas.submapMesh(id));
+  if (T_WS) {
+    for (auto& v : mesh.vertices_s) v = T_WS->apply(v.cast<double>()).cast<float>();
+  }
+  return bytesResponse(writeMeshPly(mesh), "application/octet-stream", name + ".ply");
+}
+
+}  // namespace ta::api
