@@ -134,6 +134,7 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
   std::vector<std::thread> workers;
   for (unsigned i = 0; i < n; ++i) workers.emplace_back(worker);
 
+  std::size_t already_queued = 0;
   for (const auto& file : *files) {
     auto scan = loadScanFiles(file, sidecarPathFor(file));
     auto queued = scan.ok() ? atlas.enqueueScan(*scan, nowMs())
@@ -145,7 +146,8 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
       out.print("queued %s %s\n", scan->meta.scan_id.str().c_str(), file.string().c_str());
       wake.notify_one();
     } else if (queued->record.status == storage::ScanStatus::kQueued) {
-      progress.setTotal(backlog->scans_queued + files->size() - 1);  // already counted in the backlog
+      // Queued by an earlier run: already counted in the backlog.
+      progress.setTotal(backlog->scans_queued + files->size() - ++already_queued);
     } else {
       ++skipped;
       out.print("skipped %s %s (already %s)\n", scan->meta.scan_id.str().c_str(), file.string().c_str(),
