@@ -47,46 +47,52 @@ TEST_CASE("an ingest killed with SIGKILL at random moments never loses a reporte
   params.lidar.target_points = 8000;
   auto written = ta::sim::runCampaign(*site, params, campaign);
   REQUIRE(written.ok());
-  const std::string db = (dir.path() / "atlas.db").string();
-  // Created up front, so `atlas check` (read-only: it never migrates) always
-  // finds an atlas; a kill during the very first open leaves no atlas at all.
-  REQUIRE(ta::storage::Atlas::open(db).ok());
-
-  std::set<std::string> queued, stored;
+  // An ingest of the campaign is killed again and again until it gets to
+  // finish; then a fresh atlas starts over, until 20 kills have landed. How
+  // many kills one atlas takes depends on the machine's speed, not on us.
   std::mt19937 rng(20261215);
   // Early kills land in open, migration and recovery; later ones mid-ingest.
   std::uniform_int_distribution<int> delay_ms(20, 300);
-  int kills = 0;
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (kills < 20 || (kills < 40 && std::chrono::steady_clock::now() < until)) {
-    const ta::test::Run run = ta::test::runAtlas({"ingest", campaign.string(), "--db", db, "--threads", "1",
-                              // kills here are not the scan's fault: never give up on one
-                              "--max-attempts", "100"},
-                             std::chrono::milliseconds(delay_ms(rng)));
-    for (const auto& id : reported(run.output, "queued")) queued.insert(id);
-    for (const auto& id : reported(run.output, "stored")) stored.insert(id);
-    if (run.killed) ++kills;
-    INFO("after kill " << kills << "; child said:\n" << run.output);
+  int kills = 0, rounds = 0;
+  std::string db;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while (kills < 20 && std::chrono::steady_clock::now() < until) {
+    db = (dir.path() / ("atlas-" + std::to_string(++rounds) + ".db")).string();
+    // Created up front, so `atlas check` (read-only: it never migrates)
+    // always finds an atlas; a kill during the very first open leaves none.
+    REQUIRE(ta::storage::Atlas::open(db).ok());
+    std::set<std::string> queued, stored;
+    while (kills < 20) {
+      const ta::test::Run run = ta::test::runAtlas({"ingest", campaign.string(), "--db", db, "--threads", "1",
+                                // kills here are not the scan's fault: never give up on one
+                                "--max-attempts", "100"},
+                               std::chrono::milliseconds(delay_ms(rng)));
+      for (const auto& id : reported(run.output, "queued")) queued.insert(id);
+      for (const auto& id : reported(run.output, "stored")) stored.insert(id);
+      if (run.killed) ++kills;
+      INFO("round " << rounds << ", after kill " << kills << "; child said:\n" << run.output);
 
-    const ta::test::Run check = ta::test::runAtlas({"check", "--db", db}, std::chrono::seconds(60));
-    INFO("atlas check said: " << check.output);
-    REQUIRE_FALSE(check.killed);
-    REQUIRE(WIFEXITED(check.status));
-    REQUIRE(WEXITSTATUS(check.status) == 0);
+      const ta::test::Run check = ta::test::runAtlas({"check", "--db", db}, std::chrono::seconds(60));
+      INFO("atlas check said: " << check.output);
+      REQUIRE_FALSE(check.killed);
+      REQUIRE(ta::test::exitCode(check) == 0);
 
-    auto atlas = ta::storage::Atlas::open(db, {.create = false});
-    REQUIRE(atlas.ok());
-    for (const auto& id : queued) {
-      auto rec = (*atlas)->scanRecord(ta::ScanId::parse(id).value());
-      REQUIRE(rec.ok());
+      auto atlas = ta::storage::Atlas::open(db, {.create = false});
+      REQUIRE(atlas.ok());
+      for (const auto& id : queued) REQUIRE((*atlas)->scanRecord(ta::ScanId::parse(id).value()).ok());
+      for (const auto& id : stored) {
+        auto rec = (*atlas)->scanRecord(ta::ScanId::parse(id).value());
+        REQUIRE(rec.ok());
+        CHECK(rec->status == ta::storage::ScanStatus::kDone);
+        CHECK(rec->submap.has_value());
+      }
+      if (!run.killed) {
+        // It finished before the kill: every scan is there, once.
+        CHECK(ta::test::exitCode(run) == 0);
+        CHECK((*atlas)->summary()->submaps == 48);
+        break;
+      }
     }
-    for (const auto& id : stored) {
-      auto rec = (*atlas)->scanRecord(ta::ScanId::parse(id).value());
-      REQUIRE(rec.ok());
-      CHECK(rec->status == ta::storage::ScanStatus::kDone);
-      CHECK(rec->submap.has_value());
-    }
-    if (!run.killed) break;  // it finished before the kill: nothing left to interrupt
   }
   CHECK(kills >= 20);
 
