@@ -7,7 +7,6 @@
 #include <mutex>
 #include <optional>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "database.hpp"
@@ -49,8 +48,8 @@ struct Atlas::Impl {
   std::optional<std::int64_t> dem_cached_at;
   std::shared_ptr<const DemGrid> dem_cache;
 
-  // A connection for reading, returned to the pool on destruction. On a
-  // memory or read-only-less setup it is the writer, held under write_mu.
+  // A connection for reading, returned to the pool on destruction. For an
+  // in-memory atlas (one connection) it is the writer, held under write_mu.
   class Reader {
    public:
     Reader(Impl& impl, std::unique_ptr<Database> own);
