@@ -217,14 +217,12 @@ double effectiveRange(const Mesh& full_mesh, std::size_t drop) {
   return std::sqrt(*kept_last);
 }
 
-// Projected area over the sensor's viewable area at range R, in percent:
-// (hfov_rad / 2) R^2 is the area of the circular sector of the field of view.
+}  // namespace
+
 double coveragePct(double projected_area_m2, double hfov_deg, double range_m) {
   const double viewable_m2 = (hfov_deg * std::numbers::pi / 180.0) / 2.0 * range_m * range_m;
   return viewable_m2 > 0 ? projected_area_m2 / viewable_m2 * 100.0 : 0.0;
 }
-
-}  // namespace
 
 Status validateStatisticsParams(const StatisticsParams& params, const std::string& where) {
   const double bin = params.slope_bin_deg;

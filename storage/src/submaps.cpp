@@ -2,7 +2,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <numbers>
 
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
@@ -431,9 +430,7 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS, std:
   params.slope_bin_deg = old.statistics.slope_histogram.bin_deg;
   ScanStatistics s = computeStatistics(mesh, mesh, T_WS, old.sensor, params);
   s.effective_range_m = old.statistics.effective_range_m;
-  const double hfov_rad = std::min(old.sensor.hfov_deg, 360.0) * std::numbers::pi / 180.0;
-  const double viewable = hfov_rad / 2 * s.effective_range_m * s.effective_range_m;
-  s.coverage_pct = viewable > 0 ? 100.0 * s.projected_area_m2 / viewable : 0.0;
+  s.coverage_pct = coveragePct(s.projected_area_m2, old.sensor.hfov_deg, s.effective_range_m);
   s.slope_histogram_full = old.statistics.slope_histogram_full;
   const Box3 box = boxInSite(mesh, T_WS);
   {

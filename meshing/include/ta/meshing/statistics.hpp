@@ -46,6 +46,11 @@ struct ScanStatistics {
   SlopeHistogram slope_histogram_full;   // of the full-resolution mesh
 };
 
+// coverage_pct's definition (DESIGN.md): projected area over the viewable
+// area at range_m, (hfov in rad / 2) * range_m^2 (the circular sector of the
+// field of view), x100; 0 when that area is 0.
+double coveragePct(double projected_area_m2, double hfov_deg, double range_m);
+
 // Statistics of `final_mesh`, and the full-resolution slope histogram of
 // `full_mesh`, both in S, seen from T_WS with `sensor`'s field of view, mast
 // height and max range. effective_range_m drops the effective_range_drop
