@@ -15,9 +15,15 @@
 namespace ta::api {
 namespace {
 
+// Who may call a route: anyone (health), any reader (operator, admin, or
+// anonymous when the service allows it), a rover pushing its own scans, or
+// an admin.
+enum class Access { kPublic, kRead, kRover, kAdmin };
+
 struct MethodHandler {
   std::string_view method;  // HEAD is answered wherever GET is
   Handler handler = nullptr;
+  Access access = Access::kRead;
 };
 
 // "{}" in a pattern matches one non-empty path segment, passed to the
@@ -28,7 +34,7 @@ struct Route {
 };
 
 constexpr std::array kRoutes = {
-    Route{"/healthz", {{{"GET", getHealth}}}},
+    Route{"/healthz", {{{"GET", getHealth, Access::kPublic}}}},
     Route{"/v1/atlas", {{{"GET", getAtlas}}}},
     Route{"/v1/submaps", {{{"GET", listSubmaps}}}},
     Route{"/v1/submaps/{}", {{{"GET", getSubmap}}}},
