@@ -5,6 +5,7 @@
 // response through problemFor (router.cpp), so a handler never builds error
 // responses itself.
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,12 +16,19 @@
 
 namespace ta::api {
 
+// Who sent a request, from its bearer token; absent for anonymous reads.
+struct Caller {
+  std::string name;  // the token's name; for a rover token, the rover id it pushes for
+  storage::Role role = storage::Role::kOperator;
+};
+
 struct Call {
   const ServiceInfo& info;
   storage::Atlas& atlas;
   const Request& request;
   const QueryParams& query;
   std::vector<std::string> captures;  // the decoded "{...}" path segments, in order
+  std::optional<Caller> caller;       // set by the router's token check
 };
 
 using Handler = Result<Response> (*)(const Call& call);
