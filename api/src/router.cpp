@@ -109,7 +109,7 @@ Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, const Request&
     }
     auto params = QueryParams::parse(query);
     if (!params.ok()) return problemFor(params.error());
-    Call call{info, atlas, request, *params, {}};
+    Call call{info, atlas, request, *params, {}, std::nullopt};
     for (const auto raw : *captures) {
       auto decoded = percentDecode(raw, "path");
       if (!decoded.ok()) return problemFor(decoded.error());
