@@ -6,6 +6,7 @@ add_library(ta_api STATIC
   src/atlas_info.cpp
   src/submaps.cpp
   src/scans.cpp
+  src/multipart.cpp
   src/elevation.cpp
 )
 target_include_directories(ta_api PUBLIC include)

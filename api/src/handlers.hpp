@@ -29,6 +29,7 @@ struct Call {
   const QueryParams& query;
   std::vector<std::string> captures;  // the decoded "{...}" path segments, in order
   std::optional<Caller> caller;       // set by the router's token check
+  IngestQueue* ingest = nullptr;      // the meshing pool, when there is one
 };
 
 using Handler = Result<Response> (*)(const Call& call);
@@ -44,7 +45,8 @@ Result<Response> getSubmap(const Call& call);      // GET /v1/submaps/{id}
 Result<Response> getSubmapMesh(const Call& call);  // GET /v1/submaps/{id}/mesh
 
 // scans.cpp
-Result<Response> getScan(const Call& call);  // GET /v1/scans/{scan_id}
+Result<Response> getScan(const Call& call);  // GET /v1/scans/{scan_id}[?wait_ms=]
+Result<Response> putScan(const Call& call);  // PUT /v1/scans/{scan_id} (multipart: meta, points)
 
 // elevation.cpp
 Result<Response> getElevation(const Call& call);   // GET /v1/elevation?x=&y=

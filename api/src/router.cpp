@@ -2,6 +2,7 @@
 // error code -> HTTP status table.
 
 #include <array>
+#include <thread>
 #include <exception>
 #include <optional>
 #include <string>
@@ -39,7 +40,7 @@ constexpr std::array kRoutes = {
     Route{"/v1/submaps", {{{"GET", listSubmaps}}}},
     Route{"/v1/submaps/{}", {{{"GET", getSubmap}}}},
     Route{"/v1/submaps/{}/mesh", {{{"GET", getSubmapMesh}}}},
-    Route{"/v1/scans/{}", {{{"GET", getScan}}}},
+    Route{"/v1/scans/{}", {{{"GET", getScan}, {"PUT", putScan, Access::kRover}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
     Route{"/v1/graph", {{{"GET", getGraph}}}},
 };
@@ -85,7 +86,8 @@ std::string allowOf(const Route& route) {
   return allow;
 }
 
-Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, const Request& request) {
+Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, IngestQueue* ingest,
+                  const Request& request) {
   const std::string_view target = request.target;
   const auto q = target.find('?');
   const std::string_view path = target.substr(0, q);
@@ -109,7 +111,7 @@ Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, const Request&
     }
     auto params = QueryParams::parse(query);
     if (!params.ok()) return problemFor(params.error());
-    Call call{info, atlas, request, *params, {}, std::nullopt};
+    Call call{info, atlas, request, *params, {}, std::nullopt, ingest};
     for (const auto raw : *captures) {
       auto decoded = percentDecode(raw, "path");
       if (!decoded.ok()) return problemFor(decoded.error());
@@ -162,13 +164,30 @@ Response problemFor(const Error& error) {
   return problem(httpStatusFor(error.code), errorCodeName(error.code), error.detail, error.where);
 }
 
-Service::Service(ServiceInfo info, storage::Atlas& atlas) : info_(std::move(info)), atlas_(&atlas) {}
+Response settle(Response response) {
+  while (response.deferred) {
+    const auto deferred = std::move(response.deferred);
+    const bool last = std::chrono::steady_clock::now() >= deferred->deadline;
+    if (auto ready = deferred->poll(last)) {
+      response = std::move(*ready);
+    } else if (last) {
+      return problem(500, "internal", "a deferred answer did not answer at its deadline");
+    } else {
+      std::this_thread::sleep_for(deferred->interval);
+      response.deferred = deferred;
+    }
+  }
+  return response;
+}
+
+Service::Service(ServiceInfo info, storage::Atlas& atlas, IngestQueue* ingest)
+    : info_(std::move(info)), atlas_(&atlas), ingest_(ingest) {}
 
 Response Service::handle(const Request& request) const {
   // Nothing thrown (an allocation failure, a library bug) may cross into the
   // transport: it becomes a 500 like any other internal error.
   try {
-    return dispatch(info_, *atlas_, request);
+    return dispatch(info_, *atlas_, ingest_, request);
   } catch (const std::exception& e) {
     return problem(500, "internal", std::string("unexpected error: ") + e.what());
   }

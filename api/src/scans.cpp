@@ -1,15 +1,142 @@
-// The scan queue as seen from outside: one scan's record.
+// The scan queue from outside: a rover pushes a scan, anyone with read
+// access follows it to its submap.
+
+#include <chrono>
 
 #include "handlers.hpp"
 #include "json.hpp"
+#include "multipart.hpp"
+#include "ta/meshing/point_io.hpp"
+#include "ta/meshing/sidecar.hpp"
 
 namespace ta::api {
+namespace {
+
+std::int64_t nowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+bool startsWith(std::string_view s, std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; }
+
+// The points part, by what it holds rather than what it claims: PLY opens
+// with its magic line; XYZ text must say text/*; Draco is an output of
+// ours, not an input.
+Result<PointCloud> readPointsPart(const MultipartPart& part) {
+  const std::string_view b = part.body;
+  if (startsWith(b, "DRACO") || part.content_type == "application/x-draco" ||
+      part.content_type == "model/x-draco") {
+    return Error::unsupported("points", "Draco is not accepted as scan input; send PLY or XYZ points");
+  }
+  if (startsWith(b, "ply\n") || startsWith(b, "ply\r\n")) {
+    auto cloud = readPly(b);
+    if (!cloud.ok()) return Error::invalid("points", cloud.error().message());
+    return cloud;
+  }
+  if (startsWith(part.content_type, "text/")) {
+    auto cloud = readXyz(b);
+    if (!cloud.ok()) return Error::invalid("points", cloud.error().message());
+    return cloud;
+  }
+  return Error::unsupported("points", "expected a PLY file or XYZ text sent as text/plain, got " +
+                                          quoteInput(part.content_type.empty() ? "no Content-Type"
+                                                                               : part.content_type));
+}
+
+const MultipartPart* findPart(const std::vector<MultipartPart>& parts, std::string_view name) {
+  for (const auto& p : parts) {
+    if (p.name == name) return &p;
+  }
+  return nullptr;
+}
+
+Response scanAccepted(const storage::ScanRecord& record) {
+  Response r = jsonResponse(202, scanJson(record));
+  r.headers.emplace_back("Location", "/v1/scans/" + record.scan_id.str());
+  return r;
+}
+
+bool settled(const storage::ScanRecord& r) {
+  return r.status == storage::ScanStatus::kDone || r.status == storage::ScanStatus::kFailed;
+}
+
+}  // namespace
 
 Result<Response> getScan(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({"wait_ms"}));
+  TA_ASSIGN_OR_RETURN(const ScanId id, ScanId::parse(call.captures.at(0), "scan_id"));
+  std::int64_t wait_ms = 0;
+  if (const auto* w = call.query.find("wait_ms")) {
+    TA_ASSIGN_OR_RETURN(wait_ms, parseInteger(*w, "wait_ms", 0, kMaxScanWaitMs));
+  }
+  TA_ASSIGN_OR_RETURN(const auto record, call.atlas.scanRecord(id));
+  if (wait_ms == 0 || settled(record)) return jsonResponse(200, scanJson(record));
+
+  // Poll the queue's record: one indexed read per interval, and no thread
+  // held while waiting.
+  Response r;
+  r.deferred = std::make_shared<Deferred>();
+  r.deferred->deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(wait_ms);
+  r.deferred->poll = [&atlas = call.atlas, id](bool last) -> std::optional<Response> {
+    auto now = atlas.scanRecord(id);
+    if (!now.ok()) return problemFor(now.error());  // e.g. deleted meanwhile
+    if (last || settled(*now)) return jsonResponse(200, scanJson(*now));
+    return std::nullopt;
+  };
+  return r;
+}
+
+Result<Response> putScan(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({}));
   TA_ASSIGN_OR_RETURN(const ScanId id, ScanId::parse(call.captures.at(0), "scan_id"));
-  TA_ASSIGN_OR_RETURN(const auto record, call.atlas.scanRecord(id));
-  return jsonResponse(200, scanJson(record));
+  TA_ASSIGN_OR_RETURN(const std::string boundary, multipartBoundary(call.request.header("content-type")));
+  TA_ASSIGN_OR_RETURN(const auto parts, parseMultipart(call.request.body, boundary));
+  for (const auto& p : parts) {
+    if (p.name != "meta" && p.name != "points") {
+      return Error::invalid("body", "unknown part " + quoteInput(p.name) + " (expected meta and points)");
+    }
+  }
+  const MultipartPart* meta_part = findPart(parts, "meta");
+  const MultipartPart* points_part = findPart(parts, "points");
+  if (meta_part == nullptr) return Error::invalid("meta", "the part \"meta\" (the scan's sidecar JSON) is missing");
+  if (points_part == nullptr) return Error::invalid("points", "the part \"points\" (PLY or XYZ) is missing");
+  if (meta_part->body.size() > kMaxScanMetaBytes) {
+    return Error::tooLarge("meta", "larger than " + std::to_string(kMaxScanMetaBytes) + " bytes");
+  }
+
+  Scan scan;
+  {
+    auto meta = parseSidecar(meta_part->body);
+    if (!meta.ok()) {
+      const auto& e = meta.error();
+      return Error{e.code, e.where.empty() ? "meta" : "meta." + e.where, e.detail};
+    }
+    scan.meta = std::move(meta).value();
+  }
+  if (scan.meta.scan_id != id) {
+    return Error::invalid("meta.scan_id", "is " + scan.meta.scan_id.str() + " but the path says " + id.str());
+  }
+  if (call.caller && call.caller->role == storage::Role::kRover && call.caller->name != scan.meta.rover_id) {
+    return Error::forbidden("meta.rover_id", "this token pushes for rover " + quoteInput(call.caller->name) +
+                                                 ", not " + quoteInput(scan.meta.rover_id));
+  }
+  TA_ASSIGN_OR_RETURN(scan.cloud, readPointsPart(*points_part));
+
+  // Backpressure before the commit, except for a scan already accepted: a
+  // retry of it must be answered as the first push was.
+  if (call.ingest != nullptr && call.ingest->full()) {
+    auto known = call.atlas.scanRecord(id);
+    if (!known.ok() && known.error().code != ErrorCode::kNotFound) return known.error();
+    if (!known.ok()) {
+      Response r = problem(503, "busy", "the meshing queue is full; retry later", "scan_id");
+      r.headers.emplace_back("Retry-After", std::to_string(call.ingest->retryAfterSeconds()));
+      return r;
+    }
+  }
+  TA_ASSIGN_OR_RETURN(const auto outcome, call.atlas.enqueueScan(scan, nowMs()));
+  if (outcome.inserted && call.ingest != nullptr) call.ingest->scanQueued();
+  return scanAccepted(outcome.record);
 }
 
 }  // namespace ta::api

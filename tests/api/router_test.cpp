@@ -36,7 +36,7 @@ TEST_CASE("every known path answers a wrong method with 405 and its Allow list")
       {"/v1/submaps", "GET, HEAD"},
       {"/v1/submaps/1", "GET, HEAD"},
       {"/v1/submaps/1/mesh", "GET, HEAD"},
-      {"/v1/scans/a7000000-0000-4000-8000-000000000001", "GET, HEAD"},
+      {"/v1/scans/a7000000-0000-4000-8000-000000000001", "GET, HEAD, PUT"},
       {"/v1/elevation", "GET, HEAD, POST"},
       {"/v1/graph", "GET, HEAD"},
   };

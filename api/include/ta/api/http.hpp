@@ -2,6 +2,10 @@
 // Transport-free HTTP messages: the server turns bytes into a Request, the
 // api turns a Request into a Response. Nothing here knows about sockets.
 
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -21,12 +25,30 @@ struct Request {
   std::string_view header(std::string_view name) const;
 };
 
+struct Response;
+
+// An answer that is not ready yet (a long poll, e.g. waiting for a scan to
+// be meshed). The transport calls poll(false) again every `interval`, off
+// its I/O threads, until it returns a response, and poll(true) once
+// `deadline` has passed, which must answer.
+struct Deferred {
+  std::function<std::optional<Response>(bool last)> poll;
+  std::chrono::steady_clock::time_point deadline;
+  std::chrono::milliseconds interval{100};
+};
+
 struct Response {
   int status = 200;
   std::string content_type = "application/json";
   std::vector<std::pair<std::string, std::string>> headers;  // extra headers
   std::string body;
+  // When set, the rest is ignored: the answer comes from polling this.
+  std::shared_ptr<Deferred> deferred;
 };
+
+// Blocks (sleeping between polls) until a deferred response is ready; any
+// other response is returned as it is. For callers without an event loop.
+Response settle(Response response);
 
 // An RFC 9457 application/problem+json response. `field` (when not empty)
 // names the offending input, e.g. "bbox" or "pose.q".

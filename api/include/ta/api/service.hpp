@@ -28,8 +28,22 @@
 //                                     sensor frame only
 //        &frame=sensor (default)|site vertices in S, or mapped by the submap's T_WS
 //                                     Content-Disposition names the file
+//   PUT  /v1/scans/{scan_id}          push a scan (rover): multipart/form-data with
+//                                     a part "meta" (the sidecar JSON, sidecar.hpp;
+//                                     its scan_id must be the path's) and a part
+//                                     "points" (PLY, any encoding, recognised by
+//                                     its "ply" magic; or XYZ text sent as text/*).
+//                                     The raw scan is committed durably, then 202
+//                                     with the scan's record and Location. The same
+//                                     push again answers 202 with the record as it
+//                                     is now; the same id with other content 409;
+//                                     a full meshing queue 503 with Retry-After.
+//                                     Draco is refused (415): it is an output.
 //   GET  /v1/scans/{scan_id}          the queue's record: status, error | null,
 //                                     attempts, received_at(_ms), submap_id | null, ...
+//        ?wait_ms=0..60000            long poll: answer once the scan is done or
+//                                     failed, or when the wait is over (200 either
+//                                     way; the status says which)
 //   GET  /v1/elevation?x=&y=          {x, y, z_m | null, source: submap|dem|unknown,
 //                                     submap_id | null}
 //   POST /v1/elevation                body {"points": [[x, y], ...]} (at most
@@ -52,11 +66,14 @@
 #include <string>
 
 #include "ta/api/http.hpp"
+#include "ta/api/ingest_queue.hpp"
 #include "ta/storage/atlas.hpp"
 
 namespace ta::api {
 
 inline constexpr std::size_t kMaxElevationPoints = 10000;
+inline constexpr std::int64_t kMaxScanWaitMs = 60000;
+inline constexpr std::size_t kMaxScanMetaBytes = 64 << 10;
 
 struct ServiceInfo {
   std::string version;     // program version, reported by /healthz
@@ -65,8 +82,10 @@ struct ServiceInfo {
 
 class Service {
  public:
-  // `atlas` must outlive the service.
-  Service(ServiceInfo info, storage::Atlas& atlas);
+  // `atlas` (and `ingest`, when given) must outlive the service. Without an
+  // ingest queue, pushed scans are committed but nothing here meshes them
+  // (another process may: `atlas ingest` resumes a queue).
+  Service(ServiceInfo info, storage::Atlas& atlas, IngestQueue* ingest = nullptr);
 
   // Routes the request (see above). Never throws.
   Response handle(const Request& request) const;
@@ -74,6 +93,7 @@ class Service {
  private:
   ServiceInfo info_;
   storage::Atlas* atlas_;
+  IngestQueue* ingest_;
 };
 
 }  // namespace ta::api

@@ -1,0 +1,189 @@
+#include "ta/api/service.hpp"
+
+#include <atomic>
+#include <thread>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include "api/api_fixtures.hpp"
+#include "storage/fixtures.hpp"
+#include "support/scan_push.hpp"
+#include "ta/storage/ingest.hpp"
+
+using namespace ta;
+using nlohmann::json;
+using test::problemOf;
+
+namespace {
+
+// An ingest queue the test steers.
+struct FakeQueue : api::IngestQueue {
+  bool is_full = false;
+  int queued = 0;
+  bool full() const override { return is_full; }
+  int retryAfterSeconds() const override { return 7; }
+  void scanQueued() override { ++queued; }
+};
+
+struct PushHarness {
+  std::unique_ptr<storage::Atlas> atlas = test::memoryAtlas();
+  FakeQueue queue;
+  api::Service service{{"test", ":memory:"}, *atlas, &queue};
+
+  api::Response put(const std::string& id, const std::string& body,
+                    const std::string& content_type = test::formContentType()) const {
+    api::Request req;
+    req.method = "PUT";
+    req.target = "/v1/scans/" + id;
+    req.headers = {{"content-type", content_type}};
+    req.body = body;
+    return service.handle(req);
+  }
+  api::Response push(const Scan& scan) const { return put(scan.meta.scan_id.str(), test::scanPushBody(scan)); }
+  api::Response get(const std::string& target) const {
+    api::Request req;
+    req.method = "GET";
+    req.target = target;
+    return api::settle(service.handle(req));
+  }
+};
+
+}  // namespace
+
+TEST_CASE("a pushed scan is committed as queued and answered 202 with its record") {
+  PushHarness h;
+  const Scan scan = test::simScan(1, 30, 6, 60, 3000);
+  const auto r = h.push(scan);
+  INFO(r.body);
+  REQUIRE(r.status == 202);
+  const auto body = json::parse(r.body);
+  CHECK(body["scan_id"] == scan.meta.scan_id.str());
+  CHECK(body["status"] == "queued");
+  CHECK(body["point_count"] == scan.cloud.points_s.size());
+  CHECK(r.headers.at(0) == std::pair<std::string, std::string>{"Location", "/v1/scans/" + scan.meta.scan_id.str()});
+  CHECK(h.queue.queued == 1);
+  // What was committed is what was sent.
+  auto stored = h.atlas->loadScan(scan.meta.scan_id);
+  REQUIRE(stored.ok());
+  CHECK(stored->cloud.points_s == scan.cloud.points_s);
+  CHECK(stored->meta.rover_id == scan.meta.rover_id);
+}
+
+TEST_CASE("repeating a push answers as the first did; other content under the same id is 409") {
+  PushHarness h;
+  Scan scan = test::simScan(2, 30, 6, 60, 3000);
+  REQUIRE(h.push(scan).status == 202);
+  const auto again = h.push(scan);
+  CHECK(again.status == 202);
+  CHECK(json::parse(again.body)["scan_id"] == scan.meta.scan_id.str());
+  CHECK(h.queue.queued == 1);  // no second wake-up, no second scan
+  CHECK(h.atlas->summary()->scans_queued == 1);
+
+  scan.cloud.points_s[0].x() += 0.01f;
+  const auto body = test::problemOf(h.push(scan), 409);
+  CHECK(body["field"] == "scan_id");
+  CHECK(h.atlas->summary()->scans_queued == 1);
+}
+
+TEST_CASE("XYZ text is taken as scan points when sent as text") {
+  PushHarness h;
+  const Scan scan = test::simScan(3, 30, 6, 60, 2000);
+  auto parts = test::scanParts(scan);
+  parts[1] = {"points", "text/plain", writeXyz(scan.cloud), "scan.xyz"};
+  const auto r = h.put(scan.meta.scan_id.str(), test::formBody(parts));
+  INFO(r.body);
+  REQUIRE(r.status == 202);
+  auto stored = h.atlas->loadScan(scan.meta.scan_id);
+  REQUIRE(stored.ok());
+  CHECK(stored->cloud.points_s.size() == scan.cloud.points_s.size());
+}
+
+TEST_CASE("a bad push is refused with the status and field that say why, and queues nothing") {
+  PushHarness h;
+  const Scan scan = test::simScan(4, 30, 6, 60, 2000);
+  const std::string id = scan.meta.scan_id.str();
+  const auto parts = test::scanParts(scan);
+  auto with = [&](std::size_t i, test::FormPart p) {
+    auto copy = parts;
+    copy[i] = std::move(p);
+    return test::formBody(copy);
+  };
+  Scan other = scan;
+  other.meta.scan_id = test::idOf(999);
+  struct Case {
+    const char* what;
+    std::string id, body, content_type;
+    int status;
+    const char* field;
+  };
+  const std::vector<Case> cases = {
+      {"not a UUID", "not-a-uuid", test::scanPushBody(scan), test::formContentType(), 400, "scan_id"},
+      {"not multipart", id, "{}", "application/json", 415, "Content-Type"},
+      {"no boundary", id, test::scanPushBody(scan), "multipart/form-data", 400, "Content-Type"},
+      {"truncated body", id, test::scanPushBody(scan).substr(0, 500), test::formContentType(), 400, "body"},
+      {"no meta", id, test::formBody({parts[1]}), test::formContentType(), 400, "meta"},
+      {"no points", id, test::formBody({parts[0]}), test::formContentType(), 400, "points"},
+      {"an unknown part", id, test::formBody({parts[0], parts[1], {"extra", "", "x", ""}}), test::formContentType(),
+       400, "body"},
+      {"meta not JSON", id, with(0, {"meta", "application/json", "{not json", ""}), test::formContentType(), 400,
+       "meta"},
+      {"meta too deep", id, with(0, {"meta", "", std::string(40, '[') + std::string(40, ']'), ""}),
+       test::formContentType(), 400, "meta"},
+      {"meta id differs", id, test::scanPushBody(other), test::formContentType(), 400, "meta.scan_id"},
+      {"Draco points", id, with(1, {"points", "application/x-draco", "DRACO\x02\x02", ""}), test::formContentType(),
+       415, "points"},
+      {"points of unknown type", id, with(1, {"points", "application/octet-stream", "\x01\x02\x03", ""}),
+       test::formContentType(), 415, "points"},
+      {"broken PLY", id, with(1, {"points", "", "ply\nformat binary_little_endian 1.0\nelement vertex 99\n", ""}),
+       test::formContentType(), 400, "points"},
+      {"bad XYZ", id, with(1, {"points", "text/plain", "1 2 x\n", ""}), test::formContentType(), 400, "points"},
+  };
+  for (const auto& c : cases) {
+    INFO(c.what);
+    const auto body = problemOf(h.put(c.id, c.body, c.content_type), c.status);
+    CHECK_THAT(body["field"].get<std::string>(), Catch::StartsWith(c.field));
+  }
+  CHECK(h.atlas->summary()->scans_queued == 0);
+  CHECK(h.queue.queued == 0);
+}
+
+TEST_CASE("a full meshing queue answers 503 with Retry-After, except to a retry of an accepted scan") {
+  PushHarness h;
+  const Scan first = test::simScan(5, 30, 6, 60, 2000);
+  REQUIRE(h.push(first).status == 202);
+  h.queue.is_full = true;
+  const Scan second = test::simScan(6, 32, 6, 60, 2000);
+  const auto refused = h.push(second);
+  problemOf(refused, 503);
+  CHECK(refused.headers.at(0) == std::pair<std::string, std::string>{"Retry-After", "7"});
+  CHECK(h.atlas->summary()->scans_queued == 1);
+  CHECK(h.push(first).status == 202);
+}
+
+TEST_CASE("waiting on a scan answers once a worker has stored its submap") {
+  PushHarness h;
+  const Scan scan = test::simScan(7, 30, 6, 60, 3000);
+  REQUIRE(h.push(scan).status == 202);
+  const std::string target = "/v1/scans/" + scan.meta.scan_id.str();
+
+  // No wait: the record as it is.
+  CHECK(json::parse(h.get(target).body)["status"] == "queued");
+  // A short wait with nobody meshing ends at its deadline, still queued.
+  const auto waited = h.get(target + "?wait_ms=150");
+  CHECK(waited.status == 200);
+  CHECK(json::parse(waited.body)["status"] == "queued");
+
+  std::thread worker([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    auto done = storage::processNextScan(*h.atlas, storage::IngestParams{});
+    REQUIRE(done.ok());
+  });
+  const auto r = h.get(target + "?wait_ms=60000");
+  worker.join();
+  REQUIRE(r.status == 200);
+  const auto body = json::parse(r.body);
+  CHECK(body["status"] == "done");
+  CHECK(body["submap_id"].is_number_integer());
+  CHECK(problemOf(h.get(target + "?wait_ms=60001"), 400)["field"] == "wait_ms");
+}
