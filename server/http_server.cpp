@@ -55,7 +55,8 @@ std::string lowerCase(std::string_view s) {
 
 class Session : public std::enable_shared_from_this<Session> {
  public:
-  Session(tcp::socket&& socket, Shared& shared) : stream_(std::move(socket)), shared_(shared) {
+  Session(tcp::socket&& socket, Shared& shared)
+      : stream_(std::move(socket)), shared_(shared), poll_timer_(stream_.get_executor()) {
     beast::error_code ec;
     const auto ep = stream_.socket().remote_endpoint(ec);
     if (!ec) remote_ = ep.address().to_string() + ":" + std::to_string(ep.port());
@@ -175,7 +176,35 @@ class Session : public std::enable_shared_from_this<Session> {
     net::post(shared_.request_pool, [self = shared_from_this(), request] {
       api::Response response = self->shared_.service.handle(*request);
       net::post(self->stream_.get_executor(),
-                [self, response = std::move(response)]() mutable { self->sendResponse(std::move(response)); });
+                [self, response = std::move(response)]() mutable { self->answer(std::move(response)); });
+    });
+  }
+
+  // On the strand: send a response, or keep polling a deferred one.
+  void answer(api::Response response) {
+    if (!response.deferred) return sendResponse(std::move(response));
+    auto deferred = std::move(response.deferred);
+    poll_timer_.expires_after(deferred->interval);
+    poll_timer_.async_wait([self = shared_from_this(), deferred](beast::error_code) {
+      // A shutdown answers every long poll now, with what there is.
+      const bool last = self->shared_.stopping || Clock::now() >= deferred->deadline;
+      net::post(self->shared_.request_pool, [self, deferred, last] {
+        std::optional<api::Response> ready;
+        try {
+          ready = deferred->poll(last);
+        } catch (const std::exception& e) {
+          ready = api::problem(500, "internal", std::string("unexpected error: ") + e.what());
+        }
+        if (!ready && last) ready = api::problem(500, "internal", "a long poll did not answer at its deadline");
+        api::Response next;
+        if (ready) {
+          next = std::move(*ready);
+        } else {
+          next.deferred = deferred;
+        }
+        net::post(self->stream_.get_executor(),
+                  [self, next = std::move(next)]() mutable { self->answer(std::move(next)); });
+      });
     });
   }
 
@@ -225,6 +254,7 @@ class Session : public std::enable_shared_from_this<Session> {
   beast::tcp_stream stream_;
   beast::flat_buffer buffer_;
   Shared& shared_;
+  net::steady_timer poll_timer_;  // paces the polls of a deferred answer
   std::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<void> response_;
   std::string remote_;

@@ -6,7 +6,10 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <thread>
+
 #include "http_server.hpp"
+#include "ingest_workers.hpp"
 #include "ta/api/service.hpp"
 #include "ta/storage/atlas.hpp"
 
@@ -18,8 +21,12 @@ struct Options {
   std::string db_path = "atlas.db";
   std::string listen = "127.0.0.1:8080";
   ta::server::HttpServerConfig http;
+  ta::server::IngestConfig ingest;
   std::string log_level = "info";
 };
+
+// One meshing thread per two cores: queries keep the rest.
+int defaultMeshWorkers() { return std::max(1, static_cast<int>(std::thread::hardware_concurrency() / 2)); }
 
 ta::Status parseListen(const std::string& text, ta::server::HttpServerConfig& http) {
   const auto colon = text.rfind(':');
@@ -82,6 +89,28 @@ int main(int argc, char** argv) {
   app.add_option("--max-connections", lim.max_connections, "connections served at once")
       ->envname("ATLASD_MAX_CONNECTIONS")
       ->capture_default_str();
+  opt.ingest.workers = defaultMeshWorkers();
+  app.add_option("--mesh-workers", opt.ingest.workers, "threads meshing pushed scans (apart from --request-threads)")
+      ->envname("ATLASD_MESH_WORKERS")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  app.add_option("--ingest-queue-limit", opt.ingest.queue_limit,
+                 "accepted scans waiting to be meshed before pushes are answered 503")
+      ->envname("ATLASD_INGEST_QUEUE_LIMIT")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  auto& decimation = opt.ingest.params.meshing.decimation;
+  app.add_option("--target-ratio", decimation.target_ratio, "fraction of the vertices decimation removes, [0, 1)")
+      ->envname("ATLASD_TARGET_RATIO")
+      ->capture_default_str();
+  app.add_option("--max-error-m", decimation.max_error_m,
+                 "the bound: every retained point within this of the stored mesh (metres)")
+      ->envname("ATLASD_MAX_ERROR_M")
+      ->capture_default_str();
+  app.add_option("--max-attempts", opt.ingest.params.max_attempts, "claims of one scan before it is failed")
+      ->envname("ATLASD_MAX_ATTEMPTS")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
   app.add_option("--log-level", opt.log_level, "trace, debug, info, warn, error")
       ->envname("ATLASD_LOG_LEVEL")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
@@ -108,7 +137,27 @@ int main(int argc, char** argv) {
     std::cerr << "atlasd: " << atlas.error().message() << "\n";
     return 1;
   }
-  const ta::api::Service service({kVersion, opt.db_path}, **atlas);
+  ta::server::IngestWorkers workers(
+      **atlas, opt.ingest,
+      [](const ta::storage::ProcessOutcome& o) {
+        if (o.submap) {
+          const auto& d = o.report.decimation;
+          spdlog::info("stored scan={} submap={} vertices={}->{} ratio={:.3f} max_error_m={:.4f} ms={:.0f}",
+                       o.scan_id.str(), o.submap->id.value, d.vertices_before, d.vertices_after,
+                       d.achieved_ratio, d.measured_max_error_m, o.report.total_seconds * 1e3);
+        } else if (o.failure) {
+          spdlog::warn("failed scan={} reason={}", o.scan_id.str(), o.failure->message());
+        }
+      },
+      [](const ta::Error& e) { spdlog::error("ingest: {}", e.message()); });
+  // Scans a crash left behind are meshed again before anything new.
+  const auto recovered = workers.start();
+  if (!recovered.ok()) {
+    std::cerr << "atlasd: " << recovered.error().message() << "\n";
+    return 1;
+  }
+  if (*recovered > 0) spdlog::info("recovered {} interrupted scans", *recovered);
+  const ta::api::Service service({kVersion, opt.db_path}, **atlas, &workers);
   ta::server::HttpServer server(opt.http, service, [](const ta::server::HttpServer::AccessRecord& r) {
     spdlog::info("request method={} path={} status={} bytes={} ms={:.2f} remote={}", r.method, r.path,
                  r.status, r.response_bytes, r.duration_ms, r.remote);
@@ -121,9 +170,13 @@ int main(int argc, char** argv) {
   // Tests and scripts read this line to learn the port.
   std::printf("atlasd listening on http://%s:%u\n", opt.http.host.c_str(), unsigned{*port});
   std::fflush(stdout);
-  spdlog::info("serving atlas={} port={} io_threads={} request_threads={}", opt.db_path, *port,
-               opt.http.io_threads, opt.http.request_threads);
+  spdlog::info("serving atlas={} port={} io_threads={} request_threads={} mesh_workers={} pending_scans={}",
+               opt.db_path, *port, opt.http.io_threads, opt.http.request_threads, opt.ingest.workers,
+               workers.pending());
   server.run();
+  // Requests are drained; the scan each worker holds is finished, the rest
+  // stay queued for the next start.
+  workers.stop();
   spdlog::info("stopped");
   return 0;
 }

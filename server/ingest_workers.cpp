@@ -1,0 +1,92 @@
+#include "ingest_workers.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace ta::server {
+
+IngestWorkers::IngestWorkers(storage::Atlas& atlas, IngestConfig config, OutcomeLog on_outcome,
+                             ErrorLog on_error)
+    : atlas_(atlas), config_(std::move(config)), on_outcome_(std::move(on_outcome)), on_error_(std::move(on_error)) {}
+
+IngestWorkers::~IngestWorkers() { stop(); }
+
+Result<std::size_t> IngestWorkers::start() {
+  TA_RETURN_IF_ERROR(storage::validateIngestParams(config_.params));
+  TA_ASSIGN_OR_RETURN(const std::size_t recovered, atlas_.recoverInterrupted(config_.params.max_attempts));
+  TA_ASSIGN_OR_RETURN(const auto summary, atlas_.summary());
+  pending_ = summary.scans_queued + summary.scans_processing;
+  const int n = std::max(1, config_.workers);
+  for (int i = 0; i < n; ++i) threads_.emplace_back([this] { run(); });
+  return recovered;
+}
+
+void IngestWorkers::stop() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  wake_.notify_all();
+  for (auto& t : threads_) {
+    if (t.joinable()) t.join();
+  }
+  threads_.clear();
+}
+
+bool IngestWorkers::full() const { return pending_.load() >= config_.queue_limit; }
+
+int IngestWorkers::retryAfterSeconds() const {
+  // Long enough for a worker to free a place, short enough to keep the link busy.
+  const double per_worker = mean_scan_seconds_.load() / std::max(1, config_.workers);
+  return static_cast<int>(std::clamp(std::ceil(per_worker), 1.0, 60.0));
+}
+
+void IngestWorkers::scanQueued() {
+  pending_.fetch_add(1);
+  {
+    std::lock_guard lock(mutex_);
+    ++pushes_;
+  }
+  wake_.notify_one();
+}
+
+void IngestWorkers::run() {
+  using namespace std::chrono_literals;
+  while (true) {
+    std::uint64_t pushes_seen = 0;
+    {
+      std::lock_guard lock(mutex_);
+      if (stopping_) return;
+      pushes_seen = pushes_;
+    }
+    busy_.fetch_add(1);
+    const auto started = std::chrono::steady_clock::now();
+    auto next = storage::processNextScan(atlas_, config_.params);
+    busy_.fetch_sub(1);
+    if (next.ok() && next->has_value()) {
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      mean_scan_seconds_ = 0.8 * mean_scan_seconds_.load() + 0.2 * seconds;
+      // Never below zero: a scan pushed by another process was not counted.
+      std::size_t p = pending_.load();
+      while (p > 0 && !pending_.compare_exchange_weak(p, p - 1)) {
+      }
+      if (on_outcome_) on_outcome_(**next);
+      continue;
+    }
+    std::unique_lock lock(mutex_);
+    if (!next.ok()) {
+      // The atlas is busy or failing: the scan went back to the queue (or
+      // failed for good); back off rather than spin on it.
+      if (on_error_) on_error_(next.error());
+      wake_.wait_for(lock, 1s, [this] { return stopping_; });
+    } else {
+      // Empty: what is pending now is what other workers hold. Wake on a
+      // push, or look again in a second (scans queued by `atlas ingest`).
+      pending_ = busy_.load();
+      wake_.wait_for(lock, 1s, [&] { return stopping_ || pushes_ != pushes_seen; });
+    }
+  }
+}
+
+}  // namespace ta::server

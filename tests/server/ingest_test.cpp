@@ -1,0 +1,194 @@
+// Integration tests of scan pushes: a real atlasd on a loopback port, real
+// HTTP, scans from the simulator.
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include "storage/fixtures.hpp"
+#include "support/atlasd_process.hpp"
+#include "support/http_client.hpp"
+#include "support/scan_push.hpp"
+#include "support/temp_dir.hpp"
+#include "ta/meshing/point_io.hpp"
+
+using nlohmann::json;
+
+namespace {
+
+const std::string kAtlasd = TA_ATLASD_PATH;
+
+ta::test::HttpReply push(ta::test::HttpClient& client, const ta::Scan& scan) {
+  return client.request("PUT", "/v1/scans/" + scan.meta.scan_id.str(), ta::test::scanPushBody(scan),
+                        {{"Content-Type", ta::test::formContentType()}});
+}
+
+// Waits (long polls) until the scan is done or failed; its record.
+json awaitScan(ta::test::HttpClient& client, const ta::ScanId& id) {
+  for (int i = 0; i < 20; ++i) {
+    const auto r = client.request("GET", "/v1/scans/" + id.str() + "?wait_ms=30000");
+    REQUIRE(r.status == 200);
+    auto body = json::parse(r.body);
+    if (body["status"] == "done" || body["status"] == "failed") return body;
+  }
+  FAIL("scan " << id.str() << " was not processed in 10 minutes");
+  return {};
+}
+
+// Simulated scans on the flat area, 2 m apart, facing east.
+std::vector<ta::Scan> flatScans(int n, std::size_t points, std::uint64_t first_index = 100) {
+  std::vector<ta::Scan> scans;
+  for (int i = 0; i < n; ++i) {
+    scans.push_back(ta::test::simScan(first_index + static_cast<std::uint64_t>(i), 8 + 2.0 * i, 6, 0, points));
+  }
+  return scans;
+}
+
+}  // namespace
+
+TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downloads return") {
+  ta::test::TempDir dir;
+  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
+  ta::test::HttpClient client(server.port());
+  const auto scans = flatScans(3, 6000);
+  for (const auto& scan : scans) {
+    const auto r = push(client, scan);
+    INFO(r.body);
+    REQUIRE(r.status == 202);
+    CHECK(r.header("Location") == "/v1/scans/" + scan.meta.scan_id.str());
+  }
+  std::vector<std::int64_t> submaps;
+  for (const auto& scan : scans) {
+    const auto record = awaitScan(client, scan.meta.scan_id);
+    INFO(record.dump());
+    REQUIRE(record["status"] == "done");
+    submaps.push_back(record["submap_id"].get<std::int64_t>());
+  }
+
+  const auto page = client.request("GET", "/v1/submaps?bbox=0,0,30,12");
+  REQUIRE(page.status == 200);
+  CHECK(json::parse(page.body)["submaps"].size() == 3);
+
+  for (const char* format : {"ply", "draco"}) {
+    INFO(format);
+    const auto mesh = client.request("GET", "/v1/submaps/" + std::to_string(submaps[0]) + "/mesh?format=" + format);
+    REQUIRE(mesh.status == 200);
+    CHECK(mesh.body.size() > 100);
+    if (std::string(format) == "ply") {
+      auto cloud = ta::readPly(mesh.body);
+      REQUIRE(cloud.ok());
+      CHECK(cloud->points_s.size() > 100);
+    } else {
+      CHECK(mesh.body.substr(0, 5) == "DRACO");
+    }
+  }
+
+  // The flat area's height, from the submaps, within 2 cm of the truth.
+  const auto& site = ta::test::site();
+  for (const double x : {11.0, 13.0, 15.0}) {
+    const auto r = client.request("GET", "/v1/elevation?x=" + std::to_string(x) + "&y=6");
+    REQUIRE(r.status == 200);
+    const auto e = json::parse(r.body);
+    INFO(e.dump());
+    REQUIRE(e["source"] == "submap");
+    CHECK(std::abs(e["z_m"].get<double>() - site.heightAt(x, 6)) < 0.02);
+  }
+}
+
+TEST_CASE("a push retried after a dropped connection is stored once") {
+  ta::test::TempDir dir;
+  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
+  const auto scan = flatScans(1, 3000).front();
+  const std::string body = ta::test::scanPushBody(scan);
+  {
+    // The link drops halfway through the body: nothing is committed.
+    ta::test::HttpClient dropped(server.port());
+    dropped.sendRaw("PUT /v1/scans/" + scan.meta.scan_id.str() + " HTTP/1.1\r\nHost: a\r\nContent-Type: " +
+                    ta::test::formContentType() + "\r\nContent-Length: " + std::to_string(body.size()) +
+                    "\r\n\r\n" + body.substr(0, body.size() / 2));
+  }
+  ta::test::HttpClient client(server.port());
+  const auto first = push(client, scan);
+  REQUIRE(first.status == 202);
+  // The answer to the retry was lost too: the rover pushes once more.
+  const auto again = push(client, scan);
+  CHECK(again.status == 202);
+  CHECK(json::parse(again.body)["scan_id"] == scan.meta.scan_id.str());
+  awaitScan(client, scan.meta.scan_id);
+  const auto atlas = json::parse(client.request("GET", "/v1/atlas").body);
+  CHECK(atlas["submaps"] == 1);
+  CHECK(atlas["scans_done"] == 1);
+}
+
+TEST_CASE("every scan answered 202 is processed after atlasd is killed and started again") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "atlas.db").string();
+  const auto scans = flatScans(6, 20000, 200);
+  {
+    ta::test::AtlasdProcess server(kAtlasd, db, {"--mesh-workers", "1"});
+    ta::test::HttpClient client(server.port());
+    for (const auto& scan : scans) REQUIRE(push(client, scan).status == 202);
+    // Killed with scans queued and one (likely) half-meshed.
+    server.stop(SIGKILL);
+  }
+  ta::test::AtlasdProcess server(kAtlasd, db);
+  ta::test::HttpClient client(server.port());
+  for (const auto& scan : scans) {
+    const auto record = awaitScan(client, scan.meta.scan_id);
+    INFO(record.dump());
+    CHECK(record["status"] == "done");
+  }
+  CHECK(json::parse(client.request("GET", "/v1/atlas").body)["submaps"] == scans.size());
+}
+
+TEST_CASE("queries keep answering while scans are being meshed") {
+  ta::test::TempDir dir;
+  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
+  const auto scans = flatScans(4, 20000, 300);
+  std::atomic<bool> done{false};
+  std::atomic<int> reads{0}, failures{0};
+  std::thread reader([&] {
+    ta::test::HttpClient c(server.port());
+    while (!done) {
+      const auto r = c.request("GET", "/v1/submaps?bbox=0,0,60,30&limit=50");
+      if (r.status == 200) {
+        ++reads;
+      } else {
+        ++failures;
+      }
+    }
+  });
+  ta::test::HttpClient client(server.port());
+  for (const auto& scan : scans) REQUIRE(push(client, scan).status == 202);
+  for (const auto& scan : scans) CHECK(awaitScan(client, scan.meta.scan_id)["status"] == "done");
+  done = true;
+  reader.join();
+  CHECK(failures == 0);
+  CHECK(reads > 10);
+}
+
+TEST_CASE("a full meshing queue answers 503 with Retry-After") {
+  ta::test::TempDir dir;
+  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(),
+                                 {"--ingest-queue-limit", "1", "--mesh-workers", "1"});
+  ta::test::HttpClient client(server.port());
+  const auto scans = flatScans(4, 60000, 400);
+  int refused = 0;
+  for (const auto& scan : scans) {
+    const auto r = push(client, scan);
+    if (r.status == 503) {
+      ++refused;
+      CHECK(std::stoi(r.header("Retry-After")) >= 1);
+      CHECK(r.content_type == "application/problem+json");
+    } else {
+      CHECK(r.status == 202);
+    }
+  }
+  // One place and four pushes in quick succession: some must wait.
+  CHECK(refused >= 1);
+}
