@@ -7,6 +7,7 @@ add_library(ta_api STATIC
   src/submaps.cpp
   src/scans.cpp
   src/multipart.cpp
+  src/metrics.cpp
   src/elevation.cpp
 )
 target_include_directories(ta_api PUBLIC include)

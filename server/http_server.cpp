@@ -223,6 +223,7 @@ class Session : public std::enable_shared_from_this<Session> {
     const bool keep = keep_alive_ && !shared_.stopping;
     res->keep_alive(keep);
     status_ = response.status;
+    route_ = response.route;
     res->body() = std::move(response.body);
     res->prepare_payload();
     if (head_) res->body().clear();  // Content-Length stays that of GET
@@ -237,7 +238,7 @@ class Session : public std::enable_shared_from_this<Session> {
     if (shared_.log) {
       const double ms =
           std::chrono::duration<double, std::milli>(Clock::now() - started_).count();
-      shared_.log({method_, path_, status_, bytes_, ms, remote_});
+      shared_.log({method_, path_, std::string(route_), status_, bytes_, ms, remote_});
     }
     response_.reset();
     head_ = false;
@@ -260,6 +261,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::string remote_;
   std::string method_;
   std::string path_;
+  std::string_view route_;  // static storage (the api's route table)
   int status_ = 0;
   std::size_t bytes_ = 0;
   bool keep_alive_ = false;

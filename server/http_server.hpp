@@ -36,6 +36,7 @@ class HttpServer {
   struct AccessRecord {
     std::string method;
     std::string path;  // without the query string
+    std::string route; // the api route's pattern, empty when none matched
     int status = 0;
     std::size_t response_bytes = 0;
     double duration_ms = 0;

@@ -53,7 +53,7 @@ class IngestWorkers final : public api::IngestQueue {
 
   // Accepted scans not yet stored or failed (approximate under concurrent
   // pushes; resynchronised whenever the queue is found empty).
-  std::size_t pending() const { return pending_.load(); }
+  std::size_t pending() const override { return pending_.load(); }
 
  private:
   void run();

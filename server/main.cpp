@@ -137,9 +137,12 @@ int main(int argc, char** argv) {
     std::cerr << "atlasd: " << atlas.error().message() << "\n";
     return 1;
   }
+  ta::api::Metrics metrics;
   ta::server::IngestWorkers workers(
       **atlas, opt.ingest,
-      [](const ta::storage::ProcessOutcome& o) {
+      [&metrics](const ta::storage::ProcessOutcome& o) {
+        for (const auto& stage : o.report.stages) metrics.observeStage(stage.stage, stage.seconds);
+        metrics.countScan(o.submap ? "stored" : "failed");
         if (o.submap) {
           const auto& d = o.report.decimation;
           spdlog::info("stored scan={} submap={} vertices={}->{} ratio={:.3f} max_error_m={:.4f} ms={:.0f}",
@@ -149,7 +152,10 @@ int main(int argc, char** argv) {
           spdlog::warn("failed scan={} reason={}", o.scan_id.str(), o.failure->message());
         }
       },
-      [](const ta::Error& e) { spdlog::error("ingest: {}", e.message()); });
+      [&metrics](const ta::Error& e) {
+        metrics.countScan("error");
+        spdlog::error("ingest: {}", e.message());
+      });
   // Scans a crash left behind are meshed again before anything new.
   const auto recovered = workers.start();
   if (!recovered.ok()) {
@@ -157,8 +163,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (*recovered > 0) spdlog::info("recovered {} interrupted scans", *recovered);
-  const ta::api::Service service({kVersion, opt.db_path}, **atlas, &workers);
-  ta::server::HttpServer server(opt.http, service, [](const ta::server::HttpServer::AccessRecord& r) {
+  const ta::api::Service service({kVersion, opt.db_path}, **atlas, &workers, &metrics);
+  ta::server::HttpServer server(opt.http, service, [&metrics](const ta::server::HttpServer::AccessRecord& r) {
+    metrics.observeRequest(r.route, r.method, r.status, r.duration_ms / 1e3);
     spdlog::info("request method={} path={} status={} bytes={} ms={:.2f} remote={}", r.method, r.path,
                  r.status, r.response_bytes, r.duration_ms, r.remote);
   });

@@ -37,7 +37,7 @@ ta_add_test_binary(sim_tests
 
 ta_add_test_binary(api_tests
   SOURCES api/router_test.cpp api/submaps_test.cpp api/elevation_test.cpp api/atlas_info_test.cpp
-          api/scans_test.cpp api/multipart_test.cpp
+          api/scans_test.cpp api/multipart_test.cpp api/metrics_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The parsers' rejection tests reach the module's private headers.
 target_include_directories(api_tests PRIVATE ${PROJECT_SOURCE_DIR}/api/src)

@@ -30,6 +30,7 @@ struct Call {
   std::vector<std::string> captures;  // the decoded "{...}" path segments, in order
   std::optional<Caller> caller;       // set by the router's token check
   IngestQueue* ingest = nullptr;      // the meshing pool, when there is one
+  const Metrics* metrics = nullptr;   // the server's counters, when there are any
 };
 
 using Handler = Result<Response> (*)(const Call& call);
@@ -47,6 +48,9 @@ Result<Response> getSubmapMesh(const Call& call);  // GET /v1/submaps/{id}/mesh
 // scans.cpp
 Result<Response> getScan(const Call& call);  // GET /v1/scans/{scan_id}[?wait_ms=]
 Result<Response> putScan(const Call& call);  // PUT /v1/scans/{scan_id} (multipart: meta, points)
+
+// metrics.cpp
+Result<Response> getMetrics(const Call& call);  // GET /metrics
 
 // elevation.cpp
 Result<Response> getElevation(const Call& call);   // GET /v1/elevation?x=&y=

@@ -43,6 +43,7 @@ constexpr std::array kRoutes = {
     Route{"/v1/scans/{}", {{{"GET", getScan}, {"PUT", putScan, Access::kRover}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
     Route{"/v1/graph", {{{"GET", getGraph}}}},
+    Route{"/metrics", {{{"GET", getMetrics}}}},
 };
 
 std::vector<std::string_view> segments(std::string_view path) {
@@ -86,8 +87,8 @@ std::string allowOf(const Route& route) {
   return allow;
 }
 
-Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, IngestQueue* ingest,
-                  const Request& request) {
+Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, IngestQueue* ingest, const Metrics* metrics,
+                  const Request& request, std::string_view& route_pattern) {
   const std::string_view target = request.target;
   const auto q = target.find('?');
   const std::string_view path = target.substr(0, q);
@@ -97,6 +98,7 @@ Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, IngestQueue* i
   for (const auto& route : kRoutes) {
     const auto captures = match(route.pattern, path_segments);
     if (!captures) continue;
+    route_pattern = route.pattern;
     const std::string_view method = request.method == "HEAD" ? "GET" : std::string_view(request.method);
     Handler handler = nullptr;
     for (const auto& m : route.methods) {
@@ -111,7 +113,7 @@ Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, IngestQueue* i
     }
     auto params = QueryParams::parse(query);
     if (!params.ok()) return problemFor(params.error());
-    Call call{info, atlas, request, *params, {}, std::nullopt, ingest};
+    Call call{info, atlas, request, *params, {}, std::nullopt, ingest, metrics};
     for (const auto raw : *captures) {
       auto decoded = percentDecode(raw, "path");
       if (!decoded.ok()) return problemFor(decoded.error());
@@ -180,17 +182,21 @@ Response settle(Response response) {
   return response;
 }
 
-Service::Service(ServiceInfo info, storage::Atlas& atlas, IngestQueue* ingest)
-    : info_(std::move(info)), atlas_(&atlas), ingest_(ingest) {}
+Service::Service(ServiceInfo info, storage::Atlas& atlas, IngestQueue* ingest, Metrics* metrics)
+    : info_(std::move(info)), atlas_(&atlas), ingest_(ingest), metrics_(metrics) {}
 
 Response Service::handle(const Request& request) const {
   // Nothing thrown (an allocation failure, a library bug) may cross into the
   // transport: it becomes a 500 like any other internal error.
+  std::string_view route;
+  Response response;
   try {
-    return dispatch(info_, *atlas_, ingest_, request);
+    response = dispatch(info_, *atlas_, ingest_, metrics_, request, route);
   } catch (const std::exception& e) {
-    return problem(500, "internal", std::string("unexpected error: ") + e.what());
+    response = problem(500, "internal", std::string("unexpected error: ") + e.what());
   }
+  response.route = route;
+  return response;
 }
 
 }  // namespace ta::api

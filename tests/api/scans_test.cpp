@@ -24,6 +24,7 @@ struct FakeQueue : api::IngestQueue {
   bool full() const override { return is_full; }
   int retryAfterSeconds() const override { return 7; }
   void scanQueued() override { ++queued; }
+  std::size_t pending() const override { return static_cast<std::size_t>(queued); }
 };
 
 struct PushHarness {

@@ -70,6 +70,13 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
     submaps.push_back(record["submap_id"].get<std::int64_t>());
   }
 
+  // The meshing pool's work shows in the metrics.
+  const auto metrics = client.request("GET", "/metrics");
+  REQUIRE(metrics.status == 200);
+  CHECK_THAT(metrics.body, Catch::Contains("ta_ingest_scans_total{outcome=\"stored\"} 3"));
+  CHECK_THAT(metrics.body, Catch::Contains("ta_meshing_stage_seconds_count{stage=\"decimate\"} 3"));
+  CHECK_THAT(metrics.body, Catch::Contains("ta_http_requests_total{route=\"/v1/scans/{}\",method=\"PUT\",status=\"202\"} 3"));
+
   const auto page = client.request("GET", "/v1/submaps?bbox=0,0,30,12");
   REQUIRE(page.status == 200);
   CHECK(json::parse(page.body)["submaps"].size() == 3);

@@ -44,6 +44,9 @@ struct Response {
   std::string body;
   // When set, the rest is ignored: the answer comes from polling this.
   std::shared_ptr<Deferred> deferred;
+  // The pattern of the route that answered ("/v1/submaps/{}"), empty when
+  // none matched; static storage. For metrics and logs.
+  std::string_view route;
 };
 
 // Blocks (sleeping between polls) until a deferred response is ready; any

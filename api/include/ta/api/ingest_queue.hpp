@@ -18,6 +18,8 @@ class IngestQueue {
   virtual int retryAfterSeconds() const = 0;
   // A new scan was committed to the queue: wake a worker.
   virtual void scanQueued() = 0;
+  // Accepted scans not yet stored or failed (for /metrics).
+  virtual std::size_t pending() const = 0;
 };
 
 }  // namespace ta::api

@@ -48,6 +48,7 @@
 //                                     submap_id | null}
 //   POST /v1/elevation                body {"points": [[x, y], ...]} (at most
 //                                     kMaxElevationPoints), {results: [...]}
+//   GET  /metrics                     Prometheus text (metrics.hpp), text/plain
 //   GET  /v1/graph?submap=ID          {submap, edges: [{id, from, to, T_from_to,
 //                                     source, created_at(_ms)}]}
 //
@@ -67,6 +68,7 @@
 
 #include "ta/api/http.hpp"
 #include "ta/api/ingest_queue.hpp"
+#include "ta/api/metrics.hpp"
 #include "ta/storage/atlas.hpp"
 
 namespace ta::api {
@@ -82,10 +84,11 @@ struct ServiceInfo {
 
 class Service {
  public:
-  // `atlas` (and `ingest`, when given) must outlive the service. Without an
-  // ingest queue, pushed scans are committed but nothing here meshes them
-  // (another process may: `atlas ingest` resumes a queue).
-  Service(ServiceInfo info, storage::Atlas& atlas, IngestQueue* ingest = nullptr);
+  // `atlas` (and `ingest` and `metrics`, when given) must outlive the
+  // service. Without an ingest queue, pushed scans are committed but nothing
+  // here meshes them (another process may: `atlas ingest` resumes a queue).
+  // Without metrics, /metrics has only the atlas's gauges.
+  Service(ServiceInfo info, storage::Atlas& atlas, IngestQueue* ingest = nullptr, Metrics* metrics = nullptr);
 
   // Routes the request (see above). Never throws.
   Response handle(const Request& request) const;
@@ -94,6 +97,7 @@ class Service {
   ServiceInfo info_;
   storage::Atlas* atlas_;
   IngestQueue* ingest_;
+  Metrics* metrics_;
 };
 
 }  // namespace ta::api

@@ -1,0 +1,147 @@
+#include "ta/api/metrics.hpp"
+
+#include <cstdio>
+#include <filesystem>
+
+#include "handlers.hpp"
+
+namespace ta::api {
+namespace {
+
+// Label values are route patterns, methods and stage names of ours, but a
+// method comes from the client: escape what the format requires.
+std::string label(std::string_view v) {
+  std::string out;
+  for (const char c : v) {
+    if (c == '\\' || c == '"') {
+      out += '\\';
+      out += c;
+    } else if (c == '\n') {
+      out += "\\n";
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+std::string number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+template <typename Buckets, typename H>
+void renderHistogram(std::string& out, const std::string& name, const std::string& labels, const Buckets& bounds,
+                     const H& h) {
+  std::uint64_t cumulative = 0;
+  const std::string sep = labels.empty() ? "" : ",";
+  for (std::size_t i = 0; i < bounds.size(); ++i) {
+    cumulative += h.counts[i];
+    out += name + "_bucket{" + labels + sep + "le=\"" + number(bounds[i]) + "\"} " + std::to_string(cumulative) + "\n";
+  }
+  out += name + "_bucket{" + labels + sep + "le=\"+Inf\"} " + std::to_string(h.count) + "\n";
+  out += name + "_sum{" + labels + "} " + number(h.sum) + "\n";
+  out += name + "_count{" + labels + "} " + std::to_string(h.count) + "\n";
+}
+
+template <typename Buckets, typename H>
+void add(H& h, const Buckets& bounds, double seconds) {
+  std::size_t i = 0;
+  while (i < bounds.size() && seconds > bounds[i]) ++i;
+  ++h.counts[i];
+  h.sum += seconds;
+  ++h.count;
+}
+
+}  // namespace
+
+void Metrics::observeRequest(std::string_view route, std::string_view method, int status, double seconds) {
+  const std::string r(route.empty() ? "none" : route);
+  // Methods outside HTTP's usual set are one series, not one each.
+  static constexpr std::string_view kMethods[] = {"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"};
+  std::string m = "other";
+  for (const auto k : kMethods) {
+    if (k == method) m = std::string(k);
+  }
+  std::lock_guard lock(mutex_);
+  ++requests_[{r, m, status}];
+  add(request_seconds_[{r, m}], kRequestBuckets, seconds);
+}
+
+void Metrics::observeStage(std::string_view stage, double seconds) {
+  std::lock_guard lock(mutex_);
+  add(stage_seconds_[std::string(stage)], kStageBuckets, seconds);
+}
+
+void Metrics::countScan(std::string_view outcome) {
+  std::lock_guard lock(mutex_);
+  ++scans_[std::string(outcome)];
+}
+
+std::string Metrics::render() const {
+  std::lock_guard lock(mutex_);
+  std::string out;
+  out += "# HELP ta_http_requests_total HTTP requests answered, by route pattern, method and status.\n";
+  out += "# TYPE ta_http_requests_total counter\n";
+  for (const auto& [key, n] : requests_) {
+    const auto& [route, method, status] = key;
+    out += "ta_http_requests_total{route=\"" + label(route) + "\",method=\"" + method + "\",status=\"" +
+           std::to_string(status) + "\"} " + std::to_string(n) + "\n";
+  }
+  out += "# HELP ta_http_request_duration_seconds Time from a request's header to its response written.\n";
+  out += "# TYPE ta_http_request_duration_seconds histogram\n";
+  for (const auto& [key, h] : request_seconds_) {
+    renderHistogram(out, "ta_http_request_duration_seconds",
+                    "route=\"" + label(key.first) + "\",method=\"" + key.second + "\"", kRequestBuckets, h);
+  }
+  out += "# HELP ta_ingest_scans_total Pushed scans the meshing pool finished, by outcome.\n";
+  out += "# TYPE ta_ingest_scans_total counter\n";
+  for (const auto& [outcome, n] : scans_) {
+    out += "ta_ingest_scans_total{outcome=\"" + label(outcome) + "\"} " + std::to_string(n) + "\n";
+  }
+  out += "# HELP ta_meshing_stage_seconds Time spent in each meshing stage, per scan.\n";
+  out += "# TYPE ta_meshing_stage_seconds histogram\n";
+  for (const auto& [stage, h] : stage_seconds_) {
+    renderHistogram(out, "ta_meshing_stage_seconds", "stage=\"" + label(stage) + "\"", kStageBuckets, h);
+  }
+  return out;
+}
+
+Result<Response> getMetrics(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({}));
+  std::string out = call.metrics != nullptr ? call.metrics->render() : std::string();
+  TA_ASSIGN_OR_RETURN(const auto summary, call.atlas.summary());
+  out += "# HELP ta_ingest_pending_scans Accepted scans not yet stored or failed.\n";
+  out += "# TYPE ta_ingest_pending_scans gauge\n";
+  out += "ta_ingest_pending_scans " +
+         std::to_string(call.ingest != nullptr ? call.ingest->pending()
+                                               : summary.scans_queued + summary.scans_processing) +
+         "\n";
+  out += "# HELP ta_atlas_submaps Submaps in the atlas.\n# TYPE ta_atlas_submaps gauge\n";
+  out += "ta_atlas_submaps " + std::to_string(summary.submaps) + "\n";
+  out += "# HELP ta_atlas_scans Scans in the atlas's queue, by status.\n# TYPE ta_atlas_scans gauge\n";
+  const std::pair<const char*, std::size_t> scans[] = {{"queued", summary.scans_queued},
+                                                       {"processing", summary.scans_processing},
+                                                       {"done", summary.scans_done},
+                                                       {"failed", summary.scans_failed}};
+  for (const auto& [status, n] : scans) {
+    out += std::string("ta_atlas_scans{status=\"") + status + "\"} " + std::to_string(n) + "\n";
+  }
+  // The database and its write-ahead log: what the atlas takes on disk.
+  std::uintmax_t bytes = 0;
+  for (const char* suffix : {"", "-wal"}) {
+    std::error_code ec;
+    const auto n = std::filesystem::file_size(call.atlas.path() + suffix, ec);
+    if (!ec) bytes += n;
+  }
+  out += "# HELP ta_atlas_file_bytes Bytes of the atlas file and its write-ahead log.\n";
+  out += "# TYPE ta_atlas_file_bytes gauge\n";
+  out += "ta_atlas_file_bytes " + std::to_string(bytes) + "\n";
+  Response r;
+  r.content_type = "text/plain; version=0.0.4; charset=utf-8";
+  r.body = std::move(out);
+  return r;
+}
+
+}  // namespace ta::api
