@@ -25,8 +25,9 @@ DEB_PACKAGES := \
   libboost-dev libboost-system-dev nlohmann-json3-dev \
   libcli11-dev libspdlog-dev libfmt-dev \
   catch2 curl
-# Only `make bench` needs these: the source work's VTK pipeline, run beside ours.
-BENCH_PACKAGES := python3-vtk9 python3-numpy
+# Only `make bench` needs these: the source work's VTK pipeline, run beside ours, and wrk
+# for the server's HTTP load.
+BENCH_PACKAGES := python3-vtk9 python3-numpy wrk
 
 .PHONY: deps deps-bench configure build test run bench clean format
 

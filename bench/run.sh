@@ -15,3 +15,5 @@ for b in "$BUILD_DIR"/bench/*_bench; do
   "$b"
 done
 [ "$found" = 1 ] || { echo "bench: no benchmark programs in $BUILD_DIR/bench" >&2; exit 1; }
+echo "== server_bench.sh"
+BUILD_DIR=$BUILD_DIR "$(dirname "$0")/server_bench.sh"

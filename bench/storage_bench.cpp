@@ -4,6 +4,7 @@
 // 91-scan campaign ingested through the real pipeline.
 //
 //   build/bench/storage_bench [--quick] [--region-only]   (--quick: 1k and 10k only, 30 scans)
+//   build/bench/storage_bench --make-atlas PATH N   (writes an atlas of N such submaps, for server_bench.sh)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -87,19 +88,25 @@ double percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))];
 }
 
-void regionQueries(const fs::path& dir, std::size_t n) {
-  const fs::path path = dir / ("region_" + std::to_string(n) + ".db");
+// Constant density: about one submap per 100 m^2, like a rover scanning
+// every few metres, over a square of side sqrt(100 n) m from the origin.
+double regionSide(std::size_t n) { return std::sqrt(static_cast<double>(n) * 100.0); }
+
+std::unique_ptr<ta::storage::Atlas> makeRegionAtlas(const fs::path& path, std::size_t n, std::mt19937_64& rng) {
   fs::remove(path);
   // Bulk load: nothing here needs to survive a power loss.
   auto atlas = must(ta::storage::Atlas::open(path.string(), {.fsync_each_commit = false}));
-  // Constant density: about one submap per 100 m^2, like a rover scanning
-  // every few metres, over a square that grows with n.
-  const double side = std::sqrt(static_cast<double>(n) * 100.0);
-  std::mt19937_64 rng(n);
-  std::uniform_real_distribution<double> xy(0, side), yaw(-3.14159, 3.14159), z(-2, 2), relief(0.2, 3);
-  const auto t0 = Clock::now();
+  std::uniform_real_distribution<double> xy(0, regionSide(n)), yaw(-3.14159, 3.14159), z(-2, 2), relief(0.2, 3);
   for (std::uint64_t i = 0; i < n; ++i) addSubmap(*atlas, i, xy(rng), xy(rng), yaw(rng), z(rng), relief(rng));
+  return atlas;
+}
+
+void regionQueries(const fs::path& dir, std::size_t n) {
+  std::mt19937_64 rng(n);
+  const auto t0 = Clock::now();
+  auto atlas = makeRegionAtlas(dir / ("region_" + std::to_string(n) + ".db"), n, rng);
   const double build_s = secondsSince(t0);
+  std::uniform_real_distribution<double> xy(0, regionSide(n));
 
   auto measure = [&](double box_m, std::size_t limit, int count) {
     std::vector<double> ms;
@@ -219,13 +226,24 @@ void campaignBytes(const fs::path& dir, std::size_t scans) {
 
 int main(int argc, char** argv) {
   bool quick = false, region_only = false;
+  if (argc == 4 && std::strcmp(argv[1], "--make-atlas") == 0) {
+    const auto n = static_cast<std::size_t>(std::strtoull(argv[3], nullptr, 10));
+    if (n == 0) {
+      std::fprintf(stderr, "storage_bench: --make-atlas needs a positive submap count\n");
+      return 2;
+    }
+    std::mt19937_64 rng(n);
+    makeRegionAtlas(argv[2], n, rng);
+    std::printf("wrote %zu submaps over %.0f x %.0f m to %s\n", n, regionSide(n), regionSide(n), argv[2]);
+    return 0;
+  }
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--quick") == 0) {
       quick = true;
     } else if (std::strcmp(argv[i], "--region-only") == 0) {
       region_only = true;
     } else {
-      std::fprintf(stderr, "usage: storage_bench [--quick] [--region-only]\n");
+      std::fprintf(stderr, "usage: storage_bench [--quick] [--region-only] | --make-atlas PATH N\n");
       return 2;
     }
   }

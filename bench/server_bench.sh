@@ -1,0 +1,79 @@
+#!/usr/bin/env bash
+# The server under load, on loopback (`make bench` runs it; needs wrk):
+#  1. region queries per second and p50/p99 latency with wrk on a
+#     10,000-submap atlas, alone and while scans are being pushed and meshed;
+#  2. ingest throughput over HTTP: scans per minute of 31k- and 500k-point
+#     simulated scans, pushed as a rover does and meshed by atlasd's pool.
+#   bench/server_bench.sh            (DURATION=10s CONNECTIONS=16 by default)
+set -euo pipefail
+BUILD_DIR=${BUILD_DIR:-build}
+DURATION=${DURATION:-10s}
+CONNECTIONS=${CONNECTIONS:-16}
+WORK=${WORK:-/tmp/ta-server-bench}
+here=$(cd "$(dirname "$0")" && pwd)
+atlas=$BUILD_DIR/tools/atlas
+command -v wrk >/dev/null || { echo "server_bench: wrk is missing (make deps-bench)" >&2; exit 1; }
+rm -rf "$WORK"
+mkdir -p "$WORK"
+
+pid=
+stop_server() { [ -n "$pid" ] && kill "$pid" 2>/dev/null && wait "$pid" 2>/dev/null; pid=; }
+trap stop_server EXIT
+# start_server DB [atlasd options...]: sets pid and url.
+start_server() {
+  local db=$1
+  shift
+  "$BUILD_DIR/server/atlasd" --db "$db" --listen 127.0.0.1:0 --log-level warn "$@" >"$WORK/atlasd.out" 2>"$WORK/atlasd.err" &
+  pid=$!
+  for _ in $(seq 100); do
+    url=$(sed -n 's/^atlasd listening on \(http:[^ ]*\)$/\1/p' "$WORK/atlasd.out")
+    [ -n "$url" ] && return 0
+    sleep 0.1
+  done
+  echo "server_bench: atlasd did not start: $(cat "$WORK/atlasd.err")" >&2
+  exit 1
+}
+
+# wrk_row LABEL: one Markdown row from a wrk run of the region-query script.
+wrk_row() {
+  local label=$1
+  TA_SIDE_M=1000 wrk -t2 -c"$CONNECTIONS" -d"$DURATION" --latency -s "$here/region_query.lua" "$url" >"$WORK/wrk.txt"
+  awk -v label="$label" '
+    /Requests\/sec:/ { rps = $2 }
+    /^ +50%/ { p50 = $2 } /^ +99%/ { p99 = $2 }
+    /Non-2xx or 3xx responses:/ { bad = $5 }
+    /Socket errors:/ { errs = $0 }
+    END { printf "| %s | %.0f | %s | %s | %s |\n", label, rps, p50, p99, (bad == "" ? 0 : bad) (errs == "" ? "" : " (" errs ")") }
+  ' "$WORK/wrk.txt"
+}
+
+echo "## Region queries over HTTP (wrk -t2 -c$CONNECTIONS -d$DURATION, random 20 m boxes, limit 100)"
+echo
+"$BUILD_DIR/bench/storage_bench" --make-atlas "$WORK/region.db" 10000 >/dev/null
+"$atlas" simulate --campaign 20 --out "$WORK/scans31k" >/dev/null 2>&1
+start_server "$WORK/region.db"
+echo "| atlas of 10,000 submaps | requests/s | p50 | p99 | non-2xx |"
+echo "| --- | ---: | ---: | ---: | ---: |"
+wrk_row "queries alone"
+# The same while a rover pushes 20 scans of 31k points and atlasd meshes them.
+"$here/../tools/push_campaign.sh" "$WORK/scans31k" "$url" >"$WORK/push.txt" 2>&1 &
+pusher=$!
+wrk_row "while 31k-point scans are pushed and meshed"
+wait "$pusher" || { echo "server_bench: pushes failed: $(cat "$WORK/push.txt")" >&2; exit 1; }
+stop_server
+echo
+echo "(while loaded: $(tail -n 1 "$WORK/push.txt"))"
+
+echo
+echo "## Ingest over HTTP (push, then wait for every submap; default mesh workers)"
+echo
+echo "| scans | points each | result |"
+echo "| ---: | ---: | --- |"
+start_server "$WORK/ingest31k.db"
+echo "| 20 | 31k | $("$here/../tools/push_campaign.sh" "$WORK/scans31k" "$url" | tail -n 1) |"
+stop_server
+"$atlas" simulate --campaign 4 --points 500000 --out "$WORK/scans500k" >/dev/null 2>&1
+start_server "$WORK/ingest500k.db"
+echo "| 4 | 500k | $("$here/../tools/push_campaign.sh" "$WORK/scans500k" "$url" | tail -n 1) |"
+stop_server
+rm -rf "$WORK"
