@@ -140,4 +140,33 @@ Result<SubmapId> parseSubmapId(std::string_view text, const std::string& where) 
   return SubmapId{v};
 }
 
+Status checkRoverId(std::string_view rover, const std::string& where) {
+  bool ok = !rover.empty() && rover.size() <= 64;
+  for (const char c : rover) {
+    ok = ok && ((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '.' ||
+                c == '_' || c == '-');
+  }
+  if (!ok) return Error::invalid(where, "must be 1-64 characters of A-Z a-z 0-9 . _ -");
+  return {};
+}
+
+std::string percentEncode(std::string_view text) {
+  static constexpr char kHex[] = "0123456789ABCDEF";
+  std::string out;
+  out.reserve(text.size());
+  for (const char c : text) {
+    const bool keep = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' ||
+                      c == '.' || c == '_' || c == '~' || c == ',' || c == ':' || c == '/';
+    if (keep) {
+      out.push_back(c);
+    } else {
+      const auto byte = static_cast<unsigned char>(c);
+      out.push_back('%');
+      out.push_back(kHex[byte >> 4]);
+      out.push_back(kHex[byte & 0xf]);
+    }
+  }
+  return out;
+}
+
 }  // namespace ta::api

@@ -59,4 +59,13 @@ Result<std::int64_t> parseInteger(std::string_view text, const std::string& wher
 // A submap id: a positive base-10 integer.
 Result<SubmapId> parseSubmapId(std::string_view text, const std::string& where);
 
+// A rover id as a sidecar spells it: 1-64 characters of A-Z a-z 0-9 . _ -.
+Status checkRoverId(std::string_view rover, const std::string& where);
+
+// `text` percent-encoded for a query component of a link this service
+// writes: RFC 3986 unreserved characters and "," ":" "/" stay as they are,
+// every other byte becomes "%HH" ("+" too, which some clients read as a
+// space). percentDecode turns it back into `text`.
+std::string percentEncode(std::string_view text);
+
 }  // namespace ta::api

@@ -40,17 +40,6 @@ Result<storage::Box3> parseBbox(const std::string& text) {
   return box;
 }
 
-// The character set of a sidecar's rover_id.
-Status checkRoverId(const std::string& rover) {
-  bool ok = !rover.empty() && rover.size() <= 64;
-  for (const char c : rover) {
-    ok = ok && ((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '.' ||
-                c == '_' || c == '-');
-  }
-  if (!ok) return Error::invalid("rover", "must be 1-64 characters of A-Z a-z 0-9 . _ -");
-  return {};
-}
-
 Result<storage::RegionQuery> regionQueryOf(const QueryParams& q) {
   TA_RETURN_IF_ERROR(q.allowOnly({"bbox", "class", "rover", "from", "to", "limit", "cursor"}));
   storage::RegionQuery rq;
@@ -61,7 +50,7 @@ Result<storage::RegionQuery> regionQueryOf(const QueryParams& q) {
     TA_ASSIGN_OR_RETURN(rq.terrain_class, parseTerrainClass(v->substr(0, 60), "class"));
   }
   if (const auto* v = q.find("rover")) {
-    TA_RETURN_IF_ERROR(checkRoverId(*v));
+    TA_RETURN_IF_ERROR(checkRoverId(*v, "rover"));
     rq.rover_id = *v;
   }
   if (const auto* v = q.find("from")) {
