@@ -1,4 +1,15 @@
 # api: the HTTP/JSON surface without a transport: request in, response out.
+
+# api/openapi.json, served by GET /openapi.json, compiled in as a string.
+set(ta_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp)
+add_custom_command(
+  OUTPUT ${ta_openapi_cpp}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/openapi.json -DOUTPUT=${ta_openapi_cpp}
+          -DFUNCTION=openApiDocument -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_text.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_text.cmake
+  COMMENT "Embedding api/openapi.json"
+  VERBATIM)
+
 add_library(ta_api STATIC
   src/router.cpp
   src/json.cpp
@@ -7,6 +18,8 @@ add_library(ta_api STATIC
   src/submaps.cpp
   src/scans.cpp
   src/elevation.cpp
+  src/openapi.cpp
+  ${ta_openapi_cpp}
 )
 target_include_directories(ta_api PUBLIC include)
 target_link_libraries(ta_api

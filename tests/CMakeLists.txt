@@ -37,7 +37,16 @@ ta_add_test_binary(sim_tests
 
 ta_add_test_binary(api_tests
   SOURCES api/router_test.cpp api/submaps_test.cpp api/elevation_test.cpp api/atlas_info_test.cpp
+    api/openapi_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
+
+# api/openapi.json against the OpenAPI 3.1 schema, with Debian's python3 and
+# python3-jsonschema (the Makefile installs it); named under api_tests so
+# `ctest -R api_tests` runs it too.
+find_program(TA_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+add_test(NAME "api_tests: api/openapi.json validates against the OpenAPI 3.1 schema"
+  COMMAND ${TA_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/api/validate_openapi.py
+          ${PROJECT_SOURCE_DIR}/api/openapi.json ${CMAKE_CURRENT_SOURCE_DIR}/api/openapi-3.1-schema.json)
 
 ta_add_test_binary(server_tests
   SOURCES server/health_test.cpp

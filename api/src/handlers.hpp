@@ -50,4 +50,7 @@ Result<Response> getScan(const Call& call);  // GET /v1/scans/{scan_id}
 Result<Response> getElevation(const Call& call);   // GET /v1/elevation?x=&y=
 Result<Response> postElevation(const Call& call);  // POST /v1/elevation {"points": [[x, y], ...]}
 
+// openapi.cpp: the API definition, embedded at build time from api/openapi.json
+Result<Response> getOpenApi(const Call& call);  // GET /openapi.json
+
 }  // namespace ta::api

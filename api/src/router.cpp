@@ -42,7 +42,18 @@ constexpr std::array kRoutes = {
     Route{"/v1/scans/{}", {{{"GET", getScan}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
     Route{"/v1/graph", {{{"GET", getGraph}}}},
+    Route{"/openapi.json", {{{"GET", getOpenApi, Access::kPublic}}}},
 };
+
+const char* accessName(Access access) {
+  switch (access) {
+    case Access::kPublic: return "public";
+    case Access::kRead: return "read";
+    case Access::kRover: return "rover";
+    case Access::kAdmin: return "admin";
+  }
+  return "admin";
+}
 
 std::vector<std::string_view> segments(std::string_view path) {
   std::vector<std::string_view> out;
@@ -123,6 +134,17 @@ Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, const Request&
 }
 
 }  // namespace
+
+std::vector<RouteInfo> routeTable() {
+  std::vector<RouteInfo> out;
+  for (const auto& route : kRoutes) {
+    for (const auto& m : route.methods) {
+      if (m.handler == nullptr) continue;
+      out.push_back({.pattern = std::string(route.pattern), .method = std::string(m.method), .access = accessName(m.access)});
+    }
+  }
+  return out;
+}
 
 std::string_view Request::header(std::string_view name) const {
   for (const auto& [k, v] : headers) {

@@ -36,6 +36,8 @@
 //                                     kMaxElevationPoints), {results: [...]}
 //   GET  /v1/graph?submap=ID          {submap, edges: [{id, from, to, T_from_to,
 //                                     source, created_at(_ms)}]}
+//   GET  /openapi.json                the OpenAPI 3.1 definition of every route
+//                                     (api/openapi.json, served as is; public)
 //
 // A submap: {id, scan_id, rover_id, captured_at(_ms), pose {t, q,
 // covariance?}, sensor, box {min, max}, counts, decimation {target_ratio,
@@ -50,6 +52,8 @@
 
 #include <cstddef>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "ta/api/http.hpp"
 #include "ta/storage/atlas.hpp"
@@ -62,6 +66,21 @@ struct ServiceInfo {
   std::string version;     // program version, reported by /healthz
   std::string atlas_path;  // the atlas file served
 };
+
+// One method of one route of the router's table.
+struct RouteInfo {
+  std::string pattern;  // "/v1/submaps/{}": each "{}" matches one path segment
+  std::string method;   // "GET", "POST", ... (HEAD is answered wherever GET is)
+  std::string access;   // who may call it: "public", "read", "rover" or "admin"
+};
+
+// Every route and method the service answers, in table order, so that tests
+// can hold the OpenAPI document to it.
+std::vector<RouteInfo> routeTable();
+
+// The OpenAPI 3.1 document that GET /openapi.json serves (api/openapi.json,
+// embedded at build time), as JSON text.
+std::string_view openApiDocument();
 
 class Service {
  public:

@@ -1,0 +1,197 @@
+#include "ta/api/service.hpp"
+
+#include <algorithm>
+#include <map>
+#include <set>
+#include <string>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include "api/api_fixtures.hpp"
+
+using nlohmann::json;
+using ta::test::ApiHarness;
+
+namespace {
+
+const json& document() {
+  static const json doc = json::parse(ta::api::openApiDocument());
+  return doc;
+}
+
+const std::set<std::string> kHttpMethods = {"get", "put", "post", "delete", "options", "head", "patch", "trace"};
+
+// "/v1/submaps/{id}/mesh" -> "/v1/submaps/{}/mesh", the router's spelling.
+std::string tablePattern(const std::string& path) {
+  std::string out;
+  bool in_name = false;
+  for (const char c : path) {
+    if (c == '{') {
+      in_name = true;
+      out += "{}";
+    } else if (c == '}') {
+      in_name = false;
+    } else if (!in_name) {
+      out += c;
+    }
+  }
+  return out;
+}
+
+std::string upper(std::string s) {
+  for (auto& c : s) c = static_cast<char>(c - 'a' + 'A');
+  return s;
+}
+
+struct Operation {
+  std::string path;  // as documented, "/v1/submaps/{id}"
+  std::string method;  // upper case
+  const json* op = nullptr;
+};
+
+// Every operation of the document, keyed by table pattern and method.
+std::map<std::pair<std::string, std::string>, Operation> documentedOperations() {
+  std::map<std::pair<std::string, std::string>, Operation> out;
+  for (const auto& [path, item] : document()["paths"].items()) {
+    for (const auto& [key, op] : item.items()) {
+      if (kHttpMethods.count(key) == 0) continue;
+      const auto inserted =
+          out.emplace(std::pair(tablePattern(path), upper(key)), Operation{.path = path, .method = upper(key), .op = &op});
+      INFO(path << " " << key);
+      CHECK(inserted.second);  // two paths that the router cannot tell apart
+    }
+  }
+  return out;
+}
+
+void collectRefs(const json& node, std::vector<std::string>& refs) {
+  if (node.is_object()) {
+    for (const auto& [key, value] : node.items()) {
+      if (key == "$ref" && value.is_string()) refs.push_back(value.get<std::string>());
+      collectRefs(value, refs);
+    }
+  } else if (node.is_array()) {
+    for (const auto& value : node) collectRefs(value, refs);
+  }
+}
+
+// A $ref, followed (one level) when the node is one.
+const json& deref(const json& node) {
+  if (node.is_object() && node.contains("$ref")) {
+    return document().at(json::json_pointer(node["$ref"].get<std::string>().substr(1)));
+  }
+  return node;
+}
+
+}  // namespace
+
+TEST_CASE("the OpenAPI document parses and declares OpenAPI 3.1") {
+  const auto& doc = document();
+  REQUIRE(doc.is_object());
+  REQUIRE(doc["openapi"].is_string());
+  CHECK(doc["openapi"].get<std::string>().rfind("3.1.", 0) == 0);
+  CHECK(doc["info"]["title"] == "terrain-atlas");
+  CHECK(doc["info"]["version"].is_string());
+  CHECK(doc["components"]["securitySchemes"]["bearer"]["scheme"] == "bearer");
+}
+
+TEST_CASE("GET /openapi.json serves the embedded document as it is written") {
+  const ApiHarness api;
+  const auto r = api.get("/openapi.json");
+  REQUIRE(r.status == 200);
+  CHECK(r.content_type == "application/json");
+  CHECK(r.body == ta::api::openApiDocument());
+  CHECK(api.call("HEAD", "/openapi.json").status == 200);
+}
+
+TEST_CASE("every route of the router's table is documented with its method and who may call it") {
+  const auto documented = documentedOperations();
+  const auto table = ta::api::routeTable();
+  REQUIRE_FALSE(table.empty());
+  CHECK(std::count_if(table.begin(), table.end(), [](const auto& r) {
+          return r.pattern == "/openapi.json" && r.method == "GET" && r.access == "public";
+        }) == 1);
+  for (const auto& route : table) {
+    INFO(route.method << " " << route.pattern);
+    const auto it = documented.find({route.pattern, route.method});
+    REQUIRE(it != documented.end());
+    const json& op = *it->second.op;
+    CHECK(op["x-access"] == route.access);
+    // A route that exists is no longer planned: drop its x-planned mark.
+    CHECK_FALSE(op.contains("x-planned"));
+    REQUIRE(op["security"].is_array());
+    if (route.access == "public") {
+      CHECK(op["security"].empty());
+    } else {
+      CHECK(op["security"][0] == json({{"bearer", json::array()}}));
+      // Only reads may go without a token (when the server allows it).
+      CHECK(op["security"].size() == (route.access == "read" ? 2u : 1u));
+      CHECK(op["responses"].contains("401"));
+    }
+  }
+}
+
+TEST_CASE("every documented operation exists in the router's table unless it is marked x-planned") {
+  std::set<std::pair<std::string, std::string>> table;
+  for (const auto& route : ta::api::routeTable()) table.emplace(route.pattern, route.method);
+  int planned = 0;
+  for (const auto& [key, operation] : documentedOperations()) {
+    INFO(operation.method << " " << operation.path);
+    if (table.count(key) == 1) continue;
+    CHECK(operation.op->value("x-planned", false));
+    ++planned;
+  }
+  // Planned operations are the other branches' routes, reconciled at merge.
+  if (planned > 0) WARN(planned << " documented operations are planned, not routed yet");
+}
+
+TEST_CASE("every $ref of the OpenAPI document resolves inside it") {
+  std::vector<std::string> refs;
+  collectRefs(document(), refs);
+  REQUIRE(refs.size() > 50);
+  for (const auto& ref : refs) {
+    INFO(ref);
+    REQUIRE(ref.rfind("#/", 0) == 0);
+    CHECK(document().contains(json::json_pointer(ref.substr(1))));
+  }
+}
+
+TEST_CASE("every operation has a unique id, declares its path parameters and answers errors as problem+json") {
+  std::set<std::string> ids;
+  for (const auto& [key, operation] : documentedOperations()) {
+    INFO(operation.method << " " << operation.path);
+    const json& op = *operation.op;
+    REQUIRE(op["operationId"].is_string());
+    CHECK(ids.insert(op["operationId"].get<std::string>()).second);
+    CHECK(op["x-access"].is_string());
+
+    // Each "{name}" of the path is a path parameter, at the path or the operation.
+    std::set<std::string> declared;
+    const json& item = document()["paths"][operation.path];
+    for (const json* list : {&item, &op}) {
+      if (!list->contains("parameters")) continue;
+      for (const auto& p : (*list)["parameters"]) {
+        const json& param = deref(p);
+        if (param["in"] == "path") declared.insert(param["name"].get<std::string>());
+      }
+    }
+    std::set<std::string> named;
+    for (std::size_t open = operation.path.find('{'); open != std::string::npos;
+         open = operation.path.find('{', open + 1)) {
+      named.insert(operation.path.substr(open + 1, operation.path.find('}', open) - open - 1));
+    }
+    CHECK(declared == named);
+
+    REQUIRE(op["responses"].is_object());
+    bool success = false;
+    for (const auto& [status, response] : op["responses"].items()) {
+      INFO(status);
+      success = success || status.front() == '2';
+      if (status.front() != '4' && status.front() != '5') continue;
+      const json& r = deref(response);
+      CHECK(r["content"].contains("application/problem+json"));
+    }
+    CHECK(success);
+  }
+}
