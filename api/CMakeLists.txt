@@ -18,6 +18,7 @@ add_library(ta_api STATIC
   src/submaps.cpp
   src/scans.cpp
   src/elevation.cpp
+  src/ogc.cpp
   src/openapi.cpp
   ${ta_openapi_cpp}
 )

@@ -50,6 +50,14 @@ Result<Response> getScan(const Call& call);  // GET /v1/scans/{scan_id}
 Result<Response> getElevation(const Call& call);   // GET /v1/elevation?x=&y=
 Result<Response> postElevation(const Call& call);  // POST /v1/elevation {"points": [[x, y], ...]}
 
+// ogc.cpp: OGC API - Features over the submaps (GeoJSON, site frame W)
+Result<Response> getOgcLanding(const Call& call);      // GET /v1/ogc
+Result<Response> getOgcConformance(const Call& call);  // GET /v1/ogc/conformance
+Result<Response> getOgcCollections(const Call& call);  // GET /v1/ogc/collections
+Result<Response> getOgcCollection(const Call& call);   // GET /v1/ogc/collections/{collectionId}
+Result<Response> getOgcItems(const Call& call);        // GET /v1/ogc/collections/{collectionId}/items
+Result<Response> getOgcItem(const Call& call);         // GET /v1/ogc/collections/{collectionId}/items/{featureId}
+
 // openapi.cpp: the API definition, embedded at build time from api/openapi.json
 Result<Response> getOpenApi(const Call& call);  // GET /openapi.json
 

@@ -42,6 +42,12 @@ constexpr std::array kRoutes = {
     Route{"/v1/scans/{}", {{{"GET", getScan}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
     Route{"/v1/graph", {{{"GET", getGraph}}}},
+    Route{"/v1/ogc", {{{"GET", getOgcLanding}}}},
+    Route{"/v1/ogc/conformance", {{{"GET", getOgcConformance}}}},
+    Route{"/v1/ogc/collections", {{{"GET", getOgcCollections}}}},
+    Route{"/v1/ogc/collections/{}", {{{"GET", getOgcCollection}}}},
+    Route{"/v1/ogc/collections/{}/items", {{{"GET", getOgcItems}}}},
+    Route{"/v1/ogc/collections/{}/items/{}", {{{"GET", getOgcItem}}}},
     Route{"/openapi.json", {{{"GET", getOpenApi, Access::kPublic}}}},
 };
 

@@ -36,6 +36,13 @@
 //                                     kMaxElevationPoints), {results: [...]}
 //   GET  /v1/graph?submap=ID          {submap, edges: [{id, from, to, T_from_to,
 //                                     source, created_at(_ms)}]}
+//   GET  /v1/ogc...                   OGC API - Features over the submaps:
+//                                     landing page, /conformance, /collections,
+//                                     /collections/submaps, .../items (GeoJSON,
+//                                     application/geo+json; bbox in OGC order,
+//                                     datetime, limit, cursor via the next link),
+//                                     .../items/{id}; coordinates in W, not WGS 84
+//                                     (api/src/ogc.cpp says what departs from OGC)
 //   GET  /openapi.json                the OpenAPI 3.1 definition of every route
 //                                     (api/openapi.json, served as is; public)
 //
