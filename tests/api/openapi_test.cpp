@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/api_fixtures.hpp"
+#include "storage/fixtures.hpp"
 
 using nlohmann::json;
 using ta::test::ApiHarness;
@@ -82,6 +83,69 @@ const json& deref(const json& node) {
     return document().at(json::json_pointer(node["$ref"].get<std::string>().substr(1)));
   }
   return node;
+}
+
+// Whether `value` conforms to `schema`, in the subset of JSON Schema the
+// document uses ($ref, oneOf, const, enum, type, required, properties,
+// items, minItems, maxItems). Objects are held closed: a key the schema does
+// not list is an error, so a field added to a response but not to the
+// document is caught. Mismatches go to `errors`, named by JSON path.
+bool conforms(const json& value, const json& schema_in, const std::string& path, std::vector<std::string>* errors) {
+  const json& schema = deref(schema_in);
+  const auto fail = [&](const std::string& why) {
+    if (errors != nullptr) errors->push_back(path + ": " + why);
+    return false;
+  };
+  if (schema.contains("oneOf")) {
+    for (const auto& alternative : schema["oneOf"]) {
+      if (conforms(value, alternative, path, nullptr)) return true;
+    }
+    return fail("matches no oneOf alternative: " + value.dump().substr(0, 120));
+  }
+  if (schema.contains("const") && value != schema["const"]) return fail("is not " + schema["const"].dump());
+  if (schema.contains("enum") && std::find(schema["enum"].begin(), schema["enum"].end(), value) == schema["enum"].end()) {
+    return fail(value.dump() + " is not in the enum");
+  }
+  if (schema.contains("type")) {
+    const std::string type = schema["type"].get<std::string>();
+    const bool ok = (type == "object" && value.is_object()) || (type == "array" && value.is_array()) ||
+                    (type == "string" && value.is_string()) || (type == "boolean" && value.is_boolean()) ||
+                    (type == "null" && value.is_null()) || (type == "number" && value.is_number()) ||
+                    (type == "integer" && value.is_number_integer());
+    if (!ok) return fail("is not of type " + type + ": " + value.dump().substr(0, 80));
+  }
+  bool ok = true;
+  if (value.is_object()) {
+    for (const auto& key : schema.value("required", json::array())) {
+      if (!value.contains(key.get<std::string>())) ok = fail("lacks required " + key.get<std::string>());
+    }
+    if (schema.contains("properties")) {
+      for (const auto& [key, v] : value.items()) {
+        if (!schema["properties"].contains(key)) {
+          ok = fail("has " + key + ", which the document does not list");
+        } else {
+          ok = conforms(v, schema["properties"][key], path + "." + key, errors) && ok;
+        }
+      }
+    }
+  }
+  if (value.is_array()) {
+    if (schema.contains("minItems") && value.size() < schema["minItems"].get<std::size_t>()) ok = fail("too few items");
+    if (schema.contains("maxItems") && value.size() > schema["maxItems"].get<std::size_t>()) ok = fail("too many items");
+    if (schema.contains("items")) {
+      for (std::size_t i = 0; i < value.size(); ++i) {
+        ok = conforms(value[i], schema["items"], path + "[" + std::to_string(i) + "]", errors) && ok;
+      }
+    }
+  }
+  return ok;
+}
+
+// The schema of an operation's response with `status` in `media`.
+const json& responseSchema(const std::string& path, const std::string& method, const std::string& status,
+                           const std::string& media) {
+  const json& response = deref(document()["paths"][path][method]["responses"][status]);
+  return response["content"][media]["schema"];
 }
 
 }  // namespace
@@ -193,5 +257,81 @@ TEST_CASE("every operation has a unique id, declares its path parameters and ans
       CHECK(r["content"].contains("application/problem+json"));
     }
     CHECK(success);
+  }
+}
+
+TEST_CASE("real responses have the shapes the document gives them, key for key") {
+  ApiHarness api;
+  const auto a = ta::test::addSquare(*api.atlas, 1, ta::test::poseAt(0, 0));
+  const auto b = ta::test::addSquare(*api.atlas, 2, ta::test::poseAt(1, 0));
+  ta::storage::SubmapClass c;
+  c.probability = {0.6, 0.3, 0.1};
+  REQUIRE(api.atlas->setSubmapClass(a.id, c).ok());
+  ta::storage::DemGrid g;
+  g.ncols = 2;
+  g.nrows = 2;
+  g.heights_m.assign(4, 1.f);
+  REQUIRE(api.atlas->importDem(g, "test.asc").ok());
+  ta::storage::GraphEdge e;
+  e.from = a.id;
+  e.to = b.id;
+  e.T_from_to = ta::test::poseAt(1, 0, 0);
+  e.T_from_to.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 0.01;
+  e.source = "icp";
+  REQUIRE(api.atlas->addGraphEdge(e).ok());
+  const std::string a_id = std::to_string(a.id.value);
+
+  struct Case {
+    std::string method, target, path, status, media;
+    std::string body = {};
+  };
+  const Case cases[] = {
+      {.method = "GET", .target = "/healthz", .path = "/healthz", .status = "200", .media = "application/json"},
+      {.method = "GET", .target = "/v1/atlas", .path = "/v1/atlas", .status = "200", .media = "application/json"},
+      {.method = "GET", .target = "/v1/submaps", .path = "/v1/submaps", .status = "200", .media = "application/json"},
+      {.method = "GET", .target = "/v1/submaps?limit=1", .path = "/v1/submaps", .status = "200",
+       .media = "application/json"},
+      {.method = "GET", .target = "/v1/submaps/" + a_id, .path = "/v1/submaps/{id}", .status = "200",
+       .media = "application/json"},
+      {.method = "GET", .target = "/v1/scans/" + a.scan_id.str(), .path = "/v1/scans/{scan_id}", .status = "200",
+       .media = "application/json"},
+      {.method = "GET", .target = "/v1/elevation?x=2.5&y=0", .path = "/v1/elevation", .status = "200",
+       .media = "application/json"},
+      {.method = "GET", .target = "/v1/elevation?x=900&y=0", .path = "/v1/elevation", .status = "200",
+       .media = "application/json"},
+      {.method = "POST", .target = "/v1/elevation", .path = "/v1/elevation", .status = "200",
+       .media = "application/json", .body = R"({"points": [[2.5, 0], [0.5, 0.5], [900, 0]]})"},
+      {.method = "GET", .target = "/v1/graph?submap=" + a_id, .path = "/v1/graph", .status = "200",
+       .media = "application/json"},
+      {.method = "GET", .target = "/v1/ogc", .path = "/v1/ogc", .status = "200", .media = "application/json"},
+      {.method = "GET", .target = "/v1/ogc/conformance", .path = "/v1/ogc/conformance", .status = "200",
+       .media = "application/json"},
+      {.method = "GET", .target = "/v1/ogc/collections", .path = "/v1/ogc/collections", .status = "200",
+       .media = "application/json"},
+      {.method = "GET", .target = "/v1/ogc/collections/submaps", .path = "/v1/ogc/collections/{collectionId}",
+       .status = "200", .media = "application/json"},
+      {.method = "GET", .target = "/v1/ogc/collections/submaps/items?limit=1",
+       .path = "/v1/ogc/collections/{collectionId}/items", .status = "200", .media = "application/geo+json"},
+      {.method = "GET", .target = "/v1/ogc/collections/submaps/items/" + a_id,
+       .path = "/v1/ogc/collections/{collectionId}/items/{featureId}", .status = "200",
+       .media = "application/geo+json"},
+      {.method = "GET", .target = "/v1/submaps?bbox=1,0,0,1", .path = "/v1/submaps", .status = "400",
+       .media = "application/problem+json"},
+      {.method = "GET", .target = "/v1/submaps/99", .path = "/v1/submaps/{id}", .status = "404",
+       .media = "application/problem+json"},
+  };
+  for (const auto& k : cases) {
+    INFO(k.method << " " << k.target);
+    const auto r = api.call(k.method, k.target, {{"content-type", "application/json"}}, k.body);
+    REQUIRE(std::to_string(r.status) == k.status);
+    CHECK(r.content_type == k.media);
+    std::string method = k.method;
+    for (auto& ch : method) ch = static_cast<char>(ch - 'A' + 'a');
+    const json& schema = responseSchema(k.path, method, k.status, k.media);
+    REQUIRE_FALSE(schema.is_null());
+    std::vector<std::string> errors;
+    const bool ok = conforms(json::parse(r.body), schema, "$", &errors);
+    for (const auto& error : errors) UNSCOPED_INFO(error);
+    CHECK(ok);
   }
 }
