@@ -24,7 +24,7 @@ DEB_PACKAGES := \
   libdraco-dev libsqlite3-dev libzstd-dev zlib1g-dev libssl-dev \
   libboost-dev libboost-system-dev nlohmann-json3-dev \
   libcli11-dev libspdlog-dev libfmt-dev \
-  catch2 curl python3-jsonschema
+  catch2 curl python3-jsonschema gdal-bin
 # Only `make bench` needs these: the source work's VTK pipeline, run beside ours.
 BENCH_PACKAGES := python3-vtk9 python3-numpy
 

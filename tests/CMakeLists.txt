@@ -54,6 +54,13 @@ ta_add_test_binary(server_tests
 target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
 add_dependencies(server_tests atlasd)
 
+# A GIS client against a live atlasd: GDAL's ogrinfo (gdal-bin) reads the OGC
+# API - Features pages.
+add_test(NAME "integration: GDAL's ogrinfo reads the submaps through the OGC API - Features pages"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/server/ogrinfo_test.sh $<TARGET_FILE:atlas> $<TARGET_FILE:atlasd>)
+set_tests_properties("integration: GDAL's ogrinfo reads the submaps through the OGC API - Features pages"
+  PROPERTIES TIMEOUT 300)
+
 # Storage tests may reach the module's private headers (codec, migrations).
 file(GLOB ta_storage_test_sources CONFIGURE_DEPENDS storage/*_test.cpp)
 ta_add_test_binary(storage_tests
