@@ -257,7 +257,9 @@ Result<storage::RegionQuery> itemsQueryOf(const QueryParams& q) {
   }
   if (const auto* v = q.find("cursor")) {
     auto after = parseSubmapId(*v, "cursor");
-    if (!after.ok()) return Error::invalid("cursor", "not a cursor of a next link this service gave: " + quoteInput(*v));
+    if (!after.ok()) {
+      return Error::invalid("cursor", "not a cursor of a next link this service gave: " + quoteInput(*v));
+    }
     rq.after = *after;
   }
   return rq;

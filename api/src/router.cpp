@@ -58,7 +58,7 @@ const char* accessName(Access access) {
     case Access::kRover: return "rover";
     case Access::kAdmin: return "admin";
   }
-  return "admin";
+  return "admin";  // not reached; were it, the strictest name is the safe one
 }
 
 std::vector<std::string_view> segments(std::string_view path) {
@@ -146,7 +146,9 @@ std::vector<RouteInfo> routeTable() {
   for (const auto& route : kRoutes) {
     for (const auto& m : route.methods) {
       if (m.handler == nullptr) continue;
-      out.push_back({.pattern = std::string(route.pattern), .method = std::string(m.method), .access = accessName(m.access)});
+      out.push_back({.pattern = std::string(route.pattern),
+                     .method = std::string(m.method),
+                     .access = accessName(m.access)});
     }
   }
   return out;

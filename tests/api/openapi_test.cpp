@@ -58,7 +58,8 @@ std::map<std::pair<std::string, std::string>, Operation> documentedOperations() 
     for (const auto& [key, op] : item.items()) {
       if (kHttpMethods.count(key) == 0) continue;
       const auto inserted =
-          out.emplace(std::pair(tablePattern(path), upper(key)), Operation{.path = path, .method = upper(key), .op = &op});
+          out.emplace(std::pair(tablePattern(path), upper(key)),
+                      Operation{.path = path, .method = upper(key), .op = &op});
       INFO(path << " " << key);
       CHECK(inserted.second);  // two paths that the router cannot tell apart
     }
@@ -103,7 +104,8 @@ bool conforms(const json& value, const json& schema_in, const std::string& path,
     return fail("matches no oneOf alternative: " + value.dump().substr(0, 120));
   }
   if (schema.contains("const") && value != schema["const"]) return fail("is not " + schema["const"].dump());
-  if (schema.contains("enum") && std::find(schema["enum"].begin(), schema["enum"].end(), value) == schema["enum"].end()) {
+  const json& options = schema.value("enum", json::array());
+  if (schema.contains("enum") && std::find(options.begin(), options.end(), value) == options.end()) {
     return fail(value.dump() + " is not in the enum");
   }
   if (schema.contains("type")) {
@@ -131,7 +133,9 @@ bool conforms(const json& value, const json& schema_in, const std::string& path,
   }
   if (value.is_array()) {
     if (schema.contains("minItems") && value.size() < schema["minItems"].get<std::size_t>()) ok = fail("too few items");
-    if (schema.contains("maxItems") && value.size() > schema["maxItems"].get<std::size_t>()) ok = fail("too many items");
+    if (schema.contains("maxItems") && value.size() > schema["maxItems"].get<std::size_t>()) {
+      ok = fail("too many items");
+    }
     if (schema.contains("items")) {
       for (std::size_t i = 0; i < value.size(); ++i) {
         ok = conforms(value[i], schema["items"], path + "[" + std::to_string(i) + "]", errors) && ok;
