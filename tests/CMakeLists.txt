@@ -38,15 +38,31 @@ ta_add_test_binary(sim_tests
 ta_add_test_binary(api_tests
   SOURCES api/router_test.cpp api/submaps_test.cpp api/elevation_test.cpp api/atlas_info_test.cpp
           api/scans_test.cpp api/multipart_test.cpp api/metrics_test.cpp
+          api/ogc_test.cpp api/openapi_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The parsers' rejection tests reach the module's private headers.
 target_include_directories(api_tests PRIVATE ${PROJECT_SOURCE_DIR}/api/src)
+
+# api/openapi.json against the OpenAPI 3.1 schema, with Debian's python3 and
+# python3-jsonschema (the Makefile installs it); named under api_tests so
+# `ctest -R api_tests` runs it too.
+find_program(TA_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+add_test(NAME "api_tests: api/openapi.json validates against the OpenAPI 3.1 schema"
+  COMMAND ${TA_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/api/validate_openapi.py
+          ${PROJECT_SOURCE_DIR}/api/openapi.json ${CMAKE_CURRENT_SOURCE_DIR}/api/openapi-3.1-schema.json)
 
 ta_add_test_binary(server_tests
   SOURCES server/health_test.cpp server/ingest_test.cpp server/bad_requests_test.cpp
   LIBS ta_meshing ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json Boost::system Threads::Threads)
 target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
 add_dependencies(server_tests atlasd)
+
+# A GIS client against a live atlasd: GDAL's ogrinfo (gdal-bin) reads the OGC
+# API - Features pages.
+add_test(NAME "integration: GDAL's ogrinfo reads the submaps through the OGC API - Features pages"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/server/ogrinfo_test.sh $<TARGET_FILE:atlas> $<TARGET_FILE:atlasd>)
+set_tests_properties("integration: GDAL's ogrinfo reads the submaps through the OGC API - Features pages"
+  PROPERTIES TIMEOUT 300)
 
 # Storage tests may reach the module's private headers (codec, migrations).
 file(GLOB ta_storage_test_sources CONFIGURE_DEPENDS storage/*_test.cpp)

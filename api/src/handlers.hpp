@@ -56,4 +56,15 @@ Result<Response> getMetrics(const Call& call);  // GET /metrics
 Result<Response> getElevation(const Call& call);   // GET /v1/elevation?x=&y=
 Result<Response> postElevation(const Call& call);  // POST /v1/elevation {"points": [[x, y], ...]}
 
+// ogc.cpp: OGC API - Features over the submaps (GeoJSON, site frame W)
+Result<Response> getOgcLanding(const Call& call);      // GET /v1/ogc
+Result<Response> getOgcConformance(const Call& call);  // GET /v1/ogc/conformance
+Result<Response> getOgcCollections(const Call& call);  // GET /v1/ogc/collections
+Result<Response> getOgcCollection(const Call& call);   // GET /v1/ogc/collections/{collectionId}
+Result<Response> getOgcItems(const Call& call);        // GET /v1/ogc/collections/{collectionId}/items
+Result<Response> getOgcItem(const Call& call);         // GET /v1/ogc/collections/{collectionId}/items/{featureId}
+
+// openapi.cpp: the API definition, embedded at build time from api/openapi.json
+Result<Response> getOpenApi(const Call& call);  // GET /openapi.json
+
 }  // namespace ta::api

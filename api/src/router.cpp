@@ -43,8 +43,25 @@ constexpr std::array kRoutes = {
     Route{"/v1/scans/{}", {{{"GET", getScan}, {"PUT", putScan, Access::kRover}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
     Route{"/v1/graph", {{{"GET", getGraph}}}},
-    Route{"/metrics", {{{"GET", getMetrics}}}},
+    Route{"/metrics", {{{"GET", getMetrics, Access::kPublic}}}},
+    Route{"/v1/ogc", {{{"GET", getOgcLanding}}}},
+    Route{"/v1/ogc/conformance", {{{"GET", getOgcConformance}}}},
+    Route{"/v1/ogc/collections", {{{"GET", getOgcCollections}}}},
+    Route{"/v1/ogc/collections/{}", {{{"GET", getOgcCollection}}}},
+    Route{"/v1/ogc/collections/{}/items", {{{"GET", getOgcItems}}}},
+    Route{"/v1/ogc/collections/{}/items/{}", {{{"GET", getOgcItem}}}},
+    Route{"/openapi.json", {{{"GET", getOpenApi, Access::kPublic}}}},
 };
+
+const char* accessName(Access access) {
+  switch (access) {
+    case Access::kPublic: return "public";
+    case Access::kRead: return "read";
+    case Access::kRover: return "rover";
+    case Access::kAdmin: return "admin";
+  }
+  return "admin";  // not reached; were it, the strictest name is the safe one
+}
 
 std::vector<std::string_view> segments(std::string_view path) {
   std::vector<std::string_view> out;
@@ -127,6 +144,19 @@ Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, IngestQueue* i
 }
 
 }  // namespace
+
+std::vector<RouteInfo> routeTable() {
+  std::vector<RouteInfo> out;
+  for (const auto& route : kRoutes) {
+    for (const auto& m : route.methods) {
+      if (m.handler == nullptr) continue;
+      out.push_back({.pattern = std::string(route.pattern),
+                     .method = std::string(m.method),
+                     .access = accessName(m.access)});
+    }
+  }
+  return out;
+}
 
 std::string_view Request::header(std::string_view name) const {
   for (const auto& [k, v] : headers) {
