@@ -1,6 +1,7 @@
 # api: the HTTP/JSON surface without a transport: request in, response out.
 add_library(ta_api STATIC
   src/router.cpp
+  src/auth.cpp
   src/json.cpp
   src/query.cpp
   src/atlas_info.cpp

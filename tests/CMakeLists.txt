@@ -36,8 +36,11 @@ ta_add_test_binary(sim_tests
   LIBS ta_sim)
 
 ta_add_test_binary(api_tests
-  SOURCES api/router_test.cpp api/submaps_test.cpp api/elevation_test.cpp api/atlas_info_test.cpp
+  SOURCES api/router_test.cpp api/auth_test.cpp api/submaps_test.cpp api/elevation_test.cpp api/atlas_info_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
+# The auth test reaches the router's private check (api/src/auth.hpp) for the
+# access levels whose routes arrive later.
+target_include_directories(api_tests PRIVATE ${PROJECT_SOURCE_DIR}/api/src)
 
 ta_add_test_binary(server_tests
   SOURCES server/health_test.cpp

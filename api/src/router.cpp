@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "auth.hpp"
 #include "handlers.hpp"
 #include "json.hpp"
 #include "ta/api/http.hpp"
@@ -14,11 +15,6 @@
 
 namespace ta::api {
 namespace {
-
-// Who may call a route: anyone (health), any reader (operator, admin, or
-// anonymous when the service allows it), a rover pushing its own scans, or
-// an admin.
-enum class Access { kPublic, kRead, kRover, kAdmin };
 
 struct MethodHandler {
   std::string_view method;  // HEAD is answered wherever GET is
@@ -85,8 +81,12 @@ std::string allowOf(const Route& route) {
   return allow;
 }
 
-Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, const Request& request) {
+Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storage::Atlas& atlas,
+                  const Request& request) {
   const std::string_view target = request.target;
+  // First of all, before a route or a parameter reads the target: a token
+  // there must not be looked up, echoed in an error, or accepted.
+  if (auto refused = refuseCredentialsInTarget(target); !refused.ok()) return problemFor(refused.error());
   const auto q = target.find('?');
   const std::string_view path = target.substr(0, q);
   const std::string_view query = q == std::string_view::npos ? std::string_view{} : target.substr(q + 1);
@@ -96,26 +96,30 @@ Response dispatch(const ServiceInfo& info, storage::Atlas& atlas, const Request&
     const auto captures = match(route.pattern, path_segments);
     if (!captures) continue;
     const std::string_view method = request.method == "HEAD" ? "GET" : std::string_view(request.method);
-    Handler handler = nullptr;
+    const MethodHandler* chosen = nullptr;
     for (const auto& m : route.methods) {
-      if (m.handler != nullptr && m.method == method) handler = m.handler;
+      if (m.handler != nullptr && m.method == method) chosen = &m;
     }
-    if (handler == nullptr) {
+    if (chosen == nullptr) {
       const std::string allow = allowOf(route);
       Response r = problem(405, "method_not_allowed",
                            std::string(route.pattern) + " answers " + allow + ", not " + quoteInput(request.method));
       r.headers.emplace_back("Allow", allow);
       return r;
     }
+    // Who calls comes before what they ask: a caller without the right
+    // token learns nothing from a validation error.
+    auto caller = authorize(request, chosen->access, atlas, options);
+    if (!caller.ok()) return problemFor(caller.error());
     auto params = QueryParams::parse(query);
     if (!params.ok()) return problemFor(params.error());
-    Call call{info, atlas, request, *params, {}, std::nullopt};
+    Call call{info, atlas, request, *params, {}, std::move(caller).value()};
     for (const auto raw : *captures) {
       auto decoded = percentDecode(raw, "path");
       if (!decoded.ok()) return problemFor(decoded.error());
       call.captures.push_back(std::move(decoded).value());
     }
-    auto response = handler(call);
+    auto response = chosen->handler(call);
     if (!response.ok()) return problemFor(response.error());
     return std::move(response).value();
   }
@@ -159,16 +163,21 @@ Response problem(int status, std::string_view title, std::string_view detail,
 }
 
 Response problemFor(const Error& error) {
-  return problem(httpStatusFor(error.code), errorCodeName(error.code), error.detail, error.where);
+  Response r = problem(httpStatusFor(error.code), errorCodeName(error.code), error.detail, error.where);
+  // RFC 9110 section 15.5.2: a 401 names the scheme that would succeed. No
+  // error="invalid_token" (RFC 6750): a missing and a bad token answer alike.
+  if (error.code == ErrorCode::kUnauthorized) r.headers.emplace_back("WWW-Authenticate", kWwwAuthenticate);
+  return r;
 }
 
-Service::Service(ServiceInfo info, storage::Atlas& atlas) : info_(std::move(info)), atlas_(&atlas) {}
+Service::Service(ServiceInfo info, storage::Atlas& atlas, ServiceOptions options)
+    : info_(std::move(info)), options_(options), atlas_(&atlas) {}
 
 Response Service::handle(const Request& request) const {
   // Nothing thrown (an allocation failure, a library bug) may cross into the
   // transport: it becomes a 500 like any other internal error.
   try {
-    return dispatch(info_, *atlas_, request);
+    return dispatch(info_, options_, *atlas_, request);
   } catch (const std::exception& e) {
     return problem(500, "internal", std::string("unexpected error: ") + e.what());
   }

@@ -1,5 +1,8 @@
 #pragma once
-// A Service over a private in-memory atlas, and plain-struct requests.
+// A Service over a private in-memory atlas, and plain-struct requests. The
+// harness holds an operator token and sends it with every request that does
+// not carry its own Authorization header, so tests of reads need not think
+// about tokens; callAnonymous sends none, makeToken adds more.
 
 #include <memory>
 #include <string>
@@ -11,15 +14,39 @@
 
 #include "storage/fixtures.hpp"
 #include "ta/api/service.hpp"
+#include "ta/storage/tokens.hpp"
 
 namespace ta::test {
 
 struct ApiHarness {
+  ApiHarness() = default;
+  explicit ApiHarness(api::ServiceOptions options) : service({"test", ":memory:"}, *atlas, options) {}
+
   std::unique_ptr<storage::Atlas> atlas = memoryAtlas();
+  std::string token = makeToken("harness-operator", storage::Role::kOperator);  // sent by call()
   api::Service service{{"test", ":memory:"}, *atlas};
 
+  // A new token of `role` stored under `name`; returns its text.
+  std::string makeToken(const std::string& name, storage::Role role) const {
+    auto text = storage::generateToken();
+    REQUIRE(text.ok());
+    REQUIRE(atlas->addToken(name, role, storage::tokenDigest(*text)).ok());
+    return *text;
+  }
+
+  // The request as given, adding "Authorization: Bearer <token>" unless it
+  // has an Authorization header already.
   api::Response call(const std::string& method, const std::string& target,
                      std::vector<std::pair<std::string, std::string>> headers = {}, std::string body = {}) const {
+    bool authorized = false;
+    for (const auto& h : headers) authorized = authorized || h.first == "authorization";
+    if (!authorized) headers.emplace_back("authorization", "Bearer " + token);
+    return callAnonymous(method, target, std::move(headers), std::move(body));
+  }
+  // The request exactly as given: no token unless `headers` has one.
+  api::Response callAnonymous(const std::string& method, const std::string& target,
+                              std::vector<std::pair<std::string, std::string>> headers = {},
+                              std::string body = {}) const {
     api::Request req;
     req.method = method;
     req.target = target;
@@ -28,6 +55,10 @@ struct ApiHarness {
     return service.handle(req);
   }
   api::Response get(const std::string& target) const { return call("GET", target); }
+  // GET with `token` as the bearer.
+  api::Response getAs(const std::string& bearer, const std::string& target) const {
+    return callAnonymous("GET", target, {{"authorization", "Bearer " + bearer}});
+  }
 
   // GET that must answer 200 with JSON.
   nlohmann::json getJson(const std::string& target) const {

@@ -313,12 +313,16 @@ TEST_CASE("a damaged mesh blob answers 500 problem+json naming the submap, never
   auto atlas = storage::Atlas::open(path);
   REQUIRE(atlas.ok());
   const api::Service service({"test", path}, **atlas);
+  const auto token = storage::generateToken();
+  REQUIRE(token.ok());
+  REQUIRE((*atlas)->addToken("ops", storage::Role::kOperator, storage::tokenDigest(*token)).ok());
   const std::string base = "/v1/submaps/" + std::to_string(id.value) + "/mesh";
   for (const std::string query : {"", "?frame=site", "?format=draco"}) {
     INFO(query);
     api::Request req;
     req.method = "GET";
     req.target = base + query;
+    req.headers = {{"authorization", "Bearer " + *token}};
     const auto body = problemOf(service.handle(req), 500);
     CHECK(body["title"] == "corrupt");
     CHECK(body["field"] == "submap " + std::to_string(id.value));
@@ -327,5 +331,6 @@ TEST_CASE("a damaged mesh blob answers 500 problem+json naming the submap, never
   api::Request req;
   req.method = "GET";
   req.target = "/v1/submaps/" + std::to_string(id.value);
+  req.headers = {{"authorization", "Bearer " + *token}};
   CHECK(service.handle(req).status == 200);
 }

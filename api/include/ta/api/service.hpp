@@ -47,6 +47,36 @@
 //
 // Unknown paths answer 404, known paths with another method 405 with Allow,
 // unknown query parameters 400 naming them.
+//
+// Tokens and roles (DESIGN.md): every route but /healthz needs
+// "Authorization: Bearer <token>" with a token made by `atlas token create`
+// (the scheme is case-insensitive; exactly one header with exactly one
+// token). Roles:
+//   operator  every read route above (GET, HEAD, POST /v1/elevation)
+//   admin     every read route, the admin routes (DEM, pose edits,
+//             deletes, compaction), and pushing scans for any rover
+//   rover     pushing scans only, and only scans whose rover_id is the
+//             token's name: a rover token's name IS its rover id
+// In that order the router answers, before any handler runs:
+//   400 (field "target", or the parameter's name) for a request target that
+//       carries a credential: a query parameter named access_token, token,
+//       api_key, ... or anything shaped like a token ("ta_" + 43 base64url
+//       characters), percent-encoded or not. Never looked up; revoke it.
+//   404 / 405 for the path and method, as above.
+//   401 for a missing, repeated, malformed, unknown or revoked token: one
+//       body for all of them (field "authorization") and the header
+//       WWW-Authenticate: Bearer realm="terrain-atlas".
+//   403 (field "authorization") for a valid token whose role the route
+//       does not take, naming the roles it does.
+// With ServiceOptions::allow_anonymous_reads a read route answers a
+// request without an Authorization header, and any valid token of any role;
+// a token that is sent is still checked (a bad one is 401, never anonymous).
+// A handler sees the caller in Call::caller (api/src/handlers.hpp): set for
+// every request that sent a valid token, empty for an anonymous read. The
+// router checks the role of a push but cannot know the scan's rover id: the
+// push handler calls mayPushFor (api/src/auth.hpp), 403 ("rover_id") when a
+// rover token pushes another rover's scan. Tokens are never logged or
+// echoed: no error quotes the Authorization header.
 
 #include <cstddef>
 #include <string>
@@ -63,16 +93,24 @@ struct ServiceInfo {
   std::string atlas_path;  // the atlas file served
 };
 
+struct ServiceOptions {
+  // true: read routes answer requests without a token (a local operator's
+  // console on a trusted network, `atlasd --allow-anonymous-reads`). Off by
+  // default: the atlas is not public.
+  bool allow_anonymous_reads = false;
+};
+
 class Service {
  public:
   // `atlas` must outlive the service.
-  Service(ServiceInfo info, storage::Atlas& atlas);
+  Service(ServiceInfo info, storage::Atlas& atlas, ServiceOptions options = {});
 
   // Routes the request (see above). Never throws.
   Response handle(const Request& request) const;
 
  private:
   ServiceInfo info_;
+  ServiceOptions options_;
   storage::Atlas* atlas_;
 };
 
