@@ -169,9 +169,10 @@ Status mayPushFor(const Call& call, std::string_view rover_id) {
   assert(call.caller && "mayPushFor on a route the router did not check");
   if (!call.caller) return unauthorized();
   if (call.caller->role == storage::Role::kAdmin) return {};
-  if (call.caller->role == storage::Role::kRover && call.caller->name == rover_id) return {};
+  const std::string_view own = storage::tokenRoverId(call.caller->name);
+  if (call.caller->role == storage::Role::kRover && own == rover_id) return {};
   return Error::forbidden("rover_id", "the token '" + call.caller->name + "' may push scans only for rover '" +
-                                          call.caller->name + "', not " + quoteInput(rover_id));
+                                          std::string(own) + "', not " + quoteInput(rover_id));
 }
 
 }  // namespace ta::api

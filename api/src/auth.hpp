@@ -3,7 +3,8 @@
 // handler, and the rover check the push handler runs once it knows the
 // scan's rover id. DESIGN.md's roles:
 //
-//   rover     pushes scans, only for its own rover id (the token's name)
+//   rover     pushes scans, only for its own rover id: the token's name,
+//             up to an optional "@label" (storage/tokens.hpp tokenRoverId)
 //   operator  reads
 //   admin     reads, DEM, pose edits, deletes, compaction, and may push
 //             scans for any rover (re-submitting a rover's scans that came
@@ -69,8 +70,8 @@ Result<std::optional<Caller>> authorize(const Request& request, Access access, s
                                         const ServiceOptions& options);
 
 // For the push handler, once it knows the scan's rover id: ok for an admin
-// (who may push for any rover) and for a rover whose token name is
-// `rover_id`; kForbidden ("rover_id") for a rover token of another name.
+// (who may push for any rover) and for a rover token whose name is
+// `rover_id` or `rover_id`@LABEL; kForbidden ("rover_id") otherwise.
 // Precondition: the router let the call through a kRover route, so
 // call.caller is set.
 Status mayPushFor(const Call& call, std::string_view rover_id);

@@ -18,7 +18,7 @@ namespace ta::api {
 
 // Who sent a request, from its bearer token; absent for anonymous reads.
 struct Caller {
-  std::string name;  // the token's name; for a rover token, the rover id it pushes for
+  std::string name;  // the token's name; a rover token's is ROVER_ID or ROVER_ID@LABEL (mayPushFor)
   storage::Role role = storage::Role::kOperator;
 };
 

@@ -121,12 +121,18 @@ bool digestsEqual(const Sha256Digest& a, const Sha256Digest& b) {
 
 bool validTokenName(std::string_view name) {
   if (name.empty() || name.size() > 64) return false;
-  for (const char c : name) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
-                    c == '_' || c == '-';
-    if (!ok) return false;
-  }
-  return true;
+  const auto at = name.find('@');
+  const auto part = [](std::string_view text) {
+    if (text.empty()) return false;
+    for (const char c : text) {
+      if (!isAlnum(c) && c != '.' && c != '_' && c != '-') return false;
+    }
+    return true;
+  };
+  if (at == std::string_view::npos) return part(name);
+  return part(name.substr(0, at)) && part(name.substr(at + 1));
 }
+
+std::string_view tokenRoverId(std::string_view name) { return name.substr(0, name.find('@')); }
 
 }  // namespace ta::storage

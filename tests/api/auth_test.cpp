@@ -274,6 +274,20 @@ TEST_CASE("the caller carries the token's name and role, and a rover may push on
   REQUIRE_FALSE(other.ok());
   CHECK(other.error().code == ErrorCode::kForbidden);
   CHECK(other.error().where == "rover_id");
+  // An operator never reaches a push handler (the router stops it); if one
+  // did, it could not push either.
+  const api::Call as_operator{info, *api.atlas, req, *params, {}, api::Caller{"ops", storage::Role::kOperator}};
+  CHECK_FALSE(api::mayPushFor(as_operator, "ops").ok());
+
+  // A second token of the same rover, told apart by its label.
+  const std::string relabelled = api.makeToken("rover-7@2027-03", storage::Role::kRover);
+  req.headers = {{"authorization", "Bearer " + relabelled}};
+  auto second = api::authorize(req, api::Access::kRover, *api.atlas, {});
+  REQUIRE(second.ok());
+  const api::Call as_second{info, *api.atlas, req, *params, {}, *second};
+  CHECK(api::mayPushFor(as_second, "rover-7").ok());
+  CHECK_FALSE(api::mayPushFor(as_second, "rover-7@2027-03").ok());
+  CHECK_FALSE(api::mayPushFor(as_second, "rover-8").ok());
 
   req.headers = {{"authorization", "Bearer " + admin}};
   auto admin_caller = api::authorize(req, api::Access::kRover, *api.atlas, {});

@@ -63,13 +63,20 @@ TEST_CASE("redactTokens hides whole and truncated tokens and keeps the rest of t
   CHECK(storage::redactTokens("") == "");
 }
 
-TEST_CASE("token names follow the rover id rule") {
+TEST_CASE("token names are a rover id with an optional @label") {
   CHECK(storage::validTokenName("rover-1"));
   CHECK(storage::validTokenName("ops.alice_2"));
+  CHECK(storage::validTokenName("rover-1@2027-03"));
   CHECK(storage::validTokenName(std::string(64, 'a')));
   CHECK_FALSE(storage::validTokenName(""));
   CHECK_FALSE(storage::validTokenName(std::string(65, 'a')));
   CHECK_FALSE(storage::validTokenName("rover 1"));
   CHECK_FALSE(storage::validTokenName("rover/1"));
   CHECK_FALSE(storage::validTokenName("r\xc3\xb6ver"));
+  CHECK_FALSE(storage::validTokenName("@label"));
+  CHECK_FALSE(storage::validTokenName("rover-1@"));
+  CHECK_FALSE(storage::validTokenName("rover-1@a@b"));
+
+  CHECK(storage::tokenRoverId("rover-1") == "rover-1");
+  CHECK(storage::tokenRoverId("rover-1@2027-03") == "rover-1");
 }

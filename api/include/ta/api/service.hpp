@@ -56,7 +56,10 @@
 //   admin     every read route, the admin routes (DEM, pose edits,
 //             deletes, compaction), and pushing scans for any rover
 //   rover     pushing scans only, and only scans whose rover_id is the
-//             token's name: a rover token's name IS its rover id
+//             token's name, up to an optional "@label": a rover token
+//             named "rover-1" or "rover-1@2027-03" pushes for rover-1
+//             (the label lets a rover get a new token: names stay taken
+//             after a revocation)
 // In that order the router answers, before any handler runs:
 //   400 (field "target", or the parameter's name) for a request target that
 //       carries a credential: a query parameter named access_token, token,

@@ -57,9 +57,17 @@ std::string redactTokens(std::string_view text);
 // with a stored one leaks nothing through timing.
 bool digestsEqual(const Sha256Digest& a, const Sha256Digest& b);
 
-// A token name `atlas token create` accepts: 1 to 64 characters of
-// A-Z a-z 0-9 . _ - — the sidecar's rule for rover ids, because a rover
-// token's name is the rover id it may push scans for.
+// A token name `atlas token create` accepts: ID or ID@LABEL, at most 64
+// characters, where ID and LABEL are non-empty runs of A-Z a-z 0-9 . _ -
+// (ID is the sidecar's rule for rover ids). A rover token pushes for the
+// rover whose id is ID, so "rover-1" and "rover-1@2027-03" both push for
+// rover-1: names are unique and stay taken after a revocation, and the
+// label is how a rover gets a new token (or two at once, while one
+// replaces the other).
 bool validTokenName(std::string_view name);
+
+// The ID part of a token name (all of it when it has no "@LABEL"): for a
+// rover token, the rover id it may push scans for.
+std::string_view tokenRoverId(std::string_view name);
 
 }  // namespace ta::storage
