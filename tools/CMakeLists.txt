@@ -10,5 +10,6 @@ add_executable(atlas
   check.cpp
   dem.cpp
   info.cpp
+  token.cpp
 )
 target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)

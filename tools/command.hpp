@@ -37,4 +37,7 @@ void addCheckCommand(CLI::App& root, CommandRunner& runner);
 void addDemCommand(CLI::App& root, CommandRunner& runner);
 void addInfoCommand(CLI::App& root, CommandRunner& runner);  // tools/info.cpp
 
+// `atlas token create|list|revoke --db ATLAS` (tools/token.cpp).
+void addTokenCommand(CLI::App& root, CommandRunner& runner);
+
 }  // namespace ta::tools

@@ -1,4 +1,4 @@
-// `atlas`: the offline command line (simulate, mesh, ingest, check, dem, info).
+// `atlas`: the offline command line (simulate, mesh, ingest, check, dem, info, token).
 #include <cstdio>
 #include <iostream>
 
@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
   ta::tools::addCheckCommand(app, runner);
   ta::tools::addDemCommand(app, runner);
   ta::tools::addInfoCommand(app, runner);
+  ta::tools::addTokenCommand(app, runner);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

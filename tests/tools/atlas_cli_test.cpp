@@ -1,4 +1,4 @@
-// The storage commands of `atlas` as a user runs them: exit codes, messages,
+// The storage and token commands of `atlas` as a user runs them: exit codes, messages,
 // and that bad input changes nothing.
 
 #include <fstream>
@@ -9,6 +9,7 @@
 #include "support/temp_dir.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/dem.hpp"
+#include "ta/storage/tokens.hpp"
 #include "tools/run_atlas.hpp"
 
 using ta::test::exitCode;
@@ -95,4 +96,66 @@ TEST_CASE("atlas check exits 4 and names the submap whose blob is damaged") {
   const auto missing = runAtlas({"check", "--db", (dir.path() / "none.db").string()}, kTimeout);
   CHECK(exitCode(missing) == 5);
   CHECK_FALSE(std::filesystem::exists(dir.path() / "none.db"));
+}
+
+TEST_CASE("atlas token create prints a token once that authenticates, list never shows it, revoke ends it") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "a.db").string();
+  const auto created = runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1"}, kTimeout);
+  INFO(created.output);
+  REQUIRE(exitCode(created) == 0);
+  // The token is the first line (stdout); the note after it went to stderr.
+  const std::string token = created.output.substr(0, created.output.find('\n'));
+  CHECK(ta::storage::looksLikeToken(token));
+  CHECK_THAT(created.output, Catch::Contains("created rover token 'rover-1'"));
+  {
+    auto atlas = ta::storage::Atlas::open(db);
+    REQUIRE(atlas.ok());
+    const auto found = (*atlas)->findToken(ta::storage::tokenDigest(token));
+    REQUIRE(found.ok());
+    REQUIRE(found->has_value());
+    CHECK((*found)->name == "rover-1");
+    CHECK((*found)->role == ta::storage::Role::kRover);
+  }
+  const auto ops = runAtlas({"token", "create", "--db", db, "--role", "operator", "--name", "ops-alice"}, kTimeout);
+  REQUIRE(exitCode(ops) == 0);
+
+  const auto list = runAtlas({"token", "list", "--db", db}, kTimeout);
+  CHECK(exitCode(list) == 0);
+  CHECK_THAT(list.output, Catch::Matches("(.|\n)*rover-1 +rover +20[0-9-]+T[0-9:.]+Z +-\n(.|\n)*"));
+  CHECK_THAT(list.output, Catch::Contains("ops-alice") && Catch::Contains("operator"));
+  CHECK_THAT(list.output, !Catch::Contains(token) && !Catch::Contains(token.substr(3, 12)));
+
+  CHECK(exitCode(runAtlas({"token", "revoke", "--db", db, "--name", "rover-1"}, kTimeout)) == 0);
+  {
+    auto atlas = ta::storage::Atlas::open(db);
+    REQUIRE(atlas.ok());
+    const auto found = (*atlas)->findToken(ta::storage::tokenDigest(token));
+    REQUIRE(found.ok());
+    CHECK_FALSE(found->has_value());
+  }
+  const auto after = runAtlas({"token", "list", "--db", db}, kTimeout);
+  CHECK_THAT(after.output, Catch::Matches("(.|\n)*rover-1 +rover +[0-9TZ:.-]+ +20[0-9-]+T[0-9:.]+Z\n(.|\n)*"));
+
+  // The name stays taken; a label gives the rover a new token.
+  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1"}, kTimeout)) == 1);
+  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1@2"}, kTimeout)) == 0);
+}
+
+TEST_CASE("atlas token refuses bad roles, names and unknown tokens with their exit codes") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "a.db").string();
+  const auto role = runAtlas({"token", "create", "--db", db, "--role", "boss", "--name", "x"}, kTimeout);
+  CHECK(exitCode(role) == 2);
+  CHECK_THAT(role.output, Catch::Contains("--role"));
+  const auto name = runAtlas({"token", "create", "--db", db, "--role", "admin", "--name", "a b"}, kTimeout);
+  CHECK(exitCode(name) == 2);
+  CHECK_THAT(name.output, Catch::Contains("--name"));
+  CHECK_FALSE(std::filesystem::exists(db));  // bad usage creates nothing
+  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "admin"}, kTimeout)) == 2);
+  CHECK(exitCode(runAtlas({"token", "list", "--db", db}, kTimeout)) == 5);  // no atlas there
+  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "admin", "--name", "root"}, kTimeout)) == 0);
+  const auto unknown = runAtlas({"token", "revoke", "--db", db, "--name", "nobody"}, kTimeout);
+  CHECK(exitCode(unknown) == 3);
+  CHECK_THAT(unknown.output, Catch::Contains("nobody"));
 }
