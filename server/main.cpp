@@ -9,6 +9,7 @@
 #include "http_server.hpp"
 #include "ta/api/service.hpp"
 #include "ta/storage/atlas.hpp"
+#include "ta/storage/tokens.hpp"
 
 namespace {
 
@@ -19,6 +20,7 @@ struct Options {
   std::string listen = "127.0.0.1:8080";
   ta::server::HttpServerConfig http;
   std::string log_level = "info";
+  ta::api::ServiceOptions service;
 };
 
 ta::Status parseListen(const std::string& text, ta::server::HttpServerConfig& http) {
@@ -82,6 +84,10 @@ int main(int argc, char** argv) {
   app.add_option("--max-connections", lim.max_connections, "connections served at once")
       ->envname("ATLASD_MAX_CONNECTIONS")
       ->capture_default_str();
+  app.add_flag("--allow-anonymous-reads", opt.service.allow_anonymous_reads,
+               "answer read routes without a token (a local operator's console on a trusted network); "
+               "writes still need one")
+      ->envname("ATLASD_ALLOW_ANONYMOUS_READS");
   app.add_option("--log-level", opt.log_level, "trace, debug, info, warn, error")
       ->envname("ATLASD_LOG_LEVEL")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
@@ -108,10 +114,13 @@ int main(int argc, char** argv) {
     std::cerr << "atlasd: " << atlas.error().message() << "\n";
     return 1;
   }
-  const ta::api::Service service({kVersion, opt.db_path}, **atlas);
+  const ta::api::Service service({kVersion, opt.db_path}, **atlas, opt.service);
+  // Never a header (Authorization stays out of every log) and never the
+  // query; a token a client put in the path itself is redacted (the api
+  // refuses that request, but the line is written anyway).
   ta::server::HttpServer server(opt.http, service, [](const ta::server::HttpServer::AccessRecord& r) {
-    spdlog::info("request method={} path={} status={} bytes={} ms={:.2f} remote={}", r.method, r.path,
-                 r.status, r.response_bytes, r.duration_ms, r.remote);
+    spdlog::info("request method={} path={} status={} bytes={} ms={:.2f} remote={}", r.method,
+                 ta::storage::redactTokens(r.path), r.status, r.response_bytes, r.duration_ms, r.remote);
   });
   const auto port = server.start();
   if (!port.ok()) {
@@ -121,8 +130,8 @@ int main(int argc, char** argv) {
   // Tests and scripts read this line to learn the port.
   std::printf("atlasd listening on http://%s:%u\n", opt.http.host.c_str(), unsigned{*port});
   std::fflush(stdout);
-  spdlog::info("serving atlas={} port={} io_threads={} request_threads={}", opt.db_path, *port,
-               opt.http.io_threads, opt.http.request_threads);
+  spdlog::info("serving atlas={} port={} io_threads={} request_threads={} anonymous_reads={}", opt.db_path, *port,
+               opt.http.io_threads, opt.http.request_threads, opt.service.allow_anonymous_reads);
   server.run();
   spdlog::info("stopped");
   return 0;

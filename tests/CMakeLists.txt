@@ -43,8 +43,8 @@ ta_add_test_binary(api_tests
 target_include_directories(api_tests PRIVATE ${PROJECT_SOURCE_DIR}/api/src)
 
 ta_add_test_binary(server_tests
-  SOURCES server/health_test.cpp
-  LIBS ta_meshing Boost::system Threads::Threads)
+  SOURCES server/health_test.cpp server/auth_test.cpp
+  LIBS ta_meshing ta_storage Boost::system Threads::Threads)
 target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
 add_dependencies(server_tests atlasd)
 

@@ -2,6 +2,7 @@
 // Starts a real atlasd on a loopback port chosen by the kernel (port 0) and
 // stops it with a signal; for integration tests only.
 
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -15,11 +16,18 @@
 
 namespace ta::test {
 
+// Where atlasd's log goes: the test's stderr by default, or a file the test
+// reads back (to check what is logged, and what never is).
+struct AtlasdLog {
+  std::string level = "warn";
+  std::string stderr_path;  // empty: inherit the test's stderr
+};
+
 class AtlasdProcess {
  public:
   // `args` are extra command-line options after --db and --listen.
   AtlasdProcess(const std::string& binary, const std::string& db_path,
-                const std::vector<std::string>& args = {}) {
+                const std::vector<std::string>& args = {}, const AtlasdLog& log = {}) {
     int out[2];
     if (pipe(out) != 0) throw std::runtime_error("pipe failed");
     pid_ = fork();
@@ -28,8 +36,14 @@ class AtlasdProcess {
       dup2(out[1], STDOUT_FILENO);
       close(out[0]);
       close(out[1]);
+      if (!log.stderr_path.empty()) {
+        const int err = open(log.stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (err < 0) _exit(126);
+        dup2(err, STDERR_FILENO);
+        close(err);
+      }
       std::vector<std::string> all = {binary, "--db", db_path, "--listen", "127.0.0.1:0",
-                                      "--log-level", "warn"};
+                                      "--log-level", log.level};
       all.insert(all.end(), args.begin(), args.end());
       std::vector<char*> argv;
       for (auto& a : all) argv.push_back(a.data());
