@@ -24,10 +24,21 @@ fi
 
 host=${LISTEN%:*}
 port=${LISTEN##*:}
+# A demo on the loopback interface answers reads without a token, so the
+# curl lines below work as printed; anywhere else reads need one.
+anonymous=()
+reads="reads need a token: $BUILD_DIR/tools/atlas token create --db $DB --role operator --name ops"
+case "$host" in
+  127.0.0.1|localhost|"[::1]")
+    anonymous=(--allow-anonymous-reads)
+    reads="anonymous reads are on (loopback only); writes need a token (atlas token create --help)"
+    ;;
+esac
 cat <<MSG
 
   terrain-atlas is starting on $DB
     health:     curl http://$host:$port/healthz
+    the atlas:  curl http://$host:$port/v1/atlas      ($reads)
     demo scans: $DEMO_DIR/ (PLY + sidecar JSON per scan, manifest.json, dem.asc, classes.asc)
     simulate:   $BUILD_DIR/tools/atlas simulate --help
     mesh one:   $BUILD_DIR/tools/atlas mesh $DEMO_DIR/scan_000.ply --sidecar $DEMO_DIR/scan_000.json -o /tmp/mesh.ply --stats /tmp/stats.json
@@ -35,4 +46,4 @@ cat <<MSG
   Stop with Ctrl-C.
 
 MSG
-exec "$BUILD_DIR/server/atlasd" --db "$DB" --listen "$LISTEN"
+exec "$BUILD_DIR/server/atlasd" --db "$DB" --listen "$LISTEN" "${anonymous[@]}"
