@@ -139,10 +139,10 @@ Result<std::optional<Caller>> authorize(const Request& request, Access access, s
 
   const storage::Sha256Digest digest = storage::tokenDigest(*token);
   TA_ASSIGN_OR_RETURN(const auto found, atlas.findToken(digest));
-  // SQLite found the row by comparing digests with memcmp; the comparison
-  // again in constant time is what the security of the check rests on, and
-  // leaks nothing about the token itself (timing would only tell about a
-  // digest, and SHA-256 is one way).
+  // SQLite found the row through its index, in a time that depends on the
+  // digest; that tells an attacker about digests only, and SHA-256 is one
+  // way, so nothing about a token. The constant-time comparison after it is
+  // the check itself, kept even though the lookup matched exactly.
   if (!found || !storage::digestsEqual(found->token_sha256, digest) || found->revoked_at_ms) {
     return unauthorized();
   }
@@ -169,8 +169,11 @@ Status mayPushFor(const Call& call, std::string_view rover_id) {
   assert(call.caller && "mayPushFor on a route the router did not check");
   if (!call.caller) return unauthorized();
   if (call.caller->role == storage::Role::kAdmin) return {};
+  if (call.caller->role != storage::Role::kRover) {
+    return Error::forbidden("authorization", "an operator token may not push scans");
+  }
   const std::string_view own = storage::tokenRoverId(call.caller->name);
-  if (call.caller->role == storage::Role::kRover && own == rover_id) return {};
+  if (own == rover_id) return {};
   return Error::forbidden("rover_id", "the token '" + call.caller->name + "' may push scans only for rover '" +
                                           std::string(own) + "', not " + quoteInput(rover_id));
 }
