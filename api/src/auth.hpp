@@ -71,7 +71,9 @@ Result<std::optional<Caller>> authorize(const Request& request, Access access, s
 
 // For the push handler, once it knows the scan's rover id: ok for an admin
 // (who may push for any rover) and for a rover token whose name is
-// `rover_id` or `rover_id`@LABEL; kForbidden ("rover_id") otherwise.
+// `rover_id` or `rover_id`@LABEL; kForbidden ("rover_id") for another
+// rover's scan, ("authorization") for an operator (whom the router already
+// stops).
 // Precondition: the router let the call through a kRover route, so
 // call.caller is set.
 Status mayPushFor(const Call& call, std::string_view rover_id);
