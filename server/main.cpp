@@ -12,6 +12,7 @@
 #include "ingest_workers.hpp"
 #include "ta/api/service.hpp"
 #include "ta/storage/atlas.hpp"
+#include "ta/storage/tokens.hpp"
 
 namespace {
 
@@ -23,6 +24,7 @@ struct Options {
   ta::server::HttpServerConfig http;
   ta::server::IngestConfig ingest;
   std::string log_level = "info";
+  ta::api::ServiceOptions service;
 };
 
 // One meshing thread per two cores: queries keep the rest.
@@ -111,6 +113,10 @@ int main(int argc, char** argv) {
       ->envname("ATLASD_MAX_ATTEMPTS")
       ->check(CLI::Range(1, 100))
       ->capture_default_str();
+  app.add_flag("--allow-anonymous-reads", opt.service.allow_anonymous_reads,
+               "answer read routes without a token (a local operator's console on a trusted network); "
+               "writes still need one")
+      ->envname("ATLASD_ALLOW_ANONYMOUS_READS");
   app.add_option("--log-level", opt.log_level, "trace, debug, info, warn, error")
       ->envname("ATLASD_LOG_LEVEL")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
@@ -163,10 +169,16 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (*recovered > 0) spdlog::info("recovered {} interrupted scans", *recovered);
-  const ta::api::Service service({kVersion, opt.db_path}, **atlas, &workers, &metrics);
+  opt.service.ingest = &workers;
+  opt.service.metrics = &metrics;
+  const ta::api::Service service({kVersion, opt.db_path}, **atlas, opt.service);
+  // Never a header (Authorization stays out of every log) and never the
+  // query; a token a client put in the path itself is redacted (the api
+  // refuses that request, but the line is written anyway).
   ta::server::HttpServer server(opt.http, service, [&metrics](const ta::server::HttpServer::AccessRecord& r) {
     metrics.observeRequest(r.route, r.method, r.status, r.duration_ms / 1e3);
-    spdlog::info("request method={} path={} status={} bytes={} ms={:.2f} remote={}", r.method, r.path,
+    spdlog::info("request method={} path={} status={} bytes={} ms={:.2f} remote={}", r.method,
+                 ta::storage::redactTokens(r.path),
                  r.status, r.response_bytes, r.duration_ms, r.remote);
   });
   const auto port = server.start();
@@ -177,9 +189,10 @@ int main(int argc, char** argv) {
   // Tests and scripts read this line to learn the port.
   std::printf("atlasd listening on http://%s:%u\n", opt.http.host.c_str(), unsigned{*port});
   std::fflush(stdout);
-  spdlog::info("serving atlas={} port={} io_threads={} request_threads={} mesh_workers={} pending_scans={}",
+  spdlog::info("serving atlas={} port={} io_threads={} request_threads={} mesh_workers={} pending_scans={} "
+               "anonymous_reads={}",
                opt.db_path, *port, opt.http.io_threads, opt.http.request_threads, opt.ingest.workers,
-               workers.pending());
+               workers.pending(), opt.service.allow_anonymous_reads);
   server.run();
   // Requests are drained; the scan each worker holds is finished, the rest
   // stay queued for the next start.

@@ -36,11 +36,12 @@ ta_add_test_binary(sim_tests
   LIBS ta_sim)
 
 ta_add_test_binary(api_tests
-  SOURCES api/router_test.cpp api/submaps_test.cpp api/elevation_test.cpp api/atlas_info_test.cpp
+  SOURCES api/router_test.cpp api/auth_test.cpp api/submaps_test.cpp api/elevation_test.cpp api/atlas_info_test.cpp
           api/scans_test.cpp api/multipart_test.cpp api/metrics_test.cpp
           api/ogc_test.cpp api/openapi_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
-# The parsers' rejection tests reach the module's private headers.
+# The parsers' rejection tests and the auth test reach the module's private
+# headers (multipart.hpp, auth.hpp).
 target_include_directories(api_tests PRIVATE ${PROJECT_SOURCE_DIR}/api/src)
 
 # api/openapi.json against the OpenAPI 3.1 schema, with Debian's python3 and
@@ -52,7 +53,7 @@ add_test(NAME "api_tests: api/openapi.json validates against the OpenAPI 3.1 sch
           ${PROJECT_SOURCE_DIR}/api/openapi.json ${CMAKE_CURRENT_SOURCE_DIR}/api/openapi-3.1-schema.json)
 
 ta_add_test_binary(server_tests
-  SOURCES server/health_test.cpp server/ingest_test.cpp server/bad_requests_test.cpp
+  SOURCES server/health_test.cpp server/ingest_test.cpp server/bad_requests_test.cpp server/auth_test.cpp
   LIBS ta_meshing ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json Boost::system Threads::Threads)
 target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
 add_dependencies(server_tests atlasd)

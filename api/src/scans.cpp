@@ -3,6 +3,7 @@
 
 #include <chrono>
 
+#include "auth.hpp"
 #include "handlers.hpp"
 #include "json.hpp"
 #include "multipart.hpp"
@@ -117,9 +118,9 @@ Result<Response> putScan(const Call& call) {
   if (scan.meta.scan_id != id) {
     return Error::invalid("meta.scan_id", "is " + scan.meta.scan_id.str() + " but the path says " + id.str());
   }
-  if (call.caller && call.caller->role == storage::Role::kRover && call.caller->name != scan.meta.rover_id) {
-    return Error::forbidden("meta.rover_id", "this token pushes for rover " + quoteInput(call.caller->name) +
-                                                 ", not " + quoteInput(scan.meta.rover_id));
+  if (auto may = mayPushFor(call, scan.meta.rover_id); !may.ok()) {
+    const auto& e = may.error();
+    return Error{e.code, e.where == "rover_id" ? "meta.rover_id" : e.where, e.detail};
   }
   TA_ASSIGN_OR_RETURN(scan.cloud, readPointsPart(*points_part));
 

@@ -28,26 +28,21 @@ struct FakeQueue : api::IngestQueue {
 };
 
 struct PushHarness {
-  std::unique_ptr<storage::Atlas> atlas = test::memoryAtlas();
   FakeQueue queue;
-  api::Service service{{"test", ":memory:"}, *atlas, &queue};
+  test::ApiHarness api{api::ServiceOptions{.allow_anonymous_reads = false, .ingest = &queue, .metrics = nullptr}};
+  // The simulator's scans come from rover "sim-rover-1".
+  std::string rover = api.makeToken("sim-rover-1", storage::Role::kRover);
 
   api::Response put(const std::string& id, const std::string& body,
-                    const std::string& content_type = test::formContentType()) const {
-    api::Request req;
-    req.method = "PUT";
-    req.target = "/v1/scans/" + id;
-    req.headers = {{"content-type", content_type}};
-    req.body = body;
-    return service.handle(req);
+                    const std::string& content_type = test::formContentType(), const std::string& bearer = {}) const {
+    return api.callAnonymous("PUT", "/v1/scans/" + id,
+                             {{"content-type", content_type}, {"authorization", "Bearer " + (bearer.empty() ? rover : bearer)}},
+                             body);
   }
-  api::Response push(const Scan& scan) const { return put(scan.meta.scan_id.str(), test::scanPushBody(scan)); }
-  api::Response get(const std::string& target) const {
-    api::Request req;
-    req.method = "GET";
-    req.target = target;
-    return api::settle(service.handle(req));
+  api::Response push(const Scan& scan, const std::string& bearer = {}) const {
+    return put(scan.meta.scan_id.str(), test::scanPushBody(scan), test::formContentType(), bearer);
   }
+  api::Response get(const std::string& target) const { return api::settle(api.get(target)); }
 };
 
 }  // namespace
@@ -65,7 +60,7 @@ TEST_CASE("a pushed scan is committed as queued and answered 202 with its record
   CHECK(r.headers.at(0) == std::pair<std::string, std::string>{"Location", "/v1/scans/" + scan.meta.scan_id.str()});
   CHECK(h.queue.queued == 1);
   // What was committed is what was sent.
-  auto stored = h.atlas->loadScan(scan.meta.scan_id);
+  auto stored = h.api.atlas->loadScan(scan.meta.scan_id);
   REQUIRE(stored.ok());
   CHECK(stored->cloud.points_s == scan.cloud.points_s);
   CHECK(stored->meta.rover_id == scan.meta.rover_id);
@@ -79,12 +74,12 @@ TEST_CASE("repeating a push answers as the first did; other content under the sa
   CHECK(again.status == 202);
   CHECK(json::parse(again.body)["scan_id"] == scan.meta.scan_id.str());
   CHECK(h.queue.queued == 1);  // no second wake-up, no second scan
-  CHECK(h.atlas->summary()->scans_queued == 1);
+  CHECK(h.api.atlas->summary()->scans_queued == 1);
 
   scan.cloud.points_s[0].x() += 0.01f;
   const auto body = test::problemOf(h.push(scan), 409);
   CHECK(body["field"] == "scan_id");
-  CHECK(h.atlas->summary()->scans_queued == 1);
+  CHECK(h.api.atlas->summary()->scans_queued == 1);
 }
 
 TEST_CASE("XYZ text is taken as scan points when sent as text") {
@@ -95,7 +90,7 @@ TEST_CASE("XYZ text is taken as scan points when sent as text") {
   const auto r = h.put(scan.meta.scan_id.str(), test::formBody(parts));
   INFO(r.body);
   REQUIRE(r.status == 202);
-  auto stored = h.atlas->loadScan(scan.meta.scan_id);
+  auto stored = h.api.atlas->loadScan(scan.meta.scan_id);
   REQUIRE(stored.ok());
   CHECK(stored->cloud.points_s.size() == scan.cloud.points_s.size());
 }
@@ -145,8 +140,25 @@ TEST_CASE("a bad push is refused with the status and field that say why, and que
     const auto body = problemOf(h.put(c.id, c.body, c.content_type), c.status);
     CHECK_THAT(body["field"].get<std::string>(), Catch::StartsWith(c.field));
   }
-  CHECK(h.atlas->summary()->scans_queued == 0);
+  CHECK(h.api.atlas->summary()->scans_queued == 0);
   CHECK(h.queue.queued == 0);
+}
+
+TEST_CASE("a rover pushes only its own scans; an admin pushes any; an operator or no token none") {
+  PushHarness h;
+  const Scan scan = test::simScan(8, 30, 6, 60, 2000);
+  const std::string other_rover = h.api.makeToken("rover-2", storage::Role::kRover);
+  CHECK(problemOf(h.push(scan, other_rover), 403)["field"] == "meta.rover_id");
+  CHECK(problemOf(h.push(scan, h.api.token), 403)["field"] == "authorization");  // the operator
+  const auto anonymous = h.api.callAnonymous("PUT", "/v1/scans/" + scan.meta.scan_id.str(),
+                                             {{"content-type", test::formContentType()}}, test::scanPushBody(scan));
+  problemOf(anonymous, 401);
+  CHECK(h.api.atlas->summary()->scans_queued == 0);
+  // A relabelled token of the same rover pushes for it too.
+  CHECK(h.push(scan, h.api.makeToken("sim-rover-1@2027-03", storage::Role::kRover)).status == 202);
+  const Scan second = test::simScan(9, 32, 6, 60, 2000);
+  CHECK(h.push(second, h.api.makeToken("ground-admin", storage::Role::kAdmin)).status == 202);
+  CHECK(h.api.atlas->summary()->scans_queued == 2);
 }
 
 TEST_CASE("a full meshing queue answers 503 with Retry-After, except to a retry of an accepted scan") {
@@ -158,7 +170,7 @@ TEST_CASE("a full meshing queue answers 503 with Retry-After, except to a retry 
   const auto refused = h.push(second);
   problemOf(refused, 503);
   CHECK(refused.headers.at(0) == std::pair<std::string, std::string>{"Retry-After", "7"});
-  CHECK(h.atlas->summary()->scans_queued == 1);
+  CHECK(h.api.atlas->summary()->scans_queued == 1);
   CHECK(h.push(first).status == 202);
 }
 
@@ -177,7 +189,7 @@ TEST_CASE("waiting on a scan answers once a worker has stored its submap") {
 
   std::thread worker([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    auto done = storage::processNextScan(*h.atlas, storage::IngestParams{});
+    auto done = storage::processNextScan(*h.api.atlas, storage::IngestParams{});
     REQUIRE(done.ok());
   });
   const auto r = h.get(target + "?wait_ms=60000");

@@ -8,6 +8,7 @@
 #include "support/http_client.hpp"
 #include "support/scan_push.hpp"
 #include "support/temp_dir.hpp"
+#include "support/tokens.hpp"
 
 using nlohmann::json;
 using Headers = std::vector<std::pair<std::string, std::string>>;
@@ -29,9 +30,11 @@ struct BadRequest {
 
 TEST_CASE("a table of bad requests is answered with the right 4xx problem and changes nothing") {
   ta::test::TempDir dir;
+  const std::string admin =
+      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(),
                                  {"--body-limit-bytes", "8000000", "--uri-limit-bytes", "2048"});
-  ta::test::HttpClient setup(server.port());
+  ta::test::HttpClient setup(server.port(), admin);
   const auto scan = ta::test::simScan(500, 10, 6, 0, 4000);
   const Headers form = {{"Content-Type", ta::test::formContentType()}};
   const std::string scan_path = "/v1/scans/" + scan.meta.scan_id.str();
@@ -109,7 +112,7 @@ TEST_CASE("a table of bad requests is answered with the right 4xx problem and ch
   for (const auto& c : cases) {
     INFO(c.what << ": " << c.method << " " << c.target.substr(0, 80));
     // A fresh connection each: a transport error closes the connection.
-    ta::test::HttpClient client(server.port());
+    ta::test::HttpClient client(server.port(), admin);
     ta::test::HttpReply r;
     if (c.status == 413) {
       // Only the header: the answer must come before the body is read.
@@ -131,7 +134,7 @@ TEST_CASE("a table of bad requests is answered with the right 4xx problem and ch
       CHECK_THAT(problem["field"].get<std::string>(), Catch::StartsWith(c.field));
     }
   }
-  ta::test::HttpClient after(server.port());
+  ta::test::HttpClient after(server.port(), admin);
   CHECK(after.request("GET", "/v1/atlas").body == before);
   CHECK(json::parse(after.request("GET", scan_path).body) == record);
   CHECK(after.request("GET", other_id).status == 404);

@@ -15,6 +15,7 @@
 #include "support/http_client.hpp"
 #include "support/scan_push.hpp"
 #include "support/temp_dir.hpp"
+#include "support/tokens.hpp"
 #include "ta/meshing/point_io.hpp"
 
 using nlohmann::json;
@@ -53,11 +54,17 @@ std::vector<ta::Scan> flatScans(int n, std::size_t points, std::uint64_t first_i
 
 TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downloads return") {
   ta::test::TempDir dir;
+  const std::string admin =
+      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
-  ta::test::HttpClient client(server.port());
+  ta::test::HttpClient client(server.port(), admin);
+  // Pushed as the rover does, with its own token; read back as an admin.
+  const std::string rover =
+      ta::test::addToken((dir.path() / "atlas.db").string(), "sim-rover-1", ta::storage::Role::kRover);
+  ta::test::HttpClient rover_link(server.port(), rover);
   const auto scans = flatScans(3, 6000);
   for (const auto& scan : scans) {
-    const auto r = push(client, scan);
+    const auto r = push(rover_link, scan);
     INFO(r.body);
     REQUIRE(r.status == 202);
     CHECK(r.header("Location") == "/v1/scans/" + scan.meta.scan_id.str());
@@ -109,17 +116,19 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
 
 TEST_CASE("a push retried after a dropped connection is stored once") {
   ta::test::TempDir dir;
+  const std::string admin =
+      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
   const auto scan = flatScans(1, 3000).front();
   const std::string body = ta::test::scanPushBody(scan);
   {
     // The link drops halfway through the body: nothing is committed.
-    ta::test::HttpClient dropped(server.port());
+    ta::test::HttpClient dropped(server.port(), admin);
     dropped.sendRaw("PUT /v1/scans/" + scan.meta.scan_id.str() + " HTTP/1.1\r\nHost: a\r\nContent-Type: " +
                     ta::test::formContentType() + "\r\nContent-Length: " + std::to_string(body.size()) +
                     "\r\n\r\n" + body.substr(0, body.size() / 2));
   }
-  ta::test::HttpClient client(server.port());
+  ta::test::HttpClient client(server.port(), admin);
   const auto first = push(client, scan);
   REQUIRE(first.status == 202);
   // The answer to the retry was lost too: the rover pushes once more.
@@ -134,17 +143,19 @@ TEST_CASE("a push retried after a dropped connection is stored once") {
 
 TEST_CASE("every scan answered 202 is processed after atlasd is killed and started again") {
   ta::test::TempDir dir;
+  const std::string admin =
+      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
   const std::string db = (dir.path() / "atlas.db").string();
   const auto scans = flatScans(6, 20000, 200);
   {
     ta::test::AtlasdProcess server(kAtlasd, db, {"--mesh-workers", "1"});
-    ta::test::HttpClient client(server.port());
+    ta::test::HttpClient client(server.port(), admin);
     for (const auto& scan : scans) REQUIRE(push(client, scan).status == 202);
     // Killed with scans queued and one (likely) half-meshed.
     server.stop(SIGKILL);
   }
   ta::test::AtlasdProcess server(kAtlasd, db);
-  ta::test::HttpClient client(server.port());
+  ta::test::HttpClient client(server.port(), admin);
   for (const auto& scan : scans) {
     const auto record = awaitScan(client, scan.meta.scan_id);
     INFO(record.dump());
@@ -155,12 +166,14 @@ TEST_CASE("every scan answered 202 is processed after atlasd is killed and start
 
 TEST_CASE("queries keep answering while scans are being meshed") {
   ta::test::TempDir dir;
+  const std::string admin =
+      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
   const auto scans = flatScans(4, 20000, 300);
   std::atomic<bool> done{false};
   std::atomic<int> reads{0}, failures{0};
   std::thread reader([&] {
-    ta::test::HttpClient c(server.port());
+    ta::test::HttpClient c(server.port(), admin);
     while (!done) {
       const auto r = c.request("GET", "/v1/submaps?bbox=0,0,60,30&limit=50");
       if (r.status == 200) {
@@ -170,7 +183,7 @@ TEST_CASE("queries keep answering while scans are being meshed") {
       }
     }
   });
-  ta::test::HttpClient client(server.port());
+  ta::test::HttpClient client(server.port(), admin);
   for (const auto& scan : scans) REQUIRE(push(client, scan).status == 202);
   for (const auto& scan : scans) CHECK(awaitScan(client, scan.meta.scan_id)["status"] == "done");
   done = true;
@@ -181,9 +194,11 @@ TEST_CASE("queries keep answering while scans are being meshed") {
 
 TEST_CASE("a full meshing queue answers 503 with Retry-After") {
   ta::test::TempDir dir;
+  const std::string admin =
+      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(),
                                  {"--ingest-queue-limit", "1", "--mesh-workers", "1"});
-  ta::test::HttpClient client(server.port());
+  ta::test::HttpClient client(server.port(), admin);
   const auto scans = flatScans(4, 60000, 400);
   int refused = 0;
   for (const auto& scan : scans) {

@@ -20,7 +20,7 @@ trap cleanup EXIT
 
 "$atlas" simulate --campaign 12 --points 4000 --threads 1 --out "$work/scans" >/dev/null 2>&1
 "$atlas" ingest "$work/scans" --db "$work/a.db" >/dev/null 2>&1
-"$atlasd" --db "$work/a.db" --listen 127.0.0.1:0 >"$work/out" 2>"$work/err" &
+"$atlasd" --db "$work/a.db" --listen 127.0.0.1:0 --allow-anonymous-reads >"$work/out" 2>"$work/err" &
 pid=$!
 for _ in $(seq 100); do grep -q listening "$work/out" && break; sleep 0.1; done
 url=$(grep -o 'http://[0-9.:]*' "$work/out" | head -n 1)

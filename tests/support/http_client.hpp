@@ -34,11 +34,21 @@ class HttpClient {
     socket_.connect(ep);
   }
 
+  // Sends "Authorization: Bearer <bearer>" with every request.
+  HttpClient(unsigned short port, const std::string& bearer) : HttpClient(port) {
+    setDefaultHeader("Authorization", "Bearer " + bearer);
+  }
+
+  // A header sent with every request (unless the request sets it itself),
+  // e.g. "Authorization".
+  void setDefaultHeader(const std::string& name, const std::string& value) { defaults_.emplace_back(name, value); }
+
   HttpReply request(const std::string& method, const std::string& target, const std::string& body = {},
                     const std::vector<std::pair<std::string, std::string>>& headers = {}) {
     namespace http = boost::beast::http;
     http::request<http::string_body> req(http::string_to_verb(method), target, 11);
     req.set(http::field::host, "127.0.0.1");
+    for (const auto& [k, v] : defaults_) req.set(k, v);
     for (const auto& [k, v] : headers) req.set(k, v);
     req.body() = body;
     req.prepare_payload();
@@ -76,6 +86,7 @@ class HttpClient {
   boost::asio::io_context ioc_;
   boost::asio::ip::tcp::socket socket_;
   boost::beast::flat_buffer buffer_;
+  std::vector<std::pair<std::string, std::string>> defaults_;
 };
 
 }  // namespace ta::test

@@ -71,6 +71,39 @@
 //
 // Unknown paths answer 404, known paths with another method 405 with Allow,
 // unknown query parameters 400 naming them.
+//
+// Tokens and roles (DESIGN.md): every route but /healthz needs
+// "Authorization: Bearer <token>" with a token made by `atlas token create`
+// (the scheme is case-insensitive; exactly one header with exactly one
+// token). Roles:
+//   operator  every read route above (GET, HEAD, POST /v1/elevation)
+//   admin     every read route, the admin routes (DEM, pose edits,
+//             deletes, compaction), and pushing scans for any rover
+//   rover     pushing scans only, and only scans whose rover_id is the
+//             token's name, up to an optional "@label": a rover token
+//             named "rover-1" or "rover-1@2027-03" pushes for rover-1
+//             (the label lets a rover get a new token: names stay taken
+//             after a revocation)
+// In that order the router answers, before any handler runs:
+//   400 (field "target", or the parameter's name) for a request target that
+//       carries a credential: a query parameter named access_token, token,
+//       api_key, ... or anything shaped like a token ("ta_" + 43 base64url
+//       characters), percent-encoded or not. Never looked up; revoke it.
+//   404 / 405 for the path and method, as above.
+//   401 for a missing, repeated, malformed, unknown or revoked token: one
+//       body for all of them (field "authorization") and the header
+//       WWW-Authenticate: Bearer realm="terrain-atlas".
+//   403 (field "authorization") for a valid token whose role the route
+//       does not take, naming the roles it does.
+// With ServiceOptions::allow_anonymous_reads a read route answers a
+// request without an Authorization header, and any valid token of any role;
+// a token that is sent is still checked (a bad one is 401, never anonymous).
+// A handler sees the caller in Call::caller (api/src/handlers.hpp): set for
+// every request that sent a valid token, empty for an anonymous read. The
+// router checks the role of a push but cannot know the scan's rover id: the
+// push handler calls mayPushFor (api/src/auth.hpp), 403 ("rover_id") when a
+// rover token pushes another rover's scan. Tokens are never logged or
+// echoed: no error quotes the Authorization header.
 
 #include <cstddef>
 #include <string>
@@ -108,22 +141,32 @@ std::vector<RouteInfo> routeTable();
 // embedded at build time), as JSON text.
 std::string_view openApiDocument();
 
+struct ServiceOptions {
+  // true: read routes answer requests without a token (a local operator's
+  // console on a trusted network, `atlasd --allow-anonymous-reads`). Off by
+  // default: the atlas is not public.
+  bool allow_anonymous_reads = false;
+  // The meshing pool pushed scans are handed to. Without one, pushed scans
+  // are committed but nothing here meshes them (another process may:
+  // `atlas ingest` resumes a queue).
+  IngestQueue* ingest = nullptr;
+  // The server's counters; without them /metrics has only the atlas's gauges.
+  Metrics* metrics = nullptr;
+};
+
 class Service {
  public:
-  // `atlas` (and `ingest` and `metrics`, when given) must outlive the
-  // service. Without an ingest queue, pushed scans are committed but nothing
-  // here meshes them (another process may: `atlas ingest` resumes a queue).
-  // Without metrics, /metrics has only the atlas's gauges.
-  Service(ServiceInfo info, storage::Atlas& atlas, IngestQueue* ingest = nullptr, Metrics* metrics = nullptr);
+  // `atlas` (and options.ingest and options.metrics, when set) must outlive
+  // the service.
+  Service(ServiceInfo info, storage::Atlas& atlas, ServiceOptions options = {});
 
   // Routes the request (see above). Never throws.
   Response handle(const Request& request) const;
 
  private:
   ServiceInfo info_;
+  ServiceOptions options_;
   storage::Atlas* atlas_;
-  IngestQueue* ingest_;
-  Metrics* metrics_;
 };
 
 }  // namespace ta::api
