@@ -49,7 +49,7 @@ add_dependencies(server_tests atlasd)
 file(GLOB ta_storage_test_sources CONFIGURE_DEPENDS storage/*_test.cpp)
 ta_add_test_binary(storage_tests
   SOURCES ${ta_storage_test_sources}
-  LIBS ta_storage ta_sim SQLite::SQLite3)
+  LIBS ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
 
 # Tools run as child processes (the crash test kills them).

@@ -15,7 +15,7 @@
 #include "draco/compression/encode.h"
 #include "draco/core/decoder_buffer.h"
 #include "draco/core/encoder_buffer.h"
-#include "draco/mesh/mesh.h"
+#include "draco_mesh.hpp"
 
 namespace ta::storage {
 namespace {
@@ -54,38 +54,39 @@ QuantizationBox quantizationBoxOf(const Mesh& mesh) {
   return {static_cast<double>(range), static_cast<double>(max_abs)};
 }
 
-Status validateForEncoding(const Mesh& mesh) {
+}  // namespace
+
+Status validateForDraco(const Mesh& mesh, const std::string& where) {
   if (mesh.vertices_s.empty() || mesh.triangles.empty()) {
-    return Error::invalid("draco", "the mesh has " + std::to_string(mesh.vertexCount()) + " vertices and " +
+    return Error::invalid(where, "the mesh has " + std::to_string(mesh.vertexCount()) + " vertices and " +
                                        std::to_string(mesh.triangleCount()) + " triangles; nothing to encode");
   }
   // Draco's corner indices are 32-bit signed (3 per face); its point ids 32-bit.
   if (mesh.triangles.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max() / 3) ||
       mesh.vertices_s.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
-    return Error::invalid("draco", "the mesh is too large for Draco (" + std::to_string(mesh.triangleCount()) +
+    return Error::invalid(where, "the mesh is too large for Draco (" + std::to_string(mesh.triangleCount()) +
                                        " triangles, " + std::to_string(mesh.vertexCount()) + " vertices)");
   }
   for (std::size_t i = 0; i < mesh.vertices_s.size(); ++i) {
     if (!mesh.vertices_s[i].allFinite()) {
-      return Error::invalid("draco", "vertex " + std::to_string(i) + " has a non-finite coordinate");
+      return Error::invalid(where, "vertex " + std::to_string(i) + " has a non-finite coordinate");
     }
   }
   const std::size_t n = mesh.vertices_s.size();
   for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
     const auto& t = mesh.triangles[i];
     if (t[0] >= n || t[1] >= n || t[2] >= n) {
-      return Error::invalid("draco", "triangle " + std::to_string(i) + " indexes past the " + std::to_string(n) +
+      return Error::invalid(where, "triangle " + std::to_string(i) + " indexes past the " + std::to_string(n) +
                                          " vertices");
     }
     // Draco would drop such a face silently; say so instead.
     if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
-      return Error::invalid("draco", "triangle " + std::to_string(i) + " repeats a vertex");
+      return Error::invalid(where, "triangle " + std::to_string(i) + " repeats a vertex");
     }
   }
   return {};
 }
 
-// draco::Mesh can be neither copied nor moved: filled in place.
 void fillDraco(const Mesh& mesh, draco::Mesh& out) {
   const auto n = static_cast<std::uint32_t>(mesh.vertices_s.size());
   out.set_num_points(n);
@@ -103,6 +104,8 @@ void fillDraco(const Mesh& mesh, draco::Mesh& out) {
                 {draco::PointIndex(t[0]), draco::PointIndex(t[1]), draco::PointIndex(t[2])});
   }
 }
+
+namespace {
 
 Result<Mesh> fromDraco(const draco::Mesh& in, const std::string& where) {
   const draco::PointAttribute* att = in.GetNamedAttribute(draco::GeometryAttribute::POSITION);
@@ -194,13 +197,19 @@ Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_erro
   return encodeDraco(mesh, max_quantization_error_m, DracoSpeed{});
 }
 
-Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_error_m, const DracoSpeed& speed) {
-  TA_RETURN_IF_ERROR(validateForEncoding(mesh));
+Result<DracoQuantization> quantizationFor(const Mesh& mesh, double max_quantization_error_m) {
   const QuantizationBox box = quantizationBoxOf(mesh);
   TA_ASSIGN_OR_RETURN(const int bits, positionBitsFor(box.range_m, max_quantization_error_m, box.max_abs_m));
+  return DracoQuantization{bits, quantizationErrorBound(bits, box.range_m, box.max_abs_m)};
+}
+
+Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_error_m, const DracoSpeed& speed) {
+  TA_RETURN_IF_ERROR(validateForDraco(mesh, "draco"));
+  TA_ASSIGN_OR_RETURN(const DracoQuantization quantization, quantizationFor(mesh, max_quantization_error_m));
+  const int bits = quantization.position_bits;
   DracoEncoding out;
   out.position_bits = bits;
-  out.quantization_error_m = quantizationErrorBound(bits, box.range_m, box.max_abs_m);
+  out.quantization_error_m = quantization.quantization_error_m;
   try {
     draco::Mesh dm;
     fillDraco(mesh, dm);

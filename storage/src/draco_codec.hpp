@@ -68,6 +68,21 @@ double quantizationErrorBound(int position_bits, double extent_m, double max_abs
 Result<int> positionBitsFor(double extent_m, double max_quantization_error_m);
 Result<int> positionBitsFor(double extent_m, double max_quantization_error_m, double max_abs_coordinate_m);
 
+// The position bits and error bound encodeDraco picks for this mesh and
+// budget (over the mesh's own bounding box). Precondition: the mesh has a
+// vertex. Errors as positionBitsFor.
+struct DracoQuantization {
+  int position_bits = 0;
+  double quantization_error_m = 0;
+};
+Result<DracoQuantization> quantizationFor(const Mesh& mesh, double max_quantization_error_m);
+
+// What encodeDraco refuses before Draco sees the mesh, kInvalid at `where`:
+// no vertices or triangles, a triangle index out of range or repeated within
+// its triangle (Draco would drop that face silently), a non-finite
+// coordinate, a mesh too large for Draco's 32-bit corner indices.
+Status validateForDraco(const Mesh& mesh, const std::string& where);
+
 // Encodes a mesh (float positions in S, triangles) with Draco's edgebreaker
 // mesh compression and the fewest position bits whose bound is at most
 // max_quantization_error_m over this mesh's own bounding box; the bound is
