@@ -7,6 +7,7 @@
 #include "json.hpp"
 #include "ta/meshing/mesh.hpp"
 #include "ta/meshing/time.hpp"
+#include "ta/storage/glb.hpp"
 
 namespace ta::api {
 namespace {
@@ -154,9 +155,8 @@ Result<Response> getSubmapMesh(const Call& call) {
   const std::string* frame_text = call.query.find("frame");
   const std::string format = format_text ? *format_text : "ply";
   const std::string frame = frame_text ? *frame_text : "sensor";
-  if (format == "glb") return Error::invalid("format", "glb is not served yet; ask format=ply or format=draco");
-  if (format != "ply" && format != "draco") {
-    return Error::invalid("format", "must be ply or draco, got " + quoteInput(format));
+  if (format != "ply" && format != "draco" && format != "glb" && format != "glb-plain") {
+    return Error::invalid("format", "must be ply, draco, glb or glb-plain, got " + quoteInput(format));
   }
   if (frame != "sensor" && frame != "site") {
     return Error::invalid("frame", "must be sensor or site, got " + quoteInput(frame));
@@ -172,6 +172,20 @@ Result<Response> getSubmapMesh(const Call& call) {
     }
     TA_ASSIGN_OR_RETURN(auto bytes, call.atlas.submapDraco(id));
     return bytesResponse(std::move(bytes), "application/x-draco", name + ".drc");
+  }
+
+  if (format == "glb" || format == "glb-plain") {
+    TA_ASSIGN_OR_RETURN(const auto record, call.atlas.submap(id));
+    TA_ASSIGN_OR_RETURN(const auto mesh, call.atlas.submapMesh(id));
+    storage::GlbOptions options;
+    options.draco = format == "glb";
+    // Re-quantizing the decoded mesh within the stored blob's own bound: a
+    // GLB vertex is within twice quantization_error_m of the built mesh.
+    if (record.quantization_error_m > 0) options.max_quantization_error_m = record.quantization_error_m;
+    // The pose rides in the node matrix, not in the float vertices (glb.hpp).
+    if (frame == "site") options.T_WS = record.T_WS;
+    TA_ASSIGN_OR_RETURN(auto glb, storage::encodeGlb(mesh, options));
+    return bytesResponse(std::move(glb.bytes), "model/gltf-binary", name + ".glb");
   }
 
   std::optional<Pose> T_WS;

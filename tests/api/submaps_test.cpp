@@ -291,9 +291,6 @@ TEST_CASE("a Draco mesh is the stored blob, in the sensor frame only") {
   CHECK(api.get(base + "?format=draco&frame=sensor").body == *blob);
 
   CHECK(problemOf(api.get(base + "?format=draco&frame=site"), 400)["field"] == "frame");
-  const auto glb = problemOf(api.get(base + "?format=glb"), 400);
-  CHECK(glb["field"] == "format");
-  CHECK_THAT(glb["detail"].get<std::string>(), Catch::Contains("glb"));
   CHECK(problemOf(api.get(base + "?format=obj"), 400)["field"] == "format");
   CHECK(problemOf(api.get(base + "?format="), 400)["field"] == "format");
   CHECK(problemOf(api.get(base + "?frame=world"), 400)["field"] == "frame");

@@ -26,7 +26,16 @@
 //                                     uchar/uint faces), application/octet-stream
 //        ?format=draco                the stored Draco blob, application/x-draco,
 //                                     sensor frame only
+//        ?format=glb                  binary glTF 2.0, model/gltf-binary, the
+//                                     primitive Draco-compressed (KHR_draco_mesh_
+//                                     compression, required) within the stored
+//                                     blob's quantization_error_m again
+//        ?format=glb-plain            the same without Draco: float positions,
+//                                     exact
 //        &frame=sensor (default)|site vertices in S, or mapped by the submap's T_WS
+//                                     (GLB: vertices stay in S, the node matrix
+//                                     carries T_WS and z-up -> glTF's y-up;
+//                                     storage/glb.hpp)
 //                                     Content-Disposition names the file
 //   GET  /v1/scans/{scan_id}          the queue's record: status, error | null,
 //                                     attempts, received_at(_ms), submap_id | null, ...
