@@ -7,6 +7,7 @@ add_library(ta_api STATIC
   src/submaps.cpp
   src/scans.cpp
   src/elevation.cpp
+  src/admin.cpp
 )
 target_include_directories(ta_api PUBLIC include)
 target_link_libraries(ta_api

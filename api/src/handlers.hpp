@@ -3,7 +3,7 @@
 // validates its input, makes (as far as storage allows) one storage call and
 // turns the result into JSON; an Error it returns becomes a problem+json
 // response through problemFor (router.cpp), so a handler never builds error
-// responses itself.
+// responses itself — except 428 (admin.cpp), an HTTP notion with no ErrorCode.
 
 #include <optional>
 #include <string>
@@ -42,6 +42,14 @@ Result<Response> getGraph(const Call& call);   // GET /v1/graph?submap=ID
 Result<Response> listSubmaps(const Call& call);    // GET /v1/submaps?bbox=...
 Result<Response> getSubmap(const Call& call);      // GET /v1/submaps/{id}
 Result<Response> getSubmapMesh(const Call& call);  // GET /v1/submaps/{id}/mesh
+
+// admin.cpp: the admin writes. Each validates all of its input before its one
+// storage call (one transaction), so an error changes nothing.
+Result<Response> patchSubmapPose(const Call& call);  // PATCH /v1/submaps/{id}/pose
+Result<Response> deleteSubmap(const Call& call);     // DELETE /v1/submaps/{id}
+Result<Response> putDem(const Call& call);           // PUT /v1/dem (ESRI ASCII grid)
+Result<Response> postGraphEdge(const Call& call);    // POST /v1/graph
+Result<Response> deleteGraphEdge(const Call& call);  // DELETE /v1/graph/{edge_id}
 
 // scans.cpp
 Result<Response> getScan(const Call& call);  // GET /v1/scans/{scan_id}

@@ -1,7 +1,12 @@
 #include "json.hpp"
 
+#include <cctype>
+#include <cmath>
 #include <cstdio>
+#include <functional>
+#include <vector>
 
+#include "ta/meshing/json_limits.hpp"
 #include "ta/meshing/time.hpp"
 
 namespace ta::api {
@@ -44,6 +49,77 @@ std::string hex(const storage::Sha256Digest& d) {
   for (const auto b : d) {
     std::snprintf(buf, sizeof buf, "%02x", b);
     out += buf;
+  }
+  return out;
+}
+
+// Follows nlohmann-json's parse events to know which field it is reading,
+// so a parse error (a number past double, a bad literal) can name it.
+class FieldTracker {
+ public:
+  bool operator()(int /*depth*/, Json::parse_event_t event, Json& parsed) {
+    switch (event) {
+      case Json::parse_event_t::object_start: levels_.push_back({false, 0, {}}); break;
+      case Json::parse_event_t::array_start: levels_.push_back({true, 0, {}}); break;
+      case Json::parse_event_t::key:
+        if (!levels_.empty() && parsed.is_string()) levels_.back().key = parsed.get<std::string>().substr(0, 60);
+        break;
+      case Json::parse_event_t::object_end:
+      case Json::parse_event_t::array_end:
+        if (!levels_.empty()) levels_.pop_back();
+        elementDone();
+        break;
+      case Json::parse_event_t::value: elementDone(); break;
+    }
+    return true;
+  }
+
+  // The field being read: "t[2]", "T_from_to.q", or "" at the top.
+  std::string path() const {
+    std::string out;
+    for (const auto& level : levels_) {
+      if (level.array) {
+        out += "[" + std::to_string(level.index) + "]";
+      } else if (!level.key.empty()) {
+        out = fieldPath(out, level.key);
+      } else {
+        break;
+      }
+    }
+    return out;
+  }
+
+ private:
+  struct Level {
+    bool array = false;
+    std::size_t index = 0;  // the element being read, in an array
+    std::string key;        // the member being read, in an object (empty between members)
+  };
+
+  void elementDone() {
+    if (levels_.empty()) return;
+    if (levels_.back().array) {
+      ++levels_.back().index;
+    } else {
+      levels_.back().key.clear();
+    }
+  }
+
+  std::vector<Level> levels_;
+};
+
+Result<std::vector<double>> finiteNumbers(const Json& j, std::size_t n, const std::string& where) {
+  if (!j.is_array() || j.size() != n) {
+    return Error::invalid(where, "must be an array of " + std::to_string(n) + " numbers" +
+                                     (j.is_array() ? ", got " + std::to_string(j.size()) : std::string()));
+  }
+  std::vector<double> out;
+  out.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::string at = where + "[" + std::to_string(i) + "]";
+    if (!j[i].is_number()) return Error::invalid(at, "must be a number");
+    out.push_back(j[i].get<double>());
+    if (!std::isfinite(out.back())) return Error::invalid(at, "must be finite");
   }
   return out;
 }
@@ -190,6 +266,96 @@ Json elevationJson(double x_m, double y_m, const storage::Elevation& e) {
   j["source"] = storage::elevationSourceName(e.source);
   j["submap_id"] = e.submap ? Json(e.submap->value) : Json(nullptr);
   return j;
+}
+
+std::string etagOf(const storage::SubmapRecord& s) {
+  return "\"" + std::to_string(s.id.value) + "-" + std::to_string(s.version) + "\"";
+}
+
+std::string mediaTypeOf(std::string_view content_type) {
+  const auto semi = content_type.find(';');
+  std::string_view t = content_type.substr(0, semi);
+  while (!t.empty() && (t.front() == ' ' || t.front() == '\t')) t.remove_prefix(1);
+  while (!t.empty() && (t.back() == ' ' || t.back() == '\t')) t.remove_suffix(1);
+  std::string out(t);
+  for (auto& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+std::string fieldPath(const std::string& parent, std::string_view key) {
+  return parent.empty() ? std::string(key) : parent + "." + std::string(key);
+}
+
+Result<Json> parseJsonBody(const Request& request, std::size_t max_bytes) {
+  const std::string type = mediaTypeOf(request.header("content-type"));
+  if (type != "application/json") {
+    return Error::unsupported("content-type", "expected application/json, got " +
+                                                  (type.empty() ? std::string("none") : "'" + type.substr(0, 60) + "'"));
+  }
+  if (request.body.size() > max_bytes) {
+    return Error::tooLarge("body", "larger than " + std::to_string(max_bytes) + " bytes");
+  }
+  TA_RETURN_IF_ERROR(checkJsonNesting(request.body, "body"));
+  FieldTracker tracker;
+  try {
+    return Json::parse(request.body, std::ref(tracker));
+  } catch (const Json::exception& e) {
+    // parse_error, or out_of_range for a number past double (1e400).
+    const std::string field = tracker.path();
+    return Error::invalid(field.empty() ? "body" : field, std::string("not valid JSON: ") + e.what());
+  }
+}
+
+Status allowOnlyKeys(const Json& object, std::initializer_list<std::string_view> keys, const std::string& parent) {
+  for (const auto& item : object.items()) {
+    bool known = false;
+    for (const auto k : keys) known = known || k == item.key();
+    if (!known) {
+      std::string list;
+      for (const auto k : keys) list += (list.empty() ? "" : ", ") + std::string(k);
+      return Error::invalid(fieldPath(parent, item.key().substr(0, 60)), "unknown field (expected " + list + ")");
+    }
+  }
+  return {};
+}
+
+Result<Pose> poseFromJson(const Json& j, const std::string& where) {
+  if (!j.is_object()) {
+    return Error::invalid(where.empty() ? "body" : where, "must be an object {t, q, covariance?}");
+  }
+  TA_RETURN_IF_ERROR(allowOnlyKeys(j, {"t", "q", "covariance"}, where));
+  Pose pose;
+  const auto t = j.find("t");
+  if (t == j.end()) return Error::invalid(fieldPath(where, "t"), "required: [x, y, z] in metres");
+  TA_ASSIGN_OR_RETURN(const auto tv, finiteNumbers(*t, 3, fieldPath(where, "t")));
+  pose.translation_m = {tv[0], tv[1], tv[2]};
+  const auto q = j.find("q");
+  if (q == j.end()) return Error::invalid(fieldPath(where, "q"), "required: [w, x, y, z], a unit quaternion");
+  TA_ASSIGN_OR_RETURN(const auto qv, finiteNumbers(*q, 4, fieldPath(where, "q")));
+  const Eigen::Quaterniond rotation(qv[0], qv[1], qv[2], qv[3]);
+  const double norm = rotation.norm();
+  if (!(std::abs(norm - 1.0) <= kUnitQuaternionTolerance)) {
+    char detail[96];
+    std::snprintf(detail, sizeof detail, "not a unit quaternion (|q| = %.9g)", norm);
+    return Error::invalid(fieldPath(where, "q"), detail);
+  }
+  pose.rotation = rotation.normalized();
+  if (const auto c = j.find("covariance"); c != j.end() && !c->is_null()) {
+    TA_ASSIGN_OR_RETURN(const auto cv, finiteNumbers(*c, 36, fieldPath(where, "covariance")));
+    Eigen::Matrix<double, 6, 6> m;
+    for (int r = 0; r < 6; ++r) {
+      for (int col = 0; col < 6; ++col) m(r, col) = cv[static_cast<std::size_t>(r * 6 + col)];
+    }
+    pose.covariance = m;
+  }
+  // What is left to check (a covariance's symmetry), as storage checks it.
+  auto valid = validatePose(pose, "pose");
+  if (!valid.ok()) {
+    Error e = std::move(valid).takeError();
+    e.where = fieldPath(where, e.where.substr(e.where.find('.') + 1));
+    return e;
+  }
+  return pose;
 }
 
 }  // namespace ta::api

@@ -9,9 +9,15 @@
 //           row-major] | absent}                      (as in the sidecar)
 //   box:   {"min": [x, y, z], "max": [x, y, z]}       (W, metres)
 
+#include <cstddef>
+#include <initializer_list>
+#include <string>
+#include <string_view>
+
 #include <nlohmann/json.hpp>
 
 #include "ta/api/http.hpp"
+#include "ta/meshing/pose.hpp"
 #include "ta/storage/records.hpp"
 
 namespace ta::api {
@@ -32,5 +38,39 @@ Json demInfoJson(const storage::DemInfo& dem);
 Json summaryJson(const storage::AtlasSummary& summary);
 // {x, y, z_m | null, source, submap_id | null}
 Json elevationJson(double x_m, double y_m, const storage::Elevation& elevation);
+
+// A submap's entity tag, "\"<id>-<version>\"" (quotes included).
+std::string etagOf(const storage::SubmapRecord& submap);
+
+// ---- JSON bodies from outside ----------------------------------------------
+
+// The media type of a Content-Type value, lower-case, without parameters.
+std::string mediaTypeOf(std::string_view content_type);
+
+// "a.b" from "a" and "b"; just "b" when `parent` is empty.
+std::string fieldPath(const std::string& parent, std::string_view key);
+
+// The body of `request` as JSON. Errors: kUnsupported ("content-type") unless
+// the media type is application/json; kTooLarge ("body") past max_bytes;
+// kInvalid ("body") past kMaxJsonDepth levels (json_limits.hpp: nlohmann-json
+// has no limit of its own) or when it is not JSON — naming the field being
+// read when the parser failed inside one ("t[2]" for a number past double's
+// range such as 1e400).
+Result<Json> parseJsonBody(const Request& request, std::size_t max_bytes);
+
+// kInvalid naming the first key of `object` not in `keys` (under `parent`).
+// Precondition: object.is_object().
+Status allowOnlyKeys(const Json& object, std::initializer_list<std::string_view> keys, const std::string& parent);
+
+// A pose in the shape poseJson writes: {"t": [x, y, z], "q": [w, x, y, z],
+// "covariance": [36 numbers, row-major] | null | absent}; no other keys.
+// `where` is the pose's own field path ("" for a whole body, "T_from_to" for
+// an edge's); errors name the field under it ("q", "T_from_to.t[1]"):
+// not an object, a missing or unknown key, a wrong type or array size, a
+// non-finite number, |q| off 1 by more than kUnitQuaternionTolerance, a
+// covariance that is not symmetric. q is normalized (so storage's 1e-6 check
+// holds for a q rounded to a few digits).
+inline constexpr double kUnitQuaternionTolerance = 1e-4;
+Result<Pose> poseFromJson(const Json& j, const std::string& where);
 
 }  // namespace ta::api

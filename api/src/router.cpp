@@ -37,11 +37,14 @@ constexpr std::array kRoutes = {
     Route{"/healthz", {{{"GET", getHealth, Access::kPublic}}}},
     Route{"/v1/atlas", {{{"GET", getAtlas}}}},
     Route{"/v1/submaps", {{{"GET", listSubmaps}}}},
-    Route{"/v1/submaps/{}", {{{"GET", getSubmap}}}},
+    Route{"/v1/submaps/{}", {{{"GET", getSubmap}, {"DELETE", deleteSubmap, Access::kAdmin}}}},
     Route{"/v1/submaps/{}/mesh", {{{"GET", getSubmapMesh}}}},
+    Route{"/v1/submaps/{}/pose", {{{"PATCH", patchSubmapPose, Access::kAdmin}}}},
     Route{"/v1/scans/{}", {{{"GET", getScan}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
-    Route{"/v1/graph", {{{"GET", getGraph}}}},
+    Route{"/v1/dem", {{{"PUT", putDem, Access::kAdmin}}}},
+    Route{"/v1/graph", {{{"GET", getGraph}, {"POST", postGraphEdge, Access::kAdmin}}}},
+    Route{"/v1/graph/{}", {{{"DELETE", deleteGraphEdge, Access::kAdmin}}}},
 };
 
 std::vector<std::string_view> segments(std::string_view path) {

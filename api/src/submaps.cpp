@@ -93,10 +93,6 @@ Json cursorJson(const std::optional<SubmapId>& next) {
   return next ? Json(std::to_string(next->value)) : Json(nullptr);
 }
 
-std::string etagOf(const storage::SubmapRecord& s) {
-  return "\"" + std::to_string(s.id.value) + "-" + std::to_string(s.version) + "\"";
-}
-
 // RFC 9110 13.1.2: "*" or a list of (weakly compared) entity tags.
 bool noneMatchHits(std::string_view header, const std::string& etag) {
   std::size_t start = 0;

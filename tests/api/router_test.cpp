@@ -31,18 +31,25 @@ TEST_CASE("unknown routes and wrong methods answer problem+json") {
 
 TEST_CASE("every known path answers a wrong method with 405 and its Allow list") {
   const ApiHarness api;
-  const std::pair<const char*, const char*> cases[] = {
-      {"/v1/atlas", "GET, HEAD"},
-      {"/v1/submaps", "GET, HEAD"},
-      {"/v1/submaps/1", "GET, HEAD"},
-      {"/v1/submaps/1/mesh", "GET, HEAD"},
-      {"/v1/scans/a7000000-0000-4000-8000-000000000001", "GET, HEAD"},
-      {"/v1/elevation", "GET, HEAD, POST"},
-      {"/v1/graph", "GET, HEAD"},
+  const struct {
+    const char* path;
+    const char* method;
+    const char* allow;
+  } cases[] = {
+      {"/v1/atlas", "DELETE", "GET, HEAD"},
+      {"/v1/submaps", "DELETE", "GET, HEAD"},
+      {"/v1/submaps/1", "PUT", "GET, HEAD, DELETE"},
+      {"/v1/submaps/1/mesh", "DELETE", "GET, HEAD"},
+      {"/v1/submaps/1/pose", "PUT", "PATCH"},
+      {"/v1/scans/a7000000-0000-4000-8000-000000000001", "DELETE", "GET, HEAD"},
+      {"/v1/elevation", "DELETE", "GET, HEAD, POST"},
+      {"/v1/dem", "GET", "PUT"},
+      {"/v1/graph", "DELETE", "GET, HEAD, POST"},
+      {"/v1/graph/1", "GET", "DELETE"},
   };
-  for (const auto& [path, allow] : cases) {
+  for (const auto& [path, method, allow] : cases) {
     INFO(path);
-    const auto r = api.call("DELETE", path);
+    const auto r = api.call(method, path);
     problemOf(r, 405);
     REQUIRE(r.headers.size() == 1);
     CHECK(r.headers[0] == std::pair<std::string, std::string>("Allow", allow));

@@ -37,6 +37,15 @@
 //                                     carries T_WS and z-up -> glTF's y-up;
 //                                     storage/glb.hpp)
 //                                     Content-Disposition names the file
+//   PATCH /v1/submaps/{id}/pose       admin. Body application/json, a pose as GET
+//                                     shows it: {t, q, covariance?} (|q| = 1
+//                                     within 1e-4, normalized). If-Match
+//                                     "<id>-<version>" required (428 without it,
+//                                     412 when stale; "*" for any version). The
+//                                     box and statistics are recomputed; answers
+//                                     the updated submap with its new ETag
+//   DELETE /v1/submaps/{id}           admin. If-Match optional, honoured (412);
+//                                     its graph edges go too; 204
 //   GET  /v1/scans/{scan_id}          the queue's record: status, error | null,
 //                                     attempts, received_at(_ms), submap_id | null, ...
 //   GET  /v1/elevation?x=&y=          {x, y, z_m | null, source: submap|dem|unknown,
@@ -45,6 +54,21 @@
 //                                     kMaxElevationPoints), {results: [...]}
 //   GET  /v1/graph?submap=ID          {submap, edges: [{id, from, to, T_from_to,
 //                                     source, created_at(_ms)}]}
+//   POST /v1/graph                    admin. Body application/json {from, to,
+//                                     T_from_to {t, q, covariance?}, source} (the
+//                                     GET shape without id and created_at); both
+//                                     submaps must exist (400 naming from/to);
+//                                     201 with the edge as GET shows it
+//   DELETE /v1/graph/{edge_id}        admin. 204; 404 for an unknown edge
+//   PUT  /v1/dem[?source=NAME]        admin. Body text/plain, an ESRI ASCII grid
+//                                     (storage/dem.hpp parseEsriAscii); replaces
+//                                     the coarse DEM; 200 with the DEM info of
+//                                     /v1/atlas; a bad grid is 400 naming its line
+//
+// Admin JSON bodies: Content-Type application/json (415 otherwise), at most
+// 64 KiB (413), nested at most kMaxJsonDepth levels; unknown keys, wrong types
+// and sizes, numbers past double are 400 naming the field ("t[2]",
+// "T_from_to.q"). A failed write changes nothing.
 //
 // A submap: {id, scan_id, rover_id, captured_at(_ms), pose {t, q,
 // covariance?}, sensor, box {min, max}, counts, decimation {target_ratio,
