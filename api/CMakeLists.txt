@@ -8,6 +8,7 @@ add_library(ta_api STATIC
   src/scans.cpp
   src/elevation.cpp
   src/admin.cpp
+  src/classification.cpp
 )
 target_include_directories(ta_api PUBLIC include)
 target_link_libraries(ta_api

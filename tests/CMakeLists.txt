@@ -37,7 +37,7 @@ ta_add_test_binary(sim_tests
 
 ta_add_test_binary(api_tests
   SOURCES api/router_test.cpp api/submaps_test.cpp api/elevation_test.cpp api/atlas_info_test.cpp
-    api/admin_test.cpp api/glb_test.cpp
+    api/admin_test.cpp api/classification_test.cpp api/glb_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 
 ta_add_test_binary(server_tests

@@ -39,6 +39,9 @@ Result<Response> getAtlas(const Call& call);   // GET /v1/atlas
 Result<Response> getGraph(const Call& call);   // GET /v1/graph?submap=ID
 
 // submaps.cpp
+// The region filters of the query string (bbox, class, rover, from, to; with
+// `paged`, limit and cursor too), each validated naming its parameter.
+Result<storage::RegionQuery> regionQueryOf(const QueryParams& query, bool paged);
 Result<Response> listSubmaps(const Call& call);    // GET /v1/submaps?bbox=...
 Result<Response> getSubmap(const Call& call);      // GET /v1/submaps/{id}
 Result<Response> getSubmapMesh(const Call& call);  // GET /v1/submaps/{id}/mesh
@@ -50,6 +53,9 @@ Result<Response> deleteSubmap(const Call& call);     // DELETE /v1/submaps/{id}
 Result<Response> putDem(const Call& call);           // PUT /v1/dem (ESRI ASCII grid)
 Result<Response> postGraphEdge(const Call& call);    // POST /v1/graph
 Result<Response> deleteGraphEdge(const Call& call);  // DELETE /v1/graph/{edge_id}
+
+// classification.cpp
+Result<Response> getClassification(const Call& call);  // GET /v1/classification?bbox=...
 
 // scans.cpp
 Result<Response> getScan(const Call& call);  // GET /v1/scans/{scan_id}

@@ -42,6 +42,7 @@ constexpr std::array kRoutes = {
     Route{"/v1/submaps/{}/pose", {{{"PATCH", patchSubmapPose, Access::kAdmin}}}},
     Route{"/v1/scans/{}", {{{"GET", getScan}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
+    Route{"/v1/classification", {{{"GET", getClassification}}}},
     Route{"/v1/dem", {{{"PUT", putDem, Access::kAdmin}}}},
     Route{"/v1/graph", {{{"GET", getGraph}, {"POST", postGraphEdge, Access::kAdmin}}}},
     Route{"/v1/graph/{}", {{{"DELETE", deleteGraphEdge, Access::kAdmin}}}},

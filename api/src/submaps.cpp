@@ -52,8 +52,14 @@ Status checkRoverId(const std::string& rover) {
   return {};
 }
 
-Result<storage::RegionQuery> regionQueryOf(const QueryParams& q) {
-  TA_RETURN_IF_ERROR(q.allowOnly({"bbox", "class", "rover", "from", "to", "limit", "cursor"}));
+}  // namespace
+
+Result<storage::RegionQuery> regionQueryOf(const QueryParams& q, bool paged) {
+  if (paged) {
+    TA_RETURN_IF_ERROR(q.allowOnly({"bbox", "class", "rover", "from", "to", "limit", "cursor"}));
+  } else {
+    TA_RETURN_IF_ERROR(q.allowOnly({"bbox", "class", "rover", "from", "to"}));
+  }
   storage::RegionQuery rq;
   if (const auto* v = q.find("bbox")) {
     TA_ASSIGN_OR_RETURN(rq.box, parseBbox(*v));
@@ -86,6 +92,8 @@ Result<storage::RegionQuery> regionQueryOf(const QueryParams& q) {
   }
   return rq;
 }
+
+namespace {
 
 // The cursor is the last id of the page in base 10; clients treat it as
 // opaque, so it may change form later.
@@ -121,7 +129,7 @@ Response bytesResponse(std::string bytes, std::string content_type, const std::s
 }  // namespace
 
 Result<Response> listSubmaps(const Call& call) {
-  TA_ASSIGN_OR_RETURN(const auto query, regionQueryOf(call.query));
+  TA_ASSIGN_OR_RETURN(const auto query, regionQueryOf(call.query, true));
   TA_ASSIGN_OR_RETURN(const auto page, call.atlas.querySubmaps(query));
   Json list = Json::array();
   for (const auto& s : page.submaps) list.push_back(submapJson(s));

@@ -64,6 +64,19 @@
 //                                     (storage/dem.hpp parseEsriAscii); replaces
 //                                     the coarse DEM; 200 with the DEM info of
 //                                     /v1/atlas; a bad grid is 400 naming its line
+//   GET  /v1/classification           per-class totals of the submaps whose W box
+//        ?bbox=minx,miny,maxx,maxy[,minz,maxz] (required) &class &rover &from &to
+//                                     (as /v1/submaps; no limit or cursor; at most
+//                                     100000 submaps, else 400 "bbox")
+//                                     {bbox, submaps, classes {flat, hill,
+//                                     obstacles, unclassified: {submaps,
+//                                     projected_area_m2}}, cells: null, cells_note}.
+//                                     An area is the sum of whole submaps'
+//                                     projected_area_m2: overlapping submaps count
+//                                     twice and a submap reaching past the bbox
+//                                     counts whole. cells (a per-ground-cell class
+//                                     map) is null until the classification issue
+//                                     lands
 //
 // Admin JSON bodies: Content-Type application/json (415 otherwise), at most
 // 64 KiB (413), nested at most kMaxJsonDepth levels; unknown keys, wrong types
