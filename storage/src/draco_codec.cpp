@@ -59,13 +59,13 @@ QuantizationBox quantizationBoxOf(const Mesh& mesh) {
 Status validateForDraco(const Mesh& mesh, const std::string& where) {
   if (mesh.vertices_s.empty() || mesh.triangles.empty()) {
     return Error::invalid(where, "the mesh has " + std::to_string(mesh.vertexCount()) + " vertices and " +
-                                       std::to_string(mesh.triangleCount()) + " triangles; nothing to encode");
+                                     std::to_string(mesh.triangleCount()) + " triangles; nothing to encode");
   }
   // Draco's corner indices are 32-bit signed (3 per face); its point ids 32-bit.
   if (mesh.triangles.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max() / 3) ||
       mesh.vertices_s.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
     return Error::invalid(where, "the mesh is too large for Draco (" + std::to_string(mesh.triangleCount()) +
-                                       " triangles, " + std::to_string(mesh.vertexCount()) + " vertices)");
+                                     " triangles, " + std::to_string(mesh.vertexCount()) + " vertices)");
   }
   for (std::size_t i = 0; i < mesh.vertices_s.size(); ++i) {
     if (!mesh.vertices_s[i].allFinite()) {
@@ -77,7 +77,7 @@ Status validateForDraco(const Mesh& mesh, const std::string& where) {
     const auto& t = mesh.triangles[i];
     if (t[0] >= n || t[1] >= n || t[2] >= n) {
       return Error::invalid(where, "triangle " + std::to_string(i) + " indexes past the " + std::to_string(n) +
-                                         " vertices");
+                                       " vertices");
     }
     // Draco would drop such a face silently; say so instead.
     if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
