@@ -24,6 +24,8 @@ add_library(ta_api STATIC
   src/ogc.cpp
   src/openapi.cpp
   ${ta_openapi_cpp}
+  src/admin.cpp
+  src/classification.cpp
 )
 target_include_directories(ta_api PUBLIC include)
 target_link_libraries(ta_api

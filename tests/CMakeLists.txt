@@ -39,6 +39,7 @@ ta_add_test_binary(api_tests
   SOURCES api/router_test.cpp api/auth_test.cpp api/submaps_test.cpp api/elevation_test.cpp api/atlas_info_test.cpp
           api/scans_test.cpp api/multipart_test.cpp api/metrics_test.cpp
           api/ogc_test.cpp api/openapi_test.cpp
+          api/admin_test.cpp api/classification_test.cpp api/glb_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The parsers' rejection tests and the auth test reach the module's private
 # headers (multipart.hpp, auth.hpp).
@@ -69,7 +70,7 @@ set_tests_properties("integration: GDAL's ogrinfo reads the submaps through the 
 file(GLOB ta_storage_test_sources CONFIGURE_DEPENDS storage/*_test.cpp)
 ta_add_test_binary(storage_tests
   SOURCES ${ta_storage_test_sources}
-  LIBS ta_storage ta_sim SQLite::SQLite3)
+  LIBS ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
 
 # Tools run as child processes (the crash test kills them).

@@ -70,6 +70,11 @@ struct ApiHarness {
   }
 };
 
+// A harness whose default token is an admin's, for the write routes.
+struct AdminHarness : ApiHarness {
+  AdminHarness() { token = makeToken("harness-admin", storage::Role::kAdmin); }
+};
+
 // The problem+json body of a response, checked to be one with `status`.
 inline nlohmann::json problemOf(const api::Response& r, int status) {
   INFO(r.status << " " << r.body);

@@ -26,7 +26,16 @@
 //                                     uchar/uint faces), application/octet-stream
 //        ?format=draco                the stored Draco blob, application/x-draco,
 //                                     sensor frame only
+//        ?format=glb                  binary glTF 2.0, model/gltf-binary, the
+//                                     primitive Draco-compressed (KHR_draco_mesh_
+//                                     compression, required) within the stored
+//                                     blob's quantization_error_m again
+//        ?format=glb-plain            the same without Draco: float positions,
+//                                     exact
 //        &frame=sensor (default)|site vertices in S, or mapped by the submap's T_WS
+//                                     (GLB: vertices stay in S, the node matrix
+//                                     carries T_WS and z-up -> glTF's y-up;
+//                                     storage/glb.hpp)
 //                                     Content-Disposition names the file
 //   PUT  /v1/scans/{scan_id}          push a scan (rover): multipart/form-data with
 //                                     a part "meta" (the sidecar JSON, sidecar.hpp;
@@ -39,6 +48,15 @@
 //                                     is now; the same id with other content 409;
 //                                     a full meshing queue 503 with Retry-After.
 //                                     Draco is refused (415): it is an output.
+//   PATCH /v1/submaps/{id}/pose       admin. Body application/json, a pose as GET
+//                                     shows it: {t, q, covariance?} (|q| = 1
+//                                     within 1e-4, normalized). If-Match
+//                                     "<id>-<version>" required (428 without it,
+//                                     412 when stale; "*" for any version). The
+//                                     box and statistics are recomputed; answers
+//                                     the updated submap with its new ETag
+//   DELETE /v1/submaps/{id}           admin. If-Match optional, honoured (412);
+//                                     its graph edges go too; 204
 //   GET  /v1/scans/{scan_id}          the queue's record: status, error | null,
 //                                     attempts, received_at(_ms), submap_id | null, ...
 //        ?wait_ms=0..60000            long poll: answer once the scan is done or
@@ -60,6 +78,34 @@
 //                                     (api/src/ogc.cpp says what departs from OGC)
 //   GET  /openapi.json                the OpenAPI 3.1 definition of every route
 //                                     (api/openapi.json, served as is; public)
+//   POST /v1/graph                    admin. Body application/json {from, to,
+//                                     T_from_to {t, q, covariance?}, source} (the
+//                                     GET shape without id and created_at); both
+//                                     submaps must exist (400 naming from/to);
+//                                     201 with the edge as GET shows it
+//   DELETE /v1/graph/{edge_id}        admin. 204; 404 for an unknown edge
+//   PUT  /v1/dem[?source=NAME]        admin. Body text/plain, an ESRI ASCII grid
+//                                     (storage/dem.hpp parseEsriAscii); replaces
+//                                     the coarse DEM; 200 with the DEM info of
+//                                     /v1/atlas; a bad grid is 400 naming its line
+//   GET  /v1/classification           per-class totals of the submaps whose W box
+//        ?bbox=minx,miny,maxx,maxy[,minz,maxz] (required) &class &rover &from &to
+//                                     (as /v1/submaps; no limit or cursor; at most
+//                                     100000 submaps, else 400 "bbox")
+//                                     {bbox, submaps, classes {flat, hill,
+//                                     obstacles, unclassified: {submaps,
+//                                     projected_area_m2}}, cells: null, cells_note}.
+//                                     An area is the sum of whole submaps'
+//                                     projected_area_m2: overlapping submaps count
+//                                     twice and a submap reaching past the bbox
+//                                     counts whole. cells (a per-ground-cell class
+//                                     map) is null until the classification issue
+//                                     lands
+//
+// Admin JSON bodies: Content-Type application/json (415 otherwise), at most
+// 64 KiB (413), nested at most kMaxJsonDepth levels; unknown keys, wrong types
+// and sizes, numbers past double are 400 naming the field ("t[2]",
+// "T_from_to.q"). A failed write changes nothing.
 //
 // A submap: {id, scan_id, rover_id, captured_at(_ms), pose {t, q,
 // covariance?}, sensor, box {min, max}, counts, decimation {target_ratio,
