@@ -1,49 +1,87 @@
 #!/usr/bin/env bash
-# `make run`: start atlasd on the embedded default atlas, with a simulated
-# demo campaign beside it. Called by the Makefile after the build.
+# `make run`: start atlasd on the embedded default atlas. An empty atlas is
+# first seeded the way a rover team would: the simulator's site DEM is
+# loaded through PUT /v1/dem and a demo campaign is pushed scan by scan
+# through PUT /v1/scans/{id}, with demo tokens made for the purpose.
+# Called by the Makefile after the build.
 set -euo pipefail
 BUILD_DIR=${BUILD_DIR:-build}
 DB=${DB:-atlas.db}
 LISTEN=${LISTEN:-127.0.0.1:8080}
 DEMO_DIR=${DEMO_DIR:-demo}
+atlas=$BUILD_DIR/tools/atlas
+here=$(cd "$(dirname "$0")" && pwd)
+host=${LISTEN%:*}
+port=${LISTEN##*:}
+url=http://$host:$port
 
 if [ ! -f "$DEMO_DIR/manifest.json" ]; then
   echo "make run: simulating the demo campaign into $DEMO_DIR/ (91 scans and the site DEM)"
-  "$BUILD_DIR/tools/atlas" simulate --campaign 91 --dem --out "$DEMO_DIR"
+  "$atlas" simulate --campaign 91 --dem --out "$DEMO_DIR"
 fi
 
+# The demo's tokens, made once per atlas. The atlas keeps only their hashes,
+# so they are written beside it (mode 600) to be shown again on every run;
+# a real deployment makes its tokens with `atlas token create` and keeps none.
+tokens=$DB.demo-tokens
+if [ ! -f "$tokens" ]; then
+  stamp=$(date +%Y%m%dT%H%M%S)
+  (
+    umask 077
+    {
+      echo "admin=$("$atlas" token create --db "$DB" --role admin --name "demo-admin@$stamp" 2>/dev/null)"
+      echo "operator=$("$atlas" token create --db "$DB" --role operator --name "demo-operator@$stamp" 2>/dev/null)"
+      # The simulator's scans come from rover sim-rover-1.
+      echo "rover=$("$atlas" token create --db "$DB" --role rover --name "sim-rover-1@$stamp" 2>/dev/null)"
+    } >"$tokens.new"
+    mv "$tokens.new" "$tokens"
+  )
+fi
+admin=$(sed -n 's/^admin=//p' "$tokens")
+operator=$(sed -n 's/^operator=//p' "$tokens")
+rover=$(sed -n 's/^rover=//p' "$tokens")
+
+# A demo on the loopback interface answers reads without a token too;
+# anywhere else reads need the operator's token.
+anonymous=()
+case "$host" in
+  127.0.0.1|localhost|"[::1]") anonymous=(--allow-anonymous-reads) ;;
+esac
+
+"$BUILD_DIR/server/atlasd" --db "$DB" --listen "$LISTEN" "${anonymous[@]}" &
+server=$!
+# Ctrl-C reaches atlasd too (same process group); wait for its clean exit.
+trap 'wait "$server"; exit $?' INT TERM
+for _ in $(seq 100); do
+  curl -fsS "$url/healthz" >/dev/null 2>&1 && break
+  kill -0 "$server" 2>/dev/null || { echo "make run: atlasd did not start (is $LISTEN taken?)" >&2; exit 1; }
+  sleep 0.1
+done
+
 # Seed an atlas that holds no scans (or whose seeding was interrupted: the
-# marker stays until it finishes; ingest skips what is already there).
-if [ ! -f "$DB" ] || [ -f "$DB.seeding" ] || "$BUILD_DIR/tools/atlas" info --db "$DB" | grep -qx 'scans: 0'; then
-  echo "make run: seeding $DB with the demo campaign (meshing 91 scans into submaps, and the DEM)"
+# marker stays until it finishes; a repeated push is answered as the first).
+if [ -f "$DB.seeding" ] || "$atlas" info --db "$DB" | grep -qx 'scans: 0'; then
   touch "$DB.seeding"
-  "$BUILD_DIR/tools/atlas" ingest "$DEMO_DIR" --db "$DB" | tail -n 1
-  "$BUILD_DIR/tools/atlas" dem import "$DEMO_DIR/dem.asc" --db "$DB"
+  echo "make run: loading the site DEM (PUT /v1/dem) and pushing the demo campaign (PUT /v1/scans/{id}, 91 scans)"
+  curl -fsS -X PUT -H "Authorization: Bearer $admin" -H "Content-Type: text/plain" \
+    --data-binary "@$DEMO_DIR/dem.asc" "$url/v1/dem?source=simulator" >/dev/null
+  "$here/push_campaign.sh" "$DEMO_DIR" "$url" "$rover"
   rm -f "$DB.seeding"
 fi
 
-host=${LISTEN%:*}
-port=${LISTEN##*:}
-# A demo on the loopback interface answers reads without a token, so the
-# curl lines below work as printed; anywhere else reads need one.
-anonymous=()
-reads="reads need a token: $BUILD_DIR/tools/atlas token create --db $DB --role operator --name ops"
-case "$host" in
-  127.0.0.1|localhost|"[::1]")
-    anonymous=(--allow-anonymous-reads)
-    reads="anonymous reads are on (loopback only); writes need a token (atlas token create --help)"
-    ;;
-esac
 cat <<MSG
 
-  terrain-atlas is starting on $DB
-    health:     curl http://$host:$port/healthz
-    the atlas:  curl http://$host:$port/v1/atlas      ($reads)
-    demo scans: $DEMO_DIR/ (PLY + sidecar JSON per scan, manifest.json, dem.asc, classes.asc)
-    simulate:   $BUILD_DIR/tools/atlas simulate --help
-    mesh one:   $BUILD_DIR/tools/atlas mesh $DEMO_DIR/scan_000.ply --sidecar $DEMO_DIR/scan_000.json -o /tmp/mesh.ply --stats /tmp/stats.json
-    the atlas:  $BUILD_DIR/tools/atlas check --db $DB      (ingest more: atlas ingest DIR --db $DB)
-  Stop with Ctrl-C.
+  terrain-atlas is serving $DB at $url   (API: $url/openapi.json)
+    admin token:    $admin
+    operator token: $operator
+    rover token:    $rover   (pushes scans of rover sim-rover-1)
+    (kept in $tokens; more with: $atlas token create --help)
+
+  Try:
+    curl -H "Authorization: Bearer $operator" $url/v1/atlas
+    curl -H "Authorization: Bearer $operator" '$url/v1/submaps?bbox=0,0,20,30&limit=5'
+    curl -H "Authorization: Bearer $operator" '$url/v1/elevation?x=12&y=8'
+  Metrics: $url/metrics    GIS: $url/v1/ogc    Stop with Ctrl-C.
 
 MSG
-exec "$BUILD_DIR/server/atlasd" --db "$DB" --listen "$LISTEN" "${anonymous[@]}"
+wait "$server"
