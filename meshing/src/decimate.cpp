@@ -521,10 +521,14 @@ class Decimator {
     }
     std::uint32_t succ[kSmallRing];  // the corner whose prev is corner k's next
     int out_boundary = 0;
+    std::size_t last = 0;  // the corner whose next is no prev, if there is one
     for (std::size_t k = 0; k < n; ++k) {
       const std::uint32_t t = tally(next[k]);
       if ((t & 0x100) != 0 || (t & 0xff) > 1) return VertexState::kLocked;  // a repeated next, or a next twice a prev
-      out_boundary += (t & 0xff) == 0;
+      if ((t & 0xff) == 0) {
+        ++out_boundary;
+        last = k;
+      }
       succ[k] = t >> 16;
       mark_[next[k]] = stamp | (t | 0x100);
     }
@@ -542,8 +546,25 @@ class Decimator {
     }
     if (out_boundary > 1) return VertexState::kLocked;
     int in_boundary = 0;
-    for (std::size_t k = 0; k < n; ++k) in_boundary += (tally(prev[k]) & 0x100) == 0;
-    return in_boundary == 1 ? VertexState::kBoundary : VertexState::kLocked;
+    std::size_t first = 0;  // the corner whose prev is no next
+    for (std::size_t k = 0; k < n; ++k) {
+      if ((tally(prev[k]) & 0x100) == 0) {
+        ++in_boundary;
+        first = k;
+      }
+    }
+    if (in_boundary != 1) return VertexState::kLocked;
+    // One open fan, not an open fan beside closed ones: the chain from the
+    // first corner must reach the last through every corner. (A lone triangle
+    // hanging off a vertex inside a closed disk would otherwise pass for a
+    // boundary, and a collapse along it could leave the triangle's far
+    // vertex with no triangle at all.)
+    std::size_t steps = 1, at = first;
+    while (at != last && steps < n) {
+      at = succ[at];
+      ++steps;
+    }
+    return at == last && steps == n ? VertexState::kBoundary : VertexState::kLocked;
   }
 
   // classify for large fans, the same tests by plain pairs (ring_a_ holds
@@ -577,8 +598,25 @@ class Decimator {
       } while (at != 0 && at != n && steps <= n);
       return steps == n && at == 0 ? VertexState::kInterior : VertexState::kLocked;
     }
-    if (out_boundary == 1 && in_boundary == 1) return VertexState::kBoundary;
-    return VertexState::kLocked;
+    if (out_boundary != 1 || in_boundary != 1) return VertexState::kLocked;
+    // One open fan through every corner, as in classify.
+    std::size_t at = n;
+    for (std::size_t k = 0; k < n; ++k) {
+      bool prev_is_next = false;
+      for (std::size_t j = 0; j < n; ++j) prev_is_next |= next[j] == prev[k];
+      if (!prev_is_next) at = k;
+    }
+    std::size_t steps = 1;
+    for (;;) {
+      std::size_t found = n;
+      for (std::size_t k = 0; k < n; ++k) {
+        if (prev[k] == next[at]) found = k;
+      }
+      if (found == n) break;
+      at = found;
+      if (++steps > n) break;
+    }
+    return steps == n ? VertexState::kBoundary : VertexState::kLocked;
   }
 
   // Neighbours of v that v may collapse onto, by the cheap rules, cheapest
@@ -694,7 +732,15 @@ class Decimator {
     for (const auto corner : fan_[v]) {
       const std::uint32_t t = triOf(corner);
       Triangle nt = tris_[t];
-      if (nt[0] == u || nt[1] == u || nt[2] == u) continue;
+      if (nt[0] == u || nt[1] == u || nt[2] == u) {
+        // Triangle t dies. Refused if its third vertex would die with it (all
+        // its triangles have u and v): that vertex would leave the mesh
+        // unmeasured. classify keeps such fans locked; this is the backstop.
+        const std::uint32_t w = nt[nextSlot(slotOf(corner))] == u ? nt[prevSlot(slotOf(corner))]
+                                                                   : nt[nextSlot(slotOf(corner))];
+        if (w != u && w != v && orphaned(w, u, v)) return false;
+        continue;
+      }
       nt[slotOf(corner)] = u;
       const V3 d0 = dir(nt[0]), d1 = dir(nt[1]), d2 = dir(nt[2]);
       const double o = d0.dot(d1.cross(d2)) * facing_sign_;
@@ -783,6 +829,18 @@ class Decimator {
     return true;
   }
 
+  // Whether every triangle of w has both u and v: a collapse of v onto u
+  // would leave w with none.
+  bool orphaned(std::uint32_t w, std::uint32_t u, std::uint32_t v) const {
+    for (const auto corner : fan_[w]) {
+      const Triangle& t = tris_[triOf(corner)];
+      const bool has_u = t[0] == u || t[1] == u || t[2] == u;
+      const bool has_v = t[0] == v || t[1] == v || t[2] == v;
+      if (!has_u || !has_v) return false;
+    }
+    return true;
+  }
+
   void applyCollapse(std::uint32_t v, std::uint32_t u) {
     // Triangles on edge uv die; the others move from v to u. Only u and the
     // vertices opposite uv can change state (interior, boundary, locked): the
@@ -822,6 +880,7 @@ class Decimator {
     hot_[v].state = VertexState::kDead;
     --alive_;
     for (const auto w : reclassify_) hot_[w].state = classify(w);
+
     for (const auto w : nv_) {
       if (hot_[w].state != VertexState::kDead) push(w);
     }

@@ -1150,3 +1150,38 @@ TEST_CASE("decimate refuses a mesh with a non-finite vertex and leaves it unchan
   CHECK(mesh.triangles == before.triangles);
   CHECK(mesh.vertices_s.size() == before.vertices_s.size());
 }
+
+TEST_CASE("a lone triangle hanging off a vertex inside a closed fan is kept, not dropped unmeasured") {
+  // A flat wall whose interior vertices v each carry a fin: one triangle
+  // (v, u, w) of its own, u 5 mm in front of v, w 0.3 m out. Collapsing v onto
+  // u kills the fin and leaves w with no triangle: w would leave the mesh
+  // without ever being measured. v is two fans meeting (its closed disk and
+  // the fin), so it must be left as it is; the decimation then succeeds and
+  // every fin tip stays on the mesh.
+  const int n = 12;
+  Mesh mesh = wallGrid(n, n, 0.1, [](double, double) { return 0.0; });
+  std::vector<V3f> tips;
+  for (int j = 2; j < n - 1; j += 3) {
+    for (int i = 2; i < n - 1; i += 3) {
+      const std::uint32_t v = gridId(n, i, j);
+      const auto u = static_cast<std::uint32_t>(mesh.vertices_s.size());
+      const V3f at = mesh.vertices_s[v];
+      mesh.vertices_s.push_back(at + V3f(-0.005f, 0.002f, 0.001f));
+      mesh.vertices_s.push_back(at + V3f(-0.3f, 0.04f, 0.03f));
+      tips.push_back(mesh.vertices_s.back());
+      mesh.triangles.push_back({v, u, u + 1});
+    }
+  }
+  for (const double target : {0.5, 0.9, 0.999}) {
+    for (const double max_error : {0.015, 0.1}) {
+      INFO("target_ratio " << target << " max_error_m " << max_error);
+      Mesh decimated = mesh;
+      const auto report = ta::decimate(decimated, {target, max_error, 0.0});
+      if (!report.ok()) FAIL(report.error().message());
+      CHECK(report->measured_max_error_m <= max_error);
+      CHECK(ta::measureMaxError(tips, decimated) <= max_error);
+      CHECK(ta::measureMaxError(usedVertices(mesh), decimated) <= max_error);
+    }
+  }
+  checkDecimateEverywhere(mesh);
+}
