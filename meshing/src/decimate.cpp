@@ -142,6 +142,10 @@ class VertexQueue {
   explicit VertexQueue(std::size_t n) : entry_(n) { heap_.reserve(n); }
 
   bool empty() const { return heap_.empty(); }
+  void release() {
+    std::vector<Entry>().swap(entry_);
+    std::vector<std::uint64_t>().swap(heap_);
+  }
   std::uint32_t top() const { return vertexOf(heap_.front()); }
   std::uint32_t onto(std::uint32_t v) const { return entry_[v].onto; }
 
@@ -242,9 +246,10 @@ constexpr std::uint32_t prevSlot(std::uint32_t s) { return s == 0 ? 2 : s - 1; }
 // Every vertex's corners in one array, each fan a slice with room to grow
 // (contiguous in vertex order, so neighbours' fans sit side by side). A fan
 // that outgrows its slice moves to the free end of the array with twice the
-// room; when the array's capacity runs out it is rebuilt tight, in vertex
-// order, rather than grown: collapses only shrink the mesh, so the rebuilt
-// array is smaller than the first, and memory never exceeds the two.
+// room; when the array's free end runs out, the fans are laid out afresh in
+// vertex order in the same array (each keeps its corners and their order),
+// so the array is allocated once: collapses only shrink the mesh, so the
+// fresh layout always fits in what the first one took.
 class Fans {
  public:
   using Span = std::span<const std::uint32_t>;
@@ -254,11 +259,16 @@ class Fans {
     std::size_t off = 0;
     for (std::size_t v = 0; v < degree.size(); ++v) {
       const std::uint32_t cap = degree[v] > 0 ? degree[v] + kRoom : 0;
-      slices_[v] = {off, 0, cap};
+      slices_[v] = {static_cast<std::uint32_t>(off), 0, cap};
       off += cap;
     }
-    pool_.reserve(off + off / 2);
+    // A quarter spare for fans that move; compact() reclaims what they leave.
+    // (Half spare, as the second array before had, costs ~17 bytes a point
+    // more at peak, once the moves have touched it, for 2.5 % fewer
+    // instructions.)
+    pool_.reserve(off + off / 4 + 64);
     pool_.resize(off);
+    region_ = off;
   }
 
   Span operator[](std::uint32_t v) const {
@@ -268,18 +278,7 @@ class Fans {
   bool empty(std::uint32_t v) const { return slices_[v].size == 0; }
   // Room for `extra` more corners in v's fan, so pushes do not move the pool.
   void reserve(std::uint32_t v, std::size_t extra) {
-    Slice& s = slices_[v];
-    if (s.size + extra <= s.cap) return;
-    const auto cap = static_cast<std::uint32_t>(std::max<std::size_t>(2 * std::size_t{s.cap}, s.size + extra));
-    if (pool_.size() + cap > pool_.capacity()) {
-      rebuild(v, cap);
-      return;
-    }
-    const std::size_t off = pool_.size();
-    pool_.resize(off + cap);
-    std::copy_n(pool_.begin() + static_cast<std::ptrdiff_t>(s.off), s.size, pool_.begin() + static_cast<std::ptrdiff_t>(off));
-    s.off = off;
-    s.cap = cap;
+    if (slices_[v].size + extra > slices_[v].cap) grow(v, extra);
   }
   void push(std::uint32_t v, std::uint32_t corner) {
     reserve(v, 1);
@@ -289,7 +288,7 @@ class Fans {
   // Removes the corner of triangle t, keeping the order of the others.
   void erase(std::uint32_t v, std::uint32_t t) {
     Slice& s = slices_[v];
-    const auto begin = pool_.begin() + static_cast<std::ptrdiff_t>(s.off);
+    const auto begin = pool_.begin() + s.off;
     const auto end = begin + s.size;
     const auto it = std::find_if(begin, end, [t](std::uint32_t c) { return (c >> 2) == t; });
     if (it == end) return;
@@ -297,38 +296,93 @@ class Fans {
     --s.size;
   }
   void clear(std::uint32_t v) { slices_[v].size = 0; }
+  // Frees the array (the fans are not used again).
+  void release() {
+    std::vector<std::uint32_t>().swap(pool_);
+    std::vector<Slice>().swap(slices_);
+  }
 
  private:
   static constexpr std::uint32_t kRoom = 4;  // spare corners a live fan gets
 
-  // A fresh tight array: every live fan with kRoom to spare, v's with cap.
-  void rebuild(std::uint32_t v, std::uint32_t cap) {
+  // reserve's rare path, kept out of line so the common one stays inlined.
+  [[gnu::noinline]] void grow(std::uint32_t v, std::size_t extra) {
+    Slice& s = slices_[v];
+    const auto cap = static_cast<std::uint32_t>(std::max<std::size_t>(2 * std::size_t{s.cap}, s.size + extra));
+    if (pool_.size() + cap > pool_.capacity()) {
+      compact();
+      if (s.size + extra <= s.cap) return;
+      // Only a tiny mesh can still lack the room: then the array grows.
+      if (pool_.size() + cap > pool_.capacity()) pool_.reserve(2 * (pool_.size() + cap));
+    }
+    const std::size_t off = pool_.size();
+    pool_.resize(off + cap);
+    std::copy_n(pool_.begin() + s.off, s.size, pool_.begin() + static_cast<std::ptrdiff_t>(off));
+    s.off = static_cast<std::uint32_t>(off);
+    s.cap = cap;
+  }
+
+  // Lays the live fans out afresh in vertex order, each with kRoom spare, in
+  // the same array. Fans that never moved still lie in vertex order below
+  // region_: they shift left or right to their new places (leftward ones
+  // first, in order, then rightward ones from the end, so none lands on one
+  // not yet moved); those that moved past region_ go through a buffer of
+  // their corners alone.
+  void compact() {
     std::size_t total = 0;
-    for (std::size_t w = 0; w < slices_.size(); ++w) {
+    std::vector<std::uint32_t> moved;  // corners of the fans past region_, in vertex order
+    for (std::uint32_t w = 0; w < slices_.size(); ++w) {
       const Slice& s = slices_[w];
-      total += w == v ? cap : (s.size > 0 ? s.size + kRoom : 0);
+      if (s.size == 0) continue;
+      total += s.size + kRoom;
+      if (s.off >= region_) moved.insert(moved.end(), pool_.begin() + s.off, pool_.begin() + s.off + s.size);
     }
-    std::vector<std::uint32_t> pool;
-    pool.reserve(total + total / 2);
-    pool.resize(total);
-    std::size_t off = 0;
-    for (std::size_t w = 0; w < slices_.size(); ++w) {
+    if (total > pool_.size()) pool_.resize(total);
+    std::size_t at = 0;
+    for (std::uint32_t w = 0; w < slices_.size(); ++w) {
       Slice& s = slices_[w];
-      const std::uint32_t room = w == v ? cap : (s.size > 0 ? s.size + kRoom : 0);
-      std::copy_n(pool_.begin() + static_cast<std::ptrdiff_t>(s.off), s.size, pool.begin() + static_cast<std::ptrdiff_t>(off));
-      s.off = off;
-      s.cap = room;
-      off += room;
+      if (s.size == 0) continue;
+      if (s.off < region_ && at <= s.off) {
+        std::copy_n(pool_.begin() + s.off, s.size, pool_.begin() + static_cast<std::ptrdiff_t>(at));
+        s.off = static_cast<std::uint32_t>(at);
+      }
+      at += s.size + kRoom;
     }
-    pool_.swap(pool);
+    for (std::uint32_t w = static_cast<std::uint32_t>(slices_.size()); w-- > 0;) {
+      Slice& s = slices_[w];
+      if (s.size == 0) continue;
+      at -= s.size + kRoom;
+      if (s.off < region_ && at > s.off) {
+        std::copy_backward(pool_.begin() + s.off, pool_.begin() + s.off + s.size,
+                           pool_.begin() + static_cast<std::ptrdiff_t>(at + s.size));
+        s.off = static_cast<std::uint32_t>(at);
+      }
+    }
+    std::size_t from = 0;
+    for (std::uint32_t w = 0; w < slices_.size(); ++w) {
+      Slice& s = slices_[w];
+      if (s.size == 0) {
+        s = {0, 0, 0};
+        continue;
+      }
+      if (s.off >= region_) {
+        std::copy_n(moved.begin() + static_cast<std::ptrdiff_t>(from), s.size, pool_.begin() + static_cast<std::ptrdiff_t>(at));
+        from += s.size;
+        s.off = static_cast<std::uint32_t>(at);
+      }
+      s.cap = s.size + kRoom;
+      at += s.cap;
+    }
+    pool_.resize(total);
+    region_ = total;
   }
 
   struct Slice {
-    std::size_t off;
-    std::uint32_t size, cap;
+    std::uint32_t off, size, cap;
   };
   std::vector<Slice> slices_;
   std::vector<std::uint32_t> pool_;
+  std::size_t region_ = 0;  // fans below this offset lie in vertex order; past it, fans that moved
 };
 
 constexpr std::size_t kSmallRing = 255;  // fans classify counts in 8 bits
@@ -398,6 +452,9 @@ class Decimator {
       }
     }
     for (std::uint32_t v = 0; v < n; ++v) hot_[v].self_cost = quadric_[v].eval(pos(v));
+    inputs_ = alive_;
+    // hot_ holds the positions until writeBack puts them back.
+    std::vector<Eigen::Vector3f>().swap(mesh_.vertices_s);
   }
 
   // Collapses until at most target_vertices remain or no collapse keeps the
@@ -413,10 +470,19 @@ class Decimator {
     return alive_ <= target_vertices;
   }
 
-  // Compacts the mesh. `hints` receives, for each vertex some triangle used
-  // before (in order), a triangle of the final mesh near it: one of its own
-  // if it is kept, else the one its point is assigned to (kNone if none).
-  void writeBack(std::vector<std::uint32_t>& hints) {
+  // The vertices some triangle uses: the input points the bound is for.
+  std::size_t inputCount() const { return inputs_; }
+
+  // Compacts the mesh. `points` receives the input points, in vertex order;
+  // `hints`, for each of them, a triangle of the final mesh near it: one of
+  // its own if it is kept, else the one its point is assigned to (kNone if
+  // none). What only the collapses needed is freed first, so the mesh and
+  // these lists are never held on top of it.
+  void writeBack(std::vector<Eigen::Vector3f>& points, std::vector<std::uint32_t>& hints) {
+    std::vector<Quadric>().swap(quadric_);
+    std::vector<std::uint64_t>().swap(mark_);
+    queue_.release();
+    between_.clear();
     std::vector<std::uint32_t> new_index(tris_.size(), kNone);
     std::uint32_t kept = 0;
     for (std::size_t t = 0; t < tris_.size(); ++t) {
@@ -427,15 +493,26 @@ class Decimator {
       if (!tri_alive_[t]) continue;
       for (std::uint32_t p = tri_head_[t]; p != kNone; p = hot_[p].point_next) near[p] = new_index[t];
     }
+    std::vector<std::uint32_t>().swap(tri_head_);
     hints.clear();
+    hints.reserve(inputs_);
+    points.clear();
+    points.reserve(inputs_);
     for (std::uint32_t v = 0; v < hot_.size(); ++v) {
       if (!used_[v]) continue;
       hints.push_back(fan_.empty(v) ? near[v] : new_index[triOf(fan_[v].front())]);
+      points.emplace_back(hot_[v].x, hot_[v].y, hot_[v].z);
     }
+    std::vector<std::uint32_t>().swap(near);
+    fan_.release();
     for (std::size_t t = 0; t < tris_.size(); ++t) {
       if (tri_alive_[t]) tris_[new_index[t]] = tris_[t];
     }
     tris_.resize(kept);
+    // The positions, held in hot_ while the collapses ran, back in the mesh.
+    mesh_.vertices_s.resize(hot_.size());
+    for (std::size_t v = 0; v < hot_.size(); ++v) mesh_.vertices_s[v] = {hot_[v].x, hot_[v].y, hot_[v].z};
+    std::vector<Hot>().swap(hot_);
     compactVertices(mesh_);
   }
 
@@ -926,6 +1003,7 @@ class Decimator {
   std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> between_;  // boundary edge -> replaced vertices
   VertexQueue queue_;
   std::size_t alive_ = 0;
+  std::size_t inputs_ = 0;  // vertices some triangle used, before any collapse
 
   std::vector<std::pair<double, std::uint32_t>> scratch_candidates_;
   Ring ring_a_, ring_b_;
@@ -957,9 +1035,10 @@ Status validateDecimationParams(const DecimationParams& params, const std::strin
 
 Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   TA_RETURN_IF_ERROR(validateDecimationParams(params));
-  // Corners pack a triangle index in 30 bits (triOf); 2^30 triangles is
-  // 12 GiB of indices, far past any scan.
-  if (mesh.triangles.size() >= (std::size_t{1} << 30) || mesh.vertices_s.size() >= kNone) {
+  // Corners pack a triangle index in 30 bits (triOf), and the fans' array
+  // (at most 15 corners a triangle) takes 32-bit offsets: 2^27 triangles is
+  // 1.5 GiB of indices, far past any scan.
+  if (mesh.triangles.size() >= (std::size_t{1} << 27) || mesh.vertices_s.size() >= kNone) {
     return Error::invalid("decimate", "too many triangles or vertices");
   }
   for (const auto& t : mesh.triangles) {
@@ -971,28 +1050,22 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   DecimationReport report;
   report.bound_m = params.max_error_m - params.reserved_error_m;
   report.triangles_before = mesh.triangles.size();
-  // The points the bound is promised for: the vertices some triangle uses.
-  std::vector<std::uint8_t> used(mesh.vertices_s.size(), 0);
-  for (const auto& t : mesh.triangles) {
-    for (const auto v : t) used[v] = 1;
-  }
-  std::vector<Eigen::Vector3f> input_points;
-  input_points.reserve(mesh.vertices_s.size());
-  for (std::size_t i = 0; i < used.size(); ++i) {
-    if (used[i]) input_points.push_back(mesh.vertices_s[i]);
-  }
-  report.vertices_before = input_points.size();
-  if (report.vertices_before == 0) {
+  if (mesh.triangles.empty()) {
     mesh.vertices_s.clear();
     return report;
   }
-  const auto target_vertices = static_cast<std::size_t>(
-      std::ceil(static_cast<double>(report.vertices_before) * (1.0 - params.target_ratio) - 1e-9));
-  std::vector<std::uint32_t> hints;  // a final triangle near each input point: a start for the measurement
+  // The points the bound is promised for, the vertices some triangle uses,
+  // come back from writeBack with a final triangle near each: a start for
+  // the measurement.
+  std::vector<Eigen::Vector3f> input_points;
+  std::vector<std::uint32_t> hints;
   {
     Decimator decimator(mesh, report.bound_m);
+    report.vertices_before = decimator.inputCount();
+    const auto target_vertices = static_cast<std::size_t>(
+        std::ceil(static_cast<double>(report.vertices_before) * (1.0 - params.target_ratio) - 1e-9));
     report.stopped_by_bound = !decimator.run(target_vertices);
-    decimator.writeBack(hints);
+    decimator.writeBack(input_points, hints);
   }
   report.vertices_after = mesh.vertices_s.size();
   report.triangles_after = mesh.triangles.size();

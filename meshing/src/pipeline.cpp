@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
+#include <vector>
 
 namespace ta {
 namespace {
@@ -44,6 +46,9 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   crop.max_range_m = std::min(crop.max_range_m, scan.meta.sensor.max_range_m);
   TA_ASSIGN_OR_RETURN(Triangulation triangulation, triangulateScan(scan.cloud, crop));
   out.report.triangulation = triangulation.report;
+  // Nothing below maps vertices back to input points; drop the map before
+  // the decimation, the stage that needs the most memory.
+  std::vector<std::uint32_t>().swap(triangulation.source_index);
   clock.lap("triangulate");
 
   out.report.shadow = removeShadowTriangles(triangulation.mesh, params.shadow);
