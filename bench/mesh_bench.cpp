@@ -4,8 +4,14 @@
 // (bench/vtk_pipeline.py) on the same scans, both measured the same way.
 //
 //   build/bench/mesh_bench [--quick] [--no-vtk] [--scans N]
+//   build/bench/mesh_bench --one N [--dump FILE]
+//
+// --one N simulates one scan of about N points, meshes it once in this
+// process and prints its stage row, the peak resident growth and its mesh's
+// fingerprint: the run to put under valgrind (massif, callgrind), heaptrack
+// or /usr/bin/time -v. --dump writes the final mesh (raw, see writeRawMesh)
+// so two builds' outputs can be compared byte for byte.
 #include <sys/resource.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -35,6 +41,8 @@ struct Options {
   bool quick = false;
   bool vtk = true;
   std::size_t scans = 91;
+  std::size_t one = 0;  // --one N: a single scan of about N points
+  std::string dump;     // --dump FILE: its final mesh
 };
 
 const ta::sim::Site& site() {
@@ -70,29 +78,24 @@ long maxRssKb() {
   return usage.ru_maxrss;
 }
 
-// Peak resident memory growth of one meshScan, measured in a forked child so
-// earlier runs do not hide it. Bytes per input point.
-double peakBytesPerPoint(const ta::Scan& scan) {
-  int fds[2];
-  if (pipe(fds) != 0) return -1;
-  const pid_t pid = fork();
-  if (pid == 0) {
-    close(fds[0]);
-    const long before = maxRssKb();
-    auto meshed = ta::meshScan(scan, {});
-    const long after = maxRssKb();
-    const double per_point =
-        meshed.ok() ? static_cast<double>(after - before) * 1024.0 / static_cast<double>(scan.cloud.size()) : -1;
-    if (write(fds[1], &per_point, sizeof per_point) != sizeof per_point) _exit(1);
-    _exit(0);
-  }
-  close(fds[1]);
+// Peak resident memory growth of one meshScan of a scan of about `points`
+// points, per input point: measured by `mesh_bench --one` in a fresh process
+// (the same simulated scan), so no earlier run's freed memory, which a forked
+// child could reuse without growing, hides any of it.
+double peakBytesPerPoint(std::size_t points) {
+  // popen runs a shell, so /proc/self/exe is resolved here, not there.
+  std::error_code ec;
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+  if (ec) return -1;
+  const std::string command = "'" + self + "' --one " + std::to_string(points);
+  FILE* child = popen(command.c_str(), "r");
+  if (child == nullptr) return -1;
   double per_point = -1;
-  if (read(fds[0], &per_point, sizeof per_point) != sizeof per_point) per_point = -1;
-  close(fds[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return per_point;
+  char line[512];
+  while (std::fgets(line, sizeof line, child) != nullptr) {
+    std::sscanf(line, "peak_bytes_per_point %lf", &per_point);
+  }
+  return pclose(child) == 0 ? per_point : -1;
 }
 
 double stageSeconds(const ta::MeshingReport& r, const std::string& name) {
@@ -188,6 +191,29 @@ bool readRawMesh(const std::filesystem::path& path, ta::Mesh& mesh) {
   return true;
 }
 
+bool writeRawMesh(const std::filesystem::path& path, const ta::Mesh& mesh) {
+  std::ofstream out(path, std::ios::binary);
+  const auto n = static_cast<std::uint32_t>(mesh.vertices_s.size());
+  const auto t = static_cast<std::uint32_t>(mesh.triangles.size());
+  out.write(reinterpret_cast<const char*>(&n), 4);
+  out.write(reinterpret_cast<const char*>(&t), 4);
+  out.write(reinterpret_cast<const char*>(mesh.vertices_s.data()), static_cast<std::streamsize>(n) * 12);
+  out.write(reinterpret_cast<const char*>(mesh.triangles.data()), static_cast<std::streamsize>(t) * 12);
+  return static_cast<bool>(out);
+}
+
+// FNV-1a over the mesh's vertex and index bytes: equal meshes, equal prints.
+std::uint64_t fingerprint(const ta::Mesh& mesh) {
+  std::uint64_t h = 14695981039346656037ull;
+  const auto mix = [&h](const void* data, std::size_t bytes) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < bytes; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  };
+  mix(mesh.vertices_s.data(), mesh.vertices_s.size() * 12);
+  mix(mesh.triangles.data(), mesh.triangles.size() * 12);
+  return h;
+}
+
 std::string sourceDir() {
   // The benchmark runs from the build tree; the script sits beside this file.
   return std::filesystem::path(__FILE__).parent_path().string();
@@ -272,10 +298,35 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--quick")) opt.quick = true;
     else if (!std::strcmp(argv[i], "--no-vtk")) opt.vtk = false;
     else if (!std::strcmp(argv[i], "--scans") && i + 1 < argc) opt.scans = std::strtoul(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--one") && i + 1 < argc) opt.one = std::strtoul(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) opt.dump = argv[++i];
     else {
-      std::fprintf(stderr, "usage: mesh_bench [--quick] [--no-vtk] [--scans N]\n");
+      std::fprintf(stderr, "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--dump FILE]\n");
       return 2;
     }
+  }
+  if (opt.one > 0) {
+    const ta::Scan scan = simulate(30.0, 6.0, 60.0, opt.one);
+    const long before = maxRssKb();
+    auto meshed = ta::meshScan(scan, {});
+    const long after = maxRssKb();
+    if (!meshed.ok()) {
+      std::fprintf(stderr, "mesh_bench: %s\n", meshed.error().message().c_str());
+      return 1;
+    }
+    std::printf("| scan | points | triangulate ms | shadow ms | decimate ms | statistics ms | total ms | ratio | max err "
+                "mm | peak bytes/point |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    const double per_point = static_cast<double>(after - before) * 1024.0 / static_cast<double>(scan.cloud.size());
+    printStageRow("one", scan, *meshed, per_point);
+    std::printf("max RSS %ld KiB before meshScan, %ld KiB after; mesh %zu vertices, %zu triangles, fingerprint %016llx\n",
+                before, after, meshed->mesh.vertices_s.size(), meshed->mesh.triangles.size(),
+                static_cast<unsigned long long>(fingerprint(meshed->mesh)));
+    std::printf("peak_bytes_per_point %.1f\n", per_point);
+    if (!opt.dump.empty() && !writeRawMesh(opt.dump, meshed->mesh)) {
+      std::fprintf(stderr, "mesh_bench: cannot write %s\n", opt.dump.c_str());
+      return 1;
+    }
+    return 0;
   }
   if (opt.quick) opt.scans = std::min<std::size_t>(opt.scans, 12);
   std::printf("mesh_bench on %u hardware threads; pipeline single-threaded; median of 3 runs per row\n\n",
@@ -283,8 +334,20 @@ int main(int argc, char** argv) {
 
   std::printf("| scan | points | triangulate ms | shadow ms | decimate ms | statistics ms | total ms | ratio | max err mm "
               "| peak bytes/point |\n|---|---|---|---|---|---|---|---|---|---|\n");
+  // Fingerprints of the final meshes, printed after the tables: two builds
+  // that print the same ones made the same meshes.
+  std::vector<std::string> prints;
+  const auto note = [&prints](const std::string& what, std::uint64_t print) {
+    char line[160];
+    std::snprintf(line, sizeof line, "%s: %016llx", what.c_str(), static_cast<unsigned long long>(print));
+    prints.emplace_back(line);
+  };
   const ta::Scan s31 = simulate(30.0, 6.0, 60.0, 31000);
-  printStageRow("31k, 40x40", s31, timedMesh(s31, {}, 3), peakBytesPerPoint(s31));
+  {
+    const ta::MeshedScan m = timedMesh(s31, {}, 3);
+    printStageRow("31k, 40x40", s31, m, peakBytesPerPoint(31000));
+    note("31k mesh", fingerprint(m.mesh));
+  }
   std::vector<std::size_t> series = {125'000, 500'000};
   if (!opt.quick) {
     series.push_back(1'000'000);
@@ -293,7 +356,9 @@ int main(int argc, char** argv) {
   for (const std::size_t n : series) {
     const ta::Scan s = simulate(30.0, 6.0, 60.0, n);
     const std::string label = std::to_string(n / 1000) + "k, 40x40";
-    printStageRow(label.c_str(), s, timedMesh(s, {}, n > 600'000 ? 1 : 3), peakBytesPerPoint(s));
+    const ta::MeshedScan m = timedMesh(s, {}, n > 600'000 ? 1 : 3);
+    printStageRow(label.c_str(), s, m, peakBytesPerPoint(n));
+    note(std::to_string(n / 1000) + "k mesh", fingerprint(m.mesh));
   }
   std::fflush(stdout);
 
@@ -315,12 +380,15 @@ int main(int argc, char** argv) {
   const std::vector<double> targets = {0.75, 0.80, 0.90, 0.95};
   std::map<double, Aggregate> ours;
   for (const double target : targets) {
+    std::uint64_t print = 0;
     for (const auto& scan : scans) {
       ta::MeshingParams params;
       params.decimation.target_ratio = target;
       auto meshed = ta::meshScan(scan, params);
       if (meshed.ok()) ours[target].add(*meshed);
+      print = print * 31 + (meshed.ok() ? fingerprint(meshed->mesh) : 0);
     }
+    note("campaign meshes at target " + std::to_string(target), print);
   }
   std::printf("\nTable 1 (source work: 91 scans, 1.5 cm): %zu simulated scans (seed 1, ~31k points, 5 mm noise), "
               "max error 1.5 cm\n\n",
@@ -338,6 +406,8 @@ int main(int argc, char** argv) {
   std::printf("\n| max measured error | - |");
   for (const double t : targets) std::printf(" %.2f mm |", 1e3 * maxOf(ours[t].err));
   std::printf("\n| paper: avg effective ratio | - | 74.06 %% | 79.00 %% | 88.86 %% | 93.01 %% |\n");
+  std::printf("\nFingerprints of the final meshes (equal prints, equal meshes):\n");
+  for (const auto& line : prints) std::printf("  %s\n", line.c_str());
   std::fflush(stdout);
 
   if (opt.vtk) runVtkComparison(scans, ours, targets);
