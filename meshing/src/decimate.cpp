@@ -263,9 +263,8 @@ class Fans {
       off += cap;
     }
     // A quarter spare for fans that move; compact() reclaims what they leave.
-    // (Half spare, as the second array before had, costs ~17 bytes a point
-    // more at peak, once the moves have touched it, for 2.5 % fewer
-    // instructions.)
+    // (Half spare costs ~16 bytes a point more at peak, once the moves have
+    // touched it, for under 1 % fewer instructions.)
     pool_.reserve(off + off / 4 + 64);
     pool_.resize(off);
     region_ = off;
