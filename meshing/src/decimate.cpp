@@ -398,6 +398,8 @@ class Decimator {
         queue_(mesh.vertices_s.size()) {
     const std::size_t n = mesh.vertices_s.size();
     hot_.resize(n);
+    state_.assign(n, VertexState::kDead);
+    point_next_.assign(n, kNone);
     for (std::size_t i = 0; i < n; ++i) {
       const Eigen::Vector3f& p = mesh.vertices_s[i];
       hot_[i].x = p.x();
@@ -438,13 +440,13 @@ class Decimator {
     used_.resize(n);
     for (std::uint32_t v = 0; v < n; ++v) {
       used_[v] = !fan_.empty(v);
-      hot_[v].state = used_[v] ? classify(v) : VertexState::kDead;
+      state_[v] = used_[v] ? classify(v) : VertexState::kDead;
       if (used_[v]) ++alive_;
     }
     // Boundary edges hold their own line in the quadrics (an edge-aligned
     // plane perpendicular to the face) so collapses prefer to keep outlines.
     for (std::uint32_t v = 0; v < n; ++v) {
-      if (hot_[v].state == VertexState::kDead) continue;
+      if (state_[v] == VertexState::kDead) continue;
       ring(v, ring_a_);
       for (std::size_t k = 0; k < ring_a_.size(); ++k) {
         if (!ring_a_.hasPrev(ring_a_.next[k])) addBoundaryQuadric(v, ring_a_.next[k], triOf(fan_[v][k]));
@@ -490,9 +492,11 @@ class Decimator {
     std::vector<std::uint32_t> near(hot_.size(), kNone);
     for (std::uint32_t t = 0; t < tris_.size(); ++t) {
       if (!tri_alive_[t]) continue;
-      for (std::uint32_t p = tri_head_[t]; p != kNone; p = hot_[p].point_next) near[p] = new_index[t];
+      for (std::uint32_t p = tri_head_[t]; p != kNone; p = point_next_[p]) near[p] = new_index[t];
     }
     std::vector<std::uint32_t>().swap(tri_head_);
+    std::vector<std::uint32_t>().swap(point_next_);
+    std::vector<VertexState>().swap(state_);
     hints.clear();
     hints.reserve(inputs_);
     points.clear();
@@ -699,12 +703,12 @@ class Decimator {
   // first by the quadric cost.
   void candidates(std::uint32_t v, std::vector<std::pair<double, std::uint32_t>>& out) {
     out.clear();
-    if (hot_[v].state != VertexState::kInterior && hot_[v].state != VertexState::kBoundary) return;
+    if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) return;
     ring(v, ring_b_);
-    const bool boundary = hot_[v].state == VertexState::kBoundary;
+    const bool boundary = state_[v] == VertexState::kBoundary;
     for (std::size_t k = 0; k < ring_b_.size(); ++k) {
       for (const std::uint32_t u : {ring_b_.next[k], ring_b_.prev[k]}) {
-        if (hot_[u].state == VertexState::kLocked || hot_[u].state == VertexState::kDead) continue;
+        if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) continue;
         if (std::any_of(out.begin(), out.end(), [u](const auto& p) { return p.second == u; })) continue;
         // A boundary vertex moves only along its boundary: edge uv must have
         // a triangle on one side only.
@@ -718,7 +722,7 @@ class Decimator {
   // Queues v under its cheapest collapse, or not at all if it has none.
   // Cost of v -> u: (Q_v + Q_u)(p_u) = Q_v(p_u) + Q_u(p_u).
   void push(std::uint32_t v) {
-    if (hot_[v].state != VertexState::kInterior && hot_[v].state != VertexState::kBoundary) {
+    if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) {
       queue_.remove(v);
       return;
     }
@@ -726,14 +730,14 @@ class Decimator {
     std::uint32_t best_u = kNone;
     const Quadric& q = quadric_[v];
     const auto consider = [&](std::uint32_t u) {
-      if (hot_[u].state == VertexState::kLocked || hot_[u].state == VertexState::kDead) return;
+      if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) return;
       const double cost = q.eval(pos(u)) + hot_[u].self_cost;
       if (cost < best) {
         best = cost;
         best_u = u;
       }
     };
-    if (hot_[v].state == VertexState::kInterior) {
+    if (state_[v] == VertexState::kInterior) {
       // Around an interior vertex every neighbour is some corner's next.
       for (const auto corner : fan_[v]) consider(nextOf(corner));
     } else {
@@ -833,7 +837,7 @@ class Decimator {
     points_.clear();
     points_.push_back(v);
     for (const auto corner : fan_[v]) {
-      for (std::uint32_t p = tri_head_[triOf(corner)]; p != kNone; p = hot_[p].point_next) points_.push_back(p);
+      for (std::uint32_t p = tri_head_[triOf(corner)]; p != kNone; p = point_next_[p]) points_.push_back(p);
     }
     assign_.resize(points_.size());
     for (std::size_t i = 0; i < points_.size(); ++i) {
@@ -872,7 +876,7 @@ class Decimator {
     // A boundary collapse replaces edges a->v->b by the chord a->b: the input
     // boundary vertices it stands for must lie within the bound of the chord.
     chord_.active = false;
-    if (hot_[v].state == VertexState::kBoundary) {
+    if (state_[v] == VertexState::kBoundary) {
       std::uint32_t next = kNone, prev = kNone;
       ring(v, ring_a_);
       for (std::size_t k = 0; k < ring_a_.size(); ++k) {
@@ -941,7 +945,7 @@ class Decimator {
       }
     }
     for (std::size_t i = 0; i < points_.size(); ++i) {
-      hot_[points_[i]].point_next = tri_head_[assign_[i]];
+      point_next_[points_[i]] = tri_head_[assign_[i]];
       tri_head_[assign_[i]] = points_[i];
     }
     if (chord_.active) {
@@ -953,12 +957,12 @@ class Decimator {
     quadric_[u] += quadric_[v];
     hot_[u].self_cost = quadric_[u].eval(pos(u));
     fan_.clear(v);
-    hot_[v].state = VertexState::kDead;
+    state_[v] = VertexState::kDead;
     --alive_;
-    for (const auto w : reclassify_) hot_[w].state = classify(w);
+    for (const auto w : reclassify_) state_[w] = classify(w);
 
     for (const auto w : nv_) {
-      if (hot_[w].state != VertexState::kDead) push(w);
+      if (state_[w] != VertexState::kDead) push(w);
     }
   }
 
@@ -982,20 +986,20 @@ class Decimator {
   std::vector<std::uint32_t> tri_head_;    // first point assigned to a triangle
   Fans fan_;  // corners around each vertex
   std::vector<Quadric> quadric_;
-  // What the sweep reads of a vertex, side by side in one record (40 bytes,
-  // mostly one cache line, where separate arrays cost a miss each): its
-  // position; its unit direction, as float (float rounding, 6e-8, is far
-  // below the orientation margin, 1e-6 of a triangle's angular size);
-  // Q_v(p_v), part of every collapse onto v; once removed, the next point
-  // assigned to the same triangle; and its state.
-  struct Hot {
+  // What the sweep reads of a vertex, side by side in one record (32 bytes,
+  // aligned so that it never straddles a cache line, where separate arrays
+  // cost a miss each): its position; its unit direction, as float (float
+  // rounding, 6e-8, is far below the orientation margin, 1e-6 of a
+  // triangle's angular size); and Q_v(p_v), part of every collapse onto v.
+  struct alignas(32) Hot {
     float x = 0, y = 0, z = 0;
     float dx = 1, dy = 0, dz = 0;
     double self_cost = 0;
-    std::uint32_t point_next = kNone;
-    VertexState state = VertexState::kDead;
   };
   std::vector<Hot> hot_;
+  std::vector<VertexState> state_;  // beside hot_: 64 vertices a cache line
+  // Once a vertex is removed, the next point assigned to the same triangle.
+  std::vector<std::uint32_t> point_next_;
   std::vector<std::uint8_t> used_;  // the input points: vertices some triangle used
   std::vector<std::uint64_t> mark_;  // per-vertex scratch marks, see freshMark
   std::uint32_t stamp_ = 0;
