@@ -142,6 +142,10 @@ class VertexQueue {
   explicit VertexQueue(std::size_t n) : entry_(n) { heap_.reserve(n); }
 
   bool empty() const { return heap_.empty(); }
+  void release() {
+    std::vector<Entry>().swap(entry_);
+    std::vector<std::uint64_t>().swap(heap_);
+  }
   std::uint32_t top() const { return vertexOf(heap_.front()); }
   std::uint32_t onto(std::uint32_t v) const { return entry_[v].onto; }
 
@@ -242,9 +246,10 @@ constexpr std::uint32_t prevSlot(std::uint32_t s) { return s == 0 ? 2 : s - 1; }
 // Every vertex's corners in one array, each fan a slice with room to grow
 // (contiguous in vertex order, so neighbours' fans sit side by side). A fan
 // that outgrows its slice moves to the free end of the array with twice the
-// room; when the array's capacity runs out it is rebuilt tight, in vertex
-// order, rather than grown: collapses only shrink the mesh, so the rebuilt
-// array is smaller than the first, and memory never exceeds the two.
+// room; when the array's free end runs out, the fans are laid out afresh in
+// vertex order in the same array (each keeps its corners and their order),
+// so the array is allocated once: collapses only shrink the mesh, so the
+// fresh layout always fits in what the first one took.
 class Fans {
  public:
   using Span = std::span<const std::uint32_t>;
@@ -254,11 +259,15 @@ class Fans {
     std::size_t off = 0;
     for (std::size_t v = 0; v < degree.size(); ++v) {
       const std::uint32_t cap = degree[v] > 0 ? degree[v] + kRoom : 0;
-      slices_[v] = {off, 0, cap};
+      slices_[v] = {static_cast<std::uint32_t>(off), 0, cap};
       off += cap;
     }
-    pool_.reserve(off + off / 2);
+    // A quarter spare for fans that move; compact() reclaims what they leave.
+    // (Half spare costs ~16 bytes a point more at peak, once the moves have
+    // touched it, for under 1 % fewer instructions.)
+    pool_.reserve(off + off / 4 + 64);
     pool_.resize(off);
+    region_ = off;
   }
 
   Span operator[](std::uint32_t v) const {
@@ -268,18 +277,7 @@ class Fans {
   bool empty(std::uint32_t v) const { return slices_[v].size == 0; }
   // Room for `extra` more corners in v's fan, so pushes do not move the pool.
   void reserve(std::uint32_t v, std::size_t extra) {
-    Slice& s = slices_[v];
-    if (s.size + extra <= s.cap) return;
-    const auto cap = static_cast<std::uint32_t>(std::max<std::size_t>(2 * std::size_t{s.cap}, s.size + extra));
-    if (pool_.size() + cap > pool_.capacity()) {
-      rebuild(v, cap);
-      return;
-    }
-    const std::size_t off = pool_.size();
-    pool_.resize(off + cap);
-    std::copy_n(pool_.begin() + static_cast<std::ptrdiff_t>(s.off), s.size, pool_.begin() + static_cast<std::ptrdiff_t>(off));
-    s.off = off;
-    s.cap = cap;
+    if (slices_[v].size + extra > slices_[v].cap) grow(v, extra);
   }
   void push(std::uint32_t v, std::uint32_t corner) {
     reserve(v, 1);
@@ -289,7 +287,7 @@ class Fans {
   // Removes the corner of triangle t, keeping the order of the others.
   void erase(std::uint32_t v, std::uint32_t t) {
     Slice& s = slices_[v];
-    const auto begin = pool_.begin() + static_cast<std::ptrdiff_t>(s.off);
+    const auto begin = pool_.begin() + s.off;
     const auto end = begin + s.size;
     const auto it = std::find_if(begin, end, [t](std::uint32_t c) { return (c >> 2) == t; });
     if (it == end) return;
@@ -297,38 +295,93 @@ class Fans {
     --s.size;
   }
   void clear(std::uint32_t v) { slices_[v].size = 0; }
+  // Frees the array (the fans are not used again).
+  void release() {
+    std::vector<std::uint32_t>().swap(pool_);
+    std::vector<Slice>().swap(slices_);
+  }
 
  private:
   static constexpr std::uint32_t kRoom = 4;  // spare corners a live fan gets
 
-  // A fresh tight array: every live fan with kRoom to spare, v's with cap.
-  void rebuild(std::uint32_t v, std::uint32_t cap) {
+  // reserve's rare path, kept out of line so the common one stays inlined.
+  [[gnu::noinline]] void grow(std::uint32_t v, std::size_t extra) {
+    Slice& s = slices_[v];
+    const auto cap = static_cast<std::uint32_t>(std::max<std::size_t>(2 * std::size_t{s.cap}, s.size + extra));
+    if (pool_.size() + cap > pool_.capacity()) {
+      compact();
+      if (s.size + extra <= s.cap) return;
+      // Only a tiny mesh can still lack the room: then the array grows.
+      if (pool_.size() + cap > pool_.capacity()) pool_.reserve(2 * (pool_.size() + cap));
+    }
+    const std::size_t off = pool_.size();
+    pool_.resize(off + cap);
+    std::copy_n(pool_.begin() + s.off, s.size, pool_.begin() + static_cast<std::ptrdiff_t>(off));
+    s.off = static_cast<std::uint32_t>(off);
+    s.cap = cap;
+  }
+
+  // Lays the live fans out afresh in vertex order, each with kRoom spare, in
+  // the same array. Fans that never moved still lie in vertex order below
+  // region_: they shift left or right to their new places (leftward ones
+  // first, in order, then rightward ones from the end, so none lands on one
+  // not yet moved); those that moved past region_ go through a buffer of
+  // their corners alone.
+  void compact() {
     std::size_t total = 0;
-    for (std::size_t w = 0; w < slices_.size(); ++w) {
+    std::vector<std::uint32_t> moved;  // corners of the fans past region_, in vertex order
+    for (std::uint32_t w = 0; w < slices_.size(); ++w) {
       const Slice& s = slices_[w];
-      total += w == v ? cap : (s.size > 0 ? s.size + kRoom : 0);
+      if (s.size == 0) continue;
+      total += s.size + kRoom;
+      if (s.off >= region_) moved.insert(moved.end(), pool_.begin() + s.off, pool_.begin() + s.off + s.size);
     }
-    std::vector<std::uint32_t> pool;
-    pool.reserve(total + total / 2);
-    pool.resize(total);
-    std::size_t off = 0;
-    for (std::size_t w = 0; w < slices_.size(); ++w) {
+    if (total > pool_.size()) pool_.resize(total);
+    std::size_t at = 0;
+    for (std::uint32_t w = 0; w < slices_.size(); ++w) {
       Slice& s = slices_[w];
-      const std::uint32_t room = w == v ? cap : (s.size > 0 ? s.size + kRoom : 0);
-      std::copy_n(pool_.begin() + static_cast<std::ptrdiff_t>(s.off), s.size, pool.begin() + static_cast<std::ptrdiff_t>(off));
-      s.off = off;
-      s.cap = room;
-      off += room;
+      if (s.size == 0) continue;
+      if (s.off < region_ && at <= s.off) {
+        std::copy_n(pool_.begin() + s.off, s.size, pool_.begin() + static_cast<std::ptrdiff_t>(at));
+        s.off = static_cast<std::uint32_t>(at);
+      }
+      at += s.size + kRoom;
     }
-    pool_.swap(pool);
+    for (std::uint32_t w = static_cast<std::uint32_t>(slices_.size()); w-- > 0;) {
+      Slice& s = slices_[w];
+      if (s.size == 0) continue;
+      at -= s.size + kRoom;
+      if (s.off < region_ && at > s.off) {
+        std::copy_backward(pool_.begin() + s.off, pool_.begin() + s.off + s.size,
+                           pool_.begin() + static_cast<std::ptrdiff_t>(at + s.size));
+        s.off = static_cast<std::uint32_t>(at);
+      }
+    }
+    std::size_t from = 0;
+    for (std::uint32_t w = 0; w < slices_.size(); ++w) {
+      Slice& s = slices_[w];
+      if (s.size == 0) {
+        s = {0, 0, 0};
+        continue;
+      }
+      if (s.off >= region_) {
+        std::copy_n(moved.begin() + static_cast<std::ptrdiff_t>(from), s.size, pool_.begin() + static_cast<std::ptrdiff_t>(at));
+        from += s.size;
+        s.off = static_cast<std::uint32_t>(at);
+      }
+      s.cap = s.size + kRoom;
+      at += s.cap;
+    }
+    pool_.resize(total);
+    region_ = total;
   }
 
   struct Slice {
-    std::size_t off;
-    std::uint32_t size, cap;
+    std::uint32_t off, size, cap;
   };
   std::vector<Slice> slices_;
   std::vector<std::uint32_t> pool_;
+  std::size_t region_ = 0;  // fans below this offset lie in vertex order; past it, fans that moved
 };
 
 constexpr std::size_t kSmallRing = 255;  // fans classify counts in 8 bits
@@ -345,6 +398,8 @@ class Decimator {
         queue_(mesh.vertices_s.size()) {
     const std::size_t n = mesh.vertices_s.size();
     hot_.resize(n);
+    state_.assign(n, VertexState::kDead);
+    point_next_.assign(n, kNone);
     for (std::size_t i = 0; i < n; ++i) {
       const Eigen::Vector3f& p = mesh.vertices_s[i];
       hot_[i].x = p.x();
@@ -385,19 +440,22 @@ class Decimator {
     used_.resize(n);
     for (std::uint32_t v = 0; v < n; ++v) {
       used_[v] = !fan_.empty(v);
-      hot_[v].state = used_[v] ? classify(v) : VertexState::kDead;
+      state_[v] = used_[v] ? classify(v) : VertexState::kDead;
       if (used_[v]) ++alive_;
     }
     // Boundary edges hold their own line in the quadrics (an edge-aligned
     // plane perpendicular to the face) so collapses prefer to keep outlines.
     for (std::uint32_t v = 0; v < n; ++v) {
-      if (hot_[v].state == VertexState::kDead) continue;
+      if (state_[v] == VertexState::kDead) continue;
       ring(v, ring_a_);
       for (std::size_t k = 0; k < ring_a_.size(); ++k) {
         if (!ring_a_.hasPrev(ring_a_.next[k])) addBoundaryQuadric(v, ring_a_.next[k], triOf(fan_[v][k]));
       }
     }
     for (std::uint32_t v = 0; v < n; ++v) hot_[v].self_cost = quadric_[v].eval(pos(v));
+    inputs_ = alive_;
+    // hot_ holds the positions until writeBack puts them back.
+    std::vector<Eigen::Vector3f>().swap(mesh_.vertices_s);
   }
 
   // Collapses until at most target_vertices remain or no collapse keeps the
@@ -413,10 +471,19 @@ class Decimator {
     return alive_ <= target_vertices;
   }
 
-  // Compacts the mesh. `hints` receives, for each vertex some triangle used
-  // before (in order), a triangle of the final mesh near it: one of its own
-  // if it is kept, else the one its point is assigned to (kNone if none).
-  void writeBack(std::vector<std::uint32_t>& hints) {
+  // The vertices some triangle uses: the input points the bound is for.
+  std::size_t inputCount() const { return inputs_; }
+
+  // Compacts the mesh. `points` receives the input points, in vertex order;
+  // `hints`, for each of them, a triangle of the final mesh near it: one of
+  // its own if it is kept, else the one its point is assigned to (kNone if
+  // none). What only the collapses needed is freed first, so the mesh and
+  // these lists are never held on top of it.
+  void writeBack(std::vector<Eigen::Vector3f>& points, std::vector<std::uint32_t>& hints) {
+    std::vector<Quadric>().swap(quadric_);
+    std::vector<std::uint64_t>().swap(mark_);
+    queue_.release();
+    between_.clear();
     std::vector<std::uint32_t> new_index(tris_.size(), kNone);
     std::uint32_t kept = 0;
     for (std::size_t t = 0; t < tris_.size(); ++t) {
@@ -425,17 +492,30 @@ class Decimator {
     std::vector<std::uint32_t> near(hot_.size(), kNone);
     for (std::uint32_t t = 0; t < tris_.size(); ++t) {
       if (!tri_alive_[t]) continue;
-      for (std::uint32_t p = tri_head_[t]; p != kNone; p = hot_[p].point_next) near[p] = new_index[t];
+      for (std::uint32_t p = tri_head_[t]; p != kNone; p = point_next_[p]) near[p] = new_index[t];
     }
+    std::vector<std::uint32_t>().swap(tri_head_);
+    std::vector<std::uint32_t>().swap(point_next_);
+    std::vector<VertexState>().swap(state_);
     hints.clear();
+    hints.reserve(inputs_);
+    points.clear();
+    points.reserve(inputs_);
     for (std::uint32_t v = 0; v < hot_.size(); ++v) {
       if (!used_[v]) continue;
       hints.push_back(fan_.empty(v) ? near[v] : new_index[triOf(fan_[v].front())]);
+      points.emplace_back(hot_[v].x, hot_[v].y, hot_[v].z);
     }
+    std::vector<std::uint32_t>().swap(near);
+    fan_.release();
     for (std::size_t t = 0; t < tris_.size(); ++t) {
       if (tri_alive_[t]) tris_[new_index[t]] = tris_[t];
     }
     tris_.resize(kept);
+    // The positions, held in hot_ while the collapses ran, back in the mesh.
+    mesh_.vertices_s.resize(hot_.size());
+    for (std::size_t v = 0; v < hot_.size(); ++v) mesh_.vertices_s[v] = {hot_[v].x, hot_[v].y, hot_[v].z};
+    std::vector<Hot>().swap(hot_);
     compactVertices(mesh_);
   }
 
@@ -521,10 +601,14 @@ class Decimator {
     }
     std::uint32_t succ[kSmallRing];  // the corner whose prev is corner k's next
     int out_boundary = 0;
+    std::size_t last = 0;  // the corner whose next is no prev, if there is one
     for (std::size_t k = 0; k < n; ++k) {
       const std::uint32_t t = tally(next[k]);
       if ((t & 0x100) != 0 || (t & 0xff) > 1) return VertexState::kLocked;  // a repeated next, or a next twice a prev
-      out_boundary += (t & 0xff) == 0;
+      if ((t & 0xff) == 0) {
+        ++out_boundary;
+        last = k;
+      }
       succ[k] = t >> 16;
       mark_[next[k]] = stamp | (t | 0x100);
     }
@@ -542,8 +626,25 @@ class Decimator {
     }
     if (out_boundary > 1) return VertexState::kLocked;
     int in_boundary = 0;
-    for (std::size_t k = 0; k < n; ++k) in_boundary += (tally(prev[k]) & 0x100) == 0;
-    return in_boundary == 1 ? VertexState::kBoundary : VertexState::kLocked;
+    std::size_t first = 0;  // the corner whose prev is no next
+    for (std::size_t k = 0; k < n; ++k) {
+      if ((tally(prev[k]) & 0x100) == 0) {
+        ++in_boundary;
+        first = k;
+      }
+    }
+    if (in_boundary != 1) return VertexState::kLocked;
+    // One open fan, not an open fan beside closed ones: the chain from the
+    // first corner must reach the last through every corner. (A lone triangle
+    // hanging off a vertex inside a closed disk would otherwise pass for a
+    // boundary, and a collapse along it could leave the triangle's far
+    // vertex with no triangle at all.)
+    std::size_t steps = 1, at = first;
+    while (at != last && steps < n) {
+      at = succ[at];
+      ++steps;
+    }
+    return at == last && steps == n ? VertexState::kBoundary : VertexState::kLocked;
   }
 
   // classify for large fans, the same tests by plain pairs (ring_a_ holds
@@ -577,20 +678,37 @@ class Decimator {
       } while (at != 0 && at != n && steps <= n);
       return steps == n && at == 0 ? VertexState::kInterior : VertexState::kLocked;
     }
-    if (out_boundary == 1 && in_boundary == 1) return VertexState::kBoundary;
-    return VertexState::kLocked;
+    if (out_boundary != 1 || in_boundary != 1) return VertexState::kLocked;
+    // One open fan through every corner, as in classify.
+    std::size_t at = n;
+    for (std::size_t k = 0; k < n; ++k) {
+      bool prev_is_next = false;
+      for (std::size_t j = 0; j < n; ++j) prev_is_next |= next[j] == prev[k];
+      if (!prev_is_next) at = k;
+    }
+    std::size_t steps = 1;
+    for (;;) {
+      std::size_t found = n;
+      for (std::size_t k = 0; k < n; ++k) {
+        if (prev[k] == next[at]) found = k;
+      }
+      if (found == n) break;
+      at = found;
+      if (++steps > n) break;
+    }
+    return steps == n ? VertexState::kBoundary : VertexState::kLocked;
   }
 
   // Neighbours of v that v may collapse onto, by the cheap rules, cheapest
   // first by the quadric cost.
   void candidates(std::uint32_t v, std::vector<std::pair<double, std::uint32_t>>& out) {
     out.clear();
-    if (hot_[v].state != VertexState::kInterior && hot_[v].state != VertexState::kBoundary) return;
+    if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) return;
     ring(v, ring_b_);
-    const bool boundary = hot_[v].state == VertexState::kBoundary;
+    const bool boundary = state_[v] == VertexState::kBoundary;
     for (std::size_t k = 0; k < ring_b_.size(); ++k) {
       for (const std::uint32_t u : {ring_b_.next[k], ring_b_.prev[k]}) {
-        if (hot_[u].state == VertexState::kLocked || hot_[u].state == VertexState::kDead) continue;
+        if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) continue;
         if (std::any_of(out.begin(), out.end(), [u](const auto& p) { return p.second == u; })) continue;
         // A boundary vertex moves only along its boundary: edge uv must have
         // a triangle on one side only.
@@ -604,7 +722,7 @@ class Decimator {
   // Queues v under its cheapest collapse, or not at all if it has none.
   // Cost of v -> u: (Q_v + Q_u)(p_u) = Q_v(p_u) + Q_u(p_u).
   void push(std::uint32_t v) {
-    if (hot_[v].state != VertexState::kInterior && hot_[v].state != VertexState::kBoundary) {
+    if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) {
       queue_.remove(v);
       return;
     }
@@ -612,14 +730,14 @@ class Decimator {
     std::uint32_t best_u = kNone;
     const Quadric& q = quadric_[v];
     const auto consider = [&](std::uint32_t u) {
-      if (hot_[u].state == VertexState::kLocked || hot_[u].state == VertexState::kDead) return;
+      if (state_[u] == VertexState::kLocked || state_[u] == VertexState::kDead) return;
       const double cost = q.eval(pos(u)) + hot_[u].self_cost;
       if (cost < best) {
         best = cost;
         best_u = u;
       }
     };
-    if (hot_[v].state == VertexState::kInterior) {
+    if (state_[v] == VertexState::kInterior) {
       // Around an interior vertex every neighbour is some corner's next.
       for (const auto corner : fan_[v]) consider(nextOf(corner));
     } else {
@@ -694,7 +812,15 @@ class Decimator {
     for (const auto corner : fan_[v]) {
       const std::uint32_t t = triOf(corner);
       Triangle nt = tris_[t];
-      if (nt[0] == u || nt[1] == u || nt[2] == u) continue;
+      if (nt[0] == u || nt[1] == u || nt[2] == u) {
+        // Triangle t dies. Refused if its third vertex would die with it (all
+        // its triangles have u and v): that vertex would leave the mesh
+        // unmeasured. classify keeps such fans locked; this is the backstop.
+        const std::uint32_t w = nt[nextSlot(slotOf(corner))] == u ? nt[prevSlot(slotOf(corner))]
+                                                                   : nt[nextSlot(slotOf(corner))];
+        if (w != u && w != v && orphaned(w, u, v)) return false;
+        continue;
+      }
       nt[slotOf(corner)] = u;
       const V3 d0 = dir(nt[0]), d1 = dir(nt[1]), d2 = dir(nt[2]);
       const double o = d0.dot(d1.cross(d2)) * facing_sign_;
@@ -711,7 +837,7 @@ class Decimator {
     points_.clear();
     points_.push_back(v);
     for (const auto corner : fan_[v]) {
-      for (std::uint32_t p = tri_head_[triOf(corner)]; p != kNone; p = hot_[p].point_next) points_.push_back(p);
+      for (std::uint32_t p = tri_head_[triOf(corner)]; p != kNone; p = point_next_[p]) points_.push_back(p);
     }
     assign_.resize(points_.size());
     for (std::size_t i = 0; i < points_.size(); ++i) {
@@ -750,7 +876,7 @@ class Decimator {
     // A boundary collapse replaces edges a->v->b by the chord a->b: the input
     // boundary vertices it stands for must lie within the bound of the chord.
     chord_.active = false;
-    if (hot_[v].state == VertexState::kBoundary) {
+    if (state_[v] == VertexState::kBoundary) {
       std::uint32_t next = kNone, prev = kNone;
       ring(v, ring_a_);
       for (std::size_t k = 0; k < ring_a_.size(); ++k) {
@@ -783,6 +909,18 @@ class Decimator {
     return true;
   }
 
+  // Whether every triangle of w has both u and v: a collapse of v onto u
+  // would leave w with none.
+  bool orphaned(std::uint32_t w, std::uint32_t u, std::uint32_t v) const {
+    for (const auto corner : fan_[w]) {
+      const Triangle& t = tris_[triOf(corner)];
+      const bool has_u = t[0] == u || t[1] == u || t[2] == u;
+      const bool has_v = t[0] == v || t[1] == v || t[2] == v;
+      if (!has_u || !has_v) return false;
+    }
+    return true;
+  }
+
   void applyCollapse(std::uint32_t v, std::uint32_t u) {
     // Triangles on edge uv die; the others move from v to u. Only u and the
     // vertices opposite uv can change state (interior, boundary, locked): the
@@ -807,7 +945,7 @@ class Decimator {
       }
     }
     for (std::size_t i = 0; i < points_.size(); ++i) {
-      hot_[points_[i]].point_next = tri_head_[assign_[i]];
+      point_next_[points_[i]] = tri_head_[assign_[i]];
       tri_head_[assign_[i]] = points_[i];
     }
     if (chord_.active) {
@@ -819,11 +957,12 @@ class Decimator {
     quadric_[u] += quadric_[v];
     hot_[u].self_cost = quadric_[u].eval(pos(u));
     fan_.clear(v);
-    hot_[v].state = VertexState::kDead;
+    state_[v] = VertexState::kDead;
     --alive_;
-    for (const auto w : reclassify_) hot_[w].state = classify(w);
+    for (const auto w : reclassify_) state_[w] = classify(w);
+
     for (const auto w : nv_) {
-      if (hot_[w].state != VertexState::kDead) push(w);
+      if (state_[w] != VertexState::kDead) push(w);
     }
   }
 
@@ -847,26 +986,27 @@ class Decimator {
   std::vector<std::uint32_t> tri_head_;    // first point assigned to a triangle
   Fans fan_;  // corners around each vertex
   std::vector<Quadric> quadric_;
-  // What the sweep reads of a vertex, side by side in one record (40 bytes,
-  // mostly one cache line, where separate arrays cost a miss each): its
-  // position; its unit direction, as float (float rounding, 6e-8, is far
-  // below the orientation margin, 1e-6 of a triangle's angular size);
-  // Q_v(p_v), part of every collapse onto v; once removed, the next point
-  // assigned to the same triangle; and its state.
-  struct Hot {
+  // What the sweep reads of a vertex, side by side in one record (32 bytes,
+  // aligned so that it never straddles a cache line, where separate arrays
+  // cost a miss each): its position; its unit direction, as float (float
+  // rounding, 6e-8, is far below the orientation margin, 1e-6 of a
+  // triangle's angular size); and Q_v(p_v), part of every collapse onto v.
+  struct alignas(32) Hot {
     float x = 0, y = 0, z = 0;
     float dx = 1, dy = 0, dz = 0;
     double self_cost = 0;
-    std::uint32_t point_next = kNone;
-    VertexState state = VertexState::kDead;
   };
   std::vector<Hot> hot_;
+  std::vector<VertexState> state_;  // beside hot_: 64 vertices a cache line
+  // Once a vertex is removed, the next point assigned to the same triangle.
+  std::vector<std::uint32_t> point_next_;
   std::vector<std::uint8_t> used_;  // the input points: vertices some triangle used
   std::vector<std::uint64_t> mark_;  // per-vertex scratch marks, see freshMark
   std::uint32_t stamp_ = 0;
   std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> between_;  // boundary edge -> replaced vertices
   VertexQueue queue_;
   std::size_t alive_ = 0;
+  std::size_t inputs_ = 0;  // vertices some triangle used, before any collapse
 
   std::vector<std::pair<double, std::uint32_t>> scratch_candidates_;
   Ring ring_a_, ring_b_;
@@ -898,9 +1038,10 @@ Status validateDecimationParams(const DecimationParams& params, const std::strin
 
 Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   TA_RETURN_IF_ERROR(validateDecimationParams(params));
-  // Corners pack a triangle index in 30 bits (triOf); 2^30 triangles is
-  // 12 GiB of indices, far past any scan.
-  if (mesh.triangles.size() >= (std::size_t{1} << 30) || mesh.vertices_s.size() >= kNone) {
+  // Corners pack a triangle index in 30 bits (triOf), and the fans' array
+  // (at most 15 corners a triangle) takes 32-bit offsets: 2^27 triangles is
+  // 1.5 GiB of indices, far past any scan.
+  if (mesh.triangles.size() >= (std::size_t{1} << 27) || mesh.vertices_s.size() >= kNone) {
     return Error::invalid("decimate", "too many triangles or vertices");
   }
   for (const auto& t : mesh.triangles) {
@@ -912,28 +1053,22 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   DecimationReport report;
   report.bound_m = params.max_error_m - params.reserved_error_m;
   report.triangles_before = mesh.triangles.size();
-  // The points the bound is promised for: the vertices some triangle uses.
-  std::vector<std::uint8_t> used(mesh.vertices_s.size(), 0);
-  for (const auto& t : mesh.triangles) {
-    for (const auto v : t) used[v] = 1;
-  }
-  std::vector<Eigen::Vector3f> input_points;
-  input_points.reserve(mesh.vertices_s.size());
-  for (std::size_t i = 0; i < used.size(); ++i) {
-    if (used[i]) input_points.push_back(mesh.vertices_s[i]);
-  }
-  report.vertices_before = input_points.size();
-  if (report.vertices_before == 0) {
+  if (mesh.triangles.empty()) {
     mesh.vertices_s.clear();
     return report;
   }
-  const auto target_vertices = static_cast<std::size_t>(
-      std::ceil(static_cast<double>(report.vertices_before) * (1.0 - params.target_ratio) - 1e-9));
-  std::vector<std::uint32_t> hints;  // a final triangle near each input point: a start for the measurement
+  // The points the bound is promised for, the vertices some triangle uses,
+  // come back from writeBack with a final triangle near each: a start for
+  // the measurement.
+  std::vector<Eigen::Vector3f> input_points;
+  std::vector<std::uint32_t> hints;
   {
     Decimator decimator(mesh, report.bound_m);
+    report.vertices_before = decimator.inputCount();
+    const auto target_vertices = static_cast<std::size_t>(
+        std::ceil(static_cast<double>(report.vertices_before) * (1.0 - params.target_ratio) - 1e-9));
     report.stopped_by_bound = !decimator.run(target_vertices);
-    decimator.writeBack(hints);
+    decimator.writeBack(input_points, hints);
   }
   report.vertices_after = mesh.vertices_s.size();
   report.triangles_after = mesh.triangles.size();
