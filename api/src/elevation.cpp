@@ -20,17 +20,6 @@ Result<double> requiredNumber(const QueryParams& q, const char* name) {
   return parseFiniteNumber(*text, name);
 }
 
-// The media type of a Content-Type value, lower-case, without parameters.
-std::string mediaType(std::string_view content_type) {
-  const auto semi = content_type.find(';');
-  std::string_view t = content_type.substr(0, semi);
-  while (!t.empty() && (t.front() == ' ' || t.front() == '\t')) t.remove_prefix(1);
-  while (!t.empty() && (t.back() == ' ' || t.back() == '\t')) t.remove_suffix(1);
-  std::string out(t);
-  for (auto& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return out;
-}
-
 struct PointXy {
   double x_m = 0, y_m = 0;
 };
@@ -87,7 +76,7 @@ Result<Response> getElevation(const Call& call) {
 
 Result<Response> postElevation(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({}));
-  const std::string type = mediaType(call.request.header("content-type"));
+  const std::string type = mediaTypeOf(call.request.header("content-type"));
   if (type != "application/json") {
     return Error::unsupported("content-type", "expected application/json, got " + quoteInput(type));
   }
