@@ -164,6 +164,35 @@ TEST_CASE("every scan answered 202 is processed after atlasd is killed and start
   CHECK(json::parse(client.request("GET", "/v1/atlas").body)["submaps"] == scans.size());
 }
 
+TEST_CASE("SIGTERM during ingest exits 0 and leaves the unmeshed scans queued for the next start") {
+  ta::test::TempDir dir;
+  const std::string admin =
+      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
+  const std::string db = (dir.path() / "atlas.db").string();
+  const auto scans = flatScans(5, 30000, 250);
+  {
+    ta::test::AtlasdProcess server(kAtlasd, db, {"--mesh-workers", "1"});
+    ta::test::HttpClient client(server.port(), admin);
+    for (const auto& scan : scans) REQUIRE(push(client, scan).status == 202);
+    const int status = server.stop(SIGTERM);
+    REQUIRE(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 0);
+  }
+  // Nothing was left half-done: every scan is queued or done, none processing.
+  {
+    auto atlas = ta::storage::Atlas::open(db);
+    REQUIRE(atlas.ok());
+    const auto summary = (*atlas)->summary();
+    REQUIRE(summary.ok());
+    CHECK(summary->scans_processing == 0);
+    CHECK(summary->scans_failed == 0);
+    CHECK(summary->scans_queued + summary->scans_done == scans.size());
+  }
+  ta::test::AtlasdProcess server(kAtlasd, db);
+  ta::test::HttpClient client(server.port(), admin);
+  for (const auto& scan : scans) CHECK(awaitScan(client, scan.meta.scan_id)["status"] == "done");
+}
+
 TEST_CASE("queries keep answering while scans are being meshed") {
   ta::test::TempDir dir;
   const std::string admin =
