@@ -57,6 +57,8 @@ ta_add_test_binary(server_tests
   SOURCES server/health_test.cpp server/ingest_test.cpp server/bad_requests_test.cpp server/auth_test.cpp
   LIBS ta_meshing ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json Boost::system Threads::Threads)
 target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
+# Meshes fetched over HTTP are decoded with storage's own Draco decoder.
+target_include_directories(server_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
 add_dependencies(server_tests atlasd)
 
 # A GIS client against a live atlasd: GDAL's ogrinfo (gdal-bin) reads the OGC

@@ -13,6 +13,8 @@
 #include "storage/fixtures.hpp"
 #include "support/atlasd_process.hpp"
 #include "support/http_client.hpp"
+#include "draco_codec.hpp"
+#include "support/glb_reader.hpp"
 #include "support/scan_push.hpp"
 #include "support/temp_dir.hpp"
 #include "support/tokens.hpp"
@@ -88,19 +90,48 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
   REQUIRE(page.status == 200);
   CHECK(json::parse(page.body)["submaps"].size() == 3);
 
-  for (const char* format : {"ply", "draco"}) {
+  // Every mesh format decodes, to the submap's own counts.
+  const auto submap = json::parse(client.request("GET", "/v1/submaps/" + std::to_string(submaps[0])).body);
+  const auto triangles = submap["counts"]["triangles"].get<std::size_t>();
+  REQUIRE(triangles > 100);
+  const std::string mesh_path = "/v1/submaps/" + std::to_string(submaps[0]) + "/mesh?format=";
+  {
+    const auto ply = client.request("GET", mesh_path + "ply&frame=site");
+    REQUIRE(ply.status == 200);
+    auto cloud = ta::readPly(ply.body);
+    REQUIRE(cloud.ok());
+    CHECK(cloud->points_s.size() == submap["counts"]["vertices"].get<std::size_t>());
+  }
+  {
+    const auto draco = client.request("GET", mesh_path + "draco");
+    REQUIRE(draco.status == 200);
+    auto mesh = ta::storage::decodeDraco(draco.body, "test");
+    REQUIRE(mesh.ok());
+    CHECK(mesh->triangles.size() == triangles);
+  }
+  for (const char* format : {"glb", "glb-plain"}) {
     INFO(format);
-    const auto mesh = client.request("GET", "/v1/submaps/" + std::to_string(submaps[0]) + "/mesh?format=" + format);
-    REQUIRE(mesh.status == 200);
-    CHECK(mesh.body.size() > 100);
-    if (std::string(format) == "ply") {
-      auto cloud = ta::readPly(mesh.body);
-      REQUIRE(cloud.ok());
-      CHECK(cloud->points_s.size() > 100);
+    const auto glb = client.request("GET", mesh_path + format + "&frame=site");
+    REQUIRE(glb.status == 200);
+    CHECK(glb.content_type == "model/gltf-binary");
+    const auto file = ta::test::readGlb(glb.body);
+    CHECK(file.json["asset"]["version"] == "2.0");
+    const auto& primitive = ta::test::onlyPrimitive(file);
+    if (std::string(format) == "glb") {
+      const auto& ext = primitive["extensions"]["KHR_draco_mesh_compression"];
+      auto mesh = ta::storage::decodeDraco(ta::test::bufferViewBytes(file, ext["bufferView"].get<std::size_t>()), "glb");
+      REQUIRE(mesh.ok());
+      CHECK(mesh->triangles.size() == triangles);
     } else {
-      CHECK(mesh.body.substr(0, 5) == "DRACO");
+      CHECK(file.json["accessors"][primitive["indices"].get<std::size_t>()]["count"] == 3 * triangles);
     }
   }
+
+  // The classification totals count the three submaps (not yet classified).
+  const auto classes = json::parse(client.request("GET", "/v1/classification?bbox=0,0,30,12").body);
+  CHECK(classes["submaps"] == 3);
+  CHECK(classes["classes"]["unclassified"]["submaps"] == 3);
+  CHECK(classes["classes"]["unclassified"]["projected_area_m2"].get<double>() > 10);
 
   // The flat area's height, from the submaps, within 2 cm of the truth.
   const auto& site = ta::test::site();
