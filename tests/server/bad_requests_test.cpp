@@ -34,6 +34,8 @@ TEST_CASE("a table of bad requests is answered with the right 4xx problem and ch
       ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(),
                                  {"--body-limit-bytes", "8000000", "--uri-limit-bytes", "2048"});
+  const std::string operator_token =
+      ta::test::addToken((dir.path() / "atlas.db").string(), "ops", ta::storage::Role::kOperator);
   ta::test::HttpClient setup(server.port(), admin);
   const auto scan = ta::test::simScan(500, 10, 6, 0, 4000);
   const Headers form = {{"Content-Type", ta::test::formContentType()}};
@@ -43,6 +45,11 @@ TEST_CASE("a table of bad requests is answered with the right 4xx problem and ch
   REQUIRE(record["status"] == "done");
   const std::string submap = "/v1/submaps/" + std::to_string(record["submap_id"].get<std::int64_t>());
   const std::string before = setup.request("GET", "/v1/atlas").body;
+  const std::string before_submap = setup.request("GET", submap).body;
+  const std::string stale = "\"" + std::to_string(record["submap_id"].get<std::int64_t>()) + "-999\"";
+  const std::string pose = R"({"t": [1, 2, 0.5], "q": [1, 0, 0, 0]})";
+  const Headers as_operator = {{"Authorization", "Bearer " + operator_token}};
+  const Headers no_token = {{"Authorization", ""}};
 
   const Headers json_type = {{"Content-Type", "application/json"}};
   auto parts = ta::test::scanParts(scan);
@@ -102,6 +109,29 @@ TEST_CASE("a table of bad requests is answered with the right 4xx problem and ch
        "meta.rover_id"},
       {"push of other points under a known id", "PUT", scan_path, ta::test::scanPushBody(changed), form, 409,
        "scan_id"},
+      {"pose edit without If-Match", "PATCH", submap + "/pose", pose, json_type, 428, "if-match"},
+      {"pose edit on a stale version", "PATCH", submap + "/pose", pose,
+       {{"Content-Type", "application/json"}, {"If-Match", stale}}, 412, "if-match"},
+      {"delete of a stale version", "DELETE", submap, "", {{"If-Match", stale}}, 412, "if-match"},
+      {"DEM that is not a grid", "PUT", "/v1/dem", "ncols 2\nnrows x\n", {{"Content-Type", "text/plain"}}, 400, ""},
+      {"edge to an unknown submap", "POST", "/v1/graph",
+       R"({"from": 999, "to": 998, "T_from_to": {"t": [0, 0, 0], "q": [1, 0, 0, 0]}, "source": "test"})", json_type,
+       400, "from"},
+      {"pose edit as an operator", "PATCH", submap + "/pose", pose, as_operator, 403, "authorization"},
+      {"delete as an operator", "DELETE", submap, "", as_operator, 403, "authorization"},
+      {"DEM upload as an operator", "PUT", "/v1/dem", "", as_operator, 403, "authorization"},
+      {"edge as an operator", "POST", "/v1/graph", "{}", as_operator, 403, "authorization"},
+      {"edge delete as an operator", "DELETE", "/v1/graph/1", "", as_operator, 403, "authorization"},
+      {"push as an operator", "PUT", scan_path, ta::test::scanPushBody(scan), as_operator, 403, "authorization"},
+      {"pose edit without a token", "PATCH", submap + "/pose", pose, no_token, 401, "authorization"},
+      {"delete without a token", "DELETE", submap, "", no_token, 401, "authorization"},
+      {"DEM upload without a token", "PUT", "/v1/dem", "", no_token, 401, "authorization"},
+      {"edge without a token", "POST", "/v1/graph", "{}", no_token, 401, "authorization"},
+      {"edge delete without a token", "DELETE", "/v1/graph/1", "", no_token, 401, "authorization"},
+      {"push without a token", "PUT", scan_path, "", no_token, 401, "authorization"},
+      {"read with an unknown token", "GET", "/v1/atlas", "", {{"Authorization", "Bearer ta_" + std::string(43, 'A')}},
+       401, "authorization"},
+      {"token in the query string", "GET", "/v1/atlas?access_token=abc", "", {}, 400, ""},
       {"wrong method", "DELETE", "/v1/atlas", "", {}, 405, ""},
       {"unknown path", "GET", "/v2/atlas", "", {}, 404, ""},
       {"URI too long", "GET", "/v1/submaps?bbox=" + std::string(3000, '1'), "", {}, 414, ""},
@@ -136,6 +166,7 @@ TEST_CASE("a table of bad requests is answered with the right 4xx problem and ch
   }
   ta::test::HttpClient after(server.port(), admin);
   CHECK(after.request("GET", "/v1/atlas").body == before);
+  CHECK(after.request("GET", submap).body == before_submap);
   CHECK(json::parse(after.request("GET", scan_path).body) == record);
   CHECK(after.request("GET", other_id).status == 404);
 }
