@@ -19,11 +19,14 @@ mkdir -p "$WORK"
 pid=
 stop_server() { [ -n "$pid" ] && kill "$pid" 2>/dev/null && wait "$pid" 2>/dev/null; pid=; }
 trap stop_server EXIT
-# start_server DB [atlasd options...]: sets pid and url.
+# start_server DB [atlasd options...]: sets pid, url and rover (a token of
+# the simulator's rover); reads need no token (loopback, as `make run`).
 start_server() {
   local db=$1
   shift
-  "$BUILD_DIR/server/atlasd" --db "$db" --listen 127.0.0.1:0 --log-level warn "$@" >"$WORK/atlasd.out" 2>"$WORK/atlasd.err" &
+  rover=$("$atlas" token create --db "$db" --role rover --name "sim-rover-1@bench-$RANDOM$RANDOM" 2>/dev/null)
+  "$BUILD_DIR/server/atlasd" --db "$db" --listen 127.0.0.1:0 --log-level warn --allow-anonymous-reads "$@" \
+    >"$WORK/atlasd.out" 2>"$WORK/atlasd.err" &
   pid=$!
   for _ in $(seq 100); do
     url=$(sed -n 's/^atlasd listening on \(http:[^ ]*\)$/\1/p' "$WORK/atlasd.out")
@@ -56,7 +59,7 @@ echo "| atlas of 10,000 submaps | requests/s | p50 | p99 | non-2xx |"
 echo "| --- | ---: | ---: | ---: | ---: |"
 wrk_row "queries alone"
 # The same while a rover pushes 20 scans of 31k points and atlasd meshes them.
-"$here/../tools/push_campaign.sh" "$WORK/scans31k" "$url" >"$WORK/push.txt" 2>&1 &
+"$here/../tools/push_campaign.sh" "$WORK/scans31k" "$url" "$rover" >"$WORK/push.txt" 2>&1 &
 pusher=$!
 wrk_row "while 31k-point scans are pushed and meshed"
 wait "$pusher" || { echo "server_bench: pushes failed: $(cat "$WORK/push.txt")" >&2; exit 1; }
@@ -70,10 +73,10 @@ echo
 echo "| scans | points each | result |"
 echo "| ---: | ---: | --- |"
 start_server "$WORK/ingest31k.db"
-echo "| 20 | 31k | $("$here/../tools/push_campaign.sh" "$WORK/scans31k" "$url" | tail -n 1) |"
+echo "| 20 | 31k | $("$here/../tools/push_campaign.sh" "$WORK/scans31k" "$url" "$rover" | tail -n 1) |"
 stop_server
 "$atlas" simulate --campaign 4 --points 500000 --out "$WORK/scans500k" >/dev/null 2>&1
 start_server "$WORK/ingest500k.db"
-echo "| 4 | 500k | $("$here/../tools/push_campaign.sh" "$WORK/scans500k" "$url" | tail -n 1) |"
+echo "| 4 | 500k | $("$here/../tools/push_campaign.sh" "$WORK/scans500k" "$url" "$rover" | tail -n 1) |"
 stop_server
 rm -rf "$WORK"
