@@ -93,30 +93,36 @@ double pointSegmentDistanceSq(const V3& p, const V3& a, const V3& b) {
   return (p - (a + t * d)).squaredNorm();
 }
 
-// A symmetric 4x4 quadric, upper triangle.
+// A symmetric 4x4 quadric, upper triangle. The off-diagonal terms are kept
+// doubled (q[1], q[2], q[3], q[5], q[6], q[8]): eval needs them so, and
+// doubling is exact in binary floating point (2a + 2b rounds to exactly
+// 2(a + b)), so eval gives the same bits as doubling each term there would,
+// with six multiplications fewer. eval runs a few dozen times a collapse.
 struct Quadric {
   double q[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
 
   void addPlane(const V3& n, double d, double w) {
     q[0] += w * n.x() * n.x();
-    q[1] += w * n.x() * n.y();
-    q[2] += w * n.x() * n.z();
-    q[3] += w * n.x() * d;
+    q[1] += 2 * (w * n.x() * n.y());
+    q[2] += 2 * (w * n.x() * n.z());
+    q[3] += 2 * (w * n.x() * d);
     q[4] += w * n.y() * n.y();
-    q[5] += w * n.y() * n.z();
-    q[6] += w * n.y() * d;
+    q[5] += 2 * (w * n.y() * n.z());
+    q[6] += 2 * (w * n.y() * d);
     q[7] += w * n.z() * n.z();
-    q[8] += w * n.z() * d;
+    q[8] += 2 * (w * n.z() * d);
     q[9] += w * d * d;
   }
   Quadric& operator+=(const Quadric& o) {
     for (int i = 0; i < 10; ++i) q[i] += o.q[i];
     return *this;
   }
+  // p^T Q p, term by term in a fixed order (the order of the sums is part of
+  // the output: costs decide the order of collapses).
   double eval(const V3& p) const {
     const double x = p.x(), y = p.y(), z = p.z();
-    return q[0] * x * x + 2 * q[1] * x * y + 2 * q[2] * x * z + 2 * q[3] * x + q[4] * y * y + 2 * q[5] * y * z +
-           2 * q[6] * y + q[7] * z * z + 2 * q[8] * z + q[9];
+    return q[0] * x * x + q[1] * x * y + q[2] * x * z + q[3] * x + q[4] * y * y + q[5] * y * z + q[6] * y +
+           q[7] * z * z + q[8] * z + q[9];
   }
 };
 
@@ -445,8 +451,9 @@ class Decimator {
     }
     // Boundary edges hold their own line in the quadrics (an edge-aligned
     // plane perpendicular to the face) so collapses prefer to keep outlines.
+    // (An interior vertex has none: classify found every next to be a prev.)
     for (std::uint32_t v = 0; v < n; ++v) {
-      if (state_[v] == VertexState::kDead) continue;
+      if (state_[v] == VertexState::kDead || state_[v] == VertexState::kInterior) continue;
       ring(v, ring_a_);
       for (std::size_t k = 0; k < ring_a_.size(); ++k) {
         if (!ring_a_.hasPrev(ring_a_.next[k])) addBoundaryQuadric(v, ring_a_.next[k], triOf(fan_[v][k]));
@@ -922,6 +929,13 @@ class Decimator {
   }
 
   void applyCollapse(std::uint32_t v, std::uint32_t u) {
+    // The pushes at the end read each neighbour's quadric, two cache lines
+    // the check did not touch: ask for them all now, so that the misses
+    // overlap each other and the edits below.
+    for (const auto w : nv_) {
+      __builtin_prefetch(&quadric_[w].q[0]);
+      __builtin_prefetch(&quadric_[w].q[9]);
+    }
     // Triangles on edge uv die; the others move from v to u. Only u and the
     // vertices opposite uv can change state (interior, boundary, locked): the
     // others keep their edges, renamed.
