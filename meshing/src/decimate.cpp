@@ -28,12 +28,17 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <new>
 #include <span>
 #include <string>
 #include <unordered_map>
 #include <vector>
 
 #include <Eigen/Geometry>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include "decimate_measure.hpp"
 
@@ -42,6 +47,70 @@ namespace {
 
 using V3 = Eigen::Vector3d;
 constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+
+// Allocates the decimator's big per-vertex and per-corner arrays (from a
+// few MB up) in transparent huge pages where Linux offers them on request
+// (madvise mode). Past ~100k points the collapses read these arrays at
+// scattered places, and with 4 KiB pages nearly every such read also misses
+// the TLB; 2 MiB pages cover them with a few hundred entries. Smaller
+// arrays, other systems and sanitizer builds use the ordinary heap. The
+// mapping is exactly the array's pages (no huge page is rounded up past its
+// end), so the resident size is what the array touches, as before.
+template <class T>
+struct LargeAllocator {
+  using value_type = T;
+  LargeAllocator() = default;
+  template <class U>
+  explicit LargeAllocator(const LargeAllocator<U>&) {}
+
+  static constexpr std::size_t kHugePage = std::size_t{2} << 20;
+  static constexpr std::size_t kPage = 4096;
+#if defined(__linux__) && !defined(__SANITIZE_ADDRESS__)
+  static constexpr bool kMapped = true;
+#else
+  static constexpr bool kMapped = false;
+#endif
+  static bool mapped(std::size_t bytes) { return kMapped && bytes >= 2 * kHugePage; }
+  static std::size_t pages(std::size_t bytes) { return (bytes + kPage - 1) / kPage * kPage; }
+
+  T* allocate(std::size_t n) {
+    if (n > std::numeric_limits<std::size_t>::max() / sizeof(T)) throw std::bad_array_new_length();
+    const std::size_t bytes = n * sizeof(T);
+    if (!mapped(bytes)) return static_cast<T*>(::operator new(bytes, std::align_val_t{alignof(T)}));
+#if defined(__linux__)
+    // Map a huge page more than asked, keep a 2 MiB-aligned run of the
+    // array's own pages, give the rest back.
+    const std::size_t len = pages(bytes);
+    void* raw = mmap(nullptr, len + kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw == MAP_FAILED) throw std::bad_alloc();
+    auto* base = static_cast<char*>(raw);
+    const auto addr = reinterpret_cast<std::uintptr_t>(base);
+    char* start = base + ((kHugePage - addr % kHugePage) % kHugePage);
+    if (start > base) munmap(base, static_cast<std::size_t>(start - base));
+    char* end = start + len;
+    char* map_end = base + len + kHugePage;
+    if (map_end > end) munmap(end, static_cast<std::size_t>(map_end - end));
+    // Advice only: without it (or with THP off) the pages are ordinary ones.
+    (void)madvise(start, len, MADV_HUGEPAGE);
+    return reinterpret_cast<T*>(start);
+#else
+    return nullptr;
+#endif
+  }
+  void deallocate(T* p, std::size_t n) noexcept {
+    const std::size_t bytes = n * sizeof(T);
+    if (!mapped(bytes)) {
+      ::operator delete(p, std::align_val_t{alignof(T)});
+      return;
+    }
+#if defined(__linux__)
+    munmap(p, pages(bytes));
+#endif
+  }
+  friend bool operator==(const LargeAllocator&, const LargeAllocator&) { return true; }
+};
+template <class T>
+using LargeVector = std::vector<T, LargeAllocator<T>>;
 
 // Squared distance from p to triangle abc (Ericson, Real-Time Collision
 // Detection, 5.1.5), exact up to rounding for any triangle, degenerate ones
@@ -149,8 +218,8 @@ class VertexQueue {
 
   bool empty() const { return heap_.empty(); }
   void release() {
-    std::vector<Entry>().swap(entry_);
-    std::vector<std::uint64_t>().swap(heap_);
+    LargeVector<Entry>().swap(entry_);
+    LargeVector<std::uint64_t>().swap(heap_);
   }
   std::uint32_t top() const { return vertexOf(heap_.front()); }
   std::uint32_t onto(std::uint32_t v) const { return entry_[v].onto; }
@@ -237,8 +306,8 @@ class VertexQueue {
     std::uint32_t where = kNone;
     std::uint32_t onto = kNone;
   };
-  std::vector<Entry> entry_;
-  std::vector<std::uint64_t> heap_;
+  LargeVector<Entry> entry_;
+  LargeVector<std::uint64_t> heap_;
 };
 
 // Fans hold corners, (triangle << 2) | slot: the slot of the triangle that
@@ -303,8 +372,8 @@ class Fans {
   void clear(std::uint32_t v) { slices_[v].size = 0; }
   // Frees the array (the fans are not used again).
   void release() {
-    std::vector<std::uint32_t>().swap(pool_);
-    std::vector<Slice>().swap(slices_);
+    LargeVector<std::uint32_t>().swap(pool_);
+    LargeVector<Slice>().swap(slices_);
   }
 
  private:
@@ -385,8 +454,8 @@ class Fans {
   struct Slice {
     std::uint32_t off, size, cap;
   };
-  std::vector<Slice> slices_;
-  std::vector<std::uint32_t> pool_;
+  LargeVector<Slice> slices_;
+  LargeVector<std::uint32_t> pool_;
   std::size_t region_ = 0;  // fans below this offset lie in vertex order; past it, fans that moved
 };
 
@@ -487,8 +556,8 @@ class Decimator {
   // none). What only the collapses needed is freed first, so the mesh and
   // these lists are never held on top of it.
   void writeBack(std::vector<Eigen::Vector3f>& points, std::vector<std::uint32_t>& hints) {
-    std::vector<Quadric>().swap(quadric_);
-    std::vector<std::uint64_t>().swap(mark_);
+    LargeVector<Quadric>().swap(quadric_);
+    LargeVector<std::uint64_t>().swap(mark_);
     queue_.release();
     between_.clear();
     std::vector<std::uint32_t> new_index(tris_.size(), kNone);
@@ -522,7 +591,7 @@ class Decimator {
     // The positions, held in hot_ while the collapses ran, back in the mesh.
     mesh_.vertices_s.resize(hot_.size());
     for (std::size_t v = 0; v < hot_.size(); ++v) mesh_.vertices_s[v] = {hot_[v].x, hot_[v].y, hot_[v].z};
-    std::vector<Hot>().swap(hot_);
+    LargeVector<Hot>().swap(hot_);
     compactVertices(mesh_);
   }
 
@@ -999,7 +1068,7 @@ class Decimator {
   std::vector<std::uint8_t> tri_alive_;
   std::vector<std::uint32_t> tri_head_;    // first point assigned to a triangle
   Fans fan_;  // corners around each vertex
-  std::vector<Quadric> quadric_;
+  LargeVector<Quadric> quadric_;
   // What the sweep reads of a vertex, side by side in one record (32 bytes,
   // aligned so that it never straddles a cache line, where separate arrays
   // cost a miss each): its position; its unit direction, as float (float
@@ -1010,12 +1079,12 @@ class Decimator {
     float dx = 1, dy = 0, dz = 0;
     double self_cost = 0;
   };
-  std::vector<Hot> hot_;
+  LargeVector<Hot> hot_;
   std::vector<VertexState> state_;  // beside hot_: 64 vertices a cache line
   // Once a vertex is removed, the next point assigned to the same triangle.
   std::vector<std::uint32_t> point_next_;
   std::vector<std::uint8_t> used_;  // the input points: vertices some triangle used
-  std::vector<std::uint64_t> mark_;  // per-vertex scratch marks, see freshMark
+  LargeVector<std::uint64_t> mark_;  // per-vertex scratch marks, see freshMark
   std::uint32_t stamp_ = 0;
   std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> between_;  // boundary edge -> replaced vertices
   VertexQueue queue_;
