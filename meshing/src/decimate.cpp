@@ -23,6 +23,7 @@
 #include "ta/meshing/decimate.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -48,8 +49,8 @@ namespace {
 using V3 = Eigen::Vector3d;
 constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
 
-// Allocates the decimator's big per-vertex and per-corner arrays (from a
-// few MB up) in transparent huge pages where Linux offers them on request
+// Allocates the decimator's big per-vertex and per-corner arrays (from one
+// huge page up) in transparent huge pages where Linux offers them on request
 // (madvise mode). Past ~100k points the collapses read these arrays at
 // scattered places, and with 4 KiB pages nearly every such read also misses
 // the TLB; 2 MiB pages cover them with a few hundred entries. Smaller
@@ -70,7 +71,7 @@ struct LargeAllocator {
 #else
   static constexpr bool kMapped = false;
 #endif
-  static bool mapped(std::size_t bytes) { return kMapped && bytes >= 2 * kHugePage; }
+  static bool mapped(std::size_t bytes) { return kMapped && bytes >= kHugePage; }
   static std::size_t pages(std::size_t bytes) { return (bytes + kPage - 1) / kPage * kPage; }
 
   T* allocate(std::size_t n) {
@@ -570,8 +571,8 @@ class Decimator {
       if (!tri_alive_[t]) continue;
       for (std::uint32_t p = tri_head_[t]; p != kNone; p = point_next_[p]) near[p] = new_index[t];
     }
-    std::vector<std::uint32_t>().swap(tri_head_);
-    std::vector<std::uint32_t>().swap(point_next_);
+    LargeVector<std::uint32_t>().swap(tri_head_);
+    LargeVector<std::uint32_t>().swap(point_next_);
     std::vector<VertexState>().swap(state_);
     hints.clear();
     hints.reserve(inputs_);
@@ -1042,7 +1043,19 @@ class Decimator {
     fan_.clear(v);
     state_[v] = VertexState::kDead;
     --alive_;
-    for (const auto w : reclassify_) state_[w] = classify(w);
+    for (std::size_t i = 0; i < reclassify_.size(); ++i) {
+      const std::uint32_t w = reclassify_[i];
+      // An interior vertex opposite uv that lost one triangle keeps a
+      // closed ring: its ring was a simple cycle through u and v side by
+      // side, the collapse deletes v from it and renames nothing else, so
+      // it is a simple cycle still and classify would find it interior.
+      if (i > 0 && state_[w] == VertexState::kInterior && fan_[w].size() >= 3 &&
+          std::count(reclassify_.begin(), reclassify_.end(), w) == 1) {
+        assert(classify(w) == VertexState::kInterior);
+        continue;
+      }
+      state_[w] = classify(w);
+    }
 
     for (const auto w : nv_) {
       if (state_[w] != VertexState::kDead) push(w);
@@ -1066,7 +1079,7 @@ class Decimator {
   double facing_sign_ = -1.0;
   std::vector<Triangle>& tris_;  // the mesh's own triangles, edited in place
   std::vector<std::uint8_t> tri_alive_;
-  std::vector<std::uint32_t> tri_head_;    // first point assigned to a triangle
+  LargeVector<std::uint32_t> tri_head_;    // first point assigned to a triangle
   Fans fan_;  // corners around each vertex
   LargeVector<Quadric> quadric_;
   // What the sweep reads of a vertex, side by side in one record (32 bytes,
@@ -1082,7 +1095,7 @@ class Decimator {
   LargeVector<Hot> hot_;
   std::vector<VertexState> state_;  // beside hot_: 64 vertices a cache line
   // Once a vertex is removed, the next point assigned to the same triangle.
-  std::vector<std::uint32_t> point_next_;
+  LargeVector<std::uint32_t> point_next_;
   std::vector<std::uint8_t> used_;  // the input points: vertices some triangle used
   LargeVector<std::uint64_t> mark_;  // per-vertex scratch marks, see freshMark
   std::uint32_t stamp_ = 0;
