@@ -9,6 +9,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "large_vector.hpp"
+
 namespace ta {
 namespace {
 
@@ -41,8 +43,8 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
 
   // Unit directions and ranges once per vertex; the filters only need chords
   // between directions, which stay seamless across azimuth +-pi.
-  std::vector<Eigen::Vector3d> dir(n);
-  std::vector<double> range(n);
+  LargeVector<Eigen::Vector3d> dir(n);
+  LargeVector<double> range(n);
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d p = mesh.vertices_s[i].cast<double>();
     range[i] = p.norm();
@@ -53,7 +55,7 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
   // incident edge. A Delaunay mesh holds every vertex's nearest neighbour,
   // so this is the nearest-neighbour distance without a search structure.
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  std::vector<double> nearest2(n, kInf);
+  LargeVector<double> nearest2(n, kInf);
   for (const Triangle& t : mesh.triangles) {
     for (int e = 0; e < 3; ++e) {
       const std::uint32_t a = t[e], b = t[(e + 1) % 3];
