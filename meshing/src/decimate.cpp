@@ -943,6 +943,10 @@ class Decimator {
     // Triangles on edge uv die; the others move from v to u. Only u and the
     // vertices opposite uv can change state (interior, boundary, locked): the
     // others keep their edges, renamed.
+    // Two interior vertices joined under the link condition leave u with a
+    // closed disk: its ring is u's and v's rings spliced at the two
+    // vertices opposite uv, each of them once (that is the link condition).
+    const bool joins_interiors = state_[u] == VertexState::kInterior && state_[v] == VertexState::kInterior;
     reclassify_.clear();
     reclassify_.push_back(u);
     fan_.reserve(u, fan_[v].size());  // v's fan stays where it is while u's grows
@@ -979,6 +983,10 @@ class Decimator {
     --alive_;
     for (std::size_t i = 0; i < reclassify_.size(); ++i) {
       const std::uint32_t w = reclassify_[i];
+      if (i == 0 && joins_interiors) {
+        assert(classify(w) == VertexState::kInterior);
+        continue;
+      }
       // An interior vertex opposite uv that lost one triangle keeps a
       // closed ring: its ring was a simple cycle through u and v side by
       // side, the collapse deletes v from it and renames nothing else, so
