@@ -29,14 +29,12 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
-#include <new>
 #include <span>
 #include <string>
 #include <unordered_map>
 #include <vector>
 
 #include <Eigen/Geometry>
-
 
 #include "decimate_measure.hpp"
 #include "large_vector.hpp"
@@ -940,13 +938,13 @@ class Decimator {
       __builtin_prefetch(&quadric_[w].q[0]);
       __builtin_prefetch(&quadric_[w].q[9]);
     }
-    // Triangles on edge uv die; the others move from v to u. Only u and the
-    // vertices opposite uv can change state (interior, boundary, locked): the
-    // others keep their edges, renamed.
     // Two interior vertices joined under the link condition leave u with a
     // closed disk: its ring is u's and v's rings spliced at the two
     // vertices opposite uv, each of them once (that is the link condition).
     const bool joins_interiors = state_[u] == VertexState::kInterior && state_[v] == VertexState::kInterior;
+    // Triangles on edge uv die; the others move from v to u. Only u and the
+    // vertices opposite uv can change state (interior, boundary, locked): the
+    // others keep their edges, renamed.
     reclassify_.clear();
     reclassify_.push_back(u);
     fan_.reserve(u, fan_[v].size());  // v's fan stays where it is while u's grows
