@@ -18,10 +18,10 @@ namespace ta {
 // (madvise mode): the decimator's per-vertex and per-corner arrays, the
 // shadow filter's directions. Past ~100k points, with 4 KiB pages nearly
 // every such read also misses the TLB; 2 MiB pages cover these arrays with
-// a few hundred entries. Smaller arrays, other systems and sanitizer builds
-// use the ordinary heap. The mapping is exactly the array's pages (no huge
-// page is rounded up past its end), so the resident size is what the array
-// touches, as with the heap.
+// a few dozen entries (about 90 MB at 500k points). Smaller arrays, other
+// systems and sanitizer builds use the ordinary heap. The mapping is exactly
+// the array's pages (no huge page is rounded up past its end), so the
+// resident size is what the array touches, as with the heap.
 template <class T>
 struct LargeAllocator {
   using value_type = T;
