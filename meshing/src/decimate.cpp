@@ -23,6 +23,7 @@
 #include "ta/meshing/decimate.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -36,6 +37,7 @@
 #include <Eigen/Geometry>
 
 #include "decimate_measure.hpp"
+#include "large_vector.hpp"
 
 namespace ta {
 namespace {
@@ -93,30 +95,36 @@ double pointSegmentDistanceSq(const V3& p, const V3& a, const V3& b) {
   return (p - (a + t * d)).squaredNorm();
 }
 
-// A symmetric 4x4 quadric, upper triangle.
+// A symmetric 4x4 quadric, upper triangle. The off-diagonal terms are kept
+// doubled (q[1], q[2], q[3], q[5], q[6], q[8]): eval needs them so, and
+// doubling is exact in binary floating point (2a + 2b rounds to exactly
+// 2(a + b)), so eval gives the same bits as doubling each term there would,
+// with six multiplications fewer. eval runs a few dozen times a collapse.
 struct Quadric {
   double q[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
 
   void addPlane(const V3& n, double d, double w) {
     q[0] += w * n.x() * n.x();
-    q[1] += w * n.x() * n.y();
-    q[2] += w * n.x() * n.z();
-    q[3] += w * n.x() * d;
+    q[1] += 2 * (w * n.x() * n.y());
+    q[2] += 2 * (w * n.x() * n.z());
+    q[3] += 2 * (w * n.x() * d);
     q[4] += w * n.y() * n.y();
-    q[5] += w * n.y() * n.z();
-    q[6] += w * n.y() * d;
+    q[5] += 2 * (w * n.y() * n.z());
+    q[6] += 2 * (w * n.y() * d);
     q[7] += w * n.z() * n.z();
-    q[8] += w * n.z() * d;
+    q[8] += 2 * (w * n.z() * d);
     q[9] += w * d * d;
   }
   Quadric& operator+=(const Quadric& o) {
     for (int i = 0; i < 10; ++i) q[i] += o.q[i];
     return *this;
   }
+  // p^T Q p, term by term in a fixed order (the order of the sums is part of
+  // the output: costs decide the order of collapses).
   double eval(const V3& p) const {
     const double x = p.x(), y = p.y(), z = p.z();
-    return q[0] * x * x + 2 * q[1] * x * y + 2 * q[2] * x * z + 2 * q[3] * x + q[4] * y * y + 2 * q[5] * y * z +
-           2 * q[6] * y + q[7] * z * z + 2 * q[8] * z + q[9];
+    return q[0] * x * x + q[1] * x * y + q[2] * x * z + q[3] * x + q[4] * y * y + q[5] * y * z + q[6] * y +
+           q[7] * z * z + q[8] * z + q[9];
   }
 };
 
@@ -143,8 +151,8 @@ class VertexQueue {
 
   bool empty() const { return heap_.empty(); }
   void release() {
-    std::vector<Entry>().swap(entry_);
-    std::vector<std::uint64_t>().swap(heap_);
+    LargeVector<Entry>().swap(entry_);
+    LargeVector<std::uint64_t>().swap(heap_);
   }
   std::uint32_t top() const { return vertexOf(heap_.front()); }
   std::uint32_t onto(std::uint32_t v) const { return entry_[v].onto; }
@@ -231,8 +239,8 @@ class VertexQueue {
     std::uint32_t where = kNone;
     std::uint32_t onto = kNone;
   };
-  std::vector<Entry> entry_;
-  std::vector<std::uint64_t> heap_;
+  LargeVector<Entry> entry_;
+  LargeVector<std::uint64_t> heap_;
 };
 
 // Fans hold corners, (triangle << 2) | slot: the slot of the triangle that
@@ -297,8 +305,8 @@ class Fans {
   void clear(std::uint32_t v) { slices_[v].size = 0; }
   // Frees the array (the fans are not used again).
   void release() {
-    std::vector<std::uint32_t>().swap(pool_);
-    std::vector<Slice>().swap(slices_);
+    LargeVector<std::uint32_t>().swap(pool_);
+    LargeVector<Slice>().swap(slices_);
   }
 
  private:
@@ -379,8 +387,8 @@ class Fans {
   struct Slice {
     std::uint32_t off, size, cap;
   };
-  std::vector<Slice> slices_;
-  std::vector<std::uint32_t> pool_;
+  LargeVector<Slice> slices_;
+  LargeVector<std::uint32_t> pool_;
   std::size_t region_ = 0;  // fans below this offset lie in vertex order; past it, fans that moved
 };
 
@@ -445,8 +453,9 @@ class Decimator {
     }
     // Boundary edges hold their own line in the quadrics (an edge-aligned
     // plane perpendicular to the face) so collapses prefer to keep outlines.
+    // (An interior vertex has none: classify found every next to be a prev.)
     for (std::uint32_t v = 0; v < n; ++v) {
-      if (state_[v] == VertexState::kDead) continue;
+      if (state_[v] == VertexState::kDead || state_[v] == VertexState::kInterior) continue;
       ring(v, ring_a_);
       for (std::size_t k = 0; k < ring_a_.size(); ++k) {
         if (!ring_a_.hasPrev(ring_a_.next[k])) addBoundaryQuadric(v, ring_a_.next[k], triOf(fan_[v][k]));
@@ -480,8 +489,8 @@ class Decimator {
   // none). What only the collapses needed is freed first, so the mesh and
   // these lists are never held on top of it.
   void writeBack(std::vector<Eigen::Vector3f>& points, std::vector<std::uint32_t>& hints) {
-    std::vector<Quadric>().swap(quadric_);
-    std::vector<std::uint64_t>().swap(mark_);
+    LargeVector<Quadric>().swap(quadric_);
+    LargeVector<std::uint64_t>().swap(mark_);
     queue_.release();
     between_.clear();
     std::vector<std::uint32_t> new_index(tris_.size(), kNone);
@@ -494,8 +503,8 @@ class Decimator {
       if (!tri_alive_[t]) continue;
       for (std::uint32_t p = tri_head_[t]; p != kNone; p = point_next_[p]) near[p] = new_index[t];
     }
-    std::vector<std::uint32_t>().swap(tri_head_);
-    std::vector<std::uint32_t>().swap(point_next_);
+    LargeVector<std::uint32_t>().swap(tri_head_);
+    LargeVector<std::uint32_t>().swap(point_next_);
     std::vector<VertexState>().swap(state_);
     hints.clear();
     hints.reserve(inputs_);
@@ -515,7 +524,7 @@ class Decimator {
     // The positions, held in hot_ while the collapses ran, back in the mesh.
     mesh_.vertices_s.resize(hot_.size());
     for (std::size_t v = 0; v < hot_.size(); ++v) mesh_.vertices_s[v] = {hot_[v].x, hot_[v].y, hot_[v].z};
-    std::vector<Hot>().swap(hot_);
+    LargeVector<Hot>().swap(hot_);
     compactVertices(mesh_);
   }
 
@@ -922,6 +931,17 @@ class Decimator {
   }
 
   void applyCollapse(std::uint32_t v, std::uint32_t u) {
+    // The pushes at the end read each neighbour's quadric, two cache lines
+    // the check did not touch: ask for them all now, so that the misses
+    // overlap each other and the edits below.
+    for (const auto w : nv_) {
+      __builtin_prefetch(&quadric_[w].q[0]);
+      __builtin_prefetch(&quadric_[w].q[9]);
+    }
+    // Two interior vertices joined under the link condition leave u with a
+    // closed disk: its ring is u's and v's rings spliced at the two
+    // vertices opposite uv, each of them once (that is the link condition).
+    const bool joins_interiors = state_[u] == VertexState::kInterior && state_[v] == VertexState::kInterior;
     // Triangles on edge uv die; the others move from v to u. Only u and the
     // vertices opposite uv can change state (interior, boundary, locked): the
     // others keep their edges, renamed.
@@ -959,7 +979,23 @@ class Decimator {
     fan_.clear(v);
     state_[v] = VertexState::kDead;
     --alive_;
-    for (const auto w : reclassify_) state_[w] = classify(w);
+    for (std::size_t i = 0; i < reclassify_.size(); ++i) {
+      const std::uint32_t w = reclassify_[i];
+      if (i == 0 && joins_interiors) {
+        assert(classify(w) == VertexState::kInterior);
+        continue;
+      }
+      // An interior vertex opposite uv that lost one triangle keeps a
+      // closed ring: its ring was a simple cycle through u and v side by
+      // side, the collapse deletes v from it and renames nothing else, so
+      // it is a simple cycle still and classify would find it interior.
+      if (i > 0 && state_[w] == VertexState::kInterior && fan_[w].size() >= 3 &&
+          std::count(reclassify_.begin(), reclassify_.end(), w) == 1) {
+        assert(classify(w) == VertexState::kInterior);
+        continue;
+      }
+      state_[w] = classify(w);
+    }
 
     for (const auto w : nv_) {
       if (state_[w] != VertexState::kDead) push(w);
@@ -983,9 +1019,9 @@ class Decimator {
   double facing_sign_ = -1.0;
   std::vector<Triangle>& tris_;  // the mesh's own triangles, edited in place
   std::vector<std::uint8_t> tri_alive_;
-  std::vector<std::uint32_t> tri_head_;    // first point assigned to a triangle
+  LargeVector<std::uint32_t> tri_head_;    // first point assigned to a triangle
   Fans fan_;  // corners around each vertex
-  std::vector<Quadric> quadric_;
+  LargeVector<Quadric> quadric_;
   // What the sweep reads of a vertex, side by side in one record (32 bytes,
   // aligned so that it never straddles a cache line, where separate arrays
   // cost a miss each): its position; its unit direction, as float (float
@@ -996,12 +1032,12 @@ class Decimator {
     float dx = 1, dy = 0, dz = 0;
     double self_cost = 0;
   };
-  std::vector<Hot> hot_;
+  LargeVector<Hot> hot_;
   std::vector<VertexState> state_;  // beside hot_: 64 vertices a cache line
   // Once a vertex is removed, the next point assigned to the same triangle.
-  std::vector<std::uint32_t> point_next_;
+  LargeVector<std::uint32_t> point_next_;
   std::vector<std::uint8_t> used_;  // the input points: vertices some triangle used
-  std::vector<std::uint64_t> mark_;  // per-vertex scratch marks, see freshMark
+  LargeVector<std::uint64_t> mark_;  // per-vertex scratch marks, see freshMark
   std::uint32_t stamp_ = 0;
   std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> between_;  // boundary edge -> replaced vertices
   VertexQueue queue_;
