@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "storage/fixtures.hpp"
+#include "ta/sim/campaign.hpp"
 #include "support/atlasd_process.hpp"
 #include "support/http_client.hpp"
 #include "draco_codec.hpp"
@@ -52,6 +53,21 @@ std::vector<ta::Scan> flatScans(int n, std::size_t points, std::uint64_t first_i
   return scans;
 }
 
+// A small simulated campaign: scans from sampled rover poses, a flat, a hill
+// and an obstacles one in turn, as `atlas simulate --campaign` picks them.
+std::vector<ta::Scan> campaignScans(int n, std::size_t points) {
+  ta::sim::CampaignParams params;
+  std::vector<ta::Scan> scans;
+  const ta::TerrainClass order[] = {ta::TerrainClass::kFlat, ta::TerrainClass::kHill, ta::TerrainClass::kObstacles};
+  for (int i = 0; i < n; ++i) {
+    const auto index = static_cast<std::size_t>(i);
+    auto pose = ta::sim::chooseCampaignPose(ta::test::site(), params, index, order[index % 3]);
+    REQUIRE(pose.ok());
+    scans.push_back(ta::test::simScan(600 + index, pose->x_m, pose->y_m, pose->yaw_deg, points));
+  }
+  return scans;
+}
+
 }  // namespace
 
 TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downloads return") {
@@ -64,7 +80,9 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
   const std::string rover =
       ta::test::addToken((dir.path() / "atlas.db").string(), "sim-rover-1", ta::storage::Role::kRover);
   ta::test::HttpClient rover_link(server.port(), rover);
-  const auto scans = flatScans(3, 6000);
+  // Three scans of the flat area (for the elevation check) and a campaign.
+  auto scans = flatScans(3, 6000);
+  for (auto& scan : campaignScans(6, 6000)) scans.push_back(std::move(scan));
   for (const auto& scan : scans) {
     const auto r = push(rover_link, scan);
     INFO(r.body);
@@ -82,13 +100,25 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
   // The meshing pool's work shows in the metrics.
   const auto metrics = client.request("GET", "/metrics");
   REQUIRE(metrics.status == 200);
-  CHECK_THAT(metrics.body, Catch::Contains("ta_ingest_scans_total{outcome=\"stored\"} 3"));
-  CHECK_THAT(metrics.body, Catch::Contains("ta_meshing_stage_seconds_count{stage=\"decimate\"} 3"));
-  CHECK_THAT(metrics.body, Catch::Contains("ta_http_requests_total{route=\"/v1/scans/{}\",method=\"PUT\",status=\"202\"} 3"));
+  CHECK_THAT(metrics.body, Catch::Contains("ta_ingest_scans_total{outcome=\"stored\"} 9"));
+  CHECK_THAT(metrics.body, Catch::Contains("ta_meshing_stage_seconds_count{stage=\"decimate\"} 9"));
+  CHECK_THAT(metrics.body, Catch::Contains("ta_http_requests_total{route=\"/v1/scans/{}\",method=\"PUT\",status=\"202\"} 9"));
 
-  const auto page = client.request("GET", "/v1/submaps?bbox=0,0,30,12");
+  // The whole site holds every submap; a strip of the flat area holds
+  // exactly those whose own boxes meet it: some, not all.
+  const auto all = json::parse(client.request("GET", "/v1/submaps?bbox=-100,-100,200,200").body)["submaps"];
+  CHECK(all.size() == scans.size());
+  std::size_t expected = 0;
+  for (const auto& s : all) {
+    const auto& b = s["box"];
+    if (b["min"][0] <= 12.0 && b["max"][0] >= 8.0 && b["min"][1] <= 7.0 && b["max"][1] >= 5.0) ++expected;
+  }
+  const auto page = client.request("GET", "/v1/submaps?bbox=8,5,12,7");
   REQUIRE(page.status == 200);
-  CHECK(json::parse(page.body)["submaps"].size() == 3);
+  const auto strip = json::parse(page.body)["submaps"];
+  CHECK(strip.size() == expected);
+  CHECK(strip.size() >= 1);
+  CHECK(strip.size() < all.size());
 
   // Every mesh format decodes, to the submap's own counts.
   const auto submap = json::parse(client.request("GET", "/v1/submaps/" + std::to_string(submaps[0])).body);
@@ -128,9 +158,9 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
   }
 
   // The classification totals count the three submaps (not yet classified).
-  const auto classes = json::parse(client.request("GET", "/v1/classification?bbox=0,0,30,12").body);
-  CHECK(classes["submaps"] == 3);
-  CHECK(classes["classes"]["unclassified"]["submaps"] == 3);
+  const auto classes = json::parse(client.request("GET", "/v1/classification?bbox=-100,-100,200,200").body);
+  CHECK(classes["submaps"] == scans.size());
+  CHECK(classes["classes"]["unclassified"]["submaps"] == scans.size());
   CHECK(classes["classes"]["unclassified"]["projected_area_m2"].get<double>() > 10);
 
   // The flat area's height, from the submaps, within 2 cm of the truth.
