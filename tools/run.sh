@@ -26,16 +26,16 @@ fi
 tokens=$DB.demo-tokens
 if [ ! -f "$tokens" ]; then
   stamp=$(date +%Y%m%dT%H%M%S)
+  # Plain assignments, so that a failed `token create` stops the script.
+  new_admin=$("$atlas" token create --db "$DB" --role admin --name "demo-admin@$stamp" 2>/dev/null)
+  new_operator=$("$atlas" token create --db "$DB" --role operator --name "demo-operator@$stamp" 2>/dev/null)
+  # The simulator's scans come from rover sim-rover-1.
+  new_rover=$("$atlas" token create --db "$DB" --role rover --name "sim-rover-1@$stamp" 2>/dev/null)
   (
     umask 077
-    {
-      echo "admin=$("$atlas" token create --db "$DB" --role admin --name "demo-admin@$stamp" 2>/dev/null)"
-      echo "operator=$("$atlas" token create --db "$DB" --role operator --name "demo-operator@$stamp" 2>/dev/null)"
-      # The simulator's scans come from rover sim-rover-1.
-      echo "rover=$("$atlas" token create --db "$DB" --role rover --name "sim-rover-1@$stamp" 2>/dev/null)"
-    } >"$tokens.new"
-    mv "$tokens.new" "$tokens"
+    printf 'admin=%s\noperator=%s\nrover=%s\n' "$new_admin" "$new_operator" "$new_rover" >"$tokens.new"
   )
+  mv "$tokens.new" "$tokens"
 fi
 admin=$(sed -n 's/^admin=//p' "$tokens")
 operator=$(sed -n 's/^operator=//p' "$tokens")
