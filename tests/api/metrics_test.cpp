@@ -1,6 +1,6 @@
 #include "ta/api/metrics.hpp"
 
-#include <regex>
+#include <cstdlib>
 #include <sstream>
 
 #include <catch2/catch.hpp>
@@ -12,22 +12,63 @@ using namespace ta;
 
 namespace {
 
-// Every line is a comment or `name{labels} value` (the text format 0.0.4).
+bool nameChar(char c, bool first) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_' || c == ':' || (!first && c >= '0' && c <= '9');
+}
+
+// `name{label="value",...} number`, the sample line of text format 0.0.4.
+bool isSample(const std::string& line) {
+  std::size_t i = 0;
+  if (i == line.size() || !nameChar(line[i], true)) return false;
+  while (i < line.size() && nameChar(line[i], false)) ++i;
+  if (i < line.size() && line[i] == '{') {
+    ++i;
+    while (i < line.size() && line[i] != '}') {
+      if (!nameChar(line[i], true)) return false;
+      while (i < line.size() && nameChar(line[i], false)) ++i;
+      if (line.compare(i, 2, "=\"") != 0) return false;
+      i += 2;
+      while (i < line.size() && line[i] != '"') i += line[i] == '\\' ? 2 : 1;
+      if (i >= line.size()) return false;
+      ++i;
+      if (i < line.size() && line[i] == ',') ++i;
+    }
+    if (i == line.size()) return false;
+    ++i;
+  }
+  if (i == line.size() || line[i] != ' ') return false;
+  const std::string value = line.substr(i + 1);
+  if (value == "+Inf" || value == "-Inf" || value == "NaN") return true;
+  char* end = nullptr;
+  std::strtod(value.c_str(), &end);
+  return !value.empty() && *end == '\0';
+}
+
+// Every line is a comment or a sample.
 void requireExpositionFormat(const std::string& text) {
-  static const std::regex sample(R"(^[a-zA-Z_:][a-zA-Z0-9_:]*(\{([a-zA-Z_][a-zA-Z0-9_]*="([^"\\]|\\.)*",?)*\})? -?[0-9.e+\-]+(Inf)?$)");
   std::istringstream lines(text);
   std::string line;
   int samples = 0;
   while (std::getline(lines, line)) {
     if (line.rfind("# HELP ", 0) == 0 || line.rfind("# TYPE ", 0) == 0) continue;
     INFO(line);
-    REQUIRE(std::regex_match(line, sample));
+    REQUIRE(isSample(line));
     ++samples;
   }
   CHECK(samples > 0);
 }
 
 }  // namespace
+
+TEST_CASE("the exposition check refuses lines that are not samples") {
+  CHECK(isSample("a_b{x=\"1\",y=\"q\\\"\"} 2.5"));
+  CHECK(isSample("ta_x 3"));
+  CHECK_FALSE(isSample("ta x 3"));
+  CHECK_FALSE(isSample("ta_x{x=1} 3"));
+  CHECK_FALSE(isSample("ta_x{x=\"1\" 3"));
+  CHECK_FALSE(isSample("ta_x three"));
+  CHECK_FALSE(isSample("9ta 3"));
+}
 
 TEST_CASE("request metrics count by route pattern and status, with cumulative latency buckets") {
   api::Metrics m;
