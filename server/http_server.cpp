@@ -111,6 +111,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void onReadHeader(beast::error_code ec, std::size_t) {
     idle_ = false;
+    route_ = {};
     started_ = Clock::now();
     if (ec == http::error::end_of_stream || ec == net::error::operation_aborted ||
         ec == beast::error::timeout || ec == net::error::eof) {
@@ -182,6 +183,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // On the strand: send a response, or keep polling a deferred one.
   void answer(api::Response response) {
+    // The polls' answers come from the same route as the first one.
+    if (!response.route.empty()) route_ = response.route;
     if (!response.deferred) return sendResponse(std::move(response));
     auto deferred = std::move(response.deferred);
     poll_timer_.expires_after(deferred->interval);
@@ -223,7 +226,7 @@ class Session : public std::enable_shared_from_this<Session> {
     const bool keep = keep_alive_ && !shared_.stopping;
     res->keep_alive(keep);
     status_ = response.status;
-    route_ = response.route;
+    if (!response.route.empty()) route_ = response.route;
     res->body() = std::move(response.body);
     res->prepare_payload();
     if (head_) res->body().clear();  // Content-Length stays that of GET

@@ -103,6 +103,9 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
   CHECK_THAT(metrics.body, Catch::Contains("ta_ingest_scans_total{outcome=\"stored\"} 9"));
   CHECK_THAT(metrics.body, Catch::Contains("ta_meshing_stage_seconds_count{stage=\"decimate\"} 9"));
   CHECK_THAT(metrics.body, Catch::Contains("ta_http_requests_total{route=\"/v1/scans/{}\",method=\"PUT\",status=\"202\"} 9"));
+  // Long polls count under their route too.
+  CHECK_THAT(metrics.body, Catch::Contains("ta_http_requests_total{route=\"/v1/scans/{}\",method=\"GET\",status=\"200\"}"));
+  CHECK_THAT(metrics.body, !Catch::Contains("route=\"none\",method=\"GET\",status=\"200\""));
 
   // The whole site holds every submap; a strip of the flat area holds
   // exactly those whose own boxes meet it: some, not all.

@@ -66,7 +66,7 @@
 //                                     submap_id | null}
 //   POST /v1/elevation                body {"points": [[x, y], ...]} (at most
 //                                     kMaxElevationPoints), {results: [...]}
-//   GET  /metrics                     Prometheus text (metrics.hpp), text/plain
+//   GET  /metrics                     Prometheus text (metrics.hpp), text/plain; public
 //   GET  /v1/graph?submap=ID          {submap, edges: [{id, from, to, T_from_to,
 //                                     source, created_at(_ms)}]}
 //   GET  /v1/ogc...                   OGC API - Features over the submaps:
