@@ -10,14 +10,8 @@
 namespace ta::api {
 namespace {
 
-char lower(char c) { return c >= 'A' && c <= 'Z' ? static_cast<char>(c - 'A' + 'a') : c; }
-
 bool equalsIgnoreCase(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    if (lower(a[i]) != lower(b[i])) return false;
-  }
-  return true;
+  return a.size() == b.size() && asciiLower(a) == asciiLower(b);
 }
 
 // RFC 6750 b64token: 1*( ALPHA / DIGIT / "-" / "." / "_" / "~" / "+" / "/" ) *"="
@@ -41,13 +35,6 @@ constexpr std::array<std::string_view, 9> kCredentialNames = {
     "access_token", "token",  "bearer",   "api_key",       "apikey",
     "api-key",      "auth",   "id_token", "authorization",
 };
-
-int hexValue(char c) {
-  if (c >= '0' && c <= '9') return c - '0';
-  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-  return -1;
-}
 
 // Every valid "%hh" decoded, anything else kept: what a credential check
 // must see even in a target the query parser will refuse later (its error

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "ta/meshing/json_limits.hpp"
+#include "query.hpp"
 #include "ta/meshing/time.hpp"
 
 namespace ta::api {
@@ -277,9 +278,7 @@ std::string mediaTypeOf(std::string_view content_type) {
   std::string_view t = content_type.substr(0, semi);
   while (!t.empty() && (t.front() == ' ' || t.front() == '\t')) t.remove_prefix(1);
   while (!t.empty() && (t.back() == ' ' || t.back() == '\t')) t.remove_suffix(1);
-  std::string out(t);
-  for (auto& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return out;
+  return asciiLower(t);
 }
 
 std::string fieldPath(const std::string& parent, std::string_view key) {

@@ -10,13 +10,6 @@ namespace {
 
 constexpr std::size_t kMaxPartHeaderBytes = 8192;
 
-std::string lower(std::string_view s) {
-  std::string out(s);
-  std::transform(out.begin(), out.end(), out.begin(),
-                 [](unsigned char c) { return static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c); });
-  return out;
-}
-
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
   while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
@@ -38,13 +31,13 @@ struct Parameter {
 Result<std::pair<std::string, std::vector<Parameter>>> splitParameters(std::string_view text,
                                                                        const std::string& where) {
   const auto semi = text.find(';');
-  std::pair<std::string, std::vector<Parameter>> out{lower(trim(text.substr(0, semi))), {}};
+  std::pair<std::string, std::vector<Parameter>> out{asciiLower(trim(text.substr(0, semi))), {}};
   std::size_t i = semi == std::string_view::npos ? text.size() : semi + 1;
   while (i < text.size()) {
     while (i < text.size() && (text[i] == ' ' || text[i] == '\t')) ++i;
     const auto eq = text.find('=', i);
     if (eq == std::string_view::npos) return Error::invalid(where, "parameter without '=' in " + quoteInput(text));
-    Parameter p{lower(trim(text.substr(i, eq - i))), {}};
+    Parameter p{asciiLower(trim(text.substr(i, eq - i))), {}};
     i = eq + 1;
     if (i < text.size() && text[i] == '"') {
       ++i;
@@ -99,7 +92,7 @@ Result<MultipartPart> parsePartHeaders(std::string_view headers, std::size_t ind
     if (colon == std::string_view::npos || colon == 0) {
       return Error::invalid(where, "malformed part header " + quoteInput(line));
     }
-    const std::string name = lower(trim(line.substr(0, colon)));
+    const std::string name = asciiLower(trim(line.substr(0, colon)));
     const std::string_view value = trim(line.substr(colon + 1));
     if (name == "content-disposition") {
       TA_ASSIGN_OR_RETURN(auto split, splitParameters(value, where));

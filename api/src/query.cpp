@@ -5,7 +5,6 @@
 #include <limits>
 
 namespace ta::api {
-namespace {
 
 int hexValue(char c) {
   if (c >= '0' && c <= '9') return c - '0';
@@ -14,7 +13,13 @@ int hexValue(char c) {
   return -1;
 }
 
-}  // namespace
+std::string asciiLower(std::string_view text) {
+  std::string out(text);
+  for (char& c : out) {
+    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+  }
+  return out;
+}
 
 std::string quoteInput(std::string_view text) {
   constexpr std::size_t kShown = 60;

@@ -21,6 +21,12 @@ namespace ta::api {
 
 inline constexpr std::size_t kMaxQueryParams = 32;
 
+// The value of a hex digit, or -1.
+int hexValue(char c);
+
+// ASCII lower-case (HTTP names and media types; no locale).
+std::string asciiLower(std::string_view text);
+
 // Percent-decodes `text`; errors name `where`.
 Result<std::string> percentDecode(std::string_view text, const std::string& where);
 
