@@ -136,7 +136,7 @@ int cornerOf(const Triangle& t, std::uint32_t v) { return t[0] == v ? 0 : (t[1] 
 
 // A min-queue of vertices keyed by their cheapest collapse, one entry per
 // vertex (an indexed binary heap): re-keying replaces the old entry instead
-// of leaving a stale one behind, which keeps memory at 24 bytes per vertex.
+// of leaving a stale one behind, which keeps memory at 20 bytes per vertex.
 //
 // Costs are compared at 3 significant bits (8 steps per factor of two), and
 // equal costs in vertex order. Vertices come in the scan's raster order, so
@@ -156,22 +156,27 @@ class VertexQueue {
   }
   std::uint32_t top() const { return vertexOf(heap_.front()); }
   std::uint32_t onto(std::uint32_t v) const { return entry_[v].onto; }
+  bool queued(std::uint32_t v) const { return entry_[v].where != kNone; }
+  // The cost v was queued with, as a float clamped to [0, 1e30] (its key
+  // keeps 3 bits of that).
+  float cost(std::uint32_t v) const { return entry_[v].cost; }
+  static float clampedCost(double cost) { return static_cast<float>(std::clamp(cost, 0.0, 1e30)); }
 
   void set(std::uint32_t v, double cost, std::uint32_t onto) {
     Entry& e = entry_[v];
     e.onto = onto;
-    const std::uint64_t key = keyOf(cost, v);
+    const float old_cost = e.cost;
+    e.cost = clampedCost(cost);
+    const std::uint64_t key = keyOf(e.cost, v);
     if (e.where == kNone) {
-      e.key = key;
       heap_.push_back(key);
       up(static_cast<std::uint32_t>(heap_.size() - 1), key);
       return;
     }
     // Most re-queued vertices keep their key at 3 bits: then the heap, far
     // away in memory, is not touched at all.
-    const std::uint64_t old = e.key;
+    const std::uint64_t old = keyOf(old_cost, v);
     if (key == old) return;
-    e.key = key;
     if (key < old) up(e.where, key);
     else down(e.where, key);
   }
@@ -192,8 +197,7 @@ class VertexQueue {
   // the exponent and 3 bits of mantissa. The vertex sits in the low half, so
   // keys are unique and the heap holds nothing but them: a comparison reads
   // the heap itself, not a per-vertex array somewhere else in memory.
-  static std::uint64_t keyOf(double cost, std::uint32_t v) {
-    const float c = static_cast<float>(std::clamp(cost, 0.0, 1e30));
+  static std::uint64_t keyOf(float c, std::uint32_t v) {
     std::uint32_t bits = 0;
     std::memcpy(&bits, &c, sizeof bits);
     return (std::uint64_t{bits >> 20} << 32) | v;
@@ -232,10 +236,10 @@ class VertexQueue {
     place(i, key);
   }
 
-  // Per vertex, side by side: its key, where the key is in heap_ (or kNone),
-  // and the collapse it stands for.
+  // Per vertex, side by side: the cost its key is made of, where the key is
+  // in heap_ (or kNone), and the collapse it stands for.
   struct Entry {
-    std::uint64_t key = 0;
+    float cost = 0;
     std::uint32_t where = kNone;
     std::uint32_t onto = kNone;
   };
@@ -759,8 +763,23 @@ class Decimator {
         if (!ring_b_.hasNext(ring_b_.prev[k])) consider(ring_b_.prev[k]);
       }
     }
-    if (best_u != kNone) queue_.set(v, std::max(0.0, best), best_u);
+    if (best_u != kNone) queue_.set(v, best, best_u);
     else queue_.remove(v);
+  }
+
+  // push(w) for a neighbour w of a collapse of v onto u, when that
+  // collapse changed no vertex's state: only w's candidates v (gone) and u
+  // (a new neighbour, or one whose cost changed with Q_u) differ from when
+  // w was queued, so unless w's collapse was onto one of them, the best of
+  // the rest is still the one queued and only u needs evaluating. The same
+  // choice as push(w) but for exact ties, taken by push in fan order.
+  void repush(std::uint32_t w, std::uint32_t v, std::uint32_t u) {
+    if (w == u || state_[w] != VertexState::kInterior || !queue_.queued(w)) return push(w);
+    const std::uint32_t onto = queue_.onto(w);
+    if (onto == v || onto == u || state_[onto] == VertexState::kLocked) return push(w);
+    if (state_[u] != VertexState::kInterior && state_[u] != VertexState::kBoundary) return;
+    const double cost = quadric_[w].eval(pos(u)) + hot_[u].self_cost;
+    if (VertexQueue::clampedCost(cost) < queue_.cost(w)) queue_.set(w, cost, u);
   }
 
   // The queued collapse first; if the exact check refuses it, the others in
@@ -947,6 +966,7 @@ class Decimator {
     // others keep their edges, renamed.
     reclassify_.clear();
     reclassify_.push_back(u);
+    const VertexState u_was = state_[u];
     fan_.reserve(u, fan_[v].size());  // v's fan stays where it is while u's grows
     for (const auto corner : fan_[v]) {
       const std::uint32_t t = triOf(corner);
@@ -979,8 +999,12 @@ class Decimator {
     fan_.clear(v);
     state_[v] = VertexState::kDead;
     --alive_;
+    // Whether any vertex's state changed (v's aside): then the neighbours'
+    // candidates may have changed beyond v and u, and each is pushed afresh.
+    bool states_changed = false;
     for (std::size_t i = 0; i < reclassify_.size(); ++i) {
       const std::uint32_t w = reclassify_[i];
+      const VertexState was = i == 0 ? u_was : state_[w];
       if (i == 0 && joins_interiors) {
         assert(classify(w) == VertexState::kInterior);
         continue;
@@ -995,10 +1019,13 @@ class Decimator {
         continue;
       }
       state_[w] = classify(w);
+      states_changed |= state_[w] != was;
     }
 
     for (const auto w : nv_) {
-      if (state_[w] != VertexState::kDead) push(w);
+      if (state_[w] == VertexState::kDead) continue;
+      if (states_changed) push(w);
+      else repush(w, v, u);
     }
   }
 
