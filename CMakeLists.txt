@@ -48,6 +48,7 @@ add_subdirectory(storage)
 add_subdirectory(api)
 add_subdirectory(server)
 add_subdirectory(tools)
+include(web/viewer.cmake)
 
 # enable_testing rather than include(CTest): a dependency's config resets
 # BUILD_TESTING, and the tests are always part of the build.

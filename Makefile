@@ -24,12 +24,15 @@ DEB_PACKAGES := \
   libdraco-dev libsqlite3-dev libzstd-dev zlib1g-dev libssl-dev \
   libboost-dev libboost-system-dev nlohmann-json3-dev \
   libcli11-dev libspdlog-dev libfmt-dev \
-  catch2 curl python3-jsonschema gdal-bin
+  catch2 curl python3-jsonschema gdal-bin \
+  chromium
 # Only `make bench` needs these: the source work's VTK pipeline, run beside ours, and wrk
 # for the server's HTTP load.
 BENCH_PACKAGES := python3-vtk9 python3-numpy wrk
+# Node.js and npm build the web viewer (web/); Debian's, unless the machine has a node already.
+NODE_PACKAGES := nodejs npm
 
-.PHONY: deps deps-bench configure build test run bench clean format
+.PHONY: deps deps-node deps-bench configure build test run bench clean format
 
 # Installs the packages of $(1) that are missing; apt-get update only if any are.
 define install_missing
@@ -46,6 +49,15 @@ endef
 
 deps:
 	$(call install_missing,$(DEB_PACKAGES))
+	@command -v node >/dev/null 2>&1 || $(MAKE) --no-print-directory deps-node
+	@# The viewer's npm packages, exactly as web/package-lock.json pins them.
+	@if [ ! -d web/node_modules ] || [ web/package-lock.json -nt web/node_modules ]; then \
+	  echo "installing web/node_modules (npm ci)"; \
+	  (cd web && npm ci --no-audit --no-fund) && touch web/node_modules; \
+	fi
+
+deps-node:
+	$(call install_missing,$(NODE_PACKAGES))
 
 deps-bench:
 	$(call install_missing,$(BENCH_PACKAGES))

@@ -26,6 +26,8 @@ add_library(ta_api STATIC
   ${ta_openapi_cpp}
   src/admin.cpp
   src/classification.cpp
+  src/static_files.cpp
+  src/dem.cpp
 )
 target_include_directories(ta_api PUBLIC include)
 target_link_libraries(ta_api

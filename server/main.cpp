@@ -1,5 +1,7 @@
 // atlasd: the terrain atlas server.
 #include <cstdio>
+#include <filesystem>
+#include <system_error>
 #include <iostream>
 
 #include <CLI/CLI.hpp>
@@ -117,6 +119,11 @@ int main(int argc, char** argv) {
                "answer read routes without a token (a local operator's console on a trusted network); "
                "writes still need one")
       ->envname("ATLASD_ALLOW_ANONYMOUS_READS");
+  opt.service.web_root = TA_DEFAULT_WEB_ROOT;
+  app.add_option("--web-root", opt.service.web_root,
+                 "folder of the web viewer served at / (index.html, assets/); empty serves none")
+      ->envname("ATLASD_WEB_ROOT")
+      ->capture_default_str();
   app.add_option("--log-level", opt.log_level, "trace, debug, info, warn, error")
       ->envname("ATLASD_LOG_LEVEL")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
@@ -193,6 +200,15 @@ int main(int argc, char** argv) {
                "anonymous_reads={}",
                opt.db_path, *port, opt.http.io_threads, opt.http.request_threads, opt.ingest.workers,
                workers.pending(), opt.service.allow_anonymous_reads);
+  // The API works without the viewer; a missing bundle is worth a warning, not a failed start.
+  if (opt.service.web_root.empty()) {
+    spdlog::info("web viewer: off (--web-root is empty)");
+  } else if (std::error_code ec; !std::filesystem::is_regular_file(
+                 std::filesystem::path(opt.service.web_root) / "index.html", ec)) {
+    spdlog::warn("web viewer: no index.html in {} (make build writes it); / answers 404", opt.service.web_root);
+  } else {
+    spdlog::info("web viewer: http://{}:{}/ from {}", opt.http.host, *port, opt.service.web_root);
+  }
   server.run();
   // Requests are drained; the scan each worker holds is finished, the rest
   // stay queued for the next start.

@@ -40,6 +40,7 @@ ta_add_test_binary(api_tests
           api/scans_test.cpp api/multipart_test.cpp api/metrics_test.cpp
           api/ogc_test.cpp api/openapi_test.cpp
           api/admin_test.cpp api/classification_test.cpp api/glb_test.cpp
+          api/static_files_test.cpp api/dem_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The parsers' rejection tests and the auth test reach the module's private
 # headers (multipart.hpp, auth.hpp).
@@ -82,3 +83,13 @@ ta_add_test_binary(tools_tests
   LIBS ta_storage ta_sim)
 target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>")
 add_dependencies(tools_tests atlas)
+
+# The web viewer end to end: a live atlasd with a simulated campaign, the page
+# in Debian's headless chromium driven by playwright-core (web/node_modules);
+# screenshots in ${CMAKE_BINARY_DIR}/web-test.
+add_test(NAME "integration: the web viewer shows the atlas in headless Chromium"
+  COMMAND ${TA_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/viewer_test.mjs
+          --atlas $<TARGET_FILE:atlas> --atlasd $<TARGET_FILE:atlasd>
+          --web-root ${CMAKE_BINARY_DIR}/web --node-modules ${PROJECT_SOURCE_DIR}/web/node_modules
+          --push ${PROJECT_SOURCE_DIR}/tools/push_campaign.sh --out ${CMAKE_BINARY_DIR}/web-test)
+set_tests_properties("integration: the web viewer shows the atlas in headless Chromium" PROPERTIES TIMEOUT 600)

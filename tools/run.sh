@@ -63,6 +63,7 @@ done
 if [ -f "$DB.seeding" ] || "$atlas" info --db "$DB" | grep -qx 'scans: 0'; then
   touch "$DB.seeding"
   echo "make run: loading the site DEM (PUT /v1/dem) and pushing the demo campaign (PUT /v1/scans/{id}, 91 scans)"
+  echo "make run: open $url/ to watch the scans arrive in the web viewer"
   curl -fsS -X PUT -H "Authorization: Bearer $admin" -H "Content-Type: text/plain" \
     --data-binary "@$DEMO_DIR/dem.asc" "$url/v1/dem?source=simulator" >/dev/null
   "$here/push_campaign.sh" "$DEMO_DIR" "$url" "$rover"
@@ -72,6 +73,7 @@ fi
 cat <<MSG
 
   terrain-atlas is serving $DB at $url   (API: $url/openapi.json)
+    web viewer:     $url/   (paste the operator token to sign in; on loopback none is needed)
     admin token:    $admin
     operator token: $operator
     rover token:    $rover   (pushes scans of rover sim-rover-1)

@@ -31,6 +31,7 @@ struct Call {
   std::optional<Caller> caller;       // set by the router's token check
   IngestQueue* ingest = nullptr;      // the meshing pool, when there is one
   const Metrics* metrics = nullptr;   // the server's counters, when there are any
+  std::string_view web_root;          // ServiceOptions::web_root
 };
 
 using Handler = Result<Response> (*)(const Call& call);
@@ -47,6 +48,9 @@ Result<storage::RegionQuery> regionQueryOf(const QueryParams& query, bool paged)
 Result<Response> listSubmaps(const Call& call);    // GET /v1/submaps?bbox=...
 Result<Response> getSubmap(const Call& call);      // GET /v1/submaps/{id}
 Result<Response> getSubmapMesh(const Call& call);  // GET /v1/submaps/{id}/mesh
+// Whether an If-None-Match value (RFC 9110 13.1.2: "*" or a list of weakly
+// compared entity tags) names `etag` (quotes included).
+bool noneMatchHits(std::string_view if_none_match, const std::string& etag);
 
 // admin.cpp: the admin writes. Each validates all of its input before its one
 // storage call (one transaction), so an error changes nothing.
@@ -80,5 +84,14 @@ Result<Response> getOgcItem(const Call& call);         // GET /v1/ogc/collection
 
 // openapi.cpp: the API definition, embedded at build time from api/openapi.json
 Result<Response> getOpenApi(const Call& call);  // GET /openapi.json
+
+// static_files.cpp: the web viewer from ServiceOptions::web_root (public)
+Result<Response> getViewerIndex(const Call& call);  // GET /  (index.html)
+Result<Response> getViewerAsset(const Call& call);  // GET /assets/{file}
+// A strong entity tag of `bytes`, quotes included: it changes whenever they do.
+std::string contentEtag(std::string_view bytes);
+
+// dem.cpp
+Result<Response> getDem(const Call& call);  // GET /v1/dem (ESRI ASCII grid)
 
 }  // namespace ta::api

@@ -40,7 +40,7 @@ constexpr std::array kRoutes = {
     Route{"/v1/scans/{}", {{{"GET", getScan}, {"PUT", putScan, Access::kRover}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
     Route{"/v1/classification", {{{"GET", getClassification}}}},
-    Route{"/v1/dem", {{{"PUT", putDem, Access::kAdmin}}}},
+    Route{"/v1/dem", {{{"PUT", putDem, Access::kAdmin}, {"GET", getDem}}}},
     Route{"/v1/graph", {{{"GET", getGraph}, {"POST", postGraphEdge, Access::kAdmin}}}},
     Route{"/v1/graph/{}", {{{"DELETE", deleteGraphEdge, Access::kAdmin}}}},
     Route{"/metrics", {{{"GET", getMetrics, Access::kPublic}}}},
@@ -51,6 +51,8 @@ constexpr std::array kRoutes = {
     Route{"/v1/ogc/collections/{}/items", {{{"GET", getOgcItems}}}},
     Route{"/v1/ogc/collections/{}/items/{}", {{{"GET", getOgcItem}}}},
     Route{"/openapi.json", {{{"GET", getOpenApi, Access::kPublic}}}},
+    Route{"/", {{{"GET", getViewerIndex, Access::kPublic}}}},
+    Route{"/assets/{}", {{{"GET", getViewerAsset, Access::kPublic}}}},
 };
 
 const char* accessName(Access access) {
@@ -137,7 +139,8 @@ Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storag
     if (!caller.ok()) return problemFor(caller.error());
     auto params = QueryParams::parse(query);
     if (!params.ok()) return problemFor(params.error());
-    Call call{info, atlas, request, *params, {}, std::move(caller).value(), options.ingest, options.metrics};
+    Call call{info, atlas, request, *params, {}, std::move(caller).value(), options.ingest, options.metrics,
+              options.web_root};
     for (const auto raw : *captures) {
       auto decoded = percentDecode(raw, "path");
       if (!decoded.ok()) return problemFor(decoded.error());

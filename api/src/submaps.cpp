@@ -90,7 +90,8 @@ Json cursorJson(const std::optional<SubmapId>& next) {
   return next ? Json(std::to_string(next->value)) : Json(nullptr);
 }
 
-// RFC 9110 13.1.2: "*" or a list of (weakly compared) entity tags.
+}  // namespace
+
 bool noneMatchHits(std::string_view header, const std::string& etag) {
   std::size_t start = 0;
   while (start < header.size()) {
@@ -106,6 +107,8 @@ bool noneMatchHits(std::string_view header, const std::string& etag) {
   }
   return false;
 }
+
+namespace {
 
 Response bytesResponse(std::string bytes, std::string content_type, const std::string& filename) {
   Response r;

@@ -198,6 +198,10 @@ struct ServiceOptions {
   IngestQueue* ingest = nullptr;
   // The server's counters; without them /metrics has only the atlas's gauges.
   Metrics* metrics = nullptr;
+  // The folder of the web viewer's bundle (index.html and assets/, as `make
+  // build` writes it into the build folder's web/), served at / and
+  // /assets/{file}; empty: those answer 404.
+  std::string web_root;
 };
 
 class Service {

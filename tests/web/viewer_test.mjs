@@ -1,0 +1,295 @@
+// The web viewer end to end: a live atlasd on a loopback port (port 0) with
+// a small simulated campaign pushed over HTTP as a rover does, and the page
+// in Debian's headless Chromium driven by playwright-core. Checks what an
+// operator would: the page loads with no console errors, the footprints
+// appear, clicking one renders its mesh in the WebGL view (read back: not
+// blank) with its statistics and slope histogram, a box selects several,
+// the search narrows the map, scans pushed while the page is open appear
+// without a reload, and the login field works against an atlas that needs a
+// token. The static routes are probed for path traversal over raw HTTP.
+// Screenshots go to --out.
+//
+//   node viewer_test.mjs --atlas BIN --atlasd BIN --web-root DIR --node-modules DIR
+//                        --push tools/push_campaign.sh --out DIR
+import { spawn, spawnSync } from 'node:child_process';
+import { existsSync, mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync, symlinkSync, writeFileSync } from 'node:fs';
+import { request } from 'node:http';
+import { createRequire } from 'node:module';
+import { tmpdir } from 'node:os';
+import { join, resolve } from 'node:path';
+
+const args = {};
+for (let i = 2; i < process.argv.length; i += 2) args[process.argv[i].replace(/^--/, '')] = resolve(process.argv[i + 1]);
+for (const k of ['atlas', 'atlasd', 'web-root', 'node-modules', 'push', 'out']) {
+  if (!args[k]) {
+    console.error(`viewer_test.mjs: --${k} is required`);
+    process.exit(2);
+  }
+}
+const CHROMIUM = '/usr/bin/chromium';
+const FIRST = 8; // scans pushed before the page opens
+const LATER = 4; // pushed while it is open
+if (!existsSync(CHROMIUM)) {
+  console.error(`viewer_test.mjs: ${CHROMIUM} not found: make deps installs Debian's chromium`);
+  process.exit(1);
+}
+const require = createRequire(join(args['node-modules'], 'noop.js'));
+const { chromium } = require('playwright-core');
+
+let passed = 0;
+let failed = 0;
+function check(name, ok, detail = '') {
+  if (ok) {
+    ++passed;
+    console.log(`ok: ${name}`);
+  } else {
+    ++failed;
+    console.log(`FAILED: ${name}${detail ? ` (${detail})` : ''}`);
+  }
+  return ok;
+}
+
+function run(cmd, argv, options = {}) {
+  const r = spawnSync(cmd, argv, { encoding: 'utf8', ...options });
+  if (r.status !== 0) throw new Error(`${cmd} ${argv.join(' ')} exited ${r.status}: ${r.stderr}`);
+  return r.stdout;
+}
+
+// GET over raw HTTP, the path sent exactly as given (no URL normalization).
+function rawGet(port, path, headers = {}) {
+  return new Promise((resolve, reject) => {
+    const req = request({ host: '127.0.0.1', port, path, method: 'GET', headers }, (res) => {
+      const chunks = [];
+      res.on('data', (c) => chunks.push(c));
+      res.on('end', () => resolve({ status: res.statusCode, headers: res.headers, body: Buffer.concat(chunks) }));
+    });
+    req.on('error', reject);
+    req.end();
+  });
+}
+
+async function waitFor(what, fn, timeoutMs = 60000) {
+  const deadline = Date.now() + timeoutMs;
+  while (Date.now() < deadline) {
+    const v = await fn();
+    if (v) return v;
+    await new Promise((r) => setTimeout(r, 200));
+  }
+  throw new Error(`timed out waiting for ${what}`);
+}
+
+const work = mkdtempSync(join(tmpdir(), 'ta-viewer-'));
+mkdirSync(args.out, { recursive: true });
+let atlasd = null;
+let browser = null;
+
+async function main() {
+  // ---- a simulated campaign, tokens, a live atlasd -------------------------
+  const scans = join(work, 'scans');
+  run(args.atlas, ['simulate', '--campaign', String(FIRST + LATER), '--points', '4000', '--threads', '1', '--dem',
+    '--out', scans]);
+  const plys = readdirSync(scans).filter((f) => /^scan_\d+\.ply$/.test(f)).sort();
+  if (plys.length !== FIRST + LATER) throw new Error(`simulate wrote ${plys.length} scans`);
+  // Two folders of the same campaign: pushed before and after the page opens.
+  for (const [dir, part] of [['first', plys.slice(0, FIRST)], ['later', plys.slice(FIRST)]]) {
+    mkdirSync(join(work, dir));
+    for (const ply of part) {
+      symlinkSync(join(scans, ply), join(work, dir, ply));
+      const json = ply.replace(/\.ply$/, '.json');
+      symlinkSync(join(scans, json), join(work, dir, json));
+    }
+  }
+  const db = join(work, 'atlas.db');
+  const token = (role, name) => run(args.atlas, ['token', 'create', '--db', db, '--role', role, '--name', name]).trim();
+  const admin = token('admin', 'e2e-admin');
+  const operator = token('operator', 'e2e-operator');
+
+  // No --allow-anonymous-reads: the page must send the operator's token.
+  atlasd = spawn(args.atlasd, ['--db', db, '--listen', '127.0.0.1:0', '--web-root', args['web-root'],
+    '--mesh-workers', '1', '--log-level', 'warn'], { stdio: ['ignore', 'pipe', 'pipe'] });
+  let log = '';
+  atlasd.stderr.on('data', (d) => {
+    log += d;
+  });
+  const port = await new Promise((resolve, reject) => {
+    let out = '';
+    atlasd.stdout.on('data', (d) => {
+      out += d;
+      const m = /listening on http:\/\/[0-9.]+:(\d+)/.exec(out);
+      if (m) resolve(Number(m[1]));
+    });
+    atlasd.on('exit', (code) => reject(new Error(`atlasd exited ${code}: ${log}`)));
+  });
+  const url = `http://127.0.0.1:${port}`;
+
+  const dem = await fetch(`${url}/v1/dem?source=simulator`, {
+    method: 'PUT',
+    headers: { Authorization: `Bearer ${admin}`, 'Content-Type': 'text/plain' },
+    body: readFileSync(join(scans, 'dem.asc')),
+  });
+  if (dem.status !== 200) throw new Error(`PUT /v1/dem: ${dem.status} ${await dem.text()}`);
+  // An admin pushes (for any rover) and may read the queue that push_campaign.sh waits on.
+  run('bash', [args.push, join(work, 'first'), url, admin]);
+
+  // ---- the static routes over raw HTTP --------------------------------------
+  const index = await rawGet(port, '/');
+  check('GET / is the viewer page as text/html', index.status === 200 && /^text\/html/.test(index.headers['content-type']) &&
+    index.body.toString().includes('terrain-atlas'));
+  check('GET / revalidates with its ETag (304)',
+    (await rawGet(port, '/', { 'If-None-Match': index.headers.etag })).status === 304);
+  const js = await rawGet(port, '/assets/viewer.js');
+  check('the bundle is text/javascript', js.status === 200 && /^text\/javascript/.test(js.headers['content-type']));
+  const wasm = await rawGet(port, '/assets/draco_decoder.wasm');
+  check('the Draco decoder is application/wasm', wasm.status === 200 && wasm.headers['content-type'] === 'application/wasm' &&
+    wasm.body.subarray(0, 4).toString('latin1') === '\0asm');
+  for (const path of ['/assets/../index.html', '/assets/%2e%2e/index.html', '/assets/%2e%2e%2findex.html',
+    '/assets/..%2f..%2fCMakeCache.txt', '/../CMakeCache.txt', '/assets//etc/passwd', '/assets/%2fetc%2fpasswd',
+    '/assets/missing.js', '/index.html']) {
+    const r = await rawGet(port, path);
+    check(`${path} answers 404, not a file`, r.status === 404 && /problem\+json/.test(r.headers['content-type']),
+      `status ${r.status}`);
+  }
+
+  // ---- the page, signed in --------------------------------------------------
+  browser = await chromium.launch({
+    executablePath: CHROMIUM,
+    headless: true,
+    // The closed network: no background connections, no component updates.
+    // WebGL through SwiftShader, since there is no GPU.
+    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+  });
+  const context = await browser.newContext({ viewport: { width: 1400, height: 860 } });
+  await context.addInitScript((t) => sessionStorage.setItem('terrain-atlas.token', t), operator);
+  const page = await context.newPage();
+  const problems = [];
+  page.on('console', (m) => {
+    if (m.type() === 'error') problems.push(`console: ${m.text()}`);
+  });
+  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  page.on('response', (r) => {
+    if (r.status() >= 400) problems.push(`HTTP ${r.status()} ${r.url()}`);
+  });
+  page.on('requestfailed', (r) => problems.push(`request failed: ${r.url()} ${r.failure()?.errorText}`));
+
+  await page.goto(`${url}/`);
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 60000 });
+  const shown = Number(await page.getAttribute('body', 'data-footprints'));
+  check(`the ${FIRST} footprints appear on the map`, shown === FIRST, `saw ${shown}`);
+  const mapDrawn = await page.evaluate(() => {
+    const c = document.getElementById('map');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    const colours = new Set();
+    for (let i = 0; i < d.length; i += 4 * 97) colours.add((d[i] >> 4) * 256 + (d[i + 1] >> 4) * 16 + (d[i + 2] >> 4));
+    return colours.size;
+  });
+  check('the map is drawn (hillshade and footprints)', mapDrawn > 20, `${mapDrawn} colours`);
+
+  // Click the footprint of the first submap, at its centre (nearest its pose).
+  const target = await page.evaluate(() => {
+    const { map, state } = window.atlasViewer;
+    const s = state.submaps[0];
+    const [x, y] = map.toScreen((s.box.min[0] + s.box.max[0]) / 2, (s.box.min[1] + s.box.max[1]) / 2);
+    return { x, y };
+  });
+  const mapBox = await page.locator('#map').boundingBox();
+  await page.mouse.click(mapBox.x + target.x, mapBox.y + target.y);
+  await page.waitForSelector('body[data-mesh-state="shown"]', { timeout: 60000 });
+  const one = await page.evaluate(() => ({
+    selected: window.atlasViewer.state.selected.length,
+    drawn: window.atlasViewer.view.drawnFraction(),
+    bars: [...document.querySelectorAll('#histogram rect.bar')].filter((r) => Number(r.getAttribute('height')) > 0).length,
+    rows: document.querySelectorAll('#stats tr').length,
+  }));
+  check('clicking a footprint selects one submap', one.selected === 1, `${one.selected}`);
+  check('its mesh renders in the WebGL view (canvas not blank)', one.drawn > 0.02, `${(100 * one.drawn).toFixed(1)} % drawn`);
+  check('its slope histogram shows', one.bars >= 2, `${one.bars} bars`);
+  check('its statistics show', one.rows >= 10, `${one.rows} rows`);
+  await page.screenshot({ path: join(args.out, 'viewer.png') });
+
+  // A box over the whole map selects several.
+  await page.mouse.move(mapBox.x + 5, mapBox.y + 5);
+  await page.mouse.down();
+  await page.mouse.move(mapBox.x + mapBox.width / 2, mapBox.y + mapBox.height / 2, { steps: 5 });
+  await page.mouse.move(mapBox.x + mapBox.width - 5, mapBox.y + mapBox.height - 5, { steps: 5 });
+  await page.mouse.up();
+  await page.waitForFunction(() => window.atlasViewer.state.selected.length > 1 && document.body.dataset.meshState === 'shown',
+    null, { timeout: 60000 });
+  const many = await page.evaluate(() => ({
+    selected: window.atlasViewer.state.selected.length,
+    drawn: window.atlasViewer.view.drawnFraction(),
+  }));
+  check('a box selects several submaps and renders them', many.selected > 1 && many.drawn > 0.02,
+    `${many.selected} selected, ${(100 * many.drawn).toFixed(1)} % drawn`);
+  await page.selectOption('#colour-mode', 'class');
+  await page.screenshot({ path: join(args.out, 'viewer-box.png') });
+  await page.selectOption('#colour-mode', 'slope');
+
+  // Live: scans pushed now appear without a reload.
+  run('bash', [args.push, join(work, 'later'), url, admin]);
+  await page.waitForSelector(`body[data-footprints="${FIRST + LATER}"]`, { timeout: 60000 }).catch(() => {});
+  const live = Number(await page.getAttribute('body', 'data-footprints'));
+  check(`scans pushed while the page is open appear without a reload (${FIRST} -> ${FIRST + LATER})`,
+    live === FIRST + LATER, `saw ${live}`);
+
+  // Search: a time range up to the middle capture narrows the map; clear widens it again.
+  const times = await page.evaluate(() => window.atlasViewer.state.submaps.map((s) => s.captured_at).sort());
+  const middle = times[Math.floor(times.length / 2)];
+  const expected = times.filter((t) => t < middle).length;
+  await page.fill('#q-to', middle.slice(0, 19));
+  await page.click('#search button[type="submit"]');
+  await page.waitForFunction((n) => document.body.dataset.footprints === String(n), expected, { timeout: 30000 }).catch(() => {});
+  const narrowed = Number(await page.getAttribute('body', 'data-footprints'));
+  check('a search by time range narrows the footprints', narrowed === expected && expected > 0 && expected < times.length,
+    `${narrowed}, expected ${expected} of ${times.length}`);
+  await page.selectOption('#q-rover', 'sim-rover-1');
+  await page.fill('#q-to', '');
+  await page.click('#search button[type="submit"]');
+  await page.waitForFunction((n) => document.body.dataset.footprints === String(n), times.length, { timeout: 30000 }).catch(() => {});
+  check('a search by rover finds its submaps', Number(await page.getAttribute('body', 'data-footprints')) === times.length);
+  await page.selectOption('#q-class', 'obstacles');
+  await page.click('#search button[type="submit"]');
+  const byClass = await page.evaluate(async () => {
+    await new Promise((r) => setTimeout(r, 500));
+    return window.atlasViewer.state.submaps.every((s) => s.class && s.class.name === 'obstacles');
+  });
+  check('a search by class shows only that class', byClass);
+  await page.click('#q-clear');
+
+  check('no console errors, page errors or failed requests', problems.length === 0, problems.join('; '));
+
+  // ---- the login field, on an atlas that needs a token ----------------------
+  const anonymous = await browser.newContext({ viewport: { width: 1200, height: 800 } });
+  const login = await anonymous.newPage();
+  const loginErrors = [];
+  login.on('pageerror', (e) => loginErrors.push(e.message));
+  await login.goto(`${url}/`);
+  await login.waitForSelector('body[data-ready="true"]', { timeout: 60000 });
+  const asked = await login.textContent('#message');
+  check('without a token the page asks for one', /needs a token/.test(asked), asked);
+  await login.fill('#token', operator);
+  await login.click('#sign-in');
+  await login.waitForSelector(`body[data-footprints="${FIRST + LATER}"]`, { timeout: 30000 }).catch(() => {});
+  check('signing in with the operator token shows the atlas',
+    Number(await login.getAttribute('body', 'data-footprints')) === FIRST + LATER);
+  check('the token is kept in session storage, not in the page URL',
+    (await login.evaluate(() => sessionStorage.getItem('terrain-atlas.token'))) === operator && !login.url().includes(operator));
+  check('no page errors on the login page', loginErrors.length === 0, loginErrors.join('; '));
+  writeFileSync(join(args.out, 'atlasd.log'), log);
+}
+
+try {
+  await main();
+} catch (err) {
+  ++failed;
+  console.log(`FAILED: ${err.stack || err}`);
+} finally {
+  if (browser) await browser.close().catch(() => {});
+  if (atlasd && atlasd.exitCode === null) {
+    atlasd.kill('SIGTERM');
+    await new Promise((r) => atlasd.once('exit', r));
+  }
+  rmSync(work, { recursive: true, force: true });
+}
+console.log(`${passed} passed, ${failed} failed`);
+process.exit(failed === 0 ? 0 : 1);
