@@ -93,3 +93,5 @@ add_test(NAME "integration: the web viewer shows the atlas in headless Chromium"
           --web-root ${CMAKE_BINARY_DIR}/web --node-modules ${PROJECT_SOURCE_DIR}/web/node_modules
           --push ${PROJECT_SOURCE_DIR}/tools/push_campaign.sh --out ${CMAKE_BINARY_DIR}/web-test)
 set_tests_properties("integration: the web viewer shows the atlas in headless Chromium" PROPERTIES TIMEOUT 600)
+add_test(NAME "web: the viewer's DEM and class-map readers and pose headings (node --test)"
+  COMMAND ${TA_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/viewer_units_test.mjs)

@@ -247,13 +247,18 @@ async function main() {
   await page.click('#search button[type="submit"]');
   await page.waitForFunction((n) => document.body.dataset.footprints === String(n), times.length, { timeout: 30000 }).catch(() => {});
   check('a search by rover finds its submaps', Number(await page.getAttribute('body', 'data-footprints')) === times.length);
-  await page.selectOption('#q-class', 'obstacles');
+  // By class: as many footprints as the API's own answer (none, until a
+  // classifier has labelled the submaps), and only of that class.
+  const api = await (await fetch(`${url}/v1/submaps?class=flat&limit=1000`, {
+    headers: { Authorization: `Bearer ${operator}` },
+  })).json();
+  await page.selectOption('#q-class', 'flat');
   await page.click('#search button[type="submit"]');
-  const byClass = await page.evaluate(async () => {
-    await new Promise((r) => setTimeout(r, 500));
-    return window.atlasViewer.state.submaps.every((s) => s.class && s.class.name === 'obstacles');
-  });
-  check('a search by class shows only that class', byClass);
+  await page.waitForFunction((n) => document.body.dataset.footprints === String(n), api.submaps.length, { timeout: 30000 })
+    .catch(() => {});
+  const byClass = await page.evaluate(() => window.atlasViewer.state.submaps.map((s) => (s.class ? s.class.name : null)));
+  check(`a search by class shows that class only (${api.submaps.length} flat)`,
+    byClass.length === api.submaps.length && byClass.every((c) => c === 'flat'), JSON.stringify(byClass));
   await page.click('#q-clear');
 
   check('no console errors, page errors or failed requests', problems.length === 0, problems.join('; '));
