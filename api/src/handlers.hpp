@@ -31,7 +31,7 @@ struct Call {
   std::optional<Caller> caller;       // set by the router's token check
   IngestQueue* ingest = nullptr;      // the meshing pool, when there is one
   const Metrics* metrics = nullptr;   // the server's counters, when there are any
-  std::string_view web_root;          // ServiceOptions::web_root
+  std::string_view web_root = {};     // ServiceOptions::web_root
 };
 
 using Handler = Result<Response> (*)(const Call& call);

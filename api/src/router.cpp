@@ -40,7 +40,7 @@ constexpr std::array kRoutes = {
     Route{"/v1/scans/{}", {{{"GET", getScan}, {"PUT", putScan, Access::kRover}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
     Route{"/v1/classification", {{{"GET", getClassification}}}},
-    Route{"/v1/dem", {{{"PUT", putDem, Access::kAdmin}, {"GET", getDem}}}},
+    Route{"/v1/dem", {{{"GET", getDem}, {"PUT", putDem, Access::kAdmin}}}},
     Route{"/v1/graph", {{{"GET", getGraph}, {"POST", postGraphEdge, Access::kAdmin}}}},
     Route{"/v1/graph/{}", {{{"DELETE", deleteGraphEdge, Access::kAdmin}}}},
     Route{"/metrics", {{{"GET", getMetrics, Access::kPublic}}}},

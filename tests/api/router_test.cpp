@@ -44,7 +44,7 @@ TEST_CASE("every known path answers a wrong method with 405 and its Allow list")
       {"/v1/scans/a7000000-0000-4000-8000-000000000001", "DELETE", "GET, HEAD, PUT"},
       {"/v1/elevation", "DELETE", "GET, HEAD, POST"},
       {"/v1/classification", "DELETE", "GET, HEAD"},
-      {"/v1/dem", "GET", "PUT"},
+      {"/v1/dem", "DELETE", "GET, HEAD, PUT"},
       {"/v1/graph", "DELETE", "GET, HEAD, POST"},
       {"/v1/graph/1", "GET", "DELETE"},
   };

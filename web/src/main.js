@@ -35,7 +35,9 @@ const state = {
 const map = new SiteMap($('map'), {
   onSelect: (ids, how) => select(ids, how),
   onReadout: (x, y) => {
-    $('map-readout').textContent = `x ${x.toFixed(2)} m  y ${y.toFixed(2)} m`;
+    const under = map.pick(x, y)[0];
+    $('map-readout').textContent =
+      `x ${x.toFixed(2)} m  y ${y.toFixed(2)} m` + (under ? `  ·  #${under.id} ${under.class ? under.class.name : 'unclassified'}, ${under.rover_id}` : '');
   },
 });
 const view = new MeshView($('view3d'));

@@ -201,7 +201,7 @@ struct ServiceOptions {
   // The folder of the web viewer's bundle (index.html and assets/, as `make
   // build` writes it into the build folder's web/), served at / and
   // /assets/{file}; empty: those answer 404.
-  std::string web_root;
+  std::string web_root = {};
 };
 
 class Service {
