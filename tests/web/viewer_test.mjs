@@ -1,12 +1,14 @@
 // The web viewer end to end: a live atlasd on a loopback port (port 0) with
-// a small simulated campaign pushed over HTTP as a rover does, and the page
+// a small simulated campaign pushed over HTTP (tools/push_campaign.sh, with an
+// admin token: it pushes for any rover and may read the queue), and the page
 // in Debian's headless Chromium driven by playwright-core. Checks what an
 // operator would: the page loads with no console errors, the footprints
 // appear, clicking one renders its mesh in the WebGL view (read back: not
 // blank) with its statistics and slope histogram, a box selects several,
 // the search narrows the map, scans pushed while the page is open appear
-// without a reload, and the login field works against an atlas that needs a
-// token. The static routes are probed for path traversal over raw HTTP.
+// without a reload, the login field works against an atlas that needs a
+// token, and with anonymous reads (make run on loopback) none is needed. The
+// static routes are probed for path traversal over raw HTTP.
 // Screenshots go to --out.
 //
 //   node viewer_test.mjs --atlas BIN --atlasd BIN --web-root DIR --node-modules DIR
@@ -83,6 +85,30 @@ mkdirSync(args.out, { recursive: true });
 let atlasd = null;
 let browser = null;
 
+// Starts atlasd on a loopback port the kernel picks; resolves to the port
+// (from its "listening on" line). Its log goes to `onLog`.
+function startAtlasd(db, extra, onLog) {
+  atlasd = spawn(args.atlasd, ['--db', db, '--listen', '127.0.0.1:0', '--web-root', args['web-root'],
+    '--mesh-workers', '1', '--log-level', 'warn', ...extra], { stdio: ['ignore', 'pipe', 'pipe'] });
+  atlasd.stderr.on('data', onLog);
+  return new Promise((resolve, reject) => {
+    let out = '';
+    atlasd.stdout.on('data', (d) => {
+      out += d;
+      const m = /listening on http:\/\/[0-9.]+:(\d+)/.exec(out);
+      if (m) resolve(Number(m[1]));
+    });
+    atlasd.on('exit', (code) => reject(new Error(`atlasd exited ${code}`)));
+  });
+}
+
+async function stopAtlasd() {
+  if (!atlasd || atlasd.exitCode !== null) return;
+  const exited = new Promise((r) => atlasd.once('exit', r));
+  atlasd.kill('SIGTERM');
+  await exited;
+}
+
 async function main() {
   // ---- a simulated campaign, tokens, a live atlasd -------------------------
   const scans = join(work, 'scans');
@@ -105,22 +131,11 @@ async function main() {
   const operator = token('operator', 'e2e-operator');
 
   // No --allow-anonymous-reads: the page must send the operator's token.
-  atlasd = spawn(args.atlasd, ['--db', db, '--listen', '127.0.0.1:0', '--web-root', args['web-root'],
-    '--mesh-workers', '1', '--log-level', 'warn'], { stdio: ['ignore', 'pipe', 'pipe'] });
   let log = '';
-  atlasd.stderr.on('data', (d) => {
+  let port = await startAtlasd(db, [], (d) => {
     log += d;
   });
-  const port = await new Promise((resolve, reject) => {
-    let out = '';
-    atlasd.stdout.on('data', (d) => {
-      out += d;
-      const m = /listening on http:\/\/[0-9.]+:(\d+)/.exec(out);
-      if (m) resolve(Number(m[1]));
-    });
-    atlasd.on('exit', (code) => reject(new Error(`atlasd exited ${code}: ${log}`)));
-  });
-  const url = `http://127.0.0.1:${port}`;
+  let url = `http://127.0.0.1:${port}`;
 
   const dem = await fetch(`${url}/v1/dem?source=simulator`, {
     method: 'PUT',
@@ -280,6 +295,24 @@ async function main() {
   check('the token is kept in session storage, not in the page URL',
     (await login.evaluate(() => sessionStorage.getItem('terrain-atlas.token'))) === operator && !login.url().includes(operator));
   check('no page errors on the login page', loginErrors.length === 0, loginErrors.join('; '));
+
+  // ---- anonymous reads (as `make run` on loopback): no token at all ----------
+  await stopAtlasd();
+  port = await startAtlasd(db, ['--allow-anonymous-reads'], (d) => {
+    log += d;
+  });
+  url = `http://127.0.0.1:${port}`;
+  const open = await (await browser.newContext({ viewport: { width: 1200, height: 800 } })).newPage();
+  const openProblems = [];
+  open.on('console', (m) => {
+    if (m.type() === 'error') openProblems.push(`console: ${m.text()}`);
+  });
+  open.on('pageerror', (e) => openProblems.push(`page error: ${e.message}`));
+  await open.goto(`${url}/`);
+  await open.waitForSelector('body[data-ready="true"]', { timeout: 60000 });
+  check('with anonymous reads the page shows the atlas without a token',
+    Number(await open.getAttribute('body', 'data-footprints')) === FIRST + LATER && openProblems.length === 0,
+    openProblems.join('; '));
   writeFileSync(join(args.out, 'atlasd.log'), log);
 }
 
@@ -290,10 +323,7 @@ try {
   console.log(`FAILED: ${err.stack || err}`);
 } finally {
   if (browser) await browser.close().catch(() => {});
-  if (atlasd && atlasd.exitCode === null) {
-    atlasd.kill('SIGTERM');
-    await new Promise((r) => atlasd.once('exit', r));
-  }
+  await stopAtlasd();
   rmSync(work, { recursive: true, force: true });
 }
 console.log(`${passed} passed, ${failed} failed`);

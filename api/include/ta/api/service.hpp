@@ -84,6 +84,15 @@
 //                                     submaps must exist (400 naming from/to);
 //                                     201 with the edge as GET shows it
 //   DELETE /v1/graph/{edge_id}        admin. 204; 404 for an unknown edge
+//   GET  /v1/dem                      the coarse DEM as an ESRI ASCII grid (text/plain,
+//                                     what PUT takes; storage/dem.hpp writeEsriAscii),
+//                                     ETag over its text; 404 without a DEM
+//   GET  /                            the web viewer's index.html, from
+//                                     ServiceOptions::web_root; public
+//   GET  /assets/{file}               a file of its assets/ folder (bundle, Draco
+//                                     decoder) by name only: [A-Za-z0-9._-], no
+//                                     leading dot, links out of the folder not
+//                                     followed; else 404. Public; ETag, no-cache
 //   PUT  /v1/dem[?source=NAME]        admin. Body text/plain, an ESRI ASCII grid
 //                                     (storage/dem.hpp parseEsriAscii); replaces
 //                                     the coarse DEM; 200 with the DEM info of
