@@ -205,6 +205,7 @@ async function showSelection({ frame }) {
   try {
     const drawn = await view.show(submaps, { frame });
     if (!drawn) return; // a newer selection took over
+    view.highlight(state.current);
     state.meshState = submaps.length ? 'shown' : 'none';
   } catch (err) {
     state.meshState = 'error';
@@ -230,6 +231,7 @@ function renderChips() {
       state.current = id;
       renderChips();
       renderDetails();
+      view.highlight(id);
     });
     list.append(chip);
   }

@@ -151,6 +151,21 @@ export class MeshView {
     return true;
   }
 
+  // With several submaps shown, the others fade so that `id`'s stands out.
+  highlight(id) {
+    const several = this.shown.length > 1;
+    for (const item of this.shown) {
+      const faded = several && id !== null && item.submap.id !== id;
+      for (const { node } of item.meshes) {
+        node.material.transparent = faded;
+        node.material.opacity = faded ? 0.35 : 1;
+        node.material.depthWrite = !faded;
+        node.material.needsUpdate = true;
+      }
+    }
+    this.render();
+  }
+
   setColourMode(mode) {
     this.colourMode = mode;
     for (const item of this.shown) this.colour(item);
