@@ -30,6 +30,7 @@ find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 find_package(zstd REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(Catch2 2.13 REQUIRED)
+find_package(GDAL 3.6 REQUIRED)
 
 # Warnings live on an interface target so they apply to our code only.
 add_library(ta_warnings INTERFACE)

@@ -24,12 +24,16 @@ DEB_PACKAGES := \
   libdraco-dev libsqlite3-dev libzstd-dev zlib1g-dev libssl-dev \
   libboost-dev libboost-system-dev nlohmann-json3-dev \
   libcli11-dev libspdlog-dev libfmt-dev \
-  catch2 curl python3-jsonschema gdal-bin
+  catch2 curl python3-jsonschema gdal-bin \
+  libgdal-dev
 # Only `make bench` needs these: the source work's VTK pipeline, run beside ours, and wrk
 # for the server's HTTP load.
 BENCH_PACKAGES := python3-vtk9 python3-numpy wrk
+# node and npm run the GLB checks of tests/js; from Debian only when the machine has no node.
+NODE_PACKAGES := nodejs npm
+JS_TEST_DIR := tests/js
 
-.PHONY: deps deps-bench configure build test run bench clean format
+.PHONY: deps deps-node deps-bench configure build test run bench clean format
 
 # Installs the packages of $(1) that are missing; apt-get update only if any are.
 define install_missing
@@ -46,6 +50,15 @@ endef
 
 deps:
 	$(call install_missing,$(DEB_PACKAGES))
+	@command -v node >/dev/null || $(MAKE) --no-print-directory deps-node
+	@command -v npm >/dev/null || { echo "make deps: node is here but npm is not; install npm" >&2; exit 1; }
+	@# npm ci when the checkers are missing or the lockfile changed since they were installed.
+	@if [ ! -d $(JS_TEST_DIR)/node_modules ] || [ $(JS_TEST_DIR)/package-lock.json -nt $(JS_TEST_DIR)/node_modules ]; then \
+	  (cd $(JS_TEST_DIR) && npm ci --no-audit --no-fund) && touch $(JS_TEST_DIR)/node_modules; \
+	fi
+
+deps-node:
+	$(call install_missing,$(NODE_PACKAGES))
 
 deps-bench:
 	$(call install_missing,$(BENCH_PACKAGES))

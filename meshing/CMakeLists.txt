@@ -19,6 +19,7 @@ add_library(ta_meshing STATIC
   src/statistics.cpp
   src/pipeline.cpp
   src/report_json.cpp
+  src/merge.cpp
 )
 target_include_directories(ta_meshing PUBLIC include)
 target_link_libraries(ta_meshing

@@ -82,3 +82,16 @@ ta_add_test_binary(tools_tests
   LIBS ta_storage ta_sim)
 target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>")
 add_dependencies(tools_tests atlas)
+
+# atlas export and dem import, read back by third-party readers: node runs
+# tests/js/check_glb.mjs (gltf-validator, draco3d; `make deps` installs them
+# with npm ci), GDAL's gdalinfo and gdal_translate (gdal-bin).
+find_program(TA_NODE node REQUIRED)
+find_program(TA_GDALINFO gdalinfo REQUIRED)
+find_program(TA_GDAL_TRANSLATE gdal_translate REQUIRED)
+target_sources(tools_tests PRIVATE tools/export_test.cpp)
+target_link_libraries(tools_tests PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(tools_tests PRIVATE TA_NODE_PATH="${TA_NODE}" TA_JS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/js"
+                                               TA_GDALINFO_PATH="${TA_GDALINFO}"
+                                               TA_GDAL_TRANSLATE_PATH="${TA_GDAL_TRANSLATE}")
+target_sources(meshing_tests PRIVATE meshing/merge_test.cpp)

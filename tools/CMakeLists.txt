@@ -11,5 +11,7 @@ add_executable(atlas
   dem.cpp
   info.cpp
   token.cpp
+  export.cpp
+  raster_io.cpp
 )
-target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
+target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 GDAL::GDAL Threads::Threads ta_warnings ta_sanitize)

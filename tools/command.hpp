@@ -40,4 +40,7 @@ void addInfoCommand(CLI::App& root, CommandRunner& runner);  // tools/info.cpp
 // `atlas token create|list|revoke --db ATLAS` (tools/token.cpp).
 void addTokenCommand(CLI::App& root, CommandRunner& runner);
 
+// `atlas export submap|region|dem|stats --db ATLAS -o FILE` (tools/export.cpp).
+void addExportCommand(CLI::App& root, CommandRunner& runner);
+
 }  // namespace ta::tools

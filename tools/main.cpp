@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   ta::tools::addDemCommand(app, runner);
   ta::tools::addInfoCommand(app, runner);
   ta::tools::addTokenCommand(app, runner);
+  ta::tools::addExportCommand(app, runner);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -27,6 +27,13 @@ struct SiteMesh {
 
 // Highest z of the mesh at (x, y), if a triangle covers it.
 std::optional<double> castDown(const SiteMesh& mesh, double x_m, double y_m);
+// The same, with the projected (xy) area of the triangle hit: how finely the
+// mesh samples the terrain there (the fused DEM's rule, export.hpp).
+struct RayHit {
+  double z_m = 0;
+  double footprint_m2 = 0;
+};
+std::optional<RayHit> castDownHit(const SiteMesh& mesh, double x_m, double y_m);
 SiteMesh buildSiteMesh(const Mesh& mesh_s, const Pose& T_WS);
 
 struct Atlas::Impl {

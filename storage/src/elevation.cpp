@@ -161,6 +161,12 @@ SiteMesh buildSiteMesh(const Mesh& mesh_s, const Pose& T_WS) {
 }
 
 std::optional<double> castDown(const SiteMesh& m, double x, double y) {
+  const auto hit = castDownHit(m, x, y);
+  if (!hit) return std::nullopt;
+  return hit->z_m;
+}
+
+std::optional<RayHit> castDownHit(const SiteMesh& m, double x, double y) {
   if (m.cols == 0 || m.rows == 0) return std::nullopt;
   const double cx = (x - m.x0) / m.cell, cy = (y - m.y0) / m.cell;
   // A point on the far edge belongs to the last cell.
@@ -169,7 +175,7 @@ std::optional<double> castDown(const SiteMesh& m, double x, double y) {
   }
   const auto c = std::min(static_cast<std::size_t>(cx), m.cols - 1);
   const auto r = std::min(static_cast<std::size_t>(cy), m.rows - 1);
-  std::optional<double> best;
+  std::optional<RayHit> best;
   for (auto k = m.cell_start[r * m.cols + c]; k < m.cell_start[r * m.cols + c + 1]; ++k) {
     const Triangle& t = m.triangles[m.cell_triangles[k]];
     const Eigen::Vector3d& a = m.vertices_w[t[0]];
@@ -183,7 +189,7 @@ std::optional<double> castDown(const SiteMesh& m, double x, double y) {
     constexpr double kEps = 1e-9;
     if (u < -kEps || v < -kEps || u + v > 1 + kEps) continue;
     const double z = a.z() + u * (b.z() - a.z()) + v * (d.z() - a.z());
-    if (!best || z > *best) best = z;
+    if (!best || z > best->z_m) best = RayHit{z, 0.5 * std::abs(det)};
   }
   return best;
 }

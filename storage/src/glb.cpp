@@ -1,11 +1,13 @@
 #include "ta/storage/glb.hpp"
 
+#include <algorithm>
 #include <exception>
 #include <memory>
 #include <new>
 
 #include "draco/compression/draco_compression_options.h"
 #include "draco/io/gltf_encoder.h"
+#include "draco/metadata/geometry_metadata.h"
 #include "draco/scene/scene.h"
 #include "draco/scene/scene_utils.h"
 #include "draco/scene/trs_matrix.h"
@@ -28,11 +30,42 @@ Eigen::Matrix4d nodeMatrix(const std::optional<Pose>& T_WS) {
   return y_from_z * t;
 }
 
+Status validateAttributes(const Mesh& mesh, const std::vector<GlbVertexAttribute>& attributes) {
+  for (const auto& a : attributes) {
+    const bool named = a.name.size() >= 2 && a.name[0] == '_' &&
+                       std::all_of(a.name.begin() + 1, a.name.end(), [](char c) {
+                         return (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
+                       });
+    if (!named) return Error::invalid("glb.attributes", "'" + a.name + "' is not an application-specific glTF name");
+    if (a.values.size() != mesh.vertices_s.size()) {
+      return Error::invalid("glb.attributes", a.name + " has " + std::to_string(a.values.size()) +
+                                                  " values for " + std::to_string(mesh.vertices_s.size()) +
+                                                  " vertices");
+    }
+  }
+  return {};
+}
+
+// Adds each attribute as a GENERIC float attribute whose metadata carries
+// its glTF name: Draco's glTF encoder writes such attributes under that name.
+void addAttributes(const std::vector<GlbVertexAttribute>& attributes, draco::Mesh& dm) {
+  for (const auto& a : attributes) {
+    draco::GeometryAttribute generic;
+    generic.Init(draco::GeometryAttribute::GENERIC, nullptr, 1, draco::DT_FLOAT32, false, sizeof(float), 0);
+    const int id = dm.AddAttribute(generic, /*identity_mapping=*/true, static_cast<std::uint32_t>(a.values.size()));
+    dm.attribute(id)->buffer()->Write(0, a.values.data(), a.values.size() * sizeof(float));
+    auto metadata = std::make_unique<draco::AttributeMetadata>();
+    metadata->AddEntryString(draco::GltfEncoder::kDracoMetadataGltfAttributeName, a.name);
+    dm.AddAttributeMetadata(id, std::move(metadata));
+  }
+}
+
 }  // namespace
 
 Result<GlbEncoding> encodeGlb(const Mesh& mesh, const GlbOptions& options) {
   TA_RETURN_IF_ERROR(validateForDraco(mesh, "glb"));
   if (options.T_WS) TA_RETURN_IF_ERROR(validatePose(*options.T_WS, "glb.T_WS"));
+  TA_RETURN_IF_ERROR(validateAttributes(mesh, options.attributes));
   GlbEncoding out;
   draco::DracoCompressionOptions compression;
   if (options.draco) {
@@ -43,10 +76,13 @@ Result<GlbEncoding> encodeGlb(const Mesh& mesh, const GlbOptions& options) {
     // Draco's glTF encoder runs at speed 10 - level: level 6 is speed 4,
     // encodeDraco's choice (draco_codec.hpp DracoSpeed).
     compression.compression_level = 10 - DracoSpeed{}.encoding;
+    // Class and slope values come back exactly, not on an 8-bit grid.
+    compression.quantization_bits_generic = 0;
   }
   try {
     auto dm = std::make_unique<draco::Mesh>();
     fillDraco(mesh, *dm);
+    addAttributes(options.attributes, *dm);
     auto scene_or = draco::SceneUtils::MeshToScene(std::move(dm));
     if (!scene_or.ok()) {
       return Error::internal("glb", std::string("Draco could not make a scene: ") + scene_or.status().error_msg());

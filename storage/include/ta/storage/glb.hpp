@@ -30,9 +30,15 @@
 // non-manifold ones, so the accessor counts are those of the decoded mesh.
 // Without it, plain accessors: float32 VEC3 positions and uint16 or uint32
 // indices, exact.
+//
+// Extra attributes. options.attributes adds per-vertex float32 SCALAR
+// attributes under application-specific names (glTF requires a leading
+// underscore: "_CLASS", "_SLOPE_DEG"); with Draco they are compressed
+// losslessly (no quantization), so a decoder gets the floats back exactly.
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "ta/meshing/mesh.hpp"
 #include "ta/meshing/pose.hpp"
@@ -40,10 +46,17 @@
 
 namespace ta::storage {
 
+// One float per vertex of the mesh, under `name` ("_" then A-Z, 0-9, _).
+struct GlbVertexAttribute {
+  std::string name;
+  std::vector<float> values;
+};
+
 struct GlbOptions {
   bool draco = true;                        // KHR_draco_mesh_compression, else plain accessors
   double max_quantization_error_m = 0.001;  // Draco only: how far quantization may move a vertex
   std::optional<Pose> T_WS;                 // place the mesh in W through the node matrix
+  std::vector<GlbVertexAttribute> attributes;  // extra per-vertex attributes (above)
 };
 
 struct GlbEncoding {
@@ -57,7 +70,9 @@ struct GlbEncoding {
 // Errors: kInvalid at "glb" for a mesh Draco cannot take (no vertices or
 // triangles, an index out of range or repeated within its triangle, a
 // non-finite coordinate, more than 2^31 corners), at "glb.T_WS.*" for a
-// bad pose, at "draco.quantization" for a budget 22 bits cannot meet;
+// bad pose, at "glb.attributes" for a name without its underscore or a
+// value count other than the vertex count, at "draco.quantization" for a
+// budget 22 bits cannot meet;
 // kInternal ("glb") when Draco fails.
 Result<GlbEncoding> encodeGlb(const Mesh& mesh, const GlbOptions& options);
 

@@ -1,0 +1,96 @@
+#pragma once
+// What the atlas hands to export tools: submaps as one mesh in the site
+// frame W (merged, optionally clipped; meshing/merge.hpp), that mesh as GLB,
+// and a fused DEM of a region. Formats that need third-party libraries
+// (GeoTIFF through GDAL) are written by the tools; everything here is plain
+// values.
+//
+// Fused DEM rule: the height of a cell is the terrain at its centre
+//   1. from the submap that samples that spot most finely: of the submaps
+//      whose mesh (at its current pose) covers the centre, the one whose
+//      triangle there has the smallest projected area; ties to the newest
+//      (highest id); within a submap the highest surface (a vertical ray from
+//      above, so a tunnel gives its roof);
+//   2. else from the coarse DEM (dem.hpp sampleDem: bilinear);
+//   3. else nodata (NaN).
+// "Finest wins" rather than "newest wins": a scan's triangles grow with
+// range, so the one taken nearest a spot carries its detail best, whenever
+// it was taken. The rule is local, not per submap as Atlas::elevationAt's
+// (a submap fine on average is coarse at its far edge, where another scan
+// may be close): where one submap covers a cell both give the same height.
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "ta/meshing/merge.hpp"
+#include "ta/meshing/result.hpp"
+#include "ta/storage/atlas.hpp"
+#include "ta/storage/dem.hpp"
+#include "ta/storage/glb.hpp"
+#include "ta/storage/records.hpp"
+
+namespace ta::storage {
+
+// Called with the units done so far and the total (submaps, or rows).
+using ExportProgress = std::function<void(std::size_t done, std::size_t total)>;
+
+// Every submap that `query` selects (its box and filters), all pages:
+// query.limit and query.after are ignored. Errors: those of querySubmaps.
+Result<std::vector<SubmapRecord>> allSubmaps(Atlas& atlas, RegionQuery query);
+
+struct MeshExport {
+  MergedMesh mesh;                     // W (or S for a submap asked in its sensor frame)
+  MeshFrame frame = MeshFrame::kSite;
+  std::vector<SubmapRecord> submaps;   // the parts, in mesh order
+  // The largest Draco quantization bound of the parts' stored meshes: how far
+  // their vertices may already be from the meshes as built.
+  double quantization_error_m = 0;
+};
+
+// One submap's mesh in W at its current pose (kSite) or in S (kSensor), with
+// class and slope per triangle. Errors: kNotFound ("submap N"), kCorrupt
+// naming the submap.
+Result<MeshExport> exportSubmapMesh(Atlas& atlas, SubmapId id, MeshFrame frame);
+
+// The submaps `query` selects, each mapped into W by its current pose,
+// merged into one mesh (parts in id order); with `clip`, cut to query.box
+// (clipToBox), and submaps left with no triangle are dropped from
+// `submaps`. Errors: kInvalid ("bbox") for clip without a box; kNotFound
+// ("region") when nothing is selected or clipping leaves no triangle;
+// kCorrupt naming the submap; kTooLarge ("region") past 2^31 corners.
+Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool clip,
+                                    const ExportProgress& progress = {});
+
+// The merged mesh as GLB (glb.hpp) with per-vertex "_CLASS" (0 flat,
+// 1 hill, 2 obstacles, -1 unclassified) and "_SLOPE_DEG" (vertexSlopeDeg).
+// A site-frame mesh is written relative to a local origin (the centre of its
+// box, rounded to the metre) that the node matrix adds back, so float
+// vertices keep their precision far from W's origin; a sensor-frame one as
+// is. With Draco, positions are quantized within max_quantization_error_m.
+// Errors: those of encodeGlb.
+Result<GlbEncoding> encodeExportGlb(const MeshExport& mesh, bool draco, double max_quantization_error_m);
+
+// A fused DEM request: the grid covers [min_x, max_x] x [min_y, max_y] of W
+// with square cells of cell_m, from (min_x, min_y); the column and row counts
+// are rounded up, so the grid may reach past max_x / max_y by under a cell.
+struct FusedDemRequest {
+  double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;
+  double cell_m = 0.05;
+};
+
+enum class CellSource : std::uint8_t { kNodata = 0, kDem = 1, kSubmap = 2 };
+
+struct FusedDem {
+  DemGrid grid;                          // heights_m NaN where nodata
+  std::vector<CellSource> source;        // per cell, as heights_m
+  std::size_t cells_from_submaps = 0, cells_from_dem = 0, cells_nodata = 0;
+  std::size_t submaps_used = 0;          // submaps that gave at least one cell
+};
+
+// The fused DEM of a region (rule above). Errors: kInvalid at "bbox"
+// (non-finite or inverted) or "cell_m" (not finite, under kMinDemCellM);
+// kTooLarge ("cell_m") past kMaxDemCells cells; kCorrupt naming a submap.
+Result<FusedDem> fuseDem(Atlas& atlas, const FusedDemRequest& request, const ExportProgress& progress = {});
+
+}  // namespace ta::storage
