@@ -87,7 +87,7 @@ Result<storage::Box3> parseBbox(const std::string& text) {
   return storage::Box3::of2d(v[0], v[1], v[2], v[3]);
 }
 
-// Runs `fn` with a Progress bar named `what`, fed by the storage callback.
+// The storage callback that feeds a Progress bar (total known once the region is listed).
 storage::ExportProgress progressOf(Progress& p) {
   return [&p](std::size_t done, std::size_t total) {
     p.setTotal(total);

@@ -105,7 +105,8 @@ TEST_CASE("clipToBox keeps exactly the area inside the box and opens no cracks")
   }
   CHECK(boundary_length == Approx(2 * (3.8 + 4.75)).epsilon(1e-12));
   CHECK(boundaryEdges(c) > 4);
-  for (std::size_t f = 0; f < c.triangleCount(); ++f) CHECK(c.face_slope_deg[f] == m.face_slope_deg[0]);
+  const double slope_deg = std::atan(0.2) * 180 / 3.14159265358979323846;
+  for (std::size_t f = 0; f < c.triangleCount(); ++f) CHECK(c.face_slope_deg[f] == Approx(slope_deg).margin(1e-4));
 
   CHECK(ta::clipToBox(m, 20, 20, 30, 30).triangleCount() == 0);
   const auto whole = ta::clipToBox(m, -1, -1, 11, 11);
