@@ -54,6 +54,17 @@ struct SimAtlas {
     REQUIRE(exitCode(dem) == 0);
   }
 
+  // Labels the first submap `hill` (the simulated atlas has no model).
+  void classifyFirst() const {
+    auto atlas = ta::storage::Atlas::open(db);
+    REQUIRE(atlas.ok());
+    ta::storage::SubmapClass c;
+    c.terrain_class = ta::TerrainClass::kHill;
+    c.probability = {0.1, 0.8, 0.1};
+    c.model_version = 1;
+    REQUIRE((*atlas)->setSubmapClass(submaps().front().id, c).ok());
+  }
+
   std::vector<ta::storage::SubmapRecord> submaps() const {
     auto atlas = ta::storage::Atlas::open(db, {.create = false, .read_only = true});
     REQUIRE(atlas.ok());
@@ -164,6 +175,7 @@ PlyFaces readMergedPly(const std::string& bytes) {
 
 TEST_CASE("atlas export region writes GLB that the Khronos validator passes and draco3d decodes to the merged counts") {
   SimAtlas sim;
+  sim.classifyFirst();
   const auto records = sim.submaps();
   REQUIRE(records.size() == 3);
   std::size_t triangles = 0, vertices = 0;
@@ -185,6 +197,8 @@ TEST_CASE("atlas export region writes GLB that the Khronos validator passes and 
   CHECK(draco["errors"] == 0);
   CHECK(draco["draco_primitives"] == 1);
   CHECK(draco["attributes"]["_SLOPE_DEG"]["max"].get<double>() > 0);
+  CHECK(draco["attributes"]["_CLASS"]["min"] == -1.0);  // two unclassified submaps
+  CHECK(draco["attributes"]["_CLASS"]["max"] == 1.0);   // and a hill
 
   const auto plain = runAtlas({"export", "region", "--db", sim.db, "--bbox", "0,0,60,30", "--format", "glb-plain",
                                "-o", (out / "plain.glb").string()},
@@ -426,6 +440,7 @@ TEST_CASE("atlas export dem georeferences on the site anchor's body when the atl
 
 TEST_CASE("atlas export stats writes one CSV row per submap with every statistic, pose and count") {
   SimAtlas sim;
+  sim.classifyFirst();
   const auto records = sim.submaps();
   const auto csv = sim.dir.path() / "stats.csv";
   const auto run = runAtlas({"export", "stats", "--db", sim.db, "-o", csv.string()}, kTimeout);
@@ -464,7 +479,13 @@ TEST_CASE("atlas export stats writes one CSV row per submap with every statistic
     CHECK(std::stoull(cells[col("input_points")]) == r.counts.input_points);
     CHECK(std::stod(cells[col("mean_slope_deg")]) == r.statistics.mean_slope_deg);  // round-trip digits
     CHECK(std::stod(cells[col("tx_m")]) == r.T_WS.translation_m.x());
-    CHECK(cells[col("terrain_class")].empty());  // not classified
+    if (rows == 0) {
+      CHECK(cells[col("terrain_class")] == "hill");
+      CHECK(std::stod(cells[col("p_hill")]) == 0.8);
+      CHECK(cells[col("model_version")] == "1");
+    } else {
+      CHECK(cells[col("terrain_class")].empty());  // not classified
+    }
     std::size_t bins = 1;
     for (char c : cells[col("slope_histogram_counts")]) bins += c == ';';
     CHECK(bins == r.statistics.slope_histogram.counts.size());

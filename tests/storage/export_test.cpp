@@ -1,0 +1,109 @@
+#include "ta/storage/export.hpp"
+
+#include <cmath>
+
+#include <catch2/catch.hpp>
+
+#include "storage/fixtures.hpp"
+
+using ta::test::addSquare;
+using ta::test::poseAt;
+
+namespace {
+
+// A flat DEM at 5 m over x in [0, 8], y in [-3, 3], 1 m cells.
+ta::storage::DemGrid flatDem() {
+  ta::storage::DemGrid g;
+  g.x0_m = 0;
+  g.y0_m = -3;
+  g.cell_m = 1;
+  g.ncols = 8;
+  g.nrows = 6;
+  g.heights_m.assign(48, 5.0f);
+  return g;
+}
+
+float cellAt(const ta::storage::FusedDem& f, double x, double y) {
+  const auto col = static_cast<std::size_t>((x - f.grid.x0_m) / f.grid.cell_m);
+  const auto row = static_cast<std::size_t>((y - f.grid.y0_m) / f.grid.cell_m);
+  return f.grid.at(col, row);
+}
+
+}  // namespace
+
+TEST_CASE("fuseDem takes the locally finest submap, ties to the newest, then the DEM, then nodata") {
+  auto atlas = ta::test::memoryAtlas();
+  // Squares lie 2 m ahead of the sensor and 0.5 m below it (fixtures.hpp).
+  addSquare(*atlas, 1, poseAt(0, 0, 0.5), 4.0);   // x 2..6, y -2..2, z 0, coarse
+  addSquare(*atlas, 2, poseAt(1, 0, 1.5), 1.0);   // x 3..4, y -0.5..0.5, z 1, fine
+  addSquare(*atlas, 3, poseAt(0, 5, 0.5), 2.0);   // x 2..4, y 4..6, z 0
+  addSquare(*atlas, 4, poseAt(0, 5, 0.7), 2.0);   // the same place 0.2 m higher, newer
+  REQUIRE(atlas->importDem(flatDem(), "flat").ok());
+
+  ta::storage::FusedDemRequest request{0, -3, 9, 7, 0.5};
+  auto fused = ta::storage::fuseDem(*atlas, request);
+  REQUIRE(fused.ok());
+  CHECK(fused->grid.ncols == 18);
+  CHECK(fused->grid.nrows == 20);
+  CHECK(cellAt(*fused, 3.3, 0.2) == Approx(1.0).margin(1e-3));    // both cover: the fine one
+  CHECK(cellAt(*fused, 5.3, 1.3) == Approx(0.0).margin(1e-3));    // only the coarse one
+  CHECK(cellAt(*fused, 3.3, 5.3) == Approx(0.2).margin(1e-3));    // a tie: the newer
+  CHECK(cellAt(*fused, 0.3, 0.3) == 5.0f);                        // no submap: the DEM
+  CHECK(std::isnan(cellAt(*fused, 8.7, 0.3)));                    // past the DEM: nodata
+  CHECK(std::isnan(cellAt(*fused, 0.3, 6.3)));
+  CHECK(fused->submaps_used == 3);
+  CHECK(fused->cells_from_submaps + fused->cells_from_dem + fused->cells_nodata == 18 * 20);
+  // The coarse square is 8 x 8 cells, 2 x 2 of them the fine one's; the pair
+  // at y 4..6 another 4 x 4.
+  CHECK(fused->cells_from_submaps == 64 + 16);
+
+  request.cell_m = 0;
+  CHECK(ta::storage::fuseDem(*atlas, request).error().where == "cell_m");
+  request = {0, 0, -1, 1, 0.5};
+  CHECK(ta::storage::fuseDem(*atlas, request).error().where == "bbox");
+  request = {0, 0, 1e5, 1e5, 1e-3};
+  CHECK(ta::storage::fuseDem(*atlas, request).error().code == ta::ErrorCode::kTooLarge);
+}
+
+TEST_CASE("exportRegionMesh merges the selected submaps in W and clips them to the box") {
+  auto atlas = ta::test::memoryAtlas();
+  addSquare(*atlas, 1, poseAt(0, 0), 4.0);
+  addSquare(*atlas, 2, poseAt(10, 0), 1.0, "rover-2");
+  ta::storage::RegionQuery all;
+  all.box = ta::storage::Box3::of2d(-100, -100, 100, 100);
+  auto merged = ta::storage::exportRegionMesh(*atlas, all, false);
+  REQUIRE(merged.ok());
+  CHECK(merged->submaps.size() == 2);
+  CHECK(merged->mesh.triangleCount() == 4);
+  CHECK(merged->mesh.vertexCount() == 8);
+  CHECK(merged->mesh.vertices[4].x() == Approx(12.0));  // the second square, in W
+
+  ta::storage::RegionQuery rover2 = all;
+  rover2.rover_id = "rover-2";
+  auto only = ta::storage::exportRegionMesh(*atlas, rover2, false);
+  REQUIRE(only.ok());
+  CHECK(only->submaps.size() == 1);
+
+  ta::storage::RegionQuery part;
+  part.box = ta::storage::Box3::of2d(3, -1, 5, 1);
+  auto clipped = ta::storage::exportRegionMesh(*atlas, part, true);
+  REQUIRE(clipped.ok());
+  double area = 0;
+  for (const auto& t : clipped->mesh.triangles) {
+    const auto& a = clipped->mesh.vertices[t[0]];
+    const auto& b = clipped->mesh.vertices[t[1]];
+    const auto& c = clipped->mesh.vertices[t[2]];
+    area += 0.5 * (b - a).cross(c - a).norm();
+  }
+  CHECK(area == Approx(4.0));
+
+  auto glb = ta::storage::encodeExportGlb(*clipped, true, 0.001);
+  REQUIRE(glb.ok());
+  CHECK(glb->bytes.find("\"_CLASS\"") != std::string::npos);
+  CHECK(glb->bytes.find("\"_SLOPE_DEG\"") != std::string::npos);
+
+  ta::storage::RegionQuery nowhere;
+  nowhere.box = ta::storage::Box3::of2d(50, 50, 60, 60);
+  CHECK(ta::storage::exportRegionMesh(*atlas, nowhere, false).error().code == ta::ErrorCode::kNotFound);
+  CHECK(ta::storage::exportRegionMesh(*atlas, {}, true).error().where == "bbox");
+}
