@@ -36,8 +36,8 @@ struct SubmapExportOptions {
   std::int64_t id = 0;
   std::string db;
   std::filesystem::path out;
-  MeshFormat format = MeshFormat::kGlb;
-  MeshFrame frame = MeshFrame::kSite;
+  std::string format = "glb";
+  std::string frame = "site";
 };
 
 struct RegionExportOptions {
@@ -48,7 +48,7 @@ struct RegionExportOptions {
   std::string from, to;
   bool clip = false;
   std::filesystem::path out;
-  MeshFormat format = MeshFormat::kGlb;
+  std::string format = "glb";
 };
 
 struct DemExportOptions {
@@ -124,9 +124,9 @@ Status writeMesh(const storage::MeshExport& m, MeshFormat format, const std::fil
 int runSubmapExport(const SubmapExportOptions& o) {
   auto atlas = openForReading(o.db);
   if (!atlas.ok()) return reportError(atlas.error());
-  auto m = storage::exportSubmapMesh(**atlas, SubmapId{o.id}, o.frame);
+  auto m = storage::exportSubmapMesh(**atlas, SubmapId{o.id}, kFrames.at(o.frame));
   if (!m.ok()) return reportError(m.error());
-  if (auto st = writeMesh(*m, o.format, o.out, o.db); !st.ok()) return reportError(st.error());
+  if (auto st = writeMesh(*m, kFormats.at(o.format), o.out, o.db); !st.ok()) return reportError(st.error());
   std::printf("wrote %s: submap %lld, %zu vertices, %zu triangles\n", o.out.string().c_str(),
               static_cast<long long>(o.id), m->mesh.vertexCount(), m->mesh.triangleCount());
   return 0;
@@ -159,7 +159,7 @@ int runRegionExport(const RegionExportOptions& o) {
   Progress progress("submaps", 0);
   auto m = storage::exportRegionMesh(**atlas, *q, o.clip, progressOf(progress));
   if (!m.ok()) return reportError(m.error());
-  if (auto st = writeMesh(*m, o.format, o.out, o.db); !st.ok()) return reportError(st.error());
+  if (auto st = writeMesh(*m, kFormats.at(o.format), o.out, o.db); !st.ok()) return reportError(st.error());
   std::printf("wrote %s: %zu submaps, %zu vertices, %zu triangles%s\n", o.out.string().c_str(), m->submaps.size(),
               m->mesh.vertexCount(), m->mesh.triangleCount(), o.clip ? ", clipped to the box" : "");
   return 0;
@@ -327,10 +327,10 @@ void addExportCommand(CLI::App& root, CommandRunner& runner) {
     sub->add_option("id", o->id, "The submap id")->type_name("ID")->required()->check(CLI::PositiveNumber);
     sub->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
     sub->add_option("-o,--out", o->out, "The file to write")->type_name("FILE")->required();
-    sub->add_option("--format", o->format, formats)->transform(CLI::CheckedTransformer(kFormats))->type_name("FORMAT");
+    sub->add_option("--format", o->format, formats)->check(CLI::IsMember(kFormats))->capture_default_str();
     sub->add_option("--frame", o->frame, "site (W, at the submap's current pose; the default) or sensor (S)")
-        ->transform(CLI::CheckedTransformer(kFrames))
-        ->type_name("FRAME");
+        ->check(CLI::IsMember(kFrames))
+        ->capture_default_str();
     sub->callback([o, &runner] { runner = [o] { return runSubmapExport(*o); }; });
   }
   {
@@ -344,7 +344,7 @@ void addExportCommand(CLI::App& root, CommandRunner& runner) {
     sub->add_option("--from", o->from, "Only submaps captured at or after (RFC 3339)")->type_name("TIME");
     sub->add_option("--to", o->to, "Only submaps captured before (RFC 3339)")->type_name("TIME");
     sub->add_flag("--clip", o->clip, "Cut the mesh to the box (else whole submaps that meet it)");
-    sub->add_option("--format", o->format, formats)->transform(CLI::CheckedTransformer(kFormats))->type_name("FORMAT");
+    sub->add_option("--format", o->format, formats)->check(CLI::IsMember(kFormats))->capture_default_str();
     sub->add_option("-o,--out", o->out, "The file to write")->type_name("FILE")->required();
     sub->callback([o, &runner] { runner = [o] { return runRegionExport(*o); }; });
   }

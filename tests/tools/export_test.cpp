@@ -95,7 +95,9 @@ std::string readAll(const std::filesystem::path& p) {
 
 // Runs tests/js/check_glb.mjs on a GLB; returns what it printed as JSON.
 Json checkGlb(const std::filesystem::path& glb, const std::vector<std::string>& extra) {
+  INFO("the GLB checkers are installed by `make deps` (npm ci in " << TA_JS_DIR << ")");
   REQUIRE(std::filesystem::exists(std::filesystem::path(TA_JS_DIR) / "node_modules" / "gltf-validator"));
+  REQUIRE(std::filesystem::exists(std::filesystem::path(TA_JS_DIR) / "node_modules" / "draco3d"));
   std::vector<std::string> args = {std::string(TA_JS_DIR) + "/check_glb.mjs", glb.string()};
   args.insert(args.end(), extra.begin(), extra.end());
   const auto run = runProgram(TA_NODE_PATH, args);
