@@ -14,4 +14,6 @@ add_executable(atlas
   export.cpp
   raster_io.cpp
 )
-target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 GDAL::GDAL Threads::Threads ta_warnings ta_sanitize)
+target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
+# GeoTIFF and other rasters (tools/raster_io.cpp, the only user of GDAL).
+target_link_libraries(atlas PRIVATE GDAL::GDAL)

@@ -535,6 +535,43 @@ TEST_CASE("atlas dem import reads a GeoTIFF made by gdal_translate with its geor
   CHECK(same == g.heights_m.size() - 2);
 }
 
+TEST_CASE("a fused DEM exported as GeoTIFF imports back as the coarse DEM of another atlas, cell for cell") {
+  SimAtlas sim;
+  const auto tif = sim.dir.path() / "fused.tif";
+  REQUIRE(exitCode(runAtlas({"export", "dem", "--db", sim.db, "--bbox=-2,-2,30,20", "--cell", "0.5", "-o",
+                             tif.string()},
+                            kTimeout)) == 0);
+  const auto asc = sim.dir.path() / "fused.asc";
+  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()}).exit_code == 0);
+  auto via_gdal = ta::storage::parseEsriAscii(readAll(asc));
+  REQUIRE(via_gdal.ok());
+
+  const std::string db = (sim.dir.path() / "second.db").string();
+  const auto run = runAtlas({"dem", "import", tif.string(), "--db", db}, kTimeout);
+  INFO(run.output);
+  REQUIRE(exitCode(run) == 0);
+  CHECK_THAT(run.output, Catch::Contains("CRS terrain-atlas site frame W"));
+  auto atlas = ta::storage::Atlas::open(db, {.create = false, .read_only = true});
+  REQUIRE(atlas.ok());
+  auto dem = (*atlas)->dem();
+  REQUIRE(dem.ok());
+  REQUIRE(dem->has_value());
+  const auto& g = **dem;
+  CHECK(g.x0_m == -2.0);
+  CHECK(g.y0_m == -2.0);
+  CHECK(g.cell_m == 0.5);
+  REQUIRE(g.ncols == via_gdal->ncols);
+  REQUIRE(g.nrows == via_gdal->nrows);
+  std::size_t nodata = 0, same = 0;
+  for (std::size_t i = 0; i < g.heights_m.size(); ++i) {
+    const float a = g.heights_m[i], b = via_gdal->heights_m[i];
+    nodata += std::isnan(a);
+    same += (std::isnan(a) && std::isnan(b)) || a == b;
+  }
+  CHECK(nodata >= 4 * 64);  // the 2 m band west and south of the site
+  CHECK(same == g.heights_m.size());
+}
+
 TEST_CASE("atlas dem import refuses files that are not one-band rasters, exit 2 naming the file, DEM unchanged") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "a.db").string();
