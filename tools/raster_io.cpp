@@ -109,8 +109,13 @@ Result<RasterRead> readRaster(const std::filesystem::path& path) {
     return Error::tooLarge(where, std::to_string(ncols) + " x " + std::to_string(nrows) + " cells, over " +
                                       std::to_string(storage::kMaxDemCells));
   }
-  if (const OGRSpatialReference* srs = ds->GetSpatialRef(); srs != nullptr && srs->GetName() != nullptr) {
-    out.crs = srs->GetName();
+  if (const OGRSpatialReference* srs = ds->GetSpatialRef(); srs != nullptr) {
+    if (srs->GetName() != nullptr) out.crs = srs->GetName();
+    // Degrees would be taken as metres: refuse rather than import nonsense.
+    if (srs->IsGeographic()) {
+      return Error::invalid(where, "is in a geographic CRS (" + out.crs +
+                                       ", degrees); the atlas DEM needs site-frame metres (reproject it first)");
+    }
   }
   GDALRasterBand* band = ds->GetRasterBand(1);
   int has_nodata = 0;

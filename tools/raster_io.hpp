@@ -5,7 +5,8 @@
 // Georeferencing. The atlas keeps rasters in the site frame W (x east,
 // y north, metres). A raster read here must already be in W: its
 // geotransform is taken as W coordinates (north-up or south-up, square
-// cells, no rotation); its CRS, if any, is reported but not reprojected.
+// cells, no rotation); its CRS, if any, is reported but not reprojected,
+// and a geographic one (degrees) is refused.
 // A GeoTIFF written here carries W in its geotransform, and as CRS:
 //  - with a site anchor whose CRS PROJ knows (e.g. IAU_2015:49900, Mars):
 //    an orthographic projection of that body's geographic CRS centred on
@@ -35,7 +36,7 @@ struct RasterRead {
 // NaN) becomes NaN. Errors, all naming the file: kNotFound (no such file),
 // kInvalid (not a raster GDAL reads, not exactly one band, a rotated or
 // non-square or missing geotransform, an infinite height, the limits of
-// dem.hpp), kTooLarge (past kMaxDemCells), kIo (a read failed).
+// dem.hpp, a geographic CRS), kTooLarge (past kMaxDemCells), kIo (a read failed).
 Result<RasterRead> readRaster(const std::filesystem::path& path);
 
 struct GeoTiffWritten {

@@ -601,6 +601,13 @@ TEST_CASE("atlas dem import refuses files that are not one-band rasters, exit 2 
   CHECK(exitCode(nogeo) == 2);
   CHECK_THAT(nogeo.output, Catch::Contains("bare.tif: has no geotransform"));
 
+  const auto degrees = dir.path() / "degrees.tif";
+  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-a_srs", "EPSG:4326", asc.string(), degrees.string()})
+              .exit_code == 0);
+  const auto geographic = runAtlas({"dem", "import", degrees.string(), "--db", db}, kTimeout);
+  CHECK(exitCode(geographic) == 2);
+  CHECK_THAT(geographic.output, Catch::Contains("degrees.tif: is in a geographic CRS (WGS 84"));
+
   const auto missing = runAtlas({"dem", "import", (dir.path() / "none.tif").string(), "--db", db}, kTimeout);
   CHECK(exitCode(missing) == 3);
   CHECK_THAT(missing.output, Catch::Contains("none.tif: no such file"));
