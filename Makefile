@@ -25,12 +25,15 @@ DEB_PACKAGES := \
   libboost-dev libboost-system-dev nlohmann-json3-dev \
   libcli11-dev libspdlog-dev libfmt-dev \
   catch2 curl python3-jsonschema gdal-bin \
-  chromium
+  chromium libgdal-dev
 # Only `make bench` needs these: the source work's VTK pipeline, run beside ours, and wrk
 # for the server's HTTP load.
 BENCH_PACKAGES := python3-vtk9 python3-numpy wrk
-# Node.js and npm build the web viewer (web/); Debian's, unless the machine has a node already.
+# Node.js and npm bundle the web viewer (web/) and run the GLB checks (tests/js);
+# Debian's, unless the machine has a node already.
 NODE_PACKAGES := nodejs npm
+# npm folders whose packages `make deps` installs exactly as their lockfiles pin them.
+NPM_DIRS := web tests/js
 
 .PHONY: deps deps-node deps-bench configure build test run bench clean format
 
@@ -49,12 +52,15 @@ endef
 
 deps:
 	$(call install_missing,$(DEB_PACKAGES))
-	@command -v node >/dev/null 2>&1 || $(MAKE) --no-print-directory deps-node
-	@# The viewer's npm packages, exactly as web/package-lock.json pins them.
-	@if [ ! -d web/node_modules ] || [ web/package-lock.json -nt web/node_modules ]; then \
-	  echo "installing web/node_modules (npm ci)"; \
-	  (cd web && npm ci --no-audit --no-fund) && touch web/node_modules; \
-	fi
+	@command -v node >/dev/null || $(MAKE) --no-print-directory deps-node
+	@command -v npm >/dev/null || { echo "make deps: node is here but npm is not; install npm" >&2; exit 1; }
+	@# npm ci where the packages are missing or the lockfile changed since they were installed.
+	@for d in $(NPM_DIRS); do \
+	  if [ ! -d $$d/node_modules ] || [ $$d/package-lock.json -nt $$d/node_modules ]; then \
+	    echo "installing $$d/node_modules (npm ci)"; \
+	    (cd $$d && npm ci --no-audit --no-fund) && touch $$d/node_modules || exit 1; \
+	  fi; \
+	done
 
 deps-node:
 	$(call install_missing,$(NODE_PACKAGES))
