@@ -27,6 +27,7 @@
 #include <thread>
 #include <vector>
 
+#include "ta/meshing/decimation_table.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/meshing/point_io.hpp"
 #include "ta/sim/campaign.hpp"
@@ -147,12 +148,6 @@ double mean(const std::vector<double>& v) {
   double s = 0;
   for (const double x : v) s += x;
   return v.empty() ? 0 : s / static_cast<double>(v.size());
-}
-double stddev(const std::vector<double>& v) {
-  const double m = mean(v);
-  double s = 0;
-  for (const double x : v) s += (x - m) * (x - m);
-  return v.empty() ? 0 : std::sqrt(s / static_cast<double>(v.size()));
 }
 double maxOf(const std::vector<double>& v) { return v.empty() ? 0 : *std::max_element(v.begin(), v.end()); }
 double median(std::vector<double> v) {
@@ -379,13 +374,17 @@ int main(int argc, char** argv) {
   }
   const std::vector<double> targets = {0.75, 0.80, 0.90, 0.95};
   std::map<double, Aggregate> ours;
+  ta::DecimationTableBuilder table1;  // the same Table 1 code as `atlas report`
   for (const double target : targets) {
     std::uint64_t print = 0;
     for (const auto& scan : scans) {
       ta::MeshingParams params;
       params.decimation.target_ratio = target;
       auto meshed = ta::meshScan(scan, params);
-      if (meshed.ok()) ours[target].add(*meshed);
+      if (meshed.ok()) {
+        ours[target].add(*meshed);
+        table1.add(target, *meshed);
+      }
       print = print * 31 + (meshed.ok() ? fingerprint(meshed->mesh) : 0);
     }
     note("campaign meshes at target " + std::to_string(target), print);
@@ -394,17 +393,17 @@ int main(int argc, char** argv) {
               "max error 1.5 cm\n\n",
               scans.size());
   std::printf("| | original | target 75 %% | 80 %% | 90 %% | 95 %% |\n|---|---|---|---|---|---|\n");
-  const Aggregate& any = ours[targets[0]];
-  std::printf("| avg points | %.1f |", mean(any.points_before));
-  for (const double t : targets) std::printf(" %.1f |", mean(ours[t].points_after));
-  std::printf("\n| avg triangles | %.1f |", mean(any.tris_before));
-  for (const double t : targets) std::printf(" %.1f |", mean(ours[t].tris_after));
+  const ta::DecimationTable t = table1.table();
+  std::printf("| avg points | %.1f |", t.avg_points_full);
+  for (const auto& c : t.columns) std::printf(" %.1f |", c.avg_points);
+  std::printf("\n| avg triangles | %.1f |", t.avg_triangles_full);
+  for (const auto& c : t.columns) std::printf(" %.1f |", c.avg_triangles);
   std::printf("\n| avg effective ratio | - |");
-  for (const double t : targets) std::printf(" %.2f %% |", 100 * mean(ours[t].ratio));
+  for (const auto& c : t.columns) std::printf(" %.2f %% |", 100 * c.avg_ratio);
   std::printf("\n| std of effective ratio | - |");
-  for (const double t : targets) std::printf(" %.2f %% |", 100 * stddev(ours[t].ratio));
+  for (const auto& c : t.columns) std::printf(" %.2f %% |", 100 * c.std_ratio);
   std::printf("\n| max measured error | - |");
-  for (const double t : targets) std::printf(" %.2f mm |", 1e3 * maxOf(ours[t].err));
+  for (const auto& c : t.columns) std::printf(" %.2f mm |", 1e3 * c.max_error_m);
   std::printf("\n| paper: avg effective ratio | - | 74.06 %% | 79.00 %% | 88.86 %% | 93.01 %% |\n");
   std::printf("\nFingerprints of the final meshes (equal prints, equal meshes):\n");
   for (const auto& line : prints) std::printf("  %s\n", line.c_str());

@@ -19,6 +19,8 @@ add_library(ta_meshing STATIC
   src/statistics.cpp
   src/pipeline.cpp
   src/report_json.cpp
+  src/surface_distance.cpp
+  src/decimation_table.cpp
 )
 target_include_directories(ta_meshing PUBLIC include)
 target_link_libraries(ta_meshing

@@ -26,6 +26,7 @@ ta_add_test_binary(meshing_tests
     meshing/statistics_test.cpp
     meshing/pipeline_test.cpp
     meshing/robustness_test.cpp
+    meshing/surface_distance_test.cpp
   LIBS ta_meshing ta_sim nlohmann_json::nlohmann_json)
 
 ta_add_test_binary(sim_tests
@@ -79,6 +80,7 @@ target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/s
 # Tools run as child processes (the crash test kills them).
 ta_add_test_binary(tools_tests
   SOURCES tools/ingest_crash_test.cpp tools/atlas_cli_test.cpp
+          tools/compact_cli_test.cpp tools/compact_crash_test.cpp tools/report_test.cpp
   LIBS ta_storage ta_sim)
 target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>")
 add_dependencies(tools_tests atlas)

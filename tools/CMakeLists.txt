@@ -11,5 +11,8 @@ add_executable(atlas
   dem.cpp
   info.cpp
   token.cpp
+  compact.cpp
+  report.cpp
+  svg_plot.cpp
 )
 target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)

@@ -40,4 +40,8 @@ void addInfoCommand(CLI::App& root, CommandRunner& runner);  // tools/info.cpp
 // `atlas token create|list|revoke --db ATLAS` (tools/token.cpp).
 void addTokenCommand(CLI::App& root, CommandRunner& runner);
 
+// `atlas compact --db ATLAS` (tools/compact.cpp), `atlas report` (tools/report.cpp).
+void addCompactCommand(CLI::App& root, CommandRunner& runner);
+void addReportCommand(CLI::App& root, CommandRunner& runner);
+
 }  // namespace ta::tools

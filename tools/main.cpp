@@ -41,6 +41,8 @@ int main(int argc, char** argv) {
   ta::tools::addDemCommand(app, runner);
   ta::tools::addInfoCommand(app, runner);
   ta::tools::addTokenCommand(app, runner);
+  ta::tools::addCompactCommand(app, runner);
+  ta::tools::addReportCommand(app, runner);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -206,6 +206,9 @@ class Atlas {
   struct Impl;
 
  private:
+  // Storage's own code beyond this class (compaction, reports) reaches
+  // Impl through it; it is defined only in storage/src.
+  friend struct AtlasAccess;
   explicit Atlas(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };

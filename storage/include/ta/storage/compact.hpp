@@ -1,0 +1,109 @@
+#pragma once
+// Compaction of an atlas (`atlas compact`): what to change is planned from
+// one snapshot, then carried out one item per transaction, so a kill at any
+// moment leaves a valid atlas in which every submap is either as it was or
+// wholly rewritten. In this order:
+//
+// 1. Supersede (opt in). A submap is superseded, and deleted with its index
+//    entry and graph edges (its scan row stays), when a submap of the same
+//    rover captured strictly later covers the same place: their site-frame
+//    xy boxes overlap with intersection over union >= supersede_iou (0.9 by
+//    default). "Strictly later" makes the relation acyclic, so of any group
+//    of scans of one place the newest always survives.
+// 2. Re-decimate submaps stored (created_at_ms) before now - older_than to
+//    target_ratio, under the submap's own max_error_m, when target_ratio is
+//    higher than the ratio the submap was built with:
+//    - from the raw scan when the atlas still holds it: the pipeline again
+//      (default crop, shadow and statistics parameters, as `atlas ingest`),
+//      Draco-encoded, decoded and measured exactly against every retained
+//      point, as storeSubmap does;
+//    - else from the stored mesh. The original points are gone; what is
+//      known is that each was within e = measured_error_m of the stored
+//      surface A. The new surface B is accepted only if a proven upper bound
+//      d on the distance from every point of A (its triangles, not only its
+//      vertices: boundSurfaceDistance in ta/meshing/surface_distance.hpp)
+//      to the decoded B has e + d <= max_error_m; then every original point
+//      is within e + d of B (triangle inequality), and e + d is stored as
+//      the submap's new measured_error_m, so the budget left shrinks with
+//      every mesh-only compaction and a later one sees it. The decimation
+//      is tried at 80 %, 55 % and 30 % of the budget max_error_m - e (less
+//      the Draco share) until the bound holds; otherwise, or with less than
+//      min_budget_m left, the submap is skipped with the reason.
+//    A rewrite that would not have fewer vertices is skipped ("no gain").
+//    Each rewrite is conditional on the submap's version seen when planning.
+// 3. Drop the raw points of done scans received (received_at_ms) before
+//    now - raw_retention; queued, processing and failed scans keep theirs.
+// 4. Rebuild the R*Tree if it disagrees with the submap boxes (missing,
+//    orphan or misplaced entries), in one transaction.
+// 5. VACUUM and truncate the WAL, so the file shrinks by what was freed.
+//
+// A dry run plans and computes everything (the new meshes included, so the
+// bytes saved are what a real run would save) and writes nothing: it may be
+// given an atlas opened read-only.
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ta/meshing/result.hpp"
+#include "ta/storage/atlas.hpp"
+
+namespace ta::storage {
+
+struct CompactParams {
+  std::int64_t now_ms = 0;                       // the clock ages are measured on (0: the system clock)
+  std::optional<std::int64_t> older_than_ms;     // re-decimate submaps stored this long ago or earlier; none: no re-decimation
+  double target_ratio = 0.95;                    // [0, 1)
+  double quantization_share = 0.1;               // (0, 0.5] of the error budget left to Draco, as ingest
+  double min_budget_m = 0.001;                   // mesh-only re-decimation needs this much of max_error_m unspent
+  std::optional<std::int64_t> raw_retention_ms;  // drop raw points older than this; none: keep them all
+  bool supersede = false;
+  double supersede_iou = 0.9;                    // (0, 1]
+  bool vacuum = true;
+  bool dry_run = false;
+};
+
+// Ranges; errors name the field ("older_than_ms", "target_ratio", ...).
+Status validateCompactParams(const CompactParams& params);
+
+enum class CompactAction { kSupersede, kRedecimateRaw, kRedecimateMesh, kDropRaw, kRebuildIndex, kVacuum };
+const char* compactActionName(CompactAction action);  // "supersede", "redecimate-raw", ...
+
+// One change, planned or done.
+struct CompactItem {
+  CompactAction action = CompactAction::kVacuum;
+  std::optional<SubmapId> submap;
+  std::optional<ScanId> scan_id;
+  std::string detail;                // why, or what came of it
+  std::int64_t bytes_before = 0;     // mesh blob / raw points / file bytes, before
+  std::int64_t bytes_after = 0;      // after (for a skipped item: as before)
+  bool skipped = false;              // planned but not done (reason in detail)
+  // Re-decimation: vertices before and after, new ratio and error.
+  std::size_t vertices_before = 0, vertices_after = 0;
+  double achieved_ratio = 0, measured_error_m = 0;
+};
+
+struct CompactSummary {
+  std::vector<CompactItem> items;
+  std::int64_t file_bytes_before = 0;  // the atlas file plus its WAL
+  std::int64_t file_bytes_after = 0;   // after VACUUM (dry run: an estimate, before minus what is saved)
+  std::int64_t bytes_saved = 0;        // blobs shrunk or dropped, plus free pages reclaimed
+  bool index_rebuilt = false;
+};
+
+// Called once before the first item (finished null, done 0) and after each
+// item is finished, committed unless a dry run (done counts it).
+using CompactProgress = std::function<void(std::size_t done, std::size_t total, const CompactItem* finished)>;
+
+// Plans and, unless params.dry_run, carries out a compaction (see the file
+// comment). A failure of one submap's re-decimation (its bound not provable,
+// its pipeline refusing the raw scan, a concurrent change) skips that submap
+// with the reason; storage errors (busy, I/O, corrupt blob) stop the run and
+// are returned, everything committed before them staying committed.
+// Errors: invalid params; kUnsupported for a real run on a read-only atlas.
+Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& params,
+                                    const CompactProgress& progress = {});
+
+}  // namespace ta::storage

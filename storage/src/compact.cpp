@@ -1,0 +1,590 @@
+// Compaction (ta/storage/compact.hpp): plan from one snapshot, then one
+// transaction per change.
+#include "ta/storage/compact.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <filesystem>
+#include <map>
+
+#include "atlas_access.hpp"
+#include "draco_codec.hpp"
+#include "hash.hpp"
+#include "ta/meshing/surface_distance.hpp"
+#include "ta/storage/ingest.hpp"
+
+namespace ta::storage {
+namespace {
+
+// What the plan knows of a submap beside its record.
+struct Candidate {
+  SubmapRecord record;
+  std::int64_t mesh_bytes = 0;
+  std::optional<std::int64_t> raw_bytes;  // absent: the raw points were dropped
+};
+
+// A rewritten submap, ready to commit.
+struct Rewrite {
+  DracoEncoding encoding;
+  Mesh decoded;
+  ScanStatistics statistics;
+  Box3 box;
+  SubmapCounts counts;
+  double achieved_ratio = 0;
+  double measured_error_m = 0;
+  bool from_raw = false;
+};
+
+std::string where(SubmapId id) { return "submap " + std::to_string(id.value); }
+
+std::string mm(double m) {
+  char s[32];
+  std::snprintf(s, sizeof s, "%.2f mm", 1e3 * m);
+  return s;
+}
+
+std::int64_t fileBytes(const std::string& path) {
+  if (path == ":memory:") return 0;
+  std::error_code ec;
+  std::int64_t total = 0;
+  for (const auto& p : {path, path + "-wal"}) {
+    const auto n = std::filesystem::file_size(p, ec);
+    if (!ec) total += static_cast<std::int64_t>(n);
+  }
+  return total;
+}
+
+double xyArea(const Box3& b) {
+  return std::max(0.0, b.max_m.x() - b.min_m.x()) * std::max(0.0, b.max_m.y() - b.min_m.y());
+}
+
+double xyIou(const Box3& a, const Box3& b) {
+  const double ix = std::min(a.max_m.x(), b.max_m.x()) - std::max(a.min_m.x(), b.min_m.x());
+  const double iy = std::min(a.max_m.y(), b.max_m.y()) - std::max(a.min_m.y(), b.min_m.y());
+  if (ix <= 0 || iy <= 0) return 0;
+  const double inter = ix * iy;
+  const double uni = xyArea(a) + xyArea(b) - inter;
+  return uni > 0 ? inter / uni : 0;
+}
+
+Box3 boxOf(const Mesh& mesh_s, const Pose& T_WS) {
+  Box3 box;
+  for (const auto& v : mesh_s.vertices_s) box.extend(T_WS.apply(v.cast<double>()));
+  return box;
+}
+
+// ---- Planning ------------------------------------------------------------------
+
+struct Snapshot {
+  std::vector<Candidate> submaps;
+  struct Raw {
+    ScanId scan_id;
+    std::int64_t bytes = 0;
+    std::int64_t received_at_ms = 0;
+  };
+  std::vector<Raw> raw_done;       // done scans that keep their points
+  std::int64_t free_bytes = 0;     // free pages VACUUM would return
+  bool index_ok = true;
+};
+
+Result<Snapshot> takeSnapshot(Atlas::Impl& impl) {
+  Snapshot s;
+  TA_ASSIGN_OR_RETURN(auto r, impl.reader());
+  Database& db = r.db();
+  Transaction tx(db, Transaction::kDeferred);
+  TA_RETURN_IF_ERROR(tx.begun());
+  {
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare(std::string("SELECT ") + kSubmapColumns +
+                                             ", length(m.mesh_draco), (SELECT length(p.points) FROM scan_points p "
+                                             "WHERE p.scan_row = s.scan_row) FROM submaps s JOIN submap_meshes m "
+                                             "ON m.submap_id = s.id ORDER BY s.id"));
+    TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
+      Candidate c;
+      c.record = submapFromRow(row);
+      c.mesh_bytes = row.columnInt(62);
+      if (!row.columnIsNull(63)) c.raw_bytes = row.columnInt(63);
+      s.submaps.push_back(std::move(c));
+    }));
+  }
+  {
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT c.scan_id, length(p.points), c.received_at_ms FROM scans c "
+                                             "JOIN scan_points p ON p.scan_row = c.id WHERE c.status = 'done' "
+                                             "ORDER BY c.id"));
+    TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
+      s.raw_done.push_back({scanIdFromBlob(row.columnBlob(0)), row.columnInt(1), row.columnInt(2)});
+    }));
+  }
+  {
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT page_size * freelist_count FROM pragma_page_size, "
+                                             "pragma_freelist_count"));
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (row) s.free_bytes = st->columnInt(0);
+  }
+  {
+    // The same disagreements `atlas check` reports, counted.
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare(
+                                      "SELECT (SELECT count(*) FROM submaps s WHERE NOT EXISTS (SELECT 1 FROM "
+                                      "submap_rtree r WHERE r.id = s.id)) + (SELECT count(*) FROM submap_rtree r "
+                                      "WHERE NOT EXISTS (SELECT 1 FROM submaps s WHERE s.id = r.id)) + (SELECT "
+                                      "count(*) FROM submaps s JOIN submap_rtree r ON r.id = s.id WHERE r.min_x > "
+                                      "s.min_x_m OR r.max_x < s.max_x_m OR r.min_y > s.min_y_m OR r.max_y < "
+                                      "s.max_y_m OR r.min_z > s.min_z_m OR r.max_z < s.max_z_m)"));
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    s.index_ok = row && st->columnInt(0) == 0;
+  }
+  return s;
+}
+
+// The submaps superseded under the rule of compact.hpp, each with the newest
+// submap that supersedes it.
+std::map<std::int64_t, std::pair<SubmapId, double>> superseded(const std::vector<Candidate>& submaps, double iou_min) {
+  std::map<std::int64_t, std::pair<SubmapId, double>> out;
+  for (const auto& older : submaps) {
+    const SubmapRecord& a = older.record;
+    for (const auto& newer : submaps) {
+      const SubmapRecord& b = newer.record;
+      if (b.rover_id != a.rover_id || b.captured_at_ms <= a.captured_at_ms) continue;
+      const double iou = xyIou(a.box_w, b.box_w);
+      if (iou < iou_min) continue;
+      auto it = out.find(a.id.value);
+      if (it == out.end()) {
+        out[a.id.value] = {b.id, iou};
+      } else {
+        // Name the newest one that covers it.
+        const auto found = std::find_if(submaps.begin(), submaps.end(),
+                                        [&](const Candidate& c) { return c.record.id == it->second.first; });
+        if (found != submaps.end() && b.captured_at_ms > found->record.captured_at_ms) it->second = {b.id, iou};
+      }
+    }
+  }
+  return out;
+}
+
+// ---- Re-decimation -------------------------------------------------------------
+
+// Statistics of a re-decimated mesh from its record, for the stored-mesh path
+// (as updateSubmapPose: the full-resolution mesh is not kept, so the
+// effective range and the full-resolution histogram stay as built).
+ScanStatistics statisticsFromMesh(const Mesh& mesh, const SubmapRecord& r) {
+  StatisticsParams params;
+  params.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
+  ScanStatistics s = computeStatistics(mesh, mesh, r.T_WS, r.sensor, params);
+  s.effective_range_m = r.statistics.effective_range_m;
+  s.coverage_pct = coveragePct(s.projected_area_m2, r.sensor.hfov_deg, s.effective_range_m);
+  s.slope_histogram_full = r.statistics.slope_histogram_full;
+  return s;
+}
+
+// From the raw scan. kInvalid/kInternal mean "skip" (the pipeline refused,
+// the bound failed after encoding); other errors are the atlas's.
+Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
+  TA_ASSIGN_OR_RETURN(const Scan scan, atlas.loadScan(r.scan_id));
+  MeshingParams meshing;
+  meshing.decimation.target_ratio = p.target_ratio;
+  meshing.decimation.max_error_m = r.max_error_m;
+  meshing.decimation.reserved_error_m = p.quantization_share * r.max_error_m;
+  meshing.statistics.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
+  auto meshed = meshScan(scan, meshing);
+  if (!meshed.ok()) return Error::invalid(meshed.error().where, "the pipeline refused the raw scan: " +
+                                                                    meshed.error().detail);
+  Rewrite w;
+  w.from_raw = true;
+  TA_ASSIGN_OR_RETURN(w.encoding, encodeDraco(meshed->mesh, meshing.decimation.reserved_error_m));
+  TA_ASSIGN_OR_RETURN(w.decoded, decodeDraco(w.encoding.bytes, "draco"));
+  w.measured_error_m = measureMaxError(meshed->full_resolution.vertices_s, w.decoded);
+  if (!(w.measured_error_m <= r.max_error_m)) {
+    return Error::internal("draco", "the decoded mesh is " + mm(w.measured_error_m) + " from a retained point, over " +
+                                        mm(r.max_error_m));
+  }
+  // At the submap's current pose, which may differ from the scan's.
+  w.statistics = computeStatistics(meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor, meshing.statistics);
+  w.box = boxOf(w.decoded, r.T_WS);
+  const auto& d = meshed->report.decimation;
+  w.counts = {scan.cloud.size(), meshed->full_resolution.vertexCount(), d.vertices_before, d.triangles_before,
+              w.decoded.vertexCount(), w.decoded.triangleCount()};
+  w.achieved_ratio = d.achieved_ratio;
+  return w;
+}
+
+// Adds p_s (a point inside one of the triangles `part` of `mesh`, all in
+// one plane) as a vertex, splitting the triangle that holds it in three with
+// the winding kept. Returns 0 when p_s is on an edge or outside (nothing done).
+std::size_t splitAt(Mesh& mesh, std::vector<std::uint32_t>& part, const Eigen::Vector3d& p_s) {
+  for (const std::uint32_t t : part) {
+    const Triangle tri = mesh.triangles[t];
+    const Eigen::Vector3d a = mesh.vertices_s[tri[0]].cast<double>(), b = mesh.vertices_s[tri[1]].cast<double>(),
+                          c = mesh.vertices_s[tri[2]].cast<double>();
+    const Eigen::Vector3d n = (b - a).cross(c - a);
+    const double area2 = n.squaredNorm();
+    if (!(area2 > 0)) continue;
+    const double wa = (c - b).cross(p_s - b).dot(n) / area2, wb = (a - c).cross(p_s - c).dot(n) / area2;
+    const double wc = 1.0 - wa - wb;
+    if (std::min({wa, wb, wc}) < 1e-4) continue;
+    const auto v = static_cast<std::uint32_t>(mesh.vertices_s.size());
+    mesh.vertices_s.push_back(p_s.cast<float>());
+    mesh.triangles[t] = {tri[0], tri[1], v};
+    part.push_back(static_cast<std::uint32_t>(mesh.triangles.size()));
+    mesh.triangles.push_back({tri[1], tri[2], v});
+    part.push_back(static_cast<std::uint32_t>(mesh.triangles.size()));
+    mesh.triangles.push_back({tri[2], tri[0], v});
+    return 1;
+  }
+  return 0;
+}
+
+// From the stored mesh, with the accumulated error accounted for (compact.hpp).
+Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
+  TA_ASSIGN_OR_RETURN(const Mesh old, atlas.submapMesh(r.id));
+  const double budget = r.max_error_m - r.measured_error_m;
+  if (!(budget >= p.min_budget_m)) {
+    return Error::invalid("budget", "only " + mm(budget) + " of the " + mm(r.max_error_m) +
+                                        " bound is left unspent (measured " + mm(r.measured_error_m) +
+                                        "), under the " + mm(p.min_budget_m) + " a mesh-only re-decimation needs");
+  }
+  // Vertices to remove from the stored mesh so the whole is target_ratio of
+  // the full-resolution count.
+  const double keep = (1.0 - p.target_ratio) * static_cast<double>(r.counts.vertices_full);
+  const double ratio = 1.0 - keep / static_cast<double>(std::max<std::size_t>(1, old.vertexCount()));
+  if (!(ratio > 0)) return Error::invalid("target_ratio", "no gain: the stored mesh is already at the target");
+  const double q = p.quantization_share * budget;
+  // Decimation of the stored mesh keeps its vertices within the bound, but
+  // the stored surface between them can end farther from the new one (where
+  // edges of the two meshes cross over rough ground). So: decimate, prove,
+  // and where the proof finds parts of the stored surface too far, add those
+  // points to the decimation's input (splitting the stored triangle they lie
+  // in, which leaves the surface as it is) and decimate again.
+  Mesh input = old;
+  std::vector<std::vector<std::uint32_t>> parts(old.triangles.size());  // input triangles per stored triangle
+  for (std::uint32_t t = 0; t < parts.size(); ++t) parts[t] = {t};
+  double best_over = std::numeric_limits<double>::infinity();
+  for (int round = 0; round < 10; ++round) {
+    Mesh m = input;
+    DecimationParams d;
+    d.target_ratio = std::clamp(1.0 - keep / static_cast<double>(input.vertexCount()), 0.0, 0.999);
+    d.max_error_m = 0.6 * (budget - q);
+    auto report = decimate(m, d);
+    if (!report.ok()) return Error::invalid("decimate", report.error().detail);
+    compactVertices(m);
+    if (m.triangles.empty()) break;
+    Rewrite w;
+    TA_ASSIGN_OR_RETURN(w.encoding, encodeDraco(m, q));
+    TA_ASSIGN_OR_RETURN(w.decoded, decodeDraco(w.encoding.bytes, "draco"));
+    std::vector<SurfaceWitness> far;
+    const SurfaceDistanceBound bound = boundSurfaceDistance(old, w.decoded, 0.05 * budget,
+                                                            std::numeric_limits<double>::infinity(), 1e-4, &far,
+                                                            0.3 * budget);
+    if (bound.bound_m <= budget) {
+      w.measured_error_m = r.measured_error_m + bound.bound_m;
+      w.statistics = statisticsFromMesh(w.decoded, r);
+      w.box = boxOf(w.decoded, r.T_WS);
+      w.counts = r.counts;
+      w.counts.vertices = w.decoded.vertexCount();
+      w.counts.triangles = w.decoded.triangleCount();
+      w.achieved_ratio = 1.0 - static_cast<double>(w.counts.vertices) / static_cast<double>(r.counts.vertices_full);
+      return w;
+    }
+    best_over = std::min(best_over, bound.bound_m - budget);
+    std::size_t added = 0;
+    for (const auto& witness : far) added += splitAt(input, parts[witness.from_triangle], witness.point_s);
+    if (added == 0) break;
+  }
+  return Error::invalid("bound", "the new surface could not be proven within the " + mm(budget) +
+                                     " left of the bound (best attempt " + mm(best_over) + " over)");
+}
+
+// Commits a rewrite if the submap is still at the version planned.
+Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w, double target_ratio) {
+  TA_ASSIGN_OR_RETURN(auto lock, impl.writerLock());
+  Database& db = *lock.db;
+  Transaction tx(db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  {
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT version FROM submaps WHERE id = ?"));
+    st->bind(1, r.id.value);
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) return Error::notFound(where(r.id), "deleted since compaction started");
+    if (st->columnInt(0) != r.version) return Error::precondition(where(r.id), "changed since compaction started");
+  }
+  const ScanStatistics& s = w.statistics;
+  {
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        db.prepare("UPDATE submaps SET min_x_m = ?, min_y_m = ?, min_z_m = ?, max_x_m = ?, max_y_m = ?, "
+                   "max_z_m = ?, effective_range_m = ?, total_area_m2 = ?, projected_area_m2 = ?, coverage_pct = ?, "
+                   "coverage_max_range_pct = ?, perimeter_m = ?, max_elevation_m = ?, relief_m = ?, "
+                   "mean_slope_deg = ?, slope_std_deg = ?, mean_slope_area_deg = ?, slope_std_area_deg = ?, "
+                   "slope_bin_deg = ?, slope_counts = ?, slope_area_fraction = ?, slope_counts_full = ?, "
+                   "slope_area_fraction_full = ?, mesh_bytes = ?, position_bits = ?, quantization_error_m = ?, "
+                   "input_points = ?, retained_points = ?, vertices_full = ?, triangles_full = ?, vertices = ?, "
+                   "triangles = ?, target_ratio = ?, achieved_ratio = ?, measured_error_m = ?, "
+                   "version = version + 1, updated_at_ms = ?, software = ? WHERE id = ?"));
+    int i = 1;
+    auto d = [&](double v) { st->bind(i++, v); };
+    auto n = [&](std::size_t v) { st->bind(i++, static_cast<std::int64_t>(v)); };
+    d(w.box.min_m.x()); d(w.box.min_m.y()); d(w.box.min_m.z()); d(w.box.max_m.x()); d(w.box.max_m.y()); d(w.box.max_m.z());
+    d(s.effective_range_m); d(s.total_area_m2); d(s.projected_area_m2); d(s.coverage_pct); d(s.coverage_max_range_pct);
+    d(s.perimeter_m); d(s.max_elevation_m); d(s.relief_m); d(s.mean_slope_deg); d(s.slope_std_deg);
+    d(s.mean_slope_area_deg); d(s.slope_std_area_deg); d(s.slope_histogram.bin_deg);
+    st->bindBlob(i++, packU32(s.slope_histogram.counts));
+    st->bindBlob(i++, packF64(s.slope_histogram.area_fraction.data(), s.slope_histogram.area_fraction.size()));
+    st->bindBlob(i++, packU32(s.slope_histogram_full.counts));
+    st->bindBlob(i++,
+                 packF64(s.slope_histogram_full.area_fraction.data(), s.slope_histogram_full.area_fraction.size()));
+    n(w.encoding.bytes.size());
+    st->bind(i++, std::int64_t{w.encoding.position_bits});
+    d(w.encoding.quantization_error_m);
+    n(w.counts.input_points); n(w.counts.retained_points); n(w.counts.vertices_full); n(w.counts.triangles_full);
+    n(w.counts.vertices); n(w.counts.triangles);
+    d(target_ratio); d(w.achieved_ratio); d(w.measured_error_m);
+    st->bind(i++, nowMs());
+    st->bind(i++, softwareVersion() + (w.from_raw ? " (compacted from the raw scan)" : " (compacted from the mesh)"));
+    st->bind(i++, r.id.value);
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  {
+    const Sha256Digest checksum = sha256(w.encoding.bytes);
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("UPDATE submap_meshes SET mesh_draco = ?, mesh_sha256 = ? "
+                                             "WHERE submap_id = ?"));
+    st->bindBlob(1, w.encoding.bytes);
+    st->bindBlob(2, std::string_view(reinterpret_cast<const char*>(checksum.data()), checksum.size()));
+    st->bind(3, r.id.value);
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  return tx.commit();
+}
+
+Status dropRaw(Atlas::Impl& impl, const ScanId& id) {
+  TA_ASSIGN_OR_RETURN(auto lock, impl.writerLock());
+  Transaction tx(*lock.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_ASSIGN_OR_RETURN(Query st, lock.db->prepare("DELETE FROM scan_points WHERE scan_row = (SELECT id FROM scans "
+                                                 "WHERE scan_id = ? AND status = 'done')"));
+  st->bindBlob(1, scanIdBlob(id));
+  TA_RETURN_IF_ERROR(st->run());
+  return tx.commit();
+}
+
+Status rebuildIndex(Atlas::Impl& impl) {
+  TA_ASSIGN_OR_RETURN(auto lock, impl.writerLock());
+  Transaction tx(*lock.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_RETURN_IF_ERROR(lock.db->exec("DELETE FROM submap_rtree; INSERT INTO submap_rtree SELECT id, min_x_m, max_x_m, "
+                                   "min_y_m, max_y_m, min_z_m, max_z_m FROM submaps;",
+                                   "rtree"));
+  return tx.commit();
+}
+
+Status vacuum(Atlas::Impl& impl) {
+  TA_ASSIGN_OR_RETURN(auto lock, impl.writerLock());
+  // VACUUM is one transaction of its own (a kill leaves the old file or the
+  // new one); the checkpoint then returns the freed pages to the file system.
+  TA_RETURN_IF_ERROR(lock.db->exec("VACUUM", "vacuum"));
+  return lock.db->exec("PRAGMA wal_checkpoint(TRUNCATE)", "vacuum");
+}
+
+}  // namespace
+
+const char* compactActionName(CompactAction action) {
+  switch (action) {
+    case CompactAction::kSupersede: return "supersede";
+    case CompactAction::kRedecimateRaw: return "redecimate-raw";
+    case CompactAction::kRedecimateMesh: return "redecimate-mesh";
+    case CompactAction::kDropRaw: return "drop-raw";
+    case CompactAction::kRebuildIndex: return "rebuild-index";
+    case CompactAction::kVacuum: return "vacuum";
+  }
+  return "?";
+}
+
+Status validateCompactParams(const CompactParams& p) {
+  if (p.older_than_ms && *p.older_than_ms < 0) return Error::invalid("older_than_ms", "must be >= 0");
+  if (p.raw_retention_ms && *p.raw_retention_ms < 0) return Error::invalid("raw_retention_ms", "must be >= 0");
+  if (!(p.target_ratio >= 0 && p.target_ratio < 1)) return Error::invalid("target_ratio", "must be within [0, 1)");
+  if (!(p.quantization_share > 0 && p.quantization_share <= 0.5)) {
+    return Error::invalid("quantization_share", "must be within (0, 0.5]");
+  }
+  if (!(p.min_budget_m > 0 && p.min_budget_m < 1)) return Error::invalid("min_budget_m", "must be within (0, 1) m");
+  if (!(p.supersede_iou > 0 && p.supersede_iou <= 1)) return Error::invalid("supersede_iou", "must be within (0, 1]");
+  if (p.now_ms < 0) return Error::invalid("now_ms", "must be >= 0");
+  return {};
+}
+
+Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p, const CompactProgress& progress) {
+  TA_RETURN_IF_ERROR(validateCompactParams(p));
+  Atlas::Impl& impl = AtlasAccess::impl(atlas);
+  if (!p.dry_run && impl.read_only) return Error::unsupported("atlas", "the atlas is open read-only");
+  const std::int64_t now = p.now_ms > 0 ? p.now_ms : nowMs();
+  CompactSummary summary;
+  summary.file_bytes_before = fileBytes(impl.path);
+  TA_ASSIGN_OR_RETURN(const Snapshot snap, takeSnapshot(impl));
+
+  // The plan, in the order it is carried out.
+  std::vector<CompactItem> plan;
+  std::vector<const Candidate*> plan_submap;  // per item, the submap it rewrites or deletes
+  const auto gone = p.supersede ? superseded(snap.submaps, p.supersede_iou)
+                                : std::map<std::int64_t, std::pair<SubmapId, double>>{};
+  for (const auto& c : snap.submaps) {
+    const auto it = gone.find(c.record.id.value);
+    if (it == gone.end()) continue;
+    CompactItem item;
+    item.action = CompactAction::kSupersede;
+    item.submap = c.record.id;
+    item.scan_id = c.record.scan_id;
+    char detail[160];
+    std::snprintf(detail, sizeof detail, "superseded by submap %lld (same rover, captured later, xy box IoU %.2f)",
+                  static_cast<long long>(it->second.first.value), it->second.second);
+    item.detail = detail;
+    item.bytes_before = c.mesh_bytes;
+    item.vertices_before = c.record.counts.vertices;
+    plan.push_back(item);
+    plan_submap.push_back(&c);
+  }
+  if (p.older_than_ms) {
+    for (const auto& c : snap.submaps) {
+      const SubmapRecord& r = c.record;
+      if (gone.count(r.id.value)) continue;
+      if (r.created_at_ms > now - *p.older_than_ms) continue;
+      if (!(p.target_ratio > r.target_ratio + 1e-9)) continue;
+      CompactItem item;
+      item.action = c.raw_bytes ? CompactAction::kRedecimateRaw : CompactAction::kRedecimateMesh;
+      item.submap = r.id;
+      item.scan_id = r.scan_id;
+      item.bytes_before = c.mesh_bytes;
+      item.vertices_before = r.counts.vertices;
+      plan.push_back(item);
+      plan_submap.push_back(&c);
+    }
+  }
+  if (p.raw_retention_ms) {
+    for (const auto& raw : snap.raw_done) {
+      if (raw.received_at_ms >= now - *p.raw_retention_ms) continue;
+      CompactItem item;
+      item.action = CompactAction::kDropRaw;
+      item.scan_id = raw.scan_id;
+      item.bytes_before = raw.bytes;
+      item.detail = "raw scan past retention";
+      plan.push_back(item);
+      plan_submap.push_back(nullptr);
+    }
+  }
+  if (!snap.index_ok) {
+    CompactItem item;
+    item.action = CompactAction::kRebuildIndex;
+    item.detail = "the spatial index disagrees with the submap boxes";
+    plan.push_back(item);
+    plan_submap.push_back(nullptr);
+  }
+  if (p.vacuum) {
+    CompactItem item;
+    item.action = CompactAction::kVacuum;
+    item.bytes_before = summary.file_bytes_before;
+    plan.push_back(item);
+    plan_submap.push_back(nullptr);
+  }
+
+  std::int64_t saved = 0;
+  if (progress) progress(0, plan.size(), nullptr);
+  for (std::size_t k = 0; k < plan.size(); ++k) {
+    CompactItem& item = plan[k];
+    const Candidate* c = plan_submap[k];
+    switch (item.action) {
+      case CompactAction::kSupersede: {
+        if (!p.dry_run) {
+          auto st = atlas.deleteSubmap(c->record.id, c->record.version);
+          if (!st.ok()) {
+            if (st.error().code != ErrorCode::kNotFound && st.error().code != ErrorCode::kPrecondition) {
+              return std::move(st).takeError();
+            }
+            item.skipped = true;
+            item.detail = st.error().detail;
+            item.bytes_after = item.bytes_before;
+            break;
+          }
+        }
+        item.bytes_after = 0;
+        break;
+      }
+      case CompactAction::kRedecimateRaw:
+      case CompactAction::kRedecimateMesh: {
+        auto w = item.action == CompactAction::kRedecimateRaw ? fromRaw(atlas, c->record, p)
+                                                              : fromMesh(atlas, c->record, p);
+        if (!w.ok()) {
+          const ErrorCode code = w.error().code;
+          if (code != ErrorCode::kInvalid && code != ErrorCode::kInternal) return std::move(w).takeError();
+          item.skipped = true;
+          item.detail = w.error().message();
+          item.bytes_after = item.bytes_before;
+          break;
+        }
+        if (w->counts.vertices >= c->record.counts.vertices) {
+          item.skipped = true;
+          item.detail = "no gain: " + std::to_string(w->counts.vertices) + " vertices, not fewer than " +
+                        std::to_string(c->record.counts.vertices);
+          item.bytes_after = item.bytes_before;
+          break;
+        }
+        if (!p.dry_run) {
+          auto st = commitRewrite(impl, c->record, *w, p.target_ratio);
+          if (!st.ok()) {
+            if (st.error().code != ErrorCode::kNotFound && st.error().code != ErrorCode::kPrecondition) {
+              return std::move(st).takeError();
+            }
+            item.skipped = true;
+            item.detail = st.error().message();
+            item.bytes_after = item.bytes_before;
+            break;
+          }
+        }
+        item.bytes_after = static_cast<std::int64_t>(w->encoding.bytes.size());
+        item.vertices_after = w->counts.vertices;
+        item.achieved_ratio = w->achieved_ratio;
+        item.measured_error_m = w->measured_error_m;
+        char detail[200];
+        std::snprintf(detail, sizeof detail, "%zu -> %zu vertices, ratio %.2f %% -> %.2f %%, error %s of %s%s",
+                      c->record.counts.vertices, w->counts.vertices, 100 * c->record.achieved_ratio,
+                      100 * w->achieved_ratio, mm(w->measured_error_m).c_str(), mm(c->record.max_error_m).c_str(),
+                      w->from_raw ? "" : " (accumulated bound)");
+        item.detail = detail;
+        break;
+      }
+      case CompactAction::kDropRaw: {
+        if (!p.dry_run) TA_RETURN_IF_ERROR(dropRaw(impl, *item.scan_id));
+        item.bytes_after = 0;
+        break;
+      }
+      case CompactAction::kRebuildIndex: {
+        if (!p.dry_run) TA_RETURN_IF_ERROR(rebuildIndex(impl));
+        summary.index_rebuilt = !p.dry_run;
+        break;
+      }
+      case CompactAction::kVacuum: {
+        // Blobs freed by this run plus the free pages already there.
+        const std::int64_t reclaim = saved + snap.free_bytes;
+        if (!p.dry_run) {
+          TA_RETURN_IF_ERROR(vacuum(impl));
+          item.bytes_after = fileBytes(impl.path);
+        } else {
+          item.bytes_after = std::max<std::int64_t>(0, item.bytes_before - reclaim);
+        }
+        item.detail = "VACUUM and WAL truncation";
+        break;
+      }
+    }
+    if (item.action != CompactAction::kVacuum && !item.skipped) saved += item.bytes_before - item.bytes_after;
+    if (progress) progress(k + 1, plan.size(), &item);
+  }
+  summary.items = std::move(plan);
+  if (p.dry_run) {
+    summary.bytes_saved = saved + (p.vacuum ? snap.free_bytes : 0);
+    summary.file_bytes_after = std::max<std::int64_t>(0, summary.file_bytes_before - summary.bytes_saved);
+  } else {
+    summary.file_bytes_after = fileBytes(impl.path);
+    summary.bytes_saved = impl.path == ":memory:" ? saved : summary.file_bytes_before - summary.file_bytes_after;
+  }
+  return summary;
+}
+
+}  // namespace ta::storage

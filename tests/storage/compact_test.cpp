@@ -1,0 +1,316 @@
+#include "ta/storage/compact.hpp"
+
+#include <filesystem>
+#include <functional>
+#include <fstream>
+#include <iterator>
+#include <map>
+
+#include <catch2/catch.hpp>
+
+#include "storage/fixtures.hpp"
+#include "support/temp_dir.hpp"
+#include "ta/storage/ingest.hpp"
+
+using namespace ta;
+using namespace ta::storage;
+
+namespace {
+
+// Simulated scans meshed into `atlas` at target_ratio, received at the given
+// times (ms); returns each submap's retained points (the full-resolution
+// vertices, what the bound is promised for), by submap id.
+std::map<std::int64_t, std::vector<Eigen::Vector3f>> fill(Atlas& atlas, const std::vector<std::int64_t>& received_ms,
+                                                          double target_ratio = 0.75, std::size_t points = 4000) {
+  std::map<std::int64_t, std::vector<Eigen::Vector3f>> retained;
+  const double poses[][3] = {{30, 6, 60}, {10, 15, 0}, {45, 20, 200}, {20, 25, 270}};
+  for (std::size_t i = 0; i < received_ms.size(); ++i) {
+    const auto& p = poses[i % 4];
+    Scan scan = test::simScan(i, p[0], p[1], p[2], points);
+    REQUIRE(atlas.enqueueScan(scan, received_ms[i]).ok());
+    IngestParams params;
+    params.meshing.decimation.target_ratio = target_ratio;
+    auto done = processNextScan(atlas, params);
+    REQUIRE(done.ok());
+    REQUIRE(done->has_value());
+    REQUIRE((*done)->submap.has_value());
+    // The pipeline is deterministic: meshing again gives the same retained points.
+    MeshingParams m = params.meshing;
+    m.decimation.reserved_error_m = 0.0015;
+    auto meshed = meshScan(scan, m);
+    REQUIRE(meshed.ok());
+    REQUIRE(meshed->full_resolution.vertexCount() == (*done)->submap->counts.retained_points);
+    retained[(*done)->submap->id.value] = meshed->full_resolution.vertices_s;
+  }
+  return retained;
+}
+
+std::vector<SubmapRecord> allSubmaps(Atlas& atlas) {
+  RegionQuery q;
+  q.limit = 1000;
+  auto page = atlas.querySubmaps(q);
+  REQUIRE(page.ok());
+  return page->submaps;
+}
+
+std::string fileBytes(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+}  // namespace
+
+TEST_CASE("compaction from the raw scan removes vertices and keeps every retained point within max_error_m") {
+  auto atlas = test::memoryAtlas();
+  const auto retained = fill(*atlas, {1000, 2000, 3000});
+  const auto before = allSubmaps(*atlas);
+  CompactParams p;
+  p.older_than_ms = 0;
+  p.target_ratio = 0.95;
+  auto summary = compactAtlas(*atlas, p);
+  REQUIRE(summary.ok());
+  std::size_t rewritten = 0;
+  for (const auto& item : summary->items) {
+    INFO(compactActionName(item.action) << ": " << item.detail);
+    if (item.action == CompactAction::kRedecimateRaw) {
+      CHECK_FALSE(item.skipped);
+      ++rewritten;
+    }
+  }
+  CHECK(rewritten == 3);
+  const auto after = allSubmaps(*atlas);
+  REQUIRE(after.size() == 3);
+  for (std::size_t i = 0; i < after.size(); ++i) {
+    const auto& a = after[i];
+    INFO("submap " << a.id.value);
+    CHECK(a.target_ratio == 0.95);
+    CHECK(a.counts.vertices < before[i].counts.vertices);
+    CHECK(a.mesh_bytes < before[i].mesh_bytes);
+    CHECK(a.version == before[i].version + 1);
+    auto mesh = atlas->submapMesh(a.id);
+    REQUIRE(mesh.ok());
+    CHECK(mesh->vertexCount() == a.counts.vertices);
+    // Independently: every retained point against the decoded stored mesh.
+    const double measured = measureMaxError(retained.at(a.id.value), *mesh);
+    CHECK(measured <= a.max_error_m);
+    CHECK(measured == Approx(a.measured_error_m).margin(1e-9));
+  }
+  CHECK(atlas->check()->ok());
+
+  // Nothing left to raise: a second run rewrites nothing.
+  auto again = compactAtlas(*atlas, p);
+  REQUIRE(again.ok());
+  for (const auto& item : again->items) CHECK(item.action == CompactAction::kVacuum);
+}
+
+TEST_CASE("compaction from the stored mesh keeps every original point within max_error_m and records the error spent") {
+  // Built at 0.5, which spends about half the bound and leaves the rest for
+  // a mesh-only re-decimation to 0.75.
+  auto atlas = test::memoryAtlas();
+  const auto retained = fill(*atlas, {1000, 2000, 3000}, 0.5);
+  REQUIRE(*atlas->dropRawPoints(10'000) == 3u);
+  const auto before = allSubmaps(*atlas);
+  CompactParams p;
+  p.older_than_ms = 0;
+  p.target_ratio = 0.75;
+  auto summary = compactAtlas(*atlas, p);
+  REQUIRE(summary.ok());
+  std::size_t rewritten = 0;
+  for (const auto& item : summary->items) {
+    INFO(compactActionName(item.action) << ": " << item.detail);
+    if (item.action != CompactAction::kRedecimateMesh) continue;
+    // A submap whose bound cannot be proven is skipped with the reason.
+    if (item.skipped) CHECK_THAT(item.detail, Catch::Contains("could not be proven"));
+    rewritten += !item.skipped;
+  }
+  CHECK(rewritten >= 2);
+  const auto after = allSubmaps(*atlas);
+  for (std::size_t i = 0; i < after.size(); ++i) {
+    const auto& a = after[i];
+    INFO("submap " << a.id.value);
+    auto mesh = atlas->submapMesh(a.id);
+    REQUIRE(mesh.ok());
+    // The original retained points, which the atlas no longer has.
+    const double measured = measureMaxError(retained.at(a.id.value), *mesh);
+    CHECK(measured <= a.max_error_m);
+    if (a.version == before[i].version) continue;
+    CHECK(a.counts.vertices < before[i].counts.vertices);
+    // The stored figure is a proven bound: never below the truth, and it
+    // includes what the first decimation spent.
+    CHECK(a.measured_error_m >= measured);
+    CHECK(a.measured_error_m > before[i].measured_error_m);
+    CHECK(a.measured_error_m <= a.max_error_m);
+    CHECK(a.counts.vertices_full == before[i].counts.vertices_full);
+    CHECK(a.achieved_ratio > before[i].achieved_ratio);
+  }
+  CHECK(atlas->check()->ok());
+
+  // Again, higher: either the bound still holds or the submap is skipped
+  // with its reason; never a mesh over the bound.
+  p.target_ratio = 0.95;
+  auto second = compactAtlas(*atlas, p);
+  REQUIRE(second.ok());
+  for (const auto& a : allSubmaps(*atlas)) {
+    auto mesh = atlas->submapMesh(a.id);
+    REQUIRE(mesh.ok());
+    CHECK(measureMaxError(retained.at(a.id.value), *mesh) <= a.max_error_m);
+    CHECK(a.measured_error_m <= a.max_error_m);
+  }
+  for (const auto& item : second->items) {
+    if (item.skipped) CHECK_FALSE(item.detail.empty());
+  }
+}
+
+TEST_CASE("a dry run plans what a real run does and leaves the atlas file byte for byte") {
+  test::TempDir dir;
+  const auto path = dir.path() / "a.db";
+  {
+    auto atlas = Atlas::open(path.string());
+    REQUIRE(atlas.ok());
+    fill(**atlas, {1000, 2000});
+  }
+  const std::string original = fileBytes(path);
+  CompactParams p;
+  p.older_than_ms = 0;
+  p.target_ratio = 0.95;
+  p.raw_retention_ms = 0;
+  p.dry_run = true;
+  std::size_t planned = 0;
+  std::int64_t would_save = 0;
+  {
+    auto atlas = Atlas::open(path.string(), {.create = false, .read_only = true});
+    REQUIRE(atlas.ok());
+    auto summary = compactAtlas(**atlas, p);
+    REQUIRE(summary.ok());
+    planned = summary->items.size();
+    would_save = summary->bytes_saved;
+    CHECK(planned == 2 + 2 + 1);  // two re-decimations, two raw drops, VACUUM
+    CHECK(would_save > 0);
+  }
+  CHECK(fileBytes(path) == original);
+
+  // A real run on a read-only atlas is refused.
+  {
+    auto atlas = Atlas::open(path.string(), {.create = false, .read_only = true});
+    p.dry_run = false;
+    auto refused = compactAtlas(**atlas, p);
+    REQUIRE_FALSE(refused.ok());
+    CHECK(refused.error().code == ErrorCode::kUnsupported);
+  }
+  CHECK(fileBytes(path) == original);
+
+  auto atlas = Atlas::open(path.string());
+  auto summary = compactAtlas(**atlas, p);
+  REQUIRE(summary.ok());
+  CHECK(summary->items.size() == planned);
+  CHECK(summary->file_bytes_after < summary->file_bytes_before);
+  // The estimate is of the same order as what VACUUM returned (pages and
+  // blob sizes differ by page slack, not by kind).
+  CHECK(summary->bytes_saved > would_save / 2);
+  CHECK((*atlas)->check()->ok());
+}
+
+TEST_CASE("retention drops the raw points of done scans received before the cutoff, and nothing else") {
+  auto atlas = test::memoryAtlas();
+  fill(*atlas, {1000, 5000});
+  // Queued and failed scans keep their points however old.
+  REQUIRE(atlas->enqueueScan(test::tinyScan(900, test::poseAt(1, 1)), 100).ok());
+  REQUIRE(atlas->enqueueScan(test::tinyScan(901, test::poseAt(2, 2)), 100).ok());
+  auto claimed = atlas->claimNextScan();
+  REQUIRE(claimed.ok());
+  REQUIRE(atlas->failScan((*claimed)->scan.meta.scan_id, "test").ok());
+
+  CompactParams p;
+  p.now_ms = 10'000;
+  p.raw_retention_ms = 7'000;  // cutoff 3000
+  auto summary = compactAtlas(*atlas, p);
+  REQUIRE(summary.ok());
+  std::size_t drops = 0;
+  for (const auto& item : summary->items) drops += item.action == CompactAction::kDropRaw;
+  CHECK(drops == 1);
+  auto scans = atlas->listScans(std::nullopt, 100);
+  REQUIRE(scans.ok());
+  REQUIRE(scans->size() == 4);
+  for (const auto& s : *scans) {
+    INFO(s.scan_id.str() << " received " << s.received_at_ms << " " << scanStatusName(s.status));
+    const bool old_done = s.status == ScanStatus::kDone && s.received_at_ms < 3000;
+    CHECK(s.points_kept == !old_done);
+  }
+  // The dropped scan's submap is still there and sound.
+  CHECK(allSubmaps(*atlas).size() == 2);
+  CHECK(atlas->check()->ok());
+}
+
+TEST_CASE("a later scan of the same rover and place supersedes an older one; other rovers and places do not") {
+  auto atlas = test::memoryAtlas();
+  const auto old_one = test::addSquare(*atlas, 1, test::poseAt(5, 5), 2.0, "rover-1");
+  const auto new_one = test::addSquare(*atlas, 2, test::poseAt(5.02, 5), 2.0, "rover-1");   // IoU 0.98
+  const auto other_rover = test::addSquare(*atlas, 3, test::poseAt(5, 5), 2.0, "rover-2");
+  const auto elsewhere = test::addSquare(*atlas, 4, test::poseAt(5.6, 5), 2.0, "rover-1");  // IoU < 0.9
+  REQUIRE(atlas->addGraphEdge({0, old_one.id, new_one.id, Pose{}, "icp", 0}).ok());
+
+  CompactParams p;
+  auto off = compactAtlas(*atlas, p);  // supersede is opt-in
+  REQUIRE(off.ok());
+  CHECK(allSubmaps(*atlas).size() == 4);
+
+  p.supersede = true;
+  auto summary = compactAtlas(*atlas, p);
+  REQUIRE(summary.ok());
+  std::vector<std::int64_t> gone;
+  for (const auto& item : summary->items) {
+    if (item.action == CompactAction::kSupersede) gone.push_back(item.submap->value);
+  }
+  // Scan 4 is later than scans 1 and 2 but 0.6 m off: IoU (1.4 x 2) / (2.6 x 2) = 0.54.
+  CHECK(gone == std::vector<std::int64_t>{old_one.id.value});
+  const auto left = allSubmaps(*atlas);
+  CHECK(left.size() == 3);
+  for (const auto& s : left) CHECK(s.id != old_one.id);
+  CHECK(atlas->graphEdges()->empty());
+  CHECK(atlas->scanRecord(old_one.scan_id).ok());  // the scan row stays
+  CHECK(atlas->check()->ok());
+  static_cast<void>(other_rover);
+  static_cast<void>(elsewhere);
+}
+
+TEST_CASE("compaction rebuilds a spatial index that disagrees with the submap boxes") {
+  test::TempDir dir;
+  const auto path = (dir.path() / "a.db").string();
+  {
+    auto atlas = Atlas::open(path);
+    REQUIRE(atlas.ok());
+    test::addSquare(**atlas, 1, test::poseAt(5, 5));
+    test::addSquare(**atlas, 2, test::poseAt(15, 5));
+  }
+  test::rawExec(path, "DELETE FROM submap_rtree WHERE id = 1");
+  auto atlas = Atlas::open(path);
+  REQUIRE_FALSE((*atlas)->check()->ok());
+  auto summary = compactAtlas(**atlas, {});
+  REQUIRE(summary.ok());
+  CHECK(summary->index_rebuilt);
+  CHECK((*atlas)->check()->ok());
+  RegionQuery q;
+  q.box = Box3::of2d(6, 4, 8, 6);
+  auto hit = (*atlas)->querySubmaps(q);
+  REQUIRE(hit.ok());
+  CHECK(hit->submaps.size() == 1);
+}
+
+TEST_CASE("compaction parameters out of range are refused naming the field") {
+  auto atlas = test::memoryAtlas();
+  const auto refused = [&](const std::function<void(CompactParams&)>& set, const std::string& field) {
+    CompactParams p;
+    set(p);
+    auto r = compactAtlas(*atlas, p);
+    REQUIRE_FALSE(r.ok());
+    CHECK(r.error().code == ErrorCode::kInvalid);
+    CHECK(r.error().where == field);
+  };
+  refused([](CompactParams& p) { p.target_ratio = 1.0; }, "target_ratio");
+  refused([](CompactParams& p) { p.target_ratio = -0.1; }, "target_ratio");
+  refused([](CompactParams& p) { p.older_than_ms = -1; }, "older_than_ms");
+  refused([](CompactParams& p) { p.raw_retention_ms = -5; }, "raw_retention_ms");
+  refused([](CompactParams& p) { p.quantization_share = 0; }, "quantization_share");
+  refused([](CompactParams& p) { p.supersede_iou = 0; }, "supersede_iou");
+  refused([](CompactParams& p) { p.supersede_iou = 1.5; }, "supersede_iou");
+}

@@ -1,0 +1,96 @@
+// "A kill at any moment leaves a valid atlas": `atlas compact` is killed with
+// SIGKILL at random moments; after each kill `atlas check` passes and every
+// submap is either as it was (target 0.75) or wholly rewritten (0.95, fewer
+// vertices, within its bound); runs again until one finishes, then starts
+// over from a copy of the uncompacted atlas.
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <random>
+
+#include <catch2/catch.hpp>
+
+#include "storage/fixtures.hpp"
+#include "support/temp_dir.hpp"
+#include "ta/sim/campaign.hpp"
+#include "tools/run_atlas.hpp"
+
+using ta::test::exitCode;
+using ta::test::runAtlas;
+
+TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a sound atlas") {
+  ta::test::TempDir dir;
+  const auto campaign = dir.path() / "c";
+  ta::sim::CampaignParams params;
+  params.scan_count = 10;
+  params.lidar.target_points = 8000;
+  REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
+  const auto base = dir.path() / "base.db";
+  {
+    const auto run = runAtlas({"ingest", campaign.string(), "--db", base.string(), "--target-ratio", "0.75"},
+                              std::chrono::seconds(300));
+    INFO(run.output);
+    REQUIRE(exitCode(run) == 0);
+  }
+  std::map<std::int64_t, std::size_t> vertices_before;
+  {
+    auto atlas = ta::storage::Atlas::open(base.string(), {.create = false});
+    REQUIRE(atlas.ok());
+    auto page = (*atlas)->querySubmaps({});
+    REQUIRE(page.ok());
+    for (const auto& s : page->submaps) vertices_before[s.id.value] = s.counts.vertices;
+  }
+  REQUIRE(vertices_before.size() == 10);
+
+  std::mt19937 rng(20261217);
+  // Early kills land in open and planning, later ones among the rewrites,
+  // the raw drops and VACUUM.
+  std::uniform_int_distribution<int> delay_ms(10, 900);
+  int kills = 0, rounds = 0, finished = 0;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(150);
+  const auto db = dir.path() / "work.db";
+  while ((kills < 12 || finished < 1) && std::chrono::steady_clock::now() < until) {
+    ++rounds;
+    std::filesystem::copy_file(base, db, std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::remove(db.string() + "-wal");
+    std::filesystem::remove(db.string() + "-shm");
+    while (std::chrono::steady_clock::now() < until) {
+      const auto run = runAtlas({"compact", "--db", db.string(), "--older-than", "0", "--target-ratio", "0.95",
+                                 "--raw-retention", "0"},
+                                std::chrono::milliseconds(delay_ms(rng)));
+      if (run.killed) ++kills;
+      INFO("round " << rounds << ", after kill " << kills << "; compact said:\n" << run.output);
+      const auto check = runAtlas({"check", "--db", db.string()}, std::chrono::seconds(60));
+      INFO("atlas check said: " << check.output);
+      REQUIRE_FALSE(check.killed);
+      REQUIRE(exitCode(check) == 0);
+      auto atlas = ta::storage::Atlas::open(db.string(), {.create = false, .read_only = true});
+      REQUIRE(atlas.ok());
+      auto page = (*atlas)->querySubmaps({});
+      REQUIRE(page.ok());
+      const auto submaps = page->submaps;
+      REQUIRE(submaps.size() == 10);
+      std::size_t rewritten = 0;
+      for (const auto& s : submaps) {
+        INFO("submap " << s.id.value);
+        if (s.target_ratio == 0.75) {
+          CHECK(s.counts.vertices == vertices_before.at(s.id.value));
+        } else {
+          CHECK(s.target_ratio == 0.95);
+          CHECK(s.counts.vertices < vertices_before.at(s.id.value));
+          ++rewritten;
+        }
+        CHECK(s.measured_error_m <= s.max_error_m);
+      }
+      if (!run.killed) {
+        CHECK(exitCode(run) == 0);
+        CHECK(rewritten == 10);
+        ++finished;
+        break;
+      }
+    }
+  }
+  CHECK(kills >= 12);
+  CHECK(finished >= 1);
+}
