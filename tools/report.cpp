@@ -440,6 +440,21 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
     md += "\n";
   }
   md += "\n";
+  // The paper's trend, checked on ours: the share below 15 degrees.
+  const auto lowShare = [&](const std::vector<double>& v) {
+    double sum = 0;
+    for (std::size_t i = 0; i < v.size() && (i + 1) * t.slope_bin_deg <= 15 + 1e-9; ++i) sum += v[i];
+    return sum;
+  };
+  if (!cols.empty()) {
+    const double first = lowShare(full), last = lowShare(cols.back());
+    md += "Share of triangles below 15°: " + pct(first) + " at full resolution";
+    for (std::size_t k = 0; k < cols.size(); ++k) {
+      md += ", " + pct(lowShare(cols[k])) + " at " + targetName(t.columns[k].target_ratio) + " %";
+    }
+    md += std::string(": it ") + (last < first ? "falls, as in the paper" : "rises, unlike the paper") +
+          ".\n\n";
+  }
   for (const auto& c : t.columns) {
     TA_ASSIGN_OR_RETURN(const std::string file, writeSlopeFigure(out, t, c));
     md += "![slopes at target " + targetName(c.target_ratio) + " %](" + file + ")\n";

@@ -25,10 +25,18 @@
 //      to the decoded B has e + d <= max_error_m; then every original point
 //      is within e + d of B (triangle inequality), and e + d is stored as
 //      the submap's new measured_error_m, so the budget left shrinks with
-//      every mesh-only compaction and a later one sees it. The decimation
-//      is tried at 80 %, 55 % and 30 % of the budget max_error_m - e (less
-//      the Draco share) until the bound holds; otherwise, or with less than
-//      min_budget_m left, the submap is skipped with the reason.
+//      every mesh-only compaction and a later one sees it. Decimating the
+//      stored mesh keeps its vertices within 60 % of the budget
+//      b = max_error_m - e (less the Draco share), but between them the
+//      stored surface can end farther away (where edges of the two meshes
+//      cross over rough ground); the points of A the proof finds farther
+//      than 0.3 b are added to the decimation's input (splitting the stored
+//      triangle they lie in, which leaves A as it is) and it runs again, up
+//      to 10 rounds. A submap still unproven then, or with less than
+//      min_budget_m left, is skipped with the reason. In practice this needs
+//      budget: a submap built at 0.5 (about half the bound spent) goes to
+//      0.75 this way, one built at 0.75 or more (12-14 mm of 15 mm spent)
+//      mostly cannot go further (docs/BENCHMARKS.md).
 //    A rewrite that would not have fewer vertices is skipped ("no gain").
 //    Each rewrite is conditional on the submap's version seen when planning.
 // 3. Drop the raw points of done scans received (received_at_ms) before
