@@ -47,7 +47,7 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
   // Early kills land in open and planning, later ones among the rewrites,
   // the raw drops and VACUUM.
   std::uniform_int_distribution<int> delay_ms(10, 900);
-  int kills = 0, rounds = 0, finished = 0;
+  int kills = 0, rounds = 0, finished = 0, partial = 0;  // partial: killed between two rewrites
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(150);
   const auto db = dir.path() / "work.db";
   while ((kills < 12 || finished < 1) && std::chrono::steady_clock::now() < until) {
@@ -83,6 +83,7 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
         }
         CHECK(s.measured_error_m <= s.max_error_m);
       }
+      if (run.killed && rewritten > 0 && rewritten < 10) ++partial;
       if (!run.killed) {
         CHECK(exitCode(run) == 0);
         CHECK(rewritten == 10);
@@ -92,5 +93,6 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
     }
   }
   CHECK(kills >= 12);
+  CHECK(partial >= 1);
   CHECK(finished >= 1);
 }

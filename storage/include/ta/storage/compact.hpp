@@ -38,7 +38,11 @@
 //      0.75 this way, one built at 0.75 or more (12-14 mm of 15 mm spent)
 //      mostly cannot go further (docs/BENCHMARKS.md).
 //    A rewrite that would not have fewer vertices is skipped ("no gain").
-//    Each rewrite is conditional on the submap's version seen when planning.
+//    Each rewrite is conditional on the submap's version seen when planning,
+//    recomputes the statistics and box at the submap's current pose, bumps
+//    its version and keeps its class (re-label with the active model after).
+//    Mesh-only rewrites keep effective_range_m and the full-resolution slope
+//    histogram as built, as a pose update does.
 // 3. Drop the raw points of done scans received (received_at_ms) before
 //    now - raw_retention; queued, processing and failed scans keep theirs.
 // 4. Rebuild the R*Tree if it disagrees with the submap boxes (missing,
