@@ -526,6 +526,16 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p, const 
           item.bytes_after = item.bytes_before;
           break;
         }
+        // A small budget left means a fine Draco grid: fewer vertices can
+        // still take more bytes.
+        if (static_cast<std::int64_t>(w->encoding.bytes.size()) >= item.bytes_before) {
+          item.skipped = true;
+          item.detail = "no gain: " + std::to_string(w->counts.vertices) + " vertices but " +
+                        std::to_string(w->encoding.bytes.size()) + " bytes, not fewer than " +
+                        std::to_string(item.bytes_before);
+          item.bytes_after = item.bytes_before;
+          break;
+        }
         if (!p.dry_run) {
           auto st = commitRewrite(impl, c->record, *w, p.target_ratio);
           if (!st.ok()) {

@@ -120,7 +120,7 @@ TEST_CASE("compaction from the stored mesh keeps every original point within max
     INFO(compactActionName(item.action) << ": " << item.detail);
     if (item.action != CompactAction::kRedecimateMesh) continue;
     // A submap whose bound cannot be proven is skipped with the reason.
-    if (item.skipped) CHECK_THAT(item.detail, Catch::Contains("could not be proven"));
+    if (item.skipped) CHECK_THAT(item.detail, Catch::Contains("could not be proven") || Catch::Contains("no gain"));
     rewritten += !item.skipped;
   }
   CHECK(rewritten >= 2);

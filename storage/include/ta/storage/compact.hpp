@@ -37,7 +37,9 @@
 //      budget: a submap built at 0.5 (about half the bound spent) goes to
 //      0.75 this way, one built at 0.75 or more (12-14 mm of 15 mm spent)
 //      mostly cannot go further (docs/BENCHMARKS.md).
-//    A rewrite that would not have fewer vertices is skipped ("no gain").
+//    A rewrite that would not have fewer vertices and fewer bytes is skipped
+//    ("no gain": with little budget left, Draco's finer grid can cost more
+//    than the vertices removed save).
 //    Each rewrite is conditional on the submap's version seen when planning,
 //    recomputes the statistics and box at the submap's current pose, bumps
 //    its version and keeps its class (re-label with the active model after).
