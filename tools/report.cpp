@@ -3,7 +3,7 @@
 // published values (../shared/paper-figures.md, Rekleitis et al. 2007):
 //   report.md                   Table 1, Table 2, Fig. 6 shares, Fig. 7 notes
 //   fig6_slopes_<target>.svg    slope histogram, full resolution vs each target
-//   fig7_<x>_vs_<y>.svg         the three scatter plots, one colour per class
+//   fig7_<y>_vs_<x>.svg         the three scatter plots, one colour per class
 //
 // Table 1 re-meshes every scan at 75/80/90/95 % under 1.5 cm (for an atlas:
 // every submap whose raw scan is still kept; the others are counted and left

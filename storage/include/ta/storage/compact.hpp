@@ -49,7 +49,9 @@
 //    now - raw_retention; queued, processing and failed scans keep theirs.
 // 4. Rebuild the R*Tree if it disagrees with the submap boxes (missing,
 //    orphan or misplaced entries), in one transaction.
-// 5. VACUUM and truncate the WAL, so the file shrinks by what was freed.
+// 5. VACUUM and truncate the WAL, so the file shrinks by what was freed
+//    (SQLite writes the new copy through the WAL first: it needs free disk
+//    space about the size of the compacted atlas).
 //
 // A dry run plans and computes everything (the new meshes included, so the
 // bytes saved are what a real run would save) and writes nothing: it may be
