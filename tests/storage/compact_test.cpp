@@ -241,7 +241,7 @@ TEST_CASE("retention drops the raw points of done scans received before the cuto
   CHECK(atlas->check()->ok());
 }
 
-TEST_CASE("a later scan of the same rover and place supersedes an older one; other rovers and places do not") {
+TEST_CASE("a later scan of the same rover and place supersedes an older one, and other rovers and places do not") {
   auto atlas = test::memoryAtlas();
   const auto old_one = test::addSquare(*atlas, 1, test::poseAt(5, 5), 2.0, "rover-1");
   const auto new_one = test::addSquare(*atlas, 2, test::poseAt(5.02, 5), 2.0, "rover-1");   // IoU 0.98

@@ -41,7 +41,7 @@ std::string ingestedAtlas(const ta::test::TempDir& dir, std::size_t scans, std::
 
 }  // namespace
 
-TEST_CASE("atlas compact --dry-run changes no byte; the real run re-decimates, drops raw scans and shrinks the file") {
+TEST_CASE("atlas compact --dry-run changes no byte, and the real run re-decimates, drops raw scans and shrinks the file") {
   ta::test::TempDir dir;
   const std::string db = ingestedAtlas(dir, 4, 5000);
   const std::string original = bytesOf(db);
