@@ -13,6 +13,9 @@ add_executable(atlas
   token.cpp
   export.cpp
   raster_io.cpp
+  compact.cpp
+  report.cpp
+  svg_plot.cpp
 )
 target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
 # GeoTIFF and other rasters (tools/raster_io.cpp, the only user of GDAL).

@@ -42,5 +42,8 @@ void addTokenCommand(CLI::App& root, CommandRunner& runner);
 
 // `atlas export submap|region|dem|stats --db ATLAS -o FILE` (tools/export.cpp).
 void addExportCommand(CLI::App& root, CommandRunner& runner);
+// `atlas compact --db ATLAS` (tools/compact.cpp), `atlas report` (tools/report.cpp).
+void addCompactCommand(CLI::App& root, CommandRunner& runner);
+void addReportCommand(CLI::App& root, CommandRunner& runner);
 
 }  // namespace ta::tools
