@@ -1,6 +1,16 @@
 # meshing: the pure geometry core and the shared vocabulary. Eigen and CGAL
 # only; CGAL never shows in a public header. nlohmann-json reads the sidecar
 # format privately.
+# The default class model, made by `atlas train` (docs/BENCHMARKS.md,
+# "Classification"), compiled in so a fresh atlas can install it.
+set(ta_default_model_cpp ${CMAKE_CURRENT_BINARY_DIR}/default_model_embedded.cpp)
+add_custom_command(
+  OUTPUT ${ta_default_model_cpp}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/models/default_model.json
+          -DOUTPUT=${ta_default_model_cpp} -P ${CMAKE_CURRENT_SOURCE_DIR}/models/embed.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/models/default_model.json ${CMAKE_CURRENT_SOURCE_DIR}/models/embed.cmake
+  COMMENT "Embedding the default class model")
+
 add_library(ta_meshing STATIC
   src/result.cpp
   src/ids.cpp
@@ -19,6 +29,9 @@ add_library(ta_meshing STATIC
   src/statistics.cpp
   src/pipeline.cpp
   src/report_json.cpp
+  src/classify.cpp
+  src/class_map.cpp
+  ${ta_default_model_cpp}
 )
 target_include_directories(ta_meshing PUBLIC include)
 target_link_libraries(ta_meshing

@@ -26,6 +26,7 @@ ta_add_test_binary(meshing_tests
     meshing/statistics_test.cpp
     meshing/pipeline_test.cpp
     meshing/robustness_test.cpp
+    meshing/classify_test.cpp
   LIBS ta_meshing ta_sim nlohmann_json::nlohmann_json)
 
 ta_add_test_binary(sim_tests
