@@ -1,6 +1,6 @@
 # meshing: the pure geometry core and the shared vocabulary. Eigen and CGAL
 # only; CGAL never shows in a public header. nlohmann-json reads the sidecar
-# format privately.
+# format and the class models privately.
 # The default class model, made by `atlas train` (docs/BENCHMARKS.md,
 # "Classification"), compiled in so a fresh atlas can install it.
 set(ta_default_model_cpp ${CMAKE_CURRENT_BINARY_DIR}/default_model_embedded.cpp)

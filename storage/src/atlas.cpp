@@ -110,6 +110,7 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
     impl->idle_readers.push_back(std::move(db));
   } else {
     TA_RETURN_IF_ERROR(migrate(*db));
+    TA_RETURN_IF_ERROR(installDefaultModel(*db));
     impl->writer = std::move(db);
   }
   return std::unique_ptr<Atlas>(new Atlas(std::move(impl)));

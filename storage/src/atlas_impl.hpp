@@ -48,6 +48,23 @@ struct Atlas::Impl {
   std::optional<std::int64_t> dem_cached_at;
   std::shared_ptr<const DemGrid> dem_cache;
 
+  // The active class model parsed, by version; per-submap cell measures by
+  // (submap id, version, grid settings), in cells of the global grid
+  // aligned on multiples of cell_m (classification.cpp).
+  std::mutex model_mu;
+  std::shared_ptr<const ActiveModel> model_cache;
+  struct CellsKey {
+    std::int64_t id = 0, version = 0;
+    double cell_m = 0, min_coverage = 0, neighbourhood_m = 0;
+    bool operator==(const CellsKey&) const = default;
+  };
+  struct GlobalCell {
+    std::int64_t col = 0, row = 0;  // cell (col, row) spans [col * cell_m, (col + 1) * cell_m) in x, same in y
+    CellFeatures features{};
+  };
+  std::mutex cells_mu;
+  std::list<std::pair<CellsKey, std::shared_ptr<const std::vector<GlobalCell>>>> cells_lru;
+
   // A connection for reading, returned to the pool on destruction. For an
   // in-memory atlas (one connection) it is the writer, held under write_mu.
   class Reader {
@@ -89,5 +106,16 @@ std::string scanIdBlob(const ScanId& id);
 ScanId scanIdFromBlob(std::string_view bytes);
 
 std::int64_t nowMs();
+
+// Classification helpers (classification.cpp).
+// The active model read through `db` (inside the caller's transaction when
+// it is the writer), parsed once per version; null when there is none.
+Result<std::shared_ptr<const ActiveModel>> activeModelIn(Atlas::Impl& impl, Database& db);
+// Writes a submap's class columns without touching its version.
+Status writeSubmapClass(Database& db, SubmapId id, const SubmapClass& c);
+// The class of a submap's statistics under a model.
+SubmapClass classOf(const ActiveModel& model, const ScanStatistics& statistics);
+// Installs the shipped default model as version 1, active, when the atlas has no model.
+Status installDefaultModel(Database& db);
 
 }  // namespace ta::storage

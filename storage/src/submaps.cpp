@@ -308,6 +308,7 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const Meshed
     TA_RETURN_IF_ERROR(st->run());
   }
   const SubmapId id{sqlite3_last_insert_rowid(w.db->handle())};
+  if (source.classification) TA_RETURN_IF_ERROR(writeSubmapClass(*w.db, id, *source.classification));
   {
     TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
                                       "INSERT INTO submap_meshes (submap_id, mesh_draco, mesh_sha256) VALUES (?, ?, ?)"));
@@ -444,6 +445,12 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS, std:
     b(nowMs())(id.value);
     TA_RETURN_IF_ERROR(st->run());
   }
+  // The class follows the statistics: a re-localized hillside may read
+  // differently in W.
+  // A stored model that does not parse keeps the old label (as ingest does).
+  auto model = activeModelIn(*impl_, *w.db);
+  if (!model.ok() && model.error().code != ErrorCode::kCorrupt) return std::move(model).takeError();
+  if (model.ok() && *model) TA_RETURN_IF_ERROR(writeSubmapClass(*w.db, id, classOf(**model, s)));
   TA_ASSIGN_OR_RETURN(SubmapRecord record, loadSubmap(*w.db, id));
   TA_RETURN_IF_ERROR(tx.commit());
   return record;

@@ -264,16 +264,18 @@ TEST_CASE("graph edges, the site anchor, tokens and models round-trip") {
   CHECK(atlas->listTokens()->at(0).revoked_at_ms.has_value());
   CHECK(atlas->revokeToken("rover-1").error().code == ErrorCode::kNotFound);
 
-  CHECK_FALSE(atlas->activeModel()->has_value());
+  // A fresh atlas holds the shipped default model as version 1, active.
+  REQUIRE(atlas->activeModel()->has_value());
+  CHECK((*atlas->activeModel())->version == 1);
   auto m1 = atlas->addModel(R"({"w":[1]})", "first", true);
   auto m2 = atlas->addModel(R"({"w":[2]})", "second", false);
   REQUIRE(m1.ok());
   REQUIRE(m2.ok());
-  CHECK(m1->version == 1);
-  CHECK(m2->version == 2);
-  CHECK((*atlas->activeModel())->version == 1);
-  REQUIRE(atlas->activateModel(2).ok());
+  CHECK(m1->version == 2);
+  CHECK(m2->version == 3);
+  CHECK((*atlas->activeModel())->version == 2);
+  REQUIRE(atlas->activateModel(3).ok());
   CHECK((*atlas->activeModel())->params == R"({"w":[2]})");
-  CHECK(atlas->listModels()->size() == 2);
+  CHECK(atlas->listModels()->size() == 3);
   CHECK(atlas->activateModel(5).error().code == ErrorCode::kNotFound);
 }

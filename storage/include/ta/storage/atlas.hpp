@@ -14,6 +14,7 @@
 // after its stored SHA-256 matches; a mismatch or a failed decode is
 // kCorrupt naming the submap, never data.
 
+#include <array>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -21,6 +22,8 @@
 #include <string>
 #include <vector>
 
+#include "ta/meshing/class_map.hpp"
+#include "ta/meshing/classify.hpp"
 #include "ta/meshing/mesh.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/meshing/result.hpp"
@@ -59,6 +62,35 @@ struct SubmapSource {
   std::size_t input_points = 0;
   DecimationParams decimation; // as used: max_error_m is the promise kept
   std::string software;        // provenance
+  std::optional<SubmapClass> classification;  // stored with the submap, in its transaction
+};
+
+// The active classification model, parsed (classify.hpp).
+struct ActiveModel {
+  int version = 0;
+  TerrainModel model;
+};
+
+// What relabelSubmaps did.
+struct RelabelReport {
+  int model_version = 0;
+  std::size_t submaps = 0;     // looked at
+  std::size_t changed = 0;     // whose class, probabilities or model version changed (version bumped)
+  std::array<std::size_t, kTerrainClassCount> class_counts{};
+};
+
+// A class map query: the ground grid (class_map.hpp) of cell_m cells over a
+// region, from the submaps that meet it and pass the filters.
+struct ClassMapQuery {
+  RegionQuery region;          // box required; limit and cursor are ignored
+  std::optional<double> cell_m;  // default: the model's cell size
+  std::size_t max_cells = 1'000'000;
+  std::size_t max_submaps = 10'000;
+};
+struct ClassMapAnswer {
+  int model_version = 0;
+  ClassMap map;
+  std::size_t submaps = 0;     // that met the region and were measured
 };
 
 // Per-submap findings of checkAtlas.
@@ -194,6 +226,30 @@ class Atlas {
   Result<std::optional<ClassModel>> activeModel();
   Result<std::vector<ClassModel>> listModels();
   Status activateModel(int version);
+  // The active model parsed, if there is one (cached by version). Errors:
+  // the stored parameters do not parse (kCorrupt naming the version).
+  Result<std::optional<ActiveModel>> activeTerrainModel();
+  // Checks that `params_json` parses as a model (parseTerrainModel), stores
+  // it as the next version and makes it active. Errors as parseTerrainModel.
+  Result<ClassModel> addTerrainModel(const std::string& params_json, const std::string& note);
+
+  // ---- Classification ------------------------------------------------------
+
+  // Re-labels every submap with the active model from its current
+  // statistics (in W at its current pose), in transactions of a few hundred
+  // submaps; a submap whose class, probabilities and model version are
+  // already those is left alone (no version bump). Errors: no active model
+  // (kNotFound, "model"), storage failures.
+  Result<RelabelReport> relabelSubmaps(const CheckProgress& progress = {});
+
+  // The class of every ground cell of the query's box (class_map.hpp): each
+  // submap meeting the box is decoded and measured at its current pose
+  // (measurements cached per submap version and grid), the newest submap
+  // wins a cell, and the active model's cell classifier labels it. Errors:
+  // no active model or one without a cell classifier (kNotFound, "model"),
+  // a box missing or bad, cell_m out of range (kInvalid "cell_m"), more
+  // than max_cells cells or max_submaps submaps (kInvalid "bbox"), a corrupt mesh.
+  Result<ClassMapAnswer> classMap(const ClassMapQuery& query);
 
   // ---- The whole atlas -----------------------------------------------------
 

@@ -1,0 +1,238 @@
+// Terrain classification in the atlas: the active model, re-labelling
+// submaps, and class maps over ground cells (atlas.hpp "Classification").
+#include <algorithm>
+#include <cmath>
+
+#include "atlas_impl.hpp"
+#include "draco_codec.hpp"
+
+namespace ta::storage {
+namespace {
+
+// Cell measures of this many submap versions stay in memory (a 91-scan
+// campaign at 2 m holds ~60 cells per submap: a few hundred kB in all).
+constexpr std::size_t kCellsCacheEntries = 4096;
+// Submaps re-labelled per transaction.
+constexpr std::size_t kRelabelBatch = 256;
+
+bool sameClass(const std::optional<SubmapClass>& a, const SubmapClass& b) {
+  return a && a->terrain_class == b.terrain_class && a->probability == b.probability &&
+         a->model_version == b.model_version;
+}
+
+}  // namespace
+
+SubmapClass classOf(const ActiveModel& model, const ScanStatistics& statistics) {
+  const ScanClassification c = classifyScan(model.model, statistics);
+  SubmapClass out;
+  out.terrain_class = c.terrain_class;
+  out.probability = c.probability;
+  out.model_version = model.version;
+  return out;
+}
+
+Status writeSubmapClass(Database& db, SubmapId id, const SubmapClass& c) {
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("UPDATE submaps SET class = ?, p_flat = ?, p_hill = ?, p_obstacles = ?, "
+                                           "class_model_version = ? WHERE id = ?"));
+  st->bind(1, std::string_view(terrainClassName(c.terrain_class)));
+  st->bind(2, c.probability[0]).bind(3, c.probability[1]).bind(4, c.probability[2]);
+  st->bind(5, std::int64_t{c.model_version}).bind(6, id.value);
+  return st->run();
+}
+
+Result<std::shared_ptr<const ActiveModel>> activeModelIn(Atlas::Impl& impl, Database& db) {
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT version FROM class_models WHERE active = 1"));
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return std::shared_ptr<const ActiveModel>();
+  const int version = static_cast<int>(st->columnInt(0));
+  {
+    std::lock_guard lock(impl.model_mu);
+    if (impl.model_cache && impl.model_cache->version == version) return impl.model_cache;
+  }
+  TA_ASSIGN_OR_RETURN(Query pq, db.prepare("SELECT params FROM class_models WHERE version = ?"));
+  pq->bind(1, std::int64_t{version});
+  TA_ASSIGN_OR_RETURN(const bool prow, pq->step());
+  if (!prow) return Error::internal("model", "active model " + std::to_string(version) + " vanished");
+  auto parsed = parseTerrainModel(pq->columnText(0));
+  if (!parsed.ok()) {
+    return Error::corrupt("model " + std::to_string(version), "stored parameters do not parse: " +
+                                                                   parsed.error().message());
+  }
+  auto model = std::make_shared<ActiveModel>();
+  model->version = version;
+  model->model = std::move(parsed).value();
+  std::lock_guard lock(impl.model_mu);
+  impl.model_cache = model;
+  return std::shared_ptr<const ActiveModel>(model);
+}
+
+Status installDefaultModel(Database& db) {
+  Transaction tx(db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  {
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT count(*) FROM class_models"));
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (row && st->columnInt(0) > 0) return {};
+  }
+  // The shipped model is checked by the tests; were it broken, open fails
+  // naming it rather than start an atlas that cannot classify.
+  TA_RETURN_IF_ERROR(defaultTerrainModel());
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("INSERT INTO class_models (version, params, created_at_ms, active, note) "
+                                           "VALUES (1, ?, ?, 1, ?)"));
+  st->bind(1, defaultTerrainModelJson()).bind(2, nowMs());
+  st->bind(3, std::string_view("the default model shipped with terrain-atlas (meshing/models/default_model.json)"));
+  TA_RETURN_IF_ERROR(st->run());
+  return tx.commit();
+}
+
+Result<std::optional<ActiveModel>> Atlas::activeTerrainModel() {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(auto model, activeModelIn(*impl_, r.db()));
+  if (!model) return std::optional<ActiveModel>();
+  return std::optional<ActiveModel>(*model);
+}
+
+Result<ClassModel> Atlas::addTerrainModel(const std::string& params_json, const std::string& note) {
+  TA_RETURN_IF_ERROR(parseTerrainModel(params_json));
+  return addModel(params_json, note, true);
+}
+
+Result<RelabelReport> Atlas::relabelSubmaps(const CheckProgress& progress) {
+  RelabelReport report;
+  std::shared_ptr<const ActiveModel> model;
+  std::size_t total = 0;
+  {
+    TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+    TA_ASSIGN_OR_RETURN(model, activeModelIn(*impl_, r.db()));
+    if (!model) return Error::notFound("model", "the atlas has no active model (atlas train)");
+    TA_ASSIGN_OR_RETURN(Query st, r.db().prepare("SELECT count(*) FROM submaps"));
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    total = row ? static_cast<std::size_t>(st->columnInt(0)) : 0;
+  }
+  report.model_version = model->version;
+  std::int64_t after = 0;
+  while (true) {
+    TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+    Transaction tx(*w.db, Transaction::kImmediate);
+    TA_RETURN_IF_ERROR(tx.begun());
+    std::vector<SubmapRecord> batch;
+    {
+      TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(std::string("SELECT ") + kSubmapColumns +
+                                                  " FROM submaps s WHERE s.id > ? ORDER BY s.id LIMIT ?"));
+      st->bind(1, after).bind(2, static_cast<std::int64_t>(kRelabelBatch));
+      TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) { batch.push_back(submapFromRow(row)); }));
+    }
+    if (batch.empty()) break;
+    const std::int64_t now = nowMs();
+    for (const SubmapRecord& s : batch) {
+      const SubmapClass c = classOf(*model, s.statistics);
+      ++report.class_counts[static_cast<std::size_t>(c.terrain_class)];
+      if (sameClass(s.classification, c)) continue;
+      TA_RETURN_IF_ERROR(writeSubmapClass(*w.db, s.id, c));
+      TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("UPDATE submaps SET version = version + 1, updated_at_ms = ? "
+                                                  "WHERE id = ?"));
+      st->bind(1, now).bind(2, s.id.value);
+      TA_RETURN_IF_ERROR(st->run());
+      ++report.changed;
+    }
+    TA_RETURN_IF_ERROR(tx.commit());
+    report.submaps += batch.size();
+    after = batch.back().id.value;
+    if (progress) progress(report.submaps, std::max(total, report.submaps));
+  }
+  return report;
+}
+
+Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
+  if (!query.region.box) return Error::invalid("bbox", "required: minx,miny,maxx,maxy (W, metres)");
+  std::shared_ptr<const ActiveModel> model;
+  {
+    TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+    TA_ASSIGN_OR_RETURN(model, activeModelIn(*impl_, r.db()));
+  }
+  if (!model) return Error::notFound("model", "the atlas has no active model (atlas train)");
+  if (!model->model.has_cells) {
+    return Error::notFound("model", "the active model " + std::to_string(model->version) +
+                                        " has no cell classifier (retrain it with atlas train)");
+  }
+  CellGridParams grid_params = model->model.cell_grid;
+  if (query.cell_m) grid_params.cell_m = *query.cell_m;
+  if (auto st = validateCellGridParams(grid_params, "cells"); !st.ok()) {
+    return Error::invalid("cell_m", "must be within [0.25, 20] m");
+  }
+  const Box3& box = *query.region.box;
+  if (!box.min_m.head<2>().allFinite() || !box.max_m.head<2>().allFinite()) {
+    return Error::invalid("bbox", "has a non-finite x or y bound");
+  }
+  if (box.empty()) return Error::invalid("bbox", "min is greater than max");
+  const double cell = grid_params.cell_m;
+  const double cols = std::ceil(box.max_m.x() / cell) - std::floor(box.min_m.x() / cell);
+  const double rows = std::ceil(box.max_m.y() / cell) - std::floor(box.min_m.y() / cell);
+  if (std::max(cols, 1.0) * std::max(rows, 1.0) > static_cast<double>(query.max_cells)) {
+    return Error::invalid("bbox", "the region holds more than " + std::to_string(query.max_cells) + " cells of " +
+                                      std::to_string(cell) + " m; ask for a smaller one or larger cells");
+  }
+  const GroundGrid grid = GroundGrid::covering(box.min_m.x(), box.min_m.y(), box.max_m.x(), box.max_m.y(), cell);
+  const std::int64_t col0 = static_cast<std::int64_t>(std::llround(grid.x0_m / cell));
+  const std::int64_t row0 = static_cast<std::int64_t>(std::llround(grid.y0_m / cell));
+
+  ClassMapAnswer answer;
+  answer.model_version = model->version;
+  ClassMapBuilder builder(grid, model->model);
+  RegionQuery region = query.region;
+  region.limit = std::min<std::size_t>(kMaxRegionLimit, 1000);
+  region.after.reset();
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const SubmapPage page, querySubmaps(region));
+    for (const SubmapRecord& s : page.submaps) {
+      if (++answer.submaps > query.max_submaps) {
+        return Error::invalid("bbox", "more than " + std::to_string(query.max_submaps) +
+                                          " submaps meet this region; ask for a smaller one");
+      }
+      const Impl::CellsKey key{s.id.value, s.version, cell, grid_params.min_coverage, grid_params.neighbourhood_m};
+      std::shared_ptr<const std::vector<Impl::GlobalCell>> cells;
+      {
+        std::lock_guard lock(impl_->cells_mu);
+        auto& lru = impl_->cells_lru;
+        const auto it = std::find_if(lru.begin(), lru.end(), [&](const auto& e) { return e.first == key; });
+        if (it != lru.end()) {
+          lru.splice(lru.begin(), lru, it);
+          cells = it->second;
+        }
+      }
+      if (!cells) {
+        TA_ASSIGN_OR_RETURN(const Mesh mesh, submapMesh(s.id));
+        // The submap's own grid, aligned like every query's, so its measures
+        // (the rise looks at its neighbours) do not depend on the query box.
+        const GroundGrid own =
+            GroundGrid::covering(s.box_w.min_m.x(), s.box_w.min_m.y(), s.box_w.max_m.x(), s.box_w.max_m.y(), cell);
+        const auto own_col0 = static_cast<std::int64_t>(std::llround(own.x0_m / cell));
+        const auto own_row0 = static_cast<std::int64_t>(std::llround(own.y0_m / cell));
+        auto measured = std::make_shared<std::vector<Impl::GlobalCell>>();
+        for (const CellObservation& o : measureCells(own, mesh, s.T_WS, grid_params)) {
+          measured->push_back({own_col0 + static_cast<std::int64_t>(o.index % own.cols),
+                               own_row0 + static_cast<std::int64_t>(o.index / own.cols), o.features});
+        }
+        cells = measured;
+        std::lock_guard lock(impl_->cells_mu);
+        impl_->cells_lru.emplace_front(key, cells);
+        if (impl_->cells_lru.size() > kCellsCacheEntries) impl_->cells_lru.pop_back();
+      }
+      std::vector<CellObservation> in_grid;
+      for (const Impl::GlobalCell& g : *cells) {
+        const std::int64_t c = g.col - col0, r = g.row - row0;
+        if (c < 0 || r < 0 || c >= static_cast<std::int64_t>(grid.cols) || r >= static_cast<std::int64_t>(grid.rows)) {
+          continue;
+        }
+        in_grid.push_back({static_cast<std::size_t>(r) * grid.cols + static_cast<std::size_t>(c), g.features});
+      }
+      builder.addObservations(in_grid, s.captured_at_ms, s.id.value);
+    }
+    if (!page.next_after) break;
+    region.after = page.next_after;
+  }
+  answer.map = builder.finish();
+  return answer;
+}
+
+}  // namespace ta::storage
