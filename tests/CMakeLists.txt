@@ -79,7 +79,7 @@ target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/s
 
 # Tools run as child processes (the crash test kills them).
 ta_add_test_binary(tools_tests
-  SOURCES tools/ingest_crash_test.cpp tools/atlas_cli_test.cpp
+  SOURCES tools/ingest_crash_test.cpp tools/atlas_cli_test.cpp tools/classify_cli_test.cpp
   LIBS ta_storage ta_sim)
 target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>")
 add_dependencies(tools_tests atlas)

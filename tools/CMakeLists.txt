@@ -11,5 +11,6 @@ add_executable(atlas
   dem.cpp
   info.cpp
   token.cpp
+  classify.cpp
 )
 target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)

@@ -40,4 +40,9 @@ void addInfoCommand(CLI::App& root, CommandRunner& runner);  // tools/info.cpp
 // `atlas token create|list|revoke --db ATLAS` (tools/token.cpp).
 void addTokenCommand(CLI::App& root, CommandRunner& runner);
 
+// `atlas train`, `atlas classify`, `atlas eval` (tools/classify.cpp).
+void addTrainCommand(CLI::App& root, CommandRunner& runner);
+void addClassifyCommand(CLI::App& root, CommandRunner& runner);
+void addEvalCommand(CLI::App& root, CommandRunner& runner);
+
 }  // namespace ta::tools

@@ -41,6 +41,9 @@ int main(int argc, char** argv) {
   ta::tools::addDemCommand(app, runner);
   ta::tools::addInfoCommand(app, runner);
   ta::tools::addTokenCommand(app, runner);
+  ta::tools::addTrainCommand(app, runner);
+  ta::tools::addClassifyCommand(app, runner);
+  ta::tools::addEvalCommand(app, runner);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
