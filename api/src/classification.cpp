@@ -1,11 +1,16 @@
 // Terrain classes over a region: how many submaps of each class meet it and
-// how much ground they cover.
+// how much ground they cover, and the class map of its ground cells
+// (storage's Atlas::classMap: computed on demand from the submaps' meshes,
+// their cell measures cached per submap version; docs/BENCHMARKS.md
+// "Classification" has the figures behind that choice).
 
 #include <array>
 #include <cmath>
+#include <optional>
 
 #include "handlers.hpp"
 #include "json.hpp"
+#include "query.hpp"
 
 namespace ta::api {
 namespace {
@@ -15,6 +20,10 @@ namespace {
 // whole large atlas; past it the client narrows the box.
 constexpr std::size_t kClassificationPage = 1000;
 constexpr std::size_t kMaxClassificationSubmaps = 100000;
+// The class map's bounds: 250k cells (a 1 km square at 2 m) is a response of
+// about 10 MB; its submaps are decoded, so fewer of them.
+constexpr std::size_t kMaxMapCells = 250000;
+constexpr std::size_t kMaxMapSubmaps = 5000;
 
 struct ClassTotal {
   std::size_t submaps = 0;
@@ -25,10 +34,57 @@ Json totalJson(const ClassTotal& t) {
   return {{"submaps", t.submaps}, {"projected_area_m2", t.projected_area_m2}};
 }
 
+// Probabilities to 4 decimals: the grid is the bulk of the answer.
+double rounded(double p) { return std::round(p * 1e4) / 1e4; }
+
+Json cellsJson(const storage::ClassMapAnswer& a) {
+  const ClassMap& m = a.map;
+  Json classes = Json::array();
+  Json probabilities = Json::array();
+  for (std::size_t i = 0; i < m.grid.cellCount(); ++i) {
+    if (m.classes[i] == kUnobservedCell) {
+      classes.push_back(nullptr);
+      probabilities.push_back(nullptr);
+      continue;
+    }
+    classes.push_back(static_cast<int>(m.classes[i]));
+    const auto& p = m.probability[i];
+    probabilities.push_back(Json::array({rounded(p[0]), rounded(p[1]), rounded(p[2])}));
+  }
+  Json areas = Json::object();
+  for (int k = 0; k < kTerrainClassCount; ++k) {
+    areas[terrainClassName(static_cast<TerrainClass>(k))] = m.area_m2[static_cast<std::size_t>(k)];
+  }
+  Json j;
+  j["model_version"] = a.model_version;
+  j["origin_m"] = Json::array({m.grid.x0_m, m.grid.y0_m});
+  j["cell_m"] = m.grid.cell_m;
+  j["width"] = m.grid.cols;
+  j["height"] = m.grid.rows;
+  j["legend"] = Json::array({"flat", "hill", "obstacles"});
+  j["classes"] = std::move(classes);
+  j["probabilities"] = std::move(probabilities);
+  j["observed_cells"] = m.observed_cells;
+  j["areas_m2"] = std::move(areas);
+  j["submaps"] = a.submaps;
+  return j;
+}
+
 }  // namespace
 
 Result<Response> getClassification(const Call& call) {
-  TA_ASSIGN_OR_RETURN(storage::RegionQuery query, regionQueryOf(call.query, false));
+  TA_RETURN_IF_ERROR(call.query.allowOnly({"bbox", "class", "rover", "from", "to", "cell_m", "cells"}));
+  TA_ASSIGN_OR_RETURN(storage::RegionQuery query, regionQueryOf(call.query.without({"cell_m", "cells"}), false));
+  bool want_cells = true;
+  if (const auto* v = call.query.find("cells")) {
+    if (*v != "true" && *v != "false") return Error::invalid("cells", "must be true or false");
+    want_cells = *v == "true";
+  }
+  std::optional<double> cell_m;
+  if (const auto* v = call.query.find("cell_m")) {
+    TA_ASSIGN_OR_RETURN(cell_m, parseFiniteNumber(*v, "cell_m"));
+    if (!(*cell_m >= 0.25 && *cell_m <= 20)) return Error::invalid("cell_m", "must be within [0.25, 20] m");
+  }
   if (!query.box) {
     return Error::invalid("bbox", "required: minx,miny,maxx,maxy (W, metres); the whole atlas's class counts "
                                   "are in GET /v1/atlas");
@@ -68,7 +124,22 @@ Result<Response> getClassification(const Call& call) {
   body["submaps"] = seen;
   body["classes"] = std::move(by_class);
   body["cells"] = nullptr;
-  body["cells_note"] = "the per-cell class map lands with the classification issue";
+  if (want_cells) {
+    storage::ClassMapQuery map_query;
+    map_query.region = query;
+    map_query.region.after.reset();
+    map_query.cell_m = cell_m;
+    map_query.max_cells = kMaxMapCells;
+    map_query.max_submaps = kMaxMapSubmaps;
+    auto map = call.atlas.classMap(map_query);
+    if (map.ok()) {
+      body["cells"] = cellsJson(*map);
+    } else if (map.error().code == ErrorCode::kNotFound && map.error().where == "model") {
+      body["cells_note"] = map.error().detail;  // no model able to label cells: the totals still stand
+    } else {
+      return std::move(map).takeError();
+    }
+  }
   return jsonResponse(200, body);
 }
 

@@ -96,6 +96,16 @@ Status QueryParams::allowOnly(std::initializer_list<std::string_view> names) con
   return {};
 }
 
+QueryParams QueryParams::without(std::initializer_list<std::string_view> names) const {
+  QueryParams out;
+  for (const auto& item : items_) {
+    bool drop = false;
+    for (const auto n : names) drop = drop || n == item.first;
+    if (!drop) out.items_.push_back(item);
+  }
+  return out;
+}
+
 Result<double> parseFiniteNumber(std::string_view text, const std::string& where) {
   std::string_view digits = text;
   if (!digits.empty() && digits.front() == '+') digits.remove_prefix(1);

@@ -46,6 +46,9 @@ class QueryParams {
   const std::string* find(std::string_view name) const;
   // kInvalid naming the first parameter not in `names`.
   Status allowOnly(std::initializer_list<std::string_view> names) const;
+  // A copy without the parameters in `names` (a route that adds its own
+  // parameters to a shared set such as the region filters).
+  QueryParams without(std::initializer_list<std::string_view> names) const;
 
  private:
   std::vector<std::pair<std::string, std::string>> items_;

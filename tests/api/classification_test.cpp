@@ -1,5 +1,6 @@
 #include "ta/api/service.hpp"
 
+#include <algorithm>
 #include <array>
 #include <string>
 
@@ -8,6 +9,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "ta/meshing/classify.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -77,8 +79,66 @@ TEST_CASE("classification counts the submaps meeting the region per class, with 
   CHECK(body["bbox"] == json::array({15.0, -3.0, 125.0, 3.0}));
   // Squares of 1..4 m: the areas are not all alike, so a mix-up would show.
   CHECK(body["classes"]["hill"]["projected_area_m2"] != body["classes"]["flat"]["projected_area_m2"]);
-  CHECK(body["cells"].is_null());
-  CHECK(body["cells_note"].is_string());
+  REQUIRE(body["cells"].is_object());
+  CHECK_FALSE(body.contains("cells_note"));
+}
+
+TEST_CASE("classification returns the class map of the region's ground cells with per-class areas") {
+  ApiHarness api;
+  fill(*api.atlas, 24);
+  const auto body = api.getJson("/v1/classification?bbox=15,-3,125,3");
+  const json& cells = body["cells"];
+  REQUIRE(cells.is_object());
+  CHECK(cells["model_version"] == 1);  // the default model of a fresh atlas
+  CHECK(cells["cell_m"] == 2.0);
+  // Aligned on whole cells: x 14..126, y -4..4.
+  CHECK(cells["origin_m"] == json::array({14.0, -4.0}));
+  CHECK(cells["width"] == 56);
+  CHECK(cells["height"] == 4);
+  CHECK(cells["legend"] == json::array({"flat", "hill", "obstacles"}));
+  REQUIRE(cells["classes"].size() == 56 * 4);
+  REQUIRE(cells["probabilities"].size() == 56 * 4);
+  std::size_t observed = 0;
+  std::array<double, 3> area{};
+  for (std::size_t i = 0; i < cells["classes"].size(); ++i) {
+    const json& c = cells["classes"][i];
+    const json& p = cells["probabilities"][i];
+    CHECK(c.is_null() == p.is_null());
+    if (c.is_null()) continue;
+    ++observed;
+    const int k = c.get<int>();
+    REQUIRE((k >= 0 && k < 3));
+    area[static_cast<std::size_t>(k)] += 4.0;
+    CHECK(p[0].get<double>() + p[1].get<double>() + p[2].get<double>() == Approx(1.0).margin(2e-4));
+  }
+  // The squares (1 to 4 m, 2 m ahead of their sensors at x = 10 i) cover some cells, not all.
+  CHECK(observed > 5);
+  CHECK(observed < 56 * 4);
+  CHECK(cells["observed_cells"] == observed);
+  CHECK(cells["areas_m2"]["flat"].get<double>() == Approx(area[0]));
+  CHECK(cells["areas_m2"]["hill"].get<double>() == Approx(area[1]));
+  CHECK(cells["areas_m2"]["obstacles"].get<double>() == Approx(area[2]));
+  CHECK(cells["submaps"] == body["submaps"]);
+
+  const auto coarse = api.getJson("/v1/classification?bbox=15,-3,125,3&cell_m=4");
+  CHECK(coarse["cells"]["cell_m"] == 4.0);
+  CHECK(coarse["cells"]["width"] == 29);  // x 12..128
+  const auto totals = api.getJson("/v1/classification?bbox=15,-3,125,3&cells=false");
+  CHECK(totals["cells"].is_null());
+  CHECK(totals["submaps"] == body["submaps"]);
+}
+
+TEST_CASE("classification checks its class-map parameters, naming each") {
+  ApiHarness api;
+  fill(*api.atlas, 4);
+  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,10,10&cell_m=0.1"), 400)["field"] == "cell_m");
+  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,10,10&cell_m=two"), 400)["field"] == "cell_m");
+  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,10,10&cells=yes"), 400)["field"] == "cells");
+  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,10,10&cellz=1"), 400)["field"] == "cellz");
+  // A map too large for one answer names the box.
+  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,5000,5000&cell_m=0.25"), 400)["field"] == "bbox");
+  // Its totals alone are fine.
+  CHECK(api.getJson("/v1/classification?bbox=0,0,5000,5000&cells=false")["submaps"] == 4);
 }
 
 TEST_CASE("classification takes the region query's filters and a 3D box") {
@@ -129,4 +189,41 @@ TEST_CASE("classification validates its parameters, naming each") {
   CHECK(problemOf(api.get("/v1/classification?bbox=0,0,1,1&cursor=5"), 400)["field"] == "cursor");
   CHECK(problemOf(api.get("/v1/classification?bbox=0,0,1,1&from=yesterday"), 400)["field"] == "from");
   problemOf(api.call("POST", "/v1/classification"), 405);
+}
+
+TEST_CASE("a pose edit over PATCH re-labels the submap from its statistics at the new pose") {
+  ApiHarness api;
+  // A hand-made model: hill when the area-weighted mean slope passes 30 degrees, else flat.
+  TerrainModel model = *defaultTerrainModel();
+  const auto& names = scanFeatureNames();
+  const auto f = static_cast<Eigen::Index>(names.size());
+  model.scan.kind = ClassifierKind::kLogistic;
+  model.scan.mean = Eigen::VectorXd::Zero(f);
+  model.scan.scale = Eigen::VectorXd::Ones(f);
+  model.scan.weights = Eigen::MatrixXd::Zero(3, f + 1);
+  model.scan.weights(1, std::find(names.begin(), names.end(), "mean_slope_area_deg") - names.begin()) = 1.0;
+  model.scan.weights(1, f) = -30.0;
+  model.scan.weights(2, f) = -1000.0;
+  REQUIRE(api.atlas->addTerrainModel(writeTerrainModel(model), "slope").ok());
+  const auto placed = test::addSquare(*api.atlas, 1, test::poseAt(0, 0), 3.0);
+  const std::string admin = api.makeToken("admin", storage::Role::kAdmin);
+  auto patch = [&](double roll_deg, std::int64_t version) {
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(roll_deg * 3.14159265358979 / 180, Eigen::Vector3d::UnitX()));
+    const std::string body = json({{"t", {0.0, 0.0, 0.5}}, {"q", {q.w(), q.x(), q.y(), q.z()}}}).dump();
+    const auto r = api.callAnonymous("PATCH", "/v1/submaps/" + std::to_string(placed.id.value) + "/pose",
+                                     {{"authorization", "Bearer " + admin},
+                                      {"content-type", "application/json"},
+                                      {"if-match", "\"" + std::to_string(placed.id.value) + "-" +
+                                                       std::to_string(version) + "\""}},
+                                     body);
+    INFO(r.body);
+    REQUIRE(r.status == 200);
+    return json::parse(r.body);
+  };
+  const auto level = patch(0, placed.version);
+  CHECK(level["class"]["name"] == "flat");
+  CHECK(level["class"]["model_version"] == 2);
+  const auto steep = patch(70, level["version"].get<std::int64_t>());
+  CHECK(steep["class"]["name"] == "hill");
+  CHECK(steep["statistics"]["mean_slope_area_deg"].get<double>() == Approx(70).margin(0.01));
 }

@@ -160,11 +160,21 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
     }
   }
 
-  // The classification totals count the three submaps (not yet classified).
+  // The classification totals count the submaps, each labelled at ingest by
+  // the atlas's default model, and the class map covers their ground.
   const auto classes = json::parse(client.request("GET", "/v1/classification?bbox=-100,-100,200,200").body);
   CHECK(classes["submaps"] == scans.size());
-  CHECK(classes["classes"]["unclassified"]["submaps"] == scans.size());
-  CHECK(classes["classes"]["unclassified"]["projected_area_m2"].get<double>() > 10);
+  CHECK(classes["classes"]["unclassified"]["submaps"] == 0);
+  std::size_t labelled = 0;
+  double area_m2 = 0;
+  for (const char* name : {"flat", "hill", "obstacles"}) {
+    labelled += classes["classes"][name]["submaps"].get<std::size_t>();
+    area_m2 += classes["classes"][name]["projected_area_m2"].get<double>();
+  }
+  CHECK(labelled == scans.size());
+  CHECK(area_m2 > 10);
+  REQUIRE(classes["cells"].is_object());
+  CHECK(classes["cells"]["observed_cells"].get<std::size_t>() > 0);
 
   // The flat area's height, from the submaps, within 2 cm of the truth.
   const auto& site = ta::test::site();
