@@ -22,3 +22,9 @@ target_include_directories(draco_bench PRIVATE ${PROJECT_SOURCE_DIR}/storage/src
 # bytes per submap on disk for a simulated campaign.
 add_executable(storage_bench storage_bench.cpp)
 target_link_libraries(storage_bench PRIVATE ta_storage ta_sim ta_meshing SQLite::SQLite3 Threads::Threads ta_warnings)
+
+# Classification: the per-cell class map of a region computed on demand
+# (cold and cached) against a stored map read from an indexed table, and the
+# cost of one per-scan classification.
+add_executable(classify_bench classify_bench.cpp)
+target_link_libraries(classify_bench PRIVATE ta_storage ta_sim ta_meshing SQLite::SQLite3 ta_warnings)
