@@ -498,11 +498,17 @@ Result<Classifier> parseClassifier(const json& j, const std::string& where,
   if (const auto sel = j.find("selection"); sel != j.end() && sel->is_array()) {
     for (const auto& c : *sel) {
       if (!c.is_object()) continue;
+      // json::value() throws on a type mismatch: read each key by hand.
+      auto num = [&](const char* key) {
+        const auto it = c.find(key);
+        return it != c.end() && it->is_number() ? it->get<double>() : 0.0;
+      };
       CandidateScore s;
-      s.kind = c.value("kind", "") == "gaussian" ? ClassifierKind::kGaussian : ClassifierKind::kLogistic;
-      s.regularization = c.value("regularization", 0.0);
-      s.cv_accuracy = c.value("cv_accuracy", 0.0);
-      s.cv_log_loss = c.value("cv_log_loss", 0.0);
+      const auto k = c.find("kind");
+      s.kind = k != c.end() && *k == "gaussian" ? ClassifierKind::kGaussian : ClassifierKind::kLogistic;
+      s.regularization = num("regularization");
+      s.cv_accuracy = num("cv_accuracy");
+      s.cv_log_loss = num("cv_log_loss");
       m.selection.push_back(s);
     }
   }
@@ -540,7 +546,7 @@ Result<TerrainModel> parseTerrainModel(std::string_view text) {
   const json j = json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return Error::invalid("model", "not valid JSON");
   if (!j.is_object()) return Error::invalid("model", "must be a JSON object");
-  if (j.value("format", "") != kFormat) {
+  if (const auto f = j.find("format"); f == j.end() || *f != kFormat) {
     return Error::invalid("model.format", std::string("must be \"") + kFormat + "\"");
   }
   const auto version = j.find("format_version");

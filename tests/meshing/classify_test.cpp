@@ -235,6 +235,7 @@ TEST_CASE("model parsing rejects bad documents, naming the field") {
   CHECK(parseTerrainModel("not json").error().where == "model");
   CHECK(parseTerrainModel("[]").error().where == "model");
   CHECK(parseTerrainModel(R"({"format": "x", "format_version": 1})").error().where == "model.format");
+  CHECK(parseTerrainModel(R"({"format": 5, "format_version": 1})").error().where == "model.format");
   CHECK(parseTerrainModel(R"({"format": "terrain-atlas class model", "format_version": 2})").error().code ==
         ErrorCode::kUnsupported);
   CHECK(parseTerrainModel(R"({"format": "terrain-atlas class model", "format_version": 1})").error().where ==
@@ -258,6 +259,9 @@ TEST_CASE("model parsing rejects bad documents, naming the field") {
   auto kind = replaced("\"kind\"", "\"kind_\"");
   REQUIRE_FALSE(kind.ok());
   CHECK(kind.error().where == "model.scan.kind");
+  // Bookkeeping of the wrong type is ignored, never thrown.
+  auto selection = replaced("\"cv_accuracy\": ", "\"cv_accuracy\": \"high\", \"x\": ");
+  CHECK(selection.ok());
   auto scale = replaced("\"scale\": [", "\"scale\": [-1, ");
   REQUIRE_FALSE(scale.ok());
   CHECK(scale.error().where == "model.scan.scale");
