@@ -27,6 +27,7 @@ ta_add_test_binary(meshing_tests
     meshing/pipeline_test.cpp
     meshing/robustness_test.cpp
     meshing/surface_distance_test.cpp
+    meshing/classify_test.cpp
   LIBS ta_meshing ta_sim nlohmann_json::nlohmann_json)
 
 ta_add_test_binary(sim_tests
@@ -80,7 +81,7 @@ target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/s
 
 # Tools run as child processes (the crash test kills them).
 ta_add_test_binary(tools_tests
-  SOURCES tools/ingest_crash_test.cpp tools/atlas_cli_test.cpp
+  SOURCES tools/ingest_crash_test.cpp tools/atlas_cli_test.cpp tools/classify_cli_test.cpp
           tools/compact_cli_test.cpp tools/compact_crash_test.cpp tools/report_test.cpp
           tools/svg_plot_test.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
   LIBS ta_storage ta_sim)

@@ -16,6 +16,7 @@ add_executable(atlas
   compact.cpp
   report.cpp
   svg_plot.cpp
+  classify.cpp
 )
 target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
 # GeoTIFF and other rasters (tools/raster_io.cpp, the only user of GDAL).

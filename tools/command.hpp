@@ -45,5 +45,9 @@ void addExportCommand(CLI::App& root, CommandRunner& runner);
 // `atlas compact --db ATLAS` (tools/compact.cpp), `atlas report` (tools/report.cpp).
 void addCompactCommand(CLI::App& root, CommandRunner& runner);
 void addReportCommand(CLI::App& root, CommandRunner& runner);
+// `atlas train`, `atlas classify`, `atlas eval` (tools/classify.cpp).
+void addTrainCommand(CLI::App& root, CommandRunner& runner);
+void addClassifyCommand(CLI::App& root, CommandRunner& runner);
+void addEvalCommand(CLI::App& root, CommandRunner& runner);
 
 }  // namespace ta::tools

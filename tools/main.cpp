@@ -44,6 +44,9 @@ int main(int argc, char** argv) {
   ta::tools::addExportCommand(app, runner);
   ta::tools::addCompactCommand(app, runner);
   ta::tools::addReportCommand(app, runner);
+  ta::tools::addTrainCommand(app, runner);
+  ta::tools::addClassifyCommand(app, runner);
+  ta::tools::addEvalCommand(app, runner);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
