@@ -200,6 +200,22 @@ async function main() {
   });
   check('the map is drawn (hillshade and footprints)', mapDrawn > 20, `${mapDrawn} colours`);
 
+  // The submaps are classified at ingest, so the per-cell class map is there:
+  // its toggle shows, and turning it on draws the cells the API answered.
+  const extent = await page.evaluate(() => window.atlasViewer.map.extent());
+  const bbox = [extent.x0, extent.y0, extent.x1, extent.y1].map((v) => v.toFixed(3)).join(',');
+  const cellsAnswer = await (await fetch(`${url}/v1/classification?bbox=${bbox}`, {
+    headers: { authorization: `Bearer ${operator}` },
+  })).json();
+  const observed = cellsAnswer.cells ? cellsAnswer.cells.observed_cells : 0;
+  await page.waitForSelector('#l-cells-label:not([hidden])', { timeout: 20000 }).catch(() => {});
+  const toggleShown = await page.isVisible('#l-cells-label');
+  if (toggleShown) await page.check('#l-cells');
+  const drawnCells = await page.evaluate(() => (window.atlasViewer.map.cells || []).length);
+  check(`the class-map layer shows the API's observed cells (${observed})`,
+    observed > 0 && toggleShown && drawnCells === observed && (await page.isChecked('#l-cells')),
+    `toggle ${toggleShown}, ${drawnCells} drawn`);
+
   // Click the footprint of the first submap, at its centre (nearest its pose).
   const target = await page.evaluate(() => {
     const { map, state } = window.atlasViewer;

@@ -23,24 +23,24 @@ test('an ESRI grid reads with its north row first, nodata as NaN and xllcenter s
   assert.throws(() => parseEsriAscii('hello'), /header/);
 });
 
-test('a class map reads from a grid of names or indices, and from a list of cells', () => {
-  const grid = classCells({ x0_m: 10, y0_m: 20, cell_m: 0.5, ncols: 2, nrows: 2, classes: ['flat', null, 2, 'hill'] });
+test('a class map reads from the ClassMap grid of GET /v1/classification, row 0 the southmost', () => {
+  const grid = classCells({
+    origin_m: [10, 20], cell_m: 0.5, width: 2, height: 2, legend: ['flat', 'hill', 'obstacles'],
+    classes: [0, null, 2, 1], probabilities: [[0.9, 0.05, 0.05], null, [0.1, 0.1, 0.8], [0.2, 0.7, 0.1]],
+  });
   assert.deepEqual(grid, [
-    { x0: 10, y0: 20, x1: 10.5, y1: 20.5, cls: 'flat' },
-    { x0: 10, y0: 20.5, x1: 10.5, y1: 21, cls: 'obstacles' },
-    { x0: 10.5, y0: 20.5, x1: 11, y1: 21, cls: 'hill' },
-  ]);
-  const list = classCells([{ x_m: 1, y_m: 2, cell_m: 2, class: 'hill' }, { min: [0, 0], max: [1, 1], class: { name: 'flat' } }]);
-  assert.deepEqual(list, [
-    { x0: 0, y0: 1, x1: 2, y1: 3, cls: 'hill' },
-    { x0: 0, y0: 0, x1: 1, y1: 1, cls: 'flat' },
+    { x0: 10, y0: 20, x1: 10.5, y1: 20.5, cls: 'flat', p: [0.9, 0.05, 0.05] },
+    { x0: 10, y0: 20.5, x1: 10.5, y1: 21, cls: 'obstacles', p: [0.1, 0.1, 0.8] },
+    { x0: 10.5, y0: 20.5, x1: 11, y1: 21, cls: 'hill', p: [0.2, 0.7, 0.1] },
   ]);
 });
 
-test('no class map is drawn from null, from a grid of the wrong size or from unknown classes', () => {
+test('no class map is drawn from null, from a grid of the wrong size, unknown classes or no observed cell', () => {
   assert.equal(classCells(null), null);
-  assert.equal(classCells({ x0_m: 0, y0_m: 0, cell_m: 1, ncols: 2, nrows: 2, classes: ['flat'] }), null);
-  assert.equal(classCells([{ x: 0, y: 0, size: 1, class: 'lava' }]), null);
+  assert.equal(classCells({ origin_m: [0, 0], cell_m: 1, width: 2, height: 2, classes: [0] }), null);
+  assert.equal(classCells({ origin_m: [0, 0], cell_m: 1, width: 1, height: 1, classes: [7] }), null);
+  assert.equal(classCells({ origin_m: [0, 0], cell_m: 1, width: 1, height: 1, classes: [null] }), null);
+  assert.equal(classCells({ origin_m: [0, 0], cell_m: 0, width: 1, height: 1, classes: [0] }), null);
   assert.equal(classCells('cells'), null);
 });
 
