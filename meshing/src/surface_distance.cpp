@@ -17,149 +17,34 @@
 #include <numeric>
 #include <vector>
 
-#include <CGAL/Simple_cartesian.h>
+#include "triangle_bvh.hpp"
 
 namespace ta {
 namespace {
 
-using Kernel = CGAL::Simple_cartesian<double>;
-using Point = Kernel::Point_3;
+using bvh::Item;
+using bvh::Kernel;
+using bvh::Point;
 using V3 = Eigen::Vector3d;
 
-constexpr std::uint32_t kLeafSize = 4;
-
-struct Box {
-  std::array<double, 3> lo{}, hi{};
-  double squaredDistance(const Point& p) const {
-    double d = 0;
-    for (int k = 0; k < 3; ++k) {
-      const double e = p[k] < lo[k] ? lo[k] - p[k] : (p[k] > hi[k] ? p[k] - hi[k] : 0.0);
-      d += e * e;
-    }
-    return d;
-  }
-};
-
-// A triangle of `to`; degenerate ones are their edges (CGAL's triangle
-// distance promises nothing for them).
-struct Item {
-  Kernel::Triangle_3 triangle;
-  bool degenerate = false;
-  double squaredDistance(const Point& p) const {
-    if (!degenerate) return CGAL::squared_distance(p, triangle);
-    double d = std::numeric_limits<double>::infinity();
-    for (int k = 0; k < 3; ++k) {
-      const Kernel::Segment_3 s(triangle[k], triangle[(k + 1) % 3]);
-      d = std::min(d, s.is_degenerate() ? CGAL::squared_distance(p, s.source()) : CGAL::squared_distance(p, s));
-    }
-    return d;
-  }
-};
-
-struct Node {
-  Box box;
-  std::uint32_t first = 0;  // leaf: first item; inner: left child (right is left + 1)
-  std::uint32_t count = 0;  // leaf: item count; inner: 0
-};
-
-// Nearest-triangle queries over `to`, a median-split bounding-volume tree.
+// Nearest-triangle queries over `to`.
 class Nearest {
  public:
-  explicit Nearest(std::vector<Item> items) : items_(std::move(items)) {
-    boxes_.reserve(items_.size());
-    for (const auto& it : items_) {
-      Box b;
-      for (int k = 0; k < 3; ++k) {
-        b.lo[k] = std::min({it.triangle[0][k], it.triangle[1][k], it.triangle[2][k]});
-        b.hi[k] = std::max({it.triangle[0][k], it.triangle[1][k], it.triangle[2][k]});
-      }
-      boxes_.push_back(b);
-    }
-    order_.resize(items_.size());
-    std::iota(order_.begin(), order_.end(), 0u);
-    nodes_.emplace_back();
-    build(0, 0, static_cast<std::uint32_t>(items_.size()));
-  }
+  explicit Nearest(std::vector<Item> items) : items_(std::move(items)), tree_(items_) {}
+  Nearest(const Nearest&) = delete;
+  Nearest& operator=(const Nearest&) = delete;
 
   const Item& item(std::uint32_t i) const { return items_[i]; }
 
   // Exact squared distance to the nearest triangle; `hint` is where the
   // search starts and receives the nearest one.
   double query(const Point& p, std::uint32_t& hint) const {
-    double best = items_[hint].squaredDistance(p);
-    std::uint32_t stack[64];
-    int top = 0;
-    stack[top++] = 0;
-    while (top > 0) {
-      const Node& n = nodes_[stack[--top]];
-      if (n.box.squaredDistance(p) >= best) continue;
-      if (n.count > 0) {
-        for (std::uint32_t i = n.first; i < n.first + n.count; ++i) {
-          const double d = items_[order_[i]].squaredDistance(p);
-          if (d < best) {
-            best = d;
-            hint = order_[i];
-          }
-        }
-        continue;
-      }
-      const double dl = nodes_[n.first].box.squaredDistance(p);
-      const double dr = nodes_[n.first + 1].box.squaredDistance(p);
-      if (dl < dr) {
-        if (dr < best) stack[top++] = n.first + 1;
-        if (dl < best) stack[top++] = n.first;
-      } else {
-        if (dl < best) stack[top++] = n.first;
-        if (dr < best) stack[top++] = n.first + 1;
-      }
-    }
-    return best;
+    return tree_.squaredDistance(p, items_[hint].squaredDistance(p), hint, 0.0);
   }
 
  private:
-  void build(std::uint32_t node, std::uint32_t begin, std::uint32_t end) {
-    Box box = boxes_[order_[begin]];
-    Box centres;
-    centres.lo.fill(std::numeric_limits<double>::infinity());
-    centres.hi.fill(-std::numeric_limits<double>::infinity());
-    for (std::uint32_t i = begin; i < end; ++i) {
-      const Box& b = boxes_[order_[i]];
-      for (int k = 0; k < 3; ++k) {
-        box.lo[k] = std::min(box.lo[k], b.lo[k]);
-        box.hi[k] = std::max(box.hi[k], b.hi[k]);
-        const double c = 0.5 * (b.lo[k] + b.hi[k]);
-        centres.lo[k] = std::min(centres.lo[k], c);
-        centres.hi[k] = std::max(centres.hi[k], c);
-      }
-    }
-    nodes_[node].box = box;
-    if (end - begin <= kLeafSize) {
-      nodes_[node].first = begin;
-      nodes_[node].count = end - begin;
-      return;
-    }
-    int axis = 0;
-    for (int k = 1; k < 3; ++k) {
-      if (centres.hi[k] - centres.lo[k] > centres.hi[axis] - centres.lo[axis]) axis = k;
-    }
-    const std::uint32_t mid = begin + (end - begin) / 2;
-    std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
-                     [&](std::uint32_t a, std::uint32_t b) {
-                       return boxes_[a].lo[axis] + boxes_[a].hi[axis] < boxes_[b].lo[axis] + boxes_[b].hi[axis];
-                     });
-    const auto left = static_cast<std::uint32_t>(nodes_.size());
-    nodes_.emplace_back();
-    nodes_.emplace_back();
-    nodes_[node].first = left;
-    nodes_[node].count = 0;
-    build(left, begin, mid);
-    build(left + 1, mid, end);
-  }
-
-  std::vector<Item> items_;
-  std::vector<Box> boxes_;
-  std::vector<std::uint32_t> order_;
-  std::vector<Node> nodes_;
+  std::vector<Item> items_;  // before tree_, which refers to it
+  bvh::TriangleBvh tree_;
 };
 
 Point toPoint(const V3& p) { return {p.x(), p.y(), p.z()}; }
