@@ -3,7 +3,15 @@
 // published values (../shared/paper-figures.md, Rekleitis et al. 2007):
 //   report.md                   Table 1, Table 2, Fig. 6 shares, Fig. 7 notes
 //   fig6_slopes_<target>.svg    slope histogram, full resolution vs each target
-//   fig7_<y>_vs_<x>.svg         the three scatter plots, one colour per class
+//   fig7_<y>_vs_<x>.svg         the three scatter plots, one colour per class,
+//                               over the decision regions of the class model
+//   class_map.svg               (--db) the per-cell class map over the DEM
+//
+// Decision regions: the class the model (--model, else the atlas's active
+// model for --db, else the shipped default) gives each point of the plot's
+// plane, with every other feature at its training mean: a slice through the
+// model's 16-dimensional space, so a scan may sit in a region of another
+// colour and still be classified right by its other features.
 //
 // Table 1 re-meshes every scan at 75/80/90/95 % under 1.5 cm (for an atlas:
 // every submap whose raw scan is still kept; the others are counted and left
@@ -37,6 +45,7 @@
 #include "progress.hpp"
 #include "scan_files.hpp"
 #include "svg_plot.hpp"
+#include "ta/meshing/classify.hpp"
 #include "ta/meshing/decimation_table.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/storage/atlas.hpp"
@@ -51,6 +60,7 @@ struct ReportOptions {
   std::string db;
   fs::path campaign;
   fs::path out;
+  fs::path model;  // for the decision regions; empty: the atlas's or the default
   unsigned threads = 0;
 };
 
@@ -275,17 +285,18 @@ struct ScatterSpec {
   const char* y_label;
   double (*x)(const ScanStatistics&);
   double (*y)(const ScanStatistics&);
+  int x_feature, y_feature;  // the same two, as indices into scanFeatureNames()
 };
 const ScatterSpec kScatters[3] = {
     {"fig7_coverage_vs_mean_slope.svg", "Effective area vs mean slope (cf. Fig. 7)", "mean slope (deg)",
      "effective area: coverage (%)", [](const ScanStatistics& s) { return s.mean_slope_deg; },
-     [](const ScanStatistics& s) { return s.coverage_pct; }},
+     [](const ScanStatistics& s) { return s.coverage_pct; }, 5, 4},
     {"fig7_total_vs_effective_area.svg", "Total area vs effective area (cf. Fig. 7)", "effective area: coverage (%)",
      "total area (m²)", [](const ScanStatistics& s) { return s.coverage_pct; },
-     [](const ScanStatistics& s) { return s.total_area_m2; }},
+     [](const ScanStatistics& s) { return s.total_area_m2; }, 4, 3},
     {"fig7_depth_of_field_vs_perimeter.svg", "Depth of field vs perimeter (cf. Fig. 7)", "perimeter (m)",
      "depth of field (m)", [](const ScanStatistics& s) { return s.perimeter_m; },
-     [](const ScanStatistics& s) { return s.effective_range_m; }},
+     [](const ScanStatistics& s) { return s.effective_range_m; }, 0, 2},
 };
 
 // One scatter plot, a series per class (and one for unlabelled entries).
@@ -318,11 +329,131 @@ Status writeScatter(const fs::path& out, const ScatterSpec& spec, const std::vec
     if (auto grid = regions(spec, xr, yr)) {
       plot.setXRange(xr.first, xr.second);
       plot.setYRange(yr.first, yr.second);
-      plot.setBackground(std::move(*grid));
+      plot.addBackground(std::move(*grid));
     }
   }
-  plot.setNote(std::to_string(entries.size()) + " scans; colour: stored class, else the campaign label");
+  plot.setNote(std::to_string(entries.size()) + " scans; colour: stored class, else the campaign label" +
+               (regions ? "; background: the model's class, other features at their training means" : ""));
   return writeFile(out / spec.file, plot.svg());
+}
+
+// The decision regions of `model` on a scatter plot's plane: a 64 x 48 grid
+// of the most probable class, the other features at their training means.
+RegionsFor decisionRegions(const TerrainModel& model) {
+  return [&model](const ScatterSpec& spec, std::pair<double, double> xr,
+                  std::pair<double, double> yr) -> std::optional<ColourGrid> {
+    const Classifier& c = model.scan;
+    const auto f = static_cast<Eigen::Index>(c.features.size());
+    if (spec.x_feature >= f || spec.y_feature >= f || c.mean.size() != f) return std::nullopt;
+    ColourGrid g;
+    g.nx = 64, g.ny = 48;
+    g.x0 = xr.first, g.y0 = yr.first;
+    g.dx = (xr.second - xr.first) / static_cast<double>(g.nx);
+    g.dy = (yr.second - yr.first) / static_cast<double>(g.ny);
+    g.colours = classColours();
+    g.cells.resize(g.nx * g.ny);
+    Eigen::VectorXd x = c.mean;
+    for (std::size_t j = 0; j < g.ny; ++j) {
+      for (std::size_t i = 0; i < g.nx; ++i) {
+        x[spec.x_feature] = g.x0 + (static_cast<double>(i) + 0.5) * g.dx;
+        x[spec.y_feature] = g.y0 + (static_cast<double>(j) + 0.5) * g.dy;
+        g.cells[j * g.nx + i] = static_cast<int>(mostProbable(classProbabilities(c, x)));
+      }
+    }
+    return g;
+  };
+}
+
+// The model the decision regions are drawn for: --model, else the atlas's
+// active model (none: no regions), else the shipped default.
+Result<std::optional<TerrainModel>> reportModel(const ReportOptions& o, storage::Atlas* atlas) {
+  if (!o.model.empty()) {
+    std::ifstream in(o.model, std::ios::binary);
+    if (!in) return Error::notFound(o.model.string(), "cannot open the model file");
+    const std::string text{std::istreambuf_iterator<char>(in), {}};
+    auto model = parseTerrainModel(text);
+    if (!model.ok()) return Error::invalid(o.model.string(), model.error().where + ": " + model.error().detail);
+    return std::optional<TerrainModel>(std::move(*model));
+  }
+  if (atlas) {
+    TA_ASSIGN_OR_RETURN(auto active, atlas->activeTerrainModel());
+    if (!active) return std::optional<TerrainModel>();
+    return std::optional<TerrainModel>(std::move(active->model));
+  }
+  TA_ASSIGN_OR_RETURN(auto model, defaultTerrainModel());
+  return std::optional<TerrainModel>(std::move(model));
+}
+
+// class_map.svg: the coarse DEM in grey levels (where the atlas has one)
+// under the per-cell class map of every submap (cells at the model's size,
+// 60 % opaque). Returns the file name, or nothing when the atlas has no
+// submap and no DEM.
+Result<std::optional<std::string>> writeClassMap(const fs::path& out, storage::Atlas& atlas) {
+  TA_ASSIGN_OR_RETURN(const auto summary, atlas.summary());
+  TA_ASSIGN_OR_RETURN(const auto dem, atlas.dem());
+  Box3 box = summary.extent_w;
+  if (dem) {
+    box.min_m.x() = std::min(box.min_m.x(), dem->x0_m), box.min_m.y() = std::min(box.min_m.y(), dem->y0_m);
+    box.max_m.x() = std::max(box.max_m.x(), dem->x0_m + dem->cell_m * static_cast<double>(dem->ncols));
+    box.max_m.y() = std::max(box.max_m.y(), dem->y0_m + dem->cell_m * static_cast<double>(dem->nrows));
+  }
+  if (!(box.min_m.x() < box.max_m.x() && box.min_m.y() < box.max_m.y())) return std::optional<std::string>();
+  const double w_m = box.max_m.x() - box.min_m.x(), h_m = box.max_m.y() - box.min_m.y();
+  // Equal scales on both axes: the plot's area is sized to the site's shape.
+  const int width_px = 900;
+  const int height_px = std::clamp(static_cast<int>(120 + (width_px - 130) * h_m / w_m), 240, 1200);
+  SvgPlot plot("Class map of the site over the coarse DEM", "x east (m)", "y north (m)", width_px, height_px);
+  plot.setXRange(box.min_m.x(), box.max_m.x());
+  plot.setYRange(box.min_m.y(), box.max_m.y());
+  if (dem) {
+    ColourGrid g;
+    g.x0 = dem->x0_m, g.y0 = dem->y0_m, g.dx = g.dy = dem->cell_m;
+    g.nx = dem->ncols, g.ny = dem->nrows;
+    g.opacity = 1.0;
+    float lo = 1e30f, hi = -1e30f;
+    for (const float z : dem->heights_m) {
+      if (std::isfinite(z)) lo = std::min(lo, z), hi = std::max(hi, z);
+    }
+    constexpr int kLevels = 16;
+    for (int k = 0; k < kLevels; ++k) {
+      const int v = 90 + (230 - 90) * k / (kLevels - 1);
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "#%02x%02x%02x", v, v, v);
+      g.colours.push_back(hex);
+    }
+    g.cells.resize(g.nx * g.ny, -1);
+    for (std::size_t i = 0; i < g.cells.size() && i < dem->heights_m.size(); ++i) {
+      const float z = dem->heights_m[i];
+      if (!std::isfinite(z)) continue;
+      const double t = hi > lo ? (z - lo) / (hi - lo) : 0.5;
+      g.cells[i] = std::clamp(static_cast<int>(t * kLevels), 0, kLevels - 1);
+    }
+    plot.addBackground(std::move(g));
+  }
+  std::size_t observed = 0;
+  if (summary.submaps > 0) {
+    storage::ClassMapQuery q;
+    q.region.box = summary.extent_w;
+    auto answer = atlas.classMap(q);
+    if (!answer.ok()) return answer.error();
+    const ClassMap& m = answer->map;
+    ColourGrid g;
+    g.x0 = m.grid.x0_m, g.y0 = m.grid.y0_m, g.dx = g.dy = m.grid.cell_m;
+    g.nx = m.grid.cols, g.ny = m.grid.rows;
+    g.opacity = 0.6;
+    g.colours = classColours();
+    g.cells.assign(m.classes.begin(), m.classes.end());  // kUnobservedCell (-1) draws nothing
+    observed = m.observed_cells;
+    plot.addBackground(std::move(g));
+  }
+  for (int c = 0; c < kTerrainClassCount; ++c) {
+    plot.addPoints(terrainClassName(static_cast<TerrainClass>(c)), classColours()[static_cast<std::size_t>(c)], {});
+  }
+  plot.setNote(std::to_string(summary.submaps) + " submaps, " + std::to_string(observed) +
+               " classified cells (the newest submap wins a cell)" + (dem ? "; grey: DEM height" : "; no DEM"));
+  const std::string file = "class_map.svg";
+  TA_RETURN_IF_ERROR(writeFile(out / file, plot.svg()));
+  return std::optional<std::string>(file);
 }
 
 // The representative entry of each class (rule in the file comment).
@@ -358,7 +489,8 @@ std::array<std::optional<std::size_t>, kTerrainClassCount> representatives(const
   return out;
 }
 
-Result<std::string> writeReport(const fs::path& out, const ReportData& data, const RegionsFor& regions) {
+Result<std::string> writeReport(const fs::path& out, const ReportData& data, const RegionsFor& regions,
+                                 const std::optional<std::string>& class_map) {
   std::string md;
   md += "# Terrain modelling report\n\n";
   md += "Source: " + data.source + ". Published values: Rekleitis et al., \"Terrain Modelling for Planetary "
@@ -470,6 +602,16 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
     TA_RETURN_IF_ERROR(writeScatter(out, spec, data.entries, regions));
     md += std::string("![") + spec.title + "](" + spec.file + ")\n";
   }
+  if (regions) {
+    md += "\nBehind the points: the class the model gives each point of the plot's plane, every other feature "
+          "at its training mean (a slice through the model's feature space, so a scan can lie in another "
+          "class's region and still be classified right by its other features).\n";
+  }
+  if (class_map) {
+    md += "\n## Class map\n\nThe class of each ground cell from the submaps covering it, the newest winning, "
+          "over the coarse DEM (beyond the source work, which gave one class per scan).\n\n";
+    md += "![class map](" + *class_map + ")\n";
+  }
   TA_RETURN_IF_ERROR(writeFile(out / "report.md", md));
   return (out / "report.md").string();
 }
@@ -492,7 +634,22 @@ int runReport(const ReportOptions& o) {
   std::error_code ec;
   fs::create_directories(o.out, ec);
   if (ec) return reportError(Error::io(o.out.string(), ec.message()));
-  auto written = writeReport(o.out, *data, {});
+  std::unique_ptr<storage::Atlas> atlas;
+  if (!o.db.empty()) {
+    auto opened = storage::Atlas::open(o.db, {.create = false, .read_only = true});
+    if (!opened.ok()) return reportError(opened.error());
+    atlas = std::move(*opened);
+  }
+  auto model = reportModel(o, atlas.get());
+  if (!model.ok()) return reportError(model.error());
+  std::optional<std::string> class_map;
+  if (atlas) {
+    auto file = writeClassMap(o.out, *atlas);
+    if (!file.ok()) return reportError(file.error());
+    class_map = std::move(*file);
+  }
+  const RegionsFor regions = *model ? decisionRegions(**model) : RegionsFor{};
+  auto written = writeReport(o.out, *data, regions, class_map);
   if (!written.ok()) return reportError(written.error());
   std::printf("wrote %s (%zu scans; Table 1 over %zu)\n", written->c_str(), data->entries.size(), data->table1.scans);
   return 0;
@@ -507,12 +664,17 @@ void addReportCommand(CLI::App& root, CommandRunner& runner) {
       "report",
       "The source work's Table 1 (decimation at 75/80/90/95 %, 1.5 cm), Table 2 (a representative scan per class), "
       "Fig. 6 (slope histograms per target) and Fig. 7 (scatter plots of the statistics) for an atlas or a "
-      "simulated campaign, beside the published values: report.md and SVG pictures in --out.");
+      "simulated campaign, beside the published values, with the class model's decision regions and (for an atlas) "
+      "the per-cell class map over the DEM: report.md and SVG pictures in --out.");
   cmd->app = app;
   app->allow_extras();
   app->add_option("--db", o.db, "The atlas to report on (read-only)")->type_name("ATLAS");
   app->add_option("--campaign", o.campaign, "A campaign folder (scans with sidecars) to report on")->type_name("DIR");
   app->add_option("--out", o.out, "Folder for report.md and the pictures (created; required)")->type_name("DIR");
+  app->add_option("--model", o.model,
+                  "Class model (JSON, from atlas train --out) whose decision regions the Fig. 7 plots show; "
+                  "default: the atlas's active model, or the shipped default for a campaign")
+      ->type_name("MODEL.json");
   addNumber(*app, cmd->flags, "--threads", "threads", o.threads, "Meshing threads for Table 1; 0 = one per core");
   app->callback([cmd, &runner] {
     runner = runnerFor(finishUsage(*cmd), [cmd] { return runReport(cmd->options); });

@@ -73,7 +73,7 @@ void SvgPlot::addBars(const std::string& label, const std::string& colour, const
   series_.push_back({label, colour, {}, bars});
 }
 
-void SvgPlot::setBackground(ColourGrid grid) { background_ = std::move(grid); }
+void SvgPlot::addBackground(ColourGrid grid) { backgrounds_.push_back(std::move(grid)); }
 void SvgPlot::setNote(std::string note) { note_ = std::move(note); }
 
 std::pair<double, double> SvgPlot::range(bool x) const {
@@ -118,8 +118,7 @@ std::string SvgPlot::svg() const {
   o += "<defs><clipPath id=\"plot\"><rect x=\"" + num(kLeft) + "\" y=\"" + num(kTop) + "\" width=\"" + num(pw) +
        "\" height=\"" + num(ph) + "\"/></clipPath></defs>\n";
 
-  if (background_) {
-    const ColourGrid& g = *background_;
+  for (const ColourGrid& g : backgrounds_) {
     o += "<g clip-path=\"url(#plot)\" fill-opacity=\"" + num(g.opacity) + "\">\n";
     for (std::size_t j = 0; j < g.ny; ++j) {
       for (std::size_t i = 0; i < g.nx; ++i) {

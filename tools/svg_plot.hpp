@@ -44,9 +44,10 @@ class SvgPlot {
     double x0 = 0, x1 = 0, height = 0;
   };
   void addBars(const std::string& label, const std::string& colour, const std::vector<Bar>& bars);
-  // Drawn first, under the grid lines and data; cells outside the axis
+  // A layer drawn under the grid lines and data, after the layers added
+  // before it (a DEM, then class cells over it); cells outside the axis
   // ranges are clipped.
-  void setBackground(ColourGrid grid);
+  void addBackground(ColourGrid grid);
   // A line of small text under the plot (a source, a note).
   void setNote(std::string note);
 
@@ -65,7 +66,7 @@ class SvgPlot {
   int width_, height_;
   std::optional<std::pair<double, double>> x_range_, y_range_;
   std::vector<Series> series_;
-  std::optional<ColourGrid> background_;
+  std::vector<ColourGrid> backgrounds_;
 };
 
 // Colours of the three terrain classes (flat, hill, obstacles) in every

@@ -28,8 +28,9 @@ std::string textOf(const std::filesystem::path& p) {
   return {std::istreambuf_iterator<char>(in), {}};
 }
 
-// Checks the report folder: tables, and `points` scatter points per Fig. 7 plot.
-void checkReport(const std::filesystem::path& out, std::size_t points) {
+// Checks the report folder: tables, and `points` scatter points per Fig. 7
+// plot over the model's decision regions; for an atlas, the class map.
+void checkReport(const std::filesystem::path& out, std::size_t points, bool atlas) {
   const std::string md = textOf(out / "report.md");
   INFO(md);
   CHECK_THAT(md, Catch::Contains("| | original | target 75 % | target 80 % | target 90 % | target 95 % |"));
@@ -48,10 +49,15 @@ void checkReport(const std::filesystem::path& out, std::size_t points) {
     if (problem) FAIL_CHECK(*problem);
     CHECK(md.find(entry.path().filename().string()) != std::string::npos);  // linked from report.md
     const std::string name = entry.path().filename().string();
-    if (name.rfind("fig7_", 0) == 0) CHECK(countOf(svg, "<circle class=\"point\"") == points);
+    if (name.rfind("fig7_", 0) == 0) {
+      CHECK(countOf(svg, "<circle class=\"point\"") == points);
+      CHECK(countOf(svg, "<rect class=\"region\"") == 64 * 48);  // the default model's regions
+    }
+    if (name == "class_map.svg") CHECK(countOf(svg, "<rect class=\"region\"") > 0);
     if (name.rfind("fig6_", 0) == 0) CHECK(countOf(svg, "<rect class=\"bar\"") == 2 * 18);
   }
-  CHECK(svgs == 4 + 3);
+  CHECK(svgs == 4 + 3 + (atlas ? 1 : 0));
+  CHECK(std::filesystem::exists(out / "class_map.svg") == atlas);
 }
 
 }  // namespace
@@ -69,7 +75,7 @@ TEST_CASE("atlas report writes the paper's tables and well-formed pictures for a
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   CHECK_THAT(run.output, Catch::Contains("(6 scans; Table 1 over 6)"));
-  checkReport(out, 6);
+  checkReport(out, 6, false);
 
   const std::string db = (dir.path() / "a.db").string();
   REQUIRE(exitCode(runAtlas({"ingest", campaign.string(), "--db", db}, kTimeout)) == 0);
@@ -77,7 +83,7 @@ TEST_CASE("atlas report writes the paper's tables and well-formed pictures for a
   const auto from_db = runAtlas({"report", "--db", db, "--out", out_db.string()}, kTimeout);
   INFO(from_db.output);
   REQUIRE(exitCode(from_db) == 0);
-  checkReport(out_db, 6);
+  checkReport(out_db, 6, true);
 }
 
 TEST_CASE("atlas report refuses bad usage with exit 2 and writes nothing") {

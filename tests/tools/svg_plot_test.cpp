@@ -15,7 +15,7 @@ TEST_CASE("an SVG plot is well-formed, escapes its text and draws one element pe
   grid.x0 = 0, grid.y0 = 0, grid.dx = 2, grid.dy = 2, grid.nx = 2, grid.ny = 2;
   grid.cells = {0, 1, -1, 2};  // one cell left empty
   grid.colours = ta::tools::classColours();
-  plot.setBackground(grid);
+  plot.addBackground(grid);
   plot.setNote("a < b");
   const std::string svg = plot.svg();
   const auto problem = ta::test::xmlProblem(svg);
