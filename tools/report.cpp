@@ -391,7 +391,7 @@ Result<std::optional<TerrainModel>> reportModel(const ReportOptions& o, storage:
 Result<std::optional<std::string>> writeClassMap(const fs::path& out, storage::Atlas& atlas) {
   TA_ASSIGN_OR_RETURN(const auto summary, atlas.summary());
   TA_ASSIGN_OR_RETURN(const auto dem, atlas.dem());
-  Box3 box = summary.extent_w;
+  storage::Box3 box = summary.extent_w;
   if (dem) {
     box.min_m.x() = std::min(box.min_m.x(), dem->x0_m), box.min_m.y() = std::min(box.min_m.y(), dem->y0_m);
     box.max_m.x() = std::max(box.max_m.x(), dem->x0_m + dem->cell_m * static_cast<double>(dem->ncols));
