@@ -332,8 +332,8 @@ Status writeScatter(const fs::path& out, const ScatterSpec& spec, const std::vec
       plot.addBackground(std::move(*grid));
     }
   }
-  plot.setNote(std::to_string(entries.size()) + " scans; colour: stored class, else the campaign label" +
-               (regions ? "; background: the model's class, other features at their training means" : ""));
+  plot.setNote(std::to_string(entries.size()) + " scans, coloured by stored class, else campaign label" +
+               (regions ? "; behind: the model's class (rest at training means)" : ""));
   return writeFile(out / spec.file, plot.svg());
 }
 
