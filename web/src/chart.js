@@ -28,14 +28,17 @@ export function drawHistogram(svg, histogram, full) {
   const fullValues = full && full.area_fraction && full.area_fraction.length === values.length ? full.area_fraction : null;
   const n = values.length;
   const peak = Math.max(...values, ...(fullValues || [0]), 1e-9);
-  const ymax = Math.min(1, Math.ceil(peak * 10) / 10);
+  // Round ticks: the smallest step that needs at most five of them.
+  const step = [0.02, 0.05, 0.1, 0.2, 0.25].find((t) => peak / t <= 5) ?? 0.25;
+  const ticks = Math.max(1, Math.ceil(peak / step - 1e-9));
+  const ymax = ticks * step;
   const pw = W - left - right;
   const ph = H - top - bottom;
   const bw = pw / n;
   const y = (v) => top + ph - (v / ymax) * ph;
 
-  for (let k = 0; k <= 4; ++k) {
-    const v = (ymax * k) / 4;
+  for (let k = 0; k <= ticks; ++k) {
+    const v = k * step;
     svg.append(el('line', { x1: left, x2: W - right, y1: y(v), y2: y(v) }));
     svg.append(el('text', { x: left - 3, y: y(v) + 3, 'text-anchor': 'end' }, `${Math.round(v * 100)}%`));
   }

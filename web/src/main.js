@@ -44,6 +44,7 @@ const view = new MeshView($('view3d'));
 
 function say(text, { error = false } = {}) {
   $('message').textContent = text || '';
+  $('message').classList.toggle('error', error);
   state.errorShown = error && Boolean(text);
 }
 

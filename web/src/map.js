@@ -292,10 +292,14 @@ export class SiteMap {
     const [ax, ay] = this.toScreen(f.x0, f.y1);
     const [bx, by] = this.toScreen(f.x1, f.y0);
     const colour = CLASS_COLOURS[classOf(s)];
-    ctx.globalAlpha = selected ? 0.3 : 0.07;
-    ctx.fillStyle = colour;
-    ctx.fillRect(ax, ay, bx - ax, by - ay);
-    ctx.globalAlpha = selected ? 1 : 0.55;
+    // Unselected footprints are outlines only: a campaign's dozens overlap,
+    // and fills would pile up into a veil over the hillshade.
+    if (selected) {
+      ctx.globalAlpha = 0.18;
+      ctx.fillStyle = colour;
+      ctx.fillRect(ax, ay, bx - ax, by - ay);
+    }
+    ctx.globalAlpha = selected ? 1 : 0.45;
     ctx.strokeStyle = selected ? '#ffffff' : colour;
     ctx.lineWidth = selected ? 2 : 1;
     ctx.strokeRect(ax + 0.5, ay + 0.5, bx - ax, by - ay);
