@@ -65,12 +65,7 @@ std::string etag(std::int64_t id, std::int64_t version) {
   return "\"" + std::to_string(id) + "-" + std::to_string(version) + "\"";
 }
 
-std::string headerOf(const api::Response& r, const std::string& name) {
-  for (const auto& [k, v] : r.headers) {
-    if (k == name) return v;
-  }
-  return {};
-}
+using ta::test::headerOf;
 
 storage::DemGrid smallGrid(float base) {
   storage::DemGrid g;

@@ -76,6 +76,14 @@ struct AdminHarness : ApiHarness {
 };
 
 // The problem+json body of a response, checked to be one with `status`.
+// The value of response header `name`, or "" when it is absent.
+inline std::string headerOf(const api::Response& r, const std::string& name) {
+  for (const auto& [k, v] : r.headers) {
+    if (k == name) return v;
+  }
+  return {};
+}
+
 inline nlohmann::json problemOf(const api::Response& r, int status) {
   INFO(r.status << " " << r.body);
   REQUIRE(r.status == status);

@@ -13,12 +13,7 @@ using ta::test::problemOf;
 
 namespace {
 
-std::string headerOf(const ta::api::Response& r, const std::string& name) {
-  for (const auto& [k, v] : r.headers) {
-    if (k == name) return v;
-  }
-  return {};
-}
+using ta::test::headerOf;
 
 // 3 x 2 cells with a nodata hole and heights that need every digit.
 ta::storage::DemGrid holedGrid() {

@@ -23,12 +23,7 @@ bool contains(const json& list, const std::string& name) {
   return false;
 }
 
-std::string headerOf(const api::Response& r, const std::string& name) {
-  for (const auto& [k, v] : r.headers) {
-    if (k == name) return v;
-  }
-  return {};
-}
+using ta::test::headerOf;
 
 }  // namespace
 

@@ -44,12 +44,7 @@ struct Bundle {
   }
 };
 
-std::string headerOf(const ta::api::Response& r, const std::string& name) {
-  for (const auto& [k, v] : r.headers) {
-    if (k == name) return v;
-  }
-  return {};
-}
+using ta::test::headerOf;
 
 }  // namespace
 

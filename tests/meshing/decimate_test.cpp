@@ -74,7 +74,7 @@ double brutePointMeshDistance(const Eigen::Vector3f& pf, const Mesh& mesh) {
 }
 
 // Undirected boundary edges (one incident triangle).
-std::vector<std::pair<std::uint32_t, std::uint32_t>> boundaryEdges(const Mesh& mesh) {
+std::vector<std::pair<std::uint32_t, std::uint32_t>> boundaryEdgeList(const Mesh& mesh) {
   std::map<std::pair<std::uint32_t, std::uint32_t>, int> count;
   for (const auto& t : mesh.triangles) {
     for (int k = 0; k < 3; ++k) {
@@ -151,8 +151,8 @@ TEST_CASE("a hole's boundary moves no more than max_error_m") {
   const auto report = ta::decimate(mesh, {0.95, 0.015, 0.0});
   REQUIRE(report.ok());
   CHECK(report->achieved_ratio > 0.5);
-  const auto before = boundaryEdges(input);
-  const auto after = boundaryEdges(mesh);
+  const auto before = boundaryEdgeList(input);
+  const auto after = boundaryEdgeList(mesh);
   REQUIRE(!after.empty());
   // Every input boundary vertex lies within the bound of the final boundary...
   for (const auto& e : before) {

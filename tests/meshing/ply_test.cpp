@@ -11,6 +11,8 @@
 
 #include <catch2/catch.hpp>
 
+#include "support/same_bits.hpp"
+
 namespace {
 
 using ta::PlyEncoding;
@@ -60,7 +62,7 @@ std::string header(PlyEncoding e, const std::string& elements) {
   return std::string("ply\nformat ") + formatName(e) + " 1.0\n" + elements + "end_header\n";
 }
 
-bool sameBits(float a, float b) { return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b); }
+using ta::test::sameBits;
 
 PointCloud trickyCloud(bool with_intensity) {
   PointCloud cloud;

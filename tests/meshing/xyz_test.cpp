@@ -11,11 +11,13 @@
 
 #include <catch2/catch.hpp>
 
+#include "support/same_bits.hpp"
+
 namespace {
 
 using ta::PointCloud;
 
-bool sameBits(float a, float b) { return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b); }
+using ta::test::sameBits;
 
 ta::Error xyzError(const std::string& text) {
   auto r = ta::readXyz(text);

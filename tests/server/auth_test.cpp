@@ -15,7 +15,7 @@
 
 namespace {
 
-const std::string kAtlasd = TA_ATLASD_PATH;
+using ta::test::kAtlasd;
 using ta::test::addToken;
 
 std::string readAll(const std::filesystem::path& path) {

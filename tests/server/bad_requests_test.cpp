@@ -15,7 +15,7 @@ using Headers = std::vector<std::pair<std::string, std::string>>;
 
 namespace {
 
-const std::string kAtlasd = TA_ATLASD_PATH;
+using ta::test::kAtlasd;
 
 struct BadRequest {
   const char* what;

@@ -11,7 +11,7 @@
 
 namespace {
 
-const std::string kAtlasd = TA_ATLASD_PATH;
+using ta::test::kAtlasd;
 
 }  // namespace
 

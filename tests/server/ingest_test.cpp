@@ -25,7 +25,7 @@ using nlohmann::json;
 
 namespace {
 
-const std::string kAtlasd = TA_ATLASD_PATH;
+using ta::test::kAtlasd;
 
 ta::test::HttpReply push(ta::test::HttpClient& client, const ta::Scan& scan) {
   return client.request("PUT", "/v1/scans/" + scan.meta.scan_id.str(), ta::test::scanPushBody(scan),

@@ -10,6 +10,8 @@
 #include <utility>
 #include <vector>
 
+#include "sim/site_fixture.hpp"
+
 namespace {
 
 using ta::TerrainClass;
@@ -20,10 +22,7 @@ using ta::sim::SimulatedScan;
 using ta::sim::Site;
 using ta::sim::SurfaceKind;
 
-const Site& defaultSite() {
-  static const Site site = Site::build(ta::sim::SiteParams{}).value();
-  return site;
-}
+using ta::test::defaultSite;
 
 LidarParams smallScan(std::size_t points = 3000) {
   LidarParams p;

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/site_fixture.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/meshing/point_io.hpp"
 #include "ta/sim/dem.hpp"
@@ -20,10 +21,7 @@ using ta::TerrainClass;
 using ta::sim::Site;
 using ta::sim::SiteParams;
 
-const Site& defaultSite() {
-  static const Site site = Site::build(SiteParams{}).value();
-  return site;
-}
+using ta::test::defaultSite;
 
 // Rocks of `zone` cover this share of the region's ground (ellipse areas).
 double rockCoverage(const Site& site, TerrainClass zone, double area_m2) {

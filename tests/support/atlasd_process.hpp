@@ -16,6 +16,9 @@
 
 namespace ta::test {
 
+// The atlasd under test; server_tests defines TA_ATLASD_PATH (tests/CMakeLists.txt).
+inline const std::string kAtlasd = TA_ATLASD_PATH;
+
 // Where atlasd's log goes: the test's stderr by default, or a file the test
 // reads back (to check what is logged, and what never is).
 struct AtlasdLog {

@@ -17,7 +17,7 @@ using ta::test::runAtlas;
 
 namespace {
 
-constexpr std::chrono::seconds kTimeout{120};
+constexpr std::chrono::seconds kCliTimeout{120};
 
 }  // namespace
 
@@ -31,19 +31,19 @@ TEST_CASE("atlas ingest fills an atlas from a campaign folder that atlas check p
   REQUIRE(ta::sim::writeDem(ta::test::site(), 1.0, campaign).ok());
   const std::string db = (dir.path() / "a.db").string();
 
-  const auto first = runAtlas({"ingest", campaign.string(), "--db", db, "--target-ratio", "0.8"}, kTimeout);
+  const auto first = runAtlas({"ingest", campaign.string(), "--db", db, "--target-ratio", "0.8"}, kCliTimeout);
   INFO(first.output);
   CHECK(exitCode(first) == 0);
   CHECK_THAT(first.output, Catch::Contains("4 stored, 0 skipped"));
-  const auto dem = runAtlas({"dem", "import", (campaign / "dem.asc").string(), "--db", db}, kTimeout);
+  const auto dem = runAtlas({"dem", "import", (campaign / "dem.asc").string(), "--db", db}, kCliTimeout);
   CHECK(exitCode(dem) == 0);
-  const auto check = runAtlas({"check", "--db", db}, kTimeout);
+  const auto check = runAtlas({"check", "--db", db}, kCliTimeout);
   CHECK(exitCode(check) == 0);
   CHECK_THAT(check.output, Catch::Contains("ok (4 submaps, 4 raw scans checked, 0 problems)"));
-  const auto info = runAtlas({"info", "--db", db}, kTimeout);
+  const auto info = runAtlas({"info", "--db", db}, kCliTimeout);
   CHECK_THAT(info.output, Catch::Contains("submaps: 4\n") && Catch::Contains("dem: 60 x 30 cells of 1 m"));
 
-  const auto again = runAtlas({"ingest", campaign.string(), "--db", db}, kTimeout);
+  const auto again = runAtlas({"ingest", campaign.string(), "--db", db}, kCliTimeout);
   CHECK(exitCode(again) == 0);
   CHECK_THAT(again.output, Catch::Contains("0 stored, 4 skipped"));
 
@@ -60,18 +60,18 @@ TEST_CASE("atlas ingest fills an atlas from a campaign folder that atlas check p
 TEST_CASE("atlas ingest and dem import refuse bad usage and bad files with exit 2, naming the problem") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "a.db").string();
-  const auto no_db = runAtlas({"ingest", dir.path().string()}, kTimeout);
+  const auto no_db = runAtlas({"ingest", dir.path().string()}, kCliTimeout);
   CHECK(exitCode(no_db) == 2);
   CHECK_THAT(no_db.output, Catch::Contains("--db"));
-  const auto bad_ratio = runAtlas({"ingest", dir.path().string(), "--db", db, "--target-ratio", "1.5"}, kTimeout);
+  const auto bad_ratio = runAtlas({"ingest", dir.path().string(), "--db", db, "--target-ratio", "1.5"}, kCliTimeout);
   CHECK(exitCode(bad_ratio) == 2);
   CHECK_THAT(bad_ratio.output, Catch::Contains("--target-ratio"));
-  const auto empty = runAtlas({"ingest", dir.path().string(), "--db", db}, kTimeout);
+  const auto empty = runAtlas({"ingest", dir.path().string(), "--db", db}, kCliTimeout);
   CHECK(exitCode(empty) == 3);
   CHECK_THAT(empty.output, Catch::Contains("no scans here"));
 
   std::ofstream(dir.path() / "bad.asc") << "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n3\n";
-  const auto dem = runAtlas({"dem", "import", (dir.path() / "bad.asc").string(), "--db", db}, kTimeout);
+  const auto dem = runAtlas({"dem", "import", (dir.path() / "bad.asc").string(), "--db", db}, kCliTimeout);
   CHECK(exitCode(dem) == 2);
   CHECK_THAT(dem.output, Catch::Contains("bad.asc: dem: line 6"));
   CHECK_FALSE(std::filesystem::exists(db));  // nothing was created for a file that did not parse
@@ -87,13 +87,13 @@ TEST_CASE("atlas check exits 4 and names the submap whose blob is damaged") {
     ta::test::addSquare(**atlas, 1, ta::test::poseAt(0, 0));
     id = ta::test::addSquare(**atlas, 2, ta::test::poseAt(5, 0)).id;
   }
-  CHECK(exitCode(runAtlas({"check", "--db", db}, kTimeout)) == 0);
+  CHECK(exitCode(runAtlas({"check", "--db", db}, kCliTimeout)) == 0);
   ta::test::flipBlobByte(db, "submap_meshes", "mesh_draco", id.value, 5);
-  const auto check = runAtlas({"check", "--db", db}, kTimeout);
+  const auto check = runAtlas({"check", "--db", db}, kCliTimeout);
   CHECK(exitCode(check) == 4);
   CHECK_THAT(check.output, Catch::Contains("submap " + std::to_string(id.value) + ": mesh blob fails its checksum"));
   CHECK_THAT(check.output, Catch::Contains("CORRUPT"));
-  const auto missing = runAtlas({"check", "--db", (dir.path() / "none.db").string()}, kTimeout);
+  const auto missing = runAtlas({"check", "--db", (dir.path() / "none.db").string()}, kCliTimeout);
   CHECK(exitCode(missing) == 5);
   CHECK_FALSE(std::filesystem::exists(dir.path() / "none.db"));
 }
@@ -101,7 +101,7 @@ TEST_CASE("atlas check exits 4 and names the submap whose blob is damaged") {
 TEST_CASE("atlas token create prints a token once that authenticates, list never shows it, revoke ends it") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "a.db").string();
-  const auto created = runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1"}, kTimeout);
+  const auto created = runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1"}, kCliTimeout);
   INFO(created.output);
   REQUIRE(exitCode(created) == 0);
   // The token is the first line (stdout); the note after it went to stderr.
@@ -117,16 +117,16 @@ TEST_CASE("atlas token create prints a token once that authenticates, list never
     CHECK((*found)->name == "rover-1");
     CHECK((*found)->role == ta::storage::Role::kRover);
   }
-  const auto ops = runAtlas({"token", "create", "--db", db, "--role", "operator", "--name", "ops-alice"}, kTimeout);
+  const auto ops = runAtlas({"token", "create", "--db", db, "--role", "operator", "--name", "ops-alice"}, kCliTimeout);
   REQUIRE(exitCode(ops) == 0);
 
-  const auto list = runAtlas({"token", "list", "--db", db}, kTimeout);
+  const auto list = runAtlas({"token", "list", "--db", db}, kCliTimeout);
   CHECK(exitCode(list) == 0);
   CHECK_THAT(list.output, Catch::Matches("(.|\n)*rover-1 +rover +20[0-9-]+T[0-9:.]+Z +-\n(.|\n)*"));
   CHECK_THAT(list.output, Catch::Contains("ops-alice") && Catch::Contains("operator"));
   CHECK_THAT(list.output, !Catch::Contains(token) && !Catch::Contains(token.substr(3, 12)));
 
-  CHECK(exitCode(runAtlas({"token", "revoke", "--db", db, "--name", "rover-1"}, kTimeout)) == 0);
+  CHECK(exitCode(runAtlas({"token", "revoke", "--db", db, "--name", "rover-1"}, kCliTimeout)) == 0);
   {
     auto atlas = ta::storage::Atlas::open(db);
     REQUIRE(atlas.ok());
@@ -134,28 +134,28 @@ TEST_CASE("atlas token create prints a token once that authenticates, list never
     REQUIRE(found.ok());
     CHECK_FALSE(found->has_value());
   }
-  const auto after = runAtlas({"token", "list", "--db", db}, kTimeout);
+  const auto after = runAtlas({"token", "list", "--db", db}, kCliTimeout);
   CHECK_THAT(after.output, Catch::Matches("(.|\n)*rover-1 +rover +[0-9TZ:.-]+ +20[0-9-]+T[0-9:.]+Z\n(.|\n)*"));
 
   // The name stays taken; a label gives the rover a new token.
-  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1"}, kTimeout)) == 1);
-  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1@2"}, kTimeout)) == 0);
+  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1"}, kCliTimeout)) == 1);
+  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1@2"}, kCliTimeout)) == 0);
 }
 
 TEST_CASE("atlas token refuses bad roles, names and unknown tokens with their exit codes") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "a.db").string();
-  const auto role = runAtlas({"token", "create", "--db", db, "--role", "boss", "--name", "x"}, kTimeout);
+  const auto role = runAtlas({"token", "create", "--db", db, "--role", "boss", "--name", "x"}, kCliTimeout);
   CHECK(exitCode(role) == 2);
   CHECK_THAT(role.output, Catch::Contains("--role"));
-  const auto name = runAtlas({"token", "create", "--db", db, "--role", "admin", "--name", "a b"}, kTimeout);
+  const auto name = runAtlas({"token", "create", "--db", db, "--role", "admin", "--name", "a b"}, kCliTimeout);
   CHECK(exitCode(name) == 2);
   CHECK_THAT(name.output, Catch::Contains("--name"));
   CHECK_FALSE(std::filesystem::exists(db));  // bad usage creates nothing
-  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "admin"}, kTimeout)) == 2);
-  CHECK(exitCode(runAtlas({"token", "list", "--db", db}, kTimeout)) == 5);  // no atlas there
-  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "admin", "--name", "root"}, kTimeout)) == 0);
-  const auto unknown = runAtlas({"token", "revoke", "--db", db, "--name", "nobody"}, kTimeout);
+  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "admin"}, kCliTimeout)) == 2);
+  CHECK(exitCode(runAtlas({"token", "list", "--db", db}, kCliTimeout)) == 5);  // no atlas there
+  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "admin", "--name", "root"}, kCliTimeout)) == 0);
+  const auto unknown = runAtlas({"token", "revoke", "--db", db, "--name", "nobody"}, kCliTimeout);
   CHECK(exitCode(unknown) == 3);
   CHECK_THAT(unknown.output, Catch::Contains("nobody"));
 }

@@ -20,7 +20,7 @@ using ta::test::runAtlas;
 
 namespace {
 
-constexpr std::chrono::seconds kTimeout{300};
+constexpr std::chrono::seconds kClassifyTimeout{300};
 
 std::string slurp(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -45,17 +45,17 @@ TEST_CASE("atlas train is deterministic for a seed, stores the model in the atla
   const auto c = dir.path() / "c";
   campaign(c, 12);
   const std::string db = (dir.path() / "a.db").string();
-  const auto ingest = runAtlas({"ingest", c.string(), "--db", db}, kTimeout);
+  const auto ingest = runAtlas({"ingest", c.string(), "--db", db}, kClassifyTimeout);
   REQUIRE(exitCode(ingest) == 0);
 
   const auto m1 = (dir.path() / "m1.json").string(), m2 = (dir.path() / "m2.json").string();
   const auto first = runAtlas({"train", "--campaign", c.string(), "--out", m1, "--seed", "5", "--threads", "2"},
-                              kTimeout);
+                              kClassifyTimeout);
   INFO(first.output);
   REQUIRE(exitCode(first) == 0);
   CHECK_THAT(first.output, Catch::Contains("scan classifier:"));
   CHECK_THAT(first.output, Catch::Contains("cross-validated accuracy"));
-  const auto second = runAtlas({"train", "--campaign", c.string(), "--out", m2, "--seed", "5", "--db", db}, kTimeout);
+  const auto second = runAtlas({"train", "--campaign", c.string(), "--out", m2, "--seed", "5", "--db", db}, kClassifyTimeout);
   INFO(second.output);
   REQUIRE(exitCode(second) == 0);
   CHECK(slurp(m1) == slurp(m2));
@@ -79,7 +79,7 @@ TEST_CASE("atlas train is deterministic for a seed, stores the model in the atla
     }
   }
   // Nothing left to change: classify reports 0 changed.
-  const auto classify = runAtlas({"classify", "--db", db}, kTimeout);
+  const auto classify = runAtlas({"classify", "--db", db}, kClassifyTimeout);
   INFO(classify.output);
   CHECK(exitCode(classify) == 0);
   CHECK_THAT(classify.output, Catch::Contains("re-labelled 12 submaps with model version 2: 0 changed"));
@@ -88,7 +88,7 @@ TEST_CASE("atlas train is deterministic for a seed, stores the model in the atla
                                                  std::vector<std::string>{"--db", db}}) {
     std::vector<std::string> args = {"eval", "--campaign", c.string()};
     args.insert(args.end(), source.begin(), source.end());
-    const auto eval = runAtlas(args, kTimeout);
+    const auto eval = runAtlas(args, kClassifyTimeout);
     INFO(eval.output);
     CHECK(exitCode(eval) == 0);
     CHECK_THAT(eval.output, Catch::Contains("per scan: accuracy"));
@@ -100,7 +100,7 @@ TEST_CASE("atlas train is deterministic for a seed, stores the model in the atla
 TEST_CASE("atlas train, classify and eval refuse bad usage and bad input with their exit codes, naming it") {
   ta::test::TempDir dir;
   const auto out = (dir.path() / "m.json").string();
-  auto run = [&](const std::vector<std::string>& args) { return runAtlas(args, kTimeout); };
+  auto run = [&](const std::vector<std::string>& args) { return runAtlas(args, kClassifyTimeout); };
   const auto no_campaign = run({"train", "--out", out});
   CHECK(exitCode(no_campaign) == 2);
   CHECK_THAT(no_campaign.output, Catch::Contains("--campaign"));

@@ -18,7 +18,7 @@ using ta::test::runAtlas;
 
 namespace {
 
-constexpr std::chrono::seconds kTimeout{180};
+constexpr std::chrono::seconds kCompactTimeout{180};
 
 std::string bytesOf(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -33,7 +33,7 @@ std::string ingestedAtlas(const ta::test::TempDir& dir, std::size_t scans, std::
   params.lidar.target_points = points;
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
   const std::string db = (dir.path() / "a.db").string();
-  const auto run = runAtlas({"ingest", campaign.string(), "--db", db, "--target-ratio", "0.75"}, kTimeout);
+  const auto run = runAtlas({"ingest", campaign.string(), "--db", db, "--target-ratio", "0.75"}, kCompactTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   return db;
@@ -50,7 +50,7 @@ TEST_CASE("atlas compact --dry-run changes no byte, and the real run re-decimate
 
   auto dry_args = args;
   dry_args.push_back("--dry-run");
-  const auto dry = runAtlas(dry_args, kTimeout);
+  const auto dry = runAtlas(dry_args, kCompactTimeout);
   INFO(dry.output);
   CHECK(exitCode(dry) == 0);
   CHECK(ta::test::countOf(dry.output, "would redecimate-raw submap") == 4);
@@ -58,13 +58,13 @@ TEST_CASE("atlas compact --dry-run changes no byte, and the real run re-decimate
   CHECK_THAT(dry.output, Catch::Contains("would save"));
   CHECK(bytesOf(db) == original);
 
-  const auto real = runAtlas(args, kTimeout);
+  const auto real = runAtlas(args, kCompactTimeout);
   INFO(real.output);
   CHECK(exitCode(real) == 0);
   CHECK(ta::test::countOf(real.output, "redecimate-raw submap") == 4);
   CHECK_THAT(real.output, Catch::Contains("saved"));
   CHECK(bytesOf(db).size() < original.size());
-  const auto check = runAtlas({"check", "--db", db}, kTimeout);
+  const auto check = runAtlas({"check", "--db", db}, kCompactTimeout);
   INFO(check.output);
   CHECK(exitCode(check) == 0);
   CHECK_THAT(check.output, Catch::Contains("ok (4 submaps, 0 raw scans checked"));
@@ -88,7 +88,7 @@ TEST_CASE("atlas compact refuses bad options with exit 2 naming the flag, and a 
   const std::string original = bytesOf(db);
   const auto refused = [&](std::vector<std::string> args, const std::string& flag) {
     args.insert(args.begin(), "compact");
-    const auto run = runAtlas(args, kTimeout);
+    const auto run = runAtlas(args, kCompactTimeout);
     INFO(run.output);
     CHECK(exitCode(run) == 2);
     CHECK_THAT(run.output, Catch::Contains("atlas: " + flag));
@@ -105,7 +105,7 @@ TEST_CASE("atlas compact refuses bad options with exit 2 naming the flag, and a 
   CHECK(bytesOf(db) == original);
 
   const std::string missing = (dir.path() / "missing.db").string();
-  const auto run = runAtlas({"compact", "--db", missing}, kTimeout);
+  const auto run = runAtlas({"compact", "--db", missing}, kCompactTimeout);
   INFO(run.output);
   CHECK(exitCode(run) != 0);
   CHECK_FALSE(std::filesystem::exists(missing));

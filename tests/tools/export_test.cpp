@@ -29,7 +29,7 @@ using Json = nlohmann::json;
 
 namespace {
 
-constexpr std::chrono::seconds kTimeout{300};
+constexpr std::chrono::seconds kExportTimeout{300};
 
 // An atlas of three flat-zone scans (ingested by `atlas ingest`) and the
 // site's 1 m DEM (by `atlas dem import`), in dir/.
@@ -46,10 +46,10 @@ struct SimAtlas {
     REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
     REQUIRE(ta::sim::writeDem(ta::test::site(), 1.0, campaign).ok());
     db = (dir.path() / "atlas.db").string();
-    const auto ingest = runAtlas({"ingest", campaign.string(), "--db", db}, kTimeout);
+    const auto ingest = runAtlas({"ingest", campaign.string(), "--db", db}, kExportTimeout);
     INFO(ingest.output);
     REQUIRE(exitCode(ingest) == 0);
-    const auto dem = runAtlas({"dem", "import", (campaign / "dem.asc").string(), "--db", db}, kTimeout);
+    const auto dem = runAtlas({"dem", "import", (campaign / "dem.asc").string(), "--db", db}, kExportTimeout);
     INFO(dem.output);
     REQUIRE(exitCode(dem) == 0);
   }
@@ -196,7 +196,7 @@ TEST_CASE("atlas export region writes GLB that the Khronos validator passes and 
 
   const auto glb = runAtlas({"export", "region", "--db", sim.db, "--bbox", "0,0,60,30", "-o",
                              (out / "region.glb").string()},
-                            kTimeout);
+                            kExportTimeout);
   INFO(glb.output);
   REQUIRE(exitCode(glb) == 0);
   CHECK_THAT(glb.output, Catch::Contains("3 submaps") && Catch::Contains(std::to_string(triangles) + " triangles"));
@@ -212,7 +212,7 @@ TEST_CASE("atlas export region writes GLB that the Khronos validator passes and 
 
   const auto plain = runAtlas({"export", "region", "--db", sim.db, "--bbox", "0,0,60,30", "--format", "glb-plain",
                                "-o", (out / "plain.glb").string()},
-                              kTimeout);
+                              kExportTimeout);
   REQUIRE(exitCode(plain) == 0);
   const auto p = checkGlb(out / "plain.glb", {"--plain", "--triangles", std::to_string(triangles), "--vertices",
                                               std::to_string(vertices), "--attributes", "_CLASS,_SLOPE_DEG"});
@@ -226,7 +226,7 @@ TEST_CASE("atlas export region --clip cuts the merged mesh to the box, with clas
   const auto out = sim.dir.path() / "clip.ply";
   const auto run = runAtlas({"export", "region", "--db", sim.db, "--bbox", "7,7,12,11", "--clip", "--format", "ply",
                              "-o", out.string()},
-                            kTimeout);
+                            kExportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   const auto ply = readMergedPly(readAll(out));
@@ -261,7 +261,7 @@ TEST_CASE("atlas export region --clip cuts the merged mesh to the box, with clas
   const auto whole = sim.dir.path() / "whole.ply";
   REQUIRE(exitCode(runAtlas({"export", "region", "--db", sim.db, "--bbox", "7,7,12,11", "--format", "ply", "-o",
                              whole.string()},
-                            kTimeout)) == 0);
+                            kExportTimeout)) == 0);
   const auto all = readMergedPly(readAll(whole));
   CHECK(all.faces.size() > ply.faces.size());
 }
@@ -275,7 +275,7 @@ TEST_CASE("atlas export submap writes GLB, PLY and OBJ in the site or sensor fra
 
   REQUIRE(exitCode(runAtlas({"export", "submap", id, "--db", sim.db, "--format", "ply", "-o",
                              (dir / "s.ply").string()},
-                            kTimeout)) == 0);
+                            kExportTimeout)) == 0);
   const auto ply = readMergedPly(readAll(dir / "s.ply"));
   CHECK(ply.vertices.size() == r.counts.vertices);
   CHECK(ply.faces.size() == r.counts.triangles);
@@ -294,7 +294,7 @@ TEST_CASE("atlas export submap writes GLB, PLY and OBJ in the site or sensor fra
 
   REQUIRE(exitCode(runAtlas({"export", "submap", id, "--db", sim.db, "--format", "obj", "--frame", "sensor", "-o",
                              (dir / "s.obj").string()},
-                            kTimeout)) == 0);
+                            kExportTimeout)) == 0);
   std::istringstream obj(readAll(dir / "s.obj"));
   std::size_t v = 0, f = 0;
   double max_abs_y = 0;
@@ -312,14 +312,14 @@ TEST_CASE("atlas export submap writes GLB, PLY and OBJ in the site or sensor fra
   CHECK(f == r.counts.triangles);
   CHECK(max_abs_y < r.sensor.max_range_m);  // sensor frame: around the LIDAR, not at the site's (8, 8)
 
-  REQUIRE(exitCode(runAtlas({"export", "submap", id, "--db", sim.db, "-o", (dir / "s.glb").string()}, kTimeout)) ==
+  REQUIRE(exitCode(runAtlas({"export", "submap", id, "--db", sim.db, "-o", (dir / "s.glb").string()}, kExportTimeout)) ==
           0);
   const auto glb = checkGlb(dir / "s.glb", {"--draco", "--triangles", std::to_string(r.counts.triangles),
                                             "--attributes", "_CLASS,_SLOPE_DEG"});
   CHECK(glb["errors"] == 0);
   REQUIRE(exitCode(runAtlas({"export", "submap", id, "--db", sim.db, "--frame", "sensor", "--format", "glb-plain",
                              "-o", (dir / "s-plain.glb").string()},
-                            kTimeout)) == 0);
+                            kExportTimeout)) == 0);
   const auto plain = checkGlb(dir / "s-plain.glb", {"--plain", "--triangles", std::to_string(r.counts.triangles),
                                                     "--vertices", std::to_string(r.counts.vertices)});
   CHECK(plain["errors"] == 0);
@@ -332,7 +332,7 @@ TEST_CASE("atlas export dem writes a GeoTIFF that gdalinfo reads: submap heights
   // The box reaches 2 m past the site (and its DEM) on the west and south.
   const auto run = runAtlas({"export", "dem", "--db", sim.db, "--bbox=-2,-2,30,20", "--cell", "0.25", "-o",
                              tif.string()},
-                            kTimeout);
+                            kExportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   CHECK_THAT(run.output, Catch::Contains("128 x 88 cells of 0.25 m") && Catch::Contains("terrain-atlas site frame W"));
@@ -438,7 +438,7 @@ TEST_CASE("atlas export dem georeferences on the site anchor's body when the atl
   }
   const auto tif = dir.path() / "d.tif";
   const auto run = runAtlas({"export", "dem", "--db", db, "--bbox", "0,0,4,3", "--cell", "1", "-o", tif.string()},
-                            kTimeout);
+                            kExportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   const Json j = gdalInfoJson(tif);
@@ -458,7 +458,7 @@ TEST_CASE("atlas export stats writes one CSV row per submap with every statistic
   sim.classifyFirst();
   const auto records = sim.submaps();
   const auto csv = sim.dir.path() / "stats.csv";
-  const auto run = runAtlas({"export", "stats", "--db", sim.db, "-o", csv.string()}, kTimeout);
+  const auto run = runAtlas({"export", "stats", "--db", sim.db, "-o", csv.string()}, kExportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   std::istringstream in(readAll(csv));
@@ -529,7 +529,7 @@ TEST_CASE("atlas dem import reads a GeoTIFF made by gdal_translate with its geor
   INFO(made.output);
   REQUIRE(made.exit_code == 0);
   const std::string db = (dir.path() / "a.db").string();
-  const auto run = runAtlas({"dem", "import", tif.string(), "--db", db}, kTimeout);
+  const auto run = runAtlas({"dem", "import", tif.string(), "--db", db}, kExportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   CHECK_THAT(run.output, Catch::Contains("GTiff") && Catch::Contains("60 x 30 cells of 1 m"));
@@ -555,14 +555,14 @@ TEST_CASE("a fused DEM exported as GeoTIFF imports back as the coarse DEM of ano
   const auto tif = sim.dir.path() / "fused.tif";
   REQUIRE(exitCode(runAtlas({"export", "dem", "--db", sim.db, "--bbox=-2,-2,30,20", "--cell", "0.5", "-o",
                              tif.string()},
-                            kTimeout)) == 0);
+                            kExportTimeout)) == 0);
   const auto asc = sim.dir.path() / "fused.asc";
   REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()}).exit_code == 0);
   auto via_gdal = ta::storage::parseEsriAscii(readAll(asc));
   REQUIRE(via_gdal.ok());
 
   const std::string db = (sim.dir.path() / "second.db").string();
-  const auto run = runAtlas({"dem", "import", tif.string(), "--db", db}, kTimeout);
+  const auto run = runAtlas({"dem", "import", tif.string(), "--db", db}, kExportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   CHECK_THAT(run.output, Catch::Contains("CRS terrain-atlas site frame W"));
@@ -592,10 +592,10 @@ TEST_CASE("atlas dem import refuses files that are not one-band rasters, exit 2 
   const std::string db = (dir.path() / "a.db").string();
   REQUIRE(ta::sim::writeDem(ta::test::site(), 1.0, dir.path()).ok());
   const auto asc = dir.path() / "dem.asc";
-  REQUIRE(exitCode(runAtlas({"dem", "import", asc.string(), "--db", db}, kTimeout)) == 0);
+  REQUIRE(exitCode(runAtlas({"dem", "import", asc.string(), "--db", db}, kExportTimeout)) == 0);
 
   std::ofstream(dir.path() / "notes.tif") << "these are not the heights you are looking for\n";
-  const auto text = runAtlas({"dem", "import", (dir.path() / "notes.tif").string(), "--db", db}, kTimeout);
+  const auto text = runAtlas({"dem", "import", (dir.path() / "notes.tif").string(), "--db", db}, kExportTimeout);
   CHECK(exitCode(text) == 2);
   CHECK_THAT(text.output, Catch::Contains("notes.tif: not a raster GDAL can read"));
   CHECK(std::count(text.output.begin(), text.output.end(), '\n') == 1);
@@ -603,7 +603,7 @@ TEST_CASE("atlas dem import refuses files that are not one-band rasters, exit 2 
   const auto rgb = dir.path() / "rgb.tif";
   REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-b", "1", "-b", "1", "-b", "1", asc.string(), rgb.string()})
               .exit_code == 0);
-  const auto bands = runAtlas({"dem", "import", rgb.string(), "--db", db}, kTimeout);
+  const auto bands = runAtlas({"dem", "import", rgb.string(), "--db", db}, kExportTimeout);
   CHECK(exitCode(bands) == 2);
   CHECK_THAT(bands.output, Catch::Contains("rgb.tif: has 3 bands"));
 
@@ -612,18 +612,18 @@ TEST_CASE("atlas dem import refuses files that are not one-band rasters, exit 2 
   REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-co", "PROFILE=BASELINE", asc.string(), bare.string()})
               .exit_code == 0);
   std::filesystem::remove(dir.path() / "bare.tif.aux.xml");
-  const auto nogeo = runAtlas({"dem", "import", bare.string(), "--db", db}, kTimeout);
+  const auto nogeo = runAtlas({"dem", "import", bare.string(), "--db", db}, kExportTimeout);
   CHECK(exitCode(nogeo) == 2);
   CHECK_THAT(nogeo.output, Catch::Contains("bare.tif: has no geotransform"));
 
   const auto degrees = dir.path() / "degrees.tif";
   REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-a_srs", "EPSG:4326", asc.string(), degrees.string()})
               .exit_code == 0);
-  const auto geographic = runAtlas({"dem", "import", degrees.string(), "--db", db}, kTimeout);
+  const auto geographic = runAtlas({"dem", "import", degrees.string(), "--db", db}, kExportTimeout);
   CHECK(exitCode(geographic) == 2);
   CHECK_THAT(geographic.output, Catch::Contains("degrees.tif: is in a geographic CRS (WGS 84"));
 
-  const auto missing = runAtlas({"dem", "import", (dir.path() / "none.tif").string(), "--db", db}, kTimeout);
+  const auto missing = runAtlas({"dem", "import", (dir.path() / "none.tif").string(), "--db", db}, kExportTimeout);
   CHECK(exitCode(missing) == 3);
   CHECK_THAT(missing.output, Catch::Contains("none.tif: no such file"));
 
@@ -664,14 +664,14 @@ TEST_CASE("atlas export refuses bad usage and unknown submaps with its exit code
       {{"export", "region", "--db", db, "--bbox", "0,0,1,1"}, 2, "--out"},
   };
   for (const auto& c : cases) {
-    const auto run = runAtlas(c.args, kTimeout);
+    const auto run = runAtlas(c.args, kExportTimeout);
     INFO(c.args[1] << " " << c.args[2] << " -> " << run.output);
     CHECK(exitCode(run) == c.code);
     CHECK_THAT(run.output, Catch::Contains(c.says));
   }
   CHECK(filesIn(dir.path()) == std::vector<std::string>{"a.db"});  // nothing written, no temporary left
   for (const char* sub : {"submap", "region", "dem", "stats"}) {
-    const auto help = runAtlas({"export", sub, "--help"}, kTimeout);
+    const auto help = runAtlas({"export", sub, "--help"}, kExportTimeout);
     CHECK(exitCode(help) == 0);
     CHECK_THAT(help.output, Catch::Contains("--db") && Catch::Contains("--out"));
   }

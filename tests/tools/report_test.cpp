@@ -20,7 +20,7 @@ using ta::test::runAtlas;
 
 namespace {
 
-constexpr std::chrono::seconds kTimeout{300};
+constexpr std::chrono::seconds kReportTimeout{300};
 
 std::string textOf(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -71,16 +71,16 @@ TEST_CASE("atlas report writes the paper's tables and well-formed pictures for a
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
 
   const auto out = dir.path() / "report";
-  const auto run = runAtlas({"report", "--campaign", campaign.string(), "--out", out.string()}, kTimeout);
+  const auto run = runAtlas({"report", "--campaign", campaign.string(), "--out", out.string()}, kReportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   CHECK_THAT(run.output, Catch::Contains("(6 scans; Table 1 over 6)"));
   checkReport(out, 6, false);
 
   const std::string db = (dir.path() / "a.db").string();
-  REQUIRE(exitCode(runAtlas({"ingest", campaign.string(), "--db", db}, kTimeout)) == 0);
+  REQUIRE(exitCode(runAtlas({"ingest", campaign.string(), "--db", db}, kReportTimeout)) == 0);
   const auto out_db = dir.path() / "report-db";
-  const auto from_db = runAtlas({"report", "--db", db, "--out", out_db.string()}, kTimeout);
+  const auto from_db = runAtlas({"report", "--db", db, "--out", out_db.string()}, kReportTimeout);
   INFO(from_db.output);
   REQUIRE(exitCode(from_db) == 0);
   checkReport(out_db, 6, true);
@@ -91,7 +91,7 @@ TEST_CASE("atlas report refuses bad usage with exit 2 and writes nothing") {
   const auto out = dir.path() / "out";
   const auto refused = [&](std::vector<std::string> args) {
     args.insert(args.begin(), "report");
-    const auto run = runAtlas(args, kTimeout);
+    const auto run = runAtlas(args, kReportTimeout);
     INFO(run.output);
     CHECK(exitCode(run) == 2);
     CHECK_THAT(run.output, Catch::StartsWith("atlas: "));
@@ -102,7 +102,7 @@ TEST_CASE("atlas report refuses bad usage with exit 2 and writes nothing") {
   refused({"--campaign", dir.path().string(), "--out", out.string(), "--threads", "-1"});
   CHECK_FALSE(std::filesystem::exists(out));
   const auto missing = runAtlas({"report", "--campaign", (dir.path() / "none").string(), "--out", out.string()},
-                                kTimeout);
+                                kReportTimeout);
   CHECK(exitCode(missing) == 3);
   CHECK_FALSE(std::filesystem::exists(out));
 }

@@ -1,77 +1,18 @@
 #pragma once
-// Runs the `atlas` binary as a child process, capturing what it prints, and
-// kills it with SIGKILL if it has not exited by a deadline.
-
-#include <poll.h>
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
+// Runs the `atlas` under test (TA_ATLAS_PATH, set by tests/CMakeLists.txt).
 
 #include <chrono>
 #include <string>
 #include <vector>
 
-#include <catch2/catch.hpp>
+#include "tools/run_program.hpp"
 
 namespace ta::test {
-
-struct Run {
-  std::string output;  // everything the child wrote to stdout and stderr
-  int status = 0;      // as waitpid reports it
-  bool killed = false;
-};
 
 // Runs `atlas args...`; kills it with SIGKILL after `kill_after` unless it
 // exits first.
 inline Run runAtlas(const std::vector<std::string>& args, std::chrono::milliseconds kill_after) {
-  int out[2];
-  REQUIRE(pipe(out) == 0);
-  const pid_t pid = fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    dup2(out[1], STDOUT_FILENO);
-    dup2(out[1], STDERR_FILENO);  // errors too, for the test's messages
-    close(out[0]);
-    close(out[1]);
-    std::vector<std::string> all = {TA_ATLAS_PATH};
-    all.insert(all.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& a : all) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(TA_ATLAS_PATH, argv.data());
-    _exit(127);
-  }
-  close(out[1]);
-  Run run;
-  const auto deadline = std::chrono::steady_clock::now() + kill_after;
-  char buf[4096];
-  bool open_pipe = true;
-  while (open_pipe) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
-    if (left.count() <= 0) {
-      kill(pid, SIGKILL);
-      run.killed = true;
-      break;
-    }
-    pollfd p{out[0], POLLIN, 0};
-    if (poll(&p, 1, static_cast<int>(left.count())) <= 0) continue;
-    const ssize_t n = read(out[0], buf, sizeof buf);
-    if (n <= 0) open_pipe = false;
-    else run.output.append(buf, static_cast<std::size_t>(n));
-  }
-  // What the child wrote before it died is still in the pipe.
-  while (true) {
-    const ssize_t n = read(out[0], buf, sizeof buf);
-    if (n <= 0) break;
-    run.output.append(buf, static_cast<std::size_t>(n));
-  }
-  close(out[0]);
-  REQUIRE(waitpid(pid, &run.status, 0) == pid);
-  if (WIFSIGNALED(run.status) && WTERMSIG(run.status) == SIGKILL) run.killed = true;
-  return run;
+  return runProgram(TA_ATLAS_PATH, args, kill_after);
 }
-
-// The exit code of a run that exited (-1 if it was killed).
-inline int exitCode(const Run& run) { return WIFEXITED(run.status) ? WEXITSTATUS(run.status) : -1; }
 
 }  // namespace ta::test

@@ -1,11 +1,15 @@
 #pragma once
-// Runs any program (node, gdalinfo, gdal_translate) as a child process and
-// captures its stdout and stderr together; no shell, so arguments need no
+// Runs a program (atlas, node, gdalinfo, gdal_translate) as a child process,
+// capturing what it prints on stdout and stderr together, and kills it with
+// SIGKILL if it has not exited by a deadline. No shell, so arguments need no
 // quoting.
 
+#include <poll.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <string>
 #include <vector>
 
@@ -13,19 +17,24 @@
 
 namespace ta::test {
 
-struct ProgramRun {
-  std::string output;
+struct Run {
+  std::string output;  // everything the child wrote to stdout and stderr
+  int status = 0;      // as waitpid reports it
+  bool killed = false;
   int exit_code = -1;  // -1 when it did not exit normally
 };
 
-inline ProgramRun runProgram(const std::string& program, const std::vector<std::string>& args) {
+// Runs `program args...`; kills it with SIGKILL after `kill_after` unless it
+// exits first.
+inline Run runProgram(const std::string& program, const std::vector<std::string>& args,
+                      std::chrono::milliseconds kill_after = std::chrono::minutes(10)) {
   int out[2];
   REQUIRE(pipe(out) == 0);
   const pid_t pid = fork();
   REQUIRE(pid >= 0);
   if (pid == 0) {
     dup2(out[1], STDOUT_FILENO);
-    dup2(out[1], STDERR_FILENO);
+    dup2(out[1], STDERR_FILENO);  // errors too, for the test's messages
     close(out[0]);
     close(out[1]);
     std::vector<std::string> all = {program};
@@ -37,18 +46,37 @@ inline ProgramRun runProgram(const std::string& program, const std::vector<std::
     _exit(127);
   }
   close(out[1]);
-  ProgramRun run;
+  Run run;
+  const auto deadline = std::chrono::steady_clock::now() + kill_after;
   char buf[4096];
+  bool open_pipe = true;
+  while (open_pipe) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      kill(pid, SIGKILL);
+      run.killed = true;
+      break;
+    }
+    pollfd p{out[0], POLLIN, 0};
+    if (poll(&p, 1, static_cast<int>(left.count())) <= 0) continue;
+    const ssize_t n = read(out[0], buf, sizeof buf);
+    if (n <= 0) open_pipe = false;
+    else run.output.append(buf, static_cast<std::size_t>(n));
+  }
+  // What the child wrote before it died is still in the pipe.
   while (true) {
     const ssize_t n = read(out[0], buf, sizeof buf);
     if (n <= 0) break;
     run.output.append(buf, static_cast<std::size_t>(n));
   }
   close(out[0]);
-  int status = 0;
-  REQUIRE(waitpid(pid, &status, 0) == pid);
-  if (WIFEXITED(status)) run.exit_code = WEXITSTATUS(status);
+  REQUIRE(waitpid(pid, &run.status, 0) == pid);
+  if (WIFSIGNALED(run.status) && WTERMSIG(run.status) == SIGKILL) run.killed = true;
+  if (WIFEXITED(run.status)) run.exit_code = WEXITSTATUS(run.status);
   return run;
 }
+
+// The exit code of a run that exited (-1 if it was killed).
+inline int exitCode(const Run& run) { return run.exit_code; }
 
 }  // namespace ta::test
