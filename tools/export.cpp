@@ -203,7 +203,7 @@ std::string csvText(const std::string& s) {
   return out + "\"";
 }
 
-std::string num(double v) {
+std::string fullPrecision(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
@@ -214,7 +214,7 @@ std::string joined(const std::vector<T>& values) {
   std::string out;
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (i > 0) out += ';';
-    if constexpr (std::is_floating_point_v<T>) out += num(values[i]);
+    if constexpr (std::is_floating_point_v<T>) out += fullPrecision(values[i]);
     else out += std::to_string(values[i]);
   }
   return out;
@@ -234,50 +234,50 @@ std::vector<std::pair<const char*, std::string>> statsRow(const storage::SubmapR
       {"created_at_ms", std::to_string(s.created_at_ms)},
       {"updated_at_ms", std::to_string(s.updated_at_ms)},
       {"software", csvText(s.software)},
-      {"tx_m", num(s.T_WS.translation_m.x())},
-      {"ty_m", num(s.T_WS.translation_m.y())},
-      {"tz_m", num(s.T_WS.translation_m.z())},
-      {"qw", num(s.T_WS.rotation.w())},
-      {"qx", num(s.T_WS.rotation.x())},
-      {"qy", num(s.T_WS.rotation.y())},
-      {"qz", num(s.T_WS.rotation.z())},
+      {"tx_m", fullPrecision(s.T_WS.translation_m.x())},
+      {"ty_m", fullPrecision(s.T_WS.translation_m.y())},
+      {"tz_m", fullPrecision(s.T_WS.translation_m.z())},
+      {"qw", fullPrecision(s.T_WS.rotation.w())},
+      {"qx", fullPrecision(s.T_WS.rotation.x())},
+      {"qy", fullPrecision(s.T_WS.rotation.y())},
+      {"qz", fullPrecision(s.T_WS.rotation.z())},
       {"sensor_model", csvText(s.sensor.model)},
-      {"mast_height_m", num(s.sensor.mast_height_m)},
-      {"hfov_deg", num(s.sensor.hfov_deg)},
-      {"vfov_deg", num(s.sensor.vfov_deg)},
-      {"max_range_m", num(s.sensor.max_range_m)},
-      {"min_x_m", num(s.box_w.min_m.x())},
-      {"min_y_m", num(s.box_w.min_m.y())},
-      {"min_z_m", num(s.box_w.min_m.z())},
-      {"max_x_m", num(s.box_w.max_m.x())},
-      {"max_y_m", num(s.box_w.max_m.y())},
-      {"max_z_m", num(s.box_w.max_m.z())},
+      {"mast_height_m", fullPrecision(s.sensor.mast_height_m)},
+      {"hfov_deg", fullPrecision(s.sensor.hfov_deg)},
+      {"vfov_deg", fullPrecision(s.sensor.vfov_deg)},
+      {"max_range_m", fullPrecision(s.sensor.max_range_m)},
+      {"min_x_m", fullPrecision(s.box_w.min_m.x())},
+      {"min_y_m", fullPrecision(s.box_w.min_m.y())},
+      {"min_z_m", fullPrecision(s.box_w.min_m.z())},
+      {"max_x_m", fullPrecision(s.box_w.max_m.x())},
+      {"max_y_m", fullPrecision(s.box_w.max_m.y())},
+      {"max_z_m", fullPrecision(s.box_w.max_m.z())},
       {"input_points", std::to_string(c.input_points)},
       {"retained_points", std::to_string(c.retained_points)},
       {"vertices_full", std::to_string(c.vertices_full)},
       {"triangles_full", std::to_string(c.triangles_full)},
       {"vertices", std::to_string(c.vertices)},
       {"triangles", std::to_string(c.triangles)},
-      {"target_ratio", num(s.target_ratio)},
-      {"max_error_m", num(s.max_error_m)},
-      {"achieved_ratio", num(s.achieved_ratio)},
-      {"measured_error_m", num(s.measured_error_m)},
+      {"target_ratio", fullPrecision(s.target_ratio)},
+      {"max_error_m", fullPrecision(s.max_error_m)},
+      {"achieved_ratio", fullPrecision(s.achieved_ratio)},
+      {"measured_error_m", fullPrecision(s.measured_error_m)},
       {"mesh_bytes", std::to_string(s.mesh_bytes)},
       {"position_bits", std::to_string(s.position_bits)},
-      {"quantization_error_m", num(s.quantization_error_m)},
-      {"effective_range_m", num(st.effective_range_m)},
-      {"total_area_m2", num(st.total_area_m2)},
-      {"projected_area_m2", num(st.projected_area_m2)},
-      {"coverage_pct", num(st.coverage_pct)},
-      {"coverage_max_range_pct", num(st.coverage_max_range_pct)},
-      {"perimeter_m", num(st.perimeter_m)},
-      {"max_elevation_m", num(st.max_elevation_m)},
-      {"relief_m", num(st.relief_m)},
-      {"mean_slope_deg", num(st.mean_slope_deg)},
-      {"slope_std_deg", num(st.slope_std_deg)},
-      {"mean_slope_area_deg", num(st.mean_slope_area_deg)},
-      {"slope_std_area_deg", num(st.slope_std_area_deg)},
-      {"slope_bin_deg", num(st.slope_histogram.bin_deg)},
+      {"quantization_error_m", fullPrecision(s.quantization_error_m)},
+      {"effective_range_m", fullPrecision(st.effective_range_m)},
+      {"total_area_m2", fullPrecision(st.total_area_m2)},
+      {"projected_area_m2", fullPrecision(st.projected_area_m2)},
+      {"coverage_pct", fullPrecision(st.coverage_pct)},
+      {"coverage_max_range_pct", fullPrecision(st.coverage_max_range_pct)},
+      {"perimeter_m", fullPrecision(st.perimeter_m)},
+      {"max_elevation_m", fullPrecision(st.max_elevation_m)},
+      {"relief_m", fullPrecision(st.relief_m)},
+      {"mean_slope_deg", fullPrecision(st.mean_slope_deg)},
+      {"slope_std_deg", fullPrecision(st.slope_std_deg)},
+      {"mean_slope_area_deg", fullPrecision(st.mean_slope_area_deg)},
+      {"slope_std_area_deg", fullPrecision(st.slope_std_area_deg)},
+      {"slope_bin_deg", fullPrecision(st.slope_histogram.bin_deg)},
       {"slope_histogram_counts", joined(st.slope_histogram.counts)},
       {"slope_histogram_area_fraction", joined(st.slope_histogram.area_fraction)},
       {"slope_histogram_full_counts", joined(st.slope_histogram_full.counts)},
@@ -285,9 +285,9 @@ std::vector<std::pair<const char*, std::string>> statsRow(const storage::SubmapR
   };
   const auto& k = s.classification;
   r.push_back({"terrain_class", k ? terrainClassName(k->terrain_class) : ""});
-  r.push_back({"p_flat", k ? num(k->probability[0]) : ""});
-  r.push_back({"p_hill", k ? num(k->probability[1]) : ""});
-  r.push_back({"p_obstacles", k ? num(k->probability[2]) : ""});
+  r.push_back({"p_flat", k ? fullPrecision(k->probability[0]) : ""});
+  r.push_back({"p_hill", k ? fullPrecision(k->probability[1]) : ""});
+  r.push_back({"p_obstacles", k ? fullPrecision(k->probability[2]) : ""});
   r.push_back({"model_version", k ? std::to_string(k->model_version) : ""});
   return r;
 }

@@ -26,6 +26,7 @@
 #include "options.hpp"
 #include "progress.hpp"
 #include "scan_files.hpp"
+#include "ta/meshing/time.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/ingest.hpp"
 
@@ -54,11 +55,6 @@ Status finishUsage(const IngestCommand& cmd) {
   if (cmd.options.db.empty()) return Error::invalid("--db", "required: the atlas file");
   if (cmd.options.threads > 256) return Error::invalid("--threads", "at most 256");
   return {};
-}
-
-std::int64_t nowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
 }
 
 // stdout lines from several threads, each whole and flushed at once so a

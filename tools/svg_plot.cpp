@@ -21,7 +21,7 @@ double niceStep(double span, int target) {
   return 10 * p;
 }
 
-std::string num(double v) {
+std::string svgNum(double v) {
   char s[32];
   std::snprintf(s, sizeof s, "%.2f", v);
   return s;
@@ -113,21 +113,21 @@ std::string SvgPlot::svg() const {
   o += "<title>" + xmlEscape(title_) + "</title>\n";
   o += "<rect x=\"0\" y=\"0\" width=\"" + std::to_string(width_) + "\" height=\"" + std::to_string(height_) +
        "\" fill=\"white\"/>\n";
-  o += "<text x=\"" + num(kLeft + pw / 2) + "\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">" +
+  o += "<text x=\"" + svgNum(kLeft + pw / 2) + "\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">" +
        xmlEscape(title_) + "</text>\n";
-  o += "<defs><clipPath id=\"plot\"><rect x=\"" + num(kLeft) + "\" y=\"" + num(kTop) + "\" width=\"" + num(pw) +
-       "\" height=\"" + num(ph) + "\"/></clipPath></defs>\n";
+  o += "<defs><clipPath id=\"plot\"><rect x=\"" + svgNum(kLeft) + "\" y=\"" + svgNum(kTop) + "\" width=\"" + svgNum(pw) +
+       "\" height=\"" + svgNum(ph) + "\"/></clipPath></defs>\n";
 
   for (const ColourGrid& g : backgrounds_) {
-    o += "<g clip-path=\"url(#plot)\" fill-opacity=\"" + num(g.opacity) + "\">\n";
+    o += "<g clip-path=\"url(#plot)\" fill-opacity=\"" + svgNum(g.opacity) + "\">\n";
     for (std::size_t j = 0; j < g.ny; ++j) {
       for (std::size_t i = 0; i < g.nx; ++i) {
         const int c = j * g.nx + i < g.cells.size() ? g.cells[j * g.nx + i] : -1;
         if (c < 0 || static_cast<std::size_t>(c) >= g.colours.size()) continue;
         const double cx0 = g.x0 + static_cast<double>(i) * g.dx, cy0 = g.y0 + static_cast<double>(j) * g.dy;
         const double left = sx(cx0), right = sx(cx0 + g.dx), top = sy(cy0 + g.dy), bottom = sy(cy0);
-        o += "<rect class=\"region\" x=\"" + num(left) + "\" y=\"" + num(top) + "\" width=\"" + num(right - left) +
-             "\" height=\"" + num(bottom - top) + "\" fill=\"" + xmlEscape(g.colours[static_cast<std::size_t>(c)]) +
+        o += "<rect class=\"region\" x=\"" + svgNum(left) + "\" y=\"" + svgNum(top) + "\" width=\"" + svgNum(right - left) +
+             "\" height=\"" + svgNum(bottom - top) + "\" fill=\"" + xmlEscape(g.colours[static_cast<std::size_t>(c)]) +
              "\"/>\n";
       }
     }
@@ -139,15 +139,15 @@ std::string SvgPlot::svg() const {
   o += "<g stroke=\"#ddd\" stroke-width=\"1\">\n";
   std::string labels;
   for (double t = std::ceil(x0 / xs - 1e-9) * xs; t <= x1 + xs * 1e-9; t += xs) {
-    o += "<line x1=\"" + num(sx(t)) + "\" y1=\"" + num(kTop) + "\" x2=\"" + num(sx(t)) + "\" y2=\"" +
-         num(kTop + ph) + "\"/>\n";
-    labels += "<text class=\"tick\" x=\"" + num(sx(t)) + "\" y=\"" + num(kTop + ph + 16) +
+    o += "<line x1=\"" + svgNum(sx(t)) + "\" y1=\"" + svgNum(kTop) + "\" x2=\"" + svgNum(sx(t)) + "\" y2=\"" +
+         svgNum(kTop + ph) + "\"/>\n";
+    labels += "<text class=\"tick\" x=\"" + svgNum(sx(t)) + "\" y=\"" + svgNum(kTop + ph + 16) +
               "\" text-anchor=\"middle\">" + tickLabel(t, xs) + "</text>\n";
   }
   for (double t = std::ceil(y0 / ys - 1e-9) * ys; t <= y1 + ys * 1e-9; t += ys) {
-    o += "<line x1=\"" + num(kLeft) + "\" y1=\"" + num(sy(t)) + "\" x2=\"" + num(kLeft + pw) + "\" y2=\"" +
-         num(sy(t)) + "\"/>\n";
-    labels += "<text class=\"tick\" x=\"" + num(kLeft - 6) + "\" y=\"" + num(sy(t) + 4) + "\" text-anchor=\"end\">" +
+    o += "<line x1=\"" + svgNum(kLeft) + "\" y1=\"" + svgNum(sy(t)) + "\" x2=\"" + svgNum(kLeft + pw) + "\" y2=\"" +
+         svgNum(sy(t)) + "\"/>\n";
+    labels += "<text class=\"tick\" x=\"" + svgNum(kLeft - 6) + "\" y=\"" + svgNum(sy(t) + 4) + "\" text-anchor=\"end\">" +
               tickLabel(t, ys) + "</text>\n";
   }
   o += "</g>\n" + labels;
@@ -158,34 +158,34 @@ std::string SvgPlot::svg() const {
     const Series& s = series_[k];
     for (const auto& b : s.bars) {
       const double left = sx(b.x0), right = sx(b.x1), top = sy(std::max(b.height, 0.0)), bottom = sy(0);
-      o += "<rect class=\"bar\" x=\"" + num(left) + "\" y=\"" + num(top) + "\" width=\"" +
-           num(std::max(0.0, right - left)) + "\" height=\"" + num(std::max(0.0, bottom - top)) + "\" fill=\"" +
+      o += "<rect class=\"bar\" x=\"" + svgNum(left) + "\" y=\"" + svgNum(top) + "\" width=\"" +
+           svgNum(std::max(0.0, right - left)) + "\" height=\"" + svgNum(std::max(0.0, bottom - top)) + "\" fill=\"" +
            xmlEscape(s.colour) + "\"/>\n";
     }
     for (const auto& [px, py] : s.points) {
-      o += "<circle class=\"point\" cx=\"" + num(sx(px)) + "\" cy=\"" + num(sy(py)) + "\" r=\"3.5\" fill=\"" +
+      o += "<circle class=\"point\" cx=\"" + svgNum(sx(px)) + "\" cy=\"" + svgNum(sy(py)) + "\" r=\"3.5\" fill=\"" +
            xmlEscape(s.colour) + "\" stroke=\"black\" stroke-width=\"0.5\"/>\n";
     }
   }
   o += "</g>\n";
 
   // Frame, axis labels, legend, note.
-  o += "<rect x=\"" + num(kLeft) + "\" y=\"" + num(kTop) + "\" width=\"" + num(pw) + "\" height=\"" + num(ph) +
+  o += "<rect x=\"" + svgNum(kLeft) + "\" y=\"" + svgNum(kTop) + "\" width=\"" + svgNum(pw) + "\" height=\"" + svgNum(ph) +
        "\" fill=\"none\" stroke=\"black\"/>\n";
-  o += "<text x=\"" + num(kLeft + pw / 2) + "\" y=\"" + num(kTop + ph + 38) + "\" text-anchor=\"middle\">" +
+  o += "<text x=\"" + svgNum(kLeft + pw / 2) + "\" y=\"" + svgNum(kTop + ph + 38) + "\" text-anchor=\"middle\">" +
        xmlEscape(x_label_) + "</text>\n";
-  o += "<text x=\"18\" y=\"" + num(kTop + ph / 2) + "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " +
-       num(kTop + ph / 2) + ")\">" + xmlEscape(y_label_) + "</text>\n";
+  o += "<text x=\"18\" y=\"" + svgNum(kTop + ph / 2) + "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " +
+       svgNum(kTop + ph / 2) + ")\">" + xmlEscape(y_label_) + "</text>\n";
   double ly = kTop + 10;
   for (const auto& s : series_) {
     const double lx = kLeft + pw + 14;
-    o += "<g class=\"legend\"><rect x=\"" + num(lx) + "\" y=\"" + num(ly - 9) + "\" width=\"12\" height=\"12\" fill=\"" +
-         xmlEscape(s.colour) + "\" stroke=\"black\" stroke-width=\"0.5\"/><text x=\"" + num(lx + 18) + "\" y=\"" +
-         num(ly + 1) + "\">" + xmlEscape(s.label) + "</text></g>\n";
+    o += "<g class=\"legend\"><rect x=\"" + svgNum(lx) + "\" y=\"" + svgNum(ly - 9) + "\" width=\"12\" height=\"12\" fill=\"" +
+         xmlEscape(s.colour) + "\" stroke=\"black\" stroke-width=\"0.5\"/><text x=\"" + svgNum(lx + 18) + "\" y=\"" +
+         svgNum(ly + 1) + "\">" + xmlEscape(s.label) + "</text></g>\n";
     ly += 20;
   }
   if (!note_.empty()) {
-    o += "<text x=\"" + num(kLeft) + "\" y=\"" + num(height_ - 6) + "\" font-size=\"10\" fill=\"#555\">" +
+    o += "<text x=\"" + svgNum(kLeft) + "\" y=\"" + svgNum(height_ - 6) + "\" font-size=\"10\" fill=\"#555\">" +
          xmlEscape(note_) + "</text>\n";
   }
   o += "</svg>\n";

@@ -282,11 +282,6 @@ std::string itemsUrl(const std::string& base, const QueryParams& q, const std::s
   return url;
 }
 
-std::int64_t nowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
 }  // namespace
 
 Result<Response> getOgcLanding(const Call& call) {

@@ -9,15 +9,10 @@
 #include "multipart.hpp"
 #include "ta/meshing/point_io.hpp"
 #include "ta/meshing/sidecar.hpp"
+#include "ta/meshing/time.hpp"
 
 namespace ta::api {
 namespace {
-
-std::int64_t nowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 bool startsWith(std::string_view s, std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; }
 

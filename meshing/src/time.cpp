@@ -1,6 +1,7 @@
 #include "ta/meshing/time.hpp"
 
 #include <charconv>
+#include <chrono>
 #include <cstdio>
 
 namespace ta {
@@ -117,6 +118,11 @@ std::string formatRfc3339(std::int64_t ms) {
                 d, static_cast<int>(sod / 3600), static_cast<int>(sod / 60 % 60),
                 static_cast<int>(sod % 60), milli);
   return buf;
+}
+
+std::int64_t nowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 }  // namespace ta

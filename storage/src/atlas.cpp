@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "atlas_impl.hpp"
+#include "hash.hpp"
 #include "migrations.hpp"
 
 namespace ta::storage {
@@ -36,12 +37,6 @@ Status migrate(Database& db) {
 }
 
 }  // namespace
-
-std::int64_t nowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 // ---- Connections -------------------------------------------------------------
 
@@ -190,10 +185,6 @@ ApiToken tokenFromRow(Statement& st) {
 }
 
 constexpr const char* kTokenColumns = "id, name, role, token_sha256, created_at_ms, revoked_at_ms";
-
-std::string_view digestView(const Sha256Digest& d) {
-  return {reinterpret_cast<const char*>(d.data()), d.size()};
-}
 
 }  // namespace
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "database.hpp"
+#include "ta/meshing/time.hpp"
 #include "ta/storage/atlas.hpp"
 
 namespace ta::storage {
@@ -111,8 +112,6 @@ std::vector<double> unpackF64(std::string_view bytes);
 
 std::string scanIdBlob(const ScanId& id);
 ScanId scanIdFromBlob(std::string_view bytes);
-
-std::int64_t nowMs();
 
 // Classification helpers (classification.cpp).
 // The active model read through `db` (inside the caller's transaction when

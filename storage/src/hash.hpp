@@ -21,6 +21,11 @@ using Sha256Digest = std::array<std::uint8_t, 32>;
 // The SHA-256 of `bytes` (FIPS 180-4), in one call.
 Sha256Digest sha256(std::string_view bytes);
 
+// The digest's bytes, for binding to and comparing with a BLOB column.
+inline std::string_view digestView(const Sha256Digest& d) {
+  return {reinterpret_cast<const char*>(d.data()), d.size()};
+}
+
 // 64 lower-case hex digits, most significant byte first (as sha256sum prints).
 std::string toHex(const Sha256Digest& digest);
 

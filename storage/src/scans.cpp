@@ -82,10 +82,6 @@ Status validateScan(const Scan& scan) {
   return {};
 }
 
-std::string_view digestView(const Sha256Digest& d) {
-  return {reinterpret_cast<const char*>(d.data()), d.size()};
-}
-
 // Reads, decompresses and verifies a stored raw scan.
 Result<Scan> decodeStoredScan(const ScanId& id, const std::string& sidecar, std::string_view frame,
                               std::string_view digest) {

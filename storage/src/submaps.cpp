@@ -50,10 +50,6 @@ std::vector<double> unpackF64(std::string_view bytes) {
 
 namespace {
 
-std::string_view digestView(const Sha256Digest& d) {
-  return {reinterpret_cast<const char*>(d.data()), d.size()};
-}
-
 std::string submapWhere(SubmapId id) { return "submap " + std::to_string(id.value); }
 
 // Binds consecutive parameters, counting for the caller.

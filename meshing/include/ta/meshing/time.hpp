@@ -16,4 +16,7 @@ Result<std::int64_t> parseRfc3339(std::string_view text, std::string_view where)
 // Formats as "YYYY-MM-DDThh:mm:ss.sssZ" (UTC, always milliseconds).
 std::string formatRfc3339(std::int64_t ms_since_epoch);
 
+// The wall clock now, in milliseconds since the Unix epoch.
+std::int64_t nowMs();
+
 }  // namespace ta
