@@ -1,4 +1,8 @@
 cmake_minimum_required(VERSION 3.25)
+# Line tables only in the default build: backtraces, sanitizer reports and
+# profiles keep file:line, and the compiler spends a quarter less time
+# (docs/BENCHMARKS.md, "Build"). BUILD_TYPE=Debug keeps full debug info.
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g1 -DNDEBUG" CACHE STRING "Flags of the RelWithDebInfo build")
 project(terrain_atlas VERSION 0.1.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)

@@ -33,3 +33,6 @@ target_include_directories(ta_api PUBLIC include)
 target_link_libraries(ta_api
   PUBLIC ta_storage
   PRIVATE ta_warnings ta_sanitize nlohmann_json::nlohmann_json)
+# Build time: every api file parses nlohmann-json; unity batches parse it
+# once for several files.
+set_target_properties(ta_api PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)

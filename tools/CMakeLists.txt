@@ -21,3 +21,6 @@ add_executable(atlas
 target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
 # GeoTIFF and other rasters (tools/raster_io.cpp, the only user of GDAL).
 target_link_libraries(atlas PRIVATE GDAL::GDAL)
+# Build time: every command file parses CLI11 (header-only) and JSON; unity
+# batches parse them once for several files.
+set_target_properties(atlas PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
