@@ -23,14 +23,18 @@
 #include "ta/meshing/decimate.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cassert>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <limits>
+#include <mutex>
 #include <span>
 #include <string>
+#include <thread>
 #include <unordered_map>
 #include <vector>
 
@@ -398,11 +402,31 @@ class Fans {
 
 constexpr std::size_t kSmallRing = 255;  // fans classify counts in 8 bits
 
+using BoundaryRecords = std::unordered_map<std::uint64_t, std::vector<std::uint32_t>>;
+
+// What a Decimator starts from besides its mesh, when an earlier pass (the
+// strips, see decimate) did part of the work: every part may be left empty.
+struct DecimatorSeed {
+  // Per vertex: never removed and never collapsed onto (a strip's seams).
+  std::vector<std::uint8_t> frozen;
+  // Per vertex: an input point the bound is for (default: the vertices
+  // some triangle uses). Those no triangle uses any more were removed.
+  std::vector<std::uint8_t> used;
+  // The removed points, each with the triangle (of this mesh) it is
+  // assigned to, which it lies within the bound of.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> assigned;
+  // Boundary edge -> the input boundary vertices it replaced.
+  BoundaryRecords between;
+  // Per vertex, the quadric so far (default: computed from the mesh).
+  LargeVector<Quadric> quadrics;
+  double facing_sign = 0;  // 0: found from the mesh's triangles
+};
+
 class Decimator {
  public:
   // The working bound sits a hair under the promised one, so rounding in the
   // independent measurement can never push a point over it.
-  Decimator(Mesh& mesh, double bound_m)
+  Decimator(Mesh& mesh, double bound_m, DecimatorSeed seed = {})
       : mesh_(mesh),
         bound_sq_(std::pow(bound_m * (1.0 - 1e-6), 2)),
         tris_(mesh.triangles),
@@ -429,6 +453,8 @@ class Decimator {
     tri_alive_.assign(tris_.size(), 1);
     tri_head_.assign(tris_.size(), kNone);
     mark_.assign(n, 0);
+    frozen_ = std::move(seed.frozen);
+    if (!frozen_.empty() && frozen_.size() != n) frozen_.assign(n, 0);
     // A triangle that names a vertex twice gives it the same corner twice
     // (its first slot), which keeps that vertex locked (see classify).
     for (std::uint32_t t = 0; t < tris_.size(); ++t) {
@@ -436,29 +462,45 @@ class Decimator {
     }
     // Which way "facing the sensor" turns on the sphere: the sign most input
     // triangles have (triangulateScan winds them negative; accept either).
-    std::size_t negative = 0;
-    for (const auto& t : tris_) negative += orient(t[0], t[1], t[2]) < 0;
-    facing_sign_ = 2 * negative >= tris_.size() ? -1.0 : 1.0;
-
-    quadric_.resize(n);
-    for (const auto& t : tris_) {
-      const V3 nrm = (pos(t[1]) - pos(t[0])).cross(pos(t[2]) - pos(t[0]));
-      const double len = nrm.norm();
-      if (!(len > 0)) continue;
-      const V3 unit = nrm / len;
-      const double d = -unit.dot(pos(t[0]));
-      for (const auto v : t) quadric_[v].addPlane(unit, d, 1.0);
+    if (seed.facing_sign != 0) {
+      facing_sign_ = seed.facing_sign;
+    } else {
+      std::size_t negative = 0;
+      for (const auto& t : tris_) negative += orient(t[0], t[1], t[2]) < 0;
+      facing_sign_ = 2 * negative >= tris_.size() ? -1.0 : 1.0;
     }
-    used_.resize(n);
+
+    const bool seeded_quadrics = seed.quadrics.size() == n;
+    if (seeded_quadrics) {
+      quadric_ = std::move(seed.quadrics);
+    } else {
+      quadric_.resize(n);
+      for (const auto& t : tris_) {
+        const V3 nrm = (pos(t[1]) - pos(t[0])).cross(pos(t[2]) - pos(t[0]));
+        const double len = nrm.norm();
+        if (!(len > 0)) continue;
+        const V3 unit = nrm / len;
+        const double d = -unit.dot(pos(t[0]));
+        for (const auto v : t) quadric_[v].addPlane(unit, d, 1.0);
+      }
+    }
+    if (seed.used.size() == n) {
+      used_ = std::move(seed.used);
+    } else {
+      used_.resize(n);
+      for (std::uint32_t v = 0; v < n; ++v) used_[v] = !fan_.empty(v);
+    }
     for (std::uint32_t v = 0; v < n; ++v) {
-      used_[v] = !fan_.empty(v);
-      state_[v] = used_[v] ? classify(v) : VertexState::kDead;
-      if (used_[v]) ++alive_;
+      const bool alive = !fan_.empty(v);
+      state_[v] = alive ? classify(v) : VertexState::kDead;
+      alive_ += alive;
+      inputs_ += used_[v] != 0;
     }
     // Boundary edges hold their own line in the quadrics (an edge-aligned
     // plane perpendicular to the face) so collapses prefer to keep outlines.
     // (An interior vertex has none: classify found every next to be a prev.)
-    for (std::uint32_t v = 0; v < n; ++v) {
+    // Seeded quadrics have theirs already.
+    for (std::uint32_t v = 0; v < n && !seeded_quadrics; ++v) {
       if (state_[v] == VertexState::kDead || state_[v] == VertexState::kInterior) continue;
       ring(v, ring_a_);
       for (std::size_t k = 0; k < ring_a_.size(); ++k) {
@@ -466,7 +508,12 @@ class Decimator {
       }
     }
     for (std::uint32_t v = 0; v < n; ++v) hot_[v].self_cost = quadric_[v].eval(pos(v));
-    inputs_ = alive_;
+    // The earlier pass's removed points, each on the list of its triangle.
+    for (const auto& [p, t] : seed.assigned) {
+      point_next_[p] = tri_head_[t];
+      tri_head_[t] = p;
+    }
+    between_ = std::move(seed.between);
     // hot_ holds the positions until writeBack puts them back.
     std::vector<Eigen::Vector3f>().swap(mesh_.vertices_s);
   }
@@ -486,6 +533,35 @@ class Decimator {
 
   // The vertices some triangle uses: the input points the bound is for.
   std::size_t inputCount() const { return inputs_; }
+  // Vertices alive now, and those of them not frozen.
+  std::size_t aliveCount() const { return alive_; }
+  std::size_t movableCount() const {
+    std::size_t n = 0;
+    for (std::uint32_t v = 0; v < state_.size(); ++v) n += state_[v] != VertexState::kDead && (frozen_.empty() || !frozen_[v]);
+    return n;
+  }
+
+  // A strip's result, in its own numbering: the live triangles among the
+  // first `own` (the strip's; the rest are seam triangles, which no collapse
+  // here can touch: all their vertices are frozen), each removed point with
+  // the index in `triangles` of the triangle it is assigned to, the boundary
+  // records, and the quadrics of the first `own_vertices` vertices.
+  void extractStrip(std::size_t own, std::size_t own_vertices, std::vector<Triangle>& triangles,
+                    std::vector<std::pair<std::uint32_t, std::uint32_t>>& assigned, BoundaryRecords& between,
+                    Quadric* quadrics) {
+    triangles.clear();
+    assigned.clear();
+    for (std::size_t t = 0; t < tris_.size(); ++t) {
+      assert(t < own || tri_alive_[t]);
+      if (t >= own || !tri_alive_[t]) continue;
+      const auto index = static_cast<std::uint32_t>(triangles.size());
+      triangles.push_back(tris_[t]);
+      for (std::uint32_t p = tri_head_[t]; p != kNone; p = point_next_[p]) assigned.emplace_back(p, index);
+    }
+    between = std::move(between_);
+    between_.clear();
+    std::copy_n(quadric_.begin(), own_vertices, quadrics);
+  }
 
   // Compacts the mesh. `points` receives the input points, in vertex order;
   // `hints`, for each of them, a triangle of the final mesh near it: one of
@@ -595,6 +671,7 @@ class Decimator {
   // links close into one cycle; boundary if exactly one next is no prev and
   // one prev no next.
   VertexState classify(std::uint32_t v) {
+    if (!frozen_.empty() && frozen_[v]) return fan_.empty(v) ? VertexState::kDead : VertexState::kLocked;
     ring(v, ring_a_);
     const std::size_t n = ring_a_.size();
     if (n == 0) return VertexState::kDead;
@@ -1064,9 +1141,10 @@ class Decimator {
   // Once a vertex is removed, the next point assigned to the same triangle.
   LargeVector<std::uint32_t> point_next_;
   std::vector<std::uint8_t> used_;  // the input points: vertices some triangle used
+  std::vector<std::uint8_t> frozen_;  // per vertex, or empty: DecimatorSeed::frozen
   LargeVector<std::uint64_t> mark_;  // per-vertex scratch marks, see freshMark
   std::uint32_t stamp_ = 0;
-  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> between_;  // boundary edge -> replaced vertices
+  BoundaryRecords between_;  // boundary edge -> replaced vertices
   VertexQueue queue_;
   std::size_t alive_ = 0;
   std::size_t inputs_ = 0;  // vertices some triangle used, before any collapse
@@ -1080,6 +1158,156 @@ class Decimator {
   std::vector<std::uint32_t> assign_;
   Chord chord_;
 };
+
+// Which way "facing the sensor" turns on the sphere for the whole mesh, the
+// same test as the Decimator's (float unit directions), so every strip and
+// the final pass agree.
+double facingSign(const Mesh& mesh) {
+  const auto dirOf = [&mesh](std::uint32_t v) -> V3 {
+    const V3 p = mesh.vertices_s[v].cast<double>();
+    const double len = p.norm();
+    return len > 0 ? V3((p / len).cast<float>().cast<double>()) : V3(1, 0, 0);
+  };
+  std::size_t negative = 0;
+  for (const auto& t : mesh.triangles) negative += dirOf(t[0]).dot(dirOf(t[1]).cross(dirOf(t[2]))) < 0;
+  return 2 * negative >= mesh.triangles.size() ? -1.0 : 1.0;
+}
+
+// The strip pass (decimate). The mesh's vertices are cut into kStrips runs of
+// consecutive indices, the same for any thread count. Scans come in raster
+// order, so a run is a band of whole rows (all azimuths, a 360-degree pan's
+// wrap-around included): compact in memory and in angle, and cut from its
+// neighbours by one row of triangles. A triangle with all three vertices in
+// one strip belongs to that strip; the others are seam triangles. Each strip
+// is decimated by its own Decimator over a sub-mesh of its triangles plus the
+// seam triangles around it, with every vertex of a seam triangle frozen: so
+// a collapse there (v not frozen, all of v's triangles the strip's; u not
+// frozen) reads and writes only the strip's own triangles, vertices, points
+// and boundary records, and no seam triangle changes. Each strip keeps
+// (1 - target_ratio) of its vertices that are not frozen, all the frozen
+// ones. What the final pass needs comes back in `mesh` (the live triangles,
+// then the seam triangles) and in the seed: the removed points with their
+// triangles, the boundary records, every vertex's quadric (a vertex's
+// quadric depends only on its own triangles, all of which are in its strip's
+// sub-mesh, seam or not).
+constexpr std::size_t kStrips = 8;
+
+DecimatorSeed decimateStrips(Mesh& mesh, double bound_m, double target_ratio, unsigned threads) {
+  const std::size_t n = mesh.vertices_s.size();
+  const auto stripOf = [n](std::uint32_t v) { return static_cast<std::size_t>(std::uint64_t{v} * kStrips / n); };
+  const auto stripBegin = [n](std::size_t s) { return static_cast<std::uint32_t>((s * n + kStrips - 1) / kStrips); };
+  DecimatorSeed seed;
+  seed.facing_sign = facingSign(mesh);
+  seed.used.assign(n, 0);
+  std::vector<std::uint8_t> seam(n, 0);
+  std::vector<std::vector<std::uint32_t>> own(kStrips), halo(kStrips);
+  std::vector<Triangle> seam_triangles;
+  for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Triangle& tri = mesh.triangles[t];
+    for (const auto v : tri) seed.used[v] = 1;
+    const std::size_t s0 = stripOf(tri[0]), s1 = stripOf(tri[1]), s2 = stripOf(tri[2]);
+    if (s0 == s1 && s1 == s2) {
+      own[s0].push_back(t);
+      continue;
+    }
+    seam_triangles.push_back(tri);
+    for (const auto v : tri) seam[v] = 1;
+    halo[s0].push_back(t);
+    if (s1 != s0) halo[s1].push_back(t);
+    if (s2 != s0 && s2 != s1) halo[s2].push_back(t);
+  }
+  seed.quadrics.resize(n);
+
+  struct StripResult {
+    std::vector<Triangle> triangles;                                // global vertex indices
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> assigned;  // global point, index into triangles
+    BoundaryRecords between;                                        // global keys and vertices
+  };
+  std::vector<StripResult> results(kStrips);
+  const auto work = [&](std::size_t s) {
+    if (own[s].empty() && halo[s].empty()) return;  // no vertex of it is used
+    const std::uint32_t begin = stripBegin(s), end = stripBegin(s + 1), count = end - begin;
+    // The sub-mesh: the strip's vertices, then the other strips' vertices of
+    // its seam triangles.
+    std::vector<std::uint32_t> foreign;
+    for (const auto t : halo[s]) {
+      for (const auto v : mesh.triangles[t]) {
+        if (v < begin || v >= end) foreign.push_back(v);
+      }
+    }
+    std::sort(foreign.begin(), foreign.end());
+    foreign.erase(std::unique(foreign.begin(), foreign.end()), foreign.end());
+    const auto localOf = [&](std::uint32_t v) {
+      if (v >= begin && v < end) return v - begin;
+      return count + static_cast<std::uint32_t>(std::lower_bound(foreign.begin(), foreign.end(), v) - foreign.begin());
+    };
+    const auto globalOf = [&](std::uint32_t l) { return l < count ? begin + l : foreign[l - count]; };
+    Mesh local;
+    local.vertices_s.reserve(count + foreign.size());
+    local.vertices_s.insert(local.vertices_s.end(), mesh.vertices_s.begin() + begin, mesh.vertices_s.begin() + end);
+    for (const auto v : foreign) local.vertices_s.push_back(mesh.vertices_s[v]);
+    local.triangles.reserve(own[s].size() + halo[s].size());
+    for (const auto& list : {&own[s], &halo[s]}) {
+      for (const auto t : *list) {
+        const Triangle& tri = mesh.triangles[t];
+        local.triangles.push_back({localOf(tri[0]), localOf(tri[1]), localOf(tri[2])});
+      }
+    }
+    DecimatorSeed strip_seed;
+    strip_seed.facing_sign = seed.facing_sign;
+    strip_seed.frozen.assign(local.vertices_s.size(), 1);
+    std::copy_n(seam.begin() + begin, count, strip_seed.frozen.begin());
+    Decimator decimator(local, bound_m, std::move(strip_seed));
+    const std::size_t movable = decimator.movableCount();
+    const auto keep = static_cast<std::size_t>(std::ceil(static_cast<double>(movable) * (1.0 - target_ratio) - 1e-9));
+    decimator.run(decimator.aliveCount() - movable + keep);
+    StripResult& r = results[s];
+    BoundaryRecords between;
+    decimator.extractStrip(own[s].size(), count, r.triangles, r.assigned, between, &seed.quadrics[begin]);
+    for (auto& tri : r.triangles) {
+      for (auto& v : tri) v = globalOf(v);
+    }
+    for (auto& a : r.assigned) a.first = globalOf(a.first);
+    for (auto& [key, list] : between) {
+      for (auto& v : list) v = globalOf(v);
+      const auto a = globalOf(static_cast<std::uint32_t>(key >> 32)), b = globalOf(static_cast<std::uint32_t>(key));
+      r.between.emplace(edgeKey(a, b), std::move(list));
+    }
+  };
+
+  // Strips go to the threads in order as they come free: which thread runs a
+  // strip changes nothing in its result.
+  std::atomic<std::size_t> next{0};
+  std::mutex failure_mutex;
+  std::exception_ptr failure;
+  const auto loop = [&] {
+    for (std::size_t s; (s = next.fetch_add(1)) < kStrips;) {
+      try {
+        work(s);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned i = 1; i < std::min<std::size_t>(threads, kStrips); ++i) pool.emplace_back(loop);
+  loop();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+
+  std::vector<Triangle> merged;
+  for (auto& r : results) {
+    const auto offset = static_cast<std::uint32_t>(merged.size());
+    merged.insert(merged.end(), r.triangles.begin(), r.triangles.end());
+    for (const auto& [p, t] : r.assigned) seed.assigned.emplace_back(p, offset + t);
+    for (auto& record : r.between) seed.between.insert(std::move(record));
+    r = {};
+  }
+  merged.insert(merged.end(), seam_triangles.begin(), seam_triangles.end());
+  mesh.triangles = std::move(merged);
+  return seed;
+}
 
 }  // namespace
 
@@ -1096,6 +1324,7 @@ Status validateDecimationParams(const DecimationParams& params, const std::strin
       params.reserved_error_m >= params.max_error_m) {
     return Error::invalid(where + ".reserved_error_m", "must be within [0, max_error_m)");
   }
+  if (params.threads < 1 || params.threads > 256) return Error::invalid(where + ".threads", "must be within [1, 256]");
   return {};
 }
 
@@ -1126,7 +1355,10 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   std::vector<Eigen::Vector3f> input_points;
   std::vector<std::uint32_t> hints;
   {
-    Decimator decimator(mesh, report.bound_m);
+    // Strips first, each toward the target with its seams frozen, then the
+    // whole mesh with the seams free, from where the strips left it.
+    DecimatorSeed seed = decimateStrips(mesh, report.bound_m, params.target_ratio, params.threads);
+    Decimator decimator(mesh, report.bound_m, std::move(seed));
     report.vertices_before = decimator.inputCount();
     const auto target_vertices = static_cast<std::size_t>(
         std::ceil(static_cast<double>(report.vertices_before) * (1.0 - params.target_ratio) - 1e-9));

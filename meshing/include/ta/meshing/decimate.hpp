@@ -25,6 +25,9 @@ struct DecimationParams {
   // Part of max_error_m kept back for a later stage that moves vertices
   // (Draco quantization); decimation works to max_error_m - reserved_error_m.
   double reserved_error_m = 0.0;
+  // Worker threads for the strip pass, [1, 256]. The output is the same for
+  // any count. 1 by default: the server meshes several scans at once already.
+  unsigned threads = 1;
 };
 
 // Checks ranges; errors name the field under `where`.
