@@ -4,7 +4,7 @@
 // (bench/vtk_pipeline.py) on the same scans, both measured the same way.
 //
 //   build/bench/mesh_bench [--quick] [--no-vtk] [--scans N]
-//   build/bench/mesh_bench --one N [--dump FILE]
+//   build/bench/mesh_bench --one N [--threads T] [--dump FILE]
 //
 // --one N simulates one scan of about N points, meshes it once in this
 // process and prints its stage row, the peak resident growth and its mesh's
@@ -44,6 +44,7 @@ struct Options {
   std::size_t scans = 91;
   std::size_t one = 0;  // --one N: a single scan of about N points
   std::string dump;     // --dump FILE: its final mesh
+  unsigned threads = 1;  // --threads T: DecimationParams::threads for --one
 };
 
 const ta::sim::Site& site() {
@@ -83,12 +84,12 @@ long maxRssKb() {
 // points, per input point: measured by `mesh_bench --one` in a fresh process
 // (the same simulated scan), so no earlier run's freed memory, which a forked
 // child could reuse without growing, hides any of it.
-double peakBytesPerPoint(std::size_t points) {
+double peakBytesPerPoint(std::size_t points, unsigned threads) {
   // popen runs a shell, so /proc/self/exe is resolved here, not there.
   std::error_code ec;
   const std::string self = std::filesystem::read_symlink("/proc/self/exe", ec).string();
   if (ec) return -1;
-  const std::string command = "'" + self + "' --one " + std::to_string(points);
+  const std::string command = "'" + self + "' --one " + std::to_string(points) + " --threads " + std::to_string(threads);
   FILE* child = popen(command.c_str(), "r");
   if (child == nullptr) return -1;
   double per_point = -1;
@@ -295,15 +296,18 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--scans") && i + 1 < argc) opt.scans = std::strtoul(argv[++i], nullptr, 10);
     else if (!std::strcmp(argv[i], "--one") && i + 1 < argc) opt.one = std::strtoul(argv[++i], nullptr, 10);
     else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) opt.dump = argv[++i];
+    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) opt.threads = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
     else {
-      std::fprintf(stderr, "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--dump FILE]\n");
+      std::fprintf(stderr, "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--threads T] [--dump FILE]\n");
       return 2;
     }
   }
   if (opt.one > 0) {
     const ta::Scan scan = simulate(30.0, 6.0, 60.0, opt.one);
     const long before = maxRssKb();
-    auto meshed = ta::meshScan(scan, {});
+    ta::MeshingParams params;
+    params.decimation.threads = opt.threads;
+    auto meshed = ta::meshScan(scan, params);
     const long after = maxRssKb();
     if (!meshed.ok()) {
       std::fprintf(stderr, "mesh_bench: %s\n", meshed.error().message().c_str());
@@ -324,8 +328,12 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (opt.quick) opt.scans = std::min<std::size_t>(opt.scans, 12);
-  std::printf("mesh_bench on %u hardware threads; pipeline single-threaded; median of 3 runs per row\n\n",
-              std::thread::hardware_concurrency());
+  // Rows "1t" run the pipeline on one thread; rows "Nt" give the
+  // decimation's strip pass N threads (the other stages are single-threaded).
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  std::printf("mesh_bench on %u hardware threads; pipeline single-threaded except the decimation's strip pass in the "
+              "%ut rows; median of 3 runs per row\n\n",
+              cores, cores);
 
   std::printf("| scan | points | triangulate ms | shadow ms | decimate ms | statistics ms | total ms | ratio | max err mm "
               "| peak bytes/point |\n|---|---|---|---|---|---|---|---|---|---|\n");
@@ -337,11 +345,19 @@ int main(int argc, char** argv) {
     std::snprintf(line, sizeof line, "%s: %016llx", what.c_str(), static_cast<unsigned long long>(print));
     prints.emplace_back(line);
   };
+  const auto threaded = [](unsigned threads) {
+    ta::MeshingParams params;
+    params.decimation.threads = threads;
+    return params;
+  };
+  std::vector<unsigned> thread_counts = {1};
+  if (cores > 1) thread_counts.push_back(cores);
   const ta::Scan s31 = simulate(30.0, 6.0, 60.0, 31000);
-  {
-    const ta::MeshedScan m = timedMesh(s31, {}, 3);
-    printStageRow("31k, 40x40", s31, m, peakBytesPerPoint(31000));
-    note("31k mesh", fingerprint(m.mesh));
+  for (const unsigned t : thread_counts) {
+    const ta::MeshedScan m = timedMesh(s31, threaded(t), 3);
+    const std::string label = "31k, 40x40, " + std::to_string(t) + "t";
+    printStageRow(label.c_str(), s31, m, peakBytesPerPoint(31000, t));
+    note("31k mesh, " + std::to_string(t) + "t", fingerprint(m.mesh));
   }
   std::vector<std::size_t> series = {125'000, 500'000};
   if (!opt.quick) {
@@ -350,10 +366,12 @@ int main(int argc, char** argv) {
   }
   for (const std::size_t n : series) {
     const ta::Scan s = simulate(30.0, 6.0, 60.0, n);
-    const std::string label = std::to_string(n / 1000) + "k, 40x40";
-    const ta::MeshedScan m = timedMesh(s, {}, n > 600'000 ? 1 : 3);
-    printStageRow(label.c_str(), s, m, peakBytesPerPoint(n));
-    note(std::to_string(n / 1000) + "k mesh", fingerprint(m.mesh));
+    for (const unsigned t : thread_counts) {
+      const std::string label = std::to_string(n / 1000) + "k, 40x40, " + std::to_string(t) + "t";
+      const ta::MeshedScan m = timedMesh(s, threaded(t), n > 600'000 ? 1 : 3);
+      printStageRow(label.c_str(), s, m, peakBytesPerPoint(n, t));
+      note(std::to_string(n / 1000) + "k mesh, " + std::to_string(t) + "t", fingerprint(m.mesh));
+    }
   }
   std::fflush(stdout);
 

@@ -206,3 +206,120 @@ TEST_CASE("an empty mesh decimates to an empty mesh") {
   CHECK(report->vertices_after == 0);
   CHECK(ta::measureMaxError({}, mesh) == 0.0);
 }
+
+namespace {
+
+// decimate on `threads` threads, checked for the bound (reported and
+// measured again here).
+Mesh decimatedOn(const Mesh& input, double target, unsigned threads) {
+  Mesh mesh = input;
+  ta::DecimationParams params{target, 0.015, 0.0};
+  params.threads = threads;
+  const auto report = ta::decimate(mesh, params);
+  REQUIRE(report.ok());
+  CHECK(report->measured_max_error_m <= 0.015);
+  // The input points: the vertices some triangle uses.
+  std::vector<bool> used(input.vertices_s.size());
+  for (const auto& t : input.triangles) {
+    for (const auto v : t) used[v] = true;
+  }
+  std::vector<Eigen::Vector3f> points;
+  for (std::size_t v = 0; v < used.size(); ++v) {
+    if (used[v]) points.push_back(input.vertices_s[v]);
+  }
+  CHECK(ta::measureMaxError(points, mesh) <= 0.015);
+  CHECK(report->achieved_ratio <= target + 1e-9);
+  if (!report->stopped_by_bound) CHECK(report->achieved_ratio >= target - 1e-3);
+  return mesh;
+}
+
+void checkSameMesh(const Mesh& a, const Mesh& b) {
+  CHECK(a.vertices_s == b.vertices_s);
+  CHECK(a.triangles == b.triangles);
+}
+
+}  // namespace
+
+TEST_CASE("decimation gives the same mesh on 1, 2 and 5 threads, within the bound") {
+  for (const double sigma : {0.0, 0.005}) {
+    const Mesh input = roughGround(sigma, 13);
+    for (const double target : {0.75, 0.8, 0.9, 0.95, 0.99}) {
+      INFO("sigma " << sigma << " target " << target);
+      const Mesh one = decimatedOn(input, target, 1);
+      checkSameMesh(one, decimatedOn(input, target, 2));
+      checkSameMesh(one, decimatedOn(input, target, 5));
+    }
+  }
+}
+
+TEST_CASE("meshes with fewer vertices than strips decimate within the bound on 2 threads") {
+  // 1 triangle, 1 and 2 grid cells (3, 4 and 6 vertices), a bent 2 x 2 grid (9).
+  Mesh lone;
+  lone.vertices_s = {{1, 0, -1}, {1.1f, 0, -1}, {1.1f, 0.1f, -1}};
+  lone.triangles = {{0, 1, 2}};
+  const Mesh cases[] = {
+      lone,
+      groundGrid(1, 1, 0.05, 1.5, [](double, double) { return 0.0; }, noSkip),
+      groundGrid(2, 1, 0.05, 1.5, [](double, double) { return 0.0; }, noSkip),
+      groundGrid(2, 2, 0.05, 1.5, [](double x, double) { return x > 1.55 ? 0.1 : 0.0; }, noSkip),
+  };
+  for (const Mesh& input : cases) {
+    INFO(input.vertices_s.size() << " vertices");
+    for (const double target : {0.5, 0.9}) {
+      checkSameMesh(decimatedOn(input, target, 1), decimatedOn(input, target, 2));
+    }
+  }
+}
+
+TEST_CASE("strips with no triangle, or vertices in no raster order, still decimate to the target within the bound") {
+  const Mesh ground = roughGround(0.005, 17);
+  const auto n = static_cast<std::uint32_t>(ground.vertices_s.size());
+  SECTION("a third of the vertices, in the middle, used by no triangle: whole strips are empty") {
+    Mesh input;
+    input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin(), ground.vertices_s.begin() + n / 2);
+    input.vertices_s.resize(n / 2 + n / 3 * 2, Eigen::Vector3f(1, 2, 3));  // unused, finite
+    input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin() + n / 2, ground.vertices_s.end());
+    const std::uint32_t shift = static_cast<std::uint32_t>(input.vertices_s.size()) - n;
+    for (auto t : ground.triangles) {
+      for (auto& v : t) v += v >= n / 2 ? shift : 0;
+      input.triangles.push_back(t);
+    }
+    for (const double target : {0.9, 0.95}) {
+      Mesh mesh = input;
+      const auto report = ta::decimate(mesh, {target, 0.015, 0.0});
+      REQUIRE(report.ok());
+      CHECK(report->vertices_before == n);
+      CHECK(report->measured_max_error_m <= 0.015);
+      if (!report->stopped_by_bound) CHECK(report->achieved_ratio >= target - 1e-3);
+      checkSameMesh(mesh, decimatedOn(input, target, 2));
+    }
+  }
+  SECTION("vertices shuffled: nearly every triangle is a seam triangle") {
+    std::vector<std::uint32_t> to(n);
+    for (std::uint32_t i = 0; i < n; ++i) to[i] = i;
+    std::mt19937 rng(3);
+    std::shuffle(to.begin(), to.end(), rng);
+    Mesh input;
+    input.vertices_s.resize(n);
+    for (std::uint32_t i = 0; i < n; ++i) input.vertices_s[to[i]] = ground.vertices_s[i];
+    for (auto t : ground.triangles) {
+      for (auto& v : t) v = to[v];
+      input.triangles.push_back(t);
+    }
+    for (const double target : {0.9, 0.95}) {
+      const Mesh one = decimatedOn(input, target, 1);
+      checkSameMesh(one, decimatedOn(input, target, 2));
+    }
+  }
+}
+
+TEST_CASE("decimation refuses a thread count outside [1, 256]") {
+  Mesh mesh = roughGround(0.0, 1);
+  ta::DecimationParams params;
+  params.threads = 0;
+  auto bad = ta::decimate(mesh, params);
+  REQUIRE_FALSE(bad.ok());
+  CHECK(bad.error().where == "decimate.threads");
+  params.threads = 257;
+  CHECK_FALSE(ta::decimate(mesh, params).ok());
+}

@@ -201,3 +201,28 @@ TEST_CASE("a box in front of a wall: the perimeter is the wall's outline, the sh
   CHECK(meshed->statistics.perimeter_m == Approx(expected).epsilon(0.05));
   CHECK(meshed->report.decimation.measured_max_error_m <= 0.015);
 }
+
+TEST_CASE("the pipeline makes the same mesh on 1 and 2 decimation threads, within the bound at every target") {
+  for (const auto& look : kLooks) {
+    const ta::Scan scan = simulated(look.x, look.y, look.yaw_deg, 0.005, 8000);
+    for (const double target : {0.75, 0.8, 0.9, 0.95, 0.99}) {
+      INFO(look.name << " target " << target);
+      ta::MeshingParams params;
+      params.decimation.target_ratio = target;
+      auto one = ta::meshScan(scan, params);
+      params.decimation.threads = 2;
+      auto two = ta::meshScan(scan, params);
+      REQUIRE(one.ok());
+      REQUIRE(two.ok());
+      for (const auto* meshed : {&*one, &*two}) {
+        CHECK(meshed->report.decimation.measured_max_error_m <= 0.015);
+        CHECK(ta::measureMaxError(meshed->full_resolution.vertices_s, meshed->mesh) <= 0.015);
+        if (!meshed->report.decimation.stopped_by_bound) {
+          CHECK(meshed->report.decimation.achieved_ratio >= target - 1e-3);
+        }
+      }
+      CHECK(one->mesh.vertices_s == two->mesh.vertices_s);
+      CHECK(one->mesh.triangles == two->mesh.triangles);
+    }
+  }
+}

@@ -1185,3 +1185,52 @@ TEST_CASE("a lone triangle hanging off a vertex inside a closed fan is kept, not
   }
   checkDecimateEverywhere(mesh);
 }
+
+TEST_CASE("a 360 deg pan decimates into a closed band on 1 and 2 threads: no strip or wrap-around seam opens") {
+  // A bumpy vertical cylinder 5 m around the sensor, 1 deg raster, elevation
+  // +-10 deg: rows of 360 points, so each of the strips is a band of rows
+  // all the way round, wrap-around included.
+  std::vector<V3f> points;
+  for (int r = 0; r <= 20; ++r) {
+    const double el = (10.0 - r) * kDeg;
+    for (int c = 0; c < 360; ++c) {
+      const double az = (c - 180) * kDeg;
+      const double range = (5.0 + 0.1 * std::sin(7 * az) * std::cos(11 * el)) / std::cos(el);
+      points.push_back(polar(az, el, range));
+    }
+  }
+  ta::Scan scan = scanOf(points);
+  scan.meta.sensor.hfov_deg = 360;
+  for (const double target : {0.9, 0.99}) {
+    INFO("target " << target);
+    ta::MeshingParams params;
+    params.decimation.target_ratio = target;
+    const ta::MeshedScan one = meshOk(scan, params);
+    params.decimation.threads = 2;
+    const ta::MeshedScan two = meshOk(scan, params);
+    REQUIRE(one.report.triangulation.full_circle);
+    CHECK(one.mesh.vertices_s == two.mesh.vertices_s);
+    CHECK(one.mesh.triangles == two.mesh.triangles);
+    CHECK(one.report.decimation.measured_max_error_m <= 0.015);
+    CHECK(ta::measureMaxError(one.full_resolution.vertices_s, one.mesh) <= 0.015);
+    CHECK(one.report.decimation.achieved_ratio > 0.5);
+    // Every boundary edge of the final mesh runs along the top or the bottom
+    // row: the band is closed all the way round.
+    std::map<std::pair<std::uint32_t, std::uint32_t>, int> edges;
+    for (const auto& t : one.mesh.triangles) {
+      for (int k = 0; k < 3; ++k) ++edges[std::minmax(t[k], t[(k + 1) % 3])];
+    }
+    std::size_t boundary = 0, off_rim = 0;
+    for (const auto& [e, count] : edges) {
+      if (count != 1) continue;
+      ++boundary;
+      for (const auto v : {e.first, e.second}) {
+        const V3f p = one.mesh.vertices_s[v];
+        const double el_deg = std::atan2(p.z(), std::hypot(p.x(), p.y())) / kDeg;
+        off_rim += std::abs(std::abs(el_deg) - 10.0) > 0.01;
+      }
+    }
+    CHECK(boundary > 0);
+    CHECK(off_rim == 0);
+  }
+}
