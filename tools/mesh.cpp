@@ -8,6 +8,7 @@
 // validateMeshingParams, whose field names ("decimation.max_error_m") are
 // mapped back to the flag that set them; both exit with 2 and name the flag.
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +16,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <utility>
 
 #include "command.hpp"
@@ -127,6 +129,11 @@ void addMeshCommand(CLI::App& root, CommandRunner& runner) {
       ->type_name("STATS.json");
 
   addMeshingOptions(*app, cmd->flags, p);
+  // One scan at a time here, so the decimation's strips may use every core
+  // (the output is the same for any count).
+  p.decimation.threads = std::clamp(std::thread::hardware_concurrency(), 1u, 256u);
+  addNumber(*app, cmd->flags, "--threads", "decimation.threads", p.decimation.threads,
+            "Decimation threads, [1, 256]; the mesh is the same for any count");
 
   app->callback([cmd, &runner] {
     runner = runnerFor(finishUsage(*cmd), [cmd] { return runMesh(cmd->options, cmd->flags); });

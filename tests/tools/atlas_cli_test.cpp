@@ -1,7 +1,10 @@
 // The storage and token commands of `atlas` as a user runs them: exit codes, messages,
 // and that bad input changes nothing.
 
+#include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
 
 #include <catch2/catch.hpp>
 
@@ -158,4 +161,33 @@ TEST_CASE("atlas token refuses bad roles, names and unknown tokens with their ex
   const auto unknown = runAtlas({"token", "revoke", "--db", db, "--name", "nobody"}, kTimeout);
   CHECK(exitCode(unknown) == 3);
   CHECK_THAT(unknown.output, Catch::Contains("nobody"));
+}
+
+TEST_CASE("atlas mesh writes the same mesh for any --threads, and refuses --threads 0 naming it") {
+  ta::test::TempDir dir;
+  const auto scans = dir.path() / "s";
+  const auto sim = runAtlas({"simulate", "--out", scans.string(), "--at", "30,6,60", "--points", "20000", "--pan"},
+                            kTimeout);
+  INFO(sim.output);
+  REQUIRE(exitCode(sim) == 0);
+  const std::string scan = (scans / "scan_000.ply").string(), sidecar = (scans / "scan_000.json").string();
+  const auto slurp = [](const std::filesystem::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  std::string first;
+  for (const char* threads : {"1", "2", "3"}) {
+    const auto out = dir.path() / (std::string("m") + threads + ".ply");
+    const auto run = runAtlas({"mesh", scan, "--sidecar", sidecar, "-o", out.string(), "--threads", threads}, kTimeout);
+    INFO(run.output);
+    REQUIRE(exitCode(run) == 0);
+    const std::string bytes = slurp(out);
+    CHECK(bytes.size() > 1000);
+    if (first.empty()) first = bytes;
+    CHECK(bytes == first);
+  }
+  const auto bad = runAtlas({"mesh", scan, "-o", (dir.path() / "x.ply").string(), "--threads", "0"}, kTimeout);
+  CHECK(exitCode(bad) == 2);
+  CHECK_THAT(bad.output, Catch::Contains("--threads"));
+  CHECK_FALSE(std::filesystem::exists(dir.path() / "x.ply"));
 }
