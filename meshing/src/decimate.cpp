@@ -545,10 +545,12 @@ class Decimator {
   // first `own` (the strip's; the rest are seam triangles, which no collapse
   // here can touch: all their vertices are frozen), each removed point with
   // the index in `triangles` of the triangle it is assigned to, the boundary
-  // records, and the quadrics of the first `own_vertices` vertices.
+  // records, and the quadrics of the first `own_vertices` vertices, each to
+  // where quadric_out(v) points (nowhere: nullptr).
+  template <typename QuadricOut>
   void extractStrip(std::size_t own, std::size_t own_vertices, std::vector<Triangle>& triangles,
                     std::vector<std::pair<std::uint32_t, std::uint32_t>>& assigned, BoundaryRecords& between,
-                    Quadric* quadrics) {
+                    QuadricOut quadric_out) {
     triangles.clear();
     assigned.clear();
     for (std::size_t t = 0; t < tris_.size(); ++t) {
@@ -560,7 +562,9 @@ class Decimator {
     }
     between = std::move(between_);
     between_.clear();
-    std::copy_n(quadric_.begin(), own_vertices, quadrics);
+    for (std::uint32_t v = 0; v < own_vertices; ++v) {
+      if (Quadric* q = quadric_out(v)) *q = quadric_[v];
+    }
   }
 
   // Compacts the mesh. `points` receives the input points, in vertex order;
@@ -1173,79 +1177,117 @@ double facingSign(const Mesh& mesh) {
   return 2 * negative >= mesh.triangles.size() ? -1.0 : 1.0;
 }
 
-// The strip pass (decimate). The mesh's vertices are cut into kStrips runs of
-// consecutive indices, the same for any thread count. Scans come in raster
-// order, so a run is a band of whole rows (all azimuths, a 360-degree pan's
-// wrap-around included): compact in memory and in angle, and cut from its
-// neighbours by one row of triangles. A triangle with all three vertices in
-// one strip belongs to that strip; the others are seam triangles. Each strip
-// is decimated by its own Decimator over a sub-mesh of its triangles plus the
-// seam triangles around it, with every vertex of a seam triangle frozen: so
-// a collapse there (v not frozen, all of v's triangles the strip's; u not
-// frozen) reads and writes only the strip's own triangles, vertices, points
-// and boundary records, and no seam triangle changes. Each strip keeps
-// (1 - target_ratio) of its vertices that are not frozen, all the frozen
-// ones. What the final pass needs comes back in `mesh` (the live triangles,
-// then the seam triangles) and in the seed: the removed points with their
-// triangles, the boundary records, every vertex's quadric (a vertex's
-// quadric depends only on its own triangles, all of which are in its strip's
-// sub-mesh, seam or not).
-constexpr std::size_t kStrips = 8;
+// A strip pass (decimate). The mesh's vertices are cut into runs of
+// consecutive indices, `begins` (strip s is [begins[s], begins[s + 1])),
+// which depend on the vertex count alone, never on the thread count. Scans
+// come in raster order, so a run is a band of whole rows (all azimuths, a
+// 360-degree pan's wrap-around included): compact in memory and in angle,
+// and cut from its neighbours by one row of triangles. A triangle with all
+// three vertices in one strip belongs to that strip; the others are seam
+// triangles. Each strip is decimated by its own Decimator over a sub-mesh of
+// its triangles plus the seam triangles around it, with every vertex of a
+// seam triangle frozen. So a collapse of v onto u there (neither frozen, so
+// all the triangles of both are the strip's) reads and writes only the
+// strip's own triangles, its vertices' quadrics, the points assigned to its
+// triangles and the boundary records of its edges; no seam triangle and no
+// frozen vertex changes, and strips run side by side without sharing
+// anything they write. The sub-mesh also holds, as vertices without
+// triangles, the removed points its triangles and records refer to.
+//
+// Each strip keeps all its frozen vertices and (1 - target_ratio) of its
+// other input points, so the seams' share of the removals is left to the
+// next pass. `in` carries what earlier passes did (removed points with their
+// triangles, boundary records, quadrics; a first pass has none of the three
+// and computes the quadrics); the mesh and the returned seed carry it on:
+// the strips' live triangles in strip order, then the seam triangles.
+DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uint32_t>& begins, double bound_m,
+                        double target_ratio, unsigned threads) {
+  const std::size_t n = mesh.vertices_s.size(), strips = begins.size() - 1;
+  std::vector<std::uint32_t> strip_of(n);
+  for (std::size_t s = 0; s < strips; ++s) std::fill(strip_of.begin() + begins[s], strip_of.begin() + begins[s + 1], s);
+  const bool seeded = !in.quadrics.empty();
+  if (!seeded) in.quadrics.resize(n);  // the strips fill them in
 
-DecimatorSeed decimateStrips(Mesh& mesh, double bound_m, double target_ratio, unsigned threads) {
-  const std::size_t n = mesh.vertices_s.size();
-  const auto stripOf = [n](std::uint32_t v) { return static_cast<std::size_t>(std::uint64_t{v} * kStrips / n); };
-  const auto stripBegin = [n](std::size_t s) { return static_cast<std::uint32_t>((s * n + kStrips - 1) / kStrips); };
-  DecimatorSeed seed;
-  seed.facing_sign = facingSign(mesh);
-  seed.used.assign(n, 0);
-  std::vector<std::uint8_t> seam(n, 0);
-  std::vector<std::vector<std::uint32_t>> own(kStrips), halo(kStrips);
-  std::vector<Triangle> seam_triangles;
+  std::vector<std::uint8_t> seam(n, 0), alive(n, 0);
+  std::vector<std::vector<std::uint32_t>> own(strips), halo(strips);
+  std::vector<std::uint32_t> seam_triangles;
+  std::vector<std::uint32_t> place(mesh.triangles.size());  // index among its strip's own, or kNone: a seam triangle
   for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
     const Triangle& tri = mesh.triangles[t];
-    for (const auto v : tri) seed.used[v] = 1;
-    const std::size_t s0 = stripOf(tri[0]), s1 = stripOf(tri[1]), s2 = stripOf(tri[2]);
+    for (const auto v : tri) alive[v] = 1;
+    const std::size_t s0 = strip_of[tri[0]], s1 = strip_of[tri[1]], s2 = strip_of[tri[2]];
     if (s0 == s1 && s1 == s2) {
+      place[t] = static_cast<std::uint32_t>(own[s0].size());
       own[s0].push_back(t);
       continue;
     }
-    seam_triangles.push_back(tri);
+    place[t] = kNone;
+    seam_triangles.push_back(t);
     for (const auto v : tri) seam[v] = 1;
     halo[s0].push_back(t);
     if (s1 != s0) halo[s1].push_back(t);
     if (s2 != s0 && s2 != s1) halo[s2].push_back(t);
   }
-  seed.quadrics.resize(n);
+  // What earlier passes left, handed to the strip whose triangles and edges
+  // it concerns; the rest (on seam triangles and edges) stays as it is.
+  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> strip_assigned(strips);
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> seam_assigned;
+  for (const auto& [p, t] : in.assigned) {
+    if (place[t] != kNone) strip_assigned[strip_of[mesh.triangles[t][0]]].emplace_back(p, place[t]);
+    else seam_assigned.emplace_back(p, t);
+  }
+  std::vector<BoundaryRecords> strip_between(strips);
+  BoundaryRecords kept_between;
+  for (auto& record : in.between) {
+    const auto a = static_cast<std::uint32_t>(record.first >> 32), b = static_cast<std::uint32_t>(record.first);
+    if (strip_of[a] == strip_of[b]) strip_between[strip_of[a]].insert(std::move(record));
+    else kept_between.insert(std::move(record));
+  }
+  in.between.clear();
+  in.assigned.clear();
 
   struct StripResult {
     std::vector<Triangle> triangles;                                // global vertex indices
     std::vector<std::pair<std::uint32_t, std::uint32_t>> assigned;  // global point, index into triangles
     BoundaryRecords between;                                        // global keys and vertices
   };
-  std::vector<StripResult> results(kStrips);
+  std::vector<StripResult> results(strips);
   const auto work = [&](std::size_t s) {
-    if (own[s].empty() && halo[s].empty()) return;  // no vertex of it is used
-    const std::uint32_t begin = stripBegin(s), end = stripBegin(s + 1), count = end - begin;
-    // The sub-mesh: the strip's vertices, then the other strips' vertices of
-    // its seam triangles.
-    std::vector<std::uint32_t> foreign;
+    StripResult& r = results[s];
+    if (own[s].empty() && halo[s].empty()) {  // no live vertex here
+      r.between = std::move(strip_between[s]);
+      return;
+    }
+    const std::uint32_t begin = begins[s], end = begins[s + 1], count = end - begin;
+    const auto inside = [&](std::uint32_t v) { return v >= begin && v < end; };
+    // The sub-mesh's vertices: the strip's, then the others it refers to
+    // (the other strips' vertices of its seam triangles, removed points).
+    std::vector<std::uint32_t> outside;
     for (const auto t : halo[s]) {
       for (const auto v : mesh.triangles[t]) {
-        if (v < begin || v >= end) foreign.push_back(v);
+        if (!inside(v)) outside.push_back(v);
       }
     }
-    std::sort(foreign.begin(), foreign.end());
-    foreign.erase(std::unique(foreign.begin(), foreign.end()), foreign.end());
+    for (const auto& a : strip_assigned[s]) {
+      if (!inside(a.first)) outside.push_back(a.first);
+    }
+    for (const auto& record : strip_between[s]) {
+      for (const auto v : record.second) {
+        if (!inside(v)) outside.push_back(v);
+      }
+    }
+    std::sort(outside.begin(), outside.end());
+    outside.erase(std::unique(outside.begin(), outside.end()), outside.end());
     const auto localOf = [&](std::uint32_t v) {
-      if (v >= begin && v < end) return v - begin;
-      return count + static_cast<std::uint32_t>(std::lower_bound(foreign.begin(), foreign.end(), v) - foreign.begin());
+      if (inside(v)) return v - begin;
+      return count + static_cast<std::uint32_t>(std::lower_bound(outside.begin(), outside.end(), v) - outside.begin());
     };
-    const auto globalOf = [&](std::uint32_t l) { return l < count ? begin + l : foreign[l - count]; };
+    const auto globalOf = [&](std::uint32_t l) { return l < count ? begin + l : outside[l - count]; };
+    const std::size_t local_n = count + outside.size();
     Mesh local;
-    local.vertices_s.reserve(count + foreign.size());
+    local.vertices_s.reserve(local_n);
     local.vertices_s.insert(local.vertices_s.end(), mesh.vertices_s.begin() + begin, mesh.vertices_s.begin() + end);
-    for (const auto v : foreign) local.vertices_s.push_back(mesh.vertices_s[v]);
+    for (const auto v : outside) local.vertices_s.push_back(mesh.vertices_s[v]);
     local.triangles.reserve(own[s].size() + halo[s].size());
     for (const auto& list : {&own[s], &halo[s]}) {
       for (const auto t : *list) {
@@ -1254,16 +1296,41 @@ DecimatorSeed decimateStrips(Mesh& mesh, double bound_m, double target_ratio, un
       }
     }
     DecimatorSeed strip_seed;
-    strip_seed.facing_sign = seed.facing_sign;
-    strip_seed.frozen.assign(local.vertices_s.size(), 1);
+    strip_seed.facing_sign = in.facing_sign;
+    strip_seed.frozen.assign(local_n, 1);
     std::copy_n(seam.begin() + begin, count, strip_seed.frozen.begin());
+    if (seeded) {
+      strip_seed.quadrics.resize(local_n);
+      for (std::size_t l = 0; l < local_n; ++l) strip_seed.quadrics[l] = in.quadrics[globalOf(static_cast<std::uint32_t>(l))];
+    }
+    strip_seed.assigned = std::move(strip_assigned[s]);
+    for (auto& a : strip_seed.assigned) a.first = localOf(a.first);
+    for (auto& [key, list] : strip_between[s]) {
+      for (auto& v : list) v = localOf(v);
+      const auto a = localOf(static_cast<std::uint32_t>(key >> 32)), b = localOf(static_cast<std::uint32_t>(key));
+      strip_seed.between.emplace(edgeKey(a, b), std::move(list));
+    }
+    strip_between[s].clear();
+
+    // Keep every frozen vertex and (1 - target_ratio) of the strip's other
+    // input points (removed ones included: earlier passes took those).
+    std::size_t inputs = 0, own_alive = 0, frozen = 0;
+    for (std::uint32_t v = begin; v < end; ++v) {
+      inputs += in.used[v] != 0;
+      own_alive += alive[v] != 0;
+      frozen += alive[v] && seam[v];
+    }
+    const auto keep = frozen + static_cast<std::size_t>(std::ceil(
+                                   static_cast<double>(inputs - frozen) * (1.0 - target_ratio) - 1e-9));
     Decimator decimator(local, bound_m, std::move(strip_seed));
-    const std::size_t movable = decimator.movableCount();
-    const auto keep = static_cast<std::size_t>(std::ceil(static_cast<double>(movable) * (1.0 - target_ratio) - 1e-9));
-    decimator.run(decimator.aliveCount() - movable + keep);
-    StripResult& r = results[s];
+    if (keep < own_alive) decimator.run(decimator.aliveCount() - own_alive + keep);
     BoundaryRecords between;
-    decimator.extractStrip(own[s].size(), count, r.triangles, r.assigned, between, &seed.quadrics[begin]);
+    // Seeded quadrics of frozen vertices are read by the strips beside this
+    // one (as their outside vertices) and did not change: only the others
+    // are written back.
+    decimator.extractStrip(own[s].size(), count, r.triangles, r.assigned, between, [&](std::uint32_t l) {
+      return seeded && seam[begin + l] ? nullptr : &in.quadrics[begin + l];
+    });
     for (auto& tri : r.triangles) {
       for (auto& v : tri) v = globalOf(v);
     }
@@ -1281,7 +1348,7 @@ DecimatorSeed decimateStrips(Mesh& mesh, double bound_m, double target_ratio, un
   std::mutex failure_mutex;
   std::exception_ptr failure;
   const auto loop = [&] {
-    for (std::size_t s; (s = next.fetch_add(1)) < kStrips;) {
+    for (std::size_t s; (s = next.fetch_add(1)) < strips;) {
       try {
         work(s);
       } catch (...) {
@@ -1291,22 +1358,55 @@ DecimatorSeed decimateStrips(Mesh& mesh, double bound_m, double target_ratio, un
     }
   };
   std::vector<std::thread> pool;
-  for (unsigned i = 1; i < std::min<std::size_t>(threads, kStrips); ++i) pool.emplace_back(loop);
+  for (unsigned i = 1; i < std::min<std::size_t>(threads, strips); ++i) pool.emplace_back(loop);
   loop();
   for (auto& t : pool) t.join();
   if (failure) std::rethrow_exception(failure);
 
+  DecimatorSeed out;
+  out.facing_sign = in.facing_sign;
+  out.used = std::move(in.used);
+  out.quadrics = std::move(in.quadrics);
+  out.between = std::move(kept_between);
   std::vector<Triangle> merged;
   for (auto& r : results) {
     const auto offset = static_cast<std::uint32_t>(merged.size());
     merged.insert(merged.end(), r.triangles.begin(), r.triangles.end());
-    for (const auto& [p, t] : r.assigned) seed.assigned.emplace_back(p, offset + t);
-    for (auto& record : r.between) seed.between.insert(std::move(record));
+    for (const auto& [p, t] : r.assigned) out.assigned.emplace_back(p, offset + t);
+    for (auto& record : r.between) out.between.insert(std::move(record));
     r = {};
   }
-  merged.insert(merged.end(), seam_triangles.begin(), seam_triangles.end());
+  // Seam triangles keep their points; place becomes their new index.
+  for (const auto t : seam_triangles) {
+    place[t] = static_cast<std::uint32_t>(merged.size());
+    merged.push_back(mesh.triangles[t]);
+  }
+  for (const auto& [p, t] : seam_assigned) out.assigned.emplace_back(p, place[t]);
   mesh.triangles = std::move(merged);
-  return seed;
+  return out;
+}
+
+// Strips of about this many vertices: a strip's Decimator (about 200 bytes
+// a vertex) then works within the cache, which on one thread makes the
+// strips 2-3x faster than one pass over a 500k-point mesh; smaller ones
+// leave more seams to the passes after.
+constexpr std::size_t kStripVertices = 8192;
+constexpr std::size_t kMinStrips = 8;
+
+// The first pass's strips: n / kStripVertices of them, at least kMinStrips,
+// equal runs. The second pass's are offset by half a strip, so their seams
+// run through the middle of the first pass's strips, which are decimated
+// already, and the first pass's seams through the middle of theirs.
+std::vector<std::uint32_t> stripBegins(std::size_t n, bool offset) {
+  const std::size_t strips = std::max(kMinStrips, (n + kStripVertices - 1) / kStripVertices);
+  std::vector<std::uint32_t> begins;
+  begins.push_back(0);
+  for (std::size_t s = 1; s <= strips; ++s) {
+    const std::size_t at = offset ? ((2 * s - 1) * n) / (2 * strips) : (s * n) / strips;
+    if (at > begins.back() && at < n) begins.push_back(static_cast<std::uint32_t>(at));
+  }
+  begins.push_back(static_cast<std::uint32_t>(n));
+  return begins;
 }
 
 }  // namespace
@@ -1357,7 +1457,17 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   {
     // Strips first, each toward the target with its seams frozen, then the
     // whole mesh with the seams free, from where the strips left it.
-    DecimatorSeed seed = decimateStrips(mesh, report.bound_m, params.target_ratio, params.threads);
+    const std::size_t n = mesh.vertices_s.size();
+    DecimatorSeed seed;
+    seed.facing_sign = facingSign(mesh);
+    seed.used.assign(n, 0);
+    for (const auto& t : mesh.triangles) {
+      for (const auto v : t) seed.used[v] = 1;
+    }
+    for (const bool offset : {false, true}) {
+      seed = stripPass(mesh, std::move(seed), stripBegins(n, offset), report.bound_m, params.target_ratio,
+                       params.threads);
+    }
     Decimator decimator(mesh, report.bound_m, std::move(seed));
     report.vertices_before = decimator.inputCount();
     const auto target_vertices = static_cast<std::size_t>(
