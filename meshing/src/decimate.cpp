@@ -1393,20 +1393,26 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
 constexpr std::size_t kStripVertices = 8192;
 constexpr std::size_t kMinStrips = 8;
 
-// The first pass's strips: n / kStripVertices of them, at least kMinStrips,
-// equal runs. The second pass's are offset by half a strip, so their seams
-// run through the middle of the first pass's strips, which are decimated
-// already, and the first pass's seams through the middle of theirs.
-std::vector<std::uint32_t> stripBegins(std::size_t n, bool offset) {
-  const std::size_t strips = std::max(kMinStrips, (n + kStripVertices - 1) / kStripVertices);
-  std::vector<std::uint32_t> begins;
-  begins.push_back(0);
-  for (std::size_t s = 1; s <= strips; ++s) {
-    const std::size_t at = offset ? ((2 * s - 1) * n) / (2 * strips) : (s * n) / strips;
-    if (at > begins.back() && at < n) begins.push_back(static_cast<std::uint32_t>(at));
+// The strip passes: about n / kStripVertices strips (at least kMinStrips),
+// equal runs; then the same offset by half a strip, so its seams run
+// through the middle of the first pass's strips, which are decimated
+// already, and the first pass's seams through the middle of its; then an
+// eighth as many (at least kMinStrips), on the first pass's seams, to take
+// most of what the second pass's seams left before the whole mesh.
+std::vector<std::vector<std::uint32_t>> stripPlan(std::size_t n) {
+  const std::size_t fine = std::max(kMinStrips, (n + kStripVertices - 1) / kStripVertices);
+  const std::size_t coarse = std::max(kMinStrips, fine / 8);
+  std::vector<std::vector<std::uint32_t>> plan;
+  for (const auto& [strips, offset] : {std::pair{fine, false}, std::pair{fine, true}, std::pair{coarse, false}}) {
+    std::vector<std::uint32_t> begins = {0};
+    for (std::size_t s = 1; s <= strips; ++s) {
+      const std::size_t at = offset ? ((2 * s - 1) * n) / (2 * strips) : (s * n) / strips;
+      if (at > begins.back() && at < n) begins.push_back(static_cast<std::uint32_t>(at));
+    }
+    begins.push_back(static_cast<std::uint32_t>(n));
+    plan.push_back(std::move(begins));
   }
-  begins.push_back(static_cast<std::uint32_t>(n));
-  return begins;
+  return plan;
 }
 
 }  // namespace
@@ -1464,9 +1470,8 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
     for (const auto& t : mesh.triangles) {
       for (const auto v : t) seed.used[v] = 1;
     }
-    for (const bool offset : {false, true}) {
-      seed = stripPass(mesh, std::move(seed), stripBegins(n, offset), report.bound_m, params.target_ratio,
-                       params.threads);
+    for (const auto& begins : stripPlan(n)) {
+      seed = stripPass(mesh, std::move(seed), begins, report.bound_m, params.target_ratio, params.threads);
     }
     Decimator decimator(mesh, report.bound_m, std::move(seed));
     report.vertices_before = decimator.inputCount();
