@@ -226,3 +226,19 @@ TEST_CASE("the pipeline makes the same mesh on 1 and 2 decimation threads, withi
     }
   }
 }
+
+TEST_CASE("a scan of 100k points, cut into more strips than the minimum, meshes the same on 1 and 2 threads within the bound") {
+  const ta::Scan scan = simulated(30.0, 6.0, 60.0, 0.005, 100000);
+  ta::MeshingParams params;
+  auto one = ta::meshScan(scan, params);
+  params.decimation.threads = 2;
+  auto two = ta::meshScan(scan, params);
+  REQUIRE(one.ok());
+  REQUIRE(two.ok());
+  REQUIRE(one->full_resolution.vertexCount() > 8 * 8192);  // so 3 strip passes of different layouts run
+  CHECK(one->report.decimation.measured_max_error_m <= 0.015);
+  CHECK(ta::measureMaxError(one->full_resolution.vertices_s, one->mesh) <= 0.015);
+  CHECK(one->report.decimation.achieved_ratio == Approx(0.9).margin(1e-3));
+  CHECK(one->mesh.vertices_s == two->mesh.vertices_s);
+  CHECK(one->mesh.triangles == two->mesh.triangles);
+}
