@@ -1484,7 +1484,7 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   report.triangles_after = mesh.triangles.size();
   report.achieved_ratio =
       1.0 - static_cast<double>(report.vertices_after) / static_cast<double>(report.vertices_before);
-  report.measured_max_error_m = measureMaxErrorFrom(input_points, mesh, hints);
+  report.measured_max_error_m = measureMaxErrorFrom(input_points, mesh, hints, params.threads);
   if (!(report.measured_max_error_m <= report.bound_m)) {
     char detail[128];
     std::snprintf(detail, sizeof detail, "measured max error %.9g m exceeds the bound %.9g m",

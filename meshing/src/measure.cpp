@@ -24,6 +24,7 @@
 #include <limits>
 #include <numeric>
 #include <optional>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -46,7 +47,7 @@ Point toPoint(const Eigen::Vector3f& p) { return {p.x(), p.y(), p.z()}; }
 // squared. hints: a starting triangle per point, or null to start each point
 // from the previous one's nearest.
 double maxSquaredError(const std::vector<Eigen::Vector3f>& points, const Mesh& mesh,
-                       const std::vector<std::uint32_t>* hints) {
+                       const std::vector<std::uint32_t>* hints, unsigned threads) {
   std::vector<Item> items;
   items.reserve(mesh.triangles.size());
   for (const auto& t : mesh.triangles) {
@@ -73,13 +74,28 @@ double maxSquaredError(const std::vector<Eigen::Vector3f>& points, const Mesh& m
     return worst;
   }
   // Farthest start first (a max-heap, popped only while it can matter).
+  // Each point's start distance is its own: they are found on `threads`
+  // threads, each over whole runs of points, the same values for any count.
+  std::vector<double> start_sq(points.size());
+  const auto startsOf = [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::uint32_t h = (*hints)[i];
+      start_sq[i] = h < count ? items[h].squaredDistance(toPoint(points[i])) : std::numeric_limits<double>::infinity();
+    }
+  };
+  const std::size_t workers = std::clamp<std::size_t>(threads, 1, std::max<std::size_t>(1, points.size() / 4096));
+  std::vector<std::thread> pool;
+  for (std::size_t w = 1; w < workers; ++w) {
+    pool.emplace_back(startsOf, w * points.size() / workers, (w + 1) * points.size() / workers);
+  }
+  startsOf(0, points.size() / workers);
+  for (auto& t : pool) t.join();
   std::vector<std::pair<double, std::uint32_t>> starts;
   starts.reserve(points.size());
   for (std::uint32_t i = 0; i < points.size(); ++i) {
-    const std::uint32_t h = (*hints)[i];
-    const double d = h < count ? items[h].squaredDistance(toPoint(points[i])) : std::numeric_limits<double>::infinity();
-    if (d > 0) starts.emplace_back(d, i);  // 0 (a kept vertex) cannot be the maximum; NaN never counts
+    if (start_sq[i] > 0) starts.emplace_back(start_sq[i], i);  // 0 (a kept vertex) cannot be the maximum; NaN never counts
   }
+  std::vector<double>().swap(start_sq);
   std::make_heap(starts.begin(), starts.end());
   while (!starts.empty() && starts.front().first > worst) {
     std::pop_heap(starts.begin(), starts.end());
@@ -104,14 +120,14 @@ double maxSquaredError(const std::vector<Eigen::Vector3f>& points, const Mesh& m
 double measureMaxError(const std::vector<Eigen::Vector3f>& points, const Mesh& mesh) {
   if (points.empty()) return 0.0;
   if (mesh.triangles.empty()) return std::numeric_limits<double>::infinity();
-  return std::sqrt(maxSquaredError(points, mesh, nullptr));
+  return std::sqrt(maxSquaredError(points, mesh, nullptr, 1));
 }
 
 double measureMaxErrorFrom(const std::vector<Eigen::Vector3f>& points, const Mesh& mesh,
-                           const std::vector<std::uint32_t>& hints) {
+                           const std::vector<std::uint32_t>& hints, unsigned threads) {
   if (points.empty()) return 0.0;
   if (mesh.triangles.empty()) return std::numeric_limits<double>::infinity();
-  return std::sqrt(maxSquaredError(points, mesh, hints.size() == points.size() ? &hints : nullptr));
+  return std::sqrt(maxSquaredError(points, mesh, hints.size() == points.size() ? &hints : nullptr, threads));
 }
 
 }  // namespace ta
