@@ -20,6 +20,17 @@
 // Heckbert 1997), which are cheap; the exact check above runs only on the
 // collapse about to be taken. A vertex whose every collapse fails waits until
 // a neighbouring collapse changes its triangles.
+//
+// The collapses run in passes (decimate, stripPass): first over strips of
+// consecutive vertices, each strip its own Decimator with the vertices of
+// the triangles that cross into other strips frozen, so strips share nothing
+// they write and run on any number of threads; the strip layout depends on
+// the vertex count alone, so the output is the same bytes for any thread
+// count. Small strips also keep each Decimator's arrays in the cache. Three
+// strip passes with different seams, then one pass over the whole mesh with
+// nothing frozen, each starting from the points, boundary records and
+// quadrics the one before left: the bookkeeping above carries through, so
+// the bound stays a guarantee.
 #include "ta/meshing/decimate.hpp"
 
 #include <algorithm>
@@ -1258,36 +1269,45 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
       r.between = std::move(strip_between[s]);
       return;
     }
-    const std::uint32_t begin = begins[s], end = begins[s + 1], count = end - begin;
+    const std::uint32_t begin = begins[s], end = begins[s + 1];
     const auto inside = [&](std::uint32_t v) { return v >= begin && v < end; };
-    // The sub-mesh's vertices: the strip's, then the others it refers to
-    // (the other strips' vertices of its seam triangles, removed points).
-    std::vector<std::uint32_t> outside;
+    // The sub-mesh's vertices: the strip's live ones and the removed points
+    // its triangles and records refer to, in vertex order, then the others
+    // it refers to (the other strips' vertices of its seam triangles, their
+    // removed points) in vertex order. Later passes' strips are mostly
+    // removed points that none refers to: they are left out.
+    std::vector<std::uint32_t> ids, outside;
+    std::vector<std::uint32_t> local_of(end - begin, 0);
+    const auto refer = [&](std::uint32_t v) {
+      if (inside(v)) local_of[v - begin] = 1;
+      else outside.push_back(v);
+    };
     for (const auto t : halo[s]) {
-      for (const auto v : mesh.triangles[t]) {
-        if (!inside(v)) outside.push_back(v);
-      }
+      for (const auto v : mesh.triangles[t]) refer(v);
     }
-    for (const auto& a : strip_assigned[s]) {
-      if (!inside(a.first)) outside.push_back(a.first);
-    }
+    for (const auto& a : strip_assigned[s]) refer(a.first);
     for (const auto& record : strip_between[s]) {
-      for (const auto v : record.second) {
-        if (!inside(v)) outside.push_back(v);
+      for (const auto v : record.second) refer(v);
+    }
+    for (std::uint32_t v = begin; v < end; ++v) {
+      if (alive[v] || local_of[v - begin]) {
+        local_of[v - begin] = static_cast<std::uint32_t>(ids.size());
+        ids.push_back(v);
       }
     }
+    const auto count = static_cast<std::uint32_t>(ids.size());
     std::sort(outside.begin(), outside.end());
     outside.erase(std::unique(outside.begin(), outside.end()), outside.end());
+    ids.insert(ids.end(), outside.begin(), outside.end());
     const auto localOf = [&](std::uint32_t v) {
-      if (inside(v)) return v - begin;
+      if (inside(v)) return local_of[v - begin];
       return count + static_cast<std::uint32_t>(std::lower_bound(outside.begin(), outside.end(), v) - outside.begin());
     };
-    const auto globalOf = [&](std::uint32_t l) { return l < count ? begin + l : outside[l - count]; };
-    const std::size_t local_n = count + outside.size();
+    const auto globalOf = [&](std::uint32_t l) { return ids[l]; };
+    const std::size_t local_n = ids.size();
     Mesh local;
     local.vertices_s.reserve(local_n);
-    local.vertices_s.insert(local.vertices_s.end(), mesh.vertices_s.begin() + begin, mesh.vertices_s.begin() + end);
-    for (const auto v : outside) local.vertices_s.push_back(mesh.vertices_s[v]);
+    for (const auto v : ids) local.vertices_s.push_back(mesh.vertices_s[v]);
     local.triangles.reserve(own[s].size() + halo[s].size());
     for (const auto& list : {&own[s], &halo[s]}) {
       for (const auto t : *list) {
@@ -1298,10 +1318,10 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
     DecimatorSeed strip_seed;
     strip_seed.facing_sign = in.facing_sign;
     strip_seed.frozen.assign(local_n, 1);
-    std::copy_n(seam.begin() + begin, count, strip_seed.frozen.begin());
+    for (std::uint32_t l = 0; l < count; ++l) strip_seed.frozen[l] = seam[ids[l]];
     if (seeded) {
       strip_seed.quadrics.resize(local_n);
-      for (std::size_t l = 0; l < local_n; ++l) strip_seed.quadrics[l] = in.quadrics[globalOf(static_cast<std::uint32_t>(l))];
+      for (std::size_t l = 0; l < local_n; ++l) strip_seed.quadrics[l] = in.quadrics[ids[l]];
     }
     strip_seed.assigned = std::move(strip_assigned[s]);
     for (auto& a : strip_seed.assigned) a.first = localOf(a.first);
@@ -1329,7 +1349,7 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
     // one (as their outside vertices) and did not change: only the others
     // are written back.
     decimator.extractStrip(own[s].size(), count, r.triangles, r.assigned, between, [&](std::uint32_t l) {
-      return seeded && seam[begin + l] ? nullptr : &in.quadrics[begin + l];
+      return seeded && seam[ids[l]] ? nullptr : &in.quadrics[ids[l]];
     });
     for (auto& tri : r.triangles) {
       for (auto& v : tri) v = globalOf(v);

@@ -44,7 +44,10 @@ struct DecimationReport {
   bool stopped_by_bound = false;  // the target was not reached: no collapse kept the bound
 };
 
-// Decimates `mesh` (in S, wound as triangulateScan winds it) in place.
+// Decimates `mesh` (in S, wound as triangulateScan winds it) in place, on
+// params.threads threads; the result is the same for any thread count (the
+// work is cut into strips of consecutive vertices by the vertex count alone),
+// and fastest for vertices in scan (raster) order.
 // measured_max_error_m is computed independently of the collapse bookkeeping,
 // exactly, over all input vertices (measureMaxError); the call fails with
 // kInternal if it ever exceeds bound_m, so a returned report proves the bound.
