@@ -51,6 +51,10 @@
 
 #include <Eigen/Geometry>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include "decimate_measure.hpp"
 #include "large_vector.hpp"
 
@@ -1382,6 +1386,11 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
   loop();
   for (auto& t : pool) t.join();
   if (failure) std::rethrow_exception(failure);
+#if defined(__GLIBC__)
+  // The workers' strips were freed into their own malloc arenas, where the
+  // rest of the pipeline (on this thread) cannot reuse them: give them back.
+  if (!pool.empty()) malloc_trim(0);
+#endif
 
   DecimatorSeed out;
   out.facing_sign = in.facing_sign;
