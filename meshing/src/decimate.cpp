@@ -20,21 +20,40 @@
 // Heckbert 1997), which are cheap; the exact check above runs only on the
 // collapse about to be taken. A vertex whose every collapse fails waits until
 // a neighbouring collapse changes its triangles.
+//
+// The collapses run in passes (decimate, stripPass): first over strips of
+// consecutive vertices, each strip its own Decimator with the vertices of
+// the triangles that cross into other strips frozen, so strips share nothing
+// they write and run on any number of threads; the strip layout depends on
+// the vertex count alone, so the output is the same bytes for any thread
+// count. Small strips also keep each Decimator's arrays in the cache. Three
+// strip passes with different seams, then one pass over the whole mesh with
+// nothing frozen, each starting from the points, boundary records and
+// quadrics the one before left: the bookkeeping above carries through, so
+// the bound stays a guarantee.
 #include "ta/meshing/decimate.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cassert>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <limits>
+#include <mutex>
 #include <span>
 #include <string>
+#include <thread>
 #include <unordered_map>
 #include <vector>
 
 #include <Eigen/Geometry>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "decimate_measure.hpp"
 #include "large_vector.hpp"
@@ -398,11 +417,31 @@ class Fans {
 
 constexpr std::size_t kSmallRing = 255;  // fans classify counts in 8 bits
 
+using BoundaryRecords = std::unordered_map<std::uint64_t, std::vector<std::uint32_t>>;
+
+// What a Decimator starts from besides its mesh, when an earlier pass (the
+// strips, see decimate) did part of the work: every part may be left empty.
+struct DecimatorSeed {
+  // Per vertex: never removed and never collapsed onto (a strip's seams).
+  std::vector<std::uint8_t> frozen;
+  // Per vertex: an input point the bound is for (default: the vertices
+  // some triangle uses). Those no triangle uses any more were removed.
+  std::vector<std::uint8_t> used;
+  // The removed points, each with the triangle (of this mesh) it is
+  // assigned to, which it lies within the bound of.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> assigned;
+  // Boundary edge -> the input boundary vertices it replaced.
+  BoundaryRecords between;
+  // Per vertex, the quadric so far (default: computed from the mesh).
+  LargeVector<Quadric> quadrics;
+  double facing_sign = 0;  // 0: found from the mesh's triangles
+};
+
 class Decimator {
  public:
   // The working bound sits a hair under the promised one, so rounding in the
   // independent measurement can never push a point over it.
-  Decimator(Mesh& mesh, double bound_m)
+  Decimator(Mesh& mesh, double bound_m, DecimatorSeed seed = {})
       : mesh_(mesh),
         bound_sq_(std::pow(bound_m * (1.0 - 1e-6), 2)),
         tris_(mesh.triangles),
@@ -429,6 +468,8 @@ class Decimator {
     tri_alive_.assign(tris_.size(), 1);
     tri_head_.assign(tris_.size(), kNone);
     mark_.assign(n, 0);
+    frozen_ = std::move(seed.frozen);
+    if (!frozen_.empty() && frozen_.size() != n) frozen_.assign(n, 0);
     // A triangle that names a vertex twice gives it the same corner twice
     // (its first slot), which keeps that vertex locked (see classify).
     for (std::uint32_t t = 0; t < tris_.size(); ++t) {
@@ -436,29 +477,45 @@ class Decimator {
     }
     // Which way "facing the sensor" turns on the sphere: the sign most input
     // triangles have (triangulateScan winds them negative; accept either).
-    std::size_t negative = 0;
-    for (const auto& t : tris_) negative += orient(t[0], t[1], t[2]) < 0;
-    facing_sign_ = 2 * negative >= tris_.size() ? -1.0 : 1.0;
-
-    quadric_.resize(n);
-    for (const auto& t : tris_) {
-      const V3 nrm = (pos(t[1]) - pos(t[0])).cross(pos(t[2]) - pos(t[0]));
-      const double len = nrm.norm();
-      if (!(len > 0)) continue;
-      const V3 unit = nrm / len;
-      const double d = -unit.dot(pos(t[0]));
-      for (const auto v : t) quadric_[v].addPlane(unit, d, 1.0);
+    if (seed.facing_sign != 0) {
+      facing_sign_ = seed.facing_sign;
+    } else {
+      std::size_t negative = 0;
+      for (const auto& t : tris_) negative += orient(t[0], t[1], t[2]) < 0;
+      facing_sign_ = 2 * negative >= tris_.size() ? -1.0 : 1.0;
     }
-    used_.resize(n);
+
+    const bool seeded_quadrics = seed.quadrics.size() == n;
+    if (seeded_quadrics) {
+      quadric_ = std::move(seed.quadrics);
+    } else {
+      quadric_.resize(n);
+      for (const auto& t : tris_) {
+        const V3 nrm = (pos(t[1]) - pos(t[0])).cross(pos(t[2]) - pos(t[0]));
+        const double len = nrm.norm();
+        if (!(len > 0)) continue;
+        const V3 unit = nrm / len;
+        const double d = -unit.dot(pos(t[0]));
+        for (const auto v : t) quadric_[v].addPlane(unit, d, 1.0);
+      }
+    }
+    if (seed.used.size() == n) {
+      used_ = std::move(seed.used);
+    } else {
+      used_.resize(n);
+      for (std::uint32_t v = 0; v < n; ++v) used_[v] = !fan_.empty(v);
+    }
     for (std::uint32_t v = 0; v < n; ++v) {
-      used_[v] = !fan_.empty(v);
-      state_[v] = used_[v] ? classify(v) : VertexState::kDead;
-      if (used_[v]) ++alive_;
+      const bool alive = !fan_.empty(v);
+      state_[v] = alive ? classify(v) : VertexState::kDead;
+      alive_ += alive;
+      inputs_ += used_[v] != 0;
     }
     // Boundary edges hold their own line in the quadrics (an edge-aligned
     // plane perpendicular to the face) so collapses prefer to keep outlines.
     // (An interior vertex has none: classify found every next to be a prev.)
-    for (std::uint32_t v = 0; v < n; ++v) {
+    // Seeded quadrics have theirs already.
+    for (std::uint32_t v = 0; v < n && !seeded_quadrics; ++v) {
       if (state_[v] == VertexState::kDead || state_[v] == VertexState::kInterior) continue;
       ring(v, ring_a_);
       for (std::size_t k = 0; k < ring_a_.size(); ++k) {
@@ -466,7 +523,12 @@ class Decimator {
       }
     }
     for (std::uint32_t v = 0; v < n; ++v) hot_[v].self_cost = quadric_[v].eval(pos(v));
-    inputs_ = alive_;
+    // The earlier pass's removed points, each on the list of its triangle.
+    for (const auto& [p, t] : seed.assigned) {
+      point_next_[p] = tri_head_[t];
+      tri_head_[t] = p;
+    }
+    between_ = std::move(seed.between);
     // hot_ holds the positions until writeBack puts them back.
     std::vector<Eigen::Vector3f>().swap(mesh_.vertices_s);
   }
@@ -486,6 +548,39 @@ class Decimator {
 
   // The vertices some triangle uses: the input points the bound is for.
   std::size_t inputCount() const { return inputs_; }
+  // Vertices alive now, and those of them not frozen.
+  std::size_t aliveCount() const { return alive_; }
+  std::size_t movableCount() const {
+    std::size_t n = 0;
+    for (std::uint32_t v = 0; v < state_.size(); ++v) n += state_[v] != VertexState::kDead && (frozen_.empty() || !frozen_[v]);
+    return n;
+  }
+
+  // A strip's result, in its own numbering: the live triangles among the
+  // first `own` (the strip's; the rest are seam triangles, which no collapse
+  // here can touch: all their vertices are frozen), each removed point with
+  // the index in `triangles` of the triangle it is assigned to, the boundary
+  // records, and the quadrics of the first `own_vertices` vertices, each to
+  // where quadric_out(v) points (nowhere: nullptr).
+  template <typename QuadricOut>
+  void extractStrip(std::size_t own, std::size_t own_vertices, std::vector<Triangle>& triangles,
+                    std::vector<std::pair<std::uint32_t, std::uint32_t>>& assigned, BoundaryRecords& between,
+                    QuadricOut quadric_out) {
+    triangles.clear();
+    assigned.clear();
+    for (std::size_t t = 0; t < tris_.size(); ++t) {
+      assert(t < own || tri_alive_[t]);
+      if (t >= own || !tri_alive_[t]) continue;
+      const auto index = static_cast<std::uint32_t>(triangles.size());
+      triangles.push_back(tris_[t]);
+      for (std::uint32_t p = tri_head_[t]; p != kNone; p = point_next_[p]) assigned.emplace_back(p, index);
+    }
+    between = std::move(between_);
+    between_.clear();
+    for (std::uint32_t v = 0; v < own_vertices; ++v) {
+      if (Quadric* q = quadric_out(v)) *q = quadric_[v];
+    }
+  }
 
   // Compacts the mesh. `points` receives the input points, in vertex order;
   // `hints`, for each of them, a triangle of the final mesh near it: one of
@@ -595,6 +690,7 @@ class Decimator {
   // links close into one cycle; boundary if exactly one next is no prev and
   // one prev no next.
   VertexState classify(std::uint32_t v) {
+    if (!frozen_.empty() && frozen_[v]) return fan_.empty(v) ? VertexState::kDead : VertexState::kLocked;
     ring(v, ring_a_);
     const std::size_t n = ring_a_.size();
     if (n == 0) return VertexState::kDead;
@@ -1064,9 +1160,10 @@ class Decimator {
   // Once a vertex is removed, the next point assigned to the same triangle.
   LargeVector<std::uint32_t> point_next_;
   std::vector<std::uint8_t> used_;  // the input points: vertices some triangle used
+  std::vector<std::uint8_t> frozen_;  // per vertex, or empty: DecimatorSeed::frozen
   LargeVector<std::uint64_t> mark_;  // per-vertex scratch marks, see freshMark
   std::uint32_t stamp_ = 0;
-  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> between_;  // boundary edge -> replaced vertices
+  BoundaryRecords between_;  // boundary edge -> replaced vertices
   VertexQueue queue_;
   std::size_t alive_ = 0;
   std::size_t inputs_ = 0;  // vertices some triangle used, before any collapse
@@ -1080,6 +1177,272 @@ class Decimator {
   std::vector<std::uint32_t> assign_;
   Chord chord_;
 };
+
+// Which way "facing the sensor" turns on the sphere for the whole mesh, the
+// same test as the Decimator's (float unit directions), so every strip and
+// the final pass agree.
+double facingSign(const Mesh& mesh) {
+  const auto dirOf = [&mesh](std::uint32_t v) -> V3 {
+    const V3 p = mesh.vertices_s[v].cast<double>();
+    const double len = p.norm();
+    return len > 0 ? V3((p / len).cast<float>().cast<double>()) : V3(1, 0, 0);
+  };
+  std::size_t negative = 0;
+  for (const auto& t : mesh.triangles) negative += dirOf(t[0]).dot(dirOf(t[1]).cross(dirOf(t[2]))) < 0;
+  return 2 * negative >= mesh.triangles.size() ? -1.0 : 1.0;
+}
+
+// A strip pass (decimate). The mesh's vertices are cut into runs of
+// consecutive indices, `begins` (strip s is [begins[s], begins[s + 1])),
+// which depend on the vertex count alone, never on the thread count. Scans
+// come in raster order, so a run is a band of whole rows (all azimuths, a
+// 360-degree pan's wrap-around included): compact in memory and in angle,
+// and cut from its neighbours by one row of triangles. A triangle with all
+// three vertices in one strip belongs to that strip; the others are seam
+// triangles. Each strip is decimated by its own Decimator over a sub-mesh of
+// its triangles plus the seam triangles around it, with every vertex of a
+// seam triangle frozen. So a collapse of v onto u there (neither frozen, so
+// all the triangles of both are the strip's) reads and writes only the
+// strip's own triangles, its vertices' quadrics, the points assigned to its
+// triangles and the boundary records of its edges; no seam triangle and no
+// frozen vertex changes, and strips run side by side without sharing
+// anything they write. The sub-mesh also holds, as vertices without
+// triangles, the removed points its triangles and records refer to.
+//
+// Each strip keeps all its frozen vertices and (1 - target_ratio) of its
+// other input points, so the seams' share of the removals is left to the
+// next pass. `in` carries what earlier passes did (removed points with their
+// triangles, boundary records, quadrics; a first pass has none of the three
+// and computes the quadrics); the mesh and the returned seed carry it on:
+// the strips' live triangles in strip order, then the seam triangles.
+DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uint32_t>& begins, double bound_m,
+                        double target_ratio, unsigned threads) {
+  const std::size_t n = mesh.vertices_s.size(), strips = begins.size() - 1;
+  std::vector<std::uint32_t> strip_of(n);
+  for (std::size_t s = 0; s < strips; ++s) std::fill(strip_of.begin() + begins[s], strip_of.begin() + begins[s + 1], s);
+  const bool seeded = !in.quadrics.empty();
+  if (!seeded) in.quadrics.resize(n);  // the strips fill them in
+
+  std::vector<std::uint8_t> seam(n, 0), alive(n, 0);
+  std::vector<std::vector<std::uint32_t>> own(strips), halo(strips);
+  std::vector<std::uint32_t> seam_triangles;
+  std::vector<std::uint32_t> place(mesh.triangles.size());  // index among its strip's own, or kNone: a seam triangle
+  for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Triangle& tri = mesh.triangles[t];
+    for (const auto v : tri) alive[v] = 1;
+    const std::size_t s0 = strip_of[tri[0]], s1 = strip_of[tri[1]], s2 = strip_of[tri[2]];
+    if (s0 == s1 && s1 == s2) {
+      place[t] = static_cast<std::uint32_t>(own[s0].size());
+      own[s0].push_back(t);
+      continue;
+    }
+    place[t] = kNone;
+    seam_triangles.push_back(t);
+    for (const auto v : tri) seam[v] = 1;
+    halo[s0].push_back(t);
+    if (s1 != s0) halo[s1].push_back(t);
+    if (s2 != s0 && s2 != s1) halo[s2].push_back(t);
+  }
+  // What earlier passes left, handed to the strip whose triangles and edges
+  // it concerns; the rest (on seam triangles and edges) stays as it is.
+  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> strip_assigned(strips);
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> seam_assigned;
+  for (const auto& [p, t] : in.assigned) {
+    if (place[t] != kNone) strip_assigned[strip_of[mesh.triangles[t][0]]].emplace_back(p, place[t]);
+    else seam_assigned.emplace_back(p, t);
+  }
+  std::vector<BoundaryRecords> strip_between(strips);
+  BoundaryRecords kept_between;
+  for (auto& record : in.between) {
+    const auto a = static_cast<std::uint32_t>(record.first >> 32), b = static_cast<std::uint32_t>(record.first);
+    if (strip_of[a] == strip_of[b]) strip_between[strip_of[a]].insert(std::move(record));
+    else kept_between.insert(std::move(record));
+  }
+  in.between.clear();
+  in.assigned.clear();
+
+  struct StripResult {
+    std::vector<Triangle> triangles;                                // global vertex indices
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> assigned;  // global point, index into triangles
+    BoundaryRecords between;                                        // global keys and vertices
+  };
+  std::vector<StripResult> results(strips);
+  const auto work = [&](std::size_t s) {
+    StripResult& r = results[s];
+    if (own[s].empty() && halo[s].empty()) {  // no live vertex here
+      r.between = std::move(strip_between[s]);
+      return;
+    }
+    const std::uint32_t begin = begins[s], end = begins[s + 1];
+    const auto inside = [&](std::uint32_t v) { return v >= begin && v < end; };
+    // The sub-mesh's vertices: the strip's live ones and the removed points
+    // its triangles and records refer to, in vertex order, then the others
+    // it refers to (the other strips' vertices of its seam triangles, their
+    // removed points) in vertex order. Later passes' strips are mostly
+    // removed points that none refers to: they are left out.
+    std::vector<std::uint32_t> ids, outside;
+    std::vector<std::uint32_t> local_of(end - begin, 0);
+    const auto refer = [&](std::uint32_t v) {
+      if (inside(v)) local_of[v - begin] = 1;
+      else outside.push_back(v);
+    };
+    for (const auto t : halo[s]) {
+      for (const auto v : mesh.triangles[t]) refer(v);
+    }
+    for (const auto& a : strip_assigned[s]) refer(a.first);
+    for (const auto& record : strip_between[s]) {
+      for (const auto v : record.second) refer(v);
+    }
+    for (std::uint32_t v = begin; v < end; ++v) {
+      if (alive[v] || local_of[v - begin]) {
+        local_of[v - begin] = static_cast<std::uint32_t>(ids.size());
+        ids.push_back(v);
+      }
+    }
+    const auto count = static_cast<std::uint32_t>(ids.size());
+    std::sort(outside.begin(), outside.end());
+    outside.erase(std::unique(outside.begin(), outside.end()), outside.end());
+    ids.insert(ids.end(), outside.begin(), outside.end());
+    const auto localOf = [&](std::uint32_t v) {
+      if (inside(v)) return local_of[v - begin];
+      return count + static_cast<std::uint32_t>(std::lower_bound(outside.begin(), outside.end(), v) - outside.begin());
+    };
+    const auto globalOf = [&](std::uint32_t l) { return ids[l]; };
+    const std::size_t local_n = ids.size();
+    Mesh local;
+    local.vertices_s.reserve(local_n);
+    for (const auto v : ids) local.vertices_s.push_back(mesh.vertices_s[v]);
+    local.triangles.reserve(own[s].size() + halo[s].size());
+    for (const auto& list : {&own[s], &halo[s]}) {
+      for (const auto t : *list) {
+        const Triangle& tri = mesh.triangles[t];
+        local.triangles.push_back({localOf(tri[0]), localOf(tri[1]), localOf(tri[2])});
+      }
+    }
+    DecimatorSeed strip_seed;
+    strip_seed.facing_sign = in.facing_sign;
+    strip_seed.frozen.assign(local_n, 1);
+    for (std::uint32_t l = 0; l < count; ++l) strip_seed.frozen[l] = seam[ids[l]];
+    if (seeded) {
+      strip_seed.quadrics.resize(local_n);
+      for (std::size_t l = 0; l < local_n; ++l) strip_seed.quadrics[l] = in.quadrics[ids[l]];
+    }
+    strip_seed.assigned = std::move(strip_assigned[s]);
+    for (auto& a : strip_seed.assigned) a.first = localOf(a.first);
+    for (auto& [key, list] : strip_between[s]) {
+      for (auto& v : list) v = localOf(v);
+      const auto a = localOf(static_cast<std::uint32_t>(key >> 32)), b = localOf(static_cast<std::uint32_t>(key));
+      strip_seed.between.emplace(edgeKey(a, b), std::move(list));
+    }
+    strip_between[s].clear();
+
+    // Keep every frozen vertex and (1 - target_ratio) of the strip's other
+    // input points (removed ones included: earlier passes took those).
+    std::size_t inputs = 0, own_alive = 0, frozen = 0;
+    for (std::uint32_t v = begin; v < end; ++v) {
+      inputs += in.used[v] != 0;
+      own_alive += alive[v] != 0;
+      frozen += alive[v] && seam[v];
+    }
+    const auto keep = frozen + static_cast<std::size_t>(std::ceil(
+                                   static_cast<double>(inputs - frozen) * (1.0 - target_ratio) - 1e-9));
+    Decimator decimator(local, bound_m, std::move(strip_seed));
+    if (keep < own_alive) decimator.run(decimator.aliveCount() - own_alive + keep);
+    BoundaryRecords between;
+    // Seeded quadrics of frozen vertices are read by the strips beside this
+    // one (as their outside vertices) and did not change: only the others
+    // are written back.
+    decimator.extractStrip(own[s].size(), count, r.triangles, r.assigned, between, [&](std::uint32_t l) {
+      return seeded && seam[ids[l]] ? nullptr : &in.quadrics[ids[l]];
+    });
+    for (auto& tri : r.triangles) {
+      for (auto& v : tri) v = globalOf(v);
+    }
+    for (auto& a : r.assigned) a.first = globalOf(a.first);
+    for (auto& [key, list] : between) {
+      for (auto& v : list) v = globalOf(v);
+      const auto a = globalOf(static_cast<std::uint32_t>(key >> 32)), b = globalOf(static_cast<std::uint32_t>(key));
+      r.between.emplace(edgeKey(a, b), std::move(list));
+    }
+  };
+
+  // Strips go to the threads in order as they come free: which thread runs a
+  // strip changes nothing in its result.
+  std::atomic<std::size_t> next{0};
+  std::mutex failure_mutex;
+  std::exception_ptr failure;
+  const auto loop = [&] {
+    for (std::size_t s; (s = next.fetch_add(1)) < strips;) {
+      try {
+        work(s);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned i = 1; i < std::min<std::size_t>(threads, strips); ++i) pool.emplace_back(loop);
+  loop();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+#if defined(__GLIBC__)
+  // The workers' strips were freed into their own malloc arenas, where the
+  // rest of the pipeline (on this thread) cannot reuse them: give them back.
+  if (!pool.empty()) malloc_trim(0);
+#endif
+
+  DecimatorSeed out;
+  out.facing_sign = in.facing_sign;
+  out.used = std::move(in.used);
+  out.quadrics = std::move(in.quadrics);
+  out.between = std::move(kept_between);
+  std::vector<Triangle> merged;
+  for (auto& r : results) {
+    const auto offset = static_cast<std::uint32_t>(merged.size());
+    merged.insert(merged.end(), r.triangles.begin(), r.triangles.end());
+    for (const auto& [p, t] : r.assigned) out.assigned.emplace_back(p, offset + t);
+    for (auto& record : r.between) out.between.insert(std::move(record));
+    r = {};
+  }
+  // Seam triangles keep their points; place becomes their new index.
+  for (const auto t : seam_triangles) {
+    place[t] = static_cast<std::uint32_t>(merged.size());
+    merged.push_back(mesh.triangles[t]);
+  }
+  for (const auto& [p, t] : seam_assigned) out.assigned.emplace_back(p, place[t]);
+  mesh.triangles = std::move(merged);
+  return out;
+}
+
+// Strips of about this many vertices: a strip's Decimator (about 200 bytes
+// a vertex) then works within the cache, which on one thread makes the
+// strips 2-3x faster than one pass over a 500k-point mesh; smaller ones
+// leave more seams to the passes after.
+constexpr std::size_t kStripVertices = 8192;
+constexpr std::size_t kMinStrips = 8;
+
+// The strip passes: about n / kStripVertices strips (at least kMinStrips),
+// equal runs; then the same offset by half a strip, so its seams run
+// through the middle of the first pass's strips, which are decimated
+// already, and the first pass's seams through the middle of its; then an
+// eighth as many (at least kMinStrips), on the first pass's seams, to take
+// most of what the second pass's seams left before the whole mesh.
+std::vector<std::vector<std::uint32_t>> stripPlan(std::size_t n) {
+  const std::size_t fine = std::max(kMinStrips, (n + kStripVertices - 1) / kStripVertices);
+  const std::size_t coarse = std::max(kMinStrips, fine / 8);
+  std::vector<std::vector<std::uint32_t>> plan;
+  for (const auto& [strips, offset] : {std::pair{fine, false}, std::pair{fine, true}, std::pair{coarse, false}}) {
+    std::vector<std::uint32_t> begins = {0};
+    for (std::size_t s = 1; s <= strips; ++s) {
+      const std::size_t at = offset ? ((2 * s - 1) * n) / (2 * strips) : (s * n) / strips;
+      if (at > begins.back() && at < n) begins.push_back(static_cast<std::uint32_t>(at));
+    }
+    begins.push_back(static_cast<std::uint32_t>(n));
+    plan.push_back(std::move(begins));
+  }
+  return plan;
+}
 
 }  // namespace
 
@@ -1096,6 +1459,7 @@ Status validateDecimationParams(const DecimationParams& params, const std::strin
       params.reserved_error_m >= params.max_error_m) {
     return Error::invalid(where + ".reserved_error_m", "must be within [0, max_error_m)");
   }
+  if (params.threads < 1 || params.threads > 256) return Error::invalid(where + ".threads", "must be within [1, 256]");
   return {};
 }
 
@@ -1126,7 +1490,19 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   std::vector<Eigen::Vector3f> input_points;
   std::vector<std::uint32_t> hints;
   {
-    Decimator decimator(mesh, report.bound_m);
+    // Strips first, each toward the target with its seams frozen, then the
+    // whole mesh with the seams free, from where the strips left it.
+    const std::size_t n = mesh.vertices_s.size();
+    DecimatorSeed seed;
+    seed.facing_sign = facingSign(mesh);
+    seed.used.assign(n, 0);
+    for (const auto& t : mesh.triangles) {
+      for (const auto v : t) seed.used[v] = 1;
+    }
+    for (const auto& begins : stripPlan(n)) {
+      seed = stripPass(mesh, std::move(seed), begins, report.bound_m, params.target_ratio, params.threads);
+    }
+    Decimator decimator(mesh, report.bound_m, std::move(seed));
     report.vertices_before = decimator.inputCount();
     const auto target_vertices = static_cast<std::size_t>(
         std::ceil(static_cast<double>(report.vertices_before) * (1.0 - params.target_ratio) - 1e-9));
@@ -1137,7 +1513,7 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   report.triangles_after = mesh.triangles.size();
   report.achieved_ratio =
       1.0 - static_cast<double>(report.vertices_after) / static_cast<double>(report.vertices_before);
-  report.measured_max_error_m = measureMaxErrorFrom(input_points, mesh, hints);
+  report.measured_max_error_m = measureMaxErrorFrom(input_points, mesh, hints, params.threads);
   if (!(report.measured_max_error_m <= report.bound_m)) {
     char detail[128];
     std::snprintf(detail, sizeof detail, "measured max error %.9g m exceeds the bound %.9g m",
