@@ -2,14 +2,14 @@
 
 #include <algorithm>
 #include <array>
-#include <bit>
 #include <cassert>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <limits>
 #include <map>
 #include <tuple>
+
+#include "little_endian.hpp"
 
 namespace ta {
 namespace {
@@ -28,14 +28,6 @@ void pushFace(MergedMesh& m, const Triangle& t, std::int64_t part, std::int16_t 
   m.face_part.push_back(part);
   m.face_class.push_back(cls);
   m.face_slope_deg.push_back(slope);
-}
-
-template <typename T>
-void appendLe(std::string& out, T value) {
-  char bytes[sizeof(T)];
-  std::memcpy(bytes, &value, sizeof(T));
-  if constexpr (std::endian::native == std::endian::big) std::reverse(bytes, bytes + sizeof(T));
-  out.append(bytes, sizeof(T));
 }
 
 // A clipping plane of the box in xy: keep points with sign * (p[axis] - at) <= 0.

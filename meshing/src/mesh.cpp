@@ -1,10 +1,10 @@
 #include "ta/meshing/mesh.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
-#include <cstring>
 #include <limits>
+
+#include "little_endian.hpp"
 
 namespace ta {
 
@@ -41,16 +41,6 @@ std::vector<std::uint32_t> compactVertices(Mesh& mesh) {
   mesh.vertices_s = std::move(kept);
   return order;
 }
-
-namespace {
-template <typename T>
-void appendLe(std::string& out, T value) {
-  char bytes[sizeof(T)];
-  std::memcpy(bytes, &value, sizeof(T));
-  if constexpr (std::endian::native == std::endian::big) std::reverse(bytes, bytes + sizeof(T));
-  out.append(bytes, sizeof(T));
-}
-}  // namespace
 
 std::string writeMeshPly(const Mesh& mesh) {
   std::string out = "ply\nformat binary_little_endian 1.0\nelement vertex " +
