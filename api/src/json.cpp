@@ -248,6 +248,12 @@ Json summaryJson(const storage::AtlasSummary& s) {
   j["scans_done"] = s.scans_done;
   j["scans_failed"] = s.scans_failed;
   j["extent"] = boxJson(s.extent_w);
+  if (s.updated_at_ms) {
+    putTime(j, "updated_at", *s.updated_at_ms);
+  } else {
+    j["updated_at"] = nullptr;
+    j["updated_at_ms"] = nullptr;
+  }
   Json classes = Json::object();
   for (int k = 0; k < kTerrainClassCount; ++k) {
     classes[terrainClassName(static_cast<TerrainClass>(k))] = s.class_counts[static_cast<std::size_t>(k)];

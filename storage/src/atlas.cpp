@@ -336,12 +336,13 @@ Result<AtlasSummary> Atlas::summary() {
     {
       TA_ASSIGN_OR_RETURN(Query st, db.prepare(
                                         "SELECT count(*), min(min_x_m), min(min_y_m), min(min_z_m), "
-                                        "max(max_x_m), max(max_y_m), max(max_z_m) FROM submaps"));
+                                        "max(max_x_m), max(max_y_m), max(max_z_m), max(updated_at_ms) FROM submaps"));
       TA_ASSIGN_OR_RETURN(const bool row, st->step());
       if (row && st->columnInt(0) > 0) {
         s.submaps = static_cast<std::size_t>(st->columnInt(0));
         s.extent_w.min_m = {st->columnDouble(1), st->columnDouble(2), st->columnDouble(3)};
         s.extent_w.max_m = {st->columnDouble(4), st->columnDouble(5), st->columnDouble(6)};
+        s.updated_at_ms = st->columnInt(7);
       }
     }
     {

@@ -21,6 +21,8 @@ TEST_CASE("the atlas summary of an empty atlas has no extent and no DEM") {
   CHECK(s["submaps"] == 0);
   CHECK(s["scans_queued"] == 0);
   CHECK(s["extent"].is_null());
+  CHECK(s["updated_at"].is_null());
+  CHECK(s["updated_at_ms"].is_null());
   CHECK(s["dem"].is_null());
   CHECK(s["class_counts"] == json({{"flat", 0}, {"hill", 0}, {"obstacles", 0}}));
 }
@@ -61,6 +63,24 @@ TEST_CASE("the atlas summary counts submaps, scans by status and classes, with i
   CHECK(s["dem"]["x0_m"] == -1.0);
   CHECK(s["dem"]["source"] == "orbital.asc");
   CHECK(s["dem"]["imported_at"] == formatRfc3339(s["dem"]["imported_at_ms"].get<std::int64_t>()));
+}
+
+TEST_CASE("the atlas summary's updated_at moves on a pose edit, so a poller notices it") {
+  ApiHarness api;
+  const auto a = test::addSquare(*api.atlas, 1, test::poseAt(0, 0));
+  const auto b = test::addSquare(*api.atlas, 2, test::poseAt(20, 5));
+  const auto before = api.getJson("/v1/atlas");
+  REQUIRE(before["updated_at_ms"] == std::max(a.updated_at_ms, b.updated_at_ms));
+  CHECK(before["updated_at"] == formatRfc3339(before["updated_at_ms"].get<std::int64_t>()));
+  // The clock has to have moved on for the edit to be later.
+  while (nowMs() <= before["updated_at_ms"].get<std::int64_t>()) {
+  }
+  const auto moved = api.atlas->updateSubmapPose(a.id, test::poseAt(1, 0));
+  REQUIRE(moved.ok());
+  const auto after = api.getJson("/v1/atlas");
+  CHECK(after["submaps"] == before["submaps"]);
+  CHECK(after["updated_at_ms"] == moved->updated_at_ms);
+  CHECK(after["updated_at_ms"].get<std::int64_t>() > before["updated_at_ms"].get<std::int64_t>());
 }
 
 TEST_CASE("a scan's record shows its status, attempts, error and submap") {

@@ -263,6 +263,48 @@ async function main() {
   check(`scans pushed while the page is open appear without a reload (${FIRST} -> ${FIRST + LATER})`,
     live === FIRST + LATER, `saw ${live}`);
 
+  // Live: an admin re-localizes a submap by half a metre east, one whose box
+  // stays inside the atlas extent, so the counts and the extent the poll
+  // compares stay the same and only the summary's updated_at tells; its
+  // footprint moves without a reload.
+  const SHIFT_M = 0.5;
+  const summaryOf = async () => (await fetch(`${url}/v1/atlas`, { headers: { Authorization: `Bearer ${operator}` } })).json();
+  const extentBefore = (await summaryOf()).extent;
+  const edited = await page.evaluate(({ extent, shift }) => {
+    const s = window.atlasViewer.state.submaps.find((m) =>
+      m.box.min[0] > extent.min[0] && m.box.max[0] + shift < extent.max[0]);
+    return s ? { id: s.id, version: s.version, pose: s.pose, x0: s.box.min[0] } : null;
+  }, { extent: extentBefore, shift: SHIFT_M });
+  let moved = { status: 0, x0: null, sameExtent: false };
+  if (edited) {
+    const patched = await fetch(`${url}/v1/submaps/${edited.id}/pose`, {
+      method: 'PATCH',
+      headers: {
+        Authorization: `Bearer ${admin}`,
+        'Content-Type': 'application/json',
+        'If-Match': `"${edited.id}-${edited.version}"`,
+      },
+      body: JSON.stringify({ t: [edited.pose.t[0] + SHIFT_M, edited.pose.t[1], edited.pose.t[2]], q: edited.pose.q }),
+    });
+    const xOf = ({ id }) => {
+      const s = window.atlasViewer.state.submaps.find((m) => m.id === id);
+      return s ? s.box.min[0] : null;
+    };
+    await page.waitForFunction(({ id, x }) => {
+      const s = window.atlasViewer.state.submaps.find((m) => m.id === id);
+      return s && Math.abs(s.box.min[0] - x) < 0.01;
+    }, { id: edited.id, x: edited.x0 + SHIFT_M }, { timeout: 30000 }).catch(() => {});
+    moved = {
+      status: patched.status,
+      x0: await page.evaluate(xOf, edited),
+      sameExtent: JSON.stringify((await summaryOf()).extent) === JSON.stringify(extentBefore),
+    };
+  }
+  check('a pose edit inside the extent moves the footprint without a reload',
+    edited && moved.status === 200 && moved.sameExtent && Math.abs(moved.x0 - (edited.x0 + SHIFT_M)) < 0.01,
+    `submap ${edited && edited.id}, PATCH ${moved.status}, same extent ${moved.sameExtent}, ` +
+    `box x ${edited && edited.x0} -> ${moved.x0}`);
+
   // Search: a time range up to the middle capture narrows the map; clear widens it again.
   const times = await page.evaluate(() => window.atlasViewer.state.submaps.map((s) => s.captured_at).sort());
   const middle = times[Math.floor(times.length / 2)];

@@ -77,7 +77,14 @@ async function refreshSummary() {
       ? ` · meshing ${atlas.scans_processing}, queued ${atlas.scans_queued}`
       : '') +
     (atlas.scans_failed ? ` · failed ${atlas.scans_failed}` : '');
-  const signature = JSON.stringify([atlas.submaps, atlas.scans_done, atlas.class_counts, atlas.unclassified, atlas.extent]);
+  const signature = JSON.stringify([
+    atlas.submaps,
+    atlas.scans_done,
+    atlas.class_counts,
+    atlas.unclassified,
+    atlas.extent,
+    atlas.updated_at_ms,
+  ]);
   const demSignature = atlas.dem ? `${atlas.dem.imported_at_ms}-${atlas.dem.ncols}x${atlas.dem.nrows}` : null;
   return { atlas, signature, demSignature };
 }
@@ -129,29 +136,13 @@ async function refreshCells() {
   map.setLayer('cells', Boolean(cells) && $('l-cells').checked);
 }
 
-async function refreshAll() {
+// The summary, then the DEM, submaps and class map where they changed (all
+// of them when `force`).
+async function refresh({ force }) {
   try {
     const { signature, demSignature } = await refreshSummary();
     await refreshDem(demSignature);
-    await refreshSubmaps();
-    await refreshCells();
-    state.signature = signature;
-    setLive('on');
-    if (state.errorShown) say('');
-  } catch (err) {
-    setLive('off');
-    handleError(err, 'loading the atlas');
-  }
-}
-
-// Live: a cheap summary every few seconds; the submaps are fetched again
-// only when it changed (a scan was meshed, a submap deleted or re-labelled).
-async function poll() {
-  if (state.needsToken) return; // until someone signs in
-  try {
-    const { signature, demSignature } = await refreshSummary();
-    await refreshDem(demSignature);
-    if (signature !== state.signature) {
+    if (force || signature !== state.signature) {
       await refreshSubmaps();
       await refreshCells();
       state.signature = signature;
@@ -160,8 +151,18 @@ async function poll() {
     if (state.errorShown) say('');
   } catch (err) {
     setLive('off');
-    handleError(err, 'live update');
+    handleError(err, force ? 'loading the atlas' : 'live update');
   }
+}
+
+const refreshAll = () => refresh({ force: true });
+
+// Live: a cheap summary every few seconds; the submaps are fetched again
+// only when it changed (a scan was meshed; a submap deleted, re-posed or
+// re-labelled: the summary's updated_at moves).
+async function poll() {
+  if (state.needsToken) return; // until someone signs in
+  await refresh({ force: false });
 }
 
 function startPolling() {

@@ -173,6 +173,9 @@ struct AtlasSummary {
   std::size_t submaps = 0;
   std::size_t scans_queued = 0, scans_processing = 0, scans_done = 0, scans_failed = 0;
   Box3 extent_w;                    // union of the submap boxes
+  // The latest change to any submap (made, re-posed, re-labelled, compacted);
+  // none without submaps. Lets a client poll for changes cheaply.
+  std::optional<std::int64_t> updated_at_ms;
   std::array<std::size_t, kTerrainClassCount> class_counts{};  // classified submaps per class
   std::size_t unclassified = 0;
   std::optional<DemInfo> dem;
