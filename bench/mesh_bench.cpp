@@ -4,13 +4,15 @@
 // (bench/vtk_pipeline.py) on the same scans, both measured the same way.
 //
 //   build/bench/mesh_bench [--quick] [--no-vtk] [--scans N]
-//   build/bench/mesh_bench --one N [--threads T] [--dump FILE]
+//   build/bench/mesh_bench --one N [--threads T] [--dump FILE] [--vtk]
 //
 // --one N simulates one scan of about N points, meshes it once in this
 // process and prints its stage row, the peak resident growth and its mesh's
 // fingerprint: the run to put under valgrind (massif, callgrind), heaptrack
 // or /usr/bin/time -v. --dump writes the final mesh (raw, see writeRawMesh)
-// so two builds' outputs can be compared byte for byte.
+// so two builds' outputs can be compared byte for byte. --vtk runs the VTK
+// pipeline on the same scan at target 90 % and prints the side-by-side (the
+// full run does this for a 500k-point scan after the campaign's).
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -45,6 +47,7 @@ struct Options {
   std::size_t one = 0;  // --one N: a single scan of about N points
   std::string dump;     // --dump FILE: its final mesh
   unsigned threads = 1;  // --threads T: DecimationParams::threads for --one
+  bool one_vtk = false;  // --vtk with --one: the VTK side-by-side on that scan
 };
 
 const ta::sim::Site& site() {
@@ -297,8 +300,10 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--one") && i + 1 < argc) opt.one = std::strtoul(argv[++i], nullptr, 10);
     else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) opt.dump = argv[++i];
     else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) opt.threads = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
+    else if (!std::strcmp(argv[i], "--vtk")) opt.one_vtk = true;
     else {
-      std::fprintf(stderr, "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--threads T] [--dump FILE]\n");
+      std::fprintf(stderr,
+                   "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--threads T] [--dump FILE] [--vtk]\n");
       return 2;
     }
   }
@@ -324,6 +329,11 @@ int main(int argc, char** argv) {
     if (!opt.dump.empty() && !writeRawMesh(opt.dump, meshed->mesh)) {
       std::fprintf(stderr, "mesh_bench: cannot write %s\n", opt.dump.c_str());
       return 1;
+    }
+    if (opt.one_vtk) {
+      std::map<double, Aggregate> ours;
+      ours[params.decimation.target_ratio].add(*meshed);
+      runVtkComparison({scan}, ours, {params.decimation.target_ratio});
     }
     return 0;
   }
@@ -428,5 +438,16 @@ int main(int argc, char** argv) {
   std::fflush(stdout);
 
   if (opt.vtk) runVtkComparison(scans, ours, targets);
+  if (opt.vtk && !opt.quick) {
+    // The speed comparison is on a full-range scan: 500k points,
+    // ours on one thread and on every core.
+    const ta::Scan s500 = simulate(30.0, 6.0, 60.0, 500'000);
+    for (const unsigned threads : thread_counts) {
+      std::map<double, Aggregate> one;
+      one[0.90].add(timedMesh(s500, threaded(threads), 1));
+      std::printf("\n500k-point scan, ours on %u thread%s:\n", threads, threads == 1 ? "" : "s");
+      runVtkComparison({s500}, one, {0.90});
+    }
+  }
   return 0;
 }
