@@ -14,6 +14,9 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(TA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# Unity batches (several files compiled as one) for the targets that gain most;
+# OFF builds every file on its own, which proves each one includes what it uses.
+option(TA_UNITY_BUILD "Compile the tests, atlas, storage and api in unity batches" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)

@@ -35,4 +35,4 @@ target_link_libraries(ta_api
   PRIVATE ta_warnings ta_sanitize nlohmann_json::nlohmann_json)
 # Build time: every api file parses nlohmann-json; unity batches parse it
 # once for several files.
-set_target_properties(ta_api PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
+set_target_properties(ta_api PROPERTIES UNITY_BUILD ${TA_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 6)

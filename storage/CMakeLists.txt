@@ -18,4 +18,4 @@ target_link_libraries(ta_storage
   PRIVATE ta_warnings ta_sanitize SQLite::SQLite3 draco::draco OpenSSL::Crypto zstd::libzstd_shared)
 # Build time: the storage files share the SQLite wrapper and the meshing
 # headers; unity batches parse them once for several files.
-set_target_properties(ta_storage PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
+set_target_properties(ta_storage PROPERTIES UNITY_BUILD ${TA_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 6)

@@ -12,9 +12,9 @@ function(ta_add_test_binary name)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   # Build time: test files are mostly Catch2 and JSON templates. Unity batches
   # parse those headers once for several files, and the test code itself is
-  # built at -O1 with line tables only (the code under test keeps its -O2 -g);
-  # together they cut the tests' compile time by about two thirds.
-  set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 5)
+  # built at -O1 (the code under test keeps -O2); together they cut the tests'
+  # compile time by about two thirds.
+  set_target_properties(${name} PROPERTIES UNITY_BUILD ${TA_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 5)
   target_compile_options(${name} PRIVATE $<$<CONFIG:RelWithDebInfo,Release>:-O1>)
   catch_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES TIMEOUT 600)
 endfunction()

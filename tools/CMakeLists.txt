@@ -23,4 +23,4 @@ target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 Th
 target_link_libraries(atlas PRIVATE GDAL::GDAL)
 # Build time: every command file parses CLI11 (header-only) and JSON; unity
 # batches parse them once for several files.
-set_target_properties(atlas PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
+set_target_properties(atlas PROPERTIES UNITY_BUILD ${TA_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 6)
