@@ -25,7 +25,6 @@
 // - Links are absolute when the request names its Host (GDAL fetches hrefs
 //   as they are), else relative to the server root.
 
-#include <chrono>
 #include <string>
 
 #include "handlers.hpp"

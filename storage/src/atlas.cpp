@@ -1,6 +1,5 @@
 #include "ta/storage/atlas.hpp"
 
-#include <chrono>
 #include <cstring>
 
 #include "atlas_impl.hpp"
