@@ -434,14 +434,14 @@ struct DecimatorSeed {
   BoundaryRecords between;
   // Per vertex, the quadric so far (default: computed from the mesh).
   LargeVector<Quadric> quadrics;
-  double facing_sign = 0;  // 0: found from the mesh's triangles
+  double facing_sign = 0;  // +1 or -1, from facingSign of the whole mesh
 };
 
 class Decimator {
  public:
   // The working bound sits a hair under the promised one, so rounding in the
   // independent measurement can never push a point over it.
-  Decimator(Mesh& mesh, double bound_m, DecimatorSeed seed = {})
+  Decimator(Mesh& mesh, double bound_m, DecimatorSeed seed)
       : mesh_(mesh),
         bound_sq_(std::pow(bound_m * (1.0 - 1e-6), 2)),
         tris_(mesh.triangles),
@@ -475,15 +475,10 @@ class Decimator {
     for (std::uint32_t t = 0; t < tris_.size(); ++t) {
       for (const auto v : tris_[t]) fan_.push(v, t << 2 | static_cast<std::uint32_t>(cornerOf(tris_[t], v)));
     }
-    // Which way "facing the sensor" turns on the sphere: the sign most input
-    // triangles have (triangulateScan winds them negative; accept either).
-    if (seed.facing_sign != 0) {
-      facing_sign_ = seed.facing_sign;
-    } else {
-      std::size_t negative = 0;
-      for (const auto& t : tris_) negative += orient(t[0], t[1], t[2]) < 0;
-      facing_sign_ = 2 * negative >= tris_.size() ? -1.0 : 1.0;
-    }
+    // Which way "facing the sensor" turns on the sphere, found once for the
+    // whole mesh (facingSign) so every strip and the last pass agree.
+    assert(seed.facing_sign == 1.0 || seed.facing_sign == -1.0);
+    facing_sign_ = seed.facing_sign;
 
     const bool seeded_quadrics = seed.quadrics.size() == n;
     if (seeded_quadrics) {
@@ -1178,9 +1173,9 @@ class Decimator {
   Chord chord_;
 };
 
-// Which way "facing the sensor" turns on the sphere for the whole mesh, the
-// same test as the Decimator's (float unit directions), so every strip and
-// the final pass agree.
+// Which way "facing the sensor" turns on the sphere for the whole mesh: the
+// sign most input triangles have (triangulateScan winds them negative;
+// accept either), over the float unit directions the Decimator uses.
 double facingSign(const Mesh& mesh) {
   const auto dirOf = [&mesh](std::uint32_t v) -> V3 {
     const V3 p = mesh.vertices_s[v].cast<double>();
