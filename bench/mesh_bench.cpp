@@ -4,12 +4,14 @@
 // (bench/vtk_pipeline.py) on the same scans, both measured the same way.
 //
 //   build/bench/mesh_bench [--quick] [--no-vtk] [--scans N]
-//   build/bench/mesh_bench --one N [--threads T] [--dump FILE] [--vtk]
+//   build/bench/mesh_bench --one N [--threads T] [--repeat R] [--dump FILE] [--vtk]
 //
 // --one N simulates one scan of about N points, meshes it once in this
 // process and prints its stage row, the peak resident growth and its mesh's
 // fingerprint: the run to put under valgrind (massif, callgrind), heaptrack
-// or /usr/bin/time -v. --dump writes the final mesh (raw, see writeRawMesh)
+// or /usr/bin/time -v. --repeat R meshes it R times more and prints a row
+// each, so a profiler (perf record) sees the pipeline rather than the
+// simulator, and one slow run on a busy machine shows as what it is. --dump writes the final mesh (raw, see writeRawMesh)
 // so two builds' outputs can be compared byte for byte. --vtk runs the VTK
 // pipeline on the same scan at target 90 % and prints the side-by-side (the
 // full run does this for a 500k-point scan after the campaign's).
@@ -48,6 +50,7 @@ struct Options {
   std::string dump;     // --dump FILE: its final mesh
   unsigned threads = 1;  // --threads T: DecimationParams::threads for --one
   bool one_vtk = false;  // --vtk with --one: the VTK side-by-side on that scan
+  std::size_t repeat = 0;  // --repeat R with --one: R more runs
 };
 
 const ta::sim::Site& site() {
@@ -301,9 +304,11 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) opt.dump = argv[++i];
     else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) opt.threads = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
     else if (!std::strcmp(argv[i], "--vtk")) opt.one_vtk = true;
+    else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) opt.repeat = std::strtoul(argv[++i], nullptr, 10);
     else {
       std::fprintf(stderr,
-                   "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--threads T] [--dump FILE] [--vtk]\n");
+                   "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--threads T] [--repeat R] [--dump FILE] "
+                   "[--vtk]\n");
       return 2;
     }
   }
@@ -322,6 +327,14 @@ int main(int argc, char** argv) {
                 "mm | peak bytes/point |\n|---|---|---|---|---|---|---|---|---|---|\n");
     const double per_point = static_cast<double>(after - before) * 1024.0 / static_cast<double>(scan.cloud.size());
     printStageRow("one", scan, *meshed, per_point);
+    for (std::size_t r = 0; r < opt.repeat; ++r) {
+      auto again = ta::meshScan(scan, params);
+      if (!again.ok()) {
+        std::fprintf(stderr, "mesh_bench: %s\n", again.error().message().c_str());
+        return 1;
+      }
+      printStageRow("again", scan, *again, per_point);
+    }
     std::printf("max RSS %ld KiB before meshScan, %ld KiB after; mesh %zu vertices, %zu triangles, fingerprint %016llx\n",
                 before, after, meshed->mesh.vertices_s.size(), meshed->mesh.triangles.size(),
                 static_cast<unsigned long long>(fingerprint(meshed->mesh)));

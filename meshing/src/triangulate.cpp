@@ -257,6 +257,20 @@ std::vector<std::uint32_t> insertionOrder(const std::vector<Point2>& sites) {
   return order;
 }
 
+// Orders the triangles by their lowest vertex index, stably (a counting
+// sort). CGAL hands faces out in its own memory order, which follows the
+// randomized insertion: every later stage walks the triangle list and reads
+// its vertices, and in vertex (raster) order those reads stream through
+// memory instead of landing at random.
+void sortByLowestVertex(std::vector<Triangle>& triangles, std::size_t vertex_count) {
+  std::vector<std::uint32_t> start(vertex_count + 1, 0);
+  for (const auto& t : triangles) ++start[std::min({t[0], t[1], t[2]}) + 1];
+  for (std::size_t v = 0; v < vertex_count; ++v) start[v + 1] += start[v];
+  std::vector<Triangle> sorted(triangles.size());
+  for (const auto& t : triangles) sorted[start[std::min({t[0], t[1], t[2]})]++] = t;
+  triangles = std::move(sorted);
+}
+
 enum class Outcome { kDone, kDuplicates, kCollinear };
 
 // Delaunay-triangulates the points in angular space into `triangles`
@@ -496,6 +510,7 @@ Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams&
     }
     if (outcome == Outcome::kCollinear) return collinear();
 
+    sortByLowestVertex(triangles, pts.size());
     out.mesh.vertices_s.resize(pts.size());
     for (std::size_t k = 0; k < pts.size(); ++k) out.mesh.vertices_s[k] = cloud.points_s[pts.source[k]];
     out.mesh.triangles = std::move(triangles);
