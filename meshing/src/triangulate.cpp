@@ -277,8 +277,8 @@ enum class Outcome { kDone, kDuplicates, kCollinear };
 // (indices into pts, CCW as seen from the sensor). kDuplicates: two points
 // coincide, or lie closer than short_edge_rad (0: not checked); the caller
 // merges them and calls again. May throw what CGAL throws.
-Outcome triangulateAngular(const std::vector<Eigen::Vector3f>& points_s, const AngularPoints& pts, bool full_circle,
-                           double short_edge_rad, std::vector<Triangle>& triangles) {
+Outcome triangulateAngular(const AngularPoints& pts, bool full_circle, double short_edge_rad,
+                           std::vector<Triangle>& triangles) {
   const std::size_t n = pts.size();
   const double period = std::round(2 * kPi / kAzimuthQuantum) * kAzimuthQuantum;
   const double half = 0.5 * period;
@@ -376,20 +376,31 @@ Outcome triangulateAngular(const std::vector<Eigen::Vector3f>& points_s, const A
     }
     // CGAL's faces are counter-clockwise in (azimuth, elevation); azimuth
     // grows to the left, so seen from the sensor that is clockwise: reverse
-    // them. A straight line of (azimuth, elevation) is not a great circle,
-    // so a triangle that is nearly flat in angular space (the slivers the
-    // convex hull lays along a raster's border rows) can face the other way
-    // on the view sphere. It covers no solid angle and cannot be wound as
-    // mesh.hpp promises: leave it out. det[a, c, b] < 0 is that promise.
-    const Eigen::Vector3d a = points_s[pts.source[i0]].cast<double>();
-    const Eigen::Vector3d b = points_s[pts.source[i1]].cast<double>();
-    const Eigen::Vector3d c = points_s[pts.source[i2]].cast<double>();
-    const double det = a.dot(c.cross(b));
-    const double scale = std::sqrt(a.squaredNorm() * b.squaredNorm() * c.squaredNorm());
-    if (!(det < -kMinSolidAngle * scale)) continue;
+    // them (dropFlatTriangles checks the result).
     triangles.push_back({i0, i2, i1});
   }
   return Outcome::kDone;
+}
+
+// A straight line of (azimuth, elevation) is not a great circle, so a
+// triangle that is nearly flat in angular space (the slivers the convex hull
+// lays along a raster's border rows) can face the other way on the view
+// sphere. It covers no solid angle and cannot be wound as mesh.hpp promises:
+// leave it out. det[a, b, c] < 0 is that promise. Runs after
+// sortByLowestVertex, so the points are read in order.
+void dropFlatTriangles(const std::vector<Eigen::Vector3f>& points_s, const std::vector<std::uint32_t>& source,
+                       std::vector<Triangle>& triangles) {
+  std::size_t kept = 0;
+  for (const Triangle& t : triangles) {
+    const Eigen::Vector3d a = points_s[source[t[0]]].cast<double>();
+    const Eigen::Vector3d b = points_s[source[t[1]]].cast<double>();
+    const Eigen::Vector3d c = points_s[source[t[2]]].cast<double>();
+    const double det = a.dot(b.cross(c));
+    // The product in the order of the CGAL face's vertices (a, c, b).
+    const double scale = std::sqrt(a.squaredNorm() * c.squaredNorm() * b.squaredNorm());
+    if (det < -kMinSolidAngle * scale) triangles[kept++] = t;
+  }
+  triangles.resize(kept);
 }
 
 std::string cropSummary(const TriangulationReport& r, double max_range_m) {
@@ -495,14 +506,14 @@ Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams&
     // only when it shows some, merge (a sort) and triangulate again. The
     // margin covers the azimuth rounding, so no pair is missed.
     const double short_edge_rad = params.duplicate_angle_rad + 4 * kAzimuthQuantum;
-    Outcome outcome = triangulateAngular(cloud.points_s, pts, report.full_circle, short_edge_rad, triangles);
+    Outcome outcome = triangulateAngular(pts, report.full_circle, short_edge_rad, triangles);
     if (outcome == Outcome::kDuplicates) {
       report.merged_duplicates += mergeDuplicates(pts, params.duplicate_angle_rad);
       if (pts.size() < 3) return tooFew();
       if (nearlyCollinear(pts, collinear_tol)) return collinear();
       // Merged points lie at least the tolerance apart (a pair right at it
       // would trip the short-edge test), so only coincidence is checked.
-      outcome = triangulateAngular(cloud.points_s, pts, report.full_circle, 0.0, triangles);
+      outcome = triangulateAngular(pts, report.full_circle, 0.0, triangles);
       usable = pts.size();
       if (outcome == Outcome::kDuplicates) {
         return Error::internal("triangulate", "coincident points survived duplicate merging");
@@ -511,6 +522,7 @@ Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams&
     if (outcome == Outcome::kCollinear) return collinear();
 
     sortByLowestVertex(triangles, pts.size());
+    dropFlatTriangles(cloud.points_s, pts.source, triangles);
     out.mesh.vertices_s.resize(pts.size());
     for (std::size_t k = 0; k < pts.size(); ++k) out.mesh.vertices_s[k] = cloud.points_s[pts.source[k]];
     out.mesh.triangles = std::move(triangles);
