@@ -17,6 +17,7 @@
 #include <cassert>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <string>
 #include <numbers>
@@ -130,10 +131,18 @@ class SlopeBinner {
 
   void add(const TriangleGeometry& g) {
     // Bin = the number of edges at or below the slope. A slope of exactly
-    // 90 deg passes every edge and lands in the last bin, not past it.
-    const auto past = std::partition_point(cos_edge_.begin(), cos_edge_.end(),
-                                           [c = g.cos_slope](double edge) { return c <= edge; });
-    const auto bin = static_cast<std::size_t>(past - cos_edge_.begin());
+    // 90 deg passes every edge and lands in the last bin, not past it. For
+    // the usual few bins a count without branches beats a binary search,
+    // whose every step is a coin toss for the branch predictor.
+    const double c = g.cos_slope;
+    std::size_t bin = 0;
+    if (cos_edge_.size() <= kLinearEdges) {
+      for (const double edge : cos_edge_) bin += c <= edge;
+    } else {
+      const auto past =
+          std::partition_point(cos_edge_.begin(), cos_edge_.end(), [c](double edge) { return c <= edge; });
+      bin = static_cast<std::size_t>(past - cos_edge_.begin());
+    }
     ++histogram_.counts[bin];
     bin_area_m2_[bin] += g.area_m2;
     total_area_m2_ += g.area_m2;
@@ -150,6 +159,7 @@ class SlopeBinner {
   }
 
  private:
+  static constexpr std::size_t kLinearEdges = 32;
   SlopeHistogram histogram_;
   std::vector<double> cos_edge_;
   std::vector<double> bin_area_m2_;
@@ -210,11 +220,25 @@ double boundaryLength(const Mesh& mesh) {
 double effectiveRange(const Mesh& full_mesh, std::size_t drop) {
   const std::size_t n = full_mesh.vertices_s.size();
   if (drop >= n) return 0.0;
-  std::vector<double> range_sq(n);
-  for (std::size_t i = 0; i < n; ++i) range_sq[i] = full_mesh.vertices_s[i].cast<double>().squaredNorm();
-  const auto kept_last = range_sq.begin() + static_cast<std::ptrdiff_t>(n - drop - 1);
-  std::nth_element(range_sq.begin(), kept_last, range_sq.end());
-  return std::sqrt(*kept_last);
+  // The drop + 1 largest squared ranges in a min-heap: its top is the
+  // answer. One pass with no copy of the ranges; a point costs a comparison
+  // with the top, and a heap step (log of drop) only when it beats it.
+  const auto rangeSq = [&](std::size_t i) { return full_mesh.vertices_s[i].cast<double>().squaredNorm(); };
+  std::vector<double> largest;
+  largest.reserve(drop + 1);
+  const auto greater = std::greater<double>();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r2 = rangeSq(i);
+    if (largest.size() <= drop) {
+      largest.push_back(r2);
+      std::push_heap(largest.begin(), largest.end(), greater);
+    } else if (r2 > largest.front()) {
+      std::pop_heap(largest.begin(), largest.end(), greater);
+      largest.back() = r2;
+      std::push_heap(largest.begin(), largest.end(), greater);
+    }
+  }
+  return std::sqrt(largest.front());
 }
 
 }  // namespace
