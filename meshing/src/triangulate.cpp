@@ -257,17 +257,38 @@ std::vector<std::uint32_t> insertionOrder(const std::vector<Point2>& sites) {
   return order;
 }
 
-// Orders the triangles by their lowest vertex index, stably (a counting
-// sort). CGAL hands faces out in its own memory order, which follows the
-// randomized insertion: every later stage walks the triangle list and reads
-// its vertices, and in vertex (raster) order those reads stream through
-// memory instead of landing at random.
-void sortByLowestVertex(std::vector<Triangle>& triangles, std::size_t vertex_count) {
+// Puts the triangles in a canonical order: each rotated (winding kept) to
+// start at its lowest vertex index, then sorted by that vertex (a counting
+// sort) and, among those, by the second. In a mesh where each directed edge
+// has one triangle the pair is a key, so the order depends on the set of
+// triangles alone, not on how CGAL stored its faces (a memory order that
+// follows the randomized insertion), and a triangulation built in parts
+// gives the same list. In vertex (raster) order, every later stage's walk
+// over the triangles also reads their vertices streaming through memory
+// instead of at random.
+void sortCanonically(std::vector<Triangle>& triangles, std::size_t vertex_count) {
+  for (auto& t : triangles) {
+    if (t[1] < t[0] && t[1] < t[2]) t = {t[1], t[2], t[0]};
+    else if (t[2] < t[0] && t[2] < t[1]) t = {t[2], t[0], t[1]};
+  }
   std::vector<std::uint32_t> start(vertex_count + 1, 0);
-  for (const auto& t : triangles) ++start[std::min({t[0], t[1], t[2]}) + 1];
+  for (const auto& t : triangles) ++start[t[0] + 1];
   for (std::size_t v = 0; v < vertex_count; ++v) start[v + 1] += start[v];
   std::vector<Triangle> sorted(triangles.size());
-  for (const auto& t : triangles) sorted[start[std::min({t[0], t[1], t[2]})]++] = t;
+  {
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (const auto& t : triangles) sorted[fill[t[0]]++] = t;
+  }
+  // A vertex starts a handful of triangles: insertion sort on the second.
+  for (std::size_t v = 0; v < vertex_count; ++v) {
+    const auto first = sorted.begin() + start[v], last = sorted.begin() + start[v + 1];
+    for (auto it = first + (first != last); it < last; ++it) {
+      const Triangle t = *it;
+      auto hole = it;
+      for (; hole > first && (hole - 1)->at(1) > t[1]; --hole) *hole = *(hole - 1);
+      *hole = t;
+    }
+  }
   triangles = std::move(sorted);
 }
 
@@ -387,7 +408,7 @@ Outcome triangulateAngular(const AngularPoints& pts, bool full_circle, double sh
 // lays along a raster's border rows) can face the other way on the view
 // sphere. It covers no solid angle and cannot be wound as mesh.hpp promises:
 // leave it out. det[a, b, c] < 0 is that promise. Runs after
-// sortByLowestVertex, so the points are read in order.
+// sortCanonically, so the points are read in order.
 void dropFlatTriangles(const std::vector<Eigen::Vector3f>& points_s, const std::vector<std::uint32_t>& source,
                        std::vector<Triangle>& triangles) {
   std::size_t kept = 0;
@@ -396,8 +417,7 @@ void dropFlatTriangles(const std::vector<Eigen::Vector3f>& points_s, const std::
     const Eigen::Vector3d b = points_s[source[t[1]]].cast<double>();
     const Eigen::Vector3d c = points_s[source[t[2]]].cast<double>();
     const double det = a.dot(b.cross(c));
-    // The product in the order of the CGAL face's vertices (a, c, b).
-    const double scale = std::sqrt(a.squaredNorm() * c.squaredNorm() * b.squaredNorm());
+    const double scale = std::sqrt(a.squaredNorm() * b.squaredNorm() * c.squaredNorm());
     if (det < -kMinSolidAngle * scale) triangles[kept++] = t;
   }
   triangles.resize(kept);
@@ -521,7 +541,7 @@ Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams&
     }
     if (outcome == Outcome::kCollinear) return collinear();
 
-    sortByLowestVertex(triangles, pts.size());
+    sortCanonically(triangles, pts.size());
     dropFlatTriangles(cloud.points_s, pts.source, triangles);
     out.mesh.vertices_s.resize(pts.size());
     for (std::size_t k = 0; k < pts.size(); ++k) out.mesh.vertices_s[k] = cloud.points_s[pts.source[k]];
