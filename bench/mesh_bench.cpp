@@ -48,7 +48,7 @@ struct Options {
   std::size_t scans = 91;
   std::size_t one = 0;  // --one N: a single scan of about N points
   std::string dump;     // --dump FILE: its final mesh
-  unsigned threads = 1;  // --threads T: DecimationParams::threads for --one
+  unsigned threads = 1;  // --threads T: MeshingParams::threads for --one
   bool one_vtk = false;  // --vtk with --one: the VTK side-by-side on that scan
   std::size_t repeat = 0;  // --repeat R with --one: R more runs
 };
@@ -316,7 +316,7 @@ int main(int argc, char** argv) {
     const ta::Scan scan = simulate(30.0, 6.0, 60.0, opt.one);
     const long before = maxRssKb();
     ta::MeshingParams params;
-    params.decimation.threads = opt.threads;
+    params.threads = opt.threads;
     auto meshed = ta::meshScan(scan, params);
     const long after = maxRssKb();
     if (!meshed.ok()) {
@@ -351,12 +351,13 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (opt.quick) opt.scans = std::min<std::size_t>(opt.scans, 12);
-  // Rows "1t" run the pipeline on one thread; rows "Nt" give the
-  // decimation's strip pass N threads (the other stages are single-threaded).
+  // Rows "1t" run the pipeline on one thread; rows "Nt" give it N
+  // (MeshingParams::threads: the shadow filter, decimation and statistics
+  // split their work; the triangulation is single-threaded).
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
-  std::printf("mesh_bench on %u hardware threads; pipeline single-threaded except the decimation's strip pass in the "
-              "%ut rows; median of 3 runs per row\n\n",
-              cores, cores);
+  std::printf("mesh_bench on %u hardware threads; the %ut rows run the pipeline with MeshingParams::threads = %u; "
+              "median of 3 runs per row\n\n",
+              cores, cores, cores);
 
   std::printf("| scan | points | triangulate ms | shadow ms | decimate ms | statistics ms | total ms | ratio | max err mm "
               "| peak bytes/point |\n|---|---|---|---|---|---|---|---|---|---|\n");
@@ -370,7 +371,7 @@ int main(int argc, char** argv) {
   };
   const auto threaded = [](unsigned threads) {
     ta::MeshingParams params;
-    params.decimation.threads = threads;
+    params.threads = threads;
     return params;
   };
   std::vector<unsigned> thread_counts = {1};

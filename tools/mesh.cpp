@@ -129,11 +129,11 @@ void addMeshCommand(CLI::App& root, CommandRunner& runner) {
       ->type_name("STATS.json");
 
   addMeshingOptions(*app, cmd->flags, p);
-  // One scan at a time here, so the decimation's strips may use every core
-  // (the output is the same for any count).
-  p.decimation.threads = std::clamp(std::thread::hardware_concurrency(), 1u, 256u);
-  addNumber(*app, cmd->flags, "--threads", "decimation.threads", p.decimation.threads,
-            "Decimation threads, [1, 256]; the mesh is the same for any count");
+  // One scan at a time here, so the stages may use every core (the output
+  // is the same for any count).
+  p.threads = std::clamp(std::thread::hardware_concurrency(), 1u, 256u);
+  addNumber(*app, cmd->flags, "--threads", "threads", p.threads,
+            "Meshing threads, [1, 256]; the mesh is the same for any count");
 
   app->callback([cmd, &runner] {
     runner = runnerFor(finishUsage(*cmd), [cmd] { return runMesh(cmd->options, cmd->flags); });

@@ -32,6 +32,7 @@ Status validateMeshingParams(const MeshingParams& params) {
   TA_RETURN_IF_ERROR(validateShadowParams(params.shadow, "shadow"));
   TA_RETURN_IF_ERROR(validateDecimationParams(params.decimation, "decimation"));
   TA_RETURN_IF_ERROR(validateStatisticsParams(params.statistics, "statistics"));
+  if (params.threads < 1 || params.threads > 256) return Error::invalid("threads", "must be within [1, 256]");
   return {};
 }
 
@@ -51,7 +52,7 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   std::vector<std::uint32_t>().swap(triangulation.source_index);
   clock.lap("triangulate");
 
-  out.report.shadow = removeShadowTriangles(triangulation.mesh, params.shadow);
+  out.report.shadow = removeShadowTriangles(triangulation.mesh, params.shadow, nullptr, params.threads);
   if (triangulation.mesh.triangles.empty()) {
     return Error::invalid("shadow", "no triangle is left after the shadow filter (" +
                                         std::to_string(out.report.shadow.triangles_before) + " removed)");
@@ -60,11 +61,14 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
 
   out.mesh = triangulation.mesh;
   out.full_resolution = std::move(triangulation.mesh);
-  TA_ASSIGN_OR_RETURN(out.report.decimation, decimate(out.mesh, params.decimation));
+  DecimationParams decimation = params.decimation;
+  decimation.threads = params.threads;
+  TA_ASSIGN_OR_RETURN(out.report.decimation, decimate(out.mesh, decimation));
   clock.lap("decimate");
 
   out.statistics =
-      computeStatistics(out.mesh, out.full_resolution, scan.meta.T_WS, scan.meta.sensor, params.statistics);
+      computeStatistics(out.mesh, out.full_resolution, scan.meta.T_WS, scan.meta.sensor, params.statistics,
+                        params.threads);
   clock.lap("statistics");
   return out;
 }

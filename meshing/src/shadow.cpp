@@ -10,9 +10,13 @@
 #include <Eigen/Geometry>
 
 #include "large_vector.hpp"
+#include "parallel_chunks.hpp"
 
 namespace ta {
 namespace {
+
+// Vertices or triangles a chunk, for the threads.
+constexpr std::size_t kChunk = 1 << 16;
 
 // The angle subtended by a chord of the unit sphere. Below 0.05 rad the
 // series is exact to 3e-8 relative and saves an asin per triangle.
@@ -36,33 +40,51 @@ Status validateShadowParams(const ShadowParams& params, const std::string& where
   return {};
 }
 
-ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::vector<std::uint32_t>* kept_index) {
+ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::vector<std::uint32_t>* kept_index,
+                                   unsigned threads) {
   ShadowReport report;
   report.triangles_before = mesh.triangles.size();
   const std::size_t n = mesh.vertices_s.size();
+  const std::size_t triangle_count = mesh.triangles.size();
+  threads = std::clamp(threads, 1u, 256u);
 
   // Unit directions and ranges once per vertex; the filters only need chords
   // between directions, which stay seamless across azimuth +-pi.
   LargeVector<Eigen::Vector3d> dir(n);
   LargeVector<double> range(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d p = mesh.vertices_s[i].cast<double>();
-    range[i] = p.norm();
-    dir[i] = range[i] > 0 ? Eigen::Vector3d(p / range[i]) : Eigen::Vector3d::Zero();
-  }
+  forEachChunk(n, kChunk, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const Eigen::Vector3d p = mesh.vertices_s[i].cast<double>();
+      range[i] = p.norm();
+      dir[i] = range[i] > 0 ? Eigen::Vector3d(p / range[i]) : Eigen::Vector3d::Zero();
+    }
+  });
 
   // The typical angular spacing: the median over vertices of the shortest
   // incident edge. A Delaunay mesh holds every vertex's nearest neighbour,
   // so this is the nearest-neighbour distance without a search structure.
+  // One array per thread, merged by min: exact, so any split gives the same.
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  LargeVector<double> nearest2(n, kInf);
-  for (const Triangle& t : mesh.triangles) {
-    for (int e = 0; e < 3; ++e) {
-      const std::uint32_t a = t[e], b = t[(e + 1) % 3];
-      const double d2 = (dir[a] - dir[b]).squaredNorm();
-      nearest2[a] = std::min(nearest2[a], d2);
-      nearest2[b] = std::min(nearest2[b], d2);
-    }
+  const std::size_t parts = std::min<std::size_t>(threads, std::max<std::size_t>(1, triangle_count / kChunk));
+  std::vector<LargeVector<double>> nearest(parts);
+  forEachChunk(triangle_count, std::max<std::size_t>(1, (triangle_count + parts - 1) / parts), threads,
+               [&](std::size_t part, std::size_t begin, std::size_t end) {
+                 LargeVector<double>& nearest2 = nearest[part];
+                 nearest2.assign(n, kInf);
+                 for (std::size_t k = begin; k < end; ++k) {
+                   const Triangle& t = mesh.triangles[k];
+                   for (int e = 0; e < 3; ++e) {
+                     const std::uint32_t a = t[e], b = t[(e + 1) % 3];
+                     const double d2 = (dir[a] - dir[b]).squaredNorm();
+                     nearest2[a] = std::min(nearest2[a], d2);
+                     nearest2[b] = std::min(nearest2[b], d2);
+                   }
+                 }
+               });
+  LargeVector<double> nearest2 = parts > 0 ? std::move(nearest[0]) : LargeVector<double>();
+  for (std::size_t part = 1; part < nearest.size(); ++part) {
+    for (std::size_t v = 0; v < n; ++v) nearest2[v] = std::min(nearest2[v], nearest[part][v]);
+    LargeVector<double>().swap(nearest[part]);
   }
   nearest2.erase(std::remove(nearest2.begin(), nearest2.end(), kInf), nearest2.end());
   if (!nearest2.empty()) {
@@ -70,6 +92,7 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
     std::nth_element(nearest2.begin(), mid, nearest2.end());
     report.angular_spacing_rad = angleOfChord(std::sqrt(*mid));
   }
+  LargeVector<double>().swap(nearest2);
 
   const double cos_max_incidence = std::cos(params.max_incidence_deg * std::numbers::pi / 180.0);
   // Zero spacing (all edges degenerate) would remove everything; then the
@@ -77,36 +100,49 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
   const double max_edge_rad =
       report.angular_spacing_rad > 0 ? params.max_edge_factor * report.angular_spacing_rad : kInf;
 
+  // Each triangle's verdict on its own, then the kept ones in order.
+  enum Verdict : std::uint8_t { kKeep, kRangeJump, kIncidence, kSize };
+  std::vector<std::uint8_t> verdict(triangle_count);
+  forEachChunk(triangle_count, kChunk, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
+    for (std::size_t k = begin; k < end; ++k) {
+      const Triangle& t = mesh.triangles[k];
+      const std::uint32_t a = t[0], b = t[1], c = t[2];
+      const double longest2 = std::max(
+          {(dir[a] - dir[b]).squaredNorm(), (dir[b] - dir[c]).squaredNorm(), (dir[c] - dir[a]).squaredNorm()});
+      const double theta = angleOfChord(std::sqrt(longest2));
+      const double r_min = std::min({range[a], range[b], range[c]});
+      const double r_max = std::max({range[a], range[b], range[c]});
+      // Written without a division so a zero-size triangle (theta = 0) with
+      // any range spread counts as a jump.
+      if (r_max - r_min > params.max_range_jump * r_min * theta) {
+        verdict[k] = kRangeJump;
+        continue;
+      }
+      const Eigen::Vector3d pa = mesh.vertices_s[a].cast<double>();
+      const Eigen::Vector3d pb = mesh.vertices_s[b].cast<double>();
+      const Eigen::Vector3d pc = mesh.vertices_s[c].cast<double>();
+      const Eigen::Vector3d normal = (pb - pa).cross(pc - pa);
+      const Eigen::Vector3d centroid = (pa + pb + pc) / 3.0;
+      const double scale = normal.norm() * centroid.norm();
+      // A degenerate triangle has no normal: it is seen edge-on by definition.
+      if (!(scale > 0) || std::abs(normal.dot(centroid)) < cos_max_incidence * scale) {
+        verdict[k] = kIncidence;
+        continue;
+      }
+      verdict[k] = theta > max_edge_rad ? kSize : kKeep;
+    }
+  });
+  LargeVector<Eigen::Vector3d>().swap(dir);
+  LargeVector<double>().swap(range);
+
   std::size_t kept = 0;
-  for (const Triangle& t : mesh.triangles) {
-    const std::uint32_t a = t[0], b = t[1], c = t[2];
-    const double longest2 =
-        std::max({(dir[a] - dir[b]).squaredNorm(), (dir[b] - dir[c]).squaredNorm(), (dir[c] - dir[a]).squaredNorm()});
-    const double theta = angleOfChord(std::sqrt(longest2));
-    const double r_min = std::min({range[a], range[b], range[c]});
-    const double r_max = std::max({range[a], range[b], range[c]});
-    // Written without a division so a zero-size triangle (theta = 0) with
-    // any range spread counts as a jump.
-    if (r_max - r_min > params.max_range_jump * r_min * theta) {
-      ++report.removed_range_jump;
-      continue;
+  for (std::size_t k = 0; k < triangle_count; ++k) {
+    switch (verdict[k]) {
+      case kRangeJump: ++report.removed_range_jump; break;
+      case kIncidence: ++report.removed_incidence; break;
+      case kSize: ++report.removed_size; break;
+      default: mesh.triangles[kept++] = mesh.triangles[k];
     }
-    const Eigen::Vector3d pa = mesh.vertices_s[a].cast<double>();
-    const Eigen::Vector3d pb = mesh.vertices_s[b].cast<double>();
-    const Eigen::Vector3d pc = mesh.vertices_s[c].cast<double>();
-    const Eigen::Vector3d normal = (pb - pa).cross(pc - pa);
-    const Eigen::Vector3d centroid = (pa + pb + pc) / 3.0;
-    const double scale = normal.norm() * centroid.norm();
-    // A degenerate triangle has no normal: it is seen edge-on by definition.
-    if (!(scale > 0) || std::abs(normal.dot(centroid)) < cos_max_incidence * scale) {
-      ++report.removed_incidence;
-      continue;
-    }
-    if (theta > max_edge_rad) {
-      ++report.removed_size;
-      continue;
-    }
-    mesh.triangles[kept++] = t;
   }
   mesh.triangles.resize(kept);
   report.triangles_after = kept;

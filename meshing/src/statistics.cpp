@@ -22,6 +22,8 @@
 #include <string>
 #include <numbers>
 
+#include "parallel_chunks.hpp"
+
 namespace ta {
 namespace {
 
@@ -148,6 +150,16 @@ class SlopeBinner {
     total_area_m2_ += g.area_m2;
   }
 
+  // Adds what `other` counted, as if its triangles had come after this
+  // one's.
+  void merge(const SlopeBinner& other) {
+    for (std::size_t i = 0; i < bin_area_m2_.size(); ++i) {
+      histogram_.counts[i] += other.histogram_.counts[i];
+      bin_area_m2_[i] += other.bin_area_m2_[i];
+    }
+    total_area_m2_ += other.total_area_m2_;
+  }
+
   SlopeHistogram finish() && {
     // A mesh of zero area has no area to share out: the fractions stay 0.
     if (total_area_m2_ > 0) {
@@ -166,11 +178,20 @@ class SlopeBinner {
   double total_area_m2_ = 0;
 };
 
-SlopeHistogram slopeHistogram(const Mesh& mesh, const Eigen::Matrix3d& R_WS, double bin_deg) {
+// The histogram of a big mesh: chunks of triangles binned on the threads,
+// merged in chunk order, so the sums are the same for any thread count.
+SlopeHistogram slopeHistogram(const Mesh& mesh, const Eigen::Matrix3d& R_WS, double bin_deg, unsigned threads) {
+  constexpr std::size_t kChunk = 1 << 16;
+  const std::size_t count = mesh.triangles.size();
+  std::vector<SlopeBinner> chunks(chunkCount(count, kChunk), SlopeBinner(bin_deg));
+  forEachChunk(count, kChunk, threads, [&](std::size_t c, std::size_t begin, std::size_t end) {
+    for (std::size_t k = begin; k < end; ++k) {
+      const Triangle& t = mesh.triangles[k];
+      chunks[c].add(triangleGeometry(vertexAt(mesh, t[0]), vertexAt(mesh, t[1]), vertexAt(mesh, t[2]), R_WS));
+    }
+  });
   SlopeBinner binner(bin_deg);
-  for (const Triangle& t : mesh.triangles) {
-    binner.add(triangleGeometry(vertexAt(mesh, t[0]), vertexAt(mesh, t[1]), vertexAt(mesh, t[2]), R_WS));
-  }
+  for (const auto& chunk : chunks) binner.merge(chunk);
   return std::move(binner).finish();
 }
 
@@ -264,8 +285,9 @@ Status validateStatisticsParams(const StatisticsParams& params, const std::strin
 }
 
 ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
-                                 const SensorInfo& sensor, const StatisticsParams& params) {
+                                 const SensorInfo& sensor, const StatisticsParams& params, unsigned threads) {
   assert(validateStatisticsParams(params).ok());
+  threads = std::clamp(threads, 1u, 256u);
   const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
   ScanStatistics s;
 
@@ -290,7 +312,7 @@ ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, 
   s.slope_std_deg = by_count.stddev();
   s.mean_slope_area_deg = by_area.mean();
   s.slope_std_area_deg = by_area.stddev();
-  s.slope_histogram_full = slopeHistogram(full_mesh, R_WS, params.slope_bin_deg);
+  s.slope_histogram_full = slopeHistogram(full_mesh, R_WS, params.slope_bin_deg, threads);
 
   s.perimeter_m = boundaryLength(final_mesh);
 

@@ -202,7 +202,7 @@ TEST_CASE("a box in front of a wall: the perimeter is the wall's outline, the sh
   CHECK(meshed->report.decimation.measured_max_error_m <= 0.015);
 }
 
-TEST_CASE("the pipeline makes the same mesh on 1 and 2 decimation threads, within the bound at every target") {
+TEST_CASE("the pipeline makes the same mesh and statistics on 1 and 2 threads, within the bound at every target") {
   for (const auto& look : kLooks) {
     const ta::Scan scan = simulated(look.x, look.y, look.yaw_deg, 0.005, 8000);
     for (const double target : {0.75, 0.8, 0.9, 0.95, 0.99}) {
@@ -210,7 +210,7 @@ TEST_CASE("the pipeline makes the same mesh on 1 and 2 decimation threads, withi
       ta::MeshingParams params;
       params.decimation.target_ratio = target;
       auto one = ta::meshScan(scan, params);
-      params.decimation.threads = 2;
+      params.threads = 2;
       auto two = ta::meshScan(scan, params);
       REQUIRE(one.ok());
       REQUIRE(two.ok());
@@ -227,18 +227,50 @@ TEST_CASE("the pipeline makes the same mesh on 1 and 2 decimation threads, withi
   }
 }
 
-TEST_CASE("a scan of 100k points, cut into more strips than the minimum, meshes the same on 1 and 2 threads within the bound") {
+TEST_CASE("a scan of 100k points, cut into more strips and chunks than the minimum, meshes the same on 1, 2 and 3 threads within the bound") {
   const ta::Scan scan = simulated(30.0, 6.0, 60.0, 0.005, 100000);
   ta::MeshingParams params;
   auto one = ta::meshScan(scan, params);
-  params.decimation.threads = 2;
-  auto two = ta::meshScan(scan, params);
   REQUIRE(one.ok());
-  REQUIRE(two.ok());
   REQUIRE(one->full_resolution.vertexCount() > 8 * 8192);  // so 3 strip passes of different layouts run
+  // so the shadow filter and the full-resolution histogram split their work
+  REQUIRE(one->report.triangulation.triangles > 3 * 65536);
   CHECK(one->report.decimation.measured_max_error_m <= 0.015);
   CHECK(ta::measureMaxError(one->full_resolution.vertices_s, one->mesh) <= 0.015);
   CHECK(one->report.decimation.achieved_ratio == Approx(0.9).margin(1e-3));
-  CHECK(one->mesh.vertices_s == two->mesh.vertices_s);
-  CHECK(one->mesh.triangles == two->mesh.triangles);
+  for (const unsigned threads : {2u, 3u}) {
+    INFO(threads << " threads");
+    params.threads = threads;
+    auto other = ta::meshScan(scan, params);
+    REQUIRE(other.ok());
+    CHECK(one->full_resolution.vertices_s == other->full_resolution.vertices_s);
+    CHECK(one->full_resolution.triangles == other->full_resolution.triangles);
+    CHECK(one->report.shadow.angular_spacing_rad == other->report.shadow.angular_spacing_rad);
+    CHECK(one->report.shadow.removed_range_jump == other->report.shadow.removed_range_jump);
+    CHECK(one->report.shadow.removed_incidence == other->report.shadow.removed_incidence);
+    CHECK(one->report.shadow.removed_size == other->report.shadow.removed_size);
+    CHECK(one->mesh.vertices_s == other->mesh.vertices_s);
+    CHECK(one->mesh.triangles == other->mesh.triangles);
+    // Bit for bit: every sum is taken in the same order on any count.
+    const ta::ScanStatistics& a = one->statistics;
+    const ta::ScanStatistics& b = other->statistics;
+    CHECK(a.total_area_m2 == b.total_area_m2);
+    CHECK(a.mean_slope_deg == b.mean_slope_deg);
+    CHECK(a.perimeter_m == b.perimeter_m);
+    CHECK(a.effective_range_m == b.effective_range_m);
+    CHECK(a.slope_histogram.counts == b.slope_histogram.counts);
+    CHECK(a.slope_histogram_full.counts == b.slope_histogram_full.counts);
+    CHECK(a.slope_histogram_full.area_fraction == b.slope_histogram_full.area_fraction);
+  }
+}
+
+TEST_CASE("the pipeline refuses a thread count out of [1, 256], naming the field") {
+  const ta::Scan scan = simulated(30.0, 6.0, 60.0, 0.005, 2000);
+  for (const unsigned threads : {0u, 257u}) {
+    ta::MeshingParams params;
+    params.threads = threads;
+    const auto meshed = ta::meshScan(scan, params);
+    REQUIRE_FALSE(meshed.ok());
+    CHECK(meshed.error().where == "threads");
+  }
 }

@@ -1206,7 +1206,7 @@ TEST_CASE("a 360 deg pan decimates into a closed band on 1 and 2 threads: no str
     ta::MeshingParams params;
     params.decimation.target_ratio = target;
     const ta::MeshedScan one = meshOk(scan, params);
-    params.decimation.threads = 2;
+    params.threads = 2;
     const ta::MeshedScan two = meshOk(scan, params);
     REQUIRE(one.report.triangulation.full_circle);
     CHECK(one.mesh.vertices_s == two.mesh.vertices_s);

@@ -23,9 +23,16 @@ struct MeshingParams {
   ShadowParams shadow;
   DecimationParams decimation;
   StatisticsParams statistics;
+  // Threads for the stages that split their work (shadow filter,
+  // decimation, statistics), [1, 256]; the mesh and statistics are the same
+  // for any count. meshScan gives the decimation this many, whatever
+  // decimation.threads holds. 1 by default: the server and `atlas ingest`
+  // mesh several scans at once already.
+  unsigned threads = 1;
 };
 
-// Checks every part; errors name the field ("decimation.max_error_m").
+// Checks every part; errors name the field ("decimation.max_error_m",
+// "threads").
 Status validateMeshingParams(const MeshingParams& params);
 
 struct StageTiming {

@@ -56,7 +56,9 @@ struct ShadowReport {
 // Removes the shadow triangles from a mesh in S triangulated by
 // triangulateScan, then the vertices no triangle uses. `kept_index` (may be
 // null) receives, for each remaining vertex, its index before the call.
+// Runs on `threads` threads (clamped to [1, 256]); the result is the same
+// for any count.
 ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params,
-                                   std::vector<std::uint32_t>* kept_index = nullptr);
+                                   std::vector<std::uint32_t>* kept_index = nullptr, unsigned threads = 1);
 
 }  // namespace ta

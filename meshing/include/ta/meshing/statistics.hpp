@@ -55,8 +55,10 @@ double coveragePct(double projected_area_m2, double hfov_deg, double range_m);
 // `full_mesh`, both in S, seen from T_WS with `sensor`'s field of view, mast
 // height and max range. effective_range_m drops the effective_range_drop
 // farthest vertices of the full-resolution mesh (the retained points), then
-// takes the largest sensor-to-point distance (0 if none remain).
+// takes the largest sensor-to-point distance (0 if none remain). The
+// full-resolution histogram runs on `threads` threads (clamped to [1, 256]);
+// the statistics are the same for any count.
 ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
-                                 const SensorInfo& sensor, const StatisticsParams& params);
+                                 const SensorInfo& sensor, const StatisticsParams& params, unsigned threads = 1);
 
 }  // namespace ta
