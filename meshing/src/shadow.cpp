@@ -16,7 +16,7 @@ namespace ta {
 namespace {
 
 // Vertices or triangles a chunk, for the threads.
-constexpr std::size_t kChunk = 1 << 16;
+constexpr std::size_t kChunk = 1 << 14;
 
 // The angle subtended by a chord of the unit sphere. Below 0.05 rad the
 // series is exact to 3e-8 relative and saves an asin per triangle.

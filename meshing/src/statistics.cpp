@@ -181,7 +181,7 @@ class SlopeBinner {
 // The histogram of a big mesh: chunks of triangles binned on the threads,
 // merged in chunk order, so the sums are the same for any thread count.
 SlopeHistogram slopeHistogram(const Mesh& mesh, const Eigen::Matrix3d& R_WS, double bin_deg, unsigned threads) {
-  constexpr std::size_t kChunk = 1 << 16;
+  constexpr std::size_t kChunk = 1 << 14;
   const std::size_t count = mesh.triangles.size();
   std::vector<SlopeBinner> chunks(chunkCount(count, kChunk), SlopeBinner(bin_deg));
   forEachChunk(count, kChunk, threads, [&](std::size_t c, std::size_t begin, std::size_t end) {

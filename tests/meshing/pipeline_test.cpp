@@ -234,7 +234,7 @@ TEST_CASE("a scan of 100k points, cut into more strips and chunks than the minim
   REQUIRE(one.ok());
   REQUIRE(one->full_resolution.vertexCount() > 8 * 8192);  // so 3 strip passes of different layouts run
   // so the shadow filter and the full-resolution histogram split their work
-  REQUIRE(one->report.triangulation.triangles > 3 * 65536);
+  REQUIRE(one->report.triangulation.triangles > 3 * 16384);
   CHECK(one->report.decimation.measured_max_error_m <= 0.015);
   CHECK(ta::measureMaxError(one->full_resolution.vertices_s, one->mesh) <= 0.015);
   CHECK(one->report.decimation.achieved_ratio == Approx(0.9).margin(1e-3));
