@@ -28,3 +28,9 @@ target_link_libraries(storage_bench PRIVATE ta_storage ta_sim ta_meshing SQLite:
 # cost of one per-scan classification.
 add_executable(classify_bench classify_bench.cpp)
 target_link_libraries(classify_bench PRIVATE ta_storage ta_sim ta_meshing SQLite::SQLite3 ta_warnings)
+
+# triangulateScan alone: time per run at a thread count, and a fingerprint
+# of its result (the same for every thread count).
+add_executable(triangulate_bench triangulate_bench.cpp)
+target_link_libraries(triangulate_bench PRIVATE ta_sim ta_meshing ta_warnings)
+target_include_directories(triangulate_bench PRIVATE ${PROJECT_SOURCE_DIR}/meshing/src)

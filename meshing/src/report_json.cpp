@@ -66,6 +66,7 @@ Json triangulationJson(const TriangulationReport& t) {
       {"vertices", t.vertices},
       {"triangles", t.triangles},
       {"full_circle", t.full_circle},
+      {"parts", t.parts},
   };
 }
 

@@ -1,14 +1,20 @@
 #include "ta/meshing/triangulate.hpp"
 
+#include "triangulate_detail.hpp"
+
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <exception>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <new>
 #include <numbers>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -292,48 +298,116 @@ void sortCanonically(std::vector<Triangle>& triangles, std::size_t vertex_count)
   triangles = std::move(sorted);
 }
 
-enum class Outcome { kDone, kDuplicates, kCollinear };
+enum class Outcome { kDone, kDuplicates, kCollinear, kFallback };
 
-// Delaunay-triangulates the points in angular space into `triangles`
-// (indices into pts, CCW as seen from the sensor). kDuplicates: two points
-// coincide, or lie closer than short_edge_rad (0: not checked); the caller
-// merges them and calls again. May throw what CGAL throws.
-Outcome triangulateAngular(const AngularPoints& pts, bool full_circle, double short_edge_rad,
-                           std::vector<Triangle>& triangles) {
-  const std::size_t n = pts.size();
+// What the seam of a 360 deg scan needs to decide which triangles to keep
+// (see keepTriangle).
+struct SeamWindow {
+  bool full_circle = false;
+  double half = 0;                // half the azimuth period
+  double seam_lo = 0, seam_hi = 0;  // inside these a triangle is kept as is
+  double disk_lo = 0, disk_hi = 0;  // the circumdisk bounds near the seam
+};
+
+SeamWindow seamWindow(bool full_circle) {
+  SeamWindow w;
+  w.full_circle = full_circle;
   const double period = std::round(2 * kPi / kAzimuthQuantum) * kAzimuthQuantum;
-  const double half = 0.5 * period;
+  w.half = 0.5 * period;
+  w.seam_lo = -w.half + kSeamBandRad;
+  w.seam_hi = w.half - kSeamBandRad;
+  w.disk_lo = -w.half - kSeamBandRad + kSeamDiskSlackRad;
+  w.disk_hi = w.half + kSeamBandRad - kSeamDiskSlackRad;
+  return w;
+}
 
-  // One point per site and, for the seam copies, which point they copy. The
-  // vertex info is the point's index, with kCopyBit on copies.
-  std::vector<Point2> sites;
-  std::vector<std::uint32_t> copy_of;
-  sites.reserve(full_circle ? n + n / 8 + 16 : n);
+// Appends the triangle of CGAL face (p0, p1, p2) with vertex infos i0..i2
+// (point index, kCopyBit on seam copies) to `triangles` unless the seam of a
+// 360 deg scan leaves it out. Depends on the three sites alone (the
+// circumdisk is computed from the lexicographically smallest one, whatever
+// CGAL's rotation of the face), so every triangulation holding the face
+// decides the same.
+inline void keepTriangle(const SeamWindow& w, const Point2* p[3], const std::uint32_t info[3],
+                         std::vector<Triangle>& triangles) {
+  const std::uint32_t i0 = info[0] & ~kCopyBit;
+  const std::uint32_t i1 = info[1] & ~kCopyBit;
+  const std::uint32_t i2 = info[2] & ~kCopyBit;
+  if (w.full_circle) {
+    // Every triangle of the periodic triangulation appears once per copy;
+    // keep the one whose azimuth centroid lies in [-pi, pi). The sum is
+    // exact on the azimuth grid, so a translate never lands on the same
+    // side of the window edge as its original.
+    const double x0 = p[0]->x(), x1 = p[1]->x(), x2 = p[2]->x();
+    const double sum = x0 + x1 + x2;
+    if (sum < -3 * w.half || sum >= 3 * w.half) return;
+    const double lo = std::min({x0, x1, x2}), hi = std::max({x0, x1, x2});
+    if (lo < w.seam_lo || hi >= w.seam_hi) {
+      // Near the seam, trust only triangles whose circumdisk lies inside
+      // the copied range: no point outside it could have broken them, so
+      // they are triangles of the periodic triangulation and both sides of
+      // the seam agree on them.
+      if (i0 == i1 || i1 == i2 || i2 == i0) return;
+      int first = 0;
+      for (int k = 1; k < 3; ++k) {
+        if (*p[k] < *p[first]) first = k;
+      }
+      const Point2& a = *p[first];
+      const Point2& b = *p[(first + 1) % 3];
+      const Point2& c = *p[(first + 2) % 3];
+      const double bx = b.x() - a.x(), by = b.y() - a.y();
+      const double cx = c.x() - a.x(), cy = c.y() - a.y();
+      const double d = 2 * (bx * cy - by * cx);
+      const double b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
+      const double ux = (cy * b2 - by * c2) / d, uy = (bx * c2 - cx * b2) / d;
+      const double r = std::sqrt(ux * ux + uy * uy);
+      if (!(a.x() + ux - r >= w.disk_lo && a.x() + ux + r <= w.disk_hi)) return;
+    }
+  }
+  // CGAL's faces are counter-clockwise in (azimuth, elevation); azimuth
+  // grows to the left, so seen from the sensor that is clockwise: reverse
+  // them (dropFlatTriangles checks the result).
+  triangles.push_back({i0, i2, i1});
+}
+
+// The sites of the angular points: azimuths on the kAzimuthQuantum grid and,
+// for a 360 deg scan, the seam copies after the n points, with the index of
+// the point each copies.
+void makeSites(const AngularPoints& pts, const SeamWindow& w, std::vector<Point2>& sites,
+               std::vector<std::uint32_t>& copy_of) {
+  const std::size_t n = pts.size();
+  const double period = 2 * w.half;
+  sites.clear();
+  copy_of.clear();
+  sites.reserve(w.full_circle ? n + n / 8 + 16 : n);
   for (std::size_t k = 0; k < n; ++k) {
     double az = std::round(pts.azimuth_rad[k] / kAzimuthQuantum) * kAzimuthQuantum;
-    if (az >= half) az -= period;  // exact on the grid
-    if (az < -half) az += period;
+    if (az >= w.half) az -= period;  // exact on the grid
+    if (az < -w.half) az += period;
     sites.emplace_back(az, pts.elevation_rad[k]);
   }
-  if (full_circle) {
+  if (w.full_circle) {
     // Copy the points near the seam to the far side, so the triangles that
     // cross +-pi are built like any other.
     for (std::size_t k = 0; k < n; ++k) {
       const double az = sites[k].x(), el = sites[k].y();
-      if (az < -half + kSeamBandRad) {
+      if (az < -w.half + kSeamBandRad) {
         sites.emplace_back(az + period, el);
         copy_of.push_back(static_cast<std::uint32_t>(k));
       }
-      if (az >= half - kSeamBandRad) {
+      if (az >= w.half - kSeamBandRad) {
         sites.emplace_back(az - period, el);
         copy_of.push_back(static_cast<std::uint32_t>(k));
       }
     }
   }
+}
 
-  // What CGAL's range-of-pairs insert does (spatial sort, then insertion
-  // with the last vertex as hint), with a faster sort and without its
-  // copies of the points and infos.
+// The whole triangulation in one part: what CGAL's range-of-pairs insert
+// does (spatial sort, then insertion with the last vertex as hint), with a
+// faster sort and without its copies of the points and infos. Takes `sites`
+// (freed early).
+Outcome triangulateOnePart(std::vector<Point2>& sites, std::vector<std::uint32_t>& copy_of, std::size_t n,
+                           const SeamWindow& w, double short_edge_rad, std::vector<Triangle>& triangles) {
   Delaunay dt;
   {
     const std::vector<std::uint32_t> order = insertionOrder(sites);
@@ -353,54 +427,534 @@ Outcome triangulateAngular(const AngularPoints& pts, bool full_circle, double sh
   // The nearest neighbour of every point is one of its Delaunay neighbours,
   // so any pair closer than the tolerance shows up as a short edge.
   const double short_edge2 = short_edge_rad * short_edge_rad;
-  const double seam_lo = -half + kSeamBandRad, seam_hi = half - kSeamBandRad;
-  const double disk_lo = -half - kSeamBandRad + kSeamDiskSlackRad;
-  const double disk_hi = half + kSeamBandRad - kSeamDiskSlackRad;
-
   triangles.clear();
   triangles.reserve(2 * n + 16);
   for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f) {
+    const Point2* p[3] = {&f->vertex(0)->point(), &f->vertex(1)->point(), &f->vertex(2)->point()};
+    if (CGAL::squared_distance(*p[0], *p[1]) < short_edge2 || CGAL::squared_distance(*p[1], *p[2]) < short_edge2 ||
+        CGAL::squared_distance(*p[2], *p[0]) < short_edge2) {
+      triangles.clear();
+      return Outcome::kDuplicates;
+    }
+    const std::uint32_t info[3] = {f->vertex(0)->info(), f->vertex(1)->info(), f->vertex(2)->info()};
+    keepTriangle(w, p, info, triangles);
+  }
+  return Outcome::kDone;
+}
+
+// ---------------------------------------------------------------------------
+// The triangulation in parts (several threads, the same triangles).
+//
+// The sites S (points and seam copies, all distinct) are cut by elevation y
+// into K parts at cuts c_1 < ... < c_{K-1} (c_0 = -inf, c_K = +inf) taken
+// from the sites alone; site s belongs to part k when c_k <= y(s) < c_{k+1}.
+// Part k triangulates the sites it holds, H_k = { s : L_k <= y(s) <= U_k },
+// its own range widened by a band of its neighbours' (L_0 = -inf,
+// U_{K-1} = +inf). CGAL's Delaunay triangulation with its symbolic
+// perturbation is the unique one for the perturbed, generic, points: a
+// triangle T of sites of a set is in it iff no other site of the set is in
+// T's (perturbed) circumdisk, a property of T and each other site alone.
+// From part k's triangulation DT(H_k) a face is kept when
+//   (a) it is owned by k: its lowest vertex (by y) belongs to part k, one
+//       owner per triangle however it is stored;
+//   (b) it is certified: its circumdisk lies strictly inside L_k < y < U_k
+//       (with a slack far above the rounding of its computation), so no
+//       site outside H_k lies in or on it; as T is empty of H_k's other
+//       sites, it is empty of all of S: T is in DT(S).
+// So the kept faces are distinct triangles of DT(S). They are all of them
+// iff they are as many: for distinct sites in the plane (dimension 2),
+// DT(S) has 2|S| - 2 - h finite faces, h the sites on the boundary of the
+// convex hull (collinear ones included). h comes from the parts: a site on
+// S's hull boundary is on the hull boundary of every subset holding it, so
+// the union of the parts' hull vertices holds every such site (and every
+// extreme point); the number of them on the boundary of their own hull
+// (exact orientation tests) is h. When the count falls short (a triangle
+// taller than the bands, a huge circumdisk that cannot be certified, which
+// the triangles in big gaps and along a scan's border can have), the caller
+// triangulates in one part: the same triangles, the current code.
+// Duplicates: an exact duplicate pair lies in the same parts (same y), whose
+// triangulation then has fewer vertices than sites; a pair closer than the
+// tolerance is an edge in a part's triangulation or, if not, the nearest
+// neighbour of one of them is, and that edge is as short and also an edge of
+// DT(S): either way the one-part code sees a short edge too, so reporting
+// kDuplicates from any part's face gives the same outcome.
+
+// Sites per part below which a scan is triangulated in one part: the bands
+// and the count cost more than the parts save.
+constexpr std::size_t kMinSitesPerPart = 12000;
+constexpr std::size_t kMaxParts = 4;
+// Rounds of inserting the other parts' sites found in a part's faces.
+constexpr int kMaxRounds = 4;
+// Band on each side of a part's own range, as a share of all sites.
+constexpr double kBandShare = 0.03;
+// Least gap (rad) between a certified circumdisk and another part's sites,
+// on top of the bound on its rounding.
+constexpr double kBandSlackRad = 1e-9;
+
+std::size_t partCount(std::size_t sites) {
+  return std::clamp<std::size_t>(sites / kMinSitesPerPart, 1, kMaxParts);
+}
+
+struct PartPlan {
+  std::vector<double> cut;            // K + 1 values, -inf and +inf at the ends
+  std::vector<double> lo, hi;         // the y range of sites each part holds
+};
+
+// The cuts and bands at quantiles of y over a fixed sample of the sites;
+// false if they do not separate (y nearly constant).
+bool planParts(const std::vector<Point2>& sites, std::size_t parts, PartPlan& plan) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const std::size_t step = std::max<std::size_t>(1, sites.size() / 8192);
+  std::vector<double> sample;
+  sample.reserve(sites.size() / step + 1);
+  for (std::size_t i = 0; i < sites.size(); i += step) sample.push_back(sites[i].y());
+  std::sort(sample.begin(), sample.end());
+  const auto quantile = [&](double q) {
+    const double at = std::clamp(q, 0.0, 1.0) * static_cast<double>(sample.size() - 1);
+    return sample[static_cast<std::size_t>(at)];
+  };
+  plan.cut.assign(parts + 1, 0.0);
+  plan.lo.assign(parts, -kInf);
+  plan.hi.assign(parts, kInf);
+  plan.cut.front() = -kInf;
+  plan.cut.back() = kInf;
+  const double share = 1.0 / static_cast<double>(parts);
+  for (std::size_t k = 1; k < parts; ++k) {
+    plan.cut[k] = quantile(static_cast<double>(k) * share);
+    if (!(plan.cut[k] > plan.cut[k - 1])) return false;
+  }
+  for (std::size_t k = 0; k < parts; ++k) {
+    if (k > 0) plan.lo[k] = std::min(plan.cut[k], quantile(static_cast<double>(k) * share - kBandShare));
+    if (k + 1 < parts) plan.hi[k] = std::max(plan.cut[k + 1], quantile(static_cast<double>(k + 1) * share + kBandShare));
+  }
+  return true;
+}
+
+// An axis-aligned box of sites (empty: x0 > x1).
+struct Box {
+  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
+  bool empty() const { return x0 > x1; }
+  void add(const Point2& p) {
+    x0 = std::min(x0, p.x()), x1 = std::max(x1, p.x());
+    y0 = std::min(y0, p.y()), y1 = std::max(y1, p.y());
+  }
+};
+
+// The circumdisk of a CCW triangle (a, b, c), for tests proven despite
+// rounding. The centre a + u is computed as usual; its error is bounded by
+// about a thousand roundings of the terms it is made of, times the
+// cancellation in the determinant (the differences of coordinates are exact
+// or correct to one rounding, by the Sterbenz lemma). A point q is outside
+// when dist(a + u, q) - |u| exceeds twice that bound, tested as
+// |w|^2 - 2 w.u for w = q - a: no cancellation of the huge radius of a
+// sliver along a border row.
+class Circumdisk {
+ public:
+  Circumdisk(const Point2& a, const Point2& b, const Point2& c) : a_(a) {
+    const double bx = b.x() - a.x(), by = b.y() - a.y();
+    const double cx = c.x() - a.x(), cy = c.y() - a.y();
+    const double p1 = bx * cy, p2 = by * cx;
+    const double det = p1 - p2;
+    if (!(det > 0)) return;
+    const double b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
+    ux_ = (cy * b2 - by * c2) / (2 * det);
+    uy_ = (bx * c2 - cx * b2) / (2 * det);
+    const double cancel = (std::abs(p1) + std::abs(p2)) / det;
+    u_err_ = kRel * ((std::abs(cy * b2) + std::abs(by * c2) + std::abs(bx * c2) + std::abs(cx * b2)) / (2 * det) +
+                     (std::abs(ux_) + std::abs(uy_)) * (1 + cancel));
+    u_len_ = std::sqrt(ux_ * ux_ + uy_ * uy_);
+    ok_ = std::isfinite(u_len_) && std::isfinite(u_err_);
+  }
+
+  // Whether the disk, closed, misses the closed box: proven (false when that
+  // cannot be told).
+  bool misses(const Box& box) const {
+    if (box.empty()) return true;
+    return outside(std::clamp(a_.x() + ux_, box.x0, box.x1), std::clamp(a_.y() + uy_, box.y0, box.y1));
+  }
+  // Whether q is strictly outside the disk: proven (false when that cannot
+  // be told).
+  bool outside(double qx, double qy) const {
+    if (!ok_) return false;
+    const double wx = qx - a_.x(), wy = qy - a_.y();
+    const double w2 = wx * wx + wy * wy;
+    const double lhs = w2 - 2 * (wx * ux_ + wy * uy_);
+    const double lhs_err = kRel * (w2 + 2 * (std::abs(wx * ux_) + std::abs(wy * uy_)));
+    return lhs - lhs_err > 2 * u_err_ * (std::sqrt(w2) + 2 * u_len_) + kBandSlackRad * kBandSlackRad;
+  }
+
+ private:
+  static constexpr double kRel = 1e-13;
+  Point2 a_;
+  double ux_ = 0, uy_ = 0, u_err_ = 0, u_len_ = 0;
+  bool ok_ = false;
+};
+
+// Whether the circumdisk of the CCW triangle (a, b, c) lies strictly inside
+// lo < y < hi: the quick test for the many small, well-shaped triangles
+// (the determinant's cancellation below 1000), whose circumcentre is then
+// correct to far better than the 1e-9 relative and 1e-12 rad of slack.
+// False when it cannot tell (Circumdisk then decides).
+inline bool diskInStrip(const Point2& a, const Point2& b, const Point2& c, double lo, double hi) {
+  const double bx = b.x() - a.x(), by = b.y() - a.y();
+  const double cx = c.x() - a.x(), cy = c.y() - a.y();
+  const double p1 = bx * cy, p2 = by * cx;
+  const double det = p1 - p2;
+  if (!(std::abs(p1) + std::abs(p2) < 1e3 * det)) return false;
+  const double b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
+  const double inv = 0.5 / det;
+  const double ux = (cy * b2 - by * c2) * inv, uy = (bx * c2 - cx * b2) * inv;
+  const double r2 = (ux * ux + uy * uy) * (1 + 1e-9);
+  const double y = a.y() + uy;
+  const double below = y - lo - 1e-12, above = hi - y - 1e-12;
+  return below > 0 && below * below > r2 && above > 0 && above * above > r2;
+}
+
+// All sites in a grid of cells with their bounding boxes, to find the few
+// of another part's that may lie in a big circumdisk or outside a part's
+// hull edge. Built once, by the first part that needs it.
+class SiteGrid {
+ public:
+  static constexpr int kCells = 64;
+
+  explicit SiteGrid(const std::vector<Point2>& sites) : sites_(sites) {
+    Box all;
+    for (const Point2& p : sites) all.add(p);
+    x0_ = all.x0, y0_ = all.y0;
+    sx_ = kCells / std::max(all.x1 - all.x0, 1e-300), sy_ = kCells / std::max(all.y1 - all.y0, 1e-300);
+    std::vector<std::uint32_t> cell(sites.size());
+    start_.assign(kCells * kCells + 1, 0);
+    for (std::size_t i = 0; i < sites.size(); ++i) {
+      cell[i] = cellOf(sites[i]);
+      ++start_[cell[i] + 1];
+    }
+    for (std::size_t c = 0; c < kCells * kCells; ++c) start_[c + 1] += start_[c];
+    index_.resize(sites.size());
+    boxes_.assign(kCells * kCells, Box{});
+    std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
+    for (std::size_t i = 0; i < sites.size(); ++i) {
+      index_[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
+      boxes_[cell[i]].add(sites[i]);
+    }
+  }
+
+  // Appends the sites here that lie outside the hull edge (u, v) of a
+  // triangulation (its inside on the right: (u, v) as an infinite face
+  // has them) or on it between u and v: the sites whose insertion would
+  // change that edge (exact).
+  // Only sites outside lo <= y <= hi and at or above y_min are looked at.
+  void hullConflicts(const Point2& u, const Point2& v, double lo, double hi, double y_min,
+                     std::vector<std::uint32_t>& out) const {
+    for (std::size_t c = 0; c < boxes_.size(); ++c) {
+      const Box& b = boxes_[c];
+      if (b.empty() || (b.y0 >= lo && b.y1 <= hi) || b.y1 < y_min) continue;
+      if (CGAL::orientation(u, v, Point2(b.x0, b.y0)) == CGAL::RIGHT_TURN &&
+          CGAL::orientation(u, v, Point2(b.x1, b.y0)) == CGAL::RIGHT_TURN &&
+          CGAL::orientation(u, v, Point2(b.x0, b.y1)) == CGAL::RIGHT_TURN &&
+          CGAL::orientation(u, v, Point2(b.x1, b.y1)) == CGAL::RIGHT_TURN) {
+        continue;  // the box lies inside
+      }
+      for (std::uint32_t k = start_[c]; k < start_[c + 1]; ++k) {
+        const Point2& q = sites_[index_[k]];
+        if ((q.y() >= lo && q.y() <= hi) || q.y() < y_min) continue;
+        const CGAL::Orientation o = CGAL::orientation(u, v, q);
+        if (o == CGAL::LEFT_TURN || (o == CGAL::COLLINEAR && CGAL::collinear_are_strictly_ordered_along_line(u, q, v))) {
+          out.push_back(index_[k]);
+        }
+      }
+    }
+  }
+
+  // Appends the sites here that lie in the CCW face's circumdisk, perturbed
+  // as the triangulation `dt` decides it (exact). Only sites outside
+  // lo <= y <= hi are looked at. A face of dt has none of dt's other
+  // vertices in it, so what this finds is not in dt.
+  void conflicts(const Delaunay& dt, const Point2& p0, const Point2& p1, const Point2& p2, double lo, double hi,
+                 std::vector<std::uint32_t>& out) const {
+    const Circumdisk disk(p0, p1, p2);
+    for (std::size_t c = 0; c < boxes_.size(); ++c) {
+      const Box& b = boxes_[c];
+      if ((b.y0 >= lo && b.y1 <= hi) || disk.misses(b)) continue;
+      for (std::uint32_t k = start_[c]; k < start_[c + 1]; ++k) {
+        const Point2& q = sites_[index_[k]];
+        if ((q.y() >= lo && q.y() <= hi) || disk.outside(q.x(), q.y())) continue;
+        if (q == p0 || q == p1 || q == p2) continue;
+        if (dt.side_of_oriented_circle(p0, p1, p2, q, true) == CGAL::ON_POSITIVE_SIDE) out.push_back(index_[k]);
+      }
+    }
+  }
+
+ private:
+  std::uint32_t cellOf(const Point2& p) const {
+    const int cx = std::clamp(static_cast<int>((p.x() - x0_) * sx_), 0, kCells - 1);
+    const int cy = std::clamp(static_cast<int>((p.y() - y0_) * sy_), 0, kCells - 1);
+    return static_cast<std::uint32_t>(cy * kCells + cx);
+  }
+
+  const std::vector<Point2>& sites_;
+  double x0_ = 0, y0_ = 0, sx_ = 0, sy_ = 0;
+  std::vector<std::uint32_t> start_, index_;
+  std::vector<Box> boxes_;
+};
+
+struct PartResult {
+  Outcome outcome = Outcome::kDone;
+  std::vector<Triangle> triangles;  // kept ones, after the seam window
+  std::size_t kept = 0;             // certified owned faces
+  std::vector<std::uint32_t> hull;  // site indices on the hull of DT(H_k)
+};
+
+template <class GridOf>
+void triangulatePart(const std::vector<Point2>& sites, const std::vector<std::uint32_t>& copy_of, std::size_t n,
+                     const SeamWindow& w, double short_edge2, const PartPlan& plan, std::size_t k,
+                     const GridOf& grid_of, PartResult& out) {
+  const double lo = plan.lo[k], hi = plan.hi[k];
+  const double own_lo = plan.cut[k], own_hi = plan.cut[k + 1];
+  std::vector<std::uint32_t> held;
+  held.reserve(sites.size() / (plan.cut.size() - 1) + sites.size() / 8);
+  Box others[2];  // the sites below and above those held
+  for (std::size_t i = 0; i < sites.size(); ++i) {
+    const double y = sites[i].y();
+    if (y < lo) others[0].add(sites[i]);
+    else if (y > hi) others[1].add(sites[i]);
+    else held.push_back(static_cast<std::uint32_t>(i));
+  }
+  std::vector<Point2> local(held.size());
+  for (std::size_t j = 0; j < held.size(); ++j) local[j] = sites[held[j]];
+
+  Delaunay dt;
+  {
+    const std::vector<std::uint32_t> order = insertionOrder(local);
+    Delaunay::Face_handle hint;
+    for (const std::uint32_t j : order) {
+      const Delaunay::Vertex_handle v = dt.insert(local[j], hint);
+      v->info() = held[j];
+      hint = v->face();
+    }
+  }
+  if (dt.number_of_vertices() != held.size()) {
+    out.outcome = Outcome::kDuplicates;
+    return;
+  }
+  if (dt.dimension() < 2) {
+    out.outcome = Outcome::kFallback;
+    return;
+  }
+  std::vector<Point2>().swap(local);
+  std::vector<std::uint32_t>().swap(held);
+
+  const auto infoOf = [&](std::uint32_t site) { return site < n ? site : (copy_of[site - n] | kCopyBit); };
+  const auto keep = [&](Delaunay::Face_handle f) {
+    const Point2* p[3] = {&f->vertex(0)->point(), &f->vertex(1)->point(), &f->vertex(2)->point()};
+    const std::uint32_t info[3] = {infoOf(f->vertex(0)->info()), infoOf(f->vertex(1)->info()),
+                                   infoOf(f->vertex(2)->info())};
+    ++out.kept;
+    keepTriangle(w, p, info, out.triangles);
+  };
+  const auto own = [&](const Point2& q) { return q.y() >= own_lo && q.y() < own_hi; };
+  // Sorts a finite face into kept (owned and certified by the boxes),
+  // doubtful (to test against the grid's sites) or neither (another part's);
+  // infinite faces at this part's sites are doubtful: outside their hull
+  // edge, the whole scan may have triangles this part does not.
+  std::vector<Delaunay::Face_handle> doubtful;
+  const auto examine = [&](Delaunay::Face_handle f) {
+    if (dt.is_infinite(f)) {
+      const int i = f->index(dt.infinite_vertex());
+      if (own(f->vertex(Delaunay::ccw(i))->point()) || own(f->vertex(Delaunay::cw(i))->point())) {
+        doubtful.push_back(f);
+      }
+      return true;
+    }
     const Point2& p0 = f->vertex(0)->point();
     const Point2& p1 = f->vertex(1)->point();
     const Point2& p2 = f->vertex(2)->point();
     if (CGAL::squared_distance(p0, p1) < short_edge2 || CGAL::squared_distance(p1, p2) < short_edge2 ||
         CGAL::squared_distance(p2, p0) < short_edge2) {
-      triangles.clear();
-      return Outcome::kDuplicates;
+      return false;
     }
-    const std::uint32_t i0 = f->vertex(0)->info() & ~kCopyBit;
-    const std::uint32_t i1 = f->vertex(1)->info() & ~kCopyBit;
-    const std::uint32_t i2 = f->vertex(2)->info() & ~kCopyBit;
-    if (full_circle) {
-      // Every triangle of the periodic triangulation appears once per copy;
-      // keep the one whose azimuth centroid lies in [-pi, pi). The sum is
-      // exact on the azimuth grid, so a translate never lands on the same
-      // side of the window edge as its original.
-      const double x0 = p0.x(), x1 = p1.x(), x2 = p2.x();
-      const double sum = x0 + x1 + x2;
-      if (sum < -3 * half || sum >= 3 * half) continue;
-      const double lo = std::min({x0, x1, x2}), hi = std::max({x0, x1, x2});
-      if (lo < seam_lo || hi >= seam_hi) {
-        // Near the seam, trust only triangles whose circumdisk lies inside
-        // the copied range: no point outside it could have broken them, so
-        // they are triangles of the periodic triangulation and both sides of
-        // the seam agree on them.
-        if (i0 == i1 || i1 == i2 || i2 == i0) continue;
-        const double bx = x1 - x0, by = p1.y() - p0.y();
-        const double cx = x2 - x0, cy = p2.y() - p0.y();
-        const double d = 2 * (bx * cy - by * cx);
-        const double b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
-        const double ux = (cy * b2 - by * c2) / d, uy = (bx * c2 - cx * b2) / d;
-        const double r = std::sqrt(ux * ux + uy * uy);
-        if (!(x0 + ux - r >= disk_lo && x0 + ux + r <= disk_hi)) continue;
+    if (!own(p0) && !own(p1) && !own(p2)) return true;
+    if (diskInStrip(p0, p1, p2, lo, hi) || (Circumdisk(p0, p1, p2).misses(others[0]) &&
+                                            Circumdisk(p0, p1, p2).misses(others[1]))) {
+      const double min_y = std::min({p0.y(), p1.y(), p2.y()});
+      if (min_y >= own_lo && min_y < own_hi) keep(f);
+    } else {
+      doubtful.push_back(f);  // a big disk, or one near the band's edge
+    }
+    return true;
+  };
+  out.triangles.reserve(2 * dt.number_of_vertices() / (plan.cut.size() - 1) + 16);
+  for (auto f = dt.all_faces_begin(); f != dt.all_faces_end(); ++f) {
+    if (!examine(f)) {
+      out.outcome = Outcome::kDuplicates;
+      return;
+    }
+  }
+  // The doubtful faces (few) are tested against the other parts' sites
+  // near them. The sites found in one are inserted: they are in no kept
+  // face's disk, so every kept face stays; the faces they make are all at
+  // them, and are examined in turn.
+  std::vector<std::uint32_t> conflicts;
+  std::vector<Delaunay::Vertex_handle> inserted;
+  std::vector<Delaunay::Face_handle> fresh;
+  const std::size_t max_extra = dt.number_of_vertices() / 16 + 64;
+  std::size_t extra = 0;
+  for (int round = 0; !doubtful.empty(); ++round) {
+    const SiteGrid& grid = grid_of();
+    conflicts.clear();
+    for (const Delaunay::Face_handle f : doubtful) {
+      const std::size_t before = conflicts.size();
+      if (dt.is_infinite(f)) {
+        // A triangle of this part's that the edge hides has its lowest
+        // vertex at one of the edge's own ends, so it lies above that.
+        const int i = f->index(dt.infinite_vertex());
+        const Point2& u = f->vertex(Delaunay::ccw(i))->point();
+        const Point2& v = f->vertex(Delaunay::cw(i))->point();
+        const double y_min = own(u) && own(v) ? std::min(u.y(), v.y()) : own(u) ? u.y() : v.y();
+        grid.hullConflicts(u, v, lo, hi, y_min, conflicts);
+        continue;
+      }
+      const Point2& p0 = f->vertex(0)->point();
+      const Point2& p1 = f->vertex(1)->point();
+      const Point2& p2 = f->vertex(2)->point();
+      grid.conflicts(dt, p0, p1, p2, lo, hi, conflicts);
+      const double min_y = std::min({p0.y(), p1.y(), p2.y()});
+      if (conflicts.size() == before && min_y >= own_lo && min_y < own_hi) keep(f);
+    }
+    doubtful.clear();
+    if (conflicts.empty()) break;
+    std::sort(conflicts.begin(), conflicts.end());
+    conflicts.erase(std::unique(conflicts.begin(), conflicts.end()), conflicts.end());
+    extra += conflicts.size();
+    if (round == kMaxRounds || extra > max_extra) {
+      out.outcome = Outcome::kFallback;
+      return;
+    }
+    const std::size_t expected = dt.number_of_vertices() + conflicts.size();
+    inserted.clear();
+    Delaunay::Face_handle hint;
+    for (const std::uint32_t i : conflicts) {
+      inserted.push_back(dt.insert(sites[i], hint));
+      inserted.back()->info() = i;
+      hint = inserted.back()->face();
+    }
+    if (dt.number_of_vertices() != expected) {
+      out.outcome = Outcome::kDuplicates;
+      return;
+    }
+    fresh.clear();
+    for (const Delaunay::Vertex_handle v : inserted) {
+      Delaunay::Face_circulator f = dt.incident_faces(v), done = f;
+      do {
+        fresh.push_back(f);
+      } while (++f != done);
+    }
+    std::sort(fresh.begin(), fresh.end());
+    fresh.erase(std::unique(fresh.begin(), fresh.end()), fresh.end());
+    for (const Delaunay::Face_handle f : fresh) {
+      if (!examine(f)) {
+        out.outcome = Outcome::kDuplicates;
+        return;
       }
     }
-    // CGAL's faces are counter-clockwise in (azimuth, elevation); azimuth
-    // grows to the left, so seen from the sensor that is clockwise: reverse
-    // them (dropFlatTriangles checks the result).
-    triangles.push_back({i0, i2, i1});
+  }
+  Delaunay::Vertex_circulator v = dt.incident_vertices(dt.infinite_vertex()), done = v;
+  do {
+    out.hull.push_back(v->info());
+  } while (++v != done);
+}
+
+// The number of `points` on the boundary of their convex hull, collinear
+// ones included (Andrew's monotone chain popping right turns only), with
+// exact orientation tests. The points are distinct and not all collinear.
+std::size_t hullBoundaryCount(std::vector<Point2> points) {
+  std::sort(points.begin(), points.end());
+  points.erase(std::unique(points.begin(), points.end()), points.end());
+  const auto chain = [](auto first, auto last) {
+    std::vector<Point2> c;
+    for (; first != last; ++first) {
+      while (c.size() >= 2 && CGAL::orientation(c[c.size() - 2], c.back(), *first) == CGAL::RIGHT_TURN) c.pop_back();
+      c.push_back(*first);
+    }
+    return c.size();
+  };
+  return chain(points.begin(), points.end()) + chain(points.rbegin(), points.rend()) - 2;
+}
+
+// The triangulation in parts on up to `threads` threads; kFallback when the
+// parts cannot show they hold all of it (see above). `parts` is K.
+Outcome triangulateInParts(const std::vector<Point2>& sites, const std::vector<std::uint32_t>& copy_of,
+                           std::size_t n, const SeamWindow& w, double short_edge_rad, std::size_t parts,
+                           unsigned threads, std::vector<Triangle>& triangles) {
+  PartPlan plan;
+  if (!planParts(sites, parts, plan)) return Outcome::kFallback;
+  const double short_edge2 = short_edge_rad * short_edge_rad;
+  std::vector<PartResult> results(parts);
+  std::once_flag grid_once;
+  std::unique_ptr<SiteGrid> grid;
+  const auto grid_of = [&]() -> const SiteGrid& {
+    std::call_once(grid_once, [&] { grid = std::make_unique<SiteGrid>(sites); });
+    return *grid;
+  };
+  std::atomic<std::size_t> next{0};
+  std::mutex failure_mutex;
+  std::exception_ptr failure;
+  const auto loop = [&] {
+    for (std::size_t k; (k = next.fetch_add(1)) < parts;) {
+      try {
+        triangulatePart(sites, copy_of, n, w, short_edge2, plan, k, grid_of, results[k]);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned i = 1; i < std::min<std::size_t>(threads, parts); ++i) pool.emplace_back(loop);
+  loop();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+
+  for (const auto& r : results) {
+    if (r.outcome == Outcome::kDuplicates) return Outcome::kDuplicates;
+  }
+  std::size_t kept = 0, total = 0;
+  std::vector<Point2> hull;
+  for (const auto& r : results) {
+    if (r.outcome != Outcome::kDone) return Outcome::kFallback;
+    kept += r.kept;
+    total += r.triangles.size();
+    for (const std::uint32_t s : r.hull) hull.push_back(sites[s]);
+  }
+  if (kept != 2 * sites.size() - 2 - hullBoundaryCount(std::move(hull))) return Outcome::kFallback;
+  triangles.clear();
+  triangles.reserve(total);
+  for (auto& r : results) {
+    triangles.insert(triangles.end(), r.triangles.begin(), r.triangles.end());
+    r = {};
   }
   return Outcome::kDone;
+}
+
+// Delaunay-triangulates the points in angular space into `triangles`
+// (indices into pts, CCW as seen from the sensor), in parts on up to
+// `threads` threads when the scan is large enough; `parts` tells how many
+// made the result (1 if the parts fell back). kDuplicates: two points
+// coincide, or lie closer than short_edge_rad (0: not checked); the caller
+// merges them and calls again. May throw what CGAL throws.
+Outcome triangulateAngular(const AngularPoints& pts, bool full_circle, double short_edge_rad, unsigned threads,
+                           std::size_t force_parts, std::vector<Triangle>& triangles, std::size_t& parts) {
+  const std::size_t n = pts.size();
+  const SeamWindow w = seamWindow(full_circle);
+  std::vector<Point2> sites;
+  std::vector<std::uint32_t> copy_of;
+  makeSites(pts, w, sites, copy_of);
+  parts = force_parts > 0 ? force_parts : partCount(sites.size());
+  if (parts > 1) {
+    const Outcome o = triangulateInParts(sites, copy_of, n, w, short_edge_rad, parts, threads, triangles);
+    if (o != Outcome::kFallback) return o;
+    parts = 1;
+  }
+  return triangulateOnePart(sites, copy_of, n, w, short_edge_rad, triangles);
 }
 
 // A straight line of (azimuth, elevation) is not a great circle, so a
@@ -448,8 +1002,17 @@ Status validateCropParams(const CropParams& params, const std::string& where) {
   return {};
 }
 
-Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams& params) {
+Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams& params, unsigned threads) {
+  return detail::triangulateScanInParts(cloud, params, threads, 0);
+}
+
+namespace detail {
+
+Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const CropParams& params, unsigned threads,
+                                             std::size_t force_parts) {
   TA_RETURN_IF_ERROR(validateCropParams(params));
+  if (threads < 1 || threads > 256) return Error::invalid("threads", "must be within [1, 256]");
+  if (force_parts > 64) return Error::invalid("parts", "must be within [0, 64]");
   if (cloud.size() >= kCopyBit) {
     return Error::tooLarge("crop", "more than 2^31 - 1 points (" + std::to_string(cloud.size()) + ")");
   }
@@ -526,14 +1089,14 @@ Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams&
     // only when it shows some, merge (a sort) and triangulate again. The
     // margin covers the azimuth rounding, so no pair is missed.
     const double short_edge_rad = params.duplicate_angle_rad + 4 * kAzimuthQuantum;
-    Outcome outcome = triangulateAngular(pts, report.full_circle, short_edge_rad, triangles);
+    Outcome outcome = triangulateAngular(pts, report.full_circle, short_edge_rad, threads, force_parts, triangles, report.parts);
     if (outcome == Outcome::kDuplicates) {
       report.merged_duplicates += mergeDuplicates(pts, params.duplicate_angle_rad);
       if (pts.size() < 3) return tooFew();
       if (nearlyCollinear(pts, collinear_tol)) return collinear();
       // Merged points lie at least the tolerance apart (a pair right at it
       // would trip the short-edge test), so only coincidence is checked.
-      outcome = triangulateAngular(pts, report.full_circle, 0.0, triangles);
+      outcome = triangulateAngular(pts, report.full_circle, 0.0, threads, force_parts, triangles, report.parts);
       usable = pts.size();
       if (outcome == Outcome::kDuplicates) {
         return Error::internal("triangulate", "coincident points survived duplicate merging");
@@ -573,5 +1136,7 @@ Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams&
   }
   return out;
 }
+
+}  // namespace detail
 
 }  // namespace ta

@@ -32,6 +32,9 @@ struct TriangulationReport {
   std::size_t vertices = 0;              // points that became mesh vertices
   std::size_t triangles = 0;
   bool full_circle = false;              // the azimuths wrap around (360 deg pan)
+  // Elevation bands the triangulation was built in (1: in one piece). A
+  // function of the scan alone, not of the thread count.
+  std::size_t parts = 1;
 };
 
 // Crops `cloud` and returns the Delaunay triangulation of the kept points in
@@ -43,12 +46,18 @@ struct TriangulationReport {
 // and near the seam of a 360 deg scan triangles with a circumradius over
 // about 5 deg (sky, big shadows: what the shadow filter removes anyway).
 // Errors ("crop" / "triangulate"): fewer than 3 usable points, all usable
-// points collinear in angular space, invalid params.
+// points collinear in angular space, invalid params ("threads" outside
+// [1, 256]).
+//
+// `threads`: a large scan is triangulated in elevation bands on up to that
+// many threads. The result (mesh, source_index, report) is the same for
+// every thread count: the bands' triangles are proven to be exactly the
+// whole scan's Delaunay triangles, or it is triangulated in one piece.
 struct Triangulation {
   Mesh mesh;
   std::vector<std::uint32_t> source_index;
   TriangulationReport report;
 };
-Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams& params);
+Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams& params, unsigned threads = 1);
 
 }  // namespace ta
