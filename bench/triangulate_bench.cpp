@@ -62,7 +62,8 @@ int main(int argc, char** argv) {
   std::vector<double> ms;
   for (std::size_t r = 0; r <= repeat; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
-    auto t = ta::detail::triangulateScanInParts(sim->scan.cloud, ta::CropParams{}, threads, parts);
+    std::size_t parts_used = 0;
+    auto t = ta::detail::triangulateScanInParts(sim->scan.cloud, ta::CropParams{}, threads, parts, &parts_used);
     const auto t1 = std::chrono::steady_clock::now();
     if (!t.ok()) {
       std::fprintf(stderr, "triangulate_bench: %s\n", t.error().message().c_str());
@@ -70,7 +71,7 @@ int main(int argc, char** argv) {
     }
     ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     std::printf("run %zu: %.1f ms, %zu points, %zu triangles, parts %zu, fingerprint %016llx\n", r, ms.back(),
-                t->report.input_points, t->report.triangles, t->report.parts,
+                t->report.input_points, t->report.triangles, parts_used,
                 static_cast<unsigned long long>(fingerprint(*t)));
   }
   std::sort(ms.begin(), ms.end());

@@ -35,7 +35,10 @@ ta_add_test_binary(meshing_tests
     meshing/robustness_test.cpp
     meshing/surface_distance_test.cpp
     meshing/classify_test.cpp
+    meshing/triangulate_parts_test.cpp
   LIBS ta_meshing ta_sim nlohmann_json::nlohmann_json)
+# triangulate_parts_test forces the part count (meshing/src/triangulate_detail.hpp).
+target_include_directories(meshing_tests PRIVATE ${PROJECT_SOURCE_DIR}/meshing/src)
 
 ta_add_test_binary(sim_tests
   SOURCES

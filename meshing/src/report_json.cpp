@@ -66,7 +66,6 @@ Json triangulationJson(const TriangulationReport& t) {
       {"vertices", t.vertices},
       {"triangles", t.triangles},
       {"full_circle", t.full_circle},
-      {"parts", t.parts},
   };
 }
 

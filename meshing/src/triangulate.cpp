@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -479,10 +480,16 @@ Outcome triangulateOnePart(std::vector<Point2>& sites, std::vector<std::uint32_t
 // DT(S): either way the one-part code sees a short edge too, so reporting
 // kDuplicates from any part's face gives the same outcome.
 
-// Sites per part below which a scan is triangulated in one part: the bands
-// and the count cost more than the parts save.
-constexpr std::size_t kMinSitesPerPart = 12000;
-constexpr std::size_t kMaxParts = 4;
+// Below this many sites a scan is triangulated in one part: the bands and
+// the count cost more than the parts save. Above, parts of at least
+// kSitesPerPart sites, a power of two of them (the thread counts machines
+// have), at most kMaxParts. A function of the scan alone, so the report
+// does not change with the thread count.
+constexpr std::size_t kMinSitesForParts = 20000;
+// Points per chunk of the crop, at least, when it runs on several threads.
+constexpr std::size_t kMinCropChunk = 32768;
+constexpr std::size_t kSitesPerPart = 500000;
+constexpr std::size_t kMaxParts = 8;
 // Rounds of inserting the other parts' sites found in a part's faces.
 constexpr int kMaxRounds = 4;
 // Band on each side of a part's own range, as a share of all sites.
@@ -492,7 +499,8 @@ constexpr double kBandShare = 0.03;
 constexpr double kBandSlackRad = 1e-9;
 
 std::size_t partCount(std::size_t sites) {
-  return std::clamp<std::size_t>(sites / kMinSitesPerPart, 1, kMaxParts);
+  if (sites < kMinSitesForParts) return 1;
+  return std::clamp<std::size_t>(std::bit_floor(sites / kSitesPerPart), 2, kMaxParts);
 }
 
 struct PartPlan {
@@ -880,6 +888,31 @@ std::size_t hullBoundaryCount(std::vector<Point2> points) {
   return chain(points.begin(), points.end()) + chain(points.rbegin(), points.rend()) - 2;
 }
 
+// Runs work(0) ... work(count - 1) on up to `threads` threads (this one
+// included), items handed out in order as threads come free; rethrows the
+// first exception one threw.
+template <class Work>
+void forEachParallel(std::size_t count, unsigned threads, const Work& work) {
+  std::atomic<std::size_t> next{0};
+  std::mutex failure_mutex;
+  std::exception_ptr failure;
+  const auto loop = [&] {
+    for (std::size_t k; (k = next.fetch_add(1)) < count;) {
+      try {
+        work(k);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned i = 1; i < std::min<std::size_t>(threads, count); ++i) pool.emplace_back(loop);
+  loop();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
 // The triangulation in parts on up to `threads` threads; kFallback when the
 // parts cannot show they hold all of it (see above). `parts` is K.
 Outcome triangulateInParts(const std::vector<Point2>& sites, const std::vector<std::uint32_t>& copy_of,
@@ -895,24 +928,9 @@ Outcome triangulateInParts(const std::vector<Point2>& sites, const std::vector<s
     std::call_once(grid_once, [&] { grid = std::make_unique<SiteGrid>(sites); });
     return *grid;
   };
-  std::atomic<std::size_t> next{0};
-  std::mutex failure_mutex;
-  std::exception_ptr failure;
-  const auto loop = [&] {
-    for (std::size_t k; (k = next.fetch_add(1)) < parts;) {
-      try {
-        triangulatePart(sites, copy_of, n, w, short_edge2, plan, k, grid_of, results[k]);
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned i = 1; i < std::min<std::size_t>(threads, parts); ++i) pool.emplace_back(loop);
-  loop();
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
+  forEachParallel(parts, threads, [&](std::size_t k) {
+    triangulatePart(sites, copy_of, n, w, short_edge2, plan, k, grid_of, results[k]);
+  });
 
   for (const auto& r : results) {
     if (r.outcome == Outcome::kDuplicates) return Outcome::kDuplicates;
@@ -948,7 +966,8 @@ Outcome triangulateAngular(const AngularPoints& pts, bool full_circle, double sh
   std::vector<Point2> sites;
   std::vector<std::uint32_t> copy_of;
   makeSites(pts, w, sites, copy_of);
-  parts = force_parts > 0 ? force_parts : partCount(sites.size());
+  // One thread gains nothing from parts (the result is the same).
+  parts = force_parts > 0 ? force_parts : threads > 1 ? partCount(sites.size()) : 1;
   if (parts > 1) {
     const Outcome o = triangulateInParts(sites, copy_of, n, w, short_edge_rad, parts, threads, triangles);
     if (o != Outcome::kFallback) return o;
@@ -975,6 +994,36 @@ void dropFlatTriangles(const std::vector<Eigen::Vector3f>& points_s, const std::
     if (det < -kMinSolidAngle * scale) triangles[kept++] = t;
   }
   triangles.resize(kept);
+}
+
+// Points [begin, end) of the cloud that are usable, appended in angular
+// space; the dropped ones counted in `report`.
+void cropPoints(const PointCloud& cloud, const CropParams& params, std::size_t begin, std::size_t end,
+                AngularPoints& pts, TriangulationReport& report) {
+  pts.source.reserve(end - begin);
+  pts.azimuth_rad.reserve(end - begin);
+  pts.elevation_rad.reserve(end - begin);
+  for (std::size_t i = begin; i < end; ++i) {
+    const Eigen::Vector3f& p = cloud.points_s[i];
+    if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z())) {
+      ++report.dropped_non_finite;
+      continue;
+    }
+    const double x = p.x(), y = p.y(), z = p.z();
+    const double horizontal = std::sqrt(x * x + y * y);
+    const double range = std::sqrt(x * x + y * y + z * z);
+    if (range < kZeroRangeM) {
+      ++report.dropped_zero_range;
+      continue;
+    }
+    if (range > params.max_range_m) {
+      ++report.dropped_beyond_range;
+      continue;
+    }
+    pts.source.push_back(static_cast<std::uint32_t>(i));
+    pts.azimuth_rad.push_back(std::atan2(y, x));
+    pts.elevation_rad.push_back(std::atan2(z, horizontal));
+  }
 }
 
 std::string cropSummary(const TriangulationReport& r, double max_range_m) {
@@ -1009,7 +1058,7 @@ Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams&
 namespace detail {
 
 Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const CropParams& params, unsigned threads,
-                                             std::size_t force_parts) {
+                                             std::size_t force_parts, std::size_t* parts_used) {
   TA_RETURN_IF_ERROR(validateCropParams(params));
   if (threads < 1 || threads > 256) return Error::invalid("threads", "must be within [1, 256]");
   if (force_parts > 64) return Error::invalid("parts", "must be within [0, 64]");
@@ -1021,29 +1070,35 @@ Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const Crop
   report.input_points = cloud.size();
 
   AngularPoints pts;
-  pts.source.reserve(cloud.size());
-  pts.azimuth_rad.reserve(cloud.size());
-  pts.elevation_rad.reserve(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const Eigen::Vector3f& p = cloud.points_s[i];
-    if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z())) {
-      ++report.dropped_non_finite;
-      continue;
+  {
+    // In chunks on the threads for a large scan, concatenated in order: the
+    // same points as one pass.
+    const std::size_t chunks = threads > 1 ? std::min<std::size_t>(threads, cloud.size() / kMinCropChunk) : 1;
+    if (chunks <= 1) {
+      cropPoints(cloud, params, 0, cloud.size(), pts, report);
+    } else {
+      std::vector<AngularPoints> part(chunks);
+      std::vector<TriangulationReport> counts(chunks);
+      forEachParallel(chunks, threads, [&](std::size_t c) {
+        cropPoints(cloud, params, cloud.size() * c / chunks, cloud.size() * (c + 1) / chunks, part[c], counts[c]);
+      });
+      std::size_t total = 0;
+      for (std::size_t c = 0; c < chunks; ++c) {
+        total += part[c].size();
+        report.dropped_non_finite += counts[c].dropped_non_finite;
+        report.dropped_zero_range += counts[c].dropped_zero_range;
+        report.dropped_beyond_range += counts[c].dropped_beyond_range;
+      }
+      pts.source.reserve(total);
+      pts.azimuth_rad.reserve(total);
+      pts.elevation_rad.reserve(total);
+      for (auto& c : part) {
+        pts.source.insert(pts.source.end(), c.source.begin(), c.source.end());
+        pts.azimuth_rad.insert(pts.azimuth_rad.end(), c.azimuth_rad.begin(), c.azimuth_rad.end());
+        pts.elevation_rad.insert(pts.elevation_rad.end(), c.elevation_rad.begin(), c.elevation_rad.end());
+        c = {};
+      }
     }
-    const double x = p.x(), y = p.y(), z = p.z();
-    const double horizontal = std::sqrt(x * x + y * y);
-    const double range = std::sqrt(x * x + y * y + z * z);
-    if (range < kZeroRangeM) {
-      ++report.dropped_zero_range;
-      continue;
-    }
-    if (range > params.max_range_m) {
-      ++report.dropped_beyond_range;
-      continue;
-    }
-    pts.source.push_back(static_cast<std::uint32_t>(i));
-    pts.azimuth_rad.push_back(std::atan2(y, x));
-    pts.elevation_rad.push_back(std::atan2(z, horizontal));
   }
   const auto tooFew = [&]() {
     return Error::invalid("crop", "fewer than 3 usable points: " + cropSummary(report, params.max_range_m));
@@ -1083,20 +1138,23 @@ Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const Crop
   }
 
   std::size_t usable = pts.size();
+  std::size_t parts = 1;
   try {
     std::vector<Triangle> triangles;
     // Most scans hold no duplicates: look for them in the triangulation, and
     // only when it shows some, merge (a sort) and triangulate again. The
     // margin covers the azimuth rounding, so no pair is missed.
     const double short_edge_rad = params.duplicate_angle_rad + 4 * kAzimuthQuantum;
-    Outcome outcome = triangulateAngular(pts, report.full_circle, short_edge_rad, threads, force_parts, triangles, report.parts);
+    Outcome outcome = triangulateAngular(pts, report.full_circle, short_edge_rad, threads, force_parts, triangles,
+                                         parts);
     if (outcome == Outcome::kDuplicates) {
       report.merged_duplicates += mergeDuplicates(pts, params.duplicate_angle_rad);
       if (pts.size() < 3) return tooFew();
       if (nearlyCollinear(pts, collinear_tol)) return collinear();
       // Merged points lie at least the tolerance apart (a pair right at it
       // would trip the short-edge test), so only coincidence is checked.
-      outcome = triangulateAngular(pts, report.full_circle, 0.0, threads, force_parts, triangles, report.parts);
+      outcome = triangulateAngular(pts, report.full_circle, 0.0, threads, force_parts, triangles,
+                                         parts);
       usable = pts.size();
       if (outcome == Outcome::kDuplicates) {
         return Error::internal("triangulate", "coincident points survived duplicate merging");
@@ -1129,6 +1187,7 @@ Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const Crop
   }
   report.vertices = out.mesh.vertices_s.size();
   report.triangles = out.mesh.triangles.size();
+  if (parts_used) *parts_used = parts;
   if (report.triangles == 0) {
     return Error::invalid("triangulate",
                           "no triangle faces the sensor: the directions of the " + std::to_string(usable) +

@@ -32,9 +32,6 @@ struct TriangulationReport {
   std::size_t vertices = 0;              // points that became mesh vertices
   std::size_t triangles = 0;
   bool full_circle = false;              // the azimuths wrap around (360 deg pan)
-  // Elevation bands the triangulation was built in (1: in one piece). A
-  // function of the scan alone, not of the thread count.
-  std::size_t parts = 1;
 };
 
 // Crops `cloud` and returns the Delaunay triangulation of the kept points in
