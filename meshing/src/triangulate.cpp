@@ -264,6 +264,31 @@ std::vector<std::uint32_t> insertionOrder(const std::vector<Point2>& sites) {
   return order;
 }
 
+// Runs work(0) ... work(count - 1) on up to `threads` threads (this one
+// included), items handed out in order as threads come free; rethrows the
+// first exception one threw.
+template <class Work>
+void forEachParallel(std::size_t count, unsigned threads, const Work& work) {
+  std::atomic<std::size_t> next{0};
+  std::mutex failure_mutex;
+  std::exception_ptr failure;
+  const auto loop = [&] {
+    for (std::size_t k; (k = next.fetch_add(1)) < count;) {
+      try {
+        work(k);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned i = 1; i < std::min<std::size_t>(threads, count); ++i) pool.emplace_back(loop);
+  loop();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
 // Puts the triangles in a canonical order: each rotated (winding kept) to
 // start at its lowest vertex index, then sorted by that vertex (a counting
 // sort) and, among those, by the second. In a mesh where each directed edge
@@ -297,6 +322,49 @@ void sortCanonically(std::vector<Triangle>& triangles, std::size_t vertex_count)
     }
   }
   triangles = std::move(sorted);
+}
+
+// sortCanonically on several threads, for triangles in pieces (the parts'):
+// the same counting sort, the counts per piece, so each piece scatters into
+// its own slots; then the insertion sorts by ranges of vertices. The order
+// is the canonical one, so the same as sortCanonically's.
+void sortCanonicallyParallel(std::vector<std::vector<Triangle>>& pieces, std::size_t vertex_count, unsigned threads,
+                             std::vector<Triangle>& out) {
+  const std::size_t k = pieces.size();
+  std::vector<std::vector<std::uint32_t>> fill(k);
+  forEachParallel(k, threads, [&](std::size_t c) {
+    fill[c].assign(vertex_count, 0);
+    for (auto& t : pieces[c]) {
+      if (t[1] < t[0] && t[1] < t[2]) t = {t[1], t[2], t[0]};
+      else if (t[2] < t[0] && t[2] < t[1]) t = {t[2], t[0], t[1]};
+      ++fill[c][t[0]];
+    }
+  });
+  std::vector<std::uint32_t> start(vertex_count + 1);
+  std::uint32_t running = 0;
+  for (std::size_t v = 0; v < vertex_count; ++v) {
+    start[v] = running;
+    for (std::size_t c = 0; c < k; ++c) running += std::exchange(fill[c][v], running);
+  }
+  start[vertex_count] = running;
+  out.resize(running);
+  forEachParallel(k, threads, [&](std::size_t c) {
+    for (const auto& t : pieces[c]) out[fill[c][t[0]]++] = t;
+    std::vector<Triangle>().swap(pieces[c]);
+    std::vector<std::uint32_t>().swap(fill[c]);
+  });
+  const std::size_t ranges = std::min<std::size_t>(threads, vertex_count / 4096 + 1);
+  forEachParallel(ranges, threads, [&](std::size_t r) {
+    for (std::size_t v = vertex_count * r / ranges, end = vertex_count * (r + 1) / ranges; v < end; ++v) {
+      const auto first = out.begin() + start[v], last = out.begin() + start[v + 1];
+      for (auto it = first + (first != last); it < last; ++it) {
+        const Triangle t = *it;
+        auto hole = it;
+        for (; hole > first && (hole - 1)->at(1) > t[1]; --hole) *hole = *(hole - 1);
+        *hole = t;
+      }
+    }
+  });
 }
 
 enum class Outcome { kDone, kDuplicates, kCollinear, kFallback };
@@ -888,36 +956,11 @@ std::size_t hullBoundaryCount(std::vector<Point2> points) {
   return chain(points.begin(), points.end()) + chain(points.rbegin(), points.rend()) - 2;
 }
 
-// Runs work(0) ... work(count - 1) on up to `threads` threads (this one
-// included), items handed out in order as threads come free; rethrows the
-// first exception one threw.
-template <class Work>
-void forEachParallel(std::size_t count, unsigned threads, const Work& work) {
-  std::atomic<std::size_t> next{0};
-  std::mutex failure_mutex;
-  std::exception_ptr failure;
-  const auto loop = [&] {
-    for (std::size_t k; (k = next.fetch_add(1)) < count;) {
-      try {
-        work(k);
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned i = 1; i < std::min<std::size_t>(threads, count); ++i) pool.emplace_back(loop);
-  loop();
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
-}
-
 // The triangulation in parts on up to `threads` threads; kFallback when the
 // parts cannot show they hold all of it (see above). `parts` is K.
 Outcome triangulateInParts(const std::vector<Point2>& sites, const std::vector<std::uint32_t>& copy_of,
                            std::size_t n, const SeamWindow& w, double short_edge_rad, std::size_t parts,
-                           unsigned threads, std::vector<Triangle>& triangles) {
+                           unsigned threads, std::vector<std::vector<Triangle>>& pieces) {
   PartPlan plan;
   if (!planParts(sites, parts, plan)) return Outcome::kFallback;
   const double short_edge2 = short_edge_rad * short_edge_rad;
@@ -944,12 +987,8 @@ Outcome triangulateInParts(const std::vector<Point2>& sites, const std::vector<s
     for (const std::uint32_t s : r.hull) hull.push_back(sites[s]);
   }
   if (kept != 2 * sites.size() - 2 - hullBoundaryCount(std::move(hull))) return Outcome::kFallback;
-  triangles.clear();
-  triangles.reserve(total);
-  for (auto& r : results) {
-    triangles.insert(triangles.end(), r.triangles.begin(), r.triangles.end());
-    r = {};
-  }
+  pieces.clear();
+  for (auto& r : results) pieces.push_back(std::move(r.triangles));
   return Outcome::kDone;
 }
 
@@ -960,7 +999,7 @@ Outcome triangulateInParts(const std::vector<Point2>& sites, const std::vector<s
 // coincide, or lie closer than short_edge_rad (0: not checked); the caller
 // merges them and calls again. May throw what CGAL throws.
 Outcome triangulateAngular(const AngularPoints& pts, bool full_circle, double short_edge_rad, unsigned threads,
-                           std::size_t force_parts, std::vector<Triangle>& triangles, std::size_t& parts) {
+                           std::size_t force_parts, std::vector<std::vector<Triangle>>& pieces, std::size_t& parts) {
   const std::size_t n = pts.size();
   const SeamWindow w = seamWindow(full_circle);
   std::vector<Point2> sites;
@@ -969,11 +1008,12 @@ Outcome triangulateAngular(const AngularPoints& pts, bool full_circle, double sh
   // One thread gains nothing from parts (the result is the same).
   parts = force_parts > 0 ? force_parts : threads > 1 ? partCount(sites.size()) : 1;
   if (parts > 1) {
-    const Outcome o = triangulateInParts(sites, copy_of, n, w, short_edge_rad, parts, threads, triangles);
+    const Outcome o = triangulateInParts(sites, copy_of, n, w, short_edge_rad, parts, threads, pieces);
     if (o != Outcome::kFallback) return o;
     parts = 1;
   }
-  return triangulateOnePart(sites, copy_of, n, w, short_edge_rad, triangles);
+  pieces.resize(1);
+  return triangulateOnePart(sites, copy_of, n, w, short_edge_rad, pieces[0]);
 }
 
 // A straight line of (azimuth, elevation) is not a great circle, so a
@@ -1024,6 +1064,26 @@ void cropPoints(const PointCloud& cloud, const CropParams& params, std::size_t b
     pts.azimuth_rad.push_back(std::atan2(y, x));
     pts.elevation_rad.push_back(std::atan2(z, horizontal));
   }
+}
+
+// dropFlatTriangles on several threads: ranges of triangles tested apart,
+// the kept ones written out in order.
+void dropFlatTrianglesParallel(const std::vector<Eigen::Vector3f>& points_s, const std::vector<std::uint32_t>& source,
+                               std::vector<Triangle>& triangles, unsigned threads) {
+  const std::size_t ranges = std::min<std::size_t>(threads, triangles.size() / 16384 + 1);
+  std::vector<std::vector<Triangle>> kept(ranges);
+  forEachParallel(ranges, threads, [&](std::size_t r) {
+    const auto first = triangles.begin() + static_cast<std::ptrdiff_t>(triangles.size() * r / ranges);
+    const auto last = triangles.begin() + static_cast<std::ptrdiff_t>(triangles.size() * (r + 1) / ranges);
+    kept[r].assign(first, last);
+    dropFlatTriangles(points_s, source, kept[r]);
+  });
+  std::size_t out = 0;
+  for (const auto& k : kept) {
+    std::copy(k.begin(), k.end(), triangles.begin() + static_cast<std::ptrdiff_t>(out));
+    out += k.size();
+  }
+  triangles.resize(out);
 }
 
 std::string cropSummary(const TriangulationReport& r, double max_range_m) {
@@ -1145,16 +1205,15 @@ Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const Crop
     // only when it shows some, merge (a sort) and triangulate again. The
     // margin covers the azimuth rounding, so no pair is missed.
     const double short_edge_rad = params.duplicate_angle_rad + 4 * kAzimuthQuantum;
-    Outcome outcome = triangulateAngular(pts, report.full_circle, short_edge_rad, threads, force_parts, triangles,
-                                         parts);
+    std::vector<std::vector<Triangle>> pieces;
+    Outcome outcome = triangulateAngular(pts, report.full_circle, short_edge_rad, threads, force_parts, pieces, parts);
     if (outcome == Outcome::kDuplicates) {
       report.merged_duplicates += mergeDuplicates(pts, params.duplicate_angle_rad);
       if (pts.size() < 3) return tooFew();
       if (nearlyCollinear(pts, collinear_tol)) return collinear();
       // Merged points lie at least the tolerance apart (a pair right at it
       // would trip the short-edge test), so only coincidence is checked.
-      outcome = triangulateAngular(pts, report.full_circle, 0.0, threads, force_parts, triangles,
-                                         parts);
+      outcome = triangulateAngular(pts, report.full_circle, 0.0, threads, force_parts, pieces, parts);
       usable = pts.size();
       if (outcome == Outcome::kDuplicates) {
         return Error::internal("triangulate", "coincident points survived duplicate merging");
@@ -1162,8 +1221,14 @@ Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const Crop
     }
     if (outcome == Outcome::kCollinear) return collinear();
 
-    sortCanonically(triangles, pts.size());
-    dropFlatTriangles(cloud.points_s, pts.source, triangles);
+    if (threads == 1 && pieces.size() == 1) {
+      triangles = std::move(pieces[0]);
+      sortCanonically(triangles, pts.size());
+      dropFlatTriangles(cloud.points_s, pts.source, triangles);
+    } else {
+      sortCanonicallyParallel(pieces, pts.size(), threads, triangles);
+      dropFlatTrianglesParallel(cloud.points_s, pts.source, triangles, threads);
+    }
     out.mesh.vertices_s.resize(pts.size());
     for (std::size_t k = 0; k < pts.size(); ++k) out.mesh.vertices_s[k] = cloud.points_s[pts.source[k]];
     out.mesh.triangles = std::move(triangles);
