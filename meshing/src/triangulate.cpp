@@ -370,7 +370,7 @@ void sortCanonicallyParallel(std::vector<std::vector<Triangle>>& pieces, std::si
 enum class Outcome { kDone, kDuplicates, kCollinear, kFallback };
 
 // What the seam of a 360 deg scan needs to decide which triangles to keep
-// (see keepTriangle).
+// (see seamKeeps).
 struct SeamWindow {
   bool full_circle = false;
   double half = 0;                // half the azimuth period
@@ -390,52 +390,40 @@ SeamWindow seamWindow(bool full_circle) {
   return w;
 }
 
-// Appends the triangle of CGAL face (p0, p1, p2) with vertex infos i0..i2
-// (point index, kCopyBit on seam copies) to `triangles` unless the seam of a
-// 360 deg scan leaves it out. Depends on the three sites alone (the
-// circumdisk is computed from the lexicographically smallest one, whatever
-// CGAL's rotation of the face), so every triangulation holding the face
-// decides the same.
-inline void keepTriangle(const SeamWindow& w, const Point2* p[3], const std::uint32_t info[3],
-                         std::vector<Triangle>& triangles) {
-  const std::uint32_t i0 = info[0] & ~kCopyBit;
-  const std::uint32_t i1 = info[1] & ~kCopyBit;
-  const std::uint32_t i2 = info[2] & ~kCopyBit;
-  if (w.full_circle) {
-    // Every triangle of the periodic triangulation appears once per copy;
-    // keep the one whose azimuth centroid lies in [-pi, pi). The sum is
-    // exact on the azimuth grid, so a translate never lands on the same
-    // side of the window edge as its original.
-    const double x0 = p[0]->x(), x1 = p[1]->x(), x2 = p[2]->x();
-    const double sum = x0 + x1 + x2;
-    if (sum < -3 * w.half || sum >= 3 * w.half) return;
-    const double lo = std::min({x0, x1, x2}), hi = std::max({x0, x1, x2});
-    if (lo < w.seam_lo || hi >= w.seam_hi) {
-      // Near the seam, trust only triangles whose circumdisk lies inside
-      // the copied range: no point outside it could have broken them, so
-      // they are triangles of the periodic triangulation and both sides of
-      // the seam agree on them.
-      if (i0 == i1 || i1 == i2 || i2 == i0) return;
-      int first = 0;
-      for (int k = 1; k < 3; ++k) {
-        if (*p[k] < *p[first]) first = k;
-      }
-      const Point2& a = *p[first];
-      const Point2& b = *p[(first + 1) % 3];
-      const Point2& c = *p[(first + 2) % 3];
-      const double bx = b.x() - a.x(), by = b.y() - a.y();
-      const double cx = c.x() - a.x(), cy = c.y() - a.y();
-      const double d = 2 * (bx * cy - by * cx);
-      const double b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
-      const double ux = (cy * b2 - by * c2) / d, uy = (bx * c2 - cx * b2) / d;
-      const double r = std::sqrt(ux * ux + uy * uy);
-      if (!(a.x() + ux - r >= w.disk_lo && a.x() + ux + r <= w.disk_hi)) return;
-    }
+// Whether the seam of a 360 deg scan keeps the triangle of CGAL face
+// (p0, p1, p2) whose vertices are points i0, i1, i2 (copies as their
+// originals). Depends on the three sites alone (the circumdisk is computed
+// from the lexicographically smallest one, whatever CGAL's rotation of the
+// face), so every triangulation holding the face decides the same.
+bool seamKeeps(const SeamWindow& w, const Point2* p[3], std::uint32_t i0, std::uint32_t i1, std::uint32_t i2) {
+  // Every triangle of the periodic triangulation appears once per copy;
+  // keep the one whose azimuth centroid lies in [-pi, pi). The sum is exact
+  // on the azimuth grid, so a translate never lands on the same side of the
+  // window edge as its original.
+  const double x0 = p[0]->x(), x1 = p[1]->x(), x2 = p[2]->x();
+  const double sum = x0 + x1 + x2;
+  if (sum < -3 * w.half || sum >= 3 * w.half) return false;
+  const double lo = std::min({x0, x1, x2}), hi = std::max({x0, x1, x2});
+  if (lo >= w.seam_lo && hi < w.seam_hi) return true;
+  // Near the seam, trust only triangles whose circumdisk lies inside the
+  // copied range: no point outside it could have broken them, so they are
+  // triangles of the periodic triangulation and both sides of the seam
+  // agree on them.
+  if (i0 == i1 || i1 == i2 || i2 == i0) return false;
+  int first = 0;
+  for (int k = 1; k < 3; ++k) {
+    if (*p[k] < *p[first]) first = k;
   }
-  // CGAL's faces are counter-clockwise in (azimuth, elevation); azimuth
-  // grows to the left, so seen from the sensor that is clockwise: reverse
-  // them (dropFlatTriangles checks the result).
-  triangles.push_back({i0, i2, i1});
+  const Point2& a = *p[first];
+  const Point2& b = *p[(first + 1) % 3];
+  const Point2& c = *p[(first + 2) % 3];
+  const double bx = b.x() - a.x(), by = b.y() - a.y();
+  const double cx = c.x() - a.x(), cy = c.y() - a.y();
+  const double d = 2 * (bx * cy - by * cx);
+  const double b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
+  const double ux = (cy * b2 - by * c2) / d, uy = (bx * c2 - cx * b2) / d;
+  const double r = std::sqrt(ux * ux + uy * uy);
+  return a.x() + ux - r >= w.disk_lo && a.x() + ux + r <= w.disk_hi;
 }
 
 // The sites of the angular points: azimuths on the kAzimuthQuantum grid and,
@@ -505,8 +493,14 @@ Outcome triangulateOnePart(std::vector<Point2>& sites, std::vector<std::uint32_t
       triangles.clear();
       return Outcome::kDuplicates;
     }
-    const std::uint32_t info[3] = {f->vertex(0)->info(), f->vertex(1)->info(), f->vertex(2)->info()};
-    keepTriangle(w, p, info, triangles);
+    const std::uint32_t i0 = f->vertex(0)->info() & ~kCopyBit;
+    const std::uint32_t i1 = f->vertex(1)->info() & ~kCopyBit;
+    const std::uint32_t i2 = f->vertex(2)->info() & ~kCopyBit;
+    if (w.full_circle && !seamKeeps(w, p, i0, i1, i2)) continue;
+    // CGAL's faces are counter-clockwise in (azimuth, elevation); azimuth
+    // grows to the left, so seen from the sensor that is clockwise: reverse
+    // them (dropFlatTriangles checks the result).
+    triangles.push_back({i0, i2, i1});
   }
   return Outcome::kDone;
 }
@@ -515,44 +509,59 @@ Outcome triangulateOnePart(std::vector<Point2>& sites, std::vector<std::uint32_t
 // The triangulation in parts (several threads, the same triangles).
 //
 // The sites S (points and seam copies, all distinct) are cut by elevation y
-// into K parts at cuts c_1 < ... < c_{K-1} (c_0 = -inf, c_K = +inf) taken
-// from the sites alone; site s belongs to part k when c_k <= y(s) < c_{k+1}.
-// Part k triangulates the sites it holds, H_k = { s : L_k <= y(s) <= U_k },
-// its own range widened by a band of its neighbours' (L_0 = -inf,
-// U_{K-1} = +inf). CGAL's Delaunay triangulation with its symbolic
-// perturbation is the unique one for the perturbed, generic, points: a
-// triangle T of sites of a set is in it iff no other site of the set is in
-// T's (perturbed) circumdisk, a property of T and each other site alone.
-// From part k's triangulation DT(H_k) a face is kept when
-//   (a) it is owned by k: its lowest vertex (by y) belongs to part k, one
-//       owner per triangle however it is stored;
-//   (b) it is certified: its circumdisk lies strictly inside L_k < y < U_k
-//       (with a slack far above the rounding of its computation), so no
-//       site outside H_k lies in or on it; as T is empty of H_k's other
-//       sites, it is empty of all of S: T is in DT(S).
-// So the kept faces are distinct triangles of DT(S). They are all of them
-// iff they are as many: for distinct sites in the plane (dimension 2),
-// DT(S) has 2|S| - 2 - h finite faces, h the sites on the boundary of the
-// convex hull (collinear ones included). h comes from the parts: a site on
-// S's hull boundary is on the hull boundary of every subset holding it, so
-// the union of the parts' hull vertices holds every such site (and every
-// extreme point); the number of them on the boundary of their own hull
-// (exact orientation tests) is h. When the count falls short (a triangle
-// taller than the bands, a huge circumdisk that cannot be certified, which
-// the triangles in big gaps and along a scan's border can have), the caller
-// triangulates in one part: the same triangles, the current code.
+// into K parts at cuts c_1 < ... < c_{K-1} (c_0 = -inf, c_K = +inf), quantiles
+// of a fixed sample of the sites; site s belongs to part k when
+// c_k <= y(s) < c_{k+1}. Part k triangulates V_k: the sites it holds,
+// H_k = { s : L_k <= y(s) <= U_k } (its own range widened by a band of its
+// neighbours'; L_0 = -inf, U_{K-1} = +inf), plus the others' sites it is
+// made to insert below. CGAL's Delaunay triangulation with its symbolic
+// perturbation is the unique one of the perturbed (generic) points: a
+// triangle T of sites of a set X is in DT(X) iff no other site of X is in
+// T's perturbed circumdisk (for an infinite face: strictly outside its hull
+// edge, or on it between its ends), a property of T and each site alone.
+//
+// A face F of DT(V_k) is examined when one of its vertices lies in k's own
+// range. It is certified when no site of S outside V_k is in its disk:
+// proven by its disk missing the bounding boxes of the sites below L_k and
+// above U_k (with a bound on the rounding, Circumdisk), or, for the few
+// that do not (big disks: the slivers along the scan's border, gaps; disks
+// near a band's edge; infinite faces), by exact tests against the sites of
+// a grid (SiteGrid). A certified face is in DT(S), and is kept when k owns
+// it: its lowest vertex (by y) lies in k's own range (one owner per
+// triangle). The sites a doubtful face has in its disk are inserted into
+// DT(V_k), which destroys exactly the faces that have them in their disks:
+// never a certified one. The faces that insertion makes are all at the new
+// sites, and are examined in turn, until no examined face has any (or,
+// after kMaxRounds, the part gives up and the scan is triangulated in one
+// part).
+//
+// Then every T in DT(S) that k owns is a face of DT(V_k): take a point x
+// inside T next to its lowest vertex A (in k's own range, so in V_k). x lies
+// in a face F of DT(V_k) at A, examined. If F is finite, it is certified,
+// so in DT(S), and overlaps T: F = T. If F is infinite, x lies outside its
+// hull edge, so a vertex B of T does, strictly; B is not in V_k, and lies
+// at or above A (A is T's lowest), where SiteGrid::hullConflicts would have
+// found it. So the kept faces are DT(S), each once. As a check (the
+// fallback makes a slip cost time, not triangles), they are counted: for
+// distinct sites in dimension 2, DT(S) has 2|S| - 2 - h finite faces, h
+// the sites on the boundary of the convex hull (collinear ones included). h
+// comes from the parts: a site on S's hull boundary is on the hull boundary
+// of every subset holding it, so the union of the parts' hull vertices holds
+// every such site (and every extreme point); the number of them on the
+// boundary of their own hull (exact orientation tests) is h.
+//
 // Duplicates: an exact duplicate pair lies in the same parts (same y), whose
-// triangulation then has fewer vertices than sites; a pair closer than the
-// tolerance is an edge in a part's triangulation or, if not, the nearest
-// neighbour of one of them is, and that edge is as short and also an edge of
-// DT(S): either way the one-part code sees a short edge too, so reporting
-// kDuplicates from any part's face gives the same outcome.
+// triangulation then has fewer vertices than sites. A short edge of any
+// part's face is a close pair of S, and S has one iff DT(S) has a short
+// edge (a site's nearest neighbour is a Delaunay neighbour), which the
+// examined faces include: kDuplicates from any part is what the one-part
+// code finds.
 
 // Below this many sites a scan is triangulated in one part: the bands and
-// the count cost more than the parts save. Above, parts of at least
-// kSitesPerPart sites, a power of two of them (the thread counts machines
-// have), at most kMaxParts. A function of the scan alone, so the report
-// does not change with the thread count.
+// the checks cost more than the parts save. Above, on 2+ threads, parts of
+// at least kSitesPerPart sites, a power of two of them (the thread counts
+// machines have), at least 2 and at most kMaxParts. The result does not
+// depend on it.
 constexpr std::size_t kMinSitesForParts = 20000;
 // Points per chunk of the crop, at least, when it runs on several threads.
 constexpr std::size_t kMinCropChunk = 32768;
@@ -822,10 +831,12 @@ void triangulatePart(const std::vector<Point2>& sites, const std::vector<std::ui
   const auto infoOf = [&](std::uint32_t site) { return site < n ? site : (copy_of[site - n] | kCopyBit); };
   const auto keep = [&](Delaunay::Face_handle f) {
     const Point2* p[3] = {&f->vertex(0)->point(), &f->vertex(1)->point(), &f->vertex(2)->point()};
-    const std::uint32_t info[3] = {infoOf(f->vertex(0)->info()), infoOf(f->vertex(1)->info()),
-                                   infoOf(f->vertex(2)->info())};
+    const std::uint32_t i0 = infoOf(f->vertex(0)->info()) & ~kCopyBit;
+    const std::uint32_t i1 = infoOf(f->vertex(1)->info()) & ~kCopyBit;
+    const std::uint32_t i2 = infoOf(f->vertex(2)->info()) & ~kCopyBit;
     ++out.kept;
-    keepTriangle(w, p, info, out.triangles);
+    if (w.full_circle && !seamKeeps(w, p, i0, i1, i2)) return;
+    out.triangles.push_back({i0, i2, i1});  // clockwise from the sensor, as in triangulateOnePart
   };
   const auto own = [&](const Point2& q) { return q.y() >= own_lo && q.y() < own_hi; };
   // Sorts a finite face into kept (owned and certified by the boxes),
