@@ -695,6 +695,15 @@ inline bool diskInStrip(const Point2& a, const Point2& b, const Point2& c, doubl
   return below > 0 && below * below > r2 && above > 0 && above * above > r2;
 }
 
+// Whether the closed box lies strictly on the right of the line through u
+// and v (inside a hull edge (u, v) seen as an infinite face; exact).
+bool boxInside(const Point2& u, const Point2& v, const Box& b) {
+  return CGAL::orientation(u, v, Point2(b.x0, b.y0)) == CGAL::RIGHT_TURN &&
+         CGAL::orientation(u, v, Point2(b.x1, b.y0)) == CGAL::RIGHT_TURN &&
+         CGAL::orientation(u, v, Point2(b.x0, b.y1)) == CGAL::RIGHT_TURN &&
+         CGAL::orientation(u, v, Point2(b.x1, b.y1)) == CGAL::RIGHT_TURN;
+}
+
 // All sites in a grid of cells with their bounding boxes, to find the few
 // of another part's that may lie in a big circumdisk or outside a part's
 // hull edge. Built once, by the first part that needs it.
@@ -732,13 +741,7 @@ class SiteGrid {
                      std::vector<std::uint32_t>& out) const {
     for (std::size_t c = 0; c < boxes_.size(); ++c) {
       const Box& b = boxes_[c];
-      if (b.empty() || (b.y0 >= lo && b.y1 <= hi) || b.y1 < y_min) continue;
-      if (CGAL::orientation(u, v, Point2(b.x0, b.y0)) == CGAL::RIGHT_TURN &&
-          CGAL::orientation(u, v, Point2(b.x1, b.y0)) == CGAL::RIGHT_TURN &&
-          CGAL::orientation(u, v, Point2(b.x0, b.y1)) == CGAL::RIGHT_TURN &&
-          CGAL::orientation(u, v, Point2(b.x1, b.y1)) == CGAL::RIGHT_TURN) {
-        continue;  // the box lies inside
-      }
+      if (b.empty() || (b.y0 >= lo && b.y1 <= hi) || b.y1 < y_min || boxInside(u, v, b)) continue;
       for (std::uint32_t k = start_[c]; k < start_[c + 1]; ++k) {
         const Point2& q = sites_[index_[k]];
         if ((q.y() >= lo && q.y() <= hi) || q.y() < y_min) continue;
@@ -897,6 +900,12 @@ void triangulatePart(const std::vector<Point2>& sites, const std::vector<std::ui
         const Point2& u = f->vertex(Delaunay::ccw(i))->point();
         const Point2& v = f->vertex(Delaunay::cw(i))->point();
         const double y_min = own(u) && own(v) ? std::min(u.y(), v.y()) : own(u) ? u.y() : v.y();
+        // Most hull edges face away from every other site: first the boxes.
+        const auto inside = [&](Box b) {
+          b.y0 = std::max(b.y0, y_min);
+          return b.empty() || b.y0 > b.y1 || boxInside(u, v, b);
+        };
+        if (inside(others[0]) && inside(others[1])) continue;
         grid.hullConflicts(u, v, lo, hi, y_min, conflicts);
         continue;
       }
