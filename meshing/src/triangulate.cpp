@@ -564,7 +564,7 @@ Outcome triangulateOnePart(std::vector<Point2>& sites, std::vector<std::uint32_t
 // depend on it.
 constexpr std::size_t kMinSitesForParts = 20000;
 // Points per chunk of the crop, at least, when it runs on several threads.
-constexpr std::size_t kMinCropChunk = 32768;
+constexpr std::size_t kMinCropChunk = 8192;
 constexpr std::size_t kSitesPerPart = 500000;
 constexpr std::size_t kMaxParts = 8;
 // Rounds of inserting the other parts' sites found in a part's faces.
@@ -709,26 +709,39 @@ bool boxInside(const Point2& u, const Point2& v, const Box& b) {
 // hull edge. Built once, by the first part that needs it.
 class SiteGrid {
  public:
-  static constexpr int kCells = 64;
-
   explicit SiteGrid(const std::vector<Point2>& sites) : sites_(sites) {
+    // About 64 sites a cell, at most 64 x 64 cells, in blocks of 8 x 8.
+    const auto side = static_cast<int>(std::sqrt(static_cast<double>(sites.size()) / 64.0));
+    cells_ = std::clamp((side + kBlock - 1) / kBlock * kBlock, kBlock, 64);
     Box all;
     for (const Point2& p : sites) all.add(p);
     x0_ = all.x0, y0_ = all.y0;
-    sx_ = kCells / std::max(all.x1 - all.x0, 1e-300), sy_ = kCells / std::max(all.y1 - all.y0, 1e-300);
+    sx_ = cells_ / std::max(all.x1 - all.x0, 1e-300), sy_ = cells_ / std::max(all.y1 - all.y0, 1e-300);
+    const std::size_t count = static_cast<std::size_t>(cells_) * cells_;
     std::vector<std::uint32_t> cell(sites.size());
-    start_.assign(kCells * kCells + 1, 0);
+    start_.assign(count + 1, 0);
     for (std::size_t i = 0; i < sites.size(); ++i) {
       cell[i] = cellOf(sites[i]);
       ++start_[cell[i] + 1];
     }
-    for (std::size_t c = 0; c < kCells * kCells; ++c) start_[c + 1] += start_[c];
+    for (std::size_t c = 0; c < count; ++c) start_[c + 1] += start_[c];
     index_.resize(sites.size());
-    boxes_.assign(kCells * kCells, Box{});
+    boxes_.assign(count, Box{});
     std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
     for (std::size_t i = 0; i < sites.size(); ++i) {
       index_[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
       boxes_[cell[i]].add(sites[i]);
+    }
+    const int blocks = cells_ / kBlock;
+    blocks_.assign(static_cast<std::size_t>(blocks) * blocks, Box{});
+    for (int cy = 0; cy < cells_; ++cy) {
+      for (int cx = 0; cx < cells_; ++cx) {
+        const Box& b = boxes_[static_cast<std::size_t>(cy) * cells_ + cx];
+        if (b.empty()) continue;
+        Box& block = blocks_[static_cast<std::size_t>(cy / kBlock) * blocks + cx / kBlock];
+        block.add(Point2(b.x0, b.y0));
+        block.add(Point2(b.x1, b.y1));
+      }
     }
   }
 
@@ -739,18 +752,17 @@ class SiteGrid {
   // Only sites outside lo <= y <= hi and at or above y_min are looked at.
   void hullConflicts(const Point2& u, const Point2& v, double lo, double hi, double y_min,
                      std::vector<std::uint32_t>& out) const {
-    for (std::size_t c = 0; c < boxes_.size(); ++c) {
-      const Box& b = boxes_[c];
-      if (b.empty() || (b.y0 >= lo && b.y1 <= hi) || b.y1 < y_min || boxInside(u, v, b)) continue;
-      for (std::uint32_t k = start_[c]; k < start_[c + 1]; ++k) {
-        const Point2& q = sites_[index_[k]];
-        if ((q.y() >= lo && q.y() <= hi) || q.y() < y_min) continue;
-        const CGAL::Orientation o = CGAL::orientation(u, v, q);
-        if (o == CGAL::LEFT_TURN || (o == CGAL::COLLINEAR && CGAL::collinear_are_strictly_ordered_along_line(u, q, v))) {
-          out.push_back(index_[k]);
-        }
-      }
-    }
+    forCells(
+        [&](const Box& b) { return (b.y0 >= lo && b.y1 <= hi) || b.y1 < y_min || boxInside(u, v, b); },
+        [&](std::uint32_t i) {
+          const Point2& q = sites_[i];
+          if ((q.y() >= lo && q.y() <= hi) || q.y() < y_min) return;
+          const CGAL::Orientation o = CGAL::orientation(u, v, q);
+          if (o == CGAL::LEFT_TURN ||
+              (o == CGAL::COLLINEAR && CGAL::collinear_are_strictly_ordered_along_line(u, q, v))) {
+            out.push_back(i);
+          }
+        });
   }
 
   // Appends the sites here that lie in the CCW face's circumdisk, perturbed
@@ -760,29 +772,49 @@ class SiteGrid {
   void conflicts(const Delaunay& dt, const Point2& p0, const Point2& p1, const Point2& p2, double lo, double hi,
                  std::vector<std::uint32_t>& out) const {
     const Circumdisk disk(p0, p1, p2);
-    for (std::size_t c = 0; c < boxes_.size(); ++c) {
-      const Box& b = boxes_[c];
-      if ((b.y0 >= lo && b.y1 <= hi) || disk.misses(b)) continue;
-      for (std::uint32_t k = start_[c]; k < start_[c + 1]; ++k) {
-        const Point2& q = sites_[index_[k]];
-        if ((q.y() >= lo && q.y() <= hi) || disk.outside(q.x(), q.y())) continue;
-        if (q == p0 || q == p1 || q == p2) continue;
-        if (dt.side_of_oriented_circle(p0, p1, p2, q, true) == CGAL::ON_POSITIVE_SIDE) out.push_back(index_[k]);
+    forCells([&](const Box& b) { return (b.y0 >= lo && b.y1 <= hi) || disk.misses(b); },
+             [&](std::uint32_t i) {
+               const Point2& q = sites_[i];
+               if ((q.y() >= lo && q.y() <= hi) || disk.outside(q.x(), q.y())) return;
+               if (q == p0 || q == p1 || q == p2) return;
+               if (dt.side_of_oriented_circle(p0, p1, p2, q, true) == CGAL::ON_POSITIVE_SIDE) out.push_back(i);
+             });
+  }
+
+ private:
+  static constexpr int kBlock = 8;
+
+  // visit(site) for the sites of every non-empty cell whose box, and whose
+  // block's box, skip(box) does not rule out.
+  template <class Skip, class Visit>
+  void forCells(const Skip& skip, const Visit& visit) const {
+    const int blocks = cells_ / kBlock;
+    for (int by = 0; by < blocks; ++by) {
+      for (int bx = 0; bx < blocks; ++bx) {
+        const Box& block = blocks_[static_cast<std::size_t>(by) * blocks + bx];
+        if (block.empty() || skip(block)) continue;
+        for (int cy = by * kBlock; cy < (by + 1) * kBlock; ++cy) {
+          for (int cx = bx * kBlock; cx < (bx + 1) * kBlock; ++cx) {
+            const std::size_t c = static_cast<std::size_t>(cy) * cells_ + cx;
+            if (boxes_[c].empty() || skip(boxes_[c])) continue;
+            for (std::uint32_t k = start_[c]; k < start_[c + 1]; ++k) visit(index_[k]);
+          }
+        }
       }
     }
   }
 
- private:
   std::uint32_t cellOf(const Point2& p) const {
-    const int cx = std::clamp(static_cast<int>((p.x() - x0_) * sx_), 0, kCells - 1);
-    const int cy = std::clamp(static_cast<int>((p.y() - y0_) * sy_), 0, kCells - 1);
-    return static_cast<std::uint32_t>(cy * kCells + cx);
+    const int cx = std::clamp(static_cast<int>((p.x() - x0_) * sx_), 0, cells_ - 1);
+    const int cy = std::clamp(static_cast<int>((p.y() - y0_) * sy_), 0, cells_ - 1);
+    return static_cast<std::uint32_t>(cy * cells_ + cx);
   }
 
   const std::vector<Point2>& sites_;
+  int cells_ = kBlock;  // per side
   double x0_ = 0, y0_ = 0, sx_ = 0, sy_ = 0;
   std::vector<std::uint32_t> start_, index_;
-  std::vector<Box> boxes_;
+  std::vector<Box> boxes_, blocks_;
 };
 
 struct PartResult {
@@ -863,8 +895,12 @@ void triangulatePart(const std::vector<Point2>& sites, const std::vector<std::ui
       return false;
     }
     if (!own(p0) && !own(p1) && !own(p2)) return true;
-    if (diskInStrip(p0, p1, p2, lo, hi) || (Circumdisk(p0, p1, p2).misses(others[0]) &&
-                                            Circumdisk(p0, p1, p2).misses(others[1]))) {
+    bool certified = diskInStrip(p0, p1, p2, lo, hi);
+    if (!certified) {
+      const Circumdisk disk(p0, p1, p2);
+      certified = disk.misses(others[0]) && disk.misses(others[1]);
+    }
+    if (certified) {
       const double min_y = std::min({p0.y(), p1.y(), p2.y()});
       if (min_y >= own_lo && min_y < own_hi) keep(f);
     } else {
