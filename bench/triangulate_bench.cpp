@@ -2,7 +2,8 @@
 // per run at a thread count and a fingerprint of its result (equal for every
 // thread count). --parts P forces P elevation parts (1: the one-part code).
 //
-//   build/bench/triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--x X --y Y --yaw DEG]
+//   build/bench/triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--x X --y Y --yaw
+//   DEG]
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
@@ -12,9 +13,9 @@
 #include <vector>
 
 #include "ta/meshing/triangulate.hpp"
-#include "triangulate_detail.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
+#include "triangulate_detail.hpp"
 
 namespace {
 
@@ -38,15 +39,24 @@ int main(int argc, char** argv) {
   std::size_t parts = 0;  // 0: as triangulateScan chooses
   double x = 30.0, y = 6.0, yaw = 60.0;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--one") && i + 1 < argc) points = std::strtoul(argv[++i], nullptr, 10);
-    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = static_cast<unsigned>(std::atoi(argv[++i]));
-    else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) repeat = std::strtoul(argv[++i], nullptr, 10);
-    else if (!std::strcmp(argv[i], "--parts") && i + 1 < argc) parts = std::strtoul(argv[++i], nullptr, 10);
-    else if (!std::strcmp(argv[i], "--x") && i + 1 < argc) x = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--y") && i + 1 < argc) y = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--yaw") && i + 1 < argc) yaw = std::atof(argv[++i]);
+    if (!std::strcmp(argv[i], "--one") && i + 1 < argc)
+      points = std::strtoul(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc)
+      threads = static_cast<unsigned>(std::atoi(argv[++i]));
+    else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc)
+      repeat = std::strtoul(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--parts") && i + 1 < argc)
+      parts = std::strtoul(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--x") && i + 1 < argc)
+      x = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--y") && i + 1 < argc)
+      y = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--yaw") && i + 1 < argc)
+      yaw = std::atof(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--x X --y Y --yaw DEG]\n");
+      std::fprintf(stderr,
+                   "usage: triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--x X "
+                   "--y Y --yaw DEG]\n");
       return 2;
     }
   }
@@ -63,15 +73,16 @@ int main(int argc, char** argv) {
   for (std::size_t r = 0; r <= repeat; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     std::size_t parts_used = 0;
-    auto t = ta::detail::triangulateScanInParts(sim->scan.cloud, ta::CropParams{}, threads, parts, &parts_used);
+    auto t = ta::detail::triangulateScanInParts(sim->scan.cloud, ta::CropParams{}, threads, parts,
+                                                &parts_used);
     const auto t1 = std::chrono::steady_clock::now();
     if (!t.ok()) {
       std::fprintf(stderr, "triangulate_bench: %s\n", t.error().message().c_str());
       return 1;
     }
     ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-    std::printf("run %zu: %.1f ms, %zu points, %zu triangles, parts %zu, fingerprint %016llx\n", r, ms.back(),
-                t->report.input_points, t->report.triangles, parts_used,
+    std::printf("run %zu: %.1f ms, %zu points, %zu triangles, parts %zu, fingerprint %016llx\n", r,
+                ms.back(), t->report.input_points, t->report.triangles, parts_used,
                 static_cast<unsigned long long>(fingerprint(*t)));
   }
   std::sort(ms.begin(), ms.end());

@@ -1,7 +1,5 @@
 #include "ta/meshing/triangulate.hpp"
 
-#include "triangulate_detail.hpp"
-
 #include <algorithm>
 #include <atomic>
 #include <bit>
@@ -25,6 +23,12 @@
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
 #include <Eigen/Geometry>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
+#include "triangulate_detail.hpp"
 
 namespace ta {
 namespace {
@@ -610,7 +614,9 @@ bool planParts(const std::vector<Point2>& sites, std::size_t parts, PartPlan& pl
   }
   for (std::size_t k = 0; k < parts; ++k) {
     if (k > 0) plan.lo[k] = std::min(plan.cut[k], quantile(static_cast<double>(k) * share - kBandShare));
-    if (k + 1 < parts) plan.hi[k] = std::max(plan.cut[k + 1], quantile(static_cast<double>(k + 1) * share + kBandShare));
+    if (k + 1 < parts) {
+      plan.hi[k] = std::max(plan.cut[k + 1], quantile(static_cast<double>(k + 1) * share + kBandShare));
+    }
   }
   return true;
 }
@@ -1030,16 +1036,21 @@ Outcome triangulateInParts(const std::vector<Point2>& sites, const std::vector<s
   forEachParallel(parts, threads, [&](std::size_t k) {
     triangulatePart(sites, copy_of, n, w, short_edge2, plan, k, grid_of, results[k]);
   });
+#if defined(__GLIBC__)
+  // The workers' triangulations were freed into their own malloc arenas,
+  // where the rest of the pipeline (on this thread) cannot reuse them: give
+  // them back.
+  if (threads > 1) malloc_trim(0);
+#endif
 
   for (const auto& r : results) {
     if (r.outcome == Outcome::kDuplicates) return Outcome::kDuplicates;
   }
-  std::size_t kept = 0, total = 0;
+  std::size_t kept = 0;
   std::vector<Point2> hull;
   for (const auto& r : results) {
     if (r.outcome != Outcome::kDone) return Outcome::kFallback;
     kept += r.kept;
-    total += r.triangles.size();
     for (const std::uint32_t s : r.hull) hull.push_back(sites[s]);
   }
   if (kept != 2 * sites.size() - 2 - hullBoundaryCount(std::move(hull))) return Outcome::kFallback;
@@ -1048,8 +1059,9 @@ Outcome triangulateInParts(const std::vector<Point2>& sites, const std::vector<s
   return Outcome::kDone;
 }
 
-// Delaunay-triangulates the points in angular space into `triangles`
-// (indices into pts, CCW as seen from the sensor), in parts on up to
+// Delaunay-triangulates the points in angular space into `pieces` (one per
+// part, triangles as indices into pts, CCW as seen from the sensor; their
+// order is set by sortCanonically), in parts on up to
 // `threads` threads when the scan is large enough; `parts` tells how many
 // made the result (1 if the parts fell back). kDuplicates: two points
 // coincide, or lie closer than short_edge_rad (0: not checked); the caller

@@ -12,7 +12,8 @@ namespace ta::detail {
 // force_parts: 0 chooses as triangulateScan does; 1 is the one-part
 // triangulation; K > 1 tries K parts (falling back to one part). parts_used
 // (if not null) gets the parts the result was made in.
-Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const CropParams& params, unsigned threads,
-                                             std::size_t force_parts, std::size_t* parts_used = nullptr);
+Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const CropParams& params,
+                                             unsigned threads, std::size_t force_parts,
+                                             std::size_t* parts_used = nullptr);
 
 }  // namespace ta::detail

@@ -1,13 +1,12 @@
 // triangulateScan on several threads: the scan is triangulated in elevation
 // parts, and the result must be the one-part triangulation, byte for byte,
 // whatever the thread count.
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <numbers>
 #include <vector>
-
-#include <catch2/catch.hpp>
 
 #include "support/scenes.hpp"
 #include "ta/meshing/triangulate.hpp"
@@ -78,21 +77,24 @@ struct AllWays {
 // same mesh and report.
 AllWays checkAllWays(const PointCloud& cloud, const CropParams& params = {}) {
   std::size_t parts = 0;
-  const Triangulation one = okTriangulation(ta::detail::triangulateScanInParts(cloud, params, 1, 1, &parts));
+  const Triangulation one =
+      okTriangulation(ta::detail::triangulateScanInParts(cloud, params, 1, 1, &parts));
   CHECK(parts == 1);
   AllWays out;
   out.result = okTriangulation(ta::triangulateScan(cloud, params, 1));
   requireSameTriangulation(one, out.result);
   for (const unsigned threads : {2u, 3u, 5u}) {
     INFO("threads " << threads);
-    const Triangulation t = okTriangulation(ta::detail::triangulateScanInParts(cloud, params, threads, 0, &parts));
+    const Triangulation t =
+        okTriangulation(ta::detail::triangulateScanInParts(cloud, params, threads, 0, &parts));
     requireSameTriangulation(one, t);
     requireSameTriangulation(one, okTriangulation(ta::triangulateScan(cloud, params, threads)));
     if (threads == 2) out.parts = parts;
   }
   for (const std::size_t forced : {2u, 3u, 4u}) {
     INFO("parts " << forced);
-    const Triangulation t = okTriangulation(ta::detail::triangulateScanInParts(cloud, params, 2, forced, &parts));
+    const Triangulation t =
+        okTriangulation(ta::detail::triangulateScanInParts(cloud, params, 2, forced, &parts));
     requireSameTriangulation(one, t);
     // Large scans really are made in parts, not by the one-part fallback.
     if (cloud.size() > 30000) CHECK(parts == forced);
@@ -102,10 +104,12 @@ AllWays checkAllWays(const PointCloud& cloud, const CropParams& params = {}) {
 
 }  // namespace
 
-TEST_CASE("triangulateScan refuses thread counts outside [1, 256], naming the field", "[triangulate]") {
+TEST_CASE("triangulateScan refuses thread counts outside [1, 256], naming the field",
+          "[triangulate]") {
   PointCloud cloud;
   for (int r = 0; r < 5; ++r) {
-    for (int c = 0; c < 5; ++c) cloud.points_s.push_back(anglePoint(10.0, c * kDegToRad, -r * kDegToRad));
+    for (int c = 0; c < 5; ++c)
+      cloud.points_s.push_back(anglePoint(10.0, c * kDegToRad, -r * kDegToRad));
   }
   for (const unsigned bad : {0u, 257u}) {
     const auto r = ta::triangulateScan(cloud, CropParams{}, bad);
@@ -115,8 +119,9 @@ TEST_CASE("triangulateScan refuses thread counts outside [1, 256], naming the fi
   CHECK(ta::triangulateScan(cloud, CropParams{}, 256).ok());
 }
 
-TEST_CASE("simulator scans triangulate the same on 1, 2, 3 and 5 threads and in any number of parts",
-          "[triangulate]") {
+TEST_CASE(
+    "simulator scans triangulate the same on 1, 2, 3 and 5 threads and in any number of parts",
+    "[triangulate]") {
   SECTION("8k points: one part unless forced") {
     const AllWays t = checkAllWays(simulatedCloud(4.0, 8.0, 20.0, 0.005, 8000));
     CHECK(t.parts == 1);
@@ -142,12 +147,14 @@ TEST_CASE("a 360 deg pan triangulates the same in parts: its seam copies are sit
   // A bumpy vertical cylinder 5 m around the sensor, elevation +-10 deg.
   const auto cylinder = [](double step_deg) {
     PointCloud cloud;
-    const int rows = static_cast<int>(std::lround(20 / step_deg)), columns = static_cast<int>(std::lround(360 / step_deg));
+    const int rows = static_cast<int>(std::lround(20 / step_deg)),
+              columns = static_cast<int>(std::lround(360 / step_deg));
     for (int r = 0; r <= rows; ++r) {
       const double el = (10.0 - r * step_deg) * kDegToRad;
       for (int c = 0; c < columns; ++c) {
         const double az = (c * step_deg - 180) * kDegToRad;
-        cloud.points_s.push_back(anglePoint((5.0 + 0.1 * std::sin(7 * az) * std::cos(11 * el)) / std::cos(el), az, el));
+        cloud.points_s.push_back(
+            anglePoint((5.0 + 0.1 * std::sin(7 * az) * std::cos(11 * el)) / std::cos(el), az, el));
       }
     }
     return cloud;
@@ -164,7 +171,8 @@ TEST_CASE("a 360 deg pan triangulates the same in parts: its seam copies are sit
 }
 
 TEST_CASE("the tunnel triangulates the same in parts", "[triangulate]") {
-  const auto scene = ta::scenes::scan(ta::scenes::tube(0.8, 0.3, 6.0), ta::scenes::squareRaster(40, 40, 0.2));
+  const auto scene =
+      ta::scenes::scan(ta::scenes::tube(0.8, 0.3, 6.0), ta::scenes::squareRaster(40, 40, 0.2));
   REQUIRE(scene.size() > 30000);
   const AllWays t = checkAllWays(scene.cloud);
   CHECK(t.parts > 1);
@@ -175,16 +183,20 @@ TEST_CASE("duplicates and non-finite points triangulate the same in parts", "[tr
   PointCloud cloud = simulatedCloud(24.0, 15.0, 0.0, 0.005, 80000);
   const std::size_t n = cloud.size();
   constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-  for (std::size_t i = 0; i < n; i += 97) cloud.points_s.push_back(cloud.points_s[i]);         // exact copies
-  for (std::size_t i = 50; i < n; i += 89) cloud.points_s.push_back(cloud.points_s[i] * 1.01f);  // same direction
-  for (std::size_t i = 0; i < n; i += 1000) cloud.points_s.insert(cloud.points_s.begin() + static_cast<std::ptrdiff_t>(i), {kNaN, 0, 0});
+  for (std::size_t i = 0; i < n; i += 97)
+    cloud.points_s.push_back(cloud.points_s[i]);  // exact copies
+  for (std::size_t i = 50; i < n; i += 89)
+    cloud.points_s.push_back(cloud.points_s[i] * 1.01f);  // same direction
+  for (std::size_t i = 0; i < n; i += 1000)
+    cloud.points_s.insert(cloud.points_s.begin() + static_cast<std::ptrdiff_t>(i), {kNaN, 0, 0});
   const AllWays t = checkAllWays(cloud);
   CHECK(t.result.report.merged_duplicates >= (n + 96) / 97);
   CHECK(t.result.report.dropped_non_finite == (n + 999) / 1000);
   CHECK(t.parts > 1);
 }
 
-TEST_CASE("a raster with exactly cocircular cells triangulates the same in parts", "[triangulate]") {
+TEST_CASE("a raster with exactly cocircular cells triangulates the same in parts",
+          "[triangulate]") {
   // Columns at the integer points (x, y) of the circle of radius R = 5^2 * 13
   // * 17 * 29 * 37 (1620 of them, exact in float), rows at integer z: every
   // column has the same azimuth all the way down and every row the same
