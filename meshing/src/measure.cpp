@@ -41,6 +41,10 @@ using bvh::Point;
 using Bvh = bvh::TriangleBvh;
 
 
+// Searches done by a plain scan before the tree is built (see
+// maxSquaredError): a scan costs ~25 instructions a triangle, the tree ~1000.
+constexpr std::size_t kScansBeforeTree = 8;
+
 Point toPoint(const Eigen::Vector3f& p) { return {p.x(), p.y(), p.z()}; }
 
 // The largest over points of the exact distance to the nearest triangle,
@@ -56,10 +60,44 @@ double maxSquaredError(const std::vector<Eigen::Vector3f>& points, const Mesh& m
     items.push_back({Kernel::Triangle_3(a, b, c), CGAL::collinear(a, b, c)});
   }
   const auto count = static_cast<std::uint32_t>(items.size());
-  // Built on the first search that needs it: with good starts there are few.
+  // With good starts only a handful of points need a search (3 of 31k on a
+  // simulated scan): the first kScansBeforeTree go through every triangle,
+  // culled by its box, far cheaper than building the tree for them. Past
+  // that the tree is built. Either way the search is exact.
   std::optional<Bvh> tree;
+  std::vector<bvh::Box> boxes;
+  std::size_t scans = 0;
+  const auto scan = [&](const Point& p, double best, std::uint32_t& hint, double enough) {
+    if (boxes.empty()) {
+      boxes.resize(count);
+      for (std::uint32_t i = 0; i < count; ++i) {
+        const auto& t = items[i].triangle;
+        for (int k = 0; k < 3; ++k) {
+          boxes[i].lo[k] = std::min({t[0][k], t[1][k], t[2][k]});
+          boxes[i].hi[k] = std::max({t[0][k], t[1][k], t[2][k]});
+        }
+      }
+    }
+    for (std::uint32_t i = 0; i < count; ++i) {
+      if (boxes[i].squaredDistance(p) >= best) continue;
+      const double d = items[i].squaredDistance(p);
+      if (d < best) {
+        best = d;
+        hint = i;
+        if (best <= enough) return best;
+      }
+    }
+    return best;
+  };
   const auto search = [&](const Point& p, double start, std::uint32_t& hint, double enough) {
-    if (!tree) tree.emplace(items);
+    if (!tree && scans < kScansBeforeTree) {
+      ++scans;
+      return scan(p, start, hint, enough);
+    }
+    if (!tree) {
+      std::vector<bvh::Box>().swap(boxes);
+      tree.emplace(items);
+    }
     return tree->squaredDistance(p, start, hint, enough);
   };
   double worst = 0.0;
