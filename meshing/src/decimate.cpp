@@ -26,11 +26,12 @@
 // the triangles that cross into other strips frozen, so strips share nothing
 // they write and run on any number of threads; the strip layout depends on
 // the vertex count alone, so the output is the same bytes for any thread
-// count. Small strips also keep each Decimator's arrays in the cache. Three
-// strip passes with different seams, then one pass over the whole mesh with
-// nothing frozen, each starting from the points, boundary records and
-// quadrics the one before left: the bookkeeping above carries through, so
-// the bound stays a guarantee.
+// count. Small strips also keep each Decimator's arrays in the cache. A
+// strip pass, then a pass over bands around its seams alone (the vertices
+// between them passed through untouched, frozen where they meet a band),
+// then one pass over the whole mesh with nothing frozen, each starting from
+// the points, boundary records and quadrics the one before left: the
+// bookkeeping above carries through, so the bound stays a guarantee.
 #include "ta/meshing/decimate.hpp"
 
 #include <algorithm>
@@ -517,7 +518,12 @@ class Decimator {
         if (!ring_a_.hasPrev(ring_a_.next[k])) addBoundaryQuadric(v, ring_a_.next[k], triOf(fan_[v][k]));
       }
     }
-    for (std::uint32_t v = 0; v < n; ++v) hot_[v].self_cost = quadric_[v].eval(pos(v));
+    // Q_v(p_v) is read only for collapse targets: live vertices not frozen.
+    for (std::uint32_t v = 0; v < n; ++v) {
+      if (state_[v] == VertexState::kInterior || state_[v] == VertexState::kBoundary) {
+        hot_[v].self_cost = quadric_[v].eval(pos(v));
+      }
+    }
     // The earlier pass's removed points, each on the list of its triangle.
     for (const auto& [p, t] : seed.assigned) {
       point_next_[p] = tri_head_[t];
@@ -1058,7 +1064,9 @@ class Decimator {
     reclassify_.clear();
     reclassify_.push_back(u);
     const VertexState u_was = state_[u];
-    fan_.reserve(u, fan_[v].size());  // v's fan stays where it is while u's grows
+    // v's fan stays where it is while u's grows, by the triangles that move
+    // to u (checkCollapse's new_tris_; the others die, and leave u's fan).
+    fan_.reserve(u, new_tris_.size());
     for (const auto corner : fan_[v]) {
       const std::uint32_t t = triOf(corner);
       Triangle& tri = tris_[t];
@@ -1175,15 +1183,17 @@ class Decimator {
 
 // Which way "facing the sensor" turns on the sphere for the whole mesh: the
 // sign most input triangles have (triangulateScan winds them negative;
-// accept either), over the float unit directions the Decimator uses.
+// accept either). det(a, b, c) of the positions has the sign of det of the
+// unit directions the Decimator uses (each is a positive multiple), so the
+// vote needs no normalization; only triangles within rounding of edge-on
+// could vote differently, and a mesh of triangulateScan has all one sign.
 double facingSign(const Mesh& mesh) {
-  const auto dirOf = [&mesh](std::uint32_t v) -> V3 {
-    const V3 p = mesh.vertices_s[v].cast<double>();
-    const double len = p.norm();
-    return len > 0 ? V3((p / len).cast<float>().cast<double>()) : V3(1, 0, 0);
-  };
   std::size_t negative = 0;
-  for (const auto& t : mesh.triangles) negative += dirOf(t[0]).dot(dirOf(t[1]).cross(dirOf(t[2]))) < 0;
+  for (const auto& t : mesh.triangles) {
+    const V3 a = mesh.vertices_s[t[0]].cast<double>(), b = mesh.vertices_s[t[1]].cast<double>(),
+             c = mesh.vertices_s[t[2]].cast<double>();
+    negative += a.dot(b.cross(c)) < 0;
+  }
   return 2 * negative >= mesh.triangles.size() ? -1.0 : 1.0;
 }
 
@@ -1210,8 +1220,14 @@ double facingSign(const Mesh& mesh) {
 // triangles, boundary records, quadrics; a first pass has none of the three
 // and computes the quadrics); the mesh and the returned seed carry it on:
 // the strips' live triangles in strip order, then the seam triangles.
-DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uint32_t>& begins, double bound_m,
-                        double target_ratio, unsigned threads) {
+//
+// A strip with `active[s]` 0 (active empty: all run) is passed through: its
+// vertices are left as they are, its triangles and what they carry kept,
+// and the vertices of the seam triangles beside it frozen in its
+// neighbours. Later passes run only on bands around the earlier seams.
+DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uint32_t>& begins,
+                        const std::vector<std::uint8_t>& active, double bound_m, double target_ratio,
+                        unsigned threads) {
   const std::size_t n = mesh.vertices_s.size(), strips = begins.size() - 1;
   std::vector<std::uint32_t> strip_of(n);
   for (std::size_t s = 0; s < strips; ++s) std::fill(strip_of.begin() + begins[s], strip_of.begin() + begins[s + 1], s);
@@ -1268,6 +1284,16 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
       r.between = std::move(strip_between[s]);
       return;
     }
+    if (!active.empty() && !active[s]) {
+      // Passed through: its points stay on its triangles (indices among its
+      // own, as place gave them), its records and quadrics as they are.
+      assert(seeded);
+      r.triangles.reserve(own[s].size());
+      for (const auto t : own[s]) r.triangles.push_back(mesh.triangles[t]);
+      r.assigned = std::move(strip_assigned[s]);
+      r.between = std::move(strip_between[s]);
+      return;
+    }
     const std::uint32_t begin = begins[s], end = begins[s + 1];
     const auto inside = [&](std::uint32_t v) { return v >= begin && v < end; };
     // The sub-mesh's vertices: the strip's live ones and the removed points
@@ -1318,9 +1344,15 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
     strip_seed.facing_sign = in.facing_sign;
     strip_seed.frozen.assign(local_n, 1);
     for (std::uint32_t l = 0; l < count; ++l) strip_seed.frozen[l] = seam[ids[l]];
+    // Only the strip's live vertices that are not frozen can move or be
+    // moved onto, and only their quadrics are read: the others' stay zero
+    // here and are not written back.
+    const auto movable = [&](std::uint32_t l) { return l < count && alive[ids[l]] && !seam[ids[l]]; };
     if (seeded) {
       strip_seed.quadrics.resize(local_n);
-      for (std::size_t l = 0; l < local_n; ++l) strip_seed.quadrics[l] = in.quadrics[ids[l]];
+      for (std::uint32_t l = 0; l < count; ++l) {
+        if (movable(l)) strip_seed.quadrics[l] = in.quadrics[ids[l]];
+      }
     }
     strip_seed.assigned = std::move(strip_assigned[s]);
     for (auto& a : strip_seed.assigned) a.first = localOf(a.first);
@@ -1344,11 +1376,10 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
     Decimator decimator(local, bound_m, std::move(strip_seed));
     if (keep < own_alive) decimator.run(decimator.aliveCount() - own_alive + keep);
     BoundaryRecords between;
-    // Seeded quadrics of frozen vertices are read by the strips beside this
-    // one (as their outside vertices) and did not change: only the others
-    // are written back.
+    // Seeded quadrics of the vertices that could not change stay as they
+    // are (movable above); a first pass writes all its own.
     decimator.extractStrip(own[s].size(), count, r.triangles, r.assigned, between, [&](std::uint32_t l) {
-      return seeded && seam[ids[l]] ? nullptr : &in.quadrics[ids[l]];
+      return seeded && !movable(l) ? nullptr : &in.quadrics[ids[l]];
     });
     for (auto& tri : r.triangles) {
       for (auto& v : tri) v = globalOf(v);
@@ -1417,25 +1448,62 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
 constexpr std::size_t kStripVertices = 8192;
 constexpr std::size_t kMinStrips = 8;
 
-// The strip passes: about n / kStripVertices strips (at least kMinStrips),
-// equal runs; then the same offset by half a strip, so its seams run
-// through the middle of the first pass's strips, which are decimated
-// already, and the first pass's seams through the middle of its; then an
-// eighth as many (at least kMinStrips), on the first pass's seams, to take
-// most of what the second pass's seams left before the whole mesh.
-std::vector<std::vector<std::uint32_t>> stripPlan(std::size_t n) {
-  const std::size_t fine = std::max(kMinStrips, (n + kStripVertices - 1) / kStripVertices);
-  const std::size_t coarse = std::max(kMinStrips, fine / 8);
-  std::vector<std::vector<std::uint32_t>> plan;
-  for (const auto& [strips, offset] : {std::pair{fine, false}, std::pair{fine, true}, std::pair{coarse, false}}) {
-    std::vector<std::uint32_t> begins = {0};
-    for (std::size_t s = 1; s <= strips; ++s) {
-      const std::size_t at = offset ? ((2 * s - 1) * n) / (2 * strips) : (s * n) / strips;
-      if (at > begins.back() && at < n) begins.push_back(static_cast<std::uint32_t>(at));
+// A strip pass's layout: strip s is [begins[s], begins[s + 1]); active[s]
+// whether it runs (stripPass).
+struct StripLayout {
+  std::vector<std::uint32_t> begins;
+  std::vector<std::uint8_t> active;
+};
+
+// Bands [c - half, c + half) around each of `centers` (ascending, inside
+// (0, n)), run, and the runs between them passed through. Bands that would
+// overlap meet halfway.
+StripLayout bandLayout(std::size_t n, const std::vector<std::size_t>& centers, std::size_t half) {
+  StripLayout layout;
+  const auto cut = [&](std::size_t at, bool run) {
+    at = std::min(at, n);
+    if (layout.begins.empty() || at > layout.begins.back()) {
+      if (at == n) return;
+      layout.begins.push_back(static_cast<std::uint32_t>(at));
+      layout.active.push_back(run);
+    } else {
+      layout.active.back() = run;  // an empty run: the new one starts here instead
     }
-    begins.push_back(static_cast<std::uint32_t>(n));
-    plan.push_back(std::move(begins));
+  };
+  cut(0, false);
+  for (std::size_t k = 0; k < centers.size(); ++k) {
+    const std::size_t c = centers[k];
+    const std::size_t lo = k > 0 ? std::max(c - std::min(c, half), (centers[k - 1] + c) / 2) : c - std::min(c, half);
+    const std::size_t hi = k + 1 < centers.size() ? std::min(c + half, (c + centers[k + 1]) / 2) : c + half;
+    cut(lo, true);
+    cut(hi, false);
   }
+  layout.begins.push_back(static_cast<std::uint32_t>(n));
+  return layout;
+}
+
+// The strip passes: about n / kStripVertices strips (at least kMinStrips),
+// equal runs; then bands of half a strip centred on the first pass's seams,
+// the rest (decimated already, to the target) passed through. The band
+// edges run through the middles of the first pass's strips, which are
+// decimated already, so the seams they leave hold few vertices; the whole
+// mesh (decimate) takes those. (A pass over the whole layout again, or a
+// third pass of bands around the band edges, did few or no collapses at
+// 500k points for 5-12 % of the decimation's instructions.)
+std::vector<StripLayout> stripPlan(std::size_t n) {
+  const std::size_t fine = std::max(kMinStrips, (n + kStripVertices - 1) / kStripVertices);
+  std::vector<StripLayout> plan;
+  StripLayout first;
+  first.begins = {0};
+  for (std::size_t s = 1; s <= fine; ++s) {
+    const std::size_t at = (s * n) / fine;
+    if (at > first.begins.back() && at < n) first.begins.push_back(static_cast<std::uint32_t>(at));
+  }
+  first.begins.push_back(static_cast<std::uint32_t>(n));
+  plan.push_back(std::move(first));
+  std::vector<std::size_t> seams;
+  for (std::size_t s = 1; s < fine; ++s) seams.push_back((s * n) / fine);
+  plan.push_back(bandLayout(n, seams, n / (4 * fine)));
   return plan;
 }
 
@@ -1494,8 +1562,9 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
     for (const auto& t : mesh.triangles) {
       for (const auto v : t) seed.used[v] = 1;
     }
-    for (const auto& begins : stripPlan(n)) {
-      seed = stripPass(mesh, std::move(seed), begins, report.bound_m, params.target_ratio, params.threads);
+    for (const auto& layout : stripPlan(n)) {
+      seed = stripPass(mesh, std::move(seed), layout.begins, layout.active, report.bound_m, params.target_ratio,
+                       params.threads);
     }
     Decimator decimator(mesh, report.bound_m, std::move(seed));
     report.vertices_before = decimator.inputCount();

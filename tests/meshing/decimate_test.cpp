@@ -313,6 +313,61 @@ TEST_CASE("strips with no triangle, or vertices in no raster order, still decima
   }
 }
 
+namespace {
+
+// `ground` with `count` unused (finite) vertices inserted before vertex `at`.
+Mesh withUnusedVertices(const Mesh& ground, std::uint32_t at, std::uint32_t count) {
+  Mesh input;
+  input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin(), ground.vertices_s.begin() + at);
+  input.vertices_s.resize(at + count, Eigen::Vector3f(1, 2, 3));
+  input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin() + at, ground.vertices_s.end());
+  for (auto t : ground.triangles) {
+    for (auto& v : t) v += v >= at ? count : 0;
+    input.triangles.push_back(t);
+  }
+  return input;
+}
+
+}  // namespace
+
+// The second pass runs on bands of a quarter strip either side of the first
+// pass's seams (8 strips below 64k vertices) and passes the rest through.
+TEST_CASE("the pass over bands around the seams: a band with no live vertex, live vertices only in the last strip") {
+  const Mesh ground = roughGround(0.005, 23);
+  const auto n = static_cast<std::uint32_t>(ground.vertices_s.size());
+  SECTION("n / 7 unused vertices centred on the middle seam: its band, n / 32 either side, has no live vertex") {
+    const Mesh input = withUnusedVertices(ground, n / 2, n / 7);
+    for (const double target : {0.9, 0.95}) {
+      INFO("target " << target);
+      const Mesh one = decimatedOn(input, target, 1);
+      checkSameMesh(one, decimatedOn(input, target, 2));
+    }
+  }
+  SECTION("7 n unused vertices first: the only live strip is the last, and the last seam's band reaches into it") {
+    const Mesh input = withUnusedVertices(ground, 0, 7 * n);
+    for (const double target : {0.9, 0.95}) {
+      INFO("target " << target);
+      const Mesh one = decimatedOn(input, target, 1);
+      checkSameMesh(one, decimatedOn(input, target, 2));
+      // The same decimation as without the unused vertices would be too much
+      // to ask (the strips differ), but the same quality: the target reached.
+      Mesh plain = ground;
+      const auto report = ta::decimate(plain, {target, 0.015, 0.0});
+      REQUIRE(report.ok());
+      CHECK(one.vertices_s.size() == plain.vertices_s.size());
+    }
+  }
+  SECTION("grids of 16 to 96 vertices: bands of no vertex to three") {
+    for (const int nx : {3, 7, 11, 15}) {
+      const Mesh grid = groundGrid(nx, 5, 0.05, 1.5, [](double x, double y) { return 0.05 * std::sin(9 * x) * y; }, noSkip);
+      INFO(grid.vertices_s.size() << " vertices");
+      for (const double target : {0.5, 0.75}) {  // whole vertex counts to keep
+        checkSameMesh(decimatedOn(grid, target, 1), decimatedOn(grid, target, 2));
+      }
+    }
+  }
+}
+
 TEST_CASE("decimation refuses a thread count outside [1, 256]") {
   Mesh mesh = roughGround(0.0, 1);
   ta::DecimationParams params;
