@@ -29,7 +29,8 @@
 // count. Small strips also keep each Decimator's arrays in the cache. A
 // strip pass, then a pass over bands around its seams alone (the vertices
 // between them passed through untouched, frozen where they meet a band),
-// then one pass over the whole mesh with nothing frozen, each starting from
+// on large meshes a pass over fewer, larger strips (stripPlan), then one
+// pass over the whole mesh with nothing frozen, each starting from
 // the points, boundary records and quadrics the one before left: the
 // bookkeeping above carries through, so the bound stays a guarantee.
 #include "ta/meshing/decimate.hpp"
@@ -1484,12 +1485,19 @@ StripLayout bandLayout(std::size_t n, const std::vector<std::size_t>& centers, s
 
 // The strip passes: about n / kStripVertices strips (at least kMinStrips),
 // equal runs; then bands of half a strip centred on the first pass's seams,
-// the rest (decimated already, to the target) passed through. The band
-// edges run through the middles of the first pass's strips, which are
-// decimated already, so the seams they leave hold few vertices; the whole
-// mesh (decimate) takes those. (A pass over the whole layout again, or a
-// third pass of bands around the band edges, did few or no collapses at
-// 500k points for 5-12 % of the decimation's instructions.)
+// the rest (decimated already, to the target) passed through: the band
+// edges run through the middles of the first pass's strips, so the seams
+// they leave hold few vertices. Then, if that is fewer strips than the
+// first pass, an eighth as many (at least kMinStrips) whole strips, each
+// pooling the budget of several first-pass strips, so that rough ones which
+// the bound stopped short are made up for by smooth ones near them, in the
+// cache rather than in the pass over the whole mesh (decimate), which takes
+// what is left. (The bands instead of whole strips in the second pass save
+// ~15 % of the decimation's instructions at 31k points; at 500k points,
+// leaving out the third pass saves instructions too, but moves its ~24k
+// collapses to the whole-mesh pass, which is serial and out of cache:
+// slower, on two threads by ~15 %. At 31k the third pass would have the
+// first pass's strips again, and gains nothing.)
 std::vector<StripLayout> stripPlan(std::size_t n) {
   const std::size_t fine = std::max(kMinStrips, (n + kStripVertices - 1) / kStripVertices);
   std::vector<StripLayout> plan;
@@ -1504,6 +1512,17 @@ std::vector<StripLayout> stripPlan(std::size_t n) {
   std::vector<std::size_t> seams;
   for (std::size_t s = 1; s < fine; ++s) seams.push_back((s * n) / fine);
   plan.push_back(bandLayout(n, seams, n / (4 * fine)));
+  const std::size_t coarse = std::max(kMinStrips, fine / 8);
+  if (coarse < fine) {
+    StripLayout third;
+    third.begins = {0};
+    for (std::size_t s = 1; s <= coarse; ++s) {
+      const std::size_t at = (s * n) / coarse;
+      if (at > third.begins.back() && at < n) third.begins.push_back(static_cast<std::uint32_t>(at));
+    }
+    third.begins.push_back(static_cast<std::uint32_t>(n));
+    plan.push_back(std::move(third));
+  }
   return plan;
 }
 
