@@ -352,8 +352,8 @@ int main(int argc, char** argv) {
   }
   if (opt.quick) opt.scans = std::min<std::size_t>(opt.scans, 12);
   // Rows "1t" run the pipeline on one thread; rows "Nt" give it N
-  // (MeshingParams::threads: the shadow filter, decimation and statistics
-  // split their work; the triangulation is single-threaded).
+  // (MeshingParams::threads: the triangulation, shadow filter, decimation
+  // and statistics split their work).
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   std::printf("mesh_bench on %u hardware threads; the %ut rows run the pipeline with MeshingParams::threads = %u; "
               "median of 3 runs per row\n\n",

@@ -45,7 +45,7 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
 
   CropParams crop = params.crop;
   crop.max_range_m = std::min(crop.max_range_m, scan.meta.sensor.max_range_m);
-  TA_ASSIGN_OR_RETURN(Triangulation triangulation, triangulateScan(scan.cloud, crop));
+  TA_ASSIGN_OR_RETURN(Triangulation triangulation, triangulateScan(scan.cloud, crop, params.threads));
   out.report.triangulation = triangulation.report;
   // Nothing below maps vertices back to input points; drop the map before
   // the decimation, the stage that needs the most memory.
