@@ -1445,8 +1445,9 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
 // Strips of about this many vertices: a strip's Decimator (about 200 bytes
 // a vertex) then works within the cache, which on one thread makes the
 // strips 2-3x faster than one pass over a 500k-point mesh; smaller ones
-// leave more seams to the passes after.
-constexpr std::size_t kStripVertices = 8192;
+// leave more seams to the passes after (16384 measured 2-4 % faster than
+// 8192 at 500k; 4096 and 32768 slower; docs/BENCHMARKS.md).
+constexpr std::size_t kStripVertices = 16384;
 constexpr std::size_t kMinStrips = 8;
 
 // A strip pass's layout: strip s is [begins[s], begins[s + 1]); active[s]

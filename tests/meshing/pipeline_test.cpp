@@ -227,12 +227,12 @@ TEST_CASE("the pipeline makes the same mesh and statistics on 1 and 2 threads, w
   }
 }
 
-TEST_CASE("a scan of 100k points, cut into more strips and chunks than the minimum, meshes the same on 1, 2 and 3 threads within the bound") {
-  const ta::Scan scan = simulated(30.0, 6.0, 60.0, 0.005, 100000);
+TEST_CASE("a scan of 150k points, cut into more strips, parts and chunks than the minimum, meshes the same on 1, 2 and 3 threads within the bound") {
+  const ta::Scan scan = simulated(30.0, 6.0, 60.0, 0.005, 150000);
   ta::MeshingParams params;
   auto one = ta::meshScan(scan, params);
   REQUIRE(one.ok());
-  REQUIRE(one->full_resolution.vertexCount() > 8 * 8192);  // so 3 strip passes of different layouts run
+  REQUIRE(one->full_resolution.vertexCount() > 8 * 16384);  // so 3 strip passes of different layouts run
   // so the shadow filter and the full-resolution histogram split their work
   REQUIRE(one->report.triangulation.triangles > 3 * 16384);
   CHECK(one->report.decimation.measured_max_error_m <= 0.015);
