@@ -10,6 +10,10 @@ target_compile_definitions(sim_bench PRIVATE TA_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
 # pipeline side by side (bench/vtk_pipeline.py, Debian's python3-vtk9).
 add_executable(mesh_bench mesh_bench.cpp)
 target_link_libraries(mesh_bench PRIVATE ta_sim ta_meshing ta_warnings)
+# Where vtk_pipeline.py is, as an absolute path: __FILE__ may be relative
+# (ccache's base_dir rewrites the paths it compiles), and the bench may run
+# from any directory.
+target_compile_definitions(mesh_bench PRIVATE TA_BENCH_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # The submap codec: Draco bytes per triangle and encode / decode time next to
 # binary PLY and gzip'd PLY, Draco's speed settings and quantization budgets.

@@ -216,10 +216,7 @@ std::uint64_t fingerprint(const ta::Mesh& mesh) {
   return h;
 }
 
-std::string sourceDir() {
-  // The benchmark runs from the build tree; the script sits beside this file.
-  return std::filesystem::path(__FILE__).parent_path().string();
-}
+std::string sourceDir() { return TA_BENCH_SOURCE_DIR; }
 
 void runVtkComparison(const std::vector<ta::Scan>& scans, const std::map<double, Aggregate>& ours,
                       const std::vector<double>& targets) {
