@@ -36,18 +36,14 @@
 #include "ta/meshing/decimate.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cassert>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
-#include <exception>
 #include <limits>
-#include <mutex>
 #include <span>
 #include <string>
-#include <thread>
 #include <unordered_map>
 #include <vector>
 
@@ -59,6 +55,7 @@
 
 #include "decimate_measure.hpp"
 #include "large_vector.hpp"
+#include "parallel_chunks.hpp"
 
 namespace ta {
 namespace {
@@ -1393,30 +1390,11 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
     }
   };
 
-  // Strips go to the threads in order as they come free: which thread runs a
-  // strip changes nothing in its result.
-  std::atomic<std::size_t> next{0};
-  std::mutex failure_mutex;
-  std::exception_ptr failure;
-  const auto loop = [&] {
-    for (std::size_t s; (s = next.fetch_add(1)) < strips;) {
-      try {
-        work(s);
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned i = 1; i < std::min<std::size_t>(threads, strips); ++i) pool.emplace_back(loop);
-  loop();
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
+  forEachIndex(strips, threads, work);
 #if defined(__GLIBC__)
   // The workers' strips were freed into their own malloc arenas, where the
   // rest of the pipeline (on this thread) cannot reuse them: give them back.
-  if (!pool.empty()) malloc_trim(0);
+  if (threads > 1 && strips > 1) malloc_trim(0);
 #endif
 
   DecimatorSeed out;
@@ -1500,30 +1478,25 @@ StripLayout bandLayout(std::size_t n, const std::vector<std::size_t>& centers, s
 // slower, on two threads by ~15 %. At 31k the third pass would have the
 // first pass's strips again, and gains nothing.)
 std::vector<StripLayout> stripPlan(std::size_t n) {
+  // `count` equal runs of [0, n) (fewer when n is smaller: no empty run).
+  const auto equalRuns = [n](std::size_t count) {
+    StripLayout layout;
+    layout.begins = {0};
+    for (std::size_t s = 1; s <= count; ++s) {
+      const std::size_t at = (s * n) / count;
+      if (at > layout.begins.back() && at < n) layout.begins.push_back(static_cast<std::uint32_t>(at));
+    }
+    layout.begins.push_back(static_cast<std::uint32_t>(n));
+    return layout;
+  };
   const std::size_t fine = std::max(kMinStrips, (n + kStripVertices - 1) / kStripVertices);
   std::vector<StripLayout> plan;
-  StripLayout first;
-  first.begins = {0};
-  for (std::size_t s = 1; s <= fine; ++s) {
-    const std::size_t at = (s * n) / fine;
-    if (at > first.begins.back() && at < n) first.begins.push_back(static_cast<std::uint32_t>(at));
-  }
-  first.begins.push_back(static_cast<std::uint32_t>(n));
-  plan.push_back(std::move(first));
+  plan.push_back(equalRuns(fine));
   std::vector<std::size_t> seams;
   for (std::size_t s = 1; s < fine; ++s) seams.push_back((s * n) / fine);
   plan.push_back(bandLayout(n, seams, n / (4 * fine)));
   const std::size_t coarse = std::max(kMinStrips, fine / 8);
-  if (coarse < fine) {
-    StripLayout third;
-    third.begins = {0};
-    for (std::size_t s = 1; s <= coarse; ++s) {
-      const std::size_t at = (s * n) / coarse;
-      if (at > third.begins.back() && at < n) third.begins.push_back(static_cast<std::uint32_t>(at));
-    }
-    third.begins.push_back(static_cast<std::uint32_t>(n));
-    plan.push_back(std::move(third));
-  }
+  if (coarse < fine) plan.push_back(equalRuns(coarse));
   return plan;
 }
 

@@ -19,20 +19,19 @@ inline std::size_t chunkCount(std::size_t count, std::size_t chunk_size) {
   return (count + chunk_size - 1) / chunk_size;
 }
 
-// Calls work(chunk, begin, end) once for every chunk, on up to `threads`
-// threads (the calling one included), chunks handed out in order as threads
-// come free. The first exception a call throws is rethrown here after every
-// thread has stopped.
+// Calls work(0) ... work(count - 1) on up to `threads` threads (the calling
+// one included), items handed out in order as threads come free, so which
+// thread runs an item changes nothing in its result. The first exception a
+// call throws is rethrown here after every thread has stopped.
 template <typename Work>
-void forEachChunk(std::size_t count, std::size_t chunk_size, unsigned threads, Work&& work) {
-  const std::size_t chunks = chunkCount(count, chunk_size);
+void forEachIndex(std::size_t count, unsigned threads, const Work& work) {
   std::atomic<std::size_t> next{0};
   std::mutex failure_mutex;
   std::exception_ptr failure;
   const auto loop = [&] {
-    for (std::size_t c; (c = next.fetch_add(1)) < chunks;) {
+    for (std::size_t k; (k = next.fetch_add(1)) < count;) {
       try {
-        work(c, c * chunk_size, std::min(count, (c + 1) * chunk_size));
+        work(k);
       } catch (...) {
         const std::lock_guard<std::mutex> lock(failure_mutex);
         if (!failure) failure = std::current_exception();
@@ -40,11 +39,19 @@ void forEachChunk(std::size_t count, std::size_t chunk_size, unsigned threads, W
     }
   };
   std::vector<std::thread> pool;
-  const std::size_t workers = std::min<std::size_t>(std::max(threads, 1u), chunks);
+  const std::size_t workers = std::min<std::size_t>(std::max(threads, 1u), count);
   for (std::size_t i = 1; i < workers; ++i) pool.emplace_back(loop);
   loop();
   for (auto& t : pool) t.join();
   if (failure) std::rethrow_exception(failure);
+}
+
+// Calls work(chunk, begin, end) once for every chunk, as forEachIndex.
+template <typename Work>
+void forEachChunk(std::size_t count, std::size_t chunk_size, unsigned threads, const Work& work) {
+  forEachIndex(chunkCount(count, chunk_size), threads, [&](std::size_t c) {
+    work(c, c * chunk_size, std::min(count, (c + 1) * chunk_size));
+  });
 }
 
 }  // namespace ta

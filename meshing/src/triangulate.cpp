@@ -1,7 +1,6 @@
 #include "ta/meshing/triangulate.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -9,11 +8,9 @@
 #include <exception>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <new>
 #include <numbers>
 #include <string>
-#include <thread>
 #include <utility>
 #include <vector>
 
@@ -28,6 +25,7 @@
 #include <malloc.h>
 #endif
 
+#include "parallel_chunks.hpp"
 #include "triangulate_detail.hpp"
 
 namespace ta {
@@ -268,31 +266,6 @@ std::vector<std::uint32_t> insertionOrder(const std::vector<Point2>& sites) {
   return order;
 }
 
-// Runs work(0) ... work(count - 1) on up to `threads` threads (this one
-// included), items handed out in order as threads come free; rethrows the
-// first exception one threw.
-template <class Work>
-void forEachParallel(std::size_t count, unsigned threads, const Work& work) {
-  std::atomic<std::size_t> next{0};
-  std::mutex failure_mutex;
-  std::exception_ptr failure;
-  const auto loop = [&] {
-    for (std::size_t k; (k = next.fetch_add(1)) < count;) {
-      try {
-        work(k);
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned i = 1; i < std::min<std::size_t>(threads, count); ++i) pool.emplace_back(loop);
-  loop();
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
-}
-
 // Puts the triangles in a canonical order: each rotated (winding kept) to
 // start at its lowest vertex index, then sorted by that vertex (a counting
 // sort) and, among those, by the second. In a mesh where each directed edge
@@ -336,7 +309,7 @@ void sortCanonicallyParallel(std::vector<std::vector<Triangle>>& pieces, std::si
                              std::vector<Triangle>& out) {
   const std::size_t k = pieces.size();
   std::vector<std::vector<std::uint32_t>> fill(k);
-  forEachParallel(k, threads, [&](std::size_t c) {
+  forEachIndex(k, threads, [&](std::size_t c) {
     fill[c].assign(vertex_count, 0);
     for (auto& t : pieces[c]) {
       if (t[1] < t[0] && t[1] < t[2]) t = {t[1], t[2], t[0]};
@@ -352,13 +325,13 @@ void sortCanonicallyParallel(std::vector<std::vector<Triangle>>& pieces, std::si
   }
   start[vertex_count] = running;
   out.resize(running);
-  forEachParallel(k, threads, [&](std::size_t c) {
+  forEachIndex(k, threads, [&](std::size_t c) {
     for (const auto& t : pieces[c]) out[fill[c][t[0]]++] = t;
     std::vector<Triangle>().swap(pieces[c]);
     std::vector<std::uint32_t>().swap(fill[c]);
   });
   const std::size_t ranges = std::min<std::size_t>(threads, vertex_count / 4096 + 1);
-  forEachParallel(ranges, threads, [&](std::size_t r) {
+  forEachIndex(ranges, threads, [&](std::size_t r) {
     for (std::size_t v = vertex_count * r / ranges, end = vertex_count * (r + 1) / ranges; v < end; ++v) {
       const auto first = out.begin() + start[v], last = out.begin() + start[v + 1];
       for (auto it = first + (first != last); it < last; ++it) {
@@ -1033,7 +1006,7 @@ Outcome triangulateInParts(const std::vector<Point2>& sites, const std::vector<s
     std::call_once(grid_once, [&] { grid = std::make_unique<SiteGrid>(sites); });
     return *grid;
   };
-  forEachParallel(parts, threads, [&](std::size_t k) {
+  forEachIndex(parts, threads, [&](std::size_t k) {
     triangulatePart(sites, copy_of, n, w, short_edge2, plan, k, grid_of, results[k]);
   });
 #if defined(__GLIBC__)
@@ -1140,7 +1113,7 @@ void dropFlatTrianglesParallel(const std::vector<Eigen::Vector3f>& points_s, con
                                std::vector<Triangle>& triangles, unsigned threads) {
   const std::size_t ranges = std::min<std::size_t>(threads, triangles.size() / 16384 + 1);
   std::vector<std::vector<Triangle>> kept(ranges);
-  forEachParallel(ranges, threads, [&](std::size_t r) {
+  forEachIndex(ranges, threads, [&](std::size_t r) {
     const auto first = triangles.begin() + static_cast<std::ptrdiff_t>(triangles.size() * r / ranges);
     const auto last = triangles.begin() + static_cast<std::ptrdiff_t>(triangles.size() * (r + 1) / ranges);
     kept[r].assign(first, last);
@@ -1207,7 +1180,7 @@ Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const Crop
     } else {
       std::vector<AngularPoints> part(chunks);
       std::vector<TriangulationReport> counts(chunks);
-      forEachParallel(chunks, threads, [&](std::size_t c) {
+      forEachIndex(chunks, threads, [&](std::size_t c) {
         cropPoints(cloud, params, cloud.size() * c / chunks, cloud.size() * (c + 1) / chunks, part[c], counts[c]);
       });
       std::size_t total = 0;

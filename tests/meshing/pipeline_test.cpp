@@ -8,31 +8,14 @@
 
 #include <catch2/catch.hpp>
 
+#include "sim/site_fixture.hpp"
 #include "support/scenes.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
 
 namespace {
 
-const ta::sim::Site& site() {
-  static const ta::sim::Site s = [] {
-    auto built = ta::sim::Site::build({});
-    REQUIRE(built.ok());
-    return std::move(built).value();
-  }();
-  return s;
-}
-
-ta::Scan simulated(double x, double y, double yaw_deg, double noise_m, std::size_t points) {
-  ta::sim::LidarParams lidar;
-  lidar.target_points = points;
-  lidar.noise_sigma_m = noise_m;
-  ta::sim::ScanRequest request;
-  request.rover = {x, y, yaw_deg};
-  auto sim = ta::sim::simulateScan(site(), request, lidar);
-  REQUIRE(sim.ok());
-  return std::move(sim->scan);
-}
+using ta::test::simulatedScan;
 
 // Flat zone, the hill's gentle side, the rock field.
 struct Look {
@@ -46,7 +29,7 @@ constexpr Look kLooks[] = {{"flat", 4.0, 8.0, 20.0}, {"hill", 24.0, 15.0, 0.0}, 
 TEST_CASE("the pipeline holds max_error_m on simulator scans at every target ratio, with and without noise") {
   for (const double noise : {0.0, 0.005}) {
     for (const auto& look : kLooks) {
-      const ta::Scan scan = simulated(look.x, look.y, look.yaw_deg, noise, 8000);
+      const ta::Scan scan = simulatedScan(look.x, look.y, look.yaw_deg, noise, 8000);
       for (const double target : {0.75, 0.8, 0.9, 0.95, 0.99}) {
         ta::MeshingParams params;
         params.decimation.target_ratio = target;
@@ -68,7 +51,7 @@ TEST_CASE("the pipeline holds max_error_m on simulator scans at every target rat
 }
 
 TEST_CASE("the pipeline reports each stage with its time") {
-  const ta::Scan scan = simulated(4.0, 8.0, 20.0, 0.005, 5000);
+  const ta::Scan scan = simulatedScan(4.0, 8.0, 20.0, 0.005, 5000);
   auto meshed = ta::meshScan(scan, {});
   REQUIRE(meshed.ok());
   const auto& r = meshed->report;
@@ -110,13 +93,13 @@ TEST_CASE("the pipeline names the stage that refused the input") {
 
   ta::MeshingParams bad;
   bad.decimation.max_error_m = 0;
-  meshed = ta::meshScan(simulated(4.0, 8.0, 20.0, 0.0, 2000), bad);
+  meshed = ta::meshScan(simulatedScan(4.0, 8.0, 20.0, 0.0, 2000), bad);
   REQUIRE_FALSE(meshed.ok());
   CHECK(meshed.error().where == "decimation.max_error_m");
 }
 
 TEST_CASE("the sensor's max range crops the scan when it is shorter than the crop parameter") {
-  ta::Scan scan = simulated(4.0, 8.0, 20.0, 0.0, 5000);
+  ta::Scan scan = simulatedScan(4.0, 8.0, 20.0, 0.0, 5000);
   scan.meta.sensor.max_range_m = 10.0;
   auto meshed = ta::meshScan(scan, {});
   REQUIRE(meshed.ok());
@@ -204,7 +187,7 @@ TEST_CASE("a box in front of a wall: the perimeter is the wall's outline, the sh
 
 TEST_CASE("the pipeline makes the same mesh and statistics on 1 and 2 threads, within the bound at every target") {
   for (const auto& look : kLooks) {
-    const ta::Scan scan = simulated(look.x, look.y, look.yaw_deg, 0.005, 8000);
+    const ta::Scan scan = simulatedScan(look.x, look.y, look.yaw_deg, 0.005, 8000);
     for (const double target : {0.75, 0.8, 0.9, 0.95, 0.99}) {
       INFO(look.name << " target " << target);
       ta::MeshingParams params;
@@ -228,7 +211,7 @@ TEST_CASE("the pipeline makes the same mesh and statistics on 1 and 2 threads, w
 }
 
 TEST_CASE("a scan of 150k points, cut into more strips, parts and chunks than the minimum, meshes the same on 1, 2 and 3 threads within the bound") {
-  const ta::Scan scan = simulated(30.0, 6.0, 60.0, 0.005, 150000);
+  const ta::Scan scan = simulatedScan(30.0, 6.0, 60.0, 0.005, 150000);
   ta::MeshingParams params;
   auto one = ta::meshScan(scan, params);
   REQUIRE(one.ok());
@@ -265,7 +248,7 @@ TEST_CASE("a scan of 150k points, cut into more strips, parts and chunks than th
 }
 
 TEST_CASE("the pipeline refuses a thread count out of [1, 256], naming the field") {
-  const ta::Scan scan = simulated(30.0, 6.0, 60.0, 0.005, 2000);
+  const ta::Scan scan = simulatedScan(30.0, 6.0, 60.0, 0.005, 2000);
   for (const unsigned threads : {0u, 257u}) {
     ta::MeshingParams params;
     params.threads = threads;

@@ -1,6 +1,8 @@
 // triangulateScan on several threads: the scan is triangulated in elevation
 // parts, and the result must be the one-part triangulation, byte for byte,
 // whatever the thread count.
+#include "triangulate_detail.hpp"
+
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
@@ -8,11 +10,11 @@
 #include <numbers>
 #include <vector>
 
+#include "sim/site_fixture.hpp"
 #include "support/scenes.hpp"
 #include "ta/meshing/triangulate.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
-#include "triangulate_detail.hpp"
 
 namespace {
 
@@ -21,24 +23,8 @@ using ta::PointCloud;
 using ta::Triangulation;
 using ta::scenes::kDegToRad;
 
-const ta::sim::Site& partsSite() {
-  static const ta::sim::Site s = [] {
-    auto built = ta::sim::Site::build({});
-    REQUIRE(built.ok());
-    return std::move(built).value();
-  }();
-  return s;
-}
-
 PointCloud simulatedCloud(double x, double y, double yaw_deg, double noise_m, std::size_t points) {
-  ta::sim::LidarParams lidar;
-  lidar.target_points = points;
-  lidar.noise_sigma_m = noise_m;
-  ta::sim::ScanRequest request;
-  request.rover = {x, y, yaw_deg};
-  auto sim = ta::sim::simulateScan(partsSite(), request, lidar);
-  REQUIRE(sim.ok());
-  return std::move(sim->scan.cloud);
+  return ta::test::simulatedScan(x, y, yaw_deg, noise_m, points).cloud;
 }
 
 Eigen::Vector3f anglePoint(double range_m, double az_rad, double el_rad) {
