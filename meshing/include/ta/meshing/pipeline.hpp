@@ -24,10 +24,10 @@ struct MeshingParams {
   DecimationParams decimation;
   StatisticsParams statistics;
   // Threads for the stages that split their work (triangulation, shadow
-  // filter, decimation, statistics), [1, 256]; the mesh and statistics are the same
-  // for any count. meshScan gives the decimation this many, whatever
-  // decimation.threads holds. 1 by default: the server and `atlas ingest`
-  // mesh several scans at once already.
+  // filter, decimation, statistics), [1, 256]; the mesh and statistics are
+  // the same for any count. meshScan gives the decimation this many,
+  // whatever decimation.threads holds. 1 by default: the server and `atlas
+  // ingest` mesh several scans at once already.
   unsigned threads = 1;
 };
 
