@@ -275,36 +275,11 @@ std::vector<std::uint32_t> insertionOrder(const std::vector<Point2>& sites) {
 // gives the same list. In vertex (raster) order, every later stage's walk
 // over the triangles also reads their vertices streaming through memory
 // instead of at random.
-void sortCanonically(std::vector<Triangle>& triangles, std::size_t vertex_count) {
-  for (auto& t : triangles) {
-    if (t[1] < t[0] && t[1] < t[2]) t = {t[1], t[2], t[0]};
-    else if (t[2] < t[0] && t[2] < t[1]) t = {t[2], t[0], t[1]};
-  }
-  std::vector<std::uint32_t> start(vertex_count + 1, 0);
-  for (const auto& t : triangles) ++start[t[0] + 1];
-  for (std::size_t v = 0; v < vertex_count; ++v) start[v + 1] += start[v];
-  std::vector<Triangle> sorted(triangles.size());
-  {
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    for (const auto& t : triangles) sorted[fill[t[0]]++] = t;
-  }
-  // A vertex starts a handful of triangles: insertion sort on the second.
-  for (std::size_t v = 0; v < vertex_count; ++v) {
-    const auto first = sorted.begin() + start[v], last = sorted.begin() + start[v + 1];
-    for (auto it = first + (first != last); it < last; ++it) {
-      const Triangle t = *it;
-      auto hole = it;
-      for (; hole > first && (hole - 1)->at(1) > t[1]; --hole) *hole = *(hole - 1);
-      *hole = t;
-    }
-  }
-  triangles = std::move(sorted);
-}
-
-// sortCanonically on several threads, for triangles in pieces (the parts'):
-// the same counting sort, the counts per piece, so each piece scatters into
-// its own slots; then the insertion sorts by ranges of vertices. The order
-// is the canonical one, so the same as sortCanonically's.
+//
+// The triangles come in pieces (the parts', or one): a counting sort with
+// the counts per piece, so each piece scatters into its own slots on its
+// own thread; then the insertion sorts by ranges of vertices. `out`
+// receives the list; the pieces are emptied.
 void sortCanonicallyParallel(std::vector<std::vector<Triangle>>& pieces, std::size_t vertex_count, unsigned threads,
                              std::vector<Triangle>& out) {
   const std::size_t k = pieces.size();
@@ -342,6 +317,13 @@ void sortCanonicallyParallel(std::vector<std::vector<Triangle>>& pieces, std::si
       }
     }
   });
+}
+
+// sortCanonicallyParallel for one list on this thread.
+void sortCanonically(std::vector<Triangle>& triangles, std::size_t vertex_count) {
+  std::vector<std::vector<Triangle>> pieces(1);
+  pieces[0].swap(triangles);
+  sortCanonicallyParallel(pieces, vertex_count, 1, triangles);
 }
 
 enum class Outcome { kDone, kDuplicates, kCollinear, kFallback };
