@@ -421,7 +421,12 @@ using BoundaryRecords = std::unordered_map<std::uint64_t, std::vector<std::uint3
 // What a Decimator starts from besides its mesh, when an earlier pass (the
 // strips, see decimate) did part of the work: every part may be left empty.
 struct DecimatorSeed {
-  // Per vertex: never removed and never collapsed onto (a strip's seams).
+  // Vertices [live, n) are removed points alone: no triangle uses them, so
+  // they need a position and a place on a triangle's list, and none of the
+  // per-vertex state of the ones that can still collapse (0: any may be
+  // used). The later passes' meshes are mostly such points.
+  std::size_t live = 0;
+  // Per live vertex: never removed and never collapsed onto (a strip's seams).
   std::vector<std::uint8_t> frozen;
   // Per vertex: an input point the bound is for (default: the vertices
   // some triangle uses). Those no triangle uses any more were removed.
@@ -431,7 +436,7 @@ struct DecimatorSeed {
   std::vector<std::pair<std::uint32_t, std::uint32_t>> assigned;
   // Boundary edge -> the input boundary vertices it replaced.
   BoundaryRecords between;
-  // Per vertex, the quadric so far (default: computed from the mesh).
+  // Per live vertex, the quadric so far (default: computed from the mesh).
   LargeVector<Quadric> quadrics;
   double facing_sign = 0;  // +1 or -1, from facingSign of the whole mesh
 };
@@ -443,12 +448,14 @@ class Decimator {
   Decimator(Mesh& mesh, double bound_m, DecimatorSeed seed)
       : mesh_(mesh),
         bound_sq_(std::pow(bound_m * (1.0 - 1e-6), 2)),
+        live_(seed.live > 0 ? seed.live : mesh.vertices_s.size()),
         tris_(mesh.triangles),
-        fan_(degrees(mesh)),
-        queue_(mesh.vertices_s.size()) {
+        fan_(degrees(mesh, live_)),
+        queue_(live_) {
     const std::size_t n = mesh.vertices_s.size();
+    assert(live_ <= n);
     hot_.resize(n);
-    state_.assign(n, VertexState::kDead);
+    state_.assign(live_, VertexState::kDead);
     point_next_.assign(n, kNone);
     for (std::size_t i = 0; i < n; ++i) {
       const Eigen::Vector3f& p = mesh.vertices_s[i];
@@ -466,9 +473,9 @@ class Decimator {
     }
     tri_alive_.assign(tris_.size(), 1);
     tri_head_.assign(tris_.size(), kNone);
-    mark_.assign(n, 0);
+    mark_.assign(live_, 0);
     frozen_ = std::move(seed.frozen);
-    if (!frozen_.empty() && frozen_.size() != n) frozen_.assign(n, 0);
+    if (!frozen_.empty() && frozen_.size() != live_) frozen_.assign(live_, 0);
     // A triangle that names a vertex twice gives it the same corner twice
     // (its first slot), which keeps that vertex locked (see classify).
     for (std::uint32_t t = 0; t < tris_.size(); ++t) {
@@ -479,11 +486,11 @@ class Decimator {
     assert(seed.facing_sign == 1.0 || seed.facing_sign == -1.0);
     facing_sign_ = seed.facing_sign;
 
-    const bool seeded_quadrics = seed.quadrics.size() == n;
+    const bool seeded_quadrics = seed.quadrics.size() == live_;
     if (seeded_quadrics) {
       quadric_ = std::move(seed.quadrics);
     } else {
-      quadric_.resize(n);
+      quadric_.resize(live_);
       for (const auto& t : tris_) {
         const V3 nrm = (pos(t[1]) - pos(t[0])).cross(pos(t[2]) - pos(t[0]));
         const double len = nrm.norm();
@@ -496,20 +503,20 @@ class Decimator {
     if (seed.used.size() == n) {
       used_ = std::move(seed.used);
     } else {
-      used_.resize(n);
-      for (std::uint32_t v = 0; v < n; ++v) used_[v] = !fan_.empty(v);
+      used_.assign(n, 0);
+      for (std::uint32_t v = 0; v < live_; ++v) used_[v] = !fan_.empty(v);
     }
-    for (std::uint32_t v = 0; v < n; ++v) {
+    for (std::uint32_t v = 0; v < live_; ++v) {
       const bool alive = !fan_.empty(v);
       state_[v] = alive ? classify(v) : VertexState::kDead;
       alive_ += alive;
-      inputs_ += used_[v] != 0;
     }
+    for (std::uint32_t v = 0; v < n; ++v) inputs_ += used_[v] != 0;
     // Boundary edges hold their own line in the quadrics (an edge-aligned
     // plane perpendicular to the face) so collapses prefer to keep outlines.
     // (An interior vertex has none: classify found every next to be a prev.)
     // Seeded quadrics have theirs already.
-    for (std::uint32_t v = 0; v < n && !seeded_quadrics; ++v) {
+    for (std::uint32_t v = 0; v < live_ && !seeded_quadrics; ++v) {
       if (state_[v] == VertexState::kDead || state_[v] == VertexState::kInterior) continue;
       ring(v, ring_a_);
       for (std::size_t k = 0; k < ring_a_.size(); ++k) {
@@ -517,7 +524,7 @@ class Decimator {
       }
     }
     // Q_v(p_v) is read only for collapse targets: live vertices not frozen.
-    for (std::uint32_t v = 0; v < n; ++v) {
+    for (std::uint32_t v = 0; v < live_; ++v) {
       if (state_[v] == VertexState::kInterior || state_[v] == VertexState::kBoundary) {
         hot_[v].self_cost = quadric_[v].eval(pos(v));
       }
@@ -535,7 +542,7 @@ class Decimator {
   // Collapses until at most target_vertices remain or no collapse keeps the
   // bound. Returns whether the target was reached.
   bool run(std::size_t target_vertices) {
-    for (std::uint32_t v = 0; v < hot_.size(); ++v) push(v);
+    for (std::uint32_t v = 0; v < live_; ++v) push(v);
     while (alive_ > target_vertices && !queue_.empty()) {
       const std::uint32_t v = queue_.top();
       queue_.remove(v);
@@ -576,6 +583,7 @@ class Decimator {
     }
     between = std::move(between_);
     between_.clear();
+    assert(own_vertices <= live_);
     for (std::uint32_t v = 0; v < own_vertices; ++v) {
       if (Quadric* q = quadric_out(v)) *q = quadric_[v];
     }
@@ -610,7 +618,7 @@ class Decimator {
     points.reserve(inputs_);
     for (std::uint32_t v = 0; v < hot_.size(); ++v) {
       if (!used_[v]) continue;
-      hints.push_back(fan_.empty(v) ? near[v] : new_index[triOf(fan_[v].front())]);
+      hints.push_back(v >= live_ || fan_.empty(v) ? near[v] : new_index[triOf(fan_[v].front())]);
       points.emplace_back(hot_[v].x, hot_[v].y, hot_[v].z);
     }
     std::vector<std::uint32_t>().swap(near);
@@ -627,10 +635,13 @@ class Decimator {
   }
 
  private:
-  static std::vector<std::uint32_t> degrees(const Mesh& mesh) {
-    std::vector<std::uint32_t> degree(mesh.vertices_s.size(), 0);
+  static std::vector<std::uint32_t> degrees(const Mesh& mesh, std::size_t live) {
+    std::vector<std::uint32_t> degree(live, 0);
     for (const auto& t : mesh.triangles) {
-      for (const auto v : t) ++degree[v];
+      for (const auto v : t) {
+        assert(v < live);
+        ++degree[v];
+      }
     }
     return degree;
   }
@@ -1140,6 +1151,7 @@ class Decimator {
 
   Mesh& mesh_;
   double bound_sq_;
+  std::size_t live_;  // DecimatorSeed::live: the per-vertex state below covers [0, live_)
   double facing_sign_ = -1.0;
   std::vector<Triangle>& tris_;  // the mesh's own triangles, edited in place
   std::vector<std::uint8_t> tri_alive_;
@@ -1294,37 +1306,56 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
     }
     const std::uint32_t begin = begins[s], end = begins[s + 1];
     const auto inside = [&](std::uint32_t v) { return v >= begin && v < end; };
-    // The sub-mesh's vertices: the strip's live ones and the removed points
-    // its triangles and records refer to, in vertex order, then the others
-    // it refers to (the other strips' vertices of its seam triangles, their
-    // removed points) in vertex order. Later passes' strips are mostly
-    // removed points that none refers to: they are left out.
-    std::vector<std::uint32_t> ids, outside;
-    std::vector<std::uint32_t> local_of(end - begin, 0);
+    // The sub-mesh's vertices: the strip's live ones in vertex order, the
+    // other strips' vertices of its seam triangles in vertex order (all of
+    // them the live ones, DecimatorSeed::live), then the removed points its
+    // triangles and records refer to, the strip's and then the others', in
+    // vertex order. Later passes' strips are mostly removed points that none
+    // refers to: they are left out.
+    std::vector<std::uint32_t> ids, outside_live, outside_points;
+    std::vector<std::uint32_t> local_of(end - begin, 0);  // first a mark: a removed point referred to
     const auto refer = [&](std::uint32_t v) {
       if (inside(v)) local_of[v - begin] = 1;
-      else outside.push_back(v);
+      else outside_points.push_back(v);
     };
     for (const auto t : halo[s]) {
-      for (const auto v : mesh.triangles[t]) refer(v);
+      for (const auto v : mesh.triangles[t]) {
+        if (!inside(v)) outside_live.push_back(v);
+      }
     }
     for (const auto& a : strip_assigned[s]) refer(a.first);
     for (const auto& record : strip_between[s]) {
       for (const auto v : record.second) refer(v);
     }
+    const auto sortUnique = [](std::vector<std::uint32_t>& list) {
+      std::sort(list.begin(), list.end());
+      list.erase(std::unique(list.begin(), list.end()), list.end());
+    };
+    sortUnique(outside_live);
+    sortUnique(outside_points);
     for (std::uint32_t v = begin; v < end; ++v) {
-      if (alive[v] || local_of[v - begin]) {
+      if (alive[v]) {
         local_of[v - begin] = static_cast<std::uint32_t>(ids.size());
         ids.push_back(v);
       }
     }
     const auto count = static_cast<std::uint32_t>(ids.size());
-    std::sort(outside.begin(), outside.end());
-    outside.erase(std::unique(outside.begin(), outside.end()), outside.end());
-    ids.insert(ids.end(), outside.begin(), outside.end());
+    ids.insert(ids.end(), outside_live.begin(), outside_live.end());
+    const auto live_count = static_cast<std::uint32_t>(ids.size());
+    for (std::uint32_t v = begin; v < end; ++v) {
+      if (!alive[v] && local_of[v - begin] != 0) {
+        local_of[v - begin] = static_cast<std::uint32_t>(ids.size());
+        ids.push_back(v);
+      }
+    }
+    const auto points_from = static_cast<std::uint32_t>(ids.size());
+    ids.insert(ids.end(), outside_points.begin(), outside_points.end());
+    const auto rankIn = [](const std::vector<std::uint32_t>& list, std::uint32_t v) {
+      return static_cast<std::uint32_t>(std::lower_bound(list.begin(), list.end(), v) - list.begin());
+    };
     const auto localOf = [&](std::uint32_t v) {
       if (inside(v)) return local_of[v - begin];
-      return count + static_cast<std::uint32_t>(std::lower_bound(outside.begin(), outside.end(), v) - outside.begin());
+      return alive[v] ? count + rankIn(outside_live, v) : points_from + rankIn(outside_points, v);
     };
     const auto globalOf = [&](std::uint32_t l) { return ids[l]; };
     const std::size_t local_n = ids.size();
@@ -1340,14 +1371,15 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
     }
     DecimatorSeed strip_seed;
     strip_seed.facing_sign = in.facing_sign;
-    strip_seed.frozen.assign(local_n, 1);
+    strip_seed.live = live_count;
+    strip_seed.frozen.assign(live_count, 1);
     for (std::uint32_t l = 0; l < count; ++l) strip_seed.frozen[l] = seam[ids[l]];
     // Only the strip's live vertices that are not frozen can move or be
     // moved onto, and only their quadrics are read: the others' stay zero
     // here and are not written back.
-    const auto movable = [&](std::uint32_t l) { return l < count && alive[ids[l]] && !seam[ids[l]]; };
+    const auto movable = [&](std::uint32_t l) { return l < count && !seam[ids[l]]; };
     if (seeded) {
-      strip_seed.quadrics.resize(local_n);
+      strip_seed.quadrics.resize(live_count);
       for (std::uint32_t l = 0; l < count; ++l) {
         if (movable(l)) strip_seed.quadrics[l] = in.quadrics[ids[l]];
       }
@@ -1500,6 +1532,61 @@ std::vector<StripLayout> stripPlan(std::size_t n) {
   return plan;
 }
 
+// Renumbers the mesh for the last pass: the live vertices (some triangle
+// uses them) first, then the removed input points, each in vertex order;
+// vertices neither (no input point) are dropped. The seed follows, its
+// quadrics cut to the live vertices (DecimatorSeed::live). The live
+// vertices keep their order, so the collapses, whose ties go by vertex
+// index, and the final mesh (compactVertices) are the same as without it.
+void liveFirst(Mesh& mesh, DecimatorSeed& seed) {
+  const std::size_t n = mesh.vertices_s.size();
+  std::vector<std::uint32_t> local_of(n, kNone);
+  std::vector<std::uint8_t> alive(n, 0);
+  for (const auto& t : mesh.triangles) {
+    for (const auto v : t) alive[v] = 1;
+  }
+  std::vector<std::uint32_t> ids;
+  for (std::uint32_t v = 0; v < n; ++v) {
+    if (alive[v]) {
+      local_of[v] = static_cast<std::uint32_t>(ids.size());
+      ids.push_back(v);
+    }
+  }
+  const std::size_t live = ids.size();
+  for (std::uint32_t v = 0; v < n; ++v) {
+    if (!alive[v] && seed.used[v]) {
+      local_of[v] = static_cast<std::uint32_t>(ids.size());
+      ids.push_back(v);
+    }
+  }
+  std::vector<Eigen::Vector3f> vertices(ids.size());
+  std::vector<std::uint8_t> used(ids.size());
+  for (std::size_t l = 0; l < ids.size(); ++l) {
+    vertices[l] = mesh.vertices_s[ids[l]];
+    used[l] = seed.used[ids[l]];
+  }
+  mesh.vertices_s = std::move(vertices);
+  seed.used = std::move(used);
+  for (auto& t : mesh.triangles) {
+    for (auto& v : t) v = local_of[v];
+  }
+  if (seed.quadrics.size() == n) {
+    LargeVector<Quadric> quadrics(live);
+    for (std::size_t l = 0; l < live; ++l) quadrics[l] = seed.quadrics[ids[l]];
+    seed.quadrics = std::move(quadrics);
+  }
+  for (auto& a : seed.assigned) a.first = local_of[a.first];
+  BoundaryRecords between;
+  between.reserve(seed.between.size());
+  for (auto& [key, list] : seed.between) {
+    for (auto& v : list) v = local_of[v];
+    between.emplace(edgeKey(local_of[key >> 32], local_of[static_cast<std::uint32_t>(key)]), std::move(list));
+  }
+  seed.between = std::move(between);
+  seed.frozen.clear();
+  seed.live = live;
+}
+
 }  // namespace
 
 Status validateDecimationParams(const DecimationParams& params, const std::string& where) {
@@ -1559,6 +1646,7 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
       seed = stripPass(mesh, std::move(seed), layout.begins, layout.active, report.bound_m, params.target_ratio,
                        params.threads);
     }
+    liveFirst(mesh, seed);
     Decimator decimator(mesh, report.bound_m, std::move(seed));
     report.vertices_before = decimator.inputCount();
     const auto target_vertices = static_cast<std::size_t>(
