@@ -305,6 +305,7 @@ class Fans {
     return {pool_.data() + s.off, s.size};
   }
   bool empty(std::uint32_t v) const { return slices_[v].size == 0; }
+  std::size_t size(std::uint32_t v) const { return slices_[v].size; }
   // Room for `extra` more corners in v's fan, so pushes do not move the pool.
   void reserve(std::uint32_t v, std::size_t extra) {
     if (slices_[v].size + extra > slices_[v].cap) grow(v, extra);
@@ -1044,8 +1045,14 @@ class Decimator {
   }
 
   // Whether every triangle of w has both u and v: a collapse of v onto u
-  // would leave w with none.
+  // would leave w with none. Such triangles are all {u, v, w}, in one
+  // winding or the other, so three or more would repeat a triangle, and a
+  // repeated triangle repeats a next in u's and v's rings: classify locks
+  // both, and no collapse of v onto u is ever checked. So a fan of three or
+  // more answers without its corners being read (a cache miss: nothing else
+  // in the check reads w's fan).
   bool orphaned(std::uint32_t w, std::uint32_t u, std::uint32_t v) const {
+    if (fan_.size(w) > 2) return false;
     for (const auto corner : fan_[w]) {
       const Triangle& t = tris_[triOf(corner)];
       const bool has_u = t[0] == u || t[1] == u || t[2] == u;
