@@ -439,7 +439,7 @@ struct DecimatorSeed {
   BoundaryRecords between;
   // Per live vertex, the quadric so far (default: computed from the mesh).
   LargeVector<Quadric> quadrics;
-  double facing_sign = 0;  // +1 or -1, from facingSign of the whole mesh
+  double facing_sign = 0;  // +1 or -1, the vote of facesNegative over the whole mesh
 };
 
 class Decimator {
@@ -483,7 +483,7 @@ class Decimator {
       for (const auto v : tris_[t]) fan_.push(v, t << 2 | static_cast<std::uint32_t>(cornerOf(tris_[t], v)));
     }
     // Which way "facing the sensor" turns on the sphere, found once for the
-    // whole mesh (facingSign) so every strip and the last pass agree.
+    // whole mesh (facesNegative) so every strip and the last pass agree.
     assert(seed.facing_sign == 1.0 || seed.facing_sign == -1.0);
     facing_sign_ = seed.facing_sign;
 
@@ -1198,20 +1198,17 @@ class Decimator {
   Chord chord_;
 };
 
-// Which way "facing the sensor" turns on the sphere for the whole mesh: the
-// sign most input triangles have (triangulateScan winds them negative;
-// accept either). det(a, b, c) of the positions has the sign of det of the
+// Which way "facing the sensor" turns on the sphere for the whole mesh
+// (DecimatorSeed::facing_sign) is the sign most input triangles have
+// (triangulateScan winds them negative; accept either): this is one vote,
+// whether t turns negative. det(a, b, c) of the positions has the sign of det of the
 // unit directions the Decimator uses (each is a positive multiple), so the
 // vote needs no normalization; only triangles within rounding of edge-on
 // could vote differently, and a mesh of triangulateScan has all one sign.
-double facingSign(const Mesh& mesh) {
-  std::size_t negative = 0;
-  for (const auto& t : mesh.triangles) {
-    const V3 a = mesh.vertices_s[t[0]].cast<double>(), b = mesh.vertices_s[t[1]].cast<double>(),
-             c = mesh.vertices_s[t[2]].cast<double>();
-    negative += a.dot(b.cross(c)) < 0;
-  }
-  return 2 * negative >= mesh.triangles.size() ? -1.0 : 1.0;
+bool facesNegative(const Mesh& mesh, const Triangle& t) {
+  const V3 a = mesh.vertices_s[t[0]].cast<double>(), b = mesh.vertices_s[t[1]].cast<double>(),
+           c = mesh.vertices_s[t[2]].cast<double>();
+  return a.dot(b.cross(c)) < 0;
 }
 
 // A strip pass (decimate). The mesh's vertices are cut into runs of
@@ -1621,11 +1618,18 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   if (mesh.triangles.size() >= (std::size_t{1} << 27) || mesh.vertices_s.size() >= kNone) {
     return Error::invalid("decimate", "too many triangles or vertices");
   }
+  // One walk over the triangles checks them, finds the input points (the
+  // vertices some triangle uses) and counts the votes of facesNegative.
+  const std::size_t n = mesh.vertices_s.size();
+  std::vector<std::uint8_t> used(n, 0);
+  std::size_t negative = 0;
   for (const auto& t : mesh.triangles) {
     for (const auto v : t) {
-      if (v >= mesh.vertices_s.size()) return Error::invalid("decimate", "a triangle refers to a missing vertex");
+      if (v >= n) return Error::invalid("decimate", "a triangle refers to a missing vertex");
       if (!mesh.vertices_s[v].allFinite()) return Error::invalid("decimate", "a vertex is not finite");
+      used[v] = 1;
     }
+    negative += facesNegative(mesh, t);
   }
   DecimationReport report;
   report.bound_m = params.max_error_m - params.reserved_error_m;
@@ -1642,13 +1646,9 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   {
     // Strips first, each toward the target with its seams frozen, then the
     // whole mesh with the seams free, from where the strips left it.
-    const std::size_t n = mesh.vertices_s.size();
     DecimatorSeed seed;
-    seed.facing_sign = facingSign(mesh);
-    seed.used.assign(n, 0);
-    for (const auto& t : mesh.triangles) {
-      for (const auto v : t) seed.used[v] = 1;
-    }
+    seed.facing_sign = 2 * negative >= mesh.triangles.size() ? -1.0 : 1.0;
+    seed.used = std::move(used);
     for (const auto& layout : stripPlan(n)) {
       seed = stripPass(mesh, std::move(seed), layout.begins, layout.active, report.bound_m, params.target_ratio,
                        params.threads);
