@@ -419,6 +419,39 @@ constexpr std::size_t kSmallRing = 255;  // fans classify counts in 8 bits
 
 using BoundaryRecords = std::unordered_map<std::uint64_t, std::vector<std::uint32_t>>;
 
+// The quadrics of the vertices still live after a first strip pass, by
+// vertex, for the passes after it: a compact array in vertex order and a
+// bitmap with a rank per 64 vertices. Later passes only remove vertices, so
+// every vertex they ask for is in it; at 500k points it holds ~90k quadrics
+// where an array by vertex would hold (and zero, and write) all of them.
+class QuadricTable {
+ public:
+  bool empty() const { return words_.empty(); }
+  // `live[v]`: whether v has a quadric; `quadrics`: theirs, in vertex order.
+  void assign(const std::vector<std::uint8_t>& live, LargeVector<Quadric> quadrics) {
+    words_.assign((live.size() + 63) / 64, 0);
+    ranks_.assign(words_.size(), 0);
+    for (std::size_t v = 0; v < live.size(); ++v) words_[v / 64] |= std::uint64_t{live[v] != 0} << (v % 64);
+    std::uint32_t rank = 0;
+    for (std::size_t w = 0; w < words_.size(); ++w) {
+      ranks_[w] = rank;
+      rank += static_cast<std::uint32_t>(__builtin_popcountll(words_[w]));
+    }
+    assert(rank == quadrics.size());
+    quadrics_ = std::move(quadrics);
+  }
+  Quadric& operator[](std::uint32_t v) {
+    const std::uint64_t word = words_[v / 64], below = (std::uint64_t{1} << (v % 64)) - 1;
+    assert((word >> (v % 64)) & 1);
+    return quadrics_[ranks_[v / 64] + static_cast<std::uint32_t>(__builtin_popcountll(word & below))];
+  }
+
+ private:
+  std::vector<std::uint64_t> words_;
+  std::vector<std::uint32_t> ranks_;
+  LargeVector<Quadric> quadrics_;
+};
+
 // What a Decimator starts from besides its mesh, when an earlier pass (the
 // strips, see decimate) did part of the work: every part may be left empty.
 struct DecimatorSeed {
@@ -439,6 +472,9 @@ struct DecimatorSeed {
   BoundaryRecords between;
   // Per live vertex, the quadric so far (default: computed from the mesh).
   LargeVector<Quadric> quadrics;
+  // Between strip passes, by global vertex: the quadrics so far (empty
+  // before the first pass, which computes them).
+  QuadricTable kept_quadrics;
   double facing_sign = 0;  // +1 or -1, the vote of facesNegative over the whole mesh
 };
 
@@ -567,8 +603,8 @@ class Decimator {
   // first `own` (the strip's; the rest are seam triangles, which no collapse
   // here can touch: all their vertices are frozen), each removed point with
   // the index in `triangles` of the triangle it is assigned to, the boundary
-  // records, and the quadrics of the first `own_vertices` vertices, each to
-  // where quadric_out(v) points (nowhere: nullptr).
+  // records, and the quadrics of the first `own_vertices` vertices still
+  // live, in order, each to where quadric_out(v) points (nowhere: nullptr).
   template <typename QuadricOut>
   void extractStrip(std::size_t own, std::size_t own_vertices, std::vector<Triangle>& triangles,
                     std::vector<std::pair<std::uint32_t, std::uint32_t>>& assigned, BoundaryRecords& between,
@@ -586,6 +622,7 @@ class Decimator {
     between_.clear();
     assert(own_vertices <= live_);
     for (std::uint32_t v = 0; v < own_vertices; ++v) {
+      if (fan_.empty(v)) continue;
       if (Quadric* q = quadric_out(v)) *q = quadric_[v];
     }
   }
@@ -1245,8 +1282,7 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
   const std::size_t n = mesh.vertices_s.size(), strips = begins.size() - 1;
   std::vector<std::uint32_t> strip_of(n);
   for (std::size_t s = 0; s < strips; ++s) std::fill(strip_of.begin() + begins[s], strip_of.begin() + begins[s + 1], s);
-  const bool seeded = !in.quadrics.empty();
-  if (!seeded) in.quadrics.resize(n);  // the strips fill them in
+  const bool seeded = !in.kept_quadrics.empty();
 
   std::vector<std::uint8_t> seam(n, 0), alive(n, 0);
   std::vector<std::vector<std::uint32_t>> own(strips), halo(strips);
@@ -1287,6 +1323,7 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
   in.assigned.clear();
 
   struct StripResult {
+    std::vector<Quadric> quadrics;                                  // a first pass's: its live vertices', in order
     std::vector<Triangle> triangles;                                // global vertex indices
     std::vector<std::pair<std::uint32_t, std::uint32_t>> assigned;  // global point, index into triangles
     BoundaryRecords between;                                        // global keys and vertices
@@ -1385,7 +1422,7 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
     if (seeded) {
       strip_seed.quadrics.resize(live_count);
       for (std::uint32_t l = 0; l < count; ++l) {
-        if (movable(l)) strip_seed.quadrics[l] = in.quadrics[ids[l]];
+        if (movable(l)) strip_seed.quadrics[l] = in.kept_quadrics[ids[l]];
       }
     }
     strip_seed.assigned = std::move(strip_assigned[s]);
@@ -1411,9 +1448,10 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
     if (keep < own_alive) decimator.run(decimator.aliveCount() - own_alive + keep);
     BoundaryRecords between;
     // Seeded quadrics of the vertices that could not change stay as they
-    // are (movable above); a first pass writes all its own.
-    decimator.extractStrip(own[s].size(), count, r.triangles, r.assigned, between, [&](std::uint32_t l) {
-      return seeded && !movable(l) ? nullptr : &in.quadrics[ids[l]];
+    // are (movable above); a first pass hands on all its own.
+    decimator.extractStrip(own[s].size(), count, r.triangles, r.assigned, between, [&](std::uint32_t l) -> Quadric* {
+      if (!seeded) return &r.quadrics.emplace_back();
+      return movable(l) ? &in.kept_quadrics[ids[l]] : nullptr;
     });
     for (auto& tri : r.triangles) {
       for (auto& v : tri) v = globalOf(v);
@@ -1436,8 +1474,30 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
   DecimatorSeed out;
   out.facing_sign = in.facing_sign;
   out.used = std::move(in.used);
-  out.quadrics = std::move(in.quadrics);
+  out.kept_quadrics = std::move(in.kept_quadrics);
   out.between = std::move(kept_between);
+  if (!seeded) {
+    // The strips' live vertices are the mesh's now, each strip's in order
+    // and the strips in vertex order: their quadrics concatenate.
+    std::size_t count = 0;
+    for (const auto& r : results) count += r.quadrics.size();
+    LargeVector<Quadric> quadrics;
+    quadrics.reserve(count);
+    for (auto& r : results) {
+      quadrics.insert(quadrics.end(), r.quadrics.begin(), r.quadrics.end());
+      std::vector<Quadric>().swap(r.quadrics);
+    }
+    std::vector<std::uint8_t> live(n, 0);
+    for (const auto& r : results) {
+      for (const auto& t : r.triangles) {
+        for (const auto v : t) live[v] = 1;
+      }
+    }
+    for (const auto t : seam_triangles) {
+      for (const auto v : mesh.triangles[t]) live[v] = 1;
+    }
+    out.kept_quadrics.assign(live, std::move(quadrics));
+  }
   std::vector<Triangle> merged;
   for (auto& r : results) {
     const auto offset = static_cast<std::uint32_t>(merged.size());
@@ -1574,10 +1634,10 @@ void liveFirst(Mesh& mesh, DecimatorSeed& seed) {
   for (auto& t : mesh.triangles) {
     for (auto& v : t) v = local_of[v];
   }
-  if (seed.quadrics.size() == n) {
-    LargeVector<Quadric> quadrics(live);
-    for (std::size_t l = 0; l < live; ++l) quadrics[l] = seed.quadrics[ids[l]];
-    seed.quadrics = std::move(quadrics);
+  if (!seed.kept_quadrics.empty()) {
+    seed.quadrics.resize(live);
+    for (std::size_t l = 0; l < live; ++l) seed.quadrics[l] = seed.kept_quadrics[ids[l]];
+    seed.kept_quadrics = {};
   }
   for (auto& a : seed.assigned) a.first = local_of[a.first];
   BoundaryRecords between;
