@@ -36,6 +36,7 @@ ta_add_test_binary(meshing_tests
     meshing/surface_distance_test.cpp
     meshing/classify_test.cpp
     meshing/triangulate_parts_test.cpp
+    meshing/measure_test.cpp
   LIBS ta_meshing ta_sim nlohmann_json::nlohmann_json)
 # triangulate_parts_test forces the part count (meshing/src/triangulate_detail.hpp).
 target_include_directories(meshing_tests PRIVATE ${PROJECT_SOURCE_DIR}/meshing/src)

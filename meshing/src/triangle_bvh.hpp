@@ -4,12 +4,14 @@
 // (measure.cpp) and the surface-distance bound (surface_distance.cpp) both
 // search with it. CGAL's point-to-triangle distance at the leaves.
 //
-// A plain median-split tree rather than CGAL's AABB_tree: queries come in
+// A plain bounding-volume tree rather than CGAL's AABB_tree: queries come in
 // spatial order, so the nearest triangle of one is an excellent start for
 // the next, and starting each search from it prunes nearly the whole tree.
 
 #include <algorithm>
 #include <array>
+#include <bit>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <numeric>
@@ -65,28 +67,66 @@ class TriangleBvh {
  public:
   // `items` must outlive the tree.
   explicit TriangleBvh(const std::vector<Item>& items) : items_(items) {
-    boxes_.reserve(items_.size());
-    centers_.reserve(items_.size());
-    for (const auto& it : items_) {
-      Box b;
+    const auto count = static_cast<std::uint32_t>(items_.size());
+    std::vector<Box> boxes(count);
+    Box centres;
+    centres.lo.fill(std::numeric_limits<double>::infinity());
+    centres.hi.fill(-std::numeric_limits<double>::infinity());
+    for (std::uint32_t i = 0; i < count; ++i) {
+      const auto& t = items_[i].triangle;
       for (int k = 0; k < 3; ++k) {
-        b.lo[k] = std::min({it.triangle[0][k], it.triangle[1][k], it.triangle[2][k]});
-        b.hi[k] = std::max({it.triangle[0][k], it.triangle[1][k], it.triangle[2][k]});
+        boxes[i].lo[k] = std::min(t[0][k], std::min(t[1][k], t[2][k]));
+        boxes[i].hi[k] = std::max(t[0][k], std::max(t[1][k], t[2][k]));
+        const double c = 0.5 * (boxes[i].lo[k] + boxes[i].hi[k]);
+        centres.lo[k] = std::min(centres.lo[k], c);
+        centres.hi[k] = std::max(centres.hi[k], c);
       }
-      boxes_.push_back(b);
-      centers_.push_back({0.5 * (b.lo[0] + b.hi[0]), 0.5 * (b.lo[1] + b.hi[1]), 0.5 * (b.lo[2] + b.hi[2])});
     }
-    order_.resize(items_.size());
-    std::iota(order_.begin(), order_.end(), 0u);
-    nodes_.reserve(2 * items_.size() / kLeafSize + 2);
+    // The items in Morton order of their box centres (10 bits an axis, one
+    // scale for all three so the cells are cubes), ties by index: one radix
+    // sort, where a median split per node (std::nth_element at every level)
+    // made the build 4 times as costly (172M instructions against 44M at
+    // 100k triangles). See build() for the splits. The order only shapes
+    // the tree; every search is exact.
+    double extent = 0;
+    for (int k = 0; k < 3; ++k) extent = std::max(extent, centres.hi[k] - centres.lo[k]);
+    const double scale = extent > 0 && std::isfinite(extent) ? kCells / extent : 0.0;
+    std::vector<std::uint64_t> keys(count), scratch(count);  // code << 32 | item
+    for (std::uint32_t i = 0; i < count; ++i) {
+      std::uint64_t code = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double q = (0.5 * (boxes[i].lo[k] + boxes[i].hi[k]) - centres.lo[k]) * scale;
+        // NaN and out-of-range (infinite) centres go to the ends of the axis.
+        const auto cell = q >= 0 ? static_cast<std::uint32_t>(std::min(q, kCells)) : 0u;
+        code |= static_cast<std::uint64_t>(spreadBits3(cell)) << k;
+      }
+      keys[i] = code << 32 | i;
+    }
+    for (int shift = 32; shift < 32 + 3 * kBits; shift += kBits) {  // LSD passes, stable: ties stay by item
+      std::array<std::uint32_t, (1u << kBits) + 1> start{};
+      for (const std::uint64_t k : keys) ++start[((k >> shift) & kDigit) + 1];
+      for (std::size_t d = 1; d < start.size(); ++d) start[d] += start[d - 1];
+      for (const std::uint64_t k : keys) scratch[start[(k >> shift) & kDigit]++] = k;
+      keys.swap(scratch);
+    }
+    std::vector<std::uint64_t>().swap(scratch);
+    order_.resize(count);
+    for (std::uint32_t i = 0; i < count; ++i) {
+      order_[i] = static_cast<std::uint32_t>(keys[i]);
+      keys[i] >>= 32;
+    }
+    // Leaves are of 1 to kLeafSize items, so the node count is known only
+    // from the splits: counted first, so the nodes take no spare capacity.
+    nodes_.reserve(count > 0 ? countNodes(0, count, keys) : 1);
     nodes_.emplace_back();
-    build(0, 0, static_cast<std::uint32_t>(items_.size()));
+    if (count > 0) build(0, 0, count, boxes, keys);
   }
 
   // Exact squared distance from p to the nearest item, given `best`, the
   // squared distance to item `hint` (which receives the nearest one). Returns
   // early, with some distance <= enough, once an item is that close.
   double squaredDistance(const Point& p, double best, std::uint32_t& hint, double enough) const {
+    if (items_.empty()) return best;
     std::uint32_t stack[64];
     int top = 0;
     stack[top++] = 0;
@@ -120,46 +160,72 @@ class TriangleBvh {
   }
 
  private:
-  // Median split on the longest axis of the centres; depth stays ~log2(n),
-  // far below the 64-entry traversal stack.
-  void build(std::uint32_t node, std::uint32_t begin, std::uint32_t end) {
-    Box box = boxes_[order_[begin]];
-    Box centers{centers_[order_[begin]], centers_[order_[begin]]};
-    for (std::uint32_t i = begin; i < end; ++i) {
-      const Box& b = boxes_[order_[i]];
-      const auto& c = centers_[order_[i]];
-      for (int k = 0; k < 3; ++k) {
-        box.lo[k] = std::min(box.lo[k], b.lo[k]);
-        box.hi[k] = std::max(box.hi[k], b.hi[k]);
-        centers.lo[k] = std::min(centers.lo[k], c[k]);
-        centers.hi[k] = std::max(centers.hi[k], c[k]);
-      }
-    }
-    nodes_[node].box = box;
+  static constexpr int kBits = 10;
+  static constexpr std::uint64_t kDigit = (1u << kBits) - 1;
+  static constexpr double kCells = kDigit;
+
+  // Spreads the 10 bits of x to every third bit.
+  static std::uint32_t spreadBits3(std::uint32_t x) {
+    x = (x | (x << 16)) & 0x030000FFu;
+    x = (x | (x << 8)) & 0x0300F00Fu;
+    x = (x | (x << 4)) & 0x030C30C3u;
+    x = (x | (x << 2)) & 0x09249249u;
+    return x;
+  }
+
+  // Where a range of the Morton order splits: where its codes first differ,
+  // so each child is the content of one octree cell half (Karras 2012,
+  // "Maximizing parallelism in the construction of BVHs, octrees, and k-d
+  // trees"), a spatial-midpoint split on the axes the range spans. Equal
+  // codes split at the median, so the depth is at most
+  // 3 * kBits + log2(n / kLeafSize) < 64, the traversal stack.
+  static std::uint32_t split(std::uint32_t begin, std::uint32_t end, const std::vector<std::uint64_t>& codes) {
+    const std::uint64_t differ = codes[begin] ^ codes[end - 1];
+    if (differ == 0) return begin + (end - begin) / 2;
+    const std::uint64_t bit = std::uint64_t{1} << (63 - std::countl_zero(differ));
+    return static_cast<std::uint32_t>(
+        std::partition_point(codes.begin() + begin, codes.begin() + end, [&](std::uint64_t c) { return (c & bit) == 0; }) -
+        codes.begin());
+  }
+
+  static std::size_t countNodes(std::uint32_t begin, std::uint32_t end, const std::vector<std::uint64_t>& codes) {
+    if (end - begin <= kLeafSize) return 1;
+    const std::uint32_t mid = split(begin, end, codes);
+    return 1 + countNodes(begin, mid, codes) + countNodes(mid, end, codes);
+  }
+
+  // Node boxes bottom-up, each the union of its children's (or its items').
+  void build(std::uint32_t node, std::uint32_t begin, std::uint32_t end, const std::vector<Box>& boxes,
+             const std::vector<std::uint64_t>& codes) {
     if (end - begin <= kLeafSize) {
+      Box box = boxes[order_[begin]];
+      for (std::uint32_t i = begin + 1; i < end; ++i) unite(box, boxes[order_[i]]);
+      nodes_[node].box = box;
       nodes_[node].first = begin;
       nodes_[node].count = end - begin;
       return;
     }
-    int axis = 0;
-    for (int k = 1; k < 3; ++k) {
-      if (centers.hi[k] - centers.lo[k] > centers.hi[axis] - centers.lo[axis]) axis = k;
-    }
-    const std::uint32_t mid = begin + (end - begin) / 2;
-    std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
-                     [&](std::uint32_t a, std::uint32_t b) { return centers_[a][axis] < centers_[b][axis]; });
+    const std::uint32_t mid = split(begin, end, codes);
     const auto left = static_cast<std::uint32_t>(nodes_.size());
     nodes_.emplace_back();
     nodes_.emplace_back();
+    build(left, begin, mid, boxes, codes);
+    build(left + 1, mid, end, boxes, codes);
+    Box box = nodes_[left].box;
+    unite(box, nodes_[left + 1].box);
+    nodes_[node].box = box;
     nodes_[node].first = left;
     nodes_[node].count = 0;
-    build(left, begin, mid);
-    build(left + 1, mid, end);
+  }
+
+  static void unite(Box& into, const Box& b) {
+    for (int k = 0; k < 3; ++k) {
+      into.lo[k] = std::min(into.lo[k], b.lo[k]);
+      into.hi[k] = std::max(into.hi[k], b.hi[k]);
+    }
   }
 
   const std::vector<Item>& items_;
-  std::vector<Box> boxes_;
-  std::vector<std::array<double, 3>> centers_;
   std::vector<std::uint32_t> order_;
   std::vector<Node> nodes_;
 };
