@@ -14,13 +14,15 @@
 // change the answer and needs no search (its nearest distance is no larger),
 // and a search may stop at the first triangle that close. Given a starting
 // triangle per point (decimate passes the one the collapse bookkeeping
-// assigned it), the points are taken farthest-start first, so after the first
-// few the rest fall under that rule and cost one triangle distance each. The
+// assigned it), the kFirst points with the farthest starts are searched
+// first, farthest first, so the largest found is soon near the answer; in
+// the pass over the rest nearly every point falls under that rule. The
 // answer is the same exact maximum either way; the starts only save work.
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <numeric>
 #include <optional>
@@ -40,10 +42,8 @@ using bvh::Kernel;
 using bvh::Point;
 using Bvh = bvh::TriangleBvh;
 
-
-// Searches done by a plain scan before the tree is built (see
-// maxSquaredError): a scan costs ~25 instructions a triangle, the tree ~1000.
-constexpr std::size_t kScansBeforeTree = 8;
+// The points searched first, farthest start first.
+constexpr std::size_t kFirst = 256;
 
 Point toPoint(const Eigen::Vector3f& p) { return {p.x(), p.y(), p.z()}; }
 
@@ -60,44 +60,11 @@ double maxSquaredError(const std::vector<Eigen::Vector3f>& points, const Mesh& m
     items.push_back({Kernel::Triangle_3(a, b, c), CGAL::collinear(a, b, c)});
   }
   const auto count = static_cast<std::uint32_t>(items.size());
-  // With good starts only a handful of points need a search (3 of 31k on a
-  // simulated scan): the first kScansBeforeTree go through every triangle,
-  // culled by its box, far cheaper than building the tree for them. Past
-  // that the tree is built. Either way the search is exact.
+  // Built at the first search: with good starts few points need one (3 of
+  // 31k on a simulated scan), and none may.
   std::optional<Bvh> tree;
-  std::vector<bvh::Box> boxes;
-  std::size_t scans = 0;
-  const auto scan = [&](const Point& p, double best, std::uint32_t& hint, double enough) {
-    if (boxes.empty()) {
-      boxes.resize(count);
-      for (std::uint32_t i = 0; i < count; ++i) {
-        const auto& t = items[i].triangle;
-        for (int k = 0; k < 3; ++k) {
-          boxes[i].lo[k] = std::min({t[0][k], t[1][k], t[2][k]});
-          boxes[i].hi[k] = std::max({t[0][k], t[1][k], t[2][k]});
-        }
-      }
-    }
-    for (std::uint32_t i = 0; i < count; ++i) {
-      if (boxes[i].squaredDistance(p) >= best) continue;
-      const double d = items[i].squaredDistance(p);
-      if (d < best) {
-        best = d;
-        hint = i;
-        if (best <= enough) return best;
-      }
-    }
-    return best;
-  };
   const auto search = [&](const Point& p, double start, std::uint32_t& hint, double enough) {
-    if (!tree && scans < kScansBeforeTree) {
-      ++scans;
-      return scan(p, start, hint, enough);
-    }
-    if (!tree) {
-      std::vector<bvh::Box>().swap(boxes);
-      tree.emplace(items);
-    }
+    if (!tree) tree.emplace(items);
     return tree->squaredDistance(p, start, hint, enough);
   };
   double worst = 0.0;
@@ -111,9 +78,9 @@ double maxSquaredError(const std::vector<Eigen::Vector3f>& points, const Mesh& m
     }
     return worst;
   }
-  // Farthest start first (a max-heap, popped only while it can matter).
   // Each point's start distance is its own: they are found on `threads`
   // threads, each over whole runs of points, the same values for any count.
+  // No hint: an infinite start, so the point is searched from triangle 0.
   std::vector<double> start_sq(points.size());
   const auto startsOf = [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
@@ -128,28 +95,42 @@ double maxSquaredError(const std::vector<Eigen::Vector3f>& points, const Mesh& m
   }
   startsOf(0, points.size() / workers);
   for (auto& t : pool) t.join();
-  std::vector<std::pair<double, std::uint32_t>> starts;
-  starts.reserve(points.size());
-  for (std::uint32_t i = 0; i < points.size(); ++i) {
-    if (start_sq[i] > 0) starts.emplace_back(start_sq[i], i);  // 0 (a kept vertex) cannot be the maximum; NaN never counts
-  }
-  std::vector<double>().swap(start_sq);
-  std::make_heap(starts.begin(), starts.end());
-  while (!starts.empty() && starts.front().first > worst) {
-    std::pop_heap(starts.begin(), starts.end());
-    const std::uint32_t i = starts.back().second;
-    starts.pop_back();
+  // A search only from a start above the largest so far (0, a kept vertex,
+  // cannot be the maximum; NaN never counts).
+  const auto measure = [&](std::uint32_t i) {
+    if (!(start_sq[i] > worst)) return;
     const Point p = toPoint(points[i]);
     std::uint32_t hint = (*hints)[i];
-    double start = 0;
-    if (hint < count) {
-      start = items[hint].squaredDistance(p);
-    } else {
+    double start = start_sq[i];
+    if (hint >= count) {
       hint = 0;
       start = items[0].squaredDistance(p);
+      if (!(start > worst)) return;
     }
     worst = std::max(worst, search(p, start, hint, worst));
+  };
+  // The kFirst farthest starts (a min-heap of them), farthest first, where
+  // a heap of all points cost 16 bytes a point and ~30 instructions.
+  std::vector<std::pair<double, std::uint32_t>> first;
+  first.reserve(kFirst + 1);
+  const auto farther = std::greater<std::pair<double, std::uint32_t>>();
+  for (std::uint32_t i = 0; i < points.size(); ++i) {
+    if (!(start_sq[i] > 0)) continue;  // also keeps NaN out of the heap's order
+    if (first.size() == kFirst && start_sq[i] <= first.front().first) continue;
+    first.emplace_back(start_sq[i], i);
+    std::push_heap(first.begin(), first.end(), farther);
+    if (first.size() > kFirst) {
+      std::pop_heap(first.begin(), first.end(), farther);
+      first.pop_back();
+    }
   }
+  std::sort_heap(first.begin(), first.end(), farther);
+  for (const auto& [start, i] : first) {
+    if (start <= worst) break;
+    measure(i);
+    start_sq[i] = 0;  // done
+  }
+  for (std::uint32_t i = 0; i < points.size(); ++i) measure(i);
   return worst;
 }
 
