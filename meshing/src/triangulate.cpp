@@ -1,6 +1,7 @@
 #include "ta/meshing/triangulate.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -195,34 +196,52 @@ std::size_t mergeDuplicates(AngularPoints& pts, double tol_rad) {
   return n - out;
 }
 
-// Spreads the 16 bits of x to the even bits of the result.
-std::uint32_t spreadBits(std::uint32_t x) {
-  x = (x | (x << 8)) & 0x00FF00FFu;
-  x = (x | (x << 4)) & 0x0F0F0F0Fu;
-  x = (x | (x << 2)) & 0x33333333u;
-  x = (x | (x << 1)) & 0x55555555u;
-  return x;
-}
+// The 8 bits of each index spread to the even bits.
+constexpr std::array<std::uint16_t, 256> kSpread8 = [] {
+  std::array<std::uint16_t, 256> t{};
+  for (std::uint32_t x = 0; x < 256; ++x) {
+    for (int bit = 0; bit < 8; ++bit) t[x] = static_cast<std::uint16_t>(t[x] | (((x >> bit) & 1u) << (2 * bit)));
+  }
+  return t;
+}();
 
-// Sorts keys[begin, end) (Morton code in the high 32 bits, site index in
-// the low ones) by the code, stably.
-void sortByCode(std::vector<std::uint64_t>& keys, std::size_t begin, std::size_t end,
-                std::vector<std::uint64_t>& scratch, std::vector<std::uint32_t>& counts) {
-  if (end - begin < 4096) {
-    std::sort(keys.begin() + static_cast<std::ptrdiff_t>(begin), keys.begin() + static_cast<std::ptrdiff_t>(end));
+// Spreads the 16 bits of x to the even bits of the result.
+std::uint32_t spreadBits(std::uint32_t x) { return kSpread8[x & 0xFFu] | static_cast<std::uint32_t>(kSpread8[x >> 8]) << 16; }
+
+// Sorts order[begin, end) (site indices) by codes[site], stably, as two
+// LSD radix passes of 16 bits; under 4096 sites, by (code, site). Both
+// digits are counted in one pass, and the keys (code << 32 | site) live only
+// in `scratch`, between the passes.
+void sortByCode(std::vector<std::uint32_t>& order, std::size_t begin, std::size_t end,
+                const std::vector<std::uint32_t>& codes, std::vector<std::uint64_t>& scratch,
+                std::vector<std::uint32_t>& low, std::vector<std::uint32_t>& high) {
+  std::uint32_t* sites = order.data() + begin;
+  const std::size_t n = end - begin;
+  const auto key = [&](std::uint32_t site) { return static_cast<std::uint64_t>(codes[site]) << 32 | site; };
+  scratch.resize(n);
+  if (n < 4096) {
+    for (std::size_t i = 0; i < n; ++i) scratch[i] = key(sites[i]);
+    std::sort(scratch.begin(), scratch.end());
+    for (std::size_t i = 0; i < n; ++i) sites[i] = static_cast<std::uint32_t>(scratch[i]);
     return;
   }
-  std::uint64_t* data = keys.data() + begin;
-  const std::size_t n = end - begin;
-  scratch.resize(n);
-  for (const int shift : {32, 48}) {  // two LSD radix passes of 16 bits
-    std::fill(counts.begin(), counts.end(), 0u);
-    for (std::size_t i = 0; i < n; ++i) ++counts[(data[i] >> shift) & 0xFFFFu];
-    std::uint32_t sum = 0;
-    for (auto& c : counts) sum += std::exchange(c, sum);
-    for (std::size_t i = 0; i < n; ++i) scratch[counts[(data[i] >> shift) & 0xFFFFu]++] = data[i];
-    std::copy(scratch.begin(), scratch.end(), data);
+  std::fill(low.begin(), low.end(), 0u);
+  std::fill(high.begin(), high.end(), 0u);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t code = codes[sites[i]];
+    ++low[code & 0xFFFFu];
+    ++high[code >> 16];
   }
+  std::uint32_t low_sum = 0, high_sum = 0;
+  for (std::size_t d = 0; d < low.size(); ++d) {
+    low_sum += std::exchange(low[d], low_sum);
+    high_sum += std::exchange(high[d], high_sum);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t k = key(sites[i]);
+    scratch[low[(k >> 32) & 0xFFFFu]++] = k;
+  }
+  for (std::size_t i = 0; i < n; ++i) sites[high[scratch[i] >> 48]++] = static_cast<std::uint32_t>(scratch[i]);
 }
 
 // The order to insert the sites in: a biased randomized insertion order
@@ -248,21 +267,19 @@ std::vector<std::uint32_t> insertionOrder(const std::vector<Point2>& sites) {
     y0 = std::min(y0, p.y()), y1 = std::max(y1, p.y());
   }
   const double scale = 65535.0 / std::max({x1 - x0, y1 - y0, 1e-300});
-  const auto code = [&](const Point2& p) {
-    const auto qx = static_cast<std::uint32_t>(std::min(65535.0, (p.x() - x0) * scale));
-    const auto qy = static_cast<std::uint32_t>(std::min(65535.0, (p.y() - y0) * scale));
-    return static_cast<std::uint64_t>(spreadBits(qx) | (spreadBits(qy) << 1)) << 32;
-  };
-  std::vector<std::uint64_t> keys(n), scratch;
-  std::vector<std::uint32_t> counts(1u << 16);
-  const auto sortRound = [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) keys[i] = code(sites[order[i]]) | order[i];
-    sortByCode(keys, begin, end, scratch, counts);
-    for (std::size_t i = begin; i < end; ++i) order[i] = static_cast<std::uint32_t>(keys[i]);
-  };
+  // Each site's code once, reading the sites in their order rather than
+  // the shuffle's (4 bytes a site looked up at random, not 16).
+  std::vector<std::uint32_t> codes(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto qx = static_cast<std::uint32_t>(std::min(65535.0, (sites[i].x() - x0) * scale));
+    const auto qy = static_cast<std::uint32_t>(std::min(65535.0, (sites[i].y() - y0) * scale));
+    codes[i] = spreadBits(qx) | (spreadBits(qy) << 1);
+  }
+  std::vector<std::uint64_t> scratch;
+  std::vector<std::uint32_t> low(1u << 16), high(1u << 16);
   std::size_t end = n;
-  for (; end > 64; end /= 4) sortRound(end / 4, end);
-  sortRound(0, end);
+  for (; end > 64; end /= 4) sortByCode(order, end / 4, end, codes, scratch, low, high);
+  sortByCode(order, 0, end, codes, scratch, low, high);
   return order;
 }
 
