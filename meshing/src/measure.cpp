@@ -130,7 +130,9 @@ double maxSquaredError(const std::vector<Eigen::Vector3f>& points, const Mesh& m
     measure(i);
     start_sq[i] = 0;  // done
   }
-  for (std::uint32_t i = 0; i < points.size(); ++i) measure(i);
+  for (std::uint32_t i = 0; i < points.size(); ++i) {
+    if (start_sq[i] > worst) measure(i);
+  }
   return worst;
 }
 

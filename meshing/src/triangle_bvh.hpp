@@ -117,9 +117,9 @@ class TriangleBvh {
     }
     // Leaves are of 1 to kLeafSize items, so the node count is known only
     // from the splits: counted first, so the nodes take no spare capacity.
-    nodes_.reserve(count > 0 ? countNodes(0, count, keys) : 1);
-    nodes_.emplace_back();
-    if (count > 0) build(0, 0, count, boxes, keys);
+    nodes_.resize(count > 0 ? countNodes(0, count, keys) : 1);
+    std::uint32_t used = 1;
+    if (count > 0) build(0, 0, count, used, boxes, keys);
   }
 
   // Exact squared distance from p to the nearest item, given `best`, the
@@ -195,8 +195,9 @@ class TriangleBvh {
   }
 
   // Node boxes bottom-up, each the union of its children's (or its items').
-  void build(std::uint32_t node, std::uint32_t begin, std::uint32_t end, const std::vector<Box>& boxes,
-             const std::vector<std::uint64_t>& codes) {
+  // `used`: the nodes taken so far.
+  void build(std::uint32_t node, std::uint32_t begin, std::uint32_t end, std::uint32_t& used,
+             const std::vector<Box>& boxes, const std::vector<std::uint64_t>& codes) {
     if (end - begin <= kLeafSize) {
       Box box = boxes[order_[begin]];
       for (std::uint32_t i = begin + 1; i < end; ++i) unite(box, boxes[order_[i]]);
@@ -206,11 +207,10 @@ class TriangleBvh {
       return;
     }
     const std::uint32_t mid = split(begin, end, codes);
-    const auto left = static_cast<std::uint32_t>(nodes_.size());
-    nodes_.emplace_back();
-    nodes_.emplace_back();
-    build(left, begin, mid, boxes, codes);
-    build(left + 1, mid, end, boxes, codes);
+    const std::uint32_t left = used;
+    used += 2;
+    build(left, begin, mid, used, boxes, codes);
+    build(left + 1, mid, end, used, boxes, codes);
     Box box = nodes_[left].box;
     unite(box, nodes_[left + 1].box);
     nodes_[node].box = box;
