@@ -89,10 +89,6 @@ std::vector<Eigen::Vector3f> pointsAround(const Mesh& m, std::size_t n, unsigned
   return points;
 }
 
-}  // namespace measure_test
-
-using namespace measure_test;
-
 TEST_CASE("the triangle tree finds the exact nearest triangle from any start") {
   const Mesh mesh = awkwardMesh(30, 20, 1);
   const std::vector<Item> items = itemsOf(mesh);
@@ -204,3 +200,5 @@ TEST_CASE("measureMaxErrorFrom over points on the mesh is their largest rounding
   CHECK(ta::measureMaxErrorFrom(centroids, mesh, own) == std::sqrt(brute));
   CHECK(ta::measureMaxError(centroids, mesh) == std::sqrt(brute));
 }
+
+}  // namespace measure_test
