@@ -1248,7 +1248,9 @@ bool facesNegative(const Mesh& mesh, const Triangle& t) {
   return a.dot(b.cross(c)) < 0;
 }
 
-// A strip pass (decimate). The mesh's vertices are cut into runs of
+// A strip pass (decimate) over the mesh of `vertices` and `triangles`,
+// whose triangles after it go to `triangles_out` (which may be `triangles`).
+// The mesh's vertices are cut into runs of
 // consecutive indices, `begins` (strip s is [begins[s], begins[s + 1])),
 // which depend on the vertex count alone, never on the thread count. Scans
 // come in raster order, so a run is a band of whole rows (all azimuths, a
@@ -1276,10 +1278,11 @@ bool facesNegative(const Mesh& mesh, const Triangle& t) {
 // vertices are left as they are, its triangles and what they carry kept,
 // and the vertices of the seam triangles beside it frozen in its
 // neighbours. Later passes run only on bands around the earlier seams.
-DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uint32_t>& begins,
+DecimatorSeed stripPass(const std::vector<Eigen::Vector3f>& vertices, const std::vector<Triangle>& triangles,
+                        std::vector<Triangle>& triangles_out, DecimatorSeed in, const std::vector<std::uint32_t>& begins,
                         const std::vector<std::uint8_t>& active, double bound_m, double target_ratio,
                         unsigned threads) {
-  const std::size_t n = mesh.vertices_s.size(), strips = begins.size() - 1;
+  const std::size_t n = vertices.size(), strips = begins.size() - 1;
   std::vector<std::uint32_t> strip_of(n);
   for (std::size_t s = 0; s < strips; ++s) std::fill(strip_of.begin() + begins[s], strip_of.begin() + begins[s + 1], s);
   const bool seeded = !in.kept_quadrics.empty();
@@ -1287,9 +1290,9 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
   std::vector<std::uint8_t> seam(n, 0), alive(n, 0);
   std::vector<std::vector<std::uint32_t>> own(strips), halo(strips);
   std::vector<std::uint32_t> seam_triangles;
-  std::vector<std::uint32_t> place(mesh.triangles.size());  // index among its strip's own, or kNone: a seam triangle
-  for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
-    const Triangle& tri = mesh.triangles[t];
+  std::vector<std::uint32_t> place(triangles.size());  // index among its strip's own, or kNone: a seam triangle
+  for (std::uint32_t t = 0; t < triangles.size(); ++t) {
+    const Triangle& tri = triangles[t];
     for (const auto v : tri) alive[v] = 1;
     const std::size_t s0 = strip_of[tri[0]], s1 = strip_of[tri[1]], s2 = strip_of[tri[2]];
     if (s0 == s1 && s1 == s2) {
@@ -1309,7 +1312,7 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
   std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> strip_assigned(strips);
   std::vector<std::pair<std::uint32_t, std::uint32_t>> seam_assigned;
   for (const auto& [p, t] : in.assigned) {
-    if (place[t] != kNone) strip_assigned[strip_of[mesh.triangles[t][0]]].emplace_back(p, place[t]);
+    if (place[t] != kNone) strip_assigned[strip_of[triangles[t][0]]].emplace_back(p, place[t]);
     else seam_assigned.emplace_back(p, t);
   }
   std::vector<BoundaryRecords> strip_between(strips);
@@ -1340,7 +1343,7 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
       // own, as place gave them), its records and quadrics as they are.
       assert(seeded);
       r.triangles.reserve(own[s].size());
-      for (const auto t : own[s]) r.triangles.push_back(mesh.triangles[t]);
+      for (const auto t : own[s]) r.triangles.push_back(triangles[t]);
       r.assigned = std::move(strip_assigned[s]);
       r.between = std::move(strip_between[s]);
       return;
@@ -1360,7 +1363,7 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
       else outside_points.push_back(v);
     };
     for (const auto t : halo[s]) {
-      for (const auto v : mesh.triangles[t]) {
+      for (const auto v : triangles[t]) {
         if (!inside(v)) outside_live.push_back(v);
       }
     }
@@ -1402,11 +1405,11 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
     const std::size_t local_n = ids.size();
     Mesh local;
     local.vertices_s.reserve(local_n);
-    for (const auto v : ids) local.vertices_s.push_back(mesh.vertices_s[v]);
+    for (const auto v : ids) local.vertices_s.push_back(vertices[v]);
     local.triangles.reserve(own[s].size() + halo[s].size());
     for (const auto& list : {&own[s], &halo[s]}) {
       for (const auto t : *list) {
-        const Triangle& tri = mesh.triangles[t];
+        const Triangle& tri = triangles[t];
         local.triangles.push_back({localOf(tri[0]), localOf(tri[1]), localOf(tri[2])});
       }
     }
@@ -1494,7 +1497,7 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
       }
     }
     for (const auto t : seam_triangles) {
-      for (const auto v : mesh.triangles[t]) live[v] = 1;
+      for (const auto v : triangles[t]) live[v] = 1;
     }
     out.kept_quadrics.assign(live, std::move(quadrics));
   }
@@ -1509,10 +1512,10 @@ DecimatorSeed stripPass(Mesh& mesh, DecimatorSeed in, const std::vector<std::uin
   // Seam triangles keep their points; place becomes their new index.
   for (const auto t : seam_triangles) {
     place[t] = static_cast<std::uint32_t>(merged.size());
-    merged.push_back(mesh.triangles[t]);
+    merged.push_back(triangles[t]);
   }
   for (const auto& [p, t] : seam_assigned) out.assigned.emplace_back(p, place[t]);
-  mesh.triangles = std::move(merged);
+  triangles_out = std::move(merged);  // triangles is read no more: it may be triangles_out
   return out;
 }
 
@@ -1596,17 +1599,19 @@ std::vector<StripLayout> stripPlan(std::size_t n) {
   return plan;
 }
 
-// Renumbers the mesh for the last pass: the live vertices (some triangle
-// uses them) first, then the removed input points, each in vertex order;
+// The mesh for the last pass, of `vertices` and `triangles`, renumbered:
+// the live vertices (some triangle uses them) first, then the removed input
+// points, each in vertex order;
 // vertices neither (no input point) are dropped. The seed follows, its
 // quadrics cut to the live vertices (DecimatorSeed::live). The live
 // vertices keep their order, so the collapses, whose ties go by vertex
 // index, and the final mesh (compactVertices) are the same as without it.
-void liveFirst(Mesh& mesh, DecimatorSeed& seed) {
-  const std::size_t n = mesh.vertices_s.size();
+void liveFirst(const std::vector<Eigen::Vector3f>& vertices, std::vector<Triangle> triangles, DecimatorSeed& seed,
+               Mesh& mesh) {
+  const std::size_t n = vertices.size();
   std::vector<std::uint32_t> local_of(n, kNone);
   std::vector<std::uint8_t> alive(n, 0);
-  for (const auto& t : mesh.triangles) {
+  for (const auto& t : triangles) {
     for (const auto v : t) alive[v] = 1;
   }
   std::vector<std::uint32_t> ids;
@@ -1623,17 +1628,17 @@ void liveFirst(Mesh& mesh, DecimatorSeed& seed) {
       ids.push_back(v);
     }
   }
-  std::vector<Eigen::Vector3f> vertices(ids.size());
+  mesh.vertices_s.resize(ids.size());
   std::vector<std::uint8_t> used(ids.size());
   for (std::size_t l = 0; l < ids.size(); ++l) {
-    vertices[l] = mesh.vertices_s[ids[l]];
+    mesh.vertices_s[l] = vertices[ids[l]];
     used[l] = seed.used[ids[l]];
   }
-  mesh.vertices_s = std::move(vertices);
   seed.used = std::move(used);
-  for (auto& t : mesh.triangles) {
+  for (auto& t : triangles) {
     for (auto& v : t) v = local_of[v];
   }
+  mesh.triangles = std::move(triangles);
   if (!seed.kept_quadrics.empty()) {
     seed.quadrics.resize(live);
     for (std::size_t l = 0; l < live; ++l) seed.quadrics[l] = seed.kept_quadrics[ids[l]];
@@ -1670,34 +1675,33 @@ Status validateDecimationParams(const DecimationParams& params, const std::strin
   return {};
 }
 
-Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
+Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const DecimationParams& params) {
+  if (&input == &output) return decimate(output, params);
+  output = Mesh{};
   TA_RETURN_IF_ERROR(validateDecimationParams(params));
   // Corners pack a triangle index in 30 bits (triOf), and the fans' array
   // (at most 15 corners a triangle) takes 32-bit offsets: 2^27 triangles is
   // 1.5 GiB of indices, far past any scan.
-  if (mesh.triangles.size() >= (std::size_t{1} << 27) || mesh.vertices_s.size() >= kNone) {
+  if (input.triangles.size() >= (std::size_t{1} << 27) || input.vertices_s.size() >= kNone) {
     return Error::invalid("decimate", "too many triangles or vertices");
   }
   // One walk over the triangles checks them, finds the input points (the
   // vertices some triangle uses) and counts the votes of facesNegative.
-  const std::size_t n = mesh.vertices_s.size();
+  const std::size_t n = input.vertices_s.size();
   std::vector<std::uint8_t> used(n, 0);
   std::size_t negative = 0;
-  for (const auto& t : mesh.triangles) {
+  for (const auto& t : input.triangles) {
     for (const auto v : t) {
       if (v >= n) return Error::invalid("decimate", "a triangle refers to a missing vertex");
-      if (!mesh.vertices_s[v].allFinite()) return Error::invalid("decimate", "a vertex is not finite");
+      if (!input.vertices_s[v].allFinite()) return Error::invalid("decimate", "a vertex is not finite");
       used[v] = 1;
     }
-    negative += facesNegative(mesh, t);
+    negative += facesNegative(input, t);
   }
   DecimationReport report;
   report.bound_m = params.max_error_m - params.reserved_error_m;
-  report.triangles_before = mesh.triangles.size();
-  if (mesh.triangles.empty()) {
-    mesh.vertices_s.clear();
-    return report;
-  }
+  report.triangles_before = input.triangles.size();
+  if (input.triangles.empty()) return report;
   // The points the bound is promised for, the vertices some triangle uses,
   // come back from writeBack with a final triangle near each: a start for
   // the measurement.
@@ -1705,33 +1709,46 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
   std::vector<std::uint32_t> hints;
   {
     // Strips first, each toward the target with its seams frozen, then the
-    // whole mesh with the seams free, from where the strips left it.
+    // whole mesh with the seams free, from where the strips left it. The
+    // strip passes read the input's vertices and write triangles of their
+    // own; the last pass's mesh is the output.
     DecimatorSeed seed;
-    seed.facing_sign = 2 * negative >= mesh.triangles.size() ? -1.0 : 1.0;
+    seed.facing_sign = 2 * negative >= input.triangles.size() ? -1.0 : 1.0;
     seed.used = std::move(used);
+    std::vector<Triangle> triangles;
+    bool first = true;
     for (const auto& layout : stripPlan(n)) {
-      seed = stripPass(mesh, std::move(seed), layout.begins, layout.active, report.bound_m, params.target_ratio,
-                       params.threads);
+      seed = stripPass(input.vertices_s, first ? input.triangles : triangles, triangles, std::move(seed),
+                       layout.begins, layout.active, report.bound_m, params.target_ratio, params.threads);
+      first = false;
     }
-    liveFirst(mesh, seed);
-    Decimator decimator(mesh, report.bound_m, std::move(seed));
+    if (first) triangles = input.triangles;
+    liveFirst(input.vertices_s, std::move(triangles), seed, output);
+    Decimator decimator(output, report.bound_m, std::move(seed));
     report.vertices_before = decimator.inputCount();
     const auto target_vertices = static_cast<std::size_t>(
         std::ceil(static_cast<double>(report.vertices_before) * (1.0 - params.target_ratio) - 1e-9));
     report.stopped_by_bound = !decimator.run(target_vertices);
     decimator.writeBack(input_points, hints);
   }
-  report.vertices_after = mesh.vertices_s.size();
-  report.triangles_after = mesh.triangles.size();
+  report.vertices_after = output.vertices_s.size();
+  report.triangles_after = output.triangles.size();
   report.achieved_ratio =
       1.0 - static_cast<double>(report.vertices_after) / static_cast<double>(report.vertices_before);
-  report.measured_max_error_m = measureMaxErrorFrom(input_points, mesh, hints, params.threads);
+  report.measured_max_error_m = measureMaxErrorFrom(input_points, output, hints, params.threads);
   if (!(report.measured_max_error_m <= report.bound_m)) {
     char detail[128];
     std::snprintf(detail, sizeof detail, "measured max error %.9g m exceeds the bound %.9g m",
                   report.measured_max_error_m, report.bound_m);
     return Error::internal("decimate", detail);
   }
+  return report;
+}
+
+Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params) {
+  Mesh input = std::move(mesh);
+  auto report = decimate(input, mesh, params);
+  if (!report.ok()) mesh = std::move(input);
   return report;
 }
 

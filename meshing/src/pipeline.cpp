@@ -59,11 +59,10 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   }
   clock.lap("shadow");
 
-  out.mesh = triangulation.mesh;
   out.full_resolution = std::move(triangulation.mesh);
   DecimationParams decimation = params.decimation;
   decimation.threads = params.threads;
-  TA_ASSIGN_OR_RETURN(out.report.decimation, decimate(out.mesh, decimation));
+  TA_ASSIGN_OR_RETURN(out.report.decimation, decimate(out.full_resolution, out.mesh, decimation));
   clock.lap("decimate");
 
   out.statistics =

@@ -191,6 +191,51 @@ TEST_CASE("decimation refuses invalid parameters and names the field") {
   CHECK_FALSE(ta::decimate(broken, {}).ok());
 }
 
+namespace {
+
+bool sameMesh(const Mesh& a, const Mesh& b) { return a.vertices_s == b.vertices_s && a.triangles == b.triangles; }
+
+}  // namespace
+
+TEST_CASE("decimating into another mesh gives the in-place result and leaves the input as it was") {
+  const Mesh input = roughGround(0.005, 3);
+  Mesh in_place = input;
+  const auto expected = ta::decimate(in_place, {0.9, 0.015, 0.0});
+  REQUIRE(expected.ok());
+  Mesh output;
+  output.vertices_s.emplace_back(7, 7, 7);  // replaced, not appended to
+  const auto report = ta::decimate(input, output, {0.9, 0.015, 0.0});
+  REQUIRE(report.ok());
+  CHECK(sameMesh(output, in_place));
+  CHECK(report->vertices_after == expected->vertices_after);
+  CHECK(report->measured_max_error_m == expected->measured_max_error_m);
+  CHECK(sameMesh(input, roughGround(0.005, 3)));
+  CHECK(output.triangles.size() < input.triangles.size() / 5);
+
+  // The same object as input and output is the in-place decimate.
+  Mesh same = input;
+  REQUIRE(ta::decimate(same, same, {0.9, 0.015, 0.0}).ok());
+  CHECK(sameMesh(same, in_place));
+}
+
+TEST_CASE("a refused decimation changes neither the mesh in place nor the input, and leaves no output") {
+  const Mesh input = roughGround(0.0, 1);
+  Mesh mesh = input;
+  REQUIRE_FALSE(ta::decimate(mesh, {1.0, 0.015, 0.0}).ok());
+  CHECK(sameMesh(mesh, input));
+  Mesh broken = input;
+  broken.triangles.push_back({0, 1, static_cast<std::uint32_t>(broken.vertices_s.size())});
+  Mesh kept = broken;
+  const auto refused = ta::decimate(kept, {});
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().detail == "a triangle refers to a missing vertex");
+  CHECK(sameMesh(kept, broken));
+  Mesh output = input;
+  REQUIRE_FALSE(ta::decimate(broken, output, {}).ok());
+  CHECK(output.vertices_s.empty());
+  CHECK(output.triangles.empty());
+}
+
 TEST_CASE("reserved error tightens the bound decimation works to") {
   Mesh mesh = roughGround(0.005, 11);
   const auto report = ta::decimate(mesh, {0.95, 0.015, 0.005});

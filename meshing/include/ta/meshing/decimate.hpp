@@ -53,6 +53,12 @@ struct DecimationReport {
 // kInternal if it ever exceeds bound_m, so a returned report proves the bound.
 Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params);
 
+// decimate on a copy of `input`, written to `output`, without making the
+// copy: the way to keep the full-resolution mesh beside the decimated one.
+// `output` is replaced (empty on error); `input` is not changed (unless it
+// is `output`: then this is the in-place decimate).
+Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const DecimationParams& params);
+
 // The largest Euclidean distance from any of `points` to the nearest triangle
 // of `mesh` (same frame), exact, with an AABB tree. 0 for no points;
 // infinity for points and a mesh with no triangles.
