@@ -1237,41 +1237,40 @@ class Decimator {
 
 // Which way "facing the sensor" turns on the sphere for the whole mesh
 // (DecimatorSeed::facing_sign) is the sign most input triangles have
-// (triangulateScan winds them negative; accept either): this is one vote,
-// whether t turns negative. det(a, b, c) of the positions has the sign of det of the
-// unit directions the Decimator uses (each is a positive multiple), so the
-// vote needs no normalization; only triangles within rounding of edge-on
-// could vote differently, and a mesh of triangulateScan has all one sign.
+// (triangulateScan winds them negative; accept either): this is t's vote.
+// det(a, b, c) of the positions has the sign of det of the unit directions
+// the Decimator uses (each is a positive multiple), so the vote needs no
+// normalization; only triangles within rounding of edge-on could vote
+// differently, and a mesh of triangulateScan has all one sign.
 bool facesNegative(const Mesh& mesh, const Triangle& t) {
   const V3 a = mesh.vertices_s[t[0]].cast<double>(), b = mesh.vertices_s[t[1]].cast<double>(),
            c = mesh.vertices_s[t[2]].cast<double>();
   return a.dot(b.cross(c)) < 0;
 }
 
-// A strip pass (decimate) over the mesh of `vertices` and `triangles`,
-// whose triangles after it go to `triangles_out` (which may be `triangles`).
-// The mesh's vertices are cut into runs of
-// consecutive indices, `begins` (strip s is [begins[s], begins[s + 1])),
-// which depend on the vertex count alone, never on the thread count. Scans
-// come in raster order, so a run is a band of whole rows (all azimuths, a
-// 360-degree pan's wrap-around included): compact in memory and in angle,
-// and cut from its neighbours by one row of triangles. A triangle with all
-// three vertices in one strip belongs to that strip; the others are seam
-// triangles. Each strip is decimated by its own Decimator over a sub-mesh of
-// its triangles plus the seam triangles around it, with every vertex of a
-// seam triangle frozen. So a collapse of v onto u there (neither frozen, so
-// all the triangles of both are the strip's) reads and writes only the
-// strip's own triangles, its vertices' quadrics, the points assigned to its
+// A strip pass (decimate) over the mesh of `vertices` and `triangles`, whose
+// triangles after it go to `triangles_out` (which may be `triangles`). The
+// mesh's vertices are cut into runs of consecutive indices, `begins` (strip s
+// is [begins[s], begins[s + 1])), which depend on the vertex count alone, never
+// on the thread count. Scans come in raster order, so a run is a band of whole
+// rows (all azimuths, a 360-degree pan's wrap-around included): compact in
+// memory and in angle, and cut from its neighbours by one row of triangles. A
+// triangle with all three vertices in one strip belongs to that strip; the
+// others are seam triangles. Each strip is decimated by its own Decimator over
+// a sub-mesh of its triangles plus the seam triangles around it, with every
+// vertex of a seam triangle frozen. So a collapse of v onto u there (neither
+// frozen, so all the triangles of both are the strip's) reads and writes only
+// the strip's own triangles, its vertices' quadrics, the points assigned to its
 // triangles and the boundary records of its edges; no seam triangle and no
-// frozen vertex changes, and strips run side by side without sharing
-// anything they write. The sub-mesh also holds, as vertices without
-// triangles, the removed points its triangles and records refer to.
+// frozen vertex changes, and strips run side by side without sharing anything
+// they write. The sub-mesh also holds, as vertices without triangles, the
+// removed points its triangles and records refer to.
 //
 // Each strip keeps all its frozen vertices and (1 - target_ratio) of its
 // other input points, so the seams' share of the removals is left to the
 // next pass. `in` carries what earlier passes did (removed points with their
 // triangles, boundary records, quadrics; a first pass has none of the three
-// and computes the quadrics); the mesh and the returned seed carry it on:
+// and computes the quadrics); triangles_out and the returned seed carry it on:
 // the strips' live triangles in strip order, then the seam triangles.
 //
 // A strip with `active[s]` 0 (active empty: all run) is passed through: its
@@ -1395,7 +1394,9 @@ DecimatorSeed stripPass(const std::vector<Eigen::Vector3f>& vertices, const std:
     const auto points_from = static_cast<std::uint32_t>(ids.size());
     ids.insert(ids.end(), outside_points.begin(), outside_points.end());
     const auto rankIn = [](const std::vector<std::uint32_t>& list, std::uint32_t v) {
-      return static_cast<std::uint32_t>(std::lower_bound(list.begin(), list.end(), v) - list.begin());
+      const auto at = std::lower_bound(list.begin(), list.end(), v);
+      assert(at != list.end() && *at == v);
+      return static_cast<std::uint32_t>(at - list.begin());
     };
     const auto localOf = [&](std::uint32_t v) {
       if (inside(v)) return local_of[v - begin];
