@@ -51,6 +51,7 @@ struct DecimationReport {
 // measured_max_error_m is computed independently of the collapse bookkeeping,
 // exactly, over all input vertices (measureMaxError); the call fails with
 // kInternal if it ever exceeds bound_m, so a returned report proves the bound.
+// On any error `mesh` is left as it was.
 Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params);
 
 // decimate on a copy of `input`, written to `output`, without making the
