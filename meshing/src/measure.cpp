@@ -24,7 +24,6 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
-#include <numeric>
 #include <optional>
 #include <thread>
 #include <utility>
