@@ -34,7 +34,8 @@ add_executable(classify_bench classify_bench.cpp)
 target_link_libraries(classify_bench PRIVATE ta_storage ta_sim ta_meshing SQLite::SQLite3 ta_warnings)
 
 # triangulateScan alone: time per run at a thread count, and a fingerprint
-# of its result (the same for every thread count).
+# of its result (the same for every thread count); with --stock, CGAL's
+# Delaunay triangulation as it comes on the same sites (the host yardstick).
 add_executable(triangulate_bench triangulate_bench.cpp)
-target_link_libraries(triangulate_bench PRIVATE ta_sim ta_meshing ta_warnings)
+target_link_libraries(triangulate_bench PRIVATE ta_sim ta_meshing ta_warnings CGAL::CGAL)
 target_include_directories(triangulate_bench PRIVATE ${PROJECT_SOURCE_DIR}/meshing/src)

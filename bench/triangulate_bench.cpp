@@ -1,17 +1,28 @@
 // `triangulate_bench`: triangulateScan alone on one simulated scan, its time
 // per run at a thread count and a fingerprint of its result (equal for every
 // thread count). --parts P forces P elevation parts (1: the one-part code).
+// --stock times, instead, CGAL's Delaunay_triangulation_2 used as it comes
+// (one range insert of the scan's angle-space sites with their indices):
+// the issue quotes that piece at 0.37 s for 500k points on its machine, so
+// it is the yardstick that tells a slow host from slow code
+// (bench/mesh_ab.py --yardstick).
 //
-//   build/bench/triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--x X --y Y --yaw
-//   DEG]
+//   build/bench/triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--stock]
+//   [--x X --y Y --yaw DEG]
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <utility>
 #include <vector>
 
+#include <CGAL/Delaunay_triangulation_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+
+#include "ta/meshing/mesh.hpp"
 #include "ta/meshing/triangulate.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
@@ -31,12 +42,31 @@ std::uint64_t fingerprint(const ta::Triangulation& t) {
   return h;
 }
 
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using StockDelaunay = CGAL::Delaunay_triangulation_2<
+    Kernel, CGAL::Triangulation_data_structure_2<CGAL::Triangulation_vertex_base_with_info_2<std::uint32_t, Kernel>>>;
+
+// The finite points' (azimuth, elevation) with their indices: what a stock
+// user hands to CGAL. Built once, outside the timing.
+std::vector<std::pair<Kernel::Point_2, std::uint32_t>> stockSites(const ta::PointCloud& cloud) {
+  std::vector<std::pair<Kernel::Point_2, std::uint32_t>> sites;
+  sites.reserve(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.points_s[i];
+    if (!p.allFinite() || p.squaredNorm() == 0) continue;
+    const ta::AngularPoint a = ta::angularOf(p);
+    sites.emplace_back(Kernel::Point_2(a.azimuth_rad, a.elevation_rad), static_cast<std::uint32_t>(i));
+  }
+  return sites;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::size_t points = 31000, repeat = 5;
   unsigned threads = 1;
   std::size_t parts = 0;  // 0: as triangulateScan chooses
+  bool stock = false;
   double x = 30.0, y = 6.0, yaw = 60.0;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--one") && i + 1 < argc)
@@ -47,6 +77,8 @@ int main(int argc, char** argv) {
       repeat = std::strtoul(argv[++i], nullptr, 10);
     else if (!std::strcmp(argv[i], "--parts") && i + 1 < argc)
       parts = std::strtoul(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--stock"))
+      stock = true;
     else if (!std::strcmp(argv[i], "--x") && i + 1 < argc)
       x = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--y") && i + 1 < argc)
@@ -55,8 +87,8 @@ int main(int argc, char** argv) {
       yaw = std::atof(argv[++i]);
     else {
       std::fprintf(stderr,
-                   "usage: triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--x X "
-                   "--y Y --yaw DEG]\n");
+                   "usage: triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--stock] "
+                   "[--x X --y Y --yaw DEG]\n");
       return 2;
     }
   }
@@ -70,6 +102,21 @@ int main(int argc, char** argv) {
   auto sim = ta::sim::simulateScan(*site, request, lidar);
   if (!sim.ok()) return 1;
   std::vector<double> ms;
+  if (stock) {
+    const auto sites = stockSites(sim->scan.cloud);
+    for (std::size_t r = 0; r <= repeat; ++r) {
+      const auto t0 = std::chrono::steady_clock::now();
+      StockDelaunay dt;
+      dt.insert(sites.begin(), sites.end());
+      const auto t1 = std::chrono::steady_clock::now();
+      ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+      std::printf("stock run %zu: %.1f ms, %zu sites, %zu vertices, %zu faces\n", r, ms.back(), sites.size(),
+                  dt.number_of_vertices(), dt.number_of_faces());
+    }
+    std::sort(ms.begin(), ms.end());
+    std::printf("stock median %.1f ms\n", ms[ms.size() / 2]);
+    return 0;
+  }
   for (std::size_t r = 0; r <= repeat; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     std::size_t parts_used = 0;
