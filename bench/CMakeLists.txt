@@ -8,8 +8,12 @@ target_compile_definitions(sim_bench PRIVATE TA_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
 
 # Meshing: per-stage speed and memory, the source work's Table 1, and the VTK
 # pipeline side by side (bench/vtk_pipeline.py, Debian's python3-vtk9).
+# CGAL's stock Delaunay triangulation, the host yardstick (stock_delaunay.hpp).
+add_library(ta_bench_stock STATIC stock_delaunay.cpp)
+target_link_libraries(ta_bench_stock PUBLIC ta_meshing PRIVATE ta_warnings CGAL::CGAL)
+
 add_executable(mesh_bench mesh_bench.cpp)
-target_link_libraries(mesh_bench PRIVATE ta_sim ta_meshing ta_warnings)
+target_link_libraries(mesh_bench PRIVATE ta_sim ta_meshing ta_bench_stock ta_warnings)
 # Where vtk_pipeline.py is, as an absolute path: __FILE__ may be relative
 # (ccache's base_dir rewrites the paths it compiles), and the bench may run
 # from any directory.
@@ -37,5 +41,5 @@ target_link_libraries(classify_bench PRIVATE ta_storage ta_sim ta_meshing SQLite
 # of its result (the same for every thread count); with --stock, CGAL's
 # Delaunay triangulation as it comes on the same sites (the host yardstick).
 add_executable(triangulate_bench triangulate_bench.cpp)
-target_link_libraries(triangulate_bench PRIVATE ta_sim ta_meshing ta_warnings CGAL::CGAL)
+target_link_libraries(triangulate_bench PRIVATE ta_sim ta_meshing ta_bench_stock ta_warnings)
 target_include_directories(triangulate_bench PRIVATE ${PROJECT_SOURCE_DIR}/meshing/src)

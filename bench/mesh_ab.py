@@ -12,11 +12,12 @@ the peak bytes per point and the mesh fingerprint. A binary that does not
 know --repeat (built before it existed) is run without it and its cold rows
 stand for warm ones.
 
-With --yardstick TRIANGULATE_BENCH, each round also times CGAL's stock
-Delaunay triangulation on the same scan (`triangulate_bench --stock`) and
-each binary's total is given as a multiple of it, and scaled to the
-issue's machine, where that stock piece took 0.37 s at 500k points: a slow
-host slows both alike, so the multiple is what to compare across sessions.
+With --yardstick, each binary also times CGAL's stock Delaunay
+triangulation of the same sites right after each of its runs
+(`mesh_bench --yardstick`), and its warm totals are given as a median
+multiple of that, and scaled to the issue's machine, where that stock piece
+took 0.37 s at 500k points: a pair run seconds apart sees the same host, so
+the multiple is what to compare across sessions and hosts.
 """
 import argparse
 import statistics
@@ -26,31 +27,26 @@ COLUMNS = ("triangulate", "shadow", "decimate", "statistics", "total", "peak B/p
 ISSUE_STOCK_500K_S = 0.37  # CGAL Delaunay at 500k points on the issue's machine
 
 
-def run(binary, points, threads, repeat):
+def run(binary, points, threads, repeat, yardstick):
     base = [binary, "--one", str(points), "--threads", str(threads)]
-    out = subprocess.run(base + ["--repeat", str(repeat)], capture_output=True, text=True)
-    if out.returncode == 2:  # usage: no --repeat in this build
-        out = subprocess.run(base, capture_output=True, text=True)
-    cold, warm, fingerprint = [], [], None
+    out = None
+    for extra in ([["--repeat", str(repeat), "--yardstick"]] if yardstick else []) + [["--repeat", str(repeat)], []]:
+        out = subprocess.run(base + extra, capture_output=True, text=True)
+        if out.returncode != 2:  # 2: usage, an option this build does not know
+            break
+    cold, warm, multiples, fingerprint = [], [], [], None
     for line in out.stdout.splitlines():
         if line.startswith("| one ") or line.startswith("| again "):
             cells = [c.strip() for c in line.split("|")[1:-1]]
             row = [float(cells[i]) for i in (2, 3, 4, 5, 6, 9)]
             (cold if cells[0] == "one" else warm).append(row)
+        elif line.startswith("stock_delaunay_ms ") and warm:  # the pair of a warm run
+            multiples.append(float(line.split()[3]))
         elif "fingerprint" in line:
             fingerprint = line.split()[-1]
     if not cold:
         raise SystemExit(f"{binary}: no stage row in its output:\n{out.stdout}{out.stderr}")
-    return cold, warm, fingerprint
-
-
-def stock(binary, points, repeat):
-    out = subprocess.run([binary, "--one", str(points), "--stock", "--repeat", str(repeat)],
-                         capture_output=True, text=True)
-    runs = [float(line.split()[3]) for line in out.stdout.splitlines() if line.startswith("stock run ")]
-    if out.returncode != 0 or not runs:
-        raise SystemExit(f"{binary}: no stock run in its output:\n{out.stdout}{out.stderr}")
-    return runs[1:] or runs  # the first run is cold, as the binaries' are
+    return cold, warm, multiples, fingerprint
 
 
 def main():
@@ -59,20 +55,19 @@ def main():
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--yardstick", metavar="TRIANGULATE_BENCH")
+    parser.add_argument("--yardstick", action="store_true")
     parser.add_argument("binaries", nargs="+")
     args = parser.parse_args()
     cold = {b: [] for b in args.binaries}
     warm = {b: [] for b in args.binaries}
+    multiples = {b: [] for b in args.binaries}
     prints = {}
-    yard = []
     for _ in range(args.rounds):
-        if args.yardstick:
-            yard += stock(args.yardstick, args.points, args.repeat)
         for b in args.binaries:
-            c, w, fp = run(b, args.points, args.threads, args.repeat)
+            c, w, m, fp = run(b, args.points, args.threads, args.repeat, args.yardstick)
             cold[b] += c
             warm[b] += w
+            multiples[b] += m
             prints[b] = fp
     for b in args.binaries:
         rows = warm[b] or cold[b]
@@ -84,14 +79,12 @@ def main():
               f"(triangulate / shadow / decimate / statistics / total) {stages}, total {min(totals):.1f}-"
               f"{max(totals):.1f} over {len(rows)} runs; first run {first:.1f}; peak {med[5]:.0f} B/pt; "
               f"fingerprint {prints[b]}")
-        if yard:
-            ratio = med[4] / statistics.median(yard)
-            scaled = f"; at the issue's {ISSUE_STOCK_500K_S} s, {ratio * ISSUE_STOCK_500K_S:.2f} s" \
+        if multiples[b]:
+            m = statistics.median(multiples[b])
+            scaled = f"; at the issue's {ISSUE_STOCK_500K_S} s, {m * ISSUE_STOCK_500K_S:.2f} s" \
                 if args.points == 500000 else ""
-            print(f"  total = {ratio:.2f} x stock CGAL Delaunay of the same sites{scaled}")
-    if yard:
-        print(f"stock CGAL Delaunay: warm median {statistics.median(yard):.1f} ms, "
-              f"{min(yard):.1f}-{max(yard):.1f} over {len(yard)} runs")
+            print(f"  warm total = median {m:.2f} x the stock CGAL Delaunay run after it "
+                  f"({min(multiples[b]):.2f}-{max(multiples[b]):.2f} over {len(multiples[b])}){scaled}")
 
 
 if __name__ == "__main__":

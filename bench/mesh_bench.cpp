@@ -4,7 +4,7 @@
 // (bench/vtk_pipeline.py) on the same scans, both measured the same way.
 //
 //   build/bench/mesh_bench [--quick] [--no-vtk] [--scans N]
-//   build/bench/mesh_bench --one N [--threads T] [--repeat R] [--dump FILE] [--vtk]
+//   build/bench/mesh_bench --one N [--threads T] [--repeat R] [--dump FILE] [--vtk] [--yardstick]
 //
 // --one N simulates one scan of about N points, meshes it once in this
 // process and prints its stage row, the peak resident growth and its mesh's
@@ -15,6 +15,11 @@
 // so two builds' outputs can be compared byte for byte. --vtk runs the VTK
 // pipeline on the same scan at target 90 % and prints the side-by-side (the
 // full run does this for a 500k-point scan after the campaign's).
+// --yardstick times CGAL's stock Delaunay triangulation of the same sites
+// right after each run (stock_delaunay.hpp) and prints each run's total as
+// a multiple of it: a pair run seconds apart sees the same host, so the
+// median multiple holds still where the times do not, and scaled by the
+// issue's 0.37 s at 500k points it says what the run would take there.
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -27,10 +32,12 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "stock_delaunay.hpp"
 #include "ta/meshing/decimation_table.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/meshing/point_io.hpp"
@@ -51,7 +58,11 @@ struct Options {
   unsigned threads = 1;  // --threads T: MeshingParams::threads for --one
   bool one_vtk = false;  // --vtk with --one: the VTK side-by-side on that scan
   std::size_t repeat = 0;  // --repeat R with --one: R more runs
+  bool yardstick = false;  // --yardstick with --one: the stock Delaunay after each run
 };
+
+// CGAL's stock Delaunay of 500k points on the issue's machine, seconds.
+constexpr double kIssueStock500kSeconds = 0.37;
 
 const ta::sim::Site& site() {
   static const ta::sim::Site s = [] {
@@ -302,10 +313,11 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) opt.threads = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
     else if (!std::strcmp(argv[i], "--vtk")) opt.one_vtk = true;
     else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) opt.repeat = std::strtoul(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--yardstick")) opt.yardstick = true;
     else {
       std::fprintf(stderr,
                    "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--threads T] [--repeat R] [--dump FILE] "
-                   "[--vtk]\n");
+                   "[--vtk] [--yardstick]\n");
       return 2;
     }
   }
@@ -324,6 +336,18 @@ int main(int argc, char** argv) {
                 "mm | peak bytes/point |\n|---|---|---|---|---|---|---|---|---|---|\n");
     const double per_point = static_cast<double>(after - before) * 1024.0 / static_cast<double>(scan.cloud.size());
     printStageRow("one", scan, *meshed, per_point);
+    // Built after the first run, so its sites are not in that run's peak.
+    std::unique_ptr<ta::bench::StockDelaunay> stock;
+    std::vector<double> multiples;  // of the warm runs
+    const auto yardstick = [&](const ta::MeshedScan& m, bool warm) {
+      if (!opt.yardstick) return;
+      if (!stock) stock = std::make_unique<ta::bench::StockDelaunay>(scan.cloud);
+      const double stock_ms = stock->time().ms;
+      const double multiple = 1e3 * m.report.total_seconds / stock_ms;
+      if (warm) multiples.push_back(multiple);
+      std::printf("stock_delaunay_ms %.1f total_over_stock %.3f\n", stock_ms, multiple);
+    };
+    yardstick(*meshed, false);
     for (std::size_t r = 0; r < opt.repeat; ++r) {
       auto again = ta::meshScan(scan, params);
       if (!again.ok()) {
@@ -331,6 +355,15 @@ int main(int argc, char** argv) {
         return 1;
       }
       printStageRow("again", scan, *again, per_point);
+      yardstick(*again, true);
+    }
+    if (!multiples.empty()) {
+      const double m = median(multiples);
+      std::printf("yardstick: the warm runs' total is a median %.2f x the stock Delaunay of the same sites", m);
+      if (scan.cloud.size() >= 450'000 && scan.cloud.size() <= 550'000) {
+        std::printf("; at the issue's %.2f s for it, %.2f s", kIssueStock500kSeconds, m * kIssueStock500kSeconds);
+      }
+      std::printf("\n");
     }
     std::printf("max RSS %ld KiB before meshScan, %ld KiB after; mesh %zu vertices, %zu triangles, fingerprint %016llx\n",
                 before, after, meshed->mesh.vertices_s.size(), meshed->mesh.triangles.size(),

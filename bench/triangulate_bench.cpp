@@ -1,11 +1,8 @@
 // `triangulate_bench`: triangulateScan alone on one simulated scan, its time
 // per run at a thread count and a fingerprint of its result (equal for every
 // thread count). --parts P forces P elevation parts (1: the one-part code).
-// --stock times, instead, CGAL's Delaunay_triangulation_2 used as it comes
-// (one range insert of the scan's angle-space sites with their indices):
-// the issue quotes that piece at 0.37 s for 500k points on its machine, so
-// it is the yardstick that tells a slow host from slow code
-// (bench/mesh_ab.py --yardstick).
+// --stock times, instead, CGAL's Delaunay triangulation as it comes on the
+// same sites (stock_delaunay.hpp).
 //
 //   build/bench/triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--stock]
 //   [--x X --y Y --yaw DEG]
@@ -15,14 +12,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <utility>
 #include <vector>
 
-#include <CGAL/Delaunay_triangulation_2.h>
-#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <CGAL/Triangulation_vertex_base_with_info_2.h>
-
-#include "ta/meshing/mesh.hpp"
+#include "stock_delaunay.hpp"
 #include "ta/meshing/triangulate.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
@@ -40,24 +32,6 @@ std::uint64_t fingerprint(const ta::Triangulation& t) {
   mix(t.mesh.triangles.data(), t.mesh.triangles.size() * sizeof(t.mesh.triangles[0]));
   mix(t.source_index.data(), t.source_index.size() * sizeof(t.source_index[0]));
   return h;
-}
-
-using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
-using StockDelaunay = CGAL::Delaunay_triangulation_2<
-    Kernel, CGAL::Triangulation_data_structure_2<CGAL::Triangulation_vertex_base_with_info_2<std::uint32_t, Kernel>>>;
-
-// The finite points' (azimuth, elevation) with their indices: what a stock
-// user hands to CGAL. Built once, outside the timing.
-std::vector<std::pair<Kernel::Point_2, std::uint32_t>> stockSites(const ta::PointCloud& cloud) {
-  std::vector<std::pair<Kernel::Point_2, std::uint32_t>> sites;
-  sites.reserve(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const Eigen::Vector3f& p = cloud.points_s[i];
-    if (!p.allFinite() || p.squaredNorm() == 0) continue;
-    const ta::AngularPoint a = ta::angularOf(p);
-    sites.emplace_back(Kernel::Point_2(a.azimuth_rad, a.elevation_rad), static_cast<std::uint32_t>(i));
-  }
-  return sites;
 }
 
 }  // namespace
@@ -103,15 +77,12 @@ int main(int argc, char** argv) {
   if (!sim.ok()) return 1;
   std::vector<double> ms;
   if (stock) {
-    const auto sites = stockSites(sim->scan.cloud);
+    const ta::bench::StockDelaunay dt(sim->scan.cloud);
     for (std::size_t r = 0; r <= repeat; ++r) {
-      const auto t0 = std::chrono::steady_clock::now();
-      StockDelaunay dt;
-      dt.insert(sites.begin(), sites.end());
-      const auto t1 = std::chrono::steady_clock::now();
-      ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-      std::printf("stock run %zu: %.1f ms, %zu sites, %zu vertices, %zu faces\n", r, ms.back(), sites.size(),
-                  dt.number_of_vertices(), dt.number_of_faces());
+      const auto run = dt.time();
+      ms.push_back(run.ms);
+      std::printf("stock run %zu: %.1f ms, %zu sites, %zu vertices, %zu faces\n", r, run.ms, run.sites, run.vertices,
+                  run.faces);
     }
     std::sort(ms.begin(), ms.end());
     std::printf("stock median %.1f ms\n", ms[ms.size() / 2]);
