@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "ta/meshing/point_io.hpp"
-#include "text_scan.hpp"
+#include "ta/meshing/text_scan.hpp"
 
 namespace ta {
 namespace {

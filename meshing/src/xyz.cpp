@@ -20,7 +20,7 @@
 #include <Eigen/Geometry>
 
 #include "ta/meshing/point_io.hpp"
-#include "text_scan.hpp"
+#include "ta/meshing/text_scan.hpp"
 
 namespace ta {
 namespace {

@@ -17,6 +17,7 @@
 #include <limits>
 #include <system_error>
 
+#include "ta/meshing/text_scan.hpp"
 #include "ta/storage/dem.hpp"
 
 namespace ta::storage {
@@ -29,74 +30,18 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr double kFloatOverflow = 0x1.ffffffp127;
 
 // ---- text helpers --------------------------------------------------------
+// The line cursor, tokenizer, quoting and shortest number text are meshing's
+// (ta/meshing/text_scan.hpp), shared with its point readers.
 
-// Walks text line by line; a trailing "\r" is dropped; a last line without
-// "\n" counts.
-class LineCursor {
- public:
-  LineCursor(std::string_view text, std::size_t offset) : text_(text), pos_(offset) {}
+using text::appendShortest;
+using text::LineCursor;
+using text::showText;
 
-  bool next(std::string_view& line) {
-    if (pos_ >= text_.size()) return false;
-    const std::size_t nl = text_.find('\n', pos_);
-    const std::size_t end = nl == std::string_view::npos ? text_.size() : nl;
-    line = text_.substr(pos_, end - pos_);
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    pos_ = nl == std::string_view::npos ? text_.size() : nl + 1;
-    ++line_no_;
-    return true;
-  }
-  std::size_t lineNo() const { return line_no_; }  // 1-based number of the last line returned
-  std::size_t offset() const { return pos_; }      // byte offset of the next line
-
- private:
-  std::string_view text_;
-  std::size_t pos_;
-  std::size_t line_no_ = 0;
-};
-
-bool isSpace(char c) {
-  return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v';
-}
 bool isAlpha(char c) {
   return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
 }
 
-std::string_view nextToken(std::string_view& rest) {
-  std::size_t i = 0;
-  while (i < rest.size() && isSpace(rest[i])) ++i;
-  std::size_t j = i;
-  while (j < rest.size() && !isSpace(rest[j])) ++j;
-  const std::string_view token = rest.substr(i, j - i);
-  rest.remove_prefix(j);
-  return token;
-}
-
-// Quotes input for an error message, short and printable even for binary.
-std::string showText(std::string_view s) {
-  constexpr std::size_t kMax = 40;
-  std::string out = "'";
-  for (std::size_t i = 0; i < s.size() && i < kMax; ++i) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    out += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
-  }
-  if (s.size() > kMax) out += "...";
-  return out + "'";
-}
-
-void appendShortest(std::string& out, double v) {
-  char buf[40];
-  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
-  (void)ec;  // 40 bytes hold any double's shortest form
-  out.append(buf, static_cast<std::size_t>(ptr - buf));
-}
-
-void appendShortest(std::string& out, float v) {
-  char buf[32];
-  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
-  (void)ec;  // 32 bytes hold any float's shortest form
-  out.append(buf, static_cast<std::size_t>(ptr - buf));
-}
+std::string_view nextToken(std::string_view& rest) { return text::nextToken(rest, text::isSpace); }
 
 // A double in messages, in the same shortest form the writer uses.
 std::string formatG(double v) {
@@ -124,27 +69,8 @@ RealParse parseReal(std::string_view token, double& out) {
   return RealParse::kOk;
 }
 
-enum class CountParse { kOk, kNotANumber, kNegative, kTooLarge };
-
-// A whole non-negative decimal integer.
-CountParse parseCount(std::string_view token, std::uint64_t& out) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  if (token.empty()) return CountParse::kNotANumber;
-  if (token.front() == '-') {
-    std::uint64_t magnitude = 0;
-    const char* last = token.data() + token.size();
-    const auto [ptr, ec] = std::from_chars(token.data() + 1, last, magnitude);
-    const bool numeric = token.size() > 1 && ptr == last &&
-                         (ec == std::errc() || ec == std::errc::result_out_of_range);
-    return numeric ? CountParse::kNegative : CountParse::kNotANumber;
-  }
-  const char* last = token.data() + token.size();
-  const auto [ptr, ec] = std::from_chars(token.data(), last, out);
-  if (ptr != last) return CountParse::kNotANumber;
-  if (ec == std::errc::result_out_of_range) return CountParse::kTooLarge;
-  if (ec != std::errc()) return CountParse::kNotANumber;
-  return CountParse::kOk;
-}
+using text::CountParse;
+using text::parseCount;
 
 // double -> float32 rounded to nearest, without the undefined behaviour of
 // an out-of-range cast: magnitudes that round past FLT_MAX become +-inf.

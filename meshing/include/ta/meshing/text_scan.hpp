@@ -1,8 +1,9 @@
 #pragma once
-// Private helpers shared by the text readers (PLY header and ascii body, XYZ,
-// CSA .gt): a line cursor that counts lines and drops "\r", a tokenizer
-// without allocation, and number parsing on std::from_chars that accepts
-// "+1", "nan" and "inf" and never reads past the token.
+// Helpers shared by the text readers and writers (meshing's PLY header and
+// ascii body, XYZ, CSA .gt; storage's ESRI ASCII DEM): a line cursor that
+// counts lines and drops "\r", a tokenizer without allocation, number
+// parsing on std::from_chars that accepts "+1", "nan" and "inf" and never
+// reads past the token, and shortest round-trip number text.
 
 #include <charconv>
 #include <cmath>
@@ -136,6 +137,12 @@ inline void appendShortest(std::string& out, float value) {
   char buf[32];
   const auto [ptr, ec] = std::to_chars(buf, buf + sizeof(buf), value);
   (void)ec;  // 32 bytes always hold a float
+  out.append(buf, static_cast<std::size_t>(ptr - buf));
+}
+inline void appendShortest(std::string& out, double value) {
+  char buf[40];
+  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof(buf), value);
+  (void)ec;  // 40 bytes always hold a double
   out.append(buf, static_cast<std::size_t>(ptr - buf));
 }
 
