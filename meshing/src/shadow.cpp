@@ -25,6 +25,34 @@ double angleOfChord(double chord) {
   return 2.0 * std::asin(std::min(1.0, 0.5 * chord));
 }
 
+// compactVertices(mesh), in linear time: the vertices a triangle uses, in
+// their input order, are numbered by a prefix count over a used flag instead
+// of a sort of the first-use order. The same triangles, vertices and
+// returned old indices as compactVertices (which sorts its first-use list
+// into exactly this order).
+std::vector<std::uint32_t> compactUsedVertices(Mesh& mesh) {
+  const std::size_t n = mesh.vertices_s.size();
+  constexpr std::uint32_t kUnused = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t> new_index(n, kUnused);
+  for (const Triangle& t : mesh.triangles) {
+    for (const std::uint32_t v : t) new_index[v] = 0;
+  }
+  std::vector<std::uint32_t> old_index;
+  old_index.reserve(static_cast<std::size_t>(std::count(new_index.begin(), new_index.end(), 0u)));
+  for (std::size_t v = 0; v < n; ++v) {
+    if (new_index[v] == kUnused) continue;
+    new_index[v] = static_cast<std::uint32_t>(old_index.size());
+    old_index.push_back(static_cast<std::uint32_t>(v));
+  }
+  for (Triangle& t : mesh.triangles) {
+    for (std::uint32_t& v : t) v = new_index[v];
+  }
+  std::vector<Eigen::Vector3f> kept(old_index.size());
+  for (std::size_t i = 0; i < old_index.size(); ++i) kept[i] = mesh.vertices_s[old_index[i]];
+  mesh.vertices_s = std::move(kept);
+  return old_index;
+}
+
 }  // namespace
 
 Status validateShadowParams(const ShadowParams& params, const std::string& where) {
@@ -147,7 +175,7 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
   mesh.triangles.resize(kept);
   report.triangles_after = kept;
 
-  std::vector<std::uint32_t> old_index = compactVertices(mesh);
+  std::vector<std::uint32_t> old_index = compactUsedVertices(mesh);
   report.vertices_dropped = n - old_index.size();
   if (kept_index) *kept_index = std::move(old_index);
   return report;
