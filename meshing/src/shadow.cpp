@@ -88,27 +88,70 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
     }
   });
 
+  // One pass over the triangles does all that needs no spacing: each
+  // triangle's angular size and its range-jump and incidence verdicts, and
+  // the nearest-edge minima for the spacing from the same three chords.
+  // The size verdict waits for the spacing, in the final pass; until then a
+  // kept triangle's entry holds its angular size and a removed one's a
+  // negative mark (sizes are >= 0 or NaN, which no filter removes).
+  constexpr double kRangeJumpMark = -1.0, kIncidenceMark = -2.0;
+  const double cos_max_incidence = std::cos(params.max_incidence_deg * std::numbers::pi / 180.0);
+  std::vector<double> theta_or_mark(triangle_count);
+
   // The typical angular spacing: the median over vertices of the shortest
   // incident edge. A Delaunay mesh holds every vertex's nearest neighbour,
   // so this is the nearest-neighbour distance without a search structure.
   // One array per thread, merged by min: exact, so any split gives the same.
+  // Each vertex takes its two edges' chords in the order the edges come
+  // (ab, bc, ca), and std::min(kept, new) ignores a NaN chord whatever the
+  // order, so the minima are those of updating per edge.
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const std::size_t parts = std::min<std::size_t>(threads, std::max<std::size_t>(1, triangle_count / kChunk));
   std::vector<LargeVector<double>> nearest(parts);
-  forEachChunk(triangle_count, std::max<std::size_t>(1, (triangle_count + parts - 1) / parts), threads,
-               [&](std::size_t part, std::size_t begin, std::size_t end) {
-                 LargeVector<double>& nearest2 = nearest[part];
-                 nearest2.assign(n, kInf);
-                 for (std::size_t k = begin; k < end; ++k) {
-                   const Triangle& t = mesh.triangles[k];
-                   for (int e = 0; e < 3; ++e) {
-                     const std::uint32_t a = t[e], b = t[(e + 1) % 3];
-                     const double d2 = (dir[a] - dir[b]).squaredNorm();
-                     nearest2[a] = std::min(nearest2[a], d2);
-                     nearest2[b] = std::min(nearest2[b], d2);
-                   }
-                 }
-               });
+  forEachChunk(
+      triangle_count, std::max<std::size_t>(1, (triangle_count + parts - 1) / parts), threads,
+      [&](std::size_t part, std::size_t begin, std::size_t end) {
+        LargeVector<double>& nearest2 = nearest[part];
+        nearest2.assign(n, kInf);
+        for (std::size_t k = begin; k < end; ++k) {
+          const Triangle& t = mesh.triangles[k];
+          const std::uint32_t a = t[0], b = t[1], c = t[2];
+          // Copies, read before the stores below (which could alias them).
+          const Eigen::Vector3d dir_a = dir[a], dir_b = dir[b], dir_c = dir[c];
+          const double range_a = range[a], range_b = range[b], range_c = range[c];
+          const double ab2 = (dir_a - dir_b).squaredNorm();
+          const double bc2 = (dir_b - dir_c).squaredNorm();
+          const double ca2 = (dir_c - dir_a).squaredNorm();
+          nearest2[a] = std::min(std::min(nearest2[a], ab2), ca2);
+          nearest2[b] = std::min(std::min(nearest2[b], ab2), bc2);
+          nearest2[c] = std::min(std::min(nearest2[c], bc2), ca2);
+
+          const double theta = angleOfChord(std::sqrt(std::max({ab2, bc2, ca2})));
+          const double r_min = std::min({range_a, range_b, range_c});
+          const double r_max = std::max({range_a, range_b, range_c});
+          // Written without a division so a zero-size triangle (theta = 0)
+          // with any range spread counts as a jump.
+          if (r_max - r_min > params.max_range_jump * r_min * theta) {
+            theta_or_mark[k] = kRangeJumpMark;
+            continue;
+          }
+          const Eigen::Vector3d pa = mesh.vertices_s[a].cast<double>();
+          const Eigen::Vector3d pb = mesh.vertices_s[b].cast<double>();
+          const Eigen::Vector3d pc = mesh.vertices_s[c].cast<double>();
+          const Eigen::Vector3d normal = (pb - pa).cross(pc - pa);
+          const Eigen::Vector3d centroid = (pa + pb + pc) / 3.0;
+          const double scale = normal.norm() * centroid.norm();
+          // A degenerate triangle has no normal: it is seen edge-on by
+          // definition.
+          if (!(scale > 0) || std::abs(normal.dot(centroid)) < cos_max_incidence * scale) {
+            theta_or_mark[k] = kIncidenceMark;
+            continue;
+          }
+          theta_or_mark[k] = theta;
+        }
+      });
+  LargeVector<Eigen::Vector3d>().swap(dir);
+  LargeVector<double>().swap(range);
   LargeVector<double> nearest2 = parts > 0 ? std::move(nearest[0]) : LargeVector<double>();
   for (std::size_t part = 1; part < nearest.size(); ++part) {
     for (std::size_t v = 0; v < n; ++v) nearest2[v] = std::min(nearest2[v], nearest[part][v]);
@@ -122,56 +165,26 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
   }
   LargeVector<double>().swap(nearest2);
 
-  const double cos_max_incidence = std::cos(params.max_incidence_deg * std::numbers::pi / 180.0);
   // Zero spacing (all edges degenerate) would remove everything; then the
   // size filter has nothing to measure against and stays off.
   const double max_edge_rad =
       report.angular_spacing_rad > 0 ? params.max_edge_factor * report.angular_spacing_rad : kInf;
 
-  // Each triangle's verdict on its own, then the kept ones in order.
-  enum Verdict : std::uint8_t { kKeep, kRangeJump, kIncidence, kSize };
-  std::vector<std::uint8_t> verdict(triangle_count);
-  forEachChunk(triangle_count, kChunk, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-    for (std::size_t k = begin; k < end; ++k) {
-      const Triangle& t = mesh.triangles[k];
-      const std::uint32_t a = t[0], b = t[1], c = t[2];
-      const double longest2 = std::max(
-          {(dir[a] - dir[b]).squaredNorm(), (dir[b] - dir[c]).squaredNorm(), (dir[c] - dir[a]).squaredNorm()});
-      const double theta = angleOfChord(std::sqrt(longest2));
-      const double r_min = std::min({range[a], range[b], range[c]});
-      const double r_max = std::max({range[a], range[b], range[c]});
-      // Written without a division so a zero-size triangle (theta = 0) with
-      // any range spread counts as a jump.
-      if (r_max - r_min > params.max_range_jump * r_min * theta) {
-        verdict[k] = kRangeJump;
-        continue;
-      }
-      const Eigen::Vector3d pa = mesh.vertices_s[a].cast<double>();
-      const Eigen::Vector3d pb = mesh.vertices_s[b].cast<double>();
-      const Eigen::Vector3d pc = mesh.vertices_s[c].cast<double>();
-      const Eigen::Vector3d normal = (pb - pa).cross(pc - pa);
-      const Eigen::Vector3d centroid = (pa + pb + pc) / 3.0;
-      const double scale = normal.norm() * centroid.norm();
-      // A degenerate triangle has no normal: it is seen edge-on by definition.
-      if (!(scale > 0) || std::abs(normal.dot(centroid)) < cos_max_incidence * scale) {
-        verdict[k] = kIncidence;
-        continue;
-      }
-      verdict[k] = theta > max_edge_rad ? kSize : kKeep;
-    }
-  });
-  LargeVector<Eigen::Vector3d>().swap(dir);
-  LargeVector<double>().swap(range);
-
+  // The kept triangles in order.
   std::size_t kept = 0;
   for (std::size_t k = 0; k < triangle_count; ++k) {
-    switch (verdict[k]) {
-      case kRangeJump: ++report.removed_range_jump; break;
-      case kIncidence: ++report.removed_incidence; break;
-      case kSize: ++report.removed_size; break;
-      default: mesh.triangles[kept++] = mesh.triangles[k];
+    const double theta = theta_or_mark[k];
+    if (theta == kRangeJumpMark) {
+      ++report.removed_range_jump;
+    } else if (theta == kIncidenceMark) {
+      ++report.removed_incidence;
+    } else if (theta > max_edge_rad) {
+      ++report.removed_size;
+    } else {
+      mesh.triangles[kept++] = mesh.triangles[k];
     }
   }
+  std::vector<double>().swap(theta_or_mark);
   mesh.triangles.resize(kept);
   report.triangles_after = kept;
 
