@@ -113,38 +113,97 @@ Eigen::Vector3d vertexAt(const Mesh& mesh, std::uint32_t i) {
   return mesh.vertices_s[i].cast<double>();
 }
 
-// Counts triangles into slope bins from the cosine of their slope, against
-// the cosines of the bin edges: no acos per triangle (the full-resolution
-// mesh needs none otherwise), and both histograms bin alike.
-class SlopeBinner {
+// The slope bins as cosines: bin(c) for the cosine c of a slope is the
+// number of bin edges at or below the slope, counted against the cosines of
+// the edges (no acos per triangle; the full-resolution mesh needs none
+// otherwise). Edge k (k = 1 .. bins - 1) starts bin k; the slack moves it
+// down so a slope within rounding of the edge lands above it.
+//
+// A table over c narrows the count to the edges near c, with the same
+// comparisons (c <= cos_edge) and hence the same bins as counting every
+// edge: cell j of kCells holds the c with j <= c * kCells < j + 1 (exact:
+// kCells is a power of two, so c * kCells is not rounded), and with the
+// cosines non-increasing in k (checked; the plain count otherwise),
+//  - every edge k < first_[j] = #{k : cos_edge_k >= (j + 1) / kCells} has
+//    cos_edge_k > c, so it counts, and
+//  - every edge k >= last_[j] = #{k : cos_edge_k >= j / kCells} has
+//    cos_edge_k < j / kCells <= c, so it does not;
+// the edges between them are compared one by one as before, and the count
+// of those is the first that fails (the passing ones form a prefix).
+class SlopeBins {
  public:
-  explicit SlopeBinner(double bin_deg) {
-    histogram_.bin_deg = bin_deg;
-    const std::size_t bins = binCount(bin_deg);
-    histogram_.counts.assign(bins, 0);
-    histogram_.area_fraction.assign(bins, 0.0);
-    bin_area_m2_.assign(bins, 0.0);
-    // Edge k (k = 1 .. bins - 1) starts bin k; the slack moves it down so a
-    // slope within rounding of the edge lands above it. Decreasing in k.
-    for (std::size_t k = 1; k < bins; ++k) {
+  explicit SlopeBins(double bin_deg) : bin_deg_(bin_deg), bins_(binCount(bin_deg)) {
+    for (std::size_t k = 1; k < bins_; ++k) {
       cos_edge_.push_back(std::cos((static_cast<double>(k) * bin_deg - kBinEdgeSlackDeg) * std::numbers::pi / 180));
+    }
+    non_increasing_ = std::is_sorted(cos_edge_.rbegin(), cos_edge_.rend());
+    if (!non_increasing_) return;
+    first_.resize(kCells + 1);
+    last_.resize(kCells + 1);
+    const auto atOrAbove = [&](double x) {
+      return static_cast<std::uint32_t>(
+          std::partition_point(cos_edge_.begin(), cos_edge_.end(), [x](double edge) { return edge >= x; }) -
+          cos_edge_.begin());
+    };
+    for (std::size_t j = 0; j <= kCells; ++j) {
+      first_[j] = atOrAbove(static_cast<double>(j + 1) / kCells);
+      last_[j] = atOrAbove(static_cast<double>(j) / kCells);
     }
   }
 
-  void add(const TriangleGeometry& g) {
-    // Bin = the number of edges at or below the slope. A slope of exactly
-    // 90 deg passes every edge and lands in the last bin, not past it. For
-    // the usual few bins a count without branches beats a binary search,
-    // whose every step is a coin toss for the branch predictor.
-    const double c = g.cos_slope;
-    std::size_t bin = 0;
-    if (cos_edge_.size() <= kLinearEdges) {
-      for (const double edge : cos_edge_) bin += c <= edge;
-    } else {
-      const auto past =
-          std::partition_point(cos_edge_.begin(), cos_edge_.end(), [c](double edge) { return c <= edge; });
-      bin = static_cast<std::size_t>(past - cos_edge_.begin());
+  double binDeg() const { return bin_deg_; }
+  std::size_t bins() const { return bins_; }
+
+  std::size_t binOf(double c) const {
+    if (non_increasing_ && c >= 0 && c <= 1) {
+      const std::size_t cell = static_cast<std::size_t>(c * kCells);
+      std::size_t bin = first_[cell];
+      const std::size_t last = last_[cell];
+      if (last - bin > kLinearEdges) {
+        return static_cast<std::size_t>(std::partition_point(cos_edge_.begin() + static_cast<std::ptrdiff_t>(bin),
+                                                             cos_edge_.begin() + static_cast<std::ptrdiff_t>(last),
+                                                             [c](double edge) { return c <= edge; }) -
+                                        cos_edge_.begin());
+      }
+      while (bin < last && c <= cos_edge_[bin]) ++bin;
+      return bin;
     }
+    // Without the table (c outside [0, 1], i.e. NaN, or cosines out of
+    // order), as before it. A slope of exactly 90 deg passes every edge and
+    // lands in the last bin, not past it.
+    if (cos_edge_.size() > kLinearEdgesUntabled) {
+      return static_cast<std::size_t>(
+          std::partition_point(cos_edge_.begin(), cos_edge_.end(), [c](double edge) { return c <= edge; }) -
+          cos_edge_.begin());
+    }
+    std::size_t bin = 0;
+    for (const double edge : cos_edge_) bin += c <= edge;
+    return bin;
+  }
+
+ private:
+  static constexpr std::size_t kCells = 4096;
+  static constexpr std::size_t kLinearEdges = 8;
+  static constexpr std::size_t kLinearEdgesUntabled = 32;
+  double bin_deg_;
+  std::size_t bins_;
+  std::vector<double> cos_edge_;
+  bool non_increasing_ = false;
+  std::vector<std::uint32_t> first_, last_;
+};
+
+// Counts triangles into the slope bins, with their areas.
+class SlopeBinner {
+ public:
+  explicit SlopeBinner(const SlopeBins& bins) : bins_(&bins) {
+    histogram_.bin_deg = bins.binDeg();
+    histogram_.counts.assign(bins.bins(), 0);
+    histogram_.area_fraction.assign(bins.bins(), 0.0);
+    bin_area_m2_.assign(bins.bins(), 0.0);
+  }
+
+  void add(const TriangleGeometry& g) {
+    const std::size_t bin = bins_->binOf(g.cos_slope);
     ++histogram_.counts[bin];
     bin_area_m2_[bin] += g.area_m2;
     total_area_m2_ += g.area_m2;
@@ -171,9 +230,8 @@ class SlopeBinner {
   }
 
  private:
-  static constexpr std::size_t kLinearEdges = 32;
+  const SlopeBins* bins_;
   SlopeHistogram histogram_;
-  std::vector<double> cos_edge_;
   std::vector<double> bin_area_m2_;
   double total_area_m2_ = 0;
 };
@@ -183,14 +241,15 @@ class SlopeBinner {
 SlopeHistogram slopeHistogram(const Mesh& mesh, const Eigen::Matrix3d& R_WS, double bin_deg, unsigned threads) {
   constexpr std::size_t kChunk = 1 << 14;
   const std::size_t count = mesh.triangles.size();
-  std::vector<SlopeBinner> chunks(chunkCount(count, kChunk), SlopeBinner(bin_deg));
+  const SlopeBins bins(bin_deg);
+  std::vector<SlopeBinner> chunks(chunkCount(count, kChunk), SlopeBinner(bins));
   forEachChunk(count, kChunk, threads, [&](std::size_t c, std::size_t begin, std::size_t end) {
     for (std::size_t k = begin; k < end; ++k) {
       const Triangle& t = mesh.triangles[k];
       chunks[c].add(triangleGeometry(vertexAt(mesh, t[0]), vertexAt(mesh, t[1]), vertexAt(mesh, t[2]), R_WS));
     }
   });
-  SlopeBinner binner(bin_deg);
+  SlopeBinner binner(bins);
   for (const auto& chunk : chunks) binner.merge(chunk);
   return std::move(binner).finish();
 }
@@ -291,7 +350,8 @@ ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, 
   const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
   ScanStatistics s;
 
-  SlopeBinner binner(params.slope_bin_deg);
+  const SlopeBins bins(params.slope_bin_deg);
+  SlopeBinner binner(bins);
   WeightedMoments by_count, by_area;
   for (const Triangle& t : final_mesh.triangles) {
     const TriangleGeometry g = triangleGeometry(vertexAt(final_mesh, t[0]), vertexAt(final_mesh, t[1]),
