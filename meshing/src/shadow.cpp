@@ -25,18 +25,16 @@ double angleOfChord(double chord) {
   return 2.0 * std::asin(std::min(1.0, 0.5 * chord));
 }
 
-// compactVertices(mesh), in linear time: the vertices a triangle uses, in
-// their input order, are numbered by a prefix count over a used flag instead
-// of a sort of the first-use order. The same triangles, vertices and
-// returned old indices as compactVertices (which sorts its first-use list
-// into exactly this order).
-std::vector<std::uint32_t> compactUsedVertices(Mesh& mesh) {
+// A vertex no kept triangle uses.
+constexpr std::uint32_t kUnused = std::numeric_limits<std::uint32_t>::max();
+
+// compactVertices(mesh), in linear time, given new_index[v] = 0 for every
+// vertex a triangle uses and kUnused for the others: the used vertices, in
+// their input order, are numbered by a prefix count instead of a sort of the
+// first-use order. The same triangles, vertices and returned old indices as
+// compactVertices (which sorts its first-use list into exactly this order).
+std::vector<std::uint32_t> compactUsedVertices(Mesh& mesh, std::vector<std::uint32_t>& new_index) {
   const std::size_t n = mesh.vertices_s.size();
-  constexpr std::uint32_t kUnused = std::numeric_limits<std::uint32_t>::max();
-  std::vector<std::uint32_t> new_index(n, kUnused);
-  for (const Triangle& t : mesh.triangles) {
-    for (const std::uint32_t v : t) new_index[v] = 0;
-  }
   std::vector<std::uint32_t> old_index;
   old_index.reserve(static_cast<std::size_t>(std::count(new_index.begin(), new_index.end(), 0u)));
   for (std::size_t v = 0; v < n; ++v) {
@@ -45,7 +43,7 @@ std::vector<std::uint32_t> compactUsedVertices(Mesh& mesh) {
     old_index.push_back(static_cast<std::uint32_t>(v));
   }
   for (Triangle& t : mesh.triangles) {
-    for (std::uint32_t& v : t) v = new_index[v];
+    t = {new_index[t[0]], new_index[t[1]], new_index[t[2]]};
   }
   std::vector<Eigen::Vector3f> kept(old_index.size());
   for (std::size_t i = 0; i < old_index.size(); ++i) kept[i] = mesh.vertices_s[old_index[i]];
@@ -116,12 +114,12 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
         for (std::size_t k = begin; k < end; ++k) {
           const Triangle& t = mesh.triangles[k];
           const std::uint32_t a = t[0], b = t[1], c = t[2];
-          // Copies, read before the stores below (which could alias them).
-          const Eigen::Vector3d dir_a = dir[a], dir_b = dir[b], dir_c = dir[c];
+          // The ranges are read before the stores below, which could alias
+          // them (as they could the directions, all read by then).
           const double range_a = range[a], range_b = range[b], range_c = range[c];
-          const double ab2 = (dir_a - dir_b).squaredNorm();
-          const double bc2 = (dir_b - dir_c).squaredNorm();
-          const double ca2 = (dir_c - dir_a).squaredNorm();
+          const double ab2 = (dir[a] - dir[b]).squaredNorm();
+          const double bc2 = (dir[b] - dir[c]).squaredNorm();
+          const double ca2 = (dir[c] - dir[a]).squaredNorm();
           nearest2[a] = std::min(std::min(nearest2[a], ab2), ca2);
           nearest2[b] = std::min(std::min(nearest2[b], ab2), bc2);
           nearest2[c] = std::min(std::min(nearest2[c], bc2), ca2);
@@ -170,7 +168,8 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
   const double max_edge_rad =
       report.angular_spacing_rad > 0 ? params.max_edge_factor * report.angular_spacing_rad : kInf;
 
-  // The kept triangles in order.
+  // The kept triangles in order, and the vertices they use.
+  std::vector<std::uint32_t> new_index(n, kUnused);
   std::size_t kept = 0;
   for (std::size_t k = 0; k < triangle_count; ++k) {
     const double theta = theta_or_mark[k];
@@ -181,14 +180,16 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
     } else if (theta > max_edge_rad) {
       ++report.removed_size;
     } else {
-      mesh.triangles[kept++] = mesh.triangles[k];
+      const Triangle t = mesh.triangles[k];
+      mesh.triangles[kept++] = t;
+      new_index[t[0]] = new_index[t[1]] = new_index[t[2]] = 0;
     }
   }
   std::vector<double>().swap(theta_or_mark);
   mesh.triangles.resize(kept);
   report.triangles_after = kept;
 
-  std::vector<std::uint32_t> old_index = compactUsedVertices(mesh);
+  std::vector<std::uint32_t> old_index = compactUsedVertices(mesh, new_index);
   report.vertices_dropped = n - old_index.size();
   if (kept_index) *kept_index = std::move(old_index);
   return report;
