@@ -23,6 +23,7 @@
 #include <numbers>
 
 #include "parallel_chunks.hpp"
+#include "scalar_vec3.hpp"
 
 namespace ta {
 namespace {
@@ -75,32 +76,49 @@ struct TriangleGeometry {
   bool degenerate = false;
 };
 
+// z in W of a vector in S: row 2 of R_WS dotted with it, summed as Eigen
+// sums a row of a (column-major) matrix, x + (y + z), so the bits are those
+// of R_WS.row(2).dot(v) (scalar_vec3.hpp).
+struct WorldZ {
+  explicit WorldZ(const Eigen::Matrix3d& R_WS) : x(R_WS(2, 0)), y(R_WS(2, 1)), z(R_WS(2, 2)) {}
+  double of(const Vec3& v) const { return x * v.x + (y * v.y + z * v.z); }
+  double x, y, z;
+};
+
 // Geometry of one triangle, computed from its vertices in S with the normal
 // turned into W by R_WS: lengths, areas and angles are invariant under the
 // rigid T_WS, so mapping the normal alone equals mapping every vertex, with
 // less rounding (float inputs stay exact in double) and a third of the work.
-TriangleGeometry triangleGeometry(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                  const Eigen::Vector3d& c, const Eigen::Matrix3d& R_WS) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, bc = c - b;
-  const Eigen::Vector3d cross_s = ab.cross(ac);
-  const double twice_area = cross_s.norm();
+// Inlined into the per-triangle loops: as a call, passing the vertices and
+// returning the result through memory cost a sixth of the histogram.
+[[gnu::always_inline]] inline TriangleGeometry triangleGeometry(const Vec3& a, const Vec3& b, const Vec3& c,
+                                                                const WorldZ& world_z) {
+  const Vec3 ab = b - a, ac = c - a, bc = c - b;
+  const Vec3 cross_s = cross(ab, ac);
+  const double twice_area = norm(cross_s);
   TriangleGeometry g;
   g.area_m2 = 0.5 * twice_area;
-  const double n_z = R_WS.row(2).dot(cross_s);  // z of the (unnormalized) normal in W
+  const double n_z = world_z.of(cross_s);  // z of the (unnormalized) normal in W
   g.projected_area_m2 = 0.5 * std::abs(n_z);
   // Longest edge: the reference scale for degeneracy, and the line a
   // degenerate triangle lies on.
-  Eigen::Vector3d longest = ab;
-  if (ac.squaredNorm() > longest.squaredNorm()) longest = ac;
-  if (bc.squaredNorm() > longest.squaredNorm()) longest = bc;
-  const double longest_sq = longest.squaredNorm();
+  const Vec3* longest = &ab;
+  double longest_sq = squaredNorm(ab);
+  if (const double ac_sq = squaredNorm(ac); ac_sq > longest_sq) {
+    longest = &ac;
+    longest_sq = ac_sq;
+  }
+  if (const double bc_sq = squaredNorm(bc); bc_sq > longest_sq) {
+    longest = &bc;
+    longest_sq = bc_sq;
+  }
   g.degenerate = !(twice_area > kDegenerateSine * longest_sq);
   if (!g.degenerate) {
     g.cos_slope = std::min(1.0, std::abs(n_z) / twice_area);
   } else if (longest_sq > 0) {
     // Every plane through the line holds the triangle; take the least steep,
     // whose slope is the line's own inclination (flat for a single point).
-    const double rise = std::min(1.0, std::abs(R_WS.row(2).dot(longest)) / std::sqrt(longest_sq));
+    const double rise = std::min(1.0, std::abs(world_z.of(*longest)) / std::sqrt(longest_sq));
     g.cos_slope = std::sqrt(1.0 - rise * rise);
   }
   return g;
@@ -108,9 +126,9 @@ TriangleGeometry triangleGeometry(const Eigen::Vector3d& a, const Eigen::Vector3
 
 double slopeDeg(const TriangleGeometry& g) { return std::acos(g.cos_slope) * (180.0 / std::numbers::pi); }
 
-Eigen::Vector3d vertexAt(const Mesh& mesh, std::uint32_t i) {
+Vec3 vertexAt(const Mesh& mesh, std::uint32_t i) {
   assert(i < mesh.vertices_s.size() && "triangle index out of range");
-  return mesh.vertices_s[i].cast<double>();
+  return toVec3(mesh.vertices_s[i]);
 }
 
 // The slope bins as cosines: bin(c) for the cosine c of a slope is the
@@ -154,7 +172,7 @@ class SlopeBins {
   double binDeg() const { return bin_deg_; }
   std::size_t bins() const { return bins_; }
 
-  std::size_t binOf(double c) const {
+  [[gnu::always_inline]] std::size_t binOf(double c) const {
     if (non_increasing_ && c >= 0 && c <= 1) {
       const std::size_t cell = static_cast<std::size_t>(c * kCells);
       std::size_t bin = first_[cell];
@@ -241,12 +259,13 @@ class SlopeBinner {
 SlopeHistogram slopeHistogram(const Mesh& mesh, const Eigen::Matrix3d& R_WS, double bin_deg, unsigned threads) {
   constexpr std::size_t kChunk = 1 << 14;
   const std::size_t count = mesh.triangles.size();
+  const WorldZ world_z(R_WS);
   const SlopeBins bins(bin_deg);
   std::vector<SlopeBinner> chunks(chunkCount(count, kChunk), SlopeBinner(bins));
   forEachChunk(count, kChunk, threads, [&](std::size_t c, std::size_t begin, std::size_t end) {
     for (std::size_t k = begin; k < end; ++k) {
       const Triangle& t = mesh.triangles[k];
-      chunks[c].add(triangleGeometry(vertexAt(mesh, t[0]), vertexAt(mesh, t[1]), vertexAt(mesh, t[2]), R_WS));
+      chunks[c].add(triangleGeometry(vertexAt(mesh, t[0]), vertexAt(mesh, t[1]), vertexAt(mesh, t[2]), world_z));
     }
   });
   SlopeBinner binner(bins);
@@ -286,7 +305,7 @@ double boundaryLength(const Mesh& mesh) {
       auto run_end = it + 1;
       while (run_end != last && *run_end == *it) ++run_end;
       if (run_end - it == 1) {
-        length_m += (vertexAt(mesh, *it) - vertexAt(mesh, static_cast<std::uint32_t>(lo))).norm();
+        length_m += norm(vertexAt(mesh, *it) - vertexAt(mesh, static_cast<std::uint32_t>(lo)));
       }
       it = run_end;
     }
@@ -348,14 +367,15 @@ ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, 
   assert(validateStatisticsParams(params).ok());
   threads = std::clamp(threads, 1u, 256u);
   const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
+  const WorldZ world_z(R_WS);
   ScanStatistics s;
 
   const SlopeBins bins(params.slope_bin_deg);
   SlopeBinner binner(bins);
   WeightedMoments by_count, by_area;
   for (const Triangle& t : final_mesh.triangles) {
-    const TriangleGeometry g = triangleGeometry(vertexAt(final_mesh, t[0]), vertexAt(final_mesh, t[1]),
-                                                vertexAt(final_mesh, t[2]), R_WS);
+    const TriangleGeometry g =
+        triangleGeometry(vertexAt(final_mesh, t[0]), vertexAt(final_mesh, t[1]), vertexAt(final_mesh, t[2]), world_z);
     s.total_area_m2 += g.area_m2;
     s.projected_area_m2 += g.projected_area_m2;
     // A degenerate triangle still counts as a triangle (the paper's

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <iostream>
 #include <limits>
@@ -12,6 +13,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "scalar_vec3.hpp"
 #include "ta/meshing/pipeline.hpp"
 
 namespace {
@@ -316,6 +318,85 @@ TEST_CASE("a slope exactly on a bin edge lands in the bin above it") {
   const ScanStatistics s = stats(mesh);
   CHECK(s.mean_slope_deg == Approx(45.0).margin(1e-9));
   CHECK(s.slope_histogram.counts[9] == 1);
+}
+
+TEST_CASE("Vec3 arithmetic gives the bits of the Eigen expressions it stands for") {
+  // The shadow filter's verdicts and the statistics must not move by a bit
+  // for being written in Vec3 (scalar_vec3.hpp); float vertices over a wide
+  // range of scales, and near-degenerate triangles.
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<float> coordinate(-50.f, 50.f);
+  std::uniform_real_distribution<double> exponent(-10.0, 10.0);
+  const Eigen::Matrix3d R = Eigen::Quaterniond(0.9, 0.1, -0.3, 0.2).normalized().toRotationMatrix();
+  const auto bits = [](double x) {
+    std::uint64_t b;
+    std::memcpy(&b, &x, sizeof b);
+    return b;
+  };
+  int mismatches = 0;
+  for (int k = 0; k < 200000; ++k) {
+    const auto scale = static_cast<float>(std::exp2(exponent(rng)));
+    const Eigen::Vector3f fa(coordinate(rng) * scale, coordinate(rng) * scale, coordinate(rng));
+    const Eigen::Vector3f fb(coordinate(rng), coordinate(rng) * scale, coordinate(rng) * scale);
+    const Eigen::Vector3f fc = k % 5 ? Eigen::Vector3f(coordinate(rng), coordinate(rng), coordinate(rng) * scale)
+                                     : Eigen::Vector3f(fa + Eigen::Vector3f(1e-3f, 0, 0));
+    const Eigen::Vector3d pa = fa.cast<double>(), pb = fb.cast<double>(), pc = fc.cast<double>();
+    const ta::Vec3 a = ta::toVec3(fa), b = ta::toVec3(fb), c = ta::toVec3(fc);
+    const Eigen::Vector3d n = (pb - pa).cross(pc - pa), centroid = (pa + pb + pc) / 3.0;
+    const ta::Vec3 m = ta::cross(b - a, c - a), m_centroid = (a + b + c) / 3.0;
+    const double r = pa.norm();
+    const Eigen::Vector3d dir = pa / r;
+    const ta::Vec3 m_dir = a / ta::norm(a);
+    const double row_dot = R(2, 0) * m.x + (R(2, 1) * m.y + R(2, 2) * m.z);
+    const bool same = bits(n.x()) == bits(m.x) && bits(n.y()) == bits(m.y) && bits(n.z()) == bits(m.z) &&
+                      bits(n.norm()) == bits(ta::norm(m)) && bits(centroid.norm()) == bits(ta::norm(m_centroid)) &&
+                      bits(n.dot(centroid)) == bits(ta::dot(m, m_centroid)) &&
+                      bits((pb - pc).squaredNorm()) == bits(ta::squaredNorm(b - c)) &&
+                      bits(R.row(2).dot(n)) == bits(row_dot) && bits(dir.x()) == bits(m_dir.x) &&
+                      bits(dir.y()) == bits(m_dir.y) && bits(dir.z()) == bits(m_dir.z) && bits(r) == bits(ta::norm(a));
+    mismatches += same ? 0 : 1;
+  }
+  CHECK(mismatches == 0);
+}
+
+TEST_CASE("every triangle lands in the bin of its own slope, for coarse and fine bins") {
+  // Single triangles at slopes spread over [0, 90] deg, densest near flat
+  // (where fine bins' edges crowd in cosine), each binned by its slope as
+  // computed here from its float vertices; slopes within 1e-7 deg of an edge
+  // are left out, where this acos and the binning's cosines may round apart.
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> any(0.0, 90.0), flat(0.0, 3.0);
+  Mesh mesh;
+  std::vector<double> slope_deg;
+  for (int k = 0; k < 4000; ++k) {
+    const double s = (k % 2 ? any(rng) : flat(rng)) * kDeg;
+    const Eigen::Vector3f a(2, 0, 0), b(static_cast<float>(2 + std::cos(s)), 0, static_cast<float>(std::sin(s)));
+    const Eigen::Vector3f c(2, 1, 0);
+    const Eigen::Vector3d n = (b - a).cast<double>().cross((c - a).cast<double>());
+    const auto first = static_cast<std::uint32_t>(mesh.vertices_s.size());
+    mesh.vertices_s.insert(mesh.vertices_s.end(), {a, b, c});
+    mesh.triangles.push_back({first, first + 1, first + 2});
+    slope_deg.push_back(std::acos(std::min(1.0, std::abs(n.z()) / n.norm())) / kDeg);
+  }
+  for (const double bin : {5.0, 1.0, 0.5, 0.1, 0.01}) {
+    StatisticsParams params;
+    params.slope_bin_deg = bin;
+    const auto bins = static_cast<std::size_t>(std::lround(90.0 / bin));
+    std::vector<std::uint32_t> expected(bins, 0);
+    Mesh clear;
+    clear.vertices_s = mesh.vertices_s;
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+      const double edges_below = std::floor(slope_deg[t] / bin);
+      const double nearest_edge = std::round(slope_deg[t] / bin) * bin;
+      if (std::abs(slope_deg[t] - nearest_edge) < 1e-7) continue;
+      ++expected[std::min(bins - 1, static_cast<std::size_t>(edges_below))];
+      clear.triangles.push_back(mesh.triangles[t]);
+    }
+    INFO("bin " << bin << " deg, " << clear.triangleCount() << " triangles");
+    const ScanStatistics st = ta::computeStatistics(clear, clear, Pose::identity(), {}, params, 2);
+    CHECK(st.slope_histogram.counts == expected);
+    CHECK(st.slope_histogram_full.counts == expected);
+  }
 }
 
 TEST_CASE("a vertical wall has slope 90 in the last bin") {
