@@ -102,23 +102,18 @@ struct WorldZ {
   g.projected_area_m2 = 0.5 * std::abs(n_z);
   // Longest edge: the reference scale for degeneracy, and the line a
   // degenerate triangle lies on.
-  const Vec3* longest = &ab;
-  double longest_sq = squaredNorm(ab);
-  if (const double ac_sq = squaredNorm(ac); ac_sq > longest_sq) {
-    longest = &ac;
-    longest_sq = ac_sq;
-  }
-  if (const double bc_sq = squaredNorm(bc); bc_sq > longest_sq) {
-    longest = &bc;
-    longest_sq = bc_sq;
-  }
+  const double ab_sq = squaredNorm(ab), ac_sq = squaredNorm(ac), bc_sq = squaredNorm(bc);
+  const double longest_sq = std::max(std::max(ab_sq, ac_sq), bc_sq);
   g.degenerate = !(twice_area > kDegenerateSine * longest_sq);
   if (!g.degenerate) {
     g.cos_slope = std::min(1.0, std::abs(n_z) / twice_area);
   } else if (longest_sq > 0) {
     // Every plane through the line holds the triangle; take the least steep,
     // whose slope is the line's own inclination (flat for a single point).
-    const double rise = std::min(1.0, std::abs(world_z.of(*longest)) / std::sqrt(longest_sq));
+    // The first of the longest edges in the order ab, ac, bc (picked here,
+    // off the common path, so the edges need not leave registers).
+    const Vec3& longest = ab_sq == longest_sq ? ab : ac_sq == longest_sq ? ac : bc;
+    const double rise = std::min(1.0, std::abs(world_z.of(longest)) / std::sqrt(longest_sq));
     g.cos_slope = std::sqrt(1.0 - rise * rise);
   }
   return g;
@@ -220,7 +215,7 @@ class SlopeBinner {
     bin_area_m2_.assign(bins.bins(), 0.0);
   }
 
-  void add(const TriangleGeometry& g) {
+  [[gnu::always_inline]] void add(const TriangleGeometry& g) {
     const std::size_t bin = bins_->binOf(g.cos_slope);
     ++histogram_.counts[bin];
     bin_area_m2_[bin] += g.area_m2;
