@@ -76,13 +76,13 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
 
   // Unit directions and ranges once per vertex; the filters only need chords
   // between directions, which stay seamless across azimuth +-pi.
-  LargeVector<Eigen::Vector3d> dir(n);
-  LargeVector<double> range(n);
+  LargeVector<Eigen::Vector3d> dir_all(n);
+  LargeVector<double> range_all(n);
   forEachChunk(n, kChunk, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const Eigen::Vector3d p = mesh.vertices_s[i].cast<double>();
-      range[i] = p.norm();
-      dir[i] = range[i] > 0 ? Eigen::Vector3d(p / range[i]) : Eigen::Vector3d::Zero();
+      range_all[i] = p.norm();
+      dir_all[i] = range_all[i] > 0 ? Eigen::Vector3d(p / range_all[i]) : Eigen::Vector3d::Zero();
     }
   });
 
@@ -93,8 +93,7 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
   // kept triangle's entry holds its angular size and a removed one's a
   // negative mark (sizes are >= 0 or NaN, which no filter removes).
   constexpr double kRangeJumpMark = -1.0, kIncidenceMark = -2.0;
-  const double cos_max_incidence = std::cos(params.max_incidence_deg * std::numbers::pi / 180.0);
-  std::vector<double> theta_or_mark(triangle_count);
+  std::vector<double> theta_or_mark_all(triangle_count);
 
   // The typical angular spacing: the median over vertices of the shortest
   // incident edge. A Delaunay mesh holds every vertex's nearest neighbour,
@@ -109,10 +108,20 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
   forEachChunk(
       triangle_count, std::max<std::size_t>(1, (triangle_count + parts - 1) / parts), threads,
       [&](std::size_t part, std::size_t begin, std::size_t end) {
-        LargeVector<double>& nearest2 = nearest[part];
-        nearest2.assign(n, kInf);
+        nearest[part].assign(n, kInf);
+        // Raw pointers: through the vectors, every store below (a double
+        // may alias anything the compiler cannot rule out) reloaded their
+        // data pointers.
+        double* const nearest2 = nearest[part].data();
+        const Eigen::Vector3d* const dir = dir_all.data();
+        const double* const range = range_all.data();
+        const Eigen::Vector3f* const vertices_s = mesh.vertices_s.data();
+        const Triangle* const triangles = mesh.triangles.data();
+        double* const theta_or_mark = theta_or_mark_all.data();
+        const double max_range_jump = params.max_range_jump;
+        const double cos_max_incidence = std::cos(params.max_incidence_deg * std::numbers::pi / 180.0);
         for (std::size_t k = begin; k < end; ++k) {
-          const Triangle& t = mesh.triangles[k];
+          const Triangle& t = triangles[k];
           const std::uint32_t a = t[0], b = t[1], c = t[2];
           // The ranges are read before the stores below, which could alias
           // them (as they could the directions, all read by then).
@@ -129,13 +138,13 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
           const double r_max = std::max({range_a, range_b, range_c});
           // Written without a division so a zero-size triangle (theta = 0)
           // with any range spread counts as a jump.
-          if (r_max - r_min > params.max_range_jump * r_min * theta) {
+          if (r_max - r_min > max_range_jump * r_min * theta) {
             theta_or_mark[k] = kRangeJumpMark;
             continue;
           }
-          const Eigen::Vector3d pa = mesh.vertices_s[a].cast<double>();
-          const Eigen::Vector3d pb = mesh.vertices_s[b].cast<double>();
-          const Eigen::Vector3d pc = mesh.vertices_s[c].cast<double>();
+          const Eigen::Vector3d pa = vertices_s[a].cast<double>();
+          const Eigen::Vector3d pb = vertices_s[b].cast<double>();
+          const Eigen::Vector3d pc = vertices_s[c].cast<double>();
           const Eigen::Vector3d normal = (pb - pa).cross(pc - pa);
           const Eigen::Vector3d centroid = (pa + pb + pc) / 3.0;
           const double scale = normal.norm() * centroid.norm();
@@ -148,8 +157,8 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
           theta_or_mark[k] = theta;
         }
       });
-  LargeVector<Eigen::Vector3d>().swap(dir);
-  LargeVector<double>().swap(range);
+  LargeVector<Eigen::Vector3d>().swap(dir_all);
+  LargeVector<double>().swap(range_all);
   LargeVector<double> nearest2 = parts > 0 ? std::move(nearest[0]) : LargeVector<double>();
   for (std::size_t part = 1; part < nearest.size(); ++part) {
     for (std::size_t v = 0; v < n; ++v) nearest2[v] = std::min(nearest2[v], nearest[part][v]);
@@ -172,7 +181,7 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
   std::vector<std::uint32_t> new_index(n, kUnused);
   std::size_t kept = 0;
   for (std::size_t k = 0; k < triangle_count; ++k) {
-    const double theta = theta_or_mark[k];
+    const double theta = theta_or_mark_all[k];
     if (theta == kRangeJumpMark) {
       ++report.removed_range_jump;
     } else if (theta == kIncidenceMark) {
@@ -185,7 +194,7 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
       new_index[t[0]] = new_index[t[1]] = new_index[t[2]] = 0;
     }
   }
-  std::vector<double>().swap(theta_or_mark);
+  std::vector<double>().swap(theta_or_mark_all);
   mesh.triangles.resize(kept);
   report.triangles_after = kept;
 
