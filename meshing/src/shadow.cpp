@@ -25,6 +25,32 @@ double angleOfChord(double chord) {
   return 2.0 * std::asin(std::min(1.0, 0.5 * chord));
 }
 
+// A vertex no kept triangle uses.
+constexpr std::uint32_t kUnused = std::numeric_limits<std::uint32_t>::max();
+
+// compactVertices(mesh), in linear time, given new_index[v] = 0 for every
+// vertex a triangle uses and kUnused for the others: the used vertices, in
+// their input order, are numbered by a prefix count instead of a sort of the
+// first-use order. The same triangles, vertices and returned old indices as
+// compactVertices (which sorts its first-use list into exactly this order).
+std::vector<std::uint32_t> compactUsedVertices(Mesh& mesh, std::vector<std::uint32_t>& new_index) {
+  const std::size_t n = mesh.vertices_s.size();
+  std::vector<std::uint32_t> old_index;
+  old_index.reserve(static_cast<std::size_t>(std::count(new_index.begin(), new_index.end(), 0u)));
+  for (std::size_t v = 0; v < n; ++v) {
+    if (new_index[v] == kUnused) continue;
+    new_index[v] = static_cast<std::uint32_t>(old_index.size());
+    old_index.push_back(static_cast<std::uint32_t>(v));
+  }
+  for (Triangle& t : mesh.triangles) {
+    t = {new_index[t[0]], new_index[t[1]], new_index[t[2]]};
+  }
+  std::vector<Eigen::Vector3f> kept(old_index.size());
+  for (std::size_t i = 0; i < old_index.size(); ++i) kept[i] = mesh.vertices_s[old_index[i]];
+  mesh.vertices_s = std::move(kept);
+  return old_index;
+}
+
 }  // namespace
 
 Status validateShadowParams(const ShadowParams& params, const std::string& where) {
@@ -50,37 +76,89 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
 
   // Unit directions and ranges once per vertex; the filters only need chords
   // between directions, which stay seamless across azimuth +-pi.
-  LargeVector<Eigen::Vector3d> dir(n);
-  LargeVector<double> range(n);
+  LargeVector<Eigen::Vector3d> dir_all(n);
+  LargeVector<double> range_all(n);
   forEachChunk(n, kChunk, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const Eigen::Vector3d p = mesh.vertices_s[i].cast<double>();
-      range[i] = p.norm();
-      dir[i] = range[i] > 0 ? Eigen::Vector3d(p / range[i]) : Eigen::Vector3d::Zero();
+      range_all[i] = p.norm();
+      dir_all[i] = range_all[i] > 0 ? Eigen::Vector3d(p / range_all[i]) : Eigen::Vector3d::Zero();
     }
   });
+
+  // One pass over the triangles does all that needs no spacing: each
+  // triangle's angular size and its range-jump and incidence verdicts, and
+  // the nearest-edge minima for the spacing from the same three chords.
+  // The size verdict waits for the spacing, in the final pass; until then a
+  // kept triangle's entry holds its angular size and a removed one's a
+  // negative mark (sizes are >= 0 or NaN, which no filter removes).
+  constexpr double kRangeJumpMark = -1.0, kIncidenceMark = -2.0;
+  std::vector<double> theta_or_mark_all(triangle_count);
 
   // The typical angular spacing: the median over vertices of the shortest
   // incident edge. A Delaunay mesh holds every vertex's nearest neighbour,
   // so this is the nearest-neighbour distance without a search structure.
   // One array per thread, merged by min: exact, so any split gives the same.
+  // Each vertex takes its two edges' chords in the order the edges come
+  // (ab, bc, ca), and std::min(kept, new) ignores a NaN chord whatever the
+  // order, so the minima are those of updating per edge.
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const std::size_t parts = std::min<std::size_t>(threads, std::max<std::size_t>(1, triangle_count / kChunk));
   std::vector<LargeVector<double>> nearest(parts);
-  forEachChunk(triangle_count, std::max<std::size_t>(1, (triangle_count + parts - 1) / parts), threads,
-               [&](std::size_t part, std::size_t begin, std::size_t end) {
-                 LargeVector<double>& nearest2 = nearest[part];
-                 nearest2.assign(n, kInf);
-                 for (std::size_t k = begin; k < end; ++k) {
-                   const Triangle& t = mesh.triangles[k];
-                   for (int e = 0; e < 3; ++e) {
-                     const std::uint32_t a = t[e], b = t[(e + 1) % 3];
-                     const double d2 = (dir[a] - dir[b]).squaredNorm();
-                     nearest2[a] = std::min(nearest2[a], d2);
-                     nearest2[b] = std::min(nearest2[b], d2);
-                   }
-                 }
-               });
+  forEachChunk(
+      triangle_count, std::max<std::size_t>(1, (triangle_count + parts - 1) / parts), threads,
+      [&](std::size_t part, std::size_t begin, std::size_t end) {
+        nearest[part].assign(n, kInf);
+        // Raw pointers: through the vectors, every store below (a double
+        // may alias anything the compiler cannot rule out) reloaded their
+        // data pointers.
+        double* const nearest2 = nearest[part].data();
+        const Eigen::Vector3d* const dir = dir_all.data();
+        const double* const range = range_all.data();
+        const Eigen::Vector3f* const vertices_s = mesh.vertices_s.data();
+        const Triangle* const triangles = mesh.triangles.data();
+        double* const theta_or_mark = theta_or_mark_all.data();
+        const double max_range_jump = params.max_range_jump;
+        const double cos_max_incidence = std::cos(params.max_incidence_deg * std::numbers::pi / 180.0);
+        for (std::size_t k = begin; k < end; ++k) {
+          const Triangle& t = triangles[k];
+          const std::uint32_t a = t[0], b = t[1], c = t[2];
+          // The ranges are read before the stores below, which could alias
+          // them (as they could the directions, all read by then).
+          const double range_a = range[a], range_b = range[b], range_c = range[c];
+          const double ab2 = (dir[a] - dir[b]).squaredNorm();
+          const double bc2 = (dir[b] - dir[c]).squaredNorm();
+          const double ca2 = (dir[c] - dir[a]).squaredNorm();
+          nearest2[a] = std::min(std::min(nearest2[a], ab2), ca2);
+          nearest2[b] = std::min(std::min(nearest2[b], ab2), bc2);
+          nearest2[c] = std::min(std::min(nearest2[c], bc2), ca2);
+
+          const double theta = angleOfChord(std::sqrt(std::max({ab2, bc2, ca2})));
+          const double r_min = std::min({range_a, range_b, range_c});
+          const double r_max = std::max({range_a, range_b, range_c});
+          // Written without a division so a zero-size triangle (theta = 0)
+          // with any range spread counts as a jump.
+          if (r_max - r_min > max_range_jump * r_min * theta) {
+            theta_or_mark[k] = kRangeJumpMark;
+            continue;
+          }
+          const Eigen::Vector3d pa = vertices_s[a].cast<double>();
+          const Eigen::Vector3d pb = vertices_s[b].cast<double>();
+          const Eigen::Vector3d pc = vertices_s[c].cast<double>();
+          const Eigen::Vector3d normal = (pb - pa).cross(pc - pa);
+          const Eigen::Vector3d centroid = (pa + pb + pc) / 3.0;
+          const double scale = normal.norm() * centroid.norm();
+          // A degenerate triangle has no normal: it is seen edge-on by
+          // definition.
+          if (!(scale > 0) || std::abs(normal.dot(centroid)) < cos_max_incidence * scale) {
+            theta_or_mark[k] = kIncidenceMark;
+            continue;
+          }
+          theta_or_mark[k] = theta;
+        }
+      });
+  LargeVector<Eigen::Vector3d>().swap(dir_all);
+  LargeVector<double>().swap(range_all);
   LargeVector<double> nearest2 = parts > 0 ? std::move(nearest[0]) : LargeVector<double>();
   for (std::size_t part = 1; part < nearest.size(); ++part) {
     for (std::size_t v = 0; v < n; ++v) nearest2[v] = std::min(nearest2[v], nearest[part][v]);
@@ -94,60 +172,33 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
   }
   LargeVector<double>().swap(nearest2);
 
-  const double cos_max_incidence = std::cos(params.max_incidence_deg * std::numbers::pi / 180.0);
   // Zero spacing (all edges degenerate) would remove everything; then the
   // size filter has nothing to measure against and stays off.
   const double max_edge_rad =
       report.angular_spacing_rad > 0 ? params.max_edge_factor * report.angular_spacing_rad : kInf;
 
-  // Each triangle's verdict on its own, then the kept ones in order.
-  enum Verdict : std::uint8_t { kKeep, kRangeJump, kIncidence, kSize };
-  std::vector<std::uint8_t> verdict(triangle_count);
-  forEachChunk(triangle_count, kChunk, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-    for (std::size_t k = begin; k < end; ++k) {
-      const Triangle& t = mesh.triangles[k];
-      const std::uint32_t a = t[0], b = t[1], c = t[2];
-      const double longest2 = std::max(
-          {(dir[a] - dir[b]).squaredNorm(), (dir[b] - dir[c]).squaredNorm(), (dir[c] - dir[a]).squaredNorm()});
-      const double theta = angleOfChord(std::sqrt(longest2));
-      const double r_min = std::min({range[a], range[b], range[c]});
-      const double r_max = std::max({range[a], range[b], range[c]});
-      // Written without a division so a zero-size triangle (theta = 0) with
-      // any range spread counts as a jump.
-      if (r_max - r_min > params.max_range_jump * r_min * theta) {
-        verdict[k] = kRangeJump;
-        continue;
-      }
-      const Eigen::Vector3d pa = mesh.vertices_s[a].cast<double>();
-      const Eigen::Vector3d pb = mesh.vertices_s[b].cast<double>();
-      const Eigen::Vector3d pc = mesh.vertices_s[c].cast<double>();
-      const Eigen::Vector3d normal = (pb - pa).cross(pc - pa);
-      const Eigen::Vector3d centroid = (pa + pb + pc) / 3.0;
-      const double scale = normal.norm() * centroid.norm();
-      // A degenerate triangle has no normal: it is seen edge-on by definition.
-      if (!(scale > 0) || std::abs(normal.dot(centroid)) < cos_max_incidence * scale) {
-        verdict[k] = kIncidence;
-        continue;
-      }
-      verdict[k] = theta > max_edge_rad ? kSize : kKeep;
-    }
-  });
-  LargeVector<Eigen::Vector3d>().swap(dir);
-  LargeVector<double>().swap(range);
-
+  // The kept triangles in order, and the vertices they use.
+  std::vector<std::uint32_t> new_index(n, kUnused);
   std::size_t kept = 0;
   for (std::size_t k = 0; k < triangle_count; ++k) {
-    switch (verdict[k]) {
-      case kRangeJump: ++report.removed_range_jump; break;
-      case kIncidence: ++report.removed_incidence; break;
-      case kSize: ++report.removed_size; break;
-      default: mesh.triangles[kept++] = mesh.triangles[k];
+    const double theta = theta_or_mark_all[k];
+    if (theta == kRangeJumpMark) {
+      ++report.removed_range_jump;
+    } else if (theta == kIncidenceMark) {
+      ++report.removed_incidence;
+    } else if (theta > max_edge_rad) {
+      ++report.removed_size;
+    } else {
+      const Triangle t = mesh.triangles[k];
+      mesh.triangles[kept++] = t;
+      new_index[t[0]] = new_index[t[1]] = new_index[t[2]] = 0;
     }
   }
+  std::vector<double>().swap(theta_or_mark_all);
   mesh.triangles.resize(kept);
   report.triangles_after = kept;
 
-  std::vector<std::uint32_t> old_index = compactVertices(mesh);
+  std::vector<std::uint32_t> old_index = compactUsedVertices(mesh, new_index);
   report.vertices_dropped = n - old_index.size();
   if (kept_index) *kept_index = std::move(old_index);
   return report;
