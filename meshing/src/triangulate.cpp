@@ -402,6 +402,16 @@ bool seamKeeps(const SeamWindow& w, const Point2* p[3], std::uint32_t i0, std::u
   return a.x() + ux - r >= w.disk_lo && a.x() + ux + r <= w.disk_hi;
 }
 
+// std::round for |v| < 2^62, inline (the libm call costs several times
+// this): the truncation and the fraction are exact, and the sign is v's, as
+// round's is (-0.3 gives -0).
+inline double roundHalfAway(double v) {
+  const double t = static_cast<double>(static_cast<std::int64_t>(v));
+  const double frac = v - t;
+  const double r = frac >= 0.5 ? t + 1 : frac <= -0.5 ? t - 1 : t;
+  return std::copysign(r, v);
+}
+
 // The sites of the angular points: azimuths on the kAzimuthQuantum grid and,
 // for a 360 deg scan, the seam copies after the n points, with the index of
 // the point each copies.
@@ -413,7 +423,7 @@ void makeSites(const AngularPoints& pts, const SeamWindow& w, std::vector<Point2
   copy_of.clear();
   sites.reserve(w.full_circle ? n + n / 8 + 16 : n);
   for (std::size_t k = 0; k < n; ++k) {
-    double az = std::round(pts.azimuth_rad[k] / kAzimuthQuantum) * kAzimuthQuantum;
+    double az = roundHalfAway(pts.azimuth_rad[k] / kAzimuthQuantum) * kAzimuthQuantum;
     if (az >= w.half) az -= period;  // exact on the grid
     if (az < -w.half) az += period;
     sites.emplace_back(az, pts.elevation_rad[k]);
