@@ -472,17 +472,32 @@ Outcome triangulateOnePart(std::vector<Point2>& sites, std::vector<std::uint32_t
   const double short_edge2 = short_edge_rad * short_edge_rad;
   triangles.clear();
   triangles.reserve(2 * n + 16);
-  for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f) {
-    const Point2* p[3] = {&f->vertex(0)->point(), &f->vertex(1)->point(), &f->vertex(2)->point()};
-    if (CGAL::squared_distance(*p[0], *p[1]) < short_edge2 || CGAL::squared_distance(*p[1], *p[2]) < short_edge2 ||
-        CGAL::squared_distance(*p[2], *p[0]) < short_edge2) {
+  // All faces in storage order (what finite_faces_begin filters), each
+  // vertex loaded once and the infinite ones skipped by hand: half the
+  // instructions of the filtered iterator and CGAL::squared_distance, which
+  // computes the same (dx^2 + dy^2).
+  const Delaunay::Vertex_handle infinite = dt.infinite_vertex();
+  const auto short_edge = [short_edge2](const Point2& a, const Point2& b) {
+    const double dx = a.x() - b.x(), dy = a.y() - b.y();
+    return dx * dx + dy * dy < short_edge2;
+  };
+  for (auto f = dt.all_faces_begin(); f != dt.all_faces_end(); ++f) {
+    const Delaunay::Vertex_handle v0 = f->vertex(0), v1 = f->vertex(1), v2 = f->vertex(2);
+    if (v0 == infinite || v1 == infinite || v2 == infinite) continue;
+    const Point2& p0 = v0->point();
+    const Point2& p1 = v1->point();
+    const Point2& p2 = v2->point();
+    if (short_edge(p0, p1) || short_edge(p1, p2) || short_edge(p2, p0)) {
       triangles.clear();
       return Outcome::kDuplicates;
     }
-    const std::uint32_t i0 = f->vertex(0)->info() & ~kCopyBit;
-    const std::uint32_t i1 = f->vertex(1)->info() & ~kCopyBit;
-    const std::uint32_t i2 = f->vertex(2)->info() & ~kCopyBit;
-    if (w.full_circle && !seamKeeps(w, p, i0, i1, i2)) continue;
+    const std::uint32_t i0 = v0->info() & ~kCopyBit;
+    const std::uint32_t i1 = v1->info() & ~kCopyBit;
+    const std::uint32_t i2 = v2->info() & ~kCopyBit;
+    if (w.full_circle) {
+      const Point2* p[3] = {&p0, &p1, &p2};
+      if (!seamKeeps(w, p, i0, i1, i2)) continue;
+    }
     // CGAL's faces are counter-clockwise in (azimuth, elevation); azimuth
     // grows to the left, so seen from the sensor that is clockwise: reverse
     // them (dropFlatTriangles checks the result).
