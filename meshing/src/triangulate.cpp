@@ -1081,30 +1081,22 @@ Outcome triangulateAngular(const AngularPoints& pts, bool full_circle, double sh
   return triangulateOnePart(sites, copy_of, n, w, short_edge_rad, pieces[0]);
 }
 
-// A vertex as dropFlatTriangles reads it: the point in double and its
-// squared norm, computed once per vertex rather than once per corner (the
-// same operations on the same values, so the same bits). Left uninitialized
-// when made: gatherVertices writes every one.
-struct FlatTestVertex {
-  Eigen::Vector3d p;
-  double norm2;
-};
-
-// The vertices (vertices_s[k] = points_s[source[k]]) and their
-// FlatTestVertex, in chunks on up to `threads` threads.
+// The vertices (vertices_s[k] = points_s[source[k]]) and their squared
+// norms in double, in chunks on up to `threads` threads. The norms are
+// computed once per vertex rather than once per corner (the same operations
+// on the same values, so the same bits). `norm2` brings a buffer to reuse:
+// one already in memory spares the page faults of a fresh one.
 void gatherVertices(const std::vector<Eigen::Vector3f>& points_s, const std::vector<std::uint32_t>& source,
-                    unsigned threads, std::vector<Eigen::Vector3f>& vertices_s,
-                    std::unique_ptr<FlatTestVertex[]>& test) {
+                    unsigned threads, std::vector<Eigen::Vector3f>& vertices_s, std::vector<double>& norm2) {
   const std::size_t n = source.size();
   vertices_s.resize(n);
-  test = std::make_unique_for_overwrite<FlatTestVertex[]>(n);
+  norm2.resize(n);
   const std::size_t ranges = std::min<std::size_t>(threads, n / 65536 + 1);
   forEachIndex(ranges, threads, [&](std::size_t r) {
     for (std::size_t k = n * r / ranges, end = n * (r + 1) / ranges; k < end; ++k) {
       const Eigen::Vector3f& p = points_s[source[k]];
       vertices_s[k] = p;
-      test[k].p = p.cast<double>();
-      test[k].norm2 = test[k].p.squaredNorm();
+      norm2[k] = p.cast<double>().squaredNorm();
     }
   });
 }
@@ -1115,14 +1107,15 @@ void gatherVertices(const std::vector<Eigen::Vector3f>& points_s, const std::vec
 // sphere. It covers no solid angle and cannot be wound as mesh.hpp promises:
 // leave it out. det[a, b, c] < 0 is that promise. Runs after
 // sortCanonically, so the vertices are read in order.
-void dropFlatTriangles(const FlatTestVertex* vertices, std::vector<Triangle>& triangles) {
+void dropFlatTriangles(const std::vector<Eigen::Vector3f>& vertices_s, const std::vector<double>& norm2,
+                       std::vector<Triangle>& triangles) {
   std::size_t kept = 0;
   for (const Triangle& t : triangles) {
-    const FlatTestVertex& a = vertices[t[0]];
-    const FlatTestVertex& b = vertices[t[1]];
-    const FlatTestVertex& c = vertices[t[2]];
-    const double det = a.p.dot(b.p.cross(c.p));
-    const double scale = std::sqrt(a.norm2 * b.norm2 * c.norm2);
+    const Eigen::Vector3d a = vertices_s[t[0]].cast<double>();
+    const Eigen::Vector3d b = vertices_s[t[1]].cast<double>();
+    const Eigen::Vector3d c = vertices_s[t[2]].cast<double>();
+    const double det = a.dot(b.cross(c));
+    const double scale = std::sqrt(norm2[t[0]] * norm2[t[1]] * norm2[t[2]]);
     if (det < -kMinSolidAngle * scale) triangles[kept++] = t;
   }
   triangles.resize(kept);
@@ -1160,15 +1153,15 @@ void cropPoints(const PointCloud& cloud, const CropParams& params, std::size_t b
 
 // dropFlatTriangles on several threads: ranges of triangles tested apart,
 // the kept ones written out in order.
-void dropFlatTrianglesParallel(const FlatTestVertex* vertices, std::vector<Triangle>& triangles,
-                               unsigned threads) {
+void dropFlatTrianglesParallel(const std::vector<Eigen::Vector3f>& vertices_s, const std::vector<double>& norm2,
+                               std::vector<Triangle>& triangles, unsigned threads) {
   const std::size_t ranges = std::min<std::size_t>(threads, triangles.size() / 16384 + 1);
   std::vector<std::vector<Triangle>> kept(ranges);
   forEachIndex(ranges, threads, [&](std::size_t r) {
     const auto first = triangles.begin() + static_cast<std::ptrdiff_t>(triangles.size() * r / ranges);
     const auto last = triangles.begin() + static_cast<std::ptrdiff_t>(triangles.size() * (r + 1) / ranges);
     kept[r].assign(first, last);
-    dropFlatTriangles(vertices, kept[r]);
+    dropFlatTriangles(vertices_s, norm2, kept[r]);
   });
   std::size_t out = 0;
   for (const auto& k : kept) {
@@ -1313,18 +1306,20 @@ Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const Crop
     }
     if (outcome == Outcome::kCollinear) return collinear();
 
-    std::unique_ptr<FlatTestVertex[]> flat_test;
+    // The azimuths are not read after the triangulation: their buffer takes
+    // the squared norms.
+    std::vector<double> norm2 = std::move(pts.azimuth_rad);
     if (threads == 1 && pieces.size() == 1) {
       triangles = std::move(pieces[0]);
       sortCanonically(triangles, pts.size());
-      gatherVertices(cloud.points_s, pts.source, threads, out.mesh.vertices_s, flat_test);
-      dropFlatTriangles(flat_test.get(), triangles);
+      gatherVertices(cloud.points_s, pts.source, threads, out.mesh.vertices_s, norm2);
+      dropFlatTriangles(out.mesh.vertices_s, norm2, triangles);
     } else {
       sortCanonicallyParallel(pieces, pts.size(), threads, triangles);
-      gatherVertices(cloud.points_s, pts.source, threads, out.mesh.vertices_s, flat_test);
-      dropFlatTrianglesParallel(flat_test.get(), triangles, threads);
+      gatherVertices(cloud.points_s, pts.source, threads, out.mesh.vertices_s, norm2);
+      dropFlatTrianglesParallel(out.mesh.vertices_s, norm2, triangles, threads);
     }
-    flat_test.reset();
+    std::vector<double>().swap(norm2);
     out.mesh.triangles = std::move(triangles);
     out.source_index = std::move(pts.source);
     {
