@@ -212,16 +212,14 @@ std::uint32_t spreadBits(std::uint32_t x) { return kSpread8[x & 0xFFu] | static_
 // LSD radix passes of 16 bits; under 4096 sites, by (code, site). Both
 // digits are counted in one pass, and the keys (code << 32 | site) live only
 // in `scratch`, between the passes.
-void sortByCode(std::vector<std::uint32_t>& order, std::size_t begin, std::size_t end,
-                const std::vector<std::uint32_t>& codes, std::vector<std::uint64_t>& scratch,
-                std::vector<std::uint32_t>& low, std::vector<std::uint32_t>& high) {
+void sortByCode(std::vector<std::uint32_t>& order, std::size_t begin, std::size_t end, const std::uint32_t* codes,
+                std::uint64_t* scratch, std::vector<std::uint32_t>& low, std::vector<std::uint32_t>& high) {
   std::uint32_t* sites = order.data() + begin;
   const std::size_t n = end - begin;
   const auto key = [&](std::uint32_t site) { return static_cast<std::uint64_t>(codes[site]) << 32 | site; };
-  scratch.resize(n);
   if (n < 4096) {
     for (std::size_t i = 0; i < n; ++i) scratch[i] = key(sites[i]);
-    std::sort(scratch.begin(), scratch.end());
+    std::sort(scratch, scratch + n);
     for (std::size_t i = 0; i < n; ++i) sites[i] = static_cast<std::uint32_t>(scratch[i]);
     return;
   }
@@ -268,18 +266,19 @@ std::vector<std::uint32_t> insertionOrder(const std::vector<Point2>& sites) {
   }
   const double scale = 65535.0 / std::max({x1 - x0, y1 - y0, 1e-300});
   // Each site's code once, reading the sites in their order rather than
-  // the shuffle's (4 bytes a site looked up at random, not 16).
-  std::vector<std::uint32_t> codes(n);
+  // the shuffle's (4 bytes a site looked up at random, not 16). Both
+  // buffers are written before they are read: not zeroed first.
+  const auto codes = std::make_unique_for_overwrite<std::uint32_t[]>(n);
+  const auto scratch = std::make_unique_for_overwrite<std::uint64_t[]>(n);
   for (std::size_t i = 0; i < n; ++i) {
     const auto qx = static_cast<std::uint32_t>(std::min(65535.0, (sites[i].x() - x0) * scale));
     const auto qy = static_cast<std::uint32_t>(std::min(65535.0, (sites[i].y() - y0) * scale));
     codes[i] = spreadBits(qx) | (spreadBits(qy) << 1);
   }
-  std::vector<std::uint64_t> scratch;
   std::vector<std::uint32_t> low(1u << 16), high(1u << 16);
   std::size_t end = n;
-  for (; end > 64; end /= 4) sortByCode(order, end / 4, end, codes, scratch, low, high);
-  sortByCode(order, 0, end, codes, scratch, low, high);
+  for (; end > 64; end /= 4) sortByCode(order, end / 4, end, codes.get(), scratch.get(), low, high);
+  sortByCode(order, 0, end, codes.get(), scratch.get(), low, high);
   return order;
 }
 
