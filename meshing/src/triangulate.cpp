@@ -1095,7 +1095,9 @@ void gatherVertices(const std::vector<Eigen::Vector3f>& points_s, const std::vec
     for (std::size_t k = n * r / ranges, end = n * (r + 1) / ranges; k < end; ++k) {
       const Eigen::Vector3f& p = points_s[source[k]];
       vertices_s[k] = p;
-      norm2[k] = p.cast<double>().squaredNorm();
+      // As the test computed it per corner: a Vector3d, then its norm.
+      const Eigen::Vector3d d = p.cast<double>();
+      norm2[k] = d.squaredNorm();
     }
   });
 }
