@@ -212,16 +212,14 @@ std::uint32_t spreadBits(std::uint32_t x) { return kSpread8[x & 0xFFu] | static_
 // LSD radix passes of 16 bits; under 4096 sites, by (code, site). Both
 // digits are counted in one pass, and the keys (code << 32 | site) live only
 // in `scratch`, between the passes.
-void sortByCode(std::vector<std::uint32_t>& order, std::size_t begin, std::size_t end,
-                const std::vector<std::uint32_t>& codes, std::vector<std::uint64_t>& scratch,
-                std::vector<std::uint32_t>& low, std::vector<std::uint32_t>& high) {
+void sortByCode(std::vector<std::uint32_t>& order, std::size_t begin, std::size_t end, const std::uint32_t* codes,
+                std::uint64_t* scratch, std::vector<std::uint32_t>& low, std::vector<std::uint32_t>& high) {
   std::uint32_t* sites = order.data() + begin;
   const std::size_t n = end - begin;
   const auto key = [&](std::uint32_t site) { return static_cast<std::uint64_t>(codes[site]) << 32 | site; };
-  scratch.resize(n);
   if (n < 4096) {
     for (std::size_t i = 0; i < n; ++i) scratch[i] = key(sites[i]);
-    std::sort(scratch.begin(), scratch.end());
+    std::sort(scratch, scratch + n);
     for (std::size_t i = 0; i < n; ++i) sites[i] = static_cast<std::uint32_t>(scratch[i]);
     return;
   }
@@ -268,18 +266,19 @@ std::vector<std::uint32_t> insertionOrder(const std::vector<Point2>& sites) {
   }
   const double scale = 65535.0 / std::max({x1 - x0, y1 - y0, 1e-300});
   // Each site's code once, reading the sites in their order rather than
-  // the shuffle's (4 bytes a site looked up at random, not 16).
-  std::vector<std::uint32_t> codes(n);
+  // the shuffle's (4 bytes a site looked up at random, not 16). Both
+  // buffers are written before they are read: not zeroed first.
+  const auto codes = std::make_unique_for_overwrite<std::uint32_t[]>(n);
+  const auto scratch = std::make_unique_for_overwrite<std::uint64_t[]>(n);
   for (std::size_t i = 0; i < n; ++i) {
     const auto qx = static_cast<std::uint32_t>(std::min(65535.0, (sites[i].x() - x0) * scale));
     const auto qy = static_cast<std::uint32_t>(std::min(65535.0, (sites[i].y() - y0) * scale));
     codes[i] = spreadBits(qx) | (spreadBits(qy) << 1);
   }
-  std::vector<std::uint64_t> scratch;
   std::vector<std::uint32_t> low(1u << 16), high(1u << 16);
   std::size_t end = n;
-  for (; end > 64; end /= 4) sortByCode(order, end / 4, end, codes, scratch, low, high);
-  sortByCode(order, 0, end, codes, scratch, low, high);
+  for (; end > 64; end /= 4) sortByCode(order, end / 4, end, codes.get(), scratch.get(), low, high);
+  sortByCode(order, 0, end, codes.get(), scratch.get(), low, high);
   return order;
 }
 
@@ -402,6 +401,16 @@ bool seamKeeps(const SeamWindow& w, const Point2* p[3], std::uint32_t i0, std::u
   return a.x() + ux - r >= w.disk_lo && a.x() + ux + r <= w.disk_hi;
 }
 
+// std::round for |v| < 2^62, inline (the libm call costs several times
+// this): the truncation and the fraction are exact, and the sign is v's, as
+// round's is (-0.3 gives -0).
+inline double roundHalfAway(double v) {
+  const double t = static_cast<double>(static_cast<std::int64_t>(v));
+  const double frac = v - t;
+  const double r = frac >= 0.5 ? t + 1 : frac <= -0.5 ? t - 1 : t;
+  return std::copysign(r, v);
+}
+
 // The sites of the angular points: azimuths on the kAzimuthQuantum grid and,
 // for a 360 deg scan, the seam copies after the n points, with the index of
 // the point each copies.
@@ -413,7 +422,7 @@ void makeSites(const AngularPoints& pts, const SeamWindow& w, std::vector<Point2
   copy_of.clear();
   sites.reserve(w.full_circle ? n + n / 8 + 16 : n);
   for (std::size_t k = 0; k < n; ++k) {
-    double az = std::round(pts.azimuth_rad[k] / kAzimuthQuantum) * kAzimuthQuantum;
+    double az = roundHalfAway(pts.azimuth_rad[k] / kAzimuthQuantum) * kAzimuthQuantum;
     if (az >= w.half) az -= period;  // exact on the grid
     if (az < -w.half) az += period;
     sites.emplace_back(az, pts.elevation_rad[k]);
@@ -462,17 +471,32 @@ Outcome triangulateOnePart(std::vector<Point2>& sites, std::vector<std::uint32_t
   const double short_edge2 = short_edge_rad * short_edge_rad;
   triangles.clear();
   triangles.reserve(2 * n + 16);
-  for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f) {
-    const Point2* p[3] = {&f->vertex(0)->point(), &f->vertex(1)->point(), &f->vertex(2)->point()};
-    if (CGAL::squared_distance(*p[0], *p[1]) < short_edge2 || CGAL::squared_distance(*p[1], *p[2]) < short_edge2 ||
-        CGAL::squared_distance(*p[2], *p[0]) < short_edge2) {
+  // All faces in storage order (what finite_faces_begin filters), each
+  // vertex loaded once and the infinite ones skipped by hand: half the
+  // instructions of the filtered iterator and CGAL::squared_distance, which
+  // computes the same (dx^2 + dy^2).
+  const Delaunay::Vertex_handle infinite = dt.infinite_vertex();
+  const auto short_edge = [short_edge2](const Point2& a, const Point2& b) {
+    const double dx = a.x() - b.x(), dy = a.y() - b.y();
+    return dx * dx + dy * dy < short_edge2;
+  };
+  for (auto f = dt.all_faces_begin(); f != dt.all_faces_end(); ++f) {
+    const Delaunay::Vertex_handle v0 = f->vertex(0), v1 = f->vertex(1), v2 = f->vertex(2);
+    if (v0 == infinite || v1 == infinite || v2 == infinite) continue;
+    const Point2& p0 = v0->point();
+    const Point2& p1 = v1->point();
+    const Point2& p2 = v2->point();
+    if (short_edge(p0, p1) || short_edge(p1, p2) || short_edge(p2, p0)) {
       triangles.clear();
       return Outcome::kDuplicates;
     }
-    const std::uint32_t i0 = f->vertex(0)->info() & ~kCopyBit;
-    const std::uint32_t i1 = f->vertex(1)->info() & ~kCopyBit;
-    const std::uint32_t i2 = f->vertex(2)->info() & ~kCopyBit;
-    if (w.full_circle && !seamKeeps(w, p, i0, i1, i2)) continue;
+    const std::uint32_t i0 = v0->info() & ~kCopyBit;
+    const std::uint32_t i1 = v1->info() & ~kCopyBit;
+    const std::uint32_t i2 = v2->info() & ~kCopyBit;
+    if (w.full_circle) {
+      const Point2* p[3] = {&p0, &p1, &p2};
+      if (!seamKeeps(w, p, i0, i1, i2)) continue;
+    }
     // CGAL's faces are counter-clockwise in (azimuth, elevation); azimuth
     // grows to the left, so seen from the sensor that is clockwise: reverse
     // them (dropFlatTriangles checks the result).
@@ -1056,21 +1080,43 @@ Outcome triangulateAngular(const AngularPoints& pts, bool full_circle, double sh
   return triangulateOnePart(sites, copy_of, n, w, short_edge_rad, pieces[0]);
 }
 
+// The vertices (vertices_s[k] = points_s[source[k]]) and their squared
+// norms in double, in chunks on up to `threads` threads. The norms are
+// computed once per vertex rather than once per corner (the same operations
+// on the same values, so the same bits). `norm2` brings a buffer to reuse:
+// one already in memory spares the page faults of a fresh one.
+void gatherVertices(const std::vector<Eigen::Vector3f>& points_s, const std::vector<std::uint32_t>& source,
+                    unsigned threads, std::vector<Eigen::Vector3f>& vertices_s, std::vector<double>& norm2) {
+  const std::size_t n = source.size();
+  vertices_s.resize(n);
+  norm2.resize(n);
+  const std::size_t ranges = std::min<std::size_t>(threads, n / 65536 + 1);
+  forEachIndex(ranges, threads, [&](std::size_t r) {
+    for (std::size_t k = n * r / ranges, end = n * (r + 1) / ranges; k < end; ++k) {
+      const Eigen::Vector3f& p = points_s[source[k]];
+      vertices_s[k] = p;
+      // As the test computed it per corner: a Vector3d, then its norm.
+      const Eigen::Vector3d d = p.cast<double>();
+      norm2[k] = d.squaredNorm();
+    }
+  });
+}
+
 // A straight line of (azimuth, elevation) is not a great circle, so a
 // triangle that is nearly flat in angular space (the slivers the convex hull
 // lays along a raster's border rows) can face the other way on the view
 // sphere. It covers no solid angle and cannot be wound as mesh.hpp promises:
 // leave it out. det[a, b, c] < 0 is that promise. Runs after
-// sortCanonically, so the points are read in order.
-void dropFlatTriangles(const std::vector<Eigen::Vector3f>& points_s, const std::vector<std::uint32_t>& source,
+// sortCanonically, so the vertices are read in order.
+void dropFlatTriangles(const std::vector<Eigen::Vector3f>& vertices_s, const std::vector<double>& norm2,
                        std::vector<Triangle>& triangles) {
   std::size_t kept = 0;
   for (const Triangle& t : triangles) {
-    const Eigen::Vector3d a = points_s[source[t[0]]].cast<double>();
-    const Eigen::Vector3d b = points_s[source[t[1]]].cast<double>();
-    const Eigen::Vector3d c = points_s[source[t[2]]].cast<double>();
+    const Eigen::Vector3d a = vertices_s[t[0]].cast<double>();
+    const Eigen::Vector3d b = vertices_s[t[1]].cast<double>();
+    const Eigen::Vector3d c = vertices_s[t[2]].cast<double>();
     const double det = a.dot(b.cross(c));
-    const double scale = std::sqrt(a.squaredNorm() * b.squaredNorm() * c.squaredNorm());
+    const double scale = std::sqrt(norm2[t[0]] * norm2[t[1]] * norm2[t[2]]);
     if (det < -kMinSolidAngle * scale) triangles[kept++] = t;
   }
   triangles.resize(kept);
@@ -1108,7 +1154,7 @@ void cropPoints(const PointCloud& cloud, const CropParams& params, std::size_t b
 
 // dropFlatTriangles on several threads: ranges of triangles tested apart,
 // the kept ones written out in order.
-void dropFlatTrianglesParallel(const std::vector<Eigen::Vector3f>& points_s, const std::vector<std::uint32_t>& source,
+void dropFlatTrianglesParallel(const std::vector<Eigen::Vector3f>& vertices_s, const std::vector<double>& norm2,
                                std::vector<Triangle>& triangles, unsigned threads) {
   const std::size_t ranges = std::min<std::size_t>(threads, triangles.size() / 16384 + 1);
   std::vector<std::vector<Triangle>> kept(ranges);
@@ -1116,7 +1162,7 @@ void dropFlatTrianglesParallel(const std::vector<Eigen::Vector3f>& points_s, con
     const auto first = triangles.begin() + static_cast<std::ptrdiff_t>(triangles.size() * r / ranges);
     const auto last = triangles.begin() + static_cast<std::ptrdiff_t>(triangles.size() * (r + 1) / ranges);
     kept[r].assign(first, last);
-    dropFlatTriangles(points_s, source, kept[r]);
+    dropFlatTriangles(vertices_s, norm2, kept[r]);
   });
   std::size_t out = 0;
   for (const auto& k : kept) {
@@ -1261,16 +1307,20 @@ Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const Crop
     }
     if (outcome == Outcome::kCollinear) return collinear();
 
+    // The azimuths are not read after the triangulation: their buffer takes
+    // the squared norms.
+    std::vector<double> norm2 = std::move(pts.azimuth_rad);
     if (threads == 1 && pieces.size() == 1) {
       triangles = std::move(pieces[0]);
       sortCanonically(triangles, pts.size());
-      dropFlatTriangles(cloud.points_s, pts.source, triangles);
+      gatherVertices(cloud.points_s, pts.source, threads, out.mesh.vertices_s, norm2);
+      dropFlatTriangles(out.mesh.vertices_s, norm2, triangles);
     } else {
       sortCanonicallyParallel(pieces, pts.size(), threads, triangles);
-      dropFlatTrianglesParallel(cloud.points_s, pts.source, triangles, threads);
+      gatherVertices(cloud.points_s, pts.source, threads, out.mesh.vertices_s, norm2);
+      dropFlatTrianglesParallel(out.mesh.vertices_s, norm2, triangles, threads);
     }
-    out.mesh.vertices_s.resize(pts.size());
-    for (std::size_t k = 0; k < pts.size(); ++k) out.mesh.vertices_s[k] = cloud.points_s[pts.source[k]];
+    std::vector<double>().swap(norm2);
     out.mesh.triangles = std::move(triangles);
     out.source_index = std::move(pts.source);
     {
