@@ -15,31 +15,23 @@ AngularPoint angularOf(const Eigen::Vector3f& p_s) {
 
 std::vector<std::uint32_t> compactVertices(Mesh& mesh) {
   constexpr std::uint32_t kUnused = std::numeric_limits<std::uint32_t>::max();
+  // The used vertices keep their input order, so compaction never shuffles a
+  // scan's raster order (Draco and PLY outputs stay stable): a used flag and
+  // a prefix count number them, in linear time.
   std::vector<std::uint32_t> new_index(mesh.vertices_s.size(), kUnused);
+  for (const auto& tri : mesh.triangles) new_index[tri[0]] = new_index[tri[1]] = new_index[tri[2]] = 0;
   std::vector<std::uint32_t> old_index;
-  old_index.reserve(mesh.vertices_s.size());
-  for (auto& tri : mesh.triangles) {
-    for (auto& v : tri) {
-      if (new_index[v] == kUnused) {
-        new_index[v] = static_cast<std::uint32_t>(old_index.size());
-        old_index.push_back(v);
-      }
-      v = new_index[v];
-    }
+  old_index.reserve(static_cast<std::size_t>(std::count(new_index.begin(), new_index.end(), 0u)));
+  for (std::size_t v = 0; v < new_index.size(); ++v) {
+    if (new_index[v] == kUnused) continue;
+    new_index[v] = static_cast<std::uint32_t>(old_index.size());
+    old_index.push_back(static_cast<std::uint32_t>(v));
   }
-  // Keep the vertices in their input order, so compaction never shuffles a
-  // scan's raster order (Draco and PLY outputs stay stable).
-  std::vector<std::uint32_t> order(old_index);
-  std::sort(order.begin(), order.end());
-  std::vector<std::uint32_t> rank(mesh.vertices_s.size(), kUnused);
-  for (std::size_t i = 0; i < order.size(); ++i) rank[order[i]] = static_cast<std::uint32_t>(i);
-  for (auto& tri : mesh.triangles) {
-    for (auto& v : tri) v = rank[old_index[v]];
-  }
-  std::vector<Eigen::Vector3f> kept(order.size());
-  for (std::size_t i = 0; i < order.size(); ++i) kept[i] = mesh.vertices_s[order[i]];
+  for (auto& tri : mesh.triangles) tri = {new_index[tri[0]], new_index[tri[1]], new_index[tri[2]]};
+  std::vector<Eigen::Vector3f> kept(old_index.size());
+  for (std::size_t i = 0; i < old_index.size(); ++i) kept[i] = mesh.vertices_s[old_index[i]];
   mesh.vertices_s = std::move(kept);
-  return order;
+  return old_index;
 }
 
 std::string writeMeshPly(const Mesh& mesh) {

@@ -25,32 +25,6 @@ double angleOfChord(double chord) {
   return 2.0 * std::asin(std::min(1.0, 0.5 * chord));
 }
 
-// A vertex no kept triangle uses.
-constexpr std::uint32_t kUnused = std::numeric_limits<std::uint32_t>::max();
-
-// compactVertices(mesh), in linear time, given new_index[v] = 0 for every
-// vertex a triangle uses and kUnused for the others: the used vertices, in
-// their input order, are numbered by a prefix count instead of a sort of the
-// first-use order. The same triangles, vertices and returned old indices as
-// compactVertices (which sorts its first-use list into exactly this order).
-std::vector<std::uint32_t> compactUsedVertices(Mesh& mesh, std::vector<std::uint32_t>& new_index) {
-  const std::size_t n = mesh.vertices_s.size();
-  std::vector<std::uint32_t> old_index;
-  old_index.reserve(static_cast<std::size_t>(std::count(new_index.begin(), new_index.end(), 0u)));
-  for (std::size_t v = 0; v < n; ++v) {
-    if (new_index[v] == kUnused) continue;
-    new_index[v] = static_cast<std::uint32_t>(old_index.size());
-    old_index.push_back(static_cast<std::uint32_t>(v));
-  }
-  for (Triangle& t : mesh.triangles) {
-    t = {new_index[t[0]], new_index[t[1]], new_index[t[2]]};
-  }
-  std::vector<Eigen::Vector3f> kept(old_index.size());
-  for (std::size_t i = 0; i < old_index.size(); ++i) kept[i] = mesh.vertices_s[old_index[i]];
-  mesh.vertices_s = std::move(kept);
-  return old_index;
-}
-
 }  // namespace
 
 Status validateShadowParams(const ShadowParams& params, const std::string& where) {
@@ -177,8 +151,7 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
   const double max_edge_rad =
       report.angular_spacing_rad > 0 ? params.max_edge_factor * report.angular_spacing_rad : kInf;
 
-  // The kept triangles in order, and the vertices they use.
-  std::vector<std::uint32_t> new_index(n, kUnused);
+  // The kept triangles in order.
   std::size_t kept = 0;
   for (std::size_t k = 0; k < triangle_count; ++k) {
     const double theta = theta_or_mark_all[k];
@@ -189,16 +162,14 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
     } else if (theta > max_edge_rad) {
       ++report.removed_size;
     } else {
-      const Triangle t = mesh.triangles[k];
-      mesh.triangles[kept++] = t;
-      new_index[t[0]] = new_index[t[1]] = new_index[t[2]] = 0;
+      mesh.triangles[kept++] = mesh.triangles[k];
     }
   }
   std::vector<double>().swap(theta_or_mark_all);
   mesh.triangles.resize(kept);
   report.triangles_after = kept;
 
-  std::vector<std::uint32_t> old_index = compactUsedVertices(mesh, new_index);
+  std::vector<std::uint32_t> old_index = compactVertices(mesh);
   report.vertices_dropped = n - old_index.size();
   if (kept_index) *kept_index = std::move(old_index);
   return report;

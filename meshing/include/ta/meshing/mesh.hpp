@@ -36,8 +36,9 @@ struct AngularPoint {
 // The angular coordinates of a point in S; (0, 0) for the origin.
 AngularPoint angularOf(const Eigen::Vector3f& p_s);
 
-// Drops vertices no triangle uses and renumbers the triangles. Returns, for
-// each kept vertex, its index before compaction.
+// Drops vertices no triangle uses and renumbers the triangles; the kept
+// vertices stay in their order. Returns, for each kept vertex, its index
+// before compaction (ascending).
 std::vector<std::uint32_t> compactVertices(Mesh& mesh);
 
 // Writes the mesh as binary little-endian PLY: float x, y, z per vertex and a
