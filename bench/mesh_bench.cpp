@@ -418,6 +418,7 @@ int main(int argc, char** argv) {
     series.push_back(1'000'000);
     series.push_back(2'000'000);
   }
+  std::vector<std::string> yardsticks;
   for (const std::size_t n : series) {
     const ta::Scan s = simulate(30.0, 6.0, 60.0, n);
     for (const unsigned t : thread_counts) {
@@ -425,8 +426,26 @@ int main(int argc, char** argv) {
       const ta::MeshedScan m = timedMesh(s, threaded(t), n > 600'000 ? 1 : 3);
       printStageRow(label.c_str(), s, m, peakBytesPerPoint(n, t));
       note(std::to_string(n / 1000) + "k mesh, " + std::to_string(t) + "t", fingerprint(m.mesh));
+      if (n == 500'000) {
+        // The issue's targets are for its machine, where the stock Delaunay
+        // of 500k points took 0.37 s: pairs of (ours, stock) a moment apart
+        // scale this host to that one (see --yardstick).
+        const ta::bench::StockDelaunay stock(s.cloud);
+        std::vector<double> multiples;
+        for (int r = 0; r < 5; ++r) {
+          const ta::MeshedScan again = timedMesh(s, threaded(t), 1);
+          multiples.push_back(1e3 * again.report.total_seconds / stock.time().ms);
+        }
+        char line[200];
+        std::snprintf(line, sizeof line, "%s: ours = median %.2f x the stock Delaunay of the same sites (5 pairs); at the "
+                      "issue's %.2f s for it, %.2f s", label.c_str(), median(multiples), kIssueStock500kSeconds,
+                      median(multiples) * kIssueStock500kSeconds);
+        yardsticks.emplace_back(line);
+      }
     }
   }
+  std::printf("\nThe host against the issue's machine (CGAL's stock Delaunay triangulation, stock_delaunay.hpp):\n");
+  for (const auto& line : yardsticks) std::printf("  %s\n", line.c_str());
   std::fflush(stdout);
 
   // Table 1 on a simulated campaign.
