@@ -2,9 +2,10 @@
 // per run at a thread count and a fingerprint of its result (equal for every
 // thread count). --parts P forces P elevation parts (1: the one-part code).
 // --stock times, instead, CGAL's Delaunay triangulation as it comes on the
-// same sites (stock_delaunay.hpp).
+// same sites (stock_delaunay.hpp). --pan scans 360 deg instead of the 40 deg
+// raster, so the seam's code runs.
 //
-//   build/bench/triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--stock]
+//   build/bench/triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--stock] [--pan]
 //   [--x X --y Y --yaw DEG]
 #include <algorithm>
 #include <chrono>
@@ -41,6 +42,7 @@ int main(int argc, char** argv) {
   unsigned threads = 1;
   std::size_t parts = 0;  // 0: as triangulateScan chooses
   bool stock = false;
+  bool pan = false;
   double x = 30.0, y = 6.0, yaw = 60.0;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--one") && i + 1 < argc)
@@ -53,6 +55,8 @@ int main(int argc, char** argv) {
       parts = std::strtoul(argv[++i], nullptr, 10);
     else if (!std::strcmp(argv[i], "--stock"))
       stock = true;
+    else if (!std::strcmp(argv[i], "--pan"))
+      pan = true;
     else if (!std::strcmp(argv[i], "--x") && i + 1 < argc)
       x = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--y") && i + 1 < argc)
@@ -61,7 +65,7 @@ int main(int argc, char** argv) {
       yaw = std::atof(argv[++i]);
     else {
       std::fprintf(stderr,
-                   "usage: triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--stock] "
+                   "usage: triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--stock] [--pan] "
                    "[--x X --y Y --yaw DEG]\n");
       return 2;
     }
@@ -71,6 +75,7 @@ int main(int argc, char** argv) {
   ta::sim::LidarParams lidar;
   lidar.target_points = points;
   lidar.threads = 0;
+  lidar.pan = pan;
   ta::sim::ScanRequest request;
   request.rover = {x, y, yaw};
   auto sim = ta::sim::simulateScan(*site, request, lidar);
