@@ -251,11 +251,9 @@ class SlopeBinner {
 
 // The histogram of a big mesh: chunks of triangles binned on the threads,
 // merged in chunk order, so the sums are the same for any thread count.
-SlopeHistogram slopeHistogram(const Mesh& mesh, const Eigen::Matrix3d& R_WS, double bin_deg, unsigned threads) {
+SlopeHistogram slopeHistogram(const Mesh& mesh, const WorldZ& world_z, const SlopeBins& bins, unsigned threads) {
   constexpr std::size_t kChunk = 1 << 14;
   const std::size_t count = mesh.triangles.size();
-  const WorldZ world_z(R_WS);
-  const SlopeBins bins(bin_deg);
   std::vector<SlopeBinner> chunks(chunkCount(count, kChunk), SlopeBinner(bins));
   forEachChunk(count, kChunk, threads, [&](std::size_t c, std::size_t begin, std::size_t end) {
     for (std::size_t k = begin; k < end; ++k) {
@@ -387,7 +385,7 @@ ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, 
   s.slope_std_deg = by_count.stddev();
   s.mean_slope_area_deg = by_area.mean();
   s.slope_std_area_deg = by_area.stddev();
-  s.slope_histogram_full = slopeHistogram(full_mesh, R_WS, params.slope_bin_deg, threads);
+  s.slope_histogram_full = slopeHistogram(full_mesh, world_z, bins, threads);
 
   s.perimeter_m = boundaryLength(final_mesh);
 
