@@ -13,7 +13,7 @@ add_library(ta_bench_stock STATIC stock_delaunay.cpp)
 target_link_libraries(ta_bench_stock PUBLIC ta_meshing PRIVATE ta_warnings CGAL::CGAL)
 
 add_executable(mesh_bench mesh_bench.cpp)
-target_link_libraries(mesh_bench PRIVATE ta_sim ta_meshing ta_bench_stock ta_warnings)
+target_link_libraries(mesh_bench PRIVATE ta_sim ta_meshing ta_formats ta_terrain ta_bench_stock ta_warnings)
 # Where vtk_pipeline.py is, as an absolute path: __FILE__ may be relative
 # (ccache's base_dir rewrites the paths it compiles), and the bench may run
 # from any directory.
@@ -23,23 +23,23 @@ target_compile_definitions(mesh_bench PRIVATE TA_BENCH_SOURCE_DIR="${CMAKE_CURRE
 # binary PLY and gzip'd PLY, Draco's speed settings and quantization budgets.
 # The codec is storage's private header (our own code, linked privately).
 add_executable(draco_bench draco_bench.cpp)
-target_link_libraries(draco_bench PRIVATE ta_storage ta_sim ta_meshing ta_warnings ZLIB::ZLIB)
+target_link_libraries(draco_bench PRIVATE ta_storage ta_sim ta_warnings ZLIB::ZLIB)
 target_include_directories(draco_bench PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
 
 # Storage: region query latency over 1k/10k/100k submaps, insert throughput,
 # bytes per submap on disk for a simulated campaign.
 add_executable(storage_bench storage_bench.cpp)
-target_link_libraries(storage_bench PRIVATE ta_storage ta_sim ta_meshing SQLite::SQLite3 Threads::Threads ta_warnings)
+target_link_libraries(storage_bench PRIVATE ta_storage ta_sim SQLite::SQLite3 Threads::Threads ta_warnings)
 
 # Classification: the per-cell class map of a region computed on demand
 # (cold and cached) against a stored map read from an indexed table, and the
 # cost of one per-scan classification.
 add_executable(classify_bench classify_bench.cpp)
-target_link_libraries(classify_bench PRIVATE ta_storage ta_sim ta_meshing SQLite::SQLite3 ta_warnings)
+target_link_libraries(classify_bench PRIVATE ta_storage ta_sim SQLite::SQLite3 ta_warnings)
 
 # triangulateScan alone: time per run at a thread count, and a fingerprint
 # of its result (the same for every thread count); with --stock, CGAL's
 # Delaunay triangulation as it comes on the same sites (the host yardstick).
 add_executable(triangulate_bench triangulate_bench.cpp)
 target_link_libraries(triangulate_bench PRIVATE ta_sim ta_meshing ta_bench_stock ta_warnings)
-target_include_directories(triangulate_bench PRIVATE ${PROJECT_SOURCE_DIR}/meshing/src)
+target_include_directories(triangulate_bench PRIVATE ${PROJECT_SOURCE_DIR}/meshing/pipeline/src)

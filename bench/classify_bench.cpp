@@ -15,7 +15,7 @@
 
 #include <sqlite3.h>
 
-#include "ta/meshing/classify.hpp"
+#include "ta/terrain/classify.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/site.hpp"
 #include "ta/storage/atlas.hpp"
@@ -55,14 +55,14 @@ struct StoredMap {
   sqlite3* db = nullptr;
   sqlite3_stmt* read = nullptr;
 
-  StoredMap(const fs::path& path, const ta::ClassMap& map) {
+  StoredMap(const fs::path& path, const ta::terrain::ClassMap& map) {
     if (sqlite3_open(path.c_str(), &db) != SQLITE_OK) fail("open stored map");
     sql(db, "PRAGMA journal_mode = WAL; CREATE TABLE cells (row INTEGER, col INTEGER, class INTEGER, p_flat REAL, "
             "p_hill REAL, p_obstacles REAL, submap INTEGER, PRIMARY KEY (row, col)) WITHOUT ROWID; BEGIN");
     sqlite3_stmt* ins = nullptr;
     sqlite3_prepare_v2(db, "INSERT INTO cells VALUES (?, ?, ?, ?, ?, ?, ?)", -1, &ins, nullptr);
     for (std::size_t i = 0; i < map.grid.cellCount(); ++i) {
-      if (map.classes[i] == ta::kUnobservedCell) continue;
+      if (map.classes[i] == ta::terrain::kUnobservedCell) continue;
       sqlite3_bind_int64(ins, 1, static_cast<sqlite3_int64>(i / map.grid.cols));
       sqlite3_bind_int64(ins, 2, static_cast<sqlite3_int64>(i % map.grid.cols));
       sqlite3_bind_int(ins, 3, map.classes[i]);
@@ -85,7 +85,7 @@ struct StoredMap {
   // Reads the cells of a box into a grid, as the query would answer it.
   std::size_t query(long r0, long r1, long c0, long c1, std::vector<std::int8_t>& grid) {
     const long cols = c1 - c0 + 1;
-    grid.assign(static_cast<std::size_t>((r1 - r0 + 1) * cols), ta::kUnobservedCell);
+    grid.assign(static_cast<std::size_t>((r1 - r0 + 1) * cols), ta::terrain::kUnobservedCell);
     sqlite3_bind_int64(read, 1, r0);
     sqlite3_bind_int64(read, 2, r1);
     sqlite3_bind_int64(read, 3, c0);
@@ -141,7 +141,7 @@ int main(int argc, char** argv) {
     const auto t = Clock::now();
     std::size_t n = 0;
     for (int rep = 0; rep < 1000; ++rep)
-      for (const auto& s : page.submaps) n += static_cast<std::size_t>(ta::classifyScan(model->model, s.statistics).terrain_class);
+      for (const auto& s : page.submaps) n += static_cast<std::size_t>(ta::terrain::classifyScan(model->model, s.statistics).terrain_class);
     std::printf("per-scan classification: %.2f us per scan (%zu)\n",
                 1000.0 * msSince(t) / (1000.0 * static_cast<double>(page.submaps.size())), n % 2);
   }
@@ -152,7 +152,7 @@ int main(int argc, char** argv) {
   };
   const Box boxes[] = {{"whole site 60 x 30 m", 0, 0, 60, 30}, {"10 x 10 m", 25, 10, 35, 20}};
   std::printf("\n%-22s %8s %12s %12s %12s\n", "region", "submaps", "cold ms", "warm ms", "stored ms");
-  ta::ClassMap whole;
+  ta::terrain::ClassMap whole;
   for (const Box& b : boxes) {
     ta::storage::ClassMapQuery q;
     q.region.box = ta::storage::Box3::of2d(b.x0, b.y0, b.x1, b.y1);

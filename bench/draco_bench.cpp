@@ -22,6 +22,7 @@
 #include "ta/meshing/pipeline.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
+#include "ta/formats/ply.hpp"
 
 namespace {
 
@@ -42,7 +43,7 @@ const ta::sim::Site& site() {
 }
 
 // The same look as mesh_bench's stage rows.
-ta::MeshedScan meshedScan(std::size_t points) {
+ta::meshing::MeshedScan meshedScan(std::size_t points) {
   ta::sim::LidarParams lidar;
   lidar.target_points = points;
   lidar.threads = 0;
@@ -50,7 +51,7 @@ ta::MeshedScan meshedScan(std::size_t points) {
   request.rover = {30.0, 6.0, 60.0};
   auto sim = ta::sim::simulateScan(site(), request, lidar);
   if (!sim.ok()) die(sim.error().message());
-  auto meshed = ta::meshScan(sim->scan, {});
+  auto meshed = ta::meshing::meshScan(sim->scan, {});
   if (!meshed.ok()) die(meshed.error().message());
   return std::move(meshed).value();
 }
@@ -107,7 +108,7 @@ std::string gunzip(const std::string& in, std::size_t size) {
 
 struct Scan {
   const char* label;
-  ta::MeshedScan meshed;
+  ta::meshing::MeshedScan meshed;
   int runs;
 };
 
@@ -142,19 +143,19 @@ void formatTable(const std::vector<Scan>& scans) {
     ta::Mesh decoded;
     const double dec_ms = medianMs(s.runs, [&] { decoded = decodeOrDie(enc.bytes); });
     // Against the full-resolution mesh: the decimation bound plus quantization.
-    const double err = ta::measureMaxError(s.meshed.full_resolution.vertices_s, decoded);
+    const double err = ta::meshing::measureMaxError(s.meshed.full_resolution.vertices_s, decoded);
     std::printf("| %s | %zu | Draco %d bits (bound %.3f mm) | %.2f | %.2f | %.2f | %.2f |\n", s.label,
                 mesh.triangleCount(), enc.position_bits, 1e3 * enc.quantization_error_m,
                 perTriangle(enc.bytes.size(), mesh), enc_ms, dec_ms, 1e3 * err);
 
     std::string ply;
-    const double ply_ms = medianMs(s.runs, [&] { ply = ta::writeMeshPly(mesh); });
-    const double ply_err = ta::measureMaxError(s.meshed.full_resolution.vertices_s, mesh);
+    const double ply_ms = medianMs(s.runs, [&] { ply = ta::formats::writeMeshPly(mesh); });
+    const double ply_err = ta::meshing::measureMaxError(s.meshed.full_resolution.vertices_s, mesh);
     std::printf("| %s | %zu | binary PLY | %.2f | %.2f | - | %.2f |\n", s.label, mesh.triangleCount(),
                 perTriangle(ply.size(), mesh), ply_ms, 1e3 * ply_err);
 
     std::string gz;
-    const double gz_ms = medianMs(s.runs, [&] { gz = gzip(ta::writeMeshPly(mesh), 6); });
+    const double gz_ms = medianMs(s.runs, [&] { gz = gzip(ta::formats::writeMeshPly(mesh), 6); });
     std::string back;
     const double gunzip_ms = medianMs(s.runs, [&] { back = gunzip(gz, ply.size()); });
     if (back != ply) die("gzip round trip changed the PLY");

@@ -38,9 +38,8 @@
 #include <vector>
 
 #include "stock_delaunay.hpp"
-#include "ta/meshing/decimation_table.hpp"
+#include "ta/terrain/decimation_table.hpp"
 #include "ta/meshing/pipeline.hpp"
-#include "ta/meshing/point_io.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
@@ -117,7 +116,7 @@ double peakBytesPerPoint(std::size_t points, unsigned threads) {
   return pclose(child) == 0 ? per_point : -1;
 }
 
-double stageSeconds(const ta::MeshingReport& r, const std::string& name) {
+double stageSeconds(const ta::meshing::MeshingReport& r, const std::string& name) {
   for (const auto& s : r.stages) {
     if (s.stage == name) return s.seconds;
   }
@@ -125,10 +124,10 @@ double stageSeconds(const ta::MeshingReport& r, const std::string& name) {
 }
 
 // Median of `runs` pipeline runs; returns the report of the median run.
-ta::MeshedScan timedMesh(const ta::Scan& scan, const ta::MeshingParams& params, int runs) {
-  std::vector<ta::MeshedScan> results;
+ta::meshing::MeshedScan timedMesh(const ta::Scan& scan, const ta::meshing::MeshingParams& params, int runs) {
+  std::vector<ta::meshing::MeshedScan> results;
   for (int i = 0; i < runs; ++i) {
-    auto meshed = ta::meshScan(scan, params);
+    auto meshed = ta::meshing::meshScan(scan, params);
     if (!meshed.ok()) {
       std::fprintf(stderr, "mesh_bench: %s\n", meshed.error().message().c_str());
       std::exit(1);
@@ -140,7 +139,7 @@ ta::MeshedScan timedMesh(const ta::Scan& scan, const ta::MeshingParams& params, 
   return std::move(results[results.size() / 2]);
 }
 
-void printStageRow(const char* label, const ta::Scan& scan, const ta::MeshedScan& m, double bytes_per_point) {
+void printStageRow(const char* label, const ta::Scan& scan, const ta::meshing::MeshedScan& m, double bytes_per_point) {
   const auto& r = m.report;
   std::printf("| %s | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %.2f %% | %.2f | %.0f |\n", label, scan.cloud.size(),
               1e3 * stageSeconds(r, "triangulate"), 1e3 * stageSeconds(r, "shadow"),
@@ -150,7 +149,7 @@ void printStageRow(const char* label, const ta::Scan& scan, const ta::MeshedScan
 
 struct Aggregate {
   std::vector<double> points_before, points_after, tris_before, tris_after, ratio, err, seconds;
-  void add(const ta::MeshedScan& m) {
+  void add(const ta::meshing::MeshedScan& m) {
     const auto& d = m.report.decimation;
     points_before.push_back(static_cast<double>(d.vertices_before));
     points_after.push_back(static_cast<double>(d.vertices_after));
@@ -236,7 +235,7 @@ void runVtkComparison(const std::vector<ta::Scan>& scans, const std::map<double,
   for (std::size_t i = 0; i < scans.size(); ++i) {
     writeRawPoints(dir / ("scan_" + std::to_string(i) + ".points"), scans[i].cloud.points_s);
   }
-  const ta::ShadowParams shadow;
+  const ta::meshing::ShadowParams shadow;
   char targets_arg[128] = {0};
   std::string targets_list;
   for (const double t : targets) {
@@ -289,7 +288,7 @@ void runVtkComparison(const std::vector<ta::Scan>& scans, const std::map<double,
         }
       }
       ratio.push_back(kept.empty() ? 0 : 1.0 - static_cast<double>(final_vertices) / static_cast<double>(kept.size()));
-      err.push_back(ta::measureMaxError(kept, final_mesh));
+      err.push_back(ta::meshing::measureMaxError(kept, final_mesh));
     }
     const Aggregate& o = ours.at(target);
     const double vtk_time = mean(seconds);
@@ -324,9 +323,9 @@ int main(int argc, char** argv) {
   if (opt.one > 0) {
     const ta::Scan scan = simulate(30.0, 6.0, 60.0, opt.one);
     const long before = maxRssKb();
-    ta::MeshingParams params;
+    ta::meshing::MeshingParams params;
     params.threads = opt.threads;
-    auto meshed = ta::meshScan(scan, params);
+    auto meshed = ta::meshing::meshScan(scan, params);
     const long after = maxRssKb();
     if (!meshed.ok()) {
       std::fprintf(stderr, "mesh_bench: %s\n", meshed.error().message().c_str());
@@ -339,7 +338,7 @@ int main(int argc, char** argv) {
     // Built after the first run, so its sites are not in that run's peak.
     std::unique_ptr<ta::bench::StockDelaunay> stock;
     std::vector<double> multiples;  // of the warm runs
-    const auto yardstick = [&](const ta::MeshedScan& m, bool warm) {
+    const auto yardstick = [&](const ta::meshing::MeshedScan& m, bool warm) {
       if (!opt.yardstick) return;
       if (!stock) stock = std::make_unique<ta::bench::StockDelaunay>(scan.cloud);
       const double stock_ms = stock->time().ms;
@@ -349,7 +348,7 @@ int main(int argc, char** argv) {
     };
     yardstick(*meshed, false);
     for (std::size_t r = 0; r < opt.repeat; ++r) {
-      auto again = ta::meshScan(scan, params);
+      auto again = ta::meshing::meshScan(scan, params);
       if (!again.ok()) {
         std::fprintf(stderr, "mesh_bench: %s\n", again.error().message().c_str());
         return 1;
@@ -400,7 +399,7 @@ int main(int argc, char** argv) {
     prints.emplace_back(line);
   };
   const auto threaded = [](unsigned threads) {
-    ta::MeshingParams params;
+    ta::meshing::MeshingParams params;
     params.threads = threads;
     return params;
   };
@@ -408,7 +407,7 @@ int main(int argc, char** argv) {
   if (cores > 1) thread_counts.push_back(cores);
   const ta::Scan s31 = simulate(30.0, 6.0, 60.0, 31000);
   for (const unsigned t : thread_counts) {
-    const ta::MeshedScan m = timedMesh(s31, threaded(t), 3);
+    const ta::meshing::MeshedScan m = timedMesh(s31, threaded(t), 3);
     const std::string label = "31k, 40x40, " + std::to_string(t) + "t";
     printStageRow(label.c_str(), s31, m, peakBytesPerPoint(31000, t));
     note("31k mesh, " + std::to_string(t) + "t", fingerprint(m.mesh));
@@ -423,7 +422,7 @@ int main(int argc, char** argv) {
     const ta::Scan s = simulate(30.0, 6.0, 60.0, n);
     for (const unsigned t : thread_counts) {
       const std::string label = std::to_string(n / 1000) + "k, 40x40, " + std::to_string(t) + "t";
-      const ta::MeshedScan m = timedMesh(s, threaded(t), n > 600'000 ? 1 : 3);
+      const ta::meshing::MeshedScan m = timedMesh(s, threaded(t), n > 600'000 ? 1 : 3);
       printStageRow(label.c_str(), s, m, peakBytesPerPoint(n, t));
       note(std::to_string(n / 1000) + "k mesh, " + std::to_string(t) + "t", fingerprint(m.mesh));
       if (n == 500'000) {
@@ -433,7 +432,7 @@ int main(int argc, char** argv) {
         const ta::bench::StockDelaunay stock(s.cloud);
         std::vector<double> multiples;
         for (int r = 0; r < 5; ++r) {
-          const ta::MeshedScan again = timedMesh(s, threaded(t), 1);
+          const ta::meshing::MeshedScan again = timedMesh(s, threaded(t), 1);
           multiples.push_back(1e3 * again.report.total_seconds / stock.time().ms);
         }
         char line[200];
@@ -465,13 +464,13 @@ int main(int argc, char** argv) {
   }
   const std::vector<double> targets = {0.75, 0.80, 0.90, 0.95};
   std::map<double, Aggregate> ours;
-  ta::DecimationTableBuilder table1;  // the same Table 1 code as `atlas report`
+  ta::terrain::DecimationTableBuilder table1;  // the same Table 1 code as `atlas report`
   for (const double target : targets) {
     std::uint64_t print = 0;
     for (const auto& scan : scans) {
-      ta::MeshingParams params;
+      ta::meshing::MeshingParams params;
       params.decimation.target_ratio = target;
-      auto meshed = ta::meshScan(scan, params);
+      auto meshed = ta::meshing::meshScan(scan, params);
       if (meshed.ok()) {
         ours[target].add(*meshed);
         table1.add(target, *meshed);
@@ -484,7 +483,7 @@ int main(int argc, char** argv) {
               "max error 1.5 cm\n\n",
               scans.size());
   std::printf("| | original | target 75 %% | 80 %% | 90 %% | 95 %% |\n|---|---|---|---|---|---|\n");
-  const ta::DecimationTable t = table1.table();
+  const ta::terrain::DecimationTable t = table1.table();
   std::printf("| avg points | %.1f |", t.avg_points_full);
   for (const auto& c : t.columns) std::printf(" %.1f |", c.avg_points);
   std::printf("\n| avg triangles | %.1f |", t.avg_triangles_full);

@@ -9,7 +9,7 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
-#include "ta/meshing/mesh.hpp"
+#include "ta/core/mesh.hpp"
 
 namespace ta::bench {
 namespace {

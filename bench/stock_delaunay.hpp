@@ -6,7 +6,7 @@
 // triangulate_bench --stock, bench/mesh_ab.py).
 #include <memory>
 
-#include "ta/meshing/scan.hpp"
+#include "ta/core/scan.hpp"
 
 namespace ta::bench {
 

@@ -17,7 +17,7 @@
 
 #include <sqlite3.h>
 
-#include "ta/meshing/point_io.hpp"
+#include "ta/formats/ply.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/site.hpp"
 #include "ta/storage/atlas.hpp"
@@ -67,7 +67,7 @@ void addSubmap(ta::storage::Atlas& atlas, std::uint64_t n, double x, double y, d
   scan.meta.T_WS.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
   scan.cloud.points_s = {{2, 0, -0.5f}, {2, 1, -0.5f}, {3, 0, -0.5f}};
   must(atlas.enqueueScan(scan, scan.meta.captured_at_ms));
-  ta::MeshedScan m;
+  ta::meshing::MeshedScan m;
   const float top = static_cast<float>(relief_m - 0.5);
   m.mesh.vertices_s = {{2, -6, -0.5f}, {14, -6, top}, {14, 6, top}, {2, 6, -0.5f}};
   m.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
@@ -183,7 +183,7 @@ void campaignBytes(const fs::path& dir, std::size_t scans) {
     FILE* f = std::fopen((campaign / r.ply_file).c_str(), "rb");
     if (!f || std::fread(bytes.data(), 1, bytes.size(), f) != bytes.size()) std::exit(1);
     std::fclose(f);
-    scan.cloud = must(ta::readPly(bytes));
+    scan.cloud = must(ta::formats::readPly(bytes));
     must(atlas->enqueueScan(scan, 0));
   }
   const double enqueue_s = secondsSince(t0);

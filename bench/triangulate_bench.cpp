@@ -23,7 +23,7 @@
 
 namespace {
 
-std::uint64_t fingerprint(const ta::Triangulation& t) {
+std::uint64_t fingerprint(const ta::meshing::Triangulation& t) {
   std::uint64_t h = 1469598103934665603ULL;
   const auto mix = [&h](const void* data, std::size_t bytes) {
     const auto* p = static_cast<const unsigned char*>(data);
@@ -96,7 +96,7 @@ int main(int argc, char** argv) {
   for (std::size_t r = 0; r <= repeat; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     std::size_t parts_used = 0;
-    auto t = ta::detail::triangulateScanInParts(sim->scan.cloud, ta::CropParams{}, threads, parts,
+    auto t = ta::meshing::detail::triangulateScanInParts(sim->scan.cloud, ta::meshing::CropParams{}, threads, parts,
                                                 &parts_used);
     const auto t1 = std::chrono::steady_clock::now();
     if (!t.ok()) {

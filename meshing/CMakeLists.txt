@@ -1,42 +1,73 @@
-# meshing: the pure geometry core and the shared vocabulary. Eigen and CGAL
-# only; CGAL never shows in a public header. nlohmann-json reads the sidecar
-# format and the class models privately.
+# meshing/: four rooms, each its own library, so the link graph keeps the
+# promises the folder names make:
+#
+#   core/      ta_core     the shared vocabulary (Result, ids, time, Pose,
+#                          Scan, Mesh); std and Eigen only; namespace ta
+#   meshing/   ta_meshing  the pipeline: crop, angular Delaunay, shadow
+#   (pipeline/)            filter, decimation, measurement, statistics; CGAL
+#                          privately; no I/O (it links no format); ta::meshing
+#   formats/   ta_formats  file readers and writers: PLY, XYZ, the CSA
+#                          dataset's pose, sidecars, ESRI grids, the report
+#                          JSON; nlohmann-json privately; ta::formats
+#   terrain/   ta_terrain  classification, class maps, merged meshes, the
+#                          decimation table; ta::terrain
+#
+# Arrows point one way: terrain -> formats -> meshing -> core.
+
+add_library(ta_core STATIC
+  core/src/result.cpp
+  core/src/ids.cpp
+  core/src/time.cpp
+  core/src/pose.cpp
+  core/src/scan.cpp
+  core/src/mesh.cpp
+)
+target_include_directories(ta_core PUBLIC core/include)
+target_link_libraries(ta_core PUBLIC Eigen3::Eigen PRIVATE ta_warnings ta_sanitize)
+
+add_library(ta_meshing STATIC
+  pipeline/src/triangulate.cpp
+  pipeline/src/shadow.cpp
+  pipeline/src/decimate.cpp
+  pipeline/src/measure.cpp
+  pipeline/src/statistics.cpp
+  pipeline/src/pipeline.cpp
+  pipeline/src/surface_distance.cpp
+)
+target_include_directories(ta_meshing PUBLIC pipeline/include)
+target_link_libraries(ta_meshing PUBLIC ta_core PRIVATE ta_warnings ta_sanitize CGAL::CGAL)
+
+add_library(ta_formats STATIC
+  formats/src/json_limits.cpp
+  formats/src/sidecar.cpp
+  formats/src/ply.cpp
+  formats/src/xyz.cpp
+  formats/src/files.cpp
+  formats/src/report_json.cpp
+)
+target_include_directories(ta_formats PUBLIC formats/include)
+# ta_meshing is public: the report JSON writes the pipeline's own report type.
+target_link_libraries(ta_formats PUBLIC ta_core ta_meshing PRIVATE ta_warnings ta_sanitize nlohmann_json::nlohmann_json)
+
 # The default class model, made by `atlas train` (docs/BENCHMARKS.md,
 # "Classification"), compiled in so a fresh atlas can install it.
 set(ta_default_model_cpp ${CMAKE_CURRENT_BINARY_DIR}/default_model_embedded.cpp)
 add_custom_command(
   OUTPUT ${ta_default_model_cpp}
-  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/models/default_model.json
-          -DOUTPUT=${ta_default_model_cpp} -P ${CMAKE_CURRENT_SOURCE_DIR}/models/embed.cmake
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/models/default_model.json ${CMAKE_CURRENT_SOURCE_DIR}/models/embed.cmake
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/terrain/models/default_model.json
+          -DOUTPUT=${ta_default_model_cpp} -P ${CMAKE_CURRENT_SOURCE_DIR}/terrain/models/embed.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/terrain/models/default_model.json
+          ${CMAKE_CURRENT_SOURCE_DIR}/terrain/models/embed.cmake
   COMMENT "Embedding the default class model")
 
-add_library(ta_meshing STATIC
-  src/result.cpp
-  src/ids.cpp
-  src/pose.cpp
-  src/scan.cpp
-  src/time.cpp
-  src/sidecar.cpp
-  src/ply.cpp
-  src/xyz.cpp
-  src/files.cpp
-  src/mesh.cpp
-  src/triangulate.cpp
-  src/shadow.cpp
-  src/decimate.cpp
-  src/measure.cpp
-  src/statistics.cpp
-  src/pipeline.cpp
-  src/report_json.cpp
-  src/merge.cpp
-  src/surface_distance.cpp
-  src/decimation_table.cpp
-  src/classify.cpp
-  src/class_map.cpp
+add_library(ta_terrain STATIC
+  terrain/src/classify.cpp
+  terrain/src/class_map.cpp
+  terrain/src/merge.cpp
+  terrain/src/decimation_table.cpp
   ${ta_default_model_cpp}
 )
-target_include_directories(ta_meshing PUBLIC include)
-target_link_libraries(ta_meshing
-  PUBLIC Eigen3::Eigen
-  PRIVATE ta_warnings ta_sanitize nlohmann_json::nlohmann_json CGAL::CGAL)
+target_include_directories(ta_terrain PUBLIC terrain/include)
+target_link_libraries(ta_terrain
+  PUBLIC ta_core ta_meshing
+  PRIVATE ta_formats ta_warnings ta_sanitize nlohmann_json::nlohmann_json)

@@ -37,9 +37,9 @@ ta_add_test_binary(meshing_tests
     meshing/classify_test.cpp
     meshing/triangulate_parts_test.cpp
     meshing/measure_test.cpp
-  LIBS ta_meshing ta_sim nlohmann_json::nlohmann_json)
-# triangulate_parts_test forces the part count (meshing/src/triangulate_detail.hpp).
-target_include_directories(meshing_tests PRIVATE ${PROJECT_SOURCE_DIR}/meshing/src)
+  LIBS ta_meshing ta_formats ta_terrain ta_sim nlohmann_json::nlohmann_json)
+# triangulate_parts_test forces the part count (meshing/pipeline/src/triangulate_detail.hpp).
+target_include_directories(meshing_tests PRIVATE ${PROJECT_SOURCE_DIR}/meshing/pipeline/src)
 
 ta_add_test_binary(sim_tests
   SOURCES
@@ -70,7 +70,7 @@ add_test(NAME "api_tests: api/openapi.json validates against the OpenAPI 3.1 sch
 ta_add_test_binary(server_tests
   SOURCES server/health_test.cpp server/ingest_test.cpp server/bad_requests_test.cpp server/auth_test.cpp
           support/http_client.cpp
-  LIBS ta_meshing ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json Boost::system Threads::Threads)
+  LIBS ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json Boost::system Threads::Threads)
 target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
 # Meshes fetched over HTTP are decoded with storage's own Draco decoder.
 target_include_directories(server_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)

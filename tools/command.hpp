@@ -8,7 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 
 namespace ta::tools {
 

@@ -13,7 +13,7 @@
 
 #include "command.hpp"
 #include "raster_io.hpp"
-#include "ta/meshing/point_io.hpp"
+#include "ta/formats/files.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/dem.hpp"
 
@@ -38,7 +38,7 @@ Result<storage::DemGrid> readDem(const std::filesystem::path& file, std::string&
     return std::move(raster.grid);
   }
   format = "ESRI ASCII grid";
-  TA_ASSIGN_OR_RETURN(const auto text, readFileBytes(file, std::uintmax_t{8} << 30));
+  TA_ASSIGN_OR_RETURN(const auto text, formats::readFileBytes(file, std::uintmax_t{8} << 30));
   auto grid = storage::parseEsriAscii(text);
   if (!grid.ok()) {
     Error e = grid.error();

@@ -26,7 +26,7 @@
 #include "options.hpp"
 #include "progress.hpp"
 #include "scan_files.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/ingest.hpp"
 

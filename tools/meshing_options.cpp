@@ -2,7 +2,7 @@
 
 namespace ta::tools {
 
-void addMeshingOptions(CLI::App& app, FlagTable& flags, MeshingParams& p, const std::string& prefix) {
+void addMeshingOptions(CLI::App& app, FlagTable& flags, meshing::MeshingParams& p, const std::string& prefix) {
   addNumber(app, flags, "--target-ratio", prefix + "decimation.target_ratio", p.decimation.target_ratio,
             "Fraction of the vertices to remove, [0, 1)");
   addNumber(app, flags, "--max-error-m", prefix + "decimation.max_error_m", p.decimation.max_error_m,

@@ -11,6 +11,6 @@ namespace ta::tools {
 
 // Declares --target-ratio, --max-error-m, the crop, shadow and statistics
 // options on `app`, bound to `params`, their fields recorded in `flags`.
-void addMeshingOptions(CLI::App& app, FlagTable& flags, MeshingParams& params, const std::string& field_prefix = "");
+void addMeshingOptions(CLI::App& app, FlagTable& flags, meshing::MeshingParams& params, const std::string& field_prefix = "");
 
 }  // namespace ta::tools

@@ -14,7 +14,7 @@
 #include <utility>
 #include <vector>
 
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 
 namespace ta::tools {
 

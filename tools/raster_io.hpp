@@ -20,7 +20,7 @@
 #include <optional>
 #include <string>
 
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 #include "ta/storage/dem.hpp"
 #include "ta/storage/records.hpp"
 

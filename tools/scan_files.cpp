@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <system_error>
 
-#include "ta/meshing/point_io.hpp"
-#include "ta/meshing/sidecar.hpp"
+#include "ta/formats/files.hpp"
+#include "ta/formats/sidecar.hpp"
 
 namespace ta::tools {
 namespace {
@@ -24,8 +24,8 @@ Result<Scan> loadScanFiles(const std::filesystem::path& points, const std::optio
   Scan scan;
   scan.meta.T_WS = Pose::identity();
   if (sidecar) {
-    TA_ASSIGN_OR_RETURN(const std::string json, readFileBytes(*sidecar, kMaxSidecarBytes));
-    Result<ScanMeta> meta = parseSidecar(json);
+    TA_ASSIGN_OR_RETURN(const std::string json, formats::readFileBytes(*sidecar, kMaxSidecarBytes));
+    Result<ScanMeta> meta = formats::parseSidecar(json);
     if (!meta.ok()) {
       // Say which file, keeping the field ("pose.q").
       Error error = std::move(meta).takeError();
@@ -34,7 +34,7 @@ Result<Scan> loadScanFiles(const std::filesystem::path& points, const std::optio
     }
     scan.meta = std::move(meta).value();
   }
-  TA_ASSIGN_OR_RETURN(scan.cloud, readPointFile(points));  // errors name the file
+  TA_ASSIGN_OR_RETURN(scan.cloud, formats::readPointFile(points));  // errors name the file
   return scan;
 }
 
@@ -51,7 +51,7 @@ Result<std::vector<std::filesystem::path>> collectScanFiles(const std::vector<st
     std::vector<std::filesystem::path> found;
     for (const auto& entry : std::filesystem::directory_iterator(path, ec)) {
       if (!entry.is_regular_file()) continue;
-      if (!pointFormatFromPath(entry.path()).ok()) continue;
+      if (!formats::pointFormatFromPath(entry.path()).ok()) continue;
       if (!std::filesystem::exists(sidecarPathFor(entry.path()))) continue;
       found.push_back(entry.path());
     }

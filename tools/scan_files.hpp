@@ -7,8 +7,8 @@
 #include <optional>
 #include <vector>
 
-#include "ta/meshing/result.hpp"
-#include "ta/meshing/scan.hpp"
+#include "ta/core/result.hpp"
+#include "ta/core/scan.hpp"
 
 namespace ta::tools {
 

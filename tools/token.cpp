@@ -9,7 +9,7 @@
 #include <string>
 
 #include "command.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/tokens.hpp"
 

@@ -38,11 +38,11 @@ Json totalJson(const ClassTotal& t) {
 double rounded(double p) { return std::round(p * 1e4) / 1e4; }
 
 Json cellsJson(const storage::ClassMapAnswer& a) {
-  const ClassMap& m = a.map;
+  const terrain::ClassMap& m = a.map;
   Json classes = Json::array();
   Json probabilities = Json::array();
   for (std::size_t i = 0; i < m.grid.cellCount(); ++i) {
-    if (m.classes[i] == kUnobservedCell) {
+    if (m.classes[i] == terrain::kUnobservedCell) {
       classes.push_back(nullptr);
       probabilities.push_back(nullptr);
       continue;

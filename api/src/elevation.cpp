@@ -6,7 +6,7 @@
 
 #include "handlers.hpp"
 #include "json.hpp"
-#include "ta/meshing/json_limits.hpp"
+#include "ta/formats/json_limits.hpp"
 
 namespace ta::api {
 namespace {
@@ -29,7 +29,7 @@ Result<std::vector<PointXy>> parsePoints(const std::string& body) {
     return Error::tooLarge("body", "larger than " + std::to_string(kMaxElevationBodyBytes) + " bytes");
   }
   // nlohmann-json has no depth limit of its own: screen the text first.
-  TA_RETURN_IF_ERROR(checkJsonNesting(body, "body"));
+  TA_RETURN_IF_ERROR(formats::checkJsonNesting(body, "body"));
   Json doc;
   try {
     doc = Json::parse(body);

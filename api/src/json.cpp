@@ -6,9 +6,9 @@
 #include <functional>
 #include <vector>
 
-#include "ta/meshing/json_limits.hpp"
+#include "ta/formats/json_limits.hpp"
 #include "query.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/core/time.hpp"
 
 namespace ta::api {
 namespace {
@@ -20,7 +20,7 @@ void putTime(Json& j, const std::string& name, std::int64_t ms) {
   j[name + "_ms"] = ms;
 }
 
-Json histogramJson(const SlopeHistogram& h) {
+Json histogramJson(const meshing::SlopeHistogram& h) {
   return {{"bin_deg", h.bin_deg}, {"counts", h.counts}, {"area_fraction", h.area_fraction}};
 }
 
@@ -152,7 +152,7 @@ Json boxJson(const storage::Box3& b) {
   return {{"min", vec3(b.min_m)}, {"max", vec3(b.max_m)}};
 }
 
-Json statisticsJson(const ScanStatistics& s) {
+Json statisticsJson(const meshing::ScanStatistics& s) {
   return {{"effective_range_m", s.effective_range_m},
           {"total_area_m2", s.total_area_m2},
           {"projected_area_m2", s.projected_area_m2},
@@ -300,7 +300,7 @@ Result<Json> parseJsonBody(const Request& request, std::size_t max_bytes) {
   if (request.body.size() > max_bytes) {
     return Error::tooLarge("body", "larger than " + std::to_string(max_bytes) + " bytes");
   }
-  TA_RETURN_IF_ERROR(checkJsonNesting(request.body, "body"));
+  TA_RETURN_IF_ERROR(formats::checkJsonNesting(request.body, "body"));
   FieldTracker tracker;
   try {
     return Json::parse(request.body, std::ref(tracker));

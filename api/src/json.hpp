@@ -17,7 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ta/api/http.hpp"
-#include "ta/meshing/pose.hpp"
+#include "ta/core/pose.hpp"
 #include "ta/storage/records.hpp"
 
 namespace ta::api {
@@ -30,7 +30,7 @@ Response jsonResponse(int status, const Json& body);
 Json poseJson(const Pose& pose);
 // null for an empty box.
 Json boxJson(const storage::Box3& box);
-Json statisticsJson(const ScanStatistics& statistics);
+Json statisticsJson(const meshing::ScanStatistics& statistics);
 Json submapJson(const storage::SubmapRecord& submap);
 Json scanJson(const storage::ScanRecord& scan);
 Json graphEdgeJson(const storage::GraphEdge& edge);

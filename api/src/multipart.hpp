@@ -7,7 +7,7 @@
 #include <string_view>
 #include <vector>
 
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 
 namespace ta::api {
 

@@ -29,7 +29,7 @@
 
 #include "handlers.hpp"
 #include "json.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/core/time.hpp"
 
 namespace ta::api {
 namespace {

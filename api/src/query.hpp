@@ -14,8 +14,8 @@
 #include <utility>
 #include <vector>
 
-#include "ta/meshing/ids.hpp"
-#include "ta/meshing/result.hpp"
+#include "ta/core/ids.hpp"
+#include "ta/core/result.hpp"
 
 namespace ta::api {
 

@@ -7,9 +7,10 @@
 #include "handlers.hpp"
 #include "json.hpp"
 #include "multipart.hpp"
-#include "ta/meshing/point_io.hpp"
-#include "ta/meshing/sidecar.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/formats/ply.hpp"
+#include "ta/formats/xyz.hpp"
+#include "ta/formats/sidecar.hpp"
+#include "ta/core/time.hpp"
 
 namespace ta::api {
 namespace {
@@ -26,12 +27,12 @@ Result<PointCloud> readPointsPart(const MultipartPart& part) {
     return Error::unsupported("points", "Draco is not accepted as scan input; send PLY or XYZ points");
   }
   if (startsWith(b, "ply\n") || startsWith(b, "ply\r\n")) {
-    auto cloud = readPly(b);
+    auto cloud = formats::readPly(b);
     if (!cloud.ok()) return Error::invalid("points", cloud.error().message());
     return cloud;
   }
   if (startsWith(part.content_type, "text/")) {
-    auto cloud = readXyz(b);
+    auto cloud = formats::readXyz(b);
     if (!cloud.ok()) return Error::invalid("points", cloud.error().message());
     return cloud;
   }
@@ -103,7 +104,7 @@ Result<Response> putScan(const Call& call) {
 
   Scan scan;
   {
-    auto meta = parseSidecar(meta_part->body);
+    auto meta = formats::parseSidecar(meta_part->body);
     if (!meta.ok()) {
       const auto& e = meta.error();
       return Error{e.code, e.where.empty() ? "meta" : "meta." + e.where, e.detail};

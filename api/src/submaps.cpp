@@ -5,9 +5,10 @@
 
 #include "handlers.hpp"
 #include "json.hpp"
-#include "ta/meshing/mesh.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/core/mesh.hpp"
+#include "ta/core/time.hpp"
 #include "ta/storage/glb.hpp"
+#include "ta/formats/ply.hpp"
 
 namespace ta::api {
 namespace {
@@ -193,7 +194,7 @@ Result<Response> getSubmapMesh(const Call& call) {
   if (T_WS) {
     for (auto& v : mesh.vertices_s) v = T_WS->apply(v.cast<double>()).cast<float>();
   }
-  return bytesResponse(writeMeshPly(mesh), "application/octet-stream", name + ".ply");
+  return bytesResponse(formats::writeMeshPly(mesh), "application/octet-stream", name + ".ply");
 }
 
 }  // namespace ta::api

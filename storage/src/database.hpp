@@ -13,7 +13,7 @@
 
 #include <sqlite3.h>
 
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 
 namespace ta::storage {
 

@@ -17,7 +17,7 @@
 #include <limits>
 #include <system_error>
 
-#include "ta/meshing/text_scan.hpp"
+#include "ta/formats/text_scan.hpp"
 #include "ta/storage/dem.hpp"
 
 namespace ta::storage {
@@ -33,15 +33,15 @@ constexpr double kFloatOverflow = 0x1.ffffffp127;
 // The line cursor, tokenizer, quoting and shortest number text are meshing's
 // (ta/meshing/text_scan.hpp), shared with its point readers.
 
-using text::appendShortest;
-using text::LineCursor;
-using text::showText;
+using formats::text::appendShortest;
+using formats::text::LineCursor;
+using formats::text::showText;
 
 bool isAlpha(char c) {
   return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
 }
 
-std::string_view nextToken(std::string_view& rest) { return text::nextToken(rest, text::isSpace); }
+std::string_view nextToken(std::string_view& rest) { return formats::text::nextToken(rest, formats::text::isSpace); }
 
 // A double in messages, in the same shortest form the writer uses.
 std::string formatG(double v) {
@@ -69,8 +69,8 @@ RealParse parseReal(std::string_view token, double& out) {
   return RealParse::kOk;
 }
 
-using text::CountParse;
-using text::parseCount;
+using formats::text::CountParse;
+using formats::text::parseCount;
 
 // double -> float32 rounded to nearest, without the undefined behaviour of
 // an out-of-range cast: magnitudes that round past FLT_MAX become +-inf.

@@ -22,8 +22,8 @@
 #include <string>
 #include <string_view>
 
-#include "ta/meshing/mesh.hpp"
-#include "ta/meshing/result.hpp"
+#include "ta/core/mesh.hpp"
+#include "ta/core/result.hpp"
 
 namespace ta::storage {
 

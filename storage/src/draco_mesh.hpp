@@ -3,7 +3,7 @@
 // Draco (the codec, GLB). Private to storage, like every Draco type.
 
 #include "draco/mesh/mesh.h"
-#include "ta/meshing/mesh.hpp"
+#include "ta/core/mesh.hpp"
 
 namespace ta::storage {
 

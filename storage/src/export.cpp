@@ -32,12 +32,12 @@ Result<std::vector<SubmapRecord>> allSubmaps(Atlas& atlas, RegionQuery query) {
   return out;
 }
 
-Result<MeshExport> exportSubmapMesh(Atlas& atlas, SubmapId id, MeshFrame frame) {
+Result<MeshExport> exportSubmapMesh(Atlas& atlas, SubmapId id, terrain::MeshFrame frame) {
   TA_ASSIGN_OR_RETURN(auto record, atlas.submap(id));
   TA_ASSIGN_OR_RETURN(const Mesh mesh_s, atlas.submapMesh(id));
   MeshExport out;
   out.frame = frame;
-  appendPart(out.mesh, mesh_s, record.T_WS, id.value, classOf(record), frame);
+  terrain::appendPart(out.mesh, mesh_s, record.T_WS, id.value, classOf(record), frame);
   out.quantization_error_m = record.quantization_error_m;
   out.submaps.push_back(std::move(record));
   return out;
@@ -62,11 +62,11 @@ Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool
       if (e.where.find("submap") == std::string::npos) e.where = submapWhere(r.id) + ": " + e.where;
       return e;
     }
-    MergedMesh part;
-    appendPart(part, *mesh_s, r.T_WS, r.id.value, classOf(r), MeshFrame::kSite);
+    terrain::MergedMesh part;
+    terrain::appendPart(part, *mesh_s, r.T_WS, r.id.value, classOf(r), terrain::MeshFrame::kSite);
     if (clip) {
       const Box3& b = *query.box;
-      part = clipToBox(part, b.min_m.x(), b.min_m.y(), b.max_m.x(), b.max_m.y());
+      part = terrain::clipToBox(part, b.min_m.x(), b.min_m.y(), b.max_m.x(), b.max_m.y());
     }
     if (part.triangles.empty()) {
       if (progress) progress(i + 1, records.size());
@@ -91,9 +91,9 @@ Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool
 }
 
 Result<GlbEncoding> encodeExportGlb(const MeshExport& in, bool draco, double max_quantization_error_m) {
-  const MergedMesh& m = in.mesh;
+  const terrain::MergedMesh& m = in.mesh;
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
-  if (in.frame == MeshFrame::kSite && !m.vertices.empty()) {
+  if (in.frame == terrain::MeshFrame::kSite && !m.vertices.empty()) {
     Eigen::Vector3d lo = m.vertices.front(), hi = m.vertices.front();
     for (const auto& v : m.vertices) {
       lo = lo.cwiseMin(v);
@@ -108,15 +108,15 @@ Result<GlbEncoding> encodeExportGlb(const MeshExport& in, bool draco, double max
   GlbOptions options;
   options.draco = draco;
   options.max_quantization_error_m = max_quantization_error_m;
-  if (in.frame == MeshFrame::kSite) {
+  if (in.frame == terrain::MeshFrame::kSite) {
     Pose T;
     T.translation_m = origin;
     options.T_WS = T;
   }
   GlbVertexAttribute cls{"_CLASS", {}};
-  for (auto c : vertexClass(m)) cls.values.push_back(static_cast<float>(c));
+  for (auto c : terrain::vertexClass(m)) cls.values.push_back(static_cast<float>(c));
   options.attributes.push_back(std::move(cls));
-  options.attributes.push_back({"_SLOPE_DEG", vertexSlopeDeg(m)});
+  options.attributes.push_back({"_SLOPE_DEG", terrain::vertexSlopeDeg(m)});
   return encodeGlb(local, options);
 }
 

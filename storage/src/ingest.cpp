@@ -11,9 +11,9 @@ Status validateIngestParams(const IngestParams& params) {
   if (params.max_attempts < 1 || params.max_attempts > 100) {
     return Error::invalid("max_attempts", "must be within 1..100");
   }
-  MeshingParams m = params.meshing;
+  meshing::MeshingParams m = params.meshing;
   m.decimation.reserved_error_m = params.quantization_share * m.decimation.max_error_m;
-  auto s = validateMeshingParams(m);
+  auto s = meshing::validateMeshingParams(m);
   if (!s.ok()) {
     Error e = std::move(s).takeError();
     e.where = "meshing." + e.where;
@@ -27,10 +27,10 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, 
   const Scan& scan = claimed.scan;
   ProcessOutcome out;
   out.scan_id = scan.meta.scan_id;
-  MeshingParams meshing = params.meshing;
+  meshing::MeshingParams meshing = params.meshing;
   meshing.decimation.reserved_error_m = params.quantization_share * meshing.decimation.max_error_m;
 
-  auto meshed = meshScan(scan, meshing);
+  auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok()) {
     Error e = std::move(meshed).takeError();
     TA_RETURN_IF_ERROR(atlas.failScan(out.scan_id, e.message()));
@@ -49,7 +49,7 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, 
   // store below anyway); `atlas classify` labels it once a good model is active.
   const auto model = atlas.activeTerrainModel();
   if (model.ok() && *model) {
-    const ScanClassification c = classifyScan((*model)->model, meshed->statistics);
+    const terrain::ScanClassification c = terrain::classifyScan((*model)->model, meshed->statistics);
     source.classification = SubmapClass{c.terrain_class, c.probability, (*model)->version};
   }
   auto stored = atlas.storeSubmap(source, *meshed);

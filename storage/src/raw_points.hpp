@@ -8,8 +8,8 @@
 #include <string_view>
 
 #include "hash.hpp"
-#include "ta/meshing/result.hpp"
-#include "ta/meshing/scan.hpp"
+#include "ta/core/result.hpp"
+#include "ta/core/scan.hpp"
 
 namespace ta::storage {
 

@@ -5,7 +5,7 @@
 #include "atlas_impl.hpp"
 #include "hash.hpp"
 #include "raw_points.hpp"
-#include "ta/meshing/sidecar.hpp"
+#include "ta/formats/sidecar.hpp"
 
 namespace ta::storage {
 namespace {
@@ -90,7 +90,7 @@ Result<Scan> decodeStoredScan(const ScanId& id, const std::string& sidecar, std:
   const Sha256Digest actual = payloadDigestOf(sidecar, packed);
   if (digest != digestView(actual)) return Error::corrupt(where, "raw scan does not match its payload hash");
   TA_ASSIGN_OR_RETURN(PointCloud cloud, unpackPoints(packed, where));
-  auto meta = parseSidecar(sidecar);
+  auto meta = formats::parseSidecar(sidecar);
   if (!meta.ok()) return Error::corrupt(where, "stored sidecar: " + meta.error().message());
   return Scan{std::move(meta).value(), std::move(cloud)};
 }
@@ -118,13 +118,13 @@ ScanId scanIdFromBlob(std::string_view bytes) {
 }
 
 Sha256Digest Atlas::payloadDigest(const Scan& scan) {
-  return payloadDigestOf(writeSidecar(scan.meta), packPoints(scan.cloud));
+  return payloadDigestOf(formats::writeSidecar(scan.meta), packPoints(scan.cloud));
 }
 
 Result<EnqueueOutcome> Atlas::enqueueScan(const Scan& scan, std::int64_t received_at_ms) {
   TA_RETURN_IF_ERROR(validateScan(scan));
   // Hashing and compression happen before the write lock is taken.
-  const std::string sidecar = writeSidecar(scan.meta);
+  const std::string sidecar = formats::writeSidecar(scan.meta);
   const std::string packed = packPoints(scan.cloud);
   const Sha256Digest digest = payloadDigestOf(sidecar, packed);
   TA_ASSIGN_OR_RETURN(const std::string frame, compressPoints(packed));

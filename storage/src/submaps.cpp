@@ -96,7 +96,7 @@ Pose poseFromRow(Statement& st, int first) {
 }
 
 // Box, statistics columns in the order of the UPDATE and INSERT lists below.
-void bindBoxAndStatistics(Binder& b, const Box3& box, const ScanStatistics& s) {
+void bindBoxAndStatistics(Binder& b, const Box3& box, const meshing::ScanStatistics& s) {
   b(box.min_m.x())(box.min_m.y())(box.min_m.z())(box.max_m.x())(box.max_m.y())(box.max_m.z());
   b(s.effective_range_m)(s.total_area_m2)(s.projected_area_m2)(s.coverage_pct)(s.coverage_max_range_pct);
   b(s.perimeter_m)(s.max_elevation_m)(s.relief_m)(s.mean_slope_deg)(s.slope_std_deg);
@@ -237,9 +237,9 @@ void Box3::extend(const Eigen::Vector3d& p) {
 
 // ---- Store ---------------------------------------------------------------------
 
-Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const MeshedScan& meshed) {
+Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const meshing::MeshedScan& meshed) {
   TA_RETURN_IF_ERROR(validatePose(source.meta.T_WS, "pose"));
-  TA_RETURN_IF_ERROR(validateDecimationParams(source.decimation, "decimation"));
+  TA_RETURN_IF_ERROR(meshing::validateDecimationParams(source.decimation, "decimation"));
   if (meshed.mesh.triangles.empty()) return Error::invalid("mesh", "the submap mesh has no triangles");
   if (!(source.decimation.reserved_error_m > 0)) {
     return Error::invalid("decimation.reserved_error_m",
@@ -249,7 +249,7 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const Meshed
   // on exactly what a reader will get back.
   TA_ASSIGN_OR_RETURN(DracoEncoding encoding, encodeDraco(meshed.mesh, source.decimation.reserved_error_m));
   TA_ASSIGN_OR_RETURN(Mesh decoded, decodeDraco(encoding.bytes, "draco"));
-  const double measured = measureMaxError(meshed.full_resolution.vertices_s, decoded);
+  const double measured = meshing::measureMaxError(meshed.full_resolution.vertices_s, decoded);
   if (!(measured <= source.decimation.max_error_m)) {
     return Error::internal("draco", "the decoded mesh is " + std::to_string(measured) +
                                         " m from a retained point, over the bound of " +
@@ -423,11 +423,11 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS, std:
   // Everything of the stored mesh that depends on the frame, again. The
   // effective range (a distance from the sensor) does not change, and the
   // full-resolution histogram cannot be redone without that mesh.
-  StatisticsParams params;
+  meshing::StatisticsParams params;
   params.slope_bin_deg = old.statistics.slope_histogram.bin_deg;
-  ScanStatistics s = computeStatistics(mesh, mesh, T_WS, old.sensor, params);
+  meshing::ScanStatistics s = meshing::computeStatistics(mesh, mesh, T_WS, old.sensor, params);
   s.effective_range_m = old.statistics.effective_range_m;
-  s.coverage_pct = coveragePct(s.projected_area_m2, old.sensor.hfov_deg, s.effective_range_m);
+  s.coverage_pct = meshing::coveragePct(s.projected_area_m2, old.sensor.hfov_deg, s.effective_range_m);
   s.slope_histogram_full = old.statistics.slope_histogram_full;
   const Box3 box = boxInSite(mesh, T_WS);
   {

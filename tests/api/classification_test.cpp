@@ -9,7 +9,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
-#include "ta/meshing/classify.hpp"
+#include "ta/terrain/classify.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -194,17 +194,17 @@ TEST_CASE("classification validates its parameters, naming each") {
 TEST_CASE("a pose edit over PATCH re-labels the submap from its statistics at the new pose") {
   ApiHarness api;
   // A hand-made model: hill when the area-weighted mean slope passes 30 degrees, else flat.
-  TerrainModel model = *defaultTerrainModel();
-  const auto& names = scanFeatureNames();
+  ta::terrain::TerrainModel model = *ta::terrain::defaultTerrainModel();
+  const auto& names = ta::terrain::scanFeatureNames();
   const auto f = static_cast<Eigen::Index>(names.size());
-  model.scan.kind = ClassifierKind::kLogistic;
+  model.scan.kind = ta::terrain::ClassifierKind::kLogistic;
   model.scan.mean = Eigen::VectorXd::Zero(f);
   model.scan.scale = Eigen::VectorXd::Ones(f);
   model.scan.weights = Eigen::MatrixXd::Zero(3, f + 1);
   model.scan.weights(1, std::find(names.begin(), names.end(), "mean_slope_area_deg") - names.begin()) = 1.0;
   model.scan.weights(1, f) = -30.0;
   model.scan.weights(2, f) = -1000.0;
-  REQUIRE(api.atlas->addTerrainModel(writeTerrainModel(model), "slope").ok());
+  REQUIRE(api.atlas->addTerrainModel(ta::terrain::writeTerrainModel(model), "slope").ok());
   const auto placed = test::addSquare(*api.atlas, 1, test::poseAt(0, 0), 3.0);
   const std::string admin = api.makeToken("admin", storage::Role::kAdmin);
   auto patch = [&](double roll_deg, std::int64_t version) {

@@ -9,7 +9,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/core/time.hpp"
 
 using namespace ta;
 using nlohmann::json;

@@ -10,6 +10,7 @@
 #include "storage/fixtures.hpp"
 #include "support/scan_push.hpp"
 #include "ta/storage/ingest.hpp"
+#include "ta/formats/xyz.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -86,7 +87,7 @@ TEST_CASE("XYZ text is taken as scan points when sent as text") {
   PushHarness h;
   const Scan scan = test::simScan(3, 30, 6, 60, 2000);
   auto parts = test::scanParts(scan);
-  parts[1] = {"points", "text/plain", writeXyz(scan.cloud), "scan.xyz"};
+  parts[1] = {"points", "text/plain", ta::formats::writeXyz(scan.cloud), "scan.xyz"};
   const auto r = h.put(scan.meta.scan_id.str(), test::formBody(parts));
   INFO(r.body);
   REQUIRE(r.status == 202);

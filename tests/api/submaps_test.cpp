@@ -9,8 +9,8 @@
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
-#include "ta/meshing/point_io.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/formats/ply.hpp"
+#include "ta/core/time.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -258,7 +258,7 @@ TEST_CASE("a mesh reads back as PLY in the sensor frame and mapped by T_WS in th
   CHECK(sensor.headers[0].first == "Content-Disposition");
   CHECK_THAT(sensor.headers[0].second, Catch::Contains("submap-1-sensor.ply"));
   CHECK(api.get(base + "?format=ply&frame=sensor").body == sensor.body);
-  auto cloud_s = readPly(sensor.body);
+  auto cloud_s = ta::formats::readPly(sensor.body);
   REQUIRE(cloud_s.ok());
   REQUIRE(cloud_s->size() == rec.counts.vertices);
   REQUIRE(cloud_s->size() == stored->vertexCount());
@@ -266,7 +266,7 @@ TEST_CASE("a mesh reads back as PLY in the sensor frame and mapped by T_WS in th
 
   const auto site = api.get(base + "?frame=site&format=ply");
   REQUIRE(site.status == 200);
-  auto cloud_w = readPly(site.body);
+  auto cloud_w = ta::formats::readPly(site.body);
   REQUIRE(cloud_w.ok());
   REQUIRE(cloud_w->size() == stored->vertexCount());
   for (std::size_t i = 0; i < cloud_w->size(); ++i) {

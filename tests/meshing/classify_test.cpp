@@ -1,4 +1,4 @@
-#include "ta/meshing/classify.hpp"
+#include "ta/terrain/classify.hpp"
 
 #include <cmath>
 #include <limits>
@@ -9,7 +9,7 @@
 
 #include <catch2/catch.hpp>
 
-#include "ta/meshing/class_map.hpp"
+#include "ta/terrain/class_map.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/lidar.hpp"
@@ -20,14 +20,14 @@ using namespace ta;
 namespace {
 
 // Three Gaussian blobs in 4 dimensions, well apart on the first two.
-std::vector<LabelledSample> blobs(std::size_t per_class, std::uint64_t seed) {
+std::vector<ta::terrain::LabelledSample> blobs(std::size_t per_class, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, 1.0);
   const double centres[3][2] = {{0, 0}, {6, 0}, {3, 6}};
-  std::vector<LabelledSample> out;
+  std::vector<ta::terrain::LabelledSample> out;
   for (std::size_t i = 0; i < per_class; ++i) {
     for (int k = 0; k < 3; ++k) {
-      LabelledSample s;
+      ta::terrain::LabelledSample s;
       s.features.resize(4);
       s.features << centres[k][0] + noise(rng), 100 * (centres[k][1] + noise(rng)), noise(rng), 5 + noise(rng);
       s.label = static_cast<TerrainClass>(k);
@@ -39,16 +39,16 @@ std::vector<LabelledSample> blobs(std::size_t per_class, std::uint64_t seed) {
 
 const std::vector<std::string> kBlobNames = {"a", "b", "c", "d"};
 
-double accuracy(const Classifier& m, const std::vector<LabelledSample>& samples) {
+double accuracy(const ta::terrain::Classifier& m, const std::vector<ta::terrain::LabelledSample>& samples) {
   std::size_t right = 0;
-  for (const auto& s : samples) right += mostProbable(classProbabilities(m, s.features)) == s.label;
+  for (const auto& s : samples) right += ta::terrain::mostProbable(ta::terrain::classProbabilities(m, s.features)) == s.label;
   return static_cast<double>(right) / static_cast<double>(samples.size());
 }
 
 // A model whose scan classifier is the fitted blob classifier is not a valid
 // terrain model (its features are not the scan features): build real ones here.
-TerrainModel scanOnlyModel(const Classifier& scan) {
-  TerrainModel m;
+ta::terrain::TerrainModel scanOnlyModel(const ta::terrain::Classifier& scan) {
+  ta::terrain::TerrainModel m;
   m.scan = scan;
   m.note = "test";
   return m;
@@ -69,11 +69,11 @@ const sim::Site& site(std::uint64_t seed) {
 
 // A small labelled campaign in memory: scan i intends zone i mod 3 (the
 // simulator's own pose choice and labels), meshed with the defaults.
-std::vector<LabelledSample> campaignSamples(std::uint64_t site_seed, std::size_t n, std::size_t points) {
+std::vector<ta::terrain::LabelledSample> campaignSamples(std::uint64_t site_seed, std::size_t n, std::size_t points) {
   const sim::Site& s = site(site_seed);
   sim::CampaignParams params;
   params.lidar.target_points = points;
-  std::vector<LabelledSample> out;
+  std::vector<ta::terrain::LabelledSample> out;
   for (std::size_t i = 0; i < n; ++i) {
     auto pose = sim::chooseCampaignPose(s, params, i, static_cast<TerrainClass>(i % 3));
     REQUIRE(pose.ok());
@@ -82,9 +82,9 @@ std::vector<LabelledSample> campaignSamples(std::uint64_t site_seed, std::size_t
     request.scan_index = i;
     auto scan = sim::simulateScan(s, request, params.lidar);
     REQUIRE(scan.ok());
-    auto meshed = meshScan(scan->scan, MeshingParams{});
+    auto meshed = ta::meshing::meshScan(scan->scan, ta::meshing::MeshingParams{});
     REQUIRE(meshed.ok());
-    out.push_back({scanFeatures(meshed->statistics), scan->scan.meta.truth->terrain_class});
+    out.push_back({ta::terrain::scanFeatures(meshed->statistics), scan->scan.meta.truth->terrain_class});
   }
   return out;
 }
@@ -124,10 +124,10 @@ Mesh square(double tilt_deg, double size_m = 2.0, int n = 8) {
 
 TEST_CASE("training is deterministic for a seed and picks by cross-validation") {
   const auto samples = blobs(40, 7);
-  TrainParams params;
+  ta::terrain::TrainParams params;
   params.seed = 11;
-  auto a = trainClassifier(samples, kBlobNames, params);
-  auto b = trainClassifier(samples, kBlobNames, params);
+  auto a = ta::terrain::trainClassifier(samples, kBlobNames, params);
+  auto b = ta::terrain::trainClassifier(samples, kBlobNames, params);
   REQUIRE(a.ok());
   REQUIRE(b.ok());
   CHECK(a->kind == b->kind);
@@ -158,99 +158,99 @@ TEST_CASE("both model kinds give probabilities that sum to 1 and separate the bl
   const auto test = blobs(40, 2);
   for (const bool gaussian : {false, true}) {
     INFO((gaussian ? "gaussian" : "logistic"));
-    TrainParams params;
+    ta::terrain::TrainParams params;
     if (gaussian) {
       params.logistic_l2.clear();
     } else {
       params.gaussian_shrinkage.clear();
     }
-    auto m = trainClassifier(train, kBlobNames, params);
+    auto m = ta::terrain::trainClassifier(train, kBlobNames, params);
     REQUIRE(m.ok());
-    CHECK(m->kind == (gaussian ? ClassifierKind::kGaussian : ClassifierKind::kLogistic));
+    CHECK(m->kind == (gaussian ? ta::terrain::ClassifierKind::kGaussian : ta::terrain::ClassifierKind::kLogistic));
     CHECK(accuracy(*m, test) > 0.95);
-    const auto p = classProbabilities(*m, test[0].features);
+    const auto p = ta::terrain::classProbabilities(*m, test[0].features);
     CHECK(p[0] + p[1] + p[2] == Approx(1.0));
     for (double v : p) CHECK((v >= 0 && v <= 1));
     // A non-finite feature is read as the training mean, not propagated.
     Eigen::VectorXd x = test[0].features;
     x[2] = std::nan("");
-    const auto q = classProbabilities(*m, x);
+    const auto q = ta::terrain::classProbabilities(*m, x);
     CHECK(std::isfinite(q[0]));
   }
 }
 
 TEST_CASE("training refuses too few samples, a missing class and non-finite features, naming them") {
-  auto few = trainClassifier(blobs(2, 1), kBlobNames, {});
+  auto few = ta::terrain::trainClassifier(blobs(2, 1), kBlobNames, {});
   REQUIRE_FALSE(few.ok());
   CHECK(few.error().where == "train");
   auto samples = blobs(10, 1);
   for (auto& s : samples)
     if (s.label == TerrainClass::kHill) s.label = TerrainClass::kFlat;
-  auto missing = trainClassifier(samples, kBlobNames, {});
+  auto missing = ta::terrain::trainClassifier(samples, kBlobNames, {});
   REQUIRE_FALSE(missing.ok());
   CHECK(missing.error().detail.find("hill") != std::string::npos);
   samples = blobs(10, 1);
   samples[3].features[1] = std::numeric_limits<double>::infinity();
-  CHECK_FALSE(trainClassifier(samples, kBlobNames, {}).ok());
-  TrainParams bad;
+  CHECK_FALSE(ta::terrain::trainClassifier(samples, kBlobNames, {}).ok());
+  ta::terrain::TrainParams bad;
   bad.folds = 1;
-  CHECK(trainClassifier(blobs(10, 1), kBlobNames, bad).error().where == "train.folds");
+  CHECK(ta::terrain::trainClassifier(blobs(10, 1), kBlobNames, bad).error().where == "train.folds");
 }
 
 TEST_CASE("a model round-trips through its JSON exactly, both kinds, with its cell classifier") {
-  const auto& model = defaultTerrainModel();
+  const auto& model = ta::terrain::defaultTerrainModel();
   REQUIRE(model.ok());
   REQUIRE(model->has_cells);
-  const std::string text = writeTerrainModel(*model);
-  auto back = parseTerrainModel(text);
+  const std::string text = ta::terrain::writeTerrainModel(*model);
+  auto back = ta::terrain::parseTerrainModel(text);
   REQUIRE(back.ok());
-  CHECK(writeTerrainModel(*back) == text);
+  CHECK(ta::terrain::writeTerrainModel(*back) == text);
   // Both kinds, fitted on scan-feature-sized data.
-  std::vector<LabelledSample> samples;
+  std::vector<ta::terrain::LabelledSample> samples;
   for (const auto& s : blobs(20, 3)) {
-    LabelledSample t;
-    t.features = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(scanFeatureNames().size()));
+    ta::terrain::LabelledSample t;
+    t.features = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(ta::terrain::scanFeatureNames().size()));
     t.features.head(4) = s.features;
     t.features[5] = s.features[0] * 0.5 + 3;  // not constant, not all zero
     t.label = s.label;
     samples.push_back(t);
   }
   for (const bool gaussian : {false, true}) {
-    TrainParams params;
+    ta::terrain::TrainParams params;
     if (gaussian) params.logistic_l2.clear();
     if (!gaussian) params.gaussian_shrinkage.clear();
-    auto c = trainClassifier(samples, scanFeatureNames(), params);
+    auto c = ta::terrain::trainClassifier(samples, ta::terrain::scanFeatureNames(), params);
     REQUIRE(c.ok());
-    const TerrainModel m = scanOnlyModel(*c);
-    auto parsed = parseTerrainModel(writeTerrainModel(m));
+    const ta::terrain::TerrainModel m = scanOnlyModel(*c);
+    auto parsed = ta::terrain::parseTerrainModel(ta::terrain::writeTerrainModel(m));
     REQUIRE(parsed.ok());
     CHECK_FALSE(parsed->has_cells);
-    const auto p = classProbabilities(m.scan, samples[5].features);
-    const auto q = classProbabilities(parsed->scan, samples[5].features);
+    const auto p = ta::terrain::classProbabilities(m.scan, samples[5].features);
+    const auto q = ta::terrain::classProbabilities(parsed->scan, samples[5].features);
     CHECK(p == q);  // bit for bit
   }
 }
 
 TEST_CASE("model parsing rejects bad documents, naming the field") {
-  CHECK(parseTerrainModel("not json").error().where == "model");
-  CHECK(parseTerrainModel("[]").error().where == "model");
-  CHECK(parseTerrainModel(R"({"format": "x", "format_version": 1})").error().where == "model.format");
-  CHECK(parseTerrainModel(R"({"format": 5, "format_version": 1})").error().where == "model.format");
-  CHECK(parseTerrainModel(R"({"format": "terrain-atlas class model", "format_version": 2})").error().code ==
+  CHECK(ta::terrain::parseTerrainModel("not json").error().where == "model");
+  CHECK(ta::terrain::parseTerrainModel("[]").error().where == "model");
+  CHECK(ta::terrain::parseTerrainModel(R"({"format": "x", "format_version": 1})").error().where == "model.format");
+  CHECK(ta::terrain::parseTerrainModel(R"({"format": 5, "format_version": 1})").error().where == "model.format");
+  CHECK(ta::terrain::parseTerrainModel(R"({"format": "terrain-atlas class model", "format_version": 2})").error().code ==
         ErrorCode::kUnsupported);
-  CHECK(parseTerrainModel(R"({"format": "terrain-atlas class model", "format_version": 1})").error().where ==
+  CHECK(ta::terrain::parseTerrainModel(R"({"format": "terrain-atlas class model", "format_version": 1})").error().where ==
         "model.scan");
   std::string deep(100, '[');
-  CHECK_FALSE(parseTerrainModel(deep).ok());
+  CHECK_FALSE(ta::terrain::parseTerrainModel(deep).ok());
 
-  const std::string good = std::string(defaultTerrainModelJson());
+  const std::string good = std::string(ta::terrain::defaultTerrainModelJson());
   // Edits inside the scan classifier (keys are written in order: "cells" comes first).
   auto replaced = [&](const std::string& from, const std::string& to) {
     std::string t = good;
     const auto at = t.find(from, t.find("\"scan\": {"));
     REQUIRE(at != std::string::npos);
     t.replace(at, from.size(), to);
-    return parseTerrainModel(t);
+    return ta::terrain::parseTerrainModel(t);
   };
   auto renamed = replaced("\"perimeter_m\"", "\"perimeter_ft\"");
   REQUIRE_FALSE(renamed.ok());
@@ -268,12 +268,12 @@ TEST_CASE("model parsing rejects bad documents, naming the field") {
 }
 
 TEST_CASE("scan features: the paper's seven first, finite for empty statistics") {
-  const auto& names = scanFeatureNames();
+  const auto& names = ta::terrain::scanFeatureNames();
   REQUIRE(names.size() >= 7);
   CHECK(names[0] == "perimeter_m");
   CHECK(names[2] == "effective_range_m");
   CHECK(names[6] == "slope_std_deg");
-  const Eigen::VectorXd x = scanFeatures(ScanStatistics{});
+  const Eigen::VectorXd x = ta::terrain::scanFeatures(ta::meshing::ScanStatistics{});
   CHECK(static_cast<std::size_t>(x.size()) == names.size());
   CHECK(x.allFinite());
 }
@@ -284,10 +284,10 @@ TEST_CASE("scan features: the paper's seven first, finite for empty statistics")
 TEST_CASE("a model trained on one small simulated campaign labels a held-out one at least 75 % right") {
   const auto train = campaignSamples(1, 24, 8000);
   const auto test = campaignSamples(2, 12, 8000);
-  TrainParams params;
+  ta::terrain::TrainParams params;
   params.seed = 3;
   params.folds = 4;
-  auto m = trainClassifier(train, scanFeatureNames(), params);
+  auto m = ta::terrain::trainClassifier(train, ta::terrain::scanFeatureNames(), params);
   REQUIRE(m.ok());
   const double acc = accuracy(*m, test);
   INFO("held-out accuracy " << acc);
@@ -295,20 +295,20 @@ TEST_CASE("a model trained on one small simulated campaign labels a held-out one
 }
 
 TEST_CASE("per-cell labels of pure zones come out right with the default model: mid flat area, the hill top") {
-  const auto model = defaultTerrainModel();
+  const auto model = ta::terrain::defaultTerrainModel();
   REQUIRE(model.ok());
-  const GroundGrid grid = GroundGrid::covering(0, 0, 60, 30, model->cell_grid.cell_m);
-  ClassMapBuilder builder(grid, *model);
+  const ta::terrain::GroundGrid grid = ta::terrain::GroundGrid::covering(0, 0, 60, 30, model->cell_grid.cell_m);
+  ta::terrain::ClassMapBuilder builder(grid, *model);
   const Scan flat = scanAt(4.0, 6.0, 20.0);
   // The hill top is hard to see (grazing from every side); from the north
   // foot a scan covers the cells within ~2.5 m of the crest (32, 15).
   const Scan hill = scanAt(31.0, 27.0, -90.0);
   for (const Scan* s : {&flat, &hill}) {
-    auto meshed = meshScan(*s, MeshingParams{});
+    auto meshed = ta::meshing::meshScan(*s, ta::meshing::MeshingParams{});
     REQUIRE(meshed.ok());
     builder.add(meshed->mesh, s->meta.T_WS, s->meta.captured_at_ms, s == &hill ? 2 : 1);
   }
-  const ClassMap map = builder.finish();
+  const ta::terrain::ClassMap map = builder.finish();
   auto classAt = [&](double x, double y) {
     const auto c = static_cast<std::size_t>(std::floor((x - grid.x0_m) / grid.cell_m));
     const auto r = static_cast<std::size_t>(std::floor((y - grid.y0_m) / grid.cell_m));
@@ -323,16 +323,16 @@ TEST_CASE("per-cell labels of pure zones come out right with the default model: 
 }
 
 TEST_CASE("cell measures: a level square covers its cell with zero slope, a tilted one reads its tilt") {
-  CellGridParams params;
+  ta::terrain::CellGridParams params;
   params.neighbourhood_m = 0;
-  const GroundGrid grid = GroundGrid::covering(0, 0, 2, 2, 2.0);
+  const ta::terrain::GroundGrid grid = ta::terrain::GroundGrid::covering(0, 0, 2, 2, 2.0);
   REQUIRE(grid.cellCount() == 1);
-  const auto level = measureCells(grid, square(0), Pose::identity(), params);
+  const auto level = ta::terrain::measureCells(grid, square(0), Pose::identity(), params);
   REQUIRE(level.size() == 1);
   CHECK(level[0].features[0] == Approx(1.0));   // coverage
   CHECK(level[0].features[1] == Approx(0.0).margin(1e-6));  // slope
   CHECK(level[0].features[4] == Approx(0.0).margin(1e-6));  // roughness
-  const auto tilted = measureCells(grid, square(40, 2.0 / std::cos(40 * 3.14159265358979 / 180)), Pose::identity(),
+  const auto tilted = ta::terrain::measureCells(grid, square(40, 2.0 / std::cos(40 * 3.14159265358979 / 180)), Pose::identity(),
                                    params);
   REQUIRE(tilted.size() == 1);
   CHECK(tilted[0].features[1] == Approx(40.0).margin(0.01));
@@ -344,18 +344,18 @@ TEST_CASE("cell measures: a level square covers its cell with zero slope, a tilt
   CHECK(tilted[0].features[5] <= rise_m);
   // A square covering a quarter of the cell is below min_coverage (0.25 exactly is kept; 0.2 not).
   params.min_coverage = 0.3;
-  CHECK(measureCells(grid, square(0, 1.0), Pose::identity(), params).empty());
+  CHECK(ta::terrain::measureCells(grid, square(0, 1.0), Pose::identity(), params).empty());
 }
 
 TEST_CASE("where two submaps cover a cell, the newest wins, whatever the order they are added in") {
-  auto model = defaultTerrainModel();
+  auto model = ta::terrain::defaultTerrainModel();
   REQUIRE(model.ok());
   model->cell_grid.neighbourhood_m = 0;
-  const GroundGrid grid = GroundGrid::covering(0, 0, 2, 2, 2.0);
+  const ta::terrain::GroundGrid grid = ta::terrain::GroundGrid::covering(0, 0, 2, 2, 2.0);
   const Mesh level = square(0);
   const Mesh steep = square(60, 2.0 / std::cos(60 * 3.14159265358979 / 180));
   auto classOf = [&](bool steep_newer, bool steep_first) {
-    ClassMapBuilder b(grid, *model);
+    ta::terrain::ClassMapBuilder b(grid, *model);
     const std::int64_t t_steep = steep_newer ? 2000 : 1000, t_level = steep_newer ? 1000 : 2000;
     if (steep_first) {
       b.add(steep, Pose::identity(), t_steep, 1);
@@ -364,7 +364,7 @@ TEST_CASE("where two submaps cover a cell, the newest wins, whatever the order t
       b.add(level, Pose::identity(), t_level, 2);
       b.add(steep, Pose::identity(), t_steep, 1);
     }
-    const ClassMap m = b.finish();
+    const ta::terrain::ClassMap m = b.finish();
     REQUIRE(m.observed_cells == 1);
     return std::make_pair(m.classes[0], m.source[0]);
   };

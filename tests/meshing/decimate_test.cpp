@@ -102,7 +102,7 @@ TEST_CASE("decimation keeps every retained point within max_error_m at every tar
     const Mesh input = roughGround(sigma, 7);
     for (const double target : {0.75, 0.8, 0.9, 0.95, 0.99}) {
       Mesh mesh = input;
-      const auto report = ta::decimate(mesh, {target, 0.015, 0.0});
+      const auto report = ta::meshing::decimate(mesh, {target, 0.015, 0.0});
       REQUIRE(report.ok());
       INFO("sigma " << sigma << " target " << target << " achieved " << report->achieved_ratio);
       CHECK(report->measured_max_error_m <= 0.015);
@@ -111,7 +111,7 @@ TEST_CASE("decimation keeps every retained point within max_error_m at every tar
       CHECK(report->triangles_after == mesh.triangles.size());
       CHECK(report->achieved_ratio <= target + 1e-9);
       // The independent measurement agrees with a brute-force one.
-      CHECK(std::abs(ta::measureMaxError(input.vertices_s, mesh) - report->measured_max_error_m) < 1e-9);
+      CHECK(std::abs(ta::meshing::measureMaxError(input.vertices_s, mesh) - report->measured_max_error_m) < 1e-9);
       if (!report->stopped_by_bound) CHECK(report->achieved_ratio >= target - 1e-3);
     }
   }
@@ -120,21 +120,21 @@ TEST_CASE("decimation keeps every retained point within max_error_m at every tar
 TEST_CASE("the AABB measurement matches a brute-force point-to-mesh distance") {
   Mesh mesh = roughGround(0.005, 3);
   const Mesh input = mesh;
-  REQUIRE(ta::decimate(mesh, {0.95, 0.015, 0.0}).ok());
+  REQUIRE(ta::meshing::decimate(mesh, {0.95, 0.015, 0.0}).ok());
   double brute = 0;
   for (std::size_t i = 0; i < input.vertices_s.size(); i += 37) {
     brute = std::max(brute, brutePointMeshDistance(input.vertices_s[i], mesh));
   }
   std::vector<Eigen::Vector3f> sample;
   for (std::size_t i = 0; i < input.vertices_s.size(); i += 37) sample.push_back(input.vertices_s[i]);
-  const double measured = ta::measureMaxError(sample, mesh);
+  const double measured = ta::meshing::measureMaxError(sample, mesh);
   CHECK(measured == Approx(brute).margin(1e-9));
 }
 
 TEST_CASE("a noise-free plane decimates to a handful of vertices and keeps the bound") {
   Mesh mesh = groundGrid(60, 40, 0.05, 1.5, [](double x, double) { return 0.3 * x; }, noSkip);
   const std::size_t before = mesh.vertices_s.size();
-  const auto report = ta::decimate(mesh, {0.99, 0.015, 0.0});
+  const auto report = ta::meshing::decimate(mesh, {0.99, 0.015, 0.0});
   REQUIRE(report.ok());
   CHECK_FALSE(report->stopped_by_bound);
   CHECK(mesh.vertices_s.size() <= static_cast<std::size_t>(std::ceil(before * 0.01)));
@@ -148,7 +148,7 @@ TEST_CASE("a hole's boundary moves no more than max_error_m") {
   auto z = [&](double, double) { return noise(rng); };
   const Mesh input = groundGrid(60, 60, 0.05, 1.5, z, [](int i, int j) { return i >= 25 && i < 35 && j >= 25 && j < 35; });
   Mesh mesh = input;
-  const auto report = ta::decimate(mesh, {0.95, 0.015, 0.0});
+  const auto report = ta::meshing::decimate(mesh, {0.95, 0.015, 0.0});
   REQUIRE(report.ok());
   CHECK(report->achieved_ratio > 0.5);
   const auto before = boundaryEdgeList(input);
@@ -176,19 +176,19 @@ TEST_CASE("a hole's boundary moves no more than max_error_m") {
 
 TEST_CASE("decimation refuses invalid parameters and names the field") {
   Mesh mesh = roughGround(0.0, 1);
-  auto bad = ta::decimate(mesh, {1.0, 0.015, 0.0});
+  auto bad = ta::meshing::decimate(mesh, {1.0, 0.015, 0.0});
   REQUIRE_FALSE(bad.ok());
   CHECK(bad.error().where == "decimate.target_ratio");
-  bad = ta::decimate(mesh, {0.9, -1.0, 0.0});
+  bad = ta::meshing::decimate(mesh, {0.9, -1.0, 0.0});
   REQUIRE_FALSE(bad.ok());
   CHECK(bad.error().where == "decimate.max_error_m");
-  bad = ta::decimate(mesh, {0.9, 0.015, 0.02});
+  bad = ta::meshing::decimate(mesh, {0.9, 0.015, 0.02});
   REQUIRE_FALSE(bad.ok());
   CHECK(bad.error().where == "decimate.reserved_error_m");
   Mesh broken;
   broken.vertices_s.emplace_back(1, 0, 0);
   broken.triangles.push_back({0, 1, 2});
-  CHECK_FALSE(ta::decimate(broken, {}).ok());
+  CHECK_FALSE(ta::meshing::decimate(broken, {}).ok());
 }
 
 namespace {
@@ -200,11 +200,11 @@ bool sameMesh(const Mesh& a, const Mesh& b) { return a.vertices_s == b.vertices_
 TEST_CASE("decimating into another mesh gives the in-place result and leaves the input as it was") {
   const Mesh input = roughGround(0.005, 3);
   Mesh in_place = input;
-  const auto expected = ta::decimate(in_place, {0.9, 0.015, 0.0});
+  const auto expected = ta::meshing::decimate(in_place, {0.9, 0.015, 0.0});
   REQUIRE(expected.ok());
   Mesh output;
   output.vertices_s.emplace_back(7, 7, 7);  // replaced, not appended to
-  const auto report = ta::decimate(input, output, {0.9, 0.015, 0.0});
+  const auto report = ta::meshing::decimate(input, output, {0.9, 0.015, 0.0});
   REQUIRE(report.ok());
   CHECK(sameMesh(output, in_place));
   CHECK(report->vertices_after == expected->vertices_after);
@@ -214,31 +214,31 @@ TEST_CASE("decimating into another mesh gives the in-place result and leaves the
 
   // The same object as input and output is the in-place decimate.
   Mesh same = input;
-  REQUIRE(ta::decimate(same, same, {0.9, 0.015, 0.0}).ok());
+  REQUIRE(ta::meshing::decimate(same, same, {0.9, 0.015, 0.0}).ok());
   CHECK(sameMesh(same, in_place));
 }
 
 TEST_CASE("a refused decimation changes neither the mesh in place nor the input, and leaves no output") {
   const Mesh input = roughGround(0.0, 1);
   Mesh mesh = input;
-  REQUIRE_FALSE(ta::decimate(mesh, {1.0, 0.015, 0.0}).ok());
+  REQUIRE_FALSE(ta::meshing::decimate(mesh, {1.0, 0.015, 0.0}).ok());
   CHECK(sameMesh(mesh, input));
   Mesh broken = input;
   broken.triangles.push_back({0, 1, static_cast<std::uint32_t>(broken.vertices_s.size())});
   Mesh kept = broken;
-  const auto refused = ta::decimate(kept, {});
+  const auto refused = ta::meshing::decimate(kept, {});
   REQUIRE_FALSE(refused.ok());
   CHECK(refused.error().detail == "a triangle refers to a missing vertex");
   CHECK(sameMesh(kept, broken));
   Mesh output = input;
-  REQUIRE_FALSE(ta::decimate(broken, output, {}).ok());
+  REQUIRE_FALSE(ta::meshing::decimate(broken, output, {}).ok());
   CHECK(output.vertices_s.empty());
   CHECK(output.triangles.empty());
 }
 
 TEST_CASE("reserved error tightens the bound decimation works to") {
   Mesh mesh = roughGround(0.005, 11);
-  const auto report = ta::decimate(mesh, {0.95, 0.015, 0.005});
+  const auto report = ta::meshing::decimate(mesh, {0.95, 0.015, 0.005});
   REQUIRE(report.ok());
   CHECK(report->bound_m == Approx(0.010));
   CHECK(report->measured_max_error_m <= 0.010);
@@ -246,10 +246,10 @@ TEST_CASE("reserved error tightens the bound decimation works to") {
 
 TEST_CASE("an empty mesh decimates to an empty mesh") {
   Mesh mesh;
-  const auto report = ta::decimate(mesh, {});
+  const auto report = ta::meshing::decimate(mesh, {});
   REQUIRE(report.ok());
   CHECK(report->vertices_after == 0);
-  CHECK(ta::measureMaxError({}, mesh) == 0.0);
+  CHECK(ta::meshing::measureMaxError({}, mesh) == 0.0);
 }
 
 namespace {
@@ -258,9 +258,9 @@ namespace {
 // measured again here).
 Mesh decimatedOn(const Mesh& input, double target, unsigned threads) {
   Mesh mesh = input;
-  ta::DecimationParams params{target, 0.015, 0.0};
+  ta::meshing::DecimationParams params{target, 0.015, 0.0};
   params.threads = threads;
-  const auto report = ta::decimate(mesh, params);
+  const auto report = ta::meshing::decimate(mesh, params);
   REQUIRE(report.ok());
   CHECK(report->measured_max_error_m <= 0.015);
   // The input points: the vertices some triangle uses.
@@ -272,7 +272,7 @@ Mesh decimatedOn(const Mesh& input, double target, unsigned threads) {
   for (std::size_t v = 0; v < used.size(); ++v) {
     if (used[v]) points.push_back(input.vertices_s[v]);
   }
-  CHECK(ta::measureMaxError(points, mesh) <= 0.015);
+  CHECK(ta::meshing::measureMaxError(points, mesh) <= 0.015);
   CHECK(report->achieved_ratio <= target + 1e-9);
   if (!report->stopped_by_bound) CHECK(report->achieved_ratio >= target - 1e-3);
   return mesh;
@@ -331,7 +331,7 @@ TEST_CASE("strips with no triangle, or vertices in no raster order, still decima
     }
     for (const double target : {0.9, 0.95}) {
       Mesh mesh = input;
-      const auto report = ta::decimate(mesh, {target, 0.015, 0.0});
+      const auto report = ta::meshing::decimate(mesh, {target, 0.015, 0.0});
       REQUIRE(report.ok());
       CHECK(report->vertices_before == n);
       CHECK(report->measured_max_error_m <= 0.015);
@@ -397,7 +397,7 @@ TEST_CASE("the pass over bands around the seams: a band with no live vertex, liv
       // The same decimation as without the unused vertices would be too much
       // to ask (the strips differ), but the same quality: the target reached.
       Mesh plain = ground;
-      const auto report = ta::decimate(plain, {target, 0.015, 0.0});
+      const auto report = ta::meshing::decimate(plain, {target, 0.015, 0.0});
       REQUIRE(report.ok());
       CHECK(one.vertices_s.size() == plain.vertices_s.size());
     }
@@ -415,11 +415,11 @@ TEST_CASE("the pass over bands around the seams: a band with no live vertex, liv
 
 TEST_CASE("decimation refuses a thread count outside [1, 256]") {
   Mesh mesh = roughGround(0.0, 1);
-  ta::DecimationParams params;
+  ta::meshing::DecimationParams params;
   params.threads = 0;
-  auto bad = ta::decimate(mesh, params);
+  auto bad = ta::meshing::decimate(mesh, params);
   REQUIRE_FALSE(bad.ok());
   CHECK(bad.error().where == "decimate.threads");
   params.threads = 257;
-  CHECK_FALSE(ta::decimate(mesh, params).ok());
+  CHECK_FALSE(ta::meshing::decimate(mesh, params).ok());
 }

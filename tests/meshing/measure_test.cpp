@@ -17,9 +17,9 @@
 namespace measure_test {
 
 using ta::Mesh;
-using ta::bvh::Item;
-using ta::bvh::Kernel;
-using ta::bvh::Point;
+using ta::meshing::bvh::Item;
+using ta::meshing::bvh::Kernel;
+using ta::meshing::bvh::Point;
 
 // A jittered height field of nx x ny cells of 0.1 m, two triangles a cell,
 // plus the awkward cases for the tree: a cluster of triangles with the same
@@ -92,7 +92,7 @@ std::vector<Eigen::Vector3f> pointsAround(const Mesh& m, std::size_t n, unsigned
 TEST_CASE("the triangle tree finds the exact nearest triangle from any start") {
   const Mesh mesh = awkwardMesh(30, 20, 1);
   const std::vector<Item> items = itemsOf(mesh);
-  const ta::bvh::TriangleBvh tree(items);
+  const ta::meshing::bvh::TriangleBvh tree(items);
   std::mt19937 rng(2);
   std::uniform_int_distribution<std::uint32_t> any(0, static_cast<std::uint32_t>(items.size() - 1));
   for (const auto& pf : pointsAround(mesh, 600, 3)) {
@@ -120,7 +120,7 @@ TEST_CASE("the triangle tree of one triangle, or of triangles all at one place, 
       m.triangles.push_back({first, first + 1, first + 2});
     }
     const std::vector<Item> items = itemsOf(m);
-    const ta::bvh::TriangleBvh tree(items);
+    const ta::meshing::bvh::TriangleBvh tree(items);
     for (const Point& p : {Point(0.2, 0.2, 5), Point(-3, 0.5, 0.2), Point(0.3, 0.3, 0.255)}) {
       std::uint32_t hint = 0;
       CHECK(tree.squaredDistance(p, items[0].squaredDistance(p), hint, 0.0) == bruteSquared(items, p));
@@ -161,12 +161,12 @@ TEST_CASE("measureMaxErrorFrom is the brute-force maximum for any hints and thre
     brute = std::sqrt(brute);
     INFO("with far points " << with_far << ", brute force " << brute);
     REQUIRE(brute > (with_far ? 1.0 : 0.05));
-    CHECK(ta::measureMaxError(points, mesh) == brute);
+    CHECK(ta::meshing::measureMaxError(points, mesh) == brute);
     std::vector<std::uint32_t> mixed = random;
     for (std::size_t i = 0; i < mixed.size(); i += 3) mixed[i] = n + static_cast<std::uint32_t>(i);  // out of range
     for (const auto* hints : {&nearest, &random, &none, &zero, &mixed}) {
       for (const unsigned threads : {1u, 3u}) {
-        CHECK(ta::measureMaxErrorFrom(points, mesh, *hints, threads) == brute);
+        CHECK(ta::meshing::measureMaxErrorFrom(points, mesh, *hints, threads) == brute);
       }
     }
   }
@@ -186,7 +186,7 @@ TEST_CASE("measureMaxErrorFrom over points on the mesh is their largest rounding
   double on_vertices = 0;
   for (const auto& v : vertices) on_vertices = std::max(on_vertices, bruteSquared(items, Point(v.x(), v.y(), v.z())));
   CHECK(on_vertices < 1e-24);
-  CHECK(ta::measureMaxErrorFrom(vertices, mesh, hints) == std::sqrt(on_vertices));
+  CHECK(ta::meshing::measureMaxErrorFrom(vertices, mesh, hints) == std::sqrt(on_vertices));
   // Centroids: the exact distance is 0, CGAL's may round above it.
   std::vector<Eigen::Vector3f> centroids;
   double brute = 0;
@@ -197,8 +197,8 @@ TEST_CASE("measureMaxErrorFrom over points on the mesh is their largest rounding
   }
   std::vector<std::uint32_t> own(centroids.size());
   for (std::uint32_t t = 0; t < own.size(); ++t) own[t] = t;
-  CHECK(ta::measureMaxErrorFrom(centroids, mesh, own) == std::sqrt(brute));
-  CHECK(ta::measureMaxError(centroids, mesh) == std::sqrt(brute));
+  CHECK(ta::meshing::measureMaxErrorFrom(centroids, mesh, own) == std::sqrt(brute));
+  CHECK(ta::meshing::measureMaxError(centroids, mesh) == std::sqrt(brute));
 }
 
 }  // namespace measure_test

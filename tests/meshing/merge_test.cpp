@@ -1,4 +1,4 @@
-#include "ta/meshing/merge.hpp"
+#include "ta/terrain/merge.hpp"
 
 #include <cmath>
 #include <map>
@@ -24,7 +24,7 @@ ta::Mesh grid(int w, int h, double slope) {
   return m;
 }
 
-double projectedArea(const ta::MergedMesh& m) {
+double projectedArea(const ta::terrain::MergedMesh& m) {
   double a = 0;
   for (const auto& t : m.triangles) {
     const auto& p = m.vertices[t[0]];
@@ -36,7 +36,7 @@ double projectedArea(const ta::MergedMesh& m) {
 }
 
 // Edges used by exactly one triangle.
-std::size_t boundaryEdges(const ta::MergedMesh& m) {
+std::size_t boundaryEdges(const ta::terrain::MergedMesh& m) {
   std::map<std::pair<std::uint32_t, std::uint32_t>, int> uses;
   for (const auto& t : m.triangles) {
     for (int k = 0; k < 3; ++k) {
@@ -53,10 +53,10 @@ std::size_t boundaryEdges(const ta::MergedMesh& m) {
 }  // namespace
 
 TEST_CASE("appendPart maps a part into W with its class and the slope of each triangle") {
-  ta::MergedMesh m;
+  ta::terrain::MergedMesh m;
   ta::Pose T;
   T.translation_m = {100, 200, 3};
-  appendPart(m, grid(2, 1, 1.0), T, 7, ta::TerrainClass::kHill);
+  ta::terrain::appendPart(m, grid(2, 1, 1.0), T, 7, ta::TerrainClass::kHill);
   REQUIRE(m.triangleCount() == 4);
   REQUIRE(m.vertexCount() == 6);
   CHECK(m.vertices[0].x() == 100);
@@ -66,19 +66,19 @@ TEST_CASE("appendPart maps a part into W with its class and the slope of each tr
     CHECK(m.face_class[f] == 1);
     CHECK(m.face_slope_deg[f] == Approx(45.0).margin(1e-4));
   }
-  for (auto c : ta::vertexClass(m)) CHECK(c == 1);
-  for (auto s : ta::vertexSlopeDeg(m)) CHECK(s == Approx(45.0).margin(1e-4));
-  ta::MergedMesh s;
-  appendPart(s, grid(2, 1, 1.0), T, 7, std::nullopt, ta::MeshFrame::kSensor);
+  for (auto c : ta::terrain::vertexClass(m)) CHECK(c == 1);
+  for (auto s : ta::terrain::vertexSlopeDeg(m)) CHECK(s == Approx(45.0).margin(1e-4));
+  ta::terrain::MergedMesh s;
+  ta::terrain::appendPart(s, grid(2, 1, 1.0), T, 7, std::nullopt, ta::terrain::MeshFrame::kSensor);
   CHECK(s.vertices[0].x() == 0);
-  CHECK(s.face_class[0] == ta::kNoClass);
+  CHECK(s.face_class[0] == ta::terrain::kNoClass);
   CHECK(s.face_slope_deg[0] == Approx(45.0).margin(1e-4));
 }
 
 TEST_CASE("clipToBox keeps exactly the area inside the box and opens no cracks") {
-  ta::MergedMesh m;
-  appendPart(m, grid(10, 10, 0.2), ta::Pose::identity(), 1, ta::TerrainClass::kFlat);
-  const auto c = ta::clipToBox(m, 2.3, 3.7, 6.1, 8.45);
+  ta::terrain::MergedMesh m;
+  ta::terrain::appendPart(m, grid(10, 10, 0.2), ta::Pose::identity(), 1, ta::TerrainClass::kFlat);
+  const auto c = ta::terrain::clipToBox(m, 2.3, 3.7, 6.1, 8.45);
   CHECK(projectedArea(c) == Approx((6.1 - 2.3) * (8.45 - 3.7)).epsilon(1e-12));
   for (const auto& v : c.vertices) {
     CHECK(v.x() >= 2.3);
@@ -108,22 +108,22 @@ TEST_CASE("clipToBox keeps exactly the area inside the box and opens no cracks")
   const double slope_deg = std::atan(0.2) * 180 / 3.14159265358979323846;
   for (std::size_t f = 0; f < c.triangleCount(); ++f) CHECK(c.face_slope_deg[f] == Approx(slope_deg).margin(1e-4));
 
-  CHECK(ta::clipToBox(m, 20, 20, 30, 30).triangleCount() == 0);
-  const auto whole = ta::clipToBox(m, -1, -1, 11, 11);
+  CHECK(ta::terrain::clipToBox(m, 20, 20, 30, 30).triangleCount() == 0);
+  const auto whole = ta::terrain::clipToBox(m, -1, -1, 11, 11);
   CHECK(whole.triangleCount() == m.triangleCount());
   CHECK(whole.vertexCount() == m.vertexCount());
 }
 
 TEST_CASE("writeMergedPly and writeMergedObj write the counts, attributes and groups they promise") {
-  ta::MergedMesh m;
-  appendPart(m, grid(1, 1, 0), ta::Pose::identity(), 3, std::nullopt);
-  appendPart(m, grid(1, 1, 0), ta::Pose::identity(), 4, ta::TerrainClass::kObstacles);
-  const std::string ply = ta::writeMergedPly(m, {"hello"});
+  ta::terrain::MergedMesh m;
+  ta::terrain::appendPart(m, grid(1, 1, 0), ta::Pose::identity(), 3, std::nullopt);
+  ta::terrain::appendPart(m, grid(1, 1, 0), ta::Pose::identity(), 4, ta::TerrainClass::kObstacles);
+  const std::string ply = ta::terrain::writeMergedPly(m, {"hello"});
   CHECK(ply.find("comment hello\nelement vertex 8\n") != std::string::npos);
   CHECK(ply.find("element face 4\n") != std::string::npos);
   const auto body = ply.find("end_header\n") + 11;
   CHECK(ply.size() == body + 8 * 24 + 4 * 22);
-  const std::string obj = ta::writeMergedObj(m);
+  const std::string obj = ta::terrain::writeMergedObj(m);
   CHECK(obj.find("g submap_3_unclassified\nf 1 2 3\n") != std::string::npos);
   CHECK(obj.find("g submap_4_obstacles\nf 5 6 7\n") != std::string::npos);
 }

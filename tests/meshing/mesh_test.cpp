@@ -1,4 +1,4 @@
-#include "ta/meshing/mesh.hpp"
+#include "ta/core/mesh.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -8,7 +8,7 @@
 
 #include <catch2/catch.hpp>
 
-#include "ta/meshing/point_io.hpp"
+#include "ta/formats/ply.hpp"
 
 namespace {
 
@@ -71,7 +71,7 @@ TEST_CASE("compactVertices of a mesh with no triangles leaves no vertices") {
 
 TEST_CASE("writeMeshPly writes a binary little-endian header, 12 bytes per vertex and 13 per face") {
   const Mesh mesh = twoTriangles();
-  const std::string ply = ta::writeMeshPly(mesh);
+  const std::string ply = ta::formats::writeMeshPly(mesh);
   const std::string header =
       "ply\nformat binary_little_endian 1.0\nelement vertex 4\n"
       "property float x\nproperty float y\nproperty float z\nelement face 2\n"
@@ -90,13 +90,13 @@ TEST_CASE("writeMeshPly writes a binary little-endian header, 12 bytes per verte
 
 TEST_CASE("writeMeshPly output reads back as the same vertices") {
   const Mesh mesh = twoTriangles();
-  const ta::Result<ta::PointCloud> cloud = ta::readPly(ta::writeMeshPly(mesh));
+  const ta::Result<ta::PointCloud> cloud = ta::formats::readPly(ta::formats::writeMeshPly(mesh));
   REQUIRE(cloud.ok());
   CHECK(cloud->points_s == mesh.vertices_s);
 }
 
 TEST_CASE("writeMeshPly of an empty mesh is a header alone") {
-  const std::string ply = ta::writeMeshPly(Mesh{});
+  const std::string ply = ta::formats::writeMeshPly(Mesh{});
   CHECK(ply.find("element vertex 0\n") != std::string::npos);
   CHECK(ply.find("element face 0\n") != std::string::npos);
   CHECK(ply.size() == ply.find("end_header\n") + std::string("end_header\n").size());

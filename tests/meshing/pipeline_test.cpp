@@ -31,15 +31,15 @@ TEST_CASE("the pipeline holds max_error_m on simulator scans at every target rat
     for (const auto& look : kLooks) {
       const ta::Scan scan = simulatedScan(look.x, look.y, look.yaw_deg, noise, 8000);
       for (const double target : {0.75, 0.8, 0.9, 0.95, 0.99}) {
-        ta::MeshingParams params;
+        ta::meshing::MeshingParams params;
         params.decimation.target_ratio = target;
-        auto meshed = ta::meshScan(scan, params);
+        auto meshed = ta::meshing::meshScan(scan, params);
         INFO(look.name << " noise " << noise << " target " << target);
         REQUIRE(meshed.ok());
         const auto& d = meshed->report.decimation;
         CHECK(d.measured_max_error_m <= 0.015);
         // Checked again here, from the outputs alone.
-        CHECK(ta::measureMaxError(meshed->full_resolution.vertices_s, meshed->mesh) <= 0.015);
+        CHECK(ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, meshed->mesh) <= 0.015);
         CHECK(d.vertices_before == meshed->full_resolution.vertexCount());
         CHECK(d.vertices_after == meshed->mesh.vertexCount());
         CHECK(d.achieved_ratio <= target + 1e-9);
@@ -52,7 +52,7 @@ TEST_CASE("the pipeline holds max_error_m on simulator scans at every target rat
 
 TEST_CASE("the pipeline reports each stage with its time") {
   const ta::Scan scan = simulatedScan(4.0, 8.0, 20.0, 0.005, 5000);
-  auto meshed = ta::meshScan(scan, {});
+  auto meshed = ta::meshing::meshScan(scan, {});
   REQUIRE(meshed.ok());
   const auto& r = meshed->report;
   REQUIRE(r.stages.size() == 4);
@@ -76,24 +76,24 @@ TEST_CASE("the pipeline reports each stage with its time") {
 TEST_CASE("the pipeline names the stage that refused the input") {
   ta::Scan scan;
   scan.cloud.points_s = {{1, 0, 0}, {2, 0, 0}};
-  auto meshed = ta::meshScan(scan, {});
+  auto meshed = ta::meshing::meshScan(scan, {});
   REQUIRE_FALSE(meshed.ok());
   CHECK(meshed.error().where == "crop");
 
   scan.cloud.points_s = {{1, 0, 0}, {1, 0.1f, 0}, {1, 0.2f, 0}, {1, 0.3f, 0}};  // one elevation
-  meshed = ta::meshScan(scan, {});
+  meshed = ta::meshing::meshScan(scan, {});
   REQUIRE_FALSE(meshed.ok());
   CHECK(meshed.error().where == "triangulate");
 
   const float nan = std::numeric_limits<float>::quiet_NaN();
   scan.cloud.points_s = {{nan, 0, 0}, {1, nan, 0}, {1, 0, nan}};
-  meshed = ta::meshScan(scan, {});
+  meshed = ta::meshing::meshScan(scan, {});
   REQUIRE_FALSE(meshed.ok());
   CHECK(meshed.error().where == "crop");
 
-  ta::MeshingParams bad;
+  ta::meshing::MeshingParams bad;
   bad.decimation.max_error_m = 0;
-  meshed = ta::meshScan(simulatedScan(4.0, 8.0, 20.0, 0.0, 2000), bad);
+  meshed = ta::meshing::meshScan(simulatedScan(4.0, 8.0, 20.0, 0.0, 2000), bad);
   REQUIRE_FALSE(meshed.ok());
   CHECK(meshed.error().where == "decimation.max_error_m");
 }
@@ -101,7 +101,7 @@ TEST_CASE("the pipeline names the stage that refused the input") {
 TEST_CASE("the sensor's max range crops the scan when it is shorter than the crop parameter") {
   ta::Scan scan = simulatedScan(4.0, 8.0, 20.0, 0.0, 5000);
   scan.meta.sensor.max_range_m = 10.0;
-  auto meshed = ta::meshScan(scan, {});
+  auto meshed = ta::meshing::meshScan(scan, {});
   REQUIRE(meshed.ok());
   CHECK(meshed->report.triangulation.dropped_beyond_range > 0);
   for (const auto& v : meshed->full_resolution.vertices_s) CHECK(v.norm() <= 10.0f + 1e-4f);
@@ -128,9 +128,9 @@ TEST_CASE("a plane tilted 30 degrees meshes to slope 30, its analytic area, and 
   const tt::Raster raster = tt::squareRaster(40, 40, 0.4);
   const tt::ScenePoints points = tt::scan(tt::tiltedPlane(30.0), raster);
   REQUIRE(points.size() == static_cast<std::size_t>(raster.rows * raster.columns));
-  ta::MeshingParams params;
+  ta::meshing::MeshingParams params;
   params.decimation.target_ratio = 0.99;
-  auto meshed = ta::meshScan(sceneScan(points, 0.5), params);
+  auto meshed = ta::meshing::meshScan(sceneScan(points, 0.5), params);
   REQUIRE(meshed.ok());
   const auto& st = meshed->statistics;
   CHECK(st.mean_slope_deg == Approx(30.0).margin(0.5));
@@ -162,7 +162,7 @@ TEST_CASE("a box in front of a wall: the perimeter is the wall's outline, the sh
   namespace tt = ta::scenes;
   const tt::Raster raster = tt::squareRaster(40, 40, 0.4);
   const tt::ScenePoints points = tt::scan(tt::boxInFrontOfWall(), raster);
-  auto meshed = ta::meshScan(sceneScan(points, 0.5), {});
+  auto meshed = ta::meshing::meshScan(sceneScan(points, 0.5), {});
   REQUIRE(meshed.ok());
   // The wall's outline: the polyline through the raster's border rays.
   double outline = 0;
@@ -190,16 +190,16 @@ TEST_CASE("the pipeline makes the same mesh and statistics on 1 and 2 threads, w
     const ta::Scan scan = simulatedScan(look.x, look.y, look.yaw_deg, 0.005, 8000);
     for (const double target : {0.75, 0.8, 0.9, 0.95, 0.99}) {
       INFO(look.name << " target " << target);
-      ta::MeshingParams params;
+      ta::meshing::MeshingParams params;
       params.decimation.target_ratio = target;
-      auto one = ta::meshScan(scan, params);
+      auto one = ta::meshing::meshScan(scan, params);
       params.threads = 2;
-      auto two = ta::meshScan(scan, params);
+      auto two = ta::meshing::meshScan(scan, params);
       REQUIRE(one.ok());
       REQUIRE(two.ok());
       for (const auto* meshed : {&*one, &*two}) {
         CHECK(meshed->report.decimation.measured_max_error_m <= 0.015);
-        CHECK(ta::measureMaxError(meshed->full_resolution.vertices_s, meshed->mesh) <= 0.015);
+        CHECK(ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, meshed->mesh) <= 0.015);
         if (!meshed->report.decimation.stopped_by_bound) {
           CHECK(meshed->report.decimation.achieved_ratio >= target - 1e-3);
         }
@@ -212,19 +212,19 @@ TEST_CASE("the pipeline makes the same mesh and statistics on 1 and 2 threads, w
 
 TEST_CASE("a scan of 150k points, cut into more strips, parts and chunks than the minimum, meshes the same on 1, 2 and 3 threads within the bound") {
   const ta::Scan scan = simulatedScan(30.0, 6.0, 60.0, 0.005, 150000);
-  ta::MeshingParams params;
-  auto one = ta::meshScan(scan, params);
+  ta::meshing::MeshingParams params;
+  auto one = ta::meshing::meshScan(scan, params);
   REQUIRE(one.ok());
   REQUIRE(one->full_resolution.vertexCount() > 8 * 16384);  // so 3 strip passes of different layouts run
   // so the shadow filter and the full-resolution histogram split their work
   REQUIRE(one->report.triangulation.triangles > 3 * 16384);
   CHECK(one->report.decimation.measured_max_error_m <= 0.015);
-  CHECK(ta::measureMaxError(one->full_resolution.vertices_s, one->mesh) <= 0.015);
+  CHECK(ta::meshing::measureMaxError(one->full_resolution.vertices_s, one->mesh) <= 0.015);
   CHECK(one->report.decimation.achieved_ratio == Approx(0.9).margin(1e-3));
   for (const unsigned threads : {2u, 3u}) {
     INFO(threads << " threads");
     params.threads = threads;
-    auto other = ta::meshScan(scan, params);
+    auto other = ta::meshing::meshScan(scan, params);
     REQUIRE(other.ok());
     CHECK(one->full_resolution.vertices_s == other->full_resolution.vertices_s);
     CHECK(one->full_resolution.triangles == other->full_resolution.triangles);
@@ -235,8 +235,8 @@ TEST_CASE("a scan of 150k points, cut into more strips, parts and chunks than th
     CHECK(one->mesh.vertices_s == other->mesh.vertices_s);
     CHECK(one->mesh.triangles == other->mesh.triangles);
     // Bit for bit: every sum is taken in the same order on any count.
-    const ta::ScanStatistics& a = one->statistics;
-    const ta::ScanStatistics& b = other->statistics;
+    const ta::meshing::ScanStatistics& a = one->statistics;
+    const ta::meshing::ScanStatistics& b = other->statistics;
     CHECK(a.total_area_m2 == b.total_area_m2);
     CHECK(a.mean_slope_deg == b.mean_slope_deg);
     CHECK(a.perimeter_m == b.perimeter_m);
@@ -250,9 +250,9 @@ TEST_CASE("a scan of 150k points, cut into more strips, parts and chunks than th
 TEST_CASE("the pipeline refuses a thread count out of [1, 256], naming the field") {
   const ta::Scan scan = simulatedScan(30.0, 6.0, 60.0, 0.005, 2000);
   for (const unsigned threads : {0u, 257u}) {
-    ta::MeshingParams params;
+    ta::meshing::MeshingParams params;
     params.threads = threads;
-    const auto meshed = ta::meshScan(scan, params);
+    const auto meshed = ta::meshing::meshScan(scan, params);
     REQUIRE_FALSE(meshed.ok());
     CHECK(meshed.error().where == "threads");
   }

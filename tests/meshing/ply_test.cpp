@@ -1,4 +1,4 @@
-#include "ta/meshing/point_io.hpp"
+#include "ta/formats/ply.hpp"
 
 #include <algorithm>
 #include <bit>
@@ -15,7 +15,7 @@
 
 namespace {
 
-using ta::PlyEncoding;
+using ta::formats::PlyEncoding;
 using ta::PointCloud;
 
 const char* formatName(PlyEncoding e) {
@@ -97,7 +97,7 @@ TEST_CASE("PLY round trips keep every float bit-exact in all three encodings") {
   const bool with_intensity = GENERATE(false, true);
   CAPTURE(formatName(encoding), with_intensity);
   const PointCloud in = trickyCloud(with_intensity);
-  const auto out = ta::readPly(ta::writePly(in, encoding));
+  const auto out = ta::formats::readPly(ta::formats::writePly(in, encoding));
   REQUIRE(out.ok());
   REQUIRE(out->size() == in.size());
   REQUIRE(out->hasIntensity() == with_intensity);
@@ -113,7 +113,7 @@ TEST_CASE("PLY round trips pass non-finite coordinates through for the crop stag
   PointCloud in;
   in.points_s.emplace_back(std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
                            -std::numeric_limits<float>::infinity());
-  const auto out = ta::readPly(ta::writePly(in, encoding));
+  const auto out = ta::formats::readPly(ta::formats::writePly(in, encoding));
   REQUIRE(out.ok());
   REQUIRE(out->size() == 1);
   CHECK(std::isnan(out->points_s[0].x()));
@@ -128,21 +128,21 @@ TEST_CASE("writePly writes the documented header and deterministic bytes") {
   const std::string expected_header =
       "ply\nformat binary_big_endian 1.0\ncomment terrain-atlas\nelement vertex 1\n"
       "property float x\nproperty float y\nproperty float z\nproperty float intensity\nend_header\n";
-  const std::string be = ta::writePly(cloud, PlyEncoding::kBinaryBigEndian);
+  const std::string be = ta::formats::writePly(cloud, PlyEncoding::kBinaryBigEndian);
   REQUIRE(be.size() == expected_header.size() + 16);
   CHECK(be.substr(0, expected_header.size()) == expected_header);
   CHECK(be.substr(expected_header.size(), 4) == std::string("\x3f\x80\x00\x00", 4));
-  CHECK(be == ta::writePly(cloud, PlyEncoding::kBinaryBigEndian));
+  CHECK(be == ta::formats::writePly(cloud, PlyEncoding::kBinaryBigEndian));
 
-  const std::string le = ta::writePly(cloud, PlyEncoding::kBinaryLittleEndian);
+  const std::string le = ta::formats::writePly(cloud, PlyEncoding::kBinaryLittleEndian);
   CHECK(le.substr(le.size() - 16, 4) == std::string("\x00\x00\x80\x3f", 4));
 
-  const std::string ascii = ta::writePly(cloud, PlyEncoding::kAscii);
+  const std::string ascii = ta::formats::writePly(cloud, PlyEncoding::kAscii);
   CHECK(ascii.find("comment terrain-atlas\n") != std::string::npos);
   CHECK_THAT(ascii, Catch::EndsWith("end_header\n1 -2 0.5 0.25\n"));
 
   cloud.intensity.clear();
-  CHECK(ta::writePly(cloud, PlyEncoding::kAscii).find("intensity") == std::string::npos);
+  CHECK(ta::formats::writePly(cloud, PlyEncoding::kAscii).find("intensity") == std::string::npos);
 }
 
 TEST_CASE("PLY with double-typed coordinates reads in every encoding") {
@@ -153,7 +153,7 @@ TEST_CASE("PLY with double-typed coordinates reads in every encoding") {
     body.end();
     for (const double v : {0.1, 7.0, -1e-3}) body.put(v);
     body.end();
-    const auto cloud = ta::readPly(
+    const auto cloud = ta::formats::readPly(
         header(encoding, "element vertex 2\nproperty double x\nproperty float64 y\nproperty double z\n") +
         body.bytes);
     REQUIRE(cloud.ok());
@@ -182,7 +182,7 @@ TEST_CASE("every PLY scalar type name is accepted for coordinates and intensity"
                                      "element vertex 2\nproperty char x\nproperty ushort y\n"
                                      "property int z\nproperty uchar intensity\n") +
                               body.bytes;
-    const auto a = ta::readPly(first);
+    const auto a = ta::formats::readPly(first);
     REQUIRE(a.ok());
     CHECK(a->points_s[0] == Eigen::Vector3f(-5.0f, 60000.0f, -70000.0f));
     CHECK(a->intensity[0] == 200.0f);
@@ -194,7 +194,7 @@ TEST_CASE("every PLY scalar type name is accepted for coordinates and intensity"
     other.put(std::uint8_t{9});
     other.put(1.25f);
     other.end();
-    const auto b = ta::readPly(header(encoding,
+    const auto b = ta::formats::readPly(header(encoding,
                                       "element vertex 1\nproperty int16 x\nproperty uint32 y\n"
                                       "property uint8 z\nproperty float32 intensity\n") +
                                other.bytes);
@@ -208,7 +208,7 @@ TEST_CASE("every PLY scalar type name is accepted for coordinates and intensity"
     third.put(std::uint32_t{70000});
     third.put(std::int32_t{-2});
     third.end();
-    const auto c = ta::readPly(header(encoding,
+    const auto c = ta::formats::readPly(header(encoding,
                                       "element vertex 1\nproperty int8 x\nproperty short y\n"
                                       "property uint z\nproperty int32 intensity\n") +
                                third.bytes);
@@ -235,7 +235,7 @@ TEST_CASE("extra vertex properties are skipped in every encoding") {
       body.put(1.0f);                          // nz
       body.end();
     }
-    const auto cloud = ta::readPly(header(encoding,
+    const auto cloud = ta::formats::readPly(header(encoding,
                                           "element vertex 3\nproperty float x\nproperty float nx\n"
                                           "property float y\nproperty uchar red\nproperty float z\n"
                                           "property uchar green\nproperty uchar blue\n"
@@ -284,7 +284,7 @@ TEST_CASE("a face element before or after the vertex element is skipped in every
                        vertices.bytes
                  : header(encoding, "obj_info faces last\n" + vertex_decl + face_decl) + vertices.bytes +
                        faces.bytes;
-  const auto cloud = ta::readPly(bytes);
+  const auto cloud = ta::formats::readPly(bytes);
   REQUIRE(cloud.ok());
   REQUIRE(cloud->size() == 3);
   CHECK(cloud->points_s[2] == Eigen::Vector3f(2.0f, 4.0f, 6.0f));
@@ -293,14 +293,14 @@ TEST_CASE("a face element before or after the vertex element is skipped in every
   if (!face_first) {
     const std::size_t cut = encoding == PlyEncoding::kAscii ? bytes.rfind('\n', bytes.size() - 2) + 1
                                                             : bytes.size() - 3;
-    const auto broken = ta::readPly(bytes.substr(0, cut));
+    const auto broken = ta::formats::readPly(bytes.substr(0, cut));
     REQUIRE_FALSE(broken.ok());
     CHECK_THAT(broken.error().detail, Catch::Contains("expected 3 'face' elements"));
   }
 }
 
 TEST_CASE("CRLF line endings in the PLY header and ascii body are accepted") {
-  const auto ascii = ta::readPly(
+  const auto ascii = ta::formats::readPly(
       "ply\r\nformat ascii 1.0\r\ncomment made on Windows\r\nelement vertex 2\r\nproperty float x\r\n"
       "property float y\r\nproperty float z\r\nend_header\r\n1 2 3\r\n4 5 6\r\n");
   REQUIRE(ascii.ok());
@@ -312,7 +312,7 @@ TEST_CASE("CRLF line endings in the PLY header and ascii body are accepted") {
   body.put(std::bit_cast<float>(0x0a0d0a0du));
   body.put(1.0f);
   body.put(2.0f);
-  const auto binary = ta::readPly(
+  const auto binary = ta::formats::readPly(
       "ply\r\nformat binary_little_endian 1.0\r\nelement vertex 1\r\nproperty float x\r\n"
       "property float y\r\nproperty float z\r\nend_header\r\n" +
       body.bytes);
@@ -323,7 +323,7 @@ TEST_CASE("CRLF line endings in the PLY header and ascii body are accepted") {
 }
 
 TEST_CASE("scalar_intensity is read as intensity") {
-  const auto cloud = ta::readPly(header(PlyEncoding::kAscii,
+  const auto cloud = ta::formats::readPly(header(PlyEncoding::kAscii,
                                         "element vertex 1\nproperty float x\nproperty float y\n"
                                         "property float z\nproperty float scalar_intensity\n") +
                                  "1 2 3 0.5\n");
@@ -334,14 +334,14 @@ TEST_CASE("scalar_intensity is read as intensity") {
 
 TEST_CASE("a PLY declaring zero vertices reads as an empty cloud") {
   for (const PlyEncoding encoding : kAllEncodings) {
-    const auto cloud = ta::readPly(ta::writePly(PointCloud{}, encoding));
+    const auto cloud = ta::formats::readPly(ta::formats::writePly(PointCloud{}, encoding));
     REQUIRE(cloud.ok());
     CHECK(cloud->size() == 0);
   }
 }
 
 TEST_CASE("ascii PLY ignores blank lines and lines after the last element") {
-  const auto cloud = ta::readPly(header(PlyEncoding::kAscii,
+  const auto cloud = ta::formats::readPly(header(PlyEncoding::kAscii,
                                         "element vertex 2\nproperty float x\nproperty float y\n"
                                         "property float z\n") +
                                  "\n1 2 3\n   \n4 5 6\nthis is ignored\n");
@@ -355,7 +355,7 @@ TEST_CASE("ascii PLY ignores blank lines and lines after the last element") {
 namespace {
 
 ta::Error plyError(const std::string& bytes) {
-  auto r = ta::readPly(bytes);
+  auto r = ta::formats::readPly(bytes);
   REQUIRE_FALSE(r.ok());
   CHECK(r.error().code == ta::ErrorCode::kInvalid);
   return std::move(r).takeError();
@@ -399,7 +399,7 @@ TEST_CASE("a truncated binary PLY body is rejected naming the byte offset") {
   const PlyEncoding encoding = GENERATE(PlyEncoding::kBinaryLittleEndian, PlyEncoding::kBinaryBigEndian);
   PointCloud cloud;
   for (int i = 0; i < 1000; ++i) cloud.points_s.emplace_back(1.0f, 2.0f, static_cast<float>(i));
-  const std::string full = ta::writePly(cloud, encoding);
+  const std::string full = ta::formats::writePly(cloud, encoding);
   const std::size_t body_start = full.size() - 1000 * 12;
   const ta::Error e = plyError(full.substr(0, body_start + 612 * 12 + 5));
   CHECK(e.where == "ply: byte " + std::to_string(body_start + 612 * 12));

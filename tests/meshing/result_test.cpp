@@ -1,9 +1,9 @@
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 
 #include <catch2/catch.hpp>
 
-#include "ta/meshing/ids.hpp"
-#include "ta/meshing/pose.hpp"
+#include "ta/core/ids.hpp"
+#include "ta/core/pose.hpp"
 
 namespace {
 

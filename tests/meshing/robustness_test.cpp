@@ -123,7 +123,7 @@ std::size_t verticesNotIn(const Mesh& mesh, const std::vector<V3f>& points) {
   return missing;
 }
 
-void checkHistogram(const ta::SlopeHistogram& h, std::size_t triangles) {
+void checkHistogram(const ta::meshing::SlopeHistogram& h, std::size_t triangles) {
   std::size_t counted = 0;
   for (const auto c : h.counts) counted += c;
   CHECK(counted == triangles);
@@ -137,7 +137,7 @@ void checkHistogram(const ta::SlopeHistogram& h, std::size_t triangles) {
   CHECK((fractions == 0 || std::abs(fractions - 1) < 1e-6));
 }
 
-void checkStatistics(const ta::ScanStatistics& s, const ta::MeshedScan& m) {
+void checkStatistics(const ta::meshing::ScanStatistics& s, const ta::meshing::MeshedScan& m) {
   const double all[] = {s.effective_range_m,  s.total_area_m2,      s.projected_area_m2,   s.coverage_pct,
                         s.coverage_max_range_pct, s.perimeter_m,    s.max_elevation_m,     s.relief_m,
                         s.mean_slope_deg,     s.slope_std_deg,      s.mean_slope_area_deg, s.slope_std_area_deg};
@@ -161,7 +161,7 @@ void checkStatistics(const ta::ScanStatistics& s, const ta::MeshedScan& m) {
 }
 
 // Everything a successful meshScan promises.
-void checkMeshed(const ta::MeshedScan& m, const ta::Scan& scan, const ta::MeshingParams& params) {
+void checkMeshed(const ta::meshing::MeshedScan& m, const ta::Scan& scan, const ta::meshing::MeshingParams& params) {
   const double max_error_m = params.decimation.max_error_m;
   const double max_range_m = std::min(params.crop.max_range_m, scan.meta.sensor.max_range_m);
   const auto& d = m.report.decimation;
@@ -169,7 +169,7 @@ void checkMeshed(const ta::MeshedScan& m, const ta::Scan& scan, const ta::Meshin
   CHECK(indicesOutOfRange(m.full_resolution) == 0);
   CHECK(m.mesh.triangleCount() > 0);
   CHECK(d.measured_max_error_m <= max_error_m);
-  CHECK(ta::measureMaxError(m.full_resolution.vertices_s, m.mesh) <= max_error_m);
+  CHECK(ta::meshing::measureMaxError(m.full_resolution.vertices_s, m.mesh) <= max_error_m);
   CHECK(d.vertices_before == m.full_resolution.vertexCount());
   CHECK(d.vertices_after == m.mesh.vertexCount());
   CHECK(d.triangles_after == m.mesh.triangleCount());
@@ -189,7 +189,7 @@ void checkMeshed(const ta::MeshedScan& m, const ta::Scan& scan, const ta::Meshin
 
 // A sound mesh or a clean error that names a stage; a broken guarantee
 // (kInternal) is neither.
-void checkOutcome(const ta::Result<ta::MeshedScan>& meshed, const ta::Scan& scan, const ta::MeshingParams& params) {
+void checkOutcome(const ta::Result<ta::meshing::MeshedScan>& meshed, const ta::Scan& scan, const ta::meshing::MeshingParams& params) {
   if (meshed.ok()) {
     checkMeshed(*meshed, scan, params);
     return;
@@ -200,13 +200,13 @@ void checkOutcome(const ta::Result<ta::MeshedScan>& meshed, const ta::Scan& scan
   CHECK_FALSE(meshed.error().detail.empty());
 }
 
-void meshChecked(const ta::Scan& scan, const ta::MeshingParams& params = {}) {
-  checkOutcome(ta::meshScan(scan, params), scan, params);
+void meshChecked(const ta::Scan& scan, const ta::meshing::MeshingParams& params = {}) {
+  checkOutcome(ta::meshing::meshScan(scan, params), scan, params);
 }
 
 // Requires a sound mesh, checked in full.
-ta::MeshedScan meshOk(const ta::Scan& scan, const ta::MeshingParams& params = {}) {
-  auto meshed = ta::meshScan(scan, params);
+ta::meshing::MeshedScan meshOk(const ta::Scan& scan, const ta::meshing::MeshingParams& params = {}) {
+  auto meshed = ta::meshing::meshScan(scan, params);
   if (!meshed.ok()) FAIL_CHECK(meshed.error().message());
   REQUIRE(meshed.ok());
   checkMeshed(*meshed, scan, params);
@@ -215,8 +215,8 @@ ta::MeshedScan meshOk(const ta::Scan& scan, const ta::MeshingParams& params = {}
 
 // Requires an error from a stage in `stages`.
 void requireError(const ta::Scan& scan, std::initializer_list<const char*> stages,
-                  const ta::MeshingParams& params = {}) {
-  const auto meshed = ta::meshScan(scan, params);
+                  const ta::meshing::MeshingParams& params = {}) {
+  const auto meshed = ta::meshing::meshScan(scan, params);
   REQUIRE_FALSE(meshed.ok());
   INFO(meshed.error().message());
   CHECK(std::any_of(stages.begin(), stages.end(), [&](const char* s) { return meshed.error().where == s; }));
@@ -285,10 +285,10 @@ bool allFinite(const V3f& p) { return std::isfinite(p.x()) && std::isfinite(p.y(
 // Decimates a copy of `input` and checks the outcome: the bound held (by the
 // report, measureMaxError and, for small meshes, brute force), indices in
 // range, vertices from the input; or an error naming "decimate".
-void checkDecimate(const Mesh& input, const ta::DecimationParams& params, bool brute = true) {
+void checkDecimate(const Mesh& input, const ta::meshing::DecimationParams& params, bool brute = true) {
   INFO("target_ratio " << params.target_ratio << " max_error_m " << params.max_error_m);
   Mesh mesh = input;
-  const auto report = ta::decimate(mesh, params);
+  const auto report = ta::meshing::decimate(mesh, params);
   if (!report.ok()) {
     INFO(report.error().message());
     CHECK(report.error().where == "decimate");
@@ -314,7 +314,7 @@ void checkDecimate(const Mesh& input, const ta::DecimationParams& params, bool b
   for (const auto& p : points) {
     if (allFinite(p)) finite.push_back(p);
   }
-  CHECK(ta::measureMaxError(finite, mesh) <= params.max_error_m);
+  CHECK(ta::meshing::measureMaxError(finite, mesh) <= params.max_error_m);
   if (brute) {
     std::vector<std::array<P3, 3>> triangles;
     for (const auto& t : mesh.triangles) {
@@ -381,16 +381,16 @@ TEST_CASE("points with huge coordinates are cropped as beyond range and never re
   for (std::size_t k = 0; k < huge.size(); ++k) {
     scan.cloud.points_s.insert(scan.cloud.points_s.begin() + static_cast<std::ptrdiff_t>(k * 97), huge[k]);
   }
-  const ta::MeshedScan meshed = meshOk(scan);
+  const ta::meshing::MeshedScan meshed = meshOk(scan);
   CHECK(meshed.report.triangulation.dropped_beyond_range == huge.size());
   CHECK(meshed.report.triangulation.vertices == surface);
 
   // The crop parameter's own limit (1e6 m) does not let them through either:
   // the sensor's max range (at most 10 km) still applies.
-  ta::MeshingParams far;
+  ta::meshing::MeshingParams far;
   far.crop.max_range_m = 1e6;
   scan.meta.sensor.max_range_m = 10000;
-  const ta::MeshedScan wide = meshOk(scan, far);
+  const ta::meshing::MeshedScan wide = meshOk(scan, far);
   CHECK(wide.report.triangulation.dropped_beyond_range == huge.size());
 
   // Only huge points: nothing usable.
@@ -402,9 +402,9 @@ TEST_CASE("a scan of a surface 9 km away meshes within the bound") {
     return 9000.0 + 5.0 * std::sin(40 * az) * std::cos(30 * el);
   }));
   scan.meta.sensor.max_range_m = 10000;
-  ta::MeshingParams params;
+  ta::meshing::MeshingParams params;
   params.crop.max_range_m = 10000;
-  const ta::MeshedScan meshed = meshOk(scan, params);
+  const ta::meshing::MeshedScan meshed = meshOk(scan, params);
   CHECK(meshed.report.triangulation.dropped_beyond_range == 0);
   CHECK(meshed.full_resolution.vertexCount() > 1000);
 }
@@ -425,7 +425,7 @@ TEST_CASE("denormal coordinates are dropped as zero range and do not disturb the
   }
   REQUIRE(touched > 10);
   scan.cloud.points_s.insert(scan.cloud.points_s.end(), denormal.begin(), denormal.end());
-  const ta::MeshedScan meshed = meshOk(scan);
+  const ta::meshing::MeshedScan meshed = meshOk(scan);
   CHECK(meshed.report.triangulation.dropped_zero_range == denormal.size());
 
   requireError(scanOf(denormal), {"crop"});
@@ -451,7 +451,7 @@ TEST_CASE("points exactly at max range are kept and points just beyond it are dr
   scan.cloud.points_s.push_back({beyond * 0.6f, beyond * 0.8f, 0});
   scan.cloud.points_s.push_back(polar(0.3, 0.2, 50.0 * (1 + 1e-6)));
   scan.cloud.points_s.push_back({0, 0, -beyond});
-  const ta::MeshedScan meshed = meshOk(scan);
+  const ta::meshing::MeshedScan meshed = meshOk(scan);
   CHECK(meshed.report.triangulation.dropped_beyond_range == 3);
   CHECK(meshed.report.triangulation.merged_duplicates == 0);
   CHECK(meshed.report.triangulation.vertices == sphere.size());
@@ -462,10 +462,10 @@ TEST_CASE("points exactly at max range are kept and points just beyond it are dr
   for (const auto& p : ground.cloud.points_s) farthest = std::max(farthest, p.cast<double>().norm());
   std::size_t at_farthest = 0;
   for (const auto& p : ground.cloud.points_s) at_farthest += p.cast<double>().norm() == farthest;
-  ta::MeshingParams at;
+  ta::meshing::MeshingParams at;
   at.crop.max_range_m = farthest;
   CHECK(meshOk(ground, at).report.triangulation.dropped_beyond_range == 0);
-  ta::MeshingParams under;
+  ta::meshing::MeshingParams under;
   under.crop.max_range_m = std::nextafter(farthest, 0.0);
   CHECK(meshOk(ground, under).report.triangulation.dropped_beyond_range == at_farthest);
   // And through the sensor's max range rather than the crop parameter.
@@ -483,7 +483,7 @@ TEST_CASE("points in only two or three directions give a clean error or a single
   }
   requireError(scanOf(two), {"crop"});
 
-  const ta::MeshedScan meshed = meshOk(scanOf(three));
+  const ta::meshing::MeshedScan meshed = meshOk(scanOf(three));
   CHECK(meshed.report.triangulation.merged_duplicates == three.size() - 3);
   CHECK(meshed.mesh.triangleCount() == 1);
   CHECK(meshed.mesh.vertexCount() == 3);
@@ -507,7 +507,7 @@ TEST_CASE("many exact duplicates mixed with a few distinct points are merged awa
     points.push_back({5, 0, 0});
     if (k % 600 == 0) points.push_back(distinct[static_cast<std::size_t>(k / 600)]);
   }
-  const ta::MeshedScan few = meshOk(scanOf(points));
+  const ta::meshing::MeshedScan few = meshOk(scanOf(points));
   CHECK(few.report.triangulation.merged_duplicates == 2999);
   CHECK(few.full_resolution.vertexCount() == 6);
 
@@ -523,8 +523,8 @@ TEST_CASE("many exact duplicates mixed with a few distinct points are merged awa
   for (int copy = 0; copy < 3; ++copy) tripled.insert(tripled.end(), ground.begin(), ground.end());
   std::mt19937 rng(11);
   for (std::size_t i = tripled.size(); i > 1; --i) std::swap(tripled[i - 1], tripled[rng() % i]);
-  const ta::MeshedScan once = meshOk(scanOf(ground));
-  const ta::MeshedScan thrice = meshOk(scanOf(tripled));
+  const ta::meshing::MeshedScan once = meshOk(scanOf(ground));
+  const ta::meshing::MeshedScan thrice = meshOk(scanOf(tripled));
   CHECK(thrice.report.triangulation.merged_duplicates == 2 * ground.size());
   CHECK(thrice.full_resolution.vertexCount() == once.full_resolution.vertexCount());
   CHECK(thrice.full_resolution.triangleCount() == once.full_resolution.triangleCount());
@@ -542,11 +542,11 @@ TEST_CASE("directions just outside the duplicate tolerance stay distinct and mes
     points.push_back(polar(az + 1.5e-6, el, p.norm() * 1.3));
     points.push_back(polar(az, el - 0.5e-6, p.norm() * 0.7));
   }
-  const ta::MeshedScan meshed = meshOk(scanOf(points));
+  const ta::meshing::MeshedScan meshed = meshOk(scanOf(points));
   CHECK(meshed.report.triangulation.merged_duplicates >= (n + 6) / 7);
 
   // The tolerance at its limit (0.01 rad, above the 0.5 deg raster spacing).
-  ta::MeshingParams coarse;
+  ta::meshing::MeshingParams coarse;
   coarse.crop.duplicate_angle_rad = 0.01;
   meshChecked(scanOf(bumpyRaster()), coarse);
 }
@@ -583,8 +583,8 @@ TEST_CASE("a scan looking backwards meshes like the same scan looking forwards")
     if (p.y() == 0) p.y() = (on_seam++ % 2) ? 0.0f : -0.0f;
   }
   REQUIRE(on_seam > 10);
-  const ta::MeshedScan f = meshOk(scanOf(forward));
-  const ta::MeshedScan b = meshOk(scanOf(backward));
+  const ta::meshing::MeshedScan f = meshOk(scanOf(forward));
+  const ta::meshing::MeshedScan b = meshOk(scanOf(backward));
   CHECK_FALSE(b.report.triangulation.full_circle);
   CHECK(b.full_resolution.vertexCount() == f.full_resolution.vertexCount());
   CHECK(b.full_resolution.triangleCount() == f.full_resolution.triangleCount());
@@ -636,7 +636,7 @@ TEST_CASE("a 360 deg scan with a gap just under 30 deg is a full circle and one 
       }
       ta::Scan scan = scanOf(points);
       scan.meta.sensor.hfov_deg = 360;
-      const ta::MeshedScan meshed = meshOk(scan);
+      const ta::meshing::MeshedScan meshed = meshOk(scan);
       CHECK(meshed.report.triangulation.full_circle == (gap_deg < 30));
       // Nothing bridges the gap.
       double widest = 0;
@@ -694,8 +694,8 @@ TEST_CASE("a raster with random points and a block removed meshes within the bou
     block.push_back(p);
   }
   REQUIRE(block.size() + 40 < ground.size());
-  const ta::MeshedScan whole = meshOk(scanOf(ground));
-  const ta::MeshedScan holed = meshOk(scanOf(block));
+  const ta::meshing::MeshedScan whole = meshOk(scanOf(ground));
+  const ta::meshing::MeshedScan holed = meshOk(scanOf(block));
   CHECK(holed.statistics.perimeter_m > whole.statistics.perimeter_m + 0.2);
   CHECK(holed.statistics.total_area_m2 < whole.statistics.total_area_m2);
 }
@@ -715,7 +715,7 @@ TEST_CASE("a raster with spikes loses the spikes and keeps the bound") {
   // And spikes past the max range, which the crop drops.
   points.push_back(polar(0.01, -0.3, 1e4));
   points.push_back(polar(-0.01, -0.3, 60));
-  const ta::MeshedScan meshed = meshOk(scanOf(points));
+  const ta::meshing::MeshedScan meshed = meshOk(scanOf(points));
   CHECK(meshed.report.triangulation.dropped_beyond_range == 2);
   CHECK(meshed.report.shadow.removed_range_jump > 0);
   // A spike has only range-jump triangles, so it is no vertex at all.
@@ -728,19 +728,19 @@ TEST_CASE("a raster with spikes loses the spikes and keeps the bound") {
 
 TEST_CASE("very small clouds of 3, 4 and 5 points mesh or fail cleanly") {
   // A triangle, a square and a square with its centre, on the plane x = 5.
-  const ta::MeshedScan three = meshOk(scanOf({{5, -0.5f, -0.5f}, {5, 0.5f, -0.5f}, {5, 0, 0.5f}}));
+  const ta::meshing::MeshedScan three = meshOk(scanOf({{5, -0.5f, -0.5f}, {5, 0.5f, -0.5f}, {5, 0, 0.5f}}));
   CHECK(three.mesh.triangleCount() == 1);
   CHECK(three.mesh.vertexCount() == 3);
   CHECK(three.report.decimation.stopped_by_bound);
 
   const std::vector<V3f> square = {{5, -0.5f, -0.5f}, {5, 0.5f, -0.5f}, {5, 0.5f, 0.5f}, {5, -0.5f, 0.5f}};
-  const ta::MeshedScan four = meshOk(scanOf(square));
+  const ta::meshing::MeshedScan four = meshOk(scanOf(square));
   CHECK(four.mesh.triangleCount() == 2);
   CHECK(four.mesh.vertexCount() == 4);
 
   std::vector<V3f> centred = square;
   centred.push_back({5, 0, 0});
-  const ta::MeshedScan five = meshOk(scanOf(centred));
+  const ta::meshing::MeshedScan five = meshOk(scanOf(centred));
   CHECK(five.full_resolution.triangleCount() == 4);
   // The centre lies on the plane of the square: it goes, the corners stay.
   CHECK(five.mesh.vertexCount() == 4);
@@ -769,7 +769,7 @@ TEST_CASE("identical ranges on a sphere around the sensor mesh as a closed ball 
   ta::Scan scan = scanOf(points);
   scan.meta.sensor.hfov_deg = 360;
   scan.meta.sensor.vfov_deg = 180;
-  const ta::MeshedScan ball = meshOk(scan);
+  const ta::meshing::MeshedScan ball = meshOk(scan);
   CHECK(ball.report.triangulation.full_circle);
   // Triangles inscribed in the sphere, none overlapping: less than its area,
   // and most of it.
@@ -778,7 +778,7 @@ TEST_CASE("identical ranges on a sphere around the sensor mesh as a closed ball 
   CHECK(ball.statistics.effective_range_m == Approx(10).epsilon(1e-5));
 
   // With a target of 0.999 and the loosest bound, still within it.
-  ta::MeshingParams loose;
+  ta::meshing::MeshingParams loose;
   loose.decimation.target_ratio = 0.999;
   loose.decimation.max_error_m = 10;
   meshOk(scan, loose);
@@ -802,10 +802,10 @@ TEST_CASE("target_ratio and max_error_m at their limits keep the bound in the pi
     for (const double target : {0.0, 0.999}) {
       for (const double max_error : {1e-6, 0.015, 10.0}) {
         INFO("target " << target << " max_error " << max_error);
-        ta::MeshingParams params;
+        ta::meshing::MeshingParams params;
         params.decimation.target_ratio = target;
         params.decimation.max_error_m = max_error;
-        const ta::MeshedScan meshed = meshOk(scan, params);
+        const ta::meshing::MeshedScan meshed = meshOk(scan, params);
         if (target == 0) {
           CHECK(meshed.mesh.vertexCount() == meshed.full_resolution.vertexCount());
           CHECK(meshed.mesh.triangleCount() == meshed.full_resolution.triangleCount());
@@ -818,12 +818,12 @@ TEST_CASE("target_ratio and max_error_m at their limits keep the bound in the pi
 
 TEST_CASE("parameters just outside their ranges are refused with the field named") {
   const ta::Scan scan = scanOf(bumpyRaster());
-  const auto refused = [&](ta::MeshingParams params, const char* field) {
-    const auto meshed = ta::meshScan(scan, params);
+  const auto refused = [&](ta::meshing::MeshingParams params, const char* field) {
+    const auto meshed = ta::meshing::meshScan(scan, params);
     REQUIRE_FALSE(meshed.ok());
     CHECK(meshed.error().where == field);
   };
-  ta::MeshingParams p;
+  ta::meshing::MeshingParams p;
   p.decimation.target_ratio = 1.0;
   refused(p, "decimation.target_ratio");
   p.decimation.target_ratio = -1e-300;
@@ -1082,11 +1082,11 @@ TEST_CASE("decimate keeps the bound on meshes far away, tiny, at the origin or w
   Mesh empty = bumpyWall(4);
   empty.triangles.clear();
   Mesh cleared = empty;
-  REQUIRE(ta::decimate(cleared, {}).ok());
+  REQUIRE(ta::meshing::decimate(cleared, {}).ok());
   CHECK(cleared.vertices_s.empty());
   Mesh dangling = bumpyWall(4);
   dangling.triangles.push_back({0, 1, static_cast<std::uint32_t>(dangling.vertices_s.size())});
-  const auto refused = ta::decimate(dangling, {});
+  const auto refused = ta::meshing::decimate(dangling, {});
   REQUIRE_FALSE(refused.ok());
   CHECK(refused.error().where == "decimate");
 }
@@ -1099,9 +1099,9 @@ TEST_CASE("decimate on the pipeline's own mesh of a random cloud keeps the bound
     const double az = (uniform01(rng) - 0.5) * 30 * kDeg, el = (uniform01(rng) - 0.5) * 30 * kDeg;
     field.push_back(polar(az, el, 10 + 0.05 * uniform01(rng)));
   }
-  ta::MeshingParams keep_all;
+  ta::meshing::MeshingParams keep_all;
   keep_all.decimation.target_ratio = 0;
-  const ta::MeshedScan meshed = meshOk(scanOf(field), keep_all);
+  const ta::meshing::MeshedScan meshed = meshOk(scanOf(field), keep_all);
   checkDecimateEverywhere(meshed.full_resolution, false);
 }
 
@@ -1109,17 +1109,17 @@ TEST_CASE("a bound below a micrometre is refused, naming the field, not failed a
   ta::Scan scan;
   scan.cloud.points_s = {{5.03f, -0.67f, -0.42f}, {5.2f, 0.42f, -0.65f}, {5.01f, 0.03f, 0.66f}};
   for (const double bound : {1e-17, 1e-300, 9e-7}) {
-    ta::MeshingParams params;
+    ta::meshing::MeshingParams params;
     params.decimation.max_error_m = bound;
     params.decimation.target_ratio = 0;
-    const auto meshed = ta::meshScan(scan, params);
+    const auto meshed = ta::meshing::meshScan(scan, params);
     REQUIRE_FALSE(meshed.ok());
     CHECK(meshed.error().code == ta::ErrorCode::kInvalid);
     CHECK(meshed.error().where == "decimation.max_error_m");
   }
-  ta::MeshingParams params;
+  ta::meshing::MeshingParams params;
   params.decimation.max_error_m = 1e-6;
-  CHECK(ta::meshScan(scan, params).ok());
+  CHECK(ta::meshing::meshScan(scan, params).ok());
 }
 
 TEST_CASE("a field of view too narrow for a scanner is refused before it can blow up the coverage") {
@@ -1127,13 +1127,13 @@ TEST_CASE("a field of view too narrow for a scanner is refused before it can blo
   scan.cloud.points_s = {{2, -1, -0.5f}, {2, 1, -0.5f}, {4, 0, -0.5f}, {3, 0.2f, -0.5f}};
   for (const double fov : {1e-310, 5e-324, 0.001}) {
     scan.meta.sensor.hfov_deg = fov;
-    const auto meshed = ta::meshScan(scan, {});
+    const auto meshed = ta::meshing::meshScan(scan, {});
     REQUIRE_FALSE(meshed.ok());
     CHECK(meshed.error().where == "sensor.hfov_deg");
   }
   scan.meta.sensor.hfov_deg = 40;
   scan.meta.sensor.vfov_deg = 1e-9;
-  const auto meshed = ta::meshScan(scan, {});
+  const auto meshed = ta::meshing::meshScan(scan, {});
   REQUIRE_FALSE(meshed.ok());
   CHECK(meshed.error().where == "sensor.vfov_deg");
 }
@@ -1143,7 +1143,7 @@ TEST_CASE("decimate refuses a mesh with a non-finite vertex and leaves it unchan
   mesh.vertices_s = {{5, 0, 0}, {5, 1, 0}, {5, 0, 1}, {5, 1, std::numeric_limits<float>::quiet_NaN()}};
   mesh.triangles = {{0, 1, 2}, {1, 3, 2}};
   const Mesh before = mesh;
-  const auto report = ta::decimate(mesh, {0.9, 0.015, 0.0});
+  const auto report = ta::meshing::decimate(mesh, {0.9, 0.015, 0.0});
   REQUIRE_FALSE(report.ok());
   CHECK(report.error().code == ta::ErrorCode::kInvalid);
   CHECK(report.error().where == "decimate");
@@ -1176,11 +1176,11 @@ TEST_CASE("a lone triangle hanging off a vertex inside a closed fan is kept, not
     for (const double max_error : {0.015, 0.1}) {
       INFO("target_ratio " << target << " max_error_m " << max_error);
       Mesh decimated = mesh;
-      const auto report = ta::decimate(decimated, {target, max_error, 0.0});
+      const auto report = ta::meshing::decimate(decimated, {target, max_error, 0.0});
       if (!report.ok()) FAIL(report.error().message());
       CHECK(report->measured_max_error_m <= max_error);
-      CHECK(ta::measureMaxError(tips, decimated) <= max_error);
-      CHECK(ta::measureMaxError(usedVertices(mesh), decimated) <= max_error);
+      CHECK(ta::meshing::measureMaxError(tips, decimated) <= max_error);
+      CHECK(ta::meshing::measureMaxError(usedVertices(mesh), decimated) <= max_error);
     }
   }
   checkDecimateEverywhere(mesh);
@@ -1203,16 +1203,16 @@ TEST_CASE("a 360 deg pan decimates into a closed band on 1 and 2 threads: no str
   scan.meta.sensor.hfov_deg = 360;
   for (const double target : {0.9, 0.99}) {
     INFO("target " << target);
-    ta::MeshingParams params;
+    ta::meshing::MeshingParams params;
     params.decimation.target_ratio = target;
-    const ta::MeshedScan one = meshOk(scan, params);
+    const ta::meshing::MeshedScan one = meshOk(scan, params);
     params.threads = 2;
-    const ta::MeshedScan two = meshOk(scan, params);
+    const ta::meshing::MeshedScan two = meshOk(scan, params);
     REQUIRE(one.report.triangulation.full_circle);
     CHECK(one.mesh.vertices_s == two.mesh.vertices_s);
     CHECK(one.mesh.triangles == two.mesh.triangles);
     CHECK(one.report.decimation.measured_max_error_m <= 0.015);
-    CHECK(ta::measureMaxError(one.full_resolution.vertices_s, one.mesh) <= 0.015);
+    CHECK(ta::meshing::measureMaxError(one.full_resolution.vertices_s, one.mesh) <= 0.015);
     CHECK(one.report.decimation.achieved_ratio > 0.5);
     // Every boundary edge of the final mesh runs along the top or the bottom
     // row: the band is closed all the way round.

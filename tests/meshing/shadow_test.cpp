@@ -18,7 +18,7 @@
 
 namespace {
 
-using ta::ShadowParams;
+using ta::meshing::ShadowParams;
 using ta::scenes::kDegToRad;
 using ta::scenes::Part;
 
@@ -30,9 +30,9 @@ const ta::sim::Site& simSite() {
 
 // A scan through the first two pipeline stages.
 struct Filtered {
-  ta::Triangulation tri;            // before the shadow filter
+  ta::meshing::Triangulation tri;            // before the shadow filter
   ta::Mesh mesh;                    // after it
-  ta::ShadowReport report;
+  ta::meshing::ShadowReport report;
   std::vector<std::uint32_t> kept;  // filtered vertex -> tri.mesh vertex
   std::vector<ta::Triangle> removed;  // in tri.mesh's numbering
 
@@ -48,11 +48,11 @@ std::uint64_t triangleKey(ta::Triangle t) {
 
 Filtered filter(const ta::PointCloud& cloud, const ShadowParams& params = {}) {
   Filtered f;
-  auto tri = ta::triangulateScan(cloud, ta::CropParams{});
+  auto tri = ta::meshing::triangulateScan(cloud, ta::meshing::CropParams{});
   REQUIRE(tri.ok());
   f.tri = std::move(tri).value();
   f.mesh = f.tri.mesh;
-  f.report = ta::removeShadowTriangles(f.mesh, params, &f.kept);
+  f.report = ta::meshing::removeShadowTriangles(f.mesh, params, &f.kept);
   std::unordered_set<std::uint64_t> survivors;
   for (const auto& t : f.mesh.triangles) survivors.insert(triangleKey({f.kept[t[0]], f.kept[t[1]], f.kept[t[2]]}));
   for (const auto& t : f.tri.mesh.triangles) {
@@ -150,12 +150,12 @@ ta::sim::SimulatedScan simScan(const ta::sim::RoverPose2d& pose) {
 
 TEST_CASE("shadow parameters outside their ranges are rejected, naming the field", "[shadow]") {
   ShadowParams p;
-  REQUIRE(ta::validateShadowParams(p).ok());
+  REQUIRE(ta::meshing::validateShadowParams(p).ok());
   const double nan = std::numeric_limits<double>::quiet_NaN();
   SECTION("max_range_jump") {
     for (const double bad : {0.0, -3.0, nan, std::numeric_limits<double>::infinity()}) {
       p.max_range_jump = bad;
-      const auto s = ta::validateShadowParams(p);
+      const auto s = ta::meshing::validateShadowParams(p);
       REQUIRE_FALSE(s.ok());
       CHECK(s.error().where == "shadow.max_range_jump");
     }
@@ -163,7 +163,7 @@ TEST_CASE("shadow parameters outside their ranges are rejected, naming the field
   SECTION("max_incidence_deg") {
     for (const double bad : {0.0, 90.5, -10.0, nan}) {
       p.max_incidence_deg = bad;
-      const auto s = ta::validateShadowParams(p, "meshing.shadow");
+      const auto s = ta::meshing::validateShadowParams(p, "meshing.shadow");
       REQUIRE_FALSE(s.ok());
       CHECK(s.error().where == "meshing.shadow.max_incidence_deg");
     }
@@ -171,7 +171,7 @@ TEST_CASE("shadow parameters outside their ranges are rejected, naming the field
   SECTION("max_edge_factor") {
     for (const double bad : {0.5, 0.0, nan}) {
       p.max_edge_factor = bad;
-      const auto s = ta::validateShadowParams(p);
+      const auto s = ta::meshing::validateShadowParams(p);
       REQUIRE_FALSE(s.ok());
       CHECK(s.error().where == "shadow.max_edge_factor");
     }
@@ -267,7 +267,7 @@ TEST_CASE("the shadow report counts each removed triangle once and kept_index na
   const ta::scenes::ScenePoints scene =
       ta::scenes::scan(ta::scenes::boxOnGround(), ta::scenes::squareRaster(40, 40, 0.3, -10));
   const Filtered f = filter(scene.cloud);
-  const ta::ShadowReport& r = f.report;
+  const ta::meshing::ShadowReport& r = f.report;
   CHECK(r.triangles_before == f.tri.mesh.triangleCount());
   CHECK(r.triangles_after == f.mesh.triangleCount());
   CHECK(r.triangles_before == r.triangles_after + r.removed_range_jump + r.removed_incidence + r.removed_size);
@@ -287,14 +287,14 @@ TEST_CASE("the shadow report counts each removed triangle once and kept_index na
 
   SECTION("kept_index may be null") {
     ta::Mesh mesh = f.tri.mesh;
-    const ta::ShadowReport again = ta::removeShadowTriangles(mesh, ShadowParams{});
+    const ta::meshing::ShadowReport again = ta::meshing::removeShadowTriangles(mesh, ShadowParams{});
     CHECK(again.triangles_after == r.triangles_after);
     CHECK(mesh.vertexCount() == f.mesh.vertexCount());
   }
   SECTION("an empty mesh stays empty") {
     ta::Mesh empty;
     std::vector<std::uint32_t> kept{7};
-    const ta::ShadowReport none = ta::removeShadowTriangles(empty, ShadowParams{}, &kept);
+    const ta::meshing::ShadowReport none = ta::meshing::removeShadowTriangles(empty, ShadowParams{}, &kept);
     CHECK(none.triangles_before == 0);
     CHECK(none.angular_spacing_rad == 0);
     CHECK(kept.empty());

@@ -1,8 +1,8 @@
-#include "ta/meshing/sidecar.hpp"
+#include "ta/formats/sidecar.hpp"
 
 #include <catch2/catch.hpp>
 
-#include "ta/meshing/json_limits.hpp"
+#include "ta/formats/json_limits.hpp"
 
 namespace {
 
@@ -25,7 +25,7 @@ std::string replaced(std::string text, const std::string& from, const std::strin
 }  // namespace
 
 TEST_CASE("a sidecar parses into scan metadata with defaults for missing sensor fields") {
-  const auto meta = ta::parseSidecar(kGood);
+  const auto meta = ta::formats::parseSidecar(kGood);
   REQUIRE(meta.ok());
   CHECK(meta->scan_id.str() == "3f2b8c1e-0d4a-4e5b-9c6d-7e8f9a0b1c2d");
   CHECK(meta->rover_id == "rover-1");
@@ -40,13 +40,13 @@ TEST_CASE("a sidecar parses into scan metadata with defaults for missing sensor 
 }
 
 TEST_CASE("a sidecar written and read back is unchanged") {
-  ta::ScanMeta meta = ta::parseSidecar(kGood).value();
+  ta::ScanMeta meta = ta::formats::parseSidecar(kGood).value();
   Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Identity() * 0.01;
   cov(0, 1) = cov(1, 0) = 0.002;
   meta.T_WS.covariance = cov;
   meta.truth = ta::ScanTruth{ta::TerrainClass::kHill, {0.25, 0.7, 0.05}};
-  const std::string text = ta::writeSidecar(meta);
-  const auto back = ta::parseSidecar(text);
+  const std::string text = ta::formats::writeSidecar(meta);
+  const auto back = ta::formats::parseSidecar(text);
   REQUIRE(back.ok());
   CHECK(back->scan_id == meta.scan_id);
   CHECK(back->captured_at_ms == meta.captured_at_ms);
@@ -57,7 +57,7 @@ TEST_CASE("a sidecar written and read back is unchanged") {
   REQUIRE(back->truth);
   CHECK(back->truth->terrain_class == ta::TerrainClass::kHill);
   CHECK(back->truth->fraction[1] == 0.7);
-  CHECK(ta::writeSidecar(*back) == text);
+  CHECK(ta::formats::writeSidecar(*back) == text);
 }
 
 TEST_CASE("bad sidecars are rejected with the offending field named") {
@@ -87,7 +87,7 @@ TEST_CASE("bad sidecars are rejected with the offending field named") {
   };
   for (const auto& c : cases) {
     INFO(c.text);
-    const auto r = ta::parseSidecar(c.text);
+    const auto r = ta::formats::parseSidecar(c.text);
     REQUIRE_FALSE(r.ok());
     CHECK(r.error().code == ta::ErrorCode::kInvalid);
     CHECK(r.error().where == c.where);
@@ -95,7 +95,7 @@ TEST_CASE("bad sidecars are rejected with the offending field named") {
 }
 
 TEST_CASE("JSON nesting is limited before any parser recursion") {
-  CHECK(ta::checkJsonNesting(R"({"a": [[["]]]]]]"]]]})", "body", 4).ok());
-  CHECK_FALSE(ta::checkJsonNesting("[[[[[]]]]]", "body", 4).ok());
-  CHECK(ta::checkJsonNesting("[[[[[]]]]]", "body", 5).ok());
+  CHECK(ta::formats::checkJsonNesting(R"({"a": [[["]]]]]]"]]]})", "body", 4).ok());
+  CHECK_FALSE(ta::formats::checkJsonNesting("[[[[[]]]]]", "body", 4).ok());
+  CHECK(ta::formats::checkJsonNesting("[[[[[]]]]]", "body", 5).ok());
 }

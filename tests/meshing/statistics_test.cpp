@@ -14,14 +14,15 @@
 
 #include "scalar_vec3.hpp"
 #include "ta/meshing/pipeline.hpp"
+#include "ta/formats/report_json.hpp"
 
 namespace {
 
 using ta::Mesh;
 using ta::Pose;
-using ta::ScanStatistics;
+using ta::meshing::ScanStatistics;
 using ta::SensorInfo;
-using ta::StatisticsParams;
+using ta::meshing::StatisticsParams;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
@@ -68,7 +69,7 @@ Mesh bumpyGround(int cells) {
 
 ScanStatistics stats(const Mesh& mesh, const Pose& pose = Pose::identity(), const SensorInfo& sensor = {},
                      const StatisticsParams& params = {}) {
-  return ta::computeStatistics(mesh, mesh, pose, sensor, params);
+  return ta::meshing::computeStatistics(mesh, mesh, pose, sensor, params);
 }
 
 std::uint64_t sum(const std::vector<std::uint32_t>& v) {
@@ -89,12 +90,12 @@ TEST_CASE("slope bins must divide 90 degrees into whole bins") {
   StatisticsParams params;
   for (const double ok : {5.0, 2.5, 7.5, 10.0, 90.0, 0.01, 1.0 / 3.0}) {
     params.slope_bin_deg = ok;
-    CHECK(ta::validateStatisticsParams(params).ok());
+    CHECK(ta::meshing::validateStatisticsParams(params).ok());
   }
   for (const double bad : {7.0, 0.0, -5.0, 100.0, 0.001, std::numeric_limits<double>::quiet_NaN(),
                            std::numeric_limits<double>::infinity()}) {
     params.slope_bin_deg = bad;
-    const ta::Status status = ta::validateStatisticsParams(params, "params.statistics");
+    const ta::Status status = ta::meshing::validateStatisticsParams(params, "params.statistics");
     REQUIRE_FALSE(status.ok());
     CHECK(status.error().code == ta::ErrorCode::kInvalid);
     CHECK(status.error().where == "params.statistics.slope_bin_deg");
@@ -216,18 +217,18 @@ TEST_CASE("effective range sets aside exactly the 100 farthest retained points")
     full.vertices_s.push_back((r * dir).cast<float>());
   }
   const Mesh final_mesh;  // effective range looks only at the full-resolution mesh
-  ScanStatistics s = ta::computeStatistics(final_mesh, full, Pose::identity(), {}, {});
+  ScanStatistics s = ta::meshing::computeStatistics(final_mesh, full, Pose::identity(), {}, {});
   CHECK(s.effective_range_m == Approx(400.0).epsilon(1e-6));
 
   StatisticsParams params;
   params.effective_range_drop = 0;
-  s = ta::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
+  s = ta::meshing::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
   CHECK(s.effective_range_m == Approx(500.0).epsilon(1e-6));
   params.effective_range_drop = 499;
-  s = ta::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
+  s = ta::meshing::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
   CHECK(s.effective_range_m == Approx(1.0).epsilon(1e-6));
   params.effective_range_drop = 500;
-  s = ta::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
+  s = ta::meshing::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
   CHECK(s.effective_range_m == 0.0);
 }
 
@@ -235,7 +236,7 @@ TEST_CASE("effective range with ties among the farthest points keeps the tied ra
   Mesh full;
   for (int i = 0; i < 150; ++i) full.vertices_s.emplace_back(30.0f, 0.0f, 0.0f);
   for (int i = 0; i < 50; ++i) full.vertices_s.emplace_back(10.0f, 0.0f, 0.0f);
-  const ScanStatistics s = ta::computeStatistics(Mesh{}, full, Pose::identity(), {}, {});
+  const ScanStatistics s = ta::meshing::computeStatistics(Mesh{}, full, Pose::identity(), {}, {});
   CHECK(s.effective_range_m == Approx(30.0));
 }
 
@@ -272,9 +273,9 @@ TEST_CASE("slope histogram counts sum to the triangle count and area fractions t
   for (const double bin : {5.0, 2.0, 30.0, 90.0}) {
     StatisticsParams params;
     params.slope_bin_deg = bin;
-    const ScanStatistics s = ta::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
+    const ScanStatistics s = ta::meshing::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
     const auto bins = static_cast<std::size_t>(std::lround(90.0 / bin));
-    for (const ta::SlopeHistogram* h : {&s.slope_histogram, &s.slope_histogram_full}) {
+    for (const ta::meshing::SlopeHistogram* h : {&s.slope_histogram, &s.slope_histogram_full}) {
       CHECK(h->bin_deg == bin);
       REQUIRE(h->counts.size() == bins);
       REQUIRE(h->area_fraction.size() == bins);
@@ -339,22 +340,22 @@ TEST_CASE("Vec3 arithmetic agrees with the Eigen expressions it stands for") {
     const Eigen::Vector3f fc = k % 5 ? Eigen::Vector3f(coordinate(rng), coordinate(rng), coordinate(rng) * scale)
                                      : Eigen::Vector3f(fa + Eigen::Vector3f(1e-3f, 0, 0));
     const Eigen::Vector3d pa = fa.cast<double>(), pb = fb.cast<double>(), pc = fc.cast<double>();
-    const ta::Vec3 a = ta::toVec3(fa), b = ta::toVec3(fb), c = ta::toVec3(fc);
+    const ta::meshing::Vec3 a = ta::meshing::toVec3(fa), b = ta::meshing::toVec3(fb), c = ta::meshing::toVec3(fc);
     const Eigen::Vector3d n = (pb - pa).cross(pc - pa), centroid = (pa + pb + pc) / 3.0;
-    const ta::Vec3 m = ta::cross(b - a, c - a), m_centroid = (a + b + c) / 3.0;
+    const ta::meshing::Vec3 m = ta::meshing::cross(b - a, c - a), m_centroid = (a + b + c) / 3.0;
     const double r = pa.norm();
     const Eigen::Vector3d dir = pa / r;
-    const ta::Vec3 m_dir = a / ta::norm(a);
+    const ta::meshing::Vec3 m_dir = a / ta::meshing::norm(a);
     const double row_dot = R(2, 0) * m.x + (R(2, 1) * m.y + R(2, 2) * m.z);
     const double cross_scale = (pb - pa).norm() * (pc - pa).norm();
     const double mixed_scale = cross_scale * centroid.norm();
     const bool same = close(n.x(), m.x, cross_scale) && close(n.y(), m.y, cross_scale) &&
-                      close(n.z(), m.z, cross_scale) && close(n.norm(), ta::norm(m), cross_scale) &&
-                      close(centroid.norm(), ta::norm(m_centroid), centroid.norm()) &&
-                      close(n.dot(centroid), ta::dot(m, m_centroid), mixed_scale) &&
-                      close((pb - pc).squaredNorm(), ta::squaredNorm(b - c), (pb - pc).squaredNorm()) &&
+                      close(n.z(), m.z, cross_scale) && close(n.norm(), ta::meshing::norm(m), cross_scale) &&
+                      close(centroid.norm(), ta::meshing::norm(m_centroid), centroid.norm()) &&
+                      close(n.dot(centroid), ta::meshing::dot(m, m_centroid), mixed_scale) &&
+                      close((pb - pc).squaredNorm(), ta::meshing::squaredNorm(b - c), (pb - pc).squaredNorm()) &&
                       close(R.row(2).dot(n), row_dot, cross_scale) && close(dir.x(), m_dir.x, 1) &&
-                      close(dir.y(), m_dir.y, 1) && close(dir.z(), m_dir.z, 1) && close(r, ta::norm(a), r);
+                      close(dir.y(), m_dir.y, 1) && close(dir.z(), m_dir.z, 1) && close(r, ta::meshing::norm(a), r);
     mismatches += same ? 0 : 1;
   }
   CHECK(mismatches == 0);
@@ -394,7 +395,7 @@ TEST_CASE("every triangle lands in the bin of its own slope, for coarse and fine
       clear.triangles.push_back(mesh.triangles[t]);
     }
     INFO("bin " << bin << " deg, " << clear.triangleCount() << " triangles");
-    const ScanStatistics st = ta::computeStatistics(clear, clear, Pose::identity(), {}, params, 2);
+    const ScanStatistics st = ta::meshing::computeStatistics(clear, clear, Pose::identity(), {}, params, 2);
     CHECK(st.slope_histogram.counts == expected);
     CHECK(st.slope_histogram_full.counts == expected);
   }
@@ -474,10 +475,10 @@ TEST_CASE("an empty mesh has zero statistics and empty bins") {
 }
 
 TEST_CASE("the meshing report JSON holds every statistic and count under its field name") {
-  ta::MeshedScan meshed;
+  ta::meshing::MeshedScan meshed;
   meshed.full_resolution = bumpyGround(8);
   meshed.mesh = bumpyGround(4);
-  meshed.statistics = ta::computeStatistics(meshed.mesh, meshed.full_resolution, Pose::identity(), {}, {});
+  meshed.statistics = ta::meshing::computeStatistics(meshed.mesh, meshed.full_resolution, Pose::identity(), {}, {});
   meshed.statistics.effective_range_m = 28.6;
   meshed.report.triangulation.input_points = 1000;
   meshed.report.triangulation.dropped_beyond_range = 7;
@@ -495,7 +496,7 @@ TEST_CASE("the meshing report JSON holds every statistic and count under its fie
   meshed.report.stages = {{"triangulate", 0.01}, {"shadow", 0.002}, {"decimate", 0.03}, {"statistics", 0.001}};
   meshed.report.total_seconds = 0.043;
 
-  const nlohmann::json j = nlohmann::json::parse(ta::meshingReportJson(meshed));
+  const nlohmann::json j = nlohmann::json::parse(ta::formats::meshingReportJson(meshed));
   const auto& st = j.at("statistics");
   for (const char* key : {"effective_range_m", "total_area_m2", "projected_area_m2", "coverage_pct",
                           "coverage_max_range_pct", "perimeter_m", "max_elevation_m", "relief_m",
@@ -553,12 +554,12 @@ TEST_CASE("the meshing report JSON holds every statistic and count under its fie
 }
 
 TEST_CASE("numbers that are not finite are written to the report as null") {
-  ta::MeshedScan meshed;
+  ta::meshing::MeshedScan meshed;
   meshed.statistics.mean_slope_deg = std::numeric_limits<double>::quiet_NaN();
   meshed.statistics.slope_histogram.area_fraction = {std::numeric_limits<double>::quiet_NaN()};
   meshed.report.decimation.measured_max_error_m = std::numeric_limits<double>::infinity();
   meshed.report.total_seconds = -std::numeric_limits<double>::infinity();
-  const nlohmann::json j = nlohmann::json::parse(ta::meshingReportJson(meshed));
+  const nlohmann::json j = nlohmann::json::parse(ta::formats::meshingReportJson(meshed));
   CHECK(j.at("statistics").at("mean_slope_deg").is_null());
   CHECK(j.at("statistics").at("slope_histogram").at("area_fraction")[0].is_null());
   CHECK(j.at("counts").at("measured_max_error_m").is_null());

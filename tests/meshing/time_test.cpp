@@ -1,4 +1,4 @@
-#include "ta/meshing/time.hpp"
+#include "ta/core/time.hpp"
 
 #include <catch2/catch.hpp>
 

@@ -18,9 +18,9 @@
 
 namespace {
 
-using ta::CropParams;
+using ta::meshing::CropParams;
 using ta::PointCloud;
-using ta::Triangulation;
+using ta::meshing::Triangulation;
 using ta::scenes::kDegToRad;
 
 PointCloud simulatedCloud(double x, double y, double yaw_deg, double noise_m, std::size_t points) {
@@ -37,7 +37,7 @@ void requireSameTriangulation(const Triangulation& a, const Triangulation& b) {
   REQUIRE(a.mesh.vertices_s == b.mesh.vertices_s);
   REQUIRE(a.mesh.triangles == b.mesh.triangles);
   REQUIRE(a.source_index == b.source_index);
-  const ta::TriangulationReport &r = a.report, &s = b.report;
+  const ta::meshing::TriangulationReport &r = a.report, &s = b.report;
   CHECK(r.input_points == s.input_points);
   CHECK(r.dropped_non_finite == s.dropped_non_finite);
   CHECK(r.dropped_zero_range == s.dropped_zero_range);
@@ -64,23 +64,23 @@ struct AllWays {
 AllWays checkAllWays(const PointCloud& cloud, const CropParams& params = {}) {
   std::size_t parts = 0;
   const Triangulation one =
-      okTriangulation(ta::detail::triangulateScanInParts(cloud, params, 1, 1, &parts));
+      okTriangulation(ta::meshing::detail::triangulateScanInParts(cloud, params, 1, 1, &parts));
   CHECK(parts == 1);
   AllWays out;
-  out.result = okTriangulation(ta::triangulateScan(cloud, params, 1));
+  out.result = okTriangulation(ta::meshing::triangulateScan(cloud, params, 1));
   requireSameTriangulation(one, out.result);
   for (const unsigned threads : {2u, 3u, 5u}) {
     INFO("threads " << threads);
     const Triangulation t =
-        okTriangulation(ta::detail::triangulateScanInParts(cloud, params, threads, 0, &parts));
+        okTriangulation(ta::meshing::detail::triangulateScanInParts(cloud, params, threads, 0, &parts));
     requireSameTriangulation(one, t);
-    requireSameTriangulation(one, okTriangulation(ta::triangulateScan(cloud, params, threads)));
+    requireSameTriangulation(one, okTriangulation(ta::meshing::triangulateScan(cloud, params, threads)));
     if (threads == 2) out.parts = parts;
   }
   for (const std::size_t forced : {2u, 3u, 4u}) {
     INFO("parts " << forced);
     const Triangulation t =
-        okTriangulation(ta::detail::triangulateScanInParts(cloud, params, 2, forced, &parts));
+        okTriangulation(ta::meshing::detail::triangulateScanInParts(cloud, params, 2, forced, &parts));
     requireSameTriangulation(one, t);
     // Large scans really are made in parts, not by the one-part fallback.
     if (cloud.size() > 30000) CHECK(parts == forced);
@@ -98,11 +98,11 @@ TEST_CASE("triangulateScan refuses thread counts outside [1, 256], naming the fi
       cloud.points_s.push_back(anglePoint(10.0, c * kDegToRad, -r * kDegToRad));
   }
   for (const unsigned bad : {0u, 257u}) {
-    const auto r = ta::triangulateScan(cloud, CropParams{}, bad);
+    const auto r = ta::meshing::triangulateScan(cloud, CropParams{}, bad);
     REQUIRE_FALSE(r.ok());
     CHECK(r.error().where == "threads");
   }
-  CHECK(ta::triangulateScan(cloud, CropParams{}, 256).ok());
+  CHECK(ta::meshing::triangulateScan(cloud, CropParams{}, 256).ok());
 }
 
 TEST_CASE(

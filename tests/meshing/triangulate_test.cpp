@@ -13,9 +13,9 @@
 
 namespace {
 
-using ta::CropParams;
+using ta::meshing::CropParams;
 using ta::PointCloud;
-using ta::triangulateScan;
+using ta::meshing::triangulateScan;
 using ta::scenes::kDegToRad;
 using ta::scenes::Part;
 
@@ -59,7 +59,7 @@ bool inOneRasterLine(const ta::scenes::ScenePoints& scene, const std::vector<std
 }
 
 // Every vertex is the input point source_index names.
-void requireSourcesMatch(const ta::Triangulation& tri, const PointCloud& cloud) {
+void requireSourcesMatch(const ta::meshing::Triangulation& tri, const PointCloud& cloud) {
   REQUIRE(tri.source_index.size() == tri.mesh.vertices_s.size());
   for (std::size_t i = 0; i < tri.source_index.size(); ++i) {
     REQUIRE(tri.source_index[i] < cloud.size());
@@ -71,11 +71,11 @@ void requireSourcesMatch(const ta::Triangulation& tri, const PointCloud& cloud) 
 
 TEST_CASE("crop parameters outside their ranges are rejected, naming the field", "[triangulate]") {
   CropParams p;
-  REQUIRE(ta::validateCropParams(p).ok());
+  REQUIRE(ta::meshing::validateCropParams(p).ok());
   SECTION("max_range_m") {
     for (const double bad : {0.0, -1.0, std::numeric_limits<double>::quiet_NaN(), 1e9}) {
       p.max_range_m = bad;
-      const auto s = ta::validateCropParams(p, "crop");
+      const auto s = ta::meshing::validateCropParams(p, "crop");
       REQUIRE_FALSE(s.ok());
       CHECK(s.error().where == "crop.max_range_m");
     }
@@ -83,7 +83,7 @@ TEST_CASE("crop parameters outside their ranges are rejected, naming the field",
   SECTION("duplicate_angle_rad") {
     for (const double bad : {0.0, -1e-6, 1.0, std::numeric_limits<double>::infinity()}) {
       p.duplicate_angle_rad = bad;
-      const auto s = ta::validateCropParams(p, "meshing.crop");
+      const auto s = ta::meshing::validateCropParams(p, "meshing.crop");
       REQUIRE_FALSE(s.ok());
       CHECK(s.error().where == "meshing.crop.duplicate_angle_rad");
     }

@@ -1,4 +1,6 @@
-#include "ta/meshing/point_io.hpp"
+#include "ta/formats/files.hpp"
+#include "ta/formats/ply.hpp"
+#include "ta/formats/xyz.hpp"
 
 #include <bit>
 #include <cmath>
@@ -20,14 +22,14 @@ using ta::PointCloud;
 using ta::test::sameBits;
 
 ta::Error xyzError(const std::string& text) {
-  auto r = ta::readXyz(text);
+  auto r = ta::formats::readXyz(text);
   REQUIRE_FALSE(r.ok());
   CHECK(r.error().code == ta::ErrorCode::kInvalid);
   return std::move(r).takeError();
 }
 
 ta::Error gtError(const std::string& text) {
-  auto r = ta::readCsaPose(text);
+  auto r = ta::formats::readCsaPose(text);
   REQUIRE_FALSE(r.ok());
   CHECK(r.error().code == ta::ErrorCode::kInvalid);
   return std::move(r).takeError();
@@ -70,8 +72,8 @@ TEST_CASE("XYZ round trips keep every float bit-exact with and without intensity
   in.points_s.emplace_back(0.1f, -0.0f, std::numeric_limits<float>::max());
   if (with_intensity) in.intensity.push_back(std::numeric_limits<float>::denorm_min());
 
-  const std::string text = ta::writeXyz(in);
-  const auto out = ta::readXyz(text);
+  const std::string text = ta::formats::writeXyz(in);
+  const auto out = ta::formats::readXyz(text);
   REQUIRE(out.ok());
   REQUIRE(out->size() == in.size());
   REQUIRE(out->hasIntensity() == with_intensity);
@@ -79,20 +81,20 @@ TEST_CASE("XYZ round trips keep every float bit-exact with and without intensity
     for (int k = 0; k < 3; ++k) CHECK(sameBits(out->points_s[i][k], in.points_s[i][k]));
     if (with_intensity) CHECK(sameBits(out->intensity[i], in.intensity[i]));
   }
-  CHECK(text == ta::writeXyz(in));
+  CHECK(text == ta::formats::writeXyz(in));
 }
 
 TEST_CASE("writeXyz writes one shortest-form point per line") {
   PointCloud cloud;
   cloud.points_s.emplace_back(1.0f, -2.5f, 0.1f);
   cloud.points_s.emplace_back(3.0f, 4.0f, 5.0f);
-  CHECK(ta::writeXyz(cloud) == "1 -2.5 0.1\n3 4 5\n");
+  CHECK(ta::formats::writeXyz(cloud) == "1 -2.5 0.1\n3 4 5\n");
   cloud.intensity = {0.5f, 7.0f};
-  CHECK(ta::writeXyz(cloud) == "1 -2.5 0.1 0.5\n3 4 5 7\n");
+  CHECK(ta::formats::writeXyz(cloud) == "1 -2.5 0.1 0.5\n3 4 5 7\n");
 }
 
 TEST_CASE("XYZ accepts commas, mixed separators and CRLF") {
-  const auto cloud = ta::readXyz("1,2,3\r\n4, 5 ,6\r\n\t7\t8 9\r\n+10,-11 ,  12e0\n");
+  const auto cloud = ta::formats::readXyz("1,2,3\r\n4, 5 ,6\r\n\t7\t8 9\r\n+10,-11 ,  12e0\n");
   REQUIRE(cloud.ok());
   REQUIRE(cloud->size() == 4);
   CHECK(cloud->points_s[1] == Eigen::Vector3f(4, 5, 6));
@@ -102,7 +104,7 @@ TEST_CASE("XYZ accepts commas, mixed separators and CRLF") {
 }
 
 TEST_CASE("XYZ skips comments, blank lines and a header line of names") {
-  const auto cloud = ta::readXyz(
+  const auto cloud = ta::formats::readXyz(
       "# CSA scan 12\n"
       "\n"
       "X Y Z intensity\n"
@@ -116,20 +118,20 @@ TEST_CASE("XYZ skips comments, blank lines and a header line of names") {
   CHECK(cloud->points_s[0] == Eigen::Vector3f(1, 2, 3));
   CHECK(cloud->intensity[1] == 0.25f);
 
-  const auto csv = ta::readXyz("x,y,z\n1,2,3\n");
+  const auto csv = ta::formats::readXyz("x,y,z\n1,2,3\n");
   REQUIRE(csv.ok());
   CHECK(csv->size() == 1);
 }
 
 TEST_CASE("XYZ ignores columns past the fourth") {
-  const auto cloud = ta::readXyz("1 2 3 4 5 6 label\n7 8 9 10 rock\n");
+  const auto cloud = ta::formats::readXyz("1 2 3 4 5 6 label\n7 8 9 10 rock\n");
   REQUIRE(cloud.ok());
   REQUIRE(cloud->size() == 2);
   CHECK(cloud->intensity[1] == 10.0f);
 }
 
 TEST_CASE("XYZ passes nan and inf in the data through for the crop stage") {
-  const auto cloud = ta::readXyz("nan 1 2\ninf -inf 3\nNaN INF -Infinity\n");
+  const auto cloud = ta::formats::readXyz("nan 1 2\ninf -inf 3\nNaN INF -Infinity\n");
   REQUIRE(cloud.ok());
   REQUIRE(cloud->size() == 3);
   CHECK(std::isnan(cloud->points_s[0].x()));
@@ -177,7 +179,7 @@ TEST_CASE("XYZ text without a point is an error") {
 
 TEST_CASE("a CSA .gt matrix becomes a pose with its rotation and translation") {
   // 90 degrees about z, then a translation.
-  const auto pose = ta::readCsaPose(
+  const auto pose = ta::formats::readCsaPose(
       "# T_WS of scan 3\n"
       "0 -1 0 10.5\n"
       "1  0 0 -2\n"
@@ -199,7 +201,7 @@ TEST_CASE("a CSA .gt matrix becomes a pose with its rotation and translation") {
     text += std::to_string(r + 1) + ",";
   }
   text += "0,0,0,1";
-  const auto noisy = ta::readCsaPose(text);
+  const auto noisy = ta::formats::readCsaPose(text);
   REQUIRE(noisy.ok());
   CHECK(noisy->rotation.angularDistance(Eigen::Quaterniond(R)) < 1e-4);
   CHECK(std::abs(noisy->rotation.norm() - 1.0) < 1e-12);
@@ -238,37 +240,37 @@ TEST_CASE("a CSA .gt file with the wrong count of numbers or a bad token is reje
 // Files
 
 TEST_CASE("pointFormatFromPath picks the format from a case-insensitive extension") {
-  CHECK(ta::pointFormatFromPath("scan.ply").value() == ta::PointFormat::kPly);
-  CHECK(ta::pointFormatFromPath("/data/SCAN.PLY").value() == ta::PointFormat::kPly);
-  CHECK(ta::pointFormatFromPath("a/b/scan12.xyz").value() == ta::PointFormat::kXyz);
-  CHECK(ta::pointFormatFromPath("scan.Csv").value() == ta::PointFormat::kXyz);
-  CHECK(ta::pointFormatFromPath("scan.txt").value() == ta::PointFormat::kXyz);
-  const auto las = ta::pointFormatFromPath("scan.las");
+  CHECK(ta::formats::pointFormatFromPath("scan.ply").value() == ta::formats::PointFormat::kPly);
+  CHECK(ta::formats::pointFormatFromPath("/data/SCAN.PLY").value() == ta::formats::PointFormat::kPly);
+  CHECK(ta::formats::pointFormatFromPath("a/b/scan12.xyz").value() == ta::formats::PointFormat::kXyz);
+  CHECK(ta::formats::pointFormatFromPath("scan.Csv").value() == ta::formats::PointFormat::kXyz);
+  CHECK(ta::formats::pointFormatFromPath("scan.txt").value() == ta::formats::PointFormat::kXyz);
+  const auto las = ta::formats::pointFormatFromPath("scan.las");
   REQUIRE_FALSE(las.ok());
   CHECK(las.error().code == ta::ErrorCode::kUnsupported);
   CHECK_THAT(las.error().detail, Catch::Contains("'.las'"));
-  const auto none = ta::pointFormatFromPath("README");
+  const auto none = ta::formats::pointFormatFromPath("README");
   REQUIRE_FALSE(none.ok());
   CHECK(none.error().code == ta::ErrorCode::kUnsupported);
 }
 
 TEST_CASE("readFileBytes reports a missing file, a directory and a file over the limit") {
   const TempDir dir;
-  const auto missing = ta::readFileBytes(dir.path / "nope.ply");
+  const auto missing = ta::formats::readFileBytes(dir.path / "nope.ply");
   REQUIRE_FALSE(missing.ok());
   CHECK(missing.error().code == ta::ErrorCode::kIo);
   CHECK(missing.error().where == (dir.path / "nope.ply").string());
   CHECK(missing.error().detail == "cannot open: No such file or directory");
 
-  const auto directory = ta::readFileBytes(dir.path);
+  const auto directory = ta::formats::readFileBytes(dir.path);
   REQUIRE_FALSE(directory.ok());
   CHECK(directory.error().code == ta::ErrorCode::kIo);
 
-  REQUIRE(ta::writeFileBytes(dir.path / "ten.txt", "0123456789").ok());
-  const auto big = ta::readFileBytes(dir.path / "ten.txt", 9);
+  REQUIRE(ta::formats::writeFileBytes(dir.path / "ten.txt", "0123456789").ok());
+  const auto big = ta::formats::readFileBytes(dir.path / "ten.txt", 9);
   REQUIRE_FALSE(big.ok());
   CHECK(big.error().code == ta::ErrorCode::kTooLarge);
-  REQUIRE(ta::readFileBytes(dir.path / "ten.txt", 10).ok());
+  REQUIRE(ta::formats::readFileBytes(dir.path / "ten.txt", 10).ok());
 }
 
 TEST_CASE("writeFileBytes replaces a file atomically and leaves no temporary behind") {
@@ -277,12 +279,12 @@ TEST_CASE("writeFileBytes replaces a file atomically and leaves no temporary beh
   std::string binary = "first";
   binary += '\0';
   binary += "\xff\n";
-  REQUIRE(ta::writeFileBytes(path, binary).ok());
-  CHECK(ta::readFileBytes(path).value() == binary);
-  REQUIRE(ta::writeFileBytes(path, "second").ok());
-  CHECK(ta::readFileBytes(path).value() == "second");
-  REQUIRE(ta::writeFileBytes(path, "").ok());
-  CHECK(ta::readFileBytes(path).value().empty());
+  REQUIRE(ta::formats::writeFileBytes(path, binary).ok());
+  CHECK(ta::formats::readFileBytes(path).value() == binary);
+  REQUIRE(ta::formats::writeFileBytes(path, "second").ok());
+  CHECK(ta::formats::readFileBytes(path).value() == "second");
+  REQUIRE(ta::formats::writeFileBytes(path, "").ok());
+  CHECK(ta::formats::readFileBytes(path).value().empty());
   std::size_t entries = 0;
   for (const auto& entry : std::filesystem::directory_iterator(dir.path)) {
     (void)entry;
@@ -290,7 +292,7 @@ TEST_CASE("writeFileBytes replaces a file atomically and leaves no temporary beh
   }
   CHECK(entries == 1);
 
-  const auto no_dir = ta::writeFileBytes(dir.path / "missing" / "scan.ply", "x");
+  const auto no_dir = ta::formats::writeFileBytes(dir.path / "missing" / "scan.ply", "x");
   REQUIRE_FALSE(no_dir.ok());
   CHECK(no_dir.error().code == ta::ErrorCode::kIo);
   CHECK_THAT(no_dir.error().detail, Catch::Contains("No such file or directory"));
@@ -301,20 +303,20 @@ TEST_CASE("readPointFile reads PLY and XYZ files by extension and names the file
   PointCloud cloud;
   cloud.points_s.emplace_back(1.5f, 2.5f, 3.5f);
   cloud.intensity.push_back(0.5f);
-  REQUIRE(ta::writeFileBytes(dir.path / "a.PLY", ta::writePly(cloud, ta::PlyEncoding::kBinaryBigEndian)).ok());
-  REQUIRE(ta::writeFileBytes(dir.path / "a.xyz", ta::writeXyz(cloud)).ok());
+  REQUIRE(ta::formats::writeFileBytes(dir.path / "a.PLY", ta::formats::writePly(cloud, ta::formats::PlyEncoding::kBinaryBigEndian)).ok());
+  REQUIRE(ta::formats::writeFileBytes(dir.path / "a.xyz", ta::formats::writeXyz(cloud)).ok());
   for (const char* name : {"a.PLY", "a.xyz"}) {
     CAPTURE(name);
-    const auto read = ta::readPointFile(dir.path / name);
+    const auto read = ta::formats::readPointFile(dir.path / name);
     REQUIRE(read.ok());
     REQUIRE(read->size() == 1);
     CHECK(read->points_s[0] == cloud.points_s[0]);
     CHECK(read->intensity == cloud.intensity);
   }
-  REQUIRE(ta::writeFileBytes(dir.path / "bad.csv", "1 2 3\n4 x 6\n").ok());
-  const auto bad = ta::readPointFile(dir.path / "bad.csv");
+  REQUIRE(ta::formats::writeFileBytes(dir.path / "bad.csv", "1 2 3\n4 x 6\n").ok());
+  const auto bad = ta::formats::readPointFile(dir.path / "bad.csv");
   REQUIRE_FALSE(bad.ok());
   CHECK(bad.error().where == (dir.path / "bad.csv").string() + ": xyz: line 2");
-  CHECK(ta::readPointFile(dir.path / "a.las").error().code == ta::ErrorCode::kUnsupported);
-  CHECK(ta::readPointFile(dir.path / "gone.ply").error().code == ta::ErrorCode::kIo);
+  CHECK(ta::formats::readPointFile(dir.path / "a.las").error().code == ta::ErrorCode::kUnsupported);
+  CHECK(ta::formats::readPointFile(dir.path / "gone.ply").error().code == ta::ErrorCode::kIo);
 }

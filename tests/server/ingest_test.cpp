@@ -19,7 +19,7 @@
 #include "support/scan_push.hpp"
 #include "support/temp_dir.hpp"
 #include "support/tokens.hpp"
-#include "ta/meshing/point_io.hpp"
+#include "ta/formats/ply.hpp"
 
 using nlohmann::json;
 
@@ -131,7 +131,7 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
   {
     const auto ply = client.request("GET", mesh_path + "ply&frame=site");
     REQUIRE(ply.status == 200);
-    auto cloud = ta::readPly(ply.body);
+    auto cloud = ta::formats::readPly(ply.body);
     REQUIRE(cloud.ok());
     CHECK(cloud->points_s.size() == submap["counts"]["vertices"].get<std::size_t>());
   }

@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "support/temp_dir.hpp"
-#include "ta/meshing/point_io.hpp"
-#include "ta/meshing/sidecar.hpp"
+#include "ta/formats/files.hpp"
+#include "ta/formats/sidecar.hpp"
 
 namespace {
 
@@ -43,7 +43,7 @@ CampaignParams smallCampaign() {
 std::map<std::string, std::string> folderBytes(const fs::path& dir) {
   std::map<std::string, std::string> files;
   for (const auto& entry : fs::directory_iterator(dir)) {
-    files[entry.path().filename().string()] = ta::readFileBytes(entry.path()).value();
+    files[entry.path().filename().string()] = ta::formats::readFileBytes(entry.path()).value();
   }
   return files;
 }
@@ -91,18 +91,18 @@ TEST_CASE("a campaign writes readable scans whose sidecars, files and manifest a
   const CampaignParams params = smallCampaign();
   const auto report = run(siteWithSeed(1), params, dir.path());
   REQUIRE(report.scans.size() == 3);
-  const std::string manifest = ta::readFileBytes(dir.path() / report.manifest_file).value();
+  const std::string manifest = ta::formats::readFileBytes(dir.path() / report.manifest_file).value();
   CHECK(manifest.find("\"class_counts\"") != std::string::npos);
   CHECK(manifest.find("\"seed\": 1") != std::string::npos);
   CHECK(manifest.find("threads") == std::string::npos);  // never changes the output, so not recorded
   for (const auto& rec : report.scans) {
     INFO(rec.ply_file);
     CHECK(rec.ply_file == "scan_00" + std::to_string(rec.index) + ".ply");
-    const auto cloud = ta::readPointFile(dir.path() / rec.ply_file);
+    const auto cloud = ta::formats::readPointFile(dir.path() / rec.ply_file);
     REQUIRE(cloud.ok());
     CHECK(cloud->size() == rec.point_count);
     CHECK(rec.point_count == Approx(3000).epsilon(0.1));
-    const auto meta = ta::parseSidecar(ta::readFileBytes(dir.path() / rec.sidecar_file).value());
+    const auto meta = ta::formats::parseSidecar(ta::formats::readFileBytes(dir.path() / rec.sidecar_file).value());
     REQUIRE(meta.ok());
     CHECK(meta->scan_id == ta::sim::deriveScanId(1, rec.index));
     CHECK(meta->scan_id == rec.meta.scan_id);
@@ -166,7 +166,7 @@ TEST_CASE("given poses are scanned exactly, in order, and labelled by what they 
   CHECK(fs::exists(dir.path() / "scan_000.ply"));
   CHECK(fs::exists(dir.path() / "scan_001.json"));
   CHECK_FALSE(fs::exists(dir.path() / "scan_002.ply"));
-  const std::string manifest = ta::readFileBytes(dir.path() / "manifest.json").value();
+  const std::string manifest = ta::formats::readFileBytes(dir.path() / "manifest.json").value();
   CHECK(manifest.find("\"poses\": \"given\"") != std::string::npos);
 }
 

@@ -12,7 +12,7 @@
 
 #include "sim/site_fixture.hpp"
 #include "support/temp_dir.hpp"
-#include "ta/meshing/point_io.hpp"
+#include "ta/formats/files.hpp"
 #include "ta/sim/dem.hpp"
 
 namespace {
@@ -300,7 +300,7 @@ TEST_CASE("the DEM rejects a bad cell size and writes its three files") {
   ta::test::TempDir dir;
   const auto out = dir.path() / "dem";
   REQUIRE(ta::sim::writeDem(site, 1.0, out).ok());
-  const auto dem = ta::readFileBytes(out / "dem.asc");
+  const auto dem = ta::formats::readFileBytes(out / "dem.asc");
   REQUIRE(dem.ok());
   CHECK(*dem == ta::sim::formatDem(site, 1.0)->dem_asc);
   CHECK(std::filesystem::exists(out / "classes.asc"));

@@ -8,7 +8,7 @@
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
-#include "ta/meshing/classify.hpp"
+#include "ta/terrain/classify.hpp"
 #include "ta/storage/ingest.hpp"
 
 using namespace ta;
@@ -19,10 +19,10 @@ namespace {
 // when the area-weighted mean slope passes 30 degrees, else flat; obstacles
 // never. Shows plainly which statistic decides.
 std::string slopeModel() {
-  TerrainModel m;
-  const auto& names = scanFeatureNames();
+  ta::terrain::TerrainModel m;
+  const auto& names = ta::terrain::scanFeatureNames();
   const auto f = static_cast<Eigen::Index>(names.size());
-  m.scan.kind = ClassifierKind::kLogistic;
+  m.scan.kind = ta::terrain::ClassifierKind::kLogistic;
   m.scan.features = names;
   m.scan.mean = Eigen::VectorXd::Zero(f);
   m.scan.scale = Eigen::VectorXd::Ones(f);
@@ -33,12 +33,12 @@ std::string slopeModel() {
   m.scan.weights(2, f) = -1000.0;
   m.note = "slope > 30 deg is hill";
   // The default model's cell classifier, so class maps still work.
-  const auto d = defaultTerrainModel();
+  const auto d = ta::terrain::defaultTerrainModel();
   REQUIRE(d.ok());
   m.cell = d->cell;
   m.cell_grid = d->cell_grid;
   m.has_cells = true;
-  return writeTerrainModel(m);
+  return ta::terrain::writeTerrainModel(m);
 }
 
 storage::SubmapRecord ingest(storage::Atlas& atlas, const Scan& scan) {
@@ -59,7 +59,7 @@ TEST_CASE("a fresh atlas gets the shipped default model as version 1, active, an
   REQUIRE(models->size() == 1);
   CHECK(models->at(0).version == 1);
   CHECK(models->at(0).active);
-  CHECK(models->at(0).params == std::string(defaultTerrainModelJson()));
+  CHECK(models->at(0).params == std::string(ta::terrain::defaultTerrainModelJson()));
   auto active = atlas->activeTerrainModel();
   REQUIRE(active.ok());
   REQUIRE(active->has_value());
@@ -88,7 +88,7 @@ TEST_CASE("a model round-trips through the atlas and a bad one is refused, chang
   REQUIRE(active.ok());
   REQUIRE(active->has_value());
   CHECK((*active)->version == 2);
-  CHECK(writeTerrainModel((*active)->model) == text);
+  CHECK(ta::terrain::writeTerrainModel((*active)->model) == text);
 }
 
 TEST_CASE("ingest classifies each new submap with the active model") {
@@ -98,7 +98,7 @@ TEST_CASE("ingest classifies each new submap with the active model") {
   CHECK(s.classification->model_version == 1);
   const auto& p = s.classification->probability;
   CHECK(p[0] + p[1] + p[2] == Approx(1.0));
-  CHECK(s.classification->terrain_class == mostProbable(p));
+  CHECK(s.classification->terrain_class == ta::terrain::mostProbable(p));
   // Flat ground with few rocks, seen from the flat zone.
   CHECK(s.classification->terrain_class == TerrainClass::kFlat);
 }
@@ -163,7 +163,7 @@ TEST_CASE("the class map of a region labels the pure zones and sums the areas pe
   REQUIRE(answer.ok());
   CHECK(answer->model_version == 1);
   CHECK(answer->submaps == 2);
-  const ClassMap& map = answer->map;
+  const ta::terrain::ClassMap& map = answer->map;
   CHECK(map.grid.cell_m == 2.0);
   CHECK(map.grid.cols == 30);
   CHECK(map.grid.rows == 15);
@@ -200,7 +200,7 @@ TEST_CASE("the class map of a region labels the pure zones and sums the areas pe
   REQUIRE(after.ok());
   CHECK(after->submaps == 1);
   const auto c = static_cast<std::size_t>(31.0 / 2), r = static_cast<std::size_t>(17.0 / 2);
-  CHECK(after->map.classes[r * after->map.grid.cols + c] == kUnobservedCell);
+  CHECK(after->map.classes[r * after->map.grid.cols + c] == ta::terrain::kUnobservedCell);
 }
 
 TEST_CASE("class map queries check their box, cell size and size, naming the field") {

@@ -35,9 +35,9 @@ std::map<std::int64_t, std::vector<Eigen::Vector3f>> fill(Atlas& atlas, const st
     REQUIRE(done->has_value());
     REQUIRE((*done)->submap.has_value());
     // The pipeline is deterministic: meshing again gives the same retained points.
-    MeshingParams m = params.meshing;
+    ta::meshing::MeshingParams m = params.meshing;
     m.decimation.reserved_error_m = 0.0015;
-    auto meshed = meshScan(scan, m);
+    auto meshed = ta::meshing::meshScan(scan, m);
     REQUIRE(meshed.ok());
     REQUIRE(meshed->full_resolution.vertexCount() == (*done)->submap->counts.retained_points);
     retained[(*done)->submap->id.value] = meshed->full_resolution.vertices_s;
@@ -91,7 +91,7 @@ TEST_CASE("compaction from the raw scan removes vertices and keeps every retaine
     REQUIRE(mesh.ok());
     CHECK(mesh->vertexCount() == a.counts.vertices);
     // Independently: every retained point against the decoded stored mesh.
-    const double measured = measureMaxError(retained.at(a.id.value), *mesh);
+    const double measured = ta::meshing::measureMaxError(retained.at(a.id.value), *mesh);
     CHECK(measured <= a.max_error_m);
     CHECK(measured == Approx(a.measured_error_m).margin(1e-9));
   }
@@ -131,7 +131,7 @@ TEST_CASE("compaction from the stored mesh keeps every original point within max
     auto mesh = atlas->submapMesh(a.id);
     REQUIRE(mesh.ok());
     // The original retained points, which the atlas no longer has.
-    const double measured = measureMaxError(retained.at(a.id.value), *mesh);
+    const double measured = ta::meshing::measureMaxError(retained.at(a.id.value), *mesh);
     CHECK(measured <= a.max_error_m);
     if (a.version == before[i].version) continue;
     CHECK(a.counts.vertices < before[i].counts.vertices);
@@ -153,7 +153,7 @@ TEST_CASE("compaction from the stored mesh keeps every original point within max
   for (const auto& a : allSubmaps(*atlas)) {
     auto mesh = atlas->submapMesh(a.id);
     REQUIRE(mesh.ok());
-    CHECK(measureMaxError(retained.at(a.id.value), *mesh) <= a.max_error_m);
+    CHECK(ta::meshing::measureMaxError(retained.at(a.id.value), *mesh) <= a.max_error_m);
     CHECK(a.measured_error_m <= a.max_error_m);
   }
   for (const auto& item : second->items) {

@@ -59,16 +59,16 @@ const ta::sim::Site& site() {
 
 // A simulator scan of the rock field, meshed and decimated at the defaults
 // (target 0.9, 1.5 cm) with `reserved_error_m` kept back for quantization.
-ta::MeshedScan meshedSimulatorScan(double reserved_error_m) {
+ta::meshing::MeshedScan meshedSimulatorScan(double reserved_error_m) {
   ta::sim::LidarParams lidar;
   lidar.target_points = 20000;
   ta::sim::ScanRequest request;
   request.rover = {42.0, 15.0, 0.0};
   auto sim = ta::sim::simulateScan(site(), request, lidar);
   REQUIRE(sim.ok());
-  ta::MeshingParams params;
+  ta::meshing::MeshingParams params;
   params.decimation.reserved_error_m = reserved_error_m;
-  auto meshed = ta::meshScan(sim->scan, params);
+  auto meshed = ta::meshing::meshScan(sim->scan, params);
   REQUIRE(meshed.ok());
   return std::move(meshed).value();
 }
@@ -142,7 +142,7 @@ TEST_CASE("a small mesh round-trips through Draco with its triangles, winding an
   const Nearest to_original = nearestVertices(*dec, mesh);
   CHECK(to_original.max_distance_m <= enc->quantization_error_m);
   CHECK(std::set<std::uint32_t>(to_original.index.begin(), to_original.index.end()).size() == mesh.vertexCount());
-  CHECK(ta::measureMaxError(mesh.vertices_s, *dec) <= enc->quantization_error_m);
+  CHECK(ta::meshing::measureMaxError(mesh.vertices_s, *dec) <= enc->quantization_error_m);
 
   // The same triangles, wound the same way, whatever order Draco chose.
   std::set<ta::Triangle> original, decoded;
@@ -154,7 +154,7 @@ TEST_CASE("a small mesh round-trips through Draco with its triangles, winding an
 }
 
 TEST_CASE("a meshed simulator scan round-trips through Draco within quantization_error_m") {
-  const ta::MeshedScan meshed = meshedSimulatorScan(0.0);
+  const ta::meshing::MeshedScan meshed = meshedSimulatorScan(0.0);
   const Mesh& mesh = meshed.mesh;
   REQUIRE(mesh.triangleCount() > 1000);
   for (const double budget_m : {0.0005, 0.001, 0.003}) {
@@ -168,7 +168,7 @@ TEST_CASE("a meshed simulator scan round-trips through Draco within quantization
     CHECK(dec->vertexCount() >= mesh.vertexCount());
     CHECK(nearestVertices(*dec, mesh).max_distance_m <= enc->quantization_error_m);
     CHECK(nearestVertices(mesh, *dec).max_distance_m <= enc->quantization_error_m);
-    CHECK(ta::measureMaxError(mesh.vertices_s, *dec) <= enc->quantization_error_m);
+    CHECK(ta::meshing::measureMaxError(mesh.vertices_s, *dec) <= enc->quantization_error_m);
   }
 }
 
@@ -176,12 +176,12 @@ TEST_CASE("decimation with the quantization budget reserved keeps max_error_m af
   // DESIGN.md: every retained input point within max_error_m of the final
   // mesh, Draco quantization included.
   const double budget_m = 0.001;
-  const ta::MeshedScan meshed = meshedSimulatorScan(budget_m);
+  const ta::meshing::MeshedScan meshed = meshedSimulatorScan(budget_m);
   auto enc = encodeDraco(meshed.mesh, budget_m);
   REQUIRE(enc.ok());
   auto dec = decodeDraco(enc->bytes, "submap 3");
   REQUIRE(dec.ok());
-  CHECK(ta::measureMaxError(meshed.full_resolution.vertices_s, *dec) <= 0.015);
+  CHECK(ta::meshing::measureMaxError(meshed.full_resolution.vertices_s, *dec) <= 0.015);
 }
 
 TEST_CASE("the bound holds at every bit count, also where Draco's float rounding dominates") {
@@ -343,7 +343,7 @@ TEST_CASE("a blob with any byte flipped decodes to kCorrupt or a valid mesh") {
 }
 
 TEST_CASE("a scan's blob truncated or with random bytes flipped decodes to kCorrupt or a valid mesh") {
-  const ta::MeshedScan meshed = meshedSimulatorScan(0.0);
+  const ta::meshing::MeshedScan meshed = meshedSimulatorScan(0.0);
   auto enc = encodeDraco(meshed.mesh, 0.001);
   REQUIRE(enc.ok());
   for (std::size_t n = 0; n < enc->bytes.size(); n += 13) {

@@ -67,8 +67,8 @@ inline Scan tinyScan(std::uint64_t n, const Pose& pose, const std::string& rover
 
 // A hand-made "meshed scan": a square of side_m metres, 2 m ahead of the
 // sensor and 0.5 m below it, as two triangles (full resolution = final).
-inline MeshedScan squareMeshed(double side_m) {
-  MeshedScan m;
+inline ta::meshing::MeshedScan squareMeshed(double side_m) {
+  ta::meshing::MeshedScan m;
   const float s = static_cast<float>(side_m);
   m.mesh.vertices_s = {{2, -s / 2, -0.5f}, {2 + s, -s / 2, -0.5f}, {2 + s, s / 2, -0.5f}, {2, s / 2, -0.5f}};
   m.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};

@@ -6,9 +6,9 @@
 #include <utility>
 #include <vector>
 
-#include "ta/meshing/point_io.hpp"
-#include "ta/meshing/scan.hpp"
-#include "ta/meshing/sidecar.hpp"
+#include "ta/formats/ply.hpp"
+#include "ta/core/scan.hpp"
+#include "ta/formats/sidecar.hpp"
 
 namespace ta::test {
 
@@ -41,8 +41,8 @@ inline std::string formContentType(const std::string& boundary = kFormBoundary) 
 
 // The two parts of a push of `scan`, points as binary PLY.
 inline std::vector<FormPart> scanParts(const Scan& scan) {
-  return {{"meta", "application/json", writeSidecar(scan.meta), "scan.json"},
-          {"points", "application/octet-stream", writePly(scan.cloud, PlyEncoding::kBinaryLittleEndian),
+  return {{"meta", "application/json", ta::formats::writeSidecar(scan.meta), "scan.json"},
+          {"points", "application/octet-stream", ta::formats::writePly(scan.cloud, ta::formats::PlyEncoding::kBinaryLittleEndian),
            "scan.ply"}};
 }
 

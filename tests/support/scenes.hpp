@@ -29,8 +29,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-#include "ta/meshing/mesh.hpp"
-#include "ta/meshing/scan.hpp"
+#include "ta/core/mesh.hpp"
+#include "ta/core/scan.hpp"
 
 namespace ta::scenes {
 

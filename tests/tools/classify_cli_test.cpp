@@ -10,7 +10,7 @@
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
-#include "ta/meshing/classify.hpp"
+#include "ta/terrain/classify.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/dem.hpp"
 #include "tools/run_atlas.hpp"
@@ -59,7 +59,7 @@ TEST_CASE("atlas train is deterministic for a seed, stores the model in the atla
   INFO(second.output);
   REQUIRE(exitCode(second) == 0);
   CHECK(slurp(m1) == slurp(m2));
-  REQUIRE(ta::parseTerrainModel(slurp(m1)).ok());
+  REQUIRE(ta::terrain::parseTerrainModel(slurp(m1)).ok());
   CHECK_THAT(second.output, Catch::Contains("stored model version 2"));
   CHECK_THAT(second.output, Catch::Contains("re-labelled 12 submaps"));
   {

@@ -14,7 +14,6 @@
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
-#include "ta/meshing/point_io.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/dem.hpp"
 #include "ta/storage/dem.hpp"

@@ -10,5 +10,5 @@ add_library(ta_sim STATIC
 )
 target_include_directories(ta_sim PUBLIC include)
 target_link_libraries(ta_sim
-  PUBLIC ta_meshing
+  PUBLIC ta_core ta_formats
   PRIVATE ta_warnings ta_sanitize Threads::Threads nlohmann_json::nlohmann_json)

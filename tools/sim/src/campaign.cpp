@@ -8,9 +8,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "ta/meshing/point_io.hpp"
-#include "ta/meshing/sidecar.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/formats/files.hpp"
+#include "ta/formats/ply.hpp"
+#include "ta/formats/sidecar.hpp"
+#include "ta/core/time.hpp"
 #include "ta/sim/random.hpp"
 
 namespace ta::sim {
@@ -256,13 +257,13 @@ Result<CampaignReport> runCampaign(const Site& site, const CampaignParams& param
     rec.ply_file = indexedName(i, "ply");
     rec.sidecar_file = indexedName(i, "json");
     rec.point_count = sim->scan.cloud.size();
-    TA_RETURN_IF_ERROR(writeFileBytes(out_dir / rec.ply_file, writePly(sim->scan.cloud, PlyEncoding::kBinaryLittleEndian)));
-    TA_RETURN_IF_ERROR(writeFileBytes(out_dir / rec.sidecar_file, writeSidecar(sim->scan.meta)));
+    TA_RETURN_IF_ERROR(formats::writeFileBytes(out_dir / rec.ply_file, formats::writePly(sim->scan.cloud, formats::PlyEncoding::kBinaryLittleEndian)));
+    TA_RETURN_IF_ERROR(formats::writeFileBytes(out_dir / rec.sidecar_file, formats::writeSidecar(sim->scan.meta)));
     rec.meta = std::move(sim->scan.meta);
     report.scans.push_back(std::move(rec));
     if (progress) progress(report.scans.back(), total);
   }
-  TA_RETURN_IF_ERROR(writeFileBytes(out_dir / report.manifest_file, manifestJson(site, params, report)));
+  TA_RETURN_IF_ERROR(formats::writeFileBytes(out_dir / report.manifest_file, manifestJson(site, params, report)));
   return report;
 }
 

@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "ta/meshing/point_io.hpp"
+#include "ta/formats/files.hpp"
 
 namespace ta::sim {
 namespace {
@@ -80,9 +80,9 @@ Status writeDem(const Site& site, double cell_m, const std::filesystem::path& ou
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) return Error::io(out_dir.string(), "cannot create directory: " + ec.message());
-  TA_RETURN_IF_ERROR(writeFileBytes(out_dir / "dem.asc", files.dem_asc));
-  TA_RETURN_IF_ERROR(writeFileBytes(out_dir / "classes.asc", files.classes_asc));
-  TA_RETURN_IF_ERROR(writeFileBytes(out_dir / "classes.json", files.classes_json));
+  TA_RETURN_IF_ERROR(formats::writeFileBytes(out_dir / "dem.asc", files.dem_asc));
+  TA_RETURN_IF_ERROR(formats::writeFileBytes(out_dir / "classes.asc", files.classes_asc));
+  TA_RETURN_IF_ERROR(formats::writeFileBytes(out_dir / "classes.json", files.classes_json));
   return {};
 }
 

@@ -11,7 +11,7 @@
 #include <utility>
 #include <vector>
 
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 
 namespace ta::api {
 

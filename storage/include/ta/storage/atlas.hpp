@@ -22,12 +22,12 @@
 #include <string>
 #include <vector>
 
-#include "ta/meshing/class_map.hpp"
-#include "ta/meshing/classify.hpp"
-#include "ta/meshing/mesh.hpp"
+#include "ta/terrain/class_map.hpp"
+#include "ta/terrain/classify.hpp"
+#include "ta/core/mesh.hpp"
 #include "ta/meshing/pipeline.hpp"
-#include "ta/meshing/result.hpp"
-#include "ta/meshing/scan.hpp"
+#include "ta/core/result.hpp"
+#include "ta/core/scan.hpp"
 #include "ta/storage/dem.hpp"
 #include "ta/storage/records.hpp"
 
@@ -60,7 +60,7 @@ struct ClaimedScan {
 struct SubmapSource {
   ScanMeta meta;               // the scan's metadata (its id must be queued or processing)
   std::size_t input_points = 0;
-  DecimationParams decimation; // as used: max_error_m is the promise kept
+  meshing::DecimationParams decimation; // as used: max_error_m is the promise kept
   std::string software;        // provenance
   std::optional<SubmapClass> classification;  // stored with the submap, in its transaction
 };
@@ -68,7 +68,7 @@ struct SubmapSource {
 // The active classification model, parsed (classify.hpp).
 struct ActiveModel {
   int version = 0;
-  TerrainModel model;
+  terrain::TerrainModel model;
 };
 
 // What relabelSubmaps did.
@@ -89,7 +89,7 @@ struct ClassMapQuery {
 };
 struct ClassMapAnswer {
   int model_version = 0;
-  ClassMap map;
+  terrain::ClassMap map;
   std::size_t submaps = 0;     // that met the region and were measured
 };
 
@@ -163,7 +163,7 @@ class Atlas {
   // the decoded mesh is measured: over source.decimation.max_error_m is
   // kInternal ("draco") and nothing is stored. Errors: the scan is not in the
   // queue (kNotFound) or already done (kConflict).
-  Result<SubmapRecord> storeSubmap(const SubmapSource& source, const MeshedScan& meshed);
+  Result<SubmapRecord> storeSubmap(const SubmapSource& source, const meshing::MeshedScan& meshed);
 
   Result<SubmapRecord> submap(SubmapId id);                 // kNotFound
   Result<std::optional<SubmapId>> submapOfScan(const ScanId& id);

@@ -63,7 +63,7 @@
 #include <string>
 #include <vector>
 
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 #include "ta/storage/atlas.hpp"
 
 namespace ta::storage {

@@ -23,8 +23,8 @@
 #include <functional>
 #include <vector>
 
-#include "ta/meshing/merge.hpp"
-#include "ta/meshing/result.hpp"
+#include "ta/terrain/merge.hpp"
+#include "ta/core/result.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/dem.hpp"
 #include "ta/storage/glb.hpp"
@@ -40,8 +40,8 @@ using ExportProgress = std::function<void(std::size_t done, std::size_t total)>;
 Result<std::vector<SubmapRecord>> allSubmaps(Atlas& atlas, RegionQuery query);
 
 struct MeshExport {
-  MergedMesh mesh;                     // W (or S for a submap asked in its sensor frame)
-  MeshFrame frame = MeshFrame::kSite;
+  terrain::MergedMesh mesh;                     // W (or S for a submap asked in its sensor frame)
+  terrain::MeshFrame frame = terrain::MeshFrame::kSite;
   std::vector<SubmapRecord> submaps;   // the parts, in mesh order
   // The largest Draco quantization bound of the parts' stored meshes: how far
   // their vertices may already be from the meshes as built.
@@ -51,7 +51,7 @@ struct MeshExport {
 // One submap's mesh in W at its current pose (kSite) or in S (kSensor), with
 // class and slope per triangle. Errors: kNotFound ("submap N"), kCorrupt
 // naming the submap.
-Result<MeshExport> exportSubmapMesh(Atlas& atlas, SubmapId id, MeshFrame frame);
+Result<MeshExport> exportSubmapMesh(Atlas& atlas, SubmapId id, terrain::MeshFrame frame);
 
 // The submaps `query` selects, each mapped into W by its current pose,
 // merged into one mesh (parts in id order); with `clip`, cut to query.box

@@ -40,9 +40,9 @@
 #include <string>
 #include <vector>
 
-#include "ta/meshing/mesh.hpp"
-#include "ta/meshing/pose.hpp"
-#include "ta/meshing/result.hpp"
+#include "ta/core/mesh.hpp"
+#include "ta/core/pose.hpp"
+#include "ta/core/result.hpp"
 
 namespace ta::storage {
 

@@ -6,8 +6,8 @@
 #include <optional>
 #include <vector>
 
-#include "ta/meshing/result.hpp"
-#include "ta/meshing/scan.hpp"
+#include "ta/core/result.hpp"
+#include "ta/core/scan.hpp"
 #include "ta/storage/atlas.hpp"
 
 namespace ta::storage {

@@ -14,7 +14,7 @@
 #include <string>
 #include <string_view>
 
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 #include "ta/storage/records.hpp"
 
 namespace ta::storage {

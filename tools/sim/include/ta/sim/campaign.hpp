@@ -24,8 +24,8 @@
 #include <string>
 #include <vector>
 
-#include "ta/meshing/result.hpp"
-#include "ta/meshing/scan.hpp"
+#include "ta/core/result.hpp"
+#include "ta/core/scan.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
 

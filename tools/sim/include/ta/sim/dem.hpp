@@ -11,7 +11,7 @@
 #include <filesystem>
 #include <string>
 
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 #include "ta/sim/site.hpp"
 
 namespace ta::sim {

@@ -24,10 +24,10 @@
 #include <string>
 #include <vector>
 
-#include "ta/meshing/ids.hpp"
-#include "ta/meshing/pose.hpp"
-#include "ta/meshing/result.hpp"
-#include "ta/meshing/scan.hpp"
+#include "ta/core/ids.hpp"
+#include "ta/core/pose.hpp"
+#include "ta/core/result.hpp"
+#include "ta/core/scan.hpp"
 #include "ta/sim/site.hpp"
 
 namespace ta::sim {

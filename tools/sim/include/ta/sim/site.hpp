@@ -55,8 +55,8 @@
 
 #include <Eigen/Core>
 
-#include "ta/meshing/result.hpp"
-#include "ta/meshing/scan.hpp"
+#include "ta/core/result.hpp"
+#include "ta/core/scan.hpp"
 
 namespace ta::sim {
 

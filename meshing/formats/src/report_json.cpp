@@ -1,0 +1,120 @@
+#include "ta/formats/report_json.hpp"
+
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+
+namespace ta::formats {
+namespace {
+
+// ordered_json keeps the keys in struct-field order, so a person reading a
+// stats file sees them as statistics.hpp declares them.
+using Json = nlohmann::ordered_json;
+
+// JSON has no NaN or infinity; a value that is not finite (an error of a mesh
+// with no triangles, say) is written as null rather than as invalid JSON.
+Json number(double value) { return std::isfinite(value) ? Json(value) : Json(nullptr); }
+
+Json histogramJson(const meshing::SlopeHistogram& h) {
+  Json fractions = Json::array();
+  for (const double f : h.area_fraction) fractions.push_back(number(f));
+  return Json{{"bin_deg", number(h.bin_deg)}, {"counts", h.counts}, {"area_fraction", std::move(fractions)}};
+}
+
+Json statisticsJson(const meshing::ScanStatistics& s) {
+  return Json{
+      {"effective_range_m", number(s.effective_range_m)},
+      {"total_area_m2", number(s.total_area_m2)},
+      {"projected_area_m2", number(s.projected_area_m2)},
+      {"coverage_pct", number(s.coverage_pct)},
+      {"coverage_max_range_pct", number(s.coverage_max_range_pct)},
+      {"perimeter_m", number(s.perimeter_m)},
+      {"max_elevation_m", number(s.max_elevation_m)},
+      {"relief_m", number(s.relief_m)},
+      {"mean_slope_deg", number(s.mean_slope_deg)},
+      {"slope_std_deg", number(s.slope_std_deg)},
+      {"mean_slope_area_deg", number(s.mean_slope_area_deg)},
+      {"slope_std_area_deg", number(s.slope_std_area_deg)},
+      {"slope_histogram", histogramJson(s.slope_histogram)},
+      {"slope_histogram_full", histogramJson(s.slope_histogram_full)},
+  };
+}
+
+// DESIGN.md's "counts" row in one place, drawn from the stage reports.
+Json countsJson(const meshing::MeshedScan& m) {
+  const meshing::DecimationReport& d = m.report.decimation;
+  return Json{
+      {"input_points", m.report.triangulation.input_points},
+      {"retained_points", m.full_resolution.vertexCount()},
+      {"vertices_before", d.vertices_before},
+      {"vertices_after", d.vertices_after},
+      {"triangles_before", d.triangles_before},
+      {"triangles_after", d.triangles_after},
+      {"achieved_ratio", number(d.achieved_ratio)},
+      {"measured_max_error_m", number(d.measured_max_error_m)},
+      {"bound_m", number(d.bound_m)},
+  };
+}
+
+Json triangulationJson(const meshing::TriangulationReport& t) {
+  return Json{
+      {"input_points", t.input_points},
+      {"dropped_non_finite", t.dropped_non_finite},
+      {"dropped_zero_range", t.dropped_zero_range},
+      {"dropped_beyond_range", t.dropped_beyond_range},
+      {"merged_duplicates", t.merged_duplicates},
+      {"vertices", t.vertices},
+      {"triangles", t.triangles},
+      {"full_circle", t.full_circle},
+  };
+}
+
+Json shadowJson(const meshing::ShadowReport& r) {
+  return Json{
+      {"triangles_before", r.triangles_before},
+      {"removed_range_jump", r.removed_range_jump},
+      {"removed_incidence", r.removed_incidence},
+      {"removed_size", r.removed_size},
+      {"triangles_after", r.triangles_after},
+      {"vertices_dropped", r.vertices_dropped},
+      {"angular_spacing_rad", number(r.angular_spacing_rad)},
+  };
+}
+
+Json decimationJson(const meshing::DecimationReport& d) {
+  return Json{
+      {"vertices_before", d.vertices_before},
+      {"vertices_after", d.vertices_after},
+      {"triangles_before", d.triangles_before},
+      {"triangles_after", d.triangles_after},
+      {"achieved_ratio", number(d.achieved_ratio)},
+      {"bound_m", number(d.bound_m)},
+      {"measured_max_error_m", number(d.measured_max_error_m)},
+      {"stopped_by_bound", d.stopped_by_bound},
+  };
+}
+
+}  // namespace
+
+std::string meshingReportJson(const meshing::MeshedScan& meshed) {
+  Json stages = Json::array();
+  for (const meshing::StageTiming& t : meshed.report.stages) {
+    stages.push_back(Json{{"stage", t.stage}, {"seconds", number(t.seconds)}});
+  }
+  const Json report{
+      {"statistics", statisticsJson(meshed.statistics)},
+      {"counts", countsJson(meshed)},
+      {"triangulation", triangulationJson(meshed.report.triangulation)},
+      {"shadow", shadowJson(meshed.report.shadow)},
+      {"decimation", decimationJson(meshed.report.decimation)},
+      {"stages", std::move(stages)},
+      {"total_seconds", number(meshed.report.total_seconds)},
+  };
+  // Indented: the main reader is a person opening `atlas mesh --stats`.
+  // Stage names come from our code, but replace rather than throw should one
+  // ever carry invalid UTF-8.
+  return report.dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
+}
+
+}  // namespace ta::formats

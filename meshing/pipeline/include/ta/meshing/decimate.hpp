@@ -1,0 +1,68 @@
+#pragma once
+// Pipeline stage 4: error-bounded decimation (DESIGN.md, "Decimation
+// semantics"). Vertices are removed by half-edge collapses, cheapest first,
+// toward target_ratio; a collapse is taken only if every input point of the
+// mesh as given (the full-resolution vertices) stays within the bound of the
+// triangle it projects into in the sensor's angular space, and boundary and
+// hole edges stay within the bound of the boundary they replace. Vertices
+// keep their input positions (no new points are made), so the final mesh is
+// a subset of the input points, re-triangulated.
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ta/core/mesh.hpp"
+#include "ta/core/result.hpp"
+
+namespace ta::meshing {
+
+struct DecimationParams {
+  double target_ratio = 0.90;   // fraction of the vertices to remove, [0, 1)
+  double max_error_m = 0.015;   // the guarantee: input points to final mesh
+  // Part of max_error_m kept back for a later stage that moves vertices
+  // (Draco quantization); decimation works to max_error_m - reserved_error_m.
+  double reserved_error_m = 0.0;
+  // Worker threads for the strip pass, [1, 256]. The output is the same for
+  // any count. 1 by default: the server meshes several scans at once already.
+  unsigned threads = 1;
+};
+
+// Checks ranges; errors name the field under `where`.
+Status validateDecimationParams(const DecimationParams& params, const std::string& where = "decimate");
+
+struct DecimationReport {
+  std::size_t vertices_before = 0;
+  std::size_t vertices_after = 0;
+  std::size_t triangles_before = 0;
+  std::size_t triangles_after = 0;
+  double achieved_ratio = 0;      // 1 - vertices_after / vertices_before
+  double bound_m = 0;             // the bound decimation worked to
+  double measured_max_error_m = 0;  // measureMaxError over every input vertex
+  bool stopped_by_bound = false;  // the target was not reached: no collapse kept the bound
+};
+
+// Decimates `mesh` (in S, wound as triangulateScan winds it) in place, on
+// params.threads threads; the result is the same for any thread count (the
+// work is cut into strips of consecutive vertices by the vertex count alone),
+// and fastest for vertices in scan (raster) order.
+// measured_max_error_m is computed independently of the collapse bookkeeping,
+// exactly, over all input vertices (measureMaxError); the call fails with
+// kInternal if it ever exceeds bound_m, so a returned report proves the bound.
+// On any error `mesh` is left as it was.
+Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params);
+
+// decimate on a copy of `input`, written to `output`, without making the
+// copy: the way to keep the full-resolution mesh beside the decimated one.
+// `output` is replaced (empty on error); `input` is not changed (unless it
+// is `output`: then this is the in-place decimate).
+Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const DecimationParams& params);
+
+// The largest Euclidean distance from any of `points` to the nearest triangle
+// of `mesh` (same frame), exact, with an AABB tree. 0 for no points;
+// infinity for points and a mesh with no triangles.
+double measureMaxError(const std::vector<Eigen::Vector3f>& points, const Mesh& mesh);
+
+}  // namespace ta::meshing

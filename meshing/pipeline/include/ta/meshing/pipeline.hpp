@@ -1,0 +1,63 @@
+#pragma once
+// The meshing pipeline, one scan in, one submap mesh out (DESIGN.md, "The
+// pipeline, one scan"): crop -> angular Delaunay -> shadow filter ->
+// error-bounded decimation -> statistics. Pure: no I/O, no global state.
+
+#include <string>
+#include <vector>
+
+#include "ta/meshing/decimate.hpp"
+#include "ta/core/mesh.hpp"
+#include "ta/core/result.hpp"
+#include "ta/core/scan.hpp"
+#include "ta/meshing/shadow.hpp"
+#include "ta/meshing/statistics.hpp"
+#include "ta/meshing/triangulate.hpp"
+
+namespace ta::meshing {
+
+struct MeshingParams {
+  // crop.max_range_m is taken from the scan's sensor info when that is
+  // smaller; duplicate_angle_rad from here.
+  CropParams crop;
+  ShadowParams shadow;
+  DecimationParams decimation;
+  StatisticsParams statistics;
+  // Threads for the stages that split their work (triangulation, shadow
+  // filter, decimation, statistics), [1, 256]; the mesh and statistics are
+  // the same for any count. meshScan gives the decimation this many,
+  // whatever decimation.threads holds. 1 by default: the server and `atlas
+  // ingest` mesh several scans at once already.
+  unsigned threads = 1;
+};
+
+// Checks every part; errors name the field ("decimation.max_error_m",
+// "threads").
+Status validateMeshingParams(const MeshingParams& params);
+
+struct StageTiming {
+  std::string stage;   // "triangulate", "shadow", "decimate", "statistics"
+  double seconds = 0;
+};
+
+struct MeshingReport {
+  TriangulationReport triangulation;
+  ShadowReport shadow;
+  DecimationReport decimation;
+  std::vector<StageTiming> stages;
+  double total_seconds = 0;
+};
+
+struct MeshedScan {
+  Mesh mesh;              // the final mesh, in S
+  Mesh full_resolution;   // after the shadow filter, before decimation, in S
+  ScanStatistics statistics;
+  MeshingReport report;
+};
+
+// Runs the pipeline on a scan (points in S, meta.T_WS, meta.sensor).
+// Errors name the stage: "crop"/"triangulate" (too few or collinear points),
+// "shadow" (nothing left after the filter), "decimate", or the params field.
+Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params);
+
+}  // namespace ta::meshing

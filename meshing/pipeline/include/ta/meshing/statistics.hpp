@@ -1,0 +1,64 @@
+#pragma once
+// Pipeline stage 5: the scan statistics of DESIGN.md's table, computed in the
+// site frame W (the mesh is in S and mapped by T_WS), after Rekleitis et al.
+// (2007), Section 5, with the additions DESIGN.md lists.
+//
+// Slope of a triangle: the angle between its unit normal and +z, folded into
+// [0, 90] degrees (acos |n_z|), so the roof of a tunnel counts as flat.
+
+#include <cstdint>
+#include <vector>
+
+#include "ta/core/mesh.hpp"
+#include "ta/core/pose.hpp"
+#include "ta/core/result.hpp"
+#include "ta/core/scan.hpp"
+
+namespace ta::meshing {
+
+struct SlopeHistogram {
+  double bin_deg = 5.0;                  // bins [k * bin_deg, (k + 1) * bin_deg) over [0, 90]
+  std::vector<std::uint32_t> counts;     // triangles per bin
+  std::vector<double> area_fraction;     // share of the total 3D area per bin
+};
+
+struct StatisticsParams {
+  double slope_bin_deg = 5.0;            // must divide 90 into whole bins
+  std::size_t effective_range_drop = 100;  // farthest points dropped for effective_range_m
+};
+
+Status validateStatisticsParams(const StatisticsParams& params, const std::string& where = "statistics");
+
+struct ScanStatistics {
+  double effective_range_m = 0;      // depth of field
+  double total_area_m2 = 0;
+  double projected_area_m2 = 0;
+  double coverage_pct = 0;           // projected / viewable area at effective_range_m, x100
+  double coverage_max_range_pct = 0; // the same at the sensor's max_range_m
+  double perimeter_m = 0;            // boundary edges: outer boundary plus holes and shadows
+  double max_elevation_m = 0;        // highest vertex z above the rover's ground
+  double relief_m = 0;               // highest minus lowest vertex z
+  double mean_slope_deg = 0;         // count-weighted over triangles
+  double slope_std_deg = 0;
+  double mean_slope_area_deg = 0;    // area-weighted
+  double slope_std_area_deg = 0;
+  SlopeHistogram slope_histogram;        // of the final mesh
+  SlopeHistogram slope_histogram_full;   // of the full-resolution mesh
+};
+
+// coverage_pct's definition (DESIGN.md): projected area over the viewable
+// area at range_m, (hfov in rad / 2) * range_m^2 (the circular sector of the
+// field of view), x100; 0 when that area is 0.
+double coveragePct(double projected_area_m2, double hfov_deg, double range_m);
+
+// Statistics of `final_mesh`, and the full-resolution slope histogram of
+// `full_mesh`, both in S, seen from T_WS with `sensor`'s field of view, mast
+// height and max range. effective_range_m drops the effective_range_drop
+// farthest vertices of the full-resolution mesh (the retained points), then
+// takes the largest sensor-to-point distance (0 if none remain). The
+// full-resolution histogram runs on `threads` threads (clamped to [1, 256]);
+// the statistics are the same for any count.
+ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
+                                 const SensorInfo& sensor, const StatisticsParams& params, unsigned threads = 1);
+
+}  // namespace ta::meshing

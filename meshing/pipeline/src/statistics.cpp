@@ -1,0 +1,411 @@
+// The scan statistics (DESIGN.md, "Scan statistics"). Choices the table
+// leaves open, made here:
+//  - Degenerate (zero-area) triangles are counted: they are in the triangle
+//    count, the histogram counts and the count-weighted slope statistics, at
+//    the least slope a plane through them can have (the inclination of the
+//    line they lie on). With no area they weigh nothing in the area-weighted
+//    statistics and the area fractions.
+//  - max_elevation_m and relief_m use every vertex of the final mesh (the
+//    pipeline's meshes are compact: every vertex is in a triangle).
+//  - A zero viewable area (effective_range_m = 0) gives coverage 0; a mesh of
+//    zero area gives area fractions of 0.
+// Every pass is linear in the mesh size, with no hashing: this runs on the
+// full-resolution mesh of 500k-point scans.
+#include "ta/meshing/statistics.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <limits>
+#include <string>
+#include <numbers>
+
+#include "parallel_chunks.hpp"
+#include "scalar_vec3.hpp"
+
+namespace ta::meshing {
+namespace {
+
+// Slopes this far below a bin edge count in the bin above it: the slope
+// computed for a plane at exactly 45 deg can round to 44.99999999999 deg, and
+// it belongs in the bin that starts at 45.
+constexpr double kBinEdgeSlackDeg = 1e-9;
+
+// A triangle whose doubled area is at most this fraction of its longest edge
+// squared (the sine of its largest angle, roughly) is degenerate: its normal
+// is rounding noise, so it has no slope of its own.
+constexpr double kDegenerateSine = 1e-12;
+
+// The most bins a histogram may have (slope_bin_deg >= 0.01 deg).
+constexpr double kMaxBins = 9000;
+
+std::size_t binCount(double bin_deg) {
+  // validateStatisticsParams guarantees a whole number in [1, kMaxBins]; the
+  // clamp keeps a release build defined if a caller skipped validation.
+  const double bins = std::round(90.0 / bin_deg);
+  return static_cast<std::size_t>(std::clamp(std::isfinite(bins) ? bins : 1.0, 1.0, kMaxBins));
+}
+
+// Mean and population variance under non-negative weights, one pass
+// (West 1979): no per-triangle storage and no E[x^2] - E[x]^2 cancellation,
+// which would swamp the ~0 spread of a plane.
+class WeightedMoments {
+ public:
+  void add(double x, double w) {
+    if (!(w > 0)) return;
+    weight_ += w;
+    const double delta = x - mean_;
+    mean_ += (w / weight_) * delta;
+    m2_ += w * delta * (x - mean_);
+  }
+  double mean() const { return weight_ > 0 ? mean_ : 0.0; }
+  double stddev() const { return weight_ > 0 ? std::sqrt(std::max(0.0, m2_ / weight_)) : 0.0; }
+
+ private:
+  double weight_ = 0;
+  double mean_ = 0;
+  double m2_ = 0;
+};
+
+struct TriangleGeometry {
+  double area_m2 = 0;
+  double projected_area_m2 = 0;  // on the site xy plane
+  double cos_slope = 1;          // |n_z| of the unit normal in W: the slope is its acos
+  bool degenerate = false;
+};
+
+// z in W of a vector in S: row 2 of R_WS dotted with it, summed as Eigen
+// sums a row of a (column-major) matrix, x + (y + z), so the bits are those
+// of R_WS.row(2).dot(v) (scalar_vec3.hpp).
+struct WorldZ {
+  explicit WorldZ(const Eigen::Matrix3d& R_WS) : x(R_WS(2, 0)), y(R_WS(2, 1)), z(R_WS(2, 2)) {}
+  double of(const Vec3& v) const { return x * v.x + (y * v.y + z * v.z); }
+  double x, y, z;
+};
+
+// Geometry of one triangle, computed from its vertices in S with the normal
+// turned into W by R_WS: lengths, areas and angles are invariant under the
+// rigid T_WS, so mapping the normal alone equals mapping every vertex, with
+// less rounding (float inputs stay exact in double) and a third of the work.
+// Inlined into the per-triangle loops: as a call, passing the vertices and
+// returning the result through memory cost a sixth of the histogram.
+[[gnu::always_inline]] inline TriangleGeometry triangleGeometry(const Vec3& a, const Vec3& b, const Vec3& c,
+                                                                const WorldZ& world_z) {
+  const Vec3 ab = b - a, ac = c - a, bc = c - b;
+  const Vec3 cross_s = cross(ab, ac);
+  const double twice_area = norm(cross_s);
+  TriangleGeometry g;
+  g.area_m2 = 0.5 * twice_area;
+  const double n_z = world_z.of(cross_s);  // z of the (unnormalized) normal in W
+  g.projected_area_m2 = 0.5 * std::abs(n_z);
+  // Longest edge: the reference scale for degeneracy, and the line a
+  // degenerate triangle lies on.
+  const double ab_sq = squaredNorm(ab), ac_sq = squaredNorm(ac), bc_sq = squaredNorm(bc);
+  const double longest_sq = std::max(std::max(ab_sq, ac_sq), bc_sq);
+  g.degenerate = !(twice_area > kDegenerateSine * longest_sq);
+  if (!g.degenerate) {
+    g.cos_slope = std::min(1.0, std::abs(n_z) / twice_area);
+  } else if (longest_sq > 0) {
+    // Every plane through the line holds the triangle; take the least steep,
+    // whose slope is the line's own inclination (flat for a single point).
+    // The first of the longest edges in the order ab, ac, bc (picked here,
+    // off the common path, so the edges need not leave registers).
+    const Vec3& longest = ab_sq == longest_sq ? ab : ac_sq == longest_sq ? ac : bc;
+    const double rise = std::min(1.0, std::abs(world_z.of(longest)) / std::sqrt(longest_sq));
+    g.cos_slope = std::sqrt(1.0 - rise * rise);
+  }
+  return g;
+}
+
+double slopeDeg(const TriangleGeometry& g) { return std::acos(g.cos_slope) * (180.0 / std::numbers::pi); }
+
+Vec3 vertexAt(const Mesh& mesh, std::uint32_t i) {
+  assert(i < mesh.vertices_s.size() && "triangle index out of range");
+  return toVec3(mesh.vertices_s[i]);
+}
+
+// The slope bins as cosines: bin(c) for the cosine c of a slope is the
+// number of bin edges at or below the slope, counted against the cosines of
+// the edges (no acos per triangle; the full-resolution mesh needs none
+// otherwise). Edge k (k = 1 .. bins - 1) starts bin k; the slack moves it
+// down so a slope within rounding of the edge lands above it.
+//
+// A table over c narrows the count to the edges near c, with the same
+// comparisons (c <= cos_edge) and hence the same bins as counting every
+// edge: cell j of kCells holds the c with j <= c * kCells < j + 1 (exact:
+// kCells is a power of two, so c * kCells is not rounded), and with the
+// cosines non-increasing in k (checked; the plain count otherwise),
+//  - every edge k < first_[j] = #{k : cos_edge_k >= (j + 1) / kCells} has
+//    cos_edge_k > c, so it counts, and
+//  - every edge k >= last_[j] = #{k : cos_edge_k >= j / kCells} has
+//    cos_edge_k < j / kCells <= c, so it does not;
+// the edges between them are compared one by one as before, and the count
+// of those is the first that fails (the passing ones form a prefix).
+class SlopeBins {
+ public:
+  explicit SlopeBins(double bin_deg) : bin_deg_(bin_deg), bins_(binCount(bin_deg)) {
+    for (std::size_t k = 1; k < bins_; ++k) {
+      cos_edge_.push_back(std::cos((static_cast<double>(k) * bin_deg - kBinEdgeSlackDeg) * std::numbers::pi / 180));
+    }
+    non_increasing_ = std::is_sorted(cos_edge_.rbegin(), cos_edge_.rend());
+    if (!non_increasing_) return;
+    first_.resize(kCells + 1);
+    last_.resize(kCells + 1);
+    const auto atOrAbove = [&](double x) {
+      return static_cast<std::uint32_t>(
+          std::partition_point(cos_edge_.begin(), cos_edge_.end(), [x](double edge) { return edge >= x; }) -
+          cos_edge_.begin());
+    };
+    for (std::size_t j = 0; j <= kCells; ++j) {
+      first_[j] = atOrAbove(static_cast<double>(j + 1) / kCells);
+      last_[j] = atOrAbove(static_cast<double>(j) / kCells);
+    }
+  }
+
+  double binDeg() const { return bin_deg_; }
+  std::size_t bins() const { return bins_; }
+
+  [[gnu::always_inline]] std::size_t binOf(double c) const {
+    if (non_increasing_ && c >= 0 && c <= 1) {
+      const std::size_t cell = static_cast<std::size_t>(c * kCells);
+      std::size_t bin = first_[cell];
+      const std::size_t last = last_[cell];
+      if (last - bin > kLinearEdges) {
+        return static_cast<std::size_t>(std::partition_point(cos_edge_.begin() + static_cast<std::ptrdiff_t>(bin),
+                                                             cos_edge_.begin() + static_cast<std::ptrdiff_t>(last),
+                                                             [c](double edge) { return c <= edge; }) -
+                                        cos_edge_.begin());
+      }
+      while (bin < last && c <= cos_edge_[bin]) ++bin;
+      return bin;
+    }
+    // Without the table (c outside [0, 1], i.e. NaN, or cosines out of
+    // order), as before it. A slope of exactly 90 deg passes every edge and
+    // lands in the last bin, not past it.
+    if (cos_edge_.size() > kLinearEdgesUntabled) {
+      return static_cast<std::size_t>(
+          std::partition_point(cos_edge_.begin(), cos_edge_.end(), [c](double edge) { return c <= edge; }) -
+          cos_edge_.begin());
+    }
+    std::size_t bin = 0;
+    for (const double edge : cos_edge_) bin += c <= edge;
+    return bin;
+  }
+
+ private:
+  static constexpr std::size_t kCells = 4096;
+  static constexpr std::size_t kLinearEdges = 8;
+  static constexpr std::size_t kLinearEdgesUntabled = 32;
+  double bin_deg_;
+  std::size_t bins_;
+  std::vector<double> cos_edge_;
+  bool non_increasing_ = false;
+  std::vector<std::uint32_t> first_, last_;
+};
+
+// Counts triangles into the slope bins, with their areas.
+class SlopeBinner {
+ public:
+  explicit SlopeBinner(const SlopeBins& bins) : bins_(&bins) {
+    histogram_.bin_deg = bins.binDeg();
+    histogram_.counts.assign(bins.bins(), 0);
+    histogram_.area_fraction.assign(bins.bins(), 0.0);
+    bin_area_m2_.assign(bins.bins(), 0.0);
+  }
+
+  [[gnu::always_inline]] void add(const TriangleGeometry& g) {
+    const std::size_t bin = bins_->binOf(g.cos_slope);
+    ++histogram_.counts[bin];
+    bin_area_m2_[bin] += g.area_m2;
+    total_area_m2_ += g.area_m2;
+  }
+
+  // Adds what `other` counted, as if its triangles had come after this
+  // one's.
+  void merge(const SlopeBinner& other) {
+    for (std::size_t i = 0; i < bin_area_m2_.size(); ++i) {
+      histogram_.counts[i] += other.histogram_.counts[i];
+      bin_area_m2_[i] += other.bin_area_m2_[i];
+    }
+    total_area_m2_ += other.total_area_m2_;
+  }
+
+  SlopeHistogram finish() && {
+    // A mesh of zero area has no area to share out: the fractions stay 0.
+    if (total_area_m2_ > 0) {
+      for (std::size_t i = 0; i < bin_area_m2_.size(); ++i) {
+        histogram_.area_fraction[i] = bin_area_m2_[i] / total_area_m2_;
+      }
+    }
+    return std::move(histogram_);
+  }
+
+ private:
+  const SlopeBins* bins_;
+  SlopeHistogram histogram_;
+  std::vector<double> bin_area_m2_;
+  double total_area_m2_ = 0;
+};
+
+// The histogram of a big mesh: chunks of triangles binned on the threads,
+// merged in chunk order, so the sums are the same for any thread count.
+SlopeHistogram slopeHistogram(const Mesh& mesh, const WorldZ& world_z, const SlopeBins& bins, unsigned threads) {
+  constexpr std::size_t kChunk = 1 << 14;
+  const std::size_t count = mesh.triangles.size();
+  std::vector<SlopeBinner> chunks(chunkCount(count, kChunk), SlopeBinner(bins));
+  forEachChunk(count, kChunk, threads, [&](std::size_t c, std::size_t begin, std::size_t end) {
+    for (std::size_t k = begin; k < end; ++k) {
+      const Triangle& t = mesh.triangles[k];
+      chunks[c].add(triangleGeometry(vertexAt(mesh, t[0]), vertexAt(mesh, t[1]), vertexAt(mesh, t[2]), world_z));
+    }
+  });
+  SlopeBinner binner(bins);
+  for (const auto& chunk : chunks) binner.merge(chunk);
+  return std::move(binner).finish();
+}
+
+// Total length of the edges used by exactly one triangle. Hash-free and
+// linear for bounded vertex degree: each undirected edge is filed under its
+// lower vertex (a counting sort into a CSR table), then each vertex's short
+// list of upper vertices is sorted and runs of length one are boundary edges.
+// Self-loops (a triangle naming a vertex twice) have no length and are skipped.
+double boundaryLength(const Mesh& mesh) {
+  const std::size_t n = mesh.vertices_s.size();
+  std::vector<std::uint32_t> start(n + 1, 0);
+  for (const Triangle& t : mesh.triangles) {
+    for (int e = 0; e < 3; ++e) {
+      const std::uint32_t u = t[e], v = t[(e + 1) % 3];
+      assert(u < n && v < n && "triangle index out of range");
+      if (u != v) ++start[std::min(u, v) + 1];
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+  std::vector<std::uint32_t> upper(start[n]);
+  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+  for (const Triangle& t : mesh.triangles) {
+    for (int e = 0; e < 3; ++e) {
+      const std::uint32_t u = t[e], v = t[(e + 1) % 3];
+      if (u != v) upper[fill[std::min(u, v)]++] = std::max(u, v);
+    }
+  }
+  double length_m = 0;
+  for (std::size_t lo = 0; lo < n; ++lo) {
+    const auto first = upper.begin() + start[lo], last = upper.begin() + start[lo + 1];
+    std::sort(first, last);
+    for (auto it = first; it != last;) {
+      auto run_end = it + 1;
+      while (run_end != last && *run_end == *it) ++run_end;
+      if (run_end - it == 1) {
+        length_m += norm(vertexAt(mesh, *it) - vertexAt(mesh, static_cast<std::uint32_t>(lo)));
+      }
+      it = run_end;
+    }
+  }
+  return length_m;
+}
+
+// Depth of field: the largest sensor-to-point distance once the `drop`
+// farthest points are set aside; 0 when no point remains. The sensor is the
+// origin of S and T_WS is rigid, so distances in S are the distances in W.
+double effectiveRange(const Mesh& full_mesh, std::size_t drop) {
+  const std::size_t n = full_mesh.vertices_s.size();
+  if (drop >= n) return 0.0;
+  // The drop + 1 largest squared ranges in a min-heap: its top is the
+  // answer. One pass with no copy of the ranges; a point costs a comparison
+  // with the top, and a heap step (log of drop) only when it beats it.
+  const auto rangeSq = [&](std::size_t i) { return full_mesh.vertices_s[i].cast<double>().squaredNorm(); };
+  std::vector<double> largest;
+  largest.reserve(drop + 1);
+  const auto greater = std::greater<double>();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r2 = rangeSq(i);
+    if (largest.size() <= drop) {
+      largest.push_back(r2);
+      std::push_heap(largest.begin(), largest.end(), greater);
+    } else if (r2 > largest.front()) {
+      std::pop_heap(largest.begin(), largest.end(), greater);
+      largest.back() = r2;
+      std::push_heap(largest.begin(), largest.end(), greater);
+    }
+  }
+  return std::sqrt(largest.front());
+}
+
+}  // namespace
+
+double coveragePct(double projected_area_m2, double hfov_deg, double range_m) {
+  const double viewable_m2 = (hfov_deg * std::numbers::pi / 180.0) / 2.0 * range_m * range_m;
+  return viewable_m2 > 0 ? projected_area_m2 / viewable_m2 * 100.0 : 0.0;
+}
+
+Status validateStatisticsParams(const StatisticsParams& params, const std::string& where) {
+  const double bin = params.slope_bin_deg;
+  if (!std::isfinite(bin) || bin < 90.0 / kMaxBins || bin > 90.0) {
+    return Error::invalid(where + ".slope_bin_deg", "must be within [0.01, 90] degrees");
+  }
+  const double bins = std::round(90.0 / bin);
+  if (std::abs(bins * bin - 90.0) > 1e-9 * 90.0) {
+    char shown[32];
+    std::snprintf(shown, sizeof(shown), "%.10g", bin);
+    return Error::invalid(where + ".slope_bin_deg",
+                          std::string("must divide 90 degrees into whole bins (") + shown + " does not)");
+  }
+  return {};
+}
+
+ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
+                                 const SensorInfo& sensor, const StatisticsParams& params, unsigned threads) {
+  assert(validateStatisticsParams(params).ok());
+  threads = std::clamp(threads, 1u, 256u);
+  const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
+  const WorldZ world_z(R_WS);
+  ScanStatistics s;
+
+  const SlopeBins bins(params.slope_bin_deg);
+  SlopeBinner binner(bins);
+  WeightedMoments by_count, by_area;
+  for (const Triangle& t : final_mesh.triangles) {
+    const TriangleGeometry g =
+        triangleGeometry(vertexAt(final_mesh, t[0]), vertexAt(final_mesh, t[1]), vertexAt(final_mesh, t[2]), world_z);
+    s.total_area_m2 += g.area_m2;
+    s.projected_area_m2 += g.projected_area_m2;
+    // A degenerate triangle still counts as a triangle (the paper's
+    // count-weighted statistics and the histogram counts sum to the triangle
+    // count), at the least slope its line allows; it has no area, hence no
+    // weight in the area-weighted statistics or the area fractions.
+    const double slope_deg = slopeDeg(g);
+    by_count.add(slope_deg, 1.0);
+    if (!g.degenerate) by_area.add(slope_deg, g.area_m2);
+    binner.add(g);
+  }
+  s.slope_histogram = std::move(binner).finish();
+  s.mean_slope_deg = by_count.mean();
+  s.slope_std_deg = by_count.stddev();
+  s.mean_slope_area_deg = by_area.mean();
+  s.slope_std_area_deg = by_area.stddev();
+  s.slope_histogram_full = slopeHistogram(full_mesh, world_z, bins, threads);
+
+  s.perimeter_m = boundaryLength(final_mesh);
+
+  if (!final_mesh.vertices_s.empty()) {
+    // Only z in W is needed: z_w = row 2 of R_WS . p_s + t_z.
+    double z_min = std::numeric_limits<double>::infinity(), z_max = -z_min;
+    for (const auto& p : final_mesh.vertices_s) {
+      const double z_w = R_WS.row(2).dot(p.cast<double>()) + T_WS.translation_m.z();
+      z_min = std::min(z_min, z_w);
+      z_max = std::max(z_max, z_w);
+    }
+    const double ground_z_w = T_WS.translation_m.z() - sensor.mast_height_m;
+    s.max_elevation_m = z_max - ground_z_w;
+    s.relief_m = z_max - z_min;
+  }
+
+  s.effective_range_m = effectiveRange(full_mesh, params.effective_range_drop);
+  s.coverage_pct = coveragePct(s.projected_area_m2, sensor.hfov_deg, s.effective_range_m);
+  s.coverage_max_range_pct = coveragePct(s.projected_area_m2, sensor.hfov_deg, sensor.max_range_m);
+  return s;
+}
+
+}  // namespace ta::meshing

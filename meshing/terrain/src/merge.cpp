@@ -1,0 +1,212 @@
+#include "ta/terrain/merge.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cassert>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <tuple>
+
+#include "ta/formats/ply.hpp"
+
+namespace ta::terrain {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+float slopeDegOf(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d n = (b - a).cross(c - a);
+  const double len = n.norm();
+  if (!(len > 0)) return 0.0f;  // degenerate: no normal, counted as flat
+  return static_cast<float>(std::acos(std::min(1.0, std::abs(n.z()) / len)) * kRadToDeg);
+}
+
+void pushFace(MergedMesh& m, const Triangle& t, std::int64_t part, std::int16_t cls, float slope) {
+  m.triangles.push_back(t);
+  m.face_part.push_back(part);
+  m.face_class.push_back(cls);
+  m.face_slope_deg.push_back(slope);
+}
+
+// A clipping plane of the box in xy: keep points with sign * (p[axis] - at) <= 0.
+struct HalfPlane {
+  int axis;
+  double at;
+  double sign;
+  double side(const Eigen::Vector3d& p) const { return sign * (p[axis] - at); }
+};
+
+// A polygon corner: its position and, for an original vertex, its index.
+struct Corner {
+  Eigen::Vector3d p;
+  std::uint32_t index;  // kCut for a new vertex
+};
+constexpr std::uint32_t kCut = std::numeric_limits<std::uint32_t>::max();
+
+// Where the segment p-q meets the plane. The endpoints are put in a fixed
+// order first, so both triangles that share the segment compute the very
+// same point and the weld below joins them.
+Eigen::Vector3d cutPoint(const HalfPlane& h, Eigen::Vector3d p, Eigen::Vector3d q) {
+  if (std::tie(q.x(), q.y(), q.z()) < std::tie(p.x(), p.y(), p.z())) std::swap(p, q);
+  const double t = (h.at - p[h.axis]) / (q[h.axis] - p[h.axis]);
+  Eigen::Vector3d r = p + t * (q - p);
+  r[h.axis] = h.at;  // exactly on the box edge
+  return r;
+}
+
+}  // namespace
+
+void appendPart(MergedMesh& out, const Mesh& mesh_s, const Pose& T_WS, std::int64_t part,
+                std::optional<TerrainClass> terrain_class, MeshFrame frame) {
+  constexpr std::uint32_t kUnused = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t> index(mesh_s.vertices_s.size(), kUnused);
+  std::vector<Eigen::Vector3d> w(mesh_s.vertices_s.size());
+  for (std::size_t i = 0; i < w.size(); ++i) w[i] = T_WS.apply(mesh_s.vertices_s[i].cast<double>());
+  const std::int16_t cls = terrain_class ? static_cast<std::int16_t>(*terrain_class) : kNoClass;
+  for (const auto& t : mesh_s.triangles) {
+    Triangle mapped;
+    for (int k = 0; k < 3; ++k) {
+      assert(t[k] < mesh_s.vertices_s.size());
+      if (index[t[k]] == kUnused) {
+        index[t[k]] = static_cast<std::uint32_t>(out.vertices.size());
+        out.vertices.push_back(frame == MeshFrame::kSite ? w[t[k]] : mesh_s.vertices_s[t[k]].cast<double>());
+      }
+      mapped[k] = index[t[k]];
+    }
+    pushFace(out, mapped, part, cls, slopeDegOf(w[t[0]], w[t[1]], w[t[2]]));
+  }
+}
+
+MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double max_x, double max_y) {
+  assert(std::isfinite(min_x) && std::isfinite(min_y) && std::isfinite(max_x) && std::isfinite(max_y));
+  assert(min_x <= max_x && min_y <= max_y);
+  const std::array<HalfPlane, 4> planes{{{0, min_x, -1}, {0, max_x, 1}, {1, min_y, -1}, {1, max_y, 1}}};
+  MergedMesh out;
+  constexpr std::uint32_t kUnused = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t> kept(in.vertices.size(), kUnused);
+  // Cut vertices welded by (part, exact position).
+  std::map<std::tuple<std::int64_t, double, double, double>, std::uint32_t> welded;
+  auto keep = [&](const Corner& c, std::int64_t part) {
+    if (c.index != kCut) {
+      if (kept[c.index] == kUnused) {
+        kept[c.index] = static_cast<std::uint32_t>(out.vertices.size());
+        out.vertices.push_back(c.p);
+      }
+      return kept[c.index];
+    }
+    const auto [it, inserted] =
+        welded.try_emplace({part, c.p.x(), c.p.y(), c.p.z()}, static_cast<std::uint32_t>(out.vertices.size()));
+    if (inserted) out.vertices.push_back(c.p);
+    return it->second;
+  };
+  std::vector<Corner> poly, next;
+  for (std::size_t f = 0; f < in.triangles.size(); ++f) {
+    const Triangle& t = in.triangles[f];
+    poly.clear();
+    for (auto i : t) poly.push_back({in.vertices[i], i});
+    for (const auto& h : planes) {
+      next.clear();
+      for (std::size_t k = 0; k < poly.size(); ++k) {
+        const Corner& a = poly[k];
+        const Corner& b = poly[(k + 1) % poly.size()];
+        const double sa = h.side(a.p), sb = h.side(b.p);
+        if (sa <= 0) next.push_back(a);
+        if ((sa < 0 && sb > 0) || (sa > 0 && sb < 0)) next.push_back({cutPoint(h, a.p, b.p), kCut});
+      }
+      poly.swap(next);
+      if (poly.size() < 3) break;
+    }
+    if (poly.size() < 3) continue;
+    std::vector<std::uint32_t> ids;
+    ids.reserve(poly.size());
+    for (const auto& c : poly) ids.push_back(keep(c, in.face_part[f]));
+    for (std::size_t k = 1; k + 1 < ids.size(); ++k) {
+      const Triangle piece{ids[0], ids[k], ids[k + 1]};
+      if (piece[0] == piece[1] || piece[1] == piece[2] || piece[0] == piece[2]) continue;
+      const Eigen::Vector3d& a = out.vertices[piece[0]];
+      const Eigen::Vector3d& b = out.vertices[piece[1]];
+      const Eigen::Vector3d& c = out.vertices[piece[2]];
+      if (!((b - a).cross(c - a).squaredNorm() > 0)) continue;
+      pushFace(out, piece, in.face_part[f], in.face_class[f], in.face_slope_deg[f]);
+    }
+  }
+  return out;
+}
+
+std::vector<std::int16_t> vertexClass(const MergedMesh& mesh) {
+  std::vector<std::int16_t> cls(mesh.vertices.size(), kNoClass);
+  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
+    for (auto i : mesh.triangles[f]) cls[i] = mesh.face_class[f];
+  }
+  return cls;
+}
+
+std::vector<float> vertexSlopeDeg(const MergedMesh& mesh) {
+  std::vector<double> sum(mesh.vertices.size(), 0), weight(mesh.vertices.size(), 0);
+  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
+    const Triangle& t = mesh.triangles[f];
+    const double area =
+        0.5 * (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]).norm();
+    for (auto i : t) {
+      sum[i] += area * mesh.face_slope_deg[f];
+      weight[i] += area;
+    }
+  }
+  std::vector<float> out(mesh.vertices.size(), 0.0f);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (weight[i] > 0) out[i] = static_cast<float>(sum[i] / weight[i]);
+  }
+  return out;
+}
+
+std::string writeMergedPly(const MergedMesh& mesh, const std::vector<std::string>& comments) {
+  using formats::PlyWriter;
+  using Scalar = PlyWriter::Scalar;
+  formats::PlyWriter ply(formats::PlyEncoding::kBinaryLittleEndian,
+                         {{"vertex", mesh.vertices.size(), {{"x", Scalar::kDouble}, {"y", Scalar::kDouble}, {"z", Scalar::kDouble}}},
+                          {"face",
+                           mesh.triangles.size(),
+                           {{"submap_id", Scalar::kInt}, {"terrain_class", Scalar::kUchar}, {"slope_deg", Scalar::kFloat}},
+                           true}},
+                         comments);
+  ply.reserve(mesh.vertices.size() * 24 + mesh.triangles.size() * 22);
+  for (const auto& v : mesh.vertices) {
+    ply.put(v.x());
+    ply.put(v.y());
+    ply.put(v.z());
+  }
+  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
+    ply.putTriangle(mesh.triangles[f]);
+    ply.put(static_cast<std::int32_t>(mesh.face_part[f]));
+    ply.put(static_cast<std::uint8_t>(mesh.face_class[f] < 0 ? 255 : mesh.face_class[f]));
+    ply.put(mesh.face_slope_deg[f]);
+  }
+  return ply.take();
+}
+
+std::string writeMergedObj(const MergedMesh& mesh, const std::vector<std::string>& comments) {
+  std::string out;
+  for (const auto& c : comments) out += "# " + c + "\n";
+  char line[160];
+  for (const auto& v : mesh.vertices) {
+    std::snprintf(line, sizeof line, "v %.6f %.6f %.6f\n", v.x(), v.y(), v.z());
+    out += line;
+  }
+  std::optional<std::int64_t> group;
+  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
+    if (group != mesh.face_part[f]) {
+      group = mesh.face_part[f];
+      const std::int16_t cls = mesh.face_class[f];
+      out += "g submap_" + std::to_string(*group) + "_" +
+             (cls < 0 ? "unclassified" : terrainClassName(static_cast<TerrainClass>(cls))) + "\n";
+    }
+    const Triangle& t = mesh.triangles[f];
+    std::snprintf(line, sizeof line, "f %u %u %u\n", t[0] + 1, t[1] + 1, t[2] + 1);
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace ta::terrain
