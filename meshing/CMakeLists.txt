@@ -25,6 +25,8 @@ add_library(ta_meshing STATIC
   src/triangulate.cpp
   src/shadow.cpp
   src/decimate.cpp
+  src/decimate_fans.cpp
+  src/decimate_quadric.cpp
   src/measure.cpp
   src/statistics.cpp
   src/pipeline.cpp

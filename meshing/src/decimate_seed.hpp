@@ -1,0 +1,46 @@
+#pragma once
+// Private to the decimation: what one pass hands the next (decimate.cpp,
+// decimate_strips.cpp, decimator.cpp).
+
+#include <cstddef>
+#include <cstdint>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "decimate_quadric.hpp"
+#include "large_vector.hpp"
+
+namespace ta::detail {
+
+// Boundary edge (edgeKey) -> the input boundary vertices it replaced, which
+// must stay within the bound of it.
+using BoundaryRecords = std::unordered_map<std::uint64_t, std::vector<std::uint32_t>>;
+
+// What a Decimator starts from besides its mesh, when an earlier pass (the
+// strips, see decimate) did part of the work: every part may be left empty.
+struct DecimatorSeed {
+  // Vertices [live, n) are removed points alone: no triangle uses them, so
+  // they need a position and a place on a triangle's list, and none of the
+  // per-vertex state of the ones that can still collapse (0: any may be
+  // used). The later passes' meshes are mostly such points.
+  std::size_t live = 0;
+  // Per live vertex: never removed and never collapsed onto (a strip's seams).
+  std::vector<std::uint8_t> frozen;
+  // Per vertex: an input point the bound is for (default: the vertices
+  // some triangle uses). Those no triangle uses any more were removed.
+  std::vector<std::uint8_t> used;
+  // The removed points, each with the triangle (of this mesh) it is
+  // assigned to, which it lies within the bound of.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> assigned;
+  // Boundary edge -> the input boundary vertices it replaced.
+  BoundaryRecords between;
+  // Per live vertex, the quadric so far (default: computed from the mesh).
+  LargeVector<Quadric> quadrics;
+  // Between strip passes, by global vertex: the quadrics so far (empty
+  // before the first pass, which computes them).
+  QuadricTable kept_quadrics;
+  double facing_sign = 0;  // +1 or -1, the vote of facesNegative over the whole mesh
+};
+
+}  // namespace ta::detail
