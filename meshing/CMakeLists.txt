@@ -27,6 +27,8 @@ add_library(ta_meshing STATIC
   src/decimate.cpp
   src/decimate_fans.cpp
   src/decimate_quadric.cpp
+  src/decimate_strips.cpp
+  src/decimator.cpp
   src/measure.cpp
   src/statistics.cpp
   src/pipeline.cpp
