@@ -29,6 +29,10 @@ add_library(ta_meshing STATIC
   pipeline/src/triangulate.cpp
   pipeline/src/shadow.cpp
   pipeline/src/decimate.cpp
+  pipeline/src/decimate_fans.cpp
+  pipeline/src/decimate_quadric.cpp
+  pipeline/src/decimate_strips.cpp
+  pipeline/src/decimator.cpp
   pipeline/src/measure.cpp
   pipeline/src/statistics.cpp
   pipeline/src/pipeline.cpp
