@@ -23,6 +23,12 @@ add_library(ta_meshing STATIC
   src/files.cpp
   src/mesh.cpp
   src/triangulate.cpp
+  src/triangulate_crop.cpp
+  src/triangulate_seam.cpp
+  src/triangulate_duplicates.cpp
+  src/triangulate_delaunay.cpp
+  src/triangulate_canonical.cpp
+  src/triangulate_flat.cpp
   src/shadow.cpp
   src/decimate.cpp
   src/measure.cpp

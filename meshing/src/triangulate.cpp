@@ -1,1352 +1,187 @@
 #include "ta/meshing/triangulate.hpp"
 
 #include <algorithm>
-#include <array>
-#include <bit>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
-#include <cstdio>
 #include <exception>
-#include <limits>
-#include <memory>
 #include <new>
-#include <numbers>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include <CGAL/Delaunay_triangulation_2.h>
-#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <CGAL/Triangulation_data_structure_2.h>
-#include <CGAL/Triangulation_vertex_base_with_info_2.h>
-
-#include <Eigen/Geometry>
-
-#if defined(__GLIBC__)
-#include <malloc.h>
-#endif
-
-#include "parallel_chunks.hpp"
 #include "triangulate_detail.hpp"
+#include "triangulate_steps.hpp"
+
+// triangulateScan is a pipeline of the steps in triangulate_steps.hpp:
+// crop -> seam -> (collinear?) -> Delaunay in angular space (merging
+// duplicates and again, if it shows any) -> canonical order -> vertices ->
+// flat filter -> drop the points left with no triangle.
 
 namespace ta {
 namespace {
 
-using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
-using VertexBase = CGAL::Triangulation_vertex_base_with_info_2<std::uint32_t, Kernel>;
-using Tds = CGAL::Triangulation_data_structure_2<VertexBase>;
-using Delaunay = CGAL::Delaunay_triangulation_2<Kernel, Tds>;
-using Point2 = Kernel::Point_2;
-
-constexpr double kPi = std::numbers::pi;
-constexpr double kZeroRangeM = 1e-3;
-constexpr double kFullCircleGapRad = 30.0 * kPi / 180.0;
-// Azimuth bins for the largest-gap search; with a min and max per bin the
-// search is exact, the bins only make it linear time.
-constexpr int kGapBins = 720;
-
-// Azimuths are rounded to multiples of 2^-40 rad (1e-12 rad, far below the
-// float resolution of the input points). On that grid, adding the period is
-// exact, so the copies made for a 360 deg scan are exact translates of their
-// originals and CGAL's exact predicates decide the same way on both sides of
-// the seam. That includes the degenerate cases a raster is full of (every
-// grid cell is cocircular): CGAL breaks those ties by a symbolic
-// perturbation in lexicographic order, which a translation keeps, so the
-// triangulation does not depend on insertion order.
-constexpr double kAzimuthQuantum = 0x1p-40;
-// Width of the azimuth band copied across the seam of a 360 deg scan. A
-// triangle near the seam is kept only if its circumdisk lies inside the
-// copied range, so triangles with circumradius below half of this always
-// survive; larger ones there (sky, big shadows) are ones the shadow filter
-// removes anyway.
-constexpr double kSeamBandRad = 10.0 * kPi / 180.0;
-// Slack on the circumdisk test, far above its rounding error.
-constexpr double kSeamDiskSlackRad = 1e-6;
 // The lower bound keeps mergeDuplicates' cell indices within 32 bits.
 constexpr double kMinDuplicateAngleRad = 1e-8;
 constexpr double kMaxDuplicateAngleRad = 1e-2;
-// det of a triangle's unit directions below which it is taken as flat as
-// seen from the sensor (1e-12 sr, far below any real raster cell and far
-// above the rounding of the determinant).
-constexpr double kMinSolidAngle = 1e-12;
-// Marks a seam copy in the vertex info; the rest is the point's index.
-constexpr std::uint32_t kCopyBit = 1u << 31;
 
-// The usable points in input order, in angular space. Azimuths lie in
-// [-pi, pi), rotated (unless the scan is a full circle) so the largest
-// azimuth gap straddles +-pi.
-struct AngularPoints {
-  std::vector<std::uint32_t> source;  // index into the input cloud
-  std::vector<double> azimuth_rad;
-  std::vector<double> elevation_rad;
-
-  std::size_t size() const { return source.size(); }
-};
-
-struct Gap {
-  double width_rad = 0;
-  double center_rad = 0;  // azimuth of the gap's middle
-  bool straddles_seam = true;
-};
-
-Gap largestAzimuthGap(const std::vector<double>& azimuth_rad) {
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  std::vector<double> lo(kGapBins, kInf), hi(kGapBins, -kInf);
-  for (const double a : azimuth_rad) {
-    const int b = std::clamp(static_cast<int>((a + kPi) * (kGapBins / (2 * kPi))), 0, kGapBins - 1);
-    lo[b] = std::min(lo[b], a);
-    hi[b] = std::max(hi[b], a);
+// The arguments' ranges, beyond validateCropParams'.
+Status validateArguments(const PointCloud& cloud, const CropParams& params, unsigned threads,
+                         std::size_t force_parts) {
+  TA_RETURN_IF_ERROR(validateCropParams(params));
+  if (threads < 1 || threads > 256) return Error::invalid("threads", "must be within [1, 256]");
+  if (force_parts > 64) return Error::invalid("parts", "must be within [0, 64]");
+  if (cloud.size() >= detail::kCopyBit) {
+    return Error::tooLarge("crop",
+                           "more than 2^31 - 1 points (" + std::to_string(cloud.size()) + ")");
   }
-  Gap best;
-  int first = -1, prev = -1;
-  for (int b = 0; b < kGapBins; ++b) {
-    if (lo[b] == kInf) continue;
-    if (first < 0) first = b;
-    if (prev >= 0 && lo[b] - hi[prev] > best.width_rad) {
-      best = {lo[b] - hi[prev], 0.5 * (lo[b] + hi[prev]), false};
-    }
-    prev = b;
-  }
-  if (first >= 0) {
-    const double wrap = lo[first] + 2 * kPi - hi[prev];
-    if (wrap >= best.width_rad) best = {wrap, 0, true};
-  }
-  return best;
+  return {};
 }
 
-// Whether every point lies within tol_rad of one line in angular space. The
-// line runs from the first point to the point farthest from it; its distance
-// to the rest is within a factor 2 of the set's true width, plenty for a
-// test against a tolerance this small.
-bool nearlyCollinear(const AngularPoints& pts, double tol_rad) {
-  const double x0 = pts.azimuth_rad[0], y0 = pts.elevation_rad[0];
-  std::size_t far = 0;
-  double far2 = 0;
-  for (std::size_t i = 1; i < pts.size(); ++i) {
-    const double dx = pts.azimuth_rad[i] - x0, dy = pts.elevation_rad[i] - y0;
-    const double d2 = dx * dx + dy * dy;
-    if (d2 > far2) {
-      far2 = d2;
-      far = i;
-    }
-  }
-  if (far2 <= tol_rad * tol_rad) return true;
-  const double ux = pts.azimuth_rad[far] - x0, uy = pts.elevation_rad[far] - y0;
-  const double len = std::sqrt(far2);
-  for (std::size_t i = 1; i < pts.size(); ++i) {
-    const double dx = pts.azimuth_rad[i] - x0, dy = pts.elevation_rad[i] - y0;
-    if (std::abs(ux * dy - uy * dx) > tol_rad * len) return false;
-  }
-  return true;
+// The error for a scan left with fewer than 3 points.
+Error tooFewPoints(const TriangulationReport& report, const CropParams& params) {
+  return Error::invalid(
+      "crop", "fewer than 3 usable points: " + detail::cropSummary(report, params.max_range_m));
 }
 
-// Removes every point closer than tol_rad (in angular space, across +-pi
-// too) to an earlier kept point; returns how many were removed. Runs only
-// when the triangulation showed that duplicates exist: it sorts.
-std::size_t mergeDuplicates(AngularPoints& pts, double tol_rad) {
-  const std::size_t n = pts.size();
-  auto cellOf = [tol_rad](double v) { return static_cast<std::int64_t>(std::floor(v / tol_rad)); };
-  auto keyOf = [](std::int64_t cx, std::int64_t cy) {
-    return (static_cast<std::uint64_t>(cx) << 32) ^ (static_cast<std::uint64_t>(cy) & 0xFFFFFFFFu);
-  };
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> cells(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    cells[i] = {keyOf(cellOf(pts.azimuth_rad[i]), cellOf(pts.elevation_rad[i])), static_cast<std::uint32_t>(i)};
-  }
-  std::sort(cells.begin(), cells.end());
-  std::vector<char> kept(n, 0);
-  const double tol2 = tol_rad * tol_rad;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double el = pts.elevation_rad[i];
-    bool duplicate = false;
-    for (const double wrap : {0.0, 2 * kPi, -2 * kPi}) {
-      const double az = pts.azimuth_rad[i] + wrap;
-      if (wrap != 0 && (az - tol_rad > kPi || az + tol_rad < -kPi)) continue;
-      const std::int64_t cx = cellOf(az), cy = cellOf(el);
-      for (std::int64_t dx = -1; dx <= 1 && !duplicate; ++dx) {
-        for (std::int64_t dy = -1; dy <= 1 && !duplicate; ++dy) {
-          const std::uint64_t key = keyOf(cx + dx, cy + dy);
-          auto it = std::lower_bound(cells.begin(), cells.end(), std::make_pair(key, std::uint32_t{0}));
-          for (; it != cells.end() && it->first == key; ++it) {
-            const std::uint32_t j = it->second;
-            if (!kept[j]) continue;  // only earlier points are kept so far
-            const double ex = pts.azimuth_rad[j] - az, ey = pts.elevation_rad[j] - el;
-            if (ex * ex + ey * ey < tol2) {
-              duplicate = true;
-              break;
-            }
-          }
-        }
-      }
-      if (duplicate) break;
-    }
-    kept[i] = duplicate ? 0 : 1;
-  }
-  std::size_t out = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!kept[i]) continue;
-    pts.source[out] = pts.source[i];
-    pts.azimuth_rad[out] = pts.azimuth_rad[i];
-    pts.elevation_rad[out] = pts.elevation_rad[i];
-    ++out;
-  }
-  pts.source.resize(out);
-  pts.azimuth_rad.resize(out);
-  pts.elevation_rad.resize(out);
-  return n - out;
+// The error for `count` points on one line in angular space.
+Error collinearPoints(std::size_t count) {
+  return Error::invalid("triangulate", "all " + std::to_string(count) +
+                                           " usable points are collinear in angular space "
+                                           "(azimuth, elevation): there is no surface to "
+                                           "triangulate");
 }
 
-// The 8 bits of each index spread to the even bits.
-constexpr std::array<std::uint16_t, 256> kSpread8 = [] {
-  std::array<std::uint16_t, 256> t{};
-  for (std::uint32_t x = 0; x < 256; ++x) {
-    for (int bit = 0; bit < 8; ++bit) t[x] = static_cast<std::uint16_t>(t[x] | (((x >> bit) & 1u) << (2 * bit)));
+// The Delaunay triangulation into `angular`. Most scans hold no duplicates:
+// look for them in the triangulation, and only when it shows some, merge
+// (a sort, counted in `report`) and triangulate again. May throw what CGAL
+// throws.
+Status triangulateMergingDuplicates(detail::AngularPoints& pts, const CropParams& params,
+                                    detail::AngularOptions options, TriangulationReport& report,
+                                    detail::AngularTriangles& angular) {
+  using detail::Outcome;
+  Outcome outcome = detail::triangulateAngular(pts, options, angular);
+  if (outcome == Outcome::kDuplicates) {
+    report.merged_duplicates += detail::mergeDuplicates(pts, params.duplicate_angle_rad);
+    if (pts.size() < 3) return tooFewPoints(report, params);
+    if (detail::nearlyCollinear(pts, params.duplicate_angle_rad)) {
+      return collinearPoints(pts.size());
+    }
+    // Merged points lie at least the tolerance apart (a pair right at it
+    // would trip the short-edge test), so only coincidence is checked.
+    options.short_edge_rad = 0.0;
+    outcome = detail::triangulateAngular(pts, options, angular);
+    if (outcome == Outcome::kDuplicates) {
+      return Error::internal("triangulate", "coincident points survived duplicate merging");
+    }
   }
-  return t;
-}();
-
-// Spreads the 16 bits of x to the even bits of the result.
-std::uint32_t spreadBits(std::uint32_t x) { return kSpread8[x & 0xFFu] | static_cast<std::uint32_t>(kSpread8[x >> 8]) << 16; }
-
-// Sorts order[begin, end) (site indices) by codes[site], stably, as two
-// LSD radix passes of 16 bits; under 4096 sites, by (code, site). Both
-// digits are counted in one pass, and the keys (code << 32 | site) live only
-// in `scratch`, between the passes.
-void sortByCode(std::vector<std::uint32_t>& order, std::size_t begin, std::size_t end, const std::uint32_t* codes,
-                std::uint64_t* scratch, std::vector<std::uint32_t>& low, std::vector<std::uint32_t>& high) {
-  std::uint32_t* sites = order.data() + begin;
-  const std::size_t n = end - begin;
-  const auto key = [&](std::uint32_t site) { return static_cast<std::uint64_t>(codes[site]) << 32 | site; };
-  if (n < 4096) {
-    for (std::size_t i = 0; i < n; ++i) scratch[i] = key(sites[i]);
-    std::sort(scratch, scratch + n);
-    for (std::size_t i = 0; i < n; ++i) sites[i] = static_cast<std::uint32_t>(scratch[i]);
-    return;
-  }
-  std::fill(low.begin(), low.end(), 0u);
-  std::fill(high.begin(), high.end(), 0u);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t code = codes[sites[i]];
-    ++low[code & 0xFFFFu];
-    ++high[code >> 16];
-  }
-  std::uint32_t low_sum = 0, high_sum = 0;
-  for (std::size_t d = 0; d < low.size(); ++d) {
-    low_sum += std::exchange(low[d], low_sum);
-    high_sum += std::exchange(high[d], high_sum);
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint64_t k = key(sites[i]);
-    scratch[low[(k >> 32) & 0xFFFFu]++] = k;
-  }
-  for (std::size_t i = 0; i < n; ++i) sites[high[scratch[i] >> 48]++] = static_cast<std::uint32_t>(scratch[i]);
+  if (outcome == Outcome::kCollinear) return collinearPoints(pts.size());
+  return {};
 }
 
-// The order to insert the sites in: a biased randomized insertion order
-// (BRIO: a shuffle, then rounds of a quarter of the remaining size, as
-// CGAL's spatial_sort does), each round in Morton order on a 16-bit grid.
-// CGAL's own sort (Hilbert order by median splits over 8-byte indices)
-// takes a third of its insertion time on a 500k-point raster; this takes
-// under a tenth, and the insertion is as fast. Delaunay with CGAL's symbolic
-// perturbation does not depend on the order, so neither does the mesh.
-std::vector<std::uint32_t> insertionOrder(const std::vector<Point2>& sites) {
-  const std::size_t n = sites.size();
-  std::vector<std::uint32_t> order(n);
-  for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<std::uint32_t>(i);
-  std::uint64_t state = 0x9E3779B97F4A7C15ULL;  // fixed seed: the same order every run
-  for (std::size_t i = n; i > 1; --i) {
-    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-    std::swap(order[i - 1], order[static_cast<std::size_t>(((state >> 32) * i) >> 32)]);
-  }
-
-  double x0 = std::numeric_limits<double>::infinity(), y0 = x0, x1 = -x0, y1 = -x0;
-  for (const Point2& p : sites) {
-    x0 = std::min(x0, p.x()), x1 = std::max(x1, p.x());
-    y0 = std::min(y0, p.y()), y1 = std::max(y1, p.y());
-  }
-  const double scale = 65535.0 / std::max({x1 - x0, y1 - y0, 1e-300});
-  // Each site's code once, reading the sites in their order rather than
-  // the shuffle's (4 bytes a site looked up at random, not 16). Both
-  // buffers are written before they are read: not zeroed first.
-  const auto codes = std::make_unique_for_overwrite<std::uint32_t[]>(n);
-  const auto scratch = std::make_unique_for_overwrite<std::uint64_t[]>(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto qx = static_cast<std::uint32_t>(std::min(65535.0, (sites[i].x() - x0) * scale));
-    const auto qy = static_cast<std::uint32_t>(std::min(65535.0, (sites[i].y() - y0) * scale));
-    codes[i] = spreadBits(qx) | (spreadBits(qy) << 1);
-  }
-  std::vector<std::uint32_t> low(1u << 16), high(1u << 16);
-  std::size_t end = n;
-  for (; end > 64; end /= 4) sortByCode(order, end / 4, end, codes.get(), scratch.get(), low, high);
-  sortByCode(order, 0, end, codes.get(), scratch.get(), low, high);
-  return order;
+// A point can lose all its triangles (a flat sliver, or near the seam of a
+// 360 deg scan, see kSeamBandRad); such points are not vertices.
+void dropUnusedVertices(Triangulation& out) {
+  std::vector<char> used(out.mesh.vertices_s.size(), 0);
+  for (const auto& t : out.mesh.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
+  if (std::find(used.begin(), used.end(), 0) == used.end()) return;
+  const std::vector<std::uint32_t> old = compactVertices(out.mesh);
+  std::vector<std::uint32_t> source(old.size());
+  for (std::size_t k = 0; k < old.size(); ++k) source[k] = out.source_index[old[k]];
+  out.source_index = std::move(source);
 }
 
-// Puts the triangles in a canonical order: each rotated (winding kept) to
-// start at its lowest vertex index, then sorted by that vertex (a counting
-// sort) and, among those, by the second. In a mesh where each directed edge
-// has one triangle the pair is a key, so the order depends on the set of
-// triangles alone, not on how CGAL stored its faces (a memory order that
-// follows the randomized insertion), and a triangulation built in parts
-// gives the same list. In vertex (raster) order, every later stage's walk
-// over the triangles also reads their vertices streaming through memory
-// instead of at random.
-//
-// The triangles come in pieces (the parts', or one): a counting sort with
-// the counts per piece, so each piece scatters into its own slots on its
-// own thread; then the insertion sorts by ranges of vertices. `out`
-// receives the list; the pieces are emptied.
-void sortCanonicallyParallel(std::vector<std::vector<Triangle>>& pieces, std::size_t vertex_count, unsigned threads,
-                             std::vector<Triangle>& out) {
-  const std::size_t k = pieces.size();
-  std::vector<std::vector<std::uint32_t>> fill(k);
-  forEachIndex(k, threads, [&](std::size_t c) {
-    fill[c].assign(vertex_count, 0);
-    for (auto& t : pieces[c]) {
-      if (t[1] < t[0] && t[1] < t[2]) t = {t[1], t[2], t[0]};
-      else if (t[2] < t[0] && t[2] < t[1]) t = {t[2], t[0], t[1]};
-      ++fill[c][t[0]];
-    }
-  });
-  std::vector<std::uint32_t> start(vertex_count + 1);
-  std::uint32_t running = 0;
-  for (std::size_t v = 0; v < vertex_count; ++v) {
-    start[v] = running;
-    for (std::size_t c = 0; c < k; ++c) running += std::exchange(fill[c][v], running);
+// The mesh of the triangulated points: the pieces in canonical order, the
+// vertices gathered, the flat triangles and then the unused vertices
+// dropped. Takes the points' buffers.
+void finishMesh(const PointCloud& cloud, unsigned threads, detail::AngularPoints& pts,
+                std::vector<std::vector<Triangle>>& pieces, Triangulation& out) {
+  std::vector<Triangle> triangles;
+  // The azimuths are not read after the triangulation: their buffer takes
+  // the squared norms.
+  std::vector<double> norm2 = std::move(pts.azimuth_rad);
+  if (threads == 1 && pieces.size() == 1) {
+    triangles = std::move(pieces[0]);
+    detail::sortCanonically(triangles, pts.size());
+    detail::gatherVertices(cloud.points_s, pts.source, threads, out.mesh.vertices_s, norm2);
+    detail::dropFlatTriangles(out.mesh.vertices_s, norm2, triangles);
+  } else {
+    detail::sortCanonicallyParallel(pieces, pts.size(), threads, triangles);
+    detail::gatherVertices(cloud.points_s, pts.source, threads, out.mesh.vertices_s, norm2);
+    detail::dropFlatTrianglesParallel(out.mesh.vertices_s, norm2, triangles, threads);
   }
-  start[vertex_count] = running;
-  out.resize(running);
-  forEachIndex(k, threads, [&](std::size_t c) {
-    for (const auto& t : pieces[c]) out[fill[c][t[0]]++] = t;
-    std::vector<Triangle>().swap(pieces[c]);
-    std::vector<std::uint32_t>().swap(fill[c]);
-  });
-  const std::size_t ranges = std::min<std::size_t>(threads, vertex_count / 4096 + 1);
-  forEachIndex(ranges, threads, [&](std::size_t r) {
-    for (std::size_t v = vertex_count * r / ranges, end = vertex_count * (r + 1) / ranges; v < end; ++v) {
-      const auto first = out.begin() + start[v], last = out.begin() + start[v + 1];
-      for (auto it = first + (first != last); it < last; ++it) {
-        const Triangle t = *it;
-        auto hole = it;
-        for (; hole > first && (hole - 1)->at(1) > t[1]; --hole) *hole = *(hole - 1);
-        *hole = t;
-      }
-    }
-  });
-}
-
-// sortCanonicallyParallel for one list on this thread.
-void sortCanonically(std::vector<Triangle>& triangles, std::size_t vertex_count) {
-  std::vector<std::vector<Triangle>> pieces(1);
-  pieces[0].swap(triangles);
-  sortCanonicallyParallel(pieces, vertex_count, 1, triangles);
-}
-
-enum class Outcome { kDone, kDuplicates, kCollinear, kFallback };
-
-// What the seam of a 360 deg scan needs to decide which triangles to keep
-// (see seamKeeps).
-struct SeamWindow {
-  bool full_circle = false;
-  double half = 0;                // half the azimuth period
-  double seam_lo = 0, seam_hi = 0;  // inside these a triangle is kept as is
-  double disk_lo = 0, disk_hi = 0;  // the circumdisk bounds near the seam
-};
-
-SeamWindow seamWindow(bool full_circle) {
-  SeamWindow w;
-  w.full_circle = full_circle;
-  const double period = std::round(2 * kPi / kAzimuthQuantum) * kAzimuthQuantum;
-  w.half = 0.5 * period;
-  w.seam_lo = -w.half + kSeamBandRad;
-  w.seam_hi = w.half - kSeamBandRad;
-  w.disk_lo = -w.half - kSeamBandRad + kSeamDiskSlackRad;
-  w.disk_hi = w.half + kSeamBandRad - kSeamDiskSlackRad;
-  return w;
-}
-
-// Whether the seam of a 360 deg scan keeps the triangle of CGAL face
-// (p0, p1, p2) whose vertices are points i0, i1, i2 (copies as their
-// originals). Depends on the three sites alone (the circumdisk is computed
-// from the lexicographically smallest one, whatever CGAL's rotation of the
-// face), so every triangulation holding the face decides the same.
-bool seamKeeps(const SeamWindow& w, const Point2* p[3], std::uint32_t i0, std::uint32_t i1, std::uint32_t i2) {
-  // Every triangle of the periodic triangulation appears once per copy;
-  // keep the one whose azimuth centroid lies in [-pi, pi). The sum is exact
-  // on the azimuth grid, so a translate never lands on the same side of the
-  // window edge as its original.
-  const double x0 = p[0]->x(), x1 = p[1]->x(), x2 = p[2]->x();
-  const double sum = x0 + x1 + x2;
-  if (sum < -3 * w.half || sum >= 3 * w.half) return false;
-  const double lo = std::min({x0, x1, x2}), hi = std::max({x0, x1, x2});
-  if (lo >= w.seam_lo && hi < w.seam_hi) return true;
-  // Near the seam, trust only triangles whose circumdisk lies inside the
-  // copied range: no point outside it could have broken them, so they are
-  // triangles of the periodic triangulation and both sides of the seam
-  // agree on them.
-  if (i0 == i1 || i1 == i2 || i2 == i0) return false;
-  int first = 0;
-  for (int k = 1; k < 3; ++k) {
-    if (*p[k] < *p[first]) first = k;
-  }
-  const Point2& a = *p[first];
-  const Point2& b = *p[(first + 1) % 3];
-  const Point2& c = *p[(first + 2) % 3];
-  const double bx = b.x() - a.x(), by = b.y() - a.y();
-  const double cx = c.x() - a.x(), cy = c.y() - a.y();
-  const double d = 2 * (bx * cy - by * cx);
-  const double b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
-  const double ux = (cy * b2 - by * c2) / d, uy = (bx * c2 - cx * b2) / d;
-  const double r = std::sqrt(ux * ux + uy * uy);
-  return a.x() + ux - r >= w.disk_lo && a.x() + ux + r <= w.disk_hi;
-}
-
-// std::round for |v| < 2^62, inline (the libm call costs several times
-// this): the truncation and the fraction are exact, and the sign is v's, as
-// round's is (-0.3 gives -0).
-inline double roundHalfAway(double v) {
-  const double t = static_cast<double>(static_cast<std::int64_t>(v));
-  const double frac = v - t;
-  const double r = frac >= 0.5 ? t + 1 : frac <= -0.5 ? t - 1 : t;
-  return std::copysign(r, v);
-}
-
-// The sites of the angular points: azimuths on the kAzimuthQuantum grid and,
-// for a 360 deg scan, the seam copies after the n points, with the index of
-// the point each copies.
-void makeSites(const AngularPoints& pts, const SeamWindow& w, std::vector<Point2>& sites,
-               std::vector<std::uint32_t>& copy_of) {
-  const std::size_t n = pts.size();
-  const double period = 2 * w.half;
-  sites.clear();
-  copy_of.clear();
-  sites.reserve(w.full_circle ? n + n / 8 + 16 : n);
-  for (std::size_t k = 0; k < n; ++k) {
-    double az = roundHalfAway(pts.azimuth_rad[k] / kAzimuthQuantum) * kAzimuthQuantum;
-    if (az >= w.half) az -= period;  // exact on the grid
-    if (az < -w.half) az += period;
-    sites.emplace_back(az, pts.elevation_rad[k]);
-  }
-  if (w.full_circle) {
-    // Copy the points near the seam to the far side, so the triangles that
-    // cross +-pi are built like any other.
-    for (std::size_t k = 0; k < n; ++k) {
-      const double az = sites[k].x(), el = sites[k].y();
-      if (az < -w.half + kSeamBandRad) {
-        sites.emplace_back(az + period, el);
-        copy_of.push_back(static_cast<std::uint32_t>(k));
-      }
-      if (az >= w.half - kSeamBandRad) {
-        sites.emplace_back(az - period, el);
-        copy_of.push_back(static_cast<std::uint32_t>(k));
-      }
-    }
-  }
-}
-
-// The whole triangulation in one part: what CGAL's range-of-pairs insert
-// does (spatial sort, then insertion with the last vertex as hint), with a
-// faster sort and without its copies of the points and infos. Takes `sites`
-// (freed early).
-Outcome triangulateOnePart(std::vector<Point2>& sites, std::vector<std::uint32_t>& copy_of, std::size_t n,
-                           const SeamWindow& w, double short_edge_rad, std::vector<Triangle>& triangles) {
-  Delaunay dt;
-  {
-    const std::vector<std::uint32_t> order = insertionOrder(sites);
-    Delaunay::Face_handle hint;
-    for (const std::uint32_t i : order) {
-      const Delaunay::Vertex_handle v = dt.insert(sites[i], hint);
-      v->info() = i < n ? i : (copy_of[i - n] | kCopyBit);
-      hint = v->face();
-    }
-  }
-  // CGAL merges exactly equal points into one vertex.
-  if (dt.number_of_vertices() != sites.size()) return Outcome::kDuplicates;
-  std::vector<Point2>().swap(sites);  // the triangulation holds its own copy
-  std::vector<std::uint32_t>().swap(copy_of);
-  if (dt.dimension() < 2) return Outcome::kCollinear;
-
-  // The nearest neighbour of every point is one of its Delaunay neighbours,
-  // so any pair closer than the tolerance shows up as a short edge.
-  const double short_edge2 = short_edge_rad * short_edge_rad;
-  triangles.clear();
-  triangles.reserve(2 * n + 16);
-  // All faces in storage order (what finite_faces_begin filters), each
-  // vertex loaded once and the infinite ones skipped by hand: half the
-  // instructions of the filtered iterator and CGAL::squared_distance, which
-  // computes the same (dx^2 + dy^2).
-  const Delaunay::Vertex_handle infinite = dt.infinite_vertex();
-  const auto short_edge = [short_edge2](const Point2& a, const Point2& b) {
-    const double dx = a.x() - b.x(), dy = a.y() - b.y();
-    return dx * dx + dy * dy < short_edge2;
-  };
-  for (auto f = dt.all_faces_begin(); f != dt.all_faces_end(); ++f) {
-    const Delaunay::Vertex_handle v0 = f->vertex(0), v1 = f->vertex(1), v2 = f->vertex(2);
-    if (v0 == infinite || v1 == infinite || v2 == infinite) continue;
-    const Point2& p0 = v0->point();
-    const Point2& p1 = v1->point();
-    const Point2& p2 = v2->point();
-    if (short_edge(p0, p1) || short_edge(p1, p2) || short_edge(p2, p0)) {
-      triangles.clear();
-      return Outcome::kDuplicates;
-    }
-    const std::uint32_t i0 = v0->info() & ~kCopyBit;
-    const std::uint32_t i1 = v1->info() & ~kCopyBit;
-    const std::uint32_t i2 = v2->info() & ~kCopyBit;
-    if (w.full_circle) {
-      const Point2* p[3] = {&p0, &p1, &p2};
-      if (!seamKeeps(w, p, i0, i1, i2)) continue;
-    }
-    // CGAL's faces are counter-clockwise in (azimuth, elevation); azimuth
-    // grows to the left, so seen from the sensor that is clockwise: reverse
-    // them (dropFlatTriangles checks the result).
-    triangles.push_back({i0, i2, i1});
-  }
-  return Outcome::kDone;
-}
-
-// ---------------------------------------------------------------------------
-// The triangulation in parts (several threads, the same triangles).
-//
-// The sites S (points and seam copies, all distinct) are cut by elevation y
-// into K parts at cuts c_1 < ... < c_{K-1} (c_0 = -inf, c_K = +inf), quantiles
-// of a fixed sample of the sites; site s belongs to part k when
-// c_k <= y(s) < c_{k+1}. Part k triangulates V_k: the sites it holds,
-// H_k = { s : L_k <= y(s) <= U_k } (its own range widened by a band of its
-// neighbours'; L_0 = -inf, U_{K-1} = +inf), plus the others' sites it is
-// made to insert below. CGAL's Delaunay triangulation with its symbolic
-// perturbation is the unique one of the perturbed (generic) points: a
-// triangle T of sites of a set X is in DT(X) iff no other site of X is in
-// T's perturbed circumdisk (for an infinite face: strictly outside its hull
-// edge, or on it between its ends), a property of T and each site alone.
-//
-// A face F of DT(V_k) is examined when one of its vertices lies in k's own
-// range. It is certified when no site of S outside V_k is in its disk:
-// proven by its disk missing the bounding boxes of the sites below L_k and
-// above U_k (with a bound on the rounding, Circumdisk), or, for the few
-// that do not (big disks: the slivers along the scan's border, gaps; disks
-// near a band's edge; infinite faces), by exact tests against the sites of
-// a grid (SiteGrid). A certified face is in DT(S), and is kept when k owns
-// it: its lowest vertex (by y) lies in k's own range (one owner per
-// triangle). The sites a doubtful face has in its disk are inserted into
-// DT(V_k), which destroys exactly the faces that have them in their disks:
-// never a certified one. The faces that insertion makes are all at the new
-// sites, and are examined in turn, until no examined face has any (or,
-// after kMaxRounds, the part gives up and the scan is triangulated in one
-// part).
-//
-// Then every T in DT(S) that k owns is a face of DT(V_k): take a point x
-// inside T next to its lowest vertex A (in k's own range, so in V_k). x lies
-// in a face F of DT(V_k) at A, examined. If F is finite, it is certified,
-// so in DT(S), and overlaps T: F = T. If F is infinite, x lies outside its
-// hull edge, so a vertex B of T does, strictly; B is not in V_k, and lies
-// at or above A (A is T's lowest), where SiteGrid::hullConflicts would have
-// found it. So the kept faces are DT(S), each once. As a check (the
-// fallback makes a slip cost time, not triangles), they are counted: for
-// distinct sites in dimension 2, DT(S) has 2|S| - 2 - h finite faces, h
-// the sites on the boundary of the convex hull (collinear ones included). h
-// comes from the parts: a site on S's hull boundary is on the hull boundary
-// of every subset holding it, so the union of the parts' hull vertices holds
-// every such site (and every extreme point); the number of them on the
-// boundary of their own hull (exact orientation tests) is h.
-//
-// Duplicates: an exact duplicate pair lies in the same parts (same y), whose
-// triangulation then has fewer vertices than sites. A short edge of any
-// part's face is a close pair of S, and S has one iff DT(S) has a short
-// edge (a site's nearest neighbour is a Delaunay neighbour), which the
-// examined faces include: kDuplicates from any part is what the one-part
-// code finds.
-
-// Below this many sites a scan is triangulated in one part: the bands and
-// the checks cost more than the parts save. Above, on 2+ threads, parts of
-// at least kSitesPerPart sites, a power of two of them (the thread counts
-// machines have), at least 2 and at most kMaxParts. The result does not
-// depend on it.
-constexpr std::size_t kMinSitesForParts = 20000;
-// Points per chunk of the crop, at least, when it runs on several threads.
-constexpr std::size_t kMinCropChunk = 8192;
-constexpr std::size_t kSitesPerPart = 500000;
-constexpr std::size_t kMaxParts = 8;
-// Rounds of inserting the other parts' sites found in a part's faces.
-constexpr int kMaxRounds = 4;
-// Band on each side of a part's own range, as a share of all sites.
-constexpr double kBandShare = 0.03;
-// Least gap (rad) between a certified circumdisk and another part's sites,
-// on top of the bound on its rounding.
-constexpr double kBandSlackRad = 1e-9;
-
-std::size_t partCount(std::size_t sites) {
-  if (sites < kMinSitesForParts) return 1;
-  return std::clamp<std::size_t>(std::bit_floor(sites / kSitesPerPart), 2, kMaxParts);
-}
-
-struct PartPlan {
-  std::vector<double> cut;            // K + 1 values, -inf and +inf at the ends
-  std::vector<double> lo, hi;         // the y range of sites each part holds
-};
-
-// The cuts and bands at quantiles of y over a fixed sample of the sites;
-// false if they do not separate (y nearly constant).
-bool planParts(const std::vector<Point2>& sites, std::size_t parts, PartPlan& plan) {
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  const std::size_t step = std::max<std::size_t>(1, sites.size() / 8192);
-  std::vector<double> sample;
-  sample.reserve(sites.size() / step + 1);
-  for (std::size_t i = 0; i < sites.size(); i += step) sample.push_back(sites[i].y());
-  std::sort(sample.begin(), sample.end());
-  const auto quantile = [&](double q) {
-    const double at = std::clamp(q, 0.0, 1.0) * static_cast<double>(sample.size() - 1);
-    return sample[static_cast<std::size_t>(at)];
-  };
-  plan.cut.assign(parts + 1, 0.0);
-  plan.lo.assign(parts, -kInf);
-  plan.hi.assign(parts, kInf);
-  plan.cut.front() = -kInf;
-  plan.cut.back() = kInf;
-  const double share = 1.0 / static_cast<double>(parts);
-  for (std::size_t k = 1; k < parts; ++k) {
-    plan.cut[k] = quantile(static_cast<double>(k) * share);
-    if (!(plan.cut[k] > plan.cut[k - 1])) return false;
-  }
-  for (std::size_t k = 0; k < parts; ++k) {
-    if (k > 0) plan.lo[k] = std::min(plan.cut[k], quantile(static_cast<double>(k) * share - kBandShare));
-    if (k + 1 < parts) {
-      plan.hi[k] = std::max(plan.cut[k + 1], quantile(static_cast<double>(k + 1) * share + kBandShare));
-    }
-  }
-  return true;
-}
-
-// An axis-aligned box of sites (empty: x0 > x1).
-struct Box {
-  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
-  bool empty() const { return x0 > x1; }
-  void add(const Point2& p) {
-    x0 = std::min(x0, p.x()), x1 = std::max(x1, p.x());
-    y0 = std::min(y0, p.y()), y1 = std::max(y1, p.y());
-  }
-};
-
-// The circumdisk of a CCW triangle (a, b, c), for tests proven despite
-// rounding. The centre a + u is computed as usual; its error is bounded by
-// about a thousand roundings of the terms it is made of, times the
-// cancellation in the determinant (the differences of coordinates are exact
-// or correct to one rounding, by the Sterbenz lemma). A point q is outside
-// when dist(a + u, q) - |u| exceeds twice that bound, tested as
-// |w|^2 - 2 w.u for w = q - a: no cancellation of the huge radius of a
-// sliver along a border row.
-class Circumdisk {
- public:
-  Circumdisk(const Point2& a, const Point2& b, const Point2& c) : a_(a) {
-    const double bx = b.x() - a.x(), by = b.y() - a.y();
-    const double cx = c.x() - a.x(), cy = c.y() - a.y();
-    const double p1 = bx * cy, p2 = by * cx;
-    const double det = p1 - p2;
-    if (!(det > 0)) return;
-    const double b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
-    ux_ = (cy * b2 - by * c2) / (2 * det);
-    uy_ = (bx * c2 - cx * b2) / (2 * det);
-    const double cancel = (std::abs(p1) + std::abs(p2)) / det;
-    u_err_ = kRel * ((std::abs(cy * b2) + std::abs(by * c2) + std::abs(bx * c2) + std::abs(cx * b2)) / (2 * det) +
-                     (std::abs(ux_) + std::abs(uy_)) * (1 + cancel));
-    u_len_ = std::sqrt(ux_ * ux_ + uy_ * uy_);
-    ok_ = std::isfinite(u_len_) && std::isfinite(u_err_);
-  }
-
-  // Whether the disk, closed, misses the closed box: proven (false when that
-  // cannot be told).
-  bool misses(const Box& box) const {
-    if (box.empty()) return true;
-    return outside(std::clamp(a_.x() + ux_, box.x0, box.x1), std::clamp(a_.y() + uy_, box.y0, box.y1));
-  }
-  // Whether q is strictly outside the disk: proven (false when that cannot
-  // be told).
-  bool outside(double qx, double qy) const {
-    if (!ok_) return false;
-    const double wx = qx - a_.x(), wy = qy - a_.y();
-    const double w2 = wx * wx + wy * wy;
-    const double lhs = w2 - 2 * (wx * ux_ + wy * uy_);
-    const double lhs_err = kRel * (w2 + 2 * (std::abs(wx * ux_) + std::abs(wy * uy_)));
-    return lhs - lhs_err > 2 * u_err_ * (std::sqrt(w2) + 2 * u_len_) + kBandSlackRad * kBandSlackRad;
-  }
-
- private:
-  static constexpr double kRel = 1e-13;
-  Point2 a_;
-  double ux_ = 0, uy_ = 0, u_err_ = 0, u_len_ = 0;
-  bool ok_ = false;
-};
-
-// Whether the circumdisk of the CCW triangle (a, b, c) lies strictly inside
-// lo < y < hi: the quick test for the many small, well-shaped triangles
-// (the determinant's cancellation below 1000), whose circumcentre is then
-// correct to far better than the 1e-9 relative and 1e-12 rad of slack.
-// False when it cannot tell (Circumdisk then decides).
-inline bool diskInStrip(const Point2& a, const Point2& b, const Point2& c, double lo, double hi) {
-  const double bx = b.x() - a.x(), by = b.y() - a.y();
-  const double cx = c.x() - a.x(), cy = c.y() - a.y();
-  const double p1 = bx * cy, p2 = by * cx;
-  const double det = p1 - p2;
-  if (!(std::abs(p1) + std::abs(p2) < 1e3 * det)) return false;
-  const double b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
-  const double inv = 0.5 / det;
-  const double ux = (cy * b2 - by * c2) * inv, uy = (bx * c2 - cx * b2) * inv;
-  const double r2 = (ux * ux + uy * uy) * (1 + 1e-9);
-  const double y = a.y() + uy;
-  const double below = y - lo - 1e-12, above = hi - y - 1e-12;
-  return below > 0 && below * below > r2 && above > 0 && above * above > r2;
-}
-
-// Whether the closed box lies strictly on the right of the line through u
-// and v (inside a hull edge (u, v) seen as an infinite face; exact).
-bool boxInside(const Point2& u, const Point2& v, const Box& b) {
-  return CGAL::orientation(u, v, Point2(b.x0, b.y0)) == CGAL::RIGHT_TURN &&
-         CGAL::orientation(u, v, Point2(b.x1, b.y0)) == CGAL::RIGHT_TURN &&
-         CGAL::orientation(u, v, Point2(b.x0, b.y1)) == CGAL::RIGHT_TURN &&
-         CGAL::orientation(u, v, Point2(b.x1, b.y1)) == CGAL::RIGHT_TURN;
-}
-
-// All sites in a grid of cells with their bounding boxes, to find the few
-// of another part's that may lie in a big circumdisk or outside a part's
-// hull edge. Built once, by the first part that needs it.
-class SiteGrid {
- public:
-  explicit SiteGrid(const std::vector<Point2>& sites) : sites_(sites) {
-    // About 64 sites a cell, at most 64 x 64 cells, in blocks of 8 x 8.
-    const auto side = static_cast<int>(std::sqrt(static_cast<double>(sites.size()) / 64.0));
-    cells_ = std::clamp((side + kBlock - 1) / kBlock * kBlock, kBlock, 64);
-    Box all;
-    for (const Point2& p : sites) all.add(p);
-    x0_ = all.x0, y0_ = all.y0;
-    sx_ = cells_ / std::max(all.x1 - all.x0, 1e-300), sy_ = cells_ / std::max(all.y1 - all.y0, 1e-300);
-    const std::size_t count = static_cast<std::size_t>(cells_) * cells_;
-    std::vector<std::uint32_t> cell(sites.size());
-    start_.assign(count + 1, 0);
-    for (std::size_t i = 0; i < sites.size(); ++i) {
-      cell[i] = cellOf(sites[i]);
-      ++start_[cell[i] + 1];
-    }
-    for (std::size_t c = 0; c < count; ++c) start_[c + 1] += start_[c];
-    index_.resize(sites.size());
-    boxes_.assign(count, Box{});
-    std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
-    for (std::size_t i = 0; i < sites.size(); ++i) {
-      index_[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
-      boxes_[cell[i]].add(sites[i]);
-    }
-    const int blocks = cells_ / kBlock;
-    blocks_.assign(static_cast<std::size_t>(blocks) * blocks, Box{});
-    for (int cy = 0; cy < cells_; ++cy) {
-      for (int cx = 0; cx < cells_; ++cx) {
-        const Box& b = boxes_[static_cast<std::size_t>(cy) * cells_ + cx];
-        if (b.empty()) continue;
-        Box& block = blocks_[static_cast<std::size_t>(cy / kBlock) * blocks + cx / kBlock];
-        block.add(Point2(b.x0, b.y0));
-        block.add(Point2(b.x1, b.y1));
-      }
-    }
-  }
-
-  // Appends the sites here that lie outside the hull edge (u, v) of a
-  // triangulation (its inside on the right: (u, v) as an infinite face
-  // has them) or on it between u and v: the sites whose insertion would
-  // change that edge (exact).
-  // Only sites outside lo <= y <= hi and at or above y_min are looked at.
-  void hullConflicts(const Point2& u, const Point2& v, double lo, double hi, double y_min,
-                     std::vector<std::uint32_t>& out) const {
-    forCells(
-        [&](const Box& b) { return (b.y0 >= lo && b.y1 <= hi) || b.y1 < y_min || boxInside(u, v, b); },
-        [&](std::uint32_t i) {
-          const Point2& q = sites_[i];
-          if ((q.y() >= lo && q.y() <= hi) || q.y() < y_min) return;
-          const CGAL::Orientation o = CGAL::orientation(u, v, q);
-          if (o == CGAL::LEFT_TURN ||
-              (o == CGAL::COLLINEAR && CGAL::collinear_are_strictly_ordered_along_line(u, q, v))) {
-            out.push_back(i);
-          }
-        });
-  }
-
-  // Appends the sites here that lie in the CCW face's circumdisk, perturbed
-  // as the triangulation `dt` decides it (exact). Only sites outside
-  // lo <= y <= hi are looked at. A face of dt has none of dt's other
-  // vertices in it, so what this finds is not in dt.
-  void conflicts(const Delaunay& dt, const Point2& p0, const Point2& p1, const Point2& p2, double lo, double hi,
-                 std::vector<std::uint32_t>& out) const {
-    const Circumdisk disk(p0, p1, p2);
-    forCells([&](const Box& b) { return (b.y0 >= lo && b.y1 <= hi) || disk.misses(b); },
-             [&](std::uint32_t i) {
-               const Point2& q = sites_[i];
-               if ((q.y() >= lo && q.y() <= hi) || disk.outside(q.x(), q.y())) return;
-               if (q == p0 || q == p1 || q == p2) return;
-               if (dt.side_of_oriented_circle(p0, p1, p2, q, true) == CGAL::ON_POSITIVE_SIDE) out.push_back(i);
-             });
-  }
-
- private:
-  static constexpr int kBlock = 8;
-
-  // visit(site) for the sites of every non-empty cell whose box, and whose
-  // block's box, skip(box) does not rule out.
-  template <class Skip, class Visit>
-  void forCells(const Skip& skip, const Visit& visit) const {
-    const int blocks = cells_ / kBlock;
-    for (int by = 0; by < blocks; ++by) {
-      for (int bx = 0; bx < blocks; ++bx) {
-        const Box& block = blocks_[static_cast<std::size_t>(by) * blocks + bx];
-        if (block.empty() || skip(block)) continue;
-        for (int cy = by * kBlock; cy < (by + 1) * kBlock; ++cy) {
-          for (int cx = bx * kBlock; cx < (bx + 1) * kBlock; ++cx) {
-            const std::size_t c = static_cast<std::size_t>(cy) * cells_ + cx;
-            if (boxes_[c].empty() || skip(boxes_[c])) continue;
-            for (std::uint32_t k = start_[c]; k < start_[c + 1]; ++k) visit(index_[k]);
-          }
-        }
-      }
-    }
-  }
-
-  std::uint32_t cellOf(const Point2& p) const {
-    const int cx = std::clamp(static_cast<int>((p.x() - x0_) * sx_), 0, cells_ - 1);
-    const int cy = std::clamp(static_cast<int>((p.y() - y0_) * sy_), 0, cells_ - 1);
-    return static_cast<std::uint32_t>(cy * cells_ + cx);
-  }
-
-  const std::vector<Point2>& sites_;
-  int cells_ = kBlock;  // per side
-  double x0_ = 0, y0_ = 0, sx_ = 0, sy_ = 0;
-  std::vector<std::uint32_t> start_, index_;
-  std::vector<Box> boxes_, blocks_;
-};
-
-struct PartResult {
-  Outcome outcome = Outcome::kDone;
-  std::vector<Triangle> triangles;  // kept ones, after the seam window
-  std::size_t kept = 0;             // certified owned faces
-  std::vector<std::uint32_t> hull;  // site indices on the hull of DT(H_k)
-};
-
-template <class GridOf>
-void triangulatePart(const std::vector<Point2>& sites, const std::vector<std::uint32_t>& copy_of, std::size_t n,
-                     const SeamWindow& w, double short_edge2, const PartPlan& plan, std::size_t k,
-                     const GridOf& grid_of, PartResult& out) {
-  const double lo = plan.lo[k], hi = plan.hi[k];
-  const double own_lo = plan.cut[k], own_hi = plan.cut[k + 1];
-  std::vector<std::uint32_t> held;
-  held.reserve(sites.size() / (plan.cut.size() - 1) + sites.size() / 8);
-  Box others[2];  // the sites below and above those held
-  for (std::size_t i = 0; i < sites.size(); ++i) {
-    const double y = sites[i].y();
-    if (y < lo) others[0].add(sites[i]);
-    else if (y > hi) others[1].add(sites[i]);
-    else held.push_back(static_cast<std::uint32_t>(i));
-  }
-  std::vector<Point2> local(held.size());
-  for (std::size_t j = 0; j < held.size(); ++j) local[j] = sites[held[j]];
-
-  Delaunay dt;
-  {
-    const std::vector<std::uint32_t> order = insertionOrder(local);
-    Delaunay::Face_handle hint;
-    for (const std::uint32_t j : order) {
-      const Delaunay::Vertex_handle v = dt.insert(local[j], hint);
-      v->info() = held[j];
-      hint = v->face();
-    }
-  }
-  if (dt.number_of_vertices() != held.size()) {
-    out.outcome = Outcome::kDuplicates;
-    return;
-  }
-  if (dt.dimension() < 2) {
-    out.outcome = Outcome::kFallback;
-    return;
-  }
-  std::vector<Point2>().swap(local);
-  std::vector<std::uint32_t>().swap(held);
-
-  const auto infoOf = [&](std::uint32_t site) { return site < n ? site : (copy_of[site - n] | kCopyBit); };
-  const auto keep = [&](Delaunay::Face_handle f) {
-    const Point2* p[3] = {&f->vertex(0)->point(), &f->vertex(1)->point(), &f->vertex(2)->point()};
-    const std::uint32_t i0 = infoOf(f->vertex(0)->info()) & ~kCopyBit;
-    const std::uint32_t i1 = infoOf(f->vertex(1)->info()) & ~kCopyBit;
-    const std::uint32_t i2 = infoOf(f->vertex(2)->info()) & ~kCopyBit;
-    ++out.kept;
-    if (w.full_circle && !seamKeeps(w, p, i0, i1, i2)) return;
-    out.triangles.push_back({i0, i2, i1});  // clockwise from the sensor, as in triangulateOnePart
-  };
-  const auto own = [&](const Point2& q) { return q.y() >= own_lo && q.y() < own_hi; };
-  // Sorts a finite face into kept (owned and certified by the boxes),
-  // doubtful (to test against the grid's sites) or neither (another part's);
-  // infinite faces at this part's sites are doubtful: outside their hull
-  // edge, the whole scan may have triangles this part does not.
-  std::vector<Delaunay::Face_handle> doubtful;
-  const auto examine = [&](Delaunay::Face_handle f) {
-    if (dt.is_infinite(f)) {
-      const int i = f->index(dt.infinite_vertex());
-      if (own(f->vertex(Delaunay::ccw(i))->point()) || own(f->vertex(Delaunay::cw(i))->point())) {
-        doubtful.push_back(f);
-      }
-      return true;
-    }
-    const Point2& p0 = f->vertex(0)->point();
-    const Point2& p1 = f->vertex(1)->point();
-    const Point2& p2 = f->vertex(2)->point();
-    if (CGAL::squared_distance(p0, p1) < short_edge2 || CGAL::squared_distance(p1, p2) < short_edge2 ||
-        CGAL::squared_distance(p2, p0) < short_edge2) {
-      return false;
-    }
-    if (!own(p0) && !own(p1) && !own(p2)) return true;
-    bool certified = diskInStrip(p0, p1, p2, lo, hi);
-    if (!certified) {
-      const Circumdisk disk(p0, p1, p2);
-      certified = disk.misses(others[0]) && disk.misses(others[1]);
-    }
-    if (certified) {
-      const double min_y = std::min({p0.y(), p1.y(), p2.y()});
-      if (min_y >= own_lo && min_y < own_hi) keep(f);
-    } else {
-      doubtful.push_back(f);  // a big disk, or one near the band's edge
-    }
-    return true;
-  };
-  out.triangles.reserve(2 * dt.number_of_vertices() / (plan.cut.size() - 1) + 16);
-  for (auto f = dt.all_faces_begin(); f != dt.all_faces_end(); ++f) {
-    if (!examine(f)) {
-      out.outcome = Outcome::kDuplicates;
-      return;
-    }
-  }
-  // The doubtful faces (few) are tested against the other parts' sites
-  // near them. The sites found in one are inserted: they are in no kept
-  // face's disk, so every kept face stays; the faces they make are all at
-  // them, and are examined in turn.
-  std::vector<std::uint32_t> conflicts;
-  std::vector<Delaunay::Vertex_handle> inserted;
-  std::vector<Delaunay::Face_handle> fresh;
-  const std::size_t max_extra = dt.number_of_vertices() / 16 + 64;
-  std::size_t extra = 0;
-  for (int round = 0; !doubtful.empty(); ++round) {
-    const SiteGrid& grid = grid_of();
-    conflicts.clear();
-    for (const Delaunay::Face_handle f : doubtful) {
-      const std::size_t before = conflicts.size();
-      if (dt.is_infinite(f)) {
-        // A triangle of this part's that the edge hides has its lowest
-        // vertex at one of the edge's own ends, so it lies above that.
-        const int i = f->index(dt.infinite_vertex());
-        const Point2& u = f->vertex(Delaunay::ccw(i))->point();
-        const Point2& v = f->vertex(Delaunay::cw(i))->point();
-        const double y_min = own(u) && own(v) ? std::min(u.y(), v.y()) : own(u) ? u.y() : v.y();
-        // Most hull edges face away from every other site: first the boxes.
-        const auto inside = [&](Box b) {
-          b.y0 = std::max(b.y0, y_min);
-          return b.empty() || b.y0 > b.y1 || boxInside(u, v, b);
-        };
-        if (inside(others[0]) && inside(others[1])) continue;
-        grid.hullConflicts(u, v, lo, hi, y_min, conflicts);
-        continue;
-      }
-      const Point2& p0 = f->vertex(0)->point();
-      const Point2& p1 = f->vertex(1)->point();
-      const Point2& p2 = f->vertex(2)->point();
-      grid.conflicts(dt, p0, p1, p2, lo, hi, conflicts);
-      const double min_y = std::min({p0.y(), p1.y(), p2.y()});
-      if (conflicts.size() == before && min_y >= own_lo && min_y < own_hi) keep(f);
-    }
-    doubtful.clear();
-    if (conflicts.empty()) break;
-    std::sort(conflicts.begin(), conflicts.end());
-    conflicts.erase(std::unique(conflicts.begin(), conflicts.end()), conflicts.end());
-    extra += conflicts.size();
-    if (round == kMaxRounds || extra > max_extra) {
-      out.outcome = Outcome::kFallback;
-      return;
-    }
-    const std::size_t expected = dt.number_of_vertices() + conflicts.size();
-    inserted.clear();
-    Delaunay::Face_handle hint;
-    for (const std::uint32_t i : conflicts) {
-      inserted.push_back(dt.insert(sites[i], hint));
-      inserted.back()->info() = i;
-      hint = inserted.back()->face();
-    }
-    if (dt.number_of_vertices() != expected) {
-      out.outcome = Outcome::kDuplicates;
-      return;
-    }
-    fresh.clear();
-    for (const Delaunay::Vertex_handle v : inserted) {
-      Delaunay::Face_circulator f = dt.incident_faces(v), done = f;
-      do {
-        fresh.push_back(f);
-      } while (++f != done);
-    }
-    std::sort(fresh.begin(), fresh.end());
-    fresh.erase(std::unique(fresh.begin(), fresh.end()), fresh.end());
-    for (const Delaunay::Face_handle f : fresh) {
-      if (!examine(f)) {
-        out.outcome = Outcome::kDuplicates;
-        return;
-      }
-    }
-  }
-  Delaunay::Vertex_circulator v = dt.incident_vertices(dt.infinite_vertex()), done = v;
-  do {
-    out.hull.push_back(v->info());
-  } while (++v != done);
-}
-
-// The number of `points` on the boundary of their convex hull, collinear
-// ones included (Andrew's monotone chain popping right turns only), with
-// exact orientation tests. The points are distinct and not all collinear.
-std::size_t hullBoundaryCount(std::vector<Point2> points) {
-  std::sort(points.begin(), points.end());
-  points.erase(std::unique(points.begin(), points.end()), points.end());
-  const auto chain = [](auto first, auto last) {
-    std::vector<Point2> c;
-    for (; first != last; ++first) {
-      while (c.size() >= 2 && CGAL::orientation(c[c.size() - 2], c.back(), *first) == CGAL::RIGHT_TURN) c.pop_back();
-      c.push_back(*first);
-    }
-    return c.size();
-  };
-  return chain(points.begin(), points.end()) + chain(points.rbegin(), points.rend()) - 2;
-}
-
-// The triangulation in parts on up to `threads` threads; kFallback when the
-// parts cannot show they hold all of it (see above). `parts` is K.
-Outcome triangulateInParts(const std::vector<Point2>& sites, const std::vector<std::uint32_t>& copy_of,
-                           std::size_t n, const SeamWindow& w, double short_edge_rad, std::size_t parts,
-                           unsigned threads, std::vector<std::vector<Triangle>>& pieces) {
-  PartPlan plan;
-  if (!planParts(sites, parts, plan)) return Outcome::kFallback;
-  const double short_edge2 = short_edge_rad * short_edge_rad;
-  std::vector<PartResult> results(parts);
-  std::once_flag grid_once;
-  std::unique_ptr<SiteGrid> grid;
-  const auto grid_of = [&]() -> const SiteGrid& {
-    std::call_once(grid_once, [&] { grid = std::make_unique<SiteGrid>(sites); });
-    return *grid;
-  };
-  forEachIndex(parts, threads, [&](std::size_t k) {
-    triangulatePart(sites, copy_of, n, w, short_edge2, plan, k, grid_of, results[k]);
-  });
-#if defined(__GLIBC__)
-  // The workers' triangulations were freed into their own malloc arenas,
-  // where the rest of the pipeline (on this thread) cannot reuse them: give
-  // them back.
-  if (threads > 1) malloc_trim(0);
-#endif
-
-  for (const auto& r : results) {
-    if (r.outcome == Outcome::kDuplicates) return Outcome::kDuplicates;
-  }
-  std::size_t kept = 0;
-  std::vector<Point2> hull;
-  for (const auto& r : results) {
-    if (r.outcome != Outcome::kDone) return Outcome::kFallback;
-    kept += r.kept;
-    for (const std::uint32_t s : r.hull) hull.push_back(sites[s]);
-  }
-  if (kept != 2 * sites.size() - 2 - hullBoundaryCount(std::move(hull))) return Outcome::kFallback;
-  pieces.clear();
-  for (auto& r : results) pieces.push_back(std::move(r.triangles));
-  return Outcome::kDone;
-}
-
-// Delaunay-triangulates the points in angular space into `pieces` (one per
-// part, triangles as indices into pts, CCW as seen from the sensor; their
-// order is set by sortCanonically), in parts on up to
-// `threads` threads when the scan is large enough; `parts` tells how many
-// made the result (1 if the parts fell back). kDuplicates: two points
-// coincide, or lie closer than short_edge_rad (0: not checked); the caller
-// merges them and calls again. May throw what CGAL throws.
-Outcome triangulateAngular(const AngularPoints& pts, bool full_circle, double short_edge_rad, unsigned threads,
-                           std::size_t force_parts, std::vector<std::vector<Triangle>>& pieces, std::size_t& parts) {
-  const std::size_t n = pts.size();
-  const SeamWindow w = seamWindow(full_circle);
-  std::vector<Point2> sites;
-  std::vector<std::uint32_t> copy_of;
-  makeSites(pts, w, sites, copy_of);
-  // One thread gains nothing from parts (the result is the same).
-  parts = force_parts > 0 ? force_parts : threads > 1 ? partCount(sites.size()) : 1;
-  if (parts > 1) {
-    const Outcome o = triangulateInParts(sites, copy_of, n, w, short_edge_rad, parts, threads, pieces);
-    if (o != Outcome::kFallback) return o;
-    parts = 1;
-  }
-  pieces.resize(1);
-  return triangulateOnePart(sites, copy_of, n, w, short_edge_rad, pieces[0]);
-}
-
-// The vertices (vertices_s[k] = points_s[source[k]]) and their squared
-// norms in double, in chunks on up to `threads` threads. The norms are
-// computed once per vertex rather than once per corner (the same operations
-// on the same values, so the same bits). `norm2` brings a buffer to reuse:
-// one already in memory spares the page faults of a fresh one.
-void gatherVertices(const std::vector<Eigen::Vector3f>& points_s, const std::vector<std::uint32_t>& source,
-                    unsigned threads, std::vector<Eigen::Vector3f>& vertices_s, std::vector<double>& norm2) {
-  const std::size_t n = source.size();
-  vertices_s.resize(n);
-  norm2.resize(n);
-  const std::size_t ranges = std::min<std::size_t>(threads, n / 65536 + 1);
-  forEachIndex(ranges, threads, [&](std::size_t r) {
-    for (std::size_t k = n * r / ranges, end = n * (r + 1) / ranges; k < end; ++k) {
-      const Eigen::Vector3f& p = points_s[source[k]];
-      vertices_s[k] = p;
-      // As the test computed it per corner: a Vector3d, then its norm.
-      const Eigen::Vector3d d = p.cast<double>();
-      norm2[k] = d.squaredNorm();
-    }
-  });
-}
-
-// A straight line of (azimuth, elevation) is not a great circle, so a
-// triangle that is nearly flat in angular space (the slivers the convex hull
-// lays along a raster's border rows) can face the other way on the view
-// sphere. It covers no solid angle and cannot be wound as mesh.hpp promises:
-// leave it out. det[a, b, c] < 0 is that promise. Runs after
-// sortCanonically, so the vertices are read in order.
-void dropFlatTriangles(const std::vector<Eigen::Vector3f>& vertices_s, const std::vector<double>& norm2,
-                       std::vector<Triangle>& triangles) {
-  std::size_t kept = 0;
-  for (const Triangle& t : triangles) {
-    const Eigen::Vector3d a = vertices_s[t[0]].cast<double>();
-    const Eigen::Vector3d b = vertices_s[t[1]].cast<double>();
-    const Eigen::Vector3d c = vertices_s[t[2]].cast<double>();
-    const double det = a.dot(b.cross(c));
-    const double scale = std::sqrt(norm2[t[0]] * norm2[t[1]] * norm2[t[2]]);
-    if (det < -kMinSolidAngle * scale) triangles[kept++] = t;
-  }
-  triangles.resize(kept);
-}
-
-// Points [begin, end) of the cloud that are usable, appended in angular
-// space; the dropped ones counted in `report`.
-void cropPoints(const PointCloud& cloud, const CropParams& params, std::size_t begin, std::size_t end,
-                AngularPoints& pts, TriangulationReport& report) {
-  pts.source.reserve(end - begin);
-  pts.azimuth_rad.reserve(end - begin);
-  pts.elevation_rad.reserve(end - begin);
-  for (std::size_t i = begin; i < end; ++i) {
-    const Eigen::Vector3f& p = cloud.points_s[i];
-    if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z())) {
-      ++report.dropped_non_finite;
-      continue;
-    }
-    const double x = p.x(), y = p.y(), z = p.z();
-    const double horizontal = std::sqrt(x * x + y * y);
-    const double range = std::sqrt(x * x + y * y + z * z);
-    if (range < kZeroRangeM) {
-      ++report.dropped_zero_range;
-      continue;
-    }
-    if (range > params.max_range_m) {
-      ++report.dropped_beyond_range;
-      continue;
-    }
-    pts.source.push_back(static_cast<std::uint32_t>(i));
-    pts.azimuth_rad.push_back(std::atan2(y, x));
-    pts.elevation_rad.push_back(std::atan2(z, horizontal));
-  }
-}
-
-// dropFlatTriangles on several threads: ranges of triangles tested apart,
-// the kept ones written out in order.
-void dropFlatTrianglesParallel(const std::vector<Eigen::Vector3f>& vertices_s, const std::vector<double>& norm2,
-                               std::vector<Triangle>& triangles, unsigned threads) {
-  const std::size_t ranges = std::min<std::size_t>(threads, triangles.size() / 16384 + 1);
-  std::vector<std::vector<Triangle>> kept(ranges);
-  forEachIndex(ranges, threads, [&](std::size_t r) {
-    const auto first = triangles.begin() + static_cast<std::ptrdiff_t>(triangles.size() * r / ranges);
-    const auto last = triangles.begin() + static_cast<std::ptrdiff_t>(triangles.size() * (r + 1) / ranges);
-    kept[r].assign(first, last);
-    dropFlatTriangles(vertices_s, norm2, kept[r]);
-  });
-  std::size_t out = 0;
-  for (const auto& k : kept) {
-    std::copy(k.begin(), k.end(), triangles.begin() + static_cast<std::ptrdiff_t>(out));
-    out += k.size();
-  }
-  triangles.resize(out);
-}
-
-std::string cropSummary(const TriangulationReport& r, double max_range_m) {
-  char buf[256];
-  std::snprintf(buf, sizeof(buf),
-                "%zu of %zu input points usable (%zu non-finite, %zu at zero range, %zu beyond %g m, "
-                "%zu merged as duplicates)",
-                r.input_points - r.dropped_non_finite - r.dropped_zero_range - r.dropped_beyond_range -
-                    r.merged_duplicates,
-                r.input_points, r.dropped_non_finite, r.dropped_zero_range, r.dropped_beyond_range, max_range_m,
-                r.merged_duplicates);
-  return buf;
+  std::vector<double>().swap(norm2);
+  out.mesh.triangles = std::move(triangles);
+  out.source_index = std::move(pts.source);
+  dropUnusedVertices(out);
 }
 
 }  // namespace
 
 Status validateCropParams(const CropParams& params, const std::string& where) {
-  if (!std::isfinite(params.max_range_m) || params.max_range_m <= kZeroRangeM || params.max_range_m > 1e6) {
+  if (!std::isfinite(params.max_range_m) || params.max_range_m <= detail::kZeroRangeM ||
+      params.max_range_m > 1e6) {
     return Error::invalid(where + ".max_range_m", "must be within (0.001, 1e6] m");
   }
-  if (!std::isfinite(params.duplicate_angle_rad) || params.duplicate_angle_rad < kMinDuplicateAngleRad ||
+  if (!std::isfinite(params.duplicate_angle_rad) ||
+      params.duplicate_angle_rad < kMinDuplicateAngleRad ||
       params.duplicate_angle_rad > kMaxDuplicateAngleRad) {
     return Error::invalid(where + ".duplicate_angle_rad", "must be within [1e-8, 0.01] rad");
   }
   return {};
 }
 
-Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams& params, unsigned threads) {
+Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams& params,
+                                      unsigned threads) {
   return detail::triangulateScanInParts(cloud, params, threads, 0);
 }
 
 namespace detail {
 
-Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const CropParams& params, unsigned threads,
-                                             std::size_t force_parts, std::size_t* parts_used) {
-  TA_RETURN_IF_ERROR(validateCropParams(params));
-  if (threads < 1 || threads > 256) return Error::invalid("threads", "must be within [1, 256]");
-  if (force_parts > 64) return Error::invalid("parts", "must be within [0, 64]");
-  if (cloud.size() >= kCopyBit) {
-    return Error::tooLarge("crop", "more than 2^31 - 1 points (" + std::to_string(cloud.size()) + ")");
-  }
+Result<Triangulation> triangulateScanInParts(const PointCloud& cloud, const CropParams& params,
+                                             unsigned threads, std::size_t force_parts,
+                                             std::size_t* parts_used) {
+  TA_RETURN_IF_ERROR(validateArguments(cloud, params, threads, force_parts));
   Triangulation out;
   TriangulationReport& report = out.report;
   report.input_points = cloud.size();
 
-  AngularPoints pts;
-  {
-    // In chunks on the threads for a large scan, concatenated in order: the
-    // same points as one pass.
-    const std::size_t chunks = threads > 1 ? std::min<std::size_t>(threads, cloud.size() / kMinCropChunk) : 1;
-    if (chunks <= 1) {
-      cropPoints(cloud, params, 0, cloud.size(), pts, report);
-    } else {
-      std::vector<AngularPoints> part(chunks);
-      std::vector<TriangulationReport> counts(chunks);
-      forEachIndex(chunks, threads, [&](std::size_t c) {
-        cropPoints(cloud, params, cloud.size() * c / chunks, cloud.size() * (c + 1) / chunks, part[c], counts[c]);
-      });
-      std::size_t total = 0;
-      for (std::size_t c = 0; c < chunks; ++c) {
-        total += part[c].size();
-        report.dropped_non_finite += counts[c].dropped_non_finite;
-        report.dropped_zero_range += counts[c].dropped_zero_range;
-        report.dropped_beyond_range += counts[c].dropped_beyond_range;
-      }
-      pts.source.reserve(total);
-      pts.azimuth_rad.reserve(total);
-      pts.elevation_rad.reserve(total);
-      for (auto& c : part) {
-        pts.source.insert(pts.source.end(), c.source.begin(), c.source.end());
-        pts.azimuth_rad.insert(pts.azimuth_rad.end(), c.azimuth_rad.begin(), c.azimuth_rad.end());
-        pts.elevation_rad.insert(pts.elevation_rad.end(), c.elevation_rad.begin(), c.elevation_rad.end());
-        c = {};
-      }
-    }
-  }
-  const auto tooFew = [&]() {
-    return Error::invalid("crop", "fewer than 3 usable points: " + cropSummary(report, params.max_range_m));
-  };
-  const auto collinear = [&]() {
-    return Error::invalid("triangulate", "all " + std::to_string(pts.size()) +
-                                             " usable points are collinear in angular space (azimuth, "
-                                             "elevation): there is no surface to triangulate");
-  };
-  if (pts.size() < 3) return tooFew();
-
-  const Gap gap = largestAzimuthGap(pts.azimuth_rad);
-  report.full_circle = gap.width_rad < kFullCircleGapRad;
-  if (!report.full_circle && !gap.straddles_seam) {
-    // Put the largest gap on the seam, so a scan that looks backwards (its
-    // azimuths straddling +-pi) is not cut in two. A full circle has its
-    // seam handled wherever it lies.
-    const double shift = gap.center_rad - kPi;
-    for (double& a : pts.azimuth_rad) {
-      a -= shift;
-      if (a >= kPi) a -= 2 * kPi;
-      if (a < -kPi) a += 2 * kPi;
-    }
-  } else {
-    for (double& a : pts.azimuth_rad) {
-      if (a >= kPi) a -= 2 * kPi;  // atan2 gives +pi; the seam convention is [-pi, pi)
-    }
-  }
+  AngularPoints pts = cropScan(cloud, params, threads, report);
+  if (pts.size() < 3) return tooFewPoints(report, params);
+  report.full_circle = placeSeam(pts.azimuth_rad);
 
   // Points spread less than the duplicate tolerance across a line are a
   // line: what they enclose is rounding, not a surface.
-  const double collinear_tol = params.duplicate_angle_rad;
-  if (nearlyCollinear(pts, collinear_tol)) {
+  if (nearlyCollinear(pts, params.duplicate_angle_rad)) {
     report.merged_duplicates += mergeDuplicates(pts, params.duplicate_angle_rad);
-    if (pts.size() < 3) return tooFew();
-    return collinear();
+    if (pts.size() < 3) return tooFewPoints(report, params);
+    return collinearPoints(pts.size());
   }
 
   std::size_t usable = pts.size();
-  std::size_t parts = 1;
+  AngularTriangles angular;
   try {
-    std::vector<Triangle> triangles;
-    // Most scans hold no duplicates: look for them in the triangulation, and
-    // only when it shows some, merge (a sort) and triangulate again. The
-    // margin covers the azimuth rounding, so no pair is missed.
-    const double short_edge_rad = params.duplicate_angle_rad + 4 * kAzimuthQuantum;
-    std::vector<std::vector<Triangle>> pieces;
-    Outcome outcome = triangulateAngular(pts, report.full_circle, short_edge_rad, threads, force_parts, pieces, parts);
-    if (outcome == Outcome::kDuplicates) {
-      report.merged_duplicates += mergeDuplicates(pts, params.duplicate_angle_rad);
-      if (pts.size() < 3) return tooFew();
-      if (nearlyCollinear(pts, collinear_tol)) return collinear();
-      // Merged points lie at least the tolerance apart (a pair right at it
-      // would trip the short-edge test), so only coincidence is checked.
-      outcome = triangulateAngular(pts, report.full_circle, 0.0, threads, force_parts, pieces, parts);
-      usable = pts.size();
-      if (outcome == Outcome::kDuplicates) {
-        return Error::internal("triangulate", "coincident points survived duplicate merging");
-      }
-    }
-    if (outcome == Outcome::kCollinear) return collinear();
-
-    // The azimuths are not read after the triangulation: their buffer takes
-    // the squared norms.
-    std::vector<double> norm2 = std::move(pts.azimuth_rad);
-    if (threads == 1 && pieces.size() == 1) {
-      triangles = std::move(pieces[0]);
-      sortCanonically(triangles, pts.size());
-      gatherVertices(cloud.points_s, pts.source, threads, out.mesh.vertices_s, norm2);
-      dropFlatTriangles(out.mesh.vertices_s, norm2, triangles);
-    } else {
-      sortCanonicallyParallel(pieces, pts.size(), threads, triangles);
-      gatherVertices(cloud.points_s, pts.source, threads, out.mesh.vertices_s, norm2);
-      dropFlatTrianglesParallel(out.mesh.vertices_s, norm2, triangles, threads);
-    }
-    std::vector<double>().swap(norm2);
-    out.mesh.triangles = std::move(triangles);
-    out.source_index = std::move(pts.source);
-    {
-      // A point can lose all its triangles (a flat sliver, or near the seam
-      // of a 360 deg scan, see kSeamBandRad); such points are not vertices.
-      std::vector<char> used(out.mesh.vertices_s.size(), 0);
-      for (const auto& t : out.mesh.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
-      if (std::find(used.begin(), used.end(), 0) != used.end()) {
-        const std::vector<std::uint32_t> old = compactVertices(out.mesh);
-        std::vector<std::uint32_t> source(old.size());
-        for (std::size_t k = 0; k < old.size(); ++k) source[k] = out.source_index[old[k]];
-        out.source_index = std::move(source);
-      }
-    }
+    // The margin covers the azimuth rounding, so no duplicate pair is missed.
+    const AngularOptions options{
+        report.full_circle, params.duplicate_angle_rad + 4 * kAzimuthQuantum, threads, force_parts};
+    TA_RETURN_IF_ERROR(triangulateMergingDuplicates(pts, params, options, report, angular));
+    usable = pts.size();
+    finishMesh(cloud, threads, pts, angular.pieces, out);
   } catch (const std::bad_alloc&) {
-    return Error::tooLarge("triangulate", "out of memory for " + std::to_string(pts.size()) + " points");
+    return Error::tooLarge("triangulate",
+                           "out of memory for " + std::to_string(pts.size()) + " points");
   } catch (const std::exception& e) {
     return Error::internal("triangulate", std::string("CGAL failed: ") + e.what());
   }
   report.vertices = out.mesh.vertices_s.size();
   report.triangles = out.mesh.triangles.size();
-  if (parts_used) *parts_used = parts;
+  if (parts_used) *parts_used = angular.parts;
   if (report.triangles == 0) {
     return Error::invalid("triangulate",
-                          "no triangle faces the sensor: the directions of the " + std::to_string(usable) +
-                              " usable points lie in one plane through it (a great circle), or are too sparse");
+                          "no triangle faces the sensor: the directions of the " +
+                              std::to_string(usable) +
+                              " usable points lie in one plane through it (a great circle), or "
+                              "are too sparse");
   }
   return out;
 }
