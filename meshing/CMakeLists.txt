@@ -27,6 +27,9 @@ add_library(ta_meshing STATIC
   src/triangulate_seam.cpp
   src/triangulate_duplicates.cpp
   src/triangulate_delaunay.cpp
+  src/triangulate_order.cpp
+  src/triangulate_parts.cpp
+  src/triangulate_certify.cpp
   src/triangulate_canonical.cpp
   src/triangulate_flat.cpp
   src/shadow.cpp

@@ -80,7 +80,8 @@ Status triangulateMergingDuplicates(detail::AngularPoints& pts, const CropParams
 }
 
 // A point can lose all its triangles (a flat sliver, or near the seam of a
-// 360 deg scan, see kSeamBandRad); such points are not vertices.
+// 360 deg scan, see kSeamBandRad in triangulate_seam.cpp); such points are
+// not vertices.
 void dropUnusedVertices(Triangulation& out) {
   std::vector<char> used(out.mesh.vertices_s.size(), 0);
   for (const auto& t : out.mesh.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;

@@ -1,12 +1,14 @@
 // The azimuth seam (+-pi): where a scan is cut open, and for a 360 deg scan,
 // which has nowhere to cut, how the triangles across it are made.
 
+#include "triangulate_seam.hpp"
+
 #include <algorithm>
+#include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <vector>
-
-#include "triangulate_steps.hpp"
 
 namespace ta::detail {
 namespace {
@@ -15,6 +17,15 @@ constexpr double kFullCircleGapRad = 30.0 * kPi / 180.0;
 // Azimuth bins for the largest-gap search; with a min and max per bin the
 // search is exact, the bins only make it linear time.
 constexpr int kGapBins = 720;
+
+// Width of the azimuth band copied across the seam of a 360 deg scan. A
+// triangle near the seam is kept only if its circumdisk lies inside the
+// copied range, so triangles with circumradius below half of this always
+// survive; larger ones there (sky, big shadows) are ones the shadow filter
+// removes anyway.
+constexpr double kSeamBandRad = 10.0 * kPi / 180.0;
+// Slack on the circumdisk test, far above its rounding error.
+constexpr double kSeamDiskSlackRad = 1e-6;
 
 // The largest azimuth gap of a scan.
 struct Gap {
@@ -48,6 +59,16 @@ Gap largestAzimuthGap(const std::vector<double>& azimuth_rad) {
   return best;
 }
 
+// std::round for |v| < 2^62, inline (the libm call costs several times
+// this): the truncation and the fraction are exact, and the sign is v's, as
+// round's is (-0.3 gives -0).
+inline double roundHalfAway(double v) {
+  const double t = static_cast<double>(static_cast<std::int64_t>(v));
+  const double frac = v - t;
+  const double r = frac >= 0.5 ? t + 1 : frac <= -0.5 ? t - 1 : t;
+  return std::copysign(r, v);
+}
+
 }  // namespace
 
 bool placeSeam(std::vector<double>& azimuth_rad) {
@@ -69,6 +90,50 @@ bool placeSeam(std::vector<double>& azimuth_rad) {
     }
   }
   return full_circle;
+}
+
+SeamWindow seamWindow(bool full_circle) {
+  SeamWindow w;
+  w.full_circle = full_circle;
+  const double period = std::round(2 * kPi / kAzimuthQuantum) * kAzimuthQuantum;
+  w.half = 0.5 * period;
+  w.seam_lo = -w.half + kSeamBandRad;
+  w.seam_hi = w.half - kSeamBandRad;
+  w.disk_lo = -w.half - kSeamBandRad + kSeamDiskSlackRad;
+  w.disk_hi = w.half + kSeamBandRad - kSeamDiskSlackRad;
+  return w;
+}
+
+SiteSet makeSites(const AngularPoints& pts, const SeamWindow& w) {
+  const std::size_t n = pts.size();
+  const double period = 2 * w.half;
+  SiteSet out;
+  out.n = n;
+  std::vector<Point2>& sites = out.sites;
+  std::vector<std::uint32_t>& copy_of = out.copy_of;
+  sites.reserve(w.full_circle ? n + n / 8 + 16 : n);
+  for (std::size_t k = 0; k < n; ++k) {
+    double az = roundHalfAway(pts.azimuth_rad[k] / kAzimuthQuantum) * kAzimuthQuantum;
+    if (az >= w.half) az -= period;  // exact on the grid
+    if (az < -w.half) az += period;
+    sites.emplace_back(az, pts.elevation_rad[k]);
+  }
+  if (w.full_circle) {
+    // Copy the points near the seam to the far side, so the triangles that
+    // cross +-pi are built like any other.
+    for (std::size_t k = 0; k < n; ++k) {
+      const double az = sites[k].x(), el = sites[k].y();
+      if (az < -w.half + kSeamBandRad) {
+        sites.emplace_back(az + period, el);
+        copy_of.push_back(static_cast<std::uint32_t>(k));
+      }
+      if (az >= w.half - kSeamBandRad) {
+        sites.emplace_back(az - period, el);
+        copy_of.push_back(static_cast<std::uint32_t>(k));
+      }
+    }
+  }
+  return out;
 }
 
 }  // namespace ta::detail
