@@ -156,6 +156,7 @@ class SiteGrid {
   template <class Skip, class Visit>
   void forCells(const Skip& skip, const Visit& visit) const;
 
+  // The cell p lies in (clamped to the grid).
   std::uint32_t cellOf(const Point2& p) const;
 
   const std::vector<Point2>& sites_;

@@ -84,6 +84,8 @@ constexpr int kMaxRounds = 4;
 // Band on each side of a part's own range, as a share of all sites.
 constexpr double kBandShare = 0.03;
 
+// Where the parts are cut (planParts): c_0 .. c_K, and the range H_k of the
+// sites part k holds, [lo[k], hi[k]].
 struct PartPlan {
   std::vector<double> cut;     // K + 1 values, -inf and +inf at the ends
   std::vector<double> lo, hi;  // the y range of sites each part holds
@@ -137,6 +139,7 @@ class LazySiteGrid {
  public:
   explicit LazySiteGrid(const std::vector<Point2>& sites) : sites_(sites) {}
 
+  // The grid, built on the first call (by one thread; the others wait).
   const SiteGrid& get() {
     std::call_once(once_, [&] { grid_ = std::make_unique<SiteGrid>(sites_); });
     return *grid_;
