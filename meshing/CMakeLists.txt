@@ -27,6 +27,15 @@ target_link_libraries(ta_core PUBLIC Eigen3::Eigen PRIVATE ta_warnings ta_saniti
 
 add_library(ta_meshing STATIC
   pipeline/src/triangulate.cpp
+  pipeline/src/triangulate_crop.cpp
+  pipeline/src/triangulate_seam.cpp
+  pipeline/src/triangulate_duplicates.cpp
+  pipeline/src/triangulate_delaunay.cpp
+  pipeline/src/triangulate_order.cpp
+  pipeline/src/triangulate_parts.cpp
+  pipeline/src/triangulate_certify.cpp
+  pipeline/src/triangulate_canonical.cpp
+  pipeline/src/triangulate_flat.cpp
   pipeline/src/shadow.cpp
   pipeline/src/decimate.cpp
   pipeline/src/decimate_fans.cpp
