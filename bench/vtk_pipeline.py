@@ -2,7 +2,7 @@
 """The source work's pipeline as VTK does it, for mesh_bench's side-by-side.
 
 Per scan: crop as ours does, vtkDelaunay2D in (azimuth, elevation), the same
-three shadow filters as meshing/src/shadow.cpp (numpy, same definitions and
+three shadow filters as meshing/pipeline/src/shadow.cpp (numpy, same definitions and
 thresholds, passed on the command line), then vtkDecimatePro with an absolute
 error. Reads and writes the raw files mesh_bench uses:
   uint32 vertex count, uint32 triangle count, float32 xyz..., uint32 abc...
@@ -42,7 +42,7 @@ def angular(p):
 
 
 def shadow_keep(p, tri, max_range_jump, max_incidence_deg, max_edge_factor):
-    """Mask of triangles the three filters keep, as meshing/src/shadow.cpp
+    """Mask of triangles the three filters keep, as meshing/pipeline/src/shadow.cpp
     computes them: angles from chords between unit directions."""
     r = np.linalg.norm(p, axis=1)
     d = p / np.where(r > 0, r, 1.0)[:, None]

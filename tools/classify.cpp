@@ -3,7 +3,7 @@
 //       meshes labelled simulator campaigns (each scan's sidecar carries its
 //       class; classes.asc, from `atlas simulate --dem`, the class of each
 //       ground cell), fits the per-scan and per-cell classifiers
-//       (ta/meshing/classify.hpp), writes the model and/or stores it in the
+//       (ta/terrain/classify.hpp), writes the model and/or stores it in the
 //       atlas as the new active version and re-labels every submap;
 //   atlas classify --db ATLAS
 //       re-labels every submap with the active model from its current

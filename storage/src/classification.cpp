@@ -80,7 +80,7 @@ Status installDefaultModel(Database& db) {
   TA_ASSIGN_OR_RETURN(Query st, db.prepare("INSERT INTO class_models (version, params, created_at_ms, active, note) "
                                            "VALUES (1, ?, ?, 1, ?)"));
   st->bind(1, terrain::defaultTerrainModelJson()).bind(2, nowMs());
-  st->bind(3, std::string_view("the default model shipped with terrain-atlas (meshing/models/default_model.json)"));
+  st->bind(3, std::string_view("the default model shipped with terrain-atlas (meshing/terrain/models/default_model.json)"));
   TA_RETURN_IF_ERROR(st->run());
   return tx.commit();
 }

@@ -31,7 +31,7 @@ constexpr double kFloatOverflow = 0x1.ffffffp127;
 
 // ---- text helpers --------------------------------------------------------
 // The line cursor, tokenizer, quoting and shortest number text are meshing's
-// (ta/meshing/text_scan.hpp), shared with its point readers.
+// (ta/formats/text_scan.hpp), shared with its point readers.
 
 using formats::text::appendShortest;
 using formats::text::LineCursor;

@@ -1,4 +1,4 @@
-// The exact measurement's parts (meshing/src): the triangle tree's nearest
+// The exact measurement's parts (meshing/pipeline/src): the triangle tree's nearest
 // search and measureMaxErrorFrom, each against a brute force over every
 // triangle with the same CGAL distance, so the values must be equal, not
 // close: the tree's shape and the order of the points only save work.

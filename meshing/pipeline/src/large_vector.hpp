@@ -1,4 +1,4 @@
-// Internal to meshing/src: a std::vector allocator for big arrays.
+// Internal to the pipeline (meshing/pipeline/src): a std::vector allocator for big arrays.
 #pragma once
 
 #include <cstddef>

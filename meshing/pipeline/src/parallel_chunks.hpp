@@ -1,4 +1,4 @@
-// Internal to meshing/src: fixed chunks of a range, run on a few threads.
+// Internal to the pipeline (meshing/pipeline/src): fixed chunks of a range, run on a few threads.
 #pragma once
 
 #include <algorithm>

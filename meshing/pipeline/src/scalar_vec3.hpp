@@ -1,4 +1,4 @@
-// Internal to meshing/src: a plain 3-vector of doubles for the per-triangle
+// Internal to the pipeline (meshing/pipeline/src): a plain 3-vector of doubles for the per-triangle
 // loops of the shadow filter and the statistics.
 //
 // Each operation is written in the order Eigen 3.4 evaluates the same

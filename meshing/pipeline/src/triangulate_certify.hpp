@@ -1,5 +1,5 @@
 #pragma once
-// Private to meshing/src: what proves that a face of one part's
+// Private to the pipeline (meshing/pipeline/src): what proves that a face of one part's
 // triangulation is a face of the whole scan's (triangulate_parts.cpp): no
 // site outside the part lies in its circumdisk, or outside its hull edge.
 // The disk tests are proven despite rounding; the few they cannot decide go

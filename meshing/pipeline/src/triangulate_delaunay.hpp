@@ -1,5 +1,5 @@
 #pragma once
-// Private to meshing/src: CGAL's Delaunay triangulation of the sites in
+// Private to the pipeline (meshing/pipeline/src): CGAL's Delaunay triangulation of the sites in
 // angular space, the vocabulary the files behind triangulateAngular share
 // (triangulate_delaunay.cpp, _order, _seam, _parts, _certify). CGAL stays
 // behind this header: triangulate_steps.hpp, which the pipeline sees, has

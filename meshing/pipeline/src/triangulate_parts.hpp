@@ -1,5 +1,5 @@
 #pragma once
-// Private to meshing/src: the triangulation in elevation parts, on several
+// Private to the pipeline (meshing/pipeline/src): the triangulation in elevation parts, on several
 // threads, with the same triangles as in one part (triangulate_parts.cpp
 // has the proof).
 

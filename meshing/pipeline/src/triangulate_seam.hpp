@@ -1,5 +1,5 @@
 #pragma once
-// Private to meshing/src: the seam of a 360 deg scan, which has no gap to cut
+// Private to the pipeline (meshing/pipeline/src): the seam of a 360 deg scan, which has no gap to cut
 // it open at. Its points near +-pi are copied to the far side, so the
 // triangles across the seam are made like any other, and of the copies'
 // triangles the window keeps each once (triangulate_seam.cpp).

@@ -1,5 +1,5 @@
 #pragma once
-// Private to meshing/src: the steps triangulateScan (triangulate.cpp) runs in
+// Private to the pipeline (meshing/pipeline/src): the steps triangulateScan (triangulate.cpp) runs in
 // order, and the vocabulary they pass along. Crop the cloud into angular
 // points (triangulate_crop.cpp), put the seam where the scan has its gap
 // (triangulate_seam.cpp), merge duplicates (triangulate_duplicates.cpp),

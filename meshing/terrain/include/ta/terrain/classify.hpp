@@ -166,7 +166,7 @@ std::string writeTerrainModel(const TerrainModel& model);
 // name the field ("model.scan.weights").
 Result<TerrainModel> parseTerrainModel(std::string_view json);
 
-// The default model shipped with the program (meshing/models/default_model.json,
+// The default model shipped with the program (meshing/terrain/models/default_model.json,
 // made by `atlas train`, see docs/BENCHMARKS.md "Classification"), embedded at
 // build time. Its text, and the model parsed.
 std::string_view defaultTerrainModelJson();
