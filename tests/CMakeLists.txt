@@ -31,6 +31,7 @@ ta_add_test_binary(meshing_tests
     meshing/shadow_test.cpp
     meshing/decimate_test.cpp
     meshing/statistics_test.cpp
+    meshing/statistics_fields_test.cpp
     meshing/pipeline_test.cpp
     meshing/robustness_test.cpp
     meshing/surface_distance_test.cpp

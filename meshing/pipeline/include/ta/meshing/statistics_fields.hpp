@@ -1,0 +1,66 @@
+#pragma once
+// The scalar fields of ScanStatistics, declared once: every writer of the
+// statistics (the `atlas mesh --stats` JSON, the HTTP API's JSON, the OGC
+// API - Features properties, the stats CSV) loops over this table instead of
+// spelling the fields out, and the API's tests hold api/openapi.json to it.
+// The histograms are not scalars; each writer writes them itself.
+//
+// Adding a statistic: add the field to ScanStatistics and a row here, in the
+// struct's order (the JSON writers emit the rows in this order).
+
+#include <cstddef>
+#include <iterator>
+#include <string_view>
+
+#include "ta/meshing/statistics.hpp"
+
+namespace ta::meshing {
+
+struct StatisticField {
+  std::string_view name;           // C++ field, JSON key and SQL column, one spelling
+  double ScanStatistics::*member;  // the field itself
+  std::string_view unit;           // "m", "m2", "%" or "deg"
+  std::string_view description;    // one line, after DESIGN.md's table
+};
+
+inline constexpr StatisticField kStatisticFields[] = {
+    {"effective_range_m", &ScanStatistics::effective_range_m, "m",
+     "depth of field: the largest sensor-to-point distance once the farthest retained points are "
+     "dropped"},
+    {"total_area_m2", &ScanStatistics::total_area_m2, "m2", "sum of the 3D triangle areas"},
+    {"projected_area_m2", &ScanStatistics::projected_area_m2, "m2",
+     "sum of the triangle areas projected on the site xy plane"},
+    {"coverage_pct", &ScanStatistics::coverage_pct, "%",
+     "projected area over the viewable area at effective_range_m, x100"},
+    {"coverage_max_range_pct", &ScanStatistics::coverage_max_range_pct, "%",
+     "projected area over the viewable area at the sensor's max range, x100"},
+    {"perimeter_m", &ScanStatistics::perimeter_m, "m",
+     "total length of the boundary edges: outer boundary plus holes and shadows"},
+    {"max_elevation_m", &ScanStatistics::max_elevation_m, "m",
+     "highest vertex z above the rover's ground (sensor z minus mast height)"},
+    {"relief_m", &ScanStatistics::relief_m, "m", "highest minus lowest vertex z"},
+    {"mean_slope_deg", &ScanStatistics::mean_slope_deg, "deg",
+     "mean triangle slope (normal to +z), count-weighted"},
+    {"slope_std_deg", &ScanStatistics::slope_std_deg, "deg",
+     "standard deviation of the triangle slope, count-weighted"},
+    {"mean_slope_area_deg", &ScanStatistics::mean_slope_area_deg, "deg",
+     "mean triangle slope, area-weighted"},
+    {"slope_std_area_deg", &ScanStatistics::slope_std_area_deg, "deg",
+     "standard deviation of the triangle slope, area-weighted"},
+};
+
+// A scalar added to ScanStatistics without a row above stops the build here.
+static_assert(sizeof(ScanStatistics) ==
+                  std::size(kStatisticFields) * sizeof(double) + 2 * sizeof(SlopeHistogram),
+              "every double of ScanStatistics needs a row in kStatisticFields");
+
+// The row of kStatisticFields called `name`, or nullptr; constexpr, so a
+// writer that picks a subset by name can static_assert that each name exists.
+constexpr const StatisticField* findStatisticField(std::string_view name) {
+  for (const StatisticField& f : kStatisticFields) {
+    if (f.name == name) return &f;
+  }
+  return nullptr;
+}
+
+}  // namespace ta::meshing
