@@ -15,6 +15,7 @@
 #include "scalar_vec3.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/formats/report_json.hpp"
+#include "ta/meshing/statistics_fields.hpp"
 
 namespace {
 
@@ -498,11 +499,9 @@ TEST_CASE("the meshing report JSON holds every statistic and count under its fie
 
   const nlohmann::json j = nlohmann::json::parse(ta::formats::meshingReportJson(meshed));
   const auto& st = j.at("statistics");
-  for (const char* key : {"effective_range_m", "total_area_m2", "projected_area_m2", "coverage_pct",
-                          "coverage_max_range_pct", "perimeter_m", "max_elevation_m", "relief_m",
-                          "mean_slope_deg", "slope_std_deg", "mean_slope_area_deg", "slope_std_area_deg"}) {
-    INFO(key);
-    CHECK(st.at(key).is_number());
+  for (const ta::meshing::StatisticField& f : ta::meshing::kStatisticFields) {
+    INFO(f.name);
+    CHECK(st.at(std::string(f.name)).get<double>() == meshed.statistics.*f.member);
   }
   CHECK(st.at("effective_range_m").get<double>() == 28.6);
   CHECK(st.at("mean_slope_deg").get<double>() == meshed.statistics.mean_slope_deg);
@@ -566,4 +565,21 @@ TEST_CASE("numbers that are not finite are written to the report as null") {
   CHECK(j.at("decimation").at("measured_max_error_m").is_null());
   CHECK(j.at("total_seconds").is_null());
   CHECK(j.at("statistics").at("relief_m").get<double>() == 0.0);
+}
+
+TEST_CASE("the report JSON lists the statistics in the table's order, then the two histograms") {
+  ta::meshing::MeshedScan meshed;
+  meshed.full_resolution = bumpyGround(4);
+  meshed.mesh = bumpyGround(4);
+  meshed.statistics =
+      ta::meshing::computeStatistics(meshed.mesh, meshed.full_resolution, Pose::identity(), {}, {});
+  const auto j = nlohmann::ordered_json::parse(ta::formats::meshingReportJson(meshed));
+  std::vector<std::string> keys;
+  for (const auto& [key, value] : j.at("statistics").items()) keys.push_back(key);
+  std::vector<std::string> expected;
+  for (const ta::meshing::StatisticField& f : ta::meshing::kStatisticFields) {
+    expected.emplace_back(f.name);
+  }
+  expected.insert(expected.end(), {"slope_histogram", "slope_histogram_full"});
+  CHECK(keys == expected);
 }

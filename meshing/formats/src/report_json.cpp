@@ -4,12 +4,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ta/meshing/statistics_fields.hpp"
 
 namespace ta::formats {
 namespace {
 
-// ordered_json keeps the keys in struct-field order, so a person reading a
-// stats file sees them as statistics.hpp declares them.
+// ordered_json keeps the keys in the order written, so a person reading a
+// stats file sees the statistics as statistics_fields.hpp lists them.
 using Json = nlohmann::ordered_json;
 
 // JSON has no NaN or infinity; a value that is not finite (an error of a mesh
@@ -23,22 +24,13 @@ Json histogramJson(const meshing::SlopeHistogram& h) {
 }
 
 Json statisticsJson(const meshing::ScanStatistics& s) {
-  return Json{
-      {"effective_range_m", number(s.effective_range_m)},
-      {"total_area_m2", number(s.total_area_m2)},
-      {"projected_area_m2", number(s.projected_area_m2)},
-      {"coverage_pct", number(s.coverage_pct)},
-      {"coverage_max_range_pct", number(s.coverage_max_range_pct)},
-      {"perimeter_m", number(s.perimeter_m)},
-      {"max_elevation_m", number(s.max_elevation_m)},
-      {"relief_m", number(s.relief_m)},
-      {"mean_slope_deg", number(s.mean_slope_deg)},
-      {"slope_std_deg", number(s.slope_std_deg)},
-      {"mean_slope_area_deg", number(s.mean_slope_area_deg)},
-      {"slope_std_area_deg", number(s.slope_std_area_deg)},
-      {"slope_histogram", histogramJson(s.slope_histogram)},
-      {"slope_histogram_full", histogramJson(s.slope_histogram_full)},
-  };
+  Json j;
+  for (const meshing::StatisticField& f : meshing::kStatisticFields) {
+    j[std::string(f.name)] = number(s.*f.member);
+  }
+  j["slope_histogram"] = histogramJson(s.slope_histogram);
+  j["slope_histogram_full"] = histogramJson(s.slope_histogram_full);
+  return j;
 }
 
 // DESIGN.md's "counts" row in one place, drawn from the stage reports.
