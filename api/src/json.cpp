@@ -9,6 +9,7 @@
 #include "ta/formats/json_limits.hpp"
 #include "query.hpp"
 #include "ta/core/time.hpp"
+#include "ta/meshing/statistics_fields.hpp"
 
 namespace ta::api {
 namespace {
@@ -153,20 +154,13 @@ Json boxJson(const storage::Box3& b) {
 }
 
 Json statisticsJson(const meshing::ScanStatistics& s) {
-  return {{"effective_range_m", s.effective_range_m},
-          {"total_area_m2", s.total_area_m2},
-          {"projected_area_m2", s.projected_area_m2},
-          {"coverage_pct", s.coverage_pct},
-          {"coverage_max_range_pct", s.coverage_max_range_pct},
-          {"perimeter_m", s.perimeter_m},
-          {"max_elevation_m", s.max_elevation_m},
-          {"relief_m", s.relief_m},
-          {"mean_slope_deg", s.mean_slope_deg},
-          {"slope_std_deg", s.slope_std_deg},
-          {"mean_slope_area_deg", s.mean_slope_area_deg},
-          {"slope_std_area_deg", s.slope_std_area_deg},
-          {"slope_histogram", histogramJson(s.slope_histogram)},
-          {"slope_histogram_full", histogramJson(s.slope_histogram_full)}};
+  Json j;
+  for (const meshing::StatisticField& f : meshing::kStatisticFields) {
+    j[std::string(f.name)] = s.*f.member;
+  }
+  j["slope_histogram"] = histogramJson(s.slope_histogram);
+  j["slope_histogram_full"] = histogramJson(s.slope_histogram_full);
+  return j;
 }
 
 Json submapJson(const storage::SubmapRecord& s) {

@@ -25,11 +25,13 @@
 // - Links are absolute when the request names its Host (GDAL fetches hrefs
 //   as they are), else relative to the server root.
 
+#include <algorithm>
 #include <string>
 
 #include "handlers.hpp"
 #include "json.hpp"
 #include "ta/core/time.hpp"
+#include "ta/meshing/statistics_fields.hpp"
 
 namespace ta::api {
 namespace {
@@ -107,6 +109,24 @@ Json collectionJson(const storage::AtlasSummary& summary, const std::string& bas
   return j;
 }
 
+// The statistics a feature carries, in the order its properties list them
+// (as does api/openapi.json's feature schema): range, areas, coverage,
+// perimeter, heights and mean slopes; /v1/submaps/{id} has them all.
+constexpr const meshing::StatisticField* kFeatureStatistics[] = {
+    meshing::findStatisticField("effective_range_m"),
+    meshing::findStatisticField("projected_area_m2"),
+    meshing::findStatisticField("total_area_m2"),
+    meshing::findStatisticField("coverage_pct"),
+    meshing::findStatisticField("perimeter_m"),
+    meshing::findStatisticField("relief_m"),
+    meshing::findStatisticField("max_elevation_m"),
+    meshing::findStatisticField("mean_slope_deg"),
+    meshing::findStatisticField("mean_slope_area_deg"),
+};
+static_assert(std::ranges::none_of(kFeatureStatistics,
+                                   [](const meshing::StatisticField* f) { return f == nullptr; }),
+              "every feature statistic names a row of kStatisticFields");
+
 // The highlights of a submap record as flat properties (GIS tools show
 // nested objects poorly; /v1/submaps/{id} has everything).
 Json featureJson(const storage::SubmapRecord& s) {
@@ -143,16 +163,9 @@ Json featureJson(const storage::SubmapRecord& s) {
   }
   p["min_z_m"] = b.empty() ? Json(nullptr) : Json(b.min_m.z());
   p["max_z_m"] = b.empty() ? Json(nullptr) : Json(b.max_m.z());
-  const auto& st = s.statistics;
-  p["effective_range_m"] = st.effective_range_m;
-  p["projected_area_m2"] = st.projected_area_m2;
-  p["total_area_m2"] = st.total_area_m2;
-  p["coverage_pct"] = st.coverage_pct;
-  p["perimeter_m"] = st.perimeter_m;
-  p["relief_m"] = st.relief_m;
-  p["max_elevation_m"] = st.max_elevation_m;
-  p["mean_slope_deg"] = st.mean_slope_deg;
-  p["mean_slope_area_deg"] = st.mean_slope_area_deg;
+  for (const meshing::StatisticField* f : kFeatureStatistics) {
+    p[std::string(f->name)] = s.statistics.*f->member;
+  }
   p["vertices"] = s.counts.vertices;
   p["triangles"] = s.counts.triangles;
   p["max_error_m"] = s.max_error_m;

@@ -10,6 +10,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "ta/meshing/statistics_fields.hpp"
 
 using nlohmann::json;
 using ta::test::ApiHarness;
@@ -337,5 +338,17 @@ TEST_CASE("real responses have the shapes the document gives them, key for key")
     const bool ok = conforms(json::parse(r.body), schema, "$", &errors);
     for (const auto& error : errors) UNSCOPED_INFO(error);
     CHECK(ok);
+  }
+}
+
+TEST_CASE("every field of the statistics table is a required number of the Statistics schema") {
+  const json& schema = document()["components"]["schemas"]["Statistics"];
+  const json& required = schema["required"];
+  for (const ta::meshing::StatisticField& f : ta::meshing::kStatisticFields) {
+    const std::string name(f.name);
+    INFO(name);
+    REQUIRE(schema["properties"].contains(name));
+    CHECK(schema["properties"][name]["type"] == "number");
+    CHECK(std::find(required.begin(), required.end(), name) != required.end());
   }
 }

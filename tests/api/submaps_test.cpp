@@ -11,6 +11,7 @@
 #include "support/temp_dir.hpp"
 #include "ta/formats/ply.hpp"
 #include "ta/core/time.hpp"
+#include "ta/meshing/statistics_fields.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -330,4 +331,22 @@ TEST_CASE("a damaged mesh blob answers 500 problem+json naming the submap, never
   req.target = "/v1/submaps/" + std::to_string(id.value);
   req.headers = {{"authorization", "Bearer " + *token}};
   CHECK(service.handle(req).status == 200);
+}
+
+TEST_CASE("a submap's statistics come in the field table's order, then the two histograms") {
+  ApiHarness api;
+  const auto rec = test::addSquare(*api.atlas, 1, test::poseAt(0, 0), 2.0);
+  const auto r = api.get("/v1/submaps/" + std::to_string(rec.id.value));
+  REQUIRE(r.status == 200);
+  const auto statistics = nlohmann::ordered_json::parse(r.body).at("statistics");
+  std::vector<std::string> keys;
+  for (const auto& [key, value] : statistics.items()) keys.push_back(key);
+  std::vector<std::string> expected;
+  for (const meshing::StatisticField& f : meshing::kStatisticFields) {
+    INFO(f.name);
+    CHECK(statistics.at(std::string(f.name)) == rec.statistics.*f.member);
+    expected.emplace_back(f.name);
+  }
+  expected.insert(expected.end(), {"slope_histogram", "slope_histogram_full"});
+  CHECK(keys == expected);
 }
