@@ -11,6 +11,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <vector>
 
@@ -20,6 +21,7 @@
 #include "raster_io.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/core/time.hpp"
+#include "ta/meshing/statistics_fields.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/export.hpp"
 
@@ -221,10 +223,10 @@ std::string joined(const std::vector<T>& values) {
 }
 
 // Every column of a stats row, in header order: one place for both.
-std::vector<std::pair<const char*, std::string>> statsRow(const storage::SubmapRecord& s) {
+std::vector<std::pair<std::string_view, std::string>> statsRow(const storage::SubmapRecord& s) {
   const auto& st = s.statistics;
   const auto& c = s.counts;
-  std::vector<std::pair<const char*, std::string>> r = {
+  std::vector<std::pair<std::string_view, std::string>> r = {
       {"submap_id", std::to_string(s.id.value)},
       {"scan_id", s.scan_id.str()},
       {"rover_id", csvText(s.rover_id)},
@@ -265,24 +267,16 @@ std::vector<std::pair<const char*, std::string>> statsRow(const storage::SubmapR
       {"mesh_bytes", std::to_string(s.mesh_bytes)},
       {"position_bits", std::to_string(s.position_bits)},
       {"quantization_error_m", fullPrecision(s.quantization_error_m)},
-      {"effective_range_m", fullPrecision(st.effective_range_m)},
-      {"total_area_m2", fullPrecision(st.total_area_m2)},
-      {"projected_area_m2", fullPrecision(st.projected_area_m2)},
-      {"coverage_pct", fullPrecision(st.coverage_pct)},
-      {"coverage_max_range_pct", fullPrecision(st.coverage_max_range_pct)},
-      {"perimeter_m", fullPrecision(st.perimeter_m)},
-      {"max_elevation_m", fullPrecision(st.max_elevation_m)},
-      {"relief_m", fullPrecision(st.relief_m)},
-      {"mean_slope_deg", fullPrecision(st.mean_slope_deg)},
-      {"slope_std_deg", fullPrecision(st.slope_std_deg)},
-      {"mean_slope_area_deg", fullPrecision(st.mean_slope_area_deg)},
-      {"slope_std_area_deg", fullPrecision(st.slope_std_area_deg)},
-      {"slope_bin_deg", fullPrecision(st.slope_histogram.bin_deg)},
-      {"slope_histogram_counts", joined(st.slope_histogram.counts)},
-      {"slope_histogram_area_fraction", joined(st.slope_histogram.area_fraction)},
-      {"slope_histogram_full_counts", joined(st.slope_histogram_full.counts)},
-      {"slope_histogram_full_area_fraction", joined(st.slope_histogram_full.area_fraction)},
   };
+  for (const meshing::StatisticField& f : meshing::kStatisticFields) {
+    r.push_back({f.name, fullPrecision(st.*f.member)});
+  }
+  r.push_back({"slope_bin_deg", fullPrecision(st.slope_histogram.bin_deg)});
+  r.push_back({"slope_histogram_counts", joined(st.slope_histogram.counts)});
+  r.push_back({"slope_histogram_area_fraction", joined(st.slope_histogram.area_fraction)});
+  r.push_back({"slope_histogram_full_counts", joined(st.slope_histogram_full.counts)});
+  r.push_back(
+      {"slope_histogram_full_area_fraction", joined(st.slope_histogram_full.area_fraction)});
   const auto& k = s.classification;
   r.push_back({"terrain_class", k ? terrainClassName(k->terrain_class) : ""});
   r.push_back({"p_flat", k ? fullPrecision(k->probability[0]) : ""});
