@@ -2,7 +2,7 @@
 # promises the folder names make:
 #
 #   core/      ta_core     the shared vocabulary (Result, ids, time, Pose,
-#                          Scan, Mesh); std and Eigen only; namespace ta
+#                          Scan, Mesh, DemGrid); std and Eigen only; namespace ta
 #   meshing/   ta_meshing  the pipeline: crop, angular Delaunay, shadow
 #   (pipeline/)            filter, decimation, measurement, statistics; CGAL
 #                          privately; no I/O (it links no format); ta::meshing
@@ -21,6 +21,7 @@ add_library(ta_core STATIC
   core/src/pose.cpp
   core/src/scan.cpp
   core/src/mesh.cpp
+  core/src/dem_grid.cpp
 )
 target_include_directories(ta_core PUBLIC core/include)
 target_link_libraries(ta_core PUBLIC Eigen3::Eigen PRIVATE ta_warnings ta_sanitize)

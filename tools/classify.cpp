@@ -58,7 +58,7 @@ struct MeshedLabelledScan {
 struct MeshedCampaign {
   std::filesystem::path dir;
   std::vector<MeshedLabelledScan> scans;
-  std::optional<storage::DemGrid> truth;  // classes.asc: 0 flat, 1 hill, 2 obstacles
+  std::optional<DemGrid> truth;  // classes.asc: 0 flat, 1 hill, 2 obstacles
 };
 
 Result<std::string> readFile(const std::filesystem::path& path) {
@@ -150,7 +150,7 @@ Result<std::vector<MeshedCampaign>> meshCampaigns(const std::vector<std::filesys
 // The truth class of a ground cell: the most common class among the truth
 // grid's cells whose centres fall inside it, or its centre's truth cell when
 // the truth grid is coarser; nothing outside the truth grid or on nodata.
-std::optional<TerrainClass> truthOfCell(const storage::DemGrid& truth, double x0_m, double y0_m, double cell_m) {
+std::optional<TerrainClass> truthOfCell(const DemGrid& truth, double x0_m, double y0_m, double cell_m) {
   std::array<int, K> votes{};
   auto vote = [&](double x, double y) {
     const double c = std::floor((x - truth.x0_m) / truth.cell_m), r = std::floor((y - truth.y0_m) / truth.cell_m);
@@ -431,7 +431,7 @@ int runEval(const EvalOptions& o, const FlagTable& flags) {
       std::printf("per cell: %s has no classes.asc; skipped\n", c.dir.string().c_str());
       continue;
     }
-    const storage::DemGrid& t = *c.truth;
+    const DemGrid& t = *c.truth;
     const terrain::GroundGrid grid =
         terrain::GroundGrid::covering(t.x0_m, t.y0_m, t.x0_m + static_cast<double>(t.ncols) * t.cell_m,
                              t.y0_m + static_cast<double>(t.nrows) * t.cell_m, model.cell_grid.cell_m);

@@ -31,7 +31,7 @@ bool isEsriAscii(const std::filesystem::path& file) {
   return ext == ".asc";
 }
 
-Result<storage::DemGrid> readDem(const std::filesystem::path& file, std::string& format) {
+Result<DemGrid> readDem(const std::filesystem::path& file, std::string& format) {
   if (!isEsriAscii(file)) {
     TA_ASSIGN_OR_RETURN(auto raster, readRaster(file));
     format = raster.driver + (raster.crs.empty() ? "" : ", CRS " + raster.crs);

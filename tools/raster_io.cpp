@@ -105,9 +105,9 @@ Result<RasterRead> readRaster(const std::filesystem::path& path) {
   const auto ncols = static_cast<std::size_t>(ds->GetRasterXSize());
   const auto nrows = static_cast<std::size_t>(ds->GetRasterYSize());
   if (ncols == 0 || nrows == 0) return Error::invalid(where, "has no cells");
-  if (ncols > storage::kMaxDemCells / nrows) {
+  if (ncols > kMaxDemCells / nrows) {
     return Error::tooLarge(where, std::to_string(ncols) + " x " + std::to_string(nrows) + " cells, over " +
-                                      std::to_string(storage::kMaxDemCells));
+                                      std::to_string(kMaxDemCells));
   }
   if (const OGRSpatialReference* srs = ds->GetSpatialRef(); srs != nullptr) {
     if (srs->GetName() != nullptr) out.crs = srs->GetName();
@@ -127,7 +127,7 @@ Result<RasterRead> readRaster(const std::filesystem::path& path) {
     return Error::io(where, "reading the band failed: " + lastGdalError("unknown error"));
   }
   const bool north_up = gt[5] < 0;
-  storage::DemGrid& g = out.grid;
+  DemGrid& g = out.grid;
   g.ncols = ncols;
   g.nrows = nrows;
   g.cell_m = cell;
@@ -150,7 +150,7 @@ Result<RasterRead> readRaster(const std::filesystem::path& path) {
       g.heights_m[r * ncols + c] = h;
     }
   }
-  if (auto st = storage::validateDemGrid(g, "dem"); !st.ok()) {
+  if (auto st = validateDemGrid(g, "dem"); !st.ok()) {
     Error e = st.error();
     e.where = where + ": " + e.where;
     return e;
@@ -158,12 +158,12 @@ Result<RasterRead> readRaster(const std::filesystem::path& path) {
   return out;
 }
 
-Result<GeoTiffWritten> writeGeoTiff(const std::filesystem::path& path, const storage::DemGrid& grid,
+Result<GeoTiffWritten> writeGeoTiff(const std::filesystem::path& path, const DemGrid& grid,
                                     const std::optional<storage::SiteAnchor>& site) {
   initGdal();
   const std::string where = path.string();
   if (path.filename().empty()) return Error::io(where, "not a file name");
-  if (auto st = storage::validateDemGrid(grid, "dem"); !st.ok()) return st.error();
+  if (auto st = validateDemGrid(grid, "dem"); !st.ok()) return st.error();
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GTiff");
   if (driver == nullptr) return Error::io(where, "GDAL has no GTiff driver");
   const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");

@@ -20,14 +20,14 @@
 #include <optional>
 #include <string>
 
+#include "ta/core/dem_grid.hpp"
 #include "ta/core/result.hpp"
-#include "ta/storage/dem.hpp"
 #include "ta/storage/records.hpp"
 
 namespace ta::tools {
 
 struct RasterRead {
-  storage::DemGrid grid;
+  DemGrid grid;
   std::string driver;  // GDAL's short name: "GTiff", "AAIGrid", ...
   std::string crs;     // the raster's CRS name, empty if none
 };
@@ -36,7 +36,7 @@ struct RasterRead {
 // NaN) becomes NaN. Errors, all naming the file: kNotFound (no such file),
 // kInvalid (not a raster GDAL reads, not exactly one band, a rotated or
 // non-square or missing geotransform, an infinite height, the limits of
-// dem.hpp, a geographic CRS), kTooLarge (past kMaxDemCells), kIo (a read failed).
+// ta/core/dem_grid.hpp, a geographic CRS), kTooLarge (past kMaxDemCells), kIo (a read failed).
 Result<RasterRead> readRaster(const std::filesystem::path& path);
 
 struct GeoTiffWritten {
@@ -47,7 +47,7 @@ struct GeoTiffWritten {
 // tiled) with nodata -9999 where heights are NaN, georeferenced as above,
 // to a temporary file beside `path` renamed over it when complete: nothing
 // else is created or left behind. Errors: kIo naming the file.
-Result<GeoTiffWritten> writeGeoTiff(const std::filesystem::path& path, const storage::DemGrid& grid,
+Result<GeoTiffWritten> writeGeoTiff(const std::filesystem::path& path, const DemGrid& grid,
                                     const std::optional<storage::SiteAnchor>& site);
 
 inline constexpr double kGeoTiffNodata = -9999.0;

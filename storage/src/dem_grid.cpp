@@ -1,4 +1,4 @@
-// The coarse DEM: validation, ESRI ASCII grid text, bilinear sampling, tiles.
+// The coarse DEM: ESRI ASCII grid text, bilinear sampling, tiles.
 //
 // Reading choices (parseEsriAscii):
 // - A header line is one whose first token starts with a letter and is not a
@@ -42,13 +42,6 @@ bool isAlpha(char c) {
 }
 
 std::string_view nextToken(std::string_view& rest) { return formats::text::nextToken(rest, formats::text::isSpace); }
-
-// A double in messages, in the same shortest form the writer uses.
-std::string formatG(double v) {
-  std::string out;
-  appendShortest(out, v);
-  return out;
-}
 
 enum class RealParse { kOk, kNotANumber, kOutOfRange };
 
@@ -106,51 +99,6 @@ Float32Parse parseFloat32(std::string_view token, float& out) {
   if (wide_ec != std::errc()) return Float32Parse::kOutOfDoubleRange;
   out = std::fabs(wide) >= 1 ? (wide > 0 ? kInf : -kInf) : static_cast<float>(wide);
   return Float32Parse::kOk;
-}
-
-// ---- the limits, shared by validation, parsing and assembly --------------
-
-// nullopt when ncols x nrows is within the limits, else what is wrong.
-std::optional<std::string> countsProblem(std::size_t ncols, std::size_t nrows) {
-  if (ncols > kMaxDemCells / nrows) {
-    return "ncols x nrows = " + std::to_string(ncols) + " x " + std::to_string(nrows) +
-           " cells is over the limit of 2^28 = " + std::to_string(kMaxDemCells);
-  }
-  return std::nullopt;
-}
-
-std::optional<std::string> cellProblem(double cell_m) {
-  if (!std::isfinite(cell_m) || cell_m <= 0)
-    return "must be a finite number > 0, not " + formatG(cell_m);
-  if (cell_m < kMinDemCellM)
-    return formatG(cell_m) + " m is below the minimum of " + formatG(kMinDemCellM) + " m";
-  return std::nullopt;
-}
-
-// The grid along one axis spans [origin, origin + count * cell]; both ends
-// must be within +-kMaxDemCoordM. Precondition: cell is valid.
-std::optional<std::string> axisProblem(char axis, double origin_m, std::size_t count,
-                                       double cell_m) {
-  if (!std::isfinite(origin_m)) return std::string("must be finite, not ") + formatG(origin_m);
-  const double end_m = origin_m + static_cast<double>(count) * cell_m;
-  if (origin_m < -kMaxDemCoordM || end_m > kMaxDemCoordM) {
-    return std::string("the grid spans ") + axis + " in [" + formatG(origin_m) + ", " +
-           formatG(end_m) + "] m, beyond the +-" + formatG(kMaxDemCoordM) + " m limit";
-  }
-  return std::nullopt;
-}
-
-// Everything validateDemGrid checks except heights_m.
-Status checkHeaderFields(const DemGrid& g, const std::string& where) {
-  if (g.ncols == 0) return Error::invalid(where + ".ncols", "must be at least 1");
-  if (g.nrows == 0) return Error::invalid(where + ".nrows", "must be at least 1");
-  if (auto p = countsProblem(g.ncols, g.nrows)) return Error::tooLarge(where, *p);
-  if (auto p = cellProblem(g.cell_m)) return Error::invalid(where + ".cell_m", *p);
-  if (auto p = axisProblem('x', g.x0_m, g.ncols, g.cell_m))
-    return Error::invalid(where + ".x0_m", *p);
-  if (auto p = axisProblem('y', g.y0_m, g.nrows, g.cell_m))
-    return Error::invalid(where + ".y0_m", *p);
-  return {};
 }
 
 std::string cellName(std::size_t col, std::size_t row) {
@@ -314,29 +262,6 @@ std::string chooseNodataText(const DemGrid& g, double requested) {
 
 }  // namespace
 
-float DemGrid::at(std::size_t col, std::size_t row) const {
-  assert(col < ncols && row < nrows && heights_m.size() == ncols * nrows);
-  return heights_m[row * ncols + col];
-}
-
-Status validateDemGrid(const DemGrid& grid, const std::string& where) {
-  TA_RETURN_IF_ERROR(checkHeaderFields(grid, where));
-  const std::size_t cells = grid.ncols * grid.nrows;
-  if (grid.heights_m.size() != cells) {
-    return Error::invalid(where + ".heights_m",
-                          "holds " + std::to_string(grid.heights_m.size()) +
-                              " values, ncols x nrows = " + std::to_string(cells));
-  }
-  for (std::size_t i = 0; i < cells; ++i) {
-    if (std::isinf(grid.heights_m[i])) {
-      return Error::invalid(
-          where + ".heights_m",
-          "cell " + cellName(i % grid.ncols, i / grid.ncols) + " is infinite (nodata is NaN)");
-    }
-  }
-  return {};
-}
-
 Result<DemGrid> parseEsriAscii(std::string_view text) {
   const std::size_t start = text.substr(0, 3) == "\xEF\xBB\xBF" ? 3 : 0;
   LineCursor cursor(text, start);
@@ -391,21 +316,21 @@ Result<DemGrid> parseEsriAscii(std::string_view text) {
   DemGrid grid;
   TA_ASSIGN_OR_RETURN(grid.ncols, headerCount(entries[kNcols], kNcols));
   TA_ASSIGN_OR_RETURN(grid.nrows, headerCount(entries[kNrows], kNrows));
-  if (auto p = countsProblem(grid.ncols, grid.nrows)) {
+  if (auto p = demCountsProblem(grid.ncols, grid.nrows)) {
     return Error::tooLarge(lineWhere(std::max(entries[kNcols].line_no, entries[kNrows].line_no)),
                            *p);
   }
   TA_ASSIGN_OR_RETURN(grid.cell_m, headerReal(entries[kCellsize], kCellsize));
-  if (auto p = cellProblem(grid.cell_m))
+  if (auto p = demCellProblem(grid.cell_m))
     return Error::invalid(lineWhere(entries[kCellsize].line_no), "cellsize " + *p);
   TA_ASSIGN_OR_RETURN(const double x_ll, headerReal(entries[x_key], x_key));
   TA_ASSIGN_OR_RETURN(const double y_ll, headerReal(entries[y_key], y_key));
   grid.x0_m = x_key == kXllcenter ? x_ll - grid.cell_m / 2 : x_ll;
   grid.y0_m = y_key == kYllcenter ? y_ll - grid.cell_m / 2 : y_ll;
-  if (auto p = axisProblem('x', grid.x0_m, grid.ncols, grid.cell_m)) {
+  if (auto p = demAxisProblem('x', grid.x0_m, grid.ncols, grid.cell_m)) {
     return Error::invalid(lineWhere(entries[x_key].line_no), *p);
   }
-  if (auto p = axisProblem('y', grid.y0_m, grid.nrows, grid.cell_m)) {
+  if (auto p = demAxisProblem('y', grid.y0_m, grid.nrows, grid.cell_m)) {
     return Error::invalid(lineWhere(entries[y_key].line_no), *p);
   }
   bool has_nodata = false;
@@ -583,7 +508,7 @@ std::vector<DemTile> tileDem(const DemGrid& grid, std::size_t tile_cells) {
 
 Result<DemGrid> assembleDem(DemGrid header, const std::vector<DemTile>& tiles) {
   header.heights_m.clear();
-  if (Status s = checkHeaderFields(header, "dem header"); !s.ok()) {
+  if (Status s = validateDemHeader(header, "dem header"); !s.ok()) {
     Error e = std::move(s).takeError();
     e.code = ErrorCode::kCorrupt;
     return e;

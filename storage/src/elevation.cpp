@@ -5,6 +5,7 @@
 
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
+#include "ta/storage/dem.hpp"
 
 namespace ta::storage {
 namespace {

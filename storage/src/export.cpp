@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "atlas_impl.hpp"
+#include "ta/storage/dem.hpp"
 
 namespace ta::storage {
 namespace {
@@ -145,7 +146,7 @@ Result<FusedDem> fuseDem(Atlas& atlas, const FusedDemRequest& q, const ExportPro
   g.ncols = std::max<std::size_t>(static_cast<std::size_t>(cols_d), 1);
   g.nrows = std::max<std::size_t>(static_cast<std::size_t>(rows_d), 1);
   g.heights_m.assign(g.ncols * g.nrows, std::numeric_limits<float>::quiet_NaN());
-  TA_RETURN_IF_ERROR(validateDemGrid(g, "bbox"));  // the coordinate limits of dem.hpp
+  TA_RETURN_IF_ERROR(validateDemGrid(g, "bbox"));  // the coordinate limits of ta/core/dem_grid.hpp
   out.source.assign(g.heights_m.size(), CellSource::kNodata);
 
   const Box3 box = Box3::of2d(g.x0_m, g.y0_m, g.x0_m + static_cast<double>(g.ncols) * g.cell_m,

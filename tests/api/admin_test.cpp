@@ -67,8 +67,8 @@ std::string etag(std::int64_t id, std::int64_t version) {
 
 using ta::test::headerOf;
 
-storage::DemGrid smallGrid(float base) {
-  storage::DemGrid g;
+ta::DemGrid smallGrid(float base) {
+  ta::DemGrid g;
   g.x0_m = -10;
   g.y0_m = -20;
   g.cell_m = 5;

@@ -8,6 +8,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "ta/core/dem_grid.hpp"
 #include "ta/core/time.hpp"
 
 using namespace ta;
@@ -36,7 +37,7 @@ TEST_CASE("the atlas summary counts submaps, scans by status and classes, with i
   c.terrain_class = TerrainClass::kObstacles;
   c.probability = {0, 0, 1};
   REQUIRE(api.atlas->setSubmapClass(b.id, c).ok());
-  storage::DemGrid g;
+  ta::DemGrid g;
   g.ncols = 2;
   g.nrows = 3;
   g.cell_m = 4;

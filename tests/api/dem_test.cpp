@@ -16,8 +16,8 @@ namespace {
 using ta::test::headerOf;
 
 // 3 x 2 cells with a nodata hole and heights that need every digit.
-ta::storage::DemGrid holedGrid() {
-  ta::storage::DemGrid g;
+ta::DemGrid holedGrid() {
+  ta::DemGrid g;
   g.x0_m = -12.25;
   g.y0_m = 3.125;
   g.cell_m = 0.5;

@@ -7,6 +7,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "ta/core/dem_grid.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -16,8 +17,8 @@ using test::problemOf;
 namespace {
 
 // A 100 m x 100 m DEM around W's origin, 1.5 m high everywhere.
-storage::DemGrid flatDem() {
-  storage::DemGrid g;
+ta::DemGrid flatDem() {
+  ta::DemGrid g;
   g.x0_m = -50;
   g.y0_m = -50;
   g.cell_m = 10;

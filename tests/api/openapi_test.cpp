@@ -10,6 +10,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "ta/core/dem_grid.hpp"
 
 using nlohmann::json;
 using ta::test::ApiHarness;
@@ -271,7 +272,7 @@ TEST_CASE("real responses have the shapes the document gives them, key for key")
   ta::storage::SubmapClass c;
   c.probability = {0.6, 0.3, 0.1};
   REQUIRE(api.atlas->setSubmapClass(a.id, c).ok());
-  ta::storage::DemGrid g;
+  ta::DemGrid g;
   g.ncols = 2;
   g.nrows = 2;
   g.heights_m.assign(4, 1.f);

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "ta/core/dem_grid.hpp"
 #include "ta/sim/dem.hpp"
 #include "ta/sim/site.hpp"
 
@@ -18,12 +19,12 @@ namespace {
 
 using ta::ErrorCode;
 using ta::storage::assembleDem;
-using ta::storage::DemGrid;
+using ta::DemGrid;
 using ta::storage::DemTile;
 using ta::storage::parseEsriAscii;
 using ta::storage::sampleDem;
 using ta::storage::tileDem;
-using ta::storage::validateDemGrid;
+using ta::validateDemGrid;
 using ta::storage::writeEsriAscii;
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();

@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include "fixtures.hpp"
+#include "ta/core/dem_grid.hpp"
 #include "ta/storage/ingest.hpp"
 
 using namespace ta;
@@ -11,8 +12,8 @@ using storage::ElevationSource;
 
 namespace {
 
-storage::DemGrid planeDem() {
-  storage::DemGrid g;
+ta::DemGrid planeDem() {
+  ta::DemGrid g;
   g.x0_m = -10;
   g.y0_m = -10;
   g.cell_m = 2;
@@ -53,7 +54,7 @@ TEST_CASE("the coarse DEM round-trips through the atlas in tiles") {
   REQUIRE(info->has_value());
   CHECK((*info)->source == "plane.asc");
   // A bad grid is refused and the stored one stays.
-  storage::DemGrid bad = g;
+  ta::DemGrid bad = g;
   bad.cell_m = -1;
   CHECK_FALSE((*atlas)->importDem(bad, "bad").ok());
   CHECK((*atlas)->demInfo()->value().source == "plane.asc");

@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include "storage/fixtures.hpp"
+#include "ta/core/dem_grid.hpp"
 
 using ta::test::addSquare;
 using ta::test::poseAt;
@@ -12,8 +13,8 @@ using ta::test::poseAt;
 namespace {
 
 // A flat DEM at 5 m over x in [0, 8], y in [-3, 3], 1 m cells.
-ta::storage::DemGrid flatDem() {
-  ta::storage::DemGrid g;
+ta::DemGrid flatDem() {
+  ta::DemGrid g;
   g.x0_m = 0;
   g.y0_m = -3;
   g.cell_m = 1;

@@ -8,6 +8,7 @@
 
 #include "fixtures.hpp"
 #include "support/temp_dir.hpp"
+#include "ta/core/dem_grid.hpp"
 
 using namespace ta;
 using storage::Atlas;
@@ -178,7 +179,7 @@ TEST_CASE("queries are answered while one long write transaction is open") {
   Atlas& atlas = **opened;
   for (std::uint64_t i = 0; i < 10; ++i) test::addSquare(atlas, i, test::poseAt(static_cast<double>(i), 0));
   // A 3000 x 3000 DEM: one transaction writing ~36 MB of tiles.
-  storage::DemGrid big;
+  ta::DemGrid big;
   big.cell_m = 0.05;
   big.ncols = big.nrows = 3000;
   big.heights_m.assign(big.ncols * big.nrows, 1.0f);

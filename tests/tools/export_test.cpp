@@ -421,7 +421,7 @@ TEST_CASE("atlas export dem georeferences on the site anchor's body when the atl
   {
     auto atlas = ta::storage::Atlas::open(db);
     REQUIRE(atlas.ok());
-    ta::storage::DemGrid g;
+    ta::DemGrid g;
     g.x0_m = 0;
     g.y0_m = 0;
     g.cell_m = 1;

@@ -24,11 +24,11 @@
 
 #include "ta/terrain/class_map.hpp"
 #include "ta/terrain/classify.hpp"
+#include "ta/core/dem_grid.hpp"
 #include "ta/core/mesh.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/core/result.hpp"
 #include "ta/core/scan.hpp"
-#include "ta/storage/dem.hpp"
 #include "ta/storage/records.hpp"
 
 namespace ta::storage {

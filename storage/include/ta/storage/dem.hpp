@@ -1,29 +1,7 @@
 #pragma once
-// The site's coarse DEM: a raster of heights in the site frame W, its ESRI
-// ASCII grid text form, bilinear sampling, and its cut into tiles for storage
-// as blobs. Pure logic: no SQL, no files.
-//
-//   y (north)
-//   ^      col 0    col 1          col ncols-1
-//   |    +--------+--------+ ... +--------+  <- y0_m + nrows * cell_m
-//   |    | row nrows-1 (northmost; the FIRST line of an ESRI grid)
-//   |    +--------+--------+ ... +--------+
-//   |    |   ...  |   x = centre of (1, 0): (x0 + 1.5 cell, y0 + 0.5 cell)
-//   |    +--------+--------+ ... +--------+
-//   |    | row 0 (southmost; heights_m[0 .. ncols-1]; the LAST ESRI line)
-//   |    +--------+--------+ ... +--------+  <- y0_m
-//   |    ^ x0_m                           ^ x0_m + ncols * cell_m
-//   +--------------------------------------------> x (east)
-//
-// Limits (checked by validateDemGrid, parseEsriAscii and assembleDem):
-// - 1 <= ncols, 1 <= nrows, ncols * nrows <= kMaxDemCells (2^28 cells,
-//   1 GiB of float32; a 0.05 m grid of 800 m x 800 m fits);
-// - kMinDemCellM <= cell_m, finite;
-// - the whole grid, corners included, lies within +-kMaxDemCoordM of W's
-//   origin, so a double holds any position in it to better than 2e-8 m.
-// Heights are float32 (7 significant digits: 0.5 mm at 4 km of relief);
-// positions and cell sizes are doubles and are written and read back bit
-// for bit.
+// The site's coarse DEM (a ta::DemGrid, ta/core/dem_grid.hpp: its frame,
+// limits and validation), its ESRI ASCII grid text form, bilinear sampling,
+// and its cut into tiles for storage as blobs. Pure logic: no SQL, no files.
 
 #include <cstddef>
 #include <optional>
@@ -31,34 +9,10 @@
 #include <string_view>
 #include <vector>
 
+#include "ta/core/dem_grid.hpp"
 #include "ta/core/result.hpp"
 
 namespace ta::storage {
-
-inline constexpr std::size_t kMaxDemCells = std::size_t{1} << 28;
-inline constexpr double kMinDemCellM = 1e-4;
-inline constexpr double kMaxDemCoordM = 1e8;
-
-// A raster of heights in the site frame W (x east, y north, z up, metres).
-struct DemGrid {
-  // W position of the lower-left corner of the lower-left cell (ESRI
-  // xllcorner/yllcorner).
-  double x0_m = 0, y0_m = 0;
-  double cell_m = 1;  // square cells
-  std::size_t ncols = 0, nrows = 0;
-  // ncols*nrows, row-major, row 0 = the SOUTHMOST row; NaN where nodata.
-  std::vector<float> heights_m;
-
-  // Height of cell (col, row), NaN for nodata. Precondition: col < ncols,
-  // row < nrows, heights_m sized ncols * nrows (asserted).
-  float at(std::size_t col, std::size_t row) const;
-};
-
-// Checks a grid against the limits above and that heights_m holds exactly
-// ncols * nrows values, each finite or NaN (an infinity is not nodata).
-// Errors: kInvalid naming the field under `where` ("dem.cell_m",
-// "dem.x0_m", "dem.heights_m", ...); kTooLarge ("dem") past kMaxDemCells.
-Status validateDemGrid(const DemGrid& grid, const std::string& where = "dem");
 
 // Reads an ESRI ASCII grid: header lines "key value" for ncols, nrows,
 // xllcorner or xllcenter, yllcorner or yllcenter, cellsize and the optional

@@ -24,9 +24,9 @@
 #include <vector>
 
 #include "ta/terrain/merge.hpp"
+#include "ta/core/dem_grid.hpp"
 #include "ta/core/result.hpp"
 #include "ta/storage/atlas.hpp"
-#include "ta/storage/dem.hpp"
 #include "ta/storage/glb.hpp"
 #include "ta/storage/records.hpp"
 
