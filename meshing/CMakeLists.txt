@@ -58,6 +58,7 @@ add_library(ta_formats STATIC
   formats/src/xyz.cpp
   formats/src/files.cpp
   formats/src/report_json.cpp
+  formats/src/esri_grid.cpp
 )
 target_include_directories(ta_formats PUBLIC formats/include)
 # ta_meshing is public: the report JSON writes the pipeline's own report type.

@@ -37,8 +37,8 @@
 #include "ta/terrain/class_map.hpp"
 #include "ta/terrain/classify.hpp"
 #include "ta/meshing/pipeline.hpp"
+#include "ta/formats/esri_grid.hpp"
 #include "ta/storage/atlas.hpp"
-#include "ta/storage/dem.hpp"
 
 namespace ta::tools {
 namespace {
@@ -84,7 +84,7 @@ Result<std::vector<MeshedCampaign>> meshCampaigns(const std::vector<std::filesys
     const auto classes = dir / "classes.asc";
     if (std::filesystem::exists(classes)) {
       TA_ASSIGN_OR_RETURN(const std::string text, readFile(classes));
-      auto grid = storage::parseEsriAscii(text);
+      auto grid = formats::parseEsriAscii(text);
       if (!grid.ok()) return Error::invalid(classes.string(), grid.error().message());
       c.truth = std::move(grid).value();
     } else if (need_truth_grid) {

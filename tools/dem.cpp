@@ -13,9 +13,9 @@
 
 #include "command.hpp"
 #include "raster_io.hpp"
+#include "ta/formats/esri_grid.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/storage/atlas.hpp"
-#include "ta/storage/dem.hpp"
 
 namespace ta::tools {
 namespace {
@@ -39,7 +39,7 @@ Result<DemGrid> readDem(const std::filesystem::path& file, std::string& format) 
   }
   format = "ESRI ASCII grid";
   TA_ASSIGN_OR_RETURN(const auto text, formats::readFileBytes(file, std::uintmax_t{8} << 30));
-  auto grid = storage::parseEsriAscii(text);
+  auto grid = formats::parseEsriAscii(text);
   if (!grid.ok()) {
     Error e = grid.error();
     e.where = file.string() + ": " + e.where;

@@ -10,7 +10,7 @@
 
 #include "handlers.hpp"
 #include "json.hpp"
-#include "ta/storage/dem.hpp"
+#include "ta/formats/esri_grid.hpp"
 
 namespace ta::api {
 namespace {
@@ -173,7 +173,7 @@ Result<Response> putDem(const Call& call) {
   }
   // Errors name the grid's line ("dem: line 7"); the body size is bounded by
   // the transport, and the parser checks the header's counts against it.
-  TA_ASSIGN_OR_RETURN(const auto grid, storage::parseEsriAscii(call.request.body));
+  TA_ASSIGN_OR_RETURN(const auto grid, formats::parseEsriAscii(call.request.body));
   TA_RETURN_IF_ERROR(call.atlas.importDem(grid, source));
   TA_ASSIGN_OR_RETURN(const auto info, call.atlas.demInfo());
   if (!info) return Error::internal("dem", "the imported DEM is not there");

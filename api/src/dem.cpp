@@ -3,7 +3,7 @@
 // a GIS, and the web viewer draws its hillshade from it.
 
 #include "handlers.hpp"
-#include "ta/storage/dem.hpp"
+#include "ta/formats/esri_grid.hpp"
 
 namespace ta::api {
 
@@ -13,7 +13,7 @@ Result<Response> getDem(const Call& call) {
   if (!grid) return Error::notFound("dem", "the atlas has no DEM; an admin loads one with PUT /v1/dem");
   Response r;
   r.content_type = "text/plain; charset=utf-8";
-  r.body = storage::writeEsriAscii(*grid);
+  r.body = formats::writeEsriAscii(*grid);
   const std::string etag = contentEtag(r.body);
   r.headers.emplace_back("ETag", etag);
   if (noneMatchHits(call.request.header("if-none-match"), etag)) {

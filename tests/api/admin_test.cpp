@@ -8,7 +8,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
-#include "ta/storage/dem.hpp"
+#include "ta/formats/esri_grid.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -284,7 +284,7 @@ TEST_CASE("a DEM put as an ESRI ASCII grid replaces the coarse DEM and answers i
   test::AdminHarness api;
   const auto grid = smallGrid(100);
   const auto r = api.call("PUT", "/v1/dem?source=orbital-2026.asc", {{"content-type", "text/plain; charset=us-ascii"}},
-                          storage::writeEsriAscii(grid));
+                          formats::writeEsriAscii(grid));
   INFO(r.body);
   REQUIRE(r.status == 200);
   const auto info = json::parse(r.body);
@@ -308,10 +308,10 @@ TEST_CASE("a DEM put as an ESRI ASCII grid replaces the coarse DEM and answers i
 TEST_CASE("every bad DEM put is a 4xx naming the problem and leaves the DEM as it was") {
   test::AdminHarness api;
   const auto placed = twoSquares(api);
-  REQUIRE(api.call("PUT", "/v1/dem", {{"content-type", "text/plain"}}, storage::writeEsriAscii(smallGrid(7))).status ==
+  REQUIRE(api.call("PUT", "/v1/dem", {{"content-type", "text/plain"}}, formats::writeEsriAscii(smallGrid(7))).status ==
           200);
   const auto before = snapshot(api, placed);
-  const std::string good = storage::writeEsriAscii(smallGrid(100));
+  const std::string good = formats::writeEsriAscii(smallGrid(100));
   CHECK(problemOf(api.call("PUT", "/v1/dem", {{"content-type", "application/json"}}, good), 415)["field"] ==
         "content-type");
   CHECK(problemOf(api.call("PUT", "/v1/dem", {}, good), 415)["field"] == "content-type");

@@ -6,7 +6,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "ta/api/service.hpp"
-#include "ta/storage/dem.hpp"
+#include "ta/formats/esri_grid.hpp"
 
 using ta::test::ApiHarness;
 using ta::test::problemOf;
@@ -37,7 +37,7 @@ TEST_CASE("GET /v1/dem answers the stored DEM as an ESRI ASCII grid that reads b
   INFO(r.body);
   REQUIRE(r.status == 200);
   CHECK(r.content_type == "text/plain; charset=utf-8");
-  const auto back = ta::storage::parseEsriAscii(r.body);
+  const auto back = ta::formats::parseEsriAscii(r.body);
   REQUIRE(back.ok());
   CHECK(back->x0_m == grid.x0_m);
   CHECK(back->y0_m == grid.y0_m);

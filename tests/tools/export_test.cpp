@@ -14,9 +14,9 @@
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
+#include "ta/formats/esri_grid.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/dem.hpp"
-#include "ta/storage/dem.hpp"
 #include "ta/storage/export.hpp"
 #include "tools/run_atlas.hpp"
 #include "tools/run_program.hpp"
@@ -348,7 +348,7 @@ TEST_CASE("atlas export dem writes a GeoTIFF that gdalinfo reads: submap heights
   // Every cell back through GDAL (as an ESRI grid our parser reads).
   const auto asc = sim.dir.path() / "fused.asc";
   REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()}).exit_code == 0);
-  auto grid = ta::storage::parseEsriAscii(readAll(asc));
+  auto grid = ta::formats::parseEsriAscii(readAll(asc));
   REQUIRE(grid.ok());
   REQUIRE(grid->ncols == 128);
   REQUIRE(grid->nrows == 88);
@@ -447,7 +447,7 @@ TEST_CASE("atlas export dem georeferences on the site anchor's body when the atl
   // Cell centres sit on the DEM's centres: the heights come back exactly.
   const auto asc = dir.path() / "d.asc";
   REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()}).exit_code == 0);
-  auto grid = ta::storage::parseEsriAscii(readAll(asc));
+  auto grid = ta::formats::parseEsriAscii(readAll(asc));
   REQUIRE(grid.ok());
   CHECK(grid->heights_m == std::vector<float>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12});
 }
@@ -512,10 +512,10 @@ TEST_CASE("atlas export stats writes one CSV row per submap with every statistic
 
 TEST_CASE("atlas dem import reads a GeoTIFF made by gdal_translate with its georeferencing and nodata") {
   SimAtlas sim;
-  auto expected = ta::storage::parseEsriAscii(readAll(sim.campaign / "dem.asc"));
+  auto expected = ta::formats::parseEsriAscii(readAll(sim.campaign / "dem.asc"));
   REQUIRE(expected.ok());
   // A few nodata cells, so the nodata value's round trip is tested too.
-  std::string asc = ta::storage::writeEsriAscii([&] {
+  std::string asc = ta::formats::writeEsriAscii([&] {
     auto g = *expected;
     g.heights_m[0] = g.heights_m[61] = NAN;
     return g;
@@ -557,7 +557,7 @@ TEST_CASE("a fused DEM exported as GeoTIFF imports back as the coarse DEM of ano
                             kExportTimeout)) == 0);
   const auto asc = sim.dir.path() / "fused.asc";
   REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()}).exit_code == 0);
-  auto via_gdal = ta::storage::parseEsriAscii(readAll(asc));
+  auto via_gdal = ta::formats::parseEsriAscii(readAll(asc));
   REQUIRE(via_gdal.ok());
 
   const std::string db = (sim.dir.path() / "second.db").string();

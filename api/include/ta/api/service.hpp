@@ -85,7 +85,7 @@
 //                                     201 with the edge as GET shows it
 //   DELETE /v1/graph/{edge_id}        admin. 204; 404 for an unknown edge
 //   GET  /v1/dem                      the coarse DEM as an ESRI ASCII grid (text/plain,
-//                                     what PUT takes; storage/dem.hpp writeEsriAscii),
+//                                     what PUT takes; formats/esri_grid.hpp writeEsriAscii),
 //                                     ETag over its text; 404 without a DEM
 //   GET  /                            the web viewer's index.html, from
 //                                     ServiceOptions::web_root; public
@@ -94,7 +94,7 @@
 //                                     leading dot, links out of the folder not
 //                                     followed; else 404. Public; ETag, no-cache
 //   PUT  /v1/dem[?source=NAME]        admin. Body text/plain, an ESRI ASCII grid
-//                                     (storage/dem.hpp parseEsriAscii); replaces
+//                                     (formats/esri_grid.hpp parseEsriAscii); replaces
 //                                     the coarse DEM; 200 with the DEM info of
 //                                     /v1/atlas; a bad grid is 400 naming its line
 //   GET  /v1/classification           per-class totals of the submaps whose W box

@@ -1,6 +1,6 @@
 #pragma once
-// Helpers shared by the text readers and writers (meshing's PLY header and
-// ascii body, XYZ, CSA .gt; storage's ESRI ASCII DEM): a line cursor that
+// Helpers shared by the text readers and writers of this room (the PLY header
+// and ascii body, XYZ, CSA .gt, the ESRI ASCII grid): a line cursor that
 // counts lines and drops "\r", a tokenizer without allocation, number
 // parsing on std::from_chars that accepts "+1", "nan" and "inf" and never
 // reads past the token, and shortest round-trip number text.
