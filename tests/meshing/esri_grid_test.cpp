@@ -8,9 +8,12 @@
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
+#include "support/temp_dir.hpp"
 #include "ta/core/dem_grid.hpp"
+#include "ta/formats/files.hpp"
 #include "ta/sim/dem.hpp"
 #include "ta/sim/site.hpp"
 
@@ -79,7 +82,7 @@ const ta::sim::Site& coarseSite() {
   return site;
 }
 
-// What ta::sim::formatDem puts in cell (ci, cj) (cj counted from the south):
+// What ta::sim::siteGrids puts in DEM cell (ci, cj) (cj counted from the south):
 // the mean of surfaceTopAt over samples x samples sub-cell centres.
 double simCellMean(const ta::sim::Site& site, double cell_m, int ci, int cj) {
   const int samples = std::clamp(static_cast<int>(std::lround(cell_m / 0.05)), 4, 200);
@@ -136,7 +139,7 @@ TEST_CASE("the ESRI reader reads the simulator's DEM with the north row first", 
   for (const auto& [ci, cj] :
        {std::pair{0, 0}, std::pair{0, 14}, std::pair{29, 0}, std::pair{16, 7}, std::pair{4, 10}}) {
     INFO("cell (" << ci << ", " << cj << ")");
-    CHECK(dem->at(ci, cj) == Approx(simCellMean(site, cell_m, ci, cj)).margin(6e-5));
+    CHECK(dem->at(ci, cj) == static_cast<float>(simCellMean(site, cell_m, ci, cj)));
   }
   // The hill (crest near (32, 15), 2.6 m) stands above the flat zone.
   CHECK(dem->at(16, 7) > dem->at(2, 2) + 1.5);
@@ -153,6 +156,52 @@ TEST_CASE("the ESRI reader reads the simulator's class grid at half a metre", "[
                     [](float v) { return v == 0 || v == 1 || v == 2; }));
   CHECK(classes->at(119, 0) == 2);  // the rock field lies east of x = 40
   CHECK(classes->at(0, 0) == 0);    // the south-west corner is flat
+}
+
+TEST_CASE("the simulator's dem.asc and classes.asc read back as the site's grids bit for bit",
+          "[esri]") {
+  const ta::sim::Site& site = coarseSite();
+  const double cell_m = 2.5;  // 24 x 12 cells
+  const auto grids = ta::sim::siteGrids(site, cell_m);
+  REQUIRE(grids.ok());
+  ta::test::TempDir dir;
+  REQUIRE(ta::sim::writeDem(site, cell_m, dir.path()).ok());
+  const auto dem_text = ta::formats::readFileBytes(dir.path() / "dem.asc");
+  const auto classes_text = ta::formats::readFileBytes(dir.path() / "classes.asc");
+  REQUIRE(dem_text.ok());
+  REQUIRE(classes_text.ok());
+
+  const auto dem = parseEsriAscii(*dem_text);
+  REQUIRE(dem.ok());
+  CHECK(sameGrid(*dem, grids->dem));
+  CHECK(dem->ncols == 24);
+  CHECK(dem->nrows == 12);
+  CHECK(dem->cell_m == cell_m);
+  // Every cell holds the site's own mean height over it, as float32.
+  for (int cj = 0; cj < 12; ++cj) {
+    for (int ci = 0; ci < 24; ++ci) {
+      INFO("cell (" << ci << ", " << cj << ")");
+      const float mean = static_cast<float>(simCellMean(site, cell_m, ci, cj));
+      REQUIRE(dem->at(static_cast<std::size_t>(ci), static_cast<std::size_t>(cj)) == mean);
+    }
+  }
+
+  const auto classes = parseEsriAscii(*classes_text);
+  REQUIRE(classes.ok());
+  CHECK(sameGrid(*classes, grids->classes));
+  CHECK(classes->at(0, 0) == 0);   // the south-west corner is flat
+  CHECK(classes->at(23, 0) == 2);  // the rock field lies east of x = 40
+  // The codes are written as whole numbers ("2", not "2.0" or "2.0000").
+  const std::vector<std::string> lines = textLines(*classes_text);
+  REQUIRE(lines.size() == 6 + classes->nrows);
+  CHECK(lines[5] == "NODATA_value -9999");
+  for (std::size_t k = 6; k < lines.size(); ++k) {
+    std::istringstream in(lines[k]);
+    for (std::string token; in >> token;) {
+      INFO("line " << k + 1 << ": " << lines[k]);
+      REQUIRE((token == "0" || token == "1" || token == "2"));
+    }
+  }
 }
 
 // ---- header variants ------------------------------------------------------

@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <system_error>
 
 #include <nlohmann/json.hpp>
 
+#include "ta/formats/esri_grid.hpp"
 #include "ta/formats/files.hpp"
 
 namespace ta::sim {
@@ -15,17 +15,9 @@ namespace {
 constexpr int kNoData = -9999;
 constexpr int kClassSamples = 10;
 
-std::string header(int ncols, int nrows, double cell_m) {
-  char buf[256];
-  std::snprintf(buf, sizeof buf,
-                "ncols %d\nnrows %d\nxllcorner 0\nyllcorner 0\ncellsize %.6g\nNODATA_value %d\n", ncols,
-                nrows, cell_m, kNoData);
-  return buf;
-}
-
 }  // namespace
 
-Result<DemFiles> formatDem(const Site& site, double cell_m) {
+Result<SiteGrids> siteGrids(const Site& site, double cell_m) {
   if (!std::isfinite(cell_m) || cell_m < 0.05 || cell_m > 30.0) {
     return Error::invalid("dem.cell_m", "must be within [0.05, 30] m");
   }
@@ -33,22 +25,24 @@ Result<DemFiles> formatDem(const Site& site, double cell_m) {
   const int nrows = static_cast<int>(std::floor(kSiteSizeYM / cell_m + 1e-9));
   // About 5 cm between height samples, centred in their sub-cells.
   const int samples = std::clamp(static_cast<int>(std::lround(cell_m / 0.05)), 4, 200);
-  DemFiles files;
-  files.dem_asc = header(ncols, nrows, cell_m);
-  files.classes_asc = files.dem_asc;
-  char buf[32];
-  for (int row = 0; row < nrows; ++row) {
-    const int cj = nrows - 1 - row;  // ESRI grids list the north row first
+  SiteGrids grids;
+  grids.dem.cell_m = cell_m;
+  grids.dem.ncols = static_cast<std::size_t>(ncols);
+  grids.dem.nrows = static_cast<std::size_t>(nrows);
+  grids.classes = grids.dem;
+  grids.dem.heights_m.reserve(grids.dem.ncols * grids.dem.nrows);
+  grids.classes.heights_m.reserve(grids.dem.ncols * grids.dem.nrows);
+  for (int cj = 0; cj < nrows; ++cj) {  // DemGrid row 0 is the southmost
     for (int ci = 0; ci < ncols; ++ci) {
       const double x0 = ci * cell_m, y0 = cj * cell_m;
       double sum = 0;
       for (int b = 0; b < samples; ++b) {
         for (int a = 0; a < samples; ++a) {
-          sum += site.surfaceTopAt(x0 + (a + 0.5) * cell_m / samples, y0 + (b + 0.5) * cell_m / samples);
+          sum += site.surfaceTopAt(x0 + (a + 0.5) * cell_m / samples,
+                                   y0 + (b + 0.5) * cell_m / samples);
         }
       }
-      std::snprintf(buf, sizeof buf, "%s%.4f", ci ? " " : "", sum / (samples * samples));
-      files.dem_asc += buf;
+      grids.dem.heights_m.push_back(static_cast<float>(sum / (samples * samples)));
       int votes[kTerrainClassCount] = {0, 0, 0};
       for (int b = 0; b < kClassSamples; ++b) {
         for (int a = 0; a < kClassSamples; ++a) {
@@ -57,13 +51,18 @@ Result<DemFiles> formatDem(const Site& site, double cell_m) {
           ++votes[static_cast<int>(z)];
         }
       }
-      const int best = static_cast<int>(std::max_element(votes, votes + kTerrainClassCount) - votes);
-      std::snprintf(buf, sizeof buf, "%s%d", ci ? " " : "", best);
-      files.classes_asc += buf;
+      const auto best = std::max_element(votes, votes + kTerrainClassCount) - votes;
+      grids.classes.heights_m.push_back(static_cast<float>(best));
     }
-    files.dem_asc += '\n';
-    files.classes_asc += '\n';
   }
+  return grids;
+}
+
+Result<DemFiles> formatDem(const Site& site, double cell_m) {
+  TA_ASSIGN_OR_RETURN(const SiteGrids grids, siteGrids(site, cell_m));
+  DemFiles files;
+  files.dem_asc = formats::writeEsriAscii(grids.dem, kNoData);
+  files.classes_asc = formats::writeEsriAscii(grids.classes, kNoData);
   nlohmann::ordered_json legend;
   legend["grid"] = "classes.asc";
   legend["nodata"] = kNoData;
