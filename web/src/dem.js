@@ -1,8 +1,8 @@
 // The coarse DEM (GET /v1/dem, an ESRI ASCII grid) and its hillshade.
 
 // {x0_m, y0_m, cell_m, ncols, nrows, heights: Float32Array} with row 0 the
-// SOUTHMOST row (as storage/dem.hpp), NaN for nodata. Throws on a grid it
-// cannot read.
+// SOUTHMOST row (as ta::DemGrid, ta/core/dem_grid.hpp), NaN for nodata.
+// Throws on a grid it cannot read.
 export function parseEsriAscii(text) {
   const lines = text.split(/\r?\n/);
   const header = {};
