@@ -85,8 +85,7 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
                        std::to_string(mesh->triangleCount()) + " triangles, the row says " +
                        std::to_string(record.counts.vertices) + " and " + std::to_string(record.counts.triangles));
     }
-    Box3 box;
-    for (const auto& v : mesh->vertices_s) box.extend(record.T_WS.apply(v.cast<double>()));
+    const Box3 box = Box3::ofMesh(*mesh, record.T_WS);
     const double off = std::max((box.min_m - record.box_w.min_m).cwiseAbs().maxCoeff(),
                                 (box.max_m - record.box_w.max_m).cwiseAbs().maxCoeff());
     if (!(off <= 1e-6)) issue(where, "stored box does not match its mesh at its pose");

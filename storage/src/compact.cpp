@@ -70,12 +70,6 @@ double xyIou(const Box3& a, const Box3& b) {
   return uni > 0 ? inter / uni : 0;
 }
 
-Box3 boxOf(const Mesh& mesh_s, const Pose& T_WS) {
-  Box3 box;
-  for (const auto& v : mesh_s.vertices_s) box.extend(T_WS.apply(v.cast<double>()));
-  return box;
-}
-
 // ---- Planning ------------------------------------------------------------------
 
 struct Snapshot {
@@ -201,7 +195,7 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
   }
   // At the submap's current pose, which may differ from the scan's.
   w.statistics = computeStatistics(meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor, meshing.statistics);
-  w.box = boxOf(w.decoded, r.T_WS);
+  w.box = Box3::ofMesh(w.decoded, r.T_WS);
   const auto& d = meshed->report.decimation;
   w.counts = {scan.cloud.size(), meshed->full_resolution.vertexCount(), d.vertices_before, d.triangles_before,
               w.decoded.vertexCount(), w.decoded.triangleCount()};
@@ -279,7 +273,7 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
     if (bound.bound_m <= budget) {
       w.measured_error_m = r.measured_error_m + bound.bound_m;
       w.statistics = statisticsFromMesh(w.decoded, r);
-      w.box = boxOf(w.decoded, r.T_WS);
+      w.box = Box3::ofMesh(w.decoded, r.T_WS);
       w.counts = r.counts;
       w.counts.vertices = w.decoded.vertexCount();
       w.counts.triangles = w.decoded.triangleCount();

@@ -115,12 +115,6 @@ constexpr const char* kBoxAndStatisticsSet =
     "slope_bin_deg = ?, slope_counts = ?, slope_area_fraction = ?, slope_counts_full = ?, "
     "slope_area_fraction_full = ?";
 
-Box3 boxInSite(const Mesh& mesh_s, const Pose& T_WS) {
-  Box3 box;
-  for (const auto& v : mesh_s.vertices_s) box.extend(T_WS.apply(v.cast<double>()));
-  return box;
-}
-
 Status checkVersion(Database& db, SubmapId id, std::optional<std::int64_t> if_version) {
   TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT version FROM submaps WHERE id = ?"));
   st->bind(1, id.value);
@@ -235,6 +229,12 @@ void Box3::extend(const Eigen::Vector3d& p) {
   max_m = max_m.cwiseMax(p);
 }
 
+Box3 Box3::ofMesh(const Mesh& mesh_s, const Pose& T_WS) {
+  Box3 box;
+  for (const auto& v : mesh_s.vertices_s) box.extend(T_WS.apply(v.cast<double>()));
+  return box;
+}
+
 // ---- Store ---------------------------------------------------------------------
 
 Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const MeshedScan& meshed) {
@@ -255,7 +255,7 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const Meshed
                                         " m from a retained point, over the bound of " +
                                         std::to_string(source.decimation.max_error_m) + " m");
   }
-  const Box3 box = boxInSite(decoded, source.meta.T_WS);
+  const Box3 box = Box3::ofMesh(decoded, source.meta.T_WS);
   const Sha256Digest checksum = sha256(encoding.bytes);
   const ScanMeta& meta = source.meta;
   const auto& report = meshed.report.decimation;
@@ -429,7 +429,7 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS, std:
   s.effective_range_m = old.statistics.effective_range_m;
   s.coverage_pct = coveragePct(s.projected_area_m2, old.sensor.hfov_deg, s.effective_range_m);
   s.slope_histogram_full = old.statistics.slope_histogram_full;
-  const Box3 box = boxInSite(mesh, T_WS);
+  const Box3 box = Box3::ofMesh(mesh, T_WS);
   {
     TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(std::string("UPDATE submaps SET tx_m = ?, ty_m = ?, tz_m = ?, "
                                                             "qw = ?, qx = ?, qy = ?, qz = ?, pose_covariance = ?, ") +

@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 
 #include "ta/meshing/ids.hpp"
+#include "ta/meshing/mesh.hpp"
 #include "ta/meshing/pose.hpp"
 #include "ta/meshing/scan.hpp"
 #include "ta/meshing/statistics.hpp"
@@ -47,6 +48,10 @@ struct Box3 {
   Eigen::Vector3d max_m = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
 
   static Box3 of2d(double min_x, double min_y, double max_x, double max_y);
+  // A submap's box: the vertices of mesh_s (sensor frame S) taken to the site
+  // frame W by T_WS, each coordinate in double. What the submaps row, its
+  // R*Tree entry and `atlas check` hold; empty() for a mesh without vertices.
+  static Box3 ofMesh(const Mesh& mesh_s, const Pose& T_WS);
   bool empty() const { return (min_m.array() > max_m.array()).any(); }
   bool intersects(const Box3& other) const;
   void extend(const Eigen::Vector3d& p);
