@@ -186,13 +186,12 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
                                                                     meshed.error().detail);
   Rewrite w;
   w.from_raw = true;
-  TA_ASSIGN_OR_RETURN(w.encoding, encodeDraco(meshed->mesh, meshing.decimation.reserved_error_m));
-  TA_ASSIGN_OR_RETURN(w.decoded, decodeDraco(w.encoding.bytes, "draco"));
-  w.measured_error_m = measureMaxError(meshed->full_resolution.vertices_s, w.decoded);
-  if (!(w.measured_error_m <= r.max_error_m)) {
-    return Error::internal("draco", "the decoded mesh is " + mm(w.measured_error_m) + " from a retained point, over " +
-                                        mm(r.max_error_m));
-  }
+  TA_ASSIGN_OR_RETURN(VerifiedEncoding verified,
+                      encodeVerified(meshed->mesh, meshing.decimation.reserved_error_m,
+                                     meshed->full_resolution.vertices_s, r.max_error_m));
+  w.encoding = std::move(verified.encoding);
+  w.decoded = std::move(verified.decoded);
+  w.measured_error_m = verified.measured_error_m;
   // At the submap's current pose, which may differ from the scan's.
   w.statistics = computeStatistics(meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor, meshing.statistics);
   w.box = Box3::ofMesh(w.decoded, r.T_WS);

@@ -16,6 +16,7 @@
 #include "draco/core/decoder_buffer.h"
 #include "draco/core/encoder_buffer.h"
 #include "draco_mesh.hpp"
+#include "ta/meshing/decimate.hpp"
 
 namespace ta::storage {
 namespace {
@@ -252,6 +253,23 @@ Result<Mesh> decodeDraco(std::string_view bytes, const std::string& where) {
   } catch (const std::exception& e) {
     return Error::corrupt(where, std::string("Draco threw: ") + e.what());
   }
+}
+
+Result<VerifiedEncoding> encodeVerified(const Mesh& mesh, double max_quantization_error_m,
+                                        const std::vector<Eigen::Vector3f>& reference_s,
+                                        double max_error_m) {
+  VerifiedEncoding v;
+  TA_ASSIGN_OR_RETURN(v.encoding, encodeDraco(mesh, max_quantization_error_m));
+  TA_ASSIGN_OR_RETURN(v.decoded, decodeDraco(v.encoding.bytes, "draco"));
+  v.measured_error_m = measureMaxError(reference_s, v.decoded);
+  if (!(v.measured_error_m <= max_error_m)) {
+    char detail[160];
+    std::snprintf(detail, sizeof detail,
+                  "the decoded mesh is %.2f mm from a retained point, over the bound of %.2f mm",
+                  1e3 * v.measured_error_m, 1e3 * max_error_m);
+    return Error::internal("draco", detail);
+  }
+  return v;
 }
 
 }  // namespace ta::storage

@@ -21,6 +21,9 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "ta/meshing/mesh.hpp"
 #include "ta/meshing/result.hpp"
@@ -103,5 +106,25 @@ Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_erro
 // sizes or indices, Draco running out of memory on a forged size — is
 // kCorrupt with `where` as given (e.g. "submap 17"). Safe on any bytes.
 Result<Mesh> decodeDraco(std::string_view bytes, const std::string& where);
+
+// A mesh encoded for the atlas, with what a reader will get back and how far
+// that is from the points it must stay near.
+struct VerifiedEncoding {
+  DracoEncoding encoding;
+  Mesh decoded;                 // decodeDraco(encoding.bytes)
+  double measured_error_m = 0;  // exact: largest distance of a reference point to `decoded`
+};
+
+// The encode-decode-measure step every stored mesh goes through (ingest's
+// storeSubmap, compaction from the raw scan): encodes `mesh` (S) with at most
+// max_quantization_error_m of quantization, decodes the bytes, and measures
+// exactly (measureMaxError, ta/meshing/decimate.hpp) the largest distance from
+// each of reference_s (the retained points, S) to the decoded mesh, so the
+// bound is checked on the very bytes stored. Errors: encodeDraco's and
+// decodeDraco's (where "draco"); kInternal at "draco" when the measured error
+// is over max_error_m (nothing a retry would change).
+Result<VerifiedEncoding> encodeVerified(const Mesh& mesh, double max_quantization_error_m,
+                                        const std::vector<Eigen::Vector3f>& reference_s,
+                                        double max_error_m);
 
 }  // namespace ta::storage

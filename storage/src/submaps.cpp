@@ -247,14 +247,12 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const Meshed
   }
   // Encode, decode and measure outside the write lock: the bound is checked
   // on exactly what a reader will get back.
-  TA_ASSIGN_OR_RETURN(DracoEncoding encoding, encodeDraco(meshed.mesh, source.decimation.reserved_error_m));
-  TA_ASSIGN_OR_RETURN(Mesh decoded, decodeDraco(encoding.bytes, "draco"));
-  const double measured = measureMaxError(meshed.full_resolution.vertices_s, decoded);
-  if (!(measured <= source.decimation.max_error_m)) {
-    return Error::internal("draco", "the decoded mesh is " + std::to_string(measured) +
-                                        " m from a retained point, over the bound of " +
-                                        std::to_string(source.decimation.max_error_m) + " m");
-  }
+  TA_ASSIGN_OR_RETURN(const VerifiedEncoding verified,
+                      encodeVerified(meshed.mesh, source.decimation.reserved_error_m,
+                                     meshed.full_resolution.vertices_s, source.decimation.max_error_m));
+  const DracoEncoding& encoding = verified.encoding;
+  const Mesh& decoded = verified.decoded;
+  const double measured = verified.measured_error_m;
   const Box3 box = Box3::ofMesh(decoded, source.meta.T_WS);
   const Sha256Digest checksum = sha256(encoding.bytes);
   const ScanMeta& meta = source.meta;
