@@ -15,6 +15,7 @@
 #include "hash.hpp"
 #include "ta/meshing/surface_distance.hpp"
 #include "ta/storage/ingest.hpp"
+#include "ta/storage/quantization_share.hpp"
 
 namespace ta::storage {
 namespace {
@@ -179,7 +180,7 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
   MeshingParams meshing;
   meshing.decimation.target_ratio = p.target_ratio;
   meshing.decimation.max_error_m = r.max_error_m;
-  meshing.decimation.reserved_error_m = p.quantization_share * r.max_error_m;
+  meshing.decimation.reserved_error_m = quantizationBudgetM(p.quantization_share, r.max_error_m);
   meshing.statistics.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
   auto meshed = meshScan(scan, meshing);
   if (!meshed.ok()) return Error::invalid(meshed.error().where, "the pipeline refused the raw scan: " +
@@ -242,7 +243,7 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
   const double keep = (1.0 - p.target_ratio) * static_cast<double>(r.counts.vertices_full);
   const double ratio = 1.0 - keep / static_cast<double>(std::max<std::size_t>(1, old.vertexCount()));
   if (!(ratio > 0)) return Error::invalid("target_ratio", "no gain: the stored mesh is already at the target");
-  const double q = p.quantization_share * budget;
+  const double q = quantizationBudgetM(p.quantization_share, budget);
   // Decimation of the stored mesh keeps its vertices within the bound, but
   // the stored surface between them can end farther from the new one (where
   // edges of the two meshes cross over rough ground). So: decimate, prove,
@@ -396,9 +397,7 @@ Status validateCompactParams(const CompactParams& p) {
   if (p.older_than_ms && *p.older_than_ms < 0) return Error::invalid("older_than_ms", "must be >= 0");
   if (p.raw_retention_ms && *p.raw_retention_ms < 0) return Error::invalid("raw_retention_ms", "must be >= 0");
   if (!(p.target_ratio >= 0 && p.target_ratio < 1)) return Error::invalid("target_ratio", "must be within [0, 1)");
-  if (!(p.quantization_share > 0 && p.quantization_share <= 0.5)) {
-    return Error::invalid("quantization_share", "must be within (0, 0.5]");
-  }
+  TA_RETURN_IF_ERROR(validateQuantizationShare(p.quantization_share));
   if (!(p.min_budget_m > 0 && p.min_budget_m < 1)) return Error::invalid("min_budget_m", "must be within (0, 1) m");
   if (!(p.supersede_iou > 0 && p.supersede_iou <= 1)) return Error::invalid("supersede_iou", "must be within (0, 1]");
   if (p.now_ms < 0) return Error::invalid("now_ms", "must be >= 0");

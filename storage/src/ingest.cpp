@@ -1,19 +1,24 @@
 #include "ta/storage/ingest.hpp"
 
+#include "ta/storage/quantization_share.hpp"
+
 namespace ta::storage {
 
 std::string softwareVersion() { return std::string("terrain-atlas ") + TA_VERSION; }
 
+MeshingParams meshingParamsFor(const IngestParams& params) {
+  MeshingParams m = params.meshing;
+  m.decimation.reserved_error_m =
+      quantizationBudgetM(params.quantization_share, m.decimation.max_error_m);
+  return m;
+}
+
 Status validateIngestParams(const IngestParams& params) {
-  if (!(params.quantization_share > 0 && params.quantization_share <= 0.5)) {
-    return Error::invalid("quantization_share", "must be within (0, 0.5]");
-  }
+  TA_RETURN_IF_ERROR(validateQuantizationShare(params.quantization_share));
   if (params.max_attempts < 1 || params.max_attempts > 100) {
     return Error::invalid("max_attempts", "must be within 1..100");
   }
-  MeshingParams m = params.meshing;
-  m.decimation.reserved_error_m = params.quantization_share * m.decimation.max_error_m;
-  auto s = validateMeshingParams(m);
+  auto s = validateMeshingParams(meshingParamsFor(params));
   if (!s.ok()) {
     Error e = std::move(s).takeError();
     e.where = "meshing." + e.where;
@@ -27,8 +32,7 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, 
   const Scan& scan = claimed.scan;
   ProcessOutcome out;
   out.scan_id = scan.meta.scan_id;
-  MeshingParams meshing = params.meshing;
-  meshing.decimation.reserved_error_m = params.quantization_share * meshing.decimation.max_error_m;
+  const MeshingParams meshing = meshingParamsFor(params);
 
   auto meshed = meshScan(scan, meshing);
   if (!meshed.ok()) {

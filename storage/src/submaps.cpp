@@ -6,6 +6,7 @@
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
 #include "hash.hpp"
+#include "ta/storage/quantization_share.hpp"
 
 namespace ta::storage {
 
@@ -241,10 +242,8 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const Meshed
   TA_RETURN_IF_ERROR(validatePose(source.meta.T_WS, "pose"));
   TA_RETURN_IF_ERROR(validateDecimationParams(source.decimation, "decimation"));
   if (meshed.mesh.triangles.empty()) return Error::invalid("mesh", "the submap mesh has no triangles");
-  if (!(source.decimation.reserved_error_m > 0)) {
-    return Error::invalid("decimation.reserved_error_m",
-                          "must be > 0: it is the share of max_error_m left for Draco quantization");
-  }
+  TA_RETURN_IF_ERROR(validateReservedError(source.decimation.reserved_error_m, source.decimation.max_error_m,
+                                           "decimation.reserved_error_m"));
   // Encode, decode and measure outside the write lock: the bound is checked
   // on exactly what a reader will get back.
   TA_ASSIGN_OR_RETURN(const VerifiedEncoding verified,

@@ -25,6 +25,10 @@ struct IngestParams {
 // "quantization_share", "max_attempts").
 Status validateIngestParams(const IngestParams& params);
 
+// params.meshing with decimation.reserved_error_m set by the quantization
+// share (ta/storage/quantization_share.hpp): what the pipeline runs with.
+MeshingParams meshingParamsFor(const IngestParams& params);
+
 // "terrain-atlas <version>", recorded with every submap.
 std::string softwareVersion();
 
