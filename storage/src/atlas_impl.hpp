@@ -99,7 +99,10 @@ struct Atlas::Impl {
 };
 
 // Shared row readers and writers (submaps.cpp).
-extern const char* const kSubmapColumns;  // the columns submapFromRow reads, in order
+// The columns submapFromRow reads, in order ("s." is the submaps table), and
+// how many: a query may select more after them.
+const std::string& submapColumns();
+inline constexpr int kSubmapColumnCount = 62;
 SubmapRecord submapFromRow(Statement& st);
 Result<SubmapRecord> loadSubmap(Database& db, SubmapId id);
 Result<std::string> loadVerifiedBlob(Database& db, SubmapId id);

@@ -13,6 +13,7 @@
 #include "atlas_access.hpp"
 #include "draco_codec.hpp"
 #include "hash.hpp"
+#include "submap_columns.hpp"
 #include "ta/meshing/surface_distance.hpp"
 #include "ta/storage/ingest.hpp"
 #include "ta/storage/quantization_share.hpp"
@@ -92,15 +93,17 @@ Result<Snapshot> takeSnapshot(Atlas::Impl& impl) {
   Transaction tx(db, Transaction::kDeferred);
   TA_RETURN_IF_ERROR(tx.begun());
   {
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare(std::string("SELECT ") + kSubmapColumns +
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT " + submapColumns() +
                                              ", length(m.mesh_draco), (SELECT length(p.points) FROM scan_points p "
                                              "WHERE p.scan_row = s.scan_row) FROM submaps s JOIN submap_meshes m "
                                              "ON m.submap_id = s.id ORDER BY s.id"));
     TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
       Candidate c;
       c.record = submapFromRow(row);
-      c.mesh_bytes = row.columnInt(62);
-      if (!row.columnIsNull(63)) c.raw_bytes = row.columnInt(63);
+      c.mesh_bytes = row.columnInt(kSubmapColumnCount);
+      if (!row.columnIsNull(kSubmapColumnCount + 1)) {
+        c.raw_bytes = row.columnInt(kSubmapColumnCount + 1);
+      }
       s.submaps.push_back(std::move(c));
     }));
   }
@@ -302,40 +305,22 @@ Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
     if (!row) return Error::notFound(where(r.id), "deleted since compaction started");
     if (st->columnInt(0) != r.version) return Error::precondition(where(r.id), "changed since compaction started");
   }
-  const ScanStatistics& s = w.statistics;
   {
-    TA_ASSIGN_OR_RETURN(
-        Query st,
-        db.prepare("UPDATE submaps SET min_x_m = ?, min_y_m = ?, min_z_m = ?, max_x_m = ?, max_y_m = ?, "
-                   "max_z_m = ?, effective_range_m = ?, total_area_m2 = ?, projected_area_m2 = ?, coverage_pct = ?, "
-                   "coverage_max_range_pct = ?, perimeter_m = ?, max_elevation_m = ?, relief_m = ?, "
-                   "mean_slope_deg = ?, slope_std_deg = ?, mean_slope_area_deg = ?, slope_std_area_deg = ?, "
-                   "slope_bin_deg = ?, slope_counts = ?, slope_area_fraction = ?, slope_counts_full = ?, "
-                   "slope_area_fraction_full = ?, mesh_bytes = ?, position_bits = ?, quantization_error_m = ?, "
-                   "input_points = ?, retained_points = ?, vertices_full = ?, triangles_full = ?, vertices = ?, "
-                   "triangles = ?, target_ratio = ?, achieved_ratio = ?, measured_error_m = ?, "
-                   "version = version + 1, updated_at_ms = ?, software = ? WHERE id = ?"));
-    int i = 1;
-    auto d = [&](double v) { st->bind(i++, v); };
-    auto n = [&](std::size_t v) { st->bind(i++, static_cast<std::int64_t>(v)); };
-    d(w.box.min_m.x()); d(w.box.min_m.y()); d(w.box.min_m.z()); d(w.box.max_m.x()); d(w.box.max_m.y()); d(w.box.max_m.z());
-    d(s.effective_range_m); d(s.total_area_m2); d(s.projected_area_m2); d(s.coverage_pct); d(s.coverage_max_range_pct);
-    d(s.perimeter_m); d(s.max_elevation_m); d(s.relief_m); d(s.mean_slope_deg); d(s.slope_std_deg);
-    d(s.mean_slope_area_deg); d(s.slope_std_area_deg); d(s.slope_histogram.bin_deg);
-    st->bindBlob(i++, packU32(s.slope_histogram.counts));
-    st->bindBlob(i++, packF64(s.slope_histogram.area_fraction.data(), s.slope_histogram.area_fraction.size()));
-    st->bindBlob(i++, packU32(s.slope_histogram_full.counts));
-    st->bindBlob(i++,
-                 packF64(s.slope_histogram_full.area_fraction.data(), s.slope_histogram_full.area_fraction.size()));
-    n(w.encoding.bytes.size());
-    st->bind(i++, std::int64_t{w.encoding.position_bits});
-    d(w.encoding.quantization_error_m);
-    n(w.counts.input_points); n(w.counts.retained_points); n(w.counts.vertices_full); n(w.counts.triangles_full);
-    n(w.counts.vertices); n(w.counts.triangles);
-    d(target_ratio); d(w.achieved_ratio); d(w.measured_error_m);
-    st->bind(i++, nowMs());
-    st->bind(i++, softwareVersion() + (w.from_raw ? " (compacted from the raw scan)" : " (compacted from the mesh)"));
-    st->bind(i++, r.id.value);
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("UPDATE submaps SET " + boxAndStatisticsSet() +
+                                             ", mesh_bytes = ?, position_bits = ?, quantization_error_m = ?, "
+                                             "input_points = ?, retained_points = ?, vertices_full = ?, "
+                                             "triangles_full = ?, vertices = ?, triangles = ?, target_ratio = ?, "
+                                             "achieved_ratio = ?, measured_error_m = ?, version = version + 1, "
+                                             "updated_at_ms = ?, software = ? WHERE id = ?"));
+    Binder b(*st);
+    bindBoxAndStatistics(b, w.box, w.statistics);
+    b(w.encoding.bytes.size())(w.encoding.position_bits)(w.encoding.quantization_error_m);
+    b(w.counts.input_points)(w.counts.retained_points)(w.counts.vertices_full)(w.counts.triangles_full);
+    b(w.counts.vertices)(w.counts.triangles);
+    b(target_ratio)(w.achieved_ratio)(w.measured_error_m)(nowMs());
+    b(std::string_view(softwareVersion() +
+                       (w.from_raw ? " (compacted from the raw scan)" : " (compacted from the mesh)")));
+    b(r.id.value);
     TA_RETURN_IF_ERROR(st->run());
   }
   {

@@ -1,27 +1,28 @@
 // Submaps and their spatial index (schema/0003_submaps.sql).
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <cstring>
 
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
 #include "hash.hpp"
+#include "submap_columns.hpp"
 #include "ta/storage/quantization_share.hpp"
 
 namespace ta::storage {
 
-const char* const kSubmapColumns =
-    "s.id, s.scan_id, s.rover_id, s.captured_at_ms, s.tx_m, s.ty_m, s.tz_m, s.qw, s.qx, s.qy, s.qz, "
-    "s.pose_covariance, s.sensor_model, s.mast_height_m, s.hfov_deg, s.vfov_deg, s.max_range_m, "
-    "s.min_x_m, s.min_y_m, s.min_z_m, s.max_x_m, s.max_y_m, s.max_z_m, s.mesh_bytes, "
-    "s.position_bits, s.quantization_error_m, s.input_points, s.retained_points, s.vertices_full, "
-    "s.triangles_full, s.vertices, s.triangles, s.target_ratio, s.max_error_m, s.achieved_ratio, "
-    "s.measured_error_m, s.effective_range_m, s.total_area_m2, s.projected_area_m2, s.coverage_pct, "
-    "s.coverage_max_range_pct, s.perimeter_m, s.max_elevation_m, s.relief_m, s.mean_slope_deg, "
-    "s.slope_std_deg, s.mean_slope_area_deg, s.slope_std_area_deg, s.slope_bin_deg, s.slope_counts, "
-    "s.slope_area_fraction, s.slope_counts_full, s.slope_area_fraction_full, s.class, s.p_flat, "
-    "s.p_hill, s.p_obstacles, s.class_model_version, s.version, s.created_at_ms, s.updated_at_ms, "
-    "s.software";
+const std::string& submapColumns() {
+  static const std::string columns =
+      "s.id, s.scan_id, s.rover_id, s.captured_at_ms, s.tx_m, s.ty_m, s.tz_m, s.qw, s.qx, s.qy, s.qz, "
+      "s.pose_covariance, s.sensor_model, s.mast_height_m, s.hfov_deg, s.vfov_deg, s.max_range_m, " +
+      boxAndStatisticsColumns("s.") +
+      ", s.mesh_bytes, s.position_bits, s.quantization_error_m, s.input_points, s.retained_points, "
+      "s.vertices_full, s.triangles_full, s.vertices, s.triangles, s.target_ratio, s.max_error_m, "
+      "s.achieved_ratio, s.measured_error_m, s.class, s.p_flat, s.p_hill, s.p_obstacles, "
+      "s.class_model_version, s.version, s.created_at_ms, s.updated_at_ms, s.software";
+  return columns;
+}
 
 // ---- Packing -------------------------------------------------------------------
 
@@ -53,23 +54,12 @@ namespace {
 
 std::string submapWhere(SubmapId id) { return "submap " + std::to_string(id.value); }
 
-// Binds consecutive parameters, counting for the caller.
-class Binder {
- public:
-  explicit Binder(Statement& st, int first = 1) : st_(st), i_(first) {}
-  Binder& operator()(double v) { return st_.bind(i_++, v), *this; }
-  Binder& operator()(std::int64_t v) { return st_.bind(i_++, v), *this; }
-  Binder& operator()(std::size_t v) { return st_.bind(i_++, static_cast<std::int64_t>(v)), *this; }
-  Binder& operator()(int v) { return st_.bind(i_++, std::int64_t{v}), *this; }
-  Binder& operator()(std::string_view v) { return st_.bind(i_++, v), *this; }
-  Binder& blob(std::string_view v) { return st_.bindBlob(i_++, v), *this; }
-  Binder& null() { return st_.bindNull(i_++), *this; }
-  int next() const { return i_; }
-
- private:
-  Statement& st_;
-  int i_;
-};
+// "?, ?, ..., ?": n parameters.
+std::string placeholders(int n) {
+  std::string out;
+  for (int i = 0; i < n; ++i) out += i ? ", ?" : "?";
+  return out;
+}
 
 void bindPose(Binder& b, const Pose& p) {
   b(p.translation_m.x())(p.translation_m.y())(p.translation_m.z());
@@ -95,26 +85,6 @@ Pose poseFromRow(Statement& st, int first) {
   }
   return p;
 }
-
-// Box, statistics columns in the order of the UPDATE and INSERT lists below.
-void bindBoxAndStatistics(Binder& b, const Box3& box, const ScanStatistics& s) {
-  b(box.min_m.x())(box.min_m.y())(box.min_m.z())(box.max_m.x())(box.max_m.y())(box.max_m.z());
-  b(s.effective_range_m)(s.total_area_m2)(s.projected_area_m2)(s.coverage_pct)(s.coverage_max_range_pct);
-  b(s.perimeter_m)(s.max_elevation_m)(s.relief_m)(s.mean_slope_deg)(s.slope_std_deg);
-  b(s.mean_slope_area_deg)(s.slope_std_area_deg)(s.slope_histogram.bin_deg);
-  b.blob(packU32(s.slope_histogram.counts));
-  b.blob(packF64(s.slope_histogram.area_fraction.data(), s.slope_histogram.area_fraction.size()));
-  b.blob(packU32(s.slope_histogram_full.counts));
-  b.blob(packF64(s.slope_histogram_full.area_fraction.data(), s.slope_histogram_full.area_fraction.size()));
-}
-
-constexpr const char* kBoxAndStatisticsSet =
-    "min_x_m = ?, min_y_m = ?, min_z_m = ?, max_x_m = ?, max_y_m = ?, max_z_m = ?, "
-    "effective_range_m = ?, total_area_m2 = ?, projected_area_m2 = ?, coverage_pct = ?, "
-    "coverage_max_range_pct = ?, perimeter_m = ?, max_elevation_m = ?, relief_m = ?, "
-    "mean_slope_deg = ?, slope_std_deg = ?, mean_slope_area_deg = ?, slope_std_area_deg = ?, "
-    "slope_bin_deg = ?, slope_counts = ?, slope_area_fraction = ?, slope_counts_full = ?, "
-    "slope_area_fraction_full = ?";
 
 Status checkVersion(Database& db, SubmapId id, std::optional<std::int64_t> if_version) {
   TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT version FROM submaps WHERE id = ?"));
@@ -144,54 +114,43 @@ SubmapRecord submapFromRow(Statement& st) {
   r.sensor.hfov_deg = st.columnDouble(14);
   r.sensor.vfov_deg = st.columnDouble(15);
   r.sensor.max_range_m = st.columnDouble(16);
-  r.box_w.min_m = {st.columnDouble(17), st.columnDouble(18), st.columnDouble(19)};
-  r.box_w.max_m = {st.columnDouble(20), st.columnDouble(21), st.columnDouble(22)};
-  r.mesh_bytes = static_cast<std::size_t>(st.columnInt(23));
-  r.position_bits = static_cast<int>(st.columnInt(24));
-  r.quantization_error_m = st.columnDouble(25);
-  auto count = [&](int i) { return static_cast<std::size_t>(st.columnInt(i)); };
-  r.counts = {count(26), count(27), count(28), count(29), count(30), count(31)};
-  r.target_ratio = st.columnDouble(32);
-  r.max_error_m = st.columnDouble(33);
-  r.achieved_ratio = st.columnDouble(34);
-  r.measured_error_m = st.columnDouble(35);
-  auto& s = r.statistics;
-  s.effective_range_m = st.columnDouble(36);
-  s.total_area_m2 = st.columnDouble(37);
-  s.projected_area_m2 = st.columnDouble(38);
-  s.coverage_pct = st.columnDouble(39);
-  s.coverage_max_range_pct = st.columnDouble(40);
-  s.perimeter_m = st.columnDouble(41);
-  s.max_elevation_m = st.columnDouble(42);
-  s.relief_m = st.columnDouble(43);
-  s.mean_slope_deg = st.columnDouble(44);
-  s.slope_std_deg = st.columnDouble(45);
-  s.mean_slope_area_deg = st.columnDouble(46);
-  s.slope_std_area_deg = st.columnDouble(47);
-  s.slope_histogram.bin_deg = s.slope_histogram_full.bin_deg = st.columnDouble(48);
-  s.slope_histogram.counts = unpackU32(st.columnBlob(49));
-  s.slope_histogram.area_fraction = unpackF64(st.columnBlob(50));
-  s.slope_histogram_full.counts = unpackU32(st.columnBlob(51));
-  s.slope_histogram_full.area_fraction = unpackF64(st.columnBlob(52));
-  if (!st.columnIsNull(53)) {
-    auto c = parseTerrainClass(st.columnText(53), "class");
-    if (c.ok()) {
-      SubmapClass k;
-      k.terrain_class = *c;
-      k.probability = {st.columnDouble(54), st.columnDouble(55), st.columnDouble(56)};
-      k.model_version = static_cast<int>(st.columnInt(57));
-      r.classification = k;
+  readBoxAndStatistics(st, 17, r.box_w, r.statistics);
+  int c = 17 + kBoxAndStatisticsColumnCount;
+  r.mesh_bytes = static_cast<std::size_t>(st.columnInt(c++));
+  r.position_bits = static_cast<int>(st.columnInt(c++));
+  r.quantization_error_m = st.columnDouble(c++);
+  auto count = [&] { return static_cast<std::size_t>(st.columnInt(c++)); };
+  r.counts.input_points = count();
+  r.counts.retained_points = count();
+  r.counts.vertices_full = count();
+  r.counts.triangles_full = count();
+  r.counts.vertices = count();
+  r.counts.triangles = count();
+  r.target_ratio = st.columnDouble(c++);
+  r.max_error_m = st.columnDouble(c++);
+  r.achieved_ratio = st.columnDouble(c++);
+  r.measured_error_m = st.columnDouble(c++);
+  if (!st.columnIsNull(c)) {
+    auto k = parseTerrainClass(st.columnText(c), "class");
+    if (k.ok()) {
+      SubmapClass sc;
+      sc.terrain_class = *k;
+      sc.probability = {st.columnDouble(c + 1), st.columnDouble(c + 2), st.columnDouble(c + 3)};
+      sc.model_version = static_cast<int>(st.columnInt(c + 4));
+      r.classification = sc;
     }
   }
-  r.version = st.columnInt(58);
-  r.created_at_ms = st.columnInt(59);
-  r.updated_at_ms = st.columnInt(60);
-  r.software = st.columnText(61);
+  c += 5;
+  r.version = st.columnInt(c++);
+  r.created_at_ms = st.columnInt(c++);
+  r.updated_at_ms = st.columnInt(c++);
+  r.software = st.columnText(c++);
+  assert(c == kSubmapColumnCount);
   return r;
 }
 
 Result<SubmapRecord> loadSubmap(Database& db, SubmapId id) {
-  TA_ASSIGN_OR_RETURN(Query st, db.prepare(std::string("SELECT ") + kSubmapColumns +
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT " + submapColumns() +
                                            " FROM submaps s WHERE s.id = ?"));
   st->bind(1, id.value);
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
@@ -275,18 +234,15 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const Meshed
   {
     TA_ASSIGN_OR_RETURN(
         Query st,
-        w.db->prepare(
-            "INSERT INTO submaps (scan_row, scan_id, rover_id, captured_at_ms, tx_m, ty_m, tz_m, qw, qx, qy, "
-            "qz, pose_covariance, sensor_model, mast_height_m, hfov_deg, vfov_deg, max_range_m, "
-            "min_x_m, min_y_m, min_z_m, max_x_m, max_y_m, max_z_m, effective_range_m, total_area_m2, "
-            "projected_area_m2, coverage_pct, coverage_max_range_pct, perimeter_m, max_elevation_m, relief_m, "
-            "mean_slope_deg, slope_std_deg, mean_slope_area_deg, slope_std_area_deg, slope_bin_deg, "
-            "slope_counts, slope_area_fraction, slope_counts_full, slope_area_fraction_full, "
-            "mesh_bytes, position_bits, quantization_error_m, input_points, retained_points, "
-            "vertices_full, triangles_full, vertices, triangles, target_ratio, max_error_m, achieved_ratio, "
-            "measured_error_m, version, created_at_ms, updated_at_ms, software) VALUES (?, ?, ?, ?, ?, ?, ?, "
-            "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
-            "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 1, ?, ?, ?)"));
+        w.db->prepare("INSERT INTO submaps (scan_row, scan_id, rover_id, captured_at_ms, tx_m, ty_m, tz_m, qw, "
+                      "qx, qy, qz, pose_covariance, sensor_model, mast_height_m, hfov_deg, vfov_deg, "
+                      "max_range_m, " +
+                      boxAndStatisticsColumns() +
+                      ", mesh_bytes, position_bits, quantization_error_m, input_points, retained_points, "
+                      "vertices_full, triangles_full, vertices, triangles, target_ratio, max_error_m, "
+                      "achieved_ratio, measured_error_m, version, created_at_ms, updated_at_ms, software) "
+                      "VALUES (" +
+                      placeholders(17 + kBoxAndStatisticsColumnCount + 13) + ", 1, ?, ?, ?)"));
     Binder b(*st);
     b(scan_row).blob(scanIdBlob(meta.scan_id))(std::string_view(meta.rover_id))(meta.captured_at_ms);
     bindPose(b, meta.T_WS);
@@ -363,7 +319,7 @@ Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
   }
   // The R*Tree narrows by its float32 boxes (rounded outward), the exact
   // double columns decide. CROSS JOIN keeps the R*Tree the outer loop.
-  std::string sql = std::string("SELECT ") + kSubmapColumns;
+  std::string sql = "SELECT " + submapColumns();
   if (has_box) {
     sql += " FROM submap_rtree r CROSS JOIN submaps s ON s.id = r.id WHERE r.id > ?1"
            " AND r.max_x >= ?2 AND r.min_x <= ?3 AND r.max_y >= ?4 AND r.min_y <= ?5"
@@ -430,7 +386,7 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS, std:
   {
     TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(std::string("UPDATE submaps SET tx_m = ?, ty_m = ?, tz_m = ?, "
                                                             "qw = ?, qx = ?, qy = ?, qz = ?, pose_covariance = ?, ") +
-                                                kBoxAndStatisticsSet +
+                                                boxAndStatisticsSet() +
                                                 ", version = version + 1, updated_at_ms = ? WHERE id = ?"));
     Binder b(*st);
     bindPose(b, T_WS);
