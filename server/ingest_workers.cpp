@@ -53,40 +53,43 @@ void IngestWorkers::scanQueued() {
 
 void IngestWorkers::run() {
   using namespace std::chrono_literals;
-  while (true) {
-    std::uint64_t pushes_seen = 0;
-    {
-      std::lock_guard lock(mutex_);
-      if (stopping_) return;
-      pushes_seen = pushes_;
-    }
+  std::uint64_t pushes_seen = 0;
+  storage::IngestWorkerHooks hooks;
+  hooks.keep_claiming = [&] {
+    std::lock_guard lock(mutex_);
+    if (stopping_) return false;
+    pushes_seen = pushes_;
     busy_.fetch_add(1);
-    const auto started = std::chrono::steady_clock::now();
-    auto next = storage::processNextScan(atlas_, config_.params);
+    return true;
+  };
+  hooks.on_outcome = [&](const storage::ProcessOutcome& outcome, double seconds) {
     busy_.fetch_sub(1);
-    if (next.ok() && next->has_value()) {
-      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-      mean_scan_seconds_ = 0.8 * mean_scan_seconds_.load() + 0.2 * seconds;
-      // Never below zero: a scan pushed by another process was not counted.
-      std::size_t p = pending_.load();
-      while (p > 0 && !pending_.compare_exchange_weak(p, p - 1)) {
-      }
-      if (on_outcome_) on_outcome_(**next);
-      continue;
+    mean_scan_seconds_ = 0.8 * mean_scan_seconds_.load() + 0.2 * seconds;
+    // Never below zero: a scan pushed by another process was not counted.
+    std::size_t p = pending_.load();
+    while (p > 0 && !pending_.compare_exchange_weak(p, p - 1)) {
     }
+    if (on_outcome_) on_outcome_(outcome);
+  };
+  hooks.on_error = [&](const Error& error) {
+    busy_.fetch_sub(1);
+    // The atlas is busy or failing: the scan went back to the queue (or
+    // failed for good); back off rather than spin on it.
     std::unique_lock lock(mutex_);
-    if (!next.ok()) {
-      // The atlas is busy or failing: the scan went back to the queue (or
-      // failed for good); back off rather than spin on it.
-      if (on_error_) on_error_(next.error());
-      wake_.wait_for(lock, 1s, [this] { return stopping_; });
-    } else {
-      // Empty: what is pending now is what other workers hold. Wake on a
-      // push, or look again in a second (scans queued by `atlas ingest`).
-      pending_ = busy_.load();
-      wake_.wait_for(lock, 1s, [&] { return stopping_ || pushes_ != pushes_seen; });
-    }
-  }
+    if (on_error_) on_error_(error);
+    wake_.wait_for(lock, 1s, [this] { return stopping_; });
+    return true;
+  };
+  hooks.on_empty = [&] {
+    busy_.fetch_sub(1);
+    // Empty: what is pending now is what other workers hold. Wake on a
+    // push, or look again in a second (scans queued by `atlas ingest`).
+    std::unique_lock lock(mutex_);
+    pending_ = busy_.load();
+    wake_.wait_for(lock, 1s, [&] { return stopping_ || pushes_ != pushes_seen; });
+    return true;
+  };
+  storage::runIngestWorker(atlas_, config_.params, hooks);
 }
 
 }  // namespace ta::server

@@ -96,36 +96,35 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
   std::condition_variable wake;
   std::vector<Error> storage_errors;
 
-  auto worker = [&] {
-    while (true) {
-      auto outcome = storage::processNextScan(atlas, o.params);
-      if (!outcome.ok()) {
-        // Busy or I/O: the scan went back to the queue (or failed after its
-        // attempts); stop this worker rather than spin on a broken atlas.
-        std::lock_guard lock(mu);
-        storage_errors.push_back(outcome.error());
-        return;
-      }
-      if (!outcome->has_value()) {
-        std::unique_lock lock(mu);
-        if (!producing) return;
-        wake.wait_for(lock, std::chrono::milliseconds(50));
-        continue;
-      }
-      const storage::ProcessOutcome& r = **outcome;
-      if (r.submap) {
-        const auto& s = *r.submap;
-        ++stored;
-        out.print("stored %s submap %lld %zu -> %zu vertices (%.1f %%), max error %.2f mm\n", r.scan_id.str().c_str(),
-                  static_cast<long long>(s.id.value), s.counts.vertices_full, s.counts.vertices,
-                  100.0 * s.achieved_ratio, 1000.0 * s.measured_error_m);
-      } else if (r.failure) {
-        ++failed;
-        out.print("failed %s %s\n", r.scan_id.str().c_str(), r.failure->message().c_str());
-      }
-      progress.update(++processed + skipped + unreadable);
+  storage::IngestWorkerHooks hooks;
+  hooks.keep_claiming = [] { return true; };
+  hooks.on_outcome = [&](const storage::ProcessOutcome& r, double) {
+    if (r.submap) {
+      const auto& s = *r.submap;
+      ++stored;
+      out.print("stored %s submap %lld %zu -> %zu vertices (%.1f %%), max error %.2f mm\n",
+                r.scan_id.str().c_str(), static_cast<long long>(s.id.value), s.counts.vertices_full,
+                s.counts.vertices, 100.0 * s.achieved_ratio, 1000.0 * s.measured_error_m);
+    } else if (r.failure) {
+      ++failed;
+      out.print("failed %s %s\n", r.scan_id.str().c_str(), r.failure->message().c_str());
     }
+    progress.update(++processed + skipped + unreadable);
   };
+  hooks.on_error = [&](const Error& error) {
+    // Busy or I/O: the scan went back to the queue (or failed after its
+    // attempts); stop this worker rather than spin on a broken atlas.
+    std::lock_guard lock(mu);
+    storage_errors.push_back(error);
+    return false;
+  };
+  hooks.on_empty = [&] {
+    std::unique_lock lock(mu);
+    if (!producing) return false;
+    wake.wait_for(lock, std::chrono::milliseconds(50));
+    return true;
+  };
+  auto worker = [&] { storage::runIngestWorker(atlas, o.params, hooks); };
   const unsigned n = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
   std::vector<std::thread> workers;
   for (unsigned i = 0; i < n; ++i) workers.emplace_back(worker);

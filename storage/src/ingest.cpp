@@ -1,5 +1,7 @@
 #include "ta/storage/ingest.hpp"
 
+#include <chrono>
+
 #include "ta/storage/quantization_share.hpp"
 
 namespace ta::storage {
@@ -91,6 +93,21 @@ Result<std::optional<ProcessOutcome>> processNextScan(Atlas& atlas, const Ingest
   if (!claimed->has_value()) return std::optional<ProcessOutcome>();
   TA_ASSIGN_OR_RETURN(ProcessOutcome out, processClaimed(atlas, **claimed, params));
   return std::optional<ProcessOutcome>(std::move(out));
+}
+
+void runIngestWorker(Atlas& atlas, const IngestParams& params, const IngestWorkerHooks& hooks) {
+  while (hooks.keep_claiming()) {
+    const auto started = std::chrono::steady_clock::now();
+    auto next = processNextScan(atlas, params);
+    if (!next.ok()) {
+      if (!hooks.on_error(next.error())) return;
+    } else if (!next->has_value()) {
+      if (!hooks.on_empty()) return;
+    } else {
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      hooks.on_outcome(**next, seconds);
+    }
+  }
 }
 
 }  // namespace ta::storage

@@ -3,6 +3,7 @@
 // server's meshing pool and `atlas ingest` both call it:
 //   claim -> meshScan (pure) -> Draco encode -> decode + measure -> one commit.
 
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -50,5 +51,27 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, 
 // empty. A raw scan that cannot be read back (kCorrupt) is failed by the
 // claim and returned as a failure outcome.
 Result<std::optional<ProcessOutcome>> processNextScan(Atlas& atlas, const IngestParams& params);
+
+// What an ingest worker's loop (runIngestWorker) asks of the one running it.
+// Each hook is called on the worker's thread; all four must be set.
+struct IngestWorkerHooks {
+  // Before each claim; false ends the loop (a stop was asked).
+  std::function<bool()> keep_claiming;
+  // A scan was stored or failed (ProcessOutcome), in `seconds` of wall time.
+  std::function<void(const ProcessOutcome& outcome, double seconds)> on_outcome;
+  // processNextScan failed (busy, I/O: the scan went back to the queue, or
+  // failed once out of attempts). True claims again once the hook returns
+  // (it may wait first, to back off); false ends the loop.
+  std::function<bool(const Error& error)> on_error;
+  // The queue was empty. True claims again once the hook returns (it waits
+  // for work first); false ends the loop.
+  std::function<bool()> on_empty;
+};
+
+// The loop of one ingest worker, for the server's meshing pool and `atlas
+// ingest` alike: claim the oldest queued scan, mesh and store it
+// (processNextScan), report, again, until a hook ends it. Threads, waiting
+// and counting stay with the caller, in its hooks.
+void runIngestWorker(Atlas& atlas, const IngestParams& params, const IngestWorkerHooks& hooks);
 
 }  // namespace ta::storage
