@@ -4,7 +4,7 @@ add_executable(atlasd
   http_server.cpp
   ingest_workers.cpp
 )
-target_link_libraries(atlasd PRIVATE ta_api Boost::system Threads::Threads CLI11::CLI11
+target_link_libraries(atlasd PRIVATE ta_api ta_cli Boost::system Threads::Threads CLI11::CLI11
                                      spdlog::spdlog ta_warnings ta_sanitize)
 # The web viewer's bundle (web/, bundled by the `web` target) is served from
 # the build folder unless --web-root says otherwise.

@@ -12,6 +12,7 @@
 
 #include "http_server.hpp"
 #include "ingest_workers.hpp"
+#include "ta/cli/meshing_options.hpp"
 #include "ta/api/service.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/tokens.hpp"
@@ -103,18 +104,10 @@ int main(int argc, char** argv) {
       ->envname("ATLASD_INGEST_QUEUE_LIMIT")
       ->check(CLI::Range(1, 1000000))
       ->capture_default_str();
-  auto& decimation = opt.ingest.params.meshing.decimation;
-  app.add_option("--target-ratio", decimation.target_ratio, "fraction of the vertices decimation removes, [0, 1)")
-      ->envname("ATLASD_TARGET_RATIO")
-      ->capture_default_str();
-  app.add_option("--max-error-m", decimation.max_error_m,
-                 "the bound: every retained point within this of the stored mesh (metres)")
-      ->envname("ATLASD_MAX_ERROR_M")
-      ->capture_default_str();
-  app.add_option("--max-attempts", opt.ingest.params.max_attempts, "claims of one scan before it is failed")
-      ->envname("ATLASD_MAX_ATTEMPTS")
-      ->check(CLI::Range(1, 100))
-      ->capture_default_str();
+  // The meshing options of `atlas ingest`, from the same declaration (ta/cli),
+  // each also read from ATLASD_<FLAG>.
+  ta::cli::FlagTable ingest_flags;
+  ta::cli::addIngestOptions(app, ingest_flags, opt.ingest.params, ta::cli::kAtlasd);
   app.add_flag("--allow-anonymous-reads", opt.service.allow_anonymous_reads,
                "answer read routes without a token (a local operator's console on a trusted network); "
                "writes still need one")
@@ -132,6 +125,11 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  }
+  // Ranges as `atlas ingest` checks them, naming the flag; a usage error.
+  if (const auto s = ta::storage::validateIngestParams(opt.ingest.params); !s.ok()) {
+    std::cerr << "atlasd: " << ta::cli::onFlag(ingest_flags, s.error()).message() << "\n";
+    return 2;
   }
 
   auto logger = spdlog::stderr_color_mt("atlasd");

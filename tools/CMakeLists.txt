@@ -1,9 +1,7 @@
 add_executable(atlas
   main.cpp
-  options.cpp
   simulate.cpp
   mesh.cpp
-  meshing_options.cpp
   scan_files.cpp
   progress.cpp
   ingest.cpp
@@ -18,7 +16,7 @@ add_executable(atlas
   svg_plot.cpp
   classify.cpp
 )
-target_link_libraries(atlas PRIVATE ta_sim ta_storage ta_meshing CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
+target_link_libraries(atlas PRIVATE ta_cli ta_sim ta_storage ta_meshing CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
 # GeoTIFF and other rasters (tools/raster_io.cpp, the only user of GDAL).
 target_link_libraries(atlas PRIVATE GDAL::GDAL)
 # Build time: every command file parses CLI11 (header-only) and JSON; unity

@@ -31,9 +31,9 @@
 #include <vector>
 
 #include "command.hpp"
-#include "options.hpp"
 #include "progress.hpp"
 #include "scan_files.hpp"
+#include "ta/cli/options.hpp"
 #include "ta/meshing/class_map.hpp"
 #include "ta/meshing/classify.hpp"
 #include "ta/meshing/pipeline.hpp"

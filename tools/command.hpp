@@ -8,9 +8,16 @@
 
 #include <CLI/CLI.hpp>
 
+#include "ta/cli/options.hpp"
 #include "ta/meshing/result.hpp"
 
 namespace ta::tools {
+
+// The option helpers every command uses, from ta_cli (shared with atlasd).
+using cli::addNumber;
+using cli::FlagTable;
+using cli::onFlag;
+using cli::parsesAs;
 
 using CommandRunner = std::function<int()>;
 

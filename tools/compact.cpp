@@ -13,8 +13,8 @@
 #include <string>
 
 #include "command.hpp"
-#include "options.hpp"
 #include "progress.hpp"
+#include "ta/cli/options.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/compact.hpp"
 

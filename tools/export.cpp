@@ -15,9 +15,9 @@
 #include <vector>
 
 #include "command.hpp"
-#include "options.hpp"
 #include "progress.hpp"
 #include "raster_io.hpp"
+#include "ta/cli/options.hpp"
 #include "ta/meshing/point_io.hpp"
 #include "ta/meshing/time.hpp"
 #include "ta/storage/atlas.hpp"

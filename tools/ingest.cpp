@@ -22,10 +22,10 @@
 #include <vector>
 
 #include "command.hpp"
-#include "meshing_options.hpp"
-#include "options.hpp"
 #include "progress.hpp"
 #include "scan_files.hpp"
+#include "ta/cli/meshing_options.hpp"
+#include "ta/cli/options.hpp"
 #include "ta/meshing/time.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/ingest.hpp"
@@ -180,11 +180,7 @@ void addIngestCommand(CLI::App& root, CommandRunner& runner) {
   app->add_option("paths", o.paths, "Scan files or folders (required)")->type_name("PATH...");
   app->add_option("--db", o.db, "The atlas file (created if missing; required)")->type_name("ATLAS");
   addNumber(*app, cmd->flags, "--threads", "threads", o.threads, "Meshing workers; 0 = one per core");
-  addMeshingOptions(*app, cmd->flags, o.params.meshing, "meshing.");
-  addNumber(*app, cmd->flags, "--quantization-share", "quantization_share", o.params.quantization_share,
-            "Share of --max-error-m left to Draco position quantization, (0, 0.5]");
-  addNumber(*app, cmd->flags, "--max-attempts", "max_attempts", o.params.max_attempts,
-            "Claims of one scan (crashes included) before it is failed");
+  cli::addIngestOptions(*app, cmd->flags, o.params);
   app->callback([cmd, &runner] {
     runner = runnerFor(finishUsage(*cmd), [cmd] { return runIngest(cmd->options, cmd->flags); });
   });

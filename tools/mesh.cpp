@@ -20,9 +20,9 @@
 #include <utility>
 
 #include "command.hpp"
-#include "meshing_options.hpp"
-#include "options.hpp"
 #include "scan_files.hpp"
+#include "ta/cli/meshing_options.hpp"
+#include "ta/cli/options.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/meshing/point_io.hpp"
 
@@ -128,7 +128,7 @@ void addMeshCommand(CLI::App& root, CommandRunner& runner) {
   app->add_option("--stats", o.stats_path, "Also write the statistics and stage report as JSON")
       ->type_name("STATS.json");
 
-  addMeshingOptions(*app, cmd->flags, p);
+  cli::addMeshingOptions(*app, cmd->flags, p);
   // One scan at a time here, so the stages may use every core (the output
   // is the same for any count).
   p.threads = std::clamp(std::thread::hardware_concurrency(), 1u, 256u);

@@ -41,10 +41,10 @@
 #include <vector>
 
 #include "command.hpp"
-#include "options.hpp"
 #include "progress.hpp"
 #include "scan_files.hpp"
 #include "svg_plot.hpp"
+#include "ta/cli/options.hpp"
 #include "ta/meshing/classify.hpp"
 #include "ta/meshing/decimation_table.hpp"
 #include "ta/meshing/pipeline.hpp"

@@ -25,7 +25,7 @@
 #include <vector>
 
 #include "command.hpp"
-#include "options.hpp"
+#include "ta/cli/options.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/dem.hpp"
 #include "ta/sim/lidar.hpp"

@@ -1,5 +1,7 @@
 #pragma once
-// Numeric options for `atlas` subcommands, checked in two places, each once:
+// Numeric command-line options, shared by `atlas` and atlasd (the ta_cli
+// library: tools and server may not depend on each other, and storage is no
+// place for CLI11). Each is checked in two places, each once:
 // a validator on the option rejects text that is not a number of its type at
 // parse time; ranges are checked by the library's own validate* functions,
 // whose field paths ("lidar.noise_sigma_m") onFlag maps back to the flag that
@@ -16,17 +18,32 @@
 
 #include "ta/meshing/result.hpp"
 
-namespace ta::tools {
+namespace ta::cli {
 
 // Field path ("lidar.noise_sigma_m") -> the flag that sets it ("--noise-m"),
 // in declaration order.
 using FlagTable = std::vector<std::pair<std::string, std::string>>;
 
+// Whose command line an option is on: the name its usage errors start with,
+// and the prefix of the environment variable that may also set it (none when
+// empty): "ATLASD_" makes --max-error-m readable from ATLASD_MAX_ERROR_M.
+struct Program {
+  const char* name = "atlas";
+  const char* env_prefix = "";
+};
+inline constexpr Program kAtlas{"atlas", ""};
+inline constexpr Program kAtlasd{"atlasd", "ATLASD_"};
+
 // Rejects a value at parse time: throws a CLI::ParseError whose message is
-// "atlas: <flag>: <detail>" and whose exit code is 2. Meant for validators:
-// CLI11 turns what a validator returns into its own exit code, but passes a
-// ParseError with ours through to main.
-[[noreturn]] void throwUsage(const std::string& flag, const std::string& detail);
+// "<program>: <flag>: <detail>" and whose exit code is 2. Meant for
+// validators: CLI11 turns what a validator returns into its own exit code,
+// but passes a ParseError with ours through to main.
+[[noreturn]] void throwUsage(const std::string& flag, const std::string& detail,
+                             const Program& program = kAtlas);
+
+// The environment variable of `flag` for `program`: env_prefix, then the
+// flag without its dashes, upper case, '-' as '_' ("" without a prefix).
+std::string envNameFor(const Program& program, const std::string& flag);
 
 // True when all of `text` is one number of type T: digits only for unsigned
 // integers (CLI11 alone would wrap "-3" to 2^64 - 3), a plain decimal or
@@ -62,21 +79,26 @@ std::string firstName(const std::string& names);
 // whose current value is the default shown in --help; `field` is appended to
 // the help and recorded in `flags` as set by the first name. The last of
 // repeated uses wins; text that parsesAs<T> rejects throws via throwUsage.
+// With a program's env_prefix, envNameFor(program, first name) sets it too.
 // Returns the option for further settings.
 template <typename T>
 CLI::Option* addNumber(CLI::App& app, FlagTable& flags, const std::string& names,
-                       const std::string& field, T& target, const std::string& help) {
+                       const std::string& field, T& target, const std::string& help,
+                       const Program& program = kAtlas) {
   const std::string flag = firstName(names);
   flags.emplace_back(field, flag);
-  return app.add_option(names, target, help + " [" + field + "]")
-      ->capture_default_str()
-      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)
-      ->check(
-          [flag](const std::string& text) -> std::string {
-            if (!parsesAs<T>(text)) throwUsage(flag, "'" + text + "' is not " + typeWords<T>());
-            return {};
-          },
-          "", "");
+  CLI::Option* option =
+      app.add_option(names, target, help + " [" + field + "]")
+          ->capture_default_str()
+          ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)
+          ->check(
+              [flag, program](const std::string& text) -> std::string {
+                if (!parsesAs<T>(text)) throwUsage(flag, "'" + text + "' is not " + typeWords<T>(), program);
+                return {};
+              },
+              "", "");
+  if (*program.env_prefix) option->envname(envNameFor(program, flag));
+  return option;
 }
 
 // Returns `error` with `where` replaced by the flag that sets that field and
@@ -84,4 +106,4 @@ CLI::Option* addNumber(CLI::App& app, FlagTable& flags, const std::string& names
 // field no flag sets comes back unchanged.
 Error onFlag(const FlagTable& flags, Error error);
 
-}  // namespace ta::tools
+}  // namespace ta::cli
