@@ -2,17 +2,15 @@
 // Starts a real atlasd on a loopback port chosen by the kernel (port 0) and
 // stops it with a signal; for integration tests only.
 
-#include <fcntl.h>
 #include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <stdexcept>
 #include <string>
-#include <thread>
 #include <vector>
+
+#include "support/child_process.hpp"
 
 namespace ta::test {
 
@@ -30,36 +28,14 @@ class AtlasdProcess {
  public:
   // `args` are extra command-line options after --db and --listen.
   AtlasdProcess(const std::string& binary, const std::string& db_path,
-                const std::vector<std::string>& args = {}, const AtlasdLog& log = {}) {
-    int out[2];
-    if (pipe(out) != 0) throw std::runtime_error("pipe failed");
-    pid_ = fork();
-    if (pid_ < 0) throw std::runtime_error("fork failed");
-    if (pid_ == 0) {
-      dup2(out[1], STDOUT_FILENO);
-      close(out[0]);
-      close(out[1]);
-      if (!log.stderr_path.empty()) {
-        const int err = open(log.stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (err < 0) _exit(126);
-        dup2(err, STDERR_FILENO);
-        close(err);
-      }
-      std::vector<std::string> all = {binary, "--db", db_path, "--listen", "127.0.0.1:0",
-                                      "--log-level", log.level};
-      all.insert(all.end(), args.begin(), args.end());
-      std::vector<char*> argv;
-      for (auto& a : all) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      execv(binary.c_str(), argv.data());
-      _exit(127);
-    }
-    close(out[1]);
-    stdout_ = fdopen(out[0], "r");
+                const std::vector<std::string>& args = {}, const AtlasdLog& log = {})
+      : child_(binary, withDefaults(db_path, log, args),
+               log.stderr_path.empty() ? ChildStderr{}
+                                       : ChildStderr{ChildStderr::kFile, log.stderr_path}) {
     char line[256];
     // The first stdout line is "atlasd listening on http://HOST:PORT".
-    if (!std::fgets(line, sizeof line, stdout_)) {
-      stop(SIGKILL);
+    if (!std::fgets(line, sizeof line, child_.out())) {
+      child_.stop(SIGKILL);
       throw std::runtime_error("atlasd exited before listening");
     }
     const std::string text(line);
@@ -67,39 +43,24 @@ class AtlasdProcess {
     port_ = static_cast<unsigned short>(std::stoi(text.substr(colon + 1)));
   }
 
-  ~AtlasdProcess() {
-    if (pid_ > 0) stop(SIGKILL);
-    if (stdout_) std::fclose(stdout_);
-  }
-
   unsigned short port() const { return port_; }
-  pid_t pid() const { return pid_; }
+  pid_t pid() const { return child_.pid(); }
 
   // Sends `sig` and waits up to `timeout`; returns the exit status as
   // waitpid reports it, or -1 if it did not exit in time (then it is killed).
   int stop(int sig = SIGTERM, std::chrono::milliseconds timeout = std::chrono::seconds(15)) {
-    if (pid_ <= 0) return -1;
-    kill(pid_, sig);
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    int status = 0;
-    while (true) {
-      const pid_t r = waitpid(pid_, &status, WNOHANG);
-      if (r == pid_) break;
-      if (std::chrono::steady_clock::now() > deadline) {
-        kill(pid_, SIGKILL);
-        waitpid(pid_, &status, 0);
-        pid_ = -1;
-        return -1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    pid_ = -1;
-    return status;
+    return child_.stop(sig, timeout);
   }
 
  private:
-  pid_t pid_ = -1;
-  FILE* stdout_ = nullptr;
+  static std::vector<std::string> withDefaults(const std::string& db_path, const AtlasdLog& log,
+                                               const std::vector<std::string>& args) {
+    std::vector<std::string> all = {"--db", db_path, "--listen", "127.0.0.1:0", "--log-level", log.level};
+    all.insert(all.end(), args.begin(), args.end());
+    return all;
+  }
+
+  ChildProcess child_;
   unsigned short port_ = 0;
 };
 

@@ -10,10 +10,13 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <string>
 #include <vector>
 
 #include <catch2/catch.hpp>
+
+#include "support/child_process.hpp"
 
 namespace ta::test {
 
@@ -28,49 +31,34 @@ struct Run {
 // exits first.
 inline Run runProgram(const std::string& program, const std::vector<std::string>& args,
                       std::chrono::milliseconds kill_after = std::chrono::minutes(10)) {
-  int out[2];
-  REQUIRE(pipe(out) == 0);
-  const pid_t pid = fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    dup2(out[1], STDOUT_FILENO);
-    dup2(out[1], STDERR_FILENO);  // errors too, for the test's messages
-    close(out[0]);
-    close(out[1]);
-    std::vector<std::string> all = {program};
-    all.insert(all.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& a : all) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(program.c_str(), argv.data());
-    _exit(127);
-  }
-  close(out[1]);
+  ChildProcess child(program, args, ChildStderr{ChildStderr::kWithStdout, ""});
+  const int fd = fileno(child.out());
   Run run;
   const auto deadline = std::chrono::steady_clock::now() + kill_after;
   char buf[4096];
   bool open_pipe = true;
   while (open_pipe) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) {
-      kill(pid, SIGKILL);
+      kill(child.pid(), SIGKILL);
       run.killed = true;
       break;
     }
-    pollfd p{out[0], POLLIN, 0};
+    pollfd p{fd, POLLIN, 0};
     if (poll(&p, 1, static_cast<int>(left.count())) <= 0) continue;
-    const ssize_t n = read(out[0], buf, sizeof buf);
+    const ssize_t n = read(fd, buf, sizeof buf);
     if (n <= 0) open_pipe = false;
     else run.output.append(buf, static_cast<std::size_t>(n));
   }
   // What the child wrote before it died is still in the pipe.
   while (true) {
-    const ssize_t n = read(out[0], buf, sizeof buf);
+    const ssize_t n = read(fd, buf, sizeof buf);
     if (n <= 0) break;
     run.output.append(buf, static_cast<std::size_t>(n));
   }
-  close(out[0]);
-  REQUIRE(waitpid(pid, &run.status, 0) == pid);
+  run.status = child.wait();
+  REQUIRE(run.status != -1);
   if (WIFSIGNALED(run.status) && WTERMSIG(run.status) == SIGKILL) run.killed = true;
   if (WIFEXITED(run.status)) run.exit_code = WEXITSTATUS(run.status);
   return run;
