@@ -5,8 +5,8 @@ set(ta_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp)
 add_custom_command(
   OUTPUT ${ta_openapi_cpp}
   COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/openapi.json -DOUTPUT=${ta_openapi_cpp}
-          -DFUNCTION=openApiDocument -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_text.cmake
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_text.cmake
+          -DNAMESPACE=ta::api -DFUNCTION=openApiDocument -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
   COMMENT "Embedding api/openapi.json"
   VERBATIM)
 

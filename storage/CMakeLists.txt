@@ -3,9 +3,9 @@ file(GLOB ta_schema_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/*.sql)
 set(ta_migrations_cpp ${CMAKE_CURRENT_BINARY_DIR}/migrations_embedded.cpp)
 add_custom_command(
   OUTPUT ${ta_migrations_cpp}
-  COMMAND ${CMAKE_COMMAND} -DSCHEMA_DIR=${PROJECT_SOURCE_DIR}/schema -DOUT=${ta_migrations_cpp}
-          -P ${PROJECT_SOURCE_DIR}/schema/embed.cmake
-  DEPENDS ${ta_schema_files} ${PROJECT_SOURCE_DIR}/schema/embed.cmake
+  COMMAND ${CMAKE_COMMAND} -DMIGRATIONS=${PROJECT_SOURCE_DIR}/schema -DOUTPUT=${ta_migrations_cpp}
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  DEPENDS ${ta_schema_files} ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
   COMMENT "Embedding schema migrations")
 
 # Every .cpp under src/ is part of the library.
