@@ -17,6 +17,14 @@ option(TA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" 
 # Unity batches (several files compiled as one) for the targets that gain most;
 # OFF builds every file on its own, which proves each one includes what it uses.
 option(TA_UNITY_BUILD "Compile the tests, atlas, storage and api in unity batches" ON)
+# What the build includes. OFF skips a part and whatever only it needs:
+# tests/ (and Catch2), bench/, and the web viewer's bundle (web/, and node):
+# atlasd then has no default --web-root and serves the API without a viewer
+# (the web viewer's end-to-end test is left out with it).
+option(TA_BUILD_TESTS "Build the tests (tests/) and register them with ctest" ON)
+option(TA_BUILD_WEB "Bundle the web viewer (web/viewer.cmake, needs node and web/node_modules)" ON)
+option(TA_BUILD_BENCH "Build the benchmarks (bench/), which `make bench` runs" ON)
+option(TA_WERROR "Make warnings errors (-Werror on the ta_warnings interface target)" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -36,12 +44,17 @@ find_package(SQLite3 REQUIRED)
 find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 find_package(zstd REQUIRED)
 find_package(ZLIB REQUIRED)
-find_package(Catch2 2.13 REQUIRED)
+if(TA_BUILD_TESTS)
+  find_package(Catch2 2.13 REQUIRED)
+endif()
 find_package(GDAL 3.6 REQUIRED)
 
 # Warnings live on an interface target so they apply to our code only.
 add_library(ta_warnings INTERFACE)
-target_compile_options(ta_warnings INTERFACE -Wall -Wextra -Werror -Wpedantic -Wshadow=local)
+target_compile_options(ta_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local)
+if(TA_WERROR)
+  target_compile_options(ta_warnings INTERFACE -Werror)
+endif()
 
 add_library(ta_sanitize INTERFACE)
 if(TA_SANITIZE)
@@ -57,10 +70,16 @@ add_subdirectory(cli)
 add_subdirectory(api)
 add_subdirectory(server)
 add_subdirectory(tools)
-include(web/viewer.cmake)
+if(TA_BUILD_WEB)
+  include(web/viewer.cmake)
+endif()
 
 # enable_testing rather than include(CTest): a dependency's config resets
-# BUILD_TESTING, and the tests are always part of the build.
-enable_testing()
-add_subdirectory(tests)
-add_subdirectory(bench)
+# BUILD_TESTING; TA_BUILD_TESTS says whether the tests are built.
+if(TA_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(TA_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

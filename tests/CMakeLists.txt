@@ -117,11 +117,14 @@ target_sources(meshing_tests PRIVATE meshing/merge_test.cpp)
 # The web viewer end to end: a live atlasd with a simulated campaign, the page
 # in Debian's headless chromium driven by playwright-core (web/node_modules);
 # screenshots in ${CMAKE_BINARY_DIR}/web-test.
-add_test(NAME "integration: the web viewer shows the atlas in headless Chromium"
-  COMMAND ${TA_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/viewer_test.mjs
-          --atlas $<TARGET_FILE:atlas> --atlasd $<TARGET_FILE:atlasd>
-          --web-root ${CMAKE_BINARY_DIR}/web --node-modules ${PROJECT_SOURCE_DIR}/web/node_modules
-          --push ${PROJECT_SOURCE_DIR}/tools/push_campaign.sh --out ${CMAKE_BINARY_DIR}/web-test)
-set_tests_properties("integration: the web viewer shows the atlas in headless Chromium" PROPERTIES TIMEOUT 600)
+# Needs the bundle: left out without TA_BUILD_WEB.
+if(TA_BUILD_WEB)
+  add_test(NAME "integration: the web viewer shows the atlas in headless Chromium"
+    COMMAND ${TA_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/viewer_test.mjs
+            --atlas $<TARGET_FILE:atlas> --atlasd $<TARGET_FILE:atlasd>
+            --web-root ${CMAKE_BINARY_DIR}/web --node-modules ${PROJECT_SOURCE_DIR}/web/node_modules
+            --push ${PROJECT_SOURCE_DIR}/tools/push_campaign.sh --out ${CMAKE_BINARY_DIR}/web-test)
+  set_tests_properties("integration: the web viewer shows the atlas in headless Chromium" PROPERTIES TIMEOUT 600)
+endif()
 add_test(NAME "web: the viewer's DEM and class-map readers and pose headings (node --test)"
   COMMAND ${TA_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/viewer_units_test.mjs)
