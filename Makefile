@@ -2,14 +2,16 @@
 #   make run            build and start atlasd on ./atlas.db
 #   make test           build and run every test through ctest
 #   make bench          build and run the benchmarks
-#   SANITIZE=1          ASan+UBSan build in its own folder (build-asan)
+#   make format-check   clang-format-14 --dry-run --Werror over the tracked C++
+#   SANITIZE=1          ASan+UBSan build in its own folder (build-asan), not in
+#                       unity batches: each file proves it includes what it uses
 
 SHELL := /bin/bash
 SANITIZE ?= 0
 BUILD_TYPE ?= RelWithDebInfo
 ifeq ($(SANITIZE),1)
   BUILD_DIR ?= build-asan
-  CMAKE_FLAGS += -DTA_SANITIZE=ON
+  CMAKE_FLAGS += -DTA_SANITIZE=ON -DTA_UNITY_BUILD=OFF
 else
   BUILD_DIR ?= build
 endif
@@ -25,7 +27,7 @@ DEB_PACKAGES := \
   libboost-dev libboost-system-dev nlohmann-json3-dev \
   libcli11-dev libspdlog-dev libfmt-dev \
   catch2 curl python3-jsonschema gdal-bin \
-  chromium libgdal-dev
+  chromium libgdal-dev clang-format-14
 # Only `make bench` needs these: the source work's VTK pipeline, run beside ours, and wrk
 # for the server's HTTP load.
 BENCH_PACKAGES := python3-vtk9 python3-numpy wrk
@@ -35,7 +37,7 @@ NODE_PACKAGES := nodejs npm
 # npm folders whose packages `make deps` installs exactly as their lockfiles pin them.
 NPM_DIRS := web tests/js
 
-.PHONY: deps deps-node deps-bench configure build test run bench clean format
+.PHONY: deps deps-node deps-bench configure build test run bench clean format format-check
 
 # Installs the packages of $(1) that are missing; apt-get update only if any are.
 define install_missing
@@ -85,8 +87,14 @@ run: build
 bench: build deps-bench
 	@BUILD_DIR=$(BUILD_DIR) bench/run.sh
 
+CLANG_FORMAT ?= clang-format-14
+
 format:
-	git ls-files '*.cpp' '*.hpp' | xargs clang-format -i
+	git ls-files '*.cpp' '*.hpp' | xargs $(CLANG_FORMAT) -i
+
+# Changes nothing; fails listing every file (and line) .clang-format would change.
+format-check:
+	git ls-files '*.cpp' '*.hpp' | xargs $(CLANG_FORMAT) --dry-run --Werror
 
 clean:
 	rm -rf build build-asan
