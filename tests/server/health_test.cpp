@@ -2,6 +2,10 @@
 #include <sys/wait.h>
 
 #include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
+#include <string>
 
 #include <catch2/catch.hpp>
 
@@ -91,4 +95,17 @@ TEST_CASE("atlasd refuses a malformed listen address with a usage error") {
   const int status = std::system(cmd.c_str());
   REQUIRE(WIFEXITED(status));
   CHECK(WEXITSTATUS(status) == 2);
+}
+
+TEST_CASE("atlasd takes atlas ingest's meshing options and refuses one out of range naming its flag") {
+  ta::test::TempDir dir;
+  const std::string log = (dir.path() / "err.txt").string();
+  const std::string cmd = kAtlasd + " --db " + (dir.path() / "a.db").string() +
+                          " --max-incidence-deg 80 --quantization-share 0.7 >/dev/null 2>" + log;
+  const int status = std::system(cmd.c_str());
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 2);
+  std::ifstream in(log);
+  const std::string err((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  CHECK_THAT(err, Catch::Contains("atlasd: --quantization-share") && Catch::Contains("(0, 0.5]"));
 }

@@ -99,6 +99,9 @@ TEST_CASE("a submap must come from a queued scan and must leave room for quantiz
   auto src = test::sourceOf(scan);
   src.decimation.reserved_error_m = 0;
   CHECK(atlas->storeSubmap(src, test::squareMeshed(1)).error().where == "decimation.reserved_error_m");
+  // The quantization share is at most half the bound, as ingest and compaction check it.
+  src.decimation.reserved_error_m = 0.51 * src.decimation.max_error_m;
+  CHECK(atlas->storeSubmap(src, test::squareMeshed(1)).error().where == "decimation.reserved_error_m");
   CHECK(atlas->summary()->submaps == 0);
 }
 
