@@ -4,23 +4,29 @@ namespace ta::cli {
 
 void addMeshingOptions(CLI::App& app, FlagTable& flags, MeshingParams& p, const std::string& prefix,
                        const Program& program) {
-  addNumber(app, flags, "--target-ratio", prefix + "decimation.target_ratio", p.decimation.target_ratio,
-            "Fraction of the vertices to remove, [0, 1)", program);
-  addNumber(app, flags, "--max-error-m", prefix + "decimation.max_error_m", p.decimation.max_error_m,
+  addNumber(app, flags, "--target-ratio", prefix + "decimation.target_ratio",
+            p.decimation.target_ratio, "Fraction of the vertices to remove, [0, 1)", program);
+  addNumber(app, flags, "--max-error-m", prefix + "decimation.max_error_m",
+            p.decimation.max_error_m,
             "The bound: every retained point within this distance of the final mesh, m", program);
   addNumber(app, flags, "--max-range-m", prefix + "crop.max_range_m", p.crop.max_range_m,
-            "Drop points farther than this, m (the sensor's max_range_m wins when smaller)", program);
-  addNumber(app, flags, "--max-range-jump", prefix + "shadow.max_range_jump", p.shadow.max_range_jump,
-            "Shadow filter: range jump over range times angular size", program);
-  addNumber(app, flags, "--max-incidence-deg", prefix + "shadow.max_incidence_deg", p.shadow.max_incidence_deg,
-            "Shadow filter: largest angle between a triangle's normal and the sensor ray, deg", program);
-  addNumber(app, flags, "--max-edge-factor", prefix + "shadow.max_edge_factor", p.shadow.max_edge_factor,
-            "Shadow filter: longest angular edge over the scan's typical angular spacing", program);
-  addNumber(app, flags, "--slope-bin-deg", prefix + "statistics.slope_bin_deg", p.statistics.slope_bin_deg,
-            "Slope histogram bin width, deg; must divide 90", program);
-  addNumber(app, flags, "--effective-range-drop", prefix + "statistics.effective_range_drop",
-            p.statistics.effective_range_drop, "Farthest retained points set aside for effective_range_m",
+            "Drop points farther than this, m (the sensor's max_range_m wins when smaller)",
             program);
+  addNumber(app, flags, "--max-range-jump", prefix + "shadow.max_range_jump",
+            p.shadow.max_range_jump, "Shadow filter: range jump over range times angular size",
+            program);
+  addNumber(app, flags, "--max-incidence-deg", prefix + "shadow.max_incidence_deg",
+            p.shadow.max_incidence_deg,
+            "Shadow filter: largest angle between a triangle's normal and the sensor ray, deg",
+            program);
+  addNumber(app, flags, "--max-edge-factor", prefix + "shadow.max_edge_factor",
+            p.shadow.max_edge_factor,
+            "Shadow filter: longest angular edge over the scan's typical angular spacing", program);
+  addNumber(app, flags, "--slope-bin-deg", prefix + "statistics.slope_bin_deg",
+            p.statistics.slope_bin_deg, "Slope histogram bin width, deg; must divide 90", program);
+  addNumber(app, flags, "--effective-range-drop", prefix + "statistics.effective_range_drop",
+            p.statistics.effective_range_drop,
+            "Farthest retained points set aside for effective_range_m", program);
 }
 
 void addIngestOptions(CLI::App& app, FlagTable& flags, storage::IngestParams& params,

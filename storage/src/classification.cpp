@@ -117,8 +117,9 @@ Result<RelabelReport> Atlas::relabelSubmaps(const CheckProgress& progress) {
     TA_RETURN_IF_ERROR(tx.begun());
     std::vector<SubmapRecord> batch;
     {
-      TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("SELECT " + submapColumns() +
-                                                  " FROM submaps s WHERE s.id > ? ORDER BY s.id LIMIT ?"));
+      TA_ASSIGN_OR_RETURN(Query st,
+                          w.db->prepare("SELECT " + submapColumns() +
+                                        " FROM submaps s WHERE s.id > ? ORDER BY s.id LIMIT ?"));
       st->bind(1, after).bind(2, static_cast<std::int64_t>(kRelabelBatch));
       TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) { batch.push_back(submapFromRow(row)); }));
     }

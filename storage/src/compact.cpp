@@ -93,10 +93,11 @@ Result<Snapshot> takeSnapshot(Atlas::Impl& impl) {
   Transaction tx(db, Transaction::kDeferred);
   TA_RETURN_IF_ERROR(tx.begun());
   {
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT " + submapColumns() +
-                                             ", length(m.mesh_draco), (SELECT length(p.points) FROM scan_points p "
-                                             "WHERE p.scan_row = s.scan_row) FROM submaps s JOIN submap_meshes m "
-                                             "ON m.submap_id = s.id ORDER BY s.id"));
+    TA_ASSIGN_OR_RETURN(
+        Query st, db.prepare("SELECT " + submapColumns() +
+                             ", length(m.mesh_draco), (SELECT length(p.points) FROM scan_points p "
+                             "WHERE p.scan_row = s.scan_row) FROM submaps s JOIN submap_meshes m "
+                             "ON m.submap_id = s.id ORDER BY s.id"));
     TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
       Candidate c;
       c.record = submapFromRow(row);
@@ -306,20 +307,21 @@ Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
     if (st->columnInt(0) != r.version) return Error::precondition(where(r.id), "changed since compaction started");
   }
   {
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("UPDATE submaps SET " + boxAndStatisticsSet() +
-                                             ", mesh_bytes = ?, position_bits = ?, quantization_error_m = ?, "
-                                             "input_points = ?, retained_points = ?, vertices_full = ?, "
-                                             "triangles_full = ?, vertices = ?, triangles = ?, target_ratio = ?, "
-                                             "achieved_ratio = ?, measured_error_m = ?, version = version + 1, "
-                                             "updated_at_ms = ?, software = ? WHERE id = ?"));
+    TA_ASSIGN_OR_RETURN(
+        Query st, db.prepare("UPDATE submaps SET " + boxAndStatisticsSet() +
+                             ", mesh_bytes = ?, position_bits = ?, quantization_error_m = ?, "
+                             "input_points = ?, retained_points = ?, vertices_full = ?, "
+                             "triangles_full = ?, vertices = ?, triangles = ?, target_ratio = ?, "
+                             "achieved_ratio = ?, measured_error_m = ?, version = version + 1, "
+                             "updated_at_ms = ?, software = ? WHERE id = ?"));
     Binder b(*st);
     bindBoxAndStatistics(b, w.box, w.statistics);
     b(w.encoding.bytes.size())(w.encoding.position_bits)(w.encoding.quantization_error_m);
-    b(w.counts.input_points)(w.counts.retained_points)(w.counts.vertices_full)(w.counts.triangles_full);
-    b(w.counts.vertices)(w.counts.triangles);
+    b(w.counts.input_points)(w.counts.retained_points);
+    b(w.counts.vertices_full)(w.counts.triangles_full)(w.counts.vertices)(w.counts.triangles);
     b(target_ratio)(w.achieved_ratio)(w.measured_error_m)(nowMs());
-    b(std::string_view(softwareVersion() +
-                       (w.from_raw ? " (compacted from the raw scan)" : " (compacted from the mesh)")));
+    b(std::string_view(softwareVersion() + (w.from_raw ? " (compacted from the raw scan)"
+                                                       : " (compacted from the mesh)")));
     b(r.id.value);
     TA_RETURN_IF_ERROR(st->run());
   }

@@ -104,7 +104,8 @@ void runIngestWorker(Atlas& atlas, const IngestParams& params, const IngestWorke
     } else if (!next->has_value()) {
       if (!hooks.on_empty()) return;
     } else {
-      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      const double seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
       hooks.on_outcome(**next, seconds);
     }
   }

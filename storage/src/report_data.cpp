@@ -7,9 +7,11 @@ namespace ta::storage {
 
 Result<std::vector<ReportSubmap>> reportSubmaps(Atlas& atlas) {
   TA_ASSIGN_OR_RETURN(auto r, AtlasAccess::impl(atlas).reader());
-  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare("SELECT " + submapColumns() +
-                                               ", c.sidecar, EXISTS (SELECT 1 FROM scan_points p WHERE p.scan_row = "
-                                               "c.id) FROM submaps s JOIN scans c ON c.id = s.scan_row ORDER BY s.id"));
+  TA_ASSIGN_OR_RETURN(
+      Query st,
+      r.db().prepare("SELECT " + submapColumns() +
+                     ", c.sidecar, EXISTS (SELECT 1 FROM scan_points p WHERE p.scan_row = "
+                     "c.id) FROM submaps s JOIN scans c ON c.id = s.scan_row ORDER BY s.id"));
   return collectRows<ReportSubmap>(st, [](Statement& row) {
     ReportSubmap out;
     out.record = submapFromRow(row);

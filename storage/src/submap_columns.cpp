@@ -13,7 +13,8 @@ constexpr StatisticsColumn scalar(const char* name) {
           [](const Statement& st, int c, ScanStatistics& s) { s.*kField = st.columnDouble(c); }};
 }
 
-constexpr const char* kBoxColumns[] = {"min_x_m", "min_y_m", "min_z_m", "max_x_m", "max_y_m", "max_z_m"};
+constexpr const char* kBoxColumns[] = {"min_x_m", "min_y_m", "min_z_m",
+                                       "max_x_m", "max_y_m", "max_z_m"};
 
 }  // namespace
 
@@ -36,8 +37,11 @@ const std::array<StatisticsColumn, 17> kStatisticsColumns = {{
      [](const Statement& st, int c, ScanStatistics& s) {
        s.slope_histogram.bin_deg = s.slope_histogram_full.bin_deg = st.columnDouble(c);
      }},
-    {"slope_counts", [](Binder& b, const ScanStatistics& s) { b.blob(packU32(s.slope_histogram.counts)); },
-     [](const Statement& st, int c, ScanStatistics& s) { s.slope_histogram.counts = unpackU32(st.columnBlob(c)); }},
+    {"slope_counts",
+     [](Binder& b, const ScanStatistics& s) { b.blob(packU32(s.slope_histogram.counts)); },
+     [](const Statement& st, int c, ScanStatistics& s) {
+       s.slope_histogram.counts = unpackU32(st.columnBlob(c));
+     }},
     {"slope_area_fraction",
      [](Binder& b, const ScanStatistics& s) {
        const auto& f = s.slope_histogram.area_fraction;
@@ -46,7 +50,8 @@ const std::array<StatisticsColumn, 17> kStatisticsColumns = {{
      [](const Statement& st, int c, ScanStatistics& s) {
        s.slope_histogram.area_fraction = unpackF64(st.columnBlob(c));
      }},
-    {"slope_counts_full", [](Binder& b, const ScanStatistics& s) { b.blob(packU32(s.slope_histogram_full.counts)); },
+    {"slope_counts_full",
+     [](Binder& b, const ScanStatistics& s) { b.blob(packU32(s.slope_histogram_full.counts)); },
      [](const Statement& st, int c, ScanStatistics& s) {
        s.slope_histogram_full.counts = unpackU32(st.columnBlob(c));
      }},
@@ -60,28 +65,29 @@ const std::array<StatisticsColumn, 17> kStatisticsColumns = {{
      }},
 }};
 
-std::string boxAndStatisticsColumns(std::string_view prefix) {
+namespace {
+
+// The box and statistics column names, each between prefix and suffix,
+// joined by ", ".
+std::string joinColumns(std::string_view prefix, std::string_view suffix) {
   std::string out;
   auto add = [&](const char* name) {
     if (!out.empty()) out += ", ";
-    out += prefix;
-    out += name;
+    out.append(prefix).append(name).append(suffix);
   };
   for (const char* name : kBoxColumns) add(name);
   for (const auto& column : kStatisticsColumns) add(column.name);
   return out;
 }
 
+}  // namespace
+
+std::string boxAndStatisticsColumns(std::string_view prefix) {
+  return joinColumns(prefix, "");
+}
+
 std::string boxAndStatisticsSet() {
-  std::string out;
-  auto add = [&](const char* name) {
-    if (!out.empty()) out += ", ";
-    out += name;
-    out += " = ?";
-  };
-  for (const char* name : kBoxColumns) add(name);
-  for (const auto& column : kStatisticsColumns) add(column.name);
-  return out;
+  return joinColumns("", " = ?");
 }
 
 void bindBoxAndStatistics(Binder& b, const Box3& box, const ScanStatistics& s) {

@@ -14,8 +14,9 @@ namespace ta::storage {
 
 const std::string& submapColumns() {
   static const std::string columns =
-      "s.id, s.scan_id, s.rover_id, s.captured_at_ms, s.tx_m, s.ty_m, s.tz_m, s.qw, s.qx, s.qy, s.qz, "
-      "s.pose_covariance, s.sensor_model, s.mast_height_m, s.hfov_deg, s.vfov_deg, s.max_range_m, " +
+      "s.id, s.scan_id, s.rover_id, s.captured_at_ms, s.tx_m, s.ty_m, s.tz_m, s.qw, s.qx, s.qy, "
+      "s.qz, s.pose_covariance, s.sensor_model, s.mast_height_m, s.hfov_deg, s.vfov_deg, "
+      "s.max_range_m, " +
       boxAndStatisticsColumns("s.") +
       ", s.mesh_bytes, s.position_bits, s.quantization_error_m, s.input_points, s.retained_points, "
       "s.vertices_full, s.triangles_full, s.vertices, s.triangles, s.target_ratio, s.max_error_m, "
@@ -150,8 +151,8 @@ SubmapRecord submapFromRow(Statement& st) {
 }
 
 Result<SubmapRecord> loadSubmap(Database& db, SubmapId id) {
-  TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT " + submapColumns() +
-                                           " FROM submaps s WHERE s.id = ?"));
+  TA_ASSIGN_OR_RETURN(Query st,
+                      db.prepare("SELECT " + submapColumns() + " FROM submaps s WHERE s.id = ?"));
   st->bind(1, id.value);
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
   if (!row) return Error::notFound("submap_id", "no submap " + std::to_string(id.value));
@@ -201,13 +202,15 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const Meshed
   TA_RETURN_IF_ERROR(validatePose(source.meta.T_WS, "pose"));
   TA_RETURN_IF_ERROR(validateDecimationParams(source.decimation, "decimation"));
   if (meshed.mesh.triangles.empty()) return Error::invalid("mesh", "the submap mesh has no triangles");
-  TA_RETURN_IF_ERROR(validateReservedError(source.decimation.reserved_error_m, source.decimation.max_error_m,
+  TA_RETURN_IF_ERROR(validateReservedError(source.decimation.reserved_error_m,
+                                           source.decimation.max_error_m,
                                            "decimation.reserved_error_m"));
   // Encode, decode and measure outside the write lock: the bound is checked
   // on exactly what a reader will get back.
-  TA_ASSIGN_OR_RETURN(const VerifiedEncoding verified,
-                      encodeVerified(meshed.mesh, source.decimation.reserved_error_m,
-                                     meshed.full_resolution.vertices_s, source.decimation.max_error_m));
+  TA_ASSIGN_OR_RETURN(
+      const VerifiedEncoding verified,
+      encodeVerified(meshed.mesh, source.decimation.reserved_error_m,
+                     meshed.full_resolution.vertices_s, source.decimation.max_error_m));
   const DracoEncoding& encoding = verified.encoding;
   const Mesh& decoded = verified.decoded;
   const double measured = verified.measured_error_m;
@@ -234,15 +237,16 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const Meshed
   {
     TA_ASSIGN_OR_RETURN(
         Query st,
-        w.db->prepare("INSERT INTO submaps (scan_row, scan_id, rover_id, captured_at_ms, tx_m, ty_m, tz_m, qw, "
-                      "qx, qy, qz, pose_covariance, sensor_model, mast_height_m, hfov_deg, vfov_deg, "
-                      "max_range_m, " +
-                      boxAndStatisticsColumns() +
-                      ", mesh_bytes, position_bits, quantization_error_m, input_points, retained_points, "
-                      "vertices_full, triangles_full, vertices, triangles, target_ratio, max_error_m, "
-                      "achieved_ratio, measured_error_m, version, created_at_ms, updated_at_ms, software) "
-                      "VALUES (" +
-                      placeholders(17 + kBoxAndStatisticsColumnCount + 13) + ", 1, ?, ?, ?)"));
+        w.db->prepare(
+            "INSERT INTO submaps (scan_row, scan_id, rover_id, captured_at_ms, tx_m, ty_m, tz_m, "
+            "qw, qx, qy, qz, pose_covariance, sensor_model, mast_height_m, hfov_deg, vfov_deg, "
+            "max_range_m, " +
+            boxAndStatisticsColumns() +
+            ", mesh_bytes, position_bits, quantization_error_m, input_points, retained_points, "
+            "vertices_full, triangles_full, vertices, triangles, target_ratio, max_error_m, "
+            "achieved_ratio, measured_error_m, version, created_at_ms, updated_at_ms, software) "
+            "VALUES (" +
+            placeholders(17 + kBoxAndStatisticsColumnCount + 13) + ", 1, ?, ?, ?)"));
     Binder b(*st);
     b(scan_row).blob(scanIdBlob(meta.scan_id))(std::string_view(meta.rover_id))(meta.captured_at_ms);
     bindPose(b, meta.T_WS);
@@ -384,10 +388,12 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS, std:
   s.slope_histogram_full = old.statistics.slope_histogram_full;
   const Box3 box = Box3::ofMesh(mesh, T_WS);
   {
-    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(std::string("UPDATE submaps SET tx_m = ?, ty_m = ?, tz_m = ?, "
-                                                            "qw = ?, qx = ?, qy = ?, qz = ?, pose_covariance = ?, ") +
-                                                boxAndStatisticsSet() +
-                                                ", version = version + 1, updated_at_ms = ? WHERE id = ?"));
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        w.db->prepare(std::string("UPDATE submaps SET tx_m = ?, ty_m = ?, tz_m = ?, "
+                                  "qw = ?, qx = ?, qy = ?, qz = ?, pose_covariance = ?, ") +
+                      boxAndStatisticsSet() +
+                      ", version = version + 1, updated_at_ms = ? WHERE id = ?"));
     Binder b(*st);
     bindPose(b, T_WS);
     bindBoxAndStatistics(b, box, s);

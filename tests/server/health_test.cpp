@@ -97,7 +97,7 @@ TEST_CASE("atlasd refuses a malformed listen address with a usage error") {
   CHECK(WEXITSTATUS(status) == 2);
 }
 
-TEST_CASE("atlasd takes atlas ingest's meshing options and refuses one out of range naming its flag") {
+TEST_CASE("atlasd has atlas ingest's meshing options and names the flag of one out of range") {
   ta::test::TempDir dir;
   const std::string log = (dir.path() / "err.txt").string();
   const std::string cmd = kAtlasd + " --db " + (dir.path() / "a.db").string() +

@@ -101,7 +101,8 @@ TEST_CASE("a submap must come from a queued scan and must leave room for quantiz
   CHECK(atlas->storeSubmap(src, test::squareMeshed(1)).error().where == "decimation.reserved_error_m");
   // The quantization share is at most half the bound, as ingest and compaction check it.
   src.decimation.reserved_error_m = 0.51 * src.decimation.max_error_m;
-  CHECK(atlas->storeSubmap(src, test::squareMeshed(1)).error().where == "decimation.reserved_error_m");
+  CHECK(atlas->storeSubmap(src, test::squareMeshed(1)).error().where ==
+        "decimation.reserved_error_m");
   CHECK(atlas->summary()->submaps == 0);
 }
 

@@ -55,7 +55,8 @@ class AtlasdProcess {
  private:
   static std::vector<std::string> withDefaults(const std::string& db_path, const AtlasdLog& log,
                                                const std::vector<std::string>& args) {
-    std::vector<std::string> all = {"--db", db_path, "--listen", "127.0.0.1:0", "--log-level", log.level};
+    std::vector<std::string> all = {"--db",        db_path,       "--listen",
+                                    "127.0.0.1:0", "--log-level", log.level};
     all.insert(all.end(), args.begin(), args.end());
     return all;
   }

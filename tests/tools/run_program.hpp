@@ -38,8 +38,8 @@ inline Run runProgram(const std::string& program, const std::vector<std::string>
   char buf[4096];
   bool open_pipe = true;
   while (open_pipe) {
-    const auto left =
-        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) {
       kill(child.pid(), SIGKILL);
       run.killed = true;

@@ -93,7 +93,8 @@ CLI::Option* addNumber(CLI::App& app, FlagTable& flags, const std::string& names
           ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)
           ->check(
               [flag, program](const std::string& text) -> std::string {
-                if (!parsesAs<T>(text)) throwUsage(flag, "'" + text + "' is not " + typeWords<T>(), program);
+                if (!parsesAs<T>(text))
+                  throwUsage(flag, "'" + text + "' is not " + typeWords<T>(), program);
                 return {};
               },
               "", "");
