@@ -34,8 +34,8 @@
 #include "progress.hpp"
 #include "scan_files.hpp"
 #include "ta/cli/options.hpp"
-#include "ta/meshing/class_map.hpp"
-#include "ta/meshing/classify.hpp"
+#include "ta/terrain/class_map.hpp"
+#include "ta/terrain/classify.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/dem.hpp"
@@ -51,7 +51,7 @@ struct MeshedLabelledScan {
   std::string file;
   ScanMeta meta;
   TerrainClass label = TerrainClass::kFlat;
-  ScanStatistics statistics;
+  meshing::ScanStatistics statistics;
   Mesh mesh;  // final mesh, S
 };
 
@@ -73,7 +73,7 @@ Result<std::string> readFile(const std::filesystem::path& path) {
 // Every scan of every campaign through the meshing pipeline. A scan without
 // a truth label is an error: these commands need labelled data.
 Result<std::vector<MeshedCampaign>> meshCampaigns(const std::vector<std::filesystem::path>& dirs,
-                                                  const MeshingParams& params, unsigned threads, bool need_truth_grid) {
+                                                  const meshing::MeshingParams& params, unsigned threads, bool need_truth_grid) {
   std::vector<MeshedCampaign> campaigns;
   std::vector<std::pair<std::size_t, std::filesystem::path>> jobs;
   for (const auto& dir : dirs) {
@@ -125,7 +125,7 @@ Result<std::vector<MeshedCampaign>> meshCampaigns(const std::vector<std::filesys
         fail(Error::invalid(sidecarPathFor(file).string() + ": truth", "required: a labelled scan (simulator)"));
         return;
       }
-      auto meshed = meshScan(*scan, params);
+      auto meshed = meshing::meshScan(*scan, params);
       if (!meshed.ok()) {
         fail(Error::invalid(file.string(), meshed.error().message()));
         return;
@@ -168,14 +168,14 @@ std::optional<TerrainClass> truthOfCell(const storage::DemGrid& truth, double x0
   return static_cast<TerrainClass>(best - votes.begin());
 }
 
-GroundGrid gridOver(const Mesh& mesh_s, const Pose& T_WS, double cell_m) {
+terrain::GroundGrid gridOver(const Mesh& mesh_s, const Pose& T_WS, double cell_m) {
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
   for (const auto& v : mesh_s.vertices_s) {
     const Eigen::Vector2d p = T_WS.apply(v.cast<double>()).head<2>();
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
   }
-  return GroundGrid::covering(lo.x(), lo.y(), hi.x(), hi.y(), cell_m);
+  return terrain::GroundGrid::covering(lo.x(), lo.y(), hi.x(), hi.y(), cell_m);
 }
 
 // ---- Scores ------------------------------------------------------------------------
@@ -224,8 +224,8 @@ struct TrainOptions {
   std::string out;
   std::uint64_t seed = 1;
   unsigned threads = 0;
-  CellGridParams cells;
-  MeshingParams meshing;
+  terrain::CellGridParams cells;
+  meshing::MeshingParams meshing;
 };
 
 struct TrainCommand {
@@ -234,12 +234,12 @@ struct TrainCommand {
   CLI::App* app = nullptr;
 };
 
-void printSelection(const char* what, const Classifier& m) {
+void printSelection(const char* what, const terrain::Classifier& m) {
   std::printf("%s classifier: %s (regularization %g), %zu flat / %zu hill / %zu obstacles samples\n", what,
-              classifierKindName(m.kind), m.regularization, m.training_counts[0], m.training_counts[1],
+              terrain::classifierKindName(m.kind), m.regularization, m.training_counts[0], m.training_counts[1],
               m.training_counts[2]);
   for (const auto& c : m.selection) {
-    std::printf("  %-8s %-9g cross-validated accuracy %5.1f %%, log loss %.3f\n", classifierKindName(c.kind),
+    std::printf("  %-8s %-9g cross-validated accuracy %5.1f %%, log loss %.3f\n", terrain::classifierKindName(c.kind),
                 c.regularization, 100.0 * c.cv_accuracy, c.cv_log_loss);
   }
 }
@@ -259,8 +259,8 @@ Status writeFileAtomically(const std::filesystem::path& path, const std::string&
 }
 
 int runTrain(const TrainOptions& o, const FlagTable& flags) {
-  if (auto st = validateMeshingParams(o.meshing); !st.ok()) return reportError(onFlag(flags, st.error()));
-  if (auto st = validateCellGridParams(o.cells, "cells"); !st.ok()) return reportError(onFlag(flags, st.error()));
+  if (auto st = meshing::validateMeshingParams(o.meshing); !st.ok()) return reportError(onFlag(flags, st.error()));
+  if (auto st = terrain::validateCellGridParams(o.cells, "cells"); !st.ok()) return reportError(onFlag(flags, st.error()));
   // Open the atlas first: a bad --db fails before minutes of meshing.
   std::unique_ptr<storage::Atlas> atlas;
   if (!o.db.empty()) {
@@ -271,27 +271,27 @@ int runTrain(const TrainOptions& o, const FlagTable& flags) {
   auto campaigns = meshCampaigns(o.campaigns, o.meshing, o.threads, true);
   if (!campaigns.ok()) return reportError(campaigns.error());
 
-  std::vector<LabelledSample> scan_samples, cell_samples;
+  std::vector<terrain::LabelledSample> scan_samples, cell_samples;
   for (const MeshedCampaign& c : *campaigns) {
     for (const MeshedLabelledScan& s : c.scans) {
-      scan_samples.push_back({scanFeatures(s.statistics), s.label});
-      const GroundGrid grid = gridOver(s.mesh, s.meta.T_WS, o.cells.cell_m);
-      for (const CellObservation& obs : measureCells(grid, s.mesh, s.meta.T_WS, o.cells)) {
+      scan_samples.push_back({terrain::scanFeatures(s.statistics), s.label});
+      const terrain::GroundGrid grid = gridOver(s.mesh, s.meta.T_WS, o.cells.cell_m);
+      for (const terrain::CellObservation& obs : terrain::measureCells(grid, s.mesh, s.meta.T_WS, o.cells)) {
         const double x0 = grid.x0_m + static_cast<double>(obs.index % grid.cols) * grid.cell_m;
         const double y0 = grid.y0_m + static_cast<double>(obs.index / grid.cols) * grid.cell_m;
         const auto truth = truthOfCell(*c.truth, x0, y0, grid.cell_m);
         if (!truth) continue;
-        cell_samples.push_back({Eigen::Map<const Eigen::VectorXd>(obs.features.data(), kCellFeatureCount), *truth});
+        cell_samples.push_back({Eigen::Map<const Eigen::VectorXd>(obs.features.data(), terrain::kCellFeatureCount), *truth});
       }
     }
   }
-  TrainParams params;
+  terrain::TrainParams params;
   params.seed = o.seed;
-  auto scan_model = trainClassifier(scan_samples, scanFeatureNames(), params);
+  auto scan_model = terrain::trainClassifier(scan_samples, terrain::scanFeatureNames(), params);
   if (!scan_model.ok()) return reportError(scan_model.error());
-  auto cell_model = trainClassifier(cell_samples, cellFeatureNames(), params);
+  auto cell_model = terrain::trainClassifier(cell_samples, terrain::cellFeatureNames(), params);
   if (!cell_model.ok()) return reportError(cell_model.error());
-  TerrainModel model;
+  terrain::TerrainModel model;
   model.scan = std::move(scan_model).value();
   model.cell = std::move(cell_model).value();
   model.has_cells = true;
@@ -301,7 +301,7 @@ int runTrain(const TrainOptions& o, const FlagTable& flags) {
   model.note = note;
   printSelection("scan", model.scan);
   printSelection("cell", model.cell);
-  const std::string text = writeTerrainModel(model);
+  const std::string text = terrain::writeTerrainModel(model);
   if (!o.out.empty()) {
     if (auto st = writeFileAtomically(o.out, text); !st.ok()) return reportError(st.error());
     std::printf("wrote %s\n", o.out.c_str());
@@ -357,7 +357,7 @@ struct EvalOptions {
   std::string model;
   std::vector<std::filesystem::path> campaigns;
   unsigned threads = 0;
-  MeshingParams meshing;
+  meshing::MeshingParams meshing;
 };
 
 struct EvalCommand {
@@ -367,13 +367,13 @@ struct EvalCommand {
 };
 
 int runEval(const EvalOptions& o, const FlagTable& flags) {
-  if (auto st = validateMeshingParams(o.meshing); !st.ok()) return reportError(onFlag(flags, st.error()));
-  TerrainModel model;
+  if (auto st = meshing::validateMeshingParams(o.meshing); !st.ok()) return reportError(onFlag(flags, st.error()));
+  terrain::TerrainModel model;
   std::string source;
   if (!o.model.empty()) {
     auto text = readFile(o.model);
     if (!text.ok()) return reportError(text.error());
-    auto parsed = parseTerrainModel(*text);
+    auto parsed = terrain::parseTerrainModel(*text);
     if (!parsed.ok()) return reportError(Error{parsed.error().code, o.model + ": " + parsed.error().where,
                                                parsed.error().detail});
     model = std::move(parsed).value();
@@ -395,24 +395,24 @@ int runEval(const EvalOptions& o, const FlagTable& flags) {
   std::printf("model: %s%s%s\n", source.c_str(), model.note.empty() ? "" : " - ", model.note.c_str());
   Confusion scans;
   for (const MeshedCampaign& c : *campaigns)
-    for (const MeshedLabelledScan& s : c.scans) scans.add(s.label, classifyScan(model, s.statistics).terrain_class);
+    for (const MeshedLabelledScan& s : c.scans) scans.add(s.label, terrain::classifyScan(model, s.statistics).terrain_class);
   scans.print("per scan");
   // The source work's Table 2, as these campaigns have it: the mean of the
   // paper's seven statistics per labelled class.
   {
     std::array<Eigen::VectorXd, K> sum;
     std::array<std::size_t, K> count{};
-    for (auto& v : sum) v = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(scanFeatureNames().size()));
+    for (auto& v : sum) v = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(terrain::scanFeatureNames().size()));
     for (const MeshedCampaign& c : *campaigns) {
       for (const MeshedLabelledScan& s : c.scans) {
-        sum[static_cast<std::size_t>(s.label)] += scanFeatures(s.statistics);
+        sum[static_cast<std::size_t>(s.label)] += terrain::scanFeatures(s.statistics);
         ++count[static_cast<std::size_t>(s.label)];
       }
     }
     std::printf("mean statistics per labelled class (the source work's Table 2):\n  %-22s %10s %10s %10s\n", "",
                 "flat", "hill", "obstacles");
     for (Eigen::Index f = 0; f < 7; ++f) {
-      std::printf("  %-22s", scanFeatureNames()[static_cast<std::size_t>(f)].c_str());
+      std::printf("  %-22s", terrain::scanFeatureNames()[static_cast<std::size_t>(f)].c_str());
       for (int k = 0; k < K; ++k) {
         std::printf(" %10.1f", count[k] ? sum[k][f] / static_cast<double>(count[k]) : 0.0);
       }
@@ -432,20 +432,20 @@ int runEval(const EvalOptions& o, const FlagTable& flags) {
       continue;
     }
     const storage::DemGrid& t = *c.truth;
-    const GroundGrid grid =
-        GroundGrid::covering(t.x0_m, t.y0_m, t.x0_m + static_cast<double>(t.ncols) * t.cell_m,
+    const terrain::GroundGrid grid =
+        terrain::GroundGrid::covering(t.x0_m, t.y0_m, t.x0_m + static_cast<double>(t.ncols) * t.cell_m,
                              t.y0_m + static_cast<double>(t.nrows) * t.cell_m, model.cell_grid.cell_m);
-    ClassMapBuilder builder(grid, model);
+    terrain::ClassMapBuilder builder(grid, model);
     for (std::size_t i = 0; i < c.scans.size(); ++i) {
       builder.add(c.scans[i].mesh, c.scans[i].meta.T_WS, c.scans[i].meta.captured_at_ms, static_cast<std::int64_t>(i));
     }
-    const ClassMap map = builder.finish();
+    const terrain::ClassMap map = builder.finish();
     for (std::size_t i = 0; i < grid.cellCount(); ++i) {
       const auto truth = truthOfCell(t, grid.x0_m + static_cast<double>(i % grid.cols) * grid.cell_m,
                                      grid.y0_m + static_cast<double>(i / grid.cols) * grid.cell_m, grid.cell_m);
       if (!truth) continue;
       ++truth_cells;
-      if (map.classes[i] == kUnobservedCell) continue;
+      if (map.classes[i] == terrain::kUnobservedCell) continue;
       cells.add(*truth, static_cast<TerrainClass>(map.classes[i]));
     }
   }

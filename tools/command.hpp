@@ -9,7 +9,7 @@
 #include <CLI/CLI.hpp>
 
 #include "ta/cli/options.hpp"
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 
 namespace ta::tools {
 

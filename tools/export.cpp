@@ -18,8 +18,8 @@
 #include "progress.hpp"
 #include "raster_io.hpp"
 #include "ta/cli/options.hpp"
-#include "ta/meshing/point_io.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/formats/files.hpp"
+#include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/export.hpp"
 
@@ -30,7 +30,7 @@ enum class MeshFormat { kGlb, kGlbPlain, kPly, kObj };
 
 const std::map<std::string, MeshFormat> kFormats = {
     {"glb", MeshFormat::kGlb}, {"glb-plain", MeshFormat::kGlbPlain}, {"ply", MeshFormat::kPly}, {"obj", MeshFormat::kObj}};
-const std::map<std::string, MeshFrame> kFrames = {{"site", MeshFrame::kSite}, {"sensor", MeshFrame::kSensor}};
+const std::map<std::string, terrain::MeshFrame> kFrames = {{"site", terrain::MeshFrame::kSite}, {"sensor", terrain::MeshFrame::kSensor}};
 
 struct SubmapExportOptions {
   std::int64_t id = 0;
@@ -97,7 +97,7 @@ storage::ExportProgress progressOf(Progress& p) {
 
 std::vector<std::string> provenance(const std::string& db, const storage::MeshExport& m) {
   return {"terrain-atlas export from " + db,
-          std::string("frame ") + (m.frame == MeshFrame::kSite ? "W (site: x east, y north, z up, metres)"
+          std::string("frame ") + (m.frame == terrain::MeshFrame::kSite ? "W (site: x east, y north, z up, metres)"
                                                                : "S (sensor: x forward, y left, z up, metres)"),
           std::to_string(m.submaps.size()) + " submaps"};
 }
@@ -115,10 +115,10 @@ Status writeMesh(const storage::MeshExport& m, MeshFormat format, const std::fil
       bytes = std::move(glb.bytes);
       break;
     }
-    case MeshFormat::kPly: bytes = writeMergedPly(m.mesh, provenance(db, m)); break;
-    case MeshFormat::kObj: bytes = writeMergedObj(m.mesh, provenance(db, m)); break;
+    case MeshFormat::kPly: bytes = terrain::writeMergedPly(m.mesh, provenance(db, m)); break;
+    case MeshFormat::kObj: bytes = terrain::writeMergedObj(m.mesh, provenance(db, m)); break;
   }
-  return writeFileBytes(out, bytes);
+  return formats::writeFileBytes(out, bytes);
 }
 
 int runSubmapExport(const SubmapExportOptions& o) {
@@ -308,7 +308,7 @@ int runStatsExport(const StatsExportOptions& o) {
     for (std::size_t i = 0; i < row.size(); ++i) csv += (i ? "," : "") + row[i].second;
     csv += "\n";
   }
-  if (auto st = writeFileBytes(o.out, csv); !st.ok()) return reportError(st.error());
+  if (auto st = formats::writeFileBytes(o.out, csv); !st.ok()) return reportError(st.error());
   std::printf("wrote %s: %zu submaps\n", o.out.string().c_str(), all->size());
   return 0;
 }

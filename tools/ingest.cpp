@@ -26,7 +26,7 @@
 #include "scan_files.hpp"
 #include "ta/cli/meshing_options.hpp"
 #include "ta/cli/options.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/ingest.hpp"
 

@@ -24,7 +24,9 @@
 #include "ta/cli/meshing_options.hpp"
 #include "ta/cli/options.hpp"
 #include "ta/meshing/pipeline.hpp"
-#include "ta/meshing/point_io.hpp"
+#include "ta/formats/files.hpp"
+#include "ta/formats/ply.hpp"
+#include "ta/formats/report_json.hpp"
 
 namespace ta::tools {
 namespace {
@@ -35,7 +37,7 @@ struct MeshOptions {
   std::filesystem::path output_path;
   std::optional<std::filesystem::path> full_res_path;
   std::optional<std::filesystem::path> stats_path;
-  MeshingParams params;
+  meshing::MeshingParams params;
 };
 
 struct MeshCommand {
@@ -62,8 +64,8 @@ Status finishUsage(const MeshCommand& cmd) {
   return {};
 }
 
-void printSummary(const MeshOptions& options, const MeshedScan& meshed) {
-  const DecimationReport& d = meshed.report.decimation;
+void printSummary(const MeshOptions& options, const meshing::MeshedScan& meshed) {
+  const meshing::DecimationReport& d = meshed.report.decimation;
   std::printf("%s: %zu points -> %zu vertices, %zu triangles -> %zu vertices, %zu triangles\n",
               options.scan_path.string().c_str(), meshed.report.triangulation.input_points, d.vertices_before,
               d.triangles_before, d.vertices_after, d.triangles_after);
@@ -77,22 +79,22 @@ void printSummary(const MeshOptions& options, const MeshedScan& meshed) {
 // Checks, reads, meshes, writes; returns the process exit code. Nothing is
 // written unless meshing succeeded, and each file is replaced atomically.
 int runMesh(const MeshOptions& options, const FlagTable& flags) {
-  if (Status st = validateMeshingParams(options.params); !st.ok()) return reportError(onFlag(flags, st.error()));
+  if (Status st = meshing::validateMeshingParams(options.params); !st.ok()) return reportError(onFlag(flags, st.error()));
   Result<Scan> scan = loadScanFiles(options.scan_path, options.sidecar_path);
   if (!scan.ok()) return reportError(scan.error());
-  Result<MeshedScan> meshed = meshScan(*scan, options.params);
+  Result<meshing::MeshedScan> meshed = meshing::meshScan(*scan, options.params);
   if (!meshed.ok()) return reportError(onFlag(flags, meshed.error()));
 
-  if (Status st = writeFileBytes(options.output_path, writeMeshPly(meshed->mesh)); !st.ok()) {
+  if (Status st = formats::writeFileBytes(options.output_path, formats::writeMeshPly(meshed->mesh)); !st.ok()) {
     return reportError(st.error());
   }
   if (options.full_res_path) {
-    if (Status st = writeFileBytes(*options.full_res_path, writeMeshPly(meshed->full_resolution)); !st.ok()) {
+    if (Status st = formats::writeFileBytes(*options.full_res_path, formats::writeMeshPly(meshed->full_resolution)); !st.ok()) {
       return reportError(st.error());
     }
   }
   if (options.stats_path) {
-    if (Status st = writeFileBytes(*options.stats_path, meshingReportJson(*meshed)); !st.ok()) {
+    if (Status st = formats::writeFileBytes(*options.stats_path, formats::meshingReportJson(*meshed)); !st.ok()) {
       return reportError(st.error());
     }
   }
@@ -107,7 +109,7 @@ void addMeshCommand(CLI::App& root, CommandRunner& runner) {
   // after, so both lambdas share ownership.
   auto cmd = std::make_shared<MeshCommand>();
   MeshOptions& o = cmd->options;
-  MeshingParams& p = o.params;
+  meshing::MeshingParams& p = o.params;
   CLI::App* app = root.add_subcommand(
       "mesh",
       "Mesh one scan: angular Delaunay, shadow filter, decimation that keeps every retained point within "

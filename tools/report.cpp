@@ -45,8 +45,8 @@
 #include "scan_files.hpp"
 #include "svg_plot.hpp"
 #include "ta/cli/options.hpp"
-#include "ta/meshing/classify.hpp"
-#include "ta/meshing/decimation_table.hpp"
+#include "ta/terrain/classify.hpp"
+#include "ta/terrain/decimation_table.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/report_data.hpp"
@@ -90,29 +90,29 @@ const double kPaperTable2[7][3] = {{171.3, 94.7, 742.9}, {0.9, 2.2, 3.5},    {28
 struct Feature {
   const char* name;  // the paper's row name
   const char* unit;
-  double (*get)(const ScanStatistics&);
+  double (*get)(const meshing::ScanStatistics&);
 };
 const Feature kFeatures[7] = {
-    {"perimeter", "m", [](const ScanStatistics& s) { return s.perimeter_m; }},
-    {"elevation", "m", [](const ScanStatistics& s) { return s.max_elevation_m; }},
-    {"depth of field", "m", [](const ScanStatistics& s) { return s.effective_range_m; }},
-    {"total area", "m²", [](const ScanStatistics& s) { return s.total_area_m2; }},
-    {"effective area", "%", [](const ScanStatistics& s) { return s.coverage_pct; }},
-    {"mean slope", "°", [](const ScanStatistics& s) { return s.mean_slope_deg; }},
-    {"slope std", "°", [](const ScanStatistics& s) { return s.slope_std_deg; }},
+    {"perimeter", "m", [](const meshing::ScanStatistics& s) { return s.perimeter_m; }},
+    {"elevation", "m", [](const meshing::ScanStatistics& s) { return s.max_elevation_m; }},
+    {"depth of field", "m", [](const meshing::ScanStatistics& s) { return s.effective_range_m; }},
+    {"total area", "m²", [](const meshing::ScanStatistics& s) { return s.total_area_m2; }},
+    {"effective area", "%", [](const meshing::ScanStatistics& s) { return s.coverage_pct; }},
+    {"mean slope", "°", [](const meshing::ScanStatistics& s) { return s.mean_slope_deg; }},
+    {"slope std", "°", [](const meshing::ScanStatistics& s) { return s.slope_std_deg; }},
 };
 
 // One scan or submap as the report sees it.
 struct Entry {
   std::string name;                       // scan id (and submap id)
-  ScanStatistics statistics;              // as built (Table 2, Fig. 7)
+  meshing::ScanStatistics statistics;              // as built (Table 2, Fig. 7)
   std::optional<TerrainClass> terrain_class;
 };
 
 struct ReportData {
   std::string source;                     // what was read, for the heading
   std::vector<Entry> entries;
-  DecimationTable table1;
+  terrain::DecimationTable table1;
   std::size_t table1_missing = 0;         // submaps left out of Table 1 (raw scan dropped)
   std::size_t failed = 0;                 // scans the pipeline refused
 };
@@ -121,8 +121,8 @@ struct ReportData {
 // in scan order, so the table does not depend on the thread count.
 // `load(i)` gives scan i (or an error: counted as failed).
 void meshTable1(std::size_t count, const std::function<Result<Scan>(std::size_t)>& load, unsigned threads,
-                ReportData& data, std::vector<std::optional<MeshedScan>>* at90) {
-  std::vector<std::vector<std::optional<MeshedScan>>> results(count);
+                ReportData& data, std::vector<std::optional<meshing::MeshedScan>>* at90) {
+  std::vector<std::vector<std::optional<meshing::MeshedScan>>> results(count);
   std::atomic<std::size_t> next{0}, done{0};
   std::mutex load_mu;
   Progress progress("scans meshed at 4 targets", count);
@@ -140,10 +140,10 @@ void meshTable1(std::size_t count, const std::function<Result<Scan>(std::size_t)
       results[i].resize(kTargets.size());
       if (scan) {
         for (std::size_t t = 0; t < kTargets.size(); ++t) {
-          MeshingParams params;
+          meshing::MeshingParams params;
           params.decimation.target_ratio = kTargets[t];
           params.decimation.max_error_m = kMaxErrorM;
-          auto meshed = meshScan(*scan, params);
+          auto meshed = meshing::meshScan(*scan, params);
           if (meshed.ok()) results[i][t] = std::move(meshed).value();
         }
       }
@@ -154,7 +154,7 @@ void meshTable1(std::size_t count, const std::function<Result<Scan>(std::size_t)
   std::vector<std::thread> pool;
   for (unsigned k = 0; k < n; ++k) pool.emplace_back(work);
   for (auto& t : pool) t.join();
-  DecimationTableBuilder builder;
+  terrain::DecimationTableBuilder builder;
   for (std::size_t i = 0; i < count; ++i) {
     bool all = true;
     for (const auto& r : results[i]) all = all && r.has_value();
@@ -175,7 +175,7 @@ Result<ReportData> fromCampaign(const fs::path& dir, unsigned threads) {
   data.source = "simulated campaign " + dir.string() + " (" + std::to_string(files.size()) + " scans)";
   std::vector<std::optional<TerrainClass>> labels(files.size());
   std::vector<std::string> names(files.size());
-  std::vector<std::optional<MeshedScan>> at90;
+  std::vector<std::optional<meshing::MeshedScan>> at90;
   std::optional<Error> unreadable;
   meshTable1(
       files.size(),
@@ -258,11 +258,11 @@ Status writeFile(const fs::path& path, const std::string& text) {
 
 // Fig. 6: the share of triangles per slope bin, full resolution beside one
 // target. Returns the file name.
-Result<std::string> writeSlopeFigure(const fs::path& out, const DecimationTable& t, const DecimationColumn& c) {
+Result<std::string> writeSlopeFigure(const fs::path& out, const terrain::DecimationTable& t, const terrain::DecimationColumn& c) {
   const std::string file = "fig6_slopes_" + targetName(c.target_ratio) + ".svg";
   SvgPlot plot("Slope histogram, target " + targetName(c.target_ratio) + " % (cf. the source work's Fig. 6)",
                "slope (deg)", "share of triangles (%)");
-  const auto full = shares(t.slope_counts_full), dec = shares(c.slope_counts);
+  const auto full = terrain::shares(t.slope_counts_full), dec = terrain::shares(c.slope_counts);
   std::vector<SvgPlot::Bar> a, b;
   const double w = t.slope_bin_deg;
   for (std::size_t i = 0; i < full.size(); ++i) {
@@ -283,20 +283,20 @@ struct ScatterSpec {
   const char* title;
   const char* x_label;
   const char* y_label;
-  double (*x)(const ScanStatistics&);
-  double (*y)(const ScanStatistics&);
+  double (*x)(const meshing::ScanStatistics&);
+  double (*y)(const meshing::ScanStatistics&);
   int x_feature, y_feature;  // the same two, as indices into scanFeatureNames()
 };
 const ScatterSpec kScatters[3] = {
     {"fig7_coverage_vs_mean_slope.svg", "Effective area vs mean slope (cf. Fig. 7)", "mean slope (deg)",
-     "effective area: coverage (%)", [](const ScanStatistics& s) { return s.mean_slope_deg; },
-     [](const ScanStatistics& s) { return s.coverage_pct; }, 5, 4},
+     "effective area: coverage (%)", [](const meshing::ScanStatistics& s) { return s.mean_slope_deg; },
+     [](const meshing::ScanStatistics& s) { return s.coverage_pct; }, 5, 4},
     {"fig7_total_vs_effective_area.svg", "Total area vs effective area (cf. Fig. 7)", "effective area: coverage (%)",
-     "total area (m²)", [](const ScanStatistics& s) { return s.coverage_pct; },
-     [](const ScanStatistics& s) { return s.total_area_m2; }, 4, 3},
+     "total area (m²)", [](const meshing::ScanStatistics& s) { return s.coverage_pct; },
+     [](const meshing::ScanStatistics& s) { return s.total_area_m2; }, 4, 3},
     {"fig7_depth_of_field_vs_perimeter.svg", "Depth of field vs perimeter (cf. Fig. 7)", "perimeter (m)",
-     "depth of field (m)", [](const ScanStatistics& s) { return s.perimeter_m; },
-     [](const ScanStatistics& s) { return s.effective_range_m; }, 0, 2},
+     "depth of field (m)", [](const meshing::ScanStatistics& s) { return s.perimeter_m; },
+     [](const meshing::ScanStatistics& s) { return s.effective_range_m; }, 0, 2},
 };
 
 // One scatter plot, a series per class (and one for unlabelled entries).
@@ -339,10 +339,10 @@ Status writeScatter(const fs::path& out, const ScatterSpec& spec, const std::vec
 
 // The decision regions of `model` on a scatter plot's plane: a 64 x 48 grid
 // of the most probable class, the other features at their training means.
-RegionsFor decisionRegions(const TerrainModel& model) {
+RegionsFor decisionRegions(const terrain::TerrainModel& model) {
   return [&model](const ScatterSpec& spec, std::pair<double, double> xr,
                   std::pair<double, double> yr) -> std::optional<ColourGrid> {
-    const Classifier& c = model.scan;
+    const terrain::Classifier& c = model.scan;
     const auto f = static_cast<Eigen::Index>(c.features.size());
     if (spec.x_feature >= f || spec.y_feature >= f || c.mean.size() != f) return std::nullopt;
     ColourGrid g;
@@ -357,7 +357,7 @@ RegionsFor decisionRegions(const TerrainModel& model) {
       for (std::size_t i = 0; i < g.nx; ++i) {
         x[spec.x_feature] = g.x0 + (static_cast<double>(i) + 0.5) * g.dx;
         x[spec.y_feature] = g.y0 + (static_cast<double>(j) + 0.5) * g.dy;
-        g.cells[j * g.nx + i] = static_cast<int>(mostProbable(classProbabilities(c, x)));
+        g.cells[j * g.nx + i] = static_cast<int>(terrain::mostProbable(terrain::classProbabilities(c, x)));
       }
     }
     return g;
@@ -366,22 +366,22 @@ RegionsFor decisionRegions(const TerrainModel& model) {
 
 // The model the decision regions are drawn for: --model, else the atlas's
 // active model (none: no regions), else the shipped default.
-Result<std::optional<TerrainModel>> reportModel(const ReportOptions& o, storage::Atlas* atlas) {
+Result<std::optional<terrain::TerrainModel>> reportModel(const ReportOptions& o, storage::Atlas* atlas) {
   if (!o.model.empty()) {
     std::ifstream in(o.model, std::ios::binary);
     if (!in) return Error::notFound(o.model.string(), "cannot open the model file");
     const std::string text{std::istreambuf_iterator<char>(in), {}};
-    auto model = parseTerrainModel(text);
+    auto model = terrain::parseTerrainModel(text);
     if (!model.ok()) return Error::invalid(o.model.string(), model.error().where + ": " + model.error().detail);
-    return std::optional<TerrainModel>(std::move(*model));
+    return std::optional<terrain::TerrainModel>(std::move(*model));
   }
   if (atlas) {
     TA_ASSIGN_OR_RETURN(auto active, atlas->activeTerrainModel());
-    if (!active) return std::optional<TerrainModel>();
-    return std::optional<TerrainModel>(std::move(active->model));
+    if (!active) return std::optional<terrain::TerrainModel>();
+    return std::optional<terrain::TerrainModel>(std::move(active->model));
   }
-  TA_ASSIGN_OR_RETURN(auto model, defaultTerrainModel());
-  return std::optional<TerrainModel>(std::move(model));
+  TA_ASSIGN_OR_RETURN(auto model, terrain::defaultTerrainModel());
+  return std::optional<terrain::TerrainModel>(std::move(model));
 }
 
 // class_map.svg: the coarse DEM in grey levels (where the atlas has one)
@@ -436,7 +436,7 @@ Result<std::optional<std::string>> writeClassMap(const fs::path& out, storage::A
     q.region.box = summary.extent_w;
     auto answer = atlas.classMap(q);
     if (!answer.ok()) return answer.error();
-    const ClassMap& m = answer->map;
+    const terrain::ClassMap& m = answer->map;
     ColourGrid g;
     g.x0 = m.grid.x0_m, g.y0 = m.grid.y0_m, g.dx = g.dy = m.grid.cell_m;
     g.nx = m.grid.cols, g.ny = m.grid.rows;
@@ -497,7 +497,7 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
         "Exploration\", CRV 2007 (91 scans of the CSA's Mars emulation terrain), in parentheses.\n\n";
 
   // Table 1.
-  const DecimationTable& t = data.table1;
+  const terrain::DecimationTable& t = data.table1;
   md += "## Table 1: decimation at a maximum error of 1.5 cm\n\n";
   md += std::to_string(t.scans) + " scans re-meshed at each target";
   if (data.table1_missing) md += "; " + std::to_string(data.table1_missing) + " submaps left out (raw scan dropped)";
@@ -510,7 +510,7 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
   std::string row_err = "| max measured error | – |";
   for (std::size_t k = 0; k < kTargets.size(); ++k) {
     const auto found = std::find_if(t.columns.begin(), t.columns.end(),
-                                    [&](const DecimationColumn& c) { return std::abs(c.target_ratio - kTargets[k]) < 1e-9; });
+                                    [&](const terrain::DecimationColumn& c) { return std::abs(c.target_ratio - kTargets[k]) < 1e-9; });
     const PaperColumn& p = kPaperTable1[k];
     if (found == t.columns.end()) {
       row_points += " – |", row_tris += " – |", row_ratio += " – |", row_std += " – |", row_err += " – |";
@@ -563,9 +563,9 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
   md += "\n|---|---|";
   for (std::size_t k = 0; k < t.columns.size(); ++k) md += "---|";
   md += "\n";
-  const auto full = shares(t.slope_counts_full);
+  const auto full = terrain::shares(t.slope_counts_full);
   std::vector<std::vector<double>> cols;
-  for (const auto& c : t.columns) cols.push_back(shares(c.slope_counts));
+  for (const auto& c : t.columns) cols.push_back(terrain::shares(c.slope_counts));
   for (std::size_t i = 0; i < full.size(); ++i) {
     md += "| " + fmt(i * t.slope_bin_deg, 0) + "-" + fmt((i + 1) * t.slope_bin_deg, 0) + "° | " + pct(full[i]) + " |";
     for (const auto& c : cols) md += " " + (i < c.size() ? pct(c[i]) : std::string("–")) + " |";

@@ -2,7 +2,7 @@
 
 namespace ta::cli {
 
-void addMeshingOptions(CLI::App& app, FlagTable& flags, MeshingParams& p, const std::string& prefix,
+void addMeshingOptions(CLI::App& app, FlagTable& flags, meshing::MeshingParams& p, const std::string& prefix,
                        const Program& program) {
   addNumber(app, flags, "--target-ratio", prefix + "decimation.target_ratio",
             p.decimation.target_ratio, "Fraction of the vertices to remove, [0, 1)", program);

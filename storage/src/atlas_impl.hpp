@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "database.hpp"
-#include "ta/meshing/time.hpp"
+#include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
 
 namespace ta::storage {
@@ -68,7 +68,7 @@ struct Atlas::Impl {
   };
   struct GlobalCell {
     std::int64_t col = 0, row = 0;  // cell (col, row) spans [col * cell_m, (col + 1) * cell_m) in x, same in y
-    CellFeatures features{};
+    terrain::CellFeatures features{};
   };
   std::mutex cells_mu;
   std::list<std::pair<CellsKey, std::shared_ptr<const std::vector<GlobalCell>>>> cells_lru;
@@ -123,7 +123,7 @@ Result<std::shared_ptr<const ActiveModel>> activeModelIn(Atlas::Impl& impl, Data
 // Writes a submap's class columns without touching its version.
 Status writeSubmapClass(Database& db, SubmapId id, const SubmapClass& c);
 // The class of a submap's statistics under a model.
-SubmapClass classOf(const ActiveModel& model, const ScanStatistics& statistics);
+SubmapClass classOf(const ActiveModel& model, const meshing::ScanStatistics& statistics);
 // Installs the shipped default model as version 1, active, when the atlas has no model.
 Status installDefaultModel(Database& db);
 

@@ -22,8 +22,8 @@ bool sameClass(const std::optional<SubmapClass>& a, const SubmapClass& b) {
 
 }  // namespace
 
-SubmapClass classOf(const ActiveModel& model, const ScanStatistics& statistics) {
-  const ScanClassification c = classifyScan(model.model, statistics);
+SubmapClass classOf(const ActiveModel& model, const meshing::ScanStatistics& statistics) {
+  const terrain::ScanClassification c = terrain::classifyScan(model.model, statistics);
   SubmapClass out;
   out.terrain_class = c.terrain_class;
   out.probability = c.probability;
@@ -53,7 +53,7 @@ Result<std::shared_ptr<const ActiveModel>> activeModelIn(Atlas::Impl& impl, Data
   pq->bind(1, std::int64_t{version});
   TA_ASSIGN_OR_RETURN(const bool prow, pq->step());
   if (!prow) return Error::internal("model", "active model " + std::to_string(version) + " vanished");
-  auto parsed = parseTerrainModel(pq->columnText(0));
+  auto parsed = terrain::parseTerrainModel(pq->columnText(0));
   if (!parsed.ok()) {
     return Error::corrupt("model " + std::to_string(version), "stored parameters do not parse: " +
                                                                    parsed.error().message());
@@ -76,10 +76,10 @@ Status installDefaultModel(Database& db) {
   }
   // The shipped model is checked by the tests; were it broken, open fails
   // naming it rather than start an atlas that cannot classify.
-  TA_RETURN_IF_ERROR(defaultTerrainModel());
+  TA_RETURN_IF_ERROR(terrain::defaultTerrainModel());
   TA_ASSIGN_OR_RETURN(Query st, db.prepare("INSERT INTO class_models (version, params, created_at_ms, active, note) "
                                            "VALUES (1, ?, ?, 1, ?)"));
-  st->bind(1, defaultTerrainModelJson()).bind(2, nowMs());
+  st->bind(1, terrain::defaultTerrainModelJson()).bind(2, nowMs());
   st->bind(3, std::string_view("the default model shipped with terrain-atlas (meshing/models/default_model.json)"));
   TA_RETURN_IF_ERROR(st->run());
   return tx.commit();
@@ -93,7 +93,7 @@ Result<std::optional<ActiveModel>> Atlas::activeTerrainModel() {
 }
 
 Result<ClassModel> Atlas::addTerrainModel(const std::string& params_json, const std::string& note) {
-  TA_RETURN_IF_ERROR(parseTerrainModel(params_json));
+  TA_RETURN_IF_ERROR(terrain::parseTerrainModel(params_json));
   return addModel(params_json, note, true);
 }
 
@@ -156,9 +156,9 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
     return Error::notFound("model", "the active model " + std::to_string(model->version) +
                                         " has no cell classifier (retrain it with atlas train)");
   }
-  CellGridParams grid_params = model->model.cell_grid;
+  terrain::CellGridParams grid_params = model->model.cell_grid;
   if (query.cell_m) grid_params.cell_m = *query.cell_m;
-  if (auto st = validateCellGridParams(grid_params, "cells"); !st.ok()) {
+  if (auto st = terrain::validateCellGridParams(grid_params, "cells"); !st.ok()) {
     return Error::invalid("cell_m", "must be within [0.25, 20] m");
   }
   const Box3& box = *query.region.box;
@@ -173,13 +173,13 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
     return Error::invalid("bbox", "the region holds more than " + std::to_string(query.max_cells) + " cells of " +
                                       std::to_string(cell) + " m; ask for a smaller one or larger cells");
   }
-  const GroundGrid grid = GroundGrid::covering(box.min_m.x(), box.min_m.y(), box.max_m.x(), box.max_m.y(), cell);
+  const terrain::GroundGrid grid = terrain::GroundGrid::covering(box.min_m.x(), box.min_m.y(), box.max_m.x(), box.max_m.y(), cell);
   const std::int64_t col0 = static_cast<std::int64_t>(std::llround(grid.x0_m / cell));
   const std::int64_t row0 = static_cast<std::int64_t>(std::llround(grid.y0_m / cell));
 
   ClassMapAnswer answer;
   answer.model_version = model->version;
-  ClassMapBuilder builder(grid, model->model);
+  terrain::ClassMapBuilder builder(grid, model->model);
   RegionQuery region = query.region;
   region.limit = std::min<std::size_t>(kMaxRegionLimit, 1000);
   region.after.reset();
@@ -205,12 +205,12 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
         TA_ASSIGN_OR_RETURN(const Mesh mesh, submapMesh(s.id));
         // The submap's own grid, aligned like every query's, so its measures
         // (the rise looks at its neighbours) do not depend on the query box.
-        const GroundGrid own =
-            GroundGrid::covering(s.box_w.min_m.x(), s.box_w.min_m.y(), s.box_w.max_m.x(), s.box_w.max_m.y(), cell);
+        const terrain::GroundGrid own =
+            terrain::GroundGrid::covering(s.box_w.min_m.x(), s.box_w.min_m.y(), s.box_w.max_m.x(), s.box_w.max_m.y(), cell);
         const auto own_col0 = static_cast<std::int64_t>(std::llround(own.x0_m / cell));
         const auto own_row0 = static_cast<std::int64_t>(std::llround(own.y0_m / cell));
         auto measured = std::make_shared<std::vector<Impl::GlobalCell>>();
-        for (const CellObservation& o : measureCells(own, mesh, s.T_WS, grid_params)) {
+        for (const terrain::CellObservation& o : terrain::measureCells(own, mesh, s.T_WS, grid_params)) {
           measured->push_back({own_col0 + static_cast<std::int64_t>(o.index % own.cols),
                                own_row0 + static_cast<std::int64_t>(o.index / own.cols), o.features});
         }
@@ -219,7 +219,7 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
         impl_->cells_lru.emplace_front(key, cells);
         if (impl_->cells_lru.size() > kCellsCacheEntries) impl_->cells_lru.pop_back();
       }
-      std::vector<CellObservation> in_grid;
+      std::vector<terrain::CellObservation> in_grid;
       for (const Impl::GlobalCell& g : *cells) {
         const std::int64_t c = g.col - col0, r = g.row - row0;
         if (c < 0 || r < 0 || c >= static_cast<std::int64_t>(grid.cols) || r >= static_cast<std::int64_t>(grid.rows)) {

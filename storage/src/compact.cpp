@@ -32,7 +32,7 @@ struct Candidate {
 struct Rewrite {
   DracoEncoding encoding;
   Mesh decoded;
-  ScanStatistics statistics;
+  meshing::ScanStatistics statistics;
   Box3 box;
   SubmapCounts counts;
   double achieved_ratio = 0;
@@ -167,12 +167,12 @@ std::map<std::int64_t, std::pair<SubmapId, double>> superseded(const std::vector
 // Statistics of a re-decimated mesh from its record, for the stored-mesh path
 // (as updateSubmapPose: the full-resolution mesh is not kept, so the
 // effective range and the full-resolution histogram stay as built).
-ScanStatistics statisticsFromMesh(const Mesh& mesh, const SubmapRecord& r) {
-  StatisticsParams params;
+meshing::ScanStatistics statisticsFromMesh(const Mesh& mesh, const SubmapRecord& r) {
+  meshing::StatisticsParams params;
   params.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
-  ScanStatistics s = computeStatistics(mesh, mesh, r.T_WS, r.sensor, params);
+  meshing::ScanStatistics s = meshing::computeStatistics(mesh, mesh, r.T_WS, r.sensor, params);
   s.effective_range_m = r.statistics.effective_range_m;
-  s.coverage_pct = coveragePct(s.projected_area_m2, r.sensor.hfov_deg, s.effective_range_m);
+  s.coverage_pct = meshing::coveragePct(s.projected_area_m2, r.sensor.hfov_deg, s.effective_range_m);
   s.slope_histogram_full = r.statistics.slope_histogram_full;
   return s;
 }
@@ -181,12 +181,12 @@ ScanStatistics statisticsFromMesh(const Mesh& mesh, const SubmapRecord& r) {
 // the bound failed after encoding); other errors are the atlas's.
 Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
   TA_ASSIGN_OR_RETURN(const Scan scan, atlas.loadScan(r.scan_id));
-  MeshingParams meshing;
+  meshing::MeshingParams meshing;
   meshing.decimation.target_ratio = p.target_ratio;
   meshing.decimation.max_error_m = r.max_error_m;
   meshing.decimation.reserved_error_m = quantizationBudgetM(p.quantization_share, r.max_error_m);
   meshing.statistics.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
-  auto meshed = meshScan(scan, meshing);
+  auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok()) return Error::invalid(meshed.error().where, "the pipeline refused the raw scan: " +
                                                                     meshed.error().detail);
   Rewrite w;
@@ -198,7 +198,7 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
   w.decoded = std::move(verified.decoded);
   w.measured_error_m = verified.measured_error_m;
   // At the submap's current pose, which may differ from the scan's.
-  w.statistics = computeStatistics(meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor, meshing.statistics);
+  w.statistics = meshing::computeStatistics(meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor, meshing.statistics);
   w.box = Box3::ofMesh(w.decoded, r.T_WS);
   const auto& d = meshed->report.decimation;
   w.counts = {scan.cloud.size(), meshed->full_resolution.vertexCount(), d.vertices_before, d.triangles_before,
@@ -260,18 +260,18 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
   double best_over = std::numeric_limits<double>::infinity();
   for (int round = 0; round < 10; ++round) {
     Mesh m = input;
-    DecimationParams d;
+    meshing::DecimationParams d;
     d.target_ratio = std::clamp(1.0 - keep / static_cast<double>(input.vertexCount()), 0.0, 0.999);
     d.max_error_m = 0.6 * (budget - q);
-    auto report = decimate(m, d);
+    auto report = meshing::decimate(m, d);
     if (!report.ok()) return Error::invalid("decimate", report.error().detail);
     compactVertices(m);
     if (m.triangles.empty()) break;
     Rewrite w;
     TA_ASSIGN_OR_RETURN(w.encoding, encodeDraco(m, q));
     TA_ASSIGN_OR_RETURN(w.decoded, decodeDraco(w.encoding.bytes, "draco"));
-    std::vector<SurfaceWitness> far;
-    const SurfaceDistanceBound bound = boundSurfaceDistance(old, w.decoded, 0.05 * budget,
+    std::vector<meshing::SurfaceWitness> far;
+    const meshing::SurfaceDistanceBound bound = meshing::boundSurfaceDistance(old, w.decoded, 0.05 * budget,
                                                             std::numeric_limits<double>::infinity(), 1e-4, &far,
                                                             0.3 * budget);
     if (bound.bound_m <= budget) {

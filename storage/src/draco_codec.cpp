@@ -261,7 +261,7 @@ Result<VerifiedEncoding> encodeVerified(const Mesh& mesh, double max_quantizatio
   VerifiedEncoding v;
   TA_ASSIGN_OR_RETURN(v.encoding, encodeDraco(mesh, max_quantization_error_m));
   TA_ASSIGN_OR_RETURN(v.decoded, decodeDraco(v.encoding.bytes, "draco"));
-  v.measured_error_m = measureMaxError(reference_s, v.decoded);
+  v.measured_error_m = meshing::measureMaxError(reference_s, v.decoded);
   if (!(v.measured_error_m <= max_error_m)) {
     char detail[160];
     std::snprintf(detail, sizeof detail,

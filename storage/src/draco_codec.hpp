@@ -25,8 +25,8 @@
 
 #include <Eigen/Core>
 
-#include "ta/meshing/mesh.hpp"
-#include "ta/meshing/result.hpp"
+#include "ta/core/mesh.hpp"
+#include "ta/core/result.hpp"
 
 namespace ta::storage {
 

@@ -8,8 +8,8 @@ namespace ta::storage {
 
 std::string softwareVersion() { return std::string("terrain-atlas ") + TA_VERSION; }
 
-MeshingParams meshingParamsFor(const IngestParams& params) {
-  MeshingParams m = params.meshing;
+meshing::MeshingParams meshingParamsFor(const IngestParams& params) {
+  meshing::MeshingParams m = params.meshing;
   m.decimation.reserved_error_m =
       quantizationBudgetM(params.quantization_share, m.decimation.max_error_m);
   return m;
@@ -20,7 +20,7 @@ Status validateIngestParams(const IngestParams& params) {
   if (params.max_attempts < 1 || params.max_attempts > 100) {
     return Error::invalid("max_attempts", "must be within 1..100");
   }
-  auto s = validateMeshingParams(meshingParamsFor(params));
+  auto s = meshing::validateMeshingParams(meshingParamsFor(params));
   if (!s.ok()) {
     Error e = std::move(s).takeError();
     e.where = "meshing." + e.where;
@@ -34,9 +34,9 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, 
   const Scan& scan = claimed.scan;
   ProcessOutcome out;
   out.scan_id = scan.meta.scan_id;
-  const MeshingParams meshing = meshingParamsFor(params);
+  const meshing::MeshingParams meshing = meshingParamsFor(params);
 
-  auto meshed = meshScan(scan, meshing);
+  auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok()) {
     Error e = std::move(meshed).takeError();
     TA_RETURN_IF_ERROR(atlas.failScan(out.scan_id, e.message()));
@@ -55,7 +55,7 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, 
   // store below anyway); `atlas classify` labels it once a good model is active.
   const auto model = atlas.activeTerrainModel();
   if (model.ok() && *model) {
-    const ScanClassification c = classifyScan((*model)->model, meshed->statistics);
+    const terrain::ScanClassification c = terrain::classifyScan((*model)->model, meshed->statistics);
     source.classification = SubmapClass{c.terrain_class, c.probability, (*model)->version};
   }
   auto stored = atlas.storeSubmap(source, *meshed);

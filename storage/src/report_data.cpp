@@ -1,7 +1,7 @@
 #include "ta/storage/report_data.hpp"
 
 #include "atlas_access.hpp"
-#include "ta/meshing/sidecar.hpp"
+#include "ta/formats/sidecar.hpp"
 
 namespace ta::storage {
 
@@ -15,7 +15,7 @@ Result<std::vector<ReportSubmap>> reportSubmaps(Atlas& atlas) {
   return collectRows<ReportSubmap>(st, [](Statement& row) {
     ReportSubmap out;
     out.record = submapFromRow(row);
-    auto meta = parseSidecar(row.columnText(kSubmapColumnCount));
+    auto meta = formats::parseSidecar(row.columnText(kSubmapColumnCount));
     if (meta.ok()) out.truth = meta->truth;
     out.raw_kept = row.columnInt(kSubmapColumnCount + 1) != 0;
     return out;

@@ -37,8 +37,8 @@ class Binder {
 // a value binds to it and how it is read back into a ScanStatistics.
 struct StatisticsColumn {
   const char* name;
-  void (*bind)(Binder& b, const ScanStatistics& s);
-  void (*read)(const Statement& st, int column, ScanStatistics& s);
+  void (*bind)(Binder& b, const meshing::ScanStatistics& s);
+  void (*read)(const Statement& st, int column, meshing::ScanStatistics& s);
 };
 
 // The statistics columns in their one order: the scalars of DESIGN.md's
@@ -56,7 +56,7 @@ std::string boxAndStatisticsSet();
 // Binds box and statistics in the order of boxAndStatisticsColumns; reads
 // them back from the result columns first..first + kBoxAndStatisticsColumnCount - 1.
 // Reading sets both histograms' bin_deg from the one slope_bin_deg column.
-void bindBoxAndStatistics(Binder& b, const Box3& box, const ScanStatistics& s);
-void readBoxAndStatistics(const Statement& st, int first, Box3& box, ScanStatistics& s);
+void bindBoxAndStatistics(Binder& b, const Box3& box, const meshing::ScanStatistics& s);
+void readBoxAndStatistics(const Statement& st, int first, Box3& box, meshing::ScanStatistics& s);
 
 }  // namespace ta::storage

@@ -198,9 +198,9 @@ Box3 Box3::ofMesh(const Mesh& mesh_s, const Pose& T_WS) {
 
 // ---- Store ---------------------------------------------------------------------
 
-Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const MeshedScan& meshed) {
+Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const meshing::MeshedScan& meshed) {
   TA_RETURN_IF_ERROR(validatePose(source.meta.T_WS, "pose"));
-  TA_RETURN_IF_ERROR(validateDecimationParams(source.decimation, "decimation"));
+  TA_RETURN_IF_ERROR(meshing::validateDecimationParams(source.decimation, "decimation"));
   if (meshed.mesh.triangles.empty()) return Error::invalid("mesh", "the submap mesh has no triangles");
   TA_RETURN_IF_ERROR(validateReservedError(source.decimation.reserved_error_m,
                                            source.decimation.max_error_m,
@@ -380,11 +380,11 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS, std:
   // Everything of the stored mesh that depends on the frame, again. The
   // effective range (a distance from the sensor) does not change, and the
   // full-resolution histogram cannot be redone without that mesh.
-  StatisticsParams params;
+  meshing::StatisticsParams params;
   params.slope_bin_deg = old.statistics.slope_histogram.bin_deg;
-  ScanStatistics s = computeStatistics(mesh, mesh, T_WS, old.sensor, params);
+  meshing::ScanStatistics s = meshing::computeStatistics(mesh, mesh, T_WS, old.sensor, params);
   s.effective_range_m = old.statistics.effective_range_m;
-  s.coverage_pct = coveragePct(s.projected_area_m2, old.sensor.hfov_deg, s.effective_range_m);
+  s.coverage_pct = meshing::coveragePct(s.projected_area_m2, old.sensor.hfov_deg, s.effective_range_m);
   s.slope_histogram_full = old.statistics.slope_histogram_full;
   const Box3 box = Box3::ofMesh(mesh, T_WS);
   {

@@ -55,10 +55,10 @@ TEST_CASE("ingest meshes a queued scan into a submap whose decoded mesh keeps th
   REQUIRE(mesh.ok());
   CHECK(mesh->vertexCount() == rec.counts.vertices);
   CHECK(mesh->triangleCount() == rec.counts.triangles);
-  MeshingParams m;
-  auto full = meshScan(scan, m);
+  ta::meshing::MeshingParams m;
+  auto full = ta::meshing::meshScan(scan, m);
   REQUIRE(full.ok());
-  CHECK(measureMaxError(full->full_resolution.vertices_s, *mesh) <= 0.015);
+  CHECK(ta::meshing::measureMaxError(full->full_resolution.vertices_s, *mesh) <= 0.015);
 
   // The box holds the mesh in W.
   for (const auto& v : mesh->vertices_s) {

@@ -16,7 +16,7 @@ namespace ta::cli {
 // Declares --target-ratio, --max-error-m, the crop, shadow and statistics
 // options on `app`, bound to `params`, their fields (after field_prefix)
 // recorded in `flags`.
-void addMeshingOptions(CLI::App& app, FlagTable& flags, MeshingParams& params,
+void addMeshingOptions(CLI::App& app, FlagTable& flags, meshing::MeshingParams& params,
                        const std::string& field_prefix = "", const Program& program = kAtlas);
 
 // What an ingest runs with (`atlas ingest`, atlasd's meshing pool): the

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "ta/meshing/pipeline.hpp"
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 #include "ta/storage/atlas.hpp"
 
 namespace ta::storage {
@@ -16,7 +16,7 @@ namespace ta::storage {
 struct IngestParams {
   // decimation.max_error_m is the promise; decimation.reserved_error_m is
   // replaced by quantization_share * max_error_m, the part Draco may use.
-  MeshingParams meshing;
+  meshing::MeshingParams meshing;
   double quantization_share = 0.1;  // (0, 0.5]: 1.5 mm of 1.5 cm by default
   int max_attempts = 3;             // claims of one scan before it is failed
   std::string software;             // provenance; empty: softwareVersion()
@@ -28,7 +28,7 @@ Status validateIngestParams(const IngestParams& params);
 
 // params.meshing with decimation.reserved_error_m set by the quantization
 // share (ta/storage/quantization_share.hpp): what the pipeline runs with.
-MeshingParams meshingParamsFor(const IngestParams& params);
+meshing::MeshingParams meshingParamsFor(const IngestParams& params);
 
 // "terrain-atlas <version>", recorded with every submap.
 std::string softwareVersion();
@@ -37,7 +37,7 @@ struct ProcessOutcome {
   ScanId scan_id;
   std::optional<SubmapRecord> submap;  // stored
   std::optional<Error> failure;        // the scan was marked failed (bad scan)
-  MeshingReport report;                // when meshing ran
+  meshing::MeshingReport report;                // when meshing ran
 };
 
 // Meshes a claimed scan and stores its submap. A scan the pipeline refuses

@@ -8,7 +8,7 @@
 
 #include <string>
 
-#include "ta/meshing/result.hpp"
+#include "ta/core/result.hpp"
 
 namespace ta::storage {
 

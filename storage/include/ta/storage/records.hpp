@@ -12,10 +12,10 @@
 
 #include <Eigen/Core>
 
-#include "ta/meshing/ids.hpp"
-#include "ta/meshing/mesh.hpp"
-#include "ta/meshing/pose.hpp"
-#include "ta/meshing/scan.hpp"
+#include "ta/core/ids.hpp"
+#include "ta/core/mesh.hpp"
+#include "ta/core/pose.hpp"
+#include "ta/core/scan.hpp"
 #include "ta/meshing/statistics.hpp"
 
 namespace ta::storage {
@@ -89,7 +89,7 @@ struct SubmapRecord {
   double max_error_m = 0;
   double achieved_ratio = 0;
   double measured_error_m = 0;      // retained points to the decoded stored mesh
-  ScanStatistics statistics;        // in W at the current pose
+  meshing::ScanStatistics statistics;        // in W at the current pose
   std::optional<SubmapClass> classification;
   std::int64_t version = 1;         // bumped on every change (ETag)
   std::int64_t created_at_ms = 0;
