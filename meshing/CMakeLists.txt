@@ -70,9 +70,9 @@ set(ta_default_model_cpp ${CMAKE_CURRENT_BINARY_DIR}/default_model_embedded.cpp)
 add_custom_command(
   OUTPUT ${ta_default_model_cpp}
   COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/terrain/models/default_model.json
-          -DOUTPUT=${ta_default_model_cpp} -P ${CMAKE_CURRENT_SOURCE_DIR}/terrain/models/embed.cmake
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/terrain/models/default_model.json
-          ${CMAKE_CURRENT_SOURCE_DIR}/terrain/models/embed.cmake
+          -DOUTPUT=${ta_default_model_cpp} -DNAMESPACE=ta::terrain -DFUNCTION=defaultTerrainModelText
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/terrain/models/default_model.json ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
   COMMENT "Embedding the default class model")
 
 add_library(ta_terrain STATIC

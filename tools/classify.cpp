@@ -31,9 +31,9 @@
 #include <vector>
 
 #include "command.hpp"
-#include "options.hpp"
 #include "progress.hpp"
 #include "scan_files.hpp"
+#include "ta/cli/options.hpp"
 #include "ta/terrain/class_map.hpp"
 #include "ta/terrain/classify.hpp"
 #include "ta/meshing/pipeline.hpp"

@@ -16,9 +16,9 @@
 #include <vector>
 
 #include "command.hpp"
-#include "options.hpp"
 #include "progress.hpp"
 #include "raster_io.hpp"
+#include "ta/cli/options.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/core/time.hpp"
 #include "ta/meshing/statistics_fields.hpp"

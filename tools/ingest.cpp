@@ -22,10 +22,10 @@
 #include <vector>
 
 #include "command.hpp"
-#include "meshing_options.hpp"
-#include "options.hpp"
 #include "progress.hpp"
 #include "scan_files.hpp"
+#include "ta/cli/meshing_options.hpp"
+#include "ta/cli/options.hpp"
 #include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/ingest.hpp"
@@ -96,36 +96,35 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
   std::condition_variable wake;
   std::vector<Error> storage_errors;
 
-  auto worker = [&] {
-    while (true) {
-      auto outcome = storage::processNextScan(atlas, o.params);
-      if (!outcome.ok()) {
-        // Busy or I/O: the scan went back to the queue (or failed after its
-        // attempts); stop this worker rather than spin on a broken atlas.
-        std::lock_guard lock(mu);
-        storage_errors.push_back(outcome.error());
-        return;
-      }
-      if (!outcome->has_value()) {
-        std::unique_lock lock(mu);
-        if (!producing) return;
-        wake.wait_for(lock, std::chrono::milliseconds(50));
-        continue;
-      }
-      const storage::ProcessOutcome& r = **outcome;
-      if (r.submap) {
-        const auto& s = *r.submap;
-        ++stored;
-        out.print("stored %s submap %lld %zu -> %zu vertices (%.1f %%), max error %.2f mm\n", r.scan_id.str().c_str(),
-                  static_cast<long long>(s.id.value), s.counts.vertices_full, s.counts.vertices,
-                  100.0 * s.achieved_ratio, 1000.0 * s.measured_error_m);
-      } else if (r.failure) {
-        ++failed;
-        out.print("failed %s %s\n", r.scan_id.str().c_str(), r.failure->message().c_str());
-      }
-      progress.update(++processed + skipped + unreadable);
+  storage::IngestWorkerHooks hooks;
+  hooks.keep_claiming = [] { return true; };
+  hooks.on_outcome = [&](const storage::ProcessOutcome& r, double) {
+    if (r.submap) {
+      const auto& s = *r.submap;
+      ++stored;
+      out.print("stored %s submap %lld %zu -> %zu vertices (%.1f %%), max error %.2f mm\n",
+                r.scan_id.str().c_str(), static_cast<long long>(s.id.value), s.counts.vertices_full,
+                s.counts.vertices, 100.0 * s.achieved_ratio, 1000.0 * s.measured_error_m);
+    } else if (r.failure) {
+      ++failed;
+      out.print("failed %s %s\n", r.scan_id.str().c_str(), r.failure->message().c_str());
     }
+    progress.update(++processed + skipped + unreadable);
   };
+  hooks.on_error = [&](const Error& error) {
+    // Busy or I/O: the scan went back to the queue (or failed after its
+    // attempts); stop this worker rather than spin on a broken atlas.
+    std::lock_guard lock(mu);
+    storage_errors.push_back(error);
+    return false;
+  };
+  hooks.on_empty = [&] {
+    std::unique_lock lock(mu);
+    if (!producing) return false;
+    wake.wait_for(lock, std::chrono::milliseconds(50));
+    return true;
+  };
+  auto worker = [&] { storage::runIngestWorker(atlas, o.params, hooks); };
   const unsigned n = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
   std::vector<std::thread> workers;
   for (unsigned i = 0; i < n; ++i) workers.emplace_back(worker);
@@ -181,11 +180,7 @@ void addIngestCommand(CLI::App& root, CommandRunner& runner) {
   app->add_option("paths", o.paths, "Scan files or folders (required)")->type_name("PATH...");
   app->add_option("--db", o.db, "The atlas file (created if missing; required)")->type_name("ATLAS");
   addNumber(*app, cmd->flags, "--threads", "threads", o.threads, "Meshing workers; 0 = one per core");
-  addMeshingOptions(*app, cmd->flags, o.params.meshing, "meshing.");
-  addNumber(*app, cmd->flags, "--quantization-share", "quantization_share", o.params.quantization_share,
-            "Share of --max-error-m left to Draco position quantization, (0, 0.5]");
-  addNumber(*app, cmd->flags, "--max-attempts", "max_attempts", o.params.max_attempts,
-            "Claims of one scan (crashes included) before it is failed");
+  cli::addIngestOptions(*app, cmd->flags, o.params);
   app->callback([cmd, &runner] {
     runner = runnerFor(finishUsage(*cmd), [cmd] { return runIngest(cmd->options, cmd->flags); });
   });

@@ -13,8 +13,10 @@
 #include "atlas_access.hpp"
 #include "draco_codec.hpp"
 #include "hash.hpp"
+#include "submap_columns.hpp"
 #include "ta/meshing/surface_distance.hpp"
 #include "ta/storage/ingest.hpp"
+#include "ta/storage/quantization_share.hpp"
 
 namespace ta::storage {
 namespace {
@@ -70,12 +72,6 @@ double xyIou(const Box3& a, const Box3& b) {
   return uni > 0 ? inter / uni : 0;
 }
 
-Box3 boxOf(const Mesh& mesh_s, const Pose& T_WS) {
-  Box3 box;
-  for (const auto& v : mesh_s.vertices_s) box.extend(T_WS.apply(v.cast<double>()));
-  return box;
-}
-
 // ---- Planning ------------------------------------------------------------------
 
 struct Snapshot {
@@ -97,15 +93,18 @@ Result<Snapshot> takeSnapshot(Atlas::Impl& impl) {
   Transaction tx(db, Transaction::kDeferred);
   TA_RETURN_IF_ERROR(tx.begun());
   {
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare(std::string("SELECT ") + kSubmapColumns +
-                                             ", length(m.mesh_draco), (SELECT length(p.points) FROM scan_points p "
-                                             "WHERE p.scan_row = s.scan_row) FROM submaps s JOIN submap_meshes m "
-                                             "ON m.submap_id = s.id ORDER BY s.id"));
+    TA_ASSIGN_OR_RETURN(
+        Query st, db.prepare("SELECT " + submapColumns() +
+                             ", length(m.mesh_draco), (SELECT length(p.points) FROM scan_points p "
+                             "WHERE p.scan_row = s.scan_row) FROM submaps s JOIN submap_meshes m "
+                             "ON m.submap_id = s.id ORDER BY s.id"));
     TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
       Candidate c;
       c.record = submapFromRow(row);
-      c.mesh_bytes = row.columnInt(62);
-      if (!row.columnIsNull(63)) c.raw_bytes = row.columnInt(63);
+      c.mesh_bytes = row.columnInt(kSubmapColumnCount);
+      if (!row.columnIsNull(kSubmapColumnCount + 1)) {
+        c.raw_bytes = row.columnInt(kSubmapColumnCount + 1);
+      }
       s.submaps.push_back(std::move(c));
     }));
   }
@@ -185,23 +184,22 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
   meshing::MeshingParams meshing;
   meshing.decimation.target_ratio = p.target_ratio;
   meshing.decimation.max_error_m = r.max_error_m;
-  meshing.decimation.reserved_error_m = p.quantization_share * r.max_error_m;
+  meshing.decimation.reserved_error_m = quantizationBudgetM(p.quantization_share, r.max_error_m);
   meshing.statistics.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
   auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok()) return Error::invalid(meshed.error().where, "the pipeline refused the raw scan: " +
                                                                     meshed.error().detail);
   Rewrite w;
   w.from_raw = true;
-  TA_ASSIGN_OR_RETURN(w.encoding, encodeDraco(meshed->mesh, meshing.decimation.reserved_error_m));
-  TA_ASSIGN_OR_RETURN(w.decoded, decodeDraco(w.encoding.bytes, "draco"));
-  w.measured_error_m = meshing::measureMaxError(meshed->full_resolution.vertices_s, w.decoded);
-  if (!(w.measured_error_m <= r.max_error_m)) {
-    return Error::internal("draco", "the decoded mesh is " + mm(w.measured_error_m) + " from a retained point, over " +
-                                        mm(r.max_error_m));
-  }
+  TA_ASSIGN_OR_RETURN(VerifiedEncoding verified,
+                      encodeVerified(meshed->mesh, meshing.decimation.reserved_error_m,
+                                     meshed->full_resolution.vertices_s, r.max_error_m));
+  w.encoding = std::move(verified.encoding);
+  w.decoded = std::move(verified.decoded);
+  w.measured_error_m = verified.measured_error_m;
   // At the submap's current pose, which may differ from the scan's.
   w.statistics = meshing::computeStatistics(meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor, meshing.statistics);
-  w.box = boxOf(w.decoded, r.T_WS);
+  w.box = Box3::ofMesh(w.decoded, r.T_WS);
   const auto& d = meshed->report.decimation;
   w.counts = {scan.cloud.size(), meshed->full_resolution.vertexCount(), d.vertices_before, d.triangles_before,
               w.decoded.vertexCount(), w.decoded.triangleCount()};
@@ -249,7 +247,7 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
   const double keep = (1.0 - p.target_ratio) * static_cast<double>(r.counts.vertices_full);
   const double ratio = 1.0 - keep / static_cast<double>(std::max<std::size_t>(1, old.vertexCount()));
   if (!(ratio > 0)) return Error::invalid("target_ratio", "no gain: the stored mesh is already at the target");
-  const double q = p.quantization_share * budget;
+  const double q = quantizationBudgetM(p.quantization_share, budget);
   // Decimation of the stored mesh keeps its vertices within the bound, but
   // the stored surface between them can end farther from the new one (where
   // edges of the two meshes cross over rough ground). So: decimate, prove,
@@ -279,7 +277,7 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
     if (bound.bound_m <= budget) {
       w.measured_error_m = r.measured_error_m + bound.bound_m;
       w.statistics = statisticsFromMesh(w.decoded, r);
-      w.box = boxOf(w.decoded, r.T_WS);
+      w.box = Box3::ofMesh(w.decoded, r.T_WS);
       w.counts = r.counts;
       w.counts.vertices = w.decoded.vertexCount();
       w.counts.triangles = w.decoded.triangleCount();
@@ -308,40 +306,23 @@ Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
     if (!row) return Error::notFound(where(r.id), "deleted since compaction started");
     if (st->columnInt(0) != r.version) return Error::precondition(where(r.id), "changed since compaction started");
   }
-  const meshing::ScanStatistics& s = w.statistics;
   {
     TA_ASSIGN_OR_RETURN(
-        Query st,
-        db.prepare("UPDATE submaps SET min_x_m = ?, min_y_m = ?, min_z_m = ?, max_x_m = ?, max_y_m = ?, "
-                   "max_z_m = ?, effective_range_m = ?, total_area_m2 = ?, projected_area_m2 = ?, coverage_pct = ?, "
-                   "coverage_max_range_pct = ?, perimeter_m = ?, max_elevation_m = ?, relief_m = ?, "
-                   "mean_slope_deg = ?, slope_std_deg = ?, mean_slope_area_deg = ?, slope_std_area_deg = ?, "
-                   "slope_bin_deg = ?, slope_counts = ?, slope_area_fraction = ?, slope_counts_full = ?, "
-                   "slope_area_fraction_full = ?, mesh_bytes = ?, position_bits = ?, quantization_error_m = ?, "
-                   "input_points = ?, retained_points = ?, vertices_full = ?, triangles_full = ?, vertices = ?, "
-                   "triangles = ?, target_ratio = ?, achieved_ratio = ?, measured_error_m = ?, "
-                   "version = version + 1, updated_at_ms = ?, software = ? WHERE id = ?"));
-    int i = 1;
-    auto d = [&](double v) { st->bind(i++, v); };
-    auto n = [&](std::size_t v) { st->bind(i++, static_cast<std::int64_t>(v)); };
-    d(w.box.min_m.x()); d(w.box.min_m.y()); d(w.box.min_m.z()); d(w.box.max_m.x()); d(w.box.max_m.y()); d(w.box.max_m.z());
-    d(s.effective_range_m); d(s.total_area_m2); d(s.projected_area_m2); d(s.coverage_pct); d(s.coverage_max_range_pct);
-    d(s.perimeter_m); d(s.max_elevation_m); d(s.relief_m); d(s.mean_slope_deg); d(s.slope_std_deg);
-    d(s.mean_slope_area_deg); d(s.slope_std_area_deg); d(s.slope_histogram.bin_deg);
-    st->bindBlob(i++, packU32(s.slope_histogram.counts));
-    st->bindBlob(i++, packF64(s.slope_histogram.area_fraction.data(), s.slope_histogram.area_fraction.size()));
-    st->bindBlob(i++, packU32(s.slope_histogram_full.counts));
-    st->bindBlob(i++,
-                 packF64(s.slope_histogram_full.area_fraction.data(), s.slope_histogram_full.area_fraction.size()));
-    n(w.encoding.bytes.size());
-    st->bind(i++, std::int64_t{w.encoding.position_bits});
-    d(w.encoding.quantization_error_m);
-    n(w.counts.input_points); n(w.counts.retained_points); n(w.counts.vertices_full); n(w.counts.triangles_full);
-    n(w.counts.vertices); n(w.counts.triangles);
-    d(target_ratio); d(w.achieved_ratio); d(w.measured_error_m);
-    st->bind(i++, nowMs());
-    st->bind(i++, softwareVersion() + (w.from_raw ? " (compacted from the raw scan)" : " (compacted from the mesh)"));
-    st->bind(i++, r.id.value);
+        Query st, db.prepare("UPDATE submaps SET " + boxAndStatisticsSet() +
+                             ", mesh_bytes = ?, position_bits = ?, quantization_error_m = ?, "
+                             "input_points = ?, retained_points = ?, vertices_full = ?, "
+                             "triangles_full = ?, vertices = ?, triangles = ?, target_ratio = ?, "
+                             "achieved_ratio = ?, measured_error_m = ?, version = version + 1, "
+                             "updated_at_ms = ?, software = ? WHERE id = ?"));
+    Binder b(*st);
+    bindBoxAndStatistics(b, w.box, w.statistics);
+    b(w.encoding.bytes.size())(w.encoding.position_bits)(w.encoding.quantization_error_m);
+    b(w.counts.input_points)(w.counts.retained_points);
+    b(w.counts.vertices_full)(w.counts.triangles_full)(w.counts.vertices)(w.counts.triangles);
+    b(target_ratio)(w.achieved_ratio)(w.measured_error_m)(nowMs());
+    b(std::string_view(softwareVersion() + (w.from_raw ? " (compacted from the raw scan)"
+                                                       : " (compacted from the mesh)")));
+    b(r.id.value);
     TA_RETURN_IF_ERROR(st->run());
   }
   {
@@ -403,9 +384,7 @@ Status validateCompactParams(const CompactParams& p) {
   if (p.older_than_ms && *p.older_than_ms < 0) return Error::invalid("older_than_ms", "must be >= 0");
   if (p.raw_retention_ms && *p.raw_retention_ms < 0) return Error::invalid("raw_retention_ms", "must be >= 0");
   if (!(p.target_ratio >= 0 && p.target_ratio < 1)) return Error::invalid("target_ratio", "must be within [0, 1)");
-  if (!(p.quantization_share > 0 && p.quantization_share <= 0.5)) {
-    return Error::invalid("quantization_share", "must be within (0, 0.5]");
-  }
+  TA_RETURN_IF_ERROR(validateQuantizationShare(p.quantization_share));
   if (!(p.min_budget_m > 0 && p.min_budget_m < 1)) return Error::invalid("min_budget_m", "must be within (0, 1) m");
   if (!(p.supersede_iou > 0 && p.supersede_iou <= 1)) return Error::invalid("supersede_iou", "must be within (0, 1]");
   if (p.now_ms < 0) return Error::invalid("now_ms", "must be >= 0");

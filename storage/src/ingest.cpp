@@ -1,19 +1,26 @@
 #include "ta/storage/ingest.hpp"
 
+#include <chrono>
+
+#include "ta/storage/quantization_share.hpp"
+
 namespace ta::storage {
 
 std::string softwareVersion() { return std::string("terrain-atlas ") + TA_VERSION; }
 
+meshing::MeshingParams meshingParamsFor(const IngestParams& params) {
+  meshing::MeshingParams m = params.meshing;
+  m.decimation.reserved_error_m =
+      quantizationBudgetM(params.quantization_share, m.decimation.max_error_m);
+  return m;
+}
+
 Status validateIngestParams(const IngestParams& params) {
-  if (!(params.quantization_share > 0 && params.quantization_share <= 0.5)) {
-    return Error::invalid("quantization_share", "must be within (0, 0.5]");
-  }
+  TA_RETURN_IF_ERROR(validateQuantizationShare(params.quantization_share));
   if (params.max_attempts < 1 || params.max_attempts > 100) {
     return Error::invalid("max_attempts", "must be within 1..100");
   }
-  meshing::MeshingParams m = params.meshing;
-  m.decimation.reserved_error_m = params.quantization_share * m.decimation.max_error_m;
-  auto s = meshing::validateMeshingParams(m);
+  auto s = meshing::validateMeshingParams(meshingParamsFor(params));
   if (!s.ok()) {
     Error e = std::move(s).takeError();
     e.where = "meshing." + e.where;
@@ -27,8 +34,7 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, 
   const Scan& scan = claimed.scan;
   ProcessOutcome out;
   out.scan_id = scan.meta.scan_id;
-  meshing::MeshingParams meshing = params.meshing;
-  meshing.decimation.reserved_error_m = params.quantization_share * meshing.decimation.max_error_m;
+  const meshing::MeshingParams meshing = meshingParamsFor(params);
 
   auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok()) {
@@ -87,6 +93,22 @@ Result<std::optional<ProcessOutcome>> processNextScan(Atlas& atlas, const Ingest
   if (!claimed->has_value()) return std::optional<ProcessOutcome>();
   TA_ASSIGN_OR_RETURN(ProcessOutcome out, processClaimed(atlas, **claimed, params));
   return std::optional<ProcessOutcome>(std::move(out));
+}
+
+void runIngestWorker(Atlas& atlas, const IngestParams& params, const IngestWorkerHooks& hooks) {
+  while (hooks.keep_claiming()) {
+    const auto started = std::chrono::steady_clock::now();
+    auto next = processNextScan(atlas, params);
+    if (!next.ok()) {
+      if (!hooks.on_error(next.error())) return;
+    } else if (!next->has_value()) {
+      if (!hooks.on_empty()) return;
+    } else {
+      const double seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      hooks.on_outcome(**next, seconds);
+    }
+  }
 }
 
 }  // namespace ta::storage
