@@ -5,6 +5,8 @@
 // read back by a range query), and the cost of one per-scan classification.
 //
 //   build/bench/classify_bench [--quick]   (--quick: 30 scans instead of 91)
+#include <sqlite3.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -13,20 +15,20 @@
 #include <string>
 #include <vector>
 
-#include <sqlite3.h>
-
-#include "ta/terrain/classify.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/site.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/ingest.hpp"
+#include "ta/terrain/classify.hpp"
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 
-double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+double msSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
 
 [[noreturn]] void fail(const std::string& e) {
   std::fprintf(stderr, "classify_bench: %s\n", e.c_str());
@@ -57,8 +59,11 @@ struct StoredMap {
 
   StoredMap(const fs::path& path, const ta::terrain::ClassMap& map) {
     if (sqlite3_open(path.c_str(), &db) != SQLITE_OK) fail("open stored map");
-    sql(db, "PRAGMA journal_mode = WAL; CREATE TABLE cells (row INTEGER, col INTEGER, class INTEGER, p_flat REAL, "
-            "p_hill REAL, p_obstacles REAL, submap INTEGER, PRIMARY KEY (row, col)) WITHOUT ROWID; BEGIN");
+    sql(db,
+        "PRAGMA journal_mode = WAL; CREATE TABLE cells (row INTEGER, col INTEGER, class INTEGER, "
+        "p_flat REAL, "
+        "p_hill REAL, p_obstacles REAL, submap INTEGER, PRIMARY KEY (row, col)) WITHOUT ROWID; "
+        "BEGIN");
     sqlite3_stmt* ins = nullptr;
     sqlite3_prepare_v2(db, "INSERT INTO cells VALUES (?, ?, ?, ?, ?, ?, ?)", -1, &ins, nullptr);
     for (std::size_t i = 0; i < map.grid.cellCount(); ++i) {
@@ -66,17 +71,19 @@ struct StoredMap {
       sqlite3_bind_int64(ins, 1, static_cast<sqlite3_int64>(i / map.grid.cols));
       sqlite3_bind_int64(ins, 2, static_cast<sqlite3_int64>(i % map.grid.cols));
       sqlite3_bind_int(ins, 3, map.classes[i]);
-      for (int k = 0; k < 3; ++k) sqlite3_bind_double(ins, 4 + k, map.probability[i][static_cast<std::size_t>(k)]);
+      for (int k = 0; k < 3; ++k)
+        sqlite3_bind_double(ins, 4 + k, map.probability[i][static_cast<std::size_t>(k)]);
       sqlite3_bind_int64(ins, 7, map.source[i]);
       sqlite3_step(ins);
       sqlite3_reset(ins);
     }
     sqlite3_finalize(ins);
     sql(db, "COMMIT");
-    sqlite3_prepare_v2(db,
-                       "SELECT row, col, class, p_flat, p_hill, p_obstacles FROM cells WHERE row BETWEEN ? AND ? "
-                       "AND col BETWEEN ? AND ?",
-                       -1, &read, nullptr);
+    sqlite3_prepare_v2(
+        db,
+        "SELECT row, col, class, p_flat, p_hill, p_obstacles FROM cells WHERE row BETWEEN ? AND ? "
+        "AND col BETWEEN ? AND ?",
+        -1, &read, nullptr);
   }
   ~StoredMap() {
     sqlite3_finalize(read);
@@ -93,7 +100,8 @@ struct StoredMap {
     std::size_t n = 0;
     while (sqlite3_step(read) == SQLITE_ROW) {
       const long r = sqlite3_column_int64(read, 0) - r0, c = sqlite3_column_int64(read, 1) - c0;
-      grid[static_cast<std::size_t>(r * cols + c)] = static_cast<std::int8_t>(sqlite3_column_int(read, 2));
+      grid[static_cast<std::size_t>(r * cols + c)] =
+          static_cast<std::int8_t>(sqlite3_column_int(read, 2));
       ++n;
     }
     sqlite3_reset(read);
@@ -121,11 +129,13 @@ int main(int argc, char** argv) {
     // through the real ingest (which labels each with the default model).
     auto atlas = must(ta::storage::Atlas::open(db, bulk));
     for (std::size_t i = 0; i < params.scan_count; ++i) {
-      const auto pose = must(ta::sim::chooseCampaignPose(site, params, i, static_cast<ta::TerrainClass>(i % 3)));
+      const auto pose =
+          must(ta::sim::chooseCampaignPose(site, params, i, static_cast<ta::TerrainClass>(i % 3)));
       ta::sim::ScanRequest request;
       request.rover = pose;
       request.scan_index = i;
-      request.captured_at_ms = params.base_time_ms + static_cast<std::int64_t>(i) * params.time_step_ms;
+      request.captured_at_ms =
+          params.base_time_ms + static_cast<std::int64_t>(i) * params.time_step_ms;
       const auto sim = must(ta::sim::simulateScan(site, request, params.lidar));
       must(atlas->enqueueScan(sim.scan, 0));
       const auto out = must(ta::storage::processNextScan(*atlas, {}));
@@ -141,7 +151,9 @@ int main(int argc, char** argv) {
     const auto t = Clock::now();
     std::size_t n = 0;
     for (int rep = 0; rep < 1000; ++rep)
-      for (const auto& s : page.submaps) n += static_cast<std::size_t>(ta::terrain::classifyScan(model->model, s.statistics).terrain_class);
+      for (const auto& s : page.submaps)
+        n += static_cast<std::size_t>(
+            ta::terrain::classifyScan(model->model, s.statistics).terrain_class);
     std::printf("per-scan classification: %.2f us per scan (%zu)\n",
                 1000.0 * msSince(t) / (1000.0 * static_cast<double>(page.submaps.size())), n % 2);
   }
@@ -151,7 +163,8 @@ int main(int argc, char** argv) {
     double x0, y0, x1, y1;
   };
   const Box boxes[] = {{"whole site 60 x 30 m", 0, 0, 60, 30}, {"10 x 10 m", 25, 10, 35, 20}};
-  std::printf("\n%-22s %8s %12s %12s %12s\n", "region", "submaps", "cold ms", "warm ms", "stored ms");
+  std::printf("\n%-22s %8s %12s %12s %12s\n", "region", "submaps", "cold ms", "warm ms",
+              "stored ms");
   ta::terrain::ClassMap whole;
   for (const Box& b : boxes) {
     ta::storage::ClassMapQuery q;
@@ -182,10 +195,13 @@ int main(int argc, char** argv) {
       stored.query(r0, r1, c0, c1, grid);
       read.push_back(msSince(t));
     }
-    std::printf("%-22s %8zu %12.2f %12.2f %12.3f\n", b.name, submaps, median(cold), median(warm), median(read));
+    std::printf("%-22s %8zu %12.2f %12.2f %12.3f\n", b.name, submaps, median(cold), median(warm),
+                median(read));
   }
-  std::printf("\n(cold: a fresh atlas handle, every mesh decoded and measured; warm: measures cached per submap "
-              "version; stored: the precomputed cells read from an indexed table. Medians.)\n");
+  std::printf(
+      "\n(cold: a fresh atlas handle, every mesh decoded and measured; warm: measures cached per "
+      "submap "
+      "version; stored: the precomputed cells read from an indexed table. Medians.)\n");
   fs::remove_all(dir);
   return 0;
 }

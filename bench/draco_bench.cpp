@@ -5,24 +5,24 @@
 // same mesh; then Draco's speed settings and quantization budgets.
 //
 //   build/bench/draco_bench [--quick]     (--quick: the 31k scan only)
+#include <zlib.h>
+
 #include <algorithm>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <functional>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include <zlib.h>
-
 #include "draco_codec.hpp"
+#include "ta/formats/ply.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
-#include "ta/formats/ply.hpp"
 
 namespace {
 
@@ -80,7 +80,8 @@ double medianMs(int runs, const std::function<void()>& f) {
 std::string gzip(const std::string& in, int level) {
   z_stream z{};
   // windowBits 15 + 16: a gzip header and trailer, as `gzip -6` writes.
-  if (deflateInit2(&z, level, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) die("deflateInit2 failed");
+  if (deflateInit2(&z, level, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK)
+    die("deflateInit2 failed");
   std::string out(deflateBound(&z, static_cast<uLong>(in.size())), '\0');
   z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(in.data()));
   z.avail_in = static_cast<uInt>(in.size());
@@ -116,7 +117,8 @@ double perTriangle(std::size_t bytes, const ta::Mesh& mesh) {
   return static_cast<double>(bytes) / static_cast<double>(mesh.triangleCount());
 }
 
-ta::storage::DracoEncoding encodeOrDie(const ta::Mesh& mesh, double budget_m, const ta::storage::DracoSpeed& speed) {
+ta::storage::DracoEncoding encodeOrDie(const ta::Mesh& mesh, double budget_m,
+                                       const ta::storage::DracoSpeed& speed) {
   auto enc = ta::storage::encodeDraco(mesh, budget_m, speed);
   if (!enc.ok()) die(enc.error().message());
   return std::move(enc).value();
@@ -129,13 +131,17 @@ ta::Mesh decodeOrDie(const std::string& bytes) {
 }
 
 void formatTable(const std::vector<Scan>& scans) {
-  std::printf("Formats, quantization budget %.1f mm, Draco at encodeDraco's speed (%d/%d); times are this thread's "
-              "CPU ms, median of",
-              1e3 * kBudgetM, ta::storage::DracoSpeed{}.encoding, ta::storage::DracoSpeed{}.decoding);
+  std::printf(
+      "Formats, quantization budget %.1f mm, Draco at encodeDraco's speed (%d/%d); times are this "
+      "thread's "
+      "CPU ms, median of",
+      1e3 * kBudgetM, ta::storage::DracoSpeed{}.encoding, ta::storage::DracoSpeed{}.decoding);
   for (const auto& s : scans) std::printf(" %d runs (%s)", s.runs, s.label);
   std::printf("\n\n");
-  std::printf("| scan | triangles | format | bytes/triangle | encode ms | decode ms | max error after decode mm |\n"
-              "|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| scan | triangles | format | bytes/triangle | encode ms | decode ms | max error after "
+      "decode mm |\n"
+      "|---|---|---|---|---|---|---|\n");
   for (const auto& s : scans) {
     const ta::Mesh& mesh = s.meshed.mesh;
     ta::storage::DracoEncoding enc;
@@ -144,32 +150,37 @@ void formatTable(const std::vector<Scan>& scans) {
     const double dec_ms = medianMs(s.runs, [&] { decoded = decodeOrDie(enc.bytes); });
     // Against the full-resolution mesh: the decimation bound plus quantization.
     const double err = ta::meshing::measureMaxError(s.meshed.full_resolution.vertices_s, decoded);
-    std::printf("| %s | %zu | Draco %d bits (bound %.3f mm) | %.2f | %.2f | %.2f | %.2f |\n", s.label,
-                mesh.triangleCount(), enc.position_bits, 1e3 * enc.quantization_error_m,
+    std::printf("| %s | %zu | Draco %d bits (bound %.3f mm) | %.2f | %.2f | %.2f | %.2f |\n",
+                s.label, mesh.triangleCount(), enc.position_bits, 1e3 * enc.quantization_error_m,
                 perTriangle(enc.bytes.size(), mesh), enc_ms, dec_ms, 1e3 * err);
 
     std::string ply;
     const double ply_ms = medianMs(s.runs, [&] { ply = ta::formats::writeMeshPly(mesh); });
     const double ply_err = ta::meshing::measureMaxError(s.meshed.full_resolution.vertices_s, mesh);
-    std::printf("| %s | %zu | binary PLY | %.2f | %.2f | - | %.2f |\n", s.label, mesh.triangleCount(),
-                perTriangle(ply.size(), mesh), ply_ms, 1e3 * ply_err);
+    std::printf("| %s | %zu | binary PLY | %.2f | %.2f | - | %.2f |\n", s.label,
+                mesh.triangleCount(), perTriangle(ply.size(), mesh), ply_ms, 1e3 * ply_err);
 
     std::string gz;
     const double gz_ms = medianMs(s.runs, [&] { gz = gzip(ta::formats::writeMeshPly(mesh), 6); });
     std::string back;
     const double gunzip_ms = medianMs(s.runs, [&] { back = gunzip(gz, ply.size()); });
     if (back != ply) die("gzip round trip changed the PLY");
-    std::printf("| %s | %zu | binary PLY + gzip -6 | %.2f | %.2f | %.2f | %.2f |\n", s.label, mesh.triangleCount(),
-                perTriangle(gz.size(), mesh), gz_ms, gunzip_ms, 1e3 * ply_err);
+    std::printf("| %s | %zu | binary PLY + gzip -6 | %.2f | %.2f | %.2f | %.2f |\n", s.label,
+                mesh.triangleCount(), perTriangle(gz.size(), mesh), gz_ms, gunzip_ms,
+                1e3 * ply_err);
   }
-  std::printf("\nencode: bytes from the mesh (PLY + gzip: writing the PLY and deflating it); decode: the mesh back "
-              "from Draco, the PLY bytes back from gzip (no PLY parse: terrain-atlas has no mesh PLY reader); "
-              "max error: every point the full-resolution mesh kept, to the mesh as decoded\n");
+  std::printf(
+      "\nencode: bytes from the mesh (PLY + gzip: writing the PLY and deflating it); decode: the "
+      "mesh back "
+      "from Draco, the PLY bytes back from gzip (no PLY parse: terrain-atlas has no mesh PLY "
+      "reader); "
+      "max error: every point the full-resolution mesh kept, to the mesh as decoded\n");
   std::fflush(stdout);
 }
 
 void speedTable(const std::vector<Scan>& scans) {
-  std::printf("\nDraco speed settings (encoding = decoding speed), budget %.1f mm\n\n", 1e3 * kBudgetM);
+  std::printf("\nDraco speed settings (encoding = decoding speed), budget %.1f mm\n\n",
+              1e3 * kBudgetM);
   std::printf("| speed | coder |");
   for (const auto& s : scans) std::printf(" %s bytes/tri | enc ms | dec ms |", s.label);
   std::printf("\n|---|---|");
@@ -184,9 +195,11 @@ void speedTable(const std::vector<Scan>& scans) {
     for (const auto& s : scans) {
       const ta::storage::DracoSpeed ds{speed, speed};
       ta::storage::DracoEncoding enc;
-      const double enc_ms = medianMs(s.runs, [&] { enc = encodeOrDie(s.meshed.mesh, kBudgetM, ds); });
+      const double enc_ms =
+          medianMs(s.runs, [&] { enc = encodeOrDie(s.meshed.mesh, kBudgetM, ds); });
       const double dec_ms = medianMs(s.runs, [&] { decodeOrDie(enc.bytes); });
-      std::printf(" %.3f | %.2f | %.2f |", perTriangle(enc.bytes.size(), s.meshed.mesh), enc_ms, dec_ms);
+      std::printf(" %.3f | %.2f | %.2f |", perTriangle(enc.bytes.size(), s.meshed.mesh), enc_ms,
+                  dec_ms);
     }
     std::printf("\n");
     std::fflush(stdout);
@@ -224,8 +237,9 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  std::printf("draco_bench on %u hardware threads; codec single-threaded; meshes at target 0.9, 1.5 cm\n\n",
-              std::thread::hardware_concurrency());
+  std::printf(
+      "draco_bench on %u hardware threads; codec single-threaded; meshes at target 0.9, 1.5 cm\n\n",
+      std::thread::hardware_concurrency());
   std::vector<Scan> scans;
   scans.push_back({"31k", meshedScan(31'000), 15});
   if (!quick) scans.push_back({"500k", meshedScan(500'000), 9});

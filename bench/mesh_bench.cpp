@@ -11,8 +11,8 @@
 // fingerprint: the run to put under valgrind (massif, callgrind), heaptrack
 // or /usr/bin/time -v. --repeat R meshes it R times more and prints a row
 // each, so a profiler (perf record) sees the pipeline rather than the
-// simulator, and one slow run on a busy machine shows as what it is. --dump writes the final mesh (raw, see writeRawMesh)
-// so two builds' outputs can be compared byte for byte. --vtk runs the VTK
+// simulator, and one slow run on a busy machine shows as what it is. --dump writes the final mesh
+// (raw, see writeRawMesh) so two builds' outputs can be compared byte for byte. --vtk runs the VTK
 // pipeline on the same scan at target 90 % and prints the side-by-side (the
 // full run does this for a 500k-point scan after the campaign's).
 // --yardstick times CGAL's stock Delaunay triangulation of the same sites
@@ -38,11 +38,11 @@
 #include <vector>
 
 #include "stock_delaunay.hpp"
-#include "ta/terrain/decimation_table.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
+#include "ta/terrain/decimation_table.hpp"
 
 namespace {
 
@@ -52,10 +52,10 @@ struct Options {
   bool quick = false;
   bool vtk = true;
   std::size_t scans = 91;
-  std::size_t one = 0;  // --one N: a single scan of about N points
-  std::string dump;     // --dump FILE: its final mesh
-  unsigned threads = 1;  // --threads T: MeshingParams::threads for --one
-  bool one_vtk = false;  // --vtk with --one: the VTK side-by-side on that scan
+  std::size_t one = 0;     // --one N: a single scan of about N points
+  std::string dump;        // --dump FILE: its final mesh
+  unsigned threads = 1;    // --threads T: MeshingParams::threads for --one
+  bool one_vtk = false;    // --vtk with --one: the VTK side-by-side on that scan
   std::size_t repeat = 0;  // --repeat R with --one: R more runs
   bool yardstick = false;  // --yardstick with --one: the stock Delaunay after each run
 };
@@ -105,7 +105,8 @@ double peakBytesPerPoint(std::size_t points, unsigned threads) {
   std::error_code ec;
   const std::string self = std::filesystem::read_symlink("/proc/self/exe", ec).string();
   if (ec) return -1;
-  const std::string command = "'" + self + "' --one " + std::to_string(points) + " --threads " + std::to_string(threads);
+  const std::string command =
+      "'" + self + "' --one " + std::to_string(points) + " --threads " + std::to_string(threads);
   FILE* child = popen(command.c_str(), "r");
   if (child == nullptr) return -1;
   double per_point = -1;
@@ -124,7 +125,8 @@ double stageSeconds(const ta::meshing::MeshingReport& r, const std::string& name
 }
 
 // Median of `runs` pipeline runs; returns the report of the median run.
-ta::meshing::MeshedScan timedMesh(const ta::Scan& scan, const ta::meshing::MeshingParams& params, int runs) {
+ta::meshing::MeshedScan timedMesh(const ta::Scan& scan, const ta::meshing::MeshingParams& params,
+                                  int runs) {
   std::vector<ta::meshing::MeshedScan> results;
   for (int i = 0; i < runs; ++i) {
     auto meshed = ta::meshing::meshScan(scan, params);
@@ -134,17 +136,20 @@ ta::meshing::MeshedScan timedMesh(const ta::Scan& scan, const ta::meshing::Meshi
     }
     results.push_back(std::move(meshed).value());
   }
-  std::sort(results.begin(), results.end(),
-            [](const auto& a, const auto& b) { return a.report.total_seconds < b.report.total_seconds; });
+  std::sort(results.begin(), results.end(), [](const auto& a, const auto& b) {
+    return a.report.total_seconds < b.report.total_seconds;
+  });
   return std::move(results[results.size() / 2]);
 }
 
-void printStageRow(const char* label, const ta::Scan& scan, const ta::meshing::MeshedScan& m, double bytes_per_point) {
+void printStageRow(const char* label, const ta::Scan& scan, const ta::meshing::MeshedScan& m,
+                   double bytes_per_point) {
   const auto& r = m.report;
-  std::printf("| %s | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %.2f %% | %.2f | %.0f |\n", label, scan.cloud.size(),
-              1e3 * stageSeconds(r, "triangulate"), 1e3 * stageSeconds(r, "shadow"),
-              1e3 * stageSeconds(r, "decimate"), 1e3 * stageSeconds(r, "statistics"), 1e3 * r.total_seconds,
-              100 * r.decimation.achieved_ratio, 1e3 * r.decimation.measured_max_error_m, bytes_per_point);
+  std::printf(
+      "| %s | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %.2f %% | %.2f | %.0f |\n", label,
+      scan.cloud.size(), 1e3 * stageSeconds(r, "triangulate"), 1e3 * stageSeconds(r, "shadow"),
+      1e3 * stageSeconds(r, "decimate"), 1e3 * stageSeconds(r, "statistics"), 1e3 * r.total_seconds,
+      100 * r.decimation.achieved_ratio, 1e3 * r.decimation.measured_max_error_m, bytes_per_point);
 }
 
 struct Aggregate {
@@ -166,7 +171,9 @@ double mean(const std::vector<double>& v) {
   for (const double x : v) s += x;
   return v.empty() ? 0 : s / static_cast<double>(v.size());
 }
-double maxOf(const std::vector<double>& v) { return v.empty() ? 0 : *std::max_element(v.begin(), v.end()); }
+double maxOf(const std::vector<double>& v) {
+  return v.empty() ? 0 : *std::max_element(v.begin(), v.end());
+}
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
@@ -209,8 +216,10 @@ bool writeRawMesh(const std::filesystem::path& path, const ta::Mesh& mesh) {
   const auto t = static_cast<std::uint32_t>(mesh.triangles.size());
   out.write(reinterpret_cast<const char*>(&n), 4);
   out.write(reinterpret_cast<const char*>(&t), 4);
-  out.write(reinterpret_cast<const char*>(mesh.vertices_s.data()), static_cast<std::streamsize>(n) * 12);
-  out.write(reinterpret_cast<const char*>(mesh.triangles.data()), static_cast<std::streamsize>(t) * 12);
+  out.write(reinterpret_cast<const char*>(mesh.vertices_s.data()),
+            static_cast<std::streamsize>(n) * 12);
+  out.write(reinterpret_cast<const char*>(mesh.triangles.data()),
+            static_cast<std::streamsize>(t) * 12);
   return static_cast<bool>(out);
 }
 
@@ -226,11 +235,14 @@ std::uint64_t fingerprint(const ta::Mesh& mesh) {
   return h;
 }
 
-std::string sourceDir() { return TA_BENCH_SOURCE_DIR; }
+std::string sourceDir() {
+  return TA_BENCH_SOURCE_DIR;
+}
 
 void runVtkComparison(const std::vector<ta::Scan>& scans, const std::map<double, Aggregate>& ours,
                       const std::vector<double>& targets) {
-  const auto dir = std::filesystem::temp_directory_path() / ("mesh_bench_vtk_" + std::to_string(getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("mesh_bench_vtk_" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   for (std::size_t i = 0; i < scans.size(); ++i) {
     writeRawPoints(dir / ("scan_" + std::to_string(i) + ".points"), scans[i].cloud.points_s);
@@ -244,28 +256,37 @@ void runVtkComparison(const std::vector<ta::Scan>& scans, const std::map<double,
     targets_list += std::to_string(t);
   }
   std::snprintf(targets_arg, sizeof targets_arg, "%s", targets_list.c_str());
-  const std::string command = "/usr/bin/python3 " + sourceDir() + "/vtk_pipeline.py --dir " + dir.string() +
-                              " --scans " + std::to_string(scans.size()) + " --targets " + targets_arg +
-                              " --max-error-m 0.015 --max-range-jump " + std::to_string(shadow.max_range_jump) +
-                              " --max-incidence-deg " + std::to_string(shadow.max_incidence_deg) +
-                              " --max-edge-factor " + std::to_string(shadow.max_edge_factor);
-  std::printf("\nVTK pipeline (vtkDelaunay2D in angle space + the same shadow filter + vtkDecimatePro,\n"
-              "absolute error 1.5 cm), same scans: `%s`\n\n",
-              command.c_str());
+  const std::string command =
+      "/usr/bin/python3 " + sourceDir() + "/vtk_pipeline.py --dir " + dir.string() + " --scans " +
+      std::to_string(scans.size()) + " --targets " + targets_arg +
+      " --max-error-m 0.015 --max-range-jump " + std::to_string(shadow.max_range_jump) +
+      " --max-incidence-deg " + std::to_string(shadow.max_incidence_deg) + " --max-edge-factor " +
+      std::to_string(shadow.max_edge_factor);
+  std::printf(
+      "\nVTK pipeline (vtkDelaunay2D in angle space + the same shadow filter + vtkDecimatePro,\n"
+      "absolute error 1.5 cm), same scans: `%s`\n\n",
+      command.c_str());
   std::fflush(stdout);
   if (std::system(command.c_str()) != 0) {
-    std::printf("VTK pipeline failed or python3-vtk9 is missing (make bench installs it); comparison skipped.\n");
+    std::printf(
+        "VTK pipeline failed or python3-vtk9 is missing (make bench installs it); comparison "
+        "skipped.\n");
     std::filesystem::remove_all(dir);
     return;
   }
-  std::printf("| target | VTK ratio | VTK max error (median / max) | VTK time/scan | ours ratio | ours max error (max) | "
-              "ours time/scan | time ours/VTK |\n|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| target | VTK ratio | VTK max error (median / max) | VTK time/scan | ours ratio | ours max "
+      "error (max) | "
+      "ours time/scan | time ours/VTK |\n|---|---|---|---|---|---|---|---|\n");
   for (const double target : targets) {
     std::vector<double> ratio, err, seconds;
     for (std::size_t i = 0; i < scans.size(); ++i) {
-      const std::string stem = "scan_" + std::to_string(i) + "_" + std::to_string(std::lround(target * 100));
+      const std::string stem =
+          "scan_" + std::to_string(i) + "_" + std::to_string(std::lround(target * 100));
       ta::Mesh full, final_mesh;
-      if (!readRawMesh(dir / (stem + ".full"), full) || !readRawMesh(dir / (stem + ".final"), final_mesh)) continue;
+      if (!readRawMesh(dir / (stem + ".full"), full) ||
+          !readRawMesh(dir / (stem + ".final"), final_mesh))
+        continue;
       std::ifstream t(dir / (stem + ".seconds"));
       double s = 0;
       t >> s;
@@ -287,14 +308,18 @@ void runVtkComparison(const std::vector<ta::Scan>& scans, const std::map<double,
           used_final[v] = 1;
         }
       }
-      ratio.push_back(kept.empty() ? 0 : 1.0 - static_cast<double>(final_vertices) / static_cast<double>(kept.size()));
+      ratio.push_back(kept.empty() ? 0
+                                   : 1.0 - static_cast<double>(final_vertices) /
+                                               static_cast<double>(kept.size()));
       err.push_back(ta::meshing::measureMaxError(kept, final_mesh));
     }
     const Aggregate& o = ours.at(target);
     const double vtk_time = mean(seconds);
-    std::printf("| %.0f %% | %.2f %% | %.1f / %.1f mm | %.1f ms | %.2f %% | %.1f mm | %.1f ms | %.2f |\n", target * 100,
-                100 * mean(ratio), 1e3 * median(err), 1e3 * maxOf(err), 1e3 * vtk_time, 100 * mean(o.ratio),
-                1e3 * maxOf(o.err), 1e3 * mean(o.seconds), vtk_time > 0 ? mean(o.seconds) / vtk_time : 0);
+    std::printf(
+        "| %.0f %% | %.2f %% | %.1f / %.1f mm | %.1f ms | %.2f %% | %.1f mm | %.1f ms | %.2f |\n",
+        target * 100, 100 * mean(ratio), 1e3 * median(err), 1e3 * maxOf(err), 1e3 * vtk_time,
+        100 * mean(o.ratio), 1e3 * maxOf(o.err), 1e3 * mean(o.seconds),
+        vtk_time > 0 ? mean(o.seconds) / vtk_time : 0);
   }
   std::filesystem::remove_all(dir);
 }
@@ -304,18 +329,28 @@ void runVtkComparison(const std::vector<ta::Scan>& scans, const std::map<double,
 int main(int argc, char** argv) {
   Options opt;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--quick")) opt.quick = true;
-    else if (!std::strcmp(argv[i], "--no-vtk")) opt.vtk = false;
-    else if (!std::strcmp(argv[i], "--scans") && i + 1 < argc) opt.scans = std::strtoul(argv[++i], nullptr, 10);
-    else if (!std::strcmp(argv[i], "--one") && i + 1 < argc) opt.one = std::strtoul(argv[++i], nullptr, 10);
-    else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) opt.dump = argv[++i];
-    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) opt.threads = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
-    else if (!std::strcmp(argv[i], "--vtk")) opt.one_vtk = true;
-    else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) opt.repeat = std::strtoul(argv[++i], nullptr, 10);
-    else if (!std::strcmp(argv[i], "--yardstick")) opt.yardstick = true;
+    if (!std::strcmp(argv[i], "--quick"))
+      opt.quick = true;
+    else if (!std::strcmp(argv[i], "--no-vtk"))
+      opt.vtk = false;
+    else if (!std::strcmp(argv[i], "--scans") && i + 1 < argc)
+      opt.scans = std::strtoul(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--one") && i + 1 < argc)
+      opt.one = std::strtoul(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc)
+      opt.dump = argv[++i];
+    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc)
+      opt.threads = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
+    else if (!std::strcmp(argv[i], "--vtk"))
+      opt.one_vtk = true;
+    else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc)
+      opt.repeat = std::strtoul(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--yardstick"))
+      opt.yardstick = true;
     else {
       std::fprintf(stderr,
-                   "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--threads T] [--repeat R] [--dump FILE] "
+                   "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--threads T] "
+                   "[--repeat R] [--dump FILE] "
                    "[--vtk] [--yardstick]\n");
       return 2;
     }
@@ -331,9 +366,12 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "mesh_bench: %s\n", meshed.error().message().c_str());
       return 1;
     }
-    std::printf("| scan | points | triangulate ms | shadow ms | decimate ms | statistics ms | total ms | ratio | max err "
-                "mm | peak bytes/point |\n|---|---|---|---|---|---|---|---|---|---|\n");
-    const double per_point = static_cast<double>(after - before) * 1024.0 / static_cast<double>(scan.cloud.size());
+    std::printf(
+        "| scan | points | triangulate ms | shadow ms | decimate ms | statistics ms | total ms | "
+        "ratio | max err "
+        "mm | peak bytes/point |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    const double per_point =
+        static_cast<double>(after - before) * 1024.0 / static_cast<double>(scan.cloud.size());
     printStageRow("one", scan, *meshed, per_point);
     // Built after the first run, so its sites are not in that run's peak.
     std::unique_ptr<ta::bench::StockDelaunay> stock;
@@ -358,15 +396,20 @@ int main(int argc, char** argv) {
     }
     if (!multiples.empty()) {
       const double m = median(multiples);
-      std::printf("yardstick: the warm runs' total is a median %.2f x the stock Delaunay of the same sites", m);
+      std::printf(
+          "yardstick: the warm runs' total is a median %.2f x the stock Delaunay of the same sites",
+          m);
       if (scan.cloud.size() >= 450'000 && scan.cloud.size() <= 550'000) {
-        std::printf("; at the issue's %.2f s for it, %.2f s", kIssueStock500kSeconds, m * kIssueStock500kSeconds);
+        std::printf("; at the issue's %.2f s for it, %.2f s", kIssueStock500kSeconds,
+                    m * kIssueStock500kSeconds);
       }
       std::printf("\n");
     }
-    std::printf("max RSS %ld KiB before meshScan, %ld KiB after; mesh %zu vertices, %zu triangles, fingerprint %016llx\n",
-                before, after, meshed->mesh.vertices_s.size(), meshed->mesh.triangles.size(),
-                static_cast<unsigned long long>(fingerprint(meshed->mesh)));
+    std::printf(
+        "max RSS %ld KiB before meshScan, %ld KiB after; mesh %zu vertices, %zu triangles, "
+        "fingerprint %016llx\n",
+        before, after, meshed->mesh.vertices_s.size(), meshed->mesh.triangles.size(),
+        static_cast<unsigned long long>(fingerprint(meshed->mesh)));
     std::printf("peak_bytes_per_point %.1f\n", per_point);
     if (!opt.dump.empty() && !writeRawMesh(opt.dump, meshed->mesh)) {
       std::fprintf(stderr, "mesh_bench: cannot write %s\n", opt.dump.c_str());
@@ -384,18 +427,23 @@ int main(int argc, char** argv) {
   // (MeshingParams::threads: the triangulation, shadow filter, decimation
   // and statistics split their work).
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
-  std::printf("mesh_bench on %u hardware threads; the %ut rows run the pipeline with MeshingParams::threads = %u; "
-              "median of 3 runs per row\n\n",
-              cores, cores, cores);
+  std::printf(
+      "mesh_bench on %u hardware threads; the %ut rows run the pipeline with "
+      "MeshingParams::threads = %u; "
+      "median of 3 runs per row\n\n",
+      cores, cores, cores);
 
-  std::printf("| scan | points | triangulate ms | shadow ms | decimate ms | statistics ms | total ms | ratio | max err mm "
-              "| peak bytes/point |\n|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| scan | points | triangulate ms | shadow ms | decimate ms | statistics ms | total ms | "
+      "ratio | max err mm "
+      "| peak bytes/point |\n|---|---|---|---|---|---|---|---|---|---|\n");
   // Fingerprints of the final meshes, printed after the tables: two builds
   // that print the same ones made the same meshes.
   std::vector<std::string> prints;
   const auto note = [&prints](const std::string& what, std::uint64_t print) {
     char line[160];
-    std::snprintf(line, sizeof line, "%s: %016llx", what.c_str(), static_cast<unsigned long long>(print));
+    std::snprintf(line, sizeof line, "%s: %016llx", what.c_str(),
+                  static_cast<unsigned long long>(print));
     prints.emplace_back(line);
   };
   const auto threaded = [](unsigned threads) {
@@ -436,14 +484,19 @@ int main(int argc, char** argv) {
           multiples.push_back(1e3 * again.report.total_seconds / stock.time().ms);
         }
         char line[200];
-        std::snprintf(line, sizeof line, "%s: ours = median %.2f x the stock Delaunay of the same sites (5 pairs); at the "
-                      "issue's %.2f s for it, %.2f s", label.c_str(), median(multiples), kIssueStock500kSeconds,
-                      median(multiples) * kIssueStock500kSeconds);
+        std::snprintf(
+            line, sizeof line,
+            "%s: ours = median %.2f x the stock Delaunay of the same sites (5 pairs); at the "
+            "issue's %.2f s for it, %.2f s",
+            label.c_str(), median(multiples), kIssueStock500kSeconds,
+            median(multiples) * kIssueStock500kSeconds);
         yardsticks.emplace_back(line);
       }
     }
   }
-  std::printf("\nThe host against the issue's machine (CGAL's stock Delaunay triangulation, stock_delaunay.hpp):\n");
+  std::printf(
+      "\nThe host against the issue's machine (CGAL's stock Delaunay triangulation, "
+      "stock_delaunay.hpp):\n");
   for (const auto& line : yardsticks) std::printf("  %s\n", line.c_str());
   std::fflush(stdout);
 
@@ -479,9 +532,11 @@ int main(int argc, char** argv) {
     }
     note("campaign meshes at target " + std::to_string(target), print);
   }
-  std::printf("\nTable 1 (source work: 91 scans, 1.5 cm): %zu simulated scans (seed 1, ~31k points, 5 mm noise), "
-              "max error 1.5 cm\n\n",
-              scans.size());
+  std::printf(
+      "\nTable 1 (source work: 91 scans, 1.5 cm): %zu simulated scans (seed 1, ~31k points, 5 mm "
+      "noise), "
+      "max error 1.5 cm\n\n",
+      scans.size());
   std::printf("| | original | target 75 %% | 80 %% | 90 %% | 95 %% |\n|---|---|---|---|---|---|\n");
   const ta::terrain::DecimationTable t = table1.table();
   std::printf("| avg points | %.1f |", t.avg_points_full);

@@ -83,10 +83,12 @@ std::string formatSeconds(double s) {
 
 void row(const char* what, const std::string& threads, std::size_t points, const Timing& t) {
   char rate[32] = "";
-  if (points > 0) std::snprintf(rate, sizeof rate, "%.2f", static_cast<double>(points) / t.median_s / 1e6);
+  if (points > 0)
+    std::snprintf(rate, sizeof rate, "%.2f", static_cast<double>(points) / t.median_s / 1e6);
   const std::string count = points > 0 ? std::to_string(points) : "-";
   std::printf("| %s | %s | %s | %s | %s | %d | %s |\n", what, threads.c_str(), count.c_str(),
-              formatSeconds(t.median_s).c_str(), formatSeconds(t.min_s).c_str(), t.reps, points > 0 ? rate : "-");
+              formatSeconds(t.median_s).c_str(), formatSeconds(t.min_s).c_str(), t.reps,
+              points > 0 ? rate : "-");
   std::fflush(stdout);
 }
 
@@ -174,7 +176,8 @@ int main(int argc, char** argv) {
       for (const auto& r : report->scans) points += r.point_count;
       return true;
     });
-    row("campaign of 91 scans, 31k target, files written", threads == 0 ? all : std::to_string(threads), points, t);
+    row("campaign of 91 scans, 31k target, files written",
+        threads == 0 ? all : std::to_string(threads), points, t);
   }
   std::error_code ec;
   std::filesystem::remove_all(dir, ec);

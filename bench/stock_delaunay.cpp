@@ -1,13 +1,13 @@
 #include "stock_delaunay.hpp"
 
+#include <CGAL/Delaunay_triangulation_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+
 #include <chrono>
 #include <cstdint>
 #include <utility>
 #include <vector>
-
-#include <CGAL/Delaunay_triangulation_2.h>
-#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
 #include "ta/core/mesh.hpp"
 
@@ -16,7 +16,8 @@ namespace {
 
 using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Delaunay = CGAL::Delaunay_triangulation_2<
-    Kernel, CGAL::Triangulation_data_structure_2<CGAL::Triangulation_vertex_base_with_info_2<std::uint32_t, Kernel>>>;
+    Kernel, CGAL::Triangulation_data_structure_2<
+                CGAL::Triangulation_vertex_base_with_info_2<std::uint32_t, Kernel>>>;
 
 }  // namespace
 
@@ -30,7 +31,8 @@ StockDelaunay::StockDelaunay(const PointCloud& cloud) : sites_(std::make_unique<
     const Eigen::Vector3f& p = cloud.points_s[i];
     if (!p.allFinite() || p.squaredNorm() == 0) continue;
     const AngularPoint a = angularOf(p);
-    sites_->list.emplace_back(Kernel::Point_2(a.azimuth_rad, a.elevation_rad), static_cast<std::uint32_t>(i));
+    sites_->list.emplace_back(Kernel::Point_2(a.azimuth_rad, a.elevation_rad),
+                              static_cast<std::uint32_t>(i));
   }
 }
 

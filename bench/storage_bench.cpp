@@ -4,7 +4,10 @@
 // 91-scan campaign ingested through the real pipeline.
 //
 //   build/bench/storage_bench [--quick] [--region-only]   (--quick: 1k and 10k only, 30 scans)
-//   build/bench/storage_bench --make-atlas PATH N   (writes an atlas of N such submaps, for server_bench.sh)
+//   build/bench/storage_bench --make-atlas PATH N   (writes an atlas of N such submaps, for
+//   server_bench.sh)
+#include <sqlite3.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -14,8 +17,6 @@
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <sqlite3.h>
 
 #include "ta/formats/ply.hpp"
 #include "ta/sim/campaign.hpp"
@@ -28,7 +29,9 @@ namespace {
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 
-double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double secondsSince(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 [[noreturn]] void fail(const ta::Error& e) {
   std::fprintf(stderr, "storage_bench: %s\n", e.message().c_str());
@@ -57,8 +60,8 @@ ta::ScanId idOf(std::uint64_t n) {
 // height and relief; boxes all in one plane would degrade the R*Tree (its
 // split heuristics compare volumes, all zero then), which no atlas of real
 // terrain does.
-void addSubmap(ta::storage::Atlas& atlas, std::uint64_t n, double x, double y, double yaw, double z = 0.5,
-               double relief_m = 1.0) {
+void addSubmap(ta::storage::Atlas& atlas, std::uint64_t n, double x, double y, double yaw,
+               double z = 0.5, double relief_m = 1.0) {
   ta::Scan scan;
   scan.meta.scan_id = idOf(n);
   scan.meta.rover_id = "rover-" + std::to_string(n % 3);
@@ -90,14 +93,19 @@ double percentile(std::vector<double> v, double p) {
 
 // Constant density: about one submap per 100 m^2, like a rover scanning
 // every few metres, over a square of side sqrt(100 n) m from the origin.
-double regionSide(std::size_t n) { return std::sqrt(static_cast<double>(n) * 100.0); }
+double regionSide(std::size_t n) {
+  return std::sqrt(static_cast<double>(n) * 100.0);
+}
 
-std::unique_ptr<ta::storage::Atlas> makeRegionAtlas(const fs::path& path, std::size_t n, std::mt19937_64& rng) {
+std::unique_ptr<ta::storage::Atlas> makeRegionAtlas(const fs::path& path, std::size_t n,
+                                                    std::mt19937_64& rng) {
   fs::remove(path);
   // Bulk load: nothing here needs to survive a power loss.
   auto atlas = must(ta::storage::Atlas::open(path.string(), {.fsync_each_commit = false}));
-  std::uniform_real_distribution<double> xy(0, regionSide(n)), yaw(-3.14159, 3.14159), z(-2, 2), relief(0.2, 3);
-  for (std::uint64_t i = 0; i < n; ++i) addSubmap(*atlas, i, xy(rng), xy(rng), yaw(rng), z(rng), relief(rng));
+  std::uniform_real_distribution<double> xy(0, regionSide(n)), yaw(-3.14159, 3.14159), z(-2, 2),
+      relief(0.2, 3);
+  for (std::uint64_t i = 0; i < n; ++i)
+    addSubmap(*atlas, i, xy(rng), xy(rng), yaw(rng), z(rng), relief(rng));
   return atlas;
 }
 
@@ -124,9 +132,10 @@ void regionQueries(const fs::path& dir, std::size_t n) {
     std::printf("| %zu | %.0f x %.0f m, limit %zu | %.1f | %.3f | %.3f |\n", n, box_m, box_m, limit,
                 static_cast<double>(hits) / count, percentile(ms, 0.5), percentile(ms, 0.99));
   };
-  measure(20, 100, 2000);   // an operator's look at one spot
-  measure(100, 100, 500);   // a neighbourhood, first page
-  std::printf("|   | (built in %.1f s: %.0f submaps/s, bulk) | | | |\n", build_s, static_cast<double>(n) / build_s);
+  measure(20, 100, 2000);  // an operator's look at one spot
+  measure(100, 100, 500);  // a neighbourhood, first page
+  std::printf("|   | (built in %.1f s: %.0f submaps/s, bulk) | | | |\n", build_s,
+              static_cast<double>(n) / build_s);
 }
 
 void insertThroughput(const fs::path& dir, bool durable, std::size_t n) {
@@ -134,9 +143,11 @@ void insertThroughput(const fs::path& dir, bool durable, std::size_t n) {
   fs::remove(path);
   auto atlas = must(ta::storage::Atlas::open(path.string(), {.fsync_each_commit = durable}));
   const auto t0 = Clock::now();
-  for (std::uint64_t i = 0; i < n; ++i) addSubmap(*atlas, i, static_cast<double>(i % 100), static_cast<double>(i / 100), 0);
+  for (std::uint64_t i = 0; i < n; ++i)
+    addSubmap(*atlas, i, static_cast<double>(i % 100), static_cast<double>(i / 100), 0);
   const double s = secondsSince(t0);
-  std::printf("| %s | %zu | %.0f | %.2f |\n", durable ? "synchronous=FULL (the queue's promise)" : "synchronous=NORMAL (bulk)", n,
+  std::printf("| %s | %zu | %.0f | %.2f |\n",
+              durable ? "synchronous=FULL (the queue's promise)" : "synchronous=NORMAL (bulk)", n,
               static_cast<double>(n) / s, 1000.0 * s / static_cast<double>(n));
 }
 
@@ -145,13 +156,14 @@ void tableSizes(const fs::path& path, std::size_t submaps) {
   sqlite3* db = nullptr;
   if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) return;
   sqlite3_stmt* st = nullptr;
-  if (sqlite3_prepare_v2(db, "SELECT name, sum(pgsize) FROM dbstat GROUP BY name ORDER BY 2 DESC", -1, &st,
-                         nullptr) == SQLITE_OK) {
+  if (sqlite3_prepare_v2(db, "SELECT name, sum(pgsize) FROM dbstat GROUP BY name ORDER BY 2 DESC",
+                         -1, &st, nullptr) == SQLITE_OK) {
     std::printf("| table or index | bytes | per submap |\n| --- | ---: | ---: |\n");
     while (sqlite3_step(st) == SQLITE_ROW) {
       const auto bytes = static_cast<double>(sqlite3_column_int64(st, 1));
       if (bytes < 8192) continue;
-      std::printf("| %s | %.0f | %.0f |\n", reinterpret_cast<const char*>(sqlite3_column_text(st, 0)), bytes,
+      std::printf("| %s | %.0f | %.0f |\n",
+                  reinterpret_cast<const char*>(sqlite3_column_text(st, 0)), bytes,
                   bytes / static_cast<double>(submaps));
     }
   } else {
@@ -209,11 +221,14 @@ void campaignBytes(const fs::path& dir, std::size_t scans) {
   }
   atlas.reset();  // checkpoints the WAL into the file
   const auto file_bytes = fs::file_size(path);
-  std::printf("%zu scans (%.1f MB of binary PLY): enqueued in %.2f s (durable, one commit each), meshed and stored "
-              "in %.1f s on %u threads\n\n",
-              scans, static_cast<double>(input_bytes) / 1e6, enqueue_s, ingest_s, threads);
+  std::printf(
+      "%zu scans (%.1f MB of binary PLY): enqueued in %.2f s (durable, one commit each), meshed "
+      "and stored "
+      "in %.1f s on %u threads\n\n",
+      scans, static_cast<double>(input_bytes) / 1e6, enqueue_s, ingest_s, threads);
   std::printf("| what | bytes per submap |\n| --- | ---: |\n");
-  std::printf("| atlas file, raw scans kept | %.0f |\n", static_cast<double>(file_bytes) / static_cast<double>(scans));
+  std::printf("| atlas file, raw scans kept | %.0f |\n",
+              static_cast<double>(file_bytes) / static_cast<double>(scans));
   std::printf("| of which the Draco mesh (%.1f bytes/triangle) | %.0f |\n",
               static_cast<double>(mesh_bytes) / static_cast<double>(triangles),
               static_cast<double>(mesh_bytes) / static_cast<double>(scans));
@@ -234,7 +249,8 @@ int main(int argc, char** argv) {
     }
     std::mt19937_64 rng(n);
     makeRegionAtlas(argv[2], n, rng);
-    std::printf("wrote %zu submaps over %.0f x %.0f m to %s\n", n, regionSide(n), regionSide(n), argv[2]);
+    std::printf("wrote %zu submaps over %.0f x %.0f m to %s\n", n, regionSide(n), regionSide(n),
+                argv[2]);
     return 0;
   }
   for (int i = 1; i < argc; ++i) {
@@ -243,7 +259,8 @@ int main(int argc, char** argv) {
     } else if (std::strcmp(argv[i], "--region-only") == 0) {
       region_only = true;
     } else {
-      std::fprintf(stderr, "usage: storage_bench [--quick] [--region-only] | --make-atlas PATH N\n");
+      std::fprintf(stderr,
+                   "usage: storage_bench [--quick] [--region-only] | --make-atlas PATH N\n");
       return 2;
     }
   }
@@ -251,7 +268,8 @@ int main(int argc, char** argv) {
   fs::create_directories(dir);
 
   std::printf("## Region queries (file atlas, warm cache, one reader)\n\n");
-  std::printf("| submaps | query box | hits | p50 ms | p99 ms |\n| ---: | --- | ---: | ---: | ---: |\n");
+  std::printf(
+      "| submaps | query box | hits | p50 ms | p99 ms |\n| ---: | --- | ---: | ---: | ---: |\n");
   for (std::size_t n : {std::size_t{1000}, std::size_t{10000}, std::size_t{100000}}) {
     if (quick && n > 10000) continue;
     regionQueries(dir, n);

@@ -65,7 +65,8 @@ int main(int argc, char** argv) {
       yaw = std::atof(argv[++i]);
     else {
       std::fprintf(stderr,
-                   "usage: triangulate_bench --one N [--threads T] [--repeat R] [--parts P] [--stock] [--pan] "
+                   "usage: triangulate_bench --one N [--threads T] [--repeat R] [--parts P] "
+                   "[--stock] [--pan] "
                    "[--x X --y Y --yaw DEG]\n");
       return 2;
     }
@@ -86,8 +87,8 @@ int main(int argc, char** argv) {
     for (std::size_t r = 0; r <= repeat; ++r) {
       const auto run = dt.time();
       ms.push_back(run.ms);
-      std::printf("stock run %zu: %.1f ms, %zu sites, %zu vertices, %zu faces\n", r, run.ms, run.sites, run.vertices,
-                  run.faces);
+      std::printf("stock run %zu: %.1f ms, %zu sites, %zu vertices, %zu faces\n", r, run.ms,
+                  run.sites, run.vertices, run.faces);
     }
     std::sort(ms.begin(), ms.end());
     std::printf("stock median %.1f ms\n", ms[ms.size() / 2]);
@@ -96,8 +97,8 @@ int main(int argc, char** argv) {
   for (std::size_t r = 0; r <= repeat; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     std::size_t parts_used = 0;
-    auto t = ta::meshing::detail::triangulateScanInParts(sim->scan.cloud, ta::meshing::CropParams{}, threads, parts,
-                                                &parts_used);
+    auto t = ta::meshing::detail::triangulateScanInParts(sim->scan.cloud, ta::meshing::CropParams{},
+                                                         threads, parts, &parts_used);
     const auto t1 = std::chrono::steady_clock::now();
     if (!t.ok()) {
       std::fprintf(stderr, "triangulate_bench: %s\n", t.error().message().c_str());

@@ -1,14 +1,6 @@
 #include "http_server.hpp"
 
 #include <atomic>
-#include <chrono>
-#include <iostream>
-#include <mutex>
-#include <optional>
-#include <functional>
-#include <thread>
-#include <unordered_map>
-
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
@@ -18,6 +10,13 @@
 #include <boost/asio/thread_pool.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <chrono>
+#include <functional>
+#include <iostream>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <unordered_map>
 
 namespace ta::server {
 namespace {
@@ -92,12 +91,12 @@ class Session : public std::enable_shared_from_this<Session> {
     // Idle until the first byte, under the idle timeout; then the whole
     // header must arrive within the header deadline (slow clients are cut).
     stream_.expires_after(std::chrono::milliseconds(shared_.limits.idle_timeout_ms));
-    stream_.async_read_some(buffer_.prepare(4096), [self = shared_from_this()](
-                                                       beast::error_code ec, std::size_t n) {
-      if (ec) return self->doClose();
-      self->buffer_.commit(n);
-      self->readHeader();
-    });
+    stream_.async_read_some(buffer_.prepare(4096),
+                            [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+                              if (ec) return self->doClose();
+                              self->buffer_.commit(n);
+                              self->readHeader();
+                            });
   }
 
   void readHeader() {
@@ -118,9 +117,9 @@ class Session : public std::enable_shared_from_this<Session> {
       return doClose();
     }
     if (ec == http::error::header_limit) {
-      return sendError(431, "request_header_fields_too_large",
-                       "headers exceed " + std::to_string(shared_.limits.header_limit_bytes) +
-                           " bytes");
+      return sendError(
+          431, "request_header_fields_too_large",
+          "headers exceed " + std::to_string(shared_.limits.header_limit_bytes) + " bytes");
     }
     if (ec == http::error::body_limit) {  // Content-Length alone was over the limit
       return sendError(413, "payload_too_large",
@@ -133,9 +132,9 @@ class Session : public std::enable_shared_from_this<Session> {
     path_ = std::string(header.target().substr(0, header.target().find('?')));
     if (header.target().size() > shared_.limits.uri_limit_bytes) {
       path_ = path_.substr(0, 64);
-      return sendError(414, "uri_too_long",
-                       "request target exceeds " + std::to_string(shared_.limits.uri_limit_bytes) +
-                           " bytes");
+      return sendError(
+          414, "uri_too_long",
+          "request target exceeds " + std::to_string(shared_.limits.uri_limit_bytes) + " bytes");
     }
     // Answer 413 from the header alone: the body is never read.
     if (const auto length = parser_->content_length();
@@ -155,8 +154,8 @@ class Session : public std::enable_shared_from_this<Session> {
                        "body exceeds the limit of " +
                            std::to_string(shared_.limits.body_limit_bytes) + " bytes");
     }
-    if (ec == beast::error::timeout || ec == http::error::end_of_stream ||
-        ec == net::error::eof || ec == net::error::operation_aborted) {
+    if (ec == beast::error::timeout || ec == http::error::end_of_stream || ec == net::error::eof ||
+        ec == net::error::operation_aborted) {
       return doClose();
     }
     if (ec) return sendError(400, "bad_request", "malformed HTTP body: " + ec.message());
@@ -169,15 +168,18 @@ class Session : public std::enable_shared_from_this<Session> {
     request->method = std::string(message.method_string());
     request->target = std::string(message.target());
     for (const auto& field : message) {
-      request->headers.emplace_back(lowerCase(std::string_view(field.name_string().data(), field.name_string().size())), std::string(field.value()));
+      request->headers.emplace_back(
+          lowerCase(std::string_view(field.name_string().data(), field.name_string().size())),
+          std::string(field.value()));
     }
     request->body = std::move(message.body());
     // The api may touch the database: it runs on the request pool, and the
     // answer comes back to this connection's strand.
     net::post(shared_.request_pool, [self = shared_from_this(), request] {
       api::Response response = self->shared_.service.handle(*request);
-      net::post(self->stream_.get_executor(),
-                [self, response = std::move(response)]() mutable { self->answer(std::move(response)); });
+      net::post(self->stream_.get_executor(), [self, response = std::move(response)]() mutable {
+        self->answer(std::move(response));
+      });
     });
   }
 
@@ -198,7 +200,8 @@ class Session : public std::enable_shared_from_this<Session> {
         } catch (const std::exception& e) {
           ready = api::problem(500, "internal", std::string("unexpected error: ") + e.what());
         }
-        if (!ready && last) ready = api::problem(500, "internal", "a long poll did not answer at its deadline");
+        if (!ready && last)
+          ready = api::problem(500, "internal", "a long poll did not answer at its deadline");
         api::Response next;
         if (ready) {
           next = std::move(*ready);
@@ -239,8 +242,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void onWrite(bool keep, beast::error_code ec, std::size_t) {
     if (shared_.log) {
-      const double ms =
-          std::chrono::duration<double, std::milli>(Clock::now() - started_).count();
+      const double ms = std::chrono::duration<double, std::milli>(Clock::now() - started_).count();
       shared_.log({method_, path_, std::string(route_), status_, bytes_, ms, remote_});
     }
     response_.reset();

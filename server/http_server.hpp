@@ -35,8 +35,8 @@ class HttpServer {
   // One line per finished request, for the access log.
   struct AccessRecord {
     std::string method;
-    std::string path;  // without the query string
-    std::string route; // the api route's pattern, empty when none matched
+    std::string path;   // without the query string
+    std::string route;  // the api route's pattern, empty when none matched
     int status = 0;
     std::size_t response_bytes = 0;
     double duration_ms = 0;

@@ -8,13 +8,19 @@ namespace ta::server {
 
 IngestWorkers::IngestWorkers(storage::Atlas& atlas, IngestConfig config, OutcomeLog on_outcome,
                              ErrorLog on_error)
-    : atlas_(atlas), config_(std::move(config)), on_outcome_(std::move(on_outcome)), on_error_(std::move(on_error)) {}
+    : atlas_(atlas),
+      config_(std::move(config)),
+      on_outcome_(std::move(on_outcome)),
+      on_error_(std::move(on_error)) {}
 
-IngestWorkers::~IngestWorkers() { stop(); }
+IngestWorkers::~IngestWorkers() {
+  stop();
+}
 
 Result<std::size_t> IngestWorkers::start() {
   TA_RETURN_IF_ERROR(storage::validateIngestParams(config_.params));
-  TA_ASSIGN_OR_RETURN(const std::size_t recovered, atlas_.recoverInterrupted(config_.params.max_attempts));
+  TA_ASSIGN_OR_RETURN(const std::size_t recovered,
+                      atlas_.recoverInterrupted(config_.params.max_attempts));
   TA_ASSIGN_OR_RETURN(const auto summary, atlas_.summary());
   pending_ = summary.scans_queued + summary.scans_processing;
   const int n = std::max(1, config_.workers);
@@ -34,7 +40,9 @@ void IngestWorkers::stop() {
   threads_.clear();
 }
 
-bool IngestWorkers::full() const { return pending_.load() >= config_.queue_limit; }
+bool IngestWorkers::full() const {
+  return pending_.load() >= config_.queue_limit;
+}
 
 int IngestWorkers::retryAfterSeconds() const {
   // Long enough for a worker to free a place, short enough to keep the link busy.

@@ -20,9 +20,9 @@
 namespace ta::server {
 
 struct IngestConfig {
-  int workers = 1;                  // meshing threads
-  std::size_t queue_limit = 256;    // accepted, unprocessed scans before pushes get 503
-  storage::IngestParams params;     // meshing parameters and max attempts
+  int workers = 1;                // meshing threads
+  std::size_t queue_limit = 256;  // accepted, unprocessed scans before pushes get 503
+  storage::IngestParams params;   // meshing parameters and max attempts
 };
 
 class IngestWorkers final : public api::IngestQueue {
@@ -32,7 +32,8 @@ class IngestWorkers final : public api::IngestQueue {
   using ErrorLog = std::function<void(const Error&)>;
 
   // `atlas` must outlive the workers.
-  IngestWorkers(storage::Atlas& atlas, IngestConfig config, OutcomeLog on_outcome, ErrorLog on_error);
+  IngestWorkers(storage::Atlas& atlas, IngestConfig config, OutcomeLog on_outcome,
+                ErrorLog on_error);
   ~IngestWorkers() override;
   IngestWorkers(const IngestWorkers&) = delete;
   IngestWorkers& operator=(const IngestWorkers&) = delete;
@@ -63,8 +64,8 @@ class IngestWorkers final : public api::IngestQueue {
   OutcomeLog on_outcome_;
   ErrorLog on_error_;
   std::atomic<std::size_t> pending_{0};
-  std::atomic<std::size_t> busy_{0};          // workers holding a scan
-  std::atomic<double> mean_scan_seconds_{2.0}; // smoothed, for Retry-After
+  std::atomic<std::size_t> busy_{0};            // workers holding a scan
+  std::atomic<double> mean_scan_seconds_{2.0};  // smoothed, for Retry-After
   std::mutex mutex_;
   std::condition_variable wake_;
   bool stopping_ = false;     // under mutex_

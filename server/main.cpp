@@ -1,19 +1,18 @@
 // atlasd: the terrain atlas server.
-#include <cstdio>
-#include <filesystem>
-#include <system_error>
-#include <iostream>
-
-#include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <system_error>
 #include <thread>
 
 #include "http_server.hpp"
 #include "ingest_workers.hpp"
-#include "ta/cli/meshing_options.hpp"
 #include "ta/api/service.hpp"
+#include "ta/cli/meshing_options.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/tokens.hpp"
 
@@ -31,7 +30,9 @@ struct Options {
 };
 
 // One meshing thread per two cores: queries keep the rest.
-int defaultMeshWorkers() { return std::max(1, static_cast<int>(std::thread::hardware_concurrency() / 2)); }
+int defaultMeshWorkers() {
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency() / 2));
+}
 
 ta::Status parseListen(const std::string& text, ta::server::HttpServerConfig& http) {
   const auto colon = text.rfind(':');
@@ -39,7 +40,8 @@ ta::Status parseListen(const std::string& text, ta::server::HttpServerConfig& ht
     return ta::Error::invalid("listen", "expected HOST:PORT, got '" + text + "'");
   }
   std::string host = text.substr(0, colon);
-  if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
   unsigned long port = 0;
   try {
     std::size_t used = 0;
@@ -60,7 +62,9 @@ int main(int argc, char** argv) {
   Options opt;
   CLI::App app{"atlasd: the terrain atlas server (HTTP/JSON)"};
   app.set_config("--config", "", "read options from a TOML/INI file (keys as the long options)");
-  app.add_option("--db", opt.db_path, "atlas file (SQLite)")->envname("ATLASD_DB")->capture_default_str();
+  app.add_option("--db", opt.db_path, "atlas file (SQLite)")
+      ->envname("ATLASD_DB")
+      ->capture_default_str();
   app.add_option("--listen", opt.listen, "HOST:PORT to listen on; port 0 picks a free port")
       ->envname("ATLASD_LISTEN")
       ->capture_default_str();
@@ -76,7 +80,8 @@ int main(int argc, char** argv) {
   app.add_option("--body-limit-bytes", lim.body_limit_bytes, "largest request body (413 past it)")
       ->envname("ATLASD_BODY_LIMIT_BYTES")
       ->capture_default_str();
-  app.add_option("--header-limit-bytes", lim.header_limit_bytes, "largest request header block (431)")
+  app.add_option("--header-limit-bytes", lim.header_limit_bytes,
+                 "largest request header block (431)")
       ->envname("ATLASD_HEADER_LIMIT_BYTES")
       ->capture_default_str();
   app.add_option("--uri-limit-bytes", lim.uri_limit_bytes, "longest request target (414)")
@@ -95,7 +100,8 @@ int main(int argc, char** argv) {
       ->envname("ATLASD_MAX_CONNECTIONS")
       ->capture_default_str();
   opt.ingest.workers = defaultMeshWorkers();
-  app.add_option("--mesh-workers", opt.ingest.workers, "threads meshing pushed scans (apart from --request-threads)")
+  app.add_option("--mesh-workers", opt.ingest.workers,
+                 "threads meshing pushed scans (apart from --request-threads)")
       ->envname("ATLASD_MESH_WORKERS")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
@@ -108,9 +114,10 @@ int main(int argc, char** argv) {
   // each also read from ATLASD_<FLAG>.
   ta::cli::FlagTable ingest_flags;
   ta::cli::addIngestOptions(app, ingest_flags, opt.ingest.params, ta::cli::kAtlasd);
-  app.add_flag("--allow-anonymous-reads", opt.service.allow_anonymous_reads,
-               "answer read routes without a token (a local operator's console on a trusted network); "
-               "writes still need one")
+  app.add_flag(
+         "--allow-anonymous-reads", opt.service.allow_anonymous_reads,
+         "answer read routes without a token (a local operator's console on a trusted network); "
+         "writes still need one")
       ->envname("ATLASD_ALLOW_ANONYMOUS_READS");
   opt.service.web_root = TA_DEFAULT_WEB_ROOT;
   app.add_option("--web-root", opt.service.web_root,
@@ -156,9 +163,10 @@ int main(int argc, char** argv) {
         metrics.countScan(o.submap ? "stored" : "failed");
         if (o.submap) {
           const auto& d = o.report.decimation;
-          spdlog::info("stored scan={} submap={} vertices={}->{} ratio={:.3f} max_error_m={:.4f} ms={:.0f}",
-                       o.scan_id.str(), o.submap->id.value, d.vertices_before, d.vertices_after,
-                       d.achieved_ratio, d.measured_max_error_m, o.report.total_seconds * 1e3);
+          spdlog::info(
+              "stored scan={} submap={} vertices={}->{} ratio={:.3f} max_error_m={:.4f} ms={:.0f}",
+              o.scan_id.str(), o.submap->id.value, d.vertices_before, d.vertices_after,
+              d.achieved_ratio, d.measured_max_error_m, o.report.total_seconds * 1e3);
         } else if (o.failure) {
           spdlog::warn("failed scan={} reason={}", o.scan_id.str(), o.failure->message());
         }
@@ -180,12 +188,13 @@ int main(int argc, char** argv) {
   // Never a header (Authorization stays out of every log) and never the
   // query; a token a client put in the path itself is redacted (the api
   // refuses that request, but the line is written anyway).
-  ta::server::HttpServer server(opt.http, service, [&metrics](const ta::server::HttpServer::AccessRecord& r) {
-    metrics.observeRequest(r.route, r.method, r.status, r.duration_ms / 1e3);
-    spdlog::info("request method={} path={} status={} bytes={} ms={:.2f} remote={}", r.method,
-                 ta::storage::redactTokens(r.path),
-                 r.status, r.response_bytes, r.duration_ms, r.remote);
-  });
+  ta::server::HttpServer server(
+      opt.http, service, [&metrics](const ta::server::HttpServer::AccessRecord& r) {
+        metrics.observeRequest(r.route, r.method, r.status, r.duration_ms / 1e3);
+        spdlog::info("request method={} path={} status={} bytes={} ms={:.2f} remote={}", r.method,
+                     ta::storage::redactTokens(r.path), r.status, r.response_bytes, r.duration_ms,
+                     r.remote);
+      });
   const auto port = server.start();
   if (!port.ok()) {
     std::cerr << "atlasd: " << port.error().message() << "\n";
@@ -194,16 +203,18 @@ int main(int argc, char** argv) {
   // Tests and scripts read this line to learn the port.
   std::printf("atlasd listening on http://%s:%u\n", opt.http.host.c_str(), unsigned{*port});
   std::fflush(stdout);
-  spdlog::info("serving atlas={} port={} io_threads={} request_threads={} mesh_workers={} pending_scans={} "
-               "anonymous_reads={}",
-               opt.db_path, *port, opt.http.io_threads, opt.http.request_threads, opt.ingest.workers,
-               workers.pending(), opt.service.allow_anonymous_reads);
+  spdlog::info(
+      "serving atlas={} port={} io_threads={} request_threads={} mesh_workers={} pending_scans={} "
+      "anonymous_reads={}",
+      opt.db_path, *port, opt.http.io_threads, opt.http.request_threads, opt.ingest.workers,
+      workers.pending(), opt.service.allow_anonymous_reads);
   // The API works without the viewer; a missing bundle is worth a warning, not a failed start.
   if (opt.service.web_root.empty()) {
     spdlog::info("web viewer: off (--web-root is empty)");
   } else if (std::error_code ec; !std::filesystem::is_regular_file(
                  std::filesystem::path(opt.service.web_root) / "index.html", ec)) {
-    spdlog::warn("web viewer: no index.html in {} (make build writes it); / answers 404", opt.service.web_root);
+    spdlog::warn("web viewer: no index.html in {} (make build writes it); / answers 404",
+                 opt.service.web_root);
   } else {
     spdlog::info("web viewer: http://{}:{}/ from {}", opt.http.host, *port, opt.service.web_root);
   }

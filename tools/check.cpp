@@ -29,7 +29,8 @@ int runCheck(const CheckOptions& o) {
   });
   progress.reset();
   if (!report.ok()) return reportError(report.error());
-  for (const auto& issue : report->issues) std::printf("%s: %s\n", issue.where.c_str(), issue.detail.c_str());
+  for (const auto& issue : report->issues)
+    std::printf("%s: %s\n", issue.where.c_str(), issue.detail.c_str());
   std::printf("%s: %s (%zu submaps, %zu raw scans checked, %zu problem%s)\n", o.db.c_str(),
               report->ok() ? "ok" : "CORRUPT", report->submaps_checked, report->scans_checked,
               report->issues.size(), report->issues.size() == 1 ? "" : "s");
@@ -42,7 +43,8 @@ void addCheckCommand(CLI::App& root, CommandRunner& runner) {
   auto o = std::make_shared<CheckOptions>();
   CLI::App* app = root.add_subcommand(
       "check",
-      "Verify an atlas: PRAGMA integrity_check, the R*Tree against the submap boxes, every mesh blob's checksum "
+      "Verify an atlas: PRAGMA integrity_check, the R*Tree against the submap boxes, every mesh "
+      "blob's checksum "
       "and decode, every kept raw scan's payload hash. Exit 0 when sound, 4 when not.");
   app->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
   app->callback([o, &runner] { runner = [o] { return runCheck(*o); }; });

@@ -15,6 +15,8 @@
 // Meshing uses the pipeline's defaults (as `atlas ingest` does), on
 // --threads workers, with a progress bar on stderr.
 
+#include "ta/terrain/classify.hpp"
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -34,11 +36,10 @@
 #include "progress.hpp"
 #include "scan_files.hpp"
 #include "ta/cli/options.hpp"
-#include "ta/terrain/class_map.hpp"
-#include "ta/terrain/classify.hpp"
-#include "ta/meshing/pipeline.hpp"
 #include "ta/formats/esri_grid.hpp"
+#include "ta/meshing/pipeline.hpp"
 #include "ta/storage/atlas.hpp"
+#include "ta/terrain/class_map.hpp"
 
 namespace ta::tools {
 namespace {
@@ -73,11 +74,13 @@ Result<std::string> readFile(const std::filesystem::path& path) {
 // Every scan of every campaign through the meshing pipeline. A scan without
 // a truth label is an error: these commands need labelled data.
 Result<std::vector<MeshedCampaign>> meshCampaigns(const std::vector<std::filesystem::path>& dirs,
-                                                  const meshing::MeshingParams& params, unsigned threads, bool need_truth_grid) {
+                                                  const meshing::MeshingParams& params,
+                                                  unsigned threads, bool need_truth_grid) {
   std::vector<MeshedCampaign> campaigns;
   std::vector<std::pair<std::size_t, std::filesystem::path>> jobs;
   for (const auto& dir : dirs) {
-    if (!std::filesystem::is_directory(dir)) return Error::notFound(dir.string(), "not a campaign folder");
+    if (!std::filesystem::is_directory(dir))
+      return Error::notFound(dir.string(), "not a campaign folder");
     TA_ASSIGN_OR_RETURN(auto files, collectScanFiles({dir}));
     MeshedCampaign c;
     c.dir = dir;
@@ -88,7 +91,8 @@ Result<std::vector<MeshedCampaign>> meshCampaigns(const std::vector<std::filesys
       if (!grid.ok()) return Error::invalid(classes.string(), grid.error().message());
       c.truth = std::move(grid).value();
     } else if (need_truth_grid) {
-      return Error::notFound(classes.string(), "required: the per-cell truth (atlas simulate --dem)");
+      return Error::notFound(classes.string(),
+                             "required: the per-cell truth (atlas simulate --dem)");
     }
     c.scans.resize(files.size());
     for (const auto& f : files) jobs.emplace_back(campaigns.size(), f);
@@ -122,7 +126,8 @@ Result<std::vector<MeshedCampaign>> meshCampaigns(const std::vector<std::filesys
         return;
       }
       if (!scan->meta.truth) {
-        fail(Error::invalid(sidecarPathFor(file).string() + ": truth", "required: a labelled scan (simulator)"));
+        fail(Error::invalid(sidecarPathFor(file).string() + ": truth",
+                            "required: a labelled scan (simulator)"));
         return;
       }
       auto meshed = meshing::meshScan(*scan, params);
@@ -150,11 +155,15 @@ Result<std::vector<MeshedCampaign>> meshCampaigns(const std::vector<std::filesys
 // The truth class of a ground cell: the most common class among the truth
 // grid's cells whose centres fall inside it, or its centre's truth cell when
 // the truth grid is coarser; nothing outside the truth grid or on nodata.
-std::optional<TerrainClass> truthOfCell(const DemGrid& truth, double x0_m, double y0_m, double cell_m) {
+std::optional<TerrainClass> truthOfCell(const DemGrid& truth, double x0_m, double y0_m,
+                                        double cell_m) {
   std::array<int, K> votes{};
   auto vote = [&](double x, double y) {
-    const double c = std::floor((x - truth.x0_m) / truth.cell_m), r = std::floor((y - truth.y0_m) / truth.cell_m);
-    if (c < 0 || r < 0 || c >= static_cast<double>(truth.ncols) || r >= static_cast<double>(truth.nrows)) return;
+    const double c = std::floor((x - truth.x0_m) / truth.cell_m),
+                 r = std::floor((y - truth.y0_m) / truth.cell_m);
+    if (c < 0 || r < 0 || c >= static_cast<double>(truth.ncols) ||
+        r >= static_cast<double>(truth.nrows))
+      return;
     const float v = truth.at(static_cast<std::size_t>(c), static_cast<std::size_t>(r));
     if (std::isnan(v)) return;
     const int k = static_cast<int>(std::lround(v));
@@ -162,7 +171,8 @@ std::optional<TerrainClass> truthOfCell(const DemGrid& truth, double x0_m, doubl
   };
   const int steps = std::max(1, static_cast<int>(std::round(cell_m / truth.cell_m)));
   for (int i = 0; i < steps; ++i)
-    for (int j = 0; j < steps; ++j) vote(x0_m + (i + 0.5) * cell_m / steps, y0_m + (j + 0.5) * cell_m / steps);
+    for (int j = 0; j < steps; ++j)
+      vote(x0_m + (i + 0.5) * cell_m / steps, y0_m + (j + 0.5) * cell_m / steps);
   const auto best = std::max_element(votes.begin(), votes.end());
   if (*best == 0) return std::nullopt;
   return static_cast<TerrainClass>(best - votes.begin());
@@ -199,9 +209,10 @@ struct Confusion {
   }
   void print(const char* what) const {
     std::printf("%s: accuracy %.1f %% (%zu of %zu)\n", what, 100.0 * accuracy(),
-                static_cast<std::size_t>(std::lround(accuracy() * static_cast<double>(total()))), total());
-    std::printf("  %-10s %9s %9s %9s   %9s %9s\n", "truth \\ predicted", "flat", "hill", "obstacles", "precision",
-                "recall");
+                static_cast<std::size_t>(std::lround(accuracy() * static_cast<double>(total()))),
+                total());
+    std::printf("  %-10s %9s %9s %9s   %9s %9s\n", "truth \\ predicted", "flat", "hill",
+                "obstacles", "precision", "recall");
     for (int k = 0; k < K; ++k) {
       std::size_t row = 0, col = 0;
       for (int j = 0; j < K; ++j) {
@@ -210,8 +221,9 @@ struct Confusion {
       }
       const double precision = col ? static_cast<double>(n[k][k]) / static_cast<double>(col) : 0.0;
       const double recall = row ? static_cast<double>(n[k][k]) / static_cast<double>(row) : 0.0;
-      std::printf("  %-17s %9zu %9zu %9zu   %8.1f%% %8.1f%%\n", terrainClassName(static_cast<TerrainClass>(k)),
-                  n[k][0], n[k][1], n[k][2], 100.0 * precision, 100.0 * recall);
+      std::printf("  %-17s %9zu %9zu %9zu   %8.1f%% %8.1f%%\n",
+                  terrainClassName(static_cast<TerrainClass>(k)), n[k][0], n[k][1], n[k][2],
+                  100.0 * precision, 100.0 * recall);
     }
   }
 };
@@ -235,12 +247,14 @@ struct TrainCommand {
 };
 
 void printSelection(const char* what, const terrain::Classifier& m) {
-  std::printf("%s classifier: %s (regularization %g), %zu flat / %zu hill / %zu obstacles samples\n", what,
-              terrain::classifierKindName(m.kind), m.regularization, m.training_counts[0], m.training_counts[1],
-              m.training_counts[2]);
+  std::printf(
+      "%s classifier: %s (regularization %g), %zu flat / %zu hill / %zu obstacles samples\n", what,
+      terrain::classifierKindName(m.kind), m.regularization, m.training_counts[0],
+      m.training_counts[1], m.training_counts[2]);
   for (const auto& c : m.selection) {
-    std::printf("  %-8s %-9g cross-validated accuracy %5.1f %%, log loss %.3f\n", terrain::classifierKindName(c.kind),
-                c.regularization, 100.0 * c.cv_accuracy, c.cv_log_loss);
+    std::printf("  %-8s %-9g cross-validated accuracy %5.1f %%, log loss %.3f\n",
+                terrain::classifierKindName(c.kind), c.regularization, 100.0 * c.cv_accuracy,
+                c.cv_log_loss);
   }
 }
 
@@ -259,8 +273,10 @@ Status writeFileAtomically(const std::filesystem::path& path, const std::string&
 }
 
 int runTrain(const TrainOptions& o, const FlagTable& flags) {
-  if (auto st = meshing::validateMeshingParams(o.meshing); !st.ok()) return reportError(onFlag(flags, st.error()));
-  if (auto st = terrain::validateCellGridParams(o.cells, "cells"); !st.ok()) return reportError(onFlag(flags, st.error()));
+  if (auto st = meshing::validateMeshingParams(o.meshing); !st.ok())
+    return reportError(onFlag(flags, st.error()));
+  if (auto st = terrain::validateCellGridParams(o.cells, "cells"); !st.ok())
+    return reportError(onFlag(flags, st.error()));
   // Open the atlas first: a bad --db fails before minutes of meshing.
   std::unique_ptr<storage::Atlas> atlas;
   if (!o.db.empty()) {
@@ -276,12 +292,15 @@ int runTrain(const TrainOptions& o, const FlagTable& flags) {
     for (const MeshedLabelledScan& s : c.scans) {
       scan_samples.push_back({terrain::scanFeatures(s.statistics), s.label});
       const terrain::GroundGrid grid = gridOver(s.mesh, s.meta.T_WS, o.cells.cell_m);
-      for (const terrain::CellObservation& obs : terrain::measureCells(grid, s.mesh, s.meta.T_WS, o.cells)) {
+      for (const terrain::CellObservation& obs :
+           terrain::measureCells(grid, s.mesh, s.meta.T_WS, o.cells)) {
         const double x0 = grid.x0_m + static_cast<double>(obs.index % grid.cols) * grid.cell_m;
         const double y0 = grid.y0_m + static_cast<double>(obs.index / grid.cols) * grid.cell_m;
         const auto truth = truthOfCell(*c.truth, x0, y0, grid.cell_m);
         if (!truth) continue;
-        cell_samples.push_back({Eigen::Map<const Eigen::VectorXd>(obs.features.data(), terrain::kCellFeatureCount), *truth});
+        cell_samples.push_back(
+            {Eigen::Map<const Eigen::VectorXd>(obs.features.data(), terrain::kCellFeatureCount),
+             *truth});
       }
     }
   }
@@ -297,7 +316,8 @@ int runTrain(const TrainOptions& o, const FlagTable& flags) {
   model.has_cells = true;
   model.cell_grid = o.cells;
   std::string note = "atlas train --seed " + std::to_string(o.seed) + " on";
-  for (const auto& c : *campaigns) note += " " + c.dir.filename().string() + " (" + std::to_string(c.scans.size()) + " scans)";
+  for (const auto& c : *campaigns)
+    note += " " + c.dir.filename().string() + " (" + std::to_string(c.scans.size()) + " scans)";
   model.note = note;
   printSelection("scan", model.scan);
   printSelection("cell", model.cell);
@@ -316,16 +336,19 @@ int runTrain(const TrainOptions& o, const FlagTable& flags) {
       progress.update(done);
     });
     if (!relabelled.ok()) return reportError(relabelled.error());
-    std::printf("re-labelled %zu submaps (%zu changed)\n", relabelled->submaps, relabelled->changed);
+    std::printf("re-labelled %zu submaps (%zu changed)\n", relabelled->submaps,
+                relabelled->changed);
   }
   return 0;
 }
 
 Status finishTrainUsage(const TrainCommand& cmd) {
   if (!cmd.app->remaining().empty()) {
-    return Error::invalid("train", "unexpected argument '" + cmd.app->remaining().front() + "' (see atlas train --help)");
+    return Error::invalid("train", "unexpected argument '" + cmd.app->remaining().front() +
+                                       "' (see atlas train --help)");
   }
-  if (cmd.options.campaigns.empty()) return Error::invalid("--campaign", "required: at least one labelled campaign");
+  if (cmd.options.campaigns.empty())
+    return Error::invalid("--campaign", "required: at least one labelled campaign");
   if (cmd.options.db.empty() && cmd.options.out.empty()) {
     return Error::invalid("train", "required: --out MODEL.json, --db ATLAS, or both");
   }
@@ -344,9 +367,11 @@ int runClassify(const std::string& db) {
     progress.update(done);
   });
   if (!report.ok()) return reportError(report.error());
-  std::printf("re-labelled %zu submaps with model version %d: %zu changed; %zu flat, %zu hill, %zu obstacles\n",
-              report->submaps, report->model_version, report->changed, report->class_counts[0],
-              report->class_counts[1], report->class_counts[2]);
+  std::printf(
+      "re-labelled %zu submaps with model version %d: %zu changed; %zu flat, %zu hill, %zu "
+      "obstacles\n",
+      report->submaps, report->model_version, report->changed, report->class_counts[0],
+      report->class_counts[1], report->class_counts[2]);
   return 0;
 }
 
@@ -367,15 +392,17 @@ struct EvalCommand {
 };
 
 int runEval(const EvalOptions& o, const FlagTable& flags) {
-  if (auto st = meshing::validateMeshingParams(o.meshing); !st.ok()) return reportError(onFlag(flags, st.error()));
+  if (auto st = meshing::validateMeshingParams(o.meshing); !st.ok())
+    return reportError(onFlag(flags, st.error()));
   terrain::TerrainModel model;
   std::string source;
   if (!o.model.empty()) {
     auto text = readFile(o.model);
     if (!text.ok()) return reportError(text.error());
     auto parsed = terrain::parseTerrainModel(*text);
-    if (!parsed.ok()) return reportError(Error{parsed.error().code, o.model + ": " + parsed.error().where,
-                                               parsed.error().detail});
+    if (!parsed.ok())
+      return reportError(
+          Error{parsed.error().code, o.model + ": " + parsed.error().where, parsed.error().detail});
     model = std::move(parsed).value();
     source = o.model;
   } else {
@@ -392,25 +419,29 @@ int runEval(const EvalOptions& o, const FlagTable& flags) {
   auto campaigns = meshCampaigns(o.campaigns, o.meshing, o.threads, false);
   if (!campaigns.ok()) return reportError(campaigns.error());
 
-  std::printf("model: %s%s%s\n", source.c_str(), model.note.empty() ? "" : " - ", model.note.c_str());
+  std::printf("model: %s%s%s\n", source.c_str(), model.note.empty() ? "" : " - ",
+              model.note.c_str());
   Confusion scans;
   for (const MeshedCampaign& c : *campaigns)
-    for (const MeshedLabelledScan& s : c.scans) scans.add(s.label, terrain::classifyScan(model, s.statistics).terrain_class);
+    for (const MeshedLabelledScan& s : c.scans)
+      scans.add(s.label, terrain::classifyScan(model, s.statistics).terrain_class);
   scans.print("per scan");
   // The source work's Table 2, as these campaigns have it: the mean of the
   // paper's seven statistics per labelled class.
   {
     std::array<Eigen::VectorXd, K> sum;
     std::array<std::size_t, K> count{};
-    for (auto& v : sum) v = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(terrain::scanFeatureNames().size()));
+    for (auto& v : sum)
+      v = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(terrain::scanFeatureNames().size()));
     for (const MeshedCampaign& c : *campaigns) {
       for (const MeshedLabelledScan& s : c.scans) {
         sum[static_cast<std::size_t>(s.label)] += terrain::scanFeatures(s.statistics);
         ++count[static_cast<std::size_t>(s.label)];
       }
     }
-    std::printf("mean statistics per labelled class (the source work's Table 2):\n  %-22s %10s %10s %10s\n", "",
-                "flat", "hill", "obstacles");
+    std::printf(
+        "mean statistics per labelled class (the source work's Table 2):\n  %-22s %10s %10s %10s\n",
+        "", "flat", "hill", "obstacles");
     for (Eigen::Index f = 0; f < 7; ++f) {
       std::printf("  %-22s", terrain::scanFeatureNames()[static_cast<std::size_t>(f)].c_str());
       for (int k = 0; k < K; ++k) {
@@ -432,34 +463,38 @@ int runEval(const EvalOptions& o, const FlagTable& flags) {
       continue;
     }
     const DemGrid& t = *c.truth;
-    const terrain::GroundGrid grid =
-        terrain::GroundGrid::covering(t.x0_m, t.y0_m, t.x0_m + static_cast<double>(t.ncols) * t.cell_m,
-                             t.y0_m + static_cast<double>(t.nrows) * t.cell_m, model.cell_grid.cell_m);
+    const terrain::GroundGrid grid = terrain::GroundGrid::covering(
+        t.x0_m, t.y0_m, t.x0_m + static_cast<double>(t.ncols) * t.cell_m,
+        t.y0_m + static_cast<double>(t.nrows) * t.cell_m, model.cell_grid.cell_m);
     terrain::ClassMapBuilder builder(grid, model);
     for (std::size_t i = 0; i < c.scans.size(); ++i) {
-      builder.add(c.scans[i].mesh, c.scans[i].meta.T_WS, c.scans[i].meta.captured_at_ms, static_cast<std::int64_t>(i));
+      builder.add(c.scans[i].mesh, c.scans[i].meta.T_WS, c.scans[i].meta.captured_at_ms,
+                  static_cast<std::int64_t>(i));
     }
     const terrain::ClassMap map = builder.finish();
     for (std::size_t i = 0; i < grid.cellCount(); ++i) {
-      const auto truth = truthOfCell(t, grid.x0_m + static_cast<double>(i % grid.cols) * grid.cell_m,
-                                     grid.y0_m + static_cast<double>(i / grid.cols) * grid.cell_m, grid.cell_m);
+      const auto truth =
+          truthOfCell(t, grid.x0_m + static_cast<double>(i % grid.cols) * grid.cell_m,
+                      grid.y0_m + static_cast<double>(i / grid.cols) * grid.cell_m, grid.cell_m);
       if (!truth) continue;
       ++truth_cells;
       if (map.classes[i] == terrain::kUnobservedCell) continue;
       cells.add(*truth, static_cast<TerrainClass>(map.classes[i]));
     }
   }
-  std::printf("per cell (%g m, newest scan wins): %zu of %zu site cells observed\n", model.cell_grid.cell_m,
-              cells.total(), truth_cells);
+  std::printf("per cell (%g m, newest scan wins): %zu of %zu site cells observed\n",
+              model.cell_grid.cell_m, cells.total(), truth_cells);
   cells.print("per cell");
   return 0;
 }
 
 Status finishEvalUsage(const EvalCommand& cmd) {
   if (!cmd.app->remaining().empty()) {
-    return Error::invalid("eval", "unexpected argument '" + cmd.app->remaining().front() + "' (see atlas eval --help)");
+    return Error::invalid("eval", "unexpected argument '" + cmd.app->remaining().front() +
+                                      "' (see atlas eval --help)");
   }
-  if (cmd.options.campaigns.empty()) return Error::invalid("--campaign", "required: at least one labelled campaign");
+  if (cmd.options.campaigns.empty())
+    return Error::invalid("--campaign", "required: at least one labelled campaign");
   if (cmd.options.db.empty() == cmd.options.model.empty()) {
     return Error::invalid("eval", "required: exactly one of --db ATLAS and --model MODEL.json");
   }
@@ -474,33 +509,42 @@ void addTrainCommand(CLI::App& root, CommandRunner& runner) {
   TrainOptions& o = cmd->options;
   CLI::App* app = root.add_subcommand(
       "train",
-      "Fit the terrain classifiers on labelled simulator campaigns (atlas simulate --campaign N --dem): every scan "
-      "is meshed, its statistics and its label give the per-scan classifier, its ground cells and classes.asc the "
-      "per-cell one; the model kind and regularisation are chosen by cross-validation. Writes the model to --out "
+      "Fit the terrain classifiers on labelled simulator campaigns (atlas simulate --campaign N "
+      "--dem): every scan "
+      "is meshed, its statistics and its label give the per-scan classifier, its ground cells and "
+      "classes.asc the "
+      "per-cell one; the model kind and regularisation are chosen by cross-validation. Writes the "
+      "model to --out "
       "and/or stores it in --db as the new active version, re-labelling every submap.");
   cmd->app = app;
   app->allow_extras();
-  app->add_option("--campaign", o.campaigns, "Labelled campaign folders (required)")->type_name("DIR...");
-  app->add_option("--db", o.db, "Store the model in this atlas and make it active")->type_name("ATLAS");
+  app->add_option("--campaign", o.campaigns, "Labelled campaign folders (required)")
+      ->type_name("DIR...");
+  app->add_option("--db", o.db, "Store the model in this atlas and make it active")
+      ->type_name("ATLAS");
   app->add_option("--out", o.out, "Write the model as JSON here")->type_name("MODEL.json");
-  addNumber(*app, cmd->flags, "--seed", "train.seed", o.seed, "Shuffles the cross-validation folds");
-  addNumber(*app, cmd->flags, "--threads", "threads", o.threads, "Meshing workers; 0 = one per core");
+  addNumber(*app, cmd->flags, "--seed", "train.seed", o.seed,
+            "Shuffles the cross-validation folds");
+  addNumber(*app, cmd->flags, "--threads", "threads", o.threads,
+            "Meshing workers; 0 = one per core");
   addNumber(*app, cmd->flags, "--cell-m", "cells.cell_m", o.cells.cell_m, "Ground cell side, m");
   addNumber(*app, cmd->flags, "--min-coverage", "cells.min_coverage", o.cells.min_coverage,
             "Share of a cell a scan must cover to label it");
   addNumber(*app, cmd->flags, "--neighbourhood-m", "cells.neighbourhood_m", o.cells.neighbourhood_m,
             "Radius of the cells' local-rise feature, m");
   app->callback([cmd, &runner] {
-    runner = runnerFor(finishTrainUsage(*cmd), [cmd] { return runTrain(cmd->options, cmd->flags); });
+    runner =
+        runnerFor(finishTrainUsage(*cmd), [cmd] { return runTrain(cmd->options, cmd->flags); });
   });
 }
 
 void addClassifyCommand(CLI::App& root, CommandRunner& runner) {
   auto db = std::make_shared<std::string>();
   auto app_ptr = std::make_shared<CLI::App*>(nullptr);
-  CLI::App* app = root.add_subcommand(
-      "classify", "Re-label every submap of the atlas with its active model, from each submap's current statistics "
-                  "(in the site frame at its current pose).");
+  CLI::App* app = root.add_subcommand("classify",
+                                      "Re-label every submap of the atlas with its active model, "
+                                      "from each submap's current statistics "
+                                      "(in the site frame at its current pose).");
   *app_ptr = app;
   app->allow_extras();
   app->add_option("--db", *db, "The atlas file (required)")->type_name("ATLAS");
@@ -521,17 +565,21 @@ void addClassifyCommand(CLI::App& root, CommandRunner& runner) {
 void addEvalCommand(CLI::App& root, CommandRunner& runner) {
   auto cmd = std::make_shared<EvalCommand>();
   EvalOptions& o = cmd->options;
-  CLI::App* app = root.add_subcommand(
-      "eval",
-      "Score a class model on labelled campaigns it was not trained on (another simulator seed): per-scan "
-      "accuracy, per-class precision and recall and the confusion matrix, then the same per ground cell against "
-      "the campaign's classes.asc (the newest scan wins a cell).");
+  CLI::App* app = root.add_subcommand("eval",
+                                      "Score a class model on labelled campaigns it was not "
+                                      "trained on (another simulator seed): per-scan "
+                                      "accuracy, per-class precision and recall and the confusion "
+                                      "matrix, then the same per ground cell against "
+                                      "the campaign's classes.asc (the newest scan wins a cell).");
   cmd->app = app;
   app->allow_extras();
   app->add_option("--db", o.db, "Score this atlas's active model")->type_name("ATLAS");
-  app->add_option("--model", o.model, "Score this model file (atlas train --out)")->type_name("MODEL.json");
-  app->add_option("--campaign", o.campaigns, "Labelled campaign folders (required)")->type_name("DIR...");
-  addNumber(*app, cmd->flags, "--threads", "threads", o.threads, "Meshing workers; 0 = one per core");
+  app->add_option("--model", o.model, "Score this model file (atlas train --out)")
+      ->type_name("MODEL.json");
+  app->add_option("--campaign", o.campaigns, "Labelled campaign folders (required)")
+      ->type_name("DIR...");
+  addNumber(*app, cmd->flags, "--threads", "threads", o.threads,
+            "Meshing workers; 0 = one per core");
   app->callback([cmd, &runner] {
     runner = runnerFor(finishEvalUsage(*cmd), [cmd] { return runEval(cmd->options, cmd->flags); });
   });

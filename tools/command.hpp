@@ -4,9 +4,8 @@
 // subcommand is chosen, sets `runner` to the function that does the work and
 // returns the process exit code. Only tools/main.cpp exits.
 
-#include <functional>
-
 #include <CLI/CLI.hpp>
+#include <functional>
 
 #include "ta/cli/options.hpp"
 #include "ta/core/result.hpp"

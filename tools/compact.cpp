@@ -6,6 +6,8 @@
 // --dry-run opens the atlas read-only and prints the same lines and the
 // bytes a real run would save, changing nothing.
 
+#include "ta/storage/compact.hpp"
+
 #include <charconv>
 #include <cstdio>
 #include <memory>
@@ -16,7 +18,6 @@
 #include "progress.hpp"
 #include "ta/cli/options.hpp"
 #include "ta/storage/atlas.hpp"
-#include "ta/storage/compact.hpp"
 
 namespace ta::tools {
 namespace {
@@ -24,8 +25,8 @@ namespace {
 struct CompactOptions {
   std::string db;
   bool dry_run = false;
-  std::string older_than;      // a duration, empty: no re-decimation
-  std::string raw_retention;   // a duration, empty: keep raw scans
+  std::string older_than;     // a duration, empty: no re-decimation
+  std::string raw_retention;  // a duration, empty: keep raw scans
   bool no_vacuum = false;
   storage::CompactParams params;
 };
@@ -40,7 +41,8 @@ struct CompactCommand {
 // "30d", "12h", "45m", "90s", "1500ms" or "0": a whole number and a unit.
 Result<std::int64_t> parseDurationMs(const std::string& text, const std::string& flag) {
   const auto bad = [&] {
-    return Error::invalid(flag, "'" + text + "' is not a duration (a whole number and d, h, m, s or ms, e.g. 30d)");
+    return Error::invalid(
+        flag, "'" + text + "' is not a duration (a whole number and d, h, m, s or ms, e.g. 30d)");
   };
   if (text == "0") return std::int64_t{0};
   std::size_t digits = 0;
@@ -50,12 +52,18 @@ Result<std::int64_t> parseDurationMs(const std::string& text, const std::string&
   std::from_chars(text.data(), text.data() + digits, n);
   const std::string unit = text.substr(digits);
   std::int64_t scale = 0;
-  if (unit == "ms") scale = 1;
-  else if (unit == "s") scale = 1000;
-  else if (unit == "m") scale = 60'000;
-  else if (unit == "h") scale = 3'600'000;
-  else if (unit == "d") scale = 86'400'000;
-  else return bad();
+  if (unit == "ms")
+    scale = 1;
+  else if (unit == "s")
+    scale = 1000;
+  else if (unit == "m")
+    scale = 60'000;
+  else if (unit == "h")
+    scale = 3'600'000;
+  else if (unit == "d")
+    scale = 86'400'000;
+  else
+    return bad();
   return n * scale;
 }
 
@@ -89,7 +97,8 @@ std::string describe(const storage::CompactItem& item) {
   if (item.scan_id) line += " scan " + item.scan_id->str();
   if (item.skipped) line += " skipped";
   if (!item.detail.empty()) line += ": " + item.detail;
-  line += " (" + std::to_string(item.bytes_before) + " -> " + std::to_string(item.bytes_after) + " bytes)";
+  line += " (" + std::to_string(item.bytes_before) + " -> " + std::to_string(item.bytes_after) +
+          " bytes)";
   return line;
 }
 
@@ -98,23 +107,25 @@ int runCompact(const CompactOptions& o) {
   if (!opened.ok()) return reportError(opened.error());
   std::unique_ptr<Progress> progress;
   std::size_t done = 0, skipped = 0;
-  auto summary = storage::compactAtlas(**opened, o.params, [&](std::size_t n, std::size_t total,
-                                                               const storage::CompactItem* finished) {
-    if (!progress) progress = std::make_unique<Progress>("changes", total);
-    if (finished) {
-      // Whole lines, flushed: a reader (or a test that kills us) sees only
-      // what is committed.
-      std::printf("%s%s\n", o.dry_run ? "would " : "", describe(*finished).c_str());
-      std::fflush(stdout);
-      (finished->skipped ? skipped : done) += 1;
-    }
-    progress->update(n);
-  });
+  auto summary = storage::compactAtlas(
+      **opened, o.params,
+      [&](std::size_t n, std::size_t total, const storage::CompactItem* finished) {
+        if (!progress) progress = std::make_unique<Progress>("changes", total);
+        if (finished) {
+          // Whole lines, flushed: a reader (or a test that kills us) sees only
+          // what is committed.
+          std::printf("%s%s\n", o.dry_run ? "would " : "", describe(*finished).c_str());
+          std::fflush(stdout);
+          (finished->skipped ? skipped : done) += 1;
+        }
+        progress->update(n);
+      });
   progress.reset();
   if (!summary.ok()) return reportError(summary.error());
   std::printf("%s %s: %zu change%s%s, %zu skipped; %lld -> %lld bytes (%s %lld bytes)\n",
               o.dry_run ? "dry run of" : "compacted", o.db.c_str(), done, done == 1 ? "" : "s",
-              o.dry_run ? " planned" : "", skipped, static_cast<long long>(summary->file_bytes_before),
+              o.dry_run ? " planned" : "", skipped,
+              static_cast<long long>(summary->file_bytes_before),
               static_cast<long long>(summary->file_bytes_after), o.dry_run ? "would save" : "saved",
               static_cast<long long>(summary->bytes_saved));
   std::fflush(stdout);
@@ -128,10 +139,13 @@ void addCompactCommand(CLI::App& root, CommandRunner& runner) {
   CompactOptions& o = cmd->options;
   CLI::App* app = root.add_subcommand(
       "compact",
-      "Compact an atlas: delete submaps superseded by newer scans of the same place (--supersede), re-decimate "
-      "submaps older than --older-than to --target-ratio under their own error bound (from the raw scan when kept, "
+      "Compact an atlas: delete submaps superseded by newer scans of the same place (--supersede), "
+      "re-decimate "
+      "submaps older than --older-than to --target-ratio under their own error bound (from the raw "
+      "scan when kept, "
       "else from the stored mesh with the error already spent accounted for), drop raw scans past "
-      "--raw-retention, rebuild the spatial index if it disagrees, VACUUM. Each submap is rewritten in its own "
+      "--raw-retention, rebuild the spatial index if it disagrees, VACUUM. Each submap is "
+      "rewritten in its own "
       "transaction. --dry-run changes nothing and prints what would change and the bytes saved.");
   cmd->app = app;
   app->allow_extras();
@@ -140,17 +154,20 @@ void addCompactCommand(CLI::App& root, CommandRunner& runner) {
   app->add_option("--older-than", o.older_than,
                   "Re-decimate submaps stored at least this long ago (e.g. 30d, 12h, 0 for all)")
       ->type_name("DURATION");
-  cmd->target_ratio = addNumber(*app, cmd->flags, "--target-ratio", "target_ratio", o.params.target_ratio,
-                                "Decimation target of re-decimated submaps, [0, 1); only raised, never lowered");
+  cmd->target_ratio =
+      addNumber(*app, cmd->flags, "--target-ratio", "target_ratio", o.params.target_ratio,
+                "Decimation target of re-decimated submaps, [0, 1); only raised, never lowered");
   app->add_option("--raw-retention", o.raw_retention,
                   "Drop the raw points of done scans received longer ago than this (e.g. 90d)")
       ->type_name("DURATION");
-  app->add_flag("--supersede", o.params.supersede,
-                "Delete submaps superseded by a later scan of the same rover and place (xy box IoU >= "
-                "--supersede-iou)");
+  app->add_flag(
+      "--supersede", o.params.supersede,
+      "Delete submaps superseded by a later scan of the same rover and place (xy box IoU >= "
+      "--supersede-iou)");
   addNumber(*app, cmd->flags, "--supersede-iou", "supersede_iou", o.params.supersede_iou,
             "Box overlap (intersection over union) that makes a later scan supersede, (0, 1]");
-  addNumber(*app, cmd->flags, "--quantization-share", "quantization_share", o.params.quantization_share,
+  addNumber(*app, cmd->flags, "--quantization-share", "quantization_share",
+            o.params.quantization_share,
             "Share of the error budget left to Draco quantization, (0, 0.5]");
   addNumber(*app, cmd->flags, "--min-budget-m", "min_budget_m", o.params.min_budget_m,
             "Unspent error a mesh-only re-decimation needs, m");

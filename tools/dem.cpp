@@ -54,12 +54,13 @@ int runDemImport(const DemImportOptions& o) {
   if (!grid.ok()) return reportError(grid.error());
   auto atlas = storage::Atlas::open(o.db);
   if (!atlas.ok()) return reportError(atlas.error());
-  if (auto st = (*atlas)->importDem(*grid, o.file.filename().string()); !st.ok()) return reportError(st.error());
+  if (auto st = (*atlas)->importDem(*grid, o.file.filename().string()); !st.ok())
+    return reportError(st.error());
   std::size_t valid = 0;
   for (float h : grid->heights_m) valid += std::isnan(h) ? 0 : 1;
   std::printf("imported %s (%s) into %s: %zu x %zu cells of %g m from (%g, %g), %zu with data\n",
-              o.file.string().c_str(), format.c_str(), o.db.c_str(), grid->ncols, grid->nrows, grid->cell_m,
-              grid->x0_m, grid->y0_m, valid);
+              o.file.string().c_str(), format.c_str(), o.db.c_str(), grid->ncols, grid->nrows,
+              grid->cell_m, grid->x0_m, grid->y0_m, valid);
   return 0;
 }
 
@@ -69,13 +70,20 @@ void addDemCommand(CLI::App& root, CommandRunner& runner) {
   CLI::App* dem = root.add_subcommand("dem", "The site's coarse DEM");
   dem->require_subcommand(1);
   auto o = std::make_shared<DemImportOptions>();
-  CLI::App* import = dem->add_subcommand("import", "Load the coarse DEM from a raster in the site frame (ESRI ASCII .asc, GeoTIFF, or any one-band raster GDAL "
-      "reads), replacing any");
+  CLI::App* import = dem->add_subcommand("import",
+                                         "Load the coarse DEM from a raster in the site frame "
+                                         "(ESRI ASCII .asc, GeoTIFF, or any one-band raster GDAL "
+                                         "reads), replacing any");
   import->add_option("file", o->file, "The raster; its geotransform is in site-frame metres")
       ->type_name("FILE")
       ->required();
-  import->add_option("--db", o->db, "The atlas file (created if missing)")->type_name("ATLAS")->required();
-  import->callback([o, &runner] { runner = [o] { return runDemImport(*o); }; });
+  import->add_option("--db", o->db, "The atlas file (created if missing)")
+      ->type_name("ATLAS")
+      ->required();
+  import->callback([o, &runner] { runner = [o] { return runDemImport(*o);
+};
+}  // namespace ta::tools
+);
 }
 
 }  // namespace ta::tools

@@ -4,6 +4,8 @@
 // file is written whole to a temporary file beside it and renamed into
 // place, so a failed or killed export leaves the old file (or none).
 
+#include "ta/storage/export.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -19,20 +21,22 @@
 #include "progress.hpp"
 #include "raster_io.hpp"
 #include "ta/cli/options.hpp"
-#include "ta/formats/files.hpp"
 #include "ta/core/time.hpp"
+#include "ta/formats/files.hpp"
 #include "ta/meshing/statistics_fields.hpp"
 #include "ta/storage/atlas.hpp"
-#include "ta/storage/export.hpp"
 
 namespace ta::tools {
 namespace {
 
 enum class MeshFormat { kGlb, kGlbPlain, kPly, kObj };
 
-const std::map<std::string, MeshFormat> kFormats = {
-    {"glb", MeshFormat::kGlb}, {"glb-plain", MeshFormat::kGlbPlain}, {"ply", MeshFormat::kPly}, {"obj", MeshFormat::kObj}};
-const std::map<std::string, terrain::MeshFrame> kFrames = {{"site", terrain::MeshFrame::kSite}, {"sensor", terrain::MeshFrame::kSensor}};
+const std::map<std::string, MeshFormat> kFormats = {{"glb", MeshFormat::kGlb},
+                                                    {"glb-plain", MeshFormat::kGlbPlain},
+                                                    {"ply", MeshFormat::kPly},
+                                                    {"obj", MeshFormat::kObj}};
+const std::map<std::string, terrain::MeshFrame> kFrames = {{"site", terrain::MeshFrame::kSite},
+                                                           {"sensor", terrain::MeshFrame::kSensor}};
 
 struct SubmapExportOptions {
   std::int64_t id = 0;
@@ -79,7 +83,8 @@ Result<storage::Box3> parseBbox(const std::string& text) {
     v.push_back(std::stod(item));
   }
   if (v.size() != 4) {
-    return Error::invalid("--bbox", "expected 4 numbers minx,miny,maxx,maxy, got " + std::to_string(v.size()));
+    return Error::invalid(
+        "--bbox", "expected 4 numbers minx,miny,maxx,maxy, got " + std::to_string(v.size()));
   }
   for (double x : v) {
     if (!std::isfinite(x)) return Error::invalid("--bbox", "numbers must be finite");
@@ -99,8 +104,9 @@ storage::ExportProgress progressOf(Progress& p) {
 
 std::vector<std::string> provenance(const std::string& db, const storage::MeshExport& m) {
   return {"terrain-atlas export from " + db,
-          std::string("frame ") + (m.frame == terrain::MeshFrame::kSite ? "W (site: x east, y north, z up, metres)"
-                                                               : "S (sensor: x forward, y left, z up, metres)"),
+          std::string("frame ") + (m.frame == terrain::MeshFrame::kSite
+                                       ? "W (site: x east, y north, z up, metres)"
+                                       : "S (sensor: x forward, y left, z up, metres)"),
           std::to_string(m.submaps.size()) + " submaps"};
 }
 
@@ -117,8 +123,12 @@ Status writeMesh(const storage::MeshExport& m, MeshFormat format, const std::fil
       bytes = std::move(glb.bytes);
       break;
     }
-    case MeshFormat::kPly: bytes = terrain::writeMergedPly(m.mesh, provenance(db, m)); break;
-    case MeshFormat::kObj: bytes = terrain::writeMergedObj(m.mesh, provenance(db, m)); break;
+    case MeshFormat::kPly:
+      bytes = terrain::writeMergedPly(m.mesh, provenance(db, m));
+      break;
+    case MeshFormat::kObj:
+      bytes = terrain::writeMergedObj(m.mesh, provenance(db, m));
+      break;
   }
   return formats::writeFileBytes(out, bytes);
 }
@@ -128,7 +138,8 @@ int runSubmapExport(const SubmapExportOptions& o) {
   if (!atlas.ok()) return reportError(atlas.error());
   auto m = storage::exportSubmapMesh(**atlas, SubmapId{o.id}, kFrames.at(o.frame));
   if (!m.ok()) return reportError(m.error());
-  if (auto st = writeMesh(*m, kFormats.at(o.format), o.out, o.db); !st.ok()) return reportError(st.error());
+  if (auto st = writeMesh(*m, kFormats.at(o.format), o.out, o.db); !st.ok())
+    return reportError(st.error());
   std::printf("wrote %s: submap %lld, %zu vertices, %zu triangles\n", o.out.string().c_str(),
               static_cast<long long>(o.id), m->mesh.vertexCount(), m->mesh.triangleCount());
   return 0;
@@ -161,9 +172,11 @@ int runRegionExport(const RegionExportOptions& o) {
   Progress progress("submaps", 0);
   auto m = storage::exportRegionMesh(**atlas, *q, o.clip, progressOf(progress));
   if (!m.ok()) return reportError(m.error());
-  if (auto st = writeMesh(*m, kFormats.at(o.format), o.out, o.db); !st.ok()) return reportError(st.error());
-  std::printf("wrote %s: %zu submaps, %zu vertices, %zu triangles%s\n", o.out.string().c_str(), m->submaps.size(),
-              m->mesh.vertexCount(), m->mesh.triangleCount(), o.clip ? ", clipped to the box" : "");
+  if (auto st = writeMesh(*m, kFormats.at(o.format), o.out, o.db); !st.ok())
+    return reportError(st.error());
+  std::printf("wrote %s: %zu submaps, %zu vertices, %zu triangles%s\n", o.out.string().c_str(),
+              m->submaps.size(), m->mesh.vertexCount(), m->mesh.triangleCount(),
+              o.clip ? ", clipped to the box" : "");
   return 0;
 }
 
@@ -172,7 +185,8 @@ int runDemExport(const DemExportOptions& o) {
   if (!box.ok()) return reportError(box.error());
   auto atlas = openForReading(o.db);
   if (!atlas.ok()) return reportError(atlas.error());
-  storage::FusedDemRequest request{box->min_m.x(), box->min_m.y(), box->max_m.x(), box->max_m.y(), o.cell_m};
+  storage::FusedDemRequest request{box->min_m.x(), box->min_m.y(), box->max_m.x(), box->max_m.y(),
+                                   o.cell_m};
   Progress progress("submaps", 0);
   auto fused = storage::fuseDem(**atlas, request, progressOf(progress));
   if (!fused.ok()) {
@@ -185,11 +199,13 @@ int runDemExport(const DemExportOptions& o) {
   if (!site.ok()) return reportError(site.error());
   auto written = writeGeoTiff(o.out, fused->grid, *site);
   if (!written.ok()) return reportError(written.error());
-  std::printf("wrote %s: %zu x %zu cells of %g m from (%g, %g); %zu from %zu submaps, %zu from the DEM, %zu nodata; "
-              "CRS: %s\n",
-              o.out.string().c_str(), fused->grid.ncols, fused->grid.nrows, fused->grid.cell_m, fused->grid.x0_m,
-              fused->grid.y0_m, fused->cells_from_submaps, fused->submaps_used, fused->cells_from_dem,
-              fused->cells_nodata, written->crs.c_str());
+  std::printf(
+      "wrote %s: %zu x %zu cells of %g m from (%g, %g); %zu from %zu submaps, %zu from the DEM, "
+      "%zu nodata; "
+      "CRS: %s\n",
+      o.out.string().c_str(), fused->grid.ncols, fused->grid.nrows, fused->grid.cell_m,
+      fused->grid.x0_m, fused->grid.y0_m, fused->cells_from_submaps, fused->submaps_used,
+      fused->cells_from_dem, fused->cells_nodata, written->crs.c_str());
   return 0;
 }
 
@@ -216,8 +232,10 @@ std::string joined(const std::vector<T>& values) {
   std::string out;
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (i > 0) out += ';';
-    if constexpr (std::is_floating_point_v<T>) out += fullPrecision(values[i]);
-    else out += std::to_string(values[i]);
+    if constexpr (std::is_floating_point_v<T>)
+      out += fullPrecision(values[i]);
+    else
+      out += std::to_string(values[i]);
   }
   return out;
 }
@@ -294,7 +312,8 @@ int runStatsExport(const StatsExportOptions& o) {
   std::string csv;
   {
     const auto header = statsRow(storage::SubmapRecord{});
-    for (std::size_t i = 0; i < header.size(); ++i) csv += (i ? "," : "") + std::string(header[i].first);
+    for (std::size_t i = 0; i < header.size(); ++i)
+      csv += (i ? "," : "") + std::string(header[i].first);
     csv += "\n";
   }
   for (const auto& s : *all) {
@@ -310,45 +329,65 @@ int runStatsExport(const StatsExportOptions& o) {
 }  // namespace
 
 void addExportCommand(CLI::App& root, CommandRunner& runner) {
-  CLI::App* app = root.add_subcommand("export", "The atlas as files: meshes (GLB, PLY, OBJ), a fused DEM (GeoTIFF), "
-                                                "statistics (CSV)");
+  CLI::App* app =
+      root.add_subcommand("export",
+                          "The atlas as files: meshes (GLB, PLY, OBJ), a fused DEM (GeoTIFF), "
+                          "statistics (CSV)");
   app->require_subcommand(1);
   const std::string formats = "glb (Draco-compressed glTF, the default), glb-plain, ply, obj";
 
   {
     auto o = std::make_shared<SubmapExportOptions>();
-    CLI::App* sub = app->add_subcommand("submap", "One submap's mesh, with class and slope per triangle");
-    sub->add_option("id", o->id, "The submap id")->type_name("ID")->required()->check(CLI::PositiveNumber);
+    CLI::App* sub =
+        app->add_subcommand("submap", "One submap's mesh, with class and slope per triangle");
+    sub->add_option("id", o->id, "The submap id")
+        ->type_name("ID")
+        ->required()
+        ->check(CLI::PositiveNumber);
     sub->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
     sub->add_option("-o,--out", o->out, "The file to write")->type_name("FILE")->required();
-    sub->add_option("--format", o->format, formats)->check(CLI::IsMember(kFormats))->capture_default_str();
-    sub->add_option("--frame", o->frame, "site (W, at the submap's current pose; the default) or sensor (S)")
+    sub->add_option("--format", o->format, formats)
+        ->check(CLI::IsMember(kFormats))
+        ->capture_default_str();
+    sub->add_option("--frame", o->frame,
+                    "site (W, at the submap's current pose; the default) or sensor (S)")
         ->check(CLI::IsMember(kFrames))
         ->capture_default_str();
     sub->callback([o, &runner] { runner = [o] { return runSubmapExport(*o); }; });
   }
   {
     auto o = std::make_shared<RegionExportOptions>();
-    CLI::App* sub = app->add_subcommand("region", "The submaps in a box, merged into one site-frame mesh at their "
-                                                  "current poses");
+    CLI::App* sub =
+        app->add_subcommand("region",
+                            "The submaps in a box, merged into one site-frame mesh at their "
+                            "current poses");
     sub->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
-    sub->add_option("--bbox", o->bbox, "The region in W, metres")->type_name("MINX,MINY,MAXX,MAXY")->required();
-    sub->add_option("--class", o->terrain_class, "Only submaps of this class (flat, hill, obstacles)");
+    sub->add_option("--bbox", o->bbox, "The region in W, metres")
+        ->type_name("MINX,MINY,MAXX,MAXY")
+        ->required();
+    sub->add_option("--class", o->terrain_class,
+                    "Only submaps of this class (flat, hill, obstacles)");
     sub->add_option("--rover", o->rover, "Only submaps from this rover");
-    sub->add_option("--from", o->from, "Only submaps captured at or after (RFC 3339)")->type_name("TIME");
+    sub->add_option("--from", o->from, "Only submaps captured at or after (RFC 3339)")
+        ->type_name("TIME");
     sub->add_option("--to", o->to, "Only submaps captured before (RFC 3339)")->type_name("TIME");
     sub->add_flag("--clip", o->clip, "Cut the mesh to the box (else whole submaps that meet it)");
-    sub->add_option("--format", o->format, formats)->check(CLI::IsMember(kFormats))->capture_default_str();
+    sub->add_option("--format", o->format, formats)
+        ->check(CLI::IsMember(kFormats))
+        ->capture_default_str();
     sub->add_option("-o,--out", o->out, "The file to write")->type_name("FILE")->required();
     sub->callback([o, &runner] { runner = [o] { return runRegionExport(*o); }; });
   }
   {
     auto o = std::make_shared<DemExportOptions>();
-    CLI::App* sub = app->add_subcommand(
-        "dem", "A fused DEM of a box as GeoTIFF: the finest submap covering each cell's centre, else the coarse DEM, "
-               "else nodata (-9999)");
+    CLI::App* sub = app->add_subcommand("dem",
+                                        "A fused DEM of a box as GeoTIFF: the finest submap "
+                                        "covering each cell's centre, else the coarse DEM, "
+                                        "else nodata (-9999)");
     sub->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
-    sub->add_option("--bbox", o->bbox, "The region in W, metres")->type_name("MINX,MINY,MAXX,MAXY")->required();
+    sub->add_option("--bbox", o->bbox, "The region in W, metres")
+        ->type_name("MINX,MINY,MAXX,MAXY")
+        ->required();
     FlagTable flags;
     addNumber(*sub, flags, "--cell", "cell_m", o->cell_m, "Cell size, metres");
     sub->add_option("-o,--out", o->out, "The GeoTIFF to write")->type_name("FILE.tif")->required();
@@ -356,8 +395,10 @@ void addExportCommand(CLI::App& root, CommandRunner& runner) {
   }
   {
     auto o = std::make_shared<StatsExportOptions>();
-    CLI::App* sub = app->add_subcommand("stats", "Every submap's statistics, pose, counts and class as CSV, one row "
-                                                 "per submap");
+    CLI::App* sub =
+        app->add_subcommand("stats",
+                            "Every submap's statistics, pose, counts and class as CSV, one row "
+                            "per submap");
     sub->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
     sub->add_option("-o,--out", o->out, "The CSV file to write")->type_name("FILE.csv")->required();
     sub->callback([o, &runner] { runner = [o] { return runStatsExport(*o); }; });

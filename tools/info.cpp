@@ -24,18 +24,20 @@ int runInfo(const InfoOptions& o) {
   if (!version.ok()) return reportError(version.error());
   std::printf("atlas: %s\nschema_version: %d\n", o.db.c_str(), *version);
   const std::size_t scans = s->scans_queued + s->scans_processing + s->scans_done + s->scans_failed;
-  std::printf("scans: %zu\nscans_queued: %zu\nscans_processing: %zu\nscans_done: %zu\nscans_failed: %zu\n", scans,
-              s->scans_queued, s->scans_processing, s->scans_done, s->scans_failed);
+  std::printf(
+      "scans: %zu\nscans_queued: %zu\nscans_processing: %zu\nscans_done: %zu\nscans_failed: %zu\n",
+      scans, s->scans_queued, s->scans_processing, s->scans_done, s->scans_failed);
   std::printf("submaps: %zu\n", s->submaps);
   if (s->submaps > 0) {
-    std::printf("extent_w: [%.3f, %.3f, %.3f] .. [%.3f, %.3f, %.3f]\n", s->extent_w.min_m.x(), s->extent_w.min_m.y(),
-                s->extent_w.min_m.z(), s->extent_w.max_m.x(), s->extent_w.max_m.y(), s->extent_w.max_m.z());
+    std::printf("extent_w: [%.3f, %.3f, %.3f] .. [%.3f, %.3f, %.3f]\n", s->extent_w.min_m.x(),
+                s->extent_w.min_m.y(), s->extent_w.min_m.z(), s->extent_w.max_m.x(),
+                s->extent_w.max_m.y(), s->extent_w.max_m.z());
   }
   std::printf("classes: flat %zu, hill %zu, obstacles %zu, unclassified %zu\n", s->class_counts[0],
               s->class_counts[1], s->class_counts[2], s->unclassified);
   if (s->dem) {
-    std::printf("dem: %zu x %zu cells of %g m from (%g, %g), from %s\n", s->dem->ncols, s->dem->nrows,
-                s->dem->cell_m, s->dem->x0_m, s->dem->y0_m, s->dem->source.c_str());
+    std::printf("dem: %zu x %zu cells of %g m from (%g, %g), from %s\n", s->dem->ncols,
+                s->dem->nrows, s->dem->cell_m, s->dem->x0_m, s->dem->y0_m, s->dem->source.c_str());
   } else {
     std::printf("dem: none\n");
   }
@@ -46,7 +48,8 @@ int runInfo(const InfoOptions& o) {
 
 void addInfoCommand(CLI::App& root, CommandRunner& runner) {
   auto o = std::make_shared<InfoOptions>();
-  CLI::App* app = root.add_subcommand("info", "What an atlas holds: scans by status, submaps, extent, classes, DEM");
+  CLI::App* app = root.add_subcommand(
+      "info", "What an atlas holds: scans by status, submaps, extent, classes, DEM");
   app->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
   app->callback([o, &runner] { runner = [o] { return runInfo(*o); }; });
 }

@@ -10,6 +10,8 @@
 // "stored <id> submap <n> ...", "skipped", "failed"), then a summary; a
 // progress bar goes to stderr on a terminal.
 
+#include "ta/storage/ingest.hpp"
+
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -28,7 +30,6 @@
 #include "ta/cli/options.hpp"
 #include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
-#include "ta/storage/ingest.hpp"
 
 namespace ta::tools {
 namespace {
@@ -51,7 +52,8 @@ Status finishUsage(const IngestCommand& cmd) {
     return Error::invalid("ingest", "unexpected argument '" + cmd.app->remaining().front() +
                                         "' (see atlas ingest --help)");
   }
-  if (cmd.options.paths.empty()) return Error::invalid("ingest", "required: at least one scan file or folder");
+  if (cmd.options.paths.empty())
+    return Error::invalid("ingest", "required: at least one scan file or folder");
   if (cmd.options.db.empty()) return Error::invalid("--db", "required: the atlas file");
   if (cmd.options.threads > 256) return Error::invalid("--threads", "at most 256");
   return {};
@@ -74,7 +76,8 @@ class Lines {
 
 int runIngest(const IngestOptions& o, const FlagTable& flags) {
   const auto start = std::chrono::steady_clock::now();
-  if (auto st = storage::validateIngestParams(o.params); !st.ok()) return reportError(onFlag(flags, st.error()));
+  if (auto st = storage::validateIngestParams(o.params); !st.ok())
+    return reportError(onFlag(flags, st.error()));
   auto files = collectScanFiles(o.paths);
   if (!files.ok()) return reportError(files.error());
   auto opened = storage::Atlas::open(o.db);
@@ -84,8 +87,9 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
 
   auto recovered = atlas.recoverInterrupted(o.params.max_attempts);
   if (!recovered.ok()) return reportError(recovered.error());
-  if (*recovered > 0) out.print("resuming %zu scan%s left processing by an interrupted run\n", *recovered,
-                                *recovered == 1 ? "" : "s");
+  if (*recovered > 0)
+    out.print("resuming %zu scan%s left processing by an interrupted run\n", *recovered,
+              *recovered == 1 ? "" : "s");
   auto backlog = atlas.summary();
   if (!backlog.ok()) return reportError(backlog.error());
 
@@ -145,8 +149,8 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
       progress.setTotal(backlog->scans_queued + files->size() - ++already_queued);
     } else {
       ++skipped;
-      out.print("skipped %s %s (already %s)\n", scan->meta.scan_id.str().c_str(), file.string().c_str(),
-                storage::scanStatusName(queued->record.status));
+      out.print("skipped %s %s (already %s)\n", scan->meta.scan_id.str().c_str(),
+                file.string().c_str(), storage::scanStatusName(queued->record.status));
     }
     progress.update(processed + skipped + unreadable);
   }
@@ -157,9 +161,12 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
   wake.notify_all();
   for (auto& t : workers) t.join();
 
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  out.print("ingested into %s: %zu stored, %zu skipped (already there), %zu failed, %zu unreadable, in %.1f s\n",
-            o.db.c_str(), stored.load(), skipped.load(), failed.load(), unreadable.load(), seconds);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  out.print(
+      "ingested into %s: %zu stored, %zu skipped (already there), %zu failed, %zu unreadable, in "
+      "%.1f s\n",
+      o.db.c_str(), stored.load(), skipped.load(), failed.load(), unreadable.load(), seconds);
   if (!storage_errors.empty()) return reportError(storage_errors.front());
   return failed + unreadable > 0 ? 1 : 0;
 }
@@ -169,17 +176,21 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
 void addIngestCommand(CLI::App& root, CommandRunner& runner) {
   auto cmd = std::make_shared<IngestCommand>();
   IngestOptions& o = cmd->options;
-  CLI::App* app = root.add_subcommand(
-      "ingest",
-      "Ingest scans into the atlas: each point file (.ply, .xyz, .csv, .txt) with its sidecar JSON beside it "
-      "(same name, .json), or every such scan in a folder (a simulator campaign). Each scan is committed to the "
-      "atlas's queue, meshed with the error bound held, and stored as a submap; scan ids already in the atlas "
-      "are skipped, and a run that was interrupted resumes.");
+  CLI::App* app = root.add_subcommand("ingest",
+                                      "Ingest scans into the atlas: each point file (.ply, .xyz, "
+                                      ".csv, .txt) with its sidecar JSON beside it "
+                                      "(same name, .json), or every such scan in a folder (a "
+                                      "simulator campaign). Each scan is committed to the "
+                                      "atlas's queue, meshed with the error bound held, and stored "
+                                      "as a submap; scan ids already in the atlas "
+                                      "are skipped, and a run that was interrupted resumes.");
   cmd->app = app;
   app->allow_extras();
   app->add_option("paths", o.paths, "Scan files or folders (required)")->type_name("PATH...");
-  app->add_option("--db", o.db, "The atlas file (created if missing; required)")->type_name("ATLAS");
-  addNumber(*app, cmd->flags, "--threads", "threads", o.threads, "Meshing workers; 0 = one per core");
+  app->add_option("--db", o.db, "The atlas file (created if missing; required)")
+      ->type_name("ATLAS");
+  addNumber(*app, cmd->flags, "--threads", "threads", o.threads,
+            "Meshing workers; 0 = one per core");
   cli::addIngestOptions(*app, cmd->flags, o.params);
   app->callback([cmd, &runner] {
     runner = runnerFor(finishUsage(*cmd), [cmd] { return runIngest(cmd->options, cmd->flags); });

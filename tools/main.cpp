@@ -10,11 +10,16 @@ int exitCodeFor(ErrorCode code) {
   switch (code) {
     case ErrorCode::kInvalid:
     case ErrorCode::kUnsupported:
-    case ErrorCode::kTooLarge: return 2;
-    case ErrorCode::kNotFound: return 3;
-    case ErrorCode::kCorrupt: return 4;
-    case ErrorCode::kIo: return 5;
-    default: return 1;
+    case ErrorCode::kTooLarge:
+      return 2;
+    case ErrorCode::kNotFound:
+      return 3;
+    case ErrorCode::kCorrupt:
+      return 4;
+    case ErrorCode::kIo:
+      return 5;
+    default:
+      return 1;
   }
 }
 

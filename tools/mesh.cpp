@@ -23,10 +23,10 @@
 #include "scan_files.hpp"
 #include "ta/cli/meshing_options.hpp"
 #include "ta/cli/options.hpp"
-#include "ta/meshing/pipeline.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/formats/ply.hpp"
 #include "ta/formats/report_json.hpp"
+#include "ta/meshing/pipeline.hpp"
 
 namespace ta::tools {
 namespace {
@@ -52,8 +52,8 @@ struct MeshCommand {
 // required paths.
 Status finishUsage(const MeshCommand& cmd) {
   if (!cmd.app->remaining().empty()) {
-    return Error::invalid("mesh",
-                          "unexpected argument '" + cmd.app->remaining().front() + "' (see atlas mesh --help)");
+    return Error::invalid("mesh", "unexpected argument '" + cmd.app->remaining().front() +
+                                      "' (see atlas mesh --help)");
   }
   if (cmd.scan_arg->count() == 0 || cmd.options.scan_path.empty()) {
     return Error::invalid("mesh", "required: the scan file (SCAN.ply, .xyz, .csv or .txt)");
@@ -67,34 +67,41 @@ Status finishUsage(const MeshCommand& cmd) {
 void printSummary(const MeshOptions& options, const meshing::MeshedScan& meshed) {
   const meshing::DecimationReport& d = meshed.report.decimation;
   std::printf("%s: %zu points -> %zu vertices, %zu triangles -> %zu vertices, %zu triangles\n",
-              options.scan_path.string().c_str(), meshed.report.triangulation.input_points, d.vertices_before,
-              d.triangles_before, d.vertices_after, d.triangles_after);
-  std::printf("achieved ratio %.2f %% (target %.2f %%)%s; measured max error %.2f mm (bound %.2f mm)\n",
-              100.0 * d.achieved_ratio, 100.0 * options.params.decimation.target_ratio,
-              d.stopped_by_bound ? ", stopped by the bound" : "", 1000.0 * d.measured_max_error_m,
-              1000.0 * d.bound_m);
+              options.scan_path.string().c_str(), meshed.report.triangulation.input_points,
+              d.vertices_before, d.triangles_before, d.vertices_after, d.triangles_after);
+  std::printf(
+      "achieved ratio %.2f %% (target %.2f %%)%s; measured max error %.2f mm (bound %.2f mm)\n",
+      100.0 * d.achieved_ratio, 100.0 * options.params.decimation.target_ratio,
+      d.stopped_by_bound ? ", stopped by the bound" : "", 1000.0 * d.measured_max_error_m,
+      1000.0 * d.bound_m);
   std::printf("total %.3f s\n", meshed.report.total_seconds);
 }
 
 // Checks, reads, meshes, writes; returns the process exit code. Nothing is
 // written unless meshing succeeded, and each file is replaced atomically.
 int runMesh(const MeshOptions& options, const FlagTable& flags) {
-  if (Status st = meshing::validateMeshingParams(options.params); !st.ok()) return reportError(onFlag(flags, st.error()));
+  if (Status st = meshing::validateMeshingParams(options.params); !st.ok())
+    return reportError(onFlag(flags, st.error()));
   Result<Scan> scan = loadScanFiles(options.scan_path, options.sidecar_path);
   if (!scan.ok()) return reportError(scan.error());
   Result<meshing::MeshedScan> meshed = meshing::meshScan(*scan, options.params);
   if (!meshed.ok()) return reportError(onFlag(flags, meshed.error()));
 
-  if (Status st = formats::writeFileBytes(options.output_path, formats::writeMeshPly(meshed->mesh)); !st.ok()) {
+  if (Status st = formats::writeFileBytes(options.output_path, formats::writeMeshPly(meshed->mesh));
+      !st.ok()) {
     return reportError(st.error());
   }
   if (options.full_res_path) {
-    if (Status st = formats::writeFileBytes(*options.full_res_path, formats::writeMeshPly(meshed->full_resolution)); !st.ok()) {
+    if (Status st = formats::writeFileBytes(*options.full_res_path,
+                                            formats::writeMeshPly(meshed->full_resolution));
+        !st.ok()) {
       return reportError(st.error());
     }
   }
   if (options.stats_path) {
-    if (Status st = formats::writeFileBytes(*options.stats_path, formats::meshingReportJson(*meshed)); !st.ok()) {
+    if (Status st =
+            formats::writeFileBytes(*options.stats_path, formats::meshingReportJson(*meshed));
+        !st.ok()) {
       return reportError(st.error());
     }
   }
@@ -112,20 +119,26 @@ void addMeshCommand(CLI::App& root, CommandRunner& runner) {
   meshing::MeshingParams& p = o.params;
   CLI::App* app = root.add_subcommand(
       "mesh",
-      "Mesh one scan: angular Delaunay, shadow filter, decimation that keeps every retained point within "
-      "--max-error-m of the final mesh, statistics. Writes the final mesh as binary PLY in the sensor frame; "
+      "Mesh one scan: angular Delaunay, shadow filter, decimation that keeps every retained point "
+      "within "
+      "--max-error-m of the final mesh, statistics. Writes the final mesh as binary PLY in the "
+      "sensor frame; "
       "without --sidecar the pose is the identity and the sensor defaults apply.");
   cmd->app = app;
   app->allow_extras();  // so that stray arguments get exit code 2 like every other usage error
 
   cmd->scan_arg =
-      app->add_option("scan", o.scan_path, "Point file in the sensor frame, .ply, .xyz, .csv or .txt (required)")->type_name("SCAN");
-  app->add_option("--sidecar", o.sidecar_path, "Sidecar JSON with the pose and sensor")->type_name("S.json");
-  cmd->output_flag =
-      app->add_option("-o,--output", o.output_path, "Final mesh, binary PLY, sensor frame (required)")
-          ->type_name("MESH.ply");
-  app->add_option("--full-res", o.full_res_path,
-                  "Also write the full-resolution mesh (after the shadow filter, before decimation)")
+      app->add_option("scan", o.scan_path,
+                      "Point file in the sensor frame, .ply, .xyz, .csv or .txt (required)")
+          ->type_name("SCAN");
+  app->add_option("--sidecar", o.sidecar_path, "Sidecar JSON with the pose and sensor")
+      ->type_name("S.json");
+  cmd->output_flag = app->add_option("-o,--output", o.output_path,
+                                     "Final mesh, binary PLY, sensor frame (required)")
+                         ->type_name("MESH.ply");
+  app->add_option(
+         "--full-res", o.full_res_path,
+         "Also write the full-resolution mesh (after the shadow filter, before decimation)")
       ->type_name("FULL.ply");
   app->add_option("--stats", o.stats_path, "Also write the statistics and stage report as JSON")
       ->type_name("STATS.json");

@@ -33,12 +33,13 @@ void Progress::draw(std::size_t done) {
     if (done != total_ && now - last_draw_ < std::chrono::milliseconds(50)) return;
     last_draw_ = now;
     constexpr int kWidth = 30;
-    const double share = total_ ? std::min(1.0, static_cast<double>(done) / static_cast<double>(total_)) : 1.0;
+    const double share =
+        total_ ? std::min(1.0, static_cast<double>(done) / static_cast<double>(total_)) : 1.0;
     const int filled = static_cast<int>(share * kWidth);
     std::string bar(static_cast<std::size_t>(filled), '#');
     bar.resize(kWidth, '.');
-    std::fprintf(stderr, "\r[%s] %zu/%zu %s  %.1f/s  %.0f s ", bar.c_str(), done, total_, what_.c_str(), rate,
-                 seconds);
+    std::fprintf(stderr, "\r[%s] %zu/%zu %s  %.1f/s  %.0f s ", bar.c_str(), done, total_,
+                 what_.c_str(), rate, seconds);
     drawn_ = true;
   } else {
     const std::size_t every = std::max<std::size_t>(1, total_ / 10);

@@ -1,5 +1,9 @@
 #include "raster_io.hpp"
 
+#include <cpl_conv.h>
+#include <cpl_error.h>
+#include <gdal_priv.h>
+#include <ogr_spatialref.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -9,11 +13,6 @@
 #include <memory>
 #include <mutex>
 #include <system_error>
-
-#include <cpl_conv.h>
-#include <cpl_error.h>
-#include <gdal_priv.h>
-#include <ogr_spatialref.h>
 
 namespace ta::tools {
 namespace {
@@ -55,7 +54,8 @@ std::string shortNumber(double v) {
 OGRSpatialReference siteCrs(const std::optional<storage::SiteAnchor>& site, std::string& name) {
   if (site) {
     OGRSpatialReference geographic;
-    if (geographic.SetFromUserInput(site->crs.c_str()) == OGRERR_NONE && geographic.IsGeographic()) {
+    if (geographic.SetFromUserInput(site->crs.c_str()) == OGRERR_NONE &&
+        geographic.IsGeographic()) {
       OGRSpatialReference projected;
       name = site->name + " local orthographic on " + site->crs;
       projected.SetProjCS(name.c_str());
@@ -80,11 +80,14 @@ Result<RasterRead> readRaster(const std::filesystem::path& path) {
   const std::string where = path.string();
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return Error::notFound(where, "no such file");
-  if (std::filesystem::is_directory(path, ec)) return Error::invalid(where, "is a directory, not a raster");
+  if (std::filesystem::is_directory(path, ec))
+    return Error::invalid(where, "is a directory, not a raster");
   CPLErrorReset();
   DatasetPtr ds(static_cast<GDALDataset*>(
       GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr)));
-  if (!ds) return Error::invalid(where, "not a raster GDAL can read (" + lastGdalError("unknown format") + ")");
+  if (!ds)
+    return Error::invalid(where,
+                          "not a raster GDAL can read (" + lastGdalError("unknown format") + ")");
   RasterRead out;
   out.driver = ds->GetDriver() != nullptr ? ds->GetDriver()->GetDescription() : "?";
   if (ds->GetRasterCount() != 1) {
@@ -93,28 +96,31 @@ Result<RasterRead> readRaster(const std::filesystem::path& path) {
   }
   double gt[6];
   if (ds->GetGeoTransform(gt) != CE_None) {
-    return Error::invalid(where, "has no geotransform: the cells' position in the site frame is unknown");
+    return Error::invalid(where,
+                          "has no geotransform: the cells' position in the site frame is unknown");
   }
-  if (gt[2] != 0 || gt[4] != 0) return Error::invalid(where, "is rotated (geotransform terms 2 and 4 not 0)");
+  if (gt[2] != 0 || gt[4] != 0)
+    return Error::invalid(where, "is rotated (geotransform terms 2 and 4 not 0)");
   const double cell = gt[1];
   if (!(cell > 0) || !std::isfinite(cell) || !std::isfinite(gt[5]) ||
       std::abs(std::abs(gt[5]) - cell) > 1e-9 * cell) {
-    return Error::invalid(where, "cells are not square (" + shortNumber(gt[1]) + " x " + shortNumber(gt[5]) +
-                                     "); the atlas DEM has square cells");
+    return Error::invalid(where, "cells are not square (" + shortNumber(gt[1]) + " x " +
+                                     shortNumber(gt[5]) + "); the atlas DEM has square cells");
   }
   const auto ncols = static_cast<std::size_t>(ds->GetRasterXSize());
   const auto nrows = static_cast<std::size_t>(ds->GetRasterYSize());
   if (ncols == 0 || nrows == 0) return Error::invalid(where, "has no cells");
   if (ncols > kMaxDemCells / nrows) {
-    return Error::tooLarge(where, std::to_string(ncols) + " x " + std::to_string(nrows) + " cells, over " +
-                                      std::to_string(kMaxDemCells));
+    return Error::tooLarge(where, std::to_string(ncols) + " x " + std::to_string(nrows) +
+                                      " cells, over " + std::to_string(kMaxDemCells));
   }
   if (const OGRSpatialReference* srs = ds->GetSpatialRef(); srs != nullptr) {
     if (srs->GetName() != nullptr) out.crs = srs->GetName();
     // Degrees would be taken as metres: refuse rather than import nonsense.
     if (srs->IsGeographic()) {
-      return Error::invalid(where, "is in a geographic CRS (" + out.crs +
-                                       ", degrees); the atlas DEM needs site-frame metres (reproject it first)");
+      return Error::invalid(
+          where, "is in a geographic CRS (" + out.crs +
+                     ", degrees); the atlas DEM needs site-frame metres (reproject it first)");
     }
   }
   GDALRasterBand* band = ds->GetRasterBand(1);
@@ -123,7 +129,8 @@ Result<RasterRead> readRaster(const std::filesystem::path& path) {
   std::vector<float> rows(ncols * nrows);
   CPLErrorReset();
   if (band->RasterIO(GF_Read, 0, 0, static_cast<int>(ncols), static_cast<int>(nrows), rows.data(),
-                     static_cast<int>(ncols), static_cast<int>(nrows), GDT_Float32, 0, 0, nullptr) != CE_None) {
+                     static_cast<int>(ncols), static_cast<int>(nrows), GDT_Float32, 0, 0,
+                     nullptr) != CE_None) {
     return Error::io(where, "reading the band failed: " + lastGdalError("unknown error"));
   }
   const bool north_up = gt[5] < 0;
@@ -166,20 +173,23 @@ Result<GeoTiffWritten> writeGeoTiff(const std::filesystem::path& path, const Dem
   if (auto st = validateDemGrid(grid, "dem"); !st.ok()) return st.error();
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GTiff");
   if (driver == nullptr) return Error::io(where, "GDAL has no GTiff driver");
-  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
+  const std::filesystem::path dir =
+      path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
   static std::atomic<unsigned> counter{0};
   const std::filesystem::path tmp =
       dir / ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()) + "." +
              std::to_string(counter.fetch_add(1)) + ".tif");
   const bool big = grid.ncols * grid.nrows * 4 > (std::size_t{3} << 30);
-  const char* options[] = {"COMPRESS=DEFLATE", "TILED=YES", "PREDICTOR=3", big ? "BIGTIFF=YES" : "BIGTIFF=NO",
-                           nullptr};
+  const char* options[] = {"COMPRESS=DEFLATE", "TILED=YES", "PREDICTOR=3",
+                           big ? "BIGTIFF=YES" : "BIGTIFF=NO", nullptr};
   GeoTiffWritten out;
   {
     CPLErrorReset();
-    DatasetPtr ds(driver->Create(tmp.c_str(), static_cast<int>(grid.ncols), static_cast<int>(grid.nrows), 1,
-                                 GDT_Float32, const_cast<char**>(options)));
-    if (!ds) return Error::io(where, "cannot create the GeoTIFF: " + lastGdalError("unknown error"));
+    DatasetPtr ds(driver->Create(tmp.c_str(), static_cast<int>(grid.ncols),
+                                 static_cast<int>(grid.nrows), 1, GDT_Float32,
+                                 const_cast<char**>(options)));
+    if (!ds)
+      return Error::io(where, "cannot create the GeoTIFF: " + lastGdalError("unknown error"));
     auto fail = [&](const std::string& what) -> Error {
       ds.reset();
       std::error_code ec;
@@ -187,8 +197,9 @@ Result<GeoTiffWritten> writeGeoTiff(const std::filesystem::path& path, const Dem
       return Error::io(where, what + ": " + lastGdalError("unknown error"));
     };
     // North-up: the first GDAL line is our northmost row.
-    double gt[6] = {grid.x0_m, grid.cell_m, 0, grid.y0_m + grid.cell_m * static_cast<double>(grid.nrows), 0,
-                    -grid.cell_m};
+    double gt[6] = {grid.x0_m, grid.cell_m,
+                    0,         grid.y0_m + grid.cell_m * static_cast<double>(grid.nrows),
+                    0,         -grid.cell_m};
     if (ds->SetGeoTransform(gt) != CE_None) return fail("setting the geotransform failed");
     OGRSpatialReference srs = siteCrs(site, out.crs);
     if (ds->SetSpatialRef(&srs) != CE_None) return fail("setting the CRS failed");
@@ -201,8 +212,9 @@ Result<GeoTiffWritten> writeGeoTiff(const std::filesystem::path& path, const Dem
         const float h = grid.heights_m[r * grid.ncols + c];
         line[c] = std::isnan(h) ? static_cast<float>(kGeoTiffNodata) : h;
       }
-      if (band->RasterIO(GF_Write, 0, static_cast<int>(y), static_cast<int>(grid.ncols), 1, line.data(),
-                         static_cast<int>(grid.ncols), 1, GDT_Float32, 0, 0, nullptr) != CE_None) {
+      if (band->RasterIO(GF_Write, 0, static_cast<int>(y), static_cast<int>(grid.ncols), 1,
+                         line.data(), static_cast<int>(grid.ncols), 1, GDT_Float32, 0, 0,
+                         nullptr) != CE_None) {
         return fail("writing row " + std::to_string(y) + " failed");
       }
     }

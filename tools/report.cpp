@@ -45,11 +45,11 @@
 #include "scan_files.hpp"
 #include "svg_plot.hpp"
 #include "ta/cli/options.hpp"
-#include "ta/terrain/classify.hpp"
-#include "ta/terrain/decimation_table.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/report_data.hpp"
+#include "ta/terrain/classify.hpp"
+#include "ta/terrain/decimation_table.hpp"
 
 namespace ta::tools {
 namespace {
@@ -79,9 +79,10 @@ struct PaperColumn {
   double points, triangles, ratio_pct, std_pct;
 };
 constexpr double kPaperPointsFull = 31233.6, kPaperTrianglesFull = 61646.0;
-const PaperColumn kPaperTable1[4] = {
-    {8072.3, 15410.6, 74.06, 0.70}, {6527.9, 12328.3, 79.00, 0.74}, {3435.8, 6191.5, 88.86, 1.15},
-    {2083.7, 3584.1, 93.01, 2.30}};
+const PaperColumn kPaperTable1[4] = {{8072.3, 15410.6, 74.06, 0.70},
+                                     {6527.9, 12328.3, 79.00, 0.74},
+                                     {3435.8, 6191.5, 88.86, 1.15},
+                                     {2083.7, 3584.1, 93.01, 2.30}};
 // Table 2 rows in the order of kFeatures, per class flat, hill, obstacles.
 const double kPaperTable2[7][3] = {{171.3, 94.7, 742.9}, {0.9, 2.2, 3.5},    {28.6, 8.6, 26.5},
                                    {228.6, 26.6, 101.4}, {83.1, 85.8, 34.7}, {22.3, 38.9, 24.6},
@@ -104,24 +105,25 @@ const Feature kFeatures[7] = {
 
 // One scan or submap as the report sees it.
 struct Entry {
-  std::string name;                       // scan id (and submap id)
-  meshing::ScanStatistics statistics;              // as built (Table 2, Fig. 7)
+  std::string name;                    // scan id (and submap id)
+  meshing::ScanStatistics statistics;  // as built (Table 2, Fig. 7)
   std::optional<TerrainClass> terrain_class;
 };
 
 struct ReportData {
-  std::string source;                     // what was read, for the heading
+  std::string source;  // what was read, for the heading
   std::vector<Entry> entries;
   terrain::DecimationTable table1;
-  std::size_t table1_missing = 0;         // submaps left out of Table 1 (raw scan dropped)
-  std::size_t failed = 0;                 // scans the pipeline refused
+  std::size_t table1_missing = 0;  // submaps left out of Table 1 (raw scan dropped)
+  std::size_t failed = 0;          // scans the pipeline refused
 };
 
 // Meshes each scan at every target, `threads` at a time; results are added
 // in scan order, so the table does not depend on the thread count.
 // `load(i)` gives scan i (or an error: counted as failed).
-void meshTable1(std::size_t count, const std::function<Result<Scan>(std::size_t)>& load, unsigned threads,
-                ReportData& data, std::vector<std::optional<meshing::MeshedScan>>* at90) {
+void meshTable1(std::size_t count, const std::function<Result<Scan>(std::size_t)>& load,
+                unsigned threads, ReportData& data,
+                std::vector<std::optional<meshing::MeshedScan>>* at90) {
   std::vector<std::vector<std::optional<meshing::MeshedScan>>> results(count);
   std::atomic<std::size_t> next{0}, done{0};
   std::mutex load_mu;
@@ -172,7 +174,8 @@ void meshTable1(std::size_t count, const std::function<Result<Scan>(std::size_t)
 Result<ReportData> fromCampaign(const fs::path& dir, unsigned threads) {
   TA_ASSIGN_OR_RETURN(const auto files, collectScanFiles({dir}));
   ReportData data;
-  data.source = "simulated campaign " + dir.string() + " (" + std::to_string(files.size()) + " scans)";
+  data.source =
+      "simulated campaign " + dir.string() + " (" + std::to_string(files.size()) + " scans)";
   std::vector<std::optional<TerrainClass>> labels(files.size());
   std::vector<std::string> names(files.size());
   std::vector<std::optional<meshing::MeshedScan>> at90;
@@ -208,11 +211,15 @@ Result<ReportData> fromAtlas(const std::string& db, unsigned threads) {
     Entry e;
     e.name = s.record.scan_id.str() + " (submap " + std::to_string(s.record.id.value) + ")";
     e.statistics = s.record.statistics;
-    if (s.record.classification) e.terrain_class = s.record.classification->terrain_class;
-    else if (s.truth) e.terrain_class = s.truth->terrain_class;
+    if (s.record.classification)
+      e.terrain_class = s.record.classification->terrain_class;
+    else if (s.truth)
+      e.terrain_class = s.truth->terrain_class;
     data.entries.push_back(std::move(e));
-    if (s.raw_kept) raw.push_back(s.record.scan_id);
-    else ++data.table1_missing;
+    if (s.raw_kept)
+      raw.push_back(s.record.scan_id);
+    else
+      ++data.table1_missing;
   }
   std::optional<Error> atlas_error;
   meshTable1(
@@ -241,7 +248,9 @@ std::string fmt(double v, int decimals = 1) {
   return s;
 }
 
-std::string targetName(double target) { return std::to_string(static_cast<int>(std::lround(100 * target))); }
+std::string targetName(double target) {
+  return std::to_string(static_cast<int>(std::lround(100 * target)));
+}
 
 Status writeFile(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
@@ -258,22 +267,25 @@ Status writeFile(const fs::path& path, const std::string& text) {
 
 // Fig. 6: the share of triangles per slope bin, full resolution beside one
 // target. Returns the file name.
-Result<std::string> writeSlopeFigure(const fs::path& out, const terrain::DecimationTable& t, const terrain::DecimationColumn& c) {
+Result<std::string> writeSlopeFigure(const fs::path& out, const terrain::DecimationTable& t,
+                                     const terrain::DecimationColumn& c) {
   const std::string file = "fig6_slopes_" + targetName(c.target_ratio) + ".svg";
-  SvgPlot plot("Slope histogram, target " + targetName(c.target_ratio) + " % (cf. the source work's Fig. 6)",
-               "slope (deg)", "share of triangles (%)");
+  SvgPlot plot(
+      "Slope histogram, target " + targetName(c.target_ratio) + " % (cf. the source work's Fig. 6)",
+      "slope (deg)", "share of triangles (%)");
   const auto full = terrain::shares(t.slope_counts_full), dec = terrain::shares(c.slope_counts);
   std::vector<SvgPlot::Bar> a, b;
   const double w = t.slope_bin_deg;
   for (std::size_t i = 0; i < full.size(); ++i) {
     a.push_back({i * w + 0.1 * w, i * w + 0.5 * w, 100 * full[i]});
   }
-  for (std::size_t i = 0; i < dec.size(); ++i) b.push_back({i * w + 0.5 * w, i * w + 0.9 * w, 100 * dec[i]});
+  for (std::size_t i = 0; i < dec.size(); ++i)
+    b.push_back({i * w + 0.5 * w, i * w + 0.9 * w, 100 * dec[i]});
   plot.setXRange(0, 90);
   plot.addBars("full resolution", "#999999", a);
   plot.addBars("target " + targetName(c.target_ratio) + " %", "#D55E00", b);
-  plot.setNote(std::to_string(t.scans) + " scans, max error " + fmt(1e3 * kMaxErrorM) + " mm, " + fmt(w, 0) +
-               " deg bins");
+  plot.setNote(std::to_string(t.scans) + " scans, max error " + fmt(1e3 * kMaxErrorM) + " mm, " +
+               fmt(w, 0) + " deg bins");
   TA_RETURN_IF_ERROR(writeFile(out / file, plot.svg()));
   return file;
 }
@@ -288,22 +300,25 @@ struct ScatterSpec {
   int x_feature, y_feature;  // the same two, as indices into scanFeatureNames()
 };
 const ScatterSpec kScatters[3] = {
-    {"fig7_coverage_vs_mean_slope.svg", "Effective area vs mean slope (cf. Fig. 7)", "mean slope (deg)",
-     "effective area: coverage (%)", [](const meshing::ScanStatistics& s) { return s.mean_slope_deg; },
+    {"fig7_coverage_vs_mean_slope.svg", "Effective area vs mean slope (cf. Fig. 7)",
+     "mean slope (deg)", "effective area: coverage (%)",
+     [](const meshing::ScanStatistics& s) { return s.mean_slope_deg; },
      [](const meshing::ScanStatistics& s) { return s.coverage_pct; }, 5, 4},
-    {"fig7_total_vs_effective_area.svg", "Total area vs effective area (cf. Fig. 7)", "effective area: coverage (%)",
-     "total area (m²)", [](const meshing::ScanStatistics& s) { return s.coverage_pct; },
+    {"fig7_total_vs_effective_area.svg", "Total area vs effective area (cf. Fig. 7)",
+     "effective area: coverage (%)", "total area (m²)",
+     [](const meshing::ScanStatistics& s) { return s.coverage_pct; },
      [](const meshing::ScanStatistics& s) { return s.total_area_m2; }, 4, 3},
-    {"fig7_depth_of_field_vs_perimeter.svg", "Depth of field vs perimeter (cf. Fig. 7)", "perimeter (m)",
-     "depth of field (m)", [](const meshing::ScanStatistics& s) { return s.perimeter_m; },
+    {"fig7_depth_of_field_vs_perimeter.svg", "Depth of field vs perimeter (cf. Fig. 7)",
+     "perimeter (m)", "depth of field (m)",
+     [](const meshing::ScanStatistics& s) { return s.perimeter_m; },
      [](const meshing::ScanStatistics& s) { return s.effective_range_m; }, 0, 2},
 };
 
 // One scatter plot, a series per class (and one for unlabelled entries).
 // `regions` may give a background grid of class colours for the plot's axis
 // ranges (a classifier's decision regions); none without a model.
-using RegionsFor = std::function<std::optional<ColourGrid>(const ScatterSpec&, std::pair<double, double> x_range,
-                                                           std::pair<double, double> y_range)>;
+using RegionsFor = std::function<std::optional<ColourGrid>(
+    const ScatterSpec&, std::pair<double, double> x_range, std::pair<double, double> y_range)>;
 
 Status writeScatter(const fs::path& out, const ScatterSpec& spec, const std::vector<Entry>& entries,
                     const RegionsFor& regions) {
@@ -332,7 +347,8 @@ Status writeScatter(const fs::path& out, const ScatterSpec& spec, const std::vec
       plot.addBackground(std::move(*grid));
     }
   }
-  plot.setNote(std::to_string(entries.size()) + " scans, coloured by stored class, else campaign label" +
+  plot.setNote(std::to_string(entries.size()) +
+               " scans, coloured by stored class, else campaign label" +
                (regions ? "; behind: the model's class (rest at training means)" : ""));
   return writeFile(out / spec.file, plot.svg());
 }
@@ -357,7 +373,8 @@ RegionsFor decisionRegions(const terrain::TerrainModel& model) {
       for (std::size_t i = 0; i < g.nx; ++i) {
         x[spec.x_feature] = g.x0 + (static_cast<double>(i) + 0.5) * g.dx;
         x[spec.y_feature] = g.y0 + (static_cast<double>(j) + 0.5) * g.dy;
-        g.cells[j * g.nx + i] = static_cast<int>(terrain::mostProbable(terrain::classProbabilities(c, x)));
+        g.cells[j * g.nx + i] =
+            static_cast<int>(terrain::mostProbable(terrain::classProbabilities(c, x)));
       }
     }
     return g;
@@ -366,13 +383,15 @@ RegionsFor decisionRegions(const terrain::TerrainModel& model) {
 
 // The model the decision regions are drawn for: --model, else the atlas's
 // active model (none: no regions), else the shipped default.
-Result<std::optional<terrain::TerrainModel>> reportModel(const ReportOptions& o, storage::Atlas* atlas) {
+Result<std::optional<terrain::TerrainModel>> reportModel(const ReportOptions& o,
+                                                         storage::Atlas* atlas) {
   if (!o.model.empty()) {
     std::ifstream in(o.model, std::ios::binary);
     if (!in) return Error::notFound(o.model.string(), "cannot open the model file");
     const std::string text{std::istreambuf_iterator<char>(in), {}};
     auto model = terrain::parseTerrainModel(text);
-    if (!model.ok()) return Error::invalid(o.model.string(), model.error().where + ": " + model.error().detail);
+    if (!model.ok())
+      return Error::invalid(o.model.string(), model.error().where + ": " + model.error().detail);
     return std::optional<terrain::TerrainModel>(std::move(*model));
   }
   if (atlas) {
@@ -393,16 +412,21 @@ Result<std::optional<std::string>> writeClassMap(const fs::path& out, storage::A
   TA_ASSIGN_OR_RETURN(const auto dem, atlas.dem());
   storage::Box3 box = summary.extent_w;
   if (dem) {
-    box.min_m.x() = std::min(box.min_m.x(), dem->x0_m), box.min_m.y() = std::min(box.min_m.y(), dem->y0_m);
-    box.max_m.x() = std::max(box.max_m.x(), dem->x0_m + dem->cell_m * static_cast<double>(dem->ncols));
-    box.max_m.y() = std::max(box.max_m.y(), dem->y0_m + dem->cell_m * static_cast<double>(dem->nrows));
+    box.min_m.x() = std::min(box.min_m.x(), dem->x0_m),
+    box.min_m.y() = std::min(box.min_m.y(), dem->y0_m);
+    box.max_m.x() =
+        std::max(box.max_m.x(), dem->x0_m + dem->cell_m * static_cast<double>(dem->ncols));
+    box.max_m.y() =
+        std::max(box.max_m.y(), dem->y0_m + dem->cell_m * static_cast<double>(dem->nrows));
   }
-  if (!(box.min_m.x() < box.max_m.x() && box.min_m.y() < box.max_m.y())) return std::optional<std::string>();
+  if (!(box.min_m.x() < box.max_m.x() && box.min_m.y() < box.max_m.y()))
+    return std::optional<std::string>();
   const double w_m = box.max_m.x() - box.min_m.x(), h_m = box.max_m.y() - box.min_m.y();
   // Equal scales on both axes: the plot's area is sized to the site's shape.
   const int width_px = 900;
   const int height_px = std::clamp(static_cast<int>(120 + (width_px - 130) * h_m / w_m), 240, 1200);
-  SvgPlot plot("Class map of the site over the coarse DEM", "x east (m)", "y north (m)", width_px, height_px);
+  SvgPlot plot("Class map of the site over the coarse DEM", "x east (m)", "y north (m)", width_px,
+               height_px);
   plot.setXRange(box.min_m.x(), box.max_m.x());
   plot.setYRange(box.min_m.y(), box.max_m.y());
   if (dem) {
@@ -447,17 +471,20 @@ Result<std::optional<std::string>> writeClassMap(const fs::path& out, storage::A
     plot.addBackground(std::move(g));
   }
   for (int c = 0; c < kTerrainClassCount; ++c) {
-    plot.addPoints(terrainClassName(static_cast<TerrainClass>(c)), classColours()[static_cast<std::size_t>(c)], {});
+    plot.addPoints(terrainClassName(static_cast<TerrainClass>(c)),
+                   classColours()[static_cast<std::size_t>(c)], {});
   }
   plot.setNote(std::to_string(summary.submaps) + " submaps, " + std::to_string(observed) +
-               " classified cells (the newest submap wins a cell)" + (dem ? "; grey: DEM height" : "; no DEM"));
+               " classified cells (the newest submap wins a cell)" +
+               (dem ? "; grey: DEM height" : "; no DEM"));
   const std::string file = "class_map.svg";
   TA_RETURN_IF_ERROR(writeFile(out / file, plot.svg()));
   return std::optional<std::string>(file);
 }
 
 // The representative entry of each class (rule in the file comment).
-std::array<std::optional<std::size_t>, kTerrainClassCount> representatives(const std::vector<Entry>& entries) {
+std::array<std::optional<std::size_t>, kTerrainClassCount> representatives(
+    const std::vector<Entry>& entries) {
   std::array<std::optional<std::size_t>, kTerrainClassCount> out;
   const auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
@@ -467,7 +494,8 @@ std::array<std::optional<std::size_t>, kTerrainClassCount> representatives(const
   for (int c = 0; c < kTerrainClassCount; ++c) {
     std::vector<std::size_t> members;
     for (std::size_t i = 0; i < entries.size(); ++i) {
-      if (entries[i].terrain_class && static_cast<int>(*entries[i].terrain_class) == c) members.push_back(i);
+      if (entries[i].terrain_class && static_cast<int>(*entries[i].terrain_class) == c)
+        members.push_back(i);
     }
     if (members.empty()) continue;
     double centre[7], scale[7];
@@ -482,38 +510,50 @@ std::array<std::optional<std::size_t>, kTerrainClassCount> representatives(const
     double best = 1e300;
     for (const auto i : members) {
       double d = 0;
-      for (int f = 0; f < 7; ++f) d += std::abs(kFeatures[f].get(entries[i].statistics) - centre[f]) / scale[f];
+      for (int f = 0; f < 7; ++f)
+        d += std::abs(kFeatures[f].get(entries[i].statistics) - centre[f]) / scale[f];
       if (d < best) best = d, out[static_cast<std::size_t>(c)] = i;
     }
   }
   return out;
 }
 
-Result<std::string> writeReport(const fs::path& out, const ReportData& data, const RegionsFor& regions,
-                                 const std::optional<std::string>& class_map) {
+Result<std::string> writeReport(const fs::path& out, const ReportData& data,
+                                const RegionsFor& regions,
+                                const std::optional<std::string>& class_map) {
   std::string md;
   md += "# Terrain modelling report\n\n";
-  md += "Source: " + data.source + ". Published values: Rekleitis et al., \"Terrain Modelling for Planetary "
-        "Exploration\", CRV 2007 (91 scans of the CSA's Mars emulation terrain), in parentheses.\n\n";
+  md +=
+      "Source: " + data.source +
+      ". Published values: Rekleitis et al., \"Terrain Modelling for Planetary "
+      "Exploration\", CRV 2007 (91 scans of the CSA's Mars emulation terrain), in parentheses.\n\n";
 
   // Table 1.
   const terrain::DecimationTable& t = data.table1;
   md += "## Table 1: decimation at a maximum error of 1.5 cm\n\n";
   md += std::to_string(t.scans) + " scans re-meshed at each target";
-  if (data.table1_missing) md += "; " + std::to_string(data.table1_missing) + " submaps left out (raw scan dropped)";
+  if (data.table1_missing)
+    md += "; " + std::to_string(data.table1_missing) + " submaps left out (raw scan dropped)";
   if (data.failed) md += "; " + std::to_string(data.failed) + " refused by the pipeline";
   md += ". Each cell: ours (paper).\n\n";
-  md += "| | original | target 75 % | target 80 % | target 90 % | target 95 % |\n|---|---|---|---|---|---|\n";
-  std::string row_points = "| avg points | " + fmt(t.avg_points_full) + " (" + fmt(kPaperPointsFull) + ") |";
-  std::string row_tris = "| avg triangles | " + fmt(t.avg_triangles_full) + " (" + fmt(kPaperTrianglesFull) + ") |";
+  md +=
+      "| | original | target 75 % | target 80 % | target 90 % | target 95 % "
+      "|\n|---|---|---|---|---|---|\n";
+  std::string row_points =
+      "| avg points | " + fmt(t.avg_points_full) + " (" + fmt(kPaperPointsFull) + ") |";
+  std::string row_tris =
+      "| avg triangles | " + fmt(t.avg_triangles_full) + " (" + fmt(kPaperTrianglesFull) + ") |";
   std::string row_ratio = "| avg effective ratio | – |", row_std = "| std of effective ratio | – |";
   std::string row_err = "| max measured error | – |";
   for (std::size_t k = 0; k < kTargets.size(); ++k) {
-    const auto found = std::find_if(t.columns.begin(), t.columns.end(),
-                                    [&](const terrain::DecimationColumn& c) { return std::abs(c.target_ratio - kTargets[k]) < 1e-9; });
+    const auto found =
+        std::find_if(t.columns.begin(), t.columns.end(), [&](const terrain::DecimationColumn& c) {
+          return std::abs(c.target_ratio - kTargets[k]) < 1e-9;
+        });
     const PaperColumn& p = kPaperTable1[k];
     if (found == t.columns.end()) {
-      row_points += " – |", row_tris += " – |", row_ratio += " – |", row_std += " – |", row_err += " – |";
+      row_points += " – |", row_tris += " – |", row_ratio += " – |", row_std += " – |",
+          row_err += " – |";
       continue;
     }
     row_points += " " + fmt(found->avg_points) + " (" + fmt(p.points) + ") |";
@@ -527,15 +567,19 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
   // Table 2.
   const auto rep = representatives(data.entries);
   md += "## Table 2: statistics of a representative scan per class\n\n";
-  md += "Representative: the scan nearest its class's median over the seven statistics below, each in units of "
-        "the class's median absolute deviation. Class: the stored class, else the campaign label.\n\n";
+  md +=
+      "Representative: the scan nearest its class's median over the seven statistics below, each "
+      "in units of "
+      "the class's median absolute deviation. Class: the stored class, else the campaign "
+      "label.\n\n";
   md += "| | flat | hill | obstacles |\n|---|---|---|---|\n";
   for (int f = 0; f < 7; ++f) {
     md += std::string("| ") + kFeatures[f].name + " |";
     for (int c = 0; c < kTerrainClassCount; ++c) {
       const auto& r = rep[static_cast<std::size_t>(c)];
       const std::string paper = fmt(kPaperTable2[f][c]) + " " + kFeatures[f].unit;
-      md += r ? " " + fmt(kFeatures[f].get(data.entries[*r].statistics)) + " " + kFeatures[f].unit + " (" + paper + ") |"
+      md += r ? " " + fmt(kFeatures[f].get(data.entries[*r].statistics)) + " " + kFeatures[f].unit +
+                    " (" + paper + ") |"
               : " – (" + paper + ") |";
     }
     md += "\n";
@@ -543,7 +587,8 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
   md += "| scans in class |";
   for (int c = 0; c < kTerrainClassCount; ++c) {
     std::size_t n = 0;
-    for (const auto& e : data.entries) n += e.terrain_class && static_cast<int>(*e.terrain_class) == c;
+    for (const auto& e : data.entries)
+      n += e.terrain_class && static_cast<int>(*e.terrain_class) == c;
     md += " " + std::to_string(n) + " |";
   }
   md += "\n| representative |";
@@ -555,9 +600,12 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
 
   // Fig. 6.
   md += "## Fig. 6: slope histograms per target ratio\n\n";
-  md += "Share of triangles per slope bin (count-weighted, as the paper). The paper publishes no numbers for this "
-        "figure, only the trend: as decimation grows, the share of low-slope triangles falls and the share of steep "
-        "ones rises. Ours, summed over the scans of Table 1:\n\n";
+  md +=
+      "Share of triangles per slope bin (count-weighted, as the paper). The paper publishes no "
+      "numbers for this "
+      "figure, only the trend: as decimation grows, the share of low-slope triangles falls and the "
+      "share of steep "
+      "ones rises. Ours, summed over the scans of Table 1:\n\n";
   md += "| slope | full resolution |";
   for (const auto& c : t.columns) md += " target " + targetName(c.target_ratio) + " % |";
   md += "\n|---|---|";
@@ -567,7 +615,8 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
   std::vector<std::vector<double>> cols;
   for (const auto& c : t.columns) cols.push_back(terrain::shares(c.slope_counts));
   for (std::size_t i = 0; i < full.size(); ++i) {
-    md += "| " + fmt(i * t.slope_bin_deg, 0) + "-" + fmt((i + 1) * t.slope_bin_deg, 0) + "° | " + pct(full[i]) + " |";
+    md += "| " + fmt(i * t.slope_bin_deg, 0) + "-" + fmt((i + 1) * t.slope_bin_deg, 0) + "° | " +
+          pct(full[i]) + " |";
     for (const auto& c : cols) md += " " + (i < c.size() ? pct(c[i]) : std::string("–")) + " |";
     md += "\n";
   }
@@ -575,7 +624,8 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
   // The paper's trend, checked on ours: the share below 15 degrees.
   const auto lowShare = [&](const std::vector<double>& v) {
     double sum = 0;
-    for (std::size_t i = 0; i < v.size() && (i + 1) * t.slope_bin_deg <= 15 + 1e-9; ++i) sum += v[i];
+    for (std::size_t i = 0; i < v.size() && (i + 1) * t.slope_bin_deg <= 15 + 1e-9; ++i)
+      sum += v[i];
     return sum;
   };
   if (!cols.empty()) {
@@ -584,8 +634,8 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
     for (std::size_t k = 0; k < cols.size(); ++k) {
       md += ", " + pct(lowShare(cols[k])) + " at " + targetName(t.columns[k].target_ratio) + " %";
     }
-    md += std::string(": it ") + (last < first ? "falls, as in the paper" : "rises, unlike the paper") +
-          ".\n\n";
+    md += std::string(": it ") +
+          (last < first ? "falls, as in the paper" : "rises, unlike the paper") + ".\n\n";
   }
   for (const auto& c : t.columns) {
     TA_ASSIGN_OR_RETURN(const std::string file, writeSlopeFigure(out, t, c));
@@ -595,21 +645,29 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data, con
 
   // Fig. 7.
   md += "## Fig. 7: the statistics against each other\n\n";
-  md += "One point per scan, one colour per class (stored class, else the campaign label). The paper's reading: "
-        "flat scans have low slopes and a long depth of field, hill scans high slopes and little total area, "
-        "obstacle scans long perimeters and overlap both.\n\n";
+  md +=
+      "One point per scan, one colour per class (stored class, else the campaign label). The "
+      "paper's reading: "
+      "flat scans have low slopes and a long depth of field, hill scans high slopes and little "
+      "total area, "
+      "obstacle scans long perimeters and overlap both.\n\n";
   for (const auto& spec : kScatters) {
     TA_RETURN_IF_ERROR(writeScatter(out, spec, data.entries, regions));
     md += std::string("![") + spec.title + "](" + spec.file + ")\n";
   }
   if (regions) {
-    md += "\nBehind the points: the class the model gives each point of the plot's plane, every other feature "
-          "at its training mean (a slice through the model's feature space, so a scan can lie in another "
-          "class's region and still be classified right by its other features).\n";
+    md +=
+        "\nBehind the points: the class the model gives each point of the plot's plane, every "
+        "other feature "
+        "at its training mean (a slice through the model's feature space, so a scan can lie in "
+        "another "
+        "class's region and still be classified right by its other features).\n";
   }
   if (class_map) {
-    md += "\n## Class map\n\nThe class of each ground cell from the submaps covering it, the newest winning, "
-          "over the coarse DEM (beyond the source work, which gave one class per scan).\n\n";
+    md +=
+        "\n## Class map\n\nThe class of each ground cell from the submaps covering it, the newest "
+        "winning, "
+        "over the coarse DEM (beyond the source work, which gave one class per scan).\n\n";
     md += "![class map](" + *class_map + ")\n";
   }
   TA_RETURN_IF_ERROR(writeFile(out / "report.md", md));
@@ -622,7 +680,8 @@ Status finishUsage(const ReportCommand& cmd) {
     return Error::invalid("report", "unexpected argument '" + cmd.app->remaining().front() +
                                         "' (see atlas report --help)");
   }
-  if (o.db.empty() == o.campaign.empty()) return Error::invalid("--db", "give exactly one of --db and --campaign");
+  if (o.db.empty() == o.campaign.empty())
+    return Error::invalid("--db", "give exactly one of --db and --campaign");
   if (o.out.empty()) return Error::invalid("--out", "required: the folder to write the report to");
   if (o.threads > 256) return Error::invalid("--threads", "at most 256");
   return {};
@@ -651,7 +710,8 @@ int runReport(const ReportOptions& o) {
   const RegionsFor regions = *model ? decisionRegions(**model) : RegionsFor{};
   auto written = writeReport(o.out, *data, regions, class_map);
   if (!written.ok()) return reportError(written.error());
-  std::printf("wrote %s (%zu scans; Table 1 over %zu)\n", written->c_str(), data->entries.size(), data->table1.scans);
+  std::printf("wrote %s (%zu scans; Table 1 over %zu)\n", written->c_str(), data->entries.size(),
+              data->table1.scans);
   return 0;
 }
 
@@ -662,20 +722,27 @@ void addReportCommand(CLI::App& root, CommandRunner& runner) {
   ReportOptions& o = cmd->options;
   CLI::App* app = root.add_subcommand(
       "report",
-      "The source work's Table 1 (decimation at 75/80/90/95 %, 1.5 cm), Table 2 (a representative scan per class), "
-      "Fig. 6 (slope histograms per target) and Fig. 7 (scatter plots of the statistics) for an atlas or a "
-      "simulated campaign, beside the published values, with the class model's decision regions and (for an atlas) "
+      "The source work's Table 1 (decimation at 75/80/90/95 %, 1.5 cm), Table 2 (a representative "
+      "scan per class), "
+      "Fig. 6 (slope histograms per target) and Fig. 7 (scatter plots of the statistics) for an "
+      "atlas or a "
+      "simulated campaign, beside the published values, with the class model's decision regions "
+      "and (for an atlas) "
       "the per-cell class map over the DEM: report.md and SVG pictures in --out.");
   cmd->app = app;
   app->allow_extras();
   app->add_option("--db", o.db, "The atlas to report on (read-only)")->type_name("ATLAS");
-  app->add_option("--campaign", o.campaign, "A campaign folder (scans with sidecars) to report on")->type_name("DIR");
-  app->add_option("--out", o.out, "Folder for report.md and the pictures (created; required)")->type_name("DIR");
-  app->add_option("--model", o.model,
-                  "Class model (JSON, from atlas train --out) whose decision regions the Fig. 7 plots show; "
-                  "default: the atlas's active model, or the shipped default for a campaign")
+  app->add_option("--campaign", o.campaign, "A campaign folder (scans with sidecars) to report on")
+      ->type_name("DIR");
+  app->add_option("--out", o.out, "Folder for report.md and the pictures (created; required)")
+      ->type_name("DIR");
+  app->add_option(
+         "--model", o.model,
+         "Class model (JSON, from atlas train --out) whose decision regions the Fig. 7 plots show; "
+         "default: the atlas's active model, or the shipped default for a campaign")
       ->type_name("MODEL.json");
-  addNumber(*app, cmd->flags, "--threads", "threads", o.threads, "Meshing threads for Table 1; 0 = one per core");
+  addNumber(*app, cmd->flags, "--threads", "threads", o.threads,
+            "Meshing threads for Table 1; 0 = one per core");
   app->callback([cmd, &runner] {
     runner = runnerFor(finishUsage(*cmd), [cmd] { return runReport(cmd->options); });
   });

@@ -20,7 +20,8 @@ std::filesystem::path sidecarPathFor(const std::filesystem::path& points) {
   return p;
 }
 
-Result<Scan> loadScanFiles(const std::filesystem::path& points, const std::optional<std::filesystem::path>& sidecar) {
+Result<Scan> loadScanFiles(const std::filesystem::path& points,
+                           const std::optional<std::filesystem::path>& sidecar) {
   Scan scan;
   scan.meta.T_WS = Pose::identity();
   if (sidecar) {
@@ -38,12 +39,14 @@ Result<Scan> loadScanFiles(const std::filesystem::path& points, const std::optio
   return scan;
 }
 
-Result<std::vector<std::filesystem::path>> collectScanFiles(const std::vector<std::filesystem::path>& paths) {
+Result<std::vector<std::filesystem::path>> collectScanFiles(
+    const std::vector<std::filesystem::path>& paths) {
   std::vector<std::filesystem::path> out;
   for (const auto& path : paths) {
     std::error_code ec;
     const auto status = std::filesystem::status(path, ec);
-    if (ec || !std::filesystem::exists(status)) return Error::notFound(path.string(), "no such file or folder");
+    if (ec || !std::filesystem::exists(status))
+      return Error::notFound(path.string(), "no such file or folder");
     if (!std::filesystem::is_directory(status)) {
       out.push_back(path);
       continue;
@@ -57,7 +60,8 @@ Result<std::vector<std::filesystem::path>> collectScanFiles(const std::vector<st
     }
     if (ec) return Error::io(path.string(), ec.message());
     if (found.empty()) {
-      return Error::notFound(path.string(), "no scans here (point files with a .json sidecar beside them)");
+      return Error::notFound(path.string(),
+                             "no scans here (point files with a .json sidecar beside them)");
     }
     std::sort(found.begin(), found.end());
     out.insert(out.end(), found.begin(), found.end());

@@ -15,12 +15,14 @@ namespace ta::tools {
 // Reads a point file and its sidecar. Without a sidecar the scan is its own
 // site frame (identity pose, default sensor, nil scan id). Errors name the
 // file ("scan_000.json: pose.q").
-Result<Scan> loadScanFiles(const std::filesystem::path& points, const std::optional<std::filesystem::path>& sidecar);
+Result<Scan> loadScanFiles(const std::filesystem::path& points,
+                           const std::optional<std::filesystem::path>& sidecar);
 
 // The point files under `paths`: a file stands for itself; a folder for every
 // point file directly in it that has a sidecar beside it, by name. Errors: a
 // path that does not exist, a folder with no scans (kNotFound).
-Result<std::vector<std::filesystem::path>> collectScanFiles(const std::vector<std::filesystem::path>& paths);
+Result<std::vector<std::filesystem::path>> collectScanFiles(
+    const std::vector<std::filesystem::path>& paths);
 
 // points.json for points.ply.
 std::filesystem::path sidecarPathFor(const std::filesystem::path& points);

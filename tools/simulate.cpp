@@ -11,8 +11,8 @@
 #include <unistd.h>
 
 #include <charconv>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -58,19 +58,23 @@ Result<sim::RoverPose2d> parseAt(const std::string& text) {
   std::vector<std::string_view> parts;
   for (std::size_t start = 0;;) {
     const std::size_t comma = text.find(',', start);
-    parts.emplace_back(text.data() + start, (comma == std::string::npos ? text.size() : comma) - start);
+    parts.emplace_back(text.data() + start,
+                       (comma == std::string::npos ? text.size() : comma) - start);
     if (comma == std::string::npos) break;
     start = comma + 1;
   }
   if (parts.size() != 3) {
-    return Error::invalid("--at", "expected X,Y,YAW_DEG (metres, metres, degrees), got '" + text + "'");
+    return Error::invalid("--at",
+                          "expected X,Y,YAW_DEG (metres, metres, degrees), got '" + text + "'");
   }
   double values[3] = {0, 0, 0};
   for (int k = 0; k < 3; ++k) {
     const std::string_view part = parts[static_cast<std::size_t>(k)];
     const auto [ptr, ec] = std::from_chars(part.data(), part.data() + part.size(), values[k]);
-    if (part.empty() || ec != std::errc() || ptr != part.data() + part.size() || !std::isfinite(values[k])) {
-      return Error::invalid("--at", "'" + std::string(part) + "' in '" + text + "' is not a number");
+    if (part.empty() || ec != std::errc() || ptr != part.data() + part.size() ||
+        !std::isfinite(values[k])) {
+      return Error::invalid("--at",
+                            "'" + std::string(part) + "' in '" + text + "' is not a number");
     }
   }
   return sim::RoverPose2d{values[0], values[1], values[2]};
@@ -85,8 +89,8 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 // --at, which replaces the campaign by one given pose.
 Status finishUsage(SimulateCommand& cmd) {
   if (!cmd.app->remaining().empty()) {
-    return Error::invalid("simulate",
-                          "unexpected argument '" + cmd.app->remaining().front() + "' (see atlas simulate --help)");
+    return Error::invalid("simulate", "unexpected argument '" + cmd.app->remaining().front() +
+                                          "' (see atlas simulate --help)");
   }
   if (cmd.out_flag->count() == 0 || cmd.options.out_dir.empty()) {
     return Error::invalid("--out", "required: the folder to write the scans into");
@@ -105,8 +109,10 @@ Status finishUsage(SimulateCommand& cmd) {
 // its errors should not wait for the scans), then the scans and manifest.
 // Errors name the flag (`flags`); exit codes as command.hpp.
 int runSimulate(const SimulateOptions& o, const FlagTable& flags) {
-  if (auto st = sim::validateSiteParams(o.site); !st.ok()) return reportError(onFlag(flags, st.error()));
-  if (auto st = sim::validateCampaignParams(o.campaign); !st.ok()) return reportError(onFlag(flags, st.error()));
+  if (auto st = sim::validateSiteParams(o.site); !st.ok())
+    return reportError(onFlag(flags, st.error()));
+  if (auto st = sim::validateCampaignParams(o.campaign); !st.ok())
+    return reportError(onFlag(flags, st.error()));
 
   const auto start = std::chrono::steady_clock::now();
   auto site = sim::Site::build(o.site);
@@ -118,22 +124,24 @@ int runSimulate(const SimulateOptions& o, const FlagTable& flags) {
     if (!placed.ok()) return reportError(Error::invalid("--at", placed.error().detail));
     if (auto st = sim::checkCampaignPose(*site, *placed, 0.0); !st.ok()) {
       const sim::RoverPose2d& p = o.campaign.poses.front();
-      std::fprintf(stderr, "atlas: note: --at %g,%g,%g: %s (scanned anyway)\n", p.x_m, p.y_m, p.yaw_deg,
-                   st.error().detail.c_str());
+      std::fprintf(stderr, "atlas: note: --at %g,%g,%g: %s (scanned anyway)\n", p.x_m, p.y_m,
+                   p.yaw_deg, st.error().detail.c_str());
     }
   }
   if (o.dem) {
-    if (auto st = sim::writeDem(*site, o.dem_cell_m, o.out_dir); !st.ok()) return reportError(onFlag(flags, st.error()));
+    if (auto st = sim::writeDem(*site, o.dem_cell_m, o.out_dir); !st.ok())
+      return reportError(onFlag(flags, st.error()));
   }
 
   // One line per scan on a terminal; in a log, a line about every tenth.
   const bool tty = ::isatty(STDERR_FILENO) == 1;
-  const sim::CampaignProgress progress = [tty](const sim::CampaignScanRecord& r, std::size_t total) {
+  const sim::CampaignProgress progress = [tty](const sim::CampaignScanRecord& r,
+                                               std::size_t total) {
     const std::size_t every = tty ? 1 : std::max<std::size_t>(1, total / 10);
     if ((r.index + 1) % every != 0 && r.index + 1 != total) return;
     const char* label = r.meta.truth ? terrainClassName(r.meta.truth->terrain_class) : "?";
-    std::fprintf(stderr, "scan %zu/%zu  %-9s %7zu points  at (%.2f, %.2f) yaw %.1f deg\n", r.index + 1, total, label,
-                 r.point_count, r.pose.x_m, r.pose.y_m, r.pose.yaw_deg);
+    std::fprintf(stderr, "scan %zu/%zu  %-9s %7zu points  at (%.2f, %.2f) yaw %.1f deg\n",
+                 r.index + 1, total, label, r.point_count, r.pose.x_m, r.pose.y_m, r.pose.yaw_deg);
   };
   auto report = sim::runCampaign(*site, o.campaign, o.out_dir, progress);
   if (!report.ok()) return reportError(onFlag(flags, report.error()));
@@ -144,10 +152,12 @@ int runSimulate(const SimulateOptions& o, const FlagTable& flags) {
     points += r.point_count;
     if (r.meta.truth) ++per_class[static_cast<int>(r.meta.truth->terrain_class)];
   }
-  std::printf("wrote %zu scan%s (%zu points; flat %zu, hill %zu, obstacles %zu) and %s%s to %s in %.1f s\n",
-              report->scans.size(), report->scans.size() == 1 ? "" : "s", points, per_class[0], per_class[1],
-              per_class[2], report->manifest_file.c_str(), o.dem ? " + dem.asc, classes.asc, classes.json" : "",
-              o.out_dir.string().c_str(), secondsSince(start));
+  std::printf(
+      "wrote %zu scan%s (%zu points; flat %zu, hill %zu, obstacles %zu) and %s%s to %s in %.1f s\n",
+      report->scans.size(), report->scans.size() == 1 ? "" : "s", points, per_class[0],
+      per_class[1], per_class[2], report->manifest_file.c_str(),
+      o.dem ? " + dem.asc, classes.asc, classes.json" : "", o.out_dir.string().c_str(),
+      secondsSince(start));
   return 0;
 }
 
@@ -157,17 +167,21 @@ void addSimulateCommand(CLI::App& root, CommandRunner& runner) {
   auto cmd = std::make_shared<SimulateCommand>();
   SimulateOptions& o = cmd->options;
   o.campaign.lidar.threads = 0;  // the command uses every core by default
-  CLI::App* app = root.add_subcommand(
-      "simulate",
-      "Simulate LIDAR scans of the 60 m x 30 m Mars emulation site: a campaign of N scans from sampled rover "
-      "poses (default), or one scan with --at. Writes scan_NNN.ply (binary, sensor frame), scan_NNN.json "
-      "(sidecar with ground truth) and manifest.json; with --dem also dem.asc, classes.asc, classes.json. "
-      "The same options give byte-identical files, whatever --threads is.");
+  CLI::App* app =
+      root.add_subcommand("simulate",
+                          "Simulate LIDAR scans of the 60 m x 30 m Mars emulation site: a campaign "
+                          "of N scans from sampled rover "
+                          "poses (default), or one scan with --at. Writes scan_NNN.ply (binary, "
+                          "sensor frame), scan_NNN.json "
+                          "(sidecar with ground truth) and manifest.json; with --dem also dem.asc, "
+                          "classes.asc, classes.json. "
+                          "The same options give byte-identical files, whatever --threads is.");
   cmd->app = app;
   app->allow_extras();  // so that stray arguments get exit code 2 like every other usage error
 
-  cmd->out_flag = app->add_option("--out", o.out_dir, "Folder to write into, created if missing (required)")
-                      ->type_name("DIR");
+  cmd->out_flag =
+      app->add_option("--out", o.out_dir, "Folder to write into, created if missing (required)")
+          ->type_name("DIR");
   addNumber(*app, cmd->flags, "--seed", "site.seed", o.site.seed,
             "Site and scan seed: terrain, rocks, poses, noise, scan ids");
   cmd->campaign_flag = addNumber(*app, cmd->flags, "--campaign,--scan-count", "campaign.scan_count",
@@ -175,9 +189,11 @@ void addSimulateCommand(CLI::App& root, CommandRunner& runner) {
                                  "Scans to write from sampled poses, balanced flat/hill/obstacles; "
                                  "a bare --campaign means 91")
                            ->expected(0, 1);
-  app->add_option("--at", cmd->at, "One scan from this rover pose instead of a campaign (written as scan_000)")
+  app->add_option("--at", cmd->at,
+                  "One scan from this rover pose instead of a campaign (written as scan_000)")
       ->type_name("X,Y,YAW_DEG");
-  app->add_option("--rover-id", o.campaign.rover_id, "Rover id written into every sidecar [campaign.rover_id]")
+  app->add_option("--rover-id", o.campaign.rover_id,
+                  "Rover id written into every sidecar [campaign.rover_id]")
       ->capture_default_str();
   cmd->flags.emplace_back("campaign.rover_id", "--rover-id");
   app->add_flag("--dem", o.dem, "Also write the coarse DEM and the ground-truth class grid");

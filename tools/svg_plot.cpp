@@ -41,12 +41,23 @@ std::string xmlEscape(const std::string& text) {
   out.reserve(text.size());
   for (const char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -57,24 +68,37 @@ const std::vector<std::string>& classColours() {
   return colours;
 }
 
-SvgPlot::SvgPlot(std::string title, std::string x_label, std::string y_label, int width_px, int height_px)
-    : title_(std::move(title)), x_label_(std::move(x_label)), y_label_(std::move(y_label)), width_(width_px),
+SvgPlot::SvgPlot(std::string title, std::string x_label, std::string y_label, int width_px,
+                 int height_px)
+    : title_(std::move(title)),
+      x_label_(std::move(x_label)),
+      y_label_(std::move(y_label)),
+      width_(width_px),
       height_(height_px) {}
 
-void SvgPlot::setXRange(double lo, double hi) { x_range_ = {lo, hi}; }
-void SvgPlot::setYRange(double lo, double hi) { y_range_ = {lo, hi}; }
+void SvgPlot::setXRange(double lo, double hi) {
+  x_range_ = {lo, hi};
+}
+void SvgPlot::setYRange(double lo, double hi) {
+  y_range_ = {lo, hi};
+}
 
 void SvgPlot::addPoints(const std::string& label, const std::string& colour,
                         const std::vector<std::pair<double, double>>& xy) {
   series_.push_back({label, colour, xy, {}});
 }
 
-void SvgPlot::addBars(const std::string& label, const std::string& colour, const std::vector<Bar>& bars) {
+void SvgPlot::addBars(const std::string& label, const std::string& colour,
+                      const std::vector<Bar>& bars) {
   series_.push_back({label, colour, {}, bars});
 }
 
-void SvgPlot::addBackground(ColourGrid grid) { backgrounds_.push_back(std::move(grid)); }
-void SvgPlot::setNote(std::string note) { note_ = std::move(note); }
+void SvgPlot::addBackground(ColourGrid grid) {
+  backgrounds_.push_back(std::move(grid));
+}
+void SvgPlot::setNote(std::string note) {
+  note_ = std::move(note);
+}
 
 std::pair<double, double> SvgPlot::range(bool x) const {
   if (x && x_range_) return *x_range_;
@@ -107,16 +131,16 @@ std::string SvgPlot::svg() const {
   const auto sy = [&](double y) { return kTop + ph - (y - y0) / (y1 - y0) * ph; };
   std::string o;
   o += "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  o += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + std::to_string(width_) + "\" height=\"" +
-       std::to_string(height_) + "\" viewBox=\"0 0 " + std::to_string(width_) + " " + std::to_string(height_) +
-       "\" font-family=\"sans-serif\" font-size=\"12\">\n";
+  o += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + std::to_string(width_) +
+       "\" height=\"" + std::to_string(height_) + "\" viewBox=\"0 0 " + std::to_string(width_) +
+       " " + std::to_string(height_) + "\" font-family=\"sans-serif\" font-size=\"12\">\n";
   o += "<title>" + xmlEscape(title_) + "</title>\n";
-  o += "<rect x=\"0\" y=\"0\" width=\"" + std::to_string(width_) + "\" height=\"" + std::to_string(height_) +
-       "\" fill=\"white\"/>\n";
-  o += "<text x=\"" + svgNum(kLeft + pw / 2) + "\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">" +
-       xmlEscape(title_) + "</text>\n";
-  o += "<defs><clipPath id=\"plot\"><rect x=\"" + svgNum(kLeft) + "\" y=\"" + svgNum(kTop) + "\" width=\"" + svgNum(pw) +
-       "\" height=\"" + svgNum(ph) + "\"/></clipPath></defs>\n";
+  o += "<rect x=\"0\" y=\"0\" width=\"" + std::to_string(width_) + "\" height=\"" +
+       std::to_string(height_) + "\" fill=\"white\"/>\n";
+  o += "<text x=\"" + svgNum(kLeft + pw / 2) +
+       "\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">" + xmlEscape(title_) + "</text>\n";
+  o += "<defs><clipPath id=\"plot\"><rect x=\"" + svgNum(kLeft) + "\" y=\"" + svgNum(kTop) +
+       "\" width=\"" + svgNum(pw) + "\" height=\"" + svgNum(ph) + "\"/></clipPath></defs>\n";
 
   for (const ColourGrid& g : backgrounds_) {
     o += "<g clip-path=\"url(#plot)\" fill-opacity=\"" + svgNum(g.opacity) + "\">\n";
@@ -124,11 +148,12 @@ std::string SvgPlot::svg() const {
       for (std::size_t i = 0; i < g.nx; ++i) {
         const int c = j * g.nx + i < g.cells.size() ? g.cells[j * g.nx + i] : -1;
         if (c < 0 || static_cast<std::size_t>(c) >= g.colours.size()) continue;
-        const double cx0 = g.x0 + static_cast<double>(i) * g.dx, cy0 = g.y0 + static_cast<double>(j) * g.dy;
+        const double cx0 = g.x0 + static_cast<double>(i) * g.dx,
+                     cy0 = g.y0 + static_cast<double>(j) * g.dy;
         const double left = sx(cx0), right = sx(cx0 + g.dx), top = sy(cy0 + g.dy), bottom = sy(cy0);
-        o += "<rect class=\"region\" x=\"" + svgNum(left) + "\" y=\"" + svgNum(top) + "\" width=\"" + svgNum(right - left) +
-             "\" height=\"" + svgNum(bottom - top) + "\" fill=\"" + xmlEscape(g.colours[static_cast<std::size_t>(c)]) +
-             "\"/>\n";
+        o += "<rect class=\"region\" x=\"" + svgNum(left) + "\" y=\"" + svgNum(top) +
+             "\" width=\"" + svgNum(right - left) + "\" height=\"" + svgNum(bottom - top) +
+             "\" fill=\"" + xmlEscape(g.colours[static_cast<std::size_t>(c)]) + "\"/>\n";
       }
     }
     o += "</g>\n";
@@ -139,16 +164,16 @@ std::string SvgPlot::svg() const {
   o += "<g stroke=\"#ddd\" stroke-width=\"1\">\n";
   std::string labels;
   for (double t = std::ceil(x0 / xs - 1e-9) * xs; t <= x1 + xs * 1e-9; t += xs) {
-    o += "<line x1=\"" + svgNum(sx(t)) + "\" y1=\"" + svgNum(kTop) + "\" x2=\"" + svgNum(sx(t)) + "\" y2=\"" +
-         svgNum(kTop + ph) + "\"/>\n";
+    o += "<line x1=\"" + svgNum(sx(t)) + "\" y1=\"" + svgNum(kTop) + "\" x2=\"" + svgNum(sx(t)) +
+         "\" y2=\"" + svgNum(kTop + ph) + "\"/>\n";
     labels += "<text class=\"tick\" x=\"" + svgNum(sx(t)) + "\" y=\"" + svgNum(kTop + ph + 16) +
               "\" text-anchor=\"middle\">" + tickLabel(t, xs) + "</text>\n";
   }
   for (double t = std::ceil(y0 / ys - 1e-9) * ys; t <= y1 + ys * 1e-9; t += ys) {
-    o += "<line x1=\"" + svgNum(kLeft) + "\" y1=\"" + svgNum(sy(t)) + "\" x2=\"" + svgNum(kLeft + pw) + "\" y2=\"" +
-         svgNum(sy(t)) + "\"/>\n";
-    labels += "<text class=\"tick\" x=\"" + svgNum(kLeft - 6) + "\" y=\"" + svgNum(sy(t) + 4) + "\" text-anchor=\"end\">" +
-              tickLabel(t, ys) + "</text>\n";
+    o += "<line x1=\"" + svgNum(kLeft) + "\" y1=\"" + svgNum(sy(t)) + "\" x2=\"" +
+         svgNum(kLeft + pw) + "\" y2=\"" + svgNum(sy(t)) + "\"/>\n";
+    labels += "<text class=\"tick\" x=\"" + svgNum(kLeft - 6) + "\" y=\"" + svgNum(sy(t) + 4) +
+              "\" text-anchor=\"end\">" + tickLabel(t, ys) + "</text>\n";
   }
   o += "</g>\n" + labels;
 
@@ -157,36 +182,40 @@ std::string SvgPlot::svg() const {
   for (std::size_t k = 0; k < series_.size(); ++k) {
     const Series& s = series_[k];
     for (const auto& b : s.bars) {
-      const double left = sx(b.x0), right = sx(b.x1), top = sy(std::max(b.height, 0.0)), bottom = sy(0);
+      const double left = sx(b.x0), right = sx(b.x1), top = sy(std::max(b.height, 0.0)),
+                   bottom = sy(0);
       o += "<rect class=\"bar\" x=\"" + svgNum(left) + "\" y=\"" + svgNum(top) + "\" width=\"" +
-           svgNum(std::max(0.0, right - left)) + "\" height=\"" + svgNum(std::max(0.0, bottom - top)) + "\" fill=\"" +
-           xmlEscape(s.colour) + "\"/>\n";
+           svgNum(std::max(0.0, right - left)) + "\" height=\"" +
+           svgNum(std::max(0.0, bottom - top)) + "\" fill=\"" + xmlEscape(s.colour) + "\"/>\n";
     }
     for (const auto& [px, py] : s.points) {
-      o += "<circle class=\"point\" cx=\"" + svgNum(sx(px)) + "\" cy=\"" + svgNum(sy(py)) + "\" r=\"3.5\" fill=\"" +
-           xmlEscape(s.colour) + "\" stroke=\"black\" stroke-width=\"0.5\"/>\n";
+      o += "<circle class=\"point\" cx=\"" + svgNum(sx(px)) + "\" cy=\"" + svgNum(sy(py)) +
+           "\" r=\"3.5\" fill=\"" + xmlEscape(s.colour) +
+           "\" stroke=\"black\" stroke-width=\"0.5\"/>\n";
     }
   }
   o += "</g>\n";
 
   // Frame, axis labels, legend, note.
-  o += "<rect x=\"" + svgNum(kLeft) + "\" y=\"" + svgNum(kTop) + "\" width=\"" + svgNum(pw) + "\" height=\"" + svgNum(ph) +
-       "\" fill=\"none\" stroke=\"black\"/>\n";
-  o += "<text x=\"" + svgNum(kLeft + pw / 2) + "\" y=\"" + svgNum(kTop + ph + 38) + "\" text-anchor=\"middle\">" +
-       xmlEscape(x_label_) + "</text>\n";
-  o += "<text x=\"18\" y=\"" + svgNum(kTop + ph / 2) + "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " +
-       svgNum(kTop + ph / 2) + ")\">" + xmlEscape(y_label_) + "</text>\n";
+  o += "<rect x=\"" + svgNum(kLeft) + "\" y=\"" + svgNum(kTop) + "\" width=\"" + svgNum(pw) +
+       "\" height=\"" + svgNum(ph) + "\" fill=\"none\" stroke=\"black\"/>\n";
+  o += "<text x=\"" + svgNum(kLeft + pw / 2) + "\" y=\"" + svgNum(kTop + ph + 38) +
+       "\" text-anchor=\"middle\">" + xmlEscape(x_label_) + "</text>\n";
+  o += "<text x=\"18\" y=\"" + svgNum(kTop + ph / 2) +
+       "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " + svgNum(kTop + ph / 2) + ")\">" +
+       xmlEscape(y_label_) + "</text>\n";
   double ly = kTop + 10;
   for (const auto& s : series_) {
     const double lx = kLeft + pw + 14;
-    o += "<g class=\"legend\"><rect x=\"" + svgNum(lx) + "\" y=\"" + svgNum(ly - 9) + "\" width=\"12\" height=\"12\" fill=\"" +
-         xmlEscape(s.colour) + "\" stroke=\"black\" stroke-width=\"0.5\"/><text x=\"" + svgNum(lx + 18) + "\" y=\"" +
+    o += "<g class=\"legend\"><rect x=\"" + svgNum(lx) + "\" y=\"" + svgNum(ly - 9) +
+         "\" width=\"12\" height=\"12\" fill=\"" + xmlEscape(s.colour) +
+         "\" stroke=\"black\" stroke-width=\"0.5\"/><text x=\"" + svgNum(lx + 18) + "\" y=\"" +
          svgNum(ly + 1) + "\">" + xmlEscape(s.label) + "</text></g>\n";
     ly += 20;
   }
   if (!note_.empty()) {
-    o += "<text x=\"" + svgNum(kLeft) + "\" y=\"" + svgNum(height_ - 6) + "\" font-size=\"10\" fill=\"#555\">" +
-         xmlEscape(note_) + "</text>\n";
+    o += "<text x=\"" + svgNum(kLeft) + "\" y=\"" + svgNum(height_ - 6) +
+         "\" font-size=\"10\" fill=\"#555\">" + xmlEscape(note_) + "</text>\n";
   }
   o += "</svg>\n";
   return o;

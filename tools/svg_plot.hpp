@@ -29,7 +29,8 @@ struct ColourGrid {
 
 class SvgPlot {
  public:
-  SvgPlot(std::string title, std::string x_label, std::string y_label, int width_px = 640, int height_px = 440);
+  SvgPlot(std::string title, std::string x_label, std::string y_label, int width_px = 640,
+          int height_px = 440);
 
   // Axis ranges; without them each axis spans the data (and 0 for bars),
   // widened to whole ticks.

@@ -33,8 +33,11 @@ struct TokenRevokeOptions {
 
 Status checkName(const std::string& name) {
   if (storage::validTokenName(name)) return {};
-  return Error::invalid("--name", "must be ID or ID@LABEL, at most 64 characters of A-Z a-z 0-9 . _ - (a rover "
-                                  "token's ID is its rover id), got '" + name + "'");
+  return Error::invalid(
+      "--name",
+      "must be ID or ID@LABEL, at most 64 characters of A-Z a-z 0-9 . _ - (a rover "
+      "token's ID is its rover id), got '" +
+          name + "'");
 }
 
 Status checkCreate(const TokenCreateOptions& o) {
@@ -54,10 +57,11 @@ int runTokenCreate(const TokenCreateOptions& o) {
   if (!stored.ok()) return reportError(stored.error());
   std::printf("%s\n", token->c_str());
   std::fflush(stdout);
-  std::fprintf(stderr,
-               "atlas: created %s token '%s' in %s; it is shown only this once (the atlas keeps its hash): "
-               "send it as \"Authorization: Bearer <token>\"\n",
-               storage::roleName(*role), o.name.c_str(), o.db.c_str());
+  std::fprintf(
+      stderr,
+      "atlas: created %s token '%s' in %s; it is shown only this once (the atlas keeps its hash): "
+      "send it as \"Authorization: Bearer <token>\"\n",
+      storage::roleName(*role), o.name.c_str(), o.db.c_str());
   return 0;
 }
 
@@ -87,30 +91,41 @@ int runTokenRevoke(const TokenRevokeOptions& o) {
 }  // namespace
 
 void addTokenCommand(CLI::App& root, CommandRunner& runner) {
-  CLI::App* token = root.add_subcommand("token", "The bearer tokens atlasd accepts (stored hashed)");
+  CLI::App* token =
+      root.add_subcommand("token", "The bearer tokens atlasd accepts (stored hashed)");
   token->require_subcommand(1);
 
   auto c = std::make_shared<TokenCreateOptions>();
-  CLI::App* create = token->add_subcommand(
-      "create",
-      "Make a token and print it once on stdout (the atlas keeps only its SHA-256). Roles: rover (push scans, "
-      "only for the rover id that is the token's name up to any @label), operator (read), admin (read, DEM, pose edits, deletes, "
-      "compaction, and push for any rover)");
-  create->add_option("--db", c->db, "The atlas file (created if missing)")->type_name("ATLAS")->required();
+  CLI::App* create =
+      token->add_subcommand("create",
+                            "Make a token and print it once on stdout (the atlas keeps only its "
+                            "SHA-256). Roles: rover (push scans, "
+                            "only for the rover id that is the token's name up to any @label), "
+                            "operator (read), admin (read, DEM, pose edits, deletes, "
+                            "compaction, and push for any rover)");
+  create->add_option("--db", c->db, "The atlas file (created if missing)")
+      ->type_name("ATLAS")
+      ->required();
   create->add_option("--role", c->role, "rover, operator or admin")->type_name("ROLE")->required();
-  create->add_option("--name", c->name, "Who holds it, unique: ID or ID@LABEL; a rover token pushes for the rover id ID (a label tells a rover's "
-                  "tokens apart: a name stays taken after a revocation)")
+  create
+      ->add_option("--name", c->name,
+                   "Who holds it, unique: ID or ID@LABEL; a rover token pushes for the rover id ID "
+                   "(a label tells a rover's "
+                   "tokens apart: a name stays taken after a revocation)")
       ->type_name("NAME")
       ->required();
-  create->callback([c, &runner] { runner = runnerFor(checkCreate(*c), [c] { return runTokenCreate(*c); }); });
+  create->callback(
+      [c, &runner] { runner = runnerFor(checkCreate(*c), [c] { return runTokenCreate(*c); }); });
 
   auto l = std::make_shared<TokenListOptions>();
-  CLI::App* list = token->add_subcommand("list", "Every token's name, role, creation and revocation time");
+  CLI::App* list =
+      token->add_subcommand("list", "Every token's name, role, creation and revocation time");
   list->add_option("--db", l->db, "The atlas file")->type_name("ATLAS")->required();
   list->callback([l, &runner] { runner = [l] { return runTokenList(*l); }; });
 
   auto r = std::make_shared<TokenRevokeOptions>();
-  CLI::App* revoke = token->add_subcommand("revoke", "Revoke a token by name: atlasd refuses it from then on");
+  CLI::App* revoke =
+      token->add_subcommand("revoke", "Revoke a token by name: atlasd refuses it from then on");
   revoke->add_option("--db", r->db, "The atlas file")->type_name("ATLAS")->required();
   revoke->add_option("--name", r->name, "The token's name")->type_name("NAME")->required();
   revoke->callback([r, &runner] { runner = [r] { return runTokenRevoke(*r); }; });

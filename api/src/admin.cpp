@@ -53,12 +53,14 @@ Result<IfMatch> parseIfMatch(std::string_view header, SubmapId id) {
     if (weak) tag.remove_prefix(2);
     if (tag.size() < 2 || tag.front() != '"' || tag.back() != '"' ||
         tag.substr(1, tag.size() - 2).find('"') != std::string_view::npos) {
-      return Error::invalid("if-match", "not a list of entity tags (\"" + std::to_string(id.value) +
-                                            "-<version>\", as the submap's ETag): " + quoteInput(header));
+      return Error::invalid("if-match",
+                            "not a list of entity tags (\"" + std::to_string(id.value) +
+                                "-<version>\", as the submap's ETag): " + quoteInput(header));
     }
     const std::string_view opaque = tag.substr(1, tag.size() - 2);
     if (weak || opaque.substr(0, prefix.size()) != prefix) continue;
-    auto version = parseInteger(opaque.substr(prefix.size()), "if-match", 1, std::numeric_limits<std::int64_t>::max());
+    auto version = parseInteger(opaque.substr(prefix.size()), "if-match", 1,
+                                std::numeric_limits<std::int64_t>::max());
     if (version.ok()) out.versions.push_back(*version);
   }
   return out;
@@ -81,7 +83,8 @@ Result<std::optional<std::int64_t>> ifVersionOf(const Call& call, SubmapId id) {
   for (const auto v : match.versions) {
     if (v == current.version) return std::optional<std::int64_t>(v);
   }
-  return Error::precondition("if-match", "submap " + std::to_string(id.value) + " is at " + etagOf(current) +
+  return Error::precondition("if-match", "submap " + std::to_string(id.value) + " is at " +
+                                             etagOf(current) +
                                              ", which the If-Match list does not name");
 }
 
@@ -107,7 +110,8 @@ Result<SubmapId> submapIdField(const Json& edge, const char* key) {
 }
 
 Result<storage::GraphEdge> edgeFromJson(const Json& j) {
-  if (!j.is_object()) return Error::invalid("body", "must be an object {from, to, T_from_to, source}");
+  if (!j.is_object())
+    return Error::invalid("body", "must be an object {from, to, T_from_to, source}");
   TA_RETURN_IF_ERROR(allowOnlyKeys(j, {"from", "to", "T_from_to", "source"}, ""));
   storage::GraphEdge edge;
   TA_ASSIGN_OR_RETURN(edge.from, submapIdField(j, "from"));
@@ -117,10 +121,12 @@ Result<storage::GraphEdge> edgeFromJson(const Json& j) {
   if (t == j.end()) return Error::invalid("T_from_to", "required: {t, q, covariance?}");
   TA_ASSIGN_OR_RETURN(edge.T_from_to, poseFromJson(*t, "T_from_to"));
   const auto source = j.find("source");
-  if (source == j.end()) return Error::invalid("source", "required: who measured it (icp, operator, ...)");
+  if (source == j.end())
+    return Error::invalid("source", "required: who measured it (icp, operator, ...)");
   if (!source->is_string()) return Error::invalid("source", "must be a string");
   edge.source = source->get<std::string>();
-  if (edge.source.empty() || edge.source.size() > 64) return Error::invalid("source", "must be 1 to 64 characters");
+  if (edge.source.empty() || edge.source.size() > 64)
+    return Error::invalid("source", "must be 1 to 64 characters");
   return edge;
 }
 
@@ -133,10 +139,11 @@ Result<Response> patchSubmapPose(const Call& call) {
   // storage or tools can have, so it has no ErrorCode: the one problem a
   // handler builds itself.
   if (trim(call.request.header("if-match")).empty()) {
-    return problem(428, "precondition_required",
-                   "a pose edit must say which version it replaces: send If-Match with the submap's ETag (\"" +
-                       std::to_string(id.value) + "-<version>\")",
-                   "if-match");
+    return problem(
+        428, "precondition_required",
+        "a pose edit must say which version it replaces: send If-Match with the submap's ETag (\"" +
+            std::to_string(id.value) + "-<version>\")",
+        "if-match");
   }
   TA_ASSIGN_OR_RETURN(const Json body, parseJsonBody(call.request, kMaxAdminJsonBytes));
   TA_ASSIGN_OR_RETURN(const Pose pose, poseFromJson(body, ""));
@@ -162,14 +169,16 @@ Result<Response> putDem(const Call& call) {
   std::string source = "PUT /v1/dem";
   if (const auto* s = call.query.find("source")) {
     if (s->empty() || s->size() > kMaxDemSourceChars) {
-      return Error::invalid("source", "must be 1 to " + std::to_string(kMaxDemSourceChars) + " characters");
+      return Error::invalid("source",
+                            "must be 1 to " + std::to_string(kMaxDemSourceChars) + " characters");
     }
     source = *s;
   }
   const std::string type = mediaTypeOf(call.request.header("content-type"));
   if (type != "text/plain") {
-    return Error::unsupported("content-type", "expected text/plain (an ESRI ASCII grid), got " +
-                                                  (type.empty() ? std::string("none") : quoteInput(type)));
+    return Error::unsupported("content-type",
+                              "expected text/plain (an ESRI ASCII grid), got " +
+                                  (type.empty() ? std::string("none") : quoteInput(type)));
   }
   // Errors name the grid's line ("dem: line 7"); the body size is bounded by
   // the transport, and the parser checks the header's counts against it.
@@ -204,8 +213,9 @@ Result<Response> postGraphEdge(const Call& call) {
 
 Result<Response> deleteGraphEdge(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({}));
-  TA_ASSIGN_OR_RETURN(const std::int64_t id, parseInteger(call.captures.at(0), "edge_id", 1,
-                                                          std::numeric_limits<std::int64_t>::max()));
+  TA_ASSIGN_OR_RETURN(
+      const std::int64_t id,
+      parseInteger(call.captures.at(0), "edge_id", 1, std::numeric_limits<std::int64_t>::max()));
   TA_RETURN_IF_ERROR(call.atlas.deleteGraphEdge(id));
   return noContent();
 }

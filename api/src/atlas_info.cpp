@@ -20,7 +20,8 @@ Result<Response> getGraph(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({"submap"}));
   // One submap's edges only: the whole graph is unbounded.
   const std::string* text = call.query.find("submap");
-  if (text == nullptr) return Error::invalid("submap", "required: the submap id whose edges to list");
+  if (text == nullptr)
+    return Error::invalid("submap", "required: the submap id whose edges to list");
   TA_ASSIGN_OR_RETURN(const SubmapId id, parseSubmapId(*text, "submap"));
   // An unknown submap is a 404, not an empty list.
   TA_RETURN_IF_ERROR(call.atlas.submap(id));

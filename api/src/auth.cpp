@@ -19,8 +19,8 @@ bool isB64Token(std::string_view text) {
   std::size_t i = 0;
   for (; i < text.size(); ++i) {
     const char c = text[i];
-    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' ||
-                    c == '.' || c == '_' || c == '~' || c == '+' || c == '/';
+    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+                    c == '-' || c == '.' || c == '_' || c == '~' || c == '+' || c == '/';
     if (!ok) break;
   }
   if (i == 0) return false;
@@ -32,8 +32,8 @@ bool isB64Token(std::string_view text) {
 
 // Parameter names that clients and libraries use for credentials in URLs.
 constexpr std::array<std::string_view, 9> kCredentialNames = {
-    "access_token", "token",  "bearer",   "api_key",       "apikey",
-    "api-key",      "auth",   "id_token", "authorization",
+    "access_token", "token", "bearer",   "api_key",       "apikey",
+    "api-key",      "auth",  "id_token", "authorization",
 };
 
 // Every valid "%hh" decoded, anything else kept: what a credential check
@@ -43,7 +43,8 @@ std::string lenientDecode(std::string_view text) {
   std::string out;
   out.reserve(text.size());
   for (std::size_t i = 0; i < text.size(); ++i) {
-    if (text[i] == '%' && i + 2 < text.size() && hexValue(text[i + 1]) >= 0 && hexValue(text[i + 2]) >= 0) {
+    if (text[i] == '%' && i + 2 < text.size() && hexValue(text[i + 1]) >= 0 &&
+        hexValue(text[i + 2]) >= 0) {
       out.push_back(static_cast<char>(hexValue(text[i + 1]) * 16 + hexValue(text[i + 2])));
       i += 2;
     } else {
@@ -53,21 +54,25 @@ std::string lenientDecode(std::string_view text) {
   return out;
 }
 
-Error unauthorized() { return Error::unauthorized("authorization", std::string(kUnauthorizedDetail)); }
+Error unauthorized() {
+  return Error::unauthorized("authorization", std::string(kUnauthorizedDetail));
+}
 
 Error forbidden(const Request& request, const Caller& caller, std::string_view needed) {
   const std::string_view target = request.target;
   const std::string path(target.substr(0, target.find('?')));
   return Error::forbidden("authorization", request.method + " " + quoteInput(path) + " needs " +
-                                               std::string(needed) + " token; '" + caller.name + "' is a " +
-                                               storage::roleName(caller.role) + " token");
+                                               std::string(needed) + " token; '" + caller.name +
+                                               "' is a " + storage::roleName(caller.role) +
+                                               " token");
 }
 
 }  // namespace
 
 std::optional<std::string_view> bearerToken(std::string_view authorization) {
   constexpr std::string_view kScheme = "bearer";
-  if (authorization.size() <= kScheme.size() || !equalsIgnoreCase(authorization.substr(0, kScheme.size()), kScheme)) {
+  if (authorization.size() <= kScheme.size() ||
+      !equalsIgnoreCase(authorization.substr(0, kScheme.size()), kScheme)) {
     return std::nullopt;
   }
   std::string_view rest = authorization.substr(kScheme.size());
@@ -82,10 +87,13 @@ std::optional<std::string_view> bearerToken(std::string_view authorization) {
 
 Status refuseCredentialsInTarget(std::string_view target) {
   constexpr std::string_view kAdvice =
-      "credentials are never accepted in the URL (URLs end up in logs and histories): send the token as "
-      "\"Authorization: Bearer <token>\", and revoke this one (atlas token revoke): it may have been recorded";
+      "credentials are never accepted in the URL (URLs end up in logs and histories): send the "
+      "token as "
+      "\"Authorization: Bearer <token>\", and revoke this one (atlas token revoke): it may have "
+      "been recorded";
   const auto q = target.find('?');
-  const std::string_view query = q == std::string_view::npos ? std::string_view{} : target.substr(q + 1);
+  const std::string_view query =
+      q == std::string_view::npos ? std::string_view{} : target.substr(q + 1);
   std::size_t start = 0;
   while (start < query.size()) {
     auto end = query.find('&', start);
@@ -104,8 +112,8 @@ Status refuseCredentialsInTarget(std::string_view target) {
   return {};
 }
 
-Result<std::optional<Caller>> authorize(const Request& request, Access access, storage::Atlas& atlas,
-                                        const ServiceOptions& options) {
+Result<std::optional<Caller>> authorize(const Request& request, Access access,
+                                        storage::Atlas& atlas, const ServiceOptions& options) {
   if (access == Access::kPublic) return std::optional<Caller>();
   const bool anyone_reads = access == Access::kRead && options.allow_anonymous_reads;
 
@@ -136,14 +144,16 @@ Result<std::optional<Caller>> authorize(const Request& request, Access access, s
   Caller caller{found->name, found->role};
 
   switch (access) {
-    case Access::kPublic: break;
+    case Access::kPublic:
+      break;
     case Access::kRead:
       if (caller.role == storage::Role::kRover && !anyone_reads) {
         return forbidden(request, caller, "an operator or admin");
       }
       break;
     case Access::kRover:
-      if (caller.role == storage::Role::kOperator) return forbidden(request, caller, "a rover or admin");
+      if (caller.role == storage::Role::kOperator)
+        return forbidden(request, caller, "a rover or admin");
       break;
     case Access::kAdmin:
       if (caller.role != storage::Role::kAdmin) return forbidden(request, caller, "an admin");
@@ -161,8 +171,9 @@ Status mayPushFor(const Call& call, std::string_view rover_id) {
   }
   const std::string_view own = storage::tokenRoverId(call.caller->name);
   if (own == rover_id) return {};
-  return Error::forbidden("rover_id", "the token '" + call.caller->name + "' may push scans only for rover '" +
-                                          std::string(own) + "', not " + quoteInput(rover_id));
+  return Error::forbidden("rover_id", "the token '" + call.caller->name +
+                                          "' may push scans only for rover '" + std::string(own) +
+                                          "', not " + quoteInput(rover_id));
 }
 
 }  // namespace ta::api

@@ -66,8 +66,8 @@ Status refuseCredentialsInTarget(std::string_view target);
 // missing, repeated, malformed, unknown or revoked token; kForbidden
 // ("authorization") naming the roles the route needs; storage errors of the
 // lookup (kBusy, kIo) as they are.
-Result<std::optional<Caller>> authorize(const Request& request, Access access, storage::Atlas& atlas,
-                                        const ServiceOptions& options);
+Result<std::optional<Caller>> authorize(const Request& request, Access access,
+                                        storage::Atlas& atlas, const ServiceOptions& options);
 
 // For the push handler, once it knows the scan's rover id: ok for an admin
 // (who may push for any rover) and for a rover token whose name is

@@ -35,7 +35,9 @@ Json totalJson(const ClassTotal& t) {
 }
 
 // Probabilities to 4 decimals: the grid is the bulk of the answer.
-double rounded(double p) { return std::round(p * 1e4) / 1e4; }
+double rounded(double p) {
+  return std::round(p * 1e4) / 1e4;
+}
 
 Json cellsJson(const storage::ClassMapAnswer& a) {
   const terrain::ClassMap& m = a.map;
@@ -73,8 +75,10 @@ Json cellsJson(const storage::ClassMapAnswer& a) {
 }  // namespace
 
 Result<Response> getClassification(const Call& call) {
-  TA_RETURN_IF_ERROR(call.query.allowOnly({"bbox", "class", "rover", "from", "to", "cell_m", "cells"}));
-  TA_ASSIGN_OR_RETURN(storage::RegionQuery query, regionQueryOf(call.query.without({"cell_m", "cells"}), false));
+  TA_RETURN_IF_ERROR(
+      call.query.allowOnly({"bbox", "class", "rover", "from", "to", "cell_m", "cells"}));
+  TA_ASSIGN_OR_RETURN(storage::RegionQuery query,
+                      regionQueryOf(call.query.without({"cell_m", "cells"}), false));
   bool want_cells = true;
   if (const auto* v = call.query.find("cells")) {
     if (*v != "true" && *v != "false") return Error::invalid("cells", "must be true or false");
@@ -83,11 +87,14 @@ Result<Response> getClassification(const Call& call) {
   std::optional<double> cell_m;
   if (const auto* v = call.query.find("cell_m")) {
     TA_ASSIGN_OR_RETURN(cell_m, parseFiniteNumber(*v, "cell_m"));
-    if (!(*cell_m >= 0.25 && *cell_m <= 20)) return Error::invalid("cell_m", "must be within [0.25, 20] m");
+    if (!(*cell_m >= 0.25 && *cell_m <= 20))
+      return Error::invalid("cell_m", "must be within [0.25, 20] m");
   }
   if (!query.box) {
-    return Error::invalid("bbox", "required: minx,miny,maxx,maxy (W, metres); the whole atlas's class counts "
-                                  "are in GET /v1/atlas");
+    return Error::invalid(
+        "bbox",
+        "required: minx,miny,maxx,maxy (W, metres); the whole atlas's class counts "
+        "are in GET /v1/atlas");
   }
   query.limit = kClassificationPage;
   std::array<ClassTotal, kTerrainClassCount> classes{};
@@ -96,8 +103,9 @@ Result<Response> getClassification(const Call& call) {
   while (true) {
     TA_ASSIGN_OR_RETURN(const auto page, call.atlas.querySubmaps(query));
     for (const auto& s : page.submaps) {
-      ClassTotal& t = s.classification ? classes[static_cast<std::size_t>(s.classification->terrain_class)]
-                                       : unclassified;
+      ClassTotal& t = s.classification
+                          ? classes[static_cast<std::size_t>(s.classification->terrain_class)]
+                          : unclassified;
       ++t.submaps;
       t.projected_area_m2 += s.statistics.projected_area_m2;
     }
@@ -111,10 +119,12 @@ Result<Response> getClassification(const Call& call) {
   }
   Json by_class = Json::object();
   for (int k = 0; k < kTerrainClassCount; ++k) {
-    by_class[terrainClassName(static_cast<TerrainClass>(k))] = totalJson(classes[static_cast<std::size_t>(k)]);
+    by_class[terrainClassName(static_cast<TerrainClass>(k))] =
+        totalJson(classes[static_cast<std::size_t>(k)]);
   }
   by_class["unclassified"] = totalJson(unclassified);
-  Json bbox = {query.box->min_m.x(), query.box->min_m.y(), query.box->max_m.x(), query.box->max_m.y()};
+  Json bbox = {query.box->min_m.x(), query.box->min_m.y(), query.box->max_m.x(),
+               query.box->max_m.y()};
   if (std::isfinite(query.box->min_m.z()) || std::isfinite(query.box->max_m.z())) {
     bbox.push_back(query.box->min_m.z());
     bbox.push_back(query.box->max_m.z());
@@ -135,7 +145,8 @@ Result<Response> getClassification(const Call& call) {
     if (map.ok()) {
       body["cells"] = cellsJson(*map);
     } else if (map.error().code == ErrorCode::kNotFound && map.error().where == "model") {
-      body["cells_note"] = map.error().detail;  // no model able to label cells: the totals still stand
+      body["cells_note"] =
+          map.error().detail;  // no model able to label cells: the totals still stand
     } else {
       return std::move(map).takeError();
     }

@@ -10,7 +10,8 @@ namespace ta::api {
 Result<Response> getDem(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({}));
   TA_ASSIGN_OR_RETURN(const auto grid, call.atlas.dem());
-  if (!grid) return Error::notFound("dem", "the atlas has no DEM; an admin loads one with PUT /v1/dem");
+  if (!grid)
+    return Error::notFound("dem", "the atlas has no DEM; an admin loads one with PUT /v1/dem");
   Response r;
   r.content_type = "text/plain; charset=utf-8";
   r.body = formats::writeEsriAscii(*grid);

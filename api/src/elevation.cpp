@@ -26,7 +26,8 @@ struct PointXy {
 
 Result<std::vector<PointXy>> parsePoints(const std::string& body) {
   if (body.size() > kMaxElevationBodyBytes) {
-    return Error::tooLarge("body", "larger than " + std::to_string(kMaxElevationBodyBytes) + " bytes");
+    return Error::tooLarge("body",
+                           "larger than " + std::to_string(kMaxElevationBodyBytes) + " bytes");
   }
   // nlohmann-json has no depth limit of its own: screen the text first.
   TA_RETURN_IF_ERROR(formats::checkJsonNesting(body, "body"));
@@ -37,16 +38,18 @@ Result<std::vector<PointXy>> parsePoints(const std::string& body) {
     // parse_error, or out_of_range for a number past double (1e400).
     return Error::invalid("body", std::string("not JSON: ") + e.what());
   }
-  if (!doc.is_object()) return Error::invalid("body", "must be an object {\"points\": [[x, y], ...]}");
+  if (!doc.is_object())
+    return Error::invalid("body", "must be an object {\"points\": [[x, y], ...]}");
   for (const auto& item : doc.items()) {
-    if (item.key() != "points") return Error::invalid(item.key().substr(0, 60), "unknown field (expected points)");
+    if (item.key() != "points")
+      return Error::invalid(item.key().substr(0, 60), "unknown field (expected points)");
   }
   const auto points = doc.find("points");
   if (points == doc.end()) return Error::invalid("points", "required: [[x, y], ...]");
   if (!points->is_array()) return Error::invalid("points", "must be an array of [x, y] pairs");
   if (points->size() > kMaxElevationPoints) {
-    return Error::invalid("points", "at most " + std::to_string(kMaxElevationPoints) + " points, got " +
-                                        std::to_string(points->size()));
+    return Error::invalid("points", "at most " + std::to_string(kMaxElevationPoints) +
+                                        " points, got " + std::to_string(points->size()));
   }
   std::vector<PointXy> out;
   out.reserve(points->size());

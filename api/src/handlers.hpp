@@ -79,8 +79,9 @@ Result<Response> getOgcLanding(const Call& call);      // GET /v1/ogc
 Result<Response> getOgcConformance(const Call& call);  // GET /v1/ogc/conformance
 Result<Response> getOgcCollections(const Call& call);  // GET /v1/ogc/collections
 Result<Response> getOgcCollection(const Call& call);   // GET /v1/ogc/collections/{collectionId}
-Result<Response> getOgcItems(const Call& call);        // GET /v1/ogc/collections/{collectionId}/items
-Result<Response> getOgcItem(const Call& call);         // GET /v1/ogc/collections/{collectionId}/items/{featureId}
+Result<Response> getOgcItems(const Call& call);  // GET /v1/ogc/collections/{collectionId}/items
+Result<Response> getOgcItem(
+    const Call& call);  // GET /v1/ogc/collections/{collectionId}/items/{featureId}
 
 // openapi.cpp: the API definition, embedded at build time from api/openapi.json
 Result<Response> getOpenApi(const Call& call);  // GET /openapi.json

@@ -6,15 +6,17 @@
 #include <functional>
 #include <vector>
 
-#include "ta/formats/json_limits.hpp"
 #include "query.hpp"
 #include "ta/core/time.hpp"
+#include "ta/formats/json_limits.hpp"
 #include "ta/meshing/statistics_fields.hpp"
 
 namespace ta::api {
 namespace {
 
-Json vec3(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
+Json vec3(const Eigen::Vector3d& v) {
+  return Json::array({v.x(), v.y(), v.z()});
+}
 
 void putTime(Json& j, const std::string& name, std::int64_t ms) {
   j[name] = formatRfc3339(ms);
@@ -37,7 +39,8 @@ Json classJson(const std::optional<storage::SubmapClass>& c) {
   if (!c) return nullptr;
   Json probability = Json::object();
   for (int k = 0; k < kTerrainClassCount; ++k) {
-    probability[terrainClassName(static_cast<TerrainClass>(k))] = c->probability[static_cast<std::size_t>(k)];
+    probability[terrainClassName(static_cast<TerrainClass>(k))] =
+        c->probability[static_cast<std::size_t>(k)];
   }
   return {{"name", terrainClassName(c->terrain_class)},
           {"probability", std::move(probability)},
@@ -61,17 +64,24 @@ class FieldTracker {
  public:
   bool operator()(int /*depth*/, Json::parse_event_t event, Json& parsed) {
     switch (event) {
-      case Json::parse_event_t::object_start: levels_.push_back({false, 0, {}}); break;
-      case Json::parse_event_t::array_start: levels_.push_back({true, 0, {}}); break;
+      case Json::parse_event_t::object_start:
+        levels_.push_back({false, 0, {}});
+        break;
+      case Json::parse_event_t::array_start:
+        levels_.push_back({true, 0, {}});
+        break;
       case Json::parse_event_t::key:
-        if (!levels_.empty() && parsed.is_string()) levels_.back().key = parsed.get<std::string>().substr(0, 60);
+        if (!levels_.empty() && parsed.is_string())
+          levels_.back().key = parsed.get<std::string>().substr(0, 60);
         break;
       case Json::parse_event_t::object_end:
       case Json::parse_event_t::array_end:
         if (!levels_.empty()) levels_.pop_back();
         elementDone();
         break;
-      case Json::parse_event_t::value: elementDone(); break;
+      case Json::parse_event_t::value:
+        elementDone();
+        break;
     }
     return true;
   }
@@ -112,8 +122,9 @@ class FieldTracker {
 
 Result<std::vector<double>> finiteNumbers(const Json& j, std::size_t n, const std::string& where) {
   if (!j.is_array() || j.size() != n) {
-    return Error::invalid(where, "must be an array of " + std::to_string(n) + " numbers" +
-                                     (j.is_array() ? ", got " + std::to_string(j.size()) : std::string()));
+    return Error::invalid(where,
+                          "must be an array of " + std::to_string(n) + " numbers" +
+                              (j.is_array() ? ", got " + std::to_string(j.size()) : std::string()));
   }
   std::vector<double> out;
   out.reserve(n);
@@ -172,12 +183,10 @@ Json submapJson(const storage::SubmapRecord& s) {
   j["pose"] = poseJson(s.T_WS);
   j["sensor"] = sensorJson(s.sensor);
   j["box"] = boxJson(s.box_w);
-  j["counts"] = {{"input_points", s.counts.input_points},
-                 {"retained_points", s.counts.retained_points},
-                 {"vertices_full", s.counts.vertices_full},
-                 {"triangles_full", s.counts.triangles_full},
-                 {"vertices", s.counts.vertices},
-                 {"triangles", s.counts.triangles}};
+  j["counts"] = {
+      {"input_points", s.counts.input_points},   {"retained_points", s.counts.retained_points},
+      {"vertices_full", s.counts.vertices_full}, {"triangles_full", s.counts.triangles_full},
+      {"vertices", s.counts.vertices},           {"triangles", s.counts.triangles}};
   j["decimation"] = {{"target_ratio", s.target_ratio},
                      {"max_error_m", s.max_error_m},
                      {"achieved_ratio", s.achieved_ratio},
@@ -250,7 +259,8 @@ Json summaryJson(const storage::AtlasSummary& s) {
   }
   Json classes = Json::object();
   for (int k = 0; k < kTerrainClassCount; ++k) {
-    classes[terrainClassName(static_cast<TerrainClass>(k))] = s.class_counts[static_cast<std::size_t>(k)];
+    classes[terrainClassName(static_cast<TerrainClass>(k))] =
+        s.class_counts[static_cast<std::size_t>(k)];
   }
   j["class_counts"] = std::move(classes);
   j["unclassified"] = s.unclassified;
@@ -288,8 +298,9 @@ std::string fieldPath(const std::string& parent, std::string_view key) {
 Result<Json> parseJsonBody(const Request& request, std::size_t max_bytes) {
   const std::string type = mediaTypeOf(request.header("content-type"));
   if (type != "application/json") {
-    return Error::unsupported("content-type", "expected application/json, got " +
-                                                  (type.empty() ? std::string("none") : "'" + type.substr(0, 60) + "'"));
+    return Error::unsupported(
+        "content-type", "expected application/json, got " +
+                            (type.empty() ? std::string("none") : "'" + type.substr(0, 60) + "'"));
   }
   if (request.body.size() > max_bytes) {
     return Error::tooLarge("body", "larger than " + std::to_string(max_bytes) + " bytes");
@@ -301,18 +312,21 @@ Result<Json> parseJsonBody(const Request& request, std::size_t max_bytes) {
   } catch (const Json::exception& e) {
     // parse_error, or out_of_range for a number past double (1e400).
     const std::string field = tracker.path();
-    return Error::invalid(field.empty() ? "body" : field, std::string("not valid JSON: ") + e.what());
+    return Error::invalid(field.empty() ? "body" : field,
+                          std::string("not valid JSON: ") + e.what());
   }
 }
 
-Status allowOnlyKeys(const Json& object, std::initializer_list<std::string_view> keys, const std::string& parent) {
+Status allowOnlyKeys(const Json& object, std::initializer_list<std::string_view> keys,
+                     const std::string& parent) {
   for (const auto& item : object.items()) {
     bool known = false;
     for (const auto k : keys) known = known || k == item.key();
     if (!known) {
       std::string list;
       for (const auto k : keys) list += (list.empty() ? "" : ", ") + std::string(k);
-      return Error::invalid(fieldPath(parent, item.key().substr(0, 60)), "unknown field (expected " + list + ")");
+      return Error::invalid(fieldPath(parent, item.key().substr(0, 60)),
+                            "unknown field (expected " + list + ")");
     }
   }
   return {};
@@ -329,7 +343,8 @@ Result<Pose> poseFromJson(const Json& j, const std::string& where) {
   TA_ASSIGN_OR_RETURN(const auto tv, finiteNumbers(*t, 3, fieldPath(where, "t")));
   pose.translation_m = {tv[0], tv[1], tv[2]};
   const auto q = j.find("q");
-  if (q == j.end()) return Error::invalid(fieldPath(where, "q"), "required: [w, x, y, z], a unit quaternion");
+  if (q == j.end())
+    return Error::invalid(fieldPath(where, "q"), "required: [w, x, y, z], a unit quaternion");
   TA_ASSIGN_OR_RETURN(const auto qv, finiteNumbers(*q, 4, fieldPath(where, "q")));
   const Eigen::Quaterniond rotation(qv[0], qv[1], qv[2], qv[3]);
   const double norm = rotation.norm();

@@ -11,10 +11,9 @@
 
 #include <cstddef>
 #include <initializer_list>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
-
-#include <nlohmann/json.hpp>
 
 #include "ta/api/http.hpp"
 #include "ta/core/pose.hpp"
@@ -60,7 +59,8 @@ Result<Json> parseJsonBody(const Request& request, std::size_t max_bytes);
 
 // kInvalid naming the first key of `object` not in `keys` (under `parent`).
 // Precondition: object.is_object().
-Status allowOnlyKeys(const Json& object, std::initializer_list<std::string_view> keys, const std::string& parent);
+Status allowOnlyKeys(const Json& object, std::initializer_list<std::string_view> keys,
+                     const std::string& parent);
 
 // A pose in the shape poseJson writes: {"t": [x, y, z], "q": [w, x, y, z],
 // "covariance": [36 numbers, row-major] | null | absent}; no other keys.

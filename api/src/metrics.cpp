@@ -32,13 +32,14 @@ std::string number(double v) {
 }
 
 template <typename Buckets, typename H>
-void renderHistogram(std::string& out, const std::string& name, const std::string& labels, const Buckets& bounds,
-                     const H& h) {
+void renderHistogram(std::string& out, const std::string& name, const std::string& labels,
+                     const Buckets& bounds, const H& h) {
   std::uint64_t cumulative = 0;
   const std::string sep = labels.empty() ? "" : ",";
   for (std::size_t i = 0; i < bounds.size(); ++i) {
     cumulative += h.counts[i];
-    out += name + "_bucket{" + labels + sep + "le=\"" + number(bounds[i]) + "\"} " + std::to_string(cumulative) + "\n";
+    out += name + "_bucket{" + labels + sep + "le=\"" + number(bounds[i]) + "\"} " +
+           std::to_string(cumulative) + "\n";
   }
   out += name + "_bucket{" + labels + sep + "le=\"+Inf\"} " + std::to_string(h.count) + "\n";
   out += name + "_sum{" + labels + "} " + number(h.sum) + "\n";
@@ -56,10 +57,12 @@ void add(H& h, const Buckets& bounds, double seconds) {
 
 }  // namespace
 
-void Metrics::observeRequest(std::string_view route, std::string_view method, int status, double seconds) {
+void Metrics::observeRequest(std::string_view route, std::string_view method, int status,
+                             double seconds) {
   const std::string r(route.empty() ? "none" : route);
   // Methods outside HTTP's usual set are one series, not one each.
-  static constexpr std::string_view kMethods[] = {"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"};
+  static constexpr std::string_view kMethods[] = {"GET",   "HEAD",   "POST",   "PUT",
+                                                  "PATCH", "DELETE", "OPTIONS"};
   std::string m = "other";
   for (const auto k : kMethods) {
     if (k == method) m = std::string(k);
@@ -82,18 +85,23 @@ void Metrics::countScan(std::string_view outcome) {
 std::string Metrics::render() const {
   std::lock_guard lock(mutex_);
   std::string out;
-  out += "# HELP ta_http_requests_total HTTP requests answered, by route pattern, method and status.\n";
+  out +=
+      "# HELP ta_http_requests_total HTTP requests answered, by route pattern, method and "
+      "status.\n";
   out += "# TYPE ta_http_requests_total counter\n";
   for (const auto& [key, n] : requests_) {
     const auto& [route, method, status] = key;
-    out += "ta_http_requests_total{route=\"" + label(route) + "\",method=\"" + method + "\",status=\"" +
-           std::to_string(status) + "\"} " + std::to_string(n) + "\n";
+    out += "ta_http_requests_total{route=\"" + label(route) + "\",method=\"" + method +
+           "\",status=\"" + std::to_string(status) + "\"} " + std::to_string(n) + "\n";
   }
-  out += "# HELP ta_http_request_duration_seconds Time from a request's header to its response written.\n";
+  out +=
+      "# HELP ta_http_request_duration_seconds Time from a request's header to its response "
+      "written.\n";
   out += "# TYPE ta_http_request_duration_seconds histogram\n";
   for (const auto& [key, h] : request_seconds_) {
     renderHistogram(out, "ta_http_request_duration_seconds",
-                    "route=\"" + label(key.first) + "\",method=\"" + key.second + "\"", kRequestBuckets, h);
+                    "route=\"" + label(key.first) + "\",method=\"" + key.second + "\"",
+                    kRequestBuckets, h);
   }
   out += "# HELP ta_ingest_scans_total Pushed scans the meshing pool finished, by outcome.\n";
   out += "# TYPE ta_ingest_scans_total counter\n";
@@ -103,7 +111,8 @@ std::string Metrics::render() const {
   out += "# HELP ta_meshing_stage_seconds Time spent in each meshing stage, per scan.\n";
   out += "# TYPE ta_meshing_stage_seconds histogram\n";
   for (const auto& [stage, h] : stage_seconds_) {
-    renderHistogram(out, "ta_meshing_stage_seconds", "stage=\"" + label(stage) + "\"", kStageBuckets, h);
+    renderHistogram(out, "ta_meshing_stage_seconds", "stage=\"" + label(stage) + "\"",
+                    kStageBuckets, h);
   }
   return out;
 }
@@ -120,7 +129,8 @@ Result<Response> getMetrics(const Call& call) {
          "\n";
   out += "# HELP ta_atlas_submaps Submaps in the atlas.\n# TYPE ta_atlas_submaps gauge\n";
   out += "ta_atlas_submaps " + std::to_string(summary.submaps) + "\n";
-  out += "# HELP ta_atlas_scans Scans in the atlas's queue, by status.\n# TYPE ta_atlas_scans gauge\n";
+  out +=
+      "# HELP ta_atlas_scans Scans in the atlas's queue, by status.\n# TYPE ta_atlas_scans gauge\n";
   const std::pair<const char*, std::size_t> scans[] = {{"queued", summary.scans_queued},
                                                        {"processing", summary.scans_processing},
                                                        {"done", summary.scans_done},

@@ -36,7 +36,8 @@ Result<std::pair<std::string, std::vector<Parameter>>> splitParameters(std::stri
   while (i < text.size()) {
     while (i < text.size() && (text[i] == ' ' || text[i] == '\t')) ++i;
     const auto eq = text.find('=', i);
-    if (eq == std::string_view::npos) return Error::invalid(where, "parameter without '=' in " + quoteInput(text));
+    if (eq == std::string_view::npos)
+      return Error::invalid(where, "parameter without '=' in " + quoteInput(text));
     Parameter p{asciiLower(trim(text.substr(i, eq - i))), {}};
     i = eq + 1;
     if (i < text.size() && text[i] == '"') {
@@ -54,7 +55,8 @@ Result<std::pair<std::string, std::vector<Parameter>>> splitParameters(std::stri
           p.value += c;
         }
       }
-      if (!closed) return Error::invalid(where, "unterminated quoted string in " + quoteInput(text));
+      if (!closed)
+        return Error::invalid(where, "unterminated quoted string in " + quoteInput(text));
       while (i < text.size() && text[i] != ';') {
         if (text[i] != ' ' && text[i] != '\t') {
           return Error::invalid(where, "text after a quoted string in " + quoteInput(text));
@@ -67,7 +69,8 @@ Result<std::pair<std::string, std::vector<Parameter>>> splitParameters(std::stri
       i = end;
     }
     if (i < text.size()) ++i;  // the ';'
-    if (p.name.empty()) return Error::invalid(where, "parameter without a name in " + quoteInput(text));
+    if (p.name.empty())
+      return Error::invalid(where, "parameter without a name in " + quoteInput(text));
     out.second.push_back(std::move(p));
   }
   return out;
@@ -97,10 +100,12 @@ Result<MultipartPart> parsePartHeaders(std::string_view headers, std::size_t ind
     if (name == "content-disposition") {
       TA_ASSIGN_OR_RETURN(auto split, splitParameters(value, where));
       if (split.first != "form-data") {
-        return Error::invalid(where, "Content-Disposition is " + quoteInput(split.first) + ", not form-data");
+        return Error::invalid(
+            where, "Content-Disposition is " + quoteInput(split.first) + ", not form-data");
       }
       const auto* n = findParameter(split.second, "name");
-      if (n == nullptr || n->empty()) return Error::invalid(where, "Content-Disposition has no name");
+      if (n == nullptr || n->empty())
+        return Error::invalid(where, "Content-Disposition has no name");
       part.name = *n;
       if (const auto* f = findParameter(split.second, "filename")) part.filename = *f;
       disposition = true;
@@ -118,11 +123,13 @@ Result<MultipartPart> parsePartHeaders(std::string_view headers, std::size_t ind
 Result<std::string> multipartBoundary(std::string_view content_type) {
   TA_ASSIGN_OR_RETURN(auto split, splitParameters(content_type, "Content-Type"));
   if (split.first != "multipart/form-data") {
-    return Error::unsupported("Content-Type", "expected multipart/form-data, got " +
-                                                  quoteInput(split.first.empty() ? "nothing" : split.first));
+    return Error::unsupported("Content-Type",
+                              "expected multipart/form-data, got " +
+                                  quoteInput(split.first.empty() ? "nothing" : split.first));
   }
   const auto* boundary = findParameter(split.second, "boundary");
-  if (boundary == nullptr) return Error::invalid("Content-Type", "multipart/form-data without a boundary");
+  if (boundary == nullptr)
+    return Error::invalid("Content-Type", "multipart/form-data without a boundary");
   if (boundary->empty() || boundary->size() > 70 ||
       !std::all_of(boundary->begin(), boundary->end(), boundaryChar)) {
     return Error::invalid("Content-Type", "malformed multipart boundary " + quoteInput(*boundary));
@@ -130,7 +137,8 @@ Result<std::string> multipartBoundary(std::string_view content_type) {
   return *boundary;
 }
 
-Result<std::vector<MultipartPart>> parseMultipart(std::string_view body, std::string_view boundary) {
+Result<std::vector<MultipartPart>> parseMultipart(std::string_view body,
+                                                  std::string_view boundary) {
   const std::string dash = "--" + std::string(boundary);
   const std::string delimiter = "\r\n" + dash;
   // The first delimiter may open the body; anything before it is preamble.
@@ -139,7 +147,8 @@ Result<std::vector<MultipartPart>> parseMultipart(std::string_view body, std::st
     pos = dash.size();
   } else {
     const auto first = body.find(delimiter);
-    if (first == std::string_view::npos) return Error::invalid("body", "no multipart boundary in the body");
+    if (first == std::string_view::npos)
+      return Error::invalid("body", "no multipart boundary in the body");
     pos = first + delimiter.size();
   }
   std::vector<MultipartPart> parts;
@@ -147,27 +156,33 @@ Result<std::vector<MultipartPart>> parseMultipart(std::string_view body, std::st
     // After a delimiter: "--" closes, else optional padding and CRLF.
     if (body.substr(pos, 2) == "--") return parts;
     while (pos < body.size() && (body[pos] == ' ' || body[pos] == '\t')) ++pos;
-    if (body.substr(pos, 2) != "\r\n") return Error::invalid("body", "malformed multipart delimiter line");
+    if (body.substr(pos, 2) != "\r\n")
+      return Error::invalid("body", "malformed multipart delimiter line");
     pos += 2;
     if (parts.size() == kMaxMultipartParts) {
       return Error::invalid("body", "more than " + std::to_string(kMaxMultipartParts) + " parts");
     }
     const auto header_end = body.find("\r\n\r\n", pos);
     const bool no_headers = body.substr(pos, 2) == "\r\n";
-    if (!no_headers && (header_end == std::string_view::npos || header_end - pos > kMaxPartHeaderBytes)) {
-      return Error::invalid("body.part[" + std::to_string(parts.size()) + "]",
-                            "part headers missing or longer than " + std::to_string(kMaxPartHeaderBytes) + " bytes");
+    if (!no_headers &&
+        (header_end == std::string_view::npos || header_end - pos > kMaxPartHeaderBytes)) {
+      return Error::invalid(
+          "body.part[" + std::to_string(parts.size()) + "]",
+          "part headers missing or longer than " + std::to_string(kMaxPartHeaderBytes) + " bytes");
     }
-    const std::string_view headers = no_headers ? std::string_view{} : body.substr(pos, header_end - pos);
+    const std::string_view headers =
+        no_headers ? std::string_view{} : body.substr(pos, header_end - pos);
     TA_ASSIGN_OR_RETURN(auto part, parsePartHeaders(headers, parts.size()));
     const std::size_t content = no_headers ? pos + 2 : header_end + 4;
     const auto next = body.find(delimiter, content);
     if (next == std::string_view::npos) {
-      return Error::invalid("body", "part " + quoteInput(part.name) + " is not closed by a boundary (truncated upload?)");
+      return Error::invalid("body", "part " + quoteInput(part.name) +
+                                        " is not closed by a boundary (truncated upload?)");
     }
     part.body = body.substr(content, next - content);
     for (const auto& p : parts) {
-      if (p.name == part.name) return Error::invalid("body", "part " + quoteInput(part.name) + " appears twice");
+      if (p.name == part.name)
+        return Error::invalid("body", "part " + quoteInput(part.name) + " appears twice");
     }
     parts.push_back(std::move(part));
     pos = next + delimiter.size();

@@ -57,15 +57,16 @@ std::string baseUrl(const Request& request) {
   const std::string_view host = request.header("host");
   if (host.empty() || host.size() > 255) return {};
   for (const char c : host) {
-    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '.' ||
-                    c == '-' || c == ':' || c == '[' || c == ']' || c == '_';
+    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+                    c == '.' || c == '-' || c == ':' || c == '[' || c == ']' || c == '_';
     if (!ok) return {};
   }
   const std::string_view proto = request.header("x-forwarded-proto");
   return std::string(proto == "https" ? "https://" : "http://") + std::string(host);
 }
 
-Json link(const std::string& href, const char* rel, const char* type, const std::string& title = {}) {
+Json link(const std::string& href, const char* rel, const char* type,
+          const std::string& title = {}) {
   Json j = {{"href", href}, {"rel", rel}, {"type", type}};
   if (!title.empty()) j["title"] = title;
   return j;
@@ -79,7 +80,8 @@ Response typedResponse(const Json& body, const char* content_type) {
 
 Status checkCollection(const std::string& id) {
   if (id != kCollectionId) {
-    return Error::notFound("collectionId", "no collection " + quoteInput(id) + " (this service has: submaps)");
+    return Error::notFound("collectionId",
+                           "no collection " + quoteInput(id) + " (this service has: submaps)");
   }
   return {};
 }
@@ -90,9 +92,12 @@ Json collectionJson(const storage::AtlasSummary& summary, const std::string& bas
   j["id"] = kCollectionId;
   j["title"] = "Submaps";
   j["description"] =
-      "One feature per submap (one processed LIDAR scan): its footprint, the xy rectangle of its bounding "
-      "box, with provenance, terrain class and statistics. Coordinates are metres in the atlas's local site "
-      "frame W (x east, y north, z up), NOT WGS 84 longitude/latitude: the atlas is not georeferenced. bbox "
+      "One feature per submap (one processed LIDAR scan): its footprint, the xy rectangle of its "
+      "bounding "
+      "box, with provenance, terrain class and statistics. Coordinates are metres in the atlas's "
+      "local site "
+      "frame W (x east, y north, z up), NOT WGS 84 longitude/latitude: the atlas is not "
+      "georeferenced. bbox "
       "and every geometry use that frame.";
   j["itemType"] = "feature";
   j["crs"] = Json::array({kSiteCrs});
@@ -100,8 +105,8 @@ Json collectionJson(const storage::AtlasSummary& summary, const std::string& bas
   if (!summary.extent_w.empty()) {
     const auto& b = summary.extent_w;
     j["extent"] = {{"spatial",
-                    {{"bbox", Json::array({Json::array({b.min_m.x(), b.min_m.y(), b.min_m.z(), b.max_m.x(),
-                                                        b.max_m.y(), b.max_m.z()})})},
+                    {{"bbox", Json::array({Json::array({b.min_m.x(), b.min_m.y(), b.min_m.z(),
+                                                        b.max_m.x(), b.max_m.y(), b.max_m.z()})})},
                      {"crs", kSiteCrs}}}};
   }
   j["links"] = Json::array({link(self, "self", kJson, "this collection"),
@@ -138,12 +143,13 @@ Json featureJson(const storage::SubmapRecord& s) {
     j["geometry"] = nullptr;
   } else {
     // Counter-clockwise outer ring, as RFC 7946 3.1.6 asks.
-    j["geometry"] = {{"type", "Polygon"},
-                     {"coordinates", Json::array({Json::array({Json::array({b.min_m.x(), b.min_m.y()}),
-                                                               Json::array({b.max_m.x(), b.min_m.y()}),
-                                                               Json::array({b.max_m.x(), b.max_m.y()}),
-                                                               Json::array({b.min_m.x(), b.max_m.y()}),
-                                                               Json::array({b.min_m.x(), b.min_m.y()})})})}};
+    j["geometry"] = {
+        {"type", "Polygon"},
+        {"coordinates",
+         Json::array({Json::array(
+             {Json::array({b.min_m.x(), b.min_m.y()}), Json::array({b.max_m.x(), b.min_m.y()}),
+              Json::array({b.max_m.x(), b.max_m.y()}), Json::array({b.min_m.x(), b.max_m.y()}),
+              Json::array({b.min_m.x(), b.min_m.y()})})})}};
     j["bbox"] = Json::array({b.min_m.x(), b.min_m.y(), b.max_m.x(), b.max_m.y()});
   }
   Json p;
@@ -186,13 +192,16 @@ Result<storage::Box3> parseOgcBbox(const std::string& text) {
     box.min_m = {v[0], v[1], v[2]};
     box.max_m = {v[3], v[4], v[5]};
   } else {
-    return Error::invalid("bbox", "expected 4 numbers (minx,miny,maxx,maxy) or 6 in OGC order "
-                                  "(minx,miny,minz,maxx,maxy,maxz), got " + std::to_string(v.size()));
+    return Error::invalid("bbox",
+                          "expected 4 numbers (minx,miny,maxx,maxy) or 6 in OGC order "
+                          "(minx,miny,minz,maxx,maxy,maxz), got " +
+                              std::to_string(v.size()));
   }
   const char* const axes[] = {"x", "y", "z"};
   for (int k = 0; k < (v.size() == 4 ? 2 : 3); ++k) {
     if (box.min_m[k] > box.max_m[k]) {
-      return Error::invalid("bbox", std::string("min") + axes[k] + " is greater than max" + axes[k] +
+      return Error::invalid("bbox", std::string("min") + axes[k] + " is greater than max" +
+                                        axes[k] +
                                         " (the site frame has no antimeridian to wrap around)");
     }
   }
@@ -221,7 +230,8 @@ Result<TimeRange> parseDatetime(const std::string& text) {
   const std::string end = text.substr(slash + 1);
   const auto open = [](const std::string& s) { return s.empty() || s == ".."; };
   if (open(start) && open(end)) {
-    return Error::invalid("datetime", "an interval needs at least one end (omit datetime for all times)");
+    return Error::invalid("datetime",
+                          "an interval needs at least one end (omit datetime for all times)");
   }
   if (!open(start)) {
     TA_ASSIGN_OR_RETURN(range.from_ms, parseRfc3339(start, "datetime"));
@@ -237,15 +247,18 @@ Result<TimeRange> parseDatetime(const std::string& text) {
 }
 
 // The items query's parameters, in the order links write them.
-constexpr std::string_view kItemParams[] = {"bbox", "bbox-crs", "datetime", "class", "rover_id", "limit", "cursor"};
+constexpr std::string_view kItemParams[] = {"bbox",     "bbox-crs", "datetime", "class",
+                                            "rover_id", "limit",    "cursor"};
 
 Result<storage::RegionQuery> itemsQueryOf(const QueryParams& q) {
-  TA_RETURN_IF_ERROR(q.allowOnly({"bbox", "bbox-crs", "datetime", "class", "rover_id", "limit", "cursor"}));
+  TA_RETURN_IF_ERROR(
+      q.allowOnly({"bbox", "bbox-crs", "datetime", "class", "rover_id", "limit", "cursor"}));
   storage::RegionQuery rq;
   rq.limit = kDefaultLimit;
   if (const auto* v = q.find("bbox-crs"); v != nullptr && *v != kSiteCrs) {
-    return Error::invalid("bbox-crs", std::string("this atlas is in its local site frame only (") + kSiteCrs +
-                                          "); it is not georeferenced, so CRS84 and others are not available");
+    return Error::invalid("bbox-crs",
+                          std::string("this atlas is in its local site frame only (") + kSiteCrs +
+                              "); it is not georeferenced, so CRS84 and others are not available");
   }
   if (const auto* v = q.find("bbox")) {
     TA_ASSIGN_OR_RETURN(rq.box, parseOgcBbox(*v));
@@ -263,14 +276,16 @@ Result<storage::RegionQuery> itemsQueryOf(const QueryParams& q) {
     rq.rover_id = *v;
   }
   if (const auto* v = q.find("limit")) {
-    TA_ASSIGN_OR_RETURN(const auto limit,
-                        parseInteger(*v, "limit", 1, static_cast<std::int64_t>(storage::kMaxRegionLimit)));
+    TA_ASSIGN_OR_RETURN(
+        const auto limit,
+        parseInteger(*v, "limit", 1, static_cast<std::int64_t>(storage::kMaxRegionLimit)));
     rq.limit = static_cast<std::size_t>(limit);
   }
   if (const auto* v = q.find("cursor")) {
     auto after = parseSubmapId(*v, "cursor");
     if (!after.ok()) {
-      return Error::invalid("cursor", "not a cursor of a next link this service gave: " + quoteInput(*v));
+      return Error::invalid("cursor",
+                            "not a cursor of a next link this service gave: " + quoteInput(*v));
     }
     rq.after = *after;
   }
@@ -283,7 +298,8 @@ std::string itemsUrl(const std::string& base, const QueryParams& q, const std::s
   std::string url = base + "/v1/ogc/collections/submaps/items";
   char sep = '?';
   for (const auto name : kItemParams) {
-    const std::string* value = name == "cursor" ? (cursor.empty() ? nullptr : &cursor) : q.find(name);
+    const std::string* value =
+        name == "cursor" ? (cursor.empty() ? nullptr : &cursor) : q.find(name);
     if (value == nullptr) continue;
     url += sep;
     url += name;
@@ -301,13 +317,15 @@ Result<Response> getOgcLanding(const Call& call) {
   const std::string base = baseUrl(call.request);
   Json j;
   j["title"] = "terrain-atlas";
-  j["description"] = "Submaps of a planetary rover terrain atlas as OGC API - Features (GeoJSON footprints in "
-                     "the local site frame, not WGS 84).";
+  j["description"] =
+      "Submaps of a planetary rover terrain atlas as OGC API - Features (GeoJSON footprints in "
+      "the local site frame, not WGS 84).";
   j["links"] = Json::array({
       link(base + "/v1/ogc", "self", kJson, "this document"),
       link(base + "/openapi.json", "service-desc", "application/vnd.oai.openapi+json;version=3.1",
            "the API definition (OpenAPI 3.1)"),
-      link(base + "/v1/ogc/conformance", "conformance", kJson, "the conformance classes implemented"),
+      link(base + "/v1/ogc/conformance", "conformance", kJson,
+           "the conformance classes implemented"),
       link(base + "/v1/ogc/collections", "data", kJson, "the feature collections"),
   });
   return typedResponse(j, kJson);
@@ -345,13 +363,14 @@ Result<Response> getOgcItems(const Call& call) {
   Json features = Json::array();
   for (const auto& s : page.submaps) features.push_back(featureJson(s));
   const std::string* cursor = call.query.find("cursor");
-  Json links = Json::array({link(itemsUrl(base, call.query, cursor ? *cursor : std::string()), "self", kGeoJson,
-                                 "this page")});
+  Json links = Json::array({link(itemsUrl(base, call.query, cursor ? *cursor : std::string()),
+                                 "self", kGeoJson, "this page")});
   if (page.next_after) {
-    links.push_back(link(itemsUrl(base, call.query, std::to_string(page.next_after->value)), "next", kGeoJson,
-                         "the next page"));
+    links.push_back(link(itemsUrl(base, call.query, std::to_string(page.next_after->value)), "next",
+                         kGeoJson, "the next page"));
   }
-  links.push_back(link(base + "/v1/ogc/collections/submaps", "collection", kJson, "the collection"));
+  links.push_back(
+      link(base + "/v1/ogc/collections/submaps", "collection", kJson, "the collection"));
   Json j;
   j["type"] = "FeatureCollection";
   j["timeStamp"] = formatRfc3339(nowMs());
@@ -371,7 +390,8 @@ Result<Response> getOgcItem(const Call& call) {
   // A feature id that cannot be a submap id names no feature: 404, as Part 1
   // answers for any id it does not know.
   auto id = parseSubmapId(text, "featureId");
-  if (!id.ok()) return Error::notFound("featureId", "no feature " + quoteInput(text) + " in submaps");
+  if (!id.ok())
+    return Error::notFound("featureId", "no feature " + quoteInput(text) + " in submaps");
   auto record = call.atlas.submap(*id);
   if (!record.ok()) {
     if (record.error().code == ErrorCode::kNotFound) {
@@ -386,8 +406,8 @@ Result<Response> getOgcItem(const Call& call) {
       link(base + "/v1/ogc/collections/submaps/items/" + number, "self", kGeoJson, "this feature"),
       link(base + "/v1/ogc/collections/submaps", "collection", kJson, "the collection"),
       link(base + "/v1/submaps/" + number, "alternate", kJson, "the full submap record"),
-      link(base + "/v1/submaps/" + number + "/mesh?frame=site", "enclosure", "application/octet-stream",
-           "the mesh as PLY in the site frame"),
+      link(base + "/v1/submaps/" + number + "/mesh?frame=site", "enclosure",
+           "application/octet-stream", "the mesh as PLY in the site frame"),
   });
   return typedResponse(j, kGeoJson);
 }

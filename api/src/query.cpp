@@ -36,15 +36,18 @@ Result<std::string> percentDecode(std::string_view text, const std::string& wher
   for (std::size_t i = 0; i < text.size(); ++i) {
     char c = text[i];
     if (c == '%') {
-      if (i + 2 >= text.size()) return Error::invalid(where, "truncated percent-encoding in " + quoteInput(text));
+      if (i + 2 >= text.size())
+        return Error::invalid(where, "truncated percent-encoding in " + quoteInput(text));
       const int h = hexValue(text[i + 1]);
       const int l = hexValue(text[i + 2]);
-      if (h < 0 || l < 0) return Error::invalid(where, "bad percent-encoding in " + quoteInput(text));
+      if (h < 0 || l < 0)
+        return Error::invalid(where, "bad percent-encoding in " + quoteInput(text));
       c = static_cast<char>(h * 16 + l);
       i += 2;
     }
     const auto byte = static_cast<unsigned char>(c);
-    if (byte < 0x20 || byte == 0x7f) return Error::invalid(where, "control characters are not allowed");
+    if (byte < 0x20 || byte == 0x7f)
+      return Error::invalid(where, "control characters are not allowed");
     out.push_back(c);
   }
   return out;
@@ -60,7 +63,8 @@ Result<QueryParams> QueryParams::parse(std::string_view query) {
     start = end + 1;
     if (piece.empty()) continue;
     if (params.items_.size() == kMaxQueryParams) {
-      return Error::invalid("query", "more than " + std::to_string(kMaxQueryParams) + " parameters");
+      return Error::invalid("query",
+                            "more than " + std::to_string(kMaxQueryParams) + " parameters");
     }
     const auto eq = piece.find('=');
     TA_ASSIGN_OR_RETURN(std::string name, percentDecode(piece.substr(0, eq), "query"));
@@ -125,7 +129,8 @@ Result<std::vector<double>> parseNumberList(std::string_view text, const std::st
   std::size_t start = 0;
   while (true) {
     const auto comma = text.find(',', start);
-    const auto piece = text.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
+    const auto piece = text.substr(
+        start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
     TA_ASSIGN_OR_RETURN(const double v, parseFiniteNumber(piece, where));
     out.push_back(v);
     if (comma == std::string_view::npos) break;
@@ -143,8 +148,8 @@ Result<std::int64_t> parseInteger(std::string_view text, const std::string& wher
     return Error::invalid(where, "not an integer: " + quoteInput(text));
   }
   if (ec == std::errc::result_out_of_range || v < min || v > max) {
-    return Error::invalid(where, "must be within " + std::to_string(min) + ".." + std::to_string(max) +
-                                     ", got " + quoteInput(text));
+    return Error::invalid(where, "must be within " + std::to_string(min) + ".." +
+                                     std::to_string(max) + ", got " + quoteInput(text));
   }
   return v;
 }
@@ -158,8 +163,8 @@ Result<SubmapId> parseSubmapId(std::string_view text, const std::string& where) 
 Status checkRoverId(std::string_view rover, const std::string& where) {
   bool ok = !rover.empty() && rover.size() <= 64;
   for (const char c : rover) {
-    ok = ok && ((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '.' ||
-                c == '_' || c == '-');
+    ok = ok && ((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+                c == '.' || c == '_' || c == '-');
   }
   if (!ok) return Error::invalid(where, "must be 1-64 characters of A-Z a-z 0-9 . _ -");
   return {};
@@ -170,8 +175,9 @@ std::string percentEncode(std::string_view text) {
   std::string out;
   out.reserve(text.size());
   for (const char c : text) {
-    const bool keep = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' ||
-                      c == '.' || c == '_' || c == '~' || c == ',' || c == ':' || c == '/';
+    const bool keep = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+                      c == '-' || c == '.' || c == '_' || c == '~' || c == ',' || c == ':' ||
+                      c == '/';
     if (keep) {
       out.push_back(c);
     } else {

@@ -2,10 +2,10 @@
 // error code -> HTTP status table.
 
 #include <array>
-#include <thread>
 #include <exception>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "auth.hpp"
@@ -57,10 +57,14 @@ constexpr std::array kRoutes = {
 
 const char* accessName(Access access) {
   switch (access) {
-    case Access::kPublic: return "public";
-    case Access::kRead: return "read";
-    case Access::kRover: return "rover";
-    case Access::kAdmin: return "admin";
+    case Access::kPublic:
+      return "public";
+    case Access::kRead:
+      return "read";
+    case Access::kRover:
+      return "rover";
+    case Access::kAdmin:
+      return "admin";
   }
   return "admin";  // not reached; were it, the strictest name is the safe one
 }
@@ -71,7 +75,8 @@ std::vector<std::string_view> segments(std::string_view path) {
   std::size_t start = 1;
   while (true) {
     const auto slash = path.find('/', start);
-    out.push_back(path.substr(start, slash == std::string_view::npos ? std::string_view::npos : slash - start));
+    out.push_back(path.substr(
+        start, slash == std::string_view::npos ? std::string_view::npos : slash - start));
     if (slash == std::string_view::npos) break;
     start = slash + 1;
   }
@@ -111,25 +116,29 @@ Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storag
   const std::string_view target = request.target;
   // First of all, before a route or a parameter reads the target: a token
   // there must not be looked up, echoed in an error, or accepted.
-  if (auto refused = refuseCredentialsInTarget(target); !refused.ok()) return problemFor(refused.error());
+  if (auto refused = refuseCredentialsInTarget(target); !refused.ok())
+    return problemFor(refused.error());
   const auto q = target.find('?');
   const std::string_view path = target.substr(0, q);
-  const std::string_view query = q == std::string_view::npos ? std::string_view{} : target.substr(q + 1);
+  const std::string_view query =
+      q == std::string_view::npos ? std::string_view{} : target.substr(q + 1);
   const auto path_segments = segments(path);
 
   for (const auto& route : kRoutes) {
     const auto captures = match(route.pattern, path_segments);
     if (!captures) continue;
     route_pattern = route.pattern;
-    const std::string_view method = request.method == "HEAD" ? "GET" : std::string_view(request.method);
+    const std::string_view method =
+        request.method == "HEAD" ? "GET" : std::string_view(request.method);
     const MethodHandler* chosen = nullptr;
     for (const auto& m : route.methods) {
       if (m.handler != nullptr && m.method == method) chosen = &m;
     }
     if (chosen == nullptr) {
       const std::string allow = allowOf(route);
-      Response r = problem(405, "method_not_allowed",
-                           std::string(route.pattern) + " answers " + allow + ", not " + quoteInput(request.method));
+      Response r = problem(
+          405, "method_not_allowed",
+          std::string(route.pattern) + " answers " + allow + ", not " + quoteInput(request.method));
       r.headers.emplace_back("Allow", allow);
       return r;
     }
@@ -139,8 +148,9 @@ Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storag
     if (!caller.ok()) return problemFor(caller.error());
     auto params = QueryParams::parse(query);
     if (!params.ok()) return problemFor(params.error());
-    Call call{info, atlas, request, *params, {}, std::move(caller).value(), options.ingest, options.metrics,
-              options.web_root};
+    Call call{
+        info,           atlas,           request,         *params, {}, std::move(caller).value(),
+        options.ingest, options.metrics, options.web_root};
     for (const auto raw : *captures) {
       auto decoded = percentDecode(raw, "path");
       if (!decoded.ok()) return problemFor(decoded.error());
@@ -177,18 +187,28 @@ std::string_view Request::header(std::string_view name) const {
 
 int httpStatusFor(ErrorCode code) {
   switch (code) {
-    case ErrorCode::kInvalid: return 400;
-    case ErrorCode::kUnauthorized: return 401;
-    case ErrorCode::kForbidden: return 403;
-    case ErrorCode::kNotFound: return 404;
-    case ErrorCode::kConflict: return 409;
-    case ErrorCode::kPrecondition: return 412;
-    case ErrorCode::kTooLarge: return 413;
-    case ErrorCode::kUnsupported: return 415;
-    case ErrorCode::kBusy: return 503;
+    case ErrorCode::kInvalid:
+      return 400;
+    case ErrorCode::kUnauthorized:
+      return 401;
+    case ErrorCode::kForbidden:
+      return 403;
+    case ErrorCode::kNotFound:
+      return 404;
+    case ErrorCode::kConflict:
+      return 409;
+    case ErrorCode::kPrecondition:
+      return 412;
+    case ErrorCode::kTooLarge:
+      return 413;
+    case ErrorCode::kUnsupported:
+      return 415;
+    case ErrorCode::kBusy:
+      return 503;
     case ErrorCode::kCorrupt:
     case ErrorCode::kIo:
-    case ErrorCode::kInternal: return 500;
+    case ErrorCode::kInternal:
+      return 500;
   }
   return 500;
 }
@@ -203,10 +223,12 @@ Response problem(int status, std::string_view title, std::string_view detail,
 }
 
 Response problemFor(const Error& error) {
-  Response r = problem(httpStatusFor(error.code), errorCodeName(error.code), error.detail, error.where);
+  Response r =
+      problem(httpStatusFor(error.code), errorCodeName(error.code), error.detail, error.where);
   // RFC 9110 section 15.5.2: a 401 names the scheme that would succeed. No
   // error="invalid_token" (RFC 6750): a missing and a bad token answer alike.
-  if (error.code == ErrorCode::kUnauthorized) r.headers.emplace_back("WWW-Authenticate", kWwwAuthenticate);
+  if (error.code == ErrorCode::kUnauthorized)
+    r.headers.emplace_back("WWW-Authenticate", kWwwAuthenticate);
   return r;
 }
 

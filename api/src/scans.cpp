@@ -7,15 +7,17 @@
 #include "handlers.hpp"
 #include "json.hpp"
 #include "multipart.hpp"
-#include "ta/formats/ply.hpp"
-#include "ta/formats/xyz.hpp"
-#include "ta/formats/sidecar.hpp"
 #include "ta/core/time.hpp"
+#include "ta/formats/ply.hpp"
+#include "ta/formats/sidecar.hpp"
+#include "ta/formats/xyz.hpp"
 
 namespace ta::api {
 namespace {
 
-bool startsWith(std::string_view s, std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; }
+bool startsWith(std::string_view s, std::string_view prefix) {
+  return s.substr(0, prefix.size()) == prefix;
+}
 
 // The points part, by what it holds rather than what it claims: PLY opens
 // with its magic line; XYZ text must say text/*; Draco is an output of
@@ -24,7 +26,8 @@ Result<PointCloud> readPointsPart(const MultipartPart& part) {
   const std::string_view b = part.body;
   if (startsWith(b, "DRACO") || part.content_type == "application/x-draco" ||
       part.content_type == "model/x-draco") {
-    return Error::unsupported("points", "Draco is not accepted as scan input; send PLY or XYZ points");
+    return Error::unsupported("points",
+                              "Draco is not accepted as scan input; send PLY or XYZ points");
   }
   if (startsWith(b, "ply\n") || startsWith(b, "ply\r\n")) {
     auto cloud = formats::readPly(b);
@@ -36,9 +39,9 @@ Result<PointCloud> readPointsPart(const MultipartPart& part) {
     if (!cloud.ok()) return Error::invalid("points", cloud.error().message());
     return cloud;
   }
-  return Error::unsupported("points", "expected a PLY file or XYZ text sent as text/plain, got " +
-                                          quoteInput(part.content_type.empty() ? "no Content-Type"
-                                                                               : part.content_type));
+  return Error::unsupported(
+      "points", "expected a PLY file or XYZ text sent as text/plain, got " +
+                    quoteInput(part.content_type.empty() ? "no Content-Type" : part.content_type));
 }
 
 const MultipartPart* findPart(const std::vector<MultipartPart>& parts, std::string_view name) {
@@ -87,17 +90,21 @@ Result<Response> getScan(const Call& call) {
 Result<Response> putScan(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({}));
   TA_ASSIGN_OR_RETURN(const ScanId id, ScanId::parse(call.captures.at(0), "scan_id"));
-  TA_ASSIGN_OR_RETURN(const std::string boundary, multipartBoundary(call.request.header("content-type")));
+  TA_ASSIGN_OR_RETURN(const std::string boundary,
+                      multipartBoundary(call.request.header("content-type")));
   TA_ASSIGN_OR_RETURN(const auto parts, parseMultipart(call.request.body, boundary));
   for (const auto& p : parts) {
     if (p.name != "meta" && p.name != "points") {
-      return Error::invalid("body", "unknown part " + quoteInput(p.name) + " (expected meta and points)");
+      return Error::invalid("body",
+                            "unknown part " + quoteInput(p.name) + " (expected meta and points)");
     }
   }
   const MultipartPart* meta_part = findPart(parts, "meta");
   const MultipartPart* points_part = findPart(parts, "points");
-  if (meta_part == nullptr) return Error::invalid("meta", "the part \"meta\" (the scan's sidecar JSON) is missing");
-  if (points_part == nullptr) return Error::invalid("points", "the part \"points\" (PLY or XYZ) is missing");
+  if (meta_part == nullptr)
+    return Error::invalid("meta", "the part \"meta\" (the scan's sidecar JSON) is missing");
+  if (points_part == nullptr)
+    return Error::invalid("points", "the part \"points\" (PLY or XYZ) is missing");
   if (meta_part->body.size() > kMaxScanMetaBytes) {
     return Error::tooLarge("meta", "larger than " + std::to_string(kMaxScanMetaBytes) + " bytes");
   }
@@ -112,7 +119,8 @@ Result<Response> putScan(const Call& call) {
     scan.meta = std::move(meta).value();
   }
   if (scan.meta.scan_id != id) {
-    return Error::invalid("meta.scan_id", "is " + scan.meta.scan_id.str() + " but the path says " + id.str());
+    return Error::invalid("meta.scan_id",
+                          "is " + scan.meta.scan_id.str() + " but the path says " + id.str());
   }
   if (auto may = mayPushFor(call, scan.meta.rover_id); !may.ok()) {
     const auto& e = may.error();

@@ -52,7 +52,8 @@ constexpr std::array kMediaTypes = {
 
 std::string_view mediaTypeFor(std::string_view name) {
   for (const auto& m : kMediaTypes) {
-    if (name.size() > m.extension.size() && name.substr(name.size() - m.extension.size()) == m.extension) {
+    if (name.size() > m.extension.size() &&
+        name.substr(name.size() - m.extension.size()) == m.extension) {
       return m.type;
     }
   }
@@ -62,8 +63,8 @@ std::string_view mediaTypeFor(std::string_view name) {
 bool isAssetName(std::string_view name) {
   if (name.empty() || name.size() > kMaxAssetNameBytes || name.front() == '.') return false;
   for (const char c : name) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
-                    c == '_' || c == '-';
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '.' || c == '_' || c == '-';
     if (!ok) return false;
   }
   return true;
@@ -85,20 +86,24 @@ Error notFound(std::string_view what) {
 // The file `relative` (a checked name) of `folder` (empty: the root itself)
 // read whole, after resolving links: it must be a regular file inside that
 // folder of the resolved root.
-Result<std::string> readWithin(std::string_view web_root, std::string_view folder, std::string_view relative) {
+Result<std::string> readWithin(std::string_view web_root, std::string_view folder,
+                               std::string_view relative) {
   if (web_root.empty()) {
-    return Error::notFound("path", "the web viewer is not installed: start atlasd with --web-root DIR "
-                                   "(the web/ folder `make build` writes into the build folder)");
+    return Error::notFound("path",
+                           "the web viewer is not installed: start atlasd with --web-root DIR "
+                           "(the web/ folder `make build` writes into the build folder)");
   }
   std::error_code ec;
   const fs::path root = fs::canonical(fs::path(web_root), ec);
-  if (ec) return Error::notFound("path", "the web viewer is not installed: --web-root does not exist");
+  if (ec)
+    return Error::notFound("path", "the web viewer is not installed: --web-root does not exist");
   const fs::path within = folder.empty() ? root : root / folder;
   const fs::path file = fs::canonical(within / relative, ec);
   if (ec || !isWithin(file, within) || !fs::is_regular_file(file, ec)) return notFound(relative);
   const auto size = fs::file_size(file, ec);
   if (ec) return notFound(relative);
-  if (size > kMaxStaticFileBytes) return Error::internal("path", "viewer file too large: " + quoteInput(relative));
+  if (size > kMaxStaticFileBytes)
+    return Error::internal("path", "viewer file too large: " + quoteInput(relative));
   std::ifstream in(file, std::ios::binary);
   std::string bytes(static_cast<std::size_t>(size), '\0');
   if (!in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) {
@@ -134,7 +139,8 @@ std::string contentEtag(std::string_view bytes) {
     h *= 1099511628211ull;
   }
   char buf[40];
-  std::snprintf(buf, sizeof buf, "\"%016llx-%zx\"", static_cast<unsigned long long>(h), bytes.size());
+  std::snprintf(buf, sizeof buf, "\"%016llx-%zx\"", static_cast<unsigned long long>(h),
+                bytes.size());
   return buf;
 }
 
@@ -144,10 +150,11 @@ Result<Response> getViewerIndex(const Call& call) {
   // The page keeps the operator's token in session storage: it may run only
   // its own scripts and talk only to this server. 'wasm-unsafe-eval' lets
   // the Draco decoder compile; its workers start from blob: URLs.
-  r.headers.emplace_back("Content-Security-Policy",
-                         "default-src 'self'; script-src 'self' 'wasm-unsafe-eval'; worker-src 'self' blob:; "
-                         "img-src 'self' data: blob:; connect-src 'self' blob: data:; style-src 'self'; "
-                         "object-src 'none'; base-uri 'none'; frame-ancestors 'none'");
+  r.headers.emplace_back(
+      "Content-Security-Policy",
+      "default-src 'self'; script-src 'self' 'wasm-unsafe-eval'; worker-src 'self' blob:; "
+      "img-src 'self' data: blob:; connect-src 'self' blob: data:; style-src 'self'; "
+      "object-src 'none'; base-uri 'none'; frame-ancestors 'none'");
   return r;
 }
 

@@ -7,8 +7,8 @@
 #include "json.hpp"
 #include "ta/core/mesh.hpp"
 #include "ta/core/time.hpp"
-#include "ta/storage/glb.hpp"
 #include "ta/formats/ply.hpp"
+#include "ta/storage/glb.hpp"
 
 namespace ta::api {
 namespace {
@@ -25,8 +25,10 @@ std::string number(double v) {
 Result<storage::Box3> parseBbox(const std::string& text) {
   TA_ASSIGN_OR_RETURN(const auto v, parseNumberList(text, "bbox"));
   if (v.size() != 4 && v.size() != 6) {
-    return Error::invalid("bbox", "expected 4 numbers (minx,miny,maxx,maxy) or 6 (minx,miny,maxx,maxy,minz,maxz), got " +
-                                      std::to_string(v.size()));
+    return Error::invalid(
+        "bbox",
+        "expected 4 numbers (minx,miny,maxx,maxy) or 6 (minx,miny,maxx,maxy,minz,maxz), got " +
+            std::to_string(v.size()));
   }
   storage::Box3 box = storage::Box3::of2d(v[0], v[1], v[2], v[3]);
   if (v.size() == 6) {
@@ -35,8 +37,9 @@ Result<storage::Box3> parseBbox(const std::string& text) {
   }
   for (int k = 0; k < (v.size() == 4 ? 2 : 3); ++k) {
     if (box.min_m[k] > box.max_m[k]) {
-      return Error::invalid("bbox", std::string("min") + kAxes[k] + " is greater than max" + kAxes[k] + " (" +
-                                        number(box.min_m[k]) + " > " + number(box.max_m[k]) + ")");
+      return Error::invalid("bbox", std::string("min") + kAxes[k] + " is greater than max" +
+                                        kAxes[k] + " (" + number(box.min_m[k]) + " > " +
+                                        number(box.max_m[k]) + ")");
     }
   }
   return box;
@@ -71,13 +74,15 @@ Result<storage::RegionQuery> regionQueryOf(const QueryParams& q, bool paged) {
     return Error::invalid("from", "is later than 'to'");
   }
   if (const auto* v = q.find("limit")) {
-    TA_ASSIGN_OR_RETURN(const auto limit,
-                        parseInteger(*v, "limit", 1, static_cast<std::int64_t>(storage::kMaxRegionLimit)));
+    TA_ASSIGN_OR_RETURN(
+        const auto limit,
+        parseInteger(*v, "limit", 1, static_cast<std::int64_t>(storage::kMaxRegionLimit)));
     rq.limit = static_cast<std::size_t>(limit);
   }
   if (const auto* v = q.find("cursor")) {
     auto after = parseSubmapId(*v, "cursor");
-    if (!after.ok()) return Error::invalid("cursor", "not a next_cursor this service gave: " + quoteInput(*v));
+    if (!after.ok())
+      return Error::invalid("cursor", "not a next_cursor this service gave: " + quoteInput(*v));
     rq.after = *after;
   }
   return rq;
@@ -126,7 +131,8 @@ Result<Response> listSubmaps(const Call& call) {
   TA_ASSIGN_OR_RETURN(const auto page, call.atlas.querySubmaps(query));
   Json list = Json::array();
   for (const auto& s : page.submaps) list.push_back(submapJson(s));
-  return jsonResponse(200, {{"submaps", std::move(list)}, {"next_cursor", cursorJson(page.next_after)}});
+  return jsonResponse(200,
+                      {{"submaps", std::move(list)}, {"next_cursor", cursorJson(page.next_after)}});
 }
 
 Result<Response> getSubmap(const Call& call) {
@@ -153,7 +159,8 @@ Result<Response> getSubmapMesh(const Call& call) {
   const std::string format = format_text ? *format_text : "ply";
   const std::string frame = frame_text ? *frame_text : "sensor";
   if (format != "ply" && format != "draco" && format != "glb" && format != "glb-plain") {
-    return Error::invalid("format", "must be ply, draco, glb or glb-plain, got " + quoteInput(format));
+    return Error::invalid("format",
+                          "must be ply, draco, glb or glb-plain, got " + quoteInput(format));
   }
   if (frame != "sensor" && frame != "site") {
     return Error::invalid("frame", "must be sensor or site, got " + quoteInput(frame));
@@ -164,8 +171,10 @@ Result<Response> getSubmapMesh(const Call& call) {
     // The blob is served as stored; re-encoding it in W would need a new
     // quantization bound, so site-frame Draco is refused rather than faked.
     if (frame == "site") {
-      return Error::invalid("frame", "draco meshes are served in the sensor frame only; ask frame=sensor and "
-                                     "apply the submap's pose, or ask format=ply");
+      return Error::invalid(
+          "frame",
+          "draco meshes are served in the sensor frame only; ask frame=sensor and "
+          "apply the submap's pose, or ask format=ply");
     }
     TA_ASSIGN_OR_RETURN(auto bytes, call.atlas.submapDraco(id));
     return bytesResponse(std::move(bytes), "application/x-draco", name + ".drc");
@@ -178,7 +187,8 @@ Result<Response> getSubmapMesh(const Call& call) {
     options.draco = format == "glb";
     // Re-quantizing the decoded mesh within the stored blob's own bound: a
     // GLB vertex is within twice quantization_error_m of the built mesh.
-    if (record.quantization_error_m > 0) options.max_quantization_error_m = record.quantization_error_m;
+    if (record.quantization_error_m > 0)
+      options.max_quantization_error_m = record.quantization_error_m;
     // The pose rides in the node matrix, not in the float vertices (glb.hpp).
     if (frame == "site") options.T_WS = record.T_WS;
     TA_ASSIGN_OR_RETURN(auto glb, storage::encodeGlb(mesh, options));

@@ -2,8 +2,8 @@
 
 namespace ta::cli {
 
-void addMeshingOptions(CLI::App& app, FlagTable& flags, meshing::MeshingParams& p, const std::string& prefix,
-                       const Program& program) {
+void addMeshingOptions(CLI::App& app, FlagTable& flags, meshing::MeshingParams& p,
+                       const std::string& prefix, const Program& program) {
   addNumber(app, flags, "--target-ratio", prefix + "decimation.target_ratio",
             p.decimation.target_ratio, "Fraction of the vertices to remove, [0, 1)", program);
   addNumber(app, flags, "--max-error-m", prefix + "decimation.max_error_m",

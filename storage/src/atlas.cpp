@@ -39,12 +39,14 @@ Status migrate(Database& db) {
 
 // ---- Connections -------------------------------------------------------------
 
-Atlas::Impl::Reader::Reader(Impl& impl, std::unique_ptr<Database> own) : impl_(&impl), own_(std::move(own)) {}
+Atlas::Impl::Reader::Reader(Impl& impl, std::unique_ptr<Database> own)
+    : impl_(&impl), own_(std::move(own)) {}
 Atlas::Impl::Reader::Reader(Impl& impl) : impl_(&impl), lock_(impl.write_mu) {}
 Atlas::Impl::Reader::~Reader() {
   if (!own_) return;
   std::lock_guard lock(impl_->pool_mu);
-  if (impl_->idle_readers.size() < impl_->max_readers) impl_->idle_readers.push_back(std::move(own_));
+  if (impl_->idle_readers.size() < impl_->max_readers)
+    impl_->idle_readers.push_back(std::move(own_));
 }
 
 Result<Atlas::Impl::Reader> Atlas::Impl::reader() {
@@ -71,9 +73,13 @@ Result<Atlas::Impl::Writer> Atlas::Impl::writerLock() {
 Atlas::Atlas(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Atlas::~Atlas() = default;
 
-int Atlas::latestSchemaVersion() { return migrations().empty() ? 0 : migrations().back().version; }
+int Atlas::latestSchemaVersion() {
+  return migrations().empty() ? 0 : migrations().back().version;
+}
 
-const std::string& Atlas::path() const { return impl_->path; }
+const std::string& Atlas::path() const {
+  return impl_->path;
+}
 
 Result<int> Atlas::schemaVersion() {
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
@@ -97,8 +103,8 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
   if (options.read_only) {
     TA_ASSIGN_OR_RETURN(const int v, userVersion(*db));
     if (v != latestSchemaVersion()) {
-      return Error::unsupported("atlas", "read-only atlas is at schema version " + std::to_string(v) +
-                                             ", this program needs " +
+      return Error::unsupported("atlas", "read-only atlas is at schema version " +
+                                             std::to_string(v) + ", this program needs " +
                                              std::to_string(latestSchemaVersion()));
     }
     impl->idle_readers.push_back(std::move(db));
@@ -113,8 +119,10 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
 // ---- Site ----------------------------------------------------------------------
 
 Status Atlas::setSite(const SiteAnchor& s) {
-  if (s.name.empty() || s.name.size() > 200) return Error::invalid("site.name", "must be 1 to 200 characters");
-  if (s.body.empty() || s.body.size() > 64) return Error::invalid("site.body", "must be 1 to 64 characters");
+  if (s.name.empty() || s.name.size() > 200)
+    return Error::invalid("site.name", "must be 1 to 200 characters");
+  if (s.body.empty() || s.body.size() > 64)
+    return Error::invalid("site.body", "must be 1 to 64 characters");
   if (!std::isfinite(s.latitude_deg) || std::abs(s.latitude_deg) > 90) {
     return Error::invalid("site.latitude_deg", "must be within [-90, 90]");
   }
@@ -122,13 +130,15 @@ Status Atlas::setSite(const SiteAnchor& s) {
     return Error::invalid("site.longitude_deg", "must be within [-360, 360]");
   }
   if (!std::isfinite(s.height_m)) return Error::invalid("site.height_m", "must be finite");
-  if (s.crs.empty() || s.crs.size() > 2000) return Error::invalid("site.crs", "must be 1 to 2000 characters");
+  if (s.crs.empty() || s.crs.size() > 2000)
+    return Error::invalid("site.crs", "must be 1 to 2000 characters");
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                    "INSERT OR REPLACE INTO site (id, name, body, latitude_deg, longitude_deg, "
-                                    "height_m, crs, updated_at_ms) VALUES (1, ?, ?, ?, ?, ?, ?, ?)"));
+  TA_ASSIGN_OR_RETURN(
+      Query st,
+      w.db->prepare("INSERT OR REPLACE INTO site (id, name, body, latitude_deg, longitude_deg, "
+                    "height_m, crs, updated_at_ms) VALUES (1, ?, ?, ?, ?, ?, ?, ?)"));
   st->bind(1, s.name).bind(2, s.body).bind(3, s.latitude_deg).bind(4, s.longitude_deg);
   st->bind(5, s.height_m).bind(6, s.crs).bind(7, nowMs());
   TA_RETURN_IF_ERROR(st->run());
@@ -137,8 +147,9 @@ Status Atlas::setSite(const SiteAnchor& s) {
 
 Result<std::optional<SiteAnchor>> Atlas::site() {
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
-  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(
-                                    "SELECT name, body, latitude_deg, longitude_deg, height_m, crs FROM site"));
+  TA_ASSIGN_OR_RETURN(
+      Query st,
+      r.db().prepare("SELECT name, body, latitude_deg, longitude_deg, height_m, crs FROM site"));
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
   if (!row) return std::optional<SiteAnchor>();
   SiteAnchor s;
@@ -155,9 +166,12 @@ Result<std::optional<SiteAnchor>> Atlas::site() {
 
 const char* roleName(Role role) {
   switch (role) {
-    case Role::kRover: return "rover";
-    case Role::kOperator: return "operator";
-    case Role::kAdmin: return "admin";
+    case Role::kRover:
+      return "rover";
+    case Role::kOperator:
+      return "operator";
+    case Role::kAdmin:
+      return "admin";
   }
   return "?";
 }
@@ -187,8 +201,10 @@ constexpr const char* kTokenColumns = "id, name, role, token_sha256, created_at_
 
 }  // namespace
 
-Result<ApiToken> Atlas::addToken(const std::string& name, Role role, const Sha256Digest& token_sha256) {
-  if (name.empty() || name.size() > 64) return Error::invalid("token.name", "must be 1 to 64 characters");
+Result<ApiToken> Atlas::addToken(const std::string& name, Role role,
+                                 const Sha256Digest& token_sha256) {
+  if (name.empty() || name.size() > 64)
+    return Error::invalid("token.name", "must be 1 to 64 characters");
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
@@ -203,9 +219,9 @@ Result<ApiToken> Atlas::addToken(const std::string& name, Role role, const Sha25
   t.role = role;
   t.token_sha256 = token_sha256;
   t.created_at_ms = nowMs();
-  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                    "INSERT INTO api_tokens (name, role, token_sha256, created_at_ms) "
-                                    "VALUES (?, ?, ?, ?)"));
+  TA_ASSIGN_OR_RETURN(
+      Query st, w.db->prepare("INSERT INTO api_tokens (name, role, token_sha256, created_at_ms) "
+                              "VALUES (?, ?, ?, ?)"));
   st->bind(1, name).bind(2, std::string_view(roleName(role))).bindBlob(3, digestView(token_sha256));
   st->bind(4, t.created_at_ms);
   TA_RETURN_IF_ERROR(st->run());
@@ -227,8 +243,8 @@ Result<std::optional<ApiToken>> Atlas::findToken(const Sha256Digest& token_sha25
 
 Result<std::vector<ApiToken>> Atlas::listTokens() {
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
-  TA_ASSIGN_OR_RETURN(Query st,
-                      r.db().prepare(std::string("SELECT ") + kTokenColumns + " FROM api_tokens ORDER BY id"));
+  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(std::string("SELECT ") + kTokenColumns +
+                                               " FROM api_tokens ORDER BY id"));
   return collectRows<ApiToken>(st, tokenFromRow);
 }
 
@@ -236,8 +252,8 @@ Status Atlas::revokeToken(const std::string& name) {
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                    "UPDATE api_tokens SET revoked_at_ms = ? WHERE name = ? AND "
+  TA_ASSIGN_OR_RETURN(Query st,
+                      w.db->prepare("UPDATE api_tokens SET revoked_at_ms = ? WHERE name = ? AND "
                                     "revoked_at_ms IS NULL"));
   st->bind(1, nowMs()).bind(2, name);
   TA_RETURN_IF_ERROR(st->run());
@@ -265,22 +281,28 @@ ClassModel modelFromRow(Statement& st) {
 
 }  // namespace
 
-Result<ClassModel> Atlas::addModel(const std::string& params_json, const std::string& note, bool activate) {
+Result<ClassModel> Atlas::addModel(const std::string& params_json, const std::string& note,
+                                   bool activate) {
   if (params_json.empty()) return Error::invalid("model.params", "is empty");
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  if (activate) TA_RETURN_IF_ERROR(w.db->exec("UPDATE class_models SET active = 0 WHERE active = 1"));
+  if (activate)
+    TA_RETURN_IF_ERROR(w.db->exec("UPDATE class_models SET active = 0 WHERE active = 1"));
   ClassModel m;
   m.params = params_json;
   m.note = note;
   m.active = activate;
   m.created_at_ms = nowMs();
-  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                    "INSERT INTO class_models (version, params, created_at_ms, active, note) "
-                                    "VALUES ((SELECT coalesce(max(version), 0) + 1 FROM class_models), "
-                                    "?, ?, ?, ?) RETURNING version"));
-  st->bind(1, params_json).bind(2, m.created_at_ms).bind(3, std::int64_t{activate ? 1 : 0}).bind(4, note);
+  TA_ASSIGN_OR_RETURN(
+      Query st,
+      w.db->prepare("INSERT INTO class_models (version, params, created_at_ms, active, note) "
+                    "VALUES ((SELECT coalesce(max(version), 0) + 1 FROM class_models), "
+                    "?, ?, ?, ?) RETURNING version"));
+  st->bind(1, params_json)
+      .bind(2, m.created_at_ms)
+      .bind(3, std::int64_t{activate ? 1 : 0})
+      .bind(4, note);
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
   if (!row) return Error::internal("model", "insert returned no version");
   m.version = static_cast<int>(st->columnInt(0));
@@ -313,10 +335,12 @@ Status Atlas::activateModel(int version) {
     TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("SELECT 1 FROM class_models WHERE version = ?"));
     st->bind(1, std::int64_t{version});
     TA_ASSIGN_OR_RETURN(const bool found, st->step());
-    if (!found) return Error::notFound("model.version", "no model version " + std::to_string(version));
+    if (!found)
+      return Error::notFound("model.version", "no model version " + std::to_string(version));
   }
   TA_RETURN_IF_ERROR(w.db->exec("UPDATE class_models SET active = 0 WHERE active = 1"));
-  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("UPDATE class_models SET active = 1 WHERE version = ?"));
+  TA_ASSIGN_OR_RETURN(Query st,
+                      w.db->prepare("UPDATE class_models SET active = 1 WHERE version = ?"));
   st->bind(1, std::int64_t{version});
   TA_RETURN_IF_ERROR(st->run());
   return tx.commit();
@@ -333,9 +357,10 @@ Result<AtlasSummary> Atlas::summary() {
     Transaction tx(db, Transaction::kDeferred);
     TA_RETURN_IF_ERROR(tx.begun());
     {
-      TA_ASSIGN_OR_RETURN(Query st, db.prepare(
-                                        "SELECT count(*), min(min_x_m), min(min_y_m), min(min_z_m), "
-                                        "max(max_x_m), max(max_y_m), max(max_z_m), max(updated_at_ms) FROM submaps"));
+      TA_ASSIGN_OR_RETURN(
+          Query st,
+          db.prepare("SELECT count(*), min(min_x_m), min(min_y_m), min(min_z_m), "
+                     "max(max_x_m), max(max_y_m), max(max_z_m), max(updated_at_ms) FROM submaps"));
       TA_ASSIGN_OR_RETURN(const bool row, st->step());
       if (row && st->columnInt(0) > 0) {
         s.submaps = static_cast<std::size_t>(st->columnInt(0));
@@ -345,7 +370,8 @@ Result<AtlasSummary> Atlas::summary() {
       }
     }
     {
-      TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT status, count(*) FROM scans GROUP BY status"));
+      TA_ASSIGN_OR_RETURN(Query st,
+                          db.prepare("SELECT status, count(*) FROM scans GROUP BY status"));
       TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
         const std::string status = row.columnText(0);
         const auto n = static_cast<std::size_t>(row.columnInt(1));
@@ -356,7 +382,8 @@ Result<AtlasSummary> Atlas::summary() {
       }));
     }
     {
-      TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT class, count(*) FROM submaps GROUP BY class"));
+      TA_ASSIGN_OR_RETURN(Query st,
+                          db.prepare("SELECT class, count(*) FROM submaps GROUP BY class"));
       TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
         const auto n = static_cast<std::size_t>(row.columnInt(1));
         if (row.columnIsNull(0)) {

@@ -39,11 +39,11 @@ SiteMesh buildSiteMesh(const Mesh& mesh_s, const Pose& T_WS);
 
 struct Atlas::Impl {
   std::string path;
-  bool memory = false;     // one connection for everything
+  bool memory = false;  // one connection for everything
   bool read_only = false;
   std::size_t max_readers = 4;
 
-  std::mutex write_mu;     // one writer at a time
+  std::mutex write_mu;  // one writer at a time
   std::unique_ptr<Database> writer;
 
   std::mutex pool_mu;
@@ -52,7 +52,8 @@ struct Atlas::Impl {
   // Caches for elevation queries, keyed by (submap id, version) and by the
   // DEM import time.
   std::mutex cache_mu;
-  std::list<std::pair<std::pair<std::int64_t, std::int64_t>, std::shared_ptr<const SiteMesh>>> mesh_lru;
+  std::list<std::pair<std::pair<std::int64_t, std::int64_t>, std::shared_ptr<const SiteMesh>>>
+      mesh_lru;
   std::optional<std::int64_t> dem_cached_at;
   std::shared_ptr<const DemGrid> dem_cache;
 
@@ -67,7 +68,9 @@ struct Atlas::Impl {
     bool operator==(const CellsKey&) const = default;
   };
   struct GlobalCell {
-    std::int64_t col = 0, row = 0;  // cell (col, row) spans [col * cell_m, (col + 1) * cell_m) in x, same in y
+    std::int64_t col = 0,
+                 row =
+                     0;  // cell (col, row) spans [col * cell_m, (col + 1) * cell_m) in x, same in y
     terrain::CellFeatures features{};
   };
   std::mutex cells_mu;

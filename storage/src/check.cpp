@@ -40,28 +40,37 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
   for (const auto& line : rtree) {
     if (line != "ok") issue("rtree", line);
   }
-  TA_ASSIGN_OR_RETURN(const auto unindexed, idRows(db, "SELECT s.id FROM submaps s WHERE NOT EXISTS "
-                                                       "(SELECT 1 FROM submap_rtree r WHERE r.id = s.id)"));
+  TA_ASSIGN_OR_RETURN(const auto unindexed,
+                      idRows(db,
+                             "SELECT s.id FROM submaps s WHERE NOT EXISTS "
+                             "(SELECT 1 FROM submap_rtree r WHERE r.id = s.id)"));
   for (auto id : unindexed) issue("submap " + std::to_string(id), "missing from the spatial index");
-  TA_ASSIGN_OR_RETURN(const auto orphans, idRows(db, "SELECT r.id FROM submap_rtree r WHERE NOT EXISTS "
-                                                     "(SELECT 1 FROM submaps s WHERE s.id = r.id)"));
+  TA_ASSIGN_OR_RETURN(const auto orphans, idRows(db,
+                                                 "SELECT r.id FROM submap_rtree r WHERE NOT EXISTS "
+                                                 "(SELECT 1 FROM submaps s WHERE s.id = r.id)"));
   for (auto id : orphans) issue("rtree", "entry " + std::to_string(id) + " has no submap");
   // The float32 copy must contain the exact box (SQLite rounds outward).
   TA_ASSIGN_OR_RETURN(const auto misplaced,
-                      idRows(db, "SELECT s.id FROM submaps s JOIN submap_rtree r ON r.id = s.id WHERE "
-                                 "r.min_x > s.min_x_m OR r.max_x < s.max_x_m OR r.min_y > s.min_y_m OR "
-                                 "r.max_y < s.max_y_m OR r.min_z > s.min_z_m OR r.max_z < s.max_z_m"));
-  for (auto id : misplaced) issue("submap " + std::to_string(id), "spatial index box does not contain its box");
-  TA_ASSIGN_OR_RETURN(const auto meshless, idRows(db, "SELECT s.id FROM submaps s WHERE NOT EXISTS "
-                                                      "(SELECT 1 FROM submap_meshes m WHERE m.submap_id = s.id)"));
+                      idRows(db,
+                             "SELECT s.id FROM submaps s JOIN submap_rtree r ON r.id = s.id WHERE "
+                             "r.min_x > s.min_x_m OR r.max_x < s.max_x_m OR r.min_y > s.min_y_m OR "
+                             "r.max_y < s.max_y_m OR r.min_z > s.min_z_m OR r.max_z < s.max_z_m"));
+  for (auto id : misplaced)
+    issue("submap " + std::to_string(id), "spatial index box does not contain its box");
+  TA_ASSIGN_OR_RETURN(const auto meshless,
+                      idRows(db,
+                             "SELECT s.id FROM submaps s WHERE NOT EXISTS "
+                             "(SELECT 1 FROM submap_meshes m WHERE m.submap_id = s.id)"));
   for (auto id : meshless) issue("submap " + std::to_string(id), "has no mesh blob");
   TA_ASSIGN_OR_RETURN(const auto not_done,
-                      idRows(db, "SELECT s.id FROM submaps s JOIN scans c ON c.id = s.scan_row "
-                                 "WHERE c.status <> 'done'"));
+                      idRows(db,
+                             "SELECT s.id FROM submaps s JOIN scans c ON c.id = s.scan_row "
+                             "WHERE c.status <> 'done'"));
   for (auto id : not_done) issue("submap " + std::to_string(id), "its scan is not marked done");
 
   TA_ASSIGN_OR_RETURN(const auto ids, idRows(db, "SELECT id FROM submaps ORDER BY id"));
-  TA_ASSIGN_OR_RETURN(const auto scan_rows, idRows(db, "SELECT scan_row FROM scan_points ORDER BY scan_row"));
+  TA_ASSIGN_OR_RETURN(const auto scan_rows,
+                      idRows(db, "SELECT scan_row FROM scan_points ORDER BY scan_row"));
   const std::size_t total = ids.size() + scan_rows.size();
   std::size_t done = 0;
   for (const auto raw_id : ids) {
@@ -80,10 +89,12 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
       issue(where, mesh.error().detail);
       continue;
     }
-    if (mesh->vertexCount() != record.counts.vertices || mesh->triangleCount() != record.counts.triangles) {
+    if (mesh->vertexCount() != record.counts.vertices ||
+        mesh->triangleCount() != record.counts.triangles) {
       issue(where, "mesh has " + std::to_string(mesh->vertexCount()) + " vertices and " +
                        std::to_string(mesh->triangleCount()) + " triangles, the row says " +
-                       std::to_string(record.counts.vertices) + " and " + std::to_string(record.counts.triangles));
+                       std::to_string(record.counts.vertices) + " and " +
+                       std::to_string(record.counts.triangles));
     }
     const Box3 box = Box3::ofMesh(*mesh, record.T_WS);
     const double off = std::max((box.min_m - record.box_w.min_m).cwiseAbs().maxCoeff(),
@@ -93,8 +104,10 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
   for (const auto row_id : scan_rows) {
     ++report.scans_checked;
     if (progress) progress(++done, total);
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT s.scan_id, s.sidecar, p.points, s.payload_sha256, s.point_count "
-                                             "FROM scans s JOIN scan_points p ON p.scan_row = s.id WHERE s.id = ?"));
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        db.prepare("SELECT s.scan_id, s.sidecar, p.points, s.payload_sha256, s.point_count "
+                   "FROM scans s JOIN scan_points p ON p.scan_row = s.id WHERE s.id = ?"));
     st->bind(1, row_id);
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     if (!row) continue;
@@ -106,7 +119,8 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
       continue;
     }
     const Sha256Digest digest = payloadDigestOf(sidecar, *packed);
-    if (st->columnBlob(3) != std::string_view(reinterpret_cast<const char*>(digest.data()), digest.size())) {
+    if (st->columnBlob(3) !=
+        std::string_view(reinterpret_cast<const char*>(digest.data()), digest.size())) {
       issue(where, "raw scan does not match its payload hash");
       continue;
     }

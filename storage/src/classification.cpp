@@ -32,8 +32,9 @@ SubmapClass classOf(const ActiveModel& model, const meshing::ScanStatistics& sta
 }
 
 Status writeSubmapClass(Database& db, SubmapId id, const SubmapClass& c) {
-  TA_ASSIGN_OR_RETURN(Query st, db.prepare("UPDATE submaps SET class = ?, p_flat = ?, p_hill = ?, p_obstacles = ?, "
-                                           "class_model_version = ? WHERE id = ?"));
+  TA_ASSIGN_OR_RETURN(
+      Query st, db.prepare("UPDATE submaps SET class = ?, p_flat = ?, p_hill = ?, p_obstacles = ?, "
+                           "class_model_version = ? WHERE id = ?"));
   st->bind(1, std::string_view(terrainClassName(c.terrain_class)));
   st->bind(2, c.probability[0]).bind(3, c.probability[1]).bind(4, c.probability[2]);
   st->bind(5, std::int64_t{c.model_version}).bind(6, id.value);
@@ -52,11 +53,12 @@ Result<std::shared_ptr<const ActiveModel>> activeModelIn(Atlas::Impl& impl, Data
   TA_ASSIGN_OR_RETURN(Query pq, db.prepare("SELECT params FROM class_models WHERE version = ?"));
   pq->bind(1, std::int64_t{version});
   TA_ASSIGN_OR_RETURN(const bool prow, pq->step());
-  if (!prow) return Error::internal("model", "active model " + std::to_string(version) + " vanished");
+  if (!prow)
+    return Error::internal("model", "active model " + std::to_string(version) + " vanished");
   auto parsed = terrain::parseTerrainModel(pq->columnText(0));
   if (!parsed.ok()) {
-    return Error::corrupt("model " + std::to_string(version), "stored parameters do not parse: " +
-                                                                   parsed.error().message());
+    return Error::corrupt("model " + std::to_string(version),
+                          "stored parameters do not parse: " + parsed.error().message());
   }
   auto model = std::make_shared<ActiveModel>();
   model->version = version;
@@ -77,10 +79,13 @@ Status installDefaultModel(Database& db) {
   // The shipped model is checked by the tests; were it broken, open fails
   // naming it rather than start an atlas that cannot classify.
   TA_RETURN_IF_ERROR(terrain::defaultTerrainModel());
-  TA_ASSIGN_OR_RETURN(Query st, db.prepare("INSERT INTO class_models (version, params, created_at_ms, active, note) "
-                                           "VALUES (1, ?, ?, 1, ?)"));
+  TA_ASSIGN_OR_RETURN(
+      Query st,
+      db.prepare("INSERT INTO class_models (version, params, created_at_ms, active, note) "
+                 "VALUES (1, ?, ?, 1, ?)"));
   st->bind(1, terrain::defaultTerrainModelJson()).bind(2, nowMs());
-  st->bind(3, std::string_view("the default model shipped with terrain-atlas (meshing/terrain/models/default_model.json)"));
+  st->bind(3, std::string_view("the default model shipped with terrain-atlas "
+                               "(meshing/terrain/models/default_model.json)"));
   TA_RETURN_IF_ERROR(st->run());
   return tx.commit();
 }
@@ -121,7 +126,8 @@ Result<RelabelReport> Atlas::relabelSubmaps(const CheckProgress& progress) {
                           w.db->prepare("SELECT " + submapColumns() +
                                         " FROM submaps s WHERE s.id > ? ORDER BY s.id LIMIT ?"));
       st->bind(1, after).bind(2, static_cast<std::int64_t>(kRelabelBatch));
-      TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) { batch.push_back(submapFromRow(row)); }));
+      TA_RETURN_IF_ERROR(
+          forEachRow(st, [&](Statement& row) { batch.push_back(submapFromRow(row)); }));
     }
     if (batch.empty()) break;
     const std::int64_t now = nowMs();
@@ -130,8 +136,9 @@ Result<RelabelReport> Atlas::relabelSubmaps(const CheckProgress& progress) {
       ++report.class_counts[static_cast<std::size_t>(c.terrain_class)];
       if (sameClass(s.classification, c)) continue;
       TA_RETURN_IF_ERROR(writeSubmapClass(*w.db, s.id, c));
-      TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("UPDATE submaps SET version = version + 1, updated_at_ms = ? "
-                                                  "WHERE id = ?"));
+      TA_ASSIGN_OR_RETURN(
+          Query st, w.db->prepare("UPDATE submaps SET version = version + 1, updated_at_ms = ? "
+                                  "WHERE id = ?"));
       st->bind(1, now).bind(2, s.id.value);
       TA_RETURN_IF_ERROR(st->run());
       ++report.changed;
@@ -170,10 +177,12 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
   const double cols = std::ceil(box.max_m.x() / cell) - std::floor(box.min_m.x() / cell);
   const double rows = std::ceil(box.max_m.y() / cell) - std::floor(box.min_m.y() / cell);
   if (std::max(cols, 1.0) * std::max(rows, 1.0) > static_cast<double>(query.max_cells)) {
-    return Error::invalid("bbox", "the region holds more than " + std::to_string(query.max_cells) + " cells of " +
-                                      std::to_string(cell) + " m; ask for a smaller one or larger cells");
+    return Error::invalid("bbox", "the region holds more than " + std::to_string(query.max_cells) +
+                                      " cells of " + std::to_string(cell) +
+                                      " m; ask for a smaller one or larger cells");
   }
-  const terrain::GroundGrid grid = terrain::GroundGrid::covering(box.min_m.x(), box.min_m.y(), box.max_m.x(), box.max_m.y(), cell);
+  const terrain::GroundGrid grid = terrain::GroundGrid::covering(
+      box.min_m.x(), box.min_m.y(), box.max_m.x(), box.max_m.y(), cell);
   const std::int64_t col0 = static_cast<std::int64_t>(std::llround(grid.x0_m / cell));
   const std::int64_t row0 = static_cast<std::int64_t>(std::llround(grid.y0_m / cell));
 
@@ -190,12 +199,14 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
         return Error::invalid("bbox", "more than " + std::to_string(query.max_submaps) +
                                           " submaps meet this region; ask for a smaller one");
       }
-      const Impl::CellsKey key{s.id.value, s.version, cell, grid_params.min_coverage, grid_params.neighbourhood_m};
+      const Impl::CellsKey key{s.id.value, s.version, cell, grid_params.min_coverage,
+                               grid_params.neighbourhood_m};
       std::shared_ptr<const std::vector<Impl::GlobalCell>> cells;
       {
         std::lock_guard lock(impl_->cells_mu);
         auto& lru = impl_->cells_lru;
-        const auto it = std::find_if(lru.begin(), lru.end(), [&](const auto& e) { return e.first == key; });
+        const auto it =
+            std::find_if(lru.begin(), lru.end(), [&](const auto& e) { return e.first == key; });
         if (it != lru.end()) {
           lru.splice(lru.begin(), lru, it);
           cells = it->second;
@@ -205,14 +216,16 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
         TA_ASSIGN_OR_RETURN(const Mesh mesh, submapMesh(s.id));
         // The submap's own grid, aligned like every query's, so its measures
         // (the rise looks at its neighbours) do not depend on the query box.
-        const terrain::GroundGrid own =
-            terrain::GroundGrid::covering(s.box_w.min_m.x(), s.box_w.min_m.y(), s.box_w.max_m.x(), s.box_w.max_m.y(), cell);
+        const terrain::GroundGrid own = terrain::GroundGrid::covering(
+            s.box_w.min_m.x(), s.box_w.min_m.y(), s.box_w.max_m.x(), s.box_w.max_m.y(), cell);
         const auto own_col0 = static_cast<std::int64_t>(std::llround(own.x0_m / cell));
         const auto own_row0 = static_cast<std::int64_t>(std::llround(own.y0_m / cell));
         auto measured = std::make_shared<std::vector<Impl::GlobalCell>>();
-        for (const terrain::CellObservation& o : terrain::measureCells(own, mesh, s.T_WS, grid_params)) {
+        for (const terrain::CellObservation& o :
+             terrain::measureCells(own, mesh, s.T_WS, grid_params)) {
           measured->push_back({own_col0 + static_cast<std::int64_t>(o.index % own.cols),
-                               own_row0 + static_cast<std::int64_t>(o.index / own.cols), o.features});
+                               own_row0 + static_cast<std::int64_t>(o.index / own.cols),
+                               o.features});
         }
         cells = measured;
         std::lock_guard lock(impl_->cells_mu);
@@ -222,10 +235,12 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
       std::vector<terrain::CellObservation> in_grid;
       for (const Impl::GlobalCell& g : *cells) {
         const std::int64_t c = g.col - col0, r = g.row - row0;
-        if (c < 0 || r < 0 || c >= static_cast<std::int64_t>(grid.cols) || r >= static_cast<std::int64_t>(grid.rows)) {
+        if (c < 0 || r < 0 || c >= static_cast<std::int64_t>(grid.cols) ||
+            r >= static_cast<std::int64_t>(grid.rows)) {
           continue;
         }
-        in_grid.push_back({static_cast<std::size_t>(r) * grid.cols + static_cast<std::size_t>(c), g.features});
+        in_grid.push_back(
+            {static_cast<std::size_t>(r) * grid.cols + static_cast<std::size_t>(c), g.features});
       }
       builder.addObservations(in_grid, s.captured_at_ms, s.id.value);
     }

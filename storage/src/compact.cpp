@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <limits>
 #include <filesystem>
+#include <limits>
 #include <map>
 
 #include "atlas_access.hpp"
@@ -40,7 +40,9 @@ struct Rewrite {
   bool from_raw = false;
 };
 
-std::string where(SubmapId id) { return "submap " + std::to_string(id.value); }
+std::string where(SubmapId id) {
+  return "submap " + std::to_string(id.value);
+}
 
 std::string mm(double m) {
   char s[32];
@@ -81,8 +83,8 @@ struct Snapshot {
     std::int64_t bytes = 0;
     std::int64_t received_at_ms = 0;
   };
-  std::vector<Raw> raw_done;       // done scans that keep their points
-  std::int64_t free_bytes = 0;     // free pages VACUUM would return
+  std::vector<Raw> raw_done;    // done scans that keep their points
+  std::int64_t free_bytes = 0;  // free pages VACUUM would return
   bool index_ok = true;
 };
 
@@ -109,28 +111,31 @@ Result<Snapshot> takeSnapshot(Atlas::Impl& impl) {
     }));
   }
   {
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT c.scan_id, length(p.points), c.received_at_ms FROM scans c "
-                                             "JOIN scan_points p ON p.scan_row = c.id WHERE c.status = 'done' "
-                                             "ORDER BY c.id"));
+    TA_ASSIGN_OR_RETURN(
+        Query st, db.prepare("SELECT c.scan_id, length(p.points), c.received_at_ms FROM scans c "
+                             "JOIN scan_points p ON p.scan_row = c.id WHERE c.status = 'done' "
+                             "ORDER BY c.id"));
     TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
       s.raw_done.push_back({scanIdFromBlob(row.columnBlob(0)), row.columnInt(1), row.columnInt(2)});
     }));
   }
   {
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT page_size * freelist_count FROM pragma_page_size, "
-                                             "pragma_freelist_count"));
+    TA_ASSIGN_OR_RETURN(Query st,
+                        db.prepare("SELECT page_size * freelist_count FROM pragma_page_size, "
+                                   "pragma_freelist_count"));
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     if (row) s.free_bytes = st->columnInt(0);
   }
   {
     // The same disagreements `atlas check` reports, counted.
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare(
-                                      "SELECT (SELECT count(*) FROM submaps s WHERE NOT EXISTS (SELECT 1 FROM "
-                                      "submap_rtree r WHERE r.id = s.id)) + (SELECT count(*) FROM submap_rtree r "
-                                      "WHERE NOT EXISTS (SELECT 1 FROM submaps s WHERE s.id = r.id)) + (SELECT "
-                                      "count(*) FROM submaps s JOIN submap_rtree r ON r.id = s.id WHERE r.min_x > "
-                                      "s.min_x_m OR r.max_x < s.max_x_m OR r.min_y > s.min_y_m OR r.max_y < "
-                                      "s.max_y_m OR r.min_z > s.min_z_m OR r.max_z < s.max_z_m)"));
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        db.prepare("SELECT (SELECT count(*) FROM submaps s WHERE NOT EXISTS (SELECT 1 FROM "
+                   "submap_rtree r WHERE r.id = s.id)) + (SELECT count(*) FROM submap_rtree r "
+                   "WHERE NOT EXISTS (SELECT 1 FROM submaps s WHERE s.id = r.id)) + (SELECT "
+                   "count(*) FROM submaps s JOIN submap_rtree r ON r.id = s.id WHERE r.min_x > "
+                   "s.min_x_m OR r.max_x < s.max_x_m OR r.min_y > s.min_y_m OR r.max_y < "
+                   "s.max_y_m OR r.min_z > s.min_z_m OR r.max_z < s.max_z_m)"));
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     s.index_ok = row && st->columnInt(0) == 0;
   }
@@ -139,7 +144,8 @@ Result<Snapshot> takeSnapshot(Atlas::Impl& impl) {
 
 // The submaps superseded under the rule of compact.hpp, each with the newest
 // submap that supersedes it.
-std::map<std::int64_t, std::pair<SubmapId, double>> superseded(const std::vector<Candidate>& submaps, double iou_min) {
+std::map<std::int64_t, std::pair<SubmapId, double>> superseded(
+    const std::vector<Candidate>& submaps, double iou_min) {
   std::map<std::int64_t, std::pair<SubmapId, double>> out;
   for (const auto& older : submaps) {
     const SubmapRecord& a = older.record;
@@ -153,9 +159,11 @@ std::map<std::int64_t, std::pair<SubmapId, double>> superseded(const std::vector
         out[a.id.value] = {b.id, iou};
       } else {
         // Name the newest one that covers it.
-        const auto found = std::find_if(submaps.begin(), submaps.end(),
-                                        [&](const Candidate& c) { return c.record.id == it->second.first; });
-        if (found != submaps.end() && b.captured_at_ms > found->record.captured_at_ms) it->second = {b.id, iou};
+        const auto found = std::find_if(submaps.begin(), submaps.end(), [&](const Candidate& c) {
+          return c.record.id == it->second.first;
+        });
+        if (found != submaps.end() && b.captured_at_ms > found->record.captured_at_ms)
+          it->second = {b.id, iou};
       }
     }
   }
@@ -172,7 +180,8 @@ meshing::ScanStatistics statisticsFromMesh(const Mesh& mesh, const SubmapRecord&
   params.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
   meshing::ScanStatistics s = meshing::computeStatistics(mesh, mesh, r.T_WS, r.sensor, params);
   s.effective_range_m = r.statistics.effective_range_m;
-  s.coverage_pct = meshing::coveragePct(s.projected_area_m2, r.sensor.hfov_deg, s.effective_range_m);
+  s.coverage_pct =
+      meshing::coveragePct(s.projected_area_m2, r.sensor.hfov_deg, s.effective_range_m);
   s.slope_histogram_full = r.statistics.slope_histogram_full;
   return s;
 }
@@ -187,8 +196,9 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
   meshing.decimation.reserved_error_m = quantizationBudgetM(p.quantization_share, r.max_error_m);
   meshing.statistics.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
   auto meshed = meshing::meshScan(scan, meshing);
-  if (!meshed.ok()) return Error::invalid(meshed.error().where, "the pipeline refused the raw scan: " +
-                                                                    meshed.error().detail);
+  if (!meshed.ok())
+    return Error::invalid(meshed.error().where,
+                          "the pipeline refused the raw scan: " + meshed.error().detail);
   Rewrite w;
   w.from_raw = true;
   TA_ASSIGN_OR_RETURN(VerifiedEncoding verified,
@@ -198,10 +208,12 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
   w.decoded = std::move(verified.decoded);
   w.measured_error_m = verified.measured_error_m;
   // At the submap's current pose, which may differ from the scan's.
-  w.statistics = meshing::computeStatistics(meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor, meshing.statistics);
+  w.statistics = meshing::computeStatistics(meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor,
+                                            meshing.statistics);
   w.box = Box3::ofMesh(w.decoded, r.T_WS);
   const auto& d = meshed->report.decimation;
-  w.counts = {scan.cloud.size(), meshed->full_resolution.vertexCount(), d.vertices_before, d.triangles_before,
+  w.counts = {scan.cloud.size(),       meshed->full_resolution.vertexCount(),
+              d.vertices_before,       d.triangles_before,
               w.decoded.vertexCount(), w.decoded.triangleCount()};
   w.achieved_ratio = d.achieved_ratio;
   return w;
@@ -213,12 +225,14 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
 std::size_t splitAt(Mesh& mesh, std::vector<std::uint32_t>& part, const Eigen::Vector3d& p_s) {
   for (const std::uint32_t t : part) {
     const Triangle tri = mesh.triangles[t];
-    const Eigen::Vector3d a = mesh.vertices_s[tri[0]].cast<double>(), b = mesh.vertices_s[tri[1]].cast<double>(),
+    const Eigen::Vector3d a = mesh.vertices_s[tri[0]].cast<double>(),
+                          b = mesh.vertices_s[tri[1]].cast<double>(),
                           c = mesh.vertices_s[tri[2]].cast<double>();
     const Eigen::Vector3d n = (b - a).cross(c - a);
     const double area2 = n.squaredNorm();
     if (!(area2 > 0)) continue;
-    const double wa = (c - b).cross(p_s - b).dot(n) / area2, wb = (a - c).cross(p_s - c).dot(n) / area2;
+    const double wa = (c - b).cross(p_s - b).dot(n) / area2,
+                 wb = (a - c).cross(p_s - c).dot(n) / area2;
     const double wc = 1.0 - wa - wb;
     if (std::min({wa, wb, wc}) < 1e-4) continue;
     const auto v = static_cast<std::uint32_t>(mesh.vertices_s.size());
@@ -239,14 +253,17 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
   const double budget = r.max_error_m - r.measured_error_m;
   if (!(budget >= p.min_budget_m)) {
     return Error::invalid("budget", "only " + mm(budget) + " of the " + mm(r.max_error_m) +
-                                        " bound is left unspent (measured " + mm(r.measured_error_m) +
-                                        "), under the " + mm(p.min_budget_m) + " a mesh-only re-decimation needs");
+                                        " bound is left unspent (measured " +
+                                        mm(r.measured_error_m) + "), under the " +
+                                        mm(p.min_budget_m) + " a mesh-only re-decimation needs");
   }
   // Vertices to remove from the stored mesh so the whole is target_ratio of
   // the full-resolution count.
   const double keep = (1.0 - p.target_ratio) * static_cast<double>(r.counts.vertices_full);
-  const double ratio = 1.0 - keep / static_cast<double>(std::max<std::size_t>(1, old.vertexCount()));
-  if (!(ratio > 0)) return Error::invalid("target_ratio", "no gain: the stored mesh is already at the target");
+  const double ratio =
+      1.0 - keep / static_cast<double>(std::max<std::size_t>(1, old.vertexCount()));
+  if (!(ratio > 0))
+    return Error::invalid("target_ratio", "no gain: the stored mesh is already at the target");
   const double q = quantizationBudgetM(p.quantization_share, budget);
   // Decimation of the stored mesh keeps its vertices within the bound, but
   // the stored surface between them can end farther from the new one (where
@@ -255,7 +272,8 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
   // points to the decimation's input (splitting the stored triangle they lie
   // in, which leaves the surface as it is) and decimate again.
   Mesh input = old;
-  std::vector<std::vector<std::uint32_t>> parts(old.triangles.size());  // input triangles per stored triangle
+  std::vector<std::vector<std::uint32_t>> parts(
+      old.triangles.size());  // input triangles per stored triangle
   for (std::uint32_t t = 0; t < parts.size(); ++t) parts[t] = {t};
   double best_over = std::numeric_limits<double>::infinity();
   for (int round = 0; round < 10; ++round) {
@@ -271,9 +289,9 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
     TA_ASSIGN_OR_RETURN(w.encoding, encodeDraco(m, q));
     TA_ASSIGN_OR_RETURN(w.decoded, decodeDraco(w.encoding.bytes, "draco"));
     std::vector<meshing::SurfaceWitness> far;
-    const meshing::SurfaceDistanceBound bound = meshing::boundSurfaceDistance(old, w.decoded, 0.05 * budget,
-                                                            std::numeric_limits<double>::infinity(), 1e-4, &far,
-                                                            0.3 * budget);
+    const meshing::SurfaceDistanceBound bound = meshing::boundSurfaceDistance(
+        old, w.decoded, 0.05 * budget, std::numeric_limits<double>::infinity(), 1e-4, &far,
+        0.3 * budget);
     if (bound.bound_m <= budget) {
       w.measured_error_m = r.measured_error_m + bound.bound_m;
       w.statistics = statisticsFromMesh(w.decoded, r);
@@ -281,20 +299,24 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
       w.counts = r.counts;
       w.counts.vertices = w.decoded.vertexCount();
       w.counts.triangles = w.decoded.triangleCount();
-      w.achieved_ratio = 1.0 - static_cast<double>(w.counts.vertices) / static_cast<double>(r.counts.vertices_full);
+      w.achieved_ratio = 1.0 - static_cast<double>(w.counts.vertices) /
+                                   static_cast<double>(r.counts.vertices_full);
       return w;
     }
     best_over = std::min(best_over, bound.bound_m - budget);
     std::size_t added = 0;
-    for (const auto& witness : far) added += splitAt(input, parts[witness.from_triangle], witness.point_s);
+    for (const auto& witness : far)
+      added += splitAt(input, parts[witness.from_triangle], witness.point_s);
     if (added == 0) break;
   }
   return Error::invalid("bound", "the new surface could not be proven within the " + mm(budget) +
-                                     " left of the bound (best attempt " + mm(best_over) + " over)");
+                                     " left of the bound (best attempt " + mm(best_over) +
+                                     " over)");
 }
 
 // Commits a rewrite if the submap is still at the version planned.
-Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w, double target_ratio) {
+Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
+                     double target_ratio) {
   TA_ASSIGN_OR_RETURN(auto lock, impl.writerLock());
   Database& db = *lock.db;
   Transaction tx(db, Transaction::kImmediate);
@@ -304,7 +326,8 @@ Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
     st->bind(1, r.id.value);
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     if (!row) return Error::notFound(where(r.id), "deleted since compaction started");
-    if (st->columnInt(0) != r.version) return Error::precondition(where(r.id), "changed since compaction started");
+    if (st->columnInt(0) != r.version)
+      return Error::precondition(where(r.id), "changed since compaction started");
   }
   {
     TA_ASSIGN_OR_RETURN(
@@ -327,10 +350,12 @@ Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
   }
   {
     const Sha256Digest checksum = sha256(w.encoding.bytes);
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("UPDATE submap_meshes SET mesh_draco = ?, mesh_sha256 = ? "
-                                             "WHERE submap_id = ?"));
+    TA_ASSIGN_OR_RETURN(Query st,
+                        db.prepare("UPDATE submap_meshes SET mesh_draco = ?, mesh_sha256 = ? "
+                                   "WHERE submap_id = ?"));
     st->bindBlob(1, w.encoding.bytes);
-    st->bindBlob(2, std::string_view(reinterpret_cast<const char*>(checksum.data()), checksum.size()));
+    st->bindBlob(2,
+                 std::string_view(reinterpret_cast<const char*>(checksum.data()), checksum.size()));
     st->bind(3, r.id.value);
     TA_RETURN_IF_ERROR(st->run());
   }
@@ -341,8 +366,9 @@ Status dropRaw(Atlas::Impl& impl, const ScanId& id) {
   TA_ASSIGN_OR_RETURN(auto lock, impl.writerLock());
   Transaction tx(*lock.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  TA_ASSIGN_OR_RETURN(Query st, lock.db->prepare("DELETE FROM scan_points WHERE scan_row = (SELECT id FROM scans "
-                                                 "WHERE scan_id = ? AND status = 'done')"));
+  TA_ASSIGN_OR_RETURN(
+      Query st, lock.db->prepare("DELETE FROM scan_points WHERE scan_row = (SELECT id FROM scans "
+                                 "WHERE scan_id = ? AND status = 'done')"));
   st->bindBlob(1, scanIdBlob(id));
   TA_RETURN_IF_ERROR(st->run());
   return tx.commit();
@@ -352,9 +378,10 @@ Status rebuildIndex(Atlas::Impl& impl) {
   TA_ASSIGN_OR_RETURN(auto lock, impl.writerLock());
   Transaction tx(*lock.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  TA_RETURN_IF_ERROR(lock.db->exec("DELETE FROM submap_rtree; INSERT INTO submap_rtree SELECT id, min_x_m, max_x_m, "
-                                   "min_y_m, max_y_m, min_z_m, max_z_m FROM submaps;",
-                                   "rtree"));
+  TA_RETURN_IF_ERROR(lock.db->exec(
+      "DELETE FROM submap_rtree; INSERT INTO submap_rtree SELECT id, min_x_m, max_x_m, "
+      "min_y_m, max_y_m, min_z_m, max_z_m FROM submaps;",
+      "rtree"));
   return tx.commit();
 }
 
@@ -370,31 +397,44 @@ Status vacuum(Atlas::Impl& impl) {
 
 const char* compactActionName(CompactAction action) {
   switch (action) {
-    case CompactAction::kSupersede: return "supersede";
-    case CompactAction::kRedecimateRaw: return "redecimate-raw";
-    case CompactAction::kRedecimateMesh: return "redecimate-mesh";
-    case CompactAction::kDropRaw: return "drop-raw";
-    case CompactAction::kRebuildIndex: return "rebuild-index";
-    case CompactAction::kVacuum: return "vacuum";
+    case CompactAction::kSupersede:
+      return "supersede";
+    case CompactAction::kRedecimateRaw:
+      return "redecimate-raw";
+    case CompactAction::kRedecimateMesh:
+      return "redecimate-mesh";
+    case CompactAction::kDropRaw:
+      return "drop-raw";
+    case CompactAction::kRebuildIndex:
+      return "rebuild-index";
+    case CompactAction::kVacuum:
+      return "vacuum";
   }
   return "?";
 }
 
 Status validateCompactParams(const CompactParams& p) {
-  if (p.older_than_ms && *p.older_than_ms < 0) return Error::invalid("older_than_ms", "must be >= 0");
-  if (p.raw_retention_ms && *p.raw_retention_ms < 0) return Error::invalid("raw_retention_ms", "must be >= 0");
-  if (!(p.target_ratio >= 0 && p.target_ratio < 1)) return Error::invalid("target_ratio", "must be within [0, 1)");
+  if (p.older_than_ms && *p.older_than_ms < 0)
+    return Error::invalid("older_than_ms", "must be >= 0");
+  if (p.raw_retention_ms && *p.raw_retention_ms < 0)
+    return Error::invalid("raw_retention_ms", "must be >= 0");
+  if (!(p.target_ratio >= 0 && p.target_ratio < 1))
+    return Error::invalid("target_ratio", "must be within [0, 1)");
   TA_RETURN_IF_ERROR(validateQuantizationShare(p.quantization_share));
-  if (!(p.min_budget_m > 0 && p.min_budget_m < 1)) return Error::invalid("min_budget_m", "must be within (0, 1) m");
-  if (!(p.supersede_iou > 0 && p.supersede_iou <= 1)) return Error::invalid("supersede_iou", "must be within (0, 1]");
+  if (!(p.min_budget_m > 0 && p.min_budget_m < 1))
+    return Error::invalid("min_budget_m", "must be within (0, 1) m");
+  if (!(p.supersede_iou > 0 && p.supersede_iou <= 1))
+    return Error::invalid("supersede_iou", "must be within (0, 1]");
   if (p.now_ms < 0) return Error::invalid("now_ms", "must be >= 0");
   return {};
 }
 
-Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p, const CompactProgress& progress) {
+Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p,
+                                    const CompactProgress& progress) {
   TA_RETURN_IF_ERROR(validateCompactParams(p));
   Atlas::Impl& impl = AtlasAccess::impl(atlas);
-  if (!p.dry_run && impl.read_only) return Error::unsupported("atlas", "the atlas is open read-only");
+  if (!p.dry_run && impl.read_only)
+    return Error::unsupported("atlas", "the atlas is open read-only");
   const std::int64_t now = p.now_ms > 0 ? p.now_ms : nowMs();
   CompactSummary summary;
   summary.file_bytes_before = fileBytes(impl.path);
@@ -413,7 +453,8 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p, const 
     item.submap = c.record.id;
     item.scan_id = c.record.scan_id;
     char detail[160];
-    std::snprintf(detail, sizeof detail, "superseded by submap %lld (same rover, captured later, xy box IoU %.2f)",
+    std::snprintf(detail, sizeof detail,
+                  "superseded by submap %lld (same rover, captured later, xy box IoU %.2f)",
                   static_cast<long long>(it->second.first.value), it->second.second);
     item.detail = detail;
     item.bytes_before = c.mesh_bytes;
@@ -474,7 +515,8 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p, const 
         if (!p.dry_run) {
           auto st = atlas.deleteSubmap(c->record.id, c->record.version);
           if (!st.ok()) {
-            if (st.error().code != ErrorCode::kNotFound && st.error().code != ErrorCode::kPrecondition) {
+            if (st.error().code != ErrorCode::kNotFound &&
+                st.error().code != ErrorCode::kPrecondition) {
               return std::move(st).takeError();
             }
             item.skipped = true;
@@ -492,7 +534,8 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p, const 
                                                               : fromMesh(atlas, c->record, p);
         if (!w.ok()) {
           const ErrorCode code = w.error().code;
-          if (code != ErrorCode::kInvalid && code != ErrorCode::kInternal) return std::move(w).takeError();
+          if (code != ErrorCode::kInvalid && code != ErrorCode::kInternal)
+            return std::move(w).takeError();
           item.skipped = true;
           item.detail = w.error().message();
           item.bytes_after = item.bytes_before;
@@ -500,8 +543,8 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p, const 
         }
         if (w->counts.vertices >= c->record.counts.vertices) {
           item.skipped = true;
-          item.detail = "no gain: " + std::to_string(w->counts.vertices) + " vertices, not fewer than " +
-                        std::to_string(c->record.counts.vertices);
+          item.detail = "no gain: " + std::to_string(w->counts.vertices) +
+                        " vertices, not fewer than " + std::to_string(c->record.counts.vertices);
           item.bytes_after = item.bytes_before;
           break;
         }
@@ -518,7 +561,8 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p, const 
         if (!p.dry_run) {
           auto st = commitRewrite(impl, c->record, *w, p.target_ratio);
           if (!st.ok()) {
-            if (st.error().code != ErrorCode::kNotFound && st.error().code != ErrorCode::kPrecondition) {
+            if (st.error().code != ErrorCode::kNotFound &&
+                st.error().code != ErrorCode::kPrecondition) {
               return std::move(st).takeError();
             }
             item.skipped = true;
@@ -532,10 +576,11 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p, const 
         item.achieved_ratio = w->achieved_ratio;
         item.measured_error_m = w->measured_error_m;
         char detail[200];
-        std::snprintf(detail, sizeof detail, "%zu -> %zu vertices, ratio %.2f %% -> %.2f %%, error %s of %s%s",
+        std::snprintf(detail, sizeof detail,
+                      "%zu -> %zu vertices, ratio %.2f %% -> %.2f %%, error %s of %s%s",
                       c->record.counts.vertices, w->counts.vertices, 100 * c->record.achieved_ratio,
-                      100 * w->achieved_ratio, mm(w->measured_error_m).c_str(), mm(c->record.max_error_m).c_str(),
-                      w->from_raw ? "" : " (accumulated bound)");
+                      100 * w->achieved_ratio, mm(w->measured_error_m).c_str(),
+                      mm(c->record.max_error_m).c_str(), w->from_raw ? "" : " (accumulated bound)");
         item.detail = detail;
         break;
       }
@@ -562,16 +607,19 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p, const 
         break;
       }
     }
-    if (item.action != CompactAction::kVacuum && !item.skipped) saved += item.bytes_before - item.bytes_after;
+    if (item.action != CompactAction::kVacuum && !item.skipped)
+      saved += item.bytes_before - item.bytes_after;
     if (progress) progress(k + 1, plan.size(), &item);
   }
   summary.items = std::move(plan);
   if (p.dry_run) {
     summary.bytes_saved = saved + (p.vacuum ? snap.free_bytes : 0);
-    summary.file_bytes_after = std::max<std::int64_t>(0, summary.file_bytes_before - summary.bytes_saved);
+    summary.file_bytes_after =
+        std::max<std::int64_t>(0, summary.file_bytes_before - summary.bytes_saved);
   } else {
     summary.file_bytes_after = fileBytes(impl.path);
-    summary.bytes_saved = impl.path == ":memory:" ? saved : summary.file_bytes_before - summary.file_bytes_after;
+    summary.bytes_saved =
+        impl.path == ":memory:" ? saved : summary.file_bytes_before - summary.file_bytes_after;
   }
   return summary;
 }

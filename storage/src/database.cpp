@@ -7,17 +7,23 @@ Error sqliteError(sqlite3* db, int rc, std::string_view where) {
   const std::string w(where);
   switch (rc & 0xff) {
     case SQLITE_BUSY:
-    case SQLITE_LOCKED: return Error::busy(w, detail);
+    case SQLITE_LOCKED:
+      return Error::busy(w, detail);
     case SQLITE_CORRUPT:
-    case SQLITE_NOTADB: return Error::corrupt(w, detail);
-    case SQLITE_CONSTRAINT: return Error::conflict(w, detail);
-    case SQLITE_TOOBIG: return Error::tooLarge(w, detail);
+    case SQLITE_NOTADB:
+      return Error::corrupt(w, detail);
+    case SQLITE_CONSTRAINT:
+      return Error::conflict(w, detail);
+    case SQLITE_TOOBIG:
+      return Error::tooLarge(w, detail);
     case SQLITE_CANTOPEN:
     case SQLITE_IOERR:
     case SQLITE_FULL:
     case SQLITE_READONLY:
-    case SQLITE_PERM: return Error::io(w, detail);
-    default: return Error::internal(w, detail);
+    case SQLITE_PERM:
+      return Error::io(w, detail);
+    default:
+      return Error::internal(w, detail);
   }
 }
 
@@ -63,7 +69,8 @@ void Statement::reset() {
 
 std::string Statement::columnText(int i) const {
   const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(stmt_, i));
-  return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt_, i))) : std::string();
+  return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt_, i)))
+           : std::string();
 }
 
 std::string_view Statement::columnBlob(int i) const {
@@ -72,12 +79,19 @@ std::string_view Statement::columnBlob(int i) const {
   return p ? std::string_view(static_cast<const char*>(p), n) : std::string_view();
 }
 
-Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode mode, bool fsync_each_commit) {
+Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode mode,
+                                                 bool fsync_each_commit) {
   int flags = SQLITE_OPEN_NOMUTEX;
   switch (mode) {
-    case Mode::kReadWriteCreate: flags |= SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE; break;
-    case Mode::kReadWrite: flags |= SQLITE_OPEN_READWRITE; break;
-    case Mode::kReadOnly: flags |= SQLITE_OPEN_READONLY; break;
+    case Mode::kReadWriteCreate:
+      flags |= SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE;
+      break;
+    case Mode::kReadWrite:
+      flags |= SQLITE_OPEN_READWRITE;
+      break;
+    case Mode::kReadOnly:
+      flags |= SQLITE_OPEN_READONLY;
+      break;
   }
   sqlite3* raw = nullptr;
   const int rc = sqlite3_open_v2(path.c_str(), &raw, flags, nullptr);

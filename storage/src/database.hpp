@@ -2,6 +2,8 @@
 // RAII over SQLite: a connection, cached prepared statements, and
 // transactions that roll back unless committed. Private to storage.
 
+#include <sqlite3.h>
+
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -10,8 +12,6 @@
 #include <unordered_map>
 #include <utility>
 #include <vector>
-
-#include <sqlite3.h>
 
 #include "ta/core/result.hpp"
 
@@ -99,7 +99,8 @@ class Database {
 
   // Opens with WAL, synchronous=FULL (NORMAL if !fsync_each_commit), foreign
   // keys on and a busy timeout.
-  static Result<std::unique_ptr<Database>> open(const std::string& path, Mode mode, bool fsync_each_commit = true);
+  static Result<std::unique_ptr<Database>> open(const std::string& path, Mode mode,
+                                                bool fsync_each_commit = true);
   ~Database();
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;

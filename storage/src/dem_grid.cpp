@@ -1,13 +1,13 @@
 // The coarse DEM: bilinear sampling and tiles.
 
-#include "ta/storage/dem.hpp"
-
 #include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
+
+#include "ta/storage/dem.hpp"
 
 namespace ta::storage {
 namespace {

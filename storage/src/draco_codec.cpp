@@ -32,7 +32,9 @@ constexpr int kMinBits = 1;
 constexpr int kMaxBits = 22;
 constexpr double kFloatUnitRoundoff = 0x1.0p-24;
 
-bool finitePositive(double v) { return std::isfinite(v) && v > 0; }
+bool finitePositive(double v) {
+  return std::isfinite(v) && v > 0;
+}
 
 // What Draco quantizes over: the largest side of the bounding box, each side
 // computed in float as Draco's ComputeParameters does, 1 when it is 0.
@@ -59,14 +61,17 @@ QuantizationBox quantizationBoxOf(const Mesh& mesh) {
 
 Status validateForDraco(const Mesh& mesh, const std::string& where) {
   if (mesh.vertices_s.empty() || mesh.triangles.empty()) {
-    return Error::invalid(where, "the mesh has " + std::to_string(mesh.vertexCount()) + " vertices and " +
-                                     std::to_string(mesh.triangleCount()) + " triangles; nothing to encode");
+    return Error::invalid(where, "the mesh has " + std::to_string(mesh.vertexCount()) +
+                                     " vertices and " + std::to_string(mesh.triangleCount()) +
+                                     " triangles; nothing to encode");
   }
   // Draco's corner indices are 32-bit signed (3 per face); its point ids 32-bit.
-  if (mesh.triangles.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max() / 3) ||
+  if (mesh.triangles.size() >
+          static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max() / 3) ||
       mesh.vertices_s.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
-    return Error::invalid(where, "the mesh is too large for Draco (" + std::to_string(mesh.triangleCount()) +
-                                     " triangles, " + std::to_string(mesh.vertexCount()) + " vertices)");
+    return Error::invalid(where, "the mesh is too large for Draco (" +
+                                     std::to_string(mesh.triangleCount()) + " triangles, " +
+                                     std::to_string(mesh.vertexCount()) + " vertices)");
   }
   for (std::size_t i = 0; i < mesh.vertices_s.size(); ++i) {
     if (!mesh.vertices_s[i].allFinite()) {
@@ -77,8 +82,8 @@ Status validateForDraco(const Mesh& mesh, const std::string& where) {
   for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
     const auto& t = mesh.triangles[i];
     if (t[0] >= n || t[1] >= n || t[2] >= n) {
-      return Error::invalid(where, "triangle " + std::to_string(i) + " indexes past the " + std::to_string(n) +
-                                       " vertices");
+      return Error::invalid(where, "triangle " + std::to_string(i) + " indexes past the " +
+                                       std::to_string(n) + " vertices");
     }
     // Draco would drop such a face silently; say so instead.
     if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
@@ -92,7 +97,8 @@ void fillDraco(const Mesh& mesh, draco::Mesh& out) {
   const auto n = static_cast<std::uint32_t>(mesh.vertices_s.size());
   out.set_num_points(n);
   draco::GeometryAttribute position;
-  position.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, sizeof(float) * 3, 0);
+  position.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false,
+                sizeof(float) * 3, 0);
   const int att_id = out.AddAttribute(position, /*identity_mapping=*/true, n);
   draco::PointAttribute* att = out.attribute(att_id);
   // Eigen::Vector3f is three packed floats, the attribute's layout.
@@ -112,8 +118,9 @@ Result<Mesh> fromDraco(const draco::Mesh& in, const std::string& where) {
   const draco::PointAttribute* att = in.GetNamedAttribute(draco::GeometryAttribute::POSITION);
   if (att == nullptr) return Error::corrupt(where, "Draco mesh has no POSITION attribute");
   if (att->num_components() != 3 || att->data_type() != draco::DT_FLOAT32) {
-    return Error::corrupt(where, "Draco POSITION is not float xyz (" + std::to_string(att->num_components()) +
-                                     " components of type " + std::to_string(att->data_type()) + ")");
+    return Error::corrupt(
+        where, "Draco POSITION is not float xyz (" + std::to_string(att->num_components()) +
+                   " components of type " + std::to_string(att->data_type()) + ")");
   }
   const std::uint32_t n = in.num_points();
   if (n == 0 || in.num_faces() == 0) {
@@ -127,11 +134,13 @@ Result<Mesh> fromDraco(const draco::Mesh& in, const std::string& where) {
     std::array<float, 3> v{};
     // The checked GetValue: it refuses to read past the attribute's buffer.
     if (avi.value() >= att->size() || !att->GetValue<float, 3>(avi, &v)) {
-      return Error::corrupt(where, "Draco point " + std::to_string(i) + " maps past the POSITION values");
+      return Error::corrupt(where,
+                            "Draco point " + std::to_string(i) + " maps past the POSITION values");
     }
     out.vertices_s[i] = Eigen::Vector3f(v[0], v[1], v[2]);
     if (!out.vertices_s[i].allFinite()) {
-      return Error::corrupt(where, "Draco point " + std::to_string(i) + " has a non-finite coordinate");
+      return Error::corrupt(where,
+                            "Draco point " + std::to_string(i) + " has a non-finite coordinate");
     }
   }
   out.triangles.resize(in.num_faces());
@@ -140,8 +149,8 @@ Result<Mesh> fromDraco(const draco::Mesh& in, const std::string& where) {
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t p = face[k].value();
       if (p >= n) {
-        return Error::corrupt(where, "Draco face " + std::to_string(f) + " indexes point " + std::to_string(p) +
-                                         " of " + std::to_string(n));
+        return Error::corrupt(where, "Draco face " + std::to_string(f) + " indexes point " +
+                                         std::to_string(p) + " of " + std::to_string(n));
       }
       out.triangles[f][k] = p;
     }
@@ -165,7 +174,8 @@ double quantizationErrorBound(int position_bits, double extent_m, double max_abs
   // M as Draco holds it, a float (exact up to 24 bits).
   const auto max_quantized = static_cast<double>(static_cast<float>((1u << position_bits) - 1));
   const double step = extent_m / max_quantized;
-  const double per_coordinate = 0.5 * step + kFloatUnitRoundoff * (2 * max_abs_coordinate_m + 16 * extent_m);
+  const double per_coordinate =
+      0.5 * step + kFloatUnitRoundoff * (2 * max_abs_coordinate_m + 16 * extent_m);
   return std::sqrt(3.0) * per_coordinate;
 }
 
@@ -173,24 +183,28 @@ Result<int> positionBitsFor(double extent_m, double max_quantization_error_m) {
   return positionBitsFor(extent_m, max_quantization_error_m, extent_m);
 }
 
-Result<int> positionBitsFor(double extent_m, double max_quantization_error_m, double max_abs_coordinate_m) {
+Result<int> positionBitsFor(double extent_m, double max_quantization_error_m,
+                            double max_abs_coordinate_m) {
   if (!finitePositive(extent_m) || !finitePositive(max_quantization_error_m) ||
       !std::isfinite(max_abs_coordinate_m) || max_abs_coordinate_m < 0) {
     char detail[192];
     std::snprintf(detail, sizeof detail,
-                  "extent_m %g and max_quantization_error_m %g must be finite and positive, max_abs_coordinate_m %g "
+                  "extent_m %g and max_quantization_error_m %g must be finite and positive, "
+                  "max_abs_coordinate_m %g "
                   "finite and not negative",
                   extent_m, max_quantization_error_m, max_abs_coordinate_m);
     return Error::invalid("draco.quantization", detail);
   }
   for (int bits = kMinBits; bits <= kMaxBits; ++bits) {
-    if (quantizationErrorBound(bits, extent_m, max_abs_coordinate_m) <= max_quantization_error_m) return bits;
+    if (quantizationErrorBound(bits, extent_m, max_abs_coordinate_m) <= max_quantization_error_m)
+      return bits;
   }
   char detail[192];
-  std::snprintf(detail, sizeof detail,
-                "%d position bits bound the error by %g m over an extent of %g m, more than the %g m allowed",
-                kMaxBits, quantizationErrorBound(kMaxBits, extent_m, max_abs_coordinate_m), extent_m,
-                max_quantization_error_m);
+  std::snprintf(
+      detail, sizeof detail,
+      "%d position bits bound the error by %g m over an extent of %g m, more than the %g m allowed",
+      kMaxBits, quantizationErrorBound(kMaxBits, extent_m, max_abs_coordinate_m), extent_m,
+      max_quantization_error_m);
   return Error::invalid("draco.quantization", detail);
 }
 
@@ -200,13 +214,16 @@ Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_erro
 
 Result<DracoQuantization> quantizationFor(const Mesh& mesh, double max_quantization_error_m) {
   const QuantizationBox box = quantizationBoxOf(mesh);
-  TA_ASSIGN_OR_RETURN(const int bits, positionBitsFor(box.range_m, max_quantization_error_m, box.max_abs_m));
+  TA_ASSIGN_OR_RETURN(const int bits,
+                      positionBitsFor(box.range_m, max_quantization_error_m, box.max_abs_m));
   return DracoQuantization{bits, quantizationErrorBound(bits, box.range_m, box.max_abs_m)};
 }
 
-Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_error_m, const DracoSpeed& speed) {
+Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_error_m,
+                                  const DracoSpeed& speed) {
   TA_RETURN_IF_ERROR(validateForDraco(mesh, "draco"));
-  TA_ASSIGN_OR_RETURN(const DracoQuantization quantization, quantizationFor(mesh, max_quantization_error_m));
+  TA_ASSIGN_OR_RETURN(const DracoQuantization quantization,
+                      quantizationFor(mesh, max_quantization_error_m));
   const int bits = quantization.position_bits;
   DracoEncoding out;
   out.position_bits = bits;
@@ -221,10 +238,12 @@ Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_erro
     encoder.SetAttributeQuantization(draco::GeometryAttribute::POSITION, bits);
     draco::EncoderBuffer buffer;
     const draco::Status status = encoder.EncodeMeshToBuffer(dm, &buffer);
-    if (!status.ok()) return Error::internal("draco", std::string("Draco encoding failed: ") + status.error_msg());
+    if (!status.ok())
+      return Error::internal("draco", std::string("Draco encoding failed: ") + status.error_msg());
     out.bytes.assign(buffer.data(), buffer.size());
   } catch (const std::bad_alloc&) {
-    return Error::internal("draco", "out of memory encoding " + std::to_string(mesh.triangleCount()) + " triangles");
+    return Error::internal(
+        "draco", "out of memory encoding " + std::to_string(mesh.triangleCount()) + " triangles");
   } catch (const std::exception& e) {
     return Error::internal("draco", std::string("Draco threw: ") + e.what());
   }
@@ -237,19 +256,23 @@ Result<Mesh> decodeDraco(std::string_view bytes, const std::string& where) {
     draco::DecoderBuffer buffer;
     buffer.Init(bytes.data(), bytes.size());
     auto type = draco::Decoder::GetEncodedGeometryType(&buffer);
-    if (!type.ok()) return Error::corrupt(where, std::string("not a Draco blob: ") + type.status().error_msg());
-    if (type.value() != draco::TRIANGULAR_MESH) return Error::corrupt(where, "the Draco blob is not a triangle mesh");
+    if (!type.ok())
+      return Error::corrupt(where, std::string("not a Draco blob: ") + type.status().error_msg());
+    if (type.value() != draco::TRIANGULAR_MESH)
+      return Error::corrupt(where, "the Draco blob is not a triangle mesh");
     draco::Decoder decoder;
     auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
     if (!decoded.ok()) {
-      return Error::corrupt(where, std::string("Draco decoding failed: ") + decoded.status().error_msg());
+      return Error::corrupt(where,
+                            std::string("Draco decoding failed: ") + decoded.status().error_msg());
     }
     const std::unique_ptr<draco::Mesh>& dm = decoded.value();
     if (dm == nullptr) return Error::corrupt(where, "Draco decoded no mesh");
     return fromDraco(*dm, where);
   } catch (const std::bad_alloc&) {
     // A forged count can make Draco ask for more memory than there is.
-    return Error::corrupt(where, "Draco ran out of memory decoding " + std::to_string(bytes.size()) + " bytes");
+    return Error::corrupt(
+        where, "Draco ran out of memory decoding " + std::to_string(bytes.size()) + " bytes");
   } catch (const std::exception& e) {
     return Error::corrupt(where, std::string("Draco threw: ") + e.what());
   }

@@ -19,11 +19,10 @@
 // memory (a frequency table as long as the largest quantized value), and past
 // 22 bits the float rounding dominates the bound anyway (draco_codec.cpp).
 
+#include <Eigen/Core>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ta/core/mesh.hpp"
 #include "ta/core/result.hpp"
@@ -69,7 +68,8 @@ double quantizationErrorBound(int position_bits, double extent_m, double max_abs
 // 22 bits do not suffice or an input is not finite and positive
 // (max_abs_coordinate_m may be 0).
 Result<int> positionBitsFor(double extent_m, double max_quantization_error_m);
-Result<int> positionBitsFor(double extent_m, double max_quantization_error_m, double max_abs_coordinate_m);
+Result<int> positionBitsFor(double extent_m, double max_quantization_error_m,
+                            double max_abs_coordinate_m);
 
 // The position bits and error bound encodeDraco picks for this mesh and
 // budget (over the mesh's own bounding box). Precondition: the mesh has a
@@ -98,7 +98,8 @@ Status validateForDraco(const Mesh& mesh, const std::string& where);
 // kInternal when Draco itself fails. A budget 22 bits cannot meet (or not
 // finite and positive) is kInvalid at "draco.quantization".
 Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_error_m);
-Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_error_m, const DracoSpeed& speed);
+Result<DracoEncoding> encodeDraco(const Mesh& mesh, double max_quantization_error_m,
+                                  const DracoSpeed& speed);
 
 // Decodes a blob encodeDraco wrote into a mesh whose every triangle index is
 // in range and whose every coordinate is finite. Any failure — not Draco,

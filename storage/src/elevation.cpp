@@ -15,8 +15,9 @@ constexpr std::size_t kMeshCacheEntries = 32;  // decoded submaps kept for eleva
 constexpr std::size_t kMaxElevationCandidates = 64;
 
 Result<std::optional<DemInfo>> readDemInfo(Database& db) {
-  TA_ASSIGN_OR_RETURN(Query st, db.prepare(
-                                    "SELECT x0_m, y0_m, cell_m, ncols, nrows, source, imported_at_ms FROM dem"));
+  TA_ASSIGN_OR_RETURN(
+      Query st,
+      db.prepare("SELECT x0_m, y0_m, cell_m, ncols, nrows, source, imported_at_ms FROM dem"));
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
   if (!row) return std::optional<DemInfo>();
   DemInfo d;
@@ -43,7 +44,8 @@ Result<std::optional<DemGrid>> readDem(Database& db) {
   header.ncols = info->ncols;
   header.nrows = info->nrows;
   std::vector<DemTile> tiles;
-  TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT col0, row0, cols, rows, heights FROM dem_tiles"));
+  TA_ASSIGN_OR_RETURN(Query st,
+                      db.prepare("SELECT col0, row0, cols, rows, heights FROM dem_tiles"));
   while (true) {
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     if (!row) break;
@@ -69,19 +71,25 @@ Status Atlas::importDem(const DemGrid& grid, const std::string& source) {
   TA_RETURN_IF_ERROR(tx.begun());
   TA_RETURN_IF_ERROR(w.db->exec("DELETE FROM dem_tiles; DELETE FROM dem;"));
   {
-    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                      "INSERT INTO dem (id, x0_m, y0_m, cell_m, ncols, nrows, tile_cells, source, "
-                                      "imported_at_ms) VALUES (1, ?, ?, ?, ?, ?, ?, ?, ?)"));
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        w.db->prepare("INSERT INTO dem (id, x0_m, y0_m, cell_m, ncols, nrows, tile_cells, source, "
+                      "imported_at_ms) VALUES (1, ?, ?, ?, ?, ?, ?, ?, ?)"));
     st->bind(1, grid.x0_m).bind(2, grid.y0_m).bind(3, grid.cell_m);
-    st->bind(4, static_cast<std::int64_t>(grid.ncols)).bind(5, static_cast<std::int64_t>(grid.nrows));
+    st->bind(4, static_cast<std::int64_t>(grid.ncols))
+        .bind(5, static_cast<std::int64_t>(grid.nrows));
     st->bind(6, static_cast<std::int64_t>(kDemTileCells)).bind(7, source).bind(8, nowMs());
     TA_RETURN_IF_ERROR(st->run());
   }
   for (const auto& t : tiles) {
-    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                      "INSERT INTO dem_tiles (col0, row0, cols, rows, heights) VALUES (?, ?, ?, ?, ?)"));
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        w.db->prepare(
+            "INSERT INTO dem_tiles (col0, row0, cols, rows, heights) VALUES (?, ?, ?, ?, ?)"));
     st->bind(1, static_cast<std::int64_t>(t.col0)).bind(2, static_cast<std::int64_t>(t.row0));
-    st->bind(3, static_cast<std::int64_t>(t.cols)).bind(4, static_cast<std::int64_t>(t.rows)).bindBlob(5, t.bytes);
+    st->bind(3, static_cast<std::int64_t>(t.cols))
+        .bind(4, static_cast<std::int64_t>(t.rows))
+        .bindBlob(5, t.bytes);
     TA_RETURN_IF_ERROR(st->run());
   }
   TA_RETURN_IF_ERROR(tx.commit());
@@ -108,7 +116,8 @@ SiteMesh buildSiteMesh(const Mesh& mesh_s, const Pose& T_WS) {
   SiteMesh m;
   m.triangles = mesh_s.triangles;
   m.vertices_w.reserve(mesh_s.vertices_s.size());
-  Eigen::Vector2d lo = Eigen::Vector2d::Constant(INFINITY), hi = Eigen::Vector2d::Constant(-INFINITY);
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(INFINITY),
+                  hi = Eigen::Vector2d::Constant(-INFINITY);
   for (const auto& v : mesh_s.vertices_s) {
     m.vertices_w.push_back(T_WS.apply(v.cast<double>()));
     lo = lo.cwiseMin(m.vertices_w.back().head<2>());
@@ -122,9 +131,11 @@ SiteMesh buildSiteMesh(const Mesh& mesh_s, const Pose& T_WS) {
   m.y0 = lo.y();
   m.cols = std::min<std::size_t>(static_cast<std::size_t>((hi.x() - lo.x()) / m.cell) + 1, 4096);
   m.rows = std::min<std::size_t>(static_cast<std::size_t>((hi.y() - lo.y()) / m.cell) + 1, 4096);
-  m.cell = std::max((hi.x() - lo.x()) / static_cast<double>(m.cols), (hi.y() - lo.y()) / static_cast<double>(m.rows));
+  m.cell = std::max((hi.x() - lo.x()) / static_cast<double>(m.cols),
+                    (hi.y() - lo.y()) / static_cast<double>(m.rows));
   m.cell = std::max(m.cell, 1e-6);
-  auto cellRange = [&](const Triangle& t, std::size_t& c0, std::size_t& c1, std::size_t& r0, std::size_t& r1) {
+  auto cellRange = [&](const Triangle& t, std::size_t& c0, std::size_t& c1, std::size_t& r0,
+                       std::size_t& r1) {
     double x_lo = INFINITY, x_hi = -INFINITY, y_lo = INFINITY, y_hi = -INFINITY;
     for (auto i : t) {
       x_lo = std::min(x_lo, m.vertices_w[i].x());
@@ -171,7 +182,8 @@ std::optional<RayHit> castDownHit(const SiteMesh& m, double x, double y) {
   if (m.cols == 0 || m.rows == 0) return std::nullopt;
   const double cx = (x - m.x0) / m.cell, cy = (y - m.y0) / m.cell;
   // A point on the far edge belongs to the last cell.
-  if (!(cx >= 0 && cy >= 0 && cx <= static_cast<double>(m.cols) && cy <= static_cast<double>(m.rows))) {
+  if (!(cx >= 0 && cy >= 0 && cx <= static_cast<double>(m.cols) &&
+        cy <= static_cast<double>(m.rows))) {
     return std::nullopt;
   }
   const auto c = std::min(static_cast<std::size_t>(cx), m.cols - 1);
@@ -207,21 +219,22 @@ Result<Elevation> Atlas::elevationAt(double x_m, double y_m) {
   std::optional<DemInfo> dem_info;
   {
     TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
-    TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(
-                                      "SELECT s.id, s.version, s.projected_area_m2 / max(s.triangles, 1), "
-                                      "s.tx_m, s.ty_m, s.tz_m, s.qw, s.qx, s.qy, s.qz "
-                                      "FROM submap_rtree t CROSS JOIN submaps s ON s.id = t.id "
-                                      "WHERE t.min_x <= ?1 AND t.max_x >= ?1 AND t.min_y <= ?2 AND t.max_y >= ?2 "
-                                      "AND s.min_x_m <= ?1 AND s.max_x_m >= ?1 AND s.min_y_m <= ?2 "
-                                      "AND s.max_y_m >= ?2 ORDER BY 3, s.id DESC LIMIT ?3"));
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        r.db().prepare("SELECT s.id, s.version, s.projected_area_m2 / max(s.triangles, 1), "
+                       "s.tx_m, s.ty_m, s.tz_m, s.qw, s.qx, s.qy, s.qz "
+                       "FROM submap_rtree t CROSS JOIN submaps s ON s.id = t.id "
+                       "WHERE t.min_x <= ?1 AND t.max_x >= ?1 AND t.min_y <= ?2 AND t.max_y >= ?2 "
+                       "AND s.min_x_m <= ?1 AND s.max_x_m >= ?1 AND s.min_y_m <= ?2 "
+                       "AND s.max_y_m >= ?2 ORDER BY 3, s.id DESC LIMIT ?3"));
     st->bind(1, x_m).bind(2, y_m).bind(3, static_cast<std::int64_t>(kMaxElevationCandidates));
     while (true) {
       TA_ASSIGN_OR_RETURN(const bool row, st->step());
       if (!row) break;
       Candidate c{st->columnInt(0), st->columnInt(1), st->columnDouble(2), {}};
       c.pose.translation_m = {st->columnDouble(3), st->columnDouble(4), st->columnDouble(5)};
-      c.pose.rotation =
-          Eigen::Quaterniond(st->columnDouble(6), st->columnDouble(7), st->columnDouble(8), st->columnDouble(9));
+      c.pose.rotation = Eigen::Quaterniond(st->columnDouble(6), st->columnDouble(7),
+                                           st->columnDouble(8), st->columnDouble(9));
       candidates.push_back(std::move(c));
     }
     TA_ASSIGN_OR_RETURN(dem_info, readDemInfo(r.db()));
@@ -232,7 +245,8 @@ Result<Elevation> Atlas::elevationAt(double x_m, double y_m) {
     {
       std::lock_guard lock(impl_->cache_mu);
       auto& lru = impl_->mesh_lru;
-      const auto it = std::find_if(lru.begin(), lru.end(), [&](const auto& e) { return e.first == key; });
+      const auto it =
+          std::find_if(lru.begin(), lru.end(), [&](const auto& e) { return e.first == key; });
       if (it != lru.end()) {
         lru.splice(lru.begin(), lru, it);
         mesh = it->second;
@@ -265,7 +279,8 @@ Result<Elevation> Atlas::elevationAt(double x_m, double y_m) {
       }
     }
     if (grid) {
-      if (const auto z = sampleDem(*grid, x_m, y_m)) return Elevation{ElevationSource::kDem, *z, std::nullopt};
+      if (const auto z = sampleDem(*grid, x_m, y_m))
+        return Elevation{ElevationSource::kDem, *z, std::nullopt};
     }
   }
   return Elevation{};
@@ -273,9 +288,12 @@ Result<Elevation> Atlas::elevationAt(double x_m, double y_m) {
 
 const char* elevationSourceName(ElevationSource source) {
   switch (source) {
-    case ElevationSource::kSubmap: return "submap";
-    case ElevationSource::kDem: return "dem";
-    case ElevationSource::kUnknown: return "unknown";
+    case ElevationSource::kSubmap:
+      return "submap";
+    case ElevationSource::kDem:
+      return "dem";
+    case ElevationSource::kUnknown:
+      return "unknown";
   }
   return "?";
 }

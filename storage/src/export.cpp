@@ -16,7 +16,9 @@ std::optional<TerrainClass> classOf(const SubmapRecord& r) {
   return r.classification->terrain_class;
 }
 
-std::string submapWhere(SubmapId id) { return "submap " + std::to_string(id.value); }
+std::string submapWhere(SubmapId id) {
+  return "submap " + std::to_string(id.value);
+}
 
 }  // namespace
 
@@ -55,7 +57,8 @@ Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool
     const auto& r = records[i];
     corners += r.counts.triangles * 3;
     if (corners > (std::size_t{1} << 31)) {
-      return Error::tooLarge("region", "more than 2^31 triangle corners; narrow the box or the filters");
+      return Error::tooLarge("region",
+                             "more than 2^31 triangle corners; narrow the box or the filters");
     }
     auto mesh_s = atlas.submapMesh(r.id);
     if (!mesh_s.ok()) {
@@ -79,19 +82,23 @@ Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool
       for (auto& v : t) v += offset;
       out.mesh.triangles.push_back(t);
     }
-    out.mesh.face_part.insert(out.mesh.face_part.end(), part.face_part.begin(), part.face_part.end());
-    out.mesh.face_class.insert(out.mesh.face_class.end(), part.face_class.begin(), part.face_class.end());
+    out.mesh.face_part.insert(out.mesh.face_part.end(), part.face_part.begin(),
+                              part.face_part.end());
+    out.mesh.face_class.insert(out.mesh.face_class.end(), part.face_class.begin(),
+                               part.face_class.end());
     out.mesh.face_slope_deg.insert(out.mesh.face_slope_deg.end(), part.face_slope_deg.begin(),
                                    part.face_slope_deg.end());
     out.quantization_error_m = std::max(out.quantization_error_m, r.quantization_error_m);
     out.submaps.push_back(r);
     if (progress) progress(i + 1, records.size());
   }
-  if (out.mesh.triangles.empty()) return Error::notFound("region", "clipping to the box leaves no triangle");
+  if (out.mesh.triangles.empty())
+    return Error::notFound("region", "clipping to the box leaves no triangle");
   return out;
 }
 
-Result<GlbEncoding> encodeExportGlb(const MeshExport& in, bool draco, double max_quantization_error_m) {
+Result<GlbEncoding> encodeExportGlb(const MeshExport& in, bool draco,
+                                    double max_quantization_error_m) {
   const terrain::MergedMesh& m = in.mesh;
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   if (in.frame == terrain::MeshFrame::kSite && !m.vertices.empty()) {
@@ -135,8 +142,9 @@ Result<FusedDem> fuseDem(Atlas& atlas, const FusedDemRequest& q, const ExportPro
   const double cols_d = std::ceil((q.max_x_m - q.min_x_m) / q.cell_m - 1e-9);
   const double rows_d = std::ceil((q.max_y_m - q.min_y_m) / q.cell_m - 1e-9);
   if (cols_d * rows_d > static_cast<double>(kMaxDemCells)) {
-    return Error::tooLarge("cell_m", "the box holds " + std::to_string(cols_d * rows_d) + " cells, over " +
-                                         std::to_string(kMaxDemCells) + "; use a larger cell or a smaller box");
+    return Error::tooLarge("cell_m", "the box holds " + std::to_string(cols_d * rows_d) +
+                                         " cells, over " + std::to_string(kMaxDemCells) +
+                                         "; use a larger cell or a smaller box");
   }
   FusedDem out;
   DemGrid& g = out.grid;
@@ -164,8 +172,10 @@ Result<FusedDem> fuseDem(Atlas& atlas, const FusedDemRequest& q, const ExportPro
   auto centreX = [&](std::size_t c) { return g.x0_m + (static_cast<double>(c) + 0.5) * g.cell_m; };
   auto centreY = [&](std::size_t r) { return g.y0_m + (static_cast<double>(r) + 0.5) * g.cell_m; };
   // Cells whose centre lies in [lo, hi] along an axis starting at o.
-  auto cellRange = [&](double lo, double hi, double o, std::size_t n, std::size_t& first, std::size_t& last) {
-    const double a = std::ceil((lo - o) / g.cell_m - 0.5), b = std::floor((hi - o) / g.cell_m - 0.5);
+  auto cellRange = [&](double lo, double hi, double o, std::size_t n, std::size_t& first,
+                       std::size_t& last) {
+    const double a = std::ceil((lo - o) / g.cell_m - 0.5),
+                 b = std::floor((hi - o) / g.cell_m - 0.5);
     if (b < 0 || a > static_cast<double>(n - 1) || a > b) return false;
     first = static_cast<std::size_t>(std::max(a, 0.0));
     last = static_cast<std::size_t>(std::min(b, static_cast<double>(n - 1)));
@@ -179,7 +189,8 @@ Result<FusedDem> fuseDem(Atlas& atlas, const FusedDemRequest& q, const ExportPro
       auto mesh_s = atlas.submapMesh(r.id);
       if (!mesh_s.ok()) {
         Error e = mesh_s.error();
-        if (e.where.find("submap") == std::string::npos) e.where = submapWhere(r.id) + ": " + e.where;
+        if (e.where.find("submap") == std::string::npos)
+          e.where = submapWhere(r.id) + ": " + e.where;
         return e;
       }
       const SiteMesh site = buildSiteMesh(*mesh_s, r.T_WS);

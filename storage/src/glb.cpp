@@ -36,11 +36,13 @@ Status validateAttributes(const Mesh& mesh, const std::vector<GlbVertexAttribute
                        std::all_of(a.name.begin() + 1, a.name.end(), [](char c) {
                          return (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
                        });
-    if (!named) return Error::invalid("glb.attributes", "'" + a.name + "' is not an application-specific glTF name");
+    if (!named)
+      return Error::invalid("glb.attributes",
+                            "'" + a.name + "' is not an application-specific glTF name");
     if (a.values.size() != mesh.vertices_s.size()) {
-      return Error::invalid("glb.attributes", a.name + " has " + std::to_string(a.values.size()) +
-                                                  " values for " + std::to_string(mesh.vertices_s.size()) +
-                                                  " vertices");
+      return Error::invalid("glb.attributes",
+                            a.name + " has " + std::to_string(a.values.size()) + " values for " +
+                                std::to_string(mesh.vertices_s.size()) + " vertices");
     }
   }
   return {};
@@ -51,8 +53,10 @@ Status validateAttributes(const Mesh& mesh, const std::vector<GlbVertexAttribute
 void addAttributes(const std::vector<GlbVertexAttribute>& attributes, draco::Mesh& dm) {
   for (const auto& a : attributes) {
     draco::GeometryAttribute generic;
-    generic.Init(draco::GeometryAttribute::GENERIC, nullptr, 1, draco::DT_FLOAT32, false, sizeof(float), 0);
-    const int id = dm.AddAttribute(generic, /*identity_mapping=*/true, static_cast<std::uint32_t>(a.values.size()));
+    generic.Init(draco::GeometryAttribute::GENERIC, nullptr, 1, draco::DT_FLOAT32, false,
+                 sizeof(float), 0);
+    const int id = dm.AddAttribute(generic, /*identity_mapping=*/true,
+                                   static_cast<std::uint32_t>(a.values.size()));
     dm.attribute(id)->buffer()->Write(0, a.values.data(), a.values.size() * sizeof(float));
     auto metadata = std::make_unique<draco::AttributeMetadata>();
     metadata->AddEntryString(draco::GltfEncoder::kDracoMetadataGltfAttributeName, a.name);
@@ -69,7 +73,8 @@ Result<GlbEncoding> encodeGlb(const Mesh& mesh, const GlbOptions& options) {
   GlbEncoding out;
   draco::DracoCompressionOptions compression;
   if (options.draco) {
-    TA_ASSIGN_OR_RETURN(const DracoQuantization q, quantizationFor(mesh, options.max_quantization_error_m));
+    TA_ASSIGN_OR_RETURN(const DracoQuantization q,
+                        quantizationFor(mesh, options.max_quantization_error_m));
     out.position_bits = q.position_bits;
     out.quantization_error_m = q.quantization_error_m;
     compression.quantization_position.SetQuantizationBits(q.position_bits);
@@ -85,24 +90,30 @@ Result<GlbEncoding> encodeGlb(const Mesh& mesh, const GlbOptions& options) {
     addAttributes(options.attributes, *dm);
     auto scene_or = draco::SceneUtils::MeshToScene(std::move(dm));
     if (!scene_or.ok()) {
-      return Error::internal("glb", std::string("Draco could not make a scene: ") + scene_or.status().error_msg());
+      return Error::internal(
+          "glb", std::string("Draco could not make a scene: ") + scene_or.status().error_msg());
     }
     std::unique_ptr<draco::Scene> scene = std::move(scene_or).value();
     if (scene->NumRootNodes() != 1) {
-      return Error::internal("glb", "Draco made a scene of " + std::to_string(scene->NumRootNodes()) + " root nodes");
+      return Error::internal(
+          "glb", "Draco made a scene of " + std::to_string(scene->NumRootNodes()) + " root nodes");
     }
     draco::TrsMatrix matrix;
     matrix.SetMatrix(nodeMatrix(options.T_WS));
     scene->GetNode(scene->GetRootNodeIndex(0))->SetTrsMatrix(matrix);
     // nullptr turns compression off for every mesh of the scene.
-    draco::SceneUtils::SetDracoCompressionOptions(options.draco ? &compression : nullptr, scene.get());
+    draco::SceneUtils::SetDracoCompressionOptions(options.draco ? &compression : nullptr,
+                                                  scene.get());
     draco::GltfEncoder encoder;
     draco::EncoderBuffer buffer;
     const draco::Status status = encoder.EncodeToBuffer(*scene, &buffer);
-    if (!status.ok()) return Error::internal("glb", std::string("Draco's glTF encoder failed: ") + status.error_msg());
+    if (!status.ok())
+      return Error::internal("glb",
+                             std::string("Draco's glTF encoder failed: ") + status.error_msg());
     out.bytes.assign(buffer.data(), buffer.size());
   } catch (const std::bad_alloc&) {
-    return Error::internal("glb", "out of memory encoding " + std::to_string(mesh.triangleCount()) + " triangles");
+    return Error::internal(
+        "glb", "out of memory encoding " + std::to_string(mesh.triangleCount()) + " triangles");
   } catch (const std::exception& e) {
     return Error::internal("glb", std::string("Draco threw: ") + e.what());
   }

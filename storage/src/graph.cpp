@@ -7,7 +7,8 @@ namespace ta::storage {
 namespace {
 
 constexpr const char* kEdgeColumns =
-    "id, from_submap, to_submap, tx_m, ty_m, tz_m, qw, qx, qy, qz, covariance, source, created_at_ms";
+    "id, from_submap, to_submap, tx_m, ty_m, tz_m, qw, qx, qy, qz, covariance, source, "
+    "created_at_ms";
 
 GraphEdge edgeFromRow(Statement& st) {
   GraphEdge e;
@@ -15,12 +16,13 @@ GraphEdge edgeFromRow(Statement& st) {
   e.from = SubmapId{st.columnInt(1)};
   e.to = SubmapId{st.columnInt(2)};
   e.T_from_to.translation_m = {st.columnDouble(3), st.columnDouble(4), st.columnDouble(5)};
-  e.T_from_to.rotation =
-      Eigen::Quaterniond(st.columnDouble(6), st.columnDouble(7), st.columnDouble(8), st.columnDouble(9));
+  e.T_from_to.rotation = Eigen::Quaterniond(st.columnDouble(6), st.columnDouble(7),
+                                            st.columnDouble(8), st.columnDouble(9));
   if (!st.columnIsNull(10)) {
     const auto v = unpackF64(st.columnBlob(10));
     if (v.size() == 36) {
-      e.T_from_to.covariance = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(v.data());
+      e.T_from_to.covariance =
+          Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(v.data());
     }
   }
   e.source = st.columnText(11);
@@ -39,19 +41,25 @@ Result<std::int64_t> Atlas::addGraphEdge(const GraphEdge& edge) {
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  for (const auto& [id, field] : {std::pair{edge.from, "edge.from"}, std::pair{edge.to, "edge.to"}}) {
+  for (const auto& [id, field] :
+       {std::pair{edge.from, "edge.from"}, std::pair{edge.to, "edge.to"}}) {
     TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("SELECT 1 FROM submaps WHERE id = ?"));
     st->bind(1, id.value);
     TA_ASSIGN_OR_RETURN(const bool found, st->step());
     if (!found) return Error::notFound(field, "no submap " + std::to_string(id.value));
   }
-  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                    "INSERT INTO graph_edges (from_submap, to_submap, tx_m, ty_m, tz_m, qw, qx, qy, "
-                                    "qz, covariance, source, created_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"));
+  TA_ASSIGN_OR_RETURN(
+      Query st,
+      w.db->prepare(
+          "INSERT INTO graph_edges (from_submap, to_submap, tx_m, ty_m, tz_m, qw, qx, qy, "
+          "qz, covariance, source, created_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"));
   const Pose& p = edge.T_from_to;
   st->bind(1, edge.from.value).bind(2, edge.to.value);
   st->bind(3, p.translation_m.x()).bind(4, p.translation_m.y()).bind(5, p.translation_m.z());
-  st->bind(6, p.rotation.w()).bind(7, p.rotation.x()).bind(8, p.rotation.y()).bind(9, p.rotation.z());
+  st->bind(6, p.rotation.w())
+      .bind(7, p.rotation.x())
+      .bind(8, p.rotation.y())
+      .bind(9, p.rotation.z());
   if (p.covariance) {
     const Eigen::Matrix<double, 6, 6, Eigen::RowMajor> rm = *p.covariance;
     st->bindBlob(10, packF64(rm.data(), 36));
@@ -67,9 +75,10 @@ Result<std::int64_t> Atlas::addGraphEdge(const GraphEdge& edge) {
 
 Result<std::vector<GraphEdge>> Atlas::graphEdges(std::optional<SubmapId> submap) {
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
-  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(std::string("SELECT ") + kEdgeColumns +
-                                               " FROM graph_edges WHERE ?1 IS NULL OR from_submap = ?1 OR "
-                                               "to_submap = ?1 ORDER BY id"));
+  TA_ASSIGN_OR_RETURN(Query st,
+                      r.db().prepare(std::string("SELECT ") + kEdgeColumns +
+                                     " FROM graph_edges WHERE ?1 IS NULL OR from_submap = ?1 OR "
+                                     "to_submap = ?1 ORDER BY id"));
   st->bindOptional(1, submap ? std::optional<std::int64_t>(submap->value) : std::nullopt);
   return collectRows<GraphEdge>(st, edgeFromRow);
 }
@@ -81,7 +90,8 @@ Status Atlas::deleteGraphEdge(std::int64_t id) {
   TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("DELETE FROM graph_edges WHERE id = ?"));
   st->bind(1, id);
   TA_RETURN_IF_ERROR(st->run());
-  if (sqlite3_changes(w.db->handle()) == 0) return Error::notFound("edge_id", "no edge " + std::to_string(id));
+  if (sqlite3_changes(w.db->handle()) == 0)
+    return Error::notFound("edge_id", "no edge " + std::to_string(id));
   return tx.commit();
 }
 

@@ -1,19 +1,19 @@
 #include "hash.hpp"
 
+#include <openssl/err.h>
+#include <openssl/evp.h>
+
 #include <cassert>
 #include <cstdio>
 #include <cstdlib>
 #include <utility>
 
-#include <openssl/err.h>
-#include <openssl/evp.h>
-
 namespace ta::storage {
 namespace {
 
 [[noreturn]] void opensslFailed(const char* what) {
-  std::fprintf(stderr, "terrain-atlas: OpenSSL %s failed (error %lu); SHA-256 is unavailable\n", what,
-               ERR_get_error());
+  std::fprintf(stderr, "terrain-atlas: OpenSSL %s failed (error %lu); SHA-256 is unavailable\n",
+               what, ERR_get_error());
   std::abort();
 }
 
@@ -40,7 +40,9 @@ Sha256::Sha256() : ctx_(EVP_MD_CTX_new()) {
   init(ctx_);
 }
 
-Sha256::~Sha256() { EVP_MD_CTX_free(ctx_); }
+Sha256::~Sha256() {
+  EVP_MD_CTX_free(ctx_);
+}
 
 Sha256::Sha256(Sha256&& other) noexcept : ctx_(std::exchange(other.ctx_, nullptr)) {}
 

@@ -6,7 +6,9 @@
 
 namespace ta::storage {
 
-std::string softwareVersion() { return std::string("terrain-atlas ") + TA_VERSION; }
+std::string softwareVersion() {
+  return std::string("terrain-atlas ") + TA_VERSION;
+}
 
 meshing::MeshingParams meshingParamsFor(const IngestParams& params) {
   meshing::MeshingParams m = params.meshing;
@@ -29,7 +31,8 @@ Status validateIngestParams(const IngestParams& params) {
   return {};
 }
 
-Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, const IngestParams& params) {
+Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed,
+                                      const IngestParams& params) {
   TA_RETURN_IF_ERROR(validateIngestParams(params));
   const Scan& scan = claimed.scan;
   ProcessOutcome out;
@@ -55,7 +58,8 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, 
   // store below anyway); `atlas classify` labels it once a good model is active.
   const auto model = atlas.activeTerrainModel();
   if (model.ok() && *model) {
-    const terrain::ScanClassification c = terrain::classifyScan((*model)->model, meshed->statistics);
+    const terrain::ScanClassification c =
+        terrain::classifyScan((*model)->model, meshed->statistics);
     source.classification = SubmapClass{c.terrain_class, c.probability, (*model)->version};
   }
   auto stored = atlas.storeSubmap(source, *meshed);
@@ -72,8 +76,9 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, 
   }
   if (e.code != ErrorCode::kConflict) {
     if (claimed.attempts >= params.max_attempts) {
-      static_cast<void>(atlas.failScan(out.scan_id, "gave up after " + std::to_string(claimed.attempts) +
-                                                        " attempts: " + e.message()));
+      static_cast<void>(atlas.failScan(
+          out.scan_id,
+          "gave up after " + std::to_string(claimed.attempts) + " attempts: " + e.message()));
     } else {
       static_cast<void>(atlas.requeueScan(out.scan_id));
     }

@@ -1,10 +1,10 @@
 #include "raw_points.hpp"
 
+#include <zstd.h>
+
 #include <bit>
 #include <cstdint>
 #include <cstring>
-
-#include <zstd.h>
 
 namespace ta::storage {
 namespace {
@@ -28,7 +28,8 @@ Status checkHeader(std::string_view packed, const std::string& where) {
   std::memcpy(&flags, packed.data() + 4, 4);
   const std::uint64_t count = pointCount(packed);
   const std::uint64_t per_point = (flags & 1u) ? 16 : 12;
-  if (flags > 1u || count > (packed.size() - kHeader) / per_point || kHeader + count * per_point != packed.size()) {
+  if (flags > 1u || count > (packed.size() - kHeader) / per_point ||
+      kHeader + count * per_point != packed.size()) {
     return Error::corrupt(where, "raw points header does not match their size");
   }
   return {};
@@ -80,7 +81,8 @@ Sha256Digest payloadDigestOf(std::string_view sidecar, std::string_view packed) 
 }
 
 Result<std::string> compressPoints(std::string_view packed) {
-  if (packed.size() < kHeader) return Error::internal("raw points", "packed points shorter than their header");
+  if (packed.size() < kHeader)
+    return Error::internal("raw points", "packed points shorter than their header");
   const std::size_t n = pointCount(packed);
   std::string shuffled(packed.size(), '\0');
   std::memcpy(shuffled.data(), packed.data(), kHeader);
@@ -99,22 +101,28 @@ Result<std::string> compressPoints(std::string_view packed) {
     }
   }
   std::string frame(ZSTD_compressBound(shuffled.size()), '\0');
-  const std::size_t size = ZSTD_compress(frame.data(), frame.size(), shuffled.data(), shuffled.size(), 3);
+  const std::size_t size =
+      ZSTD_compress(frame.data(), frame.size(), shuffled.data(), shuffled.size(), 3);
   if (ZSTD_isError(size)) return Error::internal("zstd", ZSTD_getErrorName(size));
   frame.resize(size);
   return frame;
 }
 
-Result<std::string> decompressPoints(std::string_view frame, std::size_t max_bytes, const std::string& where) {
+Result<std::string> decompressPoints(std::string_view frame, std::size_t max_bytes,
+                                     const std::string& where) {
   const unsigned long long size = ZSTD_getFrameContentSize(frame.data(), frame.size());
   if (size == ZSTD_CONTENTSIZE_ERROR || size == ZSTD_CONTENTSIZE_UNKNOWN) {
     return Error::corrupt(where, "raw points are not a zstd frame of known size");
   }
-  if (size > max_bytes) return Error::corrupt(where, "zstd frame claims " + std::to_string(size) + " bytes");
+  if (size > max_bytes)
+    return Error::corrupt(where, "zstd frame claims " + std::to_string(size) + " bytes");
   std::string shuffled(size, '\0');
-  const std::size_t n_out = ZSTD_decompress(shuffled.data(), shuffled.size(), frame.data(), frame.size());
+  const std::size_t n_out =
+      ZSTD_decompress(shuffled.data(), shuffled.size(), frame.data(), frame.size());
   if (ZSTD_isError(n_out) || n_out != size) {
-    return Error::corrupt(where, std::string("zstd: ") + (ZSTD_isError(n_out) ? ZSTD_getErrorName(n_out) : "short frame"));
+    return Error::corrupt(
+        where,
+        std::string("zstd: ") + (ZSTD_isError(n_out) ? ZSTD_getErrorName(n_out) : "short frame"));
   }
   // The header is stored as is: check it describes the bytes before using it.
   TA_RETURN_IF_ERROR(checkHeader(shuffled, where));

@@ -29,6 +29,7 @@ Sha256Digest payloadDigestOf(std::string_view sidecar, std::string_view packed);
 Result<std::string> compressPoints(std::string_view packed);
 // The inverse; refuses frames that claim more than max_bytes or whose content
 // is not a packed point layout (kCorrupt naming `where`).
-Result<std::string> decompressPoints(std::string_view frame, std::size_t max_bytes, const std::string& where);
+Result<std::string> decompressPoints(std::string_view frame, std::size_t max_bytes,
+                                     const std::string& where);
 
 }  // namespace ta::storage

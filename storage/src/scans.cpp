@@ -16,7 +16,8 @@ constexpr std::size_t kMaxScanPoints = std::size_t{16} << 20;
 
 constexpr const char* kScanColumns =
     "scan_id, rover_id, captured_at_ms, received_at_ms, updated_at_ms, point_count, "
-    "EXISTS (SELECT 1 FROM scan_points p WHERE p.scan_row = scans.id), payload_sha256, status, error, attempts, "
+    "EXISTS (SELECT 1 FROM scan_points p WHERE p.scan_row = scans.id), payload_sha256, status, "
+    "error, attempts, "
     "(SELECT id FROM submaps WHERE submaps.scan_row = scans.id)";
 
 Result<ScanStatus> parseStatus(const std::string& s) {
@@ -37,7 +38,8 @@ ScanRecord scanFromRow(Statement& st) {
   r.point_count = static_cast<std::size_t>(st.columnInt(5));
   r.points_kept = st.columnInt(6) != 0;
   const auto digest = st.columnBlob(7);
-  std::memcpy(r.payload_sha256.data(), digest.data(), std::min(digest.size(), r.payload_sha256.size()));
+  std::memcpy(r.payload_sha256.data(), digest.data(),
+              std::min(digest.size(), r.payload_sha256.size()));
   // The schema's CHECK admits only the four names.
   auto status = parseStatus(st.columnText(8));
   r.status = status.ok() ? *status : ScanStatus::kFailed;
@@ -88,7 +90,8 @@ Result<Scan> decodeStoredScan(const ScanId& id, const std::string& sidecar, std:
   const std::string where = "scan " + id.str();
   TA_ASSIGN_OR_RETURN(std::string packed, decompressPoints(frame, std::size_t{1} << 30, where));
   const Sha256Digest actual = payloadDigestOf(sidecar, packed);
-  if (digest != digestView(actual)) return Error::corrupt(where, "raw scan does not match its payload hash");
+  if (digest != digestView(actual))
+    return Error::corrupt(where, "raw scan does not match its payload hash");
   TA_ASSIGN_OR_RETURN(PointCloud cloud, unpackPoints(packed, where));
   auto meta = formats::parseSidecar(sidecar);
   if (!meta.ok()) return Error::corrupt(where, "stored sidecar: " + meta.error().message());
@@ -99,10 +102,14 @@ Result<Scan> decodeStoredScan(const ScanId& id, const std::string& sidecar, std:
 
 const char* scanStatusName(ScanStatus status) {
   switch (status) {
-    case ScanStatus::kQueued: return "queued";
-    case ScanStatus::kProcessing: return "processing";
-    case ScanStatus::kDone: return "done";
-    case ScanStatus::kFailed: return "failed";
+    case ScanStatus::kQueued:
+      return "queued";
+    case ScanStatus::kProcessing:
+      return "processing";
+    case ScanStatus::kDone:
+      return "done";
+    case ScanStatus::kFailed:
+      return "failed";
   }
   return "?";
 }
@@ -135,17 +142,18 @@ Result<EnqueueOutcome> Atlas::enqueueScan(const Scan& scan, std::int64_t receive
   auto existing = findScan(*w.db, scan.meta.scan_id);
   if (existing.ok()) {
     if (existing->payload_sha256 != digest) {
-      return Error::conflict("scan_id", "scan " + scan.meta.scan_id.str() +
-                                            " was already pushed with other content");
+      return Error::conflict(
+          "scan_id", "scan " + scan.meta.scan_id.str() + " was already pushed with other content");
     }
     return EnqueueOutcome{false, std::move(existing).value()};
   }
   if (existing.error().code != ErrorCode::kNotFound) return std::move(existing).takeError();
   {
-    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                      "INSERT INTO scans (scan_id, rover_id, captured_at_ms, received_at_ms, "
-                                      "sidecar, point_count, payload_sha256, status, attempts, "
-                                      "updated_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, 'queued', 0, ?)"));
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        w.db->prepare("INSERT INTO scans (scan_id, rover_id, captured_at_ms, received_at_ms, "
+                      "sidecar, point_count, payload_sha256, status, attempts, "
+                      "updated_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, 'queued', 0, ?)"));
     st->bindBlob(1, scanIdBlob(scan.meta.scan_id)).bind(2, scan.meta.rover_id);
     st->bind(3, scan.meta.captured_at_ms).bind(4, received_at_ms).bind(5, sidecar);
     st->bind(6, static_cast<std::int64_t>(scan.cloud.size())).bindBlob(7, digestView(digest));
@@ -153,8 +161,10 @@ Result<EnqueueOutcome> Atlas::enqueueScan(const Scan& scan, std::int64_t receive
     TA_RETURN_IF_ERROR(st->run());
   }
   {
-    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("INSERT INTO scan_points (scan_row, points) VALUES (?, ?)"));
-    st->bind(1, static_cast<std::int64_t>(sqlite3_last_insert_rowid(w.db->handle()))).bindBlob(2, frame);
+    TA_ASSIGN_OR_RETURN(Query st,
+                        w.db->prepare("INSERT INTO scan_points (scan_row, points) VALUES (?, ?)"));
+    st->bind(1, static_cast<std::int64_t>(sqlite3_last_insert_rowid(w.db->handle())))
+        .bindBlob(2, frame);
     TA_RETURN_IF_ERROR(st->run());
   }
   TA_ASSIGN_OR_RETURN(ScanRecord record, findScan(*w.db, scan.meta.scan_id));
@@ -171,13 +181,15 @@ Result<Scan> Atlas::loadScan(const ScanId& id) {
   std::string sidecar, frame, digest;
   {
     TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
-    TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(
-                                      "SELECT s.sidecar, p.points, s.payload_sha256 FROM scans s "
-                                      "LEFT JOIN scan_points p ON p.scan_row = s.id WHERE s.scan_id = ?"));
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        r.db().prepare("SELECT s.sidecar, p.points, s.payload_sha256 FROM scans s "
+                       "LEFT JOIN scan_points p ON p.scan_row = s.id WHERE s.scan_id = ?"));
     st->bindBlob(1, scanIdBlob(id));
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     if (!row) return Error::notFound("scan_id", "no scan " + id.str());
-    if (st->columnIsNull(1)) return Error::notFound("scan_id", "the raw points of scan " + id.str() + " were dropped");
+    if (st->columnIsNull(1))
+      return Error::notFound("scan_id", "the raw points of scan " + id.str() + " were dropped");
     sidecar = st->columnText(0);
     frame = std::string(st->columnBlob(1));
     digest = std::string(st->columnBlob(2));
@@ -195,10 +207,11 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
     TA_RETURN_IF_ERROR(tx.begun());
     std::int64_t row_id = 0;
     {
-      TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                        "SELECT s.id, s.scan_id, s.sidecar, p.points, s.payload_sha256, s.attempts "
-                                        "FROM scans s LEFT JOIN scan_points p ON p.scan_row = s.id "
-                                        "WHERE s.status = 'queued' ORDER BY s.id LIMIT 1"));
+      TA_ASSIGN_OR_RETURN(
+          Query st,
+          w.db->prepare("SELECT s.id, s.scan_id, s.sidecar, p.points, s.payload_sha256, s.attempts "
+                        "FROM scans s LEFT JOIN scan_points p ON p.scan_row = s.id "
+                        "WHERE s.status = 'queued' ORDER BY s.id LIMIT 1"));
       TA_ASSIGN_OR_RETURN(const bool row, st->step());
       if (!row) return std::optional<ClaimedScan>();
       row_id = st->columnInt(0);
@@ -208,9 +221,9 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
       digest = std::string(st->columnBlob(4));
       attempts = static_cast<int>(st->columnInt(5)) + 1;
     }
-    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                      "UPDATE scans SET status = 'processing', attempts = attempts + 1, "
-                                      "error = NULL, updated_at_ms = ? WHERE id = ?"));
+    TA_ASSIGN_OR_RETURN(
+        Query st, w.db->prepare("UPDATE scans SET status = 'processing', attempts = attempts + 1, "
+                                "error = NULL, updated_at_ms = ? WHERE id = ?"));
     st->bind(1, nowMs()).bind(2, row_id);
     TA_RETURN_IF_ERROR(st->run());
     TA_RETURN_IF_ERROR(tx.commit());
@@ -228,9 +241,9 @@ Status Atlas::failScan(const ScanId& id, const std::string& error) {
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                    "UPDATE scans SET status = 'failed', error = ?, updated_at_ms = ? "
-                                    "WHERE scan_id = ? AND status IN ('queued', 'processing')"));
+  TA_ASSIGN_OR_RETURN(
+      Query st, w.db->prepare("UPDATE scans SET status = 'failed', error = ?, updated_at_ms = ? "
+                              "WHERE scan_id = ? AND status IN ('queued', 'processing')"));
   st->bind(1, error.substr(0, 4000)).bind(2, nowMs()).bindBlob(3, scanIdBlob(id));
   TA_RETURN_IF_ERROR(st->run());
   if (sqlite3_changes(w.db->handle()) == 0) {
@@ -243,14 +256,15 @@ Status Atlas::requeueScan(const ScanId& id) {
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                    "UPDATE scans SET status = 'queued', error = NULL, updated_at_ms = ? "
-                                    "WHERE scan_id = ? AND status IN ('failed', 'processing') "
-                                    "AND EXISTS (SELECT 1 FROM scan_points WHERE scan_row = scans.id)"));
+  TA_ASSIGN_OR_RETURN(
+      Query st, w.db->prepare("UPDATE scans SET status = 'queued', error = NULL, updated_at_ms = ? "
+                              "WHERE scan_id = ? AND status IN ('failed', 'processing') "
+                              "AND EXISTS (SELECT 1 FROM scan_points WHERE scan_row = scans.id)"));
   st->bind(1, nowMs()).bindBlob(2, scanIdBlob(id));
   TA_RETURN_IF_ERROR(st->run());
   if (sqlite3_changes(w.db->handle()) == 0) {
-    return Error::notFound("scan_id", "no failed or processing scan " + id.str() + " with its points kept");
+    return Error::notFound("scan_id",
+                           "no failed or processing scan " + id.str() + " with its points kept");
   }
   return tx.commit();
 }
@@ -261,15 +275,15 @@ Result<std::size_t> Atlas::recoverInterrupted(int max_attempts) {
   TA_RETURN_IF_ERROR(tx.begun());
   const std::int64_t now = nowMs();
   {
-    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                      "UPDATE scans SET status = 'failed', updated_at_ms = ?1, "
+    TA_ASSIGN_OR_RETURN(Query st,
+                        w.db->prepare("UPDATE scans SET status = 'failed', updated_at_ms = ?1, "
                                       "error = 'gave up after ' || attempts || ' attempts' "
                                       "WHERE status = 'processing' AND attempts >= ?2"));
     st->bind(1, now).bind(2, std::int64_t{max_attempts});
     TA_RETURN_IF_ERROR(st->run());
   }
-  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                    "UPDATE scans SET status = 'queued', updated_at_ms = ? "
+  TA_ASSIGN_OR_RETURN(Query st,
+                      w.db->prepare("UPDATE scans SET status = 'queued', updated_at_ms = ? "
                                     "WHERE status = 'processing'"));
   st->bind(1, now);
   TA_RETURN_IF_ERROR(st->run());
@@ -278,11 +292,14 @@ Result<std::size_t> Atlas::recoverInterrupted(int max_attempts) {
   return requeued;
 }
 
-Result<std::vector<ScanRecord>> Atlas::listScans(std::optional<ScanStatus> status, std::size_t limit) {
+Result<std::vector<ScanRecord>> Atlas::listScans(std::optional<ScanStatus> status,
+                                                 std::size_t limit) {
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
-  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(std::string("SELECT ") + kScanColumns +
-                                               " FROM scans WHERE ?1 IS NULL OR status = ?1 ORDER BY id LIMIT ?2"));
-  st->bindOptional(1, status ? std::optional<std::string_view>(scanStatusName(*status)) : std::nullopt);
+  TA_ASSIGN_OR_RETURN(
+      Query st, r.db().prepare(std::string("SELECT ") + kScanColumns +
+                               " FROM scans WHERE ?1 IS NULL OR status = ?1 ORDER BY id LIMIT ?2"));
+  st->bindOptional(
+      1, status ? std::optional<std::string_view>(scanStatusName(*status)) : std::nullopt);
   st->bind(2, static_cast<std::int64_t>(std::min<std::size_t>(limit, INT64_MAX)));
   return collectRows<ScanRecord>(st, scanFromRow);
 }
@@ -291,9 +308,10 @@ Result<std::size_t> Atlas::dropRawPoints(std::int64_t before_ms) {
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                    "DELETE FROM scan_points WHERE scan_row IN "
-                                    "(SELECT id FROM scans WHERE status = 'done' AND received_at_ms < ?)"));
+  TA_ASSIGN_OR_RETURN(
+      Query st,
+      w.db->prepare("DELETE FROM scan_points WHERE scan_row IN "
+                    "(SELECT id FROM scans WHERE status = 'done' AND received_at_ms < ?)"));
   st->bind(1, before_ms);
   TA_RETURN_IF_ERROR(st->run());
   const auto n = static_cast<std::size_t>(sqlite3_changes(w.db->handle()));

@@ -10,7 +10,9 @@ namespace {
 template <double meshing::ScanStatistics::*kField>
 constexpr StatisticsColumn scalar(const char* name) {
   return {name, [](Binder& b, const meshing::ScanStatistics& s) { b(s.*kField); },
-          [](const Statement& st, int c, meshing::ScanStatistics& s) { s.*kField = st.columnDouble(c); }};
+          [](const Statement& st, int c, meshing::ScanStatistics& s) {
+            s.*kField = st.columnDouble(c);
+          }};
 }
 
 constexpr const char* kBoxColumns[] = {"min_x_m", "min_y_m", "min_z_m",
@@ -33,7 +35,8 @@ const std::array<StatisticsColumn, 17> kStatisticsColumns = {{
     scalar<&meshing::ScanStatistics::slope_std_area_deg>("slope_std_area_deg"),
     // One bin width for both histograms (the full-resolution one is built
     // with the final mesh's bins).
-    {"slope_bin_deg", [](Binder& b, const meshing::ScanStatistics& s) { b(s.slope_histogram.bin_deg); },
+    {"slope_bin_deg",
+     [](Binder& b, const meshing::ScanStatistics& s) { b(s.slope_histogram.bin_deg); },
      [](const Statement& st, int c, meshing::ScanStatistics& s) {
        s.slope_histogram.bin_deg = s.slope_histogram_full.bin_deg = st.columnDouble(c);
      }},
@@ -51,7 +54,9 @@ const std::array<StatisticsColumn, 17> kStatisticsColumns = {{
        s.slope_histogram.area_fraction = unpackF64(st.columnBlob(c));
      }},
     {"slope_counts_full",
-     [](Binder& b, const meshing::ScanStatistics& s) { b.blob(packU32(s.slope_histogram_full.counts)); },
+     [](Binder& b, const meshing::ScanStatistics& s) {
+       b.blob(packU32(s.slope_histogram_full.counts));
+     },
      [](const Statement& st, int c, meshing::ScanStatistics& s) {
        s.slope_histogram_full.counts = unpackU32(st.columnBlob(c));
      }},

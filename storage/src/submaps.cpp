@@ -53,7 +53,9 @@ std::vector<double> unpackF64(std::string_view bytes) {
 
 namespace {
 
-std::string submapWhere(SubmapId id) { return "submap " + std::to_string(id.value); }
+std::string submapWhere(SubmapId id) {
+  return "submap " + std::to_string(id.value);
+}
 
 // "?, ?, ..., ?": n parameters.
 std::string placeholders(int n) {
@@ -77,12 +79,14 @@ void bindPose(Binder& b, const Pose& p) {
 
 Pose poseFromRow(Statement& st, int first) {
   Pose p;
-  p.translation_m = {st.columnDouble(first), st.columnDouble(first + 1), st.columnDouble(first + 2)};
+  p.translation_m = {st.columnDouble(first), st.columnDouble(first + 1),
+                     st.columnDouble(first + 2)};
   p.rotation = Eigen::Quaterniond(st.columnDouble(first + 3), st.columnDouble(first + 4),
                                   st.columnDouble(first + 5), st.columnDouble(first + 6));
   if (!st.columnIsNull(first + 7)) {
     const auto v = unpackF64(st.columnBlob(first + 7));
-    if (v.size() == 36) p.covariance = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(v.data());
+    if (v.size() == 36)
+      p.covariance = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(v.data());
   }
   return p;
 }
@@ -93,8 +97,9 @@ Status checkVersion(Database& db, SubmapId id, std::optional<std::int64_t> if_ve
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
   if (!row) return Error::notFound("submap_id", "no submap " + std::to_string(id.value));
   if (if_version && st->columnInt(0) != *if_version) {
-    return Error::precondition("version", submapWhere(id) + " is at version " + std::to_string(st->columnInt(0)) +
-                                              ", not " + std::to_string(*if_version));
+    return Error::precondition("version", submapWhere(id) + " is at version " +
+                                              std::to_string(st->columnInt(0)) + ", not " +
+                                              std::to_string(*if_version));
   }
   return {};
 }
@@ -160,10 +165,14 @@ Result<SubmapRecord> loadSubmap(Database& db, SubmapId id) {
 }
 
 Result<std::string> loadVerifiedBlob(Database& db, SubmapId id) {
-  TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT mesh_draco, mesh_sha256 FROM submap_meshes WHERE submap_id = ?"));
+  TA_ASSIGN_OR_RETURN(
+      Query st,
+      db.prepare("SELECT mesh_draco, mesh_sha256 FROM submap_meshes WHERE submap_id = ?"));
   st->bind(1, id.value);
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
-  if (!row) return Error::notFound("submap_id", "no submap " + std::to_string(id.value) + " (or no mesh for it)");
+  if (!row)
+    return Error::notFound("submap_id",
+                           "no submap " + std::to_string(id.value) + " (or no mesh for it)");
   std::string blob(st->columnBlob(0));
   if (st->columnBlob(1) != digestView(sha256(blob))) {
     return Error::corrupt(submapWhere(id), "mesh blob fails its checksum");
@@ -198,10 +207,12 @@ Box3 Box3::ofMesh(const Mesh& mesh_s, const Pose& T_WS) {
 
 // ---- Store ---------------------------------------------------------------------
 
-Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const meshing::MeshedScan& meshed) {
+Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
+                                        const meshing::MeshedScan& meshed) {
   TA_RETURN_IF_ERROR(validatePose(source.meta.T_WS, "pose"));
   TA_RETURN_IF_ERROR(meshing::validateDecimationParams(source.decimation, "decimation"));
-  if (meshed.mesh.triangles.empty()) return Error::invalid("mesh", "the submap mesh has no triangles");
+  if (meshed.mesh.triangles.empty())
+    return Error::invalid("mesh", "the submap mesh has no triangles");
   TA_RETURN_IF_ERROR(validateReservedError(source.decimation.reserved_error_m,
                                            source.decimation.max_error_m,
                                            "decimation.reserved_error_m"));
@@ -227,7 +238,8 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const meshin
     TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("SELECT id, status FROM scans WHERE scan_id = ?"));
     st->bindBlob(1, scanIdBlob(meta.scan_id));
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (!row) return Error::notFound("scan_id", "scan " + meta.scan_id.str() + " is not in the queue");
+    if (!row)
+      return Error::notFound("scan_id", "scan " + meta.scan_id.str() + " is not in the queue");
     if (st->columnText(1) == "done") {
       return Error::conflict("scan_id", "scan " + meta.scan_id.str() + " already has its submap");
     }
@@ -248,30 +260,36 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source, const meshin
             "VALUES (" +
             placeholders(17 + kBoxAndStatisticsColumnCount + 13) + ", 1, ?, ?, ?)"));
     Binder b(*st);
-    b(scan_row).blob(scanIdBlob(meta.scan_id))(std::string_view(meta.rover_id))(meta.captured_at_ms);
+    b(scan_row).blob(scanIdBlob(meta.scan_id))(std::string_view(meta.rover_id))(
+        meta.captured_at_ms);
     bindPose(b, meta.T_WS);
     b(std::string_view(meta.sensor.model))(meta.sensor.mast_height_m)(meta.sensor.hfov_deg);
     b(meta.sensor.vfov_deg)(meta.sensor.max_range_m);
     bindBoxAndStatistics(b, box, meshed.statistics);
     b(encoding.bytes.size())(encoding.position_bits)(encoding.quantization_error_m);
-    b(source.input_points)(meshed.full_resolution.vertexCount())(report.vertices_before)(report.triangles_before);
+    b(source.input_points)(meshed.full_resolution.vertexCount())(report.vertices_before)(
+        report.triangles_before);
     b(decoded.vertexCount())(decoded.triangleCount());
-    b(source.decimation.target_ratio)(source.decimation.max_error_m)(report.achieved_ratio)(measured);
+    b(source.decimation.target_ratio)(source.decimation.max_error_m)(report.achieved_ratio)(
+        measured);
     b(now)(now)(std::string_view(source.software));
     TA_RETURN_IF_ERROR(st->run());
   }
   const SubmapId id{sqlite3_last_insert_rowid(w.db->handle())};
-  if (source.classification) TA_RETURN_IF_ERROR(writeSubmapClass(*w.db, id, *source.classification));
+  if (source.classification)
+    TA_RETURN_IF_ERROR(writeSubmapClass(*w.db, id, *source.classification));
   {
-    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                      "INSERT INTO submap_meshes (submap_id, mesh_draco, mesh_sha256) VALUES (?, ?, ?)"));
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        w.db->prepare(
+            "INSERT INTO submap_meshes (submap_id, mesh_draco, mesh_sha256) VALUES (?, ?, ?)"));
     st->bind(1, id.value).bindBlob(2, encoding.bytes).bindBlob(3, digestView(checksum));
     TA_RETURN_IF_ERROR(st->run());
   }
   {
-    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                      "UPDATE scans SET status = 'done', error = NULL, updated_at_ms = ? "
-                                      "WHERE id = ?"));
+    TA_ASSIGN_OR_RETURN(
+        Query st, w.db->prepare("UPDATE scans SET status = 'done', error = NULL, updated_at_ms = ? "
+                                "WHERE id = ?"));
     st->bind(1, now).bind(2, scan_row);
     TA_RETURN_IF_ERROR(st->run());
   }
@@ -325,22 +343,28 @@ Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
   // double columns decide. CROSS JOIN keeps the R*Tree the outer loop.
   std::string sql = "SELECT " + submapColumns();
   if (has_box) {
-    sql += " FROM submap_rtree r CROSS JOIN submaps s ON s.id = r.id WHERE r.id > ?1"
-           " AND r.max_x >= ?2 AND r.min_x <= ?3 AND r.max_y >= ?4 AND r.min_y <= ?5"
-           " AND s.max_x_m >= ?2 AND s.min_x_m <= ?3 AND s.max_y_m >= ?4 AND s.min_y_m <= ?5";
-    if (has_z) sql += " AND r.max_z >= ?6 AND r.min_z <= ?7 AND s.max_z_m >= ?6 AND s.min_z_m <= ?7";
+    sql +=
+        " FROM submap_rtree r CROSS JOIN submaps s ON s.id = r.id WHERE r.id > ?1"
+        " AND r.max_x >= ?2 AND r.min_x <= ?3 AND r.max_y >= ?4 AND r.min_y <= ?5"
+        " AND s.max_x_m >= ?2 AND s.min_x_m <= ?3 AND s.max_y_m >= ?4 AND s.min_y_m <= ?5";
+    if (has_z)
+      sql += " AND r.max_z >= ?6 AND r.min_z <= ?7 AND s.max_z_m >= ?6 AND s.min_z_m <= ?7";
   } else {
     sql += " FROM submaps s WHERE s.id > ?1";
   }
-  sql += " AND (?8 IS NULL OR s.class = ?8) AND (?9 IS NULL OR s.rover_id = ?9)"
-         " AND (?10 IS NULL OR s.captured_at_ms >= ?10) AND (?11 IS NULL OR s.captured_at_ms < ?11)"
-         " ORDER BY s.id LIMIT ?12";
+  sql +=
+      " AND (?8 IS NULL OR s.class = ?8) AND (?9 IS NULL OR s.rover_id = ?9)"
+      " AND (?10 IS NULL OR s.captured_at_ms >= ?10) AND (?11 IS NULL OR s.captured_at_ms < ?11)"
+      " ORDER BY s.id LIMIT ?12";
 
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
   TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(sql));
   st->bind(1, q.after ? q.after->value : std::int64_t{0});
   if (has_box) {
-    st->bind(2, q.box->min_m.x()).bind(3, q.box->max_m.x()).bind(4, q.box->min_m.y()).bind(5, q.box->max_m.y());
+    st->bind(2, q.box->min_m.x())
+        .bind(3, q.box->max_m.x())
+        .bind(4, q.box->min_m.y())
+        .bind(5, q.box->max_m.y());
     if (has_z) {
       // An open side of the z range is a very large number: R*Tree
       // comparisons with infinity are fine, but keep it explicit.
@@ -348,9 +372,12 @@ Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
       st->bind(7, std::isfinite(q.box->max_m.z()) ? q.box->max_m.z() : 1e300);
     }
   }
-  st->bindOptional(8, q.terrain_class ? std::optional<std::string_view>(terrainClassName(*q.terrain_class))
-                                       : std::nullopt);
-  st->bindOptional(9, q.rover_id).bindOptional(10, q.captured_from_ms).bindOptional(11, q.captured_to_ms);
+  st->bindOptional(8, q.terrain_class
+                          ? std::optional<std::string_view>(terrainClassName(*q.terrain_class))
+                          : std::nullopt);
+  st->bindOptional(9, q.rover_id)
+      .bindOptional(10, q.captured_from_ms)
+      .bindOptional(11, q.captured_to_ms);
   st->bind(12, static_cast<std::int64_t>(q.limit + 1));
   SubmapPage page;
   while (true) {
@@ -367,7 +394,8 @@ Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
 
 // ---- Change --------------------------------------------------------------------
 
-Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS, std::optional<std::int64_t> if_version) {
+Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS,
+                                             std::optional<std::int64_t> if_version) {
   TA_RETURN_IF_ERROR(validatePose(T_WS, "pose"));
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
@@ -384,7 +412,8 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS, std:
   params.slope_bin_deg = old.statistics.slope_histogram.bin_deg;
   meshing::ScanStatistics s = meshing::computeStatistics(mesh, mesh, T_WS, old.sensor, params);
   s.effective_range_m = old.statistics.effective_range_m;
-  s.coverage_pct = meshing::coveragePct(s.projected_area_m2, old.sensor.hfov_deg, s.effective_range_m);
+  s.coverage_pct =
+      meshing::coveragePct(s.projected_area_m2, old.sensor.hfov_deg, s.effective_range_m);
   s.slope_histogram_full = old.statistics.slope_histogram_full;
   const Box3 box = Box3::ofMesh(mesh, T_WS);
   {
@@ -413,19 +442,22 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS, std:
 
 Result<SubmapRecord> Atlas::setSubmapClass(SubmapId id, const SubmapClass& c) {
   for (double p : c.probability) {
-    if (!(p >= 0 && p <= 1)) return Error::invalid("class.probability", "each probability must be within [0, 1]");
+    if (!(p >= 0 && p <= 1))
+      return Error::invalid("class.probability", "each probability must be within [0, 1]");
   }
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
   TA_RETURN_IF_ERROR(checkVersion(*w.db, id, std::nullopt));
   {
-    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(
-                                      "UPDATE submaps SET class = ?, p_flat = ?, p_hill = ?, p_obstacles = ?, "
-                                      "class_model_version = ?, version = version + 1, updated_at_ms = ? "
-                                      "WHERE id = ?"));
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        w.db->prepare("UPDATE submaps SET class = ?, p_flat = ?, p_hill = ?, p_obstacles = ?, "
+                      "class_model_version = ?, version = version + 1, updated_at_ms = ? "
+                      "WHERE id = ?"));
     Binder b(*st);
-    b(std::string_view(terrainClassName(c.terrain_class)))(c.probability[0])(c.probability[1])(c.probability[2]);
+    b(std::string_view(terrainClassName(c.terrain_class)))(c.probability[0])(c.probability[1])(
+        c.probability[2]);
     b(c.model_version)(nowMs())(id.value);
     TA_RETURN_IF_ERROR(st->run());
   }

@@ -1,11 +1,11 @@
 #include "ta/storage/tokens.hpp"
 
-#include <array>
-#include <cstdint>
-
 #include <openssl/crypto.h>
 #include <openssl/err.h>
 #include <openssl/rand.h>
+
+#include <array>
+#include <cstdint>
 
 #include "hash.hpp"
 
@@ -15,7 +15,8 @@ namespace {
 constexpr char kBase64Url[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
 
 bool isBase64Url(char c) {
-  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' || c == '_';
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' ||
+         c == '_';
 }
 
 // Unpadded base64url: 32 bytes become 43 characters (the last one carries 4 bits).
@@ -24,7 +25,8 @@ std::string base64Url(const std::uint8_t* bytes, std::size_t n) {
   out.reserve((n * 4 + 2) / 3);
   std::size_t i = 0;
   for (; i + 3 <= n; i += 3) {
-    const std::uint32_t v = (std::uint32_t{bytes[i]} << 16) | (std::uint32_t{bytes[i + 1]} << 8) | bytes[i + 2];
+    const std::uint32_t v =
+        (std::uint32_t{bytes[i]} << 16) | (std::uint32_t{bytes[i + 1]} << 8) | bytes[i + 2];
     out.push_back(kBase64Url[(v >> 18) & 63]);
     out.push_back(kBase64Url[(v >> 12) & 63]);
     out.push_back(kBase64Url[(v >> 6) & 63]);
@@ -43,7 +45,9 @@ std::string base64Url(const std::uint8_t* bytes, std::size_t n) {
   return out;
 }
 
-bool isAlnum(char c) { return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9'); }
+bool isAlnum(char c) {
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9');
+}
 
 // Calls found(begin, end) for each kTokenPrefix at a word start followed by
 // at least `min_run` base64url characters; [begin, end) spans prefix and run.
@@ -82,10 +86,13 @@ Result<std::string> generateToken() {
   return token;
 }
 
-Sha256Digest tokenDigest(std::string_view token) { return sha256(token); }
+Sha256Digest tokenDigest(std::string_view token) {
+  return sha256(token);
+}
 
 bool looksLikeToken(std::string_view text) {
-  if (text.size() != kTokenLength || text.substr(0, kTokenPrefix.size()) != kTokenPrefix) return false;
+  if (text.size() != kTokenLength || text.substr(0, kTokenPrefix.size()) != kTokenPrefix)
+    return false;
   for (const char c : text.substr(kTokenPrefix.size())) {
     if (!isBase64Url(c)) return false;
   }
@@ -133,6 +140,8 @@ bool validTokenName(std::string_view name) {
   return part(name.substr(0, at)) && part(name.substr(at + 1));
 }
 
-std::string_view tokenRoverId(std::string_view name) { return name.substr(0, name.find('@')); }
+std::string_view tokenRoverId(std::string_view name) {
+  return name.substr(0, name.find('@'));
+}
 
 }  // namespace ta::storage

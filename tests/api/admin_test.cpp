@@ -1,13 +1,11 @@
-#include "ta/api/service.hpp"
-
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include <catch2/catch.hpp>
-#include <nlohmann/json.hpp>
-
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "ta/api/service.hpp"
 #include "ta/formats/esri_grid.hpp"
 
 using namespace ta;
@@ -21,7 +19,9 @@ using Headers = std::vector<std::pair<std::string, std::string>>;
 
 const Headers kJson = {{"content-type", "application/json"}};
 
-Headers jsonIfMatch(const std::string& etag) { return {{"content-type", "application/json"}, {"if-match", etag}}; }
+Headers jsonIfMatch(const std::string& etag) {
+  return {{"content-type", "application/json"}, {"if-match", etag}};
+}
 
 std::string poseBody(double x, double y, double z, double yaw_rad = 0) {
   const Eigen::Quaterniond q(Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()));
@@ -86,7 +86,8 @@ TEST_CASE("a pose edit with the current ETag moves the submap and answers it wit
   test::AdminHarness api;
   const auto placed = twoSquares(api);
   const std::string path = "/v1/submaps/" + std::to_string(placed[0].id.value);
-  const auto r = api.call("PATCH", path + "/pose", jsonIfMatch(etag(placed[0].id.value, 1)), poseBody(50, 60, 1.5));
+  const auto r = api.call("PATCH", path + "/pose", jsonIfMatch(etag(placed[0].id.value, 1)),
+                          poseBody(50, 60, 1.5));
   INFO(r.body);
   REQUIRE(r.status == 200);
   CHECK(headerOf(r, "ETag") == etag(placed[0].id.value, 2));
@@ -134,17 +135,23 @@ TEST_CASE("a pose edit without If-Match is 428 and changes nothing") {
 TEST_CASE("a pose edit with a stale or foreign ETag is 412 and changes nothing") {
   test::AdminHarness api;
   const auto placed = twoSquares(api);
-  REQUIRE(api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch("\"1-1\""), poseBody(5, 5, 0.5)).status == 200);
+  REQUIRE(
+      api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch("\"1-1\""), poseBody(5, 5, 0.5)).status ==
+      200);
   const auto before = snapshot(api, placed);
-  for (const std::string tag : {"\"1-1\"", "\"2-2\"", "W/\"1-2\"", "\"1-1\", \"1-3\"", "\"opaque\""}) {
+  for (const std::string tag :
+       {"\"1-1\"", "\"2-2\"", "W/\"1-2\"", "\"1-1\", \"1-3\"", "\"opaque\""}) {
     INFO(tag);
     const auto r = api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch(tag), poseBody(7, 7, 0.5));
     CHECK(problemOf(r, 412)["field"] == "if-match");
   }
   CHECK(snapshot(api, placed) == before);
   // A list that names the current version, and "*", pass.
-  CHECK(api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch("\"1-1\", \"1-2\""), poseBody(7, 7, 0.5)).status == 200);
-  CHECK(api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch("*"), poseBody(8, 8, 0.5)).status == 200);
+  CHECK(
+      api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch("\"1-1\", \"1-2\""), poseBody(7, 7, 0.5))
+          .status == 200);
+  CHECK(api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch("*"), poseBody(8, 8, 0.5)).status ==
+        200);
   CHECK(api.getJson("/v1/submaps/1")["version"] == 4);
 }
 
@@ -154,8 +161,8 @@ TEST_CASE("a malformed If-Match is 400 naming it") {
   const auto before = snapshot(api, placed);
   for (const std::string tag : {"1-1", "\"1-1", "\"1\"-1\""}) {
     INFO(tag);
-    CHECK(problemOf(api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch(tag), poseBody(7, 7, 0.5)), 400)["field"] ==
-          "if-match");
+    CHECK(problemOf(api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch(tag), poseBody(7, 7, 0.5)),
+                    400)["field"] == "if-match");
   }
   CHECK(snapshot(api, placed) == before);
 }
@@ -163,24 +170,30 @@ TEST_CASE("a malformed If-Match is 400 naming it") {
 TEST_CASE("a pose edit of an unknown submap is 404 and of a bad id 400") {
   test::AdminHarness api;
   twoSquares(api);
-  CHECK(problemOf(api.call("PATCH", "/v1/submaps/99/pose", jsonIfMatch("\"99-1\""), poseBody(1, 1, 1)), 404)
-            .contains("field"));
-  CHECK(problemOf(api.call("PATCH", "/v1/submaps/x/pose", jsonIfMatch("\"1-1\""), poseBody(1, 1, 1)), 400)["field"] ==
-        "id");
+  CHECK(
+      problemOf(
+          api.call("PATCH", "/v1/submaps/99/pose", jsonIfMatch("\"99-1\""), poseBody(1, 1, 1)), 404)
+          .contains("field"));
+  CHECK(
+      problemOf(api.call("PATCH", "/v1/submaps/x/pose", jsonIfMatch("\"1-1\""), poseBody(1, 1, 1)),
+                400)["field"] == "id");
 }
 
 TEST_CASE("a pose edit that is not application/json is 415 and changes nothing") {
   test::AdminHarness api;
   const auto placed = twoSquares(api);
   const auto before = snapshot(api, placed);
-  for (const std::string type : {"", "text/plain", "application/jsonx", "application/x-www-form-urlencoded"}) {
+  for (const std::string type :
+       {"", "text/plain", "application/jsonx", "application/x-www-form-urlencoded"}) {
     INFO(type);
     Headers h = {{"if-match", "\"1-1\""}};
     if (!type.empty()) h.emplace_back("content-type", type);
-    CHECK(problemOf(api.call("PATCH", "/v1/submaps/1/pose", h, poseBody(5, 5, 0.5)), 415)["field"] == "content-type");
+    CHECK(problemOf(api.call("PATCH", "/v1/submaps/1/pose", h, poseBody(5, 5, 0.5)),
+                    415)["field"] == "content-type");
   }
   // Parameters and case do not matter.
-  CHECK(api.call("PATCH", "/v1/submaps/1/pose", {{"content-type", "Application/JSON; charset=utf-8"}, {"if-match", "\"1-1\""}},
+  CHECK(api.call("PATCH", "/v1/submaps/1/pose",
+                 {{"content-type", "Application/JSON; charset=utf-8"}, {"if-match", "\"1-1\""}},
                  poseBody(5, 5, 0.5))
             .status == 200);
   CHECK(snapshot(api, placed) != before);
@@ -240,7 +253,8 @@ TEST_CASE("a pose body past 64 KiB is 413") {
   test::AdminHarness api;
   twoSquares(api);
   const std::string body = "{\"t\": [1, 2, 3], \"q\": [1, 0, 0, 0]}" + std::string(70000, ' ');
-  CHECK(problemOf(api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch("\"1-1\""), body), 413)["field"] == "body");
+  CHECK(problemOf(api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch("\"1-1\""), body),
+                  413)["field"] == "body");
 }
 
 // ---- DELETE /v1/submaps/{id} -------------------------------------------------
@@ -262,8 +276,10 @@ TEST_CASE("deleting a submap honours If-Match: stale is 412 and changes nothing,
   test::AdminHarness api;
   const auto placed = twoSquares(api);
   const auto before = snapshot(api, placed);
-  CHECK(problemOf(api.call("DELETE", "/v1/submaps/2", {{"if-match", "\"2-7\""}}), 412)["field"] == "if-match");
-  CHECK(problemOf(api.call("DELETE", "/v1/submaps/2", {{"if-match", "2-1"}}), 400)["field"] == "if-match");
+  CHECK(problemOf(api.call("DELETE", "/v1/submaps/2", {{"if-match", "\"2-7\""}}), 412)["field"] ==
+        "if-match");
+  CHECK(problemOf(api.call("DELETE", "/v1/submaps/2", {{"if-match", "2-1"}}), 400)["field"] ==
+        "if-match");
   CHECK(snapshot(api, placed) == before);
   CHECK(api.call("DELETE", "/v1/submaps/2", {{"if-match", "\"2-1\""}}).status == 204);
   problemOf(api.get("/v1/submaps/2"), 404);
@@ -283,8 +299,9 @@ TEST_CASE("a submap answers GET, HEAD and DELETE, and 405 for other methods with
 TEST_CASE("a DEM put as an ESRI ASCII grid replaces the coarse DEM and answers its info") {
   test::AdminHarness api;
   const auto grid = smallGrid(100);
-  const auto r = api.call("PUT", "/v1/dem?source=orbital-2026.asc", {{"content-type", "text/plain; charset=us-ascii"}},
-                          formats::writeEsriAscii(grid));
+  const auto r =
+      api.call("PUT", "/v1/dem?source=orbital-2026.asc",
+               {{"content-type", "text/plain; charset=us-ascii"}}, formats::writeEsriAscii(grid));
   INFO(r.body);
   REQUIRE(r.status == 200);
   const auto info = json::parse(r.body);
@@ -308,27 +325,29 @@ TEST_CASE("a DEM put as an ESRI ASCII grid replaces the coarse DEM and answers i
 TEST_CASE("every bad DEM put is a 4xx naming the problem and leaves the DEM as it was") {
   test::AdminHarness api;
   const auto placed = twoSquares(api);
-  REQUIRE(api.call("PUT", "/v1/dem", {{"content-type", "text/plain"}}, formats::writeEsriAscii(smallGrid(7))).status ==
-          200);
+  REQUIRE(api.call("PUT", "/v1/dem", {{"content-type", "text/plain"}},
+                   formats::writeEsriAscii(smallGrid(7)))
+              .status == 200);
   const auto before = snapshot(api, placed);
   const std::string good = formats::writeEsriAscii(smallGrid(100));
-  CHECK(problemOf(api.call("PUT", "/v1/dem", {{"content-type", "application/json"}}, good), 415)["field"] ==
-        "content-type");
+  CHECK(problemOf(api.call("PUT", "/v1/dem", {{"content-type", "application/json"}}, good),
+                  415)["field"] == "content-type");
   CHECK(problemOf(api.call("PUT", "/v1/dem", {}, good), 415)["field"] == "content-type");
-  CHECK(problemOf(api.call("PUT", "/v1/dem?source=", {{"content-type", "text/plain"}}, good), 400)["field"] ==
-        "source");
-  CHECK(problemOf(api.call("PUT", "/v1/dem?cell=2", {{"content-type", "text/plain"}}, good), 400)["field"] == "cell");
+  CHECK(problemOf(api.call("PUT", "/v1/dem?source=", {{"content-type", "text/plain"}}, good),
+                  400)["field"] == "source");
+  CHECK(problemOf(api.call("PUT", "/v1/dem?cell=2", {{"content-type", "text/plain"}}, good),
+                  400)["field"] == "cell");
   const std::string bad_grids[] = {
       "",
       "not a grid",
-      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\n1 2\n3 4\n",                        // no cellsize
-      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n3\n",              // a short row
-      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n3 x\n",            // not a number
-      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n",                 // a row missing
-      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize -1\n1 2\n3 4\n",           // negative cell
-      "ncols 0\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n",                      // no columns
-      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\nfoo 3\n1 2\n3 4\n",     // unknown key
-      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n3 1e999\n",        // past float
+      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\n1 2\n3 4\n",                     // no cellsize
+      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n3\n",           // a short row
+      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n3 x\n",         // not a number
+      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n",              // a row missing
+      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize -1\n1 2\n3 4\n",        // negative cell
+      "ncols 0\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n",                   // no columns
+      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\nfoo 3\n1 2\n3 4\n",  // unknown key
+      "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n3 1e999\n",     // past float
   };
   for (const auto& text : bad_grids) {
     INFO(text);
@@ -348,8 +367,11 @@ TEST_CASE("an edge posted in GET's shape is stored and answered 201 as GET shows
   const auto placed = twoSquares(api);
   json cov = json::array();
   for (int i = 0; i < 36; ++i) cov.push_back(i % 7 == 0 ? 0.04 : 0.0);
-  const json edge = {{"from", 2}, {"to", 1}, {"T_from_to", {{"t", {-10, 0.1, 0}}, {"q", {1, 0, 0, 0}}, {"covariance", cov}}},
-                     {"source", "operator"}};
+  const json edge = {
+      {"from", 2},
+      {"to", 1},
+      {"T_from_to", {{"t", {-10, 0.1, 0}}, {"q", {1, 0, 0, 0}}, {"covariance", cov}}},
+      {"source", "operator"}};
   const auto r = api.call("POST", "/v1/graph", kJson, edge.dump());
   INFO(r.body);
   REQUIRE(r.status == 201);
@@ -391,16 +413,20 @@ TEST_CASE("every bad edge body is a 4xx naming its field and changes nothing") {
       {"{\"to\": 2, " + pose + ", \"source\": \"icp\"}", 400, "from"},
       {"{\"from\": 1, \"to\": 2, \"source\": \"icp\"}", 400, "T_from_to"},
       {"{\"from\": 1, \"to\": 2, \"T_from_to\": [1, 0, 0], \"source\": \"icp\"}", 400, "T_from_to"},
-      {"{\"from\": 1, \"to\": 2, \"T_from_to\": {\"t\": [1, 0], \"q\": [1, 0, 0, 0]}, \"source\": \"icp\"}", 400,
-       "T_from_to.t"},
-      {"{\"from\": 1, \"to\": 2, \"T_from_to\": {\"t\": [1, 0, 0], \"q\": [0.5, 0, 0, 0]}, \"source\": \"icp\"}", 400,
-       "T_from_to.q"},
-      {"{\"from\": 1, \"to\": 2, \"T_from_to\": {\"t\": [1, 0, 1e999], \"q\": [1, 0, 0, 0]}, \"source\": \"icp\"}", 400,
-       "T_from_to.t[2]"},
+      {"{\"from\": 1, \"to\": 2, \"T_from_to\": {\"t\": [1, 0], \"q\": [1, 0, 0, 0]}, \"source\": "
+       "\"icp\"}",
+       400, "T_from_to.t"},
+      {"{\"from\": 1, \"to\": 2, \"T_from_to\": {\"t\": [1, 0, 0], \"q\": [0.5, 0, 0, 0]}, "
+       "\"source\": \"icp\"}",
+       400, "T_from_to.q"},
+      {"{\"from\": 1, \"to\": 2, \"T_from_to\": {\"t\": [1, 0, 1e999], \"q\": [1, 0, 0, 0]}, "
+       "\"source\": \"icp\"}",
+       400, "T_from_to.t[2]"},
       {"{\"from\": 1, \"to\": 2, " + pose + "}", 400, "source"},
       {"{\"from\": 1, \"to\": 2, " + pose + ", \"source\": 7}", 400, "source"},
       {"{\"from\": 1, \"to\": 2, " + pose + ", \"source\": \"\"}", 400, "source"},
-      {"{\"from\": 1, \"to\": 2, " + pose + ", \"source\": \"" + std::string(65, 's') + "\"}", 400, "source"},
+      {"{\"from\": 1, \"to\": 2, " + pose + ", \"source\": \"" + std::string(65, 's') + "\"}", 400,
+       "source"},
       {"{\"id\": 5, \"from\": 1, \"to\": 2, " + pose + ", \"source\": \"icp\"}", 400, "id"},
       {"[]", 400, "body"},
       {"{\"from\": 1,", 400, "body"},
@@ -433,7 +459,9 @@ TEST_CASE("deleting an edge answers 204, then 404; a bad edge id is 400") {
   CHECK(api.getJson("/v1/atlas")["submaps"] == 2);
 }
 
-TEST_CASE("every write route answers 401 without a token and 403 to an operator or a rover, changing nothing") {
+TEST_CASE(
+    "every write route answers 401 without a token and 403 to an operator or a rover, changing "
+    "nothing") {
   test::AdminHarness api;
   const auto placed = twoSquares(api);
   const auto before = snapshot(api, placed);
@@ -441,15 +469,18 @@ TEST_CASE("every write route answers 401 without a token and 403 to an operator 
   const std::string rover_token = api.makeToken("rover-1", storage::Role::kRover);
   const std::string id = std::to_string(placed[0].id.value);
   const std::vector<std::pair<std::string, std::string>> routes = {
-      {"PATCH", "/v1/submaps/" + id + "/pose"}, {"DELETE", "/v1/submaps/" + id}, {"PUT", "/v1/dem"},
-      {"POST", "/v1/graph"},                    {"DELETE", "/v1/graph/1"},
+      {"PATCH", "/v1/submaps/" + id + "/pose"},
+      {"DELETE", "/v1/submaps/" + id},
+      {"PUT", "/v1/dem"},
+      {"POST", "/v1/graph"},
+      {"DELETE", "/v1/graph/1"},
   };
   for (const auto& [method, target] : routes) {
     INFO(method << " " << target);
     problemOf(api.callAnonymous(method, target), 401);
     for (const auto& bearer : {operator_token, rover_token}) {
-      CHECK(problemOf(api.callAnonymous(method, target, {{"authorization", "Bearer " + bearer}}), 403)["field"] ==
-            "authorization");
+      CHECK(problemOf(api.callAnonymous(method, target, {{"authorization", "Bearer " + bearer}}),
+                      403)["field"] == "authorization");
     }
   }
   CHECK(snapshot(api, placed) == before);

@@ -4,13 +4,12 @@
 // not carry its own Authorization header, so tests of reads need not think
 // about tokens; callAnonymous sends none, makeToken adds more.
 
+#include <catch2/catch.hpp>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <catch2/catch.hpp>
-#include <nlohmann/json.hpp>
 
 #include "storage/fixtures.hpp"
 #include "ta/api/service.hpp"
@@ -20,7 +19,8 @@ namespace ta::test {
 
 struct ApiHarness {
   ApiHarness() = default;
-  explicit ApiHarness(api::ServiceOptions options) : service({"test", ":memory:"}, *atlas, options) {}
+  explicit ApiHarness(api::ServiceOptions options)
+      : service({"test", ":memory:"}, *atlas, options) {}
 
   std::unique_ptr<storage::Atlas> atlas = memoryAtlas();
   std::string token = makeToken("harness-operator", storage::Role::kOperator);  // sent by call()
@@ -37,7 +37,8 @@ struct ApiHarness {
   // The request as given, adding "Authorization: Bearer <token>" unless it
   // has an Authorization header already.
   api::Response call(const std::string& method, const std::string& target,
-                     std::vector<std::pair<std::string, std::string>> headers = {}, std::string body = {}) const {
+                     std::vector<std::pair<std::string, std::string>> headers = {},
+                     std::string body = {}) const {
     bool authorized = false;
     for (const auto& h : headers) authorized = authorized || h.first == "authorization";
     if (!authorized) headers.emplace_back("authorization", "Bearer " + token);

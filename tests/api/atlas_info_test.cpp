@@ -1,13 +1,11 @@
-#include "ta/api/service.hpp"
-
 #include <algorithm>
-#include <cctype>
-
 #include <catch2/catch.hpp>
+#include <cctype>
 #include <nlohmann/json.hpp>
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "ta/api/service.hpp"
 #include "ta/core/dem_grid.hpp"
 #include "ta/core/time.hpp"
 
@@ -28,7 +26,8 @@ TEST_CASE("the atlas summary of an empty atlas has no extent and no DEM") {
   CHECK(s["class_counts"] == json({{"flat", 0}, {"hill", 0}, {"obstacles", 0}}));
 }
 
-TEST_CASE("the atlas summary counts submaps, scans by status and classes, with its extent and DEM") {
+TEST_CASE(
+    "the atlas summary counts submaps, scans by status and classes, with its extent and DEM") {
   ApiHarness api;
   const auto a = test::addSquare(*api.atlas, 1, test::poseAt(0, 0));
   const auto b = test::addSquare(*api.atlas, 2, test::poseAt(20, 5));
@@ -119,8 +118,9 @@ TEST_CASE("a scan's record shows its status, attempts, error and submap") {
 TEST_CASE("unknown scans are 404 and malformed scan ids 400") {
   const ApiHarness api;
   CHECK(problemOf(api.get("/v1/scans/" + test::idOf(99).str()), 404)["title"] == "not_found");
-  for (const char* bad : {"not-a-uuid", "a7000000-0000-4000-8000-00000000000", "a7000000000040008000000000000001",
-                          "a7000000-0000-4000-8000-00000000000g"}) {
+  for (const char* bad :
+       {"not-a-uuid", "a7000000-0000-4000-8000-00000000000", "a7000000000040008000000000000001",
+        "a7000000-0000-4000-8000-00000000000g"}) {
     INFO(bad);
     CHECK(problemOf(api.get(std::string("/v1/scans/") + bad), 400)["field"] == "scan_id");
   }

@@ -1,15 +1,14 @@
 // Bearer tokens and roles at the api's door: who gets 401, who 403, who
 // through, and that a token never travels in a URL.
-#include "ta/api/service.hpp"
-
-#include <string>
-#include <vector>
+#include "auth.hpp"
 
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "api/api_fixtures.hpp"
-#include "auth.hpp"
+#include "ta/api/service.hpp"
 #include "ta/storage/tokens.hpp"
 
 using namespace ta;
@@ -40,7 +39,8 @@ std::string hexOf(const storage::Sha256Digest& d) {
 
 }  // namespace
 
-TEST_CASE("a missing, unknown, revoked or malformed token answers the same 401 with a Bearer challenge") {
+TEST_CASE(
+    "a missing, unknown, revoked or malformed token answers the same 401 with a Bearer challenge") {
   const ApiHarness api;
   const std::string revoked = api.makeToken("ops-gone", storage::Role::kOperator);
   REQUIRE(api.atlas->revokeToken("ops-gone").ok());
@@ -59,7 +59,8 @@ TEST_CASE("a missing, unknown, revoked or malformed token answers the same 401 w
       {"two tokens", {{"authorization", "Bearer " + api.token + " " + api.token}}},
       {"comma list", {{"authorization", "Bearer " + api.token + ", Bearer " + api.token}}},
       {"quoted", {{"authorization", "Bearer \"" + api.token + "\""}}},
-      {"two headers", {{"authorization", "Bearer " + api.token}, {"authorization", "Bearer " + api.token}}},
+      {"two headers",
+       {{"authorization", "Bearer " + api.token}, {"authorization", "Bearer " + api.token}}},
       {"not our shape", {{"authorization", "Bearer abc.def-ghi"}}},
       {"cut short", {{"authorization", "Bearer " + api.token.substr(0, api.token.size() - 1)}}},
       {"one more character", {{"authorization", "Bearer " + api.token + "A"}}},
@@ -83,7 +84,8 @@ TEST_CASE("the scheme is case-insensitive and extra spaces before the token are 
   const ApiHarness api;
   for (const std::string scheme : {"Bearer ", "bearer ", "BEARER ", "bEaReR   "}) {
     INFO(scheme);
-    CHECK(api.callAnonymous("GET", "/v1/atlas", {{"authorization", scheme + api.token}}).status == 200);
+    CHECK(api.callAnonymous("GET", "/v1/atlas", {{"authorization", scheme + api.token}}).status ==
+          200);
   }
 }
 
@@ -117,7 +119,9 @@ TEST_CASE("a rover token may not read and the 403 names the roles needed") {
   CHECK(wwwAuthenticateOf(r).empty());
 }
 
-TEST_CASE("the token is checked before the query, so an unauthorized caller learns nothing from validation") {
+TEST_CASE(
+    "the token is checked before the query, so an unauthorized caller learns nothing from "
+    "validation") {
   const ApiHarness api;
   problemOf(api.callAnonymous("GET", "/v1/submaps?colour=red"), 401);
   problemOf(api.callAnonymous("GET", "/v1/submaps/not-a-number"), 401);
@@ -142,7 +146,8 @@ TEST_CASE("anonymous reads are refused by default and answered when the service 
     const ApiHarness api(api::ServiceOptions{.allow_anonymous_reads = true});
     CHECK(api.callAnonymous("GET", "/v1/atlas").status == 200);
     CHECK(api.callAnonymous("GET", "/v1/elevation?x=1&y=2").status == 200);
-    CHECK(api.callAnonymous("POST", "/v1/elevation", kJson, R"({"points": [[0, 0]]})").status == 200);
+    CHECK(api.callAnonymous("POST", "/v1/elevation", kJson, R"({"points": [[0, 0]]})").status ==
+          200);
     // Anyone may read, so a rover may too; a token sent is still checked.
     const std::string rover = api.makeToken("rover-1", storage::Role::kRover);
     CHECK(api.getAs(rover, "/v1/atlas").status == 200);
@@ -176,8 +181,8 @@ TEST_CASE("a token in the URL is refused with 400 before any lookup, even a vali
       const auto r = with_header ? api.get(target) : api.callAnonymous("GET", target);
       const auto body = problemOf(r, 400);
       CHECK(body["field"] == field);
-      CHECK_THAT(body["detail"].get<std::string>(), Catch::Contains("Authorization: Bearer") &&
-                                                        Catch::Contains("revoke"));
+      CHECK_THAT(body["detail"].get<std::string>(),
+                 Catch::Contains("Authorization: Bearer") && Catch::Contains("revoke"));
       CHECK(r.body.find(t.substr(3)) == std::string::npos);
     }
   }
@@ -217,12 +222,12 @@ TEST_CASE("each access level takes exactly the roles DESIGN.md gives it") {
     int status;  // 0: through
   };
   const Case cases[] = {
-      {api::Access::kPublic, nullptr, 0},         {api::Access::kPublic, &rover, 0},
-      {api::Access::kRead, nullptr, 401},         {api::Access::kRead, &rover, 403},
-      {api::Access::kRead, &operator_token, 0},   {api::Access::kRead, &admin, 0},
-      {api::Access::kRover, nullptr, 401},        {api::Access::kRover, &rover, 0},
+      {api::Access::kPublic, nullptr, 0},          {api::Access::kPublic, &rover, 0},
+      {api::Access::kRead, nullptr, 401},          {api::Access::kRead, &rover, 403},
+      {api::Access::kRead, &operator_token, 0},    {api::Access::kRead, &admin, 0},
+      {api::Access::kRover, nullptr, 401},         {api::Access::kRover, &rover, 0},
       {api::Access::kRover, &operator_token, 403}, {api::Access::kRover, &admin, 0},
-      {api::Access::kAdmin, nullptr, 401},        {api::Access::kAdmin, &rover, 403},
+      {api::Access::kAdmin, nullptr, 401},         {api::Access::kAdmin, &rover, 403},
       {api::Access::kAdmin, &operator_token, 403}, {api::Access::kAdmin, &admin, 0},
   };
   const api::ServiceOptions closed;
@@ -251,7 +256,9 @@ TEST_CASE("each access level takes exactly the roles DESIGN.md gives it") {
   CHECK_FALSE(api::authorize(anonymous, api::Access::kAdmin, *api.atlas, open).ok());
 }
 
-TEST_CASE("the caller carries the token's name and role, and a rover may push only for its own rover id") {
+TEST_CASE(
+    "the caller carries the token's name and role, and a rover may push only for its own rover "
+    "id") {
   const ApiHarness api;
   const std::string rover = api.makeToken("rover-7", storage::Role::kRover);
   const std::string admin = api.makeToken("admin-1", storage::Role::kAdmin);
@@ -276,7 +283,8 @@ TEST_CASE("the caller carries the token's name and role, and a rover may push on
   CHECK(other.error().where == "rover_id");
   // An operator never reaches a push handler (the router stops it); if one
   // did, it could not push either.
-  const api::Call as_operator{info, *api.atlas, req, *params, {}, api::Caller{"ops", storage::Role::kOperator}};
+  const api::Call as_operator{info,    *api.atlas, req,
+                              *params, {},         api::Caller{"ops", storage::Role::kOperator}};
   CHECK_FALSE(api::mayPushFor(as_operator, "ops").ok());
 
   // A second token of the same rover, told apart by its label.
@@ -298,10 +306,12 @@ TEST_CASE("the caller carries the token's name and role, and a rover may push on
 
 TEST_CASE("bearer header values parse to exactly one token or to nothing") {
   CHECK(api::bearerToken("Bearer abc") == std::optional<std::string_view>("abc"));
-  CHECK(api::bearerToken("bearer  a-b.c_d~e+f/g==") == std::optional<std::string_view>("a-b.c_d~e+f/g=="));
+  CHECK(api::bearerToken("bearer  a-b.c_d~e+f/g==") ==
+        std::optional<std::string_view>("a-b.c_d~e+f/g=="));
   CHECK(api::bearerToken("Bearer abc  ") == std::optional<std::string_view>("abc"));
-  for (const std::string_view bad : {"", "Bearer", "Bearer ", "Bearerabc", "Basic abc", "Bearer a b", "Bearer a,b",
-                                     "Bearer =abc", "Bearer a=b", "Bearer \"abc\"", "Bearer\tabc", "Token abc"}) {
+  for (const std::string_view bad :
+       {"", "Bearer", "Bearer ", "Bearerabc", "Basic abc", "Bearer a b", "Bearer a,b",
+        "Bearer =abc", "Bearer a=b", "Bearer \"abc\"", "Bearer\tabc", "Token abc"}) {
     INFO(bad);
     CHECK_FALSE(api::bearerToken(bad).has_value());
   }

@@ -1,14 +1,12 @@
-#include "ta/api/service.hpp"
-
 #include <algorithm>
 #include <array>
-#include <string>
-
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "ta/api/service.hpp"
 #include "ta/terrain/classify.hpp"
 
 using namespace ta;
@@ -23,8 +21,8 @@ namespace {
 std::vector<storage::SubmapRecord> fill(storage::Atlas& atlas, int n) {
   std::vector<storage::SubmapRecord> out;
   for (int i = 0; i < n; ++i) {
-    auto rec = test::addSquare(atlas, static_cast<std::uint64_t>(i + 1), test::poseAt(10.0 * i, 0), 1.0 + i % 4,
-                               i % 2 ? "rover-2" : "rover-1");
+    auto rec = test::addSquare(atlas, static_cast<std::uint64_t>(i + 1), test::poseAt(10.0 * i, 0),
+                               1.0 + i % 4, i % 2 ? "rover-2" : "rover-1");
     if (i % 4 != 3) {
       storage::SubmapClass c;
       c.terrain_class = static_cast<TerrainClass>(i % 4);
@@ -50,7 +48,8 @@ Expected expect(const std::vector<storage::SubmapRecord>& placed, const storage:
   for (const auto& s : placed) {
     if (!s.box_w.intersects(box)) continue;
     if (!rover.empty() && s.rover_id != rover) continue;
-    const std::size_t k = s.classification ? static_cast<std::size_t>(s.classification->terrain_class) : 3;
+    const std::size_t k =
+        s.classification ? static_cast<std::size_t>(s.classification->terrain_class) : 3;
     ++e.submaps[k];
     e.area_m2[k] += s.statistics.projected_area_m2;
   }
@@ -63,7 +62,8 @@ void checkTotals(const json& body, const Expected& e) {
   for (std::size_t k = 0; k < 4; ++k) {
     INFO(names[k]);
     CHECK(body["classes"][names[k]]["submaps"] == e.submaps[k]);
-    CHECK(body["classes"][names[k]]["projected_area_m2"].get<double>() == Approx(e.area_m2[k]).epsilon(1e-12));
+    CHECK(body["classes"][names[k]]["projected_area_m2"].get<double>() ==
+          Approx(e.area_m2[k]).epsilon(1e-12));
     total += e.submaps[k];
   }
   CHECK(body["submaps"] == total);
@@ -71,19 +71,22 @@ void checkTotals(const json& body, const Expected& e) {
 
 }  // namespace
 
-TEST_CASE("classification counts the submaps meeting the region per class, with their projected areas") {
+TEST_CASE(
+    "classification counts the submaps meeting the region per class, with their projected areas") {
   ApiHarness api;
   const auto placed = fill(*api.atlas, 24);
   const auto body = api.getJson("/v1/classification?bbox=15,-3,125,3");
   checkTotals(body, expect(placed, storage::Box3::of2d(15, -3, 125, 3)));
   CHECK(body["bbox"] == json::array({15.0, -3.0, 125.0, 3.0}));
   // Squares of 1..4 m: the areas are not all alike, so a mix-up would show.
-  CHECK(body["classes"]["hill"]["projected_area_m2"] != body["classes"]["flat"]["projected_area_m2"]);
+  CHECK(body["classes"]["hill"]["projected_area_m2"] !=
+        body["classes"]["flat"]["projected_area_m2"]);
   REQUIRE(body["cells"].is_object());
   CHECK_FALSE(body.contains("cells_note"));
 }
 
-TEST_CASE("classification returns the class map of the region's ground cells with per-class areas") {
+TEST_CASE(
+    "classification returns the class map of the region's ground cells with per-class areas") {
   ApiHarness api;
   fill(*api.atlas, 24);
   const auto body = api.getJson("/v1/classification?bbox=15,-3,125,3");
@@ -131,12 +134,15 @@ TEST_CASE("classification returns the class map of the region's ground cells wit
 TEST_CASE("classification checks its class-map parameters, naming each") {
   ApiHarness api;
   fill(*api.atlas, 4);
-  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,10,10&cell_m=0.1"), 400)["field"] == "cell_m");
-  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,10,10&cell_m=two"), 400)["field"] == "cell_m");
+  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,10,10&cell_m=0.1"), 400)["field"] ==
+        "cell_m");
+  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,10,10&cell_m=two"), 400)["field"] ==
+        "cell_m");
   CHECK(problemOf(api.get("/v1/classification?bbox=0,0,10,10&cells=yes"), 400)["field"] == "cells");
   CHECK(problemOf(api.get("/v1/classification?bbox=0,0,10,10&cellz=1"), 400)["field"] == "cellz");
   // A map too large for one answer names the box.
-  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,5000,5000&cell_m=0.25"), 400)["field"] == "bbox");
+  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,5000,5000&cell_m=0.25"), 400)["field"] ==
+        "bbox");
   // Its totals alone are fine.
   CHECK(api.getJson("/v1/classification?bbox=0,0,5000,5000&cells=false")["submaps"] == 4);
 }
@@ -187,7 +193,8 @@ TEST_CASE("classification validates its parameters, naming each") {
   CHECK(problemOf(api.get("/v1/classification?bbox=0,0,1,1&class=rocky"), 400)["field"] == "class");
   CHECK(problemOf(api.get("/v1/classification?bbox=0,0,1,1&limit=5"), 400)["field"] == "limit");
   CHECK(problemOf(api.get("/v1/classification?bbox=0,0,1,1&cursor=5"), 400)["field"] == "cursor");
-  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,1,1&from=yesterday"), 400)["field"] == "from");
+  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,1,1&from=yesterday"), 400)["field"] ==
+        "from");
   problemOf(api.call("POST", "/v1/classification"), 405);
 }
 
@@ -201,21 +208,25 @@ TEST_CASE("a pose edit over PATCH re-labels the submap from its statistics at th
   model.scan.mean = Eigen::VectorXd::Zero(f);
   model.scan.scale = Eigen::VectorXd::Ones(f);
   model.scan.weights = Eigen::MatrixXd::Zero(3, f + 1);
-  model.scan.weights(1, std::find(names.begin(), names.end(), "mean_slope_area_deg") - names.begin()) = 1.0;
+  model.scan.weights(
+      1, std::find(names.begin(), names.end(), "mean_slope_area_deg") - names.begin()) = 1.0;
   model.scan.weights(1, f) = -30.0;
   model.scan.weights(2, f) = -1000.0;
   REQUIRE(api.atlas->addTerrainModel(ta::terrain::writeTerrainModel(model), "slope").ok());
   const auto placed = test::addSquare(*api.atlas, 1, test::poseAt(0, 0), 3.0);
   const std::string admin = api.makeToken("admin", storage::Role::kAdmin);
   auto patch = [&](double roll_deg, std::int64_t version) {
-    const Eigen::Quaterniond q(Eigen::AngleAxisd(roll_deg * 3.14159265358979 / 180, Eigen::Vector3d::UnitX()));
-    const std::string body = json({{"t", {0.0, 0.0, 0.5}}, {"q", {q.w(), q.x(), q.y(), q.z()}}}).dump();
-    const auto r = api.callAnonymous("PATCH", "/v1/submaps/" + std::to_string(placed.id.value) + "/pose",
-                                     {{"authorization", "Bearer " + admin},
-                                      {"content-type", "application/json"},
-                                      {"if-match", "\"" + std::to_string(placed.id.value) + "-" +
-                                                       std::to_string(version) + "\""}},
-                                     body);
+    const Eigen::Quaterniond q(
+        Eigen::AngleAxisd(roll_deg * 3.14159265358979 / 180, Eigen::Vector3d::UnitX()));
+    const std::string body =
+        json({{"t", {0.0, 0.0, 0.5}}, {"q", {q.w(), q.x(), q.y(), q.z()}}}).dump();
+    const auto r =
+        api.callAnonymous("PATCH", "/v1/submaps/" + std::to_string(placed.id.value) + "/pose",
+                          {{"authorization", "Bearer " + admin},
+                           {"content-type", "application/json"},
+                           {"if-match", "\"" + std::to_string(placed.id.value) + "-" +
+                                            std::to_string(version) + "\""}},
+                          body);
     INFO(r.body);
     REQUIRE(r.status == 200);
     return json::parse(r.body);

@@ -1,8 +1,7 @@
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
 #include <string>
-
-#include <catch2/catch.hpp>
 
 #include "api/api_fixtures.hpp"
 #include "ta/api/service.hpp"
@@ -29,7 +28,8 @@ ta::DemGrid holedGrid() {
 
 }  // namespace
 
-TEST_CASE("GET /v1/dem answers the stored DEM as an ESRI ASCII grid that reads back cell for cell") {
+TEST_CASE(
+    "GET /v1/dem answers the stored DEM as an ESRI ASCII grid that reads back cell for cell") {
   const ApiHarness api;
   const auto grid = holedGrid();
   REQUIRE(api.atlas->importDem(grid, "test.asc").ok());

@@ -1,12 +1,10 @@
-#include "ta/api/service.hpp"
-
-#include <cmath>
-
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "ta/api/service.hpp"
 #include "ta/core/dem_grid.hpp"
 
 using namespace ta;
@@ -63,9 +61,9 @@ TEST_CASE("a single elevation names its source: a submap, the DEM or unknown") {
 TEST_CASE("bad single elevation parameters answer 400 naming x or y") {
   const ApiHarness api;
   const std::pair<const char*, const char*> cases[] = {
-      {"y=1", "x"},       {"x=1", "y"},         {"x=&y=1", "x"},    {"x=1&y=abc", "y"},
-      {"x=nan&y=1", "x"}, {"x=1&y=-inf", "y"},  {"x=1e400&y=1", "x"}, {"x=1,2&y=1", "x"},
-      {"x=1&y=1&z=0", "z"},
+      {"y=1", "x"},         {"x=1", "y"},       {"x=&y=1", "x"},
+      {"x=1&y=abc", "y"},   {"x=nan&y=1", "x"}, {"x=1&y=-inf", "y"},
+      {"x=1e400&y=1", "x"}, {"x=1,2&y=1", "x"}, {"x=1&y=1&z=0", "z"},
   };
   for (const auto& [query, field] : cases) {
     INFO(query);
@@ -155,6 +153,9 @@ TEST_CASE("every bad batch body answers 4xx naming its field") {
     CHECK(json::parse(r.body)["field"] == field);
   }
   CHECK(problemOf(post(api, R"({"points": []})", "text/plain"), 415)["field"] == "content-type");
-  CHECK(problemOf(api.call("POST", "/v1/elevation", {}, R"({"points": []})"), 415)["field"] == "content-type");
-  CHECK(problemOf(api.call("POST", "/v1/elevation?x=1", {{"content-type", "application/json"}}, R"({"points": []})"), 400)["field"] == "x");
+  CHECK(problemOf(api.call("POST", "/v1/elevation", {}, R"({"points": []})"), 415)["field"] ==
+        "content-type");
+  CHECK(problemOf(api.call("POST", "/v1/elevation?x=1", {{"content-type", "application/json"}},
+                           R"({"points": []})"),
+                  400)["field"] == "x");
 }

@@ -1,13 +1,11 @@
-#include "ta/api/service.hpp"
-
-#include <string>
-
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
 #include "support/glb_reader.hpp"
+#include "ta/api/service.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -41,13 +39,15 @@ TEST_CASE("a submap's mesh as glb is binary glTF with its mesh Draco-compressed"
   CHECK(contains(glb.json["extensionsUsed"], "KHR_draco_mesh_compression"));
   const auto& primitive = test::onlyPrimitive(glb);
   CHECK(primitive["extensions"].contains("KHR_draco_mesh_compression"));
-  const auto& position = glb.json["accessors"][primitive["attributes"]["POSITION"].get<std::size_t>()];
+  const auto& position =
+      glb.json["accessors"][primitive["attributes"]["POSITION"].get<std::size_t>()];
   const auto& indices = glb.json["accessors"][primitive["indices"].get<std::size_t>()];
   CHECK(position["count"] == rec.counts.vertices);
   CHECK(indices["count"] == rec.counts.triangles * 3);
 }
 
-TEST_CASE("a submap's mesh as glb-plain has no Draco, and frame=site puts the pose in the node matrix") {
+TEST_CASE(
+    "a submap's mesh as glb-plain has no Draco, and frame=site puts the pose in the node matrix") {
   ApiHarness api;
   test::addSquare(*api.atlas, 1, test::poseAt(100, 200, 3), 2.0);
   const auto plain = api.get("/v1/submaps/1/mesh?format=glb-plain");

@@ -1,9 +1,8 @@
 #include "ta/api/metrics.hpp"
 
+#include <catch2/catch.hpp>
 #include <cstdlib>
 #include <sstream>
-
-#include <catch2/catch.hpp>
 
 #include "api/api_fixtures.hpp"
 #include "ta/api/service.hpp"
@@ -13,7 +12,8 @@ using namespace ta;
 namespace {
 
 bool nameChar(char c, bool first) {
-  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_' || c == ':' || (!first && c >= '0' && c <= '9');
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_' || c == ':' ||
+         (!first && c >= '0' && c <= '9');
 }
 
 // `name{label="value",...} number`, the sample line of text format 0.0.4.
@@ -80,15 +80,23 @@ TEST_CASE("request metrics count by route pattern and status, with cumulative la
   m.countScan("stored");
   const std::string text = m.render();
   requireExpositionFormat(text);
-  CHECK_THAT(text, Catch::Contains("ta_http_requests_total{route=\"/v1/submaps/{}\",method=\"GET\",status=\"200\"} 2"));
-  CHECK_THAT(text, Catch::Contains("ta_http_requests_total{route=\"/v1/submaps/{}\",method=\"GET\",status=\"404\"} 1"));
+  CHECK_THAT(
+      text,
+      Catch::Contains(
+          "ta_http_requests_total{route=\"/v1/submaps/{}\",method=\"GET\",status=\"200\"} 2"));
+  CHECK_THAT(
+      text,
+      Catch::Contains(
+          "ta_http_requests_total{route=\"/v1/submaps/{}\",method=\"GET\",status=\"404\"} 1"));
   // A method nobody knows is folded, never a label of its own.
-  CHECK_THAT(text, Catch::Contains("ta_http_requests_total{route=\"none\",method=\"other\",status=\"400\"} 1"));
   CHECK_THAT(text, Catch::Contains(
-                       "ta_http_request_duration_seconds_bucket{route=\"/v1/submaps/{}\",method=\"GET\",le=\"0.005\"} 2"));
-  CHECK_THAT(text, Catch::Contains(
-                       "ta_http_request_duration_seconds_bucket{route=\"/v1/submaps/{}\",method=\"GET\",le=\"+Inf\"} 3"));
-  CHECK_THAT(text, Catch::Contains("ta_meshing_stage_seconds_bucket{stage=\"decimate\",le=\"0.05\"} 1"));
+                       "ta_http_requests_total{route=\"none\",method=\"other\",status=\"400\"} 1"));
+  CHECK_THAT(text, Catch::Contains("ta_http_request_duration_seconds_bucket{route=\"/v1/submaps/"
+                                   "{}\",method=\"GET\",le=\"0.005\"} 2"));
+  CHECK_THAT(text, Catch::Contains("ta_http_request_duration_seconds_bucket{route=\"/v1/submaps/"
+                                   "{}\",method=\"GET\",le=\"+Inf\"} 3"));
+  CHECK_THAT(text,
+             Catch::Contains("ta_meshing_stage_seconds_bucket{stage=\"decimate\",le=\"0.05\"} 1"));
   CHECK_THAT(text, Catch::Contains("ta_ingest_scans_total{outcome=\"stored\"} 1"));
 }
 

@@ -9,8 +9,9 @@ using namespace ta::api;
 
 TEST_CASE("a multipart/form-data body splits into its named parts, binary content intact") {
   const std::string binary("\0\r\n--not-the-boundary\r\n\xff", 24);
-  const std::string body = test::formBody({{"meta", "application/json", "{\"a\": 1}", ""},
-                                           {"points", "Application/Octet-Stream; x=1", binary, "s.ply"}});
+  const std::string body =
+      test::formBody({{"meta", "application/json", "{\"a\": 1}", ""},
+                      {"points", "Application/Octet-Stream; x=1", binary, "s.ply"}});
   auto boundary = multipartBoundary("multipart/form-data; boundary=" + test::kFormBoundary);
   REQUIRE(boundary.ok());
   auto parts = parseMultipart(body, *boundary);
@@ -32,7 +33,8 @@ TEST_CASE("a multipart boundary may be quoted and the body may carry a preamble"
   boundary = multipartBoundary("multipart/form-data; charset=utf-8; boundary=\"abc\"");
   REQUIRE(boundary.ok());
   CHECK(*boundary == "abc");
-  const std::string body = "ignored preamble\r\n--abc\r\nContent-Disposition: form-data; name=\"x\"\r\n\r\nv\r\n--abc--";
+  const std::string body =
+      "ignored preamble\r\n--abc\r\nContent-Disposition: form-data; name=\"x\"\r\n\r\nv\r\n--abc--";
   auto parts = parseMultipart(body, "abc");
   REQUIRE(parts.ok());
   REQUIRE(parts->size() == 1);
@@ -54,7 +56,8 @@ TEST_CASE("the multipart parser rejects every malformed body with an error namin
       {"unterminated quote", "--b\r\nContent-Disposition: form-data; name=\"x\r\n\r\nv\r\n--b--"},
       {"header without colon", "--b\r\nContent-Disposition form-data\r\n\r\nv\r\n--b--"},
       {"duplicate names", ok_part + ok_part + "--b--"},
-      {"garbage after delimiter", "--bXY\r\nContent-Disposition: form-data; name=\"x\"\r\n\r\nv\r\n--b--"},
+      {"garbage after delimiter",
+       "--bXY\r\nContent-Disposition: form-data; name=\"x\"\r\n\r\nv\r\n--b--"},
   };
   for (const auto& [what, body] : cases) {
     INFO(what);
@@ -64,7 +67,9 @@ TEST_CASE("the multipart parser rejects every malformed body with an error namin
     CHECK_THAT(parts.error().where, Catch::StartsWith("body"));
   }
   std::string many;
-  for (int i = 0; i < 9; ++i) many += "--b\r\nContent-Disposition: form-data; name=\"p" + std::to_string(i) + "\"\r\n\r\nv\r\n";
+  for (int i = 0; i < 9; ++i)
+    many +=
+        "--b\r\nContent-Disposition: form-data; name=\"p" + std::to_string(i) + "\"\r\n\r\nv\r\n";
   CHECK_FALSE(parseMultipart(many + "--b--", "b").ok());
 }
 

@@ -1,14 +1,12 @@
-#include "ta/api/service.hpp"
-
 #include <algorithm>
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <set>
 
-#include <catch2/catch.hpp>
-#include <nlohmann/json.hpp>
-
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "ta/api/service.hpp"
 #include "ta/core/time.hpp"
 
 using namespace ta;
@@ -38,8 +36,9 @@ std::vector<storage::SubmapRecord> scatter(storage::Atlas& atlas, int n) {
   std::uniform_real_distribution<double> x(0, 200), y(0, 100), yaw(0, 6.28), side(0.5, 6);
   std::vector<storage::SubmapRecord> out;
   for (int i = 0; i < n; ++i) {
-    auto rec = test::addSquare(atlas, static_cast<std::uint64_t>(i + 1), test::poseAt(x(rng), y(rng), 0.5, yaw(rng)),
-                               side(rng), i % 2 ? "rover-2" : "rover-1");
+    auto rec = test::addSquare(atlas, static_cast<std::uint64_t>(i + 1),
+                               test::poseAt(x(rng), y(rng), 0.5, yaw(rng)), side(rng),
+                               i % 2 ? "rover-2" : "rover-1");
     if (i % 3 == 0) {
       storage::SubmapClass c;
       c.terrain_class = TerrainClass::kHill;
@@ -74,7 +73,8 @@ std::string hrefOf(const json& doc, const std::string& rel) {
 
 // Every page from `target`, following next links; each page is checked to
 // hold at most `limit` features and to say how many it returned.
-std::vector<std::int64_t> allPages(const ApiHarness& api, const std::string& target, std::size_t limit) {
+std::vector<std::int64_t> allPages(const ApiHarness& api, const std::string& target,
+                                   std::size_t limit) {
   std::vector<std::int64_t> ids;
   std::string next = target;
   for (int guard = 0; guard < 1000; ++guard) {
@@ -92,7 +92,8 @@ std::vector<std::int64_t> allPages(const ApiHarness& api, const std::string& tar
 
 }  // namespace
 
-TEST_CASE("the OGC landing page links the API definition, the conformance classes and the collections") {
+TEST_CASE(
+    "the OGC landing page links the API definition, the conformance classes and the collections") {
   const ApiHarness api;
   const auto landing = api.getJson("/v1/ogc");
   CHECK(hrefOf(landing, "self") == "/v1/ogc");
@@ -106,7 +107,9 @@ TEST_CASE("the OGC landing page links the API definition, the conformance classe
   }
 }
 
-TEST_CASE("links are absolute when the request names its host, and root-relative when the host looks wrong") {
+TEST_CASE(
+    "links are absolute when the request names its host, and root-relative when the host looks "
+    "wrong") {
   const ApiHarness api;
   auto r = api.call("GET", "/v1/ogc", {{"host", "atlas.local:8080"}});
   REQUIRE(r.status == 200);
@@ -126,7 +129,8 @@ TEST_CASE("the conformance declaration names core and geojson, and not OpenAPI 3
   CHECK(classes.count("http://www.opengis.net/spec/ogcapi-features-1/1.0/conf/oas30") == 0);
 }
 
-TEST_CASE("the submaps collection has the atlas extent in the site frame and says it is not WGS 84") {
+TEST_CASE(
+    "the submaps collection has the atlas extent in the site frame and says it is not WGS 84") {
   ApiHarness api;
   const auto empty = api.getJson("/v1/ogc/collections/submaps");
   CHECK_FALSE(empty.contains("extent"));  // no submaps, no extent
@@ -145,13 +149,15 @@ TEST_CASE("the submaps collection has the atlas extent in the site frame and say
   CHECK(collection["storageCrs"] == kSiteCrs);
   CHECK_THAT(collection["description"].get<std::string>(), Catch::Contains("NOT WGS 84"));
   CHECK(collection["extent"]["spatial"]["crs"] == kSiteCrs);
-  CHECK(collection["extent"]["spatial"]["bbox"][0] ==
-        json::array({e.min_m.x(), e.min_m.y(), e.min_m.z(), e.max_m.x(), e.max_m.y(), e.max_m.z()}));
+  CHECK(
+      collection["extent"]["spatial"]["bbox"][0] ==
+      json::array({e.min_m.x(), e.min_m.y(), e.min_m.z(), e.max_m.x(), e.max_m.y(), e.max_m.z()}));
   CHECK(hrefOf(collection, "items") == kItems);
   CHECK(hrefOf(collection, "self") == "/v1/ogc/collections/submaps");
 }
 
-TEST_CASE("items are GeoJSON footprints whose bbox filtering matches a brute-force test of every box") {
+TEST_CASE(
+    "items are GeoJSON footprints whose bbox filtering matches a brute-force test of every box") {
   ApiHarness api;
   const auto placed = scatter(*api.atlas, 60);
   std::mt19937 rng(11);
@@ -185,9 +191,10 @@ TEST_CASE("items are GeoJSON footprints whose bbox filtering matches a brute-for
     CHECK(f["id"] == placed[i].id.value);
     CHECK(f["geometry"]["type"] == "Polygon");
     CHECK(f["geometry"]["coordinates"] ==
-          json::array({json::array({json::array({b.min_m.x(), b.min_m.y()}), json::array({b.max_m.x(), b.min_m.y()}),
-                                    json::array({b.max_m.x(), b.max_m.y()}), json::array({b.min_m.x(), b.max_m.y()}),
-                                    json::array({b.min_m.x(), b.min_m.y()})})}));
+          json::array({json::array(
+              {json::array({b.min_m.x(), b.min_m.y()}), json::array({b.max_m.x(), b.min_m.y()}),
+               json::array({b.max_m.x(), b.max_m.y()}), json::array({b.min_m.x(), b.max_m.y()}),
+               json::array({b.min_m.x(), b.min_m.y()})})}));
     CHECK(f["bbox"] == json::array({b.min_m.x(), b.min_m.y(), b.max_m.x(), b.max_m.y()}));
     CHECK_FALSE(f.contains("links"));  // only a single feature carries links
   }
@@ -222,7 +229,8 @@ TEST_CASE("limit and next links page through every submap exactly once") {
 
 TEST_CASE("a 3D bbox is read in OGC order: minx,miny,minz,maxx,maxy,maxz") {
   ApiHarness api;
-  for (int i = 0; i < 5; ++i) test::addSquare(*api.atlas, static_cast<std::uint64_t>(i + 1), test::poseAt(10.0 * i, 0));
+  for (int i = 0; i < 5; ++i)
+    test::addSquare(*api.atlas, static_cast<std::uint64_t>(i + 1), test::poseAt(10.0 * i, 0));
   // The squares lie at z = 0 in W.
   CHECK(getGeo(api, kItems + "?bbox=0,-1,-0.5,1000,1,0.5")["features"].size() == 5);
   CHECK(getGeo(api, kItems + "?bbox=0,-1,0.5,1000,1,2")["features"].empty());
@@ -319,7 +327,8 @@ TEST_CASE("unknown collections and features answer 404 naming which") {
   CHECK(problemOf(api.call("POST", kItems), 405)["title"] == "method_not_allowed");
 }
 
-TEST_CASE("one feature carries the submap record's highlights and links to the full record and mesh") {
+TEST_CASE(
+    "one feature carries the submap record's highlights and links to the full record and mesh") {
   ApiHarness api;
   const auto placed = scatter(*api.atlas, 3);
   const auto& hill = placed[0];  // classified
@@ -348,7 +357,8 @@ TEST_CASE("one feature carries the submap record's highlights and links to the f
   CHECK(api.get(hrefOf(f, "alternate")).status == 200);
   CHECK(api.get(hrefOf(f, "enclosure")).status == 200);
 
-  const auto unclassified = getGeo(api, kItems + "/" + std::to_string(plain.id.value))["properties"];
+  const auto unclassified =
+      getGeo(api, kItems + "/" + std::to_string(plain.id.value))["properties"];
   CHECK(unclassified["class"].is_null());
   CHECK(unclassified["class_probability"].is_null());
 

@@ -1,15 +1,13 @@
-#include "ta/api/service.hpp"
-
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 
-#include <catch2/catch.hpp>
-#include <nlohmann/json.hpp>
-
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "ta/api/service.hpp"
 #include "ta/core/dem_grid.hpp"
 #include "ta/meshing/statistics_fields.hpp"
 
@@ -23,7 +21,8 @@ const json& document() {
   return doc;
 }
 
-const std::set<std::string> kHttpMethods = {"get", "put", "post", "delete", "options", "head", "patch", "trace"};
+const std::set<std::string> kHttpMethods = {"get",     "put",  "post",  "delete",
+                                            "options", "head", "patch", "trace"};
 
 // "/v1/submaps/{id}/mesh" -> "/v1/submaps/{}/mesh", the router's spelling.
 std::string tablePattern(const std::string& path) {
@@ -48,7 +47,7 @@ std::string upper(std::string s) {
 }
 
 struct Operation {
-  std::string path;  // as documented, "/v1/submaps/{id}"
+  std::string path;    // as documented, "/v1/submaps/{id}"
   std::string method;  // upper case
   const json* op = nullptr;
 };
@@ -59,9 +58,8 @@ std::map<std::pair<std::string, std::string>, Operation> documentedOperations() 
   for (const auto& [path, item] : document()["paths"].items()) {
     for (const auto& [key, op] : item.items()) {
       if (kHttpMethods.count(key) == 0) continue;
-      const auto inserted =
-          out.emplace(std::pair(tablePattern(path), upper(key)),
-                      Operation{.path = path, .method = upper(key), .op = &op});
+      const auto inserted = out.emplace(std::pair(tablePattern(path), upper(key)),
+                                        Operation{.path = path, .method = upper(key), .op = &op});
       INFO(path << " " << key);
       CHECK(inserted.second);  // two paths that the router cannot tell apart
     }
@@ -93,7 +91,8 @@ const json& deref(const json& node) {
 // items, minItems, maxItems). Objects are held closed: a key the schema does
 // not list is an error, so a field added to a response but not to the
 // document is caught. Mismatches go to `errors`, named by JSON path.
-bool conforms(const json& value, const json& schema_in, const std::string& path, std::vector<std::string>* errors) {
+bool conforms(const json& value, const json& schema_in, const std::string& path,
+              std::vector<std::string>* errors) {
   const json& schema = deref(schema_in);
   const auto fail = [&](const std::string& why) {
     if (errors != nullptr) errors->push_back(path + ": " + why);
@@ -105,23 +104,27 @@ bool conforms(const json& value, const json& schema_in, const std::string& path,
     }
     return fail("matches no oneOf alternative: " + value.dump().substr(0, 120));
   }
-  if (schema.contains("const") && value != schema["const"]) return fail("is not " + schema["const"].dump());
+  if (schema.contains("const") && value != schema["const"])
+    return fail("is not " + schema["const"].dump());
   const json& options = schema.value("enum", json::array());
-  if (schema.contains("enum") && std::find(options.begin(), options.end(), value) == options.end()) {
+  if (schema.contains("enum") &&
+      std::find(options.begin(), options.end(), value) == options.end()) {
     return fail(value.dump() + " is not in the enum");
   }
   if (schema.contains("type")) {
     const std::string type = schema["type"].get<std::string>();
-    const bool ok = (type == "object" && value.is_object()) || (type == "array" && value.is_array()) ||
-                    (type == "string" && value.is_string()) || (type == "boolean" && value.is_boolean()) ||
-                    (type == "null" && value.is_null()) || (type == "number" && value.is_number()) ||
-                    (type == "integer" && value.is_number_integer());
+    const bool ok =
+        (type == "object" && value.is_object()) || (type == "array" && value.is_array()) ||
+        (type == "string" && value.is_string()) || (type == "boolean" && value.is_boolean()) ||
+        (type == "null" && value.is_null()) || (type == "number" && value.is_number()) ||
+        (type == "integer" && value.is_number_integer());
     if (!ok) return fail("is not of type " + type + ": " + value.dump().substr(0, 80));
   }
   bool ok = true;
   if (value.is_object()) {
     for (const auto& key : schema.value("required", json::array())) {
-      if (!value.contains(key.get<std::string>())) ok = fail("lacks required " + key.get<std::string>());
+      if (!value.contains(key.get<std::string>()))
+        ok = fail("lacks required " + key.get<std::string>());
     }
     if (schema.contains("properties")) {
       for (const auto& [key, v] : value.items()) {
@@ -134,13 +137,15 @@ bool conforms(const json& value, const json& schema_in, const std::string& path,
     }
   }
   if (value.is_array()) {
-    if (schema.contains("minItems") && value.size() < schema["minItems"].get<std::size_t>()) ok = fail("too few items");
+    if (schema.contains("minItems") && value.size() < schema["minItems"].get<std::size_t>())
+      ok = fail("too few items");
     if (schema.contains("maxItems") && value.size() > schema["maxItems"].get<std::size_t>()) {
       ok = fail("too many items");
     }
     if (schema.contains("items")) {
       for (std::size_t i = 0; i < value.size(); ++i) {
-        ok = conforms(value[i], schema["items"], path + "[" + std::to_string(i) + "]", errors) && ok;
+        ok =
+            conforms(value[i], schema["items"], path + "[" + std::to_string(i) + "]", errors) && ok;
       }
     }
   }
@@ -148,8 +153,8 @@ bool conforms(const json& value, const json& schema_in, const std::string& path,
 }
 
 // The schema of an operation's response with `status` in `media`.
-const json& responseSchema(const std::string& path, const std::string& method, const std::string& status,
-                           const std::string& media) {
+const json& responseSchema(const std::string& path, const std::string& method,
+                           const std::string& status, const std::string& media) {
   const json& response = deref(document()["paths"][path][method]["responses"][status]);
   return response["content"][media]["schema"];
 }
@@ -227,7 +232,9 @@ TEST_CASE("every $ref of the OpenAPI document resolves inside it") {
   }
 }
 
-TEST_CASE("every operation has a unique id, declares its path parameters and answers errors as problem+json") {
+TEST_CASE(
+    "every operation has a unique id, declares its path parameters and answers errors as "
+    "problem+json") {
   std::set<std::string> ids;
   for (const auto& [key, operation] : documentedOperations()) {
     INFO(operation.method << " " << operation.path);
@@ -292,38 +299,96 @@ TEST_CASE("real responses have the shapes the document gives them, key for key")
     std::string body = {};
   };
   const Case cases[] = {
-      {.method = "GET", .target = "/healthz", .path = "/healthz", .status = "200", .media = "application/json"},
-      {.method = "GET", .target = "/v1/atlas", .path = "/v1/atlas", .status = "200", .media = "application/json"},
-      {.method = "GET", .target = "/v1/submaps", .path = "/v1/submaps", .status = "200", .media = "application/json"},
-      {.method = "GET", .target = "/v1/submaps?limit=1", .path = "/v1/submaps", .status = "200",
+      {.method = "GET",
+       .target = "/healthz",
+       .path = "/healthz",
+       .status = "200",
        .media = "application/json"},
-      {.method = "GET", .target = "/v1/submaps/" + a_id, .path = "/v1/submaps/{id}", .status = "200",
+      {.method = "GET",
+       .target = "/v1/atlas",
+       .path = "/v1/atlas",
+       .status = "200",
        .media = "application/json"},
-      {.method = "GET", .target = "/v1/scans/" + a.scan_id.str(), .path = "/v1/scans/{scan_id}", .status = "200",
+      {.method = "GET",
+       .target = "/v1/submaps",
+       .path = "/v1/submaps",
+       .status = "200",
        .media = "application/json"},
-      {.method = "GET", .target = "/v1/elevation?x=2.5&y=0", .path = "/v1/elevation", .status = "200",
+      {.method = "GET",
+       .target = "/v1/submaps?limit=1",
+       .path = "/v1/submaps",
+       .status = "200",
        .media = "application/json"},
-      {.method = "GET", .target = "/v1/elevation?x=900&y=0", .path = "/v1/elevation", .status = "200",
+      {.method = "GET",
+       .target = "/v1/submaps/" + a_id,
+       .path = "/v1/submaps/{id}",
+       .status = "200",
        .media = "application/json"},
-      {.method = "POST", .target = "/v1/elevation", .path = "/v1/elevation", .status = "200",
-       .media = "application/json", .body = R"({"points": [[2.5, 0], [0.5, 0.5], [900, 0]]})"},
-      {.method = "GET", .target = "/v1/graph?submap=" + a_id, .path = "/v1/graph", .status = "200",
+      {.method = "GET",
+       .target = "/v1/scans/" + a.scan_id.str(),
+       .path = "/v1/scans/{scan_id}",
+       .status = "200",
        .media = "application/json"},
-      {.method = "GET", .target = "/v1/ogc", .path = "/v1/ogc", .status = "200", .media = "application/json"},
-      {.method = "GET", .target = "/v1/ogc/conformance", .path = "/v1/ogc/conformance", .status = "200",
+      {.method = "GET",
+       .target = "/v1/elevation?x=2.5&y=0",
+       .path = "/v1/elevation",
+       .status = "200",
        .media = "application/json"},
-      {.method = "GET", .target = "/v1/ogc/collections", .path = "/v1/ogc/collections", .status = "200",
+      {.method = "GET",
+       .target = "/v1/elevation?x=900&y=0",
+       .path = "/v1/elevation",
+       .status = "200",
        .media = "application/json"},
-      {.method = "GET", .target = "/v1/ogc/collections/submaps", .path = "/v1/ogc/collections/{collectionId}",
-       .status = "200", .media = "application/json"},
-      {.method = "GET", .target = "/v1/ogc/collections/submaps/items?limit=1",
-       .path = "/v1/ogc/collections/{collectionId}/items", .status = "200", .media = "application/geo+json"},
-      {.method = "GET", .target = "/v1/ogc/collections/submaps/items/" + a_id,
-       .path = "/v1/ogc/collections/{collectionId}/items/{featureId}", .status = "200",
+      {.method = "POST",
+       .target = "/v1/elevation",
+       .path = "/v1/elevation",
+       .status = "200",
+       .media = "application/json",
+       .body = R"({"points": [[2.5, 0], [0.5, 0.5], [900, 0]]})"},
+      {.method = "GET",
+       .target = "/v1/graph?submap=" + a_id,
+       .path = "/v1/graph",
+       .status = "200",
+       .media = "application/json"},
+      {.method = "GET",
+       .target = "/v1/ogc",
+       .path = "/v1/ogc",
+       .status = "200",
+       .media = "application/json"},
+      {.method = "GET",
+       .target = "/v1/ogc/conformance",
+       .path = "/v1/ogc/conformance",
+       .status = "200",
+       .media = "application/json"},
+      {.method = "GET",
+       .target = "/v1/ogc/collections",
+       .path = "/v1/ogc/collections",
+       .status = "200",
+       .media = "application/json"},
+      {.method = "GET",
+       .target = "/v1/ogc/collections/submaps",
+       .path = "/v1/ogc/collections/{collectionId}",
+       .status = "200",
+       .media = "application/json"},
+      {.method = "GET",
+       .target = "/v1/ogc/collections/submaps/items?limit=1",
+       .path = "/v1/ogc/collections/{collectionId}/items",
+       .status = "200",
        .media = "application/geo+json"},
-      {.method = "GET", .target = "/v1/submaps?bbox=1,0,0,1", .path = "/v1/submaps", .status = "400",
+      {.method = "GET",
+       .target = "/v1/ogc/collections/submaps/items/" + a_id,
+       .path = "/v1/ogc/collections/{collectionId}/items/{featureId}",
+       .status = "200",
+       .media = "application/geo+json"},
+      {.method = "GET",
+       .target = "/v1/submaps?bbox=1,0,0,1",
+       .path = "/v1/submaps",
+       .status = "400",
        .media = "application/problem+json"},
-      {.method = "GET", .target = "/v1/submaps/99", .path = "/v1/submaps/{id}", .status = "404",
+      {.method = "GET",
+       .target = "/v1/submaps/99",
+       .path = "/v1/submaps/{id}",
+       .status = "404",
        .media = "application/problem+json"},
   };
   for (const auto& k : cases) {

@@ -1,9 +1,8 @@
-#include "ta/api/service.hpp"
-
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
 #include "api/api_fixtures.hpp"
+#include "ta/api/service.hpp"
 
 using ta::test::ApiHarness;
 using ta::test::problemOf;

@@ -1,16 +1,14 @@
-#include "ta/api/service.hpp"
-
 #include <atomic>
-#include <thread>
-
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
 #include "support/scan_push.hpp"
-#include "ta/storage/ingest.hpp"
+#include "ta/api/service.hpp"
 #include "ta/formats/xyz.hpp"
+#include "ta/storage/ingest.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -30,14 +28,17 @@ struct FakeQueue : api::IngestQueue {
 
 struct PushHarness {
   FakeQueue queue;
-  test::ApiHarness api{api::ServiceOptions{.allow_anonymous_reads = false, .ingest = &queue, .metrics = nullptr}};
+  test::ApiHarness api{
+      api::ServiceOptions{.allow_anonymous_reads = false, .ingest = &queue, .metrics = nullptr}};
   // The simulator's scans come from rover "sim-rover-1".
   std::string rover = api.makeToken("sim-rover-1", storage::Role::kRover);
 
   api::Response put(const std::string& id, const std::string& body,
-                    const std::string& content_type = test::formContentType(), const std::string& bearer = {}) const {
+                    const std::string& content_type = test::formContentType(),
+                    const std::string& bearer = {}) const {
     return api.callAnonymous("PUT", "/v1/scans/" + id,
-                             {{"content-type", content_type}, {"authorization", "Bearer " + (bearer.empty() ? rover : bearer)}},
+                             {{"content-type", content_type},
+                              {"authorization", "Bearer " + (bearer.empty() ? rover : bearer)}},
                              body);
   }
   api::Response push(const Scan& scan, const std::string& bearer = {}) const {
@@ -58,7 +59,8 @@ TEST_CASE("a pushed scan is committed as queued and answered 202 with its record
   CHECK(body["scan_id"] == scan.meta.scan_id.str());
   CHECK(body["status"] == "queued");
   CHECK(body["point_count"] == scan.cloud.points_s.size());
-  CHECK(r.headers.at(0) == std::pair<std::string, std::string>{"Location", "/v1/scans/" + scan.meta.scan_id.str()});
+  CHECK(r.headers.at(0) ==
+        std::pair<std::string, std::string>{"Location", "/v1/scans/" + scan.meta.scan_id.str()});
   CHECK(h.queue.queued == 1);
   // What was committed is what was sent.
   auto stored = h.api.atlas->loadScan(scan.meta.scan_id);
@@ -115,26 +117,32 @@ TEST_CASE("a bad push is refused with the status and field that say why, and que
     const char* field;
   };
   const std::vector<Case> cases = {
-      {"not a UUID", "not-a-uuid", test::scanPushBody(scan), test::formContentType(), 400, "scan_id"},
+      {"not a UUID", "not-a-uuid", test::scanPushBody(scan), test::formContentType(), 400,
+       "scan_id"},
       {"not multipart", id, "{}", "application/json", 415, "Content-Type"},
       {"no boundary", id, test::scanPushBody(scan), "multipart/form-data", 400, "Content-Type"},
-      {"truncated body", id, test::scanPushBody(scan).substr(0, 500), test::formContentType(), 400, "body"},
+      {"truncated body", id, test::scanPushBody(scan).substr(0, 500), test::formContentType(), 400,
+       "body"},
       {"no meta", id, test::formBody({parts[1]}), test::formContentType(), 400, "meta"},
       {"no points", id, test::formBody({parts[0]}), test::formContentType(), 400, "points"},
-      {"an unknown part", id, test::formBody({parts[0], parts[1], {"extra", "", "x", ""}}), test::formContentType(),
-       400, "body"},
-      {"meta not JSON", id, with(0, {"meta", "application/json", "{not json", ""}), test::formContentType(), 400,
-       "meta"},
+      {"an unknown part", id, test::formBody({parts[0], parts[1], {"extra", "", "x", ""}}),
+       test::formContentType(), 400, "body"},
+      {"meta not JSON", id, with(0, {"meta", "application/json", "{not json", ""}),
+       test::formContentType(), 400, "meta"},
       {"meta too deep", id, with(0, {"meta", "", std::string(40, '[') + std::string(40, ']'), ""}),
        test::formContentType(), 400, "meta"},
-      {"meta id differs", id, test::scanPushBody(other), test::formContentType(), 400, "meta.scan_id"},
-      {"Draco points", id, with(1, {"points", "application/x-draco", "DRACO\x02\x02", ""}), test::formContentType(),
-       415, "points"},
-      {"points of unknown type", id, with(1, {"points", "application/octet-stream", "\x01\x02\x03", ""}),
+      {"meta id differs", id, test::scanPushBody(other), test::formContentType(), 400,
+       "meta.scan_id"},
+      {"Draco points", id, with(1, {"points", "application/x-draco", "DRACO\x02\x02", ""}),
        test::formContentType(), 415, "points"},
-      {"broken PLY", id, with(1, {"points", "", "ply\nformat binary_little_endian 1.0\nelement vertex 99\n", ""}),
+      {"points of unknown type", id,
+       with(1, {"points", "application/octet-stream", "\x01\x02\x03", ""}), test::formContentType(),
+       415, "points"},
+      {"broken PLY", id,
+       with(1, {"points", "", "ply\nformat binary_little_endian 1.0\nelement vertex 99\n", ""}),
        test::formContentType(), 400, "points"},
-      {"bad XYZ", id, with(1, {"points", "text/plain", "1 2 x\n", ""}), test::formContentType(), 400, "points"},
+      {"bad XYZ", id, with(1, {"points", "text/plain", "1 2 x\n", ""}), test::formContentType(),
+       400, "points"},
   };
   for (const auto& c : cases) {
     INFO(c.what);
@@ -151,8 +159,9 @@ TEST_CASE("a rover pushes only its own scans; an admin pushes any; an operator o
   const std::string other_rover = h.api.makeToken("rover-2", storage::Role::kRover);
   CHECK(problemOf(h.push(scan, other_rover), 403)["field"] == "meta.rover_id");
   CHECK(problemOf(h.push(scan, h.api.token), 403)["field"] == "authorization");  // the operator
-  const auto anonymous = h.api.callAnonymous("PUT", "/v1/scans/" + scan.meta.scan_id.str(),
-                                             {{"content-type", test::formContentType()}}, test::scanPushBody(scan));
+  const auto anonymous =
+      h.api.callAnonymous("PUT", "/v1/scans/" + scan.meta.scan_id.str(),
+                          {{"content-type", test::formContentType()}}, test::scanPushBody(scan));
   problemOf(anonymous, 401);
   CHECK(h.api.atlas->summary()->scans_queued == 0);
   // A relabelled token of the same rover pushes for it too.
@@ -162,7 +171,8 @@ TEST_CASE("a rover pushes only its own scans; an admin pushes any; an operator o
   CHECK(h.api.atlas->summary()->scans_queued == 2);
 }
 
-TEST_CASE("a full meshing queue answers 503 with Retry-After, except to a retry of an accepted scan") {
+TEST_CASE(
+    "a full meshing queue answers 503 with Retry-After, except to a retry of an accepted scan") {
   PushHarness h;
   const Scan first = test::simScan(5, 30, 6, 60, 2000);
   REQUIRE(h.push(first).status == 202);

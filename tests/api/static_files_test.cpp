@@ -1,9 +1,8 @@
+#include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
-#include <string>
-
-#include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "api/api_fixtures.hpp"
 #include "support/temp_dir.hpp"
@@ -88,10 +87,12 @@ TEST_CASE("GET /assets/{file} serves the bundle's files with their media types")
   const auto wasm = api.callAnonymous("GET", "/assets/draco_decoder.wasm");
   CHECK(wasm.content_type == "application/wasm");
   CHECK(wasm.body.size() == 8);
-  CHECK(api.callAnonymous("GET", "/assets/notes.unknown").content_type == "application/octet-stream");
+  CHECK(api.callAnonymous("GET", "/assets/notes.unknown").content_type ==
+        "application/octet-stream");
   // A sent token is not needed, and not in the way.
   CHECK(api.get("/assets/viewer.js").status == 200);
-  const auto tagged = api.callAnonymous("GET", "/assets/viewer.js", {{"if-none-match", headerOf(js, "ETag")}});
+  const auto tagged =
+      api.callAnonymous("GET", "/assets/viewer.js", {{"if-none-match", headerOf(js, "ETag")}});
   CHECK(tagged.status == 304);
 }
 

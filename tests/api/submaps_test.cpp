@@ -1,16 +1,14 @@
-#include "ta/api/service.hpp"
-
 #include <algorithm>
-#include <set>
-
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
-#include "ta/formats/ply.hpp"
+#include "ta/api/service.hpp"
 #include "ta/core/time.hpp"
+#include "ta/formats/ply.hpp"
 #include "ta/meshing/statistics_fields.hpp"
 
 using namespace ta;
@@ -24,8 +22,8 @@ namespace {
 std::vector<storage::SubmapRecord> fill(storage::Atlas& atlas, int n = 30) {
   std::vector<storage::SubmapRecord> out;
   for (int i = 0; i < n; ++i) {
-    auto rec = test::addSquare(atlas, static_cast<std::uint64_t>(i + 1), test::poseAt(10.0 * i, 0), 1.0,
-                               i % 2 ? "rover-2" : "rover-1");
+    auto rec = test::addSquare(atlas, static_cast<std::uint64_t>(i + 1), test::poseAt(10.0 * i, 0),
+                               1.0, i % 2 ? "rover-2" : "rover-1");
     if (i % 3 != 2) {
       storage::SubmapClass c;
       c.terrain_class = i % 3 ? TerrainClass::kHill : TerrainClass::kFlat;
@@ -203,7 +201,8 @@ TEST_CASE("one submap carries an ETag that If-None-Match turns into a 304 withou
   const std::string path = "/v1/submaps/" + std::to_string(rec.id.value);
   const auto r = api.get(path);
   REQUIRE(r.status == 200);
-  const std::string etag = "\"" + std::to_string(rec.id.value) + "-" + std::to_string(rec.version) + "\"";
+  const std::string etag =
+      "\"" + std::to_string(rec.id.value) + "-" + std::to_string(rec.version) + "\"";
   REQUIRE(r.headers.size() == 1);
   CHECK(r.headers[0] == std::pair<std::string, std::string>("ETag", etag));
   CHECK(json::parse(r.body)["id"] == rec.id.value);
@@ -263,7 +262,8 @@ TEST_CASE("a mesh reads back as PLY in the sensor frame and mapped by T_WS in th
   REQUIRE(cloud_s.ok());
   REQUIRE(cloud_s->size() == rec.counts.vertices);
   REQUIRE(cloud_s->size() == stored->vertexCount());
-  for (std::size_t i = 0; i < cloud_s->size(); ++i) CHECK(cloud_s->points_s[i] == stored->vertices_s[i]);
+  for (std::size_t i = 0; i < cloud_s->size(); ++i)
+    CHECK(cloud_s->points_s[i] == stored->vertices_s[i]);
 
   const auto site = api.get(base + "?frame=site&format=ply");
   REQUIRE(site.status == 200);

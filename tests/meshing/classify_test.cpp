@@ -1,5 +1,6 @@
 #include "ta/terrain/classify.hpp"
 
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -7,13 +8,11 @@
 #include <string>
 #include <vector>
 
-#include <catch2/catch.hpp>
-
-#include "ta/terrain/class_map.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
+#include "ta/terrain/class_map.hpp"
 
 using namespace ta;
 
@@ -29,7 +28,8 @@ std::vector<ta::terrain::LabelledSample> blobs(std::size_t per_class, std::uint6
     for (int k = 0; k < 3; ++k) {
       ta::terrain::LabelledSample s;
       s.features.resize(4);
-      s.features << centres[k][0] + noise(rng), 100 * (centres[k][1] + noise(rng)), noise(rng), 5 + noise(rng);
+      s.features << centres[k][0] + noise(rng), 100 * (centres[k][1] + noise(rng)), noise(rng),
+          5 + noise(rng);
       s.label = static_cast<TerrainClass>(k);
       out.push_back(s);
     }
@@ -39,9 +39,11 @@ std::vector<ta::terrain::LabelledSample> blobs(std::size_t per_class, std::uint6
 
 const std::vector<std::string> kBlobNames = {"a", "b", "c", "d"};
 
-double accuracy(const ta::terrain::Classifier& m, const std::vector<ta::terrain::LabelledSample>& samples) {
+double accuracy(const ta::terrain::Classifier& m,
+                const std::vector<ta::terrain::LabelledSample>& samples) {
   std::size_t right = 0;
-  for (const auto& s : samples) right += ta::terrain::mostProbable(ta::terrain::classProbabilities(m, s.features)) == s.label;
+  for (const auto& s : samples)
+    right += ta::terrain::mostProbable(ta::terrain::classProbabilities(m, s.features)) == s.label;
   return static_cast<double>(right) / static_cast<double>(samples.size());
 }
 
@@ -69,7 +71,8 @@ const sim::Site& site(std::uint64_t seed) {
 
 // A small labelled campaign in memory: scan i intends zone i mod 3 (the
 // simulator's own pose choice and labels), meshed with the defaults.
-std::vector<ta::terrain::LabelledSample> campaignSamples(std::uint64_t site_seed, std::size_t n, std::size_t points) {
+std::vector<ta::terrain::LabelledSample> campaignSamples(std::uint64_t site_seed, std::size_t n,
+                                                         std::size_t points) {
   const sim::Site& s = site(site_seed);
   sim::CampaignParams params;
   params.lidar.target_points = points;
@@ -84,7 +87,8 @@ std::vector<ta::terrain::LabelledSample> campaignSamples(std::uint64_t site_seed
     REQUIRE(scan.ok());
     auto meshed = ta::meshing::meshScan(scan->scan, ta::meshing::MeshingParams{});
     REQUIRE(meshed.ok());
-    out.push_back({ta::terrain::scanFeatures(meshed->statistics), scan->scan.meta.truth->terrain_class});
+    out.push_back(
+        {ta::terrain::scanFeatures(meshed->statistics), scan->scan.meta.truth->terrain_class});
   }
   return out;
 }
@@ -114,7 +118,8 @@ Mesh square(double tilt_deg, double size_m = 2.0, int n = 8) {
     for (int i = 0; i < n; ++i) {
       const auto a = static_cast<std::uint32_t>(j * (n + 1) + i);
       m.triangles.push_back({a, a + 1, a + static_cast<std::uint32_t>(n + 2)});
-      m.triangles.push_back({a, a + static_cast<std::uint32_t>(n + 2), a + static_cast<std::uint32_t>(n + 1)});
+      m.triangles.push_back(
+          {a, a + static_cast<std::uint32_t>(n + 2), a + static_cast<std::uint32_t>(n + 1)});
     }
   }
   return m;
@@ -144,7 +149,8 @@ TEST_CASE("training is deterministic for a seed and picks by cross-validation") 
   for (const auto& c : a->selection) best = std::max(best, c.cv_accuracy);
   bool chosen_is_best = false;
   for (const auto& c : a->selection) {
-    chosen_is_best |= c.kind == a->kind && c.regularization == a->regularization && c.cv_accuracy == best;
+    chosen_is_best |=
+        c.kind == a->kind && c.regularization == a->regularization && c.cv_accuracy == best;
   }
   CHECK(chosen_is_best);
   // Standardisation: feature b is 100 times larger; the mean and scale say so.
@@ -166,7 +172,8 @@ TEST_CASE("both model kinds give probabilities that sum to 1 and separate the bl
     }
     auto m = ta::terrain::trainClassifier(train, kBlobNames, params);
     REQUIRE(m.ok());
-    CHECK(m->kind == (gaussian ? ta::terrain::ClassifierKind::kGaussian : ta::terrain::ClassifierKind::kLogistic));
+    CHECK(m->kind == (gaussian ? ta::terrain::ClassifierKind::kGaussian
+                               : ta::terrain::ClassifierKind::kLogistic));
     CHECK(accuracy(*m, test) > 0.95);
     const auto p = ta::terrain::classProbabilities(*m, test[0].features);
     CHECK(p[0] + p[1] + p[2] == Approx(1.0));
@@ -179,7 +186,8 @@ TEST_CASE("both model kinds give probabilities that sum to 1 and separate the bl
   }
 }
 
-TEST_CASE("training refuses too few samples, a missing class and non-finite features, naming them") {
+TEST_CASE(
+    "training refuses too few samples, a missing class and non-finite features, naming them") {
   auto few = ta::terrain::trainClassifier(blobs(2, 1), kBlobNames, {});
   REQUIRE_FALSE(few.ok());
   CHECK(few.error().where == "train");
@@ -209,7 +217,8 @@ TEST_CASE("a model round-trips through its JSON exactly, both kinds, with its ce
   std::vector<ta::terrain::LabelledSample> samples;
   for (const auto& s : blobs(20, 3)) {
     ta::terrain::LabelledSample t;
-    t.features = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(ta::terrain::scanFeatureNames().size()));
+    t.features =
+        Eigen::VectorXd::Zero(static_cast<Eigen::Index>(ta::terrain::scanFeatureNames().size()));
     t.features.head(4) = s.features;
     t.features[5] = s.features[0] * 0.5 + 3;  // not constant, not all zero
     t.label = s.label;
@@ -234,12 +243,18 @@ TEST_CASE("a model round-trips through its JSON exactly, both kinds, with its ce
 TEST_CASE("model parsing rejects bad documents, naming the field") {
   CHECK(ta::terrain::parseTerrainModel("not json").error().where == "model");
   CHECK(ta::terrain::parseTerrainModel("[]").error().where == "model");
-  CHECK(ta::terrain::parseTerrainModel(R"({"format": "x", "format_version": 1})").error().where == "model.format");
-  CHECK(ta::terrain::parseTerrainModel(R"({"format": 5, "format_version": 1})").error().where == "model.format");
-  CHECK(ta::terrain::parseTerrainModel(R"({"format": "terrain-atlas class model", "format_version": 2})").error().code ==
-        ErrorCode::kUnsupported);
-  CHECK(ta::terrain::parseTerrainModel(R"({"format": "terrain-atlas class model", "format_version": 1})").error().where ==
-        "model.scan");
+  CHECK(ta::terrain::parseTerrainModel(R"({"format": "x", "format_version": 1})").error().where ==
+        "model.format");
+  CHECK(ta::terrain::parseTerrainModel(R"({"format": 5, "format_version": 1})").error().where ==
+        "model.format");
+  CHECK(ta::terrain::parseTerrainModel(
+            R"({"format": "terrain-atlas class model", "format_version": 2})")
+            .error()
+            .code == ErrorCode::kUnsupported);
+  CHECK(ta::terrain::parseTerrainModel(
+            R"({"format": "terrain-atlas class model", "format_version": 1})")
+            .error()
+            .where == "model.scan");
   std::string deep(100, '[');
   CHECK_FALSE(ta::terrain::parseTerrainModel(deep).ok());
 
@@ -281,7 +296,8 @@ TEST_CASE("scan features: the paper's seven first, finite for empty statistics")
 // Floor: 12 held-out scans of 8000 points from another site seed; with a
 // model fitted on 24 scans the simulator's zones are far apart in the paper's
 // features (the 91-scan figure is in docs/BENCHMARKS.md, "Classification").
-TEST_CASE("a model trained on one small simulated campaign labels a held-out one at least 75 % right") {
+TEST_CASE(
+    "a model trained on one small simulated campaign labels a held-out one at least 75 % right") {
   const auto train = campaignSamples(1, 24, 8000);
   const auto test = campaignSamples(2, 12, 8000);
   ta::terrain::TrainParams params;
@@ -294,10 +310,13 @@ TEST_CASE("a model trained on one small simulated campaign labels a held-out one
   CHECK(acc >= 0.75);
 }
 
-TEST_CASE("per-cell labels of pure zones come out right with the default model: mid flat area, the hill top") {
+TEST_CASE(
+    "per-cell labels of pure zones come out right with the default model: mid flat area, the hill "
+    "top") {
   const auto model = ta::terrain::defaultTerrainModel();
   REQUIRE(model.ok());
-  const ta::terrain::GroundGrid grid = ta::terrain::GroundGrid::covering(0, 0, 60, 30, model->cell_grid.cell_m);
+  const ta::terrain::GroundGrid grid =
+      ta::terrain::GroundGrid::covering(0, 0, 60, 30, model->cell_grid.cell_m);
   ta::terrain::ClassMapBuilder builder(grid, *model);
   const Scan flat = scanAt(4.0, 6.0, 20.0);
   // The hill top is hard to see (grazing from every side); from the north
@@ -322,21 +341,22 @@ TEST_CASE("per-cell labels of pure zones come out right with the default model: 
   CHECK(area == Approx(static_cast<double>(map.observed_cells) * grid.cell_m * grid.cell_m));
 }
 
-TEST_CASE("cell measures: a level square covers its cell with zero slope, a tilted one reads its tilt") {
+TEST_CASE(
+    "cell measures: a level square covers its cell with zero slope, a tilted one reads its tilt") {
   ta::terrain::CellGridParams params;
   params.neighbourhood_m = 0;
   const ta::terrain::GroundGrid grid = ta::terrain::GroundGrid::covering(0, 0, 2, 2, 2.0);
   REQUIRE(grid.cellCount() == 1);
   const auto level = ta::terrain::measureCells(grid, square(0), Pose::identity(), params);
   REQUIRE(level.size() == 1);
-  CHECK(level[0].features[0] == Approx(1.0));   // coverage
+  CHECK(level[0].features[0] == Approx(1.0));               // coverage
   CHECK(level[0].features[1] == Approx(0.0).margin(1e-6));  // slope
   CHECK(level[0].features[4] == Approx(0.0).margin(1e-6));  // roughness
-  const auto tilted = ta::terrain::measureCells(grid, square(40, 2.0 / std::cos(40 * 3.14159265358979 / 180)), Pose::identity(),
-                                   params);
+  const auto tilted = ta::terrain::measureCells(
+      grid, square(40, 2.0 / std::cos(40 * 3.14159265358979 / 180)), Pose::identity(), params);
   REQUIRE(tilted.size() == 1);
   CHECK(tilted[0].features[1] == Approx(40.0).margin(0.01));
-  CHECK(tilted[0].features[3] == Approx(1.0));  // all steep
+  CHECK(tilted[0].features[3] == Approx(1.0));                // all steep
   CHECK(tilted[0].features[6] == Approx(40.0).margin(0.01));  // plane slope
   // Relief from the surface points inside the cell: the top edge lies on the next cell's border.
   const double rise_m = 2.0 * std::tan(40 * 3.14159265358979 / 180);

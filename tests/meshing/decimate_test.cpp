@@ -1,13 +1,12 @@
 #include "ta/meshing/decimate.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <map>
 #include <random>
 #include <set>
-
-#include <Eigen/Geometry>
-#include <catch2/catch.hpp>
 
 namespace {
 
@@ -23,7 +22,8 @@ Mesh groundGrid(int nx, int ny, double h, double x0, Height z, Skip skip) {
   for (int j = 0; j <= ny; ++j) {
     for (int i = 0; i <= nx; ++i) {
       const double x = x0 + i * h, y = (j - ny / 2.0) * h;
-      mesh.vertices_s.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z(x, y) - 1.0));
+      mesh.vertices_s.emplace_back(static_cast<float>(x), static_cast<float>(y),
+                                   static_cast<float>(z(x, y) - 1.0));
     }
   }
   auto id = [nx](int i, int j) { return static_cast<std::uint32_t>(j * (nx + 1) + i); };
@@ -51,7 +51,8 @@ Mesh roughGround(double sigma_m, unsigned seed) {
   return groundGrid(80, 60, 0.05, 1.5, z, noSkip);
 }
 
-double segmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b);
+double segmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                       const Eigen::Vector3d& b);
 
 // Exact point-to-mesh distance by another route than the library's: the
 // projection on each triangle's plane when it falls inside, else the edges.
@@ -59,16 +60,19 @@ double brutePointMeshDistance(const Eigen::Vector3f& pf, const Mesh& mesh) {
   const Eigen::Vector3d p = pf.cast<double>();
   double best = std::numeric_limits<double>::infinity();
   for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3d a = mesh.vertices_s[t[0]].cast<double>(), b = mesh.vertices_s[t[1]].cast<double>(),
+    const Eigen::Vector3d a = mesh.vertices_s[t[0]].cast<double>(),
+                          b = mesh.vertices_s[t[1]].cast<double>(),
                           c = mesh.vertices_s[t[2]].cast<double>();
     const Eigen::Vector3d n = (b - a).cross(c - a);
     if (n.squaredNorm() > 0) {
       const Eigen::Vector3d q = p - n * (n.dot(p - a) / n.squaredNorm());
-      if ((b - a).cross(q - a).dot(n) >= 0 && (c - b).cross(q - b).dot(n) >= 0 && (a - c).cross(q - c).dot(n) >= 0) {
+      if ((b - a).cross(q - a).dot(n) >= 0 && (c - b).cross(q - b).dot(n) >= 0 &&
+          (a - c).cross(q - c).dot(n) >= 0) {
         best = std::min(best, (p - q).norm());
       }
     }
-    best = std::min({best, segmentDistance(p, a, b), segmentDistance(p, b, c), segmentDistance(p, c, a)});
+    best = std::min(
+        {best, segmentDistance(p, a, b), segmentDistance(p, b, c), segmentDistance(p, c, a)});
   }
   return best;
 }
@@ -89,7 +93,8 @@ std::vector<std::pair<std::uint32_t, std::uint32_t>> boundaryEdgeList(const Mesh
   return out;
 }
 
-double segmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+double segmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                       const Eigen::Vector3d& b) {
   const Eigen::Vector3d d = b - a;
   const double t = std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0);
   return (p - (a + t * d)).norm();
@@ -111,7 +116,8 @@ TEST_CASE("decimation keeps every retained point within max_error_m at every tar
       CHECK(report->triangles_after == mesh.triangles.size());
       CHECK(report->achieved_ratio <= target + 1e-9);
       // The independent measurement agrees with a brute-force one.
-      CHECK(std::abs(ta::meshing::measureMaxError(input.vertices_s, mesh) - report->measured_max_error_m) < 1e-9);
+      CHECK(std::abs(ta::meshing::measureMaxError(input.vertices_s, mesh) -
+                     report->measured_max_error_m) < 1e-9);
       if (!report->stopped_by_bound) CHECK(report->achieved_ratio >= target - 1e-3);
     }
   }
@@ -126,13 +132,15 @@ TEST_CASE("the AABB measurement matches a brute-force point-to-mesh distance") {
     brute = std::max(brute, brutePointMeshDistance(input.vertices_s[i], mesh));
   }
   std::vector<Eigen::Vector3f> sample;
-  for (std::size_t i = 0; i < input.vertices_s.size(); i += 37) sample.push_back(input.vertices_s[i]);
+  for (std::size_t i = 0; i < input.vertices_s.size(); i += 37)
+    sample.push_back(input.vertices_s[i]);
   const double measured = ta::meshing::measureMaxError(sample, mesh);
   CHECK(measured == Approx(brute).margin(1e-9));
 }
 
 TEST_CASE("a noise-free plane decimates to a handful of vertices and keeps the bound") {
-  Mesh mesh = groundGrid(60, 40, 0.05, 1.5, [](double x, double) { return 0.3 * x; }, noSkip);
+  Mesh mesh = groundGrid(
+      60, 40, 0.05, 1.5, [](double x, double) { return 0.3 * x; }, noSkip);
   const std::size_t before = mesh.vertices_s.size();
   const auto report = ta::meshing::decimate(mesh, {0.99, 0.015, 0.0});
   REQUIRE(report.ok());
@@ -146,7 +154,8 @@ TEST_CASE("a hole's boundary moves no more than max_error_m") {
   std::mt19937 rng(5);
   std::normal_distribution<double> noise(0.0, 0.004);
   auto z = [&](double, double) { return noise(rng); };
-  const Mesh input = groundGrid(60, 60, 0.05, 1.5, z, [](int i, int j) { return i >= 25 && i < 35 && j >= 25 && j < 35; });
+  const Mesh input = groundGrid(
+      60, 60, 0.05, 1.5, z, [](int i, int j) { return i >= 25 && i < 35 && j >= 25 && j < 35; });
   Mesh mesh = input;
   const auto report = ta::meshing::decimate(mesh, {0.95, 0.015, 0.0});
   REQUIRE(report.ok());
@@ -167,7 +176,8 @@ TEST_CASE("a hole's boundary moves no more than max_error_m") {
   // ...and no part of the hole is covered: no final triangle's centroid falls
   // inside the hole shrunk by the bound.
   for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3f c = (mesh.vertices_s[t[0]] + mesh.vertices_s[t[1]] + mesh.vertices_s[t[2]]) / 3.0f;
+    const Eigen::Vector3f c =
+        (mesh.vertices_s[t[0]] + mesh.vertices_s[t[1]] + mesh.vertices_s[t[2]]) / 3.0f;
     const bool inside = c.x() > 1.5 + 25 * 0.05 + 0.015 && c.x() < 1.5 + 35 * 0.05 - 0.015 &&
                         c.y() > (25 - 30) * 0.05 + 0.015 && c.y() < (35 - 30) * 0.05 - 0.015;
     CHECK_FALSE(inside);
@@ -193,7 +203,9 @@ TEST_CASE("decimation refuses invalid parameters and names the field") {
 
 namespace {
 
-bool sameMesh(const Mesh& a, const Mesh& b) { return a.vertices_s == b.vertices_s && a.triangles == b.triangles; }
+bool sameMesh(const Mesh& a, const Mesh& b) {
+  return a.vertices_s == b.vertices_s && a.triangles == b.triangles;
+}
 
 }  // namespace
 
@@ -218,7 +230,8 @@ TEST_CASE("decimating into another mesh gives the in-place result and leaves the
   CHECK(sameMesh(same, in_place));
 }
 
-TEST_CASE("a refused decimation changes neither the mesh in place nor the input, and leaves no output") {
+TEST_CASE(
+    "a refused decimation changes neither the mesh in place nor the input, and leaves no output") {
   const Mesh input = roughGround(0.0, 1);
   Mesh mesh = input;
   REQUIRE_FALSE(ta::meshing::decimate(mesh, {1.0, 0.015, 0.0}).ok());
@@ -304,9 +317,12 @@ TEST_CASE("meshes with fewer vertices than strips decimate within the bound on 2
   lone.triangles = {{0, 1, 2}};
   const Mesh cases[] = {
       lone,
-      groundGrid(1, 1, 0.05, 1.5, [](double, double) { return 0.0; }, noSkip),
-      groundGrid(2, 1, 0.05, 1.5, [](double, double) { return 0.0; }, noSkip),
-      groundGrid(2, 2, 0.05, 1.5, [](double x, double) { return x > 1.55 ? 0.1 : 0.0; }, noSkip),
+      groundGrid(
+          1, 1, 0.05, 1.5, [](double, double) { return 0.0; }, noSkip),
+      groundGrid(
+          2, 1, 0.05, 1.5, [](double, double) { return 0.0; }, noSkip),
+      groundGrid(
+          2, 2, 0.05, 1.5, [](double x, double) { return x > 1.55 ? 0.1 : 0.0; }, noSkip),
   };
   for (const Mesh& input : cases) {
     INFO(input.vertices_s.size() << " vertices");
@@ -316,14 +332,18 @@ TEST_CASE("meshes with fewer vertices than strips decimate within the bound on 2
   }
 }
 
-TEST_CASE("strips with no triangle, or vertices in no raster order, still decimate to the target within the bound") {
+TEST_CASE(
+    "strips with no triangle, or vertices in no raster order, still decimate to the target within "
+    "the bound") {
   const Mesh ground = roughGround(0.005, 17);
   const auto n = static_cast<std::uint32_t>(ground.vertices_s.size());
   SECTION("a third of the vertices, in the middle, used by no triangle: whole strips are empty") {
     Mesh input;
-    input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin(), ground.vertices_s.begin() + n / 2);
+    input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin(),
+                            ground.vertices_s.begin() + n / 2);
     input.vertices_s.resize(n / 2 + n / 3 * 2, Eigen::Vector3f(1, 2, 3));  // unused, finite
-    input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin() + n / 2, ground.vertices_s.end());
+    input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin() + n / 2,
+                            ground.vertices_s.end());
     const std::uint32_t shift = static_cast<std::uint32_t>(input.vertices_s.size()) - n;
     for (auto t : ground.triangles) {
       for (auto& v : t) v += v >= n / 2 ? shift : 0;
@@ -363,9 +383,11 @@ namespace {
 // `ground` with `count` unused (finite) vertices inserted before vertex `at`.
 Mesh withUnusedVertices(const Mesh& ground, std::uint32_t at, std::uint32_t count) {
   Mesh input;
-  input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin(), ground.vertices_s.begin() + at);
+  input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin(),
+                          ground.vertices_s.begin() + at);
   input.vertices_s.resize(at + count, Eigen::Vector3f(1, 2, 3));
-  input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin() + at, ground.vertices_s.end());
+  input.vertices_s.insert(input.vertices_s.end(), ground.vertices_s.begin() + at,
+                          ground.vertices_s.end());
   for (auto t : ground.triangles) {
     for (auto& v : t) v += v >= at ? count : 0;
     input.triangles.push_back(t);
@@ -377,10 +399,14 @@ Mesh withUnusedVertices(const Mesh& ground, std::uint32_t at, std::uint32_t coun
 
 // The second pass runs on bands of a quarter strip either side of the first
 // pass's seams (8 strips below 64k vertices) and passes the rest through.
-TEST_CASE("the pass over bands around the seams: a band with no live vertex, live vertices only in the last strip") {
+TEST_CASE(
+    "the pass over bands around the seams: a band with no live vertex, live vertices only in the "
+    "last strip") {
   const Mesh ground = roughGround(0.005, 23);
   const auto n = static_cast<std::uint32_t>(ground.vertices_s.size());
-  SECTION("n / 7 unused vertices centred on the middle seam: its band, n / 32 either side, has no live vertex") {
+  SECTION(
+      "n / 7 unused vertices centred on the middle seam: its band, n / 32 either side, has no live "
+      "vertex") {
     const Mesh input = withUnusedVertices(ground, n / 2, n / 7);
     for (const double target : {0.9, 0.95}) {
       INFO("target " << target);
@@ -388,7 +414,9 @@ TEST_CASE("the pass over bands around the seams: a band with no live vertex, liv
       checkSameMesh(one, decimatedOn(input, target, 2));
     }
   }
-  SECTION("7 n unused vertices first: the only live strip is the last, and the last seam's band reaches into it") {
+  SECTION(
+      "7 n unused vertices first: the only live strip is the last, and the last seam's band "
+      "reaches into it") {
     const Mesh input = withUnusedVertices(ground, 0, 7 * n);
     for (const double target : {0.9, 0.95}) {
       INFO("target " << target);
@@ -404,7 +432,8 @@ TEST_CASE("the pass over bands around the seams: a band with no live vertex, liv
   }
   SECTION("grids of 16 to 96 vertices: bands of no vertex to three") {
     for (const int nx : {3, 7, 11, 15}) {
-      const Mesh grid = groundGrid(nx, 5, 0.05, 1.5, [](double x, double y) { return 0.05 * std::sin(9 * x) * y; }, noSkip);
+      const Mesh grid = groundGrid(
+          nx, 5, 0.05, 1.5, [](double x, double y) { return 0.05 * std::sin(9 * x) * y; }, noSkip);
       INFO(grid.vertices_s.size() << " vertices");
       for (const double target : {0.5, 0.75}) {  // whole vertex counts to keep
         checkSameMesh(decimatedOn(grid, target, 1), decimatedOn(grid, target, 2));

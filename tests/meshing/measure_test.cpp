@@ -2,8 +2,6 @@
 // search and measureMaxErrorFrom, each against a brute force over every
 // triangle with the same CGAL distance, so the values must be equal, not
 // close: the tree's shape and the order of the points only save work.
-#include "triangle_bvh.hpp"
-
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
@@ -13,6 +11,7 @@
 
 #include "decimate_measure.hpp"
 #include "ta/meshing/decimate.hpp"
+#include "triangle_bvh.hpp"
 
 namespace measure_test {
 
@@ -31,7 +30,8 @@ Mesh awkwardMesh(int nx, int ny, unsigned seed) {
   Mesh m;
   for (int j = 0; j <= ny; ++j) {
     for (int i = 0; i <= nx; ++i) {
-      m.vertices_s.emplace_back(0.1f * i + jitter(rng), 0.1f * j + jitter(rng), 0.2f * std::sin(0.3f * i) + jitter(rng));
+      m.vertices_s.emplace_back(0.1f * i + jitter(rng), 0.1f * j + jitter(rng),
+                                0.2f * std::sin(0.3f * i) + jitter(rng));
     }
   }
   const auto id = [nx](int i, int j) { return static_cast<std::uint32_t>(j * (nx + 1) + i); };
@@ -61,8 +61,11 @@ Mesh awkwardMesh(int nx, int ny, unsigned seed) {
 std::vector<Item> itemsOf(const Mesh& m) {
   std::vector<Item> items;
   for (const auto& t : m.triangles) {
-    const auto p = [&](std::uint32_t v) { return Point(m.vertices_s[v].x(), m.vertices_s[v].y(), m.vertices_s[v].z()); };
-    items.push_back({Kernel::Triangle_3(p(t[0]), p(t[1]), p(t[2])), CGAL::collinear(p(t[0]), p(t[1]), p(t[2]))});
+    const auto p = [&](std::uint32_t v) {
+      return Point(m.vertices_s[v].x(), m.vertices_s[v].y(), m.vertices_s[v].z());
+    };
+    items.push_back({Kernel::Triangle_3(p(t[0]), p(t[1]), p(t[2])),
+                     CGAL::collinear(p(t[0]), p(t[1]), p(t[2]))});
   }
   return items;
 }
@@ -82,9 +85,12 @@ std::vector<Eigen::Vector3f> pointsAround(const Mesh& m, std::size_t n, unsigned
   std::vector<Eigen::Vector3f> points;
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f& v = m.vertices_s[vertex(rng)];
-    if (i % 5 == 0) points.push_back(v);
-    else if (i % 97 == 0) points.emplace_back(far(rng), far(rng), far(rng));
-    else points.push_back(v + Eigen::Vector3f(off(rng), off(rng), 0.3f * off(rng)));
+    if (i % 5 == 0)
+      points.push_back(v);
+    else if (i % 97 == 0)
+      points.emplace_back(far(rng), far(rng), far(rng));
+    else
+      points.push_back(v + Eigen::Vector3f(off(rng), off(rng), 0.3f * off(rng)));
   }
   return points;
 }
@@ -116,14 +122,16 @@ TEST_CASE("the triangle tree of one triangle, or of triangles all at one place, 
     Mesh m;
     for (int k = 0; k < copies; ++k) {
       const auto first = static_cast<std::uint32_t>(m.vertices_s.size());
-      m.vertices_s.insert(m.vertices_s.end(), {{0, 0, 0.01f * k}, {1, 0, 0.01f * k}, {0, 1, 0.01f * k}});
+      m.vertices_s.insert(m.vertices_s.end(),
+                          {{0, 0, 0.01f * k}, {1, 0, 0.01f * k}, {0, 1, 0.01f * k}});
       m.triangles.push_back({first, first + 1, first + 2});
     }
     const std::vector<Item> items = itemsOf(m);
     const ta::meshing::bvh::TriangleBvh tree(items);
     for (const Point& p : {Point(0.2, 0.2, 5), Point(-3, 0.5, 0.2), Point(0.3, 0.3, 0.255)}) {
       std::uint32_t hint = 0;
-      CHECK(tree.squaredDistance(p, items[0].squaredDistance(p), hint, 0.0) == bruteSquared(items, p));
+      CHECK(tree.squaredDistance(p, items[0].squaredDistance(p), hint, 0.0) ==
+            bruteSquared(items, p));
     }
   }
 }
@@ -163,7 +171,8 @@ TEST_CASE("measureMaxErrorFrom is the brute-force maximum for any hints and thre
     REQUIRE(brute > (with_far ? 1.0 : 0.05));
     CHECK(ta::meshing::measureMaxError(points, mesh) == brute);
     std::vector<std::uint32_t> mixed = random;
-    for (std::size_t i = 0; i < mixed.size(); i += 3) mixed[i] = n + static_cast<std::uint32_t>(i);  // out of range
+    for (std::size_t i = 0; i < mixed.size(); i += 3)
+      mixed[i] = n + static_cast<std::uint32_t>(i);  // out of range
     for (const auto* hints : {&nearest, &random, &none, &zero, &mixed}) {
       for (const unsigned threads : {1u, 3u}) {
         CHECK(ta::meshing::measureMaxErrorFrom(points, mesh, *hints, threads) == brute);
@@ -184,14 +193,16 @@ TEST_CASE("measureMaxErrorFrom over points on the mesh is their largest rounding
     }
   }
   double on_vertices = 0;
-  for (const auto& v : vertices) on_vertices = std::max(on_vertices, bruteSquared(items, Point(v.x(), v.y(), v.z())));
+  for (const auto& v : vertices)
+    on_vertices = std::max(on_vertices, bruteSquared(items, Point(v.x(), v.y(), v.z())));
   CHECK(on_vertices < 1e-24);
   CHECK(ta::meshing::measureMaxErrorFrom(vertices, mesh, hints) == std::sqrt(on_vertices));
   // Centroids: the exact distance is 0, CGAL's may round above it.
   std::vector<Eigen::Vector3f> centroids;
   double brute = 0;
   for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3f c = (mesh.vertices_s[t[0]] + mesh.vertices_s[t[1]] + mesh.vertices_s[t[2]]) / 3.0f;
+    const Eigen::Vector3f c =
+        (mesh.vertices_s[t[0]] + mesh.vertices_s[t[1]] + mesh.vertices_s[t[2]]) / 3.0f;
     centroids.push_back(c);
     brute = std::max(brute, bruteSquared(items, Point(c.x(), c.y(), c.z())));
   }

@@ -1,9 +1,8 @@
 #include "ta/terrain/merge.hpp"
 
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <map>
-
-#include <catch2/catch.hpp>
 
 namespace {
 
@@ -106,7 +105,8 @@ TEST_CASE("clipToBox keeps exactly the area inside the box and opens no cracks")
   CHECK(boundary_length == Approx(2 * (3.8 + 4.75)).epsilon(1e-12));
   CHECK(boundaryEdges(c) > 4);
   const double slope_deg = std::atan(0.2) * 180 / 3.14159265358979323846;
-  for (std::size_t f = 0; f < c.triangleCount(); ++f) CHECK(c.face_slope_deg[f] == Approx(slope_deg).margin(1e-4));
+  for (std::size_t f = 0; f < c.triangleCount(); ++f)
+    CHECK(c.face_slope_deg[f] == Approx(slope_deg).margin(1e-4));
 
   CHECK(ta::terrain::clipToBox(m, 20, 20, 30, 30).triangleCount() == 0);
   const auto whole = ta::terrain::clipToBox(m, -1, -1, 11, 11);
@@ -114,7 +114,8 @@ TEST_CASE("clipToBox keeps exactly the area inside the box and opens no cracks")
   CHECK(whole.vertexCount() == m.vertexCount());
 }
 
-TEST_CASE("writeMergedPly and writeMergedObj write the counts, attributes and groups they promise") {
+TEST_CASE(
+    "writeMergedPly and writeMergedObj write the counts, attributes and groups they promise") {
   ta::terrain::MergedMesh m;
   ta::terrain::appendPart(m, grid(1, 1, 0), ta::Pose::identity(), 3, std::nullopt);
   ta::terrain::appendPart(m, grid(1, 1, 0), ta::Pose::identity(), 4, ta::TerrainClass::kObstacles);

@@ -1,12 +1,11 @@
 #include "ta/core/mesh.hpp"
 
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <numbers>
 #include <string>
-
-#include <catch2/catch.hpp>
 
 #include "ta/formats/ply.hpp"
 
@@ -18,7 +17,8 @@ using ta::Mesh;
 // order and not the machine's.
 std::uint32_t u32At(const std::string& bytes, std::size_t at) {
   std::uint32_t v = 0;
-  for (int i = 3; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(bytes[at + static_cast<std::size_t>(i)]);
+  for (int i = 3; i >= 0; --i)
+    v = (v << 8) | static_cast<unsigned char>(bytes[at + static_cast<std::size_t>(i)]);
   return v;
 }
 
@@ -47,7 +47,8 @@ TEST_CASE("compactVertices drops the unused vertices and keeps the others in inp
   const std::vector<std::uint32_t> kept = ta::compactVertices(mesh);
   CHECK(kept == std::vector<std::uint32_t>{1, 3, 4, 5});
   REQUIRE(mesh.vertexCount() == 4);
-  for (std::size_t i = 0; i < kept.size(); ++i) CHECK(mesh.vertices_s[i].x() == static_cast<float>(kept[i]));
+  for (std::size_t i = 0; i < kept.size(); ++i)
+    CHECK(mesh.vertices_s[i].x() == static_cast<float>(kept[i]));
   // The same triangles, by position.
   REQUIRE(mesh.triangleCount() == 2);
   CHECK(mesh.triangles[0] == ta::Triangle{3, 0, 1});
@@ -69,7 +70,8 @@ TEST_CASE("compactVertices of a mesh with no triangles leaves no vertices") {
   CHECK(mesh.vertexCount() == 0);
 }
 
-TEST_CASE("writeMeshPly writes a binary little-endian header, 12 bytes per vertex and 13 per face") {
+TEST_CASE(
+    "writeMeshPly writes a binary little-endian header, 12 bytes per vertex and 13 per face") {
   const Mesh mesh = twoTriangles();
   const std::string ply = ta::formats::writeMeshPly(mesh);
   const std::string header =

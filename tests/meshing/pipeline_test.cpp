@@ -1,12 +1,10 @@
 #include "ta/meshing/pipeline.hpp"
 
+#include <Eigen/Geometry>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
 #include <numbers>
-
-#include <Eigen/Geometry>
-
-#include <catch2/catch.hpp>
 
 #include "sim/site_fixture.hpp"
 #include "support/scenes.hpp"
@@ -22,11 +20,14 @@ struct Look {
   const char* name;
   double x, y, yaw_deg;
 };
-constexpr Look kLooks[] = {{"flat", 4.0, 8.0, 20.0}, {"hill", 24.0, 15.0, 0.0}, {"rocks", 42.0, 15.0, 0.0}};
+constexpr Look kLooks[] = {
+    {"flat", 4.0, 8.0, 20.0}, {"hill", 24.0, 15.0, 0.0}, {"rocks", 42.0, 15.0, 0.0}};
 
 }  // namespace
 
-TEST_CASE("the pipeline holds max_error_m on simulator scans at every target ratio, with and without noise") {
+TEST_CASE(
+    "the pipeline holds max_error_m on simulator scans at every target ratio, with and without "
+    "noise") {
   for (const double noise : {0.0, 0.005}) {
     for (const auto& look : kLooks) {
       const ta::Scan scan = simulatedScan(look.x, look.y, look.yaw_deg, noise, 8000);
@@ -39,7 +40,8 @@ TEST_CASE("the pipeline holds max_error_m on simulator scans at every target rat
         const auto& d = meshed->report.decimation;
         CHECK(d.measured_max_error_m <= 0.015);
         // Checked again here, from the outputs alone.
-        CHECK(ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, meshed->mesh) <= 0.015);
+        CHECK(ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, meshed->mesh) <=
+              0.015);
         CHECK(d.vertices_before == meshed->full_resolution.vertexCount());
         CHECK(d.vertices_after == meshed->mesh.vertexCount());
         CHECK(d.achieved_ratio <= target + 1e-9);
@@ -115,15 +117,16 @@ ta::Scan sceneScan(const ta::scenes::ScenePoints& points, double mast_height_m) 
   ta::Scan scan;
   scan.cloud = points.cloud;
   scan.meta.T_WS.translation_m = Eigen::Vector3d(0, 0, mast_height_m);
-  scan.meta.T_WS.rotation =
-      Eigen::Quaterniond(Eigen::AngleAxisd(-points.raster.pitch_deg * ta::scenes::kDegToRad, Eigen::Vector3d::UnitY()));
+  scan.meta.T_WS.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(
+      -points.raster.pitch_deg * ta::scenes::kDegToRad, Eigen::Vector3d::UnitY()));
   scan.meta.sensor.mast_height_m = mast_height_m;
   return scan;
 }
 
 }  // namespace
 
-TEST_CASE("a plane tilted 30 degrees meshes to slope 30, its analytic area, and a handful of vertices") {
+TEST_CASE(
+    "a plane tilted 30 degrees meshes to slope 30, its analytic area, and a handful of vertices") {
   namespace tt = ta::scenes;
   const tt::Raster raster = tt::squareRaster(40, 40, 0.4);
   const tt::ScenePoints points = tt::scan(tt::tiltedPlane(30.0), raster);
@@ -146,19 +149,24 @@ TEST_CASE("a plane tilted 30 degrees meshes to slope 30, its analytic area, and 
   const double del = (raster.el_top_rad - raster.el_bottom_rad) / n;
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
-      const double az = raster.az_right_rad + (i + 0.5) * daz, el = raster.el_bottom_rad + (j + 0.5) * del;
-      const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      const double az = raster.az_right_rad + (i + 0.5) * daz,
+                   el = raster.el_bottom_rad + (j + 0.5) * del;
+      const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
+                              std::sin(el));
       const double r = 0.5 * std::cos(t) / std::abs(normal.dot(d));  // plane through (0, 0, -0.5)
       area += r * r * std::cos(el) / std::abs(normal.dot(d)) * daz * del;
     }
   }
   CHECK(st.total_area_m2 == Approx(area).epsilon(0.01));
   // A plane needs few vertices, and the bound still holds.
-  CHECK(meshed->report.decimation.vertices_after <= static_cast<std::size_t>(0.011 * points.size()));
+  CHECK(meshed->report.decimation.vertices_after <=
+        static_cast<std::size_t>(0.011 * points.size()));
   CHECK(meshed->report.decimation.measured_max_error_m <= 0.015);
 }
 
-TEST_CASE("a box in front of a wall: the perimeter is the wall's outline, the shadow hole and the box's outline") {
+TEST_CASE(
+    "a box in front of a wall: the perimeter is the wall's outline, the shadow hole and the box's "
+    "outline") {
   namespace tt = ta::scenes;
   const tt::Raster raster = tt::squareRaster(40, 40, 0.4);
   const tt::ScenePoints points = tt::scan(tt::boxInFrontOfWall(), raster);
@@ -185,7 +193,9 @@ TEST_CASE("a box in front of a wall: the perimeter is the wall's outline, the sh
   CHECK(meshed->report.decimation.measured_max_error_m <= 0.015);
 }
 
-TEST_CASE("the pipeline makes the same mesh and statistics on 1 and 2 threads, within the bound at every target") {
+TEST_CASE(
+    "the pipeline makes the same mesh and statistics on 1 and 2 threads, within the bound at every "
+    "target") {
   for (const auto& look : kLooks) {
     const ta::Scan scan = simulatedScan(look.x, look.y, look.yaw_deg, 0.005, 8000);
     for (const double target : {0.75, 0.8, 0.9, 0.95, 0.99}) {
@@ -199,7 +209,8 @@ TEST_CASE("the pipeline makes the same mesh and statistics on 1 and 2 threads, w
       REQUIRE(two.ok());
       for (const auto* meshed : {&*one, &*two}) {
         CHECK(meshed->report.decimation.measured_max_error_m <= 0.015);
-        CHECK(ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, meshed->mesh) <= 0.015);
+        CHECK(ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, meshed->mesh) <=
+              0.015);
         if (!meshed->report.decimation.stopped_by_bound) {
           CHECK(meshed->report.decimation.achieved_ratio >= target - 1e-3);
         }
@@ -210,12 +221,15 @@ TEST_CASE("the pipeline makes the same mesh and statistics on 1 and 2 threads, w
   }
 }
 
-TEST_CASE("a scan of 150k points, cut into more strips, parts and chunks than the minimum, meshes the same on 1, 2 and 3 threads within the bound") {
+TEST_CASE(
+    "a scan of 150k points, cut into more strips, parts and chunks than the minimum, meshes the "
+    "same on 1, 2 and 3 threads within the bound") {
   const ta::Scan scan = simulatedScan(30.0, 6.0, 60.0, 0.005, 150000);
   ta::meshing::MeshingParams params;
   auto one = ta::meshing::meshScan(scan, params);
   REQUIRE(one.ok());
-  REQUIRE(one->full_resolution.vertexCount() > 8 * 16384);  // so 3 strip passes of different layouts run
+  REQUIRE(one->full_resolution.vertexCount() >
+          8 * 16384);  // so 3 strip passes of different layouts run
   // so the shadow filter and the full-resolution histogram split their work
   REQUIRE(one->report.triangulation.triangles > 3 * 16384);
   CHECK(one->report.decimation.measured_max_error_m <= 0.015);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <catch2/catch.hpp>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -9,20 +10,21 @@
 #include <limits>
 #include <string>
 
-#include <catch2/catch.hpp>
-
 #include "support/same_bits.hpp"
 
 namespace {
 
-using ta::formats::PlyEncoding;
 using ta::PointCloud;
+using ta::formats::PlyEncoding;
 
 const char* formatName(PlyEncoding e) {
   switch (e) {
-    case PlyEncoding::kAscii: return "ascii";
-    case PlyEncoding::kBinaryLittleEndian: return "binary_little_endian";
-    case PlyEncoding::kBinaryBigEndian: return "binary_big_endian";
+    case PlyEncoding::kAscii:
+      return "ascii";
+    case PlyEncoding::kBinaryLittleEndian:
+      return "binary_little_endian";
+    case PlyEncoding::kBinaryBigEndian:
+      return "binary_big_endian";
   }
   return "?";
 }
@@ -111,7 +113,8 @@ TEST_CASE("PLY round trips pass non-finite coordinates through for the crop stag
   const PlyEncoding encoding = GENERATE(PlyEncoding::kAscii, PlyEncoding::kBinaryLittleEndian,
                                         PlyEncoding::kBinaryBigEndian);
   PointCloud in;
-  in.points_s.emplace_back(std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+  in.points_s.emplace_back(std::numeric_limits<float>::quiet_NaN(),
+                           std::numeric_limits<float>::infinity(),
                            -std::numeric_limits<float>::infinity());
   const auto out = ta::formats::readPly(ta::formats::writePly(in, encoding));
   REQUIRE(out.ok());
@@ -127,7 +130,8 @@ TEST_CASE("writePly writes the documented header and deterministic bytes") {
   cloud.intensity.push_back(0.25f);
   const std::string expected_header =
       "ply\nformat binary_big_endian 1.0\ncomment terrain-atlas\nelement vertex 1\n"
-      "property float x\nproperty float y\nproperty float z\nproperty float intensity\nend_header\n";
+      "property float x\nproperty float y\nproperty float z\nproperty float "
+      "intensity\nend_header\n";
   const std::string be = ta::formats::writePly(cloud, PlyEncoding::kBinaryBigEndian);
   REQUIRE(be.size() == expected_header.size() + 16);
   CHECK(be.substr(0, expected_header.size()) == expected_header);
@@ -154,7 +158,8 @@ TEST_CASE("PLY with double-typed coordinates reads in every encoding") {
     for (const double v : {0.1, 7.0, -1e-3}) body.put(v);
     body.end();
     const auto cloud = ta::formats::readPly(
-        header(encoding, "element vertex 2\nproperty double x\nproperty float64 y\nproperty double z\n") +
+        header(encoding,
+               "element vertex 2\nproperty double x\nproperty float64 y\nproperty double z\n") +
         body.bytes);
     REQUIRE(cloud.ok());
     REQUIRE(cloud->size() == 2);
@@ -194,10 +199,11 @@ TEST_CASE("every PLY scalar type name is accepted for coordinates and intensity"
     other.put(std::uint8_t{9});
     other.put(1.25f);
     other.end();
-    const auto b = ta::formats::readPly(header(encoding,
-                                      "element vertex 1\nproperty int16 x\nproperty uint32 y\n"
-                                      "property uint8 z\nproperty float32 intensity\n") +
-                               other.bytes);
+    const auto b =
+        ta::formats::readPly(header(encoding,
+                                    "element vertex 1\nproperty int16 x\nproperty uint32 y\n"
+                                    "property uint8 z\nproperty float32 intensity\n") +
+                             other.bytes);
     REQUIRE(b.ok());
     CHECK(b->points_s[0] == Eigen::Vector3f(-300.0f, 4e9f, 9.0f));
     CHECK(b->intensity[0] == 1.25f);
@@ -208,10 +214,11 @@ TEST_CASE("every PLY scalar type name is accepted for coordinates and intensity"
     third.put(std::uint32_t{70000});
     third.put(std::int32_t{-2});
     third.end();
-    const auto c = ta::formats::readPly(header(encoding,
-                                      "element vertex 1\nproperty int8 x\nproperty short y\n"
-                                      "property uint z\nproperty int32 intensity\n") +
-                               third.bytes);
+    const auto c =
+        ta::formats::readPly(header(encoding,
+                                    "element vertex 1\nproperty int8 x\nproperty short y\n"
+                                    "property uint z\nproperty int32 intensity\n") +
+                             third.bytes);
     REQUIRE(c.ok());
     CHECK(c->points_s[0] == Eigen::Vector3f(-1.0f, -300.0f, 70000.0f));
     CHECK(c->intensity[0] == -2.0f);
@@ -223,30 +230,32 @@ TEST_CASE("extra vertex properties are skipped in every encoding") {
     CAPTURE(formatName(encoding));
     Body body{encoding, {}};
     for (int i = 0; i < 3; ++i) {
-      body.put(static_cast<float>(i) + 0.5f);  // x
-      body.put(0.0f);                          // nx
-      body.put(-static_cast<float>(i));        // y
-      body.put(std::uint8_t{255});             // red
-      body.put(10.0f * static_cast<float>(i)); // z
-      body.put(std::uint8_t{1});               // green
-      body.put(std::uint8_t{2});               // blue
-      body.put(0.75f);                         // intensity
-      body.put(1.0);                           // ny (double)
-      body.put(1.0f);                          // nz
+      body.put(static_cast<float>(i) + 0.5f);   // x
+      body.put(0.0f);                           // nx
+      body.put(-static_cast<float>(i));         // y
+      body.put(std::uint8_t{255});              // red
+      body.put(10.0f * static_cast<float>(i));  // z
+      body.put(std::uint8_t{1});                // green
+      body.put(std::uint8_t{2});                // blue
+      body.put(0.75f);                          // intensity
+      body.put(1.0);                            // ny (double)
+      body.put(1.0f);                           // nz
       body.end();
     }
-    const auto cloud = ta::formats::readPly(header(encoding,
-                                          "element vertex 3\nproperty float x\nproperty float nx\n"
-                                          "property float y\nproperty uchar red\nproperty float z\n"
-                                          "property uchar green\nproperty uchar blue\n"
-                                          "property float intensity\nproperty double ny\n"
-                                          "property float nz\n") +
-                                   body.bytes);
+    const auto cloud =
+        ta::formats::readPly(header(encoding,
+                                    "element vertex 3\nproperty float x\nproperty float nx\n"
+                                    "property float y\nproperty uchar red\nproperty float z\n"
+                                    "property uchar green\nproperty uchar blue\n"
+                                    "property float intensity\nproperty double ny\n"
+                                    "property float nz\n") +
+                             body.bytes);
     REQUIRE(cloud.ok());
     REQUIRE(cloud->size() == 3);
     for (int i = 0; i < 3; ++i) {
       const auto f = static_cast<float>(i);
-      CHECK(cloud->points_s[static_cast<std::size_t>(i)] == Eigen::Vector3f(f + 0.5f, -f, 10.0f * f));
+      CHECK(cloud->points_s[static_cast<std::size_t>(i)] ==
+            Eigen::Vector3f(f + 0.5f, -f, 10.0f * f));
       CHECK(cloud->intensity[static_cast<std::size_t>(i)] == 0.75f);
     }
   }
@@ -278,12 +287,13 @@ TEST_CASE("a face element before or after the vertex element is skipped in every
   }
   const std::string face_decl =
       "element face 3\nproperty list uchar int vertex_indices\nproperty float quality\n";
-  const std::string vertex_decl = "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
+  const std::string vertex_decl =
+      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
   const std::string bytes =
-      face_first ? header(encoding, "comment faces first\n" + face_decl + vertex_decl) + faces.bytes +
-                       vertices.bytes
-                 : header(encoding, "obj_info faces last\n" + vertex_decl + face_decl) + vertices.bytes +
-                       faces.bytes;
+      face_first ? header(encoding, "comment faces first\n" + face_decl + vertex_decl) +
+                       faces.bytes + vertices.bytes
+                 : header(encoding, "obj_info faces last\n" + vertex_decl + face_decl) +
+                       vertices.bytes + faces.bytes;
   const auto cloud = ta::formats::readPly(bytes);
   REQUIRE(cloud.ok());
   REQUIRE(cloud->size() == 3);
@@ -291,8 +301,9 @@ TEST_CASE("a face element before or after the vertex element is skipped in every
 
   // Losing the last face is caught even though the vertices are complete.
   if (!face_first) {
-    const std::size_t cut = encoding == PlyEncoding::kAscii ? bytes.rfind('\n', bytes.size() - 2) + 1
-                                                            : bytes.size() - 3;
+    const std::size_t cut = encoding == PlyEncoding::kAscii
+                                ? bytes.rfind('\n', bytes.size() - 2) + 1
+                                : bytes.size() - 3;
     const auto broken = ta::formats::readPly(bytes.substr(0, cut));
     REQUIRE_FALSE(broken.ok());
     CHECK_THAT(broken.error().detail, Catch::Contains("expected 3 'face' elements"));
@@ -301,7 +312,8 @@ TEST_CASE("a face element before or after the vertex element is skipped in every
 
 TEST_CASE("CRLF line endings in the PLY header and ascii body are accepted") {
   const auto ascii = ta::formats::readPly(
-      "ply\r\nformat ascii 1.0\r\ncomment made on Windows\r\nelement vertex 2\r\nproperty float x\r\n"
+      "ply\r\nformat ascii 1.0\r\ncomment made on Windows\r\nelement vertex 2\r\nproperty float "
+      "x\r\n"
       "property float y\r\nproperty float z\r\nend_header\r\n1 2 3\r\n4 5 6\r\n");
   REQUIRE(ascii.ok());
   REQUIRE(ascii->size() == 2);
@@ -323,10 +335,11 @@ TEST_CASE("CRLF line endings in the PLY header and ascii body are accepted") {
 }
 
 TEST_CASE("scalar_intensity is read as intensity") {
-  const auto cloud = ta::formats::readPly(header(PlyEncoding::kAscii,
-                                        "element vertex 1\nproperty float x\nproperty float y\n"
-                                        "property float z\nproperty float scalar_intensity\n") +
-                                 "1 2 3 0.5\n");
+  const auto cloud =
+      ta::formats::readPly(header(PlyEncoding::kAscii,
+                                  "element vertex 1\nproperty float x\nproperty float y\n"
+                                  "property float z\nproperty float scalar_intensity\n") +
+                           "1 2 3 0.5\n");
   REQUIRE(cloud.ok());
   REQUIRE(cloud->hasIntensity());
   CHECK(cloud->intensity[0] == 0.5f);
@@ -341,10 +354,11 @@ TEST_CASE("a PLY declaring zero vertices reads as an empty cloud") {
 }
 
 TEST_CASE("ascii PLY ignores blank lines and lines after the last element") {
-  const auto cloud = ta::formats::readPly(header(PlyEncoding::kAscii,
-                                        "element vertex 2\nproperty float x\nproperty float y\n"
-                                        "property float z\n") +
-                                 "\n1 2 3\n   \n4 5 6\nthis is ignored\n");
+  const auto cloud =
+      ta::formats::readPly(header(PlyEncoding::kAscii,
+                                  "element vertex 2\nproperty float x\nproperty float y\n"
+                                  "property float z\n") +
+                           "\n1 2 3\n   \n4 5 6\nthis is ignored\n");
   REQUIRE(cloud.ok());
   CHECK(cloud->size() == 2);
 }
@@ -361,7 +375,8 @@ ta::Error plyError(const std::string& bytes) {
   return std::move(r).takeError();
 }
 
-const std::string kXyzDecl = "element vertex 1\nproperty float x\nproperty float y\nproperty float z\n";
+const std::string kXyzDecl =
+    "element vertex 1\nproperty float x\nproperty float y\nproperty float z\n";
 
 }  // namespace
 
@@ -372,7 +387,8 @@ TEST_CASE("an empty PLY input is rejected") {
 }
 
 TEST_CASE("input that does not start with ply is rejected") {
-  for (const char* bytes : {"plyx\nformat ascii 1.0\n", "hello world", "\x89PNG\r\n", "ply extra\n"}) {
+  for (const char* bytes :
+       {"plyx\nformat ascii 1.0\n", "hello world", "\x89PNG\r\n", "ply extra\n"}) {
     const ta::Error e = plyError(bytes);
     CHECK(e.where == "ply: line 1");
     CHECK_THAT(e.detail, Catch::Contains("not a PLY file"));
@@ -380,7 +396,8 @@ TEST_CASE("input that does not start with ply is rejected") {
 }
 
 TEST_CASE("an unknown PLY format is rejected naming it") {
-  const ta::Error e = plyError("ply\nformat binary_middle_endian 1.0\n" + kXyzDecl + "end_header\n");
+  const ta::Error e =
+      plyError("ply\nformat binary_middle_endian 1.0\n" + kXyzDecl + "end_header\n");
   CHECK(e.where == "ply: line 2");
   CHECK(e.detail == "unknown format 'binary_middle_endian'");
   CHECK_THAT(plyError("ply\nformat ascii 2.0\n" + kXyzDecl + "end_header\n").detail,
@@ -396,7 +413,8 @@ TEST_CASE("a PLY header without end_header is rejected") {
 }
 
 TEST_CASE("a truncated binary PLY body is rejected naming the byte offset") {
-  const PlyEncoding encoding = GENERATE(PlyEncoding::kBinaryLittleEndian, PlyEncoding::kBinaryBigEndian);
+  const PlyEncoding encoding =
+      GENERATE(PlyEncoding::kBinaryLittleEndian, PlyEncoding::kBinaryBigEndian);
   PointCloud cloud;
   for (int i = 0; i < 1000; ++i) cloud.points_s.emplace_back(1.0f, 2.0f, static_cast<float>(i));
   const std::string full = ta::formats::writePly(cloud, encoding);
@@ -411,26 +429,29 @@ TEST_CASE("a binary list running past the end of the data is rejected") {
   Body body{PlyEncoding::kBinaryLittleEndian, {}};
   body.put(std::uint32_t{0xffffffffu});  // a list claiming 4 billion items
   body.put(std::int32_t{1});
-  const ta::Error e = plyError(header(PlyEncoding::kBinaryLittleEndian,
-                                      "element face 1\nproperty list uint int vertex_indices\n" + kXyzDecl) +
-                               body.bytes);
+  const ta::Error e =
+      plyError(header(PlyEncoding::kBinaryLittleEndian,
+                      "element face 1\nproperty list uint int vertex_indices\n" + kXyzDecl) +
+               body.bytes);
   CHECK(e.detail == "truncated: expected 1 'face' elements, data ends after 0");
 
   Body negative{PlyEncoding::kBinaryLittleEndian, {}};
   negative.put(std::int8_t{-1});
   for (int i = 0; i < 3; ++i) negative.put(1.0f);
-  const ta::Error n = plyError(header(PlyEncoding::kBinaryLittleEndian,
-                                      "element face 1\nproperty list char int vertex_indices\n" + kXyzDecl) +
-                               negative.bytes);
+  const ta::Error n =
+      plyError(header(PlyEncoding::kBinaryLittleEndian,
+                      "element face 1\nproperty list char int vertex_indices\n" + kXyzDecl) +
+               negative.bytes);
   CHECK_THAT(n.detail, Catch::Contains("negative list count"));
 }
 
 TEST_CASE("an ascii PLY with fewer lines than declared is rejected naming the line") {
   // Long numbers so the byte budget passes and the line count is what fails.
-  const std::string bytes = header(PlyEncoding::kAscii,
-                                   "element vertex 5\nproperty float x\nproperty float y\nproperty float z\n") +
-                            "1.000000 2.000000 3.000000\n4.000000 5.000000 6.000000\n"
-                            "7.000000 8.000000 9.000000\n";
+  const std::string bytes =
+      header(PlyEncoding::kAscii,
+             "element vertex 5\nproperty float x\nproperty float y\nproperty float z\n") +
+      "1.000000 2.000000 3.000000\n4.000000 5.000000 6.000000\n"
+      "7.000000 8.000000 9.000000\n";
   const ta::Error e = plyError(bytes);
   CHECK(e.where == "ply: line 11");
   CHECK(e.detail == "truncated: expected 5 vertices, data ends after 3");
@@ -445,7 +466,8 @@ TEST_CASE("an ascii PLY with fewer lines than declared is rejected naming the li
 }
 
 TEST_CASE("an ascii PLY line with too few or too many values is rejected naming the line") {
-  const std::string decl = "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
+  const std::string decl =
+      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
   const ta::Error few = plyError(header(PlyEncoding::kAscii, decl) + "10 20 30\n40 50\n70 80 90\n");
   CHECK(few.where == "ply: line 9");
   CHECK_THAT(few.detail, Catch::Contains("too few values"));
@@ -455,9 +477,9 @@ TEST_CASE("an ascii PLY line with too few or too many values is rejected naming 
   const ta::Error bad = plyError(header(PlyEncoding::kAscii, decl) + "1 2 3\n4 five 6\n7 8 9\n");
   CHECK(bad.where == "ply: line 9");
   CHECK(bad.detail == "value 'five' is not a number");
-  const ta::Error list = plyError(header(PlyEncoding::kAscii, "element face 1\nproperty list uchar int i\n" +
-                                                                  decl) +
-                                  "4 0 1 2\n1 2 3\n4 5 6\n7 8 9\n");
+  const ta::Error list =
+      plyError(header(PlyEncoding::kAscii, "element face 1\nproperty list uchar int i\n" + decl) +
+               "4 0 1 2\n1 2 3\n4 5 6\n7 8 9\n");
   CHECK(list.where == "ply: line 10");
   CHECK_THAT(list.detail, Catch::Contains("too few values"));
 }
@@ -467,10 +489,10 @@ TEST_CASE("an unknown PLY property type is rejected naming it") {
       plyError("ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\nend_header\n1\n");
   CHECK(e.where == "ply: line 4");
   CHECK(e.detail == "property type 'float128' unknown");
-  CHECK(plyError("ply\nformat ascii 1.0\nelement face 1\nproperty list float int i\nend_header\n").detail ==
-        "list count type 'float' is not an integer type");
-  CHECK(plyError("ply\nformat ascii 1.0\nelement face 1\nproperty list uchar quad i\nend_header\n").detail ==
-        "property type 'quad' unknown");
+  CHECK(plyError("ply\nformat ascii 1.0\nelement face 1\nproperty list float int i\nend_header\n")
+            .detail == "list count type 'float' is not an integer type");
+  CHECK(plyError("ply\nformat ascii 1.0\nelement face 1\nproperty list uchar quad i\nend_header\n")
+            .detail == "property type 'quad' unknown");
 }
 
 TEST_CASE("NaN, negative and non-integer element counts in a PLY header are rejected") {
@@ -484,7 +506,8 @@ TEST_CASE("NaN, negative and non-integer element counts in a PLY header are reje
   CHECK(count_error("1e3").detail == "count is not a number: '1e3'");
   CHECK(count_error("1.5").detail == "count is not a number: '1.5'");
   CHECK(count_error("-5").detail == "count is negative: '-5'");
-  CHECK(count_error("99999999999999999999999").detail == "count is too large: '99999999999999999999999'");
+  CHECK(count_error("99999999999999999999999").detail ==
+        "count is too large: '99999999999999999999999'");
 }
 
 TEST_CASE("an absurd PLY element count is rejected before anything is allocated") {
@@ -498,9 +521,10 @@ TEST_CASE("an absurd PLY element count is rejected before anything is allocated"
                                    "1 2 3\n");
       CHECK_THAT(e.detail, Catch::StartsWith("truncated: expected"));
       // The same for an element we only skip.
-      const ta::Error skip = plyError(header(encoding, std::string("element face ") + count +
-                                                           "\nproperty list uchar int i\n" + kXyzDecl) +
-                                      "1 2 3\n");
+      const ta::Error skip =
+          plyError(header(encoding, std::string("element face ") + count +
+                                        "\nproperty list uchar int i\n" + kXyzDecl) +
+                   "1 2 3\n");
       CHECK_THAT(skip.detail, Catch::StartsWith("truncated: expected"));
     }
   }
@@ -508,21 +532,26 @@ TEST_CASE("an absurd PLY element count is rejected before anything is allocated"
 
 TEST_CASE("a PLY vertex element without z is rejected") {
   const ta::Error e = plyError(
-      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n");
+      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 "
+      "2\n");
   CHECK(e.where == "ply: line 3");
   CHECK(e.detail == "vertex element has no 'z' property");
-  CHECK(plyError("ply\nformat ascii 1.0\nelement face 0\nproperty list uchar int i\nend_header\n").detail ==
-        "no vertex element");
-  CHECK(plyError("ply\nformat ascii 1.0\nelement vertex 1\nproperty list uchar float x\nproperty float y\n"
-                 "property float z\nend_header\n1 1 2 3\n")
-            .detail == "vertex property 'x' is a list");
+  CHECK(plyError("ply\nformat ascii 1.0\nelement face 0\nproperty list uchar int i\nend_header\n")
+            .detail == "no vertex element");
+  CHECK(
+      plyError(
+          "ply\nformat ascii 1.0\nelement vertex 1\nproperty list uchar float x\nproperty float y\n"
+          "property float z\nend_header\n1 1 2 3\n")
+          .detail == "vertex property 'x' is a list");
 }
 
 TEST_CASE("malformed PLY header lines are rejected naming the line") {
-  CHECK(plyError("ply\nformat ascii 1.0\nproperty float x\nend_header\n").detail == "property before any element");
+  CHECK(plyError("ply\nformat ascii 1.0\nproperty float x\nend_header\n").detail ==
+        "property before any element");
   CHECK(plyError("ply\nformat ascii 1.0\nelement vertex\nend_header\n").detail ==
         "element line needs a name and a count");
-  const ta::Error unknown = plyError("ply\nformat ascii 1.0\n" + kXyzDecl + "texture foo.png\nend_header\n");
+  const ta::Error unknown =
+      plyError("ply\nformat ascii 1.0\n" + kXyzDecl + "texture foo.png\nend_header\n");
   CHECK(unknown.where == "ply: line 7");
   CHECK(unknown.detail == "unknown header keyword 'texture'");
   CHECK(plyError("ply\nformat ascii 1.0\n" + kXyzDecl + kXyzDecl + "end_header\n").detail ==

@@ -6,9 +6,11 @@
 // from the input, finite statistics, max_error_m held by the report and by
 // an independent measurement), or a clean Error whose `where` names a stage.
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <bit>
+#include <catch2/catch.hpp>
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
@@ -22,9 +24,6 @@
 #include <tuple>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <catch2/catch.hpp>
 
 namespace {
 
@@ -40,13 +39,16 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 
 // A point of the given direction (mesh.hpp's azimuth and elevation) and range in S.
 V3f polar(double az_rad, double el_rad, double range_m) {
-  const V3 d(std::cos(el_rad) * std::cos(az_rad), std::cos(el_rad) * std::sin(az_rad), std::sin(el_rad));
+  const V3 d(std::cos(el_rad) * std::cos(az_rad), std::cos(el_rad) * std::sin(az_rad),
+             std::sin(el_rad));
   return (range_m * d).cast<float>();
 }
 
 // A uniform double in [0, 1) from mt19937's raw 32-bit output, so the draws
 // do not depend on the standard library's distributions.
-double uniform01(std::mt19937& rng) { return static_cast<double>(rng()) / 4294967296.0; }
+double uniform01(std::mt19937& rng) {
+  return static_cast<double>(rng()) / 4294967296.0;
+}
 
 // A uniformly distributed unit direction.
 V3 randomDirection(std::mt19937& rng) {
@@ -60,8 +62,8 @@ V3 randomDirection(std::mt19937& rng) {
 // step_rad, rows from the top, columns from the left; range_m(az, el) <= 0
 // gives no point.
 template <typename Range>
-std::vector<V3f> raster(double az_left, double az_right, double el_top, double el_bottom, double step_rad,
-                        Range range_m) {
+std::vector<V3f> raster(double az_left, double az_right, double el_top, double el_bottom,
+                        double step_rad, Range range_m) {
   const int columns = static_cast<int>(std::lround((az_left - az_right) / step_rad)) + 1;
   const int rows = static_cast<int>(std::lround((el_top - el_bottom) / step_rad)) + 1;
   std::vector<V3f> out;
@@ -103,7 +105,8 @@ bool isStage(const std::string& where) {
 // A point's bit pattern: compares NaN and -0 exactly, as a copy keeps them.
 using Key = std::tuple<std::uint32_t, std::uint32_t, std::uint32_t>;
 Key keyOf(const V3f& p) {
-  return {std::bit_cast<std::uint32_t>(p.x()), std::bit_cast<std::uint32_t>(p.y()), std::bit_cast<std::uint32_t>(p.z())};
+  return {std::bit_cast<std::uint32_t>(p.x()), std::bit_cast<std::uint32_t>(p.y()),
+          std::bit_cast<std::uint32_t>(p.z())};
 }
 
 std::size_t indicesOutOfRange(const Mesh& mesh) {
@@ -138,9 +141,10 @@ void checkHistogram(const ta::meshing::SlopeHistogram& h, std::size_t triangles)
 }
 
 void checkStatistics(const ta::meshing::ScanStatistics& s, const ta::meshing::MeshedScan& m) {
-  const double all[] = {s.effective_range_m,  s.total_area_m2,      s.projected_area_m2,   s.coverage_pct,
-                        s.coverage_max_range_pct, s.perimeter_m,    s.max_elevation_m,     s.relief_m,
-                        s.mean_slope_deg,     s.slope_std_deg,      s.mean_slope_area_deg, s.slope_std_area_deg};
+  const double all[] = {
+      s.effective_range_m,      s.total_area_m2, s.projected_area_m2,   s.coverage_pct,
+      s.coverage_max_range_pct, s.perimeter_m,   s.max_elevation_m,     s.relief_m,
+      s.mean_slope_deg,         s.slope_std_deg, s.mean_slope_area_deg, s.slope_std_area_deg};
   for (const double x : all) CHECK(std::isfinite(x));
   CHECK(s.effective_range_m >= 0);
   CHECK(s.total_area_m2 >= 0);
@@ -161,7 +165,8 @@ void checkStatistics(const ta::meshing::ScanStatistics& s, const ta::meshing::Me
 }
 
 // Everything a successful meshScan promises.
-void checkMeshed(const ta::meshing::MeshedScan& m, const ta::Scan& scan, const ta::meshing::MeshingParams& params) {
+void checkMeshed(const ta::meshing::MeshedScan& m, const ta::Scan& scan,
+                 const ta::meshing::MeshingParams& params) {
   const double max_error_m = params.decimation.max_error_m;
   const double max_range_m = std::min(params.crop.max_range_m, scan.meta.sensor.max_range_m);
   const auto& d = m.report.decimation;
@@ -189,7 +194,8 @@ void checkMeshed(const ta::meshing::MeshedScan& m, const ta::Scan& scan, const t
 
 // A sound mesh or a clean error that names a stage; a broken guarantee
 // (kInternal) is neither.
-void checkOutcome(const ta::Result<ta::meshing::MeshedScan>& meshed, const ta::Scan& scan, const ta::meshing::MeshingParams& params) {
+void checkOutcome(const ta::Result<ta::meshing::MeshedScan>& meshed, const ta::Scan& scan,
+                  const ta::meshing::MeshingParams& params) {
   if (meshed.ok()) {
     checkMeshed(*meshed, scan, params);
     return;
@@ -205,7 +211,8 @@ void meshChecked(const ta::Scan& scan, const ta::meshing::MeshingParams& params 
 }
 
 // Requires a sound mesh, checked in full.
-ta::meshing::MeshedScan meshOk(const ta::Scan& scan, const ta::meshing::MeshingParams& params = {}) {
+ta::meshing::MeshedScan meshOk(const ta::Scan& scan,
+                               const ta::meshing::MeshingParams& params = {}) {
   auto meshed = ta::meshing::meshScan(scan, params);
   if (!meshed.ok()) FAIL_CHECK(meshed.error().message());
   REQUIRE(meshed.ok());
@@ -219,7 +226,8 @@ void requireError(const ta::Scan& scan, std::initializer_list<const char*> stage
   const auto meshed = ta::meshing::meshScan(scan, params);
   REQUIRE_FALSE(meshed.ok());
   INFO(meshed.error().message());
-  CHECK(std::any_of(stages.begin(), stages.end(), [&](const char* s) { return meshed.error().where == s; }));
+  CHECK(std::any_of(stages.begin(), stages.end(),
+                    [&](const char* s) { return meshed.error().where == s; }));
   CHECK(meshed.error().code != ta::ErrorCode::kInternal);
   CHECK_FALSE(meshed.error().detail.empty());
 }
@@ -231,12 +239,24 @@ void requireError(const ta::Scan& scan, std::initializer_list<const char*> stage
 struct P3 {
   double x, y, z;
 };
-P3 operator-(const P3& a, const P3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-P3 operator+(const P3& a, const P3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-P3 operator*(const P3& a, double s) { return {a.x * s, a.y * s, a.z * s}; }
-double dot(const P3& a, const P3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-P3 cross(const P3& a, const P3& b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
-P3 p3(const V3f& v) { return {v.x(), v.y(), v.z()}; }
+P3 operator-(const P3& a, const P3& b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
+P3 operator+(const P3& a, const P3& b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+P3 operator*(const P3& a, double s) {
+  return {a.x * s, a.y * s, a.z * s};
+}
+double dot(const P3& a, const P3& b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+P3 cross(const P3& a, const P3& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+P3 p3(const V3f& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 double segmentDistance(const P3& p, const P3& a, const P3& b) {
   const P3 d = b - a;
@@ -257,12 +277,14 @@ double bruteDistance(const V3f& pf, const std::vector<std::array<P3, 3>>& triang
     const double n2 = dot(n, n);
     if (n2 > 0) {
       const P3 q = p - n * (dot(n, p - a) / n2);
-      if (dot(cross(b - a, q - a), n) >= 0 && dot(cross(c - b, q - b), n) >= 0 && dot(cross(a - c, q - c), n) >= 0) {
+      if (dot(cross(b - a, q - a), n) >= 0 && dot(cross(c - b, q - b), n) >= 0 &&
+          dot(cross(a - c, q - c), n) >= 0) {
         const P3 e = p - q;
         best = std::min(best, std::sqrt(dot(e, e)));
       }
     }
-    best = std::min({best, segmentDistance(p, a, b), segmentDistance(p, b, c), segmentDistance(p, c, a)});
+    best = std::min(
+        {best, segmentDistance(p, a, b), segmentDistance(p, b, c), segmentDistance(p, c, a)});
   }
   return best;
 }
@@ -280,12 +302,15 @@ std::vector<V3f> usedVertices(const Mesh& mesh) {
   return out;
 }
 
-bool allFinite(const V3f& p) { return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()); }
+bool allFinite(const V3f& p) {
+  return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z());
+}
 
 // Decimates a copy of `input` and checks the outcome: the bound held (by the
 // report, measureMaxError and, for small meshes, brute force), indices in
 // range, vertices from the input; or an error naming "decimate".
-void checkDecimate(const Mesh& input, const ta::meshing::DecimationParams& params, bool brute = true) {
+void checkDecimate(const Mesh& input, const ta::meshing::DecimationParams& params,
+                   bool brute = true) {
   INFO("target_ratio " << params.target_ratio << " max_error_m " << params.max_error_m);
   Mesh mesh = input;
   const auto report = ta::meshing::decimate(mesh, params);
@@ -318,7 +343,8 @@ void checkDecimate(const Mesh& input, const ta::meshing::DecimationParams& param
   if (brute) {
     std::vector<std::array<P3, 3>> triangles;
     for (const auto& t : mesh.triangles) {
-      triangles.push_back({p3(mesh.vertices_s[t[0]]), p3(mesh.vertices_s[t[1]]), p3(mesh.vertices_s[t[2]])});
+      triangles.push_back(
+          {p3(mesh.vertices_s[t[0]]), p3(mesh.vertices_s[t[1]]), p3(mesh.vertices_s[t[2]])});
     }
     double worst = 0;
     for (const auto& p : finite) worst = std::max(worst, bruteDistance(p, triangles));
@@ -361,25 +387,33 @@ Mesh wallGrid(int nx, int ny, double h, Bump bump) {
   return mesh;
 }
 
-double bump(double y, double z) { return 0.02 * std::sin(3 * y) * std::cos(4 * z); }
+double bump(double y, double z) {
+  return 0.02 * std::sin(3 * y) * std::cos(4 * z);
+}
 
-Mesh bumpyWall(int n = 12) { return wallGrid(n, n, 0.1, bump); }
+Mesh bumpyWall(int n = 12) {
+  return wallGrid(n, n, 0.1, bump);
+}
 
-std::uint32_t gridId(int n, int i, int j) { return static_cast<std::uint32_t>(j * (n + 1) + i); }
+std::uint32_t gridId(int n, int i, int j) {
+  return static_cast<std::uint32_t>(j * (n + 1) + i);
+}
 
 }  // namespace
 
 // --- meshScan ----------------------------------------------------------------
 
 TEST_CASE("points with huge coordinates are cropped as beyond range and never reach the mesh") {
-  const std::vector<V3f> huge = {
-      {1e30f, 0, 0},          {FLT_MAX, FLT_MAX, FLT_MAX}, {-FLT_MAX, 0, 0},     {0, 0, -1e30f},
-      {1e30f, 1e-30f, 1e30f}, {FLT_MAX, -FLT_MAX, 0},      {0, FLT_MAX, 1.0f},   {-1e30f, -1e30f, -1e30f},
-      {3e19f, 3e19f, 3e19f},  {1e5f, 0, 0}};
+  const std::vector<V3f> huge = {{1e30f, 0, 0},          {FLT_MAX, FLT_MAX, FLT_MAX},
+                                 {-FLT_MAX, 0, 0},       {0, 0, -1e30f},
+                                 {1e30f, 1e-30f, 1e30f}, {FLT_MAX, -FLT_MAX, 0},
+                                 {0, FLT_MAX, 1.0f},     {-1e30f, -1e30f, -1e30f},
+                                 {3e19f, 3e19f, 3e19f},  {1e5f, 0, 0}};
   ta::Scan scan = scanOf(bumpyRaster());
   const std::size_t surface = scan.cloud.size();
   for (std::size_t k = 0; k < huge.size(); ++k) {
-    scan.cloud.points_s.insert(scan.cloud.points_s.begin() + static_cast<std::ptrdiff_t>(k * 97), huge[k]);
+    scan.cloud.points_s.insert(scan.cloud.points_s.begin() + static_cast<std::ptrdiff_t>(k * 97),
+                               huge[k]);
   }
   const ta::meshing::MeshedScan meshed = meshOk(scan);
   CHECK(meshed.report.triangulation.dropped_beyond_range == huge.size());
@@ -398,9 +432,10 @@ TEST_CASE("points with huge coordinates are cropped as beyond range and never re
 }
 
 TEST_CASE("a scan of a surface 9 km away meshes within the bound") {
-  ta::Scan scan = scanOf(raster(2 * kDeg, -2 * kDeg, 2 * kDeg, -2 * kDeg, 0.1 * kDeg, [](double az, double el) {
-    return 9000.0 + 5.0 * std::sin(40 * az) * std::cos(30 * el);
-  }));
+  ta::Scan scan =
+      scanOf(raster(2 * kDeg, -2 * kDeg, 2 * kDeg, -2 * kDeg, 0.1 * kDeg, [](double az, double el) {
+        return 9000.0 + 5.0 * std::sin(40 * az) * std::cos(30 * el);
+      }));
   scan.meta.sensor.max_range_m = 10000;
   ta::meshing::MeshingParams params;
   params.crop.max_range_m = 10000;
@@ -409,10 +444,11 @@ TEST_CASE("a scan of a surface 9 km away meshes within the bound") {
   CHECK(meshed.full_resolution.vertexCount() > 1000);
 }
 
-TEST_CASE("denormal coordinates are dropped as zero range and do not disturb the points around them") {
+TEST_CASE(
+    "denormal coordinates are dropped as zero range and do not disturb the points around them") {
   const float tiny = std::numeric_limits<float>::denorm_min();
-  const std::vector<V3f> denormal = {{tiny, 0, 0},       {tiny, tiny, tiny}, {-tiny, 1e-39f, 0},
-                                     {0, 0, -1e-40f},    {1e-38f, 1e-38f, 1e-38f}, {FLT_MIN, 0, 0}};
+  const std::vector<V3f> denormal = {{tiny, 0, 0},    {tiny, tiny, tiny},       {-tiny, 1e-39f, 0},
+                                     {0, 0, -1e-40f}, {1e-38f, 1e-38f, 1e-38f}, {FLT_MIN, 0, 0}};
   ta::Scan scan = scanOf(bumpyRaster());
   // Denormal components in points that are otherwise fine: the centre row
   // and column of the raster (elevation 0, azimuth 0) get them in z and y.
@@ -459,7 +495,8 @@ TEST_CASE("points exactly at max range are kept and points just beyond it are dr
   // The same boundary, with a cut just under the farthest point of a raster.
   ta::Scan ground = scanOf(groundRaster());
   double farthest = 0;
-  for (const auto& p : ground.cloud.points_s) farthest = std::max(farthest, p.cast<double>().norm());
+  for (const auto& p : ground.cloud.points_s)
+    farthest = std::max(farthest, p.cast<double>().norm());
   std::size_t at_farthest = 0;
   for (const auto& p : ground.cloud.points_s) at_farthest += p.cast<double>().norm() == farthest;
   ta::meshing::MeshingParams at;
@@ -474,7 +511,8 @@ TEST_CASE("points exactly at max range are kept and points just beyond it are dr
 }
 
 TEST_CASE("points in only two or three directions give a clean error or a single triangle") {
-  const V3 dirs[] = {V3(1, 0.1, 0.1).normalized(), V3(1, -0.1, 0.1).normalized(), V3(1, 0, -0.1).normalized()};
+  const V3 dirs[] = {V3(1, 0.1, 0.1).normalized(), V3(1, -0.1, 0.1).normalized(),
+                     V3(1, 0, -0.1).normalized()};
   std::vector<V3f> two, three;
   for (int k = 1; k <= 490; ++k) {
     const double range = 0.1 * k;  // 0.1 to 49 m, each direction's nearest first
@@ -531,7 +569,8 @@ TEST_CASE("many exact duplicates mixed with a few distinct points are merged awa
   CHECK(verticesNotIn(thrice.full_resolution, once.full_resolution.vertices_s) == 0);
 }
 
-TEST_CASE("directions just outside the duplicate tolerance stay distinct and mesh within the bound") {
+TEST_CASE(
+    "directions just outside the duplicate tolerance stay distinct and mesh within the bound") {
   // Pairs of points 1.5 and 0.5 tolerances apart at different ranges: one
   // of each close pair merges, the others are tiny slivers with range jumps.
   std::vector<V3f> points = bumpyRaster();
@@ -561,7 +600,8 @@ TEST_CASE("points all on one great circle through the sensor leave no surface") 
       std::vector<V3f> points;
       for (int k = 0; k < 720; ++k) {
         const double t = (-0.5 * span_deg + span_deg * k / 720.0) * kDeg;
-        points.push_back(((1 + 40 * uniform01(rng)) * (std::cos(t) * e1 + std::sin(t) * e2)).cast<float>());
+        points.push_back(
+            ((1 + 40 * uniform01(rng)) * (std::cos(t) * e1 + std::sin(t) * e2)).cast<float>());
       }
       requireError(scanOf(points), {"triangulate", "shadow"});
     }
@@ -594,8 +634,9 @@ TEST_CASE("a scan looking backwards meshes like the same scan looking forwards")
 TEST_CASE("points straight up and straight down mesh without folds") {
   // A raster from the nadir to the zenith: its top and bottom rows are one
   // direction each (the pole), with as many azimuths as the row has columns.
-  std::vector<V3f> points = raster(30 * kDeg, -30 * kDeg, 90 * kDeg, -90 * kDeg, 2 * kDeg,
-                                   [](double az, double el) { return 8.0 + std::sin(3 * az) + std::cos(2 * el); });
+  std::vector<V3f> points =
+      raster(30 * kDeg, -30 * kDeg, 90 * kDeg, -90 * kDeg, 2 * kDeg,
+             [](double az, double el) { return 8.0 + std::sin(3 * az) + std::cos(2 * el); });
   points.push_back({0, 0, 6});
   points.push_back({0, 0, -6});
   points.push_back({0, 0, 40});
@@ -676,7 +717,8 @@ TEST_CASE("random clouds of uniform directions and ranges mesh within the bound 
   }
 }
 
-TEST_CASE("a raster with random points and a block removed meshes within the bound and keeps the hole") {
+TEST_CASE(
+    "a raster with random points and a block removed meshes within the bound and keeps the hole") {
   const std::vector<V3f> ground = groundRaster();
   std::mt19937 rng(17);
   std::vector<V3f> holes;
@@ -728,12 +770,14 @@ TEST_CASE("a raster with spikes loses the spikes and keeps the bound") {
 
 TEST_CASE("very small clouds of 3, 4 and 5 points mesh or fail cleanly") {
   // A triangle, a square and a square with its centre, on the plane x = 5.
-  const ta::meshing::MeshedScan three = meshOk(scanOf({{5, -0.5f, -0.5f}, {5, 0.5f, -0.5f}, {5, 0, 0.5f}}));
+  const ta::meshing::MeshedScan three =
+      meshOk(scanOf({{5, -0.5f, -0.5f}, {5, 0.5f, -0.5f}, {5, 0, 0.5f}}));
   CHECK(three.mesh.triangleCount() == 1);
   CHECK(three.mesh.vertexCount() == 3);
   CHECK(three.report.decimation.stopped_by_bound);
 
-  const std::vector<V3f> square = {{5, -0.5f, -0.5f}, {5, 0.5f, -0.5f}, {5, 0.5f, 0.5f}, {5, -0.5f, 0.5f}};
+  const std::vector<V3f> square = {
+      {5, -0.5f, -0.5f}, {5, 0.5f, -0.5f}, {5, 0.5f, 0.5f}, {5, -0.5f, 0.5f}};
   const ta::meshing::MeshedScan four = meshOk(scanOf(square));
   CHECK(four.mesh.triangleCount() == 2);
   CHECK(four.mesh.vertexCount() == 4);
@@ -748,7 +792,7 @@ TEST_CASE("very small clouds of 3, 4 and 5 points mesh or fail cleanly") {
   CHECK(five.statistics.total_area_m2 == Approx(1.0).epsilon(1e-6));
 
   requireError(scanOf({{5, 0, 0}, {5, 1, 0}, {5, 2, 0}}), {"triangulate"});  // one elevation
-  requireError(scanOf({{5, 0, 0}, {10, 0, 0}, {5, 1, 1}}), {"crop"});       // one direction twice
+  requireError(scanOf({{5, 0, 0}, {10, 0, 0}, {5, 1, 1}}), {"crop"});        // one direction twice
   requireError(scanOf({{5, 0, 0}, {kNaN, 1, 1}, {5, kInf, 1}, {5, 1, 1}}), {"crop"});
   requireError(scanOf({}), {"crop"});
   requireError(scanOf({{5, 0, 0}}), {"crop"});
@@ -764,7 +808,8 @@ TEST_CASE("identical ranges on a sphere around the sensor mesh as a closed ball 
   for (int k = 0; k < n; ++k) {
     const double z = 1 - (k + 0.5) * 2.0 / n;
     const double s = std::sqrt(1 - z * z);
-    points.push_back((10.0 * V3(s * std::cos(golden * k), s * std::sin(golden * k), z)).cast<float>());
+    points.push_back(
+        (10.0 * V3(s * std::cos(golden * k), s * std::sin(golden * k), z)).cast<float>());
   }
   ta::Scan scan = scanOf(points);
   scan.meta.sensor.hfov_deg = 360;
@@ -810,7 +855,8 @@ TEST_CASE("target_ratio and max_error_m at their limits keep the bound in the pi
           CHECK(meshed.mesh.vertexCount() == meshed.full_resolution.vertexCount());
           CHECK(meshed.mesh.triangleCount() == meshed.full_resolution.triangleCount());
         }
-        if (max_error == 10.0 && target > 0) CHECK(meshed.report.decimation.achieved_ratio > 0.5 * target);
+        if (max_error == 10.0 && target > 0)
+          CHECK(meshed.report.decimation.achieved_ratio > 0.5 * target);
       }
     }
   }
@@ -857,7 +903,8 @@ TEST_CASE("decimate keeps the bound where two fans share a vertex") {
   bowtie.vertices_s = grid.vertices_s;
   for (std::size_t t = 0; t < grid.triangles.size(); ++t) {
     const int i = static_cast<int>(t / 2) % n, j = static_cast<int>(t / 2) / n;
-    if ((i < n / 2 && j < n / 2) || (i >= n / 2 && j >= n / 2)) bowtie.triangles.push_back(grid.triangles[t]);
+    if ((i < n / 2 && j < n / 2) || (i >= n / 2 && j >= n / 2))
+      bowtie.triangles.push_back(grid.triangles[t]);
   }
   ta::compactVertices(bowtie);
   checkDecimateEverywhere(bowtie);
@@ -901,7 +948,8 @@ TEST_CASE("decimate keeps the bound where an edge is shared by three triangles")
 
 TEST_CASE("decimate keeps the bound with inconsistent winding") {
   Mesh mesh = bumpyWall();
-  for (std::size_t t = 0; t < mesh.triangles.size(); t += 7) std::swap(mesh.triangles[t][1], mesh.triangles[t][2]);
+  for (std::size_t t = 0; t < mesh.triangles.size(); t += 7)
+    std::swap(mesh.triangles[t][1], mesh.triangles[t][2]);
   checkDecimateEverywhere(mesh);
   // Every triangle the wrong way round.
   Mesh flipped = bumpyWall();
@@ -909,7 +957,8 @@ TEST_CASE("decimate keeps the bound with inconsistent winding") {
   checkDecimateEverywhere(flipped);
   // Half and half.
   Mesh halves = bumpyWall();
-  for (std::size_t t = 0; t < halves.triangles.size() / 2; ++t) std::swap(halves.triangles[t][1], halves.triangles[t][2]);
+  for (std::size_t t = 0; t < halves.triangles.size() / 2; ++t)
+    std::swap(halves.triangles[t][1], halves.triangles[t][2]);
   checkDecimateEverywhere(halves);
 }
 
@@ -966,13 +1015,17 @@ TEST_CASE("decimate keeps the bound on random triangle soups over grid vertices"
     // the grid's own removed or reversed.
     for (int k = 0; k < 40; ++k) {
       const auto v = static_cast<std::uint32_t>(rng() % nv);
-      const std::uint32_t w = (k % 2) ? static_cast<std::uint32_t>(rng() % nv) : std::min(nv - 1, v + 1 + static_cast<std::uint32_t>(rng() % 12));
+      const std::uint32_t w =
+          (k % 2) ? static_cast<std::uint32_t>(rng() % nv)
+                  : std::min(nv - 1, v + 1 + static_cast<std::uint32_t>(rng() % 12));
       mesh.triangles.push_back({v, w, static_cast<std::uint32_t>(rng() % nv)});
     }
     for (int k = 0; k < 10; ++k) {
       auto& t = mesh.triangles[rng() % mesh.triangles.size()];
-      if (k % 2) std::swap(t[0], t[2]);
-      else t = mesh.triangles.front();
+      if (k % 2)
+        std::swap(t[0], t[2]);
+      else
+        t = mesh.triangles.front();
     }
     INFO("round " << round);
     checkDecimateEverywhere(mesh);
@@ -1013,7 +1066,8 @@ TEST_CASE("decimate keeps the bound on closed surfaces around and in front of th
     const auto vertex = [&](V3 p) {
       p += 0.003 * std::sin(7 * p.x() + 3 * p.y() + 5 * p.z()) * V3::Ones();
       const V3f q = (centre + p).cast<float>();
-      const auto [it, added] = index.emplace(keyOf(q), static_cast<std::uint32_t>(mesh.vertices_s.size()));
+      const auto [it, added] =
+          index.emplace(keyOf(q), static_cast<std::uint32_t>(mesh.vertices_s.size()));
       if (added) mesh.vertices_s.push_back(q);
       return it->second;
     };
@@ -1049,7 +1103,9 @@ TEST_CASE("decimate keeps the bound on closed surfaces around and in front of th
   checkDecimateEverywhere(cube(V3(5, 0.3, -0.2), 1.0, 6));
 }
 
-TEST_CASE("decimate keeps the bound on meshes far away, tiny, at the origin or with non-finite vertices") {
+TEST_CASE(
+    "decimate keeps the bound on meshes far away, tiny, at the origin or with non-finite "
+    "vertices") {
   // Scaled by 1e30 and to near FLT_MAX: rounding dwarfs any bound; nothing
   // may crash, and what is returned must hold the bound.
   for (const float scale : {1e30f, 3e37f, 1e-30f, 1e-38f}) {
@@ -1091,7 +1147,9 @@ TEST_CASE("decimate keeps the bound on meshes far away, tiny, at the origin or w
   CHECK(refused.error().where == "decimate");
 }
 
-TEST_CASE("decimate on the pipeline's own mesh of a random cloud keeps the bound at every parameter limit") {
+TEST_CASE(
+    "decimate on the pipeline's own mesh of a random cloud keeps the bound at every parameter "
+    "limit") {
   // Rough full-resolution meshes from the pipeline, decimated directly.
   std::mt19937 rng(31);
   std::vector<V3f> field;
@@ -1105,7 +1163,8 @@ TEST_CASE("decimate on the pipeline's own mesh of a random cloud keeps the bound
   checkDecimateEverywhere(meshed.full_resolution, false);
 }
 
-TEST_CASE("a bound below a micrometre is refused, naming the field, not failed as an internal error") {
+TEST_CASE(
+    "a bound below a micrometre is refused, naming the field, not failed as an internal error") {
   ta::Scan scan;
   scan.cloud.points_s = {{5.03f, -0.67f, -0.42f}, {5.2f, 0.42f, -0.65f}, {5.01f, 0.03f, 0.66f}};
   for (const double bound : {1e-17, 1e-300, 9e-7}) {
@@ -1122,7 +1181,8 @@ TEST_CASE("a bound below a micrometre is refused, naming the field, not failed a
   CHECK(ta::meshing::meshScan(scan, params).ok());
 }
 
-TEST_CASE("a field of view too narrow for a scanner is refused before it can blow up the coverage") {
+TEST_CASE(
+    "a field of view too narrow for a scanner is refused before it can blow up the coverage") {
   ta::Scan scan;
   scan.cloud.points_s = {{2, -1, -0.5f}, {2, 1, -0.5f}, {4, 0, -0.5f}, {3, 0.2f, -0.5f}};
   for (const double fov : {1e-310, 5e-324, 0.001}) {
@@ -1140,7 +1200,8 @@ TEST_CASE("a field of view too narrow for a scanner is refused before it can blo
 
 TEST_CASE("decimate refuses a mesh with a non-finite vertex and leaves it unchanged") {
   Mesh mesh;
-  mesh.vertices_s = {{5, 0, 0}, {5, 1, 0}, {5, 0, 1}, {5, 1, std::numeric_limits<float>::quiet_NaN()}};
+  mesh.vertices_s = {
+      {5, 0, 0}, {5, 1, 0}, {5, 0, 1}, {5, 1, std::numeric_limits<float>::quiet_NaN()}};
   mesh.triangles = {{0, 1, 2}, {1, 3, 2}};
   const Mesh before = mesh;
   const auto report = ta::meshing::decimate(mesh, {0.9, 0.015, 0.0});
@@ -1151,7 +1212,8 @@ TEST_CASE("decimate refuses a mesh with a non-finite vertex and leaves it unchan
   CHECK(mesh.vertices_s.size() == before.vertices_s.size());
 }
 
-TEST_CASE("a lone triangle hanging off a vertex inside a closed fan is kept, not dropped unmeasured") {
+TEST_CASE(
+    "a lone triangle hanging off a vertex inside a closed fan is kept, not dropped unmeasured") {
   // A flat wall whose interior vertices v each carry a fin: one triangle
   // (v, u, w) of its own, u 5 mm in front of v, w 0.3 m out. Collapsing v onto
   // u kills the fin and leaves w with no triangle: w would leave the mesh
@@ -1186,7 +1248,9 @@ TEST_CASE("a lone triangle hanging off a vertex inside a closed fan is kept, not
   checkDecimateEverywhere(mesh);
 }
 
-TEST_CASE("a 360 deg pan decimates into a closed band on 1 and 2 threads: no strip or wrap-around seam opens") {
+TEST_CASE(
+    "a 360 deg pan decimates into a closed band on 1 and 2 threads: no strip or wrap-around seam "
+    "opens") {
   // A bumpy vertical cylinder 5 m around the sensor, 1 deg raster, elevation
   // +-10 deg: rows of 360 points, so each of the strips is a band of rows
   // all the way round, wrap-around included.

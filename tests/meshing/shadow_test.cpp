@@ -1,6 +1,7 @@
 #include "ta/meshing/shadow.hpp"
 
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -8,8 +9,6 @@
 #include <numbers>
 #include <unordered_set>
 #include <vector>
-
-#include <catch2/catch.hpp>
 
 #include "support/scenes.hpp"
 #include "ta/meshing/triangulate.hpp"
@@ -30,10 +29,10 @@ const ta::sim::Site& simSite() {
 
 // A scan through the first two pipeline stages.
 struct Filtered {
-  ta::meshing::Triangulation tri;            // before the shadow filter
-  ta::Mesh mesh;                    // after it
+  ta::meshing::Triangulation tri;  // before the shadow filter
+  ta::Mesh mesh;                   // after it
   ta::meshing::ShadowReport report;
-  std::vector<std::uint32_t> kept;  // filtered vertex -> tri.mesh vertex
+  std::vector<std::uint32_t> kept;    // filtered vertex -> tri.mesh vertex
   std::vector<ta::Triangle> removed;  // in tri.mesh's numbering
 
   // Input point of a vertex of the filtered mesh.
@@ -42,8 +41,8 @@ struct Filtered {
 
 std::uint64_t triangleKey(ta::Triangle t) {
   std::sort(t.begin(), t.end());
-  return (static_cast<std::uint64_t>(t[0]) * 0x9E3779B97F4A7C15ULL) ^ (static_cast<std::uint64_t>(t[1]) << 21) ^
-         (static_cast<std::uint64_t>(t[2]) << 42) ^ t[2];
+  return (static_cast<std::uint64_t>(t[0]) * 0x9E3779B97F4A7C15ULL) ^
+         (static_cast<std::uint64_t>(t[1]) << 21) ^ (static_cast<std::uint64_t>(t[2]) << 42) ^ t[2];
 }
 
 Filtered filter(const ta::PointCloud& cloud, const ShadowParams& params = {}) {
@@ -54,7 +53,8 @@ Filtered filter(const ta::PointCloud& cloud, const ShadowParams& params = {}) {
   f.mesh = f.tri.mesh;
   f.report = ta::meshing::removeShadowTriangles(f.mesh, params, &f.kept);
   std::unordered_set<std::uint64_t> survivors;
-  for (const auto& t : f.mesh.triangles) survivors.insert(triangleKey({f.kept[t[0]], f.kept[t[1]], f.kept[t[2]]}));
+  for (const auto& t : f.mesh.triangles)
+    survivors.insert(triangleKey({f.kept[t[0]], f.kept[t[1]], f.kept[t[2]]}));
   for (const auto& t : f.tri.mesh.triangles) {
     if (!survivors.count(triangleKey(t))) f.removed.push_back(t);
   }
@@ -75,12 +75,15 @@ struct RasterIndex {
 // The simulator's raster (lidar.hpp): column c at azimuth hfov/2 - c * hfov /
 // (n_az - 1), row r at elevation vfov/2 - r * vfov / (n_el - 1), in S.
 RasterIndex simRasterIndex(const ta::sim::SimulatedScan& sim) {
-  const double hfov = sim.scan.meta.sensor.hfov_deg * kDegToRad, vfov = sim.scan.meta.sensor.vfov_deg * kDegToRad;
+  const double hfov = sim.scan.meta.sensor.hfov_deg * kDegToRad,
+               vfov = sim.scan.meta.sensor.vfov_deg * kDegToRad;
   RasterIndex index;
   for (const auto& q : sim.scan.cloud.points_s) {
     const ta::AngularPoint a = ta::angularOf(q);
-    index.column.push_back(static_cast<int>(std::lround((0.5 * hfov - a.azimuth_rad) / (hfov / (sim.azimuth_steps - 1)))));
-    index.row.push_back(static_cast<int>(std::lround((0.5 * vfov - a.elevation_rad) / (vfov / (sim.elevation_steps - 1)))));
+    index.column.push_back(static_cast<int>(
+        std::lround((0.5 * hfov - a.azimuth_rad) / (hfov / (sim.azimuth_steps - 1)))));
+    index.row.push_back(static_cast<int>(
+        std::lround((0.5 * vfov - a.elevation_rad) / (vfov / (sim.elevation_steps - 1)))));
   }
   return index;
 }
@@ -88,7 +91,8 @@ RasterIndex simRasterIndex(const ta::sim::SimulatedScan& sim) {
 // A triangle of the unfiltered mesh that lies on its border: it touches the
 // boundary, or it is one of the slivers the convex hull lays along a border
 // row or column.
-bool onBorder(const Filtered& f, const RasterIndex& raster, const std::vector<char>& boundary, const ta::Triangle& t) {
+bool onBorder(const Filtered& f, const RasterIndex& raster, const std::vector<char>& boundary,
+              const ta::Triangle& t) {
   if (boundary[t[0]] || boundary[t[1]] || boundary[t[2]]) return true;
   const auto row = [&](int k) { return raster.row[f.tri.source_index[t[k]]]; };
   const auto col = [&](int k) { return raster.column[f.tri.source_index[t[k]]]; };
@@ -103,7 +107,8 @@ std::size_t boundaryEdges(const ta::Mesh& mesh) {
 
 // How many triangles join a vertex of one kind to a vertex of another.
 template <typename Pred>
-std::size_t countJoining(const ta::Mesh& mesh, const std::vector<ta::Triangle>& tris, Pred kindOf, int a, int b) {
+std::size_t countJoining(const ta::Mesh& mesh, const std::vector<ta::Triangle>& tris, Pred kindOf,
+                         int a, int b) {
   (void)mesh;
   std::size_t n = 0;
   for (const auto& t : tris) {
@@ -129,7 +134,8 @@ std::size_t boundaryLoops(const ta::Mesh& mesh) {
   std::vector<char> on(mesh.vertexCount(), 0);
   for (const auto& [key, count] : ta::scenes::edgeUse(mesh)) {
     if (count != 1) continue;
-    const auto a = static_cast<std::uint32_t>(key >> 32), b = static_cast<std::uint32_t>(key & 0xFFFFFFFFu);
+    const auto a = static_cast<std::uint32_t>(key >> 32),
+               b = static_cast<std::uint32_t>(key & 0xFFFFFFFFu);
     on[a] = on[b] = 1;
     parent[find(a)] = find(b);
   }
@@ -178,38 +184,50 @@ TEST_CASE("shadow parameters outside their ranges are rejected, naming the field
   }
 }
 
-TEST_CASE("flat open ground from a 0.5 m mast out to 50 m loses only border triangles", "[shadow]") {
+TEST_CASE("flat open ground from a 0.5 m mast out to 50 m loses only border triangles",
+          "[shadow]") {
   // The paper's setting: 40 x 40 deg raster pitched down 10 deg. At 50 m the
   // ground is seen 0.57 deg from grazing and its rows lie 12 m apart.
   ta::scenes::Raster raster = ta::scenes::squareRaster(40, 40, 0.195, -10);
   SECTION("noise-free, ~31k points") {}
-  SECTION("5 mm range noise") { raster.noise_sigma_m = 0.005; }
-  SECTION("finer raster, ~120k points") { raster = ta::scenes::squareRaster(40, 40, 0.1, -10); }
+  SECTION("5 mm range noise") {
+    raster.noise_sigma_m = 0.005;
+  }
+  SECTION("finer raster, ~120k points") {
+    raster = ta::scenes::squareRaster(40, 40, 0.1, -10);
+  }
   const ta::scenes::ScenePoints scene = ta::scenes::scan(ta::scenes::flatGround(0.5), raster);
   const Filtered f = filter(scene.cloud);
-  const double far = std::max_element(scene.cloud.points_s.begin(), scene.cloud.points_s.end(),
-                                      [](const auto& a, const auto& b) { return a.norm() < b.norm(); })
-                         ->norm();
+  const double far =
+      std::max_element(scene.cloud.points_s.begin(), scene.cloud.points_s.end(),
+                       [](const auto& a, const auto& b) { return a.norm() < b.norm(); })
+          ->norm();
   REQUIRE(far > 49.5);
 
   CHECK(f.report.triangles_after > 0.99 * f.report.triangles_before);
   CHECK(f.report.removed_range_jump == 0);
   const std::vector<char> boundary = ta::scenes::boundaryVertices(f.tri.mesh);
   std::size_t inside = 0;
-  for (const auto& t : f.removed) inside += onBorder(f, {scene.row, scene.column}, boundary, t) ? 0 : 1;
+  for (const auto& t : f.removed)
+    inside += onBorder(f, {scene.row, scene.column}, boundary, t) ? 0 : 1;
   CHECK(inside == 0);
   // The far rows survive: the mesh still reaches 49 m.
   double kept_far = 0;
-  for (const auto& v : f.mesh.vertices_s) kept_far = std::max(kept_far, static_cast<double>(v.norm()));
+  for (const auto& v : f.mesh.vertices_s)
+    kept_far = std::max(kept_far, static_cast<double>(v.norm()));
   CHECK(kept_far > 49);
 }
 
-TEST_CASE("a box in front of a wall leaves a shadow hole in the wall, no triangle joins box and wall", "[shadow]") {
+TEST_CASE(
+    "a box in front of a wall leaves a shadow hole in the wall, no triangle joins box and wall",
+    "[shadow]") {
   // Box front face at 4 m, wall at 8 m: the box hides |y|, |z| < 1 m of it.
   const ta::scenes::ScenePoints scene =
       ta::scenes::scan(ta::scenes::boxInFrontOfWall(8.0), ta::scenes::squareRaster(40, 40, 0.25));
   const Filtered f = filter(scene.cloud);
-  const auto partBefore = [&](std::uint32_t v) { return static_cast<int>(scene.part[f.tri.source_index[v]]); };
+  const auto partBefore = [&](std::uint32_t v) {
+    return static_cast<int>(scene.part[f.tri.source_index[v]]);
+  };
   const auto partAfter = [&](std::uint32_t v) { return static_cast<int>(scene.part[f.source(v)]); };
   const int box = static_cast<int>(Part::kBox), wall = static_cast<int>(Part::kWall);
   // The triangulation bridges them (else this test proves nothing) ...
@@ -232,13 +250,15 @@ TEST_CASE("a box standing on flat ground leaves a shadow hole behind it", "[shad
   // 0.4 m tall, 1 m wide and deep, its front at 5 m: from the 0.5 m mast its
   // top hides the ground from x = 6 m to 25-30 m.
   const ta::scenes::ScenePoints scene =
-      ta::scenes::scan(ta::scenes::boxOnGround(5.0, 1.0, 1.0, 0.4, 0.5), ta::scenes::squareRaster(40, 40, 0.195, -10));
+      ta::scenes::scan(ta::scenes::boxOnGround(5.0, 1.0, 1.0, 0.4, 0.5),
+                       ta::scenes::squareRaster(40, 40, 0.195, -10));
   const Filtered f = filter(scene.cloud);
   // 0 ground in front of or beside the box, 1 ground behind it (beyond its
   // back face, inside the cone its front face hides), 2 box.
   const double p = -10 * kDegToRad;
   const auto toR = [p](const Eigen::Vector3d& q) {
-    return Eigen::Vector3d(std::cos(p) * q.x() - std::sin(p) * q.z(), q.y(), std::sin(p) * q.x() + std::cos(p) * q.z());
+    return Eigen::Vector3d(std::cos(p) * q.x() - std::sin(p) * q.z(), q.y(),
+                           std::sin(p) * q.x() + std::cos(p) * q.z());
   };
   const auto kindOf = [&](const ta::Mesh& mesh, std::uint32_t v, std::uint32_t source) {
     if (scene.part[source] == Part::kBox) return 2;
@@ -262,15 +282,18 @@ TEST_CASE("a box standing on flat ground leaves a shadow hole behind it", "[shad
   CHECK(f.report.triangles_after > 0.98 * f.report.triangles_before);
 }
 
-TEST_CASE("the shadow report counts each removed triangle once and kept_index names the surviving vertices",
-          "[shadow]") {
+TEST_CASE(
+    "the shadow report counts each removed triangle once and kept_index names the surviving "
+    "vertices",
+    "[shadow]") {
   const ta::scenes::ScenePoints scene =
       ta::scenes::scan(ta::scenes::boxOnGround(), ta::scenes::squareRaster(40, 40, 0.3, -10));
   const Filtered f = filter(scene.cloud);
   const ta::meshing::ShadowReport& r = f.report;
   CHECK(r.triangles_before == f.tri.mesh.triangleCount());
   CHECK(r.triangles_after == f.mesh.triangleCount());
-  CHECK(r.triangles_before == r.triangles_after + r.removed_range_jump + r.removed_incidence + r.removed_size);
+  CHECK(r.triangles_before ==
+        r.triangles_after + r.removed_range_jump + r.removed_incidence + r.removed_size);
   CHECK(f.removed.size() == r.triangles_before - r.triangles_after);
   CHECK(r.removed_range_jump > 0);
   CHECK(r.removed_size > 0);
@@ -287,24 +310,27 @@ TEST_CASE("the shadow report counts each removed triangle once and kept_index na
 
   SECTION("kept_index may be null") {
     ta::Mesh mesh = f.tri.mesh;
-    const ta::meshing::ShadowReport again = ta::meshing::removeShadowTriangles(mesh, ShadowParams{});
+    const ta::meshing::ShadowReport again =
+        ta::meshing::removeShadowTriangles(mesh, ShadowParams{});
     CHECK(again.triangles_after == r.triangles_after);
     CHECK(mesh.vertexCount() == f.mesh.vertexCount());
   }
   SECTION("an empty mesh stays empty") {
     ta::Mesh empty;
     std::vector<std::uint32_t> kept{7};
-    const ta::meshing::ShadowReport none = ta::meshing::removeShadowTriangles(empty, ShadowParams{}, &kept);
+    const ta::meshing::ShadowReport none =
+        ta::meshing::removeShadowTriangles(empty, ShadowParams{}, &kept);
     CHECK(none.triangles_before == 0);
     CHECK(none.angular_spacing_rad == 0);
     CHECK(kept.empty());
   }
 }
 
-TEST_CASE("the typical angular spacing is the median nearest-neighbour distance: the raster step", "[shadow]") {
+TEST_CASE("the typical angular spacing is the median nearest-neighbour distance: the raster step",
+          "[shadow]") {
   for (const double step_deg : {0.195, 0.5}) {
-    const ta::scenes::ScenePoints scene =
-        ta::scenes::scan(ta::scenes::flatGround(0.5), ta::scenes::squareRaster(40, 40, step_deg, -10));
+    const ta::scenes::ScenePoints scene = ta::scenes::scan(
+        ta::scenes::flatGround(0.5), ta::scenes::squareRaster(40, 40, step_deg, -10));
     const Filtered f = filter(scene.cloud);
     // The azimuth neighbour is nearest: step * cos(elevation), elevation
     // within +-20 deg here, mostly near 0..10.
@@ -323,8 +349,8 @@ TEST_CASE("each shadow filter removes what it is for, and its threshold turns it
     const Filtered f = filter(scene.cloud, p);
     const auto part = [&](std::uint32_t v) { return static_cast<int>(scene.part[f.source(v)]); };
     CHECK(f.report.removed_range_jump == 0);
-    CHECK(countJoining(f.mesh, f.mesh.triangles, part, static_cast<int>(Part::kBox), static_cast<int>(Part::kWall)) >
-          100);
+    CHECK(countJoining(f.mesh, f.mesh.triangles, part, static_cast<int>(Part::kBox),
+                       static_cast<int>(Part::kWall)) > 100);
   }
   SECTION("incidence: ground seen 0.1 deg from grazing goes, unless the threshold is 90") {
     // A 5 cm mast over flat ground: at 25-50 m the ground is 0.06-0.11 deg
@@ -366,7 +392,8 @@ TEST_CASE("each shadow filter removes what it is for, and its threshold turns it
       const Eigen::Vector3d c = f.mesh.vertices_s[t[2]].cast<double>();
       // The ray is inside the triangle's cone when it is on the inner side
       // of all three planes through the sensor and an edge.
-      const bool inside = a.cross(b).dot(centre) <= 0 && b.cross(c).dot(centre) <= 0 && c.cross(a).dot(centre) <= 0;
+      const bool inside =
+          a.cross(b).dot(centre) <= 0 && b.cross(c).dot(centre) <= 0 && c.cross(a).dot(centre) <= 0;
       covering += inside ? 1 : 0;
     }
     CHECK(covering == 0);
@@ -376,7 +403,8 @@ TEST_CASE("each shadow filter removes what it is for, and its threshold turns it
   }
 }
 
-TEST_CASE("a 360 deg pan of flat ground keeps its seamless band through the shadow filter", "[shadow]") {
+TEST_CASE("a 360 deg pan of flat ground keeps its seamless band through the shadow filter",
+          "[shadow]") {
   ta::scenes::Raster raster;
   raster.full_circle = true;
   raster.columns = 1200;
@@ -390,7 +418,8 @@ TEST_CASE("a 360 deg pan of flat ground keeps its seamless band through the shad
   CHECK(f.report.triangles_after > 0.985 * f.report.triangles_before);
   const std::vector<char> boundary = ta::scenes::boundaryVertices(f.tri.mesh);
   std::size_t inside = 0;
-  for (const auto& t : f.removed) inside += onBorder(f, {scene.row, scene.column}, boundary, t) ? 0 : 1;
+  for (const auto& t : f.removed)
+    inside += onBorder(f, {scene.row, scene.column}, boundary, t) ? 0 : 1;
   CHECK(inside == 0);
   std::size_t interior_boundary = 0;
   for (const auto& [key, count] : ta::scenes::edgeUse(f.mesh)) {
@@ -427,7 +456,8 @@ TEST_CASE("a simulator scan of the rock field has shadow holes", "[shadow]") {
   // Rocks hide ground: many triangles bridge a range jump, many more than
   // on open ground, and each hole adds a boundary loop.
   CHECK(f.report.removed_range_jump > 0.005 * f.report.triangles_before);
-  CHECK(f.report.removed_range_jump > 10 * std::max<std::size_t>(flat.report.removed_range_jump, 1));
+  CHECK(f.report.removed_range_jump >
+        10 * std::max<std::size_t>(flat.report.removed_range_jump, 1));
   // (Many holes reach the outer boundary and join its loop.)
   CHECK(boundaryLoops(f.mesh) >= 5);
   CHECK(boundaryLoops(f.mesh) > 3 * boundaryLoops(flat.mesh));

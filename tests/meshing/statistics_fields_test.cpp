@@ -1,10 +1,9 @@
 #include "ta/meshing/statistics_fields.hpp"
 
+#include <catch2/catch.hpp>
 #include <set>
 #include <string>
 #include <string_view>
-
-#include <catch2/catch.hpp>
 
 using ta::meshing::findStatisticField;
 using ta::meshing::kStatisticFields;

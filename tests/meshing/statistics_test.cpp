@@ -1,28 +1,27 @@
 #include "ta/meshing/statistics.hpp"
 
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <functional>
 #include <iostream>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <numeric>
 #include <random>
 
-#include <catch2/catch.hpp>
-#include <nlohmann/json.hpp>
-
 #include "scalar_vec3.hpp"
-#include "ta/meshing/pipeline.hpp"
 #include "ta/formats/report_json.hpp"
+#include "ta/meshing/pipeline.hpp"
 #include "ta/meshing/statistics_fields.hpp"
 
 namespace {
 
 using ta::Mesh;
 using ta::Pose;
-using ta::meshing::ScanStatistics;
 using ta::SensorInfo;
+using ta::meshing::ScanStatistics;
 using ta::meshing::StatisticsParams;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
@@ -54,8 +53,8 @@ Mesh gridMesh(int nx, int ny, const std::function<Eigen::Vector3f(int, int)>& ve
 Mesh flatSquare(double side_m, int cells, double x0_m, double z_m) {
   const double step = side_m / cells;
   return gridMesh(cells, cells, [=](int i, int j) {
-    return Eigen::Vector3f(static_cast<float>(x0_m + i * step), static_cast<float>(-side_m / 2 + j * step),
-                           static_cast<float>(z_m));
+    return Eigen::Vector3f(static_cast<float>(x0_m + i * step),
+                           static_cast<float>(-side_m / 2 + j * step), static_cast<float>(z_m));
   });
 }
 
@@ -68,15 +67,17 @@ Mesh bumpyGround(int cells) {
   });
 }
 
-ScanStatistics stats(const Mesh& mesh, const Pose& pose = Pose::identity(), const SensorInfo& sensor = {},
-                     const StatisticsParams& params = {}) {
+ScanStatistics stats(const Mesh& mesh, const Pose& pose = Pose::identity(),
+                     const SensorInfo& sensor = {}, const StatisticsParams& params = {}) {
   return ta::meshing::computeStatistics(mesh, mesh, pose, sensor, params);
 }
 
 std::uint64_t sum(const std::vector<std::uint32_t>& v) {
   return std::accumulate(v.begin(), v.end(), std::uint64_t{0});
 }
-double sum(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0); }
+double sum(const std::vector<double>& v) {
+  return std::accumulate(v.begin(), v.end(), 0.0);
+}
 
 Pose poseOf(const Eigen::Quaterniond& q, const Eigen::Vector3d& t) {
   Pose pose;
@@ -144,8 +145,9 @@ TEST_CASE("a plane tilted 30 degrees has mean slope 30 and its exact area") {
 
 TEST_CASE("a flat grid seen through a pose pitched 30 degrees has slope 30 in the site frame") {
   const Mesh mesh = flatSquare(10.0, 20, 1.0, -0.5);
-  const Pose pitched = poseOf(Eigen::Quaterniond(Eigen::AngleAxisd(30 * kDeg, Eigen::Vector3d::UnitY())),
-                              Eigen::Vector3d::Zero());
+  const Pose pitched =
+      poseOf(Eigen::Quaterniond(Eigen::AngleAxisd(30 * kDeg, Eigen::Vector3d::UnitY())),
+             Eigen::Vector3d::Zero());
   const ScanStatistics s = stats(mesh, pitched);
   CHECK(s.mean_slope_deg == Approx(30.0).margin(1e-6));
   CHECK(s.total_area_m2 == Approx(100.0).epsilon(1e-6));
@@ -252,8 +254,10 @@ TEST_CASE("coverage is the projected area over the field of view's sector area")
   const double corner_m = std::sqrt(5.0 * 5.0 * 2 + 0.25);
   REQUIRE(s.effective_range_m == Approx(corner_m).epsilon(1e-6));
   // A full circle's sector is pi R^2.
-  CHECK(s.coverage_pct == Approx(100.0 / (std::numbers::pi * corner_m * corner_m) * 100.0).epsilon(1e-6));
-  CHECK(s.coverage_max_range_pct == Approx(100.0 / (std::numbers::pi * 2500.0) * 100.0).epsilon(1e-6));
+  CHECK(s.coverage_pct ==
+        Approx(100.0 / (std::numbers::pi * corner_m * corner_m) * 100.0).epsilon(1e-6));
+  CHECK(s.coverage_max_range_pct ==
+        Approx(100.0 / (std::numbers::pi * 2500.0) * 100.0).epsilon(1e-6));
 
   sensor.hfov_deg = 40;
   s = stats(mesh, Pose::identity(), sensor, params);
@@ -274,7 +278,8 @@ TEST_CASE("slope histogram counts sum to the triangle count and area fractions t
   for (const double bin : {5.0, 2.0, 30.0, 90.0}) {
     StatisticsParams params;
     params.slope_bin_deg = bin;
-    const ScanStatistics s = ta::meshing::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
+    const ScanStatistics s =
+        ta::meshing::computeStatistics(final_mesh, full, Pose::identity(), {}, params);
     const auto bins = static_cast<std::size_t>(std::lround(90.0 / bin));
     for (const ta::meshing::SlopeHistogram* h : {&s.slope_histogram, &s.slope_histogram_full}) {
       CHECK(h->bin_deg == bin);
@@ -290,14 +295,16 @@ TEST_CASE("slope histogram counts sum to the triangle count and area fractions t
 TEST_CASE("the slope histogram puts steeper triangles in higher bins") {
   // Two planes, 10 deg and 50 deg, side by side as separate patches.
   Mesh mesh = gridMesh(4, 4, [](int i, int j) {
-    return Eigen::Vector3f(1.0f + i, static_cast<float>(j), static_cast<float>(std::tan(10 * kDeg) * i));
+    return Eigen::Vector3f(1.0f + i, static_cast<float>(j),
+                           static_cast<float>(std::tan(10 * kDeg) * i));
   });
   const Mesh steep = gridMesh(4, 4, [](int i, int j) {
     return Eigen::Vector3f(1.0f + i, 10.0f + j, static_cast<float>(std::tan(50 * kDeg) * i));
   });
   const auto offset = static_cast<std::uint32_t>(mesh.vertexCount());
   mesh.vertices_s.insert(mesh.vertices_s.end(), steep.vertices_s.begin(), steep.vertices_s.end());
-  for (auto t : steep.triangles) mesh.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+  for (auto t : steep.triangles)
+    mesh.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
   StatisticsParams params;
   params.slope_bin_deg = 15;
   const ScanStatistics s = stats(mesh, Pose::identity(), {}, params);
@@ -332,16 +339,20 @@ TEST_CASE("Vec3 arithmetic agrees with the Eigen expressions it stands for") {
   std::uniform_real_distribution<float> coordinate(-50.f, 50.f);
   std::uniform_real_distribution<double> exponent(-10.0, 10.0);
   const Eigen::Matrix3d R = Eigen::Quaterniond(0.9, 0.1, -0.3, 0.2).normalized().toRotationMatrix();
-  const auto close = [](double x, double y, double scale) { return std::abs(x - y) <= 1e-13 * scale; };
+  const auto close = [](double x, double y, double scale) {
+    return std::abs(x - y) <= 1e-13 * scale;
+  };
   int mismatches = 0;
   for (int k = 0; k < 200000; ++k) {
     const auto scale = static_cast<float>(std::exp2(exponent(rng)));
     const Eigen::Vector3f fa(coordinate(rng) * scale, coordinate(rng) * scale, coordinate(rng));
     const Eigen::Vector3f fb(coordinate(rng), coordinate(rng) * scale, coordinate(rng) * scale);
-    const Eigen::Vector3f fc = k % 5 ? Eigen::Vector3f(coordinate(rng), coordinate(rng), coordinate(rng) * scale)
-                                     : Eigen::Vector3f(fa + Eigen::Vector3f(1e-3f, 0, 0));
+    const Eigen::Vector3f fc =
+        k % 5 ? Eigen::Vector3f(coordinate(rng), coordinate(rng), coordinate(rng) * scale)
+              : Eigen::Vector3f(fa + Eigen::Vector3f(1e-3f, 0, 0));
     const Eigen::Vector3d pa = fa.cast<double>(), pb = fb.cast<double>(), pc = fc.cast<double>();
-    const ta::meshing::Vec3 a = ta::meshing::toVec3(fa), b = ta::meshing::toVec3(fb), c = ta::meshing::toVec3(fc);
+    const ta::meshing::Vec3 a = ta::meshing::toVec3(fa), b = ta::meshing::toVec3(fb),
+                            c = ta::meshing::toVec3(fc);
     const Eigen::Vector3d n = (pb - pa).cross(pc - pa), centroid = (pa + pb + pc) / 3.0;
     const ta::meshing::Vec3 m = ta::meshing::cross(b - a, c - a), m_centroid = (a + b + c) / 3.0;
     const double r = pa.norm();
@@ -350,13 +361,15 @@ TEST_CASE("Vec3 arithmetic agrees with the Eigen expressions it stands for") {
     const double row_dot = R(2, 0) * m.x + (R(2, 1) * m.y + R(2, 2) * m.z);
     const double cross_scale = (pb - pa).norm() * (pc - pa).norm();
     const double mixed_scale = cross_scale * centroid.norm();
-    const bool same = close(n.x(), m.x, cross_scale) && close(n.y(), m.y, cross_scale) &&
-                      close(n.z(), m.z, cross_scale) && close(n.norm(), ta::meshing::norm(m), cross_scale) &&
-                      close(centroid.norm(), ta::meshing::norm(m_centroid), centroid.norm()) &&
-                      close(n.dot(centroid), ta::meshing::dot(m, m_centroid), mixed_scale) &&
-                      close((pb - pc).squaredNorm(), ta::meshing::squaredNorm(b - c), (pb - pc).squaredNorm()) &&
-                      close(R.row(2).dot(n), row_dot, cross_scale) && close(dir.x(), m_dir.x, 1) &&
-                      close(dir.y(), m_dir.y, 1) && close(dir.z(), m_dir.z, 1) && close(r, ta::meshing::norm(a), r);
+    const bool same =
+        close(n.x(), m.x, cross_scale) && close(n.y(), m.y, cross_scale) &&
+        close(n.z(), m.z, cross_scale) && close(n.norm(), ta::meshing::norm(m), cross_scale) &&
+        close(centroid.norm(), ta::meshing::norm(m_centroid), centroid.norm()) &&
+        close(n.dot(centroid), ta::meshing::dot(m, m_centroid), mixed_scale) &&
+        close((pb - pc).squaredNorm(), ta::meshing::squaredNorm(b - c), (pb - pc).squaredNorm()) &&
+        close(R.row(2).dot(n), row_dot, cross_scale) && close(dir.x(), m_dir.x, 1) &&
+        close(dir.y(), m_dir.y, 1) && close(dir.z(), m_dir.z, 1) &&
+        close(r, ta::meshing::norm(a), r);
     mismatches += same ? 0 : 1;
   }
   CHECK(mismatches == 0);
@@ -373,7 +386,8 @@ TEST_CASE("every triangle lands in the bin of its own slope, for coarse and fine
   std::vector<double> slope_deg;
   for (int k = 0; k < 4000; ++k) {
     const double s = (k % 2 ? any(rng) : flat(rng)) * kDeg;
-    const Eigen::Vector3f a(2, 0, 0), b(static_cast<float>(2 + std::cos(s)), 0, static_cast<float>(std::sin(s)));
+    const Eigen::Vector3f a(2, 0, 0),
+        b(static_cast<float>(2 + std::cos(s)), 0, static_cast<float>(std::sin(s)));
     const Eigen::Vector3f c(2, 1, 0);
     const Eigen::Vector3d n = (b - a).cast<double>().cross((c - a).cast<double>());
     const auto first = static_cast<std::uint32_t>(mesh.vertices_s.size());
@@ -396,7 +410,8 @@ TEST_CASE("every triangle lands in the bin of its own slope, for coarse and fine
       clear.triangles.push_back(mesh.triangles[t]);
     }
     INFO("bin " << bin << " deg, " << clear.triangleCount() << " triangles");
-    const ScanStatistics st = ta::meshing::computeStatistics(clear, clear, Pose::identity(), {}, params, 2);
+    const ScanStatistics st =
+        ta::meshing::computeStatistics(clear, clear, Pose::identity(), {}, params, 2);
     CHECK(st.slope_histogram.counts == expected);
     CHECK(st.slope_histogram_full.counts == expected);
   }
@@ -404,9 +419,8 @@ TEST_CASE("every triangle lands in the bin of its own slope, for coarse and fine
 
 TEST_CASE("a vertical wall has slope 90 in the last bin") {
   // A wall 5 m ahead, facing the sensor, 4 m wide and 3 m tall.
-  const Mesh wall = gridMesh(8, 6, [](int i, int j) {
-    return Eigen::Vector3f(5.0f, -2.0f + 0.5f * i, -0.5f + 0.5f * j);
-  });
+  const Mesh wall = gridMesh(
+      8, 6, [](int i, int j) { return Eigen::Vector3f(5.0f, -2.0f + 0.5f * i, -0.5f + 0.5f * j); });
   const ScanStatistics s = stats(wall);
   CHECK(s.mean_slope_deg == Approx(90.0).margin(1e-9));
   CHECK(s.mean_slope_area_deg == Approx(90.0).margin(1e-9));
@@ -427,9 +441,8 @@ TEST_CASE("the roof of a tunnel counts as flat") {
 TEST_CASE("max elevation is measured from the rover's ground under the sensor") {
   // The sensor is 2 m up in W on a 0.5 m mast: the ground is at 1.5 m. The
   // patch rises from the ground (z_s = -0.5) to 1.1 m above it.
-  const Mesh mesh = gridMesh(10, 4, [](int i, int j) {
-    return Eigen::Vector3f(1.0f + i, -2.0f + j, -0.5f + 0.11f * i);
-  });
+  const Mesh mesh = gridMesh(
+      10, 4, [](int i, int j) { return Eigen::Vector3f(1.0f + i, -2.0f + j, -0.5f + 0.11f * i); });
   const Pose pose = poseOf(Eigen::Quaterniond::Identity(), Eigen::Vector3d(3.0, 4.0, 2.0));
   ScanStatistics s = stats(mesh, pose);
   CHECK(s.max_elevation_m == Approx(1.1).epsilon(1e-6));
@@ -479,7 +492,8 @@ TEST_CASE("the meshing report JSON holds every statistic and count under its fie
   ta::meshing::MeshedScan meshed;
   meshed.full_resolution = bumpyGround(8);
   meshed.mesh = bumpyGround(4);
-  meshed.statistics = ta::meshing::computeStatistics(meshed.mesh, meshed.full_resolution, Pose::identity(), {}, {});
+  meshed.statistics =
+      ta::meshing::computeStatistics(meshed.mesh, meshed.full_resolution, Pose::identity(), {}, {});
   meshed.statistics.effective_range_m = 28.6;
   meshed.report.triangulation.input_points = 1000;
   meshed.report.triangulation.dropped_beyond_range = 7;
@@ -494,7 +508,8 @@ TEST_CASE("the meshing report JSON holds every statistic and count under its fie
   meshed.report.decimation.bound_m = 0.015;
   meshed.report.decimation.measured_max_error_m = 0.0123;
   meshed.report.decimation.stopped_by_bound = true;
-  meshed.report.stages = {{"triangulate", 0.01}, {"shadow", 0.002}, {"decimate", 0.03}, {"statistics", 0.001}};
+  meshed.report.stages = {
+      {"triangulate", 0.01}, {"shadow", 0.002}, {"decimate", 0.03}, {"statistics", 0.001}};
   meshed.report.total_seconds = 0.043;
 
   const nlohmann::json j = nlohmann::json::parse(ta::formats::meshingReportJson(meshed));
@@ -531,15 +546,15 @@ TEST_CASE("the meshing report JSON holds every statistic and count under its fie
 
   CHECK(j.at("triangulation").at("dropped_beyond_range").get<int>() == 7);
   CHECK(j.at("triangulation").at("full_circle").get<bool>());
-  for (const char* key : {"input_points", "dropped_non_finite", "dropped_zero_range", "merged_duplicates",
-                          "vertices", "triangles"}) {
+  for (const char* key : {"input_points", "dropped_non_finite", "dropped_zero_range",
+                          "merged_duplicates", "vertices", "triangles"}) {
     INFO(key);
     CHECK(j.at("triangulation").contains(key));
   }
   CHECK(j.at("shadow").at("removed_incidence").get<int>() == 12);
   CHECK(j.at("shadow").at("angular_spacing_rad").get<double>() == 0.002);
-  for (const char* key : {"triangles_before", "removed_range_jump", "removed_size", "triangles_after",
-                          "vertices_dropped"}) {
+  for (const char* key : {"triangles_before", "removed_range_jump", "removed_size",
+                          "triangles_after", "vertices_dropped"}) {
     INFO(key);
     CHECK(j.at("shadow").contains(key));
   }

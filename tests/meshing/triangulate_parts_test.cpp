@@ -1,8 +1,6 @@
 // triangulateScan on several threads: the scan is triangulated in elevation
 // parts, and the result must be the one-part triangulation, byte for byte,
 // whatever the thread count.
-#include "triangulate_detail.hpp"
-
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
@@ -15,11 +13,12 @@
 #include "ta/meshing/triangulate.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
+#include "triangulate_detail.hpp"
 
 namespace {
 
-using ta::meshing::CropParams;
 using ta::PointCloud;
+using ta::meshing::CropParams;
 using ta::meshing::Triangulation;
 using ta::scenes::kDegToRad;
 
@@ -71,16 +70,17 @@ AllWays checkAllWays(const PointCloud& cloud, const CropParams& params = {}) {
   requireSameTriangulation(one, out.result);
   for (const unsigned threads : {2u, 3u, 5u}) {
     INFO("threads " << threads);
-    const Triangulation t =
-        okTriangulation(ta::meshing::detail::triangulateScanInParts(cloud, params, threads, 0, &parts));
+    const Triangulation t = okTriangulation(
+        ta::meshing::detail::triangulateScanInParts(cloud, params, threads, 0, &parts));
     requireSameTriangulation(one, t);
-    requireSameTriangulation(one, okTriangulation(ta::meshing::triangulateScan(cloud, params, threads)));
+    requireSameTriangulation(one,
+                             okTriangulation(ta::meshing::triangulateScan(cloud, params, threads)));
     if (threads == 2) out.parts = parts;
   }
   for (const std::size_t forced : {2u, 3u, 4u}) {
     INFO("parts " << forced);
-    const Triangulation t =
-        okTriangulation(ta::meshing::detail::triangulateScanInParts(cloud, params, 2, forced, &parts));
+    const Triangulation t = okTriangulation(
+        ta::meshing::detail::triangulateScanInParts(cloud, params, 2, forced, &parts));
     requireSameTriangulation(one, t);
     // Large scans really are made in parts, not by the one-part fallback.
     if (cloud.size() > 30000) CHECK(parts == forced);

@@ -1,20 +1,19 @@
 #include "ta/meshing/triangulate.hpp"
 
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <numbers>
 #include <set>
 
-#include <catch2/catch.hpp>
-
 #include "support/scenes.hpp"
 
 namespace {
 
-using ta::meshing::CropParams;
 using ta::PointCloud;
+using ta::meshing::CropParams;
 using ta::meshing::triangulateScan;
 using ta::scenes::kDegToRad;
 using ta::scenes::Part;
@@ -33,7 +32,8 @@ Eigen::Vector3f pointAt(double range_m, double az_rad, double el_rad) {
 PointCloud smallRaster(int columns, int rows) {
   PointCloud cloud;
   for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < columns; ++c) cloud.points_s.push_back(pointAt(10.0, c * kDegToRad, -r * kDegToRad));
+    for (int c = 0; c < columns; ++c)
+      cloud.points_s.push_back(pointAt(10.0, c * kDegToRad, -r * kDegToRad));
   }
   return cloud;
 }
@@ -96,7 +96,8 @@ TEST_CASE("crop parameters outside their ranges are rejected, naming the field",
   }
 }
 
-TEST_CASE("crop drops non-finite, zero-range and out-of-range points and counts each", "[triangulate]") {
+TEST_CASE("crop drops non-finite, zero-range and out-of-range points and counts each",
+          "[triangulate]") {
   PointCloud cloud = smallRaster(6, 5);  // 30 good points
   cloud.points_s.insert(cloud.points_s.begin() + 3, Eigen::Vector3f(kNaN, 1, 1));
   cloud.points_s.push_back(Eigen::Vector3f(1, kInf, 1));
@@ -130,7 +131,8 @@ TEST_CASE("crop drops non-finite, zero-range and out-of-range points and counts 
   }
 }
 
-TEST_CASE("points in the same direction are merged, the first one kept, not fatal", "[triangulate]") {
+TEST_CASE("points in the same direction are merged, the first one kept, not fatal",
+          "[triangulate]") {
   PointCloud cloud = smallRaster(5, 5);
   // Point 7 again at another range, and point 12 exactly again, twice.
   const Eigen::Vector3f again7 = cloud.points_s[7] * 1.5f;
@@ -168,9 +170,11 @@ TEST_CASE("duplicates merge across azimuth +-pi and in bulk, leaving the mesh th
 
   SECTION("one direction written as azimuth pi and as -pi") {
     PointCloud cloud = scene.cloud;
-    const double el = raster.elevationOf(10) + 0.5 * (raster.elevationOf(11) - raster.elevationOf(10));
+    const double el =
+        raster.elevationOf(10) + 0.5 * (raster.elevationOf(11) - raster.elevationOf(10));
     cloud.points_s.push_back(pointAt(2.0, std::numbers::pi - 2e-7, el));
-    cloud.points_s.push_back(pointAt(2.0, -std::numbers::pi + 2e-7, el));  // 0.4 urad away, across the seam
+    cloud.points_s.push_back(
+        pointAt(2.0, -std::numbers::pi + 2e-7, el));  // 0.4 urad away, across the seam
     const auto r = triangulateScan(cloud, CropParams{});
     REQUIRE(r.ok());
     CHECK(r->report.merged_duplicates == 1);
@@ -191,7 +195,8 @@ TEST_CASE("duplicates merge across azimuth +-pi and in bulk, leaving the mesh th
   }
 }
 
-TEST_CASE("points closer than duplicate_angle_rad merge, points farther apart do not", "[triangulate]") {
+TEST_CASE("points closer than duplicate_angle_rad merge, points farther apart do not",
+          "[triangulate]") {
   PointCloud cloud = smallRaster(4, 4);
   const double az = 1.5 * kDegToRad, el = -1.5 * kDegToRad;  // the middle of a cell
   cloud.points_s.push_back(pointAt(10, az, el));
@@ -216,7 +221,8 @@ TEST_CASE("points closer than duplicate_angle_rad merge, points farther apart do
   }
 }
 
-TEST_CASE("fewer than three usable points is a crop error that says what was dropped", "[triangulate]") {
+TEST_CASE("fewer than three usable points is a crop error that says what was dropped",
+          "[triangulate]") {
   PointCloud cloud;
   SECTION("empty") {}
   SECTION("two points") {
@@ -249,7 +255,8 @@ TEST_CASE("fewer than three usable points is a crop error that says what was dro
 TEST_CASE("usable points all collinear in angle space are a triangulate error", "[triangulate]") {
   PointCloud cloud;
   SECTION("a horizontal row on the horizon") {
-    for (int i = 0; i < 200; ++i) cloud.points_s.push_back(pointAt(3 + 0.01 * i, (i - 100) * 0.1 * kDegToRad, 0));
+    for (int i = 0; i < 200; ++i)
+      cloud.points_s.push_back(pointAt(3 + 0.01 * i, (i - 100) * 0.1 * kDegToRad, 0));
   }
   SECTION("a vertical column, with NaNs and duplicates mixed in") {
     for (int i = 0; i < 200; ++i) {
@@ -276,8 +283,9 @@ TEST_CASE("usable points all collinear in angle space are a triangulate error", 
   CHECK_THAT(r.error().detail, Catch::Contains("collinear") || Catch::Contains("plane through"));
 }
 
-TEST_CASE("a raster triangulates into two triangles per cell, wound counter-clockwise from the sensor",
-          "[triangulate]") {
+TEST_CASE(
+    "a raster triangulates into two triangles per cell, wound counter-clockwise from the sensor",
+    "[triangulate]") {
   // Flat ground from a 0.5 m mast, the paper's 40 x 40 deg raster pitched
   // down 10 deg, out to 50 m: ~31k points.
   const ta::scenes::Raster raster = ta::scenes::squareRaster(40, 40, 0.195, -10);
@@ -305,9 +313,11 @@ TEST_CASE("a raster triangulates into two triangles per cell, wound counter-cloc
   std::size_t down = 0;
   for (const auto& t : mesh.triangles) {
     const Eigen::Vector3d a = mesh.vertices_s[t[0]].cast<double>();
-    const Eigen::Vector3d n = (mesh.vertices_s[t[1]].cast<double>() - a).cross(mesh.vertices_s[t[2]].cast<double>() - a);
+    const Eigen::Vector3d n =
+        (mesh.vertices_s[t[1]].cast<double>() - a).cross(mesh.vertices_s[t[2]].cast<double>() - a);
     // Ground normal in S: +z of R pitched by -10 deg, i.e. (sin 10, 0, cos 10).
-    down += n.dot(Eigen::Vector3d(std::sin(10 * kDegToRad), 0, std::cos(10 * kDegToRad))) > 0 ? 0 : 1;
+    down +=
+        n.dot(Eigen::Vector3d(std::sin(10 * kDegToRad), 0, std::cos(10 * kDegToRad))) > 0 ? 0 : 1;
   }
   CHECK(down == 0);
   // Interior triangles join raster neighbours: a triangle with an edge
@@ -318,18 +328,19 @@ TEST_CASE("a raster triangulates into two triangles per cell, wound counter-cloc
   for (const auto& t : mesh.triangles) {
     if (longestAngularEdge(mesh, t) <= diagonal) continue;
     ++long_edges;
-    const double far = std::max({mesh.vertices_s[t[0]].norm(), mesh.vertices_s[t[1]].norm(),
-                                 mesh.vertices_s[t[2]].norm()});
+    const double far = std::max(
+        {mesh.vertices_s[t[0]].norm(), mesh.vertices_s[t[1]].norm(), mesh.vertices_s[t[2]].norm()});
     if (!inOneRasterLine(scene, r->source_index, t) && far < 35) ++long_inside;
   }
   CHECK(long_inside == 0);
   CHECK(long_edges < 0.02 * mesh.triangleCount());
 }
 
-TEST_CASE("a plane tilted 30 deg comes out flat, every triangle facing the sensor along the plane normal",
-          "[triangulate]") {
-  const ta::scenes::ScenePoints scene =
-      ta::scenes::scan(ta::scenes::tiltedPlane(30, 0.5), ta::scenes::squareRaster(30, 30, 0.5, -10));
+TEST_CASE(
+    "a plane tilted 30 deg comes out flat, every triangle facing the sensor along the plane normal",
+    "[triangulate]") {
+  const ta::scenes::ScenePoints scene = ta::scenes::scan(
+      ta::scenes::tiltedPlane(30, 0.5), ta::scenes::squareRaster(30, 30, 0.5, -10));
   REQUIRE(scene.size() == 61u * 61u);
   const auto r = triangulateScan(scene.cloud, CropParams{});
   REQUIRE(r.ok());
@@ -353,11 +364,13 @@ TEST_CASE("a plane tilted 30 deg comes out flat, every triangle facing the senso
   CHECK(off == 0);
 }
 
-TEST_CASE("the tunnel comes out as a tube: floor and roof at the same x, y, no triangle from floor to roof",
-          "[triangulate]") {
+TEST_CASE(
+    "the tunnel comes out as a tube: floor and roof at the same x, y, no triangle from floor to "
+    "roof",
+    "[triangulate]") {
   constexpr double kRadius = 0.8, kAxisZ = 0.3;
-  const ta::scenes::ScenePoints scene =
-      ta::scenes::scan(ta::scenes::tube(kRadius, kAxisZ, 6.0), ta::scenes::squareRaster(40, 40, 0.4));
+  const ta::scenes::ScenePoints scene = ta::scenes::scan(ta::scenes::tube(kRadius, kAxisZ, 6.0),
+                                                         ta::scenes::squareRaster(40, 40, 0.4));
   const auto r = triangulateScan(scene.cloud, CropParams{});
   REQUIRE(r.ok());
   const ta::Mesh& mesh = r->mesh;
@@ -393,15 +406,20 @@ TEST_CASE("the tunnel comes out as a tube: floor and roof at the same x, y, no t
   for (const auto& t : mesh.triangles) {
     const Eigen::Vector3d a = mesh.vertices_s[t[0]].cast<double>();
     if (a.z() < kAxisZ + 0.7 * kRadius) continue;
-    if (scene.part[t[0]] != Part::kTube || scene.part[t[1]] != Part::kTube || scene.part[t[2]] != Part::kTube) continue;
-    const Eigen::Vector3d n = (mesh.vertices_s[t[1]].cast<double>() - a).cross(mesh.vertices_s[t[2]].cast<double>() - a);
+    if (scene.part[t[0]] != Part::kTube || scene.part[t[1]] != Part::kTube ||
+        scene.part[t[2]] != Part::kTube)
+      continue;
+    const Eigen::Vector3d n =
+        (mesh.vertices_s[t[1]].cast<double>() - a).cross(mesh.vertices_s[t[2]].cast<double>() - a);
     roof_up += n.z() < 0 ? 0 : 1;
   }
   CHECK(roof_up == 0);
 }
 
-TEST_CASE("a 360 deg pan meshes with no seam: a closed band whose only boundary is its top and bottom rows",
-          "[triangulate]") {
+TEST_CASE(
+    "a 360 deg pan meshes with no seam: a closed band whose only boundary is its top and bottom "
+    "rows",
+    "[triangulate]") {
   ta::scenes::Raster raster;
   raster.full_circle = true;
   raster.el_top_rad = -5 * kDegToRad;
@@ -454,7 +472,8 @@ TEST_CASE("a 360 deg pan meshes with no seam: a closed band whose only boundary 
     if (count > 2) ++over_used;
     if (count != 1) continue;
     ++boundary;
-    const int ra = scene.row[r->source_index[key >> 32]], rb = scene.row[r->source_index[key & 0xFFFFFFFFu]];
+    const int ra = scene.row[r->source_index[key >> 32]],
+              rb = scene.row[r->source_index[key & 0xFFFFFFFFu]];
     const bool top = ra == 0 && rb == 0, bottom = ra == raster.rows - 1 && rb == raster.rows - 1;
     if (!top && !bottom) ++interior_boundary;
   }
@@ -517,7 +536,8 @@ TEST_CASE("360 deg scans of scattered directions mesh with no seam, every direct
     for (const auto& [key, count] : ta::scenes::edgeUse(mesh)) {
       if (count != 1) continue;
       ++boundary;
-      for (const auto v : {static_cast<std::uint32_t>(key >> 32), static_cast<std::uint32_t>(key & 0xFFFFFFFFu)}) {
+      for (const auto v :
+           {static_cast<std::uint32_t>(key >> 32), static_cast<std::uint32_t>(key & 0xFFFFFFFFu)}) {
         const double el = ta::angularOf(mesh.vertices_s[v]).elevation_rad;
         if (el < kTop - 3 * kDegToRad && el > kBottom + 3 * kDegToRad) ++inner_boundary;
       }
@@ -555,7 +575,8 @@ TEST_CASE("a scan missing less than 30 deg of the circle is a full circle, one m
   for (const auto* r : {&small.value(), &large.value()}) {
     std::size_t crossing = 0;
     for (const auto& t : r->mesh.triangles) {
-      const float x = r->mesh.vertices_s[t[0]].x() + r->mesh.vertices_s[t[1]].x() + r->mesh.vertices_s[t[2]].x();
+      const float x = r->mesh.vertices_s[t[0]].x() + r->mesh.vertices_s[t[1]].x() +
+                      r->mesh.vertices_s[t[2]].x();
       const bool y_pos = r->mesh.vertices_s[t[0]].y() > 0 || r->mesh.vertices_s[t[1]].y() > 0 ||
                          r->mesh.vertices_s[t[2]].y() > 0;
       const bool y_neg = r->mesh.vertices_s[t[0]].y() < 0 || r->mesh.vertices_s[t[1]].y() < 0 ||
@@ -566,7 +587,8 @@ TEST_CASE("a scan missing less than 30 deg of the circle is a full circle, one m
   }
 }
 
-TEST_CASE("a raster looking backwards across azimuth +-pi is meshed in one piece", "[triangulate]") {
+TEST_CASE("a raster looking backwards across azimuth +-pi is meshed in one piece",
+          "[triangulate]") {
   ta::scenes::Raster raster = ta::scenes::squareRaster(40, 30, 0.5, 0);
   raster.az_left_rad += std::numbers::pi;  // 160 .. 200 deg: straddles the seam
   raster.az_right_rad += std::numbers::pi;
@@ -581,7 +603,8 @@ TEST_CASE("a raster looking backwards across azimuth +-pi is meshed in one piece
   // slivers), none across the 320 deg on the other side.
   const auto cells2 = static_cast<std::size_t>(2 * (raster.columns - 1) * (raster.rows - 1));
   CHECK(mesh.triangleCount() >= cells2);
-  CHECK(mesh.triangleCount() <= cells2 + 2 * static_cast<std::size_t>(raster.columns + raster.rows));
+  CHECK(mesh.triangleCount() <=
+        cells2 + 2 * static_cast<std::size_t>(raster.columns + raster.rows));
   // Apart from the hull's slivers along the border, every triangle joins
   // raster neighbours, and the strip across azimuth 180 deg is complete.
   std::size_t long_edges = 0, crossing = 0;
@@ -591,7 +614,8 @@ TEST_CASE("a raster looking backwards across azimuth +-pi is meshed in one piece
       rows.insert(scene.row[r->source_index[v]]);
       cols.insert(scene.column[r->source_index[v]]);
     }
-    if (!inOneRasterLine(scene, r->source_index, t) && longestAngularEdge(mesh, t) > 1.5 * 0.5 * kDegToRad) {
+    if (!inOneRasterLine(scene, r->source_index, t) &&
+        longestAngularEdge(mesh, t) > 1.5 * 0.5 * kDegToRad) {
       ++long_edges;
     }
     crossing += cols.count(raster.columns / 2 - 1) && cols.count(raster.columns / 2) ? 1 : 0;

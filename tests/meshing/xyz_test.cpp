@@ -1,19 +1,18 @@
-#include "ta/formats/files.hpp"
-#include "ta/formats/ply.hpp"
 #include "ta/formats/xyz.hpp"
 
 #include <bit>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
-#include <numbers>
 #include <limits>
+#include <numbers>
 #include <random>
 #include <string>
 
-#include <catch2/catch.hpp>
-
 #include "support/same_bits.hpp"
+#include "ta/formats/files.hpp"
+#include "ta/formats/ply.hpp"
 
 namespace {
 
@@ -187,14 +186,16 @@ TEST_CASE("a CSA .gt matrix becomes a pose with its rotation and translation") {
       "0  0 0 1\n");
   REQUIRE(pose.ok());
   CHECK(pose->translation_m.isApprox(Eigen::Vector3d(10.5, -2, 0.25)));
-  const Eigen::Quaterniond expected(Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitZ()));
+  const Eigen::Quaterniond expected(
+      Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitZ()));
   CHECK(pose->rotation.angularDistance(expected) < 1e-12);
   CHECK(std::abs(pose->rotation.norm() - 1.0) < 1e-12);
   CHECK(pose->apply(Eigen::Vector3d(1, 0, 0)).isApprox(Eigen::Vector3d(10.5, -1, 0.25)));
   CHECK(ta::validatePose(*pose).ok());
 
   // Commas, one line, and a rotation that is orthonormal only to 1e-5.
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   std::string text;
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) text += std::to_string(R(r, c) + (r == c ? 4e-6 : 0.0)) + ",";
@@ -225,7 +226,8 @@ TEST_CASE("a CSA .gt matrix whose rotation is not orthonormal is rejected") {
 }
 
 TEST_CASE("a CSA .gt file with the wrong count of numbers or a bad token is rejected") {
-  CHECK(gtError("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0\n").detail == "found 15 numbers; expected 16 (a 4x4 matrix)");
+  CHECK(gtError("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0\n").detail ==
+        "found 15 numbers; expected 16 (a 4x4 matrix)");
   CHECK(gtError("").detail == "found 0 numbers; expected 16 (a 4x4 matrix)");
   const ta::Error extra = gtError("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n7\n");
   CHECK(extra.where == "gt: line 5");
@@ -233,7 +235,8 @@ TEST_CASE("a CSA .gt file with the wrong count of numbers or a bad token is reje
   const ta::Error bad = gtError("1 0 0 0\n0 one 0 0\n0 0 1 0\n0 0 0 1\n");
   CHECK(bad.where == "gt: line 2");
   CHECK(bad.detail == "'one' is not a number");
-  CHECK_THAT(gtError("1 0 0 nan\n0 1 0 0\n0 0 1 0\n0 0 0 1\n").detail, Catch::StartsWith("non-finite"));
+  CHECK_THAT(gtError("1 0 0 nan\n0 1 0 0\n0 0 1 0\n0 0 0 1\n").detail,
+             Catch::StartsWith("non-finite"));
 }
 
 // ---------------------------------------------------------------------------
@@ -241,8 +244,10 @@ TEST_CASE("a CSA .gt file with the wrong count of numbers or a bad token is reje
 
 TEST_CASE("pointFormatFromPath picks the format from a case-insensitive extension") {
   CHECK(ta::formats::pointFormatFromPath("scan.ply").value() == ta::formats::PointFormat::kPly);
-  CHECK(ta::formats::pointFormatFromPath("/data/SCAN.PLY").value() == ta::formats::PointFormat::kPly);
-  CHECK(ta::formats::pointFormatFromPath("a/b/scan12.xyz").value() == ta::formats::PointFormat::kXyz);
+  CHECK(ta::formats::pointFormatFromPath("/data/SCAN.PLY").value() ==
+        ta::formats::PointFormat::kPly);
+  CHECK(ta::formats::pointFormatFromPath("a/b/scan12.xyz").value() ==
+        ta::formats::PointFormat::kXyz);
   CHECK(ta::formats::pointFormatFromPath("scan.Csv").value() == ta::formats::PointFormat::kXyz);
   CHECK(ta::formats::pointFormatFromPath("scan.txt").value() == ta::formats::PointFormat::kXyz);
   const auto las = ta::formats::pointFormatFromPath("scan.las");
@@ -303,7 +308,10 @@ TEST_CASE("readPointFile reads PLY and XYZ files by extension and names the file
   PointCloud cloud;
   cloud.points_s.emplace_back(1.5f, 2.5f, 3.5f);
   cloud.intensity.push_back(0.5f);
-  REQUIRE(ta::formats::writeFileBytes(dir.path / "a.PLY", ta::formats::writePly(cloud, ta::formats::PlyEncoding::kBinaryBigEndian)).ok());
+  REQUIRE(ta::formats::writeFileBytes(
+              dir.path / "a.PLY",
+              ta::formats::writePly(cloud, ta::formats::PlyEncoding::kBinaryBigEndian))
+              .ok());
   REQUIRE(ta::formats::writeFileBytes(dir.path / "a.xyz", ta::formats::writeXyz(cloud)).ok());
   for (const char* name : {"a.PLY", "a.xyz"}) {
     CAPTURE(name);

@@ -2,11 +2,10 @@
 // holds one.
 #include <sys/wait.h>
 
+#include <catch2/catch.hpp>
 #include <fstream>
 #include <sstream>
 #include <string>
-
-#include <catch2/catch.hpp>
 
 #include "support/atlasd_process.hpp"
 #include "support/http_client.hpp"
@@ -15,8 +14,8 @@
 
 namespace {
 
-using ta::test::kAtlasd;
 using ta::test::addToken;
+using ta::test::kAtlasd;
 
 std::string readAll(const std::filesystem::path& path) {
   std::ifstream in(path);
@@ -27,7 +26,9 @@ std::string readAll(const std::filesystem::path& path) {
 
 }  // namespace
 
-TEST_CASE("atlasd answers reads for a bearer token, 401 with a challenge without one, and never logs a token") {
+TEST_CASE(
+    "atlasd answers reads for a bearer token, 401 with a challenge without one, and never logs a "
+    "token") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "atlas.db").string();
   const std::string ops = addToken(db, "ops", ta::storage::Role::kOperator);
@@ -37,11 +38,13 @@ TEST_CASE("atlasd answers reads for a bearer token, 401 with a challenge without
     ta::test::AtlasdProcess server(kAtlasd, db, {}, {.level = "info", .stderr_path = log.string()});
     REQUIRE(server.port() != 0);
     ta::test::HttpClient client(server.port());
-    CHECK(client.request("GET", "/v1/atlas", {}, {{"Authorization", "Bearer " + ops}}).status == 200);
+    CHECK(client.request("GET", "/v1/atlas", {}, {{"Authorization", "Bearer " + ops}}).status ==
+          200);
     const auto none = client.request("GET", "/v1/atlas");
     CHECK(none.status == 401);
     CHECK(none.header("WWW-Authenticate") == "Bearer realm=\"terrain-atlas\"");
-    CHECK(client.request("GET", "/v1/atlas", {}, {{"Authorization", "Bearer " + rover}}).status == 403);
+    CHECK(client.request("GET", "/v1/atlas", {}, {{"Authorization", "Bearer " + rover}}).status ==
+          403);
     // A token in the URL, in the query and in the path: refused, and kept
     // out of the log all the same.
     CHECK(client.request("GET", "/v1/atlas?access_token=" + ops).status == 400);
@@ -66,5 +69,6 @@ TEST_CASE("atlasd --allow-anonymous-reads answers reads without a token") {
   ta::test::AtlasdProcess server(kAtlasd, db, {"--allow-anonymous-reads"});
   ta::test::HttpClient client(server.port());
   CHECK(client.request("GET", "/v1/atlas").status == 200);
-  CHECK(client.request("GET", "/v1/atlas", {}, {{"Authorization", "Bearer not-a-token"}}).status == 401);
+  CHECK(client.request("GET", "/v1/atlas", {}, {{"Authorization", "Bearer not-a-token"}}).status ==
+        401);
 }

@@ -30,8 +30,8 @@ struct BadRequest {
 
 TEST_CASE("a table of bad requests is answered with the right 4xx problem and changes nothing") {
   ta::test::TempDir dir;
-  const std::string admin =
-      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
+  const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
+                                               ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(),
                                  {"--body-limit-bytes", "8000000", "--uri-limit-bytes", "2048"});
   const std::string operator_token =
@@ -43,10 +43,12 @@ TEST_CASE("a table of bad requests is answered with the right 4xx problem and ch
   REQUIRE(setup.request("PUT", scan_path, ta::test::scanPushBody(scan), form).status == 202);
   const auto record = json::parse(setup.request("GET", scan_path + "?wait_ms=60000").body);
   REQUIRE(record["status"] == "done");
-  const std::string submap = "/v1/submaps/" + std::to_string(record["submap_id"].get<std::int64_t>());
+  const std::string submap =
+      "/v1/submaps/" + std::to_string(record["submap_id"].get<std::int64_t>());
   const std::string before = setup.request("GET", "/v1/atlas").body;
   const std::string before_submap = setup.request("GET", submap).body;
-  const std::string stale = "\"" + std::to_string(record["submap_id"].get<std::int64_t>()) + "-999\"";
+  const std::string stale =
+      "\"" + std::to_string(record["submap_id"].get<std::int64_t>()) + "-999\"";
   const std::string pose = R"({"t": [1, 2, 0.5], "q": [1, 0, 0, 0]})";
   const Headers as_operator = {{"Authorization", "Bearer " + operator_token}};
   const Headers no_token = {{"Authorization", ""}};
@@ -91,51 +93,84 @@ TEST_CASE("a table of bad requests is answered with the right 4xx problem and ch
       {"elevation without y", "GET", "/v1/elevation?x=1", "", {}, 400, "y"},
       {"infinite elevation x", "GET", "/v1/elevation?x=inf&y=1", "", {}, 400, "x"},
       {"elevation batch not JSON", "POST", "/v1/elevation", "{\"points\": [", json_type, 400, ""},
-      {"elevation batch too deep", "POST", "/v1/elevation", std::string(100, '[') + std::string(100, ']'),
-       json_type, 400, ""},
-      {"elevation batch as text", "POST", "/v1/elevation", "{\"points\": []}", {{"Content-Type", "text/plain"}},
-       415, ""},
-      {"elevation point of one number", "POST", "/v1/elevation", "{\"points\": [[1]]}", json_type, 400, "points"},
+      {"elevation batch too deep", "POST", "/v1/elevation",
+       std::string(100, '[') + std::string(100, ']'), json_type, 400, ""},
+      {"elevation batch as text",
+       "POST",
+       "/v1/elevation",
+       "{\"points\": []}",
+       {{"Content-Type", "text/plain"}},
+       415,
+       ""},
+      {"elevation point of one number", "POST", "/v1/elevation", "{\"points\": [[1]]}", json_type,
+       400, "points"},
       {"graph of a non-number", "GET", "/v1/graph?submap=x", "", {}, 400, "submap"},
       {"push that is not multipart", "PUT", scan_path, "{}", json_type, 415, "Content-Type"},
-      {"push truncated", "PUT", scan_path, ta::test::scanPushBody(scan).substr(0, 300), form, 400, "body"},
-      {"push of Draco", "PUT", scan_path, pushWith(1, {"points", "application/x-draco", "DRACO\x02\x02", ""}), form,
-       415, "points"},
-      {"push whose meta names another scan", "PUT", other_id, ta::test::scanPushBody(scan), form, 400,
-       "meta.scan_id"},
-      {"push with a non-unit quaternion", "PUT", scan_path, metaWith("\"q\": [", "\"q\": [3, "), form, 400,
-       "meta.pose"},
-      {"push with a bad rover id", "PUT", scan_path, metaWith("\"rover_id\": \"", "\"rover_id\": \"a b/"), form, 400,
-       "meta.rover_id"},
-      {"push of other points under a known id", "PUT", scan_path, ta::test::scanPushBody(changed), form, 409,
-       "scan_id"},
+      {"push truncated", "PUT", scan_path, ta::test::scanPushBody(scan).substr(0, 300), form, 400,
+       "body"},
+      {"push of Draco", "PUT", scan_path,
+       pushWith(1, {"points", "application/x-draco", "DRACO\x02\x02", ""}), form, 415, "points"},
+      {"push whose meta names another scan", "PUT", other_id, ta::test::scanPushBody(scan), form,
+       400, "meta.scan_id"},
+      {"push with a non-unit quaternion", "PUT", scan_path, metaWith("\"q\": [", "\"q\": [3, "),
+       form, 400, "meta.pose"},
+      {"push with a bad rover id", "PUT", scan_path,
+       metaWith("\"rover_id\": \"", "\"rover_id\": \"a b/"), form, 400, "meta.rover_id"},
+      {"push of other points under a known id", "PUT", scan_path, ta::test::scanPushBody(changed),
+       form, 409, "scan_id"},
       {"pose edit without If-Match", "PATCH", submap + "/pose", pose, json_type, 428, "if-match"},
-      {"pose edit on a stale version", "PATCH", submap + "/pose", pose,
-       {{"Content-Type", "application/json"}, {"If-Match", stale}}, 412, "if-match"},
+      {"pose edit on a stale version",
+       "PATCH",
+       submap + "/pose",
+       pose,
+       {{"Content-Type", "application/json"}, {"If-Match", stale}},
+       412,
+       "if-match"},
       {"delete of a stale version", "DELETE", submap, "", {{"If-Match", stale}}, 412, "if-match"},
-      {"DEM that is not a grid", "PUT", "/v1/dem", "ncols 2\nnrows x\n", {{"Content-Type", "text/plain"}}, 400, ""},
+      {"DEM that is not a grid",
+       "PUT",
+       "/v1/dem",
+       "ncols 2\nnrows x\n",
+       {{"Content-Type", "text/plain"}},
+       400,
+       ""},
       {"edge to an unknown submap", "POST", "/v1/graph",
-       R"({"from": 999, "to": 998, "T_from_to": {"t": [0, 0, 0], "q": [1, 0, 0, 0]}, "source": "test"})", json_type,
-       400, "from"},
-      {"pose edit as an operator", "PATCH", submap + "/pose", pose, as_operator, 403, "authorization"},
+       R"({"from": 999, "to": 998, "T_from_to": {"t": [0, 0, 0], "q": [1, 0, 0, 0]}, "source": "test"})",
+       json_type, 400, "from"},
+      {"pose edit as an operator", "PATCH", submap + "/pose", pose, as_operator, 403,
+       "authorization"},
       {"delete as an operator", "DELETE", submap, "", as_operator, 403, "authorization"},
       {"DEM upload as an operator", "PUT", "/v1/dem", "", as_operator, 403, "authorization"},
       {"edge as an operator", "POST", "/v1/graph", "{}", as_operator, 403, "authorization"},
-      {"edge delete as an operator", "DELETE", "/v1/graph/1", "", as_operator, 403, "authorization"},
-      {"push as an operator", "PUT", scan_path, ta::test::scanPushBody(scan), as_operator, 403, "authorization"},
-      {"pose edit without a token", "PATCH", submap + "/pose", pose, no_token, 401, "authorization"},
+      {"edge delete as an operator", "DELETE", "/v1/graph/1", "", as_operator, 403,
+       "authorization"},
+      {"push as an operator", "PUT", scan_path, ta::test::scanPushBody(scan), as_operator, 403,
+       "authorization"},
+      {"pose edit without a token", "PATCH", submap + "/pose", pose, no_token, 401,
+       "authorization"},
       {"delete without a token", "DELETE", submap, "", no_token, 401, "authorization"},
       {"DEM upload without a token", "PUT", "/v1/dem", "", no_token, 401, "authorization"},
       {"edge without a token", "POST", "/v1/graph", "{}", no_token, 401, "authorization"},
       {"edge delete without a token", "DELETE", "/v1/graph/1", "", no_token, 401, "authorization"},
       {"push without a token", "PUT", scan_path, "", no_token, 401, "authorization"},
-      {"read with an unknown token", "GET", "/v1/atlas", "", {{"Authorization", "Bearer ta_" + std::string(43, 'A')}},
-       401, "authorization"},
+      {"read with an unknown token",
+       "GET",
+       "/v1/atlas",
+       "",
+       {{"Authorization", "Bearer ta_" + std::string(43, 'A')}},
+       401,
+       "authorization"},
       {"token in the query string", "GET", "/v1/atlas?access_token=abc", "", {}, 400, ""},
       {"wrong method", "DELETE", "/v1/atlas", "", {}, 405, ""},
       {"unknown path", "GET", "/v2/atlas", "", {}, 404, ""},
       {"URI too long", "GET", "/v1/submaps?bbox=" + std::string(3000, '1'), "", {}, 414, ""},
-      {"header too large", "GET", "/v1/atlas", "", {{"X-Filler", std::string(20000, 'x')}}, 431, ""},
+      {"header too large",
+       "GET",
+       "/v1/atlas",
+       "",
+       {{"X-Filler", std::string(20000, 'x')}},
+       431,
+       ""},
       {"body too large", "PUT", other_id, std::string(8000001, 'x'), form, 413, ""},
   };
   REQUIRE(cases.size() >= 30);
@@ -146,9 +181,9 @@ TEST_CASE("a table of bad requests is answered with the right 4xx problem and ch
     ta::test::HttpReply r;
     if (c.status == 413) {
       // Only the header: the answer must come before the body is read.
-      client.sendRaw(c.method + " " + c.target + " HTTP/1.1\r\nHost: a\r\nContent-Type: " +
-                     ta::test::formContentType() + "\r\nContent-Length: " + std::to_string(c.body.size()) +
-                     "\r\n\r\n");
+      client.sendRaw(c.method + " " + c.target +
+                     " HTTP/1.1\r\nHost: a\r\nContent-Type: " + ta::test::formContentType() +
+                     "\r\nContent-Length: " + std::to_string(c.body.size()) + "\r\n\r\n");
       r = client.read();
     } else {
       r = client.request(c.method, c.target, c.body, c.headers);

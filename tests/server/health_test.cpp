@@ -1,13 +1,12 @@
 // Integration tests: a real atlasd on a loopback port, real HTTP.
 #include <sys/wait.h>
 
+#include <catch2/catch.hpp>
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <string>
-
-#include <catch2/catch.hpp>
 
 #include "support/atlasd_process.hpp"
 #include "support/http_client.hpp"
@@ -44,9 +43,9 @@ TEST_CASE("atlasd answers the health check on keep-alive connections and stops o
 
 TEST_CASE("atlasd enforces its size limits before reading a body") {
   ta::test::TempDir dir;
-  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(),
-                                 {"--body-limit-bytes", "1000", "--uri-limit-bytes", "200",
-                                  "--header-limit-bytes", "2000"});
+  ta::test::AtlasdProcess server(
+      kAtlasd, (dir.path() / "atlas.db").string(),
+      {"--body-limit-bytes", "1000", "--uri-limit-bytes", "200", "--header-limit-bytes", "2000"});
   {
     // Only the header is sent: the 413 must come without the body.
     ta::test::HttpClient client(server.port());
@@ -61,7 +60,8 @@ TEST_CASE("atlasd enforces its size limits before reading a body") {
   }
   {
     ta::test::HttpClient client(server.port());
-    CHECK(client.request("GET", "/healthz", {}, {{"X-Filler", std::string(3000, 'b')}}).status == 431);
+    CHECK(client.request("GET", "/healthz", {}, {{"X-Filler", std::string(3000, 'b')}}).status ==
+          431);
   }
   {
     ta::test::HttpClient client(server.port());
@@ -90,8 +90,8 @@ TEST_CASE("a client that sends its header too slowly is cut off") {
 
 TEST_CASE("atlasd refuses a malformed listen address with a usage error") {
   ta::test::TempDir dir;
-  const std::string cmd = kAtlasd + " --db " + (dir.path() / "a.db").string() +
-                          " --listen nonsense >/dev/null 2>&1";
+  const std::string cmd =
+      kAtlasd + " --db " + (dir.path() / "a.db").string() + " --listen nonsense >/dev/null 2>&1";
   const int status = std::system(cmd.c_str());
   REQUIRE(WIFEXITED(status));
   CHECK(WEXITSTATUS(status) == 2);

@@ -4,22 +4,21 @@
 #include <sys/wait.h>
 
 #include <atomic>
+#include <catch2/catch.hpp>
 #include <chrono>
+#include <nlohmann/json.hpp>
 #include <thread>
 
-#include <catch2/catch.hpp>
-#include <nlohmann/json.hpp>
-
-#include "storage/fixtures.hpp"
-#include "ta/sim/campaign.hpp"
-#include "support/atlasd_process.hpp"
-#include "support/http_client.hpp"
 #include "draco_codec.hpp"
+#include "storage/fixtures.hpp"
+#include "support/atlasd_process.hpp"
 #include "support/glb_reader.hpp"
+#include "support/http_client.hpp"
 #include "support/scan_push.hpp"
 #include "support/temp_dir.hpp"
 #include "support/tokens.hpp"
 #include "ta/formats/ply.hpp"
+#include "ta/sim/campaign.hpp"
 
 using nlohmann::json;
 
@@ -48,7 +47,8 @@ json awaitScan(ta::test::HttpClient& client, const ta::ScanId& id) {
 std::vector<ta::Scan> flatScans(int n, std::size_t points, std::uint64_t first_index = 100) {
   std::vector<ta::Scan> scans;
   for (int i = 0; i < n; ++i) {
-    scans.push_back(ta::test::simScan(first_index + static_cast<std::uint64_t>(i), 8 + 2.0 * i, 6, 0, points));
+    scans.push_back(
+        ta::test::simScan(first_index + static_cast<std::uint64_t>(i), 8 + 2.0 * i, 6, 0, points));
   }
   return scans;
 }
@@ -58,7 +58,8 @@ std::vector<ta::Scan> flatScans(int n, std::size_t points, std::uint64_t first_i
 std::vector<ta::Scan> campaignScans(int n, std::size_t points) {
   ta::sim::CampaignParams params;
   std::vector<ta::Scan> scans;
-  const ta::TerrainClass order[] = {ta::TerrainClass::kFlat, ta::TerrainClass::kHill, ta::TerrainClass::kObstacles};
+  const ta::TerrainClass order[] = {ta::TerrainClass::kFlat, ta::TerrainClass::kHill,
+                                    ta::TerrainClass::kObstacles};
   for (int i = 0; i < n; ++i) {
     const auto index = static_cast<std::size_t>(i);
     auto pose = ta::sim::chooseCampaignPose(ta::test::site(), params, index, order[index % 3]);
@@ -72,13 +73,13 @@ std::vector<ta::Scan> campaignScans(int n, std::size_t points) {
 
 TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downloads return") {
   ta::test::TempDir dir;
-  const std::string admin =
-      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
+  const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
+                                               ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
   ta::test::HttpClient client(server.port(), admin);
   // Pushed as the rover does, with its own token; read back as an admin.
-  const std::string rover =
-      ta::test::addToken((dir.path() / "atlas.db").string(), "sim-rover-1", ta::storage::Role::kRover);
+  const std::string rover = ta::test::addToken((dir.path() / "atlas.db").string(), "sim-rover-1",
+                                               ta::storage::Role::kRover);
   ta::test::HttpClient rover_link(server.port(), rover);
   // Three scans of the flat area (for the elevation check) and a campaign.
   auto scans = flatScans(3, 6000);
@@ -102,19 +103,25 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
   REQUIRE(metrics.status == 200);
   CHECK_THAT(metrics.body, Catch::Contains("ta_ingest_scans_total{outcome=\"stored\"} 9"));
   CHECK_THAT(metrics.body, Catch::Contains("ta_meshing_stage_seconds_count{stage=\"decimate\"} 9"));
-  CHECK_THAT(metrics.body, Catch::Contains("ta_http_requests_total{route=\"/v1/scans/{}\",method=\"PUT\",status=\"202\"} 9"));
+  CHECK_THAT(metrics.body,
+             Catch::Contains(
+                 "ta_http_requests_total{route=\"/v1/scans/{}\",method=\"PUT\",status=\"202\"} 9"));
   // Long polls count under their route too.
-  CHECK_THAT(metrics.body, Catch::Contains("ta_http_requests_total{route=\"/v1/scans/{}\",method=\"GET\",status=\"200\"}"));
+  CHECK_THAT(metrics.body,
+             Catch::Contains(
+                 "ta_http_requests_total{route=\"/v1/scans/{}\",method=\"GET\",status=\"200\"}"));
   CHECK_THAT(metrics.body, !Catch::Contains("route=\"none\",method=\"GET\",status=\"200\""));
 
   // The whole site holds every submap; a strip of the flat area holds
   // exactly those whose own boxes meet it: some, not all.
-  const auto all = json::parse(client.request("GET", "/v1/submaps?bbox=-100,-100,200,200").body)["submaps"];
+  const auto all =
+      json::parse(client.request("GET", "/v1/submaps?bbox=-100,-100,200,200").body)["submaps"];
   CHECK(all.size() == scans.size());
   std::size_t expected = 0;
   for (const auto& s : all) {
     const auto& b = s["box"];
-    if (b["min"][0] <= 12.0 && b["max"][0] >= 8.0 && b["min"][1] <= 7.0 && b["max"][1] >= 5.0) ++expected;
+    if (b["min"][0] <= 12.0 && b["max"][0] >= 8.0 && b["min"][1] <= 7.0 && b["max"][1] >= 5.0)
+      ++expected;
   }
   const auto page = client.request("GET", "/v1/submaps?bbox=8,5,12,7");
   REQUIRE(page.status == 200);
@@ -124,7 +131,8 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
   CHECK(strip.size() < all.size());
 
   // Every mesh format decodes, to the submap's own counts.
-  const auto submap = json::parse(client.request("GET", "/v1/submaps/" + std::to_string(submaps[0])).body);
+  const auto submap =
+      json::parse(client.request("GET", "/v1/submaps/" + std::to_string(submaps[0])).body);
   const auto triangles = submap["counts"]["triangles"].get<std::size_t>();
   REQUIRE(triangles > 100);
   const std::string mesh_path = "/v1/submaps/" + std::to_string(submaps[0]) + "/mesh?format=";
@@ -152,17 +160,20 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
     const auto& primitive = ta::test::onlyPrimitive(file);
     if (std::string(format) == "glb") {
       const auto& ext = primitive["extensions"]["KHR_draco_mesh_compression"];
-      auto mesh = ta::storage::decodeDraco(ta::test::bufferViewBytes(file, ext["bufferView"].get<std::size_t>()), "glb");
+      auto mesh = ta::storage::decodeDraco(
+          ta::test::bufferViewBytes(file, ext["bufferView"].get<std::size_t>()), "glb");
       REQUIRE(mesh.ok());
       CHECK(mesh->triangles.size() == triangles);
     } else {
-      CHECK(file.json["accessors"][primitive["indices"].get<std::size_t>()]["count"] == 3 * triangles);
+      CHECK(file.json["accessors"][primitive["indices"].get<std::size_t>()]["count"] ==
+            3 * triangles);
     }
   }
 
   // The classification totals count the submaps, each labelled at ingest by
   // the atlas's default model, and the class map covers their ground.
-  const auto classes = json::parse(client.request("GET", "/v1/classification?bbox=-100,-100,200,200").body);
+  const auto classes =
+      json::parse(client.request("GET", "/v1/classification?bbox=-100,-100,200,200").body);
   CHECK(classes["submaps"] == scans.size());
   CHECK(classes["classes"]["unclassified"]["submaps"] == 0);
   std::size_t labelled = 0;
@@ -190,17 +201,18 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
 
 TEST_CASE("a push retried after a dropped connection is stored once") {
   ta::test::TempDir dir;
-  const std::string admin =
-      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
+  const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
+                                               ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
   const auto scan = flatScans(1, 3000).front();
   const std::string body = ta::test::scanPushBody(scan);
   {
     // The link drops halfway through the body: nothing is committed.
     ta::test::HttpClient dropped(server.port(), admin);
-    dropped.sendRaw("PUT /v1/scans/" + scan.meta.scan_id.str() + " HTTP/1.1\r\nHost: a\r\nContent-Type: " +
-                    ta::test::formContentType() + "\r\nContent-Length: " + std::to_string(body.size()) +
-                    "\r\n\r\n" + body.substr(0, body.size() / 2));
+    dropped.sendRaw("PUT /v1/scans/" + scan.meta.scan_id.str() +
+                    " HTTP/1.1\r\nHost: a\r\nContent-Type: " + ta::test::formContentType() +
+                    "\r\nContent-Length: " + std::to_string(body.size()) + "\r\n\r\n" +
+                    body.substr(0, body.size() / 2));
   }
   ta::test::HttpClient client(server.port(), admin);
   const auto first = push(client, scan);
@@ -217,8 +229,8 @@ TEST_CASE("a push retried after a dropped connection is stored once") {
 
 TEST_CASE("every scan answered 202 is processed after atlasd is killed and started again") {
   ta::test::TempDir dir;
-  const std::string admin =
-      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
+  const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
+                                               ta::storage::Role::kAdmin);
   const std::string db = (dir.path() / "atlas.db").string();
   const auto scans = flatScans(6, 20000, 200);
   {
@@ -240,8 +252,8 @@ TEST_CASE("every scan answered 202 is processed after atlasd is killed and start
 
 TEST_CASE("SIGTERM during ingest exits 0 and leaves the unmeshed scans queued for the next start") {
   ta::test::TempDir dir;
-  const std::string admin =
-      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
+  const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
+                                               ta::storage::Role::kAdmin);
   const std::string db = (dir.path() / "atlas.db").string();
   const auto scans = flatScans(5, 30000, 250);
   {
@@ -269,8 +281,8 @@ TEST_CASE("SIGTERM during ingest exits 0 and leaves the unmeshed scans queued fo
 
 TEST_CASE("queries keep answering while scans are being meshed") {
   ta::test::TempDir dir;
-  const std::string admin =
-      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
+  const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
+                                               ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
   const auto scans = flatScans(4, 20000, 300);
   std::atomic<bool> done{false};
@@ -297,8 +309,8 @@ TEST_CASE("queries keep answering while scans are being meshed") {
 
 TEST_CASE("a full meshing queue answers 503 with Retry-After") {
   ta::test::TempDir dir;
-  const std::string admin =
-      ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin", ta::storage::Role::kAdmin);
+  const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
+                                               ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(),
                                  {"--ingest-queue-limit", "1", "--mesh-workers", "1"});
   ta::test::HttpClient client(server.port(), admin);

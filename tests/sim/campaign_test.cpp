@@ -1,8 +1,7 @@
 #include "ta/sim/campaign.hpp"
 
-#include <catch2/catch.hpp>
-
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -56,7 +55,8 @@ ta::sim::CampaignReport run(const Site& site, const CampaignParams& params, cons
 
 }  // namespace
 
-TEST_CASE("the same seed and options write byte-identical campaign files, whatever the thread count") {
+TEST_CASE(
+    "the same seed and options write byte-identical campaign files, whatever the thread count") {
   ta::test::TempDir dir;
   CampaignParams params = smallCampaign();
   params.lidar.threads = 1;
@@ -91,10 +91,12 @@ TEST_CASE("a campaign writes readable scans whose sidecars, files and manifest a
   const CampaignParams params = smallCampaign();
   const auto report = run(siteWithSeed(1), params, dir.path());
   REQUIRE(report.scans.size() == 3);
-  const std::string manifest = ta::formats::readFileBytes(dir.path() / report.manifest_file).value();
+  const std::string manifest =
+      ta::formats::readFileBytes(dir.path() / report.manifest_file).value();
   CHECK(manifest.find("\"class_counts\"") != std::string::npos);
   CHECK(manifest.find("\"seed\": 1") != std::string::npos);
-  CHECK(manifest.find("threads") == std::string::npos);  // never changes the output, so not recorded
+  CHECK(manifest.find("threads") ==
+        std::string::npos);  // never changes the output, so not recorded
   for (const auto& rec : report.scans) {
     INFO(rec.ply_file);
     CHECK(rec.ply_file == "scan_00" + std::to_string(rec.index) + ".ply");
@@ -102,12 +104,14 @@ TEST_CASE("a campaign writes readable scans whose sidecars, files and manifest a
     REQUIRE(cloud.ok());
     CHECK(cloud->size() == rec.point_count);
     CHECK(rec.point_count == Approx(3000).epsilon(0.1));
-    const auto meta = ta::formats::parseSidecar(ta::formats::readFileBytes(dir.path() / rec.sidecar_file).value());
+    const auto meta = ta::formats::parseSidecar(
+        ta::formats::readFileBytes(dir.path() / rec.sidecar_file).value());
     REQUIRE(meta.ok());
     CHECK(meta->scan_id == ta::sim::deriveScanId(1, rec.index));
     CHECK(meta->scan_id == rec.meta.scan_id);
     CHECK(meta->rover_id == params.rover_id);
-    CHECK(meta->captured_at_ms == params.base_time_ms + static_cast<std::int64_t>(rec.index) * params.time_step_ms);
+    CHECK(meta->captured_at_ms ==
+          params.base_time_ms + static_cast<std::int64_t>(rec.index) * params.time_step_ms);
     REQUIRE(meta->truth);
     CHECK(meta->truth->terrain_class == rec.meta.truth->terrain_class);
     CHECK(manifest.find(rec.meta.scan_id.str()) != std::string::npos);
@@ -170,7 +174,8 @@ TEST_CASE("given poses are scanned exactly, in order, and labelled by what they 
   CHECK(manifest.find("\"poses\": \"given\"") != std::string::npos);
 }
 
-TEST_CASE("campaign parameter validation rejects bad values with the field named and writes nothing") {
+TEST_CASE(
+    "campaign parameter validation rejects bad values with the field named and writes nothing") {
   struct Case {
     CampaignParams params;
     const char* where;
@@ -182,7 +187,10 @@ TEST_CASE("campaign parameter validation rejects bad values with the field named
   };
   const std::vector<Case> cases = {
       {with([](CampaignParams& p) { p.scan_count = 10001; }), "campaign.scan_count"},
-      {with([](CampaignParams& p) { p.poses.assign(10001, {10, 10, 0}); }), "campaign.poses"},
+      {with([](CampaignParams& p) {
+         p.poses.assign(10001, {10, 10, 0});
+       }),
+       "campaign.poses"},
       {with([](CampaignParams& p) { p.rover_id = "rover one"; }), "campaign.rover_id"},
       {with([](CampaignParams& p) { p.rover_id = ""; }), "campaign.rover_id"},
       {with([](CampaignParams& p) { p.time_step_ms = -1; }), "campaign.time_step_ms"},
@@ -224,11 +232,12 @@ TEST_CASE("a pose on a rock, in a crater or on the pipe is not a campaign pose")
   const auto crater = check({47, 9, 0});
   REQUIRE_FALSE(crater.ok());
   CHECK(crater.error().where == "pose");
-  CHECK_FALSE(check({9, 24, 90}).ok());    // on the pipe
-  CHECK_FALSE(check({1, 15, 0}).ok());     // inside the 2 m edge margin
-  CHECK_FALSE(check({34, 15, 0}).ok());    // on the cliff
+  CHECK_FALSE(check({9, 24, 90}).ok());  // on the pipe
+  CHECK_FALSE(check({1, 15, 0}).ok());   // inside the 2 m edge margin
+  CHECK_FALSE(check({34, 15, 0}).ok());  // on the cliff
   const auto& rocks = site.rocks();
-  const auto big = std::find_if(rocks.begin(), rocks.end(), [](const auto& r) { return r.semi_major_m > 0.4; });
+  const auto big =
+      std::find_if(rocks.begin(), rocks.end(), [](const auto& r) { return r.semi_major_m > 0.4; });
   REQUIRE(big != rocks.end());
   CHECK_FALSE(check({big->x_m, big->y_m, 0}).ok());
 }

@@ -1,8 +1,7 @@
 #include "ta/sim/lidar.hpp"
 
-#include <catch2/catch.hpp>
-
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -64,8 +63,9 @@ TEST_CASE("points of a noise-free scan of flat ground lie on the terrain surface
   double worst = 0;
   for (std::size_t i = 0; i < s.scan.cloud.size(); ++i) {
     const Eigen::Vector3d p = toSite(s, i);
-    const double surface = s.kinds[i] == SurfaceKind::kPipe ? *defaultSite().pipe().topZ(p.x(), p.y())
-                                                            : defaultSite().heightAt(p.x(), p.y());
+    const double surface = s.kinds[i] == SurfaceKind::kPipe
+                               ? *defaultSite().pipe().topZ(p.x(), p.y())
+                               : defaultSite().heightAt(p.x(), p.y());
     worst = std::max(worst, std::abs(p.z() - surface));
   }
   CHECK(worst < 0.001);
@@ -119,7 +119,8 @@ TEST_CASE("a scan into the tunnel has points above one another at the same x, y"
   std::size_t under_the_roof = 0;
   for (std::size_t i = 0; i < s.scan.cloud.size(); ++i) {
     const Eigen::Vector3d p = toSite(s, i);
-    const std::pair<int, int> key{static_cast<int>(std::floor(p.x() / 0.05)), static_cast<int>(std::floor(p.y() / 0.05))};
+    const std::pair<int, int> key{static_cast<int>(std::floor(p.x() / 0.05)),
+                                  static_cast<int>(std::floor(p.y() / 0.05))};
     auto [it, fresh] = cells.try_emplace(key, p.z(), p.z());
     if (!fresh) {
       it->second.first = std::min(it->second.first, p.z());
@@ -185,14 +186,18 @@ TEST_CASE("the returned point count is within 10 % of target_points") {
   LidarParams sky = smallScan(4000);
   sky.sensor_pitch_deg = 15;  // more than half the rays see sky
   const std::vector<Case> cases = {
-      {kFlatPose, smallScan(3000)}, {{22, 15, 0}, smallScan(20000)}, {{30, 10, 45}, pan},
-      {{50, 5, 90}, narrow},        {{3, 15, 0}, sky},
+      {kFlatPose, smallScan(3000)},
+      {{22, 15, 0}, smallScan(20000)},
+      {{30, 10, 45}, pan},
+      {{50, 5, 90}, narrow},
+      {{3, 15, 0}, sky},
   };
   for (const Case& c : cases) {
     const SimulatedScan s = scanAt(c.pose, c.params);
     INFO("target " << c.params.target_points << " got " << s.scan.cloud.size());
     CHECK(s.scan.cloud.size() == Approx(static_cast<double>(c.params.target_points)).epsilon(0.1));
-    CHECK(s.rays_cast == static_cast<std::size_t>(s.azimuth_steps) * static_cast<std::size_t>(s.elevation_steps));
+    CHECK(s.rays_cast ==
+          static_cast<std::size_t>(s.azimuth_steps) * static_cast<std::size_t>(s.elevation_steps));
   }
 }
 
@@ -322,7 +327,8 @@ TEST_CASE("lidar parameter validation rejects bad values with the field named") 
 
 TEST_CASE("a pose off the site, not finite, or seeing nothing is rejected as pose") {
   const LidarParams params = smallScan();
-  for (const RoverPose2d& bad : {RoverPose2d{70, 5, 0}, RoverPose2d{5, -1, 0}, RoverPose2d{5, 5, std::nan("")}}) {
+  for (const RoverPose2d& bad :
+       {RoverPose2d{70, 5, 0}, RoverPose2d{5, -1, 0}, RoverPose2d{5, 5, std::nan("")}}) {
     const auto placed = ta::sim::placeRover(defaultSite(), bad, params);
     REQUIRE_FALSE(placed.ok());
     CHECK(placed.error().where == "pose");

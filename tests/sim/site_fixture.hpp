@@ -3,7 +3,6 @@
 // and single scans of it.
 
 #include <catch2/catch.hpp>
-
 #include <cstddef>
 #include <utility>
 
@@ -19,7 +18,8 @@ inline const ta::sim::Site& defaultSite() {
 
 // A scan of about `points` points with `noise_m` range noise, from the rover at (x, y) facing
 // yaw_deg, on the default site.
-inline ta::Scan simulatedScan(double x, double y, double yaw_deg, double noise_m, std::size_t points) {
+inline ta::Scan simulatedScan(double x, double y, double yaw_deg, double noise_m,
+                              std::size_t points) {
   ta::sim::LidarParams lidar;
   lidar.target_points = points;
   lidar.noise_sigma_m = noise_m;

@@ -1,8 +1,7 @@
 #include "ta/sim/site.hpp"
 
-#include <catch2/catch.hpp>
-
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
 #include <numbers>
@@ -67,7 +66,8 @@ TEST_CASE("the rocks of each zone cover the area the Golombek-Rapp law predicts"
   const SiteParams& p = site.params();
   auto predicted = [&](double k) {
     const ta::sim::RockLaw law{k};
-    return law.cumulativeAreaFraction(p.rock_min_diameter_m) - law.cumulativeAreaFraction(p.rock_max_diameter_m);
+    return law.cumulativeAreaFraction(p.rock_min_diameter_m) -
+           law.cumulativeAreaFraction(p.rock_max_diameter_m);
   };
   const double field = rockCoverage(site, TerrainClass::kObstacles, 20.0 * 30.0);
   const double flat = rockCoverage(site, TerrainClass::kFlat, 40.0 * 30.0);
@@ -159,7 +159,9 @@ TEST_CASE("the hill rises gently on its west side and falls by a cliff on its ea
   CHECK(site.hillHeightAt(10, 15) == 0.0);
 }
 
-TEST_CASE("the drain pipe is a true overhang: a ray along its axis enters the opening and stops at the closed end") {
+TEST_CASE(
+    "the drain pipe is a true overhang: a ray along its axis enters the opening and stops at the "
+    "closed end") {
   const Site& site = defaultSite();
   const ta::sim::Pipe& pipe = site.pipe();
   CHECK(pipe.opening_center_w.x() == Approx(9.0));
@@ -273,7 +275,8 @@ TEST_CASE("DEM values are the surface height of their cells") {
       // An independent 10 x 10 mean of the 2.5D surface over the cell.
       double mean = 0;
       for (int b = 0; b < 10; ++b) {
-        for (int a = 0; a < 10; ++a) mean += site.surfaceTopAt(col + (a + 0.5) / 10, 29 - row + (b + 0.5) / 10);
+        for (int a = 0; a < 10; ++a)
+          mean += site.surfaceTopAt(col + (a + 0.5) / 10, 29 - row + (b + 0.5) / 10);
       }
       mean /= 100;
       INFO("cell x " << col << " y " << 29 - row);

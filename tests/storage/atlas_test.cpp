@@ -1,9 +1,9 @@
 #include "ta/storage/atlas.hpp"
 
-#include <fstream>
+#include <sqlite3.h>
 
 #include <catch2/catch.hpp>
-#include <sqlite3.h>
+#include <fstream>
 
 #include "support/temp_dir.hpp"
 
@@ -80,7 +80,8 @@ TEST_CASE("a file that is not an atlas is reported as corrupt, not overwritten")
 
 TEST_CASE("opening without create fails cleanly when the file is missing") {
   ta::test::TempDir dir;
-  const auto atlas = ta::storage::Atlas::open((dir.path() / "missing.db").string(), {.create = false});
+  const auto atlas =
+      ta::storage::Atlas::open((dir.path() / "missing.db").string(), {.create = false});
   REQUIRE_FALSE(atlas.ok());
   CHECK(atlas.error().code == ta::ErrorCode::kIo);
   CHECK_FALSE(std::filesystem::exists(dir.path() / "missing.db"));

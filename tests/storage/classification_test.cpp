@@ -1,15 +1,13 @@
-#include "ta/storage/atlas.hpp"
-
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <string>
 
-#include <catch2/catch.hpp>
-
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
-#include "ta/terrain/classify.hpp"
+#include "ta/storage/atlas.hpp"
 #include "ta/storage/ingest.hpp"
+#include "ta/terrain/classify.hpp"
 
 using namespace ta;
 
@@ -77,7 +75,8 @@ TEST_CASE("a model round-trips through the atlas and a bad one is refused, chang
     auto stored = (*atlas)->addTerrainModel(text, "test");
     REQUIRE(stored.ok());
     CHECK(stored->version == 2);
-    auto bad = (*atlas)->addTerrainModel(R"({"format": "terrain-atlas class model", "format_version": 1})", "x");
+    auto bad = (*atlas)->addTerrainModel(
+        R"({"format": "terrain-atlas class model", "format_version": 1})", "x");
     REQUIRE_FALSE(bad.ok());
     CHECK(bad.error().where == "model.scan");
   }
@@ -137,8 +136,9 @@ TEST_CASE("classification after re-localization uses the new pose") {
   CHECK(s.statistics.mean_slope_area_deg < 30);
   // Rolled 70 degrees about the site's x axis: the same ground now stands as a steep face.
   Pose rolled = s.T_WS;
-  rolled.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(70 * 3.14159265358979 / 180, Eigen::Vector3d::UnitX())) *
-                    s.T_WS.rotation;
+  rolled.rotation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(70 * 3.14159265358979 / 180, Eigen::Vector3d::UnitX())) *
+      s.T_WS.rotation;
   auto moved = atlas->updateSubmapPose(s.id, rolled);
   REQUIRE(moved.ok());
   CHECK(moved->statistics.mean_slope_area_deg > 30);
@@ -156,7 +156,8 @@ TEST_CASE("classification after re-localization uses the new pose") {
 TEST_CASE("the class map of a region labels the pure zones and sums the areas per class") {
   auto atlas = test::memoryAtlas();
   ingest(*atlas, test::simScan(1, 4.0, 6.0, 20.0, 31000));
-  ingest(*atlas, test::simScan(2, 31.0, 27.0, -90.0, 31000));  // the hill top seen from its north foot
+  ingest(*atlas,
+         test::simScan(2, 31.0, 27.0, -90.0, 31000));  // the hill top seen from its north foot
   storage::ClassMapQuery q;
   q.region.box = storage::Box3::of2d(0, 0, 60, 30);
   auto answer = atlas->classMap(q);

@@ -1,12 +1,11 @@
 #include "ta/storage/compact.hpp"
 
+#include <catch2/catch.hpp>
 #include <filesystem>
-#include <functional>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <map>
-
-#include <catch2/catch.hpp>
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
@@ -20,8 +19,9 @@ namespace {
 // Simulated scans meshed into `atlas` at target_ratio, received at the given
 // times (ms); returns each submap's retained points (the full-resolution
 // vertices, what the bound is promised for), by submap id.
-std::map<std::int64_t, std::vector<Eigen::Vector3f>> fill(Atlas& atlas, const std::vector<std::int64_t>& received_ms,
-                                                          double target_ratio = 0.75, std::size_t points = 4000) {
+std::map<std::int64_t, std::vector<Eigen::Vector3f>> fill(
+    Atlas& atlas, const std::vector<std::int64_t>& received_ms, double target_ratio = 0.75,
+    std::size_t points = 4000) {
   std::map<std::int64_t, std::vector<Eigen::Vector3f>> retained;
   const double poses[][3] = {{30, 6, 60}, {10, 15, 0}, {45, 20, 200}, {20, 25, 270}};
   for (std::size_t i = 0; i < received_ms.size(); ++i) {
@@ -60,7 +60,9 @@ std::string fileBytes(const std::filesystem::path& p) {
 
 }  // namespace
 
-TEST_CASE("compaction from the raw scan removes vertices and keeps every retained point within max_error_m") {
+TEST_CASE(
+    "compaction from the raw scan removes vertices and keeps every retained point within "
+    "max_error_m") {
   auto atlas = test::memoryAtlas();
   const auto retained = fill(*atlas, {1000, 2000, 3000});
   const auto before = allSubmaps(*atlas);
@@ -103,7 +105,9 @@ TEST_CASE("compaction from the raw scan removes vertices and keeps every retaine
   for (const auto& item : again->items) CHECK(item.action == CompactAction::kVacuum);
 }
 
-TEST_CASE("compaction from the stored mesh keeps every original point within max_error_m and records the error spent") {
+TEST_CASE(
+    "compaction from the stored mesh keeps every original point within max_error_m and records the "
+    "error spent") {
   // Built at 0.5, which spends about half the bound and leaves the rest for
   // a mesh-only re-decimation to 0.75.
   auto atlas = test::memoryAtlas();
@@ -120,7 +124,8 @@ TEST_CASE("compaction from the stored mesh keeps every original point within max
     INFO(compactActionName(item.action) << ": " << item.detail);
     if (item.action != CompactAction::kRedecimateMesh) continue;
     // A submap whose bound cannot be proven is skipped with the reason.
-    if (item.skipped) CHECK_THAT(item.detail, Catch::Contains("could not be proven") || Catch::Contains("no gain"));
+    if (item.skipped)
+      CHECK_THAT(item.detail, Catch::Contains("could not be proven") || Catch::Contains("no gain"));
     rewritten += !item.skipped;
   }
   CHECK(rewritten >= 2);
@@ -210,7 +215,8 @@ TEST_CASE("a dry run plans what a real run does and leaves the atlas file byte f
   CHECK((*atlas)->check()->ok());
 }
 
-TEST_CASE("retention drops the raw points of done scans received before the cutoff, and nothing else") {
+TEST_CASE(
+    "retention drops the raw points of done scans received before the cutoff, and nothing else") {
   auto atlas = test::memoryAtlas();
   fill(*atlas, {1000, 5000});
   // Queued and failed scans keep their points however old.
@@ -241,12 +247,16 @@ TEST_CASE("retention drops the raw points of done scans received before the cuto
   CHECK(atlas->check()->ok());
 }
 
-TEST_CASE("a later scan of the same rover and place supersedes an older one, and other rovers and places do not") {
+TEST_CASE(
+    "a later scan of the same rover and place supersedes an older one, and other rovers and places "
+    "do not") {
   auto atlas = test::memoryAtlas();
   const auto old_one = test::addSquare(*atlas, 1, test::poseAt(5, 5), 2.0, "rover-1");
-  const auto new_one = test::addSquare(*atlas, 2, test::poseAt(5.02, 5), 2.0, "rover-1");   // IoU 0.98
+  const auto new_one =
+      test::addSquare(*atlas, 2, test::poseAt(5.02, 5), 2.0, "rover-1");  // IoU 0.98
   const auto other_rover = test::addSquare(*atlas, 3, test::poseAt(5, 5), 2.0, "rover-2");
-  const auto elsewhere = test::addSquare(*atlas, 4, test::poseAt(5.6, 5), 2.0, "rover-1");  // IoU < 0.9
+  const auto elsewhere =
+      test::addSquare(*atlas, 4, test::poseAt(5.6, 5), 2.0, "rover-1");  // IoU < 0.9
   REQUIRE(atlas->addGraphEdge({0, old_one.id, new_one.id, Pose{}, "icp", 0}).ok());
 
   CompactParams p;
@@ -298,7 +308,8 @@ TEST_CASE("compaction rebuilds a spatial index that disagrees with the submap bo
 
 TEST_CASE("compaction parameters out of range are refused naming the field") {
   auto atlas = test::memoryAtlas();
-  const auto refused = [&](const std::function<void(CompactParams&)>& set, const std::string& field) {
+  const auto refused = [&](const std::function<void(CompactParams&)>& set,
+                           const std::string& field) {
     CompactParams p;
     set(p);
     auto r = compactAtlas(*atlas, p);

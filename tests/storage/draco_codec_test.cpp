@@ -1,6 +1,7 @@
 #include "draco_codec.hpp"
 
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -9,8 +10,6 @@
 #include <set>
 #include <string>
 #include <vector>
-
-#include <catch2/catch.hpp>
 
 #include "ta/meshing/decimate.hpp"
 #include "ta/meshing/pipeline.hpp"
@@ -39,8 +38,8 @@ Mesh gridMesh(int n, double spacing_m) {
   }
   for (int j = 0; j + 1 < n; ++j) {
     for (int i = 0; i + 1 < n; ++i) {
-      const auto a = static_cast<std::uint32_t>(j * n + i), b = a + 1, c = a + static_cast<std::uint32_t>(n),
-                 d = c + 1;
+      const auto a = static_cast<std::uint32_t>(j * n + i), b = a + 1,
+                 c = a + static_cast<std::uint32_t>(n), d = c + 1;
       m.triangles.push_back({a, b, d});
       m.triangles.push_back({a, d, c});
     }
@@ -141,14 +140,16 @@ TEST_CASE("a small mesh round-trips through Draco with its triangles, winding an
   // other way round; the spacing (25 cm) makes the match one-to-one.
   const Nearest to_original = nearestVertices(*dec, mesh);
   CHECK(to_original.max_distance_m <= enc->quantization_error_m);
-  CHECK(std::set<std::uint32_t>(to_original.index.begin(), to_original.index.end()).size() == mesh.vertexCount());
+  CHECK(std::set<std::uint32_t>(to_original.index.begin(), to_original.index.end()).size() ==
+        mesh.vertexCount());
   CHECK(ta::meshing::measureMaxError(mesh.vertices_s, *dec) <= enc->quantization_error_m);
 
   // The same triangles, wound the same way, whatever order Draco chose.
   std::set<ta::Triangle> original, decoded;
   for (const auto& t : mesh.triangles) original.insert(canonical(t));
   for (const auto& t : dec->triangles) {
-    decoded.insert(canonical({to_original.index[t[0]], to_original.index[t[1]], to_original.index[t[2]]}));
+    decoded.insert(
+        canonical({to_original.index[t[0]], to_original.index[t[1]], to_original.index[t[2]]}));
   }
   CHECK(decoded == original);
 }
@@ -190,7 +191,8 @@ TEST_CASE("the bound holds at every bit count, also where Draco's float rounding
   Mesh mesh = gridMesh(16, 0.37);
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> jitter(-0.1f, 0.1f);
-  for (auto& v : mesh.vertices_s) v += Eigen::Vector3f(40.0f + jitter(rng), -25.0f + jitter(rng), jitter(rng));
+  for (auto& v : mesh.vertices_s)
+    v += Eigen::Vector3f(40.0f + jitter(rng), -25.0f + jitter(rng), jitter(rng));
   Eigen::Vector3f lo = mesh.vertices_s[0], hi = lo;
   float max_abs = 0;
   for (const auto& v : mesh.vertices_s) {
@@ -250,11 +252,20 @@ TEST_CASE("positionBitsFor picks the fewest bits whose bound meets the budget") 
   CHECK(*positionBitsFor(1.0, 1e-4, 300.0) > *positionBitsFor(1.0, 1e-4));
 }
 
-TEST_CASE("positionBitsFor refuses budgets 22 bits cannot meet and non-finite or non-positive inputs") {
-  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
-  for (const auto& [extent, budget] : std::vector<std::pair<double, double>>{
-           {50.0, 1e-9}, {1e9, 1e-3}, {0.0, 0.001}, {-1.0, 0.001}, {50.0, 0.0}, {50.0, -0.001},
-           {nan, 0.001}, {50.0, nan}, {inf, 0.001}, {50.0, inf}}) {
+TEST_CASE(
+    "positionBitsFor refuses budgets 22 bits cannot meet and non-finite or non-positive inputs") {
+  const double nan = std::numeric_limits<double>::quiet_NaN(),
+               inf = std::numeric_limits<double>::infinity();
+  for (const auto& [extent, budget] : std::vector<std::pair<double, double>>{{50.0, 1e-9},
+                                                                             {1e9, 1e-3},
+                                                                             {0.0, 0.001},
+                                                                             {-1.0, 0.001},
+                                                                             {50.0, 0.0},
+                                                                             {50.0, -0.001},
+                                                                             {nan, 0.001},
+                                                                             {50.0, nan},
+                                                                             {inf, 0.001},
+                                                                             {50.0, inf}}) {
     INFO("extent " << extent << " budget " << budget);
     auto bits = positionBitsFor(extent, budget);
     REQUIRE_FALSE(bits.ok());
@@ -269,7 +280,8 @@ TEST_CASE("positionBitsFor refuses budgets 22 bits cannot meet and non-finite or
   CHECK(positionBitsFor(50.0, 0.001, 0.0).ok());
 }
 
-TEST_CASE("encodeDraco refuses empty meshes, bad indices, non-finite vertices and unmeetable budgets") {
+TEST_CASE(
+    "encodeDraco refuses empty meshes, bad indices, non-finite vertices and unmeetable budgets") {
   const Mesh good = gridMesh(3, 1.0);
   auto expectInvalid = [](const Mesh& m, double budget, const std::string& where) {
     auto enc = encodeDraco(m, budget);
@@ -295,8 +307,8 @@ TEST_CASE("encodeDraco refuses empty meshes, bad indices, non-finite vertices an
 }
 
 TEST_CASE("decodeDraco names the caller's where for an empty string and non-Draco bytes") {
-  for (const std::string& bytes : {std::string(), std::string("DRACO"), std::string("not a draco blob at all"),
-                                  std::string(64, '\0')}) {
+  for (const std::string& bytes : {std::string(), std::string("DRACO"),
+                                   std::string("not a draco blob at all"), std::string(64, '\0')}) {
     auto dec = decodeDraco(bytes, "submap 17");
     REQUIRE_FALSE(dec.ok());
     CHECK(dec.error().code == ErrorCode::kCorrupt);
@@ -342,7 +354,8 @@ TEST_CASE("a blob with any byte flipped decodes to kCorrupt or a valid mesh") {
   }
 }
 
-TEST_CASE("a scan's blob truncated or with random bytes flipped decodes to kCorrupt or a valid mesh") {
+TEST_CASE(
+    "a scan's blob truncated or with random bytes flipped decodes to kCorrupt or a valid mesh") {
   const ta::meshing::MeshedScan meshed = meshedSimulatorScan(0.0);
   auto enc = encodeDraco(meshed.mesh, 0.001);
   REQUIRE(enc.ok());

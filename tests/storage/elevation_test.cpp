@@ -1,9 +1,8 @@
-#include "ta/storage/atlas.hpp"
-
 #include <catch2/catch.hpp>
 
 #include "fixtures.hpp"
 #include "ta/core/dem_grid.hpp"
+#include "ta/storage/atlas.hpp"
 #include "ta/storage/ingest.hpp"
 
 using namespace ta;

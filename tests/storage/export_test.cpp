@@ -1,8 +1,7 @@
 #include "ta/storage/export.hpp"
 
-#include <cmath>
-
 #include <catch2/catch.hpp>
+#include <cmath>
 
 #include "storage/fixtures.hpp"
 #include "ta/core/dem_grid.hpp"
@@ -32,13 +31,14 @@ float cellAt(const ta::storage::FusedDem& f, double x, double y) {
 
 }  // namespace
 
-TEST_CASE("fuseDem takes the locally finest submap, ties to the newest, then the DEM, then nodata") {
+TEST_CASE(
+    "fuseDem takes the locally finest submap, ties to the newest, then the DEM, then nodata") {
   auto atlas = ta::test::memoryAtlas();
   // Squares lie 2 m ahead of the sensor and 0.5 m below it (fixtures.hpp).
-  addSquare(*atlas, 1, poseAt(0, 0, 0.5), 4.0);   // x 2..6, y -2..2, z 0, coarse
-  addSquare(*atlas, 2, poseAt(1, 0, 1.5), 1.0);   // x 3..4, y -0.5..0.5, z 1, fine
-  addSquare(*atlas, 3, poseAt(0, 5, 0.5), 2.0);   // x 2..4, y 4..6, z 0
-  addSquare(*atlas, 4, poseAt(0, 5, 0.7), 2.0);   // the same place 0.2 m higher, newer
+  addSquare(*atlas, 1, poseAt(0, 0, 0.5), 4.0);  // x 2..6, y -2..2, z 0, coarse
+  addSquare(*atlas, 2, poseAt(1, 0, 1.5), 1.0);  // x 3..4, y -0.5..0.5, z 1, fine
+  addSquare(*atlas, 3, poseAt(0, 5, 0.5), 2.0);  // x 2..4, y 4..6, z 0
+  addSquare(*atlas, 4, poseAt(0, 5, 0.7), 2.0);  // the same place 0.2 m higher, newer
   REQUIRE(atlas->importDem(flatDem(), "flat").ok());
 
   ta::storage::FusedDemRequest request{0, -3, 9, 7, 0.5};
@@ -46,11 +46,11 @@ TEST_CASE("fuseDem takes the locally finest submap, ties to the newest, then the
   REQUIRE(fused.ok());
   CHECK(fused->grid.ncols == 18);
   CHECK(fused->grid.nrows == 20);
-  CHECK(cellAt(*fused, 3.3, 0.2) == Approx(1.0).margin(1e-3));    // both cover: the fine one
-  CHECK(cellAt(*fused, 5.3, 1.3) == Approx(0.0).margin(1e-3));    // only the coarse one
-  CHECK(cellAt(*fused, 3.3, 5.3) == Approx(0.2).margin(1e-3));    // a tie: the newer
-  CHECK(cellAt(*fused, 0.3, 0.3) == 5.0f);                        // no submap: the DEM
-  CHECK(std::isnan(cellAt(*fused, 8.7, 0.3)));                    // past the DEM: nodata
+  CHECK(cellAt(*fused, 3.3, 0.2) == Approx(1.0).margin(1e-3));  // both cover: the fine one
+  CHECK(cellAt(*fused, 5.3, 1.3) == Approx(0.0).margin(1e-3));  // only the coarse one
+  CHECK(cellAt(*fused, 3.3, 5.3) == Approx(0.2).margin(1e-3));  // a tie: the newer
+  CHECK(cellAt(*fused, 0.3, 0.3) == 5.0f);                      // no submap: the DEM
+  CHECK(std::isnan(cellAt(*fused, 8.7, 0.3)));                  // past the DEM: nodata
   CHECK(std::isnan(cellAt(*fused, 0.3, 6.3)));
   CHECK(fused->submaps_used == 3);
   CHECK(fused->cells_from_submaps + fused->cells_from_dem + fused->cells_nodata == 18 * 20);
@@ -105,6 +105,7 @@ TEST_CASE("exportRegionMesh merges the selected submaps in W and clips them to t
 
   ta::storage::RegionQuery nowhere;
   nowhere.box = ta::storage::Box3::of2d(50, 50, 60, 60);
-  CHECK(ta::storage::exportRegionMesh(*atlas, nowhere, false).error().code == ta::ErrorCode::kNotFound);
+  CHECK(ta::storage::exportRegionMesh(*atlas, nowhere, false).error().code ==
+        ta::ErrorCode::kNotFound);
   CHECK(ta::storage::exportRegionMesh(*atlas, {}, true).error().where == "bbox");
 }

@@ -2,12 +2,12 @@
 // Shared fixtures of the storage tests: simulator scans, tiny hand-made
 // submaps for index tests, and raw SQLite access to files under test.
 
+#include <sqlite3.h>
+
 #include <array>
+#include <catch2/catch.hpp>
 #include <cstdint>
 #include <string>
-
-#include <catch2/catch.hpp>
-#include <sqlite3.h>
 
 #include "ta/meshing/pipeline.hpp"
 #include "ta/sim/lidar.hpp"
@@ -33,7 +33,8 @@ inline std::unique_ptr<storage::Atlas> memoryAtlas() {
 }
 
 // A simulator scan of about `points` points from rover pose (x, y, yaw).
-inline Scan simScan(std::uint64_t index, double x, double y, double yaw_deg, std::size_t points = 4000) {
+inline Scan simScan(std::uint64_t index, double x, double y, double yaw_deg,
+                    std::size_t points = 4000) {
   sim::LidarParams lidar;
   lidar.target_points = points;
   sim::ScanRequest request;
@@ -70,7 +71,8 @@ inline Scan tinyScan(std::uint64_t n, const Pose& pose, const std::string& rover
 inline ta::meshing::MeshedScan squareMeshed(double side_m) {
   ta::meshing::MeshedScan m;
   const float s = static_cast<float>(side_m);
-  m.mesh.vertices_s = {{2, -s / 2, -0.5f}, {2 + s, -s / 2, -0.5f}, {2 + s, s / 2, -0.5f}, {2, s / 2, -0.5f}};
+  m.mesh.vertices_s = {
+      {2, -s / 2, -0.5f}, {2 + s, -s / 2, -0.5f}, {2 + s, s / 2, -0.5f}, {2, s / 2, -0.5f}};
   m.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
   m.full_resolution = m.mesh;
   m.report.decimation.vertices_before = 4;
@@ -95,8 +97,8 @@ inline storage::SubmapSource sourceOf(const Scan& scan) {
 }
 
 // Queues a tiny scan and stores a square submap for it.
-inline storage::SubmapRecord addSquare(storage::Atlas& atlas, std::uint64_t n, const Pose& pose, double side_m = 1.0,
-                                       const std::string& rover = "rover-1") {
+inline storage::SubmapRecord addSquare(storage::Atlas& atlas, std::uint64_t n, const Pose& pose,
+                                       double side_m = 1.0, const std::string& rover = "rover-1") {
   const Scan scan = tinyScan(n, pose, rover);
   REQUIRE(atlas.enqueueScan(scan, 1).ok());
   auto stored = atlas.storeSubmap(sourceOf(scan), squareMeshed(side_m));
@@ -123,8 +125,8 @@ inline void rawExec(const std::string& path, const std::string& sql) {
 }
 
 // Flips one byte of a blob in place (row by rowid), as disk damage would.
-inline void flipBlobByte(const std::string& path, const char* table, const char* column, std::int64_t rowid,
-                         int offset) {
+inline void flipBlobByte(const std::string& path, const char* table, const char* column,
+                         std::int64_t rowid, int offset) {
   sqlite3* db = nullptr;
   REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
   sqlite3_blob* blob = nullptr;

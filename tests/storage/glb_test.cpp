@@ -1,11 +1,10 @@
 #include "ta/storage/glb.hpp"
 
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
 #include <limits>
-
-#include <catch2/catch.hpp>
 
 #include "draco_codec.hpp"
 #include "storage/fixtures.hpp"
@@ -63,7 +62,9 @@ Eigen::Vector3d applyMatrix(const std::array<double, 16>& m, const Eigen::Vector
 
 }  // namespace
 
-TEST_CASE("a Draco GLB has the glTF header, a JSON and a BIN chunk, and requires KHR_draco_mesh_compression") {
+TEST_CASE(
+    "a Draco GLB has the glTF header, a JSON and a BIN chunk, and requires "
+    "KHR_draco_mesh_compression") {
   const Mesh mesh = bumpyGrid();
   auto glb = storage::encodeGlb(mesh, {});
   REQUIRE(glb.ok());
@@ -78,7 +79,8 @@ TEST_CASE("a Draco GLB has the glTF header, a JSON and a BIN chunk, and requires
 
   const auto& primitive = test::onlyPrimitive(file);
   const auto& draco = primitive.at("extensions").at("KHR_draco_mesh_compression");
-  const auto& position = file.json["accessors"].at(primitive["attributes"].at("POSITION").get<std::size_t>());
+  const auto& position =
+      file.json["accessors"].at(primitive["attributes"].at("POSITION").get<std::size_t>());
   const auto& indices = file.json["accessors"].at(primitive.at("indices").get<std::size_t>());
   // Compressed accessors point at no buffer view of their own.
   CHECK_FALSE(position.contains("bufferView"));
@@ -98,7 +100,8 @@ TEST_CASE("a Draco GLB has the glTF header, a JSON and a BIN chunk, and requires
   double worst = 0;
   for (const auto& v : decoded->vertices_s) {
     double nearest = std::numeric_limits<double>::infinity();
-    for (const auto& w : mesh.vertices_s) nearest = std::min(nearest, (v - w).cast<double>().norm());
+    for (const auto& w : mesh.vertices_s)
+      nearest = std::min(nearest, (v - w).cast<double>().norm());
     worst = std::max(worst, nearest);
   }
   CHECK(worst <= glb->quantization_error_m);
@@ -142,17 +145,20 @@ TEST_CASE("a plain GLB holds the exact float positions and indices and no Draco 
   CHECK_FALSE(file.json.contains("extensionsRequired"));
   const auto& primitive = test::onlyPrimitive(file);
   CHECK_FALSE(primitive.contains("extensions"));
-  const auto& position = file.json["accessors"].at(primitive["attributes"].at("POSITION").get<std::size_t>());
+  const auto& position =
+      file.json["accessors"].at(primitive["attributes"].at("POSITION").get<std::size_t>());
   const auto& indices = file.json["accessors"].at(primitive.at("indices").get<std::size_t>());
   REQUIRE(position["count"] == mesh.vertexCount());
   REQUIRE(indices["count"] == mesh.triangleCount() * 3);
   CHECK(position["componentType"] == 5126);
 
-  const auto floats = floatsOf(test::bufferViewBytes(file, position.at("bufferView").get<std::size_t>()));
+  const auto floats =
+      floatsOf(test::bufferViewBytes(file, position.at("bufferView").get<std::size_t>()));
   REQUIRE(floats.size() >= mesh.vertexCount() * 3);
   // A plain encoder may reorder vertices; every one must be there exactly.
   std::vector<Eigen::Vector3f> got;
-  for (std::size_t i = 0; i < mesh.vertexCount(); ++i) got.emplace_back(floats[3 * i], floats[3 * i + 1], floats[3 * i + 2]);
+  for (std::size_t i = 0; i < mesh.vertexCount(); ++i)
+    got.emplace_back(floats[3 * i], floats[3 * i + 1], floats[3 * i + 2]);
   const auto less = [](const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
     return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
   };
@@ -161,14 +167,16 @@ TEST_CASE("a plain GLB holds the exact float positions and indices and no Draco 
   std::sort(want.begin(), want.end(), less);
   CHECK(got == want);
 
-  const std::string index_bytes = test::bufferViewBytes(file, indices.at("bufferView").get<std::size_t>());
+  const std::string index_bytes =
+      test::bufferViewBytes(file, indices.at("bufferView").get<std::size_t>());
   const int size = indices["componentType"] == 5123 ? 2 : 4;
   REQUIRE((indices["componentType"] == 5123 || indices["componentType"] == 5125));
   REQUIRE(index_bytes.size() >= mesh.triangleCount() * 3 * static_cast<std::size_t>(size));
   std::uint32_t max_index = 0;
   for (std::size_t i = 0; i < mesh.triangleCount() * 3; ++i) {
     std::uint32_t v = 0;
-    std::memcpy(&v, index_bytes.data() + i * static_cast<std::size_t>(size), static_cast<std::size_t>(size));
+    std::memcpy(&v, index_bytes.data() + i * static_cast<std::size_t>(size),
+                static_cast<std::size_t>(size));
     max_index = std::max(max_index, v);
   }
   CHECK(max_index == mesh.vertexCount() - 1);

@@ -1,8 +1,7 @@
 #include "hash.hpp"
 
-#include <string>
-
 #include <catch2/catch.hpp>
+#include <string>
 
 namespace {
 
@@ -42,7 +41,8 @@ TEST_CASE("incremental Sha256 equals the one-shot digest however the input is sp
   for (const std::size_t piece : {std::size_t{1}, std::size_t{3}, std::size_t{63}, std::size_t{64},
                                   std::size_t{65}, std::size_t{999}, std::size_t{1000}}) {
     ta::storage::Sha256 h;
-    for (std::size_t at = 0; at < message.size(); at += piece) h.update(std::string_view(message).substr(at, piece));
+    for (std::size_t at = 0; at < message.size(); at += piece)
+      h.update(std::string_view(message).substr(at, piece));
     INFO("pieces of " << piece);
     CHECK(h.finish() == expected);
   }

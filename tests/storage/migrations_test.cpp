@@ -27,11 +27,15 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     for (int i = 0; i < version; ++i) sql += m[static_cast<std::size_t>(i)].sql;
     sql += "PRAGMA user_version = " + std::to_string(version) + ";";
     // Data an atlas of that version could hold.
-    if (version >= 1) sql += "INSERT INTO atlas_info VALUES ('created_by', 'v" + std::to_string(version) + "');";
+    if (version >= 1)
+      sql += "INSERT INTO atlas_info VALUES ('created_by', 'v" + std::to_string(version) + "');";
     if (version >= 2) {
-      sql += "INSERT INTO scans (scan_id, rover_id, captured_at_ms, received_at_ms, sidecar, point_count, "
-             "payload_sha256, status, updated_at_ms) VALUES (zeroblob(16), 'r', 1, 2, '{}', 0, zeroblob(32), "
-             "'failed', 3);";
+      sql +=
+          "INSERT INTO scans (scan_id, rover_id, captured_at_ms, received_at_ms, sidecar, "
+          "point_count, "
+          "payload_sha256, status, updated_at_ms) VALUES (zeroblob(16), 'r', 1, 2, '{}', 0, "
+          "zeroblob(32), "
+          "'failed', 3);";
     }
     test::rawExec(path, sql);
     INFO("from version " << version);

@@ -1,14 +1,12 @@
-#include "ta/storage/atlas.hpp"
-
 #include <atomic>
+#include <catch2/catch.hpp>
 #include <random>
 #include <thread>
-
-#include <catch2/catch.hpp>
 
 #include "fixtures.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/core/dem_grid.hpp"
+#include "ta/storage/atlas.hpp"
 
 using namespace ta;
 using storage::Atlas;
@@ -49,7 +47,8 @@ TEST_CASE("region queries over 10,000 submaps match a brute-force filter, page b
   std::vector<Placed> placed;
   const char* rovers[] = {"rover-1", "rover-2", "rover-3"};
   for (std::uint64_t i = 0; i < 10000; ++i) {
-    const auto rec = test::addSquare(atlas, i, test::poseAt(xy(rng), xy(rng), 0.5, yaw(rng)), side(rng), rovers[i % 3]);
+    const auto rec = test::addSquare(atlas, i, test::poseAt(xy(rng), xy(rng), 0.5, yaw(rng)),
+                                     side(rng), rovers[i % 3]);
     std::optional<TerrainClass> c;
     if (i % 4 != 0) {
       storage::SubmapClass k;
@@ -65,7 +64,8 @@ TEST_CASE("region queries over 10,000 submaps match a brute-force filter, page b
     RegionQuery q;
     const double x0 = xy(rng), y0 = xy(rng);
     q.box = Box3::of2d(x0, y0, x0 + extent(rng), y0 + extent(rng));
-    if (trial % 3 == 1) q.box->min_m.z() = -0.4, q.box->max_m.z() = 0.2;  // 3D: the squares sit at z = 0
+    if (trial % 3 == 1)
+      q.box->min_m.z() = -0.4, q.box->max_m.z() = 0.2;  // 3D: the squares sit at z = 0
     if (trial % 5 == 2) q.terrain_class = static_cast<TerrainClass>(trial % 3);
     if (trial % 7 == 3) q.rover_id = rovers[trial % 3];
     if (trial % 4 == 1) {
@@ -112,7 +112,8 @@ TEST_CASE("readers keep answering, with consistent pages, while a writer stores 
   auto opened = Atlas::open(path);
   REQUIRE(opened.ok());
   Atlas& atlas = **opened;
-  for (std::uint64_t i = 0; i < 20; ++i) test::addSquare(atlas, i, test::poseAt(static_cast<double>(i), 0));
+  for (std::uint64_t i = 0; i < 20; ++i)
+    test::addSquare(atlas, i, test::poseAt(static_cast<double>(i), 0));
 
   std::atomic<bool> done{false};
   std::atomic<int> reads{0}, errors{0}, shrank{0};
@@ -133,7 +134,8 @@ TEST_CASE("readers keep answering, with consistent pages, while a writer stores 
   };
   std::thread r1(reader), r2(reader);
   // Each store is its own durable transaction (fsync), the slow path.
-  for (std::uint64_t i = 20; i < 80; ++i) test::addSquare(atlas, i, test::poseAt(static_cast<double>(i), 0));
+  for (std::uint64_t i = 20; i < 80; ++i)
+    test::addSquare(atlas, i, test::poseAt(static_cast<double>(i), 0));
   done = true;
   r1.join();
   r2.join();
@@ -151,8 +153,10 @@ TEST_CASE("the spatial index stays in step through inserts, pose updates and del
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> xy(0, 100);
   std::vector<SubmapId> ids;
-  for (std::uint64_t i = 0; i < 200; ++i) ids.push_back(test::addSquare(atlas, i, test::poseAt(xy(rng), xy(rng))).id);
-  for (std::size_t i = 0; i < ids.size(); i += 3) REQUIRE(atlas.updateSubmapPose(ids[i], test::poseAt(xy(rng), xy(rng))).ok());
+  for (std::uint64_t i = 0; i < 200; ++i)
+    ids.push_back(test::addSquare(atlas, i, test::poseAt(xy(rng), xy(rng))).id);
+  for (std::size_t i = 0; i < ids.size(); i += 3)
+    REQUIRE(atlas.updateSubmapPose(ids[i], test::poseAt(xy(rng), xy(rng))).ok());
   for (std::size_t i = 1; i < ids.size(); i += 5) REQUIRE(atlas.deleteSubmap(ids[i]).ok());
   auto report = atlas.check();
   REQUIRE(report.ok());
@@ -177,7 +181,8 @@ TEST_CASE("queries are answered while one long write transaction is open") {
   auto opened = Atlas::open(path);
   REQUIRE(opened.ok());
   Atlas& atlas = **opened;
-  for (std::uint64_t i = 0; i < 10; ++i) test::addSquare(atlas, i, test::poseAt(static_cast<double>(i), 0));
+  for (std::uint64_t i = 0; i < 10; ++i)
+    test::addSquare(atlas, i, test::poseAt(static_cast<double>(i), 0));
   // A 3000 x 3000 DEM: one transaction writing ~36 MB of tiles.
   ta::DemGrid big;
   big.cell_m = 0.05;

@@ -1,9 +1,8 @@
-#include "ta/storage/atlas.hpp"
-
 #include <catch2/catch.hpp>
 
 #include "fixtures.hpp"
 #include "support/temp_dir.hpp"
+#include "ta/storage/atlas.hpp"
 
 using namespace ta;
 using storage::Atlas;
@@ -37,7 +36,8 @@ TEST_CASE("a queued scan comes back exactly, points, intensity and metadata") {
   CHECK(back->meta.truth->terrain_class == scan.meta.truth->terrain_class);
 }
 
-TEST_CASE("pushing the same scan twice stores it once; the same id with other content is a conflict") {
+TEST_CASE(
+    "pushing the same scan twice stores it once; the same id with other content is a conflict") {
   auto atlas = memoryAtlas();
   const Scan scan = test::tinyScan(7, test::poseAt(1, 2));
   REQUIRE(atlas->enqueueScan(scan, 10).ok());
@@ -85,9 +85,11 @@ TEST_CASE("invalid scans are refused with the field named and nothing stored") {
   CHECK(atlas->listScans(std::nullopt, 100)->empty());
 }
 
-TEST_CASE("workers claim scans oldest first, and failures and retries move them through the states") {
+TEST_CASE(
+    "workers claim scans oldest first, and failures and retries move them through the states") {
   auto atlas = memoryAtlas();
-  for (int i = 0; i < 3; ++i) REQUIRE(atlas->enqueueScan(test::tinyScan(i, test::poseAt(i, 0)), i).ok());
+  for (int i = 0; i < 3; ++i)
+    REQUIRE(atlas->enqueueScan(test::tinyScan(i, test::poseAt(i, 0)), i).ok());
 
   auto first = atlas->claimNextScan();
   REQUIRE(first.ok());

@@ -1,12 +1,10 @@
-#include "ta/storage/ingest.hpp"
-
-#include <numbers>
-
 #include <catch2/catch.hpp>
+#include <numbers>
 
 #include "fixtures.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/meshing/decimate.hpp"
+#include "ta/storage/ingest.hpp"
 
 using namespace ta;
 using storage::Atlas;
@@ -98,7 +96,8 @@ TEST_CASE("a submap must come from a queued scan and must leave room for quantiz
   REQUIRE(atlas->enqueueScan(scan, 1).ok());
   auto src = test::sourceOf(scan);
   src.decimation.reserved_error_m = 0;
-  CHECK(atlas->storeSubmap(src, test::squareMeshed(1)).error().where == "decimation.reserved_error_m");
+  CHECK(atlas->storeSubmap(src, test::squareMeshed(1)).error().where ==
+        "decimation.reserved_error_m");
   // The quantization share is at most half the bound, as ingest and compaction check it.
   src.decimation.reserved_error_m = 0.51 * src.decimation.max_error_m;
   CHECK(atlas->storeSubmap(src, test::squareMeshed(1)).error().where ==
@@ -106,7 +105,8 @@ TEST_CASE("a submap must come from a queued scan and must leave room for quantiz
   CHECK(atlas->summary()->submaps == 0);
 }
 
-TEST_CASE("re-localizing a submap moves its box and statistics, bumps its version and keeps its mesh") {
+TEST_CASE(
+    "re-localizing a submap moves its box and statistics, bumps its version and keeps its mesh") {
   auto atlas = memoryAtlas();
   const auto before = test::addSquare(*atlas, 1, test::poseAt(10, 10));
   CHECK(before.box_w.min_m.x() == Approx(12));
@@ -114,13 +114,15 @@ TEST_CASE("re-localizing a submap moves its box and statistics, bumps its versio
 
   // 20 m east, and tilted 30 degrees about x.
   Pose p = test::poseAt(30, 10);
-  p.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(30 * std::numbers::pi / 180, Eigen::Vector3d::UnitX()));
+  p.rotation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(30 * std::numbers::pi / 180, Eigen::Vector3d::UnitX()));
   auto after = atlas->updateSubmapPose(before.id, p);
   REQUIRE(after.ok());
   CHECK(after->version == 2);
   CHECK(after->box_w.min_m.x() == Approx(32));
   CHECK(after->statistics.mean_slope_deg == Approx(30).margin(1e-3));
-  CHECK(after->statistics.projected_area_m2 == Approx(std::cos(30 * std::numbers::pi / 180)).epsilon(1e-4));
+  CHECK(after->statistics.projected_area_m2 ==
+        Approx(std::cos(30 * std::numbers::pi / 180)).epsilon(1e-4));
   CHECK(*atlas->submapDraco(before.id) == blob);
 
   // The index follows: the old place is empty, the new one finds it.

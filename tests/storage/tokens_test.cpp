@@ -1,9 +1,8 @@
 #include "ta/storage/tokens.hpp"
 
+#include <catch2/catch.hpp>
 #include <set>
 #include <string>
-
-#include <catch2/catch.hpp>
 
 #include "hash.hpp"
 
@@ -47,8 +46,8 @@ TEST_CASE("containsToken finds a whole token at a word start and nothing else") 
   CHECK(storage::containsToken("?rover=" + t + "&limit=3"));
   CHECK(storage::containsToken(t + "%zz"));
   CHECK_FALSE(storage::containsToken("beta_" + std::string(43, 'x')));  // inside a word
-  CHECK_FALSE(storage::containsToken(t + "x"));                          // one too long
-  CHECK_FALSE(storage::containsToken(t.substr(0, 45)));                  // one too short
+  CHECK_FALSE(storage::containsToken(t + "x"));                         // one too long
+  CHECK_FALSE(storage::containsToken(t.substr(0, 45)));                 // one too short
   CHECK_FALSE(storage::containsToken("?rover=ta_rover-1"));
 }
 

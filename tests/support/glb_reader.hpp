@@ -4,12 +4,11 @@
 // the bytes of a buffer view.
 
 #include <array>
+#include <catch2/catch.hpp>
 #include <cstdint>
 #include <cstring>
-#include <string>
-
-#include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace ta::test {
 
@@ -22,7 +21,8 @@ struct Glb {
 inline std::uint32_t u32le(const std::string& bytes, std::size_t at) {
   REQUIRE(at + 4 <= bytes.size());
   std::uint32_t v = 0;
-  for (int i = 3; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(bytes[at + static_cast<std::size_t>(i)]);
+  for (int i = 3; i >= 0; --i)
+    v = (v << 8) | static_cast<unsigned char>(bytes[at + static_cast<std::size_t>(i)]);
   return v;
 }
 

@@ -38,7 +38,8 @@ void HttpClient::setDefaultHeader(const std::string& name, const std::string& va
   impl_->defaults.emplace_back(name, value);
 }
 
-HttpReply HttpClient::request(const std::string& method, const std::string& target, const std::string& body,
+HttpReply HttpClient::request(const std::string& method, const std::string& target,
+                              const std::string& body,
                               const std::vector<std::pair<std::string, std::string>>& headers) {
   http::request<http::string_body> req(http::string_to_verb(method), target, 11);
   req.set(http::field::host, "127.0.0.1");
@@ -64,7 +65,8 @@ HttpReply HttpClient::read() {
   reply.content_type = std::string(res[http::field::content_type]);
   reply.body = res.body();
   reply.keep_alive = res.keep_alive();
-  for (const auto& f : res) reply.headers.emplace_back(std::string(f.name_string()), std::string(f.value()));
+  for (const auto& f : res)
+    reply.headers.emplace_back(std::string(f.name_string()), std::string(f.value()));
   return reply;
 }
 

@@ -35,7 +35,8 @@ class HttpClient {
   void setDefaultHeader(const std::string& name, const std::string& value);
 
   // One request on this connection and its reply (throws on I/O errors).
-  HttpReply request(const std::string& method, const std::string& target, const std::string& body = {},
+  HttpReply request(const std::string& method, const std::string& target,
+                    const std::string& body = {},
                     const std::vector<std::pair<std::string, std::string>>& headers = {});
 
   // Sends raw bytes (for malformed or partial requests).

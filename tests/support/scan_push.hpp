@@ -6,8 +6,8 @@
 #include <utility>
 #include <vector>
 
-#include "ta/formats/ply.hpp"
 #include "ta/core/scan.hpp"
+#include "ta/formats/ply.hpp"
 #include "ta/formats/sidecar.hpp"
 
 namespace ta::test {
@@ -16,12 +16,13 @@ struct FormPart {
   std::string name;
   std::string content_type;  // empty: no Content-Type header
   std::string body;
-  std::string filename;      // empty: no filename parameter
+  std::string filename;  // empty: no filename parameter
 };
 
 inline const std::string kFormBoundary = "ta-test-boundary-7d3f";
 
-inline std::string formBody(const std::vector<FormPart>& parts, const std::string& boundary = kFormBoundary) {
+inline std::string formBody(const std::vector<FormPart>& parts,
+                            const std::string& boundary = kFormBoundary) {
   std::string out;
   for (const auto& p : parts) {
     out += "--" + boundary + "\r\n";
@@ -42,10 +43,13 @@ inline std::string formContentType(const std::string& boundary = kFormBoundary) 
 // The two parts of a push of `scan`, points as binary PLY.
 inline std::vector<FormPart> scanParts(const Scan& scan) {
   return {{"meta", "application/json", ta::formats::writeSidecar(scan.meta), "scan.json"},
-          {"points", "application/octet-stream", ta::formats::writePly(scan.cloud, ta::formats::PlyEncoding::kBinaryLittleEndian),
+          {"points", "application/octet-stream",
+           ta::formats::writePly(scan.cloud, ta::formats::PlyEncoding::kBinaryLittleEndian),
            "scan.ply"}};
 }
 
-inline std::string scanPushBody(const Scan& scan) { return formBody(scanParts(scan)); }
+inline std::string scanPushBody(const Scan& scan) {
+  return formBody(scanParts(scan));
+}
 
 }  // namespace ta::test

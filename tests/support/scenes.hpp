@@ -14,6 +14,8 @@
 // columns from left (+az) to right; a ray that hits nothing within
 // max_range_m gives no point.
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -25,9 +27,6 @@
 #include <unordered_map>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 #include "ta/core/mesh.hpp"
 #include "ta/core/scan.hpp"
@@ -64,15 +63,19 @@ struct Raster {
     if (full_circle) return std::numbers::pi - (column + 0.5) * (2 * std::numbers::pi / columns);
     return az_left_rad + (az_right_rad - az_left_rad) * column / (columns - 1);
   }
-  double elevationOf(int row) const { return el_top_rad + (el_bottom_rad - el_top_rad) * row / (rows - 1); }
+  double elevationOf(int row) const {
+    return el_top_rad + (el_bottom_rad - el_top_rad) * row / (rows - 1);
+  }
   double azimuthStepRad() const {
-    return full_circle ? 2 * std::numbers::pi / columns : std::abs(az_left_rad - az_right_rad) / (columns - 1);
+    return full_circle ? 2 * std::numbers::pi / columns
+                       : std::abs(az_left_rad - az_right_rad) / (columns - 1);
   }
 };
 
 // A square raster of `step_deg` over a width x height field centred on S's
 // boresight.
-inline Raster squareRaster(double width_deg, double height_deg, double step_deg, double pitch_deg = 0) {
+inline Raster squareRaster(double width_deg, double height_deg, double step_deg,
+                           double pitch_deg = 0) {
   Raster r;
   r.columns = static_cast<int>(std::lround(width_deg / step_deg)) + 1;
   r.rows = static_cast<int>(std::lround(height_deg / step_deg)) + 1;
@@ -85,8 +88,8 @@ inline Raster squareRaster(double width_deg, double height_deg, double step_deg,
 }
 
 struct ScenePoints {
-  PointCloud cloud;           // in S, raster order
-  std::vector<Part> part;     // per point
+  PointCloud cloud;        // in S, raster order
+  std::vector<Part> part;  // per point
   std::vector<int> row, column;
   Raster raster;
 
@@ -116,15 +119,17 @@ inline ScenePoints scan(const Scene& scene, const Raster& raster) {
   for (int row = 0; row < raster.rows; ++row) {
     for (int col = 0; col < raster.columns; ++col) {
       const double az = raster.azimuthOf(col), el = raster.elevationOf(row);
-      const Eigen::Vector3d d_s(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      const Eigen::Vector3d d_s(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
+                                std::sin(el));
       // R = S pitched by p about y: x forward tips down for p < 0.
       const Eigen::Vector3d d_r(cp * d_s.x() - sp * d_s.z(), d_s.y(), sp * d_s.x() + cp * d_s.z());
       const std::optional<Hit> hit = scene(d_r);
       if (!hit) continue;
       double range = hit->range_m;
       if (raster.noise_sigma_m > 0) {
-        range += raster.noise_sigma_m *
-                 detail::gaussian(static_cast<std::uint64_t>(row) * 1000003ULL + static_cast<std::uint64_t>(col));
+        range +=
+            raster.noise_sigma_m * detail::gaussian(static_cast<std::uint64_t>(row) * 1000003ULL +
+                                                    static_cast<std::uint64_t>(col));
       }
       if (!(range > 0) || range > raster.max_range_m) continue;
       out.cloud.points_s.push_back((range * d_s).cast<float>());
@@ -149,7 +154,8 @@ inline std::optional<double> hitPlane(const Eigen::Vector3d& dir, const Eigen::V
 }
 
 // An axis-aligned box [lo, hi] seen from outside.
-inline std::optional<double> hitBox(const Eigen::Vector3d& dir, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+inline std::optional<double> hitBox(const Eigen::Vector3d& dir, const Eigen::Vector3d& lo,
+                                    const Eigen::Vector3d& hi) {
   double t0 = 0, t1 = std::numeric_limits<double>::infinity();
   for (int k = 0; k < 3; ++k) {
     if (std::abs(dir[k]) < 1e-15) {
@@ -165,7 +171,8 @@ inline std::optional<double> hitBox(const Eigen::Vector3d& dir, const Eigen::Vec
   return t0;
 }
 
-inline std::optional<Hit> nearest(std::initializer_list<std::pair<std::optional<double>, Part>> hits) {
+inline std::optional<Hit> nearest(
+    std::initializer_list<std::pair<std::optional<double>, Part>> hits) {
   std::optional<Hit> best;
   for (const auto& [t, part] : hits) {
     if (t && (!best || *t < best->range_m)) best = Hit{*t, part};
@@ -200,8 +207,9 @@ inline Scene tiltedPlane(double tilt_deg, double mast_height_m = 0.5) {
 inline Scene boxInFrontOfWall(double wall_x_m = 8.0, Eigen::Vector3d box_lo = {4.0, -0.5, -0.5},
                               Eigen::Vector3d box_hi = {5.0, 0.5, 0.5}) {
   return [=](const Eigen::Vector3d& d) -> std::optional<Hit> {
-    return nearest({{hitBox(d, box_lo, box_hi), Part::kBox},
-                    {hitPlane(d, Eigen::Vector3d(wall_x_m, 0, 0), Eigen::Vector3d::UnitX()), Part::kWall}});
+    return nearest(
+        {{hitBox(d, box_lo, box_hi), Part::kBox},
+         {hitPlane(d, Eigen::Vector3d(wall_x_m, 0, 0), Eigen::Vector3d::UnitX()), Part::kWall}});
   };
 }
 
@@ -212,7 +220,8 @@ inline Scene boxOnGround(double box_x_m = 5.0, double box_width_m = 1.0, double 
   const Eigen::Vector3d lo(box_x_m, -0.5 * box_width_m, -mast_height_m);
   const Eigen::Vector3d hi(box_x_m + box_depth_m, 0.5 * box_width_m, -mast_height_m + box_height_m);
   return [=](const Eigen::Vector3d& d) -> std::optional<Hit> {
-    const std::optional<double> ground = d.z() < 0 ? std::optional<double>(-mast_height_m / d.z()) : std::nullopt;
+    const std::optional<double> ground =
+        d.z() < 0 ? std::optional<double>(-mast_height_m / d.z()) : std::nullopt;
     return nearest({{hitBox(d, lo, hi), Part::kBox}, {ground, Part::kGround}});
   };
 }

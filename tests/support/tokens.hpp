@@ -1,9 +1,8 @@
 #pragma once
 // Tokens for integration tests, added to an atlas file before atlasd opens it.
 
-#include <string>
-
 #include <catch2/catch.hpp>
+#include <string>
 
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/tokens.hpp"

@@ -18,7 +18,8 @@ inline std::optional<std::string> xmlProblem(const std::string& doc) {
   std::size_t i = 0, roots = 0;
   const auto fail = [&](const std::string& what) { return what + " at byte " + std::to_string(i); };
   const auto nameChar = [](char c) {
-    return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == ':' || c == '.';
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == ':' ||
+           c == '.';
   };
   const auto entityOk = [&](std::size_t at) {
     const std::size_t end = doc.find(';', at);
@@ -27,7 +28,8 @@ inline std::optional<std::string> xmlProblem(const std::string& doc) {
     if (e == "amp" || e == "lt" || e == "gt" || e == "quot" || e == "apos") return true;
     if (e.size() > 1 && e[0] == '#') {
       for (std::size_t k = 1; k < e.size(); ++k) {
-        if (!std::isxdigit(static_cast<unsigned char>(e[k])) && !(k == 1 && e[k] == 'x')) return false;
+        if (!std::isxdigit(static_cast<unsigned char>(e[k])) && !(k == 1 && e[k] == 'x'))
+          return false;
       }
       return true;
     }
@@ -41,7 +43,8 @@ inline std::optional<std::string> xmlProblem(const std::string& doc) {
       continue;
     }
     if (c != '<') {
-      if (open.empty() && !std::isspace(static_cast<unsigned char>(c))) return fail("text outside the root");
+      if (open.empty() && !std::isspace(static_cast<unsigned char>(c)))
+        return fail("text outside the root");
       ++i;
       continue;
     }
@@ -63,7 +66,8 @@ inline std::optional<std::string> xmlProblem(const std::string& doc) {
       const std::string name = doc.substr(i + 2, k - i - 2);
       while (k < doc.size() && std::isspace(static_cast<unsigned char>(doc[k]))) ++k;
       if (k >= doc.size() || doc[k] != '>') return fail("bad end tag");
-      if (open.empty() || open.back() != name) return fail("end tag </" + name + "> does not match");
+      if (open.empty() || open.back() != name)
+        return fail("end tag </" + name + "> does not match");
       open.pop_back();
       i = k + 1;
       continue;
@@ -88,7 +92,8 @@ inline std::optional<std::string> xmlProblem(const std::string& doc) {
       if (k == a) return fail("bad attribute in <" + name);
       if (k >= doc.size() || doc[k] != '=') return fail("attribute without a value in <" + name);
       ++k;
-      if (k >= doc.size() || (doc[k] != '"' && doc[k] != '\'')) return fail("unquoted attribute in <" + name);
+      if (k >= doc.size() || (doc[k] != '"' && doc[k] != '\''))
+        return fail("unquoted attribute in <" + name);
       const char q = doc[k++];
       while (k < doc.size() && doc[k] != q) {
         if (doc[k] == '<') return fail("'<' in an attribute of <" + name);
@@ -109,7 +114,9 @@ inline std::optional<std::string> xmlProblem(const std::string& doc) {
 // How many times `needle` occurs in `text`.
 inline std::size_t countOf(const std::string& text, const std::string& needle) {
   std::size_t n = 0;
-  for (auto at = text.find(needle); at != std::string::npos; at = text.find(needle, at + needle.size())) ++n;
+  for (auto at = text.find(needle); at != std::string::npos;
+       at = text.find(needle, at + needle.size()))
+    ++n;
   return n;
 }
 

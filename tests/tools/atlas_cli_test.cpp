@@ -1,12 +1,11 @@
 // The storage and token commands of `atlas` as a user runs them: exit codes, messages,
 // and that bad input changes nothing.
 
+#include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
-
-#include <catch2/catch.hpp>
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
@@ -24,7 +23,9 @@ constexpr std::chrono::seconds kCliTimeout{120};
 
 }  // namespace
 
-TEST_CASE("atlas ingest fills an atlas from a campaign folder that atlas check passes, and skips it the second time") {
+TEST_CASE(
+    "atlas ingest fills an atlas from a campaign folder that atlas check passes, and skips it the "
+    "second time") {
   ta::test::TempDir dir;
   const auto campaign = dir.path() / "c";
   ta::sim::CampaignParams params;
@@ -34,17 +35,20 @@ TEST_CASE("atlas ingest fills an atlas from a campaign folder that atlas check p
   REQUIRE(ta::sim::writeDem(ta::test::site(), 1.0, campaign).ok());
   const std::string db = (dir.path() / "a.db").string();
 
-  const auto first = runAtlas({"ingest", campaign.string(), "--db", db, "--target-ratio", "0.8"}, kCliTimeout);
+  const auto first =
+      runAtlas({"ingest", campaign.string(), "--db", db, "--target-ratio", "0.8"}, kCliTimeout);
   INFO(first.output);
   CHECK(exitCode(first) == 0);
   CHECK_THAT(first.output, Catch::Contains("4 stored, 0 skipped"));
-  const auto dem = runAtlas({"dem", "import", (campaign / "dem.asc").string(), "--db", db}, kCliTimeout);
+  const auto dem =
+      runAtlas({"dem", "import", (campaign / "dem.asc").string(), "--db", db}, kCliTimeout);
   CHECK(exitCode(dem) == 0);
   const auto check = runAtlas({"check", "--db", db}, kCliTimeout);
   CHECK(exitCode(check) == 0);
   CHECK_THAT(check.output, Catch::Contains("ok (4 submaps, 4 raw scans checked, 0 problems)"));
   const auto info = runAtlas({"info", "--db", db}, kCliTimeout);
-  CHECK_THAT(info.output, Catch::Contains("submaps: 4\n") && Catch::Contains("dem: 60 x 30 cells of 1 m"));
+  CHECK_THAT(info.output,
+             Catch::Contains("submaps: 4\n") && Catch::Contains("dem: 60 x 30 cells of 1 m"));
 
   const auto again = runAtlas({"ingest", campaign.string(), "--db", db}, kCliTimeout);
   CHECK(exitCode(again) == 0);
@@ -60,21 +64,25 @@ TEST_CASE("atlas ingest fills an atlas from a campaign folder that atlas check p
   }
 }
 
-TEST_CASE("atlas ingest and dem import refuse bad usage and bad files with exit 2, naming the problem") {
+TEST_CASE(
+    "atlas ingest and dem import refuse bad usage and bad files with exit 2, naming the problem") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "a.db").string();
   const auto no_db = runAtlas({"ingest", dir.path().string()}, kCliTimeout);
   CHECK(exitCode(no_db) == 2);
   CHECK_THAT(no_db.output, Catch::Contains("--db"));
-  const auto bad_ratio = runAtlas({"ingest", dir.path().string(), "--db", db, "--target-ratio", "1.5"}, kCliTimeout);
+  const auto bad_ratio =
+      runAtlas({"ingest", dir.path().string(), "--db", db, "--target-ratio", "1.5"}, kCliTimeout);
   CHECK(exitCode(bad_ratio) == 2);
   CHECK_THAT(bad_ratio.output, Catch::Contains("--target-ratio"));
   const auto empty = runAtlas({"ingest", dir.path().string(), "--db", db}, kCliTimeout);
   CHECK(exitCode(empty) == 3);
   CHECK_THAT(empty.output, Catch::Contains("no scans here"));
 
-  std::ofstream(dir.path() / "bad.asc") << "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n3\n";
-  const auto dem = runAtlas({"dem", "import", (dir.path() / "bad.asc").string(), "--db", db}, kCliTimeout);
+  std::ofstream(dir.path() / "bad.asc")
+      << "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n3\n";
+  const auto dem =
+      runAtlas({"dem", "import", (dir.path() / "bad.asc").string(), "--db", db}, kCliTimeout);
   CHECK(exitCode(dem) == 2);
   CHECK_THAT(dem.output, Catch::Contains("bad.asc: dem: line 6"));
   CHECK_FALSE(std::filesystem::exists(db));  // nothing was created for a file that did not parse
@@ -94,17 +102,21 @@ TEST_CASE("atlas check exits 4 and names the submap whose blob is damaged") {
   ta::test::flipBlobByte(db, "submap_meshes", "mesh_draco", id.value, 5);
   const auto check = runAtlas({"check", "--db", db}, kCliTimeout);
   CHECK(exitCode(check) == 4);
-  CHECK_THAT(check.output, Catch::Contains("submap " + std::to_string(id.value) + ": mesh blob fails its checksum"));
+  CHECK_THAT(check.output, Catch::Contains("submap " + std::to_string(id.value) +
+                                           ": mesh blob fails its checksum"));
   CHECK_THAT(check.output, Catch::Contains("CORRUPT"));
   const auto missing = runAtlas({"check", "--db", (dir.path() / "none.db").string()}, kCliTimeout);
   CHECK(exitCode(missing) == 5);
   CHECK_FALSE(std::filesystem::exists(dir.path() / "none.db"));
 }
 
-TEST_CASE("atlas token create prints a token once that authenticates, list never shows it, revoke ends it") {
+TEST_CASE(
+    "atlas token create prints a token once that authenticates, list never shows it, revoke ends "
+    "it") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "a.db").string();
-  const auto created = runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1"}, kCliTimeout);
+  const auto created = runAtlas(
+      {"token", "create", "--db", db, "--role", "rover", "--name", "rover-1"}, kCliTimeout);
   INFO(created.output);
   REQUIRE(exitCode(created) == 0);
   // The token is the first line (stdout); the note after it went to stderr.
@@ -120,7 +132,8 @@ TEST_CASE("atlas token create prints a token once that authenticates, list never
     CHECK((*found)->name == "rover-1");
     CHECK((*found)->role == ta::storage::Role::kRover);
   }
-  const auto ops = runAtlas({"token", "create", "--db", db, "--role", "operator", "--name", "ops-alice"}, kCliTimeout);
+  const auto ops = runAtlas(
+      {"token", "create", "--db", db, "--role", "operator", "--name", "ops-alice"}, kCliTimeout);
   REQUIRE(exitCode(ops) == 0);
 
   const auto list = runAtlas({"token", "list", "--db", db}, kCliTimeout);
@@ -138,26 +151,32 @@ TEST_CASE("atlas token create prints a token once that authenticates, list never
     CHECK_FALSE(found->has_value());
   }
   const auto after = runAtlas({"token", "list", "--db", db}, kCliTimeout);
-  CHECK_THAT(after.output, Catch::Matches("(.|\n)*rover-1 +rover +[0-9TZ:.-]+ +20[0-9-]+T[0-9:.]+Z\n(.|\n)*"));
+  CHECK_THAT(after.output,
+             Catch::Matches("(.|\n)*rover-1 +rover +[0-9TZ:.-]+ +20[0-9-]+T[0-9:.]+Z\n(.|\n)*"));
 
   // The name stays taken; a label gives the rover a new token.
-  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1"}, kCliTimeout)) == 1);
-  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1@2"}, kCliTimeout)) == 0);
+  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1"},
+                          kCliTimeout)) == 1);
+  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "rover", "--name", "rover-1@2"},
+                          kCliTimeout)) == 0);
 }
 
 TEST_CASE("atlas token refuses bad roles, names and unknown tokens with their exit codes") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "a.db").string();
-  const auto role = runAtlas({"token", "create", "--db", db, "--role", "boss", "--name", "x"}, kCliTimeout);
+  const auto role =
+      runAtlas({"token", "create", "--db", db, "--role", "boss", "--name", "x"}, kCliTimeout);
   CHECK(exitCode(role) == 2);
   CHECK_THAT(role.output, Catch::Contains("--role"));
-  const auto name = runAtlas({"token", "create", "--db", db, "--role", "admin", "--name", "a b"}, kCliTimeout);
+  const auto name =
+      runAtlas({"token", "create", "--db", db, "--role", "admin", "--name", "a b"}, kCliTimeout);
   CHECK(exitCode(name) == 2);
   CHECK_THAT(name.output, Catch::Contains("--name"));
   CHECK_FALSE(std::filesystem::exists(db));  // bad usage creates nothing
   CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "admin"}, kCliTimeout)) == 2);
   CHECK(exitCode(runAtlas({"token", "list", "--db", db}, kCliTimeout)) == 5);  // no atlas there
-  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "admin", "--name", "root"}, kCliTimeout)) == 0);
+  CHECK(exitCode(runAtlas({"token", "create", "--db", db, "--role", "admin", "--name", "root"},
+                          kCliTimeout)) == 0);
   const auto unknown = runAtlas({"token", "revoke", "--db", db, "--name", "nobody"}, kCliTimeout);
   CHECK(exitCode(unknown) == 3);
   CHECK_THAT(unknown.output, Catch::Contains("nobody"));
@@ -166,11 +185,13 @@ TEST_CASE("atlas token refuses bad roles, names and unknown tokens with their ex
 TEST_CASE("atlas mesh writes the same mesh for any --threads, and refuses --threads 0 naming it") {
   ta::test::TempDir dir;
   const auto scans = dir.path() / "s";
-  const auto sim = runAtlas({"simulate", "--out", scans.string(), "--at", "30,6,60", "--points", "20000", "--pan"},
-                            kCliTimeout);
+  const auto sim = runAtlas(
+      {"simulate", "--out", scans.string(), "--at", "30,6,60", "--points", "20000", "--pan"},
+      kCliTimeout);
   INFO(sim.output);
   REQUIRE(exitCode(sim) == 0);
-  const std::string scan = (scans / "scan_000.ply").string(), sidecar = (scans / "scan_000.json").string();
+  const std::string scan = (scans / "scan_000.ply").string(),
+                    sidecar = (scans / "scan_000.json").string();
   const auto slurp = [](const std::filesystem::path& p) {
     std::ifstream in(p, std::ios::binary);
     return std::string(std::istreambuf_iterator<char>(in), {});
@@ -178,7 +199,9 @@ TEST_CASE("atlas mesh writes the same mesh for any --threads, and refuses --thre
   std::string first;
   for (const char* threads : {"1", "2", "3"}) {
     const auto out = dir.path() / (std::string("m") + threads + ".ply");
-    const auto run = runAtlas({"mesh", scan, "--sidecar", sidecar, "-o", out.string(), "--threads", threads}, kCliTimeout);
+    const auto run =
+        runAtlas({"mesh", scan, "--sidecar", sidecar, "-o", out.string(), "--threads", threads},
+                 kCliTimeout);
     INFO(run.output);
     REQUIRE(exitCode(run) == 0);
     const std::string bytes = slurp(out);
@@ -186,7 +209,8 @@ TEST_CASE("atlas mesh writes the same mesh for any --threads, and refuses --thre
     if (first.empty()) first = bytes;
     CHECK(bytes == first);
   }
-  const auto bad = runAtlas({"mesh", scan, "-o", (dir.path() / "x.ply").string(), "--threads", "0"}, kCliTimeout);
+  const auto bad = runAtlas({"mesh", scan, "-o", (dir.path() / "x.ply").string(), "--threads", "0"},
+                            kCliTimeout);
   CHECK(exitCode(bad) == 2);
   CHECK_THAT(bad.output, Catch::Contains("--threads"));
   CHECK_FALSE(std::filesystem::exists(dir.path() / "x.ply"));

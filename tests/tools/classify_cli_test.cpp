@@ -3,16 +3,15 @@
 // and re-labels its submaps, eval prints the scores, and bad usage exits 2
 // naming the flag.
 
+#include <catch2/catch.hpp>
 #include <fstream>
 #include <sstream>
 
-#include <catch2/catch.hpp>
-
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
-#include "ta/terrain/classify.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/dem.hpp"
+#include "ta/terrain/classify.hpp"
 #include "tools/run_atlas.hpp"
 
 using ta::test::exitCode;
@@ -40,7 +39,9 @@ void campaign(const std::filesystem::path& dir, std::size_t scans) {
 
 }  // namespace
 
-TEST_CASE("atlas train is deterministic for a seed, stores the model in the atlas and re-labels; eval scores it") {
+TEST_CASE(
+    "atlas train is deterministic for a seed, stores the model in the atlas and re-labels; eval "
+    "scores it") {
   ta::test::TempDir dir;
   const auto c = dir.path() / "c";
   campaign(c, 12);
@@ -49,13 +50,16 @@ TEST_CASE("atlas train is deterministic for a seed, stores the model in the atla
   REQUIRE(exitCode(ingest) == 0);
 
   const auto m1 = (dir.path() / "m1.json").string(), m2 = (dir.path() / "m2.json").string();
-  const auto first = runAtlas({"train", "--campaign", c.string(), "--out", m1, "--seed", "5", "--threads", "2"},
-                              kClassifyTimeout);
+  const auto first =
+      runAtlas({"train", "--campaign", c.string(), "--out", m1, "--seed", "5", "--threads", "2"},
+               kClassifyTimeout);
   INFO(first.output);
   REQUIRE(exitCode(first) == 0);
   CHECK_THAT(first.output, Catch::Contains("scan classifier:"));
   CHECK_THAT(first.output, Catch::Contains("cross-validated accuracy"));
-  const auto second = runAtlas({"train", "--campaign", c.string(), "--out", m2, "--seed", "5", "--db", db}, kClassifyTimeout);
+  const auto second =
+      runAtlas({"train", "--campaign", c.string(), "--out", m2, "--seed", "5", "--db", db},
+               kClassifyTimeout);
   INFO(second.output);
   REQUIRE(exitCode(second) == 0);
   CHECK(slurp(m1) == slurp(m2));
@@ -82,10 +86,11 @@ TEST_CASE("atlas train is deterministic for a seed, stores the model in the atla
   const auto classify = runAtlas({"classify", "--db", db}, kClassifyTimeout);
   INFO(classify.output);
   CHECK(exitCode(classify) == 0);
-  CHECK_THAT(classify.output, Catch::Contains("re-labelled 12 submaps with model version 2: 0 changed"));
+  CHECK_THAT(classify.output,
+             Catch::Contains("re-labelled 12 submaps with model version 2: 0 changed"));
 
-  for (const std::vector<std::string>& source : {std::vector<std::string>{"--model", m1},
-                                                 std::vector<std::string>{"--db", db}}) {
+  for (const std::vector<std::string>& source :
+       {std::vector<std::string>{"--model", m1}, std::vector<std::string>{"--db", db}}) {
     std::vector<std::string> args = {"eval", "--campaign", c.string()};
     args.insert(args.end(), source.begin(), source.end());
     const auto eval = runAtlas(args, kClassifyTimeout);
@@ -97,7 +102,9 @@ TEST_CASE("atlas train is deterministic for a seed, stores the model in the atla
   }
 }
 
-TEST_CASE("atlas train, classify and eval refuse bad usage and bad input with their exit codes, naming it") {
+TEST_CASE(
+    "atlas train, classify and eval refuse bad usage and bad input with their exit codes, naming "
+    "it") {
   ta::test::TempDir dir;
   const auto out = (dir.path() / "m.json").string();
   auto run = [&](const std::vector<std::string>& args) { return runAtlas(args, kClassifyTimeout); };
@@ -107,7 +114,8 @@ TEST_CASE("atlas train, classify and eval refuse bad usage and bad input with th
   const auto no_output = run({"train", "--campaign", dir.path().string()});
   CHECK(exitCode(no_output) == 2);
   CHECK_THAT(no_output.output, Catch::Contains("--out"));
-  const auto bad_seed = run({"train", "--campaign", dir.path().string(), "--out", out, "--seed", "x"});
+  const auto bad_seed =
+      run({"train", "--campaign", dir.path().string(), "--out", out, "--seed", "x"});
   CHECK(exitCode(bad_seed) == 2);
   CHECK_THAT(bad_seed.output, Catch::Contains("--seed"));
   const auto missing = run({"train", "--campaign", (dir.path() / "nope").string(), "--out", out});

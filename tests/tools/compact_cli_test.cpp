@@ -1,11 +1,10 @@
 // `atlas compact` as a user runs it: a dry run that changes nothing, a real
 // run that shrinks the atlas and keeps it sound, bad options refused.
 
+#include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-
-#include <catch2/catch.hpp>
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
@@ -33,7 +32,8 @@ std::string ingestedAtlas(const ta::test::TempDir& dir, std::size_t scans, std::
   params.lidar.target_points = points;
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
   const std::string db = (dir.path() / "a.db").string();
-  const auto run = runAtlas({"ingest", campaign.string(), "--db", db, "--target-ratio", "0.75"}, kCompactTimeout);
+  const auto run = runAtlas({"ingest", campaign.string(), "--db", db, "--target-ratio", "0.75"},
+                            kCompactTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   return db;
@@ -41,12 +41,15 @@ std::string ingestedAtlas(const ta::test::TempDir& dir, std::size_t scans, std::
 
 }  // namespace
 
-TEST_CASE("atlas compact --dry-run changes no byte, and the real run re-decimates, drops raw scans and shrinks the file") {
+TEST_CASE(
+    "atlas compact --dry-run changes no byte, and the real run re-decimates, drops raw scans and "
+    "shrinks the file") {
   ta::test::TempDir dir;
   const std::string db = ingestedAtlas(dir, 4, 5000);
   const std::string original = bytesOf(db);
-  const std::vector<std::string> args = {"compact", "--db", db, "--older-than", "0", "--target-ratio", "0.95",
-                                         "--raw-retention", "0s"};
+  const std::vector<std::string> args = {"compact", "--db",           db,     "--older-than",
+                                         "0",       "--target-ratio", "0.95", "--raw-retention",
+                                         "0s"};
 
   auto dry_args = args;
   dry_args.push_back("--dry-run");
@@ -81,7 +84,9 @@ TEST_CASE("atlas compact --dry-run changes no byte, and the real run re-decimate
   }
 }
 
-TEST_CASE("atlas compact refuses bad options with exit 2 naming the flag, and a missing atlas without creating it") {
+TEST_CASE(
+    "atlas compact refuses bad options with exit 2 naming the flag, and a missing atlas without "
+    "creating it") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "a.db").string();
   REQUIRE(ta::storage::Atlas::open(db).ok());

@@ -4,12 +4,11 @@
 // vertices, within its bound); runs again until one finishes, then starts
 // over from a copy of the uncompacted atlas.
 
+#include <catch2/catch.hpp>
 #include <chrono>
 #include <filesystem>
 #include <map>
 #include <random>
-
-#include <catch2/catch.hpp>
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
@@ -28,8 +27,9 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
   const auto base = dir.path() / "base.db";
   {
-    const auto run = runAtlas({"ingest", campaign.string(), "--db", base.string(), "--target-ratio", "0.75"},
-                              std::chrono::seconds(300));
+    const auto run =
+        runAtlas({"ingest", campaign.string(), "--db", base.string(), "--target-ratio", "0.75"},
+                 std::chrono::seconds(300));
     INFO(run.output);
     REQUIRE(exitCode(run) == 0);
   }
@@ -56,8 +56,8 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
     std::filesystem::remove(db.string() + "-wal");
     std::filesystem::remove(db.string() + "-shm");
     while (std::chrono::steady_clock::now() < until) {
-      const auto run = runAtlas({"compact", "--db", db.string(), "--older-than", "0", "--target-ratio", "0.95",
-                                 "--raw-retention", "0"},
+      const auto run = runAtlas({"compact", "--db", db.string(), "--older-than", "0",
+                                 "--target-ratio", "0.95", "--raw-retention", "0"},
                                 std::chrono::milliseconds(delay_ms(rng)));
       if (run.killed) ++kills;
       INFO("round " << rounds << ", after kill " << kills << "; compact said:\n" << run.output);

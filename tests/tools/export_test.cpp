@@ -4,20 +4,20 @@
 // GDAL's gdalinfo and gdal_translate) and compared with the atlas and the
 // simulator's ground truth.
 
+#include "ta/storage/export.hpp"
+
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
 #include <fstream>
-#include <sstream>
-
-#include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/formats/esri_grid.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/dem.hpp"
-#include "ta/storage/export.hpp"
 #include "tools/run_atlas.hpp"
 #include "tools/run_program.hpp"
 
@@ -48,7 +48,8 @@ struct SimAtlas {
     const auto ingest = runAtlas({"ingest", campaign.string(), "--db", db}, kExportTimeout);
     INFO(ingest.output);
     REQUIRE(exitCode(ingest) == 0);
-    const auto dem = runAtlas({"dem", "import", (campaign / "dem.asc").string(), "--db", db}, kExportTimeout);
+    const auto dem =
+        runAtlas({"dem", "import", (campaign / "dem.asc").string(), "--db", db}, kExportTimeout);
     INFO(dem.output);
     REQUIRE(exitCode(dem) == 0);
   }
@@ -101,7 +102,8 @@ std::string readAll(const std::filesystem::path& p) {
 // Runs tests/js/check_glb.mjs on a GLB; returns what it printed as JSON.
 Json checkGlb(const std::filesystem::path& glb, const std::vector<std::string>& extra) {
   INFO("the GLB checkers are installed by `make deps` (npm ci in " << TA_JS_DIR << ")");
-  REQUIRE(std::filesystem::exists(std::filesystem::path(TA_JS_DIR) / "node_modules" / "gltf-validator"));
+  REQUIRE(std::filesystem::exists(std::filesystem::path(TA_JS_DIR) / "node_modules" /
+                                  "gltf-validator"));
   REQUIRE(std::filesystem::exists(std::filesystem::path(TA_JS_DIR) / "node_modules" / "draco3d"));
   std::vector<std::string> args = {std::string(TA_JS_DIR) + "/check_glb.mjs", glb.string()};
   args.insert(args.end(), extra.begin(), extra.end());
@@ -138,8 +140,10 @@ PlyFaces readMergedPly(const std::string& bytes) {
   const auto end = bytes.find("end_header\n");
   REQUIRE(end != std::string::npos);
   const std::string header = bytes.substr(0, end);
-  REQUIRE_THAT(header, Catch::Contains("property double x") && Catch::Contains("property float slope_deg") &&
-                           Catch::Contains("property uchar terrain_class") && Catch::Contains("property int submap_id"));
+  REQUIRE_THAT(header, Catch::Contains("property double x") &&
+                           Catch::Contains("property float slope_deg") &&
+                           Catch::Contains("property uchar terrain_class") &&
+                           Catch::Contains("property int submap_id"));
   auto countOf = [&](const std::string& element) {
     const auto at = header.find("element " + element + " ");
     REQUIRE(at != std::string::npos);
@@ -180,7 +184,9 @@ PlyFaces readMergedPly(const std::string& bytes) {
 
 }  // namespace
 
-TEST_CASE("atlas export region writes GLB that the Khronos validator passes and draco3d decodes to the merged counts") {
+TEST_CASE(
+    "atlas export region writes GLB that the Khronos validator passes and draco3d decodes to the "
+    "merged counts") {
   SimAtlas sim;
   sim.classifyFirst();
   const auto records = sim.submaps();
@@ -198,33 +204,39 @@ TEST_CASE("atlas export region writes GLB that the Khronos validator passes and 
                             kExportTimeout);
   INFO(glb.output);
   REQUIRE(exitCode(glb) == 0);
-  CHECK_THAT(glb.output, Catch::Contains("3 submaps") && Catch::Contains(std::to_string(triangles) + " triangles"));
-  const auto draco = checkGlb(out / "region.glb", {"--draco", "--triangles", std::to_string(triangles),
-                                                   "--attributes", "_CLASS,_SLOPE_DEG"});
+  CHECK_THAT(glb.output, Catch::Contains("3 submaps") &&
+                             Catch::Contains(std::to_string(triangles) + " triangles"));
+  const auto draco = checkGlb(
+      out / "region.glb",
+      {"--draco", "--triangles", std::to_string(triangles), "--attributes", "_CLASS,_SLOPE_DEG"});
   CHECK(draco["errors"] == 0);
   CHECK(draco["draco_primitives"] == 1);
   CHECK(draco["attributes"]["_SLOPE_DEG"]["max"].get<double>() > 0);
   int lo = 3, hi = -2;  // the codes the submaps carry (the first a hill)
-  for (const auto& r : sim.submaps()) lo = std::min(lo, SimAtlas::classCode(r)), hi = std::max(hi, SimAtlas::classCode(r));
+  for (const auto& r : sim.submaps())
+    lo = std::min(lo, SimAtlas::classCode(r)), hi = std::max(hi, SimAtlas::classCode(r));
   CHECK(draco["attributes"]["_CLASS"]["min"] == static_cast<double>(lo));
   CHECK(draco["attributes"]["_CLASS"]["max"] == static_cast<double>(hi));
 
-  const auto plain = runAtlas({"export", "region", "--db", sim.db, "--bbox", "0,0,60,30", "--format", "glb-plain",
-                               "-o", (out / "plain.glb").string()},
+  const auto plain = runAtlas({"export", "region", "--db", sim.db, "--bbox", "0,0,60,30",
+                               "--format", "glb-plain", "-o", (out / "plain.glb").string()},
                               kExportTimeout);
   REQUIRE(exitCode(plain) == 0);
-  const auto p = checkGlb(out / "plain.glb", {"--plain", "--triangles", std::to_string(triangles), "--vertices",
-                                              std::to_string(vertices), "--attributes", "_CLASS,_SLOPE_DEG"});
+  const auto p = checkGlb(out / "plain.glb",
+                          {"--plain", "--triangles", std::to_string(triangles), "--vertices",
+                           std::to_string(vertices), "--attributes", "_CLASS,_SLOPE_DEG"});
   CHECK(p["errors"] == 0);
   CHECK(filesIn(out) == std::vector<std::string>{"plain.glb", "region.glb"});
 }
 
-TEST_CASE("atlas export region --clip cuts the merged mesh to the box, with class and slope per face in PLY") {
+TEST_CASE(
+    "atlas export region --clip cuts the merged mesh to the box, with class and slope per face in "
+    "PLY") {
   SimAtlas sim;
   const auto records = sim.submaps();
   const auto out = sim.dir.path() / "clip.ply";
-  const auto run = runAtlas({"export", "region", "--db", sim.db, "--bbox", "7,7,12,11", "--clip", "--format", "ply",
-                             "-o", out.string()},
+  const auto run = runAtlas({"export", "region", "--db", sim.db, "--bbox", "7,7,12,11", "--clip",
+                             "--format", "ply", "-o", out.string()},
                             kExportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
@@ -258,14 +270,16 @@ TEST_CASE("atlas export region --clip cuts the merged mesh to the box, with clas
 
   // The same box unclipped keeps whole submaps: more area, vertices outside.
   const auto whole = sim.dir.path() / "whole.ply";
-  REQUIRE(exitCode(runAtlas({"export", "region", "--db", sim.db, "--bbox", "7,7,12,11", "--format", "ply", "-o",
-                             whole.string()},
+  REQUIRE(exitCode(runAtlas({"export", "region", "--db", sim.db, "--bbox", "7,7,12,11", "--format",
+                             "ply", "-o", whole.string()},
                             kExportTimeout)) == 0);
   const auto all = readMergedPly(readAll(whole));
   CHECK(all.faces.size() > ply.faces.size());
 }
 
-TEST_CASE("atlas export submap writes GLB, PLY and OBJ in the site or sensor frame with the stored counts") {
+TEST_CASE(
+    "atlas export submap writes GLB, PLY and OBJ in the site or sensor frame with the stored "
+    "counts") {
   SimAtlas sim;
   const auto records = sim.submaps();
   const auto& r = records.front();
@@ -283,7 +297,8 @@ TEST_CASE("atlas export submap writes GLB, PLY and OBJ in the site or sensor fra
   // statistic is of the mesh as built, the export of the stored mesh).
   double sum = 0;
   for (float s : ply.slope_deg) sum += s;
-  CHECK(sum / static_cast<double>(ply.slope_deg.size()) == Approx(r.statistics.mean_slope_deg).margin(0.3));
+  CHECK(sum / static_cast<double>(ply.slope_deg.size()) ==
+        Approx(r.statistics.mean_slope_deg).margin(0.3));
   for (auto s : ply.submap) CHECK(s == r.id.value);
   // Site frame: inside the submap's W box.
   for (const auto& v : ply.vertices) {
@@ -291,8 +306,8 @@ TEST_CASE("atlas export submap writes GLB, PLY and OBJ in the site or sensor fra
     CHECK(v.x() <= r.box_w.max_m.x() + 1e-3);
   }
 
-  REQUIRE(exitCode(runAtlas({"export", "submap", id, "--db", sim.db, "--format", "obj", "--frame", "sensor", "-o",
-                             (dir / "s.obj").string()},
+  REQUIRE(exitCode(runAtlas({"export", "submap", id, "--db", sim.db, "--format", "obj", "--frame",
+                             "sensor", "-o", (dir / "s.obj").string()},
                             kExportTimeout)) == 0);
   std::istringstream obj(readAll(dir / "s.obj"));
   std::size_t v = 0, f = 0;
@@ -309,32 +324,39 @@ TEST_CASE("atlas export submap writes GLB, PLY and OBJ in the site or sensor fra
   }
   CHECK(v == r.counts.vertices);
   CHECK(f == r.counts.triangles);
-  CHECK(max_abs_y < r.sensor.max_range_m);  // sensor frame: around the LIDAR, not at the site's (8, 8)
+  CHECK(max_abs_y <
+        r.sensor.max_range_m);  // sensor frame: around the LIDAR, not at the site's (8, 8)
 
-  REQUIRE(exitCode(runAtlas({"export", "submap", id, "--db", sim.db, "-o", (dir / "s.glb").string()}, kExportTimeout)) ==
-          0);
-  const auto glb = checkGlb(dir / "s.glb", {"--draco", "--triangles", std::to_string(r.counts.triangles),
-                                            "--attributes", "_CLASS,_SLOPE_DEG"});
+  REQUIRE(
+      exitCode(runAtlas({"export", "submap", id, "--db", sim.db, "-o", (dir / "s.glb").string()},
+                        kExportTimeout)) == 0);
+  const auto glb =
+      checkGlb(dir / "s.glb", {"--draco", "--triangles", std::to_string(r.counts.triangles),
+                               "--attributes", "_CLASS,_SLOPE_DEG"});
   CHECK(glb["errors"] == 0);
-  REQUIRE(exitCode(runAtlas({"export", "submap", id, "--db", sim.db, "--frame", "sensor", "--format", "glb-plain",
-                             "-o", (dir / "s-plain.glb").string()},
+  REQUIRE(exitCode(runAtlas({"export", "submap", id, "--db", sim.db, "--frame", "sensor",
+                             "--format", "glb-plain", "-o", (dir / "s-plain.glb").string()},
                             kExportTimeout)) == 0);
-  const auto plain = checkGlb(dir / "s-plain.glb", {"--plain", "--triangles", std::to_string(r.counts.triangles),
-                                                    "--vertices", std::to_string(r.counts.vertices)});
+  const auto plain =
+      checkGlb(dir / "s-plain.glb", {"--plain", "--triangles", std::to_string(r.counts.triangles),
+                                     "--vertices", std::to_string(r.counts.vertices)});
   CHECK(plain["errors"] == 0);
 }
 
-TEST_CASE("atlas export dem writes a GeoTIFF that gdalinfo reads: submap heights where they cover, the DEM elsewhere, "
-          "nodata outside") {
+TEST_CASE(
+    "atlas export dem writes a GeoTIFF that gdalinfo reads: submap heights where they cover, the "
+    "DEM elsewhere, "
+    "nodata outside") {
   SimAtlas sim;
   const auto tif = sim.dir.path() / "fused.tif";
   // The box reaches 2 m past the site (and its DEM) on the west and south.
-  const auto run = runAtlas({"export", "dem", "--db", sim.db, "--bbox=-2,-2,30,20", "--cell", "0.25", "-o",
-                             tif.string()},
-                            kExportTimeout);
+  const auto run = runAtlas(
+      {"export", "dem", "--db", sim.db, "--bbox=-2,-2,30,20", "--cell", "0.25", "-o", tif.string()},
+      kExportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
-  CHECK_THAT(run.output, Catch::Contains("128 x 88 cells of 0.25 m") && Catch::Contains("terrain-atlas site frame W"));
+  CHECK_THAT(run.output, Catch::Contains("128 x 88 cells of 0.25 m") &&
+                             Catch::Contains("terrain-atlas site frame W"));
 
   const Json j = gdalInfoJson(tif);
   CHECK(j["driverShortName"] == "GTiff");
@@ -343,11 +365,13 @@ TEST_CASE("atlas export dem writes a GeoTIFF that gdalinfo reads: submap heights
   CHECK(j["bands"].size() == 1);
   CHECK(j["bands"][0]["type"] == "Float32");
   CHECK(j["bands"][0]["noDataValue"] == -9999.0);
-  CHECK_THAT(j["coordinateSystem"]["wkt"].get<std::string>(), Catch::Contains("terrain-atlas site frame W"));
+  CHECK_THAT(j["coordinateSystem"]["wkt"].get<std::string>(),
+             Catch::Contains("terrain-atlas site frame W"));
 
   // Every cell back through GDAL (as an ESRI grid our parser reads).
   const auto asc = sim.dir.path() / "fused.asc";
-  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()}).exit_code == 0);
+  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()})
+              .exit_code == 0);
   auto grid = ta::formats::parseEsriAscii(readAll(asc));
   REQUIRE(grid.ok());
   REQUIRE(grid->ncols == 128);
@@ -361,7 +385,8 @@ TEST_CASE("atlas export dem writes a GeoTIFF that gdalinfo reads: submap heights
   std::vector<double> errors_m;  // |fused - truth| over smooth flat ground
   for (std::size_t row = 0; row < grid->nrows; ++row) {
     for (std::size_t col = 0; col < grid->ncols; ++col) {
-      const double x = -2 + (static_cast<double>(col) + 0.5) * 0.25, y = -2 + (static_cast<double>(row) + 0.5) * 0.25;
+      const double x = -2 + (static_cast<double>(col) + 0.5) * 0.25,
+                   y = -2 + (static_cast<double>(row) + 0.5) * 0.25;
       const float h = grid->at(col, row);
       if (x < 0 || y < 0) {
         CHECK(std::isnan(h));  // neither a submap nor the DEM reaches past the site
@@ -388,7 +413,8 @@ TEST_CASE("atlas export dem writes a GeoTIFF that gdalinfo reads: submap heights
       bool smooth = site.zoneAt(x, y) == ta::TerrainClass::kFlat;
       for (double dx : {-0.3, 0.0, 0.3}) {
         for (double dy : {-0.3, 0.0, 0.3}) {
-          smooth = smooth && std::abs(site.surfaceTopAt(x + dx, y + dy) - site.surfaceTopAt(x, y)) < 0.03;
+          smooth = smooth &&
+                   std::abs(site.surfaceTopAt(x + dx, y + dy) - site.surfaceTopAt(x, y)) < 0.03;
         }
       }
       if (smooth) {
@@ -397,7 +423,8 @@ TEST_CASE("atlas export dem writes a GeoTIFF that gdalinfo reads: submap heights
       }
     }
   }
-  INFO("submap cells " << from_submaps << ", flat cells checked " << flat_checked << ", DEM cells " << from_dem);
+  INFO("submap cells " << from_submaps << ", flat cells checked " << flat_checked << ", DEM cells "
+                       << from_dem);
   CHECK(from_submaps > 1000);
   CHECK(flat_checked > 500);
   CHECK(from_dem > 1000);
@@ -405,13 +432,18 @@ TEST_CASE("atlas export dem writes a GeoTIFF that gdalinfo reads: submap heights
   // worst cells (a few tenths of the 1 %) lie where a far scan bridges the
   // ground hidden behind a rock that a 0.3 m neighbourhood does not see.
   std::sort(errors_m.begin(), errors_m.end());
-  const auto quantile = [&](double q) { return errors_m[static_cast<std::size_t>(q * (errors_m.size() - 1))]; };
-  INFO("errors: median " << quantile(0.5) << " m, 95 % " << quantile(0.95) << " m, 99 % " << quantile(0.99) << " m");
+  const auto quantile = [&](double q) {
+    return errors_m[static_cast<std::size_t>(q * (errors_m.size() - 1))];
+  };
+  INFO("errors: median " << quantile(0.5) << " m, 95 % " << quantile(0.95) << " m, 99 % "
+                         << quantile(0.99) << " m");
   CHECK(quantile(0.5) < 0.01);
   CHECK(quantile(0.95) < 0.03);
   // And one cell 3 m ahead of the first rover (at (8, 8), facing east).
-  const std::size_t col = static_cast<std::size_t>((11.0 + 2) / 0.25), row = static_cast<std::size_t>((8.0 + 2) / 0.25);
-  const double cx = -2 + (static_cast<double>(col) + 0.5) * 0.25, cy = -2 + (static_cast<double>(row) + 0.5) * 0.25;
+  const std::size_t col = static_cast<std::size_t>((11.0 + 2) / 0.25),
+                    row = static_cast<std::size_t>((8.0 + 2) / 0.25);
+  const double cx = -2 + (static_cast<double>(col) + 0.5) * 0.25,
+               cy = -2 + (static_cast<double>(row) + 0.5) * 0.25;
   CHECK(std::abs(grid->at(col, row) - ta::test::site().surfaceTopAt(cx, cy)) < 0.03);
 }
 
@@ -436,17 +468,19 @@ TEST_CASE("atlas export dem georeferences on the site anchor's body when the atl
     REQUIRE((*atlas)->setSite(site).ok());
   }
   const auto tif = dir.path() / "d.tif";
-  const auto run = runAtlas({"export", "dem", "--db", db, "--bbox", "0,0,4,3", "--cell", "1", "-o", tif.string()},
-                            kExportTimeout);
+  const auto run = runAtlas(
+      {"export", "dem", "--db", db, "--bbox", "0,0,4,3", "--cell", "1", "-o", tif.string()},
+      kExportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   const Json j = gdalInfoJson(tif);
   const std::string wkt = j["coordinateSystem"]["wkt"];
-  CHECK_THAT(wkt, Catch::Contains("Orthographic") && Catch::Contains("Mars") && Catch::Contains("-4.59") &&
-                      Catch::Contains("137.44"));
+  CHECK_THAT(wkt, Catch::Contains("Orthographic") && Catch::Contains("Mars") &&
+                      Catch::Contains("-4.59") && Catch::Contains("137.44"));
   // Cell centres sit on the DEM's centres: the heights come back exactly.
   const auto asc = dir.path() / "d.asc";
-  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()}).exit_code == 0);
+  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()})
+              .exit_code == 0);
   auto grid = ta::formats::parseEsriAscii(readAll(asc));
   REQUIRE(grid.ok());
   CHECK(grid->heights_m == std::vector<float>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12});
@@ -457,7 +491,8 @@ TEST_CASE("atlas export stats writes one CSV row per submap with every statistic
   sim.classifyFirst();
   const auto records = sim.submaps();
   const auto csv = sim.dir.path() / "stats.csv";
-  const auto run = runAtlas({"export", "stats", "--db", sim.db, "-o", csv.string()}, kExportTimeout);
+  const auto run =
+      runAtlas({"export", "stats", "--db", sim.db, "-o", csv.string()}, kExportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   std::istringstream in(readAll(csv));
@@ -471,12 +506,36 @@ TEST_CASE("atlas export stats writes one CSV row per submap with every statistic
   std::string line;
   REQUIRE(std::getline(in, line));
   const auto header = split(line);
-  for (const char* column :
-       {"submap_id", "scan_id", "rover_id", "captured_at", "tx_m", "qw", "input_points", "retained_points",
-        "vertices_full", "triangles_full", "vertices", "triangles", "achieved_ratio", "measured_error_m",
-        "effective_range_m", "total_area_m2", "projected_area_m2", "coverage_pct", "coverage_max_range_pct",
-        "perimeter_m", "max_elevation_m", "relief_m", "mean_slope_deg", "slope_std_deg", "mean_slope_area_deg",
-        "slope_std_area_deg", "slope_histogram_counts", "slope_histogram_full_counts", "terrain_class", "p_flat"}) {
+  for (const char* column : {"submap_id",
+                             "scan_id",
+                             "rover_id",
+                             "captured_at",
+                             "tx_m",
+                             "qw",
+                             "input_points",
+                             "retained_points",
+                             "vertices_full",
+                             "triangles_full",
+                             "vertices",
+                             "triangles",
+                             "achieved_ratio",
+                             "measured_error_m",
+                             "effective_range_m",
+                             "total_area_m2",
+                             "projected_area_m2",
+                             "coverage_pct",
+                             "coverage_max_range_pct",
+                             "perimeter_m",
+                             "max_elevation_m",
+                             "relief_m",
+                             "mean_slope_deg",
+                             "slope_std_deg",
+                             "mean_slope_area_deg",
+                             "slope_std_area_deg",
+                             "slope_histogram_counts",
+                             "slope_histogram_full_counts",
+                             "terrain_class",
+                             "p_flat"}) {
     CHECK(std::count(header.begin(), header.end(), column) == 1);
   }
   auto col = [&](const char* name) {
@@ -491,7 +550,8 @@ TEST_CASE("atlas export stats writes one CSV row per submap with every statistic
     CHECK(cells[col("scan_id")] == r.scan_id.str());
     CHECK(std::stoull(cells[col("triangles")]) == r.counts.triangles);
     CHECK(std::stoull(cells[col("input_points")]) == r.counts.input_points);
-    CHECK(std::stod(cells[col("mean_slope_deg")]) == r.statistics.mean_slope_deg);  // round-trip digits
+    CHECK(std::stod(cells[col("mean_slope_deg")]) ==
+          r.statistics.mean_slope_deg);  // round-trip digits
     CHECK(std::stod(cells[col("tx_m")]) == r.T_WS.translation_m.x());
     if (rows == 0) {
       CHECK(cells[col("terrain_class")] == "hill");
@@ -500,7 +560,8 @@ TEST_CASE("atlas export stats writes one CSV row per submap with every statistic
     } else {
       // As the default model labelled it at ingest, or empty if it did not.
       CHECK(cells[col("terrain_class")] ==
-            (r.classification ? ta::terrainClassName(r.classification->terrain_class) : std::string()));
+            (r.classification ? ta::terrainClassName(r.classification->terrain_class)
+                              : std::string()));
     }
     std::size_t bins = 1;
     for (char c : cells[col("slope_histogram_counts")]) bins += c == ';';
@@ -510,7 +571,8 @@ TEST_CASE("atlas export stats writes one CSV row per submap with every statistic
   CHECK(rows == records.size());
 }
 
-TEST_CASE("atlas dem import reads a GeoTIFF made by gdal_translate with its georeferencing and nodata") {
+TEST_CASE(
+    "atlas dem import reads a GeoTIFF made by gdal_translate with its georeferencing and nodata") {
   SimAtlas sim;
   auto expected = ta::formats::parseEsriAscii(readAll(sim.campaign / "dem.asc"));
   REQUIRE(expected.ok());
@@ -523,8 +585,9 @@ TEST_CASE("atlas dem import reads a GeoTIFF made by gdal_translate with its geor
   ta::test::TempDir dir;
   std::ofstream(dir.path() / "holes.asc") << asc;
   const auto tif = dir.path() / "holes.tif";
-  const auto made = runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "GTiff", (dir.path() / "holes.asc").string(),
-                                                        tif.string()});
+  const auto made =
+      runProgram(TA_GDAL_TRANSLATE_PATH,
+                 {"-q", "-of", "GTiff", (dir.path() / "holes.asc").string(), tif.string()});
   INFO(made.output);
   REQUIRE(made.exit_code == 0);
   const std::string db = (dir.path() / "a.db").string();
@@ -545,18 +608,22 @@ TEST_CASE("atlas dem import reads a GeoTIFF made by gdal_translate with its geor
   CHECK(std::isnan(g.heights_m[0]));
   CHECK(std::isnan(g.heights_m[61]));
   std::size_t same = 0;
-  for (std::size_t i = 0; i < g.heights_m.size(); ++i) same += g.heights_m[i] == expected->heights_m[i];
+  for (std::size_t i = 0; i < g.heights_m.size(); ++i)
+    same += g.heights_m[i] == expected->heights_m[i];
   CHECK(same == g.heights_m.size() - 2);
 }
 
-TEST_CASE("a fused DEM exported as GeoTIFF imports back as the coarse DEM of another atlas, cell for cell") {
+TEST_CASE(
+    "a fused DEM exported as GeoTIFF imports back as the coarse DEM of another atlas, cell for "
+    "cell") {
   SimAtlas sim;
   const auto tif = sim.dir.path() / "fused.tif";
-  REQUIRE(exitCode(runAtlas({"export", "dem", "--db", sim.db, "--bbox=-2,-2,30,20", "--cell", "0.5", "-o",
-                             tif.string()},
+  REQUIRE(exitCode(runAtlas({"export", "dem", "--db", sim.db, "--bbox=-2,-2,30,20", "--cell", "0.5",
+                             "-o", tif.string()},
                             kExportTimeout)) == 0);
   const auto asc = sim.dir.path() / "fused.asc";
-  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()}).exit_code == 0);
+  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()})
+              .exit_code == 0);
   auto via_gdal = ta::formats::parseEsriAscii(readAll(asc));
   REQUIRE(via_gdal.ok());
 
@@ -586,7 +653,9 @@ TEST_CASE("a fused DEM exported as GeoTIFF imports back as the coarse DEM of ano
   CHECK(same == g.heights_m.size());
 }
 
-TEST_CASE("atlas dem import refuses files that are not one-band rasters, exit 2 naming the file, DEM unchanged") {
+TEST_CASE(
+    "atlas dem import refuses files that are not one-band rasters, exit 2 naming the file, DEM "
+    "unchanged") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "a.db").string();
   REQUIRE(ta::sim::writeDem(ta::test::site(), 1.0, dir.path()).ok());
@@ -594,13 +663,15 @@ TEST_CASE("atlas dem import refuses files that are not one-band rasters, exit 2 
   REQUIRE(exitCode(runAtlas({"dem", "import", asc.string(), "--db", db}, kExportTimeout)) == 0);
 
   std::ofstream(dir.path() / "notes.tif") << "these are not the heights you are looking for\n";
-  const auto text = runAtlas({"dem", "import", (dir.path() / "notes.tif").string(), "--db", db}, kExportTimeout);
+  const auto text =
+      runAtlas({"dem", "import", (dir.path() / "notes.tif").string(), "--db", db}, kExportTimeout);
   CHECK(exitCode(text) == 2);
   CHECK_THAT(text.output, Catch::Contains("notes.tif: not a raster GDAL can read"));
   CHECK(std::count(text.output.begin(), text.output.end(), '\n') == 1);
 
   const auto rgb = dir.path() / "rgb.tif";
-  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-b", "1", "-b", "1", "-b", "1", asc.string(), rgb.string()})
+  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH,
+                     {"-q", "-b", "1", "-b", "1", "-b", "1", asc.string(), rgb.string()})
               .exit_code == 0);
   const auto bands = runAtlas({"dem", "import", rgb.string(), "--db", db}, kExportTimeout);
   CHECK(exitCode(bands) == 2);
@@ -608,7 +679,8 @@ TEST_CASE("atlas dem import refuses files that are not one-band rasters, exit 2 
 
   // No geotransform: the cells' place in the site frame is unknown.
   const auto bare = dir.path() / "bare.tif";
-  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-co", "PROFILE=BASELINE", asc.string(), bare.string()})
+  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH,
+                     {"-q", "-co", "PROFILE=BASELINE", asc.string(), bare.string()})
               .exit_code == 0);
   std::filesystem::remove(dir.path() / "bare.tif.aux.xml");
   const auto nogeo = runAtlas({"dem", "import", bare.string(), "--db", db}, kExportTimeout);
@@ -616,13 +688,15 @@ TEST_CASE("atlas dem import refuses files that are not one-band rasters, exit 2 
   CHECK_THAT(nogeo.output, Catch::Contains("bare.tif: has no geotransform"));
 
   const auto degrees = dir.path() / "degrees.tif";
-  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-a_srs", "EPSG:4326", asc.string(), degrees.string()})
+  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH,
+                     {"-q", "-a_srs", "EPSG:4326", asc.string(), degrees.string()})
               .exit_code == 0);
   const auto geographic = runAtlas({"dem", "import", degrees.string(), "--db", db}, kExportTimeout);
   CHECK(exitCode(geographic) == 2);
   CHECK_THAT(geographic.output, Catch::Contains("degrees.tif: is in a geographic CRS (WGS 84"));
 
-  const auto missing = runAtlas({"dem", "import", (dir.path() / "none.tif").string(), "--db", db}, kExportTimeout);
+  const auto missing =
+      runAtlas({"dem", "import", (dir.path() / "none.tif").string(), "--db", db}, kExportTimeout);
   CHECK(exitCode(missing) == 3);
   CHECK_THAT(missing.output, Catch::Contains("none.tif: no such file"));
 
@@ -634,7 +708,8 @@ TEST_CASE("atlas dem import refuses files that are not one-band rasters, exit 2 
   CHECK((*info)->source == "dem.asc");
 }
 
-TEST_CASE("atlas export refuses bad usage and unknown submaps with its exit codes and writes nothing") {
+TEST_CASE(
+    "atlas export refuses bad usage and unknown submaps with its exit codes and writes nothing") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "a.db").string();
   {
@@ -652,13 +727,25 @@ TEST_CASE("atlas export refuses bad usage and unknown submaps with its exit code
       {{"export", "submap", "999", "--db", db, "-o", out}, 3, "submap 999"},
       {{"export", "submap", "1", "--db", db, "--format", "stl", "-o", out}, 2, "--format"},
       {{"export", "submap", "1", "--db", db, "--frame", "moon", "-o", out}, 2, "--frame"},
-      {{"export", "region", "--db", db, "--bbox", "0,0,1", "-o", out}, 2, "--bbox: expected 4 numbers"},
-      {{"export", "region", "--db", db, "--bbox", "5,0,1,1", "-o", out}, 2, "--bbox: minx is greater"},
-      {{"export", "region", "--db", db, "--bbox", "0,0,1,1", "--class", "lava", "-o", out}, 2, "--class"},
-      {{"export", "region", "--db", db, "--bbox", "0,0,1,1", "--from", "yesterday", "-o", out}, 2, "--from"},
-      {{"export", "region", "--db", db, "--bbox", "500,500,501,501", "-o", out}, 3, "region: no submap"},
+      {{"export", "region", "--db", db, "--bbox", "0,0,1", "-o", out},
+       2,
+       "--bbox: expected 4 numbers"},
+      {{"export", "region", "--db", db, "--bbox", "5,0,1,1", "-o", out},
+       2,
+       "--bbox: minx is greater"},
+      {{"export", "region", "--db", db, "--bbox", "0,0,1,1", "--class", "lava", "-o", out},
+       2,
+       "--class"},
+      {{"export", "region", "--db", db, "--bbox", "0,0,1,1", "--from", "yesterday", "-o", out},
+       2,
+       "--from"},
+      {{"export", "region", "--db", db, "--bbox", "500,500,501,501", "-o", out},
+       3,
+       "region: no submap"},
       {{"export", "dem", "--db", db, "--bbox", "0,0,1,1", "--cell", "0", "-o", out}, 2, "--cell"},
-      {{"export", "dem", "--db", db, "--bbox", "0,0,100000,100000", "--cell", "0.001", "-o", out}, 2, "--cell"},
+      {{"export", "dem", "--db", db, "--bbox", "0,0,100000,100000", "--cell", "0.001", "-o", out},
+       2,
+       "--cell"},
       {{"export", "stats", "--db", (dir.path() / "none.db").string(), "-o", out}, 5, "none.db"},
       {{"export", "region", "--db", db, "--bbox", "0,0,1,1"}, 2, "--out"},
   };
@@ -668,7 +755,8 @@ TEST_CASE("atlas export refuses bad usage and unknown submaps with its exit code
     CHECK(exitCode(run) == c.code);
     CHECK_THAT(run.output, Catch::Contains(c.says));
   }
-  CHECK(filesIn(dir.path()) == std::vector<std::string>{"a.db"});  // nothing written, no temporary left
+  CHECK(filesIn(dir.path()) ==
+        std::vector<std::string>{"a.db"});  // nothing written, no temporary left
   for (const char* sub : {"submap", "region", "dem", "stats"}) {
     const auto help = runAtlas({"export", sub, "--help"}, kExportTimeout);
     CHECK(exitCode(help) == 0);

@@ -4,6 +4,7 @@
 
 #include <sys/wait.h>
 
+#include <catch2/catch.hpp>
 #include <chrono>
 #include <random>
 #include <set>
@@ -11,12 +12,10 @@
 #include <string>
 #include <vector>
 
-#include <catch2/catch.hpp>
-
 #include "support/temp_dir.hpp"
-#include "tools/run_atlas.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/storage/atlas.hpp"
+#include "tools/run_atlas.hpp"
 
 namespace {
 
@@ -37,7 +36,9 @@ std::set<std::string> reported(const std::string& output, const std::string& ver
 
 }  // namespace
 
-TEST_CASE("an ingest killed with SIGKILL at random moments never loses a reported scan nor corrupts the atlas") {
+TEST_CASE(
+    "an ingest killed with SIGKILL at random moments never loses a reported scan nor corrupts the "
+    "atlas") {
   ta::test::TempDir dir;
   const auto campaign = dir.path() / "campaign";
   auto site = ta::sim::Site::build({});
@@ -63,23 +64,26 @@ TEST_CASE("an ingest killed with SIGKILL at random moments never loses a reporte
     REQUIRE(ta::storage::Atlas::open(db).ok());
     std::set<std::string> queued, stored;
     while (kills < 20) {
-      const ta::test::Run run = ta::test::runAtlas({"ingest", campaign.string(), "--db", db, "--threads", "1",
-                                // kills here are not the scan's fault: never give up on one
-                                "--max-attempts", "100"},
-                               std::chrono::milliseconds(delay_ms(rng)));
+      const ta::test::Run run =
+          ta::test::runAtlas({"ingest", campaign.string(), "--db", db, "--threads", "1",
+                              // kills here are not the scan's fault: never give up on one
+                              "--max-attempts", "100"},
+                             std::chrono::milliseconds(delay_ms(rng)));
       for (const auto& id : reported(run.output, "queued")) queued.insert(id);
       for (const auto& id : reported(run.output, "stored")) stored.insert(id);
       if (run.killed) ++kills;
       INFO("round " << rounds << ", after kill " << kills << "; child said:\n" << run.output);
 
-      const ta::test::Run check = ta::test::runAtlas({"check", "--db", db}, std::chrono::seconds(60));
+      const ta::test::Run check =
+          ta::test::runAtlas({"check", "--db", db}, std::chrono::seconds(60));
       INFO("atlas check said: " << check.output);
       REQUIRE_FALSE(check.killed);
       REQUIRE(ta::test::exitCode(check) == 0);
 
       auto atlas = ta::storage::Atlas::open(db, {.create = false});
       REQUIRE(atlas.ok());
-      for (const auto& id : queued) REQUIRE((*atlas)->scanRecord(ta::ScanId::parse(id).value()).ok());
+      for (const auto& id : queued)
+        REQUIRE((*atlas)->scanRecord(ta::ScanId::parse(id).value()).ok());
       for (const auto& id : stored) {
         auto rec = (*atlas)->scanRecord(ta::ScanId::parse(id).value());
         REQUIRE(rec.ok());
@@ -98,7 +102,8 @@ TEST_CASE("an ingest killed with SIGKILL at random moments never loses a reporte
 
   // A last uninterrupted run finishes the campaign, each scan once.
   const ta::test::Run last =
-      ta::test::runAtlas({"ingest", campaign.string(), "--db", db, "--max-attempts", "100"}, std::chrono::seconds(300));
+      ta::test::runAtlas({"ingest", campaign.string(), "--db", db, "--max-attempts", "100"},
+                         std::chrono::seconds(300));
   INFO("last run said:\n" << last.output);
   REQUIRE_FALSE(last.killed);
   CHECK(WEXITSTATUS(last.status) == 0);

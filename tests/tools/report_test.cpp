@@ -2,11 +2,10 @@
 // report.md holds the paper's tables beside ours, and every picture is
 // well-formed SVG with one point per scan.
 
+#include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-
-#include <catch2/catch.hpp>
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
@@ -33,10 +32,13 @@ std::string textOf(const std::filesystem::path& p) {
 void checkReport(const std::filesystem::path& out, std::size_t points, bool atlas) {
   const std::string md = textOf(out / "report.md");
   INFO(md);
-  CHECK_THAT(md, Catch::Contains("| | original | target 75 % | target 80 % | target 90 % | target 95 % |"));
+  CHECK_THAT(md, Catch::Contains(
+                     "| | original | target 75 % | target 80 % | target 90 % | target 95 % |"));
   CHECK_THAT(md, Catch::Contains("| avg points |") && Catch::Contains("| avg triangles |") &&
-                     Catch::Contains("| avg effective ratio |") && Catch::Contains("| std of effective ratio |"));
-  CHECK_THAT(md, Catch::Contains("(31233.6)") && Catch::Contains("(88.86 %)"));  // the paper's, beside ours
+                     Catch::Contains("| avg effective ratio |") &&
+                     Catch::Contains("| std of effective ratio |"));
+  CHECK_THAT(md, Catch::Contains("(31233.6)") &&
+                     Catch::Contains("(88.86 %)"));  // the paper's, beside ours
   CHECK_THAT(md, Catch::Contains("| | flat | hill | obstacles |") && Catch::Contains("(742.9 m)"));
   std::size_t svgs = 0;
   for (const auto& entry : std::filesystem::directory_iterator(out)) {
@@ -62,7 +64,9 @@ void checkReport(const std::filesystem::path& out, std::size_t points, bool atla
 
 }  // namespace
 
-TEST_CASE("atlas report writes the paper's tables and well-formed pictures for a campaign and for its atlas") {
+TEST_CASE(
+    "atlas report writes the paper's tables and well-formed pictures for a campaign and for its "
+    "atlas") {
   ta::test::TempDir dir;
   const auto campaign = dir.path() / "c";
   ta::sim::CampaignParams params;
@@ -71,7 +75,8 @@ TEST_CASE("atlas report writes the paper's tables and well-formed pictures for a
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
 
   const auto out = dir.path() / "report";
-  const auto run = runAtlas({"report", "--campaign", campaign.string(), "--out", out.string()}, kReportTimeout);
+  const auto run =
+      runAtlas({"report", "--campaign", campaign.string(), "--out", out.string()}, kReportTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   CHECK_THAT(run.output, Catch::Contains("(6 scans; Table 1 over 6)"));
@@ -101,8 +106,9 @@ TEST_CASE("atlas report refuses bad usage with exit 2 and writes nothing") {
   refused({"--campaign", dir.path().string()});
   refused({"--campaign", dir.path().string(), "--out", out.string(), "--threads", "-1"});
   CHECK_FALSE(std::filesystem::exists(out));
-  const auto missing = runAtlas({"report", "--campaign", (dir.path() / "none").string(), "--out", out.string()},
-                                kReportTimeout);
+  const auto missing =
+      runAtlas({"report", "--campaign", (dir.path() / "none").string(), "--out", out.string()},
+               kReportTimeout);
   CHECK(exitCode(missing) == 3);
   CHECK_FALSE(std::filesystem::exists(out));
 }

@@ -9,12 +9,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <catch2/catch.hpp>
 #include <chrono>
 #include <cstdio>
 #include <string>
 #include <vector>
-
-#include <catch2/catch.hpp>
 
 #include "support/child_process.hpp"
 
@@ -48,8 +47,10 @@ inline Run runProgram(const std::string& program, const std::vector<std::string>
     pollfd p{fd, POLLIN, 0};
     if (poll(&p, 1, static_cast<int>(left.count())) <= 0) continue;
     const ssize_t n = read(fd, buf, sizeof buf);
-    if (n <= 0) open_pipe = false;
-    else run.output.append(buf, static_cast<std::size_t>(n));
+    if (n <= 0)
+      open_pipe = false;
+    else
+      run.output.append(buf, static_cast<std::size_t>(n));
   }
   // What the child wrote before it died is still in the pipe.
   while (true) {
@@ -65,6 +66,8 @@ inline Run runProgram(const std::string& program, const std::vector<std::string>
 }
 
 // The exit code of a run that exited (-1 if it was killed).
-inline int exitCode(const Run& run) { return run.exit_code; }
+inline int exitCode(const Run& run) {
+  return run.exit_code;
+}
 
 }  // namespace ta::test

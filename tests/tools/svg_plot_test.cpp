@@ -6,7 +6,9 @@
 
 using ta::test::countOf;
 
-TEST_CASE("an SVG plot is well-formed, escapes its text and draws one element per point, bar and region cell") {
+TEST_CASE(
+    "an SVG plot is well-formed, escapes its text and draws one element per point, bar and region "
+    "cell") {
   ta::tools::SvgPlot plot("slope <deg> & \"area\"", "x 'label'", "y");
   plot.addPoints("flat", ta::tools::classColours()[0], {{1, 2}, {2, 3}, {3, 1}});
   plot.addPoints("hill", ta::tools::classColours()[1], {{4, 4}});

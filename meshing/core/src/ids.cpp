@@ -17,8 +17,8 @@ int hexValue(char c) {
 Result<ScanId> ScanId::parse(std::string_view text, std::string_view where) {
   const std::string w(where);
   if (text.size() != 36) {
-    return Error::invalid(w, "not a UUID: expected 36 characters (8-4-4-4-12), got " +
-                                 std::to_string(text.size()));
+    return Error::invalid(
+        w, "not a UUID: expected 36 characters (8-4-4-4-12), got " + std::to_string(text.size()));
   }
   std::array<std::uint8_t, 16> bytes{};
   std::size_t out = 0;
@@ -33,8 +33,8 @@ Result<ScanId> ScanId::parse(std::string_view text, std::string_view where) {
     const int hi = hexValue(text[i]);
     const int lo = hexValue(text[i + 1]);
     if (hi < 0 || lo < 0) {
-      return Error::invalid(w, "not a UUID: non-hex character near position " +
-                                   std::to_string(i + 1));
+      return Error::invalid(w,
+                            "not a UUID: non-hex character near position " + std::to_string(i + 1));
     }
     bytes[out++] = static_cast<std::uint8_t>(hi * 16 + lo);
     i += 2;

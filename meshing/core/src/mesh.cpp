@@ -4,7 +4,6 @@
 #include <cmath>
 #include <limits>
 
-
 namespace ta {
 
 AngularPoint angularOf(const Eigen::Vector3f& p_s) {
@@ -18,7 +17,8 @@ std::vector<std::uint32_t> compactVertices(Mesh& mesh) {
   // scan's raster order (Draco and PLY outputs stay stable): a used flag and
   // a prefix count number them, in linear time.
   std::vector<std::uint32_t> new_index(mesh.vertices_s.size(), kUnused);
-  for (const auto& tri : mesh.triangles) new_index[tri[0]] = new_index[tri[1]] = new_index[tri[2]] = 0;
+  for (const auto& tri : mesh.triangles)
+    new_index[tri[0]] = new_index[tri[1]] = new_index[tri[2]] = 0;
   std::vector<std::uint32_t> old_index;
   old_index.reserve(static_cast<std::size_t>(std::count(new_index.begin(), new_index.end(), 0u)));
   for (std::size_t v = 0; v < new_index.size(); ++v) {

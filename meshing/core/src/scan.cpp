@@ -6,9 +6,12 @@ namespace ta {
 
 const char* terrainClassName(TerrainClass c) {
   switch (c) {
-    case TerrainClass::kFlat: return "flat";
-    case TerrainClass::kHill: return "hill";
-    case TerrainClass::kObstacles: return "obstacles";
+    case TerrainClass::kFlat:
+      return "flat";
+    case TerrainClass::kHill:
+      return "hill";
+    case TerrainClass::kObstacles:
+      return "obstacles";
   }
   return "flat";
 }

@@ -30,7 +30,9 @@ void civilFromDays(std::int64_t z, std::int64_t& y, unsigned& m, unsigned& d) {
   y += m <= 2;
 }
 
-bool isLeap(std::int64_t y) { return (y % 4 == 0 && y % 100 != 0) || y % 400 == 0; }
+bool isLeap(std::int64_t y) {
+  return (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+}
 
 unsigned daysInMonth(std::int64_t y, unsigned m) {
   static constexpr unsigned kDays[] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
@@ -53,7 +55,8 @@ bool digits(std::string_view s, std::size_t pos, std::size_t n, int& out) {
 Result<std::int64_t> parseRfc3339(std::string_view s, std::string_view where) {
   const std::string w(where);
   auto bad = [&](const std::string& what) {
-    return Error::invalid(w, "not an RFC 3339 time ('" + std::string(s.substr(0, 40)) + "'): " + what);
+    return Error::invalid(w,
+                          "not an RFC 3339 time ('" + std::string(s.substr(0, 40)) + "'): " + what);
   };
   int year, month, day, hour, minute, second;
   if (!digits(s, 0, 4, year) || s.size() < 19 || s[4] != '-' || !digits(s, 5, 2, month) ||
@@ -100,7 +103,8 @@ Result<std::int64_t> parseRfc3339(std::string_view s, std::string_view where) {
     return bad("bad time zone");
   }
   if (pos != s.size()) return bad("trailing characters");
-  const std::int64_t days = daysFromCivil(year, static_cast<unsigned>(month), static_cast<unsigned>(day));
+  const std::int64_t days =
+      daysFromCivil(year, static_cast<unsigned>(month), static_cast<unsigned>(day));
   const std::int64_t secs = days * 86400 + hour * 3600 + minute * 60 + second - offset_min * 60;
   return secs * 1000 + ms;
 }
@@ -114,14 +118,15 @@ std::string formatRfc3339(std::int64_t ms) {
   unsigned m, d;
   civilFromDays(days, y, m, d);
   char buf[40];
-  std::snprintf(buf, sizeof buf, "%04lld-%02u-%02uT%02d:%02d:%02d.%03dZ", static_cast<long long>(y), m,
-                d, static_cast<int>(sod / 3600), static_cast<int>(sod / 60 % 60),
+  std::snprintf(buf, sizeof buf, "%04lld-%02u-%02uT%02d:%02d:%02d.%03dZ", static_cast<long long>(y),
+                m, d, static_cast<int>(sod / 3600), static_cast<int>(sod / 60 % 60),
                 static_cast<int>(sod % 60), milli);
   return buf;
 }
 
 std::int64_t nowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
 

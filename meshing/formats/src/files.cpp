@@ -1,6 +1,8 @@
 // Whole-file reads and atomic writes for point files, on POSIX calls so that
 // errors carry errno's text.
 
+#include "ta/formats/files.hpp"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -11,14 +13,15 @@
 #include <string>
 #include <system_error>
 
-#include "ta/formats/files.hpp"
 #include "ta/formats/ply.hpp"
 #include "ta/formats/xyz.hpp"
 
 namespace ta::formats {
 namespace {
 
-std::string errnoText(int err) { return std::error_code(err, std::generic_category()).message(); }
+std::string errnoText(int err) {
+  return std::error_code(err, std::generic_category()).message();
+}
 
 // Closes a descriptor on every path out of a function.
 class Fd {
@@ -55,9 +58,11 @@ Result<PointFormat> pointFormatFromPath(const std::filesystem::path& path) {
   if (ext == ".ply") return PointFormat::kPly;
   if (ext == ".xyz" || ext == ".csv" || ext == ".txt") return PointFormat::kXyz;
   if (ext.empty()) {
-    return Error::unsupported(path.string(), "no file extension; expected .ply, .xyz, .csv or .txt");
+    return Error::unsupported(path.string(),
+                              "no file extension; expected .ply, .xyz, .csv or .txt");
   }
-  return Error::unsupported(path.string(), "unknown point file extension '" + path.extension().string() +
+  return Error::unsupported(path.string(), "unknown point file extension '" +
+                                               path.extension().string() +
                                                "'; expected .ply, .xyz, .csv or .txt");
 }
 
@@ -65,12 +70,13 @@ Result<std::string> readFileBytes(const std::filesystem::path& path, std::uintma
   const Fd fd(::open(path.c_str(), O_RDONLY | O_CLOEXEC));
   if (fd.get() < 0) return Error::io(path.string(), "cannot open: " + errnoText(errno));
   struct stat st {};
-  if (::fstat(fd.get(), &st) != 0) return Error::io(path.string(), "cannot stat: " + errnoText(errno));
+  if (::fstat(fd.get(), &st) != 0)
+    return Error::io(path.string(), "cannot stat: " + errnoText(errno));
   if (S_ISDIR(st.st_mode)) return Error::io(path.string(), "cannot read: is a directory");
   const bool regular = S_ISREG(st.st_mode);
   if (regular && static_cast<std::uintmax_t>(st.st_size) > max_bytes) {
-    return Error::tooLarge(path.string(), "file is " + std::to_string(st.st_size) + " bytes, limit is " +
-                                              std::to_string(max_bytes));
+    return Error::tooLarge(path.string(), "file is " + std::to_string(st.st_size) +
+                                              " bytes, limit is " + std::to_string(max_bytes));
   }
   std::string bytes;
   if (regular) bytes.reserve(static_cast<std::size_t>(st.st_size));
@@ -85,8 +91,8 @@ Result<std::string> readFileBytes(const std::filesystem::path& path, std::uintma
     }
     if (got == 0) break;
     if (bytes.size() + static_cast<std::size_t>(got) > max_bytes) {
-      return Error::tooLarge(path.string(), "file is over the limit of " + std::to_string(max_bytes) +
-                                                " bytes");
+      return Error::tooLarge(path.string(),
+                             "file is over the limit of " + std::to_string(max_bytes) + " bytes");
     }
     bytes.append(buf, static_cast<std::size_t>(got));
   }
@@ -108,7 +114,8 @@ Result<PointCloud> readPointFile(const std::filesystem::path& path) {
 
 Status writeFileBytes(const std::filesystem::path& path, std::string_view bytes) {
   if (path.filename().empty()) return Error::io(path.string(), "not a file name");
-  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
+  const std::filesystem::path dir =
+      path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
   // Same directory, so rename() is atomic; O_EXCL with a unique name so two
   // writers never share a temporary file.
   static std::atomic<unsigned> counter{0};

@@ -29,7 +29,16 @@ namespace {
 
 using text::showText;
 
-enum class ScalarType : std::uint8_t { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, kFloat64 };
+enum class ScalarType : std::uint8_t {
+  kInt8,
+  kUint8,
+  kInt16,
+  kUint16,
+  kInt32,
+  kUint32,
+  kFloat32,
+  kFloat64
+};
 
 struct TypeName {
   std::string_view name;
@@ -50,18 +59,24 @@ constexpr TypeName kTypeNames[] = {
 std::size_t sizeOf(ScalarType t) {
   switch (t) {
     case ScalarType::kInt8:
-    case ScalarType::kUint8: return 1;
+    case ScalarType::kUint8:
+      return 1;
     case ScalarType::kInt16:
-    case ScalarType::kUint16: return 2;
+    case ScalarType::kUint16:
+      return 2;
     case ScalarType::kInt32:
     case ScalarType::kUint32:
-    case ScalarType::kFloat32: return 4;
-    case ScalarType::kFloat64: return 8;
+    case ScalarType::kFloat32:
+      return 4;
+    case ScalarType::kFloat64:
+      return 8;
   }
   return 0;
 }
 
-bool isInteger(ScalarType t) { return t != ScalarType::kFloat32 && t != ScalarType::kFloat64; }
+bool isInteger(ScalarType t) {
+  return t != ScalarType::kFloat32 && t != ScalarType::kFloat64;
+}
 
 struct PlyProperty {
   std::string name;
@@ -106,8 +121,12 @@ struct VertexLayout {
   int intensity = -1;
 };
 
-std::string lineWhere(std::size_t line_no) { return "ply: line " + std::to_string(line_no); }
-std::string byteWhere(std::size_t offset) { return "ply: byte " + std::to_string(offset); }
+std::string lineWhere(std::size_t line_no) {
+  return "ply: line " + std::to_string(line_no);
+}
+std::string byteWhere(std::size_t offset) {
+  return "ply: byte " + std::to_string(offset);
+}
 
 bool parseType(std::string_view name, ScalarType& out) {
   for (const auto& t : kTypeNames) {
@@ -132,8 +151,8 @@ Result<PlyHeader> parseHeader(std::string_view bytes) {
     std::string_view rest = line;
     const std::string_view magic = text::nextToken(rest, text::isSpace);
     if (magic != "ply" || !text::nextToken(rest, text::isSpace).empty()) {
-      return Error::invalid(lineWhere(1), "not a PLY file: first line is " + showText(line) +
-                                              ", expected 'ply'");
+      return Error::invalid(lineWhere(1),
+                            "not a PLY file: first line is " + showText(line) + ", expected 'ply'");
     }
   }
   PlyHeader header;
@@ -144,7 +163,8 @@ Result<PlyHeader> parseHeader(std::string_view bytes) {
     const std::string_view keyword = text::nextToken(rest, text::isSpace);
     if (keyword.empty() || keyword == "comment" || keyword == "obj_info") continue;
     if (double number = 0; text::parseReal(keyword, number)) {
-      return Error::invalid(lineWhere(line_no), "missing end_header before data line " + showText(line));
+      return Error::invalid(lineWhere(line_no),
+                            "missing end_header before data line " + showText(line));
     }
     std::string_view tokens[6];
     std::size_t n = 0;
@@ -157,7 +177,8 @@ Result<PlyHeader> parseHeader(std::string_view bytes) {
     }
     if (keyword == "format") {
       if (have_format) return Error::invalid(lineWhere(line_no), "second format line");
-      if (n != 2) return Error::invalid(lineWhere(line_no), "format line needs a format and a version");
+      if (n != 2)
+        return Error::invalid(lineWhere(line_no), "format line needs a format and a version");
       if (tokens[0] == "ascii") {
         header.encoding = PlyEncoding::kAscii;
       } else if (tokens[0] == "binary_little_endian") {
@@ -172,14 +193,17 @@ Result<PlyHeader> parseHeader(std::string_view bytes) {
       }
       have_format = true;
     } else if (keyword == "element") {
-      if (n != 2) return Error::invalid(lineWhere(line_no), "element line needs a name and a count");
+      if (n != 2)
+        return Error::invalid(lineWhere(line_no), "element line needs a name and a count");
       PlyElement element;
       element.name = std::string(tokens[0]);
       element.line_no = line_no;
       switch (text::parseCount(tokens[1], element.count)) {
-        case text::CountParse::kOk: break;
+        case text::CountParse::kOk:
+          break;
         case text::CountParse::kNotANumber:
-          return Error::invalid(lineWhere(line_no), "count is not a number: " + showText(tokens[1]));
+          return Error::invalid(lineWhere(line_no),
+                                "count is not a number: " + showText(tokens[1]));
         case text::CountParse::kNegative:
           return Error::invalid(lineWhere(line_no), "count is negative: " + showText(tokens[1]));
         case text::CountParse::kTooLarge:
@@ -187,7 +211,8 @@ Result<PlyHeader> parseHeader(std::string_view bytes) {
       }
       if (element.name == "vertex") {
         for (const auto& e : header.elements) {
-          if (e.name == "vertex") return Error::invalid(lineWhere(line_no), "second vertex element");
+          if (e.name == "vertex")
+            return Error::invalid(lineWhere(line_no), "second vertex element");
         }
       }
       header.elements.push_back(std::move(element));
@@ -203,22 +228,25 @@ Result<PlyHeader> parseHeader(std::string_view bytes) {
                                 "list property needs a count type, an item type and a name");
         }
         if (!parseType(tokens[1], property.count_type)) {
-          return Error::invalid(lineWhere(line_no), "property type " + showText(tokens[1]) + " unknown");
+          return Error::invalid(lineWhere(line_no),
+                                "property type " + showText(tokens[1]) + " unknown");
         }
         if (!isInteger(property.count_type)) {
-          return Error::invalid(lineWhere(line_no),
-                                "list count type " + showText(tokens[1]) + " is not an integer type");
+          return Error::invalid(lineWhere(line_no), "list count type " + showText(tokens[1]) +
+                                                        " is not an integer type");
         }
         property.is_list = true;
         type_name = tokens[2];
         property.name = std::string(tokens[3]);
       } else {
-        if (n != 2) return Error::invalid(lineWhere(line_no), "property line needs a type and a name");
+        if (n != 2)
+          return Error::invalid(lineWhere(line_no), "property line needs a type and a name");
         type_name = tokens[0];
         property.name = std::string(tokens[1]);
       }
       if (!parseType(type_name, property.type)) {
-        return Error::invalid(lineWhere(line_no), "property type " + showText(type_name) + " unknown");
+        return Error::invalid(lineWhere(line_no),
+                              "property type " + showText(type_name) + " unknown");
       }
       header.elements.back().properties.push_back(std::move(property));
     } else if (keyword == "end_header") {
@@ -297,14 +325,22 @@ U loadBits(const char* p, bool swap) {
 
 double loadScalar(const char* p, ScalarType t, bool swap) {
   switch (t) {
-    case ScalarType::kInt8: return std::bit_cast<std::int8_t>(loadBits<std::uint8_t>(p, false));
-    case ScalarType::kUint8: return loadBits<std::uint8_t>(p, false);
-    case ScalarType::kInt16: return std::bit_cast<std::int16_t>(loadBits<std::uint16_t>(p, swap));
-    case ScalarType::kUint16: return loadBits<std::uint16_t>(p, swap);
-    case ScalarType::kInt32: return std::bit_cast<std::int32_t>(loadBits<std::uint32_t>(p, swap));
-    case ScalarType::kUint32: return loadBits<std::uint32_t>(p, swap);
-    case ScalarType::kFloat32: return std::bit_cast<float>(loadBits<std::uint32_t>(p, swap));
-    case ScalarType::kFloat64: return std::bit_cast<double>(loadBits<std::uint64_t>(p, swap));
+    case ScalarType::kInt8:
+      return std::bit_cast<std::int8_t>(loadBits<std::uint8_t>(p, false));
+    case ScalarType::kUint8:
+      return loadBits<std::uint8_t>(p, false);
+    case ScalarType::kInt16:
+      return std::bit_cast<std::int16_t>(loadBits<std::uint16_t>(p, swap));
+    case ScalarType::kUint16:
+      return loadBits<std::uint16_t>(p, swap);
+    case ScalarType::kInt32:
+      return std::bit_cast<std::int32_t>(loadBits<std::uint32_t>(p, swap));
+    case ScalarType::kUint32:
+      return loadBits<std::uint32_t>(p, swap);
+    case ScalarType::kFloat32:
+      return std::bit_cast<float>(loadBits<std::uint32_t>(p, swap));
+    case ScalarType::kFloat64:
+      return std::bit_cast<double>(loadBits<std::uint64_t>(p, swap));
   }
   return 0.0;
 }
@@ -341,11 +377,14 @@ class BinaryBody {
     for (std::uint64_t i = 0; i < element.count; ++i) {
       const std::size_t start = pos_;
       switch (walkOne(element, layout, cloud, i)) {
-        case Walk::kOk: break;
-        case Walk::kTruncated: return truncated(element, i, start);
+        case Walk::kOk:
+          break;
+        case Walk::kTruncated:
+          return truncated(element, i, start);
         case Walk::kNegativeCount:
-          return Error::invalid(byteWhere(pos_), "negative list count in " + showText(element.name) +
-                                                     " element " + std::to_string(i));
+          return Error::invalid(
+              byteWhere(pos_),
+              "negative list count in " + showText(element.name) + " element " + std::to_string(i));
       }
     }
     return {};
@@ -353,9 +392,9 @@ class BinaryBody {
 
  private:
   Status truncated(const PlyElement& element, std::uint64_t complete, std::uint64_t offset) const {
-    return Error::invalid(byteWhere(offset), "truncated: expected " + std::to_string(element.count) +
-                                                 " " + plural(element) + ", data ends after " +
-                                                 std::to_string(complete));
+    return Error::invalid(byteWhere(offset),
+                          "truncated: expected " + std::to_string(element.count) + " " +
+                              plural(element) + ", data ends after " + std::to_string(complete));
   }
 
   void readFixedVertices(const PlyElement& element, const VertexLayout& layout, PointCloud& cloud) {
@@ -415,9 +454,12 @@ class BinaryBody {
       if (layout != nullptr) {
         const int pi = static_cast<int>(p);
         const char* v = bytes_.data() + pos_;
-        if (pi == layout->x) cloud->points_s[index].x() = toFloat(loadScalar(v, property.type, swap_));
-        if (pi == layout->y) cloud->points_s[index].y() = toFloat(loadScalar(v, property.type, swap_));
-        if (pi == layout->z) cloud->points_s[index].z() = toFloat(loadScalar(v, property.type, swap_));
+        if (pi == layout->x)
+          cloud->points_s[index].x() = toFloat(loadScalar(v, property.type, swap_));
+        if (pi == layout->y)
+          cloud->points_s[index].y() = toFloat(loadScalar(v, property.type, swap_));
+        if (pi == layout->z)
+          cloud->points_s[index].z() = toFloat(loadScalar(v, property.type, swap_));
         if (pi == layout->intensity) {
           cloud->intensity[index] = toFloat(loadScalar(v, property.type, swap_));
         }
@@ -431,7 +473,8 @@ class BinaryBody {
   std::uint64_t countComplete(const PlyElement& element) {
     const std::size_t saved = pos_;
     std::uint64_t complete = 0;
-    while (complete < element.count && walkOne(element, nullptr, nullptr, 0) == Walk::kOk) ++complete;
+    while (complete < element.count && walkOne(element, nullptr, nullptr, 0) == Walk::kOk)
+      ++complete;
     pos_ = saved;
     return complete;
   }
@@ -507,10 +550,10 @@ Status readAscii(std::string_view bytes, const PlyHeader& header, const VertexLa
       }
       const std::size_t line_no = cursor.lineNo();
       const auto too_few = [&] {
-        return Error::invalid(lineWhere(line_no), "too few values for element " + showText(element.name) +
-                                                      " (" + std::to_string(element.properties.size()) +
-                                                      " properties), line has " +
-                                                      std::to_string(countTokens(line)));
+        return Error::invalid(lineWhere(line_no),
+                              "too few values for element " + showText(element.name) + " (" +
+                                  std::to_string(element.properties.size()) +
+                                  " properties), line has " + std::to_string(countTokens(line)));
       };
       std::string_view rest = line;
       for (std::size_t p = 0; p < element.properties.size(); ++p) {
@@ -520,15 +563,16 @@ Status readAscii(std::string_view bytes, const PlyHeader& header, const VertexLa
         if (property.is_list) {
           std::uint64_t count = 0;
           if (text::parseCount(token, count) != text::CountParse::kOk) {
-            return Error::invalid(lineWhere(line_no),
-                                  "list count " + showText(token) + " is not a non-negative integer");
+            return Error::invalid(lineWhere(line_no), "list count " + showText(token) +
+                                                          " is not a non-negative integer");
           }
           for (std::uint64_t k = 0; k < count; ++k) {
             const std::string_view item = text::nextToken(rest, text::isSpace);
             if (item.empty()) return too_few();
             double ignored = 0;
             if (!text::parseReal(item, ignored)) {
-              return Error::invalid(lineWhere(line_no), "value " + showText(item) + " is not a number");
+              return Error::invalid(lineWhere(line_no),
+                                    "value " + showText(item) + " is not a number");
             }
           }
           continue;
@@ -549,17 +593,19 @@ Status readAscii(std::string_view bytes, const PlyHeader& header, const VertexLa
           double ignored = 0;
           ok = text::parseReal(token, ignored);
         }
-        if (!ok) return Error::invalid(lineWhere(line_no), "value " + showText(token) + " is not a number");
+        if (!ok)
+          return Error::invalid(lineWhere(line_no),
+                                "value " + showText(token) + " is not a number");
       }
       if (!text::nextToken(rest, text::isSpace).empty()) {
-        return Error::invalid(lineWhere(line_no), "too many values for element " + showText(element.name) +
-                                                      ", line has " + std::to_string(countTokens(line)));
+        return Error::invalid(lineWhere(line_no), "too many values for element " +
+                                                      showText(element.name) + ", line has " +
+                                                      std::to_string(countTokens(line)));
       }
     }
   }
   return {};
 }
-
 
 }  // namespace
 
@@ -567,8 +613,9 @@ Result<PointCloud> readPly(std::string_view bytes) {
   TA_ASSIGN_OR_RETURN(const PlyHeader header, parseHeader(bytes));
   TA_ASSIGN_OR_RETURN(const VertexLayout layout, findVertexLayout(header));
   PointCloud cloud;
-  const Status status = header.encoding == PlyEncoding::kAscii ? readAscii(bytes, header, layout, cloud)
-                                                               : readBinary(bytes, header, layout, cloud);
+  const Status status = header.encoding == PlyEncoding::kAscii
+                            ? readAscii(bytes, header, layout, cloud)
+                            : readBinary(bytes, header, layout, cloud);
   if (!status.ok()) return status.error();
   return cloud;
 }
@@ -577,11 +624,16 @@ namespace {
 
 const char* plyTypeName(PlyWriter::Scalar t) {
   switch (t) {
-    case PlyWriter::Scalar::kUchar: return "uchar";
-    case PlyWriter::Scalar::kInt: return "int";
-    case PlyWriter::Scalar::kUint: return "uint";
-    case PlyWriter::Scalar::kFloat: return "float";
-    case PlyWriter::Scalar::kDouble: return "double";
+    case PlyWriter::Scalar::kUchar:
+      return "uchar";
+    case PlyWriter::Scalar::kInt:
+      return "int";
+    case PlyWriter::Scalar::kUint:
+      return "uint";
+    case PlyWriter::Scalar::kFloat:
+      return "float";
+    case PlyWriter::Scalar::kDouble:
+      return "double";
   }
   return "float";
 }
@@ -592,19 +644,27 @@ PlyWriter::PlyWriter(PlyEncoding encoding, const std::vector<Element>& elements,
                      const std::vector<std::string>& comments)
     : encoding_(encoding) {
   const bool file_little = encoding == PlyEncoding::kBinaryLittleEndian;
-  swap_ = encoding != PlyEncoding::kAscii && file_little != (std::endian::native == std::endian::little);
+  swap_ = encoding != PlyEncoding::kAscii &&
+          file_little != (std::endian::native == std::endian::little);
   out_ = "ply\nformat ";
   switch (encoding) {
-    case PlyEncoding::kAscii: out_ += "ascii"; break;
-    case PlyEncoding::kBinaryLittleEndian: out_ += "binary_little_endian"; break;
-    case PlyEncoding::kBinaryBigEndian: out_ += "binary_big_endian"; break;
+    case PlyEncoding::kAscii:
+      out_ += "ascii";
+      break;
+    case PlyEncoding::kBinaryLittleEndian:
+      out_ += "binary_little_endian";
+      break;
+    case PlyEncoding::kBinaryBigEndian:
+      out_ += "binary_big_endian";
+      break;
   }
   out_ += " 1.0\n";
   for (const std::string& c : comments) out_ += "comment " + c + "\n";
   for (const Element& e : elements) {
     out_ += "element " + e.name + " " + std::to_string(e.count) + "\n";
     if (e.vertex_indices) out_ += "property list uchar uint vertex_indices\n";
-    for (const Property& p : e.properties) out_ += std::string("property ") + plyTypeName(p.type) + " " + p.name + "\n";
+    for (const Property& p : e.properties)
+      out_ += std::string("property ") + plyTypeName(p.type) + " " + p.name + "\n";
   }
   out_ += "end_header\n";
 }
@@ -664,7 +724,8 @@ void PlyWriter::endRow() {
 
 std::string writePly(const PointCloud& cloud, PlyEncoding encoding) {
   assert(cloud.intensity.empty() || cloud.intensity.size() == cloud.points_s.size());
-  const bool with_intensity = cloud.hasIntensity() && cloud.intensity.size() == cloud.points_s.size();
+  const bool with_intensity =
+      cloud.hasIntensity() && cloud.intensity.size() == cloud.points_s.size();
   PlyWriter::Element vertex{"vertex", cloud.size(), {{"x"}, {"y"}, {"z"}}};
   if (with_intensity) vertex.properties.push_back({"intensity"});
   PlyWriter ply(encoding, {vertex}, {"terrain-atlas"});

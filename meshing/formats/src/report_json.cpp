@@ -1,7 +1,6 @@
 #include "ta/formats/report_json.hpp"
 
 #include <cmath>
-
 #include <nlohmann/json.hpp>
 
 #include "ta/meshing/statistics_fields.hpp"
@@ -15,12 +14,16 @@ using Json = nlohmann::ordered_json;
 
 // JSON has no NaN or infinity; a value that is not finite (an error of a mesh
 // with no triangles, say) is written as null rather than as invalid JSON.
-Json number(double value) { return std::isfinite(value) ? Json(value) : Json(nullptr); }
+Json number(double value) {
+  return std::isfinite(value) ? Json(value) : Json(nullptr);
+}
 
 Json histogramJson(const meshing::SlopeHistogram& h) {
   Json fractions = Json::array();
   for (const double f : h.area_fraction) fractions.push_back(number(f));
-  return Json{{"bin_deg", number(h.bin_deg)}, {"counts", h.counts}, {"area_fraction", std::move(fractions)}};
+  return Json{{"bin_deg", number(h.bin_deg)},
+              {"counts", h.counts},
+              {"area_fraction", std::move(fractions)}};
 }
 
 Json statisticsJson(const meshing::ScanStatistics& s) {

@@ -1,11 +1,10 @@
 #include "ta/formats/sidecar.hpp"
 
 #include <cmath>
-
 #include <nlohmann/json.hpp>
 
-#include "ta/formats/json_limits.hpp"
 #include "ta/core/time.hpp"
+#include "ta/formats/json_limits.hpp"
 
 namespace ta::formats {
 namespace {
@@ -90,7 +89,8 @@ Result<SensorInfo> parseSensor(const json& j) {
     if (!m->is_string()) return Error::invalid("sensor.model", "must be a string");
     s.model = m->get<std::string>();
   }
-  TA_ASSIGN_OR_RETURN(s.mast_height_m, number(j, "mast_height_m", "sensor", false, s.mast_height_m));
+  TA_ASSIGN_OR_RETURN(s.mast_height_m,
+                      number(j, "mast_height_m", "sensor", false, s.mast_height_m));
   TA_ASSIGN_OR_RETURN(s.hfov_deg, number(j, "hfov_deg", "sensor", false, s.hfov_deg));
   TA_ASSIGN_OR_RETURN(s.vfov_deg, number(j, "vfov_deg", "sensor", false, s.vfov_deg));
   TA_ASSIGN_OR_RETURN(s.max_range_m, number(j, "max_range_m", "sensor", false, s.max_range_m));
@@ -165,7 +165,8 @@ std::string writeSidecar(const ScanMeta& meta) {
   if (meta.truth) {
     j["truth"]["class"] = terrainClassName(meta.truth->terrain_class);
     for (int c = 0; c < kTerrainClassCount; ++c) {
-      j["truth"]["fraction"][terrainClassName(static_cast<TerrainClass>(c))] = meta.truth->fraction[c];
+      j["truth"]["fraction"][terrainClassName(static_cast<TerrainClass>(c))] =
+          meta.truth->fraction[c];
     }
   }
   return j.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n";

@@ -13,13 +13,12 @@
 
 #include "ta/formats/xyz.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
 #include <string_view>
-
-#include <Eigen/Geometry>
 
 #include "ta/formats/text_scan.hpp"
 
@@ -81,19 +80,18 @@ Result<PointCloud> readXyz(std::string_view text) {
       }
     }
     if (n < 3) {
-      return Error::invalid(lineWhere("xyz", line_no),
-                            "line has " + std::to_string(n) + " number" + (n == 1 ? "" : "s") +
-                                ", need x y z");
+      return Error::invalid(lineWhere("xyz", line_no), "line has " + std::to_string(n) + " number" +
+                                                           (n == 1 ? "" : "s") + ", need x y z");
     }
     if (columns == 0) {
       columns = n;
       first_data_line = line_no;
     } else if (n != columns) {
-      return Error::invalid(lineWhere("xyz", line_no),
-                            columns == 4 ? "no intensity column, but line " +
-                                               std::to_string(first_data_line) + " has one"
-                                         : "intensity column, but line " +
-                                               std::to_string(first_data_line) + " has none");
+      return Error::invalid(
+          lineWhere("xyz", line_no),
+          columns == 4
+              ? "no intensity column, but line " + std::to_string(first_data_line) + " has one"
+              : "intensity column, but line " + std::to_string(first_data_line) + " has none");
     }
     cloud.points_s.emplace_back(values[0], values[1], values[2]);
     if (columns == 4) cloud.intensity.push_back(values[3]);
@@ -104,7 +102,8 @@ Result<PointCloud> readXyz(std::string_view text) {
 
 std::string writeXyz(const PointCloud& cloud) {
   assert(cloud.intensity.empty() || cloud.intensity.size() == cloud.points_s.size());
-  const bool with_intensity = cloud.hasIntensity() && cloud.intensity.size() == cloud.points_s.size();
+  const bool with_intensity =
+      cloud.hasIntensity() && cloud.intensity.size() == cloud.points_s.size();
   std::string out;
   text::appendPointLines(out, cloud, with_intensity);
   return out;
@@ -143,16 +142,17 @@ Result<Pose> readCsaPose(std::string_view text) {
   if (std::abs(T(3, 0)) > kRowTolerance || std::abs(T(3, 1)) > kRowTolerance ||
       std::abs(T(3, 2)) > kRowTolerance || std::abs(T(3, 3) - 1.0) > kRowTolerance) {
     return Error::invalid(lineWhere("gt", lines[12]),
-                          "last row is " + formatNumber(T(3, 0)) + " " + formatNumber(T(3, 1)) + " " +
-                              formatNumber(T(3, 2)) + " " + formatNumber(T(3, 3)) +
+                          "last row is " + formatNumber(T(3, 0)) + " " + formatNumber(T(3, 1)) +
+                              " " + formatNumber(T(3, 2)) + " " + formatNumber(T(3, 3)) +
                               ", expected 0 0 0 1");
   }
   const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
-  const double orthonormal_error = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double orthonormal_error =
+      (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (!(orthonormal_error < 1e-4)) {
-    return Error::invalid(lineWhere("gt", lines[0]),
-                          "rotation is not orthonormal (max |R^T R - I| = " +
-                              formatNumber(orthonormal_error) + ")");
+    return Error::invalid(
+        lineWhere("gt", lines[0]),
+        "rotation is not orthonormal (max |R^T R - I| = " + formatNumber(orthonormal_error) + ")");
   }
   const double det = R.determinant();
   if (!(det > 0)) {

@@ -2,10 +2,9 @@
 // Private to decimate.cpp and measure.cpp: measureMaxError with a starting
 // triangle per point.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ta/core/mesh.hpp"
 

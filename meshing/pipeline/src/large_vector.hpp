@@ -36,18 +36,24 @@ struct LargeAllocator {
 #else
   static constexpr bool kMapped = false;
 #endif
-  static bool mapped(std::size_t bytes) { return kMapped && bytes >= kHugePage; }
-  static std::size_t pages(std::size_t bytes) { return (bytes + kPage - 1) / kPage * kPage; }
+  static bool mapped(std::size_t bytes) {
+    return kMapped && bytes >= kHugePage;
+  }
+  static std::size_t pages(std::size_t bytes) {
+    return (bytes + kPage - 1) / kPage * kPage;
+  }
 
   T* allocate(std::size_t n) {
     if (n > std::numeric_limits<std::size_t>::max() / sizeof(T)) throw std::bad_array_new_length();
     const std::size_t bytes = n * sizeof(T);
-    if (!mapped(bytes)) return static_cast<T*>(::operator new(bytes, std::align_val_t{alignof(T)}));
+    if (!mapped(bytes))
+      return static_cast<T*>(::operator new (bytes, std::align_val_t{alignof(T)}));
 #if defined(__linux__)
     // Map a huge page more than asked, keep a 2 MiB-aligned run of the
     // array's own pages, give the rest back.
     const std::size_t len = pages(bytes);
-    void* raw = mmap(nullptr, len + kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    void* raw =
+        mmap(nullptr, len + kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
     if (raw == MAP_FAILED) throw std::bad_alloc();
     auto* base = static_cast<char*>(raw);
     const auto addr = reinterpret_cast<std::uintptr_t>(base);
@@ -66,14 +72,16 @@ struct LargeAllocator {
   void deallocate(T* p, std::size_t n) noexcept {
     const std::size_t bytes = n * sizeof(T);
     if (!mapped(bytes)) {
-      ::operator delete(p, std::align_val_t{alignof(T)});
+      ::operator delete (p, std::align_val_t{alignof(T)});
       return;
     }
 #if defined(__linux__)
     munmap(p, pages(bytes));
 #endif
   }
-  friend bool operator==(const LargeAllocator&, const LargeAllocator&) { return true; }
+  friend bool operator==(const LargeAllocator&, const LargeAllocator&) {
+    return true;
+  }
 };
 template <class T>
 using LargeVector = std::vector<T, LargeAllocator<T>>;

@@ -44,7 +44,9 @@ using Bvh = bvh::TriangleBvh;
 // The points searched first, farthest start first.
 constexpr std::size_t kFirst = 256;
 
-Point toPoint(const Eigen::Vector3f& p) { return {p.x(), p.y(), p.z()}; }
+Point toPoint(const Eigen::Vector3f& p) {
+  return {p.x(), p.y(), p.z()};
+}
 
 // The largest over points of the exact distance to the nearest triangle,
 // squared. hints: a starting triangle per point, or null to start each point
@@ -84,10 +86,12 @@ double maxSquaredError(const std::vector<Eigen::Vector3f>& points, const Mesh& m
   const auto startsOf = [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const std::uint32_t h = (*hints)[i];
-      start_sq[i] = h < count ? items[h].squaredDistance(toPoint(points[i])) : std::numeric_limits<double>::infinity();
+      start_sq[i] = h < count ? items[h].squaredDistance(toPoint(points[i]))
+                              : std::numeric_limits<double>::infinity();
     }
   };
-  const std::size_t workers = std::clamp<std::size_t>(threads, 1, std::max<std::size_t>(1, points.size() / 4096));
+  const std::size_t workers =
+      std::clamp<std::size_t>(threads, 1, std::max<std::size_t>(1, points.size() / 4096));
   std::vector<std::thread> pool;
   for (std::size_t w = 1; w < workers; ++w) {
     pool.emplace_back(startsOf, w * points.size() / workers, (w + 1) * points.size() / workers);
@@ -147,7 +151,8 @@ double measureMaxErrorFrom(const std::vector<Eigen::Vector3f>& points, const Mes
                            const std::vector<std::uint32_t>& hints, unsigned threads) {
   if (points.empty()) return 0.0;
   if (mesh.triangles.empty()) return std::numeric_limits<double>::infinity();
-  return std::sqrt(maxSquaredError(points, mesh, hints.size() == points.size() ? &hints : nullptr, threads));
+  return std::sqrt(
+      maxSquaredError(points, mesh, hints.size() == points.size() ? &hints : nullptr, threads));
 }
 
 }  // namespace ta::meshing

@@ -10,7 +10,8 @@ namespace {
 
 class StageClock {
  public:
-  explicit StageClock(MeshingReport& report) : report_(report), start_(Clock::now()), last_(start_) {}
+  explicit StageClock(MeshingReport& report)
+      : report_(report), start_(Clock::now()), last_(start_) {}
 
   void lap(const char* stage) {
     const auto now = Clock::now();
@@ -32,7 +33,8 @@ Status validateMeshingParams(const MeshingParams& params) {
   TA_RETURN_IF_ERROR(validateShadowParams(params.shadow, "shadow"));
   TA_RETURN_IF_ERROR(validateDecimationParams(params.decimation, "decimation"));
   TA_RETURN_IF_ERROR(validateStatisticsParams(params.statistics, "statistics"));
-  if (params.threads < 1 || params.threads > 256) return Error::invalid("threads", "must be within [1, 256]");
+  if (params.threads < 1 || params.threads > 256)
+    return Error::invalid("threads", "must be within [1, 256]");
   return {};
 }
 
@@ -45,17 +47,20 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
 
   CropParams crop = params.crop;
   crop.max_range_m = std::min(crop.max_range_m, scan.meta.sensor.max_range_m);
-  TA_ASSIGN_OR_RETURN(Triangulation triangulation, triangulateScan(scan.cloud, crop, params.threads));
+  TA_ASSIGN_OR_RETURN(Triangulation triangulation,
+                      triangulateScan(scan.cloud, crop, params.threads));
   out.report.triangulation = triangulation.report;
   // Nothing below maps vertices back to input points; drop the map before
   // the decimation, the stage that needs the most memory.
   std::vector<std::uint32_t>().swap(triangulation.source_index);
   clock.lap("triangulate");
 
-  out.report.shadow = removeShadowTriangles(triangulation.mesh, params.shadow, nullptr, params.threads);
+  out.report.shadow =
+      removeShadowTriangles(triangulation.mesh, params.shadow, nullptr, params.threads);
   if (triangulation.mesh.triangles.empty()) {
     return Error::invalid("shadow", "no triangle is left after the shadow filter (" +
-                                        std::to_string(out.report.shadow.triangles_before) + " removed)");
+                                        std::to_string(out.report.shadow.triangles_before) +
+                                        " removed)");
   }
   clock.lap("shadow");
 
@@ -65,9 +70,8 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   TA_ASSIGN_OR_RETURN(out.report.decimation, decimate(out.full_resolution, out.mesh, decimation));
   clock.lap("decimate");
 
-  out.statistics =
-      computeStatistics(out.mesh, out.full_resolution, scan.meta.T_WS, scan.meta.sensor, params.statistics,
-                        params.threads);
+  out.statistics = computeStatistics(out.mesh, out.full_resolution, scan.meta.T_WS,
+                                     scan.meta.sensor, params.statistics, params.threads);
   clock.lap("statistics");
   return out;
 }

@@ -15,9 +15,8 @@
 // shuffles.
 #pragma once
 
-#include <cmath>
-
 #include <Eigen/Core>
+#include <cmath>
 
 namespace ta::meshing {
 
@@ -28,13 +27,27 @@ struct Vec3 {
 inline Vec3 toVec3(const Eigen::Vector3f& p) {
   return {static_cast<double>(p.x()), static_cast<double>(p.y()), static_cast<double>(p.z())};
 }
-inline Vec3 toVec3(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
-inline Vec3 operator+(const Vec3& a, const Vec3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-inline Vec3 operator-(const Vec3& a, const Vec3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-inline Vec3 operator/(const Vec3& a, double s) { return {a.x / s, a.y / s, a.z / s}; }
-inline double dot(const Vec3& a, const Vec3& b) { return (a.x * b.x + a.y * b.y) + a.z * b.z; }
-inline double squaredNorm(const Vec3& a) { return (a.x * a.x + a.y * a.y) + a.z * a.z; }
-inline double norm(const Vec3& a) { return std::sqrt(squaredNorm(a)); }
+inline Vec3 toVec3(const Eigen::Vector3d& p) {
+  return {p.x(), p.y(), p.z()};
+}
+inline Vec3 operator+(const Vec3& a, const Vec3& b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+inline Vec3 operator-(const Vec3& a, const Vec3& b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
+inline Vec3 operator/(const Vec3& a, double s) {
+  return {a.x / s, a.y / s, a.z / s};
+}
+inline double dot(const Vec3& a, const Vec3& b) {
+  return (a.x * b.x + a.y * b.y) + a.z * b.z;
+}
+inline double squaredNorm(const Vec3& a) {
+  return (a.x * a.x + a.y * a.y) + a.z * a.z;
+}
+inline double norm(const Vec3& a) {
+  return std::sqrt(squaredNorm(a));
+}
 inline Vec3 cross(const Vec3& a, const Vec3& b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }

@@ -1,13 +1,12 @@
 #include "ta/meshing/shadow.hpp"
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 #include "large_vector.hpp"
 #include "parallel_chunks.hpp"
@@ -31,7 +30,8 @@ Status validateShadowParams(const ShadowParams& params, const std::string& where
   if (!std::isfinite(params.max_range_jump) || params.max_range_jump <= 0) {
     return Error::invalid(where + ".max_range_jump", "must be a finite number > 0");
   }
-  if (!std::isfinite(params.max_incidence_deg) || params.max_incidence_deg <= 0 || params.max_incidence_deg > 90) {
+  if (!std::isfinite(params.max_incidence_deg) || params.max_incidence_deg <= 0 ||
+      params.max_incidence_deg > 90) {
     return Error::invalid(where + ".max_incidence_deg", "must be within (0, 90] degrees");
   }
   if (!std::isfinite(params.max_edge_factor) || params.max_edge_factor < 1) {
@@ -40,8 +40,8 @@ Status validateShadowParams(const ShadowParams& params, const std::string& where
   return {};
 }
 
-ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::vector<std::uint32_t>* kept_index,
-                                   unsigned threads) {
+ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params,
+                                   std::vector<std::uint32_t>* kept_index, unsigned threads) {
   ShadowReport report;
   report.triangles_before = mesh.triangles.size();
   const std::size_t n = mesh.vertices_s.size();
@@ -77,60 +77,61 @@ ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params, std::
   // (ab, bc, ca), and std::min(kept, new) ignores a NaN chord whatever the
   // order, so the minima are those of updating per edge.
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  const std::size_t parts = std::min<std::size_t>(threads, std::max<std::size_t>(1, triangle_count / kChunk));
+  const std::size_t parts =
+      std::min<std::size_t>(threads, std::max<std::size_t>(1, triangle_count / kChunk));
   std::vector<LargeVector<double>> nearest(parts);
-  forEachChunk(
-      triangle_count, std::max<std::size_t>(1, (triangle_count + parts - 1) / parts), threads,
-      [&](std::size_t part, std::size_t begin, std::size_t end) {
-        nearest[part].assign(n, kInf);
-        // Raw pointers: through the vectors, every store below (a double
-        // may alias anything the compiler cannot rule out) reloaded their
-        // data pointers.
-        double* const nearest2 = nearest[part].data();
-        const Eigen::Vector3d* const dir = dir_all.data();
-        const double* const range = range_all.data();
-        const Eigen::Vector3f* const vertices_s = mesh.vertices_s.data();
-        const Triangle* const triangles = mesh.triangles.data();
-        double* const theta_or_mark = theta_or_mark_all.data();
-        const double max_range_jump = params.max_range_jump;
-        const double cos_max_incidence = std::cos(params.max_incidence_deg * std::numbers::pi / 180.0);
-        for (std::size_t k = begin; k < end; ++k) {
-          const Triangle& t = triangles[k];
-          const std::uint32_t a = t[0], b = t[1], c = t[2];
-          // The ranges are read before the stores below, which could alias
-          // them (as they could the directions, all read by then).
-          const double range_a = range[a], range_b = range[b], range_c = range[c];
-          const double ab2 = (dir[a] - dir[b]).squaredNorm();
-          const double bc2 = (dir[b] - dir[c]).squaredNorm();
-          const double ca2 = (dir[c] - dir[a]).squaredNorm();
-          nearest2[a] = std::min(std::min(nearest2[a], ab2), ca2);
-          nearest2[b] = std::min(std::min(nearest2[b], ab2), bc2);
-          nearest2[c] = std::min(std::min(nearest2[c], bc2), ca2);
+  forEachChunk(triangle_count, std::max<std::size_t>(1, (triangle_count + parts - 1) / parts),
+               threads, [&](std::size_t part, std::size_t begin, std::size_t end) {
+                 nearest[part].assign(n, kInf);
+                 // Raw pointers: through the vectors, every store below (a double
+                 // may alias anything the compiler cannot rule out) reloaded their
+                 // data pointers.
+                 double* const nearest2 = nearest[part].data();
+                 const Eigen::Vector3d* const dir = dir_all.data();
+                 const double* const range = range_all.data();
+                 const Eigen::Vector3f* const vertices_s = mesh.vertices_s.data();
+                 const Triangle* const triangles = mesh.triangles.data();
+                 double* const theta_or_mark = theta_or_mark_all.data();
+                 const double max_range_jump = params.max_range_jump;
+                 const double cos_max_incidence =
+                     std::cos(params.max_incidence_deg * std::numbers::pi / 180.0);
+                 for (std::size_t k = begin; k < end; ++k) {
+                   const Triangle& t = triangles[k];
+                   const std::uint32_t a = t[0], b = t[1], c = t[2];
+                   // The ranges are read before the stores below, which could alias
+                   // them (as they could the directions, all read by then).
+                   const double range_a = range[a], range_b = range[b], range_c = range[c];
+                   const double ab2 = (dir[a] - dir[b]).squaredNorm();
+                   const double bc2 = (dir[b] - dir[c]).squaredNorm();
+                   const double ca2 = (dir[c] - dir[a]).squaredNorm();
+                   nearest2[a] = std::min(std::min(nearest2[a], ab2), ca2);
+                   nearest2[b] = std::min(std::min(nearest2[b], ab2), bc2);
+                   nearest2[c] = std::min(std::min(nearest2[c], bc2), ca2);
 
-          const double theta = angleOfChord(std::sqrt(std::max({ab2, bc2, ca2})));
-          const double r_min = std::min({range_a, range_b, range_c});
-          const double r_max = std::max({range_a, range_b, range_c});
-          // Written without a division so a zero-size triangle (theta = 0)
-          // with any range spread counts as a jump.
-          if (r_max - r_min > max_range_jump * r_min * theta) {
-            theta_or_mark[k] = kRangeJumpMark;
-            continue;
-          }
-          const Eigen::Vector3d pa = vertices_s[a].cast<double>();
-          const Eigen::Vector3d pb = vertices_s[b].cast<double>();
-          const Eigen::Vector3d pc = vertices_s[c].cast<double>();
-          const Eigen::Vector3d normal = (pb - pa).cross(pc - pa);
-          const Eigen::Vector3d centroid = (pa + pb + pc) / 3.0;
-          const double scale = normal.norm() * centroid.norm();
-          // A degenerate triangle has no normal: it is seen edge-on by
-          // definition.
-          if (!(scale > 0) || std::abs(normal.dot(centroid)) < cos_max_incidence * scale) {
-            theta_or_mark[k] = kIncidenceMark;
-            continue;
-          }
-          theta_or_mark[k] = theta;
-        }
-      });
+                   const double theta = angleOfChord(std::sqrt(std::max({ab2, bc2, ca2})));
+                   const double r_min = std::min({range_a, range_b, range_c});
+                   const double r_max = std::max({range_a, range_b, range_c});
+                   // Written without a division so a zero-size triangle (theta = 0)
+                   // with any range spread counts as a jump.
+                   if (r_max - r_min > max_range_jump * r_min * theta) {
+                     theta_or_mark[k] = kRangeJumpMark;
+                     continue;
+                   }
+                   const Eigen::Vector3d pa = vertices_s[a].cast<double>();
+                   const Eigen::Vector3d pb = vertices_s[b].cast<double>();
+                   const Eigen::Vector3d pc = vertices_s[c].cast<double>();
+                   const Eigen::Vector3d normal = (pb - pa).cross(pc - pa);
+                   const Eigen::Vector3d centroid = (pa + pb + pc) / 3.0;
+                   const double scale = normal.norm() * centroid.norm();
+                   // A degenerate triangle has no normal: it is seen edge-on by
+                   // definition.
+                   if (!(scale > 0) || std::abs(normal.dot(centroid)) < cos_max_incidence * scale) {
+                     theta_or_mark[k] = kIncidenceMark;
+                     continue;
+                   }
+                   theta_or_mark[k] = theta;
+                 }
+               });
   LargeVector<Eigen::Vector3d>().swap(dir_all);
   LargeVector<double>().swap(range_all);
   LargeVector<double> nearest2 = parts > 0 ? std::move(nearest[0]) : LargeVector<double>();

@@ -19,8 +19,8 @@
 #include <cstdio>
 #include <functional>
 #include <limits>
-#include <string>
 #include <numbers>
+#include <string>
 
 #include "parallel_chunks.hpp"
 #include "scalar_vec3.hpp"
@@ -91,7 +91,8 @@ struct WorldZ {
 // less rounding (float inputs stay exact in double) and a third of the work.
 // Inlined into the per-triangle loops: as a call, passing the vertices and
 // returning the result through memory cost a sixth of the histogram.
-[[gnu::always_inline]] inline TriangleGeometry triangleGeometry(const Vec3& a, const Vec3& b, const Vec3& c,
+[[gnu::always_inline]] inline TriangleGeometry triangleGeometry(const Vec3& a, const Vec3& b,
+                                                                const Vec3& c,
                                                                 const WorldZ& world_z) {
   const Vec3 ab = b - a, ac = c - a, bc = c - b;
   const Vec3 cross_s = cross(ab, ac);
@@ -119,7 +120,9 @@ struct WorldZ {
   return g;
 }
 
-double slopeDeg(const TriangleGeometry& g) { return std::acos(g.cos_slope) * (180.0 / std::numbers::pi); }
+double slopeDeg(const TriangleGeometry& g) {
+  return std::acos(g.cos_slope) * (180.0 / std::numbers::pi);
+}
 
 Vec3 vertexAt(const Mesh& mesh, std::uint32_t i) {
   assert(i < mesh.vertices_s.size() && "triangle index out of range");
@@ -147,7 +150,8 @@ class SlopeBins {
  public:
   explicit SlopeBins(double bin_deg) : bin_deg_(bin_deg), bins_(binCount(bin_deg)) {
     for (std::size_t k = 1; k < bins_; ++k) {
-      cos_edge_.push_back(std::cos((static_cast<double>(k) * bin_deg - kBinEdgeSlackDeg) * std::numbers::pi / 180));
+      cos_edge_.push_back(
+          std::cos((static_cast<double>(k) * bin_deg - kBinEdgeSlackDeg) * std::numbers::pi / 180));
     }
     non_increasing_ = std::is_sorted(cos_edge_.rbegin(), cos_edge_.rend());
     if (!non_increasing_) return;
@@ -155,7 +159,8 @@ class SlopeBins {
     last_.resize(kCells + 1);
     const auto atOrAbove = [&](double x) {
       return static_cast<std::uint32_t>(
-          std::partition_point(cos_edge_.begin(), cos_edge_.end(), [x](double edge) { return edge >= x; }) -
+          std::partition_point(cos_edge_.begin(), cos_edge_.end(),
+                               [x](double edge) { return edge >= x; }) -
           cos_edge_.begin());
     };
     for (std::size_t j = 0; j <= kCells; ++j) {
@@ -173,10 +178,11 @@ class SlopeBins {
       std::size_t bin = first_[cell];
       const std::size_t last = last_[cell];
       if (last - bin > kLinearEdges) {
-        return static_cast<std::size_t>(std::partition_point(cos_edge_.begin() + static_cast<std::ptrdiff_t>(bin),
-                                                             cos_edge_.begin() + static_cast<std::ptrdiff_t>(last),
-                                                             [c](double edge) { return c <= edge; }) -
-                                        cos_edge_.begin());
+        return static_cast<std::size_t>(
+            std::partition_point(cos_edge_.begin() + static_cast<std::ptrdiff_t>(bin),
+                                 cos_edge_.begin() + static_cast<std::ptrdiff_t>(last),
+                                 [c](double edge) { return c <= edge; }) -
+            cos_edge_.begin());
       }
       while (bin < last && c <= cos_edge_[bin]) ++bin;
       return bin;
@@ -185,9 +191,9 @@ class SlopeBins {
     // order), as before it. A slope of exactly 90 deg passes every edge and
     // lands in the last bin, not past it.
     if (cos_edge_.size() > kLinearEdgesUntabled) {
-      return static_cast<std::size_t>(
-          std::partition_point(cos_edge_.begin(), cos_edge_.end(), [c](double edge) { return c <= edge; }) -
-          cos_edge_.begin());
+      return static_cast<std::size_t>(std::partition_point(cos_edge_.begin(), cos_edge_.end(),
+                                                           [c](double edge) { return c <= edge; }) -
+                                      cos_edge_.begin());
     }
     std::size_t bin = 0;
     for (const double edge : cos_edge_) bin += c <= edge;
@@ -251,14 +257,16 @@ class SlopeBinner {
 
 // The histogram of a big mesh: chunks of triangles binned on the threads,
 // merged in chunk order, so the sums are the same for any thread count.
-SlopeHistogram slopeHistogram(const Mesh& mesh, const WorldZ& world_z, const SlopeBins& bins, unsigned threads) {
+SlopeHistogram slopeHistogram(const Mesh& mesh, const WorldZ& world_z, const SlopeBins& bins,
+                              unsigned threads) {
   constexpr std::size_t kChunk = 1 << 14;
   const std::size_t count = mesh.triangles.size();
   std::vector<SlopeBinner> chunks(chunkCount(count, kChunk), SlopeBinner(bins));
   forEachChunk(count, kChunk, threads, [&](std::size_t c, std::size_t begin, std::size_t end) {
     for (std::size_t k = begin; k < end; ++k) {
       const Triangle& t = mesh.triangles[k];
-      chunks[c].add(triangleGeometry(vertexAt(mesh, t[0]), vertexAt(mesh, t[1]), vertexAt(mesh, t[2]), world_z));
+      chunks[c].add(triangleGeometry(vertexAt(mesh, t[0]), vertexAt(mesh, t[1]),
+                                     vertexAt(mesh, t[2]), world_z));
     }
   });
   SlopeBinner binner(bins);
@@ -315,7 +323,9 @@ double effectiveRange(const Mesh& full_mesh, std::size_t drop) {
   // The drop + 1 largest squared ranges in a min-heap: its top is the
   // answer. One pass with no copy of the ranges; a point costs a comparison
   // with the top, and a heap step (log of drop) only when it beats it.
-  const auto rangeSq = [&](std::size_t i) { return full_mesh.vertices_s[i].cast<double>().squaredNorm(); };
+  const auto rangeSq = [&](std::size_t i) {
+    return full_mesh.vertices_s[i].cast<double>().squaredNorm();
+  };
   std::vector<double> largest;
   largest.reserve(drop + 1);
   const auto greater = std::greater<double>();
@@ -349,14 +359,16 @@ Status validateStatisticsParams(const StatisticsParams& params, const std::strin
   if (std::abs(bins * bin - 90.0) > 1e-9 * 90.0) {
     char shown[32];
     std::snprintf(shown, sizeof(shown), "%.10g", bin);
-    return Error::invalid(where + ".slope_bin_deg",
-                          std::string("must divide 90 degrees into whole bins (") + shown + " does not)");
+    return Error::invalid(
+        where + ".slope_bin_deg",
+        std::string("must divide 90 degrees into whole bins (") + shown + " does not)");
   }
   return {};
 }
 
 ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
-                                 const SensorInfo& sensor, const StatisticsParams& params, unsigned threads) {
+                                 const SensorInfo& sensor, const StatisticsParams& params,
+                                 unsigned threads) {
   assert(validateStatisticsParams(params).ok());
   threads = std::clamp(threads, 1u, 256u);
   const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
@@ -368,7 +380,8 @@ ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, 
   WeightedMoments by_count, by_area;
   for (const Triangle& t : final_mesh.triangles) {
     const TriangleGeometry g =
-        triangleGeometry(vertexAt(final_mesh, t[0]), vertexAt(final_mesh, t[1]), vertexAt(final_mesh, t[2]), world_z);
+        triangleGeometry(vertexAt(final_mesh, t[0]), vertexAt(final_mesh, t[1]),
+                         vertexAt(final_mesh, t[2]), world_z);
     s.total_area_m2 += g.area_m2;
     s.projected_area_m2 += g.projected_area_m2;
     // A degenerate triangle still counts as a triangle (the paper's

@@ -47,7 +47,9 @@ class Nearest {
   bvh::TriangleBvh tree_;
 };
 
-Point toPoint(const V3& p) { return {p.x(), p.y(), p.z()}; }
+Point toPoint(const V3& p) {
+  return {p.x(), p.y(), p.z()};
+}
 
 struct Piece {
   V3 a, b, c;
@@ -58,7 +60,8 @@ struct Piece {
 
 SurfaceDistanceBound boundSurfaceDistance(const Mesh& from, const Mesh& to, double tolerance_m,
                                           double give_up_above_m, double min_edge_m,
-                                          std::vector<SurfaceWitness>* witnesses, double witness_above_m) {
+                                          std::vector<SurfaceWitness>* witnesses,
+                                          double witness_above_m) {
   SurfaceDistanceBound out;
   if (from.triangles.empty()) return out;
   if (to.triangles.empty()) {
@@ -68,7 +71,8 @@ SurfaceDistanceBound boundSurfaceDistance(const Mesh& from, const Mesh& to, doub
   std::vector<Item> items;
   items.reserve(to.triangles.size());
   for (const auto& t : to.triangles) {
-    const Point a = toPoint(to.vertices_s[t[0]].cast<double>()), b = toPoint(to.vertices_s[t[1]].cast<double>()),
+    const Point a = toPoint(to.vertices_s[t[0]].cast<double>()),
+                b = toPoint(to.vertices_s[t[1]].cast<double>()),
                 c = toPoint(to.vertices_s[t[2]].cast<double>());
     items.push_back({Kernel::Triangle_3(a, b, c), CGAL::collinear(a, b, c)});
   }
@@ -114,14 +118,15 @@ SurfaceDistanceBound boundSurfaceDistance(const Mesh& from, const Mesh& to, doub
         for (int k = 0; k < 3; ++k) worst = std::max(worst, item.squaredDistance(probe[k]));
         piece_bound = std::min(piece_bound, std::sqrt(worst));
       }
-      const double longest = std::max({(piece.b - piece.a).norm(), (piece.c - piece.b).norm(),
-                                       (piece.a - piece.c).norm()});
+      const double longest = std::max(
+          {(piece.b - piece.a).norm(), (piece.c - piece.b).norm(), (piece.a - piece.c).norm()});
       piece_bound = std::min(piece_bound, corner_max + longest * inv_sqrt3);
       if (piece_bound <= lower + tolerance_m || longest * 0.5 < min_edge_m || piece.depth >= 40) {
         bound = std::max(bound, piece_bound);
         continue;
       }
-      const V3 ab = 0.5 * (piece.a + piece.b), bc = 0.5 * (piece.b + piece.c), ca = 0.5 * (piece.c + piece.a);
+      const V3 ab = 0.5 * (piece.a + piece.b), bc = 0.5 * (piece.b + piece.c),
+               ca = 0.5 * (piece.c + piece.a);
       const int d = piece.depth + 1;
       stack.push_back({piece.a, ab, ca, d});
       stack.push_back({ab, piece.b, bc, d});

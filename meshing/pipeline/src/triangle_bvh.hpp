@@ -8,6 +8,8 @@
 // spatial order, so the nearest triangle of one is an excellent start for
 // the next, and starting each search from it prunes nearly the whole tree.
 
+#include <CGAL/Simple_cartesian.h>
+
 #include <algorithm>
 #include <array>
 #include <bit>
@@ -15,8 +17,6 @@
 #include <cstdint>
 #include <limits>
 #include <vector>
-
-#include <CGAL/Simple_cartesian.h>
 
 namespace ta::meshing::bvh {
 
@@ -56,7 +56,8 @@ struct Item {
     double d = std::numeric_limits<double>::infinity();
     for (int k = 0; k < 3; ++k) {
       const Kernel::Segment_3 s(triangle[k], triangle[(k + 1) % 3]);
-      d = std::min(d, s.is_degenerate() ? CGAL::squared_distance(p, s.source()) : CGAL::squared_distance(p, s));
+      d = std::min(d, s.is_degenerate() ? CGAL::squared_distance(p, s.source())
+                                        : CGAL::squared_distance(p, s));
     }
     return d;
   }
@@ -101,7 +102,8 @@ class TriangleBvh {
       }
       keys[i] = code << 32 | i;
     }
-    for (int shift = 32; shift < 32 + 3 * kBits; shift += kBits) {  // LSD passes, stable: ties stay by item
+    for (int shift = 32; shift < 32 + 3 * kBits;
+         shift += kBits) {  // LSD passes, stable: ties stay by item
       std::array<std::uint32_t, (1u << kBits) + 1> start{};
       for (const std::uint64_t k : keys) ++start[((k >> shift) & kDigit) + 1];
       for (std::size_t d = 1; d < start.size(); ++d) start[d] += start[d - 1];
@@ -178,16 +180,19 @@ class TriangleBvh {
   // trees"), a spatial-midpoint split on the axes the range spans. Equal
   // codes split at the median, so the depth is at most
   // 3 * kBits + log2(n / kLeafSize) < 64, the traversal stack.
-  static std::uint32_t split(std::uint32_t begin, std::uint32_t end, const std::vector<std::uint64_t>& codes) {
+  static std::uint32_t split(std::uint32_t begin, std::uint32_t end,
+                             const std::vector<std::uint64_t>& codes) {
     const std::uint64_t differ = codes[begin] ^ codes[end - 1];
     if (differ == 0) return begin + (end - begin) / 2;
     const std::uint64_t bit = std::uint64_t{1} << (63 - std::countl_zero(differ));
     return static_cast<std::uint32_t>(
-        std::partition_point(codes.begin() + begin, codes.begin() + end, [&](std::uint64_t c) { return (c & bit) == 0; }) -
+        std::partition_point(codes.begin() + begin, codes.begin() + end,
+                             [&](std::uint64_t c) { return (c & bit) == 0; }) -
         codes.begin());
   }
 
-  static std::size_t countNodes(std::uint32_t begin, std::uint32_t end, const std::vector<std::uint64_t>& codes) {
+  static std::size_t countNodes(std::uint32_t begin, std::uint32_t end,
+                                const std::vector<std::uint64_t>& codes) {
     if (end - begin <= kLeafSize) return 1;
     const std::uint32_t mid = split(begin, end, codes);
     return 1 + countNodes(begin, mid, codes) + countNodes(mid, end, codes);

@@ -1,8 +1,8 @@
 #pragma once
-// Private to the pipeline (meshing/pipeline/src): the seam of a 360 deg scan, which has no gap to cut
-// it open at. Its points near +-pi are copied to the far side, so the
-// triangles across the seam are made like any other, and of the copies'
-// triangles the window keeps each once (triangulate_seam.cpp).
+// Private to the pipeline (meshing/pipeline/src): the seam of a 360 deg scan, which has no gap to
+// cut it open at. Its points near +-pi are copied to the far side, so the triangles across the seam
+// are made like any other, and of the copies' triangles the window keeps each once
+// (triangulate_seam.cpp).
 
 #include <algorithm>
 #include <cmath>

@@ -1,13 +1,11 @@
 #pragma once
-// Private to the pipeline (meshing/pipeline/src): the steps triangulateScan (triangulate.cpp) runs in
-// order, and the vocabulary they pass along. Crop the cloud into angular
-// points (triangulate_crop.cpp), put the seam where the scan has its gap
-// (triangulate_seam.cpp), merge duplicates (triangulate_duplicates.cpp),
-// Delaunay-triangulate in angular space (triangulate_delaunay.cpp, in parts
-// by triangulate_parts.cpp), put the triangles in canonical order
-// (triangulate_canonical.cpp) and drop the flat ones
-// (triangulate_flat.cpp). Nothing here needs CGAL; what does is in
-// triangulate_delaunay.hpp. Not part of the module's interface.
+// Private to the pipeline (meshing/pipeline/src): the steps triangulateScan (triangulate.cpp) runs
+// in order, and the vocabulary they pass along. Crop the cloud into angular points
+// (triangulate_crop.cpp), put the seam where the scan has its gap (triangulate_seam.cpp), merge
+// duplicates (triangulate_duplicates.cpp), Delaunay-triangulate in angular space
+// (triangulate_delaunay.cpp, in parts by triangulate_parts.cpp), put the triangles in canonical
+// order (triangulate_canonical.cpp) and drop the flat ones (triangulate_flat.cpp). Nothing here
+// needs CGAL; what does is in triangulate_delaunay.hpp. Not part of the module's interface.
 
 #include <Eigen/Core>
 #include <cstddef>

@@ -1,13 +1,12 @@
 // Per-cell terrain classes (class_map.hpp).
 #include "ta/terrain/class_map.hpp"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <limits>
 #include <numbers>
-
-#include <Eigen/Dense>
 
 namespace ta::terrain {
 namespace {
@@ -20,7 +19,7 @@ constexpr int kMaxSubdivisions = 16;
 
 // Sums of one cell under one submap.
 struct CellSums {
-  double area_xy = 0;            // projected area
+  double area_xy = 0;  // projected area
   double area_3d = 0;
   double slope_w = 0, slope_mean = 0, slope_m2 = 0;  // West's weighted moments, by 3D area
   double steep_3d = 0;
@@ -59,13 +58,14 @@ struct CellSums {
 }  // namespace
 
 const std::vector<std::string>& cellFeatureNames() {
-  static const std::vector<std::string> kNames = {"coverage",    "slope_mean_deg", "slope_std_deg",
-                                                  "steep_fraction", "roughness_m", "relief_m",
-                                                  "plane_slope_deg", "rise_m"};
+  static const std::vector<std::string> kNames = {
+      "coverage",    "slope_mean_deg", "slope_std_deg",   "steep_fraction",
+      "roughness_m", "relief_m",       "plane_slope_deg", "rise_m"};
   return kNames;
 }
 
-GroundGrid GroundGrid::covering(double min_x, double min_y, double max_x, double max_y, double cell_m) {
+GroundGrid GroundGrid::covering(double min_x, double min_y, double max_x, double max_y,
+                                double cell_m) {
   GroundGrid g;
   g.cell_m = cell_m;
   const double c0 = std::floor(min_x / cell_m), r0 = std::floor(min_y / cell_m);
@@ -77,8 +77,8 @@ GroundGrid GroundGrid::covering(double min_x, double min_y, double max_x, double
   return g;
 }
 
-std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& mesh_s, const Pose& T_WS,
-                                          const CellGridParams& params) {
+std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& mesh_s,
+                                          const Pose& T_WS, const CellGridParams& params) {
   std::vector<CellObservation> out;
   if (mesh_s.triangles.empty() || grid.cellCount() == 0) return out;
   std::vector<Eigen::Vector3d> v(mesh_s.vertices_s.size());
@@ -92,13 +92,17 @@ std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& me
   // The window of the grid under the mesh's box: everything below works in it.
   const double cell = grid.cell_m;
   const auto clampCol = [&](double x) {
-    return static_cast<long>(std::clamp(std::floor((x - grid.x0_m) / cell), -1.0, static_cast<double>(grid.cols)));
+    return static_cast<long>(
+        std::clamp(std::floor((x - grid.x0_m) / cell), -1.0, static_cast<double>(grid.cols)));
   };
   const auto clampRow = [&](double y) {
-    return static_cast<long>(std::clamp(std::floor((y - grid.y0_m) / cell), -1.0, static_cast<double>(grid.rows)));
+    return static_cast<long>(
+        std::clamp(std::floor((y - grid.y0_m) / cell), -1.0, static_cast<double>(grid.rows)));
   };
-  const long c0 = std::max(0L, clampCol(lo.x())), c1 = std::min(static_cast<long>(grid.cols) - 1, clampCol(hi.x()));
-  const long r0 = std::max(0L, clampRow(lo.y())), r1 = std::min(static_cast<long>(grid.rows) - 1, clampRow(hi.y()));
+  const long c0 = std::max(0L, clampCol(lo.x())),
+             c1 = std::min(static_cast<long>(grid.cols) - 1, clampCol(hi.x()));
+  const long r0 = std::max(0L, clampRow(lo.y())),
+             r1 = std::min(static_cast<long>(grid.rows) - 1, clampRow(hi.y()));
   if (c0 > c1 || r0 > r1) return out;
   const long wc = c1 - c0 + 1, wr = r1 - r0 + 1;
   std::vector<CellSums> sums(static_cast<std::size_t>(wc * wr));
@@ -121,15 +125,17 @@ std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& me
     const Eigen::Vector3d n = (b - a).cross(c - a);
     const double a3 = 0.5 * n.norm();
     const double axy = 0.5 * std::abs(n.z());
-    const double slope_deg = a3 > 0 ? std::acos(std::min(1.0, std::abs(n.z()) / (2 * a3))) * kRadToDeg : 0.0;
+    const double slope_deg =
+        a3 > 0 ? std::acos(std::min(1.0, std::abs(n.z()) / (2 * a3))) * kRadToDeg : 0.0;
     for (const Eigen::Vector3d* p : {&a, &b, &c}) {
       if (CellSums* s = cellOf(p->x(), p->y())) {
         s->z_min = std::min(s->z_min, p->z());
         s->z_max = std::max(s->z_max, p->z());
       }
     }
-    const int m = std::clamp(static_cast<int>(std::ceil(std::sqrt(std::max(axy, a3 * 0.25)) / sample_m)), 1,
-                             kMaxSubdivisions);
+    const int m =
+        std::clamp(static_cast<int>(std::ceil(std::sqrt(std::max(axy, a3 * 0.25)) / sample_m)), 1,
+                   kMaxSubdivisions);
     const double share = 1.0 / (m * m);
     // The m^2 sub-triangles of a barycentric grid, each by its centroid.
     auto sample = [&](double u, double w) {
@@ -171,7 +177,8 @@ std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& me
     Eigen::Vector3d plane(s.wz / s.w, 0, 0);
     // A plane needs spread in both x and y; a sliver of samples keeps the mean height.
     const Eigen::FullPivLU<Eigen::Matrix3d> lu(A);
-    if (lu.rank() == 3 && std::abs(A.determinant()) > 1e-12 * std::pow(s.w * cell_area, 3)) plane = lu.solve(rhs);
+    if (lu.rank() == 3 && std::abs(A.determinant()) > 1e-12 * std::pow(s.w * cell_area, 3))
+      plane = lu.solve(rhs);
     const double sse = s.wzz - 2 * plane.dot(rhs) + plane.dot(A * plane);
     f[4] = std::sqrt(std::max(0.0, sse / s.w));
     f[5] = std::isfinite(s.z_max - s.z_min) ? s.z_max - s.z_min : 0.0;
@@ -179,7 +186,8 @@ std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& me
     local.push_back({i, f, plane[0]});
   }
   const long reach = static_cast<long>(std::floor(params.neighbourhood_m / cell));
-  std::vector<double> z_of(static_cast<std::size_t>(wc * wr), std::numeric_limits<double>::quiet_NaN());
+  std::vector<double> z_of(static_cast<std::size_t>(wc * wr),
+                           std::numeric_limits<double>::quiet_NaN());
   for (const Local& l : local) z_of[static_cast<std::size_t>(l.index)] = l.z_centre;
   const double reach2 = params.neighbourhood_m * params.neighbourhood_m;
   out.reserve(local.size());
@@ -205,17 +213,21 @@ std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& me
 }
 
 ClassMapBuilder::ClassMapBuilder(const GroundGrid& grid, const TerrainModel& model)
-    : grid_(grid), model_(&model), features_(grid.cellCount()), time_(grid.cellCount(), 0),
+    : grid_(grid),
+      model_(&model),
+      features_(grid.cellCount()),
+      time_(grid.cellCount(), 0),
       source_(grid.cellCount(), -1) {
   assert(model.has_cells);
 }
 
-void ClassMapBuilder::add(const Mesh& mesh_s, const Pose& T_WS, std::int64_t captured_at_ms, std::int64_t source_id) {
+void ClassMapBuilder::add(const Mesh& mesh_s, const Pose& T_WS, std::int64_t captured_at_ms,
+                          std::int64_t source_id) {
   addObservations(measureCells(grid_, mesh_s, T_WS, model_->cell_grid), captured_at_ms, source_id);
 }
 
-void ClassMapBuilder::addObservations(const std::vector<CellObservation>& cells, std::int64_t captured_at_ms,
-                                      std::int64_t source_id) {
+void ClassMapBuilder::addObservations(const std::vector<CellObservation>& cells,
+                                      std::int64_t captured_at_ms, std::int64_t source_id) {
   for (const CellObservation& o : cells) {
     if (o.index >= features_.size()) continue;
     const bool newer = source_[o.index] < 0 || captured_at_ms > time_[o.index] ||

@@ -2,24 +2,24 @@
 // selection by cross-validation, probabilities, and the JSON form.
 #include "ta/terrain/classify.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <numeric>
 #include <random>
 
-#include <Eigen/Cholesky>
-#include <Eigen/LU>
-#include <nlohmann/json.hpp>
-
-#include "ta/terrain/class_map.hpp"
 #include "ta/formats/json_limits.hpp"
+#include "ta/terrain/class_map.hpp"
 
 namespace ta::terrain {
 
-std::string_view defaultTerrainModelText();  // generated from meshing/terrain/models/default_model.json
+std::string_view
+defaultTerrainModelText();  // generated from meshing/terrain/models/default_model.json
 
 namespace {
 
@@ -68,7 +68,8 @@ ClassProbabilities probabilitiesOf(const Classifier& m, const Eigen::VectorXd& z
 //   (1/n) sum_i -log p(y_i | z_i) + (lambda / 2) |W without bias|^2
 // by Newton's method with backtracking; the bias gets a tiny ridge so the
 // Hessian stays definite (softmax weights are otherwise defined up to a shift).
-void fitLogistic(Classifier& m, const Eigen::MatrixXd& Z, const std::vector<int>& y, double lambda) {
+void fitLogistic(Classifier& m, const Eigen::MatrixXd& Z, const std::vector<int>& y,
+                 double lambda) {
   const Eigen::Index n = Z.rows(), f = Z.cols(), d = f + 1, p = K * d;
   Eigen::MatrixXd X(n, d);
   X << Z, Eigen::VectorXd::Ones(n);
@@ -188,11 +189,22 @@ std::vector<int> foldsOf(const std::vector<int>& y, int folds, std::uint64_t see
 // ---- Features ------------------------------------------------------------------
 
 const std::vector<std::string>& scanFeatureNames() {
-  static const std::vector<std::string> kNames = {
-      "perimeter_m",         "max_elevation_m",      "effective_range_m",      "total_area_m2",
-      "coverage_pct",        "mean_slope_deg",       "slope_std_deg",          "mean_slope_area_deg",
-      "slope_std_area_deg",  "relief_m",             "projected_area_m2",      "coverage_max_range_pct",
-      "steep_area_fraction", "gentle_area_fraction", "perimeter_per_area_m_inv", "area_ratio"};
+  static const std::vector<std::string> kNames = {"perimeter_m",
+                                                  "max_elevation_m",
+                                                  "effective_range_m",
+                                                  "total_area_m2",
+                                                  "coverage_pct",
+                                                  "mean_slope_deg",
+                                                  "slope_std_deg",
+                                                  "mean_slope_area_deg",
+                                                  "slope_std_area_deg",
+                                                  "relief_m",
+                                                  "projected_area_m2",
+                                                  "coverage_max_range_pct",
+                                                  "steep_area_fraction",
+                                                  "gentle_area_fraction",
+                                                  "perimeter_per_area_m_inv",
+                                                  "area_ratio"};
   return kNames;
 }
 
@@ -205,9 +217,10 @@ Eigen::VectorXd scanFeatures(const meshing::ScanStatistics& s) {
     if (lo + h.bin_deg <= kGentleDeg + 1e-9) gentle += h.area_fraction[b];
   }
   Eigen::VectorXd x(16);
-  x << s.perimeter_m, s.max_elevation_m, s.effective_range_m, s.total_area_m2, s.coverage_pct, s.mean_slope_deg,
-      s.slope_std_deg, s.mean_slope_area_deg, s.slope_std_area_deg, s.relief_m, s.projected_area_m2,
-      s.coverage_max_range_pct, steep, gentle, s.total_area_m2 > 0 ? s.perimeter_m / s.total_area_m2 : 0.0,
+  x << s.perimeter_m, s.max_elevation_m, s.effective_range_m, s.total_area_m2, s.coverage_pct,
+      s.mean_slope_deg, s.slope_std_deg, s.mean_slope_area_deg, s.slope_std_area_deg, s.relief_m,
+      s.projected_area_m2, s.coverage_max_range_pct, steep, gentle,
+      s.total_area_m2 > 0 ? s.perimeter_m / s.total_area_m2 : 0.0,
       s.projected_area_m2 > 0 ? s.total_area_m2 / s.projected_area_m2 : 0.0;
   for (Eigen::Index i = 0; i < x.size(); ++i)
     if (!std::isfinite(x[i])) x[i] = 0;
@@ -230,21 +243,25 @@ TerrainClass mostProbable(const ClassProbabilities& p) {
 }
 
 Result<Classifier> trainClassifier(const std::vector<LabelledSample>& samples,
-                                   const std::vector<std::string>& feature_names, const TrainParams& params) {
-  if (params.folds < 2 || params.folds > 20) return Error::invalid("train.folds", "must be within 2..20");
+                                   const std::vector<std::string>& feature_names,
+                                   const TrainParams& params) {
+  if (params.folds < 2 || params.folds > 20)
+    return Error::invalid("train.folds", "must be within 2..20");
   if (params.logistic_l2.empty() && params.gaussian_shrinkage.empty()) {
     return Error::invalid("train", "no candidate models");
   }
   for (double l : params.logistic_l2)
-    if (!(l > 0 && l < 1e6)) return Error::invalid("train.logistic_l2", "each must be within (0, 1e6)");
+    if (!(l > 0 && l < 1e6))
+      return Error::invalid("train.logistic_l2", "each must be within (0, 1e6)");
   for (double a : params.gaussian_shrinkage)
-    if (!(a > 0 && a <= 1)) return Error::invalid("train.gaussian_shrinkage", "each must be within (0, 1]");
+    if (!(a > 0 && a <= 1))
+      return Error::invalid("train.gaussian_shrinkage", "each must be within (0, 1]");
   const std::size_t n = samples.size();
   const Eigen::Index f = static_cast<Eigen::Index>(feature_names.size());
   if (f == 0) return Error::invalid("train", "no features");
   if (n < static_cast<std::size_t>(2 * params.folds)) {
-    return Error::invalid("train", "needs at least " + std::to_string(2 * params.folds) + " samples, got " +
-                                       std::to_string(n));
+    return Error::invalid("train", "needs at least " + std::to_string(2 * params.folds) +
+                                       " samples, got " + std::to_string(n));
   }
   Classifier base;
   base.features = feature_names;
@@ -253,8 +270,8 @@ Result<Classifier> trainClassifier(const std::vector<LabelledSample>& samples,
   for (std::size_t i = 0; i < n; ++i) {
     if (samples[i].features.size() != f) {
       return Error::invalid("train", "sample " + std::to_string(i) + " has " +
-                                         std::to_string(samples[i].features.size()) + " features, not " +
-                                         std::to_string(f));
+                                         std::to_string(samples[i].features.size()) +
+                                         " features, not " + std::to_string(f));
     }
     if (!samples[i].features.allFinite()) {
       return Error::invalid("train", "sample " + std::to_string(i) + " has a non-finite feature");
@@ -265,14 +282,16 @@ Result<Classifier> trainClassifier(const std::vector<LabelledSample>& samples,
   }
   for (int k = 0; k < K; ++k) {
     if (base.training_counts[k] < 2) {
-      return Error::invalid("train", std::string("class ") + terrainClassName(static_cast<TerrainClass>(k)) +
+      return Error::invalid("train", std::string("class ") +
+                                         terrainClassName(static_cast<TerrainClass>(k)) +
                                          " has fewer than 2 samples");
     }
   }
   base.mean = X.colwise().mean().transpose();
   base.scale.resize(f);
   for (Eigen::Index j = 0; j < f; ++j) {
-    const double sd = std::sqrt((X.col(j).array() - base.mean[j]).square().sum() / static_cast<double>(n));
+    const double sd =
+        std::sqrt((X.col(j).array() - base.mean[j]).square().sum() / static_cast<double>(n));
     base.scale[j] = sd > 1e-12 * std::max(1.0, std::abs(base.mean[j])) ? sd : 1.0;
   }
   const Eigen::MatrixXd Z =
@@ -282,7 +301,8 @@ Result<Classifier> trainClassifier(const std::vector<LabelledSample>& samples,
 
   std::vector<CandidateScore> candidates;
   for (double l : params.logistic_l2) candidates.push_back({ClassifierKind::kLogistic, l, 0, 0});
-  for (double a : params.gaussian_shrinkage) candidates.push_back({ClassifierKind::kGaussian, a, 0, 0});
+  for (double a : params.gaussian_shrinkage)
+    candidates.push_back({ClassifierKind::kGaussian, a, 0, 0});
   const std::vector<int> fold = foldsOf(y, params.folds, params.seed);
   for (CandidateScore& c : candidates) {
     std::size_t right = 0;
@@ -296,14 +316,16 @@ Result<Classifier> trainClassifier(const std::vector<LabelledSample>& samples,
         train_y.push_back(y[i]);
       }
       Eigen::MatrixXd Zt(static_cast<Eigen::Index>(train_rows.size()), f);
-      for (std::size_t r = 0; r < train_rows.size(); ++r) Zt.row(static_cast<Eigen::Index>(r)) = Z.row(train_rows[r]);
+      for (std::size_t r = 0; r < train_rows.size(); ++r)
+        Zt.row(static_cast<Eigen::Index>(r)) = Z.row(train_rows[r]);
       Classifier m = base;
       m.kind = c.kind;
       m.regularization = c.regularization;
       fit(m, Zt, train_y);
       for (std::size_t i = 0; i < n; ++i) {
         if (fold[i] != held) continue;
-        const ClassProbabilities p = probabilitiesOf(m, Z.row(static_cast<Eigen::Index>(i)).transpose());
+        const ClassProbabilities p =
+            probabilitiesOf(m, Z.row(static_cast<Eigen::Index>(i)).transpose());
         if (static_cast<int>(mostProbable(p)) == y[i]) ++right;
         loss -= std::log(std::max(p[y[i]], 1e-300));
       }
@@ -315,7 +337,8 @@ Result<Classifier> trainClassifier(const std::vector<LabelledSample>& samples,
   for (std::size_t i = 1; i < candidates.size(); ++i) {
     const auto& a = candidates[i];
     const auto& b = candidates[best];
-    if (a.cv_accuracy > b.cv_accuracy || (a.cv_accuracy == b.cv_accuracy && a.cv_log_loss < b.cv_log_loss)) {
+    if (a.cv_accuracy > b.cv_accuracy ||
+        (a.cv_accuracy == b.cv_accuracy && a.cv_log_loss < b.cv_log_loss)) {
       best = i;
     }
   }
@@ -328,7 +351,8 @@ Result<Classifier> trainClassifier(const std::vector<LabelledSample>& samples,
 }
 
 Status validateCellGridParams(const CellGridParams& p, const std::string& where) {
-  if (!(p.cell_m >= 0.25 && p.cell_m <= 20)) return Error::invalid(where + ".cell_m", "must be within [0.25, 20] m");
+  if (!(p.cell_m >= 0.25 && p.cell_m <= 20))
+    return Error::invalid(where + ".cell_m", "must be within [0.25, 20] m");
   if (!(p.min_coverage > 0 && p.min_coverage <= 1)) {
     return Error::invalid(where + ".min_coverage", "must be within (0, 1]");
   }
@@ -338,7 +362,8 @@ Status validateCellGridParams(const CellGridParams& p, const std::string& where)
   return {};
 }
 
-ScanClassification classifyScan(const TerrainModel& model, const meshing::ScanStatistics& statistics) {
+ScanClassification classifyScan(const TerrainModel& model,
+                                const meshing::ScanStatistics& statistics) {
   ScanClassification c;
   c.probability = classProbabilities(model.scan, scanFeatures(statistics));
   c.terrain_class = mostProbable(c.probability);
@@ -427,13 +452,15 @@ struct Reader {
     }
     return out;
   }
-  Result<Eigen::MatrixXd> matrix(const json& v, std::size_t rows, std::size_t cols, const std::string& path) const {
+  Result<Eigen::MatrixXd> matrix(const json& v, std::size_t rows, std::size_t cols,
+                                 const std::string& path) const {
     if (!v.is_array() || v.size() != rows) {
       return Error::invalid(path, "must be an array of " + std::to_string(rows) + " rows");
     }
     Eigen::MatrixXd out(static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(cols));
     for (std::size_t r = 0; r < rows; ++r) {
-      TA_ASSIGN_OR_RETURN(const Eigen::VectorXd row, vector(v[r], cols, path + "[" + std::to_string(r) + "]"));
+      TA_ASSIGN_OR_RETURN(const Eigen::VectorXd row,
+                          vector(v[r], cols, path + "[" + std::to_string(r) + "]"));
       out.row(static_cast<Eigen::Index>(r)) = row.transpose();
     }
     return out;
@@ -455,21 +482,24 @@ Result<Classifier> parseClassifier(const json& j, const std::string& where,
   }
   TA_ASSIGN_OR_RETURN(m.regularization, rd.number(j, "regularization"));
   TA_ASSIGN_OR_RETURN(const json* features, rd.field(j, "features"));
-  if (!features->is_array()) return Error::invalid(where + ".features", "must be an array of names");
+  if (!features->is_array())
+    return Error::invalid(where + ".features", "must be an array of names");
   for (const auto& name : *features) {
     if (!name.is_string()) return Error::invalid(where + ".features", "must be an array of names");
     m.features.push_back(name.get<std::string>());
   }
   if (m.features != expected_features) {
-    return Error::unsupported(where + ".features", "this program's features are different (the model was made "
-                                                   "by another version; retrain it with atlas train)");
+    return Error::unsupported(where + ".features",
+                              "this program's features are different (the model was made "
+                              "by another version; retrain it with atlas train)");
   }
   const std::size_t f = m.features.size();
   TA_ASSIGN_OR_RETURN(const json* mean, rd.field(j, "mean"));
   TA_ASSIGN_OR_RETURN(m.mean, rd.vector(*mean, f, where + ".mean"));
   TA_ASSIGN_OR_RETURN(const json* scale, rd.field(j, "scale"));
   TA_ASSIGN_OR_RETURN(m.scale, rd.vector(*scale, f, where + ".scale"));
-  if (!(m.scale.array() > 0).all()) return Error::invalid(where + ".scale", "every scale must be > 0");
+  if (!(m.scale.array() > 0).all())
+    return Error::invalid(where + ".scale", "every scale must be > 0");
   if (m.kind == ClassifierKind::kLogistic) {
     TA_ASSIGN_OR_RETURN(const json* w, rd.field(j, "weights"));
     TA_ASSIGN_OR_RETURN(m.weights, rd.matrix(*w, K, f + 1, where + ".weights"));
@@ -478,7 +508,8 @@ Result<Classifier> parseClassifier(const json& j, const std::string& where,
     TA_ASSIGN_OR_RETURN(const json* precisions, rd.field(j, "precisions"));
     TA_ASSIGN_OR_RETURN(const json* log_dets, rd.field(j, "log_dets"));
     TA_ASSIGN_OR_RETURN(const json* log_priors, rd.field(j, "log_priors"));
-    if (!means->is_array() || means->size() != K) return Error::invalid(where + ".class_means", "must hold 3 vectors");
+    if (!means->is_array() || means->size() != K)
+      return Error::invalid(where + ".class_means", "must hold 3 vectors");
     if (!precisions->is_array() || precisions->size() != K) {
       return Error::invalid(where + ".precisions", "must hold 3 matrices");
     }
@@ -486,8 +517,10 @@ Result<Classifier> parseClassifier(const json& j, const std::string& where,
     TA_ASSIGN_OR_RETURN(const Eigen::VectorXd lp, rd.vector(*log_priors, K, where + ".log_priors"));
     for (int k = 0; k < K; ++k) {
       const std::string i = "[" + std::to_string(k) + "]";
-      TA_ASSIGN_OR_RETURN(Eigen::VectorXd mu, rd.vector((*means)[k], f, where + ".class_means" + i));
-      TA_ASSIGN_OR_RETURN(Eigen::MatrixXd pr, rd.matrix((*precisions)[k], f, f, where + ".precisions" + i));
+      TA_ASSIGN_OR_RETURN(Eigen::VectorXd mu,
+                          rd.vector((*means)[k], f, where + ".class_means" + i));
+      TA_ASSIGN_OR_RETURN(Eigen::MatrixXd pr,
+                          rd.matrix((*precisions)[k], f, f, where + ".precisions" + i));
       m.class_means.push_back(std::move(mu));
       m.precisions.push_back(std::move(pr));
       m.log_dets[k] = ld[k];
@@ -505,20 +538,24 @@ Result<Classifier> parseClassifier(const json& j, const std::string& where,
       };
       CandidateScore s;
       const auto k = c.find("kind");
-      s.kind = k != c.end() && *k == "gaussian" ? ClassifierKind::kGaussian : ClassifierKind::kLogistic;
+      s.kind =
+          k != c.end() && *k == "gaussian" ? ClassifierKind::kGaussian : ClassifierKind::kLogistic;
       s.regularization = num("regularization");
       s.cv_accuracy = num("cv_accuracy");
       s.cv_log_loss = num("cv_log_loss");
       m.selection.push_back(s);
     }
   }
-  if (const auto tc = j.find("training_counts"); tc != j.end() && tc->is_array() && tc->size() == K) {
+  if (const auto tc = j.find("training_counts");
+      tc != j.end() && tc->is_array() && tc->size() == K) {
     for (int k = 0; k < K; ++k) {
       if ((*tc)[k].is_number_unsigned()) m.training_counts[k] = (*tc)[k].get<std::size_t>();
     }
   }
-  if (const auto s = j.find("seed"); s != j.end() && s->is_number_unsigned()) m.seed = s->get<std::uint64_t>();
-  if (const auto s = j.find("folds"); s != j.end() && s->is_number_integer()) m.folds = s->get<int>();
+  if (const auto s = j.find("seed"); s != j.end() && s->is_number_unsigned())
+    m.seed = s->get<std::uint64_t>();
+  if (const auto s = j.find("folds"); s != j.end() && s->is_number_integer())
+    m.folds = s->get<int>();
   return m;
 }
 
@@ -554,18 +591,21 @@ Result<TerrainModel> parseTerrainModel(std::string_view text) {
     return Error::invalid("model.format_version", "required: a whole number");
   }
   if (version->get<int>() != 1) {
-    return Error::unsupported("model.format_version", "version " + std::to_string(version->get<int>()) +
-                                                          " is not 1; upgrade terrain-atlas");
+    return Error::unsupported(
+        "model.format_version",
+        "version " + std::to_string(version->get<int>()) + " is not 1; upgrade terrain-atlas");
   }
   TerrainModel m;
-  if (const auto note = j.find("note"); note != j.end() && note->is_string()) m.note = note->get<std::string>();
+  if (const auto note = j.find("note"); note != j.end() && note->is_string())
+    m.note = note->get<std::string>();
   const auto scan = j.find("scan");
   if (scan == j.end()) return Error::invalid("model.scan", "required");
   TA_ASSIGN_OR_RETURN(m.scan, parseClassifier(*scan, "model.scan", scanFeatureNames()));
   if (const auto cells = j.find("cells"); cells != j.end() && !cells->is_null()) {
     TA_ASSIGN_OR_RETURN(m.cell, parseClassifier(*cells, "model.cells", cellFeatureNames()));
     const auto grid = cells->find("grid");
-    if (grid == cells->end() || !grid->is_object()) return Error::invalid("model.cells.grid", "required: an object");
+    if (grid == cells->end() || !grid->is_object())
+      return Error::invalid("model.cells.grid", "required: an object");
     const Reader rd{"model.cells.grid"};
     TA_ASSIGN_OR_RETURN(m.cell_grid.cell_m, rd.number(*grid, "cell_m"));
     TA_ASSIGN_OR_RETURN(m.cell_grid.min_coverage, rd.number(*grid, "min_coverage"));
@@ -576,7 +616,9 @@ Result<TerrainModel> parseTerrainModel(std::string_view text) {
   return m;
 }
 
-std::string_view defaultTerrainModelJson() { return defaultTerrainModelText(); }
+std::string_view defaultTerrainModelJson() {
+  return defaultTerrainModelText();
+}
 
 Result<TerrainModel> defaultTerrainModel() {
   auto m = parseTerrainModel(defaultTerrainModelText());

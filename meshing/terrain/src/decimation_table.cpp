@@ -69,7 +69,8 @@ std::vector<double> shares(const std::vector<std::uint64_t>& counts) {
   for (const auto c : counts) total += c;
   std::vector<double> out(counts.size(), 0.0);
   if (total == 0) return out;
-  for (std::size_t i = 0; i < counts.size(); ++i) out[i] = static_cast<double>(counts[i]) / static_cast<double>(total);
+  for (std::size_t i = 0; i < counts.size(); ++i)
+    out[i] = static_cast<double>(counts[i]) / static_cast<double>(total);
   return out;
 }
 

@@ -71,7 +71,8 @@ void appendPart(MergedMesh& out, const Mesh& mesh_s, const Pose& T_WS, std::int6
       assert(t[k] < mesh_s.vertices_s.size());
       if (index[t[k]] == kUnused) {
         index[t[k]] = static_cast<std::uint32_t>(out.vertices.size());
-        out.vertices.push_back(frame == MeshFrame::kSite ? w[t[k]] : mesh_s.vertices_s[t[k]].cast<double>());
+        out.vertices.push_back(frame == MeshFrame::kSite ? w[t[k]]
+                                                         : mesh_s.vertices_s[t[k]].cast<double>());
       }
       mapped[k] = index[t[k]];
     }
@@ -80,9 +81,11 @@ void appendPart(MergedMesh& out, const Mesh& mesh_s, const Pose& T_WS, std::int6
 }
 
 MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double max_x, double max_y) {
-  assert(std::isfinite(min_x) && std::isfinite(min_y) && std::isfinite(max_x) && std::isfinite(max_y));
+  assert(std::isfinite(min_x) && std::isfinite(min_y) && std::isfinite(max_x) &&
+         std::isfinite(max_y));
   assert(min_x <= max_x && min_y <= max_y);
-  const std::array<HalfPlane, 4> planes{{{0, min_x, -1}, {0, max_x, 1}, {1, min_y, -1}, {1, max_y, 1}}};
+  const std::array<HalfPlane, 4> planes{
+      {{0, min_x, -1}, {0, max_x, 1}, {1, min_y, -1}, {1, max_y, 1}}};
   MergedMesh out;
   constexpr std::uint32_t kUnused = std::numeric_limits<std::uint32_t>::max();
   std::vector<std::uint32_t> kept(in.vertices.size(), kUnused);
@@ -96,8 +99,8 @@ MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double ma
       }
       return kept[c.index];
     }
-    const auto [it, inserted] =
-        welded.try_emplace({part, c.p.x(), c.p.y(), c.p.z()}, static_cast<std::uint32_t>(out.vertices.size()));
+    const auto [it, inserted] = welded.try_emplace({part, c.p.x(), c.p.y(), c.p.z()},
+                                                   static_cast<std::uint32_t>(out.vertices.size()));
     if (inserted) out.vertices.push_back(c.p);
     return it->second;
   };
@@ -147,8 +150,9 @@ std::vector<float> vertexSlopeDeg(const MergedMesh& mesh) {
   std::vector<double> sum(mesh.vertices.size(), 0), weight(mesh.vertices.size(), 0);
   for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
     const Triangle& t = mesh.triangles[f];
-    const double area =
-        0.5 * (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]).norm();
+    const double area = 0.5 * (mesh.vertices[t[1]] - mesh.vertices[t[0]])
+                                  .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]])
+                                  .norm();
     for (auto i : t) {
       sum[i] += area * mesh.face_slope_deg[f];
       weight[i] += area;
@@ -164,13 +168,18 @@ std::vector<float> vertexSlopeDeg(const MergedMesh& mesh) {
 std::string writeMergedPly(const MergedMesh& mesh, const std::vector<std::string>& comments) {
   using formats::PlyWriter;
   using Scalar = PlyWriter::Scalar;
-  formats::PlyWriter ply(formats::PlyEncoding::kBinaryLittleEndian,
-                         {{"vertex", mesh.vertices.size(), {{"x", Scalar::kDouble}, {"y", Scalar::kDouble}, {"z", Scalar::kDouble}}},
-                          {"face",
-                           mesh.triangles.size(),
-                           {{"submap_id", Scalar::kInt}, {"terrain_class", Scalar::kUchar}, {"slope_deg", Scalar::kFloat}},
-                           true}},
-                         comments);
+  formats::PlyWriter ply(
+      formats::PlyEncoding::kBinaryLittleEndian,
+      {{"vertex",
+        mesh.vertices.size(),
+        {{"x", Scalar::kDouble}, {"y", Scalar::kDouble}, {"z", Scalar::kDouble}}},
+       {"face",
+        mesh.triangles.size(),
+        {{"submap_id", Scalar::kInt},
+         {"terrain_class", Scalar::kUchar},
+         {"slope_deg", Scalar::kFloat}},
+        true}},
+      comments);
   ply.reserve(mesh.vertices.size() * 24 + mesh.triangles.size() * 22);
   for (const auto& v : mesh.vertices) {
     ply.put(v.x());

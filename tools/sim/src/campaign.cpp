@@ -3,15 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <system_error>
 
-#include <nlohmann/json.hpp>
-
+#include "ta/core/time.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/formats/ply.hpp"
 #include "ta/formats/sidecar.hpp"
-#include "ta/core/time.hpp"
 #include "ta/sim/random.hpp"
 
 namespace ta::sim {
@@ -37,8 +36,8 @@ constexpr double kHillAimYM = 15.0;
 bool validRoverId(const std::string& id) {
   if (id.empty() || id.size() > 64) return false;
   return std::all_of(id.begin(), id.end(), [](char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '_' ||
-           c == '-';
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+           c == '_' || c == '-';
   });
 }
 
@@ -56,7 +55,8 @@ RoverPose2d samplePose(Rng& rng, TerrainClass intended, double margin) {
         // At the foot or on the gentle west slope, looking up it.
         p.x_m = rng.uniform(16.0, 27.0);
         p.y_m = rng.uniform(8.0, 22.0);
-        p.yaw_deg = std::atan2(kHillAimYM - p.y_m, kHillAimXM - p.x_m) * kRadToDeg + rng.uniform(-35.0, 35.0);
+        p.yaw_deg = std::atan2(kHillAimYM - p.y_m, kHillAimXM - p.x_m) * kRadToDeg +
+                    rng.uniform(-35.0, 35.0);
       } else {
         // On the upper slope, looking across the hill.
         p.x_m = rng.uniform(25.0, 32.0);
@@ -82,11 +82,13 @@ std::string indexedName(std::size_t index, const char* ext) {
 
 nlohmann::ordered_json fractionsJson(const ScanTruth& t) {
   nlohmann::ordered_json j;
-  for (int k = 0; k < kTerrainClassCount; ++k) j[terrainClassName(static_cast<TerrainClass>(k))] = t.fraction[k];
+  for (int k = 0; k < kTerrainClassCount; ++k)
+    j[terrainClassName(static_cast<TerrainClass>(k))] = t.fraction[k];
   return j;
 }
 
-std::string manifestJson(const Site& site, const CampaignParams& params, const CampaignReport& report) {
+std::string manifestJson(const Site& site, const CampaignParams& params,
+                         const CampaignReport& report) {
   const SiteParams& s = site.params();
   const LidarParams& l = params.lidar;
   nlohmann::ordered_json m;
@@ -143,7 +145,8 @@ std::string manifestJson(const Site& site, const CampaignParams& params, const C
     scans.push_back(std::move(j));
   }
   nlohmann::ordered_json counts;
-  for (int k = 0; k < kTerrainClassCount; ++k) counts[terrainClassName(static_cast<TerrainClass>(k))] = per_class[k];
+  for (int k = 0; k < kTerrainClassCount; ++k)
+    counts[terrainClassName(static_cast<TerrainClass>(k))] = per_class[k];
   m["class_counts"] = counts;
   m["scans"] = std::move(scans);
   return m.dump(2) + "\n";
@@ -161,21 +164,25 @@ Status validateCampaignParams(const CampaignParams& p) {
   }
   if (p.time_step_ms < 0) return Error::invalid("campaign.time_step_ms", "must not be negative");
   if (!std::isfinite(p.edge_margin_m) || p.edge_margin_m < 0.6 || p.edge_margin_m > 8.0) {
-    return Error::invalid("campaign.edge_margin_m", "must be within [0.6, 8] m (the rover is 1 m long)");
+    return Error::invalid("campaign.edge_margin_m",
+                          "must be within [0.6, 8] m (the rover is 1 m long)");
   }
   return validateLidarParams(p.lidar);
 }
 
 Status checkCampaignPose(const Site& site, const RoverPlacement& placement, double margin_m) {
   const RoverPose2d& p = placement.pose;
-  if (!site.contains(p.x_m, p.y_m, margin_m)) return Error::invalid("pose", "too close to the site edge");
+  if (!site.contains(p.x_m, p.y_m, margin_m))
+    return Error::invalid("pose", "too close to the site edge");
   if (placement.slope_deg > kMaxSlopeDeg) return Error::invalid("pose", "ground too steep");
-  if (placement.max_residual_m > kMaxResidualM) return Error::invalid("pose", "ground too uneven under the rover");
+  if (placement.max_residual_m > kMaxResidualM)
+    return Error::invalid("pose", "ground too uneven under the rover");
   if (site.pipe().inFootprint(p.x_m, p.y_m, 1.0 + 0.5 * kRoverLengthM)) {
     return Error::invalid("pose", "on or next to the pipe");
   }
   for (const Crater& c : site.craters()) {
-    if (std::hypot(p.x_m - c.x_m, p.y_m - c.y_m) < c.radius_m + 0.8) return Error::invalid("pose", "in a crater");
+    if (std::hypot(p.x_m - c.x_m, p.y_m - c.y_m) < c.radius_m + 0.8)
+      return Error::invalid("pose", "in a crater");
   }
   // Rock tops under the footprint, 10 cm apart, with 10 cm clearance.
   const double yaw = p.yaw_deg * std::numbers::pi / 180.0;
@@ -190,8 +197,8 @@ Status checkCampaignPose(const Site& site, const RoverPlacement& placement, doub
   return {};
 }
 
-Result<RoverPose2d> chooseCampaignPose(const Site& site, const CampaignParams& params, std::size_t index,
-                                       TerrainClass intended) {
+Result<RoverPose2d> chooseCampaignPose(const Site& site, const CampaignParams& params,
+                                       std::size_t index, TerrainClass intended) {
   Rng rng(hashMix(site.params().seed, kPoseStream, index));
   LidarParams preview_lidar = params.lidar;
   preview_lidar.threads = 1;  // 1k rays: threads would cost more than they save
@@ -216,15 +223,16 @@ Result<RoverPose2d> chooseCampaignPose(const Site& site, const CampaignParams& p
     if (preview.truth.terrain_class == intended && score >= kGoodEnoughFraction) break;
   }
   if (!found) {
-    return Error::internal("campaign", "no valid pose found for scan " + std::to_string(index) + " (intended " +
-                                           terrainClassName(intended) + ") in " + std::to_string(kMaxPoseDraws) +
-                                           " draws");
+    return Error::internal("campaign", "no valid pose found for scan " + std::to_string(index) +
+                                           " (intended " + terrainClassName(intended) + ") in " +
+                                           std::to_string(kMaxPoseDraws) + " draws");
   }
   return best;
 }
 
 Result<CampaignReport> runCampaign(const Site& site, const CampaignParams& params,
-                                   const std::filesystem::path& out_dir, const CampaignProgress& progress) {
+                                   const std::filesystem::path& out_dir,
+                                   const CampaignProgress& progress) {
   TA_RETURN_IF_ERROR(validateCampaignParams(params));
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
@@ -246,7 +254,8 @@ Result<CampaignReport> runCampaign(const Site& site, const CampaignParams& param
     request.rover = rec.pose;
     request.scan_index = i;
     request.rover_id = params.rover_id;
-    request.captured_at_ms = params.base_time_ms + static_cast<std::int64_t>(i) * params.time_step_ms;
+    request.captured_at_ms =
+        params.base_time_ms + static_cast<std::int64_t>(i) * params.time_step_ms;
     auto sim = simulateScan(site, request, params.lidar);
     if (!sim.ok()) {
       Error e = std::move(sim).takeError();
@@ -257,13 +266,17 @@ Result<CampaignReport> runCampaign(const Site& site, const CampaignParams& param
     rec.ply_file = indexedName(i, "ply");
     rec.sidecar_file = indexedName(i, "json");
     rec.point_count = sim->scan.cloud.size();
-    TA_RETURN_IF_ERROR(formats::writeFileBytes(out_dir / rec.ply_file, formats::writePly(sim->scan.cloud, formats::PlyEncoding::kBinaryLittleEndian)));
-    TA_RETURN_IF_ERROR(formats::writeFileBytes(out_dir / rec.sidecar_file, formats::writeSidecar(sim->scan.meta)));
+    TA_RETURN_IF_ERROR(formats::writeFileBytes(
+        out_dir / rec.ply_file,
+        formats::writePly(sim->scan.cloud, formats::PlyEncoding::kBinaryLittleEndian)));
+    TA_RETURN_IF_ERROR(
+        formats::writeFileBytes(out_dir / rec.sidecar_file, formats::writeSidecar(sim->scan.meta)));
     rec.meta = std::move(sim->scan.meta);
     report.scans.push_back(std::move(rec));
     if (progress) progress(report.scans.back(), total);
   }
-  TA_RETURN_IF_ERROR(formats::writeFileBytes(out_dir / report.manifest_file, manifestJson(site, params, report)));
+  TA_RETURN_IF_ERROR(
+      formats::writeFileBytes(out_dir / report.manifest_file, manifestJson(site, params, report)));
   return report;
 }
 

@@ -2,9 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <system_error>
-
 #include <nlohmann/json.hpp>
+#include <system_error>
 
 #include "ta/formats/esri_grid.hpp"
 #include "ta/formats/files.hpp"

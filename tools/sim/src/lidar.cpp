@@ -1,13 +1,12 @@
 #include "ta/sim/lidar.hpp"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
 #include <thread>
-
-#include <Eigen/Dense>
 
 #include "ta/sim/random.hpp"
 
@@ -36,7 +35,9 @@ struct Raster {
   std::size_t rays() const { return static_cast<std::size_t>(n_az) * n_el; }
 };
 
-double hfovRad(const LidarParams& p) { return p.pan ? 2.0 * std::numbers::pi : p.hfov_deg * kDegToRad; }
+double hfovRad(const LidarParams& p) {
+  return p.pan ? 2.0 * std::numbers::pi : p.hfov_deg * kDegToRad;
+}
 
 Raster makeRaster(const LidarParams& p, double step_rad) {
   Raster r;
@@ -106,8 +107,10 @@ void castRows(const CastJob& job, int row_begin, int row_end, CastOutput& out) {
       }
       out.points_s.push_back((d_s * range).cast<float>());
       out.kinds.push_back(hit->kind);
-      const int ci = std::clamp(static_cast<int>(hit->point_w.x() / kTruthCellM), 0, kTruthCellsX - 1);
-      const int cj = std::clamp(static_cast<int>(hit->point_w.y() / kTruthCellM), 0, kTruthCellsY - 1);
+      const int ci =
+          std::clamp(static_cast<int>(hit->point_w.x() / kTruthCellM), 0, kTruthCellsX - 1);
+      const int cj =
+          std::clamp(static_cast<int>(hit->point_w.y() / kTruthCellM), 0, kTruthCellsY - 1);
       out.truth_cells.push_back(static_cast<std::uint32_t>(cj * kTruthCellsX + ci));
     }
   }
@@ -129,7 +132,8 @@ CastOutput castRaster(const CastJob& job, unsigned threads) {
   std::atomic<int> next{0};
   auto work = [&] {
     for (int k = next.fetch_add(1); k < chunks; k = next.fetch_add(1)) {
-      castRows(job, k * kRowsPerChunk, std::min(n_el, (k + 1) * kRowsPerChunk), parts[static_cast<std::size_t>(k)]);
+      castRows(job, k * kRowsPerChunk, std::min(n_el, (k + 1) * kRowsPerChunk),
+               parts[static_cast<std::size_t>(k)]);
     }
   };
   std::vector<std::thread> pool;
@@ -167,7 +171,8 @@ ScanTruth truthFromCells(const Site& site, const std::vector<std::uint32_t>& cel
   ScanTruth truth;
   int best = 0;
   for (int k = 0; k < kTerrainClassCount; ++k) {
-    truth.fraction[k] = total > 0 ? static_cast<double>(count[k]) / static_cast<double>(total) : 0.0;
+    truth.fraction[k] =
+        total > 0 ? static_cast<double>(count[k]) / static_cast<double>(total) : 0.0;
     if (count[k] > count[best]) best = k;
   }
   truth.terrain_class = static_cast<TerrainClass>(best);
@@ -177,7 +182,9 @@ ScanTruth truthFromCells(const Site& site, const std::vector<std::uint32_t>& cel
 }  // namespace
 
 Status validateLidarParams(const LidarParams& p) {
-  auto bad = [](const char* field, const char* detail) { return Error::invalid(std::string("lidar.") + field, detail); };
+  auto bad = [](const char* field, const char* detail) {
+    return Error::invalid(std::string("lidar.") + field, detail);
+  };
   if (p.target_points < 100 || p.target_points > 5'000'000) {
     return bad("target_points", "must be within [100, 5000000]");
   }
@@ -204,7 +211,8 @@ Status validateLidarParams(const LidarParams& p) {
   return {};
 }
 
-Result<RoverPlacement> placeRover(const Site& site, const RoverPose2d& pose, const LidarParams& params) {
+Result<RoverPlacement> placeRover(const Site& site, const RoverPose2d& pose,
+                                  const LidarParams& params) {
   TA_RETURN_IF_ERROR(validateLidarParams(params));
   if (!std::isfinite(pose.x_m) || !std::isfinite(pose.y_m) || !std::isfinite(pose.yaw_deg)) {
     return Error::invalid("pose", "x, y and yaw must be finite");
@@ -213,7 +221,8 @@ Result<RoverPlacement> placeRover(const Site& site, const RoverPose2d& pose, con
     // Built with snprintf: GCC 12 at -O3 raises a false -Wrestrict on
     // "literal" + std::string&& (GCC bug 105329), which -Werror turns fatal.
     char where[96];
-    std::snprintf(where, sizeof where, "(%g, %g) is outside the 60 m x 30 m site", pose.x_m, pose.y_m);
+    std::snprintf(where, sizeof where, "(%g, %g) is outside the 60 m x 30 m site", pose.x_m,
+                  pose.y_m);
     return Error::invalid("pose", where);
   }
   const double yaw = pose.yaw_deg * kDegToRad;
@@ -241,7 +250,8 @@ Result<RoverPlacement> placeRover(const Site& site, const RoverPose2d& pose, con
   RoverPlacement out;
   out.pose = pose;
   for (const auto& s : samples) {
-    out.max_residual_m = std::max(out.max_residual_m, std::abs(s.z() - (abc[0] + abc[1] * s.x() + abc[2] * s.y())));
+    out.max_residual_m =
+        std::max(out.max_residual_m, std::abs(s.z() - (abc[0] + abc[1] * s.x() + abc[2] * s.y())));
   }
   const Eigen::Vector3d z_r = Eigen::Vector3d(-abc[1], -abc[2], 1.0).normalized();
   const Eigen::Vector3d heading(fwd.x(), fwd.y(), 0.0);
@@ -261,25 +271,28 @@ Result<RoverPlacement> placeRover(const Site& site, const RoverPose2d& pose, con
   Eigen::Quaterniond q_ws = out.T_WR.rotation;
   if (!params.pan) {
     // A rotation of -pitch about y tips S's x axis down for negative pitch.
-    q_ws = q_ws * Eigen::Quaterniond(Eigen::AngleAxisd(-params.sensor_pitch_deg * kDegToRad, Eigen::Vector3d::UnitY()));
+    q_ws = q_ws * Eigen::Quaterniond(Eigen::AngleAxisd(-params.sensor_pitch_deg * kDegToRad,
+                                                       Eigen::Vector3d::UnitY()));
   }
   out.T_WS.rotation = q_ws.normalized();
   return out;
 }
 
-ScanPreview previewScan(const Site& site, const RoverPlacement& placement, const LidarParams& params,
-                        std::size_t rays) {
+ScanPreview previewScan(const Site& site, const RoverPlacement& placement,
+                        const LidarParams& params, std::size_t rays) {
   const Raster raster = makeRaster(params, stepForRays(params, static_cast<double>(rays)));
   const CastJob job{&site, &placement.T_WS, &raster, params.max_range_m, 0.0, 0};
   const CastOutput out = castRaster(job, params.threads);
   ScanPreview preview;
   preview.rays = raster.rays();
-  preview.hit_fraction = static_cast<double>(out.points_s.size()) / static_cast<double>(raster.rays());
+  preview.hit_fraction =
+      static_cast<double>(out.points_s.size()) / static_cast<double>(raster.rays());
   preview.truth = truthFromCells(site, out.truth_cells);
   return preview;
 }
 
-Result<SimulatedScan> simulateScan(const Site& site, const ScanRequest& request, const LidarParams& params) {
+Result<SimulatedScan> simulateScan(const Site& site, const ScanRequest& request,
+                                   const LidarParams& params) {
   TA_ASSIGN_OR_RETURN(RoverPlacement placement, placeRover(site, request.rover, params));
   const ScanPreview preview = previewScan(site, placement, params, kPrepassRays);
   if (preview.hit_fraction <= 0) {
@@ -295,7 +308,8 @@ Result<SimulatedScan> simulateScan(const Site& site, const ScanRequest& request,
   CastOutput out;
   for (int pass = 0; pass < 2; ++pass) {
     raster = makeRaster(params, stepForRays(params, std::min(max_rays, target / fraction)));
-    const CastJob job{&site, &placement.T_WS, &raster, params.max_range_m, params.noise_sigma_m, noise_key};
+    const CastJob job{&site,    &placement.T_WS, &raster, params.max_range_m, params.noise_sigma_m,
+                      noise_key};
     out = castRaster(job, params.threads);
     const double got = static_cast<double>(out.points_s.size());
     if (got == 0 || std::abs(got / target - 1.0) <= 0.08) break;
@@ -331,7 +345,8 @@ ScanId deriveScanId(std::uint64_t seed, std::uint64_t scan_index) {
   const std::uint64_t h = hashMix(seed, scan_index, kIdStream);
   const std::uint64_t words[2] = {splitmix64(h), splitmix64(h + 1)};
   std::array<std::uint8_t, 16> bytes{};
-  for (int b = 0; b < 16; ++b) bytes[b] = static_cast<std::uint8_t>(words[b / 8] >> (8 * (7 - b % 8)));
+  for (int b = 0; b < 16; ++b)
+    bytes[b] = static_cast<std::uint8_t>(words[b / 8] >> (8 * (7 - b % 8)));
   bytes[6] = static_cast<std::uint8_t>((bytes[6] & 0x0F) | 0x40);  // version 4
   bytes[8] = static_cast<std::uint8_t>((bytes[8] & 0x3F) | 0x80);  // RFC 4122 variant
   return ScanId(bytes);

@@ -10,17 +10,19 @@ namespace {
 // Sixteen unit gradient directions (every 22.5 degrees); a table avoids
 // trigonometry per lattice corner, which dominates site build time otherwise.
 constexpr double kGradients[16][2] = {
-    {1.0, 0.0},         {-1.0, 0.0},        {0.0, 1.0},         {0.0, -1.0},
-    {0.7071, 0.7071},   {-0.7071, 0.7071},  {0.7071, -0.7071},  {-0.7071, -0.7071},
-    {0.9239, 0.3827},   {-0.9239, 0.3827},  {0.3827, -0.9239},  {-0.3827, -0.9239},
-    {0.9239, -0.3827},  {-0.3827, 0.9239},  {0.3827, 0.9239},   {-0.9239, -0.3827},
+    {1.0, 0.0},        {-1.0, 0.0},       {0.0, 1.0},        {0.0, -1.0},
+    {0.7071, 0.7071},  {-0.7071, 0.7071}, {0.7071, -0.7071}, {-0.7071, -0.7071},
+    {0.9239, 0.3827},  {-0.9239, 0.3827}, {0.3827, -0.9239}, {-0.3827, -0.9239},
+    {0.9239, -0.3827}, {-0.3827, 0.9239}, {0.3827, 0.9239},  {-0.9239, -0.3827},
 };
 
-double fade(double t) { return t * t * t * (t * (t * 6.0 - 15.0) + 10.0); }
+double fade(double t) {
+  return t * t * t * (t * (t * 6.0 - 15.0) + 10.0);
+}
 
 double cornerDot(std::int64_t ix, std::int64_t iy, double fx, double fy, std::uint64_t seed) {
-  const std::uint64_t h =
-      hashMix(seed, static_cast<std::uint64_t>(ix) * 0x8CB92BA72F3D8DD7ULL ^ static_cast<std::uint64_t>(iy));
+  const std::uint64_t h = hashMix(seed, static_cast<std::uint64_t>(ix) * 0x8CB92BA72F3D8DD7ULL ^
+                                            static_cast<std::uint64_t>(iy));
   const double* g = kGradients[h & 15];
   return g[0] * fx + g[1] * fy;
 }

@@ -23,7 +23,7 @@ struct Ray {
 
 struct HeightfieldHit {
   double t = kInf;
-  int i = 0, j = 0;   // cell
+  int i = 0, j = 0;  // cell
   double x = 0, y = 0;
 };
 
@@ -34,7 +34,8 @@ class Walker {
   // Visits level `level` blocks (level -1: cells) with index in [i_lo, i_hi) x
   // [j_lo, j_hi) crossed by the ray over [t0, t1], in order of t; stops at the
   // first hit.
-  bool walk(int level, int i_lo, int j_lo, int i_hi, int j_hi, double t0, double t1, HeightfieldHit& hit) const {
+  bool walk(int level, int i_lo, int j_lo, int i_hi, int j_hi, double t0, double t1,
+            HeightfieldHit& hit) const {
     const double cs = level < 0 ? s_.cell_m : s_.levels[level].cell_m;
     const double px = r_.ox + r_.dx * t0;
     const double py = r_.oy + r_.dy * t0;
@@ -86,7 +87,8 @@ class Walker {
   // The two triangles of cell (i, j) over [ta, tb]: planes in the cell's local
   // (u, v) in [0, 1]^2, split along u = v.
   bool testCell(int i, int j, double ta, double tb, HeightfieldHit& hit) const {
-    const double h00 = s_.h(i, j), h10 = s_.h(i + 1, j), h01 = s_.h(i, j + 1), h11 = s_.h(i + 1, j + 1);
+    const double h00 = s_.h(i, j), h10 = s_.h(i + 1, j), h01 = s_.h(i, j + 1),
+                 h11 = s_.h(i + 1, j + 1);
     const double z_lo = r_.oz + r_.dz * (r_.dz < 0 ? tb : ta);
     if (z_lo > std::max({h00, h10, h01, h11}) + 1e-6) return false;
     const double inv_cs = 1.0 / s_.cell_m;
@@ -144,8 +146,8 @@ bool clipSlab(double o, double d, double lo, double hi, double& t0, double& t1) 
 
 }  // namespace
 
-double intersectPipe(const Pipe& pipe, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double t_min,
-                     double t_max) {
+double intersectPipe(const Pipe& pipe, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+                     double t_min, double t_max) {
   // Pipe-local coordinates: s along the axis, l lateral, w vertical.
   const Eigen::Vector2d a = pipe.axis;
   const Eigen::Vector3d rel = origin - pipe.opening_center_w;
@@ -204,15 +206,23 @@ std::optional<RayHit> Site::castRay(const Eigen::Vector3d& origin_w, const Eigen
   double th0 = t0, th1 = t1;
   bool terrain_possible = true;
   if (dir_w.z() >= 0) {
-    if (origin_w.z() > s.global_max_z) terrain_possible = false;
-    else if (dir_w.z() > 0) th1 = std::min(th1, (s.global_max_z - origin_w.z()) / dir_w.z());
+    if (origin_w.z() > s.global_max_z)
+      terrain_possible = false;
+    else if (dir_w.z() > 0)
+      th1 = std::min(th1, (s.global_max_z - origin_w.z()) / dir_w.z());
   } else if (origin_w.z() > s.global_max_z) {
     th0 = std::max(th0, (s.global_max_z - origin_w.z()) / dir_w.z());
   }
 
   if (terrain_possible && th0 <= th1) {
-    Ray ray{origin_w.x(), origin_w.y(), origin_w.z(), dir_w.x(), dir_w.y(), dir_w.z(),
-            dir_w.x() != 0 ? 1.0 / dir_w.x() : kInf, dir_w.y() != 0 ? 1.0 / dir_w.y() : kInf};
+    Ray ray{origin_w.x(),
+            origin_w.y(),
+            origin_w.z(),
+            dir_w.x(),
+            dir_w.y(),
+            dir_w.z(),
+            dir_w.x() != 0 ? 1.0 / dir_w.x() : kInf,
+            dir_w.y() != 0 ? 1.0 / dir_w.y() : kInf};
     HeightfieldHit hf;
     const Walker walker(s, ray);
     if (walker.walk(1, 0, 0, s.levels[1].nx, s.levels[1].ny, th0, th1, hf)) {
@@ -222,7 +232,8 @@ std::optional<RayHit> Site::castRay(const Eigen::Vector3d& origin_w, const Eigen
       // The nearest vertex carries the rock flag.
       const int vi = std::clamp(static_cast<int>(std::lround(hf.x / s.cell_m)), 0, s.nx);
       const int vj = std::clamp(static_cast<int>(std::lround(hf.y / s.cell_m)), 0, s.ny);
-      hit.kind = s.rock[static_cast<std::size_t>(vj) * s.stride() + vi] ? SurfaceKind::kRock : SurfaceKind::kGround;
+      hit.kind = s.rock[static_cast<std::size_t>(vj) * s.stride() + vi] ? SurfaceKind::kRock
+                                                                        : SurfaceKind::kGround;
       return hit;
     }
   }

@@ -36,7 +36,9 @@ double smoothstep(double t) {
   return t * t * (3.0 - 2.0 * t);
 }
 
-double cliffX(double y_m) { return kCliffXM + 0.5 * std::sin(0.45 * y_m); }
+double cliffX(double y_m) {
+  return kCliffXM + 0.5 * std::sin(0.45 * y_m);
+}
 
 double hillRise(const SiteParams& p, double x_m, double y_m) {
   const double dx = (x_m - kHillCenterXM) / kHillRadiusXM;
@@ -64,7 +66,8 @@ double swell(const SiteParams& p, double x_m, double y_m) {
   return p.undulation_m * gradientNoise2d(x_m / 25.0, y_m / 25.0, hashMix(p.seed, kSwellStream));
 }
 
-double smoothGround(const SiteParams& p, const std::vector<Crater>& craters, double x_m, double y_m) {
+double smoothGround(const SiteParams& p, const std::vector<Crater>& craters, double x_m,
+                    double y_m) {
   double z = swell(p, x_m, y_m) + hillRise(p, x_m, y_m);
   for (const Crater& c : craters) z += craterRelief(c, x_m, y_m);
   return z;
@@ -77,7 +80,9 @@ double hillSlope(const SiteParams& p, double x_m, double y_m) {
   return std::hypot(gx, gy);
 }
 
-bool nearWhole(double v) { return std::abs(v - std::round(v)) < 1e-6; }
+bool nearWhole(double v) {
+  return std::abs(v - std::round(v)) < 1e-6;
+}
 
 struct RockRegion {
   double x0_m, x1_m;
@@ -88,7 +93,9 @@ struct RockRegion {
 
 }  // namespace
 
-double RockLaw::cumulativeAreaFraction(double d_m) const { return k * std::exp(-q() * d_m); }
+double RockLaw::cumulativeAreaFraction(double d_m) const {
+  return k * std::exp(-q() * d_m);
+}
 
 bool Pipe::inFootprint(double x_m, double y_m, double margin_m) const {
   const double dx = x_m - opening_center_w.x();
@@ -115,7 +122,8 @@ Status validateSiteParams(const SiteParams& p) {
     return bad("cell_m", "must be within [0.01, 0.5] m");
   }
   if (!nearWhole(kSiteSizeXM / p.cell_m) || !nearWhole(kSiteSizeYM / p.cell_m)) {
-    return bad("cell_m", "must divide the 60 m x 30 m site into whole cells (e.g. 0.025, 0.05, 0.1)");
+    return bad("cell_m",
+               "must divide the 60 m x 30 m site into whole cells (e.g. 0.025, 0.05, 0.1)");
   }
   if (!finite(p.roughness_m) || p.roughness_m < 0 || p.roughness_m > 0.5) {
     return bad("roughness_m", "must be within [0, 0.5] m");
@@ -142,10 +150,12 @@ Status validateSiteParams(const SiteParams& p) {
       p.rock_max_diameter_m > 3.0) {
     return bad("rock_max_diameter_m", "must be within [rock_min_diameter_m, 3] m");
   }
-  if (!finite(p.pipe_outer_radius_m) || p.pipe_outer_radius_m < 0.2 || p.pipe_outer_radius_m > 2.0) {
+  if (!finite(p.pipe_outer_radius_m) || p.pipe_outer_radius_m < 0.2 ||
+      p.pipe_outer_radius_m > 2.0) {
     return bad("pipe_outer_radius_m", "must be within [0.2, 2] m");
   }
-  if (!finite(p.pipe_wall_m) || p.pipe_wall_m < 0.01 || p.pipe_wall_m >= 0.5 * p.pipe_outer_radius_m) {
+  if (!finite(p.pipe_wall_m) || p.pipe_wall_m < 0.01 ||
+      p.pipe_wall_m >= 0.5 * p.pipe_outer_radius_m) {
     return bad("pipe_wall_m", "must be within [0.01 m, half the outer radius)");
   }
   if (!finite(p.pipe_length_m) || p.pipe_length_m < 1.0 || p.pipe_length_m > 8.0) {
@@ -206,7 +216,8 @@ Result<Site> Site::build(const SiteParams& params) {
     const double y = j * s.cell_m;
     for (int i = 0; i <= s.nx; ++i) {
       const double x = i * s.cell_m;
-      const double z = smoothGround(params, s.craters, x, y) + params.roughness_m * fbm2d(x, y, fbm, rough_seed);
+      const double z =
+          smoothGround(params, s.craters, x, y) + params.roughness_m * fbm2d(x, y, fbm, rough_seed);
       s.heights[static_cast<std::size_t>(j) * stride + i] = static_cast<float>(z);
     }
   }
@@ -220,7 +231,8 @@ Result<Site> Site::build(const SiteParams& params) {
     Rng rng(hashMix(params.seed, kRockStream, region.stream));
     const RockLaw law{region.k};
     const double area_m2 = (region.x1_m - region.x0_m) * kSiteSizeYM;
-    for (double d_lo = params.rock_min_diameter_m; d_lo < params.rock_max_diameter_m - 1e-9; d_lo += kRockBinM) {
+    for (double d_lo = params.rock_min_diameter_m; d_lo < params.rock_max_diameter_m - 1e-9;
+         d_lo += kRockBinM) {
       const double d_hi = std::min(d_lo + kRockBinM, params.rock_max_diameter_m);
       const double d_mid = 0.5 * (d_lo + d_hi);
       const double covered_m2 =
@@ -280,13 +292,15 @@ Result<Site> Site::build(const SiteParams& params) {
     const int i0 = std::max(0, static_cast<int>(std::floor((kPipeOpeningXM - r_out) / s.cell_m)));
     const int i1 = std::min(s.nx, static_cast<int>(std::ceil((kPipeOpeningXM + r_out) / s.cell_m)));
     const int j0 = std::max(0, static_cast<int>(std::floor(kPipeOpeningYM / s.cell_m)));
-    const int j1 = std::min(s.ny, static_cast<int>(std::ceil((kPipeOpeningYM + pipe.length_m) / s.cell_m)));
+    const int j1 =
+        std::min(s.ny, static_cast<int>(std::ceil((kPipeOpeningYM + pipe.length_m) / s.cell_m)));
     for (int j = j0; j <= j1; ++j) {
       for (int i = i0; i <= i1; ++i) {
         const double x = i * s.cell_m, y = j * s.cell_m;
         if (!pipe.inFootprint(x, y)) continue;
         const double l = x - kPipeOpeningXM;
-        const double bottom = pipe.opening_center_w.z() - std::sqrt(std::max(0.0, r_out * r_out - l * l));
+        const double bottom =
+            pipe.opening_center_w.z() - std::sqrt(std::max(0.0, r_out * r_out - l * l));
         const std::size_t idx = static_cast<std::size_t>(j) * stride + i;
         if (s.heights[idx] > bottom - 0.01) {
           s.heights[idx] = static_cast<float>(bottom - 0.01);
@@ -323,7 +337,8 @@ Result<Site> Site::build(const SiteParams& params) {
     l1.max_z.assign(static_cast<std::size_t>(l1.nx) * l1.ny, -1e30f);
     for (int bj = 0; bj < l0.ny; ++bj) {
       for (int bi = 0; bi < l0.nx; ++bi) {
-        float& m = l1.max_z[static_cast<std::size_t>(bj / kPyramidBranching) * l1.nx + bi / kPyramidBranching];
+        float& m = l1.max_z[static_cast<std::size_t>(bj / kPyramidBranching) * l1.nx +
+                            bi / kPyramidBranching];
         m = std::max(m, l0.max_z[static_cast<std::size_t>(bj) * l0.nx + bi]);
       }
     }
@@ -338,15 +353,31 @@ Site::Site(Site&&) noexcept = default;
 Site& Site::operator=(Site&&) noexcept = default;
 Site::~Site() = default;
 
-const SiteParams& Site::params() const { return impl_->params; }
-double Site::cellM() const { return impl_->cell_m; }
-int Site::cellsX() const { return impl_->nx; }
-int Site::cellsY() const { return impl_->ny; }
-const std::vector<Rock>& Site::rocks() const { return impl_->rocks; }
-const std::vector<Crater>& Site::craters() const { return impl_->craters; }
-const Pipe& Site::pipe() const { return impl_->pipe; }
+const SiteParams& Site::params() const {
+  return impl_->params;
+}
+double Site::cellM() const {
+  return impl_->cell_m;
+}
+int Site::cellsX() const {
+  return impl_->nx;
+}
+int Site::cellsY() const {
+  return impl_->ny;
+}
+const std::vector<Rock>& Site::rocks() const {
+  return impl_->rocks;
+}
+const std::vector<Crater>& Site::craters() const {
+  return impl_->craters;
+}
+const Pipe& Site::pipe() const {
+  return impl_->pipe;
+}
 
-double Site::heightAt(double x_m, double y_m) const { return impl_->interpolate(x_m, y_m); }
+double Site::heightAt(double x_m, double y_m) const {
+  return impl_->interpolate(x_m, y_m);
+}
 
 double Site::surfaceTopAt(double x_m, double y_m) const {
   const double h = impl_->interpolate(x_m, y_m);
@@ -358,7 +389,9 @@ double Site::smoothGroundAt(double x_m, double y_m) const {
   return smoothGround(impl_->params, impl_->craters, x_m, y_m);
 }
 
-double Site::hillHeightAt(double x_m, double y_m) const { return hillRise(impl_->params, x_m, y_m); }
+double Site::hillHeightAt(double x_m, double y_m) const {
+  return hillRise(impl_->params, x_m, y_m);
+}
 
 TerrainClass Site::zoneAt(double x_m, double y_m) const {
   if (impl_->pipe.inFootprint(x_m, y_m)) return TerrainClass::kObstacles;

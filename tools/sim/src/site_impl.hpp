@@ -11,9 +11,9 @@ namespace ta::sim {
 
 // One level of the max pyramid over the heightfield vertices.
 struct MaxLevel {
-  double cell_m = 0;  // edge of one block, metres
-  int nx = 0, ny = 0;  // blocks along x and y
-  int cells_per_block = 1;  // heightfield cells along one block edge
+  double cell_m = 0;         // edge of one block, metres
+  int nx = 0, ny = 0;        // blocks along x and y
+  int cells_per_block = 1;   // heightfield cells along one block edge
   std::vector<float> max_z;  // per block: max over its vertices (boundary included)
 };
 
@@ -24,10 +24,10 @@ inline constexpr int kPyramidBranching = 8;
 struct Site::Impl {
   SiteParams params;
   double cell_m = 0.025;
-  int nx = 0, ny = 0;                 // cells; vertices are (nx + 1) x (ny + 1)
-  std::vector<float> heights;         // vertex heights, index j * (nx + 1) + i
-  std::vector<std::uint8_t> rock;     // 1 where the vertex is a rock top
-  MaxLevel levels[2];                 // [0]: 8 x 8 cells, [1]: 64 x 64 cells
+  int nx = 0, ny = 0;              // cells; vertices are (nx + 1) x (ny + 1)
+  std::vector<float> heights;      // vertex heights, index j * (nx + 1) + i
+  std::vector<std::uint8_t> rock;  // 1 where the vertex is a rock top
+  MaxLevel levels[2];              // [0]: 8 x 8 cells, [1]: 64 x 64 cells
   float global_max_z = 0;
   std::vector<Rock> rocks;
   std::vector<Crater> craters;

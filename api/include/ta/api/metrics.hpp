@@ -33,8 +33,8 @@ class Metrics {
 
  private:
   // Upper bounds, seconds; +Inf is implicit.
-  static constexpr std::array<double, 14> kRequestBuckets = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05,
-                                                             0.1,    0.25,  0.5,    1,     2.5,   5,    10};
+  static constexpr std::array<double, 14> kRequestBuckets = {
+      0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10};
   static constexpr std::array<double, 12> kStageBuckets = {0.001, 0.005, 0.01, 0.025, 0.05, 0.1,
                                                            0.25,  0.5,   1,    2.5,   5,    30};
   template <std::size_t N>

@@ -3,9 +3,8 @@
 // meshes: `atlas mesh`, `atlas ingest` and atlasd. Same flags, help, defaults
 // (the parameter structs' own) and checks in each.
 
-#include <string>
-
 #include <CLI/CLI.hpp>
+#include <string>
 
 #include "ta/cli/options.hpp"
 #include "ta/meshing/pipeline.hpp"

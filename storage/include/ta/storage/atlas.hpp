@@ -22,21 +22,21 @@
 #include <string>
 #include <vector>
 
-#include "ta/terrain/class_map.hpp"
-#include "ta/terrain/classify.hpp"
 #include "ta/core/dem_grid.hpp"
 #include "ta/core/mesh.hpp"
-#include "ta/meshing/pipeline.hpp"
 #include "ta/core/result.hpp"
 #include "ta/core/scan.hpp"
+#include "ta/meshing/pipeline.hpp"
 #include "ta/storage/records.hpp"
+#include "ta/terrain/class_map.hpp"
+#include "ta/terrain/classify.hpp"
 
 namespace ta::storage {
 
 struct OpenOptions {
-  bool create = true;          // create the file when it does not exist
-  bool read_only = false;      // no migrations, no writes
-  std::size_t max_readers = 4; // reader connections kept open
+  bool create = true;           // create the file when it does not exist
+  bool read_only = false;       // no migrations, no writes
+  std::size_t max_readers = 4;  // reader connections kept open
   // true: every commit is fsynced before it returns (synchronous=FULL), the
   // promise the queue makes. false (synchronous=NORMAL): a power loss may
   // drop the last commits but never corrupts; only for bulk loads that can
@@ -46,22 +46,22 @@ struct OpenOptions {
 
 // What enqueueScan did.
 struct EnqueueOutcome {
-  bool inserted = false;       // false: the same scan was already there
+  bool inserted = false;  // false: the same scan was already there
   ScanRecord record;
 };
 
 // A scan a worker claimed (status now processing).
 struct ClaimedScan {
   Scan scan;
-  int attempts = 0;            // including this claim
+  int attempts = 0;  // including this claim
 };
 
 // What storeSubmap needs beside the meshed scan.
 struct SubmapSource {
-  ScanMeta meta;               // the scan's metadata (its id must be queued or processing)
+  ScanMeta meta;  // the scan's metadata (its id must be queued or processing)
   std::size_t input_points = 0;
-  meshing::DecimationParams decimation; // as used: max_error_m is the promise kept
-  std::string software;        // provenance
+  meshing::DecimationParams decimation;       // as used: max_error_m is the promise kept
+  std::string software;                       // provenance
   std::optional<SubmapClass> classification;  // stored with the submap, in its transaction
 };
 
@@ -74,15 +74,15 @@ struct ActiveModel {
 // What relabelSubmaps did.
 struct RelabelReport {
   int model_version = 0;
-  std::size_t submaps = 0;     // looked at
-  std::size_t changed = 0;     // whose class, probabilities or model version changed (version bumped)
+  std::size_t submaps = 0;  // looked at
+  std::size_t changed = 0;  // whose class, probabilities or model version changed (version bumped)
   std::array<std::size_t, kTerrainClassCount> class_counts{};
 };
 
 // A class map query: the ground grid (class_map.hpp) of cell_m cells over a
 // region, from the submaps that meet it and pass the filters.
 struct ClassMapQuery {
-  RegionQuery region;          // box required; limit and cursor are ignored
+  RegionQuery region;            // box required; limit and cursor are ignored
   std::optional<double> cell_m;  // default: the model's cell size
   std::size_t max_cells = 1'000'000;
   std::size_t max_submaps = 10'000;
@@ -90,12 +90,12 @@ struct ClassMapQuery {
 struct ClassMapAnswer {
   int model_version = 0;
   terrain::ClassMap map;
-  std::size_t submaps = 0;     // that met the region and were measured
+  std::size_t submaps = 0;  // that met the region and were measured
 };
 
 // Per-submap findings of checkAtlas.
 struct CheckIssue {
-  std::string where;           // "submap 17", "scan 3f2b...", "sqlite", "rtree"
+  std::string where;  // "submap 17", "scan 3f2b...", "sqlite", "rtree"
   std::string detail;
 };
 struct CheckReport {
@@ -112,7 +112,8 @@ class Atlas {
   // one) and brings its schema up to date in one transaction. An atlas whose
   // schema is newer than this program is refused with kUnsupported; one that
   // is not SQLite with kCorrupt. Nothing is changed on failure.
-  static Result<std::unique_ptr<Atlas>> open(const std::string& path, const OpenOptions& options = {});
+  static Result<std::unique_ptr<Atlas>> open(const std::string& path,
+                                             const OpenOptions& options = {});
   ~Atlas();
   Atlas(const Atlas&) = delete;
   Atlas& operator=(const Atlas&) = delete;
@@ -165,7 +166,7 @@ class Atlas {
   // queue (kNotFound) or already done (kConflict).
   Result<SubmapRecord> storeSubmap(const SubmapSource& source, const meshing::MeshedScan& meshed);
 
-  Result<SubmapRecord> submap(SubmapId id);                 // kNotFound
+  Result<SubmapRecord> submap(SubmapId id);  // kNotFound
   Result<std::optional<SubmapId>> submapOfScan(const ScanId& id);
   // The mesh in the sensor frame S (checksum verified, decoded).
   Result<Mesh> submapMesh(SubmapId id);
@@ -222,7 +223,8 @@ class Atlas {
   Status revokeToken(const std::string& name);
 
   // Stores a model as the next version; `activate` makes it the active one.
-  Result<ClassModel> addModel(const std::string& params_json, const std::string& note, bool activate);
+  Result<ClassModel> addModel(const std::string& params_json, const std::string& note,
+                              bool activate);
   Result<std::optional<ClassModel>> activeModel();
   Result<std::vector<ClassModel>> listModels();
   Status activateModel(int version);

@@ -69,14 +69,16 @@
 namespace ta::storage {
 
 struct CompactParams {
-  std::int64_t now_ms = 0;                       // the clock ages are measured on (0: the system clock)
-  std::optional<std::int64_t> older_than_ms;     // re-decimate submaps stored this long ago or earlier; none: no re-decimation
-  double target_ratio = 0.95;                    // [0, 1)
-  double quantization_share = 0.1;               // (0, 0.5] of the error budget left to Draco, as ingest
-  double min_budget_m = 0.001;                   // mesh-only re-decimation needs this much of max_error_m unspent
-  std::optional<std::int64_t> raw_retention_ms;  // drop raw points older than this; none: keep them all
+  std::int64_t now_ms = 0;  // the clock ages are measured on (0: the system clock)
+  std::optional<std::int64_t>
+      older_than_ms;  // re-decimate submaps stored this long ago or earlier; none: no re-decimation
+  double target_ratio = 0.95;       // [0, 1)
+  double quantization_share = 0.1;  // (0, 0.5] of the error budget left to Draco, as ingest
+  double min_budget_m = 0.001;  // mesh-only re-decimation needs this much of max_error_m unspent
+  std::optional<std::int64_t>
+      raw_retention_ms;  // drop raw points older than this; none: keep them all
   bool supersede = false;
-  double supersede_iou = 0.9;                    // (0, 1]
+  double supersede_iou = 0.9;  // (0, 1]
   bool vacuum = true;
   bool dry_run = false;
 };
@@ -84,7 +86,14 @@ struct CompactParams {
 // Ranges; errors name the field ("older_than_ms", "target_ratio", ...).
 Status validateCompactParams(const CompactParams& params);
 
-enum class CompactAction { kSupersede, kRedecimateRaw, kRedecimateMesh, kDropRaw, kRebuildIndex, kVacuum };
+enum class CompactAction {
+  kSupersede,
+  kRedecimateRaw,
+  kRedecimateMesh,
+  kDropRaw,
+  kRebuildIndex,
+  kVacuum
+};
 const char* compactActionName(CompactAction action);  // "supersede", "redecimate-raw", ...
 
 // One change, planned or done.
@@ -92,10 +101,10 @@ struct CompactItem {
   CompactAction action = CompactAction::kVacuum;
   std::optional<SubmapId> submap;
   std::optional<ScanId> scan_id;
-  std::string detail;                // why, or what came of it
-  std::int64_t bytes_before = 0;     // mesh blob / raw points / file bytes, before
-  std::int64_t bytes_after = 0;      // after (for a skipped item: as before)
-  bool skipped = false;              // planned but not done (reason in detail)
+  std::string detail;             // why, or what came of it
+  std::int64_t bytes_before = 0;  // mesh blob / raw points / file bytes, before
+  std::int64_t bytes_after = 0;   // after (for a skipped item: as before)
+  bool skipped = false;           // planned but not done (reason in detail)
   // Re-decimation: vertices before and after, new ratio and error.
   std::size_t vertices_before = 0, vertices_after = 0;
   double achieved_ratio = 0, measured_error_m = 0;
@@ -104,14 +113,16 @@ struct CompactItem {
 struct CompactSummary {
   std::vector<CompactItem> items;
   std::int64_t file_bytes_before = 0;  // the atlas file plus its WAL
-  std::int64_t file_bytes_after = 0;   // after VACUUM (dry run: an estimate, before minus what is saved)
-  std::int64_t bytes_saved = 0;        // blobs shrunk or dropped, plus free pages reclaimed
+  std::int64_t file_bytes_after =
+      0;                         // after VACUUM (dry run: an estimate, before minus what is saved)
+  std::int64_t bytes_saved = 0;  // blobs shrunk or dropped, plus free pages reclaimed
   bool index_rebuilt = false;
 };
 
 // Called once before the first item (finished null, done 0) and after each
 // item is finished, committed unless a dry run (done counts it).
-using CompactProgress = std::function<void(std::size_t done, std::size_t total, const CompactItem* finished)>;
+using CompactProgress =
+    std::function<void(std::size_t done, std::size_t total, const CompactItem* finished)>;
 
 // Plans and, unless params.dry_run, carries out a compaction (see the file
 // comment). A failure of one submap's re-decimation (its bound not provable,

@@ -23,12 +23,12 @@
 #include <functional>
 #include <vector>
 
-#include "ta/terrain/merge.hpp"
 #include "ta/core/dem_grid.hpp"
 #include "ta/core/result.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/glb.hpp"
 #include "ta/storage/records.hpp"
+#include "ta/terrain/merge.hpp"
 
 namespace ta::storage {
 
@@ -40,9 +40,9 @@ using ExportProgress = std::function<void(std::size_t done, std::size_t total)>;
 Result<std::vector<SubmapRecord>> allSubmaps(Atlas& atlas, RegionQuery query);
 
 struct MeshExport {
-  terrain::MergedMesh mesh;                     // W (or S for a submap asked in its sensor frame)
+  terrain::MergedMesh mesh;  // W (or S for a submap asked in its sensor frame)
   terrain::MeshFrame frame = terrain::MeshFrame::kSite;
-  std::vector<SubmapRecord> submaps;   // the parts, in mesh order
+  std::vector<SubmapRecord> submaps;  // the parts, in mesh order
   // The largest Draco quantization bound of the parts' stored meshes: how far
   // their vertices may already be from the meshes as built.
   double quantization_error_m = 0;
@@ -69,7 +69,8 @@ Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool
 // vertices keep their precision far from W's origin; a sensor-frame one as
 // is. With Draco, positions are quantized within max_quantization_error_m.
 // Errors: those of encodeGlb.
-Result<GlbEncoding> encodeExportGlb(const MeshExport& mesh, bool draco, double max_quantization_error_m);
+Result<GlbEncoding> encodeExportGlb(const MeshExport& mesh, bool draco,
+                                    double max_quantization_error_m);
 
 // A fused DEM request: the grid covers [min_x, max_x] x [min_y, max_y] of W
 // with square cells of cell_m, from (min_x, min_y); the column and row counts
@@ -82,15 +83,16 @@ struct FusedDemRequest {
 enum class CellSource : std::uint8_t { kNodata = 0, kDem = 1, kSubmap = 2 };
 
 struct FusedDem {
-  DemGrid grid;                          // heights_m NaN where nodata
-  std::vector<CellSource> source;        // per cell, as heights_m
+  DemGrid grid;                    // heights_m NaN where nodata
+  std::vector<CellSource> source;  // per cell, as heights_m
   std::size_t cells_from_submaps = 0, cells_from_dem = 0, cells_nodata = 0;
-  std::size_t submaps_used = 0;          // submaps that gave at least one cell
+  std::size_t submaps_used = 0;  // submaps that gave at least one cell
 };
 
 // The fused DEM of a region (rule above). Errors: kInvalid at "bbox"
 // (non-finite or inverted) or "cell_m" (not finite, under kMinDemCellM);
 // kTooLarge ("cell_m") past kMaxDemCells cells; kCorrupt naming a submap.
-Result<FusedDem> fuseDem(Atlas& atlas, const FusedDemRequest& request, const ExportProgress& progress = {});
+Result<FusedDem> fuseDem(Atlas& atlas, const FusedDemRequest& request,
+                         const ExportProgress& progress = {});
 
 }  // namespace ta::storage

@@ -53,9 +53,9 @@ struct GlbVertexAttribute {
 };
 
 struct GlbOptions {
-  bool draco = true;                        // KHR_draco_mesh_compression, else plain accessors
-  double max_quantization_error_m = 0.001;  // Draco only: how far quantization may move a vertex
-  std::optional<Pose> T_WS;                 // place the mesh in W through the node matrix
+  bool draco = true;                           // KHR_draco_mesh_compression, else plain accessors
+  double max_quantization_error_m = 0.001;     // Draco only: how far quantization may move a vertex
+  std::optional<Pose> T_WS;                    // place the mesh in W through the node matrix
   std::vector<GlbVertexAttribute> attributes;  // extra per-vertex attributes (above)
 };
 

@@ -7,8 +7,8 @@
 #include <optional>
 #include <string>
 
-#include "ta/meshing/pipeline.hpp"
 #include "ta/core/result.hpp"
+#include "ta/meshing/pipeline.hpp"
 #include "ta/storage/atlas.hpp"
 
 namespace ta::storage {
@@ -37,7 +37,7 @@ struct ProcessOutcome {
   ScanId scan_id;
   std::optional<SubmapRecord> submap;  // stored
   std::optional<Error> failure;        // the scan was marked failed (bad scan)
-  meshing::MeshingReport report;                // when meshing ran
+  meshing::MeshingReport report;       // when meshing ran
 };
 
 // Meshes a claimed scan and stores its submap. A scan the pipeline refuses
@@ -45,7 +45,8 @@ struct ProcessOutcome {
 // with the reason and reported in `failure`, not as an error. A storage
 // failure (busy, I/O) puts the scan back in the queue, or fails it once it
 // has been claimed max_attempts times, and is returned as the error.
-Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed, const IngestParams& params);
+Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed,
+                                      const IngestParams& params);
 
 // Claims the oldest queued scan and processes it; nothing when the queue is
 // empty. A raw scan that cannot be read back (kCorrupt) is failed by the

@@ -3,14 +3,13 @@
 // graph edges, the site anchor, API tokens and classification models. One
 // spelling across these fields and the SQL columns of schema/*.sql.
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <limits>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ta/core/ids.hpp"
 #include "ta/core/mesh.hpp"
@@ -33,12 +32,12 @@ struct ScanRecord {
   std::int64_t received_at_ms = 0;
   std::int64_t updated_at_ms = 0;
   std::size_t point_count = 0;
-  bool points_kept = true;          // false once retention dropped the raw points
+  bool points_kept = true;  // false once retention dropped the raw points
   Sha256Digest payload_sha256{};
   ScanStatus status = ScanStatus::kQueued;
-  std::string error;                // why it failed, when it did
-  int attempts = 0;                 // times a worker claimed it
-  std::optional<SubmapId> submap;   // when done (and not deleted since)
+  std::string error;               // why it failed, when it did
+  int attempts = 0;                // times a worker claimed it
+  std::optional<SubmapId> submap;  // when done (and not deleted since)
 };
 
 // An axis-aligned box in the site frame W, metres. A 2D query box has
@@ -62,7 +61,7 @@ struct SubmapCounts {
   std::size_t retained_points = 0;  // vertices of the full-resolution mesh
   std::size_t vertices_full = 0;
   std::size_t triangles_full = 0;
-  std::size_t vertices = 0;         // of the stored mesh
+  std::size_t vertices = 0;  // of the stored mesh
   std::size_t triangles = 0;
 };
 
@@ -85,16 +84,16 @@ struct SubmapRecord {
   int position_bits = 0;            // Draco position quantization
   double quantization_error_m = 0;  // bound on how far quantization moved a vertex
   SubmapCounts counts;
-  double target_ratio = 0;          // decimation asked for
+  double target_ratio = 0;  // decimation asked for
   double max_error_m = 0;
   double achieved_ratio = 0;
-  double measured_error_m = 0;      // retained points to the decoded stored mesh
-  meshing::ScanStatistics statistics;        // in W at the current pose
+  double measured_error_m = 0;         // retained points to the decoded stored mesh
+  meshing::ScanStatistics statistics;  // in W at the current pose
   std::optional<SubmapClass> classification;
-  std::int64_t version = 1;         // bumped on every change (ETag)
+  std::int64_t version = 1;  // bumped on every change (ETag)
   std::int64_t created_at_ms = 0;
   std::int64_t updated_at_ms = 0;
-  std::string software;             // provenance: the program that built it
+  std::string software;  // provenance: the program that built it
 };
 
 // Submaps whose W box meets `box` (all when absent) and that pass every
@@ -118,11 +117,11 @@ struct SubmapPage {
 // An edge of the atlas graph: T_from_to maps points in the `to` submap's
 // sensor frame into the `from` submap's (its covariance in the pose).
 struct GraphEdge {
-  std::int64_t id = 0;              // assigned by the atlas
+  std::int64_t id = 0;  // assigned by the atlas
   SubmapId from;
   SubmapId to;
   Pose T_from_to;
-  std::string source;               // "icp", "visual-odometry", "operator"...
+  std::string source;  // "icp", "visual-odometry", "operator"...
   std::int64_t created_at_ms = 0;
 };
 
@@ -150,8 +149,8 @@ struct ApiToken {
 };
 
 struct ClassModel {
-  int version = 0;                  // assigned by the atlas: 1, 2, ...
-  std::string params;               // JSON
+  int version = 0;     // assigned by the atlas: 1, 2, ...
+  std::string params;  // JSON
   std::int64_t created_at_ms = 0;
   bool active = false;
   std::string note;
@@ -170,14 +169,14 @@ const char* elevationSourceName(ElevationSource source);
 
 struct Elevation {
   ElevationSource source = ElevationSource::kUnknown;
-  double z_m = 0;                   // meaningful unless kUnknown
-  std::optional<SubmapId> submap;   // when source is kSubmap
+  double z_m = 0;                  // meaningful unless kUnknown
+  std::optional<SubmapId> submap;  // when source is kSubmap
 };
 
 struct AtlasSummary {
   std::size_t submaps = 0;
   std::size_t scans_queued = 0, scans_processing = 0, scans_done = 0, scans_failed = 0;
-  Box3 extent_w;                    // union of the submap boxes
+  Box3 extent_w;  // union of the submap boxes
   // The latest change to any submap (made, re-posed, re-labelled, compacted);
   // none without submaps. Lets a client poll for changes cheaply.
   std::optional<std::int64_t> updated_at_ms;

@@ -9,12 +9,11 @@
 // geometric normal (b - a) x (c - a) points toward the sensor's side of the
 // surface: up on open ground, down under the roof of a tunnel.
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace ta {
 

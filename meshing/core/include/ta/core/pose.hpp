@@ -5,10 +5,9 @@
 //      and its DEM.
 // A Pose is T_WS: it maps a point in S to W, p_w = rotation * p_s + translation_m.
 
-#include <optional>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <optional>
 
 #include "ta/core/result.hpp"
 

@@ -78,7 +78,7 @@ struct Error {
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : v_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(T value) : v_(std::move(value)) {}      // NOLINT: implicit by design
   Result(Error error) : v_(std::move(error)) {}  // NOLINT: implicit by design
 
   bool ok() const { return v_.index() == 0; }
@@ -143,14 +143,15 @@ using Status = Result<void>;
 // Propagate an error from an expression returning Result<...>.
 #define TA_CONCAT_INNER(a, b) a##b
 #define TA_CONCAT(a, b) TA_CONCAT_INNER(a, b)
-#define TA_RETURN_IF_ERROR(expr)                        \
-  do {                                                  \
-    auto ta_status_ = (expr);                           \
+#define TA_RETURN_IF_ERROR(expr)                                    \
+  do {                                                              \
+    auto ta_status_ = (expr);                                       \
     if (!ta_status_.ok()) return std::move(ta_status_).takeError(); \
   } while (0)
 // TA_ASSIGN_OR_RETURN(auto x, f()); declares x from f()'s value or returns its error.
-#define TA_ASSIGN_OR_RETURN(lhs, expr) TA_ASSIGN_OR_RETURN_IMPL(TA_CONCAT(ta_r_, __LINE__), lhs, expr)
-#define TA_ASSIGN_OR_RETURN_IMPL(tmp, lhs, expr) \
-  auto tmp = (expr);                             \
+#define TA_ASSIGN_OR_RETURN(lhs, expr) \
+  TA_ASSIGN_OR_RETURN_IMPL(TA_CONCAT(ta_r_, __LINE__), lhs, expr)
+#define TA_ASSIGN_OR_RETURN_IMPL(tmp, lhs, expr)    \
+  auto tmp = (expr);                                \
   if (!tmp.ok()) return std::move(tmp).takeError(); \
   lhs = std::move(tmp).value()

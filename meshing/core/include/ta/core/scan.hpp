@@ -3,12 +3,11 @@
 // frame, the sensor that took it, and the metadata that travels with it
 // (the "sidecar").
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ta/core/ids.hpp"
 #include "ta/core/pose.hpp"

@@ -81,7 +81,7 @@ class PlyWriter {
 
   std::string out_;
   PlyEncoding encoding_;
-  bool swap_ = false;        // binary byte order differs from the host's
+  bool swap_ = false;         // binary byte order differs from the host's
   bool row_started_ = false;  // ascii: a value is on the current line
 };
 

@@ -48,8 +48,12 @@ class LineCursor {
   std::size_t line_no_;
 };
 
-inline bool isSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
-inline bool isSpaceOrComma(char c) { return isSpace(c) || c == ','; }
+inline bool isSpace(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v';
+}
+inline bool isSpaceOrComma(char c) {
+  return isSpace(c) || c == ',';
+}
 
 // Pops the next token of `rest` delimited by characters for which `is_sep` is
 // true (runs of separators count as one); returns an empty view at the end.

@@ -8,11 +8,10 @@
 // keep their input positions (no new points are made), so the final mesh is
 // a subset of the input points, re-triangulated.
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ta/core/mesh.hpp"
 #include "ta/core/result.hpp"
@@ -20,8 +19,8 @@
 namespace ta::meshing {
 
 struct DecimationParams {
-  double target_ratio = 0.90;   // fraction of the vertices to remove, [0, 1)
-  double max_error_m = 0.015;   // the guarantee: input points to final mesh
+  double target_ratio = 0.90;  // fraction of the vertices to remove, [0, 1)
+  double max_error_m = 0.015;  // the guarantee: input points to final mesh
   // Part of max_error_m kept back for a later stage that moves vertices
   // (Draco quantization); decimation works to max_error_m - reserved_error_m.
   double reserved_error_m = 0.0;
@@ -31,17 +30,18 @@ struct DecimationParams {
 };
 
 // Checks ranges; errors name the field under `where`.
-Status validateDecimationParams(const DecimationParams& params, const std::string& where = "decimate");
+Status validateDecimationParams(const DecimationParams& params,
+                                const std::string& where = "decimate");
 
 struct DecimationReport {
   std::size_t vertices_before = 0;
   std::size_t vertices_after = 0;
   std::size_t triangles_before = 0;
   std::size_t triangles_after = 0;
-  double achieved_ratio = 0;      // 1 - vertices_after / vertices_before
-  double bound_m = 0;             // the bound decimation worked to
+  double achieved_ratio = 0;        // 1 - vertices_after / vertices_before
+  double bound_m = 0;               // the bound decimation worked to
   double measured_max_error_m = 0;  // measureMaxError over every input vertex
-  bool stopped_by_bound = false;  // the target was not reached: no collapse kept the bound
+  bool stopped_by_bound = false;    // the target was not reached: no collapse kept the bound
 };
 
 // Decimates `mesh` (in S, wound as triangulateScan winds it) in place, on

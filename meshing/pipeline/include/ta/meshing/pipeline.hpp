@@ -6,10 +6,10 @@
 #include <string>
 #include <vector>
 
-#include "ta/meshing/decimate.hpp"
 #include "ta/core/mesh.hpp"
 #include "ta/core/result.hpp"
 #include "ta/core/scan.hpp"
+#include "ta/meshing/decimate.hpp"
 #include "ta/meshing/shadow.hpp"
 #include "ta/meshing/statistics.hpp"
 #include "ta/meshing/triangulate.hpp"
@@ -36,7 +36,7 @@ struct MeshingParams {
 Status validateMeshingParams(const MeshingParams& params);
 
 struct StageTiming {
-  std::string stage;   // "triangulate", "shadow", "decimate", "statistics"
+  std::string stage;  // "triangulate", "shadow", "decimate", "statistics"
   double seconds = 0;
 };
 
@@ -49,8 +49,8 @@ struct MeshingReport {
 };
 
 struct MeshedScan {
-  Mesh mesh;              // the final mesh, in S
-  Mesh full_resolution;   // after the shadow filter, before decimation, in S
+  Mesh mesh;             // the final mesh, in S
+  Mesh full_resolution;  // after the shadow filter, before decimation, in S
   ScanStatistics statistics;
   MeshingReport report;
 };

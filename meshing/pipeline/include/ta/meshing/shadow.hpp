@@ -49,8 +49,8 @@ struct ShadowReport {
   std::size_t removed_incidence = 0;
   std::size_t removed_size = 0;
   std::size_t triangles_after = 0;
-  std::size_t vertices_dropped = 0;    // vertices left in no triangle, removed from the mesh
-  double angular_spacing_rad = 0;      // the typical spacing the size filter used
+  std::size_t vertices_dropped = 0;  // vertices left in no triangle, removed from the mesh
+  double angular_spacing_rad = 0;    // the typical spacing the size filter used
 };
 
 // Removes the shadow triangles from a mesh in S triangulated by
@@ -59,6 +59,7 @@ struct ShadowReport {
 // Runs on `threads` threads (clamped to [1, 256]); the result is the same
 // for any count.
 ShadowReport removeShadowTriangles(Mesh& mesh, const ShadowParams& params,
-                                   std::vector<std::uint32_t>* kept_index = nullptr, unsigned threads = 1);
+                                   std::vector<std::uint32_t>* kept_index = nullptr,
+                                   unsigned threads = 1);
 
 }  // namespace ta::meshing

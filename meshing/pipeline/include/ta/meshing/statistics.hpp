@@ -17,33 +17,34 @@
 namespace ta::meshing {
 
 struct SlopeHistogram {
-  double bin_deg = 5.0;                  // bins [k * bin_deg, (k + 1) * bin_deg) over [0, 90]
-  std::vector<std::uint32_t> counts;     // triangles per bin
-  std::vector<double> area_fraction;     // share of the total 3D area per bin
+  double bin_deg = 5.0;               // bins [k * bin_deg, (k + 1) * bin_deg) over [0, 90]
+  std::vector<std::uint32_t> counts;  // triangles per bin
+  std::vector<double> area_fraction;  // share of the total 3D area per bin
 };
 
 struct StatisticsParams {
-  double slope_bin_deg = 5.0;            // must divide 90 into whole bins
+  double slope_bin_deg = 5.0;              // must divide 90 into whole bins
   std::size_t effective_range_drop = 100;  // farthest points dropped for effective_range_m
 };
 
-Status validateStatisticsParams(const StatisticsParams& params, const std::string& where = "statistics");
+Status validateStatisticsParams(const StatisticsParams& params,
+                                const std::string& where = "statistics");
 
 struct ScanStatistics {
-  double effective_range_m = 0;      // depth of field
+  double effective_range_m = 0;  // depth of field
   double total_area_m2 = 0;
   double projected_area_m2 = 0;
-  double coverage_pct = 0;           // projected / viewable area at effective_range_m, x100
-  double coverage_max_range_pct = 0; // the same at the sensor's max_range_m
-  double perimeter_m = 0;            // boundary edges: outer boundary plus holes and shadows
-  double max_elevation_m = 0;        // highest vertex z above the rover's ground
-  double relief_m = 0;               // highest minus lowest vertex z
-  double mean_slope_deg = 0;         // count-weighted over triangles
+  double coverage_pct = 0;            // projected / viewable area at effective_range_m, x100
+  double coverage_max_range_pct = 0;  // the same at the sensor's max_range_m
+  double perimeter_m = 0;             // boundary edges: outer boundary plus holes and shadows
+  double max_elevation_m = 0;         // highest vertex z above the rover's ground
+  double relief_m = 0;                // highest minus lowest vertex z
+  double mean_slope_deg = 0;          // count-weighted over triangles
   double slope_std_deg = 0;
-  double mean_slope_area_deg = 0;    // area-weighted
+  double mean_slope_area_deg = 0;  // area-weighted
   double slope_std_area_deg = 0;
-  SlopeHistogram slope_histogram;        // of the final mesh
-  SlopeHistogram slope_histogram_full;   // of the full-resolution mesh
+  SlopeHistogram slope_histogram;       // of the final mesh
+  SlopeHistogram slope_histogram_full;  // of the full-resolution mesh
 };
 
 // coverage_pct's definition (DESIGN.md): projected area over the viewable
@@ -59,6 +60,7 @@ double coveragePct(double projected_area_m2, double hfov_deg, double range_m);
 // full-resolution histogram runs on `threads` threads (clamped to [1, 256]);
 // the statistics are the same for any count.
 ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
-                                 const SensorInfo& sensor, const StatisticsParams& params, unsigned threads = 1);
+                                 const SensorInfo& sensor, const StatisticsParams& params,
+                                 unsigned threads = 1);
 
 }  // namespace ta::meshing

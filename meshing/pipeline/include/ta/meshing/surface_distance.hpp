@@ -6,11 +6,10 @@
 // compact.hpp): the original points are within measured_error_m of the old
 // surface A, so they are within measured_error_m + bound of the new one B.
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ta/core/mesh.hpp"
 
@@ -25,9 +24,9 @@ struct SurfaceWitness {
 };
 
 struct SurfaceDistanceBound {
-  double bound_m = 0;          // proven: every point of `from` is within this of `to`
-  double lower_m = 0;          // attained: some point of `from` is this far from `to`
-  std::size_t pieces = 0;      // sub-triangles of `from` examined
+  double bound_m = 0;      // proven: every point of `from` is within this of `to`
+  double lower_m = 0;      // attained: some point of `from` is this far from `to`
+  std::size_t pieces = 0;  // sub-triangles of `from` examined
 };
 
 // Bounds the distance from every point of `from`'s triangles to the nearest

@@ -31,7 +31,7 @@ struct TriangulationReport {
   std::size_t merged_duplicates = 0;     // same direction as an earlier point
   std::size_t vertices = 0;              // points that became mesh vertices
   std::size_t triangles = 0;
-  bool full_circle = false;              // the azimuths wrap around (360 deg pan)
+  bool full_circle = false;  // the azimuths wrap around (360 deg pan)
 };
 
 // Crops `cloud` and returns the Delaunay triangulation of the kept points in
@@ -55,6 +55,7 @@ struct Triangulation {
   std::vector<std::uint32_t> source_index;
   TriangulationReport report;
 };
-Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams& params, unsigned threads = 1);
+Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams& params,
+                                      unsigned threads = 1);
 
 }  // namespace ta::meshing

@@ -33,10 +33,10 @@
 #include <string>
 #include <vector>
 
-#include "ta/terrain/classify.hpp"
 #include "ta/core/mesh.hpp"
 #include "ta/core/pose.hpp"
 #include "ta/core/result.hpp"
+#include "ta/terrain/classify.hpp"
 
 namespace ta::terrain {
 
@@ -52,28 +52,29 @@ struct GroundGrid {
   std::size_t cellCount() const { return cols * rows; }
   // The grid of cell_m cells aligned on whole multiples of cell_m (so grids
   // of different queries line up) that covers [min_x, max_x] x [min_y, max_y].
-  static GroundGrid covering(double min_x_m, double min_y_m, double max_x_m, double max_y_m, double cell_m);
+  static GroundGrid covering(double min_x_m, double min_y_m, double max_x_m, double max_y_m,
+                             double cell_m);
 };
 
 // One submap's measure of one cell.
 struct CellObservation {
-  std::size_t index = 0;      // into the grid, row * cols + col
+  std::size_t index = 0;  // into the grid, row * cols + col
   CellFeatures features{};
 };
 
 // The cells of `grid` that the mesh (in S, placed by T_WS) covers at least
 // params.min_coverage of, with their features. Cells outside the grid are
 // ignored. Linear in the mesh size plus the cells under its box.
-std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& mesh_s, const Pose& T_WS,
-                                          const CellGridParams& params);
+std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& mesh_s,
+                                          const Pose& T_WS, const CellGridParams& params);
 
 inline constexpr std::int8_t kUnobservedCell = -1;
 
 struct ClassMap {
   GroundGrid grid;
-  std::vector<std::int8_t> classes;              // per cell: TerrainClass code, or kUnobservedCell
-  std::vector<ClassProbabilities> probability;   // per cell; zeros where unobserved
-  std::vector<std::int64_t> source;              // per cell: the winning submap's source id, or -1
+  std::vector<std::int8_t> classes;             // per cell: TerrainClass code, or kUnobservedCell
+  std::vector<ClassProbabilities> probability;  // per cell; zeros where unobserved
+  std::vector<std::int64_t> source;             // per cell: the winning submap's source id, or -1
   std::array<double, kTerrainClassCount> area_m2{};  // area of the cells of each class
   std::size_t observed_cells = 0;
 };
@@ -85,7 +86,8 @@ class ClassMapBuilder {
  public:
   ClassMapBuilder(const GroundGrid& grid, const TerrainModel& model);
   // Newer means a later captured_at_ms, then a higher source_id.
-  void add(const Mesh& mesh_s, const Pose& T_WS, std::int64_t captured_at_ms, std::int64_t source_id);
+  void add(const Mesh& mesh_s, const Pose& T_WS, std::int64_t captured_at_ms,
+           std::int64_t source_id);
   // The observations of one submap measured elsewhere (measureCells with
   // this builder's grid and the model's cell_grid params).
   void addObservations(const std::vector<CellObservation>& cells, std::int64_t captured_at_ms,

@@ -22,13 +22,12 @@
 // for any feature vector x in the model's feature order (model.features),
 // with model.mean as a neutral value for the features a plot holds fixed.
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ta/core/result.hpp"
 #include "ta/core/scan.hpp"
@@ -103,8 +102,8 @@ struct LabelledSample {
 };
 
 struct TrainParams {
-  std::uint64_t seed = 1;            // shuffles the cross-validation folds
-  int folds = 5;                     // 2..20
+  std::uint64_t seed = 1;  // shuffles the cross-validation folds
+  int folds = 5;           // 2..20
   // Candidates: every logistic lambda and every gaussian alpha.
   std::vector<double> logistic_l2 = {1e-4, 1e-3, 1e-2, 1e-1};
   std::vector<double> gaussian_shrinkage = {0.05, 0.2, 0.5};
@@ -120,15 +119,16 @@ struct TrainParams {
 // than 2 * folds samples, a class with fewer than 2 samples, a sample of the
 // wrong size or with a non-finite feature, bad params.
 Result<Classifier> trainClassifier(const std::vector<LabelledSample>& samples,
-                                   const std::vector<std::string>& feature_names, const TrainParams& params);
+                                   const std::vector<std::string>& feature_names,
+                                   const TrainParams& params);
 
 // ---- The atlas's model: one for scans, one for cells ------------------------------
 
 // Ground-grid settings a cell classifier was trained with (class_map.hpp).
 struct CellGridParams {
-  double cell_m = 2.0;               // cell side, site frame W
-  double min_coverage = 0.25;        // share of a cell a submap must cover to say anything about it
-  double neighbourhood_m = 6.0;      // radius of the local-rise feature
+  double cell_m = 2.0;           // cell side, site frame W
+  double min_coverage = 0.25;    // share of a cell a submap must cover to say anything about it
+  double neighbourhood_m = 6.0;  // radius of the local-rise feature
 };
 
 // Checks ranges: cell_m in [0.25, 20], min_coverage in (0, 1],
@@ -136,11 +136,11 @@ struct CellGridParams {
 Status validateCellGridParams(const CellGridParams& params, const std::string& where = "cells");
 
 struct TerrainModel {
-  Classifier scan;                   // features: scanFeatureNames()
+  Classifier scan;  // features: scanFeatureNames()
   bool has_cells = false;
-  Classifier cell;                   // features: cellFeatureNames() (class_map.hpp)
+  Classifier cell;  // features: cellFeatureNames() (class_map.hpp)
   CellGridParams cell_grid;
-  std::string note;                  // how it was trained (campaigns, seeds)
+  std::string note;  // how it was trained (campaigns, seeds)
 };
 
 // Per-scan class and probabilities from a scan's statistics.
@@ -148,7 +148,8 @@ struct ScanClassification {
   TerrainClass terrain_class = TerrainClass::kFlat;
   ClassProbabilities probability{};
 };
-ScanClassification classifyScan(const TerrainModel& model, const meshing::ScanStatistics& statistics);
+ScanClassification classifyScan(const TerrainModel& model,
+                                const meshing::ScanStatistics& statistics);
 
 // The model as JSON: {"format": "terrain-atlas class model", "format_version":
 // 1, "note", "scan": {classifier}, "cells": {classifier, "grid": {...}}?}, a

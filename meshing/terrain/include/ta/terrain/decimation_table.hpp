@@ -17,17 +17,17 @@ namespace ta::terrain {
 struct DecimationColumn {
   double target_ratio = 0;
   std::size_t scans = 0;
-  double avg_points = 0;             // vertices after decimation
+  double avg_points = 0;  // vertices after decimation
   double avg_triangles = 0;
-  double avg_ratio = 0;              // achieved ratio, mean over scans
-  double std_ratio = 0;              // population standard deviation over scans
-  double max_error_m = 0;            // largest measured error of any scan
+  double avg_ratio = 0;                     // achieved ratio, mean over scans
+  double std_ratio = 0;                     // population standard deviation over scans
+  double max_error_m = 0;                   // largest measured error of any scan
   std::vector<std::uint64_t> slope_counts;  // triangles per slope bin, summed over scans (Fig. 6)
 };
 
 struct DecimationTable {
-  std::size_t scans = 0;             // of the first target column (the "original" column)
-  double avg_points_full = 0;        // vertices of the full-resolution meshes
+  std::size_t scans = 0;       // of the first target column (the "original" column)
+  double avg_points_full = 0;  // vertices of the full-resolution meshes
   double avg_triangles_full = 0;
   double slope_bin_deg = 5;
   std::vector<std::uint64_t> slope_counts_full;  // full-resolution triangles per bin, summed
@@ -45,7 +45,8 @@ class DecimationTableBuilder {
 
  private:
   struct Samples {
-    std::vector<double> points_before, triangles_before, points_after, triangles_after, ratio, error;
+    std::vector<double> points_before, triangles_before, points_after, triangles_after, ratio,
+        error;
     std::vector<std::uint64_t> slope, slope_full;
     double bin_deg = 5;
   };

@@ -12,12 +12,11 @@
 // Parts are not welded to each other: each keeps its own vertices, so a
 // vertex belongs to exactly one part (and so has one class).
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ta/core/mesh.hpp"
 #include "ta/core/pose.hpp"
@@ -28,11 +27,11 @@ namespace ta::terrain {
 inline constexpr std::int16_t kNoClass = -1;  // face_class of an unclassified part
 
 struct MergedMesh {
-  std::vector<Eigen::Vector3d> vertices;    // metres, in the frame appendPart placed them in
-  std::vector<Triangle> triangles;          // indices into vertices
-  std::vector<std::int64_t> face_part;      // per triangle: the part id given to appendPart
-  std::vector<std::int16_t> face_class;     // per triangle: TerrainClass value, or kNoClass
-  std::vector<float> face_slope_deg;        // per triangle: slope in W, [0, 90]
+  std::vector<Eigen::Vector3d> vertices;  // metres, in the frame appendPart placed them in
+  std::vector<Triangle> triangles;        // indices into vertices
+  std::vector<std::int64_t> face_part;    // per triangle: the part id given to appendPart
+  std::vector<std::int16_t> face_class;   // per triangle: TerrainClass value, or kNoClass
+  std::vector<float> face_slope_deg;      // per triangle: slope in W, [0, 90]
 
   std::size_t vertexCount() const { return vertices.size(); }
   std::size_t triangleCount() const { return triangles.size(); }

@@ -32,12 +32,12 @@
 namespace ta::sim {
 
 struct CampaignParams {
-  std::size_t scan_count = 91;            // as in the paper's Table 1
-  std::vector<RoverPose2d> poses;         // if non-empty: scan exactly these, no sampling
+  std::size_t scan_count = 91;     // as in the paper's Table 1
+  std::vector<RoverPose2d> poses;  // if non-empty: scan exactly these, no sampling
   std::string rover_id = "sim-rover-1";
   std::int64_t base_time_ms = kSimBaseTimeMs;  // capture time of scan 0
-  std::int64_t time_step_ms = 180'000;    // between consecutive scans
-  double edge_margin_m = 2.0;             // sampled poses keep this far from the site edge
+  std::int64_t time_step_ms = 180'000;         // between consecutive scans
+  double edge_margin_m = 2.0;                  // sampled poses keep this far from the site edge
   LidarParams lidar;
 };
 
@@ -53,12 +53,12 @@ Status checkCampaignPose(const Site& site, const RoverPlacement& placement, doub
 
 // The pose of campaign scan `index`, intended to see `intended` (see the file
 // comment). Deterministic in (site seed, index). Errors: no valid pose found.
-Result<RoverPose2d> chooseCampaignPose(const Site& site, const CampaignParams& params, std::size_t index,
-                                       TerrainClass intended);
+Result<RoverPose2d> chooseCampaignPose(const Site& site, const CampaignParams& params,
+                                       std::size_t index, TerrainClass intended);
 
 struct CampaignScanRecord {
   std::size_t index = 0;
-  std::string ply_file;       // file names inside the output folder
+  std::string ply_file;  // file names inside the output folder
   std::string sidecar_file;
   ScanMeta meta;
   std::size_t point_count = 0;
@@ -78,6 +78,7 @@ using CampaignProgress = std::function<void(const CampaignScanRecord& record, st
 // The bytes written depend only on the site, the params minus lidar.threads.
 // Errors: invalid params, no valid pose, file system failures (kIo).
 Result<CampaignReport> runCampaign(const Site& site, const CampaignParams& params,
-                                   const std::filesystem::path& out_dir, const CampaignProgress& progress = {});
+                                   const std::filesystem::path& out_dir,
+                                   const CampaignProgress& progress = {});
 
 }  // namespace ta::sim

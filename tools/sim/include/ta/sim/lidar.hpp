@@ -47,14 +47,14 @@ struct RoverPose2d {
 
 struct LidarParams {
   std::size_t target_points = 31000;  // returned points wanted per scan (paper average ~31.2k)
-  bool pan = false;                    // 360 deg azimuth instead of hfov_deg
-  double hfov_deg = 40.0;              // raster width (ignored with pan)
-  double vfov_deg = 40.0;              // raster height (also the pan's vertical field)
-  double sensor_pitch_deg = -10.0;     // boresight elevation relative to the rover
+  bool pan = false;                   // 360 deg azimuth instead of hfov_deg
+  double hfov_deg = 40.0;             // raster width (ignored with pan)
+  double vfov_deg = 40.0;             // raster height (also the pan's vertical field)
+  double sensor_pitch_deg = -10.0;    // boresight elevation relative to the rover
   double mast_height_m = 0.5;
   double max_range_m = 50.0;
-  double noise_sigma_m = 0.005;        // Gaussian range noise, 1 sigma
-  unsigned threads = 1;                // worker threads; 0 = all hardware threads
+  double noise_sigma_m = 0.005;  // Gaussian range noise, 1 sigma
+  unsigned threads = 1;          // worker threads; 0 = all hardware threads
   std::string model = "sim-ilris";
 };
 
@@ -76,7 +76,8 @@ struct RoverPlacement {
 // normal and R's x with the heading projected on the plane, and raises the
 // sensor mast_height_m along R's z. Errors: pose outside the site or not
 // finite ("pose"), invalid params.
-Result<RoverPlacement> placeRover(const Site& site, const RoverPose2d& pose, const LidarParams& params);
+Result<RoverPlacement> placeRover(const Site& site, const RoverPose2d& pose,
+                                  const LidarParams& params);
 
 struct ScanRequest {
   RoverPose2d rover;
@@ -86,13 +87,13 @@ struct ScanRequest {
 };
 
 struct SimulatedScan {
-  Scan scan;                         // points in S, meta with T_WS, sensor, truth
+  Scan scan;  // points in S, meta with T_WS, sensor, truth
   RoverPlacement placement;
-  std::vector<SurfaceKind> kinds;    // per returned point: what the ray struck
+  std::vector<SurfaceKind> kinds;  // per returned point: what the ray struck
   int azimuth_steps = 0;
   int elevation_steps = 0;
-  double step_deg = 0;               // angular step of the final raster
-  std::size_t rays_cast = 0;         // of the final raster
+  double step_deg = 0;        // angular step of the final raster
+  std::size_t rays_cast = 0;  // of the final raster
 };
 
 // Simulates one scan. Points are in S as floats, in ray order. meta.truth
@@ -101,18 +102,19 @@ struct SimulatedScan {
 // cells and each covered cell counts for the zone at its centre.
 // Errors: invalid params or pose; "pose" when the sensor sees no terrain
 // within max_range_m.
-Result<SimulatedScan> simulateScan(const Site& site, const ScanRequest& request, const LidarParams& params);
+Result<SimulatedScan> simulateScan(const Site& site, const ScanRequest& request,
+                                   const LidarParams& params);
 
 struct ScanPreview {
-  double hit_fraction = 0;   // share of rays that return within max range
-  ScanTruth truth;           // as in simulateScan, from the coarse raster
+  double hit_fraction = 0;  // share of rays that return within max range
+  ScanTruth truth;          // as in simulateScan, from the coarse raster
   std::size_t rays = 0;
 };
 
 // A cheap noise-free look from a placement with about `rays` rays: what
 // simulateScan uses to size its raster, and campaigns use to aim the rover.
-ScanPreview previewScan(const Site& site, const RoverPlacement& placement, const LidarParams& params,
-                        std::size_t rays);
+ScanPreview previewScan(const Site& site, const RoverPlacement& placement,
+                        const LidarParams& params, std::size_t rays);
 
 // The scan id of scan `scan_index` of a site seed: a UUID whose 122 free bits
 // come from a hash of both, with version 4 and the RFC 4122 variant set.

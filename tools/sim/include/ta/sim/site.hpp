@@ -48,12 +48,11 @@
 // pipe's footprint, kFlat elsewhere — and each ray hit says whether it struck
 // the ground, a rock or the pipe.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ta/core/result.hpp"
 #include "ta/core/scan.hpp"
@@ -77,39 +76,39 @@ struct RockLaw {
 
 struct SiteParams {
   std::uint64_t seed = 1;
-  double cell_m = 0.025;           // heightfield cell; must tile 60 m and 30 m
-  double roughness_m = 0.03;       // fBm amplitude of the ground
-  double undulation_m = 0.12;      // amplitude of the ~25 m ground swell
-  double hill_height_m = 2.6;      // crest above the surrounding ground
-  double cliff_width_m = 1.0;      // horizontal run of the cliff face
-  double flat_rock_k = 0.02;       // Golombek-Rapp k of the flat zone and hill
-  double field_rock_k = 0.18;      // Golombek-Rapp k of the rock field
+  double cell_m = 0.025;       // heightfield cell; must tile 60 m and 30 m
+  double roughness_m = 0.03;   // fBm amplitude of the ground
+  double undulation_m = 0.12;  // amplitude of the ~25 m ground swell
+  double hill_height_m = 2.6;  // crest above the surrounding ground
+  double cliff_width_m = 1.0;  // horizontal run of the cliff face
+  double flat_rock_k = 0.02;   // Golombek-Rapp k of the flat zone and hill
+  double field_rock_k = 0.18;  // Golombek-Rapp k of the rock field
   double rock_min_diameter_m = 0.1;
   double rock_max_diameter_m = 1.5;
   double pipe_outer_radius_m = 0.8;
   double pipe_wall_m = 0.05;
   double pipe_length_m = 6.0;
-  double pipe_sink_m = 0.1;        // how deep the pipe's bottom lies below ground
+  double pipe_sink_m = 0.1;  // how deep the pipe's bottom lies below ground
 };
 
 // Checks ranges of the site parameters. Errors name the field under "site.".
 Status validateSiteParams(const SiteParams& params);
 
 struct Rock {
-  double x_m = 0, y_m = 0;         // centre
-  double semi_major_m = 0;         // half the diameter D
+  double x_m = 0, y_m = 0;  // centre
+  double semi_major_m = 0;  // half the diameter D
   double semi_minor_m = 0;
-  double yaw_rad = 0;              // direction of the major axis from +x
-  double height_m = 0;             // visible height above base_z_m
-  double base_z_m = 0;             // ground height at the centre
+  double yaw_rad = 0;   // direction of the major axis from +x
+  double height_m = 0;  // visible height above base_z_m
+  double base_z_m = 0;  // ground height at the centre
   TerrainClass zone = TerrainClass::kFlat;
 };
 
 struct Crater {
   double x_m = 0, y_m = 0;
-  double radius_m = 0;             // rim crest radius
-  double depth_m = 0;              // bowl floor below the surrounding ground
-  double rim_height_m = 0;         // rim crest above the surrounding ground
+  double radius_m = 0;      // rim crest radius
+  double depth_m = 0;       // bowl floor below the surrounding ground
+  double rim_height_m = 0;  // rim crest above the surrounding ground
 };
 
 // The drain pipe: a tube r in [inner, outer] for s in [0, length], closed by a
@@ -132,7 +131,7 @@ struct Pipe {
 enum class SurfaceKind : std::uint8_t { kGround = 0, kRock = 1, kPipe = 2 };
 
 struct RayHit {
-  double range_m = 0;              // distance from the ray origin
+  double range_m = 0;  // distance from the ray origin
   Eigen::Vector3d point_w = Eigen::Vector3d::Zero();
   SurfaceKind kind = SurfaceKind::kGround;
 };
