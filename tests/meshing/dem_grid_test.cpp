@@ -5,28 +5,14 @@
 #include <limits>
 #include <string>
 
+#include "support/dem_grids.hpp"
+
 namespace {
 
 using ta::DemGrid;
 using ta::ErrorCode;
 using ta::validateDemGrid;
-
-// A grid of distinct heights 100 + 10 row + col, some of them nodata.
-DemGrid gridWithNodata(std::size_t ncols, std::size_t nrows) {
-  DemGrid g;
-  g.x0_m = -3.5;
-  g.y0_m = 7.25;
-  g.cell_m = 0.25;
-  g.ncols = ncols;
-  g.nrows = nrows;
-  for (std::size_t r = 0; r < nrows; ++r) {
-    for (std::size_t c = 0; c < ncols; ++c) {
-      g.heights_m.push_back((r * ncols + c) % 7 == 3 ? std::numeric_limits<float>::quiet_NaN()
-                                                     : static_cast<float>(100 + 10 * r + c));
-    }
-  }
-  return g;
-}
+using ta::test::countingGrid;
 
 std::string validateError(const DemGrid& g, ErrorCode code = ErrorCode::kInvalid) {
   const auto s = validateDemGrid(g);
@@ -38,11 +24,11 @@ std::string validateError(const DemGrid& g, ErrorCode code = ErrorCode::kInvalid
 }  // namespace
 
 TEST_CASE("validateDemGrid accepts a grid with nodata", "[dem_grid]") {
-  CHECK(validateDemGrid(gridWithNodata(5, 4)).ok());
+  CHECK(validateDemGrid(countingGrid(5, 4)).ok());
 }
 
 TEST_CASE("validateDemGrid names the field under the given prefix", "[dem_grid]") {
-  DemGrid g = gridWithNodata(2, 2);
+  DemGrid g = countingGrid(2, 2);
   g.cell_m = 0;
   const auto s = validateDemGrid(g, "site.dem");
   REQUIRE_FALSE(s.ok());
@@ -70,25 +56,25 @@ TEST_CASE("validateDemGrid rejects more cells than the limit as too large", "[de
 }
 
 TEST_CASE("validateDemGrid rejects a non-finite cell size", "[dem_grid]") {
-  DemGrid g = gridWithNodata(2, 2);
+  DemGrid g = countingGrid(2, 2);
   g.cell_m = std::nan("");
   CHECK(validateError(g) == "dem.cell_m: must be a finite number > 0, not nan");
 }
 
 TEST_CASE("validateDemGrid rejects a cell size below the minimum", "[dem_grid]") {
-  DemGrid g = gridWithNodata(2, 2);
+  DemGrid g = countingGrid(2, 2);
   g.cell_m = 5e-5;
   CHECK(validateError(g) == "dem.cell_m: 5e-05 m is below the minimum of 1e-04 m");
 }
 
 TEST_CASE("validateDemGrid rejects a non-finite origin", "[dem_grid]") {
-  DemGrid g = gridWithNodata(2, 2);
+  DemGrid g = countingGrid(2, 2);
   g.x0_m = -std::numeric_limits<double>::infinity();
   CHECK(validateError(g) == "dem.x0_m: must be finite, not -inf");
 }
 
 TEST_CASE("validateDemGrid rejects a grid reaching beyond the coordinate limit", "[dem_grid]") {
-  DemGrid g = gridWithNodata(2, 2);
+  DemGrid g = countingGrid(2, 2);
   g.cell_m = 6e7;
   g.x0_m = 0;
   g.y0_m = -1e8;
@@ -97,13 +83,13 @@ TEST_CASE("validateDemGrid rejects a grid reaching beyond the coordinate limit",
 }
 
 TEST_CASE("validateDemGrid rejects heights of the wrong count", "[dem_grid]") {
-  DemGrid g = gridWithNodata(3, 2);
+  DemGrid g = countingGrid(3, 2);
   g.heights_m.pop_back();
   CHECK(validateError(g) == "dem.heights_m: holds 5 values, ncols x nrows = 6");
 }
 
 TEST_CASE("validateDemGrid rejects an infinite height", "[dem_grid]") {
-  DemGrid g = gridWithNodata(3, 2);
+  DemGrid g = countingGrid(3, 2);
   g.heights_m[4] = std::numeric_limits<float>::infinity();
   CHECK(validateError(g) == "dem.heights_m: cell (1, 1) is infinite (nodata is NaN)");
 }
