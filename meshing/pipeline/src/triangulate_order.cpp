@@ -10,7 +10,7 @@
 #include <utility>
 #include <vector>
 
-#include "triangulate_delaunay.hpp"
+#include "triangulate_sites.hpp"
 
 namespace ta::meshing::detail {
 namespace {

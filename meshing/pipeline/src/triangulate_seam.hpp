@@ -8,7 +8,7 @@
 #include <cmath>
 #include <cstdint>
 
-#include "triangulate_delaunay.hpp"
+#include "triangulate_sites.hpp"
 
 namespace ta::meshing::detail {
 
