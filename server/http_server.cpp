@@ -15,8 +15,11 @@
 #include <iostream>
 #include <mutex>
 #include <optional>
+#include <string>
+#include <string_view>
 #include <thread>
 #include <unordered_map>
+#include <vector>
 
 namespace ta::server {
 namespace {
@@ -50,6 +53,75 @@ std::string lowerCase(std::string_view s) {
     if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
   }
   return out;
+}
+
+// The list elements of a field value (comma-separated, optional whitespace
+// around each, empty elements skipped), lower-cased.
+std::vector<std::string> listElements(std::string_view value) {
+  std::vector<std::string> out;
+  while (!value.empty()) {
+    const auto comma = value.find(',');
+    std::string_view item = value.substr(0, comma);
+    while (!item.empty() && (item.front() == ' ' || item.front() == '\t')) item.remove_prefix(1);
+    while (!item.empty() && (item.back() == ' ' || item.back() == '\t')) item.remove_suffix(1);
+    if (!item.empty()) out.push_back(lowerCase(item));
+    if (comma == std::string_view::npos) break;
+    value.remove_prefix(comma + 1);
+  }
+  return out;
+}
+
+// A Host value that can be uri-host [":" port] (RFC 3986 reg-name, IPv4 or
+// IP-literal characters); empty is allowed (RFC 9112 §3.2).
+bool isHostValue(std::string_view value) {
+  for (const char c : value) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    std::string_view("-._~!$&'()*+,;=:[]%").find(c) != std::string_view::npos;
+    if (!ok) return false;
+  }
+  return true;
+}
+
+// Why a parsed request header breaks the framing rules of RFC 9112 that
+// Beast lets through, or nothing. Each is answered 400 and the connection
+// closed, since where the next request begins is no longer known:
+// - Transfer-Encoding (§6.1, §6.3): chunked is the only coding atlasd
+//   decodes, so the codings of every Transfer-Encoding field together must
+//   be exactly "chunked" (an unknown, stacked or non-final coding would
+//   leave the body to be read as the next request); none in HTTP/1.0; never
+//   together with Content-Length (a proxy may frame by either: refused
+//   rather than the §6.3 "TE wins", so no two parties disagree).
+// - Host (§3.2): exactly one in HTTP/1.1, at most one before, with a valid
+//   value.
+std::optional<std::string> framingProblem(const http::request_header<>& header) {
+  bool has_coding_field = false;
+  std::vector<std::string> codings;
+  for (auto [it, end] = header.equal_range(http::field::transfer_encoding); it != end; ++it) {
+    has_coding_field = true;
+    for (auto& c : listElements(std::string_view(it->value().data(), it->value().size())))
+      codings.push_back(std::move(c));
+  }
+  if (has_coding_field) {
+    if (codings.size() != 1 || codings[0] != "chunked") {
+      std::string list;
+      for (const auto& c : codings) list += (list.empty() ? "" : ", ") + c;
+      return "Transfer-Encoding '" + list.substr(0, 100) +
+             "' is not supported: only chunked, once (RFC 9112 section 6.1)";
+    }
+    if (header.count(http::field::content_length) > 0)
+      return std::string(
+          "Transfer-Encoding and Content-Length together are refused (RFC 9112 section 6.3)");
+    if (header.version() < 11)
+      return std::string("Transfer-Encoding in an HTTP/1.0 request (RFC 9112 section 6.1)");
+  }
+  const auto hosts = header.count(http::field::host);
+  if (hosts > 1) return std::string("more than one Host field (RFC 9112 section 3.2)");
+  if (hosts == 0 && header.version() >= 11)
+    return std::string("an HTTP/1.1 request needs a Host field (RFC 9112 section 3.2)");
+  if (hosts == 1 && !isHostValue(std::string_view(header[http::field::host].data(),
+                                                  header[http::field::host].size())))
+    return std::string("Host is not host[:port] (RFC 9112 section 3.2)");
+  return std::nullopt;
 }
 
 class Session : public std::enable_shared_from_this<Session> {
@@ -87,7 +159,7 @@ class Session : public std::enable_shared_from_this<Session> {
   void doReadHeader() {
     if (shared_.stopping) return doClose();
     idle_ = true;
-    if (buffer_.size() > 0) return readHeader();  // a pipelined request is already here
+    if (buffer_.size() > 0) return startHeader();  // a pipelined request is already here
     // Idle until the first byte, under the idle timeout; then the whole
     // header must arrive within the header deadline (slow clients are cut).
     stream_.expires_after(std::chrono::milliseconds(shared_.limits.idle_timeout_ms));
@@ -95,23 +167,62 @@ class Session : public std::enable_shared_from_this<Session> {
                             [self = shared_from_this()](beast::error_code ec, std::size_t n) {
                               if (ec) return self->doClose();
                               self->buffer_.commit(n);
-                              self->readHeader();
+                              self->startHeader();
                             });
   }
 
-  void readHeader() {
+  void startHeader() {
     parser_.emplace();
+    // Beast's header_limit bounds only the bytes not yet parsed (it forgets
+    // the request line and the fields of earlier reads): parseHeader counts
+    // the whole block itself, and Beast's check is a backstop.
     parser_->header_limit(shared_.limits.header_limit_bytes);
     parser_->body_limit(shared_.limits.body_limit_bytes);
+    header_bytes_ = 0;
     stream_.expires_after(std::chrono::milliseconds(shared_.limits.header_timeout_ms));
-    http::async_read_header(stream_, buffer_, *parser_,
-                            beast::bind_front_handler(&Session::onReadHeader, shared_from_this()));
+    parseHeader();
   }
 
-  void onReadHeader(beast::error_code ec, std::size_t) {
+  // Feeds the buffered bytes to the parser until the header is complete,
+  // reading more while it is not. The header block (request line, fields,
+  // every CRLF) may be at most header_limit_bytes (431 past it).
+  void parseHeader() {
+    const std::uint64_t limit = shared_.limits.header_limit_bytes;
+    beast::error_code ec;
+    while (buffer_.size() > 0 && !parser_->is_header_done()) {
+      const std::size_t used = parser_->put(buffer_.data(), ec);
+      buffer_.consume(used);
+      header_bytes_ += used;
+      if (ec == http::error::need_more) {
+        ec = {};
+        break;
+      }
+      if (ec) return onReadHeader(ec);
+    }
+    if (parser_->is_header_done()) {
+      if (header_bytes_ > limit) return onReadHeader(http::error::header_limit);
+      return onReadHeader({});
+    }
+    // Incomplete: everything buffered belongs to the header, which needs at
+    // least one byte more.
+    if (header_bytes_ + buffer_.size() >= limit) return onReadHeader(http::error::header_limit);
+    stream_.async_read_some(buffer_.prepare(4096),
+                            [self = shared_from_this()](beast::error_code read_ec, std::size_t n) {
+                              if (read_ec) return self->onReadHeader(read_ec);
+                              self->buffer_.commit(n);
+                              self->parseHeader();
+                            });
+  }
+
+  void onReadHeader(beast::error_code ec) {
     idle_ = false;
     route_ = {};
     started_ = Clock::now();
+    // Even a refused request is logged with its method and path when its
+    // request line was read.
+    const auto& header = parser_->get();
+    method_ = std::string(header.method_string());
+    path_ = std::string(header.target().substr(0, header.target().find('?'))).substr(0, 256);
     if (ec == http::error::end_of_stream || ec == net::error::operation_aborted ||
         ec == beast::error::timeout || ec == net::error::eof) {
       return doClose();
@@ -119,7 +230,7 @@ class Session : public std::enable_shared_from_this<Session> {
     if (ec == http::error::header_limit) {
       return sendError(
           431, "request_header_fields_too_large",
-          "headers exceed " + std::to_string(shared_.limits.header_limit_bytes) + " bytes");
+          "header block exceeds " + std::to_string(shared_.limits.header_limit_bytes) + " bytes");
     }
     if (ec == http::error::body_limit) {  // Content-Length alone was over the limit
       return sendError(413, "payload_too_large",
@@ -127,9 +238,7 @@ class Session : public std::enable_shared_from_this<Session> {
                            std::to_string(shared_.limits.body_limit_bytes) + " bytes");
     }
     if (ec) return sendError(400, "bad_request", "malformed HTTP request: " + ec.message());
-    const auto& header = parser_->get();
-    method_ = std::string(header.method_string());
-    path_ = std::string(header.target().substr(0, header.target().find('?')));
+    if (const auto framing = framingProblem(header)) return sendError(400, "bad_request", *framing);
     if (header.target().size() > shared_.limits.uri_limit_bytes) {
       path_ = path_.substr(0, 64);
       return sendError(
@@ -216,6 +325,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void sendError(int status, std::string_view title, const std::string& detail) {
     keep_alive_ = false;
+    linger_ = true;
     sendResponse(api::problem(status, title, detail));
   }
 
@@ -247,8 +357,32 @@ class Session : public std::enable_shared_from_this<Session> {
     }
     response_.reset();
     head_ = false;
+    if (!ec && linger_) return lingerThenClose();
     if (ec || !keep) return doClose();
     doReadHeader();
+  }
+
+  // After an error answer the client may still be sending (a body that was
+  // never read): closing with unread bytes makes the kernel send RST, which
+  // can destroy the answer before the client has read it. So close in stages
+  // (RFC 9112 section 9.6): half-close, then discard what still comes until
+  // the client closes or kLingerMs have passed.
+  static constexpr int kLingerMs = 1000;
+  void lingerThenClose() {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    if (ec) return doClose();
+    buffer_.consume(buffer_.size());
+    stream_.expires_after(std::chrono::milliseconds(kLingerMs));
+    doDiscard();
+  }
+
+  void doDiscard() {
+    stream_.async_read_some(buffer_.prepare(4096),
+                            [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                              if (ec) return self->doClose();
+                              self->doDiscard();  // never committed: discarded
+                            });
   }
 
   void doClose() {
@@ -269,9 +403,11 @@ class Session : public std::enable_shared_from_this<Session> {
   std::string_view route_;  // static storage (the api's route table)
   int status_ = 0;
   std::size_t bytes_ = 0;
+  std::uint64_t header_bytes_ = 0;  // of the header being read, as parsed so far
   bool keep_alive_ = false;
   bool head_ = false;
   bool idle_ = false;
+  bool linger_ = false;  // the answer was an error: half-close, drain, then close
   Clock::time_point started_ = Clock::now();
 };
 

@@ -81,7 +81,7 @@ int main(int argc, char** argv) {
       ->envname("ATLASD_BODY_LIMIT_BYTES")
       ->capture_default_str();
   app.add_option("--header-limit-bytes", lim.header_limit_bytes,
-                 "largest request header block (431)")
+                 "largest request header block: request line, fields and CRLFs (431)")
       ->envname("ATLASD_HEADER_LIMIT_BYTES")
       ->capture_default_str();
   app.add_option("--uri-limit-bytes", lim.uri_limit_bytes, "longest request target (414)")

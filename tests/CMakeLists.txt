@@ -72,6 +72,7 @@ add_test(NAME "api_tests: api/openapi.json validates against the OpenAPI 3.1 sch
 
 ta_add_test_binary(server_tests
   SOURCES server/health_test.cpp server/ingest_test.cpp server/bad_requests_test.cpp server/auth_test.cpp
+          server/framing_test.cpp
           support/http_client.cpp
   LIBS ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json Boost::system Threads::Threads)
 target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
