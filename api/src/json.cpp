@@ -305,6 +305,11 @@ Result<Json> parseJsonBody(const Request& request, std::size_t max_bytes) {
   if (request.body.size() > max_bytes) {
     return Error::tooLarge("body", "larger than " + std::to_string(max_bytes) + " bytes");
   }
+  // nlohmann-json stops at a NUL as if the text ended there, so a body with
+  // one (and whatever follows it) would pass; JSON text never holds a raw NUL.
+  if (const auto nul = request.body.find('\0'); nul != std::string::npos) {
+    return Error::invalid("body", "not valid JSON: a NUL byte at offset " + std::to_string(nul));
+  }
   TA_RETURN_IF_ERROR(formats::checkJsonNesting(request.body, "body"));
   FieldTracker tracker;
   try {

@@ -1,7 +1,7 @@
 // HTTP/1.1 framing per RFC 9112 against a live atlasd, in raw bytes: a
 // request whose body length is in doubt is answered 400 and its connection
 // closed, so the bytes after it (a smuggled second request) are never read as
-// a request; Host rules; an exact header budget.
+// a request; Host rules; an exact header budget; JSON bodies with a NUL.
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -175,6 +175,23 @@ TEST_CASE("a header block of many small fields is answered up to 16 KiB exactly 
     CHECK(reply.status == 431);
     CHECK(reply.content_type == "application/problem+json");
     CHECK(client.closedByPeer());
+  }
+}
+
+TEST_CASE("a JSON body with a trailing NUL byte or trailing junk is answered 400 naming the body") {
+  const std::string edge =
+      R"({"from": 999, "to": 998, "T_from_to": {"t": [0, 0, 0], "q": [1, 0, 0, 0]}, )"
+      R"("source": "test"})";
+  for (const std::string& body :
+       {edge + std::string(1, '\0'), edge + std::string("\0{}", 3), edge + " x"}) {
+    INFO(body.substr(edge.size()).size() << " bytes after the JSON value");
+    ta::test::HttpClient client(framingServer().process.port(), framingServer().admin);
+    const auto reply =
+        client.request("POST", "/v1/graph", body, {{"Content-Type", "application/json"}});
+    INFO(reply.body);
+    CHECK(reply.status == 400);
+    REQUIRE(reply.content_type == "application/problem+json");
+    CHECK(nlohmann::json::parse(reply.body)["field"] == "body");
   }
 }
 
