@@ -19,6 +19,7 @@ add_library(ta_core STATIC
   core/src/ids.cpp
   core/src/time.cpp
   core/src/pose.cpp
+  core/src/bounds.cpp
   core/src/scan.cpp
   core/src/mesh.cpp
   core/src/dem_grid.cpp

@@ -89,11 +89,11 @@ TEST_CASE("validateDemGrid rejects a non-finite origin", "[dem_grid]") {
 
 TEST_CASE("validateDemGrid rejects a grid reaching beyond the coordinate limit", "[dem_grid]") {
   DemGrid g = gridWithNodata(2, 2);
-  g.cell_m = 6e7;
+  g.cell_m = 6e6;
   g.x0_m = 0;
-  g.y0_m = -1e8;
+  g.y0_m = -1e7;
   CHECK(validateError(g) ==
-        "dem.x0_m: the grid spans x in [0, 1.2e+08] m, beyond the +-1e+08 m limit");
+        "dem.x0_m: the grid spans x in [0, 1.2e+07] m, beyond the +-1e+07 m limit");
 }
 
 TEST_CASE("validateDemGrid rejects heights of the wrong count", "[dem_grid]") {

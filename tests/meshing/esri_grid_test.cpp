@@ -367,8 +367,8 @@ TEST_CASE("the ESRI reader rejects a non-finite corner", "[esri]") {
 }
 
 TEST_CASE("the ESRI reader rejects a grid reaching beyond the coordinate limit", "[esri]") {
-  CHECK(parseError("ncols 3\nnrows 2\nxllcorner 0\nyllcenter 99999999.5\ncellsize 1\n") ==
-        "dem: line 4: the grid spans y in [99999999, 100000001] m, beyond the +-1e+08 m limit");
+  CHECK(parseError("ncols 3\nnrows 2\nxllcorner 0\nyllcenter 9999999.5\ncellsize 1\n") ==
+        "dem: line 4: the grid spans y in [9999999, 10000001] m, beyond the +-1e+07 m limit");
 }
 
 TEST_CASE("the ESRI reader rejects a NODATA_value that is not a number", "[esri]") {

@@ -832,11 +832,20 @@ TEST_CASE("identical ranges on a sphere around the sensor mesh as a closed ball 
 TEST_CASE("a pose far from the site origin and a tall mast keep the statistics finite") {
   ta::Scan scan = scanOf(groundRaster());
   scan.meta.sensor.mast_height_m = 10;
+  scan.meta.T_WS.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(2.0, V3(1, 2, 3).normalized()));
+  for (const double t : {1e7, -1e7}) {  // the site bound, ta/core/bounds.hpp
+    INFO("translation " << t);
+    scan.meta.T_WS.translation_m = V3(t, -t, t);
+    meshOk(scan);
+  }
+  // Past it the pose is refused, naming it, before any stage runs.
   for (const double t : {1e300, -1.7e308, 1.7e308}) {
     INFO("translation " << t);
     scan.meta.T_WS.translation_m = V3(t, -t, t);
-    scan.meta.T_WS.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(2.0, V3(1, 2, 3).normalized()));
-    meshOk(scan);
+    const auto meshed = ta::meshing::meshScan(scan, {});
+    REQUIRE_FALSE(meshed.ok());
+    CHECK(meshed.error().code == ta::ErrorCode::kInvalid);
+    CHECK(meshed.error().where == "pose.t");
   }
 }
 

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "ta/core/bounds.hpp"
+
 namespace ta {
 
 const char* terrainClassName(TerrainClass c) {
@@ -39,7 +41,9 @@ Status validateSensorInfo(const SensorInfo& s, const std::string& where) {
   if (!std::isfinite(s.vfov_deg) || s.vfov_deg < 0.01 || s.vfov_deg > 180) {
     return bad("vfov_deg", "must be within [0.01, 180] degrees");
   }
-  if (!std::isfinite(s.max_range_m) || s.max_range_m <= 0 || s.max_range_m > 10000) {
+  if (!std::isfinite(s.max_range_m) || s.max_range_m <= 0 || s.max_range_m > kMaxSensorRangeM) {
+    // The crop drops every point past max_range_m, so this bounds every
+    // sensor-frame point that reaches a mesh.
     return bad("max_range_m", "must be within (0, 10000] m");
   }
   return {};

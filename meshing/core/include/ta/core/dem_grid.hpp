@@ -22,8 +22,9 @@
 // - 1 <= ncols, 1 <= nrows, ncols * nrows <= kMaxDemCells (2^28 cells,
 //   1 GiB of float32; a 0.05 m grid of 800 m x 800 m fits);
 // - kMinDemCellM <= cell_m, finite;
-// - the whole grid, corners included, lies within +-kMaxDemCoordM of W's
-//   origin, so a double holds any position in it to better than 2e-8 m.
+// - the whole grid, corners included, lies within +-kMaxDemCoordM (1e7 m,
+//   kMaxSiteCoordM) of W's origin, so a double holds any position in it to
+//   better than 2e-9 m.
 // Heights are float32 (7 significant digits: 0.5 mm at 4 km of relief);
 // positions and cell sizes are doubles, and the grid's readers and writers
 // keep them bit for bit.
@@ -33,13 +34,16 @@
 #include <string>
 #include <vector>
 
+#include "ta/core/bounds.hpp"
 #include "ta/core/result.hpp"
 
 namespace ta {
 
 inline constexpr std::size_t kMaxDemCells = std::size_t{1} << 28;
 inline constexpr double kMinDemCellM = 1e-4;
-inline constexpr double kMaxDemCoordM = 1e8;
+// The site's bound (ta/core/bounds.hpp): a DEM is a map of W, and every
+// submap lies in its frame.
+inline constexpr double kMaxDemCoordM = kMaxSiteCoordM;
 
 // A raster of heights in the site frame W (x east, y north, z up, metres).
 struct DemGrid {

@@ -25,8 +25,9 @@ struct Pose {
   static Pose identity() { return {}; }
 };
 
-// Checks that a pose is finite, its quaternion unit within 1e-6 and its
-// covariance (if any) symmetric and finite. Errors name the field under `where`.
+// checkStoredPose (ta/core/bounds.hpp) for a T_WS: finite, t within
+// kMaxSiteCoordM, q unit within 1e-6, the covariance (if any) finite and
+// symmetric. Errors name the field under `where`.
 Status validatePose(const Pose& pose, const std::string& where = "pose");
 
 }  // namespace ta
