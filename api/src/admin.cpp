@@ -119,7 +119,7 @@ Result<storage::GraphEdge> edgeFromJson(const Json& j) {
   if (edge.from == edge.to) return Error::invalid("to", "an edge joins two different submaps");
   const auto t = j.find("T_from_to");
   if (t == j.end()) return Error::invalid("T_from_to", "required: {t, q, covariance?}");
-  TA_ASSIGN_OR_RETURN(edge.T_from_to, poseFromJson(*t, "T_from_to"));
+  TA_ASSIGN_OR_RETURN(edge.T_from_to, poseFromJson(*t, "T_from_to", PoseKind::kRelative));
   const auto source = j.find("source");
   if (source == j.end())
     return Error::invalid("source", "required: who measured it (icp, operator, ...)");

@@ -332,7 +332,7 @@ Status allowOnlyKeys(const Json& object, std::initializer_list<std::string_view>
   return {};
 }
 
-Result<Pose> poseFromJson(const Json& j, const std::string& where) {
+Result<Pose> poseFromJson(const Json& j, const std::string& where, PoseKind kind) {
   if (!j.is_object()) {
     return Error::invalid(where.empty() ? "body" : where, "must be an object {t, q, covariance?}");
   }
@@ -346,14 +346,7 @@ Result<Pose> poseFromJson(const Json& j, const std::string& where) {
   if (q == j.end())
     return Error::invalid(fieldPath(where, "q"), "required: [w, x, y, z], a unit quaternion");
   TA_ASSIGN_OR_RETURN(const auto qv, finiteNumbers(*q, 4, fieldPath(where, "q")));
-  const Eigen::Quaterniond rotation(qv[0], qv[1], qv[2], qv[3]);
-  const double norm = rotation.norm();
-  if (!(std::abs(norm - 1.0) <= kUnitQuaternionTolerance)) {
-    char detail[96];
-    std::snprintf(detail, sizeof detail, "not a unit quaternion (|q| = %.9g)", norm);
-    return Error::invalid(fieldPath(where, "q"), detail);
-  }
-  pose.rotation = rotation.normalized();
+  pose.rotation = Eigen::Quaterniond(qv[0], qv[1], qv[2], qv[3]);
   if (const auto c = j.find("covariance"); c != j.end() && !c->is_null()) {
     TA_ASSIGN_OR_RETURN(const auto cv, finiteNumbers(*c, 36, fieldPath(where, "covariance")));
     Eigen::Matrix<double, 6, 6> m;
@@ -362,14 +355,8 @@ Result<Pose> poseFromJson(const Json& j, const std::string& where) {
     }
     pose.covariance = m;
   }
-  // What is left to check (a covariance's symmetry), as storage checks it.
-  auto valid = validatePose(pose, "pose");
-  if (!valid.ok()) {
-    Error e = std::move(valid).takeError();
-    e.where = fieldPath(where, e.where.substr(e.where.find('.') + 1));
-    return e;
-  }
-  return pose;
+  // The bounds of ta/core/bounds.hpp; q is renormalised for storage.
+  return normalizedPose(pose, where, kind);
 }
 
 }  // namespace ta::api

@@ -16,6 +16,7 @@
 #include <string_view>
 
 #include "ta/api/http.hpp"
+#include "ta/core/bounds.hpp"
 #include "ta/core/pose.hpp"
 #include "ta/storage/records.hpp"
 
@@ -67,10 +68,9 @@ Status allowOnlyKeys(const Json& object, std::initializer_list<std::string_view>
 // `where` is the pose's own field path ("" for a whole body, "T_from_to" for
 // an edge's); errors name the field under it ("q", "T_from_to.t[1]"):
 // not an object, a missing or unknown key, a wrong type or array size, a
-// non-finite number, |q| off 1 by more than kUnitQuaternionTolerance, a
-// covariance that is not symmetric. q is normalized (so storage's 1e-6 check
-// holds for a q rounded to a few digits).
-inline constexpr double kUnitQuaternionTolerance = 1e-4;
-Result<Pose> poseFromJson(const Json& j, const std::string& where);
+// non-finite number, then the bounds of ta/core/bounds.hpp for `kind`
+// (checkPose: t within the site, |q| within 1e-3 of 1, a finite symmetric
+// covariance). q is renormalised, so storage's 1e-6 check holds.
+Result<Pose> poseFromJson(const Json& j, const std::string& where, PoseKind kind = PoseKind::kSite);
 
 }  // namespace ta::api

@@ -485,3 +485,48 @@ TEST_CASE(
   }
   CHECK(snapshot(api, placed) == before);
 }
+
+TEST_CASE(
+    "a pose edit with t = [1e308, 0, 0] or |q| = 1.01 is a 400 naming it and changes nothing") {
+  test::AdminHarness api;
+  const auto placed = twoSquares(api);
+  const auto before = snapshot(api, placed);
+  const struct {
+    std::string body;
+    std::string field;
+  } cases[] = {
+      {"{\"t\": [1e308, 0, 0], \"q\": [1, 0, 0, 0]}", "t"},
+      {"{\"t\": [0, -2e7, 0], \"q\": [1, 0, 0, 0]}", "t"},
+      {"{\"t\": [1, 2, 3], \"q\": [1.01, 0, 0, 0]}", "q"},
+  };
+  for (const auto& c : cases) {
+    INFO(c.body);
+    CHECK(problemOf(api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch("\"1-1\""), c.body),
+                    400)["field"] == c.field);
+  }
+  CHECK(snapshot(api, placed) == before);
+}
+
+TEST_CASE("a pose edit with |q| = 1.0005 is accepted and stored renormalised") {
+  test::AdminHarness api;
+  twoSquares(api);
+  const auto r = api.call("PATCH", "/v1/submaps/1/pose", jsonIfMatch("\"1-1\""),
+                          "{\"t\": [1, 2, 3], \"q\": [1.0005, 0, 0, 0]}");
+  INFO(r.body);
+  REQUIRE(r.status == 200);
+  const auto stored = api.atlas->submap(SubmapId{1});
+  REQUIRE(stored.ok());
+  CHECK(stored->T_WS.rotation.w() == 1.0);
+  CHECK(stored->T_WS.rotation.norm() == 1.0);
+}
+
+TEST_CASE("a graph edge past the relative bound is a 400 naming T_from_to.t") {
+  test::AdminHarness api;
+  twoSquares(api);
+  const json edge = {{"from", 1},
+                     {"to", 2},
+                     {"T_from_to", {{"t", {3e7, 0, 0}}, {"q", {1, 0, 0, 0}}}},
+                     {"source", "icp"}};
+  CHECK(problemOf(api.call("POST", "/v1/graph", kJson, edge.dump()), 400)["field"] ==
+        "T_from_to.t");
+}

@@ -211,3 +211,46 @@ TEST_CASE("waiting on a scan answers once a worker has stored its submap") {
   CHECK(body["submap_id"].is_number_integer());
   CHECK(problemOf(h.get(target + "?wait_ms=60001"), 400)["field"] == "wait_ms");
 }
+
+TEST_CASE("a push with t = [1e308, 0, 0] is a 400 naming meta.pose.t and stores nothing") {
+  PushHarness h;
+  Scan scan = test::simScan(21, 30, 6, 60, 2000);
+  scan.meta.T_WS.translation_m = {1e308, 0, 0};
+  const auto body = problemOf(h.push(scan), 400);
+  CHECK(body["field"] == "meta.pose.t");
+  CHECK(h.api.atlas->summary()->scans_queued == 0);
+  CHECK(h.queue.queued == 0);
+  CHECK_FALSE(h.api.atlas->loadScan(scan.meta.scan_id).ok());
+}
+
+TEST_CASE("a pushed quaternion of norm 1.0005 is stored renormalised; one of norm 1.01 is 400") {
+  PushHarness h;
+  Scan scan = test::simScan(22, 30, 6, 60, 2000);
+  const Eigen::Quaterniond q = scan.meta.T_WS.rotation.normalized();
+  scan.meta.T_WS.rotation.coeffs() = q.coeffs() * 1.0005;
+  REQUIRE(h.push(scan).status == 202);
+  const auto stored = h.api.atlas->loadScan(scan.meta.scan_id);
+  REQUIRE(stored.ok());
+  CHECK(stored->meta.T_WS.rotation.norm() == Approx(1.0).margin(1e-12));
+  CHECK(stored->meta.T_WS.rotation.angularDistance(q) < 1e-9);
+
+  Scan far = test::simScan(23, 30, 6, 60, 2000);
+  far.meta.T_WS.rotation.coeffs() = far.meta.T_WS.rotation.normalized().coeffs() * 1.01;
+  CHECK(problemOf(h.push(far), 400)["field"] == "meta.pose.q");
+  CHECK(h.api.atlas->summary()->scans_queued == 1);
+}
+
+TEST_CASE("a pushed covariance with a NaN or not symmetric is a 400 naming meta.pose.covariance") {
+  PushHarness h;
+  Scan scan = test::simScan(24, 30, 6, 60, 2000);
+  Eigen::Matrix<double, 6, 6> c = Eigen::Matrix<double, 6, 6>::Identity() * 0.01;
+  c(0, 1) = 0.001;  // c(1, 0) stays 0
+  scan.meta.T_WS.covariance = c;
+  CHECK(problemOf(h.push(scan), 400)["field"] == "meta.pose.covariance");
+  c(1, 0) = 0.001;
+  c(4, 4) = std::numeric_limits<double>::quiet_NaN();  // a JSON writer sends null
+  scan.meta.T_WS.covariance = c;
+  CHECK_THAT(problemOf(h.push(scan), 400)["field"].get<std::string>(),
+             Catch::StartsWith("meta.pose.covariance"));
+  CHECK(h.api.atlas->summary()->scans_queued == 0);
+}

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "ta/core/bounds.hpp"
 #include "ta/core/time.hpp"
 #include "ta/formats/json_limits.hpp"
 
@@ -77,8 +78,9 @@ Result<Pose> parsePose(const json& j) {
       for (int col = 0; col < 6; ++col) m(r, col) = cv[static_cast<std::size_t>(r * 6 + col)];
     pose.covariance = m;
   }
-  TA_RETURN_IF_ERROR(validatePose(pose, "pose"));
-  return pose;
+  // Bounds (ta/core/bounds.hpp): t within the site, |q| within 1e-3 of 1
+  // (renormalised here), a finite symmetric covariance.
+  return normalizedPose(pose, "pose");
 }
 
 Result<SensorInfo> parseSensor(const json& j) {
