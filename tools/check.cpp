@@ -1,6 +1,7 @@
 // `atlas check --db ATLAS`: the atlas verified end to end (SQLite integrity,
 // the spatial index against the submaps, every mesh blob's checksum and
-// decode, every kept raw scan's payload hash). Exit 0 when sound, 4 when
+// decode, every kept raw scan's payload hash, every stored pose, box and graph
+// edge within the bounds of ta/core/bounds.hpp). Exit 0 when sound, 4 when
 // anything is wrong (each finding printed), as other errors otherwise.
 
 #include <cstdio>
@@ -45,7 +46,8 @@ void addCheckCommand(CLI::App& root, CommandRunner& runner) {
       "check",
       "Verify an atlas: PRAGMA integrity_check, the R*Tree against the submap boxes, every mesh "
       "blob's checksum "
-      "and decode, every kept raw scan's payload hash. Exit 0 when sound, 4 when not.");
+      "and decode, every kept raw scan's payload hash, stored poses, boxes and graph edges within "
+      "the bounds. Exit 0 when sound, 4 when not.");
   app->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
   app->callback([o, &runner] { runner = [o] { return runCheck(*o); }; });
 }

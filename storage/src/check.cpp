@@ -5,6 +5,7 @@
 #include "draco_codec.hpp"
 #include "hash.hpp"
 #include "raw_points.hpp"
+#include "ta/core/bounds.hpp"
 
 namespace ta::storage {
 namespace {
@@ -79,6 +80,14 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
     ++report.submaps_checked;
     if (progress) progress(++done, total);
     TA_ASSIGN_OR_RETURN(const SubmapRecord record, loadSubmap(db, id));
+    // The bounds every write is held to (ta/core/bounds.hpp): a row beyond
+    // them was written around storage (by hand, or before the bounds).
+    if (Status s = checkStoredPose(record.T_WS, "pose"); !s.ok()) {
+      issue(where, "out of bounds: " + s.error().message());
+    }
+    if (Status s = checkSubmapBox(record.box_w.min_m, record.box_w.max_m, "bbox"); !s.ok()) {
+      issue(where, "out of bounds: " + s.error().message());
+    }
     auto blob = loadVerifiedBlob(db, id);
     if (!blob.ok()) {
       issue(where, blob.error().detail);
@@ -100,6 +109,30 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
     const double off = std::max((box.min_m - record.box_w.min_m).cwiseAbs().maxCoeff(),
                                 (box.max_m - record.box_w.max_m).cwiseAbs().maxCoeff());
     if (!(off <= 1e-6)) issue(where, "stored box does not match its mesh at its pose");
+  }
+  {
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        db.prepare("SELECT id, tx_m, ty_m, tz_m, qw, qx, qy, qz, covariance FROM graph_edges "
+                   "ORDER BY id"));
+    for (;;) {
+      TA_ASSIGN_OR_RETURN(const bool row, st->step());
+      if (!row) break;
+      Pose T_from_to;
+      T_from_to.translation_m = {st->columnDouble(1), st->columnDouble(2), st->columnDouble(3)};
+      T_from_to.rotation = Eigen::Quaterniond(st->columnDouble(4), st->columnDouble(5),
+                                              st->columnDouble(6), st->columnDouble(7));
+      if (!st->columnIsNull(8)) {
+        const auto v = unpackF64(st->columnBlob(8));
+        if (v.size() == 36) {
+          T_from_to.covariance =
+              Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(v.data());
+        }
+      }
+      if (Status s = checkStoredPose(T_from_to, "T_from_to", PoseKind::kRelative); !s.ok()) {
+        issue("edge " + std::to_string(st->columnInt(0)), "out of bounds: " + s.error().message());
+      }
+    }
   }
   for (const auto row_id : scan_rows) {
     ++report.scans_checked;

@@ -2,6 +2,7 @@
 #include <cstring>
 
 #include "atlas_impl.hpp"
+#include "ta/core/bounds.hpp"
 
 namespace ta::storage {
 namespace {
@@ -33,7 +34,7 @@ GraphEdge edgeFromRow(Statement& st) {
 }  // namespace
 
 Result<std::int64_t> Atlas::addGraphEdge(const GraphEdge& edge) {
-  TA_RETURN_IF_ERROR(validatePose(edge.T_from_to, "edge.T_from_to"));
+  TA_RETURN_IF_ERROR(checkStoredPose(edge.T_from_to, "edge.T_from_to", PoseKind::kRelative));
   if (edge.from == edge.to) return Error::invalid("edge.to", "an edge joins two different submaps");
   if (edge.source.empty() || edge.source.size() > 64) {
     return Error::invalid("edge.source", "must be 1 to 64 characters");

@@ -8,6 +8,7 @@
 #include "draco_codec.hpp"
 #include "hash.hpp"
 #include "submap_columns.hpp"
+#include "ta/core/bounds.hpp"
 #include "ta/storage/quantization_share.hpp"
 
 namespace ta::storage {
@@ -226,6 +227,9 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
   const Mesh& decoded = verified.decoded;
   const double measured = verified.measured_error_m;
   const Box3 box = Box3::ofMesh(decoded, source.meta.T_WS);
+  // The R*Tree row must stay finite and within the site, whatever a caller
+  // hands in (a tool's mesh is not cropped by the pipeline).
+  TA_RETURN_IF_ERROR(checkSubmapBox(box.min_m, box.max_m, "bbox"));
   const Sha256Digest checksum = sha256(encoding.bytes);
   const ScanMeta& meta = source.meta;
   const auto& report = meshed.report.decimation;
@@ -416,6 +420,7 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS,
       meshing::coveragePct(s.projected_area_m2, old.sensor.hfov_deg, s.effective_range_m);
   s.slope_histogram_full = old.statistics.slope_histogram_full;
   const Box3 box = Box3::ofMesh(mesh, T_WS);
+  TA_RETURN_IF_ERROR(checkSubmapBox(box.min_m, box.max_m, "bbox"));
   {
     TA_ASSIGN_OR_RETURN(
         Query st,

@@ -215,3 +215,39 @@ TEST_CASE("atlas mesh writes the same mesh for any --threads, and refuses --thre
   CHECK_THAT(bad.output, Catch::Contains("--threads"));
   CHECK_FALSE(std::filesystem::exists(dir.path() / "x.ply"));
 }
+
+TEST_CASE("atlas check exits 4 and names each row made out of bounds by hand") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "a.db").string();
+  ta::SubmapId a, b;
+  {
+    auto atlas = ta::storage::Atlas::open(db);
+    REQUIRE(atlas.ok());
+    a = ta::test::addSquare(**atlas, 1, ta::test::poseAt(0, 0)).id;
+    b = ta::test::addSquare(**atlas, 2, ta::test::poseAt(5, 0)).id;
+    ta::storage::GraphEdge e;
+    e.from = a;
+    e.to = b;
+    e.T_from_to = ta::test::poseAt(5, 0, 0);
+    e.source = "icp";
+    REQUIRE((*atlas)->addGraphEdge(e).ok());
+  }
+  CHECK(exitCode(runAtlas({"check", "--db", db}, kCliTimeout)) == 0);
+  // What a pose of t = [1e308, 0, 0] left before the bounds: a pose, a box
+  // (and R*Tree row) far beyond the site; and an edge with a non-unit q.
+  ta::test::rawExec(
+      db, "UPDATE submaps SET tx_m = 1e308, max_x_m = 1e308 WHERE id = " + std::to_string(a.value));
+  ta::test::rawExec(db,
+                    "UPDATE submaps SET min_y_m = -9e999 WHERE id = " + std::to_string(b.value));
+  ta::test::rawExec(db, "UPDATE graph_edges SET qw = 3");
+  const auto check = runAtlas({"check", "--db", db}, kCliTimeout);
+  CHECK(exitCode(check) == 4);
+  CHECK_THAT(check.output,
+             Catch::Contains("submap " + std::to_string(a.value) + ": out of bounds: pose.t"));
+  CHECK_THAT(check.output,
+             Catch::Contains("submap " + std::to_string(a.value) + ": out of bounds: bbox"));
+  CHECK_THAT(check.output,
+             Catch::Contains("submap " + std::to_string(b.value) + ": out of bounds: bbox"));
+  CHECK_THAT(check.output, Catch::Contains(": out of bounds: T_from_to.q"));
+  CHECK_THAT(check.output, Catch::Contains("CORRUPT"));
+}
