@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "ta/meshing/surface_proof.hpp"
+
 namespace ta::meshing {
 namespace {
 
@@ -69,6 +71,19 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   decimation.threads = params.threads;
   TA_ASSIGN_OR_RETURN(out.report.decimation, decimate(out.full_resolution, out.mesh, decimation));
   clock.lap("decimate");
+
+  // Direction (b), measured and reported; not yet enforced (issue 18).
+  SurfaceProofParams proof_params;
+  proof_params.bound_m = out.report.decimation.bound_m;
+  proof_params.threads = params.threads;
+  const auto proof_start = std::chrono::steady_clock::now();
+  const SurfaceProof proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params);
+  out.report.decimation.surface_error_proven_m = proof.proven_m;
+  out.report.decimation.surface_error_attained_m = proof.attained_m;
+  out.report.decimation.surface_triangles_unproven = proof.unproven_triangles.size();
+  out.report.decimation.surface_proof_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - proof_start).count();
+  clock.lap("surface_proof");
 
   out.statistics = computeStatistics(out.mesh, out.full_resolution, scan.meta.T_WS,
                                      scan.meta.sensor, params.statistics, params.threads);

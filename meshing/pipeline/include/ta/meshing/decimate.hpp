@@ -42,6 +42,14 @@ struct DecimationReport {
   double bound_m = 0;               // the bound decimation worked to
   double measured_max_error_m = 0;  // measureMaxError over every input vertex
   bool stopped_by_bound = false;    // the target was not reached: no collapse kept the bound
+  // Direction (b), filled by meshScan after decimation (surface_proof.hpp):
+  // the proven upper bound of the distance from any point of the final
+  // surface to the full-resolution one, and the largest distance found. Not
+  // yet enforced: decimation does not look at them (issue 18).
+  double surface_error_proven_m = 0;
+  double surface_error_attained_m = 0;
+  std::size_t surface_triangles_unproven = 0;  // final triangles not proven within bound_m
+  double surface_proof_seconds = 0;
 };
 
 // Decimates `mesh` (in S, wound as triangulateScan winds it) in place, on
