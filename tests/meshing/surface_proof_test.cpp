@@ -1,0 +1,190 @@
+#include "ta/meshing/surface_proof.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <utility>
+
+#include "sim/site_fixture.hpp"
+#include "support/scenes.hpp"
+#include "support/surface_sampler.hpp"
+#include "ta/meshing/pipeline.hpp"
+#include "ta/sim/lidar.hpp"
+
+namespace {
+
+using ta::Mesh;
+using ta::meshing::proveSurfaceBound;
+using ta::meshing::SurfaceProofParams;
+using ta::testing::sampleSurfaceDistance;
+
+[[maybe_unused]] ta::Scan proofSceneScan(const ta::scenes::ScenePoints& points,
+                                         double mast_height_m) {
+  ta::Scan scan;
+  scan.cloud = points.cloud;
+  scan.meta.T_WS.translation_m = Eigen::Vector3d(0, 0, mast_height_m);
+  scan.meta.T_WS.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(
+      -points.raster.pitch_deg * ta::scenes::kDegToRad, Eigen::Vector3d::UnitY()));
+  scan.meta.sensor.mast_height_m = mast_height_m;
+  return scan;
+}
+
+// The triangles of `mesh` seen at more than `min_deg` incidence from S's
+// origin (the angle between the ray to the centroid and the normal), with
+// longest edge at most max_edge_m, with all of mesh's vertices: chosen by geometry alone, not by
+// the proof.
+Mesh grazingPart(const Mesh& mesh, double min_deg, double max_edge_m) {
+  Mesh out;
+  out.vertices_s = mesh.vertices_s;
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d a = mesh.vertices_s[t[0]].cast<double>(),
+                          b = mesh.vertices_s[t[1]].cast<double>(),
+                          c = mesh.vertices_s[t[2]].cast<double>();
+    const Eigen::Vector3d n = (b - a).cross(c - a).normalized(),
+                          ray = ((a + b + c) / 3).normalized();
+    const double incidence = std::acos(std::min(1.0, std::abs(n.dot(ray)))) * 180 / M_PI;
+    const double longest = std::max({(a - b).norm(), (b - c).norm(), (c - a).norm()});
+    if (incidence > min_deg && longest <= max_edge_m) out.triangles.push_back(t);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "the surface proof detects today's decimation straying over 15 mm from grazing ground seen "
+    "from a 1.5 m mast") {
+  // Ground 20-45 m away: the raster's 3 deg of elevation just below the horizon.
+  ta::sim::LidarParams lidar;
+  lidar.target_points = 5000;
+  lidar.mast_height_m = 1.5;
+  lidar.sensor_pitch_deg = -3.0;
+  lidar.vfov_deg = 3.0;
+  lidar.hfov_deg = 30;
+  ta::sim::ScanRequest request;
+  request.rover = {4.0, 8.0, 20.0};
+  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), request, lidar);
+  REQUIRE(sim.ok());
+  auto meshed = ta::meshing::meshScan(sim->scan, {});
+  REQUIRE(meshed.ok());
+  const auto& d = meshed->report.decimation;
+  // The sampler on the grazing triangles (incidence over 85 deg) short enough
+  // to sample at 5 mm in a test's time: a subset chosen by geometry alone.
+  const Mesh part = grazingPart(meshed->mesh, 85, 0.6);
+  const auto sampled = sampleSurfaceDistance(part, meshed->full_resolution, 0.005);
+  INFO("points " << sim->scan.cloud.size() << ", triangles " << meshed->mesh.triangles.size()
+                 << " (" << part.triangles.size() << " sampled), attained "
+                 << d.surface_error_attained_m << " proven " << d.surface_error_proven_m
+                 << " unproven " << d.surface_triangles_unproven << " sampler " << sampled.max_m
+                 << " over 15 mm at " << sampled.over << " of " << sampled.samples
+                 << " samples; proof " << d.surface_proof_seconds << " s");
+  CHECK(d.measured_max_error_m <= d.bound_m);  // direction (a) holds today
+  CHECK(sampled.max_m > 0.015);                // direction (b) does not
+  CHECK(d.surface_error_proven_m >= sampled.max_m);
+  CHECK(d.surface_error_attained_m > 0.015);
+  CHECK(d.surface_triangles_unproven > 0);
+  WARN("grazing scene: attained " << 1e3 * d.surface_error_attained_m << " mm, proven "
+                                  << 1e3 * d.surface_error_proven_m << " mm, sampler "
+                                  << 1e3 * sampled.max_m << " mm over " << part.triangles.size()
+                                  << " sampled triangles; " << d.surface_triangles_unproven
+                                  << " of " << meshed->mesh.triangles.size() << " unproven");
+}
+
+TEST_CASE("the surface proof of a decimated plane is near zero and within 1 mm of the sampler") {
+  namespace tt = ta::scenes;
+  tt::Raster raster = tt::squareRaster(20, 10, 1.0, -30);
+  const tt::ScenePoints points = tt::scan(tt::tiltedPlane(10, 0.5), raster);
+  REQUIRE(points.size() > 200);
+  auto meshed = ta::meshing::meshScan(proofSceneScan(points, 0.5), {});
+  REQUIRE(meshed.ok());
+  SurfaceProofParams params;
+  params.max_depth = 16;
+  params.max_pieces_per_triangle = 1u << 20;
+  const auto proof = proveSurfaceBound(meshed->mesh, meshed->full_resolution, params);
+  const auto sampled = sampleSurfaceDistance(meshed->mesh, meshed->full_resolution, 0.005);
+  INFO("attained " << proof.attained_m << " proven " << proof.proven_m << " sampler "
+                   << sampled.max_m << " pieces " << proof.pieces);
+  CHECK(sampled.max_m < 1e-4);
+  CHECK(proof.attained_m < 1e-4);
+  CHECK(sampled.max_m <= proof.proven_m);
+  CHECK(proof.proven_m <= sampled.max_m + 1e-3);
+  CHECK(proof.unproven_triangles.empty());
+}
+
+namespace {
+
+// A reference fold (a V opening away from the sensor along +x, its crease at
+// x = 10) and final triangles with corners on it.
+Mesh foldReference(double depth_m) {
+  Mesh m;
+  m.vertices_s = {{10.0f + static_cast<float>(depth_m), -0.5f, -0.5f},
+                  {10.0f + static_cast<float>(depth_m), 0.5f, -0.5f},
+                  {10.0f, -0.5f, 0.0f},
+                  {10.0f, 0.5f, 0.0f},
+                  {10.0f + static_cast<float>(depth_m), -0.5f, 0.5f},
+                  {10.0f + static_cast<float>(depth_m), 0.5f, 0.5f}};
+  m.triangles = {{0, 1, 3}, {0, 3, 2}, {2, 3, 5}, {2, 5, 4}};
+  return m;
+}
+
+void requireTight(const Mesh& final_mesh, const Mesh& reference) {
+  SurfaceProofParams params;
+  params.max_pieces_per_triangle = 1u << 18;
+  const auto proof = proveSurfaceBound(final_mesh, reference, params);
+  const auto sampled = sampleSurfaceDistance(final_mesh, reference, 0.001);
+  INFO("attained " << proof.attained_m << " proven " << proof.proven_m << " sampler "
+                   << sampled.max_m << " pieces " << proof.pieces);
+  CHECK(sampled.max_m <= proof.proven_m);
+  CHECK(proof.proven_m <= sampled.max_m + 1e-3);
+  CHECK(proof.attained_m <= proof.proven_m);
+}
+
+}  // namespace
+
+TEST_CASE("a final triangle bridging a reference fold is proven within 1 mm of the sampler") {
+  const Mesh reference = foldReference(0.1);
+  Mesh final_mesh;
+  final_mesh.vertices_s = reference.vertices_s;
+  final_mesh.triangles = {{0, 1, 5}};  // in the plane x = 10.1, ~10 cm behind the crease
+  requireTight(final_mesh, reference);
+  const auto proof = proveSurfaceBound(final_mesh, reference, {});
+  CHECK(proof.attained_m > 0.09);
+  CHECK(proof.unproven_triangles == std::vector<std::uint32_t>{0});
+  CHECK(proof.violating_triangles == 1);
+}
+
+TEST_CASE("random final triangles over a random rough wall are proven within 1 mm of the sampler") {
+  std::mt19937 rng(18);
+  std::uniform_real_distribution<double> bump(-0.02, 0.02);
+  // A 13 x 13 grid wall facing the sensor at x ~ 8 m, 5 cm spacing, rough by +-2 cm.
+  Mesh reference;
+  constexpr int kN = 13;
+  for (int i = 0; i < kN; ++i) {
+    for (int j = 0; j < kN; ++j) {
+      reference.vertices_s.emplace_back(static_cast<float>(8.0 + bump(rng)),
+                                        static_cast<float>(-0.3 + 0.05 * j),
+                                        static_cast<float>(0.3 - 0.05 * i));
+    }
+  }
+  for (std::uint32_t i = 0; i + 1 < kN; ++i) {
+    for (std::uint32_t j = 0; j + 1 < kN; ++j) {
+      const std::uint32_t a = i * kN + j, b = a + 1, c = a + kN, d = c + 1;
+      reference.triangles.push_back({a, c, b});
+      reference.triangles.push_back({b, c, d});
+    }
+  }
+  std::uniform_int_distribution<int> cell(0, kN - 1);
+  for (int trial = 0; trial < 4; ++trial) {
+    Mesh final_mesh;
+    final_mesh.vertices_s = reference.vertices_s;
+    const auto pick = [&] { return static_cast<std::uint32_t>(cell(rng) * kN + cell(rng)); };
+    std::uint32_t a = pick(), b = pick(), c = pick();
+    while (b == a) b = pick();
+    while (c == a || c == b) c = pick();
+    final_mesh.triangles = {{a, b, c}};
+    requireTight(final_mesh, reference);
+  }
+}
