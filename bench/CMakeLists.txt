@@ -43,3 +43,8 @@ target_link_libraries(classify_bench PRIVATE ta_storage ta_sim SQLite::SQLite3 t
 add_executable(triangulate_bench triangulate_bench.cpp)
 target_link_libraries(triangulate_bench PRIVATE ta_sim ta_meshing ta_bench_stock ta_warnings)
 target_include_directories(triangulate_bench PRIVATE ${PROJECT_SOURCE_DIR}/meshing/pipeline/src)
+
+# Direction (b) of the decimation bound on the campaign (surface_proof.hpp):
+# scans over the bound, proven and attained figures, the proof's cost.
+add_executable(surface_bench surface_bench.cpp)
+target_link_libraries(surface_bench PRIVATE ta_sim ta_meshing ta_warnings)
