@@ -360,6 +360,7 @@ int main(int argc, char** argv) {
     const long before = maxRssKb();
     ta::meshing::MeshingParams params;
     params.threads = opt.threads;
+    params.prove_surface = true;
     auto meshed = ta::meshing::meshScan(scan, params);
     const long after = maxRssKb();
     if (!meshed.ok()) {

@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
     for (const auto& scan : scans) {
       ta::meshing::MeshingParams params;
       params.decimation.target_ratio = target;
+      params.prove_surface = true;
       auto meshed = ta::meshing::meshScan(scan, params);
       if (!meshed.ok()) continue;
       const auto& d = meshed->report.decimation;

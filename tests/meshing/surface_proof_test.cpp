@@ -68,7 +68,9 @@ TEST_CASE(
   request.rover = {4.0, 8.0, 20.0};
   auto sim = ta::sim::simulateScan(ta::test::defaultSite(), request, lidar);
   REQUIRE(sim.ok());
-  auto meshed = ta::meshing::meshScan(sim->scan, {});
+  ta::meshing::MeshingParams params;
+  params.prove_surface = true;
+  auto meshed = ta::meshing::meshScan(sim->scan, params);
   REQUIRE(meshed.ok());
   const auto& d = meshed->report.decimation;
   // The sampler on the grazing triangles (incidence over 85 deg) short enough

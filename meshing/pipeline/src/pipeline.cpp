@@ -28,6 +28,14 @@ class StageClock {
   Clock::time_point start_, last_;
 };
 
+MeshedScan finishStatistics(MeshedScan& out, const Scan& scan, const MeshingParams& params,
+                            StageClock& clock) {
+  out.statistics = computeStatistics(out.mesh, out.full_resolution, scan.meta.T_WS,
+                                     scan.meta.sensor, params.statistics, params.threads);
+  clock.lap("statistics");
+  return std::move(out);
+}
+
 }  // namespace
 
 Status validateMeshingParams(const MeshingParams& params) {
@@ -72,6 +80,7 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   TA_ASSIGN_OR_RETURN(out.report.decimation, decimate(out.full_resolution, out.mesh, decimation));
   clock.lap("decimate");
 
+  if (!params.prove_surface) return finishStatistics(out, scan, params, clock);
   // Direction (b), measured and reported; not yet enforced (issue 18).
   SurfaceProofParams proof_params;
   proof_params.bound_m = out.report.decimation.bound_m;
@@ -84,11 +93,7 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   out.report.decimation.surface_proof_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - proof_start).count();
   clock.lap("surface_proof");
-
-  out.statistics = computeStatistics(out.mesh, out.full_resolution, scan.meta.T_WS,
-                                     scan.meta.sensor, params.statistics, params.threads);
-  clock.lap("statistics");
-  return out;
+  return finishStatistics(out, scan, params, clock);
 }
 
 }  // namespace ta::meshing

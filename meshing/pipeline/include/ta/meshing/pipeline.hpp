@@ -29,6 +29,10 @@ struct MeshingParams {
   // whatever decimation.threads holds. 1 by default: the server and `atlas
   // ingest` mesh several scans at once already.
   unsigned threads = 1;
+  // Prove direction (b) after decimation (surface_proof.hpp) and fill the
+  // report's surface_error_* fields; off by default until the proof is fast
+  // enough for every caller (issue 18: it is measured, not yet enforced).
+  bool prove_surface = false;
 };
 
 // Checks every part; errors name the field ("decimation.max_error_m",
