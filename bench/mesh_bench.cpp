@@ -5,6 +5,7 @@
 //
 //   build/bench/mesh_bench [--quick] [--no-vtk] [--scans N]
 //   build/bench/mesh_bench --one N [--threads T] [--repeat R] [--dump FILE] [--vtk] [--yardstick]
+//                          [--prove]
 //
 // --one N simulates one scan of about N points, meshes it once in this
 // process and prints its stage row, the peak resident growth and its mesh's
@@ -15,7 +16,9 @@
 // (raw, see writeRawMesh) so two builds' outputs can be compared byte for byte. --vtk runs the VTK
 // pipeline on the same scan at target 90 % and prints the side-by-side (the
 // full run does this for a 500k-point scan after the campaign's).
-// --yardstick times CGAL's stock Delaunay triangulation of the same sites
+// --prove also proves direction (b) of the bound (surface_proof.hpp) and
+// prints its attained and proven values; it costs seconds, so it is off for
+// the timed runs. --yardstick times CGAL's stock Delaunay triangulation of the same sites
 // right after each run (stock_delaunay.hpp) and prints each run's total as
 // a multiple of it: a pair run seconds apart sees the same host, so the
 // median multiple holds still where the times do not, and scaled by the
@@ -58,6 +61,7 @@ struct Options {
   bool one_vtk = false;    // --vtk with --one: the VTK side-by-side on that scan
   std::size_t repeat = 0;  // --repeat R with --one: R more runs
   bool yardstick = false;  // --yardstick with --one: the stock Delaunay after each run
+  bool prove = false;      // --prove with --one: prove direction (b) of the bound too
 };
 
 // CGAL's stock Delaunay of 500k points on the machine, seconds.
@@ -347,11 +351,13 @@ int main(int argc, char** argv) {
       opt.repeat = std::strtoul(argv[++i], nullptr, 10);
     else if (!std::strcmp(argv[i], "--yardstick"))
       opt.yardstick = true;
+    else if (!std::strcmp(argv[i], "--prove"))
+      opt.prove = true;
     else {
       std::fprintf(stderr,
                    "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--threads T] "
                    "[--repeat R] [--dump FILE] "
-                   "[--vtk] [--yardstick]\n");
+                   "[--vtk] [--yardstick] [--prove]\n");
       return 2;
     }
   }
@@ -360,6 +366,7 @@ int main(int argc, char** argv) {
     const long before = maxRssKb();
     ta::meshing::MeshingParams params;
     params.threads = opt.threads;
+    params.prove_surface = opt.prove;
     auto meshed = ta::meshing::meshScan(scan, params);
     const long after = maxRssKb();
     if (!meshed.ok()) {
@@ -410,6 +417,13 @@ int main(int argc, char** argv) {
         "fingerprint %016llx\n",
         before, after, meshed->mesh.vertices_s.size(), meshed->mesh.triangles.size(),
         static_cast<unsigned long long>(fingerprint(meshed->mesh)));
+    const auto& d = meshed->report.decimation;
+    if (opt.prove)
+      std::printf(
+          "surface error: attained %.2f mm, proven %.2f mm (%zu triangles not proven within %.1f "
+          "mm; proof %.1f ms)\n",
+          1e3 * d.surface_error_attained_m, 1e3 * d.surface_error_proven_m,
+          d.surface_triangles_unproven, 1e3 * d.bound_m, 1e3 * d.surface_proof_seconds);
     std::printf("peak_bytes_per_point %.1f\n", per_point);
     if (!opt.dump.empty() && !writeRawMesh(opt.dump, meshed->mesh)) {
       std::fprintf(stderr, "mesh_bench: cannot write %s\n", opt.dump.c_str());
