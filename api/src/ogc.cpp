@@ -117,19 +117,19 @@ Json collectionJson(const storage::AtlasSummary& summary, const std::string& bas
 // The statistics a feature carries, in the order its properties list them
 // (as does api/openapi.json's feature schema): range, areas, coverage,
 // perimeter, heights and mean slopes; /v1/submaps/{id} has them all.
-constexpr const meshing::StatisticField* kFeatureStatistics[] = {
-    meshing::findStatisticField("effective_range_m"),
-    meshing::findStatisticField("projected_area_m2"),
-    meshing::findStatisticField("total_area_m2"),
-    meshing::findStatisticField("coverage_pct"),
-    meshing::findStatisticField("perimeter_m"),
-    meshing::findStatisticField("relief_m"),
-    meshing::findStatisticField("max_elevation_m"),
-    meshing::findStatisticField("mean_slope_deg"),
-    meshing::findStatisticField("mean_slope_area_deg"),
+constexpr std::size_t kFeatureStatistics[] = {
+    meshing::statisticFieldIndex("effective_range_m"),
+    meshing::statisticFieldIndex("projected_area_m2"),
+    meshing::statisticFieldIndex("total_area_m2"),
+    meshing::statisticFieldIndex("coverage_pct"),
+    meshing::statisticFieldIndex("perimeter_m"),
+    meshing::statisticFieldIndex("relief_m"),
+    meshing::statisticFieldIndex("max_elevation_m"),
+    meshing::statisticFieldIndex("mean_slope_deg"),
+    meshing::statisticFieldIndex("mean_slope_area_deg"),
 };
 static_assert(std::ranges::none_of(kFeatureStatistics,
-                                   [](const meshing::StatisticField* f) { return f == nullptr; }),
+                                   [](std::size_t i) { return i == meshing::kNoStatisticField; }),
               "every feature statistic names a row of kStatisticFields");
 
 // The highlights of a submap record as flat properties (GIS tools show
@@ -169,8 +169,9 @@ Json featureJson(const storage::SubmapRecord& s) {
   }
   p["min_z_m"] = b.empty() ? Json(nullptr) : Json(b.min_m.z());
   p["max_z_m"] = b.empty() ? Json(nullptr) : Json(b.max_m.z());
-  for (const meshing::StatisticField* f : kFeatureStatistics) {
-    p[std::string(f->name)] = s.statistics.*f->member;
+  for (const std::size_t i : kFeatureStatistics) {
+    const meshing::StatisticField& f = meshing::kStatisticFields[i];
+    p[std::string(f.name)] = s.statistics.*f.member;
   }
   p["vertices"] = s.counts.vertices;
   p["triangles"] = s.counts.triangles;

@@ -5,10 +5,11 @@
 #include <string>
 #include <string_view>
 
-using ta::meshing::findStatisticField;
+using ta::meshing::kNoStatisticField;
 using ta::meshing::kStatisticFields;
 using ta::meshing::ScanStatistics;
 using ta::meshing::StatisticField;
+using ta::meshing::statisticFieldIndex;
 
 TEST_CASE("every statistic field has its own name and member, a unit and a description") {
   std::set<std::string_view> names;
@@ -40,13 +41,14 @@ TEST_CASE("each statistic field's name ends in the suffix its unit gives it") {
   }
 }
 
-TEST_CASE("findStatisticField finds every row by its name and nothing else") {
-  for (const StatisticField& f : kStatisticFields) {
-    INFO(f.name);
-    CHECK(findStatisticField(f.name) == &f);
+TEST_CASE("statisticFieldIndex finds every row by its name and nothing else") {
+  for (std::size_t i = 0; i < std::size(kStatisticFields); ++i) {
+    INFO(kStatisticFields[i].name);
+    CHECK(statisticFieldIndex(kStatisticFields[i].name) == i);
   }
-  CHECK(findStatisticField("slope_histogram") == nullptr);
-  CHECK(findStatisticField("") == nullptr);
-  CHECK(findStatisticField("perimeter") == nullptr);
-  static_assert(findStatisticField("relief_m")->member == &ScanStatistics::relief_m);
+  CHECK(statisticFieldIndex("slope_histogram") == kNoStatisticField);
+  CHECK(statisticFieldIndex("") == kNoStatisticField);
+  CHECK(statisticFieldIndex("perimeter") == kNoStatisticField);
+  static_assert(kStatisticFields[statisticFieldIndex("relief_m")].member ==
+                &ScanStatistics::relief_m);
 }

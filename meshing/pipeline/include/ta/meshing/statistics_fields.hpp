@@ -54,13 +54,18 @@ static_assert(sizeof(ScanStatistics) ==
                   std::size(kStatisticFields) * sizeof(double) + 2 * sizeof(SlopeHistogram),
               "every double of ScanStatistics needs a row in kStatisticFields");
 
-// The row of kStatisticFields called `name`, or nullptr; constexpr, so a
-// writer that picks a subset by name can static_assert that each name exists.
-constexpr const StatisticField* findStatisticField(std::string_view name) {
-  for (const StatisticField& f : kStatisticFields) {
-    if (f.name == name) return &f;
+inline constexpr std::size_t kNoStatisticField = static_cast<std::size_t>(-1);
+
+// The index in kStatisticFields of the row called `name`, or
+// kNoStatisticField; constexpr, so a writer that picks a subset by name can
+// static_assert that each name exists. An index rather than a pointer: GCC
+// with AddressSanitizer cannot compare a global's address in a constant
+// expression.
+constexpr std::size_t statisticFieldIndex(std::string_view name) {
+  for (std::size_t i = 0; i < std::size(kStatisticFields); ++i) {
+    if (kStatisticFields[i].name == name) return i;
   }
-  return nullptr;
+  return kNoStatisticField;
 }
 
 }  // namespace ta::meshing
