@@ -109,22 +109,6 @@ TEST_CASE("the sensor's max range crops the scan when it is shorter than the cro
   for (const auto& v : meshed->full_resolution.vertices_s) CHECK(v.norm() <= 10.0f + 1e-4f);
 }
 
-namespace {
-
-// A scene scan as a Scan whose pose puts R's origin mast_height_m above the
-// site origin: S is R pitched by the raster's pitch, as the simulator does.
-ta::Scan sceneScan(const ta::scenes::ScenePoints& points, double mast_height_m) {
-  ta::Scan scan;
-  scan.cloud = points.cloud;
-  scan.meta.T_WS.translation_m = Eigen::Vector3d(0, 0, mast_height_m);
-  scan.meta.T_WS.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(
-      -points.raster.pitch_deg * ta::scenes::kDegToRad, Eigen::Vector3d::UnitY()));
-  scan.meta.sensor.mast_height_m = mast_height_m;
-  return scan;
-}
-
-}  // namespace
-
 TEST_CASE(
     "a plane tilted 30 degrees meshes to slope 30, its analytic area, and a handful of vertices") {
   namespace tt = ta::scenes;
@@ -133,7 +117,7 @@ TEST_CASE(
   REQUIRE(points.size() == static_cast<std::size_t>(raster.rows * raster.columns));
   ta::meshing::MeshingParams params;
   params.decimation.target_ratio = 0.99;
-  auto meshed = ta::meshing::meshScan(sceneScan(points, 0.5), params);
+  auto meshed = ta::meshing::meshScan(ta::scenes::sceneScan(points, 0.5), params);
   REQUIRE(meshed.ok());
   const auto& st = meshed->statistics;
   CHECK(st.mean_slope_deg == Approx(30.0).margin(0.5));
@@ -170,7 +154,7 @@ TEST_CASE(
   namespace tt = ta::scenes;
   const tt::Raster raster = tt::squareRaster(40, 40, 0.4);
   const tt::ScenePoints points = tt::scan(tt::boxInFrontOfWall(), raster);
-  auto meshed = ta::meshing::meshScan(sceneScan(points, 0.5), {});
+  auto meshed = ta::meshing::meshScan(ta::scenes::sceneScan(points, 0.5), {});
   REQUIRE(meshed.ok());
   // The wall's outline: the polyline through the raster's border rays.
   double outline = 0;

@@ -21,17 +21,6 @@ using ta::meshing::proveSurfaceBound;
 using ta::meshing::SurfaceProofParams;
 using ta::testing::sampleSurfaceDistance;
 
-[[maybe_unused]] ta::Scan proofSceneScan(const ta::scenes::ScenePoints& points,
-                                         double mast_height_m) {
-  ta::Scan scan;
-  scan.cloud = points.cloud;
-  scan.meta.T_WS.translation_m = Eigen::Vector3d(0, 0, mast_height_m);
-  scan.meta.T_WS.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(
-      -points.raster.pitch_deg * ta::scenes::kDegToRad, Eigen::Vector3d::UnitY()));
-  scan.meta.sensor.mast_height_m = mast_height_m;
-  return scan;
-}
-
 // The triangles of `mesh` seen at more than `min_deg` incidence from S's
 // origin (the angle between the ray to the centroid and the normal), with
 // longest edge at most max_edge_m, with all of mesh's vertices: chosen by geometry alone, not by
@@ -100,7 +89,7 @@ TEST_CASE("the surface proof of a decimated plane is near zero and within 1 mm o
   tt::Raster raster = tt::squareRaster(20, 10, 1.0, -30);
   const tt::ScenePoints points = tt::scan(tt::tiltedPlane(10, 0.5), raster);
   REQUIRE(points.size() > 200);
-  auto meshed = ta::meshing::meshScan(proofSceneScan(points, 0.5), {});
+  auto meshed = ta::meshing::meshScan(ta::scenes::sceneScan(points, 0.5), {});
   REQUIRE(meshed.ok());
   SurfaceProofParams params;
   params.max_depth = 16;

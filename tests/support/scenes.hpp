@@ -96,6 +96,18 @@ struct ScenePoints {
   std::size_t size() const { return cloud.size(); }
 };
 
+// A scene's points as a Scan whose pose puts R's origin mast_height_m above
+// the site origin: S is R pitched by the raster's pitch, as the simulator does.
+inline Scan sceneScan(const ScenePoints& points, double mast_height_m) {
+  Scan scan;
+  scan.cloud = points.cloud;
+  scan.meta.T_WS.translation_m = Eigen::Vector3d(0, 0, mast_height_m);
+  scan.meta.T_WS.rotation = Eigen::Quaterniond(
+      Eigen::AngleAxisd(-points.raster.pitch_deg * kDegToRad, Eigen::Vector3d::UnitY()));
+  scan.meta.sensor.mast_height_m = mast_height_m;
+  return scan;
+}
+
 namespace detail {
 inline std::uint64_t mix(std::uint64_t x) {
   x += 0x9E3779B97F4A7C15ULL;
