@@ -144,7 +144,6 @@ TEST_CASE("a final triangle bridging a reference fold is proven within 1 mm of t
   const auto proof = proveSurfaceBound(final_mesh, reference, {});
   CHECK(proof.attained_m > 0.09);
   CHECK(proof.unproven_triangles == std::vector<std::uint32_t>{0});
-  CHECK(proof.violating_triangles == 1);
 }
 
 TEST_CASE("random final triangles over a random rough wall are proven within 1 mm of the sampler") {

@@ -1,3 +1,5 @@
+// The proof of direction (b) (surface_proof.hpp): each final triangle's
+// footprint overlaid on the reference triangles, a convex bound per cell.
 #include "ta/meshing/surface_proof.hpp"
 
 #include <Eigen/Core>
@@ -6,8 +8,9 @@
 #include <array>
 #include <cassert>
 #include <cmath>
+#include <cstring>
 #include <limits>
-#include <numbers>
+#include <vector>
 
 #include "parallel_chunks.hpp"
 
@@ -15,20 +18,14 @@ namespace ta::meshing {
 namespace {
 
 using Vec3 = Eigen::Vector3d;
-constexpr double kPi = std::numbers::pi;
 constexpr double kInf = std::numeric_limits<double>::infinity();
-// Widens every angular box: the vertex angles are stored as float (a few
-// 1e-7 rad) and atan2/asin round.
-constexpr double kAngleMarginRad = 1e-6;
-// Beyond this latitude a box takes every azimuth (terrain scans stay far below).
-constexpr double kPoleLatitudeRad = 1.4;
-
-// The directions of a set of points, as an azimuth/elevation box; az_hi may
-// exceed pi for a box across the seam (azimuths are compared modulo 2 pi).
-struct AngularBox {
-  double az_lo = 0, az_hi = 0, el_lo = 0, el_hi = 0;
-  bool all_az = false;
-};
+constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+// Relative slack of the coverage tests: a reference edge this close to a
+// final triangle's footprint counts as meeting it (the safe side: the
+// triangle then takes the subdivision path).
+constexpr double kCoverSlack = 1e-9;
+// At most this many fixed-triangle candidates for one final triangle.
+constexpr std::size_t kMaxCandidates = 1u << 14;
 
 double segmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
   const Vec3 ab = b - a;
@@ -64,271 +61,120 @@ double pointTriangleDistance(const Vec3& p, const Vec3& a, const Vec3& b, const 
   return (ap - v * ab - w * ac).norm();
 }
 
-// The angular footprint of the triangle p (the spherical triangle of its
-// corner directions) as a box: azimuths from the corners (monotone along an
-// arc that passes no pole), elevations from the corners and the highest and
-// lowest points of the three great-circle arcs, the poles when inside.
-AngularBox footprintOf(const std::array<Vec3, 3>& p, std::array<double, 3> az,
-                       const std::array<double, 3>& el) {
-  AngularBox box;
-  if (*std::max_element(az.begin(), az.end()) - *std::min_element(az.begin(), az.end()) > kPi) {
-    for (double& a : az) {
-      if (a < 0) a += 2 * kPi;
-    }
-  }
-  box.az_lo = *std::min_element(az.begin(), az.end()) - kAngleMarginRad;
-  box.az_hi = *std::max_element(az.begin(), az.end()) + kAngleMarginRad;
-  box.el_lo = *std::min_element(el.begin(), el.end());
-  box.el_hi = *std::max_element(el.begin(), el.end());
-  std::array<Vec3, 3> u;
-  for (int i = 0; i < 3; ++i) {
-    const double n = p[i].norm();
-    u[i] = n > 0 ? Vec3(p[i] / n) : Vec3::UnitX();
-  }
-  for (int i = 0; i < 3; ++i) {
-    const Vec3& a = u[i];
-    const Vec3& b = u[(i + 1) % 3];
-    Vec3 n = a.cross(b);
-    const double nn = n.norm();
-    if (!(nn > 1e-15)) continue;
-    n /= nn;
-    Vec3 top = Vec3::UnitZ() - n.z() * n;  // the great circle's highest point
-    const double tn = top.norm();
-    if (!(tn > 1e-15)) continue;
-    top /= tn;
-    for (const Vec3& t : {top, Vec3(-top)}) {
-      if (a.cross(t).dot(n) >= 0 && t.cross(b).dot(n) >= 0) {
-        const double e = std::asin(std::clamp(t.z(), -1.0, 1.0));
-        box.el_lo = std::min(box.el_lo, e);
-        box.el_hi = std::max(box.el_hi, e);
-      }
-    }
-  }
-  const Vec3 sum = u[0] + u[1] + u[2];
-  for (const double pole : {1.0, -1.0}) {
-    const Vec3 z(0, 0, pole);
-    const double s0 = u[0].cross(u[1]).dot(z), s1 = u[1].cross(u[2]).dot(z),
-                 s2 = u[2].cross(u[0]).dot(z);
-    const bool inside = (s0 >= 0 && s1 >= 0 && s2 >= 0) || (s0 <= 0 && s1 <= 0 && s2 <= 0);
-    if (inside && z.dot(sum) > 0) {
-      (pole > 0 ? box.el_hi : box.el_lo) = pole * kPi / 2;
-      box.all_az = true;
-    }
-  }
-  box.el_lo -= kAngleMarginRad;
-  box.el_hi += kAngleMarginRad;
-  if (box.el_hi > kPoleLatitudeRad || box.el_lo < -kPoleLatitudeRad) box.all_az = true;
-  return box;
+Vec3 at(const Mesh& mesh, std::uint32_t v) {
+  return mesh.vertices_s[v].cast<double>();
 }
 
-AngularBox everything() {
-  AngularBox box;
-  box.all_az = true;
-  box.el_lo = -kPi / 2;
-  box.el_hi = kPi / 2;
-  return box;
-}
-
-// The box of every direction within angle asin(cover_m / min_range_m) of
-// `box`: where the nearest reference point of a point within cover_m lies.
-AngularBox widen(AngularBox box, double cover_m, double min_range_m) {
-  if (!(cover_m < min_range_m)) return everything();
-  const double m = std::asin(cover_m / min_range_m) + kAngleMarginRad;
-  box.el_lo = std::max(-kPi / 2, box.el_lo - m);
-  box.el_hi = std::min(kPi / 2, box.el_hi + m);
-  if (box.all_az) return box;
-  const double lat = std::max(std::abs(box.el_lo), std::abs(box.el_hi));
-  const double s = std::sin(m) / std::cos(lat);
-  if (lat > kPoleLatitudeRad || !(s < 1)) {
-    box.all_az = true;
-    return box;
-  }
-  const double daz = std::asin(s) + kAngleMarginRad;
-  box.az_lo -= daz;
-  box.az_hi += daz;
-  if (box.az_hi - box.az_lo >= 2 * kPi) box.all_az = true;
-  return box;
-}
-
-bool overlaps(const AngularBox& a, const AngularBox& b) {
-  if (a.el_lo > b.el_hi || b.el_lo > a.el_hi) return false;
-  if (a.all_az || b.all_az) return true;
-  for (const double shift : {-2 * kPi, 0.0, 2 * kPi}) {
-    if (a.az_lo + shift <= b.az_hi && b.az_lo <= a.az_hi + shift) return true;
-  }
-  return false;
-}
-
-Vec3 toDouble(const Eigen::Vector3f& v) {
-  return v.cast<double>();
-}
-
-// A compact grid over the reference triangles' angular footprints (CSR: cell
-// offsets and triangle ids), with each reference vertex's angles as float.
-class AngularIndex {
+// The reference's triangles around each vertex (offsets and ids), which is
+// all the connectivity the overlay needs: the triangle across an edge is
+// found in the fan of one of its ends.
+class Fans {
  public:
-  AngularIndex(const Mesh& reference, unsigned threads) : mesh_(reference) {
-    const std::size_t n = reference.vertices_s.size();
-    az_.resize(n);
-    el_.resize(n);
-    forEachChunk(n, 1u << 14, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) {
-        const AngularPoint a = angularOf(reference.vertices_s[i]);
-        az_[i] = static_cast<float>(a.azimuth_rad);
-        el_[i] = static_cast<float>(a.elevation_rad);
-      }
-    });
-    double az_lo = kInf, az_hi = -kInf, el_lo = kInf, el_hi = -kInf;
-    for (const auto& t : reference.triangles) {
-      for (const auto v : t) {
-        az_lo = std::min<double>(az_lo, az_[v]);
-        az_hi = std::max<double>(az_hi, az_[v]);
-        el_lo = std::min<double>(el_lo, el_[v]);
-        el_hi = std::max<double>(el_hi, el_[v]);
-      }
+  explicit Fans(const Mesh& mesh) : mesh_(mesh) {
+    const std::size_t n = mesh.vertices_s.size();
+    offsets_.assign(n + 1, 0);
+    for (const auto& t : mesh.triangles) {
+      for (const auto v : t) ++offsets_[v + 1];
     }
-    if (reference.triangles.empty()) return;
-    wrap_ = az_hi - az_lo > kPi;  // only then may a triangle cross the seam
-    if (wrap_) {
-      az_lo = -kPi;
-      az_hi = kPi;
-    }
-    az0_ = az_lo;
-    el0_ = el_lo;
-    const double width = std::max(az_hi - az_lo, 1e-9), height = std::max(el_hi - el_lo, 1e-9);
-    // About four triangles a cell: a reference triangle spans a cell or two.
-    const double cells = std::clamp(static_cast<double>(reference.triangles.size()) / 4.0, 1.0,
-                                    static_cast<double>(1u << 24));
-    cell_rad_ = std::sqrt(width * height / cells);
-    naz_ = std::max(1, static_cast<int>(std::ceil(width / cell_rad_)));
-    nel_ = std::max(1, static_cast<int>(std::ceil(height / cell_rad_)));
-    if (wrap_) cell_rad_ = 2 * kPi / naz_;  // whole cells around the circle
-    const std::size_t cell_count = static_cast<std::size_t>(naz_) * static_cast<std::size_t>(nel_);
-    offsets_.assign(cell_count + 1, 0);
-    // Two passes over the triangles, counting then filling, so no footprint is stored.
-    for (std::size_t t = 0; t < reference.triangles.size(); ++t) {
-      forEachCell(triangleBox(static_cast<std::uint32_t>(t)),
-                  [&](std::size_t cell) { ++offsets_[cell + 1]; });
-    }
-    for (std::size_t c = 0; c < cell_count; ++c) offsets_[c + 1] += offsets_[c];
-    entries_.resize(offsets_[cell_count]);
+    for (std::size_t v = 0; v < n; ++v) offsets_[v + 1] += offsets_[v];
+    ids_.resize(offsets_[n]);
     std::vector<std::uint32_t> fill(offsets_.begin(), offsets_.end() - 1);
-    for (std::size_t t = 0; t < reference.triangles.size(); ++t) {
-      forEachCell(triangleBox(static_cast<std::uint32_t>(t)), [&](std::size_t cell) {
-        entries_[fill[cell]++] = static_cast<std::uint32_t>(t);
-      });
+    for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
+      for (const auto v : mesh.triangles[t]) ids_[fill[v]++] = t;
     }
   }
 
-  std::size_t bytes() const {
-    return 4 * (az_.size() + el_.size() + offsets_.size() + entries_.size());
-  }
+  const std::uint32_t* begin(std::uint32_t v) const { return ids_.data() + offsets_[v]; }
+  const std::uint32_t* end(std::uint32_t v) const { return ids_.data() + offsets_[v + 1]; }
+  bool empty(std::uint32_t v) const { return offsets_[v] == offsets_[v + 1]; }
 
-  bool empty() const { return mesh_.triangles.empty(); }
-
-  AngularBox triangleBox(std::uint32_t t) const {
-    const auto& tri = mesh_.triangles[t];
-    return footprintOf(corners(t), {az_[tri[0]], az_[tri[1]], az_[tri[2]]},
-                       {el_[tri[0]], el_[tri[1]], el_[tri[2]]});
-  }
-
-  std::array<Vec3, 3> corners(std::uint32_t t) const {
-    const auto& tri = mesh_.triangles[t];
-    return {toDouble(mesh_.vertices_s[tri[0]]), toDouble(mesh_.vertices_s[tri[1]]),
-            toDouble(mesh_.vertices_s[tri[2]])};
-  }
-
-  // The reference triangles registered in the cells `box` meets, ascending,
-  // once each: a superset of those whose footprint meets the box.
-  void gather(const AngularBox& box, std::vector<std::uint32_t>& out) const {
-    out.clear();
-    if (empty()) return;
-    forEachCell(box, [&](std::size_t cell) {
-      out.insert(out.end(), entries_.begin() + offsets_[cell],
-                 entries_.begin() + offsets_[cell + 1]);
-    });
-    std::sort(out.begin(), out.end());
-    out.erase(std::unique(out.begin(), out.end()), out.end());
-  }
-
-  // The exact distance from p to the reference surface; `guess` is where the
-  // search starts (any positive value).
-  double distance(const Vec3& p, double guess, std::vector<std::uint32_t>& scratch) const {
-    if (empty()) return kInf;
-    const double range = p.norm();
-    const AngularPoint a = angularOf(p.cast<float>());
-    AngularBox at;
-    at.az_lo = at.az_hi = a.azimuth_rad;
-    at.el_lo = at.el_hi = a.elevation_rad;
-    for (double cover = std::max(guess, 1e-4);; cover *= 2) {
-      // p's float angles are within 1e-6 rad of its own: one more margin.
-      const AngularBox box = widen(widen(at, 0, 1), cover, range);
-      gather(box, scratch);
-      double best = kInf;
-      for (const auto t : scratch) {
-        const auto c = corners(t);
-        best = std::min(best, pointTriangleDistance(p, c[0], c[1], c[2]));
-      }
-      // The nearest point is within `cover` whenever best is, so then it is
-      // among these; a box of everything holds it anyway.
-      if (best <= cover || (box.all_az && box.el_lo <= -kPi / 2 && box.el_hi >= kPi / 2)) {
-        return best;
+  // The triangle across t's directed edge a -> b: the one triangle other
+  // than t that holds a and b, when it holds the edge as b -> a (the same
+  // winding); kNone at a boundary, a non-manifold edge or a winding flip.
+  std::uint32_t across(std::uint32_t t, std::uint32_t a, std::uint32_t b) const {
+    std::uint32_t found = kNone;
+    int sharing = 0;
+    for (const std::uint32_t* u = begin(a); u != end(a); ++u) {
+      if (*u == t) continue;
+      const Triangle& tri = mesh_.triangles[*u];
+      for (int k = 0; k < 3; ++k) {
+        if (tri[k] != b) continue;
+        ++sharing;
+        if (tri[(k + 1) % 3] == a) found = *u;
       }
     }
+    return sharing == 1 ? found : kNone;
   }
+
+  std::size_t bytes() const { return 4 * (offsets_.size() + ids_.size()); }
 
  private:
-  int column(double az) const { return static_cast<int>(std::floor((az - az0_) / cell_rad_)); }
-  int row(double el) const {
-    return std::clamp(static_cast<int>(std::floor((el - el0_) / cell_rad_)), 0, nel_ - 1);
-  }
-
-  template <typename Visit>
-  void forEachCell(const AngularBox& box, const Visit& visit) const {
-    const int r0 = row(box.el_lo), r1 = row(box.el_hi);
-    const auto visitColumns = [&](int c0, int c1) {
-      for (int r = r0; r <= r1; ++r) {
-        for (int c = c0; c <= c1; ++c) {
-          visit(static_cast<std::size_t>(r) * static_cast<std::size_t>(naz_) +
-                static_cast<std::size_t>(c));
-        }
-      }
-    };
-    if (box.all_az) return visitColumns(0, naz_ - 1);
-    if (wrap_) {
-      const int c0 = column(box.az_lo), c1 = column(box.az_hi);
-      if (c1 - c0 + 1 >= naz_) return visitColumns(0, naz_ - 1);
-      const int m0 = ((c0 % naz_) + naz_) % naz_;
-      const int m1 = m0 + (c1 - c0);
-      if (m1 < naz_) return visitColumns(m0, m1);
-      visitColumns(m0, naz_ - 1);
-      visitColumns(0, m1 - naz_);
-      return;
-    }
-    // No reference triangle crosses the seam; the box may, so look on both sides.
-    const double width = naz_ * cell_rad_;
-    for (const double shift : {-2 * kPi, 0.0, 2 * kPi}) {
-      const double lo = box.az_lo + shift, hi = box.az_hi + shift;
-      if (hi < az0_ || lo > az0_ + width) continue;
-      visitColumns(std::clamp(column(lo), 0, naz_ - 1), std::clamp(column(hi), 0, naz_ - 1));
-    }
-  }
-
   const Mesh& mesh_;
-  std::vector<float> az_, el_;
-  std::vector<std::uint32_t> offsets_, entries_;
-  double az0_ = 0, el0_ = 0, cell_rad_ = 1;
-  int naz_ = 1, nel_ = 1;
-  bool wrap_ = false;
+  std::vector<std::uint32_t> offsets_, ids_;
 };
 
-AngularBox pieceBox(const std::array<Vec3, 3>& p) {
-  std::array<double, 3> az{}, el{};
-  for (int i = 0; i < 3; ++i) {
-    az[i] = std::atan2(p[i].y(), p[i].x());
-    el[i] = std::atan2(p[i].z(), std::hypot(p[i].x(), p[i].y()));
+// For each final vertex, the reference vertex at the same position that
+// some reference triangle uses (kNone: none): decimation keeps input
+// positions, so a decimated mesh's corners are reference vertices.
+std::vector<std::uint32_t> referenceVertices(const Mesh& final_mesh, const Mesh& reference,
+                                             const Fans& fans) {
+  const auto key = [](const Eigen::Vector3f& p) {
+    std::uint32_t b[3];
+    std::memcpy(b, p.data(), sizeof b);
+    std::uint64_t h = (std::uint64_t{b[0]} * 0x9E3779B97F4A7C15ull) ^
+                      (std::uint64_t{b[1]} * 0xC2B2AE3D27D4EB4Full) ^
+                      (std::uint64_t{b[2]} * 0x165667B19E3779F9ull);
+    return h ^ (h >> 29);
+  };
+  const std::size_t n = final_mesh.vertices_s.size();
+  std::size_t size = 16;
+  while (size < 2 * n) size *= 2;
+  std::vector<std::uint32_t> slot(size, kNone);  // final vertex ids, open addressing
+  for (std::uint32_t v = 0; v < n; ++v) {
+    std::size_t i = key(final_mesh.vertices_s[v]) & (size - 1);
+    while (slot[i] != kNone) i = (i + 1) & (size - 1);
+    slot[i] = v;
   }
-  return footprintOf(p, az, el);
+  std::vector<std::uint32_t> out(n, kNone);
+  for (std::uint32_t r = 0; r < reference.vertices_s.size(); ++r) {
+    if (fans.empty(r)) continue;
+    const Eigen::Vector3f& p = reference.vertices_s[r];
+    for (std::size_t i = key(p) & (size - 1); slot[i] != kNone; i = (i + 1) & (size - 1)) {
+      const std::uint32_t v = slot[i];
+      if (out[v] == kNone && final_mesh.vertices_s[v] == p) out[v] = r;
+    }
+  }
+  return out;
+}
+
+// A final triangle's cone (the directions seen from S's origin through it)
+// and its plane (normal.dot(x) = offset).
+struct Cone {
+  std::array<Vec3, 3> corner;
+  Vec3 normal;
+  double offset = 0;
+  double area = 0;
+  double sign = 1;  // the winding's sign on the sphere, det(corners)
+  bool proper = false;
+
+  explicit Cone(const std::array<Vec3, 3>& p) : corner(p) {
+    const double det = p[0].dot(p[1].cross(p[2]));
+    const double scale = p[0].norm() * p[1].norm() * p[2].norm();
+    sign = det < 0 ? -1 : 1;
+    normal = (p[1] - p[0]).cross(p[2] - p[0]);
+    offset = normal.dot(p[0]);
+    area = 0.5 * normal.norm();
+    // Edge-on to the sensor (the cone flat) or with no area: no overlay.
+    proper = std::abs(det) > 1e-9 * scale && area > 0 && std::abs(offset) > 0;
+  }
+};
+
+double polygonArea(const std::vector<Vec3>& poly) {
+  Vec3 sum = Vec3::Zero();
+  for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
+    sum += (poly[k] - poly[0]).cross(poly[k + 1] - poly[0]);
+  }
+  return 0.5 * sum.norm();
 }
 
 // Every point of the piece is within this of one of its corners: its
@@ -341,69 +187,491 @@ double pieceRadius(const std::array<Vec3, 3>& p) {
   return std::min(longest, a * b * c / (2 * twice_area));
 }
 
-struct Candidate {
-  std::array<Vec3, 3> corners;
-  AngularBox box;
-};
-
 struct TriangleResult {
   double bound = 0;
-  double attained = 0;
+  Vec3 worst = Vec3::Zero();  // a point of the triangle where the bound is reached or nearly
+  double found = 0;           // the largest distance to one candidate met at a corner
+  Vec3 found_at = Vec3::Zero();
+  bool subdivided = false;
   std::size_t pieces = 0;
   std::size_t open = 0;
 };
 
-// The subdivision proof of one final triangle.
+// A convex polygon of the final triangle's plane, wound as the triangle,
+// with the planes through S's origin and each side (m[i].dot(d) >= 0 inside).
+struct Piece {
+  std::vector<Vec3> v;
+  std::vector<Vec3> m;
+  std::vector<double> m_norm;
+
+  void planes(double sign) {
+    m.resize(v.size());
+    m_norm.resize(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      m[i] = sign * v[i].cross(v[(i + 1) % v.size()]);
+      m_norm[i] = m[i].norm();
+    }
+  }
+
+  // Whether the segment a-b meets the piece's cone widened by kCoverSlack,
+  // beyond touching it at a corner it shares or running along a side. A
+  // segment from a corner of a convex cone enters it at once or never, so
+  // there the two planes through the corner tell.
+  bool meets(const Vec3& a, const Vec3& b) const {
+    const std::size_t n = v.size();
+    std::size_t ka = n, kb = n;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (v[k] == a) ka = k;
+      if (v[k] == b) kb = k;
+    }
+    if (ka < n && kb < n) return false;
+    if (ka < n || kb < n) {
+      const std::size_t k = ka < n ? ka : kb;
+      const Vec3& p = ka < n ? b : a;
+      const std::size_t before = (k + n - 1) % n;
+      const double reach = p.norm();
+      return m[k].dot(p) > -kCoverSlack * m_norm[k] * reach &&
+             m[before].dot(p) > -kCoverSlack * m_norm[before] * reach;
+    }
+    const double reach = std::max(a.norm(), b.norm());
+    double lo = 0, hi = 1;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double slack = kCoverSlack * m_norm[i] * reach;
+      const double fa = m[i].dot(a) + slack, fb = m[i].dot(b) + slack;
+      if (fa < 0 && fb < 0) return false;
+      if (fa < 0 || fb < 0) {
+        const double t = fa / (fa - fb);
+        if (fa < 0) {
+          lo = std::max(lo, t);
+        } else {
+          hi = std::min(hi, t);
+        }
+      }
+    }
+    return lo <= hi;
+  }
+};
+
+// Keeps the part of `poly` where n.dot(x) >= 0 (Sutherland-Hodgman, one plane).
+void clipByPlane(const Vec3& n, std::vector<Vec3>& poly, std::vector<Vec3>& scratch) {
+  scratch.clear();
+  for (std::size_t k = 0; k < poly.size(); ++k) {
+    const Vec3& a = poly[k];
+    const Vec3& b = poly[(k + 1) % poly.size()];
+    const double fa = n.dot(a), fb = n.dot(b);
+    if (fa >= 0) scratch.push_back(a);
+    if ((fa >= 0) != (fb >= 0)) scratch.push_back(a + (b - a) * (fa / (fa - fb)));
+  }
+  poly.swap(scratch);
+}
+
+// Every point of a convex polygon is within this of one of its corners:
+// its diameter (the farthest pair of corners), or twice the farthest
+// corner's distance from their mean (a ball about the mean holds them all,
+// so the polygon too) when that is less.
+double polygonRadius(const std::vector<Vec3>& poly) {
+  Vec3 mean = Vec3::Zero();
+  for (const Vec3& p : poly) mean += p;
+  mean /= static_cast<double>(poly.size());
+  double r = 0, diameter = 0;
+  for (std::size_t i = 0; i < poly.size(); ++i) {
+    r = std::max(r, (poly[i] - mean).norm());
+    for (std::size_t j = i + 1; j < poly.size(); ++j)
+      diameter = std::max(diameter, (poly[i] - poly[j]).norm());
+  }
+  return std::min(2 * r, diameter);
+}
+
+// The proof of one final triangle at a time, on one thread.
 class TriangleProof {
  public:
-  TriangleProof(const AngularIndex& index, const SurfaceProofParams& params, double scan_floor_m)
-      : index_(index), params_(params), floor_(scan_floor_m) {}
+  // `facing`: the sign of det(corners) of the reference's triangles (those
+  // wound otherwise are folds).
+  TriangleProof(const Mesh& reference, const Fans& fans, double facing,
+                const SurfaceProofParams& params)
+      : ref_(reference),
+        fans_(fans),
+        params_(params),
+        facing_(facing),
+        seen_(reference.triangles.size(), 0) {}
 
-  TriangleResult prove(const std::array<Vec3, 3>& p, double probe_m) {
+  // `corners`: the triangle's reference vertices (kNone where it has none).
+  // Pieces are refined until within `target_m` (at most params.bound_m).
+  TriangleResult prove(const std::array<Vec3, 3>& p, const std::array<std::uint32_t, 3>& corners,
+                       double target_m, bool tight, double reach_m = 0) {
     result_ = {};
-    cover_ = std::max(params_.cover_m, 2 * probe_m);
-    result_.attained = probe_m;
-    const double min_range = pointTriangleDistance(Vec3::Zero(), p[0], p[1], p[2]);
-    const AngularBox box = widen(pieceBox(p), cover_, min_range);
-    index_.gather(box, ids_);
-    candidates_.clear();
-    for (const auto t : ids_) {
-      Candidate c{index_.corners(t), index_.triangleBox(t)};
-      if (overlaps(c.box, box)) candidates_.push_back(c);
+    found_ = 0;
+    tight_ = tight;
+    reach_ = reach_m;
+    box_lo_ = p[0].cwiseMin(p[1]).cwiseMin(p[2]);
+    box_hi_ = p[0].cwiseMax(p[1]).cwiseMax(p[2]);
+    target_ = std::min(target_m, params_.bound_m);
+    found_ = 0;
+    cells_.clear();
+    candidates_ready_ = false;
+    for (const auto c : corners) {
+      if (c == kNone) {
+        result_.bound = kInf;  // not a decimation of the reference: nothing to start from
+        result_.worst = p[0];
+        return result_;
+      }
     }
-    if (lists_.size() < static_cast<std::size_t>(params_.max_depth) + 1) {
-      lists_.resize(static_cast<std::size_t>(params_.max_depth) + 1);
+    const Cone cone(p);
+    walk(cone, corners);
+    if (!cone.proper) {
+      // Edge-on to the sensor: no footprint to overlay; pieces against the
+      // triangles around the corners and theirs.
+      result_.subdivided = true;
+      widenCandidates();
+      piece(p, 0);
+      return result_;
     }
-    lists_[0].resize(candidates_.size());
-    for (std::size_t i = 0; i < candidates_.size(); ++i)
-      lists_[0][i] = static_cast<std::uint32_t>(i);
-    piece(p, 0);
+    sign_ = cone.sign;
+    normal_ = cone.normal;
+    offset_ = cone.offset;
+    Piece whole;
+    whole.v.assign(p.begin(), p.end());
+    used_.clear();
+    region(std::move(whole), 0);
     return result_;
   }
 
+  // The reference triangles whose footprint met the last triangle's: its
+  // cells, what a repair must restore.
+  const std::vector<std::uint32_t>& cells() const { return cells_; }
+
  private:
-  double goal() const {
-    const double tight = std::max(floor_, result_.attained) + params_.tolerance_m;
-    return result_.attained > params_.bound_m ? tight : std::min(params_.bound_m, tight);
+  double goal() const { return target_ - kSurfaceProofRoundingMarginM; }
+  // Once a corner over the bound is found (the triangle is unproven
+  // whatever comes), that corner's distance plus the tolerance, so the
+  // figure reported is tight.
+  double pieceGoal() const { return found_ > goal() ? found_ + params_.tolerance_m : goal(); }
+
+  bool fresh(std::uint32_t t) {
+    if (seen_[t] == stamp_) return false;
+    seen_[t] = stamp_;
+    return true;
   }
 
-  void piece(const std::array<Vec3, 3>& p, int depth) {
-    ++result_.pieces;
-    // Keep the candidates whose footprint meets this piece's widened one.
-    std::vector<std::uint32_t>& list = lists_[static_cast<std::size_t>(depth)];
-    if (depth > 0) {
-      const std::vector<std::uint32_t>& parent = lists_[static_cast<std::size_t>(depth) - 1];
-      const double min_range = pointTriangleDistance(Vec3::Zero(), p[0], p[1], p[2]);
-      const AngularBox box = widen(pieceBox(p), cover_, min_range);
-      list.clear();
-      for (const auto i : parent) {
-        if (overlaps(candidates_[i].box, box)) list.push_back(i);
+  void nextStamp() {
+    if (++stamp_ == 0) {
+      std::fill(seen_.begin(), seen_.end(), 0);
+      stamp_ = 1;
+    }
+  }
+
+  // The reference triangles whose cones meet the triangle's (pool_), by a
+  // walk across the edges that meet it from the corners' fans, and the
+  // reference boundary edges that meet it (boundary_): a triangle's part
+  // of the footprint holds no reference boundary but those, so wherever
+  // none of them enters a piece, the reference covers the piece whole once
+  // any cell in it has area (the part of a connected cone that the
+  // reference covers has no edge inside it), provided no triangle on the
+  // way is folded (wound against the final one).
+  void walk(const Cone& cone, const std::array<std::uint32_t, 3>& corners) {
+    nextStamp();
+    pool_.clear();
+    boundary_.clear();
+    for (const auto c : corners) {
+      for (const std::uint32_t* t = fans_.begin(c); t != fans_.end(c); ++t) {
+        if (fresh(*t)) pool_.push_back(*t);
       }
     }
+    if (!cone.proper) return;
+    Piece whole;
+    whole.v.assign(cone.corner.begin(), cone.corner.end());
+    whole.planes(cone.sign);
+    for (std::size_t head = 0; head < pool_.size(); ++head) {
+      const std::uint32_t t = pool_[head];
+      const Triangle& tri = ref_.triangles[t];
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = tri[k], b = tri[(k + 1) % 3];
+        if (!whole.meets(at(ref_, a), at(ref_, b))) continue;
+        const std::uint32_t u = fans_.across(t, a, b);
+        if (u == kNone) {
+          boundary_.push_back({a, b});
+        } else if (fresh(u)) {
+          pool_.push_back(u);
+        }
+      }
+    }
+  }
+
+  // A piece of the triangle: split along a reference boundary edge's plane
+  // while one enters it; then the overlay of its cells if the reference
+  // covers it, else the distance of its corners to one fixed triangle (a
+  // piece over a hole, bounded by the rim's edges).
+  void region(Piece piece, int depth) {
+    ++result_.pieces;
+    piece.planes(sign_);
+    const bool budget = depth < params_.max_depth &&
+                        result_.pieces + 2 <= params_.max_pieces_per_triangle &&
+                        (tight_ || found_ <= goal());
+    bool crossed = false;
+    for (std::size_t j = 0; j < boundary_.size(); ++j) {
+      if (std::find(used_.begin(), used_.end(), j) != used_.end()) continue;
+      const Vec3 a = at(ref_, boundary_[j][0]), b = at(ref_, boundary_[j][1]);
+      if (!piece.meets(a, b)) continue;
+      crossed = true;
+      if (!budget) break;
+      result_.subdivided = true;
+      const Vec3 n = a.cross(b);
+      used_.push_back(j);
+      for (const double side : {1.0, -1.0}) {
+        Piece half;
+        half.v = piece.v;
+        clipByPlane(side * n, half.v, scratch_);
+        if (half.v.size() >= 3) region(std::move(half), depth + 1);
+      }
+      used_.pop_back();
+      return;
+    }
+    // The cells of the pool in this piece.
+    bool interior = false, folded = false;
+    double cells_bound = 0;
+    Vec3 cells_worst = piece.v[0];
+    const double area = polygonArea(piece.v);
+    for (const std::uint32_t t : pool_) {
+      const Triangle& tri = ref_.triangles[t];
+      const std::array<Vec3, 3> r = {at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])};
+      poly_.assign(r.begin(), r.end());
+      for (std::size_t i = 0; i < piece.m.size() && !poly_.empty(); ++i) {
+        clipByPlane(piece.m[i], poly_, scratch_);
+      }
+      if (poly_.empty()) continue;
+      if (depth == 0) cells_.push_back(t);
+      if (r[0].dot(r[1].cross(r[2])) * facing_ <= 0) folded = true;
+      lifted_.clear();
+      for (const Vec3& q : poly_) {
+        const double towards = normal_.dot(q) * offset_;
+        if (!(towards > 0)) {
+          folded = true;  // the ray misses the final plane (rounding at an edge-on cell)
+          break;
+        }
+        lifted_.push_back(q * (offset_ / normal_.dot(q)));
+      }
+      if (lifted_.size() != poly_.size()) continue;
+      interior = interior || polygonArea(lifted_) > 1e-6 * area;
+      const auto [d, k] = cellBound(t, r);
+      if (d > cells_bound) {
+        cells_bound = d;
+        cells_worst = lifted_[k];
+      }
+    }
+    if (!crossed && interior && !folded) {
+      if (cells_bound <= goal()) {
+        raiseFound(cells_bound, cells_worst);
+        return record(cells_bound, cells_worst);
+      }
+      // Over the bound: the triangle is unproven, but the figure should be
+      // tight. Each cell against every candidate, and halves while the
+      // bound is more than the tolerance over what its corners attain.
+      tighten(piece, cells_bound, cells_worst);
+      if (cells_bound > found_ + params_.tolerance_m && budget) {
+        result_.subdivided = true;
+        for (Piece& half : bisect(piece)) {
+          if (half.v.size() >= 3) region(std::move(half), depth + 1);
+        }
+        return;
+      }
+      return record(cells_bound, cells_worst);
+    }
+    // Not covered: one fixed triangle for the whole piece, or its corners'
+    // distance to them all plus its radius.
+    result_.subdivided = true;
+    widenCandidates();
+    double fixed = kInf, corners_max = 0;
+    Vec3 worst = piece.v[0];
+    std::vector<double>& nearest = nearest_;
+    nearest.assign(piece.v.size(), kInf);
+    for (const auto& c : corners_) {
+      double far = 0;
+      for (std::size_t k = 0; k < piece.v.size(); ++k) {
+        const double d = pointTriangleDistance(piece.v[k], c[0], c[1], c[2]);
+        nearest[k] = std::min(nearest[k], d);
+        far = std::max(far, d);
+      }
+      fixed = std::min(fixed, far);
+    }
+    for (std::size_t k = 0; k < piece.v.size(); ++k) {
+      if (nearest[k] > corners_max) {
+        corners_max = nearest[k];
+        worst = piece.v[k];
+      }
+    }
+    const double bound = std::min(fixed, corners_max + polygonRadius(piece.v));
+    raiseFound(corners_max, worst);
+    if (!crossed && bound > goal() && bound > found_ + params_.tolerance_m && budget) {
+      // Over a hole or past the boundary: halves, until each is near one
+      // rim triangle.
+      for (Piece& half : bisect(piece)) {
+        if (half.v.size() >= 3) region(std::move(half), depth + 1);
+      }
+      return;
+    }
+    if (crossed) ++result_.open;
+    record(bound, worst);
+  }
+
+  // Each cell of the piece bounded against every candidate (the smallest
+  // largest corner distance to one of them), and found_ raised to the
+  // largest corner distance to them all (near the true distance when they
+  // hold the nearest points).
+  void tighten(const Piece& piece, double& bound, Vec3& worst) {
+    widenCandidates();
+    bound = 0;
+    for (const std::uint32_t t : pool_) {
+      const Triangle& tri = ref_.triangles[t];
+      poly_.assign({at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])});
+      for (std::size_t i = 0; i < piece.m.size() && !poly_.empty(); ++i) {
+        clipByPlane(piece.m[i], poly_, scratch_);
+      }
+      if (poly_.empty()) continue;
+      for (Vec3& q : poly_) q *= offset_ / normal_.dot(q);
+      nearest_.assign(poly_.size(), kInf);
+      double cell = kInf;
+      for (const auto& c : corners_) {
+        double far = 0;
+        for (std::size_t k = 0; k < poly_.size(); ++k) {
+          const double d = pointTriangleDistance(poly_[k], c[0], c[1], c[2]);
+          nearest_[k] = std::min(nearest_[k], d);
+          far = std::max(far, d);
+        }
+        cell = std::min(cell, far);
+      }
+      for (std::size_t k = 0; k < poly_.size(); ++k) raiseFound(nearest_[k], poly_[k]);
+      if (cell > bound) {
+        bound = cell;
+        worst = poly_[static_cast<std::size_t>(std::max_element(nearest_.begin(), nearest_.end()) -
+                                               nearest_.begin())];
+      }
+    }
+  }
+
+  // The piece cut in two across its longest chord, by a plane through S's
+  // origin.
+  std::array<Piece, 2> bisect(const Piece& piece) {
+    std::size_t bi = 0, bj = 1;
+    double longest = -1;
+    for (std::size_t i = 0; i < piece.v.size(); ++i) {
+      for (std::size_t j = i + 1; j < piece.v.size(); ++j) {
+        const double d = (piece.v[i] - piece.v[j]).squaredNorm();
+        if (d > longest) {
+          longest = d;
+          bi = i;
+          bj = j;
+        }
+      }
+    }
+    const Vec3 mid = 0.5 * (piece.v[bi] + piece.v[bj]);
+    const Vec3 across = normal_.cross(piece.v[bj] - piece.v[bi]);
+    const Vec3 n = mid.cross(across);
+    std::array<Piece, 2> halves;
+    for (int side = 0; side < 2; ++side) {
+      halves[side].v = piece.v;
+      clipByPlane(side == 0 ? n : Vec3(-n), halves[side].v, scratch_);
+    }
+    return halves;
+  }
+
+  void raiseFound(double d, const Vec3& p) {
+    if (d > found_) {
+      found_ = d;
+      found_at_ = p;
+    }
+  }
+
+  void record(double bound, const Vec3& worst) {
+    if (found_ > result_.found) {
+      result_.found = found_;
+      result_.found_at = found_at_;
+    }
+    if (bound > result_.bound) {
+      result_.bound = bound;
+      result_.worst = worst;
+    }
+  }
+
+  // The bound of the cell in lifted_ of reference triangle t (corners r):
+  // the smaller of its corners' largest distance to t and to each of t's
+  // neighbours (near an edge the nearest point may be across it); and the
+  // corner where it is reached.
+  std::pair<double, std::size_t> cellBound(std::uint32_t t, const std::array<Vec3, 3>& r) const {
+    double best = 0;
+    std::size_t best_k = 0;
+    for (std::size_t k = 0; k < lifted_.size(); ++k) {
+      const double d = pointTriangleDistance(lifted_[k], r[0], r[1], r[2]);
+      if (d > best) {
+        best = d;
+        best_k = k;
+      }
+    }
+    if (best <= goal()) return {best, best_k};
+    const Triangle& tri = ref_.triangles[t];
+    for (int e = 0; e < 3 && best > goal(); ++e) {
+      const std::uint32_t u = fans_.across(t, tri[e], tri[(e + 1) % 3]);
+      if (u == kNone) continue;
+      const Triangle& nt = ref_.triangles[u];
+      const Vec3 a = at(ref_, nt[0]), b = at(ref_, nt[1]), c = at(ref_, nt[2]);
+      double worst = 0;
+      std::size_t worst_k = 0;
+      for (std::size_t k = 0; k < lifted_.size() && worst < best; ++k) {
+        const double d = pointTriangleDistance(lifted_[k], a, b, c);
+        if (d > worst) {
+          worst = d;
+          worst_k = k;
+        }
+      }
+      if (worst < best) {
+        best = worst;
+        best_k = worst_k;
+      }
+    }
+    return {best, best_k};
+  }
+
+  // The fixed-triangle candidates, once per final triangle: the pool and
+  // the triangles around its vertices; refining for the figure (tight_),
+  // every triangle reached from those across vertices whose box comes
+  // within reach_ of the final triangle's (where the nearest point of each
+  // of its points lies, reach_ being a bound on their distances).
+  void widenCandidates() {
+    if (candidates_ready_) return;
+    candidates_ready_ = true;
+    nextStamp();
+    for (const std::uint32_t t : pool_) seen_[t] = stamp_;
+    std::vector<std::uint32_t> ids = pool_;
+    const Vec3 lo = box_lo_.array() - reach_, hi = box_hi_.array() + reach_;
+    const auto near = [&](std::uint32_t t) {
+      const Triangle& tri = ref_.triangles[t];
+      const Vec3 a = at(ref_, tri[0]), b = at(ref_, tri[1]), c = at(ref_, tri[2]);
+      const Vec3 tlo = a.cwiseMin(b).cwiseMin(c), thi = a.cwiseMax(b).cwiseMax(c);
+      return (tlo.array() <= hi.array()).all() && (thi.array() >= lo.array()).all();
+    };
+    const std::size_t ring_end = tight_ ? kNone : pool_.size();
+    for (std::size_t i = 0; i < ids.size() && i < ring_end && ids.size() < kMaxCandidates; ++i) {
+      for (const auto v : ref_.triangles[ids[i]]) {
+        for (const std::uint32_t* u = fans_.begin(v); u != fans_.end(v); ++u) {
+          if ((!tight_ || near(*u)) && fresh(*u)) ids.push_back(*u);
+        }
+      }
+    }
+    corners_.resize(ids.size());
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      const Triangle& tri = ref_.triangles[ids[i]];
+      corners_[i] = {at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])};
+    }
+  }
+
+  // A triangle piece of an edge-on triangle: the smaller of the min over
+  // candidates of its largest corner distance to that one, and its largest
+  // corner distance to them all plus its radius (distance to a set is
+  // 1-Lipschitz); split 4-way while over the goal.
+  void piece(const std::array<Vec3, 3>& p, int depth) {
+    ++result_.pieces;
     std::array<double, 3> nearest = {kInf, kInf, kInf};
-    double fixed = kInf;  // min over candidates of the largest corner distance
-    for (const auto i : list) {
-      const auto& c = candidates_[i].corners;
+    double fixed = kInf;
+    for (const auto& c : corners_) {
       double worst = 0;
       for (int k = 0; k < 3; ++k) {
         const double d = pointTriangleDistance(p[k], c[0], c[1], c[2]);
@@ -412,19 +680,19 @@ class TriangleProof {
       }
       fixed = std::min(fixed, worst);
     }
-    double corners_max = 0;
-    for (int k = 0; k < 3; ++k) {
-      // Beyond the cover the candidates may miss the nearest point: measure it.
-      if (!(nearest[k] <= cover_)) nearest[k] = index_.distance(p[k], cover_, ids_);
-      corners_max = std::max(corners_max, nearest[k]);
-    }
-    result_.attained = std::max(result_.attained, corners_max);
+    const double corners_max = std::max({nearest[0], nearest[1], nearest[2]});
+    raiseFound(corners_max,
+               p[static_cast<std::size_t>(std::max_element(nearest.begin(), nearest.end()) -
+                                          nearest.begin())]);
     const double bound = std::min(fixed, corners_max + pieceRadius(p));
     const bool last = depth >= params_.max_depth ||
-                      result_.pieces + 4 > params_.max_pieces_per_triangle || !(bound < kInf);
-    if (bound <= goal() || last) {
-      if (bound > goal()) ++result_.open;
-      result_.bound = std::max(result_.bound, bound);
+                      result_.pieces + 4 > params_.max_pieces_per_triangle || !(bound < kInf) ||
+                      (!tight_ && found_ > goal());
+    if (bound <= pieceGoal() || last) {
+      if (bound > pieceGoal()) ++result_.open;
+      const int k =
+          static_cast<int>(std::max_element(nearest.begin(), nearest.end()) - nearest.begin());
+      record(bound, p[static_cast<std::size_t>(k)]);
       return;
     }
     const Vec3 m01 = 0.5 * (p[0] + p[1]), m12 = 0.5 * (p[1] + p[2]), m20 = 0.5 * (p[2] + p[0]);
@@ -434,20 +702,45 @@ class TriangleProof {
     piece({m01, m12, m20}, depth + 1);
   }
 
-  const AngularIndex& index_;
+  const Mesh& ref_;
+  const Fans& fans_;
   const SurfaceProofParams& params_;
-  double floor_;
-  double cover_ = 0;
+  const double facing_;
+  std::vector<std::uint32_t> seen_;  // per reference triangle: the stamp of the last visit
+  std::uint32_t stamp_ = 0;
   TriangleResult result_;
-  std::vector<std::uint32_t> ids_;
-  std::vector<Candidate> candidates_;
-  std::vector<std::vector<std::uint32_t>> lists_;
+  double found_ = 0;  // the largest corner distance to the candidates met
+  Vec3 found_at_ = Vec3::Zero();
+  double target_ = 0;
+  bool tight_ = false;  // refine a triangle over the bound too, for the figure
+  double reach_ = 0;
+  Vec3 box_lo_ = Vec3::Zero(), box_hi_ = Vec3::Zero();
+  double sign_ = 1, offset_ = 0;
+  Vec3 normal_ = Vec3::Zero();
+  bool candidates_ready_ = false;
+  std::vector<std::uint32_t> pool_, cells_;
+  std::vector<std::array<std::uint32_t, 2>> boundary_;
+  std::vector<std::size_t> used_;  // boundary_ entries split along, on the way to this piece
+  std::vector<Vec3> poly_, scratch_, lifted_;
+  std::vector<double> nearest_;
+  std::vector<std::array<Vec3, 3>> corners_;
 };
 
-std::array<Vec3, 3> cornersOf(const Mesh& mesh, std::size_t t) {
-  const auto& tri = mesh.triangles[t];
-  return {toDouble(mesh.vertices_s[tri[0]]), toDouble(mesh.vertices_s[tri[1]]),
-          toDouble(mesh.vertices_s[tri[2]])};
+// The exact distance from p to the reference surface, by every triangle
+// whose box comes within the best distance found so far.
+double exactDistance(const Vec3& p, const Mesh& reference, double guess) {
+  double best = guess;
+  double best_exact = kInf;
+  for (const auto& t : reference.triangles) {
+    const Vec3 a = at(reference, t[0]), b = at(reference, t[1]), c = at(reference, t[2]);
+    const Vec3 lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
+    const Vec3 gap = (lo - p).cwiseMax(p - hi).cwiseMax(Vec3::Zero());
+    if (gap.squaredNorm() > best * best) continue;
+    const double d = pointTriangleDistance(p, a, b, c);
+    best_exact = std::min(best_exact, d);
+    best = std::min(best, d);
+  }
+  return best_exact;
 }
 
 }  // namespace
@@ -457,48 +750,87 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   SurfaceProof out;
   const std::size_t count = final_mesh.triangles.size();
   if (count == 0) return out;
+  if (reference.triangles.empty()) {
+    out.proven_m = out.attained_m = kInf;
+    out.unproven_triangles.resize(count);
+    for (std::uint32_t t = 0; t < count; ++t) out.unproven_triangles[t] = t;
+    return out;
+  }
   const unsigned threads = std::clamp(params.threads, 1u, 256u);
-  const AngularIndex index(reference, threads);
-  out.index_bytes = index.bytes();
-  constexpr std::size_t kChunk = 64;
+  const Fans fans(reference);
+  const std::vector<std::uint32_t> ref_of = referenceVertices(final_mesh, reference, fans);
+  // The reference's winding on the sphere: the sign most of its triangles
+  // have (triangulateScan winds them all one way).
+  std::size_t negative = 0;
+  for (const auto& t : reference.triangles) {
+    negative += at(reference, t[0]).dot(at(reference, t[1]).cross(at(reference, t[2]))) < 0;
+  }
+  const double facing = 2 * negative >= reference.triangles.size() ? -1.0 : 1.0;
+  out.index_bytes = fans.bytes() + 4 * ref_of.size();
 
-  // Probes first (each triangle's centroid and edge midpoints, exact): their
-  // maximum is a floor under the scan's attained value, which every triangle
-  // may then be proven to (plus tolerance) instead of to its own.
-  std::vector<double> probe(count, 0);
-  forEachChunk(count, kChunk, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-    std::vector<std::uint32_t> scratch;
+  std::vector<TriangleResult> results(count);
+  // Per chunk, the cells of its unproven triangles: what a repair restores.
+  constexpr std::size_t kChunk = 256;
+  std::vector<std::vector<std::uint32_t>> restore(chunkCount(count, kChunk));
+  forEachChunk(count, kChunk, threads, [&](std::size_t chunk, std::size_t begin, std::size_t end) {
+    TriangleProof proof(reference, fans, facing, params);
     for (std::size_t t = begin; t < end; ++t) {
-      const auto p = cornersOf(final_mesh, t);
-      const std::array<Vec3, 4> probes = {(p[0] + p[1] + p[2]) / 3, 0.5 * (p[0] + p[1]),
-                                          0.5 * (p[1] + p[2]), 0.5 * (p[2] + p[0])};
-      for (const auto& q : probes) {
-        probe[t] = std::max(probe[t], index.distance(q, params.cover_m, scratch));
+      const Triangle& tri = final_mesh.triangles[t];
+      results[t] =
+          proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
+                      {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, params.bound_m, false);
+      if (results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m) continue;
+      for (const auto c : proof.cells()) {
+        const Triangle& cell = reference.triangles[c];
+        restore[chunk].insert(restore[chunk].end(), cell.begin(), cell.end());
       }
     }
   });
-  const double floor_m = *std::max_element(probe.begin(), probe.end());
-
-  std::vector<TriangleResult> results(count);
-  forEachChunk(count, kChunk, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-    TriangleProof proof(index, params, floor_m);
-    for (std::size_t t = begin; t < end; ++t) {
-      results[t] = index.empty() ? TriangleResult{kInf, kInf, 0, 1}
-                                 : proof.prove(cornersOf(final_mesh, t), probe[t]);
+  // The attained value: the exact distance at the point where the largest
+  // distance to one candidate was found (a point of the final surface, so a
+  // lower bound of the true largest distance). While the largest bound is
+  // more than the tolerance over it, that triangle is refined toward it.
+  const auto largest = [&](auto key) {
+    std::size_t best = 0;
+    for (std::size_t t = 1; t < count; ++t) {
+      if (key(results[t]) > key(results[best])) best = t;
     }
-  });
+    return best;
+  };
+  const TriangleResult& top = results[largest([](const TriangleResult& r) { return r.found; })];
+  double attained = top.found < kInf ? exactDistance(top.found_at, reference, top.found + 1e-6) : 0;
+  {
+    TriangleProof proof(reference, fans, facing, params);
+    for (int round = 0; round < 8; ++round) {
+      const std::size_t w = largest([](const TriangleResult& r) { return r.bound; });
+      TriangleResult& r = results[w];
+      if (!(r.bound < kInf) || r.bound <= attained + params.tolerance_m) break;
+      const Triangle& tri = final_mesh.triangles[w];
+      const TriangleResult again =
+          proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
+                      {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]},
+                      attained + params.tolerance_m, true, r.bound);
+      attained = std::max(attained, exactDistance(again.found_at, reference, again.found + 1e-6));
+      if (!(again.bound < r.bound)) break;
+      r = again;
+    }
+  }
   for (std::size_t t = 0; t < count; ++t) {
     const TriangleResult& r = results[t];
     const double bound = r.bound + kSurfaceProofRoundingMarginM;
     out.proven_m = std::max(out.proven_m, bound);
-    out.attained_m = std::max(out.attained_m, r.attained);
     out.pieces += r.pieces;
     out.open_pieces += r.open;
-    if (bound > params.bound_m) {
-      out.unproven_triangles.push_back(static_cast<std::uint32_t>(t));
-      if (r.attained > params.bound_m) ++out.violating_triangles;
-    }
+    out.subdivided_triangles += r.subdivided;
+    if (bound > params.bound_m) out.unproven_triangles.push_back(static_cast<std::uint32_t>(t));
   }
+  for (const auto& list : restore) {
+    out.restore_vertices.insert(out.restore_vertices.end(), list.begin(), list.end());
+  }
+  std::sort(out.restore_vertices.begin(), out.restore_vertices.end());
+  out.restore_vertices.erase(std::unique(out.restore_vertices.begin(), out.restore_vertices.end()),
+                             out.restore_vertices.end());
+  out.attained_m = std::min(out.proven_m, attained);
   return out;
 }
 
