@@ -44,8 +44,8 @@ Mesh grazingPart(const Mesh& mesh, double min_deg, double max_edge_m) {
 }  // namespace
 
 TEST_CASE(
-    "the surface proof detects today's decimation straying over 15 mm from grazing ground seen "
-    "from a 1.5 m mast") {
+    "grazing ground seen from a 1.5 m mast strays over 15 mm when only the points are bounded, and "
+    "the repair holds the whole surface within the bound") {
   // Ground 20-45 m away: the raster's 3 deg of elevation just below the horizon.
   ta::sim::LidarParams lidar;
   lidar.target_points = 5000;
@@ -57,31 +57,45 @@ TEST_CASE(
   request.rover = {4.0, 8.0, 20.0};
   auto sim = ta::sim::simulateScan(ta::test::defaultSite(), request, lidar);
   REQUIRE(sim.ok());
+
+  // Direction (a) alone: the final surface strays (the sampler finds it on
+  // the grazing triangles, chosen by geometry alone).
+  auto one_way = ta::meshing::meshScan(sim->scan, {});
+  REQUIRE(one_way.ok());
+  CHECK(one_way->report.decimation.measured_max_error_m <= one_way->report.decimation.bound_m);
+  const Mesh part = grazingPart(one_way->mesh, 85, 0.6);
+  const auto strayed = sampleSurfaceDistance(part, one_way->full_resolution, 0.005);
+  const auto found = proveSurfaceBound(one_way->mesh, one_way->full_resolution, {});
+  INFO("one way: sampler " << strayed.max_m << " over 15 mm at " << strayed.over << " of "
+                           << strayed.samples << "; attained " << found.attained_m << " proven "
+                           << found.proven_m);
+  CHECK(strayed.max_m > 0.015);
+  CHECK(found.proven_m >= strayed.max_m);
+  CHECK(found.attained_m > 0.015);
+  CHECK_FALSE(found.unproven_triangles.empty());
+
+  // Both ways: the repair keeps the reference under the unproven triangles.
   ta::meshing::MeshingParams params;
   params.prove_surface = true;
-  auto meshed = ta::meshing::meshScan(sim->scan, params);
-  REQUIRE(meshed.ok());
-  const auto& d = meshed->report.decimation;
-  // The sampler on the grazing triangles (incidence over 85 deg) short enough
-  // to sample at 5 mm in a test's time: a subset chosen by geometry alone.
-  const Mesh part = grazingPart(meshed->mesh, 85, 0.6);
-  const auto sampled = sampleSurfaceDistance(part, meshed->full_resolution, 0.005);
-  INFO("points " << sim->scan.cloud.size() << ", triangles " << meshed->mesh.triangles.size()
-                 << " (" << part.triangles.size() << " sampled), attained "
-                 << d.surface_error_attained_m << " proven " << d.surface_error_proven_m
-                 << " unproven " << d.surface_triangles_unproven << " sampler " << sampled.max_m
-                 << " over 15 mm at " << sampled.over << " of " << sampled.samples
-                 << " samples; proof " << d.surface_proof_seconds << " s");
-  CHECK(d.measured_max_error_m <= d.bound_m);  // direction (a) holds today
-  CHECK(sampled.max_m > 0.015);                // direction (b) does not
-  CHECK(d.surface_error_proven_m >= sampled.max_m);
-  CHECK(d.surface_error_attained_m > 0.015);
-  CHECK(d.surface_triangles_unproven > 0);
-  WARN("grazing scene: attained " << 1e3 * d.surface_error_attained_m << " mm, proven "
-                                  << 1e3 * d.surface_error_proven_m << " mm, sampler "
-                                  << 1e3 * sampled.max_m << " mm over " << part.triangles.size()
-                                  << " sampled triangles; " << d.surface_triangles_unproven
-                                  << " of " << meshed->mesh.triangles.size() << " unproven");
+  auto both = ta::meshing::meshScan(sim->scan, params);
+  REQUIRE(both.ok());
+  const auto& d = both->report.decimation;
+  const auto sampled =
+      sampleSurfaceDistance(grazingPart(both->mesh, 85, 0.6), both->full_resolution, 0.005);
+  INFO("both ways: repairs " << d.surface_repairs << " kept " << d.surface_kept_vertices
+                             << ", ratio " << d.achieved_ratio << ", attained "
+                             << d.surface_error_attained_m << " proven " << d.surface_error_proven_m
+                             << " sampler " << sampled.max_m);
+  CHECK(d.surface_repairs > 0);
+  CHECK(d.surface_triangles_unproven == 0);
+  CHECK(d.surface_error_proven_m <= d.bound_m);
+  CHECK(sampled.max_m <= d.surface_error_proven_m);
+  CHECK(d.measured_max_error_m <= d.bound_m);
+  // The repair keeps whole walks of reference triangles today: on this
+  // scene, where a seventh of the one-way triangles stray, about a quarter
+  // of the vertices go (issue 18: a check in the collapse loop is to keep
+  // most of the target).
+  CHECK(d.achieved_ratio > 0.2);
 }
 
 TEST_CASE("the surface proof of a decimated plane is near zero and within 1 mm of the sampler") {

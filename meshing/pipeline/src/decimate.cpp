@@ -93,9 +93,21 @@ Status validateDecimationParams(const DecimationParams& params, const std::strin
 }
 
 Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const DecimationParams& params) {
-  if (&input == &output) return decimate(output, params);
+  return decimate(input, output, params, {});
+}
+
+Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const DecimationParams& params,
+                                  const std::vector<std::uint8_t>& keep) {
+  if (&input == &output) {
+    Mesh copy = std::move(output);
+    auto report = decimate(copy, output, params, keep);
+    if (!report.ok()) output = std::move(copy);
+    return report;
+  }
   output = Mesh{};
   TA_RETURN_IF_ERROR(validateDecimationParams(params));
+  if (!keep.empty() && keep.size() != input.vertices_s.size())
+    return Error::invalid("decimate", "keep holds one entry per vertex");
   // Corners pack a triangle index in 30 bits (triOf), and the fans' array
   // (at most 15 corners a triangle) takes 32-bit offsets: 2^27 triangles is
   // 1.5 GiB of indices, far past any scan.
@@ -134,6 +146,7 @@ Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const Decimat
     detail::DecimatorSeed seed;
     seed.facing_sign = 2 * negative >= input.triangles.size() ? -1.0 : 1.0;
     seed.used = std::move(used);
+    seed.keep = keep;
     std::vector<Triangle> triangles;
     bool first = true;
     for (const auto& layout : detail::stripPlan(n)) {

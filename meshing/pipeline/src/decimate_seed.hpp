@@ -41,6 +41,10 @@ struct DecimatorSeed {
   // before the first pass, which computes them).
   QuadricTable kept_quadrics;
   double facing_sign = 0;  // +1 or -1, the vote of facesNegative over the whole mesh
+  // Per input vertex, in the input's numbering through every pass: 1 for
+  // one never removed nor collapsed onto (decimate's `keep`; empty: none).
+  std::vector<std::uint8_t> keep;
+  bool kept(std::uint32_t v) const { return !keep.empty() && keep[v]; }
 };
 
 }  // namespace ta::meshing::detail

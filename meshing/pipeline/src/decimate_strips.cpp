@@ -350,7 +350,9 @@ DecimatorSeed StripPassRun::stripSeed(std::size_t s, const StripNumbering& num) 
   strip_seed.facing_sign = in_.facing_sign;
   strip_seed.live = num.live_count;
   strip_seed.frozen.assign(num.live_count, 1);
-  for (std::uint32_t l = 0; l < num.count; ++l) strip_seed.frozen[l] = seam_[num.ids[l]];
+  for (std::uint32_t l = 0; l < num.count; ++l) {
+    strip_seed.frozen[l] = seam_[num.ids[l]] || in_.kept(num.ids[l]);
+  }
   if (seeded_) {
     strip_seed.quadrics.resize(num.live_count);
     for (std::uint32_t l = 0; l < num.count; ++l) {
@@ -377,7 +379,7 @@ StripBudget StripPassRun::budget(std::size_t s) const {
   for (std::uint32_t v = begin; v < end; ++v) {
     inputs += in_.used[v] != 0;
     own_alive += alive_[v] != 0;
-    frozen += alive_[v] && seam_[v];
+    frozen += alive_[v] && (seam_[v] || in_.kept(v));
   }
   const auto keep =
       frozen + static_cast<std::size_t>(std::ceil(
@@ -391,6 +393,7 @@ DecimatorSeed StripPassRun::merge(std::vector<Triangle>& triangles_out) {
   DecimatorSeed out;
   out.facing_sign = in_.facing_sign;
   out.used = std::move(in_.used);
+  out.keep = std::move(in_.keep);
   out.kept_quadrics = std::move(in_.kept_quadrics);
   out.between = std::move(kept_between_);
   if (!seeded_) mergeQuadrics(out);
@@ -516,6 +519,10 @@ void liveFirst(const std::vector<Eigen::Vector3f>& vertices, std::vector<Triangl
   }
   seed.between = std::move(between);
   seed.frozen.clear();
+  if (!seed.keep.empty()) {
+    seed.frozen.resize(live);
+    for (std::size_t l = 0; l < live; ++l) seed.frozen[l] = seed.keep[ids[l]];
+  }
   seed.live = live;
 }
 

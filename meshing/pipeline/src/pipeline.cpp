@@ -81,15 +81,36 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   clock.lap("decimate");
 
   if (!params.prove_surface) return finishStatistics(out, scan, params, clock);
-  // Direction (b), measured and reported; not yet enforced (issue 18).
+  // Direction (b), proven and enforced: where a triangle is not proven, the
+  // reference triangles under it are kept as they are (their vertices never
+  // removed) and the decimation runs again, until all are proven.
   SurfaceProofParams proof_params;
   proof_params.bound_m = out.report.decimation.bound_m;
   proof_params.threads = params.threads;
   const auto proof_start = std::chrono::steady_clock::now();
-  const SurfaceProof proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params);
+  SurfaceProof proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params);
+  std::vector<std::uint8_t> keep;
+  int repairs = 0;
+  while (!proof.unproven_triangles.empty()) {
+    keep.resize(out.full_resolution.vertices_s.size(), 0);
+    bool grew = false;
+    for (const auto v : proof.restore_vertices) {
+      grew = grew || !keep[v];
+      keep[v] = 1;
+    }
+    if (!grew || repairs == kMaxSurfaceRepairs) std::fill(keep.begin(), keep.end(), 1);
+    ++repairs;
+    TA_ASSIGN_OR_RETURN(out.report.decimation,
+                        decimate(out.full_resolution, out.mesh, decimation, keep));
+    proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params);
+    if (repairs > kMaxSurfaceRepairs) break;  // everything kept: the reference itself
+  }
   out.report.decimation.surface_error_proven_m = proof.proven_m;
   out.report.decimation.surface_error_attained_m = proof.attained_m;
   out.report.decimation.surface_triangles_unproven = proof.unproven_triangles.size();
+  out.report.decimation.surface_repairs = repairs;
+  out.report.decimation.surface_kept_vertices =
+      static_cast<std::size_t>(std::count(keep.begin(), keep.end(), 1));
   out.report.decimation.surface_proof_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - proof_start).count();
   clock.lap("surface_proof");

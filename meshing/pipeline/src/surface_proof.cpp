@@ -307,7 +307,6 @@ class TriangleProof {
     box_hi_ = p[0].cwiseMax(p[1]).cwiseMax(p[2]);
     target_ = std::min(target_m, params_.bound_m);
     found_ = 0;
-    cells_.clear();
     candidates_ready_ = false;
     for (const auto c : corners) {
       if (c == kNone) {
@@ -336,9 +335,9 @@ class TriangleProof {
     return result_;
   }
 
-  // The reference triangles whose footprint met the last triangle's: its
-  // cells, what a repair must restore.
-  const std::vector<std::uint32_t>& cells() const { return cells_; }
+  // The reference triangles the last triangle's walk met (its footprint's
+  // and, edge-on, its corners'): what a repair must restore.
+  const std::vector<std::uint32_t>& cells() const { return pool_; }
 
  private:
   double goal() const { return target_ - kSurfaceProofRoundingMarginM; }
@@ -439,7 +438,6 @@ class TriangleProof {
         clipByPlane(piece.m[i], poly_, scratch_);
       }
       if (poly_.empty()) continue;
-      if (depth == 0) cells_.push_back(t);
       if (r[0].dot(r[1].cross(r[2])) * facing_ <= 0) folded = true;
       lifted_.clear();
       for (const Vec3& q : poly_) {
@@ -718,7 +716,7 @@ class TriangleProof {
   double sign_ = 1, offset_ = 0;
   Vec3 normal_ = Vec3::Zero();
   bool candidates_ready_ = false;
-  std::vector<std::uint32_t> pool_, cells_;
+  std::vector<std::uint32_t> pool_;
   std::vector<std::array<std::uint32_t, 2>> boundary_;
   std::vector<std::size_t> used_;  // boundary_ entries split along, on the way to this piece
   std::vector<Vec3> poly_, scratch_, lifted_;

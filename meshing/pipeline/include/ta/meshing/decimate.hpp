@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -42,14 +43,18 @@ struct DecimationReport {
   double bound_m = 0;               // the bound decimation worked to
   double measured_max_error_m = 0;  // measureMaxError over every input vertex
   bool stopped_by_bound = false;    // the target was not reached: no collapse kept the bound
-  // Direction (b), filled by meshScan after decimation (surface_proof.hpp):
-  // the proven upper bound of the distance from any point of the final
-  // surface to the full-resolution one, and the largest distance found. Not
-  // yet enforced: decimation does not look at them (issue 18).
+  // Direction (b), filled by meshScan after decimation when it proves it
+  // (MeshingParams::prove_surface, surface_proof.hpp): the proven upper
+  // bound of the distance from any point of the final surface to the
+  // full-resolution one, and the largest distance found.
   double surface_error_proven_m = 0;
   double surface_error_attained_m = 0;
   std::size_t surface_triangles_unproven = 0;  // final triangles not proven within bound_m
   double surface_proof_seconds = 0;
+  // The repair of direction (b): decimations run again with the vertices
+  // under unproven triangles kept, and how many vertices were kept.
+  int surface_repairs = 0;
+  std::size_t surface_kept_vertices = 0;
 };
 
 // Decimates `mesh` (in S, wound as triangulateScan winds it) in place, on
@@ -67,6 +72,14 @@ Result<DecimationReport> decimate(Mesh& mesh, const DecimationParams& params);
 // `output` is replaced (empty on error); `input` is not changed (unless it
 // is `output`: then this is the in-place decimate).
 Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const DecimationParams& params);
+
+// The same with the input vertices v where keep[v] != 0 kept: never removed
+// nor collapsed onto, so every input triangle whose corners are all kept is
+// in the output as it was (the repair of direction (b), meshScan). `keep` is
+// empty (none kept) or holds one entry per input vertex; the target then
+// counts the kept vertices among the ones to keep.
+Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const DecimationParams& params,
+                                  const std::vector<std::uint8_t>& keep);
 
 // The largest Euclidean distance from any of `points` to the nearest triangle
 // of `mesh` (same frame), exact, with an AABB tree. 0 for no points;

@@ -29,11 +29,18 @@ struct MeshingParams {
   // whatever decimation.threads holds. 1 by default: the server and `atlas
   // ingest` mesh several scans at once already.
   unsigned threads = 1;
-  // Prove direction (b) after decimation (surface_proof.hpp) and fill the
-  // report's surface_error_* fields; off by default until the proof is fast
-  // enough for every caller (issue 18: it is measured, not yet enforced).
+  // Prove direction (b) after decimation (surface_proof.hpp), fill the
+  // report's surface_error_* fields and enforce it: where a final triangle
+  // is not proven within the bound, the reference vertices under it are
+  // kept and the decimation runs again (at most kMaxSurfaceRepairs times,
+  // then the full-resolution mesh, which holds it trivially, is the
+  // result); a scan never fails for the bound. Off by default until the
+  // proof is fast enough for every caller (issue 18).
   bool prove_surface = false;
 };
+
+// Decimations after the first that the repair of direction (b) may run.
+inline constexpr int kMaxSurfaceRepairs = 6;
 
 // Checks every part; errors name the field ("decimation.max_error_m",
 // "threads").
