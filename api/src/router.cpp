@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <variant>
 #include <vector>
 
 #include "auth.hpp"
@@ -111,8 +112,20 @@ std::string allowOf(const Route& route) {
   return allow;
 }
 
-Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storage::Atlas& atlas,
-                  const Request& request, std::string_view& route_pattern) {
+// A request matched to its route method and its caller, as far as the
+// header alone tells: what dispatch and admit share.
+struct Resolved {
+  const MethodHandler* chosen = nullptr;
+  std::vector<std::string_view> captures;  // raw, not yet percent-decoded
+  std::optional<Caller> caller;
+  std::string_view query;
+};
+
+// The route method and caller of a request, or the answer that refuses it
+// (400 for a credential in the target, 404, 405, 401, 403): every check that
+// reads no body, in the order service.hpp documents.
+std::variant<Resolved, Response> resolve(const ServiceOptions& options, storage::Atlas& atlas,
+                                         const Request& request, std::string_view& route_pattern) {
   const std::string_view target = request.target;
   // First of all, before a route or a parameter reads the target: a token
   // there must not be looked up, echoed in an error, or accepted.
@@ -125,7 +138,7 @@ Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storag
   const auto path_segments = segments(path);
 
   for (const auto& route : kRoutes) {
-    const auto captures = match(route.pattern, path_segments);
+    auto captures = match(route.pattern, path_segments);
     if (!captures) continue;
     route_pattern = route.pattern;
     const std::string_view method =
@@ -146,21 +159,29 @@ Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storag
     // token learns nothing from a validation error.
     auto caller = authorize(request, chosen->access, atlas, options);
     if (!caller.ok()) return problemFor(caller.error());
-    auto params = QueryParams::parse(query);
-    if (!params.ok()) return problemFor(params.error());
-    Call call{
-        info,           atlas,           request,         *params, {}, std::move(caller).value(),
-        options.ingest, options.metrics, options.web_root};
-    for (const auto raw : *captures) {
-      auto decoded = percentDecode(raw, "path");
-      if (!decoded.ok()) return problemFor(decoded.error());
-      call.captures.push_back(std::move(decoded).value());
-    }
-    auto response = chosen->handler(call);
-    if (!response.ok()) return problemFor(response.error());
-    return std::move(response).value();
+    return Resolved{chosen, std::move(*captures), std::move(caller).value(), query};
   }
   return problem(404, "not_found", "no route for " + quoteInput(path));
+}
+
+Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storage::Atlas& atlas,
+                  const Request& request, std::string_view& route_pattern, bool& authenticated) {
+  auto resolved = resolve(options, atlas, request, route_pattern);
+  if (auto* refusal = std::get_if<Response>(&resolved)) return std::move(*refusal);
+  auto& r = std::get<Resolved>(resolved);
+  authenticated = r.caller.has_value();
+  auto params = QueryParams::parse(r.query);
+  if (!params.ok()) return problemFor(params.error());
+  Call call{info,           atlas,           request,         *params, {}, std::move(r.caller),
+            options.ingest, options.metrics, options.web_root};
+  for (const auto raw : r.captures) {
+    auto decoded = percentDecode(raw, "path");
+    if (!decoded.ok()) return problemFor(decoded.error());
+    call.captures.push_back(std::move(decoded).value());
+  }
+  auto response = r.chosen->handler(call);
+  if (!response.ok()) return problemFor(response.error());
+  return std::move(response).value();
 }
 
 }  // namespace
@@ -255,14 +276,33 @@ Response Service::handle(const Request& request) const {
   // Nothing thrown (an allocation failure, a library bug) may cross into the
   // transport: it becomes a 500 like any other internal error.
   std::string_view route;
+  bool authenticated = false;
   Response response;
   try {
-    response = dispatch(info_, options_, *atlas_, request, route);
+    response = dispatch(info_, options_, *atlas_, request, route, authenticated);
   } catch (const std::exception& e) {
     response = problem(500, "internal", std::string("unexpected error: ") + e.what());
   }
   response.route = route;
+  response.authenticated = authenticated;
   return response;
+}
+
+Admission Service::admit(const Request& header) const {
+  Admission admission;
+  std::string_view route;
+  try {
+    auto resolved = resolve(options_, *atlas_, header, route);
+    if (auto* refusal = std::get_if<Response>(&resolved)) {
+      admission.refusal = std::move(*refusal);
+    } else {
+      admission.authenticated = std::get<Resolved>(resolved).caller.has_value();
+    }
+  } catch (const std::exception& e) {
+    admission.refusal = problem(500, "internal", std::string("unexpected error: ") + e.what());
+  }
+  if (admission.refusal) admission.refusal->route = route;
+  return admission;
 }
 
 }  // namespace ta::api

@@ -161,6 +161,7 @@
 // echoed: no error quotes the Authorization header.
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -213,6 +214,16 @@ struct ServiceOptions {
   std::string web_root = {};
 };
 
+// What a request's header alone decides, before a byte of its body is read.
+struct Admission {
+  // Set when the header already fails: the answer handle() would give (400
+  // for a credential in the target, 404, 405, 401, 403). The transport sends
+  // it without reading the body, then closes the connection.
+  std::optional<Response> refusal;
+  // The header carried a valid token (as Response::authenticated).
+  bool authenticated = false;
+};
+
 class Service {
  public:
   // `atlas` (and options.ingest and options.metrics, when set) must outlive
@@ -221,6 +232,15 @@ class Service {
 
   // Routes the request (see above). Never throws.
   Response handle(const Request& request) const;
+
+  // The checks of handle() that need no body, in the same order and with
+  // the same answers: the credential check of the target, the route and
+  // method, the token and its role. `header` is a request whose body has
+  // not been read (its body is ignored). handle() makes these checks again,
+  // so a request admitted here and refused there (a token revoked between
+  // the two) is still refused. Never throws; may touch the database (the
+  // token lookup), so not on an I/O thread.
+  Admission admit(const Request& header) const;
 
  private:
   ServiceInfo info_;
