@@ -45,8 +45,8 @@ TEST_CASE("an operator's push is refused from its header with 403") {
   const auto admission = api.service.admit(headerOnly("PUT", kScan, api.token));
   REQUIRE(admission.refusal);
   CHECK(problemOf(*admission.refusal, 403)["field"] == "authorization");
-  // The token was valid: the connection has shown a credential.
-  CHECK(admission.authenticated);
+  // Refused: whatever the token, the connection has earned nothing.
+  CHECK_FALSE(admission.authenticated);
 }
 
 TEST_CASE("a rover's push is admitted from its header, authenticated") {

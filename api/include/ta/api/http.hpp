@@ -47,8 +47,8 @@ struct Response {
   // The pattern of the route that answered ("/v1/submaps/{}"), empty when
   // none matched; static storage. For metrics and logs.
   std::string_view route;
-  // The request carried a valid token (its caller is known, whatever the
-  // answer). The transport trusts such a connection with more than an
+  // The request carried a valid token whose role the route takes (its
+  // caller is known, whatever the handler answered). The transport trusts such a connection with more than an
   // anonymous one (server/connection_slots.hpp).
   bool authenticated = false;
 };

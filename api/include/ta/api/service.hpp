@@ -220,7 +220,8 @@ struct Admission {
   // for a credential in the target, 404, 405, 401, 403). The transport sends
   // it without reading the body, then closes the connection.
   std::optional<Response> refusal;
-  // The header carried a valid token (as Response::authenticated).
+  // The header carried a valid token that the route takes (never with a
+  // refusal), as Response::authenticated.
   bool authenticated = false;
 };
 
