@@ -19,7 +19,11 @@
 #include <string_view>
 #include <thread>
 #include <unordered_map>
+#include <utility>
 #include <vector>
+
+#include "client_address.hpp"
+#include "connection_slots.hpp"
 
 namespace ta::server {
 namespace {
@@ -32,19 +36,95 @@ using Clock = std::chrono::steady_clock;
 
 class Session;
 
+// The request bodies held in memory at once, all connections together
+// (HttpLimits::body_budget_bytes).
+class BodyBudget {
+ public:
+  explicit BodyBudget(std::uint64_t limit_bytes) : limit_bytes_(limit_bytes) {}
+  bool take(std::uint64_t bytes) {
+    std::uint64_t used = used_bytes_.load();
+    do {
+      if (bytes > limit_bytes_ || used > limit_bytes_ - bytes) return false;
+    } while (!used_bytes_.compare_exchange_weak(used, used + bytes));
+    return true;
+  }
+  void give(std::uint64_t bytes) { used_bytes_.fetch_sub(bytes); }
+
+ private:
+  const std::uint64_t limit_bytes_;
+  std::atomic<std::uint64_t> used_bytes_{0};
+};
+
+// A share of the BodyBudget, given back when the request it was taken for
+// (and so its body) is gone.
+class BodyReservation {
+ public:
+  BodyReservation() = default;
+  explicit BodyReservation(BodyBudget& budget) : budget_(&budget) {}
+  BodyReservation(BodyReservation&& o) noexcept
+      : budget_(std::exchange(o.budget_, nullptr)), bytes_(std::exchange(o.bytes_, 0)) {}
+  BodyReservation& operator=(BodyReservation&& o) noexcept {
+    if (this != &o) {
+      release();
+      budget_ = std::exchange(o.budget_, nullptr);
+      bytes_ = std::exchange(o.bytes_, 0);
+    }
+    return *this;
+  }
+  ~BodyReservation() { release(); }
+
+  // Holds at least `bytes` in all; false (holding what it held) when the
+  // budget has no room.
+  bool growTo(std::uint64_t bytes) {
+    if (bytes <= bytes_) return true;
+    if (!budget_->take(bytes - bytes_)) return false;
+    bytes_ = bytes;
+    return true;
+  }
+  std::uint64_t bytes() const { return bytes_; }
+  void release() {
+    if (budget_ && bytes_ > 0) budget_->give(bytes_);
+    bytes_ = 0;
+  }
+
+ private:
+  BodyBudget* budget_ = nullptr;
+  std::uint64_t bytes_ = 0;
+};
+
+std::vector<Cidr> parsedCidrs(const std::vector<std::string>& texts) {
+  std::vector<Cidr> out;
+  for (const auto& t : texts) {
+    if (auto c = parseCidr(t); c.ok()) out.push_back(*c);
+  }
+  return out;
+}
+
 // What sessions share: the service, the limits, the pool requests run on,
-// and the registry that graceful shutdown walks.
+// the connection slots and body budget, and the registry that eviction and
+// graceful shutdown walk.
 struct Shared {
-  Shared(const api::Service& s, HttpLimits l, net::thread_pool& pool, HttpServer::AccessLog lg)
-      : service(s), limits(l), request_pool(pool), log(std::move(lg)) {}
+  Shared(const api::Service& s, const HttpServerConfig& c, net::thread_pool& pool,
+         HttpServer::AccessLog lg)
+      : service(s),
+        limits(c.limits),
+        request_pool(pool),
+        log(std::move(lg)),
+        trusted(parsedCidrs(c.trusted_proxies)),
+        slots(SlotLimits{c.limits.max_connections, c.limits.max_pending_connections,
+                         c.limits.max_connections_per_address}),
+        bodies(c.limits.body_budget_bytes) {}
   const api::Service& service;
   HttpLimits limits;
   net::thread_pool& request_pool;
   HttpServer::AccessLog log;
+  std::vector<Cidr> trusted;
+  ConnectionSlots slots;
+  BodyBudget bodies;
   std::atomic<bool> stopping{false};
   std::atomic<std::uint32_t> connections{0};
   std::mutex mutex;
-  std::unordered_map<Session*, std::weak_ptr<Session>> sessions;
+  std::unordered_map<ConnectionSlots::Id, std::weak_ptr<Session>> sessions;
 };
 
 std::string lowerCase(std::string_view s) {
@@ -124,26 +204,78 @@ std::optional<std::string> framingProblem(const http::request_header<>& header) 
   return std::nullopt;
 }
 
+// The address of a peer without its port, IPv4-mapped IPv6 as IPv4: the key
+// of the per-address cap.
+std::string peerAddress(const tcp::endpoint& ep) {
+  auto a = ep.address();
+  if (a.is_v6() && a.to_v6().is_v4_mapped())
+    a = net::ip::make_address_v4(net::ip::v4_mapped, a.to_v6());
+  return a.to_string();
+}
+
+// The fields of a request's header as the api sees them (names lower-case).
+std::shared_ptr<api::Request> apiRequestOf(const http::request_header<>& header) {
+  auto request = std::make_shared<api::Request>();
+  request->method = std::string(header.method_string());
+  request->target = std::string(header.target());
+  for (const auto& field : header) {
+    request->headers.emplace_back(
+        lowerCase(std::string_view(field.name_string().data(), field.name_string().size())),
+        std::string(field.value()));
+  }
+  return request;
+}
+
+template <typename Name>
+std::vector<std::string> valuesOf(const http::request_header<>& header, Name name) {
+  std::vector<std::string> out;
+  for (auto [it, end] = header.equal_range(name); it != end; ++it) out.emplace_back(it->value());
+  return out;
+}
+
+// Answers are written in steps; each kSendStepBytes of one must be taken
+// by the client within HttpLimits::send_timeout_ms, so a big answer to a
+// slow but reading client goes through and a client that stops reading is
+// cut off in one timeout.
+constexpr std::uint64_t kSendStepBytes = 1 << 20;
+
+// A chunked body's share of the body budget is taken in steps of this,
+// ahead of the bytes.
+constexpr std::uint64_t kChunkedBudgetStepBytes = 64 << 10;
+
 class Session : public std::enable_shared_from_this<Session> {
  public:
-  Session(tcp::socket&& socket, Shared& shared)
-      : stream_(std::move(socket)), shared_(shared), poll_timer_(stream_.get_executor()) {
+  Session(tcp::socket&& socket, Shared& shared, ConnectionSlots::Id slot, std::string peer)
+      : stream_(std::move(socket)),
+        shared_(shared),
+        poll_timer_(stream_.get_executor()),
+        slot_(slot),
+        peer_(std::move(peer)),
+        behind_proxy_(inNetworks(peer_, shared.trusted)),
+        reservation_(shared.bodies) {
     beast::error_code ec;
     const auto ep = stream_.socket().remote_endpoint(ec);
     if (!ec) remote_ = ep.address().to_string() + ":" + std::to_string(ep.port());
+    // What a client that never reads can make the kernel hold for it.
+    stream_.socket().set_option(
+        net::socket_base::send_buffer_size(static_cast<int>(shared_.limits.send_buffer_bytes)), ec);
   }
 
   ~Session() {
+    shared_.slots.close(slot_);
     shared_.connections.fetch_sub(1);
     std::lock_guard lock(shared_.mutex);
-    shared_.sessions.erase(this);
+    shared_.sessions.erase(slot_);
   }
 
   void start() {
     {
       std::lock_guard lock(shared_.mutex);
-      shared_.sessions.emplace(this, weak_from_this());
+      shared_.sessions.emplace(slot_, weak_from_this());
     }
+    // A new connection has the pending header deadline from its accept, its
+    // wait for the first byte included.
+    stream_.expires_after(std::chrono::milliseconds(headerTimeoutMs()));
     net::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->doReadHeader(); });
   }
 
@@ -155,14 +287,37 @@ class Session : public std::enable_shared_from_this<Session> {
     });
   }
 
+  // Its slot went to a newer connection (ConnectionSlots::open).
+  void evict() {
+    net::post(stream_.get_executor(), [self = shared_from_this()] { self->doClose(); });
+  }
+
  private:
+  std::uint32_t headerTimeoutMs() const {
+    const auto& l = shared_.limits;
+    return pending_ ? std::min(l.header_timeout_ms, l.pending_header_timeout_ms)
+                    : l.header_timeout_ms;
+  }
+
+  void authenticated() {
+    if (!pending_) return;
+    pending_ = false;
+    shared_.slots.authenticate(slot_);
+  }
+
   void doReadHeader() {
     if (shared_.stopping) return doClose();
     idle_ = true;
+    shared_.slots.setWaiting(slot_, Clock::now());
     if (buffer_.size() > 0) return startHeader();  // a pipelined request is already here
-    // Idle until the first byte, under the idle timeout; then the whole
-    // header must arrive within the header deadline (slow clients are cut).
-    stream_.expires_after(std::chrono::milliseconds(shared_.limits.idle_timeout_ms));
+    // Idle until the first byte, under the idle timeout (shorter the more
+    // slots are taken); then the whole header must arrive within the header
+    // deadline (slow clients are cut). The first request's deadline is set
+    // at accept.
+    if (!first_request_) {
+      stream_.expires_after(std::chrono::milliseconds(idleTimeoutUnderLoadMs(
+          shared_.limits.idle_timeout_ms, shared_.slots.live(), shared_.limits.max_connections)));
+    }
     stream_.async_read_some(buffer_.prepare(4096),
                             [self = shared_from_this()](beast::error_code ec, std::size_t n) {
                               if (ec) return self->doClose();
@@ -179,7 +334,7 @@ class Session : public std::enable_shared_from_this<Session> {
     parser_->header_limit(shared_.limits.header_limit_bytes);
     parser_->body_limit(shared_.limits.body_limit_bytes);
     header_bytes_ = 0;
-    stream_.expires_after(std::chrono::milliseconds(shared_.limits.header_timeout_ms));
+    if (!first_request_) stream_.expires_after(std::chrono::milliseconds(headerTimeoutMs()));
     parseHeader();
   }
 
@@ -216,8 +371,10 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void onReadHeader(beast::error_code ec) {
     idle_ = false;
+    first_request_ = false;
     route_ = {};
     started_ = Clock::now();
+    expect_continue_ = false;
     // Even a refused request is logged with its method and path when its
     // request line was read.
     const auto& header = parser_->get();
@@ -252,9 +409,75 @@ class Session : public std::enable_shared_from_this<Session> {
                        "body of " + std::to_string(*length) + " bytes exceeds the limit of " +
                            std::to_string(shared_.limits.body_limit_bytes));
     }
+    // Behind a trusted proxy the client is whom the proxy names, request by
+    // request; its cap is checked now.
+    if (behind_proxy_ && pending_) {
+      const auto client = clientAddress(peer_, valuesOf(header, http::field::forwarded),
+                                        valuesOf(header, "X-Forwarded-For"), shared_.trusted);
+      if (!shared_.slots.moveTo(slot_, client)) {
+        return sendError(503, "busy",
+                         "too many connections without a token from " + client.substr(0, 64),
+                         {{"Retry-After", "1"}});
+      }
+    }
+    if (const auto expect = header.find(http::field::expect); expect != header.end()) {
+      // RFC 9110 section 10.1.1: 100-continue is the only expectation.
+      if (lowerCase(std::string_view(expect->value().data(), expect->value().size())) !=
+          "100-continue") {
+        return sendError(417, "expectation_failed", "Expect: only 100-continue is known");
+      }
+      expect_continue_ = header.version() >= 11;
+    }
+    const auto length = parser_->content_length();
+    const bool has_body = length ? *length > 0 : parser_->chunked();
+    if (!has_body && !expect_continue_) return startBody();
+    // Who calls, and may they, before a byte of the body: a refused caller
+    // never makes the server hold its body. The token lookup touches the
+    // database, so it runs on the request pool.
+    shared_.slots.setBusy(slot_, true);
+    net::post(shared_.request_pool, [self = shared_from_this(), request = apiRequestOf(header)] {
+      auto admission = self->shared_.service.admit(*request);
+      net::post(self->stream_.get_executor(), [self, admission = std::move(admission)]() mutable {
+        self->onAdmitted(std::move(admission));
+      });
+    });
+  }
+
+  void onAdmitted(api::Admission admission) {
+    shared_.slots.setBusy(slot_, false);
+    if (admission.authenticated) authenticated();
+    if (admission.refusal) {
+      keep_alive_ = false;
+      linger_ = true;
+      return sendResponse(std::move(*admission.refusal));
+    }
+    // The body's memory: string_body reserves a declared length at once.
+    if (const auto length = parser_->content_length(); length && !reservation_.growTo(*length)) {
+      return sendError(503, "busy",
+                       "the server holds as many request bodies as it may; try again shortly",
+                       {{"Retry-After", "1"}});
+    }
+    if (!expect_continue_) return startBody();
+    auto interim = std::make_shared<http::response<http::empty_body>>(http::status::continue_, 11);
+    interim_ = interim;
+    stream_.expires_after(std::chrono::milliseconds(shared_.limits.send_timeout_ms));
+    http::async_write(stream_, *interim,
+                      [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                        self->interim_.reset();
+                        if (ec) return self->doClose();
+                        self->startBody();
+                      });
+  }
+
+  void startBody() {
     stream_.expires_after(std::chrono::milliseconds(shared_.limits.body_timeout_ms));
-    http::async_read(stream_, buffer_, *parser_,
-                     beast::bind_front_handler(&Session::onReadBody, shared_from_this()));
+    doReadBody();
+  }
+
+  void doReadBody() {
+    if (parser_->is_done()) return onBodyDone();
+    http::async_read_some(stream_, buffer_, *parser_,
+                          beast::bind_front_handler(&Session::onReadBody, shared_from_this()));
   }
 
   void onReadBody(beast::error_code ec, std::size_t) {
@@ -268,24 +491,35 @@ class Session : public std::enable_shared_from_this<Session> {
       return doClose();
     }
     if (ec) return sendError(400, "bad_request", "malformed HTTP body: " + ec.message());
-    stream_.expires_never();
+    // A chunked body has no declared length: its share of the budget grows
+    // ahead of it.
+    const std::uint64_t held = parser_->get().body().capacity();
+    if (held > reservation_.bytes() && !reservation_.growTo(held + kChunkedBudgetStepBytes)) {
+      return sendError(503, "busy",
+                       "the server holds as many request bodies as it may; try again shortly",
+                       {{"Retry-After", "1"}});
+    }
+    doReadBody();
+  }
 
+  void onBodyDone() {
+    stream_.expires_never();
     auto message = parser_->release();
     keep_alive_ = message.keep_alive();
     head_ = message.method() == http::verb::head;
-    auto request = std::make_shared<api::Request>();
-    request->method = std::string(message.method_string());
-    request->target = std::string(message.target());
-    for (const auto& field : message) {
-      request->headers.emplace_back(
-          lowerCase(std::string_view(field.name_string().data(), field.name_string().size())),
-          std::string(field.value()));
-    }
+    auto request = apiRequestOf(message.base());
     request->body = std::move(message.body());
+    // The body's share of the budget goes back once the request (and so its
+    // body) is gone.
+    auto reservation = std::make_shared<BodyReservation>(std::move(reservation_));
+    reservation_ = BodyReservation(shared_.bodies);
+    shared_.slots.setBusy(slot_, true);
     // The api may touch the database: it runs on the request pool, and the
     // answer comes back to this connection's strand.
-    net::post(shared_.request_pool, [self = shared_from_this(), request] {
+    net::post(shared_.request_pool, [self = shared_from_this(), request, reservation]() mutable {
       api::Response response = self->shared_.service.handle(*request);
+      request.reset();
+      reservation.reset();
       net::post(self->stream_.get_executor(), [self, response = std::move(response)]() mutable {
         self->answer(std::move(response));
       });
@@ -294,9 +528,13 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // On the strand: send a response, or keep polling a deferred one.
   void answer(api::Response response) {
+    if (response.authenticated) authenticated();
     // The polls' answers come from the same route as the first one.
     if (!response.route.empty()) route_ = response.route;
-    if (!response.deferred) return sendResponse(std::move(response));
+    if (!response.deferred) {
+      shared_.slots.setBusy(slot_, false);
+      return sendResponse(std::move(response));
+    }
     auto deferred = std::move(response.deferred);
     poll_timer_.expires_after(deferred->interval);
     poll_timer_.async_wait([self = shared_from_this(), deferred](beast::error_code) {
@@ -323,13 +561,18 @@ class Session : public std::enable_shared_from_this<Session> {
     });
   }
 
-  void sendError(int status, std::string_view title, const std::string& detail) {
+  void sendError(int status, std::string_view title, const std::string& detail,
+                 std::vector<std::pair<std::string, std::string>> headers = {}) {
     keep_alive_ = false;
     linger_ = true;
-    sendResponse(api::problem(status, title, detail));
+    auto response = api::problem(status, title, detail);
+    for (auto& h : headers) response.headers.push_back(std::move(h));
+    sendResponse(std::move(response));
   }
 
   void sendResponse(api::Response response) {
+    // The body is not read any further: what it held goes back now.
+    reservation_.release();
     auto res = std::make_shared<http::response<http::string_body>>();
     res->result(static_cast<unsigned>(response.status));
     res->version(11);
@@ -345,16 +588,33 @@ class Session : public std::enable_shared_from_this<Session> {
     if (head_) res->body().clear();  // Content-Length stays that of GET
     bytes_ = res->body().size();
     response_ = res;
-    stream_.expires_after(std::chrono::milliseconds(shared_.limits.body_timeout_ms));
-    http::async_write(stream_, *res,
-                      beast::bind_front_handler(&Session::onWrite, shared_from_this(), keep));
+    serializer_.emplace(*res);
+    sent_in_step_ = 0;
+    stream_.expires_after(std::chrono::milliseconds(shared_.limits.send_timeout_ms));
+    doWrite(keep);
   }
 
-  void onWrite(bool keep, beast::error_code ec, std::size_t) {
+  void doWrite(bool keep) {
+    http::async_write_some(stream_, *serializer_,
+                           [self = shared_from_this(), keep](beast::error_code ec, std::size_t n) {
+                             if (ec) return self->onWrite(keep, ec);
+                             self->sent_in_step_ += n;
+                             if (self->sent_in_step_ >= kSendStepBytes) {
+                               self->sent_in_step_ = 0;
+                               self->stream_.expires_after(
+                                   std::chrono::milliseconds(self->shared_.limits.send_timeout_ms));
+                             }
+                             if (self->serializer_->is_done()) return self->onWrite(keep, {});
+                             self->doWrite(keep);
+                           });
+  }
+
+  void onWrite(bool keep, beast::error_code ec) {
     if (shared_.log) {
       const double ms = std::chrono::duration<double, std::milli>(Clock::now() - started_).count();
       shared_.log({method_, path_, std::string(route_), status_, bytes_, ms, remote_});
     }
+    serializer_.reset();
     response_.reset();
     head_ = false;
     if (!ec && linger_) return lingerThenClose();
@@ -395,8 +655,15 @@ class Session : public std::enable_shared_from_this<Session> {
   beast::flat_buffer buffer_;
   Shared& shared_;
   net::steady_timer poll_timer_;  // paces the polls of a deferred answer
+  const ConnectionSlots::Id slot_;
+  const std::string peer_;   // the peer's address, without the port
+  const bool behind_proxy_;  // the peer is a trusted proxy (HttpServerConfig::trusted_proxies)
   std::optional<http::request_parser<http::string_body>> parser_;
+  BodyReservation reservation_;  // the body being read's share of the budget
   std::shared_ptr<void> response_;
+  std::shared_ptr<void> interim_;  // a 100 Continue being written
+  std::optional<http::response_serializer<http::string_body>> serializer_;
+  std::uint64_t sent_in_step_ = 0;  // bytes of the answer written under the current deadline
   std::string remote_;
   std::string method_;
   std::string path_;
@@ -407,7 +674,10 @@ class Session : public std::enable_shared_from_this<Session> {
   bool keep_alive_ = false;
   bool head_ = false;
   bool idle_ = false;
-  bool linger_ = false;  // the answer was an error: half-close, drain, then close
+  bool linger_ = false;           // the answer was an error: half-close, drain, then close
+  bool pending_ = true;           // no request of it has carried a valid token yet
+  bool first_request_ = true;     // its first request's header is still to come
+  bool expect_continue_ = false;  // the request waits for 100 Continue before its body
   Clock::time_point started_ = Clock::now();
 };
 
@@ -419,24 +689,50 @@ struct HttpServer::Impl {
         ioc(config.io_threads),
         request_pool(static_cast<std::size_t>(config.request_threads)),
         acceptor(net::make_strand(ioc)),
+        accept_pause(acceptor.get_executor()),
         signals(ioc, SIGINT, SIGTERM),
-        shared(service, config.limits, request_pool, std::move(log)) {}
+        shared(service, config, request_pool, std::move(log)) {}
 
   void doAccept() {
     acceptor.async_accept(net::make_strand(ioc), [this](beast::error_code ec, tcp::socket socket) {
       if (ec) {
         if (ec == net::error::operation_aborted || !acceptor.is_open()) return;
-        return doAccept();  // e.g. EMFILE: keep serving the others
+        // E.g. EMFILE: the others are served on; accepting again at once
+        // would fail again at once, so pause (the connection waits in the
+        // backlog meanwhile).
+        accept_pause.expires_after(std::chrono::milliseconds(50));
+        return accept_pause.async_wait([this](beast::error_code) { doAccept(); });
       }
-      if (shared.connections.fetch_add(1) >= config.limits.max_connections) {
-        shared.connections.fetch_sub(1);
-        beast::error_code ignored;
-        socket.close(ignored);
-      } else {
-        std::make_shared<Session>(std::move(socket), shared)->start();
-      }
+      admit(std::move(socket));
       doAccept();
     });
+  }
+
+  // Gives the new connection a slot (evicting others for it) or closes it.
+  void admit(tcp::socket socket) {
+    beast::error_code ec;
+    const auto ep = socket.remote_endpoint(ec);
+    if (ec) return;  // gone already
+    const std::string peer = peerAddress(ep);
+    // A trusted proxy's connections are counted by the client each request
+    // names, once its header is read.
+    const bool proxy = inNetworks(peer, shared.trusted);
+    auto opened = shared.slots.open(proxy ? std::string() : peer, Clock::now());
+    for (const auto victim : opened.evicted) {
+      std::shared_ptr<Session> session;
+      {
+        std::lock_guard lock(shared.mutex);
+        const auto it = shared.sessions.find(victim);
+        if (it != shared.sessions.end()) session = it->second.lock();
+      }
+      if (session) session->evict();
+    }
+    if (!opened.id) {
+      socket.close(ec);
+      return;
+    }
+    shared.connections.fetch_add(1);
+    std::make_shared<Session>(std::move(socket), shared, *opened.id, peer)->start();
   }
 
   void beginShutdown() {
@@ -460,9 +756,39 @@ struct HttpServer::Impl {
   net::io_context ioc;
   net::thread_pool request_pool;
   tcp::acceptor acceptor;
+  net::steady_timer accept_pause;  // after a failed accept (out of file descriptors)
   net::signal_set signals;
   Shared shared;
 };
+
+Status checkConfig(const HttpServerConfig& config) {
+  const auto& l = config.limits;
+  if (l.max_connections == 0) return Error::invalid("max_connections", "must be at least 1");
+  if (l.max_pending_connections == 0 || l.max_pending_connections > l.max_connections) {
+    return Error::invalid("max_pending_connections", "must be 1.." +
+                                                         std::to_string(l.max_connections) +
+                                                         " (--max-connections), not " +
+                                                         std::to_string(l.max_pending_connections));
+  }
+  if (l.max_connections_per_address == 0 ||
+      l.max_connections_per_address > l.max_pending_connections) {
+    return Error::invalid("max_connections_per_address",
+                          "must be 1.." + std::to_string(l.max_pending_connections) +
+                              " (--max-pending-connections), not " +
+                              std::to_string(l.max_connections_per_address));
+  }
+  if (l.body_budget_bytes < l.body_limit_bytes) {
+    return Error::invalid("body_budget_bytes", "must hold one body of --body-limit-bytes (" +
+                                                   std::to_string(l.body_limit_bytes) + "), not " +
+                                                   std::to_string(l.body_budget_bytes));
+  }
+  if (l.send_buffer_bytes < 4096 || l.send_buffer_bytes > (1u << 30))
+    return Error::invalid("send_buffer_bytes", "must be 4096..1073741824");
+  for (const auto& cidr : config.trusted_proxies) {
+    if (auto c = parseCidr(cidr); !c.ok()) return c.error();
+  }
+  return {};
+}
 
 HttpServer::HttpServer(HttpServerConfig config, const api::Service& service, AccessLog log)
     : impl_(std::make_unique<Impl>(std::move(config), service, std::move(log))) {}
@@ -470,6 +796,7 @@ HttpServer::HttpServer(HttpServerConfig config, const api::Service& service, Acc
 HttpServer::~HttpServer() = default;
 
 Result<std::uint16_t> HttpServer::start() {
+  TA_RETURN_IF_ERROR(checkConfig(impl_->config));
   beast::error_code ec;
   const auto address = net::ip::make_address(impl_->config.host, ec);
   if (ec) return Error::invalid("listen", "not an IP address: '" + impl_->config.host + "'");

@@ -7,19 +7,31 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "ta/api/service.hpp"
 
 namespace ta::server {
 
+// Every limit of the transport; the README's "Limits" section says how to
+// tune them. Connections without an authenticated header are *pending*
+// (connection_slots.hpp).
 struct HttpLimits {
-  std::uint64_t body_limit_bytes = 64ull << 20;  // a 2M-point binary PLY is ~24-48 MiB
-  std::uint32_t header_limit_bytes = 16 << 10;   // 431 past it
-  std::uint32_t uri_limit_bytes = 4096;          // 414 past it
-  std::uint32_t header_timeout_ms = 10000;       // whole header must arrive in this
-  std::uint32_t body_timeout_ms = 120000;        // whole body must arrive in this
-  std::uint32_t idle_timeout_ms = 30000;         // keep-alive connection with no request
+  std::uint64_t body_limit_bytes = 64ull << 20;    // a 2M-point binary PLY is ~24-48 MiB
+  std::uint64_t body_budget_bytes = 256ull << 20;  // bodies held at once, all requests: 503 past it
+  std::uint32_t header_limit_bytes = 16 << 10;     // 431 past it
+  std::uint32_t uri_limit_bytes = 4096;            // 414 past it
+  std::uint32_t header_timeout_ms = 10000;         // whole header must arrive in this
+  std::uint32_t pending_header_timeout_ms = 3000;  // the same for a pending connection (the
+                                                   // shorter of the two; from accept for the first)
+  std::uint32_t body_timeout_ms = 120000;          // whole body must arrive in this
+  std::uint32_t idle_timeout_ms = 30000;           // keep-alive connection with no request; shrinks
+                                                   // past half the connection slots
+  std::uint32_t send_timeout_ms = 10000;           // each MiB of an answer must be taken in this
+  std::uint32_t send_buffer_bytes = 256 << 10;     // kernel send buffer per connection (SO_SNDBUF)
   std::uint32_t max_connections = 256;
+  std::uint32_t max_pending_connections = 128;     // at it, the oldest idle one is evicted
+  std::uint32_t max_connections_per_address = 32;  // pending ones of one client address
 };
 
 struct HttpServerConfig {
@@ -28,7 +40,16 @@ struct HttpServerConfig {
   int io_threads = 2;
   int request_threads = 2;
   HttpLimits limits;
+  // Proxies (CIDR) whose Forwarded / X-Forwarded-For name the client for
+  // the per-address cap (client_address.hpp). Empty: the TCP peer is the
+  // client, whatever a request says.
+  std::vector<std::string> trusted_proxies;
 };
+
+// kInvalid naming the option (as its flag without dashes, e.g.
+// "max_pending_connections") when the limits contradict each other or a
+// trusted proxy is not a CIDR.
+Status checkConfig(const HttpServerConfig& config);
 
 class HttpServer {
  public:
