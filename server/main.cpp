@@ -1,6 +1,7 @@
 // atlasd: the terrain atlas server.
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -56,6 +57,47 @@ ta::Status parseListen(const std::string& text, ta::server::HttpServerConfig& ht
   return {};
 }
 
+// "max_connections" -> "max-connections": an option's flag from its name.
+std::string flagName(std::string name) {
+  for (char& c : name) {
+    if (c == '_') c = '-';
+  }
+  return name;
+}
+
+// File descriptors atlasd needs beside its connections: the atlas and its
+// WAL and journal, the listening socket, the event loop, stdio and logs,
+// the web viewer's files and temporary files of requests in flight.
+constexpr rlim_t kReservedFileDescriptors = 64;
+
+// Raises the soft RLIMIT_NOFILE to the hard one (the soft default, often
+// 1024, is far below what a server may hold) and checks that
+// `max_connections` connections fit in it. Returns the limit now in force;
+// kInvalid (the numbers, and what to change) when they do not fit.
+ta::Result<rlim_t> raiseFileLimit(std::uint32_t max_connections) {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_NOFILE, &limit) != 0)
+    return ta::Error::io("max_connections", "getrlimit(RLIMIT_NOFILE) failed");
+  if (limit.rlim_cur != limit.rlim_max) {
+    rlimit raised = limit;
+    raised.rlim_cur = limit.rlim_max;
+    if (setrlimit(RLIMIT_NOFILE, &raised) == 0) limit = raised;
+  }
+  const rlim_t needed = static_cast<rlim_t>(max_connections) + kReservedFileDescriptors;
+  if (limit.rlim_cur != RLIM_INFINITY && needed > limit.rlim_cur) {
+    return ta::Error::invalid(
+        "max_connections",
+        std::to_string(max_connections) + " connections need " + std::to_string(needed) +
+            " file descriptors, but this process may open only " + std::to_string(limit.rlim_cur) +
+            " (its hard limit, `ulimit -Hn`); lower " + "--max-connections to at most " +
+            std::to_string(limit.rlim_cur > kReservedFileDescriptors
+                               ? limit.rlim_cur - kReservedFileDescriptors
+                               : 0) +
+            " or raise the limit");
+  }
+  return limit.rlim_cur;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -96,9 +138,41 @@ int main(int argc, char** argv) {
   app.add_option("--idle-timeout-ms", lim.idle_timeout_ms, "keep-alive connection idle limit")
       ->envname("ATLASD_IDLE_TIMEOUT_MS")
       ->capture_default_str();
-  app.add_option("--max-connections", lim.max_connections, "connections served at once")
+  app.add_option("--max-connections", lim.max_connections,
+                 "connections served at once (each needs a file descriptor)")
       ->envname("ATLASD_MAX_CONNECTIONS")
       ->capture_default_str();
+  app.add_option("--max-pending-connections", lim.max_pending_connections,
+                 "of those, connections that have not sent a valid token yet; at the limit a new "
+                 "one evicts the one of them that has waited longest")
+      ->envname("ATLASD_MAX_PENDING_CONNECTIONS")
+      ->capture_default_str();
+  app.add_option("--max-connections-per-address", lim.max_connections_per_address,
+                 "pending connections one client address may hold (tokens lift it)")
+      ->envname("ATLASD_MAX_CONNECTIONS_PER_ADDRESS")
+      ->capture_default_str();
+  app.add_option("--pending-header-timeout-ms", lim.pending_header_timeout_ms,
+                 "deadline for the header of a connection without a valid token yet (from "
+                 "accept for its first request)")
+      ->envname("ATLASD_PENDING_HEADER_TIMEOUT_MS")
+      ->capture_default_str();
+  app.add_option("--body-budget-bytes", lim.body_budget_bytes,
+                 "request bodies held in memory at once, all connections (503 past it)")
+      ->envname("ATLASD_BODY_BUDGET_BYTES")
+      ->capture_default_str();
+  app.add_option("--send-timeout-ms", lim.send_timeout_ms,
+                 "deadline for the client to take each MiB of an answer")
+      ->envname("ATLASD_SEND_TIMEOUT_MS")
+      ->capture_default_str();
+  app.add_option("--send-buffer-bytes", lim.send_buffer_bytes,
+                 "kernel send buffer of a connection (what a client that does not read holds)")
+      ->envname("ATLASD_SEND_BUFFER_BYTES")
+      ->capture_default_str();
+  app.add_option("--trusted-proxy", opt.http.trusted_proxies,
+                 "CIDR of a proxy whose Forwarded / X-Forwarded-For name the client for the "
+                 "per-address limit (repeatable)")
+      ->envname("ATLASD_TRUSTED_PROXY")
+      ->delimiter(',');
   opt.ingest.workers = defaultMeshWorkers();
   app.add_option("--mesh-workers", opt.ingest.workers,
                  "threads meshing pushed scans (apart from --request-threads)")
@@ -146,6 +220,15 @@ int main(int argc, char** argv) {
 
   if (const auto s = parseListen(opt.listen, opt.http); !s.ok()) {
     std::cerr << "atlasd: " << s.error().message() << "\n";
+    return 2;
+  }
+  if (const auto s = ta::server::checkConfig(opt.http); !s.ok()) {
+    std::cerr << "atlasd: --" << flagName(s.error().where) << ": " << s.error().detail << "\n";
+    return 2;
+  }
+  const auto files = raiseFileLimit(opt.http.limits.max_connections);
+  if (!files.ok()) {
+    std::cerr << "atlasd: --max-connections: " << files.error().detail << "\n";
     return 2;
   }
 
@@ -205,9 +288,12 @@ int main(int argc, char** argv) {
   std::fflush(stdout);
   spdlog::info(
       "serving atlas={} port={} io_threads={} request_threads={} mesh_workers={} pending_scans={} "
-      "anonymous_reads={}",
+      "anonymous_reads={} max_connections={} max_pending_connections={} "
+      "max_connections_per_address={} file_limit={}",
       opt.db_path, *port, opt.http.io_threads, opt.http.request_threads, opt.ingest.workers,
-      workers.pending(), opt.service.allow_anonymous_reads);
+      workers.pending(), opt.service.allow_anonymous_reads, opt.http.limits.max_connections,
+      opt.http.limits.max_pending_connections, opt.http.limits.max_connections_per_address,
+      static_cast<unsigned long long>(*files));
   // The API works without the viewer; a missing bundle is worth a warning, not a failed start.
   if (opt.service.web_root.empty()) {
     spdlog::info("web viewer: off (--web-root is empty)");
