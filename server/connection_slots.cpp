@@ -1,6 +1,7 @@
 #include "connection_slots.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace ta::server {
 
@@ -127,7 +128,7 @@ std::uint32_t idleTimeoutUnderLoadMs(std::uint32_t idle_ms, std::uint32_t live,
     return idle_ms;
   const double load = std::min(1.0, static_cast<double>(live) / max_connections);  // (0.5, 1]
   const double share = 1.0 - 1.8 * (load - 0.5);                                   // 1 -> 0.1
-  const auto shrunk = static_cast<std::uint32_t>(idle_ms * share);
+  const auto shrunk = static_cast<std::uint32_t>(std::lround(idle_ms * share));
   return std::min(idle_ms, std::max<std::uint32_t>(shrunk, 100));
 }
 
