@@ -1,5 +1,6 @@
 #include "client_address.hpp"
 
+#include <algorithm>
 #include <boost/asio/ip/address.hpp>
 #include <charconv>
 #include <optional>
@@ -109,6 +110,14 @@ bool inNetworks(std::string_view text, const std::vector<Cidr>& networks) {
     if (inNetwork(*a, net)) return true;
   }
   return false;
+}
+
+std::string capKey(const std::string& address) {
+  const auto a = addressOf(address);
+  if (!a || a->is_v4()) return a ? a->to_string() : address;
+  auto bytes = a->to_v6().to_bytes();
+  std::fill(bytes.begin() + 8, bytes.end(), std::uint8_t{0});
+  return ip::address_v6(bytes).to_string() + "/64";
 }
 
 std::string clientAddress(std::string_view peer, const std::vector<std::string>& forwarded,

@@ -45,4 +45,11 @@ std::string clientAddress(std::string_view peer, const std::vector<std::string>&
                           const std::vector<std::string>& x_forwarded_for,
                           const std::vector<Cidr>& trusted);
 
+// The key a client address is counted under by the per-address cap: an IPv4
+// address itself, an IPv6 address its /64 ("2001:db8:1:2::/64"; a site's
+// hosts are free to take any address of their /64, so one host could
+// otherwise be 2^64 clients); anything else (an obfuscated Forwarded name)
+// as it is.
+std::string capKey(const std::string& address);
+
 }  // namespace ta::server

@@ -204,8 +204,7 @@ std::optional<std::string> framingProblem(const http::request_header<>& header) 
   return std::nullopt;
 }
 
-// The address of a peer without its port, IPv4-mapped IPv6 as IPv4: the key
-// of the per-address cap.
+// The address of a peer without its port, IPv4-mapped IPv6 as IPv4.
 std::string peerAddress(const tcp::endpoint& ep) {
   auto a = ep.address();
   if (a.is_v6() && a.to_v6().is_v4_mapped())
@@ -414,7 +413,7 @@ class Session : public std::enable_shared_from_this<Session> {
     if (behind_proxy_ && pending_) {
       const auto client = clientAddress(peer_, valuesOf(header, http::field::forwarded),
                                         valuesOf(header, "X-Forwarded-For"), shared_.trusted);
-      if (!shared_.slots.moveTo(slot_, client)) {
+      if (!shared_.slots.moveTo(slot_, capKey(client))) {
         return sendError(503, "busy",
                          "too many connections without a token from " + client.substr(0, 64),
                          {{"Retry-After", "1"}});
@@ -494,7 +493,8 @@ class Session : public std::enable_shared_from_this<Session> {
     // A chunked body has no declared length: its share of the budget grows
     // ahead of it.
     const std::uint64_t held = parser_->get().body().capacity();
-    if (held > reservation_.bytes() && !reservation_.growTo(held + kChunkedBudgetStepBytes)) {
+    if (parser_->chunked() && held > reservation_.bytes() &&
+        !reservation_.growTo(held + kChunkedBudgetStepBytes)) {
       return sendError(503, "busy",
                        "the server holds as many request bodies as it may; try again shortly",
                        {{"Retry-After", "1"}});
@@ -717,7 +717,7 @@ struct HttpServer::Impl {
     // A trusted proxy's connections are counted by the client each request
     // names, once its header is read.
     const bool proxy = inNetworks(peer, shared.trusted);
-    auto opened = shared.slots.open(proxy ? std::string() : peer, Clock::now());
+    auto opened = shared.slots.open(proxy ? std::string() : capKey(peer), Clock::now());
     for (const auto victim : opened.evicted) {
       std::shared_ptr<Session> session;
       {

@@ -76,3 +76,12 @@ TEST_CASE("Forwarded wins over X-Forwarded-For and its for= values are normalise
   CHECK(clientAddress("10.0.0.5", {"for=unknown"}, {}, proxies) == "unknown");
   CHECK(clientAddress("10.0.0.5", {"for=_hidden"}, {}, proxies) == "_hidden");
 }
+
+TEST_CASE("the per-address cap counts IPv4 addresses one by one and IPv6 ones by their /64") {
+  using ta::server::capKey;
+  CHECK(capKey("192.0.2.1") == "192.0.2.1");
+  CHECK(capKey("2001:db8:1:2:aaaa::1") == "2001:db8:1:2::/64");
+  CHECK(capKey("2001:db8:1:2:bbbb:cccc:dddd:eeee") == "2001:db8:1:2::/64");
+  CHECK(capKey("2001:db8:1:3::1") == "2001:db8:1:3::/64");
+  CHECK(capKey("unknown") == "unknown");
+}

@@ -184,6 +184,19 @@ TEST_CASE("request bodies past the process's budget are answered 503 with Retry-
   CHECK(startsWith(refused, "HTTP/1.1 503"));
   CHECK_THAT(refused, Catch::Contains("Retry-After: 1"));
 
+  // A chunked body declares no length: its share grows as it comes, and
+  // stops where the budget does.
+  RawSocket chunked("127.0.0.5", server.port());
+  REQUIRE(
+      chunked.send("POST /v1/elevation HTTP/1.1\r\nHost: a\r\nContent-Type: application/json\r\n"
+                   "Authorization: Bearer " +
+                   server.ops + "\r\nTransfer-Encoding: chunked\r\n\r\n"));
+  const std::string chunk = "4000\r\n" + std::string(0x4000, ' ') + "\r\n";
+  for (int i = 0; i < 8; ++i) chunked.send(chunk);  // 128 KiB; 50 000 bytes are left
+  const auto stopped = answerHead(chunked);
+  CHECK(startsWith(stopped, "HTTP/1.1 503"));
+  CHECK_THAT(stopped, Catch::Contains("Retry-After: 1"));
+
   // Once the first connection is gone its share is back.
   first = RawSocket("127.0.0.2", server.port());
   bool admitted = false;
