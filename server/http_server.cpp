@@ -36,11 +36,12 @@ using Clock = std::chrono::steady_clock;
 
 class Session;
 
-// The request bodies held in memory at once, all connections together
-// (HttpLimits::body_budget_bytes).
-class BodyBudget {
+// Bytes held in memory at once by all connections together: the request
+// bodies (HttpLimits::body_budget_bytes), the answers to pending connections
+// (HttpLimits::pending_output_budget_bytes).
+class ByteBudget {
  public:
-  explicit BodyBudget(std::uint64_t limit_bytes) : limit_bytes_(limit_bytes) {}
+  explicit ByteBudget(std::uint64_t limit_bytes) : limit_bytes_(limit_bytes) {}
   bool take(std::uint64_t bytes) {
     std::uint64_t used = used_bytes_.load();
     do {
@@ -55,15 +56,15 @@ class BodyBudget {
   std::atomic<std::uint64_t> used_bytes_{0};
 };
 
-// A share of the BodyBudget, given back when the request it was taken for
-// (and so its body) is gone.
-class BodyReservation {
+// A share of a ByteBudget, given back when what it was taken for (a request
+// and so its body, an answer) is gone.
+class BudgetShare {
  public:
-  BodyReservation() = default;
-  explicit BodyReservation(BodyBudget& budget) : budget_(&budget) {}
-  BodyReservation(BodyReservation&& o) noexcept
+  BudgetShare() = default;
+  explicit BudgetShare(ByteBudget& budget) : budget_(&budget) {}
+  BudgetShare(BudgetShare&& o) noexcept
       : budget_(std::exchange(o.budget_, nullptr)), bytes_(std::exchange(o.bytes_, 0)) {}
-  BodyReservation& operator=(BodyReservation&& o) noexcept {
+  BudgetShare& operator=(BudgetShare&& o) noexcept {
     if (this != &o) {
       release();
       budget_ = std::exchange(o.budget_, nullptr);
@@ -71,7 +72,7 @@ class BodyReservation {
     }
     return *this;
   }
-  ~BodyReservation() { release(); }
+  ~BudgetShare() { release(); }
 
   // Holds at least `bytes` in all; false (holding what it held) when the
   // budget has no room.
@@ -88,7 +89,7 @@ class BodyReservation {
   }
 
  private:
-  BodyBudget* budget_ = nullptr;
+  ByteBudget* budget_ = nullptr;
   std::uint64_t bytes_ = 0;
 };
 
@@ -113,14 +114,16 @@ struct Shared {
         trusted(parsedCidrs(c.trusted_proxies)),
         slots(SlotLimits{c.limits.max_connections, c.limits.max_pending_connections,
                          c.limits.max_connections_per_address}),
-        bodies(c.limits.body_budget_bytes) {}
+        bodies(c.limits.body_budget_bytes),
+        pending_output(c.limits.pending_output_budget_bytes) {}
   const api::Service& service;
   HttpLimits limits;
   net::thread_pool& request_pool;
   HttpServer::AccessLog log;
   std::vector<Cidr> trusted;
   ConnectionSlots slots;
-  BodyBudget bodies;
+  ByteBudget bodies;
+  ByteBudget pending_output;
   std::atomic<bool> stopping{false};
   std::atomic<std::uint32_t> connections{0};
   std::mutex mutex;
@@ -238,6 +241,10 @@ std::vector<std::string> valuesOf(const http::request_header<>& header, Name nam
 // cut off in one timeout.
 constexpr std::uint64_t kSendStepBytes = 1 << 20;
 
+// Answers up to this size (health checks, problems, JSON pages) go to a
+// pending connection outside its output budget: a refusal is always sent.
+constexpr std::uint64_t kSmallAnswerBytes = 64 << 10;
+
 // A chunked body's share of the body budget is taken in steps of this,
 // ahead of the bytes.
 constexpr std::uint64_t kChunkedBudgetStepBytes = 64 << 10;
@@ -251,7 +258,8 @@ class Session : public std::enable_shared_from_this<Session> {
         slot_(slot),
         peer_(std::move(peer)),
         behind_proxy_(inNetworks(peer_, shared.trusted)),
-        reservation_(shared.bodies) {
+        reservation_(shared.bodies),
+        output_share_(shared.pending_output) {
     beast::error_code ec;
     const auto ep = stream_.socket().remote_endpoint(ec);
     if (!ec) remote_ = ep.address().to_string() + ":" + std::to_string(ep.port());
@@ -511,8 +519,8 @@ class Session : public std::enable_shared_from_this<Session> {
     request->body = std::move(message.body());
     // The body's share of the budget goes back once the request (and so its
     // body) is gone.
-    auto reservation = std::make_shared<BodyReservation>(std::move(reservation_));
-    reservation_ = BodyReservation(shared_.bodies);
+    auto reservation = std::make_shared<BudgetShare>(std::move(reservation_));
+    reservation_ = BudgetShare(shared_.bodies);
     shared_.slots.setBusy(slot_, true);
     // The api may touch the database: it runs on the request pool, and the
     // answer comes back to this connection's strand.
@@ -586,6 +594,20 @@ class Session : public std::enable_shared_from_this<Session> {
     res->body() = std::move(response.body);
     res->prepare_payload();
     if (head_) res->body().clear();  // Content-Length stays that of GET
+    // A client without a token that never reads would hold its answer
+    // until the send deadline: the big answers to pending connections share
+    // one budget, so a crowd of them cannot hold the process's memory.
+    if (pending_ && res->body().size() > kSmallAnswerBytes &&
+        !output_share_.growTo(res->body().size())) {
+      keep_alive_ = false;
+      linger_ = true;
+      auto busy = api::problem(
+          503, "busy",
+          "the server holds as many answers to clients without a token as it may; try again "
+          "shortly, or send a token");
+      busy.headers.emplace_back("Retry-After", "1");
+      return sendResponse(std::move(busy));
+    }
     bytes_ = res->body().size();
     response_ = res;
     serializer_.emplace(*res);
@@ -616,6 +638,7 @@ class Session : public std::enable_shared_from_this<Session> {
     }
     serializer_.reset();
     response_.reset();
+    output_share_.release();
     head_ = false;
     if (!ec && linger_) return lingerThenClose();
     if (ec || !keep) return doClose();
@@ -659,7 +682,8 @@ class Session : public std::enable_shared_from_this<Session> {
   const std::string peer_;   // the peer's address, without the port
   const bool behind_proxy_;  // the peer is a trusted proxy (HttpServerConfig::trusted_proxies)
   std::optional<http::request_parser<http::string_body>> parser_;
-  BodyReservation reservation_;  // the body being read's share of the budget
+  BudgetShare reservation_;   // the body being read's share of the budget
+  BudgetShare output_share_;  // a pending connection's answer's share of its budget
   std::shared_ptr<void> response_;
   std::shared_ptr<void> interim_;  // a 100 Continue being written
   std::optional<http::response_serializer<http::string_body>> serializer_;

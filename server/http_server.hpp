@@ -29,6 +29,8 @@ struct HttpLimits {
                                                    // past half the connection slots
   std::uint32_t send_timeout_ms = 10000;           // each MiB of an answer must be taken in this
   std::uint32_t send_buffer_bytes = 256 << 10;     // kernel send buffer per connection (SO_SNDBUF)
+  std::uint64_t pending_output_budget_bytes = 64ull << 20;  // answers over 64 KiB to pending
+                                                            // connections, all together: 503
   std::uint32_t max_connections = 256;
   std::uint32_t max_pending_connections = 128;     // at it, the oldest idle one is evicted
   std::uint32_t max_connections_per_address = 32;  // pending ones of one client address

@@ -168,6 +168,11 @@ int main(int argc, char** argv) {
                  "kernel send buffer of a connection (what a client that does not read holds)")
       ->envname("ATLASD_SEND_BUFFER_BYTES")
       ->capture_default_str();
+  app.add_option("--pending-output-budget-bytes", lim.pending_output_budget_bytes,
+                 "answers over 64 KiB held at once for connections without a valid token, all "
+                 "together (503 past it)")
+      ->envname("ATLASD_PENDING_OUTPUT_BUDGET_BYTES")
+      ->capture_default_str();
   app.add_option("--trusted-proxy", opt.http.trusted_proxies,
                  "CIDR of a proxy whose Forwarded / X-Forwarded-For name the client for the "
                  "per-address limit (repeatable)")

@@ -240,6 +240,36 @@ TEST_CASE("a client that never reads its answer is cut off at the send deadline"
   CHECK(whole > kAssetBytes);
 }
 
+TEST_CASE("big answers to connections without a token share one output budget") {
+  ta::test::TempDir web;
+  std::filesystem::create_directories(web.path() / "assets");
+  std::ofstream(web.path() / "index.html") << "<html></html>";
+  constexpr std::size_t kAssetBytes = 3 << 20;
+  std::ofstream(web.path() / "assets" / "big.bin", std::ios::binary)
+      << std::string(kAssetBytes, 'a');
+  HostileServer server({"--web-root", web.path().string(), "--pending-output-budget-bytes",
+                        std::to_string(kAssetBytes + kAssetBytes / 2)});
+  // A client that does not read holds its answer (until the send deadline).
+  RawSocket hoarder("127.0.0.2", server.port(), 4096);
+  REQUIRE(hoarder.send(hostileGet("/assets/big.bin")));
+  REQUIRE(startsWith(answerHead(hoarder), "HTTP/1.1 200"));
+  // Another one without a token finds the budget taken; small answers still go.
+  RawSocket second("127.0.0.3", server.port());
+  REQUIRE(second.send(hostileGet("/assets/big.bin")));
+  const auto refused = answerHead(second);
+  CHECK(startsWith(refused, "HTTP/1.1 503"));
+  CHECK_THAT(refused, Catch::Contains("Retry-After: 1"));
+  RawSocket health("127.0.0.3", server.port());
+  REQUIRE(health.send(hostileGet("/healthz")));
+  CHECK(startsWith(answerHead(health), "HTTP/1.1 200"));
+  // A connection that has shown a token is not held to it.
+  RawSocket trusted("127.0.0.4", server.port());
+  REQUIRE(trusted.send(hostileGet("/v1/atlas", "Authorization: Bearer " + server.ops + "\r\n")));
+  REQUIRE(startsWith(answerHead(trusted), "HTTP/1.1 200"));
+  REQUIRE(trusted.send(hostileGet("/assets/big.bin")));
+  CHECK(startsWith(answerHead(trusted), "HTTP/1.1 200"));
+}
+
 TEST_CASE("behind a trusted proxy the per-address cap counts the client it forwards for") {
   HostileServer server({"--trusted-proxy", "127.0.0.1/32", "--max-connections-per-address", "2",
                         "--pending-header-timeout-ms", "30000"});
