@@ -93,6 +93,16 @@ class BudgetShare {
   std::uint64_t bytes_ = 0;
 };
 
+// The slot limits, each at most the one above it (a --max-connections of
+// 64 with the default --max-pending-connections of 128 means 64).
+SlotLimits effectiveSlots(const HttpLimits& l) {
+  SlotLimits s;
+  s.max_connections = l.max_connections;
+  s.max_pending = std::min(l.max_pending_connections, l.max_connections);
+  s.max_pending_per_address = std::min(l.max_connections_per_address, s.max_pending);
+  return s;
+}
+
 std::vector<Cidr> parsedCidrs(const std::vector<std::string>& texts) {
   std::vector<Cidr> out;
   for (const auto& t : texts) {
@@ -112,8 +122,7 @@ struct Shared {
         request_pool(pool),
         log(std::move(lg)),
         trusted(parsedCidrs(c.trusted_proxies)),
-        slots(SlotLimits{c.limits.max_connections, c.limits.max_pending_connections,
-                         c.limits.max_connections_per_address}),
+        slots(effectiveSlots(c.limits)),
         bodies(c.limits.body_budget_bytes),
         pending_output(c.limits.pending_output_budget_bytes) {}
   const api::Service& service;
@@ -788,19 +797,12 @@ struct HttpServer::Impl {
 Status checkConfig(const HttpServerConfig& config) {
   const auto& l = config.limits;
   if (l.max_connections == 0) return Error::invalid("max_connections", "must be at least 1");
-  if (l.max_pending_connections == 0 || l.max_pending_connections > l.max_connections) {
-    return Error::invalid("max_pending_connections", "must be 1.." +
-                                                         std::to_string(l.max_connections) +
-                                                         " (--max-connections), not " +
-                                                         std::to_string(l.max_pending_connections));
-  }
-  if (l.max_connections_per_address == 0 ||
-      l.max_connections_per_address > l.max_pending_connections) {
-    return Error::invalid("max_connections_per_address",
-                          "must be 1.." + std::to_string(l.max_pending_connections) +
-                              " (--max-pending-connections), not " +
-                              std::to_string(l.max_connections_per_address));
-  }
+  // Past the slots above them these limits change nothing (effectiveSlots):
+  // only zero, which would refuse every connection, is an error.
+  if (l.max_pending_connections == 0)
+    return Error::invalid("max_pending_connections", "must be at least 1");
+  if (l.max_connections_per_address == 0)
+    return Error::invalid("max_connections_per_address", "must be at least 1");
   if (l.body_budget_bytes < l.body_limit_bytes) {
     return Error::invalid("body_budget_bytes", "must hold one body of --body-limit-bytes (" +
                                                    std::to_string(l.body_limit_bytes) + "), not " +

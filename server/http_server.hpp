@@ -32,8 +32,10 @@ struct HttpLimits {
   std::uint64_t pending_output_budget_bytes = 64ull << 20;  // answers over 64 KiB to pending
                                                             // connections, all together: 503
   std::uint32_t max_connections = 256;
-  std::uint32_t max_pending_connections = 128;     // at it, the oldest idle one is evicted
-  std::uint32_t max_connections_per_address = 32;  // pending ones of one client address
+  std::uint32_t max_pending_connections = 128;     // at it, the oldest idle one is evicted;
+                                                   // at most max_connections
+  std::uint32_t max_connections_per_address = 32;  // pending ones of one client address;
+                                                   // at most max_pending_connections
 };
 
 struct HttpServerConfig {
@@ -49,7 +51,8 @@ struct HttpServerConfig {
 };
 
 // kInvalid naming the option (as its flag without dashes, e.g.
-// "max_pending_connections") when the limits contradict each other or a
+// "max_pending_connections") when a limit would refuse every connection or
+// request, the body budget cannot hold one body of the body limit, or a
 // trusted proxy is not a CIDR.
 Status checkConfig(const HttpServerConfig& config);
 

@@ -4,6 +4,7 @@
 #include <sys/resource.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -297,7 +298,9 @@ int main(int argc, char** argv) {
       "max_connections_per_address={} file_limit={}",
       opt.db_path, *port, opt.http.io_threads, opt.http.request_threads, opt.ingest.workers,
       workers.pending(), opt.service.allow_anonymous_reads, opt.http.limits.max_connections,
-      opt.http.limits.max_pending_connections, opt.http.limits.max_connections_per_address,
+      // As the server applies them: each at most the one above it.
+      std::min(lim.max_pending_connections, lim.max_connections),
+      std::min({lim.max_connections_per_address, lim.max_pending_connections, lim.max_connections}),
       static_cast<unsigned long long>(*files));
   // The API works without the viewer; a missing bundle is worth a warning, not a failed start.
   if (opt.service.web_root.empty()) {

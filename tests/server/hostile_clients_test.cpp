@@ -122,6 +122,17 @@ TEST_CASE(
   CHECK_FALSE(closed);
 }
 
+TEST_CASE("keep-alive idle time shrinks when the connection slots are full") {
+  HostileServer server({"--max-connections", "2", "--idle-timeout-ms", "20000"});
+  RawSocket kept("127.0.0.2", server.port());
+  RawSocket other("127.0.0.3", server.port());  // the second of two slots
+  std::this_thread::sleep_for(100ms);
+  REQUIRE(kept.send(hostileGet("/v1/atlas", "Authorization: Bearer " + server.ops + "\r\n")));
+  REQUIRE(startsWith(answerHead(kept), "HTTP/1.1 200"));
+  // With every slot taken the 20 s become a tenth of them.
+  CHECK(kept.closedWithin(8s));
+}
+
 TEST_CASE("a push without a token, or with an operator's, is refused from its header alone") {
   // A body deadline far off: an answer that waited for the body would not come in the 5 s
   // answerHead waits.
