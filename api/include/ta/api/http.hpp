@@ -48,8 +48,9 @@ struct Response {
   // none matched; static storage. For metrics and logs.
   std::string_view route;
   // The request carried a valid token whose role the route takes (its
-  // caller is known, whatever the handler answered). The transport trusts such a connection with more than an
-  // anonymous one (server/connection_slots.hpp).
+  // caller is known, whatever the handler answered). The transport trusts
+  // such a connection with more than an anonymous one
+  // (server/connection_slots.hpp).
   bool authenticated = false;
 };
 
