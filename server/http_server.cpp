@@ -751,6 +751,13 @@ struct HttpServer::Impl {
     // names, once its header is read.
     const bool proxy = inNetworks(peer, shared.trusted);
     auto opened = shared.slots.open(proxy ? std::string() : capKey(peer), Clock::now());
+    if (metrics) {
+      for (std::size_t i = 0; i < opened.evicted.size(); ++i) metrics->countConnection("evicted");
+      metrics->countConnection(opened.id ? "accepted"
+                               : opened.refusal == ConnectionSlots::Refusal::kAddress
+                                   ? "refused_address"
+                                   : "refused_full");
+    }
     for (const auto victim : opened.evicted) {
       std::shared_ptr<Session> session;
       {
@@ -792,6 +799,7 @@ struct HttpServer::Impl {
   net::steady_timer accept_pause;  // after a failed accept (out of file descriptors)
   net::signal_set signals;
   Shared shared;
+  api::Metrics* metrics = nullptr;
 };
 
 Status checkConfig(const HttpServerConfig& config) {
@@ -816,8 +824,11 @@ Status checkConfig(const HttpServerConfig& config) {
   return {};
 }
 
-HttpServer::HttpServer(HttpServerConfig config, const api::Service& service, AccessLog log)
-    : impl_(std::make_unique<Impl>(std::move(config), service, std::move(log))) {}
+HttpServer::HttpServer(HttpServerConfig config, const api::Service& service, AccessLog log,
+                       api::Metrics* metrics)
+    : impl_(std::make_unique<Impl>(std::move(config), service, std::move(log))) {
+  impl_->metrics = metrics;
+}
 
 HttpServer::~HttpServer() = default;
 

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "ta/api/metrics.hpp"
 #include "ta/api/service.hpp"
 
 namespace ta::server {
@@ -70,7 +71,10 @@ class HttpServer {
   };
   using AccessLog = std::function<void(const AccessRecord&)>;
 
-  HttpServer(HttpServerConfig config, const api::Service& service, AccessLog log);
+  // `metrics` (when set, outliving the server) counts what the connection
+  // slots do (api::Metrics::countConnection).
+  HttpServer(HttpServerConfig config, const api::Service& service, AccessLog log,
+             api::Metrics* metrics = nullptr);
   ~HttpServer();
   HttpServer(const HttpServer&) = delete;
   HttpServer& operator=(const HttpServer&) = delete;

@@ -278,12 +278,14 @@ int main(int argc, char** argv) {
   // query; a token a client put in the path itself is redacted (the api
   // refuses that request, but the line is written anyway).
   ta::server::HttpServer server(
-      opt.http, service, [&metrics](const ta::server::HttpServer::AccessRecord& r) {
+      opt.http, service,
+      [&metrics](const ta::server::HttpServer::AccessRecord& r) {
         metrics.observeRequest(r.route, r.method, r.status, r.duration_ms / 1e3);
         spdlog::info("request method={} path={} status={} bytes={} ms={:.2f} remote={}", r.method,
                      ta::storage::redactTokens(r.path), r.status, r.response_bytes, r.duration_ms,
                      r.remote);
-      });
+      },
+      &metrics);
   const auto port = server.start();
   if (!port.ok()) {
     std::cerr << "atlasd: " << port.error().message() << "\n";

@@ -82,6 +82,11 @@ void Metrics::countScan(std::string_view outcome) {
   ++scans_[std::string(outcome)];
 }
 
+void Metrics::countConnection(std::string_view outcome) {
+  std::lock_guard lock(mutex_);
+  ++connections_[std::string(outcome)];
+}
+
 std::string Metrics::render() const {
   std::lock_guard lock(mutex_);
   std::string out;
@@ -102,6 +107,14 @@ std::string Metrics::render() const {
     renderHistogram(out, "ta_http_request_duration_seconds",
                     "route=\"" + label(key.first) + "\",method=\"" + key.second + "\"",
                     kRequestBuckets, h);
+  }
+  out +=
+      "# HELP ta_http_connections_total Connections the transport accepted, evicted for newer "
+      "ones, or refused, by outcome.\n";
+  out += "# TYPE ta_http_connections_total counter\n";
+  for (const auto& [outcome, n] : connections_) {
+    out +=
+        "ta_http_connections_total{outcome=\"" + label(outcome) + "\"} " + std::to_string(n) + "\n";
   }
   out += "# HELP ta_ingest_scans_total Pushed scans the meshing pool finished, by outcome.\n";
   out += "# TYPE ta_ingest_scans_total counter\n";

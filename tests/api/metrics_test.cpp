@@ -78,6 +78,8 @@ TEST_CASE("request metrics count by route pattern and status, with cumulative la
   m.observeRequest("", "BREW\"", 400, 0.0001);
   m.observeStage("decimate", 0.04);
   m.countScan("stored");
+  m.countConnection("evicted");
+  m.countConnection("evicted");
   const std::string text = m.render();
   requireExpositionFormat(text);
   CHECK_THAT(
@@ -98,6 +100,7 @@ TEST_CASE("request metrics count by route pattern and status, with cumulative la
   CHECK_THAT(text,
              Catch::Contains("ta_meshing_stage_seconds_bucket{stage=\"decimate\",le=\"0.05\"} 1"));
   CHECK_THAT(text, Catch::Contains("ta_ingest_scans_total{outcome=\"stored\"} 1"));
+  CHECK_THAT(text, Catch::Contains("ta_http_connections_total{outcome=\"evicted\"} 2"));
 }
 
 TEST_CASE("GET /metrics adds the atlas's gauges at scrape time") {

@@ -120,6 +120,10 @@ TEST_CASE(
   bool closed = false;
   idle[1].receive(200ms, closed);
   CHECK_FALSE(closed);
+  // The eviction is counted.
+  REQUIRE(lawful.send(hostileGet("/metrics")));
+  CHECK_THAT(lawful.receiveUntil("ta_http_connections_total{outcome=\"evicted\"} 1", 5s),
+             Catch::Contains("ta_http_connections_total{outcome=\"evicted\"} 1"));
 }
 
 TEST_CASE("keep-alive idle time shrinks when the connection slots are full") {

@@ -6,6 +6,8 @@
 //   ta_http_requests_total{route, method, status}      counter
 //   ta_http_request_duration_seconds{route, method}     histogram
 //   ta_ingest_scans_total{outcome="stored|failed|error"} counter
+//   ta_http_connections_total{outcome="accepted|evicted|refused_address|refused_full"}
+//                                                       counter
 //   ta_meshing_stage_seconds{stage}                     histogram
 //   ta_ingest_pending_scans, ta_atlas_submaps, ta_atlas_scans{status},
 //   ta_atlas_file_bytes                                 gauges (at scrape)
@@ -27,6 +29,11 @@ class Metrics {
   void observeRequest(std::string_view route, std::string_view method, int status, double seconds);
   void observeStage(std::string_view stage, double seconds);
   void countScan(std::string_view outcome);
+  // What the transport's connection slots did with a connection
+  // (server/connection_slots.hpp): "accepted", "evicted" (a pending one
+  // closed for a newer one), "refused_address" (its address at its cap),
+  // "refused_full" (no slot and none to evict).
+  void countConnection(std::string_view outcome);
 
   // The recorded series, ready to be followed by the scrape-time gauges.
   std::string render() const;
@@ -49,6 +56,7 @@ class Metrics {
   std::map<std::pair<std::string, std::string>, Histogram<kRequestBuckets.size()>> request_seconds_;
   std::map<std::string, Histogram<kStageBuckets.size()>> stage_seconds_;
   std::map<std::string, std::uint64_t> scans_;
+  std::map<std::string, std::uint64_t> connections_;
 };
 
 }  // namespace ta::api
