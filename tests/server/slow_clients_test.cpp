@@ -192,6 +192,7 @@ TEST_CASE(
   std::vector<std::string> failures;
   std::optional<ta::test::RawSocket> authenticated;
   int authenticated_reconnects = -1;  // the first connect is not a reconnect
+  SwarmClock::duration worst{};       // of a health check and a query together
   const auto end = SwarmClock::now() + 10s;
   auto next = SwarmClock::now();
   while (SwarmClock::now() < end) {
@@ -233,12 +234,15 @@ TEST_CASE(
       ++requests;
     }
     const auto took = SwarmClock::now() - started;
+    worst = std::max(worst, took);
     if (took > 4s) failures.push_back("a health check and a query took over 4 s together");
   }
   swarm.stop = true;
   attack.join();
 
-  INFO("lawful requests: " << requests << "; hostile connections held at most " << swarm.most_open
+  const double worst_ms = std::chrono::duration<double, std::milli>(worst).count();
+  INFO("lawful requests: " << requests << ", the slowest pair in " << worst_ms
+                           << " ms; hostile connections held at most " << swarm.most_open
                            << ", closed by the server " << swarm.closed_by_server
                            << " times, connects refused " << swarm.refused_connects);
   for (const auto& f : failures) UNSCOPED_INFO(f);
