@@ -3,7 +3,9 @@
 #  1. region queries per second and p50/p99 latency with wrk on a
 #     10,000-submap atlas, alone and while scans are being pushed and meshed;
 #  2. ingest throughput over HTTP: scans per minute of 31k- and 500k-point
-#     simulated scans, pushed as a rover does and meshed by atlasd's pool.
+#     simulated scans, pushed as a rover does and meshed by atlasd's pool;
+#  3. a lawful client's latency under the slow-client attack of issue 20
+#     (bench/slow_clients.py).
 #   bench/server_bench.sh            (DURATION=10s CONNECTIONS=16 by default)
 set -euo pipefail
 BUILD_DIR=${BUILD_DIR:-build}
@@ -79,4 +81,9 @@ stop_server
 start_server "$WORK/ingest500k.db"
 echo "| 4 | 500k | $("$here/../tools/push_campaign.sh" "$WORK/scans500k" "$url" "$rover" | tail -n 1) |"
 stop_server
+
+echo
+echo "## A lawful client under 320 hostile connections (bench/slow_clients.py, default limits)"
+echo
+python3 "$here/slow_clients.py" "$BUILD_DIR" 20
 rm -rf "$WORK"
