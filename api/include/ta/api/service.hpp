@@ -150,6 +150,10 @@
 //       WWW-Authenticate: Bearer realm="terrain-atlas".
 //   403 (field "authorization") for a valid token whose role the route
 //       does not take, naming the roles it does.
+// None of these reads the body: Service::admit gives them from a request's
+// header alone, and atlasd sends them before it reads a byte of the body
+// (then closes the connection), so a caller without the right token cannot
+// make the server hold an upload.
 // With ServiceOptions::allow_anonymous_reads a read route answers a
 // request without an Authorization header, and any valid token of any role;
 // a token that is sent is still checked (a bad one is 401, never anonymous).
