@@ -150,6 +150,10 @@
 //       WWW-Authenticate: Bearer realm="terrain-atlas".
 //   403 (field "authorization") for a valid token whose role the route
 //       does not take, naming the roles it does.
+// None of these reads the body: Service::admit gives them from a request's
+// header alone, and atlasd sends them before it reads a byte of the body
+// (then closes the connection), so a caller without the right token cannot
+// make the server hold an upload.
 // With ServiceOptions::allow_anonymous_reads a read route answers a
 // request without an Authorization header, and any valid token of any role;
 // a token that is sent is still checked (a bad one is 401, never anonymous).
@@ -161,6 +165,7 @@
 // echoed: no error quotes the Authorization header.
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -213,6 +218,17 @@ struct ServiceOptions {
   std::string web_root = {};
 };
 
+// What a request's header alone decides, before a byte of its body is read.
+struct Admission {
+  // Set when the header already fails: the answer handle() would give (400
+  // for a credential in the target, 404, 405, 401, 403). The transport sends
+  // it without reading the body, then closes the connection.
+  std::optional<Response> refusal;
+  // The header carried a valid token that the route takes (never with a
+  // refusal), as Response::authenticated.
+  bool authenticated = false;
+};
+
 class Service {
  public:
   // `atlas` (and options.ingest and options.metrics, when set) must outlive
@@ -221,6 +237,15 @@ class Service {
 
   // Routes the request (see above). Never throws.
   Response handle(const Request& request) const;
+
+  // The checks of handle() that need no body, in the same order and with
+  // the same answers: the credential check of the target, the route and
+  // method, the token and its role. `header` is a request whose body has
+  // not been read (its body is ignored). handle() makes these checks again,
+  // so a request admitted here and refused there (a token revoked between
+  // the two) is still refused. Never throws; may touch the database (the
+  // token lookup), so not on an I/O thread.
+  Admission admit(const Request& header) const;
 
  private:
   ServiceInfo info_;
