@@ -24,7 +24,9 @@ add_library(ta_core STATIC
   core/src/mesh.cpp
   core/src/dem_grid.cpp
 )
-target_include_directories(ta_core PUBLIC core/include)
+# ta/core/version.hpp: the project's version, generated at configure time.
+configure_file(core/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/ta/core/version.hpp @ONLY)
+target_include_directories(ta_core PUBLIC core/include ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(ta_core PUBLIC Eigen3::Eigen PRIVATE ta_warnings ta_sanitize)
 
 add_library(ta_meshing STATIC

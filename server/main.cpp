@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <string>
 #include <system_error>
 #include <thread>
 
@@ -13,6 +14,7 @@
 #include "ingest_workers.hpp"
 #include "ta/api/service.hpp"
 #include "ta/cli/meshing_options.hpp"
+#include "ta/core/version.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/tokens.hpp"
 
@@ -61,6 +63,7 @@ ta::Status parseListen(const std::string& text, ta::server::HttpServerConfig& ht
 int main(int argc, char** argv) {
   Options opt;
   CLI::App app{"atlasd: the terrain atlas server (HTTP/JSON)"};
+  app.set_version_flag("--version", "atlasd " + std::string(ta::kVersion));
   app.set_config("--config", "", "read options from a TOML/INI file (keys as the long options)");
   app.add_option("--db", opt.db_path, "atlas file (SQLite)")
       ->envname("ATLASD_DB")

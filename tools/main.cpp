@@ -1,8 +1,10 @@
 // `atlas`: the offline command line (simulate, mesh, ingest, check, dem, info, token).
 #include <cstdio>
 #include <iostream>
+#include <string>
 
 #include "command.hpp"
+#include "ta/core/version.hpp"
 
 namespace ta::tools {
 
@@ -37,6 +39,7 @@ CommandRunner runnerFor(Status usage, CommandRunner run) {
 
 int main(int argc, char** argv) {
   CLI::App app{"atlas: offline tools for the terrain atlas"};
+  app.set_version_flag("--version", "atlas " + std::string(ta::kVersion));
   app.require_subcommand(1);
   ta::tools::CommandRunner runner;
   ta::tools::addSimulateCommand(app, runner);

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -11,6 +12,8 @@
 #include "support/atlasd_process.hpp"
 #include "support/http_client.hpp"
 #include "support/temp_dir.hpp"
+#include "ta/core/version.hpp"
+#include "tools/run_program.hpp"
 
 namespace {
 
@@ -86,6 +89,16 @@ TEST_CASE("a client that sends its header too slowly is cut off") {
 
   ta::test::HttpClient idle(server.port());  // connects and says nothing
   CHECK(idle.closedByPeer());
+}
+
+TEST_CASE("atlasd --version prints the project's version and exits 0 without opening an atlas") {
+  ta::test::TempDir dir;
+  const auto db = dir.path() / "a.db";
+  const auto run =
+      ta::test::runProgram(kAtlasd, {"--version", "--db", db.string()}, std::chrono::seconds(30));
+  CHECK(run.exit_code == 0);
+  CHECK(run.output == "atlasd " + std::string(ta::kVersion) + "\n");
+  CHECK_FALSE(std::filesystem::exists(db));
 }
 
 TEST_CASE("atlasd refuses a malformed listen address with a usage error") {

@@ -9,6 +9,7 @@
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
+#include "ta/core/version.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/dem.hpp"
 #include "ta/storage/tokens.hpp"
@@ -22,6 +23,14 @@ namespace {
 constexpr std::chrono::seconds kCliTimeout{120};
 
 }  // namespace
+
+TEST_CASE("atlas --version prints the project's version and exits 0") {
+  const auto run = runAtlas({"--version"}, kCliTimeout);
+  CHECK(run.exit_code == 0);
+  CHECK(run.output == "atlas " + std::string(ta::kVersion) + "\n");
+  // The version is CMake's project version: three numbers.
+  CHECK_THAT(std::string(ta::kVersion), Catch::Matches("[0-9]+\\.[0-9]+\\.[0-9]+"));
+}
 
 TEST_CASE(
     "atlas ingest fills an atlas from a campaign folder that atlas check passes, and skips it the "
