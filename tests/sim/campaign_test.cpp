@@ -11,6 +11,7 @@
 #include "support/temp_dir.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/formats/sidecar.hpp"
+#include "ta/sim/lidar.hpp"
 
 namespace {
 
@@ -172,6 +173,36 @@ TEST_CASE("given poses are scanned exactly, in order, and labelled by what they 
   CHECK_FALSE(fs::exists(dir.path() / "scan_002.ply"));
   const std::string manifest = ta::formats::readFileBytes(dir.path() / "manifest.json").value();
   CHECK(manifest.find("\"poses\": \"given\"") != std::string::npos);
+}
+
+TEST_CASE(
+    "a scan at a given pose has an id of its own: not the sampled campaign's, other at another "
+    "pose, the same for the same arguments") {
+  ta::test::TempDir dir;
+  CampaignParams one = smallCampaign();
+  one.poses = {{22, 15, 0}};
+  CampaignParams other = one;
+  other.poses = {{50, 5, 90}};
+  const auto a = run(siteWithSeed(1), one, dir.path() / "a");
+  const auto again = run(siteWithSeed(1), one, dir.path() / "again");
+  const auto b = run(siteWithSeed(1), other, dir.path() / "b");
+  const ta::ScanId id_a = a.scans.at(0).meta.scan_id;
+  CHECK(id_a == again.scans.at(0).meta.scan_id);
+  CHECK_FALSE(id_a == b.scans.at(0).meta.scan_id);
+  // The seed-1 campaign's first scan id, which every --at scan had before.
+  CHECK_FALSE(id_a == ta::sim::deriveScanId(1, 0));
+  CHECK_FALSE(b.scans.at(0).meta.scan_id == ta::sim::deriveScanId(1, 0));
+  // Two given poses in one campaign differ too, and the sidecar carries the id.
+  CampaignParams both = smallCampaign();
+  both.poses = {{22, 15, 0}, {50, 5, 90}};
+  const auto two = run(siteWithSeed(1), both, dir.path() / "two");
+  CHECK_FALSE(two.scans.at(0).meta.scan_id == two.scans.at(1).meta.scan_id);
+  const std::string sidecar =
+      ta::formats::readFileBytes(dir.path() / "a" / "scan_000.json").value();
+  CHECK(sidecar.find(id_a.str()) != std::string::npos);
+  // A sampled campaign keeps its index-keyed ids.
+  const auto sampled = run(siteWithSeed(1), smallCampaign(), dir.path() / "sampled");
+  CHECK(sampled.scans.at(0).meta.scan_id == ta::sim::deriveScanId(1, 0));
 }
 
 TEST_CASE(

@@ -191,6 +191,28 @@ TEST_CASE("atlas token refuses bad roles, names and unknown tokens with their ex
   CHECK_THAT(unknown.output, Catch::Contains("nobody"));
 }
 
+TEST_CASE("atlas simulate --at gives scans at other poses other scan ids, the same ones again") {
+  ta::test::TempDir dir;
+  const auto idOf = [&](const std::string& folder, const std::string& at) {
+    const auto out = dir.path() / folder;
+    const auto sim = runAtlas(
+        {"simulate", "--out", out.string(), "--at", at, "--points", "3000", "--threads", "1"},
+        kCliTimeout);
+    INFO(sim.output);
+    REQUIRE(exitCode(sim) == 0);
+    std::ifstream in(out / "scan_000.json");
+    const std::string sidecar(std::istreambuf_iterator<char>(in), {});
+    const auto key = sidecar.find("\"scan_id\"");
+    REQUIRE(key != std::string::npos);
+    const auto open = sidecar.find('"', sidecar.find(':', key));
+    return sidecar.substr(open + 1, sidecar.find('"', open + 1) - open - 1);
+  };
+  const std::string a = idOf("a", "22,15,0");
+  CHECK(a.size() == 36);
+  CHECK(idOf("a2", "22,15,0") == a);
+  CHECK(idOf("b", "50,5,90") != a);
+}
+
 TEST_CASE("atlas mesh writes the same mesh for any --threads, and refuses --threads 0 naming it") {
   ta::test::TempDir dir;
   const auto scans = dir.path() / "s";

@@ -262,7 +262,11 @@ Result<CampaignReport> runCampaign(const Site& site, const CampaignParams& param
       e.where = "scan " + std::to_string(i) + ": " + e.where;
       return e;
     }
-    if (!params.poses.empty()) rec.intended = sim->scan.meta.truth->terrain_class;
+    if (!params.poses.empty()) {
+      rec.intended = sim->scan.meta.truth->terrain_class;
+      // A given pose is no campaign's scan i: its id comes from what it is.
+      sim->scan.meta.scan_id = contentScanId(site.params().seed, sim->scan);
+    }
     rec.ply_file = indexedName(i, "ply");
     rec.sidecar_file = indexedName(i, "json");
     rec.point_count = sim->scan.cloud.size();

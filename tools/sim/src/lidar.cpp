@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <numbers>
 #include <thread>
 
@@ -25,6 +26,7 @@ constexpr std::size_t kPrepassRays = 4096;
 constexpr int kRowsPerChunk = 4;
 constexpr std::uint64_t kIdStream = 0x5343414E4944ULL;
 constexpr std::uint64_t kNoiseStream = 0x4E4F495345ULL;
+constexpr std::uint64_t kContentIdStream = 0x434F4E54454E54ULL;
 
 struct Raster {
   int n_az = 1, n_el = 1;
@@ -341,8 +343,10 @@ Result<SimulatedScan> simulateScan(const Site& site, const ScanRequest& request,
   return sim;
 }
 
-ScanId deriveScanId(std::uint64_t seed, std::uint64_t scan_index) {
-  const std::uint64_t h = hashMix(seed, scan_index, kIdStream);
+namespace {
+
+// A version-4 UUID (RFC 4122 variant) whose 122 free bits come from `h`.
+ScanId uuidFromHash(std::uint64_t h) {
   const std::uint64_t words[2] = {splitmix64(h), splitmix64(h + 1)};
   std::array<std::uint8_t, 16> bytes{};
   for (int b = 0; b < 16; ++b)
@@ -350,6 +354,40 @@ ScanId deriveScanId(std::uint64_t seed, std::uint64_t scan_index) {
   bytes[6] = static_cast<std::uint8_t>((bytes[6] & 0x0F) | 0x40);  // version 4
   bytes[8] = static_cast<std::uint8_t>((bytes[8] & 0x3F) | 0x80);  // RFC 4122 variant
   return ScanId(bytes);
+}
+
+std::uint64_t bitsOf(double v) {
+  std::uint64_t bits = 0;
+  std::memcpy(&bits, &v, sizeof bits);
+  return bits;
+}
+
+std::uint64_t bitsOf(float v) {
+  std::uint32_t bits = 0;
+  std::memcpy(&bits, &v, sizeof bits);
+  return bits;
+}
+
+}  // namespace
+
+ScanId deriveScanId(std::uint64_t seed, std::uint64_t scan_index) {
+  return uuidFromHash(hashMix(seed, scan_index, kIdStream));
+}
+
+ScanId contentScanId(std::uint64_t seed, const Scan& scan) {
+  // A stream apart from kIdStream's, so no content hash is an index's.
+  std::uint64_t h = hashMix(seed, kContentIdStream);
+  for (const char c : scan.meta.rover_id) h = hashMix(h, static_cast<unsigned char>(c));
+  h = hashMix(h, static_cast<std::uint64_t>(scan.meta.captured_at_ms));
+  const Pose& T = scan.meta.T_WS;
+  for (int k = 0; k < 3; ++k) h = hashMix(h, bitsOf(T.translation_m[k]));
+  for (const double q : {T.rotation.w(), T.rotation.x(), T.rotation.y(), T.rotation.z()})
+    h = hashMix(h, bitsOf(q));
+  h = hashMix(h, scan.cloud.size());
+  for (const auto& p : scan.cloud.points_s)
+    h = hashMix(h, bitsOf(p.x()), (bitsOf(p.y()) << 32) | bitsOf(p.z()));
+  for (const float i : scan.cloud.intensity) h = hashMix(h, bitsOf(i));
+  return uuidFromHash(h);
 }
 
 }  // namespace ta::sim

@@ -120,4 +120,12 @@ ScanPreview previewScan(const Site& site, const RoverPlacement& placement,
 // come from a hash of both, with version 4 and the RFC 4122 variant set.
 ScanId deriveScanId(std::uint64_t seed, std::uint64_t scan_index);
 
+// The scan id of a scan at a given pose (a campaign's `poses`, `atlas
+// simulate --at`): a UUID as deriveScanId's, from a hash of the site seed and
+// the scan's own content (rover id, capture time, T_WS, every point's
+// coordinates and intensity). The same arguments give the same scan, hence
+// the same id; scans at other poses, or of other settings, get other ids,
+// none of them the index-keyed id a sampled campaign gives its scans.
+ScanId contentScanId(std::uint64_t seed, const Scan& scan);
+
 }  // namespace ta::sim
