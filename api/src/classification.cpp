@@ -75,8 +75,8 @@ Json cellsJson(const storage::ClassMapAnswer& a) {
 }  // namespace
 
 Result<Response> getClassification(const Call& call) {
-  TA_RETURN_IF_ERROR(
-      call.query.allowOnly({"bbox", "class", "rover", "from", "to", "cell_m", "cells"}));
+  TA_RETURN_IF_ERROR(call.query.allowOnly(
+      {"bbox", "class", "rover_id", "rover", "from", "to", "cell_m", "cells"}));
   TA_ASSIGN_OR_RETURN(storage::RegionQuery query,
                       regionQueryOf(call.query.without({"cell_m", "cells"}), false));
   bool want_cells = true;

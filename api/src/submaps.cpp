@@ -49,9 +49,10 @@ Result<storage::Box3> parseBbox(const std::string& text) {
 
 Result<storage::RegionQuery> regionQueryOf(const QueryParams& q, bool paged) {
   if (paged) {
-    TA_RETURN_IF_ERROR(q.allowOnly({"bbox", "class", "rover", "from", "to", "limit", "cursor"}));
+    TA_RETURN_IF_ERROR(
+        q.allowOnly({"bbox", "class", "rover_id", "rover", "from", "to", "limit", "cursor"}));
   } else {
-    TA_RETURN_IF_ERROR(q.allowOnly({"bbox", "class", "rover", "from", "to"}));
+    TA_RETURN_IF_ERROR(q.allowOnly({"bbox", "class", "rover_id", "rover", "from", "to"}));
   }
   storage::RegionQuery rq;
   if (const auto* v = q.find("bbox")) {
@@ -60,9 +61,17 @@ Result<storage::RegionQuery> regionQueryOf(const QueryParams& q, bool paged) {
   if (const auto* v = q.find("class")) {
     TA_ASSIGN_OR_RETURN(rq.terrain_class, parseTerrainClass(v->substr(0, 60), "class"));
   }
-  if (const auto* v = q.find("rover")) {
-    TA_RETURN_IF_ERROR(checkRoverId(*v, "rover"));
-    rq.rover_id = *v;
+  // rover_id, the name of the field it filters on; rover, the name these two
+  // routes had first, stays an alias.
+  const std::string* rover_id = q.find("rover_id");
+  const std::string* rover = q.find("rover");
+  if (rover_id && rover) {
+    return Error::invalid("rover", "is an alias of rover_id: give one of them, not both");
+  }
+  if (rover_id || rover) {
+    TA_RETURN_IF_ERROR(
+        checkRoverId(rover_id ? *rover_id : *rover, rover_id ? "rover_id" : "rover"));
+    rq.rover_id = rover_id ? *rover_id : *rover;
   }
   if (const auto* v = q.find("from")) {
     TA_ASSIGN_OR_RETURN(rq.captured_from_ms, parseRfc3339(*v, "from"));

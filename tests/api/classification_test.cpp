@@ -150,8 +150,14 @@ TEST_CASE("classification checks its class-map parameters, naming each") {
 TEST_CASE("classification takes the region query's filters and a 3D box") {
   ApiHarness api;
   const auto placed = fill(*api.atlas, 24);
-  const auto rover = api.getJson("/v1/classification?bbox=-5,-5,300,5&rover=rover-2");
+  const auto rover = api.getJson("/v1/classification?bbox=-5,-5,300,5&rover_id=rover-2");
   checkTotals(rover, expect(placed, storage::Box3::of2d(-5, -5, 300, 5), "rover-2"));
+  // rover stays an alias of rover_id; both at once is refused, naming the alias.
+  const auto alias = api.getJson("/v1/classification?bbox=-5,-5,300,5&rover=rover-2");
+  checkTotals(alias, expect(placed, storage::Box3::of2d(-5, -5, 300, 5), "rover-2"));
+  const auto both = api.get("/v1/classification?bbox=-5,-5,300,5&rover_id=rover-2&rover=rover-2");
+  CHECK(both.status == 400);
+  CHECK(nlohmann::json::parse(both.body)["field"] == "rover");
   const auto hill = api.getJson("/v1/classification?bbox=-5,-5,300,5&class=hill");
   CHECK(hill["classes"]["hill"]["submaps"] == 6);
   CHECK(hill["classes"]["flat"]["submaps"] == 0);

@@ -299,7 +299,7 @@ TEST_CASE("bad items parameters answer 400 problem+json naming the field") {
       {"rover_id=a%20b", "rover_id"},
       {"cursor=abc", "cursor"},
       {"cursor=0", "cursor"},
-      {"rover=rover-1", "rover"},  // /v1/submaps' name; here the property's
+      {"rover=rover-1", "rover"},  // rover_id's alias elsewhere, not here
       {"colour=red", "colour"},
   };
   for (const auto& [query, field] : cases) {

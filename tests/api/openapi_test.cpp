@@ -418,3 +418,54 @@ TEST_CASE("every field of the statistics table is a required number of the Stati
     CHECK(std::find(required.begin(), required.end(), name) != required.end());
   }
 }
+
+TEST_CASE(
+    "every routed operation takes exactly the query parameters the document gives it, by name") {
+  ta::test::AdminHarness api;
+  for (const auto& [key, operation] : documentedOperations()) {
+    if (operation.op->value("x-planned", false)) continue;
+    // The viewer's files answer whatever the query (a cache-busting ?v=1).
+    if (operation.path == "/" || operation.path == "/assets/{file}") continue;
+    INFO(operation.method << " " << operation.path);
+    std::set<std::string> documented;
+    const json& item = document()["paths"][operation.path];
+    for (const json* list : {&item, operation.op}) {
+      if (!list->contains("parameters")) continue;
+      for (const auto& p : (*list)["parameters"]) {
+        const json& param = deref(p);
+        if (param["in"] == "query") documented.insert(param["name"].get<std::string>());
+      }
+    }
+    // An unknown parameter is refused before anything else, with the list of
+    // the ones the route takes (QueryParams::allowOnly).
+    // Path parameters: the one OGC collection, else submap, edge or feature 1.
+    std::string target = operation.path;
+    for (auto at = target.find('{'); at != std::string::npos; at = target.find('{')) {
+      const auto end = target.find('}', at);
+      const std::string value =
+          target.substr(at, end - at + 1) == "{collectionId}" ? "submaps" : "1";
+      target.replace(at, end - at + 1, value);
+    }
+    const auto r = api.call(operation.method, target + "?zz_unknown=1");
+    INFO(r.status << " " << r.body);
+    REQUIRE(r.status == 400);
+    const auto problem = json::parse(r.body);
+    CHECK(problem.value("field", std::string()) == "zz_unknown");
+    const std::string detail = problem.value("detail", std::string());
+    const std::string lead = "this route takes: ";
+    const auto from = detail.find(lead);
+    REQUIRE(from != std::string::npos);
+    std::set<std::string> routed;
+    const std::string list =
+        detail.substr(from + lead.size(), detail.rfind(')') - from - lead.size());
+    if (list != "none") {
+      for (std::size_t start = 0;;) {
+        const auto comma = list.find(", ", start);
+        routed.insert(list.substr(start, comma - start));
+        if (comma == std::string::npos) break;
+        start = comma + 2;
+      }
+    }
+    CHECK(routed == documented);
+  }
+}

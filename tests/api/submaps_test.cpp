@@ -71,11 +71,13 @@ TEST_CASE("a region query answers the submaps storage's own query finds, with ev
   auto expected = api.atlas->querySubmaps(q);
   REQUIRE(expected.ok());
   REQUIRE_FALSE(expected->submaps.empty());
-  const auto page = api.getJson("/v1/submaps?bbox=25,-1,95,1&class=hill&rover=rover-2");
+  const auto page = api.getJson("/v1/submaps?bbox=25,-1,95,1&class=hill&rover_id=rover-2");
   std::vector<std::int64_t> want;
   for (const auto& s : expected->submaps) want.push_back(s.id.value);
   CHECK(idsOf(page) == want);
   CHECK(page["next_cursor"].is_null());
+  // rover, the name first given to rover_id, stays an alias.
+  CHECK(idsOf(api.getJson("/v1/submaps?bbox=25,-1,95,1&class=hill&rover=rover-2")) == want);
 
   const auto& rec = expected->submaps.front();
   const auto& s = page["submaps"][0];
@@ -123,6 +125,7 @@ TEST_CASE("a 3D bbox, the time range and the rover filter narrow the page like s
   std::vector<std::int64_t> want;
   for (int i = 4; i < 9; ++i) want.push_back(placed[static_cast<std::size_t>(i)].id.value);
   CHECK(idsOf(ranged) == want);
+  CHECK(api.getJson("/v1/submaps?rover_id=rover-9")["submaps"].empty());
   CHECK(api.getJson("/v1/submaps?rover=rover-9")["submaps"].empty());
   CHECK(api.getJson("/v1/submaps?class=obstacles")["submaps"].empty());
 }
@@ -168,8 +171,11 @@ TEST_CASE("every bad region query parameter answers 400 naming its field") {
       {"bbox=0,0,1,1,3,2", "bbox"},
       {"class=rocky", "class"},
       {"class=", "class"},
+      {"rover_id=", "rover_id"},
+      {"rover_id=a%20b", "rover_id"},
       {"rover=", "rover"},
       {"rover=a%20b", "rover"},
+      {"rover_id=rover-1&rover=rover-1", "rover"},
       {"from=yesterday", "from"},
       {"from=2027-13-01T00:00:00Z", "from"},
       {"to=2027-01-01", "to"},

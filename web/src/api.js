@@ -66,7 +66,7 @@ export async function getBytes(path, params) {
   return (await request(path, params, 'model/gltf-binary, application/octet-stream')).arrayBuffer();
 }
 
-// Every submap matching `filters` ({class, rover, from, to, bbox}), following
+// Every submap matching `filters` ({class, rover_id, from, to, bbox}), following
 // next_cursor; at most `max`.
 export async function listSubmaps(filters, max = 20000) {
   const out = [];

@@ -310,7 +310,7 @@ $('search').addEventListener('submit', async (e) => {
   e.preventDefault();
   state.filters = {
     class: $('q-class').value || undefined,
-    rover: $('q-rover').value || undefined,
+    rover_id: $('q-rover').value || undefined,
     from: utc($('q-from').value),
     to: utc($('q-to').value),
   };

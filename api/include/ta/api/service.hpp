@@ -15,7 +15,7 @@
 //                                     ncols, nrows, source, imported_at(_ms)} | null
 //   GET  /v1/submaps                  a page of submaps, ascending id:
 //        ?bbox=minx,miny,maxx,maxy[,minz,maxz]   (W, metres; min <= max)
-//        &class=flat|hill|obstacles &rover=ROVER_ID
+//        &class=flat|hill|obstacles &rover_id=ROVER_ID (alias: rover)
 //        &from=RFC3339 (inclusive) &to=RFC3339 (exclusive)
 //        &limit=1..10000 (default 100) &cursor=NEXT_CURSOR
 //                                     {submaps: [submap...], next_cursor: string | null}
@@ -98,7 +98,8 @@
 //                                     the coarse DEM; 200 with the DEM info of
 //                                     /v1/atlas; a bad grid is 400 naming its line
 //   GET  /v1/classification           per-class totals of the submaps whose W box
-//        ?bbox=minx,miny,maxx,maxy[,minz,maxz] (required) &class &rover &from &to
+//        ?bbox=minx,miny,maxx,maxy[,minz,maxz] (required) &class
+//        &rover_id (alias: rover) &from &to
 //                                     (as /v1/submaps; no limit or cursor; at most
 //                                     100000 submaps, else 400 "bbox")
 //                                     {bbox, submaps, classes {flat, hill,
