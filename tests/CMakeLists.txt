@@ -63,6 +63,11 @@ ta_add_test_binary(api_tests
 # The parsers' rejection tests and the auth test reach the module's private
 # headers (multipart.hpp, auth.hpp).
 target_include_directories(api_tests PRIVATE ${PROJECT_SOURCE_DIR}/api/src)
+# The HTTP GLB through tests/js/check_glb.mjs (the Khronos glTF validator and
+# Draco's decoder), as the tools' export tests check the CLI's.
+find_program(TA_NODE node REQUIRED)
+target_compile_definitions(api_tests PRIVATE TA_NODE_PATH="${TA_NODE}"
+                                             TA_JS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/js")
 
 # api/openapi.json against the OpenAPI 3.1 schema, with Debian's python3 and
 # python3-jsonschema (the Makefile installs it); named under api_tests so

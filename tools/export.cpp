@@ -29,12 +29,11 @@
 namespace ta::tools {
 namespace {
 
-enum class MeshFormat { kGlb, kGlbPlain, kPly, kObj };
-
-const std::map<std::string, MeshFormat> kFormats = {{"glb", MeshFormat::kGlb},
-                                                    {"glb-plain", MeshFormat::kGlbPlain},
-                                                    {"ply", MeshFormat::kPly},
-                                                    {"obj", MeshFormat::kObj}};
+const std::map<std::string, storage::ExportFormat> kFormats = {
+    {"glb", storage::ExportFormat::kGlb},
+    {"glb-plain", storage::ExportFormat::kGlbPlain},
+    {"ply", storage::ExportFormat::kPly},
+    {"obj", storage::ExportFormat::kObj}};
 const std::map<std::string, terrain::MeshFrame> kFrames = {{"site", terrain::MeshFrame::kSite},
                                                            {"sensor", terrain::MeshFrame::kSensor}};
 
@@ -110,26 +109,10 @@ std::vector<std::string> provenance(const std::string& db, const storage::MeshEx
           std::to_string(m.submaps.size()) + " submaps"};
 }
 
-Status writeMesh(const storage::MeshExport& m, MeshFormat format, const std::filesystem::path& out,
-                 const std::string& db) {
-  std::string bytes;
-  switch (format) {
-    case MeshFormat::kGlb:
-    case MeshFormat::kGlbPlain: {
-      // Re-quantizing within the stored meshes' own bound, as the API does: a
-      // GLB vertex is within twice that bound of the mesh as built.
-      const double q = m.quantization_error_m > 0 ? m.quantization_error_m : 0.001;
-      TA_ASSIGN_OR_RETURN(auto glb, storage::encodeExportGlb(m, format == MeshFormat::kGlb, q));
-      bytes = std::move(glb.bytes);
-      break;
-    }
-    case MeshFormat::kPly:
-      bytes = terrain::writeMergedPly(m.mesh, provenance(db, m));
-      break;
-    case MeshFormat::kObj:
-      bytes = terrain::writeMergedObj(m.mesh, provenance(db, m));
-      break;
-  }
+Status writeMesh(const storage::MeshExport& m, storage::ExportFormat format,
+                 const std::filesystem::path& out, const std::string& db) {
+  TA_ASSIGN_OR_RETURN(const std::string bytes,
+                      storage::encodeExportMesh(m, format, provenance(db, m)));
   return formats::writeFileBytes(out, bytes);
 }
 

@@ -2,13 +2,14 @@
 
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "handlers.hpp"
 #include "json.hpp"
 #include "ta/core/mesh.hpp"
 #include "ta/core/time.hpp"
 #include "ta/formats/ply.hpp"
-#include "ta/storage/glb.hpp"
+#include "ta/storage/export.hpp"
 
 namespace ta::api {
 namespace {
@@ -167,9 +168,10 @@ Result<Response> getSubmapMesh(const Call& call) {
   const std::string* frame_text = call.query.find("frame");
   const std::string format = format_text ? *format_text : "ply";
   const std::string frame = frame_text ? *frame_text : "sensor";
-  if (format != "ply" && format != "draco" && format != "glb" && format != "glb-plain") {
+  if (format != "ply" && format != "draco" && format != "glb" && format != "glb-plain" &&
+      format != "obj") {
     return Error::invalid("format",
-                          "must be ply, draco, glb or glb-plain, got " + quoteInput(format));
+                          "must be ply, draco, glb, glb-plain or obj, got " + quoteInput(format));
   }
   if (frame != "sensor" && frame != "site") {
     return Error::invalid("frame", "must be sensor or site, got " + quoteInput(frame));
@@ -189,19 +191,28 @@ Result<Response> getSubmapMesh(const Call& call) {
     return bytesResponse(std::move(bytes), "application/x-draco", name + ".drc");
   }
 
-  if (format == "glb" || format == "glb-plain") {
-    TA_ASSIGN_OR_RETURN(const auto record, call.atlas.submap(id));
-    TA_ASSIGN_OR_RETURN(const auto mesh, call.atlas.submapMesh(id));
-    storage::GlbOptions options;
-    options.draco = format == "glb";
-    // Re-quantizing the decoded mesh within the stored blob's own bound: a
-    // GLB vertex is within twice quantization_error_m of the built mesh.
-    if (record.quantization_error_m > 0)
-      options.max_quantization_error_m = record.quantization_error_m;
-    // The pose rides in the node matrix, not in the float vertices (glb.hpp).
-    if (frame == "site") options.T_WS = record.T_WS;
-    TA_ASSIGN_OR_RETURN(auto glb, storage::encodeGlb(mesh, options));
-    return bytesResponse(std::move(glb.bytes), "model/gltf-binary", name + ".glb");
+  if (format == "glb" || format == "glb-plain" || format == "obj") {
+    // The files of `atlas export submap`, from the same writer: per-vertex
+    // _CLASS and _SLOPE_DEG in the GLB, the class in the OBJ's group names.
+    TA_ASSIGN_OR_RETURN(const auto mesh,
+                        storage::exportSubmapMesh(call.atlas, id,
+                                                  frame == "site" ? terrain::MeshFrame::kSite
+                                                                  : terrain::MeshFrame::kSensor));
+    if (format == "obj") {
+      const std::vector<std::string> comments = {
+          "terrain-atlas submap " + std::to_string(id.value),
+          frame == "site" ? "frame W (site: x east, y north, z up, metres)"
+                          : "frame S (sensor: x forward, y left, z up, metres)"};
+      TA_ASSIGN_OR_RETURN(auto obj,
+                          storage::encodeExportMesh(mesh, storage::ExportFormat::kObj, comments));
+      return bytesResponse(std::move(obj), "model/obj", name + ".obj");
+    }
+    TA_ASSIGN_OR_RETURN(
+        auto glb,
+        storage::encodeExportMesh(
+            mesh, format == "glb" ? storage::ExportFormat::kGlb : storage::ExportFormat::kGlbPlain,
+            {}));
+    return bytesResponse(std::move(glb), "model/gltf-binary", name + ".glb");
   }
 
   std::optional<Pose> T_WS;

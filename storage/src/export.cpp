@@ -128,6 +128,23 @@ Result<GlbEncoding> encodeExportGlb(const MeshExport& in, bool draco,
   return encodeGlb(local, options);
 }
 
+Result<std::string> encodeExportMesh(const MeshExport& mesh, ExportFormat format,
+                                     const std::vector<std::string>& comments) {
+  switch (format) {
+    case ExportFormat::kGlb:
+    case ExportFormat::kGlbPlain: {
+      const double q = mesh.quantization_error_m > 0 ? mesh.quantization_error_m : 0.001;
+      TA_ASSIGN_OR_RETURN(auto glb, encodeExportGlb(mesh, format == ExportFormat::kGlb, q));
+      return std::move(glb.bytes);
+    }
+    case ExportFormat::kPly:
+      return terrain::writeMergedPly(mesh.mesh, comments);
+    case ExportFormat::kObj:
+      return terrain::writeMergedObj(mesh.mesh, comments);
+  }
+  return Error::internal("export", "unknown export format");  // not reached
+}
+
 Result<FusedDem> fuseDem(Atlas& atlas, const FusedDemRequest& q, const ExportProgress& progress) {
   if (!std::isfinite(q.min_x_m) || !std::isfinite(q.min_y_m) || !std::isfinite(q.max_x_m) ||
       !std::isfinite(q.max_y_m)) {

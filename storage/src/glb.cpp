@@ -1,18 +1,22 @@
 #include "ta/storage/glb.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <exception>
 #include <memory>
 #include <new>
+#include <string>
 
 #include "draco/compression/draco_compression_options.h"
 #include "draco/io/gltf_encoder.h"
+#include "draco/material/material_library.h"
 #include "draco/metadata/geometry_metadata.h"
 #include "draco/scene/scene.h"
 #include "draco/scene/scene_utils.h"
 #include "draco/scene/trs_matrix.h"
 #include "draco_codec.hpp"
 #include "draco_mesh.hpp"
+#include "ta/core/version.hpp"
 
 namespace ta::storage {
 namespace {
@@ -64,6 +68,41 @@ void addAttributes(const std::vector<GlbVertexAttribute>& attributes, draco::Mes
   }
 }
 
+std::uint32_t readU32le(const std::string& bytes, std::size_t at) {
+  std::uint32_t v = 0;
+  for (int k = 3; k >= 0; --k) v = (v << 8) | static_cast<unsigned char>(bytes[at + k]);
+  return v;
+}
+
+void writeU32le(std::string& bytes, std::size_t at, std::uint32_t v) {
+  for (int k = 0; k < 4; ++k) bytes[at + k] = static_cast<char>((v >> (8 * k)) & 0xFF);
+}
+
+// Draco's glTF encoder names itself the asset's generator ("draco_decoder")
+// and has no setting for it: the JSON chunk is rewritten to name us. The
+// chunk is padded with spaces to 4 bytes, as glTF requires, and the chunk and
+// file lengths follow.
+Status nameGenerator(std::string& glb) {
+  static const std::string kDraco = "\"generator\":\"draco_decoder\"";
+  const std::string ours = "\"generator\":\"terrain-atlas " + std::string(kVersion) + "\"";
+  // GLB: 12-byte header, then the JSON chunk's length and type, then its text.
+  if (glb.size() < 20 || readU32le(glb, 16) != 0x4E4F534Au)
+    return Error::internal("glb", "Draco's glTF encoder wrote no JSON chunk first");
+  const std::uint32_t json_bytes = readU32le(glb, 12);
+  std::string json = glb.substr(20, json_bytes);
+  const std::size_t at = json.find(kDraco);
+  if (at == std::string::npos)
+    return Error::internal("glb", "Draco's glTF encoder named no generator we know");
+  json.replace(at, kDraco.size(), ours);
+  while (!json.empty() && json.back() == ' ') json.pop_back();
+  json.append((4 - json.size() % 4) % 4, ' ');
+  std::string out = glb.substr(0, 20) + json + glb.substr(20 + json_bytes);
+  writeU32le(out, 12, static_cast<std::uint32_t>(json.size()));
+  writeU32le(out, 8, static_cast<std::uint32_t>(out.size()));
+  glb = std::move(out);
+  return {};
+}
+
 }  // namespace
 
 Result<GlbEncoding> encodeGlb(const Mesh& mesh, const GlbOptions& options) {
@@ -101,6 +140,15 @@ Result<GlbEncoding> encodeGlb(const Mesh& mesh, const GlbOptions& options) {
     draco::TrsMatrix matrix;
     matrix.SetMatrix(nodeMatrix(options.T_WS));
     scene->GetNode(scene->GetRootNodeIndex(0))->SetTrsMatrix(matrix);
+    // Terrain is not metal: Draco's default material is (metallicFactor 1),
+    // which glTF viewers draw dark and mirror-like. Rough and dielectric.
+    draco::MaterialLibrary& materials = scene->GetMaterialLibrary();
+    if (materials.NumMaterials() == 0) materials.MutableMaterial(0);
+    for (std::size_t i = 0; i < materials.NumMaterials(); ++i) {
+      draco::Material* material = materials.MutableMaterial(static_cast<int>(i));
+      material->SetMetallicFactor(0.0f);
+      material->SetRoughnessFactor(1.0f);
+    }
     // nullptr turns compression off for every mesh of the scene.
     draco::SceneUtils::SetDracoCompressionOptions(options.draco ? &compression : nullptr,
                                                   scene.get());
@@ -111,6 +159,7 @@ Result<GlbEncoding> encodeGlb(const Mesh& mesh, const GlbOptions& options) {
       return Error::internal("glb",
                              std::string("Draco's glTF encoder failed: ") + status.error_msg());
     out.bytes.assign(buffer.data(), buffer.size());
+    TA_RETURN_IF_ERROR(nameGenerator(out.bytes));
   } catch (const std::bad_alloc&) {
     return Error::internal(
         "glb", "out of memory encoding " + std::to_string(mesh.triangleCount()) + " triangles");

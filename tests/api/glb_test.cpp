@@ -1,11 +1,20 @@
+#include <Eigen/Core>
 #include <catch2/catch.hpp>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
 #include "support/glb_reader.hpp"
+#include "support/temp_dir.hpp"
 #include "ta/api/service.hpp"
+#include "ta/core/version.hpp"
+#include "ta/storage/export.hpp"
+#include "tools/run_program.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -47,9 +56,10 @@ TEST_CASE("a submap's mesh as glb is binary glTF with its mesh Draco-compressed"
 }
 
 TEST_CASE(
-    "a submap's mesh as glb-plain has no Draco, and frame=site puts the pose in the node matrix") {
+    "a submap's mesh as glb-plain has no Draco, and with frame=site its node matrix maps its "
+    "vertices onto the submap in W") {
   ApiHarness api;
-  test::addSquare(*api.atlas, 1, test::poseAt(100, 200, 3), 2.0);
+  const auto rec = test::addSquare(*api.atlas, 1, test::poseAt(100, 200, 3, 0.5), 2.0);
   const auto plain = api.get("/v1/submaps/1/mesh?format=glb-plain");
   REQUIRE(plain.status == 200);
   const auto p = test::readGlb(plain.body);
@@ -61,12 +71,117 @@ TEST_CASE(
   const auto site = api.get("/v1/submaps/1/mesh?format=glb-plain&frame=site");
   REQUIRE(site.status == 200);
   CHECK(headerOf(site, "Content-Disposition") == "attachment; filename=\"submap-1-site.glb\"");
-  const auto m = test::meshNodeMatrix(test::readGlb(site.body));
-  // Column-major translation: glTF (x, y, z) = our (x, z, -y).
-  CHECK(m[12] == Approx(100));
-  CHECK(m[13] == Approx(3));
-  CHECK(m[14] == Approx(-200));
+  const auto glb = test::readGlb(site.body);
+  const auto m = test::meshNodeMatrix(glb);
+  // The float vertices, through the column-major node matrix into glTF's
+  // frame, then glTF (x, y, z) = our (x, z, -y): the submap's box in W.
+  const auto& position =
+      glb.json["accessors"][test::onlyPrimitive(glb)["attributes"]["POSITION"].get<std::size_t>()];
+  REQUIRE(position["componentType"] == 5126);  // float
+  const std::string bytes = test::bufferViewBytes(glb, position["bufferView"].get<std::size_t>());
+  const std::size_t count = position["count"].get<std::size_t>();
+  REQUIRE(count == rec.counts.vertices);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (std::size_t i = 0; i < count; ++i) {
+    float v[3];
+    std::memcpy(v, bytes.data() + 12 * i, sizeof v);
+    double g[3];
+    for (int r = 0; r < 3; ++r)
+      g[r] = m[static_cast<std::size_t>(r)] * v[0] + m[static_cast<std::size_t>(4 + r)] * v[1] +
+             m[static_cast<std::size_t>(8 + r)] * v[2] + m[static_cast<std::size_t>(12 + r)];
+    const Eigen::Vector3d w(g[0], -g[2], g[1]);
+    lo = lo.cwiseMin(w);
+    hi = hi.cwiseMax(w);
+  }
+  CHECK((lo - rec.box_w.min_m).norm() < 1e-4);
+  CHECK((hi - rec.box_w.max_m).norm() < 1e-4);
   CHECK(api.get("/v1/submaps/1/mesh?format=glb&frame=site").status == 200);
+}
+
+TEST_CASE(
+    "the HTTP GLB is atlas export's: _CLASS and _SLOPE_DEG per vertex, terrain-atlas as its "
+    "generator, a material that is not metallic, the same bytes") {
+  ApiHarness api;
+  test::addSquare(*api.atlas, 1, test::poseAt(10, 20, 1), 2.0);
+  for (const std::string format : {"glb", "glb-plain"}) {
+    for (const std::string frame : {"sensor", "site"}) {
+      INFO(format << " " << frame);
+      const auto r = api.get("/v1/submaps/1/mesh?format=" + format + "&frame=" + frame);
+      REQUIRE(r.status == 200);
+      const auto glb = test::readGlb(r.body);
+      const auto& attributes = test::onlyPrimitive(glb)["attributes"];
+      CHECK(attributes.contains("_CLASS"));
+      CHECK(attributes.contains("_SLOPE_DEG"));
+      CHECK(glb.json["asset"]["generator"] == "terrain-atlas " + std::string(ta::kVersion));
+      REQUIRE(glb.json["materials"].size() == 1);
+      CHECK(glb.json["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] == 0);
+      // What `atlas export submap` writes, byte for byte.
+      const auto mesh = storage::exportSubmapMesh(
+          *api.atlas, SubmapId{1},
+          frame == "site" ? terrain::MeshFrame::kSite : terrain::MeshFrame::kSensor);
+      REQUIRE(mesh.ok());
+      const auto cli = storage::encodeExportMesh(
+          *mesh, format == "glb" ? storage::ExportFormat::kGlb : storage::ExportFormat::kGlbPlain,
+          {});
+      REQUIRE(cli.ok());
+      CHECK(r.body == *cli);
+    }
+  }
+}
+
+TEST_CASE(
+    "the HTTP GLB passes the Khronos glTF validator and Draco's own decoder, in both frames, with "
+    "and without Draco") {
+  INFO("the GLB checkers are installed by `make deps` (npm ci in " << TA_JS_DIR << ")");
+  REQUIRE(std::filesystem::exists(std::filesystem::path(TA_JS_DIR) / "node_modules" /
+                                  "gltf-validator"));
+  ApiHarness api;
+  const auto rec = test::addSquare(*api.atlas, 1, test::poseAt(1500, -2500, 4, 1.0), 3.0);
+  test::TempDir dir;
+  for (const std::string format : {"glb", "glb-plain"}) {
+    for (const std::string frame : {"sensor", "site"}) {
+      INFO(format << " " << frame);
+      const auto r = api.get("/v1/submaps/1/mesh?format=" + format + "&frame=" + frame);
+      REQUIRE(r.status == 200);
+      const auto file = dir.path() / (format + "-" + frame + ".glb");
+      std::ofstream(file, std::ios::binary) << r.body;
+      const auto run = test::runProgram(
+          TA_NODE_PATH,
+          {std::string(TA_JS_DIR) + "/check_glb.mjs", file.string(),
+           format == "glb" ? "--draco" : "--plain", "--triangles",
+           std::to_string(rec.counts.triangles), "--attributes", "_CLASS,_SLOPE_DEG"},
+          std::chrono::seconds(120));
+      INFO(run.output);
+      REQUIRE(run.exit_code == 0);
+      const auto report = json::parse(run.output.substr(0, run.output.find('\n')));
+      CHECK(report["errors"] == 0);
+      CHECK(report["warnings"] == 0);
+    }
+  }
+}
+
+TEST_CASE("a submap's mesh as obj is atlas export's OBJ, in the frame asked") {
+  ApiHarness api;
+  const auto rec = test::addSquare(*api.atlas, 1, test::poseAt(10, 20, 1), 2.0);
+  const auto r = api.get("/v1/submaps/1/mesh?format=obj&frame=site");
+  INFO(r.body.substr(0, 300));
+  REQUIRE(r.status == 200);
+  CHECK(r.content_type == "model/obj");
+  CHECK(headerOf(r, "Content-Disposition") == "attachment; filename=\"submap-1-site.obj\"");
+  std::size_t vertices = 0, faces = 0, groups = 0;
+  std::istringstream lines(r.body);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("v ", 0) == 0) ++vertices;
+    if (line.rfind("f ", 0) == 0) ++faces;
+    if (line.rfind("g submap_1_", 0) == 0) ++groups;
+  }
+  CHECK(vertices == rec.counts.vertices);
+  CHECK(faces == rec.counts.triangles);
+  CHECK(groups == 1);
+  const auto sensor = api.get("/v1/submaps/1/mesh?format=obj");
+  REQUIRE(sensor.status == 200);
+  CHECK(headerOf(sensor, "Content-Disposition") == "attachment; filename=\"submap-1-sensor.obj\"");
+  CHECK(sensor.body != r.body);
 }
 
 TEST_CASE("a mesh in an unknown format is 400 naming format; of an unknown submap 404") {

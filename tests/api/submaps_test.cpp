@@ -298,7 +298,7 @@ TEST_CASE("a Draco mesh is the stored blob, in the sensor frame only") {
   CHECK(api.get(base + "?format=draco&frame=sensor").body == *blob);
 
   CHECK(problemOf(api.get(base + "?format=draco&frame=site"), 400)["field"] == "frame");
-  CHECK(problemOf(api.get(base + "?format=obj"), 400)["field"] == "format");
+  CHECK(problemOf(api.get(base + "?format=stl"), 400)["field"] == "format");
   CHECK(problemOf(api.get(base + "?format="), 400)["field"] == "format");
   CHECK(problemOf(api.get(base + "?frame=world"), 400)["field"] == "frame");
   CHECK(problemOf(api.get(base + "?lod=2"), 400)["field"] == "lod");

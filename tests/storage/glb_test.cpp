@@ -5,10 +5,12 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <string>
 
 #include "draco_codec.hpp"
 #include "storage/fixtures.hpp"
 #include "support/glb_reader.hpp"
+#include "ta/core/version.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -115,6 +117,26 @@ TEST_CASE(
     }
     CHECK(position.at("min")[ku].get<double>() == Approx(lo).margin(glb->quantization_error_m));
     CHECK(position.at("max")[ku].get<double>() == Approx(hi).margin(glb->quantization_error_m));
+  }
+}
+
+TEST_CASE(
+    "a GLB names terrain-atlas and its version as its generator and has one rough material that "
+    "is not metallic") {
+  for (const bool draco : {true, false}) {
+    INFO("draco " << draco);
+    storage::GlbOptions options;
+    options.draco = draco;
+    auto glb = storage::encodeGlb(bumpyGrid(), options);
+    REQUIRE(glb.ok());
+    const auto file = test::readGlb(glb->bytes);  // lengths and padding checked
+    CHECK(file.json["asset"]["version"] == "2.0");
+    CHECK(file.json["asset"]["generator"] == "terrain-atlas " + std::string(kVersion));
+    REQUIRE(file.json["materials"].size() == 1);
+    const auto& pbr = file.json["materials"][0]["pbrMetallicRoughness"];
+    CHECK(pbr["metallicFactor"] == 0);
+    CHECK(pbr["roughnessFactor"] == 1);
+    CHECK(test::onlyPrimitive(file)["material"] == 0);
   }
 }
 

@@ -1,6 +1,6 @@
 // The 3D view: submap meshes as Draco-compressed GLB in the site frame
-// (GET /v1/submaps/{id}/mesh?format=glb&frame=site: the vertices stay in the
-// sensor frame and the node matrix carries T_WS and glTF's z-up -> y-up), in
+// (GET /v1/submaps/{id}/mesh?format=glb&frame=site: the vertices relative to
+// a local origin that the node matrix adds back with glTF's z-up -> y-up), in
 // an orbitable three.js scene, coloured per triangle by slope or by the
 // submap's class.
 

@@ -32,10 +32,14 @@
 //                                     blob's quantization_error_m again
 //        ?format=glb-plain            the same without Draco: float positions,
 //                                     exact
+//        ?format=obj                  Wavefront OBJ text, model/obj
+//                                     (GLB and OBJ: `atlas export submap`'s files,
+//                                     from storage/export.hpp's one writer: GLB
+//                                     with _CLASS and _SLOPE_DEG per vertex)
 //        &frame=sensor (default)|site vertices in S, or mapped by the submap's T_WS
-//                                     (GLB: vertices stay in S, the node matrix
-//                                     carries T_WS and z-up -> glTF's y-up;
-//                                     storage/glb.hpp)
+//                                     (GLB: relative to a local origin that the
+//                                     node matrix adds back with z-up -> glTF's
+//                                     y-up; storage/glb.hpp, export.hpp)
 //                                     Content-Disposition names the file
 //   PUT  /v1/scans/{scan_id}          push a scan (rover): multipart/form-data with
 //                                     a part "meta" (the sidecar JSON, sidecar.hpp;

@@ -21,6 +21,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "ta/core/dem_grid.hpp"
@@ -71,6 +72,18 @@ Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool
 // Errors: those of encodeGlb.
 Result<GlbEncoding> encodeExportGlb(const MeshExport& mesh, bool draco,
                                     double max_quantization_error_m);
+
+// The files an export mesh is written as, by `atlas export` and by
+// GET /v1/submaps/{id}/mesh alike.
+enum class ExportFormat { kGlb, kGlbPlain, kPly, kObj };
+
+// `mesh` as a file of `format`: GLB (encodeExportGlb, with Draco for kGlb)
+// re-quantized within the parts' own stored bound (mesh.quantization_error_m,
+// 1 mm when it is 0), so a GLB vertex is within twice that bound of the mesh
+// as built; PLY (terrain::writeMergedPly) or OBJ (terrain::writeMergedObj),
+// with `comments` as their header comments. Errors: those of encodeExportGlb.
+Result<std::string> encodeExportMesh(const MeshExport& mesh, ExportFormat format,
+                                     const std::vector<std::string>& comments);
 
 // A fused DEM request: the grid covers [min_x, max_x] x [min_y, max_y] of W
 // with square cells of cell_m, from (min_x, min_y); the column and row counts

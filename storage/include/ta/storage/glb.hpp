@@ -1,7 +1,11 @@
 #pragma once
 // Submap meshes as binary glTF 2.0 (GLB), for web viewers and export tools,
 // written by Draco's glTF encoder: one scene, one node, one mesh of one
-// triangle primitive (POSITION and indices, Draco's default material).
+// triangle primitive (POSITION and indices) with one white material, rough
+// and not metallic (metallicFactor 0: terrain is no mirror), and
+// asset.generator "terrain-atlas VERSION" (ta/core/version.hpp). The one GLB
+// writer: `atlas export` and GET /v1/submaps/{id}/mesh reach it through
+// export.hpp's encodeExportGlb.
 //
 // Frames. glTF is y-up; our frames S and W are z-up (pose.hpp). The
 // vertices are written as given, in S (float, metres), and the node's
