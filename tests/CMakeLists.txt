@@ -93,6 +93,13 @@ add_test(NAME "integration: GDAL's ogrinfo reads the submaps through the OGC API
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/server/ogrinfo_test.sh $<TARGET_FILE:atlas> $<TARGET_FILE:atlasd>)
 set_tests_properties("integration: GDAL's ogrinfo reads the submaps through the OGC API - Features pages"
   PROPERTIES TIMEOUT 300)
+# The README's push, read and OGC examples as a reader pastes them, against
+# an atlasd that needs tokens.
+add_test(NAME "integration: the README's push, read and GIS examples run as written on an atlas that needs tokens"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/server/readme_test.sh ${PROJECT_SOURCE_DIR}
+          $<TARGET_FILE:atlas> $<TARGET_FILE:atlasd>)
+set_tests_properties("integration: the README's push, read and GIS examples run as written on an atlas that needs tokens"
+  PROPERTIES TIMEOUT 300)
 
 # Storage tests may reach the module's private headers (codec, migrations).
 file(GLOB ta_storage_test_sources CONFIGURE_DEPENDS storage/*_test.cpp)

@@ -3,13 +3,18 @@
 # `atlas simulate` writes them) to a running atlasd over HTTP, the way a
 # rover does, then waits until each is meshed. Prints one line per scan and
 # a summary; exits 1 if a push was refused or a scan failed.
-#   tools/push_campaign.sh DIR URL [TOKEN]
+#   tools/push_campaign.sh DIR URL [TOKEN [READ_TOKEN]]
+# TOKEN pushes (a rover's or an admin's); READ_TOKEN (default TOKEN) asks
+# for each scan's status, which a rover token may not read.
 set -euo pipefail
 dir=$1
 url=$2
 token=${3:-${ATLAS_TOKEN:-}}
+read_token=${4:-$token}
 auth=()
 [ -n "$token" ] && auth=(-H "Authorization: Bearer $token")
+read_auth=()
+[ -n "$read_token" ] && read_auth=(-H "Authorization: Bearer $read_token")
 
 ids=()
 failed=0
@@ -38,7 +43,7 @@ done
 pushed=$(date +%s.%N)
 for id in "${ids[@]}"; do
   while true; do
-    status=$(curl -sS "${auth[@]}" "$url/v1/scans/$id?wait_ms=30000" | sed -n 's/.*"status":"\([a-z]*\)".*/\1/p')
+    status=$(curl -sS "${read_auth[@]}" "$url/v1/scans/$id?wait_ms=30000" | sed -n 's/.*"status":"\([a-z]*\)".*/\1/p')
     case $status in
       done) break ;;
       failed) echo "scan $id failed" >&2; failed=1; break ;;
