@@ -2,7 +2,9 @@
 #   make run            build and start atlasd on ./atlas.db
 #   make test           build and run every test through ctest
 #   make bench          build and run the benchmarks
-#   make format-check   clang-format-14 --dry-run --Werror over the tracked C++
+#   make format         clang-format-14 -i over the tracked C++, prettier --write over web/
+#   make format-check   clang-format-14 --dry-run --Werror over the tracked C++,
+#                       prettier --check and eslint over web/ (what CI runs)
 #   SANITIZE=1          ASan+UBSan build in its own folder (build-asan), not in
 #                       unity batches: each file proves it includes what it uses
 
@@ -88,13 +90,29 @@ bench: build deps-bench
 	@BUILD_DIR=$(BUILD_DIR) bench/run.sh
 
 CLANG_FORMAT ?= clang-format-14
+# The web viewer's sources, laid out by prettier 3 and linted by eslint 9
+# (web/.prettierrc.json, web/eslint.config.js), both pinned in web/package.json
+# and installed by `make deps` (npm ci in web/).
+WEB_FORMATTED := src build.mjs eslint.config.js index.html package.json .prettierrc.json
+WEB_BIN := node_modules/.bin
+
+define need_web_tools
+	@[ -x web/$(WEB_BIN)/prettier ] && [ -x web/$(WEB_BIN)/eslint ] || \
+	  { echo "web/node_modules has no prettier or eslint: run make deps (npm ci in web/)" >&2; exit 1; }
+endef
 
 format:
 	git ls-files '*.cpp' '*.hpp' | xargs $(CLANG_FORMAT) -i
+	$(need_web_tools)
+	cd web && $(WEB_BIN)/prettier --write --log-level warn $(WEB_FORMATTED)
 
-# Changes nothing; fails listing every file (and line) .clang-format would change.
+# Changes nothing; fails listing every file (and line) .clang-format would
+# change, every web file prettier would change, and every eslint finding.
 format-check:
 	git ls-files '*.cpp' '*.hpp' | xargs $(CLANG_FORMAT) --dry-run --Werror
+	$(need_web_tools)
+	cd web && $(WEB_BIN)/prettier --check --log-level warn $(WEB_FORMATTED)
+	cd web && $(WEB_BIN)/eslint --max-warnings 0 .
 
 clean:
 	rm -rf build build-asan

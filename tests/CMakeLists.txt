@@ -116,7 +116,9 @@ ta_add_test_binary(tools_tests
   LIBS ta_storage ta_sim)
 target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>")
 # The report's plot writer is tested as a unit (tools/svg_plot.hpp).
-target_include_directories(tools_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools)
+target_include_directories(tools_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools ${CMAKE_BINARY_DIR}/tools/generated)
+target_compile_definitions(tools_tests PRIVATE
+  TA_CLASS_COLOURS_JSON="${PROJECT_SOURCE_DIR}/web/src/class_colours.json")
 add_dependencies(tools_tests atlas)
 
 # atlas export and dem import, read back by third-party readers: node runs
@@ -144,5 +146,5 @@ if(TA_BUILD_WEB)
             --push ${PROJECT_SOURCE_DIR}/tools/push_campaign.sh --out ${CMAKE_BINARY_DIR}/web-test)
   set_tests_properties("integration: the web viewer shows the atlas in headless Chromium" PROPERTIES TIMEOUT 600)
 endif()
-add_test(NAME "web: the viewer's DEM and class-map readers and pose headings (node --test)"
+add_test(NAME "web: the viewer's DEM and class-map readers, pose headings, class colours, mesh cache and poll (node --test)"
   COMMAND ${TA_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/viewer_units_test.mjs)

@@ -17,6 +17,19 @@ add_executable(atlas
   classify.cpp
 )
 target_link_libraries(atlas PRIVATE ta_cli ta_sim ta_storage CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
+# The terrain classes' colours of the report's figures, from the JSON the web
+# viewer imports (one home for both): class_colours.hpp, at configure time.
+set(ta_class_colours_json ${PROJECT_SOURCE_DIR}/web/src/class_colours.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${ta_class_colours_json})
+file(READ ${ta_class_colours_json} ta_class_colours)
+foreach(ta_class flat hill obstacles unclassified)
+  string(JSON TA_COLOUR_${ta_class} ERROR_VARIABLE ta_json_error GET "${ta_class_colours}" ${ta_class})
+  if(ta_json_error OR NOT TA_COLOUR_${ta_class} MATCHES "^#[0-9A-Fa-f][0-9A-Fa-f][0-9A-Fa-f][0-9A-Fa-f][0-9A-Fa-f][0-9A-Fa-f]$")
+    message(FATAL_ERROR "${ta_class_colours_json}: \"${ta_class}\" must be a colour #RRGGBB ${ta_json_error}")
+  endif()
+endforeach()
+configure_file(class_colours.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/class_colours.hpp @ONLY)
+target_include_directories(atlas PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 # GeoTIFF and other rasters (tools/raster_io.cpp, the only user of GDAL).
 target_link_libraries(atlas PRIVATE GDAL::GDAL)
 # Build time: every command file parses CLI11 (header-only) and JSON; unity

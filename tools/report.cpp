@@ -336,7 +336,8 @@ Status writeScatter(const fs::path& out, const ScatterSpec& spec, const std::vec
     if (xy.empty()) continue;
     const bool unlabelled = c == kTerrainClassCount;
     plot.addPoints(unlabelled ? "unlabelled" : terrainClassName(static_cast<TerrainClass>(c)),
-                   unlabelled ? "#777777" : classColours()[static_cast<std::size_t>(c)], xy);
+                   unlabelled ? unclassifiedColour() : classColours()[static_cast<std::size_t>(c)],
+                   xy);
   }
   if (regions && x0 <= x1) {
     const double px = 0.05 * std::max(x1 - x0, 1e-9), py = 0.05 * std::max(y1 - y0, 1e-9);

@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <limits>
 
+#include "class_colours.hpp"
+
 namespace ta::tools {
 namespace {
 
@@ -64,8 +66,13 @@ std::string xmlEscape(const std::string& text) {
 }
 
 const std::vector<std::string>& classColours() {
-  static const std::vector<std::string> colours = {"#009E73", "#E69F00", "#0072B2"};
+  static const std::vector<std::string> colours = {kFlatColour, kHillColour, kObstaclesColour};
   return colours;
+}
+
+const std::string& unclassifiedColour() {
+  static const std::string colour = kUnclassifiedColour;
+  return colour;
 }
 
 SvgPlot::SvgPlot(std::string title, std::string x_label, std::string y_label, int width_px,

@@ -71,8 +71,10 @@ class SvgPlot {
 };
 
 // Colours of the three terrain classes (flat, hill, obstacles) in every
-// report picture, colour-blind safe (Okabe-Ito).
+// report picture, colour-blind safe (Okabe-Ito), and of unclassified
+// submaps: web/src/class_colours.json's, the web viewer's too.
 const std::vector<std::string>& classColours();
+const std::string& unclassifiedColour();
 
 // Escapes & < > " ' for XML text and attribute values.
 std::string xmlEscape(const std::string& text);

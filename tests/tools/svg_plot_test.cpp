@@ -1,6 +1,10 @@
 #include "svg_plot.hpp"
 
 #include <catch2/catch.hpp>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <string>
 
 #include "support/xml_check.hpp"
 
@@ -37,4 +41,17 @@ TEST_CASE("the XML check used on report pictures rejects what is not well-formed
   CHECK(ta::test::xmlProblem("<svg>a & b</svg>").has_value());
   CHECK(ta::test::xmlProblem("<svg/><svg/>").has_value());
   CHECK(ta::test::xmlProblem("<svg a=\"<\"/>").has_value());
+}
+
+TEST_CASE(
+    "the report draws each terrain class in the colour the web viewer does, from "
+    "web/src/class_colours.json") {
+  std::ifstream in(TA_CLASS_COLOURS_JSON);
+  REQUIRE(in);
+  const auto json = nlohmann::json::parse(std::string(std::istreambuf_iterator<char>(in), {}));
+  REQUIRE(ta::tools::classColours().size() == 3);
+  CHECK(ta::tools::classColours()[0] == json.at("flat").get<std::string>());
+  CHECK(ta::tools::classColours()[1] == json.at("hill").get<std::string>());
+  CHECK(ta::tools::classColours()[2] == json.at("obstacles").get<std::string>());
+  CHECK(ta::tools::unclassifiedColour() == json.at("unclassified").get<std::string>());
 }

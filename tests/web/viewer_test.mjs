@@ -6,7 +6,9 @@
 // appear, clicking one renders its mesh in the WebGL view (read back: not
 // blank) with its statistics and slope histogram, a box selects several,
 // the search narrows the map, scans pushed while the page is open appear
-// without a reload, the login field works against an atlas that needs a
+// without a reload (and the summary poll never overlaps itself), the legend
+// and the chips use class_colours.json's colours, the mesh cache frees the
+// meshes it evicts, the login field works against an atlas that needs a
 // token, and with anonymous reads (make run on loopback) none is needed. The
 // static routes are probed for path traversal over raw HTTP.
 // Screenshots go to --out.
@@ -18,7 +20,8 @@ import { existsSync, mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync, 
 import { request } from 'node:http';
 import { createRequire } from 'node:module';
 import { tmpdir } from 'node:os';
-import { join, resolve } from 'node:path';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
 
 const args = {};
 for (let i = 2; i < process.argv.length; i += 2) args[process.argv[i].replace(/^--/, '')] = resolve(process.argv[i + 1]);
@@ -29,6 +32,9 @@ for (const k of ['atlas', 'atlasd', 'web-root', 'node-modules', 'push', 'out']) 
   }
 }
 const CHROMIUM = '/usr/bin/chromium';
+const CLASS_COLOURS = JSON.parse(
+  readFileSync(join(dirname(fileURLToPath(import.meta.url)), '..', '..', 'web', 'src', 'class_colours.json'), 'utf8'),
+);
 const FIRST = 8; // scans pushed before the page opens
 const LATER = 4; // pushed while it is open
 if (!existsSync(CHROMIUM)) {
@@ -186,6 +192,19 @@ async function main() {
     if (r.status() >= 400) problems.push(`HTTP ${r.status()} ${r.url()}`);
   });
   page.on('requestfailed', (r) => problems.push(`request failed: ${r.url()} ${r.failure()?.errorText}`));
+  // The summary the page polls: never two requests for it at once.
+  const summaryPolls = { inFlight: 0, most: 0, total: 0 };
+  const isSummary = (r) => new URL(r.url()).pathname === '/v1/atlas';
+  page.on('request', (r) => {
+    if (!isSummary(r)) return;
+    ++summaryPolls.total;
+    summaryPolls.most = Math.max(summaryPolls.most, ++summaryPolls.inFlight);
+  });
+  for (const event of ['requestfinished', 'requestfailed']) {
+    page.on(event, (r) => {
+      if (isSummary(r)) --summaryPolls.inFlight;
+    });
+  }
 
   await page.goto(`${url}/`);
   await page.waitForSelector('body[data-ready="true"]', { timeout: 60000 });
@@ -199,6 +218,18 @@ async function main() {
     return colours.size;
   });
   check('the map is drawn (hillshade and footprints)', mapDrawn > 20, `${mapDrawn} colours`);
+  // One home for the class colours: the legend's swatches are class_colours.json's.
+  const swatches = await page.evaluate(() =>
+    Object.fromEntries(
+      [...document.querySelectorAll('.legend .sw')].map((e) => [e.classList[1], getComputedStyle(e).backgroundColor]),
+    ),
+  );
+  const rgb = (hex) => `rgb(${[1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16)).join(', ')})`;
+  const expectedSwatches = Object.fromEntries(Object.entries(CLASS_COLOURS).map(([k, v]) => [k, rgb(v)]));
+  check('the legend shows the classes in class_colours.json\'s colours',
+    JSON.stringify(swatches, Object.keys(expectedSwatches).sort()) ===
+      JSON.stringify(expectedSwatches, Object.keys(expectedSwatches).sort()),
+    JSON.stringify(swatches));
 
   // The submaps are classified at ingest, so the per-cell class map is there:
   // its toggle shows, and turning it on draws the cells the API answered.
@@ -255,6 +286,45 @@ async function main() {
   await page.selectOption('#colour-mode', 'class');
   await page.screenshot({ path: join(args.out, 'viewer-box.png') });
   await page.selectOption('#colour-mode', 'slope');
+  const chips = await page.evaluate(() => {
+    const { state } = window.atlasViewer;
+    return [...document.querySelectorAll('#selection-list .chip')].map((chip) => {
+      const s = state.byId.get(Number(chip.textContent.replace('#', '')));
+      return { cls: s && s.class ? s.class.name : 'unclassified', colour: chip.querySelector('.dot').style.background };
+    });
+  });
+  check('each selected submap\'s chip is in its class\'s colour from class_colours.json',
+    chips.length === many.selected && chips.every((c) => c.colour === rgb(CLASS_COLOURS[c.cls])), JSON.stringify(chips));
+
+  // The mesh cache, held to one submap, evicts the others as the next
+  // selection is shown, and frees their geometries and materials.
+  const evictable = many.selected - 1;
+  await page.evaluate(() => {
+    const { view } = window.atlasViewer;
+    window.freed = { geometries: 0, materials: 0 };
+    for (const item of view.shown) {
+      for (const { node } of item.meshes) {
+        node.geometry.addEventListener('dispose', () => ++window.freed.geometries);
+        node.material.addEventListener('dispose', () => ++window.freed.materials);
+      }
+    }
+    window.disposedBefore = view.disposed;
+    view.setCacheLimit(1);
+  });
+  await page.evaluate(() => window.atlasViewer.select([window.atlasViewer.state.selected[0]]));
+  await page.waitForFunction((n) => window.atlasViewer.view.disposed - window.disposedBefore >= n &&
+    document.body.dataset.meshState === 'shown', evictable, { timeout: 30000 }).catch(() => {});
+  const cache = await page.evaluate(() => ({
+    size: window.atlasViewer.view.cache.size,
+    disposed: window.atlasViewer.view.disposed - window.disposedBefore,
+    freed: window.freed,
+    drawn: window.atlasViewer.view.drawnFraction(),
+  }));
+  check(`a mesh cache of one evicts the other ${evictable} submaps and frees their geometries and materials`,
+    cache.size === 1 && cache.disposed === evictable && cache.freed.geometries >= evictable &&
+      cache.freed.materials >= evictable && cache.drawn > 0.02,
+    JSON.stringify(cache));
+  await page.evaluate(() => window.atlasViewer.view.setCacheLimit(24));
 
   // Live: scans pushed now appear without a reload.
   run('bash', [args.push, join(work, 'later'), url, admin]);
@@ -334,6 +404,8 @@ async function main() {
     byClass.length === api.submaps.length && byClass.every((c) => c === 'flat'), JSON.stringify(byClass));
   await page.click('#q-clear');
 
+  check('the summary poll never overlaps itself (one /v1/atlas request at a time)',
+    summaryPolls.total >= 2 && summaryPolls.most === 1, JSON.stringify(summaryPolls));
   check('no console errors, page errors or failed requests', problems.length === 0, problems.join('; '));
 
   // ---- the login field, on an atlas that needs a token ----------------------

@@ -1,11 +1,20 @@
 // The viewer's pure pieces under node's test runner: the DEM reader, the
-// per-cell class map reader and the heading of a pose.
+// per-cell class map reader, the heading of a pose, the class colours, the
+// mesh cache's eviction and the poll's scheduling.
 import assert from 'node:assert/strict';
+import { readFileSync, readdirSync } from 'node:fs';
+import { dirname, join } from 'node:path';
 import { test } from 'node:test';
+import { fileURLToPath } from 'node:url';
 
 import { classCells } from '../../web/src/cells.js';
+import { CLASS_COLOURS, CLASS_NAMES, classColour, classOf } from '../../web/src/classes.js';
 import { parseEsriAscii } from '../../web/src/dem.js';
+import { LruCache } from '../../web/src/lru.js';
 import { yawOf } from '../../web/src/map.js';
+import { startPolling } from '../../web/src/poll.js';
+
+const webSrc = join(dirname(fileURLToPath(import.meta.url)), '..', '..', 'web', 'src');
 
 test('an ESRI grid reads with its north row first, nodata as NaN and xllcenter shifted by half a cell', () => {
   const dem = parseEsriAscii(
@@ -52,4 +61,128 @@ test('the heading of a pose is the yaw of the sensor x axis, counter-clockwise f
   for (const deg of [0, 45, 90, 135, -90]) {
     assert.ok(Math.abs((yawOf(at(deg)) * 180) / Math.PI - deg) < 1e-9, `${deg}`);
   }
+});
+
+test('the class colours are class_colours.json\'s, and no other web source spells one', () => {
+  const json = JSON.parse(readFileSync(join(webSrc, 'class_colours.json'), 'utf8'));
+  assert.deepEqual(CLASS_COLOURS, json);
+  assert.deepEqual(Object.keys(json).sort(), [...CLASS_NAMES, 'unclassified'].sort());
+  for (const colour of Object.values(json)) assert.match(colour, /^#[0-9A-Fa-f]{6}$/);
+  assert.equal(classOf({ class: { name: 'hill' } }), 'hill');
+  assert.equal(classOf({ class: null }), 'unclassified');
+  assert.equal(classColour('obstacles'), json.obstacles);
+  assert.equal(classColour('lava'), json.unclassified);
+  for (const file of readdirSync(webSrc)) {
+    if (file === 'class_colours.json') continue;
+    const text = readFileSync(join(webSrc, file), 'utf8').toLowerCase();
+    for (const [name, colour] of Object.entries(json)) {
+      assert.ok(!text.includes(colour.toLowerCase()), `${file} spells ${name}'s colour ${colour}`);
+      assert.ok(!new RegExp(`--${name}\\s*:`).test(text), `${file} sets --${name} itself`);
+    }
+  }
+});
+
+test('the mesh cache evicts the least recently used entries past its limit, handing each to onEvict once', () => {
+  const evicted = [];
+  const cache = new LruCache(2, { onEvict: (key, value) => evicted.push([key, value]) });
+  cache.set('a', 1);
+  cache.set('b', 2);
+  assert.equal(cache.get('a'), 1); // a is now the most recent
+  cache.set('c', 3);
+  assert.deepEqual(evicted, [['b', 2]]);
+  assert.deepEqual(cache.keys(), ['a', 'c']);
+  assert.equal(cache.get('b'), undefined);
+  cache.setLimit(1);
+  assert.deepEqual(evicted, [['b', 2], ['a', 1]]);
+  assert.equal(cache.size, 1);
+  assert.equal(cache.delete('c'), true); // the caller keeps it: no onEvict
+  assert.equal(evicted.length, 2);
+  assert.throws(() => new LruCache(0), RangeError);
+});
+
+test('the mesh cache keeps entries in use past its limit and evicts them once they are not', () => {
+  const inUse = new Set(['a', 'b']);
+  const evicted = [];
+  const cache = new LruCache(1, { canEvict: (key) => !inUse.has(key), onEvict: (key) => evicted.push(key) });
+  cache.set('a', 1);
+  cache.set('b', 2);
+  assert.equal(cache.size, 2);
+  cache.set('c', 3);
+  assert.deepEqual(evicted, ['c']);
+  inUse.clear();
+  cache.evict();
+  assert.deepEqual(evicted, ['c', 'a']);
+  assert.deepEqual(cache.keys(), ['b']);
+});
+
+// A scheduler the test drives by hand: nothing runs until it says so.
+function manualClock() {
+  const pending = new Map();
+  let next = 1;
+  return {
+    pending,
+    schedule: (fn, ms) => {
+      const id = next++;
+      pending.set(id, { fn, ms });
+      return id;
+    },
+    cancel: (id) => pending.delete(id),
+    async fire() {
+      assert.equal(pending.size, 1, 'exactly one poll is scheduled');
+      const [[id, { fn }]] = [...pending];
+      pending.delete(id);
+      await fn();
+    },
+  };
+}
+
+test('a poll is scheduled only after the previous one has finished, whatever it took, and stops', async () => {
+  const clock = manualClock();
+  let running = 0;
+  let most = 0;
+  let release = null;
+  const poller = startPolling(
+    async () => {
+      ++running;
+      most = Math.max(most, running);
+      await new Promise((resolve) => (release = resolve));
+      --running;
+    },
+    3000,
+    { schedule: clock.schedule, cancel: clock.cancel },
+  );
+  assert.equal(clock.pending.size, 1);
+  assert.equal([...clock.pending.values()][0].ms, 3000);
+  const first = clock.fire();
+  await Promise.resolve();
+  // The first poll hangs: no second one is scheduled meanwhile.
+  assert.equal(poller.state.running, true);
+  assert.equal(clock.pending.size, 0);
+  release();
+  await first;
+  assert.equal(clock.pending.size, 1);
+  const second = clock.fire();
+  await Promise.resolve();
+  release();
+  await second;
+  assert.equal(most, 1);
+  assert.equal(poller.state.calls, 2);
+  poller.stop();
+  assert.equal(clock.pending.size, 0);
+});
+
+test('a poll that throws is reported and the next one is still scheduled', async () => {
+  const clock = manualClock();
+  const errors = [];
+  const poller = startPolling(
+    async () => {
+      throw new Error('atlas away');
+    },
+    1000,
+    { schedule: clock.schedule, cancel: clock.cancel, onError: (e) => errors.push(e.message) },
+  );
+  await clock.fire();
+  assert.deepEqual(errors, ['atlas away']);
+  assert.equal(clock.pending.size, 1);
+  poller.stop();
 });

@@ -4,7 +4,7 @@
 // southmost, and per cell a class index into `legend` (0 flat, 1 hill,
 // 2 obstacles) or null where no submap observed it.
 
-export const CLASS_NAMES = ['flat', 'hill', 'obstacles'];
+import { CLASS_NAMES } from './classes.js';
 
 // [{x0, y0, x1, y1, cls, p}] in W metres (p: the cell's class
 // probabilities), or null when `cells` holds no observed cell.

@@ -25,7 +25,8 @@ export function drawHistogram(svg, histogram, full) {
     return 0;
   }
   const values = histogram.area_fraction;
-  const fullValues = full && full.area_fraction && full.area_fraction.length === values.length ? full.area_fraction : null;
+  const fullValues =
+    full && full.area_fraction && full.area_fraction.length === values.length ? full.area_fraction : null;
   const n = values.length;
   const peak = Math.max(...values, ...(fullValues || [0]), 1e-9);
   // Round ticks: the smallest step that needs at most five of them.
@@ -45,11 +46,21 @@ export function drawHistogram(svg, histogram, full) {
   let bars = 0;
   values.forEach((v, i) => {
     const h = Math.max(0, top + ph - y(v));
-    const bar = el('rect', { class: 'bar', x: left + i * bw + 0.5, y: top + ph - h, width: Math.max(bw - 1, 0.5), height: h });
+    const bar = el('rect', {
+      class: 'bar',
+      x: left + i * bw + 0.5,
+      y: top + ph - h,
+      width: Math.max(bw - 1, 0.5),
+      height: h,
+    });
     const count = histogram.counts ? histogram.counts[i] : undefined;
     bar.append(
-      el('title', {}, `${i * histogram.bin_deg}–${(i + 1) * histogram.bin_deg}°: ${(v * 100).toFixed(1)} % of the area` +
-        (count !== undefined ? `, ${count} triangles` : '')),
+      el(
+        'title',
+        {},
+        `${i * histogram.bin_deg}–${(i + 1) * histogram.bin_deg}°: ${(v * 100).toFixed(1)} % of the area` +
+          (count !== undefined ? `, ${count} triangles` : ''),
+      ),
     );
     svg.append(bar);
     if (h > 0) ++bars;

@@ -6,7 +6,9 @@ import { ApiError, getJson, getText, listSubmaps, storeToken, storedToken } from
 import { classCells } from './cells.js';
 import { drawHistogram } from './chart.js';
 import { hillshadeCanvas, parseEsriAscii } from './dem.js';
-import { CLASS_COLOURS, SiteMap, classOf } from './map.js';
+import { applyClassColours, classColour, classOf } from './classes.js';
+import { SiteMap } from './map.js';
+import { startPolling } from './poll.js';
 import { MeshView } from './view3d.js';
 
 // Meshes loaded at once by a box selection (the newest first): a few
@@ -16,6 +18,8 @@ const MAX_MESHES = 12;
 const POLL_MS = 3000;
 
 const $ = (id) => document.getElementById(id);
+
+applyClassColours(document.documentElement);
 
 const state = {
   filters: {},
@@ -37,7 +41,8 @@ const map = new SiteMap($('map'), {
   onReadout: (x, y) => {
     const under = map.pick(x, y)[0];
     $('map-readout').textContent =
-      `x ${x.toFixed(2)} m  y ${y.toFixed(2)} m` + (under ? `  ·  #${under.id} ${under.class ? under.class.name : 'unclassified'}, ${under.rover_id}` : '');
+      `x ${x.toFixed(2)} m  y ${y.toFixed(2)} m` +
+      (under ? `  ·  #${under.id} ${under.class ? under.class.name : 'unclassified'}, ${under.rover_id}` : '');
   },
 });
 const view = new MeshView($('view3d'));
@@ -126,7 +131,9 @@ async function refreshCells() {
   const e = map.extent();
   let cells = null;
   try {
-    const answer = await getJson('/v1/classification', { bbox: [e.x0, e.y0, e.x1, e.y1].map((v) => v.toFixed(3)).join(',') });
+    const answer = await getJson('/v1/classification', {
+      bbox: [e.x0, e.y0, e.x1, e.y1].map((v) => v.toFixed(3)).join(','),
+    });
     cells = classCells(answer.cells);
   } catch (err) {
     if (!(err instanceof ApiError) || err.status !== 400) throw err;
@@ -165,10 +172,12 @@ async function poll() {
   await refresh({ force: false });
 }
 
-function startPolling() {
-  if (state.polling) clearInterval(state.polling);
-  state.polling = setInterval(() => {
-    if (!document.hidden) poll();
+// The next poll is scheduled when the previous one has finished (poll.js),
+// so a slow atlas is never asked twice at once.
+function startLive() {
+  if (state.polling) state.polling.stop();
+  state.polling = startPolling(async () => {
+    if (!document.hidden) await poll();
   }, POLL_MS);
 }
 
@@ -190,7 +199,7 @@ async function select(ids, { additive = false, box = false } = {}) {
     chosen = [...chosen].sort((a, b) => b - a).slice(0, MAX_MESHES);
   }
   state.selected = chosen;
-  state.current = chosen.includes(state.current) ? state.current : chosen[0] ?? null;
+  state.current = chosen.includes(state.current) ? state.current : (chosen[0] ?? null);
   map.setSelection(chosen);
   say(note);
   await showSelection({ frame: true });
@@ -201,7 +210,9 @@ async function showSelection({ frame }) {
   renderChips();
   renderDetails();
   $('view-empty').hidden = submaps.length > 0;
-  $('view-title').textContent = submaps.length ? `3D view · ${submaps.length} submap${submaps.length > 1 ? 's' : ''}` : '3D view';
+  $('view-title').textContent = submaps.length
+    ? `3D view · ${submaps.length} submap${submaps.length > 1 ? 's' : ''}`
+    : '3D view';
   state.meshState = submaps.length ? 'loading' : 'none';
   document.body.dataset.meshState = state.meshState;
   try {
@@ -226,7 +237,7 @@ function renderChips() {
     chip.className = `chip${id === state.current ? ' current' : ''}`;
     const dot = document.createElement('span');
     dot.className = 'dot';
-    dot.style.background = CLASS_COLOURS[classOf(s)];
+    dot.style.background = classColour(classOf(s));
     chip.append(dot, `#${s.id}`);
     chip.title = `${s.rover_id} · ${s.captured_at}`;
     chip.addEventListener('click', () => {
@@ -250,9 +261,7 @@ function renderDetails() {
     return;
   }
   const st = s.statistics;
-  const cls = s.class
-    ? `${s.class.name} (${Math.round(100 * s.class.probability[s.class.name])} %)`
-    : 'unclassified';
+  const cls = s.class ? `${s.class.name} (${Math.round(100 * s.class.probability[s.class.name])} %)` : 'unclassified';
   const rows = [
     ['submap', `#${s.id} · v${s.version}`],
     ['rover', s.rover_id],
@@ -261,8 +270,14 @@ function renderDetails() {
     ['position (m)', s.pose.t.map((v) => v.toFixed(2)).join(', ')],
     ['vertices', `${s.counts.vertices_full} → ${s.counts.vertices}`],
     ['triangles', `${s.counts.triangles_full} → ${s.counts.triangles}`],
-    ['decimation', `${fmt(100 * s.decimation.achieved_ratio, 1, ' %')} of ${fmt(100 * s.decimation.target_ratio, 0, ' %')}`],
-    ['max error', `${fmt(1000 * s.decimation.measured_error_m, 2, ' mm')} ≤ ${fmt(1000 * s.decimation.max_error_m, 1, ' mm')}`],
+    [
+      'decimation',
+      `${fmt(100 * s.decimation.achieved_ratio, 1, ' %')} of ${fmt(100 * s.decimation.target_ratio, 0, ' %')}`,
+    ],
+    [
+      'max error',
+      `${fmt(1000 * s.decimation.measured_error_m, 2, ' mm')} ≤ ${fmt(1000 * s.decimation.max_error_m, 1, ' mm')}`,
+    ],
     ['effective range', fmt(st.effective_range_m, 1, ' m')],
     ['area 3D / projected', `${fmt(st.total_area_m2, 1)} / ${fmt(st.projected_area_m2, 1, ' m²')}`],
     ['coverage', `${fmt(st.coverage_pct, 1, ' %')} (${fmt(st.coverage_max_range_pct, 1, ' %')} at 50 m)`],
@@ -372,5 +387,5 @@ window.atlasViewer = { state, map, view, select };
 showLogin();
 refreshAll().then(() => {
   document.body.dataset.ready = 'true';
-  startPolling();
+  startLive();
 });

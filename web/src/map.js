@@ -4,16 +4,7 @@
 // and the rover poses with their headings. Click picks a footprint, a drag
 // selects every footprint meeting the box; the wheel zooms, right-drag pans.
 
-export const CLASS_COLOURS = {
-  flat: '#4caf6a',
-  hill: '#e0a43a',
-  obstacles: '#e0584a',
-  none: '#9aa3b2',
-};
-
-export function classOf(submap) {
-  return submap.class && submap.class.name ? submap.class.name : 'none';
-}
+import { classColour, classOf } from './classes.js';
 
 // The rover's heading in W: the yaw of the sensor's x axis, radians from +x
 // (east) counter-clockwise, from the pose quaternion (w, x, y, z).
@@ -200,7 +191,10 @@ export class SiteMap {
         const [ax, ay] = this.toWorld(d.x0, d.y0);
         const [bx, by] = this.toWorld(d.x1, d.y1);
         const hits = this.within(Math.min(ax, bx), Math.min(ay, by), Math.max(ax, bx), Math.max(ay, by));
-        this.onSelect(hits.map((s) => s.id), { additive: e.shiftKey, box: true });
+        this.onSelect(
+          hits.map((s) => s.id),
+          { additive: e.shiftKey, box: true },
+        );
       }
     });
     c.addEventListener(
@@ -256,7 +250,7 @@ export class SiteMap {
       for (const cell of this.cells) {
         const [ax, ay] = this.toScreen(cell.x0, cell.y1);
         const [bx, by] = this.toScreen(cell.x1, cell.y0);
-        ctx.fillStyle = CLASS_COLOURS[cell.cls] || CLASS_COLOURS.none;
+        ctx.fillStyle = classColour(cell.cls);
         ctx.fillRect(ax, ay, bx - ax + 0.5, by - ay + 0.5);
       }
       ctx.globalAlpha = 1;
@@ -291,7 +285,7 @@ export class SiteMap {
     const f = footprint(s);
     const [ax, ay] = this.toScreen(f.x0, f.y1);
     const [bx, by] = this.toScreen(f.x1, f.y0);
-    const colour = CLASS_COLOURS[classOf(s)];
+    const colour = classColour(classOf(s));
     // Unselected footprints are outlines only: a campaign's dozens overlap,
     // and fills would pile up into a veil over the hillshade.
     if (selected) {
@@ -319,7 +313,7 @@ export class SiteMap {
     ctx.lineTo(-size * 0.4, 0);
     ctx.lineTo(-size * 0.8, -size * 0.75);
     ctx.closePath();
-    ctx.fillStyle = this.selected.has(s.id) ? '#ffffff' : CLASS_COLOURS[classOf(s)];
+    ctx.fillStyle = this.selected.has(s.id) ? '#ffffff' : classColour(classOf(s));
     ctx.strokeStyle = '#0b0d10';
     ctx.lineWidth = 1.2;
     ctx.fill();

@@ -10,7 +10,8 @@ import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 
 import { getBytes } from './api.js';
-import { CLASS_COLOURS, classOf } from './map.js';
+import { classColour, classOf } from './classes.js';
+import { LruCache } from './lru.js';
 
 // Slope ramp, degrees -> colour: blue (level) through green and yellow to
 // red at 45 degrees and steeper; the page's legend shows the same stops.
@@ -57,8 +58,21 @@ function triangleSlopes(geometry, matrixWorld) {
   return slopes;
 }
 
+// Frees the GPU buffers and programs of a loaded submap's meshes.
+function disposeObject(object) {
+  object.traverse((node) => {
+    if (!node.isMesh) return;
+    node.geometry.dispose();
+    for (const m of Array.isArray(node.material) ? node.material : [node.material]) m.dispose();
+  });
+}
+
+// Submaps whose meshes stay loaded after they leave the view, the least
+// recently shown evicted first: a box selection's worth twice over.
+const CACHE_LIMIT = 24;
+
 export class MeshView {
-  constructor(canvas) {
+  constructor(canvas, { cacheLimit = CACHE_LIMIT } = {}) {
     this.canvas = canvas;
     // preserveDrawingBuffer: the picture can be read back (a test checks
     // the canvas is not blank) at the price of a copy per frame.
@@ -78,7 +92,23 @@ export class MeshView {
     this.controls = new OrbitControls(this.camera, canvas);
     this.controls.addEventListener('change', () => this.render());
     this.colourMode = 'slope';
-    this.cache = new Map(); // "id-version" -> Promise<{object, meshes}>
+    // "id-version" -> Promise<{object, meshes, submap}>; what is shown, or
+    // asked for by the latest show(), is never evicted.
+    this.wanted = new Set();
+    this.shownKeys = new Set();
+    this.disposed = 0; // evicted submaps whose meshes were freed (for the end-to-end test)
+    this.cache = new LruCache(cacheLimit, {
+      canEvict: (key) => !this.wanted.has(key) && !this.shownKeys.has(key),
+      onEvict: (key, promise) => {
+        promise.then(
+          (item) => {
+            disposeObject(item.object);
+            ++this.disposed;
+          },
+          () => {},
+        );
+      },
+    });
     this.shown = [];
     this.generation = 0;
     const draco = new DRACOLoader();
@@ -103,41 +133,48 @@ export class MeshView {
     this.renderer.render(this.scene, this.camera);
   }
 
+  setCacheLimit(limit) {
+    this.cache.setLimit(limit);
+  }
+
   async load(submap) {
     const key = `${submap.id}-${submap.version}`;
-    if (!this.cache.has(key)) {
-      const promise = (async () => {
-        const bytes = await getBytes(`/v1/submaps/${submap.id}/mesh`, { format: 'glb', frame: 'site' });
-        const gltf = await this.loader.parseAsync(bytes, '');
-        const object = gltf.scene;
-        object.updateMatrixWorld(true);
-        const meshes = [];
-        object.traverse((node) => {
-          if (!node.isMesh) return;
-          const geometry = node.geometry.index ? node.geometry.toNonIndexed() : node.geometry;
-          geometry.computeVertexNormals();
-          const slopes = triangleSlopes(geometry, node.matrixWorld);
-          geometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(slopes.length * 9), 3));
-          node.geometry = geometry;
-          node.material = new THREE.MeshLambertMaterial({
-            vertexColors: true,
-            side: THREE.DoubleSide,
-            flatShading: true,
-          });
-          meshes.push({ node, slopes });
+    const cached = this.cache.get(key);
+    if (cached) return cached;
+    const promise = (async () => {
+      const bytes = await getBytes(`/v1/submaps/${submap.id}/mesh`, { format: 'glb', frame: 'site' });
+      const gltf = await this.loader.parseAsync(bytes, '');
+      const object = gltf.scene;
+      object.updateMatrixWorld(true);
+      const meshes = [];
+      object.traverse((node) => {
+        if (!node.isMesh) return;
+        const geometry = node.geometry.index ? node.geometry.toNonIndexed() : node.geometry;
+        if (geometry !== node.geometry) node.geometry.dispose();
+        geometry.computeVertexNormals();
+        const slopes = triangleSlopes(geometry, node.matrixWorld);
+        geometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(slopes.length * 9), 3));
+        node.geometry = geometry;
+        for (const m of Array.isArray(node.material) ? node.material : [node.material]) m.dispose();
+        node.material = new THREE.MeshLambertMaterial({
+          vertexColors: true,
+          side: THREE.DoubleSide,
+          flatShading: true,
         });
-        return { object, meshes, submap };
-      })();
-      this.cache.set(key, promise);
-      promise.catch(() => this.cache.delete(key));
-    }
-    return this.cache.get(key);
+        meshes.push({ node, slopes });
+      });
+      return { object, meshes, submap, key };
+    })();
+    this.cache.set(key, promise);
+    promise.catch(() => this.cache.delete(key));
+    return promise;
   }
 
   // Shows exactly `submaps` (loading what is not cached), framing them when
   // `frame` is true. Resolves when they are drawn; a later call wins.
   async show(submaps, { frame = true } = {}) {
     const generation = ++this.generation;
+    this.wanted = new Set(submaps.map((s) => `${s.id}-${s.version}`));
     const loaded = await Promise.all(submaps.map((s) => this.load(s)));
     if (generation !== this.generation) return false;
     this.content.clear();
@@ -146,6 +183,8 @@ export class MeshView {
       this.content.add(item.object);
     }
     this.shown = loaded;
+    this.shownKeys = new Set(loaded.map((item) => item.key));
+    this.cache.evict(); // what was shown before may go now
     if (frame && loaded.length) this.frame();
     this.render();
     return true;
@@ -174,11 +213,11 @@ export class MeshView {
 
   colour(item) {
     const c = new THREE.Color();
-    const classColour = new THREE.Color(CLASS_COLOURS[classOf(item.submap)]);
+    const ofClass = new THREE.Color(classColour(classOf(item.submap)));
     for (const { node, slopes } of item.meshes) {
       const attr = node.geometry.getAttribute('color');
       for (let t = 0; t < slopes.length; ++t) {
-        if (this.colourMode === 'class') c.copy(classColour);
+        if (this.colourMode === 'class') c.copy(ofClass);
         else slopeColour(slopes[t], c);
         for (let k = 0; k < 3; ++k) attr.setXYZ(3 * t + k, c.r, c.g, c.b);
       }
