@@ -85,7 +85,7 @@ TEST_CASE("a table of bad requests is answered with the right 4xx problem and ch
       {"bad percent escape", "GET", "/v1/submaps?rover=%zz", "", {}, 400, "rover"},
       {"submap id not a number", "GET", "/v1/submaps/abc", "", {}, 400, "id"},
       {"unknown submap", "GET", "/v1/submaps/999999", "", {}, 404, ""},
-      {"unknown mesh format", "GET", submap + "/mesh?format=obj", "", {}, 400, "format"},
+      {"unknown mesh format", "GET", submap + "/mesh?format=stl", "", {}, 400, "format"},
       {"unknown frame", "GET", submap + "/mesh?frame=moon", "", {}, 400, "frame"},
       {"scan id not a UUID", "GET", "/v1/scans/not-a-uuid", "", {}, 400, "scan_id"},
       {"unknown scan", "GET", other_id, "", {}, 404, ""},
