@@ -63,6 +63,11 @@ ta_add_test_binary(api_tests
 # The parsers' rejection tests and the auth test reach the module's private
 # headers (multipart.hpp, auth.hpp).
 target_include_directories(api_tests PRIVATE ${PROJECT_SOURCE_DIR}/api/src)
+# The HTTP GLB through tests/js/check_glb.mjs (the Khronos glTF validator and
+# Draco's decoder), as the tools' export tests check the CLI's.
+find_program(TA_NODE node REQUIRED)
+target_compile_definitions(api_tests PRIVATE TA_NODE_PATH="${TA_NODE}"
+                                             TA_JS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/js")
 
 # api/openapi.json against the OpenAPI 3.1 schema, with Debian's python3 and
 # python3-jsonschema (the Makefile installs it); named under api_tests so
@@ -90,6 +95,13 @@ add_test(NAME "integration: GDAL's ogrinfo reads the submaps through the OGC API
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/server/ogrinfo_test.sh $<TARGET_FILE:atlas> $<TARGET_FILE:atlasd>)
 set_tests_properties("integration: GDAL's ogrinfo reads the submaps through the OGC API - Features pages"
   PROPERTIES TIMEOUT 300)
+# The README's push, read and OGC examples as a reader pastes them, against
+# an atlasd that needs tokens.
+add_test(NAME "integration: the README's push, read and GIS examples run as written on an atlas that needs tokens"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/server/readme_test.sh ${PROJECT_SOURCE_DIR}
+          $<TARGET_FILE:atlas> $<TARGET_FILE:atlasd>)
+set_tests_properties("integration: the README's push, read and GIS examples run as written on an atlas that needs tokens"
+  PROPERTIES TIMEOUT 300)
 
 # Storage tests may reach the module's private headers (codec, migrations).
 file(GLOB ta_storage_test_sources CONFIGURE_DEPENDS storage/*_test.cpp)
@@ -106,7 +118,9 @@ ta_add_test_binary(tools_tests
   LIBS ta_storage ta_sim)
 target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>")
 # The report's plot writer is tested as a unit (tools/svg_plot.hpp).
-target_include_directories(tools_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools)
+target_include_directories(tools_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools ${CMAKE_BINARY_DIR}/tools/generated)
+target_compile_definitions(tools_tests PRIVATE
+  TA_CLASS_COLOURS_JSON="${PROJECT_SOURCE_DIR}/web/src/class_colours.json")
 add_dependencies(tools_tests atlas)
 
 # atlas export and dem import, read back by third-party readers: node runs
@@ -134,5 +148,5 @@ if(TA_BUILD_WEB)
             --push ${PROJECT_SOURCE_DIR}/tools/push_campaign.sh --out ${CMAKE_BINARY_DIR}/web-test)
   set_tests_properties("integration: the web viewer shows the atlas in headless Chromium" PROPERTIES TIMEOUT 600)
 endif()
-add_test(NAME "web: the viewer's DEM and class-map readers and pose headings (node --test)"
+add_test(NAME "web: the viewer's DEM and class-map readers, pose headings, class colours, mesh cache and poll (node --test)"
   COMMAND ${TA_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/viewer_units_test.mjs)

@@ -9,6 +9,7 @@
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
+#include "ta/core/version.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/dem.hpp"
 #include "ta/storage/tokens.hpp"
@@ -22,6 +23,14 @@ namespace {
 constexpr std::chrono::seconds kCliTimeout{120};
 
 }  // namespace
+
+TEST_CASE("atlas --version prints the project's version and exits 0") {
+  const auto run = runAtlas({"--version"}, kCliTimeout);
+  CHECK(run.exit_code == 0);
+  CHECK(run.output == "atlas " + std::string(ta::kVersion) + "\n");
+  // The version is CMake's project version: three numbers.
+  CHECK_THAT(std::string(ta::kVersion), Catch::Matches("[0-9]+\\.[0-9]+\\.[0-9]+"));
+}
 
 TEST_CASE(
     "atlas ingest fills an atlas from a campaign folder that atlas check passes, and skips it the "
@@ -180,6 +189,28 @@ TEST_CASE("atlas token refuses bad roles, names and unknown tokens with their ex
   const auto unknown = runAtlas({"token", "revoke", "--db", db, "--name", "nobody"}, kCliTimeout);
   CHECK(exitCode(unknown) == 3);
   CHECK_THAT(unknown.output, Catch::Contains("nobody"));
+}
+
+TEST_CASE("atlas simulate --at gives scans at other poses other scan ids, the same ones again") {
+  ta::test::TempDir dir;
+  const auto idOf = [&](const std::string& folder, const std::string& at) {
+    const auto out = dir.path() / folder;
+    const auto sim = runAtlas(
+        {"simulate", "--out", out.string(), "--at", at, "--points", "3000", "--threads", "1"},
+        kCliTimeout);
+    INFO(sim.output);
+    REQUIRE(exitCode(sim) == 0);
+    std::ifstream in(out / "scan_000.json");
+    const std::string sidecar(std::istreambuf_iterator<char>(in), {});
+    const auto key = sidecar.find("\"scan_id\"");
+    REQUIRE(key != std::string::npos);
+    const auto open = sidecar.find('"', sidecar.find(':', key));
+    return sidecar.substr(open + 1, sidecar.find('"', open + 1) - open - 1);
+  };
+  const std::string a = idOf("a", "22,15,0");
+  CHECK(a.size() == 36);
+  CHECK(idOf("a2", "22,15,0") == a);
+  CHECK(idOf("b", "50,5,90") != a);
 }
 
 TEST_CASE("atlas mesh writes the same mesh for any --threads, and refuses --threads 0 naming it") {

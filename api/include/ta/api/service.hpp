@@ -15,7 +15,7 @@
 //                                     ncols, nrows, source, imported_at(_ms)} | null
 //   GET  /v1/submaps                  a page of submaps, ascending id:
 //        ?bbox=minx,miny,maxx,maxy[,minz,maxz]   (W, metres; min <= max)
-//        &class=flat|hill|obstacles &rover=ROVER_ID
+//        &class=flat|hill|obstacles &rover_id=ROVER_ID (alias: rover)
 //        &from=RFC3339 (inclusive) &to=RFC3339 (exclusive)
 //        &limit=1..10000 (default 100) &cursor=NEXT_CURSOR
 //                                     {submaps: [submap...], next_cursor: string | null}
@@ -32,10 +32,14 @@
 //                                     blob's quantization_error_m again
 //        ?format=glb-plain            the same without Draco: float positions,
 //                                     exact
+//        ?format=obj                  Wavefront OBJ text, model/obj
+//                                     (GLB and OBJ: `atlas export submap`'s files,
+//                                     from storage/export.hpp's one writer: GLB
+//                                     with _CLASS and _SLOPE_DEG per vertex)
 //        &frame=sensor (default)|site vertices in S, or mapped by the submap's T_WS
-//                                     (GLB: vertices stay in S, the node matrix
-//                                     carries T_WS and z-up -> glTF's y-up;
-//                                     storage/glb.hpp)
+//                                     (GLB: relative to a local origin that the
+//                                     node matrix adds back with z-up -> glTF's
+//                                     y-up; storage/glb.hpp, export.hpp)
 //                                     Content-Disposition names the file
 //   PUT  /v1/scans/{scan_id}          push a scan (rover): multipart/form-data with
 //                                     a part "meta" (the sidecar JSON, sidecar.hpp;
@@ -98,7 +102,8 @@
 //                                     the coarse DEM; 200 with the DEM info of
 //                                     /v1/atlas; a bad grid is 400 naming its line
 //   GET  /v1/classification           per-class totals of the submaps whose W box
-//        ?bbox=minx,miny,maxx,maxy[,minz,maxz] (required) &class &rover &from &to
+//        ?bbox=minx,miny,maxx,maxy[,minz,maxz] (required) &class
+//        &rover_id (alias: rover) &from &to
 //                                     (as /v1/submaps; no limit or cursor; at most
 //                                     100000 submaps, else 400 "bbox")
 //                                     {bbox, submaps, classes {flat, hill,
