@@ -1,9 +1,12 @@
 // `surface_bench`: direction (b) of the decimation bound (surface_proof.hpp)
 // on the 91-scan simulated campaign of mesh_bench, at targets 0.90 and 0.95:
-// how many scans today's decimation leaves over the bound, the largest
-// proven and attained distances, and the proof's time and memory per point.
+// each scan meshed one way (the points alone bounded) and both ways
+// (MeshingParams::prove_surface: proven and repaired) back to back; the
+// reductions, how many scans the repair touched, the largest proven and
+// attained distances, and the time both ways as a multiple of one way.
 //
 //   build/bench/surface_bench [--scans N]
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -11,7 +14,6 @@
 #include <vector>
 
 #include "ta/meshing/pipeline.hpp"
-#include "ta/meshing/surface_proof.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
@@ -45,42 +47,51 @@ int main(int argc, char** argv) {
   }
   std::printf("surface_bench: %zu campaign scans, max_error_m 0.015, one thread\n\n", scans.size());
   std::printf(
-      "| target | scans over the bound (attained > 15 mm) | scans not proven within it | max "
-      "attained mm | max proven mm | max proven - attained mm | proof ms/scan (mean) | proof "
-      "us/point | proof structures bytes/point (max) |\n|---|---|---|---|---|---|---|---|---|\n");
+      "| target | one-way ratio (mean) | both-ways ratio (mean) | both-ways ratio (min) | scans "
+      "repaired | repairs (mean) | scans short of the target | max attained mm | max proven mm | "
+      "max proven - attained mm | one-way ms/scan | both-ways ms/scan | both / one |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  const auto seconds = [](auto start) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
   for (const double target : {0.90, 0.95}) {
-    std::size_t over = 0, unproven = 0;
-    double attained = 0, proven = 0, gap = 0, seconds = 0, points = 0, bytes_pp = 0;
+    std::size_t repaired = 0, short_of = 0, n = 0;
+    int repairs = 0;
+    double one_ratio = 0, both_ratio = 0, min_ratio = 1, attained = 0, proven = 0, gap = 0;
+    double one_s = 0, both_s = 0;
     for (const auto& scan : scans) {
+      // One way and both ways side by side, so the time ratio is of one
+      // moment of the host.
       ta::meshing::MeshingParams params;
       params.decimation.target_ratio = target;
+      auto start = std::chrono::steady_clock::now();
+      auto one = ta::meshing::meshScan(scan, params);
+      one_s += seconds(start);
       params.prove_surface = true;
-      auto meshed = ta::meshing::meshScan(scan, params);
-      if (!meshed.ok()) continue;
-      const auto& d = meshed->report.decimation;
-      over += d.surface_error_attained_m > d.bound_m;
-      unproven += d.surface_triangles_unproven > 0;
+      start = std::chrono::steady_clock::now();
+      auto both = ta::meshing::meshScan(scan, params);
+      both_s += seconds(start);
+      if (!one.ok() || !both.ok()) continue;
+      ++n;
+      const auto& d = both->report.decimation;
+      one_ratio += one->report.decimation.achieved_ratio;
+      both_ratio += d.achieved_ratio;
+      min_ratio = std::min(min_ratio, d.achieved_ratio);
+      repaired += d.surface_repairs > 0;
+      repairs += d.surface_repairs;
+      short_of += d.achieved_ratio < target - 1e-9;
       attained = std::max(attained, d.surface_error_attained_m);
       proven = std::max(proven, d.surface_error_proven_m);
       gap = std::max(gap, d.surface_error_proven_m - d.surface_error_attained_m);
-      seconds += d.surface_proof_seconds;
-      points += static_cast<double>(scan.cloud.size());
-      // The proof's structures: the angular index (reported by the proof)
-      // plus its per-final-triangle results (probe, bound, attained, counts:
-      // 40 bytes each).
-      ta::meshing::SurfaceProofParams proof_params;
-      proof_params.bound_m = d.bound_m;
-      if (&scan == &scans.front()) {
-        const auto proof =
-            ta::meshing::proveSurfaceBound(meshed->mesh, meshed->full_resolution, proof_params);
-        bytes_pp = static_cast<double>(proof.index_bytes + 40 * meshed->mesh.triangles.size()) /
-                   static_cast<double>(scan.cloud.size());
-      }
     }
-    std::printf("| %.2f | %zu | %zu | %.2f | %.2f | %.2f | %.1f | %.1f | %.1f (first scan) |\n",
-                target, over, unproven, 1e3 * attained, 1e3 * proven, 1e3 * gap,
-                1e3 * seconds / static_cast<double>(scans.size()), 1e6 * seconds / points,
-                bytes_pp);
+    const double count = static_cast<double>(std::max<std::size_t>(n, 1));
+    std::printf(
+        "| %.2f | %.2f %% | %.2f %% | %.2f %% | %zu | %.2f | %zu | %.2f | %.2f | %.2f | %.1f | "
+        "%.1f | "
+        "%.2f |\n",
+        target, 100 * one_ratio / count, 100 * both_ratio / count, 100 * min_ratio, repaired,
+        repairs / count, short_of, 1e3 * attained, 1e3 * proven, 1e3 * gap, 1e3 * one_s / count,
+        1e3 * both_s / count, both_s / one_s);
     std::fflush(stdout);
   }
   return 0;

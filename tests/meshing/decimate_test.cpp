@@ -2,8 +2,10 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <random>
 #include <set>
@@ -451,4 +453,55 @@ TEST_CASE("decimation refuses a thread count outside [1, 256]") {
   CHECK(bad.error().where == "decimate.threads");
   params.threads = 257;
   CHECK_FALSE(ta::meshing::decimate(mesh, params).ok());
+}
+
+TEST_CASE(
+    "decimation with kept vertices leaves every input triangle with all corners kept as it "
+    "was, and refuses a keep list of the wrong size") {
+  const Mesh input = roughGround(0.005, 11);
+  // Keep a square patch of the grid and a scattering of single vertices.
+  std::vector<std::uint8_t> keep(input.vertices_s.size(), 0);
+  for (std::size_t v = 0; v < keep.size(); ++v) {
+    const auto& p = input.vertices_s[v];
+    keep[v] = (p.x() > 2.0f && p.x() < 2.4f && p.y() > 0.2f && p.y() < 0.6f) || v % 97 == 0;
+  }
+  Mesh output;
+  const auto report = ta::meshing::decimate(input, output, {0.95, 0.015, 0.0}, keep);
+  REQUIRE(report.ok());
+  CHECK(report->measured_max_error_m <= 0.015);
+  std::set<std::array<float, 9>> out_triangles;
+  std::set<std::array<float, 3>> out_vertices;
+  const auto corners = [](const Mesh& m, const ta::Triangle& t, int rotate) {
+    std::array<float, 9> c{};
+    for (int k = 0; k < 3; ++k) {
+      const auto& p = m.vertices_s[t[(k + rotate) % 3]];
+      c[3 * k] = p.x();
+      c[3 * k + 1] = p.y();
+      c[3 * k + 2] = p.z();
+    }
+    return c;
+  };
+  for (const auto& t : output.triangles) {
+    for (int r = 0; r < 3; ++r) out_triangles.insert(corners(output, t, r));
+  }
+  for (const auto& p : output.vertices_s) out_vertices.insert({p.x(), p.y(), p.z()});
+  std::size_t whole = 0;
+  for (const auto& t : input.triangles) {
+    if (!(keep[t[0]] && keep[t[1]] && keep[t[2]])) continue;
+    ++whole;
+    CHECK(out_triangles.count(corners(input, t, 0)) == 1);
+  }
+  CHECK(whole > 10);
+  for (std::size_t v = 0; v < keep.size(); ++v) {
+    if (!keep[v]) continue;
+    const auto& p = input.vertices_s[v];
+    CHECK(out_vertices.count({p.x(), p.y(), p.z()}) == 1);
+  }
+  // The rest still decimates.
+  CHECK(report->achieved_ratio > 0.5);
+
+  keep.pop_back();
+  const auto refused = ta::meshing::decimate(input, output, {0.95, 0.015, 0.0}, keep);
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().where == "decimate");
 }

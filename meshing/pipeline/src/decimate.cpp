@@ -45,6 +45,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <numbers>
 #include <string>
 #include <utility>
 #include <vector>
@@ -147,6 +148,9 @@ Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const Decimat
     seed.facing_sign = 2 * negative >= input.triangles.size() ? -1.0 : 1.0;
     seed.used = std::move(used);
     seed.keep = keep;
+    seed.cone_check = params.surface_check;
+    seed.cos_max_incidence =
+        std::cos(params.surface_check_incidence_deg * std::numbers::pi / 180.0);
     std::vector<Triangle> triangles;
     bool first = true;
     for (const auto& layout : detail::stripPlan(n)) {

@@ -45,6 +45,14 @@ struct DecimatorSeed {
   // one never removed nor collapsed onto (decimate's `keep`; empty: none).
   std::vector<std::uint8_t> keep;
   bool kept(std::uint32_t v) const { return !keep.empty() && keep[v]; }
+  // A removed point inside the cone of a new triangle (the directions
+  // through it from S's origin) must lie within the bound of that triangle,
+  // not only of some neighbour (DecimationParams::surface_check).
+  bool cone_check = false;
+  // With cone_check, no new triangle is seen at more than the shadow
+  // filter's largest incidence (cos of it): the reference has none such, and
+  // an edge-on one spans depth the surface does not hold.
+  double cos_max_incidence = 0;
 };
 
 }  // namespace ta::meshing::detail

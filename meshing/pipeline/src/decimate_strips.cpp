@@ -348,6 +348,8 @@ Mesh StripPassRun::subMesh(std::size_t s, const StripNumbering& num) const {
 DecimatorSeed StripPassRun::stripSeed(std::size_t s, const StripNumbering& num) {
   DecimatorSeed strip_seed;
   strip_seed.facing_sign = in_.facing_sign;
+  strip_seed.cone_check = in_.cone_check;
+  strip_seed.cos_max_incidence = in_.cos_max_incidence;
   strip_seed.live = num.live_count;
   strip_seed.frozen.assign(num.live_count, 1);
   for (std::uint32_t l = 0; l < num.count; ++l) {
@@ -392,6 +394,8 @@ StripBudget StripPassRun::budget(std::size_t s) const {
 DecimatorSeed StripPassRun::merge(std::vector<Triangle>& triangles_out) {
   DecimatorSeed out;
   out.facing_sign = in_.facing_sign;
+  out.cone_check = in_.cone_check;
+  out.cos_max_incidence = in_.cos_max_incidence;
   out.used = std::move(in_.used);
   out.keep = std::move(in_.keep);
   out.kept_quadrics = std::move(in_.kept_quadrics);

@@ -208,6 +208,8 @@ Decimator::Decimator(Mesh& mesh, double bound_m, DecimatorSeed seed)
   points_on_.reset(n, tris_.size());
   marks_.reset(live_);
   frozen_ = std::move(seed.frozen);
+  cone_check_ = seed.cone_check;
+  cos_max_incidence_ = seed.cos_max_incidence;
   if (!frozen_.empty() && frozen_.size() != live_) frozen_.assign(live_, 0);
   buildFans();
   // Which way "facing the sensor" turns on the sphere, found once for the
@@ -513,6 +515,7 @@ bool Decimator::planTriangles(std::uint32_t v, std::uint32_t u) {
         std::max({(d0 - d1).squaredNorm(), (d1 - d2).squaredNorm(), (d2 - d0).squaredNorm()});
     // Positive with a margin: slivers this thin would flip under rounding.
     if (!(o > 1e-6 * e)) return false;
+    if (cone_check_ && !facesEnough(pos(nt[0]), pos(nt[1]), pos(nt[2]))) return false;
     plan_.new_tris.push_back(
         {t,
          {d0.cross(d1) * facing_sign_, d1.cross(d2) * facing_sign_, d2.cross(d0) * facing_sign_},
@@ -548,6 +551,8 @@ bool Decimator::assignPoints(std::uint32_t v) {
     if (best != kNone) {
       const NewTriangle& nt = plan_.new_tris[best];
       best_sq = pointTriangleDistanceSq(pp, nt.p[0], nt.p[1], nt.p[2]);
+      // The collapse loop's check for direction (b) (DecimatorSeed::cone_check).
+      if (cone_check_ && !(best_sq <= bound_sq_)) return false;
     }
     if (!(best_sq <= bound_sq_)) {
       for (std::size_t k = 0; k < plan_.new_tris.size(); ++k) {

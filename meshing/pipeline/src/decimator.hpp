@@ -269,6 +269,16 @@ class Decimator {
   double bound_sq_;
   std::size_t live_;  // DecimatorSeed::live: the per-vertex state below covers [0, live_)
   double facing_sign_ = -1.0;
+  bool cone_check_ = false;  // DecimatorSeed::cone_check
+  double cos_max_incidence_ = 0;
+  // Whether the triangle abc is seen at no more than the shadow filter's
+  // largest incidence (DecimatorSeed::cos_max_incidence), measured as the
+  // filter does: its normal against the ray to its centroid.
+  bool facesEnough(const V3& a, const V3& b, const V3& c) const {
+    const V3 normal = (b - a).cross(c - a), centroid = a + b + c;
+    const double scale = normal.norm() * centroid.norm();
+    return scale > 0 && std::abs(normal.dot(centroid)) >= cos_max_incidence_ * scale;
+  }
   std::vector<Triangle>& tris_;  // the mesh's own triangles, edited in place
   std::vector<std::uint8_t> tri_alive_;
   AssignedPoints points_on_;  // the removed points, by triangle

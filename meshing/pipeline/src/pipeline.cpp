@@ -77,6 +77,8 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   out.full_resolution = std::move(triangulation.mesh);
   DecimationParams decimation = params.decimation;
   decimation.threads = params.threads;
+  decimation.surface_check = decimation.surface_check || params.prove_surface;
+  decimation.surface_check_incidence_deg = params.shadow.max_incidence_deg;
   TA_ASSIGN_OR_RETURN(out.report.decimation, decimate(out.full_resolution, out.mesh, decimation));
   clock.lap("decimate");
 

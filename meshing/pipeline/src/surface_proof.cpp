@@ -420,7 +420,7 @@ class TriangleProof {
         Piece half;
         half.v = piece.v;
         clipByPlane(side * n, half.v, scratch_);
-        if (half.v.size() >= 3) region(std::move(half), depth + 1);
+        if (half.v.size() >= 3) region(std::move(half), depth);
       }
       used_.pop_back();
       return;

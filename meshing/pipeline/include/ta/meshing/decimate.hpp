@@ -28,6 +28,16 @@ struct DecimationParams {
   // Worker threads for the strip pass, [1, 256]. The output is the same for
   // any count. 1 by default: the server meshes several scans at once already.
   unsigned threads = 1;
+  // The collapse loop's check for direction (b) of the bound: a removed
+  // point must lie within the bound of the new triangle its direction from
+  // S's origin passes through, not only of a neighbour. A triangle seen
+  // nearly edge-on that spans ground farther along the rays then never
+  // forms. Not a proof (surface_proof.hpp is); it keeps the repair rare.
+  bool surface_check = false;
+  // With surface_check, no new triangle is seen at more than this incidence
+  // (the angle between its normal and the ray to its centroid): meshScan
+  // sets the shadow filter's, which the full-resolution mesh already meets.
+  double surface_check_incidence_deg = 89.7;
 };
 
 // Checks ranges; errors name the field under `where`.
