@@ -11,6 +11,7 @@
 #include "sim/site_fixture.hpp"
 #include "support/scenes.hpp"
 #include "support/surface_sampler.hpp"
+#include "ta/meshing/decimate.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/sim/lidar.hpp"
 
@@ -191,4 +192,29 @@ TEST_CASE("random final triangles over a random rough wall are proven within 1 m
     final_mesh.triangles = {{a, b, c}};
     requireTight(final_mesh, reference);
   }
+}
+
+TEST_CASE("a flat grid below the sensor, decimated to a few triangles, is proven near zero") {
+  Mesh grid;
+  constexpr int kN = 21;
+  for (int j = 0; j < kN; ++j) {
+    for (int i = 0; i < kN; ++i)
+      grid.vertices_s.push_back({2.0f + 0.1f * i, -1.0f + 0.1f * j, -0.5f});
+  }
+  for (int j = 0; j + 1 < kN; ++j) {
+    for (int i = 0; i + 1 < kN; ++i) {
+      const auto v = static_cast<std::uint32_t>(j * kN + i);
+      grid.triangles.push_back({v, v + 1, v + kN + 1});
+      grid.triangles.push_back({v, v + kN + 1, v + kN});
+    }
+  }
+  Mesh decimated;
+  REQUIRE(ta::meshing::decimate(grid, decimated, {0.95, 0.015, 0.0}).ok());
+  const auto proof = proveSurfaceBound(decimated, grid, {});
+  const auto sampled = sampleSurfaceDistance(decimated, grid, 0.005);
+  INFO("triangles " << decimated.triangles.size() << " attained " << proof.attained_m << " proven "
+                    << proof.proven_m << " sampler " << sampled.max_m);
+  CHECK(sampled.max_m < 1e-4);
+  CHECK(proof.proven_m < 1e-3);
+  CHECK(proof.unproven_triangles.empty());
 }

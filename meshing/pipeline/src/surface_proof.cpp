@@ -214,10 +214,12 @@ struct Piece {
   }
 
   // Whether the segment a-b meets the piece's cone widened by kCoverSlack,
-  // beyond touching it at a corner it shares or running along a side. A
-  // segment from a corner of a convex cone enters it at once or never, so
-  // there the two planes through the corner tell.
-  bool meets(const Vec3& a, const Vec3& b) const {
+  // beyond touching it at a corner it shares or running along a side
+  // (within the slack of a side's plane: then `along` is set, and the
+  // hairline between, which the reference may not cover, is what
+  // alongMargin pays for). A segment from a corner of a convex cone enters
+  // it at once or never, so there the two planes through the corner tell.
+  bool meets(const Vec3& a, const Vec3& b, bool& along) const {
     const std::size_t n = v.size();
     std::size_t ka = n, kb = n;
     for (std::size_t k = 0; k < n; ++k) {
@@ -230,14 +232,25 @@ struct Piece {
       const Vec3& p = ka < n ? b : a;
       const std::size_t before = (k + n - 1) % n;
       const double reach = p.norm();
-      return m[k].dot(p) > -kCoverSlack * m_norm[k] * reach &&
-             m[before].dot(p) > -kCoverSlack * m_norm[before] * reach;
+      const double fk = m[k].dot(p), fb = m[before].dot(p);
+      const double sk = kCoverSlack * m_norm[k] * reach, sb = kCoverSlack * m_norm[before] * reach;
+      if (!(fk > -sk && fb > -sb)) return false;
+      if (fk <= sk || fb <= sb) {
+        along = true;
+        return false;
+      }
+      return true;
     }
     const double reach = std::max(a.norm(), b.norm());
     double lo = 0, hi = 1;
     for (std::size_t i = 0; i < n; ++i) {
       const double slack = kCoverSlack * m_norm[i] * reach;
-      const double fa = m[i].dot(a) + slack, fb = m[i].dot(b) + slack;
+      const double da = m[i].dot(a), db = m[i].dot(b);
+      if (std::abs(da) <= slack && std::abs(db) <= slack) {
+        along = true;
+        return false;
+      }
+      const double fa = da + slack, fb = db + slack;
       if (fa < 0 && fb < 0) return false;
       if (fa < 0 || fb < 0) {
         const double t = fa / (fa - fb);
@@ -385,7 +398,10 @@ class TriangleProof {
       const Triangle& tri = ref_.triangles[t];
       for (int k = 0; k < 3; ++k) {
         const std::uint32_t a = tri[k], b = tri[(k + 1) % 3];
-        if (!whole.meets(at(ref_, a), at(ref_, b))) continue;
+        // An edge along a side is walked across as one that enters: the
+        // hairline between may hold its far side.
+        bool along = false;
+        if (!whole.meets(at(ref_, a), at(ref_, b), along) && !along) continue;
         const std::uint32_t u = fans_.across(t, a, b);
         if (u == kNone) {
           boundary_.push_back({a, b});
@@ -406,11 +422,11 @@ class TriangleProof {
     const bool budget = depth < params_.max_depth &&
                         result_.pieces + 2 <= params_.max_pieces_per_triangle &&
                         (tight_ || found_ <= goal());
-    bool crossed = false;
+    bool crossed = false, along = false;
     for (std::size_t j = 0; j < boundary_.size(); ++j) {
       if (std::find(used_.begin(), used_.end(), j) != used_.end()) continue;
       const Vec3 a = at(ref_, boundary_[j][0]), b = at(ref_, boundary_[j][1]);
-      if (!piece.meets(a, b)) continue;
+      if (!piece.meets(a, b, along)) continue;
       crossed = true;
       if (!budget) break;
       result_.subdivided = true;
@@ -456,6 +472,7 @@ class TriangleProof {
         cells_worst = lifted_[k];
       }
     }
+    if (along) cells_bound += alongMargin(piece);
     if (!crossed && interior && !folded) {
       if (cells_bound <= goal()) {
         raiseFound(cells_bound, cells_worst);
@@ -570,6 +587,16 @@ class TriangleProof {
       clipByPlane(side == 0 ? n : Vec3(-n), halves[side].v, scratch_);
     }
     return halves;
+  }
+
+  // How far the hairline along a side, within kCoverSlack of its plane, can
+  // reach from the side on the triangle's plane: the angle there, times the
+  // range, over the cosine of the incidence (at its smallest, |offset| /
+  // (|normal| r) at the farthest corner r).
+  double alongMargin(const Piece& piece) const {
+    double r = 0;
+    for (const Vec3& p : piece.v) r = std::max(r, p.norm());
+    return 2 * kCoverSlack * r * r * normal_.norm() / std::abs(offset_);
   }
 
   void raiseFound(double d, const Vec3& p) {
@@ -778,6 +805,15 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
           proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
                       {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, params.bound_m, false);
       if (results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m) continue;
+      // Not proven: once more against every reference triangle that can
+      // hold the nearest point of a point within the bound (those within
+      // bound_m of its box), refined even past a corner found over it.
+      const TriangleResult again =
+          proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
+                      {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, params.bound_m, true,
+                      params.bound_m + params.tolerance_m);
+      if (again.bound < results[t].bound) results[t] = again;
+      if (results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m) continue;
       for (const auto c : proof.cells()) {
         const Triangle& cell = reference.triangles[c];
         restore[chunk].insert(restore[chunk].end(), cell.begin(), cell.end());
@@ -824,6 +860,12 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   }
   for (const auto& list : restore) {
     out.restore_vertices.insert(out.restore_vertices.end(), list.begin(), list.end());
+  }
+  if (!out.unproven_triangles.empty()) {
+    // The final mesh's own vertices too, so a repair never loses what holds.
+    for (const auto r : ref_of) {
+      if (r != kNone) out.restore_vertices.push_back(r);
+    }
   }
   std::sort(out.restore_vertices.begin(), out.restore_vertices.end());
   out.restore_vertices.erase(std::unique(out.restore_vertices.begin(), out.restore_vertices.end()),

@@ -58,8 +58,10 @@ struct SurfaceProof {
   double attained_m = 0;
   // Final triangles whose proven bound exceeds bound_m, ascending.
   std::vector<std::uint32_t> unproven_triangles;
-  // The reference vertices of the cells of the unproven triangles, ascending:
-  // keeping them all makes those parts of the surface the reference's own.
+  // When some triangle is unproven, the reference vertices a repair keeps,
+  // ascending: those of the reference triangles under each unproven one
+  // (keeping them makes those parts of the surface the reference's own) and
+  // the final mesh's own (so a repair never loses what held).
   std::vector<std::uint32_t> restore_vertices;
   std::size_t subdivided_triangles = 0;  // triangles the cells alone did not prove
   std::size_t pieces = 0;                // pieces evaluated, all triangles
