@@ -105,7 +105,7 @@ struct Atlas::Impl {
 // The columns submapFromRow reads, in order ("s." is the submaps table), and
 // how many: a query may select more after them.
 const std::string& submapColumns();
-inline constexpr int kSubmapColumnCount = 62;
+inline constexpr int kSubmapColumnCount = 64;
 SubmapRecord submapFromRow(Statement& st);
 Result<SubmapRecord> loadSubmap(Database& db, SubmapId id);
 Result<std::string> loadVerifiedBlob(Database& db, SubmapId id);

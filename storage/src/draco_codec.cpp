@@ -295,4 +295,11 @@ Result<VerifiedEncoding> encodeVerified(const Mesh& mesh, double max_quantizatio
   return v;
 }
 
+std::optional<double> decodedSurfaceError(double proven_m, const Mesh& encoded,
+                                          const VerifiedEncoding& verified) {
+  if (!(std::isfinite(proven_m) && proven_m > 0)) return std::nullopt;
+  if (verified.decoded.triangleCount() != encoded.triangleCount()) return std::nullopt;
+  return proven_m + verified.encoding.quantization_error_m;
+}
+
 }  // namespace ta::storage

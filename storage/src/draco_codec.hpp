@@ -20,6 +20,7 @@
 // 22 bits the float rounding dominates the bound anyway (draco_codec.cpp).
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -127,5 +128,23 @@ struct VerifiedEncoding {
 Result<VerifiedEncoding> encodeVerified(const Mesh& mesh, double max_quantization_error_m,
                                         const std::vector<Eigen::Vector3f>& reference_s,
                                         double max_error_m);
+
+// Direction (b) of the bound (DESIGN.md, "Decimation semantics") on the
+// decoded mesh, from the one proven before encoding: proven_m (the distance
+// from any point of the encoded surface to the reference surface is at most
+// this) plus encoding.quantization_error_m. Why the sum holds: the decoder
+// gives each triangle back with every vertex moved by at most
+// quantization_error_m (Euclidean: sqrt(3) times half a quantization step per
+// coordinate, plus Draco's float rounding; quantizationErrorBound above); a
+// point sum w_i (v_i + d_i) of a decoded triangle (w_i >= 0, sum 1) is
+// |sum w_i d_i| <= max |d_i| from the point sum w_i v_i of the encoded one
+// with the same weights, and the triangle inequality adds the two. So it
+// needs the decoded triangles to be the encoded ones, one for one: a decoded
+// mesh with another triangle count gives nothing, as does a proven_m that is
+// not finite and positive (the proof did not run: meshScan leaves 0 without
+// MeshingParams::prove_surface, and every proof it runs adds a rounding
+// margin, so a real one is never 0).
+std::optional<double> decodedSurfaceError(double proven_m, const Mesh& encoded,
+                                          const VerifiedEncoding& verified);
 
 }  // namespace ta::storage

@@ -21,7 +21,8 @@ const std::string& submapColumns() {
       boxAndStatisticsColumns("s.") +
       ", s.mesh_bytes, s.position_bits, s.quantization_error_m, s.input_points, s.retained_points, "
       "s.vertices_full, s.triangles_full, s.vertices, s.triangles, s.target_ratio, s.max_error_m, "
-      "s.achieved_ratio, s.measured_error_m, s.class, s.p_flat, s.p_hill, s.p_obstacles, "
+      "s.achieved_ratio, s.measured_error_m, s.point_error_m, s.surface_error_m, s.class, "
+      "s.p_flat, s.p_hill, s.p_obstacles, "
       "s.class_model_version, s.version, s.created_at_ms, s.updated_at_ms, s.software";
   return columns;
 }
@@ -137,6 +138,9 @@ SubmapRecord submapFromRow(Statement& st) {
   r.max_error_m = st.columnDouble(c++);
   r.achieved_ratio = st.columnDouble(c++);
   r.measured_error_m = st.columnDouble(c++);
+  r.point_error_m = st.columnDouble(c++);
+  if (!st.columnIsNull(c)) r.surface_error_m = st.columnDouble(c);
+  ++c;
   if (!st.columnIsNull(c)) {
     auto k = parseTerrainClass(st.columnText(c), "class");
     if (k.ok()) {
@@ -225,7 +229,9 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
                      meshed.full_resolution.vertices_s, source.decimation.max_error_m));
   const DracoEncoding& encoding = verified.encoding;
   const Mesh& decoded = verified.decoded;
-  const double measured = verified.measured_error_m;
+  const double point_error = verified.measured_error_m;
+  const std::optional<double> surface_error =
+      decodedSurfaceError(meshed.report.decimation.surface_error_proven_m, meshed.mesh, verified);
   const Box3 box = Box3::ofMesh(decoded, source.meta.T_WS);
   // The R*Tree row must stay finite and within the site, whatever a caller
   // hands in (a tool's mesh is not cropped by the pipeline).
@@ -260,9 +266,9 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
             boxAndStatisticsColumns() +
             ", mesh_bytes, position_bits, quantization_error_m, input_points, retained_points, "
             "vertices_full, triangles_full, vertices, triangles, target_ratio, max_error_m, "
-            "achieved_ratio, measured_error_m, version, created_at_ms, updated_at_ms, software) "
-            "VALUES (" +
-            placeholders(17 + kBoxAndStatisticsColumnCount + 13) + ", 1, ?, ?, ?)"));
+            "achieved_ratio, measured_error_m, point_error_m, surface_error_m, version, "
+            "created_at_ms, updated_at_ms, software) VALUES (" +
+            placeholders(17 + kBoxAndStatisticsColumnCount + 15) + ", 1, ?, ?, ?)"));
     Binder b(*st);
     b(scan_row).blob(scanIdBlob(meta.scan_id))(std::string_view(meta.rover_id))(
         meta.captured_at_ms);
@@ -274,8 +280,9 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
     b(source.input_points)(meshed.full_resolution.vertexCount())(report.vertices_before)(
         report.triangles_before);
     b(decoded.vertexCount())(decoded.triangleCount());
-    b(source.decimation.target_ratio)(source.decimation.max_error_m)(report.achieved_ratio)(
-        measured);
+    b(source.decimation.target_ratio)(source.decimation.max_error_m)(report.achieved_ratio);
+    b(combinedError(point_error, surface_error))(point_error);
+    surface_error ? b(*surface_error) : b.null();
     b(now)(now)(std::string_view(source.software));
     TA_RETURN_IF_ERROR(st->run());
   }

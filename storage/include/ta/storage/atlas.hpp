@@ -162,7 +162,11 @@ class Atlas {
   // at most source.decimation.reserved_error_m, decoded again, and the exact
   // distance from every retained point (meshed.full_resolution's vertices) to
   // the decoded mesh is measured: over source.decimation.max_error_m is
-  // kInternal ("draco") and nothing is stored. Errors: the scan is not in the
+  // kInternal ("draco") and nothing is stored. That distance is the record's
+  // point_error_m; its surface_error_m is meshed.report.decimation's
+  // surface_error_proven_m plus the quantization error (draco_codec.hpp's
+  // decodedSurfaceError), or unknown when the proof did not run
+  // (MeshingParams::prove_surface off: 0). Errors: the scan is not in the
   // queue (kNotFound) or already done (kConflict).
   Result<SubmapRecord> storeSubmap(const SubmapSource& source, const meshing::MeshedScan& meshed);
 

@@ -4,6 +4,7 @@
 // spelling across these fields and the SQL columns of schema/*.sql.
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <limits>
@@ -87,7 +88,17 @@ struct SubmapRecord {
   double target_ratio = 0;  // decimation asked for
   double max_error_m = 0;
   double achieved_ratio = 0;
-  double measured_error_m = 0;         // retained points to the decoded stored mesh
+  // The bound both ways (DESIGN.md, "Decimation semantics"), on the decoded
+  // stored mesh. point_error_m, direction (a): the largest distance of a
+  // retained point to it (exact; after a mesh-only compaction a proven upper
+  // bound). surface_error_m, direction (b): a proven upper bound of the
+  // distance from any point of its surface to the full-resolution surface,
+  // quantization included; absent when never proven ("one-way only": stored
+  // before schema 0006, or meshed without the proof). measured_error_m is
+  // their maximum, or point_error_m while surface_error_m is unknown.
+  double measured_error_m = 0;
+  double point_error_m = 0;
+  std::optional<double> surface_error_m;
   meshing::ScanStatistics statistics;  // in W at the current pose
   std::optional<SubmapClass> classification;
   std::int64_t version = 1;  // bumped on every change (ETag)
@@ -95,6 +106,11 @@ struct SubmapRecord {
   std::int64_t updated_at_ms = 0;
   std::string software;  // provenance: the program that built it
 };
+
+// A submap's measured_error_m from its two directions (SubmapRecord).
+inline double combinedError(double point_error_m, std::optional<double> surface_error_m) {
+  return surface_error_m ? std::max(point_error_m, *surface_error_m) : point_error_m;
+}
 
 // Submaps whose W box meets `box` (all when absent) and that pass every
 // filter given, in ascending id order, at most `limit`, after the cursor.
