@@ -282,6 +282,9 @@ std::vector<std::pair<std::string_view, std::string>> statsRow(const storage::Su
       {"max_error_m", fullPrecision(s.max_error_m)},
       {"achieved_ratio", fullPrecision(s.achieved_ratio)},
       {"measured_error_m", fullPrecision(s.measured_error_m)},
+      {"point_error_m", fullPrecision(s.point_error_m)},
+      // Empty when unknown ("one-way only"), as a class never given.
+      {"surface_error_m", s.surface_error_m ? fullPrecision(*s.surface_error_m) : ""},
       {"mesh_bytes", std::to_string(s.mesh_bytes)},
       {"position_bits", std::to_string(s.position_bits)},
       {"quantization_error_m", fullPrecision(s.quantization_error_m)},

@@ -74,6 +74,17 @@ void printSummary(const MeshOptions& options, const meshing::MeshedScan& meshed)
       100.0 * d.achieved_ratio, 100.0 * options.params.decimation.target_ratio,
       d.stopped_by_bound ? ", stopped by the bound" : "", 1000.0 * d.measured_max_error_m,
       1000.0 * d.bound_m);
+  // Direction (b): meshScan leaves 0 without the proof (a proof always adds
+  // a rounding margin, so a proven bound is never 0).
+  if (d.surface_error_proven_m > 0) {
+    std::printf(
+        "surface error proven %.2f mm (attained %.2f mm), %zu triangle%s not proven within the "
+        "bound\n",
+        1000.0 * d.surface_error_proven_m, 1000.0 * d.surface_error_attained_m,
+        d.surface_triangles_unproven, d.surface_triangles_unproven == 1 ? "" : "s");
+  } else {
+    std::printf("surface error not proven (one way only; --prove-surface proves it)\n");
+  }
   std::printf("total %.3f s\n", meshed.report.total_seconds);
 }
 
@@ -121,7 +132,9 @@ void addMeshCommand(CLI::App& root, CommandRunner& runner) {
       "mesh",
       "Mesh one scan: angular Delaunay, shadow filter, decimation that keeps every retained point "
       "within "
-      "--max-error-m of the final mesh, statistics. Writes the final mesh as binary PLY in the "
+      "--max-error-m of the final mesh (with --prove-surface also the proven distance of the final "
+      "surface to the full-resolution one, both in the summary and --stats), statistics. Writes "
+      "the final mesh as binary PLY in the "
       "sensor frame; "
       "without --sidecar the pose is the identity and the sensor defaults apply.");
   cmd->app = app;

@@ -116,6 +116,15 @@ struct ReportData {
   terrain::DecimationTable table1;
   std::size_t table1_missing = 0;  // submaps left out of Table 1 (raw scan dropped)
   std::size_t failed = 0;          // scans the pipeline refused
+  // For an atlas: the bound both ways as its submaps record it.
+  struct StoredBounds {
+    std::size_t submaps = 0;
+    std::size_t one_way = 0;         // surface_error_m unknown
+    std::size_t over = 0;            // either direction over the submap's max_error_m
+    double max_point_error_m = 0;    // largest point_error_m
+    double max_surface_error_m = 0;  // largest known surface_error_m
+  };
+  std::optional<StoredBounds> stored;
 };
 
 // Meshes each scan at every target, `threads` at a time; results are added
@@ -207,7 +216,18 @@ Result<ReportData> fromAtlas(const std::string& db, unsigned threads) {
   ReportData data;
   data.source = "atlas " + db + " (" + std::to_string(submaps.size()) + " submaps)";
   std::vector<ScanId> raw;
+  ReportData::StoredBounds bounds;
   for (const auto& s : submaps) {
+    const storage::SubmapRecord& r = s.record;
+    ++bounds.submaps;
+    bounds.max_point_error_m = std::max(bounds.max_point_error_m, r.point_error_m);
+    if (r.surface_error_m) {
+      bounds.max_surface_error_m = std::max(bounds.max_surface_error_m, *r.surface_error_m);
+    } else {
+      ++bounds.one_way;
+    }
+    bounds.over += r.measured_error_m > r.max_error_m;
+
     Entry e;
     e.name = s.record.scan_id.str() + " (submap " + std::to_string(s.record.id.value) + ")";
     e.statistics = s.record.statistics;
@@ -221,6 +241,7 @@ Result<ReportData> fromAtlas(const std::string& db, unsigned threads) {
     else
       ++data.table1_missing;
   }
+  data.stored = bounds;
   std::optional<Error> atlas_error;
   meshTable1(
       raw.size(),
@@ -563,6 +584,24 @@ Result<std::string> writeReport(const fs::path& out, const ReportData& data,
     row_err += " " + fmt(1e3 * found->max_error_m, 2) + " mm |";
   }
   md += row_points + "\n" + row_tris + "\n" + row_ratio + "\n" + row_std + "\n" + row_err + "\n\n";
+
+  if (data.stored) {
+    const ReportData::StoredBounds& b = *data.stored;
+    md += "## The bound both ways, as stored\n\n";
+    md +=
+        "point_error_m: every retained point to the decoded mesh (direction a); surface_error_m: "
+        "every point of the decoded surface to the full-resolution one, proven (direction b). "
+        "One-way only: submaps whose surface_error_m is unknown (`atlas check` lists them; a "
+        "compaction from the raw scan proves it).\n\n";
+    md +=
+        "| submaps | one-way only | max point_error_m | max surface_error_m | over max_error_m "
+        "|\n|---|---|---|---|---|\n";
+    md +=
+        "| " + std::to_string(b.submaps) + " | " + std::to_string(b.one_way) + " | " +
+        fmt(1e3 * b.max_point_error_m, 2) + " mm | " +
+        (b.one_way == b.submaps ? std::string("–") : fmt(1e3 * b.max_surface_error_m, 2) + " mm") +
+        " | " + std::to_string(b.over) + " |\n\n";
+  }
 
   // Table 2.
   const auto rep = representatives(data.entries);

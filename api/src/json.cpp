@@ -187,10 +187,13 @@ Json submapJson(const storage::SubmapRecord& s) {
       {"input_points", s.counts.input_points},   {"retained_points", s.counts.retained_points},
       {"vertices_full", s.counts.vertices_full}, {"triangles_full", s.counts.triangles_full},
       {"vertices", s.counts.vertices},           {"triangles", s.counts.triangles}};
-  j["decimation"] = {{"target_ratio", s.target_ratio},
-                     {"max_error_m", s.max_error_m},
-                     {"achieved_ratio", s.achieved_ratio},
-                     {"measured_error_m", s.measured_error_m}};
+  j["decimation"] = {
+      {"target_ratio", s.target_ratio},
+      {"max_error_m", s.max_error_m},
+      {"achieved_ratio", s.achieved_ratio},
+      {"measured_error_m", s.measured_error_m},
+      {"point_error_m", s.point_error_m},
+      {"surface_error_m", s.surface_error_m ? Json(*s.surface_error_m) : Json(nullptr)}};
   j["mesh"] = {{"mesh_bytes", s.mesh_bytes},
                {"position_bits", s.position_bits},
                {"quantization_error_m", s.quantization_error_m}};

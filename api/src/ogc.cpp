@@ -177,6 +177,8 @@ Json featureJson(const storage::SubmapRecord& s) {
   p["triangles"] = s.counts.triangles;
   p["max_error_m"] = s.max_error_m;
   p["measured_error_m"] = s.measured_error_m;
+  p["point_error_m"] = s.point_error_m;
+  p["surface_error_m"] = s.surface_error_m ? Json(*s.surface_error_m) : Json(nullptr);
   p["version"] = s.version;
   p["updated_at"] = formatRfc3339(s.updated_at_ms);
   j["properties"] = std::move(p);

@@ -27,6 +27,13 @@ void addMeshingOptions(CLI::App& app, FlagTable& flags, meshing::MeshingParams& 
   addNumber(app, flags, "--effective-range-drop", prefix + "statistics.effective_range_drop",
             p.statistics.effective_range_drop,
             "Farthest retained points set aside for effective_range_m", program);
+  // A switch both ways, so the flag keeps meaning something whichever
+  // default MeshingParams holds.
+  app.add_flag("--prove-surface,!--no-prove-surface", p.prove_surface,
+               std::string("Prove direction (b) of the bound too (every point of the final "
+                           "surface within --max-error-m of the full-resolution one) and report "
+                           "it as surface_error_m; default ") +
+                   (p.prove_surface ? "on" : "off"));
 }
 
 void addIngestOptions(CLI::App& app, FlagTable& flags, storage::IngestParams& params,

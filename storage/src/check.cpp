@@ -80,6 +80,12 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
     ++report.submaps_checked;
     if (progress) progress(++done, total);
     TA_ASSIGN_OR_RETURN(const SubmapRecord record, loadSubmap(db, id));
+    if (!record.surface_error_m) {
+      report.warnings.push_back(
+          {where,
+           "one-way only: surface_error_m is unknown (direction (b) of the bound was never "
+           "proven; compacting it from its raw scan proves it)"});
+    }
     // The bounds every write is held to (ta/core/bounds.hpp): a row beyond
     // them was written around storage (by hand, or before the bounds).
     if (Status s = checkStoredPose(record.T_WS, "pose"); !s.ok()) {

@@ -15,6 +15,7 @@
 #include "hash.hpp"
 #include "submap_columns.hpp"
 #include "ta/meshing/surface_distance.hpp"
+#include "ta/meshing/surface_proof.hpp"
 #include "ta/storage/ingest.hpp"
 #include "ta/storage/quantization_share.hpp"
 
@@ -36,7 +37,10 @@ struct Rewrite {
   Box3 box;
   SubmapCounts counts;
   double achieved_ratio = 0;
-  double measured_error_m = 0;
+  double point_error_m = 0;               // direction (a), records.hpp
+  std::optional<double> surface_error_m;  // direction (b); unknown only from a raw scan
+                                          // the proof could not bound
+  double measuredErrorM() const { return combinedError(point_error_m, surface_error_m); }
   bool from_raw = false;
 };
 
@@ -195,6 +199,9 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
   meshing.decimation.max_error_m = r.max_error_m;
   meshing.decimation.reserved_error_m = quantizationBudgetM(p.quantization_share, r.max_error_m);
   meshing.statistics.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
+  // Both directions, whatever ingest ran with: this is how a one-way-only
+  // submap gets its surface_error_m.
+  meshing.prove_surface = true;
   auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok())
     return Error::invalid(meshed.error().where,
@@ -204,9 +211,11 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
   TA_ASSIGN_OR_RETURN(VerifiedEncoding verified,
                       encodeVerified(meshed->mesh, meshing.decimation.reserved_error_m,
                                      meshed->full_resolution.vertices_s, r.max_error_m));
+  w.point_error_m = verified.measured_error_m;
+  w.surface_error_m =
+      decodedSurfaceError(meshed->report.decimation.surface_error_proven_m, meshed->mesh, verified);
   w.encoding = std::move(verified.encoding);
   w.decoded = std::move(verified.decoded);
-  w.measured_error_m = verified.measured_error_m;
   // At the submap's current pose, which may differ from the scan's.
   w.statistics = meshing::computeStatistics(meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor,
                                             meshing.statistics);
@@ -249,8 +258,20 @@ std::size_t splitAt(Mesh& mesh, std::vector<std::uint32_t>& part, const Eigen::V
 
 // From the stored mesh, with the accumulated error accounted for (compact.hpp).
 Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
+  // Direction (b) of the new surface is its proven distance to the stored
+  // surface plus the stored surface's own: without that, nothing bounds it.
+  if (!r.surface_error_m) {
+    return Error::invalid(where(r.id),
+                          "one-way only (surface_error_m unknown: stored before the bound both "
+                          "ways, or meshed without the surface proof); a mesh-only compaction "
+                          "cannot bound its new surface, only a compaction from its raw scan can");
+  }
   TA_ASSIGN_OR_RETURN(const Mesh old, atlas.submapMesh(r.id));
+  // measured_error_m is the larger direction, so `budget` is what is left
+  // of the bound in both; each direction is then held to its own remainder.
   const double budget = r.max_error_m - r.measured_error_m;
+  const double point_budget = r.max_error_m - r.point_error_m;
+  const double surface_budget = r.max_error_m - *r.surface_error_m;
   if (!(budget >= p.min_budget_m)) {
     return Error::invalid("budget", "only " + mm(budget) + " of the " + mm(r.max_error_m) +
                                         " bound is left unspent (measured " +
@@ -292,8 +313,21 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
     const meshing::SurfaceDistanceBound bound = meshing::boundSurfaceDistance(
         old, w.decoded, 0.05 * budget, std::numeric_limits<double>::infinity(), 1e-4, &far,
         0.3 * budget);
-    if (bound.bound_m <= budget) {
-      w.measured_error_m = r.measured_error_m + bound.bound_m;
+    // Direction (a): every original point was within point_error_m of A,
+    // and every point of A is within bound.bound_m of B. Direction (b):
+    // every point of B is within proven_m of A (proven on the decoded B, so
+    // its quantization is inside), and every point of A within
+    // surface_error_m of the reference. Only worth proving once (a) holds.
+    double over = bound.bound_m - point_budget;
+    if (over <= 0) {
+      meshing::SurfaceProofParams proof_params;
+      proof_params.bound_m = surface_budget;
+      const meshing::SurfaceProof proof = meshing::proveSurfaceBound(w.decoded, old, proof_params);
+      over = proof.proven_m - surface_budget;
+      w.point_error_m = r.point_error_m + bound.bound_m;
+      w.surface_error_m = *r.surface_error_m + proof.proven_m;
+    }
+    if (over <= 0) {
       w.statistics = statisticsFromMesh(w.decoded, r);
       w.box = Box3::ofMesh(w.decoded, r.T_WS);
       w.counts = r.counts;
@@ -303,7 +337,7 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
                                    static_cast<double>(r.counts.vertices_full);
       return w;
     }
-    best_over = std::min(best_over, bound.bound_m - budget);
+    best_over = std::min(best_over, over);
     std::size_t added = 0;
     for (const auto& witness : far)
       added += splitAt(input, parts[witness.from_triangle], witness.point_s);
@@ -335,14 +369,17 @@ Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
                              ", mesh_bytes = ?, position_bits = ?, quantization_error_m = ?, "
                              "input_points = ?, retained_points = ?, vertices_full = ?, "
                              "triangles_full = ?, vertices = ?, triangles = ?, target_ratio = ?, "
-                             "achieved_ratio = ?, measured_error_m = ?, version = version + 1, "
+                             "achieved_ratio = ?, measured_error_m = ?, point_error_m = ?, "
+                             "surface_error_m = ?, version = version + 1, "
                              "updated_at_ms = ?, software = ? WHERE id = ?"));
     Binder b(*st);
     bindBoxAndStatistics(b, w.box, w.statistics);
     b(w.encoding.bytes.size())(w.encoding.position_bits)(w.encoding.quantization_error_m);
     b(w.counts.input_points)(w.counts.retained_points);
     b(w.counts.vertices_full)(w.counts.triangles_full)(w.counts.vertices)(w.counts.triangles);
-    b(target_ratio)(w.achieved_ratio)(w.measured_error_m)(nowMs());
+    b(target_ratio)(w.achieved_ratio)(w.measuredErrorM())(w.point_error_m);
+    w.surface_error_m ? b(*w.surface_error_m) : b.null();
+    b(nowMs());
     b(std::string_view(softwareVersion() + (w.from_raw ? " (compacted from the raw scan)"
                                                        : " (compacted from the mesh)")));
     b(r.id.value);
@@ -574,12 +611,14 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p,
         item.bytes_after = static_cast<std::int64_t>(w->encoding.bytes.size());
         item.vertices_after = w->counts.vertices;
         item.achieved_ratio = w->achieved_ratio;
-        item.measured_error_m = w->measured_error_m;
+        item.measured_error_m = w->measuredErrorM();
+        item.point_error_m = w->point_error_m;
+        item.surface_error_m = w->surface_error_m;
         char detail[200];
         std::snprintf(detail, sizeof detail,
                       "%zu -> %zu vertices, ratio %.2f %% -> %.2f %%, error %s of %s%s",
                       c->record.counts.vertices, w->counts.vertices, 100 * c->record.achieved_ratio,
-                      100 * w->achieved_ratio, mm(w->measured_error_m).c_str(),
+                      100 * w->achieved_ratio, mm(w->measuredErrorM()).c_str(),
                       mm(c->record.max_error_m).c_str(), w->from_raw ? "" : " (accumulated bound)");
         item.detail = detail;
         break;

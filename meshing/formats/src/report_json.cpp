@@ -36,7 +36,21 @@ Json statisticsJson(const meshing::ScanStatistics& s) {
   return j;
 }
 
-// DESIGN.md's "counts" row in one place, drawn from the stage reports.
+// Direction (b) of the bound as proven, or null when the proof did not run
+// (MeshingParams::prove_surface off leaves 0; every proof adds a rounding
+// margin, so a proven bound is never 0).
+bool surfaceProven(const meshing::DecimationReport& d) {
+  return std::isfinite(d.surface_error_proven_m) && d.surface_error_proven_m > 0;
+}
+
+Json surfaceNumber(const meshing::DecimationReport& d, double value) {
+  return surfaceProven(d) ? number(value) : Json(nullptr);
+}
+
+// DESIGN.md's "counts" row in one place, drawn from the stage reports. The
+// bound both ways under the atlas's names: point_error_m, direction (a)
+// (retained points to the final mesh), and surface_error_m, direction (b)
+// (the final surface to the full-resolution one, proven; null if unknown).
 Json countsJson(const meshing::MeshedScan& m) {
   const meshing::DecimationReport& d = m.report.decimation;
   return Json{
@@ -48,6 +62,8 @@ Json countsJson(const meshing::MeshedScan& m) {
       {"triangles_after", d.triangles_after},
       {"achieved_ratio", number(d.achieved_ratio)},
       {"measured_max_error_m", number(d.measured_max_error_m)},
+      {"point_error_m", number(d.measured_max_error_m)},
+      {"surface_error_m", surfaceNumber(d, d.surface_error_proven_m)},
       {"bound_m", number(d.bound_m)},
   };
 }
@@ -87,6 +103,11 @@ Json decimationJson(const meshing::DecimationReport& d) {
       {"bound_m", number(d.bound_m)},
       {"measured_max_error_m", number(d.measured_max_error_m)},
       {"stopped_by_bound", d.stopped_by_bound},
+      {"surface_error_proven_m", surfaceNumber(d, d.surface_error_proven_m)},
+      {"surface_error_attained_m", surfaceNumber(d, d.surface_error_attained_m)},
+      {"surface_triangles_unproven",
+       surfaceProven(d) ? Json(d.surface_triangles_unproven) : Json(nullptr)},
+      {"surface_proof_seconds", surfaceNumber(d, d.surface_proof_seconds)},
   };
 }
 

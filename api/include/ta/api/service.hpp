@@ -118,7 +118,8 @@
 //
 // A submap: {id, scan_id, rover_id, captured_at(_ms), pose {t, q,
 // covariance?}, sensor, box {min, max}, counts, decimation {target_ratio,
-// max_error_m, achieved_ratio, measured_error_m}, mesh {mesh_bytes,
+// max_error_m, achieved_ratio, measured_error_m, point_error_m,
+// surface_error_m | null (unknown: "one-way only")}, mesh {mesh_bytes,
 // position_bits, quantization_error_m}, statistics {... slope_histogram
 // {bin_deg, counts, area_fraction}, slope_histogram_full}, class {name,
 // probability {flat, hill, obstacles}, model_version} | null, version,

@@ -13,8 +13,8 @@
 namespace ta::cli {
 
 // Declares --target-ratio, --max-error-m, the crop, shadow and statistics
-// options on `app`, bound to `params`, their fields (after field_prefix)
-// recorded in `flags`.
+// options and --prove-surface / --no-prove-surface on `app`, bound to `params`, their fields (after
+// field_prefix) recorded in `flags`.
 void addMeshingOptions(CLI::App& app, FlagTable& flags, meshing::MeshingParams& params,
                        const std::string& field_prefix = "", const Program& program = kAtlas);
 

@@ -102,6 +102,10 @@ struct CheckReport {
   std::size_t submaps_checked = 0;
   std::size_t scans_checked = 0;
   std::vector<CheckIssue> issues;  // empty: the atlas is sound
+  // Sound but worth knowing, not counted by ok(): the submaps whose
+  // surface_error_m is unknown ("one-way only": direction (b) of the bound
+  // never proven for them; a compaction from the raw scan proves it).
+  std::vector<CheckIssue> warnings;
   bool ok() const { return issues.empty(); }
 };
 using CheckProgress = std::function<void(std::size_t done, std::size_t total)>;
@@ -262,7 +266,8 @@ class Atlas {
   Result<AtlasSummary> summary();
   // PRAGMA integrity_check, the R*Tree against the submap boxes (both ways),
   // every blob's checksum and decode (and its counts), every kept raw scan's
-  // payload hash, and queue consistency (done scans have submaps).
+  // payload hash, and queue consistency (done scans have submaps); warns of
+  // one-way-only submaps (CheckReport::warnings).
   Result<CheckReport> check(const CheckProgress& progress = {});
 
   struct Impl;

@@ -14,9 +14,11 @@
 //    target_ratio, under the submap's own max_error_m, when target_ratio is
 //    higher than the ratio the submap was built with:
 //    - from the raw scan when the atlas still holds it: the pipeline again
-//      (default crop, shadow and statistics parameters, as `atlas ingest`),
-//      Draco-encoded, decoded and measured exactly against every retained
-//      point, as storeSubmap does;
+//      (default crop, shadow and statistics parameters, as `atlas ingest`,
+//      with the surface proof on), Draco-encoded, decoded and measured
+//      exactly against every retained point, as storeSubmap does: both
+//      directions anew (point_error_m, surface_error_m), so this is what
+//      fixes a one-way-only submap;
 //    - else from the stored mesh. The original points are gone; what is
 //      known is that each was within e = measured_error_m of the stored
 //      surface A. The new surface B is accepted only if a proven upper bound
@@ -24,8 +26,14 @@
 //      vertices: boundSurfaceDistance in ta/meshing/surface_distance.hpp)
 //      to the decoded B has e + d <= max_error_m; then every original point
 //      is within e + d of B (triangle inequality), and e + d is stored as
-//      the submap's new measured_error_m, so the budget left shrinks with
-//      every mesh-only compaction and a later one sees it. Decimating the
+//      the submap's new point_error_m, so the budget left shrinks with
+//      every mesh-only compaction and a later one sees it. Direction (b)
+//      the same way round: proveSurfaceBound (ta/meshing/surface_proof.hpp)
+//      of the decoded B against A (so B's quantization is inside it) gives
+//      d', and s + d' <= max_error_m, s the stored surface_error_m, becomes
+//      the new surface_error_m; measured_error_m is the larger of the two.
+//      A submap whose surface_error_m is unknown ("one-way only") has no s:
+//      it is skipped, the reason naming it, unless its raw scan is kept. Decimating the
 //      stored mesh keeps its vertices within 60 % of the budget
 //      b = max_error_m - e (less the Draco share), but between them the
 //      stored surface can end farther away (where edges of the two meshes
@@ -108,6 +116,8 @@ struct CompactItem {
   // Re-decimation: vertices before and after, new ratio and error.
   std::size_t vertices_before = 0, vertices_after = 0;
   double achieved_ratio = 0, measured_error_m = 0;
+  double point_error_m = 0;               // the two directions of measured_error_m
+  std::optional<double> surface_error_m;  // (SubmapRecord)
 };
 
 struct CompactSummary {
