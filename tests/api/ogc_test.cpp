@@ -349,6 +349,8 @@ TEST_CASE(
   CHECK(p["projected_area_m2"] == hill.statistics.projected_area_m2);
   CHECK(p["vertices"] == hill.counts.vertices);
   CHECK(p["measured_error_m"] == hill.measured_error_m);
+  CHECK(p["point_error_m"] == hill.point_error_m);
+  CHECK(p["surface_error_m"].is_null());  // one-way only: never proven
   CHECK(p["min_z_m"] == hill.box_w.min_m.z());
   CHECK(p["max_z_m"] == hill.box_w.max_m.z());
   CHECK(p["version"] == hill.version);

@@ -276,7 +276,8 @@ TEST_CASE(
 TEST_CASE("real responses have the shapes the document gives them, key for key") {
   ApiHarness api;
   const auto a = ta::test::addSquare(*api.atlas, 1, ta::test::poseAt(0, 0));
-  const auto b = ta::test::addSquare(*api.atlas, 2, ta::test::poseAt(1, 0));
+  // b with both directions of the bound, a one-way only (surface_error_m null).
+  const auto b = ta::test::addProvenSquare(*api.atlas, 2, ta::test::poseAt(1, 0), 0.004);
   ta::storage::SubmapClass c;
   c.probability = {0.6, 0.3, 0.1};
   REQUIRE(api.atlas->setSubmapClass(a.id, c).ok());
@@ -293,6 +294,7 @@ TEST_CASE("real responses have the shapes the document gives them, key for key")
   e.source = "icp";
   REQUIRE(api.atlas->addGraphEdge(e).ok());
   const std::string a_id = std::to_string(a.id.value);
+  const std::string b_id = std::to_string(b.id.value);
 
   struct Case {
     std::string method, target, path, status, media;
@@ -321,6 +323,11 @@ TEST_CASE("real responses have the shapes the document gives them, key for key")
        .media = "application/json"},
       {.method = "GET",
        .target = "/v1/submaps/" + a_id,
+       .path = "/v1/submaps/{id}",
+       .status = "200",
+       .media = "application/json"},
+      {.method = "GET",
+       .target = "/v1/submaps/" + b_id,
        .path = "/v1/submaps/{id}",
        .status = "200",
        .media = "application/json"},
@@ -377,6 +384,11 @@ TEST_CASE("real responses have the shapes the document gives them, key for key")
        .media = "application/geo+json"},
       {.method = "GET",
        .target = "/v1/ogc/collections/submaps/items/" + a_id,
+       .path = "/v1/ogc/collections/{collectionId}/items/{featureId}",
+       .status = "200",
+       .media = "application/geo+json"},
+      {.method = "GET",
+       .target = "/v1/ogc/collections/submaps/items/" + b_id,
        .path = "/v1/ogc/collections/{collectionId}/items/{featureId}",
        .status = "200",
        .media = "application/geo+json"},

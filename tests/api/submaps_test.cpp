@@ -350,3 +350,27 @@ TEST_CASE("a submap's statistics come in the field table's order, then the two h
   expected.insert(expected.end(), {"slope_histogram", "slope_histogram_full"});
   CHECK(keys == expected);
 }
+
+TEST_CASE(
+    "a submap record shows both directions of the bound, surface_error_m null while it is "
+    "unknown") {
+  ApiHarness api;
+  const auto one_way = test::addSquare(*api.atlas, 1, test::poseAt(0, 0));
+  const auto both = test::addProvenSquare(*api.atlas, 2, test::poseAt(5, 0), 0.004);
+  REQUIRE(both.surface_error_m.has_value());
+  CHECK(*both.surface_error_m == Approx(0.004 + both.quantization_error_m).epsilon(1e-12));
+
+  const auto a = api.getJson("/v1/submaps/" + std::to_string(one_way.id.value))["decimation"];
+  CHECK(a["point_error_m"] == one_way.point_error_m);
+  CHECK(a["surface_error_m"].is_null());
+  CHECK(a["measured_error_m"] == one_way.point_error_m);
+
+  const auto b = api.getJson("/v1/submaps/" + std::to_string(both.id.value))["decimation"];
+  CHECK(b["point_error_m"] == both.point_error_m);
+  CHECK(b["surface_error_m"] == *both.surface_error_m);
+  CHECK(b["measured_error_m"] == std::max(both.point_error_m, *both.surface_error_m));
+  // The region query carries the same record.
+  const auto page = api.getJson("/v1/submaps?bbox=6,-1,9,1");
+  REQUIRE(page["submaps"].size() == 1);
+  CHECK(page["submaps"][0]["decimation"] == b);
+}

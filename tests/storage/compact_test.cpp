@@ -17,11 +17,12 @@ using namespace ta::storage;
 namespace {
 
 // Simulated scans meshed into `atlas` at target_ratio, received at the given
-// times (ms); returns each submap's retained points (the full-resolution
-// vertices, what the bound is promised for), by submap id.
+// times (ms), with the surface proof or without (one-way only); returns
+// each submap's retained points (the full-resolution vertices, what the
+// bound is promised for), by submap id.
 std::map<std::int64_t, std::vector<Eigen::Vector3f>> fill(
     Atlas& atlas, const std::vector<std::int64_t>& received_ms, double target_ratio = 0.75,
-    std::size_t points = 4000) {
+    std::size_t points = 4000, bool prove_surface = false) {
   std::map<std::int64_t, std::vector<Eigen::Vector3f>> retained;
   const double poses[][3] = {{30, 6, 60}, {10, 15, 0}, {45, 20, 200}, {20, 25, 270}};
   for (std::size_t i = 0; i < received_ms.size(); ++i) {
@@ -30,6 +31,7 @@ std::map<std::int64_t, std::vector<Eigen::Vector3f>> fill(
     REQUIRE(atlas.enqueueScan(scan, received_ms[i]).ok());
     IngestParams params;
     params.meshing.decimation.target_ratio = target_ratio;
+    params.meshing.prove_surface = prove_surface;
     auto done = processNextScan(atlas, params);
     REQUIRE(done.ok());
     REQUIRE(done->has_value());
@@ -95,8 +97,14 @@ TEST_CASE(
     // Independently: every retained point against the decoded stored mesh.
     const double measured = ta::meshing::measureMaxError(retained.at(a.id.value), *mesh);
     CHECK(measured <= a.max_error_m);
-    CHECK(measured == Approx(a.measured_error_m).margin(1e-9));
+    CHECK(measured == Approx(a.point_error_m).margin(1e-9));
+    // Built one-way only; the raw scan gave it direction (b) too.
+    CHECK_FALSE(before[i].surface_error_m.has_value());
+    REQUIRE(a.surface_error_m.has_value());
+    CHECK(*a.surface_error_m > a.quantization_error_m);
+    CHECK(a.measured_error_m == std::max(a.point_error_m, *a.surface_error_m));
   }
+  CHECK(atlas->check()->warnings.empty());
   CHECK(atlas->check()->ok());
 
   // Nothing left to raise: a second run rewrites nothing.
@@ -111,7 +119,7 @@ TEST_CASE(
   // Built at 0.5, which spends about half the bound and leaves the rest for
   // a mesh-only re-decimation to 0.75.
   auto atlas = test::memoryAtlas();
-  const auto retained = fill(*atlas, {1000, 2000, 3000}, 0.5);
+  const auto retained = fill(*atlas, {1000, 2000, 3000}, 0.5, 4000, true);
   REQUIRE(*atlas->dropRawPoints(10'000) == 3u);
   const auto before = allSubmaps(*atlas);
   CompactParams p;
@@ -128,7 +136,11 @@ TEST_CASE(
       CHECK_THAT(item.detail, Catch::Contains("could not be proven") || Catch::Contains("no gain"));
     rewritten += !item.skipped;
   }
-  CHECK(rewritten >= 2);
+  // Decimation does not hold direction (b) yet (issue 18): re-decimating a
+  // stored mesh often strays from it by more than what is left of the bound
+  // in that direction, and those submaps are skipped; one of these three
+  // gets through today (before direction (b) was counted, all three did).
+  CHECK(rewritten >= 1);
   const auto after = allSubmaps(*atlas);
   for (std::size_t i = 0; i < after.size(); ++i) {
     const auto& a = after[i];
@@ -142,9 +154,16 @@ TEST_CASE(
     CHECK(a.counts.vertices < before[i].counts.vertices);
     // The stored figure is a proven bound: never below the truth, and it
     // includes what the first decimation spent.
-    CHECK(a.measured_error_m >= measured);
-    CHECK(a.measured_error_m > before[i].measured_error_m);
-    CHECK(a.measured_error_m <= a.max_error_m);
+    CHECK(a.point_error_m >= measured);
+    CHECK(a.point_error_m > before[i].point_error_m);
+    CHECK(a.point_error_m <= a.max_error_m);
+    // Direction (b) the same way: stored + the proof of the new surface
+    // against the old one, so it grows too, and stays within the bound.
+    REQUIRE(before[i].surface_error_m.has_value());
+    REQUIRE(a.surface_error_m.has_value());
+    CHECK(*a.surface_error_m > *before[i].surface_error_m);
+    CHECK(*a.surface_error_m <= a.max_error_m);
+    CHECK(a.measured_error_m == std::max(a.point_error_m, *a.surface_error_m));
     CHECK(a.counts.vertices_full == before[i].counts.vertices_full);
     CHECK(a.achieved_ratio > before[i].achieved_ratio);
   }
@@ -164,6 +183,52 @@ TEST_CASE(
   for (const auto& item : second->items) {
     if (item.skipped) CHECK_FALSE(item.detail.empty());
   }
+}
+
+TEST_CASE(
+    "a mesh-only compaction refuses a one-way-only submap naming it, and a compaction from the raw "
+    "scan gives one both directions") {
+  auto atlas = test::memoryAtlas();
+  fill(*atlas, {1000, 20'000}, 0.5);             // without the surface proof: one-way only
+  REQUIRE(*atlas->dropRawPoints(10'000) == 1u);  // the first keeps only its mesh
+  const auto before = allSubmaps(*atlas);
+  REQUIRE(before.size() == 2);
+  CHECK(atlas->check()->warnings.size() == 2);
+  CompactParams p;
+  p.older_than_ms = 0;
+  p.target_ratio = 0.75;
+  auto summary = compactAtlas(*atlas, p);
+  REQUIRE(summary.ok());
+  std::size_t refused = 0, from_raw = 0;
+  for (const auto& item : summary->items) {
+    INFO(compactActionName(item.action) << ": " << item.detail);
+    if (item.action == CompactAction::kRedecimateMesh) {
+      REQUIRE(item.submap);
+      CHECK(*item.submap == before[0].id);
+      CHECK(item.skipped);
+      CHECK_THAT(item.detail, Catch::StartsWith("submap " + std::to_string(before[0].id.value)) &&
+                                  Catch::Contains("one-way only") && Catch::Contains("raw scan"));
+      ++refused;
+    }
+    if (item.action == CompactAction::kRedecimateRaw) {
+      CHECK_FALSE(item.skipped);
+      REQUIRE(item.surface_error_m.has_value());
+      ++from_raw;
+    }
+  }
+  CHECK(refused == 1);
+  CHECK(from_raw == 1);
+  const auto after = allSubmaps(*atlas);
+  // The refused one is as it was; the other has both directions now.
+  CHECK(after[0].version == before[0].version);
+  CHECK_FALSE(after[0].surface_error_m.has_value());
+  REQUIRE(after[1].surface_error_m.has_value());
+  CHECK(after[1].version == before[1].version + 1);
+  auto check = atlas->check();
+  REQUIRE(check.ok());
+  CHECK(check->ok());
+  REQUIRE(check->warnings.size() == 1);
+  CHECK(check->warnings[0].where == "submap " + std::to_string(before[0].id.value));
 }
 
 TEST_CASE("a dry run plans what a real run does and leaves the atlas file byte for byte") {

@@ -106,6 +106,21 @@ inline storage::SubmapRecord addSquare(storage::Atlas& atlas, std::uint64_t n, c
   return std::move(stored).value();
 }
 
+// The same with direction (b) of the bound as if proven before Draco at
+// surface_error_proven_m (the square is its own full-resolution mesh, so
+// any value bounds it): the record's surface_error_m is that plus the
+// quantization error.
+inline storage::SubmapRecord addProvenSquare(storage::Atlas& atlas, std::uint64_t n,
+                                             const Pose& pose, double surface_error_proven_m) {
+  const Scan scan = tinyScan(n, pose);
+  REQUIRE(atlas.enqueueScan(scan, 1).ok());
+  ta::meshing::MeshedScan meshed = squareMeshed(1.0);
+  meshed.report.decimation.surface_error_proven_m = surface_error_proven_m;
+  auto stored = atlas.storeSubmap(sourceOf(scan), meshed);
+  REQUIRE(stored.ok());
+  return std::move(stored).value();
+}
+
 inline Pose poseAt(double x, double y, double z = 0.5, double yaw_rad = 0) {
   Pose p;
   p.translation_m = {x, y, z};

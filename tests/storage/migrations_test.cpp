@@ -8,6 +8,50 @@
 
 using namespace ta;
 
+namespace {
+
+// The column names of `table` in the atlas file at `path`, joined by ", ".
+std::string columnList(const std::string& path, const std::string& table) {
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  const std::string sql = "SELECT name FROM pragma_table_info('" + table + "') ORDER BY cid";
+  REQUIRE(sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK);
+  std::string out;
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    if (!out.empty()) out += ", ";
+    out += reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+  }
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return out;
+}
+
+// One read of a submap column straight from the file, as SQL sees it.
+struct RawError {
+  double measured_error_m = 0;
+  double point_error_m = 0;
+  bool surface_is_null = false;
+};
+RawError rawErrors(const std::string& path, std::int64_t id) {
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  REQUIRE(sqlite3_prepare_v2(db,
+                             "SELECT measured_error_m, point_error_m, surface_error_m IS NULL "
+                             "FROM submaps WHERE id = ?",
+                             -1, &st, nullptr) == SQLITE_OK);
+  sqlite3_bind_int64(st, 1, id);
+  REQUIRE(sqlite3_step(st) == SQLITE_ROW);
+  RawError r{sqlite3_column_double(st, 0), sqlite3_column_double(st, 1),
+             sqlite3_column_int(st, 2) != 0};
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return r;
+}
+
+}  // namespace
+
 TEST_CASE("migrations are numbered from 1 without gaps and each carries SQL") {
   const auto& m = storage::migrations();
   REQUIRE(m.size() >= 5);
@@ -26,7 +70,29 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     std::string sql;
     for (int i = 0; i < version; ++i) sql += m[static_cast<std::size_t>(i)].sql;
     sql += "PRAGMA user_version = " + std::to_string(version) + ";";
-    // Data an atlas of that version could hold.
+    test::rawExec(path, sql);
+    sql.clear();
+    // Data an atlas of that version could hold. From 0003 on, a submap: one
+    // stored by today's code, copied in through the columns the old schema
+    // has, with a measured error of its own to follow through the migration.
+    const bool has_submaps = version >= 3;
+    constexpr double kOldMeasuredM = 0.0042;
+    if (has_submaps) {
+      const std::string fresh = (dir.path() / "fresh.db").string();
+      {
+        auto made = storage::Atlas::open(fresh);
+        REQUIRE(made.ok());
+        test::addSquare(**made, 1, test::poseAt(3, 4));
+      }
+      sql += "ATTACH '" + fresh + "' AS fresh;";
+      for (const char* table : {"scans", "submaps", "submap_meshes"}) {
+        const std::string columns = columnList(path, table);
+        sql += std::string("INSERT INTO ") + table + " (" + columns + ") SELECT " + columns +
+               " FROM fresh." + table + ";";
+      }
+      sql += "UPDATE submaps SET measured_error_m = " + std::to_string(kOldMeasuredM) + ";";
+      sql += "DETACH fresh;";
+    }
     if (version >= 1)
       sql += "INSERT INTO atlas_info VALUES ('created_by', 'v" + std::to_string(version) + "');";
     if (version >= 2) {
@@ -54,5 +120,22 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     auto report = (*atlas)->check();
     REQUIRE(report.ok());
     CHECK(report->ok());
+    CHECK(report->submaps_checked == (has_submaps ? 1u : 0u));
+    if (!has_submaps) continue;
+    // The submap keeps its row: direction (a) is what measured_error_m held,
+    // direction (b) is unknown, so it is one-way only.
+    auto page = (*atlas)->querySubmaps({});
+    REQUIRE(page.ok());
+    REQUIRE(page->submaps.size() == 1);
+    const storage::SubmapRecord& s = page->submaps.front();
+    CHECK(s.measured_error_m == kOldMeasuredM);
+    CHECK(s.point_error_m == kOldMeasuredM);
+    CHECK_FALSE(s.surface_error_m.has_value());
+    const RawError raw = rawErrors(path, s.id.value);
+    CHECK(raw.point_error_m == kOldMeasuredM);
+    CHECK(raw.surface_is_null);
+    REQUIRE(report->warnings.size() == 1);
+    CHECK(report->warnings[0].where == "submap " + std::to_string(s.id.value));
+    CHECK_THAT(report->warnings[0].detail, Catch::Contains("one-way only"));
   }
 }

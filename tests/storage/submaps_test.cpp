@@ -4,6 +4,7 @@
 #include "fixtures.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/meshing/decimate.hpp"
+#include "ta/meshing/surface_proof.hpp"
 #include "ta/storage/ingest.hpp"
 
 using namespace ta;
@@ -284,4 +285,98 @@ TEST_CASE("graph edges, the site anchor, tokens and models round-trip") {
   CHECK((*atlas->activeModel())->params == R"({"w":[2]})");
   CHECK(atlas->listModels()->size() == 3);
   CHECK(atlas->activateModel(5).error().code == ErrorCode::kNotFound);
+}
+
+namespace {
+
+// A simulator scan queued in `atlas` and meshed as ingest would, with the
+// surface proof as asked.
+struct QueuedMeshed {
+  Scan scan;
+  ta::meshing::MeshedScan meshed;
+};
+QueuedMeshed queueAndMesh(Atlas& atlas, std::uint64_t index, bool prove_surface) {
+  QueuedMeshed q{test::simScan(index, 24.0, 15.0, 30.0, 3000), {}};
+  REQUIRE(atlas.enqueueScan(q.scan, 5).ok());
+  ta::meshing::MeshingParams m;
+  m.decimation.reserved_error_m = 0.0015;
+  m.prove_surface = prove_surface;
+  auto meshed = ta::meshing::meshScan(q.scan, m);
+  REQUIRE(meshed.ok());
+  q.meshed = std::move(meshed).value();
+  return q;
+}
+
+storage::SubmapSource sourceFor(const Scan& scan) {
+  storage::SubmapSource src;
+  src.meta = scan.meta;
+  src.input_points = scan.cloud.size();
+  src.decimation.reserved_error_m = 0.0015;
+  src.software = "test";
+  return src;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "a submap meshed with the surface proof stores both directions: point_error_m exact on the "
+    "decoded mesh, surface_error_m the proof plus quantization") {
+  auto atlas = memoryAtlas();
+  const QueuedMeshed q = queueAndMesh(*atlas, 21, true);
+  const double proven = q.meshed.report.decimation.surface_error_proven_m;
+  REQUIRE(proven > 0);
+  auto stored = atlas->storeSubmap(sourceFor(q.scan), q.meshed);
+  REQUIRE(stored.ok());
+  const storage::SubmapRecord& rec = *stored;
+  auto decoded = atlas->submapMesh(rec.id);
+  REQUIRE(decoded.ok());
+
+  // Direction (a), independently: every retained point against the very
+  // mesh a reader gets back.
+  CHECK(rec.point_error_m ==
+        ta::meshing::measureMaxError(q.meshed.full_resolution.vertices_s, *decoded));
+  CHECK(rec.point_error_m <= rec.max_error_m);
+  // Direction (b): the pre-Draco proof, with the quantization on top.
+  REQUIRE(rec.surface_error_m.has_value());
+  CHECK(*rec.surface_error_m >= proven);
+  CHECK(*rec.surface_error_m == Approx(proven + rec.quantization_error_m).epsilon(1e-12));
+  // And it is a bound on the decoded surface: proving that one directly
+  // (no quantization term: it is the stored geometry) never gives more.
+  ta::meshing::SurfaceProofParams params;
+  const auto direct = ta::meshing::proveSurfaceBound(*decoded, q.meshed.full_resolution, params);
+  CHECK(direct.attained_m <= *rec.surface_error_m);
+  CHECK(rec.measured_error_m == std::max(rec.point_error_m, *rec.surface_error_m));
+
+  // Read back the same through every path, and atlas check has nothing to say.
+  auto again = atlas->submap(rec.id);
+  REQUIRE(again.ok());
+  CHECK(again->point_error_m == rec.point_error_m);
+  CHECK(again->surface_error_m == rec.surface_error_m);
+  auto check = atlas->check();
+  REQUIRE(check.ok());
+  CHECK(check->ok());
+  CHECK(check->warnings.empty());
+}
+
+TEST_CASE(
+    "a submap meshed without the surface proof stores surface_error_m as unknown, and atlas check "
+    "lists it as one-way only without calling the atlas corrupt") {
+  auto atlas = memoryAtlas();
+  const QueuedMeshed q = queueAndMesh(*atlas, 22, false);
+  REQUIRE(q.meshed.report.decimation.surface_error_proven_m == 0);
+  auto stored = atlas->storeSubmap(sourceFor(q.scan), q.meshed);
+  REQUIRE(stored.ok());
+  CHECK_FALSE(stored->surface_error_m.has_value());
+  CHECK(stored->measured_error_m == stored->point_error_m);
+  CHECK(stored->point_error_m > 0);
+  const SubmapId square = test::addSquare(*atlas, 3, test::poseAt(0, 0)).id;
+
+  auto check = atlas->check();
+  REQUIRE(check.ok());
+  CHECK(check->ok());
+  // Both are one-way only: the hand-made square carries no proof either.
+  REQUIRE(check->warnings.size() == 2);
+  CHECK(check->warnings[0].where == "submap " + std::to_string(stored->id.value));
+  CHECK(check->warnings[1].where == "submap " + std::to_string(square.value));
+  CHECK_THAT(check->warnings[0].detail, Catch::Contains("one-way only"));
 }
