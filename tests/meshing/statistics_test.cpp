@@ -508,6 +508,9 @@ TEST_CASE("the meshing report JSON holds every statistic and count under its fie
   meshed.report.decimation.bound_m = 0.015;
   meshed.report.decimation.measured_max_error_m = 0.0123;
   meshed.report.decimation.stopped_by_bound = true;
+  meshed.report.decimation.surface_error_proven_m = 0.0111;
+  meshed.report.decimation.surface_error_attained_m = 0.0109;
+  meshed.report.decimation.surface_triangles_unproven = 2;
   meshed.report.stages = {
       {"triangulate", 0.01}, {"shadow", 0.002}, {"decimate", 0.03}, {"statistics", 0.001}};
   meshed.report.total_seconds = 0.043;
@@ -543,6 +546,9 @@ TEST_CASE("the meshing report JSON holds every statistic and count under its fie
   CHECK(counts.at("achieved_ratio").get<double>() == meshed.report.decimation.achieved_ratio);
   CHECK(counts.at("measured_max_error_m").get<double>() == 0.0123);
   CHECK(counts.at("bound_m").get<double>() == 0.015);
+  // The bound both ways, under the atlas's names.
+  CHECK(counts.at("point_error_m").get<double>() == 0.0123);
+  CHECK(counts.at("surface_error_m").get<double>() == 0.0111);
 
   CHECK(j.at("triangulation").at("dropped_beyond_range").get<int>() == 7);
   CHECK(j.at("triangulation").at("full_circle").get<bool>());
@@ -560,6 +566,9 @@ TEST_CASE("the meshing report JSON holds every statistic and count under its fie
   }
   CHECK(j.at("decimation").at("stopped_by_bound").get<bool>());
   CHECK(j.at("decimation").at("measured_max_error_m").get<double>() == 0.0123);
+  CHECK(j.at("decimation").at("surface_error_proven_m").get<double>() == 0.0111);
+  CHECK(j.at("decimation").at("surface_error_attained_m").get<double>() == 0.0109);
+  CHECK(j.at("decimation").at("surface_triangles_unproven").get<int>() == 2);
 
   REQUIRE(j.at("stages").size() == 4);
   CHECK(j.at("stages")[2].at("stage") == "decimate");
@@ -580,6 +589,19 @@ TEST_CASE("numbers that are not finite are written to the report as null") {
   CHECK(j.at("decimation").at("measured_max_error_m").is_null());
   CHECK(j.at("total_seconds").is_null());
   CHECK(j.at("statistics").at("relief_m").get<double>() == 0.0);
+}
+
+TEST_CASE("without the surface proof the report says direction (b) is unknown with null") {
+  ta::meshing::MeshedScan meshed;
+  meshed.report.decimation.measured_max_error_m = 0.0123;
+  const nlohmann::json j = nlohmann::json::parse(ta::formats::meshingReportJson(meshed));
+  CHECK(j.at("counts").at("point_error_m").get<double>() == 0.0123);
+  CHECK(j.at("counts").at("surface_error_m").is_null());
+  for (const char* key : {"surface_error_proven_m", "surface_error_attained_m",
+                          "surface_triangles_unproven", "surface_proof_seconds"}) {
+    INFO(key);
+    CHECK(j.at("decimation").at(key).is_null());
+  }
 }
 
 TEST_CASE("the report JSON lists the statistics in the table's order, then the two histograms") {

@@ -1,5 +1,6 @@
 #include "ta/storage/compact.hpp"
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>

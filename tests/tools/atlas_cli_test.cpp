@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "storage/fixtures.hpp"
@@ -43,9 +44,25 @@ TEST_CASE(
   const auto dem =
       runAtlas({"dem", "import", (campaign / "dem.asc").string(), "--db", db}, kCliTimeout);
   CHECK(exitCode(dem) == 0);
+  // Ingested without --prove-surface: one-way only, which check lists but
+  // does not count as a problem.
   const auto check = runAtlas({"check", "--db", db}, kCliTimeout);
   CHECK(exitCode(check) == 0);
-  CHECK_THAT(check.output, Catch::Contains("ok (4 submaps, 4 raw scans checked, 0 problems)"));
+  CHECK_THAT(check.output, Catch::Contains("ok (4 submaps, 4 raw scans checked, 0 problems, "));
+  std::size_t one_way = 0;
+  {
+    auto atlas = ta::storage::Atlas::open(db);
+    REQUIRE(atlas.ok());
+    const auto page = (*atlas)->querySubmaps({});
+    REQUIRE(page.ok());
+    for (const auto& s : page->submaps) {
+      if (s.surface_error_m) continue;
+      ++one_way;
+      CHECK_THAT(check.output, Catch::Contains("submap " + std::to_string(s.id.value) +
+                                               ": warning: one-way only"));
+    }
+  }
+  CHECK_THAT(check.output, Catch::Contains(std::to_string(one_way) + " one-way only)"));
   const auto info = runAtlas({"info", "--db", db}, kCliTimeout);
   CHECK_THAT(info.output,
              Catch::Contains("submaps: 4\n") && Catch::Contains("dem: 60 x 30 cells of 1 m"));
@@ -214,6 +231,71 @@ TEST_CASE("atlas mesh writes the same mesh for any --threads, and refuses --thre
   CHECK(exitCode(bad) == 2);
   CHECK_THAT(bad.output, Catch::Contains("--threads"));
   CHECK_FALSE(std::filesystem::exists(dir.path() / "x.ply"));
+}
+
+TEST_CASE(
+    "atlas ingest --prove-surface stores both directions and atlas check then finds no one-way "
+    "submap") {
+  ta::test::TempDir dir;
+  const auto campaign = dir.path() / "c";
+  ta::sim::CampaignParams params;
+  params.scan_count = 2;
+  params.lidar.target_points = 3000;
+  REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
+  const std::string db = (dir.path() / "a.db").string();
+  const auto ingest =
+      runAtlas({"ingest", campaign.string(), "--db", db, "--prove-surface"}, kCliTimeout);
+  INFO(ingest.output);
+  REQUIRE(exitCode(ingest) == 0);
+  const auto check = runAtlas({"check", "--db", db}, kCliTimeout);
+  INFO(check.output);
+  CHECK(exitCode(check) == 0);
+  CHECK_THAT(check.output, Catch::Contains("0 problems, 0 one-way only)"));
+  auto atlas = ta::storage::Atlas::open(db);
+  REQUIRE(atlas.ok());
+  const auto page = (*atlas)->querySubmaps({});
+  REQUIRE(page->submaps.size() == 2);
+  for (const auto& s : page->submaps) {
+    REQUIRE(s.surface_error_m.has_value());
+    CHECK(*s.surface_error_m > s.quantization_error_m);
+  }
+}
+
+TEST_CASE(
+    "atlas mesh --prove-surface reports both directions in its summary and --stats, and says "
+    "direction (b) is unknown without it") {
+  ta::test::TempDir dir;
+  const auto scans = dir.path() / "s";
+  const auto sim = runAtlas(
+      {"simulate", "--out", scans.string(), "--at", "30,6,60", "--points", "3000"}, kCliTimeout);
+  INFO(sim.output);
+  REQUIRE(exitCode(sim) == 0);
+  const std::string scan = (scans / "scan_000.ply").string(),
+                    sidecar = (scans / "scan_000.json").string();
+  const auto statsOf = [&](const char* name, bool prove) {
+    const auto stats = dir.path() / name;
+    std::vector<std::string> args = {"mesh",    scan,          "--sidecar",
+                                     sidecar,   "-o",          (dir.path() / "m.ply").string(),
+                                     "--stats", stats.string()};
+    args.push_back(prove ? "--prove-surface" : "--no-prove-surface");
+    const auto run = runAtlas(args, kCliTimeout);
+    INFO(run.output);
+    REQUIRE(exitCode(run) == 0);
+    CHECK_THAT(run.output, prove ? Catch::Contains("surface error proven")
+                                 : Catch::Contains("surface error not proven"));
+    std::ifstream in(stats);
+    return nlohmann::json::parse(in);
+  };
+  const auto proven = statsOf("proven.json", true);
+  const auto& counts = proven.at("counts");
+  CHECK(counts.at("point_error_m") == counts.at("measured_max_error_m"));
+  REQUIRE(counts.at("surface_error_m").is_number());
+  CHECK(counts.at("surface_error_m").get<double>() >=
+        proven.at("decimation").at("surface_error_attained_m").get<double>());
+  CHECK(counts.at("surface_error_m").get<double>() > 0);
+  const auto plain = statsOf("plain.json", false);
+  CHECK(plain.at("counts").at("point_error_m") == counts.at("point_error_m"));
+  CHECK(plain.at("counts").at("surface_error_m").is_null());
 }
 
 TEST_CASE("atlas check exits 4 and names each row made out of bounds by hand") {

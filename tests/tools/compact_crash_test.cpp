@@ -81,7 +81,7 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
           CHECK(s.counts.vertices < vertices_before.at(s.id.value));
           ++rewritten;
         }
-        CHECK(s.measured_error_m <= s.max_error_m);
+        CHECK(s.point_error_m <= s.max_error_m);
       }
       if (run.killed && rewritten > 0 && rewritten < 10) ++partial;
       if (!run.killed) {
