@@ -58,6 +58,14 @@ void checkReport(const std::filesystem::path& out, std::size_t points, bool atla
     if (name == "class_map.svg") CHECK(countOf(svg, "<rect class=\"region\"") > 0);
     if (name.rfind("fig6_", 0) == 0) CHECK(countOf(svg, "<rect class=\"bar\"") == 2 * 18);
   }
+  // For an atlas, the bound both ways as its submaps record it.
+  const bool has_bounds = md.find("## The bound both ways, as stored") != std::string::npos;
+  CHECK(has_bounds == atlas);
+  if (atlas) {
+    CHECK_THAT(md, Catch::Contains("| submaps | one-way only | max point_error_m | max "
+                                   "surface_error_m | over max_error_m |"));
+    CHECK_THAT(md, Catch::Contains("\n| " + std::to_string(points) + " | "));
+  }
   CHECK(svgs == 4 + 3 + (atlas ? 1 : 0));
   CHECK(std::filesystem::exists(out / "class_map.svg") == atlas);
 }
