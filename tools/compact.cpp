@@ -1,5 +1,5 @@
 // `atlas compact --db ATLAS [--dry-run] [--older-than D --target-ratio R]
-// [--raw-retention D] [--supersede]`: the compaction of ta/storage/compact.hpp
+// [--raw-retention D] [--supersede] [--prove-one-way]`: the compaction of ta/storage/compact.hpp
 // (rules there). stdout gets one line per change as it is committed
 // ("redecimate-raw submap 3 scan ...: 1204 -> 611 vertices ... (48213 ->
 // 25110 bytes)"), then a summary; a progress bar goes to stderr on a terminal.
@@ -146,7 +146,9 @@ void addCompactCommand(CLI::App& root, CommandRunner& runner) {
       "else from the stored mesh with the error already spent accounted for), drop raw scans past "
       "--raw-retention, rebuild the spatial index if it disagrees, VACUUM. Each submap is "
       "rewritten in its own "
-      "transaction. --dry-run changes nothing and prints what would change and the bytes saved.");
+      "transaction. --prove-one-way gives one-way-only submaps direction (b) of the bound from "
+      "their raw scans."
+      " --dry-run changes nothing and prints what would change and the bytes saved.");
   cmd->app = app;
   app->allow_extras();
   app->add_option("--db", o.db, "The atlas file (required)")->type_name("ATLAS");
@@ -171,6 +173,9 @@ void addCompactCommand(CLI::App& root, CommandRunner& runner) {
             "Share of the error budget left to Draco quantization, (0, 0.5]");
   addNumber(*app, cmd->flags, "--min-budget-m", "min_budget_m", o.params.min_budget_m,
             "Unspent error a mesh-only re-decimation needs, m");
+  app->add_flag("--prove-one-way", o.params.prove_one_way,
+                "Prove direction (b) of the bound for one-way-only submaps (surface_error_m "
+                "unknown; atlas check lists them) from their kept raw scans; their meshes stay");
   app->add_flag("--no-vacuum", o.no_vacuum, "Skip the final VACUUM");
   app->callback([cmd, &runner] {
     runner = runnerFor(finishUsage(*cmd), [cmd] { return runCompact(cmd->options); });

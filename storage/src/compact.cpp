@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <set>
 
 #include "atlas_access.hpp"
 #include "draco_codec.hpp"
@@ -190,15 +191,23 @@ meshing::ScanStatistics statisticsFromMesh(const Mesh& mesh, const SubmapRecord&
   return s;
 }
 
+// The pipeline a submap's raw scan goes through again: default crop, shadow
+// and statistics parameters (as `atlas ingest`), the submap's own bound.
+meshing::MeshingParams meshingFor(const SubmapRecord& r, const CompactParams& p,
+                                  double target_ratio) {
+  meshing::MeshingParams meshing;
+  meshing.decimation.target_ratio = target_ratio;
+  meshing.decimation.max_error_m = r.max_error_m;
+  meshing.decimation.reserved_error_m = quantizationBudgetM(p.quantization_share, r.max_error_m);
+  meshing.statistics.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
+  return meshing;
+}
+
 // From the raw scan. kInvalid/kInternal mean "skip" (the pipeline refused,
 // the bound failed after encoding); other errors are the atlas's.
 Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
   TA_ASSIGN_OR_RETURN(const Scan scan, atlas.loadScan(r.scan_id));
-  meshing::MeshingParams meshing;
-  meshing.decimation.target_ratio = p.target_ratio;
-  meshing.decimation.max_error_m = r.max_error_m;
-  meshing.decimation.reserved_error_m = quantizationBudgetM(p.quantization_share, r.max_error_m);
-  meshing.statistics.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
+  meshing::MeshingParams meshing = meshingFor(r, p, p.target_ratio);
   // Both directions, whatever ingest ran with: this is how a one-way-only
   // submap gets its surface_error_m.
   meshing.prove_surface = true;
@@ -348,6 +357,63 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
                                      " over)");
 }
 
+// Direction (b) of a one-way submap's stored mesh, against the
+// full-resolution mesh of its raw scan (compact.hpp). kInvalid means "skip".
+Result<double> proveOneWay(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
+  TA_ASSIGN_OR_RETURN(const Scan scan, atlas.loadScan(r.scan_id));
+  TA_ASSIGN_OR_RETURN(const Mesh stored, atlas.submapMesh(r.id));
+  // Only the full-resolution mesh is wanted: no decimation.
+  auto meshed = meshing::meshScan(scan, meshingFor(r, p, 0.0));
+  if (!meshed.ok())
+    return Error::invalid(meshed.error().where,
+                          "the pipeline refused the raw scan: " + meshed.error().detail);
+  const Mesh& reference = meshed->full_resolution;
+  if (reference.vertexCount() != r.counts.retained_points ||
+      reference.triangleCount() != r.counts.triangles_full) {
+    return Error::invalid(where(r.id),
+                          "its raw scan meshes to " + std::to_string(reference.vertexCount()) +
+                              " vertices and " + std::to_string(reference.triangleCount()) +
+                              " triangles at full resolution, not the " +
+                              std::to_string(r.counts.retained_points) + " and " +
+                              std::to_string(r.counts.triangles_full) +
+                              " it was built from (other crop or shadow parameters at ingest)");
+  }
+  meshing::SurfaceProofParams params;
+  params.bound_m = r.max_error_m;
+  const meshing::SurfaceProof proof = meshing::proveSurfaceBound(stored, reference, params);
+  if (!std::isfinite(proof.proven_m))
+    return Error::invalid(where(r.id), "the surface proof found no bound");
+  return proof.proven_m;
+}
+
+// kNotFound or kPrecondition unless submap r is still at the version planned.
+Status checkPlannedVersion(Database& db, const SubmapRecord& r) {
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT version FROM submaps WHERE id = ?"));
+  st->bind(1, r.id.value);
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return Error::notFound(where(r.id), "deleted since compaction started");
+  if (st->columnInt(0) != r.version)
+    return Error::precondition(where(r.id), "changed since compaction started");
+  return {};
+}
+
+// Records a one-way submap's proven direction (b), if it is still at the
+// version planned.
+Status commitSurfaceError(Atlas::Impl& impl, const SubmapRecord& r, double surface_error_m) {
+  TA_ASSIGN_OR_RETURN(auto lock, impl.writerLock());
+  Database& db = *lock.db;
+  Transaction tx(db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_RETURN_IF_ERROR(checkPlannedVersion(db, r));
+  TA_ASSIGN_OR_RETURN(Query st,
+                      db.prepare("UPDATE submaps SET surface_error_m = ?, measured_error_m = ?, "
+                                 "version = version + 1, updated_at_ms = ? WHERE id = ?"));
+  Binder b(*st);
+  b(surface_error_m)(combinedError(r.point_error_m, surface_error_m))(nowMs())(r.id.value);
+  TA_RETURN_IF_ERROR(st->run());
+  return tx.commit();
+}
+
 // Commits a rewrite if the submap is still at the version planned.
 Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
                      double target_ratio) {
@@ -355,14 +421,7 @@ Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
   Database& db = *lock.db;
   Transaction tx(db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  {
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT version FROM submaps WHERE id = ?"));
-    st->bind(1, r.id.value);
-    TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (!row) return Error::notFound(where(r.id), "deleted since compaction started");
-    if (st->columnInt(0) != r.version)
-      return Error::precondition(where(r.id), "changed since compaction started");
-  }
+  TA_RETURN_IF_ERROR(checkPlannedVersion(db, r));
   {
     TA_ASSIGN_OR_RETURN(
         Query st, db.prepare("UPDATE submaps SET " + boxAndStatisticsSet() +
@@ -440,6 +499,8 @@ const char* compactActionName(CompactAction action) {
       return "redecimate-raw";
     case CompactAction::kRedecimateMesh:
       return "redecimate-mesh";
+    case CompactAction::kProveSurface:
+      return "prove-surface";
     case CompactAction::kDropRaw:
       return "drop-raw";
     case CompactAction::kRebuildIndex:
@@ -499,6 +560,7 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p,
     plan.push_back(item);
     plan_submap.push_back(&c);
   }
+  std::set<std::int64_t> redecimated;
   if (p.older_than_ms) {
     for (const auto& c : snap.submaps) {
       const SubmapRecord& r = c.record;
@@ -507,6 +569,23 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p,
       if (!(p.target_ratio > r.target_ratio + 1e-9)) continue;
       CompactItem item;
       item.action = c.raw_bytes ? CompactAction::kRedecimateRaw : CompactAction::kRedecimateMesh;
+      item.submap = r.id;
+      item.scan_id = r.scan_id;
+      item.bytes_before = c.mesh_bytes;
+      item.vertices_before = r.counts.vertices;
+      plan.push_back(item);
+      plan_submap.push_back(&c);
+      redecimated.insert(r.id.value);
+    }
+  }
+  if (p.prove_one_way) {
+    for (const auto& c : snap.submaps) {
+      const SubmapRecord& r = c.record;
+      if (r.surface_error_m || !c.raw_bytes || gone.count(r.id.value) ||
+          redecimated.count(r.id.value))
+        continue;
+      CompactItem item;
+      item.action = CompactAction::kProveSurface;
       item.submap = r.id;
       item.scan_id = r.scan_id;
       item.bytes_before = c.mesh_bytes;
@@ -621,6 +700,31 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p,
                       100 * w->achieved_ratio, mm(w->measuredErrorM()).c_str(),
                       mm(c->record.max_error_m).c_str(), w->from_raw ? "" : " (accumulated bound)");
         item.detail = detail;
+        break;
+      }
+      case CompactAction::kProveSurface: {
+        // The mesh stays as it is.
+        item.bytes_after = item.bytes_before;
+        item.vertices_after = item.vertices_before;
+        const SubmapRecord& r = c->record;
+        auto proven = proveOneWay(atlas, r, p);
+        Status st = proven.ok() ? Status{} : Status(proven.error());
+        if (st.ok() && !p.dry_run) st = commitSurfaceError(impl, r, *proven);
+        if (!st.ok()) {
+          const ErrorCode code = st.error().code;
+          if (code != ErrorCode::kInvalid && code != ErrorCode::kNotFound &&
+              code != ErrorCode::kPrecondition)
+            return std::move(st).takeError();
+          item.skipped = true;
+          item.detail = st.error().message();
+          break;
+        }
+        item.achieved_ratio = r.achieved_ratio;
+        item.point_error_m = r.point_error_m;
+        item.surface_error_m = *proven;
+        item.measured_error_m = combinedError(r.point_error_m, *proven);
+        item.detail = "surface_error_m " + mm(*proven) + " (point_error_m " + mm(r.point_error_m) +
+                      ", max_error_m " + mm(r.max_error_m) + "): no longer one-way only";
         break;
       }
       case CompactAction::kDropRaw: {

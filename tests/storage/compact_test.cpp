@@ -10,6 +10,7 @@
 
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
+#include "ta/meshing/surface_proof.hpp"
 #include "ta/storage/ingest.hpp"
 
 using namespace ta;
@@ -230,6 +231,82 @@ TEST_CASE(
   CHECK(check->ok());
   REQUIRE(check->warnings.size() == 1);
   CHECK(check->warnings[0].where == "submap " + std::to_string(before[0].id.value));
+}
+
+TEST_CASE(
+    "prove_one_way gives one-way submaps with a raw scan direction (b), proven on their stored "
+    "mesh, which stays as it is") {
+  auto atlas = test::memoryAtlas();
+  fill(*atlas, {1000, 2000});
+  // A hand-made square: its three-point raw scan is refused by the pipeline.
+  const auto square = test::addSquare(*atlas, 77, test::poseAt(5, 5));
+  const auto before = allSubmaps(*atlas);
+  REQUIRE(before.size() == 3);
+  std::vector<std::string> blobs;
+  for (const auto& s : before) blobs.push_back(*atlas->submapDraco(s.id));
+
+  CompactParams p;
+  p.prove_one_way = true;
+  p.dry_run = true;
+  auto dry = compactAtlas(*atlas, p);
+  REQUIRE(dry.ok());
+  CHECK(allSubmaps(*atlas).front().version == before.front().version);  // nothing written
+  p.dry_run = false;
+  auto summary = compactAtlas(*atlas, p);
+  REQUIRE(summary.ok());
+  std::size_t proven = 0;
+  for (const auto& item : summary->items) {
+    INFO(compactActionName(item.action) << ": " << item.detail);
+    if (item.action != CompactAction::kProveSurface) continue;
+    REQUIRE(item.submap);
+    if (*item.submap == square.id) {
+      CHECK(item.skipped);
+      CHECK_THAT(item.detail, Catch::Contains("refused the raw scan"));
+      continue;
+    }
+    CHECK_FALSE(item.skipped);
+    CHECK(item.bytes_after == item.bytes_before);
+    REQUIRE(item.surface_error_m.has_value());
+    ++proven;
+  }
+  CHECK(proven == 2);
+  const auto after = allSubmaps(*atlas);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const auto& a = after[i];
+    INFO("submap " << a.id.value);
+    CHECK(*atlas->submapDraco(a.id) == blobs[i]);  // the mesh is untouched
+    CHECK(a.version == before[i].version + 1);
+    CHECK(a.point_error_m == before[i].point_error_m);
+    REQUIRE(a.surface_error_m.has_value());
+    CHECK(a.measured_error_m == std::max(a.point_error_m, *a.surface_error_m));
+    // Independently: the stored mesh against the raw scan's full-resolution
+    // mesh, proven here again, and a point of it really that far.
+    auto scan = atlas->loadScan(a.scan_id);
+    REQUIRE(scan.ok());
+    meshing::MeshingParams m;
+    m.decimation.target_ratio = 0;
+    auto meshed = meshing::meshScan(*scan, m);
+    REQUIRE(meshed.ok());
+    meshing::SurfaceProofParams proof_params;
+    proof_params.bound_m = a.max_error_m;
+    const auto proof =
+        meshing::proveSurfaceBound(*atlas->submapMesh(a.id), meshed->full_resolution, proof_params);
+    CHECK(*a.surface_error_m == proof.proven_m);
+    CHECK(proof.attained_m <= *a.surface_error_m);
+  }
+  CHECK_FALSE(after[2].surface_error_m.has_value());
+  auto check = atlas->check();
+  REQUIRE(check.ok());
+  CHECK(check->ok());
+  REQUIRE(check->warnings.size() == 1);  // the square's
+  CHECK(check->warnings[0].where == "submap " + std::to_string(square.id.value));
+
+  // Nothing one-way is left that a raw scan can prove: a second run tries the square only.
+  auto again = compactAtlas(*atlas, p);
+  REQUIRE(again.ok());
+  std::size_t tried = 0;
+  for (const auto& item : again->items) tried += item.action == CompactAction::kProveSurface;
+  CHECK(tried == 1);
 }
 
 TEST_CASE("a dry run plans what a real run does and leaves the atlas file byte for byte") {

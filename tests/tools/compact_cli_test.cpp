@@ -25,16 +25,20 @@ std::string bytesOf(const std::filesystem::path& p) {
   return {std::istreambuf_iterator<char>(in), {}};
 }
 
-// A campaign of `scans` scans ingested at target 0.75; returns the atlas path.
-std::string ingestedAtlas(const ta::test::TempDir& dir, std::size_t scans, std::size_t points) {
+// A campaign of `scans` scans ingested at target 0.75 (and `extra` flags);
+// returns the atlas path.
+std::string ingestedAtlas(const ta::test::TempDir& dir, std::size_t scans, std::size_t points,
+                          const std::vector<std::string>& extra = {}) {
   const auto campaign = dir.path() / "c";
   ta::sim::CampaignParams params;
   params.scan_count = scans;
   params.lidar.target_points = points;
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
   const std::string db = (dir.path() / "a.db").string();
-  const auto run = runAtlas({"ingest", campaign.string(), "--db", db, "--target-ratio", "0.75"},
-                            kCompactTimeout);
+  std::vector<std::string> args = {"ingest", campaign.string(), "--db",
+                                   db,       "--target-ratio",  "0.75"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  const auto run = runAtlas(args, kCompactTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
   return db;
@@ -87,6 +91,26 @@ TEST_CASE(
     REQUIRE(s.surface_error_m.has_value());
     CHECK(s.measured_error_m == std::max(s.point_error_m, *s.surface_error_m));
   }
+}
+
+TEST_CASE(
+    "atlas compact --prove-one-way proves direction (b) of one-way submaps from their raw scans, "
+    "and atlas check then warns of none") {
+  ta::test::TempDir dir;
+  const std::string db = ingestedAtlas(dir, 2, 3000, {"--no-prove-surface"});  // one-way only
+  const auto before = runAtlas({"check", "--db", db}, kCompactTimeout);
+  INFO(before.output);
+  CHECK(exitCode(before) == 0);
+  CHECK_THAT(before.output, Catch::Contains("0 problems, 2 one-way only)"));
+  const auto run = runAtlas({"compact", "--db", db, "--prove-one-way"}, kCompactTimeout);
+  INFO(run.output);
+  CHECK(exitCode(run) == 0);
+  CHECK(ta::test::countOf(run.output, "prove-surface submap") == 2);
+  CHECK(ta::test::countOf(run.output, "no longer one-way only") == 2);
+  const auto after = runAtlas({"check", "--db", db}, kCompactTimeout);
+  INFO(after.output);
+  CHECK(exitCode(after) == 0);
+  CHECK_THAT(after.output, Catch::Contains("0 problems, 0 one-way only)"));
 }
 
 TEST_CASE(

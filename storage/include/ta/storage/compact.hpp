@@ -53,6 +53,17 @@
 //    its version and keeps its class (re-label with the active model after).
 //    Mesh-only rewrites keep effective_range_m and the full-resolution slope
 //    histogram as built, as a pose update does.
+//    Prove one-way submaps (opt in, prove_one_way): a submap whose
+//    surface_error_m is unknown, whose raw scan is kept and which this run
+//    neither deletes nor re-decimates keeps its mesh and gets direction (b)
+//    proven: its raw scan is meshed again (default crop and shadow
+//    parameters, as above) for the full-resolution reference, and the
+//    stored mesh as decoded is proven against it (proveSurfaceBound, so
+//    its quantization is inside); that becomes surface_error_m, the larger
+//    of the two directions measured_error_m, and the version is bumped. Skipped
+//    with the reason when the pipeline refuses the raw scan or its
+//    full-resolution mesh is not the one the submap was built from (other
+//    vertex or triangle counts: other crop or shadow parameters at ingest).
 // 3. Drop the raw points of done scans received (received_at_ms) before
 //    now - raw_retention; queued, processing and failed scans keep theirs.
 // 4. Rebuild the R*Tree if it disagrees with the submap boxes (missing,
@@ -87,6 +98,7 @@ struct CompactParams {
       raw_retention_ms;  // drop raw points older than this; none: keep them all
   bool supersede = false;
   double supersede_iou = 0.9;  // (0, 1]
+  bool prove_one_way = false;  // prove direction (b) of one-way submaps from their raw scans
   bool vacuum = true;
   bool dry_run = false;
 };
@@ -98,11 +110,13 @@ enum class CompactAction {
   kSupersede,
   kRedecimateRaw,
   kRedecimateMesh,
+  kProveSurface,
   kDropRaw,
   kRebuildIndex,
   kVacuum
 };
-const char* compactActionName(CompactAction action);  // "supersede", "redecimate-raw", ...
+// "supersede", "redecimate-raw", "redecimate-mesh", "prove-surface", ...
+const char* compactActionName(CompactAction action);
 
 // One change, planned or done.
 struct CompactItem {
