@@ -106,9 +106,15 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
     if (r.submap) {
       const auto& s = *r.submap;
       ++stored;
-      out.print("stored %s submap %lld %zu -> %zu vertices (%.1f %%), max error %.2f mm\n",
-                r.scan_id.str().c_str(), static_cast<long long>(s.id.value), s.counts.vertices_full,
-                s.counts.vertices, 100.0 * s.achieved_ratio, 1000.0 * s.measured_error_m);
+      // Both directions of the bound; the surface one unknown without the proof.
+      char surface[48] = "one-way only";
+      if (s.surface_error_m)
+        std::snprintf(surface, sizeof surface, "%.2f mm", 1000.0 * *s.surface_error_m);
+      out.print(
+          "stored %s submap %lld %zu -> %zu vertices (%.1f %%), point error %.2f mm, surface "
+          "error %s\n",
+          r.scan_id.str().c_str(), static_cast<long long>(s.id.value), s.counts.vertices_full,
+          s.counts.vertices, 100.0 * s.achieved_ratio, 1000.0 * s.point_error_m, surface);
     } else if (r.failure) {
       ++failed;
       out.print("failed %s %s\n", r.scan_id.str().c_str(), r.failure->message().c_str());
