@@ -45,8 +45,10 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
 
   std::mt19937 rng(20261217);
   // Early kills land in open and planning, later ones among the rewrites,
-  // the raw drops and VACUUM.
-  std::uniform_int_distribution<int> delay_ms(10, 900);
+  // the raw drops and VACUUM. A rewrite from the raw scan proves both
+  // directions of the bound (about 0.5 s a submap here, more on a loaded
+  // machine), so the range reaches past one rewrite.
+  std::uniform_int_distribution<int> delay_ms(10, 2500);
   int kills = 0, rounds = 0, finished = 0, partial = 0;  // partial: killed between two rewrites
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(150);
   const auto db = dir.path() / "work.db";
