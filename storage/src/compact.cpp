@@ -221,8 +221,8 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
                       encodeVerified(meshed->mesh, meshing.decimation.reserved_error_m,
                                      meshed->full_resolution.vertices_s, r.max_error_m));
   w.point_error_m = verified.measured_error_m;
-  w.surface_error_m =
-      decodedSurfaceError(meshed->report.decimation.surface_error_proven_m, meshed->mesh, verified);
+  w.surface_error_m = decodedSurfaceError(meshed->report.decimation.surface_error_proven_m,
+                                          meshed->mesh, verified.encoding, verified.decoded);
   w.encoding = std::move(verified.encoding);
   w.decoded = std::move(verified.decoded);
   // At the submap's current pose, which may differ from the scan's.
@@ -306,6 +306,7 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
       old.triangles.size());  // input triangles per stored triangle
   for (std::uint32_t t = 0; t < parts.size(); ++t) parts[t] = {t};
   double best_over = std::numeric_limits<double>::infinity();
+  double split_abs_m = 0, split_rounding_m = 0;  // of the points splits added to input
   for (int round = 0; round < 10; ++round) {
     Mesh m = input;
     meshing::DecimationParams d;
@@ -324,17 +325,25 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
         0.3 * budget);
     // Direction (a): every original point was within point_error_m of A,
     // and every point of A is within bound.bound_m of B. Direction (b):
-    // every point of B is within proven_m of A (proven on the decoded B, so
-    // its quantization is inside), and every point of A within
-    // surface_error_m of the reference. Only worth proving once (a) holds.
+    // every point of B within d of A, and every point of A within
+    // surface_error_m of the reference. d: the proof of the decimated mesh
+    // against `input` (the proof walks from the reference vertices a
+    // decimation keeps: input's, not A's where a split added one), whose
+    // surface is A but for the float rounding of split points, plus that
+    // rounding, plus the new encoding's quantization (decodedSurfaceError).
+    // Only worth proving once (a) holds.
     double over = bound.bound_m - point_budget;
+    std::size_t added = 0;
     if (over <= 0) {
       meshing::SurfaceProofParams proof_params;
-      proof_params.bound_m = surface_budget;
-      const meshing::SurfaceProof proof = meshing::proveSurfaceBound(w.decoded, old, proof_params);
-      over = proof.proven_m - surface_budget;
+      proof_params.bound_m =
+          std::max(0.0, surface_budget - w.encoding.quantization_error_m - split_rounding_m);
+      const meshing::SurfaceProof proof = meshing::proveSurfaceBound(m, input, proof_params);
+      const std::optional<double> to_old =
+          decodedSurfaceError(proof.proven_m + split_rounding_m, m, w.encoding, w.decoded);
+      over = to_old ? *to_old - surface_budget : std::numeric_limits<double>::infinity();
       w.point_error_m = r.point_error_m + bound.bound_m;
-      w.surface_error_m = *r.surface_error_m + proof.proven_m;
+      if (to_old) w.surface_error_m = *r.surface_error_m + *to_old;
     }
     if (over <= 0) {
       w.statistics = statisticsFromMesh(w.decoded, r);
@@ -347,9 +356,16 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
       return w;
     }
     best_over = std::min(best_over, over);
-    std::size_t added = 0;
-    for (const auto& witness : far)
-      added += splitAt(input, parts[witness.from_triangle], witness.point_s);
+    for (const auto& witness : far) {
+      const std::size_t n = splitAt(input, parts[witness.from_triangle], witness.point_s);
+      if (n) split_abs_m = std::max(split_abs_m, witness.point_s.cwiseAbs().maxCoeff());
+      added += n;
+    }
+    // A split point is stored as float: each coordinate within half an ulp
+    // (2^-24 relative) of the point of A, and so is every point of the
+    // triangles around it (convex combinations), sqrt(3) in 3D; 2 ulps for
+    // the witness's own rounding.
+    split_rounding_m = std::sqrt(3.0) * 0x1.0p-22 * split_abs_m;
     if (added == 0) break;
   }
   return Error::invalid("bound", "the new surface could not be proven within the " + mm(budget) +
@@ -357,33 +373,37 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
                                      " over)");
 }
 
-// Direction (b) of a one-way submap's stored mesh, against the
-// full-resolution mesh of its raw scan (compact.hpp). kInvalid means "skip".
+// Direction (b) of a one-way submap's stored mesh (compact.hpp). The proof
+// walks from the reference vertices a decimation keeps, so it needs the mesh
+// before Draco: the raw scan meshed again as ingest did (without the proof,
+// at the submap's own target, bound and the default share), which is the
+// stored mesh exactly when it encodes to the stored bytes on the stored grid
+// (Draco is deterministic). Then the proof against its full-resolution mesh
+// plus the quantization (decodedSurfaceError). kInvalid means "skip".
 Result<double> proveOneWay(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
   TA_ASSIGN_OR_RETURN(const Scan scan, atlas.loadScan(r.scan_id));
-  TA_ASSIGN_OR_RETURN(const Mesh stored, atlas.submapMesh(r.id));
-  // Only the full-resolution mesh is wanted: no decimation.
-  auto meshed = meshing::meshScan(scan, meshingFor(r, p, 0.0));
+  TA_ASSIGN_OR_RETURN(const std::string blob, atlas.submapDraco(r.id));
+  auto meshed = meshing::meshScan(scan, meshingFor(r, p, r.target_ratio));
   if (!meshed.ok())
     return Error::invalid(meshed.error().where,
                           "the pipeline refused the raw scan: " + meshed.error().detail);
-  const Mesh& reference = meshed->full_resolution;
-  if (reference.vertexCount() != r.counts.retained_points ||
-      reference.triangleCount() != r.counts.triangles_full) {
+  // The fewest bits within the stored bound are the stored bits.
+  auto encoding = encodeDraco(meshed->mesh, r.quantization_error_m);
+  if (!encoding.ok() || encoding->bytes != blob) {
     return Error::invalid(where(r.id),
-                          "its raw scan meshes to " + std::to_string(reference.vertexCount()) +
-                              " vertices and " + std::to_string(reference.triangleCount()) +
-                              " triangles at full resolution, not the " +
-                              std::to_string(r.counts.retained_points) + " and " +
-                              std::to_string(r.counts.triangles_full) +
-                              " it was built from (other crop or shadow parameters at ingest)");
+                          "its raw scan no longer meshes to the stored mesh (other parameters or "
+                          "software at ingest); a compaction from the raw scan to a higher target "
+                          "proves both directions anew");
   }
+  TA_ASSIGN_OR_RETURN(const Mesh decoded, decodeDraco(blob, where(r.id)));
   meshing::SurfaceProofParams params;
-  params.bound_m = r.max_error_m;
-  const meshing::SurfaceProof proof = meshing::proveSurfaceBound(stored, reference, params);
-  if (!std::isfinite(proof.proven_m))
-    return Error::invalid(where(r.id), "the surface proof found no bound");
-  return proof.proven_m;
+  params.bound_m = std::max(0.0, r.max_error_m - encoding->quantization_error_m);
+  const meshing::SurfaceProof proof =
+      meshing::proveSurfaceBound(meshed->mesh, meshed->full_resolution, params);
+  const std::optional<double> surface =
+      decodedSurfaceError(proof.proven_m, meshed->mesh, *encoding, decoded);
+  if (!surface) return Error::invalid(where(r.id), "the surface proof found no bound");
+  return *surface;
 }
 
 // kNotFound or kPrecondition unless submap r is still at the version planned.

@@ -296,10 +296,10 @@ Result<VerifiedEncoding> encodeVerified(const Mesh& mesh, double max_quantizatio
 }
 
 std::optional<double> decodedSurfaceError(double proven_m, const Mesh& encoded,
-                                          const VerifiedEncoding& verified) {
+                                          const DracoEncoding& encoding, const Mesh& decoded) {
   if (!(std::isfinite(proven_m) && proven_m > 0)) return std::nullopt;
-  if (verified.decoded.triangleCount() != encoded.triangleCount()) return std::nullopt;
-  return proven_m + verified.encoding.quantization_error_m;
+  if (decoded.triangleCount() != encoded.triangleCount()) return std::nullopt;
+  return proven_m + encoding.quantization_error_m;
 }
 
 }  // namespace ta::storage

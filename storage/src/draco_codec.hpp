@@ -145,6 +145,6 @@ Result<VerifiedEncoding> encodeVerified(const Mesh& mesh, double max_quantizatio
 // MeshingParams::prove_surface, and every proof it runs adds a rounding
 // margin, so a real one is never 0).
 std::optional<double> decodedSurfaceError(double proven_m, const Mesh& encoded,
-                                          const VerifiedEncoding& verified);
+                                          const DracoEncoding& encoding, const Mesh& decoded);
 
 }  // namespace ta::storage

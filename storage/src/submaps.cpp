@@ -231,7 +231,8 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
   const Mesh& decoded = verified.decoded;
   const double point_error = verified.measured_error_m;
   const std::optional<double> surface_error =
-      decodedSurfaceError(meshed.report.decimation.surface_error_proven_m, meshed.mesh, verified);
+      decodedSurfaceError(meshed.report.decimation.surface_error_proven_m, meshed.mesh,
+                          verified.encoding, verified.decoded);
   const Box3 box = Box3::ofMesh(decoded, source.meta.T_WS);
   // The R*Tree row must stay finite and within the site, whatever a caller
   // hands in (a tool's mesh is not cropped by the pipeline).

@@ -3,9 +3,9 @@
 #include <numbers>
 
 #include "fixtures.hpp"
+#include "support/surface_sampler.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/meshing/decimate.hpp"
-#include "ta/meshing/surface_proof.hpp"
 #include "ta/storage/ingest.hpp"
 
 using namespace ta;
@@ -341,11 +341,12 @@ TEST_CASE(
   REQUIRE(rec.surface_error_m.has_value());
   CHECK(*rec.surface_error_m >= proven);
   CHECK(*rec.surface_error_m == Approx(proven + rec.quantization_error_m).epsilon(1e-12));
-  // And it is a bound on the decoded surface: proving that one directly
-  // (no quantization term: it is the stored geometry) never gives more.
-  ta::meshing::SurfaceProofParams params;
-  const auto direct = ta::meshing::proveSurfaceBound(*decoded, q.meshed.full_resolution, params);
-  CHECK(direct.attained_m <= *rec.surface_error_m);
+  // And it bounds the decoded surface: sampled every 5 cm (an independent
+  // measure; far triangles are metres long), no point of it lies farther from the full-resolution
+  // surface.
+  const auto sampled = ta::testing::sampleSurfaceDistance(*decoded, q.meshed.full_resolution, 0.05);
+  CHECK(sampled.samples > rec.counts.triangles);
+  CHECK(sampled.max_m <= *rec.surface_error_m);
   CHECK(rec.measured_error_m == std::max(rec.point_error_m, *rec.surface_error_m));
 
   // Read back the same through every path, and atlas check has nothing to say.

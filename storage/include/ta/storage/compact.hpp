@@ -29,7 +29,8 @@
 //      the submap's new point_error_m, so the budget left shrinks with
 //      every mesh-only compaction and a later one sees it. Direction (b)
 //      the same way round: proveSurfaceBound (ta/meshing/surface_proof.hpp)
-//      of the decoded B against A (so B's quantization is inside it) gives
+//      of the new mesh before Draco against the stored one (with the
+//      points splits added, below), plus B's quantization error, gives
 //      d', and s + d' <= max_error_m, s the stored surface_error_m, becomes
 //      the new surface_error_m; measured_error_m is the larger of the two.
 //      A submap whose surface_error_m is unknown ("one-way only") has no s:
@@ -56,14 +57,15 @@
 //    Prove one-way submaps (opt in, prove_one_way): a submap whose
 //    surface_error_m is unknown, whose raw scan is kept and which this run
 //    neither deletes nor re-decimates keeps its mesh and gets direction (b)
-//    proven: its raw scan is meshed again (default crop and shadow
-//    parameters, as above) for the full-resolution reference, and the
-//    stored mesh as decoded is proven against it (proveSurfaceBound, so
-//    its quantization is inside); that becomes surface_error_m, the larger
-//    of the two directions measured_error_m, and the version is bumped. Skipped
-//    with the reason when the pipeline refuses the raw scan or its
-//    full-resolution mesh is not the one the submap was built from (other
-//    vertex or triangle counts: other crop or shadow parameters at ingest).
+//    proven: its raw scan is meshed again as ingest did (default crop and
+//    shadow parameters, the submap's own target and bound, the default
+//    quantization share, no proof), which is the stored mesh exactly when
+//    it encodes to the stored bytes; that mesh is proven against its
+//    full-resolution one, plus the stored quantization error, and becomes
+//    surface_error_m, the larger of the two directions measured_error_m,
+//    and the version is bumped. Skipped with the reason when the pipeline
+//    refuses the raw scan or does not give the stored bytes back (other
+//    parameters or software at ingest).
 // 3. Drop the raw points of done scans received (received_at_ms) before
 //    now - raw_retention; queued, processing and failed scans keep theirs.
 // 4. Rebuild the R*Tree if it disagrees with the submap boxes (missing,
