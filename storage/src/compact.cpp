@@ -207,10 +207,11 @@ meshing::MeshingParams meshingFor(const SubmapRecord& r, const CompactParams& p,
 // the bound failed after encoding); other errors are the atlas's.
 Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
   TA_ASSIGN_OR_RETURN(const Scan scan, atlas.loadScan(r.scan_id));
+  // The pipeline's default for direction (b) (MeshingParams::prove_surface:
+  // proven and enforced by meshScan's repair once it is on); while it is
+  // off, direction (b) is proven here and recorded as it is, unenforced,
+  // so a compaction from the raw scan always gives both directions.
   meshing::MeshingParams meshing = meshingFor(r, p, p.target_ratio);
-  // Both directions, whatever ingest ran with: this is how a one-way-only
-  // submap gets its surface_error_m.
-  meshing.prove_surface = true;
   auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok())
     return Error::invalid(meshed.error().where,
@@ -221,8 +222,15 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
                       encodeVerified(meshed->mesh, meshing.decimation.reserved_error_m,
                                      meshed->full_resolution.vertices_s, r.max_error_m));
   w.point_error_m = verified.measured_error_m;
-  w.surface_error_m = decodedSurfaceError(meshed->report.decimation.surface_error_proven_m,
-                                          meshed->mesh, verified.encoding, verified.decoded);
+  double proven_m = meshed->report.decimation.surface_error_proven_m;
+  if (!meshing.prove_surface) {
+    meshing::SurfaceProofParams proof_params;
+    proof_params.bound_m = meshed->report.decimation.bound_m;
+    proven_m =
+        meshing::proveSurfaceBound(meshed->mesh, meshed->full_resolution, proof_params).proven_m;
+  }
+  w.surface_error_m =
+      decodedSurfaceError(proven_m, meshed->mesh, verified.encoding, verified.decoded);
   w.encoding = std::move(verified.encoding);
   w.decoded = std::move(verified.decoded);
   // At the submap's current pose, which may differ from the scan's.

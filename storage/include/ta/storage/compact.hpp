@@ -14,11 +14,13 @@
 //    target_ratio, under the submap's own max_error_m, when target_ratio is
 //    higher than the ratio the submap was built with:
 //    - from the raw scan when the atlas still holds it: the pipeline again
-//      (default crop, shadow and statistics parameters, as `atlas ingest`,
-//      with the surface proof on), Draco-encoded, decoded and measured
-//      exactly against every retained point, as storeSubmap does: both
-//      directions anew (point_error_m, surface_error_m), so this is what
-//      fixes a one-way-only submap;
+//      (default crop, shadow and statistics parameters, as `atlas ingest`),
+//      Draco-encoded, decoded and measured exactly against every retained
+//      point, as storeSubmap does, and direction (b) proven (by meshScan,
+//      which enforces it, when MeshingParams::prove_surface is on by
+//      default; else here, recorded as it is): both directions anew
+//      (point_error_m, surface_error_m), so this also fixes a one-way-only
+//      submap;
 //    - else from the stored mesh. The original points are gone; what is
 //      known is that each was within e = measured_error_m of the stored
 //      surface A. The new surface B is accepted only if a proven upper bound
