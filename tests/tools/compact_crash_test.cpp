@@ -23,7 +23,9 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
   const auto campaign = dir.path() / "c";
   ta::sim::CampaignParams params;
   params.scan_count = 10;
-  params.lidar.target_points = 8000;
+  // Small scans: a rewrite from the raw scan proves direction (b), about
+  // 1 s a submap at 8000 points today.
+  params.lidar.target_points = 3000;
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
   const auto base = dir.path() / "base.db";
   {
@@ -46,8 +48,8 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
   std::mt19937 rng(20261217);
   // Early kills land in open and planning, later ones among the rewrites,
   // the raw drops and VACUUM. A rewrite from the raw scan proves both
-  // directions of the bound (about 0.5 s a submap here, more on a loaded
-  // machine), so the range reaches past one rewrite.
+  // directions of the bound (a few tenths of a second a submap here, more
+  // on a loaded machine), so the range reaches past one rewrite.
   std::uniform_int_distribution<int> delay_ms(10, 2500);
   int kills = 0, rounds = 0, finished = 0, partial = 0;  // partial: killed between two rewrites
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(150);
