@@ -9,12 +9,14 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <set>
 
 #include "atlas_access.hpp"
 #include "draco_codec.hpp"
 #include "hash.hpp"
 #include "submap_columns.hpp"
 #include "ta/meshing/surface_distance.hpp"
+#include "ta/meshing/surface_proof.hpp"
 #include "ta/storage/ingest.hpp"
 #include "ta/storage/quantization_share.hpp"
 
@@ -36,7 +38,10 @@ struct Rewrite {
   Box3 box;
   SubmapCounts counts;
   double achieved_ratio = 0;
-  double measured_error_m = 0;
+  double point_error_m = 0;               // direction (a), records.hpp
+  std::optional<double> surface_error_m;  // direction (b); unknown only from a raw scan
+                                          // the proof could not bound
+  double measuredErrorM() const { return combinedError(point_error_m, surface_error_m); }
   bool from_raw = false;
 };
 
@@ -186,15 +191,27 @@ meshing::ScanStatistics statisticsFromMesh(const Mesh& mesh, const SubmapRecord&
   return s;
 }
 
+// The pipeline a submap's raw scan goes through again: default crop, shadow
+// and statistics parameters (as `atlas ingest`), the submap's own bound.
+meshing::MeshingParams meshingFor(const SubmapRecord& r, const CompactParams& p,
+                                  double target_ratio) {
+  meshing::MeshingParams meshing;
+  meshing.decimation.target_ratio = target_ratio;
+  meshing.decimation.max_error_m = r.max_error_m;
+  meshing.decimation.reserved_error_m = quantizationBudgetM(p.quantization_share, r.max_error_m);
+  meshing.statistics.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
+  return meshing;
+}
+
 // From the raw scan. kInvalid/kInternal mean "skip" (the pipeline refused,
 // the bound failed after encoding); other errors are the atlas's.
 Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
   TA_ASSIGN_OR_RETURN(const Scan scan, atlas.loadScan(r.scan_id));
-  meshing::MeshingParams meshing;
-  meshing.decimation.target_ratio = p.target_ratio;
-  meshing.decimation.max_error_m = r.max_error_m;
-  meshing.decimation.reserved_error_m = quantizationBudgetM(p.quantization_share, r.max_error_m);
-  meshing.statistics.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
+  // The pipeline's default for direction (b) (MeshingParams::prove_surface:
+  // proven and enforced by meshScan's repair once it is on); while it is
+  // off, direction (b) is proven here and recorded as it is, unenforced,
+  // so a compaction from the raw scan always gives both directions.
+  meshing::MeshingParams meshing = meshingFor(r, p, p.target_ratio);
   auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok())
     return Error::invalid(meshed.error().where,
@@ -204,9 +221,18 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
   TA_ASSIGN_OR_RETURN(VerifiedEncoding verified,
                       encodeVerified(meshed->mesh, meshing.decimation.reserved_error_m,
                                      meshed->full_resolution.vertices_s, r.max_error_m));
+  w.point_error_m = verified.measured_error_m;
+  double proven_m = meshed->report.decimation.surface_error_proven_m;
+  if (!meshing.prove_surface) {
+    meshing::SurfaceProofParams proof_params;
+    proof_params.bound_m = meshed->report.decimation.bound_m;
+    proven_m =
+        meshing::proveSurfaceBound(meshed->mesh, meshed->full_resolution, proof_params).proven_m;
+  }
+  w.surface_error_m =
+      decodedSurfaceError(proven_m, meshed->mesh, verified.encoding, verified.decoded);
   w.encoding = std::move(verified.encoding);
   w.decoded = std::move(verified.decoded);
-  w.measured_error_m = verified.measured_error_m;
   // At the submap's current pose, which may differ from the scan's.
   w.statistics = meshing::computeStatistics(meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor,
                                             meshing.statistics);
@@ -249,8 +275,20 @@ std::size_t splitAt(Mesh& mesh, std::vector<std::uint32_t>& part, const Eigen::V
 
 // From the stored mesh, with the accumulated error accounted for (compact.hpp).
 Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
+  // Direction (b) of the new surface is its proven distance to the stored
+  // surface plus the stored surface's own: without that, nothing bounds it.
+  if (!r.surface_error_m) {
+    return Error::invalid(where(r.id),
+                          "one-way only (surface_error_m unknown: stored before the bound both "
+                          "ways, or meshed without the surface proof); a mesh-only compaction "
+                          "cannot bound its new surface, only a compaction from its raw scan can");
+  }
   TA_ASSIGN_OR_RETURN(const Mesh old, atlas.submapMesh(r.id));
+  // measured_error_m is the larger direction, so `budget` is what is left
+  // of the bound in both; each direction is then held to its own remainder.
   const double budget = r.max_error_m - r.measured_error_m;
+  const double point_budget = r.max_error_m - r.point_error_m;
+  const double surface_budget = r.max_error_m - *r.surface_error_m;
   if (!(budget >= p.min_budget_m)) {
     return Error::invalid("budget", "only " + mm(budget) + " of the " + mm(r.max_error_m) +
                                         " bound is left unspent (measured " +
@@ -276,6 +314,7 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
       old.triangles.size());  // input triangles per stored triangle
   for (std::uint32_t t = 0; t < parts.size(); ++t) parts[t] = {t};
   double best_over = std::numeric_limits<double>::infinity();
+  double split_abs_m = 0, split_rounding_m = 0;  // of the points splits added to input
   for (int round = 0; round < 10; ++round) {
     Mesh m = input;
     meshing::DecimationParams d;
@@ -292,8 +331,29 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
     const meshing::SurfaceDistanceBound bound = meshing::boundSurfaceDistance(
         old, w.decoded, 0.05 * budget, std::numeric_limits<double>::infinity(), 1e-4, &far,
         0.3 * budget);
-    if (bound.bound_m <= budget) {
-      w.measured_error_m = r.measured_error_m + bound.bound_m;
+    // Direction (a): every original point was within point_error_m of A,
+    // and every point of A is within bound.bound_m of B. Direction (b):
+    // every point of B within d of A, and every point of A within
+    // surface_error_m of the reference. d: the proof of the decimated mesh
+    // against `input` (the proof walks from the reference vertices a
+    // decimation keeps: input's, not A's where a split added one), whose
+    // surface is A but for the float rounding of split points, plus that
+    // rounding, plus the new encoding's quantization (decodedSurfaceError).
+    // Only worth proving once (a) holds.
+    double over = bound.bound_m - point_budget;
+    std::size_t added = 0;
+    if (over <= 0) {
+      meshing::SurfaceProofParams proof_params;
+      proof_params.bound_m =
+          std::max(0.0, surface_budget - w.encoding.quantization_error_m - split_rounding_m);
+      const meshing::SurfaceProof proof = meshing::proveSurfaceBound(m, input, proof_params);
+      const std::optional<double> to_old =
+          decodedSurfaceError(proof.proven_m + split_rounding_m, m, w.encoding, w.decoded);
+      over = to_old ? *to_old - surface_budget : std::numeric_limits<double>::infinity();
+      w.point_error_m = r.point_error_m + bound.bound_m;
+      if (to_old) w.surface_error_m = *r.surface_error_m + *to_old;
+    }
+    if (over <= 0) {
       w.statistics = statisticsFromMesh(w.decoded, r);
       w.box = Box3::ofMesh(w.decoded, r.T_WS);
       w.counts = r.counts;
@@ -303,15 +363,83 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
                                    static_cast<double>(r.counts.vertices_full);
       return w;
     }
-    best_over = std::min(best_over, bound.bound_m - budget);
-    std::size_t added = 0;
-    for (const auto& witness : far)
-      added += splitAt(input, parts[witness.from_triangle], witness.point_s);
+    best_over = std::min(best_over, over);
+    for (const auto& witness : far) {
+      const std::size_t n = splitAt(input, parts[witness.from_triangle], witness.point_s);
+      if (n) split_abs_m = std::max(split_abs_m, witness.point_s.cwiseAbs().maxCoeff());
+      added += n;
+    }
+    // A split point is stored as float: each coordinate within half an ulp
+    // (2^-24 relative) of the point of A, and so is every point of the
+    // triangles around it (convex combinations), sqrt(3) in 3D; 2 ulps for
+    // the witness's own rounding.
+    split_rounding_m = std::sqrt(3.0) * 0x1.0p-22 * split_abs_m;
     if (added == 0) break;
   }
   return Error::invalid("bound", "the new surface could not be proven within the " + mm(budget) +
                                      " left of the bound (best attempt " + mm(best_over) +
                                      " over)");
+}
+
+// Direction (b) of a one-way submap's stored mesh (compact.hpp). The proof
+// walks from the reference vertices a decimation keeps, so it needs the mesh
+// before Draco: the raw scan meshed again as ingest did (without the proof,
+// at the submap's own target, bound and the default share), which is the
+// stored mesh exactly when it encodes to the stored bytes on the stored grid
+// (Draco is deterministic). Then the proof against its full-resolution mesh
+// plus the quantization (decodedSurfaceError). kInvalid means "skip".
+Result<double> proveOneWay(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
+  TA_ASSIGN_OR_RETURN(const Scan scan, atlas.loadScan(r.scan_id));
+  TA_ASSIGN_OR_RETURN(const std::string blob, atlas.submapDraco(r.id));
+  auto meshed = meshing::meshScan(scan, meshingFor(r, p, r.target_ratio));
+  if (!meshed.ok())
+    return Error::invalid(meshed.error().where,
+                          "the pipeline refused the raw scan: " + meshed.error().detail);
+  // The fewest bits within the stored bound are the stored bits.
+  auto encoding = encodeDraco(meshed->mesh, r.quantization_error_m);
+  if (!encoding.ok() || encoding->bytes != blob) {
+    return Error::invalid(where(r.id),
+                          "its raw scan no longer meshes to the stored mesh (other parameters or "
+                          "software at ingest); a compaction from the raw scan to a higher target "
+                          "proves both directions anew");
+  }
+  TA_ASSIGN_OR_RETURN(const Mesh decoded, decodeDraco(blob, where(r.id)));
+  meshing::SurfaceProofParams params;
+  params.bound_m = std::max(0.0, r.max_error_m - encoding->quantization_error_m);
+  const meshing::SurfaceProof proof =
+      meshing::proveSurfaceBound(meshed->mesh, meshed->full_resolution, params);
+  const std::optional<double> surface =
+      decodedSurfaceError(proof.proven_m, meshed->mesh, *encoding, decoded);
+  if (!surface) return Error::invalid(where(r.id), "the surface proof found no bound");
+  return *surface;
+}
+
+// kNotFound or kPrecondition unless submap r is still at the version planned.
+Status checkPlannedVersion(Database& db, const SubmapRecord& r) {
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT version FROM submaps WHERE id = ?"));
+  st->bind(1, r.id.value);
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return Error::notFound(where(r.id), "deleted since compaction started");
+  if (st->columnInt(0) != r.version)
+    return Error::precondition(where(r.id), "changed since compaction started");
+  return {};
+}
+
+// Records a one-way submap's proven direction (b), if it is still at the
+// version planned.
+Status commitSurfaceError(Atlas::Impl& impl, const SubmapRecord& r, double surface_error_m) {
+  TA_ASSIGN_OR_RETURN(auto lock, impl.writerLock());
+  Database& db = *lock.db;
+  Transaction tx(db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_RETURN_IF_ERROR(checkPlannedVersion(db, r));
+  TA_ASSIGN_OR_RETURN(Query st,
+                      db.prepare("UPDATE submaps SET surface_error_m = ?, measured_error_m = ?, "
+                                 "version = version + 1, updated_at_ms = ? WHERE id = ?"));
+  Binder b(*st);
+  b(surface_error_m)(combinedError(r.point_error_m, surface_error_m))(nowMs())(r.id.value);
+  TA_RETURN_IF_ERROR(st->run());
+  return tx.commit();
 }
 
 // Commits a rewrite if the submap is still at the version planned.
@@ -321,28 +449,24 @@ Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
   Database& db = *lock.db;
   Transaction tx(db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  {
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT version FROM submaps WHERE id = ?"));
-    st->bind(1, r.id.value);
-    TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (!row) return Error::notFound(where(r.id), "deleted since compaction started");
-    if (st->columnInt(0) != r.version)
-      return Error::precondition(where(r.id), "changed since compaction started");
-  }
+  TA_RETURN_IF_ERROR(checkPlannedVersion(db, r));
   {
     TA_ASSIGN_OR_RETURN(
         Query st, db.prepare("UPDATE submaps SET " + boxAndStatisticsSet() +
                              ", mesh_bytes = ?, position_bits = ?, quantization_error_m = ?, "
                              "input_points = ?, retained_points = ?, vertices_full = ?, "
                              "triangles_full = ?, vertices = ?, triangles = ?, target_ratio = ?, "
-                             "achieved_ratio = ?, measured_error_m = ?, version = version + 1, "
+                             "achieved_ratio = ?, measured_error_m = ?, point_error_m = ?, "
+                             "surface_error_m = ?, version = version + 1, "
                              "updated_at_ms = ?, software = ? WHERE id = ?"));
     Binder b(*st);
     bindBoxAndStatistics(b, w.box, w.statistics);
     b(w.encoding.bytes.size())(w.encoding.position_bits)(w.encoding.quantization_error_m);
     b(w.counts.input_points)(w.counts.retained_points);
     b(w.counts.vertices_full)(w.counts.triangles_full)(w.counts.vertices)(w.counts.triangles);
-    b(target_ratio)(w.achieved_ratio)(w.measured_error_m)(nowMs());
+    b(target_ratio)(w.achieved_ratio)(w.measuredErrorM())(w.point_error_m);
+    w.surface_error_m ? b(*w.surface_error_m) : b.null();
+    b(nowMs());
     b(std::string_view(softwareVersion() + (w.from_raw ? " (compacted from the raw scan)"
                                                        : " (compacted from the mesh)")));
     b(r.id.value);
@@ -403,6 +527,8 @@ const char* compactActionName(CompactAction action) {
       return "redecimate-raw";
     case CompactAction::kRedecimateMesh:
       return "redecimate-mesh";
+    case CompactAction::kProveSurface:
+      return "prove-surface";
     case CompactAction::kDropRaw:
       return "drop-raw";
     case CompactAction::kRebuildIndex:
@@ -462,6 +588,7 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p,
     plan.push_back(item);
     plan_submap.push_back(&c);
   }
+  std::set<std::int64_t> redecimated;
   if (p.older_than_ms) {
     for (const auto& c : snap.submaps) {
       const SubmapRecord& r = c.record;
@@ -470,6 +597,23 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p,
       if (!(p.target_ratio > r.target_ratio + 1e-9)) continue;
       CompactItem item;
       item.action = c.raw_bytes ? CompactAction::kRedecimateRaw : CompactAction::kRedecimateMesh;
+      item.submap = r.id;
+      item.scan_id = r.scan_id;
+      item.bytes_before = c.mesh_bytes;
+      item.vertices_before = r.counts.vertices;
+      plan.push_back(item);
+      plan_submap.push_back(&c);
+      redecimated.insert(r.id.value);
+    }
+  }
+  if (p.prove_one_way) {
+    for (const auto& c : snap.submaps) {
+      const SubmapRecord& r = c.record;
+      if (r.surface_error_m || !c.raw_bytes || gone.count(r.id.value) ||
+          redecimated.count(r.id.value))
+        continue;
+      CompactItem item;
+      item.action = CompactAction::kProveSurface;
       item.submap = r.id;
       item.scan_id = r.scan_id;
       item.bytes_before = c.mesh_bytes;
@@ -574,14 +718,41 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p,
         item.bytes_after = static_cast<std::int64_t>(w->encoding.bytes.size());
         item.vertices_after = w->counts.vertices;
         item.achieved_ratio = w->achieved_ratio;
-        item.measured_error_m = w->measured_error_m;
+        item.measured_error_m = w->measuredErrorM();
+        item.point_error_m = w->point_error_m;
+        item.surface_error_m = w->surface_error_m;
         char detail[200];
         std::snprintf(detail, sizeof detail,
                       "%zu -> %zu vertices, ratio %.2f %% -> %.2f %%, error %s of %s%s",
                       c->record.counts.vertices, w->counts.vertices, 100 * c->record.achieved_ratio,
-                      100 * w->achieved_ratio, mm(w->measured_error_m).c_str(),
+                      100 * w->achieved_ratio, mm(w->measuredErrorM()).c_str(),
                       mm(c->record.max_error_m).c_str(), w->from_raw ? "" : " (accumulated bound)");
         item.detail = detail;
+        break;
+      }
+      case CompactAction::kProveSurface: {
+        // The mesh stays as it is.
+        item.bytes_after = item.bytes_before;
+        item.vertices_after = item.vertices_before;
+        const SubmapRecord& r = c->record;
+        auto proven = proveOneWay(atlas, r, p);
+        Status st = proven.ok() ? Status{} : Status(proven.error());
+        if (st.ok() && !p.dry_run) st = commitSurfaceError(impl, r, *proven);
+        if (!st.ok()) {
+          const ErrorCode code = st.error().code;
+          if (code != ErrorCode::kInvalid && code != ErrorCode::kNotFound &&
+              code != ErrorCode::kPrecondition)
+            return std::move(st).takeError();
+          item.skipped = true;
+          item.detail = st.error().message();
+          break;
+        }
+        item.achieved_ratio = r.achieved_ratio;
+        item.point_error_m = r.point_error_m;
+        item.surface_error_m = *proven;
+        item.measured_error_m = combinedError(r.point_error_m, *proven);
+        item.detail = "surface_error_m " + mm(*proven) + " (point_error_m " + mm(r.point_error_m) +
+                      ", max_error_m " + mm(r.max_error_m) + "): no longer one-way only";
         break;
       }
       case CompactAction::kDropRaw: {

@@ -102,6 +102,10 @@ struct CheckReport {
   std::size_t submaps_checked = 0;
   std::size_t scans_checked = 0;
   std::vector<CheckIssue> issues;  // empty: the atlas is sound
+  // Sound but worth knowing, not counted by ok(): the submaps whose
+  // surface_error_m is unknown ("one-way only": direction (b) of the bound
+  // never proven for them; a compaction from the raw scan proves it).
+  std::vector<CheckIssue> warnings;
   bool ok() const { return issues.empty(); }
 };
 using CheckProgress = std::function<void(std::size_t done, std::size_t total)>;
@@ -162,7 +166,11 @@ class Atlas {
   // at most source.decimation.reserved_error_m, decoded again, and the exact
   // distance from every retained point (meshed.full_resolution's vertices) to
   // the decoded mesh is measured: over source.decimation.max_error_m is
-  // kInternal ("draco") and nothing is stored. Errors: the scan is not in the
+  // kInternal ("draco") and nothing is stored. That distance is the record's
+  // point_error_m; its surface_error_m is meshed.report.decimation's
+  // surface_error_proven_m plus the quantization error (draco_codec.hpp's
+  // decodedSurfaceError), or unknown when the proof did not run
+  // (MeshingParams::prove_surface off: 0). Errors: the scan is not in the
   // queue (kNotFound) or already done (kConflict).
   Result<SubmapRecord> storeSubmap(const SubmapSource& source, const meshing::MeshedScan& meshed);
 
@@ -258,7 +266,8 @@ class Atlas {
   Result<AtlasSummary> summary();
   // PRAGMA integrity_check, the R*Tree against the submap boxes (both ways),
   // every blob's checksum and decode (and its counts), every kept raw scan's
-  // payload hash, and queue consistency (done scans have submaps).
+  // payload hash, and queue consistency (done scans have submaps); warns of
+  // one-way-only submaps (CheckReport::warnings).
   Result<CheckReport> check(const CheckProgress& progress = {});
 
   struct Impl;

@@ -16,7 +16,11 @@
 //    - from the raw scan when the atlas still holds it: the pipeline again
 //      (default crop, shadow and statistics parameters, as `atlas ingest`),
 //      Draco-encoded, decoded and measured exactly against every retained
-//      point, as storeSubmap does;
+//      point, as storeSubmap does, and direction (b) proven (by meshScan,
+//      which enforces it, when MeshingParams::prove_surface is on by
+//      default; else here, recorded as it is): both directions anew
+//      (point_error_m, surface_error_m), so this also fixes a one-way-only
+//      submap;
 //    - else from the stored mesh. The original points are gone; what is
 //      known is that each was within e = measured_error_m of the stored
 //      surface A. The new surface B is accepted only if a proven upper bound
@@ -24,8 +28,15 @@
 //      vertices: boundSurfaceDistance in ta/meshing/surface_distance.hpp)
 //      to the decoded B has e + d <= max_error_m; then every original point
 //      is within e + d of B (triangle inequality), and e + d is stored as
-//      the submap's new measured_error_m, so the budget left shrinks with
-//      every mesh-only compaction and a later one sees it. Decimating the
+//      the submap's new point_error_m, so the budget left shrinks with
+//      every mesh-only compaction and a later one sees it. Direction (b)
+//      the same way round: proveSurfaceBound (ta/meshing/surface_proof.hpp)
+//      of the new mesh before Draco against the stored one (with the
+//      points splits added, below), plus B's quantization error, gives
+//      d', and s + d' <= max_error_m, s the stored surface_error_m, becomes
+//      the new surface_error_m; measured_error_m is the larger of the two.
+//      A submap whose surface_error_m is unknown ("one-way only") has no s:
+//      it is skipped, the reason naming it, unless its raw scan is kept. Decimating the
 //      stored mesh keeps its vertices within 60 % of the budget
 //      b = max_error_m - e (less the Draco share), but between them the
 //      stored surface can end farther away (where edges of the two meshes
@@ -45,6 +56,18 @@
 //    its version and keeps its class (re-label with the active model after).
 //    Mesh-only rewrites keep effective_range_m and the full-resolution slope
 //    histogram as built, as a pose update does.
+//    Prove one-way submaps (opt in, prove_one_way): a submap whose
+//    surface_error_m is unknown, whose raw scan is kept and which this run
+//    neither deletes nor re-decimates keeps its mesh and gets direction (b)
+//    proven: its raw scan is meshed again as ingest did (default crop and
+//    shadow parameters, the submap's own target and bound, the default
+//    quantization share, no proof), which is the stored mesh exactly when
+//    it encodes to the stored bytes; that mesh is proven against its
+//    full-resolution one, plus the stored quantization error, and becomes
+//    surface_error_m, the larger of the two directions measured_error_m,
+//    and the version is bumped. Skipped with the reason when the pipeline
+//    refuses the raw scan or does not give the stored bytes back (other
+//    parameters or software at ingest).
 // 3. Drop the raw points of done scans received (received_at_ms) before
 //    now - raw_retention; queued, processing and failed scans keep theirs.
 // 4. Rebuild the R*Tree if it disagrees with the submap boxes (missing,
@@ -79,6 +102,7 @@ struct CompactParams {
       raw_retention_ms;  // drop raw points older than this; none: keep them all
   bool supersede = false;
   double supersede_iou = 0.9;  // (0, 1]
+  bool prove_one_way = false;  // prove direction (b) of one-way submaps from their raw scans
   bool vacuum = true;
   bool dry_run = false;
 };
@@ -90,11 +114,13 @@ enum class CompactAction {
   kSupersede,
   kRedecimateRaw,
   kRedecimateMesh,
+  kProveSurface,
   kDropRaw,
   kRebuildIndex,
   kVacuum
 };
-const char* compactActionName(CompactAction action);  // "supersede", "redecimate-raw", ...
+// "supersede", "redecimate-raw", "redecimate-mesh", "prove-surface", ...
+const char* compactActionName(CompactAction action);
 
 // One change, planned or done.
 struct CompactItem {
@@ -108,6 +134,8 @@ struct CompactItem {
   // Re-decimation: vertices before and after, new ratio and error.
   std::size_t vertices_before = 0, vertices_after = 0;
   double achieved_ratio = 0, measured_error_m = 0;
+  double point_error_m = 0;               // the two directions of measured_error_m
+  std::optional<double> surface_error_m;  // (SubmapRecord)
 };
 
 struct CompactSummary {
