@@ -238,13 +238,9 @@ TEST_CASE(
   }
 }
 
-// Hidden ([.]) until the surface proof handles it: proveSurfaceBound of
-// this grid decimated at 0.95 against the grid reports proven = attained =
-// 1.22 m (a plane against itself: 0), so the rewrite is refused.
 TEST_CASE(
     "a mesh-only compaction of a plane records both directions spent: the stored ones plus the "
-    "proven distances between the old and the new surface",
-    "[.][surface-proof-plane]") {
+    "proven distances between the old and the new surface") {
   auto atlas = test::memoryAtlas();
   // A 2 m x 2 m plane as a 21 x 21 grid, its own full-resolution mesh, so
   // direction (b) is proven near 0 and a re-decimation loses nothing.
