@@ -325,7 +325,10 @@ TEST_CASE(
         proven.at("decimation").at("surface_error_attained_m").get<double>());
   CHECK(counts.at("surface_error_m").get<double>() > 0);
   const auto plain = statsOf("plain.json", false);
-  CHECK(plain.at("counts").at("point_error_m") == counts.at("point_error_m"));
+  // Proving changes the mesh (the collapse loop's check, the repair), so
+  // only the bound, not the value, is shared.
+  CHECK(plain.at("counts").at("point_error_m").get<double>() <= 0.015);
+  CHECK(counts.at("point_error_m").get<double>() <= 0.015);
   CHECK(plain.at("counts").at("surface_error_m").is_null());
 }
 

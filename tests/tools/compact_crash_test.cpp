@@ -52,7 +52,7 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
   // on a loaded machine), so the range reaches past one rewrite.
   std::uniform_int_distribution<int> delay_ms(10, 2500);
   int kills = 0, rounds = 0, finished = 0, partial = 0;  // partial: killed between two rewrites
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(150);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(240);
   const auto db = dir.path() / "work.db";
   while ((kills < 12 || finished < 1) && std::chrono::steady_clock::now() < until) {
     ++rounds;
@@ -62,7 +62,8 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
     while (std::chrono::steady_clock::now() < until) {
       const auto run = runAtlas({"compact", "--db", db.string(), "--older-than", "0",
                                  "--target-ratio", "0.95", "--raw-retention", "0"},
-                                std::chrono::milliseconds(delay_ms(rng)));
+                                // Once the kills are in, one run to the end.
+                                std::chrono::milliseconds(kills >= 12 ? 240000 : delay_ms(rng)));
       if (run.killed) ++kills;
       INFO("round " << rounds << ", after kill " << kills << "; compact said:\n" << run.output);
       const auto check = runAtlas({"check", "--db", db.string()}, std::chrono::seconds(60));

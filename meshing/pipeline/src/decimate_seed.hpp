@@ -42,8 +42,12 @@ struct DecimatorSeed {
   QuadricTable kept_quadrics;
   double facing_sign = 0;  // +1 or -1, the vote of facesNegative over the whole mesh
   // Per input vertex, in the input's numbering through every pass: 1 for
-  // one never removed nor collapsed onto (decimate's `keep`; empty: none).
+  // one never removed (decimate's `keep`; empty: none). Others may still
+  // collapse onto it: that rewrites only triangles of the removed vertex,
+  // so a triangle whose corners are all kept is never touched.
   std::vector<std::uint8_t> keep;
+  // The same per live vertex of this pass's mesh (empty: none).
+  std::vector<std::uint8_t> kept_here;
   bool kept(std::uint32_t v) const { return !keep.empty() && keep[v]; }
   // A removed point inside the cone of a new triangle (the directions
   // through it from S's origin) must lie within the bound of that triangle,

@@ -352,8 +352,10 @@ DecimatorSeed StripPassRun::stripSeed(std::size_t s, const StripNumbering& num) 
   strip_seed.cos_max_incidence = in_.cos_max_incidence;
   strip_seed.live = num.live_count;
   strip_seed.frozen.assign(num.live_count, 1);
-  for (std::uint32_t l = 0; l < num.count; ++l) {
-    strip_seed.frozen[l] = seam_[num.ids[l]] || in_.kept(num.ids[l]);
+  for (std::uint32_t l = 0; l < num.count; ++l) strip_seed.frozen[l] = seam_[num.ids[l]];
+  if (!in_.keep.empty()) {
+    strip_seed.kept_here.assign(num.live_count, 0);
+    for (std::uint32_t l = 0; l < num.count; ++l) strip_seed.kept_here[l] = in_.kept(num.ids[l]);
   }
   if (seeded_) {
     strip_seed.quadrics.resize(num.live_count);
@@ -524,8 +526,8 @@ void liveFirst(const std::vector<Eigen::Vector3f>& vertices, std::vector<Triangl
   seed.between = std::move(between);
   seed.frozen.clear();
   if (!seed.keep.empty()) {
-    seed.frozen.resize(live);
-    for (std::size_t l = 0; l < live; ++l) seed.frozen[l] = seed.keep[ids[l]];
+    seed.kept_here.resize(live);
+    for (std::size_t l = 0; l < live; ++l) seed.kept_here[l] = seed.keep[ids[l]];
   }
   seed.live = live;
 }

@@ -209,6 +209,8 @@ Decimator::Decimator(Mesh& mesh, double bound_m, DecimatorSeed seed)
   marks_.reset(live_);
   frozen_ = std::move(seed.frozen);
   cone_check_ = seed.cone_check;
+  kept_ = std::move(seed.kept_here);
+  if (!kept_.empty() && kept_.size() != live_) kept_.assign(live_, 0);
   cos_max_incidence_ = seed.cos_max_incidence;
   if (!frozen_.empty() && frozen_.size() != live_) frozen_.assign(live_, 0);
   buildFans();
@@ -374,6 +376,7 @@ std::size_t Decimator::movableCount() const {
 void Decimator::candidates(std::uint32_t v, std::vector<std::pair<double, std::uint32_t>>& out) {
   out.clear();
   if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) return;
+  if (kept(v)) return;
   ring(v, ring_b_);
   const bool boundary = state_[v] == VertexState::kBoundary;
   for (std::size_t k = 0; k < ring_b_.size(); ++k) {
@@ -393,7 +396,7 @@ void Decimator::candidates(std::uint32_t v, std::vector<std::pair<double, std::u
 // Queues v under its cheapest collapse, or not at all if it has none.
 // Cost of v -> u: (Q_v + Q_u)(p_u) = Q_v(p_u) + Q_u(p_u).
 void Decimator::push(std::uint32_t v) {
-  if (state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) {
+  if ((state_[v] != VertexState::kInterior && state_[v] != VertexState::kBoundary) || kept(v)) {
     queue_.remove(v);
     return;
   }

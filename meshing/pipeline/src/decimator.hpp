@@ -269,7 +269,9 @@ class Decimator {
   double bound_sq_;
   std::size_t live_;  // DecimatorSeed::live: the per-vertex state below covers [0, live_)
   double facing_sign_ = -1.0;
-  bool cone_check_ = false;  // DecimatorSeed::cone_check
+  bool cone_check_ = false;         // DecimatorSeed::cone_check
+  std::vector<std::uint8_t> kept_;  // per live vertex, or empty: DecimatorSeed::kept_here
+  bool kept(std::uint32_t v) const { return !kept_.empty() && kept_[v]; }
   double cos_max_incidence_ = 0;
   // Whether the triangle abc is seen at no more than the shadow filter's
   // largest incidence (DecimatorSeed::cos_max_incidence), measured as the

@@ -93,6 +93,7 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   SurfaceProof proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params);
   std::vector<std::uint8_t> keep;
   int repairs = 0;
+  const std::size_t vertices_before = out.report.decimation.vertices_before;
   while (!proof.unproven_triangles.empty()) {
     keep.resize(out.full_resolution.vertices_s.size(), 0);
     bool grew = false;
@@ -102,8 +103,15 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
     }
     if (!grew || repairs == kMaxSurfaceRepairs) std::fill(keep.begin(), keep.end(), 1);
     ++repairs;
+    // The kept vertices hold the last mesh's own: remove all the others it
+    // can, so the parts that held come out as sparse as before rather than
+    // squeezed to make room for the kept ones.
+    const auto kept = static_cast<double>(std::count(keep.begin(), keep.end(), 1));
+    const double inputs = static_cast<double>(std::max<std::size_t>(vertices_before, 1));
+    DecimationParams again = decimation;
+    again.target_ratio = std::clamp(1.0 - kept / inputs, 0.0, decimation.target_ratio);
     TA_ASSIGN_OR_RETURN(out.report.decimation,
-                        decimate(out.full_resolution, out.mesh, decimation, keep));
+                        decimate(out.full_resolution, out.mesh, again, keep));
     proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params);
     if (repairs > kMaxSurfaceRepairs) break;  // everything kept: the reference itself
   }
