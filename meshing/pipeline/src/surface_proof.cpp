@@ -834,19 +834,54 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   const TriangleResult& top = results[largest([](const TriangleResult& r) { return r.found; })];
   double attained = top.found < kInf ? exactDistance(top.found_at, reference, top.found + 1e-6) : 0;
   {
-    TriangleProof proof(reference, fans, facing, params);
-    for (int round = 0; round < 8; ++round) {
-      const std::size_t w = largest([](const TriangleResult& r) { return r.bound; });
-      TriangleResult& r = results[w];
-      if (!(r.bound < kInf) || r.bound <= attained + params.tolerance_m) break;
-      const Triangle& tri = final_mesh.triangles[w];
-      const TriangleResult again =
-          proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
-                      {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]},
-                      attained + params.tolerance_m, true, r.bound);
-      attained = std::max(attained, exactDistance(again.found_at, reference, again.found + 1e-6));
-      if (!(again.bound < r.bound)) break;
-      r = again;
+    // A few rounds, each over the triangles whose bound is most over the
+    // attained value (at most kTightenBatch, the largest first, ties by
+    // index: the same for any thread count).
+    constexpr std::size_t kTightenBatch = 32;
+    std::vector<std::uint32_t> batch;
+    // With a triangle unproven the caller repairs and proves again: the
+    // figure of this mesh is not the one reported.
+    const bool unproven = std::any_of(results.begin(), results.end(), [&](const TriangleResult& r) {
+      return r.bound + kSurfaceProofRoundingMarginM > params.bound_m;
+    });
+    for (int round = 0; round < 3 && !unproven; ++round) {
+      const double target = attained + params.tolerance_m;
+      batch.clear();
+      for (std::uint32_t t = 0; t < count; ++t) {
+        if (results[t].bound < kInf && results[t].bound > target) batch.push_back(t);
+      }
+      if (batch.empty()) break;
+      const auto before = [&](std::uint32_t x, std::uint32_t y) {
+        return results[x].bound > results[y].bound ||
+               (results[x].bound == results[y].bound && x < y);
+      };
+      if (batch.size() > kTightenBatch) {
+        std::partial_sort(batch.begin(), batch.begin() + kTightenBatch, batch.end(), before);
+        batch.resize(kTightenBatch);
+      }
+      std::vector<TriangleResult> again(batch.size());
+      forEachChunk(batch.size(), 8, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
+        TriangleProof proof(reference, fans, facing, params);
+        for (std::size_t i = begin; i < end; ++i) {
+          const Triangle& tri = final_mesh.triangles[batch[i]];
+          again[i] =
+              proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
+                          {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, target, true,
+                          results[batch[i]].bound);
+        }
+      });
+      bool lowered = false;
+      std::size_t top_found = 0;
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        if (again[i].found > again[top_found].found) top_found = i;
+        if (again[i].bound < results[batch[i]].bound) {
+          results[batch[i]] = again[i];
+          lowered = true;
+        }
+      }
+      attained = std::max(attained, exactDistance(again[top_found].found_at, reference,
+                                                  again[top_found].found + 1e-6));
+      if (!lowered) break;
     }
   }
   for (std::size_t t = 0; t < count; ++t) {
