@@ -211,7 +211,8 @@ TEST_CASE("a flat grid below the sensor, decimated to a few triangles, is proven
   Mesh decimated;
   REQUIRE(ta::meshing::decimate(grid, decimated, {0.95, 0.015, 0.0}).ok());
   const auto proof = proveSurfaceBound(decimated, grid, {});
-  const auto sampled = sampleSurfaceDistance(decimated, grid, 0.005);
+  // A plane: every sample is on it, so a coarse spacing keeps the test short under ASan.
+  const auto sampled = sampleSurfaceDistance(decimated, grid, 0.02);
   INFO("triangles " << decimated.triangles.size() << " attained " << proof.attained_m << " proven "
                     << proof.proven_m << " sampler " << sampled.max_m);
   CHECK(sampled.max_m < 1e-4);
