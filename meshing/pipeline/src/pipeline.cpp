@@ -115,6 +115,12 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
     proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params);
     if (repairs > kMaxSurfaceRepairs) break;  // everything kept: the reference itself
   }
+  // A repair decimates toward a target of its own: the report says whether
+  // the scan's target was met.
+  if (repairs > 0) {
+    out.report.decimation.stopped_by_bound =
+        out.report.decimation.achieved_ratio < decimation.target_ratio - 1e-9;
+  }
   out.report.decimation.surface_error_proven_m = proof.proven_m;
   out.report.decimation.surface_error_attained_m = proof.attained_m;
   out.report.decimation.surface_triangles_unproven = proof.unproven_triangles.size();
