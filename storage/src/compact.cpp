@@ -569,24 +569,28 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p,
   // The plan, in the order it is carried out.
   std::vector<CompactItem> plan;
   std::vector<const Candidate*> plan_submap;  // per item, the submap it rewrites or deletes
+  // An item for submap c, planned; returned for the caller to fill in more.
+  const auto planSubmap = [&](CompactAction action, const Candidate& c) -> CompactItem& {
+    CompactItem item;
+    item.action = action;
+    item.submap = c.record.id;
+    item.scan_id = c.record.scan_id;
+    item.bytes_before = c.mesh_bytes;
+    item.vertices_before = c.record.counts.vertices;
+    plan.push_back(item);
+    plan_submap.push_back(&c);
+    return plan.back();
+  };
   const auto gone = p.supersede ? superseded(snap.submaps, p.supersede_iou)
                                 : std::map<std::int64_t, std::pair<SubmapId, double>>{};
   for (const auto& c : snap.submaps) {
     const auto it = gone.find(c.record.id.value);
     if (it == gone.end()) continue;
-    CompactItem item;
-    item.action = CompactAction::kSupersede;
-    item.submap = c.record.id;
-    item.scan_id = c.record.scan_id;
     char detail[160];
     std::snprintf(detail, sizeof detail,
                   "superseded by submap %lld (same rover, captured later, xy box IoU %.2f)",
                   static_cast<long long>(it->second.first.value), it->second.second);
-    item.detail = detail;
-    item.bytes_before = c.mesh_bytes;
-    item.vertices_before = c.record.counts.vertices;
-    plan.push_back(item);
-    plan_submap.push_back(&c);
+    planSubmap(CompactAction::kSupersede, c).detail = detail;
   }
   std::set<std::int64_t> redecimated;
   if (p.older_than_ms) {
@@ -595,14 +599,7 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p,
       if (gone.count(r.id.value)) continue;
       if (r.created_at_ms > now - *p.older_than_ms) continue;
       if (!(p.target_ratio > r.target_ratio + 1e-9)) continue;
-      CompactItem item;
-      item.action = c.raw_bytes ? CompactAction::kRedecimateRaw : CompactAction::kRedecimateMesh;
-      item.submap = r.id;
-      item.scan_id = r.scan_id;
-      item.bytes_before = c.mesh_bytes;
-      item.vertices_before = r.counts.vertices;
-      plan.push_back(item);
-      plan_submap.push_back(&c);
+      planSubmap(c.raw_bytes ? CompactAction::kRedecimateRaw : CompactAction::kRedecimateMesh, c);
       redecimated.insert(r.id.value);
     }
   }
@@ -612,14 +609,7 @@ Result<CompactSummary> compactAtlas(Atlas& atlas, const CompactParams& p,
       if (r.surface_error_m || !c.raw_bytes || gone.count(r.id.value) ||
           redecimated.count(r.id.value))
         continue;
-      CompactItem item;
-      item.action = CompactAction::kProveSurface;
-      item.submap = r.id;
-      item.scan_id = r.scan_id;
-      item.bytes_before = c.mesh_bytes;
-      item.vertices_before = r.counts.vertices;
-      plan.push_back(item);
-      plan_submap.push_back(&c);
+      planSubmap(CompactAction::kProveSurface, c);
     }
   }
   if (p.raw_retention_ms) {

@@ -498,16 +498,7 @@ class TriangleProof {
     double fixed = kInf, corners_max = 0;
     Vec3 worst = piece.v[0];
     std::vector<double>& nearest = nearest_;
-    nearest.assign(piece.v.size(), kInf);
-    for (const auto& c : corners_) {
-      double far = 0;
-      for (std::size_t k = 0; k < piece.v.size(); ++k) {
-        const double d = pointTriangleDistance(piece.v[k], c[0], c[1], c[2]);
-        nearest[k] = std::min(nearest[k], d);
-        far = std::max(far, d);
-      }
-      fixed = std::min(fixed, far);
-    }
+    fixed = againstCandidates(piece.v.data(), piece.v.size(), nearest);
     for (std::size_t k = 0; k < piece.v.size(); ++k) {
       if (nearest[k] > corners_max) {
         corners_max = nearest[k];
@@ -543,17 +534,7 @@ class TriangleProof {
       }
       if (poly_.empty()) continue;
       for (Vec3& q : poly_) q *= offset_ / normal_.dot(q);
-      nearest_.assign(poly_.size(), kInf);
-      double cell = kInf;
-      for (const auto& c : corners_) {
-        double far = 0;
-        for (std::size_t k = 0; k < poly_.size(); ++k) {
-          const double d = pointTriangleDistance(poly_[k], c[0], c[1], c[2]);
-          nearest_[k] = std::min(nearest_[k], d);
-          far = std::max(far, d);
-        }
-        cell = std::min(cell, far);
-      }
+      const double cell = againstCandidates(poly_.data(), poly_.size(), nearest_);
       for (std::size_t k = 0; k < poly_.size(); ++k) raiseFound(nearest_[k], poly_[k]);
       if (cell > bound) {
         bound = cell;
@@ -597,6 +578,24 @@ class TriangleProof {
     double r = 0;
     for (const Vec3& p : piece.v) r = std::max(r, p.norm());
     return 2 * kCoverSlack * r * r * normal_.norm() / std::abs(offset_);
+  }
+
+  // The corners `points[0, n)` against the fixed-triangle candidates: into
+  // `nearest`, each corner's distance to the nearest of them; returned, the
+  // smallest over candidates of the largest corner distance to that one.
+  double againstCandidates(const Vec3* points, std::size_t n, std::vector<double>& nearest) const {
+    nearest.assign(n, kInf);
+    double fixed = kInf;
+    for (const auto& c : corners_) {
+      double far = 0;
+      for (std::size_t k = 0; k < n; ++k) {
+        const double d = pointTriangleDistance(points[k], c[0], c[1], c[2]);
+        nearest[k] = std::min(nearest[k], d);
+        far = std::max(far, d);
+      }
+      fixed = std::min(fixed, far);
+    }
+    return fixed;
   }
 
   void raiseFound(double d, const Vec3& p) {
@@ -694,17 +693,8 @@ class TriangleProof {
   // 1-Lipschitz); split 4-way while over the goal.
   void piece(const std::array<Vec3, 3>& p, int depth) {
     ++result_.pieces;
-    std::array<double, 3> nearest = {kInf, kInf, kInf};
-    double fixed = kInf;
-    for (const auto& c : corners_) {
-      double worst = 0;
-      for (int k = 0; k < 3; ++k) {
-        const double d = pointTriangleDistance(p[k], c[0], c[1], c[2]);
-        nearest[k] = std::min(nearest[k], d);
-        worst = std::max(worst, d);
-      }
-      fixed = std::min(fixed, worst);
-    }
+    std::vector<double>& nearest = nearest_;
+    const double fixed = againstCandidates(p.data(), p.size(), nearest);
     const double corners_max = std::max({nearest[0], nearest[1], nearest[2]});
     raiseFound(corners_max,
                p[static_cast<std::size_t>(std::max_element(nearest.begin(), nearest.end()) -
