@@ -1,8 +1,8 @@
 // "A kill at any moment leaves a valid atlas": `atlas compact` is killed with
-// SIGKILL at random moments; after each kill `atlas check` passes and every
-// submap is either as it was (target 0.75) or wholly rewritten (0.95, fewer
-// vertices, within its bound); runs again until one finishes, then starts
-// over from a copy of the uncompacted atlas.
+// SIGKILL at random moments within the time a whole run takes; after each
+// kill `atlas check` passes and every submap is either as it was (target
+// 0.75) or wholly rewritten (0.95, fewer vertices, within its bound); a run
+// after the kills resumes the last killed copy and finishes it.
 
 #include <catch2/catch.hpp>
 #include <chrono>
@@ -11,6 +11,7 @@
 #include <random>
 
 #include "storage/fixtures.hpp"
+#include "support/sanitized.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/sim/campaign.hpp"
 #include "tools/run_atlas.hpp"
@@ -25,7 +26,7 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
   params.scan_count = 10;
   // Small scans: a rewrite from the raw scan proves direction (b), about
   // 1 s a submap at 8000 points today.
-  params.lidar.target_points = 3000;
+  params.lidar.target_points = ta::test::kSanitized ? 1500 : 3000;
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
   const auto base = dir.path() / "base.db";
   {
@@ -46,58 +47,69 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
   REQUIRE(vertices_before.size() == 10);
 
   std::mt19937 rng(20261217);
-  // Early kills land in open and planning, later ones among the rewrites,
-  // the raw drops and VACUUM. A rewrite from the raw scan proves both
-  // directions of the bound (a few tenths of a second a submap here, more
-  // on a loaded machine), so the range reaches past one rewrite.
-  std::uniform_int_distribution<int> delay_ms(10, 2500);
+  // Fewer kills under the sanitizers, where a run is many times slower.
+  const int kKills = ta::test::kSanitized ? 6 : 12;
   int kills = 0, rounds = 0, finished = 0, partial = 0;  // partial: killed between two rewrites
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(240);
   const auto db = dir.path() / "work.db";
-  while ((kills < 12 || finished < 1) && std::chrono::steady_clock::now() < until) {
-    ++rounds;
-    std::filesystem::copy_file(base, db, std::filesystem::copy_options::overwrite_existing);
-    std::filesystem::remove(db.string() + "-wal");
-    std::filesystem::remove(db.string() + "-shm");
-    while (std::chrono::steady_clock::now() < until) {
-      const auto run = runAtlas({"compact", "--db", db.string(), "--older-than", "0",
-                                 "--target-ratio", "0.95", "--raw-retention", "0"},
-                                // Once the kills are in, one run to the end.
-                                std::chrono::milliseconds(kills >= 12 ? 240000 : delay_ms(rng)));
-      if (run.killed) ++kills;
-      INFO("round " << rounds << ", after kill " << kills << "; compact said:\n" << run.output);
-      const auto check = runAtlas({"check", "--db", db.string()}, std::chrono::seconds(60));
-      INFO("atlas check said: " << check.output);
-      REQUIRE_FALSE(check.killed);
-      REQUIRE(exitCode(check) == 0);
-      auto atlas = ta::storage::Atlas::open(db.string(), {.create = false, .read_only = true});
-      REQUIRE(atlas.ok());
-      auto page = (*atlas)->querySubmaps({});
-      REQUIRE(page.ok());
-      const auto submaps = page->submaps;
-      REQUIRE(submaps.size() == 10);
-      std::size_t rewritten = 0;
-      for (const auto& s : submaps) {
-        INFO("submap " << s.id.value);
-        if (s.target_ratio == 0.75) {
-          CHECK(s.counts.vertices == vertices_before.at(s.id.value));
-        } else {
-          CHECK(s.target_ratio == 0.95);
-          CHECK(s.counts.vertices < vertices_before.at(s.id.value));
-          ++rewritten;
-        }
-        CHECK(s.point_error_m <= s.max_error_m);
-      }
-      if (run.killed && rewritten > 0 && rewritten < 10) ++partial;
-      if (!run.killed) {
-        CHECK(exitCode(run) == 0);
-        CHECK(rewritten == 10);
-        ++finished;
-        break;
-      }
+  bool resumed = false;  // the current copy has been compacted in part
+  const auto compactAndCheck = [&](std::chrono::milliseconds timeout) {
+    if (!resumed) {
+      ++rounds;
+      std::filesystem::copy_file(base, db, std::filesystem::copy_options::overwrite_existing);
+      std::filesystem::remove(db.string() + "-wal");
+      std::filesystem::remove(db.string() + "-shm");
     }
-  }
-  CHECK(kills >= 12);
+    const auto run = runAtlas({"compact", "--db", db.string(), "--older-than", "0",
+                               "--target-ratio", "0.95", "--raw-retention", "0"},
+                              timeout);
+    if (run.killed) ++kills;
+    INFO("round " << rounds << ", after kill " << kills << "; compact said:\n" << run.output);
+    const auto check = runAtlas({"check", "--db", db.string()}, std::chrono::seconds(120));
+    INFO("atlas check said: " << check.output);
+    REQUIRE_FALSE(check.killed);
+    REQUIRE(exitCode(check) == 0);
+    auto atlas = ta::storage::Atlas::open(db.string(), {.create = false, .read_only = true});
+    REQUIRE(atlas.ok());
+    auto page = (*atlas)->querySubmaps({});
+    REQUIRE(page.ok());
+    const auto submaps = page->submaps;
+    REQUIRE(submaps.size() == 10);
+    std::size_t rewritten = 0;
+    for (const auto& s : submaps) {
+      INFO("submap " << s.id.value);
+      if (s.target_ratio == 0.75) {
+        CHECK(s.counts.vertices == vertices_before.at(s.id.value));
+      } else {
+        CHECK(s.target_ratio == 0.95);
+        CHECK(s.counts.vertices < vertices_before.at(s.id.value));
+        ++rewritten;
+      }
+      CHECK(s.point_error_m <= s.max_error_m);
+    }
+    if (run.killed && rewritten > 0 && rewritten < 10) ++partial;
+    resumed = run.killed;
+    if (!run.killed) {
+      CHECK(exitCode(run) == 0);
+      CHECK(rewritten == 10);
+      ++finished;
+    }
+  };
+  // One run to the end first: its time is the range of the kills (early
+  // ones land in open and planning, later ones among the rewrites, the raw
+  // drops and VACUUM), on this machine in this build.
+  const auto start = std::chrono::steady_clock::now();
+  compactAndCheck(std::chrono::minutes(10));
+  REQUIRE(finished == 1);
+  const auto whole_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                            std::chrono::steady_clock::now() - start)
+                            .count();
+  std::uniform_int_distribution<long> delay_ms(10, std::max<long>(50, whole_ms * 9 / 10));
+  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(10);
+  while (kills < kKills && std::chrono::steady_clock::now() < until)
+    compactAndCheck(std::chrono::milliseconds(delay_ms(rng)));
+  // Resume the last killed copy (or a fresh one) and let it finish.
+  compactAndCheck(std::chrono::minutes(10));
+  CHECK(kills >= kKills);
   CHECK(partial >= 1);
-  CHECK(finished >= 1);
+  CHECK(finished >= 2);
 }
