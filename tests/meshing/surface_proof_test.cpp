@@ -107,6 +107,7 @@ TEST_CASE("the surface proof of a decimated plane is near zero and within 1 mm o
   auto meshed = ta::meshing::meshScan(ta::scenes::sceneScan(points, 0.5), {});
   REQUIRE(meshed.ok());
   SurfaceProofParams params;
+  params.refine_rounds = 3;  // the figure, refined toward what is attained
   params.max_depth = 16;
   params.max_pieces_per_triangle = 1u << 20;
   const auto proof = proveSurfaceBound(meshed->mesh, meshed->full_resolution, params);
@@ -138,6 +139,7 @@ Mesh foldReference(double depth_m) {
 
 void requireTight(const Mesh& final_mesh, const Mesh& reference) {
   SurfaceProofParams params;
+  params.refine_rounds = 3;  // the figure, refined toward what is attained
   params.max_pieces_per_triangle = 1u << 18;
   const auto proof = proveSurfaceBound(final_mesh, reference, params);
   const auto sampled = sampleSurfaceDistance(final_mesh, reference, 0.001);
@@ -218,4 +220,70 @@ TEST_CASE("a flat grid below the sensor, decimated to a few triangles, is proven
   CHECK(sampled.max_m < 1e-4);
   CHECK(proof.proven_m < 1e-3);
   CHECK(proof.unproven_triangles.empty());
+}
+
+TEST_CASE("a final triangle spanning a hole whose rim meets it only at its corners is not proven") {
+  // A wall at x = 10, a 5 cm grid, with every grid triangle that meets the
+  // inside of the final triangle ABC removed: the hole holds ABC whole and
+  // its rim touches ABC at A, B and C alone (no grid point lies on a side).
+  constexpr int kN = 41;  // grid i, j in [-20, 20]
+  const auto id = [](int i, int j) { return static_cast<std::uint32_t>((j + 20) * kN + (i + 20)); };
+  Mesh reference;
+  for (int j = -20; j <= 20; ++j) {
+    for (int i = -20; i <= 20; ++i)
+      reference.vertices_s.push_back(
+          {10.0f, 0.05f * static_cast<float>(i), 0.05f * static_cast<float>(j)});
+  }
+  const std::array<Eigen::Vector2d, 3> abc = {Eigen::Vector2d(0, 10), Eigen::Vector2d(-7, -3),
+                                              Eigen::Vector2d(9, -4)};
+  // Whether the open triangle (p, q, r) of grid units meets ABC's inside:
+  // some point of it strictly inside, tried on a fine lattice of each.
+  const auto inside = [&](const Eigen::Vector2d& x) {
+    const auto side = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                         const Eigen::Vector2d& p) {
+      return (b - a).x() * (p - a).y() - (b - a).y() * (p - a).x();
+    };
+    const double s0 = side(abc[0], abc[1], x), s1 = side(abc[1], abc[2], x),
+                 s2 = side(abc[2], abc[0], x);
+    return (s0 > 0 && s1 > 0 && s2 > 0) || (s0 < 0 && s1 < 0 && s2 < 0);
+  };
+  const auto meets = [&](const Eigen::Vector2d& p, const Eigen::Vector2d& q,
+                         const Eigen::Vector2d& r) {
+    for (int u = 1; u < 20; ++u) {
+      for (int v = 1; u + v < 20; ++v) {
+        if (inside(p + (q - p) * (u / 20.0) + (r - p) * (v / 20.0))) return true;
+      }
+    }
+    return false;
+  };
+  for (int j = -20; j < 20; ++j) {
+    for (int i = -20; i < 20; ++i) {
+      const Eigen::Vector2d p(i, j), q(i + 1, j), r(i, j + 1), s(i + 1, j + 1);
+      if (!meets(p, q, s))
+        reference.triangles.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      if (!meets(p, s, r))
+        reference.triangles.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  }
+  REQUIRE(reference.triangles.size() < 2u * 40 * 40 - 50);  // a hole of some size
+  Mesh final_mesh;
+  final_mesh.vertices_s = reference.vertices_s;
+  final_mesh.triangles = {{id(0, 10), id(-7, -3), id(9, -4)}};
+  for (auto& t : final_mesh.triangles) {
+    // Wound as the reference, seen from S's origin.
+    const Eigen::Vector3d a = final_mesh.vertices_s[t[0]].cast<double>(),
+                          b = final_mesh.vertices_s[t[1]].cast<double>(),
+                          c = final_mesh.vertices_s[t[2]].cast<double>();
+    const auto& r = reference.triangles[0];
+    const double facing = reference.vertices_s[r[0]].cast<double>().dot(
+        reference.vertices_s[r[1]].cast<double>().cross(reference.vertices_s[r[2]].cast<double>()));
+    if ((a.dot(b.cross(c)) > 0) != (facing > 0)) std::swap(t[1], t[2]);
+  }
+  const auto proof = proveSurfaceBound(final_mesh, reference, {});
+  const auto sampled = sampleSurfaceDistance(final_mesh, reference, 0.005);
+  INFO("attained " << proof.attained_m << " proven " << proof.proven_m << " sampler "
+                   << sampled.max_m);
+  CHECK(sampled.max_m > 0.1);
+  CHECK(sampled.max_m <= proof.proven_m);
+  CHECK(proof.unproven_triangles == std::vector<std::uint32_t>{0});
 }

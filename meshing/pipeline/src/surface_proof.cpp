@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <mutex>
+#include <optional>
 #include <vector>
 
 #include "parallel_chunks.hpp"
@@ -26,6 +28,8 @@ constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
 constexpr double kCoverSlack = 1e-9;
 // At most this many fixed-triangle candidates for one final triangle.
 constexpr std::size_t kMaxCandidates = 1u << 14;
+// Levels of halving of one cell over its target, at most.
+constexpr int kCellDepth = 10;
 
 double segmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
   const Vec3 ab = b - a;
@@ -111,6 +115,116 @@ class Fans {
  private:
   const Mesh& mesh_;
   std::vector<std::uint32_t> offsets_, ids_;
+};
+
+// The reference's triangles by their boxes, for the few proofs that need
+// every triangle near a place: the part nearest a point may be one no walk
+// across vertices reaches (across a shadow hole). Triangles in Morton order
+// of their centroids, leaves of kLeaf, and a complete binary tree of float
+// boxes over the leaves (exact: the vertices are floats); about 16 bytes a
+// triangle, built once a proof first needs it.
+class TriangleBoxes {
+ public:
+  explicit TriangleBoxes(const Mesh& mesh) {
+    const std::size_t n = mesh.triangles.size();
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
+    Eigen::Vector3f hi = -lo;
+    for (const auto& p : mesh.vertices_s) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const Eigen::Vector3f scale =
+        (1023.0f / (hi - lo).cwiseMax(Eigen::Vector3f::Constant(1e-6f)).array()).matrix();
+    const auto spread = [](std::uint32_t x) {  // 10 bits to every third of 30
+      x = (x | (x << 16)) & 0x030000FFu;
+      x = (x | (x << 8)) & 0x0300F00Fu;
+      x = (x | (x << 4)) & 0x030C30C3u;
+      return (x | (x << 2)) & 0x09249249u;
+    };
+    std::vector<std::uint64_t> keyed(n);
+    for (std::uint32_t t = 0; t < n; ++t) {
+      const auto& tri = mesh.triangles[t];
+      const Eigen::Vector3f c =
+          (mesh.vertices_s[tri[0]] + mesh.vertices_s[tri[1]] + mesh.vertices_s[tri[2]]) / 3.0f;
+      const Eigen::Vector3f q = ((c - lo).array() * scale.array()).matrix();
+      std::uint32_t code = 0;
+      for (int k = 0; k < 3; ++k) {
+        code |= spread(static_cast<std::uint32_t>(std::clamp(q[k], 0.0f, 1023.0f))) << k;
+      }
+      keyed[t] = (std::uint64_t{code} << 32) | t;
+    }
+    std::sort(keyed.begin(), keyed.end());
+    order_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) order_[i] = static_cast<std::uint32_t>(keyed[i]);
+    const std::size_t leaves = (n + kLeaf - 1) / kLeaf;
+    first_leaf_ = 1;
+    while (first_leaf_ < leaves) first_leaf_ *= 2;
+    --first_leaf_;  // heap layout: node i has children 2i+1 and 2i+2
+    const Box empty{Eigen::Vector3f::Constant(std::numeric_limits<float>::max()),
+                    Eigen::Vector3f::Constant(-std::numeric_limits<float>::max())};
+    nodes_.assign(2 * first_leaf_ + 1, empty);
+    for (std::size_t leaf = 0; leaf < leaves; ++leaf) {
+      Box& b = nodes_[first_leaf_ + leaf];
+      for (std::size_t i = leaf * kLeaf; i < std::min(n, (leaf + 1) * kLeaf); ++i) {
+        for (const auto v : mesh.triangles[order_[i]]) {
+          b.lo = b.lo.cwiseMin(mesh.vertices_s[v]);
+          b.hi = b.hi.cwiseMax(mesh.vertices_s[v]);
+        }
+      }
+    }
+    for (std::size_t i = first_leaf_; i-- > 0;) {
+      const Box &l = nodes_[2 * i + 1], &r = nodes_[2 * i + 2];
+      nodes_[i] = {l.lo.cwiseMin(r.lo), l.hi.cwiseMax(r.hi)};
+    }
+  }
+
+  // Calls f(t) for every triangle whose box meets [lo, hi].
+  template <class F>
+  void overlapping(const Vec3& lo, const Vec3& hi, F&& f) const {
+    std::uint32_t stack[64];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const std::size_t i = stack[--top];
+      const Box& b = nodes_[i];
+      if ((b.lo.cast<double>().array() > hi.array()).any() ||
+          (b.hi.cast<double>().array() < lo.array()).any())
+        continue;
+      if (i < first_leaf_) {
+        stack[top++] = static_cast<std::uint32_t>(2 * i + 2);
+        stack[top++] = static_cast<std::uint32_t>(2 * i + 1);
+        continue;
+      }
+      const std::size_t leaf = i - first_leaf_;
+      for (std::size_t k = leaf * kLeaf; k < std::min(order_.size(), (leaf + 1) * kLeaf); ++k) {
+        f(order_[k]);
+      }
+    }
+  }
+
+ private:
+  static constexpr std::size_t kLeaf = 8;
+  struct Box {
+    Eigen::Vector3f lo, hi;  // empty when lo > hi
+  };
+  std::vector<std::uint32_t> order_;
+  std::vector<Box> nodes_;
+  std::size_t first_leaf_ = 0;
+};
+
+// TriangleBoxes built on first use, once, from any thread.
+class LazyBoxes {
+ public:
+  explicit LazyBoxes(const Mesh& mesh) : mesh_(mesh) {}
+  const TriangleBoxes& get() const {
+    std::call_once(once_, [this] { boxes_.emplace(mesh_); });
+    return *boxes_;
+  }
+
+ private:
+  const Mesh& mesh_;
+  mutable std::once_flag once_;
+  mutable std::optional<TriangleBoxes> boxes_;
 };
 
 // For each final vertex, the reference vertex at the same position that
@@ -300,10 +414,11 @@ class TriangleProof {
  public:
   // `facing`: the sign of det(corners) of the reference's triangles (those
   // wound otherwise are folds).
-  TriangleProof(const Mesh& reference, const Fans& fans, double facing,
+  TriangleProof(const Mesh& reference, const Fans& fans, const LazyBoxes& boxes, double facing,
                 const SurfaceProofParams& params)
       : ref_(reference),
         fans_(fans),
+        boxes_(boxes),
         params_(params),
         facing_(facing),
         seen_(reference.triangles.size(), 0) {}
@@ -341,6 +456,7 @@ class TriangleProof {
     sign_ = cone.sign;
     normal_ = cone.normal;
     offset_ = cone.offset;
+    if (boundary_.empty() && coveredBound(cone, corners, tight ? target_ : goal())) return result_;
     Piece whole;
     whole.v.assign(p.begin(), p.end());
     used_.clear();
@@ -410,6 +526,219 @@ class TriangleProof {
         }
       }
     }
+  }
+
+  // A bound of the convex polygon `poly` of one cell (points of the final
+  // plane) against ring_: the smaller of the min over its triangles of the
+  // largest corner distance to one, and the largest corner distance to
+  // them all plus the polygon's radius; halved while over `target` and no
+  // corner is (cell_found_: the largest such corner distance, at
+  // cell_found_at_). `worst`: where the bound returned is reached.
+  double cellPieces(const std::vector<Vec3>& poly, int depth, double target, Vec3& worst) {
+    nearest_.assign(poly.size(), kInf);
+    double fixed = kInf;
+    for (const auto& f : ring_) {
+      double far = 0;
+      for (std::size_t k = 0; k < poly.size(); ++k) {
+        const double d = pointTriangleDistance(poly[k], f[0], f[1], f[2]);
+        nearest_[k] = std::min(nearest_[k], d);
+        far = std::max(far, d);
+      }
+      fixed = std::min(fixed, far);
+    }
+    const auto top = std::max_element(nearest_.begin(), nearest_.end()) - nearest_.begin();
+    const double corners_max = nearest_[static_cast<std::size_t>(top)];
+    if (corners_max > cell_found_) {
+      cell_found_ = corners_max;
+      cell_found_at_ = poly[static_cast<std::size_t>(top)];
+    }
+    const double bound = std::min(fixed, corners_max + polygonRadius(poly));
+    if (bound <= target || corners_max > target || depth >= kCellDepth) {
+      worst = poly[static_cast<std::size_t>(top)];
+      return bound;
+    }
+    Piece whole;
+    whole.v = poly;
+    double out = 0;
+    for (Piece& half : bisect(whole)) {
+      if (half.v.size() < 3) continue;
+      Vec3 at_half = half.v[0];
+      const double b = cellPieces(half.v, depth + 1, target, at_half);
+      if (b > out) {
+        out = b;
+        worst = at_half;
+      }
+    }
+    return out;
+  }
+
+  // The common case, without clipping: a footprint the pool covers (no
+  // reference boundary edge meets it, no cell folded). Every cell is convex
+  // on the final plane, so within its corners' largest distance to its
+  // triangle R; its corners are R's vertices inside the footprint, the
+  // crossings of R's edges with the footprint's sides, and the final
+  // corners inside R's cone. Each corner q is paired with the point p of R
+  // on its ray, and |q - p| (at least q's distance to R) stands for it
+  // unless over the goal, where the exact distance is taken. False, and
+  // result_ untouched, when a cell folds or is over the goal: the full
+  // overlay decides then.
+  bool coveredBound(const Cone& cone, const std::array<std::uint32_t, 3>& corners, double target) {
+    std::array<Vec3, 3> side;
+    std::array<double, 3> slack;
+    double reach = 0;
+    for (const Vec3& c : cone.corner) reach = std::max(reach, c.norm());
+    for (int i = 0; i < 3; ++i) {
+      side[i] = cone.sign * cone.corner[i].cross(cone.corner[(i + 1) % 3]);
+      slack[i] = kCoverSlack * side[i].norm() * reach;
+    }
+    // No boundary edge meets the footprint and every edge of the pool that
+    // does was walked across, so the pool's cones hold all of it or none
+    // of its inside: one point inside (the centroid's ray) in a cell tells.
+    // Without it, a triangle spanning a hole whose rim leaves through its
+    // corners alone would pass on empty cells.
+    const Vec3 centre = cone.corner[0] + cone.corner[1] + cone.corner[2];
+    bool centre_covered = false;
+    double bound = 0, found_here = 0;
+    Vec3 worst = cone.corner[0], found_here_at = cone.corner[0];
+    std::array<Vec3, 3> r;
+    const auto lift = [&](const Vec3& x) {
+      const double towards = normal_.dot(x);
+      if (!(towards * offset_ > 0)) return false;
+      lifted_.push_back(x * (offset_ / towards));
+      partner_.push_back(x);
+      return true;
+    };
+    for (const std::uint32_t t : pool_) {
+      const Triangle& tri = ref_.triangles[t];
+      r = {at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])};
+      const double det = r[0].dot(r[1].cross(r[2]));
+      if (!(det * facing_ > 0)) return false;
+      // f[i][k]: R's corner k against the footprint's side i.
+      double f[3][3];
+      bool apart = false;
+      for (int i = 0; i < 3; ++i) {
+        // Beyond side i, or one of the two final corners on it.
+        int beyond = 0;
+        for (int k = 0; k < 3; ++k) {
+          f[i][k] = side[i].dot(r[k]);
+          beyond += f[i][k] < -slack[i] || tri[k] == corners[i] || tri[k] == corners[(i + 1) % 3];
+        }
+        apart = apart || beyond == 3;
+      }
+      // A side's plane parts the two cones: no cell, or only a final corner.
+      if (apart) continue;
+      lifted_.clear();
+      partner_.clear();
+      for (int k = 0; k < 3; ++k) {
+        const int l = (k + 1) % 3;
+        const bool own = tri[k] == corners[0] || tri[k] == corners[1] || tri[k] == corners[2];
+        if (!own && f[0][k] >= -slack[0] && f[1][k] >= -slack[1] && f[2][k] >= -slack[2] &&
+            !lift(r[k]))
+          return false;
+        for (int i = 0; i < 3; ++i) {
+          const double fa = f[i][k], fb = f[i][l];
+          // Along the side (both ends on its plane): its ends stand for the
+          // crossings, taken above when inside.
+          if (std::abs(fa) <= slack[i] && std::abs(fb) <= slack[i]) continue;
+          if ((fa < -slack[i] && fb < -slack[i]) || (fa > slack[i] && fb > slack[i])) continue;
+          const double s = std::clamp(fa / (fa - fb), 0.0, 1.0);
+          bool in = true;
+          for (int j = 0; j < 3 && in; ++j) {
+            in = j == i || f[j][k] + s * (f[j][l] - f[j][k]) >= -slack[j];
+          }
+          if (in && !lift(r[k] + s * (r[l] - r[k]))) return false;
+        }
+      }
+      // The final corners inside R's cone that are not R's own.
+      const Vec3 n_r = (r[1] - r[0]).cross(r[2] - r[0]);
+      const double off_r = n_r.dot(r[0]);
+      const double sign_r = det < 0 ? -1 : 1;
+      std::array<Vec3, 3> m_r;
+      bool m_ready = false;
+      for (int j = 0; j < 3; ++j) {
+        if (corners[j] == tri[0] || corners[j] == tri[1] || corners[j] == tri[2]) continue;
+        const Vec3& c = cone.corner[j];
+        if (!m_ready) {
+          for (int k = 0; k < 3; ++k) m_r[k] = sign_r * r[k].cross(r[(k + 1) % 3]);
+          m_ready = true;
+        }
+        bool in = true;
+        for (int k = 0; k < 3 && in; ++k)
+          in = m_r[k].dot(c) >= -kCoverSlack * m_r[k].norm() * reach;
+        if (!in) continue;
+        const double towards = n_r.dot(c);
+        if (!(towards * off_r > 0)) return false;
+        lifted_.push_back(c);
+        partner_.push_back(c * (off_r / towards));
+      }
+      if (!centre_covered) {
+        if (!m_ready) {
+          for (int k = 0; k < 3; ++k) m_r[k] = sign_r * r[k].cross(r[(k + 1) % 3]);
+          m_ready = true;
+        }
+        centre_covered =
+            m_r[0].dot(centre) >= 0 && m_r[1].dot(centre) >= 0 && m_r[2].dot(centre) >= 0;
+      }
+      // The cell against R: each corner along its ray, exactly where that
+      // is over the goal.
+      double cell = 0;
+      std::size_t cell_k = 0;
+      for (std::size_t k = 0; k < lifted_.size(); ++k) {
+        double d = (lifted_[k] - partner_[k]).norm();
+        if (d > target) d = pointTriangleDistance(lifted_[k], r[0], r[1], r[2]);
+        if (d > cell) {
+          cell = d;
+          cell_k = k;
+        }
+      }
+      // Over the target: the cell against the triangles around R's corners
+      // too (the nearest point may be there), and halved while over it.
+      if (cell > target) {
+        ring_.clear();
+        ring_.push_back(r);
+        ring_ids_.clear();
+        ring_ids_.push_back(t);
+        for (const auto v : tri) {
+          for (const std::uint32_t* u = fans_.begin(v); u != fans_.end(v); ++u) {
+            if (std::find(ring_ids_.begin(), ring_ids_.end(), *u) != ring_ids_.end()) continue;
+            ring_ids_.push_back(*u);
+            const Triangle& nt = ref_.triangles[*u];
+            ring_.push_back({at(ref_, nt[0]), at(ref_, nt[1]), at(ref_, nt[2])});
+          }
+        }
+        poly_.assign(r.begin(), r.end());
+        for (int i = 0; i < 3 && !poly_.empty(); ++i) clipByPlane(side[i], poly_, scratch_);
+        for (Vec3& x : poly_) {
+          const double towards = normal_.dot(x);
+          if (!(towards * offset_ > 0)) return false;
+          x *= offset_ / towards;
+        }
+        // A sliver the clipping loses: its corners stand for it.
+        if (poly_.size() < 3) poly_ = lifted_;
+        cell_found_ = 0;
+        Vec3 cell_worst = poly_[0];
+        cell = cellPieces(poly_, 0, target, cell_worst);
+        if (cell_found_ > found_here) {
+          found_here = cell_found_;
+          found_here_at = cell_found_at_;
+        }
+        if (cell > target) return false;
+        if (cell > bound) {
+          bound = cell;
+          worst = cell_worst;
+        }
+        continue;
+      }
+      if (cell > bound) {
+        bound = cell;
+        worst = lifted_[cell_k];
+      }
+    }
+    if (!centre_covered) return false;
+    raiseFound(bound, worst);
+    raiseFound(found_here, found_here_at);
+    record(bound, worst);
+    return true;
   }
 
   // A piece of the triangle: split along a reference boundary edge's plane
@@ -665,18 +994,17 @@ class TriangleProof {
     nextStamp();
     for (const std::uint32_t t : pool_) seen_[t] = stamp_;
     std::vector<std::uint32_t> ids = pool_;
-    const Vec3 lo = box_lo_.array() - reach_, hi = box_hi_.array() + reach_;
-    const auto near = [&](std::uint32_t t) {
-      const Triangle& tri = ref_.triangles[t];
-      const Vec3 a = at(ref_, tri[0]), b = at(ref_, tri[1]), c = at(ref_, tri[2]);
-      const Vec3 tlo = a.cwiseMin(b).cwiseMin(c), thi = a.cwiseMax(b).cwiseMax(c);
-      return (tlo.array() <= hi.array()).all() && (thi.array() >= lo.array()).all();
-    };
-    const std::size_t ring_end = tight_ ? kNone : pool_.size();
-    for (std::size_t i = 0; i < ids.size() && i < ring_end && ids.size() < kMaxCandidates; ++i) {
-      for (const auto v : ref_.triangles[ids[i]]) {
-        for (const std::uint32_t* u = fans_.begin(v); u != fans_.end(v); ++u) {
-          if ((!tight_ || near(*u)) && fresh(*u)) ids.push_back(*u);
+    if (tight_) {
+      const Vec3 lo = box_lo_.array() - reach_, hi = box_hi_.array() + reach_;
+      boxes_.get().overlapping(lo, hi, [&](std::uint32_t t) {
+        if (ids.size() < kMaxCandidates && fresh(t)) ids.push_back(t);
+      });
+    } else {
+      for (std::size_t i = 0, end = pool_.size(); i < end; ++i) {
+        for (const auto v : ref_.triangles[ids[i]]) {
+          for (const std::uint32_t* u = fans_.begin(v); u != fans_.end(v); ++u) {
+            if (fresh(*u)) ids.push_back(*u);
+          }
         }
       }
     }
@@ -719,6 +1047,7 @@ class TriangleProof {
 
   const Mesh& ref_;
   const Fans& fans_;
+  const LazyBoxes& boxes_;
   const SurfaceProofParams& params_;
   const double facing_;
   std::vector<std::uint32_t> seen_;  // per reference triangle: the stamp of the last visit
@@ -737,6 +1066,13 @@ class TriangleProof {
   std::vector<std::array<std::uint32_t, 2>> boundary_;
   std::vector<std::size_t> used_;  // boundary_ entries split along, on the way to this piece
   std::vector<Vec3> poly_, scratch_, lifted_;
+  std::vector<Vec3> partner_;
+  std::vector<std::array<Vec3, 3>>
+      ring_;  // coveredBound: a cell's triangle and those around its corners
+  std::vector<std::uint32_t> ring_ids_;
+  double cell_found_ = 0;
+  Vec3 cell_found_at_ =
+      Vec3::Zero();  // per lifted_ corner in coveredBound, the point of R on its ray
   std::vector<double> nearest_;
   std::vector<std::array<Vec3, 3>> corners_;
 };
@@ -773,6 +1109,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   }
   const unsigned threads = std::clamp(params.threads, 1u, 256u);
   const Fans fans(reference);
+  const LazyBoxes boxes(reference);
   const std::vector<std::uint32_t> ref_of = referenceVertices(final_mesh, reference, fans);
   // The reference's winding on the sphere: the sign most of its triangles
   // have (triangulateScan winds them all one way).
@@ -788,7 +1125,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   constexpr std::size_t kChunk = 256;
   std::vector<std::vector<std::uint32_t>> restore(chunkCount(count, kChunk));
   forEachChunk(count, kChunk, threads, [&](std::size_t chunk, std::size_t begin, std::size_t end) {
-    TriangleProof proof(reference, fans, facing, params);
+    TriangleProof proof(reference, fans, boxes, facing, params);
     for (std::size_t t = begin; t < end; ++t) {
       const Triangle& tri = final_mesh.triangles[t];
       results[t] =
@@ -834,7 +1171,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
     const bool unproven = std::any_of(results.begin(), results.end(), [&](const TriangleResult& r) {
       return r.bound + kSurfaceProofRoundingMarginM > params.bound_m;
     });
-    for (int round = 0; round < 3 && !unproven; ++round) {
+    for (int round = 0; round < params.refine_rounds && !unproven; ++round) {
       const double target = attained + params.tolerance_m;
       batch.clear();
       for (std::uint32_t t = 0; t < count; ++t) {
@@ -851,7 +1188,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
       }
       std::vector<TriangleResult> again(batch.size());
       forEachChunk(batch.size(), 8, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-        TriangleProof proof(reference, fans, facing, params);
+        TriangleProof proof(reference, fans, boxes, facing, params);
         for (std::size_t i = begin; i < end; ++i) {
           const Triangle& tri = final_mesh.triangles[batch[i]];
           again[i] =

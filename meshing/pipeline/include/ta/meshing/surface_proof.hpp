@@ -40,6 +40,9 @@ struct SurfaceProofParams {
   // distance its subdivision may stop (so the figure reported is tight).
   double tolerance_m = 0.0005;
   int max_depth = 12;  // levels of 4-way splits, at most
+  // Rounds that prove again the triangles whose bound is most over the
+  // attained value, for a tighter figure (0: none, the bound as proven).
+  int refine_rounds = 0;
   std::size_t max_pieces_per_triangle = 1u << 14;
   unsigned threads = 1;  // [1, 256]; the result is the same for any count
 };
