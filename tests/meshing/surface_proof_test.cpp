@@ -287,3 +287,29 @@ TEST_CASE("a final triangle spanning a hole whose rim meets it only at its corne
   CHECK(sampled.max_m <= proof.proven_m);
   CHECK(proof.unproven_triangles == std::vector<std::uint32_t>{0});
 }
+
+TEST_CASE("a proof through a cache takes the triangles proven before and gives the same figures") {
+  auto meshed = ta::meshing::meshScan(
+      ta::scenes::sceneScan(ta::scenes::scan(ta::scenes::tiltedPlane(10, 0.5),
+                                             ta::scenes::squareRaster(20, 10, 1.0, -30)),
+                            0.5),
+      {});
+  REQUIRE(meshed.ok());
+  ta::meshing::SurfaceProofCache cache;
+  const auto first = proveSurfaceBound(meshed->mesh, meshed->full_resolution, {}, &cache);
+  REQUIRE(first.unproven_triangles.empty());
+  CHECK(cache.size() == meshed->mesh.triangles.size());
+  CHECK(cache.hits() == 0);
+  const auto again = proveSurfaceBound(meshed->mesh, meshed->full_resolution, {}, &cache);
+  CHECK(cache.hits() == meshed->mesh.triangles.size());
+  CHECK(again.proven_m == first.proven_m);
+  CHECK(again.attained_m == first.attained_m);
+  CHECK(again.pieces == first.pieces);
+  // A mesh that shares part of its triangles: only the others are proven anew.
+  Mesh half = meshed->mesh;
+  half.triangles.resize(half.triangles.size() / 2);
+  const std::size_t hits = cache.hits();
+  const auto part = proveSurfaceBound(half, meshed->full_resolution, {}, &cache);
+  CHECK(cache.hits() - hits == half.triangles.size());
+  CHECK(part.proven_m <= first.proven_m);
+}

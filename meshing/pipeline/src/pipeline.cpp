@@ -90,7 +90,9 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   proof_params.bound_m = out.report.decimation.bound_m;
   proof_params.threads = params.threads;
   const auto proof_start = std::chrono::steady_clock::now();
-  SurfaceProof proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params);
+  // A repair leaves most triangles as they were: their proofs are kept.
+  SurfaceProofCache proven;
+  SurfaceProof proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params, &proven);
   std::vector<std::uint8_t> keep;
   int repairs = 0;
   const std::size_t vertices_before = out.report.decimation.vertices_before;
@@ -112,7 +114,7 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
     again.target_ratio = std::clamp(1.0 - kept / inputs, 0.0, decimation.target_ratio);
     TA_ASSIGN_OR_RETURN(out.report.decimation,
                         decimate(out.full_resolution, out.mesh, again, keep));
-    proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params);
+    proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params, &proven);
     if (repairs > kMaxSurfaceRepairs) break;  // everything kept: the reference itself
   }
   // A repair decimates toward a target of its own: the report says whether

@@ -12,6 +12,7 @@
 #include <limits>
 #include <mutex>
 #include <optional>
+#include <unordered_map>
 #include <vector>
 
 #include "parallel_chunks.hpp"
@@ -310,6 +311,50 @@ struct TriangleResult {
   std::size_t pieces = 0;
   std::size_t open = 0;
 };
+
+// A triangle's corners as reference vertex ids, turned to start at the
+// smallest (the winding kept).
+struct CornerKey {
+  std::array<std::uint32_t, 3> v;
+  explicit CornerKey(const std::array<std::uint32_t, 3>& c) {
+    const int k = c[0] <= c[1] && c[0] <= c[2] ? 0 : (c[1] <= c[2] ? 1 : 2);
+    v = {c[k], c[(k + 1) % 3], c[(k + 2) % 3]};
+  }
+  bool operator==(const CornerKey&) const = default;
+};
+
+struct CornerKeyHash {
+  std::size_t operator()(const CornerKey& k) const {
+    return (std::uint64_t{k.v[0]} * 0x9E3779B97F4A7C15ull) ^
+           (std::uint64_t{k.v[1]} * 0xC2B2AE3D27D4EB4Full) ^
+           (std::uint64_t{k.v[2]} * 0x165667B1ull);
+  }
+};
+
+}  // namespace
+
+struct SurfaceProofCache::Entries {
+  std::unordered_map<CornerKey, TriangleResult, CornerKeyHash> proven;
+  std::size_t hits = 0;
+};
+
+class SurfaceProofCacheAccess {
+ public:
+  static SurfaceProofCache::Entries& of(SurfaceProofCache& cache) { return *cache.entries_; }
+};
+
+SurfaceProofCache::SurfaceProofCache() : entries_(std::make_unique<Entries>()) {}
+SurfaceProofCache::~SurfaceProofCache() = default;
+SurfaceProofCache::SurfaceProofCache(SurfaceProofCache&&) noexcept = default;
+SurfaceProofCache& SurfaceProofCache::operator=(SurfaceProofCache&&) noexcept = default;
+std::size_t SurfaceProofCache::size() const {
+  return entries_ ? entries_->proven.size() : 0;
+}
+std::size_t SurfaceProofCache::hits() const {
+  return entries_ ? entries_->hits : 0;
+}
+
+namespace {
 
 // A convex polygon of the final triangle's plane, wound as the triangle,
 // with the planes through S's origin and each side (m[i].dot(d) >= 0 inside).
@@ -1097,7 +1142,7 @@ double exactDistance(const Vec3& p, const Mesh& reference, double guess) {
 }  // namespace
 
 SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
-                               const SurfaceProofParams& params) {
+                               const SurfaceProofParams& params, SurfaceProofCache* cache) {
   SurfaceProof out;
   const std::size_t count = final_mesh.triangles.size();
   if (count == 0) return out;
@@ -1124,10 +1169,24 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   // Per chunk, the cells of its unproven triangles: what a repair restores.
   constexpr std::size_t kChunk = 256;
   std::vector<std::vector<std::uint32_t>> restore(chunkCount(count, kChunk));
+  SurfaceProofCache::Entries* const known =
+      cache != nullptr ? &SurfaceProofCacheAccess::of(*cache) : nullptr;
+  std::vector<std::uint8_t> from_cache(count, 0);
   forEachChunk(count, kChunk, threads, [&](std::size_t chunk, std::size_t begin, std::size_t end) {
     TriangleProof proof(reference, fans, boxes, facing, params);
     for (std::size_t t = begin; t < end; ++t) {
       const Triangle& tri = final_mesh.triangles[t];
+      if (known != nullptr) {
+        const std::array<std::uint32_t, 3> ids = {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]};
+        const auto it = ids[0] != kNone && ids[1] != kNone && ids[2] != kNone
+                            ? known->proven.find(CornerKey(ids))
+                            : known->proven.end();
+        if (it != known->proven.end()) {
+          results[t] = it->second;
+          from_cache[t] = 1;
+          continue;
+        }
+      }
       results[t] =
           proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
                       {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, params.bound_m, false);
@@ -1147,6 +1206,19 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
       }
     }
   });
+  if (known != nullptr) {
+    // In triangle order, after the parallel part: the same for any thread count.
+    for (std::uint32_t t = 0; t < count; ++t) {
+      if (from_cache[t]) {
+        ++known->hits;
+        continue;
+      }
+      if (!(results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m)) continue;
+      const Triangle& tri = final_mesh.triangles[t];
+      known->proven.emplace(CornerKey({ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}),
+                            results[t]);
+    }
+  }
   // The attained value: the exact distance at the point where the largest
   // distance to one candidate was found (a point of the final surface, so a
   // lower bound of the true largest distance). While the largest bound is

@@ -28,6 +28,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "ta/core/mesh.hpp"
@@ -72,12 +73,34 @@ struct SurfaceProof {
   std::size_t index_bytes = 0;           // the reference's fans and the vertex map
 };
 
+// The triangles earlier proofs proved, by their corners (reference vertex
+// ids), for proofs against the same reference with the same params: a
+// triangle's proof depends on its corners alone, and a repair leaves most
+// of a mesh's triangles as they were.
+class SurfaceProofCache {
+ public:
+  SurfaceProofCache();
+  ~SurfaceProofCache();
+  SurfaceProofCache(SurfaceProofCache&&) noexcept;
+  SurfaceProofCache& operator=(SurfaceProofCache&&) noexcept;
+  std::size_t size() const;
+  std::size_t hits() const;  // triangles taken from it, over every proof
+
+  struct Entries;  // surface_proof.cpp
+
+ private:
+  friend class SurfaceProofCacheAccess;
+  std::unique_ptr<Entries> entries_;
+};
+
 // Proves direction (b) for `final_mesh` against `reference` (both in S, with
-// their own vertex arrays; the angular grid index is built over `reference`).
-// A final mesh with no triangles gives zeros; a reference with no triangles
-// makes every final triangle unproven with an infinite bound.
-// Deterministic: the same result for any params.threads.
+// their own vertex arrays). A final mesh with no triangles gives zeros; a
+// reference with no triangles makes every final triangle unproven with an
+// infinite bound. With `cache`, triangles proven before are taken from it
+// and the newly proven ones added. Deterministic: the same result for any
+// params.threads, with or without the cache.
 SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
-                               const SurfaceProofParams& params);
+                               const SurfaceProofParams& params,
+                               SurfaceProofCache* cache = nullptr);
 
 }  // namespace ta::meshing
