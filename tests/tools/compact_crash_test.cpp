@@ -23,9 +23,10 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
   ta::test::TempDir dir;
   const auto campaign = dir.path() / "c";
   ta::sim::CampaignParams params;
-  params.scan_count = 10;
-  // Small scans: a rewrite from the raw scan proves direction (b), about
-  // 1 s a submap at 8000 points today.
+  // Fewer and smaller scans under the sanitizers, where a run is many times slower.
+  const std::size_t kScans = ta::test::kSanitized ? 5 : 10;
+  params.scan_count = kScans;
+  // Small scans: a rewrite from the raw scan proves direction (b).
   params.lidar.target_points = ta::test::kSanitized ? 1500 : 3000;
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
   const auto base = dir.path() / "base.db";
@@ -44,10 +45,9 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
     REQUIRE(page.ok());
     for (const auto& s : page->submaps) vertices_before[s.id.value] = s.counts.vertices;
   }
-  REQUIRE(vertices_before.size() == 10);
+  REQUIRE(vertices_before.size() == kScans);
 
   std::mt19937 rng(20261217);
-  // Fewer kills under the sanitizers, where a run is many times slower.
   const int kKills = ta::test::kSanitized ? 6 : 12;
   int kills = 0, rounds = 0, finished = 0, partial = 0;  // partial: killed between two rewrites
   const auto db = dir.path() / "work.db";
@@ -73,7 +73,7 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
     auto page = (*atlas)->querySubmaps({});
     REQUIRE(page.ok());
     const auto submaps = page->submaps;
-    REQUIRE(submaps.size() == 10);
+    REQUIRE(submaps.size() == kScans);
     std::size_t rewritten = 0;
     for (const auto& s : submaps) {
       INFO("submap " << s.id.value);
@@ -86,11 +86,11 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
       }
       CHECK(s.point_error_m <= s.max_error_m);
     }
-    if (run.killed && rewritten > 0 && rewritten < 10) ++partial;
+    if (run.killed && rewritten > 0 && rewritten < kScans) ++partial;
     resumed = run.killed;
     if (!run.killed) {
       CHECK(exitCode(run) == 0);
-      CHECK(rewritten == 10);
+      CHECK(rewritten == kScans);
       ++finished;
     }
   };
