@@ -24,7 +24,8 @@ namespace {
 // a vertex) then works within the cache, which on one thread makes the
 // strips 2-3x faster than one pass over a 500k-point mesh; smaller ones
 // leave more seams to the passes after (16384 measured 2-4 % faster than
-// 8192 at 500k; 4096 and 32768 slower; docs/BENCHMARKS.md).
+// 8192 at 500k; 4096 and 32768 slower; the sweep is in the history of
+// docs/BENCHMARKS.md, `git log -p`).
 constexpr std::size_t kStripVertices = 16384;
 constexpr std::size_t kMinStrips = 8;
 
