@@ -1,8 +1,11 @@
 // `atlas check --db ATLAS`: the atlas verified end to end (SQLite integrity,
 // the spatial index against the submaps, every mesh blob's checksum and
-// decode, every kept raw scan's payload hash, every stored pose, box and graph
-// edge within the bounds of ta/core/bounds.hpp). Exit 0 when sound, 4 when
-// anything is wrong (each finding printed), as other errors otherwise.
+// decode, every kept raw scan's payload hash, every DEM tile's checksum, every
+// stored pose, box and graph edge within the bounds of ta/core/bounds.hpp).
+// Exit 0 when sound, 4 when anything is wrong (each finding printed) and when
+// the file cannot be read as an atlas at all (not SQLite, a damaged SQLite
+// header, a schema version that disagrees with itself), as other errors
+// otherwise (2 for a sound atlas of another schema version).
 // Submaps whose direction (b) of the bound is unknown ("one-way only") are
 // listed as warnings: the atlas is sound, so they do not change the exit code.
 
@@ -36,10 +39,12 @@ int runCheck(const CheckOptions& o) {
     std::printf("%s: %s\n", issue.where.c_str(), issue.detail.c_str());
   for (const auto& warning : report->warnings)
     std::printf("%s: warning: %s\n", warning.where.c_str(), warning.detail.c_str());
-  std::printf("%s: %s (%zu submaps, %zu raw scans checked, %zu problem%s, %zu one-way only)\n",
-              o.db.c_str(), report->ok() ? "ok" : "CORRUPT", report->submaps_checked,
-              report->scans_checked, report->issues.size(), report->issues.size() == 1 ? "" : "s",
-              report->warnings.size());
+  std::printf(
+      "%s: %s (%zu submaps, %zu raw scans checked, %zu DEM tiles checked, %zu problem%s, %zu "
+      "one-way only)\n",
+      o.db.c_str(), report->ok() ? "ok" : "CORRUPT", report->submaps_checked, report->scans_checked,
+      report->dem_tiles_checked, report->issues.size(), report->issues.size() == 1 ? "" : "s",
+      report->warnings.size());
   return report->ok() ? 0 : exitCodeFor(ErrorCode::kCorrupt);
 }
 
@@ -51,11 +56,13 @@ void addCheckCommand(CLI::App& root, CommandRunner& runner) {
       "check",
       "Verify an atlas: PRAGMA integrity_check, the R*Tree against the submap boxes, every mesh "
       "blob's checksum "
-      "and decode, every kept raw scan's payload hash, stored poses, boxes and graph edges within "
-      "the bounds. Lists the submaps whose surface_error_m is unknown as \"one-way only\" (a "
+      "and decode, every kept raw scan's payload hash, every DEM tile's checksum, stored poses, "
+      "boxes and graph edges within the bounds. Lists the submaps whose surface_error_m is unknown "
+      "as \"one-way only\" (a "
       "warning: "
       "only direction (a) of the bound was ever proven for them; compact them from their raw "
-      "scans). Exit 0 when sound (warnings or not), 4 when not.");
+      "scans). Exit 0 when sound (warnings or not), 4 when not (a damaged SQLite header or schema "
+      "version included), 2 for a sound atlas at an older or newer schema version.");
   app->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
   app->callback([o, &runner] { runner = [o] { return runCheck(*o); }; });
 }

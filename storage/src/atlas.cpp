@@ -1,5 +1,6 @@
 #include "ta/storage/atlas.hpp"
 
+#include <algorithm>
 #include <cstring>
 
 #include "atlas_impl.hpp"
@@ -16,21 +17,113 @@ Result<int> userVersion(Database& db) {
   return static_cast<int>(st->columnInt(0));
 }
 
+// From this version on the runner keeps the version in atlas_info too
+// (schema/0007_blob_checksums.sql).
+constexpr int kSchemaRowSince = 7;
+constexpr const char* kRestore = ": the file is damaged; restore the atlas from a backup";
+
+// What a schema looks like, to compare with what the migrations make: one
+// line per table, index, trigger and view with its columns, sorted by kind
+// and name. Data and the text of the DDL do not enter it.
+Result<std::string> schemaShape(Database& db) {
+  TA_ASSIGN_OR_RETURN(
+      Query st,
+      db.prepare("SELECT m.type || ' ' || m.name || ' (' || coalesce((SELECT group_concat(c.name, "
+                 "', ') FROM pragma_table_info(m.name) c), '') || ')' FROM sqlite_schema m "
+                 "WHERE m.name NOT LIKE 'sqlite\\_%' ESCAPE '\\' ORDER BY m.type, m.name"));
+  std::string shape;
+  TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) { shape += row.columnText(0) + "\n"; }));
+  return shape;
+}
+
+// The shape of an atlas at every version 0..latest, made once per process
+// by applying the embedded migrations to a private in-memory database.
+const Result<std::vector<std::string>>& shapesByVersion() {
+  static const Result<std::vector<std::string>> shapes = []() -> Result<std::vector<std::string>> {
+    TA_ASSIGN_OR_RETURN(auto db, Database::open(":memory:", Database::Mode::kReadWriteCreate));
+    std::vector<std::string> out;
+    TA_ASSIGN_OR_RETURN(std::string empty, schemaShape(*db));
+    out.push_back(std::move(empty));
+    for (const auto& m : migrations()) {
+      TA_RETURN_IF_ERROR(db->exec(m.sql, std::string("schema/") + m.name));
+      TA_ASSIGN_OR_RETURN(std::string shape, schemaShape(*db));
+      out.push_back(std::move(shape));
+    }
+    return out;
+  }();
+  return shapes;
+}
+
+// atlas_info's 'schema_version' value, or nullopt where there is none (no
+// atlas_info table, or a version before kSchemaRowSince).
+Result<std::optional<std::string>> schemaVersionRow(Database& db) {
+  {
+    TA_ASSIGN_OR_RETURN(
+        Query st,
+        db.prepare("SELECT 1 FROM sqlite_schema WHERE type = 'table' AND name = 'atlas_info'"));
+    TA_ASSIGN_OR_RETURN(const bool has_table, st->step());
+    if (!has_table) return std::optional<std::string>();
+  }
+  TA_ASSIGN_OR_RETURN(Query st,
+                      db.prepare("SELECT value FROM atlas_info WHERE key = 'schema_version'"));
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return std::optional<std::string>();
+  return std::optional<std::string>(st->columnText(0));
+}
+
+// The schema version of the atlas in `db`, once the file header's number
+// (PRAGMA user_version), the atlas_info row and the tables agree. Errors:
+// kUnsupported for an atlas newer than this program (header and row agree);
+// kCorrupt when they do not, or the tables are not those of the header's
+// version (a damaged header must not read as "upgrade", nor be migrated).
+Result<int> verifySchemaVersion(Database& db) {
+  TA_ASSIGN_OR_RETURN(const int header, userVersion(db));
+  TA_ASSIGN_OR_RETURN(const auto row, schemaVersionRow(db));
+  const int latest = Atlas::latestSchemaVersion();
+  const std::string said = "the file header says schema version " + std::to_string(header);
+  const std::string row_says = row ? "its schema_version row says '" + row->substr(0, 32) + "'"
+                                   : "it has no schema_version row (every version from " +
+                                         std::to_string(kSchemaRowSince) + " on keeps one)";
+  if (header > latest) {
+    if (row && *row == std::to_string(header)) {
+      return Error::unsupported("atlas", "schema version " + std::to_string(header) +
+                                             " is newer than this program's " +
+                                             std::to_string(latest) + "; upgrade terrain-atlas");
+    }
+    return Error::corrupt("atlas", said + ", newer than this program's " + std::to_string(latest) +
+                                       ", but " + row_says + kRestore);
+  }
+  const auto& shapes = shapesByVersion();
+  if (!shapes.ok()) return shapes.error();
+  TA_ASSIGN_OR_RETURN(const std::string shape, schemaShape(db));
+  if (header < 0 || shape != (*shapes)[static_cast<std::size_t>(header)]) {
+    const auto match = std::find(shapes->begin(), shapes->end(), shape);
+    const std::string tables =
+        match == shapes->end()
+            ? "its tables are those of no schema version this program knows"
+            : "its tables are those of version " + std::to_string(match - shapes->begin());
+    return Error::corrupt("atlas", said + " but " + tables + kRestore);
+  }
+  if (header >= kSchemaRowSince ? !(row && *row == std::to_string(header)) : row.has_value()) {
+    return Error::corrupt("atlas", said + " but " + row_says + kRestore);
+  }
+  return header;
+}
+
 Status migrate(Database& db) {
   Transaction tx(db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  TA_ASSIGN_OR_RETURN(const int current, userVersion(db));
-  const int latest = Atlas::latestSchemaVersion();
-  if (current > latest) {
-    return Error::unsupported("atlas", "schema version " + std::to_string(current) +
-                                           " is newer than this program's " +
-                                           std::to_string(latest) + "; upgrade terrain-atlas");
-  }
-  if (current == latest) return {};
+  TA_ASSIGN_OR_RETURN(const int current, verifySchemaVersion(db));
+  if (current == Atlas::latestSchemaVersion()) return {};
   for (const auto& m : migrations()) {
     if (m.version <= current) continue;
     TA_RETURN_IF_ERROR(db.exec(m.sql, std::string("schema/") + m.name));
     TA_RETURN_IF_ERROR(db.exec("PRAGMA user_version = " + std::to_string(m.version)));
+    if (m.version >= kSchemaRowSince) {
+      TA_RETURN_IF_ERROR(
+          db.exec("INSERT OR REPLACE INTO atlas_info (key, value) VALUES ('schema_version', '" +
+                  std::to_string(m.version) + "')"));
+    }
   }
   return tx.commit();
 }
@@ -101,7 +194,7 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
                                       : Database::Mode::kReadWrite;
   TA_ASSIGN_OR_RETURN(auto db, Database::open(path, mode, options.fsync_each_commit));
   if (options.read_only) {
-    TA_ASSIGN_OR_RETURN(const int v, userVersion(*db));
+    TA_ASSIGN_OR_RETURN(const int v, verifySchemaVersion(*db));
     if (v != latestSchemaVersion()) {
       return Error::unsupported("atlas", "read-only atlas is at schema version " +
                                              std::to_string(v) + ", this program needs " +

@@ -2,6 +2,7 @@
 // Atlas internals shared by its .cpp files: the writer connection, the reader
 // pool, and the caches of decoded data. Private to storage.
 
+#include <functional>
 #include <list>
 #include <memory>
 #include <mutex>
@@ -12,6 +13,7 @@
 #include "database.hpp"
 #include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
+#include "ta/storage/dem.hpp"
 
 namespace ta::storage {
 
@@ -109,6 +111,14 @@ inline constexpr int kSubmapColumnCount = 64;
 SubmapRecord submapFromRow(Statement& st);
 Result<SubmapRecord> loadSubmap(Database& db, SubmapId id);
 Result<std::string> loadVerifiedBlob(Database& db, SubmapId id);
+
+// The DEM's tiles (elevation.cpp), south to north and west to east, each
+// with the outcome of its checksum (kCorrupt "dem tile (col0, row0)" when its
+// heights fail it); f's error stops the walk and is returned.
+Status forEachDemTile(Database& db, const std::function<Status(DemTile, Status)>& f);
+inline std::string demTileWhere(std::size_t col0, std::size_t row0) {
+  return "dem tile (" + std::to_string(col0) + ", " + std::to_string(row0) + ")";
+}
 
 // Little-endian blobs of numbers (histograms, covariances).
 std::string packU32(const std::vector<std::uint32_t>& v);

@@ -140,6 +140,36 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
       }
     }
   }
+  {
+    // The DEM: every tile against its checksum, then (all sound) the grid
+    // they make together.
+    std::vector<DemTile> tiles;
+    const Status walked = forEachDemTile(db, [&](DemTile tile, Status verified) -> Status {
+      ++report.dem_tiles_checked;
+      if (!verified.ok()) {
+        issue(verified.error().where, verified.error().detail);
+      } else {
+        tiles.push_back(std::move(tile));
+      }
+      return {};
+    });
+    TA_RETURN_IF_ERROR(walked);
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT x0_m, y0_m, cell_m, ncols, nrows FROM dem"));
+    TA_ASSIGN_OR_RETURN(const bool has_dem, st->step());
+    if (has_dem && tiles.size() == report.dem_tiles_checked) {
+      DemGrid header;
+      header.x0_m = st->columnDouble(0);
+      header.y0_m = st->columnDouble(1);
+      header.cell_m = st->columnDouble(2);
+      header.ncols = static_cast<std::size_t>(st->columnInt(3));
+      header.nrows = static_cast<std::size_t>(st->columnInt(4));
+      if (auto grid = assembleDem(std::move(header), tiles); !grid.ok()) {
+        issue(grid.error().where, grid.error().detail);
+      }
+    } else if (!has_dem && report.dem_tiles_checked > 0) {
+      issue("dem", std::to_string(report.dem_tiles_checked) + " tiles but no DEM header row");
+    }
+  }
   for (const auto row_id : scan_rows) {
     ++report.scans_checked;
     if (progress) progress(++done, total);

@@ -1,6 +1,23 @@
 #include "database.hpp"
 
+#include "hash.hpp"
+
 namespace ta::storage {
+namespace {
+
+// ta_sha256(X): the SHA-256 of blob (or text) X as a 32-byte blob, NULL for
+// NULL. The migrations' own function (schema/0007 checksums the blobs stored
+// before it); SQLite has no digest of its own outside its shell.
+void sqlSha256(sqlite3_context* ctx, int /*argc*/, sqlite3_value** argv) {
+  if (sqlite3_value_type(argv[0]) == SQLITE_NULL) return sqlite3_result_null(ctx);
+  const void* p = sqlite3_value_blob(argv[0]);
+  const auto n = static_cast<std::size_t>(sqlite3_value_bytes(argv[0]));
+  const Sha256Digest d =
+      sha256(p ? std::string_view(static_cast<const char*>(p), n) : std::string_view());
+  sqlite3_result_blob(ctx, d.data(), static_cast<int>(d.size()), SQLITE_TRANSIENT);
+}
+
+}  // namespace
 
 Error sqliteError(sqlite3* db, int rc, std::string_view where) {
   const std::string detail = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
@@ -104,11 +121,30 @@ Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode m
   std::unique_ptr<Database> db(new Database(raw, path));
   sqlite3_extended_result_codes(raw, 1);
   sqlite3_busy_timeout(raw, 5000);
+  if (const int fn =
+          sqlite3_create_function_v2(raw, "ta_sha256", 1, SQLITE_UTF8 | SQLITE_DETERMINISTIC,
+                                     nullptr, sqlSha256, nullptr, nullptr, nullptr);
+      fn != SQLITE_OK) {
+    return sqliteError(raw, fn, "atlas");
+  }
   // Durability as promised: a reported commit survives power loss.
   std::string pragmas = std::string("PRAGMA foreign_keys = ON; PRAGMA synchronous = ") +
                         (fsync_each_commit ? "FULL;" : "NORMAL;");
   if (mode != Mode::kReadOnly && path != ":memory:") pragmas += " PRAGMA journal_mode = WAL;";
-  TA_RETURN_IF_ERROR(db->exec(pragmas, "atlas"));
+  // SQLite reads the header lazily: read it (and the schema) now, so that a
+  // damaged one is told apart from a failing statement. A header field out
+  // of what SQLite knows (a schema format number past 4, say) is a plain
+  // SQLITE_ERROR ("unsupported file format"), which would read as an
+  // internal error, while it means the file is not an atlas this program
+  // can read.
+  for (const std::string& sql : {pragmas, std::string("SELECT count(*) FROM sqlite_schema")}) {
+    if (Status s = db->exec(sql, "atlas"); !s.ok()) {
+      Error e = std::move(s).takeError();
+      if (e.code == ErrorCode::kInternal) e.code = ErrorCode::kCorrupt;
+      e.detail = "cannot read '" + path + "' as an atlas: " + e.detail;
+      return e;
+    }
+  }
   return db;
 }
 

@@ -5,6 +5,7 @@
 
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
+#include "hash.hpp"
 #include "ta/storage/dem.hpp"
 
 namespace ta::storage {
@@ -31,6 +32,31 @@ Result<std::optional<DemInfo>> readDemInfo(Database& db) {
   return std::optional<DemInfo>(std::move(d));
 }
 
+}  // namespace
+
+Status forEachDemTile(Database& db, const std::function<Status(DemTile, Status)>& f) {
+  TA_ASSIGN_OR_RETURN(
+      Query st, db.prepare("SELECT col0, row0, cols, rows, heights, heights_sha256 FROM dem_tiles "
+                           "ORDER BY row0, col0"));
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) return {};
+    DemTile t;
+    t.col0 = static_cast<std::size_t>(st->columnInt(0));
+    t.row0 = static_cast<std::size_t>(st->columnInt(1));
+    t.cols = static_cast<std::size_t>(st->columnInt(2));
+    t.rows = static_cast<std::size_t>(st->columnInt(3));
+    t.bytes = std::string(st->columnBlob(4));
+    Status verified;
+    if (st->columnBlob(5) != digestView(sha256(t.bytes))) {
+      verified = Error::corrupt(demTileWhere(t.col0, t.row0), "heights fail their checksum");
+    }
+    TA_RETURN_IF_ERROR(f(std::move(t), std::move(verified)));
+  }
+}
+
+namespace {
+
 Result<std::optional<DemGrid>> readDem(Database& db) {
   // Header and tiles from one snapshot.
   Transaction tx(db, Transaction::kDeferred);
@@ -44,19 +70,11 @@ Result<std::optional<DemGrid>> readDem(Database& db) {
   header.ncols = info->ncols;
   header.nrows = info->nrows;
   std::vector<DemTile> tiles;
-  TA_ASSIGN_OR_RETURN(Query st,
-                      db.prepare("SELECT col0, row0, cols, rows, heights FROM dem_tiles"));
-  while (true) {
-    TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (!row) break;
-    DemTile t;
-    t.col0 = static_cast<std::size_t>(st->columnInt(0));
-    t.row0 = static_cast<std::size_t>(st->columnInt(1));
-    t.cols = static_cast<std::size_t>(st->columnInt(2));
-    t.rows = static_cast<std::size_t>(st->columnInt(3));
-    t.bytes = std::string(st->columnBlob(4));
-    tiles.push_back(std::move(t));
-  }
+  const Status walked = forEachDemTile(db, [&](DemTile tile, Status verified) -> Status {
+    if (verified.ok()) tiles.push_back(std::move(tile));
+    return verified;
+  });
+  TA_RETURN_IF_ERROR(walked);
   TA_ASSIGN_OR_RETURN(DemGrid grid, assembleDem(std::move(header), tiles));
   return std::optional<DemGrid>(std::move(grid));
 }
@@ -82,14 +100,14 @@ Status Atlas::importDem(const DemGrid& grid, const std::string& source) {
     TA_RETURN_IF_ERROR(st->run());
   }
   for (const auto& t : tiles) {
-    TA_ASSIGN_OR_RETURN(
-        Query st,
-        w.db->prepare(
-            "INSERT INTO dem_tiles (col0, row0, cols, rows, heights) VALUES (?, ?, ?, ?, ?)"));
+    TA_ASSIGN_OR_RETURN(Query st,
+                        w.db->prepare("INSERT INTO dem_tiles (col0, row0, cols, rows, "
+                                      "heights, heights_sha256) VALUES (?, ?, ?, ?, ?, ?)"));
     st->bind(1, static_cast<std::int64_t>(t.col0)).bind(2, static_cast<std::int64_t>(t.row0));
     st->bind(3, static_cast<std::int64_t>(t.cols))
         .bind(4, static_cast<std::int64_t>(t.rows))
-        .bindBlob(5, t.bytes);
+        .bindBlob(5, t.bytes)
+        .bindBlob(6, digestView(sha256(t.bytes)));
     TA_RETURN_IF_ERROR(st->run());
   }
   TA_RETURN_IF_ERROR(tx.commit());

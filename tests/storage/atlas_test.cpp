@@ -58,7 +58,11 @@ TEST_CASE("an empty SQLite file at version 0 is migrated") {
 TEST_CASE("an atlas newer than the program is refused and left as it was") {
   ta::test::TempDir dir;
   const std::string path = (dir.path() / "new.db").string();
-  rawExec(path, "PRAGMA user_version = 9999;");
+  // From version 7 on an atlas keeps its version in atlas_info as well as in
+  // the file header; a header alone saying 9999 is damage (checksums_test).
+  rawExec(path,
+          "CREATE TABLE atlas_info (key TEXT PRIMARY KEY, value TEXT NOT NULL) STRICT; "
+          "INSERT INTO atlas_info VALUES ('schema_version', '9999'); PRAGMA user_version = 9999;");
   const auto atlas = ta::storage::Atlas::open(path);
   REQUIRE_FALSE(atlas.ok());
   CHECK(atlas.error().code == ta::ErrorCode::kUnsupported);

@@ -155,4 +155,31 @@ inline void flipBlobByte(const std::string& path, const char* table, const char*
   sqlite3_close(db);
 }
 
+// Flips one byte of a DEM tile's heights in place (dem_tiles has no rowid
+// for flipBlobByte), its checksum left as it was, as disk damage would.
+inline void flipDemTileByte(const std::string& path, std::int64_t col0, std::int64_t row0,
+                            int offset) {
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  REQUIRE(sqlite3_prepare_v2(db, "SELECT heights FROM dem_tiles WHERE col0 = ? AND row0 = ?", -1,
+                             &st, nullptr) == SQLITE_OK);
+  sqlite3_bind_int64(st, 1, col0);
+  sqlite3_bind_int64(st, 2, row0);
+  REQUIRE(sqlite3_step(st) == SQLITE_ROW);
+  std::string heights(static_cast<const char*>(sqlite3_column_blob(st, 0)),
+                      static_cast<std::size_t>(sqlite3_column_bytes(st, 0)));
+  sqlite3_finalize(st);
+  REQUIRE(offset < static_cast<int>(heights.size()));
+  heights[static_cast<std::size_t>(offset)] ^= 0x5a;
+  REQUIRE(sqlite3_prepare_v2(db, "UPDATE dem_tiles SET heights = ? WHERE col0 = ? AND row0 = ?", -1,
+                             &st, nullptr) == SQLITE_OK);
+  sqlite3_bind_blob(st, 1, heights.data(), static_cast<int>(heights.size()), SQLITE_TRANSIENT);
+  sqlite3_bind_int64(st, 2, col0);
+  sqlite3_bind_int64(st, 3, row0);
+  REQUIRE(sqlite3_step(st) == SQLITE_DONE);
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+}
+
 }  // namespace ta::test

@@ -91,6 +91,9 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
                " FROM fresh." + table + ";";
       }
       sql += "UPDATE submaps SET measured_error_m = " + std::to_string(kOldMeasuredM) + ";";
+      // From 0006 on the row holds direction (a) itself.
+      if (version >= 6)
+        sql += "UPDATE submaps SET point_error_m = " + std::to_string(kOldMeasuredM) + ";";
       sql += "DETACH fresh;";
     }
     if (version >= 1)

@@ -57,7 +57,9 @@ TEST_CASE(
   // does not count as a problem.
   const auto check = runAtlas({"check", "--db", db}, kCliTimeout);
   CHECK(exitCode(check) == 0);
-  CHECK_THAT(check.output, Catch::Contains("ok (4 submaps, 4 raw scans checked, 0 problems, "));
+  CHECK_THAT(
+      check.output,
+      Catch::Contains("ok (4 submaps, 4 raw scans checked, 1 DEM tiles checked, 0 problems, "));
   std::size_t one_way = 0;
   {
     auto atlas = ta::storage::Atlas::open(db);

@@ -95,12 +95,13 @@ struct ClassMapAnswer {
 
 // Per-submap findings of checkAtlas.
 struct CheckIssue {
-  std::string where;  // "submap 17", "scan 3f2b...", "sqlite", "rtree"
+  std::string where;  // "submap 17", "scan 3f2b...", "dem tile (256, 0)", "sqlite", "rtree"
   std::string detail;
 };
 struct CheckReport {
   std::size_t submaps_checked = 0;
   std::size_t scans_checked = 0;
+  std::size_t dem_tiles_checked = 0;
   std::vector<CheckIssue> issues;  // empty: the atlas is sound
   // Sound but worth knowing, not counted by ok(): the submaps whose
   // surface_error_m is unknown ("one-way only": direction (b) of the bound
@@ -115,7 +116,9 @@ class Atlas {
   // Opens (or creates) the atlas at `path` (":memory:" for a private in-memory
   // one) and brings its schema up to date in one transaction. An atlas whose
   // schema is newer than this program is refused with kUnsupported; one that
-  // is not SQLite with kCorrupt. Nothing is changed on failure.
+  // is not SQLite, whose SQLite header cannot be read, or whose schema
+  // version (file header, atlas_info row, tables) does not agree with
+  // itself, with kCorrupt. Nothing is changed on failure.
   static Result<std::unique_ptr<Atlas>> open(const std::string& path,
                                              const OpenOptions& options = {});
   ~Atlas();
@@ -266,7 +269,8 @@ class Atlas {
   Result<AtlasSummary> summary();
   // PRAGMA integrity_check, the R*Tree against the submap boxes (both ways),
   // every blob's checksum and decode (and its counts), every kept raw scan's
-  // payload hash, and queue consistency (done scans have submaps); warns of
+  // payload hash, every DEM tile's checksum (and the grid they make), and
+  // queue consistency (done scans have submaps); warns of
   // one-way-only submaps (CheckReport::warnings).
   Result<CheckReport> check(const CheckProgress& progress = {});
 
