@@ -4,6 +4,8 @@
 #include <string>
 
 #include "api/api_fixtures.hpp"
+#include "storage/fixtures.hpp"
+#include "support/temp_dir.hpp"
 #include "ta/api/service.hpp"
 #include "ta/formats/esri_grid.hpp"
 
@@ -85,4 +87,35 @@ TEST_CASE("GET /v1/dem is 404 without a DEM, needs a reader's token and takes no
   const ApiHarness open(anonymous);
   REQUIRE(open.atlas->importDem(holedGrid(), "a.asc").ok());
   CHECK(open.callAnonymous("GET", "/v1/dem").status == 200);
+}
+
+TEST_CASE("a damaged DEM tile answers 500 problem+json naming the tile, never a height") {
+  ta::test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  {
+    auto atlas = ta::storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    REQUIRE((*atlas)->importDem(holedGrid(), "holed.asc").ok());
+  }
+  // The high byte of cell (1, 0)'s 2.5 m: 0x40 ^ 0x5a makes it about 1.5e-36 m.
+  ta::test::flipDemTileByte(path, 0, 0, 4 * 1 + 3);
+  auto atlas = ta::storage::Atlas::open(path);
+  REQUIRE(atlas.ok());
+  const ta::api::Service service({"test", path}, **atlas);
+  const auto token = ta::storage::generateToken();
+  REQUIRE(token.ok());
+  REQUIRE((*atlas)
+              ->addToken("ops", ta::storage::Role::kOperator, ta::storage::tokenDigest(*token))
+              .ok());
+  for (const std::string target : {"/v1/dem", "/v1/elevation?x=-11.5&y=3.3"}) {
+    INFO(target);
+    ta::api::Request req;
+    req.method = "GET";
+    req.target = target;
+    req.headers = {{"authorization", "Bearer " + *token}};
+    const auto body = problemOf(service.handle(req), 500);
+    CHECK(body["title"] == "corrupt");
+    CHECK(body["field"] == "dem tile (0, 0)");
+    CHECK(body["detail"] == "heights fail their checksum");
+  }
 }

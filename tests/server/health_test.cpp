@@ -13,6 +13,7 @@
 #include "support/http_client.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/core/version.hpp"
+#include "ta/storage/atlas.hpp"
 #include "tools/run_program.hpp"
 
 namespace {
@@ -108,6 +109,30 @@ TEST_CASE("atlasd refuses a malformed listen address with a usage error") {
   const int status = std::system(cmd.c_str());
   REQUIRE(WIFEXITED(status));
   CHECK(WEXITSTATUS(status) == 2);
+}
+
+TEST_CASE(
+    "atlasd refuses to start on an atlas whose schema version is damaged and says so, not "
+    "'upgrade'") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "a.db").string();
+  REQUIRE(ta::storage::Atlas::open(db).ok());
+  {
+    // The file header's user_version (offset 60) reads 9999, the atlas_info
+    // row still says the real version.
+    std::fstream f(db, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(60);
+    f.write("\0\0\x27\x0f", 4);
+    REQUIRE(f);
+  }
+  const auto run = ta::test::runProgram(kAtlasd, {"--db", db, "--listen", "127.0.0.1:0"},
+                                        std::chrono::seconds(30));
+  INFO(run.output);
+  CHECK(run.exit_code == 1);
+  CHECK_THAT(run.output,
+             Catch::Contains("atlasd: atlas: the file header says schema version 9999"));
+  CHECK_THAT(run.output, Catch::Contains("restore the atlas from a backup"));
+  CHECK_THAT(run.output, !Catch::Contains("upgrade"));
 }
 
 TEST_CASE("atlasd has atlas ingest's meshing options and names the flag of one out of range") {

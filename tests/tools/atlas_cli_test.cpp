@@ -139,6 +139,84 @@ TEST_CASE("atlas check exits 4 and names the submap whose blob is damaged") {
 }
 
 TEST_CASE(
+    "atlas check exits 4 and names what is damaged: a DEM tile, the SQLite header, the schema "
+    "version") {
+  ta::test::TempDir dir;
+  const std::string sound = (dir.path() / "sound.db").string();
+  {
+    auto atlas = ta::storage::Atlas::open(sound);
+    REQUIRE(atlas.ok());
+    ta::test::addSquare(**atlas, 1, ta::test::poseAt(0, 0));
+    ta::DemGrid g;
+    g.cell_m = 1;
+    g.ncols = 300;  // two tiles: (0, 0) and (256, 0)
+    g.nrows = 4;
+    g.heights_m.assign(g.ncols * g.nrows, 2.5f);
+    REQUIRE((*atlas)->importDem(g, "flat.asc").ok());
+  }
+  const auto sound_check = runAtlas({"check", "--db", sound}, kCliTimeout);
+  CHECK(exitCode(sound_check) == 0);
+  CHECK_THAT(sound_check.output, Catch::Contains("1 submaps, 1 raw scans checked, 2 DEM tiles"));
+  const auto copyOf = [&](const std::string& name) {
+    const std::string path = (dir.path() / name).string();
+    std::filesystem::copy_file(sound, path);
+    return path;
+  };
+  const auto patch = [](const std::string& path, std::streamoff offset, const std::string& bytes) {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(offset);
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    REQUIRE(f);
+  };
+  struct Case {
+    std::string name;
+    std::string expected;  // in the output
+  };
+  std::vector<Case> cases;
+  {
+    const std::string db = copyOf("tile.db");
+    ta::test::flipDemTileByte(db, 256, 0, 7);
+    cases.push_back({db, "dem tile (256, 0): heights fail their checksum"});
+  }
+  {
+    // Offset 44: the schema format number (1 to 4); SQLite answers a plain
+    // error for it, which was exit 1.
+    const std::string db = copyOf("format.db");
+    patch(db, 44, std::string("\0\0\0\x09", 4));
+    cases.push_back({db, "unsupported file format"});
+  }
+  {
+    const std::string db = copyOf("magic.db");
+    patch(db, 0, "SQLite format 9");
+    cases.push_back({db, "not a database"});
+  }
+  {
+    // Offset 60: PRAGMA user_version. 9999 was exit 2 ("read-only atlas is at
+    // schema version 9999"), and atlasd said to upgrade.
+    const std::string db = copyOf("version.db");
+    patch(db, 60, std::string("\0\0\x27\x0f", 4));
+    cases.push_back({db, "the file header says schema version 9999, newer than this program's"});
+  }
+  {
+    const std::string db = copyOf("lower.db");
+    patch(db, 60, std::string("\0\0\0\x02", 4));
+    cases.push_back({db, "the file header says schema version 2 but its tables are those of"});
+  }
+  {
+    const std::string db = copyOf("row.db");
+    ta::test::rawExec(db, "UPDATE atlas_info SET value = '70' WHERE key = 'schema_version'");
+    cases.push_back({db, "its schema_version row says '70'"});
+  }
+  for (const auto& c : cases) {
+    const auto check = runAtlas({"check", "--db", c.name}, kCliTimeout);
+    INFO(c.name << ": " << check.output);
+    CHECK(exitCode(check) == 4);
+    CHECK_THAT(check.output, Catch::Contains(c.expected));
+    CHECK_THAT(check.output, !Catch::Contains("upgrade"));
+  }
+}
+
+TEST_CASE(
     "atlas token create prints a token once that authenticates, list never shows it, revoke ends "
     "it") {
   ta::test::TempDir dir;
