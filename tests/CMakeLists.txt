@@ -59,6 +59,7 @@ ta_add_test_binary(api_tests
           api/ogc_test.cpp api/openapi_test.cpp
           api/admin_test.cpp api/classification_test.cpp api/glb_test.cpp
           api/static_files_test.cpp api/dem_test.cpp api/admission_test.cpp
+          api/storage_faults_test.cpp support/fault_vfs.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The parsers' rejection tests and the auth test reach the module's private
 # headers (multipart.hpp, auth.hpp).

@@ -224,10 +224,14 @@ int httpStatusFor(ErrorCode code) {
       return 413;
     case ErrorCode::kUnsupported:
       return 415;
+    // The atlas cannot take it now: locked, its disk full, its I/O failing.
+    // Nothing was changed (each write is one transaction), and it may well
+    // succeed later, so 503 with Retry-After rather than a 500 that reads
+    // as a bug of ours.
     case ErrorCode::kBusy:
+    case ErrorCode::kIo:
       return 503;
     case ErrorCode::kCorrupt:
-    case ErrorCode::kIo:
     case ErrorCode::kInternal:
       return 500;
   }
@@ -250,6 +254,7 @@ Response problemFor(const Error& error) {
   // error="invalid_token" (RFC 6750): a missing and a bad token answer alike.
   if (error.code == ErrorCode::kUnauthorized)
     r.headers.emplace_back("WWW-Authenticate", kWwwAuthenticate);
+  if (r.status == 503) r.headers.emplace_back("Retry-After", std::to_string(kStorageRetryAfterS));
   return r;
 }
 

@@ -63,10 +63,18 @@ Response settle(Response response);
 Response problem(int status, std::string_view title, std::string_view detail,
                  std::string_view field = {});
 
-// The HTTP status for an error code (one table for the whole api).
+// The HTTP status for an error code (one table for the whole api). Busy and
+// I/O errors (the database locked, its disk full, its I/O failing) are 503:
+// nothing was changed and a retry may succeed; corrupt and internal ones 500.
 int httpStatusFor(ErrorCode code);
 
-// problem() for an Error, with its status from httpStatusFor.
+// Seconds a 503 from problemFor asks the client to wait: long enough for a
+// lock to clear or an operator to free space, short enough that a rover's
+// retry loop does not stall a push campaign.
+inline constexpr int kStorageRetryAfterS = 5;
+
+// problem() for an Error, with its status from httpStatusFor; a 503 carries
+// Retry-After (kStorageRetryAfterS), a 401 WWW-Authenticate.
 Response problemFor(const Error& error);
 
 }  // namespace ta::api
