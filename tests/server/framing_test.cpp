@@ -195,7 +195,7 @@ TEST_CASE("a JSON body with a trailing NUL byte or trailing junk is answered 400
   }
 }
 
-TEST_CASE("framing errors are logged with the method and path of their request") {
+TEST_CASE("framing errors (400, 413, 431) are logged with the method and path of their request") {
   ta::test::TempDir dir;
   const auto log = dir.path() / "atlasd.log";
   {
@@ -208,10 +208,18 @@ TEST_CASE("framing errors are logged with the method and path of their request")
     ta::test::HttpClient coded(server.port());
     coded.sendRaw("POST /v1/elevation HTTP/1.1\r\nHost: a\r\nTransfer-Encoding: gzip\r\n\r\n");
     CHECK(coded.read().status == 400);
+    ta::test::HttpClient huge(server.port());
+    huge.sendRaw(
+        "PUT /v1/scans/0d9f5a3e-4b1c-4c2d-8e3f-1a2b3c4d5e6f HTTP/1.1\r\nHost: a\r\n"
+        "Content-Length: 999999999999\r\n\r\n");
+    CHECK(huge.read().status == 413);
     CHECK(server.stop() == 0);  // SIGTERM: the log is complete when it exits
   }
   const std::string text = framingReadAll(log);
   INFO(text);
   CHECK_THAT(text, Catch::Contains("method=GET path=/v1/atlas status=431"));
   CHECK_THAT(text, Catch::Contains("method=POST path=/v1/elevation status=400"));
+  CHECK_THAT(
+      text,
+      Catch::Contains("method=PUT path=/v1/scans/0d9f5a3e-4b1c-4c2d-8e3f-1a2b3c4d5e6f status=413"));
 }
