@@ -107,7 +107,7 @@ set_tests_properties("integration: the README's push, read and GIS examples run 
 # Storage tests may reach the module's private headers (codec, migrations).
 file(GLOB ta_storage_test_sources CONFIGURE_DEPENDS storage/*_test.cpp)
 ta_add_test_binary(storage_tests
-  SOURCES ${ta_storage_test_sources}
+  SOURCES ${ta_storage_test_sources} support/fault_vfs.cpp
   LIBS ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
 

@@ -48,6 +48,11 @@ struct Atlas::Impl {
   std::mutex write_mu;  // one writer at a time
   std::unique_ptr<Database> writer;
 
+  // Claims releaseClaim could not give back (the atlas could not be
+  // written); claimNextScan retries them (scans.cpp).
+  std::mutex unreleased_mu;
+  std::vector<ScanId> unreleased;
+
   std::mutex pool_mu;
   std::vector<std::unique_ptr<Database>> idle_readers;
 

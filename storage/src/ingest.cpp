@@ -80,7 +80,7 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed,
           out.scan_id,
           "gave up after " + std::to_string(claimed.attempts) + " attempts: " + e.message()));
     } else {
-      static_cast<void>(atlas.requeueScan(out.scan_id));
+      static_cast<void>(atlas.releaseClaim(out.scan_id));
     }
   }
   return e;

@@ -98,6 +98,18 @@ Result<Scan> decodeStoredScan(const ScanId& id, const std::string& sidecar, std:
   return Scan{std::move(meta).value(), std::move(cloud)};
 }
 
+// Drops from the atlas's unreleased claims those a committed claim gave back.
+void forgetReleased(Atlas::Impl& impl, const std::vector<ScanId>& released) {
+  if (released.empty()) return;
+  std::lock_guard lock(impl.unreleased_mu);
+  auto& v = impl.unreleased;
+  v.erase(std::remove_if(v.begin(), v.end(),
+                         [&](const ScanId& id) {
+                           return std::find(released.begin(), released.end(), id) != released.end();
+                         }),
+          v.end());
+}
+
 }  // namespace
 
 const char* scanStatusName(ScanStatus status) {
@@ -205,6 +217,18 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
     TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
     Transaction tx(*w.db, Transaction::kImmediate);
     TA_RETURN_IF_ERROR(tx.begun());
+    std::vector<ScanId> released;
+    {
+      std::lock_guard lock(impl_->unreleased_mu);
+      released = impl_->unreleased;
+    }
+    for (const ScanId& unreleased : released) {
+      TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("UPDATE scans SET status = 'queued', "
+                                                  "updated_at_ms = ? WHERE scan_id = ? AND "
+                                                  "status = 'processing'"));
+      st->bind(1, nowMs()).bindBlob(2, scanIdBlob(unreleased));
+      TA_RETURN_IF_ERROR(st->run());
+    }
     std::int64_t row_id = 0;
     {
       TA_ASSIGN_OR_RETURN(
@@ -213,7 +237,13 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
                         "FROM scans s LEFT JOIN scan_points p ON p.scan_row = s.id "
                         "WHERE s.status = 'queued' ORDER BY s.id LIMIT 1"));
       TA_ASSIGN_OR_RETURN(const bool row, st->step());
-      if (!row) return std::optional<ClaimedScan>();
+      if (!row) {
+        if (released.empty()) return std::optional<ClaimedScan>();
+        st->reset();
+        TA_RETURN_IF_ERROR(tx.commit());
+        forgetReleased(*impl_, released);
+        return std::optional<ClaimedScan>();
+      }
       row_id = st->columnInt(0);
       id = scanIdFromBlob(st->columnBlob(1));
       sidecar = st->columnText(2);
@@ -227,6 +257,7 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
     st->bind(1, nowMs()).bind(2, row_id);
     TA_RETURN_IF_ERROR(st->run());
     TA_RETURN_IF_ERROR(tx.commit());
+    forgetReleased(*impl_, released);
   }
   auto scan = decodeStoredScan(id, sidecar, frame, digest);
   if (!scan.ok()) {
@@ -267,6 +298,18 @@ Status Atlas::requeueScan(const ScanId& id) {
                            "no failed or processing scan " + id.str() + " with its points kept");
   }
   return tx.commit();
+}
+
+Status Atlas::releaseClaim(const ScanId& id) {
+  Status s = requeueScan(id);
+  if (!s.ok() && (s.error().code == ErrorCode::kIo || s.error().code == ErrorCode::kBusy)) {
+    std::lock_guard lock(impl_->unreleased_mu);
+    if (std::find(impl_->unreleased.begin(), impl_->unreleased.end(), id) ==
+        impl_->unreleased.end()) {
+      impl_->unreleased.push_back(id);
+    }
+  }
+  return s;
 }
 
 Result<std::size_t> Atlas::recoverInterrupted(int max_attempts) {

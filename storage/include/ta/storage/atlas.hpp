@@ -147,12 +147,22 @@ class Atlas {
   // does not match; kNotFound if unknown or its points were dropped).
   Result<Scan> loadScan(const ScanId& id);
 
-  // Claims the oldest queued scan for processing (attempts + 1), or nothing.
+  // Claims the oldest queued scan for processing (attempts + 1), or nothing;
+  // first, in the same transaction, gives back the claims releaseClaim could
+  // not.
   Result<std::optional<ClaimedScan>> claimNextScan();
   // Marks a claimed scan failed with a reason. kNotFound if unknown.
   Status failScan(const ScanId& id, const std::string& error);
   // Puts a failed or processing scan back in the queue (for a retry).
   Status requeueScan(const ScanId& id);
+  // Gives a scan this process claimed back to the queue after a store that
+  // may succeed later failed (requeueScan). When that too cannot be written
+  // (the disk full, its I/O failing, the database locked: kIo, kBusy), the
+  // scan is remembered and given back by this atlas's next claimNextScan
+  // that commits, else by recoverInterrupted at the next start: a full disk
+  // never leaves an acknowledged scan processing for good. Returns
+  // requeueScan's status.
+  Status releaseClaim(const ScanId& id);
   // After a crash: scans left 'processing' go back to 'queued', except those
   // already claimed max_attempts times, which fail ("gave up after N
   // attempts"). Returns how many were requeued.
