@@ -1,7 +1,8 @@
 // `atlas check --db ATLAS`: the atlas verified end to end (SQLite integrity,
 // the spatial index against the submaps, every mesh blob's checksum and
-// decode, every kept raw scan's payload hash, every DEM tile's checksum, every
-// stored pose, box and graph edge within the bounds of ta/core/bounds.hpp).
+// decode, every kept raw scan's payload hash, every DEM tile's checksum, the
+// slope histograms of every submap row adding up, every stored pose, box and
+// graph edge within the bounds of ta/core/bounds.hpp).
 // Exit 0 when sound, 4 when anything is wrong (each finding printed) and when
 // the file cannot be read as an atlas at all (not SQLite, a damaged SQLite
 // header, a schema version that disagrees with itself), as other errors

@@ -1,5 +1,6 @@
 // `atlas check`: the atlas verified end to end, from one snapshot.
 #include <cmath>
+#include <optional>
 
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
@@ -19,6 +20,39 @@ Result<std::vector<std::string>> textRows(Database& db, const std::string& sql) 
 Result<std::vector<std::int64_t>> idRows(Database& db, const std::string& sql) {
   TA_ASSIGN_OR_RETURN(Query st, db.prepare(sql));
   return collectRows<std::int64_t>(st, [](Statement& row) { return row.columnInt(0); });
+}
+
+// A slope histogram is a pair of blobs in the submap row without a checksum
+// of their own; what they must add up to catches a damaged one: a count per
+// bin of 90 / bin_deg that sums to the mesh's triangles (when they are known:
+// the full-resolution one stays as built through a mesh-only compaction,
+// which changes triangles_full), and area fractions in [0, 1] that sum to 1
+// (or are all 0, for a mesh of no area). Empty when it holds.
+std::string histogramProblem(const meshing::SlopeHistogram& h, std::optional<std::size_t> triangles,
+                             const char* name) {
+  const std::string n(name);
+  if (!(h.bin_deg > 0 && h.bin_deg <= 90)) return n + ": bin width is not in (0, 90] degrees";
+  const auto bins = static_cast<std::size_t>(std::llround(90.0 / h.bin_deg));
+  if (h.counts.size() != bins || h.area_fraction.size() != bins) {
+    return n + ": " + std::to_string(h.counts.size()) + " counts and " +
+           std::to_string(h.area_fraction.size()) + " area fractions for " + std::to_string(bins) +
+           " bins";
+  }
+  std::uint64_t counted = 0;
+  for (const std::uint32_t c : h.counts) counted += c;
+  if (triangles && counted != *triangles) {
+    return n + ": counts add up to " + std::to_string(counted) + " triangles, the mesh has " +
+           std::to_string(*triangles);
+  }
+  double sum = 0;
+  for (const double f : h.area_fraction) {
+    if (!(f >= 0 && f <= 1 + 1e-9)) return n + ": an area fraction is outside [0, 1]";
+    sum += f;
+  }
+  if (sum != 0 && !(std::abs(sum - 1) <= 1e-6)) {
+    return n + ": area fractions add up to " + std::to_string(sum) + ", not 1";
+  }
+  return {};
 }
 
 }  // namespace
@@ -93,6 +127,13 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
     }
     if (Status s = checkSubmapBox(record.box_w.min_m, record.box_w.max_m, "bbox"); !s.ok()) {
       issue(where, "out of bounds: " + s.error().message());
+    }
+    for (const std::string& problem :
+         {histogramProblem(record.statistics.slope_histogram, record.counts.triangles,
+                           "slope histogram"),
+          histogramProblem(record.statistics.slope_histogram_full, std::nullopt,
+                           "full-resolution slope histogram")}) {
+      if (!problem.empty()) issue(where, problem);
     }
     auto blob = loadVerifiedBlob(db, id);
     if (!blob.ok()) {

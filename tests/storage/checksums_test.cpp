@@ -237,3 +237,39 @@ TEST_CASE("a SQLite file that is not an atlas is refused, not migrated") {
   CHECK_THAT(atlas.error().detail,
              Catch::Contains("its tables are those of no schema version this program knows"));
 }
+
+TEST_CASE("atlas check finds a slope histogram blob of a submap row with a flipped byte") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  SubmapId id;
+  {
+    auto atlas = Atlas::open(path);
+    REQUIRE(atlas.ok());
+    id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
+    REQUIRE((*atlas)->check()->ok());
+  }
+  const std::string where = "submap " + std::to_string(id.value);
+  SECTION("a count") {
+    test::flipBlobByte(path, "submaps", "slope_counts", id.value, 0);  // 2 triangles -> 88
+    auto atlas = Atlas::open(path);
+    REQUIRE(atlas.ok());
+    auto report = (*atlas)->check();
+    REQUIRE(report.ok());
+    REQUIRE(report->issues.size() == 1);
+    CHECK(report->issues[0].where == where);
+    CHECK(report->issues[0].detail ==
+          "slope histogram: counts add up to 88 triangles, the mesh has 2");
+  }
+  SECTION("an area fraction of the full-resolution mesh") {
+    // The exponent byte of 1.0 (0x3ff0...): the fraction becomes about 1e132.
+    test::flipBlobByte(path, "submaps", "slope_area_fraction_full", id.value, 7);
+    auto atlas = Atlas::open(path);
+    REQUIRE(atlas.ok());
+    auto report = (*atlas)->check();
+    REQUIRE(report.ok());
+    REQUIRE(report->issues.size() == 1);
+    CHECK(report->issues[0].where == where);
+    CHECK(report->issues[0].detail ==
+          "full-resolution slope histogram: an area fraction is outside [0, 1]");
+  }
+}
