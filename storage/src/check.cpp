@@ -1,5 +1,6 @@
 // `atlas check`: the atlas verified end to end, from one snapshot.
 #include <cmath>
+#include <optional>
 
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
@@ -19,6 +20,39 @@ Result<std::vector<std::string>> textRows(Database& db, const std::string& sql) 
 Result<std::vector<std::int64_t>> idRows(Database& db, const std::string& sql) {
   TA_ASSIGN_OR_RETURN(Query st, db.prepare(sql));
   return collectRows<std::int64_t>(st, [](Statement& row) { return row.columnInt(0); });
+}
+
+// A slope histogram is a pair of blobs in the submap row without a checksum
+// of their own; what they must add up to catches a damaged one: a count per
+// bin of 90 / bin_deg that sums to the mesh's triangles (when they are known:
+// the full-resolution one stays as built through a mesh-only compaction,
+// which changes triangles_full), and area fractions in [0, 1] that sum to 1
+// (or are all 0, for a mesh of no area). Empty when it holds.
+std::string histogramProblem(const meshing::SlopeHistogram& h, std::optional<std::size_t> triangles,
+                             const char* name) {
+  const std::string n(name);
+  if (!(h.bin_deg > 0 && h.bin_deg <= 90)) return n + ": bin width is not in (0, 90] degrees";
+  const auto bins = static_cast<std::size_t>(std::llround(90.0 / h.bin_deg));
+  if (h.counts.size() != bins || h.area_fraction.size() != bins) {
+    return n + ": " + std::to_string(h.counts.size()) + " counts and " +
+           std::to_string(h.area_fraction.size()) + " area fractions for " + std::to_string(bins) +
+           " bins";
+  }
+  std::uint64_t counted = 0;
+  for (const std::uint32_t c : h.counts) counted += c;
+  if (triangles && counted != *triangles) {
+    return n + ": counts add up to " + std::to_string(counted) + " triangles, the mesh has " +
+           std::to_string(*triangles);
+  }
+  double sum = 0;
+  for (const double f : h.area_fraction) {
+    if (!(f >= 0 && f <= 1 + 1e-9)) return n + ": an area fraction is outside [0, 1]";
+    sum += f;
+  }
+  if (sum != 0 && !(std::abs(sum - 1) <= 1e-6)) {
+    return n + ": area fractions add up to " + std::to_string(sum) + ", not 1";
+  }
+  return {};
 }
 
 }  // namespace
@@ -94,6 +128,13 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
     if (Status s = checkSubmapBox(record.box_w.min_m, record.box_w.max_m, "bbox"); !s.ok()) {
       issue(where, "out of bounds: " + s.error().message());
     }
+    for (const std::string& problem :
+         {histogramProblem(record.statistics.slope_histogram, record.counts.triangles,
+                           "slope histogram"),
+          histogramProblem(record.statistics.slope_histogram_full, std::nullopt,
+                           "full-resolution slope histogram")}) {
+      if (!problem.empty()) issue(where, problem);
+    }
     auto blob = loadVerifiedBlob(db, id);
     if (!blob.ok()) {
       issue(where, blob.error().detail);
@@ -138,6 +179,36 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
       if (Status s = checkStoredPose(T_from_to, "T_from_to", PoseKind::kRelative); !s.ok()) {
         issue("edge " + std::to_string(st->columnInt(0)), "out of bounds: " + s.error().message());
       }
+    }
+  }
+  {
+    // The DEM: every tile against its checksum, then (all sound) the grid
+    // they make together.
+    std::vector<DemTile> tiles;
+    const Status walked = forEachDemTile(db, [&](DemTile tile, Status verified) -> Status {
+      ++report.dem_tiles_checked;
+      if (!verified.ok()) {
+        issue(verified.error().where, verified.error().detail);
+      } else {
+        tiles.push_back(std::move(tile));
+      }
+      return {};
+    });
+    TA_RETURN_IF_ERROR(walked);
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT x0_m, y0_m, cell_m, ncols, nrows FROM dem"));
+    TA_ASSIGN_OR_RETURN(const bool has_dem, st->step());
+    if (has_dem && tiles.size() == report.dem_tiles_checked) {
+      DemGrid header;
+      header.x0_m = st->columnDouble(0);
+      header.y0_m = st->columnDouble(1);
+      header.cell_m = st->columnDouble(2);
+      header.ncols = static_cast<std::size_t>(st->columnInt(3));
+      header.nrows = static_cast<std::size_t>(st->columnInt(4));
+      if (auto grid = assembleDem(std::move(header), tiles); !grid.ok()) {
+        issue(grid.error().where, grid.error().detail);
+      }
+    } else if (!has_dem && report.dem_tiles_checked > 0) {
+      issue("dem", std::to_string(report.dem_tiles_checked) + " tiles but no DEM header row");
     }
   }
   for (const auto row_id : scan_rows) {
