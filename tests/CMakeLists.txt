@@ -42,6 +42,7 @@ ta_add_test_binary(meshing_tests
     meshing/esri_grid_test.cpp
     meshing/bounds_test.cpp
     meshing/surface_proof_test.cpp
+    meshing/surface_campaign_test.cpp
   LIBS ta_meshing ta_formats ta_terrain ta_sim nlohmann_json::nlohmann_json)
 # triangulate_parts_test forces the part count (meshing/pipeline/src/triangulate_detail.hpp).
 target_include_directories(meshing_tests PRIVATE ${PROJECT_SOURCE_DIR}/meshing/pipeline/src)

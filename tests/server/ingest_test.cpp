@@ -313,11 +313,22 @@ TEST_CASE("a full meshing queue answers 503 with Retry-After") {
                                                ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(),
                                  {"--ingest-queue-limit", "1", "--mesh-workers", "1"});
-  ta::test::HttpClient client(server.port(), admin);
   const auto scans = flatScans(4, 60000, 400);
+  // All four at once, each on its own connection: the worker cannot mesh
+  // one while the others are still uploading, however slow the build.
+  std::vector<ta::test::HttpReply> replies(scans.size());
+  {
+    std::vector<std::thread> pushers;
+    for (std::size_t i = 0; i < scans.size(); ++i) {
+      pushers.emplace_back([&, i] {
+        ta::test::HttpClient client(server.port(), admin);
+        replies[i] = push(client, scans[i]);
+      });
+    }
+    for (auto& t : pushers) t.join();
+  }
   int refused = 0;
-  for (const auto& scan : scans) {
-    const auto r = push(client, scan);
+  for (const auto& r : replies) {
     if (r.status == 503) {
       ++refused;
       CHECK(std::stoi(r.header("Retry-After")) >= 1);

@@ -5,7 +5,8 @@
 // surface proof: its own point-triangle distance (plane projection, then
 // edges) and its own search (a uniform 3D grid of the reference triangles'
 // boxes, searched in growing shells of cells until no farther cell can hold
-// a nearer triangle).
+// a nearer triangle; a sample stops at the first triangle that shows it can
+// raise neither the maximum nor the count over `over_m`).
 //
 // Samples: every final triangle on a barycentric grid of n x n steps with n
 // = ceil(longest edge / spacing_m), so neighbouring samples on its edges and
@@ -86,8 +87,10 @@ class Grid {
     }
   }
 
-  // Exact distance from p to the nearest triangle.
-  double distance(const Eigen::Vector3d& p) const {
+  // Exact distance from p to the nearest triangle when it is over
+  // `enough`; else some value at most `enough` (the search stops at the
+  // first triangle that near: a sample that close cannot raise a maximum).
+  double distance(const Eigen::Vector3d& p, double enough = -1) const {
     if (cells_.empty()) return std::numeric_limits<double>::infinity();
     const Eigen::Vector3i c = cellOf(p);
     // Beyond this ring every cell of the grid has been seen.
@@ -103,8 +106,10 @@ class Grid {
               continue;  // the shell only
             const auto it = cells_.find(key(x, y, z));
             if (it == cells_.end()) continue;
-            for (const auto i : it->second)
+            for (const auto i : it->second) {
               best = std::min(best, pointToTriangle(p, at(i, 0), at(i, 1), at(i, 2)));
+              if (best <= enough) return best;
+            }
           }
       // Every cell outside the cube of rings 0..r is at least r * cell_ away.
       if (best <= r * cell_) break;
@@ -152,7 +157,7 @@ inline SurfaceSampling sampleSurfaceDistance(const Mesh& final_mesh, const Mesh&
       for (int j = 0; i + j <= n; ++j) {
         const double u = static_cast<double>(i) / n, v = static_cast<double>(j) / n;
         const Eigen::Vector3d p = a + u * (b - a) + v * (c - a);
-        const double d = grid.distance(p);
+        const double d = grid.distance(p, std::min(out.max_m, over_m));
         ++out.samples;
         if (d > over_m) ++out.over;
         if (d > out.max_m) {
