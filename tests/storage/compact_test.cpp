@@ -9,6 +9,7 @@
 #include <map>
 
 #include "storage/fixtures.hpp"
+#include "support/sanitized.hpp"
 #include "support/surface_sampler.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/meshing/surface_proof.hpp"
@@ -19,13 +20,17 @@ using namespace ta::storage;
 
 namespace {
 
+// Points a simulated scan: fewer under the sanitizers, where compaction's
+// proofs run many times slower.
+constexpr std::size_t kScanPoints = ta::test::kSanitized ? 2000 : 4000;
+
 // Simulated scans meshed into `atlas` at target_ratio, received at the given
 // times (ms), with the surface proof or without (one-way only); returns
 // each submap's retained points (the full-resolution vertices, what the
 // bound is promised for), by submap id.
 std::map<std::int64_t, std::vector<Eigen::Vector3f>> fill(
     Atlas& atlas, const std::vector<std::int64_t>& received_ms, double target_ratio = 0.75,
-    std::size_t points = 4000, bool prove_surface = false) {
+    std::size_t points = kScanPoints, bool prove_surface = false) {
   std::map<std::int64_t, std::vector<Eigen::Vector3f>> retained;
   const double poses[][3] = {{30, 6, 60}, {10, 15, 0}, {45, 20, 200}, {20, 25, 270}};
   for (std::size_t i = 0; i < received_ms.size(); ++i) {
@@ -61,7 +66,7 @@ std::map<std::int64_t, std::vector<Eigen::Vector3f>> fillTightlyProven(
   const double poses[][3] = {{30, 6, 60}, {10, 15, 0}, {45, 20, 200}, {20, 25, 270}};
   for (std::size_t i = 0; i < received_ms.size(); ++i) {
     const auto& p = poses[i % 4];
-    Scan scan = test::simScan(i, p[0], p[1], p[2], 4000);
+    Scan scan = test::simScan(i, p[0], p[1], p[2], kScanPoints);
     REQUIRE(atlas.enqueueScan(scan, received_ms[i]).ok());
     ta::meshing::MeshingParams m;
     m.decimation.target_ratio = target_ratio;
@@ -71,6 +76,7 @@ std::map<std::int64_t, std::vector<Eigen::Vector3f>> fillTightlyProven(
     REQUIRE(meshed.ok());
     ta::meshing::SurfaceProofParams proof_params;
     proof_params.bound_m = tight_m;
+    proof_params.refine_rounds = 3;
     const auto proof =
         ta::meshing::proveSurfaceBound(meshed->mesh, meshed->full_resolution, proof_params);
     // Both are true bounds; the tighter is kept.

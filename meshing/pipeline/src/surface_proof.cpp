@@ -454,6 +454,27 @@ double polygonRadius(const std::vector<Vec3>& poly) {
   return std::min(2 * r, diameter);
 }
 
+// The points [points, points + n) against a set of fixed triangles: into
+// `nearest`, each point's distance to the nearest of them; returned, the
+// smallest over the set of the largest point distance to one (a convex
+// piece with these corners is within it: distance to one triangle is
+// convex).
+double againstSet(const std::vector<std::array<Vec3, 3>>& set, const Vec3* points, std::size_t n,
+                  std::vector<double>& nearest) {
+  nearest.assign(n, kInf);
+  double fixed = kInf;
+  for (const auto& c : set) {
+    double far = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double d = pointTriangleDistance(points[k], c[0], c[1], c[2]);
+      nearest[k] = std::min(nearest[k], d);
+      far = std::max(far, d);
+    }
+    fixed = std::min(fixed, far);
+  }
+  return fixed;
+}
+
 // The proof of one final triangle at a time, on one thread.
 class TriangleProof {
  public:
@@ -573,6 +594,24 @@ class TriangleProof {
     }
   }
 
+  // ring_: reference triangle t and the triangles around its corners, where
+  // the nearest point of a point over t's cell most often is.
+  void fillRing(std::uint32_t t) {
+    ring_.clear();
+    ring_ids_.clear();
+    ring_ids_.push_back(t);
+    for (const auto v : ref_.triangles[t]) {
+      for (const std::uint32_t* u = fans_.begin(v); u != fans_.end(v); ++u) {
+        if (std::find(ring_ids_.begin(), ring_ids_.end(), *u) == ring_ids_.end())
+          ring_ids_.push_back(*u);
+      }
+    }
+    for (const auto u : ring_ids_) {
+      const Triangle& nt = ref_.triangles[u];
+      ring_.push_back({at(ref_, nt[0]), at(ref_, nt[1]), at(ref_, nt[2])});
+    }
+  }
+
   // A bound of the convex polygon `poly` of one cell (points of the final
   // plane) against ring_: the smaller of the min over its triangles of the
   // largest corner distance to one, and the largest corner distance to
@@ -580,17 +619,7 @@ class TriangleProof {
   // corner is (cell_found_: the largest such corner distance, at
   // cell_found_at_). `worst`: where the bound returned is reached.
   double cellPieces(const std::vector<Vec3>& poly, int depth, double target, Vec3& worst) {
-    nearest_.assign(poly.size(), kInf);
-    double fixed = kInf;
-    for (const auto& f : ring_) {
-      double far = 0;
-      for (std::size_t k = 0; k < poly.size(); ++k) {
-        const double d = pointTriangleDistance(poly[k], f[0], f[1], f[2]);
-        nearest_[k] = std::min(nearest_[k], d);
-        far = std::max(far, d);
-      }
-      fixed = std::min(fixed, far);
-    }
+    const double fixed = againstSet(ring_, poly.data(), poly.size(), nearest_);
     const auto top = std::max_element(nearest_.begin(), nearest_.end()) - nearest_.begin();
     const double corners_max = nearest_[static_cast<std::size_t>(top)];
     if (corners_max > cell_found_) {
@@ -739,18 +768,7 @@ class TriangleProof {
       // Over the target: the cell against the triangles around R's corners
       // too (the nearest point may be there), and halved while over it.
       if (cell > target) {
-        ring_.clear();
-        ring_.push_back(r);
-        ring_ids_.clear();
-        ring_ids_.push_back(t);
-        for (const auto v : tri) {
-          for (const std::uint32_t* u = fans_.begin(v); u != fans_.end(v); ++u) {
-            if (std::find(ring_ids_.begin(), ring_ids_.end(), *u) != ring_ids_.end()) continue;
-            ring_ids_.push_back(*u);
-            const Triangle& nt = ref_.triangles[*u];
-            ring_.push_back({at(ref_, nt[0]), at(ref_, nt[1]), at(ref_, nt[2])});
-          }
-        }
+        fillRing(t);
         poly_.assign(r.begin(), r.end());
         for (int i = 0; i < 3 && !poly_.empty(); ++i) clipByPlane(side[i], poly_, scratch_);
         for (Vec3& x : poly_) {
@@ -893,12 +911,12 @@ class TriangleProof {
     record(bound, worst);
   }
 
-  // Each cell of the piece bounded against every candidate (the smallest
-  // largest corner distance to one of them), and found_ raised to the
-  // largest corner distance to them all (near the true distance when they
-  // hold the nearest points).
+  // Each cell of the piece bounded against a set of fixed triangles (the
+  // smallest largest corner distance to one of them), and found_ raised to
+  // the largest corner distance to them all (near the true distance when
+  // they hold the nearest points; over it when not, which only stops the
+  // first pass early and sends the triangle to the tight one).
   void tighten(const Piece& piece, double& bound, Vec3& worst) {
-    widenCandidates();
     bound = 0;
     for (const std::uint32_t t : pool_) {
       const Triangle& tri = ref_.triangles[t];
@@ -908,7 +926,18 @@ class TriangleProof {
       }
       if (poly_.empty()) continue;
       for (Vec3& q : poly_) q *= offset_ / normal_.dot(q);
-      const double cell = againstCandidates(poly_.data(), poly_.size(), nearest_);
+      // Each cell against its own ring first (the piece's candidates cost
+      // their count for every cell); in the tight pass, against them all
+      // where that is not enough.
+      fillRing(t);
+      double cell = againstSet(ring_, poly_.data(), poly_.size(), nearest_);
+      if (tight_ && cell > pieceGoal()) {
+        widenCandidates();
+        ring_nearest_ = nearest_;
+        cell = std::min(cell, againstCandidates(poly_.data(), poly_.size(), nearest_));
+        for (std::size_t k = 0; k < nearest_.size(); ++k)
+          nearest_[k] = std::min(nearest_[k], ring_nearest_[k]);
+      }
       for (std::size_t k = 0; k < poly_.size(); ++k) raiseFound(nearest_[k], poly_[k]);
       if (cell > bound) {
         bound = cell;
@@ -958,18 +987,7 @@ class TriangleProof {
   // `nearest`, each corner's distance to the nearest of them; returned, the
   // smallest over candidates of the largest corner distance to that one.
   double againstCandidates(const Vec3* points, std::size_t n, std::vector<double>& nearest) const {
-    nearest.assign(n, kInf);
-    double fixed = kInf;
-    for (const auto& c : corners_) {
-      double far = 0;
-      for (std::size_t k = 0; k < n; ++k) {
-        const double d = pointTriangleDistance(points[k], c[0], c[1], c[2]);
-        nearest[k] = std::min(nearest[k], d);
-        far = std::max(far, d);
-      }
-      fixed = std::min(fixed, far);
-    }
-    return fixed;
+    return againstSet(corners_, points, n, nearest);
   }
 
   void raiseFound(double d, const Vec3& p) {
@@ -1118,7 +1136,7 @@ class TriangleProof {
   double cell_found_ = 0;
   Vec3 cell_found_at_ =
       Vec3::Zero();  // per lifted_ corner in coveredBound, the point of R on its ray
-  std::vector<double> nearest_;
+  std::vector<double> nearest_, ring_nearest_;
   std::vector<std::array<Vec3, 3>> corners_;
 };
 
