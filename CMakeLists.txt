@@ -25,6 +25,19 @@ option(TA_BUILD_TESTS "Build the tests (tests/) and register them with ctest" ON
 option(TA_BUILD_WEB "Bundle the web viewer (web/viewer.cmake, needs node and web/node_modules)" ON)
 option(TA_BUILD_BENCH "Build the benchmarks (bench/), which `make bench` runs" ON)
 option(TA_WERROR "Make warnings errors (-Werror on the ta_warnings interface target)" ON)
+# libFuzzer targets (fuzz/) in a build tree of their own (`make fuzz`): clang
+# only; the libraries get -fsanitize=fuzzer-no-link,address,undefined (through
+# ta_sanitize) and only what the fuzzers link is built: no tests, benches,
+# viewer, server or tools.
+option(TA_FUZZ "Build the libFuzzer targets (fuzz/) and only what they need; clang only" OFF)
+if(TA_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TA_FUZZ needs clang (libFuzzer); `make fuzz` configures clang++-16")
+  endif()
+  set(TA_BUILD_TESTS OFF CACHE BOOL "" FORCE)
+  set(TA_BUILD_BENCH OFF CACHE BOOL "" FORCE)
+  set(TA_BUILD_WEB OFF CACHE BOOL "" FORCE)
+endif()
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -51,25 +64,40 @@ find_package(GDAL 3.6 REQUIRED)
 
 # Warnings live on an interface target so they apply to our code only.
 add_library(ta_warnings INTERFACE)
-target_compile_options(ta_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local)
+# clang has no -Wshadow=local (the gcc build checks shadowing for both).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(ta_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local)
+else()
+  target_compile_options(ta_warnings INTERFACE -Wall -Wextra -Wpedantic)
+endif()
 if(TA_WERROR)
   target_compile_options(ta_warnings INTERFACE -Werror)
 endif()
 
 add_library(ta_sanitize INTERFACE)
-if(TA_SANITIZE)
+if(TA_FUZZ)
+  # Coverage for libFuzzer in every library; the fuzzer's own main() is
+  # linked only into the targets (fuzz/CMakeLists.txt).
+  target_compile_options(ta_sanitize INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                                               -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(ta_sanitize INTERFACE -fsanitize=address,undefined)
+elseif(TA_SANITIZE)
   target_compile_options(ta_sanitize INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
                                                -fno-sanitize-recover=undefined)
   target_link_options(ta_sanitize INTERFACE -fsanitize=address,undefined)
 endif()
 
 add_subdirectory(meshing)
-add_subdirectory(tools/sim)
 add_subdirectory(storage)
-add_subdirectory(cli)
 add_subdirectory(api)
-add_subdirectory(server)
-add_subdirectory(tools)
+if(TA_FUZZ)
+  add_subdirectory(fuzz)
+else()
+  add_subdirectory(tools/sim)
+  add_subdirectory(cli)
+  add_subdirectory(server)
+  add_subdirectory(tools)
+endif()
 if(TA_BUILD_WEB)
   include(web/viewer.cmake)
 endif()

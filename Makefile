@@ -5,6 +5,10 @@
 #   make format         clang-format-14 -i over the tracked C++, prettier --write over web/
 #   make format-check   clang-format-14 --dry-run --Werror over the tracked C++,
 #                       prettier --check and eslint over web/ (what CI runs)
+#   make fuzz           build the libFuzzer targets (fuzz/, clang-16, ASan+UBSan) in
+#                       build-fuzz and run each for FUZZ_SECONDS (default 60)
+#   make fuzz-ci        the same, each from its committed corpus with -seed=1 and a
+#                       fixed -runs (fuzz/targets.txt): what CI runs; fails on a finding
 #   SANITIZE=1          ASan+UBSan build in its own folder (build-asan), not in
 #                       unity batches: each file proves it includes what it uses
 
@@ -33,13 +37,17 @@ DEB_PACKAGES := \
 # Only `make bench` needs these: the source work's VTK pipeline, run beside ours, and wrk
 # for the server's HTTP load.
 BENCH_PACKAGES := python3-vtk9 python3-numpy wrk
+# Only `make fuzz` and `make fuzz-ci` need these: one pinned clang with libFuzzer and
+# its sanitizer runtimes.
+FUZZ_PACKAGES := clang-16 libclang-rt-16-dev libfuzzer-16-dev
 # Node.js and npm bundle the web viewer (web/) and run the GLB checks (tests/js);
 # Debian's, unless the machine has a node already.
 NODE_PACKAGES := nodejs npm
 # npm folders whose packages `make deps` installs exactly as their lockfiles pin them.
 NPM_DIRS := web tests/js
 
-.PHONY: deps deps-node deps-bench configure build test run bench clean format format-check
+.PHONY: deps deps-node deps-bench deps-fuzz configure build test run bench clean format format-check \
+        fuzz-build fuzz fuzz-ci
 
 # Installs the packages of $(1) that are missing; apt-get update only if any are.
 define install_missing
@@ -72,6 +80,9 @@ deps-node:
 deps-bench:
 	$(call install_missing,$(BENCH_PACKAGES))
 
+deps-fuzz:
+	$(call install_missing,$(FUZZ_PACKAGES))
+
 $(BUILD_DIR)/build.ninja: | deps
 	cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) $(CMAKE_FLAGS)
 
@@ -88,6 +99,26 @@ run: build
 
 bench: build deps-bench
 	@BUILD_DIR=$(BUILD_DIR) bench/run.sh
+
+# The fuzzers' own build tree: clang-16 only, the libraries with
+# -fsanitize=fuzzer-no-link,address,undefined and the targets with
+# -fsanitize=fuzzer (TA_FUZZ=ON builds nothing else). -O1 with asserts on
+# (no NDEBUG): a broken invariant is a finding too.
+FUZZ_DIR ?= build-fuzz
+FUZZ_SECONDS ?= 60
+
+$(FUZZ_DIR)/build.ninja: | deps deps-fuzz
+	cmake -S . -B $(FUZZ_DIR) -G Ninja -DCMAKE_CXX_COMPILER=clang++-16 -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DTA_FUZZ=ON
+
+fuzz-build: deps deps-fuzz $(FUZZ_DIR)/build.ninja
+	cmake --build $(FUZZ_DIR) -j $(JOBS)
+
+fuzz: fuzz-build
+	fuzz/run.sh $(FUZZ_DIR) time $(FUZZ_SECONDS)
+
+fuzz-ci: fuzz-build
+	fuzz/run.sh $(FUZZ_DIR) ci
 
 CLANG_FORMAT ?= clang-format-14
 # The web viewer's sources, laid out by prettier 3 and linted by eslint 9
@@ -115,4 +146,4 @@ format-check:
 	cd web && $(WEB_BIN)/eslint --max-warnings 0 .
 
 clean:
-	rm -rf build build-asan
+	rm -rf build build-asan build-fuzz

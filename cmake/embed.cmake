@@ -69,7 +69,12 @@ else()
     "#include <string_view>\n"
     "namespace ${NAMESPACE} {\n"
     "std::string_view ${FUNCTION}() {\n"
+    "// clang's -Wpedantic warns about literals over 65536 characters (the\n"
+    "// minimum the standard asks compilers to take); gcc and clang take more.\n"
+    "#pragma GCC diagnostic push\n"
+    "#pragma GCC diagnostic ignored \"-Woverlength-strings\"\n"
     "  static constexpr std::string_view kText = ${literal};\n"
+    "#pragma GCC diagnostic pop\n"
     "  return kText;\n"
     "}\n"
     "}  // namespace ${NAMESPACE}\n")
