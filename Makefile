@@ -38,8 +38,8 @@ DEB_PACKAGES := \
 # for the server's HTTP load.
 BENCH_PACKAGES := python3-vtk9 python3-numpy wrk
 # Only `make fuzz` and `make fuzz-ci` need these: one pinned clang with libFuzzer and
-# its sanitizer runtimes.
-FUZZ_PACKAGES := clang-16 libclang-rt-16-dev libfuzzer-16-dev
+# its sanitizer runtimes, and llvm-16's llvm-symbolizer for file:line in their reports.
+FUZZ_PACKAGES := clang-16 libclang-rt-16-dev libfuzzer-16-dev llvm-16
 # Node.js and npm bundle the web viewer (web/) and run the GLB checks (tests/js);
 # Debian's, unless the machine has a node already.
 NODE_PACKAGES := nodejs npm

@@ -61,19 +61,21 @@ const Tokens& tokens() {
   return t;
 }
 
-// A folder with index.html and assets/viewer.js, removed at exit.
+// A folder with index.html and assets/viewer.js, removed at exit. Held by a
+// pointer that is never freed, so the exit handler outlives no string.
 const std::string& webRoot() {
-  static const std::string root = [] {
+  static const std::string* root = [] {
     char pattern[] = "/tmp/ta-fuzz-web-XXXXXX";
     TA_FUZZ_CHECK(mkdtemp(pattern) != nullptr);
     const std::filesystem::path dir(pattern);
     std::filesystem::create_directory(dir / "assets");
     std::ofstream(dir / "index.html") << "<!doctype html><title>atlas</title>\n";
     std::ofstream(dir / "assets" / "viewer.js") << "export const x = 1;\n";
-    std::atexit([] { std::filesystem::remove_all(webRoot()); });
-    return dir.string();
+    return new std::string(dir.string());
   }();
-  return root;
+  static const int removed_at_exit = std::atexit([] { std::filesystem::remove_all(*root); });
+  (void)removed_at_exit;
+  return *root;
 }
 
 ScanId scanIdOf(std::uint8_t n) {

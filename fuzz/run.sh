@@ -17,10 +17,17 @@ seconds=${3:-60}
 only=${FUZZ_ONLY:-}  # a fuzzer's name: run that one alone
 
 # Every run the same way: one process; a leak, an input slower than 25 s or
-# a process over 2 GiB is a finding as much as a crash is.
+# a process over 2 GiB is a finding as much as a crash is. ASan's quarantine
+# of freed memory is 16 MiB rather than 256: fuzz_http frees about 1 MiB per
+# input (a fresh atlas), and a full 256 MiB quarantine made every input fault
+# in new pages (2.7x slower); a use after free within the last few inputs'
+# frees is still caught. Reports name file:line with llvm-16's symbolizer.
 common=(-rss_limit_mb=2048 -timeout=25 -print_final_stats=1)
-export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1}
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:quarantine_size_mb=16}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+if [[ -z ${ASAN_SYMBOLIZER_PATH:-} && -x /usr/lib/llvm-16/bin/llvm-symbolizer ]]; then
+  export ASAN_SYMBOLIZER_PATH=/usr/lib/llvm-16/bin/llvm-symbolizer
+fi
 
 mkdir -p "$build_dir/findings"
 failed=()
