@@ -54,6 +54,21 @@ TEST_CASE("a quaternion within 1e-3 of unit norm is accepted and renormalised, p
   CHECK(checkPose(p, "").error().where == "q");
 }
 
+// Found by fuzz_sidecar (fuzz/corpus/fuzz_sidecar/drifting_quaternion.json):
+// renormalising an already renormalised quaternion moved its last bits, so a
+// sidecar written from a parsed one did not read back the same.
+TEST_CASE("normalizedPose gives back a pose it returned bit for bit") {
+  Pose p;
+  p.rotation = Eigen::Quaterniond(0.9625365484550991, -0.02276423418005838, 0.08083998899941375,
+                                  0.25781789125327276);
+  const auto once = normalizedPose(p, "pose");
+  REQUIRE(once.ok());
+  CHECK(once->rotation.coeffs() != p.rotation.coeffs());  // |q| was 1 - 6.8e-9: renormalised
+  const auto twice = normalizedPose(*once, "pose");
+  REQUIRE(twice.ok());
+  CHECK(twice->rotation.coeffs() == once->rotation.coeffs());
+}
+
 TEST_CASE("a covariance with a NaN, an asymmetry or a negative variance is refused") {
   Pose p;
   p.covariance = diagonalCovariance();

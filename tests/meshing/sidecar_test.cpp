@@ -60,6 +60,21 @@ TEST_CASE("a sidecar written and read back is unchanged") {
   CHECK(ta::formats::writeSidecar(*back) == text);
 }
 
+// Found by fuzz_sidecar (fuzz/corpus/fuzz_sidecar/drifting_quaternion.json).
+TEST_CASE(
+    "a sidecar with a quaternion slightly off unit norm is written the same after one round") {
+  const std::string text = replaced(kGood, "[0.9238795325112867, 0, 0, 0.3826834323650898]",
+                                    "[0.9625365484550991, -0.02276423418005838, "
+                                    "0.08083998899941375, 0.25781789125327276]");
+  const auto meta = ta::formats::parseSidecar(text);
+  REQUIRE(meta.ok());
+  const std::string written = ta::formats::writeSidecar(*meta);
+  const auto back = ta::formats::parseSidecar(written);
+  REQUIRE(back.ok());
+  CHECK(back->T_WS.rotation.coeffs() == meta->T_WS.rotation.coeffs());
+  CHECK(ta::formats::writeSidecar(*back) == written);
+}
+
 TEST_CASE("bad sidecars are rejected with the offending field named") {
   struct Case {
     std::string text;

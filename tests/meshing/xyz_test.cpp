@@ -225,6 +225,17 @@ TEST_CASE("a CSA .gt matrix whose rotation is not orthonormal is rejected") {
              Catch::StartsWith("rotation is a reflection"));
 }
 
+// Found by fuzz_csa_pose (fuzz/corpus/fuzz_csa_pose/translation_past_site_bound.gt):
+// a translation of 1e55 m was read as a pose that every later stage refuses.
+TEST_CASE("a CSA .gt translation beyond the site's bound is rejected naming its line") {
+  const ta::Error e = gtError("1 0 0 0\n0 1 0 0\n0 0 1 1.1e55\n0 0 0 1\n");
+  CHECK(e.code == ta::ErrorCode::kInvalid);
+  CHECK(e.where == "gt: line 3");
+  CHECK_THAT(e.detail, Catch::Contains("beyond the site's bound"));
+  CHECK(gtError("1 0 0 -1.0000001e7\n0 1 0 0\n0 0 1 0\n0 0 0 1\n").where == "gt: line 1");
+  CHECK(ta::formats::readCsaPose("1 0 0 1e7\n0 1 0 -1e7\n0 0 1 0\n0 0 0 1\n").ok());
+}
+
 TEST_CASE("a CSA .gt file with the wrong count of numbers or a bad token is rejected") {
   CHECK(gtError("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0\n").detail ==
         "found 15 numbers; expected 16 (a 4x4 matrix)");

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 
 namespace ta {
@@ -60,7 +61,13 @@ Status checkPose(const Pose& pose, std::string_view where, PoseKind kind) {
 Result<Pose> normalizedPose(const Pose& pose, std::string_view where, PoseKind kind) {
   TA_RETURN_IF_ERROR(checkPose(pose, where, kind));
   Pose out = pose;
-  out.rotation.normalize();
+  // Only a quaternion off unit norm by more than rounding is renormalised:
+  // normalize() is not idempotent in floating point (a second pass can move
+  // the last bits), and a pose read back from our own output must come out
+  // bit for bit as it went in (a sidecar written and parsed again, a pose
+  // GET and PATCHed back).
+  if (std::abs(out.rotation.norm() - 1.0) > 4 * std::numeric_limits<double>::epsilon())
+    out.rotation.normalize();
   return out;
 }
 

@@ -20,6 +20,7 @@
 #include <string>
 #include <string_view>
 
+#include "ta/core/bounds.hpp"
 #include "ta/formats/text_scan.hpp"
 
 namespace ta::formats {
@@ -158,6 +159,15 @@ Result<Pose> readCsaPose(std::string_view text) {
   if (!(det > 0)) {
     return Error::invalid(lineWhere("gt", lines[0]),
                           "rotation is a reflection (det = " + formatNumber(det) + ")");
+  }
+  // The site's bound (ta/core/bounds.hpp), checked here so the error names
+  // the line rather than a pose field the file does not have.
+  for (int r = 0; r < 3; ++r) {
+    if (std::abs(T(r, 3)) > kMaxSiteCoordM) {
+      return Error::invalid(
+          lineWhere("gt", lines[4 * r + 3]),
+          "translation " + formatNumber(T(r, 3)) + " m is beyond the site's bound of 1e7 m");
+    }
   }
   Pose pose;
   pose.translation_m = T.topRightCorner<3, 1>();

@@ -48,8 +48,9 @@ enum class PoseKind {
 // ".covariance" (where "" names them "t", "q", "covariance").
 Status checkPose(const Pose& pose, std::string_view where, PoseKind kind = PoseKind::kSite);
 
-// checkPose, then the pose with q renormalised to |q| = 1: what an entry point
-// hands on to storage. Errors as checkPose.
+// checkPose, then the pose with q renormalised to |q| = 1 (left as it is when
+// |q| is 1 to within 4 ulp, so a pose it returned comes back bit for bit):
+// what an entry point hands on to storage. Errors as checkPose.
 Result<Pose> normalizedPose(const Pose& pose, std::string_view where,
                             PoseKind kind = PoseKind::kSite);
 

@@ -25,8 +25,9 @@ Result<PointCloud> readXyz(std::string_view text);
 std::string writeXyz(const PointCloud& cloud);
 
 // Reads a CSA dataset `.gt` file: a 4x4 homogeneous matrix T_WS (16 numbers,
-// row-major, whitespace or commas). The rotation must be orthonormal (1e-4)
-// and the last row 0 0 0 1.
+// row-major, whitespace or commas). The rotation must be orthonormal (1e-4),
+// the last row 0 0 0 1 and the translation within the site's bound
+// (kMaxSiteCoordM, ta/core/bounds.hpp).
 Result<Pose> readCsaPose(std::string_view text);
 
 }  // namespace ta::formats
