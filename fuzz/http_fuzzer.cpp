@@ -14,6 +14,9 @@
 // and "$ROVER" in a header value become the tokens of those roles (the
 // rover's is named rover-1), so inputs reach past the token check.
 //
+// TA_FUZZ_VERBOSE=1 prints each request's method, target and answer (to see
+// what a corpus input reaches).
+//
 // Checks: nothing crashes or throws; every answer is a status in 100..599 and
 // never 500 (a client's input is never an internal error); admit's refusal
 // is the answer handle gives; a deferred answer answers when its deadline is
@@ -21,9 +24,11 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -44,20 +49,19 @@ using namespace ta;
 
 constexpr std::size_t kMaxRequests = 4;
 
+// Fixed tokens (shaped as storage::generateToken makes them: "ta_" and 43
+// base64url characters) rather than random ones, so that every run of an
+// input is the same run.
 struct Tokens {
-  std::string admin, operator_, rover;
+  std::string admin = "ta_fuzzAdmin_0123456789abcdefghijklmnopqrstuvA";
+  std::string operator_ = "ta_fuzzOperator_0123456789abcdefghijklmnopqrsA";
+  std::string rover = "ta_fuzzRover_0123456789abcdefghijklmnopqrstuvA";
 };
 
 const Tokens& tokens() {
-  static const Tokens t = [] {
-    Tokens out;
-    for (std::string* text : {&out.admin, &out.operator_, &out.rover}) {
-      auto token = storage::generateToken();
-      TA_FUZZ_CHECK(token.ok());
-      *text = *token;
-    }
-    return out;
-  }();
+  static const Tokens t;
+  TA_FUZZ_CHECK(storage::looksLikeToken(t.admin) && storage::looksLikeToken(t.operator_) &&
+                storage::looksLikeToken(t.rover));
   return t;
 }
 
@@ -201,6 +205,11 @@ api::Request requestOf(std::string_view text) {
   return req;
 }
 
+bool verbose() {
+  static const bool on = std::getenv("TA_FUZZ_VERBOSE") != nullptr;
+  return on;
+}
+
 void checkAnswer(const api::Response& r) {
   TA_FUZZ_CHECK(r.status >= 100 && r.status <= 599);
   if (r.status == 500) {
@@ -226,6 +235,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
     const api::Admission admission = service.admit(request);
     api::Response response = service.handle(request);
+    if (verbose()) {
+      std::fprintf(stderr, "%s %s -> %d%s %.200s\n", request.method.c_str(), request.target.c_str(),
+                   response.status, response.deferred ? " (deferred)" : "",
+                   response.status >= 400 ? response.body.c_str() : "");
+    }
     if (admission.refusal) {
       checkAnswer(*admission.refusal);
       TA_FUZZ_CHECK(response.status == admission.refusal->status);

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Runs every fuzzer of fuzz/targets.txt from the build tree BUILD_DIR.
+# Runs every fuzzer of fuzz/targets.txt from the build tree BUILD_DIR, each
+# from its seed corpus fuzz/corpus/NAME/ and with fuzz/dict/NAME.dict if any.
 #   fuzz/run.sh BUILD_DIR time SECONDS   each for SECONDS (make fuzz); new
 #                                        inputs are kept in BUILD_DIR/corpus/NAME
 #   fuzz/run.sh BUILD_DIR ci             each from the committed corpus only,
@@ -35,18 +36,21 @@ while read -r name runs _; do
   [[ $name == fuzz_* ]] || continue
   [[ -z $only || $only == "$name" ]] || continue
   corpus=fuzz/corpus/$name
+  # A dictionary of the format's keywords, when it has one.
+  dict=()
+  [[ -f fuzz/dict/$name.dict ]] && dict=(-dict="fuzz/dict/$name.dict")
   start=$SECONDS
   if [[ $mode == ci ]]; then
     # New inputs go to a scratch folder so the committed corpus stays as it is.
     scratch=$(mktemp -d)
-    "$build_dir/fuzz/$name" "${common[@]}" -seed=1 -runs="$runs" \
+    "$build_dir/fuzz/$name" "${common[@]}" "${dict[@]}" -seed=1 -runs="$runs" \
       -artifact_prefix="$build_dir/findings/$name-" "$scratch" "$corpus" \
       >"$build_dir/findings/$name.log" 2>&1
     rc=$?
     rm -rf "$scratch"
   else
     mkdir -p "$build_dir/corpus/$name"
-    "$build_dir/fuzz/$name" "${common[@]}" -max_total_time="$seconds" \
+    "$build_dir/fuzz/$name" "${common[@]}" "${dict[@]}" -max_total_time="$seconds" \
       -artifact_prefix="$build_dir/findings/$name-" "$build_dir/corpus/$name" "$corpus" \
       >"$build_dir/findings/$name.log" 2>&1
     rc=$?
