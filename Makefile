@@ -66,9 +66,13 @@ deps:
 	$(call install_missing,$(DEB_PACKAGES))
 	@command -v node >/dev/null || $(MAKE) --no-print-directory deps-node
 	@command -v npm >/dev/null || { echo "make deps: node is here but npm is not; install npm" >&2; exit 1; }
-	@# npm ci where the packages are missing or the lockfile changed since they were installed.
+	@# npm ci where the packages are missing or the lockfile changed since they were installed;
+	@# never into a link to another checkout's packages: npm ci empties the folder the link
+	@# points to (every checkout sharing it loses its packages) before it replaces the link.
 	@for d in $(NPM_DIRS); do \
-	  if [ ! -d $$d/node_modules ] || [ $$d/package-lock.json -nt $$d/node_modules ]; then \
+	  if [ -L $$d/node_modules ]; then \
+	    echo "$$d/node_modules is a link to $$(readlink $$d/node_modules): its checkout installs it"; \
+	  elif [ ! -d $$d/node_modules ] || [ $$d/package-lock.json -nt $$d/node_modules ]; then \
 	    echo "installing $$d/node_modules (npm ci)"; \
 	    (cd $$d && npm ci --no-audit --no-fund) && touch $$d/node_modules || exit 1; \
 	  fi; \
