@@ -42,8 +42,12 @@ while read -r name runs _; do
   start=$SECONDS
   if [[ $mode == ci ]]; then
     # New inputs go to a scratch folder so the committed corpus stays as it is.
+    # -use_cmp=0: libFuzzer's comparison tracing feeds heap addresses (pointer
+    # comparisons in inlined std code) into its mutations, so two runs with
+    # the same seed part ways; without it every parser fuzzer's run is the
+    # same run everywhere (fuzz_http's nearly: the atlas reads the clock).
     scratch=$(mktemp -d)
-    "$build_dir/fuzz/$name" "${common[@]}" "${dict[@]}" -seed=1 -runs="$runs" \
+    "$build_dir/fuzz/$name" "${common[@]}" "${dict[@]}" -use_cmp=0 -seed=1 -runs="$runs" \
       -artifact_prefix="$build_dir/findings/$name-" "$scratch" "$corpus" \
       >"$build_dir/findings/$name.log" 2>&1
     rc=$?
