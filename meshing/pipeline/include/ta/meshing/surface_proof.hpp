@@ -13,13 +13,22 @@
 // polygon on the final triangle, a cell; distance to one fixed triangle is
 // convex, so the cell is within the largest distance of its corners to that
 // triangle, or to any one of its neighbours (the smaller is taken). Where
-// the cells do not cover the triangle (its footprint reaches past a hole or
-// the boundary of the reference, or meets a fold) or a cell is over the
-// bound, the triangle is cut into pieces (4-way, at edge midpoints) against
+// no reference boundary edge meets a footprint (the common case), its cells'
+// corners (the reference vertices inside it, the crossings of reference
+// edges with its sides, its own corners) are found without clipping, each
+// taken at its distance along its ray to the cell's triangle unless that is
+// over the bound, and a cell still over is halved against the triangles
+// around its triangle's corners. Where the cells do not cover the triangle
+// (its footprint reaches past a hole or the boundary of the reference, or
+// meets a fold) or a cell is over the bound, the triangle is cut into
+// pieces (along the boundary edges that enter it, then halved) against
 // the cells' triangles and their neighbours: a piece is within the smaller
 // of the min over those of its largest corner distance to one of them and
 // its largest corner distance to them all plus its circumradius (distance
 // to a set is 1-Lipschitz), split while over the bound, up to max_depth.
+// The tight pass over an unproven triangle takes as candidates every
+// reference triangle whose box comes within the bound of its own (a tree of
+// boxes, built when first needed): the nearest part may lie across a hole.
 // Every bound is against a subset of the reference, so it holds for the
 // whole.
 //
