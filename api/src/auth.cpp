@@ -61,10 +61,12 @@ Error unauthorized() {
 Error forbidden(const Request& request, const Caller& caller, std::string_view needed) {
   const std::string_view target = request.target;
   const std::string path(target.substr(0, target.find('?')));
+  const std::string role(storage::roleName(caller.role));
+  const bool vowel =
+      !role.empty() && std::string_view("aeiou").find(role[0]) != std::string_view::npos;
   return Error::forbidden("authorization", request.method + " " + quoteInput(path) + " needs " +
                                                std::string(needed) + " token; '" + caller.name +
-                                               "' is a " + storage::roleName(caller.role) +
-                                               " token");
+                                               "' is " + (vowel ? "an " : "a ") + role + " token");
 }
 
 }  // namespace

@@ -117,6 +117,12 @@ TEST_CASE("a rover token may not read and the 403 names the roles needed") {
   CHECK_THAT(detail, Catch::Contains("'rover-1' is a rover token"));
   CHECK_THAT(detail, !Catch::Contains(rover));
   CHECK(wwwAuthenticateOf(r).empty());
+  // The article follows the role's name.
+  const std::string op = api.makeToken("ops-1", storage::Role::kOperator);
+  const auto admin_only = problemOf(
+      api.callAnonymous("DELETE", "/v1/graph/1", {{"authorization", "Bearer " + op}}), 403);
+  CHECK_THAT(admin_only["detail"].get<std::string>(),
+             Catch::Contains("'ops-1' is an operator token"));
 }
 
 TEST_CASE(
