@@ -1,0 +1,254 @@
+#pragma once
+// Private to the surface proof (surface_proof.cpp): the exact point-triangle
+// distance, and the reference's indexes: its fans (the walk's connectivity),
+// a tree of triangle boxes (the tight pass's candidates) and the map from a
+// final mesh's vertices to the reference's.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <mutex>
+#include <optional>
+#include <vector>
+
+#include "ta/core/mesh.hpp"
+
+namespace ta::meshing::surface_index {
+
+using Vec3 = Eigen::Vector3d;
+inline constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+
+inline double segmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (p - (a + t * ab)).norm();
+}
+
+// Exact distance from p to the triangle abc, by its Voronoi regions
+// (Ericson, Real-Time Collision Detection, 5.1.5); degenerate triangles by
+// their edges.
+inline double pointTriangleDistance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return ap.norm();
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return bp.norm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return segmentDistance(p, a, b);
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return cp.norm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return segmentDistance(p, a, c);
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return segmentDistance(p, b, c);
+  const double sum = va + vb + vc;
+  if (!(sum > 0)) {
+    return std::min({segmentDistance(p, a, b), segmentDistance(p, b, c), segmentDistance(p, c, a)});
+  }
+  const double v = vb / sum, w = vc / sum;
+  return (ap - v * ab - w * ac).norm();
+}
+
+inline Vec3 at(const Mesh& mesh, std::uint32_t v) {
+  return mesh.vertices_s[v].cast<double>();
+}
+
+// The reference's triangles around each vertex (offsets and ids), which is
+// all the connectivity the overlay needs: the triangle across an edge is
+// found in the fan of one of its ends.
+class Fans {
+ public:
+  explicit Fans(const Mesh& mesh) : mesh_(mesh) {
+    const std::size_t n = mesh.vertices_s.size();
+    offsets_.assign(n + 1, 0);
+    for (const auto& t : mesh.triangles) {
+      for (const auto v : t) ++offsets_[v + 1];
+    }
+    for (std::size_t v = 0; v < n; ++v) offsets_[v + 1] += offsets_[v];
+    ids_.resize(offsets_[n]);
+    std::vector<std::uint32_t> fill(offsets_.begin(), offsets_.end() - 1);
+    for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
+      for (const auto v : mesh.triangles[t]) ids_[fill[v]++] = t;
+    }
+  }
+
+  const std::uint32_t* begin(std::uint32_t v) const { return ids_.data() + offsets_[v]; }
+  const std::uint32_t* end(std::uint32_t v) const { return ids_.data() + offsets_[v + 1]; }
+  bool empty(std::uint32_t v) const { return offsets_[v] == offsets_[v + 1]; }
+
+  // The triangle across t's directed edge a -> b: the one triangle other
+  // than t that holds a and b, when it holds the edge as b -> a (the same
+  // winding); kNone at a boundary, a non-manifold edge or a winding flip.
+  std::uint32_t across(std::uint32_t t, std::uint32_t a, std::uint32_t b) const {
+    std::uint32_t found = kNone;
+    int sharing = 0;
+    for (const std::uint32_t* u = begin(a); u != end(a); ++u) {
+      if (*u == t) continue;
+      const Triangle& tri = mesh_.triangles[*u];
+      for (int k = 0; k < 3; ++k) {
+        if (tri[k] != b) continue;
+        ++sharing;
+        if (tri[(k + 1) % 3] == a) found = *u;
+      }
+    }
+    return sharing == 1 ? found : kNone;
+  }
+
+  std::size_t bytes() const { return 4 * (offsets_.size() + ids_.size()); }
+
+ private:
+  const Mesh& mesh_;
+  std::vector<std::uint32_t> offsets_, ids_;
+};
+
+// The reference's triangles by their boxes, for the few proofs that need
+// every triangle near a place: the part nearest a point may be one no walk
+// across vertices reaches (across a shadow hole). Triangles in Morton order
+// of their centroids, leaves of kLeaf, and a complete binary tree of float
+// boxes over the leaves (exact: the vertices are floats); about 16 bytes a
+// triangle, built once a proof first needs it.
+class TriangleBoxes {
+ public:
+  explicit TriangleBoxes(const Mesh& mesh) {
+    const std::size_t n = mesh.triangles.size();
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
+    Eigen::Vector3f hi = -lo;
+    for (const auto& p : mesh.vertices_s) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const Eigen::Vector3f scale =
+        (1023.0f / (hi - lo).cwiseMax(Eigen::Vector3f::Constant(1e-6f)).array()).matrix();
+    const auto spread = [](std::uint32_t x) {  // 10 bits to every third of 30
+      x = (x | (x << 16)) & 0x030000FFu;
+      x = (x | (x << 8)) & 0x0300F00Fu;
+      x = (x | (x << 4)) & 0x030C30C3u;
+      return (x | (x << 2)) & 0x09249249u;
+    };
+    std::vector<std::uint64_t> keyed(n);
+    for (std::uint32_t t = 0; t < n; ++t) {
+      const auto& tri = mesh.triangles[t];
+      const Eigen::Vector3f c =
+          (mesh.vertices_s[tri[0]] + mesh.vertices_s[tri[1]] + mesh.vertices_s[tri[2]]) / 3.0f;
+      const Eigen::Vector3f q = ((c - lo).array() * scale.array()).matrix();
+      std::uint32_t code = 0;
+      for (int k = 0; k < 3; ++k) {
+        code |= spread(static_cast<std::uint32_t>(std::clamp(q[k], 0.0f, 1023.0f))) << k;
+      }
+      keyed[t] = (std::uint64_t{code} << 32) | t;
+    }
+    std::sort(keyed.begin(), keyed.end());
+    order_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) order_[i] = static_cast<std::uint32_t>(keyed[i]);
+    const std::size_t leaves = (n + kLeaf - 1) / kLeaf;
+    first_leaf_ = 1;
+    while (first_leaf_ < leaves) first_leaf_ *= 2;
+    --first_leaf_;  // heap layout: node i has children 2i+1 and 2i+2
+    const Box empty{Eigen::Vector3f::Constant(std::numeric_limits<float>::max()),
+                    Eigen::Vector3f::Constant(-std::numeric_limits<float>::max())};
+    nodes_.assign(2 * first_leaf_ + 1, empty);
+    for (std::size_t leaf = 0; leaf < leaves; ++leaf) {
+      Box& b = nodes_[first_leaf_ + leaf];
+      for (std::size_t i = leaf * kLeaf; i < std::min(n, (leaf + 1) * kLeaf); ++i) {
+        for (const auto v : mesh.triangles[order_[i]]) {
+          b.lo = b.lo.cwiseMin(mesh.vertices_s[v]);
+          b.hi = b.hi.cwiseMax(mesh.vertices_s[v]);
+        }
+      }
+    }
+    for (std::size_t i = first_leaf_; i-- > 0;) {
+      const Box &l = nodes_[2 * i + 1], &r = nodes_[2 * i + 2];
+      nodes_[i] = {l.lo.cwiseMin(r.lo), l.hi.cwiseMax(r.hi)};
+    }
+  }
+
+  // Calls f(t) for every triangle whose box meets [lo, hi].
+  template <class F>
+  void overlapping(const Vec3& lo, const Vec3& hi, F&& f) const {
+    std::uint32_t stack[64];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const std::size_t i = stack[--top];
+      const Box& b = nodes_[i];
+      if ((b.lo.cast<double>().array() > hi.array()).any() ||
+          (b.hi.cast<double>().array() < lo.array()).any())
+        continue;
+      if (i < first_leaf_) {
+        stack[top++] = static_cast<std::uint32_t>(2 * i + 2);
+        stack[top++] = static_cast<std::uint32_t>(2 * i + 1);
+        continue;
+      }
+      const std::size_t leaf = i - first_leaf_;
+      for (std::size_t k = leaf * kLeaf; k < std::min(order_.size(), (leaf + 1) * kLeaf); ++k) {
+        f(order_[k]);
+      }
+    }
+  }
+
+ private:
+  static constexpr std::size_t kLeaf = 8;
+  struct Box {
+    Eigen::Vector3f lo, hi;  // empty when lo > hi
+  };
+  std::vector<std::uint32_t> order_;
+  std::vector<Box> nodes_;
+  std::size_t first_leaf_ = 0;
+};
+
+// TriangleBoxes built on first use, once, from any thread.
+class LazyBoxes {
+ public:
+  explicit LazyBoxes(const Mesh& mesh) : mesh_(mesh) {}
+  const TriangleBoxes& get() const {
+    std::call_once(once_, [this] { boxes_.emplace(mesh_); });
+    return *boxes_;
+  }
+
+ private:
+  const Mesh& mesh_;
+  mutable std::once_flag once_;
+  mutable std::optional<TriangleBoxes> boxes_;
+};
+
+// For each final vertex, the reference vertex at the same position that
+// some reference triangle uses (kNone: none): decimation keeps input
+// positions, so a decimated mesh's corners are reference vertices.
+inline std::vector<std::uint32_t> referenceVertices(const Mesh& final_mesh, const Mesh& reference,
+                                                    const Fans& fans) {
+  const auto key = [](const Eigen::Vector3f& p) {
+    std::uint32_t b[3];
+    std::memcpy(b, p.data(), sizeof b);
+    std::uint64_t h = (std::uint64_t{b[0]} * 0x9E3779B97F4A7C15ull) ^
+                      (std::uint64_t{b[1]} * 0xC2B2AE3D27D4EB4Full) ^
+                      (std::uint64_t{b[2]} * 0x165667B19E3779F9ull);
+    return h ^ (h >> 29);
+  };
+  const std::size_t n = final_mesh.vertices_s.size();
+  std::size_t size = 16;
+  while (size < 2 * n) size *= 2;
+  std::vector<std::uint32_t> slot(size, kNone);  // final vertex ids, open addressing
+  for (std::uint32_t v = 0; v < n; ++v) {
+    std::size_t i = key(final_mesh.vertices_s[v]) & (size - 1);
+    while (slot[i] != kNone) i = (i + 1) & (size - 1);
+    slot[i] = v;
+  }
+  std::vector<std::uint32_t> out(n, kNone);
+  for (std::uint32_t r = 0; r < reference.vertices_s.size(); ++r) {
+    if (fans.empty(r)) continue;
+    const Eigen::Vector3f& p = reference.vertices_s[r];
+    for (std::size_t i = key(p) & (size - 1); slot[i] != kNone; i = (i + 1) & (size - 1)) {
+      const std::uint32_t v = slot[i];
+      if (out[v] == kNone && final_mesh.vertices_s[v] == p) out[v] = r;
+    }
+  }
+  return out;
+}
+
+}  // namespace ta::meshing::surface_index
