@@ -421,9 +421,10 @@ int main(int argc, char** argv) {
     if (opt.prove)
       std::printf(
           "surface error: attained %.2f mm, proven %.2f mm (%zu triangles not proven within %.1f "
-          "mm; proof %.1f ms)\n",
+          "mm; proof %.1f ms, %d repairs keeping %zu vertices)\n",
           1e3 * d.surface_error_attained_m, 1e3 * d.surface_error_proven_m,
-          d.surface_triangles_unproven, 1e3 * d.bound_m, 1e3 * d.surface_proof_seconds);
+          d.surface_triangles_unproven, 1e3 * d.bound_m, 1e3 * d.surface_proof_seconds,
+          d.surface_repairs, d.surface_kept_vertices);
     std::printf("peak_bytes_per_point %.1f\n", per_point);
     if (!opt.dump.empty() && !writeRawMesh(opt.dump, meshed->mesh)) {
       std::fprintf(stderr, "mesh_bench: cannot write %s\n", opt.dump.c_str());

@@ -8,7 +8,10 @@
 #include <array>
 #include <cassert>
 #include <cmath>
+#include <deque>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <unordered_map>
 #include <vector>
 
@@ -283,7 +286,10 @@ class TriangleProof {
       }
     }
     const Cone cone(p);
-    walk(cone, corners);
+    // The fast path needs only the triangles that meet the footprint; the
+    // overlay, if it comes to that, the corners' whole fans too (its
+    // candidates where the footprint leaves the reference).
+    walk(cone, corners, cone.proper);
     if (!cone.proper) {
       // Edge-on to the sensor: no footprint to overlay; pieces against the
       // triangles around the corners and theirs.
@@ -296,6 +302,7 @@ class TriangleProof {
     normal_ = cone.normal;
     offset_ = cone.offset;
     if (boundary_.empty() && coveredBound(cone, corners, tight ? target_ : goal())) return result_;
+    walk(cone, corners, false);
     Piece whole;
     whole.v.assign(p.begin(), p.end());
     used_.clear();
@@ -335,32 +342,63 @@ class TriangleProof {
   // any cell in it has area (the part of a connected cone that the
   // reference covers has no edge inside it), provided no triangle on the
   // way is folded (wound against the final one).
-  void walk(const Cone& cone, const std::array<std::uint32_t, 3>& corners) {
+  //
+  // `narrow`: of the corners' fans, only the triangles that may reach into
+  // the footprint's angle at their corner start the walk (all of them if
+  // none does): the footprint's triangles are reached from those.
+  void walk(const Cone& cone, const std::array<std::uint32_t, 3>& corners, bool narrow) {
     nextStamp();
     pool_.clear();
     boundary_.clear();
-    for (const auto c : corners) {
+    Piece whole;
+    if (cone.proper) {
+      whole.v.assign(cone.corner.begin(), cone.corner.end());
+      whole.planes(cone.sign);
+    }
+    for (int i = 0; i < 3 && narrow; ++i) {
+      // The planes of the two sides at corner i, whose angle is the footprint's there.
+      const Vec3& m_out = whole.m[static_cast<std::size_t>(i)];
+      const Vec3& m_in = whole.m[static_cast<std::size_t>((i + 2) % 3)];
+      const double slack_out = kCoverSlack * whole.m_norm[static_cast<std::size_t>(i)],
+                   slack_in = kCoverSlack * whole.m_norm[static_cast<std::size_t>((i + 2) % 3)];
+      const std::uint32_t c = corners[static_cast<std::size_t>(i)];
       for (const std::uint32_t* t = fans_.begin(c); t != fans_.end(c); ++t) {
-        if (fresh(*t)) pool_.push_back(*t);
+        const Triangle& tri = ref_.triangles[*t];
+        bool beyond_out = true, beyond_in = true;
+        for (const auto v : tri) {
+          if (v == c) continue;
+          const Vec3 x = at(ref_, v);
+          const double reach = x.norm();
+          beyond_out = beyond_out && m_out.dot(x) < -slack_out * reach;
+          beyond_in = beyond_in && m_in.dot(x) < -slack_in * reach;
+        }
+        if (!beyond_out && !beyond_in && fresh(*t)) pool_.push_back(*t);
+      }
+    }
+    if (pool_.empty()) {
+      for (const auto c : corners) {
+        for (const std::uint32_t* t = fans_.begin(c); t != fans_.end(c); ++t) {
+          if (fresh(*t)) pool_.push_back(*t);
+        }
       }
     }
     if (!cone.proper) return;
-    Piece whole;
-    whole.v.assign(cone.corner.begin(), cone.corner.end());
-    whole.planes(cone.sign);
     for (std::size_t head = 0; head < pool_.size(); ++head) {
       const std::uint32_t t = pool_[head];
       const Triangle& tri = ref_.triangles[t];
       for (int k = 0; k < 3; ++k) {
         const std::uint32_t a = tri[k], b = tri[(k + 1) % 3];
+        const std::uint32_t u = fans_.across(t, a, b);
+        // Already in the pool: nothing to learn from the edge.
+        if (u != kNone && seen_[u] == stamp_) continue;
         // An edge along a side is walked across as one that enters: the
         // hairline between may hold its far side.
         bool along = false;
         if (!whole.meets(at(ref_, a), at(ref_, b), along) && !along) continue;
-        const std::uint32_t u = fans_.across(t, a, b);
         if (u == kNone) {
           boundary_.push_back({a, b});
-        } else if (fresh(u)) {
+        } else {
+          seen_[u] = stamp_;
           pool_.push_back(u);
         }
       }
@@ -581,27 +619,57 @@ class TriangleProof {
   // while one enters it; then the overlay of its cells if the reference
   // covers it, else the distance of its corners to one fixed triangle (a
   // piece over a hole, bounded by the rim's edges).
-  void region(Piece piece, int depth) {
+  //
+  // `level` counts the pieces on the way here: level_pool_[level] holds the
+  // pool's triangles that may meet the piece and level_boundary_[level] the
+  // boundary_ entries that may (a superset of those of every piece inside
+  // it, so each piece tests only what its parent could not rule out).
+  void region(Piece piece, int depth, std::size_t level = 0) {
     ++result_.pieces;
     piece.planes(sign_);
+    if (level == 0) {
+      levels(0);
+      level_pool_[0] = pool_;
+      level_boundary_[0].resize(boundary_.size());
+      for (std::size_t j = 0; j < boundary_.size(); ++j) level_boundary_[0][j] = j;
+    }
+    levels(level + 1);
+    const std::vector<std::uint32_t>& in_pool = level_pool_[level];
+    const std::vector<std::size_t>& in_boundary = level_boundary_[level];
+    std::vector<std::size_t>& out_boundary = level_boundary_[level + 1];
     const bool budget = depth < params_.max_depth &&
                         result_.pieces + 2 <= params_.max_pieces_per_triangle &&
                         (tight_ || found_ <= goal());
     bool crossed = false, along = false;
-    for (std::size_t j = 0; j < boundary_.size(); ++j) {
+    std::size_t split = boundary_.size();
+    out_boundary.clear();
+    for (const std::size_t j : in_boundary) {
       if (std::find(used_.begin(), used_.end(), j) != used_.end()) continue;
       const Vec3 a = at(ref_, boundary_[j][0]), b = at(ref_, boundary_[j][1]);
-      if (!piece.meets(a, b, along)) continue;
+      bool along_here = false;
+      const bool meets = piece.meets(a, b, along_here);
+      // An edge along a side may still meet a piece cut from this one.
+      if (meets || along_here) out_boundary.push_back(j);
+      if (!meets) {
+        along = along || along_here;
+        continue;
+      }
+      if (split == boundary_.size()) split = j;
       crossed = true;
-      if (!budget) break;
+    }
+    if (crossed && budget) {
       result_.subdivided = true;
+      const Vec3 a = at(ref_, boundary_[split][0]), b = at(ref_, boundary_[split][1]);
       const Vec3 n = a.cross(b);
-      used_.push_back(j);
+      used_.push_back(split);
       for (const double side : {1.0, -1.0}) {
         Piece half;
         half.v = piece.v;
         clipByPlane(side * n, half.v, scratch_);
-        if (half.v.size() >= 3) region(std::move(half), depth);
+        if (half.v.size() < 3) continue;
+        half.planes(sign_);
+        keepMeeting(half, in_pool, level_pool_[level + 1]);
+        region(std::move(half), depth, level + 1);
       }
       used_.pop_back();
       return;
@@ -611,7 +679,7 @@ class TriangleProof {
     double cells_bound = 0;
     Vec3 cells_worst = piece.v[0];
     const double area = polygonArea(piece.v);
-    for (const std::uint32_t t : pool_) {
+    for (const std::uint32_t t : in_pool) {
       const Triangle& tri = ref_.triangles[t];
       const std::array<Vec3, 3> r = {at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])};
       poly_.assign(r.begin(), r.end());
@@ -646,11 +714,14 @@ class TriangleProof {
       // Over the bound: the triangle is unproven, but the figure should be
       // tight. Each cell against every candidate, and halves while the
       // bound is more than the tolerance over what its corners attain.
-      tighten(piece, cells_bound, cells_worst);
+      tighten(piece, in_pool, cells_bound, cells_worst);
       if (cells_bound > found_ + params_.tolerance_m && budget) {
         result_.subdivided = true;
         for (Piece& half : bisect(piece)) {
-          if (half.v.size() >= 3) region(std::move(half), depth + 1);
+          if (half.v.size() < 3) continue;
+          half.planes(sign_);
+          keepMeeting(half, in_pool, level_pool_[level + 1]);
+          region(std::move(half), depth + 1, level + 1);
         }
         return;
       }
@@ -676,7 +747,10 @@ class TriangleProof {
       // Over a hole or past the boundary: halves, until each is near one
       // rim triangle.
       for (Piece& half : bisect(piece)) {
-        if (half.v.size() >= 3) region(std::move(half), depth + 1);
+        if (half.v.size() < 3) continue;
+        half.planes(sign_);
+        keepMeeting(half, in_pool, level_pool_[level + 1]);
+        region(std::move(half), depth + 1, level + 1);
       }
       return;
     }
@@ -689,9 +763,10 @@ class TriangleProof {
   // the largest corner distance to them all (near the true distance when
   // they hold the nearest points; over it when not, which only stops the
   // first pass early and sends the triangle to the tight one).
-  void tighten(const Piece& piece, double& bound, Vec3& worst) {
+  void tighten(const Piece& piece, const std::vector<std::uint32_t>& pool, double& bound,
+               Vec3& worst) {
     bound = 0;
-    for (const std::uint32_t t : pool_) {
+    for (const std::uint32_t t : pool) {
       const Triangle& tri = ref_.triangles[t];
       poly_.assign({at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])});
       for (std::size_t i = 0; i < piece.m.size() && !poly_.empty(); ++i) {
@@ -717,6 +792,35 @@ class TriangleProof {
         worst = poly_[static_cast<std::size_t>(std::max_element(nearest_.begin(), nearest_.end()) -
                                                nearest_.begin())];
       }
+    }
+  }
+
+  // Grows the per-level lists to hold `level`. A deque: a piece holds
+  // references to its own level's lists while deeper ones are added.
+  void levels(std::size_t level) {
+    while (level_pool_.size() <= level) {
+      level_pool_.emplace_back();
+      level_boundary_.emplace_back();
+    }
+  }
+
+  // Into `out`, the triangles of `pool` that no plane of `piece` (its
+  // planes() taken) parts from it, within kCoverSlack: every one whose cone
+  // meets the piece's, and a few that only come close.
+  void keepMeeting(const Piece& piece, const std::vector<std::uint32_t>& pool,
+                   std::vector<std::uint32_t>& out) const {
+    out.clear();
+    for (const std::uint32_t t : pool) {
+      const Triangle& tri = ref_.triangles[t];
+      const Vec3 r[3] = {at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])};
+      const double reach = std::max({r[0].norm(), r[1].norm(), r[2].norm()});
+      bool apart = false;
+      for (std::size_t i = 0; i < piece.m.size() && !apart; ++i) {
+        const double slack = kCoverSlack * piece.m_norm[i] * reach;
+        apart = piece.m[i].dot(r[0]) < -slack && piece.m[i].dot(r[1]) < -slack &&
+                piece.m[i].dot(r[2]) < -slack;
+      }
+      if (!apart) out.push_back(t);
     }
   }
 
@@ -901,6 +1005,8 @@ class TriangleProof {
   std::vector<std::uint32_t> pool_;
   std::vector<std::array<std::uint32_t, 2>> boundary_;
   std::vector<std::size_t> used_;  // boundary_ entries split along, on the way to this piece
+  std::deque<std::vector<std::uint32_t>> level_pool_;  // region: per level, the pool that may meet
+  std::deque<std::vector<std::size_t>> level_boundary_;  // region: per level, boundary_ that may
   std::vector<Vec3> poly_, scratch_, lifted_;
   std::vector<Vec3> partner_;
   std::vector<std::array<Vec3, 3>>
@@ -911,6 +1017,42 @@ class TriangleProof {
       Vec3::Zero();  // per lifted_ corner in coveredBound, the point of R on its ray
   std::vector<double> nearest_, ring_nearest_;
   std::vector<std::array<Vec3, 3>> corners_;
+};
+
+// The provers of one proof, handed to its chunks as they start and back as
+// they end: a prover's marks span the whole reference, so one per chunk
+// would clear that much memory hundreds of times. Which prover a chunk gets
+// changes nothing in its results (each triangle's proof starts afresh).
+class ProverPool {
+ public:
+  ProverPool(const Mesh& reference, const Fans& fans, const LazyBoxes& boxes, double facing,
+             const SurfaceProofParams& params)
+      : reference_(reference), fans_(fans), boxes_(boxes), facing_(facing), params_(params) {}
+
+  std::unique_ptr<TriangleProof> take() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      if (!idle_.empty()) {
+        auto prover = std::move(idle_.back());
+        idle_.pop_back();
+        return prover;
+      }
+    }
+    return std::make_unique<TriangleProof>(reference_, fans_, boxes_, facing_, params_);
+  }
+  void give(std::unique_ptr<TriangleProof> prover) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    idle_.push_back(std::move(prover));
+  }
+
+ private:
+  const Mesh& reference_;
+  const Fans& fans_;
+  const LazyBoxes& boxes_;
+  double facing_;
+  const SurfaceProofParams& params_;
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<TriangleProof>> idle_;
 };
 
 // The exact distance from p to the reference surface, by every triangle
@@ -963,8 +1105,10 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   SurfaceProofCache::Entries* const known =
       cache != nullptr ? &SurfaceProofCacheAccess::of(*cache) : nullptr;
   std::vector<std::uint8_t> from_cache(count, 0);
+  ProverPool provers(reference, fans, boxes, facing, params);
   forEachChunk(count, kChunk, threads, [&](std::size_t chunk, std::size_t begin, std::size_t end) {
-    TriangleProof proof(reference, fans, boxes, facing, params);
+    auto prover = provers.take();
+    TriangleProof& proof = *prover;
     for (std::size_t t = begin; t < end; ++t) {
       const Triangle& tri = final_mesh.triangles[t];
       if (known != nullptr) {
@@ -996,6 +1140,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
         restore[chunk].insert(restore[chunk].end(), cell.begin(), cell.end());
       }
     }
+    provers.give(std::move(prover));
   });
   if (known != nullptr) {
     // In triangle order, after the parallel part: the same for any thread count.
@@ -1051,7 +1196,8 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
       }
       std::vector<TriangleResult> again(batch.size());
       forEachChunk(batch.size(), 8, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-        TriangleProof proof(reference, fans, boxes, facing, params);
+        auto prover = provers.take();
+        TriangleProof& proof = *prover;
         for (std::size_t i = begin; i < end; ++i) {
           const Triangle& tri = final_mesh.triangles[batch[i]];
           again[i] =
@@ -1059,6 +1205,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
                           {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, target, true,
                           results[batch[i]].bound);
         }
+        provers.give(std::move(prover));
       });
       bool lowered = false;
       std::size_t top_found = 0;
