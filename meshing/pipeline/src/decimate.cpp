@@ -151,6 +151,11 @@ Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const Decimat
     seed.cone_check = params.surface_check;
     seed.cos_max_incidence =
         std::cos(params.surface_check_incidence_deg * std::numbers::pi / 180.0);
+    detail::EdgeLists reference_edges;
+    if (params.surface_check) {
+      reference_edges = detail::edgeLists(input.triangles, n);
+      seed.reference_edges = &reference_edges;
+    }
     std::vector<Triangle> triangles;
     bool first = true;
     for (const auto& layout : detail::stripPlan(n)) {

@@ -2,6 +2,7 @@
 // Private to the decimation: what one pass hands the next (decimate.cpp,
 // decimate_strips.cpp, decimator.cpp).
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <unordered_map>
@@ -16,6 +17,38 @@ namespace ta::meshing::detail {
 // Boundary edge (edgeKey) -> the input boundary vertices it replaced, which
 // must stay within the bound of it.
 using BoundaryRecords = std::unordered_map<std::uint64_t, std::vector<std::uint32_t>>;
+
+// The reference's edges (the input mesh's) around each vertex, in one
+// numbering: v's neighbours are neighbours[offsets[v], offsets[v + 1]),
+// kNone where a neighbour has no index in it (outside a strip).
+struct EdgeLists {
+  std::vector<std::uint32_t> offsets, neighbours;
+  bool empty() const { return offsets.empty(); }
+  const std::uint32_t* begin(std::uint32_t v) const { return neighbours.data() + offsets[v]; }
+  const std::uint32_t* end(std::uint32_t v) const { return neighbours.data() + offsets[v + 1]; }
+};
+
+// Each vertex's neighbours across the triangles' edges, in [0, n).
+EdgeLists edgeLists(const std::vector<std::array<std::uint32_t, 3>>& triangles, std::size_t n);
+
+// `edges` in another numbering: `ids[l]` is local vertex l's index in
+// edges' numbering, and `local(v)` v's local index (kNone if none).
+template <typename Local>
+EdgeLists renumberEdges(const EdgeLists& edges, const std::vector<std::uint32_t>& ids,
+                        Local local) {
+  EdgeLists out;
+  out.offsets.resize(ids.size() + 1, 0);
+  for (std::size_t l = 0; l < ids.size(); ++l) {
+    out.offsets[l + 1] = out.offsets[l] + static_cast<std::uint32_t>(edges.end(ids[l]) -
+                                                                     edges.begin(ids[l]));
+  }
+  out.neighbours.reserve(out.offsets.back());
+  for (const auto g : ids) {
+    for (const std::uint32_t* q = edges.begin(g); q != edges.end(g); ++q)
+      out.neighbours.push_back(local(*q));
+  }
+  return out;
+}
 
 // What a Decimator starts from besides its mesh, when an earlier pass (the
 // strips, see decimate) did part of the work: every part may be left empty.
@@ -57,6 +90,12 @@ struct DecimatorSeed {
   // filter's largest incidence (cos of it): the reference has none such, and
   // an edge-on one spans depth the surface does not hold.
   double cos_max_incidence = 0;
+  // With cone_check, the reference's edges in the input's numbering (owned
+  // by decimate, kept through every pass) and in this pass's: a removed
+  // point's edges to points off its new triangle must cross that
+  // triangle's sides within the bound of the reference.
+  const EdgeLists* reference_edges = nullptr;
+  EdgeLists local_edges;
 };
 
 }  // namespace ta::meshing::detail

@@ -95,6 +95,19 @@ struct StripNumbering {
     return (*alive)[v] ? count + rankIn(outside_live, v) : points_from + rankIn(outside_points, v);
   }
   std::uint32_t global(std::uint32_t l) const { return ids[l]; }
+  // v's local index, or kNone if the strip numbers it not.
+  std::uint32_t find(std::uint32_t v) const {
+    std::uint32_t l = kNone;
+    if (inside(v)) {
+      l = local_of[v - begin];
+    } else {
+      const auto& list = (*alive)[v] ? outside_live : outside_points;
+      const auto at = std::lower_bound(list.begin(), list.end(), v);
+      if (at != list.end() && *at == v)
+        l = static_cast<std::uint32_t>(at - list.begin()) + ((*alive)[v] ? count : points_from);
+    }
+    return l < ids.size() && ids[l] == v ? l : kNone;
+  }
 };
 
 // A strip's result, in global numbering; a first pass's also the quadrics
@@ -351,6 +364,10 @@ DecimatorSeed StripPassRun::stripSeed(std::size_t s, const StripNumbering& num) 
   strip_seed.facing_sign = in_.facing_sign;
   strip_seed.cone_check = in_.cone_check;
   strip_seed.cos_max_incidence = in_.cos_max_incidence;
+  if (in_.reference_edges != nullptr) {
+    strip_seed.local_edges = renumberEdges(*in_.reference_edges, num.ids,
+                                           [&](std::uint32_t v) { return num.find(v); });
+  }
   strip_seed.live = num.live_count;
   strip_seed.frozen.assign(num.live_count, 1);
   for (std::uint32_t l = 0; l < num.count; ++l) strip_seed.frozen[l] = seam_[num.ids[l]];
@@ -399,6 +416,7 @@ DecimatorSeed StripPassRun::merge(std::vector<Triangle>& triangles_out) {
   out.facing_sign = in_.facing_sign;
   out.cone_check = in_.cone_check;
   out.cos_max_incidence = in_.cos_max_incidence;
+  out.reference_edges = in_.reference_edges;
   out.used = std::move(in_.used);
   out.keep = std::move(in_.keep);
   out.kept_quadrics = std::move(in_.kept_quadrics);
@@ -531,6 +549,43 @@ void liveFirst(const std::vector<Eigen::Vector3f>& vertices, std::vector<Triangl
     for (std::size_t l = 0; l < live; ++l) seed.kept_here[l] = seed.keep[ids[l]];
   }
   seed.live = live;
+  if (seed.reference_edges != nullptr) {
+    seed.local_edges = renumberEdges(*seed.reference_edges, ids,
+                                     [&](std::uint32_t v) { return local_of[v]; });
+  }
+}
+
+EdgeLists edgeLists(const std::vector<Triangle>& triangles, std::size_t n) {
+  // Each triangle gives each corner its two others; an interior edge comes
+  // twice (once from each side), so each list is sorted and made unique.
+  EdgeLists out;
+  out.offsets.assign(n + 1, 0);
+  for (const auto& t : triangles) {
+    for (const auto v : t) out.offsets[v + 1] += 2;
+  }
+  for (std::size_t v = 0; v < n; ++v) out.offsets[v + 1] += out.offsets[v];
+  std::vector<std::uint32_t> fill(out.offsets.begin(), out.offsets.end() - 1);
+  out.neighbours.resize(out.offsets.back());
+  for (const auto& t : triangles) {
+    for (int k = 0; k < 3; ++k) {
+      out.neighbours[fill[t[k]]++] = t[(k + 1) % 3];
+      out.neighbours[fill[t[k]]++] = t[(k + 2) % 3];
+    }
+  }
+  // Compacted in place: each list moves down to where the last one ended.
+  std::uint32_t write = 0;
+  for (std::size_t v = 0; v < n; ++v) {
+    const auto first = out.neighbours.begin() + out.offsets[v],
+               last = out.neighbours.begin() + out.offsets[v + 1];
+    std::sort(first, last);
+    const auto unique_end = std::unique(first, last);
+    out.offsets[v] = write;
+    for (auto q = first; q != unique_end; ++q) out.neighbours[write++] = *q;
+  }
+  out.offsets[n] = write;
+  out.neighbours.resize(write);
+  out.neighbours.shrink_to_fit();
+  return out;
 }
 
 }  // namespace ta::meshing::detail

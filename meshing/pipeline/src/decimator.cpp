@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <optional>
 #include <cstdint>
 #include <limits>
 #include <utility>
@@ -212,6 +213,10 @@ Decimator::Decimator(Mesh& mesh, double bound_m, DecimatorSeed seed)
   kept_ = std::move(seed.kept_here);
   if (!kept_.empty() && kept_.size() != live_) kept_.assign(live_, 0);
   cos_max_incidence_ = seed.cos_max_incidence;
+  if (cone_check_ && seed.local_edges.offsets.size() == n + 1) {
+    edges_ = std::move(seed.local_edges);
+    point_marks_.reset(n);
+  }
   if (!frozen_.empty() && frozen_.size() != live_) frozen_.assign(live_, 0);
   buildFans();
   // Which way "facing the sensor" turns on the sphere, found once for the
@@ -468,7 +473,8 @@ bool Decimator::tryCollapse(std::uint32_t v, std::uint32_t first) {
 // Exact test of collapsing v onto u; on success leaves its plan in plan_ for
 // applyCollapse.
 bool Decimator::checkCollapse(std::uint32_t v, std::uint32_t u) {
-  return checkLink(v, u) && planTriangles(v, u) && assignPoints(v) && checkChord(v, u);
+  return checkLink(v, u) && planTriangles(v, u) && assignPoints(v) &&
+         (edges_.empty() || checkCrossings(u)) && checkChord(v, u);
 }
 
 // Link condition: the common neighbours of u and v are exactly the vertices
@@ -522,7 +528,13 @@ bool Decimator::planTriangles(std::uint32_t v, std::uint32_t u) {
     plan_.new_tris.push_back(
         {t,
          {d0.cross(d1) * facing_sign_, d1.cross(d2) * facing_sign_, d2.cross(d0) * facing_sign_},
-         {pos(nt[0]), pos(nt[1]), pos(nt[2])}});
+         {pos(nt[0]), pos(nt[1]), pos(nt[2])},
+         {nt[0], nt[1], nt[2]},
+         V3::Zero(),
+         0.0});
+    NewTriangle& added = plan_.new_tris.back();
+    added.normal = (added.p[1] - added.p[0]).cross(added.p[2] - added.p[0]);
+    added.offset = added.normal.dot(added.p[0]);
   }
   return !plan_.new_tris.empty();
 }
@@ -536,6 +548,7 @@ bool Decimator::assignPoints(std::uint32_t v) {
     points_on_.forEach(triOf(corner), [&](std::uint32_t p) { plan_.points.push_back(p); });
   }
   plan_.assign.resize(plan_.points.size());
+  plan_.inside.assign(plan_.points.size(), kNone);
   for (std::size_t i = 0; i < plan_.points.size(); ++i) {
     const std::uint32_t p = plan_.points[i];
     const V3 pp = pos(p);
@@ -551,6 +564,7 @@ bool Decimator::assignPoints(std::uint32_t v) {
       }
     }
     double best_sq = std::numeric_limits<double>::infinity();
+    plan_.inside[i] = static_cast<std::uint32_t>(best);
     if (best != kNone) {
       const NewTriangle& nt = plan_.new_tris[best];
       best_sq = pointTriangleDistanceSq(pp, nt.p[0], nt.p[1], nt.p[2]);
@@ -569,6 +583,128 @@ bool Decimator::assignPoints(std::uint32_t v) {
       if (!(best_sq <= bound_sq_)) return false;
     }
     plan_.assign[i] = plan_.new_tris[best].id;
+  }
+  return true;
+}
+
+// The collapse loop's check of direction (b) where it most often fails:
+// where a reference edge crosses a side of a new triangle, the crossing is a
+// corner of the overlay's cells (surface_proof.hpp), whose distance to the
+// reference is at most its distance to that edge; each must lie within the
+// bound. The edges walked are those from the points inside the new
+// triangles, from v's ring and from u, through the new triangles until they
+// leave them. A cheap part of the proof, not the proof: it keeps the repair
+// after the loop rare.
+bool Decimator::checkCrossings(std::uint32_t u) {
+  // A point inside new triangle k is marked k + 1; a live vertex of the
+  // collapse (u and v's ring) 0.
+  const std::uint64_t stamp = std::uint64_t{point_marks_.fresh()} << 32;
+  constexpr std::uint64_t kLive = 0;
+  const auto mark = [&](std::uint32_t x) {
+    const std::uint64_t m = point_marks_[x];
+    return (m >> 32) == (stamp >> 32) ? std::optional<std::uint64_t>(m & 0xffffffffu)
+                                      : std::nullopt;
+  };
+  for (std::size_t i = 0; i < plan_.points.size(); ++i) {
+    if (plan_.inside[i] != kNone) point_marks_[plan_.points[i]] = stamp | (plan_.inside[i] + 1);
+  }
+  for (const auto w : plan_.neighbours) point_marks_[w] = stamp | kLive;
+  point_marks_[u] = stamp | kLive;
+
+  const auto walk = [&](std::uint32_t a_id, std::uint32_t b_id, std::size_t k) {
+    const V3 a = pos(a_id), b = pos(b_id);
+    for (std::size_t step = 0; step <= plan_.new_tris.size(); ++step) {
+      const NewTriangle& nt = plan_.new_tris[k];
+      // Where the edge leaves the triangle's cone: the first side plane it
+      // goes out through.
+      double leave = 1;
+      int side = -1;
+      for (int j = 0; j < 3; ++j) {
+        const double fa = nt.edge[j].dot(a), fb = nt.edge[j].dot(b);
+        if (!(fb < fa) || !(fb < 0)) continue;
+        const double s = std::max(fa, 0.0) / (std::max(fa, 0.0) - fb);
+        if (s < leave) {
+          leave = s;
+          side = j;
+        }
+      }
+      if (side < 0) return true;  // b is inside, or a corner
+      // A side of v's ring: out of the collapse's triangles, and a side it
+      // does not change (its crossings were checked when it was made).
+      const std::uint32_t s0 = nt.v[side], s1 = nt.v[(side + 1) % 3];
+      if (s0 != u && s1 != u) return true;
+      const V3 y = a + leave * (b - a);  // on the edge
+      const double towards = nt.normal.dot(y);
+      if (!(towards * nt.offset > 0)) return false;  // the ray misses the plane: edge-on
+      const V3 x = y * (nt.offset / towards);        // on the side, on y's ray
+      if ((x - y).squaredNorm() > bound_sq_) {
+        const V3 ab = b - a;
+        const double t = std::clamp((x - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+        if ((x - (a + t * ab)).squaredNorm() > bound_sq_) return false;
+      }
+      std::size_t next = kNone;
+      for (std::size_t m = 0; m < plan_.new_tris.size() && next == kNone; ++m) {
+        const NewTriangle& o = plan_.new_tris[m];
+        if (m == k) continue;
+        const bool has0 = o.v[0] == s0 || o.v[1] == s0 || o.v[2] == s0;
+        const bool has1 = o.v[0] == s1 || o.v[1] == s1 || o.v[2] == s1;
+        if (has0 && has1) next = m;
+      }
+      if (next == kNone) return true;
+      k = next;
+    }
+    return true;
+  };
+
+  const auto fromPoint = [&](std::uint32_t a, std::size_t k) {
+    for (const std::uint32_t* e = edges_.begin(a); e != edges_.end(a); ++e) {
+      const std::uint32_t b = *e;
+      if (b == kNone) continue;
+      if (b == u) continue;  // every new triangle has corner u
+      const auto mb = mark(b);
+      // Within one triangle, or walked from b's end.
+      if (mb && *mb == k + 1) continue;
+      if (mb && *mb != kLive && b < a) continue;
+      if (!walk(a, b, k)) return false;
+    }
+    return true;
+  };
+  // From a vertex of v's ring: into the new triangle (one of the one or two
+  // at that corner) whose angle there holds the edge.
+  const auto fromRing = [&](std::uint32_t a) {
+    std::size_t at[2] = {kNone, kNone};
+    int slot[2] = {0, 0};
+    int corners = 0;
+    for (std::size_t m = 0; m < plan_.new_tris.size() && corners < 2; ++m) {
+      for (int j = 0; j < 3; ++j) {
+        if (plan_.new_tris[m].v[j] != a) continue;
+        at[corners] = m;
+        slot[corners++] = j;
+      }
+    }
+    for (const std::uint32_t* e = edges_.begin(a); e != edges_.end(a); ++e) {
+      const std::uint32_t b = *e;
+      if (b == kNone || b == u) continue;  // u's edges cross no side at u
+      const auto mb = mark(b);
+      if (mb && (*mb != kLive || b < a)) continue;  // walked from b's end
+      const V3 pb = pos(b);
+      for (int c = 0; c < corners; ++c) {
+        const NewTriangle& nt = plan_.new_tris[at[c]];
+        // Corner j lies on side planes j (j -> j + 1) and j + 2 (j - 1 -> j).
+        const int j = slot[c];
+        if (nt.edge[j].dot(pb) >= 0 && nt.edge[(j + 2) % 3].dot(pb) >= 0) {
+          if (!walk(a, b, at[c])) return false;
+          break;
+        }
+      }
+    }
+    return true;
+  };
+  for (std::size_t i = 0; i < plan_.points.size(); ++i) {
+    if (plan_.inside[i] != kNone && !fromPoint(plan_.points[i], plan_.inside[i])) return false;
+  }
+  for (const auto w : plan_.neighbours) {
+    if (w != u && !fromRing(w)) return false;
   }
   return true;
 }
@@ -771,6 +907,9 @@ void Decimator::writeBack(std::vector<Eigen::Vector3f>& points, std::vector<std:
 void Decimator::releaseCollapseState() {
   LargeVector<Quadric>().swap(quadric_);
   marks_.release();
+  point_marks_.release();
+  EdgeLists().offsets.swap(edges_.offsets);
+  EdgeLists().neighbours.swap(edges_.neighbours);
   queue_.release();
   between_.clear();
 }
