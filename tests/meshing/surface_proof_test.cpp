@@ -45,6 +45,45 @@ Mesh grazingPart(const Mesh& mesh, double min_deg, double max_edge_m) {
 }  // namespace
 
 TEST_CASE(
+    "on grazing ground the collapse loop's surface check leaves the proof a small part of the "
+    "triangles the points-only decimation leaves unproven") {
+  ta::sim::LidarParams lidar;
+  lidar.target_points = 5000;
+  lidar.mast_height_m = 1.5;
+  lidar.sensor_pitch_deg = -3.0;
+  lidar.vfov_deg = 3.0;
+  lidar.hfov_deg = 30;
+  ta::sim::ScanRequest request;
+  request.rover = {4.0, 8.0, 20.0};
+  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), request, lidar);
+  REQUIRE(sim.ok());
+  ta::meshing::MeshingParams meshing;
+  meshing.decimation.target_ratio = 0;  // the reference alone
+  auto full = ta::meshing::meshScan(sim->scan, meshing);
+  REQUIRE(full.ok());
+  const Mesh& reference = full->full_resolution;
+
+  ta::meshing::DecimationParams points_only;
+  Mesh one_way, checked;
+  REQUIRE(ta::meshing::decimate(reference, one_way, points_only).ok());
+  ta::meshing::DecimationParams with_check = points_only;
+  with_check.surface_check = true;
+  const auto report = ta::meshing::decimate(reference, checked, with_check);
+  REQUIRE(report.ok());
+  const auto unproven_one_way = proveSurfaceBound(one_way, reference, {}).unproven_triangles.size();
+  const auto unproven_checked = proveSurfaceBound(checked, reference, {}).unproven_triangles.size();
+  INFO("unproven: points only " << unproven_one_way << " of " << one_way.triangles.size()
+                                << ", with the check " << unproven_checked << " of "
+                                << checked.triangles.size() << " (ratio " << report->achieved_ratio
+                                << ")");
+  CHECK(unproven_one_way >= 20);
+  CHECK(10 * unproven_checked <= unproven_one_way);
+  // The check refuses collapses, not the scan: most of the target is kept.
+  CHECK(report->achieved_ratio > 0.8);
+  CHECK(report->measured_max_error_m <= report->bound_m);
+}
+
+TEST_CASE(
     "grazing ground seen from a 1.5 m mast strays over 15 mm when only the points are bounded, and "
     "the repair holds the whole surface within the bound") {
   // Ground 20-45 m away: the raster's 3 deg of elevation just below the horizon.

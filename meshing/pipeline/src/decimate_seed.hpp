@@ -39,8 +39,8 @@ EdgeLists renumberEdges(const EdgeLists& edges, const std::vector<std::uint32_t>
   EdgeLists out;
   out.offsets.resize(ids.size() + 1, 0);
   for (std::size_t l = 0; l < ids.size(); ++l) {
-    out.offsets[l + 1] = out.offsets[l] + static_cast<std::uint32_t>(edges.end(ids[l]) -
-                                                                     edges.begin(ids[l]));
+    out.offsets[l + 1] =
+        out.offsets[l] + static_cast<std::uint32_t>(edges.end(ids[l]) - edges.begin(ids[l]));
   }
   out.neighbours.reserve(out.offsets.back());
   for (const auto g : ids) {

@@ -365,8 +365,8 @@ DecimatorSeed StripPassRun::stripSeed(std::size_t s, const StripNumbering& num) 
   strip_seed.cone_check = in_.cone_check;
   strip_seed.cos_max_incidence = in_.cos_max_incidence;
   if (in_.reference_edges != nullptr) {
-    strip_seed.local_edges = renumberEdges(*in_.reference_edges, num.ids,
-                                           [&](std::uint32_t v) { return num.find(v); });
+    strip_seed.local_edges =
+        renumberEdges(*in_.reference_edges, num.ids, [&](std::uint32_t v) { return num.find(v); });
   }
   strip_seed.live = num.live_count;
   strip_seed.frozen.assign(num.live_count, 1);
@@ -550,8 +550,8 @@ void liveFirst(const std::vector<Eigen::Vector3f>& vertices, std::vector<Triangl
   }
   seed.live = live;
   if (seed.reference_edges != nullptr) {
-    seed.local_edges = renumberEdges(*seed.reference_edges, ids,
-                                     [&](std::uint32_t v) { return local_of[v]; });
+    seed.local_edges =
+        renumberEdges(*seed.reference_edges, ids, [&](std::uint32_t v) { return local_of[v]; });
   }
 }
 

@@ -7,9 +7,9 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
-#include <optional>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <utility>
 #include <vector>
 
