@@ -17,6 +17,7 @@
 
 #include "parallel_chunks.hpp"
 #include "surface_proof_index.hpp"
+#include "surface_proof_sides.hpp"
 
 namespace ta::meshing {
 namespace {
@@ -1098,6 +1099,10 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   const double facing = 2 * negative >= reference.triangles.size() ? -1.0 : 1.0;
   out.index_bytes = fans.bytes() + 4 * ref_of.size();
 
+  // The common case for every triangle at once; the overlay for the rest.
+  const surface_index::CornerBounds by_corners = surface_index::proveByCorners(
+      final_mesh, reference, fans, ref_of, facing, params.bound_m - kSurfaceProofRoundingMarginM);
+
   std::vector<TriangleResult> results(count);
   // Per chunk, the cells of its unproven triangles: what a repair restores.
   constexpr std::size_t kChunk = 256;
@@ -1111,6 +1116,12 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
     TriangleProof& proof = *prover;
     for (std::size_t t = begin; t < end; ++t) {
       const Triangle& tri = final_mesh.triangles[t];
+      if (by_corners.proven[t]) {
+        TriangleResult& r = results[t];
+        r.bound = r.found = by_corners.bound[t];
+        r.worst = r.found_at = by_corners.worst[t];
+        continue;
+      }
       if (known != nullptr) {
         const std::array<std::uint32_t, 3> ids = {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]};
         const auto it = ids[0] != kNone && ids[1] != kNone && ids[2] != kNone
@@ -1149,6 +1160,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
         ++known->hits;
         continue;
       }
+      if (by_corners.proven[t]) continue;  // as cheap to prove again
       if (!(results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m)) continue;
       const Triangle& tri = final_mesh.triangles[t];
       known->proven.emplace(CornerKey({ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}),
