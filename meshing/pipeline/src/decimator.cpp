@@ -9,7 +9,6 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <optional>
 #include <utility>
 #include <vector>
 
@@ -213,10 +212,7 @@ Decimator::Decimator(Mesh& mesh, double bound_m, DecimatorSeed seed)
   kept_ = std::move(seed.kept_here);
   if (!kept_.empty() && kept_.size() != live_) kept_.assign(live_, 0);
   cos_max_incidence_ = seed.cos_max_incidence;
-  if (cone_check_ && seed.local_edges.offsets.size() == n + 1) {
-    edges_ = std::move(seed.local_edges);
-    point_marks_.reset(n);
-  }
+  if (cone_check_ && seed.local_edges.offsets.size() == n + 1) edges_ = std::move(seed.local_edges);
   if (!frozen_.empty() && frozen_.size() != live_) frozen_.assign(live_, 0);
   buildFans();
   // Which way "facing the sensor" turns on the sphere, found once for the
@@ -529,12 +525,7 @@ bool Decimator::planTriangles(std::uint32_t v, std::uint32_t u) {
         {t,
          {d0.cross(d1) * facing_sign_, d1.cross(d2) * facing_sign_, d2.cross(d0) * facing_sign_},
          {pos(nt[0]), pos(nt[1]), pos(nt[2])},
-         {nt[0], nt[1], nt[2]},
-         V3::Zero(),
-         0.0});
-    NewTriangle& added = plan_.new_tris.back();
-    added.normal = (added.p[1] - added.p[0]).cross(added.p[2] - added.p[0]);
-    added.offset = added.normal.dot(added.p[0]);
+         {nt[0], nt[1], nt[2]}});
   }
   return !plan_.new_tris.empty();
 }
@@ -548,7 +539,6 @@ bool Decimator::assignPoints(std::uint32_t v) {
     points_on_.forEach(triOf(corner), [&](std::uint32_t p) { plan_.points.push_back(p); });
   }
   plan_.assign.resize(plan_.points.size());
-  plan_.inside.assign(plan_.points.size(), kNone);
   for (std::size_t i = 0; i < plan_.points.size(); ++i) {
     const std::uint32_t p = plan_.points[i];
     const V3 pp = pos(p);
@@ -564,7 +554,6 @@ bool Decimator::assignPoints(std::uint32_t v) {
       }
     }
     double best_sq = std::numeric_limits<double>::infinity();
-    plan_.inside[i] = static_cast<std::uint32_t>(best);
     if (best != kNone) {
       const NewTriangle& nt = plan_.new_tris[best];
       best_sq = pointTriangleDistanceSq(pp, nt.p[0], nt.p[1], nt.p[2]);
@@ -591,120 +580,106 @@ bool Decimator::assignPoints(std::uint32_t v) {
 // where a reference edge crosses a side of a new triangle, the crossing is a
 // corner of the overlay's cells (surface_proof.hpp), whose distance to the
 // reference is at most its distance to that edge; each must lie within the
-// bound. The edges walked are those from the points inside the new
-// triangles, from v's ring and from u, through the new triangles until they
-// leave them. A cheap part of the proof, not the proof: it keeps the repair
-// after the loop rare.
+// bound. Only the sides from u to v's ring that are new need it (the others
+// are segments the mesh had, checked when they were made), each walked
+// through the reference from u to its far end. A cheap part of the proof,
+// not the proof: it keeps the repair after the loop rare; where a walk
+// cannot go on (the reference's boundary, a strip's edge) the proof decides.
 bool Decimator::checkCrossings(std::uint32_t u) {
-  // A point inside new triangle k is marked k + 1; a live vertex of the
-  // collapse (u and v's ring) 0.
-  const std::uint64_t stamp = std::uint64_t{point_marks_.fresh()} << 32;
-  constexpr std::uint64_t kLive = 0;
-  const auto mark = [&](std::uint32_t x) {
-    const std::uint64_t m = point_marks_[x];
-    return (m >> 32) == (stamp >> 32) ? std::optional<std::uint64_t>(m & 0xffffffffu)
-                                      : std::nullopt;
-  };
-  for (std::size_t i = 0; i < plan_.points.size(); ++i) {
-    if (plan_.inside[i] != kNone) point_marks_[plan_.points[i]] = stamp | (plan_.inside[i] + 1);
+  // u's neighbours now: their sides at u are unchanged.
+  const std::uint64_t stamp = std::uint64_t{marks_.fresh()} << 32;
+  for (const auto corner : fan_[u]) {
+    marks_[nextOf(corner)] = stamp;
+    marks_[prevOf(corner)] = stamp;
   }
-  for (const auto w : plan_.neighbours) point_marks_[w] = stamp | kLive;
-  point_marks_[u] = stamp | kLive;
-
-  const auto walk = [&](std::uint32_t a_id, std::uint32_t b_id, std::size_t k) {
-    const V3 a = pos(a_id), b = pos(b_id);
-    for (std::size_t step = 0; step <= plan_.new_tris.size(); ++step) {
-      const NewTriangle& nt = plan_.new_tris[k];
-      // Where the edge leaves the triangle's cone: the first side plane it
-      // goes out through.
-      double leave = 1;
-      int side = -1;
-      for (int j = 0; j < 3; ++j) {
-        const double fa = nt.edge[j].dot(a), fb = nt.edge[j].dot(b);
-        if (!(fb < fa) || !(fb < 0)) continue;
-        const double s = std::max(fa, 0.0) / (std::max(fa, 0.0) - fb);
-        if (s < leave) {
-          leave = s;
-          side = j;
-        }
-      }
-      if (side < 0) return true;  // b is inside, or a corner
-      // A side of v's ring: out of the collapse's triangles, and a side it
-      // does not change (its crossings were checked when it was made).
-      const std::uint32_t s0 = nt.v[side], s1 = nt.v[(side + 1) % 3];
-      if (s0 != u && s1 != u) return true;
-      const V3 y = a + leave * (b - a);  // on the edge
-      const double towards = nt.normal.dot(y);
-      if (!(towards * nt.offset > 0)) return false;  // the ray misses the plane: edge-on
-      const V3 x = y * (nt.offset / towards);        // on the side, on y's ray
-      if ((x - y).squaredNorm() > bound_sq_) {
-        const V3 ab = b - a;
-        const double t = std::clamp((x - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
-        if ((x - (a + t * ab)).squaredNorm() > bound_sq_) return false;
-      }
-      std::size_t next = kNone;
-      for (std::size_t m = 0; m < plan_.new_tris.size() && next == kNone; ++m) {
-        const NewTriangle& o = plan_.new_tris[m];
-        if (m == k) continue;
-        const bool has0 = o.v[0] == s0 || o.v[1] == s0 || o.v[2] == s0;
-        const bool has1 = o.v[0] == s1 || o.v[1] == s1 || o.v[2] == s1;
-        if (has0 && has1) next = m;
-      }
-      if (next == kNone) return true;
-      k = next;
+  for (const NewTriangle& nt : plan_.new_tris) {
+    for (const std::uint32_t w : nt.v) {
+      if (w == u || marks_[w] == stamp) continue;
+      marks_[w] = stamp;  // each new side once
+      if (!checkSide(u, w)) return false;
     }
-    return true;
-  };
-
-  const auto fromPoint = [&](std::uint32_t a, std::size_t k) {
-    for (const std::uint32_t* e = edges_.begin(a); e != edges_.end(a); ++e) {
-      const std::uint32_t b = *e;
-      if (b == kNone) continue;
-      if (b == u) continue;  // every new triangle has corner u
-      const auto mb = mark(b);
-      // Within one triangle, or walked from b's end.
-      if (mb && *mb == k + 1) continue;
-      if (mb && *mb != kLive && b < a) continue;
-      if (!walk(a, b, k)) return false;
-    }
-    return true;
-  };
-  // From a vertex of v's ring: into the new triangle (one of the one or two
-  // at that corner) whose angle there holds the edge.
-  const auto fromRing = [&](std::uint32_t a) {
-    std::size_t at[2] = {kNone, kNone};
-    int slot[2] = {0, 0};
-    int corners = 0;
-    for (std::size_t m = 0; m < plan_.new_tris.size() && corners < 2; ++m) {
-      for (int j = 0; j < 3; ++j) {
-        if (plan_.new_tris[m].v[j] != a) continue;
-        at[corners] = m;
-        slot[corners++] = j;
-      }
-    }
-    for (const std::uint32_t* e = edges_.begin(a); e != edges_.end(a); ++e) {
-      const std::uint32_t b = *e;
-      if (b == kNone || b == u) continue;  // u's edges cross no side at u
-      const auto mb = mark(b);
-      if (mb && (*mb != kLive || b < a)) continue;  // walked from b's end
-      const V3 pb = pos(b);
-      for (int c = 0; c < corners; ++c) {
-        const NewTriangle& nt = plan_.new_tris[at[c]];
-        // Corner j lies on side planes j (j -> j + 1) and j + 2 (j - 1 -> j).
-        const int j = slot[c];
-        if (nt.edge[j].dot(pb) >= 0 && nt.edge[(j + 2) % 3].dot(pb) >= 0) {
-          if (!walk(a, b, at[c])) return false;
-          break;
-        }
-      }
-    }
-    return true;
-  };
-  for (std::size_t i = 0; i < plan_.points.size(); ++i) {
-    if (plan_.inside[i] != kNone && !fromPoint(plan_.points[i], plan_.inside[i])) return false;
   }
-  for (const auto w : plan_.neighbours) {
-    if (w != u && !fromRing(w)) return false;
+  return true;
+}
+
+bool Decimator::refAdjacent(std::uint32_t x, std::uint32_t y) const {
+  for (const std::uint32_t* e = edges_.begin(x); e != edges_.end(x); ++e) {
+    if (*e == y) return true;
+  }
+  return false;
+}
+
+bool Decimator::checkSide(std::uint32_t u, std::uint32_t w) {
+  if (refAdjacent(u, w)) return true;  // a reference edge: nothing crosses it
+  const V3 a = pos(u), b = pos(w);
+  const V3 n = a.cross(b);
+  // The start: the reference triangle (u, x, y) whose far edge the side
+  // crosses ahead of u, among u's neighbours either side of its plane.
+  constexpr std::size_t kMaxFan = 24;
+  std::uint32_t above[kMaxFan], below[kMaxFan];
+  double f_above[kMaxFan], f_below[kMaxFan];
+  std::size_t n_above = 0, n_below = 0;
+  for (const std::uint32_t* p = edges_.begin(u); p != edges_.end(u); ++p) {
+    if (*p == kNone) continue;
+    const double f = n.dot(pos(*p));
+    if (f > 0 && n_above < kMaxFan) {
+      above[n_above] = *p;
+      f_above[n_above++] = f;
+    } else if (f < 0 && n_below < kMaxFan) {
+      below[n_below] = *p;
+      f_below[n_below++] = f;
+    }
+  }
+  std::uint32_t x = kNone, y = kNone;
+  double sx = 0, sy = 0;
+  for (std::size_t i = 0; i < n_above && x == kNone; ++i) {
+    const V3 pp = pos(above[i]);
+    for (std::size_t j = 0; j < n_below; ++j) {
+      if (!refAdjacent(above[i], below[j])) continue;
+      const V3 z = pp + (f_above[i] / (f_above[i] - f_below[j])) * (pos(below[j]) - pp);
+      if (!(a.cross(z).dot(n) > 0)) continue;
+      x = above[i];
+      y = below[j];
+      sx = f_above[i];
+      sy = f_below[j];
+      break;
+    }
+  }
+  std::uint32_t prev = u;
+  for (int step = 0; step < 64 && x != kNone; ++step) {
+    const V3 px = pos(x), py = pos(y);
+    const V3 n_xy = px.cross(py);
+    const double along = n_xy.dot(b - a);
+    if (along == 0) return true;
+    const V3 on_side = a + (-n_xy.dot(a) / along) * (b - a);
+    const V3 on_edge = px + (sx / (sx - sy)) * (py - px);
+    if ((on_side - on_edge).squaredNorm() > bound_sq_) {
+      const V3 e = py - px;
+      const double t = std::clamp((on_side - px).dot(e) / e.squaredNorm(), 0.0, 1.0);
+      if ((on_side - (px + t * e)).squaredNorm() > bound_sq_) return false;
+    }
+    // Across x-y: the common neighbour on the far side from prev.
+    const double near_side = px.dot(py.cross(pos(prev)));
+    std::uint32_t z = kNone;
+    for (const std::uint32_t* c = edges_.begin(x); c != edges_.end(x); ++c) {
+      if (*c == kNone || *c == prev || *c == y) continue;
+      if (px.dot(py.cross(pos(*c))) * near_side < 0 && refAdjacent(y, *c)) {
+        z = *c;
+        break;
+      }
+    }
+    if (z == kNone || z == w) return true;
+    const double fz = n.dot(pos(z));
+    if (fz == 0) return true;
+    if ((fz > 0) == (sx > 0)) {
+      prev = x;
+      x = z;
+      sx = fz;
+    } else {
+      prev = y;
+      y = z;
+      sy = fz;
+    }
   }
   return true;
 }
@@ -907,7 +882,6 @@ void Decimator::writeBack(std::vector<Eigen::Vector3f>& points, std::vector<std:
 void Decimator::releaseCollapseState() {
   LargeVector<Quadric>().swap(quadric_);
   marks_.release();
-  point_marks_.release();
   EdgeLists().offsets.swap(edges_.offsets);
   EdgeLists().neighbours.swap(edges_.neighbours);
   queue_.release();

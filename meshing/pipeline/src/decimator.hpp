@@ -175,8 +175,6 @@ class Decimator {
     V3 edge[3];
     V3 p[3];
     std::uint32_t v[3];  // its corners' vertices
-    V3 normal;           // of its plane, normal.dot(x) = offset
-    double offset;
   };
   // A boundary collapse's chord from -> to, which replaces edges prev->v
   // and v->next, and the input boundary vertices it stands for.
@@ -194,7 +192,6 @@ class Decimator {
     std::vector<NewTriangle> new_tris;
     std::vector<std::uint32_t> points;
     std::vector<std::uint32_t> assign;
-    std::vector<std::uint32_t> inside;  // per point, the new triangle its ray meets (kNone: none)
     Chord chord;
   };
   // What the sweep reads of a vertex, side by side in one record (32 bytes,
@@ -232,6 +229,8 @@ class Decimator {
   bool planTriangles(std::uint32_t v, std::uint32_t u);
   bool assignPoints(std::uint32_t v);
   bool checkCrossings(std::uint32_t u);
+  bool checkSide(std::uint32_t u, std::uint32_t w);
+  bool refAdjacent(std::uint32_t x, std::uint32_t y) const;
   bool checkChord(std::uint32_t v, std::uint32_t u);
   bool orphaned(std::uint32_t w, std::uint32_t u, std::uint32_t v) const;
 
@@ -297,7 +296,6 @@ class Decimator {
   std::vector<std::uint8_t> frozen_;  // per vertex, or empty: DecimatorSeed::frozen
   Marks marks_;                       // per-vertex scratch marks
   EdgeLists edges_;                   // DecimatorSeed::local_edges
-  Marks point_marks_;                 // with edges_, per vertex: the new triangle a point is in
   BoundaryRecords between_;           // boundary edge -> replaced vertices
   VertexQueue queue_;
   std::size_t alive_ = 0;

@@ -173,7 +173,8 @@ class CornerPass {
       const std::size_t sharing = e - g;
       for (std::size_t k = g; k < e; ++k) {
         const std::uint32_t t = keyed[k].second >> 2;
-        side_of_[3 * t + (keyed[k].second & 3)] = static_cast<std::uint32_t>(walked_from_.size() - 1);
+        side_of_[3 * t + (keyed[k].second & 3)] =
+            static_cast<std::uint32_t>(walked_from_.size() - 1);
         if (k - g < 2) on[k - g] = t;
         if (sharing > 2) fail(t);  // not a manifold side: the overlay
       }
@@ -216,7 +217,9 @@ class CornerPass {
     const Vec3 n = a.cross(b);
     const double n_norm = n.norm();
     if (!(n_norm > 0)) return false;
-    const auto near = [&](const Vec3& x, double s) { return std::abs(s) <= kSlack * n_norm * x.norm(); };
+    const auto near = [&](const Vec3& x, double s) {
+      return std::abs(s) <= kSlack * n_norm * x.norm();
+    };
     // The start: the triangle at A whose far edge the side crosses ahead of A.
     std::uint32_t t = kNone, x_id = kNone, y_id = kNone;
     double sx = 0, sy = 0;
@@ -326,8 +329,8 @@ class CornerPass {
         d = 0;
         for (const std::uint32_t* r = fans_.begin(v); r != fans_.end(v) && d <= goal_; ++r) {
           const Triangle& tri = ref_.triangles[*r];
-          d = std::max(d, pointTriangleDistance(X, at(ref_, tri[0]), at(ref_, tri[1]),
-                                                at(ref_, tri[2])));
+          d = std::max(
+              d, pointTriangleDistance(X, at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])));
         }
         if (d > goal_) return fail(t);
       }
