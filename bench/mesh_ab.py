@@ -12,6 +12,11 @@ the peak bytes per point and the mesh fingerprint. A binary that does not
 know --repeat (built before it existed) is run without it and its cold rows
 stand for warm ones.
 
+With --prove-last, the last binary runs with --prove (both directions of
+the bound, issue 18's gate): each round is then a pair, and the median of
+the rounds' ratios (last binary's warm median total over the first's) is
+printed.
+
 With --yardstick, each binary also times CGAL's stock Delaunay
 triangulation of the same sites right after each of its runs
 (`mesh_bench --yardstick`), and its warm totals are given as a median
@@ -27,8 +32,8 @@ COLUMNS = ("triangulate", "shadow", "decimate", "statistics", "total", "peak B/p
 ISSUE_STOCK_500K_S = 0.37  # CGAL Delaunay at 500k points on the issue's machine
 
 
-def run(binary, points, threads, repeat, yardstick):
-    base = [binary, "--one", str(points), "--threads", str(threads)]
+def run(binary, points, threads, repeat, yardstick, extra_args=()):
+    base = [binary, "--one", str(points), "--threads", str(threads), *extra_args]
     out = None
     for extra in ([["--repeat", str(repeat), "--yardstick"]] if yardstick else []) + [["--repeat", str(repeat)], []]:
         out = subprocess.run(base + extra, capture_output=True, text=True)
@@ -56,19 +61,27 @@ def main():
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--yardstick", action="store_true")
+    parser.add_argument("--prove-last", action="store_true",
+                        help="run the last binary with --prove and print the pairs' ratio")
     parser.add_argument("binaries", nargs="+")
     args = parser.parse_args()
     cold = {b: [] for b in args.binaries}
     warm = {b: [] for b in args.binaries}
     multiples = {b: [] for b in args.binaries}
     prints = {}
+    pair_ratios = []
     for _ in range(args.rounds):
-        for b in args.binaries:
-            c, w, m, fp = run(b, args.points, args.threads, args.repeat, args.yardstick)
+        round_totals = []
+        for k, b in enumerate(args.binaries):
+            last = k == len(args.binaries) - 1
+            extra = ("--prove",) if args.prove_last and last else ()
+            c, w, m, fp = run(b, args.points, args.threads, args.repeat, args.yardstick, extra)
             cold[b] += c
             warm[b] += w
             multiples[b] += m
             prints[b] = fp
+            round_totals.append(statistics.median(r[4] for r in (w or c)))
+        pair_ratios.append(round_totals[-1] / round_totals[0])
     for b in args.binaries:
         rows = warm[b] or cold[b]
         med = [statistics.median(r[i] for r in rows) for i in range(len(COLUMNS))]
@@ -85,6 +98,10 @@ def main():
                 if args.points == 500000 else ""
             print(f"  warm total = median {m:.2f} x the stock CGAL Delaunay run after it "
                   f"({min(multiples[b]):.2f}-{max(multiples[b]):.2f} over {len(multiples[b])}){scaled}")
+    if args.prove_last and len(args.binaries) > 1:
+        print(f"last (with --prove) / first, warm median totals, per round: median "
+              f"{statistics.median(pair_ratios):.2f} ({min(pair_ratios):.2f}-{max(pair_ratios):.2f} "
+              f"over {len(pair_ratios)} pairs)")
 
 
 if __name__ == "__main__":
