@@ -315,6 +315,20 @@ class TriangleProof {
   // and, edge-on, its corners'): what a repair must restore.
   const std::vector<std::uint32_t>& cells() const { return pool_; }
 
+  // Into `out`, the corners of the triangle of the last walk's pool whose
+  // cone holds x's ray (none if none does: x is over a hole).
+  void under(const Vec3& x, std::vector<std::uint32_t>& out) const {
+    for (const std::uint32_t t : pool_) {
+      const Triangle& tri = ref_.triangles[t];
+      const Vec3 r[3] = {at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])};
+      bool in = true;
+      for (int k = 0; k < 3 && in; ++k) in = facing_ * r[k].cross(r[(k + 1) % 3]).dot(x) >= 0;
+      if (!in) continue;
+      out.insert(out.end(), tri.begin(), tri.end());
+      return;
+    }
+  }
+
  private:
   double goal() const { return target_ - kSurfaceProofRoundingMarginM; }
   // Once a corner over the bound is found (the triangle is unproven
@@ -638,7 +652,9 @@ class TriangleProof {
     const std::vector<std::uint32_t>& in_pool = level_pool_[level];
     const std::vector<std::size_t>& in_boundary = level_boundary_[level];
     std::vector<std::size_t>& out_boundary = level_boundary_[level + 1];
-    const bool budget = depth < params_.max_depth &&
+    // A piece is halved where piece() quarters: two levels here for each
+    // of max_depth.
+    const bool budget = depth < 2 * params_.max_depth &&
                         result_.pieces + 2 <= params_.max_pieces_per_triangle &&
                         (tight_ || found_ <= goal());
     bool crossed = false, along = false;
@@ -788,6 +804,13 @@ class TriangleProof {
           nearest_[k] = std::min(nearest_[k], ring_nearest_[k]);
       }
       for (std::size_t k = 0; k < poly_.size(); ++k) raiseFound(nearest_[k], poly_[k]);
+      // Or its corners' distances to the set plus its radius (distance to
+      // a set is 1-Lipschitz): where the nearest part changes inside the
+      // cell (seen near edge-on, it lies along the rays past the cell's own
+      // triangle), no one fixed triangle bounds it, and this still shrinks
+      // with the cell.
+      cell = std::min(cell,
+                      *std::max_element(nearest_.begin(), nearest_.end()) + polygonRadius(poly_));
       if (cell > bound) {
         bound = cell;
         worst = poly_[static_cast<std::size_t>(std::max_element(nearest_.begin(), nearest_.end()) -
@@ -868,11 +891,29 @@ class TriangleProof {
     return againstSet(corners_, points, n, nearest);
   }
 
+  // found_ must be a distance the point truly has, for it stops the
+  // refinement (the triangle is over whatever comes): a corner's distance
+  // to the candidates is more than that where they miss the nearest part,
+  // so one over the goal is taken against the whole reference first.
   void raiseFound(double d, const Vec3& p) {
+    if (!(d > found_)) return;
+    if (d > goal()) d = exactUpTo(p, d);
     if (d > found_) {
       found_ = d;
       found_at_ = p;
     }
+  }
+
+  // The distance from p to the reference, or `cap` if that is less.
+  double exactUpTo(const Vec3& p, double cap) const {
+    double best = cap;
+    const Vec3 lo = p.array() - cap, hi = p.array() + cap;
+    boxes_.get().overlapping(lo, hi, [&](std::uint32_t t) {
+      const Triangle& tri = ref_.triangles[t];
+      best = std::min(
+          best, pointTriangleDistance(p, at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])));
+    });
+    return best;
   }
 
   void record(double bound, const Vec3& worst) {
@@ -1107,6 +1148,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   // Per chunk, the cells of its unproven triangles: what a repair restores.
   constexpr std::size_t kChunk = 256;
   std::vector<std::vector<std::uint32_t>> restore(chunkCount(count, kChunk));
+  std::vector<std::vector<std::uint32_t>> restore_first(restore.size());
   SurfaceProofCache::Entries* const known =
       cache != nullptr ? &SurfaceProofCacheAccess::of(*cache) : nullptr;
   std::vector<std::uint8_t> from_cache(count, 0);
@@ -1150,6 +1192,8 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
         const Triangle& cell = reference.triangles[c];
         restore[chunk].insert(restore[chunk].end(), cell.begin(), cell.end());
       }
+      proof.under(results[t].worst, restore_first[chunk]);
+      proof.under(results[t].found_at, restore_first[chunk]);
     }
     provers.give(std::move(prover));
   });
@@ -1245,15 +1289,21 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   for (const auto& list : restore) {
     out.restore_vertices.insert(out.restore_vertices.end(), list.begin(), list.end());
   }
+  for (const auto& list : restore_first) {
+    out.restore_first.insert(out.restore_first.end(), list.begin(), list.end());
+  }
   if (!out.unproven_triangles.empty()) {
     // The final mesh's own vertices too, so a repair never loses what holds.
     for (const auto r : ref_of) {
-      if (r != kNone) out.restore_vertices.push_back(r);
+      if (r == kNone) continue;
+      out.restore_vertices.push_back(r);
+      out.restore_first.push_back(r);
     }
   }
-  std::sort(out.restore_vertices.begin(), out.restore_vertices.end());
-  out.restore_vertices.erase(std::unique(out.restore_vertices.begin(), out.restore_vertices.end()),
-                             out.restore_vertices.end());
+  for (auto* list : {&out.restore_vertices, &out.restore_first}) {
+    std::sort(list->begin(), list->end());
+    list->erase(std::unique(list->begin(), list->end()), list->end());
+  }
   out.attained_m = std::min(out.proven_m, attained);
   return out;
 }

@@ -193,11 +193,22 @@ class CornerPass {
   }
 
   // A crossing on the side of the triangles `on`: X on the side, Y on the
-  // reference edge x-y, on one ray.
+  // reference edge x-y (between reference triangles r and s), on one ray.
+  // It is a corner of the cells over r and over s: within the bound of
+  // each, or of the edge they share (seen near edge-on, X lies along the
+  // ray past the edge, near their planes but far from the edge itself).
   void crossing(const std::uint32_t on[2], const Vec3& X, const Vec3& Y, const Vec3& x,
-                const Vec3& y) {
+                const Vec3& y, std::uint32_t r, std::uint32_t s) {
     double d = (X - Y).norm();
     if (d > goal_) d = segmentDistance(X, x, y);
+    if (d > goal_) {
+      d = 0;
+      for (const std::uint32_t t : {r, s}) {
+        const Triangle& tri = ref_.triangles[t];
+        d = std::max(
+            d, pointTriangleDistance(X, at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])));
+      }
+    }
     for (int k = 0; k < 2; ++k) {
       if (on[k] == kNone) continue;
       if (d > goal_) {
@@ -258,9 +269,9 @@ class CornerPass {
       if (!(s_side > -1e-9 && s_side < 1 + 1e-9)) return false;
       const Vec3 X = a + s_side * (b - a);
       const Vec3 Y = x + (sx / (sx - sy)) * (y - x);
-      crossing(on, X, Y, x, y);
       const std::uint32_t u = fans_.across(t, x_id, y_id);
       if (u == kNone) return false;  // out of the reference
+      crossing(on, X, Y, x, y, t, u);
       const Triangle& next = ref_.triangles[u];
       std::uint32_t z_id = kNone;
       for (const auto v : next) {
