@@ -196,6 +196,7 @@ VertexState classifyRing(const Ring& ring, Marks& marks) {
 Decimator::Decimator(Mesh& mesh, double bound_m, DecimatorSeed seed)
     : mesh_(mesh),
       bound_sq_(std::pow(bound_m * (1.0 - 1e-6), 2)),
+      surface_sq_(std::pow(std::max(bound_m - kSurfaceMarginM, 0.0), 2)),
       live_(seed.live > 0 ? seed.live : mesh.vertices_s.size()),
       tris_(mesh.triangles),
       fan_(degrees(mesh, live_)),
@@ -653,11 +654,7 @@ bool Decimator::checkSide(std::uint32_t u, std::uint32_t w) {
     if (along == 0) return true;
     const V3 on_side = a + (-n_xy.dot(a) / along) * (b - a);
     const V3 on_edge = px + (sx / (sx - sy)) * (py - px);
-    if ((on_side - on_edge).squaredNorm() > bound_sq_) {
-      const V3 e = py - px;
-      const double t = std::clamp((on_side - px).dot(e) / e.squaredNorm(), 0.0, 1.0);
-      if ((on_side - (px + t * e)).squaredNorm() > bound_sq_) return false;
-    }
+    const bool near = (on_side - on_edge).squaredNorm() <= surface_sq_;
     // Across x-y: the common neighbour on the far side from prev.
     const double near_side = px.dot(py.cross(pos(prev)));
     std::uint32_t z = kNone;
@@ -667,6 +664,15 @@ bool Decimator::checkSide(std::uint32_t u, std::uint32_t w) {
         z = *c;
         break;
       }
+    }
+    // The crossing is a corner of the cells over both triangles at x-y:
+    // within the bound of each (seen near edge-on, the point on the side
+    // lies along the ray past the edge, near the triangles' planes but far
+    // from the edge itself).
+    if (!near) {
+      if (pointTriangleDistanceSq(on_side, pos(prev), px, py) > surface_sq_) return false;
+      if (z != kNone && pointTriangleDistanceSq(on_side, px, py, pos(z)) > surface_sq_)
+        return false;
     }
     if (z == kNone || z == w) return true;
     const double fz = n.dot(pos(z));

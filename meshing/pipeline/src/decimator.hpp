@@ -271,6 +271,12 @@ class Decimator {
 
   Mesh& mesh_;
   double bound_sq_;
+  // The surface check works this far under the bound: over the proof's
+  // rounding margin (kSurfaceProofRoundingMarginM, 1e-7 m) with room for
+  // the two computations' own rounding, so what the loop lets through the
+  // proof does not refuse by a hair.
+  static constexpr double kSurfaceMarginM = 1e-6;
+  double surface_sq_;
   std::size_t live_;  // DecimatorSeed::live: the per-vertex state below covers [0, live_)
   double facing_sign_ = -1.0;
   bool cone_check_ = false;         // DecimatorSeed::cone_check
