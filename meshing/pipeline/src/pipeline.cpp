@@ -98,10 +98,15 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   const std::size_t vertices_before = out.report.decimation.vertices_before;
   while (!proof.unproven_triangles.empty()) {
     keep.resize(out.full_resolution.vertices_s.size(), 0);
+    // The few vertices under the worst points first; where those are kept
+    // already, every one under the unproven triangles; then all.
     bool grew = false;
-    for (const auto v : proof.restore_vertices) {
-      grew = grew || !keep[v];
-      keep[v] = 1;
+    for (const auto* list : {&proof.restore_first, &proof.restore_vertices}) {
+      for (const auto v : *list) {
+        grew = grew || !keep[v];
+        keep[v] = 1;
+      }
+      if (grew) break;
     }
     if (!grew || repairs == kMaxSurfaceRepairs) std::fill(keep.begin(), keep.end(), 1);
     ++repairs;

@@ -76,6 +76,11 @@ struct SurfaceProof {
   // (keeping them makes those parts of the surface the reference's own) and
   // the final mesh's own (so a repair never loses what held).
   std::vector<std::uint32_t> restore_vertices;
+  // The fewer a first repair keeps, ascending: the vertices of the
+  // reference triangles on the rays of each unproven triangle's worst
+  // points (there its sides or its inside stray; kept, they split it),
+  // and the final mesh's own.
+  std::vector<std::uint32_t> restore_first;
   std::size_t subdivided_triangles = 0;  // triangles the cells alone did not prove
   std::size_t pieces = 0;                // pieces evaluated, all triangles
   std::size_t open_pieces = 0;           // pieces left open at the depth cap or budget
