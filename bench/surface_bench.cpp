@@ -5,7 +5,11 @@
 // reductions, how many scans the repair touched, the largest proven and
 // attained distances, and the time both ways as a multiple of one way.
 //
-//   build/bench/surface_bench [--scans N]
+// With --grazing, the campaign's poses seen from a 1.5 m mast pitched 3 deg
+// down with a 3 x 30 deg raster: ground at about 20-45 m, seen at grazing
+// incidence, where the points-only decimation strays most (issue 18).
+//
+//   build/bench/surface_bench [--scans N] [--grazing]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -20,11 +24,14 @@
 
 int main(int argc, char** argv) {
   std::size_t scan_count = 91;
+  bool grazing = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--scans") && i + 1 < argc) {
       scan_count = std::strtoul(argv[++i], nullptr, 10);
+    } else if (!std::strcmp(argv[i], "--grazing")) {
+      grazing = true;
     } else {
-      std::fprintf(stderr, "usage: surface_bench [--scans N]\n");
+      std::fprintf(stderr, "usage: surface_bench [--scans N] [--grazing]\n");
       return 2;
     }
   }
@@ -34,6 +41,13 @@ int main(int argc, char** argv) {
   ta::sim::CampaignParams campaign;
   campaign.scan_count = scan_count;
   campaign.lidar.threads = 0;
+  if (grazing) {
+    campaign.lidar.mast_height_m = 1.5;
+    campaign.lidar.sensor_pitch_deg = -3.0;
+    campaign.lidar.vfov_deg = 3.0;
+    campaign.lidar.hfov_deg = 30;
+    campaign.lidar.target_points = 5000;
+  }
   std::vector<ta::Scan> scans;
   for (std::size_t i = 0; i < scan_count; ++i) {
     const auto intended = static_cast<ta::TerrainClass>(i % ta::kTerrainClassCount);
@@ -45,7 +59,8 @@ int main(int argc, char** argv) {
     auto sim = ta::sim::simulateScan(site, request, campaign.lidar);
     if (sim.ok()) scans.push_back(std::move(sim->scan));
   }
-  std::printf("surface_bench: %zu campaign scans, max_error_m 0.015, one thread\n\n", scans.size());
+  std::printf("surface_bench: %zu campaign scans%s, max_error_m 0.015, one thread\n\n",
+              scans.size(), grazing ? " seen grazing (1.5 m mast, 3 deg down)" : "");
   std::printf(
       "| target | one-way ratio (mean) | both-ways ratio (mean) | both-ways ratio (min) | scans "
       "repaired | repairs (mean) | scans short of the target | max attained mm | max proven mm | "

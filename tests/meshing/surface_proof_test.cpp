@@ -13,6 +13,7 @@
 #include "support/surface_sampler.hpp"
 #include "ta/meshing/decimate.hpp"
 #include "ta/meshing/pipeline.hpp"
+#include "ta/sim/campaign.hpp"
 #include "ta/sim/lidar.hpp"
 
 namespace {
@@ -71,7 +72,8 @@ TEST_CASE(
   const auto report = ta::meshing::decimate(reference, checked, with_check);
   REQUIRE(report.ok());
   const auto unproven_one_way = proveSurfaceBound(one_way, reference, {}).unproven_triangles.size();
-  const auto unproven_checked = proveSurfaceBound(checked, reference, {}).unproven_triangles.size();
+  const auto checked_proof = proveSurfaceBound(checked, reference, {});
+  const auto unproven_checked = checked_proof.unproven_triangles.size();
   INFO("unproven: points only " << unproven_one_way << " of " << one_way.triangles.size()
                                 << ", with the check " << unproven_checked << " of "
                                 << checked.triangles.size() << " (ratio " << report->achieved_ratio
@@ -85,7 +87,7 @@ TEST_CASE(
 
 TEST_CASE(
     "grazing ground seen from a 1.5 m mast strays over 15 mm when only the points are bounded, and "
-    "the repair holds the whole surface within the bound") {
+    "both ways holds the whole surface within the bound") {
   // Ground 20-45 m away: the raster's 3 deg of elevation just below the horizon.
   ta::sim::LidarParams lidar;
   lidar.target_points = 5000;
@@ -114,7 +116,7 @@ TEST_CASE(
   CHECK(found.attained_m > 0.015);
   CHECK_FALSE(found.unproven_triangles.empty());
 
-  // Both ways: the repair keeps the reference under the unproven triangles.
+  // Both ways: the collapse loop's check, the proof, and a repair if needed.
   ta::meshing::MeshingParams params;
   params.prove_surface = true;
   auto both = ta::meshing::meshScan(sim->scan, params);
@@ -126,16 +128,52 @@ TEST_CASE(
                              << ", ratio " << d.achieved_ratio << ", attained "
                              << d.surface_error_attained_m << " proven " << d.surface_error_proven_m
                              << " sampler " << sampled.max_m);
-  CHECK(d.surface_repairs > 0);
   CHECK(d.surface_triangles_unproven == 0);
   CHECK(d.surface_error_proven_m <= d.bound_m);
   CHECK(sampled.max_m <= d.surface_error_proven_m);
   CHECK(d.measured_max_error_m <= d.bound_m);
-  // The repair keeps whole walks of reference triangles today: on this
-  // scene, where a seventh of the one-way triangles stray, about a quarter
-  // of the vertices go (issue 18: a check in the collapse loop is to keep
-  // most of the target).
-  CHECK(d.achieved_ratio > 0.2);
+  // Where a seventh of the one-way triangles stray, the collapse loop's
+  // check keeps most of the target.
+  CHECK(d.achieved_ratio > 0.85);
+}
+
+TEST_CASE(
+    "on campaign poses seen grazing the repair runs where the collapse loop's check leaves a "
+    "triangle unproven, and every scan ends within the bound") {
+  // The campaign's first poses from a 1.5 m mast pitched 3 deg down
+  // (surface_bench --grazing): the check leaves a few triangles on some.
+  ta::sim::CampaignParams campaign;
+  campaign.scan_count = 6;
+  campaign.lidar.mast_height_m = 1.5;
+  campaign.lidar.sensor_pitch_deg = -3.0;
+  campaign.lidar.vfov_deg = 3.0;
+  campaign.lidar.hfov_deg = 30;
+  campaign.lidar.target_points = 5000;
+  std::size_t repaired = 0;
+  for (std::size_t i = 0; i < campaign.scan_count; ++i) {
+    const auto intended = static_cast<ta::TerrainClass>(i % ta::kTerrainClassCount);
+    auto pose = ta::sim::chooseCampaignPose(ta::test::defaultSite(), campaign, i, intended);
+    REQUIRE(pose.ok());
+    ta::sim::ScanRequest request;
+    request.rover = *pose;
+    request.scan_index = i;
+    auto sim = ta::sim::simulateScan(ta::test::defaultSite(), request, campaign.lidar);
+    REQUIRE(sim.ok());
+    ta::meshing::MeshingParams params;
+    params.prove_surface = true;
+    auto both = ta::meshing::meshScan(sim->scan, params);
+    REQUIRE(both.ok());
+    const auto& d = both->report.decimation;
+    // (The sampler at 5 mm over these 20-45 m of ground would take minutes;
+    // the tests above hold it to the proof.)
+    INFO("scan " << i << ": repairs " << d.surface_repairs << " kept " << d.surface_kept_vertices
+                 << ", ratio " << d.achieved_ratio << ", proven " << d.surface_error_proven_m);
+    CHECK(d.surface_triangles_unproven == 0);
+    CHECK(d.surface_error_proven_m <= d.bound_m);
+    CHECK(d.measured_max_error_m <= d.bound_m);
+    repaired += d.surface_repairs > 0;
+  }
+  CHECK(repaired > 0);
 }
 
 TEST_CASE("the surface proof of a decimated plane is near zero and within 1 mm of the sampler") {
