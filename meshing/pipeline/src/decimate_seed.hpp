@@ -91,9 +91,9 @@ struct DecimatorSeed {
   // an edge-on one spans depth the surface does not hold.
   double cos_max_incidence = 0;
   // With cone_check, the reference's edges in the input's numbering (owned
-  // by decimate, kept through every pass) and in this pass's: a removed
-  // point's edges to points off its new triangle must cross that
-  // triangle's sides within the bound of the reference.
+  // by decimate, kept through every pass) and in this pass's: each new side
+  // a collapse makes must cross them within the bound of the reference
+  // (Decimator::checkCrossings).
   const EdgeLists* reference_edges = nullptr;
   EdgeLists local_edges;
 };

@@ -30,9 +30,11 @@ struct DecimationParams {
   unsigned threads = 1;
   // The collapse loop's check for direction (b) of the bound: a removed
   // point must lie within the bound of the new triangle its direction from
-  // S's origin passes through, not only of a neighbour. A triangle seen
-  // nearly edge-on that spans ground farther along the rays then never
-  // forms. Not a proof (surface_proof.hpp is); it keeps the repair rare.
+  // S's origin passes through, not only of a neighbour, and where a new
+  // side crosses an edge of the input mesh the crossing must lie within the
+  // bound of it. A triangle seen nearly edge-on that spans ground farther
+  // along the rays then never forms, nor a side that cuts a ridge. Not a
+  // proof (surface_proof.hpp is); it keeps the repair rare.
   bool surface_check = false;
   // With surface_check, no new triangle is seen at more than this incidence
   // (the angle between its normal and the ray to its centroid): meshScan

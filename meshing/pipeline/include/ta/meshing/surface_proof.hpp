@@ -13,12 +13,18 @@
 // polygon on the final triangle, a cell; distance to one fixed triangle is
 // convex, so the cell is within the largest distance of its corners to that
 // triangle, or to any one of its neighbours (the smaller is taken). Where
-// no reference boundary edge meets a footprint (the common case), its cells'
-// corners (the reference vertices inside it, the crossings of reference
-// edges with its sides, its own corners) are found without clipping, each
-// taken at its distance along its ray to the cell's triangle unless that is
-// over the bound, and a cell still over is halved against the triangles
-// around its triangle's corners. Where the cells do not cover the triangle
+// no reference boundary edge, hole or fold meets a footprint (the common
+// case, over nine in ten triangles), its cells' corners are the reference
+// vertices inside it, the crossings of reference edges with its sides and
+// its own corners, and each stands for every cell it bounds by its
+// distance to the feature it lies over (a vertex's ray partner, the crossed
+// edge): one pass over the whole final mesh walks each final side once
+// through the reference and floods each triangle's inside
+// (surface_proof_sides.hpp). A triangle that pass leaves has its cells'
+// corners found per triangle without clipping, each taken at its distance
+// along its ray to the cell's triangle unless that is over the bound, and a
+// cell still over is halved against the triangles around its triangle's
+// corners. Where the cells do not cover the triangle
 // (its footprint reaches past a hole or the boundary of the reference, or
 // meets a fold) or a cell is over the bound, the triangle is cut into
 // pieces (along the boundary edges that enter it, then halved) against
