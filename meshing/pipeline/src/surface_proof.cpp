@@ -278,6 +278,7 @@ class TriangleProof {
     box_hi_ = p[0].cwiseMax(p[1]).cwiseMax(p[2]);
     target_ = std::min(target_m, params_.bound_m);
     found_ = 0;
+    found_exact_ = true;
     candidates_ready_ = false;
     for (const auto c : corners) {
       if (c == kNone) {
@@ -334,7 +335,7 @@ class TriangleProof {
   // Once a corner over the bound is found (the triangle is unproven
   // whatever comes), that corner's distance plus the tolerance, so the
   // figure reported is tight.
-  double pieceGoal() const { return found_ > goal() ? found_ + params_.tolerance_m : goal(); }
+  double pieceGoal() { return found() > goal() ? found_ + params_.tolerance_m : goal(); }
 
   bool fresh(std::uint32_t t) {
     if (seen_[t] == stamp_) return false;
@@ -656,7 +657,7 @@ class TriangleProof {
     // of max_depth.
     const bool budget = depth < 2 * params_.max_depth &&
                         result_.pieces + 2 <= params_.max_pieces_per_triangle &&
-                        (tight_ || found_ <= goal());
+                        (tight_ || found() <= goal());
     bool crossed = false, along = false;
     std::size_t split = boundary_.size();
     out_boundary.clear();
@@ -732,7 +733,7 @@ class TriangleProof {
       // tight. Each cell against every candidate, and halves while the
       // bound is more than the tolerance over what its corners attain.
       tighten(piece, in_pool, cells_bound, cells_worst);
-      if (cells_bound > found_ + params_.tolerance_m && budget) {
+      if (cells_bound > found() + params_.tolerance_m && budget) {
         result_.subdivided = true;
         for (Piece& half : bisect(piece)) {
           if (half.v.size() < 3) continue;
@@ -760,7 +761,7 @@ class TriangleProof {
     }
     const double bound = std::min(fixed, corners_max + polygonRadius(piece.v));
     raiseFound(corners_max, worst);
-    if (!crossed && bound > goal() && bound > found_ + params_.tolerance_m && budget) {
+    if (!crossed && bound > goal() && bound > found() + params_.tolerance_m && budget) {
       // Over a hole or past the boundary: halves, until each is near one
       // rim triangle.
       for (Piece& half : bisect(piece)) {
@@ -891,17 +892,25 @@ class TriangleProof {
     return againstSet(corners_, points, n, nearest);
   }
 
-  // found_ must be a distance the point truly has, for it stops the
-  // refinement (the triangle is over whatever comes): a corner's distance
-  // to the candidates is more than that where they miss the nearest part,
-  // so one over the goal is taken against the whole reference first.
   void raiseFound(double d, const Vec3& p) {
-    if (!(d > found_)) return;
-    if (d > goal()) d = exactUpTo(p, d);
     if (d > found_) {
       found_ = d;
       found_at_ = p;
+      found_exact_ = false;
     }
+  }
+
+  // found_ where it decides (the refinement stops near it): a distance the
+  // point truly has. A corner's distance to the candidates is more than
+  // that where they miss the nearest part (seen near edge-on, it lies along
+  // the ray past the cell's triangle), so it is taken against the whole
+  // reference first.
+  double found() {
+    if (!found_exact_ && found_ > goal() - params_.tolerance_m) {
+      found_ = exactUpTo(found_at_, found_);
+      found_exact_ = true;
+    }
+    return found_;
   }
 
   // The distance from p to the reference, or `cap` if that is less.
@@ -1012,7 +1021,7 @@ class TriangleProof {
     const double bound = std::min(fixed, corners_max + pieceRadius(p));
     const bool last = depth >= params_.max_depth ||
                       result_.pieces + 4 > params_.max_pieces_per_triangle || !(bound < kInf) ||
-                      (!tight_ && found_ > goal());
+                      (!tight_ && found() > goal());
     if (bound <= pieceGoal() || last) {
       if (bound > pieceGoal()) ++result_.open;
       const int k =
@@ -1035,7 +1044,8 @@ class TriangleProof {
   std::vector<std::uint32_t> seen_;  // per reference triangle: the stamp of the last visit
   std::uint32_t stamp_ = 0;
   TriangleResult result_;
-  double found_ = 0;  // the largest corner distance to the candidates met
+  double found_ = 0;         // the largest corner distance to the candidates met
+  bool found_exact_ = true;  // found_ measured against the whole reference (found())
   Vec3 found_at_ = Vec3::Zero();
   double target_ = 0;
   bool tight_ = false;  // refine a triangle over the bound too, for the figure
