@@ -6,7 +6,7 @@
 #   meshing/   ta_meshing  the pipeline: crop, angular Delaunay, shadow
 #   (pipeline/)            filter, decimation, measurement, statistics; CGAL
 #                          privately; no I/O (it links no format); ta::meshing
-#   formats/   ta_formats  file readers and writers: PLY, XYZ, the CSA
+#   formats/   ta_formats  file readers and writers: PLY, XYZ, PCD, LAS, the CSA
 #                          dataset's pose, sidecars, ESRI grids, the report
 #                          JSON; nlohmann-json privately; ta::formats
 #   terrain/   ta_terrain  classification, class maps, merged meshes, the
@@ -60,6 +60,9 @@ add_library(ta_formats STATIC
   formats/src/sidecar.cpp
   formats/src/ply.cpp
   formats/src/xyz.cpp
+  formats/src/pcd.cpp
+  formats/src/lzf.cpp
+  formats/src/las.cpp
   formats/src/files.cpp
   formats/src/report_json.cpp
   formats/src/esri_grid.cpp

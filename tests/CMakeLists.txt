@@ -26,6 +26,9 @@ ta_add_test_binary(meshing_tests
     meshing/sidecar_test.cpp
     meshing/ply_test.cpp
     meshing/xyz_test.cpp
+    meshing/pcd_test.cpp
+    meshing/las_test.cpp
+    meshing/point_files_test.cpp
     meshing/mesh_test.cpp
     meshing/triangulate_test.cpp
     meshing/shadow_test.cpp

@@ -336,6 +336,9 @@ TEST_CASE("readPointFile reads PLY and XYZ files by extension and names the file
   const auto bad = ta::formats::readPointFile(dir.path / "bad.csv");
   REQUIRE_FALSE(bad.ok());
   CHECK(bad.error().where == (dir.path / "bad.csv").string() + ": xyz: line 2");
-  CHECK(ta::formats::readPointFile(dir.path / "a.las").error().code == ta::ErrorCode::kUnsupported);
+  REQUIRE(ta::formats::writeFileBytes(dir.path / "a.las", "1 2 3\n").ok());
+  CHECK(ta::formats::readPointFile(dir.path / "a.las").error().code == ta::ErrorCode::kInvalid);
+  REQUIRE(ta::formats::writeFileBytes(dir.path / "a.obj", "1 2 3\n").ok());
+  CHECK(ta::formats::readPointFile(dir.path / "a.obj").error().code == ta::ErrorCode::kUnsupported);
   CHECK(ta::formats::readPointFile(dir.path / "gone.ply").error().code == ta::ErrorCode::kIo);
 }

@@ -12,8 +12,12 @@
 #include <chrono>
 #include <string>
 #include <system_error>
+#include <utility>
 
+#include "ta/formats/las.hpp"
+#include "ta/formats/pcd.hpp"
 #include "ta/formats/ply.hpp"
+#include "ta/formats/text_scan.hpp"
 #include "ta/formats/xyz.hpp"
 
 namespace ta::formats {
@@ -53,17 +57,101 @@ std::string lowerAscii(std::string s) {
 
 }  // namespace
 
+const char* pointFormatName(PointFormat format) {
+  switch (format) {
+    case PointFormat::kPly:
+      return "PLY";
+    case PointFormat::kXyz:
+      return "XYZ";
+    case PointFormat::kPcd:
+      return "PCD";
+    case PointFormat::kLas:
+      return "LAS";
+    case PointFormat::kLaz:
+      return "LAZ";
+    case PointFormat::kE57:
+      return "E57";
+  }
+  return "?";
+}
+
 Result<PointFormat> pointFormatFromPath(const std::filesystem::path& path) {
+  static constexpr std::string_view kExpected =
+      "expected .ply, .xyz, .csv, .txt, .pcd or .las (.laz and .e57 are recognised, not read)";
   const std::string ext = lowerAscii(path.extension().string());
   if (ext == ".ply") return PointFormat::kPly;
   if (ext == ".xyz" || ext == ".csv" || ext == ".txt") return PointFormat::kXyz;
-  if (ext.empty()) {
-    return Error::unsupported(path.string(),
-                              "no file extension; expected .ply, .xyz, .csv or .txt");
-  }
+  if (ext == ".pcd") return PointFormat::kPcd;
+  if (ext == ".las") return PointFormat::kLas;
+  if (ext == ".laz") return PointFormat::kLaz;
+  if (ext == ".e57") return PointFormat::kE57;
+  if (ext.empty())
+    return Error::unsupported(path.string(), "no file extension; " + std::string(kExpected));
   return Error::unsupported(path.string(), "unknown point file extension '" +
-                                               path.extension().string() +
-                                               "'; expected .ply, .xyz, .csv or .txt");
+                                               path.extension().string() + "'; " +
+                                               std::string(kExpected));
+}
+
+std::optional<PointFormat> pointFormatFromMagic(std::string_view bytes) {
+  const auto starts = [&](std::string_view magic) {
+    return bytes.substr(0, magic.size()) == magic;
+  };
+  if (starts("ply\n") || starts("ply\r\n")) return PointFormat::kPly;
+  if (starts("LASF")) return isLaz(bytes) ? PointFormat::kLaz : PointFormat::kLas;
+  if (starts("ASTM-E57")) return PointFormat::kE57;
+  if (looksLikePcd(bytes)) return PointFormat::kPcd;
+  return std::nullopt;
+}
+
+Result<PointFormat> choosePointFormat(std::string_view bytes, const std::filesystem::path& path) {
+  if (const auto magic = pointFormatFromMagic(bytes)) return *magic;
+  TA_ASSIGN_OR_RETURN(const PointFormat named, pointFormatFromPath(path));
+  if (named == PointFormat::kXyz) return named;
+  return Error::invalid(path.string(), std::string("named as ") + pointFormatName(named) +
+                                           " but its first bytes are not a " +
+                                           pointFormatName(named) +
+                                           " header: " + text::showText(bytes.substr(0, 16)));
+}
+
+std::string e57ConversionHint() {
+  return "E57 is not read here; convert it to LAS or PLY first, e.g. 'pdal translate scan.e57 "
+         "scan.las' (PDAL with its E57 reader) or CloudCompare";
+}
+
+Result<PointFile> readPoints(std::string_view bytes, PointFormat format,
+                             const std::optional<Pose>& T_WS) {
+  PointFile out;
+  out.format = format;
+  switch (format) {
+    case PointFormat::kPly: {
+      TA_ASSIGN_OR_RETURN(out.cloud, readPly(bytes));
+      break;
+    }
+    case PointFormat::kXyz: {
+      TA_ASSIGN_OR_RETURN(out.cloud, readXyz(bytes));
+      break;
+    }
+    case PointFormat::kPcd: {
+      TA_ASSIGN_OR_RETURN(PcdCloud pcd, readPcd(bytes));
+      out.cloud = std::move(pcd.cloud);
+      out.T_WS = pcd.viewpoint;
+      break;
+    }
+    case PointFormat::kLas: {
+      if (!T_WS) {
+        return Error::invalid("las",
+                              "LAS points are in the site frame: the sensor pose T_WS must come "
+                              "from a sidecar (its pose) to take them into the sensor frame");
+      }
+      TA_ASSIGN_OR_RETURN(out.cloud, readLas(bytes, *T_WS));
+      break;
+    }
+    case PointFormat::kLaz:
+      return Error::unsupported("laz", lazConversionHint());
+    case PointFormat::kE57:
+      return Error::unsupported("e57", e57ConversionHint());
+  }
+  return out;
 }
 
 Result<std::string> readFileBytes(const std::filesystem::path& path, std::uintmax_t max_bytes) {
@@ -99,17 +187,25 @@ Result<std::string> readFileBytes(const std::filesystem::path& path, std::uintma
   return bytes;
 }
 
-Result<PointCloud> readPointFile(const std::filesystem::path& path) {
-  TA_ASSIGN_OR_RETURN(const PointFormat format, pointFormatFromPath(path));
+Result<PointFile> readPointFile(const std::filesystem::path& path,
+                                const std::optional<Pose>& T_WS) {
   TA_ASSIGN_OR_RETURN(const std::string bytes, readFileBytes(path));
-  Result<PointCloud> cloud = format == PointFormat::kPly ? readPly(bytes) : readXyz(bytes);
-  if (!cloud.ok()) {
+  Result<PointFile> read = [&]() -> Result<PointFile> {
+    TA_ASSIGN_OR_RETURN(const PointFormat format, choosePointFormat(bytes, path));
+    return readPoints(bytes, format, T_WS);
+  }();
+  if (!read.ok()) {
     // Say which file, keeping the parser's "ply: byte 12".
-    Error error = std::move(cloud).takeError();
-    error.where = path.string() + ": " + error.where;
+    Error error = std::move(read).takeError();
+    if (error.where != path.string()) error.where = path.string() + ": " + error.where;
     return error;
   }
-  return cloud;
+  return read;
+}
+
+Result<PointCloud> readPointFile(const std::filesystem::path& path) {
+  TA_ASSIGN_OR_RETURN(PointFile file, readPointFile(path, std::nullopt));
+  return std::move(file.cloud);
 }
 
 Status writeFileBytes(const std::filesystem::path& path, std::string_view bytes) {
