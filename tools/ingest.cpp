@@ -1,5 +1,5 @@
-// `atlas ingest PATH... --db ATLAS`: scans from files (point file + sidecar,
-// or a folder of them such as a simulator campaign) through the meshing
+// `atlas ingest PATH... --db ATLAS`: scans from files (point file + sidecar
+// or CSA .gt, or a folder of them such as a simulator campaign) through the meshing
 // pipeline into the atlas, with the same orchestrator as the server
 // (ta/storage/ingest.hpp). Each scan is first committed to the atlas's queue,
 // then meshed by one of --threads workers and stored in its own transaction;
@@ -141,7 +141,7 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
 
   std::size_t already_queued = 0;
   for (const auto& file : *files) {
-    auto scan = loadScanFiles(file, sidecarPathFor(file));
+    auto scan = loadScanForIngest(file);
     auto queued = scan.ok() ? atlas.enqueueScan(*scan, nowMs())
                             : Result<storage::EnqueueOutcome>(scan.error());
     if (!queued.ok()) {
@@ -182,14 +182,17 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
 void addIngestCommand(CLI::App& root, CommandRunner& runner) {
   auto cmd = std::make_shared<IngestCommand>();
   IngestOptions& o = cmd->options;
-  CLI::App* app = root.add_subcommand("ingest",
-                                      "Ingest scans into the atlas: each point file (.ply, .xyz, "
-                                      ".csv, .txt) with its sidecar JSON beside it "
-                                      "(same name, .json), or every such scan in a folder (a "
-                                      "simulator campaign). Each scan is committed to the "
-                                      "atlas's queue, meshed with the error bound held, and stored "
-                                      "as a submap; scan ids already in the atlas "
-                                      "are skipped, and a run that was interrupted resumes.");
+  CLI::App* app =
+      root.add_subcommand("ingest",
+                          "Ingest scans into the atlas: each point file (PLY, XYZ "
+                          ".xyz/.csv/.txt, PCD, LAS; recognised by its first bytes) "
+                          "with its sidecar JSON beside it (same name, .json) or, as "
+                          "the CSA dataset lays them out, its 4x4 pose T_WS (same "
+                          "name, .gt), or every such scan in a folder (a simulator "
+                          "campaign, a CSA dataset folder). Each scan is committed to the "
+                          "atlas's queue, meshed with the error bound held, and stored "
+                          "as a submap; scan ids already in the atlas "
+                          "are skipped, and a run that was interrupted resumes.");
   cmd->app = app;
   app->allow_extras();
   app->add_option("paths", o.paths, "Scan files or folders (required)")->type_name("PATH...");

@@ -56,7 +56,8 @@ Status finishUsage(const MeshCommand& cmd) {
                                       "' (see atlas mesh --help)");
   }
   if (cmd.scan_arg->count() == 0 || cmd.options.scan_path.empty()) {
-    return Error::invalid("mesh", "required: the scan file (SCAN.ply, .xyz, .csv or .txt)");
+    return Error::invalid("mesh",
+                          "required: the scan file (SCAN.ply, .xyz, .csv, .txt, .pcd or .las)");
   }
   if (cmd.output_flag->count() == 0 || cmd.options.output_path.empty()) {
     return Error::invalid("-o", "required: the file to write the final mesh into");
@@ -136,13 +137,17 @@ void addMeshCommand(CLI::App& root, CommandRunner& runner) {
       "surface to the full-resolution one, both in the summary and --stats), statistics. Writes "
       "the final mesh as binary PLY in the "
       "sensor frame; "
-      "without --sidecar the pose is the identity and the sensor defaults apply.");
+      "without --sidecar the pose is a CSA .gt's beside the scan (scan.gt for scan.xyz), else "
+      "a PCD's VIEWPOINT, else the identity, and the sensor defaults apply (a LAS scan, in the "
+      "site frame, needs the sidecar's or the .gt's pose).");
   cmd->app = app;
   app->allow_extras();  // so that stray arguments get exit code 2 like every other usage error
 
   cmd->scan_arg =
-      app->add_option("scan", o.scan_path,
-                      "Point file in the sensor frame, .ply, .xyz, .csv or .txt (required)")
+      app->add_option(
+             "scan", o.scan_path,
+             "Point file: PLY, XYZ (.xyz, .csv, .txt), PCD or LAS, recognised by its first "
+             "bytes (required)")
           ->type_name("SCAN");
   app->add_option("--sidecar", o.sidecar_path, "Sidecar JSON with the pose and sensor")
       ->type_name("S.json");
