@@ -8,9 +8,8 @@
 #include "json.hpp"
 #include "multipart.hpp"
 #include "ta/core/time.hpp"
-#include "ta/formats/ply.hpp"
+#include "ta/formats/files.hpp"
 #include "ta/formats/sidecar.hpp"
-#include "ta/formats/xyz.hpp"
 
 namespace ta::api {
 namespace {
@@ -19,29 +18,35 @@ bool startsWith(std::string_view s, std::string_view prefix) {
   return s.substr(0, prefix.size()) == prefix;
 }
 
-// The points part, by what it holds rather than what it claims: PLY opens
-// with its magic line; XYZ text must say text/*; Draco is an output of
-// ours, not an input.
-Result<PointCloud> readPointsPart(const MultipartPart& part) {
+// The points part, by what it holds rather than what it claims: PLY, PCD,
+// LAS (and LAZ and E57, to refuse them naming a conversion) by their magic;
+// XYZ text, which has none, must say text/*; Draco is an output of ours,
+// not an input. `T_WS` is the sidecar's pose: LAS points are in the site
+// frame; a PCD's points go into the sensor frame by its own VIEWPOINT, and
+// the sidecar's pose is the scan's.
+Result<PointCloud> readPointsPart(const MultipartPart& part, const Pose& T_WS) {
   const std::string_view b = part.body;
   if (startsWith(b, "DRACO") || part.content_type == "application/x-draco" ||
       part.content_type == "model/x-draco") {
-    return Error::unsupported("points",
-                              "Draco is not accepted as scan input; send PLY or XYZ points");
+    return Error::unsupported(
+        "points", "Draco is not accepted as scan input; send PLY, PCD, LAS or XYZ points");
   }
-  if (startsWith(b, "ply\n") || startsWith(b, "ply\r\n")) {
-    auto cloud = formats::readPly(b);
-    if (!cloud.ok()) return Error::invalid("points", cloud.error().message());
-    return cloud;
+  std::optional<formats::PointFormat> format = formats::pointFormatFromMagic(b);
+  if (!format && startsWith(part.content_type, "text/")) format = formats::PointFormat::kXyz;
+  if (!format) {
+    return Error::unsupported(
+        "points",
+        "expected a PLY, PCD or LAS file, or XYZ text sent as text/plain, got " +
+            quoteInput(part.content_type.empty() ? "no Content-Type" : part.content_type));
   }
-  if (startsWith(part.content_type, "text/")) {
-    auto cloud = formats::readXyz(b);
-    if (!cloud.ok()) return Error::invalid("points", cloud.error().message());
-    return cloud;
+  auto read = formats::readPoints(b, *format, T_WS);
+  if (!read.ok()) {
+    const Error& e = read.error();
+    // LAZ and E57 stay 415 (their detail names a conversion); a malformed file is 400.
+    if (e.code == ErrorCode::kUnsupported) return Error::unsupported("points", e.message());
+    return Error::invalid("points", e.message());
   }
-  return Error::unsupported(
-      "points", "expected a PLY file or XYZ text sent as text/plain, got " +
-                    quoteInput(part.content_type.empty() ? "no Content-Type" : part.content_type));
+  return std::move(read->cloud);
 }
 
 const MultipartPart* findPart(const std::vector<MultipartPart>& parts, std::string_view name) {
@@ -104,7 +109,7 @@ Result<Response> putScan(const Call& call) {
   if (meta_part == nullptr)
     return Error::invalid("meta", "the part \"meta\" (the scan's sidecar JSON) is missing");
   if (points_part == nullptr)
-    return Error::invalid("points", "the part \"points\" (PLY or XYZ) is missing");
+    return Error::invalid("points", "the part \"points\" (PLY, PCD, LAS or XYZ) is missing");
   if (meta_part->body.size() > kMaxScanMetaBytes) {
     return Error::tooLarge("meta", "larger than " + std::to_string(kMaxScanMetaBytes) + " bytes");
   }
@@ -126,7 +131,7 @@ Result<Response> putScan(const Call& call) {
     const auto& e = may.error();
     return Error{e.code, e.where == "rover_id" ? "meta.rover_id" : e.where, e.detail};
   }
-  TA_ASSIGN_OR_RETURN(scan.cloud, readPointsPart(*points_part));
+  TA_ASSIGN_OR_RETURN(scan.cloud, readPointsPart(*points_part, scan.meta.T_WS));
 
   // Backpressure before the commit, except for a scan already accepted: a
   // retry of it must be answered as the first push was.

@@ -5,6 +5,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "support/point_writers.hpp"
 #include "support/scan_push.hpp"
 #include "ta/api/service.hpp"
 #include "ta/formats/xyz.hpp"
@@ -98,6 +99,60 @@ TEST_CASE("XYZ text is taken as scan points when sent as text") {
   CHECK(stored->cloud.points_s.size() == scan.cloud.points_s.size());
 }
 
+TEST_CASE("PCD and LAS points are recognised by their bytes and taken into the sensor frame") {
+  PushHarness h;
+  const Scan scan = test::simScan(5, 30, 6, 60, 2000);
+  std::vector<Eigen::Vector3d> points_w;
+  for (const auto& p : scan.cloud.points_s)
+    points_w.push_back(scan.meta.T_WS.apply(p.cast<double>()));
+  // PCD in W with the pose as VIEWPOINT; LAS in W (its pose from the meta part).
+  test::PcdLayout pcd;
+  pcd.viewpoint = scan.meta.T_WS;
+  pcd.fields = {{"x", 'F', 8}, {"y", 'F', 8}, {"z", 'F', 8}};
+  test::LasLayout las;
+  las.minor = 3;
+  las.format = 3;
+  const std::pair<std::string, std::string> files[] = {{"PCD", test::writePcd(points_w, {}, pcd)},
+                                                       {"LAS", test::writeLas(points_w, {}, las)}};
+  for (std::size_t k = 0; k < 2; ++k) {
+    CAPTURE(files[k].first);
+    Scan pushed = scan;
+    pushed.meta.scan_id = test::idOf(100 + k);
+    auto parts = test::scanParts(pushed);
+    parts[1] = {"points", "application/octet-stream", files[k].second, "scan"};
+    const auto r = h.put(pushed.meta.scan_id.str(), test::formBody(parts));
+    INFO(r.body);
+    REQUIRE(r.status == 202);
+    auto stored = h.api.atlas->loadScan(pushed.meta.scan_id);
+    REQUIRE(stored.ok());
+    REQUIRE(stored->cloud.size() == scan.cloud.size());
+    double worst = 0;
+    for (std::size_t i = 0; i < scan.cloud.size(); ++i)
+      worst = std::max(worst, double((stored->cloud.points_s[i] - scan.cloud.points_s[i]).norm()));
+    CHECK(worst < 1e-4);  // LAS: half its 0.1 mm scale step per axis
+  }
+}
+
+TEST_CASE("LAZ and E57 points are refused with 415 naming the format and a conversion") {
+  PushHarness h;
+  const Scan scan = test::simScan(6, 30, 6, 60, 500);
+  std::string laz = test::writeLas({{1, 2, 3}}, {}, test::LasLayout{});
+  laz[test::kLasPointFormatAt] = static_cast<char>(0x80);
+  const std::pair<std::string, std::string> files[] = {
+      {"LAZ", laz}, {"E57", std::string("ASTM-E57\0\0\0\0", 12)}};
+  for (const auto& [name, bytes] : files) {
+    CAPTURE(name);
+    auto parts = test::scanParts(scan);
+    parts[1] = {"points", "application/octet-stream", bytes, "scan"};
+    const auto body = problemOf(h.put(scan.meta.scan_id.str(), test::formBody(parts)), 415);
+    CHECK(body["field"] == "points");
+    CHECK_THAT(body["detail"].get<std::string>(), Catch::Contains(name) &&
+                                                      Catch::Contains("convert it") &&
+                                                      Catch::Contains("pdal translate"));
+  }
+  CHECK(h.api.atlas->summary()->scans_queued == 0);
+}
+
 TEST_CASE("a bad push is refused with the status and field that say why, and queues nothing") {
   PushHarness h;
   const Scan scan = test::simScan(4, 30, 6, 60, 2000);
@@ -143,6 +198,10 @@ TEST_CASE("a bad push is refused with the status and field that say why, and que
        test::formContentType(), 400, "points"},
       {"bad XYZ", id, with(1, {"points", "text/plain", "1 2 x\n", ""}), test::formContentType(),
        400, "points"},
+      {"broken PCD", id, with(1, {"points", "", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\n", ""}),
+       test::formContentType(), 400, "points"},
+      {"broken LAS", id, with(1, {"points", "", "LASF" + std::string(300, '\0'), ""}),
+       test::formContentType(), 400, "points"},
   };
   for (const auto& c : cases) {
     INFO(c.what);

@@ -101,15 +101,14 @@ TEST_CASE("readLas refuses a file shorter than its header") {
   CHECK_THAT(e.detail, Catch::Contains("shorter than a LAS header"));
 }
 
-TEST_CASE("readLas refuses LAS 1.1 and 2.0 as unsupported versions") {
+TEST_CASE("readLas refuses LAS 1.1 as an unsupported version and 2.0 as none") {
   std::string old = lasOfThreePoints(2, 0);
   old[25] = 1;
   CHECK_THAT(lasRejected(old, ta::ErrorCode::kUnsupported).detail,
              Catch::Contains("LAS version 1.1"));
   old[24] = 2;
   old[25] = 0;
-  CHECK_THAT(lasRejected(old, ta::ErrorCode::kUnsupported).detail,
-             Catch::Contains("LAS version 2.0"));
+  CHECK_THAT(lasRejected(old).detail, Catch::Contains("LAS version 2.0 does not exist"));
 }
 
 TEST_CASE("readLas refuses LAZ's compressed point formats, naming a conversion") {

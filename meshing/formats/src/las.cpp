@@ -81,7 +81,12 @@ Result<PointCloud> readLas(std::string_view bytes, const Pose& T_WS) {
   }
   const unsigned major = static_cast<unsigned char>(bytes[kVersionMajor]);
   const unsigned minor = static_cast<unsigned char>(bytes[kVersionMinor]);
-  if (major != 1 || minor < 2 || minor > 4) {
+  if (major != 1) {
+    return Error::invalid(byteWhere(kVersionMajor), "LAS version " + std::to_string(major) + "." +
+                                                        std::to_string(minor) +
+                                                        " does not exist (1.0-1.4 do)");
+  }
+  if (minor < 2 || minor > 4) {
     return Error::unsupported(byteWhere(kVersionMajor), "LAS version " + std::to_string(major) +
                                                             "." + std::to_string(minor) +
                                                             " (1.2, 1.3 and 1.4 are read)");

@@ -24,8 +24,9 @@ namespace ta::formats {
 
 // Reads X, Y, Z (scale and offset applied) and intensity (as float) of every
 // point record; other fields and the (extended) variable length records are
-// skipped. Errors: kInvalid for a malformed file; kUnsupported for LAZ
-// (compressed point formats) and versions other than 1.2-1.4.
+// skipped. Errors: kInvalid for a malformed file (a major version other
+// than 1 among them); kUnsupported for LAZ (compressed point formats) and
+// versions 1.0, 1.1 and past 1.4.
 Result<PointCloud> readLas(std::string_view bytes, const Pose& T_WS);
 
 // True when `bytes` opens with "LASF" and its point format says compressed
