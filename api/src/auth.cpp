@@ -117,7 +117,8 @@ Status refuseCredentialsInTarget(std::string_view target) {
 Result<std::optional<Caller>> authorize(const Request& request, Access access,
                                         storage::Atlas& atlas, const ServiceOptions& options) {
   if (access == Access::kPublic) return std::optional<Caller>();
-  const bool anyone_reads = access == Access::kRead && options.allow_anonymous_reads;
+  const bool anyone_reads =
+      (access == Access::kRead || access == Access::kReadOwn) && options.allow_anonymous_reads;
 
   std::size_t headers = 0;
   std::string_view authorization;
@@ -153,6 +154,8 @@ Result<std::optional<Caller>> authorize(const Request& request, Access access,
         return forbidden(request, caller, "an operator or admin");
       }
       break;
+    case Access::kReadOwn:
+      break;  // every role; a rover's reach is the handler's (mayReadRoverRecord)
     case Access::kRover:
       if (caller.role == storage::Role::kOperator)
         return forbidden(request, caller, "a rover or admin");
@@ -176,6 +179,12 @@ Status mayPushFor(const Call& call, std::string_view rover_id) {
   return Error::forbidden("rover_id", "the token '" + call.caller->name +
                                           "' may push scans only for rover '" + std::string(own) +
                                           "', not " + quoteInput(rover_id));
+}
+
+Status mayReadRoverRecord(const Call& call, std::string_view rover_id, Error not_found) {
+  if (!call.caller || call.caller->role != storage::Role::kRover) return {};
+  if (storage::tokenRoverId(call.caller->name) == rover_id) return {};
+  return not_found;
 }
 
 }  // namespace ta::api

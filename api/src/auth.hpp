@@ -26,9 +26,11 @@
 namespace ta::api {
 
 // Who may call a route method: anyone (health), any reader (operator,
-// admin, or anyone at all when the service allows anonymous reads), a rover
-// pushing scans (or an admin), or an admin.
-enum class Access { kPublic, kRead, kRover, kAdmin };
+// admin, or anyone at all when the service allows anonymous reads), any
+// reader and a rover for its own records (its scans' status: the handler
+// calls mayReadRoverRecord), a rover pushing scans (or an admin), or an
+// admin.
+enum class Access { kPublic, kRead, kReadOwn, kRover, kAdmin };
 
 // The challenge of every 401 (RFC 6750 section 3).
 inline constexpr std::string_view kWwwAuthenticate = "Bearer realm=\"terrain-atlas\"";
@@ -77,5 +79,12 @@ Result<std::optional<Caller>> authorize(const Request& request, Access access,
 // Precondition: the router let the call through a kRover route, so
 // call.caller is set.
 Status mayPushFor(const Call& call, std::string_view rover_id);
+
+// For a kReadOwn handler, once it has read a record of rover `rover_id`: ok
+// for every caller but a rover token, and for a rover token whose rover id
+// (tokenRoverId) is `rover_id`. Another rover's record is `not_found`, the
+// handler's own answer for a record that does not exist, so that a rover
+// learns nothing of other rovers' scans, not even that they exist.
+Status mayReadRoverRecord(const Call& call, std::string_view rover_id, Error not_found);
 
 }  // namespace ta::api

@@ -38,7 +38,7 @@ constexpr std::array kRoutes = {
     Route{"/v1/submaps/{}", {{{"GET", getSubmap}, {"DELETE", deleteSubmap, Access::kAdmin}}}},
     Route{"/v1/submaps/{}/mesh", {{{"GET", getSubmapMesh}}}},
     Route{"/v1/submaps/{}/pose", {{{"PATCH", patchSubmapPose, Access::kAdmin}}}},
-    Route{"/v1/scans/{}", {{{"GET", getScan}, {"PUT", putScan, Access::kRover}}}},
+    Route{"/v1/scans/{}", {{{"GET", getScan, Access::kReadOwn}, {"PUT", putScan, Access::kRover}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
     Route{"/v1/classification", {{{"GET", getClassification}}}},
     Route{"/v1/dem", {{{"GET", getDem}, {"PUT", putDem, Access::kAdmin}}}},
@@ -62,6 +62,8 @@ const char* accessName(Access access) {
       return "public";
     case Access::kRead:
       return "read";
+    case Access::kReadOwn:
+      return "read-own";
     case Access::kRover:
       return "rover";
     case Access::kAdmin:

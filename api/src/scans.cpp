@@ -76,6 +76,9 @@ Result<Response> getScan(const Call& call) {
     TA_ASSIGN_OR_RETURN(wait_ms, parseInteger(*w, "wait_ms", 0, kMaxScanWaitMs));
   }
   TA_ASSIGN_OR_RETURN(const auto record, call.atlas.scanRecord(id));
+  // Another rover's scan answers as a scan that is not there (storage's words).
+  TA_RETURN_IF_ERROR(
+      mayReadRoverRecord(call, record.rover_id, Error::notFound("scan_id", "no scan " + id.str())));
   if (wait_ms == 0 || settled(record)) return jsonResponse(200, scanJson(record));
 
   // Poll the queue's record: one indexed read per interval, and no thread

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "api/api_fixtures.hpp"
+#include "storage/fixtures.hpp"
 #include "ta/api/service.hpp"
 #include "ta/storage/tokens.hpp"
 
@@ -103,6 +104,36 @@ TEST_CASE("an admin token reads too") {
   const ApiHarness api;
   const std::string admin = api.makeToken("admin-1", storage::Role::kAdmin);
   CHECK(api.getAs(admin, "/v1/atlas").status == 200);
+}
+
+TEST_CASE(
+    "a rover token reads its own scans' records, long poll included; another rover's is 404") {
+  const ApiHarness api;
+  const std::string rover = api.makeToken("rover-1@2027-03", storage::Role::kRover);
+  const Scan own = test::tinyScan(1, Pose::identity(), "rover-1");
+  const Scan other = test::tinyScan(2, Pose::identity(), "rover-2");
+  REQUIRE(api.atlas->enqueueScan(own, 1).ok());
+  REQUIRE(api.atlas->enqueueScan(other, 1).ok());
+  const std::string own_path = "/v1/scans/" + own.meta.scan_id.str();
+  const auto mine = api.getAs(rover, own_path);
+  REQUIRE(mine.status == 200);
+  CHECK(nlohmann::json::parse(mine.body)["status"] == "queued");
+  CHECK(api::settle(api.getAs(rover, own_path + "?wait_ms=20")).status == 200);
+  CHECK(api.callAnonymous("HEAD", own_path, {{"authorization", "Bearer " + rover}}).status == 200);
+  // Another rover's scan answers word for word as a scan that is not there.
+  const auto theirs = api.getAs(rover, "/v1/scans/" + other.meta.scan_id.str());
+  const auto missing = api.getAs(rover, "/v1/scans/" + test::idOf(3).str());
+  const auto theirs_body = problemOf(theirs, 404);
+  const auto missing_body = problemOf(missing, 404);
+  CHECK(theirs_body["field"] == "scan_id");
+  CHECK(theirs_body["detail"].get<std::string>().find(other.meta.scan_id.str()) !=
+        std::string::npos);
+  CHECK(theirs_body["title"] == missing_body["title"]);
+  problemOf(api::settle(api.getAs(rover, "/v1/scans/" + other.meta.scan_id.str() + "?wait_ms=20")),
+            404);
+  // Readers read every rover's scans.
+  CHECK(api.get("/v1/scans/" + other.meta.scan_id.str()).status == 200);
+  CHECK(api.get(own_path).status == 200);
 }
 
 TEST_CASE("a rover token may not read and the 403 names the roles needed") {
@@ -231,6 +262,8 @@ TEST_CASE("each access level takes exactly the roles DESIGN.md gives it") {
       {api::Access::kPublic, nullptr, 0},          {api::Access::kPublic, &rover, 0},
       {api::Access::kRead, nullptr, 401},          {api::Access::kRead, &rover, 403},
       {api::Access::kRead, &operator_token, 0},    {api::Access::kRead, &admin, 0},
+      {api::Access::kReadOwn, nullptr, 401},       {api::Access::kReadOwn, &rover, 0},
+      {api::Access::kReadOwn, &operator_token, 0}, {api::Access::kReadOwn, &admin, 0},
       {api::Access::kRover, nullptr, 401},         {api::Access::kRover, &rover, 0},
       {api::Access::kRover, &operator_token, 403}, {api::Access::kRover, &admin, 0},
       {api::Access::kAdmin, nullptr, 401},         {api::Access::kAdmin, &rover, 403},
@@ -258,6 +291,7 @@ TEST_CASE("each access level takes exactly the roles DESIGN.md gives it") {
   anonymous.method = "GET";
   anonymous.target = "/v1/anything";
   CHECK(api::authorize(anonymous, api::Access::kRead, *api.atlas, open).ok());
+  CHECK(api::authorize(anonymous, api::Access::kReadOwn, *api.atlas, open).ok());
   CHECK_FALSE(api::authorize(anonymous, api::Access::kRover, *api.atlas, open).ok());
   CHECK_FALSE(api::authorize(anonymous, api::Access::kAdmin, *api.atlas, open).ok());
 }

@@ -201,7 +201,8 @@ TEST_CASE("every route of the router's table is documented with its method and w
     } else {
       CHECK(op["security"][0] == json({{"bearer", json::array()}}));
       // Only reads may go without a token (when the server allows it).
-      CHECK(op["security"].size() == (route.access == "read" ? 2u : 1u));
+      CHECK(op["security"].size() ==
+            (route.access == "read" || route.access == "read-own" ? 2u : 1u));
       CHECK(op["responses"].contains("401"));
     }
   }

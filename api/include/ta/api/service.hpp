@@ -44,8 +44,10 @@
 //   PUT  /v1/scans/{scan_id}          push a scan (rover): multipart/form-data with
 //                                     a part "meta" (the sidecar JSON, sidecar.hpp;
 //                                     its scan_id must be the path's) and a part
-//                                     "points" (PLY, any encoding, recognised by
-//                                     its "ply" magic; or XYZ text sent as text/*).
+//                                     "points": PLY, PCD or LAS, recognised by
+//                                     their magic (formats/files.hpp), or XYZ
+//                                     text sent as text/*; LAZ and E57 are 415
+//                                     naming a conversion.
 //                                     The raw scan is committed durably, then 202
 //                                     with the scan's record and Location. The same
 //                                     push again answers 202 with the record as it
@@ -61,7 +63,10 @@
 //                                     the updated submap with its new ETag
 //   DELETE /v1/submaps/{id}           admin. If-Match optional, honoured (412);
 //                                     its graph edges go too; 204
-//   GET  /v1/scans/{scan_id}          the queue's record: status, error | null,
+//   GET  /v1/scans/{scan_id}          read-own: readers, and a rover for its own
+//                                     scans (another rover's answers 404 as a
+//                                     missing one does). The queue's record:
+//                                     status, error | null,
 //                                     attempts, received_at(_ms), submap_id | null, ...
 //        ?wait_ms=0..60000            long poll: answer once the scan is done or
 //                                     failed, or when the wait is over (200 either
@@ -140,7 +145,8 @@
 //   operator  every read route above (GET, HEAD, POST /v1/elevation)
 //   admin     every read route, the admin routes (DEM, pose edits,
 //             deletes, compaction), and pushing scans for any rover
-//   rover     pushing scans only, and only scans whose rover_id is the
+//   rover     pushing scans and reading their records (GET /v1/scans/{id},
+//             its long poll included), and only scans whose rover_id is the
 //             token's name, up to an optional "@label": a rover token
 //             named "rover-1" or "rover-1@2027-03" pushes for rover-1
 //             (the label lets a rover get a new token: names stay taken
@@ -196,7 +202,7 @@ struct ServiceInfo {
 struct RouteInfo {
   std::string pattern;  // "/v1/submaps/{}": each "{}" matches one path segment
   std::string method;   // "GET", "POST", ... (HEAD is answered wherever GET is)
-  std::string access;   // who may call it: "public", "read", "rover" or "admin"
+  std::string access;   // who may call it: "public", "read", "read-own", "rover" or "admin"
 };
 
 // Every route and method the service answers, in table order, so that tests
