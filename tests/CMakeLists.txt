@@ -47,6 +47,9 @@ ta_add_test_binary(meshing_tests
     meshing/surface_proof_test.cpp
     meshing/surface_campaign_test.cpp
   LIBS ta_meshing ta_formats ta_terrain ta_sim nlohmann_json::nlohmann_json)
+# pcd_test reads PCD files PCL wrote (meshing/pcl_fixtures/make_fixtures.sh).
+target_compile_definitions(meshing_tests PRIVATE
+  TA_PCL_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/meshing/pcl_fixtures")
 # triangulate_parts_test forces the part count (meshing/pipeline/src/triangulate_detail.hpp).
 target_include_directories(meshing_tests PRIVATE ${PROJECT_SOURCE_DIR}/meshing/pipeline/src)
 

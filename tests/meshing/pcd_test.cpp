@@ -1,16 +1,20 @@
 #include "ta/formats/pcd.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
 #include "sim/site_fixture.hpp"
 #include "support/point_writers.hpp"
 #include "support/same_bits.hpp"
+#include "ta/formats/files.hpp"
 #include "ta/formats/lzf.hpp"
+#include "ta/formats/ply.hpp"
 
 namespace {
 
@@ -157,6 +161,40 @@ TEST_CASE(
   CHECK(read->cloud.points_s[5].x() == 5.0f);
   CHECK(std::isnan(read->cloud.points_s[5].z()));
   CHECK(read->viewpoint.rotation.w() == 1.0);
+}
+
+TEST_CASE("PCD files written by PCL's own writer read as the scan they were made from") {
+  // tests/meshing/pcl_fixtures/make_fixtures.sh made them with pcl-tools 1.13.
+  const std::filesystem::path dir = TA_PCL_FIXTURES;
+  const auto ply = ta::formats::readPly(ta::formats::readFileBytes(dir / "scan.ply").value());
+  REQUIRE(ply.ok());
+  REQUIRE(ply->size() == 173);
+  for (const char* set : {"sensor", "site"}) {
+    for (int mode = 0; mode < 3; ++mode) {
+      const std::string name = std::string(set) + "_" + std::to_string(mode) + ".pcd";
+      CAPTURE(name);
+      const auto read = readPcd(ta::formats::readFileBytes(dir / name).value());
+      REQUIRE(read.ok());
+      REQUIRE(read->cloud.size() == ply->size());
+      const bool site = std::string(set) == "site";
+      // PCL's ascii keeps 7 digits and its VIEWPOINT 6; its binary keeps every bit.
+      double worst = 0;
+      for (std::size_t i = 0; i < ply->size(); ++i) {
+        const Eigen::Vector3f d = read->cloud.points_s[i] - ply->points_s[i];
+        worst = std::max(worst, double(d.norm()) / std::max(1.0, double(ply->points_s[i].norm())));
+      }
+      if (!site && mode > 0) {
+        CHECK(worst == 0);
+      } else {
+        CHECK(worst < (site ? 1e-5 : 1e-6));
+      }
+      CHECK(read->cloud.hasIntensity() == site);
+      if (site) {
+        CHECK(read->cloud.intensity[3] == 1.5f);
+        CHECK(read->viewpoint.translation_m.x() == Approx(3.99964).margin(1e-9));
+      }
+    }
+  }
 }
 
 TEST_CASE("decompressLzf undoes runs, repeats and overlapping references") {
