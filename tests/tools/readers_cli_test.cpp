@@ -2,7 +2,9 @@
 // LAS meshed as their PLY twin, LAZ refused with a conversion, and the CSA
 // dataset's .xyz + .gt pair meshed and ingested with the .gt's pose.
 
+#include <algorithm>
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +17,7 @@
 #include "support/point_writers.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/formats/files.hpp"
+#include "ta/formats/las.hpp"
 #include "ta/formats/ply.hpp"
 #include "ta/formats/sidecar.hpp"
 #include "ta/formats/xyz.hpp"
@@ -164,4 +167,52 @@ TEST_CASE("a CSA .xyz + .gt pair is meshed with the .gt's pose and ingested fold
   INFO(again.output);
   CHECK(exitCode(again) == 0);
   CHECK_THAT(again.output, Catch::Contains("1 skipped"));
+}
+
+TEST_CASE("LAS files of the tests' writer read the same through loaders.gl's LAS loader and ours") {
+  INFO("loaders.gl is installed by `make deps` (npm ci in " << TA_JS_DIR << ")");
+  REQUIRE(std::filesystem::exists(std::filesystem::path(TA_JS_DIR) / "node_modules" /
+                                  "@loaders.gl" / "las"));
+  ta::test::TempDir dir;
+  const ta::Scan scan = ta::test::simScan(3, 4.0, 8.0, 20.0, 300);
+  const std::vector<Eigen::Vector3d> points_w = pointsIn(scan, scan.meta.T_WS);
+  std::vector<std::uint16_t> intensity;
+  for (std::size_t i = 0; i < points_w.size(); ++i)
+    intensity.push_back(static_cast<std::uint16_t>(i * 211));
+  // loaders.gl reads LAS 1.2 and 1.3 in point formats 0-3.
+  for (const int minor : {2, 3}) {
+    for (int format = 0; format <= 3; ++format) {
+      CAPTURE(minor, format);
+      ta::test::LasLayout layout;
+      layout.minor = minor;
+      layout.format = format;
+      layout.scale = {0.001, 0.0005, 0.00025};
+      layout.offset = {3, 7, -1};
+      const std::string bytes = ta::test::writeLas(points_w, intensity, layout);
+      const auto path = dir.path() / "scan.las";
+      putFile(path, bytes);
+      const auto run = ta::test::runProgram(
+          TA_NODE_PATH, {std::string(TA_JS_DIR) + "/check_las.mjs", path.string()});
+      INFO(run.output);
+      REQUIRE(run.exit_code == 0);
+      const auto theirs = nlohmann::json::parse(run.output.substr(0, run.output.find('\n')));
+      REQUIRE(theirs.at("count") == points_w.size());
+      // Ours with the identity pose: the site-frame coordinates as floats.
+      const auto ours = ta::formats::readLas(bytes, ta::Pose::identity());
+      REQUIRE(ours.ok());
+      REQUIRE(ours->size() == points_w.size());
+      std::size_t differing = 0;
+      double worst_m = 0;
+      for (std::size_t i = 0; i < points_w.size(); ++i) {
+        for (int k = 0; k < 3; ++k) {
+          const double v = theirs.at("positions").at(3 * i + static_cast<std::size_t>(k));
+          if (static_cast<float>(v) != ours->points_s[i][k]) ++differing;
+          worst_m = std::max(worst_m, std::abs(v - points_w[i][k]));
+        }
+        if (theirs.at("intensity").at(i) != intensity[i]) ++differing;
+      }
+      CHECK(differing == 0);
+      CHECK(worst_m <= 0.5 * 0.001 + 1e-9);  // half the coarsest scale step
+    }
+  }
 }
