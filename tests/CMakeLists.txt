@@ -131,9 +131,10 @@ target_compile_definitions(tools_tests PRIVATE
   TA_CLASS_COLOURS_JSON="${PROJECT_SOURCE_DIR}/web/src/class_colours.json")
 add_dependencies(tools_tests atlas)
 
-# atlas export and dem import, read back by third-party readers: node runs
-# tests/js/check_glb.mjs (gltf-validator, draco3d) and check_las.mjs (@loaders.gl/las; `make deps` installs them
-# with npm ci), GDAL's gdalinfo and gdal_translate (gdal-bin).
+# atlas export and dem import, and the tests' LAS files, read back by
+# third-party readers: node runs tests/js/check_glb.mjs (gltf-validator,
+# draco3d) and check_las.mjs (@loaders.gl/las; `make deps` installs them with
+# npm ci), GDAL's gdalinfo and gdal_translate (gdal-bin).
 find_program(TA_NODE node REQUIRED)
 find_program(TA_GDALINFO gdalinfo REQUIRED)
 find_program(TA_GDAL_TRANSLATE gdal_translate REQUIRED)
