@@ -64,6 +64,8 @@ Result<Response> deleteGraphEdge(const Call& call);  // DELETE /v1/graph/{edge_i
 Result<Response> getClassification(const Call& call);  // GET /v1/classification?bbox=...
 
 // scans.cpp
+// GET /v1/scans[?status=&rover_id=&limit=&cursor=]: readers see every rover's, a rover its own.
+Result<Response> listScans(const Call& call);
 Result<Response> getScan(const Call& call);  // GET /v1/scans/{scan_id}[?wait_ms=]
 Result<Response> putScan(const Call& call);  // PUT /v1/scans/{scan_id} (multipart: meta, points)
 

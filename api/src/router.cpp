@@ -38,6 +38,7 @@ constexpr std::array kRoutes = {
     Route{"/v1/submaps/{}", {{{"GET", getSubmap}, {"DELETE", deleteSubmap, Access::kAdmin}}}},
     Route{"/v1/submaps/{}/mesh", {{{"GET", getSubmapMesh}}}},
     Route{"/v1/submaps/{}/pose", {{{"PATCH", patchSubmapPose, Access::kAdmin}}}},
+    Route{"/v1/scans", {{{"GET", listScans, Access::kReadOwn}}}},
     Route{"/v1/scans/{}", {{{"GET", getScan, Access::kReadOwn}, {"PUT", putScan, Access::kRover}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
     Route{"/v1/classification", {{{"GET", getClassification}}}},

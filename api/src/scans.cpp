@@ -2,14 +2,17 @@
 // access follows it to its submap.
 
 #include <chrono>
+#include <limits>
 
 #include "auth.hpp"
 #include "handlers.hpp"
 #include "json.hpp"
 #include "multipart.hpp"
+#include "query.hpp"
 #include "ta/core/time.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/formats/sidecar.hpp"
+#include "ta/storage/tokens.hpp"
 
 namespace ta::api {
 namespace {
@@ -62,11 +65,62 @@ Response scanAccepted(const storage::ScanRecord& record) {
   return r;
 }
 
+Result<storage::ScanStatus> parseScanStatus(std::string_view text) {
+  for (const auto status : {storage::ScanStatus::kQueued, storage::ScanStatus::kProcessing,
+                            storage::ScanStatus::kDone, storage::ScanStatus::kFailed}) {
+    if (text == storage::scanStatusName(status)) return status;
+  }
+  return Error::invalid("status",
+                        "is " + quoteInput(text) + "; expected queued, processing, done or failed");
+}
+
+Response scanPageResponse(const storage::ScanPage& page) {
+  Json list = Json::array();
+  for (const auto& s : page.scans) list.push_back(scanJson(s));
+  // The cursor is the last row of the page in base 10; clients treat it as opaque.
+  return jsonResponse(200, {{"scans", std::move(list)},
+                            {"next_cursor", page.next_after ? Json(std::to_string(*page.next_after))
+                                                            : Json(nullptr)}});
+}
+
 bool settled(const storage::ScanRecord& r) {
   return r.status == storage::ScanStatus::kDone || r.status == storage::ScanStatus::kFailed;
 }
 
 }  // namespace
+
+Result<Response> listScans(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({"status", "rover_id", "limit", "cursor"}));
+  storage::ScanQuery query;
+  if (const auto* v = call.query.find("status")) {
+    TA_ASSIGN_OR_RETURN(query.status, parseScanStatus(*v));
+  }
+  if (const auto* v = call.query.find("rover_id")) {
+    TA_RETURN_IF_ERROR(checkRoverId(*v, "rover_id"));
+    query.rover_id = *v;
+  }
+  if (const auto* v = call.query.find("limit")) {
+    TA_ASSIGN_OR_RETURN(
+        const auto limit,
+        parseInteger(*v, "limit", 1, static_cast<std::int64_t>(storage::kMaxScanPageLimit)));
+    query.limit = static_cast<std::size_t>(limit);
+  }
+  if (const auto* v = call.query.find("cursor")) {
+    auto after = parseInteger(*v, "cursor", 1, std::numeric_limits<std::int64_t>::max());
+    if (!after.ok())
+      return Error::invalid("cursor", "not a next_cursor this service gave: " + quoteInput(*v));
+    query.after = *after;
+  }
+  // A rover lists its own scans only; asking for another rover's lists
+  // nothing, as if that rover had none (getScan's 404 in list form).
+  if (call.caller && call.caller->role == storage::Role::kRover) {
+    const std::string own(storage::tokenRoverId(call.caller->name));
+    if (query.rover_id && *query.rover_id != own) return scanPageResponse({});
+    query.rover_id = own;
+  }
+  TA_ASSIGN_OR_RETURN(const auto page, call.atlas.queryScans(query));
+  return scanPageResponse(page);
+}
 
 Result<Response> getScan(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({"wait_ms"}));

@@ -347,6 +347,34 @@ Result<std::vector<ScanRecord>> Atlas::listScans(std::optional<ScanStatus> statu
   return collectRows<ScanRecord>(st, scanFromRow);
 }
 
+Result<ScanPage> Atlas::queryScans(const ScanQuery& query) {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  // The row id, after the record's columns, is the cursor: rows only grow.
+  TA_ASSIGN_OR_RETURN(
+      Query st, r.db().prepare(std::string("SELECT ") + kScanColumns +
+                               ", id FROM scans WHERE (?1 IS NULL OR status = ?1) AND "
+                               "(?2 IS NULL OR rover_id = ?2) AND id > ?3 ORDER BY id LIMIT ?4"));
+  st->bindOptional(1, query.status ? std::optional<std::string_view>(scanStatusName(*query.status))
+                                   : std::nullopt);
+  st->bindOptional(
+      2, query.rover_id ? std::optional<std::string_view>(*query.rover_id) : std::nullopt);
+  st->bind(3, query.after);
+  const std::size_t limit = std::clamp<std::size_t>(query.limit, 1, kMaxScanPageLimit);
+  // One row past the page says whether there is a next one.
+  st->bind(4, static_cast<std::int64_t>(limit + 1));
+  ScanPage page;
+  std::int64_t last = 0;
+  TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
+    if (page.scans.size() == limit) {
+      page.next_after = last;
+      return;
+    }
+    page.scans.push_back(scanFromRow(row));
+    last = row.columnInt(12);
+  }));
+  return page;
+}
+
 Result<std::size_t> Atlas::dropRawPoints(std::int64_t before_ms) {
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);

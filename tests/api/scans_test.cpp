@@ -313,3 +313,58 @@ TEST_CASE("a pushed covariance with a NaN or not symmetric is a 400 naming meta.
              Catch::StartsWith("meta.pose.covariance"));
   CHECK(h.api.atlas->summary()->scans_queued == 0);
 }
+
+TEST_CASE("GET /v1/scans lists records by status and rover a page at a time; a rover its own") {
+  PushHarness h;
+  for (std::uint64_t n = 1; n <= 5; ++n) {
+    const Scan scan = test::tinyScan(n, Pose::identity(), n <= 3 ? "sim-rover-1" : "rover-2");
+    REQUIRE(h.api.atlas->enqueueScan(scan, 1).ok());
+  }
+  auto claimed = h.api.atlas->claimNextScan();
+  REQUIRE(claimed.ok());
+  REQUIRE(claimed->has_value());
+  REQUIRE(h.api.atlas->failScan(test::idOf(1), "too few points").ok());
+  const auto ids = [](const api::Response& r) {
+    REQUIRE(r.status == 200);
+    std::vector<std::string> out;
+    for (const auto& s : json::parse(r.body)["scans"]) out.push_back(s["scan_id"]);
+    return out;
+  };
+  const std::string reader = h.api.token;
+  CHECK(ids(h.api.getAs(reader, "/v1/scans")).size() == 5);
+  const auto failed = json::parse(h.api.getAs(reader, "/v1/scans?status=failed").body);
+  REQUIRE(failed["scans"].size() == 1);
+  CHECK(failed["scans"][0]["error"] == "too few points");
+  CHECK(failed["next_cursor"].is_null());
+  CHECK(ids(h.api.getAs(reader, "/v1/scans?rover_id=rover-2")) ==
+        std::vector<std::string>{test::idOf(4).str(), test::idOf(5).str()});
+  // Two pages of two, then the last one.
+  const auto first = json::parse(h.api.getAs(reader, "/v1/scans?limit=2").body);
+  REQUIRE(first["next_cursor"].is_string());
+  const auto second = json::parse(
+      h.api.getAs(reader, "/v1/scans?limit=2&cursor=" + first["next_cursor"].get<std::string>())
+          .body);
+  CHECK(second["scans"][0]["scan_id"] == test::idOf(3).str());
+  const auto third = json::parse(
+      h.api.getAs(reader, "/v1/scans?limit=2&cursor=" + second["next_cursor"].get<std::string>())
+          .body);
+  CHECK(third["scans"].size() == 1);
+  CHECK(third["next_cursor"].is_null());
+  // A rover sees its own scans, and none of another rover's.
+  CHECK(ids(h.api.getAs(h.rover, "/v1/scans")) ==
+        std::vector<std::string>{test::idOf(1).str(), test::idOf(2).str(), test::idOf(3).str()});
+  CHECK(ids(h.api.getAs(h.rover, "/v1/scans?rover_id=rover-2")).empty());
+  CHECK(ids(h.api.getAs(h.rover, "/v1/scans?status=failed")) ==
+        std::vector<std::string>{test::idOf(1).str()});
+  // Bad filters name themselves.
+  for (const auto& [target, field] :
+       std::vector<std::pair<std::string, std::string>>{{"/v1/scans?status=lost", "status"},
+                                                        {"/v1/scans?rover_id=a%20b", "rover_id"},
+                                                        {"/v1/scans?limit=0", "limit"},
+                                                        {"/v1/scans?limit=1001", "limit"},
+                                                        {"/v1/scans?cursor=abc", "cursor"},
+                                                        {"/v1/scans?colour=red", "colour"}}) {
+    INFO(target);
+    CHECK(problemOf(h.api.getAs(reader, target), 400)["field"] == field);
+  }
+}

@@ -63,6 +63,10 @@
 //                                     the updated submap with its new ETag
 //   DELETE /v1/submaps/{id}           admin. If-Match optional, honoured (412);
 //                                     its graph edges go too; 204
+//   GET  /v1/scans?status=&rover_id=&limit=&cursor=
+//                                     read-own: {scans: [the records below, oldest
+//                                     first, failed ones with their error],
+//                                     next_cursor}; a rover lists its own only
 //   GET  /v1/scans/{scan_id}          read-own: readers, and a rover for its own
 //                                     scans (another rover's answers 404 as a
 //                                     missing one does). The queue's record:

@@ -168,6 +168,9 @@ class Atlas {
   // attempts"). Returns how many were requeued.
   Result<std::size_t> recoverInterrupted(int max_attempts);
   Result<std::vector<ScanRecord>> listScans(std::optional<ScanStatus> status, std::size_t limit);
+  // A page of scan records (ScanQuery), oldest first, failed ones with their
+  // error: what GET /v1/scans lists. Errors: storage's (kBusy, kIo).
+  Result<ScanPage> queryScans(const ScanQuery& query);
   // Drops the raw points of done scans received before `before_ms`
   // (retention); returns how many.
   Result<std::size_t> dropRawPoints(std::int64_t before_ms);

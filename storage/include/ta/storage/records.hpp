@@ -41,6 +41,22 @@ struct ScanRecord {
   std::optional<SubmapId> submap;  // when done (and not deleted since)
 };
 
+// A page of the scan queue's records, in the order they were received:
+// those of `status` and `rover_id` when given, after the cursor `after` (0
+// for the first page; a page's next_after for the next), at most `limit`.
+struct ScanQuery {
+  std::optional<ScanStatus> status;
+  std::optional<std::string> rover_id;
+  std::int64_t after = 0;
+  std::size_t limit = 100;
+};
+inline constexpr std::size_t kMaxScanPageLimit = 1000;
+
+struct ScanPage {
+  std::vector<ScanRecord> scans;
+  std::optional<std::int64_t> next_after;  // the cursor of the next page, if there is one
+};
+
 // An axis-aligned box in the site frame W, metres. A 2D query box has
 // z = -inf..+inf.
 struct Box3 {
