@@ -441,7 +441,7 @@ TEST_CASE("every bad edge body is a 4xx naming its field and changes nothing") {
   CHECK(snapshot(api, placed) == before);
 }
 
-TEST_CASE("deleting an edge answers 204, then 404; a bad edge id is 400") {
+TEST_CASE("deleting an edge answers 204, then 404, a bad edge id is 400") {
   test::AdminHarness api;
   const auto placed = twoSquares(api);
   const auto edges = api.getJson("/v1/graph?submap=1")["edges"];

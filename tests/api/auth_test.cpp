@@ -107,7 +107,7 @@ TEST_CASE("an admin token reads too") {
 }
 
 TEST_CASE(
-    "a rover token reads its own scans' records, long poll included; another rover's is 404") {
+    "a rover token reads its own scans' records, long poll included, and another rover's is 404") {
   const ApiHarness api;
   const std::string rover = api.makeToken("rover-1@2027-03", storage::Role::kRover);
   const Scan own = test::tinyScan(1, Pose::identity(), "rover-1");

@@ -184,7 +184,7 @@ TEST_CASE("a submap's mesh as obj is atlas export's OBJ, in the frame asked") {
   CHECK(sensor.body != r.body);
 }
 
-TEST_CASE("a mesh in an unknown format is 400 naming format; of an unknown submap 404") {
+TEST_CASE("a mesh in an unknown format is 400 naming format, of an unknown submap 404") {
   ApiHarness api;
   test::addSquare(*api.atlas, 1, test::poseAt(0, 0));
   CHECK(problemOf(api.get("/v1/submaps/1/mesh?format=gltf"), 400)["field"] == "format");

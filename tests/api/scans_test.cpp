@@ -70,7 +70,7 @@ TEST_CASE("a pushed scan is committed as queued and answered 202 with its record
   CHECK(stored->meta.rover_id == scan.meta.rover_id);
 }
 
-TEST_CASE("repeating a push answers as the first did; other content under the same id is 409") {
+TEST_CASE("repeating a push answers as the first did, other content under the same id is 409") {
   PushHarness h;
   Scan scan = test::simScan(2, 30, 6, 60, 3000);
   REQUIRE(h.push(scan).status == 202);
@@ -212,7 +212,7 @@ TEST_CASE("a bad push is refused with the status and field that say why, and que
   CHECK(h.queue.queued == 0);
 }
 
-TEST_CASE("a rover pushes only its own scans; an admin pushes any; an operator or no token none") {
+TEST_CASE("a rover pushes only its own scans, an admin pushes any, an operator or no token none") {
   PushHarness h;
   const Scan scan = test::simScan(8, 30, 6, 60, 2000);
   const std::string other_rover = h.api.makeToken("rover-2", storage::Role::kRover);
@@ -282,7 +282,7 @@ TEST_CASE("a push with t = [1e308, 0, 0] is a 400 naming meta.pose.t and stores 
   CHECK_FALSE(h.api.atlas->loadScan(scan.meta.scan_id).ok());
 }
 
-TEST_CASE("a pushed quaternion of norm 1.0005 is stored renormalised; one of norm 1.01 is 400") {
+TEST_CASE("a pushed quaternion of norm 1.0005 is stored renormalised, one of norm 1.01 is 400") {
   PushHarness h;
   Scan scan = test::simScan(22, 30, 6, 60, 2000);
   const Eigen::Quaterniond q = scan.meta.T_WS.rotation.normalized();
@@ -314,7 +314,7 @@ TEST_CASE("a pushed covariance with a NaN or not symmetric is a 400 naming meta.
   CHECK(h.api.atlas->summary()->scans_queued == 0);
 }
 
-TEST_CASE("GET /v1/scans lists records by status and rover a page at a time; a rover its own") {
+TEST_CASE("GET /v1/scans lists records by status and rover a page at a time, a rover its own") {
   PushHarness h;
   for (std::uint64_t n = 1; n <= 5; ++n) {
     const Scan scan = test::tinyScan(n, Pose::identity(), n <= 3 ? "sim-rover-1" : "rover-2");
@@ -327,7 +327,8 @@ TEST_CASE("GET /v1/scans lists records by status and rover a page at a time; a r
   const auto ids = [](const api::Response& r) {
     REQUIRE(r.status == 200);
     std::vector<std::string> out;
-    for (const auto& s : json::parse(r.body)["scans"]) out.push_back(s["scan_id"]);
+    const auto body = json::parse(r.body);
+    for (const auto& s : body["scans"]) out.push_back(s["scan_id"]);
     return out;
   };
   const std::string reader = h.api.token;

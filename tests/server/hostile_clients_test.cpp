@@ -81,7 +81,7 @@ std::string hostileReadAll(const std::filesystem::path& path) {
 
 }  // namespace
 
-TEST_CASE("pending connections over an address's cap are refused; authenticated ones never count") {
+TEST_CASE("pending connections over an address's cap are refused, authenticated ones never count") {
   HostileServer server(
       {"--max-connections-per-address", "3", "--pending-header-timeout-ms", "30000"});
   // Two connections of 127.0.0.2 that showed a token, kept alive.

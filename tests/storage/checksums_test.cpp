@@ -84,7 +84,7 @@ TEST_CASE("a DEM tile with a flipped byte is refused as corrupt, naming the tile
 }
 
 TEST_CASE(
-    "the migration to version 7 checksums the DEM tiles stored before it; damage done before it "
+    "the migration to version 7 checksums the DEM tiles stored before it, damage done before it "
     "cannot be detected") {
   test::TempDir dir;
   const std::string path = (dir.path() / "old.db").string();

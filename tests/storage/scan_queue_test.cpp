@@ -37,7 +37,7 @@ TEST_CASE("a queued scan comes back exactly, points, intensity and metadata") {
 }
 
 TEST_CASE(
-    "pushing the same scan twice stores it once; the same id with other content is a conflict") {
+    "pushing the same scan twice stores it once, the same id with other content is a conflict") {
   auto atlas = memoryAtlas();
   const Scan scan = test::tinyScan(7, test::poseAt(1, 2));
   REQUIRE(atlas->enqueueScan(scan, 10).ok());

@@ -40,7 +40,7 @@ void campaign(const std::filesystem::path& dir, std::size_t scans) {
 }  // namespace
 
 TEST_CASE(
-    "atlas train is deterministic for a seed, stores the model in the atlas and re-labels; eval "
+    "atlas train is deterministic for a seed, stores the model in the atlas and re-labels, eval "
     "scores it") {
   ta::test::TempDir dir;
   const auto c = dir.path() / "c";
