@@ -261,10 +261,14 @@ TEST_CASE("pointFormatFromPath picks the format from a case-insensitive extensio
         ta::formats::PointFormat::kXyz);
   CHECK(ta::formats::pointFormatFromPath("scan.Csv").value() == ta::formats::PointFormat::kXyz);
   CHECK(ta::formats::pointFormatFromPath("scan.txt").value() == ta::formats::PointFormat::kXyz);
-  const auto las = ta::formats::pointFormatFromPath("scan.las");
-  REQUIRE_FALSE(las.ok());
-  CHECK(las.error().code == ta::ErrorCode::kUnsupported);
-  CHECK_THAT(las.error().detail, Catch::Contains("'.las'"));
+  CHECK(ta::formats::pointFormatFromPath("scan.PCD").value() == ta::formats::PointFormat::kPcd);
+  CHECK(ta::formats::pointFormatFromPath("scan.las").value() == ta::formats::PointFormat::kLas);
+  CHECK(ta::formats::pointFormatFromPath("scan.laz").value() == ta::formats::PointFormat::kLaz);
+  CHECK(ta::formats::pointFormatFromPath("scan.e57").value() == ta::formats::PointFormat::kE57);
+  const auto obj = ta::formats::pointFormatFromPath("scan.obj");
+  REQUIRE_FALSE(obj.ok());
+  CHECK(obj.error().code == ta::ErrorCode::kUnsupported);
+  CHECK_THAT(obj.error().detail, Catch::Contains("'.obj'"));
   const auto none = ta::formats::pointFormatFromPath("README");
   REQUIRE_FALSE(none.ok());
   CHECK(none.error().code == ta::ErrorCode::kUnsupported);
