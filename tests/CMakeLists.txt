@@ -26,6 +26,9 @@ ta_add_test_binary(meshing_tests
     meshing/sidecar_test.cpp
     meshing/ply_test.cpp
     meshing/xyz_test.cpp
+    meshing/pcd_test.cpp
+    meshing/las_test.cpp
+    meshing/point_files_test.cpp
     meshing/mesh_test.cpp
     meshing/triangulate_test.cpp
     meshing/shadow_test.cpp
@@ -44,6 +47,9 @@ ta_add_test_binary(meshing_tests
     meshing/surface_proof_test.cpp
     meshing/surface_campaign_test.cpp
   LIBS ta_meshing ta_formats ta_terrain ta_sim nlohmann_json::nlohmann_json)
+# pcd_test reads PCD files PCL wrote (meshing/pcl_fixtures/make_fixtures.sh).
+target_compile_definitions(meshing_tests PRIVATE
+  TA_PCL_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/meshing/pcl_fixtures")
 # triangulate_parts_test forces the part count (meshing/pipeline/src/triangulate_detail.hpp).
 target_include_directories(meshing_tests PRIVATE ${PROJECT_SOURCE_DIR}/meshing/pipeline/src)
 
@@ -116,7 +122,7 @@ target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/s
 ta_add_test_binary(tools_tests
   SOURCES tools/ingest_crash_test.cpp tools/atlas_cli_test.cpp tools/classify_cli_test.cpp
           tools/compact_cli_test.cpp tools/compact_crash_test.cpp tools/report_test.cpp
-          tools/svg_plot_test.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
+          tools/svg_plot_test.cpp tools/readers_cli_test.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
   LIBS ta_storage ta_sim)
 target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>")
 # The report's plot writer is tested as a unit (tools/svg_plot.hpp).
@@ -125,9 +131,10 @@ target_compile_definitions(tools_tests PRIVATE
   TA_CLASS_COLOURS_JSON="${PROJECT_SOURCE_DIR}/web/src/class_colours.json")
 add_dependencies(tools_tests atlas)
 
-# atlas export and dem import, read back by third-party readers: node runs
-# tests/js/check_glb.mjs (gltf-validator, draco3d; `make deps` installs them
-# with npm ci), GDAL's gdalinfo and gdal_translate (gdal-bin).
+# atlas export and dem import, and the tests' LAS files, read back by
+# third-party readers: node runs tests/js/check_glb.mjs (gltf-validator,
+# draco3d) and check_las.mjs (@loaders.gl/las; `make deps` installs them with
+# npm ci), GDAL's gdalinfo and gdal_translate (gdal-bin).
 find_program(TA_NODE node REQUIRED)
 find_program(TA_GDALINFO gdalinfo REQUIRED)
 find_program(TA_GDAL_TRANSLATE gdal_translate REQUIRED)

@@ -2,15 +2,17 @@
 // access follows it to its submap.
 
 #include <chrono>
+#include <limits>
 
 #include "auth.hpp"
 #include "handlers.hpp"
 #include "json.hpp"
 #include "multipart.hpp"
+#include "query.hpp"
 #include "ta/core/time.hpp"
-#include "ta/formats/ply.hpp"
+#include "ta/formats/files.hpp"
 #include "ta/formats/sidecar.hpp"
-#include "ta/formats/xyz.hpp"
+#include "ta/storage/tokens.hpp"
 
 namespace ta::api {
 namespace {
@@ -19,29 +21,35 @@ bool startsWith(std::string_view s, std::string_view prefix) {
   return s.substr(0, prefix.size()) == prefix;
 }
 
-// The points part, by what it holds rather than what it claims: PLY opens
-// with its magic line; XYZ text must say text/*; Draco is an output of
-// ours, not an input.
-Result<PointCloud> readPointsPart(const MultipartPart& part) {
+// The points part, by what it holds rather than what it claims: PLY, PCD,
+// LAS (and LAZ and E57, to refuse them naming a conversion) by their magic;
+// XYZ text, which has none, must say text/*; Draco is an output of ours,
+// not an input. `T_WS` is the sidecar's pose: LAS points are in the site
+// frame; a PCD's points go into the sensor frame by its own VIEWPOINT, and
+// the sidecar's pose is the scan's.
+Result<PointCloud> readPointsPart(const MultipartPart& part, const Pose& T_WS) {
   const std::string_view b = part.body;
   if (startsWith(b, "DRACO") || part.content_type == "application/x-draco" ||
       part.content_type == "model/x-draco") {
-    return Error::unsupported("points",
-                              "Draco is not accepted as scan input; send PLY or XYZ points");
+    return Error::unsupported(
+        "points", "Draco is not accepted as scan input; send PLY, PCD, LAS or XYZ points");
   }
-  if (startsWith(b, "ply\n") || startsWith(b, "ply\r\n")) {
-    auto cloud = formats::readPly(b);
-    if (!cloud.ok()) return Error::invalid("points", cloud.error().message());
-    return cloud;
+  std::optional<formats::PointFormat> format = formats::pointFormatFromMagic(b);
+  if (!format && startsWith(part.content_type, "text/")) format = formats::PointFormat::kXyz;
+  if (!format) {
+    return Error::unsupported(
+        "points",
+        "expected a PLY, PCD or LAS file, or XYZ text sent as text/plain, got " +
+            quoteInput(part.content_type.empty() ? "no Content-Type" : part.content_type));
   }
-  if (startsWith(part.content_type, "text/")) {
-    auto cloud = formats::readXyz(b);
-    if (!cloud.ok()) return Error::invalid("points", cloud.error().message());
-    return cloud;
+  auto read = formats::readPoints(b, *format, T_WS);
+  if (!read.ok()) {
+    const Error& e = read.error();
+    // LAZ and E57 stay 415 (their detail names a conversion); a malformed file is 400.
+    if (e.code == ErrorCode::kUnsupported) return Error::unsupported("points", e.message());
+    return Error::invalid("points", e.message());
   }
-  return Error::unsupported(
-      "points", "expected a PLY file or XYZ text sent as text/plain, got " +
-                    quoteInput(part.content_type.empty() ? "no Content-Type" : part.content_type));
+  return std::move(read->cloud);
 }
 
 const MultipartPart* findPart(const std::vector<MultipartPart>& parts, std::string_view name) {
@@ -57,11 +65,62 @@ Response scanAccepted(const storage::ScanRecord& record) {
   return r;
 }
 
+Result<storage::ScanStatus> parseScanStatus(std::string_view text) {
+  for (const auto status : {storage::ScanStatus::kQueued, storage::ScanStatus::kProcessing,
+                            storage::ScanStatus::kDone, storage::ScanStatus::kFailed}) {
+    if (text == storage::scanStatusName(status)) return status;
+  }
+  return Error::invalid("status",
+                        "is " + quoteInput(text) + "; expected queued, processing, done or failed");
+}
+
+Response scanPageResponse(const storage::ScanPage& page) {
+  Json list = Json::array();
+  for (const auto& s : page.scans) list.push_back(scanJson(s));
+  // The cursor is the last row of the page in base 10; clients treat it as opaque.
+  return jsonResponse(200, {{"scans", std::move(list)},
+                            {"next_cursor", page.next_after ? Json(std::to_string(*page.next_after))
+                                                            : Json(nullptr)}});
+}
+
 bool settled(const storage::ScanRecord& r) {
   return r.status == storage::ScanStatus::kDone || r.status == storage::ScanStatus::kFailed;
 }
 
 }  // namespace
+
+Result<Response> listScans(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({"status", "rover_id", "limit", "cursor"}));
+  storage::ScanQuery query;
+  if (const auto* v = call.query.find("status")) {
+    TA_ASSIGN_OR_RETURN(query.status, parseScanStatus(*v));
+  }
+  if (const auto* v = call.query.find("rover_id")) {
+    TA_RETURN_IF_ERROR(checkRoverId(*v, "rover_id"));
+    query.rover_id = *v;
+  }
+  if (const auto* v = call.query.find("limit")) {
+    TA_ASSIGN_OR_RETURN(
+        const auto limit,
+        parseInteger(*v, "limit", 1, static_cast<std::int64_t>(storage::kMaxScanPageLimit)));
+    query.limit = static_cast<std::size_t>(limit);
+  }
+  if (const auto* v = call.query.find("cursor")) {
+    auto after = parseInteger(*v, "cursor", 1, std::numeric_limits<std::int64_t>::max());
+    if (!after.ok())
+      return Error::invalid("cursor", "not a next_cursor this service gave: " + quoteInput(*v));
+    query.after = *after;
+  }
+  // A rover lists its own scans only; asking for another rover's lists
+  // nothing, as if that rover had none (getScan's 404 in list form).
+  if (call.caller && call.caller->role == storage::Role::kRover) {
+    const std::string own(storage::tokenRoverId(call.caller->name));
+    if (query.rover_id && *query.rover_id != own) return scanPageResponse({});
+    query.rover_id = own;
+  }
+  TA_ASSIGN_OR_RETURN(const auto page, call.atlas.queryScans(query));
+  return scanPageResponse(page);
+}
 
 Result<Response> getScan(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({"wait_ms"}));
@@ -71,6 +130,9 @@ Result<Response> getScan(const Call& call) {
     TA_ASSIGN_OR_RETURN(wait_ms, parseInteger(*w, "wait_ms", 0, kMaxScanWaitMs));
   }
   TA_ASSIGN_OR_RETURN(const auto record, call.atlas.scanRecord(id));
+  // Another rover's scan answers as a scan that is not there (storage's words).
+  TA_RETURN_IF_ERROR(
+      mayReadRoverRecord(call, record.rover_id, Error::notFound("scan_id", "no scan " + id.str())));
   if (wait_ms == 0 || settled(record)) return jsonResponse(200, scanJson(record));
 
   // Poll the queue's record: one indexed read per interval, and no thread
@@ -104,7 +166,7 @@ Result<Response> putScan(const Call& call) {
   if (meta_part == nullptr)
     return Error::invalid("meta", "the part \"meta\" (the scan's sidecar JSON) is missing");
   if (points_part == nullptr)
-    return Error::invalid("points", "the part \"points\" (PLY or XYZ) is missing");
+    return Error::invalid("points", "the part \"points\" (PLY, PCD, LAS or XYZ) is missing");
   if (meta_part->body.size() > kMaxScanMetaBytes) {
     return Error::tooLarge("meta", "larger than " + std::to_string(kMaxScanMetaBytes) + " bytes");
   }
@@ -126,7 +188,7 @@ Result<Response> putScan(const Call& call) {
     const auto& e = may.error();
     return Error{e.code, e.where == "rover_id" ? "meta.rover_id" : e.where, e.detail};
   }
-  TA_ASSIGN_OR_RETURN(scan.cloud, readPointsPart(*points_part));
+  TA_ASSIGN_OR_RETURN(scan.cloud, readPointsPart(*points_part, scan.meta.T_WS));
 
   // Backpressure before the commit, except for a scan already accepted: a
   // retry of it must be answered as the first push was.

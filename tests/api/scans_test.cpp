@@ -5,6 +5,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "support/point_writers.hpp"
 #include "support/scan_push.hpp"
 #include "ta/api/service.hpp"
 #include "ta/formats/xyz.hpp"
@@ -69,7 +70,7 @@ TEST_CASE("a pushed scan is committed as queued and answered 202 with its record
   CHECK(stored->meta.rover_id == scan.meta.rover_id);
 }
 
-TEST_CASE("repeating a push answers as the first did; other content under the same id is 409") {
+TEST_CASE("repeating a push answers as the first did, other content under the same id is 409") {
   PushHarness h;
   Scan scan = test::simScan(2, 30, 6, 60, 3000);
   REQUIRE(h.push(scan).status == 202);
@@ -96,6 +97,60 @@ TEST_CASE("XYZ text is taken as scan points when sent as text") {
   auto stored = h.api.atlas->loadScan(scan.meta.scan_id);
   REQUIRE(stored.ok());
   CHECK(stored->cloud.points_s.size() == scan.cloud.points_s.size());
+}
+
+TEST_CASE("PCD and LAS points are recognised by their bytes and taken into the sensor frame") {
+  PushHarness h;
+  const Scan scan = test::simScan(5, 30, 6, 60, 2000);
+  std::vector<Eigen::Vector3d> points_w;
+  for (const auto& p : scan.cloud.points_s)
+    points_w.push_back(scan.meta.T_WS.apply(p.cast<double>()));
+  // PCD in W with the pose as VIEWPOINT; LAS in W (its pose from the meta part).
+  test::PcdLayout pcd;
+  pcd.viewpoint = scan.meta.T_WS;
+  pcd.fields = {{"x", 'F', 8}, {"y", 'F', 8}, {"z", 'F', 8}};
+  test::LasLayout las;
+  las.minor = 3;
+  las.format = 3;
+  const std::pair<std::string, std::string> files[] = {{"PCD", test::writePcd(points_w, {}, pcd)},
+                                                       {"LAS", test::writeLas(points_w, {}, las)}};
+  for (std::size_t k = 0; k < 2; ++k) {
+    CAPTURE(files[k].first);
+    Scan pushed = scan;
+    pushed.meta.scan_id = test::idOf(100 + k);
+    auto parts = test::scanParts(pushed);
+    parts[1] = {"points", "application/octet-stream", files[k].second, "scan"};
+    const auto r = h.put(pushed.meta.scan_id.str(), test::formBody(parts));
+    INFO(r.body);
+    REQUIRE(r.status == 202);
+    auto stored = h.api.atlas->loadScan(pushed.meta.scan_id);
+    REQUIRE(stored.ok());
+    REQUIRE(stored->cloud.size() == scan.cloud.size());
+    double worst = 0;
+    for (std::size_t i = 0; i < scan.cloud.size(); ++i)
+      worst = std::max(worst, double((stored->cloud.points_s[i] - scan.cloud.points_s[i]).norm()));
+    CHECK(worst < 1e-4);  // LAS: half its 0.1 mm scale step per axis
+  }
+}
+
+TEST_CASE("LAZ and E57 points are refused with 415 naming the format and a conversion") {
+  PushHarness h;
+  const Scan scan = test::simScan(6, 30, 6, 60, 500);
+  std::string laz = test::writeLas({{1, 2, 3}}, {}, test::LasLayout{});
+  laz[test::kLasPointFormatAt] = static_cast<char>(0x80);
+  const std::pair<std::string, std::string> files[] = {
+      {"LAZ", laz}, {"E57", std::string("ASTM-E57\0\0\0\0", 12)}};
+  for (const auto& [name, bytes] : files) {
+    CAPTURE(name);
+    auto parts = test::scanParts(scan);
+    parts[1] = {"points", "application/octet-stream", bytes, "scan"};
+    const auto body = problemOf(h.put(scan.meta.scan_id.str(), test::formBody(parts)), 415);
+    CHECK(body["field"] == "points");
+    CHECK_THAT(body["detail"].get<std::string>(), Catch::Contains(name) &&
+                                                      Catch::Contains("convert it") &&
+                                                      Catch::Contains("pdal translate"));
+  }
+  CHECK(h.api.atlas->summary()->scans_queued == 0);
 }
 
 TEST_CASE("a bad push is refused with the status and field that say why, and queues nothing") {
@@ -143,6 +198,10 @@ TEST_CASE("a bad push is refused with the status and field that say why, and que
        test::formContentType(), 400, "points"},
       {"bad XYZ", id, with(1, {"points", "text/plain", "1 2 x\n", ""}), test::formContentType(),
        400, "points"},
+      {"broken PCD", id, with(1, {"points", "", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\n", ""}),
+       test::formContentType(), 400, "points"},
+      {"broken LAS", id, with(1, {"points", "", "LASF" + std::string(300, '\0'), ""}),
+       test::formContentType(), 400, "points"},
   };
   for (const auto& c : cases) {
     INFO(c.what);
@@ -153,7 +212,7 @@ TEST_CASE("a bad push is refused with the status and field that say why, and que
   CHECK(h.queue.queued == 0);
 }
 
-TEST_CASE("a rover pushes only its own scans; an admin pushes any; an operator or no token none") {
+TEST_CASE("a rover pushes only its own scans, an admin pushes any, an operator or no token none") {
   PushHarness h;
   const Scan scan = test::simScan(8, 30, 6, 60, 2000);
   const std::string other_rover = h.api.makeToken("rover-2", storage::Role::kRover);
@@ -223,7 +282,7 @@ TEST_CASE("a push with t = [1e308, 0, 0] is a 400 naming meta.pose.t and stores 
   CHECK_FALSE(h.api.atlas->loadScan(scan.meta.scan_id).ok());
 }
 
-TEST_CASE("a pushed quaternion of norm 1.0005 is stored renormalised; one of norm 1.01 is 400") {
+TEST_CASE("a pushed quaternion of norm 1.0005 is stored renormalised, one of norm 1.01 is 400") {
   PushHarness h;
   Scan scan = test::simScan(22, 30, 6, 60, 2000);
   const Eigen::Quaterniond q = scan.meta.T_WS.rotation.normalized();
@@ -253,4 +312,60 @@ TEST_CASE("a pushed covariance with a NaN or not symmetric is a 400 naming meta.
   CHECK_THAT(problemOf(h.push(scan), 400)["field"].get<std::string>(),
              Catch::StartsWith("meta.pose.covariance"));
   CHECK(h.api.atlas->summary()->scans_queued == 0);
+}
+
+TEST_CASE("GET /v1/scans lists records by status and rover a page at a time, a rover its own") {
+  PushHarness h;
+  for (std::uint64_t n = 1; n <= 5; ++n) {
+    const Scan scan = test::tinyScan(n, Pose::identity(), n <= 3 ? "sim-rover-1" : "rover-2");
+    REQUIRE(h.api.atlas->enqueueScan(scan, 1).ok());
+  }
+  auto claimed = h.api.atlas->claimNextScan();
+  REQUIRE(claimed.ok());
+  REQUIRE(claimed->has_value());
+  REQUIRE(h.api.atlas->failScan(test::idOf(1), "too few points").ok());
+  const auto ids = [](const api::Response& r) {
+    REQUIRE(r.status == 200);
+    std::vector<std::string> out;
+    const auto body = json::parse(r.body);
+    for (const auto& s : body["scans"]) out.push_back(s["scan_id"]);
+    return out;
+  };
+  const std::string reader = h.api.token;
+  CHECK(ids(h.api.getAs(reader, "/v1/scans")).size() == 5);
+  const auto failed = json::parse(h.api.getAs(reader, "/v1/scans?status=failed").body);
+  REQUIRE(failed["scans"].size() == 1);
+  CHECK(failed["scans"][0]["error"] == "too few points");
+  CHECK(failed["next_cursor"].is_null());
+  CHECK(ids(h.api.getAs(reader, "/v1/scans?rover_id=rover-2")) ==
+        std::vector<std::string>{test::idOf(4).str(), test::idOf(5).str()});
+  // Two pages of two, then the last one.
+  const auto first = json::parse(h.api.getAs(reader, "/v1/scans?limit=2").body);
+  REQUIRE(first["next_cursor"].is_string());
+  const auto second = json::parse(
+      h.api.getAs(reader, "/v1/scans?limit=2&cursor=" + first["next_cursor"].get<std::string>())
+          .body);
+  CHECK(second["scans"][0]["scan_id"] == test::idOf(3).str());
+  const auto third = json::parse(
+      h.api.getAs(reader, "/v1/scans?limit=2&cursor=" + second["next_cursor"].get<std::string>())
+          .body);
+  CHECK(third["scans"].size() == 1);
+  CHECK(third["next_cursor"].is_null());
+  // A rover sees its own scans, and none of another rover's.
+  CHECK(ids(h.api.getAs(h.rover, "/v1/scans")) ==
+        std::vector<std::string>{test::idOf(1).str(), test::idOf(2).str(), test::idOf(3).str()});
+  CHECK(ids(h.api.getAs(h.rover, "/v1/scans?rover_id=rover-2")).empty());
+  CHECK(ids(h.api.getAs(h.rover, "/v1/scans?status=failed")) ==
+        std::vector<std::string>{test::idOf(1).str()});
+  // Bad filters name themselves.
+  for (const auto& [target, field] :
+       std::vector<std::pair<std::string, std::string>>{{"/v1/scans?status=lost", "status"},
+                                                        {"/v1/scans?rover_id=a%20b", "rover_id"},
+                                                        {"/v1/scans?limit=0", "limit"},
+                                                        {"/v1/scans?limit=1001", "limit"},
+                                                        {"/v1/scans?cursor=abc", "cursor"},
+                                                        {"/v1/scans?colour=red", "colour"}}) {
+    INFO(target);
+    CHECK(problemOf(h.api.getAs(reader, target), 400)["field"] == field);
+  }
 }
