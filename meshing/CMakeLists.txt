@@ -16,6 +16,7 @@
 
 add_library(ta_core STATIC
   core/src/result.cpp
+  core/src/exit_code.cpp
   core/src/ids.cpp
   core/src/time.cpp
   core/src/pose.cpp

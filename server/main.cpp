@@ -16,6 +16,7 @@
 #include "ingest_workers.hpp"
 #include "ta/api/service.hpp"
 #include "ta/cli/meshing_options.hpp"
+#include "ta/core/exit_code.hpp"
 #include "ta/core/version.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/tokens.hpp"
@@ -99,6 +100,13 @@ ta::Result<rlim_t> raiseFileLimit(std::uint32_t max_connections) {
             " or raise the limit");
   }
   return limit.rlim_cur;
+}
+
+// Prints "atlasd: <where>: <detail>" and returns the exit code of the table
+// `atlas` uses too (ta/core/exit_code.hpp): a corrupt atlas is 4 for both.
+int reportError(const ta::Error& error) {
+  std::cerr << "atlasd: " << error.message() << "\n";
+  return ta::exitCodeFor(error.code);
 }
 
 }  // namespace
@@ -219,7 +227,7 @@ int main(int argc, char** argv) {
   // Ranges as `atlas ingest` checks them, naming the flag; a usage error.
   if (const auto s = ta::storage::validateIngestParams(opt.ingest.params); !s.ok()) {
     std::cerr << "atlasd: " << ta::cli::onFlag(ingest_flags, s.error()).message() << "\n";
-    return 2;
+    return ta::kExitUsage;
   }
 
   auto logger = spdlog::stderr_color_mt("atlasd");
@@ -229,24 +237,21 @@ int main(int argc, char** argv) {
 
   if (const auto s = parseListen(opt.listen, opt.http); !s.ok()) {
     std::cerr << "atlasd: " << s.error().message() << "\n";
-    return 2;
+    return ta::kExitUsage;
   }
   if (const auto s = ta::server::checkConfig(opt.http); !s.ok()) {
     std::cerr << "atlasd: --" << flagName(s.error().where) << ": " << s.error().detail << "\n";
-    return 2;
+    return ta::kExitUsage;
   }
   const auto files = raiseFileLimit(opt.http.limits.max_connections);
   if (!files.ok()) {
     std::cerr << "atlasd: --max-connections: " << files.error().detail << "\n";
-    return 2;
+    return ta::kExitUsage;
   }
 
   // Open (and migrate) the atlas up front: a bad file fails the start, not a request.
   auto atlas = ta::storage::Atlas::open(opt.db_path);
-  if (!atlas.ok()) {
-    std::cerr << "atlasd: " << atlas.error().message() << "\n";
-    return 1;
-  }
+  if (!atlas.ok()) return reportError(atlas.error());
   ta::api::Metrics metrics;
   ta::server::IngestWorkers workers(
       **atlas, opt.ingest,
@@ -269,10 +274,7 @@ int main(int argc, char** argv) {
       });
   // Scans a crash left behind are meshed again before anything new.
   const auto recovered = workers.start();
-  if (!recovered.ok()) {
-    std::cerr << "atlasd: " << recovered.error().message() << "\n";
-    return 1;
-  }
+  if (!recovered.ok()) return reportError(recovered.error());
   if (*recovered > 0) spdlog::info("recovered {} interrupted scans", *recovered);
   opt.service.ingest = &workers;
   opt.service.metrics = &metrics;
@@ -290,10 +292,7 @@ int main(int argc, char** argv) {
       },
       &metrics);
   const auto port = server.start();
-  if (!port.ok()) {
-    std::cerr << "atlasd: " << port.error().message() << "\n";
-    return 1;
-  }
+  if (!port.ok()) return reportError(port.error());
   // Tests and scripts read this line to learn the port.
   std::printf("atlasd listening on http://%s:%u\n", opt.http.host.c_str(), unsigned{*port});
   std::fflush(stdout);
@@ -322,5 +321,5 @@ int main(int argc, char** argv) {
   // stay queued for the next start.
   workers.stop();
   spdlog::info("stopped");
-  return 0;
+  return ta::kExitOk;
 }

@@ -8,6 +8,7 @@
 #include <functional>
 
 #include "ta/cli/options.hpp"
+#include "ta/core/exit_code.hpp"
 #include "ta/core/result.hpp"
 
 namespace ta::tools {
@@ -20,9 +21,8 @@ using cli::parsesAs;
 
 using CommandRunner = std::function<int()>;
 
-// Exit codes: 0 success, 1 the work failed (a reason was printed), 2 bad usage
-// or bad input, 3 not found, 4 corrupt data, 5 I/O.
-int exitCodeFor(ErrorCode code);
+// Exit codes: the one table atlasd uses too (ta/core/exit_code.hpp).
+using ta::exitCodeFor;
 
 // Prints "atlas: <where>: <detail>" to stderr and returns exitCodeFor(code).
 int reportError(const Error& error);

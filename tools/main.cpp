@@ -8,23 +8,6 @@
 
 namespace ta::tools {
 
-int exitCodeFor(ErrorCode code) {
-  switch (code) {
-    case ErrorCode::kInvalid:
-    case ErrorCode::kUnsupported:
-    case ErrorCode::kTooLarge:
-      return 2;
-    case ErrorCode::kNotFound:
-      return 3;
-    case ErrorCode::kCorrupt:
-      return 4;
-    case ErrorCode::kIo:
-      return 5;
-    default:
-      return 1;
-  }
-}
-
 int reportError(const Error& error) {
   std::cerr << "atlas: " << error.message() << "\n";
   return exitCodeFor(error.code);
@@ -60,8 +43,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     // CLI11 prints the help or the message; its own codes for usage errors
     // (106, 114, ...) become ours (command.hpp): 2.
-    return app.exit(e) == 0 ? 0 : 2;
+    return app.exit(e) == 0 ? ta::kExitOk : ta::kExitUsage;
   }
-  if (!runner) return 2;
+  if (!runner) return ta::kExitUsage;
   return runner();
 }

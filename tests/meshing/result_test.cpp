@@ -2,6 +2,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "ta/core/exit_code.hpp"
 #include "ta/core/ids.hpp"
 #include "ta/core/pose.hpp"
 
@@ -52,4 +53,19 @@ TEST_CASE("pose validation names the quaternion when it is not unit") {
   pose.rotation = Eigen::Quaterniond::Identity();
   pose.translation_m.x() = std::numeric_limits<double>::quiet_NaN();
   CHECK(ta::validatePose(pose).error().where == "pose.t");
+}
+
+TEST_CASE("exitCodeFor gives the exit code README documents for each kind of error") {
+  CHECK(ta::exitCodeFor(ta::ErrorCode::kInvalid) == 2);
+  CHECK(ta::exitCodeFor(ta::ErrorCode::kUnsupported) == 2);
+  CHECK(ta::exitCodeFor(ta::ErrorCode::kTooLarge) == 2);
+  CHECK(ta::exitCodeFor(ta::ErrorCode::kNotFound) == 3);
+  CHECK(ta::exitCodeFor(ta::ErrorCode::kCorrupt) == 4);
+  CHECK(ta::exitCodeFor(ta::ErrorCode::kIo) == 5);
+  for (const auto code :
+       {ta::ErrorCode::kConflict, ta::ErrorCode::kPrecondition, ta::ErrorCode::kBusy,
+        ta::ErrorCode::kUnauthorized, ta::ErrorCode::kForbidden, ta::ErrorCode::kInternal}) {
+    INFO(ta::errorCodeName(code));
+    CHECK(ta::exitCodeFor(code) == 1);
+  }
 }

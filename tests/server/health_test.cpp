@@ -8,10 +8,13 @@
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <vector>
 
+#include "storage/fixtures.hpp"
 #include "support/atlasd_process.hpp"
 #include "support/http_client.hpp"
 #include "support/temp_dir.hpp"
+#include "ta/core/exit_code.hpp"
 #include "ta/core/version.hpp"
 #include "ta/storage/atlas.hpp"
 #include "tools/run_program.hpp"
@@ -112,27 +115,53 @@ TEST_CASE("atlasd refuses a malformed listen address with a usage error") {
 }
 
 TEST_CASE(
-    "atlasd refuses to start on an atlas whose schema version is damaged and says so, not "
+    "atlasd refuses to start on a corrupt atlas with exit code 4, naming the damage, never "
     "'upgrade'") {
   ta::test::TempDir dir;
-  const std::string db = (dir.path() / "a.db").string();
-  REQUIRE(ta::storage::Atlas::open(db).ok());
-  {
-    // The file header's user_version (offset 60) reads 9999, the atlas_info
-    // row still says the real version.
-    std::fstream f(db, std::ios::in | std::ios::out | std::ios::binary);
-    f.seekp(60);
-    f.write("\0\0\x27\x0f", 4);
+  const std::string sound = (dir.path() / "sound.db").string();
+  REQUIRE(ta::storage::Atlas::open(sound).ok());
+  const auto copyOf = [&](const std::string& name) {
+    const std::string path = (dir.path() / name).string();
+    std::filesystem::copy_file(sound, path);
+    return path;
+  };
+  const auto patched = [&](const std::string& name, std::streamoff offset,
+                           const std::string& bytes) {
+    const std::string path = copyOf(name);
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(offset);
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     REQUIRE(f);
+    return path;
+  };
+  struct Case {
+    std::string db;
+    std::string expected;  // in what atlasd prints
+  };
+  std::vector<Case> cases;
+  // The file header's user_version (offset 60) reads 9999 while the
+  // atlas_info row still says the real version: this was exit 1.
+  cases.push_back({patched("version.db", 60, std::string("\0\0\x27\x0f", 4)),
+                   "atlasd: atlas: the file header says schema version 9999"});
+  cases.push_back({patched("magic.db", 0, "SQLite format 9"), "not a database"});
+  // Offset 44: SQLite's schema format number (1 to 4).
+  cases.push_back(
+      {patched("format.db", 44, std::string("\0\0\0\x09", 4)), "unsupported file format"});
+  {
+    const std::string row = copyOf("row.db");
+    ta::test::rawExec(row, "UPDATE atlas_info SET value = '70' WHERE key = 'schema_version'");
+    cases.push_back({row, "its schema_version row says '70'"});
   }
-  const auto run = ta::test::runProgram(kAtlasd, {"--db", db, "--listen", "127.0.0.1:0"},
-                                        std::chrono::seconds(30));
-  INFO(run.output);
-  CHECK(run.exit_code == 1);
-  CHECK_THAT(run.output,
-             Catch::Contains("atlasd: atlas: the file header says schema version 9999"));
-  CHECK_THAT(run.output, Catch::Contains("restore the atlas from a backup"));
-  CHECK_THAT(run.output, !Catch::Contains("upgrade"));
+  for (const auto& c : cases) {
+    const auto run = ta::test::runProgram(kAtlasd, {"--db", c.db, "--listen", "127.0.0.1:0"},
+                                          std::chrono::seconds(30));
+    INFO(c.db << ": " << run.output);
+    CHECK(run.exit_code == ta::kExitCorrupt);
+    CHECK(run.exit_code == 4);  // the number README's table documents
+    CHECK_THAT(run.output, Catch::Contains(c.expected));
+    CHECK_THAT(run.output, !Catch::Contains("upgrade"));
+    CHECK_THAT(run.output, !Catch::Contains("listening"));
+  }
 }
 
 TEST_CASE("atlasd has atlas ingest's meshing options and names the flag of one out of range") {
