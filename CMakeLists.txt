@@ -28,7 +28,7 @@ option(TA_WERROR "Make warnings errors (-Werror on the ta_warnings interface tar
 # libFuzzer targets (fuzz/) in a build tree of their own (`make fuzz`): clang
 # only; the libraries get -fsanitize=fuzzer-no-link,address,undefined (through
 # ta_sanitize) and only what the fuzzers link is built: no tests, benches,
-# viewer, server or tools.
+# viewer or tools, and of the server its framing library alone.
 option(TA_FUZZ "Build the libFuzzer targets (fuzz/) and only what they need; clang only" OFF)
 if(TA_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -91,6 +91,7 @@ add_subdirectory(meshing)
 add_subdirectory(storage)
 add_subdirectory(api)
 if(TA_FUZZ)
+  add_subdirectory(server)  # its framing library alone (server/CMakeLists.txt)
   add_subdirectory(fuzz)
 else()
   add_subdirectory(tools/sim)

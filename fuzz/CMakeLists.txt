@@ -9,12 +9,18 @@ foreach(line ${ta_fuzz_lines})
   string(REGEX REPLACE " .*" "" name "${line}")
   string(REGEX REPLACE "^fuzz_" "" stem "${name}")
   add_executable(${name} ${stem}_fuzzer.cpp)
-  # ta_api brings every library below it; the linker takes what the target
-  # uses. The api's internal parsers (query.hpp, multipart.hpp,
-  # handlers.hpp) are not in its public headers: the fuzzers reach into
-  # api/src for them.
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/api/src)
-  target_link_libraries(${name} PRIVATE ta_api ta_warnings ta_sanitize)
+  if(name STREQUAL "fuzz_http_framing")
+    # The transport's framing rules sit below the api (server/http_framing.hpp):
+    # Beast and that library alone, so this target builds without the rest.
+    target_link_libraries(${name} PRIVATE ta_http_framing ta_core ta_warnings ta_sanitize)
+  else()
+    # ta_api brings every library below it; the linker takes what the target
+    # uses. The api's internal parsers (query.hpp, multipart.hpp,
+    # handlers.hpp) are not in its public headers: the fuzzers reach into
+    # api/src for them.
+    target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/api/src)
+    target_link_libraries(${name} PRIVATE ta_api ta_warnings ta_sanitize)
+  endif()
   # libFuzzer's main() and its coverage of the target itself.
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)

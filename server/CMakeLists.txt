@@ -1,6 +1,20 @@
 # atlasd: Boost.Asio/Beast transport around the api. The transport is a
 # library so that its transport-free parts (connection slots, client
 # addresses) have unit tests; main.cpp is the program.
+
+# The HTTP/1.1 framing rules: Beast and std only, below the api, so that the
+# fuzzer of fuzz/ links them alone (with TA_FUZZ, this is all of server/ that
+# is built).
+add_library(ta_http_framing STATIC http_framing.cpp)
+target_include_directories(ta_http_framing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ta_http_framing PUBLIC Boost::boost Boost::system PRIVATE ta_warnings ta_sanitize)
+if(TA_FUZZ)
+  # Beast's asserts go to the fuzzer's handler (fuzz/http_framing_fuzzer.cpp),
+  # in the library and the fuzzer alike so both expand BOOST_ASSERT the same way.
+  target_compile_definitions(ta_http_framing PUBLIC BOOST_ENABLE_ASSERT_HANDLER)
+  return()
+endif()
+
 add_library(ta_server STATIC
   http_server.cpp
   connection_slots.cpp
@@ -9,7 +23,7 @@ add_library(ta_server STATIC
 )
 target_include_directories(ta_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ta_server
-  PUBLIC ta_api Boost::system Threads::Threads
+  PUBLIC ta_api ta_http_framing Boost::system Threads::Threads
   PRIVATE ta_warnings ta_sanitize)
 
 add_executable(atlasd main.cpp)

@@ -24,6 +24,7 @@
 
 #include "client_address.hpp"
 #include "connection_slots.hpp"
+#include "http_framing.hpp"
 
 namespace ta::server {
 namespace {
@@ -138,83 +139,6 @@ struct Shared {
   std::mutex mutex;
   std::unordered_map<ConnectionSlots::Id, std::weak_ptr<Session>> sessions;
 };
-
-std::string lowerCase(std::string_view s) {
-  std::string out(s);
-  for (char& c : out) {
-    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
-  }
-  return out;
-}
-
-// The list elements of a field value (comma-separated, optional whitespace
-// around each, empty elements skipped), lower-cased.
-std::vector<std::string> listElements(std::string_view value) {
-  std::vector<std::string> out;
-  while (!value.empty()) {
-    const auto comma = value.find(',');
-    std::string_view item = value.substr(0, comma);
-    while (!item.empty() && (item.front() == ' ' || item.front() == '\t')) item.remove_prefix(1);
-    while (!item.empty() && (item.back() == ' ' || item.back() == '\t')) item.remove_suffix(1);
-    if (!item.empty()) out.push_back(lowerCase(item));
-    if (comma == std::string_view::npos) break;
-    value.remove_prefix(comma + 1);
-  }
-  return out;
-}
-
-// A Host value that can be uri-host [":" port] (RFC 3986 reg-name, IPv4 or
-// IP-literal characters); empty is allowed (RFC 9112 §3.2).
-bool isHostValue(std::string_view value) {
-  for (const char c : value) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    std::string_view("-._~!$&'()*+,;=:[]%").find(c) != std::string_view::npos;
-    if (!ok) return false;
-  }
-  return true;
-}
-
-// Why a parsed request header breaks the framing rules of RFC 9112 that
-// Beast lets through, or nothing. Each is answered 400 and the connection
-// closed, since where the next request begins is no longer known:
-// - Transfer-Encoding (§6.1, §6.3): chunked is the only coding atlasd
-//   decodes, so the codings of every Transfer-Encoding field together must
-//   be exactly "chunked" (an unknown, stacked or non-final coding would
-//   leave the body to be read as the next request); none in HTTP/1.0; never
-//   together with Content-Length (a proxy may frame by either: refused
-//   rather than the §6.3 "TE wins", so no two parties disagree).
-// - Host (§3.2): exactly one in HTTP/1.1, at most one before, with a valid
-//   value.
-std::optional<std::string> framingProblem(const http::request_header<>& header) {
-  bool has_coding_field = false;
-  std::vector<std::string> codings;
-  for (auto [it, end] = header.equal_range(http::field::transfer_encoding); it != end; ++it) {
-    has_coding_field = true;
-    for (auto& c : listElements(std::string_view(it->value().data(), it->value().size())))
-      codings.push_back(std::move(c));
-  }
-  if (has_coding_field) {
-    if (codings.size() != 1 || codings[0] != "chunked") {
-      std::string list;
-      for (const auto& c : codings) list += (list.empty() ? "" : ", ") + c;
-      return "Transfer-Encoding '" + list.substr(0, 100) +
-             "' is not supported: only chunked, once (RFC 9112 section 6.1)";
-    }
-    if (header.count(http::field::content_length) > 0)
-      return std::string(
-          "Transfer-Encoding and Content-Length together are refused (RFC 9112 section 6.3)");
-    if (header.version() < 11)
-      return std::string("Transfer-Encoding in an HTTP/1.0 request (RFC 9112 section 6.1)");
-  }
-  const auto hosts = header.count(http::field::host);
-  if (hosts > 1) return std::string("more than one Host field (RFC 9112 section 3.2)");
-  if (hosts == 0 && header.version() >= 11)
-    return std::string("an HTTP/1.1 request needs a Host field (RFC 9112 section 3.2)");
-  if (hosts == 1 && !isHostValue(std::string_view(header[http::field::host].data(),
-                                                  header[http::field::host].size())))
-    return std::string("Host is not host[:port] (RFC 9112 section 3.2)");
-  return std::nullopt;
-}
 
 // The address of a peer without its port, IPv4-mapped IPv6 as IPv4.
 std::string peerAddress(const tcp::endpoint& ep) {
@@ -356,27 +280,11 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Feeds the buffered bytes to the parser until the header is complete,
   // reading more while it is not. The header block (request line, fields,
-  // every CRLF) may be at most header_limit_bytes (431 past it).
+  // every CRLF) may be at most header_limit_bytes (431 past it): feedHeader.
   void parseHeader() {
-    const std::uint64_t limit = shared_.limits.header_limit_bytes;
-    beast::error_code ec;
-    while (buffer_.size() > 0 && !parser_->is_header_done()) {
-      const std::size_t used = parser_->put(buffer_.data(), ec);
-      buffer_.consume(used);
-      header_bytes_ += used;
-      if (ec == http::error::need_more) {
-        ec = {};
-        break;
-      }
-      if (ec) return onReadHeader(ec);
-    }
-    if (parser_->is_header_done()) {
-      if (header_bytes_ > limit) return onReadHeader(http::error::header_limit);
-      return onReadHeader({});
-    }
-    // Incomplete: everything buffered belongs to the header, which needs at
-    // least one byte more.
-    if (header_bytes_ + buffer_.size() >= limit) return onReadHeader(http::error::header_limit);
+    const auto feed =
+        feedHeader(*parser_, buffer_, header_bytes_, shared_.limits.header_limit_bytes);
+    if (feed.progress != HeaderProgress::kNeedMore) return onReadHeader(feed.ec);
     stream_.async_read_some(buffer_.prepare(4096),
                             [self = shared_from_this()](beast::error_code read_ec, std::size_t n) {
                               if (read_ec) return self->onReadHeader(read_ec);

@@ -82,7 +82,7 @@ add_test(NAME "api_tests: api/openapi.json validates against the OpenAPI 3.1 sch
 ta_add_test_binary(server_tests
   SOURCES server/health_test.cpp server/ingest_test.cpp server/bad_requests_test.cpp server/auth_test.cpp
           server/framing_test.cpp server/connection_slots_test.cpp server/client_address_test.cpp
-          server/hostile_clients_test.cpp server/slow_clients_test.cpp
+          server/hostile_clients_test.cpp server/slow_clients_test.cpp server/http_framing_test.cpp
           support/http_client.cpp
   LIBS ta_server ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json Boost::system
        Threads::Threads)
