@@ -1,8 +1,10 @@
 // `atlas check --db ATLAS`: the atlas verified end to end (SQLite integrity,
 // the spatial index against the submaps, every mesh blob's checksum and
 // decode, every kept raw scan's payload hash, every DEM tile's checksum, the
-// slope histograms of every submap row adding up, every stored pose, box and
-// graph edge within the bounds of ta/core/bounds.hpp).
+// checksum of every submap row's small blobs and their slope histograms
+// adding up, every graph edge's covariance and model's parameters against
+// their checksums, every stored pose, box and graph edge within the bounds of
+// ta/core/bounds.hpp).
 // Exit 0 when sound, 4 when anything is wrong (each finding printed) and when
 // the file cannot be read as an atlas at all (not SQLite, a damaged SQLite
 // header, a schema version that disagrees with itself), as other errors
@@ -57,8 +59,10 @@ void addCheckCommand(CLI::App& root, CommandRunner& runner) {
       "check",
       "Verify an atlas: PRAGMA integrity_check, the R*Tree against the submap boxes, every mesh "
       "blob's checksum "
-      "and decode, every kept raw scan's payload hash, every DEM tile's checksum, stored poses, "
-      "boxes and graph edges within the bounds. Lists the submaps whose surface_error_m is unknown "
+      "and decode, every kept raw scan's payload hash, every DEM tile's checksum, the checksums of "
+      "submap rows' covariances and slope histograms, graph edges' covariances and models' "
+      "parameters, stored poses, boxes and graph edges within the bounds. Lists the submaps whose "
+      "surface_error_m is unknown "
       "as \"one-way only\" (a "
       "warning: "
       "only direction (a) of the bound was ever proven for them; compact them from their raw "

@@ -360,11 +360,18 @@ Status Atlas::revokeToken(const std::string& name) {
 
 namespace {
 
-constexpr const char* kModelColumns = "version, params, created_at_ms, active, note";
+// The last is 1 when the parameters match their checksum (schema/0008).
+constexpr const char* kModelColumns =
+    "version, params, created_at_ms, active, note, "
+    "params_sha256 IS NOT NULL AND params_sha256 = ta_sha256(params)";
 
-ClassModel modelFromRow(Statement& st) {
+// kCorrupt ("model N") for parameters that fail their checksum.
+Result<ClassModel> modelFromRow(Statement& st) {
   ClassModel m;
   m.version = static_cast<int>(st.columnInt(0));
+  if (st.columnInt(5) != 1) {
+    return Error::corrupt("model " + std::to_string(m.version), "parameters fail their checksum");
+  }
   m.params = st.columnText(1);
   m.created_at_ms = st.columnInt(2);
   m.active = st.columnInt(3) != 0;
@@ -410,7 +417,8 @@ Result<std::optional<ClassModel>> Atlas::activeModel() {
                                                " FROM class_models WHERE active = 1"));
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
   if (!row) return std::optional<ClassModel>();
-  return std::optional<ClassModel>(modelFromRow(*st));
+  TA_ASSIGN_OR_RETURN(ClassModel model, modelFromRow(*st));
+  return std::optional<ClassModel>(std::move(model));
 }
 
 Result<std::vector<ClassModel>> Atlas::listModels() {

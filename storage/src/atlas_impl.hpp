@@ -112,8 +112,10 @@ struct Atlas::Impl {
 // The columns submapFromRow reads, in order ("s." is the submaps table), and
 // how many: a query may select more after them.
 const std::string& submapColumns();
-inline constexpr int kSubmapColumnCount = 64;
-SubmapRecord submapFromRow(Statement& st);
+inline constexpr int kSubmapColumnCount = 65;
+// kCorrupt ("submap N") when the row's small blobs (pose covariance, slope
+// histograms) fail their checksum (schema/0008): never a record of them.
+Result<SubmapRecord> submapFromRow(Statement& st);
 Result<SubmapRecord> loadSubmap(Database& db, SubmapId id);
 Result<std::string> loadVerifiedBlob(Database& db, SubmapId id);
 

@@ -22,8 +22,9 @@ Result<std::vector<std::int64_t>> idRows(Database& db, const std::string& sql) {
   return collectRows<std::int64_t>(st, [](Statement& row) { return row.columnInt(0); });
 }
 
-// A slope histogram is a pair of blobs in the submap row without a checksum
-// of their own; what they must add up to catches a damaged one: a count per
+// A slope histogram is a pair of blobs in the submap row, under the row's
+// checksum since schema/0008 (a row stored before it was checksummed as it
+// was); what they must add up to catches what was damaged before: a count per
 // bin of 90 / bin_deg that sums to the mesh's triangles (when they are known:
 // the full-resolution one stays as built through a mesh-only compaction,
 // which changes triangles_full), and area fractions in [0, 1] that sum to 1
@@ -113,7 +114,12 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
     const std::string where = "submap " + std::to_string(raw_id);
     ++report.submaps_checked;
     if (progress) progress(++done, total);
-    TA_ASSIGN_OR_RETURN(const SubmapRecord record, loadSubmap(db, id));
+    auto loaded = loadSubmap(db, id);
+    if (!loaded.ok() && loaded.error().code == ErrorCode::kCorrupt) {
+      issue(where, loaded.error().detail);
+      continue;
+    }
+    TA_ASSIGN_OR_RETURN(const SubmapRecord record, std::move(loaded));
     if (!record.surface_error_m) {
       report.warnings.push_back(
           {where,
@@ -158,13 +164,17 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
     if (!(off <= 1e-6)) issue(where, "stored box does not match its mesh at its pose");
   }
   {
-    TA_ASSIGN_OR_RETURN(
-        Query st,
-        db.prepare("SELECT id, tx_m, ty_m, tz_m, qw, qx, qy, qz, covariance FROM graph_edges "
-                   "ORDER BY id"));
+    TA_ASSIGN_OR_RETURN(Query st,
+                        db.prepare("SELECT id, tx_m, ty_m, tz_m, qw, qx, qy, qz, covariance, "
+                                   "covariance_sha256 IS NOT NULL AND covariance_sha256 = "
+                                   "ta_sha256_fields(covariance) FROM graph_edges ORDER BY id"));
     for (;;) {
       TA_ASSIGN_OR_RETURN(const bool row, st->step());
       if (!row) break;
+      if (st->columnInt(9) != 1) {
+        issue("edge " + std::to_string(st->columnInt(0)), "covariance fails its checksum");
+        continue;
+      }
       Pose T_from_to;
       T_from_to.translation_m = {st->columnDouble(1), st->columnDouble(2), st->columnDouble(3)};
       T_from_to.rotation = Eigen::Quaterniond(st->columnDouble(4), st->columnDouble(5),
@@ -180,6 +190,15 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
         issue("edge " + std::to_string(st->columnInt(0)), "out of bounds: " + s.error().message());
       }
     }
+  }
+  {
+    TA_ASSIGN_OR_RETURN(
+        const auto damaged_models,
+        idRows(db,
+               "SELECT version FROM class_models WHERE params_sha256 IS NULL OR params_sha256 <> "
+               "ta_sha256(params) ORDER BY version"));
+    for (auto v : damaged_models)
+      issue("model " + std::to_string(v), "parameters fail their checksum");
   }
   {
     // The DEM: every tile against its checksum, then (all sound) the grid

@@ -50,11 +50,17 @@ Result<std::shared_ptr<const ActiveModel>> activeModelIn(Atlas::Impl& impl, Data
     std::lock_guard lock(impl.model_mu);
     if (impl.model_cache && impl.model_cache->version == version) return impl.model_cache;
   }
-  TA_ASSIGN_OR_RETURN(Query pq, db.prepare("SELECT params FROM class_models WHERE version = ?"));
+  TA_ASSIGN_OR_RETURN(Query pq,
+                      db.prepare("SELECT params, params_sha256 IS NOT NULL AND params_sha256 = "
+                                 "ta_sha256(params) FROM class_models WHERE version = ?"));
   pq->bind(1, std::int64_t{version});
   TA_ASSIGN_OR_RETURN(const bool prow, pq->step());
   if (!prow)
     return Error::internal("model", "active model " + std::to_string(version) + " vanished");
+  // Checked before it parses: a flipped digit of a weight still parses.
+  if (pq->columnInt(1) != 1) {
+    return Error::corrupt("model " + std::to_string(version), "parameters fail their checksum");
+  }
   auto parsed = terrain::parseTerrainModel(pq->columnText(0));
   if (!parsed.ok()) {
     return Error::corrupt("model " + std::to_string(version),
@@ -126,8 +132,11 @@ Result<RelabelReport> Atlas::relabelSubmaps(const CheckProgress& progress) {
                           w.db->prepare("SELECT " + submapColumns() +
                                         " FROM submaps s WHERE s.id > ? ORDER BY s.id LIMIT ?"));
       st->bind(1, after).bind(2, static_cast<std::int64_t>(kRelabelBatch));
-      TA_RETURN_IF_ERROR(
-          forEachRow(st, [&](Statement& row) { batch.push_back(submapFromRow(row)); }));
+      TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) -> Status {
+        TA_ASSIGN_OR_RETURN(SubmapRecord record, submapFromRow(row));
+        batch.push_back(std::move(record));
+        return {};
+      }));
     }
     if (batch.empty()) break;
     const std::int64_t now = nowMs();

@@ -105,14 +105,15 @@ Result<Snapshot> takeSnapshot(Atlas::Impl& impl) {
                              ", length(m.mesh_draco), (SELECT length(p.points) FROM scan_points p "
                              "WHERE p.scan_row = s.scan_row) FROM submaps s JOIN submap_meshes m "
                              "ON m.submap_id = s.id ORDER BY s.id"));
-    TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) {
+    TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) -> Status {
       Candidate c;
-      c.record = submapFromRow(row);
+      TA_ASSIGN_OR_RETURN(c.record, submapFromRow(row));
       c.mesh_bytes = row.columnInt(kSubmapColumnCount);
       if (!row.columnIsNull(kSubmapColumnCount + 1)) {
         c.raw_bytes = row.columnInt(kSubmapColumnCount + 1);
       }
       s.submaps.push_back(std::move(c));
+      return {};
     }));
   }
   {

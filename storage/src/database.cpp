@@ -1,5 +1,9 @@
 #include "database.hpp"
 
+#include <optional>
+#include <string_view>
+#include <vector>
+
 #include "hash.hpp"
 
 namespace ta::storage {
@@ -14,6 +18,25 @@ void sqlSha256(sqlite3_context* ctx, int /*argc*/, sqlite3_value** argv) {
   const auto n = static_cast<std::size_t>(sqlite3_value_bytes(argv[0]));
   const Sha256Digest d =
       sha256(p ? std::string_view(static_cast<const char*>(p), n) : std::string_view());
+  sqlite3_result_blob(ctx, d.data(), static_cast<int>(d.size()), SQLITE_TRANSIENT);
+}
+
+// ta_sha256_fields(A, B, ...): fieldsSha256 of its arguments (NULL among
+// them is a missing field) as a 32-byte blob: the checksums of a row's small
+// blobs (schema/0008), written by triggers and compared on every read.
+void sqlSha256Fields(sqlite3_context* ctx, int argc, sqlite3_value** argv) {
+  std::vector<std::optional<std::string_view>> fields;
+  fields.reserve(static_cast<std::size_t>(argc));
+  for (int i = 0; i < argc; ++i) {
+    if (sqlite3_value_type(argv[i]) == SQLITE_NULL) {
+      fields.emplace_back();
+      continue;
+    }
+    const void* p = sqlite3_value_blob(argv[i]);
+    const auto n = static_cast<std::size_t>(sqlite3_value_bytes(argv[i]));
+    fields.emplace_back(p ? std::string_view(static_cast<const char*>(p), n) : std::string_view());
+  }
+  const Sha256Digest d = fieldsSha256(fields);
   sqlite3_result_blob(ctx, d.data(), static_cast<int>(d.size()), SQLITE_TRANSIENT);
 }
 
@@ -124,6 +147,12 @@ Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode m
   if (const int fn =
           sqlite3_create_function_v2(raw, "ta_sha256", 1, SQLITE_UTF8 | SQLITE_DETERMINISTIC,
                                      nullptr, sqlSha256, nullptr, nullptr, nullptr);
+      fn != SQLITE_OK) {
+    return sqliteError(raw, fn, "atlas");
+  }
+  if (const int fn = sqlite3_create_function_v2(raw, "ta_sha256_fields", -1,
+                                                SQLITE_UTF8 | SQLITE_DETERMINISTIC, nullptr,
+                                                sqlSha256Fields, nullptr, nullptr, nullptr);
       fn != SQLITE_OK) {
     return sqliteError(raw, fn, "atlas");
   }

@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <unordered_map>
 #include <utility>
 #include <vector>
@@ -75,13 +76,19 @@ class Query {
   Statement* st_;
 };
 
-// Steps through the rows of `q`, calling f(statement) for each.
+// Steps through the rows of `q`, calling f(statement) for each (until one
+// returns an error, when f returns a Status).
 template <typename F>
 Status forEachRow(Query& q, F&& f) {
   while (true) {
     TA_ASSIGN_OR_RETURN(const bool row, q->step());
     if (!row) return {};
-    f(*q);
+    // f may refuse a row (a Status): the walk stops with its error.
+    if constexpr (std::is_same_v<decltype(f(*q)), Status>) {
+      TA_RETURN_IF_ERROR(f(*q));
+    } else {
+      f(*q);
+    }
   }
 }
 
@@ -89,7 +96,16 @@ Status forEachRow(Query& q, F&& f) {
 template <typename T, typename F>
 Result<std::vector<T>> collectRows(Query& q, F&& f) {
   std::vector<T> out;
-  TA_RETURN_IF_ERROR(forEachRow(q, [&](Statement& st) { out.push_back(f(st)); }));
+  // f makes a T, or a Result<T> whose error stops the walk.
+  TA_RETURN_IF_ERROR(forEachRow(q, [&](Statement& st) -> Status {
+    if constexpr (std::is_same_v<std::decay_t<decltype(f(st))>, Result<T>>) {
+      TA_ASSIGN_OR_RETURN(T value, f(st));
+      out.push_back(std::move(value));
+    } else {
+      out.push_back(f(st));
+    }
+    return {};
+  }));
   return out;
 }
 

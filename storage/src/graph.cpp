@@ -7,13 +7,18 @@
 namespace ta::storage {
 namespace {
 
+// The last is 1 when the covariance matches its checksum (schema/0008).
 constexpr const char* kEdgeColumns =
     "id, from_submap, to_submap, tx_m, ty_m, tz_m, qw, qx, qy, qz, covariance, source, "
-    "created_at_ms";
+    "created_at_ms, covariance_sha256 IS NOT NULL AND covariance_sha256 = "
+    "ta_sha256_fields(covariance)";
 
-GraphEdge edgeFromRow(Statement& st) {
+// kCorrupt ("edge N") for a covariance that fails its checksum.
+Result<GraphEdge> edgeFromRow(Statement& st) {
   GraphEdge e;
   e.id = st.columnInt(0);
+  if (st.columnInt(13) != 1)
+    return Error::corrupt("edge " + std::to_string(e.id), "covariance fails its checksum");
   e.from = SubmapId{st.columnInt(1)};
   e.to = SubmapId{st.columnInt(2)};
   e.T_from_to.translation_m = {st.columnDouble(3), st.columnDouble(4), st.columnDouble(5)};

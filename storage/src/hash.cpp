@@ -68,6 +68,22 @@ Sha256Digest Sha256::finish() {
   return digest;
 }
 
+Sha256Digest fieldsSha256(const std::vector<std::optional<std::string_view>>& fields) {
+  Sha256 h;
+  for (const auto& field : fields) {
+    if (!field) {
+      h.update(std::string_view("\0", 1));
+      continue;
+    }
+    char frame[9] = {1};
+    std::uint64_t n = field->size();
+    for (int i = 1; i < 9; ++i, n >>= 8) frame[i] = static_cast<char>(n & 0xff);
+    h.update(std::string_view(frame, sizeof frame));
+    h.update(*field);
+  }
+  return h.finish();
+}
+
 Sha256Digest sha256(std::string_view bytes) {
   Sha256Digest digest{};
   unsigned int length = 0;

@@ -8,8 +8,10 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 // OpenSSL's context type, declared here so its header stays in hash.cpp.
 struct evp_md_ctx_st;
@@ -20,6 +22,12 @@ using Sha256Digest = std::array<std::uint8_t, 32>;
 
 // The SHA-256 of `bytes` (FIPS 180-4), in one call.
 Sha256Digest sha256(std::string_view bytes);
+
+// The SHA-256 of several fields together (a row's small blobs), each framed
+// so that no two lists of fields hash alike: a missing field (NULL) is the
+// byte 0; any other the byte 1, its length as 8 bytes little-endian, then its
+// bytes. SQL's ta_sha256_fields(a, b, ...) is this (schema/0008).
+Sha256Digest fieldsSha256(const std::vector<std::optional<std::string_view>>& fields);
 
 // The digest's bytes, for binding to and comparing with a BLOB column.
 inline std::string_view digestView(const Sha256Digest& d) {

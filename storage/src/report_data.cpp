@@ -12,9 +12,9 @@ Result<std::vector<ReportSubmap>> reportSubmaps(Atlas& atlas) {
       r.db().prepare("SELECT " + submapColumns() +
                      ", c.sidecar, EXISTS (SELECT 1 FROM scan_points p WHERE p.scan_row = "
                      "c.id) FROM submaps s JOIN scans c ON c.id = s.scan_row ORDER BY s.id"));
-  return collectRows<ReportSubmap>(st, [](Statement& row) {
+  return collectRows<ReportSubmap>(st, [](Statement& row) -> Result<ReportSubmap> {
     ReportSubmap out;
-    out.record = submapFromRow(row);
+    TA_ASSIGN_OR_RETURN(out.record, submapFromRow(row));
     auto meta = formats::parseSidecar(row.columnText(kSubmapColumnCount));
     if (meta.ok()) out.truth = meta->truth;
     out.raw_kept = row.columnInt(kSubmapColumnCount + 1) != 0;

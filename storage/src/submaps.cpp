@@ -23,7 +23,11 @@ const std::string& submapColumns() {
       "s.vertices_full, s.triangles_full, s.vertices, s.triangles, s.target_ratio, s.max_error_m, "
       "s.achieved_ratio, s.measured_error_m, s.point_error_m, s.surface_error_m, s.class, "
       "s.p_flat, s.p_hill, s.p_obstacles, "
-      "s.class_model_version, s.version, s.created_at_ms, s.updated_at_ms, s.software";
+      "s.class_model_version, s.version, s.created_at_ms, s.updated_at_ms, s.software, "
+      // 1 when the small blobs match their checksum (schema/0008), computed
+      // by SQLite over the bytes it holds.
+      "s.blobs_sha256 IS NOT NULL AND s.blobs_sha256 = ta_sha256_fields(s.pose_covariance, "
+      "s.slope_counts, s.slope_area_fraction, s.slope_counts_full, s.slope_area_fraction_full)";
   return columns;
 }
 
@@ -110,9 +114,13 @@ Status checkVersion(Database& db, SubmapId id, std::optional<std::int64_t> if_ve
 
 // ---- Rows ----------------------------------------------------------------------
 
-SubmapRecord submapFromRow(Statement& st) {
+Result<SubmapRecord> submapFromRow(Statement& st) {
   SubmapRecord r;
   r.id = SubmapId{st.columnInt(0)};
+  if (st.columnInt(kSubmapColumnCount - 1) != 1) {
+    return Error::corrupt(submapWhere(r.id),
+                          "pose covariance or slope histograms fail their checksum");
+  }
   r.scan_id = scanIdFromBlob(st.columnBlob(1));
   r.rover_id = st.columnText(2);
   r.captured_at_ms = st.columnInt(3);
@@ -156,6 +164,7 @@ SubmapRecord submapFromRow(Statement& st) {
   r.created_at_ms = st.columnInt(c++);
   r.updated_at_ms = st.columnInt(c++);
   r.software = st.columnText(c++);
+  ++c;  // the checksum's verdict, read first
   assert(c == kSubmapColumnCount);
   return r;
 }
@@ -399,7 +408,8 @@ Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
       page.next_after = page.submaps.back().id;
       break;
     }
-    page.submaps.push_back(submapFromRow(*st));
+    TA_ASSIGN_OR_RETURN(SubmapRecord record, submapFromRow(*st));
+    page.submaps.push_back(std::move(record));
   }
   return page;
 }

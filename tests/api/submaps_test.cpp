@@ -380,3 +380,37 @@ TEST_CASE(
   REQUIRE(page["submaps"].size() == 1);
   CHECK(page["submaps"][0]["decimation"] == b);
 }
+
+TEST_CASE(
+    "a submap whose slope histogram fails its checksum answers 500 problem+json naming it, never "
+    "its statistics") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  SubmapId id{};
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
+  }
+  // The lowest byte of an area fraction: a histogram that still adds up.
+  test::flipBlobByte(path, "submaps", "slope_area_fraction", id.value, 0);
+  auto atlas = storage::Atlas::open(path);
+  REQUIRE(atlas.ok());
+  const api::Service service({"test", path}, **atlas);
+  const auto token = storage::generateToken();
+  REQUIRE(token.ok());
+  REQUIRE((*atlas)->addToken("ops", storage::Role::kOperator, storage::tokenDigest(*token)).ok());
+  const std::string one = "/v1/submaps/" + std::to_string(id.value);
+  // (Its mesh, which none of those blobs enter, is still served.)
+  for (const std::string& target : {one, std::string("/v1/submaps?bbox=-5,-5,5,5")}) {
+    INFO(target);
+    api::Request req;
+    req.method = "GET";
+    req.target = target;
+    req.headers = {{"authorization", "Bearer " + *token}};
+    const auto body = problemOf(service.handle(req), 500);
+    CHECK(body["title"] == "corrupt");
+    CHECK(body["field"] == "submap " + std::to_string(id.value));
+    CHECK(body["detail"] == "pose covariance or slope histograms fail their checksum");
+  }
+}

@@ -180,7 +180,7 @@ TEST_CASE("a damaged schema version row is refused as corrupt") {
   test::TempDir dir;
   const std::string path = freshAtlas(dir);
   const std::string latest = std::to_string(Atlas::latestSchemaVersion());
-  for (const char* value : {"8", "x", ""}) {
+  for (const char* value : {"80", "x", ""}) {
     INFO("row '" << value << "'");
     test::rawExec(path, std::string("UPDATE atlas_info SET value = '") + value +
                             "' WHERE key = 'schema_version'");
@@ -238,38 +238,181 @@ TEST_CASE("a SQLite file that is not an atlas is refused, not migrated") {
              Catch::Contains("its tables are those of no schema version this program knows"));
 }
 
-TEST_CASE("atlas check finds a slope histogram blob of a submap row with a flipped byte") {
+TEST_CASE(
+    "a submap row's slope histogram or covariance with a flipped bit is refused as corrupt, "
+    "naming the submap, on every read and by atlas check") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
-  SubmapId id;
+  SubmapId id{};
+  {
+    auto atlas = Atlas::open(path);
+    REQUIRE(atlas.ok());
+    Pose pose = test::poseAt(0, 0);
+    pose.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 0.01;
+    id = test::addSquare(**atlas, 1, pose).id;
+    REQUIRE((*atlas)->check()->ok());
+  }
+  const std::string where = "submap " + std::to_string(id.value);
+  // Byte 0 is the lowest of a little-endian value: the area fraction moves
+  // by 1e-16 and the covariance's first variance as little (the sums and the
+  // symmetry still hold), the count from 2 to 88 triangles.
+  const char* column = GENERATE("slope_counts", "slope_area_fraction", "slope_area_fraction_full",
+                                "pose_covariance");
+  INFO(column);
+  test::flipBlobByte(path, "submaps", column, id.value, 0);
+  auto atlas = Atlas::open(path);
+  REQUIRE(atlas.ok());
+  const std::string detail = "pose covariance or slope histograms fail their checksum";
+  auto record = (*atlas)->submap(id);
+  REQUIRE_FALSE(record.ok());
+  CHECK(record.error().code == ErrorCode::kCorrupt);
+  CHECK(record.error().where == where);
+  CHECK(record.error().detail == detail);
+  storage::RegionQuery everywhere;
+  auto page = (*atlas)->querySubmaps(everywhere);
+  REQUIRE_FALSE(page.ok());
+  CHECK(page.error().where == where);
+  auto report = (*atlas)->check();
+  REQUIRE(report.ok());
+  REQUIRE(report->issues.size() == 1);
+  CHECK(report->issues[0].where == where);
+  CHECK(report->issues[0].detail == detail);
+}
+
+TEST_CASE(
+    "a pose edit rewrites the row's checksum, so an edited submap reads back whole and still "
+    "checks") {
+  auto atlas = test::memoryAtlas();
+  const auto stored = test::addSquare(*atlas, 1, test::poseAt(0, 0));
+  Pose moved = test::poseAt(3, 4);
+  moved.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 0.04;
+  REQUIRE(atlas->updateSubmapPose(stored.id, moved, stored.version).ok());
+  auto again = atlas->submap(stored.id);
+  REQUIRE(again.ok());
+  REQUIRE(again->T_WS.covariance.has_value());
+  CHECK((*again->T_WS.covariance)(0, 0) == 0.04);
+  CHECK(atlas->check()->ok());
+}
+
+TEST_CASE("a graph edge's covariance with a flipped bit is refused as corrupt, naming the edge") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  std::int64_t edge_id = 0;
+  {
+    auto atlas = Atlas::open(path);
+    REQUIRE(atlas.ok());
+    const auto a = test::addSquare(**atlas, 1, test::poseAt(0, 0));
+    const auto b = test::addSquare(**atlas, 2, test::poseAt(1, 0));
+    storage::GraphEdge edge;
+    edge.from = a.id;
+    edge.to = b.id;
+    edge.T_from_to = test::poseAt(1, 0, 0);
+    edge.T_from_to.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 0.01;
+    edge.source = "icp";
+    auto added = (*atlas)->addGraphEdge(edge);
+    REQUIRE(added.ok());
+    edge_id = *added;
+    REQUIRE((*atlas)->graphEdges()->size() == 1);
+    REQUIRE((*atlas)->check()->ok());
+  }
+  test::flipBlobByte(path, "graph_edges", "covariance", edge_id, 0);
+  auto atlas = Atlas::open(path);
+  REQUIRE(atlas.ok());
+  const std::string where = "edge " + std::to_string(edge_id);
+  auto edges = (*atlas)->graphEdges();
+  REQUIRE_FALSE(edges.ok());
+  CHECK(edges.error().code == ErrorCode::kCorrupt);
+  CHECK(edges.error().where == where);
+  CHECK(edges.error().detail == "covariance fails its checksum");
+  auto report = (*atlas)->check();
+  REQUIRE(report.ok());
+  REQUIRE(report->issues.size() == 1);
+  CHECK(report->issues[0].where == where);
+  CHECK(report->issues[0].detail == "covariance fails its checksum");
+}
+
+TEST_CASE(
+    "a classification model whose parameters changed on disk is refused as corrupt, even when "
+    "they still parse") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  std::string params;
+  {
+    auto atlas = Atlas::open(path);
+    REQUIRE(atlas.ok());
+    auto model = (*atlas)->activeModel();
+    REQUIRE(model.ok());
+    REQUIRE(model->has_value());
+    REQUIRE((*model)->version == 1);
+    params = (*model)->params;
+  }
+  // One digit of a weight becomes another: the JSON is as valid as before.
+  const auto digit = params.find_first_of("123456789");
+  REQUIRE(digit != std::string::npos);
+  {
+    sqlite3* db = nullptr;
+    REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+    sqlite3_blob* blob = nullptr;
+    REQUIRE(sqlite3_blob_open(db, "main", "class_models", "params", 1, 1, &blob) == SQLITE_OK);
+    const char other = params[digit] == '1' ? '2' : '1';
+    REQUIRE(sqlite3_blob_write(blob, &other, 1, static_cast<int>(digit)) == SQLITE_OK);
+    sqlite3_blob_close(blob);
+    sqlite3_close(db);
+  }
+  auto atlas = Atlas::open(path);
+  REQUIRE(atlas.ok());
+  for (const auto& failed : {(*atlas)->activeTerrainModel().error(),
+                             (*atlas)->activeModel().error(), (*atlas)->listModels().error()}) {
+    CHECK(failed.code == ErrorCode::kCorrupt);
+    CHECK(failed.where == "model 1");
+    CHECK(failed.detail == "parameters fail their checksum");
+  }
+  auto report = (*atlas)->check();
+  REQUIRE(report.ok());
+  REQUIRE(report->issues.size() == 1);
+  CHECK(report->issues[0].where == "model 1");
+}
+
+TEST_CASE(
+    "the migration to version 8 checksums the rows stored before it; a histogram damaged before "
+    "it is still caught by its sums") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  SubmapId id{};
   {
     auto atlas = Atlas::open(path);
     REQUIRE(atlas.ok());
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
-    REQUIRE((*atlas)->check()->ok());
   }
-  const std::string where = "submap " + std::to_string(id.value);
-  SECTION("a count") {
-    test::flipBlobByte(path, "submaps", "slope_counts", id.value, 0);  // 2 triangles -> 88
-    auto atlas = Atlas::open(path);
-    REQUIRE(atlas.ok());
-    auto report = (*atlas)->check();
-    REQUIRE(report.ok());
-    REQUIRE(report->issues.size() == 1);
-    CHECK(report->issues[0].where == where);
-    CHECK(report->issues[0].detail ==
-          "slope histogram: counts add up to 88 triangles, the mesh has 2");
-  }
-  SECTION("an area fraction of the full-resolution mesh") {
-    // The exponent byte of 1.0 (0x3ff0...): the fraction becomes about 1e132.
-    test::flipBlobByte(path, "submaps", "slope_area_fraction_full", id.value, 7);
-    auto atlas = Atlas::open(path);
-    REQUIRE(atlas.ok());
-    auto report = (*atlas)->check();
-    REQUIRE(report.ok());
-    REQUIRE(report->issues.size() == 1);
-    CHECK(report->issues[0].where == where);
-    CHECK(report->issues[0].detail ==
-          "full-resolution slope histogram: an area fraction is outside [0, 1]");
-  }
+  // Back to version 7 as it was: 0008's triggers and columns gone.
+  test::rawExec(
+      path,
+      "DROP TRIGGER submaps_blobs_sha256_insert; DROP TRIGGER submaps_blobs_sha256_update;"
+      "DROP TRIGGER graph_edges_covariance_sha256_insert;"
+      "DROP TRIGGER graph_edges_covariance_sha256_update;"
+      "DROP TRIGGER class_models_params_sha256_insert;"
+      "DROP TRIGGER class_models_params_sha256_update;"
+      "ALTER TABLE submaps DROP COLUMN blobs_sha256;"
+      "ALTER TABLE graph_edges DROP COLUMN covariance_sha256;"
+      "ALTER TABLE class_models DROP COLUMN params_sha256;"
+      "UPDATE atlas_info SET value = '7' WHERE key = 'schema_version';"
+      "PRAGMA user_version = 7;");
+  test::flipBlobByte(path, "submaps", "slope_counts", id.value, 0);  // 2 triangles -> 88
+  auto atlas = Atlas::open(path);
+  REQUIRE(atlas.ok());
+  CHECK((*atlas)->schemaVersion().value() == 8);
+  auto record = (*atlas)->submap(id);
+  REQUIRE(record.ok());  // the damage is inside what the migration hashed
+  auto report = (*atlas)->check();
+  REQUIRE(report.ok());
+  REQUIRE(report->issues.size() == 1);
+  CHECK(report->issues[0].where == "submap " + std::to_string(id.value));
+  CHECK(report->issues[0].detail ==
+        "slope histogram: counts add up to 88 triangles, the mesh has 2");
+  // Damage after the migration is caught by the checksum.
+  atlas->reset();
+  test::flipBlobByte(path, "submaps", "slope_area_fraction", id.value, 0);
+  atlas = Atlas::open(path);
+  REQUIRE(atlas.ok());
+  CHECK((*atlas)->submap(id).error().where == "submap " + std::to_string(id.value));
 }

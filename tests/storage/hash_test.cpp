@@ -1,7 +1,10 @@
 #include "hash.hpp"
 
 #include <catch2/catch.hpp>
+#include <optional>
 #include <string>
+#include <string_view>
+#include <vector>
 
 namespace {
 
@@ -71,4 +74,17 @@ TEST_CASE("a moved Sha256 carries its state") {
   c = std::move(b);
   c.update("abc");
   CHECK(c.finish() == sha256("abc"));
+}
+
+TEST_CASE("fieldsSha256 frames each field, so moved bytes, a NULL and an empty field differ") {
+  using ta::storage::fieldsSha256;
+  using Fields = std::vector<std::optional<std::string_view>>;
+  const auto ab_c = fieldsSha256(Fields{"ab", "c"});
+  CHECK(ab_c == fieldsSha256(Fields{"ab", "c"}));
+  CHECK(ab_c != fieldsSha256(Fields{"a", "bc"}));
+  CHECK(ab_c != fieldsSha256(Fields{"abc"}));
+  CHECK(fieldsSha256(Fields{std::nullopt}) != fieldsSha256(Fields{""}));
+  CHECK(fieldsSha256(Fields{std::nullopt, "x"}) != fieldsSha256(Fields{"x", std::nullopt}));
+  // One field is not that field's plain SHA-256 (its frame comes first).
+  CHECK(fieldsSha256(Fields{"abc"}) != ta::storage::sha256("abc"));
 }

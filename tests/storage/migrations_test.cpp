@@ -2,6 +2,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "database.hpp"
 #include "fixtures.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/storage/atlas.hpp"
@@ -52,6 +53,20 @@ RawError rawErrors(const std::string& path, std::int64_t id) {
 
 }  // namespace
 
+namespace {
+
+// Runs `sql` on the file at `path` through a connection with the atlas's SQL
+// functions (ta_sha256, ta_sha256_fields), which migrations from 0007 on call.
+void execWithAtlasFunctions(const std::string& path, const std::string& sql) {
+  auto db = ta::storage::Database::open(path, ta::storage::Database::Mode::kReadWriteCreate);
+  REQUIRE(db.ok());
+  const auto run = (*db)->exec(sql, "test");
+  INFO((run.ok() ? "" : run.error().message()));
+  REQUIRE(run.ok());
+}
+
+}  // namespace
+
 TEST_CASE("migrations are numbered from 1 without gaps and each carries SQL") {
   const auto& m = storage::migrations();
   REQUIRE(m.size() >= 5);
@@ -70,7 +85,7 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     std::string sql;
     for (int i = 0; i < version; ++i) sql += m[static_cast<std::size_t>(i)].sql;
     sql += "PRAGMA user_version = " + std::to_string(version) + ";";
-    test::rawExec(path, sql);
+    execWithAtlasFunctions(path, sql);
     sql.clear();
     // Data an atlas of that version could hold. From 0003 on, a submap: one
     // stored by today's code, copied in through the columns the old schema
@@ -98,6 +113,10 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     }
     if (version >= 1)
       sql += "INSERT INTO atlas_info VALUES ('created_by', 'v" + std::to_string(version) + "');";
+    // From 0007 on the runner keeps the version in atlas_info too.
+    if (version >= 7) {
+      sql += "INSERT INTO atlas_info VALUES ('schema_version', '" + std::to_string(version) + "');";
+    }
     if (version >= 2) {
       sql +=
           "INSERT INTO scans (scan_id, rover_id, captured_at_ms, received_at_ms, sidecar, "

@@ -139,8 +139,8 @@ TEST_CASE("atlas check exits 4 and names the submap whose blob is damaged") {
 }
 
 TEST_CASE(
-    "atlas check exits 4 and names what is damaged: a DEM tile, the SQLite header, the schema "
-    "version") {
+    "atlas check exits 4 and names what is damaged: a DEM tile, a submap row's small blobs, a "
+    "model, the SQLite header, the schema version") {
   ta::test::TempDir dir;
   const std::string sound = (dir.path() / "sound.db").string();
   {
@@ -177,6 +177,19 @@ TEST_CASE(
     const std::string db = copyOf("tile.db");
     ta::test::flipDemTileByte(db, 256, 0, 7);
     cases.push_back({db, "dem tile (256, 0): heights fail their checksum"});
+  }
+  {
+    // The lowest byte of an area fraction: the histogram still adds up, so
+    // only the row's checksum (schema/0008) tells; this was exit 0.
+    const std::string db = copyOf("histogram.db");
+    ta::test::flipBlobByte(db, "submaps", "slope_area_fraction", 1, 0);
+    cases.push_back({db, "submap 1: pose covariance or slope histograms fail their checksum"});
+  }
+  {
+    // A byte of the classification model's parameters: check read no model; this was exit 0.
+    const std::string db = copyOf("model.db");
+    ta::test::flipBlobByte(db, "class_models", "params", 1, 0);
+    cases.push_back({db, "model 1: parameters fail their checksum"});
   }
   {
     // Offset 44: the schema format number (1 to 4); SQLite answers a plain
