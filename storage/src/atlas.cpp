@@ -195,6 +195,14 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
   TA_ASSIGN_OR_RETURN(auto db, Database::open(path, mode, options.fsync_each_commit));
   if (options.read_only) {
     TA_ASSIGN_OR_RETURN(const int v, verifySchemaVersion(*db));
+    // Version 0 is a database without a table: what a read-only reader of an
+    // atlas finds there is damage (a file truncated to nothing), not an
+    // atlas to upgrade.
+    if (v == 0) {
+      return Error::corrupt("atlas", "'" + path +
+                                         "' holds no atlas: an empty database (an atlas "
+                                         "truncated to nothing, or a file that never was one)");
+    }
     if (v != latestSchemaVersion()) {
       return Error::unsupported("atlas", "read-only atlas is at schema version " +
                                              std::to_string(v) + ", this program needs " +

@@ -199,6 +199,13 @@ TEST_CASE(
     cases.push_back({db, "unsupported file format"});
   }
   {
+    // Truncated to nothing: SQLite reads an empty file as an empty database,
+    // which read-only was "schema version 0" and exit 2.
+    const std::string db = (dir.path() / "empty.db").string();
+    std::ofstream(db).close();
+    cases.push_back({db, "holds no atlas: an empty database"});
+  }
+  {
     const std::string db = copyOf("magic.db");
     patch(db, 0, "SQLite format 9");
     cases.push_back({db, "not a database"});

@@ -118,7 +118,8 @@ class Atlas {
   // schema is newer than this program is refused with kUnsupported; one that
   // is not SQLite, whose SQLite header cannot be read, or whose schema
   // version (file header, atlas_info row, tables) does not agree with
-  // itself, with kCorrupt. Nothing is changed on failure.
+  // itself, with kCorrupt; so is, read-only, an empty database (no tables:
+  // there is no atlas to read). Nothing is changed on failure.
   static Result<std::unique_ptr<Atlas>> open(const std::string& path,
                                              const OpenOptions& options = {});
   ~Atlas();
