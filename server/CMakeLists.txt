@@ -6,6 +6,11 @@
 # fuzzer of fuzz/ links them alone (with TA_FUZZ, this is all of server/ that
 # is built).
 add_library(ta_http_framing STATIC http_framing.cpp)
+# GCC 12 under ASan (build-asan) inlines Beast 1.74's parser into feedHeader
+# and warns that its boost::optional content length may be used
+# uninitialized: boost::optional's known false positive, in Beast's code.
+set_source_files_properties(http_framing.cpp PROPERTIES
+  COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>")
 target_include_directories(ta_http_framing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ta_http_framing PUBLIC Boost::boost Boost::system PRIVATE ta_warnings ta_sanitize)
 if(TA_FUZZ)
