@@ -12,7 +12,9 @@
 -- classification.cpp) and by `atlas check`. ta_sha256_fields(a, b, ...) is
 -- the program's own SQL function (storage/src/database.cpp): the SHA-256 of
 -- its arguments, each framed with its length, NULL as a field of its own, so
--- a covariance set to NULL fails its checksum as a changed one does.
+-- a covariance set to NULL fails its checksum as a changed one does. A
+-- connection without the function (the sqlite3 shell) cannot write those
+-- columns: its write fails rather than leave a row that fails its checksum.
 --
 -- The columns are added, not rebuilt into the tables (submaps has triggers,
 -- an R*Tree and foreign keys pointing at it): SQLite adds a column only
