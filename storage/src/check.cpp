@@ -117,6 +117,8 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
     auto loaded = loadSubmap(db, id);
     if (!loaded.ok() && loaded.error().code == ErrorCode::kCorrupt) {
       issue(where, loaded.error().detail);
+      // Its mesh blob has a checksum of its own: a second finding, not hidden by the first.
+      if (auto blob = loadVerifiedBlob(db, id); !blob.ok()) issue(where, blob.error().detail);
       continue;
     }
     TA_ASSIGN_OR_RETURN(const SubmapRecord record, std::move(loaded));

@@ -279,6 +279,26 @@ TEST_CASE(
   CHECK(report->issues[0].detail == detail);
 }
 
+TEST_CASE("atlas check reports a submap's damaged mesh blob beside its damaged row") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  SubmapId id{};
+  {
+    auto atlas = Atlas::open(path);
+    REQUIRE(atlas.ok());
+    id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
+  }
+  test::flipBlobByte(path, "submaps", "slope_counts", id.value, 0);
+  test::flipBlobByte(path, "submap_meshes", "mesh_draco", id.value, 5);
+  auto atlas = Atlas::open(path);
+  REQUIRE(atlas.ok());
+  auto report = (*atlas)->check();
+  REQUIRE(report.ok());
+  REQUIRE(report->issues.size() == 2);
+  CHECK(report->issues[0].detail == "pose covariance or slope histograms fail their checksum");
+  CHECK(report->issues[1].detail == "mesh blob fails its checksum");
+}
+
 TEST_CASE(
     "a pose edit rewrites the row's checksum, so an edited submap reads back whole and still "
     "checks") {
