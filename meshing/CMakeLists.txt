@@ -82,6 +82,7 @@ add_custom_command(
 add_library(ta_terrain STATIC
   terrain/src/classify.cpp
   terrain/src/class_map.cpp
+  terrain/src/cell_rule.cpp
   terrain/src/merge.cpp
   terrain/src/decimation_table.cpp
   ${ta_default_model_cpp}

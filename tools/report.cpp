@@ -497,7 +497,7 @@ Result<std::optional<std::string>> writeClassMap(const fs::path& out, storage::A
                    classColours()[static_cast<std::size_t>(c)], {});
   }
   plot.setNote(std::to_string(summary.submaps) + " submaps, " + std::to_string(observed) +
-               " classified cells (the newest submap wins a cell)" +
+               " classified cells (the finest submap over a cell centre wins it)" +
                (dem ? "; grey: DEM height" : "; no DEM"));
   const std::string file = "class_map.svg";
   TA_RETURN_IF_ERROR(writeFile(out / file, plot.svg()));

@@ -44,7 +44,7 @@ Json cellsJson(const storage::ClassMapAnswer& a) {
   Json classes = Json::array();
   Json probabilities = Json::array();
   for (std::size_t i = 0; i < m.grid.cellCount(); ++i) {
-    if (m.classes[i] == terrain::kUnobservedCell) {
+    if (m.classes[i] < 0) {
       classes.push_back(nullptr);
       probabilities.push_back(nullptr);
       continue;
@@ -97,17 +97,16 @@ Result<Response> getClassification(const Call& call) {
         "are in GET /v1/atlas");
   }
   query.limit = kClassificationPage;
-  std::array<ClassTotal, kTerrainClassCount> classes{};
-  ClassTotal unclassified;
+  std::array<std::size_t, kTerrainClassCount> class_submaps{};
+  std::size_t unclassified_submaps = 0;
   std::size_t seen = 0;
   while (true) {
     TA_ASSIGN_OR_RETURN(const auto page, call.atlas.querySubmaps(query));
     for (const auto& s : page.submaps) {
-      ClassTotal& t = s.classification
-                          ? classes[static_cast<std::size_t>(s.classification->terrain_class)]
-                          : unclassified;
-      ++t.submaps;
-      t.projected_area_m2 += s.statistics.projected_area_m2;
+      if (s.classification)
+        ++class_submaps[static_cast<std::size_t>(s.classification->terrain_class)];
+      else
+        ++unclassified_submaps;
     }
     seen += page.submaps.size();
     if (!page.next_after) break;
@@ -117,12 +116,22 @@ Result<Response> getClassification(const Call& call) {
     }
     query.after = page.next_after;
   }
+  // The areas come from the class map, each cell once by the per-cell rule
+  // (terrain/cell_rule.hpp): summing whole submaps counted overlaps twice.
+  storage::ClassMapQuery map_query;
+  map_query.region = query;
+  map_query.region.after.reset();
+  map_query.cell_m = cell_m;
+  map_query.max_cells = kMaxMapCells;
+  map_query.max_submaps = kMaxMapSubmaps;
+  TA_ASSIGN_OR_RETURN(const storage::ClassMapAnswer map, call.atlas.classMap(map_query));
   Json by_class = Json::object();
   for (int k = 0; k < kTerrainClassCount; ++k) {
+    const auto i = static_cast<std::size_t>(k);
     by_class[terrainClassName(static_cast<TerrainClass>(k))] =
-        totalJson(classes[static_cast<std::size_t>(k)]);
+        totalJson({class_submaps[i], map.map.area_m2[i]});
   }
-  by_class["unclassified"] = totalJson(unclassified);
+  by_class["unclassified"] = totalJson({unclassified_submaps, map.map.unclassified_m2});
   Json bbox = {query.box->min_m.x(), query.box->min_m.y(), query.box->max_m.x(),
                query.box->max_m.y()};
   if (std::isfinite(query.box->min_m.z()) || std::isfinite(query.box->max_m.z())) {
@@ -132,24 +141,19 @@ Result<Response> getClassification(const Call& call) {
   Json body;
   body["bbox"] = std::move(bbox);
   body["submaps"] = seen;
+  body["unclassified"] = unclassified_submaps;
   body["classes"] = std::move(by_class);
   body["cells"] = nullptr;
-  if (want_cells) {
-    storage::ClassMapQuery map_query;
-    map_query.region = query;
-    map_query.region.after.reset();
-    map_query.cell_m = cell_m;
-    map_query.max_cells = kMaxMapCells;
-    map_query.max_submaps = kMaxMapSubmaps;
-    auto map = call.atlas.classMap(map_query);
-    if (map.ok()) {
-      body["cells"] = cellsJson(*map);
-    } else if (map.error().code == ErrorCode::kNotFound && map.error().where == "model") {
-      body["cells_note"] =
-          map.error().detail;  // no model able to label cells: the totals still stand
-    } else {
-      return std::move(map).takeError();
-    }
+  if (want_cells && map.map.labelled_by_cells) {
+    body["cells"] = cellsJson(map);
+  } else if (want_cells) {
+    // No model able to label cells: the areas above are by each cell's winning submap's class.
+    body["cells_note"] =
+        map.model_version == 0
+            ? "the atlas has no active model (atlas train)"
+            : "the active model " + std::to_string(map.model_version) +
+                  " has no cell classifier (retrain it with atlas train); the areas count each "
+                  "cell under its winning submap's class";
   }
   return jsonResponse(200, body);
 }

@@ -30,11 +30,12 @@ struct SiteMesh {
 
 // Highest z of the mesh at (x, y), if a triangle covers it.
 std::optional<double> castDown(const SiteMesh& mesh, double x_m, double y_m);
-// The same, with the projected (xy) area of the triangle hit: how finely the
-// mesh samples the terrain there (the fused DEM's rule, export.hpp).
+// The same, with the mean edge length of every triangle covering (x, y): how
+// finely the mesh samples the terrain there, its offer to the per-cell rule
+// (terrain/cell_rule.hpp) that elevationAt and the fused DEM apply.
 struct RayHit {
   double z_m = 0;
-  double footprint_m2 = 0;
+  double mean_edge_m = 0;
 };
 std::optional<RayHit> castDownHit(const SiteMesh& mesh, double x_m, double y_m);
 SiteMesh buildSiteMesh(const Mesh& mesh_s, const Pose& T_WS);
@@ -79,6 +80,7 @@ struct Atlas::Impl {
                  row =
                      0;  // cell (col, row) spans [col * cell_m, (col + 1) * cell_m) in x, same in y
     terrain::CellFeatures features{};
+    double centre_edge_m = 0;  // the per-cell rule's offer (cell_rule.hpp)
   };
   std::mutex cells_mu;
   std::list<std::pair<CellsKey, std::shared_ptr<const std::vector<GlobalCell>>>> cells_lru;

@@ -158,12 +158,9 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
     TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
     TA_ASSIGN_OR_RETURN(model, activeModelIn(*impl_, r.db()));
   }
-  if (!model) return Error::notFound("model", "the atlas has no active model (atlas train)");
-  if (!model->model.has_cells) {
-    return Error::notFound("model", "the active model " + std::to_string(model->version) +
-                                        " has no cell classifier (retrain it with atlas train)");
-  }
-  terrain::CellGridParams grid_params = model->model.cell_grid;
+  const bool by_cells = model && model->model.has_cells;
+  terrain::CellGridParams grid_params =
+      by_cells ? model->model.cell_grid : terrain::CellGridParams{};
   if (query.cell_m) grid_params.cell_m = *query.cell_m;
   if (auto st = terrain::validateCellGridParams(grid_params, "cells"); !st.ok()) {
     return Error::invalid("cell_m", "must be within [0.25, 20] m");
@@ -187,8 +184,9 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
   const std::int64_t row0 = static_cast<std::int64_t>(std::llround(grid.y0_m / cell));
 
   ClassMapAnswer answer;
-  answer.model_version = model->version;
-  terrain::ClassMapBuilder builder(grid, model->model);
+  answer.model_version = model ? model->version : 0;
+  terrain::ClassMapBuilder builder =
+      by_cells ? terrain::ClassMapBuilder(grid, model->model) : terrain::ClassMapBuilder(grid);
   RegionQuery region = query.region;
   region.limit = std::min<std::size_t>(kMaxRegionLimit, 1000);
   region.after.reset();
@@ -224,8 +222,8 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
         for (const terrain::CellObservation& o :
              terrain::measureCells(own, mesh, s.T_WS, grid_params)) {
           measured->push_back({own_col0 + static_cast<std::int64_t>(o.index % own.cols),
-                               own_row0 + static_cast<std::int64_t>(o.index / own.cols),
-                               o.features});
+                               own_row0 + static_cast<std::int64_t>(o.index / own.cols), o.features,
+                               o.centre_edge_m});
         }
         cells = measured;
         std::lock_guard lock(impl_->cells_mu);
@@ -239,10 +237,13 @@ Result<ClassMapAnswer> Atlas::classMap(const ClassMapQuery& query) {
             r >= static_cast<std::int64_t>(grid.rows)) {
           continue;
         }
-        in_grid.push_back(
-            {static_cast<std::size_t>(r) * grid.cols + static_cast<std::size_t>(c), g.features});
+        in_grid.push_back({static_cast<std::size_t>(r) * grid.cols + static_cast<std::size_t>(c),
+                           g.features, g.centre_edge_m});
       }
-      builder.addObservations(in_grid, s.captured_at_ms, s.id.value);
+      const std::int8_t own_class = s.classification
+                                        ? static_cast<std::int8_t>(s.classification->terrain_class)
+                                        : terrain::kUnclassifiedCell;
+      builder.addObservations(in_grid, s.captured_at_ms, s.id.value, own_class);
     }
     if (!page.next_after) break;
     region.after = page.next_after;

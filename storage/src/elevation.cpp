@@ -7,6 +7,7 @@
 #include "draco_codec.hpp"
 #include "hash.hpp"
 #include "ta/storage/dem.hpp"
+#include "ta/terrain/cell_rule.hpp"
 
 namespace ta::storage {
 namespace {
@@ -206,50 +207,49 @@ std::optional<RayHit> castDownHit(const SiteMesh& m, double x, double y) {
   }
   const auto c = std::min(static_cast<std::size_t>(cx), m.cols - 1);
   const auto r = std::min(static_cast<std::size_t>(cy), m.rows - 1);
-  std::optional<RayHit> best;
+  std::optional<double> top;
+  terrain::CentreCover cover;
   for (auto k = m.cell_start[r * m.cols + c]; k < m.cell_start[r * m.cols + c + 1]; ++k) {
     const Triangle& t = m.triangles[m.cell_triangles[k]];
     const Eigen::Vector3d& a = m.vertices_w[t[0]];
     const Eigen::Vector3d& b = m.vertices_w[t[1]];
     const Eigen::Vector3d& d = m.vertices_w[t[2]];
-    // Barycentric coordinates in the xy projection; edges count as inside.
-    const double det = (b.x() - a.x()) * (d.y() - a.y()) - (d.x() - a.x()) * (b.y() - a.y());
-    if (std::abs(det) < 1e-14) continue;  // vertical triangle: no vertical ray meets its inside
-    const double u = ((x - a.x()) * (d.y() - a.y()) - (d.x() - a.x()) * (y - a.y())) / det;
-    const double v = ((b.x() - a.x()) * (y - a.y()) - (x - a.x()) * (b.y() - a.y())) / det;
-    constexpr double kEps = 1e-9;
-    if (u < -kEps || v < -kEps || u + v > 1 + kEps) continue;
-    const double z = a.z() + u * (b.z() - a.z()) + v * (d.z() - a.z());
-    if (!best || z > best->z_m) best = RayHit{z, 0.5 * std::abs(det)};
+    // Vertical triangles contain nothing: no vertical ray meets their inside.
+    const auto uv = terrain::coversXy(a, b, d, x, y);
+    if (!uv) continue;
+    cover.add(a, b, d);
+    const double z = a.z() + uv->x() * (b.z() - a.z()) + uv->y() * (d.z() - a.z());
+    if (!top || z > *top) top = z;
   }
-  return best;
+  if (!top) return std::nullopt;
+  return RayHit{*top, cover.meanEdgeM()};
 }
 
 Result<Elevation> Atlas::elevationAt(double x_m, double y_m) {
   if (!std::isfinite(x_m)) return Error::invalid("x", "must be a finite number");
   if (!std::isfinite(y_m)) return Error::invalid("y", "must be a finite number");
   struct Candidate {
-    std::int64_t id, version;
-    double footprint;  // mean projected area per triangle: smaller is finer
+    std::int64_t id, version, captured_at_ms;
     Pose pose;
   };
   std::vector<Candidate> candidates;
   std::optional<DemInfo> dem_info;
   {
     TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+    // The newest first, so the cap drops the oldest of a crowded spot.
     TA_ASSIGN_OR_RETURN(
         Query st,
-        r.db().prepare("SELECT s.id, s.version, s.projected_area_m2 / max(s.triangles, 1), "
+        r.db().prepare("SELECT s.id, s.version, s.captured_at_ms, "
                        "s.tx_m, s.ty_m, s.tz_m, s.qw, s.qx, s.qy, s.qz "
                        "FROM submap_rtree t CROSS JOIN submaps s ON s.id = t.id "
                        "WHERE t.min_x <= ?1 AND t.max_x >= ?1 AND t.min_y <= ?2 AND t.max_y >= ?2 "
                        "AND s.min_x_m <= ?1 AND s.max_x_m >= ?1 AND s.min_y_m <= ?2 "
-                       "AND s.max_y_m >= ?2 ORDER BY 3, s.id DESC LIMIT ?3"));
+                       "AND s.max_y_m >= ?2 ORDER BY s.captured_at_ms DESC, s.id DESC LIMIT ?3"));
     st->bind(1, x_m).bind(2, y_m).bind(3, static_cast<std::int64_t>(kMaxElevationCandidates));
     while (true) {
       TA_ASSIGN_OR_RETURN(const bool row, st->step());
       if (!row) break;
-      Candidate c{st->columnInt(0), st->columnInt(1), st->columnDouble(2), {}};
+      Candidate c{st->columnInt(0), st->columnInt(1), st->columnInt(2), {}};
       c.pose.translation_m = {st->columnDouble(3), st->columnDouble(4), st->columnDouble(5)};
       c.pose.rotation = Eigen::Quaterniond(st->columnDouble(6), st->columnDouble(7),
                                            st->columnDouble(8), st->columnDouble(9));
@@ -257,6 +257,8 @@ Result<Elevation> Atlas::elevationAt(double x_m, double y_m) {
     }
     TA_ASSIGN_OR_RETURN(dem_info, readDemInfo(r.db()));
   }
+  terrain::CellClaim best;
+  double best_z = 0;
   for (const auto& c : candidates) {
     std::shared_ptr<const SiteMesh> mesh;
     const auto key = std::make_pair(c.id, c.version);
@@ -277,10 +279,15 @@ Result<Elevation> Atlas::elevationAt(double x_m, double y_m) {
       impl_->mesh_lru.emplace_front(key, mesh);
       if (impl_->mesh_lru.size() > kMeshCacheEntries) impl_->mesh_lru.pop_back();
     }
-    if (const auto z = castDown(*mesh, x_m, y_m)) {
-      return Elevation{ElevationSource::kSubmap, *z, SubmapId{c.id}};
-    }
+    const auto hit = castDownHit(*mesh, x_m, y_m);
+    if (!hit) continue;
+    const terrain::CellClaim claim{hit->mean_edge_m, c.captured_at_ms, c.id};
+    if (!terrain::winsCell(claim, best)) continue;
+    best = claim;
+    best_z = hit->z_m;
   }
+  if (best.source_id >= 0)
+    return Elevation{ElevationSource::kSubmap, best_z, SubmapId{best.source_id}};
   if (dem_info) {
     std::shared_ptr<const DemGrid> grid;
     {

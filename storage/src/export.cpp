@@ -7,6 +7,7 @@
 
 #include "atlas_impl.hpp"
 #include "ta/storage/dem.hpp"
+#include "ta/terrain/cell_rule.hpp"
 
 namespace ta::storage {
 namespace {
@@ -179,12 +180,10 @@ Result<FusedDem> fuseDem(Atlas& atlas, const FusedDemRequest& q, const ExportPro
   RegionQuery query;
   query.box = box;
   TA_ASSIGN_OR_RETURN(auto records, allSubmaps(atlas, query));
-  std::sort(records.begin(), records.end(),
-            [](const SubmapRecord& a, const SubmapRecord& b) { return a.id.value > b.id.value; });
-  // Per cell: the projected area of the finest triangle found so far over its
-  // centre, and which submap it belongs to.
+  // Per cell: the per-cell rule's winner so far (terrain/cell_rule.hpp) and
+  // which record it is.
   constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
-  std::vector<double> footprint(g.heights_m.size(), std::numeric_limits<double>::infinity());
+  std::vector<terrain::CellClaim> claim(g.heights_m.size());
   std::vector<std::uint32_t> owner(g.heights_m.size(), kNone);
   auto centreX = [&](std::size_t c) { return g.x0_m + (static_cast<double>(c) + 0.5) * g.cell_m; };
   auto centreY = [&](std::size_t r) { return g.y0_m + (static_cast<double>(r) + 0.5) * g.cell_m; };
@@ -215,10 +214,11 @@ Result<FusedDem> fuseDem(Atlas& atlas, const FusedDemRequest& q, const ExportPro
         for (std::size_t col = c0; col <= c1; ++col) {
           const std::size_t k = row * g.ncols + col;
           const auto hit = castDownHit(site, centreX(col), centreY(row));
-          // Submaps come newest first, so a tie keeps the newer one.
-          if (!hit || hit->footprint_m2 >= footprint[k]) continue;
+          if (!hit) continue;
+          const terrain::CellClaim offer{hit->mean_edge_m, r.captured_at_ms, r.id.value};
+          if (!terrain::winsCell(offer, claim[k])) continue;
           g.heights_m[k] = static_cast<float>(hit->z_m);
-          footprint[k] = hit->footprint_m2;
+          claim[k] = offer;
           owner[k] = static_cast<std::uint32_t>(i);
         }
       }

@@ -38,10 +38,9 @@ std::vector<storage::SubmapRecord> fill(storage::Atlas& atlas, int n) {
 
 struct Expected {
   std::array<std::size_t, 4> submaps{};  // flat, hill, obstacles, unclassified
-  std::array<double, 4> area_m2{};
 };
 
-// The totals worked out from the records directly.
+// The submap counts worked out from the records directly.
 Expected expect(const std::vector<storage::SubmapRecord>& placed, const storage::Box3& box,
                 const std::string& rover = {}) {
   Expected e;
@@ -51,38 +50,69 @@ Expected expect(const std::vector<storage::SubmapRecord>& placed, const storage:
     const std::size_t k =
         s.classification ? static_cast<std::size_t>(s.classification->terrain_class) : 3;
     ++e.submaps[k];
-    e.area_m2[k] += s.statistics.projected_area_m2;
   }
   return e;
 }
 
+// Counts per class from the records; areas per class the class map's sums,
+// exactly (each cell once by the per-cell rule), so none for unclassified
+// where the cell classifier labels every cell.
 void checkTotals(const json& body, const Expected& e) {
   const char* names[] = {"flat", "hill", "obstacles", "unclassified"};
+  REQUIRE(body["cells"].is_object());
   std::size_t total = 0;
   for (std::size_t k = 0; k < 4; ++k) {
     INFO(names[k]);
     CHECK(body["classes"][names[k]]["submaps"] == e.submaps[k]);
-    CHECK(body["classes"][names[k]]["projected_area_m2"].get<double>() ==
-          Approx(e.area_m2[k]).epsilon(1e-12));
+    const double area = body["classes"][names[k]]["projected_area_m2"].get<double>();
+    CHECK(area == (k < 3 ? body["cells"]["areas_m2"][names[k]].get<double>() : 0.0));
     total += e.submaps[k];
   }
   CHECK(body["submaps"] == total);
+  CHECK(body["unclassified"] == e.submaps[3]);
 }
 
 }  // namespace
 
 TEST_CASE(
-    "classification counts the submaps meeting the region per class, with their projected areas") {
+    "classification counts the submaps meeting the region per class, with the area of its cells") {
   ApiHarness api;
   const auto placed = fill(*api.atlas, 24);
   const auto body = api.getJson("/v1/classification?bbox=15,-3,125,3");
   checkTotals(body, expect(placed, storage::Box3::of2d(15, -3, 125, 3)));
   CHECK(body["bbox"] == json::array({15.0, -3.0, 125.0, 3.0}));
-  // Squares of 1..4 m: the areas are not all alike, so a mix-up would show.
-  CHECK(body["classes"]["hill"]["projected_area_m2"] !=
-        body["classes"]["flat"]["projected_area_m2"]);
-  REQUIRE(body["cells"].is_object());
+  double area = 0;
+  for (const char* name : {"flat", "hill", "obstacles"})
+    area += body["classes"][name]["projected_area_m2"].get<double>();
+  CHECK(area == 4.0 * body["cells"]["observed_cells"].get<double>());
+  CHECK(area > 0);
   CHECK_FALSE(body.contains("cells_note"));
+}
+
+TEST_CASE("classification counts ground that overlapping submaps share once") {
+  ApiHarness api;
+  // Five 4 m squares on the same ground, the same class: summing whole
+  // submaps would give 80 m2 of a 16 m2 patch.
+  for (std::uint64_t n = 1; n <= 5; ++n) {
+    auto rec = test::addSquare(*api.atlas, n, test::poseAt(0, 0), 4.0);
+    storage::SubmapClass c;
+    c.terrain_class = TerrainClass::kFlat;
+    c.probability = {0.8, 0.1, 0.1};
+    REQUIRE(api.atlas->setSubmapClass(rec.id, c).ok());
+  }
+  const auto body = api.getJson("/v1/classification?bbox=0,-4,8,4");
+  CHECK(body["classes"]["flat"]["submaps"] == 5);
+  double area = 0;
+  for (const char* name : {"flat", "hill", "obstacles", "unclassified"})
+    area += body["classes"][name]["projected_area_m2"].get<double>();
+  // The square spans x 2..6, y -2..2: at most the 3 x 2 cells of 2 m it touches, 6 x 4 m2.
+  CHECK(area > 0);
+  CHECK(area <= 24.0);
+  CHECK(area == 4.0 * body["cells"]["observed_cells"].get<double>());
+  // Without the class map in the answer the areas stay the same.
+  const auto totals = api.getJson("/v1/classification?bbox=0,-4,8,4&cells=false");
+  CHECK(totals["cells"].is_null());
+  CHECK(totals["classes"] == body["classes"]);
 }
 
 TEST_CASE(
@@ -143,8 +173,11 @@ TEST_CASE("classification checks its class-map parameters, naming each") {
   // A map too large for one answer names the box.
   CHECK(problemOf(api.get("/v1/classification?bbox=0,0,5000,5000&cell_m=0.25"), 400)["field"] ==
         "bbox");
-  // Its totals alone are fine.
-  CHECK(api.getJson("/v1/classification?bbox=0,0,5000,5000&cells=false")["submaps"] == 4);
+  // Its totals alone need the cells too (their areas are the map's): at a
+  // larger cell_m they fit.
+  CHECK(problemOf(api.get("/v1/classification?bbox=0,0,5000,5000&cells=false"), 400)["field"] ==
+        "bbox");
+  CHECK(api.getJson("/v1/classification?bbox=0,0,5000,5000&cells=false&cell_m=20")["submaps"] == 4);
 }
 
 TEST_CASE("classification takes the region query's filters and a 3D box") {

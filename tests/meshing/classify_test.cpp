@@ -12,6 +12,7 @@
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
+#include "ta/terrain/cell_rule.hpp"
 #include "ta/terrain/class_map.hpp"
 
 using namespace ta;
@@ -367,34 +368,62 @@ TEST_CASE(
   CHECK(ta::terrain::measureCells(grid, square(0, 1.0), Pose::identity(), params).empty());
 }
 
-TEST_CASE("where two submaps cover a cell, the newest wins, whatever the order they are added in") {
+TEST_CASE(
+    "where submaps cover a cell, the finest over its centre wins, then the newest, whatever the "
+    "order they are added in") {
   auto model = ta::terrain::defaultTerrainModel();
   REQUIRE(model.ok());
   model->cell_grid.neighbourhood_m = 0;
   const ta::terrain::GroundGrid grid = ta::terrain::GroundGrid::covering(0, 0, 2, 2, 2.0);
-  const Mesh level = square(0);
-  const Mesh steep = square(60, 2.0 / std::cos(60 * 3.14159265358979 / 180));
-  auto classOf = [&](bool steep_newer, bool steep_first) {
+  // A 60-degree face in 0.25 m steps and level ground in 1 m steps: the face is finer.
+  const Mesh coarse_level = square(0, 2.0, 2);
+  const Mesh fine_steep = square(60, 2.0 / std::cos(60 * 3.14159265358979 / 180), 16);
+  auto winner = [&](const Mesh& first, std::int64_t t_first, std::int64_t id_first,
+                    const Mesh& second, std::int64_t t_second, std::int64_t id_second) {
     ta::terrain::ClassMapBuilder b(grid, *model);
-    const std::int64_t t_steep = steep_newer ? 2000 : 1000, t_level = steep_newer ? 1000 : 2000;
-    if (steep_first) {
-      b.add(steep, Pose::identity(), t_steep, 1);
-      b.add(level, Pose::identity(), t_level, 2);
-    } else {
-      b.add(level, Pose::identity(), t_level, 2);
-      b.add(steep, Pose::identity(), t_steep, 1);
-    }
+    b.add(first, Pose::identity(), t_first, id_first);
+    b.add(second, Pose::identity(), t_second, id_second);
     const ta::terrain::ClassMap m = b.finish();
     REQUIRE(m.observed_cells == 1);
     return std::make_pair(m.classes[0], m.source[0]);
   };
-  const auto steep_wins = classOf(true, true);
-  CHECK(steep_wins == classOf(true, false));
+  // The older fine face beats the newer coarse ground, in either order.
+  const auto steep_wins = winner(fine_steep, 1000, 1, coarse_level, 2000, 2);
   CHECK(steep_wins.second == 1);
-  const auto level_wins = classOf(false, true);
-  CHECK(level_wins == classOf(false, false));
-  CHECK(level_wins.second == 2);
-  // A level square is flat ground; a 60-degree face is not.
-  CHECK(level_wins.first == static_cast<std::int8_t>(TerrainClass::kFlat));
+  CHECK(winner(coarse_level, 2000, 2, fine_steep, 1000, 1) == steep_wins);
   CHECK(steep_wins.first != static_cast<std::int8_t>(TerrainClass::kFlat));
+  // Equal triangles: the later capture, then the higher id.
+  const Mesh level = square(0);
+  CHECK(winner(level, 1000, 7, level, 2000, 3).second == 3);
+  CHECK(winner(level, 2000, 3, level, 1000, 7).second == 3);
+  CHECK(winner(level, 1000, 3, level, 1000, 7).second == 7);
+  CHECK(winner(level, 1000, 7, level, 1000, 3).second == 7);
+  CHECK(winner(level, 1000, 7, level, 1000, 3).first ==
+        static_cast<std::int8_t>(TerrainClass::kFlat));
+}
+
+TEST_CASE(
+    "the per-cell rule ranks the finer mean edge first, then the later capture, then the id") {
+  using ta::terrain::CellClaim;
+  using ta::terrain::winsCell;
+  const CellClaim nobody;
+  const CellClaim fine{0.1, 1000, 1}, coarse_newer{0.5, 2000, 2};
+  CHECK(winsCell(fine, nobody));
+  CHECK_FALSE(winsCell(nobody, fine));
+  CHECK(winsCell(fine, coarse_newer));
+  CHECK_FALSE(winsCell(coarse_newer, fine));
+  CHECK(winsCell(CellClaim{0.1, 2000, 1}, CellClaim{0.1, 1000, 9}));
+  CHECK(winsCell(CellClaim{0.1, 1000, 9}, CellClaim{0.1, 1000, 1}));
+  CHECK_FALSE(winsCell(CellClaim{0.1, 1000, 1}, CellClaim{0.1, 1000, 1}));
+  // Covering the cell without its centre ranks after every submap over the centre.
+  CHECK(winsCell(CellClaim{5.0, 0, 1}, CellClaim{ta::terrain::CellClaim{}.mean_edge_m, 9000, 2}));
+  // The mean is over every edge of every triangle over the centre.
+  ta::terrain::CentreCover cover;
+  CHECK(cover.empty());
+  cover.add({0, 0, 0}, {3, 0, 0}, {0, 4, 0});  // edges 3, 5, 4
+  cover.add({0, 0, 0}, {1, 0, 0}, {0, 1, 0});  // edges 1, sqrt 2, 1
+  CHECK(cover.meanEdgeM() == Approx((12.0 + 2.0 + std::sqrt(2.0)) / 6));
+  CHECK(ta::terrain::coversXy({0, 0, 0}, {2, 0, 0}, {0, 2, 0}, 1, 1));  // on the edge
+  CHECK_FALSE(ta::terrain::coversXy({0, 0, 0}, {2, 0, 0}, {0, 2, 0}, 1.1, 1));
+  CHECK_FALSE(ta::terrain::coversXy({0, 0, 0}, {2, 0, 0}, {2, 0, 5}, 1, 0));  // seen edge-on
 }

@@ -117,11 +117,32 @@ std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& me
     return Eigen::Vector2d(grid.x0_m + (static_cast<double>(c0 + i % wc) + 0.5) * cell,
                            grid.y0_m + (static_cast<double>(r0 + i / wc) + 0.5) * cell);
   };
+  // The per-cell rule's offer: the triangles over each cell centre.
+  std::vector<CentreCover> centre(sums.size());
+  auto coverCentres = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                          const Eigen::Vector3d& c) {
+    const double x_lo = std::min({a.x(), b.x(), c.x()}), x_hi = std::max({a.x(), b.x(), c.x()});
+    const double y_lo = std::min({a.y(), b.y(), c.y()}), y_hi = std::max({a.y(), b.y(), c.y()});
+    // Window cells whose centre lies in the triangle's xy box.
+    const long ca = std::max(c0, static_cast<long>(std::ceil((x_lo - grid.x0_m) / cell - 0.5)));
+    const long cb = std::min(c1, static_cast<long>(std::floor((x_hi - grid.x0_m) / cell - 0.5)));
+    const long ra = std::max(r0, static_cast<long>(std::ceil((y_lo - grid.y0_m) / cell - 0.5)));
+    const long rb = std::min(r1, static_cast<long>(std::floor((y_hi - grid.y0_m) / cell - 0.5)));
+    for (long r = ra; r <= rb; ++r) {
+      for (long col = ca; col <= cb; ++col) {
+        const double x = grid.x0_m + (static_cast<double>(col) + 0.5) * cell;
+        const double y = grid.y0_m + (static_cast<double>(r) + 0.5) * cell;
+        if (coversXy(a, b, c, x, y))
+          centre[static_cast<std::size_t>((r - r0) * wc + (col - c0))].add(a, b, c);
+      }
+    }
+  };
   const double sample_m = cell / 4;
   for (const Triangle& t : mesh_s.triangles) {
     const Eigen::Vector3d& a = v[t[0]];
     const Eigen::Vector3d& b = v[t[1]];
     const Eigen::Vector3d& c = v[t[2]];
+    coverCentres(a, b, c);
     const Eigen::Vector3d n = (b - a).cross(c - a);
     const double a3 = 0.5 * n.norm();
     const double axy = 0.5 * std::abs(n.z());
@@ -207,56 +228,71 @@ std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& me
     CellObservation o;
     o.index = static_cast<std::size_t>((r0 + r) * static_cast<long>(grid.cols) + c0 + c);
     o.features = l.f;
+    o.centre_edge_m = centre[static_cast<std::size_t>(l.index)].meanEdgeM();
     out.push_back(o);
   }
   return out;
 }
 
 ClassMapBuilder::ClassMapBuilder(const GroundGrid& grid, const TerrainModel& model)
-    : grid_(grid),
-      model_(&model),
-      features_(grid.cellCount()),
-      time_(grid.cellCount(), 0),
-      source_(grid.cellCount(), -1) {
-  assert(model.has_cells);
+    : ClassMapBuilder(grid) {
+  cell_grid_ = model.cell_grid;
+  if (model.has_cells) model_ = &model;
 }
 
+ClassMapBuilder::ClassMapBuilder(const GroundGrid& grid)
+    : grid_(grid),
+      features_(grid.cellCount()),
+      claims_(grid.cellCount()),
+      submap_class_(grid.cellCount(), kUnclassifiedCell) {}
+
 void ClassMapBuilder::add(const Mesh& mesh_s, const Pose& T_WS, std::int64_t captured_at_ms,
-                          std::int64_t source_id) {
-  addObservations(measureCells(grid_, mesh_s, T_WS, model_->cell_grid), captured_at_ms, source_id);
+                          std::int64_t source_id, std::int8_t submap_class) {
+  addObservations(measureCells(grid_, mesh_s, T_WS, cell_grid_), captured_at_ms, source_id,
+                  submap_class);
 }
 
 void ClassMapBuilder::addObservations(const std::vector<CellObservation>& cells,
-                                      std::int64_t captured_at_ms, std::int64_t source_id) {
+                                      std::int64_t captured_at_ms, std::int64_t source_id,
+                                      std::int8_t submap_class) {
   for (const CellObservation& o : cells) {
     if (o.index >= features_.size()) continue;
-    const bool newer = source_[o.index] < 0 || captured_at_ms > time_[o.index] ||
-                       (captured_at_ms == time_[o.index] && source_id > source_[o.index]);
-    if (!newer) continue;
+    const CellClaim claim{o.centre_edge_m, captured_at_ms, source_id};
+    if (!winsCell(claim, claims_[o.index])) continue;
     features_[o.index] = o.features;
-    time_[o.index] = captured_at_ms;
-    source_[o.index] = source_id;
+    claims_[o.index] = claim;
+    submap_class_[o.index] = submap_class;
   }
 }
 
 ClassMap ClassMapBuilder::finish() const {
   ClassMap map;
   map.grid = grid_;
+  map.labelled_by_cells = model_ != nullptr;
   const std::size_t n = grid_.cellCount();
   map.classes.assign(n, kUnobservedCell);
   map.probability.assign(n, ClassProbabilities{});
-  map.source = source_;
+  map.source.assign(n, -1);
   const double cell_area = grid_.cell_m * grid_.cell_m;
   Eigen::VectorXd x(kCellFeatureCount);
   for (std::size_t i = 0; i < n; ++i) {
-    if (source_[i] < 0) continue;
+    if (claims_[i].source_id < 0) continue;
+    map.source[i] = claims_[i].source_id;
+    ++map.observed_cells;
+    if (!model_) {
+      map.classes[i] = submap_class_[i] >= 0 ? submap_class_[i] : kUnclassifiedCell;
+      if (map.classes[i] == kUnclassifiedCell)
+        map.unclassified_m2 += cell_area;
+      else
+        map.area_m2[static_cast<std::size_t>(map.classes[i])] += cell_area;
+      continue;
+    }
     for (int k = 0; k < kCellFeatureCount; ++k) x[k] = features_[i][static_cast<std::size_t>(k)];
     const ClassProbabilities p = classProbabilities(model_->cell, x);
     const TerrainClass c = mostProbable(p);
     map.probability[i] = p;
     map.classes[i] = static_cast<std::int8_t>(c);
     map.area_m2[static_cast<std::size_t>(c)] += cell_area;
-    ++map.observed_cells;
   }
   return map;
 }

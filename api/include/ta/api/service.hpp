@@ -101,20 +101,27 @@
 //                                     (formats/esri_grid.hpp parseEsriAscii); replaces
 //                                     the coarse DEM; 200 with the DEM info of
 //                                     /v1/atlas; a bad grid is 400 naming its line
-//   GET  /v1/classification           per-class totals of the submaps whose W box
+//   GET  /v1/classification           terrain classes over a region
 //        ?bbox=minx,miny,maxx,maxy[,minz,maxz] (required) &class
-//        &rover_id (alias: rover) &from &to
-//                                     (as /v1/submaps; no limit or cursor; at most
-//                                     100000 submaps, else 400 "bbox")
-//                                     {bbox, submaps, classes {flat, hill,
-//                                     obstacles, unclassified: {submaps,
-//                                     projected_area_m2}}, cells: null, cells_note}.
-//                                     An area is the sum of whole submaps'
-//                                     projected_area_m2: overlapping submaps count
-//                                     twice and a submap reaching past the bbox
-//                                     counts whole. cells (a per-ground-cell class
-//                                     map) is null until the classification issue
-//                                     lands
+//        &rover_id (alias: rover) &from &to &cell_m &cells=true|false
+//                                     (filters as /v1/submaps; no limit or cursor;
+//                                     at most 100000 submaps, else 400 "bbox")
+//                                     {bbox, submaps, unclassified, classes {flat,
+//                                     hill, obstacles, unclassified: {submaps,
+//                                     projected_area_m2}}, cells | null,
+//                                     cells_note?}. submaps counts the submaps of
+//                                     each class (their own label) meeting the
+//                                     bbox; projected_area_m2 is the ground of the
+//                                     class map's cells of that class, each cell
+//                                     once by the per-cell rule
+//                                     (terrain/cell_rule.hpp): equal to
+//                                     cells.areas_m2. cells is the class map
+//                                     (storage Atlas::classMap; at most 250000
+//                                     cells and 5000 submaps, else 400 "bbox", even
+//                                     with cells=false, whose areas need it); null
+//                                     with cells_note when no model labels cells
+//                                     (then a cell counts under its winning
+//                                     submap's class) or with cells=false
 //
 // Admin JSON bodies: Content-Type application/json (415 otherwise), at most
 // 64 KiB (413), nested at most kMaxJsonDepth levels; unknown keys, wrong types

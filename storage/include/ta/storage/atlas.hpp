@@ -88,7 +88,7 @@ struct ClassMapQuery {
   std::size_t max_submaps = 10'000;
 };
 struct ClassMapAnswer {
-  int model_version = 0;
+  int model_version = 0;  // the active model's; 0 without one
   terrain::ClassMap map;
   std::size_t submaps = 0;  // that met the region and were measured
 };
@@ -212,9 +212,11 @@ class Atlas {
 
   // ---- Elevation -----------------------------------------------------------
 
-  // Height of the terrain at W (x, y): from the finest submap whose mesh
-  // covers the point (smallest mean triangle footprint; a vertical ray from
-  // above, the highest surface wins), else the coarse DEM (dem.hpp
+  // Height of the terrain at W (x, y): from the submap the per-cell rule
+  // (terrain/cell_rule.hpp) picks among those whose mesh covers the point at
+  // its current pose (the finest triangles there, ties to the newest; of
+  // the 64 newest whose box holds the point), a vertical ray from above (the
+  // highest surface of that submap wins); else the coarse DEM (dem.hpp
   // sampleDem), else kUnknown.
   Result<Elevation> elevationAt(double x_m, double y_m);
 
@@ -267,11 +269,15 @@ class Atlas {
 
   // The class of every ground cell of the query's box (class_map.hpp): each
   // submap meeting the box is decoded and measured at its current pose
-  // (measurements cached per submap version and grid), the newest submap
-  // wins a cell, and the active model's cell classifier labels it. Errors:
-  // no active model or one without a cell classifier (kNotFound, "model"),
-  // a box missing or bad, cell_m out of range (kInvalid "cell_m"), more
-  // than max_cells cells or max_submaps submaps (kInvalid "bbox"), a corrupt mesh.
+  // (measurements cached per submap version and grid), the per-cell rule
+  // (terrain/cell_rule.hpp) picks the submap that speaks for a cell, and the
+  // active model's cell classifier labels it. Without an active model, or
+  // with one that has no cell classifier, a cell takes its winning submap's
+  // own class (map.labelled_by_cells false; the cell size is then
+  // CellGridParams' default unless given), so per-class areas still count
+  // each cell once. Errors: a box missing or bad, cell_m out of range
+  // (kInvalid "cell_m"), more than max_cells cells or max_submaps submaps
+  // (kInvalid "bbox"), a corrupt mesh.
   Result<ClassMapAnswer> classMap(const ClassMapQuery& query);
 
   // ---- The whole atlas -----------------------------------------------------

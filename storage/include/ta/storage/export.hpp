@@ -7,17 +7,17 @@
 //
 // Fused DEM rule: the height of a cell is the terrain at its centre
 //   1. from the submap that samples that spot most finely: of the submaps
-//      whose mesh (at its current pose) covers the centre, the one whose
-//      triangle there has the smallest projected area; ties to the newest
-//      (highest id); within a submap the highest surface (a vertical ray from
-//      above, so a tunnel gives its roof);
+//      whose mesh (at its current pose) covers the centre, the one the
+//      per-cell rule picks (terrain/cell_rule.hpp: the smallest mean edge
+//      length of its triangles over the centre, ties to the newest); within
+//      a submap the highest surface (a vertical ray from above, so a tunnel
+//      gives its roof);
 //   2. else from the coarse DEM (dem.hpp sampleDem: bilinear);
 //   3. else nodata (NaN).
 // "Finest wins" rather than "newest wins": a scan's triangles grow with
 // range, so the one taken nearest a spot carries its detail best, whenever
-// it was taken. The rule is local, not per submap as Atlas::elevationAt's
-// (a submap fine on average is coarse at its far edge, where another scan
-// may be close): where one submap covers a cell both give the same height.
+// it was taken. Atlas::elevationAt and the class map apply the same rule, so
+// the fused DEM's height at a cell centre is elevationAt's there.
 
 #include <cstdint>
 #include <functional>

@@ -3,7 +3,8 @@
 // paper): a regular grid in the site frame W; each submap that covers a cell
 // measures it from its own triangles, the cell classifier of the atlas's
 // model (classify.hpp) turns that into a class, and where several submaps
-// cover a cell the newest one (latest capture, then highest id) wins, so a
+// cover a cell the per-cell rule (cell_rule.hpp: the finest triangles over
+// the cell centre, then the newest) picks the one that speaks for it, so a
 // scan that sees flat ground and a hillside is not forced into one label.
 //
 //   y (north)
@@ -30,12 +31,14 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include "ta/core/mesh.hpp"
 #include "ta/core/pose.hpp"
 #include "ta/core/result.hpp"
+#include "ta/terrain/cell_rule.hpp"
 #include "ta/terrain/classify.hpp"
 
 namespace ta::terrain {
@@ -60,6 +63,9 @@ struct GroundGrid {
 struct CellObservation {
   std::size_t index = 0;  // into the grid, row * cols + col
   CellFeatures features{};
+  // The submap's offer to the per-cell rule (cell_rule.hpp): the mean edge
+  // length of its triangles over the cell centre, +inf when none is.
+  double centre_edge_m = std::numeric_limits<double>::infinity();
 };
 
 // The cells of `grid` that the mesh (in S, placed by T_WS) covers at least
@@ -69,37 +75,49 @@ std::vector<CellObservation> measureCells(const GroundGrid& grid, const Mesh& me
                                           const Pose& T_WS, const CellGridParams& params);
 
 inline constexpr std::int8_t kUnobservedCell = -1;
+// Observed, but won by a submap without a class while no cell classifier
+// labels cells (ClassMapBuilder without one).
+inline constexpr std::int8_t kUnclassifiedCell = -2;
 
 struct ClassMap {
   GroundGrid grid;
-  std::vector<std::int8_t> classes;             // per cell: TerrainClass code, or kUnobservedCell
-  std::vector<ClassProbabilities> probability;  // per cell; zeros where unobserved
+  // per cell: TerrainClass code, kUnobservedCell or kUnclassifiedCell
+  std::vector<std::int8_t> classes;
+  std::vector<ClassProbabilities> probability;  // per cell; zeros where not labelled by cells
   std::vector<std::int64_t> source;             // per cell: the winning submap's source id, or -1
   std::array<double, kTerrainClassCount> area_m2{};  // area of the cells of each class
-  std::size_t observed_cells = 0;
+  double unclassified_m2 = 0;                        // area of the kUnclassifiedCell cells
+  std::size_t observed_cells = 0;                    // labelled or unclassified
+  bool labelled_by_cells = false;  // classes from the cell classifier, not the submaps' own
 };
 
 // Builds a class map from submaps given in any order: add() measures one
-// submap and keeps, per cell, the newest observation; finish() classifies the
-// winners with the model's cell classifier. Precondition: model.has_cells.
+// submap and keeps, per cell, the winner of the per-cell rule
+// (cell_rule.hpp); finish() labels the winners. With a model that has a cell
+// classifier (model.has_cells) it labels each cell from the winner's
+// measure of it; otherwise each cell takes its winner's own class (the
+// submap_class given with it, kUnclassifiedCell for none), so per-class
+// areas still count each cell once.
 class ClassMapBuilder {
  public:
   ClassMapBuilder(const GroundGrid& grid, const TerrainModel& model);
-  // Newer means a later captured_at_ms, then a higher source_id.
+  // No cell classifier: cells take their winning submap's class.
+  explicit ClassMapBuilder(const GroundGrid& grid);
   void add(const Mesh& mesh_s, const Pose& T_WS, std::int64_t captured_at_ms,
-           std::int64_t source_id);
+           std::int64_t source_id, std::int8_t submap_class = kUnclassifiedCell);
   // The observations of one submap measured elsewhere (measureCells with
-  // this builder's grid and the model's cell_grid params).
+  // this builder's grid and cell_grid params).
   void addObservations(const std::vector<CellObservation>& cells, std::int64_t captured_at_ms,
-                       std::int64_t source_id);
+                       std::int64_t source_id, std::int8_t submap_class = kUnclassifiedCell);
   ClassMap finish() const;
 
  private:
   GroundGrid grid_;
-  const TerrainModel* model_;
+  const TerrainModel* model_ = nullptr;  // null, or has_cells
+  CellGridParams cell_grid_;
   std::vector<CellFeatures> features_;
-  std::vector<std::int64_t> time_;
-  std::vector<std::int64_t> source_;
+  std::vector<CellClaim> claims_;
+  std::vector<std::int8_t> submap_class_;
 };
 
 }  // namespace ta::terrain
