@@ -49,7 +49,7 @@ struct RegionExportOptions {
   std::string db;
   std::string bbox;
   std::string terrain_class;
-  std::string rover;
+  std::string rover_id;
   std::string from, to;
   bool clip = false;
   std::filesystem::path out;
@@ -134,7 +134,7 @@ Result<storage::RegionQuery> regionQueryOf(const RegionExportOptions& o) {
   if (!o.terrain_class.empty()) {
     TA_ASSIGN_OR_RETURN(q.terrain_class, parseTerrainClass(o.terrain_class, "--class"));
   }
-  if (!o.rover.empty()) q.rover_id = o.rover;
+  if (!o.rover_id.empty()) q.rover_id = o.rover_id;
   if (!o.from.empty()) {
     TA_ASSIGN_OR_RETURN(q.captured_from_ms, parseRfc3339(o.from, "--from"));
   }
@@ -353,7 +353,9 @@ void addExportCommand(CLI::App& root, CommandRunner& runner) {
         ->required();
     sub->add_option("--class", o->terrain_class,
                     "Only submaps of this class (flat, hill, obstacles)");
-    sub->add_option("--rover", o->rover, "Only submaps from this rover");
+    // --rover, the name this flag had first, stays an alias.
+    sub->add_option("--rover_id,--rover", o->rover_id, "Only submaps from this rover")
+        ->type_name("ID");
     sub->add_option("--from", o->from, "Only submaps captured at or after (RFC 3339)")
         ->type_name("TIME");
     sub->add_option("--to", o->to, "Only submaps captured before (RFC 3339)")->type_name("TIME");

@@ -192,10 +192,11 @@ void addSimulateCommand(CLI::App& root, CommandRunner& runner) {
   app->add_option("--at", cmd->at,
                   "One scan from this rover pose instead of a campaign (written as scan_000)")
       ->type_name("X,Y,YAW_DEG");
-  app->add_option("--rover-id", o.campaign.rover_id,
+  // --rover-id, the spelling this flag had first, stays an alias.
+  app->add_option("--rover_id,--rover-id", o.campaign.rover_id,
                   "Rover id written into every sidecar [campaign.rover_id]")
       ->capture_default_str();
-  cmd->flags.emplace_back("campaign.rover_id", "--rover-id");
+  cmd->flags.emplace_back("campaign.rover_id", "--rover_id");
   app->add_flag("--dem", o.dem, "Also write the coarse DEM and the ground-truth class grid");
   addNumber(*app, cmd->flags, "--dem-cell-m", "dem.cell_m", o.dem_cell_m, "DEM cell size, m");
 

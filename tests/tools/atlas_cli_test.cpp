@@ -310,6 +310,22 @@ TEST_CASE("atlas simulate --at gives scans at other poses other scan ids, the sa
   CHECK(idOf("b", "50,5,90") != a);
 }
 
+TEST_CASE(
+    "atlas simulate writes the --rover_id it is given (--rover-id its alias) into the sidecar") {
+  ta::test::TempDir dir;
+  for (const char* flag : {"--rover_id", "--rover-id"}) {
+    const auto out = dir.path() / (std::string(flag) == "--rover_id" ? "a" : "b");
+    const auto sim = runAtlas({"simulate", "--out", out.string(), "--at", "22,15,0", "--points",
+                               "1000", "--threads", "1", flag, "curiosity-2"},
+                              kCliTimeout);
+    INFO(sim.output);
+    REQUIRE(exitCode(sim) == 0);
+    std::ifstream in(out / "scan_000.json");
+    const std::string sidecar(std::istreambuf_iterator<char>(in), {});
+    CHECK_THAT(sidecar, Catch::Contains("\"curiosity-2\""));
+  }
+}
+
 TEST_CASE("atlas mesh writes the same mesh for any --threads, and refuses --threads 0 naming it") {
   ta::test::TempDir dir;
   const auto scans = dir.path() / "s";

@@ -742,6 +742,13 @@ TEST_CASE(
       {{"export", "region", "--db", db, "--bbox", "500,500,501,501", "-o", out},
        3,
        "region: no submap"},
+      // --rover_id filters (--rover is its alias): no submap of rover-9 there.
+      {{"export", "region", "--db", db, "--bbox", "0,-5,10,5", "--rover_id", "rover-9", "-o", out},
+       3,
+       "region: no submap"},
+      {{"export", "region", "--db", db, "--bbox", "0,-5,10,5", "--rover", "rover-9", "-o", out},
+       3,
+       "region: no submap"},
       {{"export", "dem", "--db", db, "--bbox", "0,0,1,1", "--cell", "0", "-o", out}, 2, "--cell"},
       {{"export", "dem", "--db", db, "--bbox", "0,0,100000,100000", "--cell", "0.001", "-o", out},
        2,
