@@ -204,6 +204,7 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
   } else {
     TA_RETURN_IF_ERROR(migrate(*db));
     TA_RETURN_IF_ERROR(installDefaultModel(*db));
+    TA_RETURN_IF_ERROR(recomputeStatistics(*impl, *db));
     impl->writer = std::move(db);
   }
   return std::unique_ptr<Atlas>(new Atlas(std::move(impl)));

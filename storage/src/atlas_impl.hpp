@@ -146,5 +146,24 @@ Status writeSubmapClass(Database& db, SubmapId id, const SubmapClass& c);
 SubmapClass classOf(const ActiveModel& model, const meshing::ScanStatistics& statistics);
 // Installs the shipped default model as version 1, active, when the atlas has no model.
 Status installDefaultModel(Database& db);
+// Labels a submap from its statistics with the active model, without
+// touching its version; no model leaves it as it is, and so does one that
+// does not parse (kCorrupt: the atlas keeps working, `atlas classify` mends
+// it once a good model is active). Other errors are the atlas's.
+Status classifyStored(Atlas::Impl& impl, Database& db, SubmapId id,
+                      const meshing::ScanStatistics& statistics);
+
+// A submap's statistics at a pose, from its decoded mesh (storedMeshStatistics
+// with the slope bins and the figures of the full-resolution mesh it keeps).
+meshing::ScanStatistics statisticsAtPose(const Mesh& decoded_s, const Pose& T_WS,
+                                         const SensorInfo& sensor, double slope_bin_deg,
+                                         double effective_range_m,
+                                         const meshing::SlopeHistogram& slope_histogram_full);
+
+// The statistics version of the atlas (atlas.cpp): when atlas_info's
+// 'statistics_version' is older, open recomputes every submap's statistics
+// from its decoded mesh (recomputeStatistics, submaps.cpp).
+inline constexpr int kStatisticsVersion = 1;
+Status recomputeStatistics(Atlas::Impl& impl, Database& db);
 
 }  // namespace ta::storage

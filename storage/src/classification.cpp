@@ -41,6 +41,17 @@ Status writeSubmapClass(Database& db, SubmapId id, const SubmapClass& c) {
   return st->run();
 }
 
+Status classifyStored(Atlas::Impl& impl, Database& db, SubmapId id,
+                      const meshing::ScanStatistics& statistics) {
+  auto model = activeModelIn(impl, db);
+  if (!model.ok()) {
+    if (model.error().code == ErrorCode::kCorrupt) return {};
+    return std::move(model).takeError();
+  }
+  if (!*model) return {};
+  return writeSubmapClass(db, id, classOf(**model, statistics));
+}
+
 Result<std::shared_ptr<const ActiveModel>> activeModelIn(Atlas::Impl& impl, Database& db) {
   TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT version FROM class_models WHERE active = 1"));
   TA_ASSIGN_OR_RETURN(const bool row, st->step());

@@ -177,18 +177,12 @@ std::map<std::int64_t, std::pair<SubmapId, double>> superseded(
 
 // ---- Re-decimation -------------------------------------------------------------
 
-// Statistics of a re-decimated mesh from its record, for the stored-mesh path
-// (as updateSubmapPose: the full-resolution mesh is not kept, so the
-// effective range and the full-resolution histogram stay as built).
-meshing::ScanStatistics statisticsFromMesh(const Mesh& mesh, const SubmapRecord& r) {
-  meshing::StatisticsParams params;
-  params.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
-  meshing::ScanStatistics s = meshing::computeStatistics(mesh, mesh, r.T_WS, r.sensor, params);
-  s.effective_range_m = r.statistics.effective_range_m;
-  s.coverage_pct =
-      meshing::coveragePct(s.projected_area_m2, r.sensor.hfov_deg, s.effective_range_m);
-  s.slope_histogram_full = r.statistics.slope_histogram_full;
-  return s;
+// Statistics of a re-decimated mesh (decoded) from its record, for the
+// stored-mesh path: the full-resolution mesh is not kept, so the effective
+// range and the full-resolution histogram stay as built.
+meshing::ScanStatistics statisticsFromMesh(const Mesh& decoded, const SubmapRecord& r) {
+  return statisticsAtPose(decoded, r.T_WS, r.sensor, r.statistics.slope_histogram.bin_deg,
+                          r.statistics.effective_range_m, r.statistics.slope_histogram_full);
 }
 
 // The pipeline a submap's raw scan goes through again: default crop, shadow
@@ -233,9 +227,13 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
       decodedSurfaceError(proven_m, meshed->mesh, verified.encoding, verified.decoded);
   w.encoding = std::move(verified.encoding);
   w.decoded = std::move(verified.decoded);
-  // At the submap's current pose, which may differ from the scan's.
-  w.statistics = meshing::computeStatistics(meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor,
-                                            meshing.statistics);
+  // At the submap's current pose, which may differ from the scan's: the
+  // full-resolution figures from the new full-resolution mesh, the rest
+  // from the mesh as stored.
+  const meshing::ScanStatistics full = meshing::computeStatistics(
+      meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor, meshing.statistics);
+  w.statistics = statisticsAtPose(w.decoded, r.T_WS, r.sensor, meshing.statistics.slope_bin_deg,
+                                  full.effective_range_m, full.slope_histogram_full);
   w.box = Box3::ofMesh(w.decoded, r.T_WS);
   const auto& d = meshed->report.decimation;
   w.counts = {scan.cloud.size(),       meshed->full_resolution.vertexCount(),
@@ -472,6 +470,8 @@ Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
     b(r.id.value);
     TA_RETURN_IF_ERROR(st->run());
   }
+  // The class follows the statistics.
+  TA_RETURN_IF_ERROR(classifyStored(impl, db, r.id, w.statistics));
   {
     const Sha256Digest checksum = sha256(w.encoding.bytes);
     TA_ASSIGN_OR_RETURN(Query st,

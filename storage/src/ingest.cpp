@@ -52,16 +52,11 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed,
   source.input_points = scan.cloud.size();
   source.decimation = meshing.decimation;
   source.software = params.software.empty() ? softwareVersion() : params.software;
-  // Classified before the commit so a stored submap has its class when a
-  // model exists. A model that cannot be read or parsed leaves the submap
-  // unclassified rather than hold up the queue (a failing atlas fails the
-  // store below anyway); `atlas classify` labels it once a good model is active.
-  const auto model = atlas.activeTerrainModel();
-  if (model.ok() && *model) {
-    const terrain::ScanClassification c =
-        terrain::classifyScan((*model)->model, meshed->statistics);
-    source.classification = SubmapClass{c.terrain_class, c.probability, (*model)->version};
-  }
+  // Classified in the commit, from the statistics stored, so a stored
+  // submap has its class when a model exists. A model that cannot be parsed
+  // leaves the submap unclassified rather than hold up the queue; `atlas
+  // classify` labels it once a good model is active.
+  source.classify = true;
   auto stored = atlas.storeSubmap(source, *meshed);
   if (stored.ok()) {
     out.submap = std::move(stored).value();

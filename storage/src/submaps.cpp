@@ -93,6 +93,13 @@ Pose poseFromRow(Statement& st, int first) {
   return p;
 }
 
+// Equal to the bit, covariance included: what bindPose would write again.
+bool samePose(const Pose& a, const Pose& b) {
+  return a.translation_m == b.translation_m && a.rotation.coeffs() == b.rotation.coeffs() &&
+         a.covariance.has_value() == b.covariance.has_value() &&
+         (!a.covariance || *a.covariance == *b.covariance);
+}
+
 Status checkVersion(Database& db, SubmapId id, std::optional<std::int64_t> if_version) {
   TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT version FROM submaps WHERE id = ?"));
   st->bind(1, id.value);
@@ -234,6 +241,9 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
       decodedSurfaceError(meshed.report.decimation.surface_error_proven_m, meshed.mesh,
                           verified.encoding, verified.decoded);
   const Box3 box = Box3::ofMesh(decoded, source.meta.T_WS);
+  const meshing::ScanStatistics statistics = statisticsAtPose(
+      decoded, source.meta.T_WS, source.meta.sensor, meshed.statistics.slope_histogram.bin_deg,
+      meshed.statistics.effective_range_m, meshed.statistics.slope_histogram_full);
   // The R*Tree row must stay finite and within the site, whatever a caller
   // hands in (a tool's mesh is not cropped by the pipeline).
   TA_RETURN_IF_ERROR(checkSubmapBox(box.min_m, box.max_m, "bbox"));
@@ -276,7 +286,7 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
     bindPose(b, meta.T_WS);
     b(std::string_view(meta.sensor.model))(meta.sensor.mast_height_m)(meta.sensor.hfov_deg);
     b(meta.sensor.vfov_deg)(meta.sensor.max_range_m);
-    bindBoxAndStatistics(b, box, meshed.statistics);
+    bindBoxAndStatistics(b, box, statistics);
     b(encoding.bytes.size())(encoding.position_bits)(encoding.quantization_error_m);
     b(source.input_points)(meshed.full_resolution.vertexCount())(report.vertices_before)(
         report.triangles_before);
@@ -288,8 +298,7 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
     TA_RETURN_IF_ERROR(st->run());
   }
   const SubmapId id{sqlite3_last_insert_rowid(w.db->handle())};
-  if (source.classification)
-    TA_RETURN_IF_ERROR(writeSubmapClass(*w.db, id, *source.classification));
+  if (source.classify) TA_RETURN_IF_ERROR(classifyStored(*impl_, *w.db, id, statistics));
   {
     TA_ASSIGN_OR_RETURN(
         Query st,
@@ -414,19 +423,17 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS,
   TA_RETURN_IF_ERROR(tx.begun());
   TA_RETURN_IF_ERROR(checkVersion(*w.db, id, if_version));
   TA_ASSIGN_OR_RETURN(const SubmapRecord old, loadSubmap(*w.db, id));
+  // The same pose again (a client retrying, a relocalizer re-sending):
+  // nothing to do, and nothing written, not even the version.
+  if (samePose(old.T_WS, T_WS)) {
+    TA_RETURN_IF_ERROR(tx.commit());
+    return old;
+  }
   TA_ASSIGN_OR_RETURN(const std::string blob, loadVerifiedBlob(*w.db, id));
   TA_ASSIGN_OR_RETURN(const Mesh mesh, decodeDraco(blob, submapWhere(id)));
-
-  // Everything of the stored mesh that depends on the frame, again. The
-  // effective range (a distance from the sensor) does not change, and the
-  // full-resolution histogram cannot be redone without that mesh.
-  meshing::StatisticsParams params;
-  params.slope_bin_deg = old.statistics.slope_histogram.bin_deg;
-  meshing::ScanStatistics s = meshing::computeStatistics(mesh, mesh, T_WS, old.sensor, params);
-  s.effective_range_m = old.statistics.effective_range_m;
-  s.coverage_pct =
-      meshing::coveragePct(s.projected_area_m2, old.sensor.hfov_deg, s.effective_range_m);
-  s.slope_histogram_full = old.statistics.slope_histogram_full;
+  const meshing::ScanStatistics s =
+      statisticsAtPose(mesh, T_WS, old.sensor, old.statistics.slope_histogram.bin_deg,
+                       old.statistics.effective_range_m, old.statistics.slope_histogram_full);
   const Box3 box = Box3::ofMesh(mesh, T_WS);
   TA_RETURN_IF_ERROR(checkSubmapBox(box.min_m, box.max_m, "bbox"));
   {
@@ -444,10 +451,7 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS,
   }
   // The class follows the statistics: a re-localized hillside may read
   // differently in W.
-  // A stored model that does not parse keeps the old label (as ingest does).
-  auto model = activeModelIn(*impl_, *w.db);
-  if (!model.ok() && model.error().code != ErrorCode::kCorrupt) return std::move(model).takeError();
-  if (model.ok() && *model) TA_RETURN_IF_ERROR(writeSubmapClass(*w.db, id, classOf(**model, s)));
+  TA_RETURN_IF_ERROR(classifyStored(*impl_, *w.db, id, s));
   TA_ASSIGN_OR_RETURN(SubmapRecord record, loadSubmap(*w.db, id));
   TA_RETURN_IF_ERROR(tx.commit());
   return record;
@@ -488,6 +492,96 @@ Status Atlas::deleteSubmap(SubmapId id, std::optional<std::int64_t> if_version) 
   st->bind(1, id.value);
   TA_RETURN_IF_ERROR(st->run());
   return tx.commit();
+}
+
+// ---- Statistics ----------------------------------------------------------------
+
+meshing::ScanStatistics statisticsAtPose(const Mesh& decoded_s, const Pose& T_WS,
+                                         const SensorInfo& sensor, double slope_bin_deg,
+                                         double effective_range_m,
+                                         const meshing::SlopeHistogram& slope_histogram_full) {
+  meshing::StatisticsParams params;
+  params.slope_bin_deg = slope_bin_deg;
+  return meshing::storedMeshStatistics(decoded_s, T_WS, sensor, params, effective_range_m,
+                                       slope_histogram_full);
+}
+
+namespace {
+
+// Submaps recomputed per transaction: each is decoded, so a batch is a few
+// hundred milliseconds of a 31k-point campaign.
+constexpr std::int64_t kRecomputeBatch = 64;
+
+Result<int> statisticsVersionIn(Database& db) {
+  TA_ASSIGN_OR_RETURN(Query st,
+                      db.prepare("SELECT value FROM atlas_info WHERE key = 'statistics_version'"));
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return 0;
+  const std::string v = st->columnText(0);
+  if (v.empty() || v.find_first_not_of("0123456789") != std::string::npos || v.size() > 6) {
+    return Error::corrupt("atlas_info", "statistics_version is '" + v + "', not a number");
+  }
+  return std::stoi(v);
+}
+
+}  // namespace
+
+// Submaps stored before the statistics were always those of the decoded
+// mesh at the current pose (statistics version 0: ingest measured the mesh
+// before Draco; compaction the same) carry figures a pose edit to the same
+// pose would change. This step brings them to what every writer computes
+// today, once per statistics version, at open; a batch commits on its own,
+// so an interrupted recompute resumes (an unchanged submap is left alone).
+Status recomputeStatistics(Atlas::Impl& impl, Database& db) {
+  {
+    TA_ASSIGN_OR_RETURN(const int version, statisticsVersionIn(db));
+    if (version >= kStatisticsVersion) return {};
+  }
+  std::int64_t after = 0;
+  while (true) {
+    Transaction tx(db, Transaction::kImmediate);
+    TA_RETURN_IF_ERROR(tx.begun());
+    std::vector<SubmapRecord> batch;
+    {
+      TA_ASSIGN_OR_RETURN(Query st,
+                          db.prepare("SELECT " + submapColumns() +
+                                     " FROM submaps s WHERE s.id > ? ORDER BY s.id LIMIT ?"));
+      st->bind(1, after).bind(2, kRecomputeBatch);
+      TA_RETURN_IF_ERROR(
+          forEachRow(st, [&](Statement& row) { batch.push_back(submapFromRow(row)); }));
+    }
+    if (batch.empty()) {
+      TA_RETURN_IF_ERROR(
+          db.exec("INSERT OR REPLACE INTO atlas_info (key, value) VALUES ('statistics_version', '" +
+                  std::to_string(kStatisticsVersion) + "')"));
+      return tx.commit();
+    }
+    const std::int64_t now = nowMs();
+    for (const SubmapRecord& r : batch) {
+      // A mesh that fails its checksum or does not decode keeps its figures:
+      // `atlas check` names it, and opening the atlas must not fail on it.
+      auto blob = loadVerifiedBlob(db, r.id);
+      if (!blob.ok() && blob.error().code != ErrorCode::kCorrupt)
+        return std::move(blob).takeError();
+      if (!blob.ok()) continue;
+      auto mesh = decodeDraco(*blob, submapWhere(r.id));
+      if (!mesh.ok()) continue;
+      const meshing::ScanStatistics s =
+          statisticsAtPose(*mesh, r.T_WS, r.sensor, r.statistics.slope_histogram.bin_deg,
+                           r.statistics.effective_range_m, r.statistics.slope_histogram_full);
+      if (s == r.statistics) continue;
+      TA_ASSIGN_OR_RETURN(Query st,
+                          db.prepare("UPDATE submaps SET " + boxAndStatisticsSet() +
+                                     ", version = version + 1, updated_at_ms = ? WHERE id = ?"));
+      Binder b(*st);
+      bindBoxAndStatistics(b, r.box_w, s);
+      b(now)(r.id.value);
+      TA_RETURN_IF_ERROR(st->run());
+      TA_RETURN_IF_ERROR(classifyStored(impl, db, r.id, s));
+    }
+    TA_RETURN_IF_ERROR(tx.commit());
+    after = batch.back().id.value;
+  }
 }
 
 }  // namespace ta::storage

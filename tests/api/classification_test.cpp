@@ -258,7 +258,7 @@ TEST_CASE("a pose edit over PATCH re-labels the submap from its statistics at th
     const Eigen::Quaterniond q(
         Eigen::AngleAxisd(roll_deg * 3.14159265358979 / 180, Eigen::Vector3d::UnitX()));
     const std::string body =
-        json({{"t", {0.0, 0.0, 0.5}}, {"q", {q.w(), q.x(), q.y(), q.z()}}}).dump();
+        json({{"t", {0.0, 0.0, 0.75}}, {"q", {q.w(), q.x(), q.y(), q.z()}}}).dump();
     const auto r =
         api.callAnonymous("PATCH", "/v1/submaps/" + std::to_string(placed.id.value) + "/pose",
                           {{"authorization", "Bearer " + admin},
@@ -270,10 +270,14 @@ TEST_CASE("a pose edit over PATCH re-labels the submap from its statistics at th
     REQUIRE(r.status == 200);
     return json::parse(r.body);
   };
+  // Raised 0.25 m (the pose it has already would change nothing, its class neither).
   const auto level = patch(0, placed.version);
   CHECK(level["class"]["name"] == "flat");
   CHECK(level["class"]["model_version"] == 2);
   const auto steep = patch(70, level["version"].get<std::int64_t>());
   CHECK(steep["class"]["name"] == "hill");
   CHECK(steep["statistics"]["mean_slope_area_deg"].get<double>() == Approx(70).margin(0.01));
+  // The pose it has, sent again: nothing changes, not the version, not a statistic.
+  const auto again = patch(70, steep["version"].get<std::int64_t>());
+  CHECK(again == steep);
 }

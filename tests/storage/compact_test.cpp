@@ -12,6 +12,7 @@
 #include "support/sanitized.hpp"
 #include "support/surface_sampler.hpp"
 #include "support/temp_dir.hpp"
+#include "ta/meshing/statistics.hpp"
 #include "ta/meshing/surface_proof.hpp"
 #include "ta/storage/ingest.hpp"
 
@@ -148,6 +149,12 @@ TEST_CASE(
     auto mesh = atlas->submapMesh(a.id);
     REQUIRE(mesh.ok());
     CHECK(mesh->vertexCount() == a.counts.vertices);
+    // Its statistics are those of the mesh stored, at its pose.
+    ta::meshing::StatisticsParams stats_params;
+    stats_params.slope_bin_deg = a.statistics.slope_histogram.bin_deg;
+    CHECK(a.statistics == ta::meshing::storedMeshStatistics(*mesh, a.T_WS, a.sensor, stats_params,
+                                                            a.statistics.effective_range_m,
+                                                            a.statistics.slope_histogram_full));
     // Independently: every retained point against the decoded stored mesh.
     const double measured = ta::meshing::measureMaxError(retained.at(a.id.value), *mesh);
     CHECK(measured <= a.max_error_m);

@@ -366,11 +366,14 @@ Status validateStatisticsParams(const StatisticsParams& params, const std::strin
   return {};
 }
 
-ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
-                                 const SensorInfo& sensor, const StatisticsParams& params,
-                                 unsigned threads) {
+namespace {
+
+// Everything but the full-resolution histogram, from the final mesh, with
+// the effective range given.
+ScanStatistics finalMeshStatistics(const Mesh& final_mesh, const Pose& T_WS,
+                                   const SensorInfo& sensor, const StatisticsParams& params,
+                                   double effective_range_m) {
   assert(validateStatisticsParams(params).ok());
-  threads = std::clamp(threads, 1u, 256u);
   const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
   const WorldZ world_z(R_WS);
   ScanStatistics s;
@@ -398,7 +401,6 @@ ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, 
   s.slope_std_deg = by_count.stddev();
   s.mean_slope_area_deg = by_area.mean();
   s.slope_std_area_deg = by_area.stddev();
-  s.slope_histogram_full = slopeHistogram(full_mesh, world_z, bins, threads);
 
   s.perimeter_m = boundaryLength(final_mesh);
 
@@ -415,9 +417,31 @@ ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, 
     s.relief_m = z_max - z_min;
   }
 
-  s.effective_range_m = effectiveRange(full_mesh, params.effective_range_drop);
+  s.effective_range_m = effective_range_m;
   s.coverage_pct = coveragePct(s.projected_area_m2, sensor.hfov_deg, s.effective_range_m);
   s.coverage_max_range_pct = coveragePct(s.projected_area_m2, sensor.hfov_deg, sensor.max_range_m);
+  return s;
+}
+
+}  // namespace
+
+ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
+                                 const SensorInfo& sensor, const StatisticsParams& params,
+                                 unsigned threads) {
+  ScanStatistics s = finalMeshStatistics(final_mesh, T_WS, sensor, params,
+                                         effectiveRange(full_mesh, params.effective_range_drop));
+  const WorldZ world_z(T_WS.rotation.normalized().toRotationMatrix());
+  s.slope_histogram_full = slopeHistogram(full_mesh, world_z, SlopeBins(params.slope_bin_deg),
+                                          std::clamp(threads, 1u, 256u));
+  return s;
+}
+
+ScanStatistics storedMeshStatistics(const Mesh& stored_mesh_s, const Pose& T_WS,
+                                    const SensorInfo& sensor, const StatisticsParams& params,
+                                    double effective_range_m,
+                                    const SlopeHistogram& slope_histogram_full) {
+  ScanStatistics s = finalMeshStatistics(stored_mesh_s, T_WS, sensor, params, effective_range_m);
+  s.slope_histogram_full = slope_histogram_full;
   return s;
 }
 

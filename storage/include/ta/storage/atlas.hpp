@@ -60,9 +60,11 @@ struct ClaimedScan {
 struct SubmapSource {
   ScanMeta meta;  // the scan's metadata (its id must be queued or processing)
   std::size_t input_points = 0;
-  meshing::DecimationParams decimation;       // as used: max_error_m is the promise kept
-  std::string software;                       // provenance
-  std::optional<SubmapClass> classification;  // stored with the submap, in its transaction
+  meshing::DecimationParams decimation;  // as used: max_error_m is the promise kept
+  std::string software;                  // provenance
+  // Label the submap with the active model from its stored statistics, in
+  // its transaction (a model that does not parse leaves it unclassified).
+  bool classify = false;
 };
 
 // The active classification model, parsed (classify.hpp).
@@ -183,8 +185,11 @@ class Atlas {
   // point_error_m; its surface_error_m is meshed.report.decimation's
   // surface_error_proven_m plus the quantization error (draco_codec.hpp's
   // decodedSurfaceError), or unknown when the proof did not run
-  // (MeshingParams::prove_surface off: 0). Errors: the scan is not in the
-  // queue (kNotFound) or already done (kConflict).
+  // (MeshingParams::prove_surface off: 0). Its statistics are those of the
+  // decoded mesh at the scan's pose (meshing::storedMeshStatistics, with
+  // meshed.statistics' effective range and full-resolution histogram), so
+  // they are what a pose edit or the recompute on open would give. Errors:
+  // the scan is not in the queue (kNotFound) or already done (kConflict).
   Result<SubmapRecord> storeSubmap(const SubmapSource& source, const meshing::MeshedScan& meshed);
 
   Result<SubmapRecord> submap(SubmapId id);  // kNotFound
@@ -199,10 +204,13 @@ class Atlas {
   Result<SubmapPage> querySubmaps(const RegionQuery& query);
 
   // Re-localizes a submap: a new T_WS, its W box and every statistic of the
-  // stored mesh recomputed in the new frame (the full-resolution slope
-  // histogram stays as built: that mesh is not kept), version bumped; the
-  // blob is untouched. `if_version` makes it conditional (kPrecondition on a
-  // mismatch). Errors: kNotFound, invalid pose.
+  // decoded mesh recomputed in the new frame (storeSubmap's rule; the
+  // effective range and the full-resolution slope histogram stay as built:
+  // that mesh is not kept), its class with the active model, version
+  // bumped; the blob is untouched. The pose it already has (to the bit,
+  // covariance included) changes nothing, not even the version.
+  // `if_version` makes it conditional (kPrecondition on a mismatch).
+  // Errors: kNotFound, invalid pose.
   Result<SubmapRecord> updateSubmapPose(SubmapId id, const Pose& T_WS,
                                         std::optional<std::int64_t> if_version = std::nullopt);
   // Sets the terrain class (version bumped).

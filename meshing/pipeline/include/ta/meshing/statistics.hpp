@@ -20,6 +20,8 @@ struct SlopeHistogram {
   double bin_deg = 5.0;               // bins [k * bin_deg, (k + 1) * bin_deg) over [0, 90]
   std::vector<std::uint32_t> counts;  // triangles per bin
   std::vector<double> area_fraction;  // share of the total 3D area per bin
+
+  bool operator==(const SlopeHistogram&) const = default;
 };
 
 struct StatisticsParams {
@@ -45,6 +47,8 @@ struct ScanStatistics {
   double slope_std_area_deg = 0;
   SlopeHistogram slope_histogram;       // of the final mesh
   SlopeHistogram slope_histogram_full;  // of the full-resolution mesh
+
+  bool operator==(const ScanStatistics&) const = default;
 };
 
 // coverage_pct's definition (DESIGN.md): projected area over the viewable
@@ -62,5 +66,18 @@ double coveragePct(double projected_area_m2, double hfov_deg, double range_m);
 ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
                                  const SensorInfo& sensor, const StatisticsParams& params,
                                  unsigned threads = 1);
+
+// The statistics of a stored submap: those of `stored_mesh_s` (the mesh as
+// the atlas decodes it, in S) seen from T_WS, with the two figures that come
+// from the full-resolution mesh, which the atlas does not keep, given:
+// effective_range_m (a distance from the sensor, the same at every pose;
+// coverage_pct follows it) and the full-resolution slope histogram. Every
+// writer of a submap's statistics (ingest, pose edit, compaction, the
+// recompute on open) calls this on the mesh it stores, so the same mesh at
+// the same pose always gives the same bits.
+ScanStatistics storedMeshStatistics(const Mesh& stored_mesh_s, const Pose& T_WS,
+                                    const SensorInfo& sensor, const StatisticsParams& params,
+                                    double effective_range_m,
+                                    const SlopeHistogram& slope_histogram_full);
 
 }  // namespace ta::meshing

@@ -1,0 +1,130 @@
+// Stored statistics are those of the decoded mesh at the submap's current
+// pose, whoever writes them (ingest, pose edit, the recompute on open;
+// compaction in compact_test.cpp).
+#include <sqlite3.h>
+
+#include <catch2/catch.hpp>
+#include <numbers>
+#include <string>
+
+#include "fixtures.hpp"
+#include "support/sanitized.hpp"
+#include "support/temp_dir.hpp"
+#include "ta/meshing/statistics.hpp"
+#include "ta/storage/atlas.hpp"
+#include "ta/storage/ingest.hpp"
+
+using namespace ta;
+
+namespace {
+
+storage::SubmapRecord ingest(storage::Atlas& atlas, const Scan& scan) {
+  REQUIRE(atlas.enqueueScan(scan, 1).ok());
+  auto out = storage::processNextScan(atlas, {});
+  REQUIRE(out.ok());
+  REQUIRE(out->has_value());
+  REQUIRE((*out)->submap);
+  return *(*out)->submap;
+}
+
+// What every writer stores: the statistics of the decoded mesh at pose.
+meshing::ScanStatistics decodedAt(storage::Atlas& atlas, const storage::SubmapRecord& r,
+                                  const Pose& T_WS) {
+  auto mesh = atlas.submapMesh(r.id);
+  REQUIRE(mesh.ok());
+  meshing::StatisticsParams params;
+  params.slope_bin_deg = r.statistics.slope_histogram.bin_deg;
+  return meshing::storedMeshStatistics(*mesh, T_WS, r.sensor, params,
+                                       r.statistics.effective_range_m,
+                                       r.statistics.slope_histogram_full);
+}
+
+// Every column of a submaps row, typed and byte for byte, read by a
+// connection of its own.
+std::string rowBytes(const std::string& path, std::int64_t id) {
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  REQUIRE(sqlite3_prepare_v2(db, "SELECT * FROM submaps WHERE id = ?", -1, &st, nullptr) ==
+          SQLITE_OK);
+  sqlite3_bind_int64(st, 1, id);
+  REQUIRE(sqlite3_step(st) == SQLITE_ROW);
+  std::string out;
+  for (int c = 0; c < sqlite3_column_count(st); ++c) {
+    out += std::to_string(sqlite3_column_type(st, c)) + ":";
+    const auto* bytes = static_cast<const char*>(sqlite3_column_blob(st, c));
+    out.append(bytes ? bytes : "", static_cast<std::size_t>(sqlite3_column_bytes(st, c)));
+    out += '|';
+  }
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return out;
+}
+
+std::size_t scanPoints() {
+  return test::kSanitized ? 2000 : 6000;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "ingest stores the statistics of the decoded mesh, and a pose edit to the submap's own pose "
+    "changes no byte of its row") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "atlas.db").string();
+  auto atlas = storage::Atlas::open(path);
+  REQUIRE(atlas.ok());
+  const auto stored = ingest(**atlas, test::simScan(1, 22.0, 15.0, 0.0, scanPoints()));
+  CHECK(stored.statistics == decodedAt(**atlas, stored, stored.T_WS));
+
+  const std::string before = rowBytes(path, stored.id.value);
+  auto same = (*atlas)->updateSubmapPose(stored.id, stored.T_WS, stored.version);
+  REQUIRE(same.ok());
+  CHECK(same->version == stored.version);
+  CHECK(rowBytes(path, stored.id.value) == before);
+
+  // Away and back: the figures of the first pose again, to the bit.
+  Pose turned = stored.T_WS;
+  turned.rotation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(20 * std::numbers::pi / 180, Eigen::Vector3d::UnitX())) *
+      turned.rotation;
+  auto away = (*atlas)->updateSubmapPose(stored.id, turned);
+  REQUIRE(away.ok());
+  CHECK(away->statistics.mean_slope_deg != stored.statistics.mean_slope_deg);
+  CHECK(away->statistics == decodedAt(**atlas, stored, turned));
+  auto back = (*atlas)->updateSubmapPose(stored.id, stored.T_WS);
+  REQUIRE(back.ok());
+  CHECK(back->version == stored.version + 2);
+  CHECK(back->statistics == stored.statistics);
+  CHECK(back->classification->terrain_class == stored.classification->terrain_class);
+}
+
+TEST_CASE("opening an atlas whose statistics predate the decoded-mesh rule recomputes them, once") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "atlas.db").string();
+  storage::SubmapRecord stored;
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    stored = ingest(**atlas, test::simScan(1, 22.0, 15.0, 0.0, scanPoints()));
+  }
+  // As an older build left it: figures of another mesh, no statistics version.
+  test::rawExec(path,
+                "UPDATE submaps SET mean_slope_deg = 99, total_area_m2 = 1; "
+                "DELETE FROM atlas_info WHERE key = 'statistics_version'");
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    auto now = (*atlas)->submap(stored.id);
+    REQUIRE(now.ok());
+    CHECK(now->statistics == stored.statistics);
+    CHECK(now->version == stored.version + 1);
+    REQUIRE(now->classification);
+    CHECK(now->classification->terrain_class == stored.classification->terrain_class);
+  }
+  // Once: with the version recorded, open leaves stored figures alone.
+  test::rawExec(path, "UPDATE submaps SET mean_slope_deg = 99");
+  auto atlas = storage::Atlas::open(path);
+  REQUIRE(atlas.ok());
+  CHECK((*atlas)->submap(stored.id)->statistics.mean_slope_deg == 99);
+}
