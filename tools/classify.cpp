@@ -482,7 +482,7 @@ int runEval(const EvalOptions& o, const FlagTable& flags) {
       cells.add(*truth, static_cast<TerrainClass>(map.classes[i]));
     }
   }
-  std::printf("per cell (%g m, newest scan wins): %zu of %zu site cells observed\n",
+  std::printf("per cell (%g m, the per-cell rule picks a scan): %zu of %zu site cells observed\n",
               model.cell_grid.cell_m, cells.total(), truth_cells);
   cells.print("per cell");
   return 0;
@@ -565,12 +565,14 @@ void addClassifyCommand(CLI::App& root, CommandRunner& runner) {
 void addEvalCommand(CLI::App& root, CommandRunner& runner) {
   auto cmd = std::make_shared<EvalCommand>();
   EvalOptions& o = cmd->options;
-  CLI::App* app = root.add_subcommand("eval",
-                                      "Score a class model on labelled campaigns it was not "
-                                      "trained on (another simulator seed): per-scan "
-                                      "accuracy, per-class precision and recall and the confusion "
-                                      "matrix, then the same per ground cell against "
-                                      "the campaign's classes.asc (the newest scan wins a cell).");
+  CLI::App* app =
+      root.add_subcommand("eval",
+                          "Score a class model on labelled campaigns it was not "
+                          "trained on (another simulator seed): per-scan "
+                          "accuracy, per-class precision and recall and the confusion "
+                          "matrix, then the same per ground cell against "
+                          "the campaign's classes.asc (the per-cell rule picks the scan that "
+                          "labels a cell: the finest over its centre, then the newest).");
   cmd->app = app;
   app->allow_extras();
   app->add_option("--db", o.db, "Score this atlas's active model")->type_name("ATLAS");

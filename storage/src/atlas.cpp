@@ -203,9 +203,13 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
     impl->idle_readers.push_back(std::move(db));
   } else {
     TA_RETURN_IF_ERROR(migrate(*db));
-    TA_RETURN_IF_ERROR(installDefaultModel(*db));
+    TA_ASSIGN_OR_RETURN(const bool new_default, installDefaultModel(*db));
     TA_RETURN_IF_ERROR(recomputeStatistics(*impl, *db));
     impl->writer = std::move(db);
+    auto atlas = std::unique_ptr<Atlas>(new Atlas(std::move(impl)));
+    // A new shipped default re-labels every submap, as `atlas train --db` does.
+    if (new_default) TA_RETURN_IF_ERROR(atlas->relabelSubmaps());
+    return atlas;
   }
   return std::unique_ptr<Atlas>(new Atlas(std::move(impl)));
 }

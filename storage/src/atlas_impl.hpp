@@ -144,8 +144,12 @@ Result<std::shared_ptr<const ActiveModel>> activeModelIn(Atlas::Impl& impl, Data
 Status writeSubmapClass(Database& db, SubmapId id, const SubmapClass& c);
 // The class of a submap's statistics under a model.
 SubmapClass classOf(const ActiveModel& model, const meshing::ScanStatistics& statistics);
-// Installs the shipped default model as version 1, active, when the atlas has no model.
-Status installDefaultModel(Database& db);
+// Installs the shipped default model as version 1, active, when the atlas
+// has no model; when its active model is an older revision of the shipped
+// default (atlas_info 'default_model_revision', terrain::kDefaultModelRevision),
+// adds today's as the next version, active. True when it did that: the
+// caller re-labels the submaps (Atlas::relabelSubmaps).
+Result<bool> installDefaultModel(Database& db);
 // Labels a submap from its statistics with the active model, without
 // touching its version; no model leaves it as it is, and so does one that
 // does not parse (kCorrupt: the atlas keeps working, `atlas classify` mends
@@ -163,7 +167,9 @@ meshing::ScanStatistics statisticsAtPose(const Mesh& decoded_s, const Pose& T_WS
 // The statistics version of the atlas (atlas.cpp): when atlas_info's
 // 'statistics_version' is older, open recomputes every submap's statistics
 // from its decoded mesh (recomputeStatistics, submaps.cpp).
-inline constexpr int kStatisticsVersion = 1;
+// 1: of the decoded mesh at the current pose; 2: coverage as the union of
+// the triangles inside the viewable sector.
+inline constexpr int kStatisticsVersion = 2;
 Status recomputeStatistics(Atlas::Impl& impl, Database& db);
 
 }  // namespace ta::storage

@@ -79,26 +79,74 @@ Result<std::shared_ptr<const ActiveModel>> activeModelIn(Atlas::Impl& impl, Data
   return std::shared_ptr<const ActiveModel>(model);
 }
 
-Status installDefaultModel(Database& db) {
-  Transaction tx(db, Transaction::kImmediate);
-  TA_RETURN_IF_ERROR(tx.begun());
-  {
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT count(*) FROM class_models"));
-    TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (row && st->columnInt(0) > 0) return {};
-  }
-  // The shipped model is checked by the tests; were it broken, open fails
-  // naming it rather than start an atlas that cannot classify.
-  TA_RETURN_IF_ERROR(terrain::defaultTerrainModel());
+namespace {
+
+constexpr std::string_view kDefaultModelNote =
+    "the default model shipped with terrain-atlas (meshing/terrain/models/default_model.json)";
+
+Result<int> defaultModelRevisionIn(Database& db) {
+  TA_ASSIGN_OR_RETURN(
+      Query st, db.prepare("SELECT value FROM atlas_info WHERE key = 'default_model_revision'"));
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  // Atlases from before the revision was kept hold revision 1, if any.
+  if (!row) return 1;
+  const std::string v = st->columnText(0);
+  if (v.empty() || v.size() > 6 || v.find_first_not_of("0123456789") != std::string::npos)
+    return Error::corrupt("atlas_info", "default_model_revision is '" + v + "', not a number");
+  return std::stoi(v);
+}
+
+Status insertDefaultModel(Database& db, bool first) {
   TA_ASSIGN_OR_RETURN(
       Query st,
       db.prepare("INSERT INTO class_models (version, params, created_at_ms, active, note) "
-                 "VALUES (1, ?, ?, 1, ?)"));
-  st->bind(1, terrain::defaultTerrainModelJson()).bind(2, nowMs());
-  st->bind(3, std::string_view("the default model shipped with terrain-atlas "
-                               "(meshing/terrain/models/default_model.json)"));
-  TA_RETURN_IF_ERROR(st->run());
-  return tx.commit();
+                 "VALUES ((SELECT coalesce(max(version), 0) + 1 FROM class_models), ?, ?, 1, ?)"));
+  const std::string note = first ? std::string(kDefaultModelNote)
+                                 : std::string(kDefaultModelNote) + ", revision " +
+                                       std::to_string(terrain::kDefaultModelRevision);
+  st->bind(1, terrain::defaultTerrainModelJson()).bind(2, nowMs()).bind(3, note);
+  return st->run();
+}
+
+}  // namespace
+
+Result<bool> installDefaultModel(Database& db) {
+  Transaction tx(db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  // The shipped model is checked by the tests; were it broken, open fails
+  // naming it rather than start an atlas that cannot classify.
+  TA_RETURN_IF_ERROR(terrain::defaultTerrainModel());
+  std::int64_t models = 0;
+  {
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT count(*) FROM class_models"));
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    models = row ? st->columnInt(0) : 0;
+  }
+  bool upgraded = false;
+  if (models == 0) {
+    TA_RETURN_IF_ERROR(insertDefaultModel(db, true));
+  } else {
+    TA_ASSIGN_OR_RETURN(const int revision, defaultModelRevisionIn(db));
+    if (revision >= terrain::kDefaultModelRevision) return false;
+    // An older shipped default is replaced through the model-change path
+    // (a new version, active; the caller re-labels). A model the operator
+    // trained stays: only they can retrain it on today's statistics.
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT note FROM class_models WHERE active = 1"));
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    const bool shipped =
+        row && std::string_view(st->columnText(0)).substr(0, kDefaultModelNote.size()) ==
+                   kDefaultModelNote;
+    if (shipped) {
+      TA_RETURN_IF_ERROR(db.exec("UPDATE class_models SET active = 0 WHERE active = 1"));
+      TA_RETURN_IF_ERROR(insertDefaultModel(db, false));
+      upgraded = true;
+    }
+  }
+  TA_RETURN_IF_ERROR(
+      db.exec("INSERT OR REPLACE INTO atlas_info (key, value) VALUES ('default_model_revision', '" +
+              std::to_string(terrain::kDefaultModelRevision) + "')"));
+  TA_RETURN_IF_ERROR(tx.commit());
+  return upgraded;
 }
 
 Result<std::optional<ActiveModel>> Atlas::activeTerrainModel() {

@@ -192,8 +192,13 @@ TEST_CASE("a pose applies to the statistics as it would to the vertices") {
   CHECK(a.effective_range_m == Approx(b.effective_range_m).epsilon(1e-6));
   CHECK(a.total_area_m2 == Approx(b.total_area_m2).epsilon(1e-5));
   CHECK(a.projected_area_m2 == Approx(b.projected_area_m2).epsilon(1e-5));
-  CHECK(a.coverage_pct == Approx(b.coverage_pct).epsilon(1e-5));
-  CHECK(a.coverage_max_range_pct == Approx(b.coverage_max_range_pct).epsilon(1e-5));
+  // The viewable sector turns with the sensor (b's faces +x), so coverage
+  // holds under a turn of the whole scene about the vertical, sensor included.
+  const Eigen::Quaterniond yaw(Eigen::AngleAxisd(1.1, Eigen::Vector3d::UnitZ()));
+  const ScanStatistics c = stats(mesh, poseOf(yaw * q, yaw * t), sensor);
+  CHECK(a.coverage_pct == Approx(c.coverage_pct).epsilon(1e-3));
+  CHECK(a.coverage_max_range_pct == Approx(c.coverage_max_range_pct).epsilon(1e-3));
+  CHECK(a.coverage_pct > 0);
   CHECK(a.perimeter_m == Approx(b.perimeter_m).epsilon(1e-6));
   CHECK(a.max_elevation_m == Approx(b.max_elevation_m).margin(1e-5));
   CHECK(a.relief_m == Approx(b.relief_m).margin(1e-5));
@@ -243,7 +248,7 @@ TEST_CASE("effective range with ties among the farthest points keeps the tied ra
   CHECK(s.effective_range_m == Approx(30.0));
 }
 
-TEST_CASE("coverage is the projected area over the field of view's sector area") {
+TEST_CASE("coverage is the share of the field of view's sector the mesh covers, seen from above") {
   const Mesh mesh = flatSquare(10.0, 10, -5.0, -0.5);  // centred on the sensor
   SensorInfo sensor;
   sensor.hfov_deg = 360;
@@ -253,15 +258,53 @@ TEST_CASE("coverage is the projected area over the field of view's sector area")
   ScanStatistics s = stats(mesh, Pose::identity(), sensor, params);
   const double corner_m = std::sqrt(5.0 * 5.0 * 2 + 0.25);
   REQUIRE(s.effective_range_m == Approx(corner_m).epsilon(1e-6));
-  // A full circle's sector is pi R^2.
+  // A full circle's sector is pi R^2; the areas are measured on lines R / 2048
+  // apart, hence the tolerance.
   CHECK(s.coverage_pct ==
-        Approx(100.0 / (std::numbers::pi * corner_m * corner_m) * 100.0).epsilon(1e-6));
+        Approx(100.0 / (std::numbers::pi * corner_m * corner_m) * 100.0).epsilon(2e-3));
   CHECK(s.coverage_max_range_pct ==
-        Approx(100.0 / (std::numbers::pi * 2500.0) * 100.0).epsilon(1e-6));
+        Approx(100.0 / (std::numbers::pi * 2500.0) * 100.0).epsilon(2e-3));
 
+  // 40 degrees ahead (+x): only the square's wedge ahead, 5 m x 2 (5 tan 20) / 2.
   sensor.hfov_deg = 40;
   s = stats(mesh, Pose::identity(), sensor, params);
-  CHECK(s.coverage_max_range_pct == Approx(100.0 / (40 * kDeg / 2 * 2500.0) * 100.0).epsilon(1e-6));
+  const double wedge_m2 = 25 * std::tan(20 * kDeg);
+  CHECK(s.coverage_max_range_pct ==
+        Approx(wedge_m2 / (40 * kDeg / 2 * 2500.0) * 100.0).epsilon(2e-3));
+  // Turned to face -y, the sensor sees the wedge on that side: the same share.
+  const ScanStatistics turned = stats(
+      mesh,
+      poseOf(Eigen::Quaterniond(Eigen::AngleAxisd(-std::numbers::pi / 2, Eigen::Vector3d::UnitZ())),
+             Eigen::Vector3d::Zero()),
+      sensor, params);
+  CHECK(turned.coverage_max_range_pct == Approx(s.coverage_max_range_pct).epsilon(1e-3));
+}
+
+TEST_CASE("coverage counts ground seen twice once and is never above 100") {
+  SensorInfo sensor;
+  sensor.hfov_deg = 40;
+  sensor.max_range_m = 50;
+  StatisticsParams params;
+  params.effective_range_drop = 0;
+  // A 4 m square 3 m ahead, and the same square again 1 m above it (an
+  // overhang over its floor): the summed projected area doubles, the
+  // coverage does not.
+  const Mesh one = flatSquare(4.0, 8, 3.0, -0.5);
+  Mesh two = one;
+  const auto n = static_cast<std::uint32_t>(one.vertices_s.size());
+  for (const auto& v : one.vertices_s) two.vertices_s.push_back(v + Eigen::Vector3f(0, 0, 1));
+  for (const auto& t : one.triangles) two.triangles.push_back({t[0] + n, t[1] + n, t[2] + n});
+  const ScanStatistics a = stats(one, Pose::identity(), sensor, params);
+  const ScanStatistics b = stats(two, Pose::identity(), sensor, params);
+  CHECK(b.projected_area_m2 == Approx(2 * a.projected_area_m2));
+  CHECK(b.coverage_max_range_pct == Approx(a.coverage_max_range_pct).epsilon(1e-12));
+  CHECK(a.coverage_max_range_pct > 0);
+  // Ground wider than the sector covers it whole: 100, not more.
+  const Mesh wide = flatSquare(120.0, 60, -60.0, -0.5);
+  const ScanStatistics w = stats(wide, Pose::identity(), sensor, params);
+  CHECK(w.projected_area_m2 / (40 * kDeg / 2 * 2500.0) > 5);  // the old ratio: over 500 %
+  CHECK(w.coverage_max_range_pct == 100.0);
+  CHECK(w.coverage_pct <= 100.0);
 }
 
 TEST_CASE("coverage is zero when no point is left for the effective range") {

@@ -222,3 +222,52 @@ TEST_CASE("class map queries check their box, cell size and size, naming the fie
   CHECK(empty->map.observed_cells == 0);
   CHECK(empty->map.grid.cellCount() == 25);
 }
+
+TEST_CASE(
+    "an atlas on an older shipped default model gets today's as its next version and re-labels") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "atlas.db").string();
+  SubmapId id;
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    id = ingest(**atlas, test::simScan(1, 22.0, 15.0, 0.0, 3000)).id;
+  }
+  // As an atlas of the first revision left it: its label from that model.
+  test::rawExec(path,
+                "DELETE FROM atlas_info WHERE key = 'default_model_revision'; "
+                "UPDATE submaps SET class = 'obstacles', p_flat = 0, p_hill = 0, p_obstacles = 1");
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    auto models = (*atlas)->listModels();
+    REQUIRE(models.ok());
+    REQUIRE(models->size() == 2);
+    CHECK_FALSE(models->at(0).active);
+    CHECK(models->at(1).active);
+    CHECK(models->at(1).params == std::string(ta::terrain::defaultTerrainModelJson()));
+    CHECK_THAT(models->at(1).note, Catch::Contains("revision 2"));
+    auto s = (*atlas)->submap(id);
+    REQUIRE(s.ok());
+    REQUIRE(s->classification);
+    CHECK(s->classification->model_version == 2);
+    CHECK(s->classification->probability[2] < 1.0);
+  }
+  // Once: reopened, nothing more.
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    CHECK((*atlas)->listModels()->size() == 2);
+  }
+  // A model the operator trained is theirs to retrain: it stays active.
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    REQUIRE((*atlas)->addTerrainModel(slopeModel(), "trained here").ok());
+  }
+  test::rawExec(path, "DELETE FROM atlas_info WHERE key = 'default_model_revision'");
+  auto atlas = storage::Atlas::open(path);
+  REQUIRE(atlas.ok());
+  CHECK((*atlas)->listModels()->size() == 3);
+  CHECK((*atlas)->activeModel()->value().note == "trained here");
+}

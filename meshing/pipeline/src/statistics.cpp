@@ -9,6 +9,10 @@
 //    pipeline's meshes are compact: every vertex is in a triangle).
 //  - A zero viewable area (effective_range_m = 0) gives coverage 0; a mesh of
 //    zero area gives area fractions of 0.
+//  - Coverage is the union of the triangles' projections inside the sector
+//    (sectorCoveragePct), not the summed projected area over the sector's:
+//    that sum counts overlapping ground twice and ground outside the sector
+//    too, and went past 100 % on 7 of 121 submaps of a campaign.
 // Every pass is linear in the mesh size, with no hashing: this runs on the
 // full-resolution mesh of 500k-point scans.
 #include "ta/meshing/statistics.hpp"
@@ -21,6 +25,8 @@
 #include <limits>
 #include <numbers>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "parallel_chunks.hpp"
 #include "scalar_vec3.hpp"
@@ -345,9 +351,109 @@ double effectiveRange(const Mesh& full_mesh, std::size_t drop) {
 
 }  // namespace
 
-double coveragePct(double projected_area_m2, double hfov_deg, double range_m) {
-  const double viewable_m2 = (hfov_deg * std::numbers::pi / 180.0) / 2.0 * range_m * range_m;
-  return viewable_m2 > 0 ? projected_area_m2 / viewable_m2 * 100.0 : 0.0;
+double sectorCoveragePct(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg, double range_m) {
+  if (!(range_m > 0) || !(hfov_deg > 0) || !std::isfinite(range_m) || mesh_s.triangles.empty())
+    return 0.0;
+  const double half = std::min(hfov_deg, 360.0) * std::numbers::pi / 360.0;
+  const bool full_disc = hfov_deg >= 360.0;
+  const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
+  // The sector's frame on the xy plane of W: u along the sensor's heading,
+  // v to its left, the sensor at the origin (the translation cancels).
+  Eigen::Vector2d heading(R_WS(0, 0), R_WS(1, 0));
+  heading = heading.norm() > 1e-9 ? heading.normalized() : Eigen::Vector2d(1, 0);
+  std::vector<Eigen::Vector2d> q(mesh_s.vertices_s.size());
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    const Eigen::Vector3d d = R_WS * mesh_s.vertices_s[i].cast<double>();
+    q[i] = {heading.x() * d.x() + heading.y() * d.y(), -heading.y() * d.x() + heading.x() * d.y()};
+  }
+  // Lines v = v_k across the sector's extent in v, one through each strip's middle.
+  const double v_max = half >= std::numbers::pi / 2 ? range_m : range_m * std::sin(half);
+  const double dv = 2 * v_max / kCoverageLines;
+  const double cot_half = full_disc ? 0.0 : std::cos(half) / std::sin(half);
+  const auto lineV = [&](int k) { return -v_max + (k + 0.5) * dv; };
+  // The sector's chord on line k: [lo, hi] in u, empty when lo > hi.
+  const auto chord = [&](double v, double& lo, double& hi) {
+    const double w = std::sqrt(std::max(0.0, range_m * range_m - v * v));
+    lo = full_disc ? -w : std::max(-w, std::abs(v) * cot_half);
+    hi = w;
+  };
+  // Triangles by the first line they meet; those with no projected area
+  // cover nothing.
+  struct Span {
+    int last;
+    std::uint32_t triangle;
+  };
+  std::vector<std::vector<Span>> starting(kCoverageLines);
+  for (std::uint32_t t = 0; t < mesh_s.triangles.size(); ++t) {
+    const Triangle& tri = mesh_s.triangles[t];
+    const Eigen::Vector2d &a = q[tri[0]], &b = q[tri[1]], &c = q[tri[2]];
+    const double twice = (b - a).x() * (c - a).y() - (c - a).x() * (b - a).y();
+    if (!(std::abs(twice) > 0)) continue;
+    const double lo = std::min({a.y(), b.y(), c.y()}), hi = std::max({a.y(), b.y(), c.y()});
+    const double first = std::ceil((lo + v_max) / dv - 0.5),
+                 last = std::floor((hi + v_max) / dv - 0.5);
+    if (last < 0 || first > kCoverageLines - 1 || first > last) continue;
+    starting[static_cast<std::size_t>(std::max(first, 0.0))].push_back(
+        {static_cast<int>(std::min(last, kCoverageLines - 1.0)), t});
+  }
+  double covered = 0, sector = 0;
+  std::vector<Span> active;
+  std::vector<std::pair<double, double>> pieces;
+  for (int k = 0; k < kCoverageLines; ++k) {
+    const auto& now = starting[static_cast<std::size_t>(k)];
+    active.insert(active.end(), now.begin(), now.end());
+    const double v = lineV(k);
+    double lo, hi;
+    chord(v, lo, hi);
+    pieces.clear();
+    for (std::size_t i = 0; i < active.size();) {
+      if (active[i].last < k) {
+        active[i] = active.back();
+        active.pop_back();
+        continue;
+      }
+      // The triangle's cut by the line: from its edges that span v.
+      const Triangle& tri = mesh_s.triangles[active[i].triangle];
+      double u0 = std::numeric_limits<double>::infinity(), u1 = -u0;
+      const auto cutEdge = [&](const Eigen::Vector2d& p, const Eigen::Vector2d& r) {
+        if ((p.y() - v) * (r.y() - v) > 0) return;
+        if (p.y() == r.y()) {
+          u0 = std::min({u0, p.x(), r.x()});
+          u1 = std::max({u1, p.x(), r.x()});
+          return;
+        }
+        const double u = p.x() + (v - p.y()) / (r.y() - p.y()) * (r.x() - p.x());
+        u0 = std::min(u0, u);
+        u1 = std::max(u1, u);
+      };
+      for (int e = 0; e < 3; ++e) {
+        // Endpoints in one order, so the two triangles of an edge cut it at
+        // the same u, to the bit: no sliver of a gap between them.
+        const Eigen::Vector2d* p = &q[tri[e]];
+        const Eigen::Vector2d* r = &q[tri[(e + 1) % 3]];
+        if (std::make_pair(p->y(), p->x()) > std::make_pair(r->y(), r->x())) std::swap(p, r);
+        cutEdge(*p, *r);
+      }
+      u0 = std::max(u0, lo);
+      u1 = std::min(u1, hi);
+      if (u0 < u1) pieces.emplace_back(u0, u1);
+      ++i;
+    }
+    if (!(lo < hi)) continue;
+    sector += hi - lo;
+    // The union's length, run by run: disjoint runs inside [lo, hi], so a
+    // chord covered whole counts hi - lo exactly.
+    std::sort(pieces.begin(), pieces.end());
+    for (std::size_t i = 0; i < pieces.size();) {
+      const double start = pieces[i].first;
+      double end = pieces[i].second;
+      for (++i; i < pieces.size() && pieces[i].first <= end; ++i)
+        end = std::max(end, pieces[i].second);
+      covered += end - start;
+    }
+  }
+  // The same spacing for both, so it cancels; covered <= sector line by line.
+  return sector > 0 ? covered / sector * 100.0 : 0.0;
 }
 
 Status validateStatisticsParams(const StatisticsParams& params, const std::string& where) {
@@ -418,8 +524,9 @@ ScanStatistics finalMeshStatistics(const Mesh& final_mesh, const Pose& T_WS,
   }
 
   s.effective_range_m = effective_range_m;
-  s.coverage_pct = coveragePct(s.projected_area_m2, sensor.hfov_deg, s.effective_range_m);
-  s.coverage_max_range_pct = coveragePct(s.projected_area_m2, sensor.hfov_deg, sensor.max_range_m);
+  s.coverage_pct = sectorCoveragePct(final_mesh, T_WS, sensor.hfov_deg, s.effective_range_m);
+  s.coverage_max_range_pct =
+      sectorCoveragePct(final_mesh, T_WS, sensor.hfov_deg, sensor.max_range_m);
   return s;
 }
 

@@ -36,12 +36,15 @@ struct ScanStatistics {
   double effective_range_m = 0;  // depth of field
   double total_area_m2 = 0;
   double projected_area_m2 = 0;
-  double coverage_pct = 0;            // projected / viewable area at effective_range_m, x100
-  double coverage_max_range_pct = 0;  // the same at the sensor's max_range_m
-  double perimeter_m = 0;             // boundary edges: outer boundary plus holes and shadows
-  double max_elevation_m = 0;         // highest vertex z above the rover's ground
-  double relief_m = 0;                // highest minus lowest vertex z
-  double mean_slope_deg = 0;          // count-weighted over triangles
+  // Share of the viewable sector the mesh covers seen from above, x100
+  // (sectorCoveragePct): the sector of radius effective_range_m, and of the
+  // sensor's max_range_m. At most 100 by construction.
+  double coverage_pct = 0;
+  double coverage_max_range_pct = 0;
+  double perimeter_m = 0;      // boundary edges: outer boundary plus holes and shadows
+  double max_elevation_m = 0;  // highest vertex z above the rover's ground
+  double relief_m = 0;         // highest minus lowest vertex z
+  double mean_slope_deg = 0;   // count-weighted over triangles
   double slope_std_deg = 0;
   double mean_slope_area_deg = 0;  // area-weighted
   double slope_std_area_deg = 0;
@@ -51,10 +54,22 @@ struct ScanStatistics {
   bool operator==(const ScanStatistics&) const = default;
 };
 
-// coverage_pct's definition (DESIGN.md): projected area over the viewable
-// area at range_m, (hfov in rad / 2) * range_m^2 (the circular sector of the
-// field of view), x100; 0 when that area is 0.
-double coveragePct(double projected_area_m2, double hfov_deg, double range_m);
+// coverage_pct's definition: the area of the union of the xy projections
+// (in W) of the mesh's triangles inside the viewable sector, over the
+// sector's area, x100. The viewable sector lies on the xy plane of W: apex
+// at the sensor, centred on the sensor's forward axis (x of S) projected on
+// that plane, opening hfov_deg (a full disc from 360 on), radius range_m;
+// its area is (hfov in rad / 2) range_m^2. A union, so ground seen twice
+// (an overhang over its floor, folds) counts once, and only inside the
+// sector, so the figure is never above 100 — by construction, not by a
+// clamp. Both areas are measured on the same kCoverageLines lines across
+// the sector (each line's covered length is exact; the areas are their sums
+// times the spacing, at most 2 range_m / kCoverageLines), so the covered
+// measure never exceeds the sector's. 0 when range_m or hfov_deg is not
+// positive or the mesh is empty. Linear in the triangles times the lines
+// each spans.
+inline constexpr int kCoverageLines = 4096;
+double sectorCoveragePct(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg, double range_m);
 
 // Statistics of `final_mesh`, and the full-resolution slope histogram of
 // `full_mesh`, both in S, seen from T_WS with `sensor`'s field of view, mast

@@ -31,9 +31,12 @@ inline constexpr StatisticField kStatisticFields[] = {
     {"projected_area_m2", &ScanStatistics::projected_area_m2, "m2",
      "sum of the triangle areas projected on the site xy plane"},
     {"coverage_pct", &ScanStatistics::coverage_pct, "%",
-     "projected area over the viewable area at effective_range_m, x100"},
+     "share of the viewable sector the mesh covers seen from above, x100: the area of the union "
+     "of the triangles' xy projections inside the sector (apex at the sensor, centred on its "
+     "heading, opening the horizontal field of view, radius effective_range_m) over the sector's "
+     "area; at most 100"},
     {"coverage_max_range_pct", &ScanStatistics::coverage_max_range_pct, "%",
-     "projected area over the viewable area at the sensor's max range, x100"},
+     "the same as coverage_pct in the sector of radius the sensor's max range"},
     {"perimeter_m", &ScanStatistics::perimeter_m, "m",
      "total length of the boundary edges: outer boundary plus holes and shadows"},
     {"max_elevation_m", &ScanStatistics::max_elevation_m, "m",

@@ -172,5 +172,11 @@ Result<TerrainModel> parseTerrainModel(std::string_view json);
 // build time. Its text, and the model parsed.
 std::string_view defaultTerrainModelJson();
 Result<TerrainModel> defaultTerrainModel();
+// The shipped default's revision, one up each time default_model.json is
+// retrained: an atlas whose active model is an older shipped default gets
+// this one as its next version and re-labels its submaps at open
+// (storage's installDefaultModel). 2: coverage_pct as the union of the
+// triangles inside the viewable sector.
+inline constexpr int kDefaultModelRevision = 2;
 
 }  // namespace ta::terrain
