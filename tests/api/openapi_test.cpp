@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <catch2/catch.hpp>
+#include <cctype>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -419,15 +420,36 @@ TEST_CASE("real responses have the shapes the document gives them, key for key")
   }
 }
 
-TEST_CASE("every field of the statistics table is a required number of the Statistics schema") {
+TEST_CASE(
+    "every field of the statistics table is a required number of the Statistics schema, with its "
+    "description and unit") {
   const json& schema = document()["components"]["schemas"]["Statistics"];
   const json& required = schema["required"];
+  const json& ogc = document()["components"]["schemas"]["OgcFeature"]["properties"]["properties"];
   for (const ta::meshing::StatisticField& f : ta::meshing::kStatisticFields) {
     const std::string name(f.name);
     INFO(name);
     REQUIRE(schema["properties"].contains(name));
-    CHECK(schema["properties"][name]["type"] == "number");
+    const json& property = schema["properties"][name];
+    CHECK(property["type"] == "number");
     CHECK(std::find(required.begin(), required.end(), name) != required.end());
+    // Said here, not by a pointer to a document users do not have: the
+    // table's line first (capitalised), then whatever the API adds.
+    REQUIRE(property.contains("description"));
+    std::string line(f.description);
+    line[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(line[0])));
+    CHECK(property["description"].get<std::string>().rfind(line, 0) == 0);
+    CHECK(property["x-unit"] == std::string(f.unit));
+    // The OGC features' copies say the same.
+    if (ogc["properties"].contains(name)) CHECK(ogc["properties"][name] == property);
+  }
+  CHECK(schema["description"].get<std::string>().find("DESIGN") == std::string::npos);
+  for (const char* histogram : {"slope_histogram", "slope_histogram_full"})
+    CHECK(schema["properties"][histogram].contains("description"));
+  for (const auto& [name, property] :
+       document()["components"]["schemas"]["SlopeHistogram"]["properties"].items()) {
+    INFO(name);
+    CHECK(property.contains("description"));
   }
 }
 

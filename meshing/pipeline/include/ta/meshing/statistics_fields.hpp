@@ -25,8 +25,8 @@ struct StatisticField {
 
 inline constexpr StatisticField kStatisticFields[] = {
     {"effective_range_m", &ScanStatistics::effective_range_m, "m",
-     "depth of field: the largest sensor-to-point distance once the farthest retained points are "
-     "dropped"},
+     "depth of field: the largest sensor-to-point distance once the 100 farthest retained points "
+     "are dropped"},
     {"total_area_m2", &ScanStatistics::total_area_m2, "m2", "sum of the 3D triangle areas"},
     {"projected_area_m2", &ScanStatistics::projected_area_m2, "m2",
      "sum of the triangle areas projected on the site xy plane"},
@@ -43,7 +43,8 @@ inline constexpr StatisticField kStatisticFields[] = {
      "highest vertex z above the rover's ground (sensor z minus mast height)"},
     {"relief_m", &ScanStatistics::relief_m, "m", "highest minus lowest vertex z"},
     {"mean_slope_deg", &ScanStatistics::mean_slope_deg, "deg",
-     "mean triangle slope (normal to +z), count-weighted"},
+     "mean triangle slope (the angle between its unit normal and +z, in [0, 90]), "
+     "count-weighted"},
     {"slope_std_deg", &ScanStatistics::slope_std_deg, "deg",
      "standard deviation of the triangle slope, count-weighted"},
     {"mean_slope_area_deg", &ScanStatistics::mean_slope_area_deg, "deg",
