@@ -33,7 +33,8 @@ ta_add_test_binary(meshing_tests
     meshing/statistics_test.cpp
     meshing/statistics_fields_test.cpp
     meshing/pipeline_test.cpp
-    meshing/robustness_test.cpp
+    meshing/robustness_mesh_scan_test.cpp
+    meshing/robustness_decimate_test.cpp
     meshing/surface_distance_test.cpp
     meshing/classify_test.cpp
     meshing/triangulate_parts_test.cpp
