@@ -159,10 +159,11 @@ Status classifyStored(Atlas::Impl& impl, Database& db, SubmapId id,
 
 // A submap's statistics at a pose, from its decoded mesh (storedMeshStatistics
 // with the slope bins and the figures of the full-resolution mesh it keeps).
-meshing::ScanStatistics statisticsAtPose(const Mesh& decoded_s, const Pose& T_WS,
-                                         const SensorInfo& sensor, double slope_bin_deg,
-                                         double effective_range_m,
-                                         const meshing::SlopeHistogram& slope_histogram_full);
+// Errors: a bin width that does not divide 90 degrees (kInvalid, from a
+// caller; kCorrupt is the caller's to say for a stored one).
+Result<meshing::ScanStatistics> statisticsAtPose(
+    const Mesh& decoded_s, const Pose& T_WS, const SensorInfo& sensor, double slope_bin_deg,
+    double effective_range_m, const meshing::SlopeHistogram& slope_histogram_full);
 
 // The statistics version of the atlas (atlas.cpp): when atlas_info's
 // 'statistics_version' is older, open recomputes every submap's statistics

@@ -180,7 +180,7 @@ std::map<std::int64_t, std::pair<SubmapId, double>> superseded(
 // Statistics of a re-decimated mesh (decoded) from its record, for the
 // stored-mesh path: the full-resolution mesh is not kept, so the effective
 // range and the full-resolution histogram stay as built.
-meshing::ScanStatistics statisticsFromMesh(const Mesh& decoded, const SubmapRecord& r) {
+Result<meshing::ScanStatistics> statisticsFromMesh(const Mesh& decoded, const SubmapRecord& r) {
   return statisticsAtPose(decoded, r.T_WS, r.sensor, r.statistics.slope_histogram.bin_deg,
                           r.statistics.effective_range_m, r.statistics.slope_histogram_full);
 }
@@ -232,8 +232,9 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
   // from the mesh as stored.
   const meshing::ScanStatistics full = meshing::computeStatistics(
       meshed->mesh, meshed->full_resolution, r.T_WS, r.sensor, meshing.statistics);
-  w.statistics = statisticsAtPose(w.decoded, r.T_WS, r.sensor, meshing.statistics.slope_bin_deg,
-                                  full.effective_range_m, full.slope_histogram_full);
+  TA_ASSIGN_OR_RETURN(
+      w.statistics, statisticsAtPose(w.decoded, r.T_WS, r.sensor, meshing.statistics.slope_bin_deg,
+                                     full.effective_range_m, full.slope_histogram_full));
   w.box = Box3::ofMesh(w.decoded, r.T_WS);
   const auto& d = meshed->report.decimation;
   w.counts = {scan.cloud.size(),       meshed->full_resolution.vertexCount(),
@@ -352,7 +353,7 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
       if (to_old) w.surface_error_m = *r.surface_error_m + *to_old;
     }
     if (over <= 0) {
-      w.statistics = statisticsFromMesh(w.decoded, r);
+      TA_ASSIGN_OR_RETURN(w.statistics, statisticsFromMesh(w.decoded, r));
       w.box = Box3::ofMesh(w.decoded, r.T_WS);
       w.counts = r.counts;
       w.counts.vertices = w.decoded.vertexCount();

@@ -241,9 +241,11 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
       decodedSurfaceError(meshed.report.decimation.surface_error_proven_m, meshed.mesh,
                           verified.encoding, verified.decoded);
   const Box3 box = Box3::ofMesh(decoded, source.meta.T_WS);
-  const meshing::ScanStatistics statistics = statisticsAtPose(
-      decoded, source.meta.T_WS, source.meta.sensor, meshed.statistics.slope_histogram.bin_deg,
-      meshed.statistics.effective_range_m, meshed.statistics.slope_histogram_full);
+  TA_ASSIGN_OR_RETURN(const meshing::ScanStatistics statistics,
+                      statisticsAtPose(decoded, source.meta.T_WS, source.meta.sensor,
+                                       meshed.statistics.slope_histogram.bin_deg,
+                                       meshed.statistics.effective_range_m,
+                                       meshed.statistics.slope_histogram_full));
   // The R*Tree row must stay finite and within the site, whatever a caller
   // hands in (a tool's mesh is not cropped by the pipeline).
   TA_RETURN_IF_ERROR(checkSubmapBox(box.min_m, box.max_m, "bbox"));
@@ -431,9 +433,11 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS,
   }
   TA_ASSIGN_OR_RETURN(const std::string blob, loadVerifiedBlob(*w.db, id));
   TA_ASSIGN_OR_RETURN(const Mesh mesh, decodeDraco(blob, submapWhere(id)));
-  const meshing::ScanStatistics s =
+  auto measured =
       statisticsAtPose(mesh, T_WS, old.sensor, old.statistics.slope_histogram.bin_deg,
                        old.statistics.effective_range_m, old.statistics.slope_histogram_full);
+  if (!measured.ok()) return Error::corrupt(submapWhere(id), measured.error().message());
+  const meshing::ScanStatistics s = std::move(measured).value();
   const Box3 box = Box3::ofMesh(mesh, T_WS);
   TA_RETURN_IF_ERROR(checkSubmapBox(box.min_m, box.max_m, "bbox"));
   {
@@ -496,12 +500,12 @@ Status Atlas::deleteSubmap(SubmapId id, std::optional<std::int64_t> if_version) 
 
 // ---- Statistics ----------------------------------------------------------------
 
-meshing::ScanStatistics statisticsAtPose(const Mesh& decoded_s, const Pose& T_WS,
-                                         const SensorInfo& sensor, double slope_bin_deg,
-                                         double effective_range_m,
-                                         const meshing::SlopeHistogram& slope_histogram_full) {
+Result<meshing::ScanStatistics> statisticsAtPose(
+    const Mesh& decoded_s, const Pose& T_WS, const SensorInfo& sensor, double slope_bin_deg,
+    double effective_range_m, const meshing::SlopeHistogram& slope_histogram_full) {
   meshing::StatisticsParams params;
   params.slope_bin_deg = slope_bin_deg;
+  TA_RETURN_IF_ERROR(meshing::validateStatisticsParams(params));
   return meshing::storedMeshStatistics(decoded_s, T_WS, sensor, params, effective_range_m,
                                        slope_histogram_full);
 }
@@ -566,9 +570,12 @@ Status recomputeStatistics(Atlas::Impl& impl, Database& db) {
       if (!blob.ok()) continue;
       auto mesh = decodeDraco(*blob, submapWhere(r.id));
       if (!mesh.ok()) continue;
-      const meshing::ScanStatistics s =
+      // A damaged bin width likewise: `atlas check` is where it is reported.
+      auto measured =
           statisticsAtPose(*mesh, r.T_WS, r.sensor, r.statistics.slope_histogram.bin_deg,
                            r.statistics.effective_range_m, r.statistics.slope_histogram_full);
+      if (!measured.ok()) continue;
+      const meshing::ScanStatistics& s = *measured;
       if (s == r.statistics) continue;
       TA_ASSIGN_OR_RETURN(Query st,
                           db.prepare("UPDATE submaps SET " + boxAndStatisticsSet() +

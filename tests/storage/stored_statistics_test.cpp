@@ -128,3 +128,26 @@ TEST_CASE("opening an atlas whose statistics predate the decoded-mesh rule recom
   REQUIRE(atlas.ok());
   CHECK((*atlas)->submap(stored.id)->statistics.mean_slope_deg == 99);
 }
+
+TEST_CASE("the recompute on open leaves a row it cannot measure as it is, and the atlas opens") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "atlas.db").string();
+  SubmapId id;
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    id = test::addSquare(**atlas, 1, test::poseAt(0, 0), 2.0).id;
+  }
+  // A bin width no histogram has (7 does not divide 90), as damage would leave it.
+  test::rawExec(path,
+                "UPDATE submaps SET slope_bin_deg = 7, mean_slope_deg = 42; "
+                "DELETE FROM atlas_info WHERE key = 'statistics_version'");
+  auto atlas = storage::Atlas::open(path);
+  REQUIRE(atlas.ok());
+  auto s = (*atlas)->submap(id);
+  REQUIRE(s.ok());
+  CHECK(s->statistics.mean_slope_deg == 42);
+  CHECK(s->version == 1);
+  // A pose edit cannot measure it either, and says so.
+  CHECK((*atlas)->updateSubmapPose(id, test::poseAt(1, 0)).error().code == ErrorCode::kCorrupt);
+}
