@@ -30,11 +30,12 @@ struct SiteMesh {
 
 // Highest z of the mesh at (x, y), if a triangle covers it.
 std::optional<double> castDown(const SiteMesh& mesh, double x_m, double y_m);
-// The same, with the projected (xy) area of the triangle hit: how finely the
-// mesh samples the terrain there (the fused DEM's rule, export.hpp).
+// The same, with the mean edge length of every triangle covering (x, y): how
+// finely the mesh samples the terrain there, its offer to the per-cell rule
+// (terrain/cell_rule.hpp) that elevationAt and the fused DEM apply.
 struct RayHit {
   double z_m = 0;
-  double footprint_m2 = 0;
+  double mean_edge_m = 0;
 };
 std::optional<RayHit> castDownHit(const SiteMesh& mesh, double x_m, double y_m);
 SiteMesh buildSiteMesh(const Mesh& mesh_s, const Pose& T_WS);
@@ -79,6 +80,7 @@ struct Atlas::Impl {
                  row =
                      0;  // cell (col, row) spans [col * cell_m, (col + 1) * cell_m) in x, same in y
     terrain::CellFeatures features{};
+    double centre_edge_m = 0;  // the per-cell rule's offer (cell_rule.hpp)
   };
   std::mutex cells_mu;
   std::list<std::pair<CellsKey, std::shared_ptr<const std::vector<GlobalCell>>>> cells_lru;
@@ -144,7 +146,33 @@ Result<std::shared_ptr<const ActiveModel>> activeModelIn(Atlas::Impl& impl, Data
 Status writeSubmapClass(Database& db, SubmapId id, const SubmapClass& c);
 // The class of a submap's statistics under a model.
 SubmapClass classOf(const ActiveModel& model, const meshing::ScanStatistics& statistics);
-// Installs the shipped default model as version 1, active, when the atlas has no model.
-Status installDefaultModel(Database& db);
+// Installs the shipped default model as version 1, active, when the atlas
+// has no model; when its active model is an older revision of the shipped
+// default (atlas_info 'default_model_revision', terrain::kDefaultModelRevision),
+// adds today's as the next version, active. True when it did that: the
+// caller re-labels the submaps (Atlas::relabelSubmaps).
+Result<bool> installDefaultModel(Database& db);
+// Labels a submap from its statistics with the active model, without
+// touching its version; no model leaves it as it is, and so does one that
+// does not parse (kCorrupt: the atlas keeps working, `atlas classify` mends
+// it once a good model is active). Other errors are the atlas's.
+Status classifyStored(Atlas::Impl& impl, Database& db, SubmapId id,
+                      const meshing::ScanStatistics& statistics);
+
+// A submap's statistics at a pose, from its decoded mesh (storedMeshStatistics
+// with the slope bins and the figures of the full-resolution mesh it keeps).
+// Errors: a bin width that does not divide 90 degrees (kInvalid, from a
+// caller; kCorrupt is the caller's to say for a stored one).
+Result<meshing::ScanStatistics> statisticsAtPose(
+    const Mesh& decoded_s, const Pose& T_WS, const SensorInfo& sensor, double slope_bin_deg,
+    double effective_range_m, const meshing::SlopeHistogram& slope_histogram_full);
+
+// The statistics version of the atlas (atlas.cpp): when atlas_info's
+// 'statistics_version' is older, open recomputes every submap's statistics
+// from its decoded mesh (recomputeStatistics, submaps.cpp).
+// 1: of the decoded mesh at the current pose; 2: coverage as the union of
+// the triangles inside the viewable sector.
+inline constexpr int kStatisticsVersion = 2;
+Status recomputeStatistics(Atlas::Impl& impl, Database& db);
 
 }  // namespace ta::storage

@@ -60,9 +60,11 @@ struct ClaimedScan {
 struct SubmapSource {
   ScanMeta meta;  // the scan's metadata (its id must be queued or processing)
   std::size_t input_points = 0;
-  meshing::DecimationParams decimation;       // as used: max_error_m is the promise kept
-  std::string software;                       // provenance
-  std::optional<SubmapClass> classification;  // stored with the submap, in its transaction
+  meshing::DecimationParams decimation;  // as used: max_error_m is the promise kept
+  std::string software;                  // provenance
+  // Label the submap with the active model from its stored statistics, in
+  // its transaction (a model that does not parse leaves it unclassified).
+  bool classify = false;
 };
 
 // The active classification model, parsed (classify.hpp).
@@ -88,7 +90,7 @@ struct ClassMapQuery {
   std::size_t max_submaps = 10'000;
 };
 struct ClassMapAnswer {
-  int model_version = 0;
+  int model_version = 0;  // the active model's; 0 without one
   terrain::ClassMap map;
   std::size_t submaps = 0;  // that met the region and were measured
 };
@@ -187,8 +189,11 @@ class Atlas {
   // point_error_m; its surface_error_m is meshed.report.decimation's
   // surface_error_proven_m plus the quantization error (draco_codec.hpp's
   // decodedSurfaceError), or unknown when the proof did not run
-  // (MeshingParams::prove_surface off: 0). Errors: the scan is not in the
-  // queue (kNotFound) or already done (kConflict).
+  // (MeshingParams::prove_surface off: 0). Its statistics are those of the
+  // decoded mesh at the scan's pose (meshing::storedMeshStatistics, with
+  // meshed.statistics' effective range and full-resolution histogram), so
+  // they are what a pose edit or the recompute on open would give. Errors:
+  // the scan is not in the queue (kNotFound) or already done (kConflict).
   Result<SubmapRecord> storeSubmap(const SubmapSource& source, const meshing::MeshedScan& meshed);
 
   Result<SubmapRecord> submap(SubmapId id);  // kNotFound
@@ -203,10 +208,13 @@ class Atlas {
   Result<SubmapPage> querySubmaps(const RegionQuery& query);
 
   // Re-localizes a submap: a new T_WS, its W box and every statistic of the
-  // stored mesh recomputed in the new frame (the full-resolution slope
-  // histogram stays as built: that mesh is not kept), version bumped; the
-  // blob is untouched. `if_version` makes it conditional (kPrecondition on a
-  // mismatch). Errors: kNotFound, invalid pose.
+  // decoded mesh recomputed in the new frame (storeSubmap's rule; the
+  // effective range and the full-resolution slope histogram stay as built:
+  // that mesh is not kept), its class with the active model, version
+  // bumped; the blob is untouched. The pose it already has (to the bit,
+  // covariance included) changes nothing, not even the version.
+  // `if_version` makes it conditional (kPrecondition on a mismatch).
+  // Errors: kNotFound, invalid pose.
   Result<SubmapRecord> updateSubmapPose(SubmapId id, const Pose& T_WS,
                                         std::optional<std::int64_t> if_version = std::nullopt);
   // Sets the terrain class (version bumped).
@@ -216,9 +224,11 @@ class Atlas {
 
   // ---- Elevation -----------------------------------------------------------
 
-  // Height of the terrain at W (x, y): from the finest submap whose mesh
-  // covers the point (smallest mean triangle footprint; a vertical ray from
-  // above, the highest surface wins), else the coarse DEM (dem.hpp
+  // Height of the terrain at W (x, y): from the submap the per-cell rule
+  // (terrain/cell_rule.hpp) picks among those whose mesh covers the point at
+  // its current pose (the finest triangles there, ties to the newest; of
+  // the 64 newest whose box holds the point), a vertical ray from above (the
+  // highest surface of that submap wins); else the coarse DEM (dem.hpp
   // sampleDem), else kUnknown.
   Result<Elevation> elevationAt(double x_m, double y_m);
 
@@ -271,11 +281,15 @@ class Atlas {
 
   // The class of every ground cell of the query's box (class_map.hpp): each
   // submap meeting the box is decoded and measured at its current pose
-  // (measurements cached per submap version and grid), the newest submap
-  // wins a cell, and the active model's cell classifier labels it. Errors:
-  // no active model or one without a cell classifier (kNotFound, "model"),
-  // a box missing or bad, cell_m out of range (kInvalid "cell_m"), more
-  // than max_cells cells or max_submaps submaps (kInvalid "bbox"), a corrupt mesh.
+  // (measurements cached per submap version and grid), the per-cell rule
+  // (terrain/cell_rule.hpp) picks the submap that speaks for a cell, and the
+  // active model's cell classifier labels it. Without an active model, or
+  // with one that has no cell classifier, a cell takes its winning submap's
+  // own class (map.labelled_by_cells false; the cell size is then
+  // CellGridParams' default unless given), so per-class areas still count
+  // each cell once. Errors: a box missing or bad, cell_m out of range
+  // (kInvalid "cell_m"), more than max_cells cells or max_submaps submaps
+  // (kInvalid "bbox"), a corrupt mesh.
   Result<ClassMapAnswer> classMap(const ClassMapQuery& query);
 
   // ---- The whole atlas -----------------------------------------------------

@@ -25,22 +25,26 @@ struct StatisticField {
 
 inline constexpr StatisticField kStatisticFields[] = {
     {"effective_range_m", &ScanStatistics::effective_range_m, "m",
-     "depth of field: the largest sensor-to-point distance once the farthest retained points are "
-     "dropped"},
+     "depth of field: the largest sensor-to-point distance once the 100 farthest retained points "
+     "are dropped"},
     {"total_area_m2", &ScanStatistics::total_area_m2, "m2", "sum of the 3D triangle areas"},
     {"projected_area_m2", &ScanStatistics::projected_area_m2, "m2",
      "sum of the triangle areas projected on the site xy plane"},
     {"coverage_pct", &ScanStatistics::coverage_pct, "%",
-     "projected area over the viewable area at effective_range_m, x100"},
+     "share of the viewable sector the mesh covers seen from above, x100: the area of the union "
+     "of the triangles' xy projections inside the sector (apex at the sensor, centred on its "
+     "heading, opening the horizontal field of view, radius effective_range_m) over the sector's "
+     "area; at most 100"},
     {"coverage_max_range_pct", &ScanStatistics::coverage_max_range_pct, "%",
-     "projected area over the viewable area at the sensor's max range, x100"},
+     "the same as coverage_pct in the sector of radius the sensor's max range"},
     {"perimeter_m", &ScanStatistics::perimeter_m, "m",
      "total length of the boundary edges: outer boundary plus holes and shadows"},
     {"max_elevation_m", &ScanStatistics::max_elevation_m, "m",
      "highest vertex z above the rover's ground (sensor z minus mast height)"},
     {"relief_m", &ScanStatistics::relief_m, "m", "highest minus lowest vertex z"},
     {"mean_slope_deg", &ScanStatistics::mean_slope_deg, "deg",
-     "mean triangle slope (normal to +z), count-weighted"},
+     "mean triangle slope (the angle between its unit normal and +z, in [0, 90]), "
+     "count-weighted"},
     {"slope_std_deg", &ScanStatistics::slope_std_deg, "deg",
      "standard deviation of the triangle slope, count-weighted"},
     {"mean_slope_area_deg", &ScanStatistics::mean_slope_area_deg, "deg",
