@@ -556,15 +556,26 @@ Status recomputeStatistics(Atlas::Impl& impl, Database& db) {
     Transaction tx(db, Transaction::kImmediate);
     TA_RETURN_IF_ERROR(tx.begun());
     std::vector<SubmapRecord> batch;
+    std::int64_t last = after;  // the batch's last row, read or not
     {
       TA_ASSIGN_OR_RETURN(Query st,
                           db.prepare("SELECT " + submapColumns() +
                                      " FROM submaps s WHERE s.id > ? ORDER BY s.id LIMIT ?"));
       st->bind(1, after).bind(2, kRecomputeBatch);
-      TA_RETURN_IF_ERROR(
-          forEachRow(st, [&](Statement& row) { batch.push_back(submapFromRow(row)); }));
+      TA_RETURN_IF_ERROR(forEachRow(st, [&](Statement& row) -> Status {
+        last = row.columnInt(0);
+        auto record = submapFromRow(row);
+        if (record.ok()) {
+          batch.push_back(std::move(*record));
+          return {};
+        }
+        // A row that fails its checksum keeps its figures, as a mesh does
+        // below: `atlas check` names it.
+        if (record.error().code == ErrorCode::kCorrupt) return {};
+        return std::move(record).takeError();
+      }));
     }
-    if (batch.empty()) {
+    if (last == after) {
       TA_RETURN_IF_ERROR(
           db.exec("INSERT OR REPLACE INTO atlas_info (key, value) VALUES ('statistics_version', '" +
                   std::to_string(kStatisticsVersion) + "')"));
@@ -597,7 +608,7 @@ Status recomputeStatistics(Atlas::Impl& impl, Database& db) {
       TA_RETURN_IF_ERROR(classifyStored(impl, db, r.id, s));
     }
     TA_RETURN_IF_ERROR(tx.commit());
-    after = batch.back().id.value;
+    after = last;
   }
 }
 
