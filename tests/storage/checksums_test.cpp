@@ -394,7 +394,8 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "the migration to version 8 checksums the rows stored before it; a histogram damaged before "
+    "the migration to version 8 checksums the rows stored before it, and a histogram damaged "
+    "before "
     "it is still caught by its sums") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();

@@ -151,3 +151,36 @@ TEST_CASE("the recompute on open leaves a row it cannot measure as it is, and th
   // A pose edit cannot measure it either, and says so.
   CHECK((*atlas)->updateSubmapPose(id, test::poseAt(1, 0)).error().code == ErrorCode::kCorrupt);
 }
+
+TEST_CASE(
+    "the recompute on open leaves a row that fails its checksum as it is, recomputes the others "
+    "and opens") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "atlas.db").string();
+  SubmapId damaged, other;
+  double other_slope = 0;
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    damaged = test::addSquare(**atlas, 1, test::poseAt(0, 0), 2.0).id;
+    const auto second = test::addSquare(**atlas, 2, test::poseAt(5, 0), 2.0);
+    other = second.id;
+    other_slope = second.statistics.mean_slope_deg;
+  }
+  // Figures an older build left, then a flipped bit in the first row's
+  // histogram (after the update: the checksum triggers would mend it).
+  test::rawExec(path,
+                "UPDATE submaps SET mean_slope_deg = 42; "
+                "DELETE FROM atlas_info WHERE key = 'statistics_version'");
+  test::flipBlobByte(path, "submaps", "slope_counts", damaged.value, 0);
+  auto atlas = storage::Atlas::open(path);
+  REQUIRE(atlas.ok());
+  CHECK((*atlas)->submap(damaged).error().code == ErrorCode::kCorrupt);
+  auto now = (*atlas)->submap(other);
+  REQUIRE(now.ok());
+  CHECK(now->statistics.mean_slope_deg == other_slope);
+  auto report = (*atlas)->check();
+  REQUIRE(report.ok());
+  REQUIRE(report->issues.size() == 1);
+  CHECK(report->issues[0].where == "submap " + std::to_string(damaged.value));
+}

@@ -312,12 +312,15 @@ TEST_CASE(
     // simulator's regular raster, the shadow filter's thresholds), and
     // decimation then takes other collapses: the areas and extents stay
     // within 2 %, slopes and perimeters do not (issue 21's 0.1 % for every
-    // statistic is not reached: that is pipeline work).
+    // statistic is not reached: that is pipeline work). Heights of a few
+    // centimetres are held to the bound instead (a vertex the other
+    // decimation kept lies within 15 mm of the same surface).
     for (const auto& f : {"total_area_m2", "projected_area_m2", "effective_range_m",
                           "max_elevation_m", "relief_m"}) {
       CAPTURE(f);
       const auto& field = ta::meshing::kStatisticFields[ta::meshing::statisticFieldIndex(f)];
-      CHECK(las.statistics.*field.member == Approx(ply.statistics.*field.member).epsilon(0.02));
+      CHECK(las.statistics.*field.member ==
+            Approx(ply.statistics.*field.member).epsilon(0.02).margin(0.015));
     }
   }
 }

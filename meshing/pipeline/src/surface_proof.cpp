@@ -1168,12 +1168,6 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
     TriangleProof& proof = *prover;
     for (std::size_t t = begin; t < end; ++t) {
       const Triangle& tri = final_mesh.triangles[t];
-      if (by_corners.proven[t]) {
-        TriangleResult& r = results[t];
-        r.bound = r.found = by_corners.bound[t];
-        r.worst = r.found_at = by_corners.worst[t];
-        continue;
-      }
       if (known != nullptr) {
         const std::array<std::uint32_t, 3> ids = {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]};
         const auto it = ids[0] != kNone && ids[1] != kNone && ids[2] != kNone
@@ -1184,6 +1178,12 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
           from_cache[t] = 1;
           continue;
         }
+      }
+      if (by_corners.proven[t]) {
+        TriangleResult& r = results[t];
+        r.bound = r.found = by_corners.bound[t];
+        r.worst = r.found_at = by_corners.worst[t];
+        continue;
       }
       results[t] =
           proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
@@ -1214,7 +1214,6 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
         ++known->hits;
         continue;
       }
-      if (by_corners.proven[t]) continue;  // as cheap to prove again
       if (!(results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m)) continue;
       const Triangle& tri = final_mesh.triangles[t];
       known->proven.emplace(CornerKey({ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}),
