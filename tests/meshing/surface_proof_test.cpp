@@ -43,20 +43,30 @@ Mesh grazingPart(const Mesh& mesh, double min_deg, double max_edge_m) {
   return out;
 }
 
-}  // namespace
-
-TEST_CASE(
-    "on grazing ground the collapse loop's surface check leaves the proof a small part of the "
-    "triangles the points-only decimation leaves unproven") {
+// Ground 20-45 m away: a 1.5 m mast, the raster's 3 deg of elevation just
+// below the horizon (and the campaign's poses seen so: surface_bench --grazing).
+ta::sim::LidarParams grazingLidar() {
   ta::sim::LidarParams lidar;
   lidar.target_points = 5000;
   lidar.mast_height_m = 1.5;
   lidar.sensor_pitch_deg = -3.0;
   lidar.vfov_deg = 3.0;
   lidar.hfov_deg = 30;
+  return lidar;
+}
+
+ta::sim::ScanRequest grazingRequest() {
   ta::sim::ScanRequest request;
   request.rover = {4.0, 8.0, 20.0};
-  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), request, lidar);
+  return request;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "on grazing ground the collapse loop's surface check leaves the proof a small part of the "
+    "triangles the points-only decimation leaves unproven") {
+  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), grazingRequest(), grazingLidar());
   REQUIRE(sim.ok());
   ta::meshing::MeshingParams meshing;
   meshing.decimation.target_ratio = 0;  // the reference alone
@@ -88,16 +98,7 @@ TEST_CASE(
 TEST_CASE(
     "grazing ground seen from a 1.5 m mast strays over 15 mm when only the points are bounded, and "
     "both ways holds the whole surface within the bound") {
-  // Ground 20-45 m away: the raster's 3 deg of elevation just below the horizon.
-  ta::sim::LidarParams lidar;
-  lidar.target_points = 5000;
-  lidar.mast_height_m = 1.5;
-  lidar.sensor_pitch_deg = -3.0;
-  lidar.vfov_deg = 3.0;
-  lidar.hfov_deg = 30;
-  ta::sim::ScanRequest request;
-  request.rover = {4.0, 8.0, 20.0};
-  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), request, lidar);
+  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), grazingRequest(), grazingLidar());
   REQUIRE(sim.ok());
 
   // Direction (a) alone: the final surface strays (the sampler finds it on
@@ -144,11 +145,7 @@ TEST_CASE(
   // (surface_bench --grazing): the check leaves a few triangles on some.
   ta::sim::CampaignParams campaign;
   campaign.scan_count = 6;
-  campaign.lidar.mast_height_m = 1.5;
-  campaign.lidar.sensor_pitch_deg = -3.0;
-  campaign.lidar.vfov_deg = 3.0;
-  campaign.lidar.hfov_deg = 30;
-  campaign.lidar.target_points = 5000;
+  campaign.lidar = grazingLidar();
   std::size_t repaired = 0;
   for (std::size_t i = 0; i < campaign.scan_count; ++i) {
     const auto intended = static_cast<ta::TerrainClass>(i % ta::kTerrainClassCount);
