@@ -579,9 +579,9 @@ bool Decimator::assignPoints(std::uint32_t v) {
 
 // The collapse loop's check of direction (b) where it most often fails:
 // where a reference edge crosses a side of a new triangle, the crossing is a
-// corner of the overlay's cells (surface_proof.hpp), whose distance to the
-// reference is at most its distance to that edge; each must lie within the
-// bound. Only the sides from u to v's ring that are new need it (the others
+// corner of the overlay's cells (surface_proof.hpp) over the two reference
+// triangles at that edge; it must lie within the bound of the edge, or of
+// each of them. Only the sides from u to v's ring that are new need it (the others
 // are segments the mesh had, checked when they were made), each walked
 // through the reference from u to its far end. A cheap part of the proof,
 // not the proof: it keeps the repair after the loop rare; where a walk
@@ -888,8 +888,7 @@ void Decimator::writeBack(std::vector<Eigen::Vector3f>& points, std::vector<std:
 void Decimator::releaseCollapseState() {
   LargeVector<Quadric>().swap(quadric_);
   marks_.release();
-  EdgeLists().offsets.swap(edges_.offsets);
-  EdgeLists().neighbours.swap(edges_.neighbours);
+  edges_ = EdgeLists();
   queue_.release();
   between_.clear();
 }
