@@ -26,7 +26,7 @@ TEST_CASE(
   campaign.lidar.target_points = 4000;
   campaign.lidar.hfov_deg = 20;
   campaign.lidar.vfov_deg = 20;
-  std::size_t repaired = 0, checked = 0;
+  std::size_t checked = 0;
   for (std::size_t i = 0; i < scans; ++i) {
     const auto intended = static_cast<ta::TerrainClass>(i % ta::kTerrainClassCount);
     auto pose = ta::sim::chooseCampaignPose(ta::test::defaultSite(), campaign, i, intended);
@@ -56,11 +56,11 @@ TEST_CASE(
       CHECK(d.surface_error_attained_m <= d.surface_error_proven_m);
       CHECK(d.measured_max_error_m <= d.bound_m);
       CHECK(d.achieved_ratio > 0);  // how much is the benchmark's (surface_bench)
-      repaired += d.surface_repairs > 0;
       ++checked;
     }
   }
   CHECK(checked == 4 * scans);
-  // The one-way decimation strays on such scans: the repair path ran.
-  CHECK(repaired > 0);
+  // How many needed a repair is the benchmark's (surface_bench): the
+  // collapse loop's check leaves few, none on some sets of three scans; the
+  // repair path has its own test (surface_proof_test.cpp, grazing poses).
 }
