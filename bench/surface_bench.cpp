@@ -50,14 +50,8 @@ int main(int argc, char** argv) {
   }
   std::vector<ta::Scan> scans;
   for (std::size_t i = 0; i < scan_count; ++i) {
-    const auto intended = static_cast<ta::TerrainClass>(i % ta::kTerrainClassCount);
-    auto pose = ta::sim::chooseCampaignPose(site, campaign, i, intended);
-    if (!pose.ok()) continue;
-    ta::sim::ScanRequest request;
-    request.rover = *pose;
-    request.scan_index = i;
-    auto sim = ta::sim::simulateScan(site, request, campaign.lidar);
-    if (sim.ok()) scans.push_back(std::move(sim->scan));
+    auto sim = ta::sim::simulateCampaignScan(site, campaign, i);
+    if (sim.ok()) scans.push_back(std::move(sim->sim.scan));
   }
   std::printf("surface_bench: %zu campaign scans%s, max_error_m 0.015, one thread\n\n",
               scans.size(), grazing ? " seen grazing (1.5 m mast, 3 deg down)" : "");

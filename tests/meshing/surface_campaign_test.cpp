@@ -28,20 +28,14 @@ TEST_CASE(
   campaign.lidar.vfov_deg = 20;
   std::size_t checked = 0;
   for (std::size_t i = 0; i < scans; ++i) {
-    const auto intended = static_cast<ta::TerrainClass>(i % ta::kTerrainClassCount);
-    auto pose = ta::sim::chooseCampaignPose(ta::test::defaultSite(), campaign, i, intended);
-    REQUIRE(pose.ok());
-    ta::sim::ScanRequest request;
-    request.rover = *pose;
-    request.scan_index = i;
-    auto sim = ta::sim::simulateScan(ta::test::defaultSite(), request, campaign.lidar);
+    auto sim = ta::sim::simulateCampaignScan(ta::test::defaultSite(), campaign, i);
     REQUIRE(sim.ok());
     for (const double target : {0.75, 0.80, 0.90, 0.95}) {
       ta::meshing::MeshingParams params;
       params.prove_surface = true;
       params.crop.max_range_m = 6;
       params.decimation.target_ratio = target;
-      auto meshed = ta::meshing::meshScan(sim->scan, params);
+      auto meshed = ta::meshing::meshScan(sim->sim.scan, params);
       REQUIRE(meshed.ok());
       const auto& d = meshed->report.decimation;
       const auto sampled =

@@ -148,17 +148,11 @@ TEST_CASE(
   campaign.lidar = grazingLidar();
   std::size_t repaired = 0;
   for (std::size_t i = 0; i < campaign.scan_count; ++i) {
-    const auto intended = static_cast<ta::TerrainClass>(i % ta::kTerrainClassCount);
-    auto pose = ta::sim::chooseCampaignPose(ta::test::defaultSite(), campaign, i, intended);
-    REQUIRE(pose.ok());
-    ta::sim::ScanRequest request;
-    request.rover = *pose;
-    request.scan_index = i;
-    auto sim = ta::sim::simulateScan(ta::test::defaultSite(), request, campaign.lidar);
+    auto sim = ta::sim::simulateCampaignScan(ta::test::defaultSite(), campaign, i);
     REQUIRE(sim.ok());
     ta::meshing::MeshingParams params;
     params.prove_surface = true;
-    auto both = ta::meshing::meshScan(sim->scan, params);
+    auto both = ta::meshing::meshScan(sim->sim.scan, params);
     REQUIRE(both.ok());
     const auto& d = both->report.decimation;
     // (The sampler at 5 mm over these 20-45 m of ground would take minutes;

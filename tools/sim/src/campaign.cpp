@@ -230,6 +230,36 @@ Result<RoverPose2d> chooseCampaignPose(const Site& site, const CampaignParams& p
   return best;
 }
 
+Result<CampaignScan> simulateCampaignScan(const Site& site, const CampaignParams& params,
+                                          std::size_t index) {
+  CampaignScan out;
+  out.intended = static_cast<TerrainClass>(index % kTerrainClassCount);
+  if (params.poses.empty()) {
+    TA_ASSIGN_OR_RETURN(out.pose, chooseCampaignPose(site, params, index, out.intended));
+  } else {
+    out.pose = params.poses[index];
+  }
+  ScanRequest request;
+  request.rover = out.pose;
+  request.scan_index = index;
+  request.rover_id = params.rover_id;
+  request.captured_at_ms =
+      params.base_time_ms + static_cast<std::int64_t>(index) * params.time_step_ms;
+  auto sim = simulateScan(site, request, params.lidar);
+  if (!sim.ok()) {
+    Error e = std::move(sim).takeError();
+    e.where = "scan " + std::to_string(index) + ": " + e.where;
+    return e;
+  }
+  out.sim = std::move(*sim);
+  if (!params.poses.empty()) {
+    out.intended = out.sim.scan.meta.truth->terrain_class;
+    // A given pose is no campaign's scan i: its id comes from what it is.
+    out.sim.scan.meta.scan_id = contentScanId(site.params().seed, out.sim.scan);
+  }
+  return out;
+}
+
 Result<CampaignReport> runCampaign(const Site& site, const CampaignParams& params,
                                    const std::filesystem::path& out_dir,
                                    const CampaignProgress& progress) {
@@ -244,29 +274,10 @@ Result<CampaignReport> runCampaign(const Site& site, const CampaignParams& param
   for (std::size_t i = 0; i < total; ++i) {
     CampaignScanRecord rec;
     rec.index = i;
-    rec.intended = static_cast<TerrainClass>(i % kTerrainClassCount);
-    if (params.poses.empty()) {
-      TA_ASSIGN_OR_RETURN(rec.pose, chooseCampaignPose(site, params, i, rec.intended));
-    } else {
-      rec.pose = params.poses[i];
-    }
-    ScanRequest request;
-    request.rover = rec.pose;
-    request.scan_index = i;
-    request.rover_id = params.rover_id;
-    request.captured_at_ms =
-        params.base_time_ms + static_cast<std::int64_t>(i) * params.time_step_ms;
-    auto sim = simulateScan(site, request, params.lidar);
-    if (!sim.ok()) {
-      Error e = std::move(sim).takeError();
-      e.where = "scan " + std::to_string(i) + ": " + e.where;
-      return e;
-    }
-    if (!params.poses.empty()) {
-      rec.intended = sim->scan.meta.truth->terrain_class;
-      // A given pose is no campaign's scan i: its id comes from what it is.
-      sim->scan.meta.scan_id = contentScanId(site.params().seed, sim->scan);
-    }
+    TA_ASSIGN_OR_RETURN(CampaignScan scan, simulateCampaignScan(site, params, i));
+    rec.pose = scan.pose;
+    rec.intended = scan.intended;
+    SimulatedScan* const sim = &scan.sim;
     rec.ply_file = indexedName(i, "ply");
     rec.sidecar_file = indexedName(i, "json");
     rec.point_count = sim->scan.cloud.size();

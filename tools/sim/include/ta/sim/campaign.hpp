@@ -56,6 +56,18 @@ Status checkCampaignPose(const Site& site, const RoverPlacement& placement, doub
 Result<RoverPose2d> chooseCampaignPose(const Site& site, const CampaignParams& params,
                                        std::size_t index, TerrainClass intended);
 
+// Campaign scan `index` as runCampaign simulates it: at its chosen pose
+// (or params.poses[index], then named by its content), intended to see the
+// class the campaign cycles through, with its rover id and capture time.
+// Errors: no valid pose found, or the simulation's (where prefixed "scan N").
+struct CampaignScan {
+  RoverPose2d pose;
+  TerrainClass intended = TerrainClass::kFlat;  // given poses: the class it saw
+  SimulatedScan sim;
+};
+Result<CampaignScan> simulateCampaignScan(const Site& site, const CampaignParams& params,
+                                          std::size_t index);
+
 struct CampaignScanRecord {
   std::size_t index = 0;
   std::string ply_file;  // file names inside the output folder
