@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "decimate_index.hpp"
 #include "decimate_quadric.hpp"
 #include "large_vector.hpp"
 
@@ -20,12 +21,23 @@ using BoundaryRecords = std::unordered_map<std::uint64_t, std::vector<std::uint3
 
 // The reference's edges (the input mesh's) around each vertex, in one
 // numbering: v's neighbours are neighbours[offsets[v], offsets[v + 1]),
-// kNone where a neighbour has no index in it (outside a strip).
+// kNone where a neighbour has no index in it (outside a strip). Beside each,
+// in opposite, the third corner of the triangle that holds the directed
+// edge v -> neighbour (kNone: none, or more than one), so a walk crosses an
+// edge without searching: across x -> y lie opposite(x, y) and opposite(y, x).
 struct EdgeLists {
-  std::vector<std::uint32_t> offsets, neighbours;
+  std::vector<std::uint32_t> offsets, neighbours, opposite;
   bool empty() const { return offsets.empty(); }
   const std::uint32_t* begin(std::uint32_t v) const { return neighbours.data() + offsets[v]; }
   const std::uint32_t* end(std::uint32_t v) const { return neighbours.data() + offsets[v + 1]; }
+  // The third corner of the triangle holding x -> y; kNone if none, or if y
+  // is not a neighbour of x.
+  std::uint32_t oppositeOf(std::uint32_t x, std::uint32_t y) const {
+    for (std::uint32_t k = offsets[x]; k != offsets[x + 1]; ++k) {
+      if (neighbours[k] == y) return opposite[k];
+    }
+    return kNone;
+  }
 };
 
 // Each vertex's neighbours across the triangles' edges, in [0, n).
@@ -43,9 +55,13 @@ EdgeLists renumberEdges(const EdgeLists& edges, const std::vector<std::uint32_t>
         out.offsets[l] + static_cast<std::uint32_t>(edges.end(ids[l]) - edges.begin(ids[l]));
   }
   out.neighbours.reserve(out.offsets.back());
+  out.opposite.reserve(out.offsets.back());
   for (const auto g : ids) {
-    for (const std::uint32_t* q = edges.begin(g); q != edges.end(g); ++q)
-      out.neighbours.push_back(local(*q));
+    for (std::uint32_t k = edges.offsets[g]; k != edges.offsets[g + 1]; ++k) {
+      out.neighbours.push_back(local(edges.neighbours[k]));
+      const std::uint32_t o = edges.opposite[k];
+      out.opposite.push_back(o == kNone ? o : local(o));
+    }
   }
   return out;
 }

@@ -556,35 +556,53 @@ void liveFirst(const std::vector<Eigen::Vector3f>& vertices, std::vector<Triangl
 }
 
 EdgeLists edgeLists(const std::vector<Triangle>& triangles, std::size_t n) {
-  // Each triangle gives each corner its two others; an interior edge comes
-  // twice (once from each side), so each list is sorted and made unique.
-  EdgeLists out;
-  out.offsets.assign(n + 1, 0);
+  // Each vertex's triangles first (one id a corner), then each vertex's
+  // list from its fan, in fan order: every triangle (v, b, c) gives b, with
+  // c opposite (it holds v -> b), and c (it holds c -> v). An interior edge
+  // comes from both of its triangles, so each neighbour's first sight makes
+  // its entry; a second triangle holding v -> b (a non-manifold edge)
+  // leaves b no opposite.
+  std::vector<std::uint32_t> fan_at(n + 1, 0);
   for (const auto& t : triangles) {
-    for (const auto v : t) out.offsets[v + 1] += 2;
+    for (const auto v : t) ++fan_at[v + 1];
   }
-  for (std::size_t v = 0; v < n; ++v) out.offsets[v + 1] += out.offsets[v];
-  std::vector<std::uint32_t> fill(out.offsets.begin(), out.offsets.end() - 1);
-  out.neighbours.resize(out.offsets.back());
-  for (const auto& t : triangles) {
-    for (int k = 0; k < 3; ++k) {
-      out.neighbours[fill[t[k]]++] = t[(k + 1) % 3];
-      out.neighbours[fill[t[k]]++] = t[(k + 2) % 3];
+  for (std::size_t v = 0; v < n; ++v) fan_at[v + 1] += fan_at[v];
+  std::vector<std::uint32_t> fan(fan_at[n]);
+  {
+    std::vector<std::uint32_t> fill(fan_at.begin(), fan_at.end() - 1);
+    for (std::uint32_t t = 0; t < triangles.size(); ++t) {
+      for (const auto v : triangles[t]) fan[fill[v]++] = t;
     }
   }
-  // Compacted in place: each list moves down to where the last one ended.
-  std::uint32_t write = 0;
-  for (std::size_t v = 0; v < n; ++v) {
-    const auto first = out.neighbours.begin() + out.offsets[v],
-               last = out.neighbours.begin() + out.offsets[v + 1];
-    std::sort(first, last);
-    const auto unique_end = std::unique(first, last);
-    out.offsets[v] = write;
-    for (auto q = first; q != unique_end; ++q) out.neighbours[write++] = *q;
+  constexpr std::uint32_t kTwice = kNone - 1;
+  EdgeLists out;
+  out.offsets.assign(n + 1, 0);
+  // A vertex has as many neighbours as triangles, one more on a boundary.
+  out.neighbours.reserve(fan.size() + n);
+  out.opposite.reserve(fan.size() + n);
+  std::vector<std::uint32_t> seen_by(n, kNone), entry(n, 0);
+  const auto sight = [&](std::uint32_t v, std::uint32_t w) {
+    if (seen_by[w] == v) return entry[w];
+    seen_by[w] = v;
+    entry[w] = static_cast<std::uint32_t>(out.neighbours.size());
+    out.neighbours.push_back(w);
+    out.opposite.push_back(kNone);
+    return entry[w];
+  };
+  for (std::uint32_t v = 0; v < n; ++v) {
+    for (std::uint32_t f = fan_at[v]; f != fan_at[v + 1]; ++f) {
+      const Triangle& t = triangles[fan[f]];
+      const int k = t[0] == v ? 0 : t[1] == v ? 1 : 2;
+      const std::uint32_t b = t[(k + 1) % 3], c = t[(k + 2) % 3];
+      std::uint32_t& o = out.opposite[sight(v, b)];
+      o = o == kNone ? c : kTwice;
+      sight(v, c);
+    }
+    out.offsets[v + 1] = static_cast<std::uint32_t>(out.neighbours.size());
   }
-  out.offsets[n] = write;
-  out.neighbours.resize(write);
-  out.neighbours.shrink_to_fit();
+  for (auto& o : out.opposite) {
+    if (o == kTwice) o = kNone;
+  }
   return out;
 }
 

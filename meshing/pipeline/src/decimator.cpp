@@ -615,36 +615,25 @@ bool Decimator::checkSide(std::uint32_t u, std::uint32_t w) {
   const V3 a = pos(u), b = pos(w);
   const V3 n = a.cross(b);
   // The start: the reference triangle (u, x, y) whose far edge the side
-  // crosses ahead of u, among u's neighbours either side of its plane.
-  constexpr std::size_t kMaxFan = 24;
-  std::uint32_t above[kMaxFan], below[kMaxFan];
-  double f_above[kMaxFan], f_below[kMaxFan];
-  std::size_t n_above = 0, n_below = 0;
-  for (const std::uint32_t* p = edges_.begin(u); p != edges_.end(u); ++p) {
-    if (*p == kNone) continue;
-    const double f = n.dot(pos(*p));
-    if (f > 0 && n_above < kMaxFan) {
-      above[n_above] = *p;
-      f_above[n_above++] = f;
-    } else if (f < 0 && n_below < kMaxFan) {
-      below[n_below] = *p;
-      f_below[n_below++] = f;
-    }
-  }
+  // crosses ahead of u, x on the positive side of its plane.
   std::uint32_t x = kNone, y = kNone;
   double sx = 0, sy = 0;
-  for (std::size_t i = 0; i < n_above && x == kNone; ++i) {
-    const V3 pp = pos(above[i]);
-    for (std::size_t j = 0; j < n_below; ++j) {
-      if (!refAdjacent(above[i], below[j])) continue;
-      const V3 z = pp + (f_above[i] / (f_above[i] - f_below[j])) * (pos(below[j]) - pp);
-      if (!(a.cross(z).dot(n) > 0)) continue;
-      x = above[i];
-      y = below[j];
-      sx = f_above[i];
-      sy = f_below[j];
-      break;
+  for (std::uint32_t k = edges_.offsets[u]; k != edges_.offsets[u + 1] && x == kNone; ++k) {
+    std::uint32_t p = edges_.neighbours[k], q = edges_.opposite[k];
+    if (p == kNone || q == kNone) continue;
+    double fp = n.dot(pos(p)), fq = n.dot(pos(q));
+    if (fp < 0 && fq > 0) {
+      std::swap(p, q);
+      std::swap(fp, fq);
     }
+    if (!(fp > 0 && fq < 0)) continue;
+    const V3 pp = pos(p);
+    const V3 z = pp + (fp / (fp - fq)) * (pos(q) - pp);
+    if (!(a.cross(z).dot(n) > 0)) continue;
+    x = p;
+    y = q;
+    sx = fp;
+    sy = fq;
   }
   std::uint32_t prev = u;
   for (int step = 0; step < 64 && x != kNone; ++step) {
@@ -655,16 +644,11 @@ bool Decimator::checkSide(std::uint32_t u, std::uint32_t w) {
     const V3 on_side = a + (-n_xy.dot(a) / along) * (b - a);
     const V3 on_edge = px + (sx / (sx - sy)) * (py - px);
     const bool near = (on_side - on_edge).squaredNorm() <= surface_sq_;
-    // Across x-y: the common neighbour on the far side from prev.
-    const double near_side = px.dot(py.cross(pos(prev)));
-    std::uint32_t z = kNone;
-    for (const std::uint32_t* c = edges_.begin(x); c != edges_.end(x); ++c) {
-      if (*c == kNone || *c == prev || *c == y) continue;
-      if (px.dot(py.cross(pos(*c))) * near_side < 0 && refAdjacent(y, *c)) {
-        z = *c;
-        break;
-      }
-    }
+    // Across x-y: the triangle on the far side from prev, if the edge has
+    // just two and its corner lies beyond x-y from prev.
+    const std::uint32_t o1 = edges_.oppositeOf(x, y), o2 = edges_.oppositeOf(y, x);
+    std::uint32_t z = o1 == prev ? o2 : o2 == prev ? o1 : kNone;
+    if (z != kNone && !(px.dot(py.cross(pos(z))) * px.dot(py.cross(pos(prev))) < 0)) z = kNone;
     // The crossing is a corner of the cells over both triangles at x-y:
     // within the bound of each (seen near edge-on, the point on the side
     // lies along the ray past the edge, near the triangles' planes but far
