@@ -76,6 +76,7 @@ class Fans {
     for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
       for (const auto v : mesh.triangles[t]) ids_[fill[v]++] = t;
     }
+    linkEdges();
   }
 
   const std::uint32_t* begin(std::uint32_t v) const { return ids_.data() + offsets_[v]; }
@@ -86,6 +87,17 @@ class Fans {
   // than t that holds a and b, when it holds the edge as b -> a (the same
   // winding); kNone at a boundary, a non-manifold edge or a winding flip.
   std::uint32_t across(std::uint32_t t, std::uint32_t a, std::uint32_t b) const {
+    const Triangle& tri = mesh_.triangles[t];
+    for (int k = 0; k < 3; ++k) {
+      if (tri[k] == a && tri[(k + 1) % 3] == b) return across_[3 * t + k];
+    }
+    return search(t, a, b);  // not an edge of t as wound: rare, searched
+  }
+
+  std::size_t bytes() const { return 4 * (offsets_.size() + ids_.size() + across_.size()); }
+
+ private:
+  std::uint32_t search(std::uint32_t t, std::uint32_t a, std::uint32_t b) const {
     std::uint32_t found = kNone;
     int sharing = 0;
     for (const std::uint32_t* u = begin(a); u != end(a); ++u) {
@@ -100,11 +112,41 @@ class Fans {
     return sharing == 1 ? found : kNone;
   }
 
-  std::size_t bytes() const { return 4 * (offsets_.size() + ids_.size()); }
+  // across_ for every directed edge at once, one fan at a time: around a,
+  // each neighbour's count of triangles holding it and the last that holds
+  // it -> a; a -> b has a triangle across when exactly two hold b, the
+  // other one as b -> a.
+  void linkEdges() {
+    const std::size_t n = offsets_.size() - 1;
+    across_.assign(3 * mesh_.triangles.size(), kNone);
+    std::vector<std::uint32_t> seen_by(n, kNone), count(n, 0), into(n, kNone);
+    for (std::uint32_t a = 0; a < n; ++a) {
+      for (const std::uint32_t* u = begin(a); u != end(a); ++u) {
+        const Triangle& tri = mesh_.triangles[*u];
+        const int k = tri[0] == a ? 0 : tri[1] == a ? 1 : 2;
+        const std::uint32_t next = tri[(k + 1) % 3], prev = tri[(k + 2) % 3];
+        for (const std::uint32_t w : {next, prev}) {
+          if (seen_by[w] != a) {
+            seen_by[w] = a;
+            count[w] = 0;
+            into[w] = kNone;
+          }
+          ++count[w];
+        }
+        into[prev] = *u;
+      }
+      for (const std::uint32_t* u = begin(a); u != end(a); ++u) {
+        const Triangle& tri = mesh_.triangles[*u];
+        const int k = tri[0] == a ? 0 : tri[1] == a ? 1 : 2;
+        const std::uint32_t b = tri[(k + 1) % 3];
+        if (count[b] == 2 && into[b] != *u) across_[3 * *u + k] = into[b];
+      }
+    }
+  }
 
- private:
   const Mesh& mesh_;
   std::vector<std::uint32_t> offsets_, ids_;
+  std::vector<std::uint32_t> across_;  // per triangle t and slot k: across tri[k] -> tri[k + 1]
 };
 
 // The reference's triangles by their boxes, for the few proofs that need
