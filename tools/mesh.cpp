@@ -84,7 +84,7 @@ void printSummary(const MeshOptions& options, const meshing::MeshedScan& meshed)
         1000.0 * d.surface_error_proven_m, 1000.0 * d.surface_error_attained_m,
         d.surface_triangles_unproven, d.surface_triangles_unproven == 1 ? "" : "s");
   } else {
-    std::printf("surface error not proven (one way only; --prove-surface proves it)\n");
+    std::printf("surface error not proven (one way only: --no-prove-surface)\n");
   }
   std::printf("total %.3f s\n", meshed.report.total_seconds);
 }
@@ -133,8 +133,9 @@ void addMeshCommand(CLI::App& root, CommandRunner& runner) {
       "mesh",
       "Mesh one scan: angular Delaunay, shadow filter, decimation that keeps every retained point "
       "within "
-      "--max-error-m of the final mesh (with --prove-surface also the proven distance of the final "
-      "surface to the full-resolution one, both in the summary and --stats), statistics. Writes "
+      "--max-error-m of the final mesh and every point of the final surface within it of the "
+      "full-resolution one (proven, unless --no-prove-surface; both in the summary and --stats), "
+      "statistics. Writes "
       "the final mesh as binary PLY in the "
       "sensor frame; "
       "without --sidecar the pose is a CSA .gt's beside the scan (scan.gt for scan.xyz), else "

@@ -202,11 +202,10 @@ meshing::MeshingParams meshingFor(const SubmapRecord& r, const CompactParams& p,
 // the bound failed after encoding); other errors are the atlas's.
 Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
   TA_ASSIGN_OR_RETURN(const Scan scan, atlas.loadScan(r.scan_id));
-  // The pipeline's default for direction (b) (MeshingParams::prove_surface:
-  // proven and enforced by meshScan's repair once it is on); while it is
-  // off, direction (b) is proven here and recorded as it is, unenforced,
-  // so a compaction from the raw scan always gives both directions.
-  meshing::MeshingParams meshing = meshingFor(r, p, p.target_ratio);
+  // Direction (b) proven and enforced by meshScan's repair
+  // (MeshingParams::prove_surface, on by default), so a compaction from the
+  // raw scan always gives both directions.
+  const meshing::MeshingParams meshing = meshingFor(r, p, p.target_ratio);
   auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok())
     return Error::invalid(meshed.error().where,
@@ -217,13 +216,7 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
                       encodeVerified(meshed->mesh, meshing.decimation.reserved_error_m,
                                      meshed->full_resolution.vertices_s, r.max_error_m));
   w.point_error_m = verified.measured_error_m;
-  double proven_m = meshed->report.decimation.surface_error_proven_m;
-  if (!meshing.prove_surface) {
-    meshing::SurfaceProofParams proof_params;
-    proof_params.bound_m = meshed->report.decimation.bound_m;
-    proven_m =
-        meshing::proveSurfaceBound(meshed->mesh, meshed->full_resolution, proof_params).proven_m;
-  }
+  const double proven_m = meshed->report.decimation.surface_error_proven_m;
   w.surface_error_m =
       decodedSurfaceError(proven_m, meshed->mesh, verified.encoding, verified.decoded);
   w.encoding = std::move(verified.encoding);
@@ -391,7 +384,9 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
 Result<double> proveOneWay(Atlas& atlas, const SubmapRecord& r, const CompactParams& p) {
   TA_ASSIGN_OR_RETURN(const Scan scan, atlas.loadScan(r.scan_id));
   TA_ASSIGN_OR_RETURN(const std::string blob, atlas.submapDraco(r.id));
-  auto meshed = meshing::meshScan(scan, meshingFor(r, p, r.target_ratio));
+  meshing::MeshingParams one_way = meshingFor(r, p, r.target_ratio);
+  one_way.prove_surface = false;
+  auto meshed = meshing::meshScan(scan, one_way);
   if (!meshed.ok())
     return Error::invalid(meshed.error().where,
                           "the pipeline refused the raw scan: " + meshed.error().detail);

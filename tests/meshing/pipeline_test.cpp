@@ -57,11 +57,13 @@ TEST_CASE("the pipeline reports each stage with its time") {
   auto meshed = ta::meshing::meshScan(scan, {});
   REQUIRE(meshed.ok());
   const auto& r = meshed->report;
-  REQUIRE(r.stages.size() == 4);
+  // The surface proof is on by default (MeshingParams::prove_surface).
+  REQUIRE(r.stages.size() == 5);
   CHECK(r.stages[0].stage == "triangulate");
   CHECK(r.stages[1].stage == "shadow");
   CHECK(r.stages[2].stage == "decimate");
-  CHECK(r.stages[3].stage == "statistics");
+  CHECK(r.stages[3].stage == "surface_proof");
+  CHECK(r.stages[4].stage == "statistics");
   double sum = 0;
   for (const auto& s : r.stages) {
     CHECK(s.seconds >= 0);

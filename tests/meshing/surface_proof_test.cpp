@@ -103,7 +103,9 @@ TEST_CASE(
 
   // Direction (a) alone: the final surface strays (the sampler finds it on
   // the grazing triangles, chosen by geometry alone).
-  auto one_way = ta::meshing::meshScan(sim->scan, {});
+  ta::meshing::MeshingParams points_only;
+  points_only.prove_surface = false;
+  auto one_way = ta::meshing::meshScan(sim->scan, points_only);
   REQUIRE(one_way.ok());
   CHECK(one_way->report.decimation.measured_max_error_m <= one_way->report.decimation.bound_m);
   const Mesh part = grazingPart(one_way->mesh, 85, 0.6);

@@ -45,15 +45,16 @@ TEST_CASE(
   REQUIRE(ta::sim::writeDem(ta::test::site(), 1.0, campaign).ok());
   const std::string db = (dir.path() / "a.db").string();
 
-  const auto first =
-      runAtlas({"ingest", campaign.string(), "--db", db, "--target-ratio", "0.8"}, kCliTimeout);
+  const auto first = runAtlas(
+      {"ingest", campaign.string(), "--db", db, "--target-ratio", "0.8", "--no-prove-surface"},
+      kCliTimeout);
   INFO(first.output);
   CHECK(exitCode(first) == 0);
   CHECK_THAT(first.output, Catch::Contains("4 stored, 0 skipped"));
   const auto dem =
       runAtlas({"dem", "import", (campaign / "dem.asc").string(), "--db", db}, kCliTimeout);
   CHECK(exitCode(dem) == 0);
-  // Ingested without --prove-surface: one-way only, which check lists but
+  // Ingested with --no-prove-surface: one-way only, which check lists but
   // does not count as a problem.
   const auto check = runAtlas({"check", "--db", db}, kCliTimeout);
   CHECK(exitCode(check) == 0);
@@ -73,6 +74,7 @@ TEST_CASE(
                                                ": warning: one-way only"));
     }
   }
+  CHECK(one_way == 4);
   CHECK_THAT(check.output, Catch::Contains(std::to_string(one_way) + " one-way only)"));
   const auto info = runAtlas({"info", "--db", db}, kCliTimeout);
   CHECK_THAT(info.output,
@@ -381,7 +383,7 @@ TEST_CASE("atlas mesh writes the same mesh for any --threads, and refuses --thre
 }
 
 TEST_CASE(
-    "atlas ingest --prove-surface stores both directions and atlas check then finds no one-way "
+    "atlas ingest stores both directions by default and atlas check then finds no one-way "
     "submap") {
   ta::test::TempDir dir;
   const auto campaign = dir.path() / "c";
@@ -390,8 +392,7 @@ TEST_CASE(
   params.lidar.target_points = 3000;
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
   const std::string db = (dir.path() / "a.db").string();
-  const auto ingest =
-      runAtlas({"ingest", campaign.string(), "--db", db, "--prove-surface"}, kCliTimeout);
+  const auto ingest = runAtlas({"ingest", campaign.string(), "--db", db}, kCliTimeout);
   INFO(ingest.output);
   REQUIRE(exitCode(ingest) == 0);
   const auto check = runAtlas({"check", "--db", db}, kCliTimeout);
@@ -409,8 +410,8 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "atlas mesh --prove-surface reports both directions in its summary and --stats, and says "
-    "direction (b) is unknown without it") {
+    "atlas mesh reports both directions in its summary and --stats, and says direction (b) is "
+    "unknown with --no-prove-surface") {
   ta::test::TempDir dir;
   const auto scans = dir.path() / "s";
   const auto sim = runAtlas(

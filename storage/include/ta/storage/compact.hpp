@@ -16,9 +16,8 @@
 //    - from the raw scan when the atlas still holds it: the pipeline again
 //      (default crop, shadow and statistics parameters, as `atlas ingest`),
 //      Draco-encoded, decoded and measured exactly against every retained
-//      point, as storeSubmap does, and direction (b) proven (by meshScan,
-//      which enforces it, when MeshingParams::prove_surface is on by
-//      default; else here, recorded as it is): both directions anew
+//      point, as storeSubmap does, and direction (b) proven and enforced
+//      by meshScan (MeshingParams::prove_surface): both directions anew
 //      (point_error_m, surface_error_m), so this also fixes a one-way-only
 //      submap;
 //    - else from the stored mesh. The original points are gone; what is

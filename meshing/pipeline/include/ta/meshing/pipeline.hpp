@@ -34,9 +34,10 @@ struct MeshingParams {
   // is not proven within the bound, the reference vertices under it are
   // kept and the decimation runs again (at most kMaxSurfaceRepairs times,
   // then the full-resolution mesh, which holds it trivially, is the
-  // result); a scan never fails for the bound. Off by default until the
-  // proof is fast enough for every caller (issue 18).
-  bool prove_surface = false;
+  // result); a scan never fails for the bound. On by default: it is the
+  // promise (DESIGN.md, "Decimation semantics"); off (`--no-prove-surface`)
+  // gives the points-only decimation at about half the meshing time.
+  bool prove_surface = true;
 };
 
 // Decimations after the first that the repair of direction (b) may run.
