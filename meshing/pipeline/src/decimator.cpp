@@ -648,7 +648,7 @@ bool Decimator::checkSide(std::uint32_t u, std::uint32_t w) {
     // just two and its corner lies beyond x-y from prev.
     const std::uint32_t o1 = edges_.oppositeOf(x, y), o2 = edges_.oppositeOf(y, x);
     std::uint32_t z = o1 == prev ? o2 : o2 == prev ? o1 : kNone;
-    if (z != kNone && !(px.dot(py.cross(pos(z))) * px.dot(py.cross(pos(prev))) < 0)) z = kNone;
+    if (z != kNone && !(n_xy.dot(pos(z)) * n_xy.dot(pos(prev)) < 0)) z = kNone;
     // The crossing is a corner of the cells over both triangles at x-y:
     // within the bound of each (seen near edge-on, the point on the side
     // lies along the ray past the edge, near the triangles' planes but far
