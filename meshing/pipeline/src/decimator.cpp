@@ -12,60 +12,12 @@
 #include <utility>
 #include <vector>
 
+#include "point_triangle.hpp"
+
 namespace ta::meshing::detail {
 namespace {
 
 constexpr std::size_t kSmallRing = 255;  // fans classify counts in 8 bits
-
-// Squared distance from p to triangle abc (Ericson, Real-Time Collision
-// Detection, 5.1.5), exact up to rounding for any triangle, degenerate ones
-// included.
-double pointTriangleDistanceSq(const V3& p, const V3& a, const V3& b, const V3& c) {
-  const V3 ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return ap.squaredNorm();
-  const V3 bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return bp.squaredNorm();
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-    const double v = d1 / (d1 - d3);
-    return (ap - v * ab).squaredNorm();
-  }
-  const V3 cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return cp.squaredNorm();
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-    const double w = d2 / (d2 - d6);
-    return (ap - w * ac).squaredNorm();
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return (bp - w * (c - b)).squaredNorm();
-  }
-  const double denom = va + vb + vc;
-  if (!(std::abs(denom) > 0)) {
-    // Degenerate triangle with p "inside" by rounding: fall back to its edges.
-    auto seg = [&](const V3& s0, const V3& s1) {
-      const V3 d = s1 - s0;
-      const double len2 = d.squaredNorm();
-      const double t = len2 > 0 ? std::clamp((p - s0).dot(d) / len2, 0.0, 1.0) : 0.0;
-      return (p - (s0 + t * d)).squaredNorm();
-    };
-    return std::min({seg(a, b), seg(b, c), seg(c, a)});
-  }
-  const double v = vb / denom, w = vc / denom;
-  return (ap - ab * v - ac * w).squaredNorm();
-}
-
-double pointSegmentDistanceSq(const V3& p, const V3& a, const V3& b) {
-  const V3 d = b - a;
-  const double len2 = d.squaredNorm();
-  const double t = len2 > 0 ? std::clamp((p - a).dot(d) / len2, 0.0, 1.0) : 0.0;
-  return (p - (a + t * d)).squaredNorm();
-}
 
 // classifyRing for large fans, the same tests by plain pairs.
 VertexState classifyLarge(const Ring& ring) {

@@ -1,12 +1,13 @@
 #pragma once
-// Private to the surface proof (surface_proof.cpp): the exact point-triangle
-// distance, and the reference's indexes: its fans (the walk's connectivity),
-// a tree of triangle boxes (the tight pass's candidates) and the map from a
-// final mesh's vertices to the reference's.
+// Private to the surface proof (surface_proof.cpp): the exact distances (by
+// point_triangle.hpp), and the reference's indexes: its fans (the walk's
+// connectivity), a tree of triangle boxes (the tight pass's candidates) and
+// the map from a final mesh's vertices to the reference's.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -14,6 +15,7 @@
 #include <optional>
 #include <vector>
 
+#include "point_triangle.hpp"
 #include "ta/core/mesh.hpp"
 
 namespace ta::meshing::surface_index {
@@ -22,37 +24,12 @@ using Vec3 = Eigen::Vector3d;
 inline constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
 
 inline double segmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
-  const Vec3 ab = b - a;
-  const double len2 = ab.squaredNorm();
-  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-  return (p - (a + t * ab)).norm();
+  return std::sqrt(detail::pointSegmentDistanceSq(p, a, b));
 }
 
-// Exact distance from p to the triangle abc, by its Voronoi regions
-// (Ericson, Real-Time Collision Detection, 5.1.5); degenerate triangles by
-// their edges.
+// Exact distance from p to the triangle abc (point_triangle.hpp).
 inline double pointTriangleDistance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec3 ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return ap.norm();
-  const Vec3 bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return bp.norm();
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return segmentDistance(p, a, b);
-  const Vec3 cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return cp.norm();
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return segmentDistance(p, a, c);
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return segmentDistance(p, b, c);
-  const double sum = va + vb + vc;
-  if (!(sum > 0)) {
-    return std::min({segmentDistance(p, a, b), segmentDistance(p, b, c), segmentDistance(p, c, a)});
-  }
-  const double v = vb / sum, w = vc / sum;
-  return (ap - v * ab - w * ac).norm();
+  return std::sqrt(detail::pointTriangleDistanceSq(p, a, b, c));
 }
 
 inline Vec3 at(const Mesh& mesh, std::uint32_t v) {
