@@ -18,6 +18,7 @@
 #include "ta/meshing/statistics.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
 #include <cstdio>
@@ -351,14 +352,40 @@ double effectiveRange(const Mesh& full_mesh, std::size_t drop) {
 
 }  // namespace
 
-double sectorCoveragePct(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg, double range_m) {
-  if (!(range_m > 0) || !(hfov_deg > 0) || !std::isfinite(range_m) || mesh_s.triangles.empty())
-    return 0.0;
-  const double half = std::min(hfov_deg, 360.0) * std::numbers::pi / 360.0;
-  const bool full_disc = hfov_deg >= 360.0;
+namespace {
+
+// coverage_pct's scan lines (sectorCoveragePct), run as a sweep: the
+// triangles' projections are set up once for any radius, each line cuts only
+// the triangles that span it, kept in the order of their cuts along the line
+// from one line to the next (a line's order is nearly the last one's, so an
+// insertion sort restores it in about linear time; sorting each line anew
+// was most of the cost). Every cut, clip and sum is the expression, operand
+// order included, that the per-line definition takes, so the bits do not
+// depend on how the lines are shared out.
+
+// A triangle's projection as its three edges.
+struct ProjectedTriangle {
+  std::array<double, 3> pu, pv, ru, rv;  // edge e from (pu, pv) to (ru, rv)
+  double v_lo, v_hi;                     // the extent in v
+};
+
+// The mesh seen from above in the sector's frame: u along the sensor's
+// heading on W's xy plane, v to its left, the sensor at the origin (the
+// translation cancels). Triangles with no projected area cover nothing and
+// are left out.
+struct SectorView {
+  double half_rad = 0;  // half the opening
+  bool full_disc = false;
+  std::vector<ProjectedTriangle> triangles;
+};
+
+constexpr std::size_t kViewBuckets = 4 * kCoverageLines;
+
+SectorView viewFromAbove(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg) {
+  SectorView view;
+  view.half_rad = std::min(hfov_deg, 360.0) * std::numbers::pi / 360.0;
+  view.full_disc = hfov_deg >= 360.0;
   const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
-  // The sector's frame on the xy plane of W: u along the sensor's heading,
-  // v to its left, the sensor at the origin (the translation cancels).
   Eigen::Vector2d heading(R_WS(0, 0), R_WS(1, 0));
   heading = heading.norm() > 1e-9 ? heading.normalized() : Eigen::Vector2d(1, 0);
   std::vector<Eigen::Vector2d> q(mesh_s.vertices_s.size());
@@ -366,94 +393,244 @@ double sectorCoveragePct(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg, 
     const Eigen::Vector3d d = R_WS * mesh_s.vertices_s[i].cast<double>();
     q[i] = {heading.x() * d.x() + heading.y() * d.y(), -heading.y() * d.x() + heading.x() * d.y()};
   }
-  // Lines v = v_k across the sector's extent in v, one through each strip's middle.
-  const double v_max = half >= std::numbers::pi / 2 ? range_m : range_m * std::sin(half);
-  const double dv = 2 * v_max / kCoverageLines;
-  const double cot_half = full_disc ? 0.0 : std::cos(half) / std::sin(half);
-  const auto lineV = [&](int k) { return -v_max + (k + 0.5) * dv; };
-  // The sector's chord on line k: [lo, hi] in u, empty when lo > hi.
-  const auto chord = [&](double v, double& lo, double& hi) {
-    const double w = std::sqrt(std::max(0.0, range_m * range_m - v * v));
-    lo = full_disc ? -w : std::max(-w, std::abs(v) * cot_half);
-    hi = w;
+  // The triangles in order of their least v, roughly (a counting sort on
+  // kViewBuckets buckets over the mesh's extent in v): every radius's sweep
+  // then meets them in about the order they are stored, and the ones a line
+  // cuts stay in cache, where in the mesh's order each cut was a cache miss.
+  const auto vLo = [&](const Triangle& tri) {
+    assert(tri[0] < q.size() && tri[1] < q.size() && tri[2] < q.size() &&
+           "triangle index out of range");
+    return std::min({q[tri[0]].y(), q[tri[1]].y(), q[tri[2]].y()});
   };
-  // Triangles by the first line they meet; those with no projected area
-  // cover nothing.
-  struct Span {
-    int last;
-    std::uint32_t triangle;
+  double v_min = std::numeric_limits<double>::infinity(), v_max = -v_min;
+  for (const Eigen::Vector2d& p : q) {
+    v_min = std::min(v_min, p.y());
+    v_max = std::max(v_max, p.y());
+  }
+  const double per_bucket = v_max > v_min ? kViewBuckets / (v_max - v_min) : 0.0;
+  const auto bucketOf = [&](const Triangle& tri) {
+    const double b = (vLo(tri) - v_min) * per_bucket;
+    return b >= 0 && b < kViewBuckets ? static_cast<std::size_t>(b) : std::size_t{0};
   };
-  std::vector<std::vector<Span>> starting(kCoverageLines);
-  for (std::uint32_t t = 0; t < mesh_s.triangles.size(); ++t) {
-    const Triangle& tri = mesh_s.triangles[t];
+  std::vector<std::uint32_t> start(kViewBuckets + 1, 0);
+  for (const Triangle& tri : mesh_s.triangles) ++start[bucketOf(tri) + 1];
+  for (std::size_t b = 0; b < kViewBuckets; ++b) start[b + 1] += start[b];
+  std::vector<std::uint32_t> order(mesh_s.triangles.size());
+  for (std::uint32_t t = 0; t < mesh_s.triangles.size(); ++t)
+    order[start[bucketOf(mesh_s.triangles[t])]++] = t;
+
+  view.triangles.reserve(mesh_s.triangles.size());
+  for (const std::uint32_t t_index : order) {
+    const Triangle& tri = mesh_s.triangles[t_index];
     const Eigen::Vector2d &a = q[tri[0]], &b = q[tri[1]], &c = q[tri[2]];
     const double twice = (b - a).x() * (c - a).y() - (c - a).x() * (b - a).y();
     if (!(std::abs(twice) > 0)) continue;
-    const double lo = std::min({a.y(), b.y(), c.y()}), hi = std::max({a.y(), b.y(), c.y()});
-    const double first = std::ceil((lo + v_max) / dv - 0.5),
-                 last = std::floor((hi + v_max) / dv - 0.5);
-    if (last < 0 || first > kCoverageLines - 1 || first > last) continue;
-    starting[static_cast<std::size_t>(std::max(first, 0.0))].push_back(
-        {static_cast<int>(std::min(last, kCoverageLines - 1.0)), t});
+    ProjectedTriangle t;
+    for (int e = 0; e < 3; ++e) {
+      // Endpoints in one order, so the two triangles of an edge cut it at
+      // the same u, to the bit: no sliver of a gap between them.
+      const Eigen::Vector2d* p = &q[tri[e]];
+      const Eigen::Vector2d* r = &q[tri[(e + 1) % 3]];
+      if (std::make_pair(p->y(), p->x()) > std::make_pair(r->y(), r->x())) std::swap(p, r);
+      t.pu[e] = p->x();
+      t.pv[e] = p->y();
+      t.ru[e] = r->x();
+      t.rv[e] = r->y();
+    }
+    t.v_lo = std::min({a.y(), b.y(), c.y()});
+    t.v_hi = std::max({a.y(), b.y(), c.y()});
+    view.triangles.push_back(t);
   }
-  double covered = 0, sector = 0;
-  std::vector<Span> active;
-  std::vector<std::pair<double, double>> pieces;
-  for (int k = 0; k < kCoverageLines; ++k) {
-    const auto& now = starting[static_cast<std::size_t>(k)];
-    active.insert(active.end(), now.begin(), now.end());
-    const double v = lineV(k);
-    double lo, hi;
-    chord(v, lo, hi);
-    pieces.clear();
-    for (std::size_t i = 0; i < active.size();) {
-      if (active[i].last < k) {
-        active[i] = active.back();
-        active.pop_back();
-        continue;
+  return view;
+}
+
+// A triangle's cut by a line, [u0, u1] before clipping to the sector, and the
+// last line it spans.
+struct Cut {
+  double u0, u1;
+  std::uint32_t triangle;
+  int last;
+};
+
+[[gnu::always_inline]] inline void cutAt(const ProjectedTriangle& t, double v, Cut& cut) {
+  double u0 = std::numeric_limits<double>::infinity(), u1 = -u0;
+  for (int e = 0; e < 3; ++e) {
+    if ((t.pv[e] - v) * (t.rv[e] - v) > 0) continue;
+    if (t.pv[e] == t.rv[e]) {
+      u0 = std::min({u0, t.pu[e], t.ru[e]});
+      u1 = std::max({u1, t.pu[e], t.ru[e]});
+      continue;
+    }
+    const double u = t.pu[e] + (v - t.pv[e]) / (t.rv[e] - t.pv[e]) * (t.ru[e] - t.pu[e]);
+    u0 = std::min(u0, u);
+    u1 = std::max(u1, u);
+  }
+  cut.u0 = u0;
+  cut.u1 = u1;
+}
+
+// The scan lines across one sector of radius range_m (> 0, finite).
+class SectorLines {
+ public:
+  SectorLines(const SectorView& view, double range_m) : view_(&view), range_m_(range_m) {
+    // Lines v = v_k across the sector's extent in v, one through each strip's
+    // middle.
+    v_max_ = view.half_rad >= std::numbers::pi / 2 ? range_m : range_m * std::sin(view.half_rad);
+    dv_ = 2 * v_max_ / kCoverageLines;
+    cot_half_ = view.full_disc ? 0.0 : std::cos(view.half_rad) / std::sin(view.half_rad);
+    // The triangles by the first line they meet (a counting sort), with the
+    // last.
+    const std::size_t n = view.triangles.size();
+    std::vector<int> first(n, -1);
+    last_.assign(n, -1);
+    start_.assign(kCoverageLines + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const ProjectedTriangle& t = view.triangles[i];
+      const double f = std::ceil((t.v_lo + v_max_) / dv_ - 0.5),
+                   l = std::floor((t.v_hi + v_max_) / dv_ - 0.5);
+      if (!(f <= l) || l < 0 || f > kCoverageLines - 1) continue;
+      first[i] = static_cast<int>(std::max(f, 0.0));
+      last_[i] = static_cast<int>(std::min(l, kCoverageLines - 1.0));
+      ++start_[static_cast<std::size_t>(first[i]) + 1];
+    }
+    for (int k = 0; k < kCoverageLines; ++k) start_[k + 1] += start_[k];
+    by_first_.resize(start_[kCoverageLines]);
+    std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (first[i] >= 0) by_first_[fill[first[i]]++] = static_cast<std::uint32_t>(i);
+    }
+  }
+
+  double lineV(int k) const { return -v_max_ + (k + 0.5) * dv_; }
+
+  // The sector's chord on line k: [lo, hi] in u, empty when lo > hi.
+  void chord(double v, double& lo, double& hi) const {
+    const double w = std::sqrt(std::max(0.0, range_m_ * range_m_ - v * v));
+    lo = view_->full_disc ? -w : std::max(-w, std::abs(v) * cot_half_);
+    hi = w;
+  }
+
+  // Appends the covered length of each run of lines [k0, k1), in order of
+  // line then of u, to `runs`.
+  void coveredRuns(int k0, int k1, std::vector<double>& runs) const {
+    std::vector<Cut> active, entering;
+    // The triangles a chunk that does not start at the first line finds
+    // already spanning it.
+    for (int k = 0; k < k0; ++k) {
+      for (std::uint32_t j = start_[k]; j < start_[k + 1]; ++j) {
+        const std::uint32_t i = by_first_[j];
+        if (last_[i] >= k0) active.push_back({0, 0, i, last_[i]});
       }
-      // The triangle's cut by the line: from its edges that span v.
-      const Triangle& tri = mesh_s.triangles[active[i].triangle];
-      double u0 = std::numeric_limits<double>::infinity(), u1 = -u0;
-      const auto cutEdge = [&](const Eigen::Vector2d& p, const Eigen::Vector2d& r) {
-        if ((p.y() - v) * (r.y() - v) > 0) return;
-        if (p.y() == r.y()) {
-          u0 = std::min({u0, p.x(), r.x()});
-          u1 = std::max({u1, p.x(), r.x()});
-          return;
+    }
+    bool sorted = false;  // whether active is in the previous line's order
+    for (int k = k0; k < k1; ++k) {
+      const double v = lineV(k);
+      std::size_t kept = 0;
+      for (const Cut& a : active) {
+        if (a.last < k) continue;
+        Cut& c = active[kept++];
+        c = a;
+        cutAt(view_->triangles[c.triangle], v, c);
+      }
+      active.resize(kept);
+      const auto byU0 = [](const Cut& a, const Cut& b) { return a.u0 < b.u0; };
+      if (sorted) {
+        insertionSort(active);
+      } else {
+        std::sort(active.begin(), active.end(), byU0);
+        sorted = true;
+      }
+      entering.clear();
+      for (std::uint32_t j = start_[k]; j < start_[k + 1]; ++j) {
+        const std::uint32_t i = by_first_[j];
+        Cut c{0, 0, i, last_[i]};
+        cutAt(view_->triangles[i], v, c);
+        entering.push_back(c);
+      }
+      if (!entering.empty()) {
+        std::sort(entering.begin(), entering.end(), byU0);
+        const auto middle = static_cast<std::ptrdiff_t>(active.size());
+        active.insert(active.end(), entering.begin(), entering.end());
+        std::inplace_merge(active.begin(), active.begin() + middle, active.end(), byU0);
+      }
+      double lo, hi;
+      chord(v, lo, hi);
+      if (!(lo < hi)) continue;
+      // The union's length, run by run: disjoint runs inside [lo, hi], so a
+      // chord covered whole counts hi - lo exactly. Clipping keeps the order
+      // by u0 an order by start.
+      bool open = false;
+      double start = 0, end = 0;
+      for (const Cut& c : active) {
+        const double u0 = std::max(c.u0, lo), u1 = std::min(c.u1, hi);
+        if (!(u0 < u1)) continue;
+        if (open && u0 <= end) {
+          end = std::max(end, u1);
+          continue;
         }
-        const double u = p.x() + (v - p.y()) / (r.y() - p.y()) * (r.x() - p.x());
-        u0 = std::min(u0, u);
-        u1 = std::max(u1, u);
-      };
-      for (int e = 0; e < 3; ++e) {
-        // Endpoints in one order, so the two triangles of an edge cut it at
-        // the same u, to the bit: no sliver of a gap between them.
-        const Eigen::Vector2d* p = &q[tri[e]];
-        const Eigen::Vector2d* r = &q[tri[(e + 1) % 3]];
-        if (std::make_pair(p->y(), p->x()) > std::make_pair(r->y(), r->x())) std::swap(p, r);
-        cutEdge(*p, *r);
+        if (open) runs.push_back(end - start);
+        open = true;
+        start = u0;
+        end = u1;
       }
-      u0 = std::max(u0, lo);
-      u1 = std::min(u1, hi);
-      if (u0 < u1) pieces.emplace_back(u0, u1);
-      ++i;
+      if (open) runs.push_back(end - start);
     }
-    if (!(lo < hi)) continue;
-    sector += hi - lo;
-    // The union's length, run by run: disjoint runs inside [lo, hi], so a
-    // chord covered whole counts hi - lo exactly.
-    std::sort(pieces.begin(), pieces.end());
-    for (std::size_t i = 0; i < pieces.size();) {
-      const double start = pieces[i].first;
-      double end = pieces[i].second;
-      for (++i; i < pieces.size() && pieces[i].first <= end; ++i)
-        end = std::max(end, pieces[i].second);
-      covered += end - start;
+  }
+
+ private:
+  // Sorts by u0 an order that is nearly sorted already.
+  static void insertionSort(std::vector<Cut>& cuts) {
+    for (std::size_t i = 1; i < cuts.size(); ++i) {
+      if (!(cuts[i].u0 < cuts[i - 1].u0)) continue;
+      const Cut moving = cuts[i];
+      std::size_t j = i;
+      for (; j > 0 && moving.u0 < cuts[j - 1].u0; --j) cuts[j] = cuts[j - 1];
+      cuts[j] = moving;
     }
+  }
+
+  const SectorView* view_;
+  double range_m_;
+  double v_max_, dv_, cot_half_;
+  std::vector<int> last_;                // per triangle: its last line, -1 for none
+  std::vector<std::uint32_t> start_;     // by_first_[start_[k], start_[k + 1]) start at line k
+  std::vector<std::uint32_t> by_first_;  // triangles by their first line
+};
+
+// Lines per chunk when the lines are shared out among threads; a chunk
+// starts by finding the triangles that span its first line.
+constexpr int kLinesPerChunk = 512;
+
+double coveragePct(const SectorView& view, double range_m, unsigned threads) {
+  if (!(range_m > 0) || !std::isfinite(range_m) || view.triangles.empty()) return 0.0;
+  const SectorLines lines(view, range_m);
+  // One chunk on one thread: nothing to find again.
+  const std::size_t chunk = threads > 1 ? static_cast<std::size_t>(kLinesPerChunk) : kCoverageLines;
+  std::vector<std::vector<double>> runs(chunkCount(kCoverageLines, chunk));
+  forEachChunk(kCoverageLines, chunk, threads,
+               [&](std::size_t c, std::size_t begin, std::size_t end) {
+                 lines.coveredRuns(static_cast<int>(begin), static_cast<int>(end), runs[c]);
+               });
+  // Summed in line order, whatever the chunks.
+  double covered = 0, sector = 0;
+  for (const auto& chunk_runs : runs) {
+    for (const double r : chunk_runs) covered += r;
+  }
+  for (int k = 0; k < kCoverageLines; ++k) {
+    double lo, hi;
+    lines.chord(lines.lineV(k), lo, hi);
+    if (lo < hi) sector += hi - lo;
   }
   // The same spacing for both, so it cancels; covered <= sector line by line.
   return sector > 0 ? covered / sector * 100.0 : 0.0;
+}
+
+}  // namespace
+
+double sectorCoveragePct(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg, double range_m) {
+  if (!(range_m > 0) || !(hfov_deg > 0) || !std::isfinite(range_m) || mesh_s.triangles.empty())
+    return 0.0;
+  return coveragePct(viewFromAbove(mesh_s, T_WS, hfov_deg), range_m, 1);
 }
 
 Status validateStatisticsParams(const StatisticsParams& params, const std::string& where) {
@@ -478,7 +655,7 @@ namespace {
 // the effective range given.
 ScanStatistics finalMeshStatistics(const Mesh& final_mesh, const Pose& T_WS,
                                    const SensorInfo& sensor, const StatisticsParams& params,
-                                   double effective_range_m) {
+                                   double effective_range_m, unsigned threads) {
   assert(validateStatisticsParams(params).ok());
   const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
   const WorldZ world_z(R_WS);
@@ -524,9 +701,12 @@ ScanStatistics finalMeshStatistics(const Mesh& final_mesh, const Pose& T_WS,
   }
 
   s.effective_range_m = effective_range_m;
-  s.coverage_pct = sectorCoveragePct(final_mesh, T_WS, sensor.hfov_deg, s.effective_range_m);
-  s.coverage_max_range_pct =
-      sectorCoveragePct(final_mesh, T_WS, sensor.hfov_deg, sensor.max_range_m);
+  // sectorCoveragePct at both radii, the projection made once.
+  if (sensor.hfov_deg > 0 && !final_mesh.triangles.empty()) {
+    const SectorView view = viewFromAbove(final_mesh, T_WS, sensor.hfov_deg);
+    s.coverage_pct = coveragePct(view, s.effective_range_m, threads);
+    s.coverage_max_range_pct = coveragePct(view, sensor.max_range_m, threads);
+  }
   return s;
 }
 
@@ -535,11 +715,13 @@ ScanStatistics finalMeshStatistics(const Mesh& final_mesh, const Pose& T_WS,
 ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
                                  const SensorInfo& sensor, const StatisticsParams& params,
                                  unsigned threads) {
-  ScanStatistics s = finalMeshStatistics(final_mesh, T_WS, sensor, params,
-                                         effectiveRange(full_mesh, params.effective_range_drop));
+  threads = std::clamp(threads, 1u, 256u);
+  ScanStatistics s =
+      finalMeshStatistics(final_mesh, T_WS, sensor, params,
+                          effectiveRange(full_mesh, params.effective_range_drop), threads);
   const WorldZ world_z(T_WS.rotation.normalized().toRotationMatrix());
-  s.slope_histogram_full = slopeHistogram(full_mesh, world_z, SlopeBins(params.slope_bin_deg),
-                                          std::clamp(threads, 1u, 256u));
+  s.slope_histogram_full =
+      slopeHistogram(full_mesh, world_z, SlopeBins(params.slope_bin_deg), threads);
   return s;
 }
 
@@ -547,7 +729,7 @@ ScanStatistics storedMeshStatistics(const Mesh& stored_mesh_s, const Pose& T_WS,
                                     const SensorInfo& sensor, const StatisticsParams& params,
                                     double effective_range_m,
                                     const SlopeHistogram& slope_histogram_full) {
-  ScanStatistics s = finalMeshStatistics(stored_mesh_s, T_WS, sensor, params, effective_range_m);
+  ScanStatistics s = finalMeshStatistics(stored_mesh_s, T_WS, sensor, params, effective_range_m, 1);
   s.slope_histogram_full = slope_histogram_full;
   return s;
 }
