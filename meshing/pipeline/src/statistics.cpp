@@ -363,10 +363,12 @@ namespace {
 // order included, that the per-line definition takes, so the bits do not
 // depend on how the lines are shared out.
 
-// A triangle's projection as its three edges.
+// A triangle's projection, its corners a, b, c in order of (v, u). Its edges
+// are ab, bc and ac, each from its first corner in that order to its last, so
+// the two triangles of an edge cut it at the same u, to the bit: no sliver of
+// a gap between them.
 struct ProjectedTriangle {
-  std::array<double, 3> pu, pv, ru, rv;  // edge e from (pu, pv) to (ru, rv)
-  double v_lo, v_hi;                     // the extent in v
+  std::array<double, 3> u, v;  // a, b, c
 };
 
 // The mesh seen from above in the sector's frame: u along the sensor's
@@ -425,20 +427,15 @@ SectorView viewFromAbove(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg) 
     const Eigen::Vector2d &a = q[tri[0]], &b = q[tri[1]], &c = q[tri[2]];
     const double twice = (b - a).x() * (c - a).y() - (c - a).x() * (b - a).y();
     if (!(std::abs(twice) > 0)) continue;
-    ProjectedTriangle t;
-    for (int e = 0; e < 3; ++e) {
-      // Endpoints in one order, so the two triangles of an edge cut it at
-      // the same u, to the bit: no sliver of a gap between them.
-      const Eigen::Vector2d* p = &q[tri[e]];
-      const Eigen::Vector2d* r = &q[tri[(e + 1) % 3]];
-      if (std::make_pair(p->y(), p->x()) > std::make_pair(r->y(), r->x())) std::swap(p, r);
-      t.pu[e] = p->x();
-      t.pv[e] = p->y();
-      t.ru[e] = r->x();
-      t.rv[e] = r->y();
-    }
-    t.v_lo = std::min({a.y(), b.y(), c.y()});
-    t.v_hi = std::max({a.y(), b.y(), c.y()});
+    const auto before = [](const Eigen::Vector2d* p, const Eigen::Vector2d* r) {
+      return std::make_pair(p->y(), p->x()) < std::make_pair(r->y(), r->x());
+    };
+    std::array<const Eigen::Vector2d*, 3> corner{&a, &b, &c};
+    if (before(corner[1], corner[0])) std::swap(corner[0], corner[1]);
+    if (before(corner[2], corner[1])) std::swap(corner[1], corner[2]);
+    if (before(corner[1], corner[0])) std::swap(corner[0], corner[1]);
+    const ProjectedTriangle t{{corner[0]->x(), corner[1]->x(), corner[2]->x()},
+                              {corner[0]->y(), corner[1]->y(), corner[2]->y()}};
     view.triangles.push_back(t);
   }
   return view;
@@ -452,21 +449,54 @@ struct Cut {
   int last;
 };
 
-[[gnu::always_inline]] inline void cutAt(const ProjectedTriangle& t, double v, Cut& cut) {
+// The u of edge (pu, pv) -> (ru, rv) at v, for an edge that spans v and is
+// not level.
+[[gnu::always_inline]] inline double edgeAt(double pu, double pv, double ru, double rv, double v) {
+  return pu + (v - pv) / (rv - pv) * (ru - pu);
+}
+
+// The cut of t by the line at v, [u0, u1] before clipping to the sector:
+// from its edges that span v, a level one by both ends; empty (u0 > u1) if
+// none does.
+[[gnu::noinline]] void cutAtAnyLine(const ProjectedTriangle& t, double v, Cut& cut) {
   double u0 = std::numeric_limits<double>::infinity(), u1 = -u0;
-  for (int e = 0; e < 3; ++e) {
-    if ((t.pv[e] - v) * (t.rv[e] - v) > 0) continue;
-    if (t.pv[e] == t.rv[e]) {
-      u0 = std::min({u0, t.pu[e], t.ru[e]});
-      u1 = std::max({u1, t.pu[e], t.ru[e]});
-      continue;
+  const auto cutEdge = [&](double pu, double pv, double ru, double rv) {
+    if ((pv - v) * (rv - v) > 0) return;
+    if (pv == rv) {
+      u0 = std::min({u0, pu, ru});
+      u1 = std::max({u1, pu, ru});
+      return;
     }
-    const double u = t.pu[e] + (v - t.pv[e]) / (t.rv[e] - t.pv[e]) * (t.ru[e] - t.pu[e]);
+    const double u = edgeAt(pu, pv, ru, rv, v);
     u0 = std::min(u0, u);
     u1 = std::max(u1, u);
-  }
+  };
+  cutEdge(t.u[0], t.v[0], t.u[1], t.v[1]);
+  cutEdge(t.u[1], t.v[1], t.u[2], t.v[2]);
+  cutEdge(t.u[0], t.v[0], t.u[2], t.v[2]);
   cut.u0 = u0;
   cut.u1 = u1;
+}
+
+// cutAtAnyLine, with the common case first: v strictly between the corners'
+// v and off b's, where ac and one of ab, bc span it and the third edge does
+// not (its test, kept as cutAtAnyLine has it, fails only if the product of
+// two tiny distances underflows). Branch-free there, as which edge spans
+// changes from one triangle to the next.
+[[gnu::always_inline]] inline void cutAt(const ProjectedTriangle& t, double v, Cut& cut) {
+  // The short edge that spans v starts at corner s, the one that does not at
+  // 1 - s; chosen by index, as a branch on it would be mispredicted about
+  // every other triangle.
+  const std::size_t s = !(v < t.v[1]);
+  const double off = (t.v[1 - s] - v) * (t.v[2 - s] - v);
+  if (!((t.v[0] < v) & (v < t.v[2]) & (v != t.v[1]) & (off > 0))) {
+    cutAtAnyLine(t, v, cut);
+    return;
+  }
+  const double side = edgeAt(t.u[s], t.v[s], t.u[s + 1], t.v[s + 1], v);
+  const double long_side = edgeAt(t.u[0], t.v[0], t.u[2], t.v[2], v);
+  cut.u0 = std::min(side, long_side);
+  cut.u1 = std::max(side, long_side);
 }
 
 // The scan lines across one sector of radius range_m (> 0, finite).
@@ -486,8 +516,8 @@ class SectorLines {
     start_.assign(kCoverageLines + 1, 0);
     for (std::size_t i = 0; i < n; ++i) {
       const ProjectedTriangle& t = view.triangles[i];
-      const double f = std::ceil((t.v_lo + v_max_) / dv_ - 0.5),
-                   l = std::floor((t.v_hi + v_max_) / dv_ - 0.5);
+      const double f = std::ceil((t.v[0] + v_max_) / dv_ - 0.5),
+                   l = std::floor((t.v[2] + v_max_) / dv_ - 0.5);
       if (!(f <= l) || l < 0 || f > kCoverageLines - 1) continue;
       first[i] = static_cast<int>(std::max(f, 0.0));
       last_[i] = static_cast<int>(std::min(l, kCoverageLines - 1.0));
@@ -513,7 +543,7 @@ class SectorLines {
   // Appends the covered length of each run of lines [k0, k1), in order of
   // line then of u, to `runs`.
   void coveredRuns(int k0, int k1, std::vector<double>& runs) const {
-    std::vector<Cut> active, entering;
+    std::vector<Cut> active, entering, merged;
     // The triangles a chunk that does not start at the first line finds
     // already spanning it.
     for (int k = 0; k < k0; ++k) {
@@ -523,20 +553,23 @@ class SectorLines {
       }
     }
     bool sorted = false;  // whether active is in the previous line's order
+    const auto byU0 = [](const Cut& a, const Cut& b) { return a.u0 < b.u0; };
     for (int k = k0; k < k1; ++k) {
       const double v = lineV(k);
+      // Drops the triangles past their last line, cuts the others and
+      // restores the order by u0 with an insertion sort, in one pass (the
+      // shifts only overwrite entries already read).
       std::size_t kept = 0;
-      for (const Cut& a : active) {
-        if (a.last < k) continue;
-        Cut& c = active[kept++];
-        c = a;
+      for (std::size_t i = 0; i < active.size(); ++i) {
+        Cut c = active[i];
+        if (c.last < k) continue;
         cutAt(view_->triangles[c.triangle], v, c);
+        std::size_t j = kept++;
+        for (; sorted && j > 0 && c.u0 < active[j - 1].u0; --j) active[j] = active[j - 1];
+        active[j] = c;
       }
       active.resize(kept);
-      const auto byU0 = [](const Cut& a, const Cut& b) { return a.u0 < b.u0; };
-      if (sorted) {
-        insertionSort(active);
-      } else {
+      if (!sorted) {
         std::sort(active.begin(), active.end(), byU0);
         sorted = true;
       }
@@ -549,9 +582,10 @@ class SectorLines {
       }
       if (!entering.empty()) {
         std::sort(entering.begin(), entering.end(), byU0);
-        const auto middle = static_cast<std::ptrdiff_t>(active.size());
-        active.insert(active.end(), entering.begin(), entering.end());
-        std::inplace_merge(active.begin(), active.begin() + middle, active.end(), byU0);
+        merged.resize(active.size() + entering.size());
+        std::merge(active.begin(), active.end(), entering.begin(), entering.end(), merged.begin(),
+                   byU0);
+        active.swap(merged);
       }
       double lo, hi;
       chord(v, lo, hi);
@@ -559,36 +593,24 @@ class SectorLines {
       // The union's length, run by run: disjoint runs inside [lo, hi], so a
       // chord covered whole counts hi - lo exactly. Clipping keeps the order
       // by u0 an order by start.
-      bool open = false;
-      double start = 0, end = 0;
+      // end = -inf: no run open yet (clipped ends are finite).
+      double start = 0, end = -std::numeric_limits<double>::infinity();
       for (const Cut& c : active) {
         const double u0 = std::max(c.u0, lo), u1 = std::min(c.u1, hi);
         if (!(u0 < u1)) continue;
-        if (open && u0 <= end) {
+        if (u0 <= end) {
           end = std::max(end, u1);
           continue;
         }
-        if (open) runs.push_back(end - start);
-        open = true;
+        if (end > -std::numeric_limits<double>::infinity()) runs.push_back(end - start);
         start = u0;
         end = u1;
       }
-      if (open) runs.push_back(end - start);
+      if (end > -std::numeric_limits<double>::infinity()) runs.push_back(end - start);
     }
   }
 
  private:
-  // Sorts by u0 an order that is nearly sorted already.
-  static void insertionSort(std::vector<Cut>& cuts) {
-    for (std::size_t i = 1; i < cuts.size(); ++i) {
-      if (!(cuts[i].u0 < cuts[i - 1].u0)) continue;
-      const Cut moving = cuts[i];
-      std::size_t j = i;
-      for (; j > 0 && moving.u0 < cuts[j - 1].u0; --j) cuts[j] = cuts[j - 1];
-      cuts[j] = moving;
-    }
-  }
-
   const SectorView* view_;
   double range_m_;
   double v_max_, dv_, cot_half_;
