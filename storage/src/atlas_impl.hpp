@@ -171,8 +171,11 @@ Result<meshing::ScanStatistics> statisticsAtPose(
 // 'statistics_version' is older, open recomputes every submap's statistics
 // from its decoded mesh (recomputeStatistics, submaps.cpp).
 // 1: of the decoded mesh at the current pose; 2: coverage as the union of
-// the triangles inside the viewable sector.
-inline constexpr int kStatisticsVersion = 2;
+// the triangles inside the viewable sector; 3: a scan line through a corner
+// counts the triangles above it only (coverage from the edges' cuts: the
+// same figures except where a line meets a vertex exactly, or a sliver's two
+// cuts round out of order).
+inline constexpr int kStatisticsVersion = 3;
 Status recomputeStatistics(Atlas::Impl& impl, Database& db);
 
 }  // namespace ta::storage

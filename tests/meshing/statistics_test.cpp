@@ -307,6 +307,56 @@ TEST_CASE("coverage counts ground seen twice once and is never above 100") {
   CHECK(w.coverage_pct <= 100.0);
 }
 
+TEST_CASE("a corner on a scan line counts once: a grid on the lines covers its exact area") {
+  // A radius of 2048 m puts the 4096 lines on the half-metres, and every
+  // corner of this 8 m x 8 m grid on one of them. A line through a corner
+  // row counts the row above it only, so the top row adds no strip: 8 lines
+  // of 8 m, where counting both ends gave 9 (72 m2, 12.5 % over).
+  const Mesh grid = gridMesh(8, 8, [](int i, int j) {
+    return Eigen::Vector3f(0.5f + static_cast<float>(i), -4.5f + static_cast<float>(j), -0.5f);
+  });
+  SensorInfo sensor;
+  sensor.hfov_deg = 360;
+  sensor.max_range_m = 2048;
+  const ScanStatistics s = stats(grid, Pose::identity(), sensor);
+  CHECK(s.coverage_max_range_pct ==
+        Approx(64.0 / (std::numbers::pi * 2048.0 * 2048.0) * 100.0).epsilon(1e-4));
+}
+
+TEST_CASE("coverage is the same bits on any number of threads") {
+  // A checkerboard of rolling ground (cells meet at corners only, so every
+  // cell's four sides count: enough edges to share the lines out) with a
+  // copy lifted over part of it, wound the other way: overlaps, folds and
+  // boundaries on many lines of every chunk.
+  const auto rolling = [](int i, int j) {
+    const double x = 2.0 + 0.1 * i, y = -5.0 + 0.1 * j;
+    return Eigen::Vector3f(static_cast<float>(x), static_cast<float>(y),
+                           static_cast<float>(-0.5 + 0.6 * std::sin(1.3 * x) * std::cos(0.9 * y)));
+  };
+  Mesh mesh = gridMesh(100, 100, rolling, [](int i, int j) { return (i + j) % 2 == 0; });
+  const auto n = static_cast<std::uint32_t>(mesh.vertices_s.size());
+  const std::size_t triangles = mesh.triangles.size();
+  for (std::uint32_t v = 0; v < n; ++v)
+    mesh.vertices_s.push_back(mesh.vertices_s[v] + Eigen::Vector3f(2.55f, 1.05f, 1.0f));
+  for (std::size_t t = 0; t < triangles; ++t) {
+    const auto& tri = mesh.triangles[t];
+    mesh.triangles.push_back({tri[0] + n, tri[2] + n, tri[1] + n});
+  }
+  SensorInfo sensor;
+  sensor.hfov_deg = 120;
+  sensor.max_range_m = 12;
+  const ScanStatistics one =
+      ta::meshing::computeStatistics(mesh, mesh, Pose::identity(), sensor, {}, 1);
+  REQUIRE(one.coverage_pct > 0);
+  REQUIRE(one.coverage_max_range_pct > 0);
+  for (const unsigned threads : {2u, 3u, 8u}) {
+    const ScanStatistics many =
+        ta::meshing::computeStatistics(mesh, mesh, Pose::identity(), sensor, {}, threads);
+    CHECK(many.coverage_pct == one.coverage_pct);
+    CHECK(many.coverage_max_range_pct == one.coverage_max_range_pct);
+  }
+}
+
 TEST_CASE("coverage is zero when no point is left for the effective range") {
   const Mesh mesh = flatSquare(1.0, 2, 1.0, -0.5);  // 9 vertices, fewer than the 100 dropped
   const ScanStatistics s = stats(mesh);

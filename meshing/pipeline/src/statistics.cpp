@@ -354,34 +354,33 @@ double effectiveRange(const Mesh& full_mesh, std::size_t drop) {
 
 namespace {
 
-// coverage_pct's scan lines (sectorCoveragePct), run as a sweep: the
-// triangles' projections are set up once for any radius, each line cuts only
-// the triangles that span it, kept in the order of their cuts along the line
-// from one line to the next (a line's order is nearly the last one's, so an
-// insertion sort restores it in about linear time; sorting each line anew
-// was most of the cost). Every cut, clip and sum is the expression, operand
-// order included, that the per-line definition takes, so the bits do not
-// depend on how the lines are shared out.
+// coverage_pct's scan lines (sectorCoveragePct), run as a sweep over the
+// edges of the projection rather than its triangles. Along a line, the
+// number of triangles over a point changes only where the line crosses an
+// edge, by the triangles that start there (on its +u side) less the ones
+// that end there; the union is where that count is positive. An edge shared
+// by a triangle on each side changes nothing, and in a mesh seen from above
+// nearly every edge is one, so only the others are cut: the outer boundary,
+// holes and shadows, folds and overhangs. A line then costs the edges it
+// crosses of those, not every triangle under it (31 lines a triangle at 31k
+// points). Lines cross an edge on [its lower end, its upper end) in v, so a
+// line through a corner meets exactly two edges of each triangle it crosses.
 
-// A triangle's projection, its corners a, b, c in order of (v, u). Its edges
-// are ab, bc and ac, each from its first corner in that order to its last, so
-// the two triangles of an edge cut it at the same u, to the bit: no sliver of
-// a gap between them.
-struct ProjectedTriangle {
-  std::array<double, 3> u, v;  // a, b, c
+// An edge of the projection whose triangles do not cancel, from its lower
+// end (pu, pv) to its upper end (ru, rv), pv < rv.
+struct CoverEdge {
+  double pu, pv, ru, rv;
+  int weight;  // triangles on its +u side less those on its -u side
 };
 
 // The mesh seen from above in the sector's frame: u along the sensor's
 // heading on W's xy plane, v to its left, the sensor at the origin (the
-// translation cancels). Triangles with no projected area cover nothing and
-// are left out.
+// translation cancels).
 struct SectorView {
   double half_rad = 0;  // half the opening
   bool full_disc = false;
-  std::vector<ProjectedTriangle> triangles;
+  std::vector<CoverEdge> edges;  // by their lower vertex index
 };
-
-constexpr std::size_t kViewBuckets = 4 * kCoverageLines;
 
 SectorView viewFromAbove(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg) {
   SectorView view;
@@ -390,113 +389,80 @@ SectorView viewFromAbove(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg) 
   const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
   Eigen::Vector2d heading(R_WS(0, 0), R_WS(1, 0));
   heading = heading.norm() > 1e-9 ? heading.normalized() : Eigen::Vector2d(1, 0);
-  std::vector<Eigen::Vector2d> q(mesh_s.vertices_s.size());
-  for (std::size_t i = 0; i < q.size(); ++i) {
+  const std::size_t n = mesh_s.vertices_s.size();
+  std::vector<Eigen::Vector2d> q(n);
+  for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d d = R_WS * mesh_s.vertices_s[i].cast<double>();
     q[i] = {heading.x() * d.x() + heading.y() * d.y(), -heading.y() * d.x() + heading.x() * d.y()};
   }
-  // The triangles in order of their least v, roughly (a counting sort on
-  // kViewBuckets buckets over the mesh's extent in v): every radius's sweep
-  // then meets them in about the order they are stored, and the ones a line
-  // cuts stay in cache, where in the mesh's order each cut was a cache miss.
-  const auto vLo = [&](const Triangle& tri) {
-    assert(tri[0] < q.size() && tri[1] < q.size() && tri[2] < q.size() &&
-           "triangle index out of range");
-    return std::min({q[tri[0]].y(), q[tri[1]].y(), q[tri[2]].y()});
+  // Each triangle's edges with the side it lies on, filed under the edge's
+  // lower vertex index (a counting sort, as boundaryLength does; room for
+  // every edge, filled with the ones that count), so the weights of an
+  // edge's triangles meet. Triangles with no projected area cover nothing;
+  // level edges cross no line.
+  struct Side {
+    std::uint32_t upper;
+    int weight;
   };
-  double v_min = std::numeric_limits<double>::infinity(), v_max = -v_min;
-  for (const Eigen::Vector2d& p : q) {
-    v_min = std::min(v_min, p.y());
-    v_max = std::max(v_max, p.y());
+  std::vector<std::uint32_t> start(n + 1, 0);
+  for (const Triangle& tri : mesh_s.triangles) {
+    assert(tri[0] < n && tri[1] < n && tri[2] < n && "triangle index out of range");
+    for (int e = 0; e < 3; ++e) ++start[std::min(tri[e], tri[(e + 1) % 3]) + 1];
   }
-  const double per_bucket = v_max > v_min ? kViewBuckets / (v_max - v_min) : 0.0;
-  const auto bucketOf = [&](const Triangle& tri) {
-    const double b = (vLo(tri) - v_min) * per_bucket;
-    return b >= 0 && b < kViewBuckets ? static_cast<std::size_t>(b) : std::size_t{0};
-  };
-  std::vector<std::uint32_t> start(kViewBuckets + 1, 0);
-  for (const Triangle& tri : mesh_s.triangles) ++start[bucketOf(tri) + 1];
-  for (std::size_t b = 0; b < kViewBuckets; ++b) start[b + 1] += start[b];
-  std::vector<std::uint32_t> order(mesh_s.triangles.size());
-  for (std::uint32_t t = 0; t < mesh_s.triangles.size(); ++t)
-    order[start[bucketOf(mesh_s.triangles[t])]++] = t;
-
-  view.triangles.reserve(mesh_s.triangles.size());
-  for (const std::uint32_t t_index : order) {
-    const Triangle& tri = mesh_s.triangles[t_index];
+  for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+  std::vector<Side> sides(start[n]);
+  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+  for (const Triangle& tri : mesh_s.triangles) {
     const Eigen::Vector2d &a = q[tri[0]], &b = q[tri[1]], &c = q[tri[2]];
     const double twice = (b - a).x() * (c - a).y() - (c - a).x() * (b - a).y();
     if (!(std::abs(twice) > 0)) continue;
-    const auto before = [](const Eigen::Vector2d* p, const Eigen::Vector2d* r) {
-      return std::make_pair(p->y(), p->x()) < std::make_pair(r->y(), r->x());
-    };
-    std::array<const Eigen::Vector2d*, 3> corner{&a, &b, &c};
-    if (before(corner[1], corner[0])) std::swap(corner[0], corner[1]);
-    if (before(corner[2], corner[1])) std::swap(corner[1], corner[2]);
-    if (before(corner[1], corner[0])) std::swap(corner[0], corner[1]);
-    const ProjectedTriangle t{{corner[0]->x(), corner[1]->x(), corner[2]->x()},
-                              {corner[0]->y(), corner[1]->y(), corner[2]->y()}};
-    view.triangles.push_back(t);
+    for (int e = 0; e < 3; ++e) {
+      const std::uint32_t x = tri[e], y = tri[(e + 1) % 3];
+      if (!(q[x].y() != q[y].y())) continue;
+      // Counter-clockwise, the triangle is on the left of x -> y: on the -u
+      // side when that edge goes up in v.
+      const int weight = (twice > 0) == (q[y].y() > q[x].y()) ? -1 : 1;
+      sides[fill[std::min(x, y)]++] = {std::max(x, y), weight};
+    }
+  }
+  for (std::size_t lower = 0; lower < n; ++lower) {
+    // A vertex's few edges, sorted by their upper vertex (insertion sort).
+    Side* const first = sides.data() + start[lower];
+    Side* const last = sides.data() + fill[lower];
+    for (Side* it = first + 1; it < last; ++it) {
+      const Side moving = *it;
+      Side* to = it;
+      for (; to > first && moving.upper < to[-1].upper; --to) *to = to[-1];
+      *to = moving;
+    }
+    for (Side* it = first; it != last;) {
+      int weight = 0;
+      Side* run_end = it;
+      for (; run_end != last && run_end->upper == it->upper; ++run_end) weight += run_end->weight;
+      if (weight != 0) {
+        const Eigen::Vector2d *p = &q[lower], *r = &q[it->upper];
+        if (p->y() > r->y()) std::swap(p, r);
+        view.edges.push_back({p->x(), p->y(), r->x(), r->y(), weight});
+      }
+      it = run_end;
+    }
   }
   return view;
 }
 
-// A triangle's cut by a line, [u0, u1] before clipping to the sector, and the
-// last line it spans.
+// An edge's cut by a line, with the last line it crosses.
 struct Cut {
-  double u0, u1;
-  std::uint32_t triangle;
+  double u;
+  int weight;
   int last;
+  std::uint32_t edge;
 };
 
-// The u of edge (pu, pv) -> (ru, rv) at v, for an edge that spans v and is
-// not level.
-[[gnu::always_inline]] inline double edgeAt(double pu, double pv, double ru, double rv, double v) {
-  return pu + (v - pv) / (rv - pv) * (ru - pu);
-}
-
-// The cut of t by the line at v, [u0, u1] before clipping to the sector:
-// from its edges that span v, a level one by both ends; empty (u0 > u1) if
-// none does.
-[[gnu::noinline]] void cutAtAnyLine(const ProjectedTriangle& t, double v, Cut& cut) {
-  double u0 = std::numeric_limits<double>::infinity(), u1 = -u0;
-  const auto cutEdge = [&](double pu, double pv, double ru, double rv) {
-    if ((pv - v) * (rv - v) > 0) return;
-    if (pv == rv) {
-      u0 = std::min({u0, pu, ru});
-      u1 = std::max({u1, pu, ru});
-      return;
-    }
-    const double u = edgeAt(pu, pv, ru, rv, v);
-    u0 = std::min(u0, u);
-    u1 = std::max(u1, u);
-  };
-  cutEdge(t.u[0], t.v[0], t.u[1], t.v[1]);
-  cutEdge(t.u[1], t.v[1], t.u[2], t.v[2]);
-  cutEdge(t.u[0], t.v[0], t.u[2], t.v[2]);
-  cut.u0 = u0;
-  cut.u1 = u1;
-}
-
-// cutAtAnyLine, with the common case first: v strictly between the corners'
-// v and off b's, where ac and one of ab, bc span it and the third edge does
-// not (its test, kept as cutAtAnyLine has it, fails only if the product of
-// two tiny distances underflows). Branch-free there, as which edge spans
-// changes from one triangle to the next.
-[[gnu::always_inline]] inline void cutAt(const ProjectedTriangle& t, double v, Cut& cut) {
-  // The short edge that spans v starts at corner s, the one that does not at
-  // 1 - s; chosen by index, as a branch on it would be mispredicted about
-  // every other triangle.
-  const std::size_t s = !(v < t.v[1]);
-  const double off = (t.v[1 - s] - v) * (t.v[2 - s] - v);
-  if (!((t.v[0] < v) & (v < t.v[2]) & (v != t.v[1]) & (off > 0))) {
-    cutAtAnyLine(t, v, cut);
-    return;
-  }
-  const double side = edgeAt(t.u[s], t.v[s], t.u[s + 1], t.v[s + 1], v);
-  const double long_side = edgeAt(t.u[0], t.v[0], t.u[2], t.v[2], v);
-  cut.u0 = std::min(side, long_side);
-  cut.u1 = std::max(side, long_side);
+// Whether a comes first along a line: by u, and where u ties, the triangles
+// that start there before the ones that end, so ground covered on both sides
+// of the point stays one run.
+[[gnu::always_inline]] inline bool cutBefore(const Cut& a, const Cut& b) {
+  return a.u < b.u || (a.u == b.u && a.weight > b.weight);
 }
 
 // The scan lines across one sector of radius range_m (> 0, finite).
@@ -508,20 +474,20 @@ class SectorLines {
     v_max_ = view.half_rad >= std::numbers::pi / 2 ? range_m : range_m * std::sin(view.half_rad);
     dv_ = 2 * v_max_ / kCoverageLines;
     cot_half_ = view.full_disc ? 0.0 : std::cos(view.half_rad) / std::sin(view.half_rad);
-    // The triangles by the first line they meet (a counting sort), with the
+    // The edges by the first line they cross (a counting sort), with the
     // last.
-    const std::size_t n = view.triangles.size();
+    const std::size_t n = view.edges.size();
     std::vector<int> first(n, -1);
     last_.assign(n, -1);
     start_.assign(kCoverageLines + 1, 0);
     for (std::size_t i = 0; i < n; ++i) {
-      const ProjectedTriangle& t = view.triangles[i];
-      const double f = std::ceil((t.v[0] + v_max_) / dv_ - 0.5),
-                   l = std::floor((t.v[2] + v_max_) / dv_ - 0.5);
-      if (!(f <= l) || l < 0 || f > kCoverageLines - 1) continue;
-      first[i] = static_cast<int>(std::max(f, 0.0));
-      last_[i] = static_cast<int>(std::min(l, kCoverageLines - 1.0));
-      ++start_[static_cast<std::size_t>(first[i]) + 1];
+      const CoverEdge& e = view.edges[i];
+      if (!std::isfinite(e.pv) || !std::isfinite(e.rv)) continue;
+      const int f = firstLineAtOrAbove(e.pv), l = firstLineAtOrAbove(e.rv) - 1;
+      if (f > l) continue;
+      first[i] = f;
+      last_[i] = l;
+      ++start_[static_cast<std::size_t>(f) + 1];
     }
     for (int k = 0; k < kCoverageLines; ++k) start_[k + 1] += start_[k];
     by_first_.resize(start_[kCoverageLines]);
@@ -542,96 +508,113 @@ class SectorLines {
 
   // Appends the covered length of each run of lines [k0, k1), in order of
   // line then of u, to `runs`.
-  void coveredRuns(int k0, int k1, std::vector<double>& runs) const {
-    std::vector<Cut> active, entering, merged;
-    // The triangles a chunk that does not start at the first line finds
-    // already spanning it.
+  void coveredRuns(int k0, int k1, std::vector<Cut>& active, std::vector<double>& runs) const {
+    active.clear();
+    // The edges a chunk that does not start at the first line finds already
+    // crossing it.
     for (int k = 0; k < k0; ++k) {
       for (std::uint32_t j = start_[k]; j < start_[k + 1]; ++j) {
         const std::uint32_t i = by_first_[j];
-        if (last_[i] >= k0) active.push_back({0, 0, i, last_[i]});
+        if (last_[i] >= k0) active.push_back({0, view_->edges[i].weight, last_[i], i});
       }
     }
+    std::vector<Cut> entering, merged;
     bool sorted = false;  // whether active is in the previous line's order
-    const auto byU0 = [](const Cut& a, const Cut& b) { return a.u0 < b.u0; };
     for (int k = k0; k < k1; ++k) {
       const double v = lineV(k);
-      // Drops the triangles past their last line, cuts the others and
-      // restores the order by u0 with an insertion sort, in one pass (the
-      // shifts only overwrite entries already read).
+      // Drops the edges past their last line, cuts the others and restores
+      // the order along the line with an insertion sort (a line's order is
+      // nearly the last one's), in one pass: the shifts only overwrite
+      // entries already read.
       std::size_t kept = 0;
       for (std::size_t i = 0; i < active.size(); ++i) {
         Cut c = active[i];
         if (c.last < k) continue;
-        cutAt(view_->triangles[c.triangle], v, c);
+        c.u = cutAt(view_->edges[c.edge], v);
         std::size_t j = kept++;
-        for (; sorted && j > 0 && c.u0 < active[j - 1].u0; --j) active[j] = active[j - 1];
+        for (; sorted && j > 0 && cutBefore(c, active[j - 1]); --j) active[j] = active[j - 1];
         active[j] = c;
       }
       active.resize(kept);
       if (!sorted) {
-        std::sort(active.begin(), active.end(), byU0);
+        std::sort(active.begin(), active.end(), cutBefore);
         sorted = true;
       }
-      entering.clear();
-      for (std::uint32_t j = start_[k]; j < start_[k + 1]; ++j) {
-        const std::uint32_t i = by_first_[j];
-        Cut c{0, 0, i, last_[i]};
-        cutAt(view_->triangles[i], v, c);
-        entering.push_back(c);
-      }
-      if (!entering.empty()) {
-        std::sort(entering.begin(), entering.end(), byU0);
+      if (start_[k] < start_[k + 1]) {
+        entering.clear();
+        for (std::uint32_t j = start_[k]; j < start_[k + 1]; ++j) {
+          const std::uint32_t i = by_first_[j];
+          const CoverEdge& e = view_->edges[i];
+          entering.push_back({cutAt(e, v), e.weight, last_[i], i});
+        }
+        std::sort(entering.begin(), entering.end(), cutBefore);
         merged.resize(active.size() + entering.size());
         std::merge(active.begin(), active.end(), entering.begin(), entering.end(), merged.begin(),
-                   byU0);
+                   cutBefore);
         active.swap(merged);
       }
       double lo, hi;
       chord(v, lo, hi);
       if (!(lo < hi)) continue;
-      // The union's length, run by run: disjoint runs inside [lo, hi], so a
-      // chord covered whole counts hi - lo exactly. Clipping keeps the order
-      // by u0 an order by start.
-      // end = -inf: no run open yet (clipped ends are finite).
-      double start = 0, end = -std::numeric_limits<double>::infinity();
+      // The union's runs, clipped to the chord: disjoint, so a chord covered
+      // whole counts hi - lo exactly.
+      int count = 0;
+      double start = 0;
       for (const Cut& c : active) {
-        const double u0 = std::max(c.u0, lo), u1 = std::min(c.u1, hi);
-        if (!(u0 < u1)) continue;
-        if (u0 <= end) {
-          end = std::max(end, u1);
-          continue;
+        const int before = count;
+        count += c.weight;
+        if (before <= 0 && count > 0) {
+          start = c.u;
+        } else if (before > 0 && count <= 0) {
+          const double u0 = std::max(start, lo), u1 = std::min(c.u, hi);
+          if (u0 < u1) runs.push_back(u1 - u0);
         }
-        if (end > -std::numeric_limits<double>::infinity()) runs.push_back(end - start);
-        start = u0;
-        end = u1;
       }
-      if (end > -std::numeric_limits<double>::infinity()) runs.push_back(end - start);
     }
   }
 
  private:
+  static double cutAt(const CoverEdge& e, double v) {
+    return e.pu + (v - e.pv) / (e.rv - e.pv) * (e.ru - e.pu);
+  }
+
+  // The first line k with lineV(k) >= v, kCoverageLines if none: the
+  // rounded estimate, then moved to where lineV itself says.
+  int firstLineAtOrAbove(double v) const {
+    const double estimate = std::ceil((v + v_max_) / dv_ - 0.5);
+    int k = static_cast<int>(std::clamp(estimate, 0.0, static_cast<double>(kCoverageLines)));
+    while (k > 0 && lineV(k - 1) >= v) --k;
+    while (k < kCoverageLines && lineV(k) < v) ++k;
+    return k;
+  }
+
   const SectorView* view_;
   double range_m_;
   double v_max_, dv_, cot_half_;
-  std::vector<int> last_;                // per triangle: its last line, -1 for none
+  std::vector<int> last_;                // per edge: its last line, -1 for none
   std::vector<std::uint32_t> start_;     // by_first_[start_[k], start_[k + 1]) start at line k
-  std::vector<std::uint32_t> by_first_;  // triangles by their first line
+  std::vector<std::uint32_t> by_first_;  // edges by their first line
 };
 
 // Lines per chunk when the lines are shared out among threads; a chunk
-// starts by finding the triangles that span its first line.
+// starts by finding the edges that cross its first line.
 constexpr int kLinesPerChunk = 512;
 
+// The fewest edges worth sharing the lines out for: starting a thread costs
+// more than sweeping a few thousand (413 edges at 31k points, 16k at 500k).
+constexpr std::size_t kParallelEdges = 8192;
+
 double coveragePct(const SectorView& view, double range_m, unsigned threads) {
-  if (!(range_m > 0) || !std::isfinite(range_m) || view.triangles.empty()) return 0.0;
+  if (!(range_m > 0) || !std::isfinite(range_m)) return 0.0;
   const SectorLines lines(view, range_m);
   // One chunk on one thread: nothing to find again.
+  if (view.edges.size() < kParallelEdges) threads = 1;
   const std::size_t chunk = threads > 1 ? static_cast<std::size_t>(kLinesPerChunk) : kCoverageLines;
   std::vector<std::vector<double>> runs(chunkCount(kCoverageLines, chunk));
   forEachChunk(kCoverageLines, chunk, threads,
                [&](std::size_t c, std::size_t begin, std::size_t end) {
-                 lines.coveredRuns(static_cast<int>(begin), static_cast<int>(end), runs[c]);
+                 std::vector<Cut> active;
+                 lines.coveredRuns(static_cast<int>(begin), static_cast<int>(end), active, runs[c]);
                });
   // Summed in line order, whatever the chunks.
   double covered = 0, sector = 0;

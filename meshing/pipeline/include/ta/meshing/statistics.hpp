@@ -65,9 +65,12 @@ struct ScanStatistics {
 // clamp. Both areas are measured on the same kCoverageLines lines across
 // the sector (each line's covered length is exact; the areas are their sums
 // times the spacing, at most 2 range_m / kCoverageLines), so the covered
-// measure never exceeds the sector's. 0 when range_m or hfov_deg is not
-// positive or the mesh is empty. Linear in the triangles times the lines
-// each spans.
+// measure never exceeds the sector's. A triangle covers the lines from its
+// lowest corner's v up to, not including, its highest's, so a line through
+// a row of corners counts the triangles above it once. 0 when range_m or
+// hfov_deg is not positive or the mesh is empty. Cost: linear in the
+// triangles, plus per line the edges it crosses that are not shared by a
+// triangle on each side (boundaries, holes, folds, overhangs).
 inline constexpr int kCoverageLines = 4096;
 double sectorCoveragePct(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg, double range_m);
 
