@@ -323,11 +323,12 @@ TEST_CASE("a corner on a scan line counts once: a grid on the lines covers its e
         Approx(64.0 / (std::numbers::pi * 2048.0 * 2048.0) * 100.0).epsilon(1e-4));
 }
 
-TEST_CASE("coverage is the same bits on any number of threads") {
+TEST_CASE("the statistics are the same bits on any number of threads") {
   // A checkerboard of rolling ground (cells meet at corners only, so every
-  // cell's four sides count: enough edges to share the lines out) with a
-  // copy lifted over part of it, wound the other way: overlaps, folds and
-  // boundaries on many lines of every chunk.
+  // cell's four sides count for coverage) with a copy lifted over part of
+  // it, wound the other way: overlaps, folds and boundaries on many lines,
+  // and two chunks of the histogram for the final mesh's statistics to run
+  // before, beside or after.
   const auto rolling = [](int i, int j) {
     const double x = 2.0 + 0.1 * i, y = -5.0 + 0.1 * j;
     return Eigen::Vector3f(static_cast<float>(x), static_cast<float>(y),
@@ -354,6 +355,7 @@ TEST_CASE("coverage is the same bits on any number of threads") {
         ta::meshing::computeStatistics(mesh, mesh, Pose::identity(), sensor, {}, threads);
     CHECK(many.coverage_pct == one.coverage_pct);
     CHECK(many.coverage_max_range_pct == one.coverage_max_range_pct);
+    CHECK(many == one);
   }
 }
 

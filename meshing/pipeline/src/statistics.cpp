@@ -262,24 +262,41 @@ class SlopeBinner {
   double total_area_m2_ = 0;
 };
 
-// The histogram of a big mesh: chunks of triangles binned on the threads,
-// merged in chunk order, so the sums are the same for any thread count.
-SlopeHistogram slopeHistogram(const Mesh& mesh, const WorldZ& world_z, const SlopeBins& bins,
-                              unsigned threads) {
-  constexpr std::size_t kChunk = 1 << 14;
-  const std::size_t count = mesh.triangles.size();
-  std::vector<SlopeBinner> chunks(chunkCount(count, kChunk), SlopeBinner(bins));
-  forEachChunk(count, kChunk, threads, [&](std::size_t c, std::size_t begin, std::size_t end) {
-    for (std::size_t k = begin; k < end; ++k) {
-      const Triangle& t = mesh.triangles[k];
-      chunks[c].add(triangleGeometry(vertexAt(mesh, t[0]), vertexAt(mesh, t[1]),
-                                     vertexAt(mesh, t[2]), world_z));
+// The histogram of a big mesh in chunks of triangles, binned on whichever
+// thread takes a chunk and merged in chunk order, so the sums are the same
+// for any thread count.
+class ChunkedHistogram {
+ public:
+  ChunkedHistogram(const Mesh& mesh, const WorldZ& world_z, const SlopeBins& bins)
+      : mesh_(&mesh),
+        world_z_(world_z),
+        bins_(&bins),
+        chunks_(chunkCount(mesh.triangles.size(), kChunk), SlopeBinner(bins)) {}
+
+  std::size_t chunks() const { return chunks_.size(); }
+
+  void bin(std::size_t c) {
+    const std::size_t end = std::min(mesh_->triangles.size(), (c + 1) * kChunk);
+    for (std::size_t k = c * kChunk; k < end; ++k) {
+      const Triangle& t = mesh_->triangles[k];
+      chunks_[c].add(triangleGeometry(vertexAt(*mesh_, t[0]), vertexAt(*mesh_, t[1]),
+                                      vertexAt(*mesh_, t[2]), world_z_));
     }
-  });
-  SlopeBinner binner(bins);
-  for (const auto& chunk : chunks) binner.merge(chunk);
-  return std::move(binner).finish();
-}
+  }
+
+  SlopeHistogram finish() && {
+    SlopeBinner binner(*bins_);
+    for (const auto& chunk : chunks_) binner.merge(chunk);
+    return std::move(binner).finish();
+  }
+
+ private:
+  static constexpr std::size_t kChunk = 1 << 14;
+  const Mesh* mesh_;
+  WorldZ world_z_;
+  const SlopeBins* bins_;
+  std::vector<SlopeBinner> chunks_;
+};
 
 // Total length of the edges used by exactly one triangle. Hash-free and
 // linear for bounded vertex degree: each undirected edge is filed under its
@@ -506,21 +523,14 @@ class SectorLines {
     hi = w;
   }
 
-  // Appends the covered length of each run of lines [k0, k1), in order of
-  // line then of u, to `runs`.
-  void coveredRuns(int k0, int k1, std::vector<Cut>& active, std::vector<double>& runs) const {
-    active.clear();
-    // The edges a chunk that does not start at the first line finds already
-    // crossing it.
-    for (int k = 0; k < k0; ++k) {
-      for (std::uint32_t j = start_[k]; j < start_[k + 1]; ++j) {
-        const std::uint32_t i = by_first_[j];
-        if (last_[i] >= k0) active.push_back({0, view_->edges[i].weight, last_[i], i});
-      }
-    }
+  // The covered length of the lines, summed in line order then along each
+  // line.
+  double coveredLength() const {
+    double covered = 0;
+    std::vector<Cut> active;
     std::vector<Cut> entering, merged;
     bool sorted = false;  // whether active is in the previous line's order
-    for (int k = k0; k < k1; ++k) {
+    for (int k = 0; k < kCoverageLines; ++k) {
       const double v = lineV(k);
       // Drops the edges past their last line, cuts the others and restores
       // the order along the line with an insertion sort (a line's order is
@@ -567,10 +577,11 @@ class SectorLines {
           start = c.u;
         } else if (before > 0 && count <= 0) {
           const double u0 = std::max(start, lo), u1 = std::min(c.u, hi);
-          if (u0 < u1) runs.push_back(u1 - u0);
+          if (u0 < u1) covered += u1 - u0;
         }
       }
     }
+    return covered;
   }
 
  private:
@@ -596,38 +607,17 @@ class SectorLines {
   std::vector<std::uint32_t> by_first_;  // edges by their first line
 };
 
-// Lines per chunk when the lines are shared out among threads; a chunk
-// starts by finding the edges that cross its first line.
-constexpr int kLinesPerChunk = 512;
-
-// The fewest edges worth sharing the lines out for: starting a thread costs
-// more than sweeping a few thousand (413 edges at 31k points, 16k at 500k).
-constexpr std::size_t kParallelEdges = 8192;
-
-double coveragePct(const SectorView& view, double range_m, unsigned threads) {
+double coveragePct(const SectorView& view, double range_m) {
   if (!(range_m > 0) || !std::isfinite(range_m)) return 0.0;
   const SectorLines lines(view, range_m);
-  // One chunk on one thread: nothing to find again.
-  if (view.edges.size() < kParallelEdges) threads = 1;
-  const std::size_t chunk = threads > 1 ? static_cast<std::size_t>(kLinesPerChunk) : kCoverageLines;
-  std::vector<std::vector<double>> runs(chunkCount(kCoverageLines, chunk));
-  forEachChunk(kCoverageLines, chunk, threads,
-               [&](std::size_t c, std::size_t begin, std::size_t end) {
-                 std::vector<Cut> active;
-                 lines.coveredRuns(static_cast<int>(begin), static_cast<int>(end), active, runs[c]);
-               });
-  // Summed in line order, whatever the chunks.
-  double covered = 0, sector = 0;
-  for (const auto& chunk_runs : runs) {
-    for (const double r : chunk_runs) covered += r;
-  }
+  double sector = 0;
   for (int k = 0; k < kCoverageLines; ++k) {
     double lo, hi;
     lines.chord(lines.lineV(k), lo, hi);
     if (lo < hi) sector += hi - lo;
   }
   // The same spacing for both, so it cancels; covered <= sector line by line.
-  return sector > 0 ? covered / sector * 100.0 : 0.0;
+  return sector > 0 ? lines.coveredLength() / sector * 100.0 : 0.0;
 }
 
 }  // namespace
@@ -635,7 +625,7 @@ double coveragePct(const SectorView& view, double range_m, unsigned threads) {
 double sectorCoveragePct(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg, double range_m) {
   if (!(range_m > 0) || !(hfov_deg > 0) || !std::isfinite(range_m) || mesh_s.triangles.empty())
     return 0.0;
-  return coveragePct(viewFromAbove(mesh_s, T_WS, hfov_deg), range_m, 1);
+  return coveragePct(viewFromAbove(mesh_s, T_WS, hfov_deg), range_m);
 }
 
 Status validateStatisticsParams(const StatisticsParams& params, const std::string& where) {
@@ -660,7 +650,7 @@ namespace {
 // the effective range given.
 ScanStatistics finalMeshStatistics(const Mesh& final_mesh, const Pose& T_WS,
                                    const SensorInfo& sensor, const StatisticsParams& params,
-                                   double effective_range_m, unsigned threads) {
+                                   double effective_range_m) {
   assert(validateStatisticsParams(params).ok());
   const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
   const WorldZ world_z(R_WS);
@@ -709,8 +699,8 @@ ScanStatistics finalMeshStatistics(const Mesh& final_mesh, const Pose& T_WS,
   // sectorCoveragePct at both radii, the projection made once.
   if (sensor.hfov_deg > 0 && !final_mesh.triangles.empty()) {
     const SectorView view = viewFromAbove(final_mesh, T_WS, sensor.hfov_deg);
-    s.coverage_pct = coveragePct(view, s.effective_range_m, threads);
-    s.coverage_max_range_pct = coveragePct(view, sensor.max_range_m, threads);
+    s.coverage_pct = coveragePct(view, s.effective_range_m);
+    s.coverage_max_range_pct = coveragePct(view, sensor.max_range_m);
   }
   return s;
 }
@@ -720,13 +710,22 @@ ScanStatistics finalMeshStatistics(const Mesh& final_mesh, const Pose& T_WS,
 ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
                                  const SensorInfo& sensor, const StatisticsParams& params,
                                  unsigned threads) {
-  threads = std::clamp(threads, 1u, 256u);
-  ScanStatistics s =
-      finalMeshStatistics(final_mesh, T_WS, sensor, params,
-                          effectiveRange(full_mesh, params.effective_range_drop), threads);
+  const double effective_range_m = effectiveRange(full_mesh, params.effective_range_drop);
   const WorldZ world_z(T_WS.rotation.normalized().toRotationMatrix());
-  s.slope_histogram_full =
-      slopeHistogram(full_mesh, world_z, SlopeBins(params.slope_bin_deg), threads);
+  const SlopeBins bins(params.slope_bin_deg);
+  ChunkedHistogram full(full_mesh, world_z, bins);
+  // The final mesh's statistics are one more item beside the full-resolution
+  // histogram's chunks, the first handed out, so on more than one thread
+  // they run while the others bin rather than before them.
+  ScanStatistics s;
+  forEachIndex(full.chunks() + 1, std::clamp(threads, 1u, 256u), [&](std::size_t i) {
+    if (i == 0) {
+      s = finalMeshStatistics(final_mesh, T_WS, sensor, params, effective_range_m);
+    } else {
+      full.bin(i - 1);
+    }
+  });
+  s.slope_histogram_full = std::move(full).finish();
   return s;
 }
 
@@ -734,7 +733,7 @@ ScanStatistics storedMeshStatistics(const Mesh& stored_mesh_s, const Pose& T_WS,
                                     const SensorInfo& sensor, const StatisticsParams& params,
                                     double effective_range_m,
                                     const SlopeHistogram& slope_histogram_full) {
-  ScanStatistics s = finalMeshStatistics(stored_mesh_s, T_WS, sensor, params, effective_range_m, 1);
+  ScanStatistics s = finalMeshStatistics(stored_mesh_s, T_WS, sensor, params, effective_range_m);
   s.slope_histogram_full = slope_histogram_full;
   return s;
 }
