@@ -18,6 +18,7 @@
 #include "ta/meshing/statistics.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
 #include <cstdio>
@@ -261,24 +262,41 @@ class SlopeBinner {
   double total_area_m2_ = 0;
 };
 
-// The histogram of a big mesh: chunks of triangles binned on the threads,
-// merged in chunk order, so the sums are the same for any thread count.
-SlopeHistogram slopeHistogram(const Mesh& mesh, const WorldZ& world_z, const SlopeBins& bins,
-                              unsigned threads) {
-  constexpr std::size_t kChunk = 1 << 14;
-  const std::size_t count = mesh.triangles.size();
-  std::vector<SlopeBinner> chunks(chunkCount(count, kChunk), SlopeBinner(bins));
-  forEachChunk(count, kChunk, threads, [&](std::size_t c, std::size_t begin, std::size_t end) {
-    for (std::size_t k = begin; k < end; ++k) {
-      const Triangle& t = mesh.triangles[k];
-      chunks[c].add(triangleGeometry(vertexAt(mesh, t[0]), vertexAt(mesh, t[1]),
-                                     vertexAt(mesh, t[2]), world_z));
+// The histogram of a big mesh in chunks of triangles, binned on whichever
+// thread takes a chunk and merged in chunk order, so the sums are the same
+// for any thread count.
+class ChunkedHistogram {
+ public:
+  ChunkedHistogram(const Mesh& mesh, const WorldZ& world_z, const SlopeBins& bins)
+      : mesh_(&mesh),
+        world_z_(world_z),
+        bins_(&bins),
+        chunks_(chunkCount(mesh.triangles.size(), kChunk), SlopeBinner(bins)) {}
+
+  std::size_t chunks() const { return chunks_.size(); }
+
+  void bin(std::size_t c) {
+    const std::size_t end = std::min(mesh_->triangles.size(), (c + 1) * kChunk);
+    for (std::size_t k = c * kChunk; k < end; ++k) {
+      const Triangle& t = mesh_->triangles[k];
+      chunks_[c].add(triangleGeometry(vertexAt(*mesh_, t[0]), vertexAt(*mesh_, t[1]),
+                                      vertexAt(*mesh_, t[2]), world_z_));
     }
-  });
-  SlopeBinner binner(bins);
-  for (const auto& chunk : chunks) binner.merge(chunk);
-  return std::move(binner).finish();
-}
+  }
+
+  SlopeHistogram finish() && {
+    SlopeBinner binner(*bins_);
+    for (const auto& chunk : chunks_) binner.merge(chunk);
+    return std::move(binner).finish();
+  }
+
+ private:
+  static constexpr std::size_t kChunk = 1 << 14;
+  const Mesh* mesh_;
+  WorldZ world_z_;
+  const SlopeBins* bins_;
+  std::vector<SlopeBinner> chunks_;
+};
 
 // Total length of the edges used by exactly one triangle. Hash-free and
 // linear for bounded vertex degree: each undirected edge is filed under its
@@ -351,109 +369,263 @@ double effectiveRange(const Mesh& full_mesh, std::size_t drop) {
 
 }  // namespace
 
-double sectorCoveragePct(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg, double range_m) {
-  if (!(range_m > 0) || !(hfov_deg > 0) || !std::isfinite(range_m) || mesh_s.triangles.empty())
-    return 0.0;
-  const double half = std::min(hfov_deg, 360.0) * std::numbers::pi / 360.0;
-  const bool full_disc = hfov_deg >= 360.0;
+namespace {
+
+// coverage_pct's scan lines (sectorCoveragePct), run as a sweep over the
+// edges of the projection rather than its triangles. Along a line, the
+// number of triangles over a point changes only where the line crosses an
+// edge, by the triangles that start there (on its +u side) less the ones
+// that end there; the union is where that count is positive. An edge shared
+// by a triangle on each side changes nothing, and in a mesh seen from above
+// nearly every edge is one, so only the others are cut: the outer boundary,
+// holes and shadows, folds and overhangs. A line then costs the edges it
+// crosses of those, not every triangle under it (31 lines a triangle at 31k
+// points). Lines cross an edge on [its lower end, its upper end) in v, so a
+// line through a corner meets exactly two edges of each triangle it crosses.
+
+// An edge of the projection whose triangles do not cancel, from its lower
+// end (pu, pv) to its upper end (ru, rv), pv < rv.
+struct CoverEdge {
+  double pu, pv, ru, rv;
+  int weight;  // triangles on its +u side less those on its -u side
+};
+
+// The mesh seen from above in the sector's frame: u along the sensor's
+// heading on W's xy plane, v to its left, the sensor at the origin (the
+// translation cancels).
+struct SectorView {
+  double half_rad = 0;  // half the opening
+  bool full_disc = false;
+  std::vector<CoverEdge> edges;  // by their lower vertex index
+};
+
+SectorView viewFromAbove(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg) {
+  SectorView view;
+  view.half_rad = std::min(hfov_deg, 360.0) * std::numbers::pi / 360.0;
+  view.full_disc = hfov_deg >= 360.0;
   const Eigen::Matrix3d R_WS = T_WS.rotation.normalized().toRotationMatrix();
-  // The sector's frame on the xy plane of W: u along the sensor's heading,
-  // v to its left, the sensor at the origin (the translation cancels).
   Eigen::Vector2d heading(R_WS(0, 0), R_WS(1, 0));
   heading = heading.norm() > 1e-9 ? heading.normalized() : Eigen::Vector2d(1, 0);
-  std::vector<Eigen::Vector2d> q(mesh_s.vertices_s.size());
-  for (std::size_t i = 0; i < q.size(); ++i) {
+  const std::size_t n = mesh_s.vertices_s.size();
+  std::vector<Eigen::Vector2d> q(n);
+  for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d d = R_WS * mesh_s.vertices_s[i].cast<double>();
     q[i] = {heading.x() * d.x() + heading.y() * d.y(), -heading.y() * d.x() + heading.x() * d.y()};
   }
-  // Lines v = v_k across the sector's extent in v, one through each strip's middle.
-  const double v_max = half >= std::numbers::pi / 2 ? range_m : range_m * std::sin(half);
-  const double dv = 2 * v_max / kCoverageLines;
-  const double cot_half = full_disc ? 0.0 : std::cos(half) / std::sin(half);
-  const auto lineV = [&](int k) { return -v_max + (k + 0.5) * dv; };
-  // The sector's chord on line k: [lo, hi] in u, empty when lo > hi.
-  const auto chord = [&](double v, double& lo, double& hi) {
-    const double w = std::sqrt(std::max(0.0, range_m * range_m - v * v));
-    lo = full_disc ? -w : std::max(-w, std::abs(v) * cot_half);
-    hi = w;
+  // Each triangle's edges with the side it lies on, filed under the edge's
+  // lower vertex index (a counting sort, as boundaryLength does; room for
+  // every edge, filled with the ones that count), so the weights of an
+  // edge's triangles meet. Triangles with no projected area cover nothing;
+  // level edges cross no line.
+  struct Side {
+    std::uint32_t upper;
+    int weight;
   };
-  // Triangles by the first line they meet; those with no projected area
-  // cover nothing.
-  struct Span {
-    int last;
-    std::uint32_t triangle;
-  };
-  std::vector<std::vector<Span>> starting(kCoverageLines);
-  for (std::uint32_t t = 0; t < mesh_s.triangles.size(); ++t) {
-    const Triangle& tri = mesh_s.triangles[t];
+  std::vector<std::uint32_t> start(n + 1, 0);
+  for (const Triangle& tri : mesh_s.triangles) {
+    assert(tri[0] < n && tri[1] < n && tri[2] < n && "triangle index out of range");
+    for (int e = 0; e < 3; ++e) ++start[std::min(tri[e], tri[(e + 1) % 3]) + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+  std::vector<Side> sides(start[n]);
+  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+  for (const Triangle& tri : mesh_s.triangles) {
     const Eigen::Vector2d &a = q[tri[0]], &b = q[tri[1]], &c = q[tri[2]];
     const double twice = (b - a).x() * (c - a).y() - (c - a).x() * (b - a).y();
     if (!(std::abs(twice) > 0)) continue;
-    const double lo = std::min({a.y(), b.y(), c.y()}), hi = std::max({a.y(), b.y(), c.y()});
-    const double first = std::ceil((lo + v_max) / dv - 0.5),
-                 last = std::floor((hi + v_max) / dv - 0.5);
-    if (last < 0 || first > kCoverageLines - 1 || first > last) continue;
-    starting[static_cast<std::size_t>(std::max(first, 0.0))].push_back(
-        {static_cast<int>(std::min(last, kCoverageLines - 1.0)), t});
+    for (int e = 0; e < 3; ++e) {
+      const std::uint32_t x = tri[e], y = tri[(e + 1) % 3];
+      if (!(q[x].y() != q[y].y())) continue;
+      // Counter-clockwise, the triangle is on the left of x -> y: on the -u
+      // side when that edge goes up in v.
+      const int weight = (twice > 0) == (q[y].y() > q[x].y()) ? -1 : 1;
+      sides[fill[std::min(x, y)]++] = {std::max(x, y), weight};
+    }
   }
-  double covered = 0, sector = 0;
-  std::vector<Span> active;
-  std::vector<std::pair<double, double>> pieces;
-  for (int k = 0; k < kCoverageLines; ++k) {
-    const auto& now = starting[static_cast<std::size_t>(k)];
-    active.insert(active.end(), now.begin(), now.end());
-    const double v = lineV(k);
-    double lo, hi;
-    chord(v, lo, hi);
-    pieces.clear();
-    for (std::size_t i = 0; i < active.size();) {
-      if (active[i].last < k) {
-        active[i] = active.back();
-        active.pop_back();
-        continue;
+  for (std::size_t lower = 0; lower < n; ++lower) {
+    // A vertex's few edges, sorted by their upper vertex (insertion sort).
+    Side* const first = sides.data() + start[lower];
+    Side* const last = sides.data() + fill[lower];
+    for (Side* it = first + 1; it < last; ++it) {
+      const Side moving = *it;
+      Side* to = it;
+      for (; to > first && moving.upper < to[-1].upper; --to) *to = to[-1];
+      *to = moving;
+    }
+    for (Side* it = first; it != last;) {
+      int weight = 0;
+      Side* run_end = it;
+      for (; run_end != last && run_end->upper == it->upper; ++run_end) weight += run_end->weight;
+      if (weight != 0) {
+        const Eigen::Vector2d *p = &q[lower], *r = &q[it->upper];
+        if (p->y() > r->y()) std::swap(p, r);
+        view.edges.push_back({p->x(), p->y(), r->x(), r->y(), weight});
       }
-      // The triangle's cut by the line: from its edges that span v.
-      const Triangle& tri = mesh_s.triangles[active[i].triangle];
-      double u0 = std::numeric_limits<double>::infinity(), u1 = -u0;
-      const auto cutEdge = [&](const Eigen::Vector2d& p, const Eigen::Vector2d& r) {
-        if ((p.y() - v) * (r.y() - v) > 0) return;
-        if (p.y() == r.y()) {
-          u0 = std::min({u0, p.x(), r.x()});
-          u1 = std::max({u1, p.x(), r.x()});
-          return;
+      it = run_end;
+    }
+  }
+  return view;
+}
+
+// An edge's cut by a line, with the last line it crosses.
+struct Cut {
+  double u;
+  int weight;
+  int last;
+  std::uint32_t edge;
+};
+
+// Whether a comes first along a line: by u, and where u ties, the triangles
+// that start there before the ones that end, so ground covered on both sides
+// of the point stays one run.
+[[gnu::always_inline]] inline bool cutBefore(const Cut& a, const Cut& b) {
+  return a.u < b.u || (a.u == b.u && a.weight > b.weight);
+}
+
+// The scan lines across one sector of radius range_m (> 0, finite).
+class SectorLines {
+ public:
+  SectorLines(const SectorView& view, double range_m) : view_(&view), range_m_(range_m) {
+    // Lines v = v_k across the sector's extent in v, one through each strip's
+    // middle.
+    v_max_ = view.half_rad >= std::numbers::pi / 2 ? range_m : range_m * std::sin(view.half_rad);
+    dv_ = 2 * v_max_ / kCoverageLines;
+    cot_half_ = view.full_disc ? 0.0 : std::cos(view.half_rad) / std::sin(view.half_rad);
+    // The edges by the first line they cross (a counting sort), with the
+    // last.
+    const std::size_t n = view.edges.size();
+    std::vector<int> first(n, -1);
+    last_.assign(n, -1);
+    start_.assign(kCoverageLines + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const CoverEdge& e = view.edges[i];
+      if (!std::isfinite(e.pv) || !std::isfinite(e.rv)) continue;
+      const int f = firstLineAtOrAbove(e.pv), l = firstLineAtOrAbove(e.rv) - 1;
+      if (f > l) continue;
+      first[i] = f;
+      last_[i] = l;
+      ++start_[static_cast<std::size_t>(f) + 1];
+    }
+    for (int k = 0; k < kCoverageLines; ++k) start_[k + 1] += start_[k];
+    by_first_.resize(start_[kCoverageLines]);
+    std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (first[i] >= 0) by_first_[fill[first[i]]++] = static_cast<std::uint32_t>(i);
+    }
+  }
+
+  double lineV(int k) const { return -v_max_ + (k + 0.5) * dv_; }
+
+  // The sector's chord on line k: [lo, hi] in u, empty when lo > hi.
+  void chord(double v, double& lo, double& hi) const {
+    const double w = std::sqrt(std::max(0.0, range_m_ * range_m_ - v * v));
+    lo = view_->full_disc ? -w : std::max(-w, std::abs(v) * cot_half_);
+    hi = w;
+  }
+
+  // The covered length of the lines, summed in line order then along each
+  // line.
+  double coveredLength() const {
+    double covered = 0;
+    std::vector<Cut> active;
+    std::vector<Cut> entering, merged;
+    bool sorted = false;  // whether active is in the previous line's order
+    for (int k = 0; k < kCoverageLines; ++k) {
+      const double v = lineV(k);
+      // Drops the edges past their last line, cuts the others and restores
+      // the order along the line with an insertion sort (a line's order is
+      // nearly the last one's), in one pass: the shifts only overwrite
+      // entries already read.
+      std::size_t kept = 0;
+      for (std::size_t i = 0; i < active.size(); ++i) {
+        Cut c = active[i];
+        if (c.last < k) continue;
+        c.u = cutAt(view_->edges[c.edge], v);
+        std::size_t j = kept++;
+        for (; sorted && j > 0 && cutBefore(c, active[j - 1]); --j) active[j] = active[j - 1];
+        active[j] = c;
+      }
+      active.resize(kept);
+      if (!sorted) {
+        std::sort(active.begin(), active.end(), cutBefore);
+        sorted = true;
+      }
+      if (start_[k] < start_[k + 1]) {
+        entering.clear();
+        for (std::uint32_t j = start_[k]; j < start_[k + 1]; ++j) {
+          const std::uint32_t i = by_first_[j];
+          const CoverEdge& e = view_->edges[i];
+          entering.push_back({cutAt(e, v), e.weight, last_[i], i});
         }
-        const double u = p.x() + (v - p.y()) / (r.y() - p.y()) * (r.x() - p.x());
-        u0 = std::min(u0, u);
-        u1 = std::max(u1, u);
-      };
-      for (int e = 0; e < 3; ++e) {
-        // Endpoints in one order, so the two triangles of an edge cut it at
-        // the same u, to the bit: no sliver of a gap between them.
-        const Eigen::Vector2d* p = &q[tri[e]];
-        const Eigen::Vector2d* r = &q[tri[(e + 1) % 3]];
-        if (std::make_pair(p->y(), p->x()) > std::make_pair(r->y(), r->x())) std::swap(p, r);
-        cutEdge(*p, *r);
+        std::sort(entering.begin(), entering.end(), cutBefore);
+        merged.resize(active.size() + entering.size());
+        std::merge(active.begin(), active.end(), entering.begin(), entering.end(), merged.begin(),
+                   cutBefore);
+        active.swap(merged);
       }
-      u0 = std::max(u0, lo);
-      u1 = std::min(u1, hi);
-      if (u0 < u1) pieces.emplace_back(u0, u1);
-      ++i;
+      double lo, hi;
+      chord(v, lo, hi);
+      if (!(lo < hi)) continue;
+      // The union's runs, clipped to the chord: disjoint, so a chord covered
+      // whole counts hi - lo exactly.
+      int count = 0;
+      double start = 0;
+      for (const Cut& c : active) {
+        const int before = count;
+        count += c.weight;
+        if (before <= 0 && count > 0) {
+          start = c.u;
+        } else if (before > 0 && count <= 0) {
+          const double u0 = std::max(start, lo), u1 = std::min(c.u, hi);
+          if (u0 < u1) covered += u1 - u0;
+        }
+      }
     }
-    if (!(lo < hi)) continue;
-    sector += hi - lo;
-    // The union's length, run by run: disjoint runs inside [lo, hi], so a
-    // chord covered whole counts hi - lo exactly.
-    std::sort(pieces.begin(), pieces.end());
-    for (std::size_t i = 0; i < pieces.size();) {
-      const double start = pieces[i].first;
-      double end = pieces[i].second;
-      for (++i; i < pieces.size() && pieces[i].first <= end; ++i)
-        end = std::max(end, pieces[i].second);
-      covered += end - start;
-    }
+    return covered;
+  }
+
+ private:
+  static double cutAt(const CoverEdge& e, double v) {
+    return e.pu + (v - e.pv) / (e.rv - e.pv) * (e.ru - e.pu);
+  }
+
+  // The first line k with lineV(k) >= v, kCoverageLines if none: the
+  // rounded estimate, then moved to where lineV itself says.
+  int firstLineAtOrAbove(double v) const {
+    const double estimate = std::ceil((v + v_max_) / dv_ - 0.5);
+    int k = static_cast<int>(std::clamp(estimate, 0.0, static_cast<double>(kCoverageLines)));
+    while (k > 0 && lineV(k - 1) >= v) --k;
+    while (k < kCoverageLines && lineV(k) < v) ++k;
+    return k;
+  }
+
+  const SectorView* view_;
+  double range_m_;
+  double v_max_, dv_, cot_half_;
+  std::vector<int> last_;                // per edge: its last line, -1 for none
+  std::vector<std::uint32_t> start_;     // by_first_[start_[k], start_[k + 1]) start at line k
+  std::vector<std::uint32_t> by_first_;  // edges by their first line
+};
+
+double coveragePct(const SectorView& view, double range_m) {
+  if (!(range_m > 0) || !std::isfinite(range_m)) return 0.0;
+  const SectorLines lines(view, range_m);
+  double sector = 0;
+  for (int k = 0; k < kCoverageLines; ++k) {
+    double lo, hi;
+    lines.chord(lines.lineV(k), lo, hi);
+    if (lo < hi) sector += hi - lo;
   }
   // The same spacing for both, so it cancels; covered <= sector line by line.
-  return sector > 0 ? covered / sector * 100.0 : 0.0;
+  return sector > 0 ? lines.coveredLength() / sector * 100.0 : 0.0;
+}
+
+}  // namespace
+
+double sectorCoveragePct(const Mesh& mesh_s, const Pose& T_WS, double hfov_deg, double range_m) {
+  if (!(range_m > 0) || !(hfov_deg > 0) || !std::isfinite(range_m) || mesh_s.triangles.empty())
+    return 0.0;
+  return coveragePct(viewFromAbove(mesh_s, T_WS, hfov_deg), range_m);
 }
 
 Status validateStatisticsParams(const StatisticsParams& params, const std::string& where) {
@@ -524,9 +696,12 @@ ScanStatistics finalMeshStatistics(const Mesh& final_mesh, const Pose& T_WS,
   }
 
   s.effective_range_m = effective_range_m;
-  s.coverage_pct = sectorCoveragePct(final_mesh, T_WS, sensor.hfov_deg, s.effective_range_m);
-  s.coverage_max_range_pct =
-      sectorCoveragePct(final_mesh, T_WS, sensor.hfov_deg, sensor.max_range_m);
+  // sectorCoveragePct at both radii, the projection made once.
+  if (sensor.hfov_deg > 0 && !final_mesh.triangles.empty()) {
+    const SectorView view = viewFromAbove(final_mesh, T_WS, sensor.hfov_deg);
+    s.coverage_pct = coveragePct(view, s.effective_range_m);
+    s.coverage_max_range_pct = coveragePct(view, sensor.max_range_m);
+  }
   return s;
 }
 
@@ -535,11 +710,22 @@ ScanStatistics finalMeshStatistics(const Mesh& final_mesh, const Pose& T_WS,
 ScanStatistics computeStatistics(const Mesh& final_mesh, const Mesh& full_mesh, const Pose& T_WS,
                                  const SensorInfo& sensor, const StatisticsParams& params,
                                  unsigned threads) {
-  ScanStatistics s = finalMeshStatistics(final_mesh, T_WS, sensor, params,
-                                         effectiveRange(full_mesh, params.effective_range_drop));
+  const double effective_range_m = effectiveRange(full_mesh, params.effective_range_drop);
   const WorldZ world_z(T_WS.rotation.normalized().toRotationMatrix());
-  s.slope_histogram_full = slopeHistogram(full_mesh, world_z, SlopeBins(params.slope_bin_deg),
-                                          std::clamp(threads, 1u, 256u));
+  const SlopeBins bins(params.slope_bin_deg);
+  ChunkedHistogram full(full_mesh, world_z, bins);
+  // The final mesh's statistics are one more item beside the full-resolution
+  // histogram's chunks, the first handed out, so on more than one thread
+  // they run while the others bin rather than before them.
+  ScanStatistics s;
+  forEachIndex(full.chunks() + 1, std::clamp(threads, 1u, 256u), [&](std::size_t i) {
+    if (i == 0) {
+      s = finalMeshStatistics(final_mesh, T_WS, sensor, params, effective_range_m);
+    } else {
+      full.bin(i - 1);
+    }
+  });
+  s.slope_histogram_full = std::move(full).finish();
   return s;
 }
 
