@@ -160,3 +160,10 @@ if(TA_BUILD_WEB)
 endif()
 add_test(NAME "web: the viewer's DEM and class-map readers, pose headings, class colours, mesh cache and poll (node --test)"
   COMMAND ${TA_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/viewer_units_test.mjs)
+
+# ROS 2 bags (bag/): the readers and decoders on bags and messages written by
+# @mcap/core and @foxglove/cdr (tests/js/write_bag.mjs).
+ta_add_test_binary(bag_tests
+  SOURCES bag/messages_test.cpp bag/pose_track_test.cpp bag/bag_files_test.cpp
+  LIBS ta_bag SQLite::SQLite3 zstd::libzstd_shared nlohmann_json::nlohmann_json)
+target_compile_definitions(bag_tests PRIVATE TA_NODE_PATH="${TA_NODE}" TA_JS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/js")

@@ -16,7 +16,7 @@ add_executable(atlas
   svg_plot.cpp
   classify.cpp
 )
-target_link_libraries(atlas PRIVATE ta_cli ta_sim ta_storage CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
+target_link_libraries(atlas PRIVATE ta_cli ta_sim ta_storage ta_bag CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
 # The terrain classes' colours of the report's figures, from the JSON the web
 # viewer imports (one home for both): class_colours.hpp, at configure time.
 set(ta_class_colours_json ${PROJECT_SOURCE_DIR}/web/src/class_colours.json)
