@@ -123,8 +123,9 @@ target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/s
 ta_add_test_binary(tools_tests
   SOURCES tools/ingest_crash_test.cpp tools/atlas_cli_test.cpp tools/classify_cli_test.cpp
           tools/compact_cli_test.cpp tools/compact_crash_test.cpp tools/report_test.cpp
-          tools/svg_plot_test.cpp tools/readers_cli_test.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
-  LIBS ta_storage ta_sim)
+          tools/svg_plot_test.cpp tools/readers_cli_test.cpp tools/bag_cli_test.cpp
+          ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
+  LIBS ta_storage ta_sim SQLite::SQLite3 zstd::libzstd_shared)
 target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>")
 # The report's plot writer is tested as a unit (tools/svg_plot.hpp).
 target_include_directories(tools_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools ${CMAKE_BINARY_DIR}/tools/generated)
