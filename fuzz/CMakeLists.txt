@@ -13,6 +13,9 @@ foreach(line ${ta_fuzz_lines})
     # The transport's framing rules sit below the api (server/http_framing.hpp):
     # Beast and that library alone, so this target builds without the rest.
     target_link_libraries(${name} PRIVATE ta_http_framing ta_core ta_warnings ta_sanitize)
+  elseif(name STREQUAL "fuzz_mcap" OR name STREQUAL "fuzz_pointcloud2")
+    # ROS 2 bags (bag/): that library and the core types alone.
+    target_link_libraries(${name} PRIVATE ta_bag ta_core ta_warnings ta_sanitize)
   else()
     # ta_api brings every library below it; the linker takes what the target
     # uses. The api's internal parsers (query.hpp, multipart.hpp,

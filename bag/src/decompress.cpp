@@ -3,9 +3,23 @@
 #include <lz4frame.h>
 #include <zstd.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <memory>
 
 namespace ta::bag {
+namespace {
+
+// The first output buffer: what the header says, but no more than 64 times
+// the input (and 64 KiB at least), so that a damaged size field costs no
+// gigabyte before the data runs out; it doubles from there as output comes.
+std::size_t initialCapacity(std::size_t in_bytes, std::size_t bound) {
+  const std::size_t guess = std::max<std::size_t>(
+      std::size_t{64} << 10, in_bytes > (SIZE_MAX >> 7) ? SIZE_MAX : in_bytes * 64);
+  return std::min(bound, guess);
+}
+
+}  // namespace
 
 bool isZstd(std::string_view bytes) {
   return bytes.size() >= 4 && bytes.substr(0, 4) == std::string_view("\x28\xb5\x2f\xfd", 4);
@@ -14,17 +28,14 @@ bool isZstd(std::string_view bytes) {
 Result<std::string> zstdDecompress(std::string_view in, std::size_t max_bytes,
                                    const std::string& where, bool exact) {
   if (!isZstd(in)) return Error::corrupt(where, "zstd: no zstd frame magic");
-  std::unique_ptr<ZSTD_DStream, decltype(&ZSTD_freeDStream)> ds(ZSTD_createDStream(),
-                                                                &ZSTD_freeDStream);
+  // One context per thread, reset for each use: a fresh one per chunk or
+  // message would allocate its window anew every time.
+  thread_local std::unique_ptr<ZSTD_DCtx, decltype(&ZSTD_freeDCtx)> ds(ZSTD_createDCtx(),
+                                                                       &ZSTD_freeDCtx);
   if (!ds) return Error::internal(where, "zstd: no memory for a decompression context");
+  ZSTD_DCtx_reset(ds.get(), ZSTD_reset_session_only);
   std::string out;
-  // A frame that says its size gets one allocation; others grow, up to the bound.
-  const unsigned long long said = ZSTD_getFrameContentSize(in.data(), in.size());
-  std::size_t capacity =
-      said != ZSTD_CONTENTSIZE_UNKNOWN && said != ZSTD_CONTENTSIZE_ERROR && said <= max_bytes
-          ? static_cast<std::size_t>(said)
-          : std::min<std::size_t>(max_bytes, std::size_t{1} << 20);
-  out.resize(std::max<std::size_t>(capacity, 1));
+  out.resize(std::max<std::size_t>(initialCapacity(in.size(), max_bytes), 1));
   ZSTD_inBuffer src{in.data(), in.size(), 0};
   ZSTD_outBuffer dst{out.data(), out.size(), 0};
   for (;;) {
@@ -57,15 +68,22 @@ Result<std::string> zstdDecompress(std::string_view in, std::size_t max_bytes,
 
 Result<std::string> lz4Decompress(std::string_view in, std::size_t expected,
                                   const std::string& where) {
-  LZ4F_dctx* raw = nullptr;
-  if (LZ4F_isError(LZ4F_createDecompressionContext(&raw, LZ4F_VERSION)))
-    return Error::internal(where, "lz4: no memory for a decompression context");
-  std::unique_ptr<LZ4F_dctx, decltype(&LZ4F_freeDecompressionContext)> ctx(
-      raw, &LZ4F_freeDecompressionContext);
-  std::string out(expected, '\0');
+  // One context per thread, reset for each use: it keeps its block buffer
+  // (up to 4 MiB) rather than allocating it for every chunk.
+  thread_local std::unique_ptr<LZ4F_dctx, decltype(&LZ4F_freeDecompressionContext)> ctx(
+      [] {
+        LZ4F_dctx* raw = nullptr;
+        return LZ4F_isError(LZ4F_createDecompressionContext(&raw, LZ4F_VERSION)) ? nullptr : raw;
+      }(),
+      &LZ4F_freeDecompressionContext);
+  if (!ctx) return Error::internal(where, "lz4: no memory for a decompression context");
+  LZ4F_resetDecompressionContext(ctx.get());
+  std::string out(initialCapacity(in.size(), expected), '\0');
   std::size_t in_pos = 0, out_pos = 0, hint = 1;
   while (hint != 0) {
     if (in_pos == in.size()) return Error::corrupt(where, "lz4: truncated frame");
+    if (out_pos == out.size() && out.size() < expected)
+      out.resize(std::min(expected, std::max<std::size_t>(out.size() * 2, 1)));
     std::size_t src_size = in.size() - in_pos;
     char spill;
     // Output full but the frame goes on: one byte more is one too many.
@@ -86,6 +104,7 @@ Result<std::string> lz4Decompress(std::string_view in, std::size_t expected,
     return Error::corrupt(
         where, "lz4: " + std::to_string(out_pos) + " bytes, said " + std::to_string(expected));
   }
+  out.resize(out_pos);
   return out;
 }
 

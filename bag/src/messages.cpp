@@ -198,6 +198,8 @@ Result<CloudMessage> decodePointCloud2(std::string_view cdr) {
     }
   }
   const bool little = big == 0;
+  // An empty cloud (either dimension 0) has no rows to walk, however many it says.
+  if (m.height == 0 || m.width == 0) return m;
   const std::size_t n = std::size_t{m.height} * m.width;
   m.cloud.points_s.reserve(n);
   if (intensity.found) m.cloud.intensity.reserve(n);

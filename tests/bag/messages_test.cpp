@@ -182,3 +182,19 @@ TEST_CASE("a damaged PointCloud2 is refused with an error naming its field, neve
   CHECK(type.error().code == ta::ErrorCode::kUnsupported);
   CHECK(type.error().where == "PointCloud2.fields[0].datatype");
 }
+
+TEST_CASE("a PointCloud2 of width 0 and four billion rows decodes at once to no points") {
+  ta::test::TempDir dir;
+  const auto cdr =
+      cdrOf(dir, nlohmann::json::array({ta::test::cloudMessage("/points", 1, "lidar", somePoints(3),
+                                                               {}, dir.path() / "p.bin")}));
+  std::string b = cdr[0];
+  const std::uint32_t height = 0xffffffffu, width = 0;
+  // height at CDR offset 20, width at 24 (after the 4-byte header).
+  std::memcpy(b.data() + 4 + 20, &height, 4);
+  std::memcpy(b.data() + 4 + 24, &width, 4);
+  const auto m = ta::bag::decodePointCloud2(b);
+  REQUIRE(m.ok());
+  CHECK(m->cloud.size() == 0);
+  CHECK(m->height == height);
+}
