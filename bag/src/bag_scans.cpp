@@ -112,8 +112,9 @@ Result<BagScanReport> readBagScans(const std::filesystem::path& path, const BagS
     }
     if (!T_WS.ok()) {
       Error e = std::move(T_WS).takeError();
-      e.where = path.string() + ": " + o.topic + ": cloud at stamp " + stampText(cloud.stamp) +
-                " (" + m.where + "): " + e.where;
+      const std::string stamp = "stamp " + stampText(cloud.stamp);
+      e.where = m.where + ": " + o.topic + ": cloud at " + stamp +
+                (e.where == stamp ? std::string() : ": " + e.where);
       ++report.refused;
       on_refused(e);
       return {};

@@ -18,9 +18,13 @@ std::string stampText(Stamp t) {
 namespace {
 
 std::string seconds(std::int64_t ns) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3f s", static_cast<double>(ns) * 1e-9);
-  return buf;
+  // Nanoseconds as seconds, at least to the millisecond, to the nanosecond if need be.
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.9f", static_cast<double>(ns) * 1e-9);
+  std::string text = buf;
+  const auto dot = text.find('.');
+  while (text.size() > dot + 4 && text.back() == '0') text.pop_back();
+  return text + " s";
 }
 
 }  // namespace
