@@ -184,3 +184,35 @@ TEST_CASE(
   REQUIRE_FALSE(no_tables.ok());
   CHECK(no_tables.error().where == "bag.db3");
 }
+
+TEST_CASE("bag files compressed whole (compression_mode file) read as their plain twins") {
+  ta::test::TempDir dir;
+  const auto messages = someMessages(dir, 2);
+  const auto bag = dir.path() / "filebag";
+  std::filesystem::create_directories(bag);
+  ta::test::writeBagWithNode(dir.path() / "plan.json", messages, dir.path() / "plain.mcap", "",
+                             dir.path());
+  ta::test::writeDb3(dir.path() / "plain.db3", messages, dir.path(), false);
+  auto compress = [](const std::string& in) {
+    std::string z(ZSTD_compressBound(in.size()), '\0');
+    const std::size_t n = ZSTD_compress(z.data(), z.size(), in.data(), in.size(), 3);
+    REQUIRE_FALSE(ZSTD_isError(n));
+    z.resize(n);
+    return z;
+  };
+  ta::test::writeBytes(bag / "filebag_0.mcap.zstd",
+                       compress(ta::test::readBytes(dir.path() / "plain.mcap")));
+  ta::test::writeBytes(bag / "filebag_1.db3.zstd",
+                       compress(ta::test::readBytes(dir.path() / "plain.db3")));
+  ta::test::writeBytes(
+      bag / "metadata.yaml",
+      ta::test::bagMetadataYaml("mcap", {"filebag_0.mcap.zstd", "filebag_1.db3.zstd"}, "file"));
+  Read all;
+  const auto st = readAll(bag, all);
+  INFO((st.ok() ? "" : st.error().message()));
+  REQUIRE(st.ok());
+  REQUIRE(all.data.size() == 2 * messages.size());
+  for (std::size_t i = 0; i < all.data.size(); ++i)
+    CHECK(all.data[i] ==
+          ta::test::readBytes(dir.path() / (std::to_string(i % messages.size()) + ".cdr")));
+}
