@@ -206,8 +206,11 @@ TEST_CASE(
   ta::test::TempDir dir;
   const ta::Scan scan = ta::test::simScan(4, 4.0, 8.0, 20.0, kBagScanPoints);
   constexpr std::int64_t kS = 1000000000;
+  // Odometry with a covariance, which the stored pose keeps.
+  std::vector<double> covariance(36, 0.0);
+  for (std::size_t i = 0; i < 6; ++i) covariance[7 * i] = 0.0004 * static_cast<double>(i + 1);
   auto pose = [&](std::int64_t t) {
-    return ta::test::poseMessage("/pose", "nav_msgs/msg/Odometry", t, scan.meta.T_WS);
+    return ta::test::poseMessage("/pose", "nav_msgs/msg/Odometry", t, scan.meta.T_WS, covariance);
   };
   auto cloud = [&](std::int64_t t) {
     return ta::test::cloudMessage("/points", t, "lidar", scan.cloud.points_s, {},
@@ -232,6 +235,9 @@ TEST_CASE(
   REQUIRE(stored.submaps.size() == 1);
   CHECK(stored.submaps[0].captured_at_ms == 10000);
   CHECK(stored.submaps[0].rover_id == "ros2");
+  REQUIRE(stored.submaps[0].T_WS.covariance.has_value());
+  CHECK((*stored.submaps[0].T_WS.covariance)(0, 0) == 0.0004);
+  CHECK((*stored.submaps[0].T_WS.covariance)(5, 5) == Approx(0.0024));
 }
 
 TEST_CASE("a bag's clouds are placed by a /tf and /tf_static chain and --map-to-site") {
