@@ -61,6 +61,7 @@ if(TA_BUILD_TESTS)
   find_package(Catch2 2.13 REQUIRED)
 endif()
 find_package(GDAL 3.6 REQUIRED)
+find_package(PROJ 9 REQUIRED CONFIG)
 
 # Warnings live on an interface target so they apply to our code only.
 add_library(ta_warnings INTERFACE)
@@ -88,6 +89,7 @@ elseif(TA_SANITIZE)
 endif()
 
 add_subdirectory(meshing)
+add_subdirectory(geo)
 add_subdirectory(storage)
 add_subdirectory(api)
 if(TA_FUZZ)

@@ -8,9 +8,9 @@ add_executable(atlas
   check.cpp
   dem.cpp
   info.cpp
+  site.cpp
   token.cpp
   export.cpp
-  raster_io.cpp
   compact.cpp
   report.cpp
   svg_plot.cpp
@@ -30,8 +30,6 @@ foreach(ta_class flat hill obstacles unclassified)
 endforeach()
 configure_file(class_colours.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/class_colours.hpp @ONLY)
 target_include_directories(atlas PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-# GeoTIFF and other rasters (tools/raster_io.cpp, the only user of GDAL).
-target_link_libraries(atlas PRIVATE GDAL::GDAL)
 # Build time: every command file parses CLI11 (header-only) and JSON; unity
 # batches parse them once for several files.
 set_target_properties(atlas PROPERTIES UNITY_BUILD ${TA_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 6)

@@ -1,7 +1,7 @@
 // `atlas dem import FILE --db ATLAS`: the site's coarse DEM from a raster,
 // replacing any DEM the atlas held, in one transaction. An ESRI ASCII grid
 // (.asc) is read by storage's own parser (exact decimals, errors naming the
-// line); any other raster through GDAL (raster_io.hpp: GeoTIFF, ...), its
+// line); any other raster through GDAL (ta/geo/raster_io.hpp: GeoTIFF, ...), its
 // geotransform taken as site-frame coordinates and its nodata as nodata.
 
 #include <cctype>
@@ -12,9 +12,9 @@
 #include <string>
 
 #include "command.hpp"
-#include "raster_io.hpp"
 #include "ta/formats/esri_grid.hpp"
 #include "ta/formats/files.hpp"
+#include "ta/geo/raster_io.hpp"
 #include "ta/storage/atlas.hpp"
 
 namespace ta::tools {
@@ -33,7 +33,7 @@ bool isEsriAscii(const std::filesystem::path& file) {
 
 Result<DemGrid> readDem(const std::filesystem::path& file, std::string& format) {
   if (!isEsriAscii(file)) {
-    TA_ASSIGN_OR_RETURN(auto raster, readRaster(file));
+    TA_ASSIGN_OR_RETURN(auto raster, geo::readRaster(file));
     format = raster.driver + (raster.crs.empty() ? "" : ", CRS " + raster.crs);
     return std::move(raster.grid);
   }

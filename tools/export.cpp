@@ -19,10 +19,10 @@
 
 #include "command.hpp"
 #include "progress.hpp"
-#include "raster_io.hpp"
 #include "ta/cli/options.hpp"
 #include "ta/core/time.hpp"
 #include "ta/formats/files.hpp"
+#include "ta/geo/raster_io.hpp"
 #include "ta/meshing/statistics_fields.hpp"
 #include "ta/storage/atlas.hpp"
 
@@ -180,7 +180,7 @@ int runDemExport(const DemExportOptions& o) {
   }
   auto site = (*atlas)->site();
   if (!site.ok()) return reportError(site.error());
-  auto written = writeGeoTiff(o.out, fused->grid, *site);
+  auto written = geo::writeGeoTiff(o.out, fused->grid, *site);
   if (!written.ok()) return reportError(written.error());
   std::printf(
       "wrote %s: %zu x %zu cells of %g m from (%g, %g); %zu from %zu submaps, %zu from the DEM, "

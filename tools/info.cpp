@@ -41,6 +41,15 @@ int runInfo(const InfoOptions& o) {
   } else {
     std::printf("dem: none\n");
   }
+  auto site = (*opened)->site();
+  if (!site.ok()) return reportError(site.error());
+  if (*site) {
+    std::printf("site: %s on %s at %.9g, %.9g, %.6g m, crs %s\n", (*site)->name.c_str(),
+                (*site)->body.c_str(), (*site)->latitude_deg, (*site)->longitude_deg,
+                (*site)->height_m, (*site)->crs.c_str());
+  } else {
+    std::printf("site: none\n");
+  }
   return 0;
 }
 
@@ -49,7 +58,7 @@ int runInfo(const InfoOptions& o) {
 void addInfoCommand(CLI::App& root, CommandRunner& runner) {
   auto o = std::make_shared<InfoOptions>();
   CLI::App* app = root.add_subcommand(
-      "info", "What an atlas holds: scans by status, submaps, extent, classes, DEM");
+      "info", "What an atlas holds: scans by status, submaps, extent, classes, DEM, site");
   app->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
   app->callback([o, &runner] { runner = [o] { return runInfo(*o); }; });
 }

@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   ta::tools::addCheckCommand(app, runner);
   ta::tools::addDemCommand(app, runner);
   ta::tools::addInfoCommand(app, runner);
+  ta::tools::addSiteCommand(app, runner);
   ta::tools::addTokenCommand(app, runner);
   ta::tools::addExportCommand(app, runner);
   ta::tools::addCompactCommand(app, runner);

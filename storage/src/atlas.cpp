@@ -225,19 +225,8 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
 // ---- Site ----------------------------------------------------------------------
 
 Status Atlas::setSite(const SiteAnchor& s) {
-  if (s.name.empty() || s.name.size() > 200)
-    return Error::invalid("site.name", "must be 1 to 200 characters");
-  if (s.body.empty() || s.body.size() > 64)
-    return Error::invalid("site.body", "must be 1 to 64 characters");
-  if (!std::isfinite(s.latitude_deg) || std::abs(s.latitude_deg) > 90) {
-    return Error::invalid("site.latitude_deg", "must be within [-90, 90]");
-  }
-  if (!std::isfinite(s.longitude_deg) || std::abs(s.longitude_deg) > 360) {
-    return Error::invalid("site.longitude_deg", "must be within [-360, 360]");
-  }
-  if (!std::isfinite(s.height_m)) return Error::invalid("site.height_m", "must be finite");
-  if (s.crs.empty() || s.crs.size() > 2000)
-    return Error::invalid("site.crs", "must be 1 to 2000 characters");
+  // PROJ checks the CRS against the body before anything is written.
+  TA_RETURN_IF_ERROR(geo::validateSite(s));
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());

@@ -234,7 +234,11 @@ class Atlas {
 
   // ---- Site, DEM, graph ----------------------------------------------------
 
+  // Sets (or replaces) the site anchor in one transaction. Errors: those of
+  // geo::validateSite (kInvalid at "site.<field>": a CRS PROJ does not know
+  // or of another body among them), before anything is written.
   Status setSite(const SiteAnchor& site);
+  // The site anchor, or nullopt while none is set.
   Result<std::optional<SiteAnchor>> site();
 
   // Replaces the coarse DEM (validated first; kInvalid names the problem).

@@ -16,6 +16,7 @@
 #include "ta/core/mesh.hpp"
 #include "ta/core/pose.hpp"
 #include "ta/core/scan.hpp"
+#include "ta/geo/site.hpp"
 #include "ta/meshing/statistics.hpp"
 
 namespace ta::storage {
@@ -157,15 +158,9 @@ struct GraphEdge {
   std::int64_t created_at_ms = 0;
 };
 
-// Where the site frame W sits on its body, so exports can be georeferenced.
-struct SiteAnchor {
-  std::string name = "site";
-  std::string body = "Mars";
-  double latitude_deg = 0;
-  double longitude_deg = 0;
-  double height_m = 0;
-  std::string crs = "IAU_2015:49900";
-};
+// Where the site frame W sits on its body (geo/site.hpp, which checks it
+// and makes its CRS), so every output can be georeferenced.
+using geo::SiteAnchor;
 
 enum class Role { kRover, kOperator, kAdmin };
 const char* roleName(Role role);

@@ -1,7 +1,8 @@
-#include "raster_io.hpp"
+#include "ta/geo/raster_io.hpp"
 
 #include <cpl_conv.h>
 #include <cpl_error.h>
+#include <cpl_vsi.h>
 #include <gdal_priv.h>
 #include <ogr_spatialref.h>
 #include <unistd.h>
@@ -14,7 +15,7 @@
 #include <mutex>
 #include <system_error>
 
-namespace ta::tools {
+namespace ta::geo {
 namespace {
 
 // GDAL prints its own errors by default; ours are one line naming the file,
@@ -49,28 +50,72 @@ std::string shortNumber(double v) {
   return buf;
 }
 
-// The CRS for a site-frame raster (raster_io.hpp): orthographic on the
-// anchor's body when PROJ knows its CRS, else a local engineering frame.
-OGRSpatialReference siteCrs(const std::optional<storage::SiteAnchor>& site, std::string& name) {
+// The CRS for a site-frame raster (raster_io.hpp): W's PROJ-made CRS when
+// the atlas has a site, else a local engineering frame.
+Result<OGRSpatialReference> siteCrs(const std::optional<SiteAnchor>& site, std::string& name) {
   if (site) {
-    OGRSpatialReference geographic;
-    if (geographic.SetFromUserInput(site->crs.c_str()) == OGRERR_NONE &&
-        geographic.IsGeographic()) {
-      OGRSpatialReference projected;
-      name = site->name + " local orthographic on " + site->crs;
-      projected.SetProjCS(name.c_str());
-      projected.CopyGeogCSFrom(&geographic);
-      if (projected.SetOrthographic(site->latitude_deg, site->longitude_deg, 0, 0) == OGRERR_NONE &&
-          projected.SetLinearUnits(SRS_UL_METER, 1.0) == OGRERR_NONE) {
-        return projected;
-      }
-    }
+    TA_ASSIGN_OR_RETURN(const std::string wkt, siteFrameWkt(*site));
+    OGRSpatialReference projected;
+    if (projected.importFromWkt(wkt.c_str()) != OGRERR_NONE)
+      return Error::internal("site.crs", "GDAL does not read PROJ's WKT of the site frame");
+    name = projected.GetName() != nullptr ? projected.GetName() : site->crs;
+    return projected;
   }
   OGRSpatialReference local;
   name = "terrain-atlas site frame W";
   local.SetLocalCS(name.c_str());
   local.SetLinearUnits(SRS_UL_METER, 1.0);
   return local;
+}
+
+// Writes `grid` as a GeoTIFF at `target` (a file, or a /vsimem/ name);
+// errors name `where`, with `code` (kIo for files, kInternal in memory).
+Result<GeoTiffWritten> writeTiffAt(const std::string& target, const std::string& where,
+                                   const DemGrid& grid, const std::optional<SiteAnchor>& site,
+                                   ErrorCode code) {
+  GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GTiff");
+  if (driver == nullptr) return Error{code, where, "GDAL has no GTiff driver"};
+  GeoTiffWritten out;
+  TA_ASSIGN_OR_RETURN(OGRSpatialReference srs, siteCrs(site, out.crs));
+  const bool big = grid.ncols * grid.nrows * 4 > (std::size_t{3} << 30);
+  const char* options[] = {"COMPRESS=DEFLATE", "TILED=YES", "PREDICTOR=3",
+                           big ? "BIGTIFF=YES" : "BIGTIFF=NO", nullptr};
+  CPLErrorReset();
+  DatasetPtr ds(driver->Create(target.c_str(), static_cast<int>(grid.ncols),
+                               static_cast<int>(grid.nrows), 1, GDT_Float32,
+                               const_cast<char**>(options)));
+  if (!ds)
+    return Error{code, where, "cannot create the GeoTIFF: " + lastGdalError("unknown error")};
+  auto fail = [&](const std::string& what) -> Error {
+    return Error{code, where, what + ": " + lastGdalError("unknown error")};
+  };
+  // North-up: the first GDAL line is our northmost row.
+  double gt[6] = {grid.x0_m, grid.cell_m,
+                  0,         grid.y0_m + grid.cell_m * static_cast<double>(grid.nrows),
+                  0,         -grid.cell_m};
+  if (ds->SetGeoTransform(gt) != CE_None) return fail("setting the geotransform failed");
+  if (ds->SetSpatialRef(&srs) != CE_None) return fail("setting the CRS failed");
+  GDALRasterBand* band = ds->GetRasterBand(1);
+  if (band->SetNoDataValue(kGeoTiffNodata) != CE_None) return fail("setting nodata failed");
+  std::vector<float> line(grid.ncols);
+  for (std::size_t y = 0; y < grid.nrows; ++y) {
+    const std::size_t r = grid.nrows - 1 - y;
+    for (std::size_t c = 0; c < grid.ncols; ++c) {
+      const float h = grid.heights_m[r * grid.ncols + c];
+      line[c] = std::isnan(h) ? static_cast<float>(kGeoTiffNodata) : h;
+    }
+    if (band->RasterIO(GF_Write, 0, static_cast<int>(y), static_cast<int>(grid.ncols), 1,
+                       line.data(), static_cast<int>(grid.ncols), 1, GDT_Float32, 0, 0,
+                       nullptr) != CE_None) {
+      return fail("writing row " + std::to_string(y) + " failed");
+    }
+  }
+  ds->FlushCache();
+  if (CPLGetLastErrorType() == CE_Failure) return fail("writing failed");
+  CPLErrorReset();
+  ds.reset();  // closing writes the last tiles
+  if (CPLGetLastErrorType() == CE_Failure) return fail("closing the GeoTIFF failed");
+  return out;
 }
 
 }  // namespace
@@ -166,73 +211,52 @@ Result<RasterRead> readRaster(const std::filesystem::path& path) {
 }
 
 Result<GeoTiffWritten> writeGeoTiff(const std::filesystem::path& path, const DemGrid& grid,
-                                    const std::optional<storage::SiteAnchor>& site) {
+                                    const std::optional<SiteAnchor>& site) {
   initGdal();
   const std::string where = path.string();
   if (path.filename().empty()) return Error::io(where, "not a file name");
   if (auto st = validateDemGrid(grid, "dem"); !st.ok()) return st.error();
-  GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GTiff");
-  if (driver == nullptr) return Error::io(where, "GDAL has no GTiff driver");
   const std::filesystem::path dir =
       path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
   static std::atomic<unsigned> counter{0};
   const std::filesystem::path tmp =
       dir / ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()) + "." +
              std::to_string(counter.fetch_add(1)) + ".tif");
-  const bool big = grid.ncols * grid.nrows * 4 > (std::size_t{3} << 30);
-  const char* options[] = {"COMPRESS=DEFLATE", "TILED=YES", "PREDICTOR=3",
-                           big ? "BIGTIFF=YES" : "BIGTIFF=NO", nullptr};
-  GeoTiffWritten out;
-  {
-    CPLErrorReset();
-    DatasetPtr ds(driver->Create(tmp.c_str(), static_cast<int>(grid.ncols),
-                                 static_cast<int>(grid.nrows), 1, GDT_Float32,
-                                 const_cast<char**>(options)));
-    if (!ds)
-      return Error::io(where, "cannot create the GeoTIFF: " + lastGdalError("unknown error"));
-    auto fail = [&](const std::string& what) -> Error {
-      ds.reset();
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      return Error::io(where, what + ": " + lastGdalError("unknown error"));
-    };
-    // North-up: the first GDAL line is our northmost row.
-    double gt[6] = {grid.x0_m, grid.cell_m,
-                    0,         grid.y0_m + grid.cell_m * static_cast<double>(grid.nrows),
-                    0,         -grid.cell_m};
-    if (ds->SetGeoTransform(gt) != CE_None) return fail("setting the geotransform failed");
-    OGRSpatialReference srs = siteCrs(site, out.crs);
-    if (ds->SetSpatialRef(&srs) != CE_None) return fail("setting the CRS failed");
-    GDALRasterBand* band = ds->GetRasterBand(1);
-    if (band->SetNoDataValue(kGeoTiffNodata) != CE_None) return fail("setting nodata failed");
-    std::vector<float> line(grid.ncols);
-    for (std::size_t y = 0; y < grid.nrows; ++y) {
-      const std::size_t r = grid.nrows - 1 - y;
-      for (std::size_t c = 0; c < grid.ncols; ++c) {
-        const float h = grid.heights_m[r * grid.ncols + c];
-        line[c] = std::isnan(h) ? static_cast<float>(kGeoTiffNodata) : h;
-      }
-      if (band->RasterIO(GF_Write, 0, static_cast<int>(y), static_cast<int>(grid.ncols), 1,
-                         line.data(), static_cast<int>(grid.ncols), 1, GDT_Float32, 0, 0,
-                         nullptr) != CE_None) {
-        return fail("writing row " + std::to_string(y) + " failed");
-      }
-    }
-    ds->FlushCache();
-    if (CPLGetLastErrorType() == CE_Failure) return fail("writing failed");
-    CPLErrorReset();
-  }
+  auto written = writeTiffAt(tmp.string(), where, grid, site, ErrorCode::kIo);
   std::error_code ec;
-  if (CPLGetLastErrorType() == CE_Failure) {  // closing writes the last tiles
+  if (!written.ok()) {
     std::filesystem::remove(tmp, ec);
-    return Error::io(where, "closing the GeoTIFF failed: " + lastGdalError("unknown error"));
+    return written.error();
   }
   std::filesystem::rename(tmp, path, ec);
   if (ec) {
     std::filesystem::remove(tmp, ec);
     return Error::io(where, "cannot rename the finished GeoTIFF into place: " + ec.message());
   }
-  return out;
+  return written;
 }
 
-}  // namespace ta::tools
+Result<std::string> encodeGeoTiff(const DemGrid& grid, const std::optional<SiteAnchor>& site,
+                                  std::string* crs_name) {
+  initGdal();
+  TA_RETURN_IF_ERROR(validateDemGrid(grid, "dem"));
+  static std::atomic<unsigned> counter{0};
+  const std::string name = "/vsimem/terrain-atlas-" + std::to_string(::getpid()) + "-" +
+                           std::to_string(counter.fetch_add(1)) + ".tif";
+  auto written = writeTiffAt(name, "geotiff", grid, site, ErrorCode::kInternal);
+  if (!written.ok()) {
+    VSIUnlink(name.c_str());
+    return written.error();
+  }
+  vsi_l_offset size = 0;
+  // Take the buffer (TRUE): GDAL lets go of it and the name, we free it.
+  GByte* data = VSIGetMemFileBuffer(name.c_str(), &size, TRUE);
+  if (data == nullptr) return Error::internal("geotiff", "GDAL's memory file vanished");
+  std::string bytes(reinterpret_cast<const char*>(data), static_cast<std::size_t>(size));
+  CPLFree(data);
+  VSIUnlink(name.c_str());
+  if (crs_name != nullptr) *crs_name = written->crs;
+  return bytes;
+}
+
+}  // namespace ta::geo

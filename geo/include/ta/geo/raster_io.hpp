@@ -7,12 +7,13 @@
 // geotransform is taken as W coordinates (north-up or south-up, square
 // cells, no rotation); its CRS, if any, is reported but not reprojected,
 // and a geographic one (degrees) is refused.
-// A GeoTIFF written here carries W in its geotransform, and as CRS:
-//  - with a site anchor whose CRS PROJ knows (e.g. IAU_2015:49900, Mars):
-//    an orthographic projection of that body's geographic CRS centred on
-//    the anchor's latitude and longitude, whose easting and northing are
-//    W's x and y (W is the local east-north-up plane there; heights are W's
-//    z, metres above the site origin);
+// A GeoTIFF written here carries W in its geotransform (not resampled), and
+// as CRS:
+//  - with a site anchor: W's own CRS as PROJ makes it (geo/site.hpp
+//    siteFrameWkt): an orthographic projection of the site CRS's geographic
+//    CRS centred on the anchor, whose easting and northing are W's x and y
+//    (heights are W's z, metres above the site origin), so gdalinfo names
+//    the body, its datum and the anchor;
 //  - otherwise: a local engineering CRS ("terrain-atlas site frame W",
 //    metres, x east, y north), which GIS tools show as a local frame.
 
@@ -22,9 +23,9 @@
 
 #include "ta/core/dem_grid.hpp"
 #include "ta/core/result.hpp"
-#include "ta/storage/records.hpp"
+#include "ta/geo/site.hpp"
 
-namespace ta::tools {
+namespace ta::geo {
 
 struct RasterRead {
   DemGrid grid;
@@ -48,8 +49,14 @@ struct GeoTiffWritten {
 // to a temporary file beside `path` renamed over it when complete: nothing
 // else is created or left behind. Errors: kIo naming the file.
 Result<GeoTiffWritten> writeGeoTiff(const std::filesystem::path& path, const DemGrid& grid,
-                                    const std::optional<storage::SiteAnchor>& site);
+                                    const std::optional<SiteAnchor>& site);
+
+// The same GeoTIFF as bytes (built in GDAL's memory file system, nothing on
+// disk), for answers over HTTP. Errors: kInvalid for a grid
+// validateDemGrid refuses; kInternal when GDAL fails.
+Result<std::string> encodeGeoTiff(const DemGrid& grid, const std::optional<SiteAnchor>& site,
+                                  std::string* crs_name = nullptr);
 
 inline constexpr double kGeoTiffNodata = -9999.0;
 
-}  // namespace ta::tools
+}  // namespace ta::geo

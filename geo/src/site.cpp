@@ -1,0 +1,290 @@
+#include "ta/geo/site.hpp"
+
+#include <proj.h>
+// The CRS builders (orthographic conversion, projected CRS, 2D CS): PROJ
+// calls this header experimental, but they have been stable since PROJ 6.
+#include <proj_experimental.h>
+
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <utility>
+
+namespace ta::geo {
+namespace {
+
+struct ContextFree {
+  void operator()(PJ_CONTEXT* c) const { proj_context_destroy(c); }
+};
+struct PjFree {
+  void operator()(PJ* p) const { proj_destroy(p); }
+};
+using ContextPtr = std::unique_ptr<PJ_CONTEXT, ContextFree>;
+using PjPtr = std::unique_ptr<PJ, PjFree>;
+
+// A context of our own per use: PROJ contexts are not shared across threads,
+// and ours never reach the network or print to stderr.
+ContextPtr newContext() {
+  ContextPtr ctx(proj_context_create());
+  if (ctx) {
+    proj_log_level(ctx.get(), PJ_LOG_NONE);
+    proj_context_set_enable_network(ctx.get(), 0);
+  }
+  return ctx;
+}
+
+std::string lastProjError(PJ_CONTEXT* ctx) {
+  const char* msg = proj_context_errno_string(ctx, proj_context_errno(ctx));
+  return msg != nullptr ? msg : "unknown PROJ error";
+}
+
+std::string number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+struct Code {
+  std::string authority;  // upper-cased
+  std::string code;
+};
+
+// "AUTH:CODE" with the authorities a site may use; OGC (CRS84) only where
+// `allow_ogc` (a transform target, never a site's own CRS).
+Result<Code> splitCode(std::string_view text, bool allow_ogc, const std::string& where) {
+  const auto colon = text.find(':');
+  if (colon == std::string_view::npos || colon == 0 || colon + 1 == text.size() ||
+      text.size() > 64) {
+    return Error::invalid(where,
+                          "expected AUTHORITY:CODE (e.g. IAU_2015:49900 or EPSG:4326), got '" +
+                              std::string(text.substr(0, 64)) + "'");
+  }
+  Code c;
+  for (const char ch : text.substr(0, colon))
+    c.authority += static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+  c.code = std::string(text.substr(colon + 1));
+  for (const char ch : c.code) {
+    if (!std::isalnum(static_cast<unsigned char>(ch))) {
+      return Error::invalid(where, "the code after ':' must be letters and digits, got '" +
+                                       std::string(text.substr(0, 64)) + "'");
+    }
+  }
+  const bool known =
+      c.authority == "IAU_2015" || c.authority == "EPSG" || (allow_ogc && c.authority == "OGC");
+  if (!known) {
+    return Error::invalid(where, "authority '" + c.authority +
+                                     "' is not one a site uses: IAU_2015 (Mars, Moon) or EPSG "
+                                     "(Earth)");
+  }
+  return c;
+}
+
+struct Looked {
+  PjPtr crs;
+  CrsInfo info;
+};
+
+std::string codeOf(PJ* obj) {
+  const char* auth = proj_get_id_auth_name(obj, 0);
+  const char* code = proj_get_id_code(obj, 0);
+  if (auth == nullptr || code == nullptr) return {};
+  return std::string(auth) + ":" + code;
+}
+
+Result<Looked> lookUp(PJ_CONTEXT* ctx, std::string_view text, Body body, bool allow_ogc,
+                      const std::string& where) {
+  TA_ASSIGN_OR_RETURN(const Code c, splitCode(text, allow_ogc, where));
+  const std::string code = c.authority + ":" + c.code;
+  PjPtr crs(proj_create_from_database(ctx, c.authority.c_str(), c.code.c_str(), PJ_CATEGORY_CRS, 0,
+                                      nullptr));
+  if (!crs) return Error::invalid(where, "PROJ knows no CRS " + code);
+  Looked out;
+  out.info.code = code;
+  const char* name = proj_get_name(crs.get());
+  out.info.name = name != nullptr ? name : code;
+  const PJ_TYPE type = proj_get_type(crs.get());
+  if (type == PJ_TYPE_PROJECTED_CRS) {
+    out.info.projected = true;
+    PjPtr base(proj_crs_get_geodetic_crs(ctx, crs.get()));
+    if (!base) return Error::invalid(where, code + " has no geographic base CRS");
+    out.info.geographic = codeOf(base.get());
+    const char* base_name = proj_get_name(base.get());
+    out.info.geographic_name = base_name != nullptr ? base_name : out.info.geographic;
+    if (out.info.geographic.empty() || proj_get_type(base.get()) != PJ_TYPE_GEOGRAPHIC_2D_CRS) {
+      return Error::invalid(where, code + "'s base is not a geographic 2D CRS with a code");
+    }
+  } else if (type == PJ_TYPE_GEOGRAPHIC_2D_CRS) {
+    out.info.geographic = code;
+    out.info.geographic_name = out.info.name;
+  } else {
+    return Error::invalid(
+        where, code + " (" + out.info.name + ") is neither a geographic 2D nor a projected CRS");
+  }
+  PjPtr ellipsoid(proj_get_ellipsoid(ctx, crs.get()));
+  const char* celestial = ellipsoid ? proj_get_celestial_body_name(ctx, ellipsoid.get()) : nullptr;
+  out.info.celestial_body = celestial != nullptr ? celestial : "unknown";
+  if (out.info.celestial_body != bodyName(body)) {
+    return Error::invalid(where, code + " (" + out.info.name + ") is a CRS of " +
+                                     out.info.celestial_body + ", not of the site's body " +
+                                     bodyName(body) + " (use e.g. " + defaultCrsOf(body) + ")");
+  }
+  return out;
+}
+
+// W's CRS (site.hpp): orthographic about the anchor on the geographic CRS.
+Result<PjPtr> siteFrameCrs(PJ_CONTEXT* ctx, const SiteAnchor& site) {
+  TA_RETURN_IF_ERROR(validateSite(site));
+  TA_ASSIGN_OR_RETURN(const Body body, parseBody(site.body, "site.body"));
+  TA_ASSIGN_OR_RETURN(Looked site_crs, lookUp(ctx, site.crs, body, false, "site.crs"));
+  TA_ASSIGN_OR_RETURN(Looked geographic,
+                      lookUp(ctx, site_crs.info.geographic, body, false, "site.crs"));
+  PjPtr conversion(proj_create_conversion_orthographic(ctx, site.latitude_deg, site.longitude_deg,
+                                                       0, 0, "degree", 0.0174532925199433, "metre",
+                                                       1.0));
+  PjPtr cs(proj_create_cartesian_2D_cs(ctx, PJ_CART2D_EASTING_NORTHING, "metre", 1.0));
+  if (!conversion || !cs) return Error::internal("site.crs", lastProjError(ctx));
+  const std::string name = site.name + " site frame W (orthographic about " +
+                           number(site.latitude_deg) + ", " + number(site.longitude_deg) + " on " +
+                           geographic.info.name + ")";
+  PjPtr projected(proj_create_projected_crs(ctx, name.c_str(), geographic.crs.get(),
+                                            conversion.get(), cs.get()));
+  if (!projected) return Error::internal("site.crs", lastProjError(ctx));
+  return projected;
+}
+
+Result<std::string> wktOf(const SiteAnchor& site, PJ_WKT_TYPE type) {
+  ContextPtr ctx = newContext();
+  if (!ctx) return Error::internal("site.crs", "cannot make a PROJ context");
+  TA_ASSIGN_OR_RETURN(PjPtr crs, siteFrameCrs(ctx.get(), site));
+  const char* wkt = proj_as_wkt(ctx.get(), crs.get(), type, nullptr);
+  if (wkt == nullptr) return Error::internal("site.crs", lastProjError(ctx.get()));
+  return std::string(wkt);
+}
+
+}  // namespace
+
+Result<Body> parseBody(std::string_view name, const std::string& where) {
+  if (name == "Mars") return Body::kMars;
+  if (name == "Moon") return Body::kMoon;
+  if (name == "Earth") return Body::kEarth;
+  return Error::invalid(
+      where, "must be Mars, Moon or Earth, got '" + std::string(name.substr(0, 60)) + "'");
+}
+
+const char* bodyName(Body body) {
+  switch (body) {
+    case Body::kMars:
+      return "Mars";
+    case Body::kMoon:
+      return "Moon";
+    case Body::kEarth:
+      return "Earth";
+  }
+  return "Mars";
+}
+
+const char* defaultCrsOf(Body body) {
+  switch (body) {
+    case Body::kMars:
+      return "IAU_2015:49900";
+    case Body::kMoon:
+      return "IAU_2015:30100";
+    case Body::kEarth:
+      return "EPSG:4326";
+  }
+  return "IAU_2015:49900";
+}
+
+Result<CrsInfo> lookUpCrs(std::string_view code, Body body, const std::string& where) {
+  ContextPtr ctx = newContext();
+  if (!ctx) return Error::internal(where, "cannot make a PROJ context");
+  TA_ASSIGN_OR_RETURN(Looked looked, lookUp(ctx.get(), code, body, false, where));
+  return std::move(looked.info);
+}
+
+Status validateSite(const SiteAnchor& s) {
+  if (s.name.empty() || s.name.size() > 200)
+    return Error::invalid("site.name", "must be 1 to 200 characters");
+  for (const char c : s.name) {
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f)
+      return Error::invalid("site.name", "must not hold control characters");
+  }
+  TA_ASSIGN_OR_RETURN(const Body body, parseBody(s.body, "site.body"));
+  if (!std::isfinite(s.latitude_deg) || std::abs(s.latitude_deg) > 90)
+    return Error::invalid("site.latitude_deg", "must be within [-90, 90]");
+  if (!std::isfinite(s.longitude_deg) || s.longitude_deg < -180 || s.longitude_deg > 360)
+    return Error::invalid("site.longitude_deg", "must be within [-180, 360] (east-positive)");
+  if (!std::isfinite(s.height_m) || std::abs(s.height_m) > 1e5)
+    return Error::invalid("site.height_m",
+                          "must be finite, within 100 km of the reference surface");
+  TA_RETURN_IF_ERROR(lookUpCrs(s.crs, body, "site.crs"));
+  return {};
+}
+
+Result<std::string> siteFrameWkt(const SiteAnchor& site) {
+  return wktOf(site, PJ_WKT2_2019);
+}
+
+Result<std::string> siteFrameWkt1(const SiteAnchor& site) {
+  return wktOf(site, PJ_WKT1_GDAL);
+}
+
+struct SiteTransform::Impl {
+  ContextPtr ctx;
+  PjPtr transform;
+};
+
+SiteTransform::SiteTransform(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+SiteTransform::SiteTransform(SiteTransform&&) noexcept = default;
+SiteTransform& SiteTransform::operator=(SiteTransform&&) noexcept = default;
+SiteTransform::~SiteTransform() {
+  // The transform before its context.
+  if (impl_) impl_->transform.reset();
+}
+
+Result<SiteTransform> SiteTransform::create(const SiteAnchor& site, std::string_view crs_code,
+                                            const std::string& where) {
+  auto impl = std::make_unique<Impl>();
+  impl->ctx = newContext();
+  if (!impl->ctx) return Error::internal(where, "cannot make a PROJ context");
+  PJ_CONTEXT* ctx = impl->ctx.get();
+  TA_ASSIGN_OR_RETURN(PjPtr w, siteFrameCrs(ctx, site));
+  TA_ASSIGN_OR_RETURN(const Body body, parseBody(site.body, "site.body"));
+  TA_ASSIGN_OR_RETURN(Looked target, lookUp(ctx, crs_code, body, true, where));
+  impl->transform.reset(
+      proj_create_crs_to_crs_from_pj(ctx, w.get(), target.crs.get(), nullptr, nullptr));
+  if (!impl->transform) {
+    return Error::internal(where, "PROJ has no transform from the site frame to " +
+                                      target.info.code + ": " + lastProjError(ctx));
+  }
+  return SiteTransform(std::move(impl));
+}
+
+namespace {
+
+Result<Eigen::Vector2d> run(PJ* transform, PJ_DIRECTION direction, const Eigen::Vector2d& in,
+                            const std::string& where) {
+  proj_errno_reset(transform);
+  PJ_COORD c = proj_coord(in.x(), in.y(), 0, 0);
+  const PJ_COORD out = proj_trans(transform, direction, c);
+  if (proj_errno(transform) != 0 || !std::isfinite(out.xy.x) || !std::isfinite(out.xy.y)) {
+    return Error::invalid(where, "(" + number(in.x()) + ", " + number(in.y()) +
+                                     ") has no image in the other CRS (past the horizon of the "
+                                     "site's orthographic view, or off the body)");
+  }
+  return Eigen::Vector2d(out.xy.x, out.xy.y);
+}
+
+}  // namespace
+
+Result<Eigen::Vector2d> SiteTransform::fromSite(const Eigen::Vector2d& xy_w,
+                                                const std::string& where) const {
+  return run(impl_->transform.get(), PJ_FWD, xy_w, where);
+}
+
+Result<Eigen::Vector2d> SiteTransform::toSite(const Eigen::Vector2d& crs_xy,
+                                              const std::string& where) const {
+  return run(impl_->transform.get(), PJ_INV, crs_xy, where);
+}
+
+}  // namespace ta::geo
