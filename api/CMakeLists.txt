@@ -28,6 +28,8 @@ add_library(ta_api STATIC
   src/classification.cpp
   src/static_files.cpp
   src/dem.cpp
+  src/site.cpp
+  src/region.cpp
 )
 target_include_directories(ta_api PUBLIC include)
 target_link_libraries(ta_api

@@ -13,7 +13,14 @@ Result<Response> getHealth(const Call& call) {
 Result<Response> getAtlas(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({}));
   TA_ASSIGN_OR_RETURN(const auto summary, call.atlas.summary());
-  return jsonResponse(200, summaryJson(summary));
+  TA_ASSIGN_OR_RETURN(const auto site, call.atlas.site());
+  Json j = summaryJson(summary);
+  if (site) {
+    TA_ASSIGN_OR_RETURN(j["site"], siteJson(*site));
+  } else {
+    j["site"] = nullptr;
+  }
+  return jsonResponse(200, j);
 }
 
 Result<Response> getGraph(const Call& call) {

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "json.hpp"
 #include "query.hpp"
 #include "ta/api/http.hpp"
 #include "ta/api/service.hpp"
@@ -96,5 +97,16 @@ std::string contentEtag(std::string_view bytes);
 
 // dem.cpp
 Result<Response> getDem(const Call& call);  // GET /v1/dem (ESRI ASCII grid)
+
+// site.cpp: the site anchor
+Result<Response> getSite(const Call& call);  // GET /v1/site
+Result<Response> putSite(const Call& call);  // PUT /v1/site (admin)
+// The anchor as GET /v1/site shows it (without the WKT), with PROJ's names
+// of its CRS. Errors: kInvalid for a stored anchor PROJ no longer reads.
+Result<Json> siteJson(const geo::SiteAnchor& site);
+
+// region.cpp: region products
+Result<Response> getRegionMesh(const Call& call);  // GET /v1/region/mesh?bbox=...
+Result<Response> getRegionDem(const Call& call);   // GET /v1/region/dem?bbox=...&cell_m=...
 
 }  // namespace ta::api

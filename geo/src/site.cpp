@@ -128,6 +128,7 @@ Result<Looked> lookUp(PJ_CONTEXT* ctx, std::string_view text, Body body, bool al
                                      out.info.celestial_body + ", not of the site's body " +
                                      bodyName(body) + " (use e.g. " + defaultCrsOf(body) + ")");
   }
+  out.crs = std::move(crs);
   return out;
 }
 

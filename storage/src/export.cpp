@@ -51,6 +51,13 @@ Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool
                                     const ExportProgress& progress) {
   if (clip && !query.box) return Error::invalid("bbox", "clipping needs a box");
   TA_ASSIGN_OR_RETURN(auto records, allSubmaps(atlas, query));
+  return mergeRegionMesh(atlas, records, clip ? query.box : std::nullopt, progress);
+}
+
+Result<MeshExport> mergeRegionMesh(Atlas& atlas, const std::vector<SubmapRecord>& records,
+                                   const std::optional<Box3>& clip_box,
+                                   const ExportProgress& progress) {
+  const bool clip = clip_box.has_value();
   if (records.empty()) return Error::notFound("region", "no submap matches the box and filters");
   MeshExport out;
   std::size_t corners = 0;
@@ -70,7 +77,7 @@ Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool
     terrain::MergedMesh part;
     terrain::appendPart(part, *mesh_s, r.T_WS, r.id.value, classOf(r), terrain::MeshFrame::kSite);
     if (clip) {
-      const Box3& b = *query.box;
+      const Box3& b = *clip_box;
       part = terrain::clipToBox(part, b.min_m.x(), b.min_m.y(), b.max_m.x(), b.max_m.y());
     }
     if (part.triangles.empty()) {

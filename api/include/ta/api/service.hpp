@@ -203,6 +203,13 @@ namespace ta::api {
 inline constexpr std::size_t kMaxElevationPoints = 10000;
 inline constexpr std::int64_t kMaxScanWaitMs = 60000;
 inline constexpr std::size_t kMaxScanMetaBytes = 64 << 10;
+// The region products' bounds (api/src/region.cpp): past one, 413 naming the
+// parameter, before anything is decoded.
+inline constexpr double kMaxRegionAreaM2 = 250000;           // the box (500 m x 500 m)
+inline constexpr std::size_t kMaxRegionSubmaps = 2000;       // submaps merged into a mesh
+inline constexpr std::size_t kMaxRegionTriangles = 4000000;  // triangles of a mesh
+inline constexpr std::size_t kMaxRegionDemCells = 4194304;   // cells of a DEM (2048 x 2048)
+inline constexpr double kMinRegionDemCellM = 0.01;           // the finest DEM cell
 
 struct ServiceInfo {
   std::string version;     // program version, reported by /healthz

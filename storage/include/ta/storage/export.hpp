@@ -21,6 +21,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -62,6 +63,14 @@ Result<MeshExport> exportSubmapMesh(Atlas& atlas, SubmapId id, terrain::MeshFram
 // kCorrupt naming the submap; kTooLarge ("region") past 2^31 corners.
 Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool clip,
                                     const ExportProgress& progress = {});
+
+// The merge behind exportRegionMesh, for a caller that listed the submaps
+// itself (GET /v1/region/mesh keys its ETag by the listed versions, then
+// merges exactly those): `records` at their poses as given, each cut to
+// `clip_box` when set. Errors: as exportRegionMesh's.
+Result<MeshExport> mergeRegionMesh(Atlas& atlas, const std::vector<SubmapRecord>& records,
+                                   const std::optional<Box3>& clip_box,
+                                   const ExportProgress& progress = {});
 
 // The merged mesh as GLB (glb.hpp) with per-vertex "_CLASS" (0 flat,
 // 1 hill, 2 obstacles, -1 unclassified) and "_SLOPE_DEG" (vertexSlopeDeg).
