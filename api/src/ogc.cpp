@@ -4,12 +4,23 @@
 // ("submaps") and its items, each submap's footprint as a GeoJSON Feature.
 //
 // Choices, and where they depart from the standard:
-// - Coordinates are in the site frame W (x east, y north, metres), not WGS 84:
-//   the atlas is not georeferenced, so there is nothing to transform to
-//   CRS84 with. Part 1 says geometries and a 4-number bbox are CRS84 unless
-//   the client asks otherwise; we cannot honour that, so the collection
-//   advertises kSiteCrs in `crs` and `storageCrs` (Part 2's members) and says
-//   so in its description, and `bbox-crs`, if given, must be kSiteCrs.
+// - CRSs (Part 2, "Coordinate Reference Systems by Reference"): with a site
+//   anchor (geo/site.hpp) the collection offers the site's CRSs in `crs`,
+//   every transform made by PROJ from W: on Earth CRS84 (the default and
+//   storageCrs, as Part 1 wants), the site's EPSG geographic CRS and its
+//   projected one if it has one; on Mars and the Moon CRS84 is not offered
+//   (it is a CRS of Earth) and the default and storageCrs are the site's
+//   IAU_2015 geographic CRS. W itself (kSiteCrs) is always offered. `crs`
+//   picks the answer's CRS, `bbox-crs` the bbox's (default: the default
+//   CRS); the answer names its CRS in Content-Crs. Coordinates follow each
+//   CRS's own axis order (EPSG:4326 and the IAU_2015 geographic CRSs:
+//   latitude first; CRS84: longitude first). Without a site the atlas is not
+//   georeferenced: W is the only CRS, and `crs` and `bbox-crs` must name it.
+// - A footprint or bbox in another CRS is the image of its W rectangle's
+//   corners (a bbox given in another CRS becomes the W box around the images
+//   of its corners and edge midpoints): exact enough at a site's scale, where
+//   the orthographic view is all but linear. Heights (a 6-number bbox's z)
+//   stay W's z.
 // - The footprint is the submap's W box projected on xy: a rectangle, read
 //   from the record alone (a hull would need every mesh decoded per page).
 // - A bbox has OGC's order: minx,miny,maxx,maxy or minx,miny,minz,maxx,maxy,maxz
@@ -26,11 +37,15 @@
 //   as they are), else relative to the server root.
 
 #include <algorithm>
+#include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "handlers.hpp"
 #include "json.hpp"
 #include "ta/core/time.hpp"
+#include "ta/geo/site.hpp"
 #include "ta/meshing/statistics_fields.hpp"
 
 namespace ta::api {
@@ -45,9 +60,93 @@ constexpr std::int64_t kDefaultLimit = 10;
 // engineering frame, so it is a URN of this service's own.
 constexpr const char* kSiteCrs = "urn:terrain-atlas:crs:site-frame-w";
 
+constexpr const char* kCrs84 = "http://www.opengis.net/def/crs/OGC/1.3/CRS84";
+
 const char* const kConformance[] = {
     "http://www.opengis.net/spec/ogcapi-features-1/1.0/conf/core",
     "http://www.opengis.net/spec/ogcapi-features-1/1.0/conf/geojson",
+    "http://www.opengis.net/spec/ogcapi-features-2/1.0/conf/crs",
+};
+
+// An OGC CRS URI for a PROJ code: "http://www.opengis.net/def/crs/AUTH/0/CODE"
+// (the form PROJ and GDAL resolve; CRS84 has its own).
+std::string crsUri(const std::string& code) {
+  if (code == "OGC:CRS84") return kCrs84;
+  const auto colon = code.find(':');
+  return "http://www.opengis.net/def/crs/" + code.substr(0, colon) + "/0/" + code.substr(colon + 1);
+}
+
+// The CRSs the collection offers (see the top of this file).
+struct OgcCrs {
+  std::optional<geo::SiteAnchor> site;
+  std::vector<std::pair<std::string, std::string>> offered;  // URI, PROJ code ("" for W)
+  std::string default_uri;
+  std::string storage_uri;
+};
+
+Result<OgcCrs> offeredCrs(storage::Atlas& atlas) {
+  OgcCrs out;
+  TA_ASSIGN_OR_RETURN(out.site, atlas.site());
+  if (!out.site) {
+    out.offered.push_back({kSiteCrs, ""});
+    out.default_uri = out.storage_uri = kSiteCrs;
+    return out;
+  }
+  TA_ASSIGN_OR_RETURN(const geo::Body body, geo::parseBody(out.site->body, "site.body"));
+  TA_ASSIGN_OR_RETURN(const auto info, geo::lookUpCrs(out.site->crs, body, "site.crs"));
+  if (body == geo::Body::kEarth) out.offered.push_back({kCrs84, "OGC:CRS84"});
+  out.offered.push_back({crsUri(info.geographic), info.geographic});
+  if (info.projected) out.offered.push_back({crsUri(info.code), info.code});
+  out.offered.push_back({kSiteCrs, ""});
+  out.default_uri = out.storage_uri = out.offered.front().first;
+  return out;
+}
+
+// The PROJ code of an offered URI ("" for W). Errors: kInvalid at `where`
+// listing what is offered.
+Result<std::string> chosenCrs(const OgcCrs& crs, const std::string* uri, const char* where) {
+  const std::string& want = uri != nullptr ? *uri : crs.default_uri;
+  for (const auto& [offered_uri, code] : crs.offered) {
+    if (offered_uri == want) return code;
+  }
+  std::string list;
+  for (const auto& o : crs.offered) list += (list.empty() ? "" : ", ") + o.first;
+  return Error::invalid(where, quoteInput(want) + " is not a CRS this collection offers (" + list +
+                                   (crs.site ? "" : "; the atlas has no site anchor") + ")");
+}
+
+// The answer's CRS also as GeoJSON 2008's "crs" member, which RFC 7946
+// dropped but GDAL's GeoJSON driver still reads (Content-Crs is a header it
+// does not see), so `ogrinfo URL` names the site's CRS; without a site the
+// answer stays plain RFC 7946. Coordinates keep the CRS's own axis order.
+Json withCrsMember(Json j, const OgcCrs& crs, const std::string* asked) {
+  if (!crs.site) return j;
+  j["crs"] = {{"type", "name"}, {"properties", {{"name", asked ? *asked : crs.default_uri}}}};
+  return j;
+}
+
+// W -> the answer's CRS, or the identity for W itself.
+class CrsMap {
+ public:
+  static Result<CrsMap> make(const OgcCrs& crs, const std::string& code, const char* where) {
+    CrsMap m;
+    if (!code.empty()) {
+      TA_ASSIGN_OR_RETURN(auto t, geo::SiteTransform::create(*crs.site, code, where));
+      m.transform_.emplace(std::move(t));
+    }
+    return m;
+  }
+  Result<Eigen::Vector2d> fromSite(double x, double y) const {
+    if (!transform_) return Eigen::Vector2d(x, y);
+    return transform_->fromSite({x, y}, "geometry");
+  }
+  Result<Eigen::Vector2d> toSite(double a, double b, const char* where) const {
+    if (!transform_) return Eigen::Vector2d(a, b);
+    return transform_->toSite({a, b}, where);
+  }
+
+ private:
+  std::optional<geo::SiteTransform> transform_;
 };
 
 // "http://host[:port]" when the Host header looks like one, else "" (links
@@ -86,28 +185,70 @@ Status checkCollection(const std::string& id) {
   return {};
 }
 
-Json collectionJson(const storage::AtlasSummary& summary, const std::string& base) {
+// The corners of a W rectangle in `map`'s CRS, counter-clockwise in W (RFC
+// 7946 3.1.6 asks it of an outer ring), closed.
+Result<Json> ringOf(const CrsMap& map, const storage::Box3& b) {
+  Json ring = Json::array();
+  const double xs[] = {b.min_m.x(), b.max_m.x(), b.max_m.x(), b.min_m.x(), b.min_m.x()};
+  const double ys[] = {b.min_m.y(), b.min_m.y(), b.max_m.y(), b.max_m.y(), b.min_m.y()};
+  for (int i = 0; i < 5; ++i) {
+    TA_ASSIGN_OR_RETURN(const Eigen::Vector2d p, map.fromSite(xs[i], ys[i]));
+    ring.push_back(Json::array({p.x(), p.y()}));
+  }
+  return ring;
+}
+
+// minx,miny,maxx,maxy (in the CRS's axis order) of a ring.
+Json ringBox(const Json& ring) {
+  double lo[2] = {ring[0][0].get<double>(), ring[0][1].get<double>()};
+  double hi[2] = {lo[0], lo[1]};
+  for (const auto& p : ring) {
+    for (int k = 0; k < 2; ++k) {
+      lo[k] = std::min(lo[k], p[k].get<double>());
+      hi[k] = std::max(hi[k], p[k].get<double>());
+    }
+  }
+  return Json::array({lo[0], lo[1], hi[0], hi[1]});
+}
+
+Result<Json> collectionJson(const storage::AtlasSummary& summary, const OgcCrs& crs,
+                            const std::string& base) {
   const std::string self = base + "/v1/ogc/collections/submaps";
   Json j;
   j["id"] = kCollectionId;
   j["title"] = "Submaps";
-  j["description"] =
-      "One feature per submap (one processed LIDAR scan): its footprint, the xy rectangle of its "
-      "bounding "
-      "box, with provenance, terrain class and statistics. Coordinates are metres in the atlas's "
-      "local site "
-      "frame W (x east, y north, z up), NOT WGS 84 longitude/latitude: the atlas is not "
-      "georeferenced. bbox "
-      "and every geometry use that frame.";
+  if (crs.site) {
+    j["description"] =
+        "One feature per submap (one processed LIDAR scan): its footprint, the xy rectangle of "
+        "its bounding box in the site frame W, with provenance, terrain class and statistics. "
+        "The site is on " +
+        crs.site->body + " (" + crs.site->crs +
+        "); coordinates are in the CRS asked with crs (default " + crs.default_uri +
+        "), each CRS in its own axis order.";
+  } else {
+    j["description"] =
+        "One feature per submap (one processed LIDAR scan): its footprint, the xy rectangle of "
+        "its bounding box, with provenance, terrain class and statistics. Coordinates are metres "
+        "in the atlas's local site frame W (x east, y north, z up), NOT WGS 84 "
+        "longitude/latitude: the atlas has no site anchor, so it is not georeferenced. bbox and "
+        "every geometry use that frame.";
+  }
   j["itemType"] = "feature";
-  j["crs"] = Json::array({kSiteCrs});
-  j["storageCrs"] = kSiteCrs;
+  Json list = Json::array();
+  for (const auto& o : crs.offered) list.push_back(o.first);
+  j["crs"] = std::move(list);
+  j["storageCrs"] = crs.storage_uri;
   if (!summary.extent_w.empty()) {
+    TA_ASSIGN_OR_RETURN(const std::string code, chosenCrs(crs, nullptr, "crs"));
+    TA_ASSIGN_OR_RETURN(const CrsMap map, CrsMap::make(crs, code, "crs"));
     const auto& b = summary.extent_w;
-    j["extent"] = {{"spatial",
-                    {{"bbox", Json::array({Json::array({b.min_m.x(), b.min_m.y(), b.min_m.z(),
-                                                        b.max_m.x(), b.max_m.y(), b.max_m.z()})})},
-                     {"crs", kSiteCrs}}}};
+    TA_ASSIGN_OR_RETURN(const Json ring, ringOf(map, b));
+    const Json box = ringBox(ring);
+    j["extent"] = {
+        {"spatial",
+         {{"bbox",
+           Json::array({Json::array({box[0], box[1], b.min_m.z(), box[2], box[3], b.max_m.z()})})},
+          {"crs", crs.default_uri}}}};
   }
   j["links"] = Json::array({link(self, "self", kJson, "this collection"),
                             link(self + "/items", "items", kGeoJson, "the submaps as GeoJSON")});
@@ -134,7 +275,7 @@ static_assert(std::ranges::none_of(kFeatureStatistics,
 
 // The highlights of a submap record as flat properties (GIS tools show
 // nested objects poorly; /v1/submaps/{id} has everything).
-Json featureJson(const storage::SubmapRecord& s) {
+Result<Json> featureJson(const storage::SubmapRecord& s, const CrsMap& map) {
   const auto& b = s.box_w;
   Json j;
   j["type"] = "Feature";
@@ -142,15 +283,9 @@ Json featureJson(const storage::SubmapRecord& s) {
   if (b.empty()) {
     j["geometry"] = nullptr;
   } else {
-    // Counter-clockwise outer ring, as RFC 7946 3.1.6 asks.
-    j["geometry"] = {
-        {"type", "Polygon"},
-        {"coordinates",
-         Json::array({Json::array(
-             {Json::array({b.min_m.x(), b.min_m.y()}), Json::array({b.max_m.x(), b.min_m.y()}),
-              Json::array({b.max_m.x(), b.max_m.y()}), Json::array({b.min_m.x(), b.max_m.y()}),
-              Json::array({b.min_m.x(), b.min_m.y()})})})}};
-    j["bbox"] = Json::array({b.min_m.x(), b.min_m.y(), b.max_m.x(), b.max_m.y()});
+    TA_ASSIGN_OR_RETURN(Json ring, ringOf(map, b));
+    j["bbox"] = ringBox(ring);
+    j["geometry"] = {{"type", "Polygon"}, {"coordinates", Json::array({std::move(ring)})}};
   }
   Json p;
   p["scan_id"] = s.scan_id.str();
@@ -250,21 +385,43 @@ Result<TimeRange> parseDatetime(const std::string& text) {
 }
 
 // The items query's parameters, in the order links write them.
-constexpr std::string_view kItemParams[] = {"bbox",     "bbox-crs", "datetime", "class",
-                                            "rover_id", "limit",    "cursor"};
+constexpr std::string_view kItemParams[] = {"bbox",  "bbox-crs", "crs",   "datetime",
+                                            "class", "rover_id", "limit", "cursor"};
 
-Result<storage::RegionQuery> itemsQueryOf(const QueryParams& q) {
+// A bbox in another CRS as the W box around the images of its corners and
+// edge midpoints.
+Result<storage::Box3> boxInSite(const storage::Box3& in, const CrsMap& map) {
+  storage::Box3 out = in;
+  bool first = true;
+  for (const double fa : {0.0, 0.5, 1.0}) {
+    for (const double fb : {0.0, 0.5, 1.0}) {
+      const double a = in.min_m.x() + fa * (in.max_m.x() - in.min_m.x());
+      const double b = in.min_m.y() + fb * (in.max_m.y() - in.min_m.y());
+      TA_ASSIGN_OR_RETURN(const Eigen::Vector2d w, map.toSite(a, b, "bbox"));
+      if (first) {
+        out.min_m.head<2>() = out.max_m.head<2>() = w;
+        first = false;
+      }
+      out.min_m.head<2>() = out.min_m.head<2>().cwiseMin(w);
+      out.max_m.head<2>() = out.max_m.head<2>().cwiseMax(w);
+    }
+  }
+  return out;
+}
+
+Result<storage::RegionQuery> itemsQueryOf(const QueryParams& q, const OgcCrs& crs) {
   TA_RETURN_IF_ERROR(
-      q.allowOnly({"bbox", "bbox-crs", "datetime", "class", "rover_id", "limit", "cursor"}));
+      q.allowOnly({"bbox", "bbox-crs", "crs", "datetime", "class", "rover_id", "limit", "cursor"}));
   storage::RegionQuery rq;
   rq.limit = kDefaultLimit;
-  if (const auto* v = q.find("bbox-crs"); v != nullptr && *v != kSiteCrs) {
-    return Error::invalid("bbox-crs",
-                          std::string("this atlas is in its local site frame only (") + kSiteCrs +
-                              "); it is not georeferenced, so CRS84 and others are not available");
-  }
+  TA_ASSIGN_OR_RETURN(const std::string bbox_code, chosenCrs(crs, q.find("bbox-crs"), "bbox-crs"));
+  TA_RETURN_IF_ERROR(chosenCrs(crs, q.find("crs"), "crs"));
   if (const auto* v = q.find("bbox")) {
     TA_ASSIGN_OR_RETURN(rq.box, parseOgcBbox(*v));
+    if (!bbox_code.empty()) {
+      TA_ASSIGN_OR_RETURN(const CrsMap map, CrsMap::make(crs, bbox_code, "bbox-crs"));
+      TA_ASSIGN_OR_RETURN(rq.box, boxInSite(*rq.box, map));
+    }
   }
   if (const auto* v = q.find("datetime")) {
     TA_ASSIGN_OR_RETURN(const auto range, parseDatetime(*v));
@@ -322,7 +479,7 @@ Result<Response> getOgcLanding(const Call& call) {
   j["title"] = "terrain-atlas";
   j["description"] =
       "Submaps of a planetary rover terrain atlas as OGC API - Features (GeoJSON footprints in "
-      "the local site frame, not WGS 84).";
+      "the site's CRS when the atlas has a site anchor, else in the local site frame W).";
   j["links"] = Json::array({
       link(base + "/v1/ogc", "self", kJson, "this document"),
       link(base + "/openapi.json", "service-desc", "application/vnd.oai.openapi+json;version=3.1",
@@ -345,9 +502,11 @@ Result<Response> getOgcCollections(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({}));
   const std::string base = baseUrl(call.request);
   TA_ASSIGN_OR_RETURN(const auto summary, call.atlas.summary());
+  TA_ASSIGN_OR_RETURN(const OgcCrs crs, offeredCrs(call.atlas));
+  TA_ASSIGN_OR_RETURN(Json collection, collectionJson(summary, crs, base));
   Json j;
   j["links"] = Json::array({link(base + "/v1/ogc/collections", "self", kJson, "this document")});
-  j["collections"] = Json::array({collectionJson(summary, base)});
+  j["collections"] = Json::array({std::move(collection)});
   return typedResponse(j, kJson);
 }
 
@@ -355,16 +514,24 @@ Result<Response> getOgcCollection(const Call& call) {
   TA_RETURN_IF_ERROR(checkCollection(call.captures.at(0)));
   TA_RETURN_IF_ERROR(call.query.allowOnly({}));
   TA_ASSIGN_OR_RETURN(const auto summary, call.atlas.summary());
-  return typedResponse(collectionJson(summary, baseUrl(call.request)), kJson);
+  TA_ASSIGN_OR_RETURN(const OgcCrs crs, offeredCrs(call.atlas));
+  TA_ASSIGN_OR_RETURN(const Json collection, collectionJson(summary, crs, baseUrl(call.request)));
+  return typedResponse(collection, kJson);
 }
 
 Result<Response> getOgcItems(const Call& call) {
   TA_RETURN_IF_ERROR(checkCollection(call.captures.at(0)));
-  TA_ASSIGN_OR_RETURN(const auto query, itemsQueryOf(call.query));
+  TA_ASSIGN_OR_RETURN(const OgcCrs crs, offeredCrs(call.atlas));
+  TA_ASSIGN_OR_RETURN(const auto query, itemsQueryOf(call.query, crs));
+  TA_ASSIGN_OR_RETURN(const std::string code, chosenCrs(crs, call.query.find("crs"), "crs"));
+  TA_ASSIGN_OR_RETURN(const CrsMap map, CrsMap::make(crs, code, "crs"));
   TA_ASSIGN_OR_RETURN(const auto page, call.atlas.querySubmaps(query));
   const std::string base = baseUrl(call.request);
   Json features = Json::array();
-  for (const auto& s : page.submaps) features.push_back(featureJson(s));
+  for (const auto& s : page.submaps) {
+    TA_ASSIGN_OR_RETURN(Json f, featureJson(s, map));
+    features.push_back(std::move(f));
+  }
   const std::string* cursor = call.query.find("cursor");
   Json links = Json::array({link(itemsUrl(base, call.query, cursor ? *cursor : std::string()),
                                  "self", kGeoJson, "this page")});
@@ -383,12 +550,19 @@ Result<Response> getOgcItems(const Call& call) {
   j["numberReturned"] = page.submaps.size();
   j["features"] = std::move(features);
   j["links"] = std::move(links);
-  return typedResponse(j, kGeoJson);
+  Response r = typedResponse(j, kGeoJson);
+  r.headers.emplace_back(
+      "Content-Crs",
+      "<" + (call.query.find("crs") ? *call.query.find("crs") : crs.default_uri) + ">");
+  return r;
 }
 
 Result<Response> getOgcItem(const Call& call) {
   TA_RETURN_IF_ERROR(checkCollection(call.captures.at(0)));
-  TA_RETURN_IF_ERROR(call.query.allowOnly({}));
+  TA_RETURN_IF_ERROR(call.query.allowOnly({"crs"}));
+  TA_ASSIGN_OR_RETURN(const OgcCrs crs, offeredCrs(call.atlas));
+  TA_ASSIGN_OR_RETURN(const std::string code, chosenCrs(crs, call.query.find("crs"), "crs"));
+  TA_ASSIGN_OR_RETURN(const CrsMap map, CrsMap::make(crs, code, "crs"));
   const std::string& text = call.captures.at(1);
   // A feature id that cannot be a submap id names no feature: 404, as Part 1
   // answers for any id it does not know.
@@ -404,7 +578,7 @@ Result<Response> getOgcItem(const Call& call) {
   }
   const std::string base = baseUrl(call.request);
   const std::string number = std::to_string(id->value);
-  Json j = featureJson(*record);
+  TA_ASSIGN_OR_RETURN(Json j, featureJson(*record, map));
   j["links"] = Json::array({
       link(base + "/v1/ogc/collections/submaps/items/" + number, "self", kGeoJson, "this feature"),
       link(base + "/v1/ogc/collections/submaps", "collection", kJson, "the collection"),
@@ -412,7 +586,11 @@ Result<Response> getOgcItem(const Call& call) {
       link(base + "/v1/submaps/" + number + "/mesh?frame=site", "enclosure",
            "application/octet-stream", "the mesh as PLY in the site frame"),
   });
-  return typedResponse(j, kGeoJson);
+  Response r = typedResponse(j, kGeoJson);
+  r.headers.emplace_back(
+      "Content-Crs",
+      "<" + (call.query.find("crs") ? *call.query.find("crs") : crs.default_uri) + ">");
+  return r;
 }
 
 }  // namespace ta::api
