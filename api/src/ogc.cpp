@@ -550,7 +550,7 @@ Result<Response> getOgcItems(const Call& call) {
   j["numberReturned"] = page.submaps.size();
   j["features"] = std::move(features);
   j["links"] = std::move(links);
-  Response r = typedResponse(j, kGeoJson);
+  Response r = typedResponse(withCrsMember(std::move(j), crs, call.query.find("crs")), kGeoJson);
   r.headers.emplace_back(
       "Content-Crs",
       "<" + (call.query.find("crs") ? *call.query.find("crs") : crs.default_uri) + ">");
@@ -586,7 +586,7 @@ Result<Response> getOgcItem(const Call& call) {
       link(base + "/v1/submaps/" + number + "/mesh?frame=site", "enclosure",
            "application/octet-stream", "the mesh as PLY in the site frame"),
   });
-  Response r = typedResponse(j, kGeoJson);
+  Response r = typedResponse(withCrsMember(std::move(j), crs, call.query.find("crs")), kGeoJson);
   r.headers.emplace_back(
       "Content-Crs",
       "<" + (call.query.find("crs") ? *call.query.find("crs") : crs.default_uri) + ">");
