@@ -67,7 +67,7 @@ ta_add_test_binary(api_tests
           api/ogc_test.cpp api/openapi_test.cpp
           api/admin_test.cpp api/classification_test.cpp api/glb_test.cpp
           api/static_files_test.cpp api/dem_test.cpp api/admission_test.cpp
-          api/storage_faults_test.cpp support/fault_vfs.cpp
+          api/storage_faults_test.cpp support/fault_vfs.cpp api/region_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The parsers' rejection tests and the auth test reach the module's private
 # headers (multipart.hpp, auth.hpp).
@@ -75,8 +75,14 @@ target_include_directories(api_tests PRIVATE ${PROJECT_SOURCE_DIR}/api/src)
 # The HTTP GLB through tests/js/check_glb.mjs (the Khronos glTF validator and
 # Draco's decoder), as the tools' export tests check the CLI's.
 find_program(TA_NODE node REQUIRED)
+# The site's CRS in the region GeoTIFF and the OGC answers, read by GDAL
+# (gdal-bin): gdalinfo and ogrinfo.
+find_program(TA_GDALINFO gdalinfo REQUIRED)
+find_program(TA_OGRINFO ogrinfo REQUIRED)
 target_compile_definitions(api_tests PRIVATE TA_NODE_PATH="${TA_NODE}"
-                                             TA_JS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/js")
+                                             TA_JS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/js"
+                                             TA_GDALINFO_PATH="${TA_GDALINFO}"
+                                             TA_OGRINFO_PATH="${TA_OGRINFO}")
 
 # api/openapi.json against the OpenAPI 3.1 schema, with Debian's python3 and
 # python3-jsonschema (the Makefile installs it); named under api_tests so

@@ -118,10 +118,13 @@ Result<std::string> chosenCrs(const OgcCrs& crs, const std::string* uri, const c
 // The answer's CRS also as GeoJSON 2008's "crs" member, which RFC 7946
 // dropped but GDAL's GeoJSON driver still reads (Content-Crs is a header it
 // does not see), so `ogrinfo URL` names the site's CRS; without a site the
-// answer stays plain RFC 7946. Coordinates keep the CRS's own axis order.
+// answer (and one in W) stays plain RFC 7946. Coordinates keep the CRS's own
+// axis order.
 Json withCrsMember(Json j, const OgcCrs& crs, const std::string* asked) {
-  if (!crs.site) return j;
-  j["crs"] = {{"type", "name"}, {"properties", {{"name", asked ? *asked : crs.default_uri}}}};
+  const std::string& uri = asked ? *asked : crs.default_uri;
+  // W has no registry entry a GIS tool could look up.
+  if (!crs.site || uri == kSiteCrs) return j;
+  j["crs"] = {{"type", "name"}, {"properties", {{"name", uri}}}};
   return j;
 }
 

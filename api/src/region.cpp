@@ -93,6 +93,8 @@ Result<bool> clipOf(const QueryParams& q) {
 }  // namespace
 
 Result<Response> getRegionMesh(const Call& call) {
+  TA_RETURN_IF_ERROR(
+      call.query.allowOnly({"bbox", "class", "rover_id", "rover", "from", "to", "format", "clip"}));
   TA_ASSIGN_OR_RETURN(const auto query,
                       regionQueryOf(call.query.without({"format", "clip"}), false));
   const std::string* format_text = call.query.find("format");

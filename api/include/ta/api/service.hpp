@@ -87,7 +87,9 @@
 //                                     /collections/submaps, .../items (GeoJSON,
 //                                     application/geo+json; bbox in OGC order,
 //                                     datetime, limit, cursor via the next link),
-//                                     .../items/{id}; coordinates in W, not WGS 84
+//                                     .../items/{id}; with the CRS extension (crs,
+//                                     bbox-crs, Content-Crs): the site's CRSs through
+//                                     PROJ, W alone without a site
 //                                     (api/src/ogc.cpp says what departs from OGC)
 //   GET  /openapi.json                the OpenAPI 3.1 definition of every route
 //                                     (api/openapi.json, served as is; public)
@@ -100,6 +102,20 @@
 //   GET  /v1/dem                      the coarse DEM as an ESRI ASCII grid (text/plain,
 //                                     what PUT takes; formats/esri_grid.hpp writeEsriAscii),
 //                                     ETag over its text; 404 without a DEM
+//   GET  /v1/site                     the site anchor (api/src/site.cpp): {name, body,
+//                                     latitude_deg, longitude_deg, height_m, crs,
+//                                     crs_name, geographic_crs, geographic_crs_name,
+//                                     site_frame_wkt}, ETag; 404 without one
+//   PUT  /v1/site                     admin. Body application/json {name?, body,
+//                                     latitude_deg, longitude_deg, height_m, crs?}; PROJ
+//                                     checks crs against body (400 naming crs); 200 as GET
+//   GET  /v1/region/mesh?bbox=&format=glb|glb-plain|ply|obj&clip=&class=&rover_id=&from=&to=
+//                                     the submaps in the box merged at their current
+//                                     poses (what `atlas export region` writes)
+//   GET  /v1/region/dem?bbox=&cell_m=&format=tiff|asc
+//                                     the fused DEM (GeoTIFF in W's PROJ-made CRS)
+//                                     Both bounded (kMaxRegion*: 413 naming bbox or
+//                                     cell_m); ETag from the database, 304 on a match
 //   GET  /                            the web viewer's index.html, from
 //                                     ServiceOptions::web_root; public
 //   GET  /assets/{file}               a file of its assets/ folder (bundle, Draco
