@@ -66,6 +66,12 @@ Result<geo::SiteAnchor> siteFromJson(const Json& j) {
 Result<Json> siteJson(const geo::SiteAnchor& s) {
   TA_ASSIGN_OR_RETURN(const geo::Body body, geo::parseBody(s.body, "site.body"));
   TA_ASSIGN_OR_RETURN(const auto info, geo::lookUpCrs(s.crs, body, "site.crs"));
+  TA_ASSIGN_OR_RETURN(const auto transform, geo::SiteTransform::create(s, info.code, "site.crs"));
+  TA_ASSIGN_OR_RETURN(const auto linear, geo::linearReadout(transform));
+  auto pair = [](const Eigen::Vector2d& v) { return Json::array({v.x(), v.y()}); };
+  const Json readout = {{"crs", info.code},          {"axes", info.axes},
+                        {"units", info.axis_units},  {"origin", pair(linear.origin)},
+                        {"d_dx", pair(linear.d_dx)}, {"d_dy", pair(linear.d_dy)}};
   return Json{{"name", s.name},
               {"body", s.body},
               {"latitude_deg", s.latitude_deg},
@@ -74,7 +80,8 @@ Result<Json> siteJson(const geo::SiteAnchor& s) {
               {"crs", info.code},
               {"crs_name", info.name},
               {"geographic_crs", info.geographic},
-              {"geographic_crs_name", info.geographic_name}};
+              {"geographic_crs_name", info.geographic_name},
+              {"readout", readout}};
 }
 
 Result<Response> getSite(const Call& call) {

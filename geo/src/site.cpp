@@ -128,6 +128,18 @@ Result<Looked> lookUp(PJ_CONTEXT* ctx, std::string_view text, Body body, bool al
                                      out.info.celestial_body + ", not of the site's body " +
                                      bodyName(body) + " (use e.g. " + defaultCrsOf(body) + ")");
   }
+  if (PjPtr cs(proj_crs_get_coordinate_system(ctx, crs.get())); cs) {
+    const int n = proj_cs_get_axis_count(ctx, cs.get());
+    for (int i = 0; i < n; ++i) {
+      const char* abbrev = nullptr;
+      const char* unit = nullptr;
+      if (proj_cs_get_axis_info(ctx, cs.get(), i, nullptr, &abbrev, nullptr, nullptr, &unit,
+                                nullptr, nullptr)) {
+        out.info.axes.emplace_back(abbrev != nullptr ? abbrev : "?");
+        out.info.axis_units.emplace_back(unit != nullptr ? unit : "?");
+      }
+    }
+  }
   out.crs = std::move(crs);
   return out;
 }
@@ -277,6 +289,19 @@ Result<Eigen::Vector2d> run(PJ* transform, PJ_DIRECTION direction, const Eigen::
 }
 
 }  // namespace
+
+Result<LinearReadout> linearReadout(const SiteTransform& t) {
+  constexpr double kStepM = 50;
+  LinearReadout r;
+  TA_ASSIGN_OR_RETURN(r.origin, t.fromSite({0, 0}, "readout"));
+  TA_ASSIGN_OR_RETURN(const Eigen::Vector2d east, t.fromSite({kStepM, 0}, "readout"));
+  TA_ASSIGN_OR_RETURN(const Eigen::Vector2d west, t.fromSite({-kStepM, 0}, "readout"));
+  TA_ASSIGN_OR_RETURN(const Eigen::Vector2d north, t.fromSite({0, kStepM}, "readout"));
+  TA_ASSIGN_OR_RETURN(const Eigen::Vector2d south, t.fromSite({0, -kStepM}, "readout"));
+  r.d_dx = (east - west) / (2 * kStepM);
+  r.d_dy = (north - south) / (2 * kStepM);
+  return r;
+}
 
 Result<Eigen::Vector2d> SiteTransform::fromSite(const Eigen::Vector2d& xy_w,
                                                 const std::string& where) const {

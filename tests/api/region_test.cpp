@@ -91,6 +91,13 @@ TEST_CASE("PUT /v1/site stores the anchor that GET /v1/site and GET /v1/atlas sh
   CHECK_THAT(site["site_frame_wkt"].get<std::string>(), Catch::Contains("Orthographic") &&
                                                             Catch::Contains("Mars (2015)") &&
                                                             Catch::Contains("18.4447"));
+  // The viewer's readout: latitude first, and 1 m north is 1/R radians on Mars's sphere.
+  const json& readout = site["readout"];
+  CHECK(readout["axes"] == json::array({"Lat", "Lon"}));
+  CHECK(std::abs(readout["origin"][0].get<double>() - 18.4447) < 1e-9);
+  CHECK(std::abs(readout["origin"][1].get<double>() - 77.4508) < 1e-9);
+  CHECK(std::abs(readout["d_dy"][0].get<double>() - 180 / (M_PI * 3396190)) < 1e-12);
+  CHECK(std::abs(readout["d_dx"][0].get<double>()) < 1e-12);
   const json atlas = api.getJson("/v1/atlas");
   CHECK(atlas["site"]["crs"] == "IAU_2015:49900");
   CHECK(atlas["site"]["name"] == "jezero");

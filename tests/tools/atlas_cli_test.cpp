@@ -483,3 +483,50 @@ TEST_CASE("atlas check exits 4 and names each row made out of bounds by hand") {
   CHECK_THAT(check.output, Catch::Contains(": out of bounds: T_from_to.q"));
   CHECK_THAT(check.output, Catch::Contains("CORRUPT"));
 }
+
+TEST_CASE(
+    "atlas site set anchors the site that atlas info and site show print, and refuses a CRS of "
+    "another body naming --crs") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "a.db").string();
+  REQUIRE(exitCode(runAtlas({"token", "create", "--db", db, "--role", "admin", "--name", "root"},
+                            kCliTimeout)) == 0);
+  const auto set = runAtlas({"site", "set", "--db", db, "--body", "Mars", "--lat", "18.4447",
+                             "--lon", "77.4508", "--height", "-2569", "--name", "jezero"},
+                            kCliTimeout);
+  INFO(set.output);
+  REQUIRE(exitCode(set) == 0);
+  const auto info = runAtlas({"info", "--db", db}, kCliTimeout);
+  CHECK_THAT(
+      info.output,
+      Catch::Contains("site: jezero on Mars at 18.4447, 77.4508, -2569 m, crs IAU_2015:49900"));
+  for (const std::vector<std::string>& bad :
+       {std::vector<std::string>{"--body", "Mars", "--crs", "EPSG:4326"},
+        {"--body", "Moon", "--crs", "IAU_2015:49900"},
+        {"--body", "Earth", "--crs", "EPSG:0"},
+        {"--body", "Earth", "--crs", "nonsense"}}) {
+    std::vector<std::string> args = {"site", "set",   "--db", db,         "--lat",
+                                     "1",    "--lon", "2",    "--height", "0"};
+    args.insert(args.end(), bad.begin(), bad.end());
+    const auto refused = runAtlas(args, kCliTimeout);
+    INFO(refused.output);
+    CHECK(exitCode(refused) == 2);
+    CHECK_THAT(refused.output, Catch::Contains("--crs"));
+  }
+  const auto venus = runAtlas(
+      {"site", "set", "--db", db, "--body", "Venus", "--lat", "1", "--lon", "2", "--height", "0"},
+      kCliTimeout);
+  CHECK(exitCode(venus) == 2);
+  CHECK_THAT(venus.output, Catch::Contains("--body"));
+  // Nothing refused changed the anchor.
+  const auto show = runAtlas({"site", "show", "--db", db}, kCliTimeout);
+  CHECK_THAT(show.output,
+             Catch::Contains("site: jezero") && Catch::Contains("crs: IAU_2015:49900"));
+  const auto earth = runAtlas({"site", "set", "--db", db, "--body", "Earth", "--lat", "45.5206",
+                               "--lon=-73.3925", "--height", "30", "--crs", "epsg:32618"},
+                              kCliTimeout);
+  INFO(earth.output);
+  REQUIRE(exitCode(earth) == 0);
+  CHECK_THAT(runAtlas({"site", "show", "--db", db}, kCliTimeout).output,
+             Catch::Contains("crs: EPSG:32618"));
+}

@@ -13,6 +13,7 @@ import { parseEsriAscii } from '../../web/src/dem.js';
 import { LruCache } from '../../web/src/lru.js';
 import { yawOf } from '../../web/src/map.js';
 import { startPolling } from '../../web/src/poll.js';
+import { siteReadout } from '../../web/src/site.js';
 
 const webSrc = join(dirname(fileURLToPath(import.meta.url)), '..', '..', 'web', 'src');
 
@@ -185,4 +186,22 @@ test('a poll that throws is reported and the next one is still scheduled', async
   assert.deepEqual(errors, ['atlas away']);
   assert.equal(clock.pending.size, 1);
   poller.stop();
+});
+
+test("the readout gives the site CRS's coordinates from the site's affine readout, none without a site", () => {
+  const site = {
+    readout: {
+      crs: 'IAU_2015:49900',
+      axes: ['Lat', 'Lon'],
+      units: ['degree', 'degree'],
+      origin: [18.4447, 77.4508],
+      d_dx: [0, 1e-5],
+      d_dy: [2e-5, 0],
+    },
+  };
+  assert.equal(siteReadout(site, 10, 5), 'IAU_2015:49900  Lat 18.4448000°  Lon 77.4509000°');
+  const utm = { readout: { crs: 'EPSG:32618', axes: ['E', 'N'], units: ['metre', 'metre'], origin: [625000, 5042000], d_dx: [1, 0], d_dy: [0, 1] } };
+  assert.equal(siteReadout(utm, 1.5, -2), 'EPSG:32618  E 625001.50 m  N 5041998.00 m');
+  assert.equal(siteReadout(null, 1, 2), '');
+  assert.equal(siteReadout({}, 1, 2), '');
 });

@@ -9,6 +9,7 @@ import { hillshadeCanvas, parseEsriAscii } from './dem.js';
 import { applyClassColours, classColour, classOf } from './classes.js';
 import { SiteMap } from './map.js';
 import { startPolling } from './poll.js';
+import { siteReadout } from './site.js';
 import { MeshView } from './view3d.js';
 
 // Meshes loaded at once by a box selection (the newest first): a few
@@ -34,14 +35,17 @@ const state = {
   errorShown: false,
   polling: null,
   meshState: 'none', // none | loading | shown | error
+  site: null, // the site anchor of /v1/atlas, with its CRS readout
 };
 
 const map = new SiteMap($('map'), {
   onSelect: (ids, how) => select(ids, how),
   onReadout: (x, y) => {
     const under = map.pick(x, y)[0];
+    const crs = siteReadout(state.site, x, y);
     $('map-readout').textContent =
       `x ${x.toFixed(2)} m  y ${y.toFixed(2)} m` +
+      (crs ? `  ·  ${crs}` : '') +
       (under ? `  ·  #${under.id} ${under.class ? under.class.name : 'unclassified'}, ${under.rover_id}` : '');
   },
 });
@@ -75,6 +79,7 @@ function handleError(err, what) {
 async function refreshSummary() {
   const atlas = await getJson('/v1/atlas');
   state.needsToken = false;
+  state.site = atlas.site || null;
   const c = atlas.class_counts;
   $('summary').textContent =
     `${atlas.submaps} submaps · flat ${c.flat} · hill ${c.hill} · obstacles ${c.obstacles} · unclassified ${atlas.unclassified}` +

@@ -60,6 +60,10 @@ struct CrsInfo {
   std::string geographic;       // the geographic CRS: `code`, or a projected code's base
   std::string geographic_name;  // its name
   std::string celestial_body;   // PROJ's name of the body: "Mars", "Moon", "Earth"
+  // The CRS's axes in order, as PROJ abbreviates them ("Lat", "Lon"; "E",
+  // "N"), with their units ("degree", "metre").
+  std::vector<std::string> axes;
+  std::vector<std::string> axis_units;
 };
 
 // Looks `code` up in PROJ's database ("AUTHORITY:CODE", authority IAU_2015
@@ -88,6 +92,19 @@ Result<std::string> siteFrameWkt1(const SiteAnchor& site);
 // (EPSG:4326 and the IAU_2015 geographic CRSs: latitude, longitude; OGC:CRS84:
 // longitude, latitude; projected: as defined, usually easting, northing).
 // Not thread-safe: one per thread (each holds its own PROJ context).
+// The site CRS near the anchor as an affine map, for a readout that cannot
+// run PROJ (the web viewer): crs = origin + x * d_dx + y * d_dy for W's
+// (x, y), in the CRS's axis order. PROJ's central differences over +-50 m
+// at W's origin; over a site a few hundred metres across the map is off by
+// under a millimetre per 100 m (the orthographic view bends that little).
+struct LinearReadout {
+  Eigen::Vector2d origin = Eigen::Vector2d::Zero();
+  Eigen::Vector2d d_dx = Eigen::Vector2d::Zero();
+  Eigen::Vector2d d_dy = Eigen::Vector2d::Zero();
+};
+class SiteTransform;
+Result<LinearReadout> linearReadout(const SiteTransform& transform);
+
 class SiteTransform {
  public:
   // `crs_code` is any code PROJ knows on the site's body ("OGC:CRS84" on
