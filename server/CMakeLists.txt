@@ -25,11 +25,12 @@ add_library(ta_server STATIC
   connection_slots.cpp
   client_address.cpp
   ingest_workers.cpp
+  content_coding.cpp
 )
 target_include_directories(ta_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ta_server
   PUBLIC ta_api ta_http_framing Boost::system Threads::Threads
-  PRIVATE ta_warnings ta_sanitize)
+  PRIVATE ta_warnings ta_sanitize ZLIB::ZLIB)
 
 add_executable(atlasd main.cpp)
 target_link_libraries(atlasd PRIVATE ta_server ta_api ta_cli Boost::system Threads::Threads CLI11::CLI11

@@ -24,6 +24,7 @@
 
 #include "client_address.hpp"
 #include "connection_slots.hpp"
+#include "content_coding.hpp"
 #include "http_framing.hpp"
 
 namespace ta::server {
@@ -432,6 +433,8 @@ class Session : public std::enable_shared_from_this<Session> {
     auto message = parser_->release();
     keep_alive_ = message.keep_alive();
     head_ = message.method() == http::verb::head;
+    const auto accept_encoding = message[http::field::accept_encoding];
+    accepts_gzip_ = acceptsGzip({accept_encoding.data(), accept_encoding.size()});
     auto request = apiRequestOf(message.base());
     request->body = std::move(message.body());
     // The body's share of the budget goes back once the request (and so its
@@ -509,6 +512,21 @@ class Session : public std::enable_shared_from_this<Session> {
     status_ = response.status;
     if (!response.route.empty()) route_ = response.route;
     res->body() = std::move(response.body);
+    if (gzipsMediaType(response.content_type)) {
+      res->set(http::field::vary, "Accept-Encoding");
+      if (accepts_gzip_ && response.status >= 200 && response.status < 300 &&
+          res->body().size() >= kMinGzipBytes) {
+        if (auto packed = gzipBytes(res->body())) {
+          res->body() = std::move(*packed);
+          res->set(http::field::content_encoding, "gzip");
+          // Another representation of the same content: the tag goes weak
+          // (content_coding.hpp), and If-None-Match compares weakly.
+          if (const auto tag = (*res)[http::field::etag]; !tag.empty() && !tag.starts_with("W/"))
+            res->set(http::field::etag, "W/" + std::string(tag));
+        }
+      }
+    }
+    accepts_gzip_ = false;
     res->prepare_payload();
     if (head_) res->body().clear();  // Content-Length stays that of GET
     // A client without a token that never reads would hold its answer
@@ -614,6 +632,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::uint64_t header_bytes_ = 0;  // of the header being read, as parsed so far
   bool keep_alive_ = false;
   bool head_ = false;
+  bool accepts_gzip_ = false;  // the request's Accept-Encoding takes gzip
   bool idle_ = false;
   bool linger_ = false;           // the answer was an error: half-close, drain, then close
   bool pending_ = true;           // no request of it has carried a valid token yet
