@@ -37,6 +37,7 @@
 //   as they are), else relative to the server root.
 
 #include <algorithm>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -134,8 +135,7 @@ class CrsMap {
   static Result<CrsMap> make(const OgcCrs& crs, const std::string& code, const char* where) {
     CrsMap m;
     if (!code.empty()) {
-      TA_ASSIGN_OR_RETURN(auto t, geo::SiteTransform::create(*crs.site, code, where));
-      m.transform_.emplace(std::move(t));
+      TA_ASSIGN_OR_RETURN(m.transform_, geo::sharedTransform(*crs.site, code, where));
     }
     return m;
   }
@@ -149,7 +149,7 @@ class CrsMap {
   }
 
  private:
-  std::optional<geo::SiteTransform> transform_;
+  std::shared_ptr<const geo::SiteTransform> transform_;  // null for W
 };
 
 // "http://host[:port]" when the Host header looks like one, else "" (links

@@ -66,8 +66,8 @@ Result<geo::SiteAnchor> siteFromJson(const Json& j) {
 Result<Json> siteJson(const geo::SiteAnchor& s) {
   TA_ASSIGN_OR_RETURN(const geo::Body body, geo::parseBody(s.body, "site.body"));
   TA_ASSIGN_OR_RETURN(const auto info, geo::lookUpCrs(s.crs, body, "site.crs"));
-  TA_ASSIGN_OR_RETURN(const auto transform, geo::SiteTransform::create(s, info.code, "site.crs"));
-  TA_ASSIGN_OR_RETURN(const auto linear, geo::linearReadout(transform));
+  TA_ASSIGN_OR_RETURN(const auto transform, geo::sharedTransform(s, info.code, "site.crs"));
+  TA_ASSIGN_OR_RETURN(const auto linear, geo::linearReadout(*transform));
   auto pair = [](const Eigen::Vector2d& v) { return Json::array({v.x(), v.y()}); };
   const Json readout = {{"crs", info.code},          {"axes", info.axes},
                         {"units", info.axis_units},  {"origin", pair(linear.origin)},

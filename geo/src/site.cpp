@@ -8,7 +8,10 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <memory>
 #include <utility>
+#include <vector>
 
 namespace ta::geo {
 namespace {
@@ -41,6 +44,12 @@ std::string lastProjError(PJ_CONTEXT* ctx) {
 std::string number(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::string exactNumber(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
 }
 
@@ -209,10 +218,33 @@ const char* defaultCrsOf(Body body) {
 }
 
 Result<CrsInfo> lookUpCrs(std::string_view code, Body body, const std::string& where) {
+  // Found codes only: a refusal names `where`, which differs between callers.
+  thread_local std::map<std::string, CrsInfo> found;
+  const std::string key = std::string(bodyName(body)) + "|" + std::string(code);
+  if (const auto it = found.find(key); it != found.end()) return it->second;
   ContextPtr ctx = newContext();
   if (!ctx) return Error::internal(where, "cannot make a PROJ context");
   TA_ASSIGN_OR_RETURN(Looked looked, lookUp(ctx.get(), code, body, false, where));
+  if (found.size() >= 64) found.clear();
+  found.emplace(key, looked.info);
   return std::move(looked.info);
+}
+
+Result<std::shared_ptr<const SiteTransform>> sharedTransform(const SiteAnchor& site,
+                                                             std::string_view crs_code,
+                                                             const std::string& where) {
+  thread_local std::vector<std::pair<std::string, std::shared_ptr<const SiteTransform>>> cache;
+  const std::string key = site.name + "|" + site.body + "|" + exactNumber(site.latitude_deg) + "|" +
+                          exactNumber(site.longitude_deg) + "|" + exactNumber(site.height_m) + "|" +
+                          site.crs + "|" + std::string(crs_code);
+  for (const auto& [k, t] : cache) {
+    if (k == key) return t;
+  }
+  TA_ASSIGN_OR_RETURN(SiteTransform made, SiteTransform::create(site, crs_code, where));
+  auto shared = std::make_shared<const SiteTransform>(std::move(made));
+  if (cache.size() >= 8) cache.erase(cache.begin());
+  cache.emplace_back(key, shared);
+  return shared;
 }
 
 Status validateSite(const SiteAnchor& s) {

@@ -67,7 +67,8 @@ struct CrsInfo {
 };
 
 // Looks `code` up in PROJ's database ("AUTHORITY:CODE", authority IAU_2015
-// or EPSG) and checks it lies on `body`. Errors: kInvalid at `where` for a
+// or EPSG) and checks it lies on `body`; answers are remembered per thread
+// (PROJ's database does not change under a running process). Errors: kInvalid at `where` for a
 // malformed code, one PROJ does not know, one that is neither geographic 2D
 // nor projected, and one of another body (naming both bodies and the code
 // to use instead).
@@ -104,6 +105,14 @@ struct LinearReadout {
 };
 class SiteTransform;
 Result<LinearReadout> linearReadout(const SiteTransform& transform);
+
+// SiteTransform::create's transform, shared from a small per-thread cache
+// keyed by every field of `site` and the code (a request answers from it
+// without opening PROJ's database again). The transform is this thread's:
+// use it on this thread only. Errors: those of create.
+Result<std::shared_ptr<const SiteTransform>> sharedTransform(const SiteAnchor& site,
+                                                             std::string_view crs_code,
+                                                             const std::string& where);
 
 class SiteTransform {
  public:
