@@ -8,6 +8,7 @@
 #include "json.hpp"
 #include "ta/core/mesh.hpp"
 #include "ta/core/time.hpp"
+#include "ta/core/version.hpp"
 #include "ta/formats/ply.hpp"
 #include "ta/storage/export.hpp"
 
@@ -161,6 +162,12 @@ Result<Response> getSubmap(const Call& call) {
   return r;
 }
 
+namespace {
+// The mesh of submap `id` as `format` in `frame` (validated), named `name`.
+Result<Response> submapMeshAnswer(const Call& call, SubmapId id, const std::string& format,
+                                  const std::string& frame, const std::string& name);
+}  // namespace
+
 Result<Response> getSubmapMesh(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({"format", "frame"}));
   TA_ASSIGN_OR_RETURN(const SubmapId id, parseSubmapId(call.captures.at(0), "id"));
@@ -177,7 +184,26 @@ Result<Response> getSubmapMesh(const Call& call) {
     return Error::invalid("frame", "must be sensor or site, got " + quoteInput(frame));
   }
   const std::string name = "submap-" + std::to_string(id.value) + "-" + frame;
+  // The bytes follow from the submap's version (its pose, class and mesh),
+  // the request and the writer: a tag of those, from the database alone.
+  TA_ASSIGN_OR_RETURN(const auto current, call.atlas.submap(id));
+  const std::string etag = contentEtag("submap-mesh|" + std::string(kVersion) + "|" +
+                                       call.request.target + "|" + etagOf(current));
+  if (noneMatchHits(call.request.header("if-none-match"), etag)) {
+    Response r;
+    r.status = 304;
+    r.headers.emplace_back("ETag", etag);
+    return r;
+  }
+  TA_ASSIGN_OR_RETURN(Response r, submapMeshAnswer(call, id, format, frame, name));
+  r.headers.emplace_back("ETag", etag);
+  return r;
+}
 
+namespace {
+
+Result<Response> submapMeshAnswer(const Call& call, SubmapId id, const std::string& format,
+                                  const std::string& frame, const std::string& name) {
   if (format == "draco") {
     // The blob is served as stored; re-encoding it in W would need a new
     // quantization bound, so site-frame Draco is refused rather than faked.
@@ -226,5 +252,7 @@ Result<Response> getSubmapMesh(const Call& call) {
   }
   return bytesResponse(formats::writeMeshPly(mesh), "application/octet-stream", name + ".ply");
 }
+
+}  // namespace
 
 }  // namespace ta::api

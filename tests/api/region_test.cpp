@@ -459,3 +459,30 @@ TEST_CASE("region requests past their bounds answer 413 naming the parameter, ba
         "format");
   CHECK(problemOf(api.get("/v1/region/dem?bbox=0,0,0,2&cell_m=1"), 400)["field"] == "bbox");
 }
+
+TEST_CASE(
+    "a submap's mesh answer carries an ETag of its version: 304 on a match, a new tag after a pose "
+    "edit") {
+  AdminHarness api;
+  test::addSquare(*api.atlas, 1, test::poseAt(10, 20), 2.0);
+  for (const std::string format : {"ply", "draco", "glb", "glb-plain", "obj"}) {
+    INFO(format);
+    const std::string target = "/v1/submaps/1/mesh?format=" + format;
+    const auto first = api.get(target);
+    REQUIRE(first.status == 200);
+    const std::string tag = headerOf(first, "ETag");
+    REQUIRE_FALSE(tag.empty());
+    const auto again = api.call("GET", target, {{"if-none-match", tag}});
+    CHECK(again.status == 304);
+    CHECK(again.body.empty());
+  }
+  const std::string before = headerOf(api.get("/v1/submaps/1/mesh?format=ply&frame=site"), "ETag");
+  CHECK(before != headerOf(api.get("/v1/submaps/1/mesh?format=ply"), "ETag"));
+  REQUIRE(api.call("PATCH", "/v1/submaps/1/pose", {kJson[0], {"if-match", "*"}},
+                   R"({"t": [11, 20, 0.5], "q": [1, 0, 0, 0]})")
+              .status == 200);
+  const auto moved =
+      api.call("GET", "/v1/submaps/1/mesh?format=ply&frame=site", {{"if-none-match", before}});
+  CHECK(moved.status == 200);
+  CHECK(headerOf(moved, "ETag") != before);
+}

@@ -260,9 +260,11 @@ TEST_CASE("a mesh reads back as PLY in the sensor frame and mapped by T_WS in th
   const auto sensor = api.get(base);  // ply and sensor are the defaults
   REQUIRE(sensor.status == 200);
   CHECK(sensor.content_type == "application/octet-stream");
-  REQUIRE(sensor.headers.size() == 1);
-  CHECK(sensor.headers[0].first == "Content-Disposition");
-  CHECK_THAT(sensor.headers[0].second, Catch::Contains("submap-1-sensor.ply"));
+  // The file's name and the tag of the submap's version, nothing else.
+  REQUIRE(sensor.headers.size() == 2);
+  CHECK_THAT(ta::test::headerOf(sensor, "Content-Disposition"),
+             Catch::Contains("submap-1-sensor.ply"));
+  CHECK_FALSE(ta::test::headerOf(sensor, "ETag").empty());
   CHECK(api.get(base + "?format=ply&frame=sensor").body == sensor.body);
   auto cloud_s = ta::formats::readPly(sensor.body);
   REQUIRE(cloud_s.ok());

@@ -40,7 +40,9 @@
 //                                     (GLB: relative to a local origin that the
 //                                     node matrix adds back with z-up -> glTF's
 //                                     y-up; storage/glb.hpp, export.hpp)
-//                                     Content-Disposition names the file
+//                                     Content-Disposition names the file; ETag
+//                                     of the submap's version and the request,
+//                                     If-None-Match with it answers 304
 //   PUT  /v1/scans/{scan_id}          push a scan (rover): multipart/form-data with
 //                                     a part "meta" (the sidecar JSON, sidecar.hpp;
 //                                     its scan_id must be the path's) and a part
