@@ -5,9 +5,11 @@
 #   -DINPUT=FILE -DOUTPUT=OUT.cpp -DNAMESPACE=ta::api -DFUNCTION=openApiDocument
 #       OUT.cpp defines `std::string_view NAMESPACE::FUNCTION()` returning
 #       FILE's bytes (api/openapi.json, meshing/terrain/models/default_model.json).
-#   -DMIGRATIONS=DIR -DOUTPUT=OUT.cpp
-#       OUT.cpp defines ta::storage::migrations() (storage/src/migrations.hpp)
-#       from DIR/NNNN_*.sql, which must be numbered 1, 2, 3... without gaps.
+#   -DMIGRATIONS=DIR -DOUTPUT=OUT.cpp [-DFUNCTION=outboxMigrations]
+#       OUT.cpp defines ta::storage::migrations() (storage/src/migrations.hpp),
+#       or the FUNCTION named, from DIR/NNNN_*.sql, which must be numbered
+#       1, 2, 3... without gaps (schema/ for the atlas, schema/outbox/ for
+#       the push outbox).
 #
 # A file that holds the literal's closing delimiter )ta_embed" is refused.
 # OUT.cpp is only rewritten when its text changes, so nothing recompiles
@@ -31,6 +33,9 @@ if(NOT OUTPUT)
 endif()
 
 if(MIGRATIONS)
+  if(NOT FUNCTION)
+    set(FUNCTION migrations)
+  endif()
   file(GLOB files "${MIGRATIONS}/[0-9][0-9][0-9][0-9]_*.sql")
   list(SORT files)
   set(body "")
@@ -52,7 +57,7 @@ if(MIGRATIONS)
     "\n"
     "namespace ta::storage {\n"
     "\n"
-    "const std::vector<Migration>& migrations() {\n"
+    "const std::vector<Migration>& ${FUNCTION}() {\n"
     "  static const std::vector<Migration> kMigrations = {\n"
     "${body}  };\n"
     "  return kMigrations;\n"

@@ -7,10 +7,20 @@ add_custom_command(
           -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
   DEPENDS ${ta_schema_files} ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
   COMMENT "Embedding schema migrations")
+# The push outbox's own migrations (ta/storage/outbox.hpp), numbered apart.
+file(GLOB ta_outbox_schema_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/outbox/*.sql)
+set(ta_outbox_migrations_cpp ${CMAKE_CURRENT_BINARY_DIR}/outbox_migrations_embedded.cpp)
+add_custom_command(
+  OUTPUT ${ta_outbox_migrations_cpp}
+  COMMAND ${CMAKE_COMMAND} -DMIGRATIONS=${PROJECT_SOURCE_DIR}/schema/outbox
+          -DOUTPUT=${ta_outbox_migrations_cpp} -DFUNCTION=outboxMigrations
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  DEPENDS ${ta_outbox_schema_files} ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  COMMENT "Embedding the outbox's schema migrations")
 
 # Every .cpp under src/ is part of the library.
 file(GLOB ta_storage_sources CONFIGURE_DEPENDS src/*.cpp)
-add_library(ta_storage STATIC ${ta_storage_sources} ${ta_migrations_cpp})
+add_library(ta_storage STATIC ${ta_storage_sources} ${ta_migrations_cpp} ${ta_outbox_migrations_cpp})
 target_include_directories(ta_storage PUBLIC include PRIVATE src)
 target_compile_definitions(ta_storage PRIVATE TA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ta_storage

@@ -1,5 +1,6 @@
 #pragma once
-// Schema migrations embedded from schema/*.sql at build time.
+// Schema migrations embedded at build time: the atlas's from schema/*.sql,
+// the push outbox's (outbox.hpp) from schema/outbox/*.sql.
 
 #include <vector>
 
@@ -12,5 +13,6 @@ struct Migration {
 };
 
 const std::vector<Migration>& migrations();
+const std::vector<Migration>& outboxMigrations();
 
 }  // namespace ta::storage
