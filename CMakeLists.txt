@@ -61,6 +61,8 @@ if(TA_BUILD_TESTS)
   find_package(Catch2 2.13 REQUIRED)
 endif()
 find_package(GDAL 3.6 REQUIRED)
+# `atlas push`'s HTTP(S) client (Debian's libcurl4-openssl-dev).
+find_package(CURL 7.88 REQUIRED)
 
 # Warnings live on an interface target so they apply to our code only.
 add_library(ta_warnings INTERFACE)

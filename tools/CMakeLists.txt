@@ -15,6 +15,8 @@ add_executable(atlas
   report.cpp
   svg_plot.cpp
   classify.cpp
+  push.cpp
+  push_http.cpp
 )
 target_link_libraries(atlas PRIVATE ta_cli ta_sim ta_storage CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
 # The terrain classes' colours of the report's figures, from the JSON the web
@@ -30,6 +32,9 @@ foreach(ta_class flat hill obstacles unclassified)
 endforeach()
 configure_file(class_colours.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/class_colours.hpp @ONLY)
 target_include_directories(atlas PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+# `atlas push`: HTTP(S) through libcurl (tools/push_http.cpp, its only user),
+# and the server's JSON answers.
+target_link_libraries(atlas PRIVATE CURL::libcurl nlohmann_json::nlohmann_json)
 # GeoTIFF and other rasters (tools/raster_io.cpp, the only user of GDAL).
 target_link_libraries(atlas PRIVATE GDAL::GDAL)
 # Build time: every command file parses CLI11 (header-only) and JSON; unity

@@ -51,6 +51,8 @@ void addExportCommand(CLI::App& root, CommandRunner& runner);
 // `atlas compact --db ATLAS` (tools/compact.cpp), `atlas report` (tools/report.cpp).
 void addCompactCommand(CLI::App& root, CommandRunner& runner);
 void addReportCommand(CLI::App& root, CommandRunner& runner);
+// `atlas push PATH... --url URL --token TOKEN`, `atlas push --status` (tools/push.cpp).
+void addPushCommand(CLI::App& root, CommandRunner& runner);
 // `atlas train`, `atlas classify`, `atlas eval` (tools/classify.cpp).
 void addTrainCommand(CLI::App& root, CommandRunner& runner);
 void addClassifyCommand(CLI::App& root, CommandRunner& runner);

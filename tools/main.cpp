@@ -1,4 +1,4 @@
-// `atlas`: the offline command line (simulate, mesh, ingest, check, dem, info, token).
+// `atlas`: the offline command line (simulate, mesh, ingest, push, check, dem, info, token, ...).
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   ta::tools::addSimulateCommand(app, runner);
   ta::tools::addMeshCommand(app, runner);
   ta::tools::addIngestCommand(app, runner);
+  ta::tools::addPushCommand(app, runner);
   ta::tools::addCheckCommand(app, runner);
   ta::tools::addDemCommand(app, runner);
   ta::tools::addInfoCommand(app, runner);

@@ -187,9 +187,12 @@ Result<std::optional<OutboxEntry>> Outbox::nextDue(OutboxState state, std::int64
   return std::optional<OutboxEntry>(entryFromRow(*st));
 }
 
-Result<std::optional<std::int64_t>> Outbox::earliestTry() {
+Result<std::optional<std::int64_t>> Outbox::earliestTry(std::optional<OutboxState> state) {
   TA_ASSIGN_OR_RETURN(Query st, db_->prepare("SELECT min(next_try_at_ms) FROM outbox WHERE "
-                                             "state IN ('queued', 'accepted')"));
+                                             "state IN ('queued', 'accepted') AND "
+                                             "(?1 IS NULL OR state = ?1)"));
+  st->bindOptional(1,
+                   state ? std::optional<std::string_view>(outboxStateName(*state)) : std::nullopt);
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
   if (!row || st->columnIsNull(0)) return std::optional<std::int64_t>();
   return std::optional<std::int64_t>(st->columnInt(0));

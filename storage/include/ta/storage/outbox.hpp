@@ -76,8 +76,9 @@ class Outbox {
   Result<std::optional<OutboxEntry>> nextDue(OutboxState state, std::int64_t now_ms);
 
   // The earliest next_try_at_ms of the scans still on their way (queued or
-  // accepted), or nothing when there are none: the outbox is drained.
-  Result<std::optional<std::int64_t>> earliestTry();
+  // accepted; or only those in `state`), or nothing when there are none:
+  // the outbox is drained.
+  Result<std::optional<std::int64_t>> earliestTry(std::optional<OutboxState> state = {});
 
   // queued -> accepted (the 202), due at once to be asked about.
   Status markAccepted(const ScanId& id, std::int64_t now_ms);
