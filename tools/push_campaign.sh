@@ -1,59 +1,39 @@
 #!/usr/bin/env bash
 # Pushes every scan of a campaign folder (scan_NNN.ply + scan_NNN.json, as
-# `atlas simulate` writes them) to a running atlasd over HTTP, the way a
-# rover does, then waits until each is meshed. Prints one line per scan and
-# a summary; exits 1 if a push was refused or a scan failed.
+# `atlas simulate` writes them) to a running atlasd over HTTP with `atlas
+# push`, the rover's client (its outbox in DIR: queued, sent, retried,
+# followed until each scan is stored or failed). Prints retries and
+# failures, then one summary line; exits 1 if a scan was refused or failed.
 #   tools/push_campaign.sh DIR URL [TOKEN [READ_TOKEN]]
-# TOKEN pushes (a rover's or an admin's); READ_TOKEN (default TOKEN) asks
-# for each scan's status, which a rover token may not read.
+# TOKEN pushes (a rover's or an admin's) and, a rover's reading its own
+# scans, follows them too; READ_TOKEN is accepted for older callers and not
+# needed. The `atlas` run is $ATLAS, else the build folder's
+# (BUILD_DIR, default build).
 set -euo pipefail
 dir=$1
 url=$2
 token=${3:-${ATLAS_TOKEN:-}}
-read_token=${4:-$token}
-auth=()
-[ -n "$token" ] && auth=(-H "Authorization: Bearer $token")
-read_auth=()
-[ -n "$read_token" ] && read_auth=(-H "Authorization: Bearer $read_token")
+here=$(cd "$(dirname "$0")" && pwd)
+atlas=${ATLAS:-$here/../${BUILD_DIR:-build}/tools/atlas}
+[ -x "$atlas" ] || { echo "push_campaign.sh: no atlas at $atlas (build it, or set ATLAS)" >&2; exit 1; }
 
-ids=()
-failed=0
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
 start=$(date +%s.%N)
-for ply in "$dir"/scan_*.ply; do
-  meta=${ply%.ply}.json
-  id=$(sed -n 's/^ *"scan_id": *"\([^"]*\)".*/\1/p' "$meta" | head -n 1)
-  # A 503 (the meshing queue is full) is retried after the time it asks for.
-  while true; do
-    code=$(curl -sS -o /tmp/push.$$ -D /tmp/push.$$.h -w '%{http_code}' -X PUT "${auth[@]}" \
-      -F "meta=@$meta;type=application/json" -F "points=@$ply;type=application/octet-stream" \
-      "$url/v1/scans/$id")
-    if [ "$code" = 503 ]; then
-      sleep "$(sed -n 's/^[Rr]etry-[Aa]fter: *\([0-9]*\).*/\1/p' /tmp/push.$$.h | head -n 1)"
-      continue
-    fi
-    break
-  done
-  if [ "$code" != 202 ]; then
-    echo "push $(basename "$ply"): HTTP $code $(cat /tmp/push.$$)" >&2
-    failed=1
-    continue
-  fi
-  ids+=("$id")
-done
-pushed=$(date +%s.%N)
-for id in "${ids[@]}"; do
-  while true; do
-    status=$(curl -sS "${read_auth[@]}" "$url/v1/scans/$id?wait_ms=30000" | sed -n 's/.*"status":"\([a-z]*\)".*/\1/p')
-    case $status in
-      done) break ;;
-      failed) echo "scan $id failed" >&2; failed=1; break ;;
-      queued|processing) ;;
-      *) echo "scan $id: unexpected answer" >&2; failed=1; break ;;
-    esac
-  done
-done
+echo "$start" >"$tmp/pushed"
+n=0
+status=0
+# The token goes through the environment, not the command line (ps shows that).
+ATLAS_TOKEN=$token "$atlas" push "$dir" --url "$url" >"$tmp/out" 2>&1 || status=$?
+while IFS= read -r line; do
+  case $line in
+    queued*) n=$((n + 1)) ;;
+    accepted* | stored*) ;;
+    outbox*) echo "$line" ;;
+    *) echo "$line" >&2 ;;
+  esac
+done <"$tmp/out"
 end=$(date +%s.%N)
-rm -f /tmp/push.$$ /tmp/push.$$.h
-awk -v n=${#ids[@]} -v s="$start" -v p="$pushed" -v e="$end" 'BEGIN {
-  printf "pushed %d scans in %.1f s; all meshed after %.1f s: %.1f scans/min\n", n, p - s, e - s, n * 60 / (e - s) }'
-exit $failed
+awk -v n="$n" -v s="$start" -v e="$end" 'BEGIN {
+  printf "pushed %d scans; all meshed after %.1f s: %.1f scans/min\n", n, e - s, n * 60 / (e - s) }'
+exit "$status"

@@ -2,7 +2,8 @@
 # `make run`: start atlasd on the embedded default atlas. An empty atlas is
 # first seeded the way a rover team would: the simulator's site DEM is
 # loaded through PUT /v1/dem and a demo campaign is pushed scan by scan
-# through PUT /v1/scans/{id}, with demo tokens made for the purpose.
+# through PUT /v1/scans/{id} by `atlas push` (the rover's client, its outbox
+# in the demo folder), with demo tokens made for the purpose.
 # Called by the Makefile after the build.
 set -euo pipefail
 BUILD_DIR=${BUILD_DIR:-build}
@@ -62,11 +63,11 @@ done
 # marker stays until it finishes; a repeated push is answered as the first).
 if [ -f "$DB.seeding" ] || "$atlas" info --db "$DB" | grep -qx 'scans: 0'; then
   touch "$DB.seeding"
-  echo "make run: loading the site DEM (PUT /v1/dem) and pushing the demo campaign (PUT /v1/scans/{id}, 91 scans)"
+  echo "make run: loading the site DEM (PUT /v1/dem) and pushing the demo campaign (atlas push: PUT /v1/scans/{id}, 91 scans)"
   echo "make run: open $url/ to watch the scans arrive in the web viewer"
   curl -fsS -X PUT -H "Authorization: Bearer $admin" -H "Content-Type: text/plain" \
     --data-binary "@$DEMO_DIR/dem.asc" "$url/v1/dem?source=simulator" >/dev/null
-  "$here/push_campaign.sh" "$DEMO_DIR" "$url" "$rover"
+  ATLAS=$atlas "$here/push_campaign.sh" "$DEMO_DIR" "$url" "$rover"
   rm -f "$DB.seeding"
 fi
 

@@ -41,6 +41,8 @@ scan_id=$(sed -n 's/^ *"scan_id": *"\([^"]*\)".*/\1/p' "$work/demo/scan_000.json
 script=$work/readme.sh
 {
   echo 'set -euo pipefail'
+  # push_campaign.sh runs the atlas under test.
+  echo "export ATLAS='$atlas'"
   # A refused request fails the script, as it would fail the reader.
   echo 'curl() { command curl -fsS "$@"; }'
   echo "ogrinfo() { command ogrinfo \"\$@\" | tee -a '$work/ogrinfo.txt'; }"

@@ -149,8 +149,10 @@ async function main() {
     body: readFileSync(join(scans, 'dem.asc')),
   });
   if (dem.status !== 200) throw new Error(`PUT /v1/dem: ${dem.status} ${await dem.text()}`);
-  // An admin pushes (for any rover) and may read the queue that push_campaign.sh waits on.
-  run('bash', [args.push, join(work, 'first'), url, admin]);
+  // An admin pushes (for any rover) and may read the queue that push_campaign.sh waits on,
+  // with the atlas under test (its `atlas push`).
+  const pushEnv = { env: { ...process.env, ATLAS: args.atlas } };
+  run('bash', [args.push, join(work, 'first'), url, admin], pushEnv);
 
   // ---- the static routes over raw HTTP --------------------------------------
   const index = await rawGet(port, '/');
@@ -327,7 +329,7 @@ async function main() {
   await page.evaluate(() => window.atlasViewer.view.setCacheLimit(24));
 
   // Live: scans pushed now appear without a reload.
-  run('bash', [args.push, join(work, 'later'), url, admin]);
+  run('bash', [args.push, join(work, 'later'), url, admin], pushEnv);
   await page.waitForSelector(`body[data-footprints="${FIRST + LATER}"]`, { timeout: 60000 }).catch(() => {});
   const live = Number(await page.getAttribute('body', 'data-footprints'));
   check(`scans pushed while the page is open appear without a reload (${FIRST} -> ${FIRST + LATER})`,
