@@ -123,14 +123,17 @@ target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/s
 ta_add_test_binary(tools_tests
   SOURCES tools/ingest_crash_test.cpp tools/atlas_cli_test.cpp tools/classify_cli_test.cpp
           tools/compact_cli_test.cpp tools/compact_crash_test.cpp tools/report_test.cpp
-          tools/svg_plot_test.cpp tools/readers_cli_test.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
-  LIBS ta_storage ta_sim)
-target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>")
+          tools/svg_plot_test.cpp tools/readers_cli_test.cpp tools/push_cli_test.cpp
+          ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
+  LIBS ta_storage ta_sim Threads::Threads)
+# push_cli_test runs atlas push against a live atlasd behind a proxy of its own.
+target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>"
+                                               TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
 # The report's plot writer is tested as a unit (tools/svg_plot.hpp).
 target_include_directories(tools_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools ${CMAKE_BINARY_DIR}/tools/generated)
 target_compile_definitions(tools_tests PRIVATE
   TA_CLASS_COLOURS_JSON="${PROJECT_SOURCE_DIR}/web/src/class_colours.json")
-add_dependencies(tools_tests atlas)
+add_dependencies(tools_tests atlas atlasd)
 
 # atlas export and dem import, and the tests' LAS files, read back by
 # third-party readers: node runs tests/js/check_glb.mjs (gltf-validator,

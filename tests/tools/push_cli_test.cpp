@@ -1,0 +1,262 @@
+// `atlas push` as a rover lives it: against a real atlasd behind a TCP proxy
+// the test runs on loopback, with the link cut (also mid-body), the server
+// killed and restarted, and the push itself killed and resumed; a second
+// push on the same outbox; a 409 kept as failed; --status.
+
+#include <poll.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <sys/wait.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "storage/fixtures.hpp"
+#include "support/atlasd_process.hpp"
+#include "support/child_process.hpp"
+#include "support/tcp_proxy.hpp"
+#include "support/temp_dir.hpp"
+#include "support/tokens.hpp"
+#include "ta/formats/files.hpp"
+#include "ta/formats/sidecar.hpp"
+#include "ta/sim/campaign.hpp"
+#include "ta/storage/atlas.hpp"
+#include "tools/run_atlas.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using ta::test::AtlasdProcess;
+using ta::test::ChildProcess;
+using ta::test::ChildStderr;
+using ta::test::TcpProxy;
+
+constexpr auto kDeadline = 60s;
+
+// Lines of a child's stdout, each within a deadline (read(2) on the pipe).
+class Lines {
+ public:
+  explicit Lines(FILE* out) : fd_(fileno(out)) {}
+
+  // The next line, or nothing once the child closed its stdout or the
+  // deadline passed.
+  std::optional<std::string> next(std::chrono::steady_clock::time_point deadline) {
+    while (true) {
+      if (const auto nl = buf_.find('\n'); nl != std::string::npos) {
+        std::string line = buf_.substr(0, nl);
+        buf_.erase(0, nl + 1);
+        seen_ += line + "\n";
+        return line;
+      }
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0) return std::nullopt;
+      pollfd p{fd_, POLLIN, 0};
+      if (poll(&p, 1, static_cast<int>(left.count())) <= 0) continue;
+      char chunk[4096];
+      const ssize_t n = read(fd_, chunk, sizeof chunk);
+      if (n <= 0) return std::nullopt;
+      buf_.append(chunk, static_cast<std::size_t>(n));
+    }
+  }
+
+  // Reads until a line starting with `prefix`; false if none came in time.
+  bool until(const std::string& prefix, int count = 1) {
+    const auto deadline = std::chrono::steady_clock::now() + kDeadline;
+    while (count > 0) {
+      auto line = next(deadline);
+      if (!line) return false;
+      if (line->rfind(prefix, 0) == 0) --count;
+    }
+    return true;
+  }
+
+  // Everything read so far, for INFO.
+  const std::string& seen() const { return seen_; }
+
+ private:
+  int fd_;
+  std::string buf_, seen_;
+};
+
+// A campaign of `n` small scans written as the simulator writes them; their ids.
+std::vector<ta::ScanId> writeCampaign(const std::filesystem::path& dir, std::size_t n) {
+  ta::sim::CampaignParams params;
+  params.scan_count = n;
+  params.lidar.target_points = 3000;
+  REQUIRE(ta::sim::runCampaign(ta::test::site(), params, dir).ok());
+  std::vector<ta::ScanId> ids;
+  for (std::size_t i = 0; i < n; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "scan_%03zu.json", i);
+    auto json = ta::formats::readFileBytes(dir / name);
+    REQUIRE(json.ok());
+    auto meta = ta::formats::parseSidecar(*json);
+    REQUIRE(meta.ok());
+    ids.push_back(meta->scan_id);
+  }
+  return ids;
+}
+
+// `atlas push` with its stdout on a pipe the test reads; no proxy but ours.
+std::unique_ptr<ChildProcess> startPush(std::vector<std::string> args) {
+  // libcurl would route loopback through a proxy the environment names.
+  setenv("no_proxy", "127.0.0.1,localhost", 1);
+  args.insert(args.begin(), "push");
+  args.insert(args.end(), {"--proxy", "", "--max-backoff-s", "0.3"});
+  return std::make_unique<ChildProcess>(TA_ATLAS_PATH, args);
+}
+
+std::string url(unsigned short port) {
+  return "http://127.0.0.1:" + std::to_string(port);
+}
+
+int exitStatus(int status) {
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "atlas push stores every scan exactly once through links cut mid-body, an atlasd killed and "
+    "restarted, and a push killed and resumed") {
+  ta::test::TempDir dir;
+  const auto scans = dir.path() / "scans";
+  const auto ids = writeCampaign(scans, 6);
+  const std::string db = (dir.path() / "atlas.db").string();
+  const std::string token = ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
+  const std::string outbox = (dir.path() / "outbox.sqlite").string();
+
+  auto server = std::make_unique<AtlasdProcess>(ta::test::kAtlasd, db,
+                                                std::vector<std::string>{"--mesh-workers", "1"});
+  TcpProxy proxy(server->port());
+  // The first two pushes lose their link 1500 bytes in: past the request
+  // header, in the middle of the multipart body.
+  proxy.cutNext(2, 1500);
+  auto push =
+      startPush({scans.string(), "--url", url(proxy.port()), "--token", token, "--outbox", outbox});
+  Lines lines(push->out());
+  REQUIRE(lines.until("accepted", 2));
+  INFO(lines.seen());
+  CHECK(proxy.cuts() == 2);
+  CHECK(lines.seen().find("retry ") != std::string::npos);
+
+  // The server dies without a word; the link is down while it is away.
+  server->stop(SIGKILL);
+  server.reset();
+  REQUIRE(lines.until("retry"));
+  server = std::make_unique<AtlasdProcess>(ta::test::kAtlasd, db,
+                                           std::vector<std::string>{"--mesh-workers", "1"});
+  proxy.setUpstream(server->port());
+  REQUIRE(lines.until("accepted"));
+
+  // The push dies too, between two steps, and is started again on its
+  // outbox alone: it resumes.
+  push->stop(SIGKILL);
+  push = startPush({"--url", url(proxy.port()), "--token", token, "--outbox", outbox});
+  Lines resumed(push->out());
+  const auto deadline = std::chrono::steady_clock::now() + kDeadline;
+  std::string last;
+  while (auto line = resumed.next(deadline)) last = *line;
+  INFO(resumed.seen());
+  CHECK(exitStatus(push->wait()) == 0);
+  CHECK(last.find("0 queued, 0 accepted, 0 failed left") != std::string::npos);
+  server->stop();
+  server.reset();
+
+  // Stored exactly once each: one done record and one submap per scan.
+  auto atlas = ta::storage::Atlas::open(db);
+  REQUIRE(atlas.ok());
+  auto records = (*atlas)->listScans(std::nullopt, 100);
+  REQUIRE(records.ok());
+  CHECK(records->size() == ids.size());
+  std::set<ta::ScanId> seen;
+  std::set<std::int64_t> submaps;
+  for (const auto& r : *records) {
+    CHECK(r.status == ta::storage::ScanStatus::kDone);
+    seen.insert(r.scan_id);
+    if (r.submap) submaps.insert(r.submap->value);
+  }
+  CHECK(seen == std::set<ta::ScanId>(ids.begin(), ids.end()));
+  CHECK(submaps.size() == ids.size());
+  auto summary = (*atlas)->summary();
+  REQUIRE(summary.ok());
+  CHECK(summary->submaps == ids.size());
+
+  // Forgotten once stored: the outbox is empty.
+  const auto status = ta::test::runAtlas({"push", "--status", "--outbox", outbox}, kDeadline);
+  CHECK(status.exit_code == 0);
+  CHECK(status.output == "outbox " + outbox + ": 0 queued, 0 accepted, 0 failed\n");
+}
+
+TEST_CASE(
+    "a second atlas push on the same outbox exits naming the one that holds it, and --status shows "
+    "the scans waiting") {
+  ta::test::TempDir dir;
+  const auto scans = dir.path() / "scans";
+  const auto ids = writeCampaign(scans, 2);
+  // A link that is down: every connection dropped before a byte.
+  TcpProxy proxy(1);
+  proxy.setDown(true);
+  auto first = startPush({scans.string(), "--url", url(proxy.port()), "--token", "ta_x"});
+  Lines lines(first->out());
+  REQUIRE(lines.until("retry"));
+
+  const auto second = ta::test::runAtlas(
+      {"push", scans.string(), "--url", url(proxy.port()), "--token", "ta_x"}, kDeadline);
+  CHECK(second.exit_code == 1);
+  CHECK_THAT(second.output, Catch::Contains("is in use by another atlas push (atlas push pid " +
+                                            std::to_string(first->pid())));
+
+  // Beside the running push, read-only: both scans queued, with the link's error.
+  const std::string outbox = (scans / "atlas-outbox.sqlite").string();
+  const auto status = ta::test::runAtlas({"push", "--status", "--outbox", outbox}, kDeadline);
+  INFO(status.output);
+  CHECK(status.exit_code == 0);
+  CHECK_THAT(status.output,
+             Catch::StartsWith("outbox " + outbox + ": 2 queued, 0 accepted, 0 failed\n"));
+  for (const auto& id : ids) CHECK_THAT(status.output, Catch::Contains("queued " + id.str() + " "));
+
+  // Stopped, it says what is left and exits non-zero: the scans wait for the next run.
+  CHECK(exitStatus(first->stop(SIGTERM)) == 1);
+  while (lines.next(std::chrono::steady_clock::now() + 1s)) {
+  }
+  CHECK_THAT(lines.seen(), Catch::Contains("2 queued, 0 accepted, 0 failed left"));
+}
+
+TEST_CASE("atlas push keeps a scan the server answers 409 (same id, other content) as failed") {
+  ta::test::TempDir dir;
+  const auto scans = dir.path() / "scans";
+  const auto ids = writeCampaign(scans, 1);
+  const std::string db = (dir.path() / "atlas.db").string();
+  const std::string token = ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
+  AtlasdProcess server(ta::test::kAtlasd, db, {"--mesh-workers", "1"});
+
+  auto first = startPush({scans.string(), "--url", url(server.port()), "--token", token});
+  CHECK(exitStatus(first->wait()) == 0);
+
+  // The same sidecar (so the same id) over other points, from a new outbox.
+  auto points = ta::formats::readPointFile(scans / "scan_000.ply");
+  REQUIRE(points.ok());
+  points->points_s.pop_back();
+  REQUIRE(ta::formats::writeFileBytes(
+              scans / "scan_000.ply",
+              ta::formats::writePly(*points, ta::formats::PlyEncoding::kBinaryLittleEndian))
+              .ok());
+  const std::string outbox = (dir.path() / "other.sqlite").string();
+  auto again = startPush(
+      {scans.string(), "--url", url(server.port()), "--token", token, "--outbox", outbox});
+  Lines lines(again->out());
+  REQUIRE(lines.until("failed " + ids[0].str() + ": HTTP 409"));
+  CHECK(exitStatus(again->wait()) == 1);
+  const auto status = ta::test::runAtlas({"push", "--status", "--outbox", outbox}, kDeadline);
+  CHECK_THAT(status.output, Catch::Contains(": 0 queued, 0 accepted, 1 failed\n"));
+  CHECK_THAT(status.output, Catch::Contains("failed " + ids[0].str()));
+  CHECK_THAT(status.output, Catch::Contains("already pushed with other content"));
+}
