@@ -277,6 +277,7 @@ int main(int argc, char** argv) {
   if (!recovered.ok()) return reportError(recovered.error());
   if (*recovered > 0) spdlog::info("recovered {} interrupted scans", *recovered);
   opt.service.ingest = &workers;
+  opt.service.crop = opt.ingest.params.meshing.crop;
   opt.service.metrics = &metrics;
   const ta::api::Service service({kVersion, opt.db_path}, **atlas, opt.service);
   // Never a header (Authorization stays out of every log) and never the

@@ -32,6 +32,7 @@ struct Call {
   IngestQueue* ingest = nullptr;      // the meshing pool, when there is one
   const Metrics* metrics = nullptr;   // the server's counters, when there are any
   std::string_view web_root = {};     // ServiceOptions::web_root
+  const meshing::CropParams* crop = nullptr;  // ServiceOptions::crop
 };
 
 using Handler = Result<Response> (*)(const Call& call);

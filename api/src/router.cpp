@@ -176,7 +176,7 @@ Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storag
   auto params = QueryParams::parse(r.query);
   if (!params.ok()) return problemFor(params.error());
   Call call{info,           atlas,           request,         *params, {}, std::move(r.caller),
-            options.ingest, options.metrics, options.web_root};
+            options.ingest, options.metrics, options.web_root, &options.crop};
   for (const auto raw : r.captures) {
     auto decoded = percentDecode(raw, "path");
     if (!decoded.ok()) return problemFor(decoded.error());
@@ -227,6 +227,8 @@ int httpStatusFor(ErrorCode code) {
       return 413;
     case ErrorCode::kUnsupported:
       return 415;
+    case ErrorCode::kUnprocessable:
+      return 422;
     // The atlas cannot take it now: locked, its disk full, its I/O failing.
     // Nothing was changed (each write is one transaction), and it may well
     // succeed later, so 503 with Retry-After rather than a 500 that reads

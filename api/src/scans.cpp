@@ -1,6 +1,7 @@
 // The scan queue from outside: a rover pushes a scan, anyone with read
 // access follows it to its submap.
 
+#include <algorithm>
 #include <chrono>
 #include <limits>
 
@@ -189,6 +190,12 @@ Result<Response> putScan(const Call& call) {
     return Error{e.code, e.where == "rover_id" ? "meta.rover_id" : e.where, e.detail};
   }
   TA_ASSIGN_OR_RETURN(scan.cloud, readPointsPart(*points_part, scan.meta.T_WS));
+  {
+    // Refused now what the meshing pool would fail after a 202.
+    meshing::CropParams crop = call.crop ? *call.crop : meshing::CropParams{};
+    crop.max_range_m = std::min(crop.max_range_m, scan.meta.sensor.max_range_m);
+    TA_RETURN_IF_ERROR(meshing::checkTriangulable(scan.cloud, crop));
+  }
 
   // Backpressure before the commit, except for a scan already accepted: a
   // retry of it must be answered as the first push was.

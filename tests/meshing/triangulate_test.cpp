@@ -252,6 +252,47 @@ TEST_CASE("fewer than three usable points is a crop error that says what was dro
   CHECK_THAT(r.error().detail, Catch::Contains(std::to_string(cloud.size()) + " input points"));
 }
 
+TEST_CASE(
+    "checkTriangulable refuses fewer than 3 points after the crop and directions on one line, and "
+    "takes a scan whose far points the crop drops",
+    "[triangulate]") {
+  const CropParams params;
+  // Far, NaN and zero-range points are dropped, not refused: a raster remains.
+  PointCloud mixed = smallRaster(5, 5);
+  mixed.points_s.push_back(pointAt(80.0, 0.3, 0.1));
+  mixed.points_s.push_back({kNaN, 0.0f, 1.0f});
+  mixed.points_s.push_back({0.0f, 0.0f, 0.0f});
+  CHECK(ta::meshing::checkTriangulable(mixed, params).ok());
+
+  PointCloud far;
+  for (int i = 0; i < 50; ++i) far.points_s.push_back(pointAt(60.0 + i, i * kDegToRad, 0.0));
+  far.points_s.push_back(pointAt(10.0, 0.0, 0.0));
+  far.points_s.push_back(pointAt(10.0, 0.1, 0.0));
+  const auto few = ta::meshing::checkTriangulable(far, params);
+  REQUIRE_FALSE(few.ok());
+  CHECK(few.error().code == ta::ErrorCode::kUnprocessable);
+  CHECK(few.error().where == "points");
+  CHECK_THAT(few.error().detail, Catch::Contains("fewer than 3 usable points"));
+  CHECK_THAT(few.error().detail, Catch::Contains("50 beyond 50 m"));
+
+  // A column of directions (one azimuth), however many points: a line.
+  PointCloud column;
+  for (int i = 0; i < 40; ++i) column.points_s.push_back(pointAt(10.0, 0.2, -i * kDegToRad));
+  const auto line = ta::meshing::checkTriangulable(column, params);
+  REQUIRE_FALSE(line.ok());
+  CHECK(line.error().code == ta::ErrorCode::kUnprocessable);
+  CHECK_THAT(line.error().detail, Catch::Contains("collinear"));
+  // Three copies of one direction merge to one point: too few.
+  PointCloud same;
+  for (double r : {5.0, 6.0, 7.0}) same.points_s.push_back(pointAt(r, 0.2, 0.1));
+  const auto merged = ta::meshing::checkTriangulable(same, params);
+  REQUIRE_FALSE(merged.ok());
+  CHECK_THAT(merged.error().detail, Catch::Contains("fewer than 3"));
+  // What checkTriangulable takes, the triangulation takes too.
+  CHECK(triangulateScan(mixed, params).ok());
+  CHECK_FALSE(triangulateScan(column, params).ok());
+}
+
 TEST_CASE("usable points all collinear in angle space are a triangulate error", "[triangulate]") {
   PointCloud cloud;
   SECTION("a horizontal row on the horizon") {

@@ -7,6 +7,7 @@ int exitCodeFor(ErrorCode code) {
     case ErrorCode::kInvalid:
     case ErrorCode::kUnsupported:
     case ErrorCode::kTooLarge:
+    case ErrorCode::kUnprocessable:
       return kExitUsage;
     case ErrorCode::kNotFound:
       return kExitNotFound;

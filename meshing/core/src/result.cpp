@@ -26,6 +26,8 @@ const char* errorCodeName(ErrorCode code) {
       return "io";
     case ErrorCode::kUnsupported:
       return "unsupported";
+    case ErrorCode::kUnprocessable:
+      return "unprocessable";
     case ErrorCode::kInternal:
       return "internal";
   }

@@ -134,6 +134,15 @@ Result<ScanMeta> parseSidecar(std::string_view text) {
   }
   TA_ASSIGN_OR_RETURN(const auto when, string(j, "captured_at", ""));
   TA_ASSIGN_OR_RETURN(meta.captured_at_ms, parseRfc3339(when, "captured_at"));
+  // Outside this range a time does not come back as it went in (a year
+  // 10000 has five digits, e.g. 9999-12-31T23:59:60Z folded onto the next
+  // second), so it is refused here rather than fail after it was accepted.
+  if (meta.captured_at_ms < kMinCapturedAtMs || meta.captured_at_ms > kMaxCapturedAtMs) {
+    return Error::unprocessable("captured_at",
+                                "'" + std::string(when.substr(0, 40)) +
+                                    "' is outside 1970-01-01T00:00:00Z..9999-12-31T23:59:59.999Z, "
+                                    "the capture times the atlas stores");
+  }
   const auto pose = j.find("pose");
   if (pose == j.end()) return Error::invalid("pose", "required");
   TA_ASSIGN_OR_RETURN(meta.T_WS, parsePose(*pose));

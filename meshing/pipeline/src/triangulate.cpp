@@ -132,6 +132,22 @@ Status validateCropParams(const CropParams& params, const std::string& where) {
   return {};
 }
 
+Status checkTriangulable(const PointCloud& cloud, const CropParams& params) {
+  TA_RETURN_IF_ERROR(validateCropParams(params));
+  TriangulationReport report;
+  report.input_points = cloud.size();
+  detail::AngularPoints pts = detail::cropScan(cloud, params, 1, report);
+  auto refuse = [&](const Error& e) { return Error::unprocessable("points", e.detail); };
+  if (pts.size() < 3) return refuse(tooFewPoints(report, params));
+  detail::placeSeam(pts.azimuth_rad);
+  // As triangulateScanInParts decides it: within the duplicate tolerance of
+  // a line is a line.
+  if (!detail::nearlyCollinear(pts, params.duplicate_angle_rad)) return {};
+  report.merged_duplicates += detail::mergeDuplicates(pts, params.duplicate_angle_rad);
+  if (pts.size() < 3) return refuse(tooFewPoints(report, params));
+  return refuse(collinearPoints(pts.size()));
+}
+
 Result<Triangulation> triangulateScan(const PointCloud& cloud, const CropParams& params,
                                       unsigned threads) {
   return detail::triangulateScanInParts(cloud, params, threads, 0);

@@ -196,6 +196,7 @@
 #include "ta/api/http.hpp"
 #include "ta/api/ingest_queue.hpp"
 #include "ta/api/metrics.hpp"
+#include "ta/meshing/triangulate.hpp"
 #include "ta/storage/atlas.hpp"
 
 namespace ta::api {
@@ -239,6 +240,11 @@ struct ServiceOptions {
   // build` writes it into the build folder's web/), served at / and
   // /assets/{file}; empty: those answer 404.
   std::string web_root = {};
+  // The crop the meshing pool runs with (its max_range_m, narrowed by each
+  // scan's sensor, and duplicate_angle_rad): a push that would leave fewer
+  // than 3 points in directions not all on one line is refused with 422 by
+  // the same rule (meshing::checkTriangulable) rather than accepted to fail.
+  meshing::CropParams crop = {};
 };
 
 // What a request's header alone decides, before a byte of its body is read.

@@ -23,6 +23,8 @@ enum class ErrorCode {
   kCorrupt,       // stored data failed its checksum or decode
   kIo,            // the file system or database failed
   kUnsupported,   // well-formed but not something we handle
+  kUnprocessable, // well-formed and of a kind we handle, but unusable: a scan
+                  // that cannot be meshed, a time outside what we store
   kInternal,      // a third-party library failed unexpectedly
 };
 
@@ -66,6 +68,9 @@ struct Error {
   }
   static Error unsupported(std::string where, std::string detail) {
     return {ErrorCode::kUnsupported, std::move(where), std::move(detail)};
+  }
+  static Error unprocessable(std::string where, std::string detail) {
+    return {ErrorCode::kUnprocessable, std::move(where), std::move(detail)};
   }
   static Error internal(std::string where, std::string detail) {
     return {ErrorCode::kInternal, std::move(where), std::move(detail)};

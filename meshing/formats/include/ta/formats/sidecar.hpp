@@ -12,6 +12,7 @@
 // }
 // Unknown keys are ignored so that newer writers stay readable.
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -20,7 +21,14 @@
 
 namespace ta::formats {
 
-// Parses and validates a sidecar. Errors name the field ("pose.q").
+// The capture times a sidecar may carry, in ms since the Unix epoch:
+// 1970-01-01T00:00:00Z to 9999-12-31T23:59:59.999Z (UTC, after the offset).
+inline constexpr std::int64_t kMinCapturedAtMs = 0;
+inline constexpr std::int64_t kMaxCapturedAtMs = 253402300799999;
+
+// Parses and validates a sidecar. Errors name the field ("pose.q"): kInvalid
+// for malformed JSON or fields, kUnprocessable ("captured_at") for a
+// well-formed time outside [kMinCapturedAtMs, kMaxCapturedAtMs].
 Result<ScanMeta> parseSidecar(std::string_view json);
 
 // Writes the sidecar as pretty-printed JSON (deterministic key order).

@@ -34,6 +34,16 @@ struct TriangulationReport {
   bool full_circle = false;  // the azimuths wrap around (360 deg pan)
 };
 
+// Whether a scan leaves anything to triangulate, checked before it is
+// accepted (PUT /v1/scans) without triangulating it: after the crop of
+// `params` (NaN, zero range and points beyond max_range_m dropped, which is
+// the crop's job and no reason to refuse) at least 3 points remain, and
+// their directions (azimuth, elevation), duplicates merged, are not all on
+// one line. Linear in the points (a sort only when they are nearly on one
+// line). Errors: kUnprocessable ("points") naming the reason and the
+// crop's counts; kInvalid for params out of range.
+Status checkTriangulable(const PointCloud& cloud, const CropParams& params);
+
 // Crops `cloud` and returns the Delaunay triangulation of the kept points in
 // (azimuth, elevation). Vertex i of the mesh is input point source_index[i].
 // A scan whose azimuths cover the full circle (largest azimuth gap below
