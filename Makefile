@@ -29,7 +29,7 @@ LISTEN ?= 127.0.0.1:8080
 DEB_PACKAGES := \
   build-essential cmake ninja-build ccache pkg-config \
   libeigen3-dev libcgal-dev libgmp-dev libmpfr-dev \
-  libdraco-dev libsqlite3-dev libzstd-dev zlib1g-dev libssl-dev \
+  libdraco-dev libsqlite3-dev libzstd-dev zlib1g-dev libssl-dev libcurl4-openssl-dev \
   libboost-dev libboost-system-dev nlohmann-json3-dev \
   libcli11-dev libspdlog-dev libfmt-dev \
   catch2 curl python3-jsonschema gdal-bin \

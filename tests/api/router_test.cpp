@@ -91,6 +91,7 @@ TEST_CASE("every error code maps to one HTTP status") {
   CHECK(ta::api::httpStatusFor(ta::ErrorCode::kNotFound) == 404);
   CHECK(ta::api::httpStatusFor(ta::ErrorCode::kConflict) == 409);
   CHECK(ta::api::httpStatusFor(ta::ErrorCode::kUnsupported) == 415);
+  CHECK(ta::api::httpStatusFor(ta::ErrorCode::kUnprocessable) == 422);
   CHECK(ta::api::httpStatusFor(ta::ErrorCode::kCorrupt) == 500);
   CHECK(ta::api::httpStatusFor(ta::ErrorCode::kBusy) == 503);
   const auto p = ta::api::problemFor(ta::Error::invalid("pose.q", "not a unit quaternion"));

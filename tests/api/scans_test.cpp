@@ -8,6 +8,8 @@
 #include "support/point_writers.hpp"
 #include "support/scan_push.hpp"
 #include "ta/api/service.hpp"
+#include "ta/core/time.hpp"
+#include "ta/formats/sidecar.hpp"
 #include "ta/formats/xyz.hpp"
 #include "ta/storage/ingest.hpp"
 
@@ -210,6 +212,82 @@ TEST_CASE("a bad push is refused with the status and field that say why, and que
   }
   CHECK(h.api.atlas->summary()->scans_queued == 0);
   CHECK(h.queue.queued == 0);
+}
+
+TEST_CASE(
+    "a push that leaves fewer than 3 points in non-collinear directions after the crop is 422 "
+    "naming the reason, and queues nothing") {
+  PushHarness h;
+  const Scan good = test::simScan(40, 30, 6, 60, 2000);
+  auto point = [](double range_m, double az_rad, double el_rad) {
+    return Eigen::Vector3f(static_cast<float>(range_m * std::cos(el_rad) * std::cos(az_rad)),
+                           static_cast<float>(range_m * std::cos(el_rad) * std::sin(az_rad)),
+                           static_cast<float>(range_m * std::sin(el_rad)));
+  };
+  Scan far = good;
+  far.meta.scan_id = test::idOf(41);
+  far.cloud.points_s.clear();
+  for (int i = 0; i < 100; ++i) far.cloud.points_s.push_back(point(60.0 + i, 0.01 * i, -0.1));
+  far.cloud.points_s.push_back(point(10.0, 0.0, -0.1));
+  Scan column = good;
+  column.meta.scan_id = test::idOf(42);
+  column.cloud.points_s.clear();
+  for (int i = 0; i < 100; ++i) column.cloud.points_s.push_back(point(10.0, 0.3, -0.005 * i));
+  // The sensor's own max_range_m narrows the crop: all of these lie past 20 m.
+  Scan narrow = good;
+  narrow.meta.scan_id = test::idOf(43);
+  narrow.meta.sensor.max_range_m = 20.0;
+  narrow.cloud.points_s.clear();
+  for (int i = 0; i < 100; ++i) narrow.cloud.points_s.push_back(point(25.0, 0.01 * i, -0.001 * i));
+  for (const auto& [scan, says] : std::vector<std::pair<Scan, std::string>>{
+           {far, "fewer than 3 usable points: 1 of 101 input points usable"},
+           {column, "collinear"},
+           {narrow, "100 beyond 20 m"}}) {
+    INFO(says);
+    const auto body = problemOf(h.push(scan), 422);
+    CHECK(body["field"] == "points");
+    CHECK(body["title"] == "unprocessable");
+    CHECK_THAT(body["detail"].get<std::string>(), Catch::Contains(says));
+  }
+  CHECK(h.api.atlas->summary()->scans_queued == 0);
+  CHECK(h.queue.queued == 0);
+  // Far points among enough good ones are the crop's to drop, not a reason to refuse.
+  Scan mixed = good;
+  mixed.meta.scan_id = test::idOf(44);
+  for (int i = 0; i < 50; ++i) mixed.cloud.points_s.push_back(point(70.0, 0.01 * i, 0.0));
+  CHECK(h.push(mixed).status == 202);
+}
+
+TEST_CASE(
+    "a pushed captured_at past 9999-12-31 (9999-12-31T23:59:60Z) or before 1970 is 422 naming "
+    "meta.captured_at, and the last millisecond of 9999 is stored as sent") {
+  PushHarness h;
+  const Scan scan = test::simScan(45, 30, 6, 60, 2000);
+  const std::string sent = formats::writeSidecar(scan.meta);
+  const std::string when = formatRfc3339(scan.meta.captured_at_ms);
+  auto pushAt = [&](const std::string& at) {
+    std::string meta = sent;
+    meta.replace(meta.find(when), when.size(), at);
+    auto parts = test::scanParts(scan);
+    parts[0].body = meta;
+    return h.put(scan.meta.scan_id.str(), test::formBody(parts));
+  };
+  for (const char* at : {"9999-12-31T23:59:60Z", "1969-12-31T23:59:59Z",
+                         "9999-12-31T23:59:59-01:00"}) {
+    INFO(at);
+    const auto body = problemOf(pushAt(at), 422);
+    CHECK(body["field"] == "meta.captured_at");
+    CHECK_THAT(body["detail"].get<std::string>(), Catch::Contains(at));
+  }
+  CHECK(h.api.atlas->summary()->scans_queued == 0);
+  const auto r = pushAt("9999-12-31T23:59:59.999Z");
+  INFO(r.body);
+  REQUIRE(r.status == 202);
+  CHECK(json::parse(r.body)["captured_at"] == "9999-12-31T23:59:59.999Z");
+  // Read back as a worker reads it: the stored sidecar parses to the same time.
+  auto stored = h.api.atlas->loadScan(scan.meta.scan_id);
+  REQUIRE(stored.ok());
+  CHECK(stored->meta.captured_at_ms == formats::kMaxCapturedAtMs);
 }
 
 TEST_CASE("a rover pushes only its own scans, an admin pushes any, an operator or no token none") {

@@ -58,6 +58,7 @@ TEST_CASE("pose validation names the quaternion when it is not unit") {
 TEST_CASE("exitCodeFor gives the exit code README documents for each kind of error") {
   CHECK(ta::exitCodeFor(ta::ErrorCode::kInvalid) == 2);
   CHECK(ta::exitCodeFor(ta::ErrorCode::kUnsupported) == 2);
+  CHECK(ta::exitCodeFor(ta::ErrorCode::kUnprocessable) == 2);
   CHECK(ta::exitCodeFor(ta::ErrorCode::kTooLarge) == 2);
   CHECK(ta::exitCodeFor(ta::ErrorCode::kNotFound) == 3);
   CHECK(ta::exitCodeFor(ta::ErrorCode::kCorrupt) == 4);
