@@ -27,11 +27,11 @@ struct Call {
   storage::Atlas& atlas;
   const Request& request;
   const QueryParams& query;
-  std::vector<std::string> captures;  // the decoded "{...}" path segments, in order
-  std::optional<Caller> caller;       // set by the router's token check
-  IngestQueue* ingest = nullptr;      // the meshing pool, when there is one
-  const Metrics* metrics = nullptr;   // the server's counters, when there are any
-  std::string_view web_root = {};     // ServiceOptions::web_root
+  std::vector<std::string> captures;          // the decoded "{...}" path segments, in order
+  std::optional<Caller> caller;               // set by the router's token check
+  IngestQueue* ingest = nullptr;              // the meshing pool, when there is one
+  const Metrics* metrics = nullptr;           // the server's counters, when there are any
+  std::string_view web_root = {};             // ServiceOptions::web_root
   const meshing::CropParams* crop = nullptr;  // ServiceOptions::crop
 };
 
@@ -68,6 +68,9 @@ Result<Response> getClassification(const Call& call);  // GET /v1/classification
 // GET /v1/scans[?status=&rover_id=&limit=&cursor=]: readers see every rover's, a rover its own.
 Result<Response> listScans(const Call& call);
 Result<Response> getScan(const Call& call);  // GET /v1/scans/{scan_id}[?wait_ms=]
+// POST /v1/scans/{scan_id}/remesh (admin): a kept raw scan meshed again
+// through the queue, with the pool's parameters or the body's.
+Result<Response> postScanRemesh(const Call& call);
 Result<Response> putScan(const Call& call);  // PUT /v1/scans/{scan_id} (multipart: meta, points)
 
 // metrics.cpp

@@ -40,6 +40,7 @@ constexpr std::array kRoutes = {
     Route{"/v1/submaps/{}/pose", {{{"PATCH", patchSubmapPose, Access::kAdmin}}}},
     Route{"/v1/scans", {{{"GET", listScans, Access::kReadOwn}}}},
     Route{"/v1/scans/{}", {{{"GET", getScan, Access::kReadOwn}, {"PUT", putScan, Access::kRover}}}},
+    Route{"/v1/scans/{}/remesh", {{{"POST", postScanRemesh, Access::kAdmin}}}},
     Route{"/v1/elevation", {{{"GET", getElevation}, {"POST", postElevation}}}},
     Route{"/v1/classification", {{{"GET", getClassification}}}},
     Route{"/v1/dem", {{{"GET", getDem}, {"PUT", putDem, Access::kAdmin}}}},
@@ -175,8 +176,9 @@ Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storag
   authenticated = r.caller.has_value();
   auto params = QueryParams::parse(r.query);
   if (!params.ok()) return problemFor(params.error());
-  Call call{info,           atlas,           request,         *params, {}, std::move(r.caller),
-            options.ingest, options.metrics, options.web_root, &options.crop};
+  Call call{
+      info,           atlas,           request,          *params,      {}, std::move(r.caller),
+      options.ingest, options.metrics, options.web_root, &options.crop};
   for (const auto raw : r.captures) {
     auto decoded = percentDecode(raw, "path");
     if (!decoded.ok()) return problemFor(decoded.error());

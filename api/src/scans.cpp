@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <limits>
 
 #include "auth.hpp"
@@ -13,10 +14,14 @@
 #include "ta/core/time.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/formats/sidecar.hpp"
+#include "ta/storage/ingest.hpp"
 #include "ta/storage/tokens.hpp"
 
 namespace ta::api {
 namespace {
+
+// A remesh body is three numbers.
+constexpr std::size_t kMaxRemeshJsonBytes = std::size_t{4} << 10;
 
 bool startsWith(std::string_view s, std::string_view prefix) {
   return s.substr(0, prefix.size()) == prefix;
@@ -211,6 +216,48 @@ Result<Response> putScan(const Call& call) {
   TA_ASSIGN_OR_RETURN(const auto outcome, call.atlas.enqueueScan(scan, nowMs()));
   if (outcome.inserted && call.ingest != nullptr) call.ingest->scanQueued();
   return scanAccepted(outcome.record);
+}
+
+Result<Response> postScanRemesh(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({}));
+  TA_ASSIGN_OR_RETURN(const ScanId id, ScanId::parse(call.captures.at(0), "scan_id"));
+  storage::RemeshParams params;
+  // No body (or an empty one): the meshing pool's parameters of today.
+  if (!call.request.body.empty()) {
+    TA_ASSIGN_OR_RETURN(const Json body, parseJsonBody(call.request, kMaxRemeshJsonBytes));
+    if (!body.is_object()) return Error::invalid("body", "must be a JSON object");
+    TA_RETURN_IF_ERROR(allowOnlyKeys(body, {"target_ratio", "max_error_m", "max_range_m"}, ""));
+    for (const auto& [key, slot] : {std::pair{"target_ratio", &params.target_ratio},
+                                    std::pair{"max_error_m", &params.max_error_m},
+                                    std::pair{"max_range_m", &params.max_range_m}}) {
+      const auto it = body.find(key);
+      if (it == body.end() || it->is_null()) continue;
+      if (!it->is_number()) return Error::invalid(key, "must be a number");
+      *slot = it->get<double>();
+    }
+    // The ranges storage checks at meshing, each named as the body names it.
+    storage::IngestParams check;
+    if (params.target_ratio) check.meshing.decimation.target_ratio = *params.target_ratio;
+    if (params.max_error_m) check.meshing.decimation.max_error_m = *params.max_error_m;
+    if (params.max_range_m) check.meshing.crop.max_range_m = *params.max_range_m;
+    if (auto s = storage::validateIngestParams(check); !s.ok()) {
+      Error e = std::move(s).takeError();
+      for (const char* key : {"target_ratio", "max_error_m", "max_range_m"}) {
+        const std::string_view w = e.where;
+        if (w.size() >= std::strlen(key) && w.substr(w.size() - std::strlen(key)) == key)
+          e.where = key;
+      }
+      return e;
+    }
+  }
+  if (call.ingest != nullptr && call.ingest->full()) {
+    Response r = problem(503, "busy", "the meshing queue is full; retry later", "scan_id");
+    r.headers.emplace_back("Retry-After", std::to_string(call.ingest->retryAfterSeconds()));
+    return r;
+  }
+  TA_ASSIGN_OR_RETURN(const auto record, call.atlas.remeshScan(id, params, nowMs()));
+  if (call.ingest != nullptr) call.ingest->scanQueued();
+  return scanAccepted(record);
 }
 
 }  // namespace ta::api

@@ -1,6 +1,7 @@
 #include "ta/storage/ingest.hpp"
 
 #include <chrono>
+#include <optional>
 
 #include "ta/storage/quantization_share.hpp"
 
@@ -34,10 +35,30 @@ Status validateIngestParams(const IngestParams& params) {
 Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed,
                                       const IngestParams& params) {
   TA_RETURN_IF_ERROR(validateIngestParams(params));
-  const Scan& scan = claimed.scan;
+  // A remesh of a submap still there keeps its current pose (a copy of the
+  // scan, made only then: remeshes are rare).
+  std::optional<Scan> moved;
+  if (claimed.current_T_WS) {
+    moved = claimed.scan;
+    moved->meta.T_WS = *claimed.current_T_WS;
+  }
+  const Scan& scan = moved ? *moved : claimed.scan;
   ProcessOutcome out;
   out.scan_id = scan.meta.scan_id;
-  const meshing::MeshingParams meshing = meshingParamsFor(params);
+  IngestParams asked = params;
+  if (claimed.remesh.target_ratio)
+    asked.meshing.decimation.target_ratio = *claimed.remesh.target_ratio;
+  if (claimed.remesh.max_error_m)
+    asked.meshing.decimation.max_error_m = *claimed.remesh.max_error_m;
+  if (claimed.remesh.max_range_m) asked.meshing.crop.max_range_m = *claimed.remesh.max_range_m;
+  if (auto s = validateIngestParams(asked); !s.ok()) {
+    // The api checks a remesh's parameters; a row written otherwise fails here.
+    Error e = std::move(s).takeError();
+    TA_RETURN_IF_ERROR(atlas.failScan(out.scan_id, "remesh parameters: " + e.message()));
+    out.failure = std::move(e);
+    return out;
+  }
+  const meshing::MeshingParams meshing = meshingParamsFor(asked);
 
   auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok()) {

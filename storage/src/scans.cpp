@@ -213,6 +213,7 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
   ScanId id;
   std::string sidecar, frame, digest;
   int attempts = 0;
+  RemeshParams remesh;
   {
     TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
     Transaction tx(*w.db, Transaction::kImmediate);
@@ -233,9 +234,11 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
     {
       TA_ASSIGN_OR_RETURN(
           Query st,
-          w.db->prepare("SELECT s.id, s.scan_id, s.sidecar, p.points, s.payload_sha256, s.attempts "
-                        "FROM scans s LEFT JOIN scan_points p ON p.scan_row = s.id "
-                        "WHERE s.status = 'queued' ORDER BY s.id LIMIT 1"));
+          w.db->prepare(
+              "SELECT s.id, s.scan_id, s.sidecar, p.points, s.payload_sha256, s.attempts, "
+              "s.remesh_target_ratio, s.remesh_max_error_m, s.remesh_max_range_m "
+              "FROM scans s LEFT JOIN scan_points p ON p.scan_row = s.id "
+              "WHERE s.status = 'queued' ORDER BY s.id LIMIT 1"));
       TA_ASSIGN_OR_RETURN(const bool row, st->step());
       if (!row) {
         if (released.empty()) return std::optional<ClaimedScan>();
@@ -250,6 +253,10 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
       frame = std::string(st->columnBlob(3));
       digest = std::string(st->columnBlob(4));
       attempts = static_cast<int>(st->columnInt(5)) + 1;
+      auto optionalReal = [&](int i) {
+        return st->columnIsNull(i) ? std::optional<double>() : st->columnDouble(i);
+      };
+      remesh = {optionalReal(6), optionalReal(7), optionalReal(8)};
     }
     TA_ASSIGN_OR_RETURN(
         Query st, w.db->prepare("UPDATE scans SET status = 'processing', attempts = attempts + 1, "
@@ -265,7 +272,46 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
     static_cast<void>(failScan(id, scan.error().message()));
     return std::move(scan).takeError();
   }
-  return std::optional<ClaimedScan>(ClaimedScan{std::move(scan).value(), attempts});
+  ClaimedScan claimed{std::move(scan).value(), attempts, remesh, std::nullopt};
+  // A remesh of a scan that still has its submap: the new one keeps the
+  // submap's pose, which a pose edit may have moved.
+  TA_ASSIGN_OR_RETURN(const auto current, submapOfScan(id));
+  if (current) {
+    TA_ASSIGN_OR_RETURN(const SubmapRecord record, submap(*current));
+    claimed.current_T_WS = record.T_WS;
+  }
+  return std::optional<ClaimedScan>(std::move(claimed));
+}
+
+Result<ScanRecord> Atlas::remeshScan(const ScanId& id, const RemeshParams& params,
+                                     std::int64_t now_ms) {
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_ASSIGN_OR_RETURN(const ScanRecord before, findScan(*w.db, id));
+  if (before.status == ScanStatus::kQueued || before.status == ScanStatus::kProcessing) {
+    return Error::conflict("scan_id", "scan " + id.str() + " is " + scanStatusName(before.status) +
+                                          " already; remesh it once it is done or failed");
+  }
+  if (!before.points_kept) {
+    return Error::conflict("scan_id", "the raw points of scan " + id.str() +
+                                          " were dropped (retention): there is nothing to remesh");
+  }
+  {
+    TA_ASSIGN_OR_RETURN(
+        Query st, w.db->prepare("UPDATE scans SET status = 'queued', error = NULL, attempts = 0, "
+                                "remesh_target_ratio = ?1, remesh_max_error_m = ?2, "
+                                "remesh_max_range_m = ?3, updated_at_ms = ?4 WHERE scan_id = ?5"));
+    st->bindOptional(1, params.target_ratio)
+        .bindOptional(2, params.max_error_m)
+        .bindOptional(3, params.max_range_m)
+        .bind(4, now_ms)
+        .bindBlob(5, scanIdBlob(id));
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  TA_ASSIGN_OR_RETURN(ScanRecord record, findScan(*w.db, id));
+  TA_RETURN_IF_ERROR(tx.commit());
+  return record;
 }
 
 Status Atlas::failScan(const ScanId& id, const std::string& error) {

@@ -3,6 +3,7 @@
 #include <cassert>
 #include <cmath>
 #include <cstring>
+#include <optional>
 
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
@@ -277,12 +278,34 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
     }
     scan_row = st->columnInt(0);
   }
+  // A remesh replaces the submap the scan still has (remeshScan): the old
+  // row goes in this transaction (with its index row, blob and graph edges)
+  // and the new one takes its id at the next version, so that an ETag of
+  // the old mesh never matches the new one.
+  std::optional<std::int64_t> replaced_id;
+  std::int64_t version = 1;
+  {
+    TA_ASSIGN_OR_RETURN(Query st,
+                        w.db->prepare("SELECT id, version FROM submaps WHERE scan_row = ?"));
+    st->bind(1, scan_row);
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (row) {
+      replaced_id = st->columnInt(0);
+      version = st->columnInt(1) + 1;
+    }
+  }
+  if (replaced_id) {
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("DELETE FROM submaps WHERE id = ?"));
+    st->bind(1, *replaced_id);
+    TA_RETURN_IF_ERROR(st->run());
+  }
   const std::int64_t now = nowMs();
   {
     TA_ASSIGN_OR_RETURN(
         Query st,
         w.db->prepare(
-            "INSERT INTO submaps (scan_row, scan_id, rover_id, captured_at_ms, tx_m, ty_m, tz_m, "
+            "INSERT INTO submaps (id, scan_row, scan_id, rover_id, captured_at_ms, tx_m, ty_m, "
+            "tz_m, "
             "qw, qx, qy, qz, pose_covariance, sensor_model, mast_height_m, hfov_deg, vfov_deg, "
             "max_range_m, " +
             boxAndStatisticsColumns() +
@@ -290,8 +313,9 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
             "vertices_full, triangles_full, vertices, triangles, target_ratio, max_error_m, "
             "achieved_ratio, measured_error_m, point_error_m, surface_error_m, version, "
             "created_at_ms, updated_at_ms, software) VALUES (" +
-            placeholders(17 + kBoxAndStatisticsColumnCount + 15) + ", 1, ?, ?, ?)"));
+            placeholders(18 + kBoxAndStatisticsColumnCount + 15) + ", ?, ?, ?, ?)"));
     Binder b(*st);
+    replaced_id ? b(*replaced_id) : b.null();
     b(scan_row).blob(scanIdBlob(meta.scan_id))(std::string_view(meta.rover_id))(
         meta.captured_at_ms);
     bindPose(b, meta.T_WS);
@@ -305,7 +329,7 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
     b(source.decimation.target_ratio)(source.decimation.max_error_m)(report.achieved_ratio);
     b(combinedError(point_error, surface_error))(point_error);
     surface_error ? b(*surface_error) : b.null();
-    b(now)(now)(std::string_view(source.software));
+    b(version)(now)(now)(std::string_view(source.software));
     TA_RETURN_IF_ERROR(st->run());
   }
   const SubmapId id{sqlite3_last_insert_rowid(w.db->handle())};

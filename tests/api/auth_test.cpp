@@ -136,6 +136,35 @@ TEST_CASE(
   CHECK(api.get(own_path).status == 200);
 }
 
+TEST_CASE(
+    "a rover reads its scans' records and nothing else: not their submaps, and no remesh, which is "
+    "an admin's") {
+  const ApiHarness api;
+  const std::string rover = api.makeToken("rover-1", storage::Role::kRover);
+  const std::string admin = api.makeToken("admin-1", storage::Role::kAdmin);
+  const std::string& operator_token = api.token;
+  const storage::SubmapRecord own =
+      test::addSquare(*api.atlas, 1, Pose::identity(), 1.0, "rover-1");
+  const std::string scan_path = "/v1/scans/" + own.scan_id.str();
+  // Its own scan's record, done, names the submap...
+  const auto record = api.getAs(rover, scan_path);
+  REQUIRE(record.status == 200);
+  CHECK(nlohmann::json::parse(record.body)["submap_id"] == own.id.value);
+  // ...which it may not read: a rover reads its scans' records only.
+  problemOf(api.getAs(rover, "/v1/submaps/" + std::to_string(own.id.value)), 403);
+  problemOf(api.getAs(rover, "/v1/submaps/" + std::to_string(own.id.value) + "/mesh"), 403);
+  // POST /v1/scans/{id}/remesh: no token 401, a rover (its own scan) or an
+  // operator 403 naming the admin role, an admin through.
+  const std::string remesh = scan_path + "/remesh";
+  problemOf(api.callAnonymous("POST", remesh), 401);
+  for (const std::string* token : {&rover, &operator_token}) {
+    const auto body =
+        problemOf(api.callAnonymous("POST", remesh, {{"authorization", "Bearer " + *token}}), 403);
+    CHECK_THAT(body["detail"].get<std::string>(), Catch::Contains("needs an admin token"));
+  }
+  CHECK(api.callAnonymous("POST", remesh, {{"authorization", "Bearer " + admin}}).status == 202);
+}
+
 TEST_CASE("a rover token may not read and the 403 names the roles needed") {
   const ApiHarness api;
   const std::string rover = api.makeToken("rover-1", storage::Role::kRover);

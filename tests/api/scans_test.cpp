@@ -272,8 +272,8 @@ TEST_CASE(
     parts[0].body = meta;
     return h.put(scan.meta.scan_id.str(), test::formBody(parts));
   };
-  for (const char* at : {"9999-12-31T23:59:60Z", "1969-12-31T23:59:59Z",
-                         "9999-12-31T23:59:59-01:00"}) {
+  for (const char* at :
+       {"9999-12-31T23:59:60Z", "1969-12-31T23:59:59Z", "9999-12-31T23:59:59-01:00"}) {
     INFO(at);
     const auto body = problemOf(pushAt(at), 422);
     CHECK(body["field"] == "meta.captured_at");
@@ -446,4 +446,126 @@ TEST_CASE("GET /v1/scans lists records by status and rover a page at a time, a r
     INFO(target);
     CHECK(problemOf(h.api.getAs(reader, target), 400)["field"] == field);
   }
+}
+
+namespace {
+
+// POST /v1/scans/{id}/remesh as the harness's admin.
+api::Response remesh(const test::ApiHarness& api, const std::string& admin, const ScanId& id,
+                     const std::string& body = {}) {
+  std::vector<std::pair<std::string, std::string>> headers = {{"authorization", "Bearer " + admin}};
+  if (!body.empty()) headers.emplace_back("content-type", "application/json");
+  return api.callAnonymous("POST", "/v1/scans/" + id.str() + "/remesh", headers, body);
+}
+
+}  // namespace
+
+TEST_CASE(
+    "POST /v1/scans/{id}/remesh meshes a kept raw scan again through the queue with the body's "
+    "parameters, replacing its submap and keeping its edited pose") {
+  PushHarness h;
+  const std::string admin = h.api.makeToken("admin-1", storage::Role::kAdmin);
+  const Scan scan = test::simScan(50, 30, 6, 60, 3000);
+  REQUIRE(h.push(scan).status == 202);
+  auto first = storage::processNextScan(*h.api.atlas, storage::IngestParams{});
+  REQUIRE(first.ok());
+  REQUIRE((*first)->submap.has_value());
+  const SubmapId old_id = (*first)->submap->id;
+  // An operator's pose edit, which the remesh must not undo.
+  Pose moved = scan.meta.T_WS;
+  moved.translation_m.x() += 0.5;
+  REQUIRE(h.api.atlas->updateSubmapPose(old_id, moved, std::nullopt).ok());
+
+  const auto r =
+      remesh(h.api, admin, scan.meta.scan_id, R"({"target_ratio": 0.5, "max_error_m": 0.03})");
+  INFO(r.body);
+  REQUIRE(r.status == 202);
+  CHECK(json::parse(r.body)["status"] == "queued");
+  CHECK(test::headerOf(r, "Location") == "/v1/scans/" + scan.meta.scan_id.str());
+  CHECK(h.queue.queued == 2);  // the push and the remesh each woke the pool
+  // The old submap serves until the new one is stored.
+  CHECK(h.api.atlas->submap(old_id).ok());
+  // Queued already: a second remesh waits for this one.
+  CHECK(problemOf(remesh(h.api, admin, scan.meta.scan_id), 409)["field"] == "scan_id");
+
+  auto second = storage::processNextScan(*h.api.atlas, storage::IngestParams{});
+  REQUIRE(second.ok());
+  REQUIRE(second->has_value());
+  REQUIRE((*second)->submap.has_value());
+  const auto& now = *(*second)->submap;
+  CHECK(now.target_ratio == 0.5);
+  CHECK(now.max_error_m == 0.03);
+  CHECK(now.T_WS.translation_m.isApprox(moved.translation_m));
+  // The same submap at its next version (the pose edit made 2): a cached
+  // ETag of the old mesh does not match the new one.
+  CHECK(now.id == old_id);
+  CHECK(now.version == 3);
+  CHECK(h.api.atlas->summary()->submaps == 1);
+  const auto record = json::parse(h.get("/v1/scans/" + scan.meta.scan_id.str()).body);
+  CHECK(record["status"] == "done");
+  CHECK(record["submap_id"] == now.id.value);
+}
+
+TEST_CASE("a deleted submap is rebuilt by a remesh with the pool's parameters of today") {
+  PushHarness h;
+  const std::string admin = h.api.makeToken("admin-1", storage::Role::kAdmin);
+  const Scan scan = test::simScan(51, 30, 6, 60, 3000);
+  REQUIRE(h.push(scan).status == 202);
+  auto first = storage::processNextScan(*h.api.atlas, storage::IngestParams{});
+  REQUIRE(first.ok());
+  REQUIRE((*first)->submap.has_value());
+  REQUIRE(h.api.atlas->deleteSubmap((*first)->submap->id, std::nullopt).ok());
+  REQUIRE(h.api.atlas->summary()->submaps == 0);
+
+  REQUIRE(remesh(h.api, admin, scan.meta.scan_id).status == 202);
+  storage::IngestParams today;
+  today.meshing.decimation.target_ratio = 0.7;
+  auto rebuilt = storage::processNextScan(*h.api.atlas, today);
+  REQUIRE(rebuilt.ok());
+  REQUIRE(rebuilt->has_value());
+  REQUIRE((*rebuilt)->submap.has_value());
+  CHECK((*rebuilt)->submap->target_ratio == 0.7);
+  CHECK((*rebuilt)->submap->T_WS.translation_m.isApprox(scan.meta.T_WS.translation_m));
+  CHECK(h.api.atlas->summary()->submaps == 1);
+}
+
+TEST_CASE("a bad remesh is refused naming the field, and changes nothing") {
+  PushHarness h;
+  const std::string admin = h.api.makeToken("admin-1", storage::Role::kAdmin);
+  const Scan scan = test::simScan(52, 30, 6, 60, 2000);
+  REQUIRE(h.push(scan).status == 202);
+  // Queued, not yet meshed: 409.
+  CHECK(problemOf(remesh(h.api, admin, scan.meta.scan_id), 409)["field"] == "scan_id");
+  REQUIRE(storage::processNextScan(*h.api.atlas, storage::IngestParams{}).ok());
+  const auto before = h.api.atlas->scanRecord(scan.meta.scan_id);
+  REQUIRE(before.ok());
+  REQUIRE(before->status == storage::ScanStatus::kDone);
+
+  CHECK(problemOf(remesh(h.api, admin, test::idOf(404)), 404)["field"] == "scan_id");
+  CHECK(problemOf(h.api.callAnonymous("POST", "/v1/scans/not-a-uuid/remesh",
+                                      {{"authorization", "Bearer " + admin}}),
+                  400)["field"] == "scan_id");
+  for (const auto& [body, field] : std::vector<std::pair<std::string, std::string>>{
+           {R"({"target_ratio": 1.5})", "target_ratio"},
+           {R"({"max_error_m": -1})", "max_error_m"},
+           {R"({"max_range_m": "far"})", "max_range_m"},
+           {R"({"max_error": 0.01})", "max_error"},
+           {R"([0.5])", "body"},
+           {"{not json", "body"}}) {
+    INFO(body);
+    CHECK(problemOf(remesh(h.api, admin, scan.meta.scan_id, body), 400)["field"] == field);
+  }
+  problemOf(h.api.callAnonymous(
+                "POST", "/v1/scans/" + scan.meta.scan_id.str() + "/remesh",
+                {{"authorization", "Bearer " + admin}, {"content-type", "text/plain"}}, "{}"),
+            415);
+  const auto after = h.api.atlas->scanRecord(scan.meta.scan_id);
+  REQUIRE(after.ok());
+  CHECK(after->status == storage::ScanStatus::kDone);
+  CHECK(after->submap == before->submap);
+  // A full meshing queue answers 503 with Retry-After, as a push does.
+  h.queue.is_full = true;
+  const auto busy = remesh(h.api, admin, scan.meta.scan_id);
+  problemOf(busy, 503);
+  CHECK(test::headerOf(busy, "Retry-After") == "7");
 }

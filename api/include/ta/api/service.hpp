@@ -54,6 +54,19 @@
 //                                     is now; the same id with other content 409;
 //                                     a full meshing queue 503 with Retry-After.
 //                                     Draco is refused (415): it is an output.
+//                                     422 ("points") when fewer than 3 points in
+//                                     directions not all on one line would be left
+//                                     after the crop (crop below), 422
+//                                     ("meta.captured_at") for a time outside
+//                                     1970-01-01..9999-12-31.
+//   POST /v1/scans/{scan_id}/remesh   admin. Optional body application/json
+//                                     {target_ratio?, max_error_m?, max_range_m?}
+//                                     over the pool's own parameters; a done or
+//                                     failed scan with its raw points is queued
+//                                     again (202 with its record); its new submap
+//                                     replaces the old one at the old one's pose,
+//                                     or rebuilds a deleted one. 409 when queued or
+//                                     processing, or its points were dropped.
 //   PATCH /v1/submaps/{id}/pose       admin. Body application/json, a pose as GET
 //                                     shows it: {t, q, covariance?} (|q| = 1
 //                                     within 1e-4, normalized). If-Match

@@ -51,9 +51,23 @@ struct EnqueueOutcome {
 };
 
 // A scan a worker claimed (status now processing).
+// Meshing parameters a remesh asked for (remeshScan), each in place of the
+// meshing pool's own when set; all unset for a pushed scan. Names as in
+// meshing::MeshingParams and the CLI flags.
+struct RemeshParams {
+  std::optional<double> target_ratio;  // decimation.target_ratio
+  std::optional<double> max_error_m;   // decimation.max_error_m
+  std::optional<double> max_range_m;   // crop.max_range_m
+};
+
 struct ClaimedScan {
   Scan scan;
   int attempts = 0;  // including this claim
+  RemeshParams remesh;
+  // The pose of the submap this claim replaces (a remesh of a scan whose
+  // submap is still there), which a pose edit may have moved from the
+  // sidecar's: the new submap keeps it.
+  std::optional<Pose> current_T_WS;
 };
 
 // What storeSubmap needs beside the meshed scan.
@@ -158,6 +172,15 @@ class Atlas {
   Status failScan(const ScanId& id, const std::string& error);
   // Puts a failed or processing scan back in the queue (for a retry).
   Status requeueScan(const ScanId& id);
+  // Queues a done or failed scan whose raw points are kept to be meshed
+  // again with `params` over the pool's own (POST /v1/scans/{id}/remesh),
+  // durably, like a push: its attempts start again and its error is
+  // cleared. Its submap, if it still has one, is replaced when the new one
+  // is stored (storeSubmap), keeping its current pose; a deleted one is
+  // rebuilt. Errors: kNotFound ("scan_id") for an unknown scan; kConflict
+  // ("scan_id") for one queued or processing already, or whose raw points
+  // were dropped.
+  Result<ScanRecord> remeshScan(const ScanId& id, const RemeshParams& params, std::int64_t now_ms);
   // Gives a scan this process claimed back to the queue after a store that
   // may succeed later failed (requeueScan). When that too cannot be written
   // (the disk full, its I/O failing, the database locked: kIo, kBusy), the
