@@ -57,19 +57,19 @@ Status migrate(Database& db, const std::string& path) {
   Transaction tx(db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
   TA_ASSIGN_OR_RETURN(const int current, userVersion(db));
+  {
+    // A file that holds tables but not ours (an atlas, say) is not ours to change.
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT count(*), count(*) FILTER (WHERE name = "
+                                             "'outbox') FROM sqlite_schema WHERE type = 'table'"));
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    const bool ours = row && (current == 0 ? st->columnInt(0) == 0 : st->columnInt(1) == 1);
+    if (!ours) return Error::corrupt("outbox", path + " is a SQLite file but not an outbox");
+  }
   if (current > latestOutboxVersion()) {
     return Error::corrupt("outbox", path + " is outbox version " + std::to_string(current) +
                                         ", newer than this program's " +
                                         std::to_string(latestOutboxVersion()) +
                                         ": upgrade terrain-atlas");
-  }
-  if (current == 0) {
-    // A file that is not empty and not an outbox (an atlas, say) is not ours to change.
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("SELECT count(*) FROM sqlite_schema"));
-    TA_ASSIGN_OR_RETURN(const bool row, st->step());
-    if (row && st->columnInt(0) > 0) {
-      return Error::corrupt("outbox", path + " is a SQLite file but not an outbox");
-    }
   }
   for (const auto& m : outboxMigrations()) {
     if (m.version <= current) continue;

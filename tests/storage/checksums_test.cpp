@@ -405,9 +405,13 @@ TEST_CASE(
     REQUIRE(atlas.ok());
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
   }
-  // Back to version 7 as it was: 0008's triggers and columns gone.
+  // Back to version 7 as it was: 0008's triggers and columns gone, and
+  // 0009's columns.
   test::rawExec(
       path,
+      "ALTER TABLE scans DROP COLUMN remesh_target_ratio;"
+      "ALTER TABLE scans DROP COLUMN remesh_max_error_m;"
+      "ALTER TABLE scans DROP COLUMN remesh_max_range_m;"
       "DROP TRIGGER submaps_blobs_sha256_insert; DROP TRIGGER submaps_blobs_sha256_update;"
       "DROP TRIGGER graph_edges_covariance_sha256_insert;"
       "DROP TRIGGER graph_edges_covariance_sha256_update;"
@@ -421,7 +425,7 @@ TEST_CASE(
   test::flipBlobByte(path, "submaps", "slope_counts", id.value, 0);  // 2 triangles -> 88
   auto atlas = Atlas::open(path);
   REQUIRE(atlas.ok());
-  CHECK((*atlas)->schemaVersion().value() == 8);
+  CHECK((*atlas)->schemaVersion().value() == Atlas::latestSchemaVersion());
   auto record = (*atlas)->submap(id);
   REQUIRE(record.ok());  // the damage is inside what the migration hashed
   auto report = (*atlas)->check();

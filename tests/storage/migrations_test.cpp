@@ -125,7 +125,12 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
           "zeroblob(32), "
           "'failed', 3);";
     }
-    test::rawExec(path, sql);
+    // From 0008 on, writes to submaps fire triggers that call the atlas's functions.
+    if (version >= 8) {
+      execWithAtlasFunctions(path, sql);
+    } else {
+      test::rawExec(path, sql);
+    }
     INFO("from version " << version);
     auto atlas = storage::Atlas::open(path);
     REQUIRE(atlas.ok());

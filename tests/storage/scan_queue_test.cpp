@@ -176,3 +176,39 @@ TEST_CASE("a raw scan damaged on disk is reported corrupt and its claim fails it
   REQUIRE(report.ok());
   CHECK_FALSE(report->ok());
 }
+
+TEST_CASE(
+    "a remesh queues a done scan again with its parameters, which survive a crash on the way, and "
+    "refuses a scan already queued or without its points") {
+  auto atlas = memoryAtlas();
+  const auto stored = test::addSquare(*atlas, 1, test::poseAt(0, 0));
+  storage::RemeshParams params;
+  params.max_error_m = 0.02;
+  auto queued = atlas->remeshScan(stored.scan_id, params, 77);
+  REQUIRE(queued.ok());
+  CHECK(queued->status == ScanStatus::kQueued);
+  CHECK(queued->attempts == 0);
+  CHECK(queued->updated_at_ms == 77);
+  CHECK(queued->submap == std::optional<SubmapId>(stored.id));  // kept until replaced
+  const auto again = atlas->remeshScan(stored.scan_id, {}, 78);
+  REQUIRE_FALSE(again.ok());
+  CHECK(again.error().code == ErrorCode::kConflict);
+
+  // Claimed, then the process dies: the next claim has the same parameters.
+  auto first = atlas->claimNextScan();
+  REQUIRE(first.ok());
+  REQUIRE(first->has_value());
+  CHECK((*first)->remesh.max_error_m == std::optional<double>(0.02));
+  CHECK_FALSE((*first)->remesh.target_ratio);
+  REQUIRE((*first)->current_T_WS.has_value());
+  CHECK((*first)->current_T_WS->translation_m.isApprox(stored.T_WS.translation_m));
+  REQUIRE(atlas->recoverInterrupted(3).ok());
+  auto second = atlas->claimNextScan();
+  REQUIRE(second.ok());
+  REQUIRE(second->has_value());
+  CHECK((*second)->remesh.max_error_m == std::optional<double>(0.02));
+
+  const auto unknown = atlas->remeshScan(test::idOf(99), {}, 1);
+  REQUIRE_FALSE(unknown.ok());
+  CHECK(unknown.error().code == ErrorCode::kNotFound);
+}
