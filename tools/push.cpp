@@ -304,7 +304,7 @@ class Sender {
           "stored %s submap %s\n", e.scan_id.str().c_str(),
           submap.is_number_integer() ? std::to_string(submap.get<std::int64_t>()).c_str() : "none");
       std::fflush(stdout);
-      return outbox_.forget(e.scan_id);
+      return outbox_.forget(e.scan_id, nowMs());
     }
     if (status == "failed") {
       const std::string error =
@@ -383,7 +383,9 @@ int runPush(const PushOptions& o) {
       counts->failed);
   std::fflush(stdout);
   if (!stopped.ok()) return reportError(stopped.error());
-  if (PushHttp::aborted()) return kExitFailed;  // stopped before it drained; resumes next time
+  // Stopped before it drained: the rest waits for the next run. With --watch
+  // a stop is the way it ends.
+  if (PushHttp::aborted() && !o.watch) return kExitFailed;
   return counts->failed + *unreadable > 0 ? kExitFailed : kExitOk;
 }
 

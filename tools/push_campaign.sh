@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Pushes every scan of a campaign folder (scan_NNN.ply + scan_NNN.json, as
 # `atlas simulate` writes them) to a running atlasd over HTTP with `atlas
-# push`, the rover's client (its outbox in DIR: queued, sent, retried,
-# followed until each scan is stored or failed). Prints retries and
-# failures, then one summary line; exits 1 if a scan was refused or failed.
+# push`, the rover's client (queued, sent, retried, followed until each scan
+# is stored or failed), through an outbox of its own for the run, so that
+# every run pushes the whole folder, to whichever server (the benchmarks
+# push one folder to several). Prints retries and failures, then one
+# summary line; exits 1 if a scan was refused or failed.
 #   tools/push_campaign.sh DIR URL [TOKEN [READ_TOKEN]]
 # TOKEN pushes (a rover's or an admin's) and, a rover's reading its own
 # scans, follows them too; READ_TOKEN is accepted for older callers and not
@@ -20,11 +22,11 @@ atlas=${ATLAS:-$here/../${BUILD_DIR:-build}/tools/atlas}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 start=$(date +%s.%N)
-echo "$start" >"$tmp/pushed"
 n=0
 status=0
 # The token goes through the environment, not the command line (ps shows that).
-ATLAS_TOKEN=$token "$atlas" push "$dir" --url "$url" >"$tmp/out" 2>&1 || status=$?
+ATLAS_TOKEN=$token "$atlas" push "$dir" --url "$url" --outbox "$tmp/outbox.sqlite" >"$tmp/out" 2>&1 ||
+  status=$?
 while IFS= read -r line; do
   case $line in
     queued*) n=$((n + 1)) ;;

@@ -2,8 +2,8 @@
 # `make run`: start atlasd on the embedded default atlas. An empty atlas is
 # first seeded the way a rover team would: the simulator's site DEM is
 # loaded through PUT /v1/dem and a demo campaign is pushed scan by scan
-# through PUT /v1/scans/{id} by `atlas push` (the rover's client, its outbox
-# in the demo folder), with demo tokens made for the purpose.
+# through PUT /v1/scans/{id} by `atlas push` (the rover's client, through
+# tools/push_campaign.sh), with demo tokens made for the purpose.
 # Called by the Makefile after the build.
 set -euo pipefail
 BUILD_DIR=${BUILD_DIR:-build}

@@ -25,3 +25,11 @@ CREATE TABLE outbox (
 
 -- The sender takes the next due scan of a state.
 CREATE INDEX outbox_by_state ON outbox (state, next_try_at_ms, id);
+
+-- The scans forgotten once stored: their ids alone, so that a folder looked
+-- at again (`atlas push --watch`, or the same push run again) does not send
+-- them a second time.
+CREATE TABLE stored (
+  scan_id         TEXT PRIMARY KEY CHECK (length(scan_id) = 36),  -- canonical UUID text
+  stored_at_ms    INTEGER NOT NULL      -- when the server confirmed it stored
+) STRICT, WITHOUT ROWID;

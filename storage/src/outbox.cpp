@@ -172,6 +172,10 @@ Result<bool> Outbox::enqueue(const ScanId& id, const std::string& points_path,
       Query st, db_->prepare("INSERT INTO outbox (scan_id, points_path, meta, state, attempts, "
                              "next_try_at_ms, queued_at_ms, updated_at_ms) VALUES (?1, ?2, ?3, "
                              "'queued', 0, ?4, ?4, ?4) ON CONFLICT (scan_id) DO NOTHING"));
+  TA_ASSIGN_OR_RETURN(Query known, db_->prepare("SELECT 1 FROM stored WHERE scan_id = ?"));
+  known->bind(1, id.str());
+  TA_ASSIGN_OR_RETURN(const bool stored, known->step());
+  if (stored) return false;
   st->bind(1, id.str()).bind(2, points_path).bind(3, meta).bind(4, now_ms);
   TA_RETURN_IF_ERROR(st->run());
   return sqlite3_changes(db_->handle()) > 0;
@@ -237,10 +241,21 @@ Status Outbox::markFailed(const ScanId& id, const std::string& why, std::int64_t
       id, now_ms, why, now_ms);
 }
 
-Status Outbox::forget(const ScanId& id) {
-  TA_ASSIGN_OR_RETURN(Query st, db_->prepare("DELETE FROM outbox WHERE scan_id = ?"));
-  st->bind(1, id.str());
-  return st->run();
+Status Outbox::forget(const ScanId& id, std::int64_t now_ms) {
+  Transaction tx(*db_, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  {
+    TA_ASSIGN_OR_RETURN(Query st, db_->prepare("DELETE FROM outbox WHERE scan_id = ?"));
+    st->bind(1, id.str());
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  {
+    TA_ASSIGN_OR_RETURN(Query st, db_->prepare("INSERT INTO stored (scan_id, stored_at_ms) VALUES "
+                                               "(?, ?) ON CONFLICT (scan_id) DO NOTHING"));
+    st->bind(1, id.str()).bind(2, now_ms);
+    TA_RETURN_IF_ERROR(st->run());
+  }
+  return tx.commit();
 }
 
 Result<OutboxCounts> Outbox::counts() {

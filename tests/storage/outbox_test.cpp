@@ -42,7 +42,9 @@ TEST_CASE(
   CHECK((*outbox.nextDue(OutboxState::kAccepted, 110))->scan_id == b);
 
   REQUIRE(outbox.markFailed(a, "HTTP 409 conflict", 120).ok());
-  REQUIRE(outbox.forget(b).ok());
+  REQUIRE(outbox.forget(b, 130).ok());
+  // Forgotten once stored, it is not queued again.
+  CHECK_FALSE(*outbox.enqueue(b, "/scans/b.ply", "{\"b\":1}", 140));
   const auto counts = outbox.counts();
   REQUIRE(counts.ok());
   CHECK(counts->queued == 0);
@@ -56,7 +58,7 @@ TEST_CASE(
   CHECK((*entries)[0].last_error == "HTTP 409 conflict");
   // Failed is not on its way: the outbox is drained.
   CHECK_FALSE(outbox.earliestTry()->has_value());
-  CHECK(outbox.forget(b).ok());
+  CHECK(outbox.forget(b, 150).ok());
   CHECK(outbox.markAccepted(b, 1).error().code == ErrorCode::kNotFound);
 }
 

@@ -15,6 +15,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "storage/fixtures.hpp"
@@ -259,4 +260,41 @@ TEST_CASE("atlas push keeps a scan the server answers 409 (same id, other conten
   CHECK_THAT(status.output, Catch::Contains(": 0 queued, 0 accepted, 1 failed\n"));
   CHECK_THAT(status.output, Catch::Contains("failed " + ids[0].str()));
   CHECK_THAT(status.output, Catch::Contains("already pushed with other content"));
+}
+
+TEST_CASE(
+    "atlas push --watch queues the scans that appear in its folder, sends none twice, and ends "
+    "on SIGTERM with 0") {
+  ta::test::TempDir dir;
+  const auto all = dir.path() / "all";
+  const auto ids = writeCampaign(all, 2);
+  const auto watched = dir.path() / "watched";
+  std::filesystem::create_directory(watched);
+  for (const char* ext : {".ply", ".json"})
+    std::filesystem::copy_file(all / (std::string("scan_000") + ext),
+                               watched / (std::string("scan_000") + ext));
+  const std::string db = (dir.path() / "atlas.db").string();
+  const std::string token = ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
+  AtlasdProcess server(ta::test::kAtlasd, db, {"--mesh-workers", "1"});
+
+  auto push = startPush({watched.string(), "--url", url(server.port()), "--token", token, "--watch",
+                         "--watch-s", "0.2"});
+  Lines lines(push->out());
+  REQUIRE(lines.until("stored " + ids[0].str()));
+  // The sidecar last, as a rover's writer would: a point file alone is no scan yet.
+  std::filesystem::copy_file(all / "scan_001.ply", watched / "scan_001.ply");
+  std::filesystem::copy_file(all / "scan_001.json", watched / "scan_001.json");
+  REQUIRE(lines.until("stored " + ids[1].str()));
+  // Several looks later, nothing more was sent.
+  std::this_thread::sleep_for(600ms);
+  CHECK(exitStatus(push->stop(SIGTERM)) == 0);
+  while (lines.next(std::chrono::steady_clock::now() + 1s)) {
+  }
+  INFO(lines.seen());
+  std::size_t sent = 0;
+  for (auto at = lines.seen().find("accepted "); at != std::string::npos;
+       at = lines.seen().find("accepted ", at + 1))
+    ++sent;
+  CHECK(sent == 2);
+  CHECK_THAT(lines.seen(), Catch::Contains("2 stored now"));
 }

@@ -66,8 +66,9 @@ class Outbox {
 
   const std::string& path() const { return path_; }
 
-  // Queues a scan, due now. A scan id already in the outbox is left as it
-  // is (queued, accepted or failed) and false returned; true when queued.
+  // Queues a scan, due now. A scan id already in the outbox (queued,
+  // accepted or failed) or forgotten once stored is left as it is and
+  // false returned; true when queued.
   Result<bool> enqueue(const ScanId& id, const std::string& points_path, const std::string& meta,
                        std::int64_t now_ms);
 
@@ -89,8 +90,8 @@ class Outbox {
                     std::int64_t now_ms);
   // -> failed, kept with `why`.
   Status markFailed(const ScanId& id, const std::string& why, std::int64_t now_ms);
-  // Removes a stored scan's row.
-  Status forget(const ScanId& id);
+  // Removes a stored scan's row, keeping its id among the stored (enqueue).
+  Status forget(const ScanId& id, std::int64_t now_ms);
 
   Result<OutboxCounts> counts();
   // Every scan not yet forgotten, in queue order.
