@@ -298,3 +298,23 @@ TEST_CASE(
   CHECK(sent == 2);
   CHECK_THAT(lines.seen(), Catch::Contains("2 stored now"));
 }
+
+TEST_CASE("a token the server refuses (401) stops atlas push and leaves the outbox as it was") {
+  ta::test::TempDir dir;
+  const auto scans = dir.path() / "scans";
+  const auto ids = writeCampaign(scans, 1);
+  const std::string db = (dir.path() / "atlas.db").string();
+  ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
+  AtlasdProcess server(ta::test::kAtlasd, db, {"--mesh-workers", "1"});
+  auto push = startPush(
+      {scans.string(), "--url", url(server.port()), "--token", "ta_not-a-token-of-this-atlas"});
+  Lines lines(push->out());
+  while (lines.next(std::chrono::steady_clock::now() + kDeadline)) {
+  }
+  INFO(lines.seen());
+  CHECK(exitStatus(push->wait()) == 1);
+  CHECK_THAT(lines.seen(), Catch::Contains("1 queued, 0 accepted, 0 failed left"));
+  const auto status = ta::test::runAtlas(
+      {"push", "--status", "--outbox", (scans / "atlas-outbox.sqlite").string()}, kDeadline);
+  CHECK_THAT(status.output, Catch::Contains("queued " + ids[0].str()));
+}
