@@ -119,9 +119,9 @@ TEST_CASE(
     "captured_at outside 1970-01-01..9999-12-31 is unprocessable, naming the field, and the last "
     "millisecond of 9999 comes back as it went in") {
   const std::string g = kGood;
-  for (const char* when : {"9999-12-31T23:59:60Z", "9999-12-31T23:59:59.999-00:01",
-                           "1969-12-31T23:59:59.999Z", "0000-01-01T00:00:00Z",
-                           "1970-01-01T00:59:59+01:00"}) {
+  for (const char* when :
+       {"9999-12-31T23:59:60Z", "9999-12-31T23:59:59.999-00:01", "1969-12-31T23:59:59.999Z",
+        "0000-01-01T00:00:00Z", "1970-01-01T00:59:59+01:00"}) {
     INFO(when);
     const auto r = ta::formats::parseSidecar(replaced(g, "2026-12-12T14:13:43.250Z", when));
     REQUIRE_FALSE(r.ok());
@@ -129,11 +129,10 @@ TEST_CASE(
     CHECK(r.error().where == "captured_at");
     CHECK_THAT(r.error().detail, Catch::Contains(when));
   }
-  for (const auto& [when, ms] :
-       {std::pair<const char*, std::int64_t>{"9999-12-31T23:59:59.999Z",
-                                             ta::formats::kMaxCapturedAtMs},
-        {"9999-12-31T23:59:60+00:01", std::int64_t{253402300740000}},
-        {"1970-01-01T00:00:00Z", ta::formats::kMinCapturedAtMs}}) {
+  for (const auto& [when, ms] : {std::pair<const char*, std::int64_t>{
+                                     "9999-12-31T23:59:59.999Z", ta::formats::kMaxCapturedAtMs},
+                                 {"9999-12-31T23:59:60+00:01", std::int64_t{253402300740000}},
+                                 {"1970-01-01T00:00:00Z", ta::formats::kMinCapturedAtMs}}) {
     INFO(when);
     const auto meta = ta::formats::parseSidecar(replaced(g, "2026-12-12T14:13:43.250Z", when));
     REQUIRE(meta.ok());

@@ -12,20 +12,20 @@
 namespace ta {
 
 enum class ErrorCode {
-  kInvalid,       // the input is malformed or out of range
-  kNotFound,      // the thing asked for does not exist
-  kConflict,      // it exists with other content (same id, other payload)
-  kPrecondition,  // a stale version (If-Match)
-  kBusy,          // a bounded resource is full; retry later
-  kUnauthorized,  // no valid credentials
-  kForbidden,     // valid credentials, wrong role
-  kTooLarge,      // past a documented size limit
-  kCorrupt,       // stored data failed its checksum or decode
-  kIo,            // the file system or database failed
-  kUnsupported,   // well-formed but not something we handle
-  kUnprocessable, // well-formed and of a kind we handle, but unusable: a scan
-                  // that cannot be meshed, a time outside what we store
-  kInternal,      // a third-party library failed unexpectedly
+  kInvalid,        // the input is malformed or out of range
+  kNotFound,       // the thing asked for does not exist
+  kConflict,       // it exists with other content (same id, other payload)
+  kPrecondition,   // a stale version (If-Match)
+  kBusy,           // a bounded resource is full; retry later
+  kUnauthorized,   // no valid credentials
+  kForbidden,      // valid credentials, wrong role
+  kTooLarge,       // past a documented size limit
+  kCorrupt,        // stored data failed its checksum or decode
+  kIo,             // the file system or database failed
+  kUnsupported,    // well-formed but not something we handle
+  kUnprocessable,  // well-formed and of a kind we handle, but unusable: a scan
+                   // that cannot be meshed, a time outside what we store
+  kInternal,       // a third-party library failed unexpectedly
 };
 
 // Stable lower-case name of a code, used in logs, JSON and exit messages.
