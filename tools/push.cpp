@@ -18,6 +18,7 @@
 // stdout: one line per event ("queued ID FILE", "accepted ID", "stored ID
 // submap N", "retry ID in S s: WHY", "failed ID: WHY"), then a summary.
 
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -150,7 +151,15 @@ Result<std::pair<ScanId, std::string>> scanToQueue(const std::filesystem::path& 
 // that cannot be read is reported and left out. Returns how many were left out.
 Result<std::size_t> queueScans(Outbox& outbox, const PushOptions& o) {
   if (o.paths.empty()) return std::size_t{0};
-  TA_ASSIGN_OR_RETURN(const auto files, collectScanFiles(o.paths));
+  auto collected = collectScanFiles(o.paths);
+  // A watched folder may be empty still: its scans are to come.
+  if (!collected.ok() && o.watch && collected.error().code == ErrorCode::kNotFound &&
+      std::all_of(o.paths.begin(), o.paths.end(), [](const std::filesystem::path& p) {
+        std::error_code ec;
+        return std::filesystem::is_directory(p, ec);
+      }))
+    return std::size_t{0};
+  TA_ASSIGN_OR_RETURN(const auto files, std::move(collected));
   std::size_t unreadable = 0;
   for (const auto& file : files) {
     auto scan = scanToQueue(file);
@@ -314,8 +323,8 @@ class Sender {
     if (status == "queued" || status == "processing") {
       // Not settled yet; the long poll waited already, so ask again soon.
       const std::int64_t now = nowMs();
-      return outbox_.retryLater(e.scan_id, now + (wait_ms < kPollWaitMs ? 200 : 0),
-                                "the server has it " + status, now);
+      return outbox_.deferTo(e.scan_id, now + (wait_ms < kPollWaitMs ? 200 : 0),
+                             "the server has it " + status, now);
     }
     return retry(e, "an answer without a scan's status: " + a.body.substr(0, 200), std::nullopt);
   }

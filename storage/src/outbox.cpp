@@ -234,6 +234,14 @@ Status Outbox::retryLater(const ScanId& id, std::int64_t next_try_at_ms, const s
       id, next_try_at_ms, why, now_ms);
 }
 
+Status Outbox::deferTo(const ScanId& id, std::int64_t next_try_at_ms, const std::string& why,
+                       std::int64_t now_ms) {
+  return changeOne(
+      "UPDATE outbox SET next_try_at_ms = ?1, last_error = ?2, updated_at_ms = ?3 "
+      "WHERE scan_id = ?4",
+      id, next_try_at_ms, why, now_ms);
+}
+
 Status Outbox::markFailed(const ScanId& id, const std::string& why, std::int64_t now_ms) {
   return changeOne(
       "UPDATE outbox SET state = 'failed', next_try_at_ms = ?1, last_error = ?2, "

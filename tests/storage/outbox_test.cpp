@@ -40,6 +40,13 @@ TEST_CASE(
   CHECK(*outbox.earliestTry() == std::optional<std::int64_t>(110));
   CHECK(*outbox.earliestTry(OutboxState::kQueued) == std::optional<std::int64_t>(500));
   CHECK((*outbox.nextDue(OutboxState::kAccepted, 110))->scan_id == b);
+  // Still meshing on the server: asked again later, not a failed try.
+  REQUIRE(outbox.deferTo(b, 115, "the server has it processing", 111).ok());
+  CHECK_FALSE(outbox.nextDue(OutboxState::kAccepted, 114)->has_value());
+  const auto waiting = outbox.nextDue(OutboxState::kAccepted, 115);
+  REQUIRE(waiting->has_value());
+  CHECK((*waiting)->attempts == 0);
+  CHECK((*waiting)->last_error == "the server has it processing");
 
   REQUIRE(outbox.markFailed(a, "HTTP 409 conflict", 120).ok());
   REQUIRE(outbox.forget(b, 130).ok());

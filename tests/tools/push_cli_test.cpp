@@ -263,23 +263,23 @@ TEST_CASE("atlas push keeps a scan the server answers 409 (same id, other conten
 }
 
 TEST_CASE(
-    "atlas push --watch queues the scans that appear in its folder, sends none twice, and ends "
-    "on SIGTERM with 0") {
+    "atlas push --watch queues the scans that appear in its folder, empty at first, sends none "
+    "twice, and ends on SIGTERM with 0") {
   ta::test::TempDir dir;
   const auto all = dir.path() / "all";
   const auto ids = writeCampaign(all, 2);
   const auto watched = dir.path() / "watched";
   std::filesystem::create_directory(watched);
-  for (const char* ext : {".ply", ".json"})
-    std::filesystem::copy_file(all / (std::string("scan_000") + ext),
-                               watched / (std::string("scan_000") + ext));
   const std::string db = (dir.path() / "atlas.db").string();
   const std::string token = ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
   AtlasdProcess server(ta::test::kAtlasd, db, {"--mesh-workers", "1"});
 
+  // Started on a folder with no scan in it yet.
   auto push = startPush({watched.string(), "--url", url(server.port()), "--token", token, "--watch",
                          "--watch-s", "0.2"});
   Lines lines(push->out());
+  std::filesystem::copy_file(all / "scan_000.ply", watched / "scan_000.ply");
+  std::filesystem::copy_file(all / "scan_000.json", watched / "scan_000.json");
   REQUIRE(lines.until("stored " + ids[0].str()));
   // The sidecar last, as a rover's writer would: a point file alone is no scan yet.
   std::filesystem::copy_file(all / "scan_001.ply", watched / "scan_001.ply");

@@ -88,6 +88,10 @@ class Outbox {
   // Same state, tried again at `next_try_at_ms`; attempts + 1.
   Status retryLater(const ScanId& id, std::int64_t next_try_at_ms, const std::string& why,
                     std::int64_t now_ms);
+  // Same state, asked again at `next_try_at_ms`, not counted as a failed
+  // try (the server has it and is not done yet).
+  Status deferTo(const ScanId& id, std::int64_t next_try_at_ms, const std::string& why,
+                 std::int64_t now_ms);
   // -> failed, kept with `why`.
   Status markFailed(const ScanId& id, const std::string& why, std::int64_t now_ms);
   // Removes a stored scan's row, keeping its id among the stored (enqueue).
