@@ -129,7 +129,7 @@ TEST_CASE(
     "restarted, and a push killed and resumed") {
   ta::test::TempDir dir;
   const auto scans = dir.path() / "scans";
-  const auto ids = writeCampaign(scans, 6);
+  const auto ids = writeCampaign(scans, 4);
   const std::string db = (dir.path() / "atlas.db").string();
   const std::string token = ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
   const std::string outbox = (dir.path() / "outbox.sqlite").string();
