@@ -1,12 +1,13 @@
 #pragma once
-// Private to the surface proof (surface_proof.cpp): the exact point-triangle
-// distance, and the reference's indexes: its fans (the walk's connectivity),
-// a tree of triangle boxes (the tight pass's candidates) and the map from a
-// final mesh's vertices to the reference's.
+// Private to the surface proof (surface_proof.cpp): the exact distances (by
+// point_triangle.hpp), and the reference's indexes: its fans (the walk's
+// connectivity), a tree of triangle boxes (the tight pass's candidates) and
+// the map from a final mesh's vertices to the reference's.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -14,6 +15,7 @@
 #include <optional>
 #include <vector>
 
+#include "point_triangle.hpp"
 #include "ta/core/mesh.hpp"
 
 namespace ta::meshing::surface_index {
@@ -22,37 +24,12 @@ using Vec3 = Eigen::Vector3d;
 inline constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
 
 inline double segmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
-  const Vec3 ab = b - a;
-  const double len2 = ab.squaredNorm();
-  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-  return (p - (a + t * ab)).norm();
+  return std::sqrt(detail::pointSegmentDistanceSq(p, a, b));
 }
 
-// Exact distance from p to the triangle abc, by its Voronoi regions
-// (Ericson, Real-Time Collision Detection, 5.1.5); degenerate triangles by
-// their edges.
+// Exact distance from p to the triangle abc (point_triangle.hpp).
 inline double pointTriangleDistance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec3 ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return ap.norm();
-  const Vec3 bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return bp.norm();
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return segmentDistance(p, a, b);
-  const Vec3 cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return cp.norm();
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return segmentDistance(p, a, c);
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return segmentDistance(p, b, c);
-  const double sum = va + vb + vc;
-  if (!(sum > 0)) {
-    return std::min({segmentDistance(p, a, b), segmentDistance(p, b, c), segmentDistance(p, c, a)});
-  }
-  const double v = vb / sum, w = vc / sum;
-  return (ap - v * ab - w * ac).norm();
+  return std::sqrt(detail::pointTriangleDistanceSq(p, a, b, c));
 }
 
 inline Vec3 at(const Mesh& mesh, std::uint32_t v) {
@@ -76,6 +53,7 @@ class Fans {
     for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
       for (const auto v : mesh.triangles[t]) ids_[fill[v]++] = t;
     }
+    linkEdges();
   }
 
   const std::uint32_t* begin(std::uint32_t v) const { return ids_.data() + offsets_[v]; }
@@ -86,6 +64,17 @@ class Fans {
   // than t that holds a and b, when it holds the edge as b -> a (the same
   // winding); kNone at a boundary, a non-manifold edge or a winding flip.
   std::uint32_t across(std::uint32_t t, std::uint32_t a, std::uint32_t b) const {
+    const Triangle& tri = mesh_.triangles[t];
+    for (int k = 0; k < 3; ++k) {
+      if (tri[k] == a && tri[(k + 1) % 3] == b) return across_[3 * t + k];
+    }
+    return search(t, a, b);  // not an edge of t as wound: rare, searched
+  }
+
+  std::size_t bytes() const { return 4 * (offsets_.size() + ids_.size() + across_.size()); }
+
+ private:
+  std::uint32_t search(std::uint32_t t, std::uint32_t a, std::uint32_t b) const {
     std::uint32_t found = kNone;
     int sharing = 0;
     for (const std::uint32_t* u = begin(a); u != end(a); ++u) {
@@ -100,11 +89,41 @@ class Fans {
     return sharing == 1 ? found : kNone;
   }
 
-  std::size_t bytes() const { return 4 * (offsets_.size() + ids_.size()); }
+  // across_ for every directed edge at once, one fan at a time: around a,
+  // each neighbour's count of triangles holding it and the last that holds
+  // it -> a; a -> b has a triangle across when exactly two hold b, the
+  // other one as b -> a.
+  void linkEdges() {
+    const std::size_t n = offsets_.size() - 1;
+    across_.assign(3 * mesh_.triangles.size(), kNone);
+    std::vector<std::uint32_t> seen_by(n, kNone), count(n, 0), into(n, kNone);
+    for (std::uint32_t a = 0; a < n; ++a) {
+      for (const std::uint32_t* u = begin(a); u != end(a); ++u) {
+        const Triangle& tri = mesh_.triangles[*u];
+        const int k = tri[0] == a ? 0 : tri[1] == a ? 1 : 2;
+        const std::uint32_t next = tri[(k + 1) % 3], prev = tri[(k + 2) % 3];
+        for (const std::uint32_t w : {next, prev}) {
+          if (seen_by[w] != a) {
+            seen_by[w] = a;
+            count[w] = 0;
+            into[w] = kNone;
+          }
+          ++count[w];
+        }
+        into[prev] = *u;
+      }
+      for (const std::uint32_t* u = begin(a); u != end(a); ++u) {
+        const Triangle& tri = mesh_.triangles[*u];
+        const int k = tri[0] == a ? 0 : tri[1] == a ? 1 : 2;
+        const std::uint32_t b = tri[(k + 1) % 3];
+        if (count[b] == 2 && into[b] != *u) across_[3 * *u + k] = into[b];
+      }
+    }
+  }
 
- private:
   const Mesh& mesh_;
   std::vector<std::uint32_t> offsets_, ids_;
+  std::vector<std::uint32_t> across_;  // per triangle t and slot k: across tri[k] -> tri[k + 1]
 };
 
 // The reference's triangles by their boxes, for the few proofs that need
