@@ -30,8 +30,7 @@ ATLAS_TOKEN=$token "$atlas" push "$dir" --url "$url" --outbox "$tmp/outbox.sqlit
 while IFS= read -r line; do
   case $line in
     queued*) n=$((n + 1)) ;;
-    accepted* | stored*) ;;
-    outbox*) echo "$line" ;;
+    accepted* | stored* | outbox*) ;;
     *) echo "$line" >&2 ;;
   esac
 done <"$tmp/out"
