@@ -65,6 +65,8 @@ if(TA_BUILD_TESTS)
 endif()
 find_package(GDAL 3.6 REQUIRED)
 find_package(PROJ 9 REQUIRED CONFIG)
+# `atlas push`'s HTTP(S) client (Debian's libcurl4-openssl-dev).
+find_package(CURL 7.88 REQUIRED)
 
 # Warnings live on an interface target so they apply to our code only.
 add_library(ta_warnings INTERFACE)

@@ -56,6 +56,19 @@
 //                                     is now; the same id with other content 409;
 //                                     a full meshing queue 503 with Retry-After.
 //                                     Draco is refused (415): it is an output.
+//                                     422 ("points") when fewer than 3 points in
+//                                     directions not all on one line would be left
+//                                     after the crop (crop below), 422
+//                                     ("meta.captured_at") for a time outside
+//                                     1970-01-01..9999-12-31.
+//   POST /v1/scans/{scan_id}/remesh   admin. Optional body application/json
+//                                     {target_ratio?, max_error_m?, max_range_m?}
+//                                     over the pool's own parameters; a done or
+//                                     failed scan with its raw points is queued
+//                                     again (202 with its record); its new submap
+//                                     replaces the old one at the old one's pose,
+//                                     or rebuilds a deleted one. 409 when queued or
+//                                     processing, or its points were dropped.
 //   PATCH /v1/submaps/{id}/pose       admin. Body application/json, a pose as GET
 //                                     shows it: {t, q, covariance?} (|q| = 1
 //                                     within 1e-4, normalized). If-Match
@@ -214,6 +227,7 @@
 #include "ta/api/http.hpp"
 #include "ta/api/ingest_queue.hpp"
 #include "ta/api/metrics.hpp"
+#include "ta/meshing/triangulate.hpp"
 #include "ta/storage/atlas.hpp"
 
 namespace ta::api {
@@ -264,6 +278,11 @@ struct ServiceOptions {
   // build` writes it into the build folder's web/), served at / and
   // /assets/{file}; empty: those answer 404.
   std::string web_root = {};
+  // The crop the meshing pool runs with (its max_range_m, narrowed by each
+  // scan's sensor, and duplicate_angle_rad): a push that would leave fewer
+  // than 3 points in directions not all on one line is refused with 422 by
+  // the same rule (meshing::checkTriangulable) rather than accepted to fail.
+  meshing::CropParams crop = {};
 };
 
 // What a request's header alone decides, before a byte of its body is read.
