@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <system_error>
 #include <thread>
@@ -19,6 +20,7 @@
 #include "ta/core/exit_code.hpp"
 #include "ta/core/version.hpp"
 #include "ta/storage/atlas.hpp"
+#include "ta/storage/process_lock.hpp"
 #include "ta/storage/tokens.hpp"
 
 namespace {
@@ -249,6 +251,15 @@ int main(int argc, char** argv) {
     return ta::kExitUsage;
   }
 
+  // One atlasd an atlas: a second would mesh the same queue and answer from
+  // caches the first invalidates. The kernel drops the lock when this
+  // process dies, however it dies.
+  std::optional<ta::storage::ProcessLock> lock;
+  if (opt.db_path != ":memory:") {
+    auto taken = ta::storage::ProcessLock::acquire(opt.db_path, "atlasd", "atlas");
+    if (!taken.ok()) return reportError(taken.error());
+    lock.emplace(std::move(taken).value());
+  }
   // Open (and migrate) the atlas up front: a bad file fails the start, not a request.
   auto atlas = ta::storage::Atlas::open(opt.db_path);
   if (!atlas.ok()) return reportError(atlas.error());

@@ -1,12 +1,6 @@
 // The push outbox (schema/outbox/, ta/storage/outbox.hpp).
 #include "ta/storage/outbox.hpp"
 
-#include <fcntl.h>
-#include <sys/file.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <cstring>
 #include <filesystem>
 #include <string_view>
 #include <system_error>
@@ -79,40 +73,6 @@ Status migrate(Database& db, const std::string& path) {
   return tx.commit();
 }
 
-// What the lock file says of its holder, for the error a second push gets.
-std::string holderOf(int fd) {
-  char buf[256] = {};
-  const ssize_t n = pread(fd, buf, sizeof buf - 1, 0);
-  std::string text = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : std::string();
-  while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
-  return text.empty() ? "a process that has not written its name yet" : text;
-}
-
-// Takes the writer's lock, or says who holds it.
-Result<int> lockOutbox(const std::string& path) {
-  const std::string lock_path = path + ".lock";
-  const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    return Error::io("outbox", "cannot open " + lock_path + ": " + std::strerror(errno));
-  }
-  if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
-    const int err = errno;
-    std::string holder = err == EWOULDBLOCK ? holderOf(fd) : std::string();
-    ::close(fd);
-    if (err != EWOULDBLOCK)
-      return Error::io("outbox", "cannot lock " + lock_path + ": " + std::strerror(err));
-    return Error::busy("outbox", path + " is in use by another atlas push (" + holder +
-                                     "); wait for it to finish or stop it");
-  }
-  const std::string me =
-      "atlas push pid " + std::to_string(getpid()) + ", since " + formatRfc3339(nowMs()) + "\n";
-  // Best effort: the lock is what excludes, the text only names the holder.
-  if (ftruncate(fd, 0) == 0) {
-    static_cast<void>(pwrite(fd, me.data(), me.size(), 0));
-  }
-  return fd;
-}
-
 }  // namespace
 
 const char* outboxStateName(OutboxState state) {
@@ -127,24 +87,20 @@ const char* outboxStateName(OutboxState state) {
   return "failed";
 }
 
-Outbox::Outbox(std::string path, int lock_fd, std::unique_ptr<Database> db)
-    : path_(std::move(path)), lock_fd_(lock_fd), db_(std::move(db)) {}
+Outbox::Outbox(std::string path, std::optional<ProcessLock> lock, std::unique_ptr<Database> db)
+    : path_(std::move(path)), lock_(std::move(lock)), db_(std::move(db)) {}
 
-Outbox::~Outbox() {
-  db_.reset();  // SQLite's own locks go with the connection, before ours
-  if (lock_fd_ >= 0) ::close(lock_fd_);
-}
+Outbox::~Outbox() = default;
 
 Result<std::unique_ptr<Outbox>> Outbox::open(const std::string& path) {
-  TA_ASSIGN_OR_RETURN(const int fd, lockOutbox(path));
+  TA_ASSIGN_OR_RETURN(ProcessLock lock, ProcessLock::acquire(path, "atlas push", "outbox"));
   auto db = Database::open(path, Database::Mode::kReadWriteCreate);
   if (!db.ok()) {
-    ::close(fd);
     Error e = std::move(db).takeError();
     e.where = "outbox";
     return e;
   }
-  std::unique_ptr<Outbox> outbox(new Outbox(path, fd, std::move(db).value()));
+  std::unique_ptr<Outbox> outbox(new Outbox(path, std::move(lock), std::move(db).value()));
   TA_RETURN_IF_ERROR(migrate(*outbox->db_, path));
   return outbox;
 }
@@ -159,7 +115,7 @@ Result<std::unique_ptr<Outbox>> Outbox::openForReading(const std::string& path) 
     e.where = "outbox";
     return e;
   }
-  std::unique_ptr<Outbox> outbox(new Outbox(path, -1, std::move(db).value()));
+  std::unique_ptr<Outbox> outbox(new Outbox(path, std::nullopt, std::move(db).value()));
   TA_ASSIGN_OR_RETURN(const int version, userVersion(*outbox->db_));
   if (version < 1 || version > latestOutboxVersion())
     return Error::corrupt("outbox", path + " is not an outbox this program reads");

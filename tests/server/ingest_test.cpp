@@ -340,3 +340,38 @@ TEST_CASE("a full meshing queue answers 503 with Retry-After") {
   // One place and four pushes in quick succession: some must wait.
   CHECK(refused >= 1);
 }
+
+TEST_CASE(
+    "a second atlasd on the same atlas exits naming the first one's pid, and one started after "
+    "a SIGKILL takes the atlas at once") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "atlas.db").string();
+  const auto secondRun = [&] {
+    ta::test::ChildProcess second(kAtlasd, {"--db", db, "--listen", "127.0.0.1:0"},
+                                  {ta::test::ChildStderr::kWithStdout, ""});
+    std::string output;
+    char buf[512];
+    while (std::fgets(buf, sizeof buf, second.out())) output += buf;
+    const int status = second.wait();
+    return std::make_pair(status, output);
+  };
+  {
+    ta::test::AtlasdProcess first(kAtlasd, db);
+    const auto [status, output] = secondRun();
+    INFO(output);
+    REQUIRE(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 1);
+    CHECK_THAT(output, Catch::Contains("is in use by another atlasd (atlasd pid " +
+                                       std::to_string(first.pid())));
+    CHECK_THAT(output, !Catch::Contains("listening"));
+    // The first one still answers.
+    ta::test::HttpClient client(first.port());
+    CHECK(client.request("GET", "/healthz").status == 200);
+    first.stop(SIGKILL);
+  }
+  // The kernel released the lock with the killed process.
+  ta::test::AtlasdProcess again(kAtlasd, db);
+  ta::test::HttpClient client(again.port());
+  CHECK(client.request("GET", "/healthz").status == 200);
+  CHECK(again.stop() == 0);
+}

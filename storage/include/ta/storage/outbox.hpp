@@ -17,6 +17,7 @@
 
 #include "ta/core/ids.hpp"
 #include "ta/core/result.hpp"
+#include "ta/storage/process_lock.hpp"
 
 namespace ta::storage {
 
@@ -102,13 +103,13 @@ class Outbox {
   Result<std::vector<OutboxEntry>> entries();
 
  private:
-  Outbox(std::string path, int lock_fd, std::unique_ptr<Database> db);
+  Outbox(std::string path, std::optional<ProcessLock> lock, std::unique_ptr<Database> db);
   // Runs a one-row UPDATE of scan `id` (bound last); kNotFound when no row changed.
   Status changeOne(const std::string& sql, const ScanId& id, std::int64_t at_ms,
                    const std::string& why, std::int64_t now_ms);
 
   std::string path_;
-  int lock_fd_ = -1;  // closed after the connection (declared before it)
+  std::optional<ProcessLock> lock_;  // a writer's (none: read-only); released after the connection
   std::unique_ptr<Database> db_;
 };
 
