@@ -241,13 +241,29 @@ double againstSet(const std::vector<std::array<Vec3, 3>>& set, const Vec3* point
   nearest.assign(n, kInf);
   double fixed = kInf;
   for (const auto& c : set) {
+    // A point's distance to c is at least its distance to c's bounding
+    // sphere (1 nm wider than rounding can make it): where that cannot
+    // lower the point's nearest, and c can no longer lower `fixed`, the
+    // exact distance is not needed. The results are those of measuring all.
+    const Vec3 centre = (c[0] + c[1] + c[2]) / 3.0;
+    const double radius =
+        std::sqrt(std::max({(c[0] - centre).squaredNorm(), (c[1] - centre).squaredNorm(),
+                            (c[2] - centre).squaredNorm()})) +
+        1e-9;
     double far = 0;
+    bool over = false;  // far >= fixed already: c cannot lower it
     for (std::size_t k = 0; k < n; ++k) {
+      const double below = (points[k] - centre).norm() - radius;
+      if (!over && below >= fixed) over = true;
+      if (over && below >= nearest[k]) continue;
       const double d = pointTriangleDistance(points[k], c[0], c[1], c[2]);
       nearest[k] = std::min(nearest[k], d);
-      far = std::max(far, d);
+      if (!over) {
+        far = std::max(far, d);
+        over = far >= fixed;
+      }
     }
-    fixed = std::min(fixed, far);
+    if (!over) fixed = std::min(fixed, far);
   }
   return fixed;
 }
@@ -915,14 +931,14 @@ class TriangleProof {
 
   // The distance from p to the reference, or `cap` if that is less.
   double exactUpTo(const Vec3& p, double cap) const {
-    double best = cap;
-    const Vec3 lo = p.array() - cap, hi = p.array() + cap;
-    boxes_.get().overlapping(lo, hi, [&](std::uint32_t t) {
+    return boxes_.get().nearest(p, cap, [&](std::uint32_t t, double best) {
       const Triangle& tri = ref_.triangles[t];
-      best = std::min(
-          best, pointTriangleDistance(p, at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])));
+      const Vec3 a = at(ref_, tri[0]), b = at(ref_, tri[1]), c = at(ref_, tri[2]);
+      // Its own box first: most candidates lie farther than the best so far.
+      const Vec3 gap = (a.cwiseMin(b).cwiseMin(c) - p).cwiseMax(p - a.cwiseMax(b).cwiseMax(c));
+      if (gap.cwiseMax(Vec3::Zero()).squaredNorm() > best * best) return best;
+      return pointTriangleDistance(p, a, b, c);
     });
-    return best;
   }
 
   void record(double bound, const Vec3& worst) {

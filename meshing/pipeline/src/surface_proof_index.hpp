@@ -187,6 +187,37 @@ class TriangleBoxes {
     }
   }
 
+  // The smallest of `best` and f(t) over the triangles whose box comes
+  // within the smallest so far of p (f(t): a distance from p to triangle t,
+  // at least the distance to its box): a nearest search that prunes as it
+  // finds.
+  template <class F>
+  double nearest(const Vec3& p, double best, F&& f) const {
+    const auto gapSq = [&](const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+      const Vec3 gap =
+          (lo.cast<double>() - p).cwiseMax(p - hi.cast<double>()).cwiseMax(Vec3::Zero());
+      return gap.squaredNorm();
+    };
+    std::uint32_t stack[64];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const std::size_t i = stack[--top];
+      const Box& b = nodes_[i];
+      if (!(gapSq(b.lo, b.hi) <= best * best)) continue;
+      if (i < first_leaf_) {
+        stack[top++] = static_cast<std::uint32_t>(2 * i + 2);
+        stack[top++] = static_cast<std::uint32_t>(2 * i + 1);
+        continue;
+      }
+      const std::size_t leaf = i - first_leaf_;
+      for (std::size_t k = leaf * kLeaf; k < std::min(order_.size(), (leaf + 1) * kLeaf); ++k) {
+        best = std::min(best, f(order_[k], best));
+      }
+    }
+    return best;
+  }
+
   // Calls f(t) for every triangle whose box meets [lo, hi].
   template <class F>
   void overlapping(const Vec3& lo, const Vec3& hi, F&& f) const {
