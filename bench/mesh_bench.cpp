@@ -464,6 +464,7 @@ int main(int argc, char** argv) {
   const auto threaded = [](unsigned threads) {
     ta::meshing::MeshingParams params;
     params.threads = threads;
+    params.prove_surface = false;  // the points-only pipeline (BENCHMARKS, "Meshing")
     return params;
   };
   std::vector<unsigned> thread_counts = {1};
@@ -538,6 +539,7 @@ int main(int argc, char** argv) {
     for (const auto& scan : scans) {
       ta::meshing::MeshingParams params;
       params.decimation.target_ratio = target;
+      params.prove_surface = false;  // Table 1 of the points-only pipeline, as the source work's
       auto meshed = ta::meshing::meshScan(scan, params);
       if (meshed.ok()) {
         ours[target].add(*meshed);

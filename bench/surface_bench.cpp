@@ -73,6 +73,7 @@ int main(int argc, char** argv) {
       // moment of the host.
       ta::meshing::MeshingParams params;
       params.decimation.target_ratio = target;
+      params.prove_surface = false;
       auto start = std::chrono::steady_clock::now();
       auto one = ta::meshing::meshScan(scan, params);
       one_s += seconds(start);
