@@ -193,53 +193,25 @@ class TriangleBoxes {
   // finds.
   template <class F>
   double nearest(const Vec3& p, double best, F&& f) const {
-    const auto gapSq = [&](const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
-      const Vec3 gap =
-          (lo.cast<double>() - p).cwiseMax(p - hi.cast<double>()).cwiseMax(Vec3::Zero());
-      return gap.squaredNorm();
-    };
-    std::uint32_t stack[64];
-    int top = 0;
-    stack[top++] = 0;
-    while (top > 0) {
-      const std::size_t i = stack[--top];
-      const Box& b = nodes_[i];
-      if (!(gapSq(b.lo, b.hi) <= best * best)) continue;
-      if (i < first_leaf_) {
-        stack[top++] = static_cast<std::uint32_t>(2 * i + 2);
-        stack[top++] = static_cast<std::uint32_t>(2 * i + 1);
-        continue;
-      }
-      const std::size_t leaf = i - first_leaf_;
-      for (std::size_t k = leaf * kLeaf; k < std::min(order_.size(), (leaf + 1) * kLeaf); ++k) {
-        best = std::min(best, f(order_[k], best));
-      }
-    }
+    descend(
+        [&](const Box& b) {
+          const Vec3 gap =
+              (b.lo.cast<double>() - p).cwiseMax(p - b.hi.cast<double>()).cwiseMax(Vec3::Zero());
+          return gap.squaredNorm() <= best * best;
+        },
+        [&](std::uint32_t t) { best = std::min(best, f(t, best)); });
     return best;
   }
 
   // Calls f(t) for every triangle whose box meets [lo, hi].
   template <class F>
   void overlapping(const Vec3& lo, const Vec3& hi, F&& f) const {
-    std::uint32_t stack[64];
-    int top = 0;
-    stack[top++] = 0;
-    while (top > 0) {
-      const std::size_t i = stack[--top];
-      const Box& b = nodes_[i];
-      if ((b.lo.cast<double>().array() > hi.array()).any() ||
-          (b.hi.cast<double>().array() < lo.array()).any())
-        continue;
-      if (i < first_leaf_) {
-        stack[top++] = static_cast<std::uint32_t>(2 * i + 2);
-        stack[top++] = static_cast<std::uint32_t>(2 * i + 1);
-        continue;
-      }
-      const std::size_t leaf = i - first_leaf_;
-      for (std::size_t k = leaf * kLeaf; k < std::min(order_.size(), (leaf + 1) * kLeaf); ++k) {
-        f(order_[k]);
-      }
-    }
+    descend(
+        [&](const Box& b) {
+          return !((b.lo.cast<double>().array() > hi.array()).any() ||
+                   (b.hi.cast<double>().array() < lo.array()).any());
+        },
+        f);
   }
 
  private:
@@ -247,6 +219,30 @@ class TriangleBoxes {
   struct Box {
     Eigen::Vector3f lo, hi;  // empty when lo > hi
   };
+
+  // Depth first through the nodes `enter` accepts, `visit` on each triangle
+  // of the leaves reached (enter is asked again at every node, so it may
+  // narrow as visit learns).
+  template <class Enter, class Visit>
+  void descend(Enter&& enter, Visit&& visit) const {
+    std::uint32_t stack[64];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const std::size_t i = stack[--top];
+      if (!enter(nodes_[i])) continue;
+      if (i < first_leaf_) {
+        stack[top++] = static_cast<std::uint32_t>(2 * i + 2);
+        stack[top++] = static_cast<std::uint32_t>(2 * i + 1);
+        continue;
+      }
+      const std::size_t leaf = i - first_leaf_;
+      for (std::size_t k = leaf * kLeaf; k < std::min(order_.size(), (leaf + 1) * kLeaf); ++k) {
+        visit(order_[k]);
+      }
+    }
+  }
+
   std::vector<std::uint32_t> order_;
   std::vector<Box> nodes_;
   std::size_t first_leaf_ = 0;
