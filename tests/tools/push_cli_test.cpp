@@ -25,6 +25,7 @@
 #include "support/temp_dir.hpp"
 #include "support/tokens.hpp"
 #include "ta/formats/files.hpp"
+#include "ta/formats/ply.hpp"
 #include "ta/formats/sidecar.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/storage/atlas.hpp"
