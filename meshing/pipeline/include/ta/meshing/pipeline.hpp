@@ -36,7 +36,7 @@ struct MeshingParams {
   // then the full-resolution mesh, which holds it trivially, is the
   // result); a scan never fails for the bound. On by default: it is the
   // promise (DESIGN.md, "Decimation semantics"); off (`--no-prove-surface`)
-  // gives the points-only decimation at about half the meshing time.
+  // gives the points-only decimation, at a half to a third of the time.
   bool prove_surface = true;
 };
 
