@@ -52,7 +52,10 @@ add_library(ta_meshing STATIC
   pipeline/src/pipeline.cpp
   pipeline/src/surface_distance.cpp
   pipeline/src/surface_proof.cpp
+  pipeline/src/surface_proof_overlay.cpp
+  pipeline/src/surface_proof_pieces.cpp
   pipeline/src/surface_proof_sides.cpp
+  pipeline/src/surface_proof_triangle.cpp
 )
 target_include_directories(ta_meshing PUBLIC pipeline/include)
 target_link_libraries(ta_meshing PUBLIC ta_core PRIVATE ta_warnings ta_sanitize CGAL::CGAL)
