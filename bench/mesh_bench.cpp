@@ -5,7 +5,7 @@
 //
 //   build/bench/mesh_bench [--quick] [--no-vtk] [--scans N]
 //   build/bench/mesh_bench --one N [--threads T] [--repeat R] [--dump FILE] [--vtk] [--yardstick]
-//                          [--prove]
+//                          [--prove [--refine R]]
 //
 // --one N simulates one scan of about N points, meshes it once in this
 // process and prints its stage row, the peak resident growth and its mesh's
@@ -18,11 +18,12 @@
 // full run does this for a 500k-point scan after the campaign's).
 // --prove also proves direction (b) of the bound (surface_proof.hpp) and
 // prints its attained and proven values; it costs seconds, so it is off for
-// the timed runs. --yardstick times CGAL's stock Delaunay triangulation of the same sites
-// right after each run (stock_delaunay.hpp) and prints each run's total as
-// a multiple of it: a pair run seconds apart sees the same host, so the
-// median multiple holds still where the times do not, and scaled by the
-// issue's 0.37 s at 500k points it says what the run would take there.
+// the timed runs; --refine R refines the proven value toward the attained
+// one for R rounds (MeshingParams::surface_refine_rounds). --yardstick times CGAL's stock Delaunay
+// triangulation of the same sites right after each run (stock_delaunay.hpp) and prints each run's
+// total as a multiple of it: a pair run seconds apart sees the same host, so the median multiple
+// holds still where the times do not, and scaled by the 0.37 s at 500k points it says what
+// the run would take there.
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -62,6 +63,7 @@ struct Options {
   std::size_t repeat = 0;  // --repeat R with --one: R more runs
   bool yardstick = false;  // --yardstick with --one: the stock Delaunay after each run
   bool prove = false;      // --prove with --one: prove direction (b) of the bound too
+  int refine = 0;          // --refine R with --prove: MeshingParams::surface_refine_rounds
 };
 
 // CGAL's stock Delaunay of 500k points on the machine, seconds.
@@ -353,11 +355,13 @@ int main(int argc, char** argv) {
       opt.yardstick = true;
     else if (!std::strcmp(argv[i], "--prove"))
       opt.prove = true;
+    else if (!std::strcmp(argv[i], "--refine") && i + 1 < argc)
+      opt.refine = std::atoi(argv[++i]);
     else {
       std::fprintf(stderr,
                    "usage: mesh_bench [--quick] [--no-vtk] [--scans N] | --one N [--threads T] "
                    "[--repeat R] [--dump FILE] "
-                   "[--vtk] [--yardstick] [--prove]\n");
+                   "[--vtk] [--yardstick] [--prove [--refine R]]\n");
       return 2;
     }
   }
@@ -367,6 +371,7 @@ int main(int argc, char** argv) {
     ta::meshing::MeshingParams params;
     params.threads = opt.threads;
     params.prove_surface = opt.prove;
+    params.surface_refine_rounds = opt.refine;
     auto meshed = ta::meshing::meshScan(scan, params);
     const long after = maxRssKb();
     if (!meshed.ok()) {

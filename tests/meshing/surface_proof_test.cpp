@@ -383,3 +383,50 @@ TEST_CASE("a proof through a cache takes the triangles proven before and gives t
   CHECK(cache.hits() - hits == half.triangles.size());
   CHECK(part.proven_m <= first.proven_m);
 }
+
+TEST_CASE(
+    "refining the surface figure brings the proven value within the tolerance of the attained one "
+    "and leaves the mesh as it was") {
+  ta::sim::LidarParams lidar;
+  lidar.target_points = 8000;
+  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), grazingRequest(), lidar);
+  REQUIRE(sim.ok());
+  ta::meshing::MeshingParams as_proven;
+  ta::meshing::MeshingParams refined = as_proven;
+  refined.surface_refine_rounds = 12;
+  auto plain = ta::meshing::meshScan(sim->scan, as_proven);
+  auto tight = ta::meshing::meshScan(sim->scan, refined);
+  REQUIRE(plain.ok());
+  REQUIRE(tight.ok());
+  const auto& p = plain->report.decimation;
+  const auto& t = tight->report.decimation;
+  INFO("as proven: attained " << p.surface_error_attained_m << " proven "
+                              << p.surface_error_proven_m << "; refined: attained "
+                              << t.surface_error_attained_m << " proven "
+                              << t.surface_error_proven_m);
+  CHECK(tight->mesh.vertices_s == plain->mesh.vertices_s);
+  CHECK(tight->mesh.triangles == plain->mesh.triangles);
+  CHECK(t.surface_error_proven_m <= p.surface_error_proven_m);
+  CHECK(t.surface_error_attained_m >= p.surface_error_attained_m);
+  CHECK(t.surface_error_proven_m - t.surface_error_attained_m <=
+        SurfaceProofParams{}.tolerance_m + 1e-6);
+  // The gap was worth closing: without the rounds it is several millimetres.
+  CHECK(p.surface_error_proven_m - p.surface_error_attained_m > 2e-3);
+  // Still a bound of the surface: a sampler sees no more than it.
+  const auto sampled = sampleSurfaceDistance(tight->mesh, tight->full_resolution, 0.005);
+  CHECK(sampled.max_m <= t.surface_error_proven_m);
+}
+
+TEST_CASE("meshScan refuses a negative or huge surface_refine_rounds, naming it") {
+  ta::sim::LidarParams lidar;
+  lidar.target_points = 2000;
+  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), grazingRequest(), lidar);
+  REQUIRE(sim.ok());
+  for (const int rounds : {-1, 1001}) {
+    ta::meshing::MeshingParams params;
+    params.surface_refine_rounds = rounds;
+    const auto meshed = ta::meshing::meshScan(sim->scan, params);
+    REQUIRE_FALSE(meshed.ok());
+    CHECK(meshed.error().where == "surface_refine_rounds");
+  }
+}

@@ -45,6 +45,10 @@ Status validateMeshingParams(const MeshingParams& params) {
   TA_RETURN_IF_ERROR(validateStatisticsParams(params.statistics, "statistics"));
   if (params.threads < 1 || params.threads > 256)
     return Error::invalid("threads", "must be within [1, 256]");
+  // Each round proves at most 32 triangles again; past a few hundred rounds
+  // that is most of a large mesh, and no figure gets tighter for it.
+  if (params.surface_refine_rounds < 0 || params.surface_refine_rounds > 1000)
+    return Error::invalid("surface_refine_rounds", "must be within [0, 1000]");
   return {};
 }
 
@@ -89,6 +93,7 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   SurfaceProofParams proof_params;
   proof_params.bound_m = out.report.decimation.bound_m;
   proof_params.threads = params.threads;
+  proof_params.refine_rounds = params.surface_refine_rounds;
   const auto proof_start = std::chrono::steady_clock::now();
   // A repair leaves most triangles as they were: their proofs are kept.
   SurfaceProofCache proven;

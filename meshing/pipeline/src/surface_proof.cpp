@@ -129,6 +129,79 @@ double exactDistance(const Vec3& p, const Mesh& reference, double guess) {
   return best_exact;
 }
 
+// What proveSurfaceBound's passes over the final triangles share.
+struct ProofInputs {
+  const Mesh& final_mesh;
+  const Mesh& reference;
+  const std::vector<std::uint32_t>& ref_of;  // per final vertex, its reference vertex
+  const SurfaceProofParams& params;
+  unsigned threads;
+};
+
+// params.refine_rounds rounds, each proving again the triangles whose bound
+// is most over the attained value, the largest first (ties by index: the
+// same for any thread count), toward halfway between the attained value and
+// the largest bound (each round then halves the gap, by a lower bound or a
+// higher attained value), until no bound is more than the tolerance over
+// the attained value. The first round takes 32 triangles, each next one
+// twice as many. Against each triangle's own candidates (the first pass's,
+// not the tight pass's tree of boxes): a bound against a subset holds, and
+// where the nearest part lies farther the triangle keeps the bound it has.
+// Returns the attained value, raised by the corners the rounds find.
+double refineFigure(const ProofInputs& in, ProverPool& provers,
+                    std::vector<TriangleResult>& results, double attained) {
+  const std::size_t count = results.size();
+  std::vector<std::uint32_t> batch;
+  std::size_t batch_size = 32;
+  for (int round = 0; round < in.params.refine_rounds;
+       ++round, batch_size = std::min(2 * batch_size, count)) {
+    double top = 0;
+    for (const TriangleResult& r : results) {
+      if (r.bound < kInf) top = std::max(top, r.bound);
+    }
+    const double target = std::max(attained + in.params.tolerance_m, 0.5 * (attained + top));
+    batch.clear();
+    for (std::uint32_t t = 0; t < count; ++t) {
+      if (results[t].bound < kInf && results[t].bound > target) batch.push_back(t);
+    }
+    if (batch.empty()) break;
+    const auto before = [&](std::uint32_t x, std::uint32_t y) {
+      return results[x].bound > results[y].bound || (results[x].bound == results[y].bound && x < y);
+    };
+    if (batch.size() > batch_size) {
+      std::partial_sort(batch.begin(), batch.begin() + static_cast<std::ptrdiff_t>(batch_size),
+                        batch.end(), before);
+      batch.resize(batch_size);
+    }
+    std::vector<TriangleResult> again(batch.size());
+    forEachChunk(batch.size(), 8, in.threads, [&](std::size_t, std::size_t begin, std::size_t end) {
+      auto prover = provers.take();
+      for (std::size_t i = begin; i < end; ++i) {
+        const Triangle& tri = in.final_mesh.triangles[batch[i]];
+        again[i] = prover->prove(
+            {at(in.final_mesh, tri[0]), at(in.final_mesh, tri[1]), at(in.final_mesh, tri[2])},
+            {in.ref_of[tri[0]], in.ref_of[tri[1]], in.ref_of[tri[2]]}, target, false);
+      }
+      provers.give(std::move(prover));
+    });
+    bool lowered = false;
+    const double attained_before = attained;
+    std::size_t top_found = 0;
+    for (std::size_t i = 0; i < batch.size(); ++i) {
+      if (again[i].found > again[top_found].found) top_found = i;
+      if (again[i].bound < results[batch[i]].bound) {
+        results[batch[i]] = again[i];
+        lowered = true;
+      }
+    }
+    attained = std::max(attained, exactDistance(again[top_found].found_at, in.reference,
+                                                again[top_found].found + 1e-6));
+    // Neither way closer: the rounds cannot tighten it further.
+    if (!lowered && !(attained > attained_before)) break;
+  }
+  return attained;
+}
+
 }  // namespace
 
 SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
@@ -227,8 +300,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   }
   // The attained value: the exact distance at the point where the largest
   // distance to one candidate was found (a point of the final surface, so a
-  // lower bound of the true largest distance). While the largest bound is
-  // more than the tolerance over it, that triangle is refined toward it.
+  // lower bound of the true largest distance), raised by refineFigure.
   const auto largest = [&](auto key) {
     std::size_t best = 0;
     for (std::size_t t = 1; t < count; ++t) {
@@ -238,58 +310,14 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   };
   const TriangleResult& top = results[largest([](const TriangleResult& r) { return r.found; })];
   double attained = top.found < kInf ? exactDistance(top.found_at, reference, top.found + 1e-6) : 0;
-  {
-    // A few rounds, each over the triangles whose bound is most over the
-    // attained value (at most kTightenBatch, the largest first, ties by
-    // index: the same for any thread count).
-    constexpr std::size_t kTightenBatch = 32;
-    std::vector<std::uint32_t> batch;
-    // With a triangle unproven the caller repairs and proves again: the
-    // figure of this mesh is not the one reported.
-    const bool unproven = std::any_of(results.begin(), results.end(), [&](const TriangleResult& r) {
-      return r.bound + kSurfaceProofRoundingMarginM > params.bound_m;
-    });
-    for (int round = 0; round < params.refine_rounds && !unproven; ++round) {
-      const double target = attained + params.tolerance_m;
-      batch.clear();
-      for (std::uint32_t t = 0; t < count; ++t) {
-        if (results[t].bound < kInf && results[t].bound > target) batch.push_back(t);
-      }
-      if (batch.empty()) break;
-      const auto before = [&](std::uint32_t x, std::uint32_t y) {
-        return results[x].bound > results[y].bound ||
-               (results[x].bound == results[y].bound && x < y);
-      };
-      if (batch.size() > kTightenBatch) {
-        std::partial_sort(batch.begin(), batch.begin() + kTightenBatch, batch.end(), before);
-        batch.resize(kTightenBatch);
-      }
-      std::vector<TriangleResult> again(batch.size());
-      forEachChunk(batch.size(), 8, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-        auto prover = provers.take();
-        TriangleProof& proof = *prover;
-        for (std::size_t i = begin; i < end; ++i) {
-          const Triangle& tri = final_mesh.triangles[batch[i]];
-          again[i] =
-              proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
-                          {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, target, true,
-                          results[batch[i]].bound);
-        }
-        provers.give(std::move(prover));
-      });
-      bool lowered = false;
-      std::size_t top_found = 0;
-      for (std::size_t i = 0; i < batch.size(); ++i) {
-        if (again[i].found > again[top_found].found) top_found = i;
-        if (again[i].bound < results[batch[i]].bound) {
-          results[batch[i]] = again[i];
-          lowered = true;
-        }
-      }
-      attained = std::max(attained, exactDistance(again[top_found].found_at, reference,
-                                                  again[top_found].found + 1e-6));
-      if (!lowered) break;
-    }
+  // With a triangle unproven the caller repairs and proves again: the
+  // figure of this mesh is not the one reported.
+  const bool unproven = std::any_of(results.begin(), results.end(), [&](const TriangleResult& r) {
+    return r.bound + kSurfaceProofRoundingMarginM > params.bound_m;
+  });
+  if (!unproven) {
+    attained =
+        refineFigure({final_mesh, reference, ref_of, params, threads}, provers, results, attained);
   }
   for (std::size_t t = 0; t < count; ++t) {
     const TriangleResult& r = results[t];

@@ -38,6 +38,13 @@ struct MeshingParams {
   // promise (DESIGN.md, "Decimation semantics"); off (`--no-prove-surface`)
   // gives the points-only decimation, at a half to a third of the time.
   bool prove_surface = true;
+  // With prove_surface: rounds of refinement of the proof's figure toward
+  // the largest distance attained (SurfaceProofParams::refine_rounds). The
+  // mesh is the same for any count; 0 reports the bound as proven (the
+  // largest proven bound is about max_error_m, the attained value far
+  // under it); 8 brings the two within 0.5 mm on 31k-point scans, for a
+  // fifth to two thirds more meshing time (docs/BENCHMARKS.md).
+  int surface_refine_rounds = 0;
 };
 
 // Decimations after the first that the repair of direction (b) may run.

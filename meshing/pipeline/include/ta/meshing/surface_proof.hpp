@@ -57,7 +57,9 @@ struct SurfaceProofParams {
   double tolerance_m = 0.0005;
   int max_depth = 12;  // levels of 4-way splits, at most
   // Rounds that prove again the triangles whose bound is most over the
-  // attained value, for a tighter figure (0: none, the bound as proven).
+  // attained value, toward halfway between, for a tighter figure (0: none,
+  // the bound as proven); each takes twice the triangles of the last, the
+  // first 32, and they stop once the two are within tolerance_m.
   int refine_rounds = 0;
   std::size_t max_pieces_per_triangle = 1u << 14;
   unsigned threads = 1;  // [1, 256]; the result is the same for any count
