@@ -465,3 +465,26 @@ TEST_CASE("the ESRI writer round-trips a grid holding the lowest float32 and nod
   REQUIRE(back.ok());
   CHECK(sameGrid(*back, g));
 }
+
+TEST_CASE("EsriAsciiWriter's pieces, however small, join to writeEsriAscii's text", "[esri]") {
+  DemGrid g = countingGrid(13, 7);
+  g.heights_m[5] = kNaN;
+  const std::string whole = writeEsriAscii(g);
+  for (const std::size_t max_bytes : {std::size_t{1}, std::size_t{40}, std::size_t{1000}}) {
+    INFO("pieces of " << max_bytes);
+    ta::formats::EsriAsciiWriter writer(g);
+    std::string joined, piece;
+    std::size_t pieces = 0;
+    while (writer.next(piece, max_bytes)) {
+      REQUIRE_FALSE(piece.empty());
+      joined += piece;
+      ++pieces;
+    }
+    CHECK(joined == whole);
+    // The header (about 80 bytes) and each row (about 50) reach 40 bytes alone.
+    CHECK(pieces == (max_bytes == 1000 ? 1u : 8u));
+  }
+  const auto back = parseEsriAscii(whole);
+  REQUIRE(back.ok());
+  CHECK(sameGrid(*back, g));
+}

@@ -128,3 +128,35 @@ TEST_CASE(
   CHECK(obj.find("g submap_3_unclassified\nf 1 2 3\n") != std::string::npos);
   CHECK(obj.find("g submap_4_obstacles\nf 5 6 7\n") != std::string::npos);
 }
+
+TEST_CASE("MergedMeshWriter's pieces, however small, join to the whole PLY and OBJ files") {
+  using Writer = ta::terrain::MergedMeshWriter;
+  ta::terrain::MergedMesh m;
+  ta::terrain::appendPart(m, grid(7, 5, 0.3), ta::Pose::identity(), 3, std::nullopt);
+  ta::terrain::appendPart(m, grid(4, 9, 0.1), ta::Pose::identity(), 9, ta::TerrainClass::kHill);
+  const std::vector<std::string> comments = {"region 0,0,10,10", "2 submaps"};
+  for (const auto format : {Writer::Format::kPly, Writer::Format::kObj}) {
+    const std::string whole = format == Writer::Format::kPly
+                                  ? ta::terrain::writeMergedPly(m, comments)
+                                  : ta::terrain::writeMergedObj(m, comments);
+    for (const std::size_t max_bytes : {std::size_t{1}, std::size_t{23}, std::size_t{500}}) {
+      INFO((format == Writer::Format::kPly ? "ply" : "obj") << " in pieces of " << max_bytes);
+      Writer writer(m, format, comments);
+      std::string joined, piece;
+      std::size_t pieces = 0, largest = 0;
+      while (writer.next(piece, max_bytes)) {
+        REQUIRE_FALSE(piece.empty());
+        joined += piece;
+        largest = std::max(largest, piece.size());
+        ++pieces;
+      }
+      CHECK(piece.empty());
+      CHECK(joined == whole);
+      CHECK(pieces > 1);
+      // The header comes whole in the first piece; the others hold at most
+      // max_bytes plus one row (a vertex or face, an OBJ group line beside).
+      if (pieces > 1 && max_bytes == 500) CHECK(largest < 500 + 80);
+      CHECK_FALSE(writer.next(piece, max_bytes));  // done stays done
+    }
+  }
+}

@@ -18,6 +18,7 @@
 #include <limits>
 #include <optional>
 #include <system_error>
+#include <utility>
 #include <vector>
 
 #include "ta/formats/text_scan.hpp"
@@ -386,39 +387,56 @@ Result<DemGrid> parseEsriAscii(std::string_view text) {
 }
 
 std::string writeEsriAscii(const DemGrid& grid, double nodata) {
-  assert(grid.heights_m.size() == grid.ncols * grid.nrows);
-  const std::string nodata_text = chooseNodataText(grid, nodata);
+  EsriAsciiWriter writer(grid, nodata);
+  constexpr std::size_t kWhole = std::numeric_limits<std::size_t>::max();
   std::string out;
-  out.reserve(256 + grid.heights_m.size() * 12);  // a hint: most heights print in 11 bytes or fewer
-  out += "ncols " + std::to_string(grid.ncols) + "\nnrows " + std::to_string(grid.nrows) +
-         "\nxllcorner ";
-  appendShortest(out, grid.x0_m);
-  out += "\nyllcorner ";
-  appendShortest(out, grid.y0_m);
-  out += "\ncellsize ";
-  appendShortest(out, grid.cell_m);
-  out += "\nNODATA_value " + nodata_text + "\n";
+  writer.next(out, kWhole);  // the whole text in one piece
+  return out;
+}
+
+EsriAsciiWriter::EsriAsciiWriter(const DemGrid& grid, double nodata)
+    : grid_(&grid), nodata_text_(chooseNodataText(grid, nodata)) {
+  assert(grid.heights_m.size() == grid.ncols * grid.nrows);
+  header_ = "ncols " + std::to_string(grid.ncols) + "\nnrows " + std::to_string(grid.nrows) +
+            "\nxllcorner ";
+  appendShortest(header_, grid.x0_m);
+  header_ += "\nyllcorner ";
+  appendShortest(header_, grid.y0_m);
+  header_ += "\ncellsize ";
+  appendShortest(header_, grid.cell_m);
+  header_ += "\nNODATA_value " + nodata_text_ + "\n";
   // A row at a time through a plain buffer: appending each number to the
   // string costs more than formatting it.
   constexpr std::size_t kMaxFloatChars = 16;  // "-1.17549435e-38"
-  std::vector<char> row_text(grid.ncols * (std::max(kMaxFloatChars, nodata_text.size()) + 1) + 1);
-  for (std::size_t k = 0; k < grid.nrows; ++k) {
-    const std::size_t row = grid.nrows - 1 - k;  // north row first
+  row_text_.resize(grid.ncols * (std::max(kMaxFloatChars, nodata_text_.size()) + 1) + 1);
+}
+
+bool EsriAsciiWriter::next(std::string& out, std::size_t max_bytes) {
+  const DemGrid& grid = *grid_;
+  out.clear();
+  const bool header = !header_.empty();
+  if (header) out = std::exchange(header_, {});
+  if (!header && rows_done_ == grid.nrows) return false;
+  // A hint: most heights print in 11 bytes or fewer.
+  const std::size_t left = (grid.nrows - rows_done_) * grid.ncols * 12;
+  out.reserve(out.size() + std::min(left, max_bytes) + 1);
+  for (; rows_done_ < grid.nrows && out.size() < max_bytes; ++rows_done_) {
+    const std::size_t row = grid.nrows - 1 - rows_done_;  // north row first
     const float* h = grid.heights_m.data() + row * grid.ncols;
-    char* p = row_text.data();
-    char* const end = row_text.data() + row_text.size();
+    char* p = row_text_.data();
+    char* const end = row_text_.data() + row_text_.size();
     for (std::size_t col = 0; col < grid.ncols; ++col) {
       if (col) *p++ = ' ';
       if (std::isnan(h[col])) {
-        p = std::copy(nodata_text.begin(), nodata_text.end(), p);
+        p = std::copy(nodata_text_.begin(), nodata_text_.end(), p);
       } else {
         p = std::to_chars(p, end, h[col]).ptr;
       }
     }
     *p++ = '\n';
-    out.append(row_text.data(), static_cast<std::size_t>(p - row_text.data()));
+    out.append(row_text_.data(), static_cast<std::size_t>(p - row_text_.data()));
   }
-  return out;
+  return true;
 }
 
 }  // namespace ta::formats

@@ -7,7 +7,9 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <memory>
 #include <tuple>
+#include <utility>
 
 #include "ta/formats/ply.hpp"
 
@@ -165,57 +167,117 @@ std::vector<float> vertexSlopeDeg(const MergedMesh& mesh) {
   return out;
 }
 
-std::string writeMergedPly(const MergedMesh& mesh, const std::vector<std::string>& comments) {
-  using formats::PlyWriter;
-  using Scalar = PlyWriter::Scalar;
-  formats::PlyWriter ply(
+namespace {
+
+std::unique_ptr<formats::PlyWriter> mergedPlyWriter(const MergedMesh& mesh,
+                                                    const std::vector<std::string>& comments) {
+  using Scalar = formats::PlyWriter::Scalar;
+  return std::make_unique<formats::PlyWriter>(
       formats::PlyEncoding::kBinaryLittleEndian,
-      {{"vertex",
-        mesh.vertices.size(),
-        {{"x", Scalar::kDouble}, {"y", Scalar::kDouble}, {"z", Scalar::kDouble}}},
-       {"face",
-        mesh.triangles.size(),
-        {{"submap_id", Scalar::kInt},
-         {"terrain_class", Scalar::kUchar},
-         {"slope_deg", Scalar::kFloat}},
-        true}},
+      std::vector<formats::PlyWriter::Element>{
+          {"vertex",
+           mesh.vertices.size(),
+           {{"x", Scalar::kDouble}, {"y", Scalar::kDouble}, {"z", Scalar::kDouble}}},
+          {"face",
+           mesh.triangles.size(),
+           {{"submap_id", Scalar::kInt},
+            {"terrain_class", Scalar::kUchar},
+            {"slope_deg", Scalar::kFloat}},
+           true}},
       comments);
-  ply.reserve(mesh.vertices.size() * 24 + mesh.triangles.size() * 22);
-  for (const auto& v : mesh.vertices) {
-    ply.put(v.x());
-    ply.put(v.y());
-    ply.put(v.z());
+}
+
+constexpr std::size_t kPlyVertexBytes = 24, kPlyFaceBytes = 22;
+
+std::string objHeader(const std::vector<std::string>& comments) {
+  std::string out;
+  for (const auto& c : comments) out += "# " + c + "\n";
+  return out;
+}
+
+std::string drain(MergedMeshWriter writer) {
+  constexpr std::size_t kWhole = std::numeric_limits<std::size_t>::max();
+  std::string out, piece;
+  writer.next(out, kWhole);  // the whole file in one piece
+  while (writer.next(piece, kWhole)) out += piece;
+  return out;
+}
+
+}  // namespace
+
+MergedMeshWriter::MergedMeshWriter(const MergedMesh& mesh, Format format,
+                                   const std::vector<std::string>& comments)
+    : mesh_(&mesh), format_(format) {
+  if (format == Format::kPly) {
+    ply_ = mergedPlyWriter(mesh, comments);  // holds the header until the first piece
+  } else {
+    header_ = objHeader(comments);
   }
-  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
-    ply.putTriangle(mesh.triangles[f]);
-    ply.put(static_cast<std::int32_t>(mesh.face_part[f]));
-    ply.put(static_cast<std::uint8_t>(mesh.face_class[f] < 0 ? 255 : mesh.face_class[f]));
-    ply.put(mesh.face_slope_deg[f]);
+}
+
+MergedMeshWriter::MergedMeshWriter(MergedMeshWriter&&) noexcept = default;
+MergedMeshWriter::~MergedMeshWriter() = default;
+
+bool MergedMeshWriter::next(std::string& out, std::size_t max_bytes) {
+  out.clear();
+  const bool header = !header_.empty();
+  if (header) out = std::exchange(header_, {});
+  const bool rows = format_ == Format::kPly ? nextPly(out, max_bytes) : nextObj(out, max_bytes);
+  return header || rows;
+}
+
+bool MergedMeshWriter::nextPly(std::string& out, std::size_t max_bytes) {
+  const MergedMesh& m = *mesh_;
+  const std::size_t nv = m.vertices.size(), nf = m.triangles.size();
+  if (vertex_ == nv && face_ == nf && ply_->size() == 0) return false;
+  const std::size_t left = (nv - vertex_) * kPlyVertexBytes + (nf - face_) * kPlyFaceBytes;
+  const std::size_t room = max_bytes - std::min(max_bytes, ply_->size());
+  ply_->reserve(std::min(left, room) + kPlyVertexBytes);  // a piece overshoots by under a row
+  for (; vertex_ < nv && ply_->size() < max_bytes; ++vertex_) {
+    ply_->put(m.vertices[vertex_].x());
+    ply_->put(m.vertices[vertex_].y());
+    ply_->put(m.vertices[vertex_].z());
   }
-  return ply.take();
+  for (; vertex_ == nv && face_ < nf && ply_->size() < max_bytes; ++face_) {
+    ply_->putTriangle(m.triangles[face_]);
+    ply_->put(static_cast<std::int32_t>(m.face_part[face_]));
+    ply_->put(static_cast<std::uint8_t>(m.face_class[face_] < 0 ? 255 : m.face_class[face_]));
+    ply_->put(m.face_slope_deg[face_]);
+  }
+  out = ply_->take();
+  return true;
+}
+
+bool MergedMeshWriter::nextObj(std::string& out, std::size_t max_bytes) {
+  const MergedMesh& m = *mesh_;
+  const std::size_t nv = m.vertices.size(), nf = m.triangles.size();
+  if (vertex_ == nv && face_ == nf) return false;
+  char line[160];
+  for (; vertex_ < nv && out.size() < max_bytes; ++vertex_) {
+    const auto& v = m.vertices[vertex_];
+    const int n = std::snprintf(line, sizeof line, "v %.6f %.6f %.6f\n", v.x(), v.y(), v.z());
+    out.append(line, static_cast<std::size_t>(n));
+  }
+  for (; vertex_ == nv && face_ < nf && out.size() < max_bytes; ++face_) {
+    if (group_ != m.face_part[face_]) {
+      group_ = m.face_part[face_];
+      const std::int16_t cls = m.face_class[face_];
+      out += "g submap_" + std::to_string(*group_) + "_" +
+             (cls < 0 ? "unclassified" : terrainClassName(static_cast<TerrainClass>(cls))) + "\n";
+    }
+    const Triangle& t = m.triangles[face_];
+    const int n = std::snprintf(line, sizeof line, "f %u %u %u\n", t[0] + 1, t[1] + 1, t[2] + 1);
+    out.append(line, static_cast<std::size_t>(n));
+  }
+  return true;
+}
+
+std::string writeMergedPly(const MergedMesh& mesh, const std::vector<std::string>& comments) {
+  return drain(MergedMeshWriter(mesh, MergedMeshWriter::Format::kPly, comments));
 }
 
 std::string writeMergedObj(const MergedMesh& mesh, const std::vector<std::string>& comments) {
-  std::string out;
-  for (const auto& c : comments) out += "# " + c + "\n";
-  char line[160];
-  for (const auto& v : mesh.vertices) {
-    std::snprintf(line, sizeof line, "v %.6f %.6f %.6f\n", v.x(), v.y(), v.z());
-    out += line;
-  }
-  std::optional<std::int64_t> group;
-  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
-    if (group != mesh.face_part[f]) {
-      group = mesh.face_part[f];
-      const std::int16_t cls = mesh.face_class[f];
-      out += "g submap_" + std::to_string(*group) + "_" +
-             (cls < 0 ? "unclassified" : terrainClassName(static_cast<TerrainClass>(cls))) + "\n";
-    }
-    const Triangle& t = mesh.triangles[f];
-    std::snprintf(line, sizeof line, "f %u %u %u\n", t[0] + 1, t[1] + 1, t[2] + 1);
-    out += line;
-  }
-  return out;
+  return drain(MergedMeshWriter(mesh, MergedMeshWriter::Format::kObj, comments));
 }
 
 }  // namespace ta::terrain

@@ -13,6 +13,7 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "ta/core/dem_grid.hpp"
 #include "ta/core/result.hpp"
@@ -47,5 +48,28 @@ Result<DemGrid> parseEsriAscii(std::string_view text);
 // case that the lowest height is the lowest float32).
 // Precondition: validateDemGrid(grid) passes (heights size asserted).
 std::string writeEsriAscii(const DemGrid& grid, double nodata = -9999);
+
+// The text of writeEsriAscii in pieces, for an answer sent while it is
+// written (GET /v1/region/dem?format=asc streams it): the pieces joined are
+// that text exactly, and none holds more than about `max_bytes`. It reads
+// `grid` as it goes: the grid must outlive the writer, unchanged.
+// Precondition: as writeEsriAscii's.
+class EsriAsciiWriter {
+ public:
+  explicit EsriAsciiWriter(const DemGrid& grid, double nodata = -9999);
+
+  // Replaces `out` with the next piece: the header first, then whole rows
+  // until `out` holds at least `max_bytes` or the grid ends (so a piece is
+  // at most max_bytes plus one row). False, with `out` empty, once the text
+  // is complete.
+  bool next(std::string& out, std::size_t max_bytes);
+
+ private:
+  const DemGrid* grid_;
+  std::string nodata_text_;
+  std::string header_;         // not yet given out (empty once it has been)
+  std::size_t rows_done_ = 0;  // rows written, north first
+  std::vector<char> row_text_;
+};
 
 }  // namespace ta::formats

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "ta/core/mesh.hpp"
@@ -71,8 +72,11 @@ class PlyWriter {
   // Ends a row: a line end in ascii, nothing in binary.
   void endRow();
 
-  // The file's bytes; the writer is empty afterwards.
-  std::string take() { return std::move(out_); }
+  // The bytes written since the last take() (the header first); the writer
+  // is empty afterwards and takes more rows, so a file can be sent in pieces.
+  std::string take() { return std::exchange(out_, {}); }
+  // The bytes a take() would return now.
+  std::size_t size() const { return out_.size(); }
 
  private:
   void separate();

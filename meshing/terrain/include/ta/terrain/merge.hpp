@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -21,6 +22,10 @@
 #include "ta/core/mesh.hpp"
 #include "ta/core/pose.hpp"
 #include "ta/core/scan.hpp"
+
+namespace ta::formats {
+class PlyWriter;
+}
 
 namespace ta::terrain {
 
@@ -77,5 +82,37 @@ std::string writeMergedPly(const MergedMesh& mesh, const std::vector<std::string
 // "g submap_<id>_<class>" and its faces "f a b c" (1-based). OBJ has no
 // per-face values, so slope is not written; the class is in the group name.
 std::string writeMergedObj(const MergedMesh& mesh, const std::vector<std::string>& comments = {});
+
+// The file of writeMergedPly or writeMergedObj in pieces, for an answer sent
+// while it is written (GET /v1/region/mesh streams it): the pieces joined
+// are that file's bytes exactly, and no piece holds more than about
+// `max_bytes`, so the file is never whole in memory. It reads `mesh` as it
+// goes: the mesh must outlive the writer, unchanged.
+class MergedMeshWriter {
+ public:
+  enum class Format { kPly, kObj };
+  MergedMeshWriter(const MergedMesh& mesh, Format format,
+                   const std::vector<std::string>& comments = {});
+  MergedMeshWriter(MergedMeshWriter&&) noexcept;
+  ~MergedMeshWriter();
+
+  // Replaces `out` with the next piece: the header first, then whole rows
+  // until `out` holds at least `max_bytes` or the file ends (so a piece is
+  // at most max_bytes plus one row). False, with `out` empty, once the file
+  // is complete.
+  bool next(std::string& out, std::size_t max_bytes);
+
+ private:
+  bool nextPly(std::string& out, std::size_t max_bytes);
+  bool nextObj(std::string& out, std::size_t max_bytes);
+
+  const MergedMesh* mesh_;
+  Format format_;
+  std::unique_ptr<formats::PlyWriter> ply_;  // PLY: the one PLY writer, a piece at a time
+  std::string header_;      // OBJ: the comments, not yet given out (empty once they have been)
+  std::size_t vertex_ = 0;  // the next vertex row
+  std::size_t face_ = 0;    // the next face row
+  std::optional<std::int64_t> group_;  // OBJ: the part of the last "g" line
+};
 
 }  // namespace ta::terrain
