@@ -8,6 +8,7 @@
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/asio/thread_pool.hpp>
+#include <boost/asio/write.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <chrono>
@@ -432,6 +433,7 @@ class Session : public std::enable_shared_from_this<Session> {
     stream_.expires_never();
     auto message = parser_->release();
     keep_alive_ = message.keep_alive();
+    http11_ = message.version() >= 11;
     head_ = message.method() == http::verb::head;
     const auto accept_encoding = message[http::field::accept_encoding];
     accepts_gzip_ = acceptsGzip({accept_encoding.data(), accept_encoding.size()});
@@ -511,6 +513,7 @@ class Session : public std::enable_shared_from_this<Session> {
     res->keep_alive(keep);
     status_ = response.status;
     if (!response.route.empty()) route_ = response.route;
+    if (response.stream) return sendStreamed(std::move(response.stream), res, keep);
     res->body() = std::move(response.body);
     if (gzipsMediaType(response.content_type)) {
       res->set(http::field::vary, "Accept-Encoding");
@@ -551,6 +554,86 @@ class Session : public std::enable_shared_from_this<Session> {
     doWrite(keep);
   }
 
+  // An answer whose body comes in pieces (api::BodyStream): the header,
+  // then each piece as an HTTP/1.1 chunk once it is made (on the request
+  // pool, as answers are), then the last chunk; an HTTP/1.0 client gets the
+  // pieces as they are, and the closed connection ends the body. One piece
+  // is held at a time, so a big answer costs a piece of memory, not its
+  // size.
+  void sendStreamed(std::shared_ptr<api::BodyStream> body,
+                    const std::shared_ptr<http::response<http::string_body>>& fields, bool keep) {
+    auto res = std::make_shared<http::response<http::empty_body>>();
+    res->base() = fields->base();
+    if (http11_) {
+      res->chunked(true);
+    } else {
+      keep = false;
+      res->keep_alive(false);
+    }
+    if (pending_ && !output_share_.growTo(2 * api::kBodyPieceBytes)) {
+      keep_alive_ = false;
+      linger_ = true;
+      auto busy = api::problem(
+          503, "busy",
+          "the server holds as many answers to clients without a token as it may; try again "
+          "shortly, or send a token");
+      busy.headers.emplace_back("Retry-After", "1");
+      return sendResponse(std::move(busy));
+    }
+    bytes_ = 0;
+    body_stream_ = std::move(body);
+    response_ = res;
+    header_serializer_.emplace(*res);
+    sent_in_step_ = 0;
+    stream_.expires_after(std::chrono::milliseconds(shared_.limits.send_timeout_ms));
+    http::async_write_header(stream_, *header_serializer_,
+                             [self = shared_from_this(), keep](beast::error_code ec, std::size_t) {
+                               if (ec) return self->onWrite(keep, ec);
+                               if (self->head_) return self->onWrite(keep, {});
+                               self->makePiece(keep);
+                             });
+  }
+
+  // The next piece, made on the request pool; then written on the strand.
+  void makePiece(bool keep) {
+    net::post(shared_.request_pool, [self = shared_from_this(), keep] {
+      bool more = false, failed = false;
+      try {
+        more = self->body_stream_->next(self->piece_);
+      } catch (const std::exception&) {
+        failed = true;  // the client sees a body cut short, not a complete one
+      }
+      net::post(self->stream_.get_executor(), [self, keep, more, failed] {
+        if (failed) {
+          self->status_ = 500;
+          return self->onWrite(false, net::error::operation_aborted);
+        }
+        self->writePiece(keep, more);
+      });
+    });
+  }
+
+  void writePiece(bool keep, bool more) {
+    auto done = [self = shared_from_this(), keep, more](beast::error_code ec, std::size_t n) {
+      if (ec) return self->onWrite(keep, ec);
+      if (!more) return self->onWrite(keep, {});
+      self->sent_in_step_ += n;
+      if (self->sent_in_step_ >= kSendStepBytes) {
+        self->sent_in_step_ = 0;
+        self->stream_.expires_after(
+            std::chrono::milliseconds(self->shared_.limits.send_timeout_ms));
+      }
+      self->makePiece(keep);
+    };
+    bytes_ += piece_.size();
+    if (!http11_) {
+      if (!more) return done({}, 0);
+      return net::async_write(stream_, net::buffer(piece_), std::move(done));
+    }
+    if (!more) return net::async_write(stream_, http::make_chunk_last(), std::move(done));
+    net::async_write(stream_, http::make_chunk(net::buffer(piece_)), std::move(done));
+  }
+
   void doWrite(bool keep) {
     http::async_write_some(stream_, *serializer_,
                            [self = shared_from_this(), keep](beast::error_code ec, std::size_t n) {
@@ -572,6 +655,9 @@ class Session : public std::enable_shared_from_this<Session> {
       shared_.log({method_, path_, std::string(route_), status_, bytes_, ms, remote_});
     }
     serializer_.reset();
+    header_serializer_.reset();
+    body_stream_.reset();
+    piece_ = {};
     response_.reset();
     output_share_.release();
     head_ = false;
@@ -622,6 +708,9 @@ class Session : public std::enable_shared_from_this<Session> {
   std::shared_ptr<void> response_;
   std::shared_ptr<void> interim_;  // a 100 Continue being written
   std::optional<http::response_serializer<http::string_body>> serializer_;
+  std::optional<http::response_serializer<http::empty_body>> header_serializer_;  // streamed
+  std::shared_ptr<api::BodyStream> body_stream_;  // a streamed answer's body
+  std::string piece_;                             // its piece being made or written
   std::uint64_t sent_in_step_ = 0;  // bytes of the answer written under the current deadline
   std::string remote_;
   std::string method_;
@@ -632,6 +721,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::uint64_t header_bytes_ = 0;  // of the header being read, as parsed so far
   bool keep_alive_ = false;
   bool head_ = false;
+  bool http11_ = true;         // the request's version takes a chunked answer
   bool accepts_gzip_ = false;  // the request's Accept-Encoding takes gzip
   bool idle_ = false;
   bool linger_ = false;           // the answer was an error: half-close, drain, then close

@@ -96,7 +96,7 @@ ta_add_test_binary(server_tests
   SOURCES server/health_test.cpp server/ingest_test.cpp server/bad_requests_test.cpp server/auth_test.cpp
           server/framing_test.cpp server/connection_slots_test.cpp server/client_address_test.cpp
           server/hostile_clients_test.cpp server/slow_clients_test.cpp server/http_framing_test.cpp
-          server/content_coding_test.cpp support/http_client.cpp
+          server/content_coding_test.cpp server/streaming_test.cpp support/http_client.cpp
   LIBS ZLIB::ZLIB ta_server ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json Boost::system
        Threads::Threads)
 target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")

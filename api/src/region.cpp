@@ -3,7 +3,10 @@
 // export region` does (storage/export.hpp mergeRegionMesh, its one writer);
 // GET /v1/region/dem is the fused DEM by the per-cell rule (export.hpp
 // fuseDem), each cell equal to GET /v1/elevation at its centre, as GeoTIFF
-// in the site's CRS (geo/raster_io.hpp) or an ESRI ASCII grid.
+// in the site's CRS (geo/raster_io.hpp) or an ESRI ASCII grid. PLY, OBJ
+// and ASCII grids are streamed (BodyStream): the mesh or grid is held, the
+// file is made a piece at a time as it is sent; GLB and GeoTIFF are built
+// whole, within the area limit.
 //
 // Bounded: a box of at most kMaxRegionAreaM2, at most kMaxRegionSubmaps
 // submaps and kMaxRegionTriangles triangles for a mesh, kMaxRegionDemCells
@@ -16,6 +19,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,6 +30,7 @@
 #include "ta/formats/esri_grid.hpp"
 #include "ta/geo/raster_io.hpp"
 #include "ta/storage/export.hpp"
+#include "ta/terrain/merge.hpp"
 
 namespace ta::api {
 namespace {
@@ -84,6 +89,31 @@ Response bytesAnswer(std::string bytes, std::string content_type, const std::str
   return r;
 }
 
+// What a streamed answer reads from, and its writer.
+struct HeldMesh {
+  HeldMesh(storage::MeshExport m, terrain::MergedMeshWriter::Format format,
+           const std::vector<std::string>& comments)
+      : mesh(std::move(m)), writer(mesh.mesh, format, comments) {}
+  storage::MeshExport mesh;
+  terrain::MergedMeshWriter writer;
+};
+struct HeldGrid {
+  explicit HeldGrid(DemGrid g) : grid(std::move(g)), writer(grid) {}
+  DemGrid grid;
+  formats::EsriAsciiWriter writer;
+};
+
+// A streamed answer (PLY, OBJ, ASC): `held` keeps what `next` reads (the
+// merged mesh, the fused grid) alive until the last piece is sent.
+template <typename Held>
+Response streamedAnswer(std::shared_ptr<Held> held, std::string content_type,
+                        const std::string& filename, const std::string& etag) {
+  Response r = bytesAnswer({}, std::move(content_type), filename, etag);
+  r.stream = std::make_shared<BodyStream>();
+  r.stream->next = [held](std::string& piece) { return held->writer.next(piece, kBodyPieceBytes); };
+  return r;
+}
+
 Result<bool> clipOf(const QueryParams& q) {
   const std::string* v = q.find("clip");
   if (v == nullptr || *v == "false") return false;
@@ -137,14 +167,23 @@ Result<Response> getRegionMesh(const Call& call) {
   const std::string etag = regionEtag(call, "mesh", records, {});
   if (noneMatchHits(call.request.header("if-none-match"), etag)) return notModified(etag);
   TA_ASSIGN_OR_RETURN(
-      const auto mesh,
-      storage::mergeRegionMesh(call.atlas, records,
-                               clip ? std::optional<storage::Box3>(box) : std::nullopt));
+      auto mesh, storage::mergeRegionMesh(call.atlas, records,
+                                          clip ? std::optional<storage::Box3>(box) : std::nullopt));
   const std::vector<std::string> comments = {
       "terrain-atlas region " + exact(box.min_m.x()) + "," + exact(box.min_m.y()) + "," +
           exact(box.max_m.x()) + "," + exact(box.max_m.y()) + (clip ? ", clipped" : ""),
       "frame W (site: x east, y north, z up, metres)",
       std::to_string(mesh.submaps.size()) + " submaps"};
+  if (kind == storage::ExportFormat::kPly || kind == storage::ExportFormat::kObj) {
+    // encodeExportMesh's bytes, streamed: the merged mesh is held, its file
+    // never whole.
+    auto held = std::make_shared<HeldMesh>(std::move(mesh),
+                                           kind == storage::ExportFormat::kPly
+                                               ? terrain::MergedMeshWriter::Format::kPly
+                                               : terrain::MergedMeshWriter::Format::kObj,
+                                           comments);
+    return streamedAnswer(std::move(held), content_type, std::string("region") + extension, etag);
+  }
   TA_ASSIGN_OR_RETURN(auto bytes, storage::encodeExportMesh(mesh, kind, comments));
   return bytesAnswer(std::move(bytes), content_type, std::string("region") + extension, etag);
 }
@@ -188,10 +227,10 @@ Result<Response> getRegionDem(const Call& call) {
   if (noneMatchHits(call.request.header("if-none-match"), etag)) return notModified(etag);
   storage::FusedDemRequest request{box.min_m.x(), box.min_m.y(), box.max_m.x(), box.max_m.y(),
                                    cell_m};
-  TA_ASSIGN_OR_RETURN(const auto fused, storage::fuseDem(call.atlas, request));
-  if (format == "asc") {
-    return bytesAnswer(formats::writeEsriAscii(fused.grid), "text/plain; charset=utf-8",
-                       "region.asc", etag);
+  TA_ASSIGN_OR_RETURN(auto fused, storage::fuseDem(call.atlas, request));
+  if (format == "asc") {  // writeEsriAscii's text, streamed
+    return streamedAnswer(std::make_shared<HeldGrid>(std::move(fused.grid)),
+                          "text/plain; charset=utf-8", "region.asc", etag);
   }
   TA_ASSIGN_OR_RETURN(auto tiff, geo::encodeGeoTiff(fused.grid, site));
   return bytesAnswer(std::move(tiff), "image/tiff; application=geotiff", "region.tif", etag);

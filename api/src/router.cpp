@@ -281,6 +281,9 @@ Response settle(Response response) {
       response.deferred = deferred;
     }
   }
+  if (const auto stream = std::move(response.stream)) {
+    for (std::string piece; stream->next(piece);) response.body += piece;
+  }
   return response;
 }
 

@@ -53,7 +53,10 @@ struct ApiHarness {
     req.target = target;
     req.headers = std::move(headers);
     req.body = std::move(body);
-    return service.handle(req);
+    auto response = service.handle(req);
+    // A streamed body (api::BodyStream) read whole, as a client reads it.
+    if (response.stream) response = api::settle(std::move(response));
+    return response;
   }
   api::Response get(const std::string& target) const { return call("GET", target); }
   // GET with `token` as the bearer.

@@ -3,6 +3,7 @@
 // api turns a Request into a Response. Nothing here knows about sockets.
 
 #include <chrono>
+#include <cstddef>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -37,11 +38,27 @@ struct Deferred {
   std::chrono::milliseconds interval{100};
 };
 
+// A body made while it is sent, for answers too big to hold whole (a region
+// mesh as PLY or OBJ, a DEM as an ASCII grid): the transport asks for one
+// piece at a time, off its I/O threads, and sends each as it comes (HTTP/1.1
+// chunked), so what it holds of the body is a piece, not the answer.
+struct BodyStream {
+  // Replaces `piece` with the next bytes of the body, about kBodyPieceBytes
+  // at most; false, with `piece` empty, once the body is complete. Called by
+  // one thread at a time, never again after it returned false.
+  std::function<bool(std::string& piece)> next;
+};
+
+// The size a BodyStream's pieces keep to (a row or line may pass it).
+inline constexpr std::size_t kBodyPieceBytes = 64 << 10;
+
 struct Response {
   int status = 200;
   std::string content_type = "application/json";
   std::vector<std::pair<std::string, std::string>> headers;  // extra headers
   std::string body;
+  // When set, the body (then empty) is this stream's pieces.
+  std::shared_ptr<BodyStream> stream;
   // When set, the rest is ignored: the answer comes from polling this.
   std::shared_ptr<Deferred> deferred;
   // The pattern of the route that answered ("/v1/submaps/{}"), empty when
@@ -54,8 +71,9 @@ struct Response {
   bool authenticated = false;
 };
 
-// Blocks (sleeping between polls) until a deferred response is ready; any
-// other response is returned as it is. For callers without an event loop.
+// Blocks (sleeping between polls) until a deferred response is ready, and
+// reads a streamed body whole into `body`; any other response is returned
+// as it is. For callers without an event loop.
 Response settle(Response response);
 
 // An RFC 9457 application/problem+json response. `field` (when not empty)
