@@ -17,6 +17,7 @@ add_library(ta_api STATIC
   src/query.cpp
   src/atlas_info.cpp
   src/submaps.cpp
+  src/submap_json_cache.cpp
   src/scans.cpp
   src/multipart.cpp
   src/metrics.cpp

@@ -23,6 +23,8 @@ struct Caller {
   storage::Role role = storage::Role::kOperator;
 };
 
+class SubmapJsonCache;
+
 struct Call {
   const ServiceInfo& info;
   storage::Atlas& atlas;
@@ -34,6 +36,7 @@ struct Call {
   const Metrics* metrics = nullptr;           // the server's counters, when there are any
   std::string_view web_root = {};             // ServiceOptions::web_root
   const meshing::CropParams* crop = nullptr;  // ServiceOptions::crop
+  SubmapJsonCache* submap_json = nullptr;     // the service's, for region queries
 };
 
 using Handler = Result<Response> (*)(const Call& call);

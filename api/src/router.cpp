@@ -12,6 +12,7 @@
 #include "auth.hpp"
 #include "handlers.hpp"
 #include "json.hpp"
+#include "submap_json_cache.hpp"
 #include "ta/api/http.hpp"
 #include "ta/api/service.hpp"
 
@@ -172,16 +173,25 @@ std::variant<Resolved, Response> resolve(const ServiceOptions& options, storage:
 }
 
 Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storage::Atlas& atlas,
-                  const Request& request, std::string_view& route_pattern, bool& authenticated) {
+                  SubmapJsonCache& submap_json, const Request& request,
+                  std::string_view& route_pattern, bool& authenticated) {
   auto resolved = resolve(options, atlas, request, route_pattern);
   if (auto* refusal = std::get_if<Response>(&resolved)) return std::move(*refusal);
   auto& r = std::get<Resolved>(resolved);
   authenticated = r.caller.has_value();
   auto params = QueryParams::parse(r.query);
   if (!params.ok()) return problemFor(params.error());
-  Call call{
-      info,           atlas,           request,          *params,      {}, std::move(r.caller),
-      options.ingest, options.metrics, options.web_root, &options.crop};
+  Call call{info,
+            atlas,
+            request,
+            *params,
+            {},
+            std::move(r.caller),
+            options.ingest,
+            options.metrics,
+            options.web_root,
+            &options.crop,
+            &submap_json};
   for (const auto raw : r.captures) {
     auto decoded = percentDecode(raw, "path");
     if (!decoded.ok()) return problemFor(decoded.error());
@@ -288,7 +298,10 @@ Response settle(Response response) {
 }
 
 Service::Service(ServiceInfo info, storage::Atlas& atlas, ServiceOptions options)
-    : info_(std::move(info)), options_(options), atlas_(&atlas) {}
+    : info_(std::move(info)),
+      options_(options),
+      atlas_(&atlas),
+      submap_json_(std::make_shared<SubmapJsonCache>()) {}
 
 Response Service::handle(const Request& request) const {
   // Nothing thrown (an allocation failure, a library bug) may cross into the
@@ -297,7 +310,7 @@ Response Service::handle(const Request& request) const {
   bool authenticated = false;
   Response response;
   try {
-    response = dispatch(info_, options_, *atlas_, request, route, authenticated);
+    response = dispatch(info_, options_, *atlas_, *submap_json_, request, route, authenticated);
   } catch (const std::exception& e) {
     response = problem(500, "internal", std::string("unexpected error: ") + e.what());
   }

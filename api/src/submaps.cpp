@@ -1,11 +1,13 @@
 // Submaps: region queries, one submap with its ETag, and its mesh.
 
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "handlers.hpp"
 #include "json.hpp"
+#include "submap_json_cache.hpp"
 #include "ta/core/mesh.hpp"
 #include "ta/core/time.hpp"
 #include "ta/core/version.hpp"
@@ -135,15 +137,51 @@ Response bytesResponse(std::string bytes, std::string content_type, const std::s
   return r;
 }
 
-}  // namespace
-
-Result<Response> listSubmaps(const Call& call) {
-  TA_ASSIGN_OR_RETURN(const auto query, regionQueryOf(call.query, true));
+// The page read whole: its records, then their JSON.
+Result<Response> pageFromRecords(const Call& call, const storage::RegionQuery& query) {
   TA_ASSIGN_OR_RETURN(const auto page, call.atlas.querySubmaps(query));
   Json list = Json::array();
   for (const auto& s : page.submaps) list.push_back(submapJson(s));
   return jsonResponse(200,
                       {{"submaps", std::move(list)}, {"next_cursor", cursorJson(page.next_after)}});
+}
+
+}  // namespace
+
+// The page's keys, then each record's text from the cache, made (and kept)
+// for the keys it lacks: the bytes pageFromRecords gives, its dump joined
+// by hand. A record that changed or went between the two reads answers the
+// page from one read instead.
+Result<Response> listSubmaps(const Call& call) {
+  TA_ASSIGN_OR_RETURN(const auto query, regionQueryOf(call.query, true));
+  if (call.submap_json == nullptr) return pageFromRecords(call, query);
+  TA_ASSIGN_OR_RETURN(const auto page, call.atlas.querySubmapKeys(query));
+  auto texts = call.submap_json->find(page.submaps);
+  for (std::size_t i = 0; i < texts.size(); ++i) {
+    if (texts[i]) continue;
+    const storage::SubmapKey& key = page.submaps[i];
+    auto record = call.atlas.submap(key.id);
+    if (!record.ok() || record->version != key.version ||
+        record->updated_at_ms != key.updated_at_ms) {
+      return pageFromRecords(call, query);
+    }
+    texts[i] = std::make_shared<const std::string>(
+        submapJson(*record).dump(-1, ' ', false, Json::error_handler_t::replace));
+    call.submap_json->put(key, texts[i]);
+  }
+  std::size_t bytes = 64;
+  for (const auto& t : texts) bytes += t->size() + 1;
+  Response r;
+  r.body.reserve(bytes);
+  r.body += "{\"submaps\":[";
+  for (std::size_t i = 0; i < texts.size(); ++i) {
+    if (i) r.body += ',';
+    r.body += *texts[i];
+  }
+  r.body += "],\"next_cursor\":";
+  r.body += cursorJson(page.next_after).dump();
+  r.body += '}';
+  return r;
 }
 
 Result<Response> getSubmap(const Call& call) {

@@ -160,6 +160,11 @@ Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode m
   std::string pragmas = std::string("PRAGMA foreign_keys = ON; PRAGMA synchronous = ") +
                         (fsync_each_commit ? "FULL;" : "NORMAL;");
   if (mode != Mode::kReadOnly && path != ":memory:") pragmas += " PRAGMA journal_mode = WAL;";
+  // A reader keeps the pages of region queries (R*Tree nodes, submap rows)
+  // in memory rather than reading them again from the OS at every query:
+  // 32 MiB holds those of about 15,000 submaps. SQLite drops them when
+  // another connection commits, so they are never stale.
+  if (mode == Mode::kReadOnly) pragmas += " PRAGMA cache_size = -32768;";
   // SQLite reads the header lazily: read it (and the schema) now, so that a
   // damaged one is told apart from a failing statement. A header field out
   // of what SQLite knows (a schema format number past 4, say) is a plain

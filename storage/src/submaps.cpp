@@ -380,7 +380,11 @@ Result<Mesh> Atlas::submapMesh(SubmapId id) {
   return decodeDraco(blob, submapWhere(id));
 }
 
-Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
+namespace {
+
+// The statement of a region query selecting `columns` (of "s.", the
+// submaps table), its parameters bound.
+Result<Query> regionStatement(Database& db, const RegionQuery& q, const std::string& columns) {
   if (q.limit < 1 || q.limit > kMaxRegionLimit) {
     return Error::invalid("limit", "must be within 1.." + std::to_string(kMaxRegionLimit));
   }
@@ -397,7 +401,7 @@ Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
   }
   // The R*Tree narrows by its float32 boxes (rounded outward), the exact
   // double columns decide. CROSS JOIN keeps the R*Tree the outer loop.
-  std::string sql = "SELECT " + submapColumns();
+  std::string sql = "SELECT " + columns;
   if (has_box) {
     sql +=
         " FROM submap_rtree r CROSS JOIN submaps s ON s.id = r.id WHERE r.id > ?1"
@@ -413,8 +417,7 @@ Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
       " AND (?10 IS NULL OR s.captured_at_ms >= ?10) AND (?11 IS NULL OR s.captured_at_ms < ?11)"
       " ORDER BY s.id LIMIT ?12";
 
-  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
-  TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(sql));
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare(sql));
   st->bind(1, q.after ? q.after->value : std::int64_t{0});
   if (has_box) {
     st->bind(2, q.box->min_m.x())
@@ -435,6 +438,14 @@ Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
       .bindOptional(10, q.captured_from_ms)
       .bindOptional(11, q.captured_to_ms);
   st->bind(12, static_cast<std::int64_t>(q.limit + 1));
+  return st;
+}
+
+}  // namespace
+
+Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(Query st, regionStatement(r.db(), q, submapColumns()));
   SubmapPage page;
   while (true) {
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
@@ -445,6 +456,22 @@ Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
     }
     TA_ASSIGN_OR_RETURN(SubmapRecord record, submapFromRow(*st));
     page.submaps.push_back(std::move(record));
+  }
+  return page;
+}
+
+Result<SubmapKeyPage> Atlas::querySubmapKeys(const RegionQuery& q) {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(Query st, regionStatement(r.db(), q, "s.id, s.version, s.updated_at_ms"));
+  SubmapKeyPage page;
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) break;
+    if (page.submaps.size() == q.limit) {
+      page.next_after = page.submaps.back().id;
+      break;
+    }
+    page.submaps.push_back({SubmapId{st->columnInt(0)}, st->columnInt(1), st->columnInt(2)});
   }
   return page;
 }

@@ -416,3 +416,48 @@ TEST_CASE(
     CHECK(body["detail"] == "pose covariance or slope histograms fail their checksum");
   }
 }
+
+TEST_CASE(
+    "a region query answers each record's own JSON, made once per version, and a record another "
+    "server changed answers its new version at once") {
+  test::AdminHarness api;
+  const auto placed = fill(*api.atlas, 6);
+  const std::string target = "/v1/submaps?bbox=-1,-1,55,1";
+  // The page as the records' own answers joined: GET /v1/submaps/{id}
+  // makes each from its record, never from a kept text.
+  auto joined = [&] {
+    std::string body = "{\"submaps\":[";
+    for (std::size_t i = 0; i < placed.size(); ++i) {
+      const auto one = api.get("/v1/submaps/" + std::to_string(placed[i].id.value));
+      REQUIRE(one.status == 200);
+      body += (i ? "," : "") + one.body;
+    }
+    return body + "],\"next_cursor\":null}";
+  };
+  const auto first = api.get(target);  // every text made
+  REQUIRE(first.status == 200);
+  CHECK(first.content_type == "application/json");
+  CHECK(first.body == joined());
+  CHECK(api.get(target).body == first.body);  // every text kept
+
+  // Another server of the same atlas moves a submap: this one's next page
+  // has the new version, because the version comes from the database.
+  api::Service other({"other", ":memory:"}, *api.atlas);
+  api::Request put;
+  put.method = "PATCH";
+  put.target = "/v1/submaps/" + std::to_string(placed[3].id.value) + "/pose";
+  put.headers = {{"authorization", "Bearer " + api.token},
+                 {"content-type", "application/json"},
+                 {"if-match", "\"" + std::to_string(placed[3].id.value) + "-" +
+                                  std::to_string(placed[3].version) + "\""}};
+  put.body = R"({"t": [30, 0, 0.25], "q": [1, 0, 0, 0]})";
+  const auto moved = other.handle(put);
+  INFO(moved.body);
+  REQUIRE(moved.status == 200);
+  const auto after = api.get(target);
+  CHECK(after.body != first.body);
+  CHECK(after.body == joined());
+  const auto page = json::parse(after.body);
+  CHECK(page["submaps"][3]["version"] == placed[3].version + 1);
+  CHECK(page["submaps"][3]["pose"]["t"][2] == 0.25);
+}

@@ -219,6 +219,7 @@
 // echoed: no error quotes the Authorization header.
 
 #include <cstddef>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -296,6 +297,8 @@ struct Admission {
   bool authenticated = false;
 };
 
+class SubmapJsonCache;
+
 class Service {
  public:
   // `atlas` (and options.ingest and options.metrics, when set) must outlive
@@ -318,6 +321,9 @@ class Service {
   ServiceInfo info_;
   ServiceOptions options_;
   storage::Atlas* atlas_;
+  // The JSON text of submap records by key (submap_json_cache.hpp): what
+  // region queries answer, made once per version of a record.
+  std::shared_ptr<SubmapJsonCache> submap_json_;
 };
 
 }  // namespace ta::api

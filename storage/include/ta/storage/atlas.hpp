@@ -229,6 +229,10 @@ class Atlas {
   // Submaps in a region, with filters, paged by id (records.hpp). Errors:
   // limit outside 1..kMaxRegionLimit, an inverted or non-finite box (kInvalid).
   Result<SubmapPage> querySubmaps(const RegionQuery& query);
+  // The page querySubmaps gives, as the keys of its records (no record is
+  // read): for a caller that keeps what it made of each record by key.
+  // Errors: querySubmaps'.
+  Result<SubmapKeyPage> querySubmapKeys(const RegionQuery& query);
 
   // Re-localizes a submap: a new T_WS, its W box and every statistic of the
   // decoded mesh recomputed in the new frame (storeSubmap's rule; the

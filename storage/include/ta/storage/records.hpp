@@ -147,6 +147,22 @@ struct SubmapPage {
   std::optional<SubmapId> next_after;  // the cursor of the next page, if there is one
 };
 
+// What names one state of a submap record, as the database holds it: any
+// change to the record bumps its version and updated_at_ms, and an id that
+// comes back after a delete has another updated_at_ms. A cache of anything
+// made from a record alone may be keyed by it.
+struct SubmapKey {
+  SubmapId id;
+  std::int64_t version = 0;
+  std::int64_t updated_at_ms = 0;
+  bool operator==(const SubmapKey&) const = default;
+};
+
+struct SubmapKeyPage {
+  std::vector<SubmapKey> submaps;
+  std::optional<SubmapId> next_after;  // as SubmapPage's
+};
+
 // An edge of the atlas graph: T_from_to maps points in the `to` submap's
 // sensor frame into the `from` submap's (its covariance in the pose).
 struct GraphEdge {
