@@ -1,6 +1,10 @@
 #include "ingest_workers.hpp"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 
@@ -61,6 +65,15 @@ void IngestWorkers::scanQueued() {
 
 void IngestWorkers::run() {
   using namespace std::chrono_literals;
+  // Queries stay fast while scans mesh: on a busy machine a query's thread
+  // runs before a meshing one. Linux's nice is per thread; the worker's goes
+  // kMeshWorkerNiceSteps past the process's (a failure leaves it as it is).
+  errno = 0;
+  const int nice_now = getpriority(PRIO_PROCESS, static_cast<id_t>(gettid()));
+  if (errno == 0) {
+    (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()),
+                      std::min(19, nice_now + kMeshWorkerNiceSteps));
+  }
   std::uint64_t pushes_seen = 0;
   storage::IngestWorkerHooks hooks;
   hooks.keep_claiming = [&] {

@@ -25,6 +25,11 @@ struct IngestConfig {
   storage::IngestParams params;   // meshing parameters and max attempts
 };
 
+// How much lower than the server's other threads a meshing worker runs
+// (nice steps): region queries stay fast while scans mesh; on an idle
+// machine meshing is as fast as before.
+inline constexpr int kMeshWorkerNiceSteps = 10;
+
 class IngestWorkers final : public api::IngestQueue {
  public:
   // What happened to one scan, for the log and the metrics.

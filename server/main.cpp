@@ -298,6 +298,8 @@ int main(int argc, char** argv) {
       opt.http, service,
       [&metrics](const ta::server::HttpServer::AccessRecord& r) {
         metrics.observeRequest(r.route, r.method, r.status, r.duration_ms / 1e3);
+        // The redaction costs a copy of the path: only for a line written.
+        if (!spdlog::should_log(spdlog::level::info)) return;
         spdlog::info("request method={} path={} status={} bytes={} ms={:.2f} remote={}", r.method,
                      ta::storage::redactTokens(r.path), r.status, r.response_bytes, r.duration_ms,
                      r.remote);
