@@ -36,7 +36,7 @@ DEB_PACKAGES := \
   chromium libgdal-dev libproj-dev clang-format-14
 # Only `make bench` needs these: the source work's VTK pipeline, run beside ours, and wrk
 # for the server's HTTP load.
-BENCH_PACKAGES := python3-vtk9 python3-numpy wrk
+BENCH_PACKAGES := python3-vtk9 python3-numpy wrk nginx-light
 # Only `make fuzz` and `make fuzz-ci` need these: one pinned clang with libFuzzer and
 # its sanitizer runtimes, and llvm-16's llvm-symbolizer for file:line in their reports.
 FUZZ_PACKAGES := clang-16 libclang-rt-16-dev libfuzzer-16-dev llvm-16

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The server under load, on loopback (`make bench` runs it; needs wrk):
 #  1. region queries per second and p50/p99 latency with wrk on a
-#     10,000-submap atlas, alone and while scans are being pushed and meshed;
+#     10,000-submap atlas, beside nginx serving a file of the same size, alone
+#     and while scans are being pushed and meshed (bench/region_query_bench.sh);
 #  2. ingest throughput over HTTP: scans per minute of 31k- and 500k-point
 #     simulated scans, pushed as a rover does and meshed by atlasd's pool;
 #  3. a lawful client's latency under the slow-client attack of issue 20
@@ -39,36 +40,9 @@ start_server() {
   exit 1
 }
 
-# wrk_row LABEL: one Markdown row from a wrk run of the region-query script.
-wrk_row() {
-  local label=$1
-  TA_SIDE_M=1000 wrk -t2 -c"$CONNECTIONS" -d"$DURATION" --latency -s "$here/region_query.lua" "$url" >"$WORK/wrk.txt"
-  awk -v label="$label" '
-    /Requests\/sec:/ { rps = $2 }
-    /^ +50%/ { p50 = $2 } /^ +99%/ { p99 = $2 }
-    /Non-2xx or 3xx responses:/ { bad = $5 }
-    /Socket errors:/ { errs = $0 }
-    END { printf "| %s | %.0f | %s | %s | %s |\n", label, rps, p50, p99, (bad == "" ? 0 : bad) (errs == "" ? "" : " (" errs ")") }
-  ' "$WORK/wrk.txt"
-}
-
-echo "## Region queries over HTTP (wrk -t2 -c$CONNECTIONS -d$DURATION, random 20 m boxes, limit 100)"
-echo
-"$BUILD_DIR/bench/storage_bench" --make-atlas "$WORK/region.db" 10000 >/dev/null
+# 1. Region queries beside a static-file yardstick, in one run of their own.
+BUILD_DIR=$BUILD_DIR DURATION=$DURATION CONNECTIONS=$CONNECTIONS "$here/region_query_bench.sh"
 "$atlas" simulate --campaign 20 --out "$WORK/scans31k" >/dev/null 2>&1
-start_server "$WORK/region.db"
-echo "| atlas of 10,000 submaps | requests/s | p50 | p99 | non-2xx |"
-echo "| --- | ---: | ---: | ---: | ---: |"
-wrk_row "queries alone"
-# The same while a rover pushes 20 scans of 31k points and atlasd meshes them.
-"$here/../tools/push_campaign.sh" "$WORK/scans31k" "$url" "$rover" >"$WORK/push.txt" 2>&1 &
-pusher=$!
-wrk_row "while 31k-point scans are pushed and meshed"
-wait "$pusher" || { echo "server_bench: pushes failed: $(cat "$WORK/push.txt")" >&2; exit 1; }
-stop_server
-echo
-echo "(while loaded: $(tail -n 1 "$WORK/push.txt"))"
-
 echo
 echo "## Ingest over HTTP (push, then wait for every submap; default mesh workers)"
 echo
