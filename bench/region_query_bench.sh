@@ -11,7 +11,8 @@
 # wrk with CONNECTIONS connections for each. Prints a Markdown table with
 # each figure's ratio to the yardstick; on a shared machine only the ratios
 # mean something.
-#   bench/region_query_bench.sh      (DURATION=10s CONNECTIONS=16 SCANS=120 by default)
+#   bench/region_query_bench.sh      (DURATION=10s CONNECTIONS=16 SCANS=120 by default;
+#                                     ATLASD=path runs another build's atlasd)
 set -euo pipefail
 BUILD_DIR=${BUILD_DIR:-build}
 DURATION=${DURATION:-10s}
@@ -42,7 +43,7 @@ trap stop_all EXIT
 "$BUILD_DIR/bench/storage_bench" --make-atlas "$WORK/region.db" 10000 >/dev/null
 "$atlas" simulate --campaign "$SCANS" --out "$WORK/scans" >/dev/null 2>&1
 rover=$("$atlas" token create --db "$WORK/region.db" --role rover --name "sim-rover-1@bench-$RANDOM" 2>/dev/null)
-"$BUILD_DIR/server/atlasd" --db "$WORK/region.db" --listen 127.0.0.1:0 --log-level warn \
+"${ATLASD:-$BUILD_DIR/server/atlasd}" --db "$WORK/region.db" --listen 127.0.0.1:0 --log-level warn \
   --allow-anonymous-reads >"$WORK/atlasd.out" 2>"$WORK/atlasd.err" &
 pid=$!
 url=
