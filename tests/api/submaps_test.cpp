@@ -5,6 +5,7 @@
 
 #include "api/api_fixtures.hpp"
 #include "storage/fixtures.hpp"
+#include "submap_json_cache.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/api/service.hpp"
 #include "ta/core/time.hpp"
@@ -460,4 +461,27 @@ TEST_CASE(
   const auto page = json::parse(after.body);
   CHECK(page["submaps"][3]["version"] == placed[3].version + 1);
   CHECK(page["submaps"][3]["pose"]["t"][2] == 0.25);
+}
+
+TEST_CASE("the submap JSON cache finds a text by its whole key only, within its byte budget") {
+  api::SubmapJsonCache cache(100);
+  const storage::SubmapKey a{SubmapId{1}, 1, 1000}, b{SubmapId{2}, 1, 1000},
+      c{SubmapId{3}, 1, 1000};
+  auto text = [](char ch) { return std::make_shared<const std::string>(40, ch); };
+  cache.put(a, text('a'));
+  cache.put(b, text('b'));
+  cache.put(b, text('x'));  // kept already: neither replaced nor counted twice
+  auto found = cache.find({a, b, {SubmapId{1}, 2, 1000}, {SubmapId{1}, 1, 1001}});
+  REQUIRE(found.size() == 4);
+  REQUIRE(found[0]);
+  CHECK(*found[0] == std::string(40, 'a'));
+  REQUIRE(found[1]);
+  CHECK(*found[1] == std::string(40, 'b'));
+  CHECK_FALSE(found[2]);    // another version
+  CHECK_FALSE(found[3]);    // the same id and version, another row (an id used again)
+  cache.put(c, text('c'));  // 120 bytes: the oldest goes
+  found = cache.find({a, b, c});
+  CHECK_FALSE(found[0]);
+  CHECK(found[1]);
+  CHECK(found[2]);
 }
