@@ -36,7 +36,7 @@ stop_all() {
     kill "$p" 2>/dev/null || true
     wait "$p" 2>/dev/null || true
   done
-  pid= nginx_pid= pusher=
+  pid='' nginx_pid='' pusher=''
 }
 trap stop_all EXIT
 
