@@ -30,6 +30,7 @@ add_library(ta_api STATIC
   src/dem.cpp
   src/site.cpp
   src/region.cpp
+  src/tiles.cpp
 )
 target_include_directories(ta_api PUBLIC include)
 target_link_libraries(ta_api

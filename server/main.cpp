@@ -212,6 +212,12 @@ int main(int argc, char** argv) {
          "answer read routes without a token (a local operator's console on a trusted network); "
          "writes still need one")
       ->envname("ATLASD_ALLOW_ANONYMOUS_READS");
+  app.add_option("--tile-max-triangles", opt.service.tile_max_triangles,
+                 "the most triangles a 3D Tiles content holds (GET /v1/tiles/...); fewer make a "
+                 "deeper tree")
+      ->envname("ATLASD_TILE_MAX_TRIANGLES")
+      ->check(CLI::Range(1, 65536))
+      ->capture_default_str();
   opt.service.web_root = TA_DEFAULT_WEB_ROOT;
   app.add_option("--web-root", opt.service.web_root,
                  "folder of the web viewer served at / (index.html, assets/); empty serves none")

@@ -67,7 +67,7 @@ ta_add_test_binary(api_tests
           api/ogc_test.cpp api/openapi_test.cpp
           api/admin_test.cpp api/classification_test.cpp api/glb_test.cpp
           api/static_files_test.cpp api/dem_test.cpp api/admission_test.cpp
-          api/storage_faults_test.cpp support/fault_vfs.cpp api/region_test.cpp
+          api/storage_faults_test.cpp support/fault_vfs.cpp api/region_test.cpp api/tiles_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The parsers' rejection tests and the auth test reach the module's private
 # headers (multipart.hpp, auth.hpp).
@@ -82,7 +82,8 @@ find_program(TA_OGRINFO ogrinfo REQUIRED)
 target_compile_definitions(api_tests PRIVATE TA_NODE_PATH="${TA_NODE}"
                                              TA_JS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/js"
                                              TA_GDALINFO_PATH="${TA_GDALINFO}"
-                                             TA_OGRINFO_PATH="${TA_OGRINFO}")
+                                             TA_OGRINFO_PATH="${TA_OGRINFO}"
+                                             TA_TESTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # api/openapi.json against the OpenAPI 3.1 schema, with Debian's python3 and
 # python3-jsonschema (the Makefile installs it); named under api_tests so

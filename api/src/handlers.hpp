@@ -23,6 +23,8 @@ struct Caller {
   storage::Role role = storage::Role::kOperator;
 };
 
+class TileCache;
+
 struct Call {
   const ServiceInfo& info;
   storage::Atlas& atlas;
@@ -34,6 +36,8 @@ struct Call {
   const Metrics* metrics = nullptr;           // the server's counters, when there are any
   std::string_view web_root = {};             // ServiceOptions::web_root
   const meshing::CropParams* crop = nullptr;  // ServiceOptions::crop
+  TileCache* tiles = nullptr;                 // the service's tile cache (tile_cache.hpp)
+  std::size_t tile_max_triangles = 65536;     // ServiceOptions::tile_max_triangles
 };
 
 using Handler = Result<Response> (*)(const Call& call);
@@ -112,5 +116,9 @@ Result<Json> siteJson(const geo::SiteAnchor& site);
 // region.cpp: region products
 Result<Response> getRegionMesh(const Call& call);  // GET /v1/region/mesh?bbox=...
 Result<Response> getRegionDem(const Call& call);   // GET /v1/region/dem?bbox=...&cell_m=...
+
+// tiles.cpp: 3D Tiles 1.1 over the atlas
+Result<Response> getTileset(const Call& call);  // GET /v1/tiles/tileset.json
+Result<Response> getTile(const Call& call);     // GET /v1/tiles/{level}/{x}/{y}/{part}.glb
 
 }  // namespace ta::api

@@ -14,6 +14,7 @@
 #include "json.hpp"
 #include "ta/api/http.hpp"
 #include "ta/api/service.hpp"
+#include "tile_cache.hpp"
 
 namespace ta::api {
 namespace {
@@ -47,6 +48,8 @@ constexpr std::array kRoutes = {
     Route{"/v1/site", {{{"GET", getSite}, {"PUT", putSite, Access::kAdmin}}}},
     Route{"/v1/region/mesh", {{{"GET", getRegionMesh}}}},
     Route{"/v1/region/dem", {{{"GET", getRegionDem}}}},
+    Route{"/v1/tiles/tileset.json", {{{"GET", getTileset}}}},
+    Route{"/v1/tiles/{}/{}/{}/{}", {{{"GET", getTile}}}},
     Route{"/v1/graph", {{{"GET", getGraph}, {"POST", postGraphEdge, Access::kAdmin}}}},
     Route{"/v1/graph/{}", {{{"DELETE", deleteGraphEdge, Access::kAdmin}}}},
     Route{"/metrics", {{{"GET", getMetrics, Access::kPublic}}}},
@@ -172,16 +175,26 @@ std::variant<Resolved, Response> resolve(const ServiceOptions& options, storage:
 }
 
 Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storage::Atlas& atlas,
-                  const Request& request, std::string_view& route_pattern, bool& authenticated) {
+                  TileCache* tiles, const Request& request, std::string_view& route_pattern,
+                  bool& authenticated) {
   auto resolved = resolve(options, atlas, request, route_pattern);
   if (auto* refusal = std::get_if<Response>(&resolved)) return std::move(*refusal);
   auto& r = std::get<Resolved>(resolved);
   authenticated = r.caller.has_value();
   auto params = QueryParams::parse(r.query);
   if (!params.ok()) return problemFor(params.error());
-  Call call{
-      info,           atlas,           request,          *params,      {}, std::move(r.caller),
-      options.ingest, options.metrics, options.web_root, &options.crop};
+  Call call{info,
+            atlas,
+            request,
+            *params,
+            {},
+            std::move(r.caller),
+            options.ingest,
+            options.metrics,
+            options.web_root,
+            &options.crop,
+            tiles,
+            options.tile_max_triangles};
   for (const auto raw : r.captures) {
     auto decoded = percentDecode(raw, "path");
     if (!decoded.ok()) return problemFor(decoded.error());
@@ -285,7 +298,10 @@ Response settle(Response response) {
 }
 
 Service::Service(ServiceInfo info, storage::Atlas& atlas, ServiceOptions options)
-    : info_(std::move(info)), options_(options), atlas_(&atlas) {}
+    : info_(std::move(info)),
+      options_(options),
+      atlas_(&atlas),
+      tiles_(std::make_shared<TileCache>()) {}
 
 Response Service::handle(const Request& request) const {
   // Nothing thrown (an allocation failure, a library bug) may cross into the
@@ -294,7 +310,7 @@ Response Service::handle(const Request& request) const {
   bool authenticated = false;
   Response response;
   try {
-    response = dispatch(info_, options_, *atlas_, request, route, authenticated);
+    response = dispatch(info_, options_, *atlas_, tiles_.get(), request, route, authenticated);
   } catch (const std::exception& e) {
     response = problem(500, "internal", std::string("unexpected error: ") + e.what());
   }

@@ -5,6 +5,7 @@
 // calls this header experimental, but they have been stable since PROJ 6.
 #include <proj_experimental.h>
 
+#include <Eigen/Geometry>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -343,6 +344,95 @@ Result<Eigen::Vector2d> SiteTransform::fromSite(const Eigen::Vector2d& xy_w,
 Result<Eigen::Vector2d> SiteTransform::toSite(const Eigen::Vector2d& crs_xy,
                                               const std::string& where) const {
   return run(impl_->transform.get(), PJ_INV, crs_xy, where);
+}
+
+namespace {
+
+// W as a 3D CRS (heights ellipsoidal) to the body-fixed geocentric CRS B
+// (site.hpp), on `ctx`.
+Result<PjPtr> siteToBodyFixedTransform(PJ_CONTEXT* ctx, const SiteAnchor& site) {
+  TA_ASSIGN_OR_RETURN(PjPtr w, siteFrameCrs(ctx, site));
+  TA_ASSIGN_OR_RETURN(const Body body, parseBody(site.body, "site.body"));
+  PjPtr w3(proj_crs_promote_to_3D(ctx, nullptr, w.get()));
+  if (!w3) return Error::internal("site", "PROJ cannot make W 3D: " + lastProjError(ctx));
+  PjPtr geocentric;
+  if (body == Body::kEarth) {
+    geocentric.reset(proj_create_from_database(ctx, "EPSG", "4978", PJ_CATEGORY_CRS, 0, nullptr));
+  } else {
+    TA_ASSIGN_OR_RETURN(Looked site_crs, lookUp(ctx, site.crs, body, false, "site.crs"));
+    TA_ASSIGN_OR_RETURN(Looked geographic,
+                        lookUp(ctx, site_crs.info.geographic, body, false, "site.crs"));
+    PjPtr datum(proj_crs_get_datum(ctx, geographic.crs.get()));
+    if (!datum) return Error::internal("site", "PROJ gives no datum: " + lastProjError(ctx));
+    const std::string name = geographic.info.name + " / body-fixed geocentric";
+    geocentric.reset(
+        proj_create_geocentric_crs_from_datum(ctx, name.c_str(), datum.get(), "metre", 1.0));
+  }
+  if (!geocentric) {
+    return Error::internal("site", "PROJ cannot make the geocentric CRS: " + lastProjError(ctx));
+  }
+  PjPtr transform(
+      proj_create_crs_to_crs_from_pj(ctx, w3.get(), geocentric.get(), nullptr, nullptr));
+  if (!transform) {
+    return Error::internal(
+        "site", "PROJ has no transform from W to the body-fixed frame: " + lastProjError(ctx));
+  }
+  return transform;
+}
+
+Result<Eigen::Vector3d> runBodyFixed(PJ* transform, const SiteAnchor& site,
+                                     const Eigen::Vector3d& p_w) {
+  proj_errno_reset(transform);
+  const PJ_COORD out =
+      proj_trans(transform, PJ_FWD, proj_coord(p_w.x(), p_w.y(), p_w.z() + site.height_m, 0));
+  if (proj_errno(transform) != 0 || !std::isfinite(out.xyz.x) || !std::isfinite(out.xyz.y) ||
+      !std::isfinite(out.xyz.z)) {
+    return Error::invalid("site", "(" + number(p_w.x()) + ", " + number(p_w.y()) +
+                                      ") of W has no image on the body (past the horizon of "
+                                      "the site's orthographic view)");
+  }
+  return Eigen::Vector3d(out.xyz.x, out.xyz.y, out.xyz.z);
+}
+
+}  // namespace
+
+Result<Eigen::Vector3d> bodyFixedPoint(const SiteAnchor& site, const Eigen::Vector3d& p_w) {
+  ContextPtr ctx = newContext();
+  if (!ctx) return Error::internal("site", "cannot make a PROJ context");
+  TA_ASSIGN_OR_RETURN(PjPtr transform, siteToBodyFixedTransform(ctx.get(), site));
+  return runBodyFixed(transform.get(), site, p_w);
+}
+
+Result<Eigen::Matrix4d> siteToBodyFixed(const SiteAnchor& site) {
+  ContextPtr ctx = newContext();
+  if (!ctx) return Error::internal("site", "cannot make a PROJ context");
+  TA_ASSIGN_OR_RETURN(PjPtr transform, siteToBodyFixedTransform(ctx.get(), site));
+  auto at = [&](double x, double y, double z) {
+    return runBodyFixed(transform.get(), site, Eigen::Vector3d(x, y, z));
+  };
+  TA_ASSIGN_OR_RETURN(const Eigen::Vector3d origin, at(0, 0, 0));
+  TA_ASSIGN_OR_RETURN(const Eigen::Vector3d east, at(1, 0, 0));
+  TA_ASSIGN_OR_RETURN(const Eigen::Vector3d west, at(-1, 0, 0));
+  TA_ASSIGN_OR_RETURN(const Eigen::Vector3d north, at(0, 1, 0));
+  TA_ASSIGN_OR_RETURN(const Eigen::Vector3d south, at(0, -1, 0));
+  TA_ASSIGN_OR_RETURN(const Eigen::Vector3d up, at(0, 0, 1));
+  TA_ASSIGN_OR_RETURN(const Eigen::Vector3d down, at(0, 0, -1));
+  // Up first (the unit normal at the anchor); east and north keep the length
+  // PROJ gives a metre of W's x and y at the anchor's height (orthographic on
+  // the reference surface, so (R + h) / R of a metre), made orthogonal to up
+  // and to each other.
+  const Eigen::Vector3d u = (up - down).normalized();
+  Eigen::Vector3d e = 0.5 * (east - west);
+  e -= e.dot(u) * u;
+  Eigen::Vector3d n = 0.5 * (north - south);
+  n -= n.dot(u) * u;
+  n -= n.dot(e) / e.squaredNorm() * e;
+  Eigen::Matrix4d T_BW = Eigen::Matrix4d::Identity();
+  T_BW.block<3, 1>(0, 0) = e;
+  T_BW.block<3, 1>(0, 1) = n;
+  T_BW.block<3, 1>(0, 2) = u;
+  T_BW.block<3, 1>(0, 3) = origin;
+  return T_BW;
 }
 
 }  // namespace ta::geo

@@ -131,6 +131,17 @@
 //                                     the fused DEM (GeoTIFF in W's PROJ-made CRS)
 //                                     Both bounded (kMaxRegion*: 413 naming bbox or
 //                                     cell_m); ETag from the database, 304 on a match
+//   GET  /v1/tiles/tileset.json       3D Tiles 1.1 over the atlas (api/src/tiles.cpp,
+//                                     storage/tiles.hpp): a quadtree of box-bounded
+//                                     tiles in W, the root's transform placing W on
+//                                     the body (geo/site.hpp siteToBodyFixed) when a
+//                                     site is set; ETag over the submaps' versions
+//                                     and the site; 404 without submaps
+//   GET  /v1/tiles/{level}/{x}/{y}/{part}.glb
+//                                     a leaf's content: GLB with Draco, at most
+//                                     tile_max_triangles triangles; ETag over the
+//                                     versions of the submaps touching the tile;
+//                                     404 for a tile the tree does not hold
 //   GET  /                            the web viewer's index.html, from
 //                                     ServiceOptions::web_root; public
 //   GET  /assets/{file}               a file of its assets/ folder (bundle, Draco
@@ -219,6 +230,7 @@
 // echoed: no error quotes the Authorization header.
 
 #include <cstddef>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -283,6 +295,10 @@ struct ServiceOptions {
   // than 3 points in directions not all on one line is refused with 422 by
   // the same rule (meshing::checkTriangulable) rather than accepted to fail.
   meshing::CropParams crop = {};
+  // The most triangles a 3D Tiles content holds (GET /v1/tiles/...):
+  // 1..65536 (storage/tiles.hpp kMaxTileTriangles); fewer make a deeper
+  // tree of the same atlas (tests, `atlasd --tile-max-triangles`).
+  std::size_t tile_max_triangles = 65536;
 };
 
 // What a request's header alone decides, before a byte of its body is read.
@@ -295,6 +311,8 @@ struct Admission {
   // refusal), as Response::authenticated.
   bool authenticated = false;
 };
+
+class TileCache;  // api/src/tile_cache.hpp
 
 class Service {
  public:
@@ -318,6 +336,7 @@ class Service {
   ServiceInfo info_;
   ServiceOptions options_;
   storage::Atlas* atlas_;
+  std::shared_ptr<TileCache> tiles_;  // tiles and tilesets keyed by what the atlas holds
 };
 
 }  // namespace ta::api

@@ -114,6 +114,31 @@ Result<std::shared_ptr<const SiteTransform>> sharedTransform(const SiteAnchor& s
                                                              std::string_view crs_code,
                                                              const std::string& where);
 
+// The body-fixed geocentric frame B of the site's body (metres from the
+// body's centre, +z through the north pole, +x through longitude 0):
+// EPSG:4978 on Earth; on Mars and the Moon the geocentric CRS PROJ makes on
+// the datum of the site's IAU_2015 geographic CRS (PROJ has no code of its
+// own for it), the body-fixed frame of IAU_2015.
+//
+// bodyFixedPoint: where the point of W at p_w lands in B, through PROJ: W's
+// (x, y) on its orthographic CRS at ellipsoidal height z + height_m, to B.
+// Errors: those of validateSite; kInvalid at "site" for a point past the
+// horizon of the anchor's orthographic view; kInternal when PROJ fails.
+Result<Eigen::Vector3d> bodyFixedPoint(const SiteAnchor& site, const Eigen::Vector3d& p_w);
+
+// W's tangent frame in B, as the 4x4 map T_BW (column vectors: p_B = T_BW *
+// [p_w; 1]), all from PROJ by central differences of bodyFixedPoint over
+// +-1 m at W's origin: its translation is bodyFixedPoint of the origin, its
+// third column the unit up at the anchor, its first two east and north as
+// long as PROJ makes a metre of W's x and y there. W's x and y are
+// orthographic on the body's reference surface, so at the anchor's height h
+// they span (R + h) / R of a metre (0.99924 on Mars at -2569 m; R the body's
+// radius): the map is a rotation and that scale, not a rotation alone. Over
+// a site it matches bodyFixedPoint within about d^2 / 2R of height at ground
+// distance d from the anchor (0.3 mm at 47 m on Mars, 15 cm at 1 km).
+// Errors: those of bodyFixedPoint.
+Result<Eigen::Matrix4d> siteToBodyFixed(const SiteAnchor& site);
+
 class SiteTransform {
  public:
   // `crs_code` is any code PROJ knows on the site's body ("OGC:CRS84" on

@@ -1,0 +1,231 @@
+// 3D Tiles 1.1 over the atlas: GET /v1/tiles/tileset.json and its leaves'
+// contents GET /v1/tiles/{level}/{x}/{y}/{part}.glb (storage/tiles.hpp makes
+// the tree and the contents; export.hpp's one GLB writer encodes them).
+//
+// Frames. Every tile's content and bounding box are in the site frame W. The
+// GLB writer puts W's z-up into glTF's y-up in the node matrix, and 3D Tiles
+// turns a content's glTF y-up back into z-up at load (3D Tiles 1.1, "glTF
+// transforms": the fixed rotation about x), so the contents land in W as
+// the boxes say. Only the root's `transform` places W on the body: T_BW
+// (geo/site.hpp siteToBodyFixed, PROJ) to EPSG:4978 on Earth or to the
+// body's IAU_2015 body-fixed geocentric frame on Mars and the Moon; without
+// a site anchor the root has no transform (W stays a local frame).
+//
+// Caching. Both answers carry an ETag made of what the database holds, never
+// of this process (tile_cache.hpp): the tileset's of every submap's id,
+// version and creation time, the site and the content budget; a tile's of
+// those of the submaps whose footprint touches its square (tiles.hpp
+// submapsTouching), so a new submap or a pose edit changes exactly the
+// tiles its old or new footprint meets. A matching If-None-Match is 304.
+// Tiles are answered with Cache-Control: no-cache (revalidate each time:
+// their URIs stay while their content changes).
+
+#include "ta/storage/tiles.hpp"
+
+#include <cstdio>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "handlers.hpp"
+#include "json.hpp"
+#include "query.hpp"
+#include "ta/core/version.hpp"
+#include "ta/geo/site.hpp"
+#include "ta/storage/export.hpp"
+#include "tile_cache.hpp"
+
+namespace ta::api {
+namespace {
+
+std::string exactText(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+// The submaps' part of a key: what each is, as the database holds it (ids
+// may be reused after a delete, creation times are not).
+std::string submapsKey(const std::vector<storage::SubmapRecord>& records) {
+  std::string key;
+  for (const auto& r : records) {
+    key += std::to_string(r.id.value) + ":" + std::to_string(r.version) + ":" +
+           std::to_string(r.created_at_ms) + ",";
+  }
+  return key;
+}
+
+std::string siteText(const std::optional<geo::SiteAnchor>& site) {
+  if (!site) return "no-site";
+  return site->name + ";" + site->body + ";" + exactText(site->latitude_deg) + ";" +
+         exactText(site->longitude_deg) + ";" + exactText(site->height_m) + ";" + site->crs;
+}
+
+Response notModifiedAnswer(const std::string& etag) {
+  Response r;
+  r.status = 304;
+  r.headers.emplace_back("ETag", etag);
+  r.headers.emplace_back("Cache-Control", "no-cache");
+  return r;
+}
+
+// 3D Tiles' box: centre, then the three half-axes (x, y, z), in the tile's
+// frame (W). Flat content gets a millimetre of thickness: a box of no
+// extent along an axis is degenerate to some clients.
+Json boxJson(const storage::Box3& b) {
+  constexpr double kMinHalfM = 0.0005;
+  const Eigen::Vector3d c = 0.5 * (b.min_m + b.max_m);
+  const Eigen::Vector3d h = (0.5 * (b.max_m - b.min_m)).cwiseMax(kMinHalfM);
+  return Json::array({c.x(), c.y(), c.z(), h.x(), 0.0, 0.0, 0.0, h.y(), 0.0, 0.0, 0.0, h.z()});
+}
+
+Json tileJson(const storage::TileNode& n) {
+  Json t = {{"boundingVolume", {{"box", boxJson(n.box_w)}}},
+            {"geometricError", n.geometric_error_m}};
+  const std::string base = n.key.path() + "/";
+  if (n.parts == 1) {
+    t["content"] = {{"uri", base + "0.glb"}};
+  } else if (n.parts > 1) {
+    Json contents = Json::array();
+    for (std::size_t p = 0; p < n.parts; ++p)
+      contents.push_back({{"uri", base + std::to_string(p) + ".glb"}});
+    t["contents"] = std::move(contents);
+  }
+  if (!n.children.empty()) {
+    Json children = Json::array();
+    for (const auto& c : n.children) children.push_back(tileJson(c));
+    t["children"] = std::move(children);
+  }
+  return t;
+}
+
+Result<Json> tilesetJson(const storage::TileTree& tree,
+                         const std::optional<geo::SiteAnchor>& site) {
+  Json root = {{"boundingVolume", {{"box", boxJson(tree.box_w)}}},
+               {"geometricError", tree.geometric_error_m},
+               {"refine", "REPLACE"}};
+  if (site) {
+    TA_ASSIGN_OR_RETURN(const Eigen::Matrix4d T_BW, geo::siteToBodyFixed(*site));
+    Json m = Json::array();
+    for (int col = 0; col < 4; ++col) {
+      for (int row = 0; row < 4; ++row) m.push_back(T_BW(row, col));  // column-major
+    }
+    root["transform"] = std::move(m);
+  }
+  Json children = Json::array();
+  for (const auto& n : tree.top) children.push_back(tileJson(n));
+  root["children"] = std::move(children);
+  Json asset = {{"version", "1.1"},
+                {"generator", std::string("terrain-atlas ") + std::string(kVersion)}};
+  Json out = {{"asset", std::move(asset)},
+              {"geometricError", tree.geometric_error_m},
+              {"root", std::move(root)}};
+  // Where W is, for a client that wants the site's own frame back.
+  out["extras"] = {{"frame", "site frame W (x east, y north, z up, metres)"},
+                   {"triangles", tree.triangles}};
+  if (site) out["extras"]["site_crs"] = site->crs;
+  return out;
+}
+
+struct AtlasState {
+  std::vector<storage::SubmapRecord> records;
+  std::shared_ptr<const storage::TileTree> tree;
+};
+
+storage::TileParams paramsOf(const Call& call) {
+  storage::TileParams params;
+  params.max_triangles = call.tile_max_triangles;
+  return params;
+}
+
+// Every submap and the tree they make, from the cache when the submaps are
+// those it was built of.
+Result<AtlasState> currentTree(const Call& call) {
+  AtlasState state;
+  TA_ASSIGN_OR_RETURN(state.records, storage::allSubmaps(call.atlas, {}));
+  const std::string key = std::to_string(call.tile_max_triangles) + "|" + submapsKey(state.records);
+  if (call.tiles != nullptr) state.tree = call.tiles->tree(key);
+  if (!state.tree) {
+    TA_ASSIGN_OR_RETURN(auto tree,
+                        storage::buildTileTree(call.atlas, state.records, paramsOf(call)));
+    state.tree = std::make_shared<const storage::TileTree>(std::move(tree));
+    if (call.tiles != nullptr) call.tiles->putTree(key, state.tree);
+  }
+  return state;
+}
+
+}  // namespace
+
+Result<Response> getTileset(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({}));
+  TA_ASSIGN_OR_RETURN(const auto state, currentTree(call));
+  if (state.tree->top.empty())
+    return Error::notFound("tiles", "the atlas holds no submap yet: no tiles to show");
+  TA_ASSIGN_OR_RETURN(const auto site, call.atlas.site());
+  const std::string etag = contentEtag("tileset|" + std::string(kVersion) + "|" +
+                                       std::to_string(call.tile_max_triangles) + "|" +
+                                       siteText(site) + "|" + submapsKey(state.records));
+  if (noneMatchHits(call.request.header("if-none-match"), etag)) return notModifiedAnswer(etag);
+  std::string body;
+  if (auto cached = call.tiles ? call.tiles->bytes(etag) : std::nullopt; cached) {
+    body = std::move(*cached);
+  } else {
+    TA_ASSIGN_OR_RETURN(const Json j, tilesetJson(*state.tree, site));
+    body = j.dump();
+    if (call.tiles != nullptr) call.tiles->putBytes(etag, body);
+  }
+  Response r;
+  r.content_type = "application/json";
+  r.body = std::move(body);
+  r.headers.emplace_back("ETag", etag);
+  r.headers.emplace_back("Cache-Control", "no-cache");
+  return r;
+}
+
+Result<Response> getTile(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({}));
+  storage::TileKey key;
+  TA_ASSIGN_OR_RETURN(const auto level,
+                      parseInteger(call.captures[0], "level", 0, storage::kMaxTileLevel));
+  key.level = static_cast<int>(level);
+  constexpr std::int64_t kMaxIndex = std::int64_t{1} << 40;
+  TA_ASSIGN_OR_RETURN(key.x, parseInteger(call.captures[1], "x", -kMaxIndex, kMaxIndex));
+  TA_ASSIGN_OR_RETURN(key.y, parseInteger(call.captures[2], "y", -kMaxIndex, kMaxIndex));
+  const std::string& last = call.captures[3];
+  const std::string suffix = ".glb";
+  if (last.size() <= suffix.size() ||
+      last.compare(last.size() - suffix.size(), suffix.size(), suffix) != 0) {
+    return Error::notFound("part", "a tile's content is {part}.glb, not " + quoteInput(last));
+  }
+  TA_ASSIGN_OR_RETURN(const auto part, parseInteger(last.substr(0, last.size() - suffix.size()),
+                                                    "part", 0, std::int64_t{1} << 20));
+  TA_ASSIGN_OR_RETURN(const auto state, currentTree(call));
+  const storage::TileNode* node = storage::findTile(*state.tree, key);
+  if (node == nullptr || !node->leaf() || static_cast<std::size_t>(part) >= node->parts) {
+    return Error::notFound("tile", "the tileset has no content " + key.path() + "/" +
+                                       std::to_string(part) + ".glb (ask tileset.json again)");
+  }
+  const auto touching = storage::submapsTouching(state.records, key);
+  const std::string etag =
+      contentEtag("tile|" + std::string(kVersion) + "|" + std::to_string(call.tile_max_triangles) +
+                  "|" + key.path() + "/" + std::to_string(part) + "|" + submapsKey(touching));
+  if (noneMatchHits(call.request.header("if-none-match"), etag)) return notModifiedAnswer(etag);
+  std::string bytes;
+  if (auto cached = call.tiles ? call.tiles->bytes(etag) : std::nullopt; cached) {
+    bytes = std::move(*cached);
+  } else {
+    TA_ASSIGN_OR_RETURN(const auto mesh,
+                        storage::tileContent(call.atlas, touching, key,
+                                             static_cast<std::size_t>(part), paramsOf(call)));
+    TA_ASSIGN_OR_RETURN(bytes, storage::encodeExportMesh(mesh, storage::ExportFormat::kGlb, {}));
+    if (call.tiles != nullptr) call.tiles->putBytes(etag, bytes);
+  }
+  Response r;
+  r.content_type = "model/gltf-binary";
+  r.body = std::move(bytes);
+  r.headers.emplace_back("ETag", etag);
+  r.headers.emplace_back("Cache-Control", "no-cache");
+  return r;
+}
+
+}  // namespace ta::api

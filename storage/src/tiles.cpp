@@ -1,0 +1,265 @@
+// The 3D Tiles quadtree over the submaps and its leaves' contents (tiles.hpp).
+#include "ta/storage/tiles.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <utility>
+
+#include "ta/terrain/merge.hpp"
+
+namespace ta::storage {
+namespace {
+
+std::optional<TerrainClass> tileClassOf(const SubmapRecord& r) {
+  if (!r.classification) return std::nullopt;
+  return r.classification->terrain_class;
+}
+
+// A submap's mesh in W at its pose, with its triangles' centroids.
+struct PlacedSubmap {
+  const SubmapRecord* record = nullptr;
+  terrain::MergedMesh mesh;
+  std::vector<Eigen::Vector2d> centroids;
+};
+
+Result<PlacedSubmap> placeSubmap(Atlas& atlas, const SubmapRecord& r) {
+  auto mesh_s = atlas.submapMesh(r.id);
+  if (!mesh_s.ok()) {
+    Error e = mesh_s.error();
+    const std::string where = "submap " + std::to_string(r.id.value);
+    if (e.where.find("submap") == std::string::npos) e.where = where + ": " + e.where;
+    return e;
+  }
+  PlacedSubmap out;
+  out.record = &r;
+  terrain::appendPart(out.mesh, *mesh_s, r.T_WS, r.id.value, tileClassOf(r),
+                      terrain::MeshFrame::kSite);
+  out.centroids.reserve(out.mesh.triangles.size());
+  for (const auto& t : out.mesh.triangles) {
+    const Eigen::Vector3d c =
+        (out.mesh.vertices[t[0]] + out.mesh.vertices[t[1]] + out.mesh.vertices[t[2]]) / 3.0;
+    out.centroids.emplace_back(c.x(), c.y());
+  }
+  return out;
+}
+
+// The tile index of coordinate v at a level of edge `edge_m`: the same
+// arithmetic for the tree and for the contents, so both agree on every
+// triangle (edges are powers of two, so a child's index halves exactly).
+std::int64_t cellOf(double v, double edge_m) {
+  return static_cast<std::int64_t>(std::floor(v / edge_m));
+}
+
+bool inTile(const Eigen::Vector2d& c, const TileKey& key) {
+  const double e = key.edgeM();
+  return cellOf(c.x(), e) == key.x && cellOf(c.y(), e) == key.y;
+}
+
+struct TriRef {
+  std::uint32_t submap;  // index into the placed submaps
+  std::uint32_t triangle;
+};
+
+double leafErrorOf(const SubmapRecord& r) {
+  return std::max(kMinTileErrorM, r.measured_error_m + r.quantization_error_m);
+}
+
+double diagonalOf(const Box3& b) {
+  if (b.empty()) return 0;
+  return (b.max_m - b.min_m).norm();
+}
+
+class TreeBuilder {
+ public:
+  TreeBuilder(const std::vector<PlacedSubmap>& placed, const std::vector<SubmapRecord>& records,
+              const TileParams& params)
+      : placed_(placed), records_(records), params_(params) {}
+
+  TileNode build(const TileKey& key, const std::vector<TriRef>& refs) const {
+    TileNode node;
+    node.key = key;
+    node.triangles = refs.size();
+    if (refs.size() > params_.max_triangles && key.level < kMaxTileLevel) {
+      std::map<std::pair<std::int64_t, std::int64_t>, std::vector<TriRef>> quarters;
+      const double child_edge = key.edgeM() / 2;
+      for (const auto& ref : refs) {
+        const auto& c = placed_[ref.submap].centroids[ref.triangle];
+        quarters[{cellOf(c.x(), child_edge), cellOf(c.y(), child_edge)}].push_back(ref);
+      }
+      double children_error = 0;
+      for (const auto& [xy, child_refs] : quarters) {
+        node.children.push_back(build({key.level + 1, xy.first, xy.second}, child_refs));
+        const TileNode& child = node.children.back();
+        children_error = std::max(children_error, child.geometric_error_m);
+        node.box_w.extend(child.box_w.min_m);
+        node.box_w.extend(child.box_w.max_m);
+      }
+      node.geometric_error_m =
+          innerTileLevel(key, node.box_w, submapsTouching(records_, key), children_error)
+              .geometric_error_m;
+      return node;
+    }
+    node.parts = (refs.size() + params_.max_triangles - 1) / params_.max_triangles;
+    node.geometric_error_m = kMinTileErrorM;
+    std::uint32_t last_submap = UINT32_MAX;
+    for (const auto& ref : refs) {
+      const PlacedSubmap& p = placed_[ref.submap];
+      for (const auto v : p.mesh.triangles[ref.triangle]) node.box_w.extend(p.mesh.vertices[v]);
+      if (ref.submap != last_submap) {
+        node.geometric_error_m = std::max(node.geometric_error_m, leafErrorOf(*p.record));
+        last_submap = ref.submap;
+      }
+    }
+    return node;
+  }
+
+ private:
+  const std::vector<PlacedSubmap>& placed_;
+  const std::vector<SubmapRecord>& records_;
+  const TileParams& params_;
+};
+
+const TileNode* findIn(const std::vector<TileNode>& nodes, const TileKey& key) {
+  for (const auto& n : nodes) {
+    const int shift = key.level - n.key.level;
+    if (shift < 0) continue;
+    // n is key's ancestor (or key) when key's indices halve down to n's.
+    if ((key.x >> shift) != n.key.x || (key.y >> shift) != n.key.y) continue;
+    if (shift == 0) return &n;
+    return findIn(n.children, key);
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+double TileKey::edgeM() const {
+  return std::ldexp(kTopTileM, -level);
+}
+
+Box3 TileKey::square() const {
+  const double e = edgeM();
+  return Box3::of2d(static_cast<double>(x) * e, static_cast<double>(y) * e,
+                    static_cast<double>(x + 1) * e, static_cast<double>(y + 1) * e);
+}
+
+std::string TileKey::path() const {
+  return std::to_string(level) + "/" + std::to_string(x) + "/" + std::to_string(y);
+}
+
+InnerTileLevel innerTileLevel(const TileKey& key, const Box3& box_w,
+                              const std::vector<SubmapRecord>& touching, double children_error_m) {
+  // No stored level coarser than 1.5 cm yet (see tiles.hpp): nothing to
+  // show, so the tile's error is that of showing nothing over its box.
+  (void)touching;
+  InnerTileLevel out;
+  const double box_error = std::max(diagonalOf(box_w), key.edgeM());
+  out.geometric_error_m = std::max(box_error, 2 * children_error_m);
+  return out;
+}
+
+Result<TileTree> buildTileTree(Atlas& atlas, const std::vector<SubmapRecord>& records,
+                               const TileParams& params) {
+  if (params.max_triangles < 1 || params.max_triangles > kMaxTileTriangles) {
+    return Error::invalid("max_triangles",
+                          "must be within 1.." + std::to_string(kMaxTileTriangles));
+  }
+  std::vector<PlacedSubmap> placed;
+  placed.reserve(records.size());
+  std::map<std::pair<std::int64_t, std::int64_t>, std::vector<TriRef>> top;
+  std::vector<const SubmapRecord*> by_id;
+  for (const auto& r : records) by_id.push_back(&r);
+  std::sort(by_id.begin(), by_id.end(),
+            [](const SubmapRecord* a, const SubmapRecord* b) { return a->id.value < b->id.value; });
+  for (const SubmapRecord* r : by_id) {
+    TA_ASSIGN_OR_RETURN(auto p, placeSubmap(atlas, *r));
+    const auto index = static_cast<std::uint32_t>(placed.size());
+    for (std::uint32_t t = 0; t < p.centroids.size(); ++t) {
+      const auto& c = p.centroids[t];
+      top[{cellOf(c.x(), kTopTileM), cellOf(c.y(), kTopTileM)}].push_back({index, t});
+    }
+    placed.push_back(std::move(p));
+  }
+  TileTree tree;
+  const TreeBuilder builder(placed, records, params);
+  double top_error = 0;
+  for (const auto& [xy, refs] : top) {
+    tree.top.push_back(builder.build({0, xy.first, xy.second}, refs));
+    const TileNode& n = tree.top.back();
+    tree.box_w.extend(n.box_w.min_m);
+    tree.box_w.extend(n.box_w.max_m);
+    tree.triangles += n.triangles;
+    top_error = std::max(top_error, n.geometric_error_m);
+  }
+  tree.geometric_error_m = std::max(diagonalOf(tree.box_w), 2 * top_error);
+  return tree;
+}
+
+const TileNode* findTile(const TileTree& tree, const TileKey& key) {
+  return findIn(tree.top, key);
+}
+
+std::vector<SubmapRecord> submapsTouching(const std::vector<SubmapRecord>& records,
+                                          const TileKey& key) {
+  const Box3 s = key.square();
+  std::vector<SubmapRecord> out;
+  for (const auto& r : records) {
+    const Box3& b = r.box_w;
+    if (b.empty()) continue;
+    if (b.max_m.x() < s.min_m.x() || b.min_m.x() > s.max_m.x() || b.max_m.y() < s.min_m.y() ||
+        b.min_m.y() > s.max_m.y()) {
+      continue;
+    }
+    out.push_back(r);
+  }
+  std::sort(out.begin(), out.end(),
+            [](const SubmapRecord& a, const SubmapRecord& b) { return a.id.value < b.id.value; });
+  return out;
+}
+
+Result<MeshExport> tileContent(Atlas& atlas, const std::vector<SubmapRecord>& touching,
+                               const TileKey& key, std::size_t part, const TileParams& params) {
+  if (params.max_triangles < 1 || params.max_triangles > kMaxTileTriangles) {
+    return Error::invalid("max_triangles",
+                          "must be within 1.." + std::to_string(kMaxTileTriangles));
+  }
+  const std::size_t first = part * params.max_triangles;
+  const std::size_t end = first + params.max_triangles;
+  std::size_t seen = 0;
+  MeshExport out;
+  out.frame = terrain::MeshFrame::kSite;
+  for (const auto& r : touching) {
+    if (seen >= end) break;
+    TA_ASSIGN_OR_RETURN(const PlacedSubmap p, placeSubmap(atlas, r));
+    std::vector<std::uint32_t> remap(p.mesh.vertices.size(), UINT32_MAX);
+    bool used = false;
+    for (std::size_t t = 0; t < p.centroids.size() && seen < end; ++t) {
+      if (!inTile(p.centroids[t], key)) continue;
+      if (seen++ < first) continue;
+      Triangle tri = p.mesh.triangles[t];
+      for (auto& v : tri) {
+        if (remap[v] == UINT32_MAX) {
+          remap[v] = static_cast<std::uint32_t>(out.mesh.vertices.size());
+          out.mesh.vertices.push_back(p.mesh.vertices[v]);
+        }
+        v = remap[v];
+      }
+      out.mesh.triangles.push_back(tri);
+      out.mesh.face_part.push_back(p.mesh.face_part[t]);
+      out.mesh.face_class.push_back(p.mesh.face_class[t]);
+      out.mesh.face_slope_deg.push_back(p.mesh.face_slope_deg[t]);
+      used = true;
+    }
+    if (used) {
+      out.quantization_error_m = std::max(out.quantization_error_m, r.quantization_error_m);
+      out.submaps.push_back(r);
+    }
+  }
+  if (out.mesh.triangles.empty()) {
+    return Error::notFound("tile", "tile " + key.path() + " has no part " + std::to_string(part));
+  }
+  return out;
+}
+
+}  // namespace ta::storage
