@@ -168,6 +168,15 @@ if(TA_BUILD_WEB)
             --web-root ${CMAKE_BINARY_DIR}/web --node-modules ${PROJECT_SOURCE_DIR}/web/node_modules
             --push ${PROJECT_SOURCE_DIR}/tools/push_campaign.sh --out ${CMAKE_BINARY_DIR}/web-test)
   set_tests_properties("integration: the web viewer shows the atlas in headless Chromium" PROPERTIES TIMEOUT 600)
+  # The site's terrain from 3D Tiles: 3d-tiles-renderer in the viewer, tiles of
+  # several levels (a small --tile-max-triangles), no errors.
+  add_test(NAME "integration: the web viewer draws the site's terrain from 3D Tiles in headless Chromium"
+    COMMAND ${TA_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/tiles_test.mjs
+            --atlas $<TARGET_FILE:atlas> --atlasd $<TARGET_FILE:atlasd>
+            --web-root ${CMAKE_BINARY_DIR}/web --node-modules ${PROJECT_SOURCE_DIR}/web/node_modules
+            --push ${PROJECT_SOURCE_DIR}/tools/push_campaign.sh --out ${CMAKE_BINARY_DIR}/tiles-test)
+  set_tests_properties("integration: the web viewer draws the site's terrain from 3D Tiles in headless Chromium"
+    PROPERTIES TIMEOUT 300)
 endif()
 add_test(NAME "web: the viewer's DEM and class-map readers, pose headings, class colours, mesh cache and poll (node --test)"
   COMMAND ${TA_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/viewer_units_test.mjs)

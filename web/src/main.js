@@ -10,6 +10,7 @@ import { applyClassColours, classColour, classOf } from './classes.js';
 import { SiteMap } from './map.js';
 import { startPolling } from './poll.js';
 import { siteReadout } from './site.js';
+import { TerrainTiles } from './terrain.js';
 import { MeshView } from './view3d.js';
 
 // Meshes loaded at once by a box selection (the newest first): a few
@@ -36,6 +37,10 @@ const state = {
   polling: null,
   meshState: 'none', // none | loading | shown | error
   site: null, // the site anchor of /v1/atlas, with its CRS readout
+  atlasSubmaps: 0, // the atlas's submaps (whatever the search shows)
+  terrain: 'off', // off | loading | shown | error: the site's terrain from 3D Tiles
+  terrainStale: true, // the atlas changed since the tiles were read
+  terrainFramed: false,
 };
 
 const map = new SiteMap($('map'), {
@@ -50,6 +55,7 @@ const map = new SiteMap($('map'), {
   },
 });
 const view = new MeshView($('view3d'));
+const terrain = new TerrainTiles(view, view.draco);
 
 function say(text, { error = false } = {}) {
   $('message').textContent = text || '';
@@ -80,6 +86,7 @@ async function refreshSummary() {
   const atlas = await getJson('/v1/atlas');
   state.needsToken = false;
   state.site = atlas.site || null;
+  state.atlasSubmaps = atlas.submaps;
   const c = atlas.class_counts;
   $('summary').textContent =
     `${atlas.submaps} submaps · flat ${c.flat} · hill ${c.hill} · obstacles ${c.obstacles} · unclassified ${atlas.unclassified}` +
@@ -158,6 +165,8 @@ async function refresh({ force }) {
       await refreshSubmaps();
       await refreshCells();
       state.signature = signature;
+      state.terrainStale = true;
+      await showTerrain();
     }
     setLive('on');
     if (state.errorShown) say('');
@@ -210,6 +219,43 @@ async function select(ids, { additive = false, box = false } = {}) {
   await showSelection({ frame: true });
 }
 
+function setTerrainState(mode) {
+  state.terrain = mode;
+  document.body.dataset.terrain = mode;
+}
+
+// The site's terrain (terrain.js) is drawn while no submap is selected and
+// its box is ticked; the tiles are read again when the atlas changed.
+async function showTerrain() {
+  const wanted = $('terrain').checked && state.selected.length === 0 && state.atlasSubmaps > 0;
+  view.content.visible = !wanted;
+  if (!wanted) {
+    terrain.setVisible(false);
+    if (state.terrain !== 'off') setTerrainState('off');
+    return;
+  }
+  $('view-empty').hidden = true;
+  terrain.setVisible(true);
+  if (terrain.active && !state.terrainStale) {
+    setTerrainState('shown');
+    return;
+  }
+  if (state.terrain === 'loading') return; // the next refresh reads them again
+  state.terrainStale = false;
+  setTerrainState('loading');
+  try {
+    const box = await terrain.start();
+    if (!state.terrainFramed) {
+      view.frameBox(box);
+      state.terrainFramed = true;
+    }
+    setTerrainState('shown');
+  } catch (err) {
+    setTerrainState('error');
+    handleError(err, 'loading the terrain tiles');
+  }
+}
+
 async function showSelection({ frame }) {
   const submaps = state.selected.map((id) => state.byId.get(id)).filter(Boolean);
   renderChips();
@@ -221,6 +267,7 @@ async function showSelection({ frame }) {
   state.meshState = submaps.length ? 'loading' : 'none';
   document.body.dataset.meshState = state.meshState;
   try {
+    await showTerrain();
     const drawn = await view.show(submaps, { frame });
     if (!drawn) return; // a newer selection took over
     view.highlight(state.current);
@@ -357,8 +404,11 @@ for (const name of ['hillshade', 'footprints', 'poses', 'cells']) {
   $(`l-${name}`).addEventListener('change', (e) => map.setLayer(name, e.target.checked));
 }
 
+$('terrain').addEventListener('change', () => showTerrain());
+
 $('colour-mode').addEventListener('change', (e) => {
   view.setColourMode(e.target.value);
+  terrain.setColourMode(e.target.value);
   $('slope-legend').hidden = e.target.value !== 'slope';
 });
 
@@ -387,7 +437,7 @@ $('sign-out').addEventListener('click', async () => {
 // ---- start ---------------------------------------------------------------------
 
 // For the end-to-end test (tests/web/viewer_test.mjs) and a curious operator's console.
-window.atlasViewer = { state, map, view, select };
+window.atlasViewer = { state, map, view, terrain, select };
 
 showLogin();
 refreshAll().then(() => {

@@ -114,6 +114,9 @@ export class MeshView {
     const draco = new DRACOLoader();
     draco.setDecoderPath('/assets/');
     draco.setWorkerLimit(2);
+    this.draco = draco; // shared with the terrain's tiles (terrain.js)
+    this.beforeRender = null; // called before each frame (the tiles' update)
+    this.renderQueued = false;
     this.loader = new GLTFLoader();
     this.loader.setDRACOLoader(draco);
     new ResizeObserver(() => this.resize()).observe(canvas);
@@ -130,7 +133,18 @@ export class MeshView {
   }
 
   render() {
+    if (this.beforeRender) this.beforeRender();
     this.renderer.render(this.scene, this.camera);
+  }
+
+  // A render at the next animation frame, however often it is asked for.
+  requestRender() {
+    if (this.renderQueued) return;
+    this.renderQueued = true;
+    requestAnimationFrame(() => {
+      this.renderQueued = false;
+      this.render();
+    });
   }
 
   setCacheLimit(limit) {
@@ -226,7 +240,11 @@ export class MeshView {
   }
 
   frame() {
-    const box = new THREE.Box3().setFromObject(this.content);
+    this.frameBox(new THREE.Box3().setFromObject(this.content));
+  }
+
+  // Frames `box` (in the scene) from the south and above, with a 5 m grid under it.
+  frameBox(box) {
     if (box.isEmpty()) return;
     const centre = box.getCenter(new THREE.Vector3());
     const radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 0.5);

@@ -1,0 +1,245 @@
+// The site's terrain from 3D Tiles in the web viewer, end to end: a live
+// atlasd on a loopback port (port 0) with a small simulated campaign pushed
+// over HTTP (tools/push_campaign.sh) and a Mars site anchor (so the tileset's
+// root carries a transform to the body-fixed frame), a content budget small
+// enough (--tile-max-triangles) that the tree has leaves at several levels,
+// and the page in Debian's headless Chromium driven by playwright-core.
+// Checks: 3d-tiles-renderer reads tileset.json and draws the terrain with no
+// console errors, page errors or failed requests; tiles of several levels
+// are requested and loaded; the view is not blank; the terrain lands on the
+// submaps' extent; from far away screen-space error asks for fewer and
+// coarser contents; selecting a submap shows it instead, and
+// clearing the selection brings the terrain back. A screenshot goes to --out.
+//
+//   node tiles_test.mjs --atlas BIN --atlasd BIN --web-root DIR --node-modules DIR
+//                       --push tools/push_campaign.sh --out DIR
+import { spawn, spawnSync } from 'node:child_process';
+import { existsSync, mkdirSync, mkdtempSync, readdirSync, rmSync, writeFileSync } from 'node:fs';
+import { createRequire } from 'node:module';
+import { tmpdir } from 'node:os';
+import { join, resolve } from 'node:path';
+
+const args = {};
+for (let i = 2; i < process.argv.length; i += 2) args[process.argv[i].replace(/^--/, '')] = resolve(process.argv[i + 1]);
+for (const k of ['atlas', 'atlasd', 'web-root', 'node-modules', 'push', 'out']) {
+  if (!args[k]) {
+    console.error(`tiles_test.mjs: --${k} is required`);
+    process.exit(2);
+  }
+}
+const CHROMIUM = '/usr/bin/chromium';
+const SCANS = 6;
+const BUDGET = 1500; // triangles a content: leaves at several levels from a few scans
+if (!existsSync(CHROMIUM)) {
+  console.error(`tiles_test.mjs: ${CHROMIUM} not found: make deps installs Debian's chromium`);
+  process.exit(1);
+}
+const require = createRequire(join(args['node-modules'], 'noop.js'));
+const { chromium } = require('playwright-core');
+
+let passed = 0;
+let failed = 0;
+function check(name, ok, detail = '') {
+  if (ok) {
+    ++passed;
+    console.log(`ok: ${name}`);
+  } else {
+    ++failed;
+    console.log(`FAILED: ${name}${detail ? ` (${detail})` : ''}`);
+  }
+  return ok;
+}
+
+function run(cmd, argv, options = {}) {
+  const r = spawnSync(cmd, argv, { encoding: 'utf8', ...options });
+  if (r.status !== 0) throw new Error(`${cmd} ${argv.join(' ')} exited ${r.status}: ${r.stderr}`);
+  return r.stdout;
+}
+
+const work = mkdtempSync(join(tmpdir(), 'ta-tiles-'));
+mkdirSync(args.out, { recursive: true });
+let atlasd = null;
+let browser = null;
+
+function startAtlasd(db, extra, onLog) {
+  atlasd = spawn(
+    args.atlasd,
+    ['--db', db, '--listen', '127.0.0.1:0', '--web-root', args['web-root'], '--mesh-workers', '1', '--log-level', 'warn', ...extra],
+    { stdio: ['ignore', 'pipe', 'pipe'] },
+  );
+  atlasd.stderr.on('data', onLog);
+  return new Promise((resolvePort, reject) => {
+    let out = '';
+    atlasd.stdout.on('data', (d) => {
+      out += d;
+      const m = /listening on http:\/\/[0-9.]+:(\d+)/.exec(out);
+      if (m) resolvePort(Number(m[1]));
+    });
+    atlasd.on('exit', (code) => reject(new Error(`atlasd exited ${code}`)));
+  });
+}
+
+async function stopAtlasd() {
+  if (!atlasd || atlasd.exitCode !== null) return;
+  const exited = new Promise((r) => atlasd.once('exit', r));
+  atlasd.kill('SIGTERM');
+  await exited;
+}
+
+const levelOf = (path) => Number(path.split('/')[0]);
+
+async function main() {
+  const scans = join(work, 'scans');
+  run(args.atlas, ['simulate', '--campaign', String(SCANS), '--points', '6000', '--threads', '1', '--out', scans]);
+  if (readdirSync(scans).filter((f) => /^scan_\d+\.ply$/.test(f)).length !== SCANS) throw new Error('simulate wrote too few scans');
+  const db = join(work, 'atlas.db');
+  const admin = run(args.atlas, ['token', 'create', '--db', db, '--role', 'admin', '--name', 'tiles-admin']).trim();
+  let log = '';
+  const port = await startAtlasd(db, ['--allow-anonymous-reads', '--tile-max-triangles', String(BUDGET)], (d) => {
+    log += d;
+  });
+  const url = `http://127.0.0.1:${port}`;
+  const site = await fetch(`${url}/v1/site`, {
+    method: 'PUT',
+    headers: { Authorization: `Bearer ${admin}`, 'Content-Type': 'application/json' },
+    body: JSON.stringify({ name: 'jezero', body: 'Mars', latitude_deg: 18.4447, longitude_deg: 77.4508, height_m: -2569 }),
+  });
+  if (site.status !== 200) throw new Error(`PUT /v1/site: ${site.status} ${await site.text()}`);
+  run('bash', [args.push, scans, url, admin], { env: { ...process.env, ATLAS: args.atlas } });
+
+  // What the page will read, straight from the server: leaves at several levels.
+  const tileset = await (await fetch(`${url}/v1/tiles/tileset.json`)).json();
+  const leafLevels = new Set();
+  let contents = 0;
+  const walk = (tile) => {
+    if (tile.content) {
+      ++contents;
+      leafLevels.add(levelOf(tile.content.uri));
+    }
+    for (const c of tile.children || []) walk(c);
+  };
+  walk(tileset.root);
+  check(`the tileset has leaves at several levels (${[...leafLevels].sort().join(', ')}; ${contents} contents)`,
+    leafLevels.size >= 2, JSON.stringify([...leafLevels]));
+  check('the tileset root carries the transform to the body-fixed frame', Array.isArray(tileset.root.transform) &&
+    tileset.root.transform.length === 16);
+
+  browser = await chromium.launch({
+    executablePath: CHROMIUM,
+    headless: true,
+    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+  });
+  const page = await (await browser.newContext({ viewport: { width: 1400, height: 860 } })).newPage();
+  const problems = [];
+  page.on('console', (m) => {
+    if (m.type() === 'error') problems.push(`console: ${m.text()}`);
+  });
+  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  page.on('response', (r) => {
+    if (r.status() >= 400) problems.push(`HTTP ${r.status()} ${r.url()}`);
+  });
+  page.on('requestfailed', (r) => problems.push(`request failed: ${r.url()} ${r.failure()?.errorText}`));
+  const fetched = new Set();
+  page.on('response', (r) => {
+    const path = new URL(r.url()).pathname;
+    if (r.status() === 200 && /^\/v1\/tiles\/\d+\//.test(path)) fetched.add(path.replace('/v1/tiles/', ''));
+  });
+
+  await page.goto(`${url}/`);
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 60000 });
+  await page.waitForSelector('body[data-terrain="shown"]', { timeout: 60000 });
+  // Loading settles: every content asked for is drawn.
+  const settle = (atLeast = 1) =>
+    page.waitForFunction(
+      (n) => {
+        const t = window.atlasViewer.terrain;
+        return t.tiles && t.loaded >= n && t.tiles.stats.downloading === 0 && t.tiles.stats.parsing === 0 &&
+          t.tiles.stats.queued === 0 && t.loaded >= t.requested.size;
+      },
+      atLeast,
+      { timeout: 120000, polling: 500 },
+    );
+  await settle();
+  const first = await page.evaluate(() => ({
+    requested: [...window.atlasViewer.terrain.requested],
+    loaded: window.atlasViewer.terrain.loaded,
+    errors: window.atlasViewer.terrain.errors,
+    drawn: window.atlasViewer.view.drawnFraction(),
+  }));
+  await page.screenshot({ path: join(args.out, 'terrain.png') });
+  const levels = new Set(first.requested.map(levelOf));
+  check(`3d-tiles-renderer asks for tiles of several levels (${[...levels].sort().join(', ')})`, levels.size >= 2,
+    JSON.stringify(first.requested));
+  check(`the contents asked for load and are drawn (${first.loaded} of ${first.requested.length})`,
+    first.loaded >= first.requested.length && first.errors.length === 0, JSON.stringify(first.errors));
+  check('the server answered every content the page asked for', first.requested.every((p) => fetched.has(p)));
+  check(`the terrain is drawn, not blank (${(100 * first.drawn).toFixed(1)} % of the view)`, first.drawn > 0.01);
+
+  // Where the terrain is: the drawn contents' box in the scene (W in y-up:
+  // x, z up, -y) is the atlas's extent, so the root transform and the
+  // viewer's inverse of it cancel.
+  const placed = await page.evaluate(async () => {
+    const { terrain } = window.atlasViewer;
+    let box = null;
+    terrain.tiles.group.updateMatrixWorld(true);
+    terrain.tiles.group.traverse((node) => {
+      if (!node.isMesh || !node.visible) return;
+      node.geometry.computeBoundingBox();
+      const b = node.geometry.boundingBox.clone().applyMatrix4(node.matrixWorld);
+      box = box ? box.union(b) : b;
+    });
+    const extent = (await (await fetch('/v1/atlas')).json()).extent;
+    return { min: box.min.toArray(), max: box.max.toArray(), extent };
+  });
+  const e = placed.extent;
+  const want = { min: [e.min[0], e.min[2], -e.max[1]], max: [e.max[0], e.max[2], -e.min[1]] };
+  const off = Math.max(...[0, 1, 2].flatMap((i) => [Math.abs(placed.min[i] - want.min[i]), Math.abs(placed.max[i] - want.max[i])]));
+  check(`the terrain lands on the submaps' extent in W (within ${(off * 1000).toFixed(1)} mm)`, off < 0.02,
+    JSON.stringify({ placed, want }));
+
+  // Far away, screen-space error stops the refinement higher up the tree:
+  // fewer contents, none of the finest levels.
+  await page.evaluate(async () => {
+    const { view, terrain } = window.atlasViewer;
+    const target = view.controls.target.clone();
+    const dir = view.camera.position.clone().sub(target).normalize();
+    view.camera.position.copy(target).addScaledVector(dir, 3000);
+    view.camera.far = 100000;
+    view.camera.updateProjectionMatrix();
+    view.controls.update();
+    await terrain.start();
+    view.render();
+  });
+  await page.waitForTimeout(1500);
+  await settle(0);
+  const far = await page.evaluate(() => [...window.atlasViewer.terrain.requested]);
+  const farLevels = new Set(far.map(levelOf));
+  check(`from 3 km the view asks for fewer contents (${far.length} of ${first.requested.length}), of coarser levels` +
+    ` (${[...farLevels].sort().join(', ') || 'none'})`,
+    far.length < first.requested.length && Math.max(...farLevels, -1) < Math.max(...levels));
+
+  // A submap selected shows its mesh instead; clearing the selection brings the terrain back.
+  await page.evaluate(() => window.atlasViewer.select([window.atlasViewer.state.submaps[0].id]));
+  await page.waitForFunction(() => document.body.dataset.meshState === 'shown', null, { timeout: 60000 });
+  check('selecting a submap hides the terrain', await page.evaluate(() => document.body.dataset.terrain === 'off' &&
+    !window.atlasViewer.terrain.tiles.group.visible));
+  await page.evaluate(() => window.atlasViewer.select([]));
+  await page.waitForSelector('body[data-terrain="shown"]', { timeout: 60000 });
+  check('clearing the selection shows the terrain again', await page.evaluate(() => window.atlasViewer.terrain.tiles.group.visible));
+  check('no console errors, page errors or failed requests', problems.length === 0, problems.join('; '));
+  writeFileSync(join(args.out, 'atlasd.log'), log);
+}
+
+try {
+  await main();
+} catch (err) {
+  ++failed;
+  console.log(`FAILED: ${err.stack || err}`);
+} finally {
+  if (browser) await browser.close().catch(() => {});
+  await stopAtlasd();
+  rmSync(work, { recursive: true, force: true });
+}
+console.log(`${passed} passed, ${failed} failed`);
+process.exit(failed === 0 ? 0 : 1);
