@@ -2,6 +2,7 @@
 #include "ta/storage/tiles.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <map>
 #include <utility>
@@ -95,9 +96,12 @@ class TreeBuilder {
         node.box_w.extend(child.box_w.min_m);
         node.box_w.extend(child.box_w.max_m);
       }
-      node.geometric_error_m =
-          innerTileLevel(key, node.box_w, submapsTouching(records_, key), children_error)
-              .geometric_error_m;
+      const InnerTileLevel level =
+          innerTileLevel(key, node.box_w, submapsTouching(records_, key), children_error);
+      // Inner contents come with stored levels of detail (tiles.hpp): until
+      // then the seam never offers one, and nothing here could encode it.
+      assert(!level.has_content);
+      node.geometric_error_m = level.geometric_error_m;
       return node;
     }
     node.parts = (refs.size() + params_.max_triangles - 1) / params_.max_triangles;
