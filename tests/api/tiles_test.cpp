@@ -333,7 +333,7 @@ TEST_CASE(
 
 TEST_CASE(
     "a pose edit changes the ETag of exactly the tiles its old or new footprint touches, a new "
-    "submap those its footprint touches, and an unchanged tile answers 304") {
+    "submap those its footprint touches, and an unchanged tile answers 304 on any server") {
   test::ApiHarness api(tileOptions());
   addScans(*api.atlas, 0, 3);
   const json before = api.getJson("/v1/tiles/tileset.json");
@@ -345,14 +345,33 @@ TEST_CASE(
   const std::string tileset_tag = headerOf(api.get("/v1/tiles/tileset.json"), "ETag");
   CHECK(api.call("GET", "/v1/tiles/tileset.json", {{"if-none-match", tileset_tag}}).status == 304);
 
-  // Move submap 1 by 3 m east.
+  // Another server of the same atlas (a service with its own caches) gives
+  // the same tags: they are made of what the database holds.
+  const api::Service other({"other", ":memory:"}, *api.atlas, tileOptions());
+  api::Request revalidate;
+  revalidate.method = "GET";
+  revalidate.target = "/v1/tiles/" + first_uri;
+  revalidate.headers = {{"authorization", "Bearer " + api.token}, {"if-none-match", first_tag}};
+  CHECK(other.handle(revalidate).status == 304);
+
+  // Move submap 1 by 3 m east, through the admin route.
   auto moved = api.atlas->submap(SubmapId{1});
   REQUIRE(moved.ok());
   const storage::Box3 old_box = moved->box_w;
-  Pose pose = moved->T_WS;
-  pose.translation_m.x() += 3;
-  auto updated = api.atlas->updateSubmapPose(SubmapId{1}, pose);
+  const auto& t = moved->T_WS.translation_m;
+  const auto& q = moved->T_WS.rotation;
+  const json pose = {{"t", {t.x() + 3, t.y(), t.z()}}, {"q", {q.w(), q.x(), q.y(), q.z()}}};
+  const std::string admin = api.makeToken("tiles-admin", storage::Role::kAdmin);
+  const auto patched = api.call("PATCH", "/v1/submaps/1/pose",
+                                {{"authorization", "Bearer " + admin},
+                                 {"content-type", "application/json"},
+                                 {"if-match", "*"}},
+                                pose.dump());
+  INFO(patched.body);
+  REQUIRE(patched.status == 200);
+  auto updated = api.atlas->submap(SubmapId{1});
   REQUIRE(updated.ok());
+  REQUIRE(updated->version == moved->version + 1);
   const storage::Box3 new_box = updated->box_w;
   const json after = api.getJson("/v1/tiles/tileset.json");
   CHECK(headerOf(api.get("/v1/tiles/tileset.json"), "ETag") != tileset_tag);
