@@ -70,12 +70,11 @@ Response notModifiedAnswer(const std::string& etag) {
 }
 
 // 3D Tiles' box: centre, then the three half-axes (x, y, z), in the tile's
-// frame (W). Flat content gets a millimetre of thickness: a box of no
-// extent along an axis is degenerate to some clients.
+// frame (W). storage's boxes have a margin already (tiles.hpp), so no axis
+// has zero extent.
 Json boxJson(const storage::Box3& b) {
-  constexpr double kMinHalfM = 0.0005;
   const Eigen::Vector3d c = 0.5 * (b.min_m + b.max_m);
-  const Eigen::Vector3d h = (0.5 * (b.max_m - b.min_m)).cwiseMax(kMinHalfM);
+  const Eigen::Vector3d h = 0.5 * (b.max_m - b.min_m);
   return Json::array({c.x(), c.y(), c.z(), h.x(), 0.0, 0.0, 0.0, h.y(), 0.0, 0.0, 0.0, h.z()});
 }
 

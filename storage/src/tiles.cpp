@@ -115,6 +115,11 @@ class TreeBuilder {
         last_submap = ref.submap;
       }
     }
+    // Half a millimetre on every side: a flat content's box would have no
+    // thickness, which some clients take as degenerate. Inner boxes are
+    // unions of these, so they still hold every child.
+    node.box_w.min_m.array() -= kTileBoxMarginM;
+    node.box_w.max_m.array() += kTileBoxMarginM;
     return node;
   }
 

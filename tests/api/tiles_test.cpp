@@ -421,3 +421,53 @@ TEST_CASE("a tile the tree does not hold, or a malformed tile path, is refused n
   CHECK(problemOf(api.get("/v1/tiles/0/0/0/0.b3dm"), 404)["field"] == "part");
   CHECK(problemOf(api.get("/v1/tiles/tileset.json?x=1"), 400)["field"] == "x");
 }
+
+TEST_CASE(
+    "a leaf at the deepest level holding more than the budget has several contents, each within "
+    "it") {
+  // The same scan stored twice (two scan ids, the same points and pose): every
+  // triangle has a twin with the same centroid, so no split can separate
+  // them and a budget of one triangle leaves two contents in a leaf.
+  api::ServiceOptions options;
+  options.tile_max_triangles = 1;
+  test::ApiHarness api(options);
+  Scan scan = test::simScan(70, 10, 10, 0, 600);
+  for (std::uint64_t n : {701, 702}) {
+    scan.meta.scan_id = test::idOf(n);
+    REQUIRE(api.atlas->enqueueScan(scan, 1).ok());
+    auto outcome = storage::processNextScan(*api.atlas, {});
+    REQUIRE(outcome.ok());
+    REQUIRE(*outcome);
+  }
+  const json tileset = api.getJson("/v1/tiles/tileset.json");
+  std::vector<Content> contents;
+  std::set<int> depths;
+  walk(tileset["root"], nullptr, tileset["geometricError"], 0, contents, depths);
+  std::map<std::string, std::size_t> parts;  // per tile path
+  for (const auto& c : contents) parts[c.key.path()] = std::max(parts[c.key.path()], c.part + 1);
+  std::size_t several = 0;
+  for (const auto& [path, n] : parts) {
+    if (n < 2) continue;
+    ++several;
+    CHECK(std::stoi(path) == storage::kMaxTileLevel);
+  }
+  CHECK(several > 0);
+  auto records = storage::allSubmaps(*api.atlas, {});
+  REQUIRE(records.ok());
+  REQUIRE(records->size() == 2);
+  // Each content one triangle, every triangle in one content.
+  std::size_t triangles = 0;
+  for (const auto& c : contents) {
+    if (parts[c.key.path()] < 2 && triangles > 200) continue;  // enough single ones checked
+    const auto r = api.get("/v1/tiles/" + c.uri);
+    REQUIRE(r.status == 200);
+    storage::TileParams params;
+    params.max_triangles = 1;
+    const auto mesh = storage::tileContent(*api.atlas, storage::submapsTouching(*records, c.key),
+                                           c.key, c.part, params);
+    REQUIRE(mesh.ok());
+    CHECK(mesh->mesh.triangleCount() == 1);
+    ++triangles;
+  }
+  CHECK(contents.size() == (*records)[0].counts.triangles + (*records)[1].counts.triangles);
+}

@@ -15,8 +15,8 @@
 // centroid (in W, double). No triangle is cut or repeated, so a content's
 // triangle count is exact; its vertices may reach past the square by under
 // a triangle, and a tile's bounding box (box_w) is that of its triangles'
-// vertices (an inner tile's: the union of its children's), so it contains
-// its content and its children.
+// vertices grown by kTileBoxMarginM on every side (an inner tile's: the
+// union of its children's), so it contains its content and its children.
 //
 // The tree. A tile holding more than max_triangles triangles is split into
 // its four children (the empty ones left out), down to kMaxTileLevel; a tile
@@ -47,6 +47,7 @@ inline constexpr double kTopTileM = 256;                 // the edge of a level-
 inline constexpr int kMaxTileLevel = 14;                 // 256 m / 2^14: 1.6 cm
 inline constexpr std::size_t kMaxTileTriangles = 65536;  // a content's most triangles
 inline constexpr double kMinTileErrorM = 1e-4;           // no tile claims to be exact
+inline constexpr double kTileBoxMarginM = 0.0005;        // a leaf's box past its vertices
 
 struct TileKey {
   int level = 0;
