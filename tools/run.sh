@@ -75,6 +75,7 @@ cat <<MSG
 
   terrain-atlas is serving $DB at $url   (API: $url/openapi.json)
     web viewer:     $url/   (paste the operator token to sign in; on loopback none is needed)
+    3D Tiles:       $url/v1/tiles/tileset.json   (the site's terrain; the viewer draws it)
     admin token:    $admin
     operator token: $operator
     rover token:    $rover   (pushes scans of rover sim-rover-1)
