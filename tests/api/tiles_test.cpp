@@ -284,7 +284,7 @@ TEST_CASE("every tile's content passes the Khronos glTF validator and Google's D
 
 TEST_CASE(
     "the root transform puts a point of W where PROJ puts its latitude, longitude and height, "
-    "on Earth (EPSG:4978) and on Mars (IAU_2015 body-fixed)") {
+    "on Earth (EPSG:4978), Mars and the Moon (IAU_2015 body-fixed)") {
   test::AdminHarness api;
   addScans(*api.atlas, 0, 1);
   test::TempDir dir;
@@ -301,6 +301,10 @@ TEST_CASE(
            "height_m": -2569.0})",
        "IAU_2015:49900", "+proj=longlat +R=3396190 +no_defs +type=crs",
        "+proj=geocent +R=3396190 +units=m +no_defs +type=crs"},
+      {R"({"name": "shackleton", "body": "Moon", "latitude_deg": -89.45, "longitude_deg": 129.2,
+           "height_m": 1200.0})",
+       "IAU_2015:30100", "+proj=longlat +R=1737400 +no_defs +type=crs",
+       "+proj=geocent +R=1737400 +units=m +no_defs +type=crs"},
   };
   for (const auto& c : cases) {
     INFO(c.site_json);
