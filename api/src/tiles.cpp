@@ -46,13 +46,19 @@ std::string exactText(double v) {
 
 // The submaps' part of a key: what each is, as the database holds it (ids
 // may be reused after a delete, creation times are not).
-std::string submapsKey(const std::vector<storage::SubmapRecord>& records) {
+std::string versionsKey(const std::vector<storage::SubmapVersion>& versions) {
   std::string key;
-  for (const auto& r : records) {
-    key += std::to_string(r.id.value) + ":" + std::to_string(r.version) + ":" +
-           std::to_string(r.created_at_ms) + ",";
+  for (const auto& v : versions) {
+    key += std::to_string(v.id.value) + ":" + std::to_string(v.version) + ":" +
+           std::to_string(v.created_at_ms) + ",";
   }
   return key;
+}
+
+std::vector<storage::SubmapVersion> versionsOf(const std::vector<storage::SubmapRecord>& records) {
+  std::vector<storage::SubmapVersion> out;
+  for (const auto& r : records) out.push_back({r.id, r.version, r.created_at_ms, r.box_w});
+  return out;
 }
 
 std::string siteText(const std::optional<geo::SiteAnchor>& site) {
@@ -126,30 +132,33 @@ Result<Json> tilesetJson(const storage::TileTree& tree,
   return out;
 }
 
-struct AtlasState {
-  std::vector<storage::SubmapRecord> records;
-  std::shared_ptr<const storage::TileTree> tree;
-};
-
 storage::TileParams paramsOf(const Call& call) {
   storage::TileParams params;
   params.max_triangles = call.tile_max_triangles;
   return params;
 }
 
-// Every submap and the tree they make, from the cache when the submaps are
-// those it was built of.
+// The atlas's submaps as the tree was made of them, and the tree.
+struct AtlasState {
+  std::vector<storage::SubmapVersion> versions;
+  std::shared_ptr<const storage::TileTree> tree;
+};
+
+// The tree of the atlas's current submaps: from the cache when their ids,
+// versions and creation times (a light read) are those it was built of,
+// else built from their records and kept under the records' own key (a
+// write between the two reads only makes this answer the newer state).
 Result<AtlasState> currentTree(const Call& call) {
   AtlasState state;
-  TA_ASSIGN_OR_RETURN(state.records, storage::allSubmaps(call.atlas, {}));
-  const std::string key = std::to_string(call.tile_max_triangles) + "|" + submapsKey(state.records);
-  if (call.tiles != nullptr) state.tree = call.tiles->tree(key);
-  if (!state.tree) {
-    TA_ASSIGN_OR_RETURN(auto tree,
-                        storage::buildTileTree(call.atlas, state.records, paramsOf(call)));
-    state.tree = std::make_shared<const storage::TileTree>(std::move(tree));
-    if (call.tiles != nullptr) call.tiles->putTree(key, state.tree);
-  }
+  TA_ASSIGN_OR_RETURN(state.versions, call.atlas.submapVersions());
+  const std::string budget = std::to_string(call.tile_max_triangles) + "|";
+  if (call.tiles != nullptr) state.tree = call.tiles->tree(budget + versionsKey(state.versions));
+  if (state.tree) return state;
+  TA_ASSIGN_OR_RETURN(const auto records, storage::allSubmaps(call.atlas, {}));
+  TA_ASSIGN_OR_RETURN(auto tree, storage::buildTileTree(call.atlas, records, paramsOf(call)));
+  state.versions = versionsOf(records);
+  state.tree = std::make_shared<const storage::TileTree>(std::move(tree));
+  if (call.tiles != nullptr) call.tiles->putTree(budget + versionsKey(state.versions), state.tree);
   return state;
 }
 
@@ -163,7 +172,7 @@ Result<Response> getTileset(const Call& call) {
   TA_ASSIGN_OR_RETURN(const auto site, call.atlas.site());
   const std::string etag = contentEtag("tileset|" + std::string(kVersion) + "|" +
                                        std::to_string(call.tile_max_triangles) + "|" +
-                                       siteText(site) + "|" + submapsKey(state.records));
+                                       siteText(site) + "|" + versionsKey(state.versions));
   if (noneMatchHits(call.request.header("if-none-match"), etag)) return notModifiedAnswer(etag);
   std::string body;
   if (auto cached = call.tiles ? call.tiles->bytes(etag) : std::nullopt; cached) {
@@ -204,17 +213,30 @@ Result<Response> getTile(const Call& call) {
     return Error::notFound("tile", "the tileset has no content " + key.path() + "/" +
                                        std::to_string(part) + ".glb (ask tileset.json again)");
   }
-  const auto touching = storage::submapsTouching(state.records, key);
-  const std::string etag =
-      contentEtag("tile|" + std::string(kVersion) + "|" + std::to_string(call.tile_max_triangles) +
-                  "|" + key.path() + "/" + std::to_string(part) + "|" + submapsKey(touching));
+  std::vector<storage::SubmapVersion> touching;
+  for (const auto& v : state.versions) {
+    if (storage::footprintMeets(v.box_w, key)) touching.push_back(v);
+  }
+  const auto etagOf = [&](const std::vector<storage::SubmapVersion>& made_of) {
+    return contentEtag("tile|" + std::string(kVersion) + "|" +
+                       std::to_string(call.tile_max_triangles) + "|" + key.path() + "/" +
+                       std::to_string(part) + "|" + versionsKey(made_of));
+  };
+  std::string etag = etagOf(touching);
   if (noneMatchHits(call.request.header("if-none-match"), etag)) return notModifiedAnswer(etag);
   std::string bytes;
   if (auto cached = call.tiles ? call.tiles->bytes(etag) : std::nullopt; cached) {
     bytes = std::move(*cached);
   } else {
+    // The records of the submaps near the tile (the R*Tree's float boxes may
+    // add a neighbour; submapsTouching keeps the exact ones).
+    storage::RegionQuery near;
+    near.box = key.square();
+    TA_ASSIGN_OR_RETURN(const auto candidates, storage::allSubmaps(call.atlas, near));
+    const auto records = storage::submapsTouching(candidates, key);
+    etag = etagOf(versionsOf(records));  // what the bytes are made of, should a write have come
     TA_ASSIGN_OR_RETURN(const auto mesh,
-                        storage::tileContent(call.atlas, touching, key,
+                        storage::tileContent(call.atlas, records, key,
                                              static_cast<std::size_t>(part), paramsOf(call)));
     TA_ASSIGN_OR_RETURN(bytes, storage::encodeExportMesh(mesh, storage::ExportFormat::kGlb, {}));
     if (call.tiles != nullptr) call.tiles->putBytes(etag, bytes);

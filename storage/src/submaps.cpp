@@ -380,6 +380,26 @@ Result<Mesh> Atlas::submapMesh(SubmapId id) {
   return decodeDraco(blob, submapWhere(id));
 }
 
+Result<std::vector<SubmapVersion>> Atlas::submapVersions() {
+  TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  TA_ASSIGN_OR_RETURN(Query st,
+                      r.db().prepare("SELECT id, version, created_at_ms, min_x_m, min_y_m, min_z_m,"
+                                     " max_x_m, max_y_m, max_z_m FROM submaps ORDER BY id"));
+  std::vector<SubmapVersion> out;
+  while (true) {
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row) break;
+    SubmapVersion v;
+    v.id = SubmapId{st->columnInt(0)};
+    v.version = st->columnInt(1);
+    v.created_at_ms = st->columnInt(2);
+    v.box_w.min_m = {st->columnDouble(3), st->columnDouble(4), st->columnDouble(5)};
+    v.box_w.max_m = {st->columnDouble(6), st->columnDouble(7), st->columnDouble(8)};
+    out.push_back(v);
+  }
+  return out;
+}
+
 Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
   if (q.limit < 1 || q.limit > kMaxRegionLimit) {
     return Error::invalid("limit", "must be within 1.." + std::to_string(kMaxRegionLimit));

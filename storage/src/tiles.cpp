@@ -209,18 +209,18 @@ const TileNode* findTile(const TileTree& tree, const TileKey& key) {
   return findIn(tree.top, key);
 }
 
+bool footprintMeets(const Box3& b, const TileKey& key) {
+  if (b.empty()) return false;
+  const Box3 s = key.square();
+  return b.max_m.x() >= s.min_m.x() && b.min_m.x() <= s.max_m.x() && b.max_m.y() >= s.min_m.y() &&
+         b.min_m.y() <= s.max_m.y();
+}
+
 std::vector<SubmapRecord> submapsTouching(const std::vector<SubmapRecord>& records,
                                           const TileKey& key) {
-  const Box3 s = key.square();
   std::vector<SubmapRecord> out;
   for (const auto& r : records) {
-    const Box3& b = r.box_w;
-    if (b.empty()) continue;
-    if (b.max_m.x() < s.min_m.x() || b.min_m.x() > s.max_m.x() || b.max_m.y() < s.min_m.y() ||
-        b.min_m.y() > s.max_m.y()) {
-      continue;
-    }
-    out.push_back(r);
+    if (footprintMeets(r.box_w, key)) out.push_back(r);
   }
   std::sort(out.begin(), out.end(),
             [](const SubmapRecord& a, const SubmapRecord& b) { return a.id.value < b.id.value; });

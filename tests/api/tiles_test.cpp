@@ -152,7 +152,7 @@ std::map<std::string, std::string> contentEtags(const test::ApiHarness& api, con
   return out;
 }
 
-bool footprintMeets(const storage::Box3& b, const storage::TileKey& key) {
+bool squareMeets(const storage::Box3& b, const storage::TileKey& key) {
   const storage::Box3 s = key.square();
   return !(b.max_m.x() < s.min_m.x() || b.min_m.x() > s.max_m.x() || b.max_m.y() < s.min_m.y() ||
            b.min_m.y() > s.max_m.y());
@@ -386,7 +386,7 @@ TEST_CASE(
     if (was == tags_before.end()) continue;  // the tree grew or shrank here
     ++compared;
     const auto key = keyOfUri(uri);
-    const bool touched = footprintMeets(old_box, key) || footprintMeets(new_box, key);
+    const bool touched = squareMeets(old_box, key) || squareMeets(new_box, key);
     INFO(uri);
     CHECK((tag != was->second) == touched);
     (touched ? changed : kept) += 1;
@@ -405,7 +405,7 @@ TEST_CASE(
     const auto was = tags_after.find(uri);
     if (was == tags_after.end()) continue;
     ++compared;
-    const bool touched = footprintMeets(added->box_w, keyOfUri(uri));
+    const bool touched = squareMeets(added->box_w, keyOfUri(uri));
     INFO(uri);
     CHECK((tag != was->second) == touched);
     (touched ? changed : kept) += 1;

@@ -382,3 +382,29 @@ TEST_CASE(
   CHECK(check->warnings[1].where == "submap " + std::to_string(square.value));
   CHECK_THAT(check->warnings[0].detail, Catch::Contains("one-way only"));
 }
+
+TEST_CASE(
+    "submapVersions lists every submap's id, version, creation time and box as its record has "
+    "them") {
+  auto atlas = test::memoryAtlas();
+  CHECK(atlas->submapVersions()->empty());
+  const auto a = test::addSquare(*atlas, 1, test::poseAt(0, 0));
+  const auto b = test::addSquare(*atlas, 2, test::poseAt(10, 5));
+  auto moved = atlas->updateSubmapPose(a.id, test::poseAt(3, 4));
+  REQUIRE(moved.ok());
+  const auto versions = atlas->submapVersions();
+  REQUIRE(versions.ok());
+  REQUIRE(versions->size() == 2);
+  for (const auto& record : {*moved, *atlas->submap(b.id)}) {
+    const auto it =
+        std::find_if(versions->begin(), versions->end(),
+                     [&](const storage::SubmapVersion& v) { return v.id == record.id; });
+    REQUIRE(it != versions->end());
+    CHECK(it->version == record.version);
+    CHECK(it->created_at_ms == record.created_at_ms);
+    CHECK(it->box_w.min_m == record.box_w.min_m);
+    CHECK(it->box_w.max_m == record.box_w.max_m);
+  }
+  CHECK((*versions)[0].id.value < (*versions)[1].id.value);
+  CHECK((*versions)[0].version == 2);  // the pose edit
+}

@@ -230,6 +230,12 @@ class Atlas {
   // limit outside 1..kMaxRegionLimit, an inverted or non-finite box (kInvalid).
   Result<SubmapPage> querySubmaps(const RegionQuery& query);
 
+  // Every submap's id, version, creation time and W box, ascending id: the
+  // few columns that say whether anything changed (GET /v1/tiles keys its
+  // caches and ETags by them), read without the records' other fields.
+  // Errors: storage's (kBusy, kIo).
+  Result<std::vector<SubmapVersion>> submapVersions();
+
   // Re-localizes a submap: a new T_WS, its W box and every statistic of the
   // decoded mesh recomputed in the new frame (storeSubmap's rule; the
   // effective range and the full-resolution slope histogram stay as built:

@@ -129,6 +129,15 @@ inline double combinedError(double point_error_m, std::optional<double> surface_
   return surface_error_m ? std::max(point_error_m, *surface_error_m) : point_error_m;
 }
 
+// What a submap is, as caches and ETags key it, without the rest of its
+// record: ids may be reused after a delete, so the creation time too.
+struct SubmapVersion {
+  SubmapId id;
+  std::int64_t version = 1;
+  std::int64_t created_at_ms = 0;
+  Box3 box_w;
+};
+
 // Submaps whose W box meets `box` (all when absent) and that pass every
 // filter given, in ascending id order, at most `limit`, after the cursor.
 struct RegionQuery {

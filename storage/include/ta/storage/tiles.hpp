@@ -92,6 +92,9 @@ Result<TileTree> buildTileTree(Atlas& atlas, const std::vector<SubmapRecord>& re
 // The tile of `tree` at `key`, or nullptr when the tree has none there.
 const TileNode* findTile(const TileTree& tree, const TileKey& key);
 
+// Whether a footprint (box_w in x and y, closed) meets the tile's square.
+bool footprintMeets(const Box3& box_w, const TileKey& key);
+
 // The submaps of `records` whose footprint (box_w in x and y, closed) meets
 // the tile's square: every submap that can hold a triangle of the tile, so
 // what its content (and its ETag) is made of. A pose edit or a new submap
