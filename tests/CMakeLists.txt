@@ -67,7 +67,7 @@ ta_add_test_binary(api_tests
           api/ogc_test.cpp api/openapi_test.cpp
           api/admin_test.cpp api/classification_test.cpp api/glb_test.cpp
           api/static_files_test.cpp api/dem_test.cpp api/admission_test.cpp
-          api/storage_faults_test.cpp support/fault_vfs.cpp api/region_test.cpp
+          api/storage_faults_test.cpp support/fault_vfs.cpp api/region_test.cpp api/tiles_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The parsers' rejection tests and the auth test reach the module's private
 # headers (multipart.hpp, auth.hpp).
@@ -82,7 +82,8 @@ find_program(TA_OGRINFO ogrinfo REQUIRED)
 target_compile_definitions(api_tests PRIVATE TA_NODE_PATH="${TA_NODE}"
                                              TA_JS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/js"
                                              TA_GDALINFO_PATH="${TA_GDALINFO}"
-                                             TA_OGRINFO_PATH="${TA_OGRINFO}")
+                                             TA_OGRINFO_PATH="${TA_OGRINFO}"
+                                             TA_TESTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # api/openapi.json against the OpenAPI 3.1 schema, with Debian's python3 and
 # python3-jsonschema (the Makefile installs it); named under api_tests so
@@ -167,6 +168,15 @@ if(TA_BUILD_WEB)
             --web-root ${CMAKE_BINARY_DIR}/web --node-modules ${PROJECT_SOURCE_DIR}/web/node_modules
             --push ${PROJECT_SOURCE_DIR}/tools/push_campaign.sh --out ${CMAKE_BINARY_DIR}/web-test)
   set_tests_properties("integration: the web viewer shows the atlas in headless Chromium" PROPERTIES TIMEOUT 600)
+  # The site's terrain from 3D Tiles: 3d-tiles-renderer in the viewer, tiles of
+  # several levels (a small --tile-max-triangles), no errors.
+  add_test(NAME "integration: the web viewer draws the site's terrain from 3D Tiles in headless Chromium"
+    COMMAND ${TA_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/tiles_test.mjs
+            --atlas $<TARGET_FILE:atlas> --atlasd $<TARGET_FILE:atlasd>
+            --web-root ${CMAKE_BINARY_DIR}/web --node-modules ${PROJECT_SOURCE_DIR}/web/node_modules
+            --push ${PROJECT_SOURCE_DIR}/tools/push_campaign.sh --out ${CMAKE_BINARY_DIR}/tiles-test)
+  set_tests_properties("integration: the web viewer draws the site's terrain from 3D Tiles in headless Chromium"
+    PROPERTIES TIMEOUT 300)
 endif()
 add_test(NAME "web: the viewer's DEM and class-map readers, pose headings, class colours, mesh cache and poll (node --test)"
   COMMAND ${TA_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/viewer_units_test.mjs)

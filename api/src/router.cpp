@@ -15,6 +15,7 @@
 #include "submap_json_cache.hpp"
 #include "ta/api/http.hpp"
 #include "ta/api/service.hpp"
+#include "tile_cache.hpp"
 
 namespace ta::api {
 namespace {
@@ -48,6 +49,8 @@ constexpr std::array kRoutes = {
     Route{"/v1/site", {{{"GET", getSite}, {"PUT", putSite, Access::kAdmin}}}},
     Route{"/v1/region/mesh", {{{"GET", getRegionMesh}}}},
     Route{"/v1/region/dem", {{{"GET", getRegionDem}}}},
+    Route{"/v1/tiles/tileset.json", {{{"GET", getTileset}}}},
+    Route{"/v1/tiles/{}/{}/{}/{}", {{{"GET", getTile}}}},
     Route{"/v1/graph", {{{"GET", getGraph}, {"POST", postGraphEdge, Access::kAdmin}}}},
     Route{"/v1/graph/{}", {{{"DELETE", deleteGraphEdge, Access::kAdmin}}}},
     Route{"/metrics", {{{"GET", getMetrics, Access::kPublic}}}},
@@ -173,7 +176,7 @@ std::variant<Resolved, Response> resolve(const ServiceOptions& options, storage:
 }
 
 Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storage::Atlas& atlas,
-                  SubmapJsonCache& submap_json, const Request& request,
+                  SubmapJsonCache& submap_json, TileCache* tiles, const Request& request,
                   std::string_view& route_pattern, bool& authenticated) {
   auto resolved = resolve(options, atlas, request, route_pattern);
   if (auto* refusal = std::get_if<Response>(&resolved)) return std::move(*refusal);
@@ -191,7 +194,9 @@ Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storag
             options.metrics,
             options.web_root,
             &options.crop,
-            &submap_json};
+            &submap_json,
+            tiles,
+            options.tile_max_triangles};
   for (const auto raw : r.captures) {
     auto decoded = percentDecode(raw, "path");
     if (!decoded.ok()) return problemFor(decoded.error());
@@ -301,7 +306,8 @@ Service::Service(ServiceInfo info, storage::Atlas& atlas, ServiceOptions options
     : info_(std::move(info)),
       options_(options),
       atlas_(&atlas),
-      submap_json_(std::make_shared<SubmapJsonCache>()) {}
+      submap_json_(std::make_shared<SubmapJsonCache>()),
+      tiles_(std::make_shared<TileCache>()) {}
 
 Response Service::handle(const Request& request) const {
   // Nothing thrown (an allocation failure, a library bug) may cross into the
@@ -310,7 +316,8 @@ Response Service::handle(const Request& request) const {
   bool authenticated = false;
   Response response;
   try {
-    response = dispatch(info_, options_, *atlas_, *submap_json_, request, route, authenticated);
+    response = dispatch(info_, options_, *atlas_, *submap_json_, tiles_.get(), request, route,
+                        authenticated);
   } catch (const std::exception& e) {
     response = problem(500, "internal", std::string("unexpected error: ") + e.what());
   }
