@@ -130,7 +130,7 @@ ta_add_test_binary(tools_tests
   SOURCES tools/ingest_crash_test.cpp tools/atlas_cli_test.cpp tools/classify_cli_test.cpp
           tools/compact_cli_test.cpp tools/compact_crash_test.cpp tools/report_test.cpp
           tools/svg_plot_test.cpp tools/readers_cli_test.cpp tools/bag_cli_test.cpp
-          tools/push_cli_test.cpp
+          tools/push_cli_test.cpp tools/campaign_formats_test.cpp
           ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
   LIBS ta_storage ta_sim SQLite::SQLite3 zstd::libzstd_shared Threads::Threads)
 # push_cli_test runs atlas push against a live atlasd behind a proxy of its own.

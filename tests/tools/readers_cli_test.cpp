@@ -9,7 +9,6 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -23,8 +22,6 @@
 #include "ta/formats/ply.hpp"
 #include "ta/formats/sidecar.hpp"
 #include "ta/formats/xyz.hpp"
-#include "ta/meshing/statistics_fields.hpp"
-#include "ta/sim/campaign.hpp"
 #include "tools/run_atlas.hpp"
 
 using ta::test::exitCode;
@@ -219,108 +216,6 @@ TEST_CASE("LAS files of the tests' writer read the same through loaders.gl's LAS
       }
       CHECK(differing == 0);
       CHECK(worst_m <= 0.5 * 0.001 + 1e-9);  // half the coarsest scale step
-    }
-  }
-}
-
-TEST_CASE(
-    "a campaign written as PCD and as LAS ingests into the submaps of its PLY campaign: PCD bit "
-    "for bit, LAS within its scale") {
-  ta::test::TempDir dir;
-  const auto ply_dir = dir.path() / "ply";
-  ta::sim::CampaignParams params;
-  params.scan_count = 2;
-  params.lidar.target_points = kReadersScanPoints;
-  const auto campaign = ta::sim::runCampaign(ta::test::site(), params, ply_dir);
-  REQUIRE(campaign.ok());
-  constexpr double kLasScaleM = 0.0001;
-  for (const char* format : {"pcd", "las"}) {
-    std::filesystem::create_directories(dir.path() / format);
-    for (const auto& rec : campaign->scans) {
-      const auto cloud = ta::formats::readPointFile(ply_dir / rec.ply_file);
-      REQUIRE(cloud.ok());
-      ta::Scan scan;
-      scan.meta = rec.meta;
-      scan.cloud = *cloud;
-      const auto stem = std::filesystem::path(rec.ply_file).stem().string();
-      std::filesystem::copy_file(ply_dir / rec.sidecar_file,
-                                 dir.path() / format / rec.sidecar_file);
-      if (std::string(format) == "pcd") {
-        ta::test::PcdLayout pcd;
-        pcd.data = ta::test::PcdData::kBinaryCompressed;
-        putFile(dir.path() / format / (stem + ".pcd"),
-                ta::test::writePcd(pointsIn(scan, ta::Pose::identity()), {}, pcd));
-      } else {
-        ta::test::LasLayout las;
-        las.minor = 4;
-        las.format = 7;
-        las.scale = {kLasScaleM, kLasScaleM, kLasScaleM};
-        las.offset = scan.meta.T_WS.translation_m.array().round();
-        const auto path = dir.path() / format / (stem + ".las");
-        putFile(path, ta::test::writeLas(pointsIn(scan, scan.meta.T_WS), {}, las));
-        // What meshing gets: every point within the scale's diagonal of the PLY's.
-        const auto back = ta::formats::readPointFile(path, scan.meta.T_WS);
-        REQUIRE(back.ok());
-        REQUIRE(back->cloud.size() == scan.cloud.size());
-        double worst = 0;
-        for (std::size_t k = 0; k < scan.cloud.size(); ++k)
-          worst =
-              std::max(worst, double((back->cloud.points_s[k] - scan.cloud.points_s[k]).norm()));
-        CHECK(worst <= kLasScaleM * std::sqrt(3.0));
-      }
-    }
-  }
-  std::map<std::string, std::vector<ta::storage::SubmapRecord>> submaps;
-  std::map<std::string, std::vector<ta::Mesh>> meshes;
-  for (const char* format : {"ply", "pcd", "las"}) {
-    CAPTURE(format);
-    const std::string db = (dir.path() / (std::string(format) + ".db")).string();
-    const auto ingest =
-        runAtlas({"ingest", (dir.path() / format).string(), "--db", db}, kReadersCliTimeout);
-    INFO(ingest.output);
-    REQUIRE(exitCode(ingest) == 0);
-    auto atlas = ta::storage::Atlas::open(db);
-    REQUIRE(atlas.ok());
-    auto page = (*atlas)->querySubmaps({});
-    REQUIRE(page.ok());
-    REQUIRE(page->submaps.size() == 2);
-    std::sort(page->submaps.begin(), page->submaps.end(),
-              [](const auto& a, const auto& b) { return a.scan_id < b.scan_id; });
-    for (const auto& s : page->submaps) {
-      auto mesh = (*atlas)->submapMesh(s.id);
-      REQUIRE(mesh.ok());
-      meshes[format].push_back(std::move(*mesh));
-    }
-    submaps[format] = page->submaps;
-  }
-  for (std::size_t i = 0; i < 2; ++i) {
-    CAPTURE(i);
-    const auto& ply = submaps["ply"][i];
-    CHECK(submaps["pcd"][i].scan_id == ply.scan_id);
-    CHECK(meshes["pcd"][i].vertices_s == meshes["ply"][i].vertices_s);
-    CHECK(meshes["pcd"][i].triangles == meshes["ply"][i].triangles);
-    for (const auto& f : ta::meshing::kStatisticFields) {
-      CAPTURE(f.name);
-      CHECK(submaps["pcd"][i].statistics.*f.member == ply.statistics.*f.member);
-    }
-    const auto& las = submaps["las"][i];
-    CHECK(las.scan_id == ply.scan_id);
-    CHECK(las.counts.input_points == ply.counts.input_points);
-    CHECK(las.counts.retained_points == ply.counts.retained_points);
-    // Moving every point by up to the scale changes a few full-resolution
-    // triangles (6018 against 6051 for one scan of 3000 points: ties in the
-    // simulator's regular raster, the shadow filter's thresholds), and
-    // decimation then takes other collapses: the areas and extents stay
-    // within 2 %, slopes and perimeters do not (issue 21's 0.1 % for every
-    // statistic is not reached: that is pipeline work). Heights of a few
-    // centimetres are held to the bound instead (a vertex the other
-    // decimation kept lies within 15 mm of the same surface).
-    for (const auto& f : {"total_area_m2", "projected_area_m2", "effective_range_m",
-                          "max_elevation_m", "relief_m"}) {
-      CAPTURE(f);
-      const auto& field = ta::meshing::kStatisticFields[ta::meshing::statisticFieldIndex(f)];
-      CHECK(las.statistics.*field.member ==
-            Approx(ply.statistics.*field.member).epsilon(0.02).margin(0.015));
     }
   }
 }
