@@ -239,10 +239,30 @@ TEST_CASE(
   narrow.meta.sensor.max_range_m = 20.0;
   narrow.cloud.points_s.clear();
   for (int i = 0; i < 100; ++i) narrow.cloud.points_s.push_back(point(25.0, 0.01 * i, -0.001 * i));
+  // Directions on a tilted plane through the sensor: no line in (azimuth,
+  // elevation), but no triangle of theirs faces the sensor.
+  Scan circle = good;
+  circle.meta.scan_id = test::idOf(45);
+  circle.cloud.points_s.clear();
+  const Eigen::Vector3d v = Eigen::Vector3d(0, 1, 0.6).normalized();
+  for (int i = 0; i < 100; ++i) {
+    const double t = -0.6 + 0.012 * i;
+    circle.cloud.points_s.push_back(
+        ((std::cos(t) * Eigen::Vector3d::UnitX() + std::sin(t) * v) * (4.0 + 0.03 * i))
+            .cast<float>());
+  }
+  // Three points seen again and again in only two directions: two points.
+  Scan two = good;
+  two.meta.scan_id = test::idOf(46);
+  two.cloud.points_s.clear();
+  for (int i = 0; i < 30; ++i)
+    two.cloud.points_s.push_back(point(5.0 + i, i % 2 ? 0.1 : 0.2, -0.1));
   for (const auto& [scan, says] : std::vector<std::pair<Scan, std::string>>{
            {far, "fewer than 3 usable points: 1 of 101 input points usable"},
            {column, "collinear"},
-           {narrow, "100 beyond 20 m"}}) {
+           {narrow, "100 beyond 20 m"},
+           {circle, "one plane through the sensor"},
+           {two, "fewer than 3"}}) {
     INFO(says);
     const auto body = problemOf(h.push(scan), 422);
     CHECK(body["field"] == "points");
@@ -256,6 +276,11 @@ TEST_CASE(
   mixed.meta.scan_id = test::idOf(44);
   for (int i = 0; i < 50; ++i) mixed.cloud.points_s.push_back(point(70.0, 0.01 * i, 0.0));
   CHECK(h.push(mixed).status == 202);
+  // Three points in three directions off one line are enough.
+  Scan three = good;
+  three.meta.scan_id = test::idOf(47);
+  three.cloud.points_s = {point(5.0, 0.1, -0.1), point(6.0, 0.2, -0.1), point(7.0, 0.15, -0.2)};
+  CHECK(h.push(three).status == 202);
 }
 
 TEST_CASE(

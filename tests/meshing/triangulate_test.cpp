@@ -9,6 +9,7 @@
 #include <set>
 
 #include "support/scenes.hpp"
+#include "ta/meshing/pipeline.hpp"
 
 namespace {
 
@@ -291,6 +292,65 @@ TEST_CASE(
   // What checkTriangulable takes, the triangulation takes too.
   CHECK(triangulateScan(mixed, params).ok());
   CHECK_FALSE(triangulateScan(column, params).ok());
+
+  // Three points in three directions off one line: a triangle, taken and meshed.
+  PointCloud three;
+  three.points_s = {pointAt(5.0, 0.1, -0.1), pointAt(6.0, 0.2, -0.1), pointAt(7.0, 0.15, -0.2)};
+  CHECK(ta::meshing::checkTriangulable(three, params).ok());
+  const auto meshed = triangulateScan(three, params);
+  REQUIRE(meshed.ok());
+  CHECK(meshed->mesh.triangles.size() == 1);
+  // The same three directions, a fourth point far beyond the range and a
+  // NaN: still taken (dropping them is the crop's job).
+  PointCloud three_and_far = three;
+  three_and_far.points_s.push_back(pointAt(90.0, 0.5, 0.0));
+  three_and_far.points_s.push_back({kNaN, 1.0f, 0.0f});
+  CHECK(ta::meshing::checkTriangulable(three_and_far, params).ok());
+  // Two directions, each seen at several ranges: fewer than 3 after merging.
+  PointCloud two;
+  for (double r : {4.0, 5.0, 6.0}) {
+    two.points_s.push_back(pointAt(r, 0.1, -0.1));
+    two.points_s.push_back(pointAt(r, 0.3, -0.2));
+  }
+  const auto two_directions = ta::meshing::checkTriangulable(two, params);
+  REQUIRE_FALSE(two_directions.ok());
+  CHECK(two_directions.error().code == ta::ErrorCode::kUnprocessable);
+  CHECK_THAT(two_directions.error().detail, Catch::Contains("fewer than 3"));
+}
+
+TEST_CASE(
+    "checkTriangulable refuses directions all in one plane through the sensor, which no "
+    "triangle faces and meshing would fail on",
+    "[triangulate]") {
+  const CropParams params;
+  // A tilted plane through the sensor: a great circle, not a line in
+  // (azimuth, elevation), so the line test alone lets it through.
+  const Eigen::Vector3d u = Eigen::Vector3d(1, 0, 0);
+  const Eigen::Vector3d v = Eigen::Vector3d(0, 1, 0.6).normalized();
+  PointCloud circle;
+  for (int i = 0; i < 60; ++i) {
+    const double t = -0.6 + 0.02 * i;
+    circle.points_s.push_back(
+        ((std::cos(t) * u + std::sin(t) * v) * (4.0 + 0.05 * i)).cast<float>());
+  }
+  const auto refused = ta::meshing::checkTriangulable(circle, params);
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().code == ta::ErrorCode::kUnprocessable);
+  CHECK(refused.error().where == "points");
+  CHECK_THAT(refused.error().detail, Catch::Contains("one plane through the sensor"));
+  // Meshing it would fail after the acknowledgement: float rounding
+  // leaves slivers the triangulation keeps, seen edge-on, then shadows.
+  ta::Scan scan;
+  scan.cloud = circle;
+  const auto meshed = ta::meshing::meshScan(scan, ta::meshing::MeshingParams{});
+  REQUIRE_FALSE(meshed.ok());
+  CHECK_THAT(meshed.error().detail, Catch::Contains("no triangle is left"));
+  // One point off that plane by a degree: a surface, taken and meshed.
+  PointCloud off = circle;
+  off.points_s.push_back(pointAt(5.0, 0.05, 0.03 + 1.0 * kDegToRad));
+  CHECK(ta::meshing::checkTriangulable(off, params).ok());
+  scan.cloud = off;
+  CHECK(ta::meshing::meshScan(scan, ta::meshing::MeshingParams{}).ok());
 }
 
 TEST_CASE("usable points all collinear in angle space are a triangulate error", "[triangulate]") {

@@ -1,5 +1,6 @@
 #include "ta/meshing/triangulate.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -50,6 +51,36 @@ Error collinearPoints(std::size_t count) {
                                            " usable points are collinear in angular space "
                                            "(azimuth, elevation): there is no surface to "
                                            "triangulate");
+}
+
+// Whether the directions of the kept points `source` all lie within tol_rad
+// of one plane through the sensor (a great circle): every triangle of theirs
+// is then flat as seen from the sensor, so none would be kept. The plane is
+// the one through the first direction and the direction most across it.
+bool onOneGreatCircle(const PointCloud& cloud, const std::vector<std::uint32_t>& source,
+                      double tol_rad) {
+  const auto direction = [&](std::uint32_t i) {
+    return Eigen::Vector3d(cloud.points_s[i].cast<double>()).normalized();
+  };
+  const Eigen::Vector3d a = direction(source[0]);
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+  for (const std::uint32_t i : source) {
+    const Eigen::Vector3d n = a.cross(direction(i));
+    if (n.squaredNorm() > normal.squaredNorm()) normal = n;
+  }
+  if (normal.norm() < tol_rad) return false;  // one direction: the line test's case
+  normal.normalize();
+  for (const std::uint32_t i : source) {
+    if (std::abs(normal.dot(direction(i))) >= tol_rad) return false;
+  }
+  return true;
+}
+
+// The error for `count` points whose directions lie on one great circle.
+Error greatCirclePoints(std::size_t count) {
+  return Error::unprocessable("points", "the directions of all " + std::to_string(count) +
+                                            " usable points lie in one plane through the sensor "
+                                            "(a great circle): no triangle would face it");
 }
 
 // The Delaunay triangulation into `angular`. Most scans hold no duplicates:
@@ -142,7 +173,11 @@ Status checkTriangulable(const PointCloud& cloud, const CropParams& params) {
   detail::placeSeam(pts.azimuth_rad);
   // As triangulateScanInParts decides it: within the duplicate tolerance of
   // a line is a line.
-  if (!detail::nearlyCollinear(pts, params.duplicate_angle_rad)) return {};
+  if (!detail::nearlyCollinear(pts, params.duplicate_angle_rad)) {
+    if (onOneGreatCircle(cloud, pts.source, params.duplicate_angle_rad))
+      return greatCirclePoints(pts.size());
+    return {};
+  }
   report.merged_duplicates += detail::mergeDuplicates(pts, params.duplicate_angle_rad);
   if (pts.size() < 3) return refuse(tooFewPoints(report, params));
   return refuse(collinearPoints(pts.size()));

@@ -39,9 +39,11 @@ struct TriangulationReport {
 // `params` (NaN, zero range and points beyond max_range_m dropped, which is
 // the crop's job and no reason to refuse) at least 3 points remain, and
 // their directions (azimuth, elevation), duplicates merged, are not all on
-// one line. Linear in the points (a sort only when they are nearly on one
-// line). Errors: kUnprocessable ("points") naming the reason and the
-// crop's counts; kInvalid for params out of range.
+// one line, nor all in one plane through the sensor (a great circle, whose
+// triangles the triangulation leaves out as flat), each within
+// duplicate_angle_rad. Linear in the points (a sort only when they are
+// nearly on one line). Errors: kUnprocessable ("points") naming the reason
+// and the crop's counts; kInvalid for params out of range.
 Status checkTriangulable(const PointCloud& cloud, const CropParams& params);
 
 // Crops `cloud` and returns the Delaunay triangulation of the kept points in
