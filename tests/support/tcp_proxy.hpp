@@ -2,8 +2,10 @@
 // A TCP proxy on a loopback port chosen by the kernel (port 0) that the test
 // itself runs, between a client under test and a server: it forwards bytes
 // both ways, and on the test's word plays a bad link: connections accepted
-// and closed at once (the link is down), or cut after so many bytes from the
-// client (a link lost mid-body). Integration tests only.
+// and closed at once (the link is down), cut after so many bytes from the
+// client (a link lost mid-body), or answered by the proxy itself once the
+// request's header is in (a busy server's 503 before the body). Integration
+// tests only.
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -12,9 +14,11 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstddef>
 #include <mutex>
 #include <stdexcept>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -61,8 +65,19 @@ class TcpProxy {
   }
   // While down, a connection is accepted and closed before a byte goes through.
   void setDown(bool down) { down_ = down; }
+  // The next connections are answered with these bytes (one a connection,
+  // in order) once their request header has come, then closed.
+  void answerNext(std::vector<std::string> responses) {
+    std::lock_guard lock(mu_);
+    answers_ = std::move(responses);
+  }
 
   int connections() const { return connections_; }
+  // When each connection was accepted, in order.
+  std::vector<std::chrono::steady_clock::time_point> acceptedAt() {
+    std::lock_guard lock(mu_);
+    return accepted_at_;
+  }
   int cuts() const { return cuts_; }
 
  private:
@@ -73,6 +88,14 @@ class TcpProxy {
       const int client = accept(listen_fd_, nullptr, nullptr);
       if (client < 0) continue;
       ++connections_;
+      std::lock_guard lock(mu_);
+      accepted_at_.push_back(std::chrono::steady_clock::now());
+      if (!answers_.empty()) {
+        std::string response = std::move(answers_.front());
+        answers_.erase(answers_.begin());
+        links_.emplace_back([this, client, response] { answer(client, response); });
+        continue;
+      }
       if (down_) {
         close(client);
         continue;
@@ -82,7 +105,6 @@ class TcpProxy {
         --cuts_left_;
         limit = cut_bytes_;
       }
-      std::lock_guard lock(mu_);
       links_.emplace_back([this, client, limit] { relay(client, limit); });
     }
   }
@@ -106,6 +128,23 @@ class TcpProxy {
       n -= static_cast<std::size_t>(w);
     }
     return true;
+  }
+
+  // Reads the request's header (the client waits for 100 Continue before
+  // its body), answers `response` and closes.
+  void answer(int client, const std::string& response) {
+    std::string header;
+    char buf[4096];
+    while (!stop_ && header.find("\r\n\r\n") == std::string::npos) {
+      pollfd p{client, POLLIN, 0};
+      if (poll(&p, 1, 20) <= 0) continue;
+      const ssize_t n = recv(client, buf, sizeof buf, 0);
+      if (n <= 0) break;
+      header.append(buf, static_cast<std::size_t>(n));
+    }
+    writeAll(client, response.data(), response.size());
+    shutdown(client, SHUT_WR);
+    close(client);
   }
 
   // Both ways until either side closes, the cut, or the proxy stops.
@@ -152,6 +191,8 @@ class TcpProxy {
   std::atomic<std::size_t> cut_bytes_{0};
   std::mutex mu_;
   std::vector<std::thread> links_;
+  std::vector<std::string> answers_;
+  std::vector<std::chrono::steady_clock::time_point> accepted_at_;
   std::thread acceptor_;  // last: started once the rest is set up
 };
 

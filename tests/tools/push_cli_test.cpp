@@ -232,6 +232,50 @@ TEST_CASE(
   CHECK_THAT(lines.seen(), Catch::Contains("2 queued, 0 accepted, 0 failed left"));
 }
 
+// A busy server's answer before the body, as atlasd gives it (the proxy
+// plays it), with a Retry-After header when `retry_after` is not empty.
+std::string busyAnswer(const std::string& retry_after) {
+  const std::string body =
+      R"({"type":"about:blank","title":"busy","status":503,"detail":"the queue is full"})";
+  return "HTTP/1.1 503 Service Unavailable\r\n" +
+         (retry_after.empty() ? "" : "Retry-After: " + retry_after + "\r\n") +
+         "Content-Type: application/problem+json\r\nContent-Length: " +
+         std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n" + body;
+}
+
+TEST_CASE(
+    "atlas push waits the Retry-After of a 503 before it tries again, past its own backoff, and "
+    "its backoff when there is none") {
+  ta::test::TempDir dir;
+  const auto scans = dir.path() / "scans";
+  const auto ids = writeCampaign(scans, 1);
+  const std::string db = (dir.path() / "atlas.db").string();
+  const std::string token = ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
+  AtlasdProcess server(ta::test::kAtlasd, db, {"--mesh-workers", "1"});
+  TcpProxy proxy(server.port());
+  proxy.answerNext({busyAnswer("2"), busyAnswer("")});
+  // --max-backoff-s 0.3 (startPush): only the Retry-After makes it wait 2 s.
+  auto push = startPush({scans.string(), "--url", url(proxy.port()), "--token", token});
+  Lines lines(push->out());
+  REQUIRE(lines.until("stored " + ids[0].str()));
+  INFO(lines.seen());
+  CHECK(exitStatus(push->wait()) == 0);
+  const auto at = proxy.acceptedAt();
+  REQUIRE(at.size() >= 3);
+  CHECK(at[1] - at[0] >= 2s);
+  CHECK(at[2] - at[1] < 2s);
+  const std::string retry = "retry " + ids[0].str() + " in ";
+  const auto first = lines.seen().find(retry);
+  REQUIRE(first != std::string::npos);
+  const double first_s = std::stod(lines.seen().substr(first + retry.size()));
+  CHECK(first_s >= 2.0);
+  CHECK(first_s <= 2.4);  // jittered up to a fifth later
+  const auto second = lines.seen().find(retry, first + 1);
+  REQUIRE(second != std::string::npos);
+  CHECK(std::stod(lines.seen().substr(second + retry.size())) <= 0.3);
+  CHECK_THAT(lines.seen(), Catch::Contains("HTTP 503"));
+}
+
 TEST_CASE("atlas push keeps a scan the server answers 409 (same id, other content) as failed") {
   ta::test::TempDir dir;
   const auto scans = dir.path() / "scans";
