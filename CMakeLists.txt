@@ -54,7 +54,7 @@ find_package(Boost 1.74 REQUIRED COMPONENTS system)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(SQLite3 REQUIRED)
-find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto SSL)
 find_package(zstd REQUIRED)
 find_package(ZLIB REQUIRED)
 # LZ4 frames (ROS 2 bags' MCAP chunks): Debian's liblz4-dev ships pkg-config only.

@@ -132,7 +132,8 @@ ta_add_test_binary(tools_tests
           tools/svg_plot_test.cpp tools/readers_cli_test.cpp tools/bag_cli_test.cpp
           tools/push_cli_test.cpp tools/campaign_formats_test.cpp
           ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
-  LIBS ta_storage ta_sim SQLite::SQLite3 zstd::libzstd_shared Threads::Threads)
+  LIBS ta_storage ta_sim SQLite::SQLite3 zstd::libzstd_shared Threads::Threads
+       OpenSSL::SSL OpenSSL::Crypto)
 # push_cli_test runs atlas push against a live atlasd behind a proxy of its own.
 target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>"
                                                TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")

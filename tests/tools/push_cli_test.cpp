@@ -23,6 +23,7 @@
 #include "support/child_process.hpp"
 #include "support/tcp_proxy.hpp"
 #include "support/temp_dir.hpp"
+#include "support/tls_front.hpp"
 #include "support/tokens.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/formats/ply.hpp"
@@ -274,6 +275,44 @@ TEST_CASE(
   REQUIRE(second != std::string::npos);
   CHECK(std::stod(lines.seen().substr(second + retry.size())) <= 0.3);
   CHECK_THAT(lines.seen(), Catch::Contains("HTTP 503"));
+}
+
+TEST_CASE(
+    "atlas push sends over https to a server whose self-signed certificate --cacert trusts, and "
+    "without it retries naming the certificate") {
+  ta::test::TempDir dir;
+  const auto scans = dir.path() / "scans";
+  const auto ids = writeCampaign(scans, 1);
+  const std::string db = (dir.path() / "atlas.db").string();
+  const std::string token = ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
+  AtlasdProcess server(ta::test::kAtlasd, db, {"--mesh-workers", "1"});
+  ta::test::TlsFront front(server.port());
+  const auto ca = dir.path() / "ca.pem";
+  REQUIRE(ta::formats::writeFileBytes(ca, front.certificatePem()).ok());
+  const std::string https = "https://127.0.0.1:" + std::to_string(front.port());
+  const std::string outbox = (dir.path() / "outbox.sqlite").string();
+
+  // The system's CAs do not know it: the handshake fails, the scan waits.
+  auto untrusted =
+      startPush({scans.string(), "--url", https, "--token", token, "--outbox", outbox});
+  Lines refused(untrusted->out());
+  REQUIRE(refused.until("retry " + ids[0].str()));
+  INFO(refused.seen());
+  CHECK_THAT(refused.seen(), Catch::Contains("certificate"));
+  CHECK(exitStatus(untrusted->stop(SIGTERM)) == 1);  // stopped with a scan left
+  CHECK(front.failedHandshakes() >= 1);
+
+  auto trusted =
+      startPush({"--url", https, "--token", token, "--outbox", outbox, "--cacert", ca.string()});
+  Lines lines(trusted->out());
+  REQUIRE(lines.until("stored " + ids[0].str()));
+  INFO(lines.seen());
+  CHECK(exitStatus(trusted->wait()) == 0);
+  auto atlas = ta::storage::Atlas::open(db);
+  REQUIRE(atlas.ok());
+  auto summary = (*atlas)->summary();
+  REQUIRE(summary.ok());
+  CHECK(summary->submaps == 1);
 }
 
 TEST_CASE("atlas push keeps a scan the server answers 409 (same id, other content) as failed") {
