@@ -79,6 +79,10 @@ Status validateForDraco(const Mesh& mesh, const std::string& where) {
     }
   }
   const std::size_t n = mesh.vertices_s.size();
+  if (mesh.hasIntensity() && mesh.intensity.size() != n) {
+    return Error::invalid(where, "the mesh has " + std::to_string(mesh.intensity.size()) +
+                                     " intensities for " + std::to_string(n) + " vertices");
+  }
   for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
     const auto& t = mesh.triangles[i];
     if (t[0] >= n || t[1] >= n || t[2] >= n) {
@@ -104,6 +108,18 @@ void fillDraco(const Mesh& mesh, draco::Mesh& out) {
   // Eigen::Vector3f is three packed floats, the attribute's layout.
   static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float));
   att->buffer()->Write(0, mesh.vertices_s.data(), mesh.vertices_s.size() * sizeof(Eigen::Vector3f));
+  // The intensity, when the mesh has one, as Draco's GENERIC attribute of
+  // one float a vertex, kept exactly (not quantized): it is the scan's own
+  // value, and POSITION's encoding does not depend on it.
+  if (mesh.hasIntensity()) {
+    assert(mesh.intensity.size() == mesh.vertices_s.size());
+    draco::GeometryAttribute intensity;
+    intensity.Init(draco::GeometryAttribute::GENERIC, nullptr, 1, draco::DT_FLOAT32, false,
+                   sizeof(float), 0);
+    const int id = out.AddAttribute(intensity, /*identity_mapping=*/true, n);
+    out.attribute(id)->buffer()->Write(0, mesh.intensity.data(),
+                                       mesh.intensity.size() * sizeof(float));
+  }
   out.SetNumFaces(mesh.triangles.size());
   for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
     const auto& t = mesh.triangles[i];
@@ -141,6 +157,21 @@ Result<Mesh> fromDraco(const draco::Mesh& in, const std::string& where) {
     if (!out.vertices_s[i].allFinite()) {
       return Error::corrupt(where,
                             "Draco point " + std::to_string(i) + " has a non-finite coordinate");
+    }
+  }
+  if (const draco::PointAttribute* intensity =
+          in.GetNamedAttribute(draco::GeometryAttribute::GENERIC)) {
+    if (intensity->num_components() != 1 || intensity->data_type() != draco::DT_FLOAT32)
+      return Error::corrupt(where, "Draco GENERIC attribute is not one float (the intensity)");
+    out.intensity.resize(n);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const draco::AttributeValueIndex avi = intensity->mapped_index(draco::PointIndex(i));
+      std::array<float, 1> v{};
+      if (avi.value() >= intensity->size() || !intensity->GetValue<float, 1>(avi, &v)) {
+        return Error::corrupt(where,
+                              "Draco point " + std::to_string(i) + " maps past the intensities");
+      }
+      out.intensity[i] = v[0];
     }
   }
   out.triangles.resize(in.num_faces());

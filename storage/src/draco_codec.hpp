@@ -91,7 +91,10 @@ Status validateForDraco(const Mesh& mesh, const std::string& where);
 // mesh compression and the fewest position bits whose bound is at most
 // max_quantization_error_m over this mesh's own bounding box; the bound is
 // returned as quantization_error_m. Deterministic: the same mesh and budget
-// give the same bytes. Only POSITION is stored. Vertices no triangle uses are
+// give the same bytes. POSITION is stored, and the intensity when the mesh
+// has one (a GENERIC attribute, exact floats; decodeDraco gives it back in
+// Mesh::intensity); a mesh without intensity encodes to the bytes it always
+// did. Vertices no triangle uses are
 // not kept, and the decoder may renumber vertices and split non-manifold ones.
 // Errors, where = "draco": kInvalid for no vertices or triangles, a triangle
 // index out of range or repeated within its triangle, a non-finite

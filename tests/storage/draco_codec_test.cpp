@@ -173,6 +173,85 @@ TEST_CASE("a meshed simulator scan round-trips through Draco within quantization
   }
 }
 
+// An intensity as a LIDAR reports it (a whole number), from the point alone.
+float intensityOf(const Eigen::Vector3f& p_s) {
+  return std::round(100.0f * p_s.norm()) + static_cast<float>(static_cast<int>(1e4f * p_s.z()) % 7);
+}
+
+TEST_CASE(
+    "a scan's intensity rides to both meshes' vertices and through Draco exactly, the geometry "
+    "and its bytes as they were without it") {
+  ta::sim::LidarParams lidar;
+  lidar.target_points = 8000;
+  ta::sim::ScanRequest request;
+  request.rover = {42.0, 15.0, 0.0};
+  auto sim = ta::sim::simulateScan(site(), request, lidar);
+  REQUIRE(sim.ok());
+  ta::Scan scan = sim->scan;
+  REQUIRE_FALSE(scan.cloud.hasIntensity());
+  const ta::meshing::MeshingParams params;
+  const auto plain = ta::meshing::meshScan(scan, params);
+  REQUIRE(plain.ok());
+  for (const auto& p : scan.cloud.points_s) scan.cloud.intensity.push_back(intensityOf(p));
+  const auto with = ta::meshing::meshScan(scan, params);
+  REQUIRE(with.ok());
+  for (const auto* m : {&with->full_resolution, &with->mesh}) {
+    REQUIRE(m->intensity.size() == m->vertices_s.size());
+    std::size_t wrong = 0;
+    for (std::size_t v = 0; v < m->vertices_s.size(); ++v)
+      wrong += m->intensity[v] != intensityOf(m->vertices_s[v]);
+    CHECK(wrong == 0);
+  }
+  CHECK(with->mesh.vertices_s == plain->mesh.vertices_s);
+  CHECK(with->mesh.triangles == plain->mesh.triangles);
+  CHECK(with->full_resolution.vertices_s == plain->full_resolution.vertices_s);
+  CHECK(plain->mesh.intensity.empty());
+
+  const auto bare = encodeDraco(plain->mesh, 0.001);
+  const auto rich = encodeDraco(with->mesh, 0.001);
+  REQUIRE(bare.ok());
+  REQUIRE(rich.ok());
+  Mesh stripped = with->mesh;
+  stripped.intensity.clear();
+  CHECK(encodeDraco(stripped, 0.001)->bytes == bare->bytes);
+  CHECK(rich->bytes.size() > bare->bytes.size());
+  const auto bare_back = decodeDraco(bare->bytes, "bare");
+  const auto rich_back = decodeDraco(rich->bytes, "rich");
+  REQUIRE(bare_back.ok());
+  REQUIRE(rich_back.ok());
+  // The same decoded surface, bit for bit, numbered in another order (the
+  // decoder walks the attributes' connectivity too).
+  CHECK(rich_back->triangleCount() == bare_back->triangleCount());
+  CHECK(rich_back->vertexCount() == bare_back->vertexCount());
+  const auto corners = [](const Mesh& m) {
+    std::multiset<std::array<float, 9>> out;
+    for (const auto& t : m.triangles) {
+      std::array<std::array<float, 3>, 3> c{};
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) c[i][j] = m.vertices_s[t[i]][j];
+      std::rotate(c.begin(), std::min_element(c.begin(), c.end()), c.end());  // same winding
+      std::array<float, 9> k{};
+      for (int i = 0; i < 9; ++i) k[i] = c[i / 3][i % 3];
+      out.insert(k);
+    }
+    return out;
+  };
+  CHECK(corners(*rich_back) == corners(*bare_back));
+  CHECK(bare_back->intensity.empty());
+  REQUIRE(rich_back->intensity.size() == rich_back->vertices_s.size());
+  const Nearest nearest = nearestVertices(*rich_back, with->mesh);
+  std::size_t wrong = 0;
+  for (std::size_t v = 0; v < rich_back->vertices_s.size(); ++v)
+    wrong += rich_back->intensity[v] != with->mesh.intensity[nearest.index[v]];
+  CHECK(wrong == 0);
+  // A mesh whose intensities do not match its vertices is refused.
+  Mesh short_of_one = with->mesh;
+  short_of_one.intensity.pop_back();
+  const auto refused = encodeDraco(short_of_one, 0.001);
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().code == ErrorCode::kInvalid);
+}
+
 TEST_CASE("decimation with the quantization budget reserved keeps max_error_m after Draco") {
   // DESIGN.md: every retained input point within max_error_m of the final
   // mesh, Draco quantization included.

@@ -22,6 +22,11 @@ using Triangle = std::array<std::uint32_t, 3>;
 struct Mesh {
   std::vector<Eigen::Vector3f> vertices_s;  // sensor frame S, metres
   std::vector<Triangle> triangles;          // indices into vertices_s
+  // The scan's intensity at each vertex (the point it is): empty when the
+  // scan had none, else one value per vertex. Carried, never used to mesh.
+  std::vector<float> intensity;
+
+  bool hasIntensity() const { return !intensity.empty(); }
 
   std::size_t vertexCount() const { return vertices_s.size(); }
   std::size_t triangleCount() const { return triangles.size(); }
@@ -36,7 +41,7 @@ struct AngularPoint {
 AngularPoint angularOf(const Eigen::Vector3f& p_s);
 
 // Drops vertices no triangle uses and renumbers the triangles; the kept
-// vertices stay in their order. Returns, for each kept vertex, its index
+// vertices (and their intensity) stay in their order. Returns, for each kept vertex, its index
 // before compaction (ascending).
 std::vector<std::uint32_t> compactVertices(Mesh& mesh);
 

@@ -60,6 +60,8 @@ struct MeshingReport {
   double total_seconds = 0;
 };
 
+// Both meshes carry the scan's intensity at their vertices when it had one
+// (Mesh::intensity); it changes nothing of the geometry.
 struct MeshedScan {
   Mesh mesh;             // the final mesh, in S
   Mesh full_resolution;  // after the shadow filter, before decimation, in S
