@@ -2,7 +2,8 @@
 // scans of ~31k and ~500k points meshed at the defaults (target 0.9, 1.5 cm):
 // bytes per triangle and encode / decode time of Draco, side by side with
 // binary PLY (ta::writeMeshPly) and gzip'd binary PLY (zlib level 6) of the
-// same mesh; then Draco's speed settings and quantization budgets.
+// same mesh; then Draco's speed settings and quantization budgets, and what
+// a scan's intensity costs when it rides along.
 //
 //   build/bench/draco_bench [--quick]     (--quick: the 31k scan only)
 #include <zlib.h>
@@ -225,6 +226,43 @@ void budgetTable(const std::vector<Scan>& scans) {
   std::fflush(stdout);
 }
 
+// An intensity as a 16-bit LIDAR reports it: whole numbers falling with
+// range, times a reflectance that varies over the ground, plus noise
+// (deterministic in the vertex).
+std::vector<float> lidarIntensity(const ta::Mesh& mesh) {
+  std::vector<float> out;
+  out.reserve(mesh.vertices_s.size());
+  std::uint64_t h = 0x9E3779B97F4A7C15ull;
+  for (const auto& p : mesh.vertices_s) {
+    h = h * 6364136223846793005ull + 1442695040888963407ull;
+    const double noise = static_cast<double>(h >> 40) / static_cast<double>(1ull << 24);
+    const double reflectance = 0.6 + 0.3 * std::sin(3.0 * p.x()) * std::cos(2.0 * p.y());
+    const double r2 = p.cast<double>().squaredNorm();
+    out.push_back(static_cast<float>(std::round(std::clamp(
+        40000.0 * reflectance / (1.0 + r2 / 25.0) * (0.9 + 0.2 * noise), 0.0, 65535.0))));
+  }
+  return out;
+}
+
+void attributeTable(const std::vector<Scan>& scans) {
+  std::printf("\nPer-vertex attributes, budget %.1f mm, encodeDraco's speed\n\n", 1e3 * kBudgetM);
+  std::printf(
+      "| scan | triangles | attributes | bytes | bytes/triangle |\n|---|---|---|---|---|\n");
+  for (const auto& s : scans) {
+    ta::Mesh mesh = s.meshed.mesh;
+    const auto bare = encodeOrDie(mesh, kBudgetM, {});
+    mesh.intensity = lidarIntensity(mesh);
+    const auto with = encodeOrDie(mesh, kBudgetM, {});
+    const ta::Mesh back = decodeOrDie(with.bytes);
+    if (back.intensity.size() != back.vertexCount()) die("the intensity did not come back");
+    std::printf("| %s | %zu | none | %zu | %.2f |\n", s.label, mesh.triangleCount(),
+                bare.bytes.size(), perTriangle(bare.bytes.size(), mesh));
+    std::printf("| %s | %zu | intensity (16-bit) | %zu | %.2f |\n", s.label, mesh.triangleCount(),
+                with.bytes.size(), perTriangle(with.bytes.size(), mesh));
+  }
+  std::fflush(stdout);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -246,5 +284,6 @@ int main(int argc, char** argv) {
   formatTable(scans);
   speedTable(scans);
   budgetTable(scans);
+  attributeTable(scans);
   return 0;
 }

@@ -109,16 +109,28 @@ void fillDraco(const Mesh& mesh, draco::Mesh& out) {
   static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float));
   att->buffer()->Write(0, mesh.vertices_s.data(), mesh.vertices_s.size() * sizeof(Eigen::Vector3f));
   // The intensity, when the mesh has one, as Draco's GENERIC attribute of
-  // one float a vertex, kept exactly (not quantized): it is the scan's own
-  // value, and POSITION's encoding does not depend on it.
+  // one value a vertex, kept exactly (never quantized: it is the scan's own
+  // value; POSITION's encoding does not depend on it). Whole numbers in
+  // [0, 65535], what LIDARs and LAS give, go as uint16, which Draco predicts
+  // and entropy-codes (0.93 bytes a triangle more at 31k points against
+  // 2.07 as raw floats: draco_bench); anything else as float.
   if (mesh.hasIntensity()) {
     assert(mesh.intensity.size() == mesh.vertices_s.size());
+    const bool whole = std::all_of(mesh.intensity.begin(), mesh.intensity.end(), [](float v) {
+      return v >= 0 && v <= 65535 && v == std::floor(v);
+    });
     draco::GeometryAttribute intensity;
-    intensity.Init(draco::GeometryAttribute::GENERIC, nullptr, 1, draco::DT_FLOAT32, false,
-                   sizeof(float), 0);
+    intensity.Init(draco::GeometryAttribute::GENERIC, nullptr, 1,
+                   whole ? draco::DT_UINT16 : draco::DT_FLOAT32, false,
+                   whole ? sizeof(std::uint16_t) : sizeof(float), 0);
     const int id = out.AddAttribute(intensity, /*identity_mapping=*/true, n);
-    out.attribute(id)->buffer()->Write(0, mesh.intensity.data(),
-                                       mesh.intensity.size() * sizeof(float));
+    if (whole) {
+      std::vector<std::uint16_t> values(mesh.intensity.begin(), mesh.intensity.end());
+      out.attribute(id)->buffer()->Write(0, values.data(), values.size() * sizeof(std::uint16_t));
+    } else {
+      out.attribute(id)->buffer()->Write(0, mesh.intensity.data(),
+                                         mesh.intensity.size() * sizeof(float));
+    }
   }
   out.SetNumFaces(mesh.triangles.size());
   for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
@@ -161,13 +173,17 @@ Result<Mesh> fromDraco(const draco::Mesh& in, const std::string& where) {
   }
   if (const draco::PointAttribute* intensity =
           in.GetNamedAttribute(draco::GeometryAttribute::GENERIC)) {
-    if (intensity->num_components() != 1 || intensity->data_type() != draco::DT_FLOAT32)
-      return Error::corrupt(where, "Draco GENERIC attribute is not one float (the intensity)");
+    if (intensity->num_components() != 1 || (intensity->data_type() != draco::DT_FLOAT32 &&
+                                             intensity->data_type() != draco::DT_UINT16)) {
+      return Error::corrupt(where,
+                            "Draco GENERIC attribute is not one float or uint16 (the intensity)");
+    }
     out.intensity.resize(n);
     for (std::uint32_t i = 0; i < n; ++i) {
       const draco::AttributeValueIndex avi = intensity->mapped_index(draco::PointIndex(i));
+      // ConvertValue reads either type as float, refusing past the buffer.
       std::array<float, 1> v{};
-      if (avi.value() >= intensity->size() || !intensity->GetValue<float, 1>(avi, &v)) {
+      if (avi.value() >= intensity->size() || !intensity->ConvertValue<float>(avi, 1, v.data())) {
         return Error::corrupt(where,
                               "Draco point " + std::to_string(i) + " maps past the intensities");
       }

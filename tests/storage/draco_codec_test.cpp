@@ -244,6 +244,16 @@ TEST_CASE(
   for (std::size_t v = 0; v < rich_back->vertices_s.size(); ++v)
     wrong += rich_back->intensity[v] != with->mesh.intensity[nearest.index[v]];
   CHECK(wrong == 0);
+  // Intensities that are not whole numbers in [0, 65535] go as floats, exactly too.
+  Mesh fractional = with->mesh;
+  for (auto& v : fractional.intensity) v = v / 3.0f - 7.0f;
+  const auto fraction_back = decodeDraco(encodeDraco(fractional, 0.001)->bytes, "fractional");
+  REQUIRE(fraction_back.ok());
+  const Nearest same = nearestVertices(*fraction_back, fractional);
+  std::size_t off = 0;
+  for (std::size_t v = 0; v < fraction_back->vertices_s.size(); ++v)
+    off += fraction_back->intensity[v] != fractional.intensity[same.index[v]];
+  CHECK(off == 0);
   // A mesh whose intensities do not match its vertices is refused.
   Mesh short_of_one = with->mesh;
   short_of_one.intensity.pop_back();
