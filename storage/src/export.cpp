@@ -85,6 +85,14 @@ Result<MeshExport> mergeRegionMesh(Atlas& atlas, const std::vector<SubmapRecord>
       continue;
     }
     const auto offset = static_cast<std::uint32_t>(out.mesh.vertices.size());
+    // The intensity of submaps that have one; NaN for those that do not.
+    if (!part.vertex_intensity.empty() || !out.mesh.vertex_intensity.empty()) {
+      constexpr float kNone = std::numeric_limits<float>::quiet_NaN();
+      out.mesh.vertex_intensity.resize(offset, kNone);
+      if (part.vertex_intensity.empty()) part.vertex_intensity.assign(part.vertices.size(), kNone);
+      out.mesh.vertex_intensity.insert(out.mesh.vertex_intensity.end(),
+                                       part.vertex_intensity.begin(), part.vertex_intensity.end());
+    }
     out.mesh.vertices.insert(out.mesh.vertices.end(), part.vertices.begin(), part.vertices.end());
     for (auto t : part.triangles) {
       for (auto& v : t) v += offset;
@@ -133,6 +141,8 @@ Result<GlbEncoding> encodeExportGlb(const MeshExport& in, bool draco,
   for (auto c : terrain::vertexClass(m)) cls.values.push_back(static_cast<float>(c));
   options.attributes.push_back(std::move(cls));
   options.attributes.push_back({"_SLOPE_DEG", terrain::vertexSlopeDeg(m)});
+  // glTF accessors take no NaN: the intensity only when every submap had one.
+  if (m.intensityEverywhere()) options.attributes.push_back({"_INTENSITY", m.vertex_intensity});
   return encodeGlb(local, options);
 }
 

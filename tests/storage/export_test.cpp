@@ -109,3 +109,63 @@ TEST_CASE("exportRegionMesh merges the selected submaps in W and clips them to t
         ta::ErrorCode::kNotFound);
   CHECK(ta::storage::exportRegionMesh(*atlas, {}, true).error().where == "bbox");
 }
+
+TEST_CASE(
+    "a submap's intensity is exported with its vertices, in PLY and GLB, interpolated along a "
+    "clip, NaN in PLY where a submap had none") {
+  auto atlas = ta::test::memoryAtlas();
+  const ta::Scan scan = ta::test::tinyScan(1, poseAt(0, 0));
+  REQUIRE(atlas->enqueueScan(scan, 1).ok());
+  ta::meshing::MeshedScan meshed = ta::test::squareMeshed(4.0);  // x 2..6, y -2..2
+  meshed.mesh.intensity = {100, 200, 300, 400};
+  meshed.full_resolution.intensity = meshed.mesh.intensity;
+  REQUIRE(atlas->storeSubmap(ta::test::sourceOf(scan), meshed).ok());
+
+  ta::storage::RegionQuery all;
+  all.box = ta::storage::Box3::of2d(-100, -100, 100, 100);
+  auto whole = ta::storage::exportRegionMesh(*atlas, all, false);
+  REQUIRE(whole.ok());
+  const auto& m = whole->mesh;
+  REQUIRE(m.vertex_intensity.size() == m.vertexCount());
+  // Each vertex keeps its own value, wherever Draco put it.
+  for (std::size_t i = 0; i < m.vertexCount(); ++i) {
+    const bool far_x = m.vertices[i].x() > 4, far_y = m.vertices[i].y() > 0;
+    CHECK(m.vertex_intensity[i] == (far_x ? (far_y ? 300.0f : 200.0f) : (far_y ? 400.0f : 100.0f)));
+  }
+  const auto ply = ta::storage::encodeExportMesh(*whole, ta::storage::ExportFormat::kPly, {});
+  REQUIRE(ply.ok());
+  CHECK(ply->find("property float intensity") != std::string::npos);
+  for (const auto format :
+       {ta::storage::ExportFormat::kGlb, ta::storage::ExportFormat::kGlbPlain}) {
+    const auto glb = ta::storage::encodeExportMesh(*whole, format, {});
+    REQUIRE(glb.ok());
+    CHECK(glb->find("\"_INTENSITY\"") != std::string::npos);
+  }
+
+  // Cut at x = 4 (half way): the new corners take the mean of their edge's ends.
+  ta::storage::RegionQuery half;
+  half.box = ta::storage::Box3::of2d(0, -10, 4, 10);
+  auto clipped = ta::storage::exportRegionMesh(*atlas, half, true);
+  REQUIRE(clipped.ok());
+  const auto& c = clipped->mesh;
+  REQUIRE(c.vertex_intensity.size() == c.vertexCount());
+  for (std::size_t i = 0; i < c.vertexCount(); ++i) {
+    if (c.vertices[i].x() != Approx(4.0)) continue;
+    // The bottom edge (100 to 200), the diagonal (100 to 300), the top edge (400 to 300).
+    const double y = c.vertices[i].y();
+    CHECK(c.vertex_intensity[i] == Approx(y < -1 ? 150.0 : y < 1 ? 200.0 : 350.0));
+  }
+
+  // A second submap without intensity: NaN at its vertices, and no GLB attribute.
+  addSquare(*atlas, 2, poseAt(10, 0), 1.0);
+  auto mixed = ta::storage::exportRegionMesh(*atlas, all, false);
+  REQUIRE(mixed.ok());
+  REQUIRE(mixed->mesh.vertex_intensity.size() == mixed->mesh.vertexCount());
+  std::size_t none = 0;
+  for (const float v : mixed->mesh.vertex_intensity) none += std::isnan(v);
+  CHECK(none == 4);
+  CHECK_FALSE(mixed->mesh.intensityEverywhere());
+  const auto glb = ta::storage::encodeExportMesh(*mixed, ta::storage::ExportFormat::kGlb, {});
+  REQUIRE(glb.ok());
+  CHECK(glb->find("\"_INTENSITY\"") == std::string::npos);
+}

@@ -742,14 +742,20 @@ std::string writePly(const PointCloud& cloud, PlyEncoding encoding) {
 }
 
 std::string writeMeshPly(const Mesh& mesh) {
+  assert(mesh.intensity.empty() || mesh.intensity.size() == mesh.vertices_s.size());
+  const bool with_intensity =
+      mesh.intensity.size() == mesh.vertices_s.size() && mesh.hasIntensity();
+  PlyWriter::Element vertex{"vertex", mesh.vertices_s.size(), {{"x"}, {"y"}, {"z"}}};
+  if (with_intensity) vertex.properties.push_back({"intensity"});
   PlyWriter ply(PlyEncoding::kBinaryLittleEndian,
-                {{"vertex", mesh.vertices_s.size(), {{"x"}, {"y"}, {"z"}}},
-                 {"face", mesh.triangles.size(), {}, true}});
-  ply.reserve(mesh.vertices_s.size() * 12 + mesh.triangles.size() * 13);
-  for (const Eigen::Vector3f& v : mesh.vertices_s) {
+                {vertex, {"face", mesh.triangles.size(), {}, true}});
+  ply.reserve(mesh.vertices_s.size() * (with_intensity ? 16 : 12) + mesh.triangles.size() * 13);
+  for (std::size_t i = 0; i < mesh.vertices_s.size(); ++i) {
+    const Eigen::Vector3f& v = mesh.vertices_s[i];
     ply.put(v.x());
     ply.put(v.y());
     ply.put(v.z());
+    if (with_intensity) ply.put(mesh.intensity[i]);
   }
   for (const Triangle& t : mesh.triangles) ply.putTriangle(t);
   return ply.take();

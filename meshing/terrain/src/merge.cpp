@@ -38,22 +38,27 @@ struct HalfPlane {
   double side(const Eigen::Vector3d& p) const { return sign * (p[axis] - at); }
 };
 
-// A polygon corner: its position and, for an original vertex, its index.
+// A polygon corner: its position, its intensity (0 without one) and, for an
+// original vertex, its index.
 struct Corner {
   Eigen::Vector3d p;
   std::uint32_t index;  // kCut for a new vertex
+  float intensity = 0;
 };
 constexpr std::uint32_t kCut = std::numeric_limits<std::uint32_t>::max();
 
-// Where the segment p-q meets the plane. The endpoints are put in a fixed
-// order first, so both triangles that share the segment compute the very
-// same point and the weld below joins them.
-Eigen::Vector3d cutPoint(const HalfPlane& h, Eigen::Vector3d p, Eigen::Vector3d q) {
-  if (std::tie(q.x(), q.y(), q.z()) < std::tie(p.x(), p.y(), p.z())) std::swap(p, q);
+// Where the segment a-b meets the plane, its intensity interpolated. The
+// endpoints are put in a fixed order first, so both triangles that share the
+// segment compute the very same point and the weld below joins them.
+Corner cutPoint(const HalfPlane& h, Corner a, Corner b) {
+  const Eigen::Vector3d &p0 = a.p, &q0 = b.p;
+  if (std::tie(q0.x(), q0.y(), q0.z()) < std::tie(p0.x(), p0.y(), p0.z())) std::swap(a, b);
+  const Eigen::Vector3d &p = a.p, &q = b.p;
   const double t = (h.at - p[h.axis]) / (q[h.axis] - p[h.axis]);
   Eigen::Vector3d r = p + t * (q - p);
   r[h.axis] = h.at;  // exactly on the box edge
-  return r;
+  const auto intensity = static_cast<float>(a.intensity + t * (b.intensity - a.intensity));
+  return {r, kCut, intensity};
 }
 
 }  // namespace
@@ -65,6 +70,7 @@ void appendPart(MergedMesh& out, const Mesh& mesh_s, const Pose& T_WS, std::int6
   std::vector<Eigen::Vector3d> w(mesh_s.vertices_s.size());
   for (std::size_t i = 0; i < w.size(); ++i) w[i] = T_WS.apply(mesh_s.vertices_s[i].cast<double>());
   const std::int16_t cls = terrain_class ? static_cast<std::int16_t>(*terrain_class) : kNoClass;
+  const std::size_t first_vertex = out.vertices.size();
   for (const auto& t : mesh_s.triangles) {
     Triangle mapped;
     for (int k = 0; k < 3; ++k) {
@@ -78,6 +84,23 @@ void appendPart(MergedMesh& out, const Mesh& mesh_s, const Pose& T_WS, std::int6
     }
     pushFace(out, mapped, part, cls, slopeDegOf(w[t[0]], w[t[1]], w[t[2]]));
   }
+  // The intensity of the vertices just appended, in the order they were.
+  if (mesh_s.hasIntensity() || !out.vertex_intensity.empty()) {
+    assert(!mesh_s.hasIntensity() || mesh_s.intensity.size() == mesh_s.vertices_s.size());
+    out.vertex_intensity.resize(first_vertex, std::numeric_limits<float>::quiet_NaN());
+    out.vertex_intensity.resize(out.vertices.size(), std::numeric_limits<float>::quiet_NaN());
+    if (mesh_s.hasIntensity()) {
+      for (std::size_t i = 0; i < index.size(); ++i) {
+        if (index[i] != kUnused) out.vertex_intensity[index[i]] = mesh_s.intensity[i];
+      }
+    }
+  }
+}
+
+bool MergedMesh::intensityEverywhere() const {
+  return !vertex_intensity.empty() && vertex_intensity.size() == vertices.size() &&
+         std::none_of(vertex_intensity.begin(), vertex_intensity.end(),
+                      [](float v) { return std::isnan(v); });
 }
 
 MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double max_x, double max_y) {
@@ -91,24 +114,30 @@ MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double ma
   std::vector<std::uint32_t> kept(in.vertices.size(), kUnused);
   // Cut vertices welded by (part, exact position).
   std::map<std::tuple<std::int64_t, double, double, double>, std::uint32_t> welded;
+  const bool with_intensity = !in.vertex_intensity.empty();
   auto keep = [&](const Corner& c, std::int64_t part) {
     if (c.index != kCut) {
       if (kept[c.index] == kUnused) {
         kept[c.index] = static_cast<std::uint32_t>(out.vertices.size());
         out.vertices.push_back(c.p);
+        if (with_intensity) out.vertex_intensity.push_back(c.intensity);
       }
       return kept[c.index];
     }
     const auto [it, inserted] = welded.try_emplace({part, c.p.x(), c.p.y(), c.p.z()},
                                                    static_cast<std::uint32_t>(out.vertices.size()));
-    if (inserted) out.vertices.push_back(c.p);
+    if (inserted) {
+      out.vertices.push_back(c.p);
+      if (with_intensity) out.vertex_intensity.push_back(c.intensity);
+    }
     return it->second;
   };
   std::vector<Corner> poly, next;
   for (std::size_t f = 0; f < in.triangles.size(); ++f) {
     const Triangle& t = in.triangles[f];
     poly.clear();
-    for (auto i : t) poly.push_back({in.vertices[i], i});
+    for (auto i : t)
+      poly.push_back({in.vertices[i], i, with_intensity ? in.vertex_intensity[i] : 0});
     for (const auto& h : planes) {
       next.clear();
       for (std::size_t k = 0; k < poly.size(); ++k) {
@@ -116,7 +145,7 @@ MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double ma
         const Corner& b = poly[(k + 1) % poly.size()];
         const double sa = h.side(a.p), sb = h.side(b.p);
         if (sa <= 0) next.push_back(a);
-        if ((sa < 0 && sb > 0) || (sa > 0 && sb < 0)) next.push_back({cutPoint(h, a.p, b.p), kCut});
+        if ((sa < 0 && sb > 0) || (sa > 0 && sb < 0)) next.push_back(cutPoint(h, a, b));
       }
       poly.swap(next);
       if (poly.size() < 3) break;
@@ -168,23 +197,29 @@ std::vector<float> vertexSlopeDeg(const MergedMesh& mesh) {
 std::string writeMergedPly(const MergedMesh& mesh, const std::vector<std::string>& comments) {
   using formats::PlyWriter;
   using Scalar = PlyWriter::Scalar;
-  formats::PlyWriter ply(
-      formats::PlyEncoding::kBinaryLittleEndian,
-      {{"vertex",
-        mesh.vertices.size(),
-        {{"x", Scalar::kDouble}, {"y", Scalar::kDouble}, {"z", Scalar::kDouble}}},
-       {"face",
-        mesh.triangles.size(),
-        {{"submap_id", Scalar::kInt},
-         {"terrain_class", Scalar::kUchar},
-         {"slope_deg", Scalar::kFloat}},
-        true}},
-      comments);
+  const bool with_intensity =
+      mesh.vertex_intensity.size() == mesh.vertices.size() && !mesh.vertex_intensity.empty();
+  PlyWriter::Element vertex{
+      "vertex",
+      mesh.vertices.size(),
+      {{"x", Scalar::kDouble}, {"y", Scalar::kDouble}, {"z", Scalar::kDouble}}};
+  if (with_intensity) vertex.properties.push_back({"intensity", Scalar::kFloat});
+  formats::PlyWriter ply(formats::PlyEncoding::kBinaryLittleEndian,
+                         {vertex,
+                          {"face",
+                           mesh.triangles.size(),
+                           {{"submap_id", Scalar::kInt},
+                            {"terrain_class", Scalar::kUchar},
+                            {"slope_deg", Scalar::kFloat}},
+                           true}},
+                         comments);
   ply.reserve(mesh.vertices.size() * 24 + mesh.triangles.size() * 22);
-  for (const auto& v : mesh.vertices) {
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const Eigen::Vector3d& v = mesh.vertices[i];
     ply.put(v.x());
     ply.put(v.y());
     ply.put(v.z());
+    if (with_intensity) ply.put(mesh.vertex_intensity[i]);
   }
   for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
     ply.putTriangle(mesh.triangles[f]);

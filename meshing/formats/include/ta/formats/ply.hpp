@@ -27,8 +27,9 @@ Result<PointCloud> readPly(std::string_view bytes);
 // Writes x, y, z as float (and intensity as float when the cloud has it).
 std::string writePly(const PointCloud& cloud, PlyEncoding encoding);
 
-// Writes the mesh as binary little-endian PLY: float x, y, z per vertex and a
-// `vertex_indices` list (uchar count, uint index) per face.
+// Writes the mesh as binary little-endian PLY: float x, y, z per vertex (and
+// a float `intensity` when the mesh has one) and a `vertex_indices` list
+// (uchar count, uint index) per face.
 std::string writeMeshPly(const Mesh& mesh);
 
 // The PLY writer: the header from the elements and comments, then the caller

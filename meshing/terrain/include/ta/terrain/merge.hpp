@@ -32,8 +32,13 @@ struct MergedMesh {
   std::vector<std::int64_t> face_part;    // per triangle: the part id given to appendPart
   std::vector<std::int16_t> face_class;   // per triangle: TerrainClass value, or kNoClass
   std::vector<float> face_slope_deg;      // per triangle: slope in W, [0, 90]
+  // Per vertex, the scan's intensity (Mesh::intensity): empty while no part
+  // had one, else one a vertex, NaN at the vertices of parts that had none.
+  std::vector<float> vertex_intensity;
 
   std::size_t vertexCount() const { return vertices.size(); }
+  // Whether every vertex has an intensity (some part had one, every part did).
+  bool intensityEverywhere() const;
   std::size_t triangleCount() const { return triangles.size(); }
 };
 
@@ -54,10 +59,10 @@ void appendPart(MergedMesh& out, const Mesh& mesh_s, const Pose& T_WS, std::int6
 // cut along it (Sutherland-Hodgman in xy, new vertices interpolated in 3D
 // along the cut edges, so they lie on the original surface; each piece is a
 // convex polygon fanned into triangles that keep their parent's
-// attributes). Cut vertices are shared by the neighbouring triangles of the
-// same part (the cut of a shared edge is computed identically on both
-// sides), so clipping opens no cracks. Pieces of no area are dropped.
-// Precondition: min_x <= max_x, min_y <= max_y, all finite (asserted).
+// attributes; a cut vertex's intensity is interpolated along its edge). Cut vertices are shared by
+// the neighbouring triangles of the same part (the cut of a shared edge is computed identically on
+// both sides), so clipping opens no cracks. Pieces of no area are dropped. Precondition: min_x <=
+// max_x, min_y <= max_y, all finite (asserted).
 MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double max_x, double max_y);
 
 // Per-vertex attributes for formats that have no per-face ones (glTF):
@@ -67,7 +72,8 @@ MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double ma
 std::vector<std::int16_t> vertexClass(const MergedMesh& mesh);
 std::vector<float> vertexSlopeDeg(const MergedMesh& mesh);
 
-// Binary little-endian PLY: double x, y, z per vertex; per face the
+// Binary little-endian PLY: double x, y, z per vertex (and float intensity
+// when a part had one, NaN where a part had none); per face the
 // `vertex_indices` list (uchar count, uint index), `int submap_id` (the
 // part), `uchar terrain_class` (0 flat, 1 hill, 2 obstacles, 255
 // unclassified) and `float slope_deg`. `comments` become "comment" lines.
