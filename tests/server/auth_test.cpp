@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "storage/fixtures.hpp"
 #include "support/atlasd_process.hpp"
