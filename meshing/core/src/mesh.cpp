@@ -30,6 +30,9 @@ std::vector<std::uint32_t> compactVertices(Mesh& mesh) {
   std::vector<Eigen::Vector3f> kept(old_index.size());
   for (std::size_t i = 0; i < old_index.size(); ++i) kept[i] = mesh.vertices_s[old_index[i]];
   mesh.vertices_s = std::move(kept);
+  // An intensity that does not match the vertices (a caller added vertices
+  // without one) is dropped rather than read past.
+  if (mesh.intensity.size() != new_index.size()) mesh.intensity.clear();
   if (mesh.hasIntensity()) {
     std::vector<float> intensity(old_index.size());
     for (std::size_t i = 0; i < old_index.size(); ++i) intensity[i] = mesh.intensity[old_index[i]];
