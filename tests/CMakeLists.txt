@@ -47,6 +47,7 @@ ta_add_test_binary(meshing_tests
     meshing/bounds_test.cpp
     meshing/surface_proof_test.cpp
     meshing/surface_campaign_test.cpp
+    meshing/levels_test.cpp
   LIBS ta_meshing ta_formats ta_terrain ta_sim nlohmann_json::nlohmann_json)
 # pcd_test reads PCD files PCL wrote (meshing/pcl_fixtures/make_fixtures.sh).
 target_compile_definitions(meshing_tests PRIVATE

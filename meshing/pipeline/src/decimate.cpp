@@ -99,9 +99,17 @@ Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const Decimat
 
 Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const DecimationParams& params,
                                   const std::vector<std::uint8_t>& keep) {
+  std::vector<DecimationLevel> none;
+  return decimate(input, output, params, keep, none);
+}
+
+Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const DecimationParams& params,
+                                  const std::vector<std::uint8_t>& keep,
+                                  std::vector<DecimationLevel>& levels) {
   if (&input == &output) {
+    if (!levels.empty()) return Error::invalid("levels", "need an output apart from the input");
     Mesh copy = std::move(output);
-    auto report = decimate(copy, output, params, keep);
+    auto report = decimate(copy, output, params, keep, levels);
     if (!report.ok()) output = std::move(copy);
     return report;
   }
@@ -109,6 +117,15 @@ Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const Decimat
   TA_RETURN_IF_ERROR(validateDecimationParams(params));
   if (!keep.empty() && keep.size() != input.vertices_s.size())
     return Error::invalid("decimate", "keep holds one entry per vertex");
+  for (std::size_t i = 0; i < levels.size(); ++i) {
+    const double below =
+        i == 0 ? params.max_error_m - params.reserved_error_m : levels[i - 1].bound_m;
+    const auto& l = levels[i];
+    if (!std::isfinite(l.bound_m) || !(l.bound_m > below) || l.bound_m > 10)
+      return Error::invalid("levels", "bounds must ascend, above the decimation's, at most 10 m");
+    if (!std::isfinite(l.target_ratio) || l.target_ratio < 0 || l.target_ratio >= 1)
+      return Error::invalid("levels.target_ratio", "must be within [0, 1)");
+  }
   // Corners pack a triangle index in 30 bits (triOf), and the fans' array
   // (at most 15 corners a triangle) takes 32-bit offsets: 2^27 triangles is
   // 1.5 GiB of indices, far past any scan.
@@ -139,6 +156,9 @@ Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const Decimat
   // the measurement.
   std::vector<Eigen::Vector3f> input_points;
   std::vector<std::uint32_t> hints;
+  // With levels, the output's snapshot, kept apart while the decimator
+  // still works on `output` itself.
+  Mesh checkpoint;
   {
     // Strips first, each toward the target with its seams frozen, then the
     // whole mesh with the seams free, from where the strips left it. The
@@ -175,14 +195,50 @@ Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const Decimat
     const auto target_vertices = static_cast<std::size_t>(std::ceil(
         static_cast<double>(report.vertices_before) * (1.0 - params.target_ratio) - 1e-9));
     report.stopped_by_bound = !decimator.run(target_vertices);
-    decimator.writeBack(input_points, hints);
+    if (levels.empty()) {
+      decimator.writeBack(input_points, hints);
+    } else {
+      // The output first, then each checkpoint of the continued run; the
+      // points and hints of each measure it as the output's are measured.
+      decimator.snapshot(checkpoint, input_points, hints);
+      std::vector<Eigen::Vector3f> level_points;
+      std::vector<std::uint32_t> level_hints;
+      for (auto& level : levels) {
+        DecimationReport& r = level.report;
+        r = DecimationReport{};
+        r.bound_m = level.bound_m;
+        r.vertices_before = report.vertices_before;
+        r.triangles_before = report.triangles_before;
+        decimator.raiseBound(level.bound_m);
+        const auto target = static_cast<std::size_t>(
+            std::ceil(static_cast<double>(r.vertices_before) * (1.0 - level.target_ratio) - 1e-9));
+        r.stopped_by_bound = !decimator.run(target);
+        decimator.snapshot(level.mesh, level_points, level_hints);
+        r.vertices_after = level.mesh.vertices_s.size();
+        r.triangles_after = level.mesh.triangles.size();
+        r.achieved_ratio =
+            1.0 - static_cast<double>(r.vertices_after) / static_cast<double>(r.vertices_before);
+        r.measured_max_error_m =
+            measureMaxErrorFrom(level_points, level.mesh, level_hints, params.threads);
+        if (!(r.measured_max_error_m <= r.bound_m)) {
+          char detail[128];
+          std::snprintf(detail, sizeof detail,
+                        "level: measured max error %.9g m exceeds the bound %.9g m",
+                        r.measured_max_error_m, r.bound_m);
+          output = Mesh{};
+          return Error::internal("decimate", detail);
+        }
+      }
+    }
   }
+  if (!levels.empty()) output = std::move(checkpoint);
   report.vertices_after = output.vertices_s.size();
   report.triangles_after = output.triangles.size();
   report.achieved_ratio = 1.0 - static_cast<double>(report.vertices_after) /
                                     static_cast<double>(report.vertices_before);
   report.measured_max_error_m = measureMaxErrorFrom(input_points, output, hints, params.threads);
   if (!(report.measured_max_error_m <= report.bound_m)) {
+    output = Mesh{};
     char detail[128];
     std::snprintf(detail, sizeof detail, "measured max error %.9g m exceeds the bound %.9g m",
                   report.measured_max_error_m, report.bound_m);

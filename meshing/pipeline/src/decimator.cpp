@@ -318,6 +318,13 @@ bool Decimator::run(std::size_t target_vertices) {
   return alive_ <= target_vertices;
 }
 
+void Decimator::raiseBound(double bound_m) {
+  const double bound_sq = std::pow(bound_m * (1.0 - 1e-6), 2);
+  assert(bound_sq >= bound_sq_);
+  bound_sq_ = bound_sq;
+  surface_sq_ = std::pow(std::max(bound_m - kSurfaceMarginM, 0.0), 2);
+}
+
 std::size_t Decimator::movableCount() const {
   std::size_t n = 0;
   for (std::uint32_t v = 0; v < state_.size(); ++v)
@@ -818,6 +825,34 @@ void Decimator::writeBack(std::vector<Eigen::Vector3f>& points, std::vector<std:
     mesh_.vertices_s[v] = {hot_[v].x, hot_[v].y, hot_[v].z};
   LargeVector<Hot>().swap(hot_);
   compactVertices(mesh_);
+}
+
+void Decimator::snapshot(Mesh& out, std::vector<Eigen::Vector3f>& points,
+                         std::vector<std::uint32_t>& hints) const {
+  std::vector<std::uint32_t> new_index(tris_.size(), kNone);
+  std::uint32_t kept = 0;
+  for (std::size_t t = 0; t < tris_.size(); ++t) {
+    if (tri_alive_[t]) new_index[t] = kept++;
+  }
+  const std::vector<std::uint32_t> near = nearTriangles(new_index);
+  hints.clear();
+  hints.reserve(inputs_);
+  points.clear();
+  points.reserve(inputs_);
+  for (std::uint32_t v = 0; v < hot_.size(); ++v) {
+    if (!used_[v]) continue;
+    hints.push_back(v >= live_ || fan_.empty(v) ? near[v] : new_index[triOf(fan_[v].front())]);
+    points.emplace_back(hot_[v].x, hot_[v].y, hot_[v].z);
+  }
+  out = Mesh{};
+  out.triangles.reserve(kept);
+  for (std::size_t t = 0; t < tris_.size(); ++t) {
+    if (tri_alive_[t]) out.triangles.push_back(tris_[t]);
+  }
+  out.vertices_s.resize(hot_.size());
+  for (std::size_t v = 0; v < hot_.size(); ++v)
+    out.vertices_s[v] = {hot_[v].x, hot_[v].y, hot_[v].z};
+  compactVertices(out);
 }
 
 // Frees what only the collapses needed.

@@ -124,6 +124,18 @@ class Decimator {
   // bound. Returns whether the target was reached.
   bool run(std::size_t target_vertices);
 
+  // Raises the bound (bound_m at least the one given so far) for a run that
+  // continues from where the last one stopped: every point filed on a
+  // triangle is within the old bound of it, so within the new one, and the
+  // bookkeeping carries on unchanged (the levels of detail, decimate.hpp).
+  void raiseBound(double bound_m);
+
+  // The mesh as it stands, compacted as writeBack compacts it, into `out`,
+  // with the input points and a hint per point as writeBack gives them;
+  // nothing is released, so run may continue after it.
+  void snapshot(Mesh& out, std::vector<Eigen::Vector3f>& points,
+                std::vector<std::uint32_t>& hints) const;
+
   // The vertices some triangle uses: the input points the bound is for.
   std::size_t inputCount() const { return inputs_; }
   // Vertices alive now, and those of them not frozen.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -36,7 +37,147 @@ MeshedScan finishStatistics(MeshedScan& out, const Scan& scan, const MeshingPara
   return std::move(out);
 }
 
+// A level's bound: its promise less the share kept for Draco.
+double levelBoundM(const LevelParams& levels, std::size_t i) {
+  return levels.max_error_m[i] * (1.0 - levels.reserved_share);
+}
+
+// The share of a level's bound its decimation works to; the proof holds it
+// to the whole bound. Over coarse triangles the proof subdivides until the
+// slack between what it finds and the bound covers a piece's size, so a
+// level decimated right up to its bound costs it ten times more.
+constexpr double kLevelDecimationShare = 0.8;
+
+// A mesh whose direction (b) is proven: every point of it within error_m
+// of the reference surface.
+struct Proven {
+  const Mesh* mesh;
+  double error_m;
+};
+
+// Proving a coarse level against the full-resolution surface costs seconds
+// (each of its large triangles meets thousands of reference triangles
+// within its bound); against a finer proven mesh, a tenth of it. The
+// triangle inequality: a point within d of a surface within e of the
+// reference is within d + e of it. A finer mesh serves when its own error
+// is at most this share of the level's bound, which leaves most of the
+// slack between the decimation's bound (kLevelDecimationShare) and the
+// proof's to the level itself.
+constexpr double kViaErrorShare = 0.1;
+
+// Whether every vertex of `coarse` is one of `fine`'s (the proof walks from
+// its corners' fans in the reference).
+bool verticesWithin(const Mesh& coarse, const Mesh& fine) {
+  std::vector<Eigen::Vector3f> sorted = fine.vertices_s;
+  const auto less = [](const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
+    return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
+  };
+  std::sort(sorted.begin(), sorted.end(), less);
+  return std::all_of(coarse.vertices_s.begin(), coarse.vertices_s.end(), [&](const auto& v) {
+    return std::binary_search(sorted.begin(), sorted.end(), v, less);
+  });
+}
+
+// Direction (b) of `level` to bound_m through the coarsest of `finer`
+// (finest first) that kViaErrorShare allows: fills the level's surface
+// figures and returns true when that proves it, else false (nothing
+// changed but the report's surface_proof_seconds).
+bool proveVia(const std::vector<Proven>& finer, MeshLevel& level, double bound_m,
+              unsigned threads) {
+  const auto start = std::chrono::steady_clock::now();
+  for (auto it = finer.rbegin(); it != finer.rend(); ++it) {
+    if (!(it->error_m > 0) || it->error_m > kViaErrorShare * bound_m) continue;
+    if (!verticesWithin(level.mesh, *it->mesh)) continue;
+    SurfaceProofParams proof_params;
+    proof_params.bound_m = bound_m - it->error_m;
+    proof_params.threads = threads;
+    const SurfaceProof proof = proveSurfaceBound(level.mesh, *it->mesh, proof_params);
+    level.report.surface_proof_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!proof.unproven_triangles.empty()) return false;
+    level.report.surface_error_proven_m = proof.proven_m + it->error_m;
+    level.report.surface_error_attained_m = proof.attained_m;
+    level.report.surface_triangles_unproven = 0;
+    level.reference_error_m = it->error_m;
+    return true;
+  }
+  return false;
+}
+
+// Direction (b), proven and enforced on `mesh`, decimated from `reference`
+// with `decimation` (report its DecimationReport), to proof_bound_m: where a
+// triangle is not proven, the reference triangles under it are kept as they
+// are (their vertices never removed) and the decimation runs again, until
+// all are proven; fills report's surface_error_* and repair fields. With
+// `levels`, each decimation again continues into them (decimate.hpp). (The
+// scan's mesh does not: a repair keeps every vertex of the mesh before it,
+// which would keep them in its levels too; the first decimation's levels
+// have their vertices among the repaired mesh's all the same.)
+Status enforceSurface(const Mesh& reference, Mesh& mesh, DecimationReport& report,
+                      const DecimationParams& decimation, double proof_bound_m,
+                      std::vector<DecimationLevel>* levels) {
+  SurfaceProofParams proof_params;
+  proof_params.bound_m = proof_bound_m;
+  proof_params.threads = decimation.threads;
+  const auto proof_start = std::chrono::steady_clock::now();
+  // A repair leaves most triangles as they were: their proofs are kept.
+  SurfaceProofCache proven;
+  SurfaceProof proof = proveSurfaceBound(mesh, reference, proof_params, &proven);
+  std::vector<std::uint8_t> keep;
+  int repairs = 0;
+  const std::size_t vertices_before = report.vertices_before;
+  while (!proof.unproven_triangles.empty()) {
+    keep.resize(reference.vertices_s.size(), 0);
+    // The few vertices under the worst points first; where those are kept
+    // already, every one under the unproven triangles; then all.
+    bool grew = false;
+    for (const auto* list : {&proof.restore_first, &proof.restore_vertices}) {
+      for (const auto v : *list) {
+        grew = grew || !keep[v];
+        keep[v] = 1;
+      }
+      if (grew) break;
+    }
+    if (!grew || repairs == kMaxSurfaceRepairs) std::fill(keep.begin(), keep.end(), 1);
+    ++repairs;
+    // The kept vertices hold the last mesh's own: remove all the others it
+    // can, so the parts that held come out as sparse as before rather than
+    // squeezed to make room for the kept ones.
+    const auto kept = static_cast<double>(std::count(keep.begin(), keep.end(), 1));
+    const double inputs = static_cast<double>(std::max<std::size_t>(vertices_before, 1));
+    DecimationParams again = decimation;
+    again.target_ratio = std::clamp(1.0 - kept / inputs, 0.0, decimation.target_ratio);
+    if (levels && !levels->empty()) {
+      TA_ASSIGN_OR_RETURN(report, decimate(reference, mesh, again, keep, *levels));
+    } else {
+      TA_ASSIGN_OR_RETURN(report, decimate(reference, mesh, again, keep));
+    }
+    proof = proveSurfaceBound(mesh, reference, proof_params, &proven);
+    if (repairs > kMaxSurfaceRepairs) break;  // everything kept: the reference itself
+  }
+  // A repair decimates toward a target of its own: the report says whether
+  // the scan's target was met.
+  if (repairs > 0) {
+    report.stopped_by_bound = report.achieved_ratio < decimation.target_ratio - 1e-9;
+  }
+  report.surface_error_proven_m = proof.proven_m;
+  report.surface_error_attained_m = proof.attained_m;
+  report.surface_triangles_unproven = proof.unproven_triangles.size();
+  report.surface_repairs = repairs;
+  report.surface_kept_vertices = static_cast<std::size_t>(std::count(keep.begin(), keep.end(), 1));
+  report.surface_proof_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - proof_start).count();
+  return {};
+}
+
 }  // namespace
+
+bool levelFits(const MeshingParams& params, double max_error_m) {
+  // The level's working bound must stay over the decimation's.
+  return std::isfinite(max_error_m) && max_error_m <= 10 &&
+         max_error_m * (1.0 - params.levels.reserved_share) * kLevelDecimationShare >
+             params.decimation.max_error_m - params.decimation.reserved_error_m;
+}
 
 Status validateMeshingParams(const MeshingParams& params) {
   TA_RETURN_IF_ERROR(validateCropParams(params.crop, "crop"));
@@ -45,6 +186,19 @@ Status validateMeshingParams(const MeshingParams& params) {
   TA_RETURN_IF_ERROR(validateStatisticsParams(params.statistics, "statistics"));
   if (params.threads < 1 || params.threads > 256)
     return Error::invalid("threads", "must be within [1, 256]");
+  const auto& levels = params.levels;
+  if (!std::isfinite(levels.target_ratio) || levels.target_ratio < 0 || levels.target_ratio >= 1)
+    return Error::invalid("levels.target_ratio", "must be within [0, 1)");
+  if (!std::isfinite(levels.reserved_share) || levels.reserved_share < 0 ||
+      levels.reserved_share > 0.5)
+    return Error::invalid("levels.reserved_share", "must be within [0, 0.5]");
+  double below = params.decimation.max_error_m;
+  for (const double e : levels.max_error_m) {
+    if (!std::isfinite(e) || !(e > below) || !levelFits(params, e))
+      return Error::invalid("levels.max_error_m",
+                            "must ascend, each over decimation.max_error_m, at most 10 m");
+    below = e;
+  }
   return {};
 }
 
@@ -79,64 +233,47 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   decimation.threads = params.threads;
   decimation.surface_check = decimation.surface_check || params.prove_surface;
   decimation.surface_check_incidence_deg = params.shadow.max_incidence_deg;
-  TA_ASSIGN_OR_RETURN(out.report.decimation, decimate(out.full_resolution, out.mesh, decimation));
+  std::vector<DecimationLevel> levels(params.levels.max_error_m.size());
+  for (std::size_t i = 0; i < levels.size(); ++i) {
+    levels[i].bound_m = levelBoundM(params.levels, i) * kLevelDecimationShare;
+    levels[i].target_ratio = params.levels.target_ratio;
+  }
+  TA_ASSIGN_OR_RETURN(out.report.decimation,
+                      decimate(out.full_resolution, out.mesh, decimation, {}, levels));
   clock.lap("decimate");
 
-  if (!params.prove_surface) return finishStatistics(out, scan, params, clock);
-  // Direction (b), proven and enforced: where a triangle is not proven, the
-  // reference triangles under it are kept as they are (their vertices never
-  // removed) and the decimation runs again, until all are proven.
-  SurfaceProofParams proof_params;
-  proof_params.bound_m = out.report.decimation.bound_m;
-  proof_params.threads = params.threads;
-  const auto proof_start = std::chrono::steady_clock::now();
-  // A repair leaves most triangles as they were: their proofs are kept.
-  SurfaceProofCache proven;
-  SurfaceProof proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params, &proven);
-  std::vector<std::uint8_t> keep;
-  int repairs = 0;
-  const std::size_t vertices_before = out.report.decimation.vertices_before;
-  while (!proof.unproven_triangles.empty()) {
-    keep.resize(out.full_resolution.vertices_s.size(), 0);
-    // The few vertices under the worst points first; where those are kept
-    // already, every one under the unproven triangles; then all.
-    bool grew = false;
-    for (const auto* list : {&proof.restore_first, &proof.restore_vertices}) {
-      for (const auto v : *list) {
-        grew = grew || !keep[v];
-        keep[v] = 1;
+  if (params.prove_surface) {
+    TA_RETURN_IF_ERROR(enforceSurface(out.full_resolution, out.mesh, out.report.decimation,
+                                      decimation, out.report.decimation.bound_m, nullptr));
+    clock.lap("surface_proof");
+  }
+  if (!levels.empty()) {
+    // Each level is proven against the coarsest finer mesh already proven
+    // close enough (the triangle inequality), else against the reference.
+    std::vector<Proven> finer;
+    out.levels.reserve(levels.size());  // `finer` points into it
+    if (params.prove_surface)
+      finer.push_back({&out.mesh, out.report.decimation.surface_error_proven_m});
+    for (std::size_t i = 0; i < levels.size(); ++i) {
+      MeshLevel& level = out.levels.emplace_back();
+      level.max_error_m = params.levels.max_error_m[i];
+      level.mesh = std::move(levels[i].mesh);
+      level.report = levels[i].report;
+      if (!params.prove_surface) continue;
+      const double bound_m = levelBoundM(params.levels, i);
+      if (!proveVia(finer, level, bound_m, params.threads)) {
+        DecimationParams at_level = decimation;
+        at_level.max_error_m = level.report.bound_m;
+        at_level.reserved_error_m = 0;
+        at_level.target_ratio = params.levels.target_ratio;
+        TA_RETURN_IF_ERROR(enforceSurface(out.full_resolution, level.mesh, level.report, at_level,
+                                          bound_m, nullptr));
+        level.reference_error_m = 0;
       }
-      if (grew) break;
+      finer.push_back({&level.mesh, level.report.surface_error_proven_m});
     }
-    if (!grew || repairs == kMaxSurfaceRepairs) std::fill(keep.begin(), keep.end(), 1);
-    ++repairs;
-    // The kept vertices hold the last mesh's own: remove all the others it
-    // can, so the parts that held come out as sparse as before rather than
-    // squeezed to make room for the kept ones.
-    const auto kept = static_cast<double>(std::count(keep.begin(), keep.end(), 1));
-    const double inputs = static_cast<double>(std::max<std::size_t>(vertices_before, 1));
-    DecimationParams again = decimation;
-    again.target_ratio = std::clamp(1.0 - kept / inputs, 0.0, decimation.target_ratio);
-    TA_ASSIGN_OR_RETURN(out.report.decimation,
-                        decimate(out.full_resolution, out.mesh, again, keep));
-    proof = proveSurfaceBound(out.mesh, out.full_resolution, proof_params, &proven);
-    if (repairs > kMaxSurfaceRepairs) break;  // everything kept: the reference itself
+    clock.lap("levels");
   }
-  // A repair decimates toward a target of its own: the report says whether
-  // the scan's target was met.
-  if (repairs > 0) {
-    out.report.decimation.stopped_by_bound =
-        out.report.decimation.achieved_ratio < decimation.target_ratio - 1e-9;
-  }
-  out.report.decimation.surface_error_proven_m = proof.proven_m;
-  out.report.decimation.surface_error_attained_m = proof.attained_m;
-  out.report.decimation.surface_triangles_unproven = proof.unproven_triangles.size();
-  out.report.decimation.surface_repairs = repairs;
-  out.report.decimation.surface_kept_vertices =
-      static_cast<std::size_t>(std::count(keep.begin(), keep.end(), 1));
-  out.report.decimation.surface_proof_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - proof_start).count();
-  clock.lap("surface_proof");
   return finishStatistics(out, scan, params, clock);
 }
 

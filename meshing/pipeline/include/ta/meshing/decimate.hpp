@@ -93,6 +93,32 @@ Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const Decimat
 Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const DecimationParams& params,
                                   const std::vector<std::uint8_t>& keep);
 
+// A level of detail (DESIGN.md; the levels of issue 22): a checkpoint of the
+// decimation continued past its own bound. The caller sets bound_m and
+// target_ratio; decimate fills the rest.
+struct DecimationLevel {
+  double bound_m = 0;           // the bound this checkpoint was decimated to, > the decimation's
+  double target_ratio = 0.999;  // of the input vertices, [0, 1)
+  Mesh mesh;                    // in S, vertices at input positions
+  // Counts against the input (vertices_before is the input's), bound_m,
+  // achieved_ratio, stopped_by_bound, and measured_max_error_m: exact over
+  // every input point, as for the decimation itself.
+  DecimationReport report;
+};
+
+// The same, and then the levels: once the decimation has stopped (the mesh
+// for `output`), its bound is raised to levels[0].bound_m and it continues
+// toward levels[0].target_ratio, the mesh there is levels[0]'s, and so on:
+// ONE continued decimation, each checkpoint starting from the one before
+// with every input point (not the checkpoint's vertices) still the
+// reference, so each level's measured_max_error_m is to the full input.
+// `levels` ascend by bound_m, each over params' bound (kInvalid at
+// "levels"). `output` is the same mesh as without levels. Levels are not
+// proven for direction (b) here (pipeline.hpp does that).
+Result<DecimationReport> decimate(const Mesh& input, Mesh& output, const DecimationParams& params,
+                                  const std::vector<std::uint8_t>& keep,
+                                  std::vector<DecimationLevel>& levels);
+
 // The largest Euclidean distance from any of `points` to the nearest triangle
 // of `mesh` (same frame), exact, with an AABB tree. 0 for no points;
 // infinity for points and a mesh with no triangles.

@@ -16,6 +16,28 @@
 
 namespace ta::meshing {
 
+// Levels of detail with a guaranteed error (issue 22): beside the mesh at
+// decimation.max_error_m, coarser meshes at each of max_error_m, made as
+// checkpoints of one continued decimation (decimate.hpp, DecimationLevel)
+// against the full-resolution points, continued from the decimation that
+// gave the mesh, and each proven and enforced for direction (b) against
+// the full-resolution surface as the mesh is (when
+// MeshingParams::prove_surface), through a finer proven mesh where that is
+// ten times cheaper (MeshLevel::reference_error_m).
+struct LevelParams {
+  // The levels' promises, metres, ascending, each over
+  // decimation.max_error_m; empty (the default here): no levels. Storage's
+  // ingest sets the atlas's own (kDefaultLevelMaxErrorsM unless changed).
+  std::vector<double> max_error_m;
+  double target_ratio = 0.999;  // of the input vertices, [0, 1)
+  // Of each level's max_error_m, the share kept back for Draco's
+  // quantization, [0, 0.5]: the level is decimated to (1 - share) of it.
+  double reserved_share = 0;
+};
+
+// The default levels' promises (LevelParams::max_error_m), metres.
+inline constexpr double kDefaultLevelMaxErrorsM[] = {0.05, 0.20, 1.00};
+
 struct MeshingParams {
   // crop.max_range_m is taken from the scan's sensor info when that is
   // smaller; duplicate_angle_rad from here.
@@ -38,7 +60,13 @@ struct MeshingParams {
   // promise (DESIGN.md, "Decimation semantics"); off (`--no-prove-surface`)
   // gives the points-only decimation, at a half to a third of the time.
   bool prove_surface = true;
+  LevelParams levels;
 };
+
+// Whether a level of promise max_error_m can be made with `params` (its
+// working bound over the decimation's, validateMeshingParams' rule), given
+// the levels already there are below it.
+bool levelFits(const MeshingParams& params, double max_error_m);
 
 // Decimations after the first that the repair of direction (b) may run.
 inline constexpr int kMaxSurfaceRepairs = 6;
@@ -60,14 +88,36 @@ struct MeshingReport {
   double total_seconds = 0;
 };
 
+// One level of detail of a meshed scan (LevelParams).
+struct MeshLevel {
+  double max_error_m = 0;  // its promise (LevelParams::max_error_m)
+  Mesh mesh;               // in S
+  // Against the full-resolution mesh: bound_m, what the decimation worked
+  // to (a part of max_error_m less the reserved share, so that the proof,
+  // held to all of that, has room); measured_max_error_m over every
+  // retained point, exact; surface_error_proven_m proven to max_error_m
+  // less the reserved share, and the repair's figures, as for the scan's
+  // mesh.
+  DecimationReport report;
+  // 0: direction (b) proven against the full-resolution surface itself.
+  // Else proven against a finer mesh (the scan's, or a finer level's) that
+  // is itself proven within this of it, and surface_error_proven_m is that
+  // proof's figure plus this one (the triangle inequality);
+  // surface_error_attained_m is then the largest distance found to that
+  // finer mesh.
+  double reference_error_m = 0;
+};
+
 struct MeshedScan {
   Mesh mesh;             // the final mesh, in S
   Mesh full_resolution;  // after the shadow filter, before decimation, in S
   ScanStatistics statistics;
   MeshingReport report;
+  std::vector<MeshLevel> levels;  // ascending by max_error_m, as asked (LevelParams)
 };
 
-// Runs the pipeline on a scan (points in S, meta.T_WS, meta.sensor).
+// Runs the pipeline on a scan (points in S, meta.T_WS, meta.sensor), and
+// makes the levels of params.levels (stage "levels" in the report).
 // Errors name the stage: "crop"/"triangulate" (too few or collinear points),
 // "shadow" (nothing left after the filter), "decimate", or the params field.
 Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params);

@@ -1,0 +1,105 @@
+#include <algorithm>
+#include <catch2/catch.hpp>
+
+#include "sim/site_fixture.hpp"
+#include "support/surface_sampler.hpp"
+#include "ta/meshing/decimate.hpp"
+#include "ta/meshing/pipeline.hpp"
+
+namespace {
+
+using ta::test::simulatedScan;
+
+ta::meshing::MeshingParams withLevels() {
+  ta::meshing::MeshingParams params;
+  params.levels.max_error_m = {0.05, 0.20, 1.00};
+  return params;
+}
+
+}  // namespace
+
+TEST_CASE("levels of detail hold their bounds both ways, each coarser than the one before") {
+  for (const auto& [x, y, yaw] : {std::tuple{4.0, 8.0, 20.0}, std::tuple{42.0, 15.0, 0.0}}) {
+    const ta::Scan scan = simulatedScan(x, y, yaw, 0.005, 8000);
+    auto meshed = ta::meshing::meshScan(scan, withLevels());
+    REQUIRE(meshed.ok());
+    REQUIRE(meshed->levels.size() == 3);
+    std::size_t finer = meshed->mesh.triangleCount();
+    for (std::size_t i = 0; i < meshed->levels.size(); ++i) {
+      const auto& level = meshed->levels[i];
+      INFO("level " << level.max_error_m);
+      CHECK(level.max_error_m == std::vector<double>{0.05, 0.20, 1.00}[i]);
+      const auto& r = level.report;
+      CHECK(r.bound_m < level.max_error_m);
+      CHECK(r.surface_triangles_unproven == 0);
+      CHECK(r.measured_max_error_m <= r.bound_m);
+      CHECK(r.surface_error_proven_m <= level.max_error_m);
+      CHECK(r.surface_error_attained_m <= r.surface_error_proven_m);
+      CHECK(level.reference_error_m <= 0.1 * level.max_error_m);
+      CHECK(r.vertices_after == level.mesh.vertexCount());
+      CHECK(r.triangles_after == level.mesh.triangleCount());
+      CHECK(level.mesh.triangleCount() < finer);
+      finer = level.mesh.triangleCount();
+      // Checked again from the outputs alone: direction (a) exactly, (b) by
+      // the test's own sampler (no code shared with the proof).
+      CHECK(ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, level.mesh) <=
+            level.max_error_m);
+      // Coarse, to stay quick: the proof is the guarantee, this a check of it.
+      const double spacing = std::max(0.05, level.max_error_m / 4);
+      const auto sampled = ta::testing::sampleSurfaceDistance(level.mesh, meshed->full_resolution,
+                                                              spacing, level.max_error_m);
+      CHECK(sampled.over == 0);
+      CHECK(sampled.max_m <= r.surface_error_proven_m);
+    }
+    // Reduced as far as the bound allows: far beyond the 1.5 cm mesh.
+    CHECK(meshed->levels.back().report.achieved_ratio > 0.98);
+  }
+}
+
+TEST_CASE("levels leave the mesh at max_error_m as it is without them") {
+  const ta::Scan scan = simulatedScan(24.0, 15.0, 0.0, 0.005, 6000);
+  auto plain = ta::meshing::meshScan(scan, {});
+  auto with = ta::meshing::meshScan(scan, withLevels());
+  REQUIRE(plain.ok());
+  REQUIRE(with.ok());
+  CHECK(plain->levels.empty());
+  CHECK(with->mesh.triangles == plain->mesh.triangles);
+  CHECK(with->mesh.vertices_s == plain->mesh.vertices_s);
+}
+
+TEST_CASE("levels are checkpoints of one decimation continued from the one before") {
+  const ta::Scan scan = simulatedScan(4.0, 8.0, 20.0, 0.0, 5000);
+  auto meshed = ta::meshing::meshScan(scan, {});
+  REQUIRE(meshed.ok());
+  ta::meshing::DecimationParams params;
+  std::vector<ta::meshing::DecimationLevel> levels(2);
+  levels[0].bound_m = 0.05;
+  levels[1].bound_m = 0.2;
+  ta::Mesh output;
+  auto report = ta::meshing::decimate(meshed->full_resolution, output, params, {}, levels);
+  REQUIRE(report.ok());
+  CHECK(levels[0].report.vertices_before == report->vertices_before);
+  CHECK(levels[0].mesh.vertexCount() < output.vertexCount());
+  CHECK(levels[1].mesh.vertexCount() < levels[0].mesh.vertexCount());
+  // Continued: the coarser level's vertices are a subset of the finer's.
+  for (const auto& v : levels[1].mesh.vertices_s) {
+    CHECK(std::find(levels[0].mesh.vertices_s.begin(), levels[0].mesh.vertices_s.end(), v) !=
+          levels[0].mesh.vertices_s.end());
+  }
+}
+
+TEST_CASE("level bounds that do not ascend above the decimation's are refused, naming the field") {
+  const ta::Scan scan = simulatedScan(4.0, 8.0, 20.0, 0.0, 3000);
+  for (const std::vector<double>& bad :
+       {std::vector<double>{0.01}, std::vector<double>{0.2, 0.05}, std::vector<double>{0.05, 20.0},
+        std::vector<double>{0.05, 0.05}}) {
+    ta::meshing::MeshingParams params;
+    params.levels.max_error_m = bad;
+    auto meshed = ta::meshing::meshScan(scan, params);
+    REQUIRE_FALSE(meshed.ok());
+    CHECK(meshed.error().where == "levels.max_error_m");
+  }
+  ta::meshing::MeshingParams params = withLevels();
+  params.levels.target_ratio = 1.0;
+  CHECK(ta::meshing::meshScan(scan, params).error().where == "levels.target_ratio");
+}
