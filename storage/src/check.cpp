@@ -5,6 +5,7 @@
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
 #include "hash.hpp"
+#include "levels.hpp"
 #include "raw_points.hpp"
 #include "ta/core/bounds.hpp"
 
@@ -142,6 +143,32 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
           histogramProblem(record.statistics.slope_histogram_full, std::nullopt,
                            "full-resolution slope histogram")}) {
       if (!problem.empty()) issue(where, problem);
+    }
+    // Its levels of detail (schema/0010), each as the mesh is checked:
+    // checksum, decode and counts; and finer than the mesh they stand for
+    // (a level at or under the submap's own bound would be served in its place).
+    if (auto levels = readCoarseLevels(db, id); !levels.ok()) {
+      issue(where, "levels: " + levels.error().message());
+    } else {
+      for (const SubmapLevel& level : *levels) {
+        const std::string at = levelWhere(id, level.max_error_m);
+        if (!(level.max_error_m > record.max_error_m))
+          issue(at, "is not coarser than the submap's own bound");
+        auto level_blob = loadLevelBlob(db, id, level.max_error_m);
+        if (!level_blob.ok()) {
+          issue(at, level_blob.error().detail);
+          continue;
+        }
+        auto level_mesh = decodeDraco(*level_blob, at);
+        if (!level_mesh.ok()) {
+          issue(at, level_mesh.error().detail);
+        } else if (level_mesh->vertexCount() != level.vertices ||
+                   level_mesh->triangleCount() != level.triangles) {
+          issue(at, "mesh has " + std::to_string(level_mesh->vertexCount()) + " vertices and " +
+                        std::to_string(level_mesh->triangleCount()) + " triangles, the row says " +
+                        std::to_string(level.vertices) + " and " + std::to_string(level.triangles));
+        }
+      }
     }
     auto blob = loadVerifiedBlob(db, id);
     if (!blob.ok()) {

@@ -15,6 +15,7 @@ meshing::MeshingParams meshingParamsFor(const IngestParams& params) {
   meshing::MeshingParams m = params.meshing;
   m.decimation.reserved_error_m =
       quantizationBudgetM(params.quantization_share, m.decimation.max_error_m);
+  m.levels.reserved_share = params.quantization_share;
   return m;
 }
 
@@ -58,7 +59,14 @@ Result<ProcessOutcome> processClaimed(Atlas& atlas, const ClaimedScan& claimed,
     out.failure = std::move(e);
     return out;
   }
-  const meshing::MeshingParams meshing = meshingParamsFor(asked);
+  meshing::MeshingParams meshing = meshingParamsFor(asked);
+  meshing.levels.max_error_m.clear();
+  if (params.levels) {
+    TA_ASSIGN_OR_RETURN(const std::vector<double> levels, atlas.levelMaxErrors());
+    for (const double e : levels) {
+      if (meshing::levelFits(meshing, e)) meshing.levels.max_error_m.push_back(e);
+    }
+  }
 
   auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok()) {

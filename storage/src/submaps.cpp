@@ -8,6 +8,7 @@
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
 #include "hash.hpp"
+#include "levels.hpp"
 #include "submap_columns.hpp"
 #include "ta/core/bounds.hpp"
 #include "ta/storage/quantization_share.hpp"
@@ -260,6 +261,9 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
   // hands in (a tool's mesh is not cropped by the pipeline).
   TA_RETURN_IF_ERROR(checkSubmapBox(box.min_m, box.max_m, "bbox"));
   const Sha256Digest checksum = sha256(encoding.bytes);
+  // The levels with the mesh's quantization share of each one's promise.
+  const std::vector<EncodedLevel> levels = encodeLevels(
+      meshed.levels, source.decimation.reserved_error_m / source.decimation.max_error_m);
   const ScanMeta& meta = source.meta;
   const auto& report = meshed.report.decimation;
 
@@ -342,6 +346,7 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
     st->bind(1, id.value).bindBlob(2, encoding.bytes).bindBlob(3, digestView(checksum));
     TA_RETURN_IF_ERROR(st->run());
   }
+  TA_RETURN_IF_ERROR(writeLevels(*w.db, id, levels));
   {
     TA_ASSIGN_OR_RETURN(
         Query st, w.db->prepare("UPDATE scans SET status = 'done', error = NULL, updated_at_ms = ? "

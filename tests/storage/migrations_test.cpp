@@ -144,6 +144,8 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     CHECK((*atlas)->graphEdges().ok());
     CHECK((*atlas)->site().ok());
     CHECK((*atlas)->demInfo().ok());
+    // 0010: the atlas makes the default levels from now on.
+    CHECK((*atlas)->levelMaxErrors().value() == std::vector<double>{0.05, 0.2, 1.0});
     auto report = (*atlas)->check();
     REQUIRE(report.ok());
     CHECK(report->ok());
@@ -161,6 +163,17 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     const RawError raw = rawErrors(path, s.id.value);
     CHECK(raw.point_error_m == kOldMeasuredM);
     CHECK(raw.surface_is_null);
+    // A submap stored before 0010 has its own mesh as its one level, and it
+    // serves any request.
+    auto levels = (*atlas)->submapLevels(s.id);
+    REQUIRE(levels.ok());
+    REQUIRE(levels->size() == 1);
+    CHECK_FALSE(levels->front().coarse);
+    CHECK(levels->front().max_error_m == s.max_error_m);
+    auto coarse = (*atlas)->submapLevelMesh(s.id, 1.0);
+    REQUIRE(coarse.ok());
+    CHECK_FALSE(coarse->level.coarse);
+    CHECK(coarse->mesh_s.triangleCount() == s.counts.triangles);
     REQUIRE(report->warnings.size() == 1);
     CHECK(report->warnings[0].where == "submap " + std::to_string(s.id.value));
     CHECK_THAT(report->warnings[0].detail, Catch::Contains("one-way only"));

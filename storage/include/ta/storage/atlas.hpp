@@ -215,7 +215,11 @@ class Atlas {
   // (MeshingParams::prove_surface off: 0). Its statistics are those of the
   // decoded mesh at the scan's pose (meshing::storedMeshStatistics, with
   // meshed.statistics' effective range and full-resolution histogram), so
-  // they are what a pose edit or the recompute on open would give. Errors:
+  // they are what a pose edit or the recompute on open would give. The
+  // levels of meshed.levels are stored beside it (schema/0010), each
+  // Draco-encoded with the same share of its own promise for quantization,
+  // those whose two directions on the decoded level are proven within their
+  // promise (a level without a proof is left out). Errors:
   // the scan is not in the queue (kNotFound) or already done (kConflict).
   Result<SubmapRecord> storeSubmap(const SubmapSource& source, const meshing::MeshedScan& meshed);
 
@@ -225,6 +229,43 @@ class Atlas {
   Result<Mesh> submapMesh(SubmapId id);
   // The Draco blob as stored, checksum verified.
   Result<std::string> submapDraco(SubmapId id);
+
+  // ---- Levels of detail (schema/0010) -----------------------------------------
+
+  // A submap's levels, finest first: its own mesh (coarse false, from the
+  // record), then each coarser level it has (SubmapLevel), by max_error_m.
+  // A submap stored before schema 0010, with levels off or by a mesh-only
+  // tool, has its own alone. Errors: kNotFound.
+  Result<std::vector<SubmapLevel>> submapLevels(SubmapId id);
+
+  // The coarsest level of a submap whose guaranteed two-sided error
+  // (SubmapLevel::measuredErrorM) is at most max_error_m, with its Draco blob
+  // (checksum verified): the call for "the mesh within E" (the mesh routes,
+  // 3D Tiles, whose geometricError is level.measuredErrorM()). A request
+  // finer than every level gets the submap's own mesh. Errors: max_error_m
+  // not finite and positive (kInvalid, "max_error_m"), kNotFound, a blob
+  // failing its checksum (kCorrupt "submap N level 0.2").
+  struct LevelDraco {
+    SubmapLevel level;
+    std::string draco;
+  };
+  Result<LevelDraco> submapLevelDraco(SubmapId id, double max_error_m);
+  // The same, decoded (S). Errors as above and decodeDraco's (kCorrupt).
+  struct LevelMesh {
+    SubmapLevel level;
+    Mesh mesh_s;
+  };
+  Result<LevelMesh> submapLevelMesh(SubmapId id, double max_error_m);
+
+  // The levels ingest makes in this atlas (atlas_info 'level_max_errors_m'):
+  // promises in metres, ascending; empty for none. Storage's default is
+  // meshing::kDefaultLevelMaxErrorsM. A level whose working bound would not
+  // be over a scan's own bound is skipped for that scan.
+  Result<std::vector<double>> levelMaxErrors();
+  // Sets them for the scans meshed from now on (stored submaps keep theirs
+  // until a compaction). Errors: kInvalid ("level_max_errors_m") unless
+  // each is finite, within (0, 10] m and over the one before; at most 8.
+  Status setLevelMaxErrors(const std::vector<double>& max_errors_m);
 
   // Submaps in a region, with filters, paged by id (records.hpp). Errors:
   // limit outside 1..kMaxRegionLimit, an inverted or non-finite box (kInvalid).

@@ -19,7 +19,12 @@ struct IngestParams {
   meshing::MeshingParams meshing;
   double quantization_share = 0.1;  // (0, 0.5]: 1.5 mm of 1.5 cm by default
   int max_attempts = 3;             // claims of one scan before it is failed
-  std::string software;             // provenance; empty: softwareVersion()
+  // Levels of detail (schema/0010): true makes the atlas's
+  // (Atlas::levelMaxErrors, those over the scan's own bound), replacing
+  // meshing.levels.max_error_m; false makes none, whatever the atlas says
+  // (tests that are not about levels, to stay quick).
+  bool levels = true;
+  std::string software;  // provenance; empty: softwareVersion()
 };
 
 // Checks ranges; errors name the field ("meshing.decimation.max_error_m",
@@ -27,7 +32,8 @@ struct IngestParams {
 Status validateIngestParams(const IngestParams& params);
 
 // params.meshing with decimation.reserved_error_m set by the quantization
-// share (ta/storage/quantization_share.hpp): what the pipeline runs with.
+// share (ta/storage/quantization_share.hpp), and levels.reserved_share to
+// the share: what the pipeline runs with (levels.max_error_m as given).
 meshing::MeshingParams meshingParamsFor(const IngestParams& params);
 
 // "terrain-atlas <version>", recorded with every submap.

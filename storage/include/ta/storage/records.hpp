@@ -129,6 +129,30 @@ inline double combinedError(double point_error_m, std::optional<double> surface_
   return surface_error_m ? std::max(point_error_m, *surface_error_m) : point_error_m;
 }
 
+// One level of detail of a submap (schema/0010, Atlas::submapLevels): its
+// own mesh (coarse false: max_error_m and the errors are the record's) or a
+// coarser one, both directions of the bound on the decoded level against
+// the full-resolution scan, Draco quantization included.
+struct SubmapLevel {
+  bool coarse = false;
+  double max_error_m = 0;                 // the level's promise, metres
+  double point_error_m = 0;               // direction (a), SubmapRecord's sense
+  std::optional<double> surface_error_m;  // direction (b); absent only for a one-way submap's own
+  std::size_t vertices = 0, triangles = 0, mesh_bytes = 0;
+  int position_bits = 0;
+  double quantization_error_m = 0;
+  // The guaranteed two-sided error: what a reader may rely on, and what
+  // levels are chosen by (the larger direction; point_error_m alone while
+  // surface_error_m is unknown).
+  double measuredErrorM() const { return combinedError(point_error_m, surface_error_m); }
+};
+
+// Of `levels` (finest first, as Atlas::submapLevels gives them), the index
+// of the coarsest whose measuredErrorM() is at most max_error_m; 0 (the
+// submap's own mesh) when none is, a request finer than it included.
+// Precondition: levels is not empty.
+std::size_t coarsestLevelWithin(const std::vector<SubmapLevel>& levels, double max_error_m);
+
 // Submaps whose W box meets `box` (all when absent) and that pass every
 // filter given, in ascending id order, at most `limit`, after the cursor.
 struct RegionQuery {

@@ -1,0 +1,33 @@
+-- 0010: levels of detail with a guaranteed error (issue 22). Beside its mesh
+-- at max_error_m (submap_meshes), a submap keeps coarser meshes, each with
+-- its own promise (0.05, 0.20 and 1.00 m by default) and both directions of
+-- the bound measured on the decoded level against the full-resolution scan:
+-- checkpoints of one decimation continued past the submap's bound
+-- (ta/meshing/pipeline.hpp, LevelParams). Readers ask for the coarsest
+-- level within an error (Atlas::submapLevelFor). A submap stored before
+-- this has no levels: its own mesh serves every request.
+CREATE TABLE submap_levels (
+  submap_id       INTEGER NOT NULL REFERENCES submaps (id) ON DELETE CASCADE,
+  max_error_m     REAL NOT NULL CHECK (max_error_m > 0),
+                                        -- the level's promise, metres: both errors are within it
+  point_error_m   REAL NOT NULL CHECK (point_error_m >= 0 AND point_error_m <= max_error_m),
+                                        -- direction (a): largest distance of a retained point
+                                        -- to the decoded level, exact (after a mesh-only
+                                        -- compaction: a proven upper bound)
+  surface_error_m REAL NOT NULL CHECK (surface_error_m >= 0 AND surface_error_m <= max_error_m),
+                                        -- direction (b): proven upper bound of the distance from
+                                        -- any point of the decoded level to the full-resolution
+                                        -- surface, Draco quantization included
+  vertices        INTEGER NOT NULL CHECK (vertices >= 0),   -- of the decoded level
+  triangles       INTEGER NOT NULL CHECK (triangles >= 0),  -- of the decoded level
+  position_bits   INTEGER NOT NULL,     -- Draco position quantization of the level
+  quantization_error_m REAL NOT NULL,   -- bound on how far quantization moved a vertex, metres
+  mesh_draco      BLOB NOT NULL,        -- Draco mesh, sensor frame S
+  mesh_sha256     BLOB NOT NULL CHECK (length(mesh_sha256) = 32),
+                                        -- checked before every decode
+  PRIMARY KEY (submap_id, max_error_m)
+) STRICT;
+
+-- The levels ingest makes, per atlas: promises in metres, ascending,
+-- separated by spaces; empty: none. Changed by `atlas levels --set`.
+INSERT INTO atlas_info (key, value) VALUES ('level_max_errors_m', '0.05 0.2 1');

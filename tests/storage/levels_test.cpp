@@ -1,0 +1,171 @@
+#include "levels.hpp"
+
+#include <catch2/catch.hpp>
+
+#include "fixtures.hpp"
+#include "support/surface_sampler.hpp"
+#include "support/temp_dir.hpp"
+#include "ta/meshing/decimate.hpp"
+#include "ta/storage/ingest.hpp"
+
+using namespace ta;
+
+namespace {
+
+// A scan ingested into `atlas` with its levels; the record stored.
+storage::SubmapRecord ingest(storage::Atlas& atlas, const Scan& scan) {
+  REQUIRE(atlas.enqueueScan(scan, 5).ok());
+  auto outcome = storage::processNextScan(atlas, {});
+  REQUIRE(outcome.ok());
+  REQUIRE(outcome->has_value());
+  REQUIRE_FALSE((*outcome)->failure);
+  REQUIRE((*outcome)->submap);
+  return *(*outcome)->submap;
+}
+
+}  // namespace
+
+TEST_CASE("ingest stores levels at 0.05, 0.20 and 1.00 m, each within its bound both ways") {
+  auto atlas = test::memoryAtlas();
+  const Scan scan = test::simScan(21, 24.0, 15.0, 0.0, 6000);
+  const storage::SubmapRecord rec = ingest(*atlas, scan);
+  auto levels = atlas->submapLevels(rec.id);
+  REQUIRE(levels.ok());
+  REQUIRE(levels->size() == 4);
+  CHECK_FALSE((*levels)[0].coarse);
+  CHECK((*levels)[0].max_error_m == rec.max_error_m);
+  CHECK((*levels)[0].triangles == rec.counts.triangles);
+  // The reference the levels are measured against, made again the same way
+  // (the pipeline is deterministic): the full-resolution mesh.
+  auto meshed = meshing::meshScan(scan, storage::meshingParamsFor({}));
+  REQUIRE(meshed.ok());
+  const std::vector<double> bounds{0.05, 0.20, 1.00};
+  std::size_t finer = rec.counts.triangles;
+  for (std::size_t i = 0; i < bounds.size(); ++i) {
+    const storage::SubmapLevel& level = (*levels)[i + 1];
+    INFO("level " << bounds[i]);
+    CHECK(level.coarse);
+    CHECK(level.max_error_m == bounds[i]);
+    CHECK(level.point_error_m <= level.max_error_m);
+    REQUIRE(level.surface_error_m);
+    CHECK(*level.surface_error_m <= level.max_error_m);
+    CHECK(level.quantization_error_m > 0);
+    CHECK(level.triangles < finer);
+    finer = level.triangles;
+    // Checked independently on the decoded level: direction (a) exactly,
+    // direction (b) by the test's own sampler.
+    auto got = atlas->submapLevelMesh(rec.id, bounds[i]);
+    REQUIRE(got.ok());
+    CHECK(got->level.max_error_m == bounds[i]);
+    CHECK(got->mesh_s.triangleCount() == level.triangles);
+    CHECK(meshing::measureMaxError(meshed->full_resolution.vertices_s, got->mesh_s) <=
+          level.point_error_m);
+    const auto sampled = testing::sampleSurfaceDistance(
+        got->mesh_s, meshed->full_resolution, std::max(0.05, bounds[i] / 4), level.max_error_m);
+    CHECK(sampled.max_m <= *level.surface_error_m);
+  }
+}
+
+TEST_CASE("the coarsest level within a requested error is served, the submap's own below it") {
+  auto atlas = test::memoryAtlas();
+  const storage::SubmapRecord rec = ingest(*atlas, test::simScan(22, 4.0, 8.0, 20.0, 5000));
+  auto levels = atlas->submapLevels(rec.id);
+  REQUIRE(levels.ok());
+  REQUIRE(levels->size() == 4);
+  for (const double asked : {0.001, 0.015, 0.03, 0.05, 0.19, 0.2, 0.5, 1.0, 5.0}) {
+    INFO("asked " << asked);
+    auto got = atlas->submapLevelDraco(rec.id, asked);
+    REQUIRE(got.ok());
+    CHECK(got->draco.size() == got->level.mesh_bytes);
+    // Within the request (the submap's own mesh when nothing is), and no
+    // coarser level is.
+    std::size_t served = 0;
+    while ((*levels)[served].max_error_m != got->level.max_error_m) ++served;
+    CHECK(got->level.coarse == (served > 0));
+    if (served > 0) CHECK(got->level.measuredErrorM() <= asked);
+    for (std::size_t i = served + 1; i < levels->size(); ++i)
+      CHECK((*levels)[i].measuredErrorM() > asked);
+  }
+  // A level's promise always holds its guaranteed error: asking for the
+  // promise gets that level or a coarser one.
+  CHECK(atlas->submapLevelDraco(rec.id, 0.2).value().level.max_error_m >= 0.2);
+  CHECK(atlas->submapLevelDraco(rec.id, 0.01).value().level.max_error_m == rec.max_error_m);
+  for (const double bad : {0.0, -1.0, std::nan("")})
+    CHECK(atlas->submapLevelDraco(rec.id, bad).error().where == "max_error_m");
+  CHECK(atlas->submapLevelDraco(SubmapId{999}, 0.2).error().code == ErrorCode::kNotFound);
+}
+
+TEST_CASE("the atlas's level setting is kept, checked, and followed by ingest") {
+  auto atlas = test::memoryAtlas();
+  CHECK(atlas->levelMaxErrors().value() == std::vector<double>{0.05, 0.2, 1.0});
+  for (const std::vector<double>& bad :
+       {std::vector<double>{0.2, 0.05}, std::vector<double>{0}, std::vector<double>{0.05, 11.0}}) {
+    CHECK(atlas->setLevelMaxErrors(bad).error().where == "level_max_errors_m");
+  }
+  CHECK(atlas->levelMaxErrors().value() == std::vector<double>{0.05, 0.2, 1.0});
+  // A level under the scan's own bound is skipped for it, not a failure.
+  REQUIRE(atlas->setLevelMaxErrors({0.01, 0.3}).ok());
+  CHECK(atlas->levelMaxErrors().value() == std::vector<double>{0.01, 0.3});
+  const storage::SubmapRecord a = ingest(*atlas, test::simScan(23, 4.0, 8.0, 20.0, 3000));
+  auto levels = atlas->submapLevels(a.id);
+  REQUIRE(levels.ok());
+  REQUIRE(levels->size() == 2);
+  CHECK((*levels)[1].max_error_m == 0.3);
+  // Off: none.
+  REQUIRE(atlas->setLevelMaxErrors({}).ok());
+  const storage::SubmapRecord b = ingest(*atlas, test::simScan(24, 24.0, 15.0, 0.0, 3000));
+  CHECK(atlas->submapLevels(b.id).value().size() == 1);
+  // And IngestParams::levels off makes none whatever the atlas says.
+  REQUIRE(atlas->setLevelMaxErrors({0.05}).ok());
+  const Scan scan = test::simScan(25, 42.0, 15.0, 0.0, 3000);
+  REQUIRE(atlas->enqueueScan(scan, 5).ok());
+  storage::IngestParams off;
+  off.levels = false;
+  auto outcome = storage::processNextScan(*atlas, off);
+  REQUIRE(outcome.ok());
+  REQUIRE((*outcome)->submap);
+  CHECK(atlas->submapLevels((*outcome)->submap->id).value().size() == 1);
+}
+
+TEST_CASE("atlas check verifies each level's blob, and a damaged one is named") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "levels.db").string();
+  SubmapId id{0};
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    id = ingest(**atlas, test::simScan(26, 24.0, 15.0, 0.0, 3000)).id;
+    auto report = (*atlas)->check();
+    REQUIRE(report.ok());
+    CHECK(report->ok());
+  }
+  std::int64_t rowid = 0;
+  {
+    auto db = storage::Database::open(path, storage::Database::Mode::kReadWrite);
+    REQUIRE(db.ok());
+    auto st = (*db)->prepare("SELECT rowid FROM submap_levels WHERE max_error_m = 0.2");
+    REQUIRE(st.ok());
+    REQUIRE((*st)->step().value());
+    rowid = (*st)->columnInt(0);
+  }
+  test::flipBlobByte(path, "submap_levels", "mesh_draco", rowid, 20);
+  auto atlas = storage::Atlas::open(path);
+  REQUIRE(atlas.ok());
+  auto report = (*atlas)->check();
+  REQUIRE(report.ok());
+  REQUIRE(report->issues.size() == 1);
+  CHECK(report->issues[0].where == storage::levelWhere(id, 0.2));
+  CHECK_THAT(report->issues[0].detail, Catch::Contains("checksum"));
+  CHECK((*atlas)->submapLevelDraco(id, 0.2).error().code == ErrorCode::kCorrupt);
+  // The others still serve.
+  CHECK((*atlas)->submapLevelDraco(id, 1.0).ok());
+}
+
+TEST_CASE("deleting a submap deletes its levels") {
+  auto atlas = test::memoryAtlas();
+  const storage::SubmapRecord rec = ingest(*atlas, test::simScan(27, 4.0, 8.0, 20.0, 3000));
+  REQUIRE(atlas->submapLevels(rec.id).value().size() == 4);
+  REQUIRE(atlas->deleteSubmap(rec.id).ok());
+  CHECK(atlas->submapLevels(rec.id).error().code == ErrorCode::kNotFound);
+  CHECK(atlas->check().value().ok());
+}
