@@ -14,6 +14,7 @@
 #include "atlas_access.hpp"
 #include "draco_codec.hpp"
 #include "hash.hpp"
+#include "levels.hpp"
 #include "submap_columns.hpp"
 #include "ta/meshing/surface_distance.hpp"
 #include "ta/meshing/surface_proof.hpp"
@@ -43,6 +44,12 @@ struct Rewrite {
                                           // the proof could not bound
   double measuredErrorM() const { return combinedError(point_error_m, surface_error_m); }
   bool from_raw = false;
+  // Levels of detail to write: all of the submap's anew (replace_levels,
+  // from the raw scan), or those it lacks, added beside the ones it keeps
+  // (from the mesh: a stored level is measured against the full-resolution
+  // scan, which a rewrite of the mesh does not change).
+  std::vector<EncodedLevel> levels;
+  bool replace_levels = false;
 };
 
 std::string where(SubmapId id) {
@@ -205,13 +212,21 @@ Result<Rewrite> fromRaw(Atlas& atlas, const SubmapRecord& r, const CompactParams
   // Direction (b) proven and enforced by meshScan's repair
   // (MeshingParams::prove_surface, on by default), so a compaction from the
   // raw scan always gives both directions.
-  const meshing::MeshingParams meshing = meshingFor(r, p, p.target_ratio);
+  meshing::MeshingParams meshing = meshingFor(r, p, p.target_ratio);
+  // The atlas's levels, made again from the scan with the new mesh.
+  meshing.levels.reserved_share = p.quantization_share;
+  TA_ASSIGN_OR_RETURN(const std::vector<double> level_errors, atlas.levelMaxErrors());
+  for (const double e : level_errors) {
+    if (meshing::levelFits(meshing, e)) meshing.levels.max_error_m.push_back(e);
+  }
   auto meshed = meshing::meshScan(scan, meshing);
   if (!meshed.ok())
     return Error::invalid(meshed.error().where,
                           "the pipeline refused the raw scan: " + meshed.error().detail);
   Rewrite w;
   w.from_raw = true;
+  w.levels = encodeLevels(meshed->levels, p.quantization_share);
+  w.replace_levels = true;
   TA_ASSIGN_OR_RETURN(VerifiedEncoding verified,
                       encodeVerified(meshed->mesh, meshing.decimation.reserved_error_m,
                                      meshed->full_resolution.vertices_s, r.max_error_m));
@@ -264,6 +279,65 @@ std::size_t splitAt(Mesh& mesh, std::vector<std::uint32_t>& part, const Eigen::V
     return 1;
   }
   return 0;
+}
+
+// The levels of detail a mesh-only rewrite adds: those of the atlas's
+// setting the submap lacks (compact.hpp), each decimated from the new mesh
+// before Draco (`base`, whose rewrite `w` holds its encoding and both
+// errors) and measured by the triangle inequality: every retained point is
+// within w.point_error_m of the decoded new mesh, every point of which is
+// within d of the decoded level (boundSurfaceDistance); every point of the
+// decoded level is within its proven distance to `base` plus its
+// quantization (decodedSurfaceError) of `base`, which is within
+// w.surface_error_m of the full-resolution surface. A level those sums do
+// not keep within its promise is left out.
+Result<std::vector<EncodedLevel>> levelsFromMesh(Atlas& atlas, const SubmapRecord& r,
+                                                 const Mesh& base, const Rewrite& w,
+                                                 const CompactParams& p) {
+  std::vector<EncodedLevel> out;
+  if (!w.surface_error_m) return out;
+  TA_ASSIGN_OR_RETURN(const std::vector<double> wanted, atlas.levelMaxErrors());
+  TA_ASSIGN_OR_RETURN(const auto have, atlas.submapLevels(r.id));
+  const double spent = w.measuredErrorM();
+  for (const double e : wanted) {
+    if (!(e > r.max_error_m)) continue;
+    const bool stored = std::any_of(have.begin(), have.end(), [&](const SubmapLevel& l) {
+      return l.coarse && l.max_error_m == e;
+    });
+    if (stored) continue;
+    const double q = quantizationBudgetM(p.quantization_share, e);
+    const double left = e - q - spent;
+    if (!(left > 0)) continue;
+    Mesh level;
+    meshing::DecimationParams d;
+    d.target_ratio = 0.999;
+    d.max_error_m = meshing::kLevelDecimationShare * left;
+    if (!meshing::decimate(base, level, d).ok()) continue;
+    compactVertices(level);
+    if (level.triangles.empty()) continue;
+    auto encoding = encodeDraco(level, q);
+    if (!encoding.ok()) continue;
+    auto decoded = decodeDraco(encoding->bytes, "draco");
+    if (!decoded.ok()) continue;
+    meshing::SurfaceProofParams proof_params;
+    proof_params.bound_m = e - encoding->quantization_error_m - *w.surface_error_m;
+    if (!(proof_params.bound_m > 0)) continue;
+    const meshing::SurfaceProof proof = meshing::proveSurfaceBound(level, base, proof_params);
+    const auto to_base = decodedSurfaceError(proof.proven_m, level, *encoding, *decoded);
+    const meshing::SurfaceDistanceBound from_base =
+        meshing::boundSurfaceDistance(w.decoded, *decoded, 0.02 * e, e - w.point_error_m);
+    if (!to_base || !proof.unproven_triangles.empty()) continue;
+    EncodedLevel l;
+    l.max_error_m = e;
+    l.point_error_m = w.point_error_m + from_base.bound_m;
+    l.surface_error_m = *w.surface_error_m + *to_base;
+    if (!(l.point_error_m <= e) || !(l.surface_error_m <= e)) continue;
+    l.vertices = decoded->vertexCount();
+    l.triangles = decoded->triangleCount();
+    l.encoding = std::move(encoding).value();
+    out.push_back(std::move(l));
+  }
+  return out;
 }
 
 // From the stored mesh, with the accumulated error accounted for (compact.hpp).
@@ -347,6 +421,7 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
       if (to_old) w.surface_error_m = *r.surface_error_m + *to_old;
     }
     if (over <= 0) {
+      TA_ASSIGN_OR_RETURN(w.levels, levelsFromMesh(atlas, r, m, w, p));
       TA_ASSIGN_OR_RETURN(w.statistics, statisticsFromMesh(w.decoded, r));
       w.box = Box3::ofMesh(w.decoded, r.T_WS);
       w.counts = r.counts;
@@ -480,6 +555,8 @@ Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
     st->bind(3, r.id.value);
     TA_RETURN_IF_ERROR(st->run());
   }
+  TA_RETURN_IF_ERROR(w.replace_levels ? writeLevels(db, r.id, w.levels)
+                                      : addLevels(db, r.id, w.levels));
   return tx.commit();
 }
 

@@ -36,13 +36,38 @@ Result<std::vector<SubmapRecord>> allSubmaps(Atlas& atlas, RegionQuery query) {
   return out;
 }
 
-Result<MeshExport> exportSubmapMesh(Atlas& atlas, SubmapId id, terrain::MeshFrame frame) {
+namespace {
+
+// A submap's mesh as asked: its own, or its coarsest level within
+// max_error_m, with that level.
+Result<Atlas::LevelMesh> meshAsAsked(Atlas& atlas, const SubmapRecord& r,
+                                     std::optional<double> max_error_m) {
+  if (max_error_m) return atlas.submapLevelMesh(r.id, *max_error_m);
+  Atlas::LevelMesh out;
+  TA_ASSIGN_OR_RETURN(out.mesh_s, atlas.submapMesh(r.id));
+  out.level.max_error_m = r.max_error_m;
+  out.level.point_error_m = r.point_error_m;
+  out.level.surface_error_m = r.surface_error_m;
+  out.level.quantization_error_m = r.quantization_error_m;
+  return out;
+}
+
+void noteLevel(MeshExport& out, const SubmapLevel& level) {
+  out.quantization_error_m = std::max(out.quantization_error_m, level.quantization_error_m);
+  out.level_max_error_m = std::max(out.level_max_error_m, level.max_error_m);
+  out.level_error_m = std::max(out.level_error_m, level.measuredErrorM());
+}
+
+}  // namespace
+
+Result<MeshExport> exportSubmapMesh(Atlas& atlas, SubmapId id, terrain::MeshFrame frame,
+                                    std::optional<double> max_error_m) {
   TA_ASSIGN_OR_RETURN(auto record, atlas.submap(id));
-  TA_ASSIGN_OR_RETURN(const Mesh mesh_s, atlas.submapMesh(id));
+  TA_ASSIGN_OR_RETURN(const Atlas::LevelMesh got, meshAsAsked(atlas, record, max_error_m));
   MeshExport out;
   out.frame = frame;
-  terrain::appendPart(out.mesh, mesh_s, record.T_WS, id.value, classOf(record), frame);
-  out.quantization_error_m = record.quantization_error_m;
+  terrain::appendPart(out.mesh, got.mesh_s, record.T_WS, id.value, classOf(record), frame);
+  noteLevel(out, got.level);
   out.submaps.push_back(std::move(record));
   return out;
 }
@@ -56,7 +81,8 @@ Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool
 
 Result<MeshExport> mergeRegionMesh(Atlas& atlas, const std::vector<SubmapRecord>& records,
                                    const std::optional<Box3>& clip_box,
-                                   const ExportProgress& progress) {
+                                   const ExportProgress& progress,
+                                   std::optional<double> max_error_m) {
   const bool clip = clip_box.has_value();
   if (records.empty()) return Error::notFound("region", "no submap matches the box and filters");
   MeshExport out;
@@ -68,14 +94,16 @@ Result<MeshExport> mergeRegionMesh(Atlas& atlas, const std::vector<SubmapRecord>
       return Error::tooLarge("region",
                              "more than 2^31 triangle corners; narrow the box or the filters");
     }
-    auto mesh_s = atlas.submapMesh(r.id);
-    if (!mesh_s.ok()) {
-      Error e = mesh_s.error();
-      if (e.where.find("submap") == std::string::npos) e.where = submapWhere(r.id) + ": " + e.where;
+    auto got = meshAsAsked(atlas, r, max_error_m);
+    if (!got.ok()) {
+      Error e = got.error();
+      if (e.where.find("submap") == std::string::npos && e.where != "max_error_m")
+        e.where = submapWhere(r.id) + ": " + e.where;
       return e;
     }
     terrain::MergedMesh part;
-    terrain::appendPart(part, *mesh_s, r.T_WS, r.id.value, classOf(r), terrain::MeshFrame::kSite);
+    terrain::appendPart(part, got->mesh_s, r.T_WS, r.id.value, classOf(r),
+                        terrain::MeshFrame::kSite);
     if (clip) {
       const Box3& b = *clip_box;
       part = terrain::clipToBox(part, b.min_m.x(), b.min_m.y(), b.max_m.x(), b.max_m.y());
@@ -96,7 +124,7 @@ Result<MeshExport> mergeRegionMesh(Atlas& atlas, const std::vector<SubmapRecord>
                                part.face_class.end());
     out.mesh.face_slope_deg.insert(out.mesh.face_slope_deg.end(), part.face_slope_deg.begin(),
                                    part.face_slope_deg.end());
-    out.quantization_error_m = std::max(out.quantization_error_m, r.quantization_error_m);
+    noteLevel(out, got->level);
     out.submaps.push_back(r);
     if (progress) progress(i + 1, records.size());
   }

@@ -50,11 +50,13 @@ std::vector<EncodedLevel> encodeLevels(const std::vector<meshing::MeshLevel>& le
 }
 
 Status writeLevels(Database& db, SubmapId id, const std::vector<EncodedLevel>& levels) {
-  {
-    TA_ASSIGN_OR_RETURN(Query st, db.prepare("DELETE FROM submap_levels WHERE submap_id = ?"));
-    st->bind(1, id.value);
-    TA_RETURN_IF_ERROR(st->run());
-  }
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("DELETE FROM submap_levels WHERE submap_id = ?"));
+  st->bind(1, id.value);
+  TA_RETURN_IF_ERROR(st->run());
+  return addLevels(db, id, levels);
+}
+
+Status addLevels(Database& db, SubmapId id, const std::vector<EncodedLevel>& levels) {
   for (const auto& level : levels) {
     TA_ASSIGN_OR_RETURN(
         Query st,

@@ -37,9 +37,10 @@ std::vector<EncodedLevel> encodeLevels(const std::vector<meshing::MeshLevel>& le
 
 // Replaces the levels of submap `id` by `levels`, in the caller's transaction.
 Status writeLevels(Database& db, SubmapId id, const std::vector<EncodedLevel>& levels);
+// Adds `levels` beside those submap `id` has (none of the same max_error_m).
+Status addLevels(Database& db, SubmapId id, const std::vector<EncodedLevel>& levels);
 
-// The coarse levels of submap `id` (coarse true), by max_error_m; with
-// `blobs`, the verified blob of the one at exactly `blob_of` (else none).
+// The coarse levels of submap `id` (coarse true), by max_error_m.
 Result<std::vector<SubmapLevel>> readCoarseLevels(Database& db, SubmapId id);
 
 // The level of `record` and its stored coarse levels: what submapLevels gives.

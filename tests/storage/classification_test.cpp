@@ -41,7 +41,9 @@ std::string slopeModel() {
 
 storage::SubmapRecord ingest(storage::Atlas& atlas, const Scan& scan) {
   REQUIRE(atlas.enqueueScan(scan, 1).ok());
-  auto out = storage::processNextScan(atlas, {});
+  storage::IngestParams params;
+  params.levels = false;  // not about levels, and many scans
+  auto out = storage::processNextScan(atlas, params);
   REQUIRE(out.ok());
   REQUIRE(out->has_value());
   REQUIRE((*out)->submap);

@@ -33,6 +33,8 @@ std::map<std::int64_t, std::vector<Eigen::Vector3f>> fill(
     Atlas& atlas, const std::vector<std::int64_t>& received_ms, double target_ratio = 0.75,
     std::size_t points = kScanPoints, bool prove_surface = false) {
   std::map<std::int64_t, std::vector<Eigen::Vector3f>> retained;
+  // Not about levels (levels_test.cpp is): none made at ingest or compaction.
+  REQUIRE(atlas.setLevelMaxErrors({}).ok());
   const double poses[][3] = {{30, 6, 60}, {10, 15, 0}, {45, 20, 200}, {20, 25, 270}};
   for (std::size_t i = 0; i < received_ms.size(); ++i) {
     const auto& p = poses[i % 4];
@@ -64,6 +66,7 @@ std::map<std::int64_t, std::vector<Eigen::Vector3f>> fillTightlyProven(
     Atlas& atlas, const std::vector<std::int64_t>& received_ms, double target_ratio,
     double tight_m = 0.008) {
   std::map<std::int64_t, std::vector<Eigen::Vector3f>> retained;
+  REQUIRE(atlas.setLevelMaxErrors({}).ok());  // not about levels, as fill
   const double poses[][3] = {{30, 6, 60}, {10, 15, 0}, {45, 20, 200}, {20, 25, 270}};
   for (std::size_t i = 0; i < received_ms.size(); ++i) {
     const auto& p = poses[i % 4];

@@ -1,11 +1,14 @@
 #include "levels.hpp"
 
 #include <catch2/catch.hpp>
+#include <map>
 
 #include "fixtures.hpp"
 #include "support/surface_sampler.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/meshing/decimate.hpp"
+#include "ta/meshing/surface_proof.hpp"
+#include "ta/storage/compact.hpp"
 #include "ta/storage/ingest.hpp"
 
 using namespace ta;
@@ -168,4 +171,117 @@ TEST_CASE("deleting a submap deletes its levels") {
   REQUIRE(atlas->deleteSubmap(rec.id).ok());
   CHECK(atlas->submapLevels(rec.id).error().code == ErrorCode::kNotFound);
   CHECK(atlas->check().value().ok());
+}
+
+TEST_CASE("compaction from the raw scan makes the levels again and one from the mesh keeps them") {
+  auto atlas = test::memoryAtlas();
+  const Scan scan = test::simScan(28, 24.0, 15.0, 0.0, 4000);
+  REQUIRE(atlas->enqueueScan(scan, 1000).ok());
+  storage::IngestParams ingest_params;
+  ingest_params.meshing.decimation.target_ratio = 0.5;
+  auto done = storage::processNextScan(*atlas, ingest_params);
+  REQUIRE(done.ok());
+  const SubmapId id = (*done)->submap->id;
+  const auto before = atlas->submapLevels(id).value();
+  REQUIRE(before.size() == 4);
+  storage::CompactParams p;
+  p.older_than_ms = 0;
+  p.target_ratio = 0.75;
+  p.vacuum = false;
+  REQUIRE(storage::compactAtlas(*atlas, p).ok());
+  const auto raw = atlas->submapLevels(id).value();
+  REQUIRE(raw.size() == 4);
+  CHECK(raw[0].triangles < before[0].triangles);
+  for (std::size_t i = 1; i < raw.size(); ++i) {
+    CHECK(raw[i].max_error_m == before[i].max_error_m);
+    CHECK(raw[i].measuredErrorM() <= raw[i].max_error_m);
+  }
+  const std::string blob_before = atlas->submapLevelDraco(id, 0.2).value().draco;
+  // From the mesh now: the levels stay as they were, byte for byte.
+  REQUIRE(atlas->dropRawPoints(10'000).value() == 1u);
+  p.target_ratio = 0.85;
+  auto summary = storage::compactAtlas(*atlas, p);
+  REQUIRE(summary.ok());
+  const auto mesh_only = atlas->submapLevels(id).value();
+  REQUIRE(mesh_only.size() == 4);
+  for (std::size_t i = 1; i < mesh_only.size(); ++i) {
+    CHECK(mesh_only[i].triangles == raw[i].triangles);
+    CHECK(mesh_only[i].measuredErrorM() == raw[i].measuredErrorM());
+  }
+  CHECK(atlas->submapLevelDraco(id, 0.2).value().draco == blob_before);
+  CHECK(atlas->check().value().ok());
+}
+
+TEST_CASE(
+    "a mesh-only compaction makes the levels a submap lacks, and their triangle-inequality "
+    "figures hold the true errors") {
+  auto atlas = test::memoryAtlas();
+  // Stored without levels, as before them, at 0.5 with direction (b) proven
+  // tighter than the pipeline does (it stops at the bound), so budget is left.
+  const double poses[][3] = {{30, 6, 60}, {10, 15, 0}, {45, 20, 200}};
+  std::map<std::int64_t, ta::Mesh> full_resolution;
+  for (std::uint64_t i = 0; i < 3; ++i) {
+    const Scan scan = test::simScan(30 + i, poses[i][0], poses[i][1], poses[i][2], 3000);
+    REQUIRE(atlas->enqueueScan(scan, 1000).ok());
+    meshing::MeshingParams m;
+    m.decimation.target_ratio = 0.5;
+    m.decimation.reserved_error_m = 0.0015;
+    auto meshed = meshing::meshScan(scan, m);
+    REQUIRE(meshed.ok());
+    meshing::SurfaceProofParams proof_params;
+    proof_params.bound_m = 0.005;
+    proof_params.refine_rounds = 3;
+    const auto proof =
+        meshing::proveSurfaceBound(meshed->mesh, meshed->full_resolution, proof_params);
+    meshed->report.decimation.surface_error_proven_m =
+        std::min(proof.proven_m, meshed->report.decimation.surface_error_proven_m);
+    storage::SubmapSource source;
+    source.meta = scan.meta;
+    source.input_points = scan.cloud.size();
+    source.decimation = m.decimation;
+    source.software = "test";
+    auto stored = atlas->storeSubmap(source, *meshed);
+    REQUIRE(stored.ok());
+    REQUIRE(atlas->submapLevels(stored->id).value().size() == 1);
+    full_resolution[stored->id.value] = meshed->full_resolution;
+  }
+  REQUIRE(atlas->dropRawPoints(10'000).value() == 3u);
+  storage::CompactParams p;
+  p.older_than_ms = 0;
+  p.target_ratio = 0.6;
+  p.vacuum = false;
+  auto summary = storage::compactAtlas(*atlas, p);
+  REQUIRE(summary.ok());
+  std::size_t rewritten = 0;
+  for (const auto& item : summary->items) {
+    if (item.action != storage::CompactAction::kRedecimateMesh || item.skipped) continue;
+    ++rewritten;
+    const SubmapId id = *item.submap;
+    const ta::Mesh& reference = full_resolution.at(id.value);
+    const auto levels = atlas->submapLevels(id).value();
+    // Those the sums keep within their promise (the finest may not fit
+    // beside the 1.5 cm level's spent error); the coarsest always does.
+    REQUIRE(levels.size() >= 2);
+    CHECK(levels.back().max_error_m == 1.0);
+    // The truth: against the full-resolution mesh.
+    std::size_t finer = levels[0].triangles;
+    for (std::size_t i = 1; i < levels.size(); ++i) {
+      const auto& level = levels[i];
+      INFO("level " << level.max_error_m);
+      CHECK(level.triangles < finer);
+      finer = level.triangles;
+      REQUIRE(level.surface_error_m);
+      // The sums spend the 1.5 cm level's error first.
+      CHECK(level.point_error_m >= levels[0].point_error_m);
+      CHECK(*level.surface_error_m >= *levels[0].surface_error_m);
+      CHECK(level.measuredErrorM() <= level.max_error_m);
+      const auto got = atlas->submapLevelMesh(id, level.max_error_m).value();
+      REQUIRE(got.level.max_error_m == level.max_error_m);
+      CHECK(meshing::measureMaxError(reference.vertices_s, got.mesh_s) <= level.point_error_m);
+      const auto sampled = testing::sampleSurfaceDistance(
+          got.mesh_s, reference, std::max(0.05, level.max_error_m / 4), level.max_error_m);
+      CHECK(sampled.max_m <= *level.surface_error_m);
+    }
+  }
+  CHECK(rewritten >= 1);
 }

@@ -42,12 +42,6 @@ double levelBoundM(const LevelParams& levels, std::size_t i) {
   return levels.max_error_m[i] * (1.0 - levels.reserved_share);
 }
 
-// The share of a level's bound its decimation works to; the proof holds it
-// to the whole bound. Over coarse triangles the proof subdivides until the
-// slack between what it finds and the bound covers a piece's size, so a
-// level decimated right up to its bound costs it ten times more.
-constexpr double kLevelDecimationShare = 0.8;
-
 // A mesh whose direction (b) is proven: every point of it within error_m
 // of the reference surface.
 struct Proven {

@@ -48,12 +48,20 @@ struct MeshExport {
   // The largest Draco quantization bound of the parts' stored meshes: how far
   // their vertices may already be from the meshes as built.
   double quantization_error_m = 0;
+  // The levels of detail served (Atlas::submapLevelDraco), the largest over
+  // the parts: their promise, and their guaranteed two-sided error
+  // (SubmapLevel::measuredErrorM). A part's own mesh counts as its level.
+  double level_max_error_m = 0;
+  double level_error_m = 0;
 };
 
 // One submap's mesh in W at its current pose (kSite) or in S (kSensor), with
-// class and slope per triangle. Errors: kNotFound ("submap N"), kCorrupt
-// naming the submap.
-Result<MeshExport> exportSubmapMesh(Atlas& atlas, SubmapId id, terrain::MeshFrame frame);
+// class and slope per triangle; with max_error_m, the coarsest level of
+// detail within it (Atlas::submapLevelDraco), else its own mesh. Errors:
+// kNotFound ("submap N"), kCorrupt naming the submap, max_error_m not
+// finite and positive (kInvalid "max_error_m").
+Result<MeshExport> exportSubmapMesh(Atlas& atlas, SubmapId id, terrain::MeshFrame frame,
+                                    std::optional<double> max_error_m = std::nullopt);
 
 // The submaps `query` selects, each mapped into W by its current pose,
 // merged into one mesh (parts in id order); with `clip`, cut to query.box
@@ -67,10 +75,12 @@ Result<MeshExport> exportRegionMesh(Atlas& atlas, const RegionQuery& query, bool
 // The merge behind exportRegionMesh, for a caller that listed the submaps
 // itself (GET /v1/region/mesh keys its ETag by the listed versions, then
 // merges exactly those): `records` at their poses as given, each cut to
-// `clip_box` when set. Errors: as exportRegionMesh's.
+// `clip_box` when set; with max_error_m, each submap's coarsest level of
+// detail within it (exportSubmapMesh). Errors: as exportRegionMesh's.
 Result<MeshExport> mergeRegionMesh(Atlas& atlas, const std::vector<SubmapRecord>& records,
                                    const std::optional<Box3>& clip_box,
-                                   const ExportProgress& progress = {});
+                                   const ExportProgress& progress = {},
+                                   std::optional<double> max_error_m = std::nullopt);
 
 // The merged mesh as GLB (glb.hpp) with per-vertex "_CLASS" (0 flat,
 // 1 hill, 2 obstacles, -1 unclassified) and "_SLOPE_DEG" (vertexSlopeDeg).

@@ -35,6 +35,13 @@ struct LevelParams {
   double reserved_share = 0;
 };
 
+// The share of a level's bound (its promise less the reserved share) its
+// decimation works to; the proof holds it to the whole bound. Over coarse
+// triangles the proof subdivides until the slack between what it finds and
+// the bound covers a piece's size: decimating right up to the bound costs
+// it several times more.
+inline constexpr double kLevelDecimationShare = 0.8;
+
 // The default levels' promises (LevelParams::max_error_m), metres.
 inline constexpr double kDefaultLevelMaxErrorsM[] = {0.05, 0.20, 1.00};
 
