@@ -174,6 +174,29 @@ Json statisticsJson(const meshing::ScanStatistics& s) {
   return j;
 }
 
+Json levelJson(const storage::SubmapLevel& l) {
+  Json j;
+  j["max_error_m"] = l.max_error_m;
+  j["point_error_m"] = l.point_error_m;
+  j["surface_error_m"] = l.surface_error_m ? Json(*l.surface_error_m) : Json(nullptr);
+  j["measured_error_m"] = l.measuredErrorM();
+  j["vertices"] = l.vertices;
+  j["triangles"] = l.triangles;
+  j["mesh_bytes"] = l.mesh_bytes;
+  j["position_bits"] = l.position_bits;
+  j["quantization_error_m"] = l.quantization_error_m;
+  j["coarse"] = l.coarse;
+  return j;
+}
+
+void addLevelHeaders(Response& r, double level_max_error_m, double level_error_m) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", level_max_error_m);
+  r.headers.emplace_back("X-Level-Max-Error-M", buf);
+  std::snprintf(buf, sizeof buf, "%.17g", level_error_m);
+  r.headers.emplace_back("X-Level-Error-M", buf);
+}
+
 Json submapJson(const storage::SubmapRecord& s) {
   Json j;
   j["id"] = s.id.value;

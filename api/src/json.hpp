@@ -32,6 +32,15 @@ Json poseJson(const Pose& pose);
 Json boxJson(const storage::Box3& box);
 Json statisticsJson(const meshing::ScanStatistics& statistics);
 Json submapJson(const storage::SubmapRecord& submap);
+// One level of detail (storage::SubmapLevel): max_error_m, point_error_m,
+// surface_error_m (null while unknown), measured_error_m (the guaranteed
+// two-sided error), vertices, triangles, mesh_bytes, position_bits,
+// quantization_error_m, coarse.
+Json levelJson(const storage::SubmapLevel& level);
+// The headers that say which level of detail a mesh answer served:
+// X-Level-Max-Error-M (its promise) and X-Level-Error-M (its guaranteed
+// two-sided error), metres; for a region, the largest over its submaps.
+void addLevelHeaders(Response& r, double level_max_error_m, double level_error_m);
 Json scanJson(const storage::ScanRecord& scan);
 Json graphEdgeJson(const storage::GraphEdge& edge);
 Json demInfoJson(const storage::DemInfo& dem);

@@ -190,4 +190,12 @@ std::string percentEncode(std::string_view text) {
   return out;
 }
 
+Result<std::optional<double>> parseMaxErrorM(const QueryParams& query) {
+  const std::string* text = query.find("max_error_m");
+  if (text == nullptr) return std::optional<double>();
+  TA_ASSIGN_OR_RETURN(const double v, parseFiniteNumber(*text, "max_error_m"));
+  if (!(v > 0)) return Error::invalid("max_error_m", "must be over 0 metres");
+  return std::optional<double>(v);
+}
+
 }  // namespace ta::api

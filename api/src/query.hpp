@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <initializer_list>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -67,6 +68,11 @@ Result<std::int64_t> parseInteger(std::string_view text, const std::string& wher
 
 // A submap id: a positive base-10 integer.
 Result<SubmapId> parseSubmapId(std::string_view text, const std::string& where);
+
+// The `max_error_m` parameter of the mesh routes (a level of detail within
+// it, metres), absent when not given. Errors: kInvalid ("max_error_m") for a
+// value that is not a finite number over 0.
+Result<std::optional<double>> parseMaxErrorM(const QueryParams& query);
 
 // A rover id as a sidecar spells it: 1-64 characters of A-Z a-z 0-9 . _ -.
 Status checkRoverId(std::string_view rover, const std::string& where);

@@ -94,10 +94,11 @@ Result<bool> clipOf(const QueryParams& q) {
 }  // namespace
 
 Result<Response> getRegionMesh(const Call& call) {
-  TA_RETURN_IF_ERROR(
-      call.query.allowOnly({"bbox", "class", "rover_id", "rover", "from", "to", "format", "clip"}));
+  TA_RETURN_IF_ERROR(call.query.allowOnly(
+      {"bbox", "class", "rover_id", "rover", "from", "to", "format", "clip", "max_error_m"}));
   TA_ASSIGN_OR_RETURN(const auto query,
-                      regionQueryOf(call.query.without({"format", "clip"}), false));
+                      regionQueryOf(call.query.without({"format", "clip", "max_error_m"}), false));
+  TA_ASSIGN_OR_RETURN(const std::optional<double> max_error_m, parseMaxErrorM(call.query));
   const std::string* format_text = call.query.find("format");
   const std::string format = format_text ? *format_text : "glb";
   storage::ExportFormat kind;
@@ -136,17 +137,19 @@ Result<Response> getRegionMesh(const Call& call) {
   }
   const std::string etag = regionEtag(call, "mesh", records, {});
   if (noneMatchHits(call.request.header("if-none-match"), etag)) return notModified(etag);
-  TA_ASSIGN_OR_RETURN(
-      const auto mesh,
-      storage::mergeRegionMesh(call.atlas, records,
-                               clip ? std::optional<storage::Box3>(box) : std::nullopt));
+  TA_ASSIGN_OR_RETURN(const auto mesh, storage::mergeRegionMesh(
+                                           call.atlas, records,
+                                           clip ? std::optional<storage::Box3>(box) : std::nullopt,
+                                           {}, max_error_m));
   const std::vector<std::string> comments = {
       "terrain-atlas region " + exact(box.min_m.x()) + "," + exact(box.min_m.y()) + "," +
           exact(box.max_m.x()) + "," + exact(box.max_m.y()) + (clip ? ", clipped" : ""),
       "frame W (site: x east, y north, z up, metres)",
       std::to_string(mesh.submaps.size()) + " submaps"};
   TA_ASSIGN_OR_RETURN(auto bytes, storage::encodeExportMesh(mesh, kind, comments));
-  return bytesAnswer(std::move(bytes), content_type, std::string("region") + extension, etag);
+  Response r = bytesAnswer(std::move(bytes), content_type, std::string("region") + extension, etag);
+  addLevelHeaders(r, mesh.level_max_error_m, mesh.level_error_m);
+  return r;
 }
 
 Result<Response> getRegionDem(const Call& call) {

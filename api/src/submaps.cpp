@@ -157,20 +157,29 @@ Result<Response> getSubmap(const Call& call) {
     r.headers.emplace_back("ETag", etag);
     return r;
   }
-  Response r = jsonResponse(200, submapJson(record));
+  // Its levels of detail, finest first (its own mesh, then the coarser).
+  TA_ASSIGN_OR_RETURN(const auto levels, call.atlas.submapLevels(id));
+  Json j = submapJson(record);
+  Json list = Json::array();
+  for (const auto& level : levels) list.push_back(levelJson(level));
+  j["levels"] = std::move(list);
+  Response r = jsonResponse(200, std::move(j));
   r.headers.emplace_back("ETag", etag);
   return r;
 }
 
 namespace {
-// The mesh of submap `id` as `format` in `frame` (validated), named `name`.
+// The mesh of submap `id` as `format` in `frame` (validated), named `name`,
+// at the coarsest level within max_error_m (its own mesh when absent).
 Result<Response> submapMeshAnswer(const Call& call, SubmapId id, const std::string& format,
-                                  const std::string& frame, const std::string& name);
+                                  const std::string& frame, const std::string& name,
+                                  std::optional<double> max_error_m);
 }  // namespace
 
 Result<Response> getSubmapMesh(const Call& call) {
-  TA_RETURN_IF_ERROR(call.query.allowOnly({"format", "frame"}));
+  TA_RETURN_IF_ERROR(call.query.allowOnly({"format", "frame", "max_error_m"}));
   TA_ASSIGN_OR_RETURN(const SubmapId id, parseSubmapId(call.captures.at(0), "id"));
+  TA_ASSIGN_OR_RETURN(const std::optional<double> max_error_m, parseMaxErrorM(call.query));
   const std::string* format_text = call.query.find("format");
   const std::string* frame_text = call.query.find("frame");
   const std::string format = format_text ? *format_text : "ply";
@@ -187,15 +196,25 @@ Result<Response> getSubmapMesh(const Call& call) {
   // The bytes follow from the submap's version (its pose, class and mesh),
   // the request and the writer: a tag of those, from the database alone.
   TA_ASSIGN_OR_RETURN(const auto current, call.atlas.submap(id));
-  const std::string etag = contentEtag("submap-mesh|" + std::string(kVersion) + "|" +
-                                       call.request.target + "|" + etagOf(current));
+  // The level served is part of what the bytes follow from.
+  std::string level_key = "own";
+  if (max_error_m) {
+    TA_ASSIGN_OR_RETURN(const auto levels, call.atlas.submapLevels(id));
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g",
+                  levels[storage::coarsestLevelWithin(levels, *max_error_m)].max_error_m);
+    level_key = buf;
+  }
+  const std::string etag =
+      contentEtag("submap-mesh|" + std::string(kVersion) + "|" + call.request.target + "|" +
+                  etagOf(current) + "|level " + level_key);
   if (noneMatchHits(call.request.header("if-none-match"), etag)) {
     Response r;
     r.status = 304;
     r.headers.emplace_back("ETag", etag);
     return r;
   }
-  TA_ASSIGN_OR_RETURN(Response r, submapMeshAnswer(call, id, format, frame, name));
+  TA_ASSIGN_OR_RETURN(Response r, submapMeshAnswer(call, id, format, frame, name, max_error_m));
   r.headers.emplace_back("ETag", etag);
   return r;
 }
@@ -203,7 +222,8 @@ Result<Response> getSubmapMesh(const Call& call) {
 namespace {
 
 Result<Response> submapMeshAnswer(const Call& call, SubmapId id, const std::string& format,
-                                  const std::string& frame, const std::string& name) {
+                                  const std::string& frame, const std::string& name,
+                                  std::optional<double> max_error_m) {
   if (format == "draco") {
     // The blob is served as stored; re-encoding it in W would need a new
     // quantization bound, so site-frame Draco is refused rather than faked.
@@ -213,8 +233,12 @@ Result<Response> submapMeshAnswer(const Call& call, SubmapId id, const std::stri
           "draco meshes are served in the sensor frame only; ask frame=sensor and "
           "apply the submap's pose, or ask format=ply");
     }
-    TA_ASSIGN_OR_RETURN(auto bytes, call.atlas.submapDraco(id));
-    return bytesResponse(std::move(bytes), "application/x-draco", name + ".drc");
+    TA_ASSIGN_OR_RETURN(const auto current, call.atlas.submap(id));
+    TA_ASSIGN_OR_RETURN(auto got,
+                        call.atlas.submapLevelDraco(id, max_error_m.value_or(current.max_error_m)));
+    Response r = bytesResponse(std::move(got.draco), "application/x-draco", name + ".drc");
+    addLevelHeaders(r, got.level.max_error_m, got.level.measuredErrorM());
+    return r;
   }
 
   if (format == "glb" || format == "glb-plain" || format == "obj") {
@@ -223,7 +247,8 @@ Result<Response> submapMeshAnswer(const Call& call, SubmapId id, const std::stri
     TA_ASSIGN_OR_RETURN(const auto mesh,
                         storage::exportSubmapMesh(call.atlas, id,
                                                   frame == "site" ? terrain::MeshFrame::kSite
-                                                                  : terrain::MeshFrame::kSensor));
+                                                                  : terrain::MeshFrame::kSensor,
+                                                  max_error_m));
     if (format == "obj") {
       const std::vector<std::string> comments = {
           "terrain-atlas submap " + std::to_string(id.value),
@@ -231,26 +256,31 @@ Result<Response> submapMeshAnswer(const Call& call, SubmapId id, const std::stri
                           : "frame S (sensor: x forward, y left, z up, metres)"};
       TA_ASSIGN_OR_RETURN(auto obj,
                           storage::encodeExportMesh(mesh, storage::ExportFormat::kObj, comments));
-      return bytesResponse(std::move(obj), "model/obj", name + ".obj");
+      Response r = bytesResponse(std::move(obj), "model/obj", name + ".obj");
+      addLevelHeaders(r, mesh.level_max_error_m, mesh.level_error_m);
+      return r;
     }
     TA_ASSIGN_OR_RETURN(
         auto glb,
         storage::encodeExportMesh(
             mesh, format == "glb" ? storage::ExportFormat::kGlb : storage::ExportFormat::kGlbPlain,
             {}));
-    return bytesResponse(std::move(glb), "model/gltf-binary", name + ".glb");
+    Response r = bytesResponse(std::move(glb), "model/gltf-binary", name + ".glb");
+    addLevelHeaders(r, mesh.level_max_error_m, mesh.level_error_m);
+    return r;
   }
 
-  std::optional<Pose> T_WS;
+  TA_ASSIGN_OR_RETURN(const auto record, call.atlas.submap(id));
+  TA_ASSIGN_OR_RETURN(auto got,
+                      call.atlas.submapLevelMesh(id, max_error_m.value_or(record.max_error_m)));
+  Mesh& mesh = got.mesh_s;
   if (frame == "site") {
-    TA_ASSIGN_OR_RETURN(const auto record, call.atlas.submap(id));
-    T_WS = record.T_WS;
+    for (auto& v : mesh.vertices_s) v = record.T_WS.apply(v.cast<double>()).cast<float>();
   }
-  TA_ASSIGN_OR_RETURN(auto mesh, call.atlas.submapMesh(id));
-  if (T_WS) {
-    for (auto& v : mesh.vertices_s) v = T_WS->apply(v.cast<double>()).cast<float>();
-  }
-  return bytesResponse(formats::writeMeshPly(mesh), "application/octet-stream", name + ".ply");
+  Response r =
+      bytesResponse(formats::writeMeshPly(mesh), "application/octet-stream", name + ".ply");
+  addLevelHeaders(r, got.level.max_error_m, got.level.measuredErrorM());
+  return r;
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <catch2/catch.hpp>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -10,6 +11,7 @@
 #include "ta/core/time.hpp"
 #include "ta/formats/ply.hpp"
 #include "ta/meshing/statistics_fields.hpp"
+#include "ta/storage/ingest.hpp"
 
 using namespace ta;
 using nlohmann::json;
@@ -415,4 +417,119 @@ TEST_CASE(
     CHECK(body["field"] == "submap " + std::to_string(id.value));
     CHECK(body["detail"] == "pose covariance or slope histograms fail their checksum");
   }
+}
+
+namespace {
+
+// The face count a PLY's header declares.
+std::size_t plyFaces(const std::string& body) {
+  const auto at = body.find("element face ");
+  REQUIRE(at != std::string::npos);
+  return std::stoul(body.substr(at + 13));
+}
+
+// One simulated scan ingested with its levels; its id.
+SubmapId ingestWithLevels(storage::Atlas& atlas, std::uint64_t n, double x) {
+  const Scan scan = test::simScan(n, x, 8, 30, 3000);
+  REQUIRE(atlas.enqueueScan(scan, 1).ok());
+  auto outcome = storage::processNextScan(atlas, {});
+  REQUIRE(outcome.ok());
+  REQUIRE(*outcome);
+  REQUIRE((*outcome)->submap);
+  return (*outcome)->submap->id;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "GET /v1/submaps/{id}/mesh?max_error_m= serves the coarsest level within it, says which, "
+    "and tags each level apart") {
+  ApiHarness api;
+  const SubmapId id = ingestWithLevels(*api.atlas, 40, 8);
+  const auto levels = api.atlas->submapLevels(id).value();
+  REQUIRE(levels.size() == 4);
+  const std::string base = "/v1/submaps/" + std::to_string(id.value) + "/mesh?format=ply";
+  std::set<std::string> etags;
+  for (std::size_t i = 0; i < levels.size(); ++i) {
+    // The level's own guaranteed error asks for it exactly; a request finer
+    // than the submap's bound gets its own mesh.
+    const double asked = i == 0 ? 0.001 : levels[i].measuredErrorM();
+    char text[40];
+    std::snprintf(text, sizeof text, "%.17g", asked);
+    const auto r = api.get(base + "&max_error_m=" + text);
+    INFO("level " << levels[i].max_error_m);
+    REQUIRE(r.status == 200);
+    CHECK(std::stod(test::headerOf(r, "X-Level-Max-Error-M")) == levels[i].max_error_m);
+    CHECK(std::stod(test::headerOf(r, "X-Level-Error-M")) ==
+          Approx(levels[i].measuredErrorM()).epsilon(1e-12));
+    CHECK(plyFaces(r.body) == levels[i].triangles);
+    etags.insert(test::headerOf(r, "ETag"));
+  }
+  CHECK(etags.size() == levels.size());
+  // Without max_error_m, the submap's own mesh, as before.
+  const auto own = api.get(base);
+  REQUIRE(own.status == 200);
+  CHECK(std::stod(test::headerOf(own, "X-Level-Max-Error-M")) == levels[0].max_error_m);
+  // Draco and GLB too.
+  const auto drc =
+      api.get("/v1/submaps/" + std::to_string(id.value) + "/mesh?format=draco&max_error_m=5");
+  REQUIRE(drc.status == 200);
+  CHECK(drc.body == api.atlas->submapLevelDraco(id, 5).value().draco);
+  CHECK(std::stod(test::headerOf(drc, "X-Level-Max-Error-M")) == 1.0);
+  const auto glb =
+      api.get("/v1/submaps/" + std::to_string(id.value) + "/mesh?format=glb&max_error_m=0.3");
+  REQUIRE(glb.status == 200);
+  CHECK(std::stod(test::headerOf(glb, "X-Level-Max-Error-M")) == 0.2);
+  // 304 on the level's own tag, not on another level's.
+  const auto coarse = api.get(base + "&max_error_m=5");
+  const auto again =
+      api.call("GET", base + "&max_error_m=5", {{"if-none-match", test::headerOf(coarse, "ETag")}});
+  CHECK(again.status == 304);
+  const auto other = api.call("GET", base + "&max_error_m=0.3",
+                              {{"if-none-match", test::headerOf(coarse, "ETag")}});
+  CHECK(other.status == 200);
+  for (const char* bad : {"0", "-1", "nan", "x"}) {
+    INFO(bad);
+    CHECK(problemOf(api.get(base + "&max_error_m=" + bad), 400)["field"] == "max_error_m");
+  }
+}
+
+TEST_CASE("GET /v1/submaps/{id} lists its levels with their counts and errors") {
+  ApiHarness api;
+  const SubmapId id = ingestWithLevels(*api.atlas, 41, 12);
+  const auto r = api.get("/v1/submaps/" + std::to_string(id.value));
+  REQUIRE(r.status == 200);
+  const auto j = json::parse(r.body);
+  REQUIRE(j["levels"].size() == 4);
+  CHECK(j["levels"][0]["coarse"] == false);
+  CHECK(j["levels"][0]["triangles"] == j["counts"]["triangles"]);
+  double finer = 1e9;
+  for (std::size_t i = 1; i < 4; ++i) {
+    const auto& l = j["levels"][i];
+    CHECK(l["coarse"] == true);
+    CHECK(l["max_error_m"] == std::vector<double>{0.05, 0.2, 1.0}[i - 1]);
+    CHECK(l["measured_error_m"].get<double>() <= l["max_error_m"].get<double>());
+    CHECK(l["surface_error_m"].get<double>() <= l["max_error_m"].get<double>());
+    CHECK(l["triangles"].get<double>() < finer);
+    finer = l["triangles"].get<double>();
+  }
+}
+
+TEST_CASE("GET /v1/region/mesh?max_error_m= merges each submap's coarsest level within it") {
+  ApiHarness api;
+  const SubmapId a = ingestWithLevels(*api.atlas, 42, 8);
+  const SubmapId b = ingestWithLevels(*api.atlas, 43, 12);
+  const std::string target = "/v1/region/mesh?bbox=0,0,20,20&format=ply";
+  const auto fine = api.get(target);
+  const auto coarse = api.get(target + "&max_error_m=1.5");
+  REQUIRE(fine.status == 200);
+  REQUIRE(coarse.status == 200);
+  std::size_t expected = 0;
+  for (const SubmapId id : {a, b}) expected += api.atlas->submapLevels(id).value().back().triangles;
+  CHECK(plyFaces(coarse.body) == expected);
+  CHECK(plyFaces(coarse.body) < plyFaces(fine.body));
+  CHECK(std::stod(test::headerOf(coarse, "X-Level-Max-Error-M")) == 1.0);
+  CHECK(std::stod(test::headerOf(coarse, "X-Level-Error-M")) <= 1.0);
+  CHECK(test::headerOf(coarse, "ETag") != test::headerOf(fine, "ETag"));
+  CHECK(problemOf(api.get(target + "&max_error_m=-2"), 400)["field"] == "max_error_m");
 }

@@ -19,9 +19,13 @@
 //        &from=RFC3339 (inclusive) &to=RFC3339 (exclusive)
 //        &limit=1..10000 (default 100) &cursor=NEXT_CURSOR
 //                                     {submaps: [submap...], next_cursor: string | null}
-//   GET  /v1/submaps/{id}             one submap, ETag "<id>-<version>";
+//   GET  /v1/submaps/{id}             one submap with its levels of detail
+//                                     ({..., levels: [level...]}, finest first),
+//                                     ETag "<id>-<version>";
 //                                     If-None-Match with it answers 304, no body
-//   GET  /v1/submaps/{id}/mesh        the mesh as bytes:
+//   GET  /v1/submaps/{id}/mesh        the mesh as bytes (&max_error_m=: the
+//                                     coarsest level of detail within it, said by
+//                                     X-Level-Max-Error-M and X-Level-Error-M):
 //        ?format=ply (default)        binary little-endian PLY (float x y z,
 //                                     uchar/uint faces), application/octet-stream
 //        ?format=draco                the stored Draco blob, application/x-draco,
@@ -125,8 +129,9 @@
 //                                     latitude_deg, longitude_deg, height_m, crs?}; PROJ
 //                                     checks crs against body (400 naming crs); 200 as GET
 //   GET  /v1/region/mesh?bbox=&format=glb|glb-plain|ply|obj&clip=&class=&rover_id=&from=&to=
-//                                     the submaps in the box merged at their current
-//                                     poses (what `atlas export region` writes)
+//        &max_error_m=                the submaps in the box merged at their current
+//                                     poses (what `atlas export region` writes), each
+//                                     at its coarsest level within max_error_m
 //   GET  /v1/region/dem?bbox=&cell_m=&format=tiff|asc
 //                                     the fused DEM (GeoTIFF in W's PROJ-made CRS)
 //                                     Both bounded (kMaxRegion*: 413 naming bbox or
