@@ -48,3 +48,8 @@ target_include_directories(triangulate_bench PRIVATE ${PROJECT_SOURCE_DIR}/meshi
 # scans over the bound, proven and attained figures, the proof's cost.
 add_executable(surface_bench surface_bench.cpp)
 target_link_libraries(surface_bench PRIVATE ta_sim ta_meshing ta_warnings)
+
+# Levels of detail: the extra ingest time they cost, as a same-command ratio
+# (levels on against off, in pairs), and what they hold.
+add_executable(levels_bench levels_bench.cpp)
+target_link_libraries(levels_bench PRIVATE ta_storage ta_sim ta_warnings)
