@@ -9,6 +9,7 @@ add_executable(atlas
   dem.cpp
   info.cpp
   site.cpp
+  levels.cpp
   token.cpp
   export.cpp
   compact.cpp

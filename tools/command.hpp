@@ -44,6 +44,8 @@ void addDemCommand(CLI::App& root, CommandRunner& runner);
 void addInfoCommand(CLI::App& root, CommandRunner& runner);  // tools/info.cpp
 // `atlas site set|show --db ATLAS` (tools/site.cpp).
 void addSiteCommand(CLI::App& root, CommandRunner& runner);
+// `atlas levels set|show --db ATLAS` (tools/levels.cpp).
+void addLevelsCommand(CLI::App& root, CommandRunner& runner);
 
 // `atlas token create|list|revoke --db ATLAS` (tools/token.cpp).
 void addTokenCommand(CLI::App& root, CommandRunner& runner);

@@ -1,6 +1,8 @@
 // `atlas info --db ATLAS`: what an atlas holds, one "key: value" per line
-// (scripts grep it; `make run` seeds an atlas whose scans line reads 0).
+// (scripts grep it; `make run` seeds an atlas whose scans line reads 0);
+// with --submap ID, that submap's levels of detail, a line each.
 
+#include <cstdint>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -13,7 +15,28 @@ namespace {
 
 struct InfoOptions {
   std::string db;
+  std::int64_t submap = 0;  // --submap ID: that submap's levels of detail too
 };
+
+// One line a level: "level 0.2: 127 vertices, 127 triangles, 435 bytes,
+// point_error_m 0.149, surface_error_m 0.197, measured_error_m 0.197".
+int printSubmapLevels(storage::Atlas& atlas, SubmapId id) {
+  auto levels = atlas.submapLevels(id);
+  if (!levels.ok()) return reportError(levels.error());
+  std::printf("submap: %lld\n", static_cast<long long>(id.value));
+  for (const auto& l : *levels) {
+    std::printf("level %g%s: %zu vertices, %zu triangles, %zu bytes, point_error_m %.6g, ",
+                l.max_error_m, l.coarse ? "" : " (own)", l.vertices, l.triangles, l.mesh_bytes,
+                l.point_error_m);
+    if (l.surface_error_m) {
+      std::printf("surface_error_m %.6g, ", *l.surface_error_m);
+    } else {
+      std::printf("surface_error_m unknown, ");
+    }
+    std::printf("measured_error_m %.6g\n", l.measuredErrorM());
+  }
+  return 0;
+}
 
 int runInfo(const InfoOptions& o) {
   auto opened = storage::Atlas::open(o.db, {.create = false, .read_only = true});
@@ -50,6 +73,13 @@ int runInfo(const InfoOptions& o) {
   } else {
     std::printf("site: none\n");
   }
+  auto levels = (*opened)->levelMaxErrors();
+  if (!levels.ok()) return reportError(levels.error());
+  std::printf("level_max_errors_m:");
+  if (levels->empty()) std::printf(" none");
+  for (const double e : *levels) std::printf(" %g", e);
+  std::printf("\n");
+  if (o.submap > 0) return printSubmapLevels(**opened, SubmapId{o.submap});
   return 0;
 }
 
@@ -60,6 +90,9 @@ void addInfoCommand(CLI::App& root, CommandRunner& runner) {
   CLI::App* app = root.add_subcommand(
       "info", "What an atlas holds: scans by status, submaps, extent, classes, DEM, site");
   app->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
+  app->add_option("--submap", o->submap,
+                  "Also list this submap's levels of detail: counts, bytes and both errors")
+      ->type_name("ID");
   app->callback([o, &runner] { runner = [o] { return runInfo(*o); }; });
 }
 

@@ -43,6 +43,10 @@ void addIngestOptions(CLI::App& app, FlagTable& flags, storage::IngestParams& pa
             "Share of --max-error-m left to Draco position quantization, (0, 0.5]", program);
   addNumber(app, flags, "--max-attempts", "max_attempts", params.max_attempts,
             "Claims of one scan (crashes included) before it is failed", program);
+  app.add_flag("--levels,!--no-levels", params.levels,
+               std::string("Make the atlas's levels of detail for each scan (`atlas levels`); "
+                           "--no-levels makes none; default ") +
+                   (params.levels ? "on" : "off"));
 }
 
 }  // namespace ta::cli

@@ -19,8 +19,8 @@ void addMeshingOptions(CLI::App& app, FlagTable& flags, meshing::MeshingParams& 
                        const std::string& field_prefix = "", const Program& program = kAtlas);
 
 // What an ingest runs with (`atlas ingest`, atlasd's meshing pool): the
-// meshing options above (fields "meshing.*"), --quantization-share and
-// --max-attempts, bound to `params`. Ranges are storage's:
+// meshing options above (fields "meshing.*"), --quantization-share,
+// --max-attempts and --levels / --no-levels, bound to `params`. Ranges are storage's:
 // onFlag(flags, validateIngestParams(params).error()) names the flag.
 void addIngestOptions(CLI::App& app, FlagTable& flags, storage::IngestParams& params,
                       const Program& program = kAtlas);
