@@ -150,7 +150,8 @@ Result<Response> patchSubmapPose(const Call& call) {
   TA_ASSIGN_OR_RETURN(const auto if_version, ifVersionOf(call, id));
   auto updated = call.atlas.updateSubmapPose(id, pose, if_version);
   if (!updated.ok()) return ifMatchNamed(std::move(updated).takeError());
-  Response r = jsonResponse(200, submapJson(*updated));
+  TA_ASSIGN_OR_RETURN(Json j, submapWithLevelsJson(call.atlas, *updated));
+  Response r = jsonResponse(200, std::move(j));
   r.headers.emplace_back("ETag", etagOf(*updated));
   return r;
 }

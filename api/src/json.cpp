@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <vector>
 
@@ -189,12 +190,30 @@ Json levelJson(const storage::SubmapLevel& l) {
   return j;
 }
 
-void addLevelHeaders(Response& r, double level_max_error_m, double level_error_m) {
+Result<Json> submapWithLevelsJson(storage::Atlas& atlas, const storage::SubmapRecord& submap) {
+  TA_ASSIGN_OR_RETURN(const auto levels, atlas.submapLevels(submap.id));
+  Json j = submapJson(submap);
+  Json list = Json::array();
+  for (const auto& level : levels) list.push_back(levelJson(level));
+  j["levels"] = std::move(list);
+  return j;
+}
+
+namespace {
+// The shortest decimal that reads back as v.
+std::string shortestText(double v) {
   char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", level_max_error_m);
-  r.headers.emplace_back("X-Level-Max-Error-M", buf);
-  std::snprintf(buf, sizeof buf, "%.17g", level_error_m);
-  r.headers.emplace_back("X-Level-Error-M", buf);
+  for (int digits = 6; digits <= 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
+}
+}  // namespace
+
+void addLevelHeaders(Response& r, double level_max_error_m, double level_error_m) {
+  r.headers.emplace_back("X-Level-Max-Error-M", shortestText(level_max_error_m));
+  r.headers.emplace_back("X-Level-Error-M", shortestText(level_error_m));
 }
 
 Json submapJson(const storage::SubmapRecord& s) {

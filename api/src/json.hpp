@@ -18,6 +18,7 @@
 #include "ta/api/http.hpp"
 #include "ta/core/bounds.hpp"
 #include "ta/core/pose.hpp"
+#include "ta/storage/atlas.hpp"
 #include "ta/storage/records.hpp"
 
 namespace ta::api {
@@ -37,6 +38,9 @@ Json submapJson(const storage::SubmapRecord& submap);
 // two-sided error), vertices, triangles, mesh_bytes, position_bits,
 // quantization_error_m, coarse.
 Json levelJson(const storage::SubmapLevel& level);
+// submapJson with "levels": its levels of detail, finest first (what
+// GET /v1/submaps/{id} answers, and a pose edit).
+Result<Json> submapWithLevelsJson(storage::Atlas& atlas, const storage::SubmapRecord& submap);
 // The headers that say which level of detail a mesh answer served:
 // X-Level-Max-Error-M (its promise) and X-Level-Error-M (its guaranteed
 // two-sided error), metres; for a region, the largest over its submaps.

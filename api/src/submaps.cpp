@@ -157,12 +157,8 @@ Result<Response> getSubmap(const Call& call) {
     r.headers.emplace_back("ETag", etag);
     return r;
   }
-  // Its levels of detail, finest first (its own mesh, then the coarser).
-  TA_ASSIGN_OR_RETURN(const auto levels, call.atlas.submapLevels(id));
-  Json j = submapJson(record);
-  Json list = Json::array();
-  for (const auto& level : levels) list.push_back(levelJson(level));
-  j["levels"] = std::move(list);
+  // With its levels of detail, finest first (its own mesh, then the coarser).
+  TA_ASSIGN_OR_RETURN(Json j, submapWithLevelsJson(call.atlas, record));
   Response r = jsonResponse(200, std::move(j));
   r.headers.emplace_back("ETag", etag);
   return r;

@@ -262,8 +262,10 @@ TEST_CASE("a mesh reads back as PLY in the sensor frame and mapped by T_WS in th
   const auto sensor = api.get(base);  // ply and sensor are the defaults
   REQUIRE(sensor.status == 200);
   CHECK(sensor.content_type == "application/octet-stream");
-  // The file's name and the tag of the submap's version, nothing else.
-  REQUIRE(sensor.headers.size() == 2);
+  // The file's name, the tag of the submap's version and the level of
+  // detail served (its own mesh), nothing else.
+  REQUIRE(sensor.headers.size() == 4);
+  CHECK(ta::test::headerOf(sensor, "X-Level-Max-Error-M") == "0.015");
   CHECK_THAT(ta::test::headerOf(sensor, "Content-Disposition"),
              Catch::Contains("submap-1-sensor.ply"));
   CHECK_FALSE(ta::test::headerOf(sensor, "ETag").empty());

@@ -71,6 +71,9 @@ std::vector<ta::Scan> campaignScans(int n, std::size_t points) {
 
 }  // namespace
 
+// Tests not about levels of detail pass --no-levels: they cost about ten
+// times the meshing (docs/BENCHMARKS.md), and a shutdown waits for the scan
+// being meshed. The first test below keeps them, the path as shipped.
 TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downloads return") {
   ta::test::TempDir dir;
   const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
@@ -203,7 +206,7 @@ TEST_CASE("a push retried after a dropped connection is stored once") {
   ta::test::TempDir dir;
   const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
                                                ta::storage::Role::kAdmin);
-  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
+  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(), {"--no-levels"});
   const auto scan = flatScans(1, 3000).front();
   const std::string body = ta::test::scanPushBody(scan);
   {
@@ -234,13 +237,13 @@ TEST_CASE("every scan answered 202 is processed after atlasd is killed and start
   const std::string db = (dir.path() / "atlas.db").string();
   const auto scans = flatScans(6, 20000, 200);
   {
-    ta::test::AtlasdProcess server(kAtlasd, db, {"--mesh-workers", "1"});
+    ta::test::AtlasdProcess server(kAtlasd, db, {"--mesh-workers", "1", "--no-levels"});
     ta::test::HttpClient client(server.port(), admin);
     for (const auto& scan : scans) REQUIRE(push(client, scan).status == 202);
     // Killed with scans queued and one (likely) half-meshed.
     server.stop(SIGKILL);
   }
-  ta::test::AtlasdProcess server(kAtlasd, db);
+  ta::test::AtlasdProcess server(kAtlasd, db, {"--no-levels"});
   ta::test::HttpClient client(server.port(), admin);
   for (const auto& scan : scans) {
     const auto record = awaitScan(client, scan.meta.scan_id);
@@ -257,7 +260,7 @@ TEST_CASE("SIGTERM during ingest exits 0 and leaves the unmeshed scans queued fo
   const std::string db = (dir.path() / "atlas.db").string();
   const auto scans = flatScans(5, 30000, 250);
   {
-    ta::test::AtlasdProcess server(kAtlasd, db, {"--mesh-workers", "1"});
+    ta::test::AtlasdProcess server(kAtlasd, db, {"--mesh-workers", "1", "--no-levels"});
     ta::test::HttpClient client(server.port(), admin);
     for (const auto& scan : scans) REQUIRE(push(client, scan).status == 202);
     const int status = server.stop(SIGTERM);
@@ -274,7 +277,7 @@ TEST_CASE("SIGTERM during ingest exits 0 and leaves the unmeshed scans queued fo
     CHECK(summary->scans_failed == 0);
     CHECK(summary->scans_queued + summary->scans_done == scans.size());
   }
-  ta::test::AtlasdProcess server(kAtlasd, db);
+  ta::test::AtlasdProcess server(kAtlasd, db, {"--no-levels"});
   ta::test::HttpClient client(server.port(), admin);
   for (const auto& scan : scans) CHECK(awaitScan(client, scan.meta.scan_id)["status"] == "done");
 }
@@ -283,7 +286,7 @@ TEST_CASE("queries keep answering while scans are being meshed") {
   ta::test::TempDir dir;
   const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
                                                ta::storage::Role::kAdmin);
-  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
+  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(), {"--no-levels"});
   const auto scans = flatScans(4, 20000, 300);
   std::atomic<bool> done{false};
   std::atomic<int> reads{0}, failures{0};
@@ -311,8 +314,9 @@ TEST_CASE("a full meshing queue answers 503 with Retry-After") {
   ta::test::TempDir dir;
   const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
                                                ta::storage::Role::kAdmin);
-  ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string(),
-                                 {"--ingest-queue-limit", "1", "--mesh-workers", "1"});
+  ta::test::AtlasdProcess server(
+      kAtlasd, (dir.path() / "atlas.db").string(),
+      {"--ingest-queue-limit", "1", "--mesh-workers", "1", "--no-levels"});
   const auto scans = flatScans(4, 60000, 400);
   // All four at once, each on its own connection: the worker cannot mesh
   // one while the others are still uploading, however slow the build.

@@ -531,3 +531,36 @@ TEST_CASE(
   CHECK_THAT(runAtlas({"site", "show", "--db", db}, kCliTimeout).output,
              Catch::Contains("crs: EPSG:32618"));
 }
+
+TEST_CASE(
+    "atlas levels sets and shows the atlas's levels of detail, atlas ingest makes them and atlas "
+    "info lists them") {
+  ta::test::TempDir dir;
+  const auto campaign = dir.path() / "c";
+  ta::sim::CampaignParams params;
+  params.scan_count = 1;
+  params.lidar.target_points = 3000;
+  REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
+  const std::string db = (dir.path() / "a.db").string();
+  REQUIRE(exitCode(runAtlas({"ingest", campaign.string(), "--db", db}, kCliTimeout)) == 0);
+  const auto shown = runAtlas({"levels", "show", "--db", db}, kCliTimeout);
+  CHECK(exitCode(shown) == 0);
+  CHECK_THAT(shown.output, Catch::Contains("level_max_errors_m: 0.05 0.2 1"));
+  const auto info = runAtlas({"info", "--db", db, "--submap", "1"}, kCliTimeout);
+  INFO(info.output);
+  CHECK(exitCode(info) == 0);
+  CHECK_THAT(info.output, Catch::Contains("level 0.015 (own):"));
+  CHECK_THAT(info.output, Catch::Contains("level 0.2:"));
+  CHECK_THAT(info.output, Catch::Contains("level 1:"));
+  // Refused, naming the flag, and nothing changed.
+  const auto bad =
+      runAtlas({"levels", "set", "--db", db, "--max-errors-m", "0.5,0.1"}, kCliTimeout);
+  CHECK(exitCode(bad) == 2);
+  CHECK_THAT(bad.output, Catch::Contains("--max-errors-m"));
+  CHECK(exitCode(runAtlas({"levels", "set", "--db", db, "--none"}, kCliTimeout)) == 0);
+  CHECK_THAT(runAtlas({"levels", "show", "--db", db}, kCliTimeout).output,
+             Catch::Contains("level_max_errors_m: none"));
+  CHECK(exitCode(runAtlas({"levels", "set", "--db", db, "--max-errors-m", "0.1"}, kCliTimeout)) ==
+        0);
+  CHECK(ta::storage::Atlas::open(db).value()->levelMaxErrors().value() == std::vector<double>{0.1});
+}

@@ -78,7 +78,7 @@ std::vector<std::string> bagFlags(const ta::SensorInfo& sensor, const std::strin
 
 ta::test::Run ingestBag(const std::filesystem::path& bag, const std::string& db,
                         std::vector<std::string> flags) {
-  std::vector<std::string> args = {"ingest", bag.string(), "--db", db};
+  std::vector<std::string> args = {"ingest", "--no-levels", bag.string(), "--db", db};
   args.insert(args.end(), flags.begin(), flags.end());
   return runAtlas(args, kBagCliTimeout);
 }
@@ -158,7 +158,8 @@ TEST_CASE(
                        ta::test::bagMetadataYaml("sqlite3", {"campaign_db3_0.db3"}, "message"));
 
   const auto ply_db = (dir.path() / "ply.db").string();
-  const auto ply_run = runAtlas({"ingest", ply_dir.string(), "--db", ply_db}, kBagCliTimeout);
+  const auto ply_run =
+      runAtlas({"ingest", "--no-levels", ply_dir.string(), "--db", ply_db}, kBagCliTimeout);
   INFO(ply_run.output);
   REQUIRE(exitCode(ply_run) == 0);
   const Stored ply = storedIn(ply_db);
@@ -329,7 +330,8 @@ TEST_CASE(
   CHECK_THAT(bad_cdr.output, Catch::Contains("bad.db3: row 4") && Catch::Contains("PointCloud2."));
   CHECK(storedIn(db).submaps.empty());
 
-  const auto no_topic = runAtlas({"ingest", whole.string(), "--db", db}, kBagCliTimeout);
+  const auto no_topic =
+      runAtlas({"ingest", "--no-levels", whole.string(), "--db", db}, kBagCliTimeout);
   INFO(no_topic.output);
   CHECK(exitCode(no_topic) == 2);
   CHECK_THAT(no_topic.output, Catch::Contains("--topic"));

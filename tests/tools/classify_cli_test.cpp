@@ -46,7 +46,7 @@ TEST_CASE(
   const auto c = dir.path() / "c";
   campaign(c, 12);
   const std::string db = (dir.path() / "a.db").string();
-  const auto ingest = runAtlas({"ingest", c.string(), "--db", db}, kClassifyTimeout);
+  const auto ingest = runAtlas({"ingest", "--no-levels", c.string(), "--db", db}, kClassifyTimeout);
   REQUIRE(exitCode(ingest) == 0);
 
   const auto m1 = (dir.path() / "m1.json").string(), m2 = (dir.path() / "m2.json").string();

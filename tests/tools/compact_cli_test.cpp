@@ -35,8 +35,8 @@ std::string ingestedAtlas(const ta::test::TempDir& dir, std::size_t scans, std::
   params.lidar.target_points = points;
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
   const std::string db = (dir.path() / "a.db").string();
-  std::vector<std::string> args = {"ingest", campaign.string(), "--db",
-                                   db,       "--target-ratio",  "0.75"};
+  std::vector<std::string> args = {"ingest",         "--no-levels", campaign.string(), "--db", db,
+                                   "--target-ratio", "0.75"};
   args.insert(args.end(), extra.begin(), extra.end());
   const auto run = runAtlas(args, kCompactTimeout);
   INFO(run.output);

@@ -31,9 +31,9 @@ TEST_CASE("a compaction killed with SIGKILL at random moments always leaves a so
   REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
   const auto base = dir.path() / "base.db";
   {
-    const auto run =
-        runAtlas({"ingest", campaign.string(), "--db", base.string(), "--target-ratio", "0.75"},
-                 std::chrono::seconds(300));
+    const auto run = runAtlas({"ingest", "--no-levels", campaign.string(), "--db", base.string(),
+                               "--target-ratio", "0.75"},
+                              std::chrono::seconds(300));
     INFO(run.output);
     REQUIRE(exitCode(run) == 0);
   }

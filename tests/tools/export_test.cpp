@@ -45,7 +45,8 @@ struct SimAtlas {
     REQUIRE(ta::sim::runCampaign(ta::test::site(), params, campaign).ok());
     REQUIRE(ta::sim::writeDem(ta::test::site(), 1.0, campaign).ok());
     db = (dir.path() / "atlas.db").string();
-    const auto ingest = runAtlas({"ingest", campaign.string(), "--db", db}, kExportTimeout);
+    const auto ingest =
+        runAtlas({"ingest", "--no-levels", campaign.string(), "--db", db}, kExportTimeout);
     INFO(ingest.output);
     REQUIRE(exitCode(ingest) == 0);
     const auto dem =

@@ -64,11 +64,11 @@ TEST_CASE(
     REQUIRE(ta::storage::Atlas::open(db).ok());
     std::set<std::string> queued, stored;
     while (kills < 20) {
-      const ta::test::Run run =
-          ta::test::runAtlas({"ingest", campaign.string(), "--db", db, "--threads", "1",
-                              // kills here are not the scan's fault: never give up on one
-                              "--max-attempts", "100"},
-                             std::chrono::milliseconds(delay_ms(rng)));
+      const ta::test::Run run = ta::test::runAtlas(
+          {"ingest", "--no-levels", campaign.string(), "--db", db, "--threads", "1",
+           // kills here are not the scan's fault: never give up on one
+           "--max-attempts", "100"},
+          std::chrono::milliseconds(delay_ms(rng)));
       for (const auto& id : reported(run.output, "queued")) queued.insert(id);
       for (const auto& id : reported(run.output, "stored")) stored.insert(id);
       if (run.killed) ++kills;
@@ -101,9 +101,9 @@ TEST_CASE(
   CHECK(kills >= 20);
 
   // A last uninterrupted run finishes the campaign, each scan once.
-  const ta::test::Run last =
-      ta::test::runAtlas({"ingest", campaign.string(), "--db", db, "--max-attempts", "100"},
-                         std::chrono::seconds(300));
+  const ta::test::Run last = ta::test::runAtlas(
+      {"ingest", "--no-levels", campaign.string(), "--db", db, "--max-attempts", "100"},
+      std::chrono::seconds(300));
   INFO("last run said:\n" << last.output);
   REQUIRE_FALSE(last.killed);
   CHECK(WEXITSTATUS(last.status) == 0);

@@ -154,7 +154,8 @@ TEST_CASE("a CSA .xyz + .gt pair is meshed with the .gt's pose and ingested fold
   }
 
   const std::string db = (dir.path() / "atlas.db").string();
-  const auto ingest = runAtlas({"ingest", csa.string(), "--db", db}, kReadersCliTimeout);
+  const auto ingest =
+      runAtlas({"ingest", "--no-levels", csa.string(), "--db", db}, kReadersCliTimeout);
   INFO(ingest.output);
   REQUIRE(exitCode(ingest) == 0);
   CHECK_THAT(ingest.output, Catch::Contains("1 stored"));
@@ -169,7 +170,8 @@ TEST_CASE("a CSA .xyz + .gt pair is meshed with the .gt's pose and ingested fold
     CHECK((s.T_WS.translation_m - scan.meta.T_WS.translation_m).norm() < 1e-9);
     CHECK(s.T_WS.rotation.angularDistance(scan.meta.T_WS.rotation) < 1e-9);
   }
-  const auto again = runAtlas({"ingest", csa.string(), "--db", db}, kReadersCliTimeout);
+  const auto again =
+      runAtlas({"ingest", "--no-levels", csa.string(), "--db", db}, kReadersCliTimeout);
   INFO(again.output);
   CHECK(exitCode(again) == 0);
   CHECK_THAT(again.output, Catch::Contains("1 skipped"));
@@ -275,8 +277,8 @@ TEST_CASE(
   for (const char* format : {"ply", "pcd", "las"}) {
     CAPTURE(format);
     const std::string db = (dir.path() / (std::string(format) + ".db")).string();
-    const auto ingest =
-        runAtlas({"ingest", (dir.path() / format).string(), "--db", db}, kReadersCliTimeout);
+    const auto ingest = runAtlas(
+        {"ingest", "--no-levels", (dir.path() / format).string(), "--db", db}, kReadersCliTimeout);
     INFO(ingest.output);
     REQUIRE(exitCode(ingest) == 0);
     auto atlas = ta::storage::Atlas::open(db);

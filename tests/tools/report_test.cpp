@@ -91,7 +91,8 @@ TEST_CASE(
   checkReport(out, 6, false);
 
   const std::string db = (dir.path() / "a.db").string();
-  REQUIRE(exitCode(runAtlas({"ingest", campaign.string(), "--db", db}, kReportTimeout)) == 0);
+  REQUIRE(exitCode(runAtlas({"ingest", "--no-levels", campaign.string(), "--db", db},
+                            kReportTimeout)) == 0);
   const auto out_db = dir.path() / "report-db";
   const auto from_db = runAtlas({"report", "--db", db, "--out", out_db.string()}, kReportTimeout);
   INFO(from_db.output);
