@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <vector>
 
@@ -172,6 +173,47 @@ Json statisticsJson(const meshing::ScanStatistics& s) {
   j["slope_histogram"] = histogramJson(s.slope_histogram);
   j["slope_histogram_full"] = histogramJson(s.slope_histogram_full);
   return j;
+}
+
+Json levelJson(const storage::SubmapLevel& l) {
+  Json j;
+  j["max_error_m"] = l.max_error_m;
+  j["point_error_m"] = l.point_error_m;
+  j["surface_error_m"] = l.surface_error_m ? Json(*l.surface_error_m) : Json(nullptr);
+  j["measured_error_m"] = l.measuredErrorM();
+  j["vertices"] = l.vertices;
+  j["triangles"] = l.triangles;
+  j["mesh_bytes"] = l.mesh_bytes;
+  j["position_bits"] = l.position_bits;
+  j["quantization_error_m"] = l.quantization_error_m;
+  j["coarse"] = l.coarse;
+  return j;
+}
+
+Result<Json> submapWithLevelsJson(storage::Atlas& atlas, const storage::SubmapRecord& submap) {
+  TA_ASSIGN_OR_RETURN(const auto levels, atlas.submapLevels(submap.id));
+  Json j = submapJson(submap);
+  Json list = Json::array();
+  for (const auto& level : levels) list.push_back(levelJson(level));
+  j["levels"] = std::move(list);
+  return j;
+}
+
+namespace {
+// The shortest decimal that reads back as v.
+std::string shortestText(double v) {
+  char buf[40];
+  for (int digits = 6; digits <= 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
+}
+}  // namespace
+
+void addLevelHeaders(Response& r, double level_max_error_m, double level_error_m) {
+  r.headers.emplace_back("X-Level-Max-Error-M", shortestText(level_max_error_m));
+  r.headers.emplace_back("X-Level-Error-M", shortestText(level_error_m));
 }
 
 Json submapJson(const storage::SubmapRecord& s) {

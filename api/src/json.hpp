@@ -18,6 +18,7 @@
 #include "ta/api/http.hpp"
 #include "ta/core/bounds.hpp"
 #include "ta/core/pose.hpp"
+#include "ta/storage/atlas.hpp"
 #include "ta/storage/records.hpp"
 
 namespace ta::api {
@@ -32,6 +33,18 @@ Json poseJson(const Pose& pose);
 Json boxJson(const storage::Box3& box);
 Json statisticsJson(const meshing::ScanStatistics& statistics);
 Json submapJson(const storage::SubmapRecord& submap);
+// One level of detail (storage::SubmapLevel): max_error_m, point_error_m,
+// surface_error_m (null while unknown), measured_error_m (the guaranteed
+// two-sided error), vertices, triangles, mesh_bytes, position_bits,
+// quantization_error_m, coarse.
+Json levelJson(const storage::SubmapLevel& level);
+// submapJson with "levels": its levels of detail, finest first (what
+// GET /v1/submaps/{id} answers, and a pose edit).
+Result<Json> submapWithLevelsJson(storage::Atlas& atlas, const storage::SubmapRecord& submap);
+// The headers that say which level of detail a mesh answer served:
+// X-Level-Max-Error-M (its promise) and X-Level-Error-M (its guaranteed
+// two-sided error), metres; for a region, the largest over its submaps.
+void addLevelHeaders(Response& r, double level_max_error_m, double level_error_m);
 Json scanJson(const storage::ScanRecord& scan);
 Json graphEdgeJson(const storage::GraphEdge& edge);
 Json demInfoJson(const storage::DemInfo& dem);
