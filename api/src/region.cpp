@@ -167,10 +167,10 @@ Result<Response> getRegionMesh(const Call& call) {
   }
   const std::string etag = regionEtag(call, "mesh", records, {});
   if (noneMatchHits(call.request.header("if-none-match"), etag)) return notModified(etag);
-  TA_ASSIGN_OR_RETURN(auto mesh, storage::mergeRegionMesh(
-                                           call.atlas, records,
-                                           clip ? std::optional<storage::Box3>(box) : std::nullopt,
-                                           {}, max_error_m));
+  TA_ASSIGN_OR_RETURN(
+      auto mesh, storage::mergeRegionMesh(call.atlas, records,
+                                          clip ? std::optional<storage::Box3>(box) : std::nullopt,
+                                          {}, max_error_m));
   const std::vector<std::string> comments = {
       "terrain-atlas region " + exact(box.min_m.x()) + "," + exact(box.min_m.y()) + "," +
           exact(box.max_m.x()) + "," + exact(box.max_m.y()) + (clip ? ", clipped" : ""),
