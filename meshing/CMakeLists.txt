@@ -1,4 +1,4 @@
-# meshing/: four rooms, each its own library, so the link graph keeps the
+# meshing/: five rooms, each its own library, so the link graph keeps the
 # promises the folder names make:
 #
 #   core/      ta_core     the shared vocabulary (Result, ids, time, Pose,
@@ -11,8 +11,11 @@
 #                          JSON; nlohmann-json privately; ta::formats
 #   terrain/   ta_terrain  classification, class maps, merged meshes, the
 #                          decimation table; ta::terrain
+#   traverse/  ta_traverse where a rover can drive: height grids, rover
+#                          profiles, per-cell costs and their merge, routes;
+#                          std and Eigen only, no I/O; ta::traverse
 #
-# Arrows point one way: terrain -> formats -> meshing -> core.
+# Arrows point one way: traverse -> terrain -> formats -> meshing -> core.
 
 add_library(ta_core STATIC
   core/src/result.cpp
@@ -96,3 +99,13 @@ target_include_directories(ta_terrain PUBLIC terrain/include)
 target_link_libraries(ta_terrain
   PUBLIC ta_core ta_meshing
   PRIVATE ta_formats ta_warnings ta_sanitize nlohmann_json::nlohmann_json)
+
+add_library(ta_traverse STATIC
+  traverse/src/height_grid.cpp
+  traverse/src/profile.cpp
+  traverse/src/cost.cpp
+  traverse/src/route.cpp
+)
+target_include_directories(ta_traverse PUBLIC traverse/include)
+# ta_terrain for the per-cell rule (cell_rule.hpp), which its merge follows.
+target_link_libraries(ta_traverse PUBLIC ta_core PRIVATE ta_terrain ta_warnings ta_sanitize)

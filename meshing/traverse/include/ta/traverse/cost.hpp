@@ -1,0 +1,109 @@
+#pragma once
+// Traversability of ground cells for one rover profile (issue 23).
+//
+// From one submap's height grid (height_grid.hpp), per cell whose floor is
+// seen and whose footprint (the disc of radius_m around its centre) is at
+// least kMinFootprintSeen seen:
+//   slope_deg     tilt of the least-squares plane z = a + gx dx + gy dy of
+//                 the floor heights within radius_m: atan(|(gx, gy)|)
+//   gradient_x/y  that plane's gx, gy (dz/dx, dz/dy), for the pitch along a
+//                 heading
+//   roughness_m   the largest |residual| of the floor from that plane
+//   step_m        max - min floor height within wheel_m / 2 of the centre
+//   clearance_m   ceiling - floor at the cell (+inf under open sky)
+// and cost = max(slope / max_slope, step / max_step, roughness /
+// max_roughness) in [0, 1); a cell over any limit, or with clearance below
+// height_m, is lethal: cost 1, lethal_by naming the limits it breaks. Other
+// cells are unknown: cost NaN.
+//
+// Merging (CostMapBuilder): several submaps' cost grids become one by the
+// per-cell rule (cell_rule.hpp) among the submaps that measured the cell —
+// every measure of a cell comes from one submap, so no step spans two.
+// Where no submap measured a cell, fillFromDem may give it the coarse DEM's
+// slope, flagged origin kDem.
+
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "ta/core/dem_grid.hpp"
+#include "ta/core/result.hpp"
+#include "ta/traverse/grid.hpp"
+#include "ta/traverse/height_grid.hpp"
+#include "ta/traverse/profile.hpp"
+
+namespace ta::traverse {
+
+// The share of a footprint's cells that must be seen for its measures.
+inline constexpr double kMinFootprintSeen = 0.5;
+
+// Bits of CellCost::lethal_by.
+inline constexpr std::uint8_t kLethalSlope = 1;
+inline constexpr std::uint8_t kLethalStep = 2;
+inline constexpr std::uint8_t kLethalRoughness = 4;
+inline constexpr std::uint8_t kLethalCeiling = 8;
+
+// Words for lethal_by bits: "slope", "step+ceiling", ... ("" for none).
+std::string lethalWords(std::uint8_t lethal_by);
+
+enum class CellOrigin : std::uint8_t {
+  kUnknown = 0,  // unseen: no measure
+  kMesh = 1,     // measured on a submap's mesh
+  kDem = 2,      // the coarse DEM's slope only (step, roughness NaN)
+};
+
+struct CellCost {
+  float cost = std::numeric_limits<float>::quiet_NaN();  // [0, 1]; 1 lethal; NaN unknown
+  float slope_deg = std::numeric_limits<float>::quiet_NaN();
+  float gradient_x = 0, gradient_y = 0;
+  float roughness_m = std::numeric_limits<float>::quiet_NaN();
+  float step_m = std::numeric_limits<float>::quiet_NaN();
+  float clearance_m = std::numeric_limits<float>::infinity();
+  // The cell's claim under the per-cell rule: its submap's mean edge length
+  // over the centre (height_grid.hpp).
+  float claim_edge_m = std::numeric_limits<float>::infinity();
+  std::uint8_t lethal_by = 0;
+  CellOrigin origin = CellOrigin::kUnknown;
+
+  bool known() const { return origin != CellOrigin::kUnknown; }
+  bool lethal() const { return lethal_by != 0; }
+};
+
+struct CostGrid {
+  GridWindow window;
+  std::vector<CellCost> cells;       // window.cellCount()
+  std::vector<std::int64_t> source;  // per cell: the submap that measured it, -1 none
+
+  std::size_t knownCount() const;
+  std::size_t lethalCount() const;
+};
+
+// The costs of one submap's cells (the measures above, from `heights` alone)
+// for `profile`, on the height grid's window; every cell's source is
+// source_id. Precondition: validateProfile(profile) passed (asserted).
+// Linear in the cells times the footprint's cells.
+CostGrid computeCosts(const HeightGrid& heights, const RoverProfile& profile,
+                      std::int64_t source_id);
+
+// Merges submaps' cost grids into one over `window` (its cell_m must be
+// theirs; cells outside it are ignored), whatever order they come in.
+class CostMapBuilder {
+ public:
+  explicit CostMapBuilder(const GridWindow& window);
+  // Offers every known cell of `grid` (a submap captured at captured_at_ms,
+  // its id source_id) to the per-cell rule. Precondition: same cell_m.
+  void add(const CostGrid& grid, std::int64_t captured_at_ms, std::int64_t source_id);
+  CostGrid finish() &&;
+
+ private:
+  CostGrid merged_;
+  std::vector<std::int64_t> captured_at_ms_;
+};
+
+// Gives each unknown cell of `grid` whose centre the DEM covers (a height
+// there and at its neighbours) the DEM's slope, by the bilinear surface of
+// its cell centres: slope_deg and gradients, cost slope / max_slope (lethal
+// past it), origin kDem, step and roughness NaN. Returns how many it filled.
+std::size_t fillFromDem(CostGrid& grid, const DemGrid& dem, const RoverProfile& profile);
+
+}  // namespace ta::traverse

@@ -1,0 +1,217 @@
+// Per-cell traversability measures, costs and their merge (cost.hpp).
+#include "ta/traverse/cost.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "ta/terrain/cell_rule.hpp"
+
+namespace ta::traverse {
+
+namespace {
+
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+
+struct Offset {
+  std::int64_t dc, dr;
+  double dx_m, dy_m;
+};
+
+// The cells whose centres lie within radius_m of a cell's centre (itself
+// included).
+std::vector<Offset> discOffsets(double radius_m, double cell_m) {
+  std::vector<Offset> out;
+  const auto reach = static_cast<std::int64_t>(std::floor(radius_m / cell_m + 1e-9));
+  for (std::int64_t dr = -reach; dr <= reach; ++dr)
+    for (std::int64_t dc = -reach; dc <= reach; ++dc) {
+      const double dx = static_cast<double>(dc) * cell_m, dy = static_cast<double>(dr) * cell_m;
+      if (dx * dx + dy * dy <= radius_m * radius_m * (1 + 1e-9)) out.push_back({dc, dr, dx, dy});
+    }
+  return out;
+}
+
+}  // namespace
+
+std::string lethalWords(std::uint8_t lethal_by) {
+  std::string out;
+  const auto add = [&](std::uint8_t bit, const char* word) {
+    if ((lethal_by & bit) == 0) return;
+    if (!out.empty()) out += "+";
+    out += word;
+  };
+  add(kLethalSlope, "slope");
+  add(kLethalStep, "step");
+  add(kLethalRoughness, "roughness");
+  add(kLethalCeiling, "ceiling");
+  return out;
+}
+
+std::size_t CostGrid::knownCount() const {
+  return static_cast<std::size_t>(
+      std::count_if(cells.begin(), cells.end(), [](const CellCost& c) { return c.known(); }));
+}
+
+std::size_t CostGrid::lethalCount() const {
+  return static_cast<std::size_t>(
+      std::count_if(cells.begin(), cells.end(), [](const CellCost& c) { return c.lethal(); }));
+}
+
+CostGrid computeCosts(const HeightGrid& heights, const RoverProfile& profile,
+                      std::int64_t source_id) {
+  assert(validateProfile(profile).ok());
+  const GridWindow& w = heights.window;
+  CostGrid out;
+  out.window = w;
+  out.cells.assign(w.cellCount(), CellCost{});
+  out.source.assign(w.cellCount(), -1);
+  const std::vector<Offset> foot = discOffsets(profile.radius_m, w.cell_m);
+  const std::vector<Offset> wheel = discOffsets(profile.wheel_m / 2, w.cell_m);
+  const auto min_seen =
+      static_cast<std::size_t>(std::ceil(kMinFootprintSeen * static_cast<double>(foot.size())));
+  for (std::int64_t r = 0; r < w.rows; ++r) {
+    for (std::int64_t c = 0; c < w.cols; ++c) {
+      const std::size_t i = w.index(c, r);
+      if (!heights.seen(i)) continue;
+      const double z0 = heights.floor_z_m[i];
+      // The plane z - z0 = a + gx dx + gy dy by least squares over the
+      // footprint's seen cells: normal equations in centred coordinates.
+      Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+      std::size_t seen = 0;
+      for (const Offset& o : foot) {
+        const std::int64_t cc = c + o.dc, rr = r + o.dr;
+        if (cc < 0 || rr < 0 || cc >= w.cols || rr >= w.rows) continue;
+        const std::size_t j = w.index(cc, rr);
+        if (!heights.seen(j)) continue;
+        const Eigen::Vector3d row(1, o.dx_m, o.dy_m);
+        ata += row * row.transpose();
+        atb += row * (heights.floor_z_m[j] - z0);
+        ++seen;
+      }
+      if (seen < min_seen || seen < 3) continue;
+      const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
+      if (ldlt.info() != Eigen::Success || std::abs(ata.determinant()) < 1e-12) continue;
+      const Eigen::Vector3d plane = ldlt.solve(atb);
+      double roughness = 0;
+      for (const Offset& o : foot) {
+        const std::int64_t cc = c + o.dc, rr = r + o.dr;
+        if (cc < 0 || rr < 0 || cc >= w.cols || rr >= w.rows) continue;
+        const std::size_t j = w.index(cc, rr);
+        if (!heights.seen(j)) continue;
+        const double fit = plane[0] + plane[1] * o.dx_m + plane[2] * o.dy_m;
+        roughness = std::max(roughness, std::abs(heights.floor_z_m[j] - z0 - fit));
+      }
+      double lo = z0, hi = z0;
+      for (const Offset& o : wheel) {
+        const std::int64_t cc = c + o.dc, rr = r + o.dr;
+        if (cc < 0 || rr < 0 || cc >= w.cols || rr >= w.rows) continue;
+        const std::size_t j = w.index(cc, rr);
+        if (!heights.seen(j)) continue;
+        lo = std::min(lo, static_cast<double>(heights.floor_z_m[j]));
+        hi = std::max(hi, static_cast<double>(heights.floor_z_m[j]));
+      }
+      CellCost& cell = out.cells[i];
+      cell.origin = CellOrigin::kMesh;
+      cell.gradient_x = static_cast<float>(plane[1]);
+      cell.gradient_y = static_cast<float>(plane[2]);
+      const double slope_deg = std::atan(std::hypot(plane[1], plane[2])) * kRadToDeg;
+      cell.slope_deg = static_cast<float>(slope_deg);
+      cell.roughness_m = static_cast<float>(roughness);
+      cell.step_m = static_cast<float>(hi - lo);
+      const double clearance = static_cast<double>(heights.ceiling_z_m[i]) - z0;
+      cell.clearance_m = static_cast<float>(clearance);
+      cell.claim_edge_m = heights.centre_edge_m[i];
+      const double slope_ratio = slope_deg / profile.max_slope_deg;
+      const double step_ratio = (hi - lo) / profile.max_step_m;
+      const double rough_ratio = roughness / profile.max_roughness_m;
+      if (slope_ratio >= 1) cell.lethal_by |= kLethalSlope;
+      if (step_ratio >= 1) cell.lethal_by |= kLethalStep;
+      if (rough_ratio >= 1) cell.lethal_by |= kLethalRoughness;
+      if (clearance < profile.height_m) cell.lethal_by |= kLethalCeiling;
+      cell.cost = cell.lethal()
+                      ? 1.0f
+                      : static_cast<float>(std::max({slope_ratio, step_ratio, rough_ratio}));
+      out.source[i] = source_id;
+    }
+  }
+  return out;
+}
+
+CostMapBuilder::CostMapBuilder(const GridWindow& window) {
+  merged_.window = window;
+  merged_.cells.assign(window.cellCount(), CellCost{});
+  merged_.source.assign(window.cellCount(), -1);
+  captured_at_ms_.assign(window.cellCount(), 0);
+}
+
+void CostMapBuilder::add(const CostGrid& grid, std::int64_t captured_at_ms,
+                         std::int64_t source_id) {
+  assert(grid.window.cell_m == merged_.window.cell_m);
+  const GridWindow& m = merged_.window;
+  const GridWindow& g = grid.window;
+  const std::int64_t c_lo = std::max(m.col0, g.col0),
+                     c_hi = std::min(m.col0 + m.cols, g.col0 + g.cols);
+  const std::int64_t r_lo = std::max(m.row0, g.row0),
+                     r_hi = std::min(m.row0 + m.rows, g.row0 + g.rows);
+  for (std::int64_t r = r_lo; r < r_hi; ++r) {
+    for (std::int64_t c = c_lo; c < c_hi; ++c) {
+      const CellCost& offer = grid.cells[g.index(c - g.col0, r - g.row0)];
+      if (offer.origin != CellOrigin::kMesh) continue;
+      const std::size_t i = m.index(c - m.col0, r - m.row0);
+      const terrain::CellClaim challenger{offer.claim_edge_m, captured_at_ms, source_id};
+      const terrain::CellClaim holder{merged_.cells[i].claim_edge_m, captured_at_ms_[i],
+                                      merged_.source[i]};
+      if (!terrain::winsCell(challenger, holder)) continue;
+      merged_.cells[i] = offer;
+      merged_.source[i] = source_id;
+      captured_at_ms_[i] = captured_at_ms;
+    }
+  }
+}
+
+CostGrid CostMapBuilder::finish() && {
+  return std::move(merged_);
+}
+
+std::size_t fillFromDem(CostGrid& grid, const DemGrid& dem, const RoverProfile& profile) {
+  const GridWindow& w = grid.window;
+  std::size_t filled = 0;
+  if (dem.ncols < 2 || dem.nrows < 2 || dem.heights_m.size() != dem.ncols * dem.nrows) return 0;
+  for (std::int64_t r = 0; r < w.rows; ++r) {
+    for (std::int64_t c = 0; c < w.cols; ++c) {
+      CellCost& cell = grid.cells[w.index(c, r)];
+      if (cell.known()) continue;
+      // Bilinear over the four DEM cell centres around the point.
+      const double u = (w.centreXM(c) - dem.x0_m) / dem.cell_m - 0.5;
+      const double v = (w.centreYM(r) - dem.y0_m) / dem.cell_m - 0.5;
+      const double fu = std::floor(u), fv = std::floor(v);
+      if (!(fu >= 0 && fv >= 0 && fu + 1 < static_cast<double>(dem.ncols) &&
+            fv + 1 < static_cast<double>(dem.nrows)))
+        continue;
+      const auto col = static_cast<std::size_t>(fu), row = static_cast<std::size_t>(fv);
+      const double h00 = dem.at(col, row), h10 = dem.at(col + 1, row);
+      const double h01 = dem.at(col, row + 1), h11 = dem.at(col + 1, row + 1);
+      if (std::isnan(h00) || std::isnan(h10) || std::isnan(h01) || std::isnan(h11)) continue;
+      const double tu = u - fu, tv = v - fv;
+      const double gx = ((h10 - h00) * (1 - tv) + (h11 - h01) * tv) / dem.cell_m;
+      const double gy = ((h01 - h00) * (1 - tu) + (h11 - h10) * tu) / dem.cell_m;
+      const double slope_deg = std::atan(std::hypot(gx, gy)) * kRadToDeg;
+      cell = CellCost{};
+      cell.origin = CellOrigin::kDem;
+      cell.gradient_x = static_cast<float>(gx);
+      cell.gradient_y = static_cast<float>(gy);
+      cell.slope_deg = static_cast<float>(slope_deg);
+      const double ratio = slope_deg / profile.max_slope_deg;
+      if (ratio >= 1) cell.lethal_by = kLethalSlope;
+      cell.cost = ratio >= 1 ? 1.0f : static_cast<float>(ratio);
+      ++filled;
+    }
+  }
+  return filled;
+}
+
+}  // namespace ta::traverse
