@@ -63,6 +63,7 @@ ta_add_test_binary(sim_tests
     sim/site_test.cpp
     sim/lidar_test.cpp
     sim/campaign_test.cpp
+    sim/cell_truth_test.cpp
   LIBS ta_sim)
 
 ta_add_test_binary(api_tests

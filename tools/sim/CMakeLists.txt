@@ -7,6 +7,7 @@ add_library(ta_sim STATIC
   src/lidar.cpp
   src/campaign.cpp
   src/dem.cpp
+  src/cell_truth.cpp
 )
 target_include_directories(ta_sim PUBLIC include)
 target_link_libraries(ta_sim
