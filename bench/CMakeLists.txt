@@ -48,3 +48,10 @@ target_include_directories(triangulate_bench PRIVATE ${PROJECT_SOURCE_DIR}/meshi
 # scans over the bound, proven and attained figures, the proof's cost.
 add_executable(surface_bench surface_bench.cpp)
 target_link_libraries(surface_bench PRIVATE ta_sim ta_meshing ta_warnings)
+
+# Traversability: the physics-based per-cell classes against the simulator's
+# per-cell truth on an untuned site (the scorer is tests/support's, shared
+# with meshing_tests' lower bound).
+add_executable(traverse_bench traverse_bench.cpp)
+target_link_libraries(traverse_bench PRIVATE ta_sim ta_meshing ta_traverse ta_warnings)
+target_include_directories(traverse_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -105,6 +105,7 @@ add_library(ta_traverse STATIC
   traverse/src/profile.cpp
   traverse/src/cost.cpp
   traverse/src/route.cpp
+  traverse/src/classes.cpp
 )
 target_include_directories(ta_traverse PUBLIC traverse/include)
 # ta_terrain for the per-cell rule (cell_rule.hpp), which its merge follows.

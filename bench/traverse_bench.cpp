@@ -1,0 +1,39 @@
+// Traversability: the physics-based per-cell classes scored against the
+// simulator's per-cell truth on a site nobody tuned them on
+// (tests/support/physics_class_score.hpp). Figures in docs/BENCHMARKS.md.
+//
+//   traverse_bench [--spacing-m 6] [--points 60000]
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include "support/physics_class_score.hpp"
+
+int main(int argc, char** argv) {
+  double spacing_m = 6;
+  std::size_t points = 60000;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (std::strcmp(argv[i], "--spacing-m") == 0)
+      spacing_m = std::atof(argv[i + 1]);
+    else if (std::strcmp(argv[i], "--points") == 0)
+      points = std::strtoul(argv[i + 1], nullptr, 10);
+  }
+  const auto site = ta::sim::Site::build(ta::physics_score::untunedSite());
+  if (!site.ok()) {
+    std::fprintf(stderr, "traverse_bench: %s\n", site.error().message().c_str());
+    return 1;
+  }
+  const auto poses = ta::physics_score::latticePoses(*site, spacing_m);
+  const ta::physics_score::Score s = ta::physics_score::scorePhysicsClasses(*site, poses, points);
+  std::printf(
+      "physics classes, untuned site (seed %llu): %zu scans every %.1f m, %zu points each\n",
+      static_cast<unsigned long long>(site->params().seed), s.scans, spacing_m, points);
+  std::printf("  %zu observed 2 m cells, %.1f %% correct\n", s.observed, 100 * s.accuracy());
+  const char* names[] = {"flat", "hill", "obstacles"};
+  std::printf("  truth \\ class   flat   hill  obstacles\n");
+  for (int t = 0; t < 3; ++t)
+    std::printf("  %-13s %6zu %6zu %6zu\n", names[t], s.confusion[t][0], s.confusion[t][1],
+                s.confusion[t][2]);
+  return 0;
+}

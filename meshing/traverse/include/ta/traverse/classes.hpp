@@ -1,0 +1,52 @@
+#pragma once
+// Terrain classes per ground cell from the traversability measures alone
+// (issue 23): flat, hill or obstacles, with thresholds that come from what
+// the classes mean, never fitted to a site.
+//
+// Over a 2 m cell, from the 0.1 m cells of a merged cost grid (cost.hpp)
+// measured on a mesh:
+//   slope_deg   atan |mean (gradient_x, gradient_y)| of its 0.1 m cells: the
+//               tilt of the ground under the cell, in which a rock's rise and
+//               fall and the roughness's waves cancel out;
+//   rise_m      the largest step_m less what the cell's own tilt makes over a
+//               wheel (|gradient| x wheel_m): what stands out of the ground.
+// Classes, first match:
+//   obstacles   rise_m >= kObstacleRiseM (0.1 m): a rock 0.3 m across
+//               standing at least a third of its width, as half-buried rocks
+//               do (Golombek & Rapp 1997: heights about half the diameter);
+//   hill        slope_deg >= kHillSlopeDeg (5 deg), the class's definition;
+//   flat        otherwise.
+// A cell is observed when at least half its 0.1 m cells were measured on a
+// mesh; others are kUnobservedClass.
+
+#include <cstdint>
+#include <vector>
+
+#include "ta/traverse/cost.hpp"
+#include "ta/traverse/grid.hpp"
+
+namespace ta::traverse {
+
+inline constexpr double kObstacleRiseM = 0.1;
+inline constexpr double kHillSlopeDeg = 5.0;
+inline constexpr double kClassCellM = 2.0;
+inline constexpr std::int8_t kUnobservedClass = -1;
+
+struct PhysicsCell {
+  std::int8_t terrain_class = kUnobservedClass;  // TerrainClass code or kUnobservedClass
+  float slope_deg = 0;
+  float rise_m = 0;
+  float measured_share = 0;  // share of its 0.1 m cells measured on a mesh
+};
+
+struct PhysicsClassMap {
+  GridWindow window;  // cells of kClassCellM on the lattice (grid.hpp)
+  std::vector<PhysicsCell> cells;
+};
+
+// The classes of the kClassCellM cells that `window` spans (a window of
+// kClassCellM cells), from `grid` (0.1 m cells measured with wheel_m).
+// Cells of `grid` outside `window` are ignored.
+PhysicsClassMap classifyByPhysics(const CostGrid& grid, const GridWindow& window, double wheel_m);
+
+}  // namespace ta::traverse
