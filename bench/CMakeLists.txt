@@ -53,5 +53,5 @@ target_link_libraries(surface_bench PRIVATE ta_sim ta_meshing ta_warnings)
 # per-cell truth on an untuned site (the scorer is tests/support's, shared
 # with meshing_tests' lower bound).
 add_executable(traverse_bench traverse_bench.cpp)
-target_link_libraries(traverse_bench PRIVATE ta_sim ta_meshing ta_traverse ta_warnings)
+target_link_libraries(traverse_bench PRIVATE ta_sim ta_meshing ta_terrain ta_traverse ta_warnings)
 target_include_directories(traverse_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)

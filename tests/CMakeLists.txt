@@ -51,6 +51,7 @@ ta_add_test_binary(meshing_tests
     meshing/cost_test.cpp
     meshing/route_test.cpp
     meshing/routes_sim_test.cpp
+    meshing/classes_test.cpp
   LIBS ta_meshing ta_formats ta_terrain ta_traverse ta_sim nlohmann_json::nlohmann_json)
 # pcd_test reads PCD files PCL wrote (meshing/pcl_fixtures/make_fixtures.sh).
 target_compile_definitions(meshing_tests PRIVATE

@@ -6,7 +6,9 @@
 // compared with its truth. Shared by meshing_tests (a lower bound) and
 // traverse_bench (the figure in docs/BENCHMARKS.md).
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <vector>
 
@@ -14,6 +16,8 @@
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/cell_truth.hpp"
 #include "ta/sim/lidar.hpp"
+#include "ta/terrain/class_map.hpp"
+#include "ta/terrain/classify.hpp"
 #include "ta/traverse/classes.hpp"
 #include "ta/traverse/cost.hpp"
 #include "ta/traverse/height_grid.hpp"
@@ -21,8 +25,21 @@
 namespace ta::physics_score {
 
 // A site the classes were never looked at on while they were written: its
-// own seed, rock densities and hill shape.
+// own seed, rock densities and hill shape. (The first such site, seed
+// 20261224, scored the first version of the rise measure and so is no longer
+// untouched: firstCheckSite(). The measure was then reworked on the default
+// site alone.)
 inline sim::SiteParams untunedSite() {
+  sim::SiteParams p;
+  p.seed = 20261225;
+  p.flat_rock_k = 0.025;
+  p.field_rock_k = 0.15;
+  p.hill_height_m = 2.2;
+  p.cliff_width_m = 0.8;
+  return p;
+}
+
+inline sim::SiteParams firstCheckSite() {
   sim::SiteParams p;
   p.seed = 20261224;
   p.flat_rock_k = 0.03;
@@ -56,7 +73,25 @@ inline std::vector<sim::RoverPose2d> latticePoses(const sim::Site& site, double 
   return poses;
 }
 
+// One scored cell, for a look at where the classes and the truth differ.
+struct ScoredCell {
+  double x0_m = 0, y0_m = 0;
+  int truth = 0, got = 0;
+  double rise_m = 0, slope_deg = 0, truth_slope_deg = 0;
+  double largest_rock_m = 0, tallest_rock_m = 0;  // rocks centred in the cell
+};
+
 struct Score {
+  std::vector<ScoredCell> cells;
+  // The learned per-cell classes (the default model's cell classifier,
+  // class_map.hpp) on the same scans, scored the same way.
+  std::size_t learned_observed = 0, learned_correct = 0;
+  std::array<std::array<std::size_t, 3>, 3> learned_confusion{};
+  double learnedAccuracy() const {
+    return learned_observed == 0
+               ? 0
+               : static_cast<double>(learned_correct) / static_cast<double>(learned_observed);
+  }
   std::size_t scans = 0;
   std::size_t observed = 0;  // 2 m cells scored
   std::size_t correct = 0;
@@ -74,6 +109,10 @@ inline Score scorePhysicsClasses(const sim::Site& site, const std::vector<sim::R
       traverse::GridWindow::covering(0, 0, sim::kSiteSizeXM - 1e-6, sim::kSiteSizeYM - 1e-6);
   traverse::CostMapBuilder builder(fine);
   Score score;
+  const terrain::TerrainModel model = terrain::defaultTerrainModel().value();
+  const terrain::GroundGrid ground = terrain::GroundGrid::covering(
+      0, 0, sim::kSiteSizeXM - 1e-6, sim::kSiteSizeYM - 1e-6, traverse::kClassCellM);
+  terrain::ClassMapBuilder learned(ground, model);
   sim::LidarParams lidar;
   lidar.pan = true;
   lidar.target_points = points_per_scan;
@@ -91,13 +130,13 @@ inline Score scorePhysicsClasses(const sim::Site& site, const std::vector<sim::R
     if (!heights.ok()) continue;
     const auto id = static_cast<std::int64_t>(k + 1);
     builder.add(traverse::computeCosts(*heights, profile, id), id, id);
+    learned.add(meshed->mesh, scan->scan.meta.T_WS, id, id);
     ++score.scans;
   }
   const traverse::CostGrid merged = std::move(builder).finish();
   const traverse::GridWindow coarse = traverse::GridWindow::covering(
       0, 0, sim::kSiteSizeXM - 1e-6, sim::kSiteSizeYM - 1e-6, traverse::kClassCellM);
-  const traverse::PhysicsClassMap classes =
-      traverse::classifyByPhysics(merged, coarse, profile.wheel_m);
+  const traverse::PhysicsClassMap classes = traverse::classifyByPhysics(merged, coarse);
   for (std::int64_t r = 0; r < coarse.rows; ++r)
     for (std::int64_t c = 0; c < coarse.cols; ++c) {
       const traverse::PhysicsCell& cell = classes.cells[coarse.index(c, r)];
@@ -106,9 +145,36 @@ inline Score scorePhysicsClasses(const sim::Site& site, const std::vector<sim::R
           sim::cellTruth(site, coarse.minXM() + static_cast<double>(c) * coarse.cell_m,
                          coarse.minYM() + static_cast<double>(r) * coarse.cell_m, coarse.cell_m));
       const auto got = static_cast<std::size_t>(cell.terrain_class);
+      ScoredCell sc;
+      sc.x0_m = coarse.minXM() + static_cast<double>(c) * coarse.cell_m;
+      sc.y0_m = coarse.minYM() + static_cast<double>(r) * coarse.cell_m;
+      sc.truth = static_cast<int>(truth);
+      sc.got = static_cast<int>(got);
+      sc.rise_m = cell.rise_m;
+      sc.slope_deg = cell.slope_deg;
+      sc.truth_slope_deg = sim::meanGeneratingSlopeDeg(site, sc.x0_m, sc.y0_m, coarse.cell_m);
+      for (const sim::Rock& rock : site.rocks())
+        if (rock.x_m >= sc.x0_m && rock.x_m < sc.x0_m + coarse.cell_m && rock.y_m >= sc.y0_m &&
+            rock.y_m < sc.y0_m + coarse.cell_m) {
+          sc.largest_rock_m = std::max(sc.largest_rock_m, 2 * rock.semi_major_m);
+          sc.tallest_rock_m = std::max(sc.tallest_rock_m, rock.height_m);
+        }
+      score.cells.push_back(sc);
       ++score.confusion[truth][got];
       ++score.observed;
       score.correct += truth == got ? 1 : 0;
+    }
+  const terrain::ClassMap learned_map = learned.finish();
+  for (std::size_t r = 0; r < ground.rows; ++r)
+    for (std::size_t c = 0; c < ground.cols; ++c) {
+      const std::int8_t got = learned_map.classes[r * ground.cols + c];
+      if (got < 0) continue;
+      const double x0 = ground.x0_m + static_cast<double>(c) * ground.cell_m;
+      const double y0 = ground.y0_m + static_cast<double>(r) * ground.cell_m;
+      const auto truth = static_cast<std::size_t>(sim::cellTruth(site, x0, y0, ground.cell_m));
+      ++score.learned_confusion[truth][static_cast<std::size_t>(got)];
+      ++score.learned_observed;
+      score.learned_correct += truth == static_cast<std::size_t>(got) ? 1 : 0;
     }
   return score;
 }

@@ -9,7 +9,7 @@
 
 namespace ta::traverse {
 
-PhysicsClassMap classifyByPhysics(const CostGrid& grid, const GridWindow& window, double wheel_m) {
+PhysicsClassMap classifyByPhysics(const CostGrid& grid, const GridWindow& window) {
   PhysicsClassMap out;
   out.window = window;
   out.cells.assign(window.cellCount(), PhysicsCell{});
@@ -28,8 +28,7 @@ PhysicsClassMap classifyByPhysics(const CostGrid& grid, const GridWindow& window
       Sum& s = sums[window.index((*big)[0], (*big)[1])];
       s.gx += cell.gradient_x;
       s.gy += cell.gradient_y;
-      const double tilt_m = std::hypot(cell.gradient_x, cell.gradient_y) * wheel_m;
-      s.rise = std::max(s.rise, static_cast<double>(cell.step_m) - tilt_m);
+      s.rise = std::max(s.rise, static_cast<double>(cell.rise_m));
       ++s.measured;
     }
   }

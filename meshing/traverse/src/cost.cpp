@@ -114,8 +114,25 @@ CostGrid computeCosts(const HeightGrid& heights, const RoverProfile& profile,
         lo = std::min(lo, static_cast<double>(heights.floor_z_m[j]));
         hi = std::max(hi, static_cast<double>(heights.floor_z_m[j]));
       }
+      // How much of the wheel's disc stands at half the step or more: a
+      // rock wider than a cell covers several of its cells (see rise_m).
+      std::size_t high = 0;
+      if (hi > lo) {
+        const double half = (lo + hi) / 2;
+        for (const Offset& o : wheel) {
+          const std::int64_t cc = c + o.dc, rr = r + o.dr;
+          if (cc < 0 || rr < 0 || cc >= w.cols || rr >= w.rows) continue;
+          const std::size_t j = w.index(cc, rr);
+          high += heights.seen(j) && heights.floor_z_m[j] >= half ? 1 : 0;
+        }
+      }
+      const bool wide = high >= kMinRiseCells;
       CellCost& cell = out.cells[i];
       cell.origin = CellOrigin::kMesh;
+      cell.floor_z_m = static_cast<float>(z0);
+      if (wide)
+        cell.rise_m = static_cast<float>(
+            std::max(0.0, (hi - lo) - std::hypot(plane[1], plane[2]) * profile.wheel_m));
       cell.gradient_x = static_cast<float>(plane[1]);
       cell.gradient_y = static_cast<float>(plane[2]);
       const double slope_deg = std::atan(std::hypot(plane[1], plane[2])) * kRadToDeg;

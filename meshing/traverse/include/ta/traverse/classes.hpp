@@ -8,8 +8,9 @@
 //   slope_deg   atan |mean (gradient_x, gradient_y)| of its 0.1 m cells: the
 //               tilt of the ground under the cell, in which a rock's rise and
 //               fall and the roughness's waves cancel out;
-//   rise_m      the largest step_m less what the cell's own tilt makes over a
-//               wheel (|gradient| x wheel_m): what stands out of the ground.
+//   rise_m      the largest rise_m (cost.hpp) of its 0.1 m cells: what stands
+//               out of the ground, wider than a cell, whose top is in the
+//               cell (the truth counts a rock where its centre is).
 // Classes, first match:
 //   obstacles   rise_m >= kObstacleRiseM (0.1 m): a rock 0.3 m across
 //               standing at least a third of its width, as half-buried rocks
@@ -45,8 +46,8 @@ struct PhysicsClassMap {
 };
 
 // The classes of the kClassCellM cells that `window` spans (a window of
-// kClassCellM cells), from `grid` (0.1 m cells measured with wheel_m).
-// Cells of `grid` outside `window` are ignored.
-PhysicsClassMap classifyByPhysics(const CostGrid& grid, const GridWindow& window, double wheel_m);
+// kClassCellM cells), from `grid`'s 0.1 m cells. Cells of `grid` outside
+// `window` are ignored.
+PhysicsClassMap classifyByPhysics(const CostGrid& grid, const GridWindow& window);
 
 }  // namespace ta::traverse

@@ -11,6 +11,11 @@
 //   roughness_m   the largest |residual| of the floor from that plane
 //   step_m        max - min floor height within wheel_m / 2 of the centre
 //   clearance_m   ceiling - floor at the cell (+inf under open sky)
+//   rise_m        where at least kMinRiseCells of the wheel disc's cells
+//                 stand at half its step or more (something wider than a
+//                 cell or two stands there): step_m less what the plane's
+//                 tilt makes over a wheel, |gradient| x wheel_m; else 0.
+//                 What stands out of the ground (classes.hpp).
 // and cost = max(slope / max_slope, step / max_step, roughness /
 // max_roughness) in [0, 1); a cell over any limit, or with clearance below
 // height_m, is lethal: cost 1, lethal_by naming the limits it breaks. Other
@@ -37,6 +42,12 @@ namespace ta::traverse {
 // The share of a footprint's cells that must be seen for its measures.
 inline constexpr double kMinFootprintSeen = 0.5;
 
+// A rock D across, roughly round, stands at half its height or more over a
+// disc 0.87 D across: for the 0.3 m rocks the classes count (classes.hpp),
+// about 5 cells of 0.1 m; 3 leaves room for an elongated rock and the
+// lattice's sampling, and is more than a rock of 0.2 m covers.
+inline constexpr std::size_t kMinRiseCells = 3;
+
 // Bits of CellCost::lethal_by.
 inline constexpr std::uint8_t kLethalSlope = 1;
 inline constexpr std::uint8_t kLethalStep = 2;
@@ -59,6 +70,8 @@ struct CellCost {
   float roughness_m = std::numeric_limits<float>::quiet_NaN();
   float step_m = std::numeric_limits<float>::quiet_NaN();
   float clearance_m = std::numeric_limits<float>::infinity();
+  float rise_m = 0;
+  float floor_z_m = std::numeric_limits<float>::quiet_NaN();  // W metres
   // The cell's claim under the per-cell rule: its submap's mean edge length
   // over the centre (height_grid.hpp).
   float claim_edge_m = std::numeric_limits<float>::infinity();
