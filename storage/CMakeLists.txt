@@ -24,7 +24,7 @@ add_library(ta_storage STATIC ${ta_storage_sources} ${ta_migrations_cpp} ${ta_ou
 target_include_directories(ta_storage PUBLIC include PRIVATE src)
 target_compile_definitions(ta_storage PRIVATE TA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ta_storage
-  PUBLIC ta_meshing ta_formats ta_terrain ta_geo
+  PUBLIC ta_meshing ta_formats ta_terrain ta_traverse ta_geo
   PRIVATE ta_warnings ta_sanitize SQLite::SQLite3 draco::draco OpenSSL::Crypto zstd::libzstd_shared)
 # Build time: the storage files share the SQLite wrapper and the meshing
 # headers; unity batches parse them once for several files.

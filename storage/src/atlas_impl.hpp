@@ -14,6 +14,7 @@
 #include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/dem.hpp"
+#include "ta/traverse/height_grid.hpp"
 
 namespace ta::storage {
 
@@ -82,6 +83,29 @@ struct Atlas::Impl {
     terrain::CellFeatures features{};
     double centre_edge_m = 0;  // the per-cell rule's offer (cell_rule.hpp)
   };
+  // Traversability (traversability.cpp): per-submap height grids by
+  // (submap id, version), and their costs by (id, version, profile), each
+  // list bounded by the bytes it holds.
+  struct CostKey {
+    std::int64_t id = 0, version = 0;
+    traverse::RoverProfile profile;
+    bool operator==(const CostKey& o) const {
+      return id == o.id && version == o.version &&
+             profile.max_slope_deg == o.profile.max_slope_deg &&
+             profile.max_step_m == o.profile.max_step_m &&
+             profile.max_roughness_m == o.profile.max_roughness_m &&
+             profile.radius_m == o.profile.radius_m && profile.height_m == o.profile.height_m &&
+             profile.wheel_m == o.profile.wheel_m;
+    }
+  };
+  std::mutex traverse_mu;
+  std::list<
+      std::pair<std::pair<std::int64_t, std::int64_t>, std::shared_ptr<const traverse::HeightGrid>>>
+      heights_lru;
+  std::size_t heights_bytes = 0;
+  std::list<std::pair<CostKey, std::shared_ptr<const traverse::CostGrid>>> costs_lru;
+  std::size_t costs_bytes = 0;
+
   std::mutex cells_mu;
   std::list<std::pair<CellsKey, std::shared_ptr<const std::vector<GlobalCell>>>> cells_lru;
 

@@ -30,6 +30,8 @@
 #include "ta/storage/records.hpp"
 #include "ta/terrain/class_map.hpp"
 #include "ta/terrain/classify.hpp"
+#include "ta/traverse/cost.hpp"
+#include "ta/traverse/route.hpp"
 
 namespace ta::storage {
 
@@ -107,6 +109,34 @@ struct ClassMapAnswer {
   int model_version = 0;  // the active model's; 0 without one
   terrain::ClassMap map;
   std::size_t submaps = 0;  // that met the region and were measured
+};
+
+// A cost map query (traverse/cost.hpp): the 0.1 m cells of an xy box.
+struct CostMapQuery {
+  double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;  // W
+  traverse::RoverProfile profile;
+  bool dem_fallback = true;  // cells no submap measured take the DEM's slope
+  std::size_t max_cells = 4'000'000;
+  std::size_t max_submaps = 2'000;
+};
+struct CostMapAnswer {
+  traverse::CostGrid grid;
+  std::size_t submaps = 0;    // that met the box and were measured
+  std::size_t dem_cells = 0;  // filled from the DEM
+};
+
+// A route query: the request (ends, unknown ground, weight, budget) and the
+// profile; the search runs on the cost map of the ends' box grown by
+// margin_m, cut to the atlas (submap boxes and the DEM).
+struct RouteQuery {
+  traverse::RouteRequest request;
+  traverse::RoverProfile profile;
+  double margin_m = 20;
+  bool dem_fallback = true;
+};
+struct RouteAnswer {
+  traverse::Route route;
+  std::size_t submaps = 0;
 };
 
 // Per-submap findings of checkAtlas.
@@ -318,6 +348,32 @@ class Atlas {
   // (kInvalid "cell_m"), more than max_cells cells or max_submaps submaps
   // (kInvalid "bbox"), a corrupt mesh.
   Result<ClassMapAnswer> classMap(const ClassMapQuery& query);
+
+  // ---- Traversability (issue 23) -----------------------------------------
+
+  // The merged cost map of the query's box for its profile: each submap
+  // meeting the box gives its height grid (height_grid.hpp: decoded, at its
+  // current pose, cached by submap version, so a pose edit or a compaction
+  // makes a new one) and its costs (cached by submap version and profile);
+  // the per-cell rule merges them; with dem_fallback, cells left unknown take
+  // the DEM's slope. Errors: a box bad (kInvalid "bbox"), more than
+  // max_cells cells or max_submaps submaps (kTooLarge "bbox"), the profile's
+  // (kInvalid "profile.<field>"), a corrupt mesh.
+  Result<CostMapAnswer> costMap(const CostMapQuery& query);
+
+  // The cheapest route between the request's ends (traverse/route.hpp) on
+  // the cost map around them. Errors: those of planRoute ("route.outside"
+  // also when an end lies off every submap and the DEM), and costMap's.
+  Result<RouteAnswer> route(const RouteQuery& query);
+
+  // checkRoute (traverse/route.hpp) of a polyline or corridor on the cost
+  // map of its box grown by the footprint. Errors: those of checkRoute and
+  // costMap.
+  Result<traverse::RouteCheck> checkRoute(const std::vector<Eigen::Vector2d>& polyline_w,
+                                          double half_width_m,
+                                          const traverse::RoverProfile& profile,
+                                          const traverse::UnknownGround& unknown,
+                                          double cost_weight = 4.0, bool dem_fallback = true);
 
   // ---- The whole atlas -----------------------------------------------------
 

@@ -1,0 +1,126 @@
+#include "ta/storage/atlas.hpp"
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <numbers>
+
+#include "fixtures.hpp"
+
+// The atlas's cost maps and routes (atlas.hpp "Traversability") over flat
+// square submaps: each square lies side_m ahead of its sensor, 0.5 m below
+// it, so a square of side 6 at poseAt(x, y) covers [x + 2, x + 8] x
+// [y - 3, y + 3] at z = 0.
+
+namespace {
+
+using namespace ta;
+
+const traverse::CellCost& cellAt(const traverse::CostGrid& grid, double x, double y) {
+  const auto cell = grid.window.cellOf(x, y);
+  REQUIRE(cell);
+  return grid.cells[grid.window.index((*cell)[0], (*cell)[1])];
+}
+
+storage::CostMapQuery box(double x0, double y0, double x1, double y1) {
+  storage::CostMapQuery q;
+  q.min_x_m = x0;
+  q.min_y_m = y0;
+  q.max_x_m = x1;
+  q.max_y_m = y1;
+  return q;
+}
+
+// A DEM tilted 3 deg up to the north over [-20, 40] x [-20, 20].
+DemGrid tiltedDem() {
+  DemGrid g;
+  g.x0_m = -20;
+  g.y0_m = -20;
+  g.cell_m = 1;
+  g.ncols = 60;
+  g.nrows = 40;
+  const double tan3 = std::tan(3 * std::numbers::pi / 180);
+  for (std::size_t r = 0; r < g.nrows; ++r)
+    for (std::size_t c = 0; c < g.ncols; ++c)
+      g.heights_m.push_back(static_cast<float>(tan3 * (g.y0_m + (static_cast<double>(r) + 0.5))));
+  return g;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "an atlas's cost map is known and free on its submaps, unknown off them, and follows a pose "
+    "edit") {
+  auto atlas = test::memoryAtlas();
+  const storage::SubmapRecord s = test::addSquare(*atlas, 1, test::poseAt(0, 0), 6.0);
+  auto first = atlas->costMap(box(0, -4, 20, 4));
+  REQUIRE(first.ok());
+  CHECK(first->submaps == 1);
+  CHECK(cellAt(first->grid, 5.05, 0.05).known());
+  CHECK(cellAt(first->grid, 5.05, 0.05).cost < 0.01f);
+  CHECK(first->grid.source[first->grid.window.index(50, 40)] == s.id.value);
+  CHECK_FALSE(cellAt(first->grid, 15.05, 0.05).known());
+  // A pose edit makes a new version: its heights are measured again there.
+  REQUIRE(atlas->updateSubmapPose(s.id, test::poseAt(10, 0)).ok());
+  auto moved = atlas->costMap(box(0, -4, 20, 4));
+  REQUIRE(moved.ok());
+  CHECK_FALSE(cellAt(moved->grid, 5.05, 0.05).known());
+  CHECK(cellAt(moved->grid, 15.05, 0.05).known());
+}
+
+TEST_CASE("an atlas's cost map refuses a bad box, one too large and a bad profile") {
+  auto atlas = test::memoryAtlas();
+  CHECK(atlas->costMap(box(5, 0, 1, 1)).error().where == "bbox");
+  CHECK(atlas->costMap(box(0, 0, 1000, 1000)).error().code == ErrorCode::kTooLarge);
+  storage::CostMapQuery q = box(0, 0, 1, 1);
+  q.profile.radius_m = 0;
+  CHECK(atlas->costMap(q).error().where == "profile.radius_m");
+}
+
+TEST_CASE("a route across two submaps is straight, and ends off the atlas are outside") {
+  auto atlas = test::memoryAtlas();
+  test::addSquare(*atlas, 1, test::poseAt(0, 0), 6.0);
+  test::addSquare(*atlas, 2, test::poseAt(5, 0), 6.0);
+  storage::RouteQuery q;
+  q.request.from_w = {3, 0};
+  q.request.to_w = {12, 0.5};
+  auto route = atlas->route(q);
+  REQUIRE(route.ok());
+  CHECK(route->submaps == 2);
+  CHECK(route->route.points_w.size() == 2);
+  CHECK(route->route.properties.length_m == Approx((q.request.to_w - q.request.from_w).norm()));
+  CHECK(route->route.properties.unknown_share == 0);
+  auto check = atlas->checkRoute(route->route.points_w, 0, q.profile, q.request.unknown);
+  REQUIRE(check.ok());
+  CHECK(check->safe());
+  q.request.to_w = {40, 0};
+  const auto outside = atlas->route(q);
+  REQUIRE_FALSE(outside.ok());
+  CHECK(outside.error().where == "route.outside");
+  // Inside the submaps' boxes' span but on ground none saw.
+  const auto unknown =
+      atlas->checkRoute({{3, 0}, {3, 2.9}, {3, 6}}, 0, q.profile, q.request.unknown);
+  REQUIRE(unknown.ok());
+  REQUIRE_FALSE(unknown->safe());
+  CHECK(unknown->unsafe.back().reason == "unknown");
+}
+
+TEST_CASE("where no submap measured, the DEM's slope stands in, flagged as such") {
+  auto atlas = test::memoryAtlas();
+  test::addSquare(*atlas, 1, test::poseAt(0, 0), 6.0);
+  REQUIRE(atlas->importDem(tiltedDem(), "tilted.asc").ok());
+  auto costs = atlas->costMap(box(0, -4, 20, 4));
+  REQUIRE(costs.ok());
+  CHECK(costs->dem_cells > 0);
+  const traverse::CellCost& off = cellAt(costs->grid, 15.05, 0.05);
+  CHECK(off.origin == traverse::CellOrigin::kDem);
+  CHECK(off.slope_deg == Approx(3.0).margin(1e-3));
+  CHECK(cellAt(costs->grid, 5.05, 0.05).origin == traverse::CellOrigin::kMesh);
+  storage::RouteQuery q;
+  q.request.from_w = {5, 0};
+  q.request.to_w = {25, 0};
+  auto route = atlas->route(q);
+  REQUIRE(route.ok());
+  CHECK(route->route.properties.dem_share > 0.5);
+  q.dem_fallback = false;
+  CHECK(atlas->route(q).error().where == "route.outside");
+}
