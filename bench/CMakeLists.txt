@@ -55,3 +55,8 @@ target_link_libraries(surface_bench PRIVATE ta_sim ta_meshing ta_warnings)
 add_executable(traverse_bench traverse_bench.cpp)
 target_link_libraries(traverse_bench PRIVATE ta_sim ta_meshing ta_terrain ta_traverse ta_warnings)
 target_include_directories(traverse_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+
+# Traversability over the atlas: the whole site's cost map at 0.1 m, cold
+# and warm, and route latency (p50, p99) on the 91-scan demo atlas.
+add_executable(route_bench route_bench.cpp)
+target_link_libraries(route_bench PRIVATE ta_storage ta_sim ta_warnings)
