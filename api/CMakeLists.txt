@@ -26,6 +26,7 @@ add_library(ta_api STATIC
   ${ta_openapi_cpp}
   src/admin.cpp
   src/classification.cpp
+  src/traverse.cpp
   src/static_files.cpp
   src/dem.cpp
   src/site.cpp

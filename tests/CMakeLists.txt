@@ -74,6 +74,7 @@ ta_add_test_binary(api_tests
           api/admin_test.cpp api/classification_test.cpp api/glb_test.cpp
           api/static_files_test.cpp api/dem_test.cpp api/admission_test.cpp
           api/storage_faults_test.cpp support/fault_vfs.cpp api/region_test.cpp
+          api/traverse_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The parsers' rejection tests and the auth test reach the module's private
 # headers (multipart.hpp, auth.hpp).

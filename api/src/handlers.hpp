@@ -65,6 +65,11 @@ Result<Response> deleteGraphEdge(const Call& call);  // DELETE /v1/graph/{edge_i
 // classification.cpp
 Result<Response> getClassification(const Call& call);  // GET /v1/classification?bbox=...
 
+// traverse.cpp: where a rover can drive (issue 23).
+Result<Response> getCostmap(const Call& call);  // GET /v1/costmap?bbox=&cell_m=&profile=&format=
+Result<Response> getRoute(const Call& call);    // GET /v1/route?from=x,y&to=x,y&profile=&unknown=
+Result<Response> postRouteCheck(const Call& call);  // POST /v1/route/check {"polyline": ...}
+
 // scans.cpp
 // GET /v1/scans[?status=&rover_id=&limit=&cursor=]: readers see every rover's, a rover its own.
 Result<Response> listScans(const Call& call);

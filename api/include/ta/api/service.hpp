@@ -141,6 +141,26 @@
 //                                     (formats/esri_grid.hpp parseEsriAscii); replaces
 //                                     the coarse DEM; 200 with the DEM info of
 //                                     /v1/atlas; a bad grid is 400 naming its line
+//   GET  /v1/costmap                  traversability costs of a box (issue 23)
+//        ?bbox=minx,miny,maxx,maxy (required) &cell_m (a multiple of 0.1, default
+//        0.1) &profile (default "default") &format=json|tiff
+//                                     json: {frame, x0_m, y0_m, cell_m, cols, rows,
+//                                     profile, submaps, dem_cells, known_share,
+//                                     lethal_share, cost: [row-major from the south,
+//                                     0..1, 1 lethal, null unknown]}; tiff: the same
+//                                     costs as a float32 GeoTIFF in the site's CRS;
+//                                     a cell is the worst of its 0.1 m cells
+//   GET  /v1/route?from=x,y&to=x,y    the cheapest route (traverse/route.hpp)
+//        [&profile][&unknown=forbid|cost:C]
+//                                     GeoJSON Feature, LineString in W, properties
+//                                     length_m, max_slope_deg, max_pitch_deg,
+//                                     max_step_m, unknown_share, dem_share, cost,
+//                                     expanded_cells; 422 when there is none, its
+//                                     field route.lethal|route.unknown|route.outside;
+//                                     503 over the search's budget
+//   POST /v1/route/check              {polyline: [[x, y], ...], half_width_m,
+//                                     profile, unknown} -> {safe, unsafe: [{from_m,
+//                                     to_m, from, to, reason}], properties}
 //   GET  /v1/classification           terrain classes over a region
 //        ?bbox=minx,miny,maxx,maxy[,minz,maxz] (required) &class
 //        &rover_id (alias: rover) &from &to &cell_m &cells=true|false
