@@ -8,6 +8,7 @@ import { test } from 'node:test';
 import { fileURLToPath } from 'node:url';
 
 import { classCells } from '../../web/src/cells.js';
+import { MAX_COSTMAP_CELLS, costColour, costmapCellM, routeSummary } from '../../web/src/costmap.js';
 import { CLASS_COLOURS, CLASS_NAMES, classColour, classOf } from '../../web/src/classes.js';
 import { parseEsriAscii } from '../../web/src/dem.js';
 import { LruCache } from '../../web/src/lru.js';
@@ -204,4 +205,38 @@ test("the readout gives the site CRS's coordinates from the site's affine readou
   assert.equal(siteReadout(utm, 1.5, -2), 'EPSG:32618  E 625001.50 m  N 5041998.00 m');
   assert.equal(siteReadout(null, 1, 2), '');
   assert.equal(siteReadout({}, 1, 2), '');
+});
+
+test('the cost layer asks for 0.1 m cells where they fit and a multiple of 0.1 m where not', () => {
+  assert.equal(costmapCellM({ x0: 0, y0: 0, x1: 40, y1: 40 }), 0.1);
+  const site = costmapCellM({ x0: 0, y0: 0, x1: 60, y1: 30 });
+  assert.equal(site, 0.1);
+  const big = costmapCellM({ x0: 0, y0: 0, x1: 1000, y1: 1000 });
+  assert.equal(big, 2);
+  assert.ok(((1000 / big) * 1000) / big <= MAX_COSTMAP_CELLS);
+});
+
+test('costs colour from green to red, lethal dark, unknown transparent', () => {
+  assert.deepEqual(costColour(null), [0, 0, 0, 0]);
+  assert.equal(costColour(1)[3], 230);
+  const free = costColour(0);
+  const half = costColour(0.5);
+  const near = costColour(0.99);
+  assert.ok(free[1] > free[0]);
+  assert.equal(half[0], 255);
+  assert.ok(near[0] > near[1]);
+});
+
+test("a route's summary names its length, slope, pitch, step and unknown share", () => {
+  const line = routeSummary({
+    length_m: 12.345,
+    max_slope_deg: 9.87,
+    max_pitch_deg: 4.2,
+    max_step_m: 0.051,
+    unknown_share: 0.25,
+  });
+  assert.match(line, /12\.3 m/);
+  assert.match(line, /slope ≤ 9\.9°/);
+  assert.match(line, /step ≤ 0\.05 m/);
+  assert.match(line, /unknown 25 %/);
 });

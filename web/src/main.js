@@ -4,6 +4,7 @@
 import './viewer.css';
 import { ApiError, getJson, getText, listSubmaps, storeToken, storedToken } from './api.js';
 import { classCells } from './cells.js';
+import { costmapCanvas, costmapCellM, routeSummary } from './costmap.js';
 import { drawHistogram } from './chart.js';
 import { hillshadeCanvas, parseEsriAscii } from './dem.js';
 import { applyClassColours, classColour, classOf } from './classes.js';
@@ -148,6 +149,77 @@ async function refreshCells() {
   map.setLayer('cells', Boolean(cells) && $('l-cells').checked);
 }
 
+// The cost layer over the map's extent, when it is on.
+async function refreshCostmap() {
+  if (!$('l-cost').checked) return;
+  const e = map.extent();
+  const answer = await getJson('/v1/costmap', {
+    bbox: [e.x0, e.y0, e.x1, e.y1].map((v) => v.toFixed(3)).join(','),
+    cell_m: costmapCellM(e).toFixed(1),
+  });
+  const canvas = costmapCanvas(answer);
+  map.setCostmap(
+    canvas && {
+      canvas,
+      x0: answer.x0_m,
+      y0: answer.y0_m,
+      x1: answer.x0_m + answer.cols * answer.cell_m,
+      y1: answer.y0_m + answer.rows * answer.cell_m,
+    },
+  );
+}
+
+// ---- routes: two clicks on the map -----------------------------------------
+
+const routing = { on: false, from: null };
+
+function showRoute(text, { error = false } = {}) {
+  $('route-info').hidden = !text;
+  $('route-info').textContent = text || '';
+  $('route-info').classList.toggle('error', error);
+}
+
+async function routePoint(x, y) {
+  if (!routing.from) {
+    routing.from = [x, y];
+    map.setRoute({ points: [], ends: [routing.from] });
+    showRoute(`from ${x.toFixed(2)}, ${y.toFixed(2)}: click where to go`);
+    return;
+  }
+  const from = routing.from;
+  routing.from = null;
+  map.setRoute({ points: [], ends: [from, [x, y]] });
+  showRoute('planning…');
+  try {
+    const route = await getJson('/v1/route', {
+      from: from.map((v) => v.toFixed(3)).join(','),
+      to: [x, y].map((v) => v.toFixed(3)).join(','),
+    });
+    map.setRoute({ points: route.geometry.coordinates, ends: [from, [x, y]] });
+    showRoute(routeSummary(route.properties));
+  } catch (err) {
+    if (err instanceof ApiError && (err.status === 422 || err.status === 503)) {
+      showRoute(`no route: ${err.problem?.detail ?? err.message}`, { error: true });
+    } else {
+      handleError(err, 'route');
+      showRoute('');
+    }
+  }
+}
+
+function setRouting(on) {
+  routing.on = on;
+  routing.from = null;
+  map.onPoint = on ? routePoint : null;
+  $('route-mode').classList.toggle('active', on);
+  $('route-mode').textContent = on ? 'stop routing' : 'plan a route';
+  if (on) showRoute('click the start on the map');
+  else {
+    showRoute('');
+    map.setRoute(null);
+  }
+}
+
 // The summary, then the DEM, submaps and class map where they changed (all
 // of them when `force`).
 async function refresh({ force }) {
@@ -157,6 +229,7 @@ async function refresh({ force }) {
     if (force || signature !== state.signature) {
       await refreshSubmaps();
       await refreshCells();
+      await refreshCostmap();
       state.signature = signature;
     }
     setLive('on');
@@ -356,6 +429,16 @@ $('q-clear').addEventListener('click', async () => {
 for (const name of ['hillshade', 'footprints', 'poses', 'cells']) {
   $(`l-${name}`).addEventListener('change', (e) => map.setLayer(name, e.target.checked));
 }
+
+$('l-cost').addEventListener('change', async (e) => {
+  map.setLayer('cost', e.target.checked);
+  try {
+    await refreshCostmap();
+  } catch (err) {
+    handleError(err, 'cost map');
+  }
+});
+$('route-mode').addEventListener('click', () => setRouting(!routing.on));
 
 $('colour-mode').addEventListener('change', (e) => {
   view.setColourMode(e.target.value);

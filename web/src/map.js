@@ -28,7 +28,10 @@ export class SiteMap {
     this.submaps = [];
     this.cells = null;
     this.selected = new Set();
-    this.layers = { hillshade: true, footprints: true, poses: true, cells: false };
+    this.layers = { hillshade: true, footprints: true, poses: true, cells: false, cost: false };
+    this.costmap = null; // {canvas, x0, y0, x1, y1}
+    this.route = null; // {points: [[x, y], ...], ends: [[x, y], ...]}
+    this.onPoint = null; // route mode: clicks give W points here instead of selecting
     this.view = null; // {cx, cy, scale}: W centre and pixels per metre
     this.drag = null;
     this.pending = false;
@@ -53,6 +56,17 @@ export class SiteMap {
 
   setCells(cells) {
     this.cells = cells;
+    this.redraw();
+  }
+
+  // The cost layer: a canvas of cols x rows cells covering [x0, x1] x [y0, y1].
+  setCostmap(costmap) {
+    this.costmap = costmap;
+    this.redraw();
+  }
+
+  setRoute(route) {
+    this.route = route;
     this.redraw();
   }
 
@@ -183,6 +197,11 @@ export class SiteMap {
       this.redraw();
       if (d.mode !== 'box') return;
       const moved = Math.hypot(d.x1 - d.x0, d.y1 - d.y0) > 4;
+      if (!moved && this.onPoint) {
+        const [x, y] = this.toWorld(d.x0, d.y0);
+        this.onPoint(x, y);
+        return;
+      }
       if (!moved) {
         const [x, y] = this.toWorld(d.x0, d.y0);
         const hits = this.pick(x, y);
@@ -256,6 +275,14 @@ export class SiteMap {
       ctx.globalAlpha = 1;
     }
 
+    if (this.costmap && this.layers.cost) {
+      const m = this.costmap;
+      const [ax, ay] = this.toScreen(m.x0, m.y1);
+      const [bx, by] = this.toScreen(m.x1, m.y0);
+      ctx.imageSmoothingEnabled = false;
+      ctx.drawImage(m.canvas, ax, ay, bx - ax, by - ay);
+    }
+
     if (this.layers.footprints) {
       for (const s of this.submaps) {
         if (this.selected.has(s.id)) continue;
@@ -268,7 +295,8 @@ export class SiteMap {
     if (this.layers.poses) {
       for (const s of this.submaps) this.drawPose(ctx, s);
     }
-    if (this.drag && this.drag.mode === 'box') {
+    if (this.route) this.drawRoute(ctx);
+    if (this.drag && this.drag.mode === 'box' && !this.onPoint) {
       const d = this.drag;
       ctx.strokeStyle = '#5fb3f0';
       ctx.fillStyle = 'rgba(95,179,240,0.12)';
@@ -298,6 +326,30 @@ export class SiteMap {
     ctx.lineWidth = selected ? 2 : 1;
     ctx.strokeRect(ax + 0.5, ay + 0.5, bx - ax, by - ay);
     ctx.globalAlpha = 1;
+  }
+
+  drawRoute(ctx) {
+    const { points = [], ends = [] } = this.route;
+    if (points.length >= 2) {
+      ctx.strokeStyle = '#5fb3f0';
+      ctx.lineWidth = 3;
+      ctx.beginPath();
+      points.forEach(([x, y], i) => {
+        const [sx, sy] = this.toScreen(x, y);
+        if (i === 0) ctx.moveTo(sx, sy);
+        else ctx.lineTo(sx, sy);
+      });
+      ctx.stroke();
+    }
+    for (const [x, y] of ends) {
+      const [sx, sy] = this.toScreen(x, y);
+      ctx.fillStyle = '#ffffff';
+      ctx.strokeStyle = '#0b0d10';
+      ctx.beginPath();
+      ctx.arc(sx, sy, 5, 0, 2 * Math.PI);
+      ctx.fill();
+      ctx.stroke();
+    }
   }
 
   drawPose(ctx, s) {
