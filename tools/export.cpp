@@ -1,4 +1,4 @@
-// `atlas export submap|region|dem|stats`: the atlas as files other tools read.
+// `atlas export submap|region|dem|costmap|stats`: the atlas as files other tools read.
 // Meshes (GLB with Draco, plain GLB, PLY, OBJ) in the site frame with class
 // and slope; a fused DEM as GeoTIFF; the submaps' statistics as CSV. Each
 // file is written whole to a temporary file beside it and renamed into
@@ -60,6 +60,14 @@ struct DemExportOptions {
   std::string db;
   std::string bbox;
   double cell_m = 0.05;
+  std::filesystem::path out;
+};
+
+struct CostmapExportOptions {
+  std::string db;
+  std::string bbox;
+  std::string profile = "default";
+  double cell_m = 0.1;
   std::filesystem::path out;
 };
 
@@ -189,6 +197,63 @@ int runDemExport(const DemExportOptions& o) {
       o.out.string().c_str(), fused->grid.ncols, fused->grid.nrows, fused->grid.cell_m,
       fused->grid.x0_m, fused->grid.y0_m, fused->cells_from_submaps, fused->submaps_used,
       fused->cells_from_dem, fused->cells_nodata, written->crs.c_str());
+  return 0;
+}
+
+// The traversability costs of a box as a float32 GeoTIFF in the site's CRS:
+// 0 free .. 1 lethal, nodata where unknown; a cell coarser than 0.1 m holds
+// the worst of its 0.1 m cells (as GET /v1/costmap).
+int runCostmapExport(const CostmapExportOptions& o) {
+  auto box = parseBbox(o.bbox);
+  if (!box.ok()) return reportError(box.error());
+  auto profile = traverse::builtInProfile(o.profile, "--profile");
+  if (!profile.ok()) return reportError(profile.error());
+  const double k_real = o.cell_m / traverse::kCellM;
+  const long k = std::lround(k_real);
+  if (!(k >= 1 && k <= 1000 && std::abs(k_real - static_cast<double>(k)) < 1e-6))
+    return reportError(Error::invalid("--cell", "must be a whole multiple of 0.1 m, at most 100"));
+  if (!(box->min_m.x() < box->max_m.x() && box->min_m.y() < box->max_m.y()))
+    return reportError(Error::invalid("--bbox", "min must be below max on both axes"));
+  const double coarse = static_cast<double>(k) * traverse::kCellM;
+  const traverse::GridWindow out = traverse::GridWindow::covering(
+      box->min_m.x(), box->min_m.y(), std::nextafter(box->max_m.x(), box->min_m.x()),
+      std::nextafter(box->max_m.y(), box->min_m.y()), coarse);
+  auto atlas = openForReading(o.db);
+  if (!atlas.ok()) return reportError(atlas.error());
+  storage::CostMapQuery q;
+  q.min_x_m = out.minXM();
+  q.min_y_m = out.minYM();
+  q.max_x_m = out.maxXM() - traverse::kCellM / 2;
+  q.max_y_m = out.maxYM() - traverse::kCellM / 2;
+  q.profile = *profile;
+  q.max_cells = std::size_t{64} << 20;
+  auto costs = (*atlas)->costMap(q);
+  if (!costs.ok()) {
+    Error e = costs.error();
+    if (e.where.rfind("bbox", 0) == 0) e.where = "--bbox";
+    return reportError(e);
+  }
+  DemGrid grid;
+  grid.x0_m = out.minXM();
+  grid.y0_m = out.minYM();
+  grid.cell_m = coarse;
+  grid.ncols = static_cast<std::size_t>(out.cols);
+  grid.nrows = static_cast<std::size_t>(out.rows);
+  grid.heights_m = traverse::worstCosts(costs->grid, out);
+  auto site = (*atlas)->site();
+  if (!site.ok()) return reportError(site.error());
+  auto written = geo::writeGeoTiff(o.out, grid, *site);
+  if (!written.ok()) return reportError(written.error());
+  std::size_t known = 0, lethal = 0;
+  for (const float v : grid.heights_m) {
+    known += std::isnan(v) ? 0 : 1;
+    lethal += v >= 1.0f ? 1 : 0;
+  }
+  std::printf(
+      "wrote %s: %zu x %zu cells of %g m from (%g, %g), profile %s; %zu known, %zu lethal, "
+      "%zu submaps, %zu 0.1 m cells from the DEM; CRS: %s\n",
+      o.out.string().c_str(), grid.ncols, grid.nrows, grid.cell_m, grid.x0_m, grid.y0_m,
+      o.profile.c_str(), known, lethal, costs->submaps, costs->dem_cells, written->crs.c_str());
   return 0;
 }
 
@@ -380,6 +445,25 @@ void addExportCommand(CLI::App& root, CommandRunner& runner) {
     addNumber(*sub, flags, "--cell", "cell_m", o->cell_m, "Cell size, metres");
     sub->add_option("-o,--out", o->out, "The GeoTIFF to write")->type_name("FILE.tif")->required();
     sub->callback([o, &runner] { runner = [o] { return runDemExport(*o); }; });
+  }
+  {
+    auto o = std::make_shared<CostmapExportOptions>();
+    CLI::App* sub = app->add_subcommand("costmap",
+                                        "Traversability costs of a box for a rover profile as "
+                                        "GeoTIFF: 0 free .. 1 lethal, nodata (-9999) unknown");
+    sub->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
+    sub->add_option("--bbox", o->bbox, "The region in W, metres")
+        ->type_name("MINX,MINY,MAXX,MAXY")
+        ->required();
+    sub->add_option("--profile", o->profile, "The rover profile")
+        ->type_name("NAME")
+        ->capture_default_str();
+    FlagTable flags;
+    addNumber(
+        *sub, flags, "--cell", "cell_m", o->cell_m,
+        "Cell size, metres: a whole multiple of 0.1; a cell holds the worst of its 0.1 m cells");
+    sub->add_option("-o,--out", o->out, "The GeoTIFF to write")->type_name("FILE.tif")->required();
+    sub->callback([o, &runner] { runner = [o] { return runCostmapExport(*o); }; });
   }
   {
     auto o = std::make_shared<StatsExportOptions>();

@@ -127,18 +127,7 @@ Result<Response> getCostmap(const Call& call) {
   q.profile = profile;
   q.max_cells = kMaxCostmapFineCells;
   TA_ASSIGN_OR_RETURN(const storage::CostMapAnswer answer, call.atlas.costMap(q));
-  const traverse::GridWindow& fine = answer.grid.window;
-  // Each answer cell: the worst of its 0.1 m cells that are known.
-  std::vector<float> cost(out.cellCount(), std::nanf(""));
-  for (std::int64_t r = 0; r < fine.rows; ++r)
-    for (std::int64_t c = 0; c < fine.cols; ++c) {
-      const traverse::CellCost& cell = answer.grid.cells[fine.index(c, r)];
-      if (!cell.known()) continue;
-      const auto at = out.cellOf(fine.centreXM(c), fine.centreYM(r));
-      if (!at) continue;
-      float& v = cost[out.index((*at)[0], (*at)[1])];
-      v = std::isnan(v) ? cell.cost : std::max(v, cell.cost);
-    }
+  const std::vector<float> cost = traverse::worstCosts(answer.grid, out);
   if (format == "tiff") {
     DemGrid grid;
     grid.x0_m = out.minXM();

@@ -447,6 +447,69 @@ TEST_CASE(
   CHECK(std::abs(grid->at(col, row) - ta::test::site().surfaceTopAt(cx, cy)) < 0.03);
 }
 
+TEST_CASE(
+    "atlas export costmap writes the box's costs as a GeoTIFF that gdalinfo reads, the worst of "
+    "the 0.1 m cells in each") {
+  SimAtlas sim;
+  const auto tif = sim.dir.path() / "cost.tif";
+  const auto run = runAtlas({"export", "costmap", "--db", sim.db, "--bbox=0,0,20,20", "--cell",
+                             "0.5", "-o", tif.string()},
+                            kExportTimeout);
+  INFO(run.output);
+  REQUIRE(exitCode(run) == 0);
+  CHECK_THAT(run.output, Catch::Contains("40 x 40 cells of 0.5 m") &&
+                             Catch::Contains("profile default") &&
+                             Catch::Contains("terrain-atlas site frame W"));
+  const Json j = gdalInfoJson(tif);
+  CHECK(j["size"] == Json::array({40, 40}));
+  CHECK(j["geoTransform"] == Json::array({0.0, 0.5, 0.0, 20.0, 0.0, -0.5}));
+  CHECK(j["bands"][0]["type"] == "Float32");
+  CHECK(j["bands"][0]["noDataValue"] == -9999.0);
+  const auto asc = sim.dir.path() / "cost.asc";
+  REQUIRE(runProgram(TA_GDAL_TRANSLATE_PATH, {"-q", "-of", "AAIGrid", tif.string(), asc.string()})
+              .exit_code == 0);
+  auto grid = ta::formats::parseEsriAscii(readAll(asc));
+  REQUIRE(grid.ok());
+  // The atlas's own cost map at 0.1 m, its worst per 0.5 m cell: the same
+  // values, each a cost in [0, 1] or nodata (only where neither a submap nor
+  // the DEM's bilinear surface, which ends half a DEM cell inside the site,
+  // reaches).
+  auto atlas = ta::storage::Atlas::open(sim.db, {.create = false, .read_only = true});
+  REQUIRE(atlas.ok());
+  ta::storage::CostMapQuery q;
+  q.max_x_m = 19.95;
+  q.max_y_m = 19.95;
+  auto costs = (*atlas)->costMap(q);
+  REQUIRE(costs.ok());
+  const auto window = ta::traverse::GridWindow::covering(0, 0, 19.99, 19.99, 0.5);
+  const std::vector<float> worst = ta::traverse::worstCosts(costs->grid, window);
+  std::size_t lethal = 0, known = 0;
+  for (std::size_t row = 0; row < grid->nrows; ++row)
+    for (std::size_t col = 0; col < grid->ncols; ++col) {
+      const float v = grid->at(col, row);
+      if (std::isnan(v)) {
+        CHECK(std::isnan(worst[row * 40 + col]));
+        continue;
+      }
+      ++known;
+      CHECK(v >= 0.0f);
+      CHECK(v <= 1.0f);
+      CHECK(v == worst[row * 40 + col]);
+      lethal += v >= 1.0f ? 1 : 0;
+    }
+  CHECK(known > 1400);
+  CHECK(lethal > 0);  // the flat zone's rocks and the pipe
+  CHECK(lethal < 800);
+  const auto bad = runAtlas({"export", "costmap", "--db", sim.db, "--bbox=0,0,20,20", "--profile",
+                             "scout", "-o", tif.string()},
+                            kExportTimeout);
+  CHECK(exitCode(bad) == 3);
+  CHECK_THAT(bad.output, Catch::Contains("--profile"));
+  CHECK(exitCode(runAtlas({"export", "costmap", "--db", sim.db, "--bbox=0,0,20,20", "--cell",
+                           "0.25", "-o", tif.string()},
+                          kExportTimeout)) == 2);
+}
+
 TEST_CASE("atlas export dem georeferences on the site anchor's body when the atlas has one") {
   ta::test::TempDir dir;
   const std::string db = (dir.path() / "a.db").string();

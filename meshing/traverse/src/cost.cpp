@@ -194,6 +194,21 @@ CostGrid CostMapBuilder::finish() && {
   return std::move(merged_);
 }
 
+std::vector<float> worstCosts(const CostGrid& grid, const GridWindow& out) {
+  std::vector<float> cost(out.cellCount(), std::numeric_limits<float>::quiet_NaN());
+  const GridWindow& fine = grid.window;
+  for (std::int64_t r = 0; r < fine.rows; ++r)
+    for (std::int64_t c = 0; c < fine.cols; ++c) {
+      const CellCost& cell = grid.cells[fine.index(c, r)];
+      if (!cell.known()) continue;
+      const auto at = out.cellOf(fine.centreXM(c), fine.centreYM(r));
+      if (!at) continue;
+      float& v = cost[out.index((*at)[0], (*at)[1])];
+      v = std::isnan(v) ? cell.cost : std::max(v, cell.cost);
+    }
+  return cost;
+}
+
 std::size_t fillFromDem(CostGrid& grid, const DemGrid& dem, const RoverProfile& profile) {
   const GridWindow& w = grid.window;
   std::size_t filled = 0;

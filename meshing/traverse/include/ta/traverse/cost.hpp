@@ -113,6 +113,11 @@ class CostMapBuilder {
   std::vector<std::int64_t> captured_at_ms_;
 };
 
+// The worst cost of each cell of `out` — a window of a lattice whose cell_m
+// is a whole multiple of grid's — over the known cells of `grid` whose
+// centres it holds; NaN where none is known. Row-major from the south-west.
+std::vector<float> worstCosts(const CostGrid& grid, const GridWindow& out);
+
 // Gives each unknown cell of `grid` whose centre the DEM covers (a height
 // there and at its neighbours) the DEM's slope, by the bilinear surface of
 // its cell centres: slope_deg and gradients, cost slope / max_slope (lethal

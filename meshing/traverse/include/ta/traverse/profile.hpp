@@ -36,6 +36,11 @@ struct RoverProfile {
 // `where` ("profile.radius_m").
 Status validateProfile(const RoverProfile& profile, const std::string& where = "profile");
 
+// The profiles every atlas knows: "default" (RoverProfile's defaults).
+// Errors: kInvalid at `where` for a malformed name (validateProfileName),
+// kNotFound at `where` for any other.
+Result<RoverProfile> builtInProfile(std::string_view name, const std::string& where = "profile");
+
 // Checks a profile's name: 1 to 64 characters of [A-Za-z0-9_.-], not
 // starting with '.'. Errors: kInvalid at `where`.
 Status validateProfileName(std::string_view name, const std::string& where = "name");
