@@ -249,6 +249,52 @@ async function main() {
     observed > 0 && toggleShown && drawnCells === observed && (await page.isChecked('#l-cells')),
     `toggle ${toggleShown}, ${drawnCells} drawn`);
 
+  // The cost-map layer, and a route planned by two clicks: two free cells the
+  // API routes between (found over HTTP first), clicked on the map.
+  await page.check('#l-cost');
+  await page.waitForFunction(() => Boolean(window.atlasViewer.map.costmap), null, { timeout: 60000 }).catch(() => {});
+  const costCells = await page.evaluate(() => {
+    const m = window.atlasViewer.map.costmap;
+    return m ? m.canvas.width * m.canvas.height : 0;
+  });
+  check('the cost-map layer draws the cost map', costCells > 0, `${costCells} cells`);
+  const auth = { headers: { authorization: `Bearer ${operator}` } };
+  const costAnswer = await (await fetch(`${url}/v1/costmap?bbox=${bbox}&cell_m=0.5`, auth)).json();
+  const free = [];
+  for (let r = 0; r < costAnswer.rows; r += 2) {
+    for (let c = 0; c < costAnswer.cols; c += 2) {
+      const v = costAnswer.cost[r * costAnswer.cols + c];
+      if (v !== null && v < 0.3) free.push([costAnswer.x0_m + (c + 0.5) * 0.5, costAnswer.y0_m + (r + 0.5) * 0.5]);
+    }
+  }
+  let ends = null;
+  for (let k = 0; k < 40 && !ends && free.length > 1; ++k) {
+    const a = free[(k * 7919) % free.length];
+    const b = free[(k * 104729 + free.length / 2) % free.length | 0];
+    if (Math.hypot(a[0] - b[0], a[1] - b[1]) < 3) continue;
+    const r = await fetch(`${url}/v1/route?from=${a.join(',')}&to=${b.join(',')}`, auth);
+    if (r.status === 200) ends = [a, b];
+  }
+  check('the API finds a route between two free cells', Boolean(ends), `${free.length} free cells`);
+  if (ends) {
+    await page.click('#route-mode');
+    const mapBoxRoute = await page.locator('#map').boundingBox();
+    for (const [x, y] of ends) {
+      const [sx, sy] = await page.evaluate(([px, py]) => window.atlasViewer.map.toScreen(px, py), [x, y]);
+      await page.mouse.click(mapBoxRoute.x + sx, mapBoxRoute.y + sy);
+    }
+    await page.waitForFunction(() => (window.atlasViewer.map.route?.points || []).length >= 2, null, { timeout: 60000 }).catch(() => {});
+    const planned = await page.evaluate(() => ({
+      points: (window.atlasViewer.map.route?.points || []).length,
+      text: document.getElementById('route-info').textContent,
+    }));
+    check('two clicks in route mode draw the route with its properties',
+      planned.points >= 2 && / m · slope/.test(planned.text), `${planned.points} points, "${planned.text}"`);
+    await page.screenshot({ path: join(args.out, 'viewer-route.png') });
+    await page.click('#route-mode');
+  }
+  await page.uncheck('#l-cost');
+
   // Click the footprint of the first submap, at its centre (nearest its pose).
   const target = await page.evaluate(() => {
     const { map, state } = window.atlasViewer;
