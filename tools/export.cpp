@@ -226,7 +226,7 @@ int runCostmapExport(const CostmapExportOptions& o) {
   q.max_x_m = out.maxXM() - traverse::kCellM / 2;
   q.max_y_m = out.maxYM() - traverse::kCellM / 2;
   q.profile = *profile;
-  q.max_cells = std::size_t{64} << 20;
+  q.max_cells = std::size_t{16} << 20;  // ~1 GB merged: an offline tool's budget
   auto costs = (*atlas)->costMap(q);
   if (!costs.ok()) {
     Error e = costs.error();

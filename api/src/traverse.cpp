@@ -20,7 +20,8 @@ namespace {
 
 // Output cells of a cost map, and the 0.1 m cells behind them.
 constexpr std::size_t kMaxCostmapCells = 1'000'000;
-constexpr std::size_t kMaxCostmapFineCells = 4'000'000;
+// 2M cells of 0.1 m (20,000 m^2): about 110 MB of merged grid per request.
+constexpr std::size_t kMaxCostmapFineCells = 2'000'000;
 constexpr std::size_t kMaxCheckBodyBytes = std::size_t{1} << 20;
 constexpr std::size_t kMaxCheckPoints = 10'000;
 

@@ -115,8 +115,8 @@ struct ClassMapAnswer {
 struct CostMapQuery {
   double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;  // W
   traverse::RoverProfile profile;
-  bool dem_fallback = true;  // cells no submap measured take the DEM's slope
-  std::size_t max_cells = 4'000'000;
+  bool dem_fallback = true;           // cells no submap measured take the DEM's slope
+  std::size_t max_cells = 2'000'000;  // of 0.1 m; a cell is ~56 bytes merged
   std::size_t max_submaps = 2'000;
 };
 struct CostMapAnswer {

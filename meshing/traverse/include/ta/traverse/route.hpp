@@ -44,7 +44,8 @@ struct RouteRequest {
   double cost_weight = 4.0;  // w, in [0, 100]
   // The search's bounds: cells expanded, and the grid's area.
   std::size_t max_expanded_cells = 4'000'000;
-  double max_area_m2 = 250'000;
+  // 20,000 m^2 is 2M cells of 0.1 m: about 160 MB of grids while it runs.
+  double max_area_m2 = 20'000;
 };
 
 // What a polyline crosses, measured cell by cell along it.
