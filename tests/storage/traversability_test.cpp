@@ -1,10 +1,9 @@
-#include "ta/storage/atlas.hpp"
-
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <numbers>
 
 #include "fixtures.hpp"
+#include "ta/storage/atlas.hpp"
 
 // The atlas's cost maps and routes (atlas.hpp "Traversability") over flat
 // square submaps: each square lies side_m ahead of its sensor, 0.5 m below
