@@ -53,3 +53,15 @@ target_link_libraries(surface_bench PRIVATE ta_sim ta_meshing ta_warnings)
 # (levels on against off, in pairs), and what they hold.
 add_executable(levels_bench levels_bench.cpp)
 target_link_libraries(levels_bench PRIVATE ta_storage ta_sim ta_warnings)
+
+# Traversability: the physics-based per-cell classes against the simulator's
+# per-cell truth on an untuned site (the scorer is tests/support's, shared
+# with meshing_tests' lower bound).
+add_executable(traverse_bench traverse_bench.cpp)
+target_link_libraries(traverse_bench PRIVATE ta_sim ta_meshing ta_terrain ta_traverse ta_warnings)
+target_include_directories(traverse_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+
+# Traversability over the atlas: the whole site's cost map at 0.1 m, cold
+# and warm, and route latency (p50, p99) on the 91-scan demo atlas.
+add_executable(route_bench route_bench.cpp)
+target_link_libraries(route_bench PRIVATE ta_storage ta_sim ta_warnings)

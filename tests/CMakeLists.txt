@@ -48,7 +48,12 @@ ta_add_test_binary(meshing_tests
     meshing/surface_proof_test.cpp
     meshing/surface_campaign_test.cpp
     meshing/levels_test.cpp
-  LIBS ta_meshing ta_formats ta_terrain ta_sim nlohmann_json::nlohmann_json)
+    meshing/height_grid_test.cpp
+    meshing/cost_test.cpp
+    meshing/route_test.cpp
+    meshing/routes_sim_test.cpp
+    meshing/classes_test.cpp
+  LIBS ta_meshing ta_formats ta_terrain ta_traverse ta_sim nlohmann_json::nlohmann_json)
 # pcd_test reads PCD files PCL wrote (meshing/pcl_fixtures/make_fixtures.sh).
 target_compile_definitions(meshing_tests PRIVATE
   TA_PCL_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/meshing/pcl_fixtures")
@@ -60,6 +65,7 @@ ta_add_test_binary(sim_tests
     sim/site_test.cpp
     sim/lidar_test.cpp
     sim/campaign_test.cpp
+    sim/cell_truth_test.cpp
   LIBS ta_sim)
 
 ta_add_test_binary(api_tests
@@ -69,6 +75,7 @@ ta_add_test_binary(api_tests
           api/admin_test.cpp api/classification_test.cpp api/glb_test.cpp
           api/static_files_test.cpp api/dem_test.cpp api/admission_test.cpp
           api/storage_faults_test.cpp support/fault_vfs.cpp api/region_test.cpp api/tiles_test.cpp
+          api/traverse_test.cpp
   LIBS ta_api ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The parsers' rejection tests and the auth test reach the module's private
 # headers (multipart.hpp, auth.hpp).
