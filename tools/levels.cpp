@@ -29,7 +29,8 @@ void printLevels(const std::vector<double>& levels) {
 int runLevelsSet(const LevelsOptions& o) {
   if (o.none == !o.max_errors_m.empty())
     return reportError(Error::invalid("--max-errors-m", "give the levels or --none, one of them"));
-  auto atlas = storage::Atlas::open(o.db, {.create = false});
+  // Made when missing: an atlas's levels are set before its first ingest.
+  auto atlas = storage::Atlas::open(o.db);
   if (!atlas.ok()) return reportError(atlas.error());
   if (auto st = (*atlas)->setLevelMaxErrors(o.max_errors_m); !st.ok()) {
     Error e = st.error();

@@ -179,12 +179,17 @@ Result<Response> getRegionMesh(const Call& call) {
   if (kind == storage::ExportFormat::kPly || kind == storage::ExportFormat::kObj) {
     // encodeExportMesh's bytes, streamed: the merged mesh is held, its file
     // never whole.
+    const auto level_max_error_m = mesh.level_max_error_m;
+    const auto level_error_m = mesh.level_error_m;
     auto held = std::make_shared<HeldMesh>(std::move(mesh),
                                            kind == storage::ExportFormat::kPly
                                                ? terrain::MergedMeshWriter::Format::kPly
                                                : terrain::MergedMeshWriter::Format::kObj,
                                            comments);
-    return streamedAnswer(std::move(held), content_type, std::string("region") + extension, etag);
+    Response r =
+        streamedAnswer(std::move(held), content_type, std::string("region") + extension, etag);
+    addLevelHeaders(r, level_max_error_m, level_error_m);
+    return r;
   }
   TA_ASSIGN_OR_RETURN(auto bytes, storage::encodeExportMesh(mesh, kind, comments));
   Response r = bytesAnswer(std::move(bytes), content_type, std::string("region") + extension, etag);

@@ -429,13 +429,19 @@ TEST_CASE(
   const auto placed = fill(*api.atlas, 6);
   const std::string target = "/v1/submaps?bbox=-1,-1,55,1";
   // The page as the records' own answers joined: GET /v1/submaps/{id}
-  // makes each from its record, never from a kept text.
+  // makes each from its record, never from a kept text. It alone lists the
+  // submap's levels (its last member), which pages leave out.
   auto joined = [&] {
     std::string body = "{\"submaps\":[";
     for (std::size_t i = 0; i < placed.size(); ++i) {
       const auto one = api.get("/v1/submaps/" + std::to_string(placed[i].id.value));
       REQUIRE(one.status == 200);
-      body += (i ? "," : "") + one.body;
+      std::string record = one.body;
+      const auto levels = record.rfind(",\"levels\":[");
+      REQUIRE(levels != std::string::npos);
+      REQUIRE(record.back() == '}');
+      record.erase(levels, record.size() - 1 - levels);
+      body += (i ? "," : "") + record;
     }
     return body + "],\"next_cursor\":null}";
   };

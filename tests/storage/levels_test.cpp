@@ -147,6 +147,7 @@ TEST_CASE("atlas check verifies each level's blob, and a damaged one is named") 
   {
     auto atlas = storage::Atlas::open(path);
     REQUIRE(atlas.ok());
+    REQUIRE((*atlas)->setLevelMaxErrors({0.05, 0.2, 1.0}).ok());
     id = ingest(**atlas, test::simScan(26, 24.0, 15.0, 0.0, 3000)).id;
     auto report = (*atlas)->check();
     REQUIRE(report.ok());
