@@ -144,9 +144,10 @@ struct ProofInputs {
 // the largest bound (each round then halves the gap, by a lower bound or a
 // higher attained value), until no bound is more than the tolerance over
 // the attained value. The first round takes 32 triangles, each next one
-// twice as many. Against each triangle's own candidates (the first pass's,
-// not the tight pass's tree of boxes): a bound against a subset holds, and
-// where the nearest part lies farther the triangle keeps the bound it has.
+// twice as many. Against each triangle's own candidates (the first pass's):
+// a bound against a subset holds; where that lowers nothing and finds no
+// point over the target, the nearest part lies farther, and the tight
+// pass's candidates (every triangle within its bound) are taken.
 // Returns the attained value, raised by the corners the rounds find.
 double refineFigure(const ProofInputs& in, ProverPool& provers,
                     std::vector<TriangleResult>& results, double attained) {
@@ -178,9 +179,18 @@ double refineFigure(const ProofInputs& in, ProverPool& provers,
       auto prover = provers.take();
       for (std::size_t i = begin; i < end; ++i) {
         const Triangle& tri = in.final_mesh.triangles[batch[i]];
-        again[i] = prover->prove(
-            {at(in.final_mesh, tri[0]), at(in.final_mesh, tri[1]), at(in.final_mesh, tri[2])},
-            {in.ref_of[tri[0]], in.ref_of[tri[1]], in.ref_of[tri[2]]}, target, false);
+        const std::array<Vec3, 3> p = {at(in.final_mesh, tri[0]), at(in.final_mesh, tri[1]),
+                                       at(in.final_mesh, tri[2])};
+        const std::array<std::uint32_t, 3> corners = {in.ref_of[tri[0]], in.ref_of[tri[1]],
+                                                      in.ref_of[tri[2]]};
+        again[i] = prover->prove(p, corners, target, false);
+        // Where the nearest part lies past its own candidates, the tight
+        // pass's (every triangle within its bound).
+        if (!(again[i].bound < results[batch[i]].bound) && again[i].found <= target) {
+          const TriangleResult tight =
+              prover->prove(p, corners, target, true, results[batch[i]].bound);
+          if (tight.bound < again[i].bound) again[i] = tight;
+        }
       }
       provers.give(std::move(prover));
     });
