@@ -178,7 +178,8 @@ TEST_CASE(
     // from its LAS twin. So the 0.1 % holds for the range and the
     // coverage; the areas move with the shadows' slivers (0.11 % total,
     // 1.1 % projected on the obstacles scan), the perimeter with the
-    // boundary's zigzag (8 %), the count-weighted slopes with the
+    // boundary's zigzag (8 %; 17 % on the sanitizer build's smaller scans),
+    // the count-weighted slopes with the
     // triangles' count (up to 20 %: not held here). Heights are held to the
     // 15 mm bound, area-weighted slopes to 1 degree.
     const auto& l = las.submaps[i];
@@ -193,7 +194,7 @@ TEST_CASE(
     near("total_area_m2", 0.005, 0);
     near("projected_area_m2", 0.02, 0);
     near("coverage_max_range_pct", 0.02, 0);
-    near("perimeter_m", 0.10, 0);
+    near("perimeter_m", 0.25, 0);
     near("max_elevation_m", 0, 0.015);
     near("relief_m", 0, 0.015);
     near("mean_slope_area_deg", 0, 1.0);
