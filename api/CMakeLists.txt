@@ -12,6 +12,7 @@ add_custom_command(
 
 add_library(ta_api STATIC
   src/router.cpp
+  src/conditional.cpp
   src/auth.cpp
   src/json.cpp
   src/query.cpp

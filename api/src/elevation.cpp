@@ -6,7 +6,6 @@
 
 #include "handlers.hpp"
 #include "json.hpp"
-#include "ta/formats/json_limits.hpp"
 
 namespace ta::api {
 namespace {
@@ -24,26 +23,11 @@ struct PointXy {
   double x_m = 0, y_m = 0;
 };
 
-Result<std::vector<PointXy>> parsePoints(const std::string& body) {
-  if (body.size() > kMaxElevationBodyBytes) {
-    return Error::tooLarge("body",
-                           "larger than " + std::to_string(kMaxElevationBodyBytes) + " bytes");
-  }
-  // nlohmann-json has no depth limit of its own: screen the text first.
-  TA_RETURN_IF_ERROR(formats::checkJsonNesting(body, "body"));
-  Json doc;
-  try {
-    doc = Json::parse(body);
-  } catch (const Json::exception& e) {
-    // parse_error, or out_of_range for a number past double (1e400).
-    return Error::invalid("body", std::string("not JSON: ") + e.what());
-  }
+Result<std::vector<PointXy>> parsePoints(const Request& request) {
+  TA_ASSIGN_OR_RETURN(const Json doc, parseJsonBody(request, kMaxElevationBodyBytes));
   if (!doc.is_object())
     return Error::invalid("body", "must be an object {\"points\": [[x, y], ...]}");
-  for (const auto& item : doc.items()) {
-    if (item.key() != "points")
-      return Error::invalid(item.key().substr(0, 60), "unknown field (expected points)");
-  }
+  TA_RETURN_IF_ERROR(allowOnlyKeys(doc, {"points"}, ""));
   const auto points = doc.find("points");
   if (points == doc.end()) return Error::invalid("points", "required: [[x, y], ...]");
   if (!points->is_array()) return Error::invalid("points", "must be an array of [x, y] pairs");
@@ -79,11 +63,7 @@ Result<Response> getElevation(const Call& call) {
 
 Result<Response> postElevation(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({}));
-  const std::string type = mediaTypeOf(call.request.header("content-type"));
-  if (type != "application/json") {
-    return Error::unsupported("content-type", "expected application/json, got " + quoteInput(type));
-  }
-  TA_ASSIGN_OR_RETURN(const auto points, parsePoints(call.request.body));
+  TA_ASSIGN_OR_RETURN(const auto points, parsePoints(call.request));
   Json results = Json::array();
   for (const auto& p : points) {
     TA_ASSIGN_OR_RETURN(const auto elevation, call.atlas.elevationAt(p.x_m, p.y_m));

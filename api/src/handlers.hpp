@@ -44,6 +44,17 @@ struct Call {
 
 using Handler = Result<Response> (*)(const Call& call);
 
+// conditional.cpp: entity tags and 304s.
+// Whether an If-None-Match value (RFC 9110 13.1.2: "*" or a list of weakly
+// compared entity tags) names `etag` (quotes included).
+bool noneMatchHits(std::string_view if_none_match, const std::string& etag);
+// A strong entity tag of `bytes`, quotes included: it changes whenever they do.
+std::string contentEtag(std::string_view bytes);
+// 304 Not Modified with its validator repeated (RFC 9110 15.4.5).
+Response notModified(const std::string& etag);
+// The site anchor as part of a cache key ("no-site" when there is none).
+std::string siteKey(const std::optional<geo::SiteAnchor>& site);
+
 // atlas_info.cpp
 Result<Response> getHealth(const Call& call);  // GET /healthz
 Result<Response> getAtlas(const Call& call);   // GET /v1/atlas
@@ -56,9 +67,6 @@ Result<storage::RegionQuery> regionQueryOf(const QueryParams& query, bool paged)
 Result<Response> listSubmaps(const Call& call);    // GET /v1/submaps?bbox=...
 Result<Response> getSubmap(const Call& call);      // GET /v1/submaps/{id}
 Result<Response> getSubmapMesh(const Call& call);  // GET /v1/submaps/{id}/mesh
-// Whether an If-None-Match value (RFC 9110 13.1.2: "*" or a list of weakly
-// compared entity tags) names `etag` (quotes included).
-bool noneMatchHits(std::string_view if_none_match, const std::string& etag);
 
 // admin.cpp: the admin writes. Each validates all of its input before its one
 // storage call (one transaction), so an error changes nothing.
@@ -107,8 +115,6 @@ Result<Response> getOpenApi(const Call& call);  // GET /openapi.json
 // static_files.cpp: the web viewer from ServiceOptions::web_root (public)
 Result<Response> getViewerIndex(const Call& call);  // GET /  (index.html)
 Result<Response> getViewerAsset(const Call& call);  // GET /assets/{file}
-// A strong entity tag of `bytes`, quotes included: it changes whenever they do.
-std::string contentEtag(std::string_view bytes);
 
 // dem.cpp
 Result<Response> getDem(const Call& call);  // GET /v1/dem (ESRI ASCII grid)

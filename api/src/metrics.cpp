@@ -25,12 +25,6 @@ std::string label(std::string_view v) {
   return out;
 }
 
-std::string number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
 template <typename Buckets, typename H>
 void renderHistogram(std::string& out, const std::string& name, const std::string& labels,
                      const Buckets& bounds, const H& h) {
@@ -38,11 +32,11 @@ void renderHistogram(std::string& out, const std::string& name, const std::strin
   const std::string sep = labels.empty() ? "" : ",";
   for (std::size_t i = 0; i < bounds.size(); ++i) {
     cumulative += h.counts[i];
-    out += name + "_bucket{" + labels + sep + "le=\"" + number(bounds[i]) + "\"} " +
+    out += name + "_bucket{" + labels + sep + "le=\"" + shortNumber(bounds[i]) + "\"} " +
            std::to_string(cumulative) + "\n";
   }
   out += name + "_bucket{" + labels + sep + "le=\"+Inf\"} " + std::to_string(h.count) + "\n";
-  out += name + "_sum{" + labels + "} " + number(h.sum) + "\n";
+  out += name + "_sum{" + labels + "} " + shortNumber(h.sum) + "\n";
   out += name + "_count{" + labels + "} " + std::to_string(h.count) + "\n";
 }
 

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 namespace ta::api {
@@ -28,6 +29,18 @@ std::string quoteInput(std::string_view text) {
   if (text.size() > kShown) out += "...";
   out += "'";
   return out;
+}
+
+std::string exactNumber(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::string shortNumber(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
 }
 
 Result<std::string> percentDecode(std::string_view text, const std::string& where) {

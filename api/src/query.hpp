@@ -34,6 +34,11 @@ Result<std::string> percentDecode(std::string_view text, const std::string& wher
 // At most 60 characters of user input, quoted, for error details.
 std::string quoteInput(std::string_view text);
 
+// `v` in as many digits as read back to it (%.17g), for keys.
+std::string exactNumber(double v);
+// `v` in nine significant digits (%.9g), for messages and metrics.
+std::string shortNumber(double v);
+
 // The decoded parameters of a query string ("a=1&b=2", without the "?"), in
 // order. A name appears at most once; a parameter without "=" has an empty
 // value; empty pieces ("a=1&&b=2") are skipped.

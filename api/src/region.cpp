@@ -35,19 +35,14 @@
 namespace ta::api {
 namespace {
 
-std::string exact(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
 Result<storage::Box3> requiredBox(const storage::RegionQuery& q) {
   if (!q.box) return Error::invalid("bbox", "required: minx,miny,maxx,maxy in W, metres");
   const auto& b = *q.box;
   const double area = (b.max_m.x() - b.min_m.x()) * (b.max_m.y() - b.min_m.y());
   if (!(area <= kMaxRegionAreaM2)) {
-    return Error::tooLarge("bbox", "the box covers " + exact(area) + " m2, over the limit of " +
-                                       exact(kMaxRegionAreaM2) + " m2; ask a smaller box");
+    return Error::tooLarge("bbox", "the box covers " + exactNumber(area) +
+                                       " m2, over the limit of " + exactNumber(kMaxRegionAreaM2) +
+                                       " m2; ask a smaller box");
   }
   return b;
 }
@@ -64,19 +59,6 @@ std::string regionEtag(const Call& call, const char* product,
     key += std::to_string(r.id.value) + ":" + std::to_string(r.version) + ",";
   }
   return contentEtag(key);
-}
-
-std::string siteKey(const std::optional<geo::SiteAnchor>& site) {
-  if (!site) return "no-site";
-  return site->name + ";" + site->body + ";" + exact(site->latitude_deg) + ";" +
-         exact(site->longitude_deg) + ";" + exact(site->height_m) + ";" + site->crs;
-}
-
-Response notModified(const std::string& etag) {
-  Response r;
-  r.status = 304;
-  r.headers.emplace_back("ETag", etag);
-  return r;
 }
 
 Response bytesAnswer(std::string bytes, std::string content_type, const std::string& filename,
@@ -172,8 +154,9 @@ Result<Response> getRegionMesh(const Call& call) {
                                           clip ? std::optional<storage::Box3>(box) : std::nullopt,
                                           {}, max_error_m));
   const std::vector<std::string> comments = {
-      "terrain-atlas region " + exact(box.min_m.x()) + "," + exact(box.min_m.y()) + "," +
-          exact(box.max_m.x()) + "," + exact(box.max_m.y()) + (clip ? ", clipped" : ""),
+      "terrain-atlas region " + exactNumber(box.min_m.x()) + "," + exactNumber(box.min_m.y()) +
+          "," + exactNumber(box.max_m.x()) + "," + exactNumber(box.max_m.y()) +
+          (clip ? ", clipped" : ""),
       "frame W (site: x east, y north, z up, metres)",
       std::to_string(mesh.submaps.size()) + " submaps"};
   if (kind == storage::ExportFormat::kPly || kind == storage::ExportFormat::kObj) {
@@ -206,7 +189,7 @@ Result<Response> getRegionDem(const Call& call) {
   if (cell_text == nullptr) return Error::invalid("cell_m", "required: the cell size, metres");
   TA_ASSIGN_OR_RETURN(const double cell_m, parseFiniteNumber(*cell_text, "cell_m"));
   if (!(cell_m >= kMinRegionDemCellM)) {
-    return Error::invalid("cell_m", "must be at least " + exact(kMinRegionDemCellM) + " m");
+    return Error::invalid("cell_m", "must be at least " + exactNumber(kMinRegionDemCellM) + " m");
   }
   const std::string* format_text = call.query.find("format");
   const std::string format = format_text ? *format_text : "tiff";
@@ -217,8 +200,8 @@ Result<Response> getRegionDem(const Call& call) {
     return Error::invalid("bbox", "a DEM needs a box of some area (min below max on both axes)");
   const double cells = std::ceil(w / cell_m) * std::ceil(h / cell_m);
   if (!(cells <= static_cast<double>(kMaxRegionDemCells))) {
-    return Error::tooLarge("cell_m", "the box holds " + exact(cells) + " cells of " +
-                                         exact(cell_m) + " m, over the limit of " +
+    return Error::tooLarge("cell_m", "the box holds " + exactNumber(cells) + " cells of " +
+                                         exactNumber(cell_m) + " m, over the limit of " +
                                          std::to_string(kMaxRegionDemCells) +
                                          "; use larger cells or a smaller box");
   }

@@ -178,38 +178,6 @@ std::variant<Resolved, Response> resolve(const ServiceOptions& options, storage:
   return problem(404, "not_found", "no route for " + quoteInput(path));
 }
 
-Response dispatch(const ServiceInfo& info, const ServiceOptions& options, storage::Atlas& atlas,
-                  SubmapJsonCache& submap_json, TileCache* tiles, const Request& request,
-                  std::string_view& route_pattern, bool& authenticated) {
-  auto resolved = resolve(options, atlas, request, route_pattern);
-  if (auto* refusal = std::get_if<Response>(&resolved)) return std::move(*refusal);
-  auto& r = std::get<Resolved>(resolved);
-  authenticated = r.caller.has_value();
-  auto params = QueryParams::parse(r.query);
-  if (!params.ok()) return problemFor(params.error());
-  Call call{info,
-            atlas,
-            request,
-            *params,
-            {},
-            std::move(r.caller),
-            options.ingest,
-            options.metrics,
-            options.web_root,
-            &options.crop,
-            &submap_json,
-            tiles,
-            options.tile_max_triangles};
-  for (const auto raw : r.captures) {
-    auto decoded = percentDecode(raw, "path");
-    if (!decoded.ok()) return problemFor(decoded.error());
-    call.captures.push_back(std::move(decoded).value());
-  }
-  auto response = r.chosen->handler(call);
-  if (!response.ok()) return problemFor(response.error());
-  return std::move(response).value();
-}
-
 }  // namespace
 
 std::vector<RouteInfo> routeTable() {
@@ -312,6 +280,37 @@ Service::Service(ServiceInfo info, storage::Atlas& atlas, ServiceOptions options
       submap_json_(std::make_shared<SubmapJsonCache>()),
       tiles_(std::make_shared<TileCache>()) {}
 
+Response Service::dispatch(const Request& request, std::string_view& route_pattern,
+                           bool& authenticated) const {
+  auto resolved = resolve(options_, *atlas_, request, route_pattern);
+  if (auto* refusal = std::get_if<Response>(&resolved)) return std::move(*refusal);
+  auto& r = std::get<Resolved>(resolved);
+  authenticated = r.caller.has_value();
+  auto params = QueryParams::parse(r.query);
+  if (!params.ok()) return problemFor(params.error());
+  Call call{info_,
+            *atlas_,
+            request,
+            *params,
+            {},
+            std::move(r.caller),
+            options_.ingest,
+            options_.metrics,
+            options_.web_root,
+            &options_.crop,
+            submap_json_.get(),
+            tiles_.get(),
+            options_.tile_max_triangles};
+  for (const auto raw : r.captures) {
+    auto decoded = percentDecode(raw, "path");
+    if (!decoded.ok()) return problemFor(decoded.error());
+    call.captures.push_back(std::move(decoded).value());
+  }
+  auto response = r.chosen->handler(call);
+  if (!response.ok()) return problemFor(response.error());
+  return std::move(response).value();
+}
+
 Response Service::handle(const Request& request) const {
   // Nothing thrown (an allocation failure, a library bug) may cross into the
   // transport: it becomes a 500 like any other internal error.
@@ -319,8 +318,7 @@ Response Service::handle(const Request& request) const {
   bool authenticated = false;
   Response response;
   try {
-    response = dispatch(info_, options_, *atlas_, *submap_json_, tiles_.get(), request, route,
-                        authenticated);
+    response = dispatch(request, route, authenticated);
   } catch (const std::exception& e) {
     response = problem(500, "internal", std::string("unexpected error: ") + e.what());
   }

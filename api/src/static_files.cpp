@@ -131,19 +131,6 @@ Response fileResponse(const Call& call, std::string bytes, std::string_view cont
 
 }  // namespace
 
-std::string contentEtag(std::string_view bytes) {
-  // FNV-1a, 64 bits: an entity tag only has to change with the content.
-  std::uint64_t h = 14695981039346656037ull;
-  for (const char c : bytes) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 1099511628211ull;
-  }
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "\"%016llx-%zx\"", static_cast<unsigned long long>(h),
-                bytes.size());
-  return buf;
-}
-
 Result<Response> getViewerIndex(const Call& call) {
   TA_ASSIGN_OR_RETURN(auto bytes, readWithin(call.web_root, "", "index.html"));
   Response r = fileResponse(call, std::move(bytes), "text/html; charset=utf-8");

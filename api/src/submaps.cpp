@@ -19,12 +19,6 @@ namespace {
 
 const char* const kAxes[] = {"x", "y", "z"};
 
-std::string number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
 // minx,miny,maxx,maxy: a 2D box (every z); with ,minz,maxz: a 3D box.
 Result<storage::Box3> parseBbox(const std::string& text) {
   TA_ASSIGN_OR_RETURN(const auto v, parseNumberList(text, "bbox"));
@@ -42,8 +36,8 @@ Result<storage::Box3> parseBbox(const std::string& text) {
   for (int k = 0; k < (v.size() == 4 ? 2 : 3); ++k) {
     if (box.min_m[k] > box.max_m[k]) {
       return Error::invalid("bbox", std::string("min") + kAxes[k] + " is greater than max" +
-                                        kAxes[k] + " (" + number(box.min_m[k]) + " > " +
-                                        number(box.max_m[k]) + ")");
+                                        kAxes[k] + " (" + shortNumber(box.min_m[k]) + " > " +
+                                        shortNumber(box.max_m[k]) + ")");
     }
   }
   return box;
@@ -109,26 +103,6 @@ Json cursorJson(const std::optional<SubmapId>& next) {
   return next ? Json(std::to_string(next->value)) : Json(nullptr);
 }
 
-}  // namespace
-
-bool noneMatchHits(std::string_view header, const std::string& etag) {
-  std::size_t start = 0;
-  while (start < header.size()) {
-    auto comma = header.find(',', start);
-    if (comma == std::string_view::npos) comma = header.size();
-    std::string_view tag = header.substr(start, comma - start);
-    start = comma + 1;
-    while (!tag.empty() && (tag.front() == ' ' || tag.front() == '\t')) tag.remove_prefix(1);
-    while (!tag.empty() && (tag.back() == ' ' || tag.back() == '\t')) tag.remove_suffix(1);
-    if (tag == "*") return true;
-    if (tag.substr(0, 2) == "W/") tag.remove_prefix(2);
-    if (tag == etag) return true;
-  }
-  return false;
-}
-
-namespace {
-
 Response bytesResponse(std::string bytes, std::string content_type, const std::string& filename) {
   Response r;
   r.content_type = std::move(content_type);
@@ -189,12 +163,7 @@ Result<Response> getSubmap(const Call& call) {
   TA_ASSIGN_OR_RETURN(const SubmapId id, parseSubmapId(call.captures.at(0), "id"));
   TA_ASSIGN_OR_RETURN(const auto record, call.atlas.submap(id));
   const std::string etag = etagOf(record);
-  if (noneMatchHits(call.request.header("if-none-match"), etag)) {
-    Response r;
-    r.status = 304;
-    r.headers.emplace_back("ETag", etag);
-    return r;
-  }
+  if (noneMatchHits(call.request.header("if-none-match"), etag)) return notModified(etag);
   // With its levels of detail, finest first (its own mesh, then the coarser).
   TA_ASSIGN_OR_RETURN(Json j, submapWithLevelsJson(call.atlas, record));
   Response r = jsonResponse(200, std::move(j));
@@ -234,20 +203,12 @@ Result<Response> getSubmapMesh(const Call& call) {
   std::string level_key = "own";
   if (max_error_m) {
     TA_ASSIGN_OR_RETURN(const auto levels, call.atlas.submapLevels(id));
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.17g",
-                  levels[storage::coarsestLevelWithin(levels, *max_error_m)].max_error_m);
-    level_key = buf;
+    level_key = exactNumber(levels[storage::coarsestLevelWithin(levels, *max_error_m)].max_error_m);
   }
   const std::string etag =
       contentEtag("submap-mesh|" + std::string(kVersion) + "|" + call.request.target + "|" +
                   etagOf(current) + "|level " + level_key);
-  if (noneMatchHits(call.request.header("if-none-match"), etag)) {
-    Response r;
-    r.status = 304;
-    r.headers.emplace_back("ETag", etag);
-    return r;
-  }
+  if (noneMatchHits(call.request.header("if-none-match"), etag)) return notModified(etag);
   TA_ASSIGN_OR_RETURN(Response r, submapMeshAnswer(call, id, format, frame, name, max_error_m));
   r.headers.emplace_back("ETag", etag);
   return r;

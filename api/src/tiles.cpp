@@ -38,12 +38,6 @@
 namespace ta::api {
 namespace {
 
-std::string exactText(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
 // The submaps' part of a key: what each is, as the database holds it (ids
 // may be reused after a delete, creation times are not).
 std::string versionsKey(const std::vector<storage::SubmapVersion>& versions) {
@@ -61,16 +55,9 @@ std::vector<storage::SubmapVersion> versionsOf(const std::vector<storage::Submap
   return out;
 }
 
-std::string siteText(const std::optional<geo::SiteAnchor>& site) {
-  if (!site) return "no-site";
-  return site->name + ";" + site->body + ";" + exactText(site->latitude_deg) + ";" +
-         exactText(site->longitude_deg) + ";" + exactText(site->height_m) + ";" + site->crs;
-}
-
+// Tiles are revalidated on every use: their tags change with the submaps.
 Response notModifiedAnswer(const std::string& etag) {
-  Response r;
-  r.status = 304;
-  r.headers.emplace_back("ETag", etag);
+  Response r = notModified(etag);
   r.headers.emplace_back("Cache-Control", "no-cache");
   return r;
 }
@@ -172,7 +159,7 @@ Result<Response> getTileset(const Call& call) {
   TA_ASSIGN_OR_RETURN(const auto site, call.atlas.site());
   const std::string etag = contentEtag("tileset|" + std::string(kVersion) + "|" +
                                        std::to_string(call.tile_max_triangles) + "|" +
-                                       siteText(site) + "|" + versionsKey(state.versions));
+                                       siteKey(site) + "|" + versionsKey(state.versions));
   if (noneMatchHits(call.request.header("if-none-match"), etag)) return notModifiedAnswer(etag);
   std::string body;
   if (auto cached = call.tiles ? call.tiles->bytes(etag) : std::nullopt; cached) {

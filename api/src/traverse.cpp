@@ -12,7 +12,6 @@
 
 #include "handlers.hpp"
 #include "json.hpp"
-#include "ta/formats/json_limits.hpp"
 #include "ta/geo/raster_io.hpp"
 
 namespace ta::api {
@@ -195,27 +194,10 @@ Result<Response> getRoute(const Call& call) {
 
 Result<Response> postRouteCheck(const Call& call) {
   TA_RETURN_IF_ERROR(call.query.allowOnly({}));
-  const std::string type = mediaTypeOf(call.request.header("content-type"));
-  if (type != "application/json")
-    return Error::unsupported("content-type", "expected application/json, got " + quoteInput(type));
-  const std::string& body = call.request.body;
-  if (body.size() > kMaxCheckBodyBytes)
-    return Error::tooLarge("body", "larger than " + std::to_string(kMaxCheckBodyBytes) + " bytes");
-  TA_RETURN_IF_ERROR(formats::checkJsonNesting(body, "body"));
-  Json doc;
-  try {
-    doc = Json::parse(body);
-  } catch (const Json::exception& e) {
-    return Error::invalid("body", std::string("not JSON: ") + e.what());
-  }
+  TA_ASSIGN_OR_RETURN(const Json doc, parseJsonBody(call.request, kMaxCheckBodyBytes));
   if (!doc.is_object())
     return Error::invalid("body", "must be an object {\"polyline\": [[x, y], ...]}");
-  for (const auto& item : doc.items()) {
-    const std::string& key = item.key();
-    if (key != "polyline" && key != "half_width_m" && key != "profile" && key != "unknown")
-      return Error::invalid(key.substr(0, 60),
-                            "unknown field (expected polyline, half_width_m, profile, unknown)");
-  }
+  TA_RETURN_IF_ERROR(allowOnlyKeys(doc, {"polyline", "half_width_m", "profile", "unknown"}, ""));
   const auto line = doc.find("polyline");
   if (line == doc.end() || !line->is_array())
     return Error::invalid("polyline", "required: [[x, y], ...] (site frame W, metres)");

@@ -141,7 +141,7 @@ TEST_CASE("every bad batch body answers 4xx naming its field") {
       {R"({"points": [1, 2]})", "points[0]"},
       {R"({"points": [[1, "2"]]})", "points[0][1]"},
       {R"({"points": [[null, 2]]})", "points[0][0]"},
-      {R"({"points": [[1e400, 2]]})", "body"},
+      {R"({"points": [[1e400, 2]]})", "points[0][0]"},  // named by the parser
       {R"({"points": [[true, 2]]})", "points[0][0]"},
       {R"({"points": [[1, 2]], "srs": "W"})", "srs"},
   };

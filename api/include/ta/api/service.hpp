@@ -359,6 +359,11 @@ class Service {
   Admission admit(const Request& header) const;
 
  private:
+  // handle() without its catch: the route, its checks, the handler's call.
+  // Sets the matched route pattern and whether a token was presented.
+  Response dispatch(const Request& request, std::string_view& route_pattern,
+                    bool& authenticated) const;
+
   ServiceInfo info_;
   ServiceOptions options_;
   storage::Atlas* atlas_;
