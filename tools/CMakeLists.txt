@@ -20,6 +20,13 @@ add_executable(atlas
   push_http.cpp
 )
 target_link_libraries(atlas PRIVATE ta_cli ta_sim ta_storage ta_bag CLI11::CLI11 Threads::Threads ta_warnings ta_sanitize)
+# The sanitizer build compiles the commands' own files at -Og: CLI11 2.1 is
+# header-only, and at -O2 with ASan its inline code was a quarter of that
+# build's compile time. What the commands do runs in the libraries, built at
+# the build type's level as everywhere.
+if(TA_SANITIZE)
+  target_compile_options(atlas PRIVATE -Og)
+endif()
 # The terrain classes' colours of the report's figures, from the JSON the web
 # viewer imports (one home for both): class_colours.hpp, at configure time.
 set(ta_class_colours_json ${PROJECT_SOURCE_DIR}/web/src/class_colours.json)
