@@ -5,6 +5,14 @@ add_library(ta_catch_main OBJECT support/catch_main.cpp)
 target_compile_options(ta_catch_main PRIVATE $<$<CONFIG:RelWithDebInfo,Release>:-O1>)
 target_link_libraries(ta_catch_main PUBLIC Catch2::Catch2)
 
+# The independent surface sampler (support/surface_sampler.hpp) measures the
+# code under test; it is not under test itself. Built at the build type's
+# level and without the sanitizers: compiled with the test code's -O1 and
+# ASan it was most of the sanitizer build's slowest test.
+add_library(ta_test_sampler STATIC support/surface_sampler.cpp)
+target_include_directories(ta_test_sampler PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ta_test_sampler PUBLIC ta_core PRIVATE ta_warnings)
+
 function(ta_add_test_binary name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES} $<TARGET_OBJECTS:ta_catch_main>)
@@ -53,7 +61,8 @@ ta_add_test_binary(meshing_tests
     meshing/route_test.cpp
     meshing/routes_sim_test.cpp
     meshing/classes_test.cpp
-  LIBS ta_meshing ta_formats ta_terrain ta_traverse ta_sim nlohmann_json::nlohmann_json)
+  LIBS ta_meshing ta_formats ta_terrain ta_traverse ta_sim ta_test_sampler
+       nlohmann_json::nlohmann_json)
 # pcd_test reads PCD files PCL wrote (meshing/pcl_fixtures/make_fixtures.sh).
 target_compile_definitions(meshing_tests PRIVATE
   TA_PCL_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/meshing/pcl_fixtures")
@@ -131,7 +140,7 @@ set_tests_properties("integration: the README's push, read and GIS examples run 
 file(GLOB ta_storage_test_sources CONFIGURE_DEPENDS storage/*_test.cpp)
 ta_add_test_binary(storage_tests
   SOURCES ${ta_storage_test_sources} support/fault_vfs.cpp
-  LIBS ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
+  LIBS ta_storage ta_sim ta_test_sampler SQLite::SQLite3 nlohmann_json::nlohmann_json)
 target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
 
 # Tools run as child processes (the crash test kills them).
