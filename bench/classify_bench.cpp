@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_support.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/site.hpp"
 #include "ta/storage/atlas.hpp"
@@ -23,27 +24,14 @@
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using ta::bench::Clock;
+using ta::bench::fail;
+using ta::bench::msSince;
+using ta::bench::must;
 namespace fs = std::filesystem;
 
-double msSince(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
-
-[[noreturn]] void fail(const std::string& e) {
-  std::fprintf(stderr, "classify_bench: %s\n", e.c_str());
-  std::exit(1);
-}
-
-template <typename T>
-T must(ta::Result<T> r) {
-  if (!r.ok()) fail(r.error().message());
-  return std::move(r).value();
-}
-
 double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
+  return ta::bench::quantile(std::move(v), 0.5);
 }
 
 void sql(sqlite3* db, const char* text) {
@@ -112,6 +100,7 @@ struct StoredMap {
 }  // namespace
 
 int main(int argc, char** argv) {
+  ta::bench::benchName() = "classify_bench";
   const bool quick = argc > 1 && std::strcmp(argv[1], "--quick") == 0;
   const fs::path dir = fs::temp_directory_path() / "ta-classify-bench";
   fs::remove_all(dir);
@@ -128,19 +117,7 @@ int main(int argc, char** argv) {
     // The campaign's scans, simulated in memory as runCampaign places them,
     // through the real ingest (which labels each with the default model).
     auto atlas = must(ta::storage::Atlas::open(db, bulk));
-    for (std::size_t i = 0; i < params.scan_count; ++i) {
-      const auto pose =
-          must(ta::sim::chooseCampaignPose(site, params, i, static_cast<ta::TerrainClass>(i % 3)));
-      ta::sim::ScanRequest request;
-      request.rover = pose;
-      request.scan_index = i;
-      request.captured_at_ms =
-          params.base_time_ms + static_cast<std::int64_t>(i) * params.time_step_ms;
-      const auto sim = must(ta::sim::simulateScan(site, request, params.lidar));
-      must(atlas->enqueueScan(sim.scan, 0));
-      const auto out = must(ta::storage::processNextScan(*atlas, {}));
-      if (!out || !out->submap) fail("scan " + std::to_string(i) + " not stored");
-    }
+    ta::bench::ingestCampaign(*atlas, site, params);
   }
 
   // Per-scan classification.

@@ -14,41 +14,21 @@
 #include <string>
 #include <vector>
 
+#include "bench_support.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/dem.hpp"
 #include "ta/sim/site.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/ingest.hpp"
 
-namespace {
-
-using Clock = std::chrono::steady_clock;
+using ta::bench::Clock;
+using ta::bench::fail;
+using ta::bench::msSince;
+using ta::bench::must;
 namespace fs = std::filesystem;
 
-double msSince(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
-
-[[noreturn]] void fail(const std::string& e) {
-  std::fprintf(stderr, "route_bench: %s\n", e.c_str());
-  std::exit(1);
-}
-
-template <typename T>
-T must(ta::Result<T> r) {
-  if (!r.ok()) fail(r.error().message());
-  return std::move(r).value();
-}
-
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
+  ta::bench::benchName() = "route_bench";
   bool quick = false;
   std::size_t routes = 50;
   for (int i = 1; i < argc; ++i) {
@@ -72,19 +52,7 @@ int main(int argc, char** argv) {
     // The demo's coarse DEM (1 m, as `atlas simulate --dem` writes it).
     const auto grids = must(ta::sim::siteGrids(site, 1.0));
     if (auto st = atlas->importDem(grids.dem, "dem.asc"); !st.ok()) fail(st.error().message());
-    for (std::size_t i = 0; i < params.scan_count; ++i) {
-      const auto pose =
-          must(ta::sim::chooseCampaignPose(site, params, i, static_cast<ta::TerrainClass>(i % 3)));
-      ta::sim::ScanRequest request;
-      request.rover = pose;
-      request.scan_index = i;
-      request.captured_at_ms =
-          params.base_time_ms + static_cast<std::int64_t>(i) * params.time_step_ms;
-      const auto sim = must(ta::sim::simulateScan(site, request, params.lidar));
-      must(atlas->enqueueScan(sim.scan, 0));
-      const auto out = must(ta::storage::processNextScan(*atlas, {}));
-      if (!out || !out->submap) fail("scan " + std::to_string(i) + " not stored");
-    }
+    ta::bench::ingestCampaign(*atlas, site, params);
   }
   auto atlas = must(ta::storage::Atlas::open(db, bulk));  // a fresh handle: empty caches
   ta::storage::CostMapQuery whole;
@@ -140,7 +108,8 @@ int main(int argc, char** argv) {
   std::printf(
       "routes (warm, radius_m 0.5, unknown forbidden): %zu found, %zu refused (422), %zu over "
       "budget (503); p50 %.0f ms, p99 %.0f ms; mean cells expanded %.0f\n",
-      ok_ms.size(), refused, busy, quantile(ok_ms, 0.5), quantile(ok_ms, 0.99),
+      ok_ms.size(), refused, busy, ta::bench::quantile(ok_ms, 0.5),
+      ta::bench::quantile(ok_ms, 0.99),
       ok_ms.empty() ? 0.0 : expanded / static_cast<double>(ok_ms.size()));
   fs::remove_all(dir);
   return 0;
