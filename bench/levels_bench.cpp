@@ -45,6 +45,10 @@ struct Run {
 Run ingestOnce(const ta::Scan& scan, bool levels) {
   auto atlas = ta::storage::Atlas::open(":memory:");
   if (!atlas.ok()) fail(atlas.error());
+  // A new atlas makes no levels unless asked: ask for the three.
+  if (levels) {
+    if (auto set = (*atlas)->setLevelMaxErrors({0.05, 0.20, 1.00}); !set.ok()) fail(set.error());
+  }
   if (auto q = (*atlas)->enqueueScan(scan, 1); !q.ok()) fail(q.error());
   ta::storage::IngestParams params;
   params.levels = levels;
@@ -162,10 +166,13 @@ int main(int argc, char** argv) {
   for (const auto& st : meshed->report.stages)
     std::printf(" %s %.3f s", st.stage.c_str(), st.seconds);
   std::printf(
-      "\n\n| level | triangles | proof s | repairs | proven through |\n|---|---|---|---|---|\n");
+      "\n\n| level | triangles | proof s | repairs | points | attained | proven | proven through "
+      "|\n|---|---|---|---|---|---|---|---|\n");
   for (const auto& l : meshed->levels) {
-    std::printf("| %.3g m | %zu | %.3f | %d | %s |\n", l.max_error_m, l.mesh.triangleCount(),
-                l.report.surface_proof_seconds, l.report.surface_repairs,
+    std::printf("| %.3g m | %zu | %.3f | %d | %.2f mm | %.2f mm | %.2f mm | %s |\n", l.max_error_m,
+                l.mesh.triangleCount(), l.report.surface_proof_seconds, l.report.surface_repairs,
+                1e3 * l.report.measured_max_error_m, 1e3 * l.report.surface_error_attained_m,
+                1e3 * l.report.surface_error_proven_m,
                 l.reference_error_m > 0 ? "a finer mesh" : "the full-resolution surface");
   }
   return 0;

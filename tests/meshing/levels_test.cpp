@@ -35,7 +35,7 @@ TEST_CASE("levels of detail hold their bounds both ways, each coarser than the o
       CHECK(r.measured_max_error_m <= r.bound_m);
       CHECK(r.surface_error_proven_m <= level.max_error_m);
       CHECK(r.surface_error_attained_m <= r.surface_error_proven_m);
-      CHECK(level.reference_error_m <= 0.1 * level.max_error_m);
+      CHECK(level.reference_error_m <= 0.5 * level.max_error_m);
       CHECK(r.vertices_after == level.mesh.vertexCount());
       CHECK(r.triangles_after == level.mesh.triangleCount());
       CHECK(level.mesh.triangleCount() < finer);

@@ -91,13 +91,14 @@ struct Proven {
 
 // Proving a coarse level against the full-resolution surface costs seconds
 // (each of its large triangles meets thousands of reference triangles
-// within its bound); against a finer proven mesh, a tenth of it. The
-// triangle inequality: a point within d of a surface within e of the
-// reference is within d + e of it. A finer mesh serves when its own error
-// is at most this share of the level's bound, which leaves most of the
-// slack between the decimation's bound (kLevelDecimationShare) and the
-// proof's to the level itself.
-constexpr double kViaErrorShare = 0.1;
+// within its bound, and the proof subdivides it until the slack between
+// its corners' distances and the bound covers a piece); against a finer
+// proven mesh, whose triangles are few and as large as its own, a
+// thousandth of it. The triangle inequality: a point within d of a surface
+// within e of the reference is within d + e of it. A finer mesh serves
+// when its own error is under this share of the level's bound, which
+// leaves the other half to the distance between the two.
+constexpr double kViaErrorShare = 0.5;
 
 // Whether every vertex of `coarse` is one of `fine`'s (the proof walks from
 // its corners' fans in the reference).
@@ -112,30 +113,70 @@ bool verticesWithin(const Mesh& coarse, const Mesh& fine) {
   });
 }
 
-// Direction (b) of `level` to bound_m through the coarsest of `finer`
-// (finest first) that kViaErrorShare allows: fills the level's surface
-// figures and returns true when that proves it, else false (nothing
-// changed but the report's surface_proof_seconds).
-bool proveVia(const std::vector<Proven>& finer, MeshLevel& level, double bound_m,
-              unsigned threads) {
+// `mesh` with only the listed triangles (the same vertices).
+Mesh withTriangles(const Mesh& mesh, const std::vector<std::uint32_t>& triangles) {
+  Mesh out;
+  out.vertices_s = mesh.vertices_s;
+  out.triangles.reserve(triangles.size());
+  for (const auto t : triangles) out.triangles.push_back(mesh.triangles[t]);
+  return out;
+}
+
+// Direction (b) of `level` to bound_m, triangle by triangle: every triangle
+// first through the coarsest of `finer` (finest first) that kViaErrorShare
+// allows, those it leaves through the next finer, and so on, the last ones
+// against `full_resolution` itself. A point of the level lies in some
+// triangle, and that triangle's figure (its proof's bound plus the error of
+// the mesh it was proven against, 0 for the full-resolution surface) bounds
+// its distance to the full-resolution surface, so the largest figure is
+// the level's. Fills the level's surface figures and returns true when
+// every triangle is proven so, else false (nothing changed but the
+// report's surface_proof_seconds).
+bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution, MeshLevel& level,
+                  double bound_m, unsigned threads) {
   const auto start = std::chrono::steady_clock::now();
+  std::vector<Proven> chain;
   for (auto it = finer.rbegin(); it != finer.rend(); ++it) {
     if (!(it->error_m > 0) || it->error_m > kViaErrorShare * bound_m) continue;
-    if (!verticesWithin(level.mesh, *it->mesh)) continue;
-    SurfaceProofParams proof_params;
-    proof_params.bound_m = bound_m - it->error_m;
-    proof_params.threads = threads;
-    const SurfaceProof proof = proveSurfaceBound(level.mesh, *it->mesh, proof_params);
-    level.report.surface_proof_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (!proof.unproven_triangles.empty()) return false;
-    level.report.surface_error_proven_m = proof.proven_m + it->error_m;
-    level.report.surface_error_attained_m = proof.attained_m;
-    level.report.surface_triangles_unproven = 0;
-    level.reference_error_m = it->error_m;
-    return true;
+    if (verticesWithin(level.mesh, *it->mesh)) chain.push_back(*it);
   }
-  return false;
+  chain.push_back({&full_resolution, 0.0});
+  std::vector<std::uint32_t> open(level.mesh.triangles.size());
+  for (std::uint32_t t = 0; t < open.size(); ++t) open[t] = t;
+  double proven_m = 0, attained_m = 0, reference_error_m = 0;
+  for (const Proven& via : chain) {
+    if (open.empty()) break;
+    SurfaceProofParams proof_params;
+    proof_params.bound_m = bound_m - via.error_m;
+    proof_params.threads = threads;
+    const bool whole = open.size() == level.mesh.triangles.size();
+    const SurfaceProof proof = proveSurfaceBound(
+        whole ? level.mesh : withTriangles(level.mesh, open), *via.mesh, proof_params);
+    std::vector<std::uint32_t> still;
+    bool any = false;
+    for (std::size_t i = 0; i < open.size(); ++i) {
+      const double b = proof.triangle_bounds_m[i];
+      if (b <= proof_params.bound_m) {
+        proven_m = std::max(proven_m, b + via.error_m);
+        any = true;
+      } else {
+        still.push_back(open[i]);
+      }
+    }
+    if (any) {
+      reference_error_m = std::max(reference_error_m, via.error_m);
+      attained_m = std::max(attained_m, proof.attained_m);
+    }
+    open = std::move(still);
+  }
+  level.report.surface_proof_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!open.empty()) return false;
+  level.report.surface_error_proven_m = proven_m;
+  level.report.surface_error_attained_m = std::min(attained_m, proven_m);
+  level.report.surface_triangles_unproven = 0;
+  level.reference_error_m = reference_error_m;
+  return true;
 }
 
 // Direction (b), proven and enforced on `mesh`, decimated from `reference`
@@ -294,8 +335,9 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
     clock.lap("surface_proof");
   }
   if (!levels.empty()) {
-    // Each level is proven against the coarsest finer mesh already proven
-    // close enough (the triangle inequality), else against the reference.
+    // Each level is proven through the coarsest finer mesh already proven
+    // close enough (the triangle inequality), what that leaves through the
+    // finer ones, and the rest against the reference (proveThrough).
     std::vector<Proven> finer;
     out.levels.reserve(levels.size());  // `finer` points into it
     if (params.prove_surface)
@@ -307,7 +349,7 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
       level.report = levels[i].report;
       if (!params.prove_surface) continue;
       const double bound_m = levelBoundM(params.levels, i);
-      if (!proveVia(finer, level, bound_m, params.threads)) {
+      if (!proveThrough(finer, out.full_resolution, level, bound_m, params.threads)) {
         DecimationParams at_level = decimation;
         at_level.max_error_m = level.report.bound_m;
         at_level.reserved_error_m = 0;

@@ -221,6 +221,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   if (count == 0) return out;
   if (reference.triangles.empty()) {
     out.proven_m = out.attained_m = kInf;
+    out.triangle_bounds_m.assign(count, kInf);
     out.unproven_triangles.resize(count);
     for (std::uint32_t t = 0; t < count; ++t) out.unproven_triangles[t] = t;
     return out;
@@ -329,9 +330,11 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
     attained =
         refineFigure({final_mesh, reference, ref_of, params, threads}, provers, results, attained);
   }
+  out.triangle_bounds_m.resize(count);
   for (std::size_t t = 0; t < count; ++t) {
     const TriangleResult& r = results[t];
     const double bound = r.bound + kSurfaceProofRoundingMarginM;
+    out.triangle_bounds_m[t] = bound;
     out.proven_m = std::max(out.proven_m, bound);
     out.pieces += r.pieces;
     out.open_pieces += r.open;

@@ -22,8 +22,8 @@ namespace ta::meshing {
 // against the full-resolution points, continued from the decimation that
 // gave the mesh, and each proven and enforced for direction (b) against
 // the full-resolution surface as the mesh is (when
-// MeshingParams::prove_surface), through a finer proven mesh where that is
-// ten times cheaper (MeshLevel::reference_error_m).
+// MeshingParams::prove_surface), triangle by triangle through the finer
+// proven meshes first, far cheaper (MeshLevel::reference_error_m).
 struct LevelParams {
   // The levels' promises, metres, ascending, each over
   // decimation.max_error_m; empty (the default here): no levels. Storage's
@@ -116,11 +116,12 @@ struct MeshLevel {
   // mesh.
   DecimationReport report;
   // 0: direction (b) proven against the full-resolution surface itself.
-  // Else proven against a finer mesh (the scan's, or a finer level's) that
-  // is itself proven within this of it, and surface_error_proven_m is that
-  // proof's figure plus this one (the triangle inequality);
-  // surface_error_attained_m is then the largest distance found to that
-  // finer mesh.
+  // Else some of its triangles are proven against a finer mesh (the scan's,
+  // or a finer level's) that is itself proven within at most this of it,
+  // and surface_error_proven_m is the largest over its triangles of their
+  // proof's figure plus the error of the mesh it was proven against (the
+  // triangle inequality); surface_error_attained_m is then the largest
+  // distance found to one of those meshes.
   double reference_error_m = 0;
 };
 

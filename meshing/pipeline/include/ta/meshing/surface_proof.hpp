@@ -79,6 +79,10 @@ struct SurfaceProof {
   double attained_m = 0;
   // Final triangles whose proven bound exceeds bound_m, ascending.
   std::vector<std::uint32_t> unproven_triangles;
+  // Per final triangle, its proven bound, rounding margin included (what
+  // proven_m is the max of): a caller may prove the unproven ones again
+  // against another reference and keep each triangle's smaller figure.
+  std::vector<double> triangle_bounds_m;
   // When some triangle is unproven, the reference vertices a repair keeps,
   // ascending: those of the reference triangles under each unproven one
   // (keeping them makes those parts of the surface the reference's own) and
