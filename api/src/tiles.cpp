@@ -1,6 +1,7 @@
-// 3D Tiles 1.1 over the atlas: GET /v1/tiles/tileset.json and its leaves'
-// contents GET /v1/tiles/{level}/{x}/{y}/{part}.glb (storage/tiles.hpp makes
-// the tree and the contents; export.hpp's one GLB writer encodes them).
+// 3D Tiles 1.1 over the atlas: GET /v1/tiles/tileset.json and its tiles'
+// contents GET /v1/tiles/{level}/{x}/{y}/{part}.glb, the leaves' of the 1.5 cm
+// meshes, the inner tiles' of the stored levels of detail (storage/tiles.hpp
+// makes the tree and the contents; export.hpp's one GLB writer encodes them).
 //
 // Frames. Every tile's content and bounding box are in the site frame W. The
 // GLB writer puts W's z-up into glTF's y-up in the node matrix, and 3D Tiles
@@ -209,7 +210,7 @@ Result<Response> getTile(const Call& call) {
                                                     "part", 0, std::int64_t{1} << 20));
   TA_ASSIGN_OR_RETURN(const auto state, currentTree(call));
   const storage::TileNode* node = storage::findTile(*state.tree, key);
-  if (node == nullptr || !node->leaf() || static_cast<std::size_t>(part) >= node->parts) {
+  if (node == nullptr || static_cast<std::size_t>(part) >= node->parts) {
     return Error::notFound("tile", "the tileset has no content " + key.path() + "/" +
                                        std::to_string(part) + ".glb (ask tileset.json again)");
   }
@@ -236,8 +237,10 @@ Result<Response> getTile(const Call& call) {
     const auto records = storage::submapsTouching(candidates, key);
     etag = etagOf(versionsOf(records));  // what the bytes are made of, should a write have come
     TA_ASSIGN_OR_RETURN(const auto mesh,
-                        storage::tileContent(call.atlas, records, key,
-                                             static_cast<std::size_t>(part), paramsOf(call)));
+                        node->leaf()
+                            ? storage::tileContent(call.atlas, records, key,
+                                                   static_cast<std::size_t>(part), paramsOf(call))
+                            : storage::innerTileContent(call.atlas, records, key, node->picks));
     TA_ASSIGN_OR_RETURN(bytes, storage::encodeExportMesh(mesh, storage::ExportFormat::kGlb, {}));
     if (call.tiles != nullptr) call.tiles->putBytes(etag, bytes);
   }

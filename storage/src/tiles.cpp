@@ -2,7 +2,6 @@
 #include "ta/storage/tiles.hpp"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <map>
 #include <utility>
@@ -17,30 +16,69 @@ std::optional<TerrainClass> tileClassOf(const SubmapRecord& r) {
   return r.classification->terrain_class;
 }
 
-// A submap's mesh in W at its pose, with its triangles' centroids.
-struct PlacedSubmap {
-  const SubmapRecord* record = nullptr;
+// A stored level of detail of a submap in W at its pose (tiles.hpp).
+struct PlacedLevel {
+  SubmapLevel level;
+  double error_m = 0;  // level.measuredErrorM() + its quantization bound
   terrain::MergedMesh mesh;
   std::vector<Eigen::Vector2d> centroids;
 };
 
-Result<PlacedSubmap> placeSubmap(Atlas& atlas, const SubmapRecord& r) {
-  auto mesh_s = atlas.submapMesh(r.id);
-  if (!mesh_s.ok()) {
-    Error e = mesh_s.error();
-    const std::string where = "submap " + std::to_string(r.id.value);
-    if (e.where.find("submap") == std::string::npos) e.where = where + ": " + e.where;
-    return e;
+// A submap's mesh in W at its pose, with its triangles' centroids, and its
+// coarse levels likewise (finest first).
+struct PlacedSubmap {
+  const SubmapRecord* record = nullptr;
+  terrain::MergedMesh mesh;
+  std::vector<Eigen::Vector2d> centroids;
+  std::vector<PlacedLevel> levels;
+};
+
+Error namedFor(Error e, SubmapId id) {
+  const std::string where = "submap " + std::to_string(id.value);
+  if (e.where.find("submap") == std::string::npos) e.where = where + ": " + e.where;
+  return e;
+}
+
+void place(const Mesh& mesh_s, const SubmapRecord& r, terrain::MergedMesh& mesh,
+           std::vector<Eigen::Vector2d>& centroids) {
+  terrain::appendPart(mesh, mesh_s, r.T_WS, r.id.value, tileClassOf(r), terrain::MeshFrame::kSite);
+  centroids.reserve(mesh.triangles.size());
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d c =
+        (mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]]) / 3.0;
+    centroids.emplace_back(c.x(), c.y());
   }
+}
+
+// The stored level `level` of submap `id` (as submapLevels lists it), read
+// by its guaranteed error: the coarsest level within that is this one
+// unless a coarser level claims no more (then not, and nullopt).
+Result<std::optional<Atlas::LevelMesh>> levelMeshOf(Atlas& atlas, SubmapId id,
+                                                    const SubmapLevel& level) {
+  auto got = atlas.submapLevelMesh(id, level.measuredErrorM());
+  if (!got.ok()) return namedFor(got.error(), id);
+  if (!got->level.coarse || got->level.max_error_m != level.max_error_m)
+    return std::optional<Atlas::LevelMesh>();
+  return std::optional<Atlas::LevelMesh>(std::move(got).value());
+}
+
+Result<PlacedSubmap> placeSubmap(Atlas& atlas, const SubmapRecord& r, bool with_levels) {
+  auto mesh_s = atlas.submapMesh(r.id);
+  if (!mesh_s.ok()) return namedFor(mesh_s.error(), r.id);
   PlacedSubmap out;
   out.record = &r;
-  terrain::appendPart(out.mesh, *mesh_s, r.T_WS, r.id.value, tileClassOf(r),
-                      terrain::MeshFrame::kSite);
-  out.centroids.reserve(out.mesh.triangles.size());
-  for (const auto& t : out.mesh.triangles) {
-    const Eigen::Vector3d c =
-        (out.mesh.vertices[t[0]] + out.mesh.vertices[t[1]] + out.mesh.vertices[t[2]]) / 3.0;
-    out.centroids.emplace_back(c.x(), c.y());
+  place(*mesh_s, r, out.mesh, out.centroids);
+  if (!with_levels) return out;
+  auto levels = atlas.submapLevels(r.id);
+  if (!levels.ok()) return namedFor(levels.error(), r.id);
+  for (const SubmapLevel& level : *levels) {
+    if (!level.coarse) continue;
+    TA_ASSIGN_OR_RETURN(auto got, levelMeshOf(atlas, r.id, level));
+    if (!got) continue;
+    PlacedLevel& l = out.levels.emplace_back();
+    l.level = got->level;
+    l.error_m = got->level.measuredErrorM() + got->level.quantization_error_m;
+    place(got->mesh_s, r, l.mesh, l.centroids);
   }
   return out;
 }
@@ -96,12 +134,17 @@ class TreeBuilder {
         node.box_w.extend(child.box_w.min_m);
         node.box_w.extend(child.box_w.max_m);
       }
-      const InnerTileLevel level =
-          innerTileLevel(key, node.box_w, submapsTouching(records_, key), children_error);
-      // Inner contents come with stored levels of detail (tiles.hpp): until
-      // then the seam never offers one, and nothing here could encode it.
-      assert(!level.has_content);
-      node.geometric_error_m = level.geometric_error_m;
+      std::vector<std::uint32_t> present;  // the submaps with triangles in the tile
+      for (const auto& ref : refs) {
+        if (present.empty() || present.back() != ref.submap) present.push_back(ref.submap);
+      }
+      std::sort(present.begin(), present.end());
+      present.erase(std::unique(present.begin(), present.end()), present.end());
+      if (!chooseLevels(node, present, children_error)) {
+        // Nothing shown: the error of drawing nothing over the box.
+        const double box_error = std::max(diagonalOf(node.box_w), key.edgeM());
+        node.geometric_error_m = std::max(box_error, 2 * children_error);
+      }
       return node;
     }
     node.parts = (refs.size() + params_.max_triangles - 1) / params_.max_triangles;
@@ -124,6 +167,70 @@ class TreeBuilder {
   }
 
  private:
+  // The placed submap of `id` (placed_ is in ascending id order), or null.
+  const PlacedSubmap* placedOf(SubmapId id) const {
+    const auto it = std::lower_bound(
+        placed_.begin(), placed_.end(), id.value,
+        [](const PlacedSubmap& p, std::int64_t v) { return p.record->id.value < v; });
+    return it != placed_.end() && it->record->id == id ? &*it : nullptr;
+  }
+
+  // An inner tile's levels (tiles.hpp): fills node's picks, parts, error and
+  // box and returns true, or returns false (nothing changed) when it shows
+  // nothing. `present`: the placed submaps with triangles in the tile.
+  bool chooseLevels(TileNode& node, const std::vector<std::uint32_t>& present,
+                    double children_error_m) const {
+    const double budget_m = kInnerTileErrorPerEdge * node.key.edgeM();
+    std::vector<InnerTilePick> picks;
+    Box3 content;
+    std::size_t triangles = 0;
+    double error_m = 0;
+    for (const SubmapRecord& r : submapsTouching(records_, node.key)) {
+      const PlacedSubmap* p = placedOf(r.id);
+      if (p == nullptr) continue;
+      const auto index = static_cast<std::uint32_t>(p - placed_.data());
+      // Of the levels over the children's error, the coarsest within the
+      // budget, else the finest.
+      const PlacedLevel* best = nullptr;
+      for (const PlacedLevel& l : p->levels) {
+        if (!(l.error_m > children_error_m)) continue;
+        const bool within = l.error_m <= budget_m;
+        if (best == nullptr) {
+          best = &l;
+        } else if (within ? l.error_m > best->error_m || best->error_m > budget_m
+                          : best->error_m > budget_m && l.error_m < best->error_m) {
+          best = &l;
+        }
+      }
+      if (best == nullptr) {
+        // A submap the children show that has no coarser level: the tile
+        // would leave its terrain out.
+        if (std::binary_search(present.begin(), present.end(), index)) return false;
+        continue;
+      }
+      std::size_t in_tile = 0;
+      for (std::size_t t = 0; t < best->centroids.size(); ++t) {
+        if (!inTile(best->centroids[t], node.key)) continue;
+        ++in_tile;
+        for (const auto v : best->mesh.triangles[t]) content.extend(best->mesh.vertices[v]);
+      }
+      if (in_tile == 0) continue;
+      triangles += in_tile;
+      if (triangles > params_.max_triangles) return false;
+      picks.push_back({r.id, best->level.max_error_m, best->error_m});
+      error_m = std::max(error_m, best->error_m);
+    }
+    if (picks.empty()) return false;
+    node.picks = std::move(picks);
+    node.parts = 1;
+    node.geometric_error_m = error_m;
+    content.min_m.array() -= kTileBoxMarginM;
+    content.max_m.array() += kTileBoxMarginM;
+    node.box_w.extend(content.min_m);
+    node.box_w.extend(content.max_m);
+    return true;
+  }
+
   const std::vector<PlacedSubmap>& placed_;
   const std::vector<SubmapRecord>& records_;
   const TileParams& params_;
@@ -157,17 +264,6 @@ std::string TileKey::path() const {
   return std::to_string(level) + "/" + std::to_string(x) + "/" + std::to_string(y);
 }
 
-InnerTileLevel innerTileLevel(const TileKey& key, const Box3& box_w,
-                              const std::vector<SubmapRecord>& touching, double children_error_m) {
-  // No stored level coarser than 1.5 cm yet (see tiles.hpp): nothing to
-  // show, so the tile's error is that of showing nothing over its box.
-  (void)touching;
-  InnerTileLevel out;
-  const double box_error = std::max(diagonalOf(box_w), key.edgeM());
-  out.geometric_error_m = std::max(box_error, 2 * children_error_m);
-  return out;
-}
-
 Result<TileTree> buildTileTree(Atlas& atlas, const std::vector<SubmapRecord>& records,
                                const TileParams& params) {
   if (params.max_triangles < 1 || params.max_triangles > kMaxTileTriangles) {
@@ -182,7 +278,7 @@ Result<TileTree> buildTileTree(Atlas& atlas, const std::vector<SubmapRecord>& re
   std::sort(by_id.begin(), by_id.end(),
             [](const SubmapRecord* a, const SubmapRecord* b) { return a->id.value < b->id.value; });
   for (const SubmapRecord* r : by_id) {
-    TA_ASSIGN_OR_RETURN(auto p, placeSubmap(atlas, *r));
+    TA_ASSIGN_OR_RETURN(auto p, placeSubmap(atlas, *r, true));
     const auto index = static_cast<std::uint32_t>(placed.size());
     for (std::uint32_t t = 0; t < p.centroids.size(); ++t) {
       const auto& c = p.centroids[t];
@@ -240,7 +336,7 @@ Result<MeshExport> tileContent(Atlas& atlas, const std::vector<SubmapRecord>& to
   out.frame = terrain::MeshFrame::kSite;
   for (const auto& r : touching) {
     if (seen >= end) break;
-    TA_ASSIGN_OR_RETURN(const PlacedSubmap p, placeSubmap(atlas, r));
+    TA_ASSIGN_OR_RETURN(const PlacedSubmap p, placeSubmap(atlas, r, false));
     std::vector<std::uint32_t> remap(p.mesh.vertices.size(), UINT32_MAX);
     bool used = false;
     for (std::size_t t = 0; t < p.centroids.size() && seen < end; ++t) {
@@ -267,6 +363,60 @@ Result<MeshExport> tileContent(Atlas& atlas, const std::vector<SubmapRecord>& to
   }
   if (out.mesh.triangles.empty()) {
     return Error::notFound("tile", "tile " + key.path() + " has no part " + std::to_string(part));
+  }
+  return out;
+}
+
+Result<MeshExport> innerTileContent(Atlas& atlas, const std::vector<SubmapRecord>& touching,
+                                    const TileKey& key, const std::vector<InnerTilePick>& picks) {
+  MeshExport out;
+  out.frame = terrain::MeshFrame::kSite;
+  for (const auto& r : touching) {
+    const auto pick = std::find_if(picks.begin(), picks.end(),
+                                   [&](const InnerTilePick& k) { return k.id == r.id; });
+    if (pick == picks.end()) continue;
+    TA_ASSIGN_OR_RETURN(const auto levels, atlas.submapLevels(r.id));
+    const auto level = std::find_if(levels.begin(), levels.end(), [&](const SubmapLevel& l) {
+      return l.coarse && l.max_error_m == pick->level_max_error_m;
+    });
+    std::optional<Atlas::LevelMesh> got;
+    if (level != levels.end()) {
+      TA_ASSIGN_OR_RETURN(got, levelMeshOf(atlas, r.id, *level));
+    }
+    if (!got) {
+      return Error::conflict("tile", "submap " + std::to_string(r.id.value) +
+                                         " no longer has the level the tileset shows in tile " +
+                                         key.path() + " (ask tileset.json again)");
+    }
+    terrain::MergedMesh mesh;
+    std::vector<Eigen::Vector2d> centroids;
+    place(got->mesh_s, r, mesh, centroids);
+    std::vector<std::uint32_t> remap(mesh.vertices.size(), UINT32_MAX);
+    bool used = false;
+    for (std::size_t t = 0; t < centroids.size(); ++t) {
+      if (!inTile(centroids[t], key)) continue;
+      Triangle tri = mesh.triangles[t];
+      for (auto& v : tri) {
+        if (remap[v] == UINT32_MAX) {
+          remap[v] = static_cast<std::uint32_t>(out.mesh.vertices.size());
+          out.mesh.vertices.push_back(mesh.vertices[v]);
+        }
+        v = remap[v];
+      }
+      out.mesh.triangles.push_back(tri);
+      out.mesh.face_part.push_back(mesh.face_part[t]);
+      out.mesh.face_class.push_back(mesh.face_class[t]);
+      out.mesh.face_slope_deg.push_back(mesh.face_slope_deg[t]);
+      used = true;
+    }
+    if (!used) continue;
+    out.quantization_error_m = std::max(out.quantization_error_m, got->level.quantization_error_m);
+    out.level_max_error_m = std::max(out.level_max_error_m, got->level.max_error_m);
+    out.level_error_m = std::max(out.level_error_m, got->level.measuredErrorM());
+    out.submaps.push_back(r);
+  }
+  if (out.mesh.triangles.empty()) {
+    return Error::notFound("tile", "tile " + key.path() + " shows no level of detail");
   }
   return out;
 }

@@ -82,6 +82,7 @@ struct Content {
   std::string uri;
   storage::Box3 box;
   double geometric_error_m = 0;
+  bool inner = false;  // an inner tile's content (stored levels of detail)
 };
 
 storage::TileKey keyOfUri(const std::string& uri) {
@@ -117,6 +118,7 @@ void walk(const json& tile, const storage::Box3* parent_box, double parent_error
     c.uri = uri;
     c.box = box;
     c.geometric_error_m = error;
+    c.inner = tile.contains("children");
     contents.push_back(c);
   }
   if (!tile.contains("children")) {
@@ -124,7 +126,7 @@ void walk(const json& tile, const storage::Box3* parent_box, double parent_error
     leaf_depths.insert(depth);
     return;
   }
-  CHECK(uris.empty());  // inner tiles have no content until levels of detail are stored
+  CHECK(uris.size() <= 1);  // an inner tile shows one content of levels of detail, or none
   for (const auto& child : tile["children"]) {
     CHECK(child["geometricError"].get<double>() < error);
     walk(child, &box, error, depth + 1, contents, leaf_depths);
@@ -227,6 +229,7 @@ TEST_CASE(
   std::size_t content_triangles = 0;
   for (const auto& c : contents) {
     INFO(c.uri);
+    CHECK_FALSE(c.inner);  // no levels stored (a new atlas makes none): inner tiles show nothing
     const auto touching = storage::submapsTouching(*records, c.key);
     storage::TileParams params;
     params.max_triangles = kBudget;
@@ -412,6 +415,104 @@ TEST_CASE(
   }
   CHECK(compared >= 4);
   CHECK(changed >= 1);
+}
+
+TEST_CASE(
+    "inner tiles show the stored levels of detail: each triangle from a coarse level of its "
+    "submap within the tile's geometric error, over its children's, within the budget") {
+  test::ApiHarness api(tileOptions());
+  REQUIRE(api.atlas->setLevelMaxErrors({0.05, 0.20, 1.00}).ok());
+  addScans(*api.atlas, 0, 4);
+  const auto r = api.get("/v1/tiles/tileset.json");
+  REQUIRE(r.status == 200);
+  const json tileset = json::parse(r.body);
+  test::TempDir dir;
+  const auto file = writeTileFile(dir, "tileset.json", r.body);
+  const auto check =
+      test::runProgram("/usr/bin/python3",
+                       {std::string(TA_TESTS_DIR) + "/api/validate_tileset.py", file.string(),
+                        std::string(TA_TESTS_DIR) + "/api/3d-tiles-schema"},
+                       std::chrono::seconds(60));
+  INFO(check.output);
+  CHECK(check.exit_code == 0);
+  std::vector<Content> contents;
+  std::set<int> leaf_depths;
+  walk(tileset["root"], nullptr, tileset["geometricError"], 0, contents, leaf_depths);
+  auto records = storage::allSubmaps(*api.atlas, {});
+  REQUIRE(records.ok());
+  // Per submap, each coarse level's error (as tiles.hpp counts it) and its
+  // vertices placed in W, as the contents carry them.
+  struct Placed {
+    double error_m;
+    std::set<std::array<double, 3>> vertices;
+  };
+  std::map<std::int64_t, std::vector<Placed>> levels_of;
+  for (const auto& rec : *records) {
+    const auto levels = api.atlas->submapLevels(rec.id);
+    REQUIRE(levels.ok());
+    for (const auto& level : *levels) {
+      if (!level.coarse) continue;
+      const auto mesh = storage::exportSubmapMesh(*api.atlas, rec.id, terrain::MeshFrame::kSite,
+                                                  level.measuredErrorM());
+      REQUIRE(mesh.ok());
+      Placed p{level.measuredErrorM() + level.quantization_error_m, {}};
+      for (const auto& v : mesh->mesh.vertices) p.vertices.insert({v.x(), v.y(), v.z()});
+      levels_of[rec.id.value].push_back(std::move(p));
+    }
+    CHECK(levels_of[rec.id.value].size() == 3);
+  }
+  auto tree = storage::buildTileTree(*api.atlas, *records, {kBudget});
+  REQUIRE(tree.ok());
+  std::set<int> inner_levels;
+  bool validated = false;
+  for (const auto& c : contents) {
+    if (!c.inner) continue;
+    INFO(c.uri << " geometricError " << c.geometric_error_m);
+    inner_levels.insert(c.key.level);
+    const storage::TileNode* node = storage::findTile(*tree, c.key);
+    REQUIRE(node != nullptr);
+    CHECK(node->geometric_error_m == c.geometric_error_m);
+    const auto mesh = storage::innerTileContent(
+        *api.atlas, storage::submapsTouching(*records, c.key), c.key, node->picks);
+    REQUIRE(mesh.ok());
+    CHECK(mesh->mesh.triangleCount() <= kBudget);
+    CHECK(mesh->level_error_m + mesh->quantization_error_m <= c.geometric_error_m);
+    for (const auto& v : mesh->mesh.vertices) CHECK(holds(c.box, v));
+    // Each triangle's corners are vertices of one coarse level of its own
+    // submap whose error is within the tile's geometric error.
+    for (std::size_t t = 0; t < mesh->mesh.triangleCount(); ++t) {
+      const auto& tri = mesh->mesh.triangles[t];
+      bool from_level = false;
+      for (const auto& level : levels_of[mesh->mesh.face_part[t]]) {
+        if (level.error_m > c.geometric_error_m) continue;
+        bool all = true;
+        for (const auto v : tri) {
+          const auto& p = mesh->mesh.vertices[v];
+          all = all && level.vertices.count({p.x(), p.y(), p.z()}) == 1;
+        }
+        from_level = from_level || all;
+      }
+      CHECK(from_level);
+    }
+    // Over HTTP: a GLB that Draco and the Khronos validator read, with the
+    // same triangles.
+    const auto answer = api.get("/v1/tiles/" + c.uri);
+    REQUIRE(answer.status == 200);
+    CHECK(answer.content_type == "model/gltf-binary");
+    if (!validated) {  // one: each run of node takes a while
+      validated = true;
+      const auto glb = writeTileFile(dir, "inner.glb", answer.body);
+      const auto run = test::runProgram(
+          TA_NODE_PATH,
+          {std::string(TA_JS_DIR) + "/check_glb.mjs", glb.string(), "--draco", "--triangles",
+           std::to_string(mesh->mesh.triangleCount()), "--attributes", "_CLASS,_SLOPE_DEG"},
+          std::chrono::seconds(120));
+      INFO(run.output);
+      CHECK(run.exit_code == 0);
+    }
+  }
+  // Coarse tiles at several levels of the tree show something.
+  CHECK(inner_levels.size() >= 2);
 }
 
 TEST_CASE("a tile the tree does not hold, or a malformed tile path, is refused naming it") {

@@ -28,8 +28,25 @@
 // triangles it holds, of their stored measured two-sided error
 // (SubmapRecord::measured_error_m, the 1.5 cm level) plus their Draco
 // quantization bound (the tile's GLB is quantized again within it,
-// export.hpp encodeExportMesh), and never under kMinTileErrorM. An inner
-// tile's comes from innerTileLevel (below), always over its children's.
+// export.hpp encodeExportMesh), and never under kMinTileErrorM.
+//
+// Inner tiles show the stored levels of detail (schema/0010). A level's
+// error here is its guaranteed two-sided error plus its quantization bound
+// (SubmapLevel::measuredErrorM() + quantization_error_m, as for a leaf). An
+// inner tile's error budget is kInnerTileErrorPerEdge of its edge; for each
+// submap touching its square (submapsTouching), of its stored coarse levels
+// whose error is over the children's largest (so the error grows up the
+// tree), the coarsest within the budget, else the finest of them. The
+// content is those levels' triangles whose centroid is in the square (the
+// same rule as a leaf's, so sibling contents never repeat a triangle), and
+// the tile's geometric error the largest of their errors: over the
+// children's, within the budget where the levels allow. A tile has no
+// content (3D Tiles allows it), and the geometric error of showing nothing
+// over its box (its diagonal, at least twice its children's), when a submap
+// touching it has no level coarser than its children show (one stored
+// before levels or with levels off, whose terrain this leaves out of the
+// far view rather than show the tile without it), or when the levels' triangles
+// there are over max_triangles. An inner tile's box also holds its content.
 
 #include <cstddef>
 #include <cstdint>
@@ -48,6 +65,8 @@ inline constexpr int kMaxTileLevel = 14;                 // 256 m / 2^14: 1.6 cm
 inline constexpr std::size_t kMaxTileTriangles = 65536;  // a content's most triangles
 inline constexpr double kMinTileErrorM = 1e-4;           // no tile claims to be exact
 inline constexpr double kTileBoxMarginM = 0.0005;        // a leaf's box past its vertices
+// An inner tile's error budget, per metre of its edge: 0.125 m at 8 m, 1 m at 64 m.
+inline constexpr double kInnerTileErrorPerEdge = 1.0 / 64;
 
 struct TileKey {
   int level = 0;
@@ -60,12 +79,22 @@ struct TileKey {
   std::string path() const;
 };
 
+// The level an inner tile shows of one submap.
+struct InnerTilePick {
+  SubmapId id;
+  double level_max_error_m = 0;  // the stored level's promise (SubmapLevel::max_error_m)
+  double error_m = 0;            // its measuredErrorM() + quantization_error_m
+};
+
 struct TileNode {
   TileKey key;
   Box3 box_w;  // of its content's vertices, or its children's boxes
   double geometric_error_m = 0;
   std::size_t triangles = 0;  // the triangles whose centroid is in its square
-  std::size_t parts = 0;      // contents: ceil(triangles / max_triangles) for a leaf, else 0
+  // Contents: ceil(triangles / max_triangles) for a leaf; 1 or 0 for an
+  // inner tile, as it shows levels of detail or nothing.
+  std::size_t parts = 0;
+  std::vector<InnerTilePick> picks;  // an inner tile's content: per submap, ascending id
   std::vector<TileNode> children;
   bool leaf() const { return children.empty(); }
 };
@@ -110,23 +139,15 @@ std::vector<SubmapRecord> submapsTouching(const std::vector<SubmapRecord>& recor
 Result<MeshExport> tileContent(Atlas& atlas, const std::vector<SubmapRecord>& touching,
                                const TileKey& key, std::size_t part, const TileParams& params);
 
-// What an inner tile shows: the seam where stored levels of detail come in.
-// Today a submap has one stored level, its 1.5 cm mesh, which no inner tile
-// could hold within max_triangles, so an inner tile has no content
-// (has_content false, allowed by 3D Tiles) and its geometric error is what
-// drawing nothing over its box costs: the box's diagonal, and at least
-// twice its children's largest. Once coarser stored levels exist (0.05,
-// 0.20, 1.00 m), this picks for each submap touching the tile the coarsest
-// level whose measured two-sided error is within the tile's error budget
-// (level_m below), the tile holds their triangles when they fit in
-// max_triangles, and geometric_error_m becomes the largest of those levels'
-// measured errors.
-struct InnerTileLevel {
-  bool has_content = false;
-  double level_m = 0;  // the stored level it shows (0: none)
-  double geometric_error_m = 0;
-};
-InnerTileLevel innerTileLevel(const TileKey& key, const Box3& box_w,
-                              const std::vector<SubmapRecord>& touching, double children_error_m);
+// An inner tile's content in W: of each submap of `touching` (as
+// submapsTouching gives them) that `picks` names (TileNode::picks), the
+// triangles of that stored level whose centroid lies in the tile's square,
+// in ascending submap id and then triangle order; quantization_error_m and
+// the level fields those of the levels. Errors: kNotFound ("tile") when no
+// triangle is left; kConflict ("tile") when a submap no longer has the
+// level picked (the tree is older than the atlas: ask tileset.json again);
+// kCorrupt naming a submap's level.
+Result<MeshExport> innerTileContent(Atlas& atlas, const std::vector<SubmapRecord>& touching,
+                                    const TileKey& key, const std::vector<InnerTilePick>& picks);
 
 }  // namespace ta::storage
