@@ -94,6 +94,8 @@ async function main() {
   if (readdirSync(scans).filter((f) => /^scan_\d+\.ply$/.test(f)).length !== SCANS) throw new Error('simulate wrote too few scans');
   const db = join(work, 'atlas.db');
   const admin = run(args.atlas, ['token', 'create', '--db', db, '--role', 'admin', '--name', 'tiles-admin']).trim();
+  // Levels of detail, so the inner tiles have content (a new atlas makes none).
+  run(args.atlas, ['levels', 'set', '--db', db, '--max-errors-m', '0.05,0.2,1']);
   let log = '';
   const port = await startAtlasd(db, ['--allow-anonymous-reads', '--tile-max-triangles', String(BUDGET)], (d) => {
     log += d;
@@ -110,17 +112,20 @@ async function main() {
   // What the page will read, straight from the server: leaves at several levels.
   const tileset = await (await fetch(`${url}/v1/tiles/tileset.json`)).json();
   const leafLevels = new Set();
+  const inner = new Set(); // inner tiles' contents: the stored levels of detail
   let contents = 0;
   const walk = (tile) => {
     if (tile.content) {
       ++contents;
-      leafLevels.add(levelOf(tile.content.uri));
+      if (tile.children) inner.add(tile.content.uri);
+      else leafLevels.add(levelOf(tile.content.uri));
     }
     for (const c of tile.children || []) walk(c);
   };
   walk(tileset.root);
   check(`the tileset has leaves at several levels (${[...leafLevels].sort().join(', ')}; ${contents} contents)`,
     leafLevels.size >= 2, JSON.stringify([...leafLevels]));
+  check(`inner tiles show levels of detail (${inner.size} contents)`, inner.size > 0);
   check('the tileset root carries the transform to the body-fixed frame', Array.isArray(tileset.root.transform) &&
     tileset.root.transform.length === 16);
 
@@ -190,12 +195,18 @@ async function main() {
       box = box ? box.union(b) : b;
     });
     const extent = (await (await fetch('/v1/atlas')).json()).extent;
-    return { min: box.min.toArray(), max: box.max.toArray(), extent };
+    let visibleError = 0;
+    for (const t of terrain.tiles.visibleTiles) visibleError = Math.max(visibleError, t.geometricError || 0);
+    return { min: box.min.toArray(), max: box.max.toArray(), extent, visibleError };
   });
   const e = placed.extent;
   const want = { min: [e.min[0], e.min[2], -e.max[1]], max: [e.max[0], e.max[2], -e.min[1]] };
   const off = Math.max(...[0, 1, 2].flatMap((i) => [Math.abs(placed.min[i] - want.min[i]), Math.abs(placed.max[i] - want.max[i])]));
-  check(`the terrain lands on the submaps' extent in W (within ${(off * 1000).toFixed(1)} mm)`, off < 0.02,
+  // A level of detail leaves out points up to its error: the extent of what
+  // is drawn is within the visible contents' largest geometricError of it.
+  const tolerance = Math.max(0.02, 0.005 + placed.visibleError);
+  check(`the terrain lands on the submaps' extent in W (within ${(off * 1000).toFixed(1)} mm, ` +
+    `${(tolerance * 1000).toFixed(1)} allowed)`, off < tolerance,
     JSON.stringify({ placed, want }));
 
   // Far away, screen-space error stops the refinement higher up the tree:
@@ -218,6 +229,7 @@ async function main() {
   check(`from 3 km the view asks for fewer contents (${far.length} of ${first.requested.length}), of coarser levels` +
     ` (${[...farLevels].sort().join(', ') || 'none'})`,
     far.length < first.requested.length && Math.max(...farLevels, -1) < Math.max(...levels));
+  check('from 3 km the view draws inner tiles (levels of detail)', far.some((p) => inner.has(p)), JSON.stringify(far));
 
   // A submap selected shows its mesh instead; clearing the selection brings the terrain back.
   await page.evaluate(() => window.atlasViewer.select([window.atlasViewer.state.submaps[0].id]));
