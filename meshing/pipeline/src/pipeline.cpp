@@ -100,6 +100,13 @@ struct Proven {
 // leaves the other half to the distance between the two.
 constexpr double kViaErrorShare = 0.5;
 
+// Through a finer mesh, a triangle's pieces at most (the proof's budget is
+// 16k): one that needs more is one whose surface comes near the bound over
+// that mesh, and the next finer or the full-resolution surface proves it
+// for a fraction of it (31k scan: 20 % fewer instructions of the whole
+// ingest with levels, docs/BENCHMARKS.md).
+constexpr std::size_t kViaMaxPieces = 1024;
+
 // Whether every vertex of `coarse` is one of `fine`'s (the proof walks from
 // its corners' fans in the reference).
 bool verticesWithin(const Mesh& coarse, const Mesh& fine) {
@@ -149,6 +156,7 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
     SurfaceProofParams proof_params;
     proof_params.bound_m = bound_m - via.error_m;
     proof_params.threads = threads;
+    if (via.error_m > 0) proof_params.max_pieces_per_triangle = kViaMaxPieces;
     const bool whole = open.size() == level.mesh.triangles.size();
     const SurfaceProof proof = proveSurfaceBound(
         whole ? level.mesh : withTriangles(level.mesh, open), *via.mesh, proof_params);
