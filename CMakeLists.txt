@@ -60,6 +60,9 @@ find_package(ZLIB REQUIRED)
 # LZ4 frames (ROS 2 bags' MCAP chunks): Debian's liblz4-dev ships pkg-config only.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+# libpq (Debian's libpq-dev ships pkg-config): the PostgreSQL backend, linked
+# into storage only.
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 if(TA_BUILD_TESTS)
   find_package(Catch2 2.13 REQUIRED)
 endif()

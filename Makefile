@@ -33,7 +33,8 @@ DEB_PACKAGES := \
   libboost-dev libboost-system-dev nlohmann-json3-dev \
   libcli11-dev libspdlog-dev libfmt-dev \
   catch2 curl python3-jsonschema gdal-bin \
-  chromium libgdal-dev libproj-dev clang-format-14
+  chromium libgdal-dev libproj-dev clang-format-14 \
+  postgresql-15 postgresql-15-postgis-3 libpq-dev
 # Only `make bench` needs these: the source work's VTK pipeline, run beside ours, and wrk
 # for the server's HTTP load.
 BENCH_PACKAGES := python3-vtk9 python3-numpy wrk nginx-light

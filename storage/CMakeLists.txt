@@ -1,4 +1,5 @@
-# storage: the atlas in SQLite. sqlite3.h and Draco stay in src/.
+# storage: the atlas in SQLite (and PostgreSQL, issue 24). sqlite3.h, libpq-fe.h
+# and Draco stay in src/.
 file(GLOB ta_schema_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/*.sql)
 set(ta_migrations_cpp ${CMAKE_CURRENT_BINARY_DIR}/migrations_embedded.cpp)
 add_custom_command(
@@ -25,7 +26,7 @@ target_include_directories(ta_storage PUBLIC include PRIVATE src)
 target_compile_definitions(ta_storage PRIVATE TA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ta_storage
   PUBLIC ta_meshing ta_formats ta_terrain ta_traverse ta_geo
-  PRIVATE ta_warnings ta_sanitize SQLite::SQLite3 draco::draco OpenSSL::Crypto zstd::libzstd_shared)
+  PRIVATE ta_warnings ta_sanitize SQLite::SQLite3 PkgConfig::LIBPQ draco::draco OpenSSL::Crypto zstd::libzstd_shared)
 # Build time: the storage files share the SQLite wrapper and the meshing
 # headers; unity batches parse them once for several files.
 set_target_properties(ta_storage PROPERTIES UNITY_BUILD ${TA_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 6)
