@@ -130,9 +130,12 @@ set_tests_properties("integration: the README's push, read and GIS examples run 
 # Storage tests may reach the module's private headers (codec, migrations).
 file(GLOB ta_storage_test_sources CONFIGURE_DEPENDS storage/*_test.cpp)
 ta_add_test_binary(storage_tests
-  SOURCES ${ta_storage_test_sources} support/fault_vfs.cpp
-  LIBS ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json)
+  SOURCES ${ta_storage_test_sources} support/fault_vfs.cpp support/pg_cluster.cpp
+  LIBS ta_storage ta_sim SQLite::SQLite3 PkgConfig::LIBPQ nlohmann_json::nlohmann_json)
 target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
+# The PostgreSQL tests' throwaway clusters start from a copy of one kept here
+# (support/pg_cluster.hpp).
+target_compile_definitions(storage_tests PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BINARY_DIR}/pg_templates")
 
 # Tools run as child processes (the crash test kills them).
 ta_add_test_binary(tools_tests
