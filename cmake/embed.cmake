@@ -9,7 +9,7 @@
 #       OUT.cpp defines ta::storage::migrations() (storage/src/migrations.hpp),
 #       or the FUNCTION named, from DIR/NNNN_*.sql, which must be numbered
 #       1, 2, 3... without gaps (schema/ for the atlas, schema/outbox/ for
-#       the push outbox).
+#       the push outbox, schema/pg/ for the atlas on PostgreSQL).
 #
 # A file that holds the literal's closing delimiter )ta_embed" is refused.
 # OUT.cpp is only rewritten when its text changes, so nothing recompiles

@@ -19,9 +19,22 @@ add_custom_command(
   DEPENDS ${ta_outbox_schema_files} ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
   COMMENT "Embedding the outbox's schema migrations")
 
+# The PostgreSQL twins of the atlas's migrations (storage/src/pg_schema.hpp),
+# numbered as schema/'s.
+file(GLOB ta_pg_schema_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/pg/*.sql)
+set(ta_pg_migrations_cpp ${CMAKE_CURRENT_BINARY_DIR}/pg_migrations_embedded.cpp)
+add_custom_command(
+  OUTPUT ${ta_pg_migrations_cpp}
+  COMMAND ${CMAKE_COMMAND} -DMIGRATIONS=${PROJECT_SOURCE_DIR}/schema/pg
+          -DOUTPUT=${ta_pg_migrations_cpp} -DFUNCTION=pgMigrations
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  DEPENDS ${ta_pg_schema_files} ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  COMMENT "Embedding the PostgreSQL schema migrations")
+
 # Every .cpp under src/ is part of the library.
 file(GLOB ta_storage_sources CONFIGURE_DEPENDS src/*.cpp)
-add_library(ta_storage STATIC ${ta_storage_sources} ${ta_migrations_cpp} ${ta_outbox_migrations_cpp})
+add_library(ta_storage STATIC ${ta_storage_sources} ${ta_migrations_cpp} ${ta_outbox_migrations_cpp}
+                               ${ta_pg_migrations_cpp})
 target_include_directories(ta_storage PUBLIC include PRIVATE src)
 target_compile_definitions(ta_storage PRIVATE TA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ta_storage

@@ -1,6 +1,7 @@
 #pragma once
 // Schema migrations embedded at build time: the atlas's from schema/*.sql,
-// the push outbox's (outbox.hpp) from schema/outbox/*.sql.
+// the push outbox's (outbox.hpp) from schema/outbox/*.sql, and the atlas's
+// PostgreSQL twins (pg_schema.hpp) from schema/pg/*.sql.
 
 #include <vector>
 
@@ -14,5 +15,6 @@ struct Migration {
 
 const std::vector<Migration>& migrations();
 const std::vector<Migration>& outboxMigrations();
+const std::vector<Migration>& pgMigrations();
 
 }  // namespace ta::storage
