@@ -45,6 +45,9 @@ class Statement {
   // Steps to the end, for statements that return no rows.
   Status run();
   void reset();
+  // Rows the connection's last INSERT, UPDATE or DELETE changed (the same
+  // call as on pg::Statement, pg_database.hpp).
+  std::int64_t changes() const { return sqlite3_changes64(db_); }
 
   std::int64_t columnInt(int i) const { return sqlite3_column_int64(stmt_, i); }
   double columnDouble(int i) const { return sqlite3_column_double(stmt_, i); }
