@@ -12,7 +12,7 @@ namespace ta::storage::pg {
 namespace {
 
 // Type OIDs of pg_type (catalog/pg_type.dat): fixed since PostgreSQL 7.
-constexpr Oid kBool = 16, kBytea = 17, kInt8 = 20, kInt2 = 21, kInt4 = 23, kOid = 26, kJsonb = 3802,
+constexpr Oid kBool = 16, kInt8 = 20, kInt2 = 21, kInt4 = 23, kOid = 26, kJsonb = 3802,
               kFloat4 = 700, kFloat8 = 701, kNumeric = 1700;
 
 using ResultPtr = std::unique_ptr<PGresult, void (*)(PGresult*)>;

@@ -4,6 +4,7 @@
 #include "pg_schema.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <catch2/catch.hpp>
 #include <map>
 #include <regex>

@@ -154,6 +154,17 @@ fs::path templateRoot() {
 #endif
 }
 
+// Whether `pid` runs: a zombie (killed, not yet reaped by a parent that was
+// killed with it) does not.
+bool running(pid_t pid) {
+  if (kill(pid, 0) != 0 && errno == ESRCH) return false;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  std::getline(stat, line);
+  const std::size_t close = line.rfind(')');
+  return close == std::string::npos || close + 2 >= line.size() || line[close + 2] != 'Z';
+}
+
 // Folders of clusters whose test process died (a crash, a ctest timeout):
 // their server died with it (parent-death signal), their files did not.
 void removeOrphans() {
@@ -164,7 +175,7 @@ void removeOrphans() {
     std::ifstream owner(entry.path() / "owner_pid");
     long pid = 0;
     if (!(owner >> pid) || pid <= 0) continue;
-    if (kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;
+    if (running(static_cast<pid_t>(pid))) continue;
     fs::remove_all(entry.path(), ec);
   }
 }
