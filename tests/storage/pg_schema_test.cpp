@@ -4,8 +4,8 @@
 #include "pg_schema.hpp"
 
 #include <algorithm>
-#include <cctype>
 #include <catch2/catch.hpp>
+#include <cctype>
 #include <map>
 #include <regex>
 #include <set>
