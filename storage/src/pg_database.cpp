@@ -187,6 +187,7 @@ Error pgError(PGconn* conn, const PGresult* result, std::string_view where) {
     // No SQLSTATE: the connection itself failed (refused, lost, reset).
     if (detail.empty()) detail = "the connection to the server failed";
     if (detail.find("too many clients") != std::string::npos ||
+        detail.find("too many connections") != std::string::npos ||
         detail.find("connection slots are reserved") != std::string::npos) {
       return Error::busy(w, detail);
     }

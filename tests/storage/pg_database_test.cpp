@@ -286,3 +286,20 @@ TEST_CASE("a PostgreSQL connection the server drops fails with an I/O error, not
   REQUIRE_FALSE(r.ok());
   CHECK(r.error().code == ErrorCode::kIo);
 }
+
+TEST_CASE("a PostgreSQL server with no connection slot left is busy, not broken") {
+  const std::string url = ta::test::sharedPgCluster().createDatabase("slots");
+  {
+    auto admin = pg::Database::open(url, pg::Database::Mode::kReadWrite);
+    REQUIRE(admin.ok());
+    REQUIRE((*admin)->exec("CREATE ROLE one_slot LOGIN CONNECTION LIMIT 1").ok());
+  }
+  const std::string as_role = "postgresql://one_slot@" + url.substr(url.find("@/") + 1);
+  auto first = pg::Database::open(as_role, pg::Database::Mode::kReadWrite);
+  INFO((first.ok() ? std::string() : first.error().message()));
+  REQUIRE(first.ok());
+  const auto second = pg::Database::open(as_role, pg::Database::Mode::kReadWrite);
+  REQUIRE_FALSE(second.ok());
+  CHECK(second.error().code == ErrorCode::kBusy);
+  CHECK_THAT(second.error().detail, Catch::Contains("too many connections"));
+}
