@@ -130,7 +130,7 @@ Result<CloudMessage> decodePointCloud2(std::string_view cdr) {
     std::uint8_t type = 0;
     bool found = false;
   };
-  Field xyz[3], intensity;
+  Field xyz[3], intensity, rgb;
   const char* const names[3] = {"x", "y", "z"};
   std::vector<std::pair<std::string, Field>> fields;
   for (std::uint32_t i = 0; i < field_count; ++i) {
@@ -156,6 +156,19 @@ Result<CloudMessage> decodePointCloud2(std::string_view cdr) {
     }
     if (name == "intensity" && fieldTypeBytes(f.type) > 0 && count >= 1 && !intensity.found)
       intensity = f;
+    if (name == "rgb" || name == "rgba") {
+      // PCL's packed colour, 0x(AA)RRGGBB in one 4-byte value.
+      if (rgb.found) return r.invalid(at + ".name", "a second colour field '" + name + "'");
+      if (f.type != kFloat32 && f.type != kUint32) {
+        return Error::unsupported("PointCloud2." + at + ".datatype",
+                                  "'" + name + "' of type " + std::to_string(f.type) +
+                                      " (a packed colour is FLOAT32 = 7 or UINT32 = 6)");
+      }
+      if (count != 1)
+        return r.invalid(at + ".count",
+                         "'" + name + "' with count " + std::to_string(count) + ", not 1");
+      rgb = f;
+    }
     fields.emplace_back(at, f);
   }
   TA_ASSIGN_OR_RETURN(const std::uint8_t big, r.u8("is_bigendian"));
@@ -170,7 +183,7 @@ Result<CloudMessage> decodePointCloud2(std::string_view cdr) {
   for (int k = 0; k < 3; ++k) {
     if (!xyz[k].found) return r.invalid("fields", std::string("no field '") + names[k] + "'");
   }
-  for (const Field* f : {&xyz[0], &xyz[1], &xyz[2], &intensity}) {
+  for (const Field* f : {&xyz[0], &xyz[1], &xyz[2], &intensity, &rgb}) {
     if (!f->found) continue;
     if (std::uint64_t{f->offset} + fieldTypeBytes(f->type) > point_step) {
       for (const auto& [at, g] : fields) {
@@ -203,6 +216,10 @@ Result<CloudMessage> decodePointCloud2(std::string_view cdr) {
   const std::size_t n = std::size_t{m.height} * m.width;
   m.cloud.points_s.reserve(n);
   if (intensity.found) m.cloud.intensity.reserve(n);
+  if (rgb.found) {
+    m.cloud.colour.reserve(n);
+    m.cloud.colour_bits = 8;
+  }
   for (std::uint32_t row = 0; row < m.height; ++row) {
     const char* base = data.data() + std::size_t{row} * row_step;
     for (std::uint32_t col = 0; col < m.width; ++col) {
@@ -217,6 +234,13 @@ Result<CloudMessage> decodePointCloud2(std::string_view cdr) {
       if (intensity.found) {
         m.cloud.intensity.push_back(
             static_cast<float>(loadField(p + intensity.offset, intensity.type, little)));
+      }
+      if (rgb.found) {
+        // The value's four bytes in the cloud's byte order, either type.
+        const auto packed = loadScalar<std::uint32_t>(p + rgb.offset, little);
+        m.cloud.colour.push_back({static_cast<std::uint16_t>((packed >> 16) & 0xFF),
+                                  static_cast<std::uint16_t>((packed >> 8) & 0xFF),
+                                  static_cast<std::uint16_t>(packed & 0xFF)});
       }
     }
   }

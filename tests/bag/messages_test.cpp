@@ -198,3 +198,68 @@ TEST_CASE("a PointCloud2 of width 0 and four billion rows decodes at once to no 
   CHECK(m->cloud.size() == 0);
   CHECK(m->height == height);
 }
+
+TEST_CASE(
+    "a PointCloud2's packed rgb or rgba (FLOAT32 or UINT32, either byte order) decodes to 8-bit "
+    "colour, alpha dropped, and another colour type is refused naming the field") {
+  ta::test::TempDir dir;
+  const auto points = somePoints(12);
+  struct Case {
+    const char* name;
+    ta::test::CloudLayout layout;
+  };
+  std::vector<Case> cases;
+  ta::test::CloudLayout rgb_float;
+  rgb_float.rgb_name = "rgb";
+  rgb_float.rgb_type = 7;
+  rgb_float.point_step = 16;
+  cases.push_back({"rgb FLOAT32, little-endian", rgb_float});
+  ta::test::CloudLayout rgba_big = rgb_float;
+  rgba_big.rgb_name = "rgba";
+  rgba_big.rgb_type = 6;
+  rgba_big.is_bigendian = true;
+  rgba_big.big_endian_cdr = true;
+  cases.push_back({"rgba UINT32, big-endian", rgba_big});
+  ta::test::CloudLayout with_intensity = rgb_float;
+  with_intensity.intensity = true;
+  with_intensity.intensity_offset = 16;
+  with_intensity.point_step = 20;
+  cases.push_back({"rgb FLOAT32 beside an intensity", with_intensity});
+  nlohmann::json messages = nlohmann::json::array();
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    messages.push_back(ta::test::cloudMessage("/points", 1 + std::int64_t(i), "lidar", points,
+                                              cases[i].layout,
+                                              dir.path() / ("p" + std::to_string(i) + ".bin")));
+  }
+  const auto cdr = cdrOf(dir, messages);
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    CAPTURE(cases[i].name);
+    const auto m = ta::bag::decodePointCloud2(cdr[i]);
+    INFO((m.ok() ? "" : m.error().message()));
+    REQUIRE(m.ok());
+    REQUIRE(m->cloud.colour.size() == points.size());
+    CHECK(m->cloud.colour_bits == 8);
+    std::size_t wrong = 0;
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      const std::uint32_t packed = ta::test::bagPackedRgb(k, false);
+      const ta::Rgb want{static_cast<std::uint16_t>(packed >> 16),
+                         static_cast<std::uint16_t>((packed >> 8) & 0xff),
+                         static_cast<std::uint16_t>(packed & 0xff)};
+      wrong += m->cloud.colour[k] != want;
+      wrong += !sameBits(m->cloud.points_s[k].x(), points[k].x());
+    }
+    CHECK(wrong == 0);
+    CHECK(m->cloud.hasIntensity() == cases[i].layout.intensity);
+  }
+
+  // A colour of uint8 (datatype 2) is not a packed colour.
+  ta::test::CloudLayout bytes = rgb_float;
+  bytes.rgb_type = 2;
+  const auto bad = cdrOf(dir, nlohmann::json::array({ta::test::cloudMessage(
+                                  "/points", 9, "lidar", points, bytes, dir.path() / "b.bin")}));
+  const auto refused = ta::bag::decodePointCloud2(bad[0]);
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().code == ta::ErrorCode::kUnsupported);
+  CHECK(refused.error().where == "PointCloud2.fields[3].datatype");
+  CHECK_THAT(refused.error().detail, Catch::Contains("'rgb' of type 2"));
+}

@@ -7,7 +7,8 @@
 //   "messages": [{ "topic", "type", "log_time_ns", "msg": {...} }] }
 // A PointCloud2's msg names a raw file of float32 little-endian x y z
 // triples ("points_file") and its layout: fields [{name, offset, datatype}],
-// point_step, row_step, height, width, is_bigendian, is_dense, big_endian_cdr.
+// point_step, row_step, height, width, is_bigendian, is_dense, big_endian_cdr; a
+// field named rgb or rgba gets a packed colour made of the point's index.
 // With cdr_dir, message i's CDR is also written to DIR/<i>.cdr (the tests
 // put those in a rosbag2 .db3). Run by tools_tests (tests/tools/bag_cli_test.cpp).
 import { readFileSync, writeFileSync } from 'node:fs';
@@ -53,6 +54,14 @@ function pointCloud2(msg) {
       const i = r * width + c;
       const base = r * row_step + c * point_step;
       for (const f of fields) {
+        if (f.name === 'rgb' || f.name === 'rgba') {
+          // PCL's packed colour, its 4 bytes whether FLOAT32 or UINT32
+          // (bagPackedRgb in tests/support/bag_writer.hpp).
+          const alpha = f.name === 'rgba' ? 0xff000000 : 0;
+          const packed = (alpha | (((i * 37) % 256) << 16) | (((i * 91) % 256) << 8) | ((i * 13) % 256)) >>> 0;
+          view.setUint32(base + f.offset, packed, little);
+          continue;
+        }
         const k = { x: 0, y: 1, z: 2 }[f.name];
         const v = k === undefined ? i % 251 : xyz[3 * i + k];
         if (f.datatype === FLOAT32) view.setFloat32(base + f.offset, v, little);

@@ -189,3 +189,30 @@ TEST_CASE("readLas refuses an offset that is not finite") {
   ta::test::putLe<double>(las, 171, std::nan(""));
   CHECK_THAT(lasRejected(las).detail, Catch::Contains("z offset is not finite"));
 }
+
+TEST_CASE(
+    "LAS colour reads back at 16 bits in point formats 2, 3, 5, 7, 8 and 10, and the other formats "
+    "have none") {
+  const ta::Scan& scan = lasSimScan();
+  const std::vector<Eigen::Vector3d> points_w = lasInSite(scan);
+  std::vector<ta::Rgb> rgb;
+  for (std::size_t i = 0; i < points_w.size(); ++i) {
+    rgb.push_back({static_cast<std::uint16_t>(i * 257), static_cast<std::uint16_t>(65535 - i),
+                   static_cast<std::uint16_t>((i * 7919) % 65536)});
+  }
+  for (int format = 0; format <= 10; ++format) {
+    CAPTURE(format);
+    LasLayout layout;
+    layout.minor = 4;
+    layout.format = format;
+    layout.extra_bytes = 2;
+    const auto read = readLas(writeLas(points_w, {}, layout, rgb), scan.meta.T_WS);
+    REQUIRE(read.ok());
+    const bool coloured =
+        format == 2 || format == 3 || format == 5 || format == 7 || format == 8 || format == 10;
+    CHECK(read->hasColour() == coloured);
+    if (!coloured) continue;
+    CHECK(read->colour_bits == 16);
+    CHECK(read->colour == rgb);
+  }
+}

@@ -434,3 +434,87 @@ TEST_CASE("looksLikePcd takes comment lines, then VERSION or FIELDS") {
   CHECK_FALSE(ta::formats::looksLikePcd("1 2 3\n"));
   CHECK_FALSE(ta::formats::looksLikePcd("ply\n"));
 }
+
+TEST_CASE(
+    "a PCD colour packed as rgb (F 4 or U 4) or rgba reads back at 8 bits in each encoding, alpha "
+    "dropped") {
+  const ta::Scan& scan = pcdSimScan();
+  std::vector<std::uint32_t> packed;
+  for (std::size_t i = 0; i < scan.cloud.size(); ++i) {
+    // Opaque colours whose float bits are NaN among them (alpha 0xff).
+    packed.push_back((i % 3 == 0 ? 0xff000000u : 0u) | ((i * 37) % 256) << 16 |
+                     ((i * 91) % 256) << 8 | (i * 13) % 256);
+  }
+  for (const PcdData data : kPcdEncodings) {
+    for (const auto& field :
+         {ta::test::PcdFieldSpec{"rgb", 'F'}, ta::test::PcdFieldSpec{"rgb", 'U'},
+          ta::test::PcdFieldSpec{"rgba", 'U'}}) {
+      CAPTURE(pcdEncodingName(data), field.name, field.type);
+      PcdLayout layout;
+      layout.data = data;
+      layout.fields.push_back(field);
+      layout.fields.push_back({"intensity"});
+      const auto read =
+          readPcd(writePcd(pcdInFrame(scan.cloud, Pose::identity()), {}, layout, packed));
+      REQUIRE(read.ok());
+      REQUIRE(read->cloud.colour.size() == scan.cloud.size());
+      CHECK(read->cloud.colour_bits == 8);
+      std::size_t wrong = 0;
+      for (std::size_t i = 0; i < scan.cloud.size(); ++i) {
+        const ta::Rgb want{static_cast<std::uint16_t>((packed[i] >> 16) & 0xff),
+                           static_cast<std::uint16_t>((packed[i] >> 8) & 0xff),
+                           static_cast<std::uint16_t>(packed[i] & 0xff)};
+        wrong += read->cloud.colour[i] != want;
+        wrong += !ta::test::sameBits(read->cloud.points_s[i].x(), scan.cloud.points_s[i].x());
+      }
+      CHECK(wrong == 0);
+      CHECK(read->cloud.intensity.size() == scan.cloud.size());
+    }
+  }
+}
+
+TEST_CASE("PCD colour fields written by PCL read as the PLY colours PCL packed") {
+  // tests/meshing/pcl_fixtures/make_fixtures.sh: colour.ply through pcl_ply2pcd
+  // (rgb, F 4) and pcl_convert_pcd_ascii_binary; with alpha, rgba (U 4).
+  const std::filesystem::path dir = TA_PCL_FIXTURES;
+  const auto ply = ta::formats::readPly(ta::formats::readFileBytes(dir / "colour.ply").value());
+  REQUIRE(ply.ok());
+  REQUIRE(ply->size() == 40);
+  REQUIRE(ply->colour_bits == 8);
+  for (const char* name : {"colour_float.pcd", "colour_0.pcd", "colour_1.pcd", "colour_2.pcd",
+                           "colour_alpha_0.pcd", "colour_alpha_1.pcd", "colour_alpha_2.pcd"}) {
+    CAPTURE(name);
+    const auto read = readPcd(ta::formats::readFileBytes(dir / name).value());
+    REQUIRE(read.ok());
+    CHECK(read->cloud.colour_bits == 8);
+    CHECK(read->cloud.colour == ply->colour);
+    REQUIRE(read->cloud.size() == ply->size());
+    double worst = 0;  // PCL's ascii keeps 7 digits
+    for (std::size_t i = 0; i < ply->size(); ++i)
+      worst = std::max(worst, double((read->cloud.points_s[i] - ply->points_s[i]).norm()));
+    CHECK(worst < 1e-5);
+  }
+}
+
+TEST_CASE("readPcd refuses a colour field of another type, naming its line") {
+  const ta::Error wide =
+      pcdRejected(pcdHeader("FIELDS x y z rgb\nSIZE 4 4 4 8\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH "
+                            "1\nHEIGHT 1\nPOINTS 1\n"));
+  CHECK(wide.where == "pcd: line 9");
+  CHECK(wide.detail == "colour field 'rgb' has TYPE F of SIZE 8 (a packed colour is F 4 or U 4)");
+  const ta::Error signed_rgba =
+      pcdRejected(pcdHeader("FIELDS x y z rgba\nSIZE 4 4 4 4\nTYPE F F F I\nCOUNT 1 1 1 1\nWIDTH "
+                            "1\nHEIGHT 1\nPOINTS 1\n"));
+  CHECK_THAT(signed_rgba.detail, Catch::Contains("'rgba' has TYPE I"));
+  const ta::Error two =
+      pcdRejected(pcdHeader("FIELDS x y z rgb rgba\nSIZE 4 4 4 4 4\nTYPE F F F F U\nCOUNT 1 1 1 1 "
+                            "1\nWIDTH 1\nHEIGHT 1\nPOINTS "
+                            "1\n"));
+  CHECK(two.detail == "two colour fields (rgb, rgba)");
+  const ta::Error text = pcdRejected(pcdHeader("FIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F "
+                                               "U\nCOUNT 1 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\n",
+                                               "ascii") +
+                                     "1 2 3 red\n");
+  CHECK(text.where == "pcd: line 10");
+  CHECK(text.detail == "colour 'red' is neither a packed uint32 nor a float");
+}

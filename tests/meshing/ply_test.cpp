@@ -562,3 +562,78 @@ TEST_CASE("malformed PLY header lines are rejected naming the line") {
   const ta::Error g = plyError(garbage);
   CHECK(g.detail.size() < 200);
 }
+
+TEST_CASE(
+    "PLY colour round trips at 8 bits (uchar) and 16 bits (ushort) in all three encodings, "
+    "with and without intensity, in point clouds and meshes") {
+  const PlyEncoding encoding = GENERATE(PlyEncoding::kAscii, PlyEncoding::kBinaryLittleEndian,
+                                        PlyEncoding::kBinaryBigEndian);
+  const int bits = GENERATE(8, 16);
+  const bool with_intensity = GENERATE(false, true);
+  CAPTURE(formatName(encoding), bits, with_intensity);
+  PointCloud in = trickyCloud(with_intensity);
+  const unsigned top = (1u << bits) - 1;
+  in.colour_bits = bits;
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    in.colour.push_back({static_cast<std::uint16_t>(i == 0 ? top : i),
+                         static_cast<std::uint16_t>((i * 97) % (top + 1)),
+                         static_cast<std::uint16_t>(top - i)});
+  }
+  const std::string ply = ta::formats::writePly(in, encoding);
+  const std::string type = bits == 8 ? "uchar" : "ushort";
+  CHECK(ply.find("property " + type + " red\nproperty " + type + " green\nproperty " + type +
+                 " blue\n") != std::string::npos);
+  const auto out = ta::formats::readPly(ply);
+  REQUIRE(out.ok());
+  CHECK(out->colour_bits == bits);
+  CHECK(out->colour == in.colour);
+  CHECK(out->hasIntensity() == with_intensity);
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    for (int k = 0; k < 3; ++k) CHECK(sameBits(out->points_s[i][k], in.points_s[i][k]));
+  }
+
+  ta::Mesh mesh;
+  mesh.vertices_s = in.points_s;
+  mesh.triangles = {{0, 1, 2}, {2, 3, 4}};
+  mesh.colour = in.colour;
+  mesh.colour_bits = bits;
+  const auto mesh_back = ta::formats::readPly(ta::formats::writeMeshPly(mesh));
+  REQUIRE(mesh_back.ok());
+  CHECK(mesh_back->colour == in.colour);
+  CHECK(mesh_back->colour_bits == bits);
+}
+
+TEST_CASE("PLY colour of another type, with a channel missing or out of range is refused") {
+  const std::string head =
+      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty "
+      "float z\n";
+  const ta::Error floats =
+      plyError(head +
+               "property float red\nproperty float green\nproperty float blue\nend_header\n1 2 3 "
+               "0.5 0.5 0.5\n");
+  CHECK(floats.where == "ply: line 3");
+  CHECK_THAT(floats.detail,
+             Catch::Contains("all be uchar or all ushort") && Catch::Contains("'red'"));
+  const ta::Error mixed =
+      plyError(head +
+               "property uchar red\nproperty ushort green\nproperty uchar blue\nend_header\n1 2 3 "
+               "1 2 3\n");
+  CHECK(mixed.where == "ply: line 3");
+  CHECK_THAT(mixed.detail, Catch::Contains("'green' is not"));
+  const ta::Error missing =
+      plyError(head + "property uchar red\nproperty uchar green\nend_header\n1 2 3 1 2\n");
+  CHECK(missing.where == "ply: line 3");
+  CHECK(missing.detail == "vertex element has a colour but no 'blue' property");
+  const ta::Error over =
+      plyError(head +
+               "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n1 2 3 "
+               "1 256 3\n");
+  CHECK(over.where == "ply: line 11");
+  CHECK(over.detail == "colour 'green' value '256' is not a whole number in 0..255");
+  const ta::Error fraction =
+      plyError(head +
+               "property ushort red\nproperty ushort green\nproperty ushort blue\nend_header\n1 2 "
+               "3 1.5 2 3\n");
+  CHECK(fraction.where == "ply: line 11");
+  CHECK_THAT(fraction.detail, Catch::Contains("0..65535"));
+}

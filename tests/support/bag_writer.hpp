@@ -41,7 +41,20 @@ struct CloudLayout {
   bool is_bigendian = false;
   bool big_endian_cdr = false;
   bool is_dense = true;
+  // A packed colour field ("rgb" or "rgba", FLOAT32 = 7 or UINT32 = 6) at
+  // rgb_offset when named: write_bag.mjs writes bagPackedRgb's bytes.
+  std::string rgb_name;
+  std::uint8_t rgb_type = 6;
+  std::uint32_t rgb_offset = 12;
 };
+
+// The packed 0x(AA)RRGGBB colour write_bag.mjs gives point i (alpha 0xff
+// for an rgba field).
+inline std::uint32_t bagPackedRgb(std::size_t i, bool alpha) {
+  return (alpha ? 0xff000000u : 0u) | static_cast<std::uint32_t>((i * 37) % 256) << 16 |
+         static_cast<std::uint32_t>((i * 91) % 256) << 8 |
+         static_cast<std::uint32_t>((i * 13) % 256);
+}
 
 inline void writeBytes(const std::filesystem::path& p, const std::string& bytes) {
   std::ofstream out(p, std::ios::binary);
@@ -72,6 +85,8 @@ inline nlohmann::json cloudMessage(const std::string& topic, std::int64_t stamp_
                              {{"name", "z"}, {"offset", l.z_offset}, {"datatype", l.xyz_type}}});
   if (l.intensity)
     fields.push_back({{"name", "intensity"}, {"offset", l.intensity_offset}, {"datatype", 4}});
+  if (!l.rgb_name.empty())
+    fields.push_back({{"name", l.rgb_name}, {"offset", l.rgb_offset}, {"datatype", l.rgb_type}});
   return {{"topic", topic},
           {"type", "sensor_msgs/msg/PointCloud2"},
           {"log_time_ns", std::to_string(stamp_ns)},

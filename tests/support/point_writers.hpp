@@ -15,6 +15,7 @@
 #include <string_view>
 #include <vector>
 
+#include "ta/core/colour.hpp"
 #include "ta/core/pose.hpp"
 
 namespace ta::test {
@@ -100,7 +101,9 @@ struct PcdLayout {
 };
 
 // The value of field `f`, element `e`, of point `i`: x, y, z from the point,
-// intensity from `intensity` (or 0), anything else a pattern of i and e.
+// intensity from `intensity` (or 0), anything else a pattern of i and e
+// (an `rgb` or `rgba` field is written from the packed colours instead:
+// pcdPacked).
 inline double pcdValue(const PcdFieldSpec& f, int e, std::size_t i, const Eigen::Vector3d& p,
                        const std::vector<float>& intensity) {
   if (e == 0 && f.name == "x") return p.x();
@@ -120,10 +123,18 @@ inline void appendPcdBinary(std::string& out, const PcdFieldSpec& f, double v) {
     out += static_cast<char>(static_cast<std::uint64_t>(n) >> (8 * k) & 0xff);
 }
 
+// Whether field f element e is the packed colour (written as its 4 bytes,
+// or in ascii as their uint32, PCL's way).
+inline bool pcdPacked(const PcdFieldSpec& f, int e, const std::vector<std::uint32_t>& rgb) {
+  return e == 0 && !rgb.empty() && (f.name == "rgb" || f.name == "rgba");
+}
+
 // A PCD file of `points_f` (in the file's frame F; PCL's convention:
-// VIEWPOINT is the sensor's pose in F).
+// VIEWPOINT is the sensor's pose in F), with `rgb` the packed 0x(AA)RRGGBB
+// colour of each point for a field named rgb or rgba.
 inline std::string writePcd(const std::vector<Eigen::Vector3d>& points_f,
-                            const std::vector<float>& intensity, const PcdLayout& layout) {
+                            const std::vector<float>& intensity, const PcdLayout& layout,
+                            const std::vector<std::uint32_t>& rgb = {}) {
   std::string out = "# .PCD v" + layout.version + " - Point Cloud Data file format\n";
   out += "VERSION " + layout.version + "\nFIELDS";
   for (const auto& f : layout.fields) out += " " + f.name;
@@ -156,6 +167,10 @@ inline std::string writePcd(const std::vector<Eigen::Vector3d>& points_f,
           for (int e = 0; e < f.count; ++e) {
             if (!first) out += ' ';
             first = false;
+            if (pcdPacked(f, e, rgb)) {
+              out += std::to_string(rgb[i]);
+              continue;
+            }
             const double v = pcdValue(f, e, i, points_f[i], intensity);
             if (f.type == 'F') {
               appendShortestText(out, v, f.size == 4);
@@ -171,8 +186,12 @@ inline std::string writePcd(const std::vector<Eigen::Vector3d>& points_f,
       out += "binary\n";
       for (std::size_t i = 0; i < n; ++i) {
         for (const auto& f : layout.fields) {
-          for (int e = 0; e < f.count; ++e)
-            appendPcdBinary(out, f, pcdValue(f, e, i, points_f[i], intensity));
+          for (int e = 0; e < f.count; ++e) {
+            if (pcdPacked(f, e, rgb))
+              appendLeBytes(out, rgb[i]);
+            else
+              appendPcdBinary(out, f, pcdValue(f, e, i, points_f[i], intensity));
+          }
         }
       }
       break;
@@ -181,8 +200,12 @@ inline std::string writePcd(const std::vector<Eigen::Vector3d>& points_f,
       std::string raw;
       for (const auto& f : layout.fields) {
         for (std::size_t i = 0; i < n; ++i) {
-          for (int e = 0; e < f.count; ++e)
-            appendPcdBinary(raw, f, pcdValue(f, e, i, points_f[i], intensity));
+          for (int e = 0; e < f.count; ++e) {
+            if (pcdPacked(f, e, rgb))
+              appendLeBytes(raw, rgb[i]);
+            else
+              appendPcdBinary(raw, f, pcdValue(f, e, i, points_f[i], intensity));
+          }
         }
       }
       const std::string packed = compressLzf(raw);
@@ -219,10 +242,15 @@ void putLe(std::string& out, std::size_t at, T v) {
   std::memcpy(out.data() + at, &v, sizeof(T));
 }
 
+// Where each point format's red, green, blue start in a record (0: none).
+inline constexpr int kLasRgbAt[] = {0, 0, 20, 28, 0, 28, 0, 30, 30, 0, 30};
+
 // A LAS file of `points_w` (site frame) with the points rounded to the
-// layout's scale and offset.
+// layout's scale and offset, and `rgb` (16-bit channels) in the formats
+// with colour.
 inline std::string writeLas(const std::vector<Eigen::Vector3d>& points_w,
-                            const std::vector<std::uint16_t>& intensity, const LasLayout& layout) {
+                            const std::vector<std::uint16_t>& intensity, const LasLayout& layout,
+                            const std::vector<ta::Rgb>& rgb = {}) {
   const std::size_t header = static_cast<std::size_t>(kLasHeaderBytes[layout.minor - 2]);
   const std::size_t vlr = layout.with_vlr ? 54 + 20 : 0;
   const std::size_t record =
@@ -268,6 +296,10 @@ inline std::string writeLas(const std::vector<Eigen::Vector3d>& points_w,
       putLe<std::int32_t>(r, 4 * static_cast<std::size_t>(k), v);
     }
     putLe<std::uint16_t>(r, 12, intensity.empty() ? std::uint16_t{0} : intensity[i]);
+    const auto rgb_at = static_cast<std::size_t>(kLasRgbAt[layout.format]);
+    if (rgb_at != 0 && !rgb.empty()) {
+      for (std::size_t k = 0; k < 3; ++k) putLe<std::uint16_t>(r, rgb_at + 2 * k, rgb[i][k]);
+    }
     out += r;
   }
   return out;

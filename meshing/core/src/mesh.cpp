@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <unordered_map>
 
 namespace ta {
 
@@ -30,7 +32,7 @@ std::vector<std::uint32_t> compactVertices(Mesh& mesh) {
   std::vector<Eigen::Vector3f> kept(old_index.size());
   for (std::size_t i = 0; i < old_index.size(); ++i) kept[i] = mesh.vertices_s[old_index[i]];
   mesh.vertices_s = std::move(kept);
-  // An intensity that does not match the vertices (a caller added vertices
+  // An intensity or colour that does not match the vertices (a caller added vertices
   // without one) is dropped rather than read past.
   if (mesh.intensity.size() != new_index.size()) mesh.intensity.clear();
   if (mesh.hasIntensity()) {
@@ -38,7 +40,47 @@ std::vector<std::uint32_t> compactVertices(Mesh& mesh) {
     for (std::size_t i = 0; i < old_index.size(); ++i) intensity[i] = mesh.intensity[old_index[i]];
     mesh.intensity = std::move(intensity);
   }
+  if (mesh.colour.size() != new_index.size()) mesh.colour.clear();
+  if (mesh.hasColour()) {
+    std::vector<Rgb> colour(old_index.size());
+    for (std::size_t i = 0; i < old_index.size(); ++i) colour[i] = mesh.colour[old_index[i]];
+    mesh.colour = std::move(colour);
+  } else {
+    mesh.colour_bits = 0;
+  }
   return old_index;
+}
+
+void carryVertexAttributes(const Mesh& source, Mesh& mesh) {
+  const bool intensity = source.hasIntensity() && source.intensity.size() == source.vertexCount();
+  const bool colour = source.hasColour() && source.colour.size() == source.vertexCount();
+  if (!intensity && !colour) return;
+  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> at;
+  const auto key = [](const Eigen::Vector3f& p) {
+    std::uint32_t b[3];
+    std::memcpy(b, p.data(), sizeof b);
+    return (std::uint64_t{b[0]} * 0x9E3779B97F4A7C15ull) ^ (std::uint64_t{b[1]} << 21) ^
+           (std::uint64_t{b[2]} * 0xC2B2AE3D27D4EB4Full);
+  };
+  at.reserve(source.vertices_s.size());
+  for (std::uint32_t v = 0; v < source.vertices_s.size(); ++v)
+    at[key(source.vertices_s[v])].push_back(v);
+  if (intensity) mesh.intensity.assign(mesh.vertices_s.size(), 0.0f);
+  if (colour) {
+    mesh.colour.assign(mesh.vertices_s.size(), Rgb{0, 0, 0});
+    mesh.colour_bits = source.colour_bits;
+  }
+  for (std::size_t i = 0; i < mesh.vertices_s.size(); ++i) {
+    const auto found = at.find(key(mesh.vertices_s[i]));
+    if (found == at.end()) continue;
+    for (const std::uint32_t v : found->second) {
+      if (source.vertices_s[v] == mesh.vertices_s[i]) {
+        if (intensity) mesh.intensity[i] = source.intensity[v];
+        if (colour) mesh.colour[i] = source.colour[v];
+        break;
+      }
+    }
+  }
 }
 
 }  // namespace ta

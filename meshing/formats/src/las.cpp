@@ -51,6 +51,9 @@ constexpr std::size_t kPointCount14 = 247;
 constexpr std::size_t kHeaderBytes[] = {227, 235, 375};
 // The shortest record of each point data format 0-10.
 constexpr std::size_t kRecordBytes[] = {20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67};
+// Where each format's red, green, blue (three uint16) start in a record; 0
+// for the formats without colour.
+constexpr std::size_t kRgbAt[] = {0, 0, 20, 28, 0, 28, 0, 30, 30, 0, 30};
 
 float toFloat(double v) {
   constexpr double kMax = std::numeric_limits<float>::max();
@@ -168,6 +171,13 @@ Result<PointCloud> readLas(std::string_view bytes, const Pose& T_WS) {
   PointCloud cloud;
   cloud.points_s.resize(count);
   cloud.intensity.resize(count);
+  const std::size_t rgb_at = kRgbAt[format];
+  if (rgb_at != 0) {
+    // LAS colour is 16 bits a channel (the specification asks writers of
+    // 8-bit colour to scale it up), so it is kept at 16 bits as it is.
+    cloud.colour.resize(count);
+    cloud.colour_bits = 16;
+  }
   for (std::uint64_t i = 0; i < count; ++i) {
     const std::size_t at = points_at + i * record;
     const Eigen::Vector3d p_w(
@@ -177,6 +187,10 @@ Result<PointCloud> readLas(std::string_view bytes, const Pose& T_WS) {
     const Eigen::Vector3d p_s = r_t * (p_w - T_WS.translation_m);
     cloud.points_s[i] = {toFloat(p_s.x()), toFloat(p_s.y()), toFloat(p_s.z())};
     cloud.intensity[i] = loadLe<std::uint16_t>(bytes, at + 12);
+    if (rgb_at != 0) {
+      for (std::size_t k = 0; k < 3; ++k)
+        cloud.colour[i][k] = loadLe<std::uint16_t>(bytes, at + rgb_at + 2 * k);
+    }
   }
   return cloud;
 }

@@ -4,7 +4,8 @@
 // - Header keywords may come in any order, each once, DATA last; VERSION and
 //   COUNT (1 per field) and VIEWPOINT (identity) and POINTS (WIDTH x HEIGHT)
 //   may be left out; a POINTS that disagrees with WIDTH x HEIGHT is an error.
-// - Field names may repeat except x, y, z and intensity (PCL pads with "_").
+// - Field names may repeat except x, y, z, intensity and the colour (rgb or
+//   rgba) (PCL pads with "_").
 // - Ascii: one point per non-blank line; lines after the last point are
 //   ignored. Binary: bytes after the last point are ignored.
 
@@ -51,6 +52,7 @@ struct PcdHeader {
   std::size_t body_offset = 0;
   std::size_t header_lines = 0;
   int x = -1, y = -1, z = -1, intensity = -1;
+  int rgb = -1;  // `rgb` or `rgba`: 0x(AA)RRGGBB packed in a float or uint32
 };
 
 std::string lineWhere(std::size_t line_no) {
@@ -121,6 +123,19 @@ Status finishHeader(PcdHeader& h, std::size_t line_no, bool have_points, std::si
     if (f.name == "y") slot = &h.y;
     if (f.name == "z") slot = &h.z;
     if (f.name == "intensity") slot = &h.intensity;
+    if (f.name == "rgb" || f.name == "rgba") {
+      // PCL packs the colour's bytes into one 4-byte value, a float or a
+      // uint32, whichever the writer chose.
+      if (f.size != 4 || (f.type != 'F' && f.type != 'U')) {
+        return Error::invalid(lineWhere(line_no), "colour field " + showText(f.name) +
+                                                      " has TYPE " + std::string(1, f.type) +
+                                                      " of SIZE " + std::to_string(f.size) +
+                                                      " (a packed colour is F 4 or U 4)");
+      }
+      if (h.rgb >= 0) return Error::invalid(lineWhere(line_no), "two colour fields (rgb, rgba)");
+      h.rgb = static_cast<int>(i);
+      continue;
+    }
     if (slot == nullptr) continue;
     if (*slot >= 0)
       return Error::invalid(lineWhere(line_no), "two fields named " + showText(f.name));
@@ -329,6 +344,33 @@ class ToSensor {
 void resize(const PcdHeader& h, PointCloud& cloud) {
   cloud.points_s.resize(h.points);
   if (h.intensity >= 0) cloud.intensity.resize(h.points);
+  if (h.rgb >= 0) {
+    cloud.colour.resize(h.points);
+    cloud.colour_bits = 8;
+  }
+}
+
+// The colour packed as 0x(AA)RRGGBB in a value's 4 bytes (alpha dropped).
+Rgb unpackRgb(std::uint32_t packed) {
+  return {static_cast<std::uint16_t>((packed >> 16) & 0xFF),
+          static_cast<std::uint16_t>((packed >> 8) & 0xFF),
+          static_cast<std::uint16_t>(packed & 0xFF)};
+}
+
+// An ascii packed colour: PCL writes it as the uint32 of its bytes even for
+// a float field (many opaque colours' bits are a NaN); older writers wrote
+// the float itself (a denormal such as 2.3e-38, never a whole number but 0).
+bool parsePackedRgb(std::string_view token, std::uint32_t& packed) {
+  std::uint64_t whole = 0;
+  if (text::parseCount(token, whole) == text::CountParse::kOk) {
+    if (whole > 0xFFFFFFFFu) return false;
+    packed = static_cast<std::uint32_t>(whole);
+    return true;
+  }
+  float value = 0;
+  if (!text::parseReal(token, value)) return false;
+  packed = std::bit_cast<std::uint32_t>(value);
+  return true;
 }
 
 Status readAscii(std::string_view bytes, const PcdHeader& h, PointCloud& cloud) {
@@ -343,12 +385,12 @@ Status readAscii(std::string_view bytes, const PcdHeader& h, PointCloud& cloud) 
   resize(h, cloud);
   const ToSensor to_sensor(h.viewpoint);
   // Where x, y, z and intensity sit among a line's values.
-  std::size_t index[4] = {};
-  const int wanted[4] = {h.x, h.y, h.z, h.intensity};
+  std::size_t index[5] = {};
+  const int wanted[5] = {h.x, h.y, h.z, h.intensity, h.rgb};
   {
     std::size_t value = 0;
     for (std::size_t i = 0; i < h.fields.size(); ++i) {
-      for (int k = 0; k < 4; ++k) {
+      for (int k = 0; k < 5; ++k) {
         if (wanted[k] == static_cast<int>(i)) index[k] = value;
       }
       value += h.fields[i].count;
@@ -377,6 +419,15 @@ Status readAscii(std::string_view bytes, const PcdHeader& h, PointCloud& cloud) 
       if (token.empty()) {
         return Error::invalid(lineWhere(line_no), "too few values: " + std::to_string(v) + " of " +
                                                       std::to_string(h.values));
+      }
+      if (h.rgb >= 0 && index[4] == v) {
+        std::uint32_t packed = 0;
+        if (!parsePackedRgb(token, packed)) {
+          return Error::invalid(lineWhere(line_no), "colour " + showText(token) +
+                                                        " is neither a packed uint32 nor a float");
+        }
+        cloud.colour[i] = unpackRgb(packed);
+        continue;
       }
       double value = 0;
       if (!text::parseReal(token, value))
@@ -413,11 +464,19 @@ void readLaidOut(std::string_view data, const PcdHeader& h, const std::size_t* b
       const PcdField& fi = h.fields[static_cast<std::size_t>(h.intensity)];
       cloud.intensity[i] = toFloat(loadValue(data.data() + base[3] + i * stride[3], fi));
     }
+    if (h.rgb >= 0) {
+      // The value's bytes, whichever its type (F or U, both 4 bytes).
+      const char* p = data.data() + base[4] + i * stride[4];
+      std::uint32_t packed = 0;
+      for (int k = 0; k < 4; ++k)
+        packed |= static_cast<std::uint32_t>(static_cast<unsigned char>(p[k])) << (8 * k);
+      cloud.colour[i] = unpackRgb(packed);
+    }
   }
 }
 
 const PcdField& fieldOf(const PcdHeader& h, int k) {
-  const int slots[4] = {h.x, h.y, h.z, h.intensity};
+  const int slots[5] = {h.x, h.y, h.z, h.intensity, h.rgb};
   return h.fields[static_cast<std::size_t>(slots[k] < 0 ? h.x : slots[k])];
 }
 
@@ -429,8 +488,8 @@ Status readBinary(std::string_view bytes, const PcdHeader& h, PointCloud& cloud)
                               std::to_string(h.point_bytes) + " bytes declared, data ends after " +
                               std::to_string(remaining / h.point_bytes));
   }
-  std::size_t base[4], stride[4];
-  for (int k = 0; k < 4; ++k) {
+  std::size_t base[5], stride[5];
+  for (int k = 0; k < 5; ++k) {
     base[k] = fieldOf(h, k).offset;
     stride[k] = h.point_bytes;
   }
@@ -481,8 +540,8 @@ Status readCompressed(std::string_view bytes, const PcdHeader& h, PointCloud& cl
                       decompressLzf(bytes.substr(at + 8, compressed_size),
                                     static_cast<std::size_t>(raw_size), "pcd", at + 8));
   // PCL stores the fields one after another, each for every point.
-  std::size_t base[4], stride[4];
-  for (int k = 0; k < 4; ++k) {
+  std::size_t base[5], stride[5];
+  for (int k = 0; k < 5; ++k) {
     const PcdField& f = fieldOf(h, k);
     base[k] = static_cast<std::size_t>(f.offset * h.points);
     stride[k] = f.size * f.count;

@@ -119,6 +119,9 @@ struct VertexLayout {
   int y = -1;
   int z = -1;
   int intensity = -1;
+  int colour[3] = {-1, -1, -1};  // red, green, blue
+  int colour_bits = 0;           // 8 (uchar) or 16 (ushort) with a colour
+  bool hasColour() const { return colour_bits != 0; }
 };
 
 std::string lineWhere(std::size_t line_no) {
@@ -262,6 +265,45 @@ Result<PlyHeader> parseHeader(std::string_view bytes) {
   return Error::invalid(lineWhere(cursor.lineNo()), "missing end_header");
 }
 
+// The colour of the vertex element: red, green and blue all uchar (8 bits)
+// or all ushort (16 bits), or none of them; alpha is not kept.
+Status findColour(const PlyElement& element, VertexLayout& layout) {
+  static constexpr const char* kNames[3] = {"red", "green", "blue"};
+  int found = 0;
+  for (int k = 0; k < 3; ++k) {
+    for (std::size_t p = 0; p < element.properties.size(); ++p) {
+      if (element.properties[p].name != kNames[k]) continue;
+      if (layout.colour[k] >= 0) {
+        return Error::invalid(lineWhere(element.line_no),
+                              std::string("vertex element has two '") + kNames[k] + "' properties");
+      }
+      layout.colour[k] = static_cast<int>(p);
+      ++found;
+    }
+  }
+  if (found == 0) return {};
+  for (int k = 0; k < 3; ++k) {
+    if (layout.colour[k] < 0) {
+      return Error::invalid(
+          lineWhere(element.line_no),
+          std::string("vertex element has a colour but no '") + kNames[k] + "' property");
+    }
+  }
+  const PlyProperty& red = element.properties[layout.colour[0]];
+  for (int k = 0; k < 3; ++k) {
+    const PlyProperty& channel = element.properties[layout.colour[k]];
+    const bool byte = channel.type == ScalarType::kUint8;
+    const bool word = channel.type == ScalarType::kUint16;
+    if (channel.is_list || (!byte && !word) || channel.type != red.type) {
+      return Error::invalid(lineWhere(element.line_no),
+                            "vertex colour red, green and blue must all be uchar or all ushort; '" +
+                                channel.name + "' is not");
+    }
+  }
+  layout.colour_bits = red.type == ScalarType::kUint8 ? 8 : 16;
+  return {};
+}
+
 Result<VertexLayout> findVertexLayout(const PlyHeader& header) {
   for (std::size_t e = 0; e < header.elements.size(); ++e) {
     const PlyElement& element = header.elements[e];
@@ -289,6 +331,7 @@ Result<VertexLayout> findVertexLayout(const PlyHeader& header) {
       *slot = static_cast<int>(p);
     }
     if (layout.intensity < 0) layout.intensity = scalar_intensity;
+    TA_RETURN_IF_ERROR(findColour(element, layout));
     for (const auto& [slot, name] : {std::pair{layout.x, "x"}, {layout.y, "y"}, {layout.z, "z"}}) {
       if (slot < 0) {
         return Error::invalid(lineWhere(element.line_no),
@@ -373,6 +416,10 @@ class BinaryBody {
     if (layout != nullptr) {
       cloud->points_s.resize(element.count);
       if (layout->intensity >= 0) cloud->intensity.resize(element.count);
+      if (layout->hasColour()) {
+        cloud->colour.resize(element.count);
+        cloud->colour_bits = layout->colour_bits;
+      }
     }
     for (std::uint64_t i = 0; i < element.count; ++i) {
       const std::size_t start = pos_;
@@ -398,12 +445,13 @@ class BinaryBody {
   }
 
   void readFixedVertices(const PlyElement& element, const VertexLayout& layout, PointCloud& cloud) {
-    std::size_t offsets[4] = {0, 0, 0, 0};
-    ScalarType types[4] = {};
-    const int wanted[4] = {layout.x, layout.y, layout.z, layout.intensity};
+    std::size_t offsets[7] = {0, 0, 0, 0, 0, 0, 0};
+    ScalarType types[7] = {};
+    const int wanted[7] = {layout.x,         layout.y,         layout.z,        layout.intensity,
+                           layout.colour[0], layout.colour[1], layout.colour[2]};
     std::size_t stride = 0;
     for (std::size_t p = 0; p < element.properties.size(); ++p) {
-      for (int k = 0; k < 4; ++k) {
+      for (int k = 0; k < 7; ++k) {
         if (wanted[k] == static_cast<int>(p)) {
           offsets[k] = stride;
           types[k] = element.properties[p].type;
@@ -424,6 +472,17 @@ class BinaryBody {
       cloud.intensity.resize(n);
       for (std::size_t i = 0; i < n; ++i) {
         cloud.intensity[i] = toFloat(loadScalar(base + i * stride + offsets[3], types[3], swap_));
+      }
+    }
+    if (layout.hasColour()) {
+      // uchar and ushort hold only values of their depth: nothing to check.
+      cloud.colour_bits = layout.colour_bits;
+      cloud.colour.resize(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        for (int k = 0; k < 3; ++k) {
+          cloud.colour[i][k] = static_cast<std::uint16_t>(
+              loadScalar(base + i * stride + offsets[4 + k], types[4 + k], swap_));
+        }
       }
     }
   }
@@ -462,6 +521,11 @@ class BinaryBody {
           cloud->points_s[index].z() = toFloat(loadScalar(v, property.type, swap_));
         if (pi == layout->intensity) {
           cloud->intensity[index] = toFloat(loadScalar(v, property.type, swap_));
+        }
+        for (int k = 0; k < 3; ++k) {
+          if (pi == layout->colour[k])
+            cloud->colour[index][k] =
+                static_cast<std::uint16_t>(loadScalar(v, property.type, swap_));
         }
       }
       pos_ += size;
@@ -533,6 +597,10 @@ Status readAscii(std::string_view bytes, const PlyHeader& header, const VertexLa
     if (is_vertex) {
       cloud.points_s.resize(element.count);
       if (layout.intensity >= 0) cloud.intensity.resize(element.count);
+      if (layout.hasColour()) {
+        cloud.colour.resize(element.count);
+        cloud.colour_bits = layout.colour_bits;
+      }
     }
     for (std::uint64_t i = 0; i < element.count; ++i) {
       std::string_view line;
@@ -578,6 +646,25 @@ Status readAscii(std::string_view bytes, const PlyHeader& header, const VertexLa
           continue;
         }
         const int pi = static_cast<int>(p);
+        if (is_vertex && layout.hasColour()) {
+          const int k = pi == layout.colour[0]   ? 0
+                        : pi == layout.colour[1] ? 1
+                        : pi == layout.colour[2] ? 2
+                                                 : -1;
+          if (k >= 0) {
+            // A channel is a whole number within its declared type.
+            const std::uint64_t top = (std::uint64_t{1} << layout.colour_bits) - 1;
+            std::uint64_t value = 0;
+            if (text::parseCount(token, value) != text::CountParse::kOk || value > top) {
+              return Error::invalid(lineWhere(line_no), "colour " + showText(property.name) +
+                                                            " value " + showText(token) +
+                                                            " is not a whole number in 0.." +
+                                                            std::to_string(top));
+            }
+            cloud.colour[i][k] = static_cast<std::uint16_t>(value);
+            continue;
+          }
+        }
         float* target = nullptr;
         if (is_vertex) {
           if (pi == layout.x) target = &cloud.points_s[i].x();
@@ -626,6 +713,8 @@ const char* plyTypeName(PlyWriter::Scalar t) {
   switch (t) {
     case PlyWriter::Scalar::kUchar:
       return "uchar";
+    case PlyWriter::Scalar::kUshort:
+      return "ushort";
     case PlyWriter::Scalar::kInt:
       return "int";
     case PlyWriter::Scalar::kUint:
@@ -700,6 +789,21 @@ void PlyWriter::put(std::uint8_t v) {
   out_ += std::to_string(v);
 }
 
+void PlyWriter::put(std::uint16_t v) {
+  if (encoding_ != PlyEncoding::kAscii) return putBinary(v);
+  separate();
+  out_ += std::to_string(v);
+}
+
+void PlyWriter::putColour(const Rgb& colour, Scalar channel) {
+  for (const std::uint16_t c : colour) {
+    if (channel == Scalar::kUchar)
+      put(static_cast<std::uint8_t>(c));
+    else
+      put(c);
+  }
+}
+
 void PlyWriter::put(std::int32_t v) {
   if (encoding_ != PlyEncoding::kAscii) return putBinary(v);
   separate();
@@ -728,6 +832,12 @@ std::string writePly(const PointCloud& cloud, PlyEncoding encoding) {
       cloud.hasIntensity() && cloud.intensity.size() == cloud.points_s.size();
   PlyWriter::Element vertex{"vertex", cloud.size(), {{"x"}, {"y"}, {"z"}}};
   if (with_intensity) vertex.properties.push_back({"intensity"});
+  const bool with_colour = cloud.hasColour() && cloud.colour.size() == cloud.points_s.size();
+  const PlyWriter::Scalar channel =
+      cloud.colour_bits > 8 ? PlyWriter::Scalar::kUshort : PlyWriter::Scalar::kUchar;
+  if (with_colour) {
+    for (const char* name : {"red", "green", "blue"}) vertex.properties.push_back({name, channel});
+  }
   PlyWriter ply(encoding, {vertex}, {"terrain-atlas"});
   ply.reserve(cloud.size() * (with_intensity ? 48 : 36));
   for (std::size_t i = 0; i < cloud.size(); ++i) {
@@ -736,6 +846,7 @@ std::string writePly(const PointCloud& cloud, PlyEncoding encoding) {
     ply.put(p.y());
     ply.put(p.z());
     if (with_intensity) ply.put(cloud.intensity[i]);
+    if (with_colour) ply.putColour(cloud.colour[i], channel);
     ply.endRow();
   }
   return ply.take();
@@ -747,6 +858,12 @@ std::string writeMeshPly(const Mesh& mesh) {
       mesh.intensity.size() == mesh.vertices_s.size() && mesh.hasIntensity();
   PlyWriter::Element vertex{"vertex", mesh.vertices_s.size(), {{"x"}, {"y"}, {"z"}}};
   if (with_intensity) vertex.properties.push_back({"intensity"});
+  const bool with_colour = mesh.hasColour() && mesh.colour.size() == mesh.vertices_s.size();
+  const PlyWriter::Scalar channel =
+      mesh.colour_bits > 8 ? PlyWriter::Scalar::kUshort : PlyWriter::Scalar::kUchar;
+  if (with_colour) {
+    for (const char* name : {"red", "green", "blue"}) vertex.properties.push_back({name, channel});
+  }
   PlyWriter ply(PlyEncoding::kBinaryLittleEndian,
                 {vertex, {"face", mesh.triangles.size(), {}, true}});
   ply.reserve(mesh.vertices_s.size() * (with_intensity ? 16 : 12) + mesh.triangles.size() * 13);
@@ -756,6 +873,7 @@ std::string writeMeshPly(const Mesh& mesh) {
     ply.put(v.y());
     ply.put(v.z());
     if (with_intensity) ply.put(mesh.intensity[i]);
+    if (with_colour) ply.putColour(mesh.colour[i], channel);
   }
   for (const Triangle& t : mesh.triangles) ply.putTriangle(t);
   return ply.take();

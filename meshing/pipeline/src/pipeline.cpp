@@ -31,46 +31,31 @@ class StageClock {
   Clock::time_point start_, last_;
 };
 
-// The intensity of each full-resolution vertex: the point it is (vertex i
-// was triangulation vertex kept_index[i], input point source_index[that]).
-void carryIntensity(const PointCloud& cloud, const std::vector<std::uint32_t>& source_index,
-                    const std::vector<std::uint32_t>& kept_index, Mesh& full_resolution) {
-  full_resolution.intensity.resize(full_resolution.vertices_s.size());
-  for (std::size_t i = 0; i < kept_index.size(); ++i)
-    full_resolution.intensity[i] = cloud.intensity[source_index[kept_index[i]]];
-}
-
-// The final mesh's intensity, from the full-resolution vertex each of its
-// vertices is (decimation collapses onto vertices, never moves them, and no
-// two full-resolution vertices share a position: duplicates were merged).
-void carryIntensity(const Mesh& full_resolution, Mesh& mesh) {
-  if (!full_resolution.hasIntensity()) return;
-  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> at;
-  const auto key = [](const Eigen::Vector3f& p) {
-    std::uint32_t b[3];
-    std::memcpy(b, p.data(), sizeof b);
-    return (std::uint64_t{b[0]} * 0x9E3779B97F4A7C15ull) ^ (std::uint64_t{b[1]} << 21) ^
-           (std::uint64_t{b[2]} * 0xC2B2AE3D27D4EB4Full);
-  };
-  at.reserve(full_resolution.vertices_s.size());
-  for (std::uint32_t v = 0; v < full_resolution.vertices_s.size(); ++v)
-    at[key(full_resolution.vertices_s[v])].push_back(v);
-  mesh.intensity.assign(mesh.vertices_s.size(), 0.0f);
-  for (std::size_t i = 0; i < mesh.vertices_s.size(); ++i) {
-    const auto found = at.find(key(mesh.vertices_s[i]));
-    if (found == at.end()) continue;
-    for (const std::uint32_t v : found->second) {
-      if (full_resolution.vertices_s[v] == mesh.vertices_s[i]) {
-        mesh.intensity[i] = full_resolution.intensity[v];
-        break;
-      }
-    }
+// The intensity and colour of each full-resolution vertex: the point it is
+// (vertex i was triangulation vertex kept_index[i], input point
+// source_index[that]).
+void carryAttributes(const PointCloud& cloud, const std::vector<std::uint32_t>& source_index,
+                     const std::vector<std::uint32_t>& kept_index, Mesh& full_resolution) {
+  const std::size_t n = full_resolution.vertices_s.size();
+  if (cloud.hasIntensity()) {
+    full_resolution.intensity.resize(n);
+    for (std::size_t i = 0; i < kept_index.size(); ++i)
+      full_resolution.intensity[i] = cloud.intensity[source_index[kept_index[i]]];
+  }
+  if (cloud.hasColour()) {
+    full_resolution.colour.resize(n);
+    full_resolution.colour_bits = cloud.colour_bits;
+    for (std::size_t i = 0; i < kept_index.size(); ++i)
+      full_resolution.colour[i] = cloud.colour[source_index[kept_index[i]]];
   }
 }
 
 MeshedScan finishStatistics(MeshedScan& out, const Scan& scan, const MeshingParams& params,
                             StageClock& clock) {
-  carryIntensity(out.full_resolution, out.mesh);
+  // The final mesh's intensity and colour, from the full-resolution vertex
+  // each of its vertices is (decimation collapses onto vertices, never
+  // moves them, and duplicates were merged).
+  carryVertexAttributes(out.full_resolution, out.mesh);
   out.statistics = computeStatistics(out.mesh, out.full_resolution, scan.meta.T_WS,
                                      scan.meta.sensor, params.statistics, params.threads);
   clock.lap("statistics");
@@ -254,15 +239,16 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   TA_ASSIGN_OR_RETURN(Triangulation triangulation,
                       triangulateScan(scan.cloud, crop, params.threads));
   out.report.triangulation = triangulation.report;
-  // Only the intensity maps vertices back to input points; without it, drop
-  // the map before the decimation, the stage that needs the most memory.
-  const bool with_intensity = scan.cloud.hasIntensity();
-  if (!with_intensity) std::vector<std::uint32_t>().swap(triangulation.source_index);
+  // Only the intensity and colour map vertices back to input points; without
+  // them, drop the map before the decimation, the stage that needs the most
+  // memory.
+  const bool with_attributes = scan.cloud.hasIntensity() || scan.cloud.hasColour();
+  if (!with_attributes) std::vector<std::uint32_t>().swap(triangulation.source_index);
   clock.lap("triangulate");
 
   std::vector<std::uint32_t> kept_index;
-  out.report.shadow = removeShadowTriangles(triangulation.mesh, params.shadow,
-                                            with_intensity ? &kept_index : nullptr, params.threads);
+  out.report.shadow = removeShadowTriangles(
+      triangulation.mesh, params.shadow, with_attributes ? &kept_index : nullptr, params.threads);
   if (triangulation.mesh.triangles.empty()) {
     return Error::invalid("shadow", "no triangle is left after the shadow filter (" +
                                         std::to_string(out.report.shadow.triangles_before) +
@@ -271,8 +257,8 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   clock.lap("shadow");
 
   out.full_resolution = std::move(triangulation.mesh);
-  if (with_intensity) {
-    carryIntensity(scan.cloud, triangulation.source_index, kept_index, out.full_resolution);
+  if (with_attributes) {
+    carryAttributes(scan.cloud, triangulation.source_index, kept_index, out.full_resolution);
   }
   DecimationParams decimation = params.decimation;
   decimation.threads = params.threads;

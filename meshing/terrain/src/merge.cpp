@@ -40,12 +40,13 @@ struct HalfPlane {
   double side(const Eigen::Vector3d& p) const { return sign * (p[axis] - at); }
 };
 
-// A polygon corner: its position, its intensity (0 without one) and, for an
-// original vertex, its index.
+// A polygon corner: its position, its intensity and colour (0 without them)
+// and, for an original vertex, its index.
 struct Corner {
   Eigen::Vector3d p;
   std::uint32_t index;  // kCut for a new vertex
   float intensity = 0;
+  Rgb colour = {0, 0, 0};
 };
 constexpr std::uint32_t kCut = std::numeric_limits<std::uint32_t>::max();
 
@@ -60,10 +61,45 @@ Corner cutPoint(const HalfPlane& h, Corner a, Corner b) {
   Eigen::Vector3d r = p + t * (q - p);
   r[h.axis] = h.at;  // exactly on the box edge
   const auto intensity = static_cast<float>(a.intensity + t * (b.intensity - a.intensity));
-  return {r, kCut, intensity};
+  Rgb colour;
+  for (int k = 0; k < 3; ++k) {
+    colour[k] = static_cast<std::uint16_t>(
+        std::lround(a.colour[k] + t * (static_cast<double>(b.colour[k]) - a.colour[k])));
+  }
+  return {r, kCut, intensity, colour};
 }
 
 }  // namespace
+
+void appendVertexColour(MergedMesh& out, std::size_t first_vertex, const std::vector<Rgb>& colour,
+                        int bits) {
+  assert(colour.empty() || colour.size() == out.vertices.size() - first_vertex);
+  if (colour.empty()) {
+    if (out.vertices.size() > first_vertex) out.colour_missing = true;
+    if (!out.vertex_colour.empty()) out.vertex_colour.resize(out.vertices.size(), Rgb{0, 0, 0});
+    return;
+  }
+  if (out.vertex_colour.empty()) {
+    out.colour_missing = out.colour_missing || first_vertex > 0;
+    out.colour_bits = bits;
+  }
+  const auto widen = [](Rgb& c) {
+    for (auto& v : c) v = static_cast<std::uint16_t>(v * 257u);
+  };
+  if (bits > out.colour_bits) {
+    for (Rgb& c : out.vertex_colour) widen(c);
+    out.colour_bits = bits;
+  }
+  out.vertex_colour.resize(first_vertex, Rgb{0, 0, 0});
+  for (Rgb c : colour) {
+    if (bits < out.colour_bits) widen(c);
+    out.vertex_colour.push_back(c);
+  }
+}
+
+bool MergedMesh::colourEverywhere() const {
+  return !vertex_colour.empty() && vertex_colour.size() == vertices.size() && !colour_missing;
+}
 
 void appendPart(MergedMesh& out, const Mesh& mesh_s, const Pose& T_WS, std::int64_t part,
                 std::optional<TerrainClass> terrain_class, MeshFrame frame) {
@@ -97,6 +133,15 @@ void appendPart(MergedMesh& out, const Mesh& mesh_s, const Pose& T_WS, std::int6
       }
     }
   }
+  std::vector<Rgb> colour;
+  if (mesh_s.hasColour()) {
+    assert(mesh_s.colour.size() == mesh_s.vertices_s.size());
+    colour.resize(out.vertices.size() - first_vertex);
+    for (std::size_t i = 0; i < index.size(); ++i) {
+      if (index[i] != kUnused) colour[index[i] - first_vertex] = mesh_s.colour[i];
+    }
+  }
+  appendVertexColour(out, first_vertex, colour, mesh_s.colour_bits);
 }
 
 bool MergedMesh::intensityEverywhere() const {
@@ -117,12 +162,16 @@ MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double ma
   // Cut vertices welded by (part, exact position).
   std::map<std::tuple<std::int64_t, double, double, double>, std::uint32_t> welded;
   const bool with_intensity = !in.vertex_intensity.empty();
+  const bool with_colour = !in.vertex_colour.empty();
+  out.colour_bits = in.colour_bits;
+  out.colour_missing = in.colour_missing;
   auto keep = [&](const Corner& c, std::int64_t part) {
     if (c.index != kCut) {
       if (kept[c.index] == kUnused) {
         kept[c.index] = static_cast<std::uint32_t>(out.vertices.size());
         out.vertices.push_back(c.p);
         if (with_intensity) out.vertex_intensity.push_back(c.intensity);
+        if (with_colour) out.vertex_colour.push_back(c.colour);
       }
       return kept[c.index];
     }
@@ -131,6 +180,7 @@ MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double ma
     if (inserted) {
       out.vertices.push_back(c.p);
       if (with_intensity) out.vertex_intensity.push_back(c.intensity);
+      if (with_colour) out.vertex_colour.push_back(c.colour);
     }
     return it->second;
   };
@@ -139,7 +189,8 @@ MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double ma
     const Triangle& t = in.triangles[f];
     poly.clear();
     for (auto i : t)
-      poly.push_back({in.vertices[i], i, with_intensity ? in.vertex_intensity[i] : 0});
+      poly.push_back({in.vertices[i], i, with_intensity ? in.vertex_intensity[i] : 0,
+                      with_colour ? in.vertex_colour[i] : Rgb{0, 0, 0}});
     for (const auto& h : planes) {
       next.clear();
       for (std::size_t k = 0; k < poly.size(); ++k) {
@@ -212,6 +263,10 @@ std::unique_ptr<formats::PlyWriter> mergedPlyWriter(const MergedMesh& mesh,
       mesh.vertices.size(),
       {{"x", Scalar::kDouble}, {"y", Scalar::kDouble}, {"z", Scalar::kDouble}}};
   if (withIntensity(mesh)) vertex.properties.push_back({"intensity", Scalar::kFloat});
+  if (mesh.colourEverywhere()) {
+    const Scalar channel = mesh.colour_bits > 8 ? Scalar::kUshort : Scalar::kUchar;
+    for (const char* name : {"red", "green", "blue"}) vertex.properties.push_back({name, channel});
+  }
   return std::make_unique<formats::PlyWriter>(
       formats::PlyEncoding::kBinaryLittleEndian,
       std::vector<formats::PlyWriter::Element>{vertex,
@@ -271,11 +326,15 @@ bool MergedMeshWriter::nextPly(std::string& out, std::size_t max_bytes) {
   const std::size_t room = max_bytes - std::min(max_bytes, ply_->size());
   ply_->reserve(std::min(left, room) + kPlyVertexBytes);  // a piece overshoots by under a row
   const bool intensity = withIntensity(m);
+  const bool colour = m.colourEverywhere();
+  const auto channel =
+      m.colour_bits > 8 ? formats::PlyWriter::Scalar::kUshort : formats::PlyWriter::Scalar::kUchar;
   for (; vertex_ < nv && ply_->size() < max_bytes; ++vertex_) {
     ply_->put(m.vertices[vertex_].x());
     ply_->put(m.vertices[vertex_].y());
     ply_->put(m.vertices[vertex_].z());
     if (intensity) ply_->put(m.vertex_intensity[vertex_]);
+    if (colour) ply_->putColour(m.vertex_colour[vertex_], channel);
   }
   for (; vertex_ == nv && face_ < nf && ply_->size() < max_bytes; ++face_) {
     ply_->putTriangle(m.triangles[face_]);

@@ -9,6 +9,11 @@
 # site_N.pcd: the points taken into the site frame by the scan's pose, written as
 #   ascii PCD with that pose as VIEWPOINT and fields x y z (double) intensity
 #   (float) ring (uint16) by the python below, then converted by PCL the same way.
+# colour.ply: 40 points with uchar red, green, blue (the python below); PCL
+#   packs them into its rgb field: colour_float.pcd is pcl_ply2pcd's binary
+#   (rgb as F 4), colour_N.pcd its conversions (N as above; PCL writes the
+#   ascii rgb as a uint32); colour_alpha_N.pcd the same from a PLY with an
+#   alpha of 255 too (an rgba field, U 4).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:?usage: make_fixtures.sh BUILD_DIR}
@@ -41,4 +46,24 @@ pcl_ply2pcd -format 1 "$work/scan_000.ply" "$work/from_ply.pcd" >/dev/null
 for mode in 0 1 2; do
   pcl_convert_pcd_ascii_binary "$work/from_ply.pcd" "$here/sensor_$mode.pcd" "$mode" >/dev/null
   pcl_convert_pcd_ascii_binary "$work/site_ascii.pcd" "$here/site_$mode.pcd" "$mode" >/dev/null
+done
+python3 - "$work" <<'PY'
+import struct, sys
+d = sys.argv[1]
+for name, alpha in (("rgb", False), ("rgba", True)):
+    n = 40
+    props = "".join(f"property uchar {c}\n" for c in ("red", "green", "blue") + (("alpha",) if alpha else ()))
+    b = (f"ply\nformat binary_little_endian 1.0\nelement vertex {n}\nproperty float x\n"
+         f"property float y\nproperty float z\n{props}end_header\n").encode()
+    for i in range(n):
+        rgb = ((i * 37) % 256, (i * 91) % 256, (255 - i * 5) % 256)
+        b += struct.pack("<3f", 2.0 + 0.25 * i, -1.0 + 0.05 * i, -0.5) + bytes(rgb + ((255,) if alpha else ()))
+    open(f"{d}/{name}.ply", "wb").write(b)
+PY
+cp "$work/rgb.ply" "$here/colour.ply"
+pcl_ply2pcd -format 1 "$work/rgb.ply" "$here/colour_float.pcd" >/dev/null
+pcl_ply2pcd -format 1 "$work/rgba.ply" "$work/rgba.pcd" >/dev/null
+for mode in 0 1 2; do
+  pcl_convert_pcd_ascii_binary "$here/colour_float.pcd" "$here/colour_$mode.pcd" "$mode" >/dev/null
+  pcl_convert_pcd_ascii_binary "$work/rgba.pcd" "$here/colour_alpha_$mode.pcd" "$mode" >/dev/null
 done

@@ -28,8 +28,10 @@ struct Stamp {
 // sensor_msgs/msg/PointCloud2 as points: x, y, z (FLOAT32 or FLOAT64, any
 // offset inside point_step, count 1) of every point of every row, in the
 // cloud's byte order (is_bigendian), narrowed to float; "intensity" too when
-// the cloud has one of a numeric type. Points are kept as they are, NaN and
-// all (is_dense false): the crop drops them as it drops any other.
+// the cloud has one of a numeric type, and the colour of an "rgb" or "rgba"
+// field (PCL's 0x(AA)RRGGBB packed into a FLOAT32 or UINT32, kept at 8 bits,
+// alpha dropped; another type is kUnsupported naming the field). Points are kept as they are, NaN
+// and all (is_dense false): the crop drops them as it drops any other.
 struct CloudMessage {
   Stamp stamp;
   std::string frame_id;

@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "ta/core/colour.hpp"
+
 namespace ta {
 
 using Triangle = std::array<std::uint32_t, 3>;
@@ -25,8 +27,13 @@ struct Mesh {
   // The scan's intensity at each vertex (the point it is): empty when the
   // scan had none, else one value per vertex. Carried, never used to mesh.
   std::vector<float> intensity;
+  // Likewise the scan's colour (ta/core/colour.hpp) at its depth colour_bits
+  // (8 or 16; 0 without a colour).
+  std::vector<Rgb> colour;
+  int colour_bits = 0;
 
   bool hasIntensity() const { return !intensity.empty(); }
+  bool hasColour() const { return !colour.empty(); }
 
   std::size_t vertexCount() const { return vertices_s.size(); }
   std::size_t triangleCount() const { return triangles.size(); }
@@ -41,8 +48,15 @@ struct AngularPoint {
 AngularPoint angularOf(const Eigen::Vector3f& p_s);
 
 // Drops vertices no triangle uses and renumbers the triangles; the kept
-// vertices (and their intensity) stay in their order. Returns, for each kept vertex, its index
-// before compaction (ascending).
+// vertices (and their intensity and colour) stay in their order. Returns, for each kept vertex, its
+// index before compaction (ascending).
 std::vector<std::uint32_t> compactVertices(Mesh& mesh);
+
+// Gives each vertex of `mesh` the intensity and colour of the vertex of
+// `source` at exactly its position (0 and black where none is), when
+// `source` has them; what a decimation of `source` needs, since it makes
+// its vertices from the source's without moving them (and drops the
+// attributes). Nothing changes when `source` has neither.
+void carryVertexAttributes(const Mesh& source, Mesh& mesh);
 
 }  // namespace ta

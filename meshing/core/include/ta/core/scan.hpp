@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "ta/core/colour.hpp"
 #include "ta/core/ids.hpp"
 #include "ta/core/pose.hpp"
 
@@ -19,9 +20,12 @@ namespace ta {
 struct PointCloud {
   std::vector<Eigen::Vector3f> points_s;
   std::vector<float> intensity;  // empty, or one value per point
+  std::vector<Rgb> colour;       // empty, or one per point, channels below 2^colour_bits
+  int colour_bits = 0;           // 8 or 16 with a colour, else 0
 
   std::size_t size() const { return points_s.size(); }
   bool hasIntensity() const { return !intensity.empty(); }
+  bool hasColour() const { return !colour.empty(); }
 };
 
 struct SensorInfo {

@@ -22,11 +22,11 @@
 
 namespace ta::formats {
 
-// Reads X, Y, Z (scale and offset applied) and intensity (as float) of every
-// point record; other fields and the (extended) variable length records are
-// skipped. Errors: kInvalid for a malformed file (a major version other
-// than 1 among them); kUnsupported for LAZ (compressed point formats) and
-// versions 1.0, 1.1 and past 1.4.
+// Reads X, Y, Z (scale and offset applied), intensity (as float) and, in
+// point formats 2, 3, 5, 7, 8 and 10, the red, green, blue colour (kept at
+// 16 bits, as LAS stores it) of every point record; other fields and the (extended) variable length
+// records are skipped. Errors: kInvalid for a malformed file (a major version other than 1 among
+// them); kUnsupported for LAZ (compressed point formats) and versions 1.0, 1.1 and past 1.4.
 Result<PointCloud> readLas(std::string_view bytes, const Pose& T_WS);
 
 // True when `bytes` opens with "LASF" and its point format says compressed

@@ -27,7 +27,10 @@ struct PcdCloud {
 
 // Reads x, y, z (each of any PCD type: F of size 4 or 8, I or U of size 1, 2,
 // 4 or 8; with a COUNT above 1 the first value is taken) and `intensity` when
-// present (stored as float); other fields are skipped. Organised clouds
+// present (stored as float), and the colour of an `rgb` or `rgba` field (PCL's
+// 0x(AA)RRGGBB packed into an F 4 or U 4 value; ascii as that uint32 or the
+// float; kept at 8 bits, alpha dropped; any other type is refused naming the
+// header line); other fields are skipped. Organised clouds
 // (HEIGHT > 1) keep their NaN points: the pipeline's crop drops them.
 // Binary data is little-endian, as PCL writes it on every host it runs on.
 Result<PcdCloud> readPcd(std::string_view bytes);

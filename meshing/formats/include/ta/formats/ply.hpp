@@ -22,14 +22,20 @@ enum class PlyEncoding { kAscii, kBinaryLittleEndian, kBinaryBigEndian };
 
 // Reads the `vertex` element of a PLY file: x, y, z as float or double (any
 // PLY scalar type is accepted), `intensity` kept when present (any scalar
-// type, stored as float), other vertex properties and other elements skipped.
+// type, stored as float), the colour when `red`, `green` and `blue` are all
+// uchar (kept at 8 bits) or all ushort (16 bits) (any other colour type, or
+// a channel missing, is refused naming the header line; an ascii channel
+// that is not a whole number of its type names its line), other vertex
+// properties and other elements skipped.
 Result<PointCloud> readPly(std::string_view bytes);
 
-// Writes x, y, z as float (and intensity as float when the cloud has it).
+// Writes x, y, z as float (and intensity as float, and red, green, blue as
+// uchar or ushort at the colour's depth, when the cloud has them).
 std::string writePly(const PointCloud& cloud, PlyEncoding encoding);
 
 // Writes the mesh as binary little-endian PLY: float x, y, z per vertex (and
-// a float `intensity` when the mesh has one) and a `vertex_indices` list
+// a float `intensity` and uchar or ushort red, green, blue when the mesh has
+// them) and a `vertex_indices` list
 // (uchar count, uint index) per face.
 std::string writeMeshPly(const Mesh& mesh);
 
@@ -41,7 +47,7 @@ std::string writeMeshPly(const Mesh& mesh);
 // (its callers are our own writers, with tests).
 class PlyWriter {
  public:
-  enum class Scalar : std::uint8_t { kUchar, kInt, kUint, kFloat, kDouble };
+  enum class Scalar : std::uint8_t { kUchar, kUshort, kInt, kUint, kFloat, kDouble };
 
   struct Property {
     std::string name;
@@ -66,8 +72,11 @@ class PlyWriter {
   void put(float v);
   void put(double v);
   void put(std::uint8_t v);
+  void put(std::uint16_t v);
   void put(std::int32_t v);
   void put(std::uint32_t v);
+  // A colour's three channels as `channel` (kUchar or kUshort).
+  void putColour(const Rgb& colour, Scalar channel);
   // A face's vertex_indices list: the count 3 (uchar) and three uint indices.
   void putTriangle(const Triangle& t);
   // Ends a row: a line end in ascii, nothing in binary.

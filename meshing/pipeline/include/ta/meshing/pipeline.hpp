@@ -102,8 +102,8 @@ struct MeshingReport {
   double total_seconds = 0;
 };
 
-// Both meshes carry the scan's intensity at their vertices when it had one
-// (Mesh::intensity); it changes nothing of the geometry.
+// Both meshes carry the scan's intensity and colour at their vertices when it had them
+// (Mesh::intensity, Mesh::colour); they change nothing of the geometry.
 // One level of detail of a meshed scan (LevelParams).
 struct MeshLevel {
   double max_error_m = 0;  // its promise (LevelParams::max_error_m)

@@ -40,12 +40,28 @@ struct MergedMesh {
   // Per vertex, the scan's intensity (Mesh::intensity): empty while no part
   // had one, else one a vertex, NaN at the vertices of parts that had none.
   std::vector<float> vertex_intensity;
+  // Per vertex, the scan's colour (Mesh::colour) at colour_bits: empty while
+  // no part had one, else one a vertex, black at the vertices of parts that
+  // had none (colour_missing then says so). Parts of both depths merge at 16
+  // bits, an 8-bit channel widened by 257 (255 is 65535).
+  std::vector<Rgb> vertex_colour;
+  int colour_bits = 0;
+  bool colour_missing = false;  // some part had no colour
 
   std::size_t vertexCount() const { return vertices.size(); }
   // Whether every vertex has an intensity (some part had one, every part did).
   bool intensityEverywhere() const;
+  // Whether every vertex has a colour (some part had one, every part did).
+  bool colourEverywhere() const;
   std::size_t triangleCount() const { return triangles.size(); }
 };
+
+// Gives the vertices [first_vertex, vertices.size()) of `out` their colour,
+// `colour` (one per such vertex, `bits` deep), or none when `colour` is
+// empty (MergedMesh::vertex_colour's rules). Precondition: colour is empty or
+// has one per such vertex (asserted).
+void appendVertexColour(MergedMesh& out, std::size_t first_vertex, const std::vector<Rgb>& colour,
+                        int bits);
 
 // Where appendPart puts a part's vertices.
 enum class MeshFrame { kSite, kSensor };
@@ -64,10 +80,10 @@ void appendPart(MergedMesh& out, const Mesh& mesh_s, const Pose& T_WS, std::int6
 // cut along it (Sutherland-Hodgman in xy, new vertices interpolated in 3D
 // along the cut edges, so they lie on the original surface; each piece is a
 // convex polygon fanned into triangles that keep their parent's
-// attributes; a cut vertex's intensity is interpolated along its edge). Cut vertices are shared by
-// the neighbouring triangles of the same part (the cut of a shared edge is computed identically on
-// both sides), so clipping opens no cracks. Pieces of no area are dropped. Precondition: min_x <=
-// max_x, min_y <= max_y, all finite (asserted).
+// attributes; a cut vertex's intensity and colour are interpolated along its edge). Cut vertices
+// are shared by the neighbouring triangles of the same part (the cut of a shared edge is computed
+// identically on both sides), so clipping opens no cracks. Pieces of no area are dropped.
+// Precondition: min_x <= max_x, min_y <= max_y, all finite (asserted).
 MergedMesh clipToBox(const MergedMesh& in, double min_x, double min_y, double max_x, double max_y);
 
 // Per-vertex attributes for formats that have no per-face ones (glTF):
@@ -78,7 +94,8 @@ std::vector<std::int16_t> vertexClass(const MergedMesh& mesh);
 std::vector<float> vertexSlopeDeg(const MergedMesh& mesh);
 
 // Binary little-endian PLY: double x, y, z per vertex (and float intensity
-// when a part had one, NaN where a part had none); per face the
+// when a part had one, NaN where a part had none; red, green, blue as uchar
+// or ushort at colour_bits when every part had a colour); per face the
 // `vertex_indices` list (uchar count, uint index), `int submap_id` (the
 // part), `uchar terrain_class` (0 flat, 1 hill, 2 obstacles, 255
 // unclassified) and `float slope_deg`. `comments` become "comment" lines.
