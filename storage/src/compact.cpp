@@ -271,6 +271,20 @@ std::size_t splitAt(Mesh& mesh, std::vector<std::uint32_t>& part, const Eigen::V
     if (std::min({wa, wb, wc}) < 1e-4) continue;
     const auto v = static_cast<std::uint32_t>(mesh.vertices_s.size());
     mesh.vertices_s.push_back(p_s.cast<float>());
+    // The new vertex's intensity and colour: its corners' by its weights.
+    if (mesh.hasIntensity() && mesh.intensity.size() == v) {
+      mesh.intensity.push_back(static_cast<float>(
+          wa * mesh.intensity[tri[0]] + wb * mesh.intensity[tri[1]] + wc * mesh.intensity[tri[2]]));
+    }
+    if (mesh.hasColour() && mesh.colour.size() == v) {
+      Rgb mixed;
+      for (int k = 0; k < 3; ++k) {
+        mixed[k] = static_cast<std::uint16_t>(std::lround(wa * mesh.colour[tri[0]][k] +
+                                                          wb * mesh.colour[tri[1]][k] +
+                                                          wc * mesh.colour[tri[2]][k]));
+      }
+      mesh.colour.push_back(mixed);
+    }
     mesh.triangles[t] = {tri[0], tri[1], v};
     part.push_back(static_cast<std::uint32_t>(mesh.triangles.size()));
     mesh.triangles.push_back({tri[1], tri[2], v});
@@ -390,6 +404,9 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
     auto report = meshing::decimate(m, d);
     if (!report.ok()) return Error::invalid("decimate", report.error().detail);
     compactVertices(m);
+    // The decimation keeps input's vertices where they were but not their
+    // intensity and colour: given back by position.
+    carryVertexAttributes(input, m);
     if (m.triangles.empty()) break;
     Rewrite w;
     TA_ASSIGN_OR_RETURN(w.encoding, encodeDraco(m, q));

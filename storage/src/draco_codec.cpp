@@ -83,6 +83,11 @@ Status validateForDraco(const Mesh& mesh, const std::string& where) {
     return Error::invalid(where, "the mesh has " + std::to_string(mesh.intensity.size()) +
                                      " intensities for " + std::to_string(n) + " vertices");
   }
+  if (mesh.hasColour() && (mesh.colour.size() != n || !validColourBits(mesh.colour_bits))) {
+    return Error::invalid(where, "the mesh has " + std::to_string(mesh.colour.size()) +
+                                     " colours of " + std::to_string(mesh.colour_bits) +
+                                     " bits for " + std::to_string(n) + " vertices");
+  }
   for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
     const auto& t = mesh.triangles[i];
     if (t[0] >= n || t[1] >= n || t[2] >= n) {
@@ -130,6 +135,30 @@ void fillDraco(const Mesh& mesh, draco::Mesh& out) {
     } else {
       out.attribute(id)->buffer()->Write(0, mesh.intensity.data(),
                                          mesh.intensity.size() * sizeof(float));
+    }
+  }
+  // The colour, when the mesh has one, as Draco's COLOR attribute of three
+  // normalized channels at the mesh's depth (uint8 or uint16), which Draco
+  // predicts and entropy-codes as integers, exactly (glTF's COLOR_0 takes
+  // both types). A mesh without colour encodes as it always did.
+  if (mesh.hasColour()) {
+    assert(mesh.colour.size() == mesh.vertices_s.size());
+    const bool wide = mesh.colour_bits > 8;
+    draco::GeometryAttribute colour;
+    colour.Init(draco::GeometryAttribute::COLOR, nullptr, 3,
+                wide ? draco::DT_UINT16 : draco::DT_UINT8, true,
+                wide ? 3 * sizeof(std::uint16_t) : 3 * sizeof(std::uint8_t), 0);
+    const int id = out.AddAttribute(colour, /*identity_mapping=*/true, n);
+    if (wide) {
+      static_assert(sizeof(Rgb) == 3 * sizeof(std::uint16_t));
+      out.attribute(id)->buffer()->Write(0, mesh.colour.data(), mesh.colour.size() * sizeof(Rgb));
+    } else {
+      std::vector<std::uint8_t> values(3 * mesh.colour.size());
+      for (std::size_t i = 0; i < mesh.colour.size(); ++i) {
+        for (int k = 0; k < 3; ++k)
+          values[3 * i + k] = static_cast<std::uint8_t>(mesh.colour[i][k]);
+      }
+      out.attribute(id)->buffer()->Write(0, values.data(), values.size());
     }
   }
   out.SetNumFaces(mesh.triangles.size());
@@ -188,6 +217,23 @@ Result<Mesh> fromDraco(const draco::Mesh& in, const std::string& where) {
                               "Draco point " + std::to_string(i) + " maps past the intensities");
       }
       out.intensity[i] = v[0];
+    }
+  }
+  if (const draco::PointAttribute* colour = in.GetNamedAttribute(draco::GeometryAttribute::COLOR)) {
+    if (colour->num_components() != 3 ||
+        (colour->data_type() != draco::DT_UINT8 && colour->data_type() != draco::DT_UINT16)) {
+      return Error::corrupt(where, "Draco COLOR attribute is not three uint8 or uint16 channels");
+    }
+    out.colour_bits = colour->data_type() == draco::DT_UINT16 ? 16 : 8;
+    out.colour.resize(n);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const draco::AttributeValueIndex avi = colour->mapped_index(draco::PointIndex(i));
+      // Read as uint16 whichever the type (no normalization between
+      // integers), refusing past the buffer.
+      if (avi.value() >= colour->size() ||
+          !colour->ConvertValue<std::uint16_t>(avi, 3, out.colour[i].data())) {
+        return Error::corrupt(where, "Draco point " + std::to_string(i) + " maps past the colours");
+      }
     }
   }
   out.triangles.resize(in.num_faces());

@@ -122,6 +122,9 @@ Result<MeshExport> mergeRegionMesh(Atlas& atlas, const std::vector<SubmapRecord>
                                        part.vertex_intensity.begin(), part.vertex_intensity.end());
     }
     out.mesh.vertices.insert(out.mesh.vertices.end(), part.vertices.begin(), part.vertices.end());
+    terrain::appendVertexColour(out.mesh, offset,
+                                part.colour_missing ? std::vector<Rgb>{} : part.vertex_colour,
+                                part.colour_bits);
     for (auto t : part.triangles) {
       for (auto& v : t) v += offset;
       out.mesh.triangles.push_back(t);
@@ -157,6 +160,12 @@ Result<GlbEncoding> encodeExportGlb(const MeshExport& in, bool draco,
   local.vertices_s.reserve(m.vertices.size());
   for (const auto& v : m.vertices) local.vertices_s.push_back((v - origin).cast<float>());
   local.triangles = m.triangles;
+  // glTF's COLOR_0 as normalized unsigned bytes or shorts (Draco's COLOR,
+  // draco_codec.hpp), only when every submap had a colour.
+  if (m.colourEverywhere()) {
+    local.colour = m.vertex_colour;
+    local.colour_bits = m.colour_bits;
+  }
   GlbOptions options;
   options.draco = draco;
   options.max_quantization_error_m = max_quantization_error_m;

@@ -6,6 +6,7 @@
 #include <memory>
 #include <new>
 #include <string>
+#include <vector>
 
 #include "draco/compression/draco_compression_options.h"
 #include "draco/io/gltf_encoder.h"
@@ -68,6 +69,45 @@ void addAttributes(const std::vector<GlbVertexAttribute>& attributes, draco::Mes
   }
 }
 
+// The colour as glTF's COLOR_0 takes it. Every vertex attribute's elements
+// must sit on 4-byte boundaries, which three uint8 channels do not: 8-bit
+// colour goes as RGBA, opaque, normalized unsigned bytes. 16-bit colour goes
+// as float RGB (channel / 65535, exact: a float holds 24 bits), since
+// Debian's Draco 1.5.5 glTF encoder writes no unsigned short COLOR; a reader
+// gets the 16-bit value back as round(v * 65535).
+void colourForGltf(const Mesh& mesh, draco::Mesh& dm) {
+  if (!mesh.hasColour()) return;
+  const int old_id = dm.GetNamedAttributeId(draco::GeometryAttribute::COLOR);
+  if (old_id >= 0) dm.DeleteAttribute(old_id);
+  const bool wide = mesh.colour_bits > 8;
+  const auto n = static_cast<std::uint32_t>(mesh.colour.size());
+  draco::GeometryAttribute colour;
+  if (wide) {
+    colour.Init(draco::GeometryAttribute::COLOR, nullptr, 3, draco::DT_FLOAT32, false,
+                3 * sizeof(float), 0);
+  } else {
+    colour.Init(draco::GeometryAttribute::COLOR, nullptr, 4, draco::DT_UINT8, true,
+                4 * sizeof(std::uint8_t), 0);
+  }
+  const int id = dm.AddAttribute(colour, /*identity_mapping=*/true, n);
+  if (wide) {
+    std::vector<float> values;
+    values.reserve(3 * n);
+    for (const Rgb& c : mesh.colour) {
+      for (const std::uint16_t v : c) values.push_back(static_cast<float>(v) / 65535.0f);
+    }
+    dm.attribute(id)->buffer()->Write(0, values.data(), values.size() * sizeof(float));
+  } else {
+    std::vector<std::uint8_t> values;
+    values.reserve(4 * n);
+    for (const Rgb& c : mesh.colour) {
+      for (const std::uint16_t v : c) values.push_back(static_cast<std::uint8_t>(v));
+      values.push_back(255);
+    }
+    dm.attribute(id)->buffer()->Write(0, values.data(), values.size());
+  }
+}
+
 std::uint32_t readU32le(const std::string& bytes, std::size_t at) {
   std::uint32_t v = 0;
   for (int k = 3; k >= 0; --k) v = (v << 8) | static_cast<unsigned char>(bytes[at + k]);
@@ -122,10 +162,14 @@ Result<GlbEncoding> encodeGlb(const Mesh& mesh, const GlbOptions& options) {
     compression.compression_level = 10 - DracoSpeed{}.encoding;
     // Class and slope values come back exactly, not on an 8-bit grid.
     compression.quantization_bits_generic = 0;
+    // And a 16-bit colour's floats exactly (8-bit colour is integers, never
+    // quantized).
+    compression.quantization_bits_color = 0;
   }
   try {
     auto dm = std::make_unique<draco::Mesh>();
     fillDraco(mesh, *dm);
+    colourForGltf(mesh, *dm);
     addAttributes(options.attributes, *dm);
     auto scene_or = draco::SceneUtils::MeshToScene(std::move(dm));
     if (!scene_or.ok()) {

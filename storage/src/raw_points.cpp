@@ -13,6 +13,9 @@ static_assert(std::endian::native == std::endian::little, "the stored layouts ar
 
 constexpr char kMagic[4] = {'T', 'A', 'P', '1'};
 constexpr std::size_t kHeader = 16;
+constexpr std::uint32_t kIntensity = 1u;
+constexpr std::uint32_t kColour8 = 2u;
+constexpr std::uint32_t kColour16 = 4u;
 
 std::uint64_t pointCount(std::string_view packed) {
   std::uint64_t count = 0;
@@ -20,27 +23,66 @@ std::uint64_t pointCount(std::string_view packed) {
   return count;
 }
 
+std::uint32_t flagsOf(std::string_view packed) {
+  std::uint32_t flags = 0;
+  std::memcpy(&flags, packed.data() + 4, 4);
+  return flags;
+}
+
+// Bytes a point takes under `flags`: xyz, then intensity, then colour.
+std::uint64_t bytesPerPoint(std::uint32_t flags) {
+  return 12 + ((flags & kIntensity) ? 4 : 0) + ((flags & kColour8) ? 3 : 0) +
+         ((flags & kColour16) ? 6 : 0);
+}
+
 Status checkHeader(std::string_view packed, const std::string& where) {
   if (packed.size() < kHeader || std::memcmp(packed.data(), kMagic, 4) != 0) {
     return Error::corrupt(where, "raw points are not in the ta-points-1 layout");
   }
-  std::uint32_t flags = 0;
-  std::memcpy(&flags, packed.data() + 4, 4);
+  const std::uint32_t flags = flagsOf(packed);
   const std::uint64_t count = pointCount(packed);
-  const std::uint64_t per_point = (flags & 1u) ? 16 : 12;
-  if (flags > 1u || count > (packed.size() - kHeader) / per_point ||
+  if (flags > (kIntensity | kColour8 | kColour16) || ((flags & kColour8) && (flags & kColour16))) {
+    return Error::corrupt(where, "raw points flags " + std::to_string(flags) + " are unknown");
+  }
+  const std::uint64_t per_point = bytesPerPoint(flags);
+  if (count > (packed.size() - kHeader) / per_point ||
       kHeader + count * per_point != packed.size()) {
     return Error::corrupt(where, "raw points header does not match their size");
   }
   return {};
 }
 
+// Calls visit(offset) for every byte after the header, offsets into the
+// packed layout, in the stored (byte-plane) order: each float's lowest
+// bytes first (x, y, z interleaved per point, intensity its own array), then
+// each colour channel's bytes, lowest first.
+template <typename Visit>
+void forEachPlaneByte(std::size_t n, std::uint32_t flags, Visit visit) {
+  const std::size_t floats = (flags & kIntensity) ? 4 : 3;
+  for (std::size_t c = 0; c < floats; ++c) {
+    for (std::size_t b = 0; b < 4; ++b) {
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::size_t word = c < 3 ? i * 3 + c : 3 * n + i;
+        visit(word * 4 + b);
+      }
+    }
+  }
+  const std::size_t base = floats * 4 * n;
+  const std::size_t channel_bytes = (flags & kColour16) ? 2 : (flags & kColour8) ? 1 : 0;
+  for (std::size_t c = 0; channel_bytes > 0 && c < 3; ++c) {
+    for (std::size_t b = 0; b < channel_bytes; ++b) {
+      for (std::size_t i = 0; i < n; ++i) visit(base + (i * 3 + c) * channel_bytes + b);
+    }
+  }
+}
+
 }  // namespace
 
 std::string packPoints(const PointCloud& cloud) {
-  const std::uint32_t flags = cloud.hasIntensity() ? 1u : 0u;
+  std::uint32_t flags = cloud.hasIntensity() ? kIntensity : 0u;
+  if (cloud.hasColour()) flags |= cloud.colour_bits > 8 ? kColour16 : kColour8;
   const std::uint64_t count = cloud.size();
-  std::string out(kHeader + count * 12 + (flags ? count * 4 : 0), '\0');
+  std::string out(kHeader + count * bytesPerPoint(flags), '\0');
   std::memcpy(out.data(), kMagic, 4);
   std::memcpy(out.data() + 4, &flags, 4);
   std::memcpy(out.data() + 8, &count, 8);
@@ -49,14 +91,26 @@ std::string packPoints(const PointCloud& cloud) {
     std::memcpy(p, v.data(), 12);
     p += 12;
   }
-  if (flags) std::memcpy(p, cloud.intensity.data(), count * 4);
+  if (flags & kIntensity) {
+    std::memcpy(p, cloud.intensity.data(), count * 4);
+    p += count * 4;
+  }
+  for (const Rgb& c : cloud.colour) {
+    for (const std::uint16_t v : c) {
+      if (flags & kColour16) {
+        std::memcpy(p, &v, 2);
+        p += 2;
+      } else {
+        *p++ = static_cast<char>(static_cast<std::uint8_t>(v));
+      }
+    }
+  }
   return out;
 }
 
 Result<PointCloud> unpackPoints(std::string_view packed, const std::string& where) {
   TA_RETURN_IF_ERROR(checkHeader(packed, where));
-  std::uint32_t flags = 0;
-  std::memcpy(&flags, packed.data() + 4, 4);
+  const std::uint32_t flags = flagsOf(packed);
   const std::uint64_t count = pointCount(packed);
   PointCloud cloud;
   cloud.points_s.resize(count);
@@ -65,9 +119,24 @@ Result<PointCloud> unpackPoints(std::string_view packed, const std::string& wher
     std::memcpy(v.data(), p, 12);
     p += 12;
   }
-  if (flags & 1u) {
+  if (flags & kIntensity) {
     cloud.intensity.resize(count);
     std::memcpy(cloud.intensity.data(), p, count * 4);
+    p += count * 4;
+  }
+  if (flags & (kColour8 | kColour16)) {
+    cloud.colour_bits = (flags & kColour16) ? 16 : 8;
+    cloud.colour.resize(count);
+    for (Rgb& c : cloud.colour) {
+      for (std::uint16_t& v : c) {
+        if (flags & kColour16) {
+          std::memcpy(&v, p, 2);
+          p += 2;
+        } else {
+          v = static_cast<std::uint8_t>(*p++);
+        }
+      }
+    }
   }
   return cloud;
 }
@@ -83,23 +152,13 @@ Sha256Digest payloadDigestOf(std::string_view sidecar, std::string_view packed) 
 Result<std::string> compressPoints(std::string_view packed) {
   if (packed.size() < kHeader)
     return Error::internal("raw points", "packed points shorter than their header");
+  TA_RETURN_IF_ERROR(checkHeader(packed, "raw points"));
   const std::size_t n = pointCount(packed);
   std::string shuffled(packed.size(), '\0');
   std::memcpy(shuffled.data(), packed.data(), kHeader);
-  if (n > 0) {
-    const std::size_t per_point = (packed.size() - kHeader) / 4 / n;  // 3, or 4 with intensity
-    const char* in = packed.data() + kHeader;
-    char* out = shuffled.data() + kHeader;
-    for (std::size_t c = 0; c < per_point; ++c) {
-      // xyz are interleaved per point; intensity (c == 3) is its own array.
-      for (std::size_t b = 0; b < 4; ++b) {
-        for (std::size_t i = 0; i < n; ++i) {
-          const std::size_t word = c < 3 ? i * 3 + c : 3 * n + i;
-          *out++ = in[word * 4 + b];
-        }
-      }
-    }
-  }
+  const char* in = packed.data() + kHeader;
+  char* out = shuffled.data() + kHeader;
+  forEachPlaneByte(n, flagsOf(packed), [&](std::size_t offset) { *out++ = in[offset]; });
   std::string frame(ZSTD_compressBound(shuffled.size()), '\0');
   const std::size_t size =
       ZSTD_compress(frame.data(), frame.size(), shuffled.data(), shuffled.size(), 3);
@@ -129,19 +188,9 @@ Result<std::string> decompressPoints(std::string_view frame, std::size_t max_byt
   const std::size_t n = pointCount(shuffled);
   std::string packed(shuffled.size(), '\0');
   std::memcpy(packed.data(), shuffled.data(), kHeader);
-  if (n > 0) {
-    const std::size_t per_point = (shuffled.size() - kHeader) / 4 / n;
-    const char* in = shuffled.data() + kHeader;
-    char* out = packed.data() + kHeader;
-    for (std::size_t c = 0; c < per_point; ++c) {
-      for (std::size_t b = 0; b < 4; ++b) {
-        for (std::size_t i = 0; i < n; ++i) {
-          const std::size_t word = c < 3 ? i * 3 + c : 3 * n + i;
-          out[word * 4 + b] = *in++;
-        }
-      }
-    }
-  }
+  const char* in = shuffled.data() + kHeader;
+  char* out = packed.data() + kHeader;
+  forEachPlaneByte(n, flagsOf(shuffled), [&](std::size_t offset) { out[offset] = *in++; });
   return packed;
 }
 

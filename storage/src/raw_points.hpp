@@ -1,7 +1,9 @@
 #pragma once
 // The raw points of a queued scan as stored: the 'ta-points-1' layout
-//   "TAP1" | u32 flags (bit 0: intensity) | u64 count |
-//   count x (f32 x, f32 y, f32 z) | count x f32 intensity (if flagged)
+//   "TAP1" | u32 flags (bit 0: intensity, bit 1: 8-bit colour, bit 2:
+//   16-bit colour) | u64 count | count x (f32 x, f32 y, f32 z) |
+//   count x f32 intensity (if flagged) | count x (r, g, b) as u8 or u16 (if
+//   flagged)
 // little-endian, then zstd-compressed. Private to storage.
 
 #include <string>
@@ -22,8 +24,8 @@ Result<PointCloud> unpackPoints(std::string_view packed, const std::string& wher
 Sha256Digest payloadDigestOf(std::string_view sidecar, std::string_view packed);
 
 // The stored form of packed points: the header as is, then the floats as
-// byte planes (every x's lowest byte, then the next byte..., then y, z and
-// intensity), zstd-compressed at a fast level. Grouping the bytes by
+// byte planes (every x's lowest byte, then the next byte..., then y, z,
+// intensity and each colour channel), zstd-compressed at a fast level. Grouping the bytes by
 // significance lets zstd find the redundancy of neighbouring points' signs,
 // exponents and high mantissa bits (the figure is in docs/BENCHMARKS.md).
 Result<std::string> compressPoints(std::string_view packed);

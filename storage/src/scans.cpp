@@ -81,6 +81,23 @@ Status validateScan(const Scan& scan) {
   if (scan.cloud.hasIntensity() && scan.cloud.intensity.size() != scan.cloud.size()) {
     return Error::invalid("points.intensity", "one intensity per point is required");
   }
+  if (scan.cloud.hasColour()) {
+    if (scan.cloud.colour.size() != scan.cloud.size())
+      return Error::invalid("points.colour", "one colour per point is required");
+    if (!validColourBits(scan.cloud.colour_bits))
+      return Error::invalid(
+          "points.colour",
+          "colour depth " + std::to_string(scan.cloud.colour_bits) + " bits; 8 or 16 are kept");
+    const unsigned top = (1u << scan.cloud.colour_bits) - 1;
+    for (std::size_t i = 0; i < scan.cloud.colour.size(); ++i) {
+      for (const std::uint16_t c : scan.cloud.colour[i]) {
+        if (c > top)
+          return Error::invalid("points.colour", "point " + std::to_string(i) + "'s channel " +
+                                                     std::to_string(c) + " is over " +
+                                                     std::to_string(top));
+      }
+    }
+  }
   return {};
 }
 

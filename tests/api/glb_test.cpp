@@ -191,3 +191,56 @@ TEST_CASE("a mesh in an unknown format is 400 naming format, of an unknown subma
   CHECK(problemOf(api.get("/v1/submaps/1/mesh?format=glb&frame=world"), 400)["field"] == "frame");
   problemOf(api.get("/v1/submaps/9/mesh?format=glb"), 404);
 }
+
+TEST_CASE(
+    "a coloured submap's GLB carries COLOR_0 (8 bits as normalized unsigned bytes, 16 as floats) "
+    "and passes the Khronos glTF validator and Draco's own decoder") {
+  INFO("the GLB checkers are installed by `make deps` (npm ci in " << TA_JS_DIR << ")");
+  REQUIRE(std::filesystem::exists(std::filesystem::path(TA_JS_DIR) / "node_modules" /
+                                  "gltf-validator"));
+  ApiHarness api;
+  for (const int bits : {8, 16}) {
+    const std::uint64_t n = bits == 8 ? 1 : 2;
+    const Scan scan = test::tinyScan(n, test::poseAt(30.0 * n, 10, 1));
+    REQUIRE(api.atlas->enqueueScan(scan, 1).ok());
+    meshing::MeshedScan meshed = test::squareMeshed(3.0);
+    const std::uint16_t top = bits == 8 ? 255 : 65535;
+    meshed.mesh.colour = {{top, 0, 0}, {0, top, 0}, {0, 0, top}, {top, top, 7}};
+    meshed.mesh.colour_bits = bits;
+    meshed.full_resolution.colour = meshed.mesh.colour;
+    meshed.full_resolution.colour_bits = bits;
+    REQUIRE(api.atlas->storeSubmap(test::sourceOf(scan), meshed).ok());
+  }
+  test::TempDir dir;
+  for (const int bits : {8, 16}) {
+    for (const std::string format : {"glb", "glb-plain"}) {
+      INFO(bits << "-bit " << format);
+      const std::string id = bits == 8 ? "1" : "2";
+      const auto r = api.get("/v1/submaps/" + id + "/mesh?format=" + format + "&frame=site");
+      REQUIRE(r.status == 200);
+      const auto file = dir.path() / (format + "-" + id + ".glb");
+      std::ofstream(file, std::ios::binary) << r.body;
+      const auto run = test::runProgram(TA_NODE_PATH,
+                                        {std::string(TA_JS_DIR) + "/check_glb.mjs", file.string(),
+                                         format == "glb" ? "--draco" : "--plain", "--triangles",
+                                         "2", "--attributes", "COLOR_0,_CLASS,_SLOPE_DEG"},
+                                        std::chrono::seconds(120));
+      INFO(run.output);
+      REQUIRE(run.exit_code == 0);
+      const auto report = json::parse(run.output.substr(0, run.output.find('\n')));
+      CHECK(report["errors"] == 0);
+      CHECK(report["warnings"] == 0);
+      REQUIRE(report["colour"].is_object());
+      // 8 bits: RGBA (glTF's 4-byte alignment), 16: float RGB (Draco 1.5.5's
+      // glTF encoder writes no unsigned short colour).
+      CHECK(report["colour"]["componentType"] == (bits == 8 ? 5121 : 5126));
+      CHECK(report["colour"]["normalized"] == (bits == 8));
+      CHECK(report["colour"]["type"] == (bits == 8 ? "VEC4" : "VEC3"));
+      if (format == "glb") {
+        // Draco's decoder gives the channels back as 0..1.
+        CHECK(report["attributes"]["COLOR_0"]["min"] == 0.0);
+        CHECK(report["attributes"]["COLOR_0"]["max"] == 1.0);
+      }
+    }
+  }
+}

@@ -4,7 +4,8 @@
 //     KHR_draco_mesh_compression primitive to the counts its accessors claim,
 //     and, with --triangles N, to N triangles in all;
 //   - with --attributes A,B: each primitive carries those attributes, and
-//     _CLASS values are whole numbers in {-1, 0, 1, 2}, _SLOPE_DEG in [0, 90].
+//     _CLASS values are whole numbers in {-1, 0, 1, 2}, _SLOPE_DEG in [0, 90];
+//   - COLOR_0's accessor type is printed as "colour" (null without one).
 // Usage: node check_glb.mjs FILE.glb [--triangles N] [--vertices N] [--draco|--plain] [--attributes A,B]
 // Prints one JSON line of what it found; exits 1 on any failure.
 
@@ -64,10 +65,17 @@ let triangles = 0;
 let vertices = 0;
 let dracoPrimitives = 0;
 const attributeRanges = {};
+// COLOR_0's accessor as glTF declares it (componentType 5121 unsigned byte,
+// 5123 unsigned short; normalized), when a primitive has one.
+let colour = null;
 for (const mesh of json.meshes ?? []) {
   for (const prim of mesh.primitives) {
     for (const name of opts.attributes) {
       if (!(name in prim.attributes)) fail(`${file}: primitive lacks attribute ${name}`);
+    }
+    if ('COLOR_0' in prim.attributes) {
+      const a = json.accessors[prim.attributes.COLOR_0];
+      colour = { componentType: a.componentType, normalized: a.normalized === true, type: a.type };
     }
     const positionCount = json.accessors[prim.attributes.POSITION].count;
     const indexCount = json.accessors[prim.indices].count;
@@ -131,5 +139,5 @@ if (opts.vertices !== undefined && vertices !== opts.vertices) {
 }
 console.log(JSON.stringify({
   file, errors: report.issues.numErrors, warnings: report.issues.numWarnings, infos: report.issues.numInfos,
-  draco_primitives: dracoPrimitives, vertices, triangles, attributes: attributeRanges,
+  draco_primitives: dracoPrimitives, vertices, triangles, attributes: attributeRanges, colour,
 }));

@@ -600,3 +600,123 @@ TEST_CASE("compaction parameters out of range are refused naming the field") {
   refused([](CompactParams& p) { p.supersede_iou = 0; }, "supersede_iou");
   refused([](CompactParams& p) { p.supersede_iou = 1.5; }, "supersede_iou");
 }
+
+namespace {
+
+// Gives point i of `scan` the intensity i and a colour made of i, so a
+// vertex's attributes name the point it is.
+void paint(Scan& scan) {
+  const std::size_t n = scan.cloud.size();
+  scan.cloud.intensity.resize(n);
+  scan.cloud.colour.resize(n);
+  scan.cloud.colour_bits = 8;
+  for (std::size_t i = 0; i < n; ++i) {
+    scan.cloud.intensity[i] = static_cast<float>(i);
+    scan.cloud.colour[i] = {static_cast<std::uint16_t>(i % 256),
+                            static_cast<std::uint16_t>((i / 256) % 256), 7};
+  }
+}
+
+// The index of the point of `points` nearest to p.
+std::size_t nearest(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3f& p) {
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < points.size(); ++i) {
+    if ((points[i] - p).squaredNorm() < (points[best] - p).squaredNorm()) best = i;
+  }
+  return best;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "a submap compacted from its raw scan keeps the scan's intensity and colour at every vertex") {
+  auto atlas = test::memoryAtlas();
+  REQUIRE(atlas->setLevelMaxErrors({}).ok());
+  Scan scan = test::simScan(0, 30, 6, 60, kScanPoints);
+  paint(scan);
+  REQUIRE(atlas->enqueueScan(scan, 1000).ok());
+  IngestParams params;
+  // Few vertices removed, so that the raw scan's 0.75 is a gain.
+  params.meshing.decimation.target_ratio = 0.3;
+  params.meshing.prove_surface = false;
+  auto done = processNextScan(*atlas, params);
+  REQUIRE(done.ok());
+  REQUIRE((*done)->submap.has_value());
+  const auto before = allSubmaps(*atlas);
+  CompactParams p;
+  p.older_than_ms = 0;
+  p.target_ratio = 0.75;
+  auto summary = compactAtlas(*atlas, p);
+  REQUIRE(summary.ok());
+  const auto after = allSubmaps(*atlas);
+  REQUIRE(after.size() == 1);
+  INFO("version " << before[0].version << " -> " << after[0].version);
+  REQUIRE(after[0].version == before[0].version + 1);  // rewritten from the raw scan
+  auto mesh = atlas->submapMesh(after[0].id);
+  REQUIRE(mesh.ok());
+  REQUIRE(mesh->intensity.size() == mesh->vertexCount());
+  REQUIRE(mesh->colour.size() == mesh->vertexCount());
+  CHECK(mesh->colour_bits == 8);
+  std::size_t agree = 0;
+  for (std::size_t v = 0; v < mesh->vertexCount(); ++v) {
+    const std::size_t i = nearest(scan.cloud.points_s, mesh->vertices_s[v]);
+    agree += mesh->intensity[v] == static_cast<float>(i) && mesh->colour[v] == scan.cloud.colour[i];
+  }
+  CHECK(agree == mesh->vertexCount());
+}
+
+TEST_CASE(
+    "a submap compacted from its stored mesh keeps the intensity and colour of the vertices it "
+    "keeps") {
+  auto atlas = test::memoryAtlas();
+  const Scan scan = test::tinyScan(5, test::poseAt(10, 10));
+  REQUIRE(atlas->enqueueScan(scan, 1).ok());
+  ta::meshing::MeshedScan grid = test::squareMeshed(2.0);
+  grid.mesh = {};
+  const int n = 21;
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      grid.mesh.vertices_s.push_back({2.0f + 0.1f * i, -1.0f + 0.1f * j, -0.5f});
+      grid.mesh.intensity.push_back(static_cast<float>(j * n + i));
+      grid.mesh.colour.push_back(
+          {static_cast<std::uint16_t>(1000 * i), static_cast<std::uint16_t>(1000 * j), 65535});
+    }
+  }
+  grid.mesh.colour_bits = 16;
+  for (int j = 0; j + 1 < n; ++j) {
+    for (int i = 0; i + 1 < n; ++i) {
+      const auto v = static_cast<std::uint32_t>(j * n + i);
+      grid.mesh.triangles.push_back({v, v + 1, v + n + 1});
+      grid.mesh.triangles.push_back({v, v + n + 1, v + n});
+    }
+  }
+  grid.full_resolution = grid.mesh;
+  grid.report.decimation.vertices_before = grid.mesh.vertexCount();
+  grid.report.decimation.triangles_before = grid.mesh.triangleCount();
+  ta::meshing::SurfaceProofParams proof_params;
+  grid.report.decimation.surface_error_proven_m =
+      ta::meshing::proveSurfaceBound(grid.mesh, grid.full_resolution, proof_params).proven_m;
+  auto stored = atlas->storeSubmap(test::sourceOf(scan), grid);
+  REQUIRE(stored.ok());
+  REQUIRE(*atlas->dropRawPoints(10) == 1u);
+
+  CompactParams p;
+  p.older_than_ms = 0;
+  p.target_ratio = 0.95;
+  auto summary = compactAtlas(*atlas, p);
+  REQUIRE(summary.ok());
+  auto a = atlas->submap(stored->id);
+  REQUIRE(a.ok());
+  REQUIRE(a->counts.vertices < stored->counts.vertices);  // rewritten from the mesh
+  auto mesh = atlas->submapMesh(a->id);
+  REQUIRE(mesh.ok());
+  REQUIRE(mesh->intensity.size() == mesh->vertexCount());
+  REQUIRE(mesh->colour.size() == mesh->vertexCount());
+  CHECK(mesh->colour_bits == 16);
+  for (std::size_t v = 0; v < mesh->vertexCount(); ++v) {
+    const std::size_t k = nearest(grid.mesh.vertices_s, mesh->vertices_s[v]);
+    INFO("vertex " << v << " at grid vertex " << k);
+    CHECK(mesh->intensity[v] == grid.mesh.intensity[k]);
+    CHECK(mesh->colour[v] == grid.mesh.colour[k]);
+  }
+}

@@ -262,6 +262,91 @@ TEST_CASE(
   CHECK(refused.error().code == ErrorCode::kInvalid);
 }
 
+// A colour made of a point's position, at `bits` (8 or 16), so a vertex's
+// colour names where it came from.
+ta::Rgb colourOf(const Eigen::Vector3f& p, int bits) {
+  const unsigned top = (1u << bits) - 1;
+  const auto channel = [&](float v, float scale) {
+    return static_cast<std::uint16_t>(static_cast<unsigned>(std::fabs(v) * scale) % (top + 1));
+  };
+  return {channel(p.x(), 997.0f), channel(p.y(), 1999.0f), channel(p.z(), 4001.0f)};
+}
+
+TEST_CASE(
+    "a scan's colour rides to both meshes' vertices and through Draco exactly at 8 and 16 bits, "
+    "a mesh without colour encoding to the bytes it did") {
+  ta::sim::LidarParams lidar;
+  lidar.target_points = 8000;
+  ta::sim::ScanRequest request;
+  request.rover = {42.0, 15.0, 0.0};
+  auto sim = ta::sim::simulateScan(site(), request, lidar);
+  REQUIRE(sim.ok());
+  const ta::meshing::MeshingParams params;
+  const auto plain = ta::meshing::meshScan(sim->scan, params);
+  REQUIRE(plain.ok());
+  const auto bare = encodeDraco(plain->mesh, 0.001);
+  REQUIRE(bare.ok());
+  for (const int bits : {8, 16}) {
+    INFO(bits << "-bit colour");
+    ta::Scan scan = sim->scan;
+    scan.cloud.colour_bits = bits;
+    for (const auto& p : scan.cloud.points_s) scan.cloud.colour.push_back(colourOf(p, bits));
+    const auto with = ta::meshing::meshScan(scan, params);
+    REQUIRE(with.ok());
+    for (const auto* m : {&with->full_resolution, &with->mesh}) {
+      REQUIRE(m->colour.size() == m->vertices_s.size());
+      CHECK(m->colour_bits == bits);
+      std::size_t wrong = 0;
+      for (std::size_t v = 0; v < m->vertices_s.size(); ++v)
+        wrong += m->colour[v] != colourOf(m->vertices_s[v], bits);
+      CHECK(wrong == 0);
+    }
+    CHECK(with->mesh.vertices_s == plain->mesh.vertices_s);
+    CHECK(with->mesh.triangles == plain->mesh.triangles);
+
+    const auto rich = encodeDraco(with->mesh, 0.001);
+    REQUIRE(rich.ok());
+    Mesh stripped = with->mesh;
+    stripped.colour.clear();
+    stripped.colour_bits = 0;
+    CHECK(encodeDraco(stripped, 0.001)->bytes == bare->bytes);
+    CHECK(rich->bytes.size() > bare->bytes.size());
+    const auto back = decodeDraco(rich->bytes, "rich");
+    REQUIRE(back.ok());
+    CHECK(back->colour_bits == bits);
+    REQUIRE(back->colour.size() == back->vertices_s.size());
+    CHECK(back->intensity.empty());
+    const Nearest nearest = nearestVertices(*back, with->mesh);
+    std::size_t wrong = 0;
+    for (std::size_t v = 0; v < back->vertices_s.size(); ++v)
+      wrong += back->colour[v] != with->mesh.colour[nearest.index[v]];
+    CHECK(wrong == 0);
+
+    // Intensity and colour together, each exact.
+    Mesh both = with->mesh;
+    for (const auto& p : both.vertices_s) both.intensity.push_back(intensityOf(p));
+    const auto both_back = decodeDraco(encodeDraco(both, 0.001)->bytes, "both");
+    REQUIRE(both_back.ok());
+    REQUIRE(both_back->intensity.size() == both_back->vertexCount());
+    REQUIRE(both_back->colour.size() == both_back->vertexCount());
+    const Nearest same = nearestVertices(*both_back, both);
+    std::size_t off = 0;
+    for (std::size_t v = 0; v < both_back->vertexCount(); ++v) {
+      off += both_back->intensity[v] != both.intensity[same.index[v]] ||
+             both_back->colour[v] != both.colour[same.index[v]];
+    }
+    CHECK(off == 0);
+  }
+  // Colours that do not match the vertices, or of another depth, are refused.
+  Mesh mismatched = plain->mesh;
+  mismatched.colour.assign(mismatched.vertexCount() - 1, ta::Rgb{1, 2, 3});
+  mismatched.colour_bits = 8;
+  CHECK(encodeDraco(mismatched, 0.001).error().code == ErrorCode::kInvalid);
+  mismatched.colour.push_back({1, 2, 3});
+  mismatched.colour_bits = 12;
+  CHECK(encodeDraco(mismatched, 0.001).error().code == ErrorCode::kInvalid);
+}
+
 TEST_CASE("decimation with the quantization budget reserved keeps max_error_m after Draco") {
   // DESIGN.md: every retained input point within max_error_m of the final
   // mesh, Draco quantization included.

@@ -169,3 +169,103 @@ TEST_CASE(
   REQUIRE(glb.ok());
   CHECK(glb->find("\"_INTENSITY\"") == std::string::npos);
 }
+
+TEST_CASE(
+    "a submap's colour is exported with its vertices at its depth, in PLY and GLB, interpolated "
+    "along a clip, widened to 16 bits beside a 16-bit submap and left out beside one without") {
+  auto atlas = ta::test::memoryAtlas();
+  const ta::Scan scan = ta::test::tinyScan(1, poseAt(0, 0));
+  REQUIRE(atlas->enqueueScan(scan, 1).ok());
+  ta::meshing::MeshedScan meshed = ta::test::squareMeshed(4.0);  // x 2..6, y -2..2
+  meshed.mesh.colour = {{10, 20, 30}, {110, 120, 130}, {210, 220, 230}, {250, 0, 90}};
+  meshed.mesh.colour_bits = 8;
+  meshed.full_resolution.colour = meshed.mesh.colour;
+  meshed.full_resolution.colour_bits = 8;
+  REQUIRE(atlas->storeSubmap(ta::test::sourceOf(scan), meshed).ok());
+
+  ta::storage::RegionQuery all;
+  all.box = ta::storage::Box3::of2d(-100, -100, 100, 100);
+  auto whole = ta::storage::exportRegionMesh(*atlas, all, false);
+  REQUIRE(whole.ok());
+  const auto& m = whole->mesh;
+  REQUIRE(m.vertex_colour.size() == m.vertexCount());
+  CHECK(m.colour_bits == 8);
+  CHECK(m.colourEverywhere());
+  for (std::size_t i = 0; i < m.vertexCount(); ++i) {
+    const bool far_x = m.vertices[i].x() > 4, far_y = m.vertices[i].y() > 0;
+    const ta::Rgb want = far_x ? (far_y ? ta::Rgb{210, 220, 230} : ta::Rgb{110, 120, 130})
+                               : (far_y ? ta::Rgb{250, 0, 90} : ta::Rgb{10, 20, 30});
+    CHECK(m.vertex_colour[i] == want);
+  }
+  const auto ply = ta::storage::encodeExportMesh(*whole, ta::storage::ExportFormat::kPly, {});
+  REQUIRE(ply.ok());
+  CHECK(ply->find("property uchar red\nproperty uchar green\nproperty uchar blue\n") !=
+        std::string::npos);
+  for (const auto format :
+       {ta::storage::ExportFormat::kGlb, ta::storage::ExportFormat::kGlbPlain}) {
+    const auto glb = ta::storage::encodeExportMesh(*whole, format, {});
+    REQUIRE(glb.ok());
+    CHECK(glb->find("\"COLOR_0\"") != std::string::npos);
+  }
+
+  // Cut at x = 4: the new corners take the rounded mean of their edge's ends.
+  ta::storage::RegionQuery half;
+  half.box = ta::storage::Box3::of2d(0, -10, 4, 10);
+  auto clipped = ta::storage::exportRegionMesh(*atlas, half, true);
+  REQUIRE(clipped.ok());
+  const auto& c = clipped->mesh;
+  REQUIRE(c.vertex_colour.size() == c.vertexCount());
+  std::size_t cut = 0;
+  for (std::size_t i = 0; i < c.vertexCount(); ++i) {
+    if (c.vertices[i].x() != Approx(4.0)) continue;
+    ++cut;
+    const double y = c.vertices[i].y();
+    // The bottom edge, the diagonal (first to third corner), the top edge.
+    const ta::Rgb want = y < -1  ? ta::Rgb{60, 70, 80}
+                         : y < 1 ? ta::Rgb{110, 120, 130}
+                                 : ta::Rgb{230, 110, 160};
+    CHECK(c.vertex_colour[i] == want);
+  }
+  CHECK(cut == 3);
+
+  // Beside a 16-bit submap every channel is 16 bits, the 8-bit ones x 257.
+  ta::meshing::MeshedScan deep = ta::test::squareMeshed(1.0);
+  deep.mesh.colour.assign(deep.mesh.vertexCount(), ta::Rgb{1000, 40000, 65535});
+  deep.mesh.colour_bits = 16;
+  deep.full_resolution.colour = deep.mesh.colour;
+  deep.full_resolution.colour_bits = 16;
+  const ta::Scan scan2 = ta::test::tinyScan(2, poseAt(10, 0));
+  REQUIRE(atlas->enqueueScan(scan2, 2).ok());
+  REQUIRE(atlas->storeSubmap(ta::test::sourceOf(scan2), deep).ok());
+  auto both = ta::storage::exportRegionMesh(*atlas, all, false);
+  REQUIRE(both.ok());
+  CHECK(both->mesh.colour_bits == 16);
+  REQUIRE(both->mesh.colourEverywhere());
+  std::size_t widened = 0, kept = 0;
+  for (std::size_t i = 0; i < both->mesh.vertexCount(); ++i) {
+    const ta::Rgb& v = both->mesh.vertex_colour[i];
+    if (both->mesh.vertices[i].x() > 8) {
+      kept += v == ta::Rgb{1000, 40000, 65535};
+    } else {
+      widened += v == ta::Rgb{10 * 257, 20 * 257, 30 * 257} ||
+                 v == ta::Rgb{250 * 257, 0, 90 * 257} || v[0] == 110 * 257 || v[0] == 210 * 257;
+    }
+  }
+  CHECK(kept == 4);
+  CHECK(widened == 4);
+  const auto ply16 = ta::storage::encodeExportMesh(*both, ta::storage::ExportFormat::kPly, {});
+  REQUIRE(ply16.ok());
+  CHECK(ply16->find("property ushort red\n") != std::string::npos);
+
+  // A third submap without colour: no colour exported at all.
+  addSquare(*atlas, 3, poseAt(20, 0), 1.0);
+  auto mixed = ta::storage::exportRegionMesh(*atlas, all, false);
+  REQUIRE(mixed.ok());
+  CHECK_FALSE(mixed->mesh.colourEverywhere());
+  const auto mixed_ply = ta::storage::encodeExportMesh(*mixed, ta::storage::ExportFormat::kPly, {});
+  REQUIRE(mixed_ply.ok());
+  CHECK(mixed_ply->find("property ushort red") == std::string::npos);
+  const auto glb = ta::storage::encodeExportMesh(*mixed, ta::storage::ExportFormat::kGlb, {});
+  REQUIRE(glb.ok());
+  CHECK(glb->find("\"COLOR_0\"") == std::string::npos);
+}

@@ -1,6 +1,8 @@
 #include <catch2/catch.hpp>
+#include <cstring>
 
 #include "fixtures.hpp"
+#include "raw_points.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/storage/atlas.hpp"
 
@@ -34,6 +36,86 @@ TEST_CASE("a queued scan comes back exactly, points, intensity and metadata") {
   CHECK(back->meta.sensor.hfov_deg == scan.meta.sensor.hfov_deg);
   REQUIRE(back->meta.truth);
   CHECK(back->meta.truth->terrain_class == scan.meta.truth->terrain_class);
+}
+
+TEST_CASE(
+    "a queued scan's colour comes back exactly at its depth, 8 or 16 bits, beside its intensity") {
+  auto atlas = memoryAtlas();
+  for (const int bits : {8, 16}) {
+    INFO(bits << "-bit colour");
+    Scan scan = test::simScan(static_cast<std::uint64_t>(bits), 4.0, 8.0, 20.0, 3000);
+    const unsigned top = (1u << bits) - 1;
+    scan.cloud.colour_bits = bits;
+    for (std::size_t i = 0; i < scan.cloud.size(); ++i) {
+      scan.cloud.colour.push_back({static_cast<std::uint16_t>(i % (top + 1)),
+                                   static_cast<std::uint16_t>(top - i % (top + 1)),
+                                   static_cast<std::uint16_t>((i * 7919) % (top + 1))});
+    }
+    if (bits == 16) scan.cloud.intensity.assign(scan.cloud.size(), 3.5f);
+    REQUIRE(atlas->enqueueScan(scan, 1).ok());
+    auto back = atlas->loadScan(scan.meta.scan_id);
+    REQUIRE(back.ok());
+    CHECK(back->cloud.points_s == scan.cloud.points_s);
+    CHECK(back->cloud.intensity == scan.cloud.intensity);
+    CHECK(back->cloud.colour_bits == bits);
+    CHECK(back->cloud.colour == scan.cloud.colour);
+  }
+}
+
+TEST_CASE(
+    "raw points without colour keep their layout, so raw scans stored before colour read as they "
+    "did, and unknown layout flags are refused") {
+  PointCloud cloud;
+  cloud.points_s = {{1, 2, 3}, {4, 5, 6}};
+  cloud.intensity = {7, 8};
+  const std::string packed = storage::packPoints(cloud);
+  // "TAP1", flags 1 (intensity), count 2, then xyz and the intensities: the
+  // layout as it was before colour.
+  std::string old(16, '\0');
+  std::memcpy(old.data(), "TAP1", 4);
+  old[4] = 1;
+  old[8] = 2;
+  for (const float v : {1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f, 8.0f})
+    old.append(reinterpret_cast<const char*>(&v), 4);
+  CHECK(packed == old);
+  auto frame = storage::compressPoints(old);
+  REQUIRE(frame.ok());
+  auto unframed = storage::decompressPoints(*frame, 1 << 20, "raw");
+  REQUIRE(unframed.ok());
+  CHECK(*unframed == old);
+
+  cloud.colour = {{1, 2, 3}, {250, 251, 252}};
+  cloud.colour_bits = 8;
+  const std::string coloured = storage::packPoints(cloud);
+  CHECK(coloured.size() == old.size() + 6);
+  auto back = storage::unpackPoints(
+      *storage::decompressPoints(*storage::compressPoints(coloured), 1 << 20, "raw"), "raw");
+  REQUIRE(back.ok());
+  CHECK(back->colour == cloud.colour);
+  CHECK(back->colour_bits == 8);
+
+  std::string both_depths = coloured;
+  both_depths[4] = 1 | 2 | 4;
+  const auto refused = storage::unpackPoints(both_depths, "raw");
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().code == ErrorCode::kCorrupt);
+  CHECK(refused.error().where == "raw");
+}
+
+TEST_CASE("a scan whose colour does not fit its depth or its points is refused naming it") {
+  auto atlas = memoryAtlas();
+  Scan scan = test::tinyScan(1, test::poseAt(0, 0));
+  scan.cloud.colour = {{0, 0, 0}, {255, 255, 255}, {256, 0, 0}};
+  scan.cloud.colour_bits = 8;
+  auto over = atlas->enqueueScan(scan, 1);
+  REQUIRE_FALSE(over.ok());
+  CHECK(over.error().where == "points.colour");
+  CHECK_THAT(over.error().detail, Catch::Contains("point 2") && Catch::Contains("256"));
+  scan.cloud.colour_bits = 12;
+  CHECK(atlas->enqueueScan(scan, 1).error().where == "points.colour");
+  scan.cloud.colour_bits = 16;
+  scan.cloud.colour.pop_back();
+  CHECK(atlas->enqueueScan(scan, 1).error().where == "points.colour");
 }
 
 TEST_CASE(
