@@ -3,7 +3,7 @@
 // bytes per triangle and encode / decode time of Draco, side by side with
 // binary PLY (ta::writeMeshPly) and gzip'd binary PLY (zlib level 6) of the
 // same mesh; then Draco's speed settings and quantization budgets, and what
-// a scan's intensity costs when it rides along.
+// a scan's intensity and colour cost when they ride along.
 //
 //   build/bench/draco_bench [--quick]     (--quick: the 31k scan only)
 #include <zlib.h>
@@ -244,6 +244,29 @@ std::vector<float> lidarIntensity(const ta::Mesh& mesh) {
   return out;
 }
 
+// A colour as a camera paints a scan: a reddish ground, shaded by a slowly
+// varying albedo, plus per-vertex noise (deterministic in the vertex); at
+// 16 bits the same colour with noise in its low byte too.
+std::vector<ta::Rgb> cameraColour(const ta::Mesh& mesh, int bits) {
+  std::vector<ta::Rgb> out;
+  out.reserve(mesh.vertices_s.size());
+  std::uint64_t h = 0xC2B2AE3D27D4EB4Full;
+  const double base[3] = {182, 112, 74};
+  const double top = bits == 16 ? 65535 : 255;
+  for (const auto& p : mesh.vertices_s) {
+    const double albedo = 0.8 + 0.2 * std::sin(1.7 * p.x()) * std::cos(1.3 * p.y());
+    ta::Rgb c;
+    for (int k = 0; k < 3; ++k) {
+      h = h * 6364136223846793005ull + 1442695040888963407ull;
+      const double noise = static_cast<double>(h >> 40) / static_cast<double>(1ull << 24) - 0.5;
+      const double v = (base[k] * albedo + 12.0 * noise) * (top / 255.0);
+      c[k] = static_cast<std::uint16_t>(std::lround(std::clamp(v, 0.0, top)));
+    }
+    out.push_back(c);
+  }
+  return out;
+}
+
 void attributeTable(const std::vector<Scan>& scans) {
   std::printf("\nPer-vertex attributes, budget %.1f mm, encodeDraco's speed\n\n", 1e3 * kBudgetM);
   std::printf(
@@ -259,6 +282,23 @@ void attributeTable(const std::vector<Scan>& scans) {
                 bare.bytes.size(), perTriangle(bare.bytes.size(), mesh));
     std::printf("| %s | %zu | intensity (16-bit) | %zu | %.2f |\n", s.label, mesh.triangleCount(),
                 with.bytes.size(), perTriangle(with.bytes.size(), mesh));
+    for (const int bits : {8, 16}) {
+      ta::Mesh coloured = s.meshed.mesh;
+      coloured.colour = cameraColour(coloured, bits);
+      coloured.colour_bits = bits;
+      const auto colour = encodeOrDie(coloured, kBudgetM, {});
+      const ta::Mesh colour_back = decodeOrDie(colour.bytes);
+      if (colour_back.colour.size() != colour_back.vertexCount() || colour_back.colour_bits != bits)
+        die("the colour did not come back");
+      std::printf("| %s | %zu | colour (%d-bit) | %zu | %.2f |\n", s.label,
+                  coloured.triangleCount(), bits, colour.bytes.size(),
+                  perTriangle(colour.bytes.size(), coloured));
+      coloured.intensity = mesh.intensity;
+      const auto both = encodeOrDie(coloured, kBudgetM, {});
+      std::printf("| %s | %zu | intensity (16-bit) + colour (%d-bit) | %zu | %.2f |\n", s.label,
+                  coloured.triangleCount(), bits, both.bytes.size(),
+                  perTriangle(both.bytes.size(), coloured));
+    }
   }
   std::fflush(stdout);
 }
