@@ -3,14 +3,23 @@
 // submaps of its PLY campaign. PCD and bag meshes are bit-identical; LAS
 // points are within its scale x sqrt(3), and its statistics within what the
 // quantization leaves (below: 0.1 % for the range and the coverage only).
+// The PCD, LAS and bag carry a colour (PCD's and the bag's packed rgb, 8
+// bits; LAS format 7's, 16 bits): it rides to their meshes and changes
+// nothing of the surface. Draco's decoder numbers the vertices of a mesh
+// with a COLOR attribute in another order, so the PCD and bag meshes are
+// the PLY's triangles bit for bit as sets, and the PCD's and the bag's are
+// equal in order too; the perimeter, summed in that order, is within 1e-12.
 
 #include <algorithm>
+#include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "storage/fixtures.hpp"
@@ -75,6 +84,23 @@ Stored ingestInto(const std::filesystem::path& input, const std::string& db,
   return out;
 }
 
+// A mesh's triangles as their corners' coordinates, each rotated to start
+// at its least corner (the winding kept): equal for the same surface
+// whatever the vertex numbering.
+std::multiset<std::array<float, 9>> cornersOf(const ta::Mesh& m) {
+  std::multiset<std::array<float, 9>> out;
+  for (const auto& t : m.triangles) {
+    std::array<std::array<float, 3>, 3> c{};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) c[i][j] = m.vertices_s[t[i]][j];
+    std::rotate(c.begin(), std::min_element(c.begin(), c.end()), c.end());
+    std::array<float, 9> k{};
+    for (int i = 0; i < 9; ++i) k[i] = c[i / 3][i % 3];
+    out.insert(k);
+  }
+  return out;
+}
+
 void checkSameSubmap(const ta::storage::SubmapRecord& a, const ta::storage::SubmapRecord& b) {
   CHECK(a.captured_at_ms == b.captured_at_ms);
   CHECK(a.rover_id == b.rover_id);
@@ -107,17 +133,29 @@ TEST_CASE(
     const auto stem = std::filesystem::path(rec.ply_file).stem().string();
     for (const char* format : {"pcd", "las"})
       std::filesystem::copy_file(ply_dir / rec.sidecar_file, d / format / rec.sidecar_file);
+    // Point k's colour: the bag writer's packed rgb, in all three files.
+    std::vector<std::uint32_t> packed;
+    std::vector<ta::Rgb> rgb16;
+    for (std::size_t k = 0; k < cloud->size(); ++k) {
+      packed.push_back(ta::test::bagPackedRgb(k, false));
+      rgb16.push_back({static_cast<std::uint16_t>((packed[k] >> 16) * 257),
+                       static_cast<std::uint16_t>(((packed[k] >> 8) & 0xff) * 257),
+                       static_cast<std::uint16_t>((packed[k] & 0xff) * 257)});
+    }
     ta::test::PcdLayout pcd;
     pcd.data = ta::test::PcdData::kBinaryCompressed;
-    ta::test::writeBytes(d / "pcd" / (stem + ".pcd"),
-                         ta::test::writePcd(pointsIn(*cloud, ta::Pose::identity()), {}, pcd));
+    pcd.fields.push_back({"rgb", 'U'});
+    ta::test::writeBytes(
+        d / "pcd" / (stem + ".pcd"),
+        ta::test::writePcd(pointsIn(*cloud, ta::Pose::identity()), {}, pcd, packed));
     ta::test::LasLayout las;
     las.minor = 4;
     las.format = 7;
     las.scale = {kLasScaleM, kLasScaleM, kLasScaleM};
     las.offset = rec.meta.T_WS.translation_m.array().round();
     const auto las_path = d / "las" / (stem + ".las");
-    ta::test::writeBytes(las_path, ta::test::writeLas(pointsIn(*cloud, rec.meta.T_WS), {}, las));
+    ta::test::writeBytes(las_path,
+                         ta::test::writeLas(pointsIn(*cloud, rec.meta.T_WS), {}, las, rgb16));
     // What meshing gets from the LAS: every point within the scale's
     // diagonal of the PLY's, in S.
     const auto back = ta::formats::readPointFile(las_path, rec.meta.T_WS);
@@ -131,8 +169,11 @@ TEST_CASE(
     const std::int64_t t_ns = rec.meta.captured_at_ms * 1000000;
     messages.push_back(
         ta::test::poseMessage("/pose", "geometry_msgs/msg/PoseStamped", t_ns, rec.meta.T_WS));
-    messages.push_back(
-        ta::test::cloudMessage("/points", t_ns, "lidar", cloud->points_s, {}, d / (stem + ".bin")));
+    ta::test::CloudLayout coloured;
+    coloured.rgb_name = "rgb";
+    coloured.point_step = 16;
+    messages.push_back(ta::test::cloudMessage("/points", t_ns, "lidar", cloud->points_s, coloured,
+                                              d / (stem + ".bin")));
   }
   const auto bag = d / "campaign";
   std::filesystem::create_directories(bag);
@@ -159,14 +200,38 @@ TEST_CASE(
     CHECK(pcd.submaps[i].scan_id == p.scan_id);
     CHECK(las.submaps[i].scan_id == p.scan_id);
     for (const Stored* s : {&pcd, &from_bag, &las}) checkSameSubmap(s->submaps[i], p);
+    CHECK_FALSE(ply.meshes[i].hasColour());
     for (const Stored* s : {&pcd, &from_bag}) {
-      CHECK(s->meshes[i].vertices_s == ply.meshes[i].vertices_s);
-      CHECK(s->meshes[i].triangles == ply.meshes[i].triangles);
+      CHECK(s->meshes[i].vertexCount() == ply.meshes[i].vertexCount());
+      CHECK(cornersOf(s->meshes[i]) == cornersOf(ply.meshes[i]));
+      CHECK(s->meshes[i].colour_bits == 8);
+      CHECK(s->meshes[i].colour.size() == s->meshes[i].vertexCount());
       for (const auto& f : ta::meshing::kStatisticFields) {
         CAPTURE(f.name);
-        CHECK(s->submaps[i].statistics.*f.member == p.statistics.*f.member);
+        if (std::string_view(f.name) == "perimeter_m") {
+          CHECK(s->submaps[i].statistics.*f.member ==
+                Approx(p.statistics.*f.member).epsilon(1e-12));
+        } else {
+          CHECK(s->submaps[i].statistics.*f.member == p.statistics.*f.member);
+        }
       }
     }
+    CHECK(pcd.meshes[i].vertices_s == from_bag.meshes[i].vertices_s);
+    CHECK(pcd.meshes[i].triangles == from_bag.meshes[i].triangles);
+    for (const auto& f : ta::meshing::kStatisticFields) {
+      CAPTURE(f.name);
+      CHECK(pcd.submaps[i].statistics.*f.member == from_bag.submaps[i].statistics.*f.member);
+    }
+    // The same colours at the same vertices, PCD's and the bag's.
+    CHECK(pcd.meshes[i].colour == from_bag.meshes[i].colour);
+    // LAS: 16 bits, every channel one of the 8-bit ones x 257.
+    CHECK(las.meshes[i].colour_bits == 16);
+    REQUIRE(las.meshes[i].colour.size() == las.meshes[i].vertexCount());
+    std::size_t not_widened = 0;
+    for (const auto& c : las.meshes[i].colour) {
+      for (const std::uint16_t v : c) not_widened += v % 257 != 0;
+    }
+    CHECK(not_widened == 0);
     // LAS: the quantization moves points by up to 0.17 mm, and the meshes
     // part ways at two points. (1) The simulator's raster is regular, so
     // Delaunay ties are everywhere: moving one point by one float ulp

@@ -174,7 +174,9 @@ TEST_CASE("a CSA .xyz + .gt pair is meshed with the .gt's pose and ingested fold
   CHECK_THAT(again.output, Catch::Contains("1 skipped"));
 }
 
-TEST_CASE("LAS files of the tests' writer read the same through loaders.gl's LAS loader and ours") {
+TEST_CASE(
+    "LAS files of the tests' writer read the same through loaders.gl's LAS loader and ours, "
+    "colour included") {
   INFO("loaders.gl is installed by `make deps` (npm ci in " << TA_JS_DIR << ")");
   REQUIRE(std::filesystem::exists(std::filesystem::path(TA_JS_DIR) / "node_modules" /
                                   "@loaders.gl" / "las"));
@@ -184,6 +186,11 @@ TEST_CASE("LAS files of the tests' writer read the same through loaders.gl's LAS
   std::vector<std::uint16_t> intensity;
   for (std::size_t i = 0; i < points_w.size(); ++i)
     intensity.push_back(static_cast<std::uint16_t>(i * 211));
+  std::vector<ta::Rgb> rgb;
+  for (std::size_t i = 0; i < points_w.size(); ++i) {
+    rgb.push_back({static_cast<std::uint16_t>(i * 211), static_cast<std::uint16_t>(65535 - i * 97),
+                   static_cast<std::uint16_t>((i * 7919) % 65536)});
+  }
   // loaders.gl reads LAS 1.2 and 1.3 in point formats 0-3.
   for (const int minor : {2, 3}) {
     for (int format = 0; format <= 3; ++format) {
@@ -193,7 +200,7 @@ TEST_CASE("LAS files of the tests' writer read the same through loaders.gl's LAS
       layout.format = format;
       layout.scale = {0.001, 0.0005, 0.00025};
       layout.offset = {3, 7, -1};
-      const std::string bytes = ta::test::writeLas(points_w, intensity, layout);
+      const std::string bytes = ta::test::writeLas(points_w, intensity, layout, rgb);
       const auto path = dir.path() / "scan.las";
       putFile(path, bytes);
       const auto run = ta::test::runProgram(
@@ -217,6 +224,17 @@ TEST_CASE("LAS files of the tests' writer read the same through loaders.gl's LAS
         if (theirs.at("intensity").at(i) != intensity[i]) ++differing;
       }
       CHECK(differing == 0);
+      // Formats 2 and 3 have colour: loaders.gl gives its 8-bit top.
+      const bool coloured = format >= 2;
+      REQUIRE(ours->hasColour() == coloured);
+      REQUIRE(theirs.at("colour").size() == (coloured ? 3 * points_w.size() : 0));
+      std::size_t off = 0;
+      for (std::size_t i = 0; coloured && i < points_w.size(); ++i) {
+        CHECK(ours->colour[i] == rgb[i]);
+        for (std::size_t k = 0; k < 3; ++k)
+          off += theirs.at("colour").at(3 * i + k) != ours->colour[i][k] / 256;
+      }
+      CHECK(off == 0);
       CHECK(worst_m <= 0.5 * 0.001 + 1e-9);  // half the coarsest scale step
     }
   }
