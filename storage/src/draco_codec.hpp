@@ -93,11 +93,14 @@ Status validateForDraco(const Mesh& mesh, const std::string& where);
 // returned as quantization_error_m. Deterministic: the same mesh and budget
 // give the same bytes. POSITION is stored, and the intensity when the mesh
 // has one (a GENERIC attribute, exact floats; decodeDraco gives it back in
-// Mesh::intensity); a mesh without intensity encodes to the bytes it always
-// did. Vertices no triangle uses are
-// not kept, and the decoder may renumber vertices and split non-manifold ones.
+// Mesh::intensity), and the colour when it has one (COLOR, three uint8 or
+// uint16 channels at Mesh::colour_bits, exact; back in Mesh::colour); a mesh
+// without them encodes to the bytes it always did. Vertices no triangle uses
+// are not kept, and the decoder may renumber vertices (differently with
+// attributes) and split non-manifold ones.
 // Errors, where = "draco": kInvalid for no vertices or triangles, a triangle
-// index out of range or repeated within its triangle, a non-finite
+// index out of range or repeated within its triangle, intensities or colours
+// that do not match the vertices (or a depth other than 8 or 16), a non-finite
 // coordinate or a mesh too large for Draco's 32-bit corner indices;
 // kInternal when Draco itself fails. A budget 22 bits cannot meet (or not
 // finite and positive) is kInvalid at "draco.quantization".

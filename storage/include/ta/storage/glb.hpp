@@ -39,6 +39,13 @@
 // attributes under application-specific names (glTF requires a leading
 // underscore: "_CLASS", "_SLOPE_DEG"); with Draco they are compressed
 // losslessly (no quantization), so a decoder gets the floats back exactly.
+//
+// Colour. A mesh with a colour (Mesh::colour) carries COLOR_0: 8-bit colour
+// as normalized unsigned byte RGBA, opaque (three bytes would break glTF's
+// 4-byte alignment of vertex attributes); 16-bit colour as float RGB, each
+// channel / 65535 (Debian's Draco 1.5.5 glTF encoder writes no unsigned
+// short colour; round(v * 65535) is the channel again); with Draco, exact
+// either way.
 
 #include <optional>
 #include <string>
