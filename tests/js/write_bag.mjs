@@ -58,7 +58,8 @@ function pointCloud2(msg) {
           // PCL's packed colour, its 4 bytes whether FLOAT32 or UINT32
           // (bagPackedRgb in tests/support/bag_writer.hpp).
           const alpha = f.name === 'rgba' ? 0xff000000 : 0;
-          const packed = (alpha | (((i * 37) % 256) << 16) | (((i * 91) % 256) << 8) | ((i * 13) % 256)) >>> 0;
+          const rgb = (((i * 37) % 256) << 16) | (((i * 91) % 256) << 8) | ((i * 13) % 256);
+          const packed = (alpha | rgb) >>> 0;
           view.setUint32(base + f.offset, packed, little);
           continue;
         }
