@@ -10,6 +10,7 @@ add_executable(atlas
   info.cpp
   site.cpp
   levels.cpp
+  profile.cpp
   token.cpp
   export.cpp
   compact.cpp

@@ -46,6 +46,8 @@ void addInfoCommand(CLI::App& root, CommandRunner& runner);  // tools/info.cpp
 void addSiteCommand(CLI::App& root, CommandRunner& runner);
 // `atlas levels set|show --db ATLAS` (tools/levels.cpp).
 void addLevelsCommand(CLI::App& root, CommandRunner& runner);
+// `atlas profile set|show|list --db ATLAS` (tools/profile.cpp).
+void addProfileCommand(CLI::App& root, CommandRunner& runner);
 
 // `atlas token create|list|revoke --db ATLAS` (tools/token.cpp).
 void addTokenCommand(CLI::App& root, CommandRunner& runner);

@@ -206,8 +206,6 @@ int runDemExport(const DemExportOptions& o) {
 int runCostmapExport(const CostmapExportOptions& o) {
   auto box = parseBbox(o.bbox);
   if (!box.ok()) return reportError(box.error());
-  auto profile = traverse::builtInProfile(o.profile, "--profile");
-  if (!profile.ok()) return reportError(profile.error());
   const double k_real = o.cell_m / traverse::kCellM;
   const long k = std::lround(k_real);
   if (!(k >= 1 && k <= 1000 && std::abs(k_real - static_cast<double>(k)) < 1e-6))
@@ -220,12 +218,18 @@ int runCostmapExport(const CostmapExportOptions& o) {
       std::nextafter(box->max_m.y(), box->min_m.y()), coarse);
   auto atlas = openForReading(o.db);
   if (!atlas.ok()) return reportError(atlas.error());
+  auto profile = (*atlas)->profile(o.profile);
+  if (!profile.ok()) {
+    Error e = profile.error();
+    e.where = "--profile";
+    return reportError(e);
+  }
   storage::CostMapQuery q;
   q.min_x_m = out.minXM();
   q.min_y_m = out.minYM();
   q.max_x_m = out.maxXM() - traverse::kCellM / 2;
   q.max_y_m = out.maxYM() - traverse::kCellM / 2;
-  q.profile = *profile;
+  q.profile = profile->profile;
   q.max_cells = std::size_t{16} << 20;  // ~1 GB merged: an offline tool's budget
   auto costs = (*atlas)->costMap(q);
   if (!costs.ok()) {

@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   ta::tools::addInfoCommand(app, runner);
   ta::tools::addSiteCommand(app, runner);
   ta::tools::addLevelsCommand(app, runner);
+  ta::tools::addProfileCommand(app, runner);
   ta::tools::addTokenCommand(app, runner);
   ta::tools::addExportCommand(app, runner);
   ta::tools::addCompactCommand(app, runner);

@@ -75,6 +75,9 @@ Result<Response> getClassification(const Call& call);  // GET /v1/classification
 Result<Response> getCostmap(const Call& call);  // GET /v1/costmap?bbox=&cell_m=&profile=&format=
 Result<Response> getRoute(const Call& call);    // GET /v1/route?from=x,y&to=x,y&profile=&unknown=
 Result<Response> postRouteCheck(const Call& call);  // POST /v1/route/check {"polyline": ...}
+Result<Response> listProfiles(const Call& call);    // GET /v1/profiles
+Result<Response> getProfile(const Call& call);      // GET /v1/profiles/{name}
+Result<Response> putProfile(const Call& call);      // PUT /v1/profiles/{name} (admin)
 
 // scans.cpp
 // GET /v1/scans[?status=&rover_id=&limit=&cursor=]: readers see every rover's, a rover its own.

@@ -48,6 +48,8 @@ constexpr std::array kRoutes = {
     Route{"/v1/costmap", {{{"GET", getCostmap}}}},
     Route{"/v1/route", {{{"GET", getRoute}}}},
     Route{"/v1/route/check", {{{"POST", postRouteCheck}}}},
+    Route{"/v1/profiles", {{{"GET", listProfiles}}}},
+    Route{"/v1/profiles/{}", {{{"GET", getProfile}, {"PUT", putProfile, Access::kAdmin}}}},
     Route{"/v1/dem", {{{"GET", getDem}, {"PUT", putDem, Access::kAdmin}}}},
     Route{"/v1/site", {{{"GET", getSite}, {"PUT", putSite, Access::kAdmin}}}},
     Route{"/v1/region/mesh", {{{"GET", getRegionMesh}}}},

@@ -1,9 +1,13 @@
 // Where a rover can drive (issue 23): the cost map of a box, a route between
 // two points and the check of a polyline or corridor, for a rover profile
-// (storage's Atlas::costMap, route, checkRoute over ta::traverse).
+// (storage's Atlas::costMap, route, checkRoute over ta::traverse), and the
+// named profiles themselves (GET /v1/profiles, GET and PUT
+// /v1/profiles/{name}, schema/0011).
 //
-// Profiles: the atlas knows "default" (traverse::RoverProfile's defaults);
-// named profiles of its own are not stored yet, so any other name is 404.
+// profile=NAME picks a stored profile ("default" when absent); a name not
+// stored is 404 with field "profile" (a name is a resource, as a submap id
+// is), a malformed one 400. A PUT whose values are well-formed JSON numbers
+// but out of a profile's ranges is 422 naming the field.
 
 #include <cmath>
 #include <optional>
@@ -25,21 +29,57 @@ constexpr std::size_t kMaxCostmapFineCells = 2'000'000;
 constexpr std::size_t kMaxCheckBodyBytes = std::size_t{1} << 20;
 constexpr std::size_t kMaxCheckPoints = 10'000;
 
-Result<traverse::RoverProfile> profileNamed(const std::string* name) {
-  if (name == nullptr || *name == "default") return traverse::RoverProfile{};
-  TA_RETURN_IF_ERROR(traverse::validateProfileName(*name, "profile"));
-  return Error::notFound("profile",
-                         "no profile named " + quoteInput(*name) + "; this atlas knows 'default'");
+constexpr std::size_t kMaxProfileBodyBytes = std::size_t{4} << 10;
+
+// The stored profile `name` names, "default" when absent.
+Result<storage::NamedProfile> profileNamed(storage::Atlas& atlas, const std::string* name) {
+  return atlas.profile(name ? std::string_view(*name) : std::string_view("default"));
 }
 
-Json profileJson(const std::string& name, const traverse::RoverProfile& p) {
-  return {{"name", name},
+Json profileJson(const storage::NamedProfile& named) {
+  const traverse::RoverProfile& p = named.profile;
+  return {{"name", named.name},
           {"max_slope_deg", p.max_slope_deg},
           {"max_step_m", p.max_step_m},
           {"max_roughness_m", p.max_roughness_m},
           {"radius_m", p.radius_m},
           {"height_m", p.height_m},
-          {"wheel_m", p.wheel_m}};
+          {"wheel_m", p.wheel_m},
+          {"version", named.version},
+          {"updated_at_ms", named.updated_at_ms}};
+}
+
+// A PUT body: every limit a finite number; wheel_m optional (default 0.3).
+Result<traverse::RoverProfile> profileFromJson(const Json& j) {
+  if (!j.is_object()) return Error::invalid("body", "must be an object of the profile's limits");
+  TA_RETURN_IF_ERROR(allowOnlyKeys(
+      j,
+      {"name", "max_slope_deg", "max_step_m", "max_roughness_m", "radius_m", "height_m", "wheel_m"},
+      ""));
+  traverse::RoverProfile p;
+  const std::pair<const char*, double*> fields[] = {{"max_slope_deg", &p.max_slope_deg},
+                                                    {"max_step_m", &p.max_step_m},
+                                                    {"max_roughness_m", &p.max_roughness_m},
+                                                    {"radius_m", &p.radius_m},
+                                                    {"height_m", &p.height_m},
+                                                    {"wheel_m", &p.wheel_m}};
+  for (const auto& [key, out] : fields) {
+    const auto it = j.find(key);
+    if (it == j.end()) {
+      if (std::string_view(key) == "wheel_m") continue;
+      return Error::invalid(key, "required: a number");
+    }
+    if (!it->is_number()) return Error::invalid(key, "must be a number");
+    *out = it->get<double>();
+  }
+  // Well-formed but out of range: 422, naming the body's own field.
+  if (auto st = traverse::validateProfile(p, "profile"); !st.ok()) {
+    Error e = st.error();
+    e.code = ErrorCode::kUnprocessable;
+    if (e.where.rfind("profile.", 0) == 0) e.where.erase(0, 8);
+    return e;
+  }
+  return p;
 }
 
 // "forbid" or "cost:C", C in [0, 1).
@@ -108,10 +148,8 @@ Result<Response> getCostmap(const Call& call) {
   const std::string format = format_text ? *format_text : "json";
   if (format != "json" && format != "tiff")
     return Error::invalid("format", "must be json or tiff, got " + quoteInput(format));
-  TA_ASSIGN_OR_RETURN(const traverse::RoverProfile profile,
-                      profileNamed(call.query.find("profile")));
-  const std::string profile_name =
-      call.query.find("profile") ? *call.query.find("profile") : std::string("default");
+  TA_ASSIGN_OR_RETURN(const storage::NamedProfile profile,
+                      profileNamed(call.atlas, call.query.find("profile")));
   const double coarse = static_cast<double>(k) * traverse::kCellM;
   // The box's far edges are open: a box on cell boundaries gets no extra row.
   const traverse::GridWindow out = traverse::GridWindow::covering(
@@ -125,7 +163,7 @@ Result<Response> getCostmap(const Call& call) {
   // Just short of the window's far edges: the 0.1 m cells it holds, no more.
   q.max_x_m = out.maxXM() - traverse::kCellM / 2;
   q.max_y_m = out.maxYM() - traverse::kCellM / 2;
-  q.profile = profile;
+  q.profile = profile.profile;
   q.max_cells = kMaxCostmapFineCells;
   TA_ASSIGN_OR_RETURN(const storage::CostMapAnswer answer, call.atlas.costMap(q));
   const std::vector<float> cost = traverse::worstCosts(answer.grid, out);
@@ -163,7 +201,7 @@ Result<Response> getCostmap(const Call& call) {
                             {"cell_m", coarse},
                             {"cols", out.cols},
                             {"rows", out.rows},
-                            {"profile", profileJson(profile_name, profile)},
+                            {"profile", profileJson(profile)},
                             {"submaps", answer.submaps},
                             {"dem_cells", answer.dem_cells},
                             {"known_share", n > 0 ? static_cast<double>(known) / n : 0.0},
@@ -177,12 +215,13 @@ Result<Response> getRoute(const Call& call) {
   TA_ASSIGN_OR_RETURN(q.request.from_w, pointOf(call.query, "from"));
   TA_ASSIGN_OR_RETURN(q.request.to_w, pointOf(call.query, "to"));
   TA_ASSIGN_OR_RETURN(q.request.unknown, unknownOf(call.query.find("unknown")));
-  TA_ASSIGN_OR_RETURN(q.profile, profileNamed(call.query.find("profile")));
-  const std::string profile_name =
-      call.query.find("profile") ? *call.query.find("profile") : std::string("default");
+  TA_ASSIGN_OR_RETURN(const storage::NamedProfile profile,
+                      profileNamed(call.atlas, call.query.find("profile")));
+  q.profile = profile.profile;
   TA_ASSIGN_OR_RETURN(const storage::RouteAnswer answer, call.atlas.route(q));
   Json properties = propertiesJson(answer.route.properties);
-  properties["profile"] = profile_name;
+  properties["profile"] = profile.name;
+  properties["profile_version"] = profile.version;
   properties["unknown"] = unknownName(q.request.unknown);
   properties["expanded_cells"] = answer.route.expanded_cells;
   properties["frame"] = "W";
@@ -244,12 +283,12 @@ Result<Response> postRouteCheck(const Call& call) {
       *out = f->get<std::string>();
     }
   }
-  TA_ASSIGN_OR_RETURN(const traverse::RoverProfile profile,
-                      profileNamed(profile_name ? &*profile_name : nullptr));
+  TA_ASSIGN_OR_RETURN(const storage::NamedProfile profile,
+                      profileNamed(call.atlas, profile_name ? &*profile_name : nullptr));
   TA_ASSIGN_OR_RETURN(const traverse::UnknownGround unknown,
                       unknownOf(unknown_text ? &*unknown_text : nullptr));
   TA_ASSIGN_OR_RETURN(const traverse::RouteCheck check,
-                      call.atlas.checkRoute(points, half_width_m, profile, unknown));
+                      call.atlas.checkRoute(points, half_width_m, profile.profile, unknown));
   Json unsafe = Json::array();
   for (const traverse::UnsafeStretch& s : check.unsafe)
     unsafe.push_back({{"from_m", s.from_m},
@@ -260,8 +299,35 @@ Result<Response> postRouteCheck(const Call& call) {
   return jsonResponse(200, {{"safe", check.safe()},
                             {"unsafe", std::move(unsafe)},
                             {"properties", propertiesJson(check.properties)},
-                            {"profile", profile_name ? *profile_name : std::string("default")},
+                            {"profile", profile.name},
+                            {"profile_version", profile.version},
                             {"unknown", unknownName(unknown)}});
+}
+
+Result<Response> listProfiles(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({}));
+  TA_ASSIGN_OR_RETURN(const auto all, call.atlas.profiles());
+  Json items = Json::array();
+  for (const storage::NamedProfile& p : all) items.push_back(profileJson(p));
+  return jsonResponse(200, {{"profiles", std::move(items)}});
+}
+
+Result<Response> getProfile(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({}));
+  TA_ASSIGN_OR_RETURN(const storage::NamedProfile p, call.atlas.profile(call.captures.at(0)));
+  return jsonResponse(200, profileJson(p));
+}
+
+Result<Response> putProfile(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({}));
+  const std::string& name = call.captures.at(0);
+  TA_RETURN_IF_ERROR(traverse::validateProfileName(name, "name"));
+  TA_ASSIGN_OR_RETURN(const Json body, parseJsonBody(call.request, kMaxProfileBodyBytes));
+  TA_ASSIGN_OR_RETURN(const traverse::RoverProfile profile, profileFromJson(body));
+  if (const auto it = body.find("name"); it != body.end() && *it != name)
+    return Error::invalid("name", "differs from the path's " + quoteInput(name));
+  TA_ASSIGN_OR_RETURN(const storage::NamedProfile stored, call.atlas.setProfile(name, profile));
+  return jsonResponse(200, profileJson(stored));
 }
 
 }  // namespace ta::api

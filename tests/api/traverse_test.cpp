@@ -1,5 +1,7 @@
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <nlohmann/json.hpp>
+#include <numbers>
 
 #include "api_fixtures.hpp"
 
@@ -10,6 +12,7 @@
 namespace {
 
 using nlohmann::json;
+using ta::test::AdminHarness;
 using ta::test::ApiHarness;
 
 struct TwoSquares : ApiHarness {
@@ -113,4 +116,155 @@ TEST_CASE("POST /v1/route/check names the unsafe stretch and refuses malformed b
   CHECK(post(R"({"polyline": [[3, 0], [4, 0]], "colour": 1})") == 400);
   CHECK(post(R"({"polyline": [[3, 0], [4, 0]], "profile": "scout"})") == 404);
   CHECK(api.call("POST", "/v1/route/check", {{"content-type", "text/plain"}}, "{}").status == 415);
+}
+
+namespace {
+
+// A ridge across the way from (1, 0) to (11, 0): flat ground over [0, 12] x
+// [-7, 7] of W, and over [4, 8] x [-4.5, 4.5] a gable rising 8 deg to 0.28
+// m at x = 6. A rover that may climb 45 deg crosses it (its costs there
+// about 0.2); one held to 6 deg goes around its ends, over 15 m against 10.
+struct Ridge : AdminHarness {
+  Ridge() {
+    const double tan8 = std::tan(8 * std::numbers::pi / 180);
+    ta::test::addMeshed(*atlas, 1, ta::test::poseAt(0, 0),
+                        ta::test::heightFieldMeshed(0, 12, -7, 7, 0.25, [&](double x, double y) {
+                          const bool on = x >= 4 && x <= 8 && std::abs(y) <= 4.5;
+                          return (on ? tan8 * (2 - std::abs(x - 6)) : 0.0) - 0.5;
+                        }));
+  }
+  int put(const std::string& name, const json& body) const {
+    return call("PUT", "/v1/profiles/" + name, {{"content-type", "application/json"}}, body.dump())
+        .status;
+  }
+};
+
+json scout(double max_slope_deg) {
+  return {{"max_slope_deg", max_slope_deg},
+          {"max_step_m", 0.3},
+          {"max_roughness_m", 0.15},
+          {"radius_m", 0.5},
+          {"height_m", 1.0}};
+}
+
+}  // namespace
+
+TEST_CASE("GET /v1/profiles lists the shipped default, and PUT stores a profile GET reads back") {
+  Ridge api;
+  const json all = api.getJson("/v1/profiles");
+  REQUIRE(all["profiles"].size() == 1);
+  CHECK(all["profiles"][0]["name"] == "default");
+  CHECK(all["profiles"][0]["max_slope_deg"] == 20.0);
+  CHECK(all["profiles"][0]["version"] == 1);
+  const auto put = api.call("PUT", "/v1/profiles/scout", {{"content-type", "application/json"}},
+                            scout(12).dump());
+  REQUIRE(put.status == 200);
+  CHECK(bodyOf(put)["version"] == 1);
+  CHECK(bodyOf(put)["wheel_m"] == 0.3);
+  const json one = api.getJson("/v1/profiles/scout");
+  CHECK(one["max_slope_deg"] == 12.0);
+  CHECK(one["max_step_m"] == 0.3);
+  json edited = scout(14);
+  edited["wheel_m"] = 0.4;
+  edited["name"] = "scout";
+  REQUIRE(api.put("scout", edited) == 200);
+  const json again = api.getJson("/v1/profiles/scout");
+  CHECK(again["version"] == 2);
+  CHECK(again["max_slope_deg"] == 14.0);
+  CHECK(again["wheel_m"] == 0.4);
+  CHECK(api.getJson("/v1/profiles")["profiles"].size() == 2);
+  CHECK(api.getJson("/v1/costmap?bbox=0,0,1,1&profile=scout")["profile"]["version"] == 2);
+}
+
+TEST_CASE("PUT /v1/profiles/{name} is for admins only; operators read profiles") {
+  Ridge api;
+  const std::string op = api.makeToken("op", ta::storage::Role::kOperator);
+  const std::string rover = api.makeToken("rover-1", ta::storage::Role::kRover);
+  const auto as = [&](const std::string& bearer) {
+    return api
+        .callAnonymous(
+            "PUT", "/v1/profiles/scout",
+            {{"authorization", "Bearer " + bearer}, {"content-type", "application/json"}},
+            scout(12).dump())
+        .status;
+  };
+  CHECK(as(op) == 403);
+  CHECK(as(rover) == 403);
+  CHECK(api.callAnonymous("PUT", "/v1/profiles/scout", {{"content-type", "application/json"}},
+                          scout(12).dump())
+            .status == 401);
+  CHECK(api.getAs(op, "/v1/profiles/default").status == 200);
+  CHECK(api.getAs(op, "/v1/profiles").status == 200);
+  CHECK(api.getAs(rover, "/v1/profiles").status == 403);
+  CHECK(api.getAs(op, "/v1/profiles/scout").status == 404);
+  CHECK(as(api.token) == 200);
+}
+
+TEST_CASE("PUT /v1/profiles/{name} answers 422 naming a limit out of range, 400 for bad bodies") {
+  Ridge api;
+  const auto problem = [&](const json& body) {
+    const auto r =
+        api.call("PUT", "/v1/profiles/scout", {{"content-type", "application/json"}}, body.dump());
+    return std::pair{r.status, json::parse(r.body).value("field", std::string())};
+  };
+  for (const auto& [key, value] :
+       {std::pair{"max_slope_deg", 0.0}, std::pair{"max_slope_deg", 90.0},
+        std::pair{"max_slope_deg", -5.0}, std::pair{"radius_m", 0.0}, std::pair{"radius_m", -1.0},
+        std::pair{"max_step_m", 0.0}, std::pair{"height_m", 11.0}, std::pair{"wheel_m", 0.01}}) {
+    json body = scout(12);
+    body[key] = value;
+    INFO(key << " = " << value);
+    CHECK(problem(body) == std::pair{422, std::string(key)});
+  }
+  json missing = scout(12);
+  missing.erase("radius_m");
+  CHECK(problem(missing) == std::pair{400, std::string("radius_m")});
+  json text = scout(12);
+  text["max_step_m"] = "high";
+  CHECK(problem(text) == std::pair{400, std::string("max_step_m")});
+  json extra = scout(12);
+  extra["colour"] = "red";
+  CHECK(problem(extra) == std::pair{400, std::string("colour")});
+  json other = scout(12);
+  other["name"] = "rover";
+  CHECK(problem(other) == std::pair{400, std::string("name")});
+  CHECK(api.call("PUT", "/v1/profiles/.hidden", {{"content-type", "application/json"}},
+                 scout(12).dump())
+            .status == 400);
+  CHECK(api.call("PUT", "/v1/profiles/scout", {{"content-type", "text/plain"}}, scout(12).dump())
+            .status == 415);
+  CHECK(api.call("PUT", "/v1/profiles/scout", {{"content-type", "application/json"}}, "{").status ==
+        400);
+  // Nothing was stored.
+  CHECK(api.get("/v1/profiles/scout").status == 404);
+  CHECK(api.get("/v1/profiles/a%2Fb").status == 400);
+}
+
+TEST_CASE("a route changes when its profile's max_slope_deg is edited") {
+  Ridge api;
+  const auto route = [&] {
+    const auto r = api.get("/v1/route?from=1,0&to=11,0&profile=scout");
+    INFO(r.body);
+    REQUIRE(r.status == 200);
+    return bodyOf(r)["properties"];
+  };
+  REQUIRE(api.put("scout", scout(45)) == 200);
+  const json over = route();
+  CHECK(over["length_m"].get<double>() < 10.5);
+  CHECK(over["max_slope_deg"].get<double>() > 6);
+  CHECK(over["profile_version"] == 1);
+  // The same name, a lower limit: the cached costs of version 1 do not answer.
+  REQUIRE(api.put("scout", scout(6)) == 200);
+  const json around = route();
+  CHECK(around["length_m"].get<double>() > 15);
+  CHECK(around["max_slope_deg"].get<double>() <= 6);
+  CHECK(around["profile_version"] == 2);
+  // The straight line is now unsafe for it, naming the slope.
+  const auto check = api.call("POST", "/v1/route/check", {{"content-type", "application/json"}},
+                              R"({"polyline": [[1, 0], [11, 0]], "profile": "scout"})");
+  REQUIRE(check.status == 200);
+  CHECK(bodyOf(check)["safe"] == false);
+  CHECK_THAT(bodyOf(check)["unsafe"][0]["reason"].get<std::string>(), Catch::Contains("slope"));
+  REQUIRE(api.put("scout", scout(45)) == 200);
+  CHECK(route()["length_m"].get<double>() < 10.5);
 }

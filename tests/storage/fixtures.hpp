@@ -6,6 +6,7 @@
 
 #include <array>
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -102,6 +103,46 @@ inline storage::SubmapRecord addSquare(storage::Atlas& atlas, std::uint64_t n, c
   const Scan scan = tinyScan(n, pose, rover);
   REQUIRE(atlas.enqueueScan(scan, 1).ok());
   auto stored = atlas.storeSubmap(sourceOf(scan), squareMeshed(side_m));
+  REQUIRE(stored.ok());
+  return std::move(stored).value();
+}
+
+// A hand-made "meshed scan" of a height field: a lattice of step_m over
+// [x0, x1] x [y0, y1] of the sensor frame at height z_s(x, y), two
+// triangles a lattice cell (full resolution = final).
+template <typename HeightS>
+ta::meshing::MeshedScan heightFieldMeshed(double x0, double x1, double y0, double y1, double step_m,
+                                          HeightS z_s) {
+  ta::meshing::MeshedScan m = squareMeshed(1.0);
+  m.mesh = {};
+  const int nx = static_cast<int>(std::lround((x1 - x0) / step_m)) + 1;
+  const int ny = static_cast<int>(std::lround((y1 - y0) / step_m)) + 1;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const double x = x0 + i * step_m, y = y0 + j * step_m;
+      m.mesh.vertices_s.push_back(Eigen::Vector3f(static_cast<float>(x), static_cast<float>(y),
+                                                  static_cast<float>(z_s(x, y))));
+    }
+  const auto at = [nx](int i, int j) { return static_cast<std::uint32_t>(j * nx + i); };
+  for (int j = 0; j + 1 < ny; ++j)
+    for (int i = 0; i + 1 < nx; ++i) {
+      m.mesh.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      m.mesh.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  m.full_resolution = m.mesh;
+  m.report.decimation.vertices_before = m.mesh.vertices_s.size();
+  m.report.decimation.triangles_before = m.mesh.triangles.size();
+  m.statistics.slope_histogram.counts[0] = static_cast<std::uint32_t>(m.mesh.triangles.size());
+  m.statistics.slope_histogram_full = m.statistics.slope_histogram;
+  return m;
+}
+
+// Queues a tiny scan and stores `meshed` as its submap.
+inline storage::SubmapRecord addMeshed(storage::Atlas& atlas, std::uint64_t n, const Pose& pose,
+                                       const ta::meshing::MeshedScan& meshed) {
+  const Scan scan = tinyScan(n, pose);
+  REQUIRE(atlas.enqueueScan(scan, 1).ok());
+  auto stored = atlas.storeSubmap(sourceOf(scan), meshed);
   REQUIRE(stored.ok());
   return std::move(stored).value();
 }

@@ -146,6 +146,13 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     CHECK((*atlas)->demInfo().ok());
     // 0010: no levels until `atlas levels set` asks for them.
     CHECK((*atlas)->levelMaxErrors().value().empty());
+    // 0011: the shipped "default" profile, RoverProfile's defaults.
+    auto profiles = (*atlas)->profiles();
+    REQUIRE(profiles.ok());
+    REQUIRE(profiles->size() == 1);
+    CHECK(profiles->front().name == "default");
+    CHECK(profiles->front().profile.max_slope_deg == traverse::RoverProfile{}.max_slope_deg);
+    CHECK(profiles->front().profile.wheel_m == traverse::RoverProfile{}.wheel_m);
     auto report = (*atlas)->check();
     REQUIRE(report.ok());
     CHECK(report->ok());

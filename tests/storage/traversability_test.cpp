@@ -123,3 +123,39 @@ TEST_CASE("where no submap measured, the DEM's slope stands in, flagged as such"
   q.dem_fallback = false;
   CHECK(atlas->route(q).error().where == "route.outside");
 }
+
+TEST_CASE("an atlas stores named rover profiles, each edit a new version, and refuses bad ones") {
+  auto atlas = test::memoryAtlas();
+  const auto shipped = atlas->profile("default");
+  REQUIRE(shipped.ok());
+  CHECK(shipped->version == 1);
+  CHECK(shipped->profile.radius_m == traverse::RoverProfile{}.radius_m);
+  traverse::RoverProfile p;
+  p.max_slope_deg = 30;
+  p.radius_m = 0.3;
+  auto made = atlas->setProfile("scout-2", p);
+  REQUIRE(made.ok());
+  CHECK(made->version == 1);
+  CHECK(made->updated_at_ms > 0);
+  p.max_slope_deg = 15;
+  auto edited = atlas->setProfile("scout-2", p);
+  REQUIRE(edited.ok());
+  CHECK(edited->version == 2);
+  CHECK(atlas->profile("scout-2")->profile.max_slope_deg == 15);
+  CHECK(atlas->profile("scout-2")->profile.radius_m == 0.3);
+  // Refused, naming the field, and nothing written.
+  p.max_slope_deg = 61;
+  CHECK(atlas->setProfile("scout-2", p).error().where == "profile.max_slope_deg");
+  p.max_slope_deg = 15;
+  p.radius_m = 0;
+  CHECK(atlas->setProfile("scout-3", p).error().where == "profile.radius_m");
+  CHECK(atlas->setProfile("a b", traverse::RoverProfile{}).error().code == ErrorCode::kInvalid);
+  CHECK(atlas->profile("scout-3").error().code == ErrorCode::kNotFound);
+  CHECK(atlas->profile("").error().code == ErrorCode::kInvalid);
+  CHECK(atlas->profile("scout-2")->version == 2);
+  const auto all = atlas->profiles();
+  REQUIRE(all.ok());
+  REQUIRE(all->size() == 2);
+  CHECK((*all)[0].name == "default");
+  CHECK((*all)[1].name == "scout-2");
+}

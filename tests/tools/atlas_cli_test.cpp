@@ -567,3 +567,53 @@ TEST_CASE(
         0);
   CHECK(ta::storage::Atlas::open(db).value()->levelMaxErrors().value() == std::vector<double>{0.1});
 }
+
+TEST_CASE("atlas profile sets, edits, shows and lists rover profiles, refusing bad limits") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "a.db").string();
+  const auto shown = runAtlas({"profile", "show", "default", "--db", db}, kCliTimeout);
+  // No atlas yet: show does not make one.
+  CHECK(exitCode(shown) != 0);
+  const auto made =
+      runAtlas({"profile", "set", "scout", "--db", db, "--max-slope-deg", "12", "--max-step-m",
+                "0.25", "--max-roughness-m", "0.1", "--radius-m", "0.4", "--height-m", "1.2"},
+               kCliTimeout);
+  INFO(made.output);
+  REQUIRE(exitCode(made) == 0);
+  CHECK_THAT(made.output, Catch::Contains("scout: max_slope_deg 12, max_step_m 0.25") &&
+                              Catch::Contains("wheel_m 0.3 (version 1)"));
+  // An edit keeps what it does not name.
+  const auto edit =
+      runAtlas({"profile", "set", "scout", "--db", db, "--max-slope-deg", "15"}, kCliTimeout);
+  REQUIRE(exitCode(edit) == 0);
+  CHECK_THAT(edit.output, Catch::Contains("max_slope_deg 15, max_step_m 0.25") &&
+                              Catch::Contains("radius_m 0.4") && Catch::Contains("(version 2)"));
+  const auto list = runAtlas({"profile", "list", "--db", db}, kCliTimeout);
+  REQUIRE(exitCode(list) == 0);
+  CHECK_THAT(list.output, Catch::StartsWith("default: max_slope_deg 20") &&
+                              Catch::Contains("\nscout: max_slope_deg 15"));
+  CHECK(runAtlas({"profile", "show", "--db", db}, kCliTimeout).output == list.output);
+  const auto missing = runAtlas({"profile", "show", "rover", "--db", db}, kCliTimeout);
+  CHECK(exitCode(missing) == 3);
+  // A new profile needs its limits; a limit out of range names its flag;
+  // neither writes anything.
+  const auto partial =
+      runAtlas({"profile", "set", "rover", "--db", db, "--max-slope-deg", "15"}, kCliTimeout);
+  CHECK(exitCode(partial) == 2);
+  CHECK_THAT(partial.output, Catch::Contains("--max-step-m"));
+  const auto steep =
+      runAtlas({"profile", "set", "scout", "--db", db, "--max-slope-deg", "90"}, kCliTimeout);
+  CHECK(exitCode(steep) == 2);
+  CHECK_THAT(steep.output, Catch::Contains("--max-slope-deg"));
+  const auto small =
+      runAtlas({"profile", "set", "scout", "--db", db, "--radius-m", "-1"}, kCliTimeout);
+  CHECK(exitCode(small) == 2);
+  CHECK_THAT(small.output, Catch::Contains("--radius-m"));
+  CHECK(exitCode(runAtlas({"profile", "set", "a/b", "--db", db, "--max-slope-deg", "15"},
+                          kCliTimeout)) == 2);
+  auto atlas = ta::storage::Atlas::open(db, {.create = false, .read_only = true});
+  REQUIRE(atlas.ok());
+  CHECK((*atlas)->profile("scout")->version == 2);
+  CHECK((*atlas)->profile("scout")->profile.max_slope_deg == 15);
+  CHECK((*atlas)->profile("rover").error().code == ta::ErrorCode::kNotFound);
+}

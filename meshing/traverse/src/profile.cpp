@@ -42,11 +42,4 @@ Status validateProfileName(std::string_view name, const std::string& where) {
   return {};
 }
 
-Result<RoverProfile> builtInProfile(std::string_view name, const std::string& where) {
-  if (name == "default") return RoverProfile{};
-  TA_RETURN_IF_ERROR(validateProfileName(name, where));
-  return Error::notFound(
-      where, "no profile named '" + std::string(name) + "'; this atlas knows 'default'");
-}
-
 }  // namespace ta::traverse

@@ -177,6 +177,16 @@
 //   POST /v1/route/check              {polyline: [[x, y], ...], half_width_m,
 //                                     profile, unknown} -> {safe, unsafe: [{from_m,
 //                                     to_m, from, to, reason}], properties}
+//   GET  /v1/profiles                 {profiles: [RoverProfile]}: the atlas's named
+//                                     rover profiles (schema/0011), "default" among them
+//   GET  /v1/profiles/{name}          {name, max_slope_deg, max_step_m, max_roughness_m,
+//                                     radius_m, height_m, wheel_m, version, updated_at_ms};
+//                                     404 (field "profile") for a name not stored
+//   PUT  /v1/profiles/{name}          admin. Body those limits (wheel_m optional, 0.3):
+//                                     makes or replaces the profile, 200 with it; wrong
+//                                     types 400, a limit out of range 422 naming it.
+//                                     profile=NAME on the three routes above picks one
+//                                     (404 for a name not stored)
 //   GET  /v1/classification           terrain classes over a region
 //        ?bbox=minx,miny,maxx,maxy[,minz,maxz] (required) &class
 //        &rover_id (alias: rover) &from &to &cell_m &cells=true|false

@@ -20,6 +20,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "ta/core/dem_grid.hpp"
@@ -137,6 +138,13 @@ struct RouteQuery {
 struct RouteAnswer {
   traverse::Route route;
   std::size_t submaps = 0;
+};
+// A named rover profile as the atlas stores it (schema/0011).
+struct NamedProfile {
+  std::string name;
+  traverse::RoverProfile profile;
+  std::int64_t version = 0;        // 1 when made, one more at every edit
+  std::int64_t updated_at_ms = 0;  // of the last edit; 0 for the shipped "default"
 };
 
 // Per-submap findings of checkAtlas.
@@ -401,6 +409,18 @@ class Atlas {
   Result<ClassMapAnswer> classMap(const ClassMapQuery& query);
 
   // ---- Traversability (issue 23) -----------------------------------------
+
+  // Every named rover profile, by name; "default" ships with the atlas.
+  Result<std::vector<NamedProfile>> profiles();
+  // The profile named `name`. Errors: kInvalid "profile" for a malformed name
+  // (traverse::validateProfileName), kNotFound "profile" for one not stored.
+  Result<NamedProfile> profile(std::string_view name);
+  // Makes or replaces the profile `name` (its version one more than
+  // before) and returns it as stored. Costs are cached by a profile's
+  // values, so the next cost map, route or check sees the edit. Errors:
+  // kInvalid "profile" for a malformed name, kInvalid "profile.<field>" for a
+  // value out of validateProfile's ranges; nothing is written then.
+  Result<NamedProfile> setProfile(std::string_view name, const traverse::RoverProfile& profile);
 
   // The merged cost map of the query's box for its profile: each submap
   // meeting the box gives its height grid (height_grid.hpp: decoded, at its

@@ -1,8 +1,9 @@
 #pragma once
 // A rover profile: the limits of one vehicle that turn terrain measures into
 // costs (cost.hpp) and routes (route.hpp). Lengths in metres, angles in
-// degrees; one spelling across this struct, the JSON of /v1/profiles and the
-// flags of `atlas profile set`.
+// degrees; one spelling across this struct, the JSON of /v1/profiles, the
+// columns of schema/0011's rover_profiles (where an atlas keeps its named
+// profiles, "default" among them) and the flags of `atlas profile set`.
 
 #include <string>
 #include <string_view>
@@ -35,11 +36,6 @@ struct RoverProfile {
 // wheel_m in [0.1, 2], each finite. Errors: kInvalid naming the field under
 // `where` ("profile.radius_m").
 Status validateProfile(const RoverProfile& profile, const std::string& where = "profile");
-
-// The profiles every atlas knows: "default" (RoverProfile's defaults).
-// Errors: kInvalid at `where` for a malformed name (validateProfileName),
-// kNotFound at `where` for any other.
-Result<RoverProfile> builtInProfile(std::string_view name, const std::string& where = "profile");
 
 // Checks a profile's name: 1 to 64 characters of [A-Za-z0-9_.-], not
 // starting with '.'. Errors: kInvalid at `where`.
