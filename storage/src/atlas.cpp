@@ -5,6 +5,7 @@
 
 #include "atlas_impl.hpp"
 #include "hash.hpp"
+#include "heights.hpp"
 #include "migrations.hpp"
 
 namespace ta::storage {
@@ -213,6 +214,9 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
     TA_RETURN_IF_ERROR(migrate(*db));
     TA_ASSIGN_OR_RETURN(const bool new_default, installDefaultModel(*db));
     TA_RETURN_IF_ERROR(recomputeStatistics(*impl, *db));
+    // Submaps stored before schema/0012 (or whose fill was interrupted) get
+    // their height grids now, once.
+    TA_RETURN_IF_ERROR(fillHeights(*db));
     impl->writer = std::move(db);
     auto atlas = std::unique_ptr<Atlas>(new Atlas(std::move(impl)));
     // A new shipped default re-labels every submap, as `atlas train --db` does.

@@ -5,6 +5,7 @@
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
 #include "hash.hpp"
+#include "heights.hpp"
 #include "levels.hpp"
 #include "raw_points.hpp"
 #include "ta/core/bounds.hpp"
@@ -191,6 +192,20 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
     const double off = std::max((box.min_m - record.box_w.min_m).cwiseAbs().maxCoeff(),
                                 (box.max_m - record.box_w.max_m).cwiseAbs().maxCoeff());
     if (!(off <= 1e-6)) issue(where, "stored box does not match its mesh at its pose");
+    // Its height grid (schema/0012): checksum and unpacking, then the grid
+    // its mesh makes at its pose, bit for bit. None is a warning: the next
+    // open for writing fills it.
+    auto heights = readHeights(db, id);
+    if (!heights.ok()) {
+      issue(where, heights.error().detail);
+    } else if (!*heights) {
+      report.warnings.push_back({where,
+                                 "has no stored height grid (the next open for writing "
+                                 "makes it)"});
+    } else if (auto made = traverse::rasterizeHeights(*mesh, record.T_WS);
+               made.ok() && !sameHeights((*heights)->grid, *made)) {
+      issue(where, "stored height grid is not its mesh's at its pose");
+    }
   }
   {
     TA_ASSIGN_OR_RETURN(Query st,

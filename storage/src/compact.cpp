@@ -14,6 +14,7 @@
 #include "atlas_access.hpp"
 #include "draco_codec.hpp"
 #include "hash.hpp"
+#include "heights.hpp"
 #include "levels.hpp"
 #include "submap_columns.hpp"
 #include "ta/meshing/surface_distance.hpp"
@@ -557,6 +558,10 @@ Status commitRewrite(Atlas::Impl& impl, const SubmapRecord& r, const Rewrite& w,
   }
   TA_RETURN_IF_ERROR(w.replace_levels ? writeLevels(db, r.id, w.levels)
                                       : addLevels(db, r.id, w.levels));
+  // The heights of the new mesh at the pose planned (checkPlannedVersion:
+  // no pose edit since).
+  TA_ASSIGN_OR_RETURN(const std::optional<PackedHeights> heights, heightsOrNone(w.decoded, r.T_WS));
+  TA_RETURN_IF_ERROR(replaceHeights(db, r.id, heights));
   return tx.commit();
 }
 

@@ -8,6 +8,7 @@
 #include "atlas_impl.hpp"
 #include "draco_codec.hpp"
 #include "hash.hpp"
+#include "heights.hpp"
 #include "levels.hpp"
 #include "submap_columns.hpp"
 #include "ta/core/bounds.hpp"
@@ -261,6 +262,8 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
   // hands in (a tool's mesh is not cropped by the pipeline).
   TA_RETURN_IF_ERROR(checkSubmapBox(box.min_m, box.max_m, "bbox"));
   const Sha256Digest checksum = sha256(encoding.bytes);
+  TA_ASSIGN_OR_RETURN(const std::optional<PackedHeights> heights,
+                      heightsOrNone(decoded, source.meta.T_WS));
   // The levels with the mesh's quantization share of each one's promise.
   const std::vector<EncodedLevel> levels = encodeLevels(
       meshed.levels, source.decimation.reserved_error_m / source.decimation.max_error_m);
@@ -347,6 +350,7 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
     TA_RETURN_IF_ERROR(st->run());
   }
   TA_RETURN_IF_ERROR(writeLevels(*w.db, id, levels));
+  if (heights) TA_RETURN_IF_ERROR(writeHeights(*w.db, id, *heights));
   {
     TA_ASSIGN_OR_RETURN(
         Query st, w.db->prepare("UPDATE scans SET status = 'done', error = NULL, updated_at_ms = ? "
@@ -542,6 +546,9 @@ Result<SubmapRecord> Atlas::updateSubmapPose(SubmapId id, const Pose& T_WS,
   // The class follows the statistics: a re-localized hillside may read
   // differently in W.
   TA_RETURN_IF_ERROR(classifyStored(*impl_, *w.db, id, s));
+  // The heights too: the floor in W moves with the pose.
+  TA_ASSIGN_OR_RETURN(const std::optional<PackedHeights> heights, heightsOrNone(mesh, T_WS));
+  TA_RETURN_IF_ERROR(replaceHeights(*w.db, id, heights));
   TA_ASSIGN_OR_RETURN(SubmapRecord record, loadSubmap(*w.db, id));
   TA_RETURN_IF_ERROR(tx.commit());
   return record;

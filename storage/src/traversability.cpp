@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "atlas_impl.hpp"
+#include "heights.hpp"
 
 namespace ta::storage {
 namespace {
@@ -55,6 +56,21 @@ Status checkBox(double min_x, double min_y, double max_x, double max_y) {
 
 }  // namespace
 
+// The stored grid (schema/0012) when it is that of this version of the
+// submap; else (no row yet, or the submap changed since the page was read)
+// the grid rasterized from the mesh, as the writers make it.
+Result<std::shared_ptr<const traverse::HeightGrid>> Atlas::loadHeights(const SubmapRecord& s) {
+  {
+    TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+    TA_ASSIGN_OR_RETURN(auto stored, readHeights(r.db(), s.id));
+    if (stored && stored->submap_version == s.version)
+      return std::make_shared<const traverse::HeightGrid>(std::move(stored->grid));
+  }
+  TA_ASSIGN_OR_RETURN(const Mesh mesh, submapMesh(s.id));
+  TA_ASSIGN_OR_RETURN(traverse::HeightGrid made, traverse::rasterizeHeights(mesh, s.T_WS));
+  return std::make_shared<const traverse::HeightGrid>(std::move(made));
+}
+
 Result<CostMapAnswer> Atlas::costMap(const CostMapQuery& q) {
   TA_RETURN_IF_ERROR(checkBox(q.min_x_m, q.min_y_m, q.max_x_m, q.max_y_m));
   TA_RETURN_IF_ERROR(traverse::validateProfile(q.profile));
@@ -85,9 +101,7 @@ Result<CostMapAnswer> Atlas::costMap(const CostMapQuery& q) {
       }
       if (!costs) {
         if (!heights) {
-          TA_ASSIGN_OR_RETURN(const Mesh mesh, submapMesh(s.id));
-          TA_ASSIGN_OR_RETURN(traverse::HeightGrid made, traverse::rasterizeHeights(mesh, s.T_WS));
-          heights = std::make_shared<const traverse::HeightGrid>(std::move(made));
+          TA_ASSIGN_OR_RETURN(heights, loadHeights(s));
           std::lock_guard lock(impl_->traverse_mu);
           keepIn(impl_->heights_lru, impl_->heights_bytes, kHeightsCacheBytes,
                  std::make_pair(s.id.value, s.version), heights);

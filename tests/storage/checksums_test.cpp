@@ -406,10 +406,10 @@ TEST_CASE(
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
   }
   // Back to version 7 as it was: 0008's triggers and columns gone, and
-  // 0009's columns, 0010's table and setting, and 0011's table.
+  // 0009's columns, 0010's table and setting, 0011's and 0012's tables.
   test::rawExec(
       path,
-      "DROP TABLE rover_profiles;"
+      "DROP TABLE submap_heights; DROP TABLE rover_profiles;"
       "DROP TABLE submap_levels; DELETE FROM atlas_info WHERE key = 'level_max_errors_m';"
       "ALTER TABLE scans DROP COLUMN remesh_target_ratio;"
       "ALTER TABLE scans DROP COLUMN remesh_max_error_m;"

@@ -180,6 +180,18 @@ inline void rawExec(const std::string& path, const std::string& sql) {
   REQUIRE(rc == SQLITE_OK);
 }
 
+// The first column of the first row of `sql` over the file at `path`, as an integer.
+inline std::int64_t rawCount(const std::string& path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  REQUIRE(sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK);
+  const std::int64_t n = sqlite3_step(st) == SQLITE_ROW ? sqlite3_column_int64(st, 0) : -1;
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return n;
+}
+
 // Flips one byte of a blob in place (row by rowid), as disk damage would.
 inline void flipBlobByte(const std::string& path, const char* table, const char* column,
                          std::int64_t rowid, int offset) {

@@ -165,6 +165,8 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     REQUIRE(page->submaps.size() == 1);
     const storage::SubmapRecord& s = page->submaps.front();
     CHECK(s.measured_error_m == kOldMeasuredM);
+    // 0012: the open filled its height grid (check compared it with its mesh's).
+    CHECK(test::rawCount(path, "SELECT count(*) FROM submap_heights") == 1);
     CHECK(s.point_error_m == kOldMeasuredM);
     CHECK_FALSE(s.surface_error_m.has_value());
     const RawError raw = rawErrors(path, s.id.value);

@@ -3,6 +3,7 @@
 #include <numbers>
 
 #include "fixtures.hpp"
+#include "support/temp_dir.hpp"
 #include "ta/storage/atlas.hpp"
 
 // The atlas's cost maps and routes (atlas.hpp "Traversability") over flat
@@ -158,4 +159,93 @@ TEST_CASE("an atlas stores named rover profiles, each edit a new version, and re
   REQUIRE(all->size() == 2);
   CHECK((*all)[0].name == "default");
   CHECK((*all)[1].name == "scout-2");
+}
+
+namespace {
+
+// submap_heights' (col0, seen_cells) of a submap, or (-1, -1) without a row.
+// check's warnings about height grids (a square is also one-way only).
+std::size_t heightWarnings(const storage::CheckReport& report) {
+  std::size_t n = 0;
+  for (const auto& w : report.warnings) n += w.detail.find("height grid") != std::string::npos;
+  return n;
+}
+
+std::pair<std::int64_t, std::int64_t> heightsRow(const std::string& path, std::int64_t id) {
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  REQUIRE(sqlite3_prepare_v2(db, "SELECT col0, seen_cells FROM submap_heights WHERE submap_id = ?",
+                             -1, &st, nullptr) == SQLITE_OK);
+  sqlite3_bind_int64(st, 1, id);
+  std::pair<std::int64_t, std::int64_t> out{-1, -1};
+  if (sqlite3_step(st) == SQLITE_ROW)
+    out = {sqlite3_column_int64(st, 0), sqlite3_column_int64(st, 1)};
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "a submap's height grid is stored at ingest and moves with a pose edit, atlas check catches "
+    "its damage and open fills a missing one") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  SubmapId id{};
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    id = test::addSquare(**atlas, 1, test::poseAt(0, 0), 6.0).id;
+    // The square covers [2, 8] x [-3, 3]: 60 x 60 cells, their edges on
+    // the mesh's, so the window may take a row and column more.
+    const auto [col0, seen] = heightsRow(path, id.value);
+    CHECK((col0 == 19 || col0 == 20));
+    CHECK(seen >= 3600);
+    CHECK(seen <= 61 * 61);
+    REQUIRE((*atlas)->updateSubmapPose(id, test::poseAt(10, 0)).ok());
+    CHECK(heightsRow(path, id.value).first == col0 + 100);
+    CHECK(heightsRow(path, id.value).second == seen);
+    auto report = (*atlas)->check();
+    REQUIRE(report.ok());
+    CHECK(report->ok());
+    CHECK(heightWarnings(*report) == 0);
+  }
+  test::flipBlobByte(path, "submap_heights", "heights_zstd", id.value, 3);
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    auto report = (*atlas)->check();
+    REQUIRE(report.ok());
+    REQUIRE(report->issues.size() == 1);
+    CHECK(report->issues[0].where == "submap " + std::to_string(id.value));
+    CHECK(report->issues[0].detail == "the height grid fails its checksum");
+    auto costs = (*atlas)->costMap(box(10, -4, 20, 4));
+    REQUIRE_FALSE(costs.ok());
+    CHECK(costs.error().code == ErrorCode::kCorrupt);
+  }
+  // A submap without a row (stored before schema/0012): its cost map comes
+  // from the mesh, check warns, and the next open for writing stores it.
+  test::rawExec(path, "DELETE FROM submap_heights");
+  {
+    auto atlas = storage::Atlas::open(path, {.create = false, .read_only = true});
+    REQUIRE(atlas.ok());
+    auto costs = (*atlas)->costMap(box(10, -4, 20, 4));
+    REQUIRE(costs.ok());
+    CHECK(cellAt(costs->grid, 15.05, 0.05).known());
+    auto report = (*atlas)->check();
+    REQUIRE(report.ok());
+    CHECK(report->ok());
+    CHECK(heightWarnings(*report) == 1);
+  }
+  {
+    auto atlas = storage::Atlas::open(path);
+    REQUIRE(atlas.ok());
+    CHECK(heightsRow(path, id.value).first >= 119);
+    auto report = (*atlas)->check();
+    REQUIRE(report.ok());
+    CHECK(report->ok());
+    CHECK(heightWarnings(*report) == 0);
+  }
 }

@@ -423,13 +423,12 @@ class Atlas {
   Result<NamedProfile> setProfile(std::string_view name, const traverse::RoverProfile& profile);
 
   // The merged cost map of the query's box for its profile: each submap
-  // meeting the box gives its height grid (height_grid.hpp: decoded, at its
-  // current pose, cached by submap version, so a pose edit or a compaction
-  // makes a new one) and its costs (cached by submap version and profile);
-  // the per-cell rule merges them; with dem_fallback, cells left unknown take
-  // the DEM's slope. Errors: a box bad (kInvalid "bbox"), more than
-  // max_cells cells or max_submaps submaps (kTooLarge "bbox"), the profile's
-  // (kInvalid "profile.<field>"), a corrupt mesh.
+  // meeting the box gives its height grid (height_grid.hpp: of its decoded
+  // mesh at its current pose, stored at ingest, pose edit and compaction
+  // (schema/0012) and cached in memory by submap version) and its costs (cached by submap version
+  // and profile); the per-cell rule merges them; with dem_fallback, cells left unknown take the
+  // DEM's slope. Errors: a box bad (kInvalid "bbox"), more than max_cells cells or max_submaps
+  // submaps (kTooLarge "bbox"), the profile's (kInvalid "profile.<field>"), a corrupt mesh.
   Result<CostMapAnswer> costMap(const CostMapQuery& query);
 
   // The cheapest route between the request's ends (traverse/route.hpp) on
@@ -463,6 +462,8 @@ class Atlas {
   // Impl through it; it is defined only in storage/src.
   friend struct AtlasAccess;
   explicit Atlas(std::unique_ptr<Impl> impl);
+  // A submap's height grid for costMap (traversability.cpp).
+  Result<std::shared_ptr<const traverse::HeightGrid>> loadHeights(const SubmapRecord& submap);
   std::unique_ptr<Impl> impl_;
 };
 
