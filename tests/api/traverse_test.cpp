@@ -176,7 +176,7 @@ TEST_CASE("GET /v1/profiles lists the shipped default, and PUT stores a profile 
   CHECK(api.getJson("/v1/costmap?bbox=0,0,1,1&profile=scout")["profile"]["version"] == 2);
 }
 
-TEST_CASE("PUT /v1/profiles/{name} is for admins only; operators read profiles") {
+TEST_CASE("PUT /v1/profiles/{name} is for admins only, operators read profiles") {
   Ridge api;
   const std::string op = api.makeToken("op", ta::storage::Role::kOperator);
   const std::string rover = api.makeToken("rover-1", ta::storage::Role::kRover);
