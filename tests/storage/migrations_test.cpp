@@ -146,6 +146,13 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     CHECK((*atlas)->demInfo().ok());
     // 0010: no levels until `atlas levels set` asks for them.
     CHECK((*atlas)->levelMaxErrors().value().empty());
+    // 0011: the shipped "default" profile, RoverProfile's defaults.
+    auto profiles = (*atlas)->profiles();
+    REQUIRE(profiles.ok());
+    REQUIRE(profiles->size() == 1);
+    CHECK(profiles->front().name == "default");
+    CHECK(profiles->front().profile.max_slope_deg == traverse::RoverProfile{}.max_slope_deg);
+    CHECK(profiles->front().profile.wheel_m == traverse::RoverProfile{}.wheel_m);
     auto report = (*atlas)->check();
     REQUIRE(report.ok());
     CHECK(report->ok());
@@ -158,6 +165,8 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     REQUIRE(page->submaps.size() == 1);
     const storage::SubmapRecord& s = page->submaps.front();
     CHECK(s.measured_error_m == kOldMeasuredM);
+    // 0012: the open filled its height grid (check compared it with its mesh's).
+    CHECK(test::rawCount(path, "SELECT count(*) FROM submap_heights") == 1);
     CHECK(s.point_error_m == kOldMeasuredM);
     CHECK_FALSE(s.surface_error_m.has_value());
     const RawError raw = rawErrors(path, s.id.value);

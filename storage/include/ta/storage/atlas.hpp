@@ -20,6 +20,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "ta/core/dem_grid.hpp"
@@ -137,6 +138,13 @@ struct RouteQuery {
 struct RouteAnswer {
   traverse::Route route;
   std::size_t submaps = 0;
+};
+// A named rover profile as the atlas stores it (schema/0011).
+struct NamedProfile {
+  std::string name;
+  traverse::RoverProfile profile;
+  std::int64_t version = 0;        // 1 when made, one more at every edit
+  std::int64_t updated_at_ms = 0;  // of the last edit; 0 for the shipped "default"
 };
 
 // Per-submap findings of checkAtlas.
@@ -402,14 +410,25 @@ class Atlas {
 
   // ---- Traversability (issue 23) -----------------------------------------
 
+  // Every named rover profile, by name; "default" ships with the atlas.
+  Result<std::vector<NamedProfile>> profiles();
+  // The profile named `name`. Errors: kInvalid "profile" for a malformed name
+  // (traverse::validateProfileName), kNotFound "profile" for one not stored.
+  Result<NamedProfile> profile(std::string_view name);
+  // Makes or replaces the profile `name` (its version one more than
+  // before) and returns it as stored. Costs are cached by a profile's
+  // values, so the next cost map, route or check sees the edit. Errors:
+  // kInvalid "profile" for a malformed name, kInvalid "profile.<field>" for a
+  // value out of validateProfile's ranges; nothing is written then.
+  Result<NamedProfile> setProfile(std::string_view name, const traverse::RoverProfile& profile);
+
   // The merged cost map of the query's box for its profile: each submap
-  // meeting the box gives its height grid (height_grid.hpp: decoded, at its
-  // current pose, cached by submap version, so a pose edit or a compaction
-  // makes a new one) and its costs (cached by submap version and profile);
-  // the per-cell rule merges them; with dem_fallback, cells left unknown take
-  // the DEM's slope. Errors: a box bad (kInvalid "bbox"), more than
-  // max_cells cells or max_submaps submaps (kTooLarge "bbox"), the profile's
-  // (kInvalid "profile.<field>"), a corrupt mesh.
+  // meeting the box gives its height grid (height_grid.hpp: of its decoded
+  // mesh at its current pose, stored at ingest, pose edit and compaction
+  // (schema/0012) and cached in memory by submap version) and its costs (cached by submap version
+  // and profile); the per-cell rule merges them; with dem_fallback, cells left unknown take the
+  // DEM's slope. Errors: a box bad (kInvalid "bbox"), more than max_cells cells or max_submaps
+  // submaps (kTooLarge "bbox"), the profile's (kInvalid "profile.<field>"), a corrupt mesh.
   Result<CostMapAnswer> costMap(const CostMapQuery& query);
 
   // The cheapest route between the request's ends (traverse/route.hpp) on
@@ -443,6 +462,8 @@ class Atlas {
   // Impl through it; it is defined only in storage/src.
   friend struct AtlasAccess;
   explicit Atlas(std::unique_ptr<Impl> impl);
+  // A submap's height grid for costMap (traversability.cpp).
+  Result<std::shared_ptr<const traverse::HeightGrid>> loadHeights(const SubmapRecord& submap);
   std::unique_ptr<Impl> impl_;
 };
 
