@@ -50,6 +50,11 @@ void addIngestOptions(CLI::App& app, FlagTable& flags, storage::IngestParams& pa
             "Share of --max-error-m left to Draco position quantization, (0, 0.5]", program);
   addNumber(app, flags, "--max-attempts", "max_attempts", params.max_attempts,
             "Claims of one scan (crashes included) before it is failed", program);
+  addNumber(app, flags, "--lease-s", "lease_s", params.lease_s,
+            "How long a claimed scan stays this process's without a renewal (renewed every "
+            "third of it while the scan meshes); a process that dies loses its scans to the "
+            "other workers once it ends",
+            program);
   app.add_flag("--levels,!--no-levels", params.levels,
                std::string("Make the atlas's levels of detail for each scan (`atlas levels`); "
                            "--no-levels makes none; default ") +

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "claims_file.hpp"
 #include "database.hpp"
 #include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
@@ -52,8 +53,17 @@ struct Atlas::Impl {
 
   // Claims releaseClaim could not give back (the atlas could not be
   // written); claimNextScan retries them (scans.cpp).
+  struct Unreleased {
+    ScanId scan_id;
+    ClaimToken token;
+    bool operator==(const Unreleased&) const = default;
+  };
   std::mutex unreleased_mu;
-  std::vector<ScanId> unreleased;
+  std::vector<Unreleased> unreleased;
+  // The shared lock on ATLAS.claims this atlas holds from its first claim
+  // on (claims_file.hpp; none for an in-memory atlas), under claims_mu.
+  std::mutex claims_mu;
+  std::optional<ClaimsFile> claims_held;
 
   std::mutex pool_mu;
   std::vector<std::unique_ptr<Database>> idle_readers;

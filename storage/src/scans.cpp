@@ -1,4 +1,7 @@
 // The durable ingest queue (schema/0002_scans.sql).
+#include <openssl/err.h>
+#include <openssl/rand.h>
+
 #include <algorithm>
 #include <cstring>
 
@@ -99,15 +102,71 @@ Result<Scan> decodeStoredScan(const ScanId& id, const std::string& sidecar, std:
 }
 
 // Drops from the atlas's unreleased claims those a committed claim gave back.
-void forgetReleased(Atlas::Impl& impl, const std::vector<ScanId>& released) {
+void forgetReleased(Atlas::Impl& impl, const std::vector<Atlas::Impl::Unreleased>& released) {
   if (released.empty()) return;
   std::lock_guard lock(impl.unreleased_mu);
   auto& v = impl.unreleased;
   v.erase(std::remove_if(v.begin(), v.end(),
-                         [&](const ScanId& id) {
-                           return std::find(released.begin(), released.end(), id) != released.end();
+                         [&](const Atlas::Impl::Unreleased& u) {
+                           return std::find(released.begin(), released.end(), u) != released.end();
                          }),
           v.end());
+}
+
+std::string_view tokenView(const ClaimToken& token) {
+  return {reinterpret_cast<const char*>(token.bytes.data()), token.bytes.size()};
+}
+
+Result<ClaimToken> newClaimToken() {
+  ClaimToken token;
+  if (RAND_bytes(token.bytes.data(), static_cast<int>(token.bytes.size())) != 1) {
+    return Error::internal("claim_token", "OpenSSL could not produce random bytes (error " +
+                                              std::to_string(ERR_get_error()) + ")");
+  }
+  return token;
+}
+
+Error leaseLost(const ScanId& id) {
+  return Error::conflict("lease", "the claim of scan " + id.str() +
+                                      " no longer holds: its lease ended and another claim took "
+                                      "it, or it was given back or failed; nothing was changed");
+}
+
+// The claimable scans: queued, or processing under a lease that ended (?1 is
+// now) or under none (a claim from before schema 0011). Each arm walks
+// scans_by_status (status, id) and stops at its first row.
+constexpr const char* kOldestClaimable =
+    "SELECT min(id) FROM ("
+    "SELECT id FROM (SELECT id FROM scans WHERE status = 'queued' ORDER BY id LIMIT 1) "
+    "UNION ALL SELECT id FROM (SELECT id FROM scans WHERE status = 'processing' AND "
+    "(lease_expires_at_ms IS NULL OR lease_expires_at_ms <= ?1) ORDER BY id LIMIT 1))";
+
+// Fails (at ?1, now) the processing scans claimed ?2 times whose lease ended
+// by ?3.
+constexpr const char* kGiveUpExpired =
+    "UPDATE scans SET status = 'failed', updated_at_ms = ?1, "
+    "error = 'gave up after ' || attempts || ' attempts', claim_token = NULL, "
+    "lease_expires_at_ms = NULL WHERE status = 'processing' AND attempts >= ?2 AND "
+    "(lease_expires_at_ms IS NULL OR lease_expires_at_ms <= ?3)";
+
+Status validLease(std::int64_t lease_ms) {
+  if (lease_ms < kMinLeaseMs || lease_ms > kMaxLeaseMs) {
+    return Error::invalid("lease_ms", std::to_string(lease_ms) + " ms; must be within " +
+                                          std::to_string(kMinLeaseMs) + ".." +
+                                          std::to_string(kMaxLeaseMs));
+  }
+  return {};
+}
+
+// This atlas's shared lock on ATLAS.claims, taken once before its first
+// claim (recoverInterrupted), kept while it is open.
+Status holdClaims(Atlas::Impl& impl) {
+  if (impl.memory) return {};
+  std::lock_guard lock(impl.claims_mu);
+  if (impl.claims_held) return {};
+  TA_ASSIGN_OR_RETURN(ClaimsFile held, ClaimsFile::share(impl.path));
+  impl.claims_held.emplace(std::move(held));
+  return {};
 }
 
 }  // namespace
@@ -209,7 +268,24 @@ Result<Scan> Atlas::loadScan(const ScanId& id) {
   return decodeStoredScan(id, sidecar, frame, digest);
 }
 
-Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
+Result<std::optional<ClaimedScan>> Atlas::claimNextScan(const ClaimParams& params) {
+  TA_RETURN_IF_ERROR(validLease(params.lease_ms));
+  if (params.max_attempts < 1) return Error::invalid("max_attempts", "must be at least 1");
+  TA_RETURN_IF_ERROR(holdClaims(*impl_));
+  std::vector<Impl::Unreleased> released;
+  {
+    std::lock_guard lock(impl_->unreleased_mu);
+    released = impl_->unreleased;
+  }
+  if (released.empty()) {
+    // An idle worker polls: a reader's look keeps it off the write lock.
+    TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+    TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(kOldestClaimable));
+    st->bind(1, nowMs());
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (!row || st->columnIsNull(0)) return std::optional<ClaimedScan>();
+  }
+  TA_ASSIGN_OR_RETURN(const ClaimToken token, newClaimToken());
   ScanId id;
   std::string sidecar, frame, digest;
   int attempts = 0;
@@ -218,50 +294,59 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
     TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
     Transaction tx(*w.db, Transaction::kImmediate);
     TA_RETURN_IF_ERROR(tx.begun());
-    std::vector<ScanId> released;
-    {
-      std::lock_guard lock(impl_->unreleased_mu);
-      released = impl_->unreleased;
+    const std::int64_t now = nowMs();
+    for (const Impl::Unreleased& unreleased : released) {
+      TA_ASSIGN_OR_RETURN(
+          Query st, w.db->prepare("UPDATE scans SET status = 'queued', claim_token = NULL, "
+                                  "lease_expires_at_ms = NULL, updated_at_ms = ? WHERE scan_id = ? "
+                                  "AND status = 'processing' AND claim_token = ?"));
+      st->bind(1, now).bindBlob(2, scanIdBlob(unreleased.scan_id));
+      st->bindBlob(3, tokenView(unreleased.token));
+      TA_RETURN_IF_ERROR(st->run());
     }
-    for (const ScanId& unreleased : released) {
-      TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("UPDATE scans SET status = 'queued', "
-                                                  "updated_at_ms = ? WHERE scan_id = ? AND "
-                                                  "status = 'processing'"));
-      st->bind(1, nowMs()).bindBlob(2, scanIdBlob(unreleased));
+    {
+      TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(kGiveUpExpired));
+      st->bind(1, now).bind(2, std::int64_t{params.max_attempts}).bind(3, now);
       TA_RETURN_IF_ERROR(st->run());
     }
     std::int64_t row_id = 0;
     {
-      TA_ASSIGN_OR_RETURN(
-          Query st,
-          w.db->prepare(
-              "SELECT s.id, s.scan_id, s.sidecar, p.points, s.payload_sha256, s.attempts, "
-              "s.remesh_target_ratio, s.remesh_max_error_m, s.remesh_max_range_m "
-              "FROM scans s LEFT JOIN scan_points p ON p.scan_row = s.id "
-              "WHERE s.status = 'queued' ORDER BY s.id LIMIT 1"));
-      TA_ASSIGN_OR_RETURN(const bool row, st->step());
-      if (!row) {
-        if (released.empty()) return std::optional<ClaimedScan>();
-        st->reset();
+      TA_ASSIGN_OR_RETURN(Query oldest, w.db->prepare(kOldestClaimable));
+      oldest->bind(1, now);
+      TA_ASSIGN_OR_RETURN(const bool found, oldest->step());
+      if (!found || oldest->columnIsNull(0)) {
+        oldest->reset();
         TA_RETURN_IF_ERROR(tx.commit());
         forgetReleased(*impl_, released);
         return std::optional<ClaimedScan>();
       }
-      row_id = st->columnInt(0);
-      id = scanIdFromBlob(st->columnBlob(1));
-      sidecar = st->columnText(2);
-      frame = std::string(st->columnBlob(3));
-      digest = std::string(st->columnBlob(4));
-      attempts = static_cast<int>(st->columnInt(5)) + 1;
+      row_id = oldest->columnInt(0);
+    }
+    {
+      TA_ASSIGN_OR_RETURN(
+          Query st,
+          w.db->prepare(
+              "SELECT s.scan_id, s.sidecar, p.points, s.payload_sha256, s.attempts, "
+              "s.remesh_target_ratio, s.remesh_max_error_m, s.remesh_max_range_m "
+              "FROM scans s LEFT JOIN scan_points p ON p.scan_row = s.id WHERE s.id = ?"));
+      st->bind(1, row_id);
+      TA_ASSIGN_OR_RETURN(const bool row, st->step());
+      if (!row) return Error::internal("scans", "the claimable row vanished in its transaction");
+      id = scanIdFromBlob(st->columnBlob(0));
+      sidecar = st->columnText(1);
+      frame = std::string(st->columnBlob(2));
+      digest = std::string(st->columnBlob(3));
+      attempts = static_cast<int>(st->columnInt(4)) + 1;
       auto optionalReal = [&](int i) {
         return st->columnIsNull(i) ? std::optional<double>() : st->columnDouble(i);
       };
-      remesh = {optionalReal(6), optionalReal(7), optionalReal(8)};
+      remesh = {optionalReal(5), optionalReal(6), optionalReal(7)};
     }
     TA_ASSIGN_OR_RETURN(
         Query st, w.db->prepare("UPDATE scans SET status = 'processing', attempts = attempts + 1, "
-                                "error = NULL, updated_at_ms = ? WHERE id = ?"));
-    st->bind(1, nowMs()).bind(2, row_id);
+                                "error = NULL, claim_token = ?, lease_expires_at_ms = ?, "
+                                "updated_at_ms = ? WHERE id = ?"));
+    st->bindBlob(1, tokenView(token)).bind(2, now + params.lease_ms).bind(3, now).bind(4, row_id);
     TA_RETURN_IF_ERROR(st->run());
     TA_RETURN_IF_ERROR(tx.commit());
     forgetReleased(*impl_, released);
@@ -269,10 +354,10 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
   auto scan = decodeStoredScan(id, sidecar, frame, digest);
   if (!scan.ok()) {
     // A raw scan that cannot be read will never mesh: fail it, keep the row.
-    static_cast<void>(failScan(id, scan.error().message()));
+    static_cast<void>(failScan(id, token, scan.error().message()));
     return std::move(scan).takeError();
   }
-  ClaimedScan claimed{std::move(scan).value(), attempts, remesh, std::nullopt};
+  ClaimedScan claimed{std::move(scan).value(), attempts, token, remesh, std::nullopt};
   // A remesh of a scan that still has its submap: the new one keeps the
   // submap's pose, which a pose edit may have moved.
   TA_ASSIGN_OR_RETURN(const auto current, submapOfScan(id));
@@ -281,6 +366,20 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan() {
     claimed.current_T_WS = record.T_WS;
   }
   return std::optional<ClaimedScan>(std::move(claimed));
+}
+
+Status Atlas::renewLease(const ScanId& id, const ClaimToken& token, std::int64_t lease_ms) {
+  TA_RETURN_IF_ERROR(validLease(lease_ms));
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_ASSIGN_OR_RETURN(Query st,
+                      w.db->prepare("UPDATE scans SET lease_expires_at_ms = ? WHERE scan_id = ? "
+                                    "AND status = 'processing' AND claim_token = ?"));
+  st->bind(1, nowMs() + lease_ms).bindBlob(2, scanIdBlob(id)).bindBlob(3, tokenView(token));
+  TA_RETURN_IF_ERROR(st->run());
+  if (sqlite3_changes(w.db->handle()) == 0) return leaseLost(id);
+  return tx.commit();
 }
 
 Result<ScanRecord> Atlas::remeshScan(const ScanId& id, const RemeshParams& params,
@@ -314,12 +413,28 @@ Result<ScanRecord> Atlas::remeshScan(const ScanId& id, const RemeshParams& param
   return record;
 }
 
+Status Atlas::failScan(const ScanId& id, const ClaimToken& token, const std::string& error) {
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  Transaction tx(*w.db, Transaction::kImmediate);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_ASSIGN_OR_RETURN(
+      Query st, w.db->prepare("UPDATE scans SET status = 'failed', error = ?, updated_at_ms = ?, "
+                              "claim_token = NULL, lease_expires_at_ms = NULL "
+                              "WHERE scan_id = ? AND status = 'processing' AND claim_token = ?"));
+  st->bind(1, error.substr(0, 4000)).bind(2, nowMs()).bindBlob(3, scanIdBlob(id));
+  st->bindBlob(4, tokenView(token));
+  TA_RETURN_IF_ERROR(st->run());
+  if (sqlite3_changes(w.db->handle()) == 0) return leaseLost(id);
+  return tx.commit();
+}
+
 Status Atlas::failScan(const ScanId& id, const std::string& error) {
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
   TA_ASSIGN_OR_RETURN(
-      Query st, w.db->prepare("UPDATE scans SET status = 'failed', error = ?, updated_at_ms = ? "
+      Query st, w.db->prepare("UPDATE scans SET status = 'failed', error = ?, updated_at_ms = ?, "
+                              "claim_token = NULL, lease_expires_at_ms = NULL "
                               "WHERE scan_id = ? AND status IN ('queued', 'processing')"));
   st->bind(1, error.substr(0, 4000)).bind(2, nowMs()).bindBlob(3, scanIdBlob(id));
   TA_RETURN_IF_ERROR(st->run());
@@ -334,9 +449,11 @@ Status Atlas::requeueScan(const ScanId& id) {
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
   TA_ASSIGN_OR_RETURN(
-      Query st, w.db->prepare("UPDATE scans SET status = 'queued', error = NULL, updated_at_ms = ? "
-                              "WHERE scan_id = ? AND status IN ('failed', 'processing') "
-                              "AND EXISTS (SELECT 1 FROM scan_points WHERE scan_row = scans.id)"));
+      Query st,
+      w.db->prepare("UPDATE scans SET status = 'queued', error = NULL, updated_at_ms = ?, "
+                    "claim_token = NULL, lease_expires_at_ms = NULL "
+                    "WHERE scan_id = ? AND status IN ('failed', 'processing') "
+                    "AND EXISTS (SELECT 1 FROM scan_points WHERE scan_row = scans.id)"));
   st->bind(1, nowMs()).bindBlob(2, scanIdBlob(id));
   TA_RETURN_IF_ERROR(st->run());
   if (sqlite3_changes(w.db->handle()) == 0) {
@@ -346,35 +463,57 @@ Status Atlas::requeueScan(const ScanId& id) {
   return tx.commit();
 }
 
-Status Atlas::releaseClaim(const ScanId& id) {
-  Status s = requeueScan(id);
+Status Atlas::releaseClaim(const ScanId& id, const ClaimToken& token) {
+  Status s = [&]() -> Status {
+    TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+    Transaction tx(*w.db, Transaction::kImmediate);
+    TA_RETURN_IF_ERROR(tx.begun());
+    TA_ASSIGN_OR_RETURN(
+        Query st, w.db->prepare("UPDATE scans SET status = 'queued', claim_token = NULL, "
+                                "lease_expires_at_ms = NULL, updated_at_ms = ? WHERE scan_id = ? "
+                                "AND status = 'processing' AND claim_token = ?"));
+    st->bind(1, nowMs()).bindBlob(2, scanIdBlob(id)).bindBlob(3, tokenView(token));
+    TA_RETURN_IF_ERROR(st->run());
+    if (sqlite3_changes(w.db->handle()) == 0) return leaseLost(id);
+    return tx.commit();
+  }();
   if (!s.ok() && (s.error().code == ErrorCode::kIo || s.error().code == ErrorCode::kBusy)) {
+    const Impl::Unreleased claim{id, token};
     std::lock_guard lock(impl_->unreleased_mu);
-    if (std::find(impl_->unreleased.begin(), impl_->unreleased.end(), id) ==
+    if (std::find(impl_->unreleased.begin(), impl_->unreleased.end(), claim) ==
         impl_->unreleased.end()) {
-      impl_->unreleased.push_back(id);
+      impl_->unreleased.push_back(claim);
     }
   }
   return s;
 }
 
 Result<std::size_t> Atlas::recoverInterrupted(int max_attempts) {
+  // Every claim is orphaned when no Atlas (in any process) holds claims on
+  // the file; else only those whose lease ended.
+  std::optional<ClaimsFile> alone;
+  bool all = impl_->memory;
+  if (!impl_->memory) {
+    TA_ASSIGN_OR_RETURN(alone, ClaimsFile::tryExclusive(impl_->path));
+    all = alone.has_value();
+  }
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
   const std::int64_t now = nowMs();
+  // "All": a lease end past any time.
+  const std::int64_t ended_by = all ? INT64_MAX : now;
   {
-    TA_ASSIGN_OR_RETURN(Query st,
-                        w.db->prepare("UPDATE scans SET status = 'failed', updated_at_ms = ?1, "
-                                      "error = 'gave up after ' || attempts || ' attempts' "
-                                      "WHERE status = 'processing' AND attempts >= ?2"));
-    st->bind(1, now).bind(2, std::int64_t{max_attempts});
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare(kGiveUpExpired));
+    st->bind(1, now).bind(2, std::int64_t{max_attempts}).bind(3, ended_by);
     TA_RETURN_IF_ERROR(st->run());
   }
   TA_ASSIGN_OR_RETURN(Query st,
-                      w.db->prepare("UPDATE scans SET status = 'queued', updated_at_ms = ? "
-                                    "WHERE status = 'processing'"));
-  st->bind(1, now);
+                      w.db->prepare("UPDATE scans SET status = 'queued', updated_at_ms = ?1, "
+                                    "claim_token = NULL, lease_expires_at_ms = NULL "
+                                    "WHERE status = 'processing' AND "
+                                    "(lease_expires_at_ms IS NULL OR lease_expires_at_ms <= ?2)"));
+  st->bind(1, now).bind(2, ended_by);
   TA_RETURN_IF_ERROR(st->run());
   const auto requeued = static_cast<std::size_t>(sqlite3_changes(w.db->handle()));
   TA_RETURN_IF_ERROR(tx.commit());

@@ -272,12 +272,25 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
   TA_RETURN_IF_ERROR(tx.begun());
   std::int64_t scan_row = 0;
   {
-    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("SELECT id, status FROM scans WHERE scan_id = ?"));
-    st->bindBlob(1, scanIdBlob(meta.scan_id));
+    TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("SELECT id, status, claim_token IS NOT NULL AND "
+                                                "claim_token = ? FROM scans WHERE scan_id = ?"));
+    st->bindBlob(1, source.claim ? std::string_view(
+                                       reinterpret_cast<const char*>(source.claim->bytes.data()),
+                                       source.claim->bytes.size())
+                                 : std::string_view());
+    st->bindBlob(2, scanIdBlob(meta.scan_id));
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     if (!row)
       return Error::notFound("scan_id", "scan " + meta.scan_id.str() + " is not in the queue");
-    if (st->columnText(1) == "done") {
+    const std::string status = st->columnText(1);
+    // A claimed scan is stored by the claim that holds it, once: a worker
+    // whose lease ended and whose scan another claim took changes nothing.
+    if (source.claim && (status != "processing" || st->columnInt(2) == 0)) {
+      return Error::conflict("lease", "the claim of scan " + meta.scan_id.str() +
+                                          " no longer holds (its lease ended and another claim "
+                                          "took it, or it was given back or failed): not stored");
+    }
+    if (status == "done") {
       return Error::conflict("scan_id", "scan " + meta.scan_id.str() + " already has its submap");
     }
     scan_row = st->columnInt(0);
@@ -349,8 +362,9 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
   TA_RETURN_IF_ERROR(writeLevels(*w.db, id, levels));
   {
     TA_ASSIGN_OR_RETURN(
-        Query st, w.db->prepare("UPDATE scans SET status = 'done', error = NULL, updated_at_ms = ? "
-                                "WHERE id = ?"));
+        Query st,
+        w.db->prepare("UPDATE scans SET status = 'done', error = NULL, updated_at_ms = ?, "
+                      "claim_token = NULL, lease_expires_at_ms = NULL WHERE id = ?"));
     st->bind(1, now).bind(2, scan_row);
     TA_RETURN_IF_ERROR(st->run());
   }

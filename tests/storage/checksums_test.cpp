@@ -406,9 +406,11 @@ TEST_CASE(
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
   }
   // Back to version 7 as it was: 0008's triggers and columns gone, and
-  // 0009's columns, and 0010's table and setting.
+  // 0009's columns, 0010's table and setting, and 0011's columns.
   test::rawExec(
       path,
+      "ALTER TABLE scans DROP COLUMN claim_token;"
+      "ALTER TABLE scans DROP COLUMN lease_expires_at_ms;"
       "DROP TABLE submap_levels; DELETE FROM atlas_info WHERE key = 'level_max_errors_m';"
       "ALTER TABLE scans DROP COLUMN remesh_target_ratio;"
       "ALTER TABLE scans DROP COLUMN remesh_max_error_m;"

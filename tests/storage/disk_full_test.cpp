@@ -62,7 +62,7 @@ TEST_CASE("a claim given back while the disk is full is given back by a claim th
   REQUIRE(claimed->has_value());
   {
     ArmedWriteFault full(0, test::WriteFault::kIoError);
-    CHECK(atlas.releaseClaim(scan.meta.scan_id).error().code == ErrorCode::kIo);
+    CHECK(atlas.releaseClaim(scan.meta.scan_id, (*claimed)->token).error().code == ErrorCode::kIo);
   }
   CHECK(atlas.scanRecord(scan.meta.scan_id)->status == storage::ScanStatus::kProcessing);
   auto again = atlas.claimNextScan();  // gives it back, then claims it

@@ -144,6 +144,9 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     CHECK((*atlas)->graphEdges().ok());
     CHECK((*atlas)->site().ok());
     CHECK((*atlas)->demInfo().ok());
+    // 0011: a claim's token and lease end on every scan row, NULL where
+    // no claim holds one.
+    CHECK_THAT(columnList(path, "scans"), Catch::EndsWith("claim_token, lease_expires_at_ms"));
     // 0010: no levels until `atlas levels set` asks for them.
     CHECK((*atlas)->levelMaxErrors().value().empty());
     auto report = (*atlas)->check();

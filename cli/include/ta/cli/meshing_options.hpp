@@ -20,7 +20,7 @@ void addMeshingOptions(CLI::App& app, FlagTable& flags, meshing::MeshingParams& 
 
 // What an ingest runs with (`atlas ingest`, atlasd's meshing pool): the
 // meshing options above (fields "meshing.*"), --quantization-share,
-// --max-attempts and --levels / --no-levels, bound to `params`. Ranges are storage's:
+// --max-attempts, --lease-s and --levels / --no-levels, bound to `params`. Ranges are storage's:
 // onFlag(flags, validateIngestParams(params).error()) names the flag.
 void addIngestOptions(CLI::App& app, FlagTable& flags, storage::IngestParams& params,
                       const Program& program = kAtlas);

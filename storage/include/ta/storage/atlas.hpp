@@ -52,7 +52,6 @@ struct EnqueueOutcome {
   ScanRecord record;
 };
 
-// A scan a worker claimed (status now processing).
 // Meshing parameters a remesh asked for (remeshScan), each in place of the
 // meshing pool's own when set; all unset for a pushed scan. Names as in
 // meshing::MeshingParams and the CLI flags.
@@ -62,9 +61,34 @@ struct RemeshParams {
   std::optional<double> max_range_m;   // crop.max_range_m
 };
 
+// What proves a claim (schema/0011): 16 random bytes written with it. A
+// claim's store, failure, give-back and lease renewals commit only while the
+// scan's row still holds its token; a later claim of the scan (after the
+// lease ended) writes another.
+struct ClaimToken {
+  std::array<std::uint8_t, 16> bytes{};
+  bool operator==(const ClaimToken&) const = default;
+};
+
+// How a worker claims (claimNextScan).
+struct ClaimParams {
+  // How long the claim holds without a renewal (renewLease); past it another
+  // worker may take the scan. Milliseconds, within kMinLeaseMs..kMaxLeaseMs.
+  std::int64_t lease_ms = 30'000;
+  // A scan whose lease ended after this many claims is failed ("gave up
+  // after N attempts") rather than claimed again: each claim that died
+  // (a crash mid-mesh, a SIGKILL) counts, so a scan that kills its workers
+  // does not kill them for ever.
+  int max_attempts = 3;
+};
+inline constexpr std::int64_t kMinLeaseMs = 200;
+inline constexpr std::int64_t kMaxLeaseMs = 3'600'000;
+
+// A scan a worker claimed (status now processing, under its lease).
 struct ClaimedScan {
   Scan scan;
   int attempts = 0;  // including this claim
+  ClaimToken token;  // what the claim's store, failure and renewals present
   RemeshParams remesh;
   // The pose of the submap this claim replaces (a remesh of a scan whose
   // submap is still there), which a pose edit may have moved from the
@@ -75,6 +99,10 @@ struct ClaimedScan {
 // What storeSubmap needs beside the meshed scan.
 struct SubmapSource {
   ScanMeta meta;  // the scan's metadata (its id must be queued or processing)
+  // The claim a worker stores under (ClaimedScan::token): the store commits
+  // only while the scan is processing under this token (kConflict "lease"
+  // otherwise). Unset: a tool's or a test's store of a scan nobody claimed.
+  std::optional<ClaimToken> claim;
   std::size_t input_points = 0;
   meshing::DecimationParams decimation;  // as used: max_error_m is the promise kept
   std::string software;                  // provenance
@@ -194,13 +222,30 @@ class Atlas {
   // does not match; kNotFound if unknown or its points were dropped).
   Result<Scan> loadScan(const ScanId& id);
 
-  // Claims the oldest queued scan for processing (attempts + 1), or nothing;
-  // first, in the same transaction, gives back the claims releaseClaim could
-  // not.
-  Result<std::optional<ClaimedScan>> claimNextScan();
-  // Marks a claimed scan failed with a reason. kNotFound if unknown.
+  // Claims the oldest scan that is queued, or processing under a lease that
+  // has ended (its worker died or stalled), for processing under a new
+  // token and a lease of params.lease_ms (attempts + 1); or nothing. In the
+  // same transaction it first gives back the claims releaseClaim could not,
+  // and fails the processing scans whose lease ended after
+  // params.max_attempts claims ("gave up after N attempts"). Safe beside
+  // other processes claiming from the same atlas: each scan goes to one
+  // claim at a time. Errors: kInvalid ("lease_ms") out of range; a raw scan
+  // that cannot be read is failed and returned as kCorrupt; storage's.
+  Result<std::optional<ClaimedScan>> claimNextScan(const ClaimParams& params = {});
+  // Extends a claim's lease to lease_ms from now, while the scan is still
+  // processing under `token`; kConflict ("lease") when it is not (the lease
+  // ended and another claim took the scan, or it was given back or failed),
+  // changing nothing.
+  Status renewLease(const ScanId& id, const ClaimToken& token, std::int64_t lease_ms);
+  // Marks a claimed scan failed with a reason, while it is processing under
+  // `token` (kConflict "lease" otherwise, changing nothing).
+  Status failScan(const ScanId& id, const ClaimToken& token, const std::string& error);
+  // Marks a queued or processing scan failed with a reason, whoever holds it
+  // (an operator's or a test's; a worker passes its token). kNotFound if
+  // there is none.
   Status failScan(const ScanId& id, const std::string& error);
-  // Puts a failed or processing scan back in the queue (for a retry).
+  // Puts a failed or processing scan back in the queue (for a retry); a
+  // processing one loses its claim (its worker's store is then refused).
   Status requeueScan(const ScanId& id);
   // Queues a done or failed scan whose raw points are kept to be meshed
   // again with `params` over the pool's own (POST /v1/scans/{id}/remesh),
@@ -211,17 +256,26 @@ class Atlas {
   // ("scan_id") for one queued or processing already, or whose raw points
   // were dropped.
   Result<ScanRecord> remeshScan(const ScanId& id, const RemeshParams& params, std::int64_t now_ms);
-  // Gives a scan this process claimed back to the queue after a store that
-  // may succeed later failed (requeueScan). When that too cannot be written
-  // (the disk full, its I/O failing, the database locked: kIo, kBusy), the
-  // scan is remembered and given back by this atlas's next claimNextScan
-  // that commits, else by recoverInterrupted at the next start: a full disk
-  // never leaves an acknowledged scan processing for good. Returns
-  // requeueScan's status.
-  Status releaseClaim(const ScanId& id);
-  // After a crash: scans left 'processing' go back to 'queued', except those
-  // already claimed max_attempts times, which fail ("gave up after N
-  // attempts"). Returns how many were requeued.
+  // Gives a claimed scan back to the queue after a store that may succeed
+  // later failed, while it is processing under `token` (kConflict "lease"
+  // otherwise). When that cannot be written (the disk full, its I/O
+  // failing, the database locked: kIo, kBusy), the claim is remembered and
+  // given back by this atlas's next claimNextScan that commits, else its
+  // lease ends and any worker takes the scan: a full disk never leaves an
+  // acknowledged scan processing for good.
+  Status releaseClaim(const ScanId& id, const ClaimToken& token);
+  // At a start, after a crash: scans left 'processing' by claims no process
+  // holds go back to 'queued', except those already claimed max_attempts
+  // times, which fail ("gave up after N attempts"). Which claims no one
+  // holds: those whose lease ended (or that have none); and, when no other
+  // process (nor this atlas) holds claims on the file, every one, so a
+  // restart after a crash meshes at once what the crash left. Claim holders
+  // make themselves known by a shared flock(2) on ATLAS.claims, taken by an
+  // Atlas's first claim and kept while it is open; the kernel drops it with
+  // a killed process. Safe beside live workers in other processes: their
+  // claims are left alone. An in-memory atlas has one handle: every
+  // processing scan is its own, and all are requeued. Returns how many were
+  // requeued.
   Result<std::size_t> recoverInterrupted(int max_attempts);
   Result<std::vector<ScanRecord>> listScans(std::optional<ScanStatus> status, std::size_t limit);
   // A page of scan records (ScanQuery), oldest first, failed ones with their
@@ -249,8 +303,11 @@ class Atlas {
   // levels of meshed.levels are stored beside it (schema/0010), each
   // Draco-encoded with the same share of its own promise for quantization,
   // those whose two directions on the decoded level are proven within their
-  // promise (a level without a proof is left out). Errors:
-  // the scan is not in the queue (kNotFound) or already done (kConflict).
+  // promise (a level without a proof is left out). With source.claim set, it
+  // commits only while the scan is processing under that token (a worker
+  // whose lease ended and whose scan another claim took is refused, so each
+  // scan is stored once). Errors: the scan is not in the queue (kNotFound),
+  // already done (kConflict "scan_id"), its claim lost (kConflict "lease").
   Result<SubmapRecord> storeSubmap(const SubmapSource& source, const meshing::MeshedScan& meshed);
 
   Result<SubmapRecord> submap(SubmapId id);  // kNotFound
