@@ -27,8 +27,8 @@ Result<std::size_t> IngestWorkers::start() {
                       atlas_.recoverInterrupted(config_.params.max_attempts));
   TA_ASSIGN_OR_RETURN(const auto summary, atlas_.summary());
   pending_ = summary.scans_queued + summary.scans_processing;
-  const int n = std::max(1, config_.workers);
-  for (int i = 0; i < n; ++i) threads_.emplace_back([this] { run(); });
+  for (int i = 0; i < config_.workers; ++i) threads_.emplace_back([this] { run(); });
+  if (config_.workers == 0) threads_.emplace_back([this] { watch(); });
   return recovered;
 }
 
@@ -61,6 +61,19 @@ void IngestWorkers::scanQueued() {
     ++pushes_;
   }
   wake_.notify_one();
+}
+
+void IngestWorkers::watch() {
+  using namespace std::chrono_literals;
+  // Other processes mesh (`atlas worker`): what is pending is what the atlas
+  // says, read again every second.
+  std::unique_lock lock(mutex_);
+  while (!wake_.wait_for(lock, 1s, [this] { return stopping_; })) {
+    lock.unlock();
+    const auto summary = atlas_.summary();
+    if (summary.ok()) pending_ = summary->scans_queued + summary->scans_processing;
+    lock.lock();
+  }
 }
 
 void IngestWorkers::run() {

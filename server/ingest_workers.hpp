@@ -20,7 +20,7 @@
 namespace ta::server {
 
 struct IngestConfig {
-  int workers = 1;                // meshing threads
+  int workers = 1;                // meshing threads; 0: other processes mesh (`atlas worker`)
   std::size_t queue_limit = 256;  // accepted, unprocessed scans before pushes get 503
   storage::IngestParams params;   // meshing parameters and max attempts
 };
@@ -44,8 +44,12 @@ class IngestWorkers final : public api::IngestQueue {
   IngestWorkers& operator=(const IngestWorkers&) = delete;
 
   // Puts scans a crash left 'processing' back in the queue (or fails those
-  // out of attempts), counts what is queued and starts the threads, which
-  // mesh the backlog first. Returns how many scans were recovered.
+  // out of attempts; Atlas::recoverInterrupted, which leaves the claims of
+  // live workers in other processes alone), counts what is queued and starts
+  // the threads, which mesh the backlog first. With no meshing threads
+  // (workers 0) one thread counts what is pending from the atlas every
+  // second instead, so the queue limit follows the other processes' work.
+  // Returns how many scans were recovered.
   Result<std::size_t> start();
 
   // Stops claiming; each worker finishes the scan it holds (so nothing is
@@ -63,6 +67,7 @@ class IngestWorkers final : public api::IngestQueue {
 
  private:
   void run();
+  void watch();
 
   storage::Atlas& atlas_;
   IngestConfig config_;

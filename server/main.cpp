@@ -194,9 +194,10 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   opt.ingest.workers = defaultMeshWorkers();
   app.add_option("--mesh-workers", opt.ingest.workers,
-                 "threads meshing pushed scans (apart from --request-threads)")
+                 "threads meshing pushed scans (apart from --request-threads); 0 meshes none, "
+                 "leaving the queue to `atlas worker` processes")
       ->envname("ATLASD_MESH_WORKERS")
-      ->check(CLI::Range(1, 64))
+      ->check(CLI::Range(0, 64))
       ->capture_default_str();
   app.add_option("--ingest-queue-limit", opt.ingest.queue_limit,
                  "accepted scans waiting to be meshed before pushes are answered 503")

@@ -114,13 +114,16 @@ ta_add_test_binary(server_tests
   SOURCES server/health_test.cpp server/ingest_test.cpp server/bad_requests_test.cpp server/auth_test.cpp
           server/framing_test.cpp server/connection_slots_test.cpp server/client_address_test.cpp
           server/hostile_clients_test.cpp server/slow_clients_test.cpp server/http_framing_test.cpp
-          server/content_coding_test.cpp server/streaming_test.cpp support/http_client.cpp
+          server/content_coding_test.cpp server/streaming_test.cpp server/workers_test.cpp
+          support/http_client.cpp
   LIBS ZLIB::ZLIB ta_server ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json Boost::system
        Threads::Threads)
-target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
+# workers_test runs `atlas worker` processes beside atlasd.
+target_compile_definitions(server_tests PRIVATE TA_ATLASD_PATH="$<TARGET_FILE:atlasd>"
+                                                TA_ATLAS_PATH="$<TARGET_FILE:atlas>")
 # Meshes fetched over HTTP are decoded with storage's own Draco decoder.
 target_include_directories(server_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
-add_dependencies(server_tests atlasd)
+add_dependencies(server_tests atlasd atlas)
 
 # A GIS client against a live atlasd: GDAL's ogrinfo (gdal-bin) reads the OGC
 # API - Features pages.

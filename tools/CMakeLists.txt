@@ -5,6 +5,7 @@ add_executable(atlas
   scan_files.cpp
   progress.cpp
   ingest.cpp
+  worker.cpp
   check.cpp
   dem.cpp
   info.cpp

@@ -39,6 +39,8 @@ void addMeshCommand(CLI::App& root, CommandRunner& runner);
 // `atlas ingest PATH... --db ATLAS` (tools/ingest.cpp), `atlas check --db ATLAS`
 // (tools/check.cpp), `atlas dem import FILE.asc --db ATLAS` (tools/dem.cpp).
 void addIngestCommand(CLI::App& root, CommandRunner& runner);
+// `atlas worker --db ATLAS`: meshes the queue beside atlasd (tools/worker.cpp).
+void addWorkerCommand(CLI::App& root, CommandRunner& runner);
 void addCheckCommand(CLI::App& root, CommandRunner& runner);
 void addDemCommand(CLI::App& root, CommandRunner& runner);
 void addInfoCommand(CLI::App& root, CommandRunner& runner);  // tools/info.cpp

@@ -215,6 +215,12 @@ int runIngest(const IngestOptions& o, const FlagTable& flags) {
     progress.update(++processed + skipped + unreadable);
   };
   hooks.on_error = [&](const Error& error) {
+    // A claim lost (this process stalled past its lease, and a worker
+    // beside it took the scan): that scan is the other's; go on.
+    if (error.code == ErrorCode::kConflict && error.where == "lease") {
+      out.print("lost %s\n", error.detail.c_str());
+      return true;
+    }
     // Busy or I/O: the scan went back to the queue (or failed after its
     // attempts); stop this worker rather than spin on a broken atlas.
     std::lock_guard lock(mu);

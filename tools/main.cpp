@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   ta::tools::addSimulateCommand(app, runner);
   ta::tools::addMeshCommand(app, runner);
   ta::tools::addIngestCommand(app, runner);
+  ta::tools::addWorkerCommand(app, runner);
   ta::tools::addPushCommand(app, runner);
   ta::tools::addCheckCommand(app, runner);
   ta::tools::addDemCommand(app, runner);

@@ -1,0 +1,233 @@
+// Several processes on one atlas's queue: atlasd with --mesh-workers 0
+// accepting pushes over HTTP, and `atlas worker` processes meshing them,
+// one of which is killed mid-scan (leases, schema/0011).
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <condition_variable>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "storage/fixtures.hpp"
+#include "support/atlasd_process.hpp"
+#include "support/child_process.hpp"
+#include "support/http_client.hpp"
+#include "support/scan_push.hpp"
+#include "support/temp_dir.hpp"
+#include "support/tokens.hpp"
+#include "ta/sim/campaign.hpp"
+#include "ta/storage/atlas.hpp"
+
+using nlohmann::json;
+
+namespace {
+
+using namespace std::chrono_literals;
+using ta::test::kAtlasd;
+const std::string kAtlas = TA_ATLAS_PATH;
+
+ta::test::HttpReply push(ta::test::HttpClient& client, const ta::Scan& scan) {
+  return client.request("PUT", "/v1/scans/" + scan.meta.scan_id.str(), ta::test::scanPushBody(scan),
+                        {{"Content-Type", ta::test::formContentType()}});
+}
+
+json awaitScan(ta::test::HttpClient& client, const ta::ScanId& id) {
+  for (int i = 0; i < 20; ++i) {
+    const auto r = client.request("GET", "/v1/scans/" + id.str() + "?wait_ms=30000");
+    REQUIRE(r.status == 200);
+    auto body = json::parse(r.body);
+    if (body["status"] == "done" || body["status"] == "failed") return body;
+  }
+  FAIL("scan " << id.str() << " was not processed in 10 minutes");
+  return {};
+}
+
+// An `atlas worker` whose log lines (stdout and stderr) a thread collects as
+// they come, for the test to wait on.
+class Worker {
+ public:
+  Worker(const std::string& db, const std::vector<std::string>& extra = {})
+      : child_(kAtlas, args(db, extra), {ta::test::ChildStderr::kWithStdout, ""}), reader_([this] {
+          char buf[1024];
+          while (std::fgets(buf, sizeof buf, child_.out())) {
+            std::lock_guard lock(mu_);
+            lines_.emplace_back(buf);
+            cv_.notify_all();
+          }
+        }) {}
+  ~Worker() {
+    child_.stop(SIGKILL);
+    reader_.join();
+  }
+
+  // The first line containing `text`, waiting up to `timeout`; empty if none came.
+  std::string waitFor(const std::string& text, std::chrono::seconds timeout = 120s) {
+    std::unique_lock lock(mu_);
+    std::string found;
+    cv_.wait_for(lock, timeout, [&] {
+      for (const auto& l : lines_) {
+        if (l.find(text) != std::string::npos) {
+          found = l;
+          return true;
+        }
+      }
+      return false;
+    });
+    return found;
+  }
+  std::string log() {
+    std::lock_guard lock(mu_);
+    std::string all;
+    for (const auto& l : lines_) all += l;
+    return all;
+  }
+  // Scan ids of its "stored scan=ID" lines.
+  std::vector<std::string> stored() {
+    std::lock_guard lock(mu_);
+    std::vector<std::string> ids;
+    for (const auto& l : lines_) {
+      const auto at = l.find(" stored scan=");
+      if (at != std::string::npos) ids.push_back(l.substr(at + 13, 36));
+    }
+    return ids;
+  }
+  int stop(int sig) { return child_.stop(sig, 120s); }
+
+ private:
+  static std::vector<std::string> args(const std::string& db,
+                                       const std::vector<std::string>& extra) {
+    std::vector<std::string> a = {
+        "worker",      "--db",           db, "--threads", "1", "--lease-s", "2",
+        "--no-levels", "--max-attempts", "5"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+  ta::test::ChildProcess child_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<std::string> lines_;
+  std::thread reader_;
+};
+
+// A small simulated campaign: flat, hill and obstacles scans in turn.
+std::vector<ta::Scan> campaignScans(int n, std::size_t points) {
+  ta::sim::CampaignParams params;
+  std::vector<ta::Scan> scans;
+  const ta::TerrainClass order[] = {ta::TerrainClass::kFlat, ta::TerrainClass::kHill,
+                                    ta::TerrainClass::kObstacles};
+  for (int i = 0; i < n; ++i) {
+    const auto index = static_cast<std::size_t>(i);
+    auto pose = ta::sim::chooseCampaignPose(ta::test::site(), params, index, order[index % 3]);
+    REQUIRE(pose.ok());
+    scans.push_back(ta::test::simScan(700 + index, pose->x_m, pose->y_m, pose->yaw_deg, points));
+  }
+  return scans;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "atlasd meshing nothing and two atlas workers store every pushed scan once, and the scan of a "
+    "worker killed mid-mesh is finished by the other once its lease ends") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "atlas.db").string();
+  const std::string admin = ta::test::addToken(db, "ground-admin", ta::storage::Role::kAdmin);
+  ta::test::AtlasdProcess server(kAtlasd, db, {"--mesh-workers", "0", "--no-levels"});
+  ta::test::HttpClient client(server.port(), admin);
+  auto a = std::make_unique<Worker>(db);
+  auto b = std::make_unique<Worker>(db);
+  REQUIRE_FALSE(a->waitFor("info worker atlas=").empty());
+  REQUIRE_FALSE(b->waitFor("info worker atlas=").empty());
+
+  // A large scan first, so that whoever claims it is still meshing it when
+  // it is killed; then the campaign.
+  const ta::Scan big = ta::test::simScan(699, 10, 6, 0, 60000);
+  REQUIRE(push(client, big).status == 202);
+  const std::string claimed_big = "claimed scan=" + big.meta.scan_id.str() + " attempt=1";
+  std::string line_a, line_b;
+  for (int i = 0; i < 600 && line_a.empty() && line_b.empty(); ++i) {
+    line_a = a->waitFor(claimed_big, 0s);
+    line_b = b->waitFor(claimed_big, 0s);
+    if (line_a.empty() && line_b.empty()) std::this_thread::sleep_for(10ms);
+  }
+  REQUIRE((line_a.empty() != line_b.empty()));
+  std::unique_ptr<Worker>& victim = line_a.empty() ? b : a;
+  std::unique_ptr<Worker>& survivor = line_a.empty() ? a : b;
+  const int killed = victim->stop(SIGKILL);
+  CHECK(WIFSIGNALED(killed));
+  const std::vector<std::string> victim_stored = victim->stored();
+  const std::string victim_log = victim->log();
+  INFO("killed worker said:\n" << victim_log);
+  CHECK(victim_log.find("stored scan=" + big.meta.scan_id.str()) == std::string::npos);
+
+  const auto campaign = campaignScans(6, 6000);
+  for (const auto& scan : campaign) REQUIRE(push(client, scan).status == 202);
+  std::vector<ta::Scan> all = campaign;
+  all.push_back(big);
+  for (const auto& scan : all) {
+    const auto record = awaitScan(client, scan.meta.scan_id);
+    INFO(record.dump() << "\nsurvivor said:\n" << survivor->log());
+    CHECK(record["status"] == "done");
+  }
+  // The killed claim's lease ended and the survivor took the scan again.
+  const std::string retaken =
+      survivor->waitFor("claimed scan=" + big.meta.scan_id.str() + " attempt=2", 0s);
+  INFO("survivor said:\n" << survivor->log());
+  CHECK_FALSE(retaken.empty());
+  CHECK(awaitScan(client, big.meta.scan_id)["attempts"] == 2);
+
+  // Every scan stored once: one stored line each, across both workers, and
+  // one submap each.
+  std::map<std::string, int> stored;
+  for (const auto& id : victim_stored) ++stored[id];
+  for (const auto& id : survivor->stored()) ++stored[id];
+  CHECK(stored.size() == all.size());
+  for (const auto& scan : all) CHECK(stored[scan.meta.scan_id.str()] == 1);
+  const auto atlas = json::parse(client.request("GET", "/v1/atlas").body);
+  CHECK(atlas["submaps"] == all.size());
+  CHECK(atlas["scans_done"] == all.size());
+
+  // SIGTERM: the survivor stops claiming and exits 0.
+  const int status = survivor->stop(SIGTERM);
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
+  CHECK_FALSE(survivor->waitFor("info stopped", 0s).empty());
+}
+
+TEST_CASE(
+    "atlasd meshing nothing still answers 503 past its queue limit, and takes pushes again once a "
+    "worker has drained the queue") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "atlas.db").string();
+  const std::string admin = ta::test::addToken(db, "ground-admin", ta::storage::Role::kAdmin);
+  ta::test::AtlasdProcess server(
+      kAtlasd, db, {"--mesh-workers", "0", "--ingest-queue-limit", "2", "--no-levels"});
+  ta::test::HttpClient client(server.port(), admin);
+  const auto scans = campaignScans(4, 3000);
+  REQUIRE(push(client, scans[0]).status == 202);
+  REQUIRE(push(client, scans[1]).status == 202);
+  const auto refused = push(client, scans[2]);
+  CHECK(refused.status == 503);
+  CHECK(std::stoi(refused.header("Retry-After")) >= 1);
+  // Nothing meshes them in atlasd.
+  std::this_thread::sleep_for(1500ms);
+  CHECK(json::parse(client.request("GET", "/v1/atlas").body)["scans_queued"] == 2);
+
+  Worker worker(db);
+  for (int i = 0; i < 2; ++i) CHECK(awaitScan(client, scans[i].meta.scan_id)["status"] == "done");
+  // atlasd counts what is pending from the atlas every second.
+  int status = 0;
+  for (int i = 0; i < 100 && status != 202; ++i) {
+    status = push(client, scans[2]).status;
+    if (status != 202) std::this_thread::sleep_for(100ms);
+  }
+  CHECK(status == 202);
+  CHECK(awaitScan(client, scans[2].meta.scan_id)["status"] == "done");
+}
