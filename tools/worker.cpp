@@ -18,9 +18,11 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -83,6 +85,11 @@ int runWorker(const WorkerOptions& o, const FlagTable& flags) {
   sigaddset(&stop_signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
+  // A worker meshes an atlas's queue; it never makes one.
+  if (std::error_code ec; !std::filesystem::is_regular_file(o.db, ec)) {
+    return reportError(Error::notFound(
+        "--db", "no atlas at " + o.db + " (atlasd or atlas ingest makes one; a worker does not)"));
+  }
   auto opened = storage::Atlas::open(o.db, {.create = false});
   if (!opened.ok()) return reportError(opened.error());
   storage::Atlas& atlas = **opened;

@@ -94,6 +94,20 @@ TEST_CASE(
   }
 }
 
+TEST_CASE("atlas worker refuses bad usage naming the flag, and an atlas that is not there") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "a.db").string();
+  const auto no_db = runAtlas({"worker"}, kCliTimeout);
+  CHECK(exitCode(no_db) == 2);
+  CHECK_THAT(no_db.output, Catch::Contains("--db"));
+  const auto bad_lease = runAtlas({"worker", "--db", db, "--lease-s", "0.05"}, kCliTimeout);
+  CHECK(exitCode(bad_lease) == 2);
+  CHECK_THAT(bad_lease.output, Catch::Contains("--lease-s"));
+  const auto missing = runAtlas({"worker", "--db", db}, kCliTimeout);
+  CHECK(exitCode(missing) == 3);
+  CHECK_FALSE(std::filesystem::exists(db));  // a worker never makes an atlas
+}
+
 TEST_CASE(
     "atlas ingest and dem import refuse bad usage and bad files with exit 2, naming the problem") {
   ta::test::TempDir dir;
