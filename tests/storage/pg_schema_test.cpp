@@ -7,7 +7,6 @@
 #include <catch2/catch.hpp>
 #include <cctype>
 #include <map>
-#include <regex>
 #include <set>
 #include <string>
 #include <thread>
@@ -56,8 +55,14 @@ std::string typeClassOfPg(const std::string& type) {
 
 // SQLite keeps a default as written ('', 0); PostgreSQL adds its type
 // (''::text).
+// (Not std::regex: GCC 12 warns of its internals under the sanitizers.)
 std::string pgDefault(const std::string& d) {
-  return std::regex_replace(d, std::regex("::[a-z ]+$"), "");
+  const auto cast = d.rfind("::");
+  if (cast == std::string::npos) return d;
+  for (std::size_t i = cast + 2; i < d.size(); ++i) {
+    if (!((d[i] >= 'a' && d[i] <= 'z') || d[i] == ' ')) return d;
+  }
+  return cast + 2 < d.size() ? d.substr(0, cast) : d;
 }
 
 template <typename Db>
