@@ -13,78 +13,21 @@
 //
 //   node tiles_test.mjs --atlas BIN --atlasd BIN --web-root DIR --node-modules DIR
 //                       --push tools/push_campaign.sh --out DIR
-import { spawn, spawnSync } from 'node:child_process';
-import { existsSync, mkdirSync, mkdtempSync, readdirSync, rmSync, writeFileSync } from 'node:fs';
-import { createRequire } from 'node:module';
+import { mkdirSync, mkdtempSync, readdirSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { join, resolve } from 'node:path';
+import { join } from 'node:path';
 
-const args = {};
-for (let i = 2; i < process.argv.length; i += 2) args[process.argv[i].replace(/^--/, '')] = resolve(process.argv[i + 1]);
-for (const k of ['atlas', 'atlasd', 'web-root', 'node-modules', 'push', 'out']) {
-  if (!args[k]) {
-    console.error(`tiles_test.mjs: --${k} is required`);
-    process.exit(2);
-  }
-}
-const CHROMIUM = '/usr/bin/chromium';
+import { Atlasd, check, collectProblems, finish, launchBrowser, loadChromium, parseArgs, run } from './harness.mjs';
+
+const args = parseArgs('tiles_test.mjs', ['atlas', 'atlasd', 'web-root', 'node-modules', 'push', 'out']);
 const SCANS = 6;
 const BUDGET = 1500; // triangles a content: leaves at several levels from a few scans
-if (!existsSync(CHROMIUM)) {
-  console.error(`tiles_test.mjs: ${CHROMIUM} not found: make deps installs Debian's chromium`);
-  process.exit(1);
-}
-const require = createRequire(join(args['node-modules'], 'noop.js'));
-const { chromium } = require('playwright-core');
-
-let passed = 0;
-let failed = 0;
-function check(name, ok, detail = '') {
-  if (ok) {
-    ++passed;
-    console.log(`ok: ${name}`);
-  } else {
-    ++failed;
-    console.log(`FAILED: ${name}${detail ? ` (${detail})` : ''}`);
-  }
-  return ok;
-}
-
-function run(cmd, argv, options = {}) {
-  const r = spawnSync(cmd, argv, { encoding: 'utf8', ...options });
-  if (r.status !== 0) throw new Error(`${cmd} ${argv.join(' ')} exited ${r.status}: ${r.stderr}`);
-  return r.stdout;
-}
+const chromium = loadChromium('tiles_test.mjs', args['node-modules']);
 
 const work = mkdtempSync(join(tmpdir(), 'ta-tiles-'));
 mkdirSync(args.out, { recursive: true });
-let atlasd = null;
+const atlasd = new Atlasd(args.atlasd, args['web-root']);
 let browser = null;
-
-function startAtlasd(db, extra, onLog) {
-  atlasd = spawn(
-    args.atlasd,
-    ['--db', db, '--listen', '127.0.0.1:0', '--web-root', args['web-root'], '--mesh-workers', '1', '--log-level', 'warn', ...extra],
-    { stdio: ['ignore', 'pipe', 'pipe'] },
-  );
-  atlasd.stderr.on('data', onLog);
-  return new Promise((resolvePort, reject) => {
-    let out = '';
-    atlasd.stdout.on('data', (d) => {
-      out += d;
-      const m = /listening on http:\/\/[0-9.]+:(\d+)/.exec(out);
-      if (m) resolvePort(Number(m[1]));
-    });
-    atlasd.on('exit', (code) => reject(new Error(`atlasd exited ${code}`)));
-  });
-}
-
-async function stopAtlasd() {
-  if (!atlasd || atlasd.exitCode !== null) return;
-  const exited = new Promise((r) => atlasd.once('exit', r));
-  atlasd.kill('SIGTERM');
-  await exited;
-}
 
 const levelOf = (path) => Number(path.split('/')[0]);
 
@@ -97,7 +40,7 @@ async function main() {
   // Levels of detail, so the inner tiles have content (a new atlas makes none).
   run(args.atlas, ['levels', 'set', '--db', db, '--max-errors-m', '0.05,0.2,1']);
   let log = '';
-  const port = await startAtlasd(db, ['--allow-anonymous-reads', '--tile-max-triangles', String(BUDGET)], (d) => {
+  const port = await atlasd.start(db, ['--allow-anonymous-reads', '--tile-max-triangles', String(BUDGET)], (d) => {
     log += d;
   });
   const url = `http://127.0.0.1:${port}`;
@@ -129,22 +72,9 @@ async function main() {
   check('the tileset root carries the transform to the body-fixed frame', Array.isArray(tileset.root.transform) &&
     tileset.root.transform.length === 16);
 
-  browser = await chromium.launch({
-    executablePath: CHROMIUM,
-    headless: true,
-    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
-  });
+  browser = await launchBrowser(chromium);
   const page = await (await browser.newContext({ viewport: { width: 1400, height: 860 } })).newPage();
-  const problems = [];
-  page.on('console', (m) => {
-    if (m.type() === 'error') problems.push(`console: ${m.text()}`);
-  });
-  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
-  page.on('response', (r) => {
-    if (r.status() >= 400) problems.push(`HTTP ${r.status()} ${r.url()}`);
-  });
-  page.on('requestfailed', (r) => problems.push(`request failed: ${r.url()} ${r.failure()?.errorText}`));
+  const problems = collectProblems(page, []);
   const fetched = new Set();
   page.on('response', (r) => {
     const path = new URL(r.url()).pathname;
@@ -243,15 +173,8 @@ async function main() {
   writeFileSync(join(args.out, 'atlasd.log'), log);
 }
 
-try {
-  await main();
-} catch (err) {
-  ++failed;
-  console.log(`FAILED: ${err.stack || err}`);
-} finally {
+await finish(main, async () => {
   if (browser) await browser.close().catch(() => {});
-  await stopAtlasd();
+  await atlasd.stop();
   rmSync(work, { recursive: true, force: true });
-}
-console.log(`${passed} passed, ${failed} failed`);
-process.exit(failed === 0 ? 0 : 1);
+});

@@ -15,53 +15,21 @@
 //
 //   node viewer_test.mjs --atlas BIN --atlasd BIN --web-root DIR --node-modules DIR
 //                        --push tools/push_campaign.sh --out DIR
-import { spawn, spawnSync } from 'node:child_process';
-import { existsSync, mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync, symlinkSync, writeFileSync } from 'node:fs';
+import { mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync, symlinkSync, writeFileSync } from 'node:fs';
 import { request } from 'node:http';
-import { createRequire } from 'node:module';
 import { tmpdir } from 'node:os';
-import { dirname, join, resolve } from 'node:path';
+import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 
-const args = {};
-for (let i = 2; i < process.argv.length; i += 2) args[process.argv[i].replace(/^--/, '')] = resolve(process.argv[i + 1]);
-for (const k of ['atlas', 'atlasd', 'web-root', 'node-modules', 'push', 'out']) {
-  if (!args[k]) {
-    console.error(`viewer_test.mjs: --${k} is required`);
-    process.exit(2);
-  }
-}
-const CHROMIUM = '/usr/bin/chromium';
+import { Atlasd, check, collectProblems, finish, launchBrowser, loadChromium, parseArgs, run } from './harness.mjs';
+
+const args = parseArgs('viewer_test.mjs', ['atlas', 'atlasd', 'web-root', 'node-modules', 'push', 'out']);
 const CLASS_COLOURS = JSON.parse(
   readFileSync(join(dirname(fileURLToPath(import.meta.url)), '..', '..', 'web', 'src', 'class_colours.json'), 'utf8'),
 );
 const FIRST = 8; // scans pushed before the page opens
 const LATER = 4; // pushed while it is open
-if (!existsSync(CHROMIUM)) {
-  console.error(`viewer_test.mjs: ${CHROMIUM} not found: make deps installs Debian's chromium`);
-  process.exit(1);
-}
-const require = createRequire(join(args['node-modules'], 'noop.js'));
-const { chromium } = require('playwright-core');
-
-let passed = 0;
-let failed = 0;
-function check(name, ok, detail = '') {
-  if (ok) {
-    ++passed;
-    console.log(`ok: ${name}`);
-  } else {
-    ++failed;
-    console.log(`FAILED: ${name}${detail ? ` (${detail})` : ''}`);
-  }
-  return ok;
-}
-
-function run(cmd, argv, options = {}) {
-  const r = spawnSync(cmd, argv, { encoding: 'utf8', ...options });
-  if (r.status !== 0) throw new Error(`${cmd} ${argv.join(' ')} exited ${r.status}: ${r.stderr}`);
-  return r.stdout;
-}
+const chromium = loadChromium('viewer_test.mjs', args['node-modules']);
 
 // GET over raw HTTP, the path sent exactly as given (no URL normalization).
 function rawGet(port, path, headers = {}) {
@@ -88,32 +56,8 @@ async function waitFor(what, fn, timeoutMs = 60000) {
 
 const work = mkdtempSync(join(tmpdir(), 'ta-viewer-'));
 mkdirSync(args.out, { recursive: true });
-let atlasd = null;
+const atlasd = new Atlasd(args.atlasd, args['web-root']);
 let browser = null;
-
-// Starts atlasd on a loopback port the kernel picks; resolves to the port
-// (from its "listening on" line). Its log goes to `onLog`.
-function startAtlasd(db, extra, onLog) {
-  atlasd = spawn(args.atlasd, ['--db', db, '--listen', '127.0.0.1:0', '--web-root', args['web-root'],
-    '--mesh-workers', '1', '--log-level', 'warn', ...extra], { stdio: ['ignore', 'pipe', 'pipe'] });
-  atlasd.stderr.on('data', onLog);
-  return new Promise((resolve, reject) => {
-    let out = '';
-    atlasd.stdout.on('data', (d) => {
-      out += d;
-      const m = /listening on http:\/\/[0-9.]+:(\d+)/.exec(out);
-      if (m) resolve(Number(m[1]));
-    });
-    atlasd.on('exit', (code) => reject(new Error(`atlasd exited ${code}`)));
-  });
-}
-
-async function stopAtlasd() {
-  if (!atlasd || atlasd.exitCode !== null) return;
-  const exited = new Promise((r) => atlasd.once('exit', r));
-  atlasd.kill('SIGTERM');
-  await exited;
-}
 
 async function main() {
   // ---- a simulated campaign, tokens, a live atlasd -------------------------
@@ -138,7 +82,7 @@ async function main() {
 
   // No --allow-anonymous-reads: the page must send the operator's token.
   let log = '';
-  let port = await startAtlasd(db, [], (d) => {
+  let port = await atlasd.start(db, [], (d) => {
     log += d;
   });
   let url = `http://127.0.0.1:${port}`;
@@ -174,26 +118,11 @@ async function main() {
   }
 
   // ---- the page, signed in --------------------------------------------------
-  browser = await chromium.launch({
-    executablePath: CHROMIUM,
-    headless: true,
-    // The closed network: no background connections, no component updates.
-    // WebGL through SwiftShader, since there is no GPU.
-    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
-  });
+  browser = await launchBrowser(chromium);
   const context = await browser.newContext({ viewport: { width: 1400, height: 860 } });
   await context.addInitScript((t) => sessionStorage.setItem('terrain-atlas.token', t), operator);
   const page = await context.newPage();
-  const problems = [];
-  page.on('console', (m) => {
-    if (m.type() === 'error') problems.push(`console: ${m.text()}`);
-  });
-  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
-  page.on('response', (r) => {
-    if (r.status() >= 400) problems.push(`HTTP ${r.status()} ${r.url()}`);
-  });
-  page.on('requestfailed', (r) => problems.push(`request failed: ${r.url()} ${r.failure()?.errorText}`));
+  const problems = collectProblems(page, []);
   // The summary the page polls: never two requests for it at once.
   const summaryPolls = { inFlight: 0, most: 0, total: 0 };
   const isSummary = (r) => new URL(r.url()).pathname === '/v1/atlas';
@@ -475,8 +404,8 @@ async function main() {
   check('no page errors on the login page', loginErrors.length === 0, loginErrors.join('; '));
 
   // ---- anonymous reads (as `make run` on loopback): no token at all ----------
-  await stopAtlasd();
-  port = await startAtlasd(db, ['--allow-anonymous-reads'], (d) => {
+  await atlasd.stop();
+  port = await atlasd.start(db, ['--allow-anonymous-reads'], (d) => {
     log += d;
   });
   url = `http://127.0.0.1:${port}`;
@@ -494,15 +423,8 @@ async function main() {
   writeFileSync(join(args.out, 'atlasd.log'), log);
 }
 
-try {
-  await main();
-} catch (err) {
-  ++failed;
-  console.log(`FAILED: ${err.stack || err}`);
-} finally {
+await finish(main, async () => {
   if (browser) await browser.close().catch(() => {});
-  await stopAtlasd();
+  await atlasd.stop();
   rmSync(work, { recursive: true, force: true });
-}
-console.log(`${passed} passed, ${failed} failed`);
-process.exit(failed === 0 ? 0 : 1);
+});
