@@ -19,6 +19,7 @@
 #include "ta/meshing/statistics_fields.hpp"
 #include "ta/sim/campaign.hpp"
 #include "tools/run_atlas.hpp"
+#include "tools/stored_submaps.hpp"
 
 using ta::test::exitCode;
 using ta::test::runAtlas;
@@ -34,28 +35,8 @@ std::string number(double v) {
   return buf;
 }
 
-// The submaps and meshes of an atlas, by capture time.
-struct Stored {
-  std::vector<ta::storage::SubmapRecord> submaps;
-  std::vector<ta::Mesh> meshes;
-};
-
-Stored storedIn(const std::string& db) {
-  auto atlas = ta::storage::Atlas::open(db);
-  REQUIRE(atlas.ok());
-  auto page = (*atlas)->querySubmaps({});
-  REQUIRE(page.ok());
-  Stored out;
-  out.submaps = page->submaps;
-  std::sort(out.submaps.begin(), out.submaps.end(),
-            [](const auto& a, const auto& b) { return a.captured_at_ms < b.captured_at_ms; });
-  for (const auto& s : out.submaps) {
-    auto mesh = (*atlas)->submapMesh(s.id);
-    REQUIRE(mesh.ok());
-    out.meshes.push_back(std::move(*mesh));
-  }
-  return out;
-}
+using ta::test::Stored;
+using ta::test::storedIn;
 
 std::vector<std::string> bagFlags(const ta::SensorInfo& sensor, const std::string& rover) {
   return {"--topic",

@@ -31,6 +31,7 @@
 #include "ta/meshing/statistics_fields.hpp"
 #include "ta/sim/campaign.hpp"
 #include "tools/run_atlas.hpp"
+#include "tools/stored_submaps.hpp"
 
 using ta::test::exitCode;
 using ta::test::runAtlas;
@@ -54,12 +55,7 @@ std::vector<Eigen::Vector3d> pointsIn(const ta::PointCloud& cloud, const ta::Pos
   return out;
 }
 
-// An atlas's submaps and their decoded meshes, by capture time (bag scan
-// ids are UUIDv5 of the bag, so not those of the sidecars).
-struct Stored {
-  std::vector<ta::storage::SubmapRecord> submaps;
-  std::vector<ta::Mesh> meshes;
-};
+using ta::test::Stored;
 
 Stored ingestInto(const std::filesystem::path& input, const std::string& db,
                   const std::vector<std::string>& flags = {}) {
@@ -68,20 +64,7 @@ Stored ingestInto(const std::filesystem::path& input, const std::string& db,
   const auto run = runAtlas(args, kCampaignFormatsTimeout);
   INFO(run.output);
   REQUIRE(exitCode(run) == 0);
-  auto atlas = ta::storage::Atlas::open(db);
-  REQUIRE(atlas.ok());
-  auto page = (*atlas)->querySubmaps({});
-  REQUIRE(page.ok());
-  Stored out;
-  out.submaps = page->submaps;
-  std::sort(out.submaps.begin(), out.submaps.end(),
-            [](const auto& a, const auto& b) { return a.captured_at_ms < b.captured_at_ms; });
-  for (const auto& s : out.submaps) {
-    auto mesh = (*atlas)->submapMesh(s.id);
-    REQUIRE(mesh.ok());
-    out.meshes.push_back(std::move(*mesh));
-  }
-  return out;
+  return ta::test::storedIn(db);
 }
 
 // A mesh's triangles as their corners' coordinates, each rotated to start
