@@ -53,22 +53,6 @@ std::vector<ta::Scan> flatScans(int n, std::size_t points, std::uint64_t first_i
   return scans;
 }
 
-// A small simulated campaign: scans from sampled rover poses, a flat, a hill
-// and an obstacles one in turn, as `atlas simulate --campaign` picks them.
-std::vector<ta::Scan> campaignScans(int n, std::size_t points) {
-  ta::sim::CampaignParams params;
-  std::vector<ta::Scan> scans;
-  const ta::TerrainClass order[] = {ta::TerrainClass::kFlat, ta::TerrainClass::kHill,
-                                    ta::TerrainClass::kObstacles};
-  for (int i = 0; i < n; ++i) {
-    const auto index = static_cast<std::size_t>(i);
-    auto pose = ta::sim::chooseCampaignPose(ta::test::site(), params, index, order[index % 3]);
-    REQUIRE(pose.ok());
-    scans.push_back(ta::test::simScan(600 + index, pose->x_m, pose->y_m, pose->yaw_deg, points));
-  }
-  return scans;
-}
-
 }  // namespace
 
 // Tests not about levels of detail pass --no-levels: they cost about ten
@@ -79,20 +63,23 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
   const std::string admin = ta::test::addToken((dir.path() / "atlas.db").string(), "ground-admin",
                                                ta::storage::Role::kAdmin);
   ta::test::AtlasdProcess server(kAtlasd, (dir.path() / "atlas.db").string());
-  ta::test::HttpClient client(server.port(), admin);
   // Pushed as the rover does, with its own token; read back as an admin.
   const std::string rover = ta::test::addToken((dir.path() / "atlas.db").string(), "sim-rover-1",
                                                ta::storage::Role::kRover);
   ta::test::HttpClient rover_link(server.port(), rover);
   // Three scans of the flat area (for the elevation check) and a campaign.
   auto scans = flatScans(3, 6000);
-  for (auto& scan : campaignScans(6, 6000)) scans.push_back(std::move(scan));
+  for (auto& scan : ta::test::campaignScans(6, 6000, 600)) scans.push_back(std::move(scan));
   for (const auto& scan : scans) {
     const auto r = push(rover_link, scan);
     INFO(r.body);
     REQUIRE(r.status == 202);
     CHECK(r.header("Location") == "/v1/scans/" + scan.meta.scan_id.str());
   }
+  // The admin connects now: a connection that sends no request within the
+  // server's pending-header timeout (3 s from accept) is closed, and the
+  // pushes can take longer than that on a loaded machine.
+  ta::test::HttpClient client(server.port(), admin);
   std::vector<std::int64_t> submaps;
   for (const auto& scan : scans) {
     const auto record = awaitScan(client, scan.meta.scan_id);
@@ -101,9 +88,17 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
     submaps.push_back(record["submap_id"].get<std::int64_t>());
   }
 
-  // The meshing pool's work shows in the metrics.
-  const auto metrics = client.request("GET", "/metrics");
-  REQUIRE(metrics.status == 200);
+  // The meshing pool's work shows in the metrics. A worker counts a scan
+  // just after its commit, which a reader may see first: wait (bounded).
+  ta::test::HttpReply metrics;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  do {
+    metrics = client.request("GET", "/metrics");
+    REQUIRE(metrics.status == 200);
+    if (metrics.body.find("ta_ingest_scans_total{outcome=\"stored\"} 9") != std::string::npos)
+      break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  } while (std::chrono::steady_clock::now() < deadline);
   CHECK_THAT(metrics.body, Catch::Contains("ta_ingest_scans_total{outcome=\"stored\"} 9"));
   CHECK_THAT(metrics.body, Catch::Contains("ta_meshing_stage_seconds_count{stage=\"decimate\"} 9"));
   CHECK_THAT(metrics.body,

@@ -116,21 +116,6 @@ class Worker {
   std::thread reader_;
 };
 
-// A small simulated campaign: flat, hill and obstacles scans in turn.
-std::vector<ta::Scan> campaignScans(int n, std::size_t points) {
-  ta::sim::CampaignParams params;
-  std::vector<ta::Scan> scans;
-  const ta::TerrainClass order[] = {ta::TerrainClass::kFlat, ta::TerrainClass::kHill,
-                                    ta::TerrainClass::kObstacles};
-  for (int i = 0; i < n; ++i) {
-    const auto index = static_cast<std::size_t>(i);
-    auto pose = ta::sim::chooseCampaignPose(ta::test::site(), params, index, order[index % 3]);
-    REQUIRE(pose.ok());
-    scans.push_back(ta::test::simScan(700 + index, pose->x_m, pose->y_m, pose->yaw_deg, points));
-  }
-  return scans;
-}
-
 }  // namespace
 
 TEST_CASE(
@@ -167,7 +152,7 @@ TEST_CASE(
   INFO("killed worker said:\n" << victim_log);
   CHECK(victim_log.find("stored scan=" + big.meta.scan_id.str()) == std::string::npos);
 
-  const auto campaign = campaignScans(6, 6000);
+  const auto campaign = ta::test::campaignScans(6, 6000, 700);
   for (const auto& scan : campaign) REQUIRE(push(client, scan).status == 202);
   std::vector<ta::Scan> all = campaign;
   all.push_back(big);
@@ -210,7 +195,7 @@ TEST_CASE(
   ta::test::AtlasdProcess server(
       kAtlasd, db, {"--mesh-workers", "0", "--ingest-queue-limit", "2", "--no-levels"});
   ta::test::HttpClient client(server.port(), admin);
-  const auto scans = campaignScans(4, 3000);
+  const auto scans = ta::test::campaignScans(4, 3000, 700);
   REQUIRE(push(client, scans[0]).status == 202);
   REQUIRE(push(client, scans[1]).status == 202);
   const auto refused = push(client, scans[2]);

@@ -9,8 +9,10 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "ta/meshing/pipeline.hpp"
+#include "ta/sim/campaign.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
 #include "ta/storage/atlas.hpp"
@@ -45,6 +47,22 @@ inline Scan simScan(std::uint64_t index, double x, double y, double yaw_deg,
   auto s = sim::simulateScan(site(), request, lidar);
   REQUIRE(s.ok());
   return std::move(s->scan);
+}
+
+// A small simulated campaign: scans from sampled rover poses, a flat, a hill
+// and an obstacles one in turn, as `atlas simulate --campaign` picks them;
+// scan i has simScan index first_index + i.
+inline std::vector<Scan> campaignScans(int n, std::size_t points, std::uint64_t first_index) {
+  sim::CampaignParams params;
+  std::vector<Scan> scans;
+  const TerrainClass order[] = {TerrainClass::kFlat, TerrainClass::kHill, TerrainClass::kObstacles};
+  for (int i = 0; i < n; ++i) {
+    const auto index = static_cast<std::size_t>(i);
+    auto pose = sim::chooseCampaignPose(site(), params, index, order[index % 3]);
+    REQUIRE(pose.ok());
+    scans.push_back(simScan(first_index + index, pose->x_m, pose->y_m, pose->yaw_deg, points));
+  }
+  return scans;
 }
 
 inline ScanId idOf(std::uint64_t n) {

@@ -11,9 +11,26 @@ namespace http = boost::beast::http;
 
 struct HttpClient::Impl {
   boost::asio::io_context ioc;
+  boost::asio::ip::tcp::endpoint endpoint;
   boost::asio::ip::tcp::socket socket{ioc};
   boost::beast::flat_buffer buffer;
   std::vector<std::pair<std::string, std::string>> defaults;
+  bool sent = false;  // a request went out on this connection
+
+  // Whether the server has closed the connection already, without waiting.
+  bool closedNow() {
+    boost::beast::error_code ec;
+    socket.non_blocking(true, ec);
+    char c;
+    const std::size_t n = socket.read_some(boost::asio::buffer(&c, 1), ec);
+    socket.non_blocking(false);
+    if (n == 1) {
+      auto into = buffer.prepare(1);
+      *static_cast<char*>(into.data()) = c;
+      buffer.commit(1);
+    }
+    return ec == boost::asio::error::eof || ec == boost::asio::error::connection_reset;
+  }
 };
 
 std::string HttpReply::header(const std::string& name) const {
@@ -24,8 +41,8 @@ std::string HttpReply::header(const std::string& name) const {
 }
 
 HttpClient::HttpClient(unsigned short port) : impl_(std::make_unique<Impl>()) {
-  const boost::asio::ip::tcp::endpoint ep(boost::asio::ip::make_address("127.0.0.1"), port);
-  impl_->socket.connect(ep);
+  impl_->endpoint = {boost::asio::ip::make_address("127.0.0.1"), port};
+  impl_->socket.connect(impl_->endpoint);
 }
 
 HttpClient::HttpClient(unsigned short port, const std::string& bearer) : HttpClient(port) {
@@ -47,11 +64,21 @@ HttpReply HttpClient::request(const std::string& method, const std::string& targ
   for (const auto& [k, v] : headers) req.set(k, v);
   req.body() = body;
   req.prepare_payload();
+  // The server closes a connection whose first request does not come within
+  // its pending-header timeout (3 s from accept); a test that connected and
+  // then spent longer making its data gets a new connection for it.
+  if (!impl_->sent && impl_->closedNow()) {
+    impl_->socket.close();
+    impl_->buffer.clear();
+    impl_->socket.connect(impl_->endpoint);
+  }
+  impl_->sent = true;
   http::write(impl_->socket, req);
   return read();
 }
 
 void HttpClient::sendRaw(const std::string& bytes) {
+  impl_->sent = true;
   boost::asio::write(impl_->socket, boost::asio::buffer(bytes));
 }
 

@@ -35,6 +35,8 @@ class HttpClient {
   void setDefaultHeader(const std::string& name, const std::string& value);
 
   // One request on this connection and its reply (throws on I/O errors).
+  // Before the first request, a connection the server closed meanwhile (its
+  // pending-header timeout) is opened again.
   HttpReply request(const std::string& method, const std::string& target,
                     const std::string& body = {},
                     const std::vector<std::pair<std::string, std::string>>& headers = {});
