@@ -108,7 +108,7 @@ TEMPLATE_TEST_CASE("values bound by index read back alike on both backends", "[p
   CHECK(q->columnText(1) == std::to_string(-(1LL << 62)));
   CHECK(q->columnDouble(2) == 0.1 + 0.2);  // every bit
   CHECK(q->columnBlob(3) == blob);
-  CHECK(q->columnInt(4) == -(1LL << 63));
+  CHECK(q->columnInt(4) == std::numeric_limits<std::int64_t>::min());
   CHECK(q->columnInt(5) == 256);
   REQUIRE(*q->step());
   CHECK(q->columnIsNull(1));
