@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <optional>
 #include <set>
 #include <string>
@@ -78,6 +79,18 @@ class Lines {
       if (line->rfind(prefix, 0) == 0) --count;
     }
     return true;
+  }
+
+  // Reads until a line starting with any of `prefixes`; false if none came
+  // in time.
+  bool untilAny(std::initializer_list<std::string> prefixes) {
+    const auto deadline = std::chrono::steady_clock::now() + kDeadline;
+    while (auto line = next(deadline)) {
+      for (const auto& p : prefixes) {
+        if (line->rfind(p, 0) == 0) return true;
+      }
+    }
+    return false;
   }
 
   // Everything read so far, for INFO.
@@ -157,7 +170,13 @@ TEST_CASE(
   server = std::make_unique<AtlasdProcess>(ta::test::kAtlasd, db,
                                            std::vector<std::string>{"--mesh-workers", "1"});
   proxy.setUpstream(server->port());
-  REQUIRE(lines.until("accepted"));
+  // The restarted server hears from the push again: a scan accepted, or
+  // (when every scan was accepted before the kill) one confirmed stored.
+  {
+    const bool heard = lines.untilAny({"accepted", "stored"});
+    INFO(lines.seen());
+    REQUIRE(heard);
+  }
 
   // The push dies too, between two steps, and is started again on its
   // outbox alone: it resumes.
