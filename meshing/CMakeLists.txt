@@ -24,6 +24,7 @@ add_library(ta_core STATIC
   core/src/time.cpp
   core/src/pose.cpp
   core/src/bounds.cpp
+  core/src/number_text.cpp
   core/src/scan.cpp
   core/src/mesh.cpp
   core/src/dem_grid.cpp

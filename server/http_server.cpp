@@ -537,14 +537,7 @@ class Session : public std::enable_shared_from_this<Session> {
     // one budget, so a crowd of them cannot hold the process's memory.
     if (pending_ && res->body().size() > kSmallAnswerBytes &&
         !output_share_.growTo(res->body().size())) {
-      keep_alive_ = false;
-      linger_ = true;
-      auto busy = api::problem(
-          503, "busy",
-          "the server holds as many answers to clients without a token as it may; try again "
-          "shortly, or send a token");
-      busy.headers.emplace_back("Retry-After", "1");
-      return sendResponse(std::move(busy));
+      return sendPendingBusy();
     }
     bytes_ = res->body().size();
     response_ = res;
@@ -552,6 +545,19 @@ class Session : public std::enable_shared_from_this<Session> {
     sent_in_step_ = 0;
     stream_.expires_after(std::chrono::milliseconds(shared_.limits.send_timeout_ms));
     doWrite(keep);
+  }
+
+  // A client without a token whose answer would pass the budget that such
+  // answers share: a 503 instead, and the connection closed after it.
+  void sendPendingBusy() {
+    keep_alive_ = false;
+    linger_ = true;
+    auto busy = api::problem(
+        503, "busy",
+        "the server holds as many answers to clients without a token as it may; try again "
+        "shortly, or send a token");
+    busy.headers.emplace_back("Retry-After", "1");
+    sendResponse(std::move(busy));
   }
 
   // An answer whose body comes in pieces (api::BodyStream): the header,
@@ -571,14 +577,7 @@ class Session : public std::enable_shared_from_this<Session> {
       res->keep_alive(false);
     }
     if (pending_ && !output_share_.growTo(2 * api::kBodyPieceBytes)) {
-      keep_alive_ = false;
-      linger_ = true;
-      auto busy = api::problem(
-          503, "busy",
-          "the server holds as many answers to clients without a token as it may; try again "
-          "shortly, or send a token");
-      busy.headers.emplace_back("Retry-After", "1");
-      return sendResponse(std::move(busy));
+      return sendPendingBusy();
     }
     bytes_ = 0;
     body_stream_ = std::move(body);

@@ -20,6 +20,7 @@
 #include "command.hpp"
 #include "progress.hpp"
 #include "ta/cli/options.hpp"
+#include "ta/core/number_text.hpp"
 #include "ta/core/time.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/geo/raster_io.hpp"
@@ -273,19 +274,13 @@ std::string csvText(const std::string& s) {
   return out + "\"";
 }
 
-std::string fullPrecision(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
 template <typename T>
 std::string joined(const std::vector<T>& values) {
   std::string out;
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (i > 0) out += ';';
     if constexpr (std::is_floating_point_v<T>)
-      out += fullPrecision(values[i]);
+      out += ta::exactNumber(values[i]);
     else
       out += std::to_string(values[i]);
   }
@@ -306,45 +301,45 @@ std::vector<std::pair<std::string_view, std::string>> statsRow(const storage::Su
       {"created_at_ms", std::to_string(s.created_at_ms)},
       {"updated_at_ms", std::to_string(s.updated_at_ms)},
       {"software", csvText(s.software)},
-      {"tx_m", fullPrecision(s.T_WS.translation_m.x())},
-      {"ty_m", fullPrecision(s.T_WS.translation_m.y())},
-      {"tz_m", fullPrecision(s.T_WS.translation_m.z())},
-      {"qw", fullPrecision(s.T_WS.rotation.w())},
-      {"qx", fullPrecision(s.T_WS.rotation.x())},
-      {"qy", fullPrecision(s.T_WS.rotation.y())},
-      {"qz", fullPrecision(s.T_WS.rotation.z())},
+      {"tx_m", ta::exactNumber(s.T_WS.translation_m.x())},
+      {"ty_m", ta::exactNumber(s.T_WS.translation_m.y())},
+      {"tz_m", ta::exactNumber(s.T_WS.translation_m.z())},
+      {"qw", ta::exactNumber(s.T_WS.rotation.w())},
+      {"qx", ta::exactNumber(s.T_WS.rotation.x())},
+      {"qy", ta::exactNumber(s.T_WS.rotation.y())},
+      {"qz", ta::exactNumber(s.T_WS.rotation.z())},
       {"sensor_model", csvText(s.sensor.model)},
-      {"mast_height_m", fullPrecision(s.sensor.mast_height_m)},
-      {"hfov_deg", fullPrecision(s.sensor.hfov_deg)},
-      {"vfov_deg", fullPrecision(s.sensor.vfov_deg)},
-      {"max_range_m", fullPrecision(s.sensor.max_range_m)},
-      {"min_x_m", fullPrecision(s.box_w.min_m.x())},
-      {"min_y_m", fullPrecision(s.box_w.min_m.y())},
-      {"min_z_m", fullPrecision(s.box_w.min_m.z())},
-      {"max_x_m", fullPrecision(s.box_w.max_m.x())},
-      {"max_y_m", fullPrecision(s.box_w.max_m.y())},
-      {"max_z_m", fullPrecision(s.box_w.max_m.z())},
+      {"mast_height_m", ta::exactNumber(s.sensor.mast_height_m)},
+      {"hfov_deg", ta::exactNumber(s.sensor.hfov_deg)},
+      {"vfov_deg", ta::exactNumber(s.sensor.vfov_deg)},
+      {"max_range_m", ta::exactNumber(s.sensor.max_range_m)},
+      {"min_x_m", ta::exactNumber(s.box_w.min_m.x())},
+      {"min_y_m", ta::exactNumber(s.box_w.min_m.y())},
+      {"min_z_m", ta::exactNumber(s.box_w.min_m.z())},
+      {"max_x_m", ta::exactNumber(s.box_w.max_m.x())},
+      {"max_y_m", ta::exactNumber(s.box_w.max_m.y())},
+      {"max_z_m", ta::exactNumber(s.box_w.max_m.z())},
       {"input_points", std::to_string(c.input_points)},
       {"retained_points", std::to_string(c.retained_points)},
       {"vertices_full", std::to_string(c.vertices_full)},
       {"triangles_full", std::to_string(c.triangles_full)},
       {"vertices", std::to_string(c.vertices)},
       {"triangles", std::to_string(c.triangles)},
-      {"target_ratio", fullPrecision(s.target_ratio)},
-      {"max_error_m", fullPrecision(s.max_error_m)},
-      {"achieved_ratio", fullPrecision(s.achieved_ratio)},
-      {"measured_error_m", fullPrecision(s.measured_error_m)},
-      {"point_error_m", fullPrecision(s.point_error_m)},
+      {"target_ratio", ta::exactNumber(s.target_ratio)},
+      {"max_error_m", ta::exactNumber(s.max_error_m)},
+      {"achieved_ratio", ta::exactNumber(s.achieved_ratio)},
+      {"measured_error_m", ta::exactNumber(s.measured_error_m)},
+      {"point_error_m", ta::exactNumber(s.point_error_m)},
       // Empty when unknown ("one-way only"), as a class never given.
-      {"surface_error_m", s.surface_error_m ? fullPrecision(*s.surface_error_m) : ""},
+      {"surface_error_m", s.surface_error_m ? ta::exactNumber(*s.surface_error_m) : ""},
       {"mesh_bytes", std::to_string(s.mesh_bytes)},
       {"position_bits", std::to_string(s.position_bits)},
-      {"quantization_error_m", fullPrecision(s.quantization_error_m)},
+      {"quantization_error_m", ta::exactNumber(s.quantization_error_m)},
   };
   for (const meshing::StatisticField& f : meshing::kStatisticFields) {
-    r.push_back({f.name, fullPrecision(st.*f.member)});
+    r.push_back({f.name, ta::exactNumber(st.*f.member)});
   }
-  r.push_back({"slope_bin_deg", fullPrecision(st.slope_histogram.bin_deg)});
+  r.push_back({"slope_bin_deg", ta::exactNumber(st.slope_histogram.bin_deg)});
   r.push_back({"slope_histogram_counts", joined(st.slope_histogram.counts)});
   r.push_back({"slope_histogram_area_fraction", joined(st.slope_histogram.area_fraction)});
   r.push_back({"slope_histogram_full_counts", joined(st.slope_histogram_full.counts)});
@@ -352,9 +347,9 @@ std::vector<std::pair<std::string_view, std::string>> statsRow(const storage::Su
       {"slope_histogram_full_area_fraction", joined(st.slope_histogram_full.area_fraction)});
   const auto& k = s.classification;
   r.push_back({"terrain_class", k ? terrainClassName(k->terrain_class) : ""});
-  r.push_back({"p_flat", k ? fullPrecision(k->probability[0]) : ""});
-  r.push_back({"p_hill", k ? fullPrecision(k->probability[1]) : ""});
-  r.push_back({"p_obstacles", k ? fullPrecision(k->probability[2]) : ""});
+  r.push_back({"p_flat", k ? ta::exactNumber(k->probability[0]) : ""});
+  r.push_back({"p_hill", k ? ta::exactNumber(k->probability[1]) : ""});
+  r.push_back({"p_obstacles", k ? ta::exactNumber(k->probability[2]) : ""});
   r.push_back({"model_version", k ? std::to_string(k->model_version) : ""});
   return r;
 }

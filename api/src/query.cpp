@@ -31,18 +31,6 @@ std::string quoteInput(std::string_view text) {
   return out;
 }
 
-std::string exactNumber(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
-std::string shortNumber(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
 Result<std::string> percentDecode(std::string_view text, const std::string& where) {
   std::string out;
   out.reserve(text.size());

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "ta/core/ids.hpp"
+#include "ta/core/number_text.hpp"
 #include "ta/core/result.hpp"
 
 namespace ta::api {
@@ -34,10 +35,10 @@ Result<std::string> percentDecode(std::string_view text, const std::string& wher
 // At most 60 characters of user input, quoted, for error details.
 std::string quoteInput(std::string_view text);
 
-// `v` in as many digits as read back to it (%.17g), for keys.
-std::string exactNumber(double v);
-// `v` in nine significant digits (%.9g), for messages and metrics.
-std::string shortNumber(double v);
+// Numbers as text (ta/core/number_text.hpp): exact for keys, short for
+// messages and metrics.
+using ta::exactNumber;
+using ta::shortNumber;
 
 // The decoded parameters of a query string ("a=1&b=2", without the "?"), in
 // order. A name appears at most once; a parameter without "=" has an empty

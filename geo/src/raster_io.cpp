@@ -15,6 +15,8 @@
 #include <mutex>
 #include <system_error>
 
+#include "ta/core/number_text.hpp"
+
 namespace ta::geo {
 namespace {
 
@@ -43,12 +45,6 @@ struct DatasetCloser {
   void operator()(GDALDataset* d) const { GDALClose(d); }
 };
 using DatasetPtr = std::unique_ptr<GDALDataset, DatasetCloser>;
-
-std::string shortNumber(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
 
 // The CRS for a site-frame raster (raster_io.hpp): W's PROJ-made CRS when
 // the atlas has a site, else a local engineering frame.

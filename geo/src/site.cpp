@@ -14,6 +14,8 @@
 #include <utility>
 #include <vector>
 
+#include "ta/core/number_text.hpp"
+
 namespace ta::geo {
 namespace {
 
@@ -45,12 +47,6 @@ std::string lastProjError(PJ_CONTEXT* ctx) {
 std::string number(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
-
-std::string exactNumber(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
 }
 

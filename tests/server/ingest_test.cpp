@@ -14,7 +14,7 @@
 #include "support/atlasd_process.hpp"
 #include "support/glb_reader.hpp"
 #include "support/http_client.hpp"
-#include "support/scan_push.hpp"
+#include "support/scan_http.hpp"
 #include "support/temp_dir.hpp"
 #include "support/tokens.hpp"
 #include "ta/formats/ply.hpp"
@@ -24,24 +24,9 @@ using nlohmann::json;
 
 namespace {
 
+using ta::test::awaitScan;
 using ta::test::kAtlasd;
-
-ta::test::HttpReply push(ta::test::HttpClient& client, const ta::Scan& scan) {
-  return client.request("PUT", "/v1/scans/" + scan.meta.scan_id.str(), ta::test::scanPushBody(scan),
-                        {{"Content-Type", ta::test::formContentType()}});
-}
-
-// Waits (long polls) until the scan is done or failed; its record.
-json awaitScan(ta::test::HttpClient& client, const ta::ScanId& id) {
-  for (int i = 0; i < 20; ++i) {
-    const auto r = client.request("GET", "/v1/scans/" + id.str() + "?wait_ms=30000");
-    REQUIRE(r.status == 200);
-    auto body = json::parse(r.body);
-    if (body["status"] == "done" || body["status"] == "failed") return body;
-  }
-  FAIL("scan " << id.str() << " was not processed in 10 minutes");
-  return {};
-}
+using ta::test::pushScan;
 
 // Simulated scans on the flat area, 2 m apart, facing east.
 std::vector<ta::Scan> flatScans(int n, std::size_t points, std::uint64_t first_index = 100) {
@@ -71,7 +56,7 @@ TEST_CASE("scans pushed over HTTP are meshed into submaps that queries and downl
   auto scans = flatScans(3, 6000);
   for (auto& scan : ta::test::campaignScans(6, 6000, 600)) scans.push_back(std::move(scan));
   for (const auto& scan : scans) {
-    const auto r = push(rover_link, scan);
+    const auto r = pushScan(rover_link, scan);
     INFO(r.body);
     REQUIRE(r.status == 202);
     CHECK(r.header("Location") == "/v1/scans/" + scan.meta.scan_id.str());
@@ -213,10 +198,10 @@ TEST_CASE("a push retried after a dropped connection is stored once") {
                     body.substr(0, body.size() / 2));
   }
   ta::test::HttpClient client(server.port(), admin);
-  const auto first = push(client, scan);
+  const auto first = pushScan(client, scan);
   REQUIRE(first.status == 202);
   // The answer to the retry was lost too: the rover pushes once more.
-  const auto again = push(client, scan);
+  const auto again = pushScan(client, scan);
   CHECK(again.status == 202);
   CHECK(json::parse(again.body)["scan_id"] == scan.meta.scan_id.str());
   awaitScan(client, scan.meta.scan_id);
@@ -234,7 +219,7 @@ TEST_CASE("every scan answered 202 is processed after atlasd is killed and start
   {
     ta::test::AtlasdProcess server(kAtlasd, db, {"--mesh-workers", "1", "--no-levels"});
     ta::test::HttpClient client(server.port(), admin);
-    for (const auto& scan : scans) REQUIRE(push(client, scan).status == 202);
+    for (const auto& scan : scans) REQUIRE(pushScan(client, scan).status == 202);
     // Killed with scans queued and one (likely) half-meshed.
     server.stop(SIGKILL);
   }
@@ -257,7 +242,7 @@ TEST_CASE("SIGTERM during ingest exits 0 and leaves the unmeshed scans queued fo
   {
     ta::test::AtlasdProcess server(kAtlasd, db, {"--mesh-workers", "1", "--no-levels"});
     ta::test::HttpClient client(server.port(), admin);
-    for (const auto& scan : scans) REQUIRE(push(client, scan).status == 202);
+    for (const auto& scan : scans) REQUIRE(pushScan(client, scan).status == 202);
     const int status = server.stop(SIGTERM);
     REQUIRE(WIFEXITED(status));
     CHECK(WEXITSTATUS(status) == 0);
@@ -297,7 +282,7 @@ TEST_CASE("queries keep answering while scans are being meshed") {
     }
   });
   ta::test::HttpClient client(server.port(), admin);
-  for (const auto& scan : scans) REQUIRE(push(client, scan).status == 202);
+  for (const auto& scan : scans) REQUIRE(pushScan(client, scan).status == 202);
   for (const auto& scan : scans) CHECK(awaitScan(client, scan.meta.scan_id)["status"] == "done");
   done = true;
   reader.join();
@@ -321,7 +306,7 @@ TEST_CASE("a full meshing queue answers 503 with Retry-After") {
     for (std::size_t i = 0; i < scans.size(); ++i) {
       pushers.emplace_back([&, i] {
         ta::test::HttpClient client(server.port(), admin);
-        replies[i] = push(client, scans[i]);
+        replies[i] = pushScan(client, scans[i]);
       });
     }
     for (auto& t : pushers) t.join();

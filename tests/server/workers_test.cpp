@@ -19,7 +19,7 @@
 #include "support/atlasd_process.hpp"
 #include "support/child_process.hpp"
 #include "support/http_client.hpp"
-#include "support/scan_push.hpp"
+#include "support/scan_http.hpp"
 #include "support/temp_dir.hpp"
 #include "support/tokens.hpp"
 #include "ta/sim/campaign.hpp"
@@ -30,24 +30,10 @@ using nlohmann::json;
 namespace {
 
 using namespace std::chrono_literals;
+using ta::test::awaitScan;
 using ta::test::kAtlasd;
+using ta::test::pushScan;
 const std::string kAtlas = TA_ATLAS_PATH;
-
-ta::test::HttpReply push(ta::test::HttpClient& client, const ta::Scan& scan) {
-  return client.request("PUT", "/v1/scans/" + scan.meta.scan_id.str(), ta::test::scanPushBody(scan),
-                        {{"Content-Type", ta::test::formContentType()}});
-}
-
-json awaitScan(ta::test::HttpClient& client, const ta::ScanId& id) {
-  for (int i = 0; i < 20; ++i) {
-    const auto r = client.request("GET", "/v1/scans/" + id.str() + "?wait_ms=30000");
-    REQUIRE(r.status == 200);
-    auto body = json::parse(r.body);
-    if (body["status"] == "done" || body["status"] == "failed") return body;
-  }
-  FAIL("scan " << id.str() << " was not processed in 10 minutes");
-  return {};
-}
 
 // An `atlas worker` whose log lines (stdout and stderr) a thread collects as
 // they come, for the test to wait on.
@@ -134,7 +120,7 @@ TEST_CASE(
   // A large scan first, so that whoever claims it is still meshing it when
   // it is killed; then the campaign.
   const ta::Scan big = ta::test::simScan(699, 10, 6, 0, 60000);
-  REQUIRE(push(client, big).status == 202);
+  REQUIRE(pushScan(client, big).status == 202);
   const std::string claimed_big = "claimed scan=" + big.meta.scan_id.str() + " attempt=1";
   std::string line_a, line_b;
   for (int i = 0; i < 600 && line_a.empty() && line_b.empty(); ++i) {
@@ -153,7 +139,7 @@ TEST_CASE(
   CHECK(victim_log.find("stored scan=" + big.meta.scan_id.str()) == std::string::npos);
 
   const auto campaign = ta::test::campaignScans(6, 6000, 700);
-  for (const auto& scan : campaign) REQUIRE(push(client, scan).status == 202);
+  for (const auto& scan : campaign) REQUIRE(pushScan(client, scan).status == 202);
   std::vector<ta::Scan> all = campaign;
   all.push_back(big);
   for (const auto& scan : all) {
@@ -196,9 +182,9 @@ TEST_CASE(
       kAtlasd, db, {"--mesh-workers", "0", "--ingest-queue-limit", "2", "--no-levels"});
   ta::test::HttpClient client(server.port(), admin);
   const auto scans = ta::test::campaignScans(4, 3000, 700);
-  REQUIRE(push(client, scans[0]).status == 202);
-  REQUIRE(push(client, scans[1]).status == 202);
-  const auto refused = push(client, scans[2]);
+  REQUIRE(pushScan(client, scans[0]).status == 202);
+  REQUIRE(pushScan(client, scans[1]).status == 202);
+  const auto refused = pushScan(client, scans[2]);
   CHECK(refused.status == 503);
   CHECK(std::stoi(refused.header("Retry-After")) >= 1);
   // Nothing meshes them in atlasd.
@@ -210,7 +196,7 @@ TEST_CASE(
   // atlasd counts what is pending from the atlas every second.
   int status = 0;
   for (int i = 0; i < 100 && status != 202; ++i) {
-    status = push(client, scans[2]).status;
+    status = pushScan(client, scans[2]).status;
     if (status != 202) std::this_thread::sleep_for(100ms);
   }
   CHECK(status == 202);

@@ -7,8 +7,6 @@
 // request's header is in (a busy server's 503 before the body). Integration
 // tests only.
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -22,25 +20,16 @@
 #include <thread>
 #include <vector>
 
+#include "support/loopback.hpp"
+
 namespace ta::test {
 
 class TcpProxy {
  public:
   explicit TcpProxy(unsigned short upstream_port) : upstream_(upstream_port) {
-    listen_fd_ = socket(AF_INET, SOCK_STREAM, 0);
-    if (listen_fd_ < 0) throw std::runtime_error("proxy: socket failed");
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    addr.sin_port = 0;
-    socklen_t len = sizeof addr;
-    if (bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 ||
-        listen(listen_fd_, 64) != 0 ||
-        getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len) != 0) {
-      close(listen_fd_);
-      throw std::runtime_error("proxy: cannot listen on loopback");
-    }
-    port_ = ntohs(addr.sin_port);
+    const LoopbackListener listener = listenOnLoopback("proxy");
+    listen_fd_ = listener.fd;
+    port_ = listener.port;
     acceptor_ = std::thread([this] { acceptLoop(); });
   }
 
@@ -83,9 +72,7 @@ class TcpProxy {
  private:
   void acceptLoop() {
     while (!stop_) {
-      pollfd p{listen_fd_, POLLIN, 0};
-      if (poll(&p, 1, 20) <= 0) continue;
-      const int client = accept(listen_fd_, nullptr, nullptr);
+      const int client = acceptSoon(listen_fd_);
       if (client < 0) continue;
       ++connections_;
       std::lock_guard lock(mu_);
@@ -107,17 +94,6 @@ class TcpProxy {
       }
       links_.emplace_back([this, client, limit] { relay(client, limit); });
     }
-  }
-
-  int connectUpstream() const {
-    const int fd = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    addr.sin_port = htons(upstream_);
-    if (fd >= 0 && connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0) return fd;
-    if (fd >= 0) close(fd);
-    return -1;
   }
 
   static bool writeAll(int fd, const char* data, std::size_t n) {
@@ -149,7 +125,7 @@ class TcpProxy {
 
   // Both ways until either side closes, the cut, or the proxy stops.
   void relay(int client, std::size_t limit) {
-    const int server = connectUpstream();
+    const int server = connectToLoopback(upstream_);
     if (server < 0) {
       close(client);  // the server is down: the client sees the link drop
       return;

@@ -6,8 +6,6 @@
 // certificate's PEM is what a client is given as its CA file. Integration
 // tests only.
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <openssl/err.h>
 #include <openssl/pem.h>
 #include <openssl/ssl.h>
@@ -26,6 +24,8 @@
 #include <utility>
 #include <vector>
 
+#include "support/loopback.hpp"
+
 namespace ta::test {
 
 class TlsFront {
@@ -36,16 +36,9 @@ class TlsFront {
     if (!ctx_ || SSL_CTX_use_certificate(ctx_, cert_) != 1 ||
         SSL_CTX_use_PrivateKey(ctx_, key_) != 1)
       throw std::runtime_error("tls front: cannot set up the TLS context");
-    listen_fd_ = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    socklen_t len = sizeof addr;
-    if (listen_fd_ < 0 || bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 ||
-        listen(listen_fd_, 64) != 0 ||
-        getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len) != 0)
-      throw std::runtime_error("tls front: cannot listen on loopback");
-    port_ = ntohs(addr.sin_port);
+    const LoopbackListener listener = listenOnLoopback("tls front");
+    listen_fd_ = listener.fd;
+    port_ = listener.port;
     acceptor_ = std::thread([this] { acceptLoop(); });
   }
 
@@ -105,24 +98,11 @@ class TlsFront {
 
   void acceptLoop() {
     while (!stop_) {
-      pollfd p{listen_fd_, POLLIN, 0};
-      if (poll(&p, 1, 20) <= 0) continue;
-      const int client = accept(listen_fd_, nullptr, nullptr);
+      const int client = acceptSoon(listen_fd_);
       if (client < 0) continue;
       std::lock_guard lock(mu_);
       links_.emplace_back([this, client] { relay(client); });
     }
-  }
-
-  int connectUpstream() const {
-    const int fd = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    addr.sin_port = htons(upstream_);
-    if (fd >= 0 && connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0) return fd;
-    if (fd >= 0) close(fd);
-    return -1;
   }
 
   // The handshake, then both ways until either side closes or the front stops.
@@ -131,7 +111,7 @@ class TlsFront {
     setsockopt(client, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
     SSL* ssl = SSL_new(ctx_);
     SSL_set_fd(ssl, client);
-    const int server = SSL_accept(ssl) == 1 ? connectUpstream() : -1;
+    const int server = SSL_accept(ssl) == 1 ? connectToLoopback(upstream_) : -1;
     if (server < 0) ++failed_handshakes_;
     char buf[16384];
     bool open = server >= 0;

@@ -15,6 +15,7 @@
 #include "support/bag_writer.hpp"
 #include "support/sanitized.hpp"
 #include "support/temp_dir.hpp"
+#include "ta/core/number_text.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/meshing/statistics_fields.hpp"
 #include "ta/sim/campaign.hpp"
@@ -29,12 +30,6 @@ namespace {
 constexpr std::chrono::seconds kBagCliTimeout{180};
 constexpr std::size_t kBagScanPoints = ta::test::kSanitized ? 1500 : 3000;
 
-std::string number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
 using ta::test::Stored;
 using ta::test::storedIn;
 
@@ -48,13 +43,13 @@ std::vector<std::string> bagFlags(const ta::SensorInfo& sensor, const std::strin
           "--sensor-model",
           sensor.model,
           "--hfov-deg",
-          number(sensor.hfov_deg),
+          ta::exactNumber(sensor.hfov_deg),
           "--vfov-deg",
-          number(sensor.vfov_deg),
+          ta::exactNumber(sensor.vfov_deg),
           "--mast-height-m",
-          number(sensor.mast_height_m),
+          ta::exactNumber(sensor.mast_height_m),
           "--sensor-max-range-m",
-          number(sensor.max_range_m)};
+          ta::exactNumber(sensor.max_range_m)};
 }
 
 ta::test::Run ingestBag(const std::filesystem::path& bag, const std::string& db,

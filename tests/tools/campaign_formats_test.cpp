@@ -27,6 +27,7 @@
 #include "support/point_writers.hpp"
 #include "support/sanitized.hpp"
 #include "support/temp_dir.hpp"
+#include "ta/core/number_text.hpp"
 #include "ta/formats/files.hpp"
 #include "ta/meshing/statistics_fields.hpp"
 #include "ta/sim/campaign.hpp"
@@ -42,12 +43,6 @@ constexpr std::chrono::seconds kCampaignFormatsTimeout{180};
 constexpr std::size_t kCampaignScans = 3;
 constexpr std::size_t kCampaignScanPoints = ta::test::kSanitized ? 1500 : 3000;
 constexpr double kLasScaleM = 0.0001;  // 0.1 mm, finer than any rover LIDAR's noise
-
-std::string numberText(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 std::vector<Eigen::Vector3d> pointsIn(const ta::PointCloud& cloud, const ta::Pose& T) {
   std::vector<Eigen::Vector3d> out;
@@ -172,9 +167,10 @@ TEST_CASE(
   const Stored from_bag = ingestInto(
       bag, (d / "bag.db").string(),
       {"--topic", "/points", "--pose-topic", "/pose", "--rover-id", meta.rover_id, "--sensor-model",
-       meta.sensor.model, "--hfov-deg", numberText(meta.sensor.hfov_deg), "--vfov-deg",
-       numberText(meta.sensor.vfov_deg), "--mast-height-m", numberText(meta.sensor.mast_height_m),
-       "--sensor-max-range-m", numberText(meta.sensor.max_range_m)});
+       meta.sensor.model, "--hfov-deg", ta::exactNumber(meta.sensor.hfov_deg), "--vfov-deg",
+       ta::exactNumber(meta.sensor.vfov_deg), "--mast-height-m",
+       ta::exactNumber(meta.sensor.mast_height_m), "--sensor-max-range-m",
+       ta::exactNumber(meta.sensor.max_range_m)});
   for (const Stored* s : {&pcd, &las, &from_bag}) REQUIRE(s->submaps.size() == kCampaignScans);
 
   for (std::size_t i = 0; i < kCampaignScans; ++i) {

@@ -129,6 +129,22 @@ std::unique_ptr<ChildProcess> startPush(std::vector<std::string> args) {
   return std::make_unique<ChildProcess>(TA_ATLAS_PATH, args);
 }
 
+// A campaign of `n` scans on disk, an atlas with a rover's token, and an
+// atlasd with one mesh worker on it: what most tests here start from.
+struct PushSite {
+  explicit PushSite(std::size_t n)
+      : scans(dir.path() / "scans"),
+        ids(writeCampaign(scans, n)),
+        db((dir.path() / "atlas.db").string()),
+        token(ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover)),
+        server(ta::test::kAtlasd, db, {"--mesh-workers", "1"}) {}
+  ta::test::TempDir dir;
+  std::filesystem::path scans;
+  std::vector<ta::ScanId> ids;
+  std::string db, token;
+  AtlasdProcess server;
+};
+
 std::string url(unsigned short port) {
   return "http://127.0.0.1:" + std::to_string(port);
 }
@@ -266,25 +282,20 @@ std::string busyAnswer(const std::string& retry_after) {
 TEST_CASE(
     "atlas push waits the Retry-After of a 503 before it tries again, past its own backoff, and "
     "its backoff when there is none") {
-  ta::test::TempDir dir;
-  const auto scans = dir.path() / "scans";
-  const auto ids = writeCampaign(scans, 1);
-  const std::string db = (dir.path() / "atlas.db").string();
-  const std::string token = ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
-  AtlasdProcess server(ta::test::kAtlasd, db, {"--mesh-workers", "1"});
-  TcpProxy proxy(server.port());
+  PushSite site(1);
+  TcpProxy proxy(site.server.port());
   proxy.answerNext({busyAnswer("2"), busyAnswer("")});
   // --max-backoff-s 0.3 (startPush): only the Retry-After makes it wait 2 s.
-  auto push = startPush({scans.string(), "--url", url(proxy.port()), "--token", token});
+  auto push = startPush({site.scans.string(), "--url", url(proxy.port()), "--token", site.token});
   Lines lines(push->out());
-  REQUIRE(lines.until("stored " + ids[0].str()));
+  REQUIRE(lines.until("stored " + site.ids[0].str()));
   INFO(lines.seen());
   CHECK(exitStatus(push->wait()) == 0);
   const auto at = proxy.acceptedAt();
   REQUIRE(at.size() >= 3);
   CHECK(at[1] - at[0] >= 2s);
   CHECK(at[2] - at[1] < 2s);
-  const std::string retry = "retry " + ids[0].str() + " in ";
+  const std::string retry = "retry " + site.ids[0].str() + " in ";
   const auto first = lines.seen().find(retry);
   REQUIRE(first != std::string::npos);
   const double first_s = std::stod(lines.seen().substr(first + retry.size()));
@@ -299,35 +310,30 @@ TEST_CASE(
 TEST_CASE(
     "atlas push sends over https to a server whose self-signed certificate --cacert trusts, and "
     "without it retries naming the certificate") {
-  ta::test::TempDir dir;
-  const auto scans = dir.path() / "scans";
-  const auto ids = writeCampaign(scans, 1);
-  const std::string db = (dir.path() / "atlas.db").string();
-  const std::string token = ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
-  AtlasdProcess server(ta::test::kAtlasd, db, {"--mesh-workers", "1"});
-  ta::test::TlsFront front(server.port());
-  const auto ca = dir.path() / "ca.pem";
+  PushSite site(1);
+  ta::test::TlsFront front(site.server.port());
+  const auto ca = site.dir.path() / "ca.pem";
   REQUIRE(ta::formats::writeFileBytes(ca, front.certificatePem()).ok());
   const std::string https = "https://127.0.0.1:" + std::to_string(front.port());
-  const std::string outbox = (dir.path() / "outbox.sqlite").string();
+  const std::string outbox = (site.dir.path() / "outbox.sqlite").string();
 
   // The system's CAs do not know it: the handshake fails, the scan waits.
   auto untrusted =
-      startPush({scans.string(), "--url", https, "--token", token, "--outbox", outbox});
+      startPush({site.scans.string(), "--url", https, "--token", site.token, "--outbox", outbox});
   Lines refused(untrusted->out());
-  REQUIRE(refused.until("retry " + ids[0].str()));
+  REQUIRE(refused.until("retry " + site.ids[0].str()));
   INFO(refused.seen());
   CHECK_THAT(refused.seen(), Catch::Contains("certificate"));
   CHECK(exitStatus(untrusted->stop(SIGTERM)) == 1);  // stopped with a scan left
   CHECK(front.failedHandshakes() >= 1);
 
-  auto trusted =
-      startPush({"--url", https, "--token", token, "--outbox", outbox, "--cacert", ca.string()});
+  auto trusted = startPush(
+      {"--url", https, "--token", site.token, "--outbox", outbox, "--cacert", ca.string()});
   Lines lines(trusted->out());
-  REQUIRE(lines.until("stored " + ids[0].str()));
+  REQUIRE(lines.until("stored " + site.ids[0].str()));
   INFO(lines.seen());
   CHECK(exitStatus(trusted->wait()) == 0);
-  auto atlas = ta::storage::Atlas::open(db);
+  auto atlas = ta::storage::Atlas::open(site.db);
   REQUIRE(atlas.ok());
   auto summary = (*atlas)->summary();
   REQUIRE(summary.ok());
@@ -335,33 +341,29 @@ TEST_CASE(
 }
 
 TEST_CASE("atlas push keeps a scan the server answers 409 (same id, other content) as failed") {
-  ta::test::TempDir dir;
-  const auto scans = dir.path() / "scans";
-  const auto ids = writeCampaign(scans, 1);
-  const std::string db = (dir.path() / "atlas.db").string();
-  const std::string token = ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
-  AtlasdProcess server(ta::test::kAtlasd, db, {"--mesh-workers", "1"});
+  PushSite site(1);
 
-  auto first = startPush({scans.string(), "--url", url(server.port()), "--token", token});
+  auto first =
+      startPush({site.scans.string(), "--url", url(site.server.port()), "--token", site.token});
   CHECK(exitStatus(first->wait()) == 0);
 
   // The same sidecar (so the same id) over other points, from a new outbox.
-  auto points = ta::formats::readPointFile(scans / "scan_000.ply");
+  auto points = ta::formats::readPointFile(site.scans / "scan_000.ply");
   REQUIRE(points.ok());
   points->points_s.pop_back();
   REQUIRE(ta::formats::writeFileBytes(
-              scans / "scan_000.ply",
+              site.scans / "scan_000.ply",
               ta::formats::writePly(*points, ta::formats::PlyEncoding::kBinaryLittleEndian))
               .ok());
-  const std::string outbox = (dir.path() / "other.sqlite").string();
-  auto again = startPush(
-      {scans.string(), "--url", url(server.port()), "--token", token, "--outbox", outbox});
+  const std::string outbox = (site.dir.path() / "other.sqlite").string();
+  auto again = startPush({site.scans.string(), "--url", url(site.server.port()), "--token",
+                          site.token, "--outbox", outbox});
   Lines lines(again->out());
-  REQUIRE(lines.until("failed " + ids[0].str() + ": HTTP 409"));
+  REQUIRE(lines.until("failed " + site.ids[0].str() + ": HTTP 409"));
   CHECK(exitStatus(again->wait()) == 1);
   const auto status = ta::test::runAtlas({"push", "--status", "--outbox", outbox}, kDeadline);
   CHECK_THAT(status.output, Catch::Contains(": 0 queued, 0 accepted, 1 failed\n"));
-  CHECK_THAT(status.output, Catch::Contains("failed " + ids[0].str()));
+  CHECK_THAT(status.output, Catch::Contains("failed " + site.ids[0].str()));
   CHECK_THAT(status.output, Catch::Contains("already pushed with other content"));
 }
 
@@ -403,14 +405,9 @@ TEST_CASE(
 }
 
 TEST_CASE("a token the server refuses (401) stops atlas push and leaves the outbox as it was") {
-  ta::test::TempDir dir;
-  const auto scans = dir.path() / "scans";
-  const auto ids = writeCampaign(scans, 1);
-  const std::string db = (dir.path() / "atlas.db").string();
-  ta::test::addToken(db, "sim-rover-1", ta::storage::Role::kRover);
-  AtlasdProcess server(ta::test::kAtlasd, db, {"--mesh-workers", "1"});
-  auto push = startPush(
-      {scans.string(), "--url", url(server.port()), "--token", "ta_not-a-token-of-this-atlas"});
+  PushSite site(1);
+  auto push = startPush({site.scans.string(), "--url", url(site.server.port()), "--token",
+                         "ta_not-a-token-of-this-atlas"});
   Lines lines(push->out());
   while (lines.next(std::chrono::steady_clock::now() + kDeadline)) {
   }
@@ -418,6 +415,6 @@ TEST_CASE("a token the server refuses (401) stops atlas push and leaves the outb
   CHECK(exitStatus(push->wait()) == 1);
   CHECK_THAT(lines.seen(), Catch::Contains("1 queued, 0 accepted, 0 failed left"));
   const auto status = ta::test::runAtlas(
-      {"push", "--status", "--outbox", (scans / "atlas-outbox.sqlite").string()}, kDeadline);
-  CHECK_THAT(status.output, Catch::Contains("queued " + ids[0].str()));
+      {"push", "--status", "--outbox", (site.scans / "atlas-outbox.sqlite").string()}, kDeadline);
+  CHECK_THAT(status.output, Catch::Contains("queued " + site.ids[0].str()));
 }

@@ -5,6 +5,8 @@
 #include <limits>
 #include <string>
 
+#include "ta/core/number_text.hpp"
+
 namespace ta {
 namespace {
 
@@ -13,12 +15,6 @@ std::string field(std::string_view where, std::string_view name) {
   if (!out.empty()) out += '.';
   out += name;
   return out;
-}
-
-std::string formatG(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
 }
 
 double translationBound(PoseKind kind) {
@@ -35,8 +31,8 @@ Status checkPoseWith(const Pose& pose, std::string_view where, PoseKind kind, do
     // A W coordinate past this is no site on any planet's map; it would
     // make the submap's box, and so its R*Tree row, unbounded.
     if (std::abs(v) > bound) {
-      return Error::invalid(
-          t_field, at + " = " + formatG(v) + " m, beyond the +-" + formatG(bound) + " m limit");
+      return Error::invalid(t_field, at + " = " + shortNumber(v) + " m, beyond the +-" +
+                                         shortNumber(bound) + " m limit");
     }
   }
   const Eigen::Vector4d q = pose.rotation.coeffs();
@@ -44,8 +40,9 @@ Status checkPoseWith(const Pose& pose, std::string_view where, PoseKind kind, do
     return Error::invalid(field(where, "q"), "quaternion has a non-finite component");
   const double norm = q.norm();
   if (!(std::abs(norm - 1.0) <= q_tolerance)) {
-    return Error::invalid(field(where, "q"), "not a unit quaternion (|q| = " + formatG(norm) +
-                                                 ", allowed 1 +- " + formatG(q_tolerance) + ")");
+    return Error::invalid(field(where, "q"), "not a unit quaternion (|q| = " + shortNumber(norm) +
+                                                 ", allowed 1 +- " + shortNumber(q_tolerance) +
+                                                 ")");
   }
   if (pose.covariance)
     TA_RETURN_IF_ERROR(checkCovariance(*pose.covariance, field(where, "covariance")));
@@ -81,9 +78,9 @@ Status checkCovariance(const Eigen::Matrix<double, 6, 6>& c, std::string_view wh
   const double largest = c.cwiseAbs().maxCoeff();
   const double asymmetry = (c - c.transpose()).cwiseAbs().maxCoeff();
   if (asymmetry > kCovarianceSymmetryTolerance * largest) {
-    return Error::invalid(std::string(where),
-                          "covariance is not symmetric (max |c_ij - c_ji| = " + formatG(asymmetry) +
-                              ", largest entry " + formatG(largest) + ")");
+    return Error::invalid(std::string(where), "covariance is not symmetric (max |c_ij - c_ji| = " +
+                                                  shortNumber(asymmetry) + ", largest entry " +
+                                                  shortNumber(largest) + ")");
   }
   if ((c.diagonal().array() < 0).any()) {
     return Error::invalid(std::string(where), "covariance has a negative variance");
@@ -102,7 +99,7 @@ Status checkSubmapBox(const Eigen::Vector3d& min_m, const Eigen::Vector3d& max_m
   if (min_m.cwiseAbs().maxCoeff() > kMaxSubmapBoxCoordM ||
       max_m.cwiseAbs().maxCoeff() > kMaxSubmapBoxCoordM) {
     return Error::invalid(std::string(where), "bounding box reaches beyond the +-" +
-                                                  formatG(kMaxSubmapBoxCoordM) + " m limit");
+                                                  shortNumber(kMaxSubmapBoxCoordM) + " m limit");
   }
   return {};
 }
