@@ -7,7 +7,6 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -258,22 +257,8 @@ class LazyBoxes {
     return *boxes_;
   }
 
-  // TriangleBoxes::nearest. Most proofs ask it once or twice, and building
-  // the tree costs about five passes over every triangle: the first few
-  // asks pass over them all instead (the same value either way: the
-  // smallest exact distance, every triangle nearer than it being reached).
-  template <class F>
-  double nearest(const Vec3& p, double best, F&& f) const {
-    if (scans_.fetch_add(1, std::memory_order_relaxed) >= kScansBeforeTree)
-      return get().nearest(p, best, f);
-    for (std::uint32_t t = 0; t < mesh_.triangles.size(); ++t) best = std::min(best, f(t, best));
-    return best;
-  }
-
  private:
-  static constexpr unsigned kScansBeforeTree = 4;
   const Mesh& mesh_;
-  mutable std::atomic<unsigned> scans_{0};
   mutable std::once_flag once_;
   mutable std::optional<TriangleBoxes> boxes_;
 };

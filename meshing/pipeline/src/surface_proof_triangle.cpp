@@ -126,7 +126,7 @@ void TriangleProof::walk(const Cone& cone, const std::array<std::uint32_t, 3>& c
 }
 
 double TriangleProof::exactUpTo(const Vec3& p, double cap) const {
-  return boxes_.nearest(p, cap, [&](std::uint32_t t, double best) {
+  return boxes_.get().nearest(p, cap, [&](std::uint32_t t, double best) {
     const Triangle& tri = ref_.triangles[t];
     const Vec3 a = at(ref_, tri[0]), b = at(ref_, tri[1]), c = at(ref_, tri[2]);
     // Its own box first: most candidates lie farther than the best so far.
