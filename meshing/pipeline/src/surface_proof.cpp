@@ -240,8 +240,9 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
   out.index_bytes = fans.bytes() + 4 * ref_of.size();
 
   // The common case for every triangle at once; the overlay for the rest.
-  const surface_index::CornerBounds by_corners = surface_index::proveByCorners(
-      final_mesh, reference, fans, ref_of, facing, params.bound_m - kSurfaceProofRoundingMarginM);
+  const surface_index::CornerBounds by_corners =
+      surface_index::proveByCorners(final_mesh, reference, fans, ref_of, facing,
+                                    params.bound_m - kSurfaceProofRoundingMarginM, threads);
 
   std::vector<TriangleResult> results(count);
   // Per chunk, the cells of its unproven triangles: what a repair restores.

@@ -7,8 +7,12 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <utility>
 #include <vector>
+
+#include "parallel_chunks.hpp"
 
 namespace ta::meshing::surface_index {
 namespace {
@@ -47,13 +51,14 @@ bool strictlyInside(const Footprint& f, const Vec3& x) {
 class CornerPass {
  public:
   CornerPass(const Mesh& final_mesh, const Mesh& reference, const Fans& fans,
-             const std::vector<std::uint32_t>& ref_of, double facing, double goal)
+             const std::vector<std::uint32_t>& ref_of, double facing, double goal, unsigned threads)
       : final_(final_mesh),
         ref_(reference),
         fans_(fans),
         ref_of_(ref_of),
         facing_(facing),
-        goal_(goal) {}
+        goal_(goal),
+        threads_(threads) {}
 
   CornerBounds run() {
     const std::size_t count = final_.triangles.size();
@@ -63,13 +68,47 @@ class CornerPass {
     classifyReference();
     footprints();
     sides();
-    for (std::uint32_t t = 0; t < count; ++t) {
-      if (out_.proven[t]) flood(t);
-    }
+    // Each triangle's flood writes its own entries alone: the same result
+    // on any thread count.
+    forEachChunk(count, kFloodChunk, threads_,
+                 [&](std::size_t, std::size_t begin, std::size_t end) {
+                   std::unique_ptr<FloodScratch> scratch = takeScratch();
+                   for (std::size_t t = begin; t < end; ++t) {
+                     if (out_.proven[t]) flood(static_cast<std::uint32_t>(t), *scratch);
+                   }
+                   giveScratch(std::move(scratch));
+                 });
     return std::move(out_);
   }
 
  private:
+  // A flood's marks and queue. The marks span the reference: one per
+  // thread, handed from chunk to chunk (one per chunk would clear that
+  // much memory for every 256 triangles).
+  struct FloodScratch {
+    std::vector<std::uint32_t> mark, queue;
+    std::uint32_t stamp = 0;
+  };
+  static constexpr std::size_t kFloodChunk = 256;
+
+  std::unique_ptr<FloodScratch> takeScratch() {
+    {
+      const std::lock_guard<std::mutex> lock(scratch_mutex_);
+      if (!idle_.empty()) {
+        auto scratch = std::move(idle_.back());
+        idle_.pop_back();
+        return scratch;
+      }
+    }
+    auto scratch = std::make_unique<FloodScratch>();
+    scratch->mark.assign(ref_.vertices_s.size(), 0);
+    return scratch;
+  }
+  void giveScratch(std::unique_ptr<FloodScratch> scratch) {
+    const std::lock_guard<std::mutex> lock(scratch_mutex_);
+    idle_.push_back(std::move(scratch));
+  }
+
   void fail(std::uint32_t t) { out_.proven[t] = 0; }
   void raise(std::uint32_t t, double d, const Vec3& at) {
     if (d > out_.bound[t]) {
@@ -302,19 +341,21 @@ class CornerPass {
   // The reference vertices inside triangle t, from those of the triangles
   // its sides' walks and its corners meet, each at its distance along its
   // ray to t.
-  void flood(std::uint32_t t) {
+  void flood(std::uint32_t t, FloodScratch& scratch) {
     const Footprint& f = foot_[t];
-    if (mark_.size() != ref_.vertices_s.size()) mark_.assign(ref_.vertices_s.size(), 0);
-    if (++stamp_ == 0) {
-      std::fill(mark_.begin(), mark_.end(), 0);
-      stamp_ = 1;
+    std::vector<std::uint32_t>& mark = scratch.mark;
+    std::vector<std::uint32_t>& queue = scratch.queue;
+    if (++scratch.stamp == 0) {
+      std::fill(mark.begin(), mark.end(), 0);
+      scratch.stamp = 1;
     }
-    for (const auto c : f.ref) mark_[c] = stamp_;
-    queue_.clear();
+    const std::uint32_t stamp = scratch.stamp;
+    for (const auto c : f.ref) mark[c] = stamp;
+    queue.clear();
     const auto consider = [&](std::uint32_t v) {
-      if (mark_[v] == stamp_) return;
-      mark_[v] = stamp_;
-      if (strictlyInside(f, at(ref_, v))) queue_.push_back(v);
+      if (mark[v] == stamp) return;
+      mark[v] = stamp;
+      if (strictlyInside(f, at(ref_, v))) queue.push_back(v);
     };
     const auto seedFrom = [&](std::uint32_t r) {
       for (const auto v : ref_.triangles[r]) consider(v);
@@ -326,8 +367,8 @@ class CornerPass {
       const std::uint32_t s = side_of_[3 * t + i];
       for (std::uint32_t k = walked_from_[s]; k < walked_from_[s + 1]; ++k) seedFrom(walked_[k]);
     }
-    for (std::size_t head = 0; head < queue_.size(); ++head) {
-      const std::uint32_t v = queue_[head];
+    for (std::size_t head = 0; head < queue.size(); ++head) {
+      const std::uint32_t v = queue[head];
       if (boundary_[v] || near_fold_[v]) return fail(t);
       const Vec3 p = at(ref_, v);
       const double towards = f.normal.dot(p);
@@ -355,21 +396,23 @@ class CornerPass {
   const Fans& fans_;
   const std::vector<std::uint32_t>& ref_of_;
   const double facing_, goal_;
+  const unsigned threads_;
   CornerBounds out_;
   std::vector<Footprint> foot_;
   std::vector<std::uint8_t> folded_, boundary_, near_fold_;
   std::vector<std::uint32_t> side_of_;      // per final triangle side (3t + i): its side's index
   std::vector<std::uint32_t> walked_;       // per side, the reference triangles its walk met
   std::vector<std::uint32_t> walked_from_;  // side s's are walked_[walked_from_[s], [s + 1])
-  std::vector<std::uint32_t> mark_, queue_;
-  std::uint32_t stamp_ = 0;
+  std::mutex scratch_mutex_;
+  std::vector<std::unique_ptr<FloodScratch>> idle_;
 };
 
 }  // namespace
 
 CornerBounds proveByCorners(const Mesh& final_mesh, const Mesh& reference, const Fans& fans,
-                            const std::vector<std::uint32_t>& ref_of, double facing, double goal) {
-  return CornerPass(final_mesh, reference, fans, ref_of, facing, goal).run();
+                            const std::vector<std::uint32_t>& ref_of, double facing, double goal,
+                            unsigned threads) {
+  return CornerPass(final_mesh, reference, fans, ref_of, facing, goal, threads).run();
 }
 
 }  // namespace ta::meshing::surface_index

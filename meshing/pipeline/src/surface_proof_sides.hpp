@@ -35,8 +35,10 @@ struct CornerBounds {
 // per final vertex its reference vertex, kNone if none; facing: the sign of
 // det(corners) of the reference's unfolded triangles). A triangle is proven
 // only if every corner is within `goal`; the others are left to the
-// overlay.
+// overlay. Its floods run on up to `threads` threads, with the same result
+// on any count.
 CornerBounds proveByCorners(const Mesh& final_mesh, const Mesh& reference, const Fans& fans,
-                            const std::vector<std::uint32_t>& ref_of, double facing, double goal);
+                            const std::vector<std::uint32_t>& ref_of, double facing, double goal,
+                            unsigned threads);
 
 }  // namespace ta::meshing::surface_index
