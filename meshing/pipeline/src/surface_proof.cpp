@@ -227,7 +227,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
     return out;
   }
   const unsigned threads = std::clamp(params.threads, 1u, 256u);
-  const Fans fans(reference);
+  const Fans fans(reference, threads);
   const LazyBoxes boxes(reference);
   const std::vector<std::uint32_t> ref_of = referenceVertices(final_mesh, reference, fans);
   // The reference's winding on the sphere: the sign most of its triangles

@@ -15,6 +15,7 @@
 #include <optional>
 #include <vector>
 
+#include "parallel_chunks.hpp"
 #include "point_triangle.hpp"
 #include "ta/core/mesh.hpp"
 
@@ -38,10 +39,11 @@ inline Vec3 at(const Mesh& mesh, std::uint32_t v) {
 
 // The reference's triangles around each vertex (offsets and ids), which is
 // all the connectivity the overlay needs: the triangle across an edge is
-// found in the fan of one of its ends.
+// found in the fan of one of its ends. Built on up to `threads` threads,
+// the same on any count.
 class Fans {
  public:
-  explicit Fans(const Mesh& mesh) : mesh_(mesh) {
+  explicit Fans(const Mesh& mesh, unsigned threads = 1) : mesh_(mesh) {
     const std::size_t n = mesh.vertices_s.size();
     offsets_.assign(n + 1, 0);
     for (const auto& t : mesh.triangles) {
@@ -53,7 +55,7 @@ class Fans {
     for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
       for (const auto v : mesh.triangles[t]) ids_[fill[v]++] = t;
     }
-    linkEdges();
+    linkEdges(threads);
   }
 
   const std::uint32_t* begin(std::uint32_t v) const { return ids_.data() + offsets_[v]; }
@@ -92,12 +94,21 @@ class Fans {
   // across_ for every directed edge at once, one fan at a time: around a,
   // each neighbour's count of triangles holding it and the last that holds
   // it -> a; a -> b has a triangle across when exactly two hold b, the
-  // other one as b -> a.
-  void linkEdges() {
+  // other one as b -> a. A fan writes only the entries of its own corners:
+  // one range of fans a thread, each with its own counts.
+  void linkEdges(unsigned threads) {
     const std::size_t n = offsets_.size() - 1;
     across_.assign(3 * mesh_.triangles.size(), kNone);
+    const std::size_t per_thread = std::max<std::size_t>(1, chunkCount(n, std::max(threads, 1u)));
+    forEachChunk(n, per_thread, threads, [&](std::size_t, std::size_t first, std::size_t last) {
+      linkFans(static_cast<std::uint32_t>(first), static_cast<std::uint32_t>(last));
+    });
+  }
+
+  void linkFans(std::uint32_t first, std::uint32_t last) {
+    const std::size_t n = offsets_.size() - 1;
     std::vector<std::uint32_t> seen_by(n, kNone), count(n, 0), into(n, kNone);
-    for (std::uint32_t a = 0; a < n; ++a) {
+    for (std::uint32_t a = first; a < last; ++a) {
       for (const std::uint32_t* u = begin(a); u != end(a); ++u) {
         const Triangle& tri = mesh_.triangles[*u];
         const int k = tri[0] == a ? 0 : tri[1] == a ? 1 : 2;
