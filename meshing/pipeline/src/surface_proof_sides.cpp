@@ -188,8 +188,31 @@ class CornerPass {
     }
   }
 
+  // A crossing a walk met: its distance bound, at the point X on the side.
+  struct Crossing {
+    double d;
+    Vec3 at;
+  };
+  // What one chunk of sides' walks met, side after side: the reference
+  // triangles (walked_end: where each side's end), the crossings and
+  // whether the walk reached the side's far end.
+  struct WalkLog {
+    std::vector<std::uint32_t> walked, walked_end;
+    std::vector<Crossing> crossings;
+    std::vector<std::uint32_t> crossings_end;
+    std::vector<std::uint8_t> ok;
+  };
+  struct Side {
+    std::uint32_t a, b;  // its ends' reference vertices
+    std::uint32_t on[2];
+    bool walk;  // a manifold side: walked
+  };
+  static constexpr std::size_t kSideChunk = 512;
+
   // Every final side once, walked through the reference from one end to the
-  // other: its crossings go to the triangles on both sides of it.
+  // other: its crossings go to the triangles on both sides of it. The walks
+  // run on the threads, each into its chunk's log; the logs are applied in
+  // side order after, so the result is the same on any thread count.
   void sides() {
     const std::size_t count = final_.triangles.size();
     std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
@@ -204,40 +227,71 @@ class CornerPass {
     }
     std::sort(keyed.begin(), keyed.end());
     side_of_.assign(3 * count, kNone);
-    walked_from_.push_back(0);
+    std::vector<Side> list;
     for (std::size_t g = 0; g < keyed.size();) {
       std::size_t e = g;
       while (e < keyed.size() && keyed[e].first == keyed[g].first) ++e;
-      std::uint32_t on[2] = {kNone, kNone};
-      const std::size_t sharing = e - g;
+      Side side{kNone, kNone, {kNone, kNone}, e - g <= 2};
       for (std::size_t k = g; k < e; ++k) {
         const std::uint32_t t = keyed[k].second >> 2;
-        side_of_[3 * t + (keyed[k].second & 3)] =
-            static_cast<std::uint32_t>(walked_from_.size() - 1);
-        if (k - g < 2) on[k - g] = t;
-        if (sharing > 2) fail(t);  // not a manifold side: the overlay
+        side_of_[3 * t + (keyed[k].second & 3)] = static_cast<std::uint32_t>(list.size());
+        if (k - g < 2) side.on[k - g] = t;
+        if (!side.walk) fail(t);  // not a manifold side: the overlay
       }
-      if (sharing <= 2) {
-        const std::uint32_t t = keyed[g].second >> 2, i = keyed[g].second & 3;
-        const std::uint32_t a = final_.triangles[t][i], b = final_.triangles[t][(i + 1) % 3];
-        if (!walk(ref_of_[a], ref_of_[b], on)) {
-          for (const auto s : on) {
-            if (s != kNone) fail(s);
+      const std::uint32_t t = keyed[g].second >> 2, i = keyed[g].second & 3;
+      side.a = ref_of_[final_.triangles[t][i]];
+      side.b = ref_of_[final_.triangles[t][(i + 1) % 3]];
+      list.push_back(side);
+      g = e;
+    }
+    std::vector<WalkLog>& logs = logs_;
+    logs.resize(chunkCount(list.size(), kSideChunk));
+    forEachChunk(list.size(), kSideChunk, threads_,
+                 [&](std::size_t c, std::size_t begin, std::size_t end) {
+                   WalkLog& log = logs[c];
+                   for (std::size_t k = begin; k < end; ++k) {
+                     const Side& side = list[k];
+                     log.ok.push_back(!side.walk || walk(side.a, side.b, log));
+                     log.walked_end.push_back(static_cast<std::uint32_t>(log.walked.size()));
+                     log.crossings_end.push_back(static_cast<std::uint32_t>(log.crossings.size()));
+                   }
+                 });
+    walked_.resize(list.size());
+    for (std::size_t c = 0; c < logs.size(); ++c) {
+      const WalkLog& log = logs[c];
+      std::uint32_t walked_begin = 0, crossings_begin = 0;
+      for (std::size_t j = 0; j < log.ok.size(); ++j) {
+        const Side& side = list[c * kSideChunk + j];
+        walked_[c * kSideChunk + j] = {log.walked.data() + walked_begin,
+                                       log.walked.data() + log.walked_end[j]};
+        for (std::uint32_t x = crossings_begin; x < log.crossings_end[j]; ++x) {
+          for (const auto t : side.on) {
+            if (t == kNone) continue;
+            if (log.crossings[x].d > goal_) {
+              fail(t);
+            } else {
+              raise(t, log.crossings[x].d, log.crossings[x].at);
+            }
           }
         }
+        if (!log.ok[j]) {
+          for (const auto t : side.on) {
+            if (t != kNone) fail(t);
+          }
+        }
+        walked_begin = log.walked_end[j];
+        crossings_begin = log.crossings_end[j];
       }
-      walked_from_.push_back(static_cast<std::uint32_t>(walked_.size()));
-      g = e;
     }
   }
 
-  // A crossing on the side of the triangles `on`: X on the side, Y on the
+  // A crossing on a side, into `log`: X on the side, Y on the
   // reference edge x-y (between reference triangles r and s), on one ray.
   // It is a corner of the cells over r and over s: within the bound of
   // each, or of the edge they share (seen near edge-on, X lies along the
   // ray past the edge, near their planes but far from the edge itself).
-  void crossing(const std::uint32_t on[2], const Vec3& X, const Vec3& Y, const Vec3& x,
-                const Vec3& y, std::uint32_t r, std::uint32_t s) {
+  void crossing(WalkLog& log, const Vec3& X, const Vec3& Y, const Vec3& x, const Vec3& y,
+                std::uint32_t r, std::uint32_t s) const {
     double d = (X - Y).norm();
     if (d > goal_) d = segmentDistance(X, x, y);
     if (d > goal_) {
@@ -248,20 +302,13 @@ class CornerPass {
             d, pointTriangleDistance(X, at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])));
       }
     }
-    for (int k = 0; k < 2; ++k) {
-      if (on[k] == kNone) continue;
-      if (d > goal_) {
-        fail(on[k]);
-      } else {
-        raise(on[k], d, X);
-      }
-    }
+    log.crossings.push_back({d, X});
   }
 
   // The side from reference vertex A to B, across the reference triangles
-  // it passes (kept in walked_ for the flood). False where the side leaves
+  // it passes (into log.walked, for the flood). False where the side leaves
   // the reference, meets a fold, or runs too near a reference vertex.
-  bool walk(std::uint32_t A, std::uint32_t B, const std::uint32_t on[2]) {
+  bool walk(std::uint32_t A, std::uint32_t B, WalkLog& log) const {
     if (A == kNone || B == kNone) return false;
     const Vec3 a = at(ref_, A), b = at(ref_, B);
     const Vec3 n = a.cross(b);
@@ -279,7 +326,7 @@ class CornerPass {
       while (tri[k] != A) ++k;
       const std::uint32_t xi = tri[(k + 1) % 3], yi = tri[(k + 2) % 3];
       if (xi == B || yi == B) {
-        walked_.push_back(*r);
+        log.walked.push_back(*r);
         return true;  // the side is a reference edge: nothing crosses it
       }
       const Vec3 x = at(ref_, xi), y = at(ref_, yi);
@@ -299,7 +346,7 @@ class CornerPass {
     if (t == kNone) return false;  // past the reference's boundary at A
     for (std::size_t step = 0; step < kMaxSteps; ++step) {
       if (folded_[t]) return false;
-      walked_.push_back(t);
+      log.walked.push_back(t);
       const Vec3 x = at(ref_, x_id), y = at(ref_, y_id);
       const Vec3 n_xy = x.cross(y);
       const double along = n_xy.dot(b - a);
@@ -310,7 +357,7 @@ class CornerPass {
       const Vec3 Y = x + (sx / (sx - sy)) * (y - x);
       const std::uint32_t u = fans_.across(t, x_id, y_id);
       if (u == kNone) return false;  // out of the reference
-      crossing(on, X, Y, x, y, t, u);
+      crossing(log, X, Y, x, y, t, u);
       const Triangle& next = ref_.triangles[u];
       std::uint32_t z_id = kNone;
       for (const auto v : next) {
@@ -318,7 +365,7 @@ class CornerPass {
       }
       if (z_id == B) {
         if (folded_[u]) return false;
-        walked_.push_back(u);
+        log.walked.push_back(u);
         return true;
       }
       const Vec3 z = at(ref_, z_id);
@@ -365,7 +412,7 @@ class CornerPass {
     }
     for (int i = 0; i < 3; ++i) {
       const std::uint32_t s = side_of_[3 * t + i];
-      for (std::uint32_t k = walked_from_[s]; k < walked_from_[s + 1]; ++k) seedFrom(walked_[k]);
+      for (const std::uint32_t* r = walked_[s].first; r != walked_[s].second; ++r) seedFrom(*r);
     }
     for (std::size_t head = 0; head < queue.size(); ++head) {
       const std::uint32_t v = queue[head];
@@ -400,9 +447,10 @@ class CornerPass {
   CornerBounds out_;
   std::vector<Footprint> foot_;
   std::vector<std::uint8_t> folded_, boundary_, near_fold_;
-  std::vector<std::uint32_t> side_of_;      // per final triangle side (3t + i): its side's index
-  std::vector<std::uint32_t> walked_;       // per side, the reference triangles its walk met
-  std::vector<std::uint32_t> walked_from_;  // side s's are walked_[walked_from_[s], [s + 1])
+  std::vector<std::uint32_t> side_of_;  // per final triangle side (3t + i): its side's index
+  std::vector<WalkLog> logs_;           // the walks' logs, per chunk of sides
+  // per side, the reference triangles its walk met (in logs_)
+  std::vector<std::pair<const std::uint32_t*, const std::uint32_t*>> walked_;
   std::mutex scratch_mutex_;
   std::vector<std::unique_ptr<FloodScratch>> idle_;
 };

@@ -35,8 +35,8 @@ struct CornerBounds {
 // per final vertex its reference vertex, kNone if none; facing: the sign of
 // det(corners) of the reference's unfolded triangles). A triangle is proven
 // only if every corner is within `goal`; the others are left to the
-// overlay. Its floods run on up to `threads` threads, with the same result
-// on any count.
+// overlay. Its walks and floods run on up to `threads` threads, with the
+// same result on any count.
 CornerBounds proveByCorners(const Mesh& final_mesh, const Mesh& reference, const Fans& fans,
                             const std::vector<std::uint32_t>& ref_of, double facing, double goal,
                             unsigned threads);
