@@ -328,6 +328,8 @@ Result<std::vector<EncodedLevel>> levelsFromMesh(Atlas& atlas, const SubmapRecor
     d.target_ratio = 0.999;
     d.max_error_m = meshing::kLevelDecimationShare * left;
     if (!meshing::decimate(base, level, d).ok()) continue;
+    // Its vertices are among base's: their intensity and colour with them.
+    carryVertexAttributes(base, level);
     compactVertices(level);
     if (level.triangles.empty()) continue;
     auto encoding = encodeDraco(level, q);

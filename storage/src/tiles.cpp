@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <map>
 #include <utility>
 
@@ -93,6 +95,51 @@ std::int64_t cellOf(double v, double edge_m) {
 bool inTile(const Eigen::Vector2d& c, const TileKey& key) {
   const double e = key.edgeM();
   return cellOf(c.x(), e) == key.x && cellOf(c.y(), e) == key.y;
+}
+
+// Appends to `out` the triangles of `in` (one part, placed) whose centroid
+// is in `key`, from the `skip`-th such on and at most `take` of them, with
+// their per-triangle values and their vertices' intensity and colour
+// (MergedMesh's rules for parts without); returns how many it saw in the
+// tile (skipped ones included, up to skip + take).
+std::size_t appendInTile(terrain::MergedMesh& out, const terrain::MergedMesh& in,
+                         const std::vector<Eigen::Vector2d>& centroids, const TileKey& key,
+                         std::size_t skip, std::size_t take) {
+  std::vector<std::uint32_t> remap(in.vertices.size(), UINT32_MAX);
+  std::vector<std::uint32_t> from;  // the vertex of `in` each appended one is
+  const std::size_t first_vertex = out.vertices.size();
+  std::size_t seen = 0;
+  for (std::size_t t = 0; t < centroids.size() && seen < skip + take; ++t) {
+    if (!inTile(centroids[t], key)) continue;
+    if (seen++ < skip) continue;
+    Triangle tri = in.triangles[t];
+    for (auto& v : tri) {
+      if (remap[v] == UINT32_MAX) {
+        remap[v] = static_cast<std::uint32_t>(out.vertices.size());
+        out.vertices.push_back(in.vertices[v]);
+        from.push_back(v);
+      }
+      v = remap[v];
+    }
+    out.triangles.push_back(tri);
+    out.face_part.push_back(in.face_part[t]);
+    out.face_class.push_back(in.face_class[t]);
+    out.face_slope_deg.push_back(in.face_slope_deg[t]);
+  }
+  if (from.empty()) return seen;
+  if (!in.vertex_intensity.empty() || !out.vertex_intensity.empty()) {
+    constexpr float kNone = std::numeric_limits<float>::quiet_NaN();
+    out.vertex_intensity.resize(first_vertex, kNone);
+    for (const auto v : from)
+      out.vertex_intensity.push_back(in.vertex_intensity.empty() ? kNone : in.vertex_intensity[v]);
+  }
+  std::vector<Rgb> colour;
+  if (!in.vertex_colour.empty() && !in.colour_missing) {
+    colour.reserve(from.size());
+    for (const auto v : from) colour.push_back(in.vertex_colour[v]);
+  }
+  terrain::appendVertexColour(out, first_vertex, colour, in.colour_bits);
+  return seen;
 }
 
 struct TriRef {
@@ -337,25 +384,10 @@ Result<MeshExport> tileContent(Atlas& atlas, const std::vector<SubmapRecord>& to
   for (const auto& r : touching) {
     if (seen >= end) break;
     TA_ASSIGN_OR_RETURN(const PlacedSubmap p, placeSubmap(atlas, r, false));
-    std::vector<std::uint32_t> remap(p.mesh.vertices.size(), UINT32_MAX);
-    bool used = false;
-    for (std::size_t t = 0; t < p.centroids.size() && seen < end; ++t) {
-      if (!inTile(p.centroids[t], key)) continue;
-      if (seen++ < first) continue;
-      Triangle tri = p.mesh.triangles[t];
-      for (auto& v : tri) {
-        if (remap[v] == UINT32_MAX) {
-          remap[v] = static_cast<std::uint32_t>(out.mesh.vertices.size());
-          out.mesh.vertices.push_back(p.mesh.vertices[v]);
-        }
-        v = remap[v];
-      }
-      out.mesh.triangles.push_back(tri);
-      out.mesh.face_part.push_back(p.mesh.face_part[t]);
-      out.mesh.face_class.push_back(p.mesh.face_class[t]);
-      out.mesh.face_slope_deg.push_back(p.mesh.face_slope_deg[t]);
-      used = true;
-    }
+    const std::size_t triangles_before = out.mesh.triangles.size();
+    seen += appendInTile(out.mesh, p.mesh, p.centroids, key, first - std::min(first, seen),
+                         end - std::max(first, seen));
+    const bool used = out.mesh.triangles.size() > triangles_before;
     if (used) {
       out.quantization_error_m = std::max(out.quantization_error_m, r.quantization_error_m);
       out.submaps.push_back(r);
@@ -391,25 +423,7 @@ Result<MeshExport> innerTileContent(Atlas& atlas, const std::vector<SubmapRecord
     terrain::MergedMesh mesh;
     std::vector<Eigen::Vector2d> centroids;
     place(got->mesh_s, r, mesh, centroids);
-    std::vector<std::uint32_t> remap(mesh.vertices.size(), UINT32_MAX);
-    bool used = false;
-    for (std::size_t t = 0; t < centroids.size(); ++t) {
-      if (!inTile(centroids[t], key)) continue;
-      Triangle tri = mesh.triangles[t];
-      for (auto& v : tri) {
-        if (remap[v] == UINT32_MAX) {
-          remap[v] = static_cast<std::uint32_t>(out.mesh.vertices.size());
-          out.mesh.vertices.push_back(mesh.vertices[v]);
-        }
-        v = remap[v];
-      }
-      out.mesh.triangles.push_back(tri);
-      out.mesh.face_part.push_back(mesh.face_part[t]);
-      out.mesh.face_class.push_back(mesh.face_class[t]);
-      out.mesh.face_slope_deg.push_back(mesh.face_slope_deg[t]);
-      used = true;
-    }
-    if (!used) continue;
+    if (appendInTile(out.mesh, mesh, centroids, key, 0, SIZE_MAX) == 0) continue;
     out.quantization_error_m = std::max(out.quantization_error_m, got->level.quantization_error_m);
     out.level_max_error_m = std::max(out.level_max_error_m, got->level.max_error_m);
     out.level_error_m = std::max(out.level_error_m, got->level.measuredErrorM());

@@ -41,10 +41,20 @@ api::ServiceOptions tileOptions() {
   return o;
 }
 
-void addScans(storage::Atlas& atlas, std::uint64_t first, std::size_t n) {
+// With `coloured`, each point has an intensity and an 8-bit colour.
+void addScans(storage::Atlas& atlas, std::uint64_t first, std::size_t n, bool coloured = false) {
   for (std::uint64_t i = first; i < first + n; ++i) {
     const double k = static_cast<double>(i - first);
-    const Scan scan = test::simScan(40 + i, 6 + 5.0 * k, 7 + 2.0 * k, 25 * k, 2500);
+    Scan scan = test::simScan(40 + i, 6 + 5.0 * k, 7 + 2.0 * k, 25 * k, 2500);
+    if (coloured) {
+      const std::size_t points = scan.cloud.points_s.size();
+      scan.cloud.colour_bits = 8;
+      for (std::size_t p = 0; p < points; ++p) {
+        scan.cloud.intensity.push_back(static_cast<float>(p % 100));
+        scan.cloud.colour.push_back(
+            {static_cast<std::uint16_t>(p % 256), 128, static_cast<std::uint16_t>(255 - p % 256)});
+      }
+    }
     REQUIRE(atlas.enqueueScan(scan, 1).ok());
     auto outcome = storage::processNextScan(atlas, {});
     REQUIRE(outcome.ok());
@@ -282,7 +292,72 @@ TEST_CASE("every tile's content passes the Khronos glTF validator and Google's D
         std::chrono::seconds(120));
     INFO(run.output);
     REQUIRE(run.exit_code == 0);
+    // Scans without colour or intensity: tiles without them.
+    const auto report = json::parse(run.output.substr(0, run.output.find('\n')));
+    CHECK(report["colour"].is_null());
+    CHECK_FALSE(report["attributes"].contains("_INTENSITY"));
   }
+}
+
+TEST_CASE(
+    "coloured scans' tiles, leaves and inner ones, carry COLOR_0 and _INTENSITY through the "
+    "Khronos glTF validator and Google's Draco decoder") {
+  test::ApiHarness api(tileOptions());
+  REQUIRE(api.atlas->setLevelMaxErrors({0.05, 0.20, 1.00}).ok());
+  addScans(*api.atlas, 0, 3, true);
+  const json tileset = api.getJson("/v1/tiles/tileset.json");
+  std::vector<Content> contents;
+  std::set<int> depths;
+  walk(tileset["root"], nullptr, tileset["geometricError"], 0, contents, depths);
+  auto records = storage::allSubmaps(*api.atlas, {});
+  REQUIRE(records.ok());
+  auto tree = storage::buildTileTree(*api.atlas, *records, {kBudget});
+  REQUIRE(tree.ok());
+  test::TempDir dir;
+  bool leaf = false, inner = false;
+  for (const Content& c : contents) {
+    if (c.inner ? inner : leaf) continue;  // one of each: each run of node takes a while
+    INFO(c.uri);
+    storage::TileParams params;
+    params.max_triangles = kBudget;
+    const auto touching = storage::submapsTouching(*records, c.key);
+    const auto mesh = c.inner ? storage::innerTileContent(*api.atlas, touching, c.key,
+                                                          storage::findTile(*tree, c.key)->picks)
+                              : storage::tileContent(*api.atlas, touching, c.key, c.part, params);
+    REQUIRE(mesh.ok());
+    REQUIRE(mesh->mesh.colourEverywhere());
+    REQUIRE(mesh->mesh.intensityEverywhere());
+    CHECK(mesh->mesh.colour_bits == 8);
+    for (std::size_t v = 0; v < mesh->mesh.vertexCount(); ++v) {
+      // Every vertex is some point's: green 128, red and blue summing to 255.
+      const Rgb& rgb = mesh->mesh.vertex_colour[v];
+      CHECK(rgb[1] == 128);
+      CHECK(rgb[0] + rgb[2] == 255);
+    }
+    const auto r = api.get("/v1/tiles/" + c.uri);
+    REQUIRE(r.status == 200);
+    const auto file = writeTileFile(dir, c.inner ? "inner.glb" : "leaf.glb", r.body);
+    const auto run =
+        test::runProgram(TA_NODE_PATH,
+                         {std::string(TA_JS_DIR) + "/check_glb.mjs", file.string(), "--draco",
+                          "--triangles", std::to_string(mesh->mesh.triangleCount()), "--attributes",
+                          "COLOR_0,_INTENSITY,_CLASS,_SLOPE_DEG"},
+                         std::chrono::seconds(120));
+    INFO(run.output);
+    REQUIRE(run.exit_code == 0);
+    const auto report = json::parse(run.output.substr(0, run.output.find('\n')));
+    CHECK(report["errors"] == 0);
+    REQUIRE(report["colour"].is_object());
+    CHECK(report["colour"]["componentType"] == 5121);
+    CHECK(report["colour"]["normalized"] == true);
+    CHECK(report["colour"]["type"] == "VEC4");
+    CHECK(report["attributes"]["_INTENSITY"]["min"].get<double>() >= 0);
+    CHECK(report["attributes"]["_INTENSITY"]["max"].get<double>() <= 99);
+    CHECK(report["attributes"]["_INTENSITY"]["whole"] == true);
+    (c.inner ? inner : leaf) = true;
+  }
+  CHECK(leaf);
+  CHECK(inner);
 }
 
 TEST_CASE(

@@ -2,6 +2,8 @@
 
 #include <catch2/catch.hpp>
 #include <map>
+#include <set>
+#include <tuple>
 
 #include "fixtures.hpp"
 #include "support/surface_sampler.hpp"
@@ -32,6 +34,22 @@ std::unique_ptr<storage::Atlas> levelledAtlas() {
   auto atlas = test::memoryAtlas();
   REQUIRE(atlas->setLevelMaxErrors({0.05, 0.2, 1.0}).ok());
   return atlas;
+}
+
+// `scan` with an intensity and an 8-bit colour at each point, each point's
+// pair its own (a function of its index).
+Scan withAttributes(Scan scan) {
+  const std::size_t n = scan.cloud.points_s.size();
+  scan.cloud.intensity.resize(n);
+  scan.cloud.colour.resize(n);
+  scan.cloud.colour_bits = 8;
+  for (std::size_t i = 0; i < n; ++i) {
+    scan.cloud.intensity[i] = static_cast<float>(i) * 0.25f;
+    scan.cloud.colour[i] = {static_cast<std::uint16_t>(i % 256),
+                            static_cast<std::uint16_t>((i / 256) % 256),
+                            static_cast<std::uint16_t>((7 * i) % 256)};
+  }
+  return scan;
 }
 
 }  // namespace
@@ -295,4 +313,45 @@ TEST_CASE(
     }
   }
   CHECK(rewritten >= 1);
+}
+
+TEST_CASE(
+    "a coloured scan's levels carry each vertex's colour and intensity; an uncoloured scan's "
+    "levels have neither and the same triangles") {
+  const Scan plain = test::simScan(29, 24.0, 15.0, 0.0, 4000);
+  const Scan coloured = withAttributes(plain);
+  // The pair each input point carries: a level vertex's must be one of them.
+  std::set<std::tuple<float, std::uint16_t, std::uint16_t, std::uint16_t>> pairs;
+  for (std::size_t i = 0; i < coloured.cloud.points_s.size(); ++i) {
+    const Rgb& c = coloured.cloud.colour[i];
+    pairs.insert({coloured.cloud.intensity[i], c[0], c[1], c[2]});
+  }
+  auto with = levelledAtlas();
+  auto without = levelledAtlas();
+  const SubmapId a = ingest(*with, coloured).id;
+  const SubmapId b = ingest(*without, plain).id;
+  const auto levels_a = with->submapLevels(a).value();
+  const auto levels_b = without->submapLevels(b).value();
+  REQUIRE(levels_a.size() == 4);
+  REQUIRE(levels_b.size() == 4);
+  for (std::size_t i = 1; i < levels_a.size(); ++i) {
+    INFO("level " << levels_a[i].max_error_m);
+    // Colour and intensity leave the decimation and its proofs alone.
+    CHECK(levels_a[i].triangles == levels_b[i].triangles);
+    CHECK(levels_a[i].point_error_m == levels_b[i].point_error_m);
+    const Mesh got = with->submapLevelMesh(a, levels_a[i].max_error_m).value().mesh_s;
+    REQUIRE(got.colour.size() == got.vertexCount());
+    REQUIRE(got.intensity.size() == got.vertexCount());
+    CHECK(got.colour_bits == 8);
+    std::size_t theirs = 0;
+    for (std::size_t v = 0; v < got.vertexCount(); ++v) {
+      const Rgb& c = got.colour[v];
+      theirs += pairs.count({got.intensity[v], c[0], c[1], c[2]});
+    }
+    CHECK(theirs == got.vertexCount());
+    const Mesh bare = without->submapLevelMesh(b, levels_b[i].max_error_m).value().mesh_s;
+    CHECK_FALSE(bare.hasColour());
+    CHECK_FALSE(bare.hasIntensity());
+    CHECK(bare.triangleCount() == got.triangleCount());
+  }
 }

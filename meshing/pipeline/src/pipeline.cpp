@@ -56,6 +56,8 @@ MeshedScan finishStatistics(MeshedScan& out, const Scan& scan, const MeshingPara
   // each of its vertices is (decimation collapses onto vertices, never
   // moves them, and duplicates were merged).
   carryVertexAttributes(out.full_resolution, out.mesh);
+  // The levels' likewise: they are checkpoints of the same decimation.
+  for (MeshLevel& level : out.levels) carryVertexAttributes(out.full_resolution, level.mesh);
   out.statistics = computeStatistics(out.mesh, out.full_resolution, scan.meta.T_WS,
                                      scan.meta.sensor, params.statistics, params.threads);
   clock.lap("statistics");
