@@ -431,3 +431,35 @@ TEST_CASE("meshScan refuses a negative or huge surface_refine_rounds, naming it"
     CHECK(meshed.error().where == "surface_refine_rounds");
   }
 }
+
+TEST_CASE(
+    "without its tight pass the proof leaves unproven what the first pass does, and proves the "
+    "rest with the same figures") {
+  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), grazingRequest(), grazingLidar());
+  REQUIRE(sim.ok());
+  ta::meshing::MeshingParams meshing;
+  meshing.decimation.target_ratio = 0;  // the reference alone
+  auto full = ta::meshing::meshScan(sim->scan, meshing);
+  REQUIRE(full.ok());
+  const Mesh& reference = full->full_resolution;
+  // Points only: some triangles stray over the bound.
+  Mesh decimated;
+  REQUIRE(ta::meshing::decimate(reference, decimated, ta::meshing::DecimationParams{}).ok());
+  ta::meshing::SurfaceProofParams with_retry;
+  ta::meshing::SurfaceProofParams first_only;
+  first_only.retry_unproven = false;
+  const auto both = proveSurfaceBound(decimated, reference, with_retry);
+  const auto first = proveSurfaceBound(decimated, reference, first_only);
+  REQUIRE(both.unproven_triangles.size() >= 1);
+  REQUIRE(first.triangle_bounds_m.size() == both.triangle_bounds_m.size());
+  for (std::size_t t = 0; t < both.triangle_bounds_m.size(); ++t) {
+    INFO("triangle " << t);
+    // The tight pass only ever lowers a figure, and only runs where the
+    // first pass left one over the bound.
+    CHECK(first.triangle_bounds_m[t] >= both.triangle_bounds_m[t]);
+    if (first.triangle_bounds_m[t] <= with_retry.bound_m)
+      CHECK(first.triangle_bounds_m[t] == both.triangle_bounds_m[t]);
+  }
+  CHECK(std::includes(first.unproven_triangles.begin(), first.unproven_triangles.end(),
+                      both.unproven_triangles.begin(), both.unproven_triangles.end()));
+}

@@ -87,11 +87,18 @@ struct Proven {
 // leaves the other half to the distance between the two.
 constexpr double kViaErrorShare = 0.5;
 
-// Through a finer mesh, a triangle's pieces at most (the proof's budget is
-// 16k): one that needs more is one whose surface comes near the bound over
-// that mesh, and the next finer or the full-resolution surface proves it
-// for a fraction of it (31k scan: 20 % fewer instructions of the whole
-// ingest with levels, docs/BENCHMARKS.md).
+// A level's triangles go through the proofs cheapest first. Most prove
+// through a finer mesh at once; the few that do not are the costly ones:
+// the proof's second, tight pass (every reference triangle within the
+// bound of them, refined toward a tight figure) and the full-resolution
+// surface's take a hundred times what the rest do. So every reference is
+// first tried without that pass and with few pieces a triangle
+// (kFirstPieces), and only then, for what is left, with it: through a
+// finer mesh with at most kViaMaxPieces pieces a triangle, and last the
+// full-resolution surface with the proof's whole budget (16k). Each
+// triangle's figure holds whichever reference proved it. 31k scan: the
+// levels' proofs 0.65G instructions to 0.2G (docs/BENCHMARKS.md).
+constexpr std::size_t kFirstPieces = 64;
 constexpr std::size_t kViaMaxPieces = 1024;
 
 // Whether every vertex of `coarse` is one of `fine`'s (the proof walks from
@@ -118,32 +125,47 @@ Mesh withTriangles(const Mesh& mesh, const std::vector<std::uint32_t>& triangles
 
 // Direction (b) of `level` to bound_m, triangle by triangle: every triangle
 // first through the coarsest of `finer` (finest first) that kViaErrorShare
-// allows, those it leaves through the next finer, and so on, the last ones
-// against `full_resolution` itself. A point of the level lies in some
-// triangle, and that triangle's figure (its proof's bound plus the error of
-// the mesh it was proven against, 0 for the full-resolution surface) bounds
-// its distance to the full-resolution surface, so the largest figure is
-// the level's. Fills the level's surface figures and returns true when
-// every triangle is proven so, else false (nothing changed but the
-// report's surface_proof_seconds).
+// allows, then the finer ones, then `full_resolution` itself, each without
+// the proof's tight pass and with kFirstPieces pieces; those left through
+// the same again with the tight pass and larger budgets. A
+// point of the level lies in some triangle, and that triangle's figure
+// (its proof's bound plus the error of the mesh it was proven against, 0
+// for the full-resolution surface) bounds its distance to the
+// full-resolution surface, so the largest figure is the level's. Fills the
+// level's surface figures and returns true when every triangle is proven
+// so, else false (nothing changed but the report's surface_proof_seconds).
 bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution, MeshLevel& level,
                   double bound_m, unsigned threads) {
   const auto start = std::chrono::steady_clock::now();
-  std::vector<Proven> chain;
+  std::vector<Proven> references;
   for (auto it = finer.rbegin(); it != finer.rend(); ++it) {
     if (!(it->error_m > 0) || it->error_m > kViaErrorShare * bound_m) continue;
-    if (verticesWithin(level.mesh, *it->mesh)) chain.push_back(*it);
+    if (verticesWithin(level.mesh, *it->mesh)) references.push_back(*it);
   }
-  chain.push_back({&full_resolution, 0.0});
+  references.push_back({&full_resolution, 0.0});
+  struct Step {
+    Proven via;
+    bool tight;
+    std::size_t max_pieces;
+  };
+  std::vector<Step> chain;
+  for (const Proven& via : references) chain.push_back({via, false, kFirstPieces});
+  for (const Proven& via : references) {
+    chain.push_back(
+        {via, true,
+         via.error_m > 0 ? kViaMaxPieces : SurfaceProofParams{}.max_pieces_per_triangle});
+  }
   std::vector<std::uint32_t> open(level.mesh.triangles.size());
   for (std::uint32_t t = 0; t < open.size(); ++t) open[t] = t;
   double proven_m = 0, attained_m = 0, reference_error_m = 0;
-  for (const Proven& via : chain) {
+  for (const Step& step : chain) {
     if (open.empty()) break;
+    const Proven& via = step.via;
     SurfaceProofParams proof_params;
     proof_params.bound_m = bound_m - via.error_m;
     proof_params.threads = threads;
-    if (via.error_m > 0) proof_params.max_pieces_per_triangle = kViaMaxPieces;
+    proof_params.max_pieces_per_triangle = step.max_pieces;
+    proof_params.retry_unproven = step.tight;
     const bool whole = open.size() == level.mesh.triangles.size();
     const SurfaceProof proof = proveSurfaceBound(
         whole ? level.mesh : withTriangles(level.mesh, open), *via.mesh, proof_params);

@@ -278,6 +278,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
           proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
                       {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, params.bound_m, false);
       if (results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m) continue;
+      if (!params.retry_unproven) continue;
       // Not proven: once more against every reference triangle that can
       // hold the nearest point of a point within the bound (those within
       // bound_m of its box), refined even past a corner found over it.

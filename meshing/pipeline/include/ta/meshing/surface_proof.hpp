@@ -62,6 +62,12 @@ struct SurfaceProofParams {
   // first 32, and they stop once the two are within tolerance_m.
   int refine_rounds = 0;
   std::size_t max_pieces_per_triangle = 1u << 14;
+  // Whether a triangle the first pass leaves unproven is proven once more
+  // against every reference triangle within the bound of it (the nearest
+  // part may lie across a hole). Off, it is reported unproven at once (and
+  // restore_vertices and restore_first miss it): for a caller that proves
+  // such triangles against another reference anyway.
+  bool retry_unproven = true;
   unsigned threads = 1;  // [1, 256]; the result is the same for any count
 };
 
