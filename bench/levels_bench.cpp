@@ -9,6 +9,8 @@
 //
 //   build/bench/levels_bench [--points N] [--pairs P] [--x X --y Y --yaw DEG]
 //   build/bench/levels_bench --once off|on [--points N]   (one ingest: under callgrind)
+//   --attributes: each point also has an intensity and an 8-bit colour (the
+//   simulator gives neither), to see what they add to the levels' bytes.
 //
 // Wall times on a shared machine lie; the ratio of a pair does much less.
 // For instruction counts, run --once off and --once on under
@@ -81,6 +83,7 @@ int main(int argc, char** argv) {
   int pairs = 5;
   double x = 24, y = 15, yaw = 0;
   const char* once = nullptr;
+  bool attributes = false;
   for (int i = 1; i < argc; ++i) {
     const bool more = i + 1 < argc;
     if (!std::strcmp(argv[i], "--points") && more) {
@@ -93,12 +96,14 @@ int main(int argc, char** argv) {
       y = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--yaw") && more) {
       yaw = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--attributes")) {
+      attributes = true;
     } else if (!std::strcmp(argv[i], "--once") && more) {
       once = argv[++i];
     } else {
       std::fprintf(stderr,
                    "usage: levels_bench [--points N] [--pairs P] [--x X --y Y --yaw DEG] "
-                   "[--once off|on]\n");
+                   "[--once off|on] [--attributes]\n");
       return 2;
     }
   }
@@ -110,7 +115,19 @@ int main(int argc, char** argv) {
   request.rover = {x, y, yaw};
   auto sim = ta::sim::simulateScan(*site, request, lidar);
   if (!sim.ok()) fail(sim.error());
-  const ta::Scan& scan = sim->scan;
+  ta::Scan& scan = sim->scan;
+  if (attributes) {
+    // Smooth over the ground, as a camera's colour and a return's strength
+    // are: from each point's height and range in S.
+    scan.cloud.colour_bits = 8;
+    for (const auto& p : scan.cloud.points_s) {
+      const auto band = [](double v) {
+        return static_cast<std::uint16_t>(std::clamp(v, 0.0, 255.0));
+      };
+      scan.cloud.intensity.push_back(static_cast<float>(1000.0 / (1.0 + p.norm())));
+      scan.cloud.colour.push_back({band(128 + 60 * p.z()), band(100 + 3 * p.norm()), 90});
+    }
+  }
   if (once) {
     const Run run = ingestOnce(scan, !std::strcmp(once, "on"));
     std::printf("%s: %zu points, %zu levels stored, %.3f s\n", once, scan.cloud.size(),
