@@ -316,8 +316,8 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "a coloured scan's levels carry each vertex's colour and intensity; an uncoloured scan's "
-    "levels have neither and the same triangles") {
+    "a coloured scan's levels carry each vertex's colour and intensity, an uncoloured scan's "
+    "levels neither, with the same triangles") {
   const Scan plain = test::simScan(29, 24.0, 15.0, 0.0, 4000);
   const Scan coloured = withAttributes(plain);
   // The pair each input point carries: a level vertex's must be one of them.

@@ -97,7 +97,7 @@ constexpr double kViaErrorShare = 0.5;
 // finer mesh with at most kViaMaxPieces pieces a triangle, and last the
 // full-resolution surface with the proof's whole budget (16k). Each
 // triangle's figure holds whichever reference proved it. 31k scan: the
-// levels' proofs 0.65G instructions to 0.2G (docs/BENCHMARKS.md).
+// levels' proofs 0.65G instructions to 0.31G (docs/BENCHMARKS.md).
 constexpr std::size_t kFirstPieces = 64;
 constexpr std::size_t kViaMaxPieces = 1024;
 
