@@ -23,7 +23,6 @@ namespace {
 // token for the simulator's scans.
 struct FileHarness {
   explicit FileHarness(const std::string& path) {
-    FaultVfs::install();  // before the atlas opens its connections
     auto opened = storage::Atlas::open(path);
     REQUIRE(opened.ok());
     atlas = std::move(opened).value();
@@ -44,6 +43,7 @@ struct FileHarness {
     return service->handle(req);
   }
 
+  test::FaultVfsScope fault_vfs;  // first: before the atlas opens its connections
   std::unique_ptr<storage::Atlas> atlas;
   std::unique_ptr<api::Service> service;
   std::string rover;

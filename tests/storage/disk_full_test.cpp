@@ -16,7 +16,7 @@ using test::FaultVfs;
 TEST_CASE(
     "a submap store that fails on a full disk stores nothing, and its scan is meshed once there "
     "is space") {
-  FaultVfs::install();  // before the atlas opens its connections
+  test::FaultVfsScope fault_vfs;  // before the atlas opens its connections
   test::TempDir dir;
   auto opened = storage::Atlas::open((dir.path() / "a.db").string());
   REQUIRE(opened.ok());
@@ -50,7 +50,7 @@ TEST_CASE(
 }
 
 TEST_CASE("a claim given back while the disk is full is given back by a claim that finds no scan") {
-  FaultVfs::install();
+  test::FaultVfsScope fault_vfs;
   test::TempDir dir;
   auto opened = storage::Atlas::open((dir.path() / "a.db").string());
   REQUIRE(opened.ok());

@@ -185,9 +185,13 @@ void FaultVfs::install() {
     g_vfs.xCurrentTime = faultCurrentTime;
     g_vfs.xGetLastError = faultGetLastError;
     g_vfs.xCurrentTimeInt64 = faultCurrentTimeInt64;
-    [[maybe_unused]] const int rc = sqlite3_vfs_register(&g_vfs, /*makeDflt=*/1);
-    assert(rc == SQLITE_OK);
   });
+  [[maybe_unused]] const int rc = sqlite3_vfs_register(&g_vfs, /*makeDflt=*/1);
+  assert(rc == SQLITE_OK);
+}
+
+void FaultVfs::uninstall() {
+  if (g_real != nullptr) sqlite3_vfs_register(g_real, /*makeDflt=*/1);
 }
 
 void FaultVfs::arm(std::size_t allowed_bytes, WriteFault fault) {
