@@ -39,6 +39,18 @@ inline sim::SiteParams untunedSite() {
   return p;
 }
 
+// The site the classes are scored on once, after untunedSite() had been
+// looked at: its parameters fixed before any score of it was seen.
+inline sim::SiteParams freshSite() {
+  sim::SiteParams p;
+  p.seed = 20261226;
+  p.flat_rock_k = 0.035;
+  p.field_rock_k = 0.1;
+  p.hill_height_m = 2.8;
+  p.cliff_width_m = 1.3;
+  return p;
+}
+
 inline sim::SiteParams firstCheckSite() {
   sim::SiteParams p;
   p.seed = 20261224;
