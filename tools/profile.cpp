@@ -1,4 +1,4 @@
-// `atlas profile set|show|list --db ATLAS`: the atlas's named rover profiles
+// `atlas profile set|show|list|delete --db ATLAS`: the atlas's named rover profiles
 // (schema/0011), the limits cost maps and routes take with profile=NAME.
 
 #include <cstdio>
@@ -91,6 +91,16 @@ int runProfileShow(const ProfileOptions& o) {
   return 0;
 }
 
+int runProfileDelete(const ProfileOptions& o) {
+  auto atlas = storage::Atlas::open(o.db, {.create = false});
+  if (!atlas.ok()) return reportError(atlas.error());
+  auto gone = (*atlas)->deleteProfile(o.name);
+  if (!gone.ok()) return reportError(flagError(gone.error()));
+  std::printf("deleted %s (version %lld)\n", gone->name.c_str(),
+              static_cast<long long>(gone->version));
+  return 0;
+}
+
 }  // namespace
 
 void addProfileCommand(CLI::App& root, CommandRunner& runner) {
@@ -117,6 +127,14 @@ void addProfileCommand(CLI::App& root, CommandRunner& runner) {
     set->add_option("--wheel-m", o->wheel_m,
                     "Span a step is measured over, metres, [0.1, 2]; default 0.3 [wheel_m]");
     set->callback([o, &runner] { runner = [o] { return runProfileSet(*o); }; });
+  }
+  {
+    auto o = std::make_shared<ProfileOptions>();
+    CLI::App* del = app->add_subcommand(
+        "delete", "Delete a profile (not the shipped 'default'); requests naming it are refused");
+    del->add_option("NAME", o->name, "The profile's name")->required();
+    del->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
+    del->callback([o, &runner] { runner = [o] { return runProfileDelete(*o); }; });
   }
   for (const char* verb : {"show", "list"}) {
     auto o = std::make_shared<ProfileOptions>();

@@ -86,6 +86,7 @@ Result<Response> postRouteCheck(const Call& call);  // POST /v1/route/check {"po
 Result<Response> listProfiles(const Call& call);    // GET /v1/profiles
 Result<Response> getProfile(const Call& call);      // GET /v1/profiles/{name}
 Result<Response> putProfile(const Call& call);      // PUT /v1/profiles/{name} (admin)
+Result<Response> deleteProfile(const Call& call);   // DELETE /v1/profiles/{name} (admin)
 
 // scans.cpp
 // GET /v1/scans[?status=&rover_id=&limit=&cursor=]: readers see every rover's, a rover its own.

@@ -30,7 +30,7 @@ struct MethodHandler {
 // handler (percent-decoded) in Call::captures.
 struct Route {
   std::string_view pattern;
-  std::array<MethodHandler, 2> methods;
+  std::array<MethodHandler, 3> methods;
 };
 
 constexpr std::array kRoutes = {
@@ -49,7 +49,10 @@ constexpr std::array kRoutes = {
     Route{"/v1/route", {{{"GET", getRoute}}}},
     Route{"/v1/route/check", {{{"POST", postRouteCheck}}}},
     Route{"/v1/profiles", {{{"GET", listProfiles}}}},
-    Route{"/v1/profiles/{}", {{{"GET", getProfile}, {"PUT", putProfile, Access::kAdmin}}}},
+    Route{"/v1/profiles/{}",
+          {{{"GET", getProfile},
+            {"PUT", putProfile, Access::kAdmin},
+            {"DELETE", deleteProfile, Access::kAdmin}}}},
     Route{"/v1/dem", {{{"GET", getDem}, {"PUT", putDem, Access::kAdmin}}}},
     Route{"/v1/site", {{{"GET", getSite}, {"PUT", putSite, Access::kAdmin}}}},
     Route{"/v1/region/mesh", {{{"GET", getRegionMesh}}}},

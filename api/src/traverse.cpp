@@ -1,7 +1,7 @@
 // Where a rover can drive (issue 23): the cost map of a box, a route between
 // two points and the check of a polyline or corridor, for a rover profile
 // (storage's Atlas::costMap, route, checkRoute over ta::traverse), and the
-// named profiles themselves (GET /v1/profiles, GET and PUT
+// named profiles themselves (GET /v1/profiles, GET, PUT and DELETE
 // /v1/profiles/{name}, schema/0011).
 //
 // profile=NAME picks a stored profile ("default" when absent); a name not
@@ -310,6 +310,16 @@ Result<Response> putProfile(const Call& call) {
     return Error::invalid("name", "differs from the path's " + quoteInput(name));
   TA_ASSIGN_OR_RETURN(const storage::NamedProfile stored, call.atlas.setProfile(name, profile));
   return jsonResponse(200, profileJson(stored));
+}
+
+// 204; 404 (field profile) when not stored, 409 for the shipped default.
+Result<Response> deleteProfile(const Call& call) {
+  TA_RETURN_IF_ERROR(call.query.allowOnly({}));
+  TA_ASSIGN_OR_RETURN(const storage::NamedProfile gone,
+                      call.atlas.deleteProfile(call.captures.at(0)));
+  Response r;
+  r.status = 204;
+  return r;
 }
 
 }  // namespace ta::api

@@ -88,4 +88,44 @@ Result<NamedProfile> Atlas::setProfile(std::string_view name,
   return std::move(*stored);
 }
 
+Result<NamedProfile> Atlas::deleteProfile(std::string_view name) {
+  TA_RETURN_IF_ERROR(traverse::validateProfileName(name, "profile"));
+  if (name == "default")
+    return Error::conflict("profile",
+                           "'default' ships with the atlas and is what a cost map, route or check "
+                           "naming no profile uses; edit it with atlas profile set instead");
+  NamedProfile gone;
+  bool shared = false;
+  {
+    TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+    Transaction tx(*w.db, Transaction::kImmediate);
+    TA_RETURN_IF_ERROR(tx.begun());
+    TA_ASSIGN_OR_RETURN(auto found, readProfile(*w.db, name));
+    if (!found)
+      return Error::notFound("profile", "no profile named '" + std::string(name) +
+                                            "' (atlas profile list, GET /v1/profiles)");
+    gone = std::move(*found);
+    TA_ASSIGN_OR_RETURN(Query del, w.db->prepare("DELETE FROM rover_profiles WHERE name = ?"));
+    del->bind(1, name);
+    TA_RETURN_IF_ERROR(del->run());
+    // Another profile of the same values keeps using the cached costs.
+    TA_ASSIGN_OR_RETURN(Query same,
+                        w.db->prepare("SELECT count(*) FROM rover_profiles WHERE max_slope_deg = ? "
+                                      "AND max_step_m = ? AND max_roughness_m = ? AND radius_m = ? "
+                                      "AND height_m = ? AND wheel_m = ?"));
+    const traverse::RoverProfile& p = gone.profile;
+    same->bind(1, p.max_slope_deg)
+        .bind(2, p.max_step_m)
+        .bind(3, p.max_roughness_m)
+        .bind(4, p.radius_m)
+        .bind(5, p.height_m)
+        .bind(6, p.wheel_m);
+    TA_ASSIGN_OR_RETURN(const bool row, same->step());
+    shared = row && same->columnInt(0) > 0;
+    TA_RETURN_IF_ERROR(tx.commit());
+  }
+  if (!shared) dropCachedCosts(gone.profile);
+  return gone;
+}
+
 }  // namespace ta::storage

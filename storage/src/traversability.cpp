@@ -71,6 +71,21 @@ Result<std::shared_ptr<const traverse::HeightGrid>> Atlas::loadHeights(const Sub
   return std::make_shared<const traverse::HeightGrid>(std::move(made));
 }
 
+void Atlas::dropCachedCosts(const traverse::RoverProfile& profile) {
+  std::lock_guard lock(impl_->traverse_mu);
+  impl_->costs_lru.remove_if([&](const auto& e) {
+    const Impl::CostKey same{e.first.id, e.first.version, profile};
+    if (!(e.first == same)) return false;
+    impl_->costs_bytes -= bytesOf(*e.second);
+    return true;
+  });
+}
+
+std::size_t Atlas::cachedCostGrids() {
+  std::lock_guard lock(impl_->traverse_mu);
+  return impl_->costs_lru.size();
+}
+
 Result<CostMapAnswer> Atlas::costMap(const CostMapQuery& q) {
   TA_RETURN_IF_ERROR(checkBox(q.min_x_m, q.min_y_m, q.max_x_m, q.max_y_m));
   TA_RETURN_IF_ERROR(traverse::validateProfile(q.profile));

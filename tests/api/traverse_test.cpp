@@ -268,3 +268,43 @@ TEST_CASE("a route changes when its profile's max_slope_deg is edited") {
   REQUIRE(api.put("scout", scout(45)) == 200);
   CHECK(route()["length_m"].get<double>() < 10.5);
 }
+
+TEST_CASE("DELETE /v1/profiles/{name} is for admins, refuses the default, and ends its costs") {
+  Ridge api;
+  const std::string op = api.makeToken("op", ta::storage::Role::kOperator);
+  REQUIRE(api.put("scout", scout(45)) == 200);
+  const auto route = [&] { return api.get("/v1/route?from=1,0&to=11,0&profile=scout"); };
+  REQUIRE(route().status == 200);
+  REQUIRE(api.atlas->cachedCostGrids() == 1);
+  CHECK(api.callAnonymous("DELETE", "/v1/profiles/scout", {{"authorization", "Bearer " + op}}, "")
+            .status == 403);
+  CHECK(api.callAnonymous("DELETE", "/v1/profiles/scout", {}, "").status == 401);
+  CHECK(api.getJson("/v1/profiles/scout")["version"] == 1);
+  const auto deleted = api.call("DELETE", "/v1/profiles/scout");
+  CHECK(deleted.status == 204);
+  CHECK(deleted.body.empty());
+  // Its cached costs are gone, and nothing naming it is answered from them.
+  CHECK(api.atlas->cachedCostGrids() == 0);
+  for (const auto& r :
+       {route(), api.get("/v1/costmap?bbox=0,0,1,1&profile=scout"), api.get("/v1/profiles/scout"),
+        api.call("POST", "/v1/route/check", {{"content-type", "application/json"}},
+                 R"({"polyline": [[1, 0], [11, 0]], "profile": "scout"})")}) {
+    CHECK(r.status == 404);
+    CHECK(bodyOf(r)["field"] == "profile");
+  }
+  // The same name made again with a lower limit routes by the new limit.
+  REQUIRE(api.put("scout", scout(6)) == 200);
+  const auto again = route();
+  REQUIRE(again.status == 200);
+  CHECK(bodyOf(again)["properties"]["length_m"].get<double>() > 15);
+  CHECK(bodyOf(again)["properties"]["profile_version"] == 1);
+  const auto absent = api.call("DELETE", "/v1/profiles/rover");
+  CHECK(absent.status == 404);
+  CHECK(bodyOf(absent)["field"] == "profile");
+  const auto shipped = api.call("DELETE", "/v1/profiles/default");
+  CHECK(shipped.status == 409);
+  CHECK(bodyOf(shipped)["field"] == "profile");
+  CHECK_THAT(bodyOf(shipped)["detail"].get<std::string>(), Catch::Contains("ships with the atlas"));
+  CHECK(api.call("DELETE", "/v1/profiles/a%2Fb").status == 400);
+  CHECK(api.getJson("/v1/profiles")["profiles"].size() == 2);
+}

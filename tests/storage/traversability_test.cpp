@@ -161,6 +161,47 @@ TEST_CASE("an atlas stores named rover profiles, each edit a new version, and re
   CHECK((*all)[1].name == "scout-2");
 }
 
+TEST_CASE("an atlas deletes a profile and its cached costs, but never the shipped default") {
+  auto atlas = test::memoryAtlas();
+  test::addSquare(*atlas, 1, test::poseAt(0, 0), 6.0);
+  traverse::RoverProfile scout;
+  scout.max_slope_deg = 12;
+  REQUIRE(atlas->setProfile("scout", scout).ok());
+  REQUIRE(atlas->setProfile("twin", scout).ok());
+  traverse::RoverProfile other;
+  other.max_slope_deg = 14;
+  REQUIRE(atlas->setProfile("other", other).ok());
+  storage::CostMapQuery q = box(0, -4, 10, 4);
+  for (const traverse::RoverProfile& p : {scout, other, traverse::RoverProfile{}}) {
+    q.profile = p;
+    REQUIRE(atlas->costMap(q).ok());
+  }
+  REQUIRE(atlas->cachedCostGrids() == 3);
+  // "twin" has scout's values: its costs stay while it does.
+  const auto gone = atlas->deleteProfile("scout");
+  REQUIRE(gone.ok());
+  CHECK(gone->name == "scout");
+  CHECK(gone->profile.max_slope_deg == 12);
+  CHECK(atlas->profile("scout").error().code == ErrorCode::kNotFound);
+  CHECK(atlas->cachedCostGrids() == 3);
+  REQUIRE(atlas->deleteProfile("twin").ok());
+  CHECK(atlas->cachedCostGrids() == 2);
+  REQUIRE(atlas->deleteProfile("other").ok());
+  CHECK(atlas->cachedCostGrids() == 1);
+  // Refused, naming why, and nothing changed.
+  const auto shipped = atlas->deleteProfile("default");
+  CHECK(shipped.error().code == ErrorCode::kConflict);
+  CHECK(shipped.error().where == "profile");
+  CHECK(shipped.error().detail.find("ships with the atlas") != std::string::npos);
+  CHECK(atlas->deleteProfile("scout").error().code == ErrorCode::kNotFound);
+  CHECK(atlas->deleteProfile("a b").error().code == ErrorCode::kInvalid);
+  CHECK(atlas->profile("default").ok());
+  CHECK(atlas->cachedCostGrids() == 1);
+  const auto all = atlas->profiles();
+  REQUIRE(all.ok());
+  CHECK(all->size() == 1);
+}
+
 namespace {
 
 // submap_heights' (col0, seen_cells) of a submap, or (-1, -1) without a row.

@@ -631,3 +631,30 @@ TEST_CASE("atlas profile sets, edits, shows and lists rover profiles, refusing b
   CHECK((*atlas)->profile("scout")->profile.max_slope_deg == 15);
   CHECK((*atlas)->profile("rover").error().code == ta::ErrorCode::kNotFound);
 }
+
+TEST_CASE("atlas profile delete deletes a profile, not one absent nor the shipped default") {
+  ta::test::TempDir dir;
+  const std::string db = (dir.path() / "a.db").string();
+  // No atlas: delete does not make one.
+  CHECK(exitCode(runAtlas({"profile", "delete", "scout", "--db", db}, kCliTimeout)) != 0);
+  CHECK_FALSE(std::filesystem::exists(db));
+  REQUIRE(exitCode(runAtlas(
+              {"profile", "set", "scout", "--db", db, "--max-slope-deg", "12", "--max-step-m",
+               "0.25", "--max-roughness-m", "0.1", "--radius-m", "0.4", "--height-m", "1.2"},
+              kCliTimeout)) == 0);
+  const auto deleted = runAtlas({"profile", "delete", "scout", "--db", db}, kCliTimeout);
+  INFO(deleted.output);
+  CHECK(exitCode(deleted) == 0);
+  CHECK_THAT(deleted.output, Catch::Contains("deleted scout (version 1)"));
+  const auto again = runAtlas({"profile", "delete", "scout", "--db", db}, kCliTimeout);
+  CHECK(exitCode(again) == 3);
+  CHECK_THAT(again.output, Catch::Contains("NAME") && Catch::Contains("no profile named 'scout'"));
+  const auto shipped = runAtlas({"profile", "delete", "default", "--db", db}, kCliTimeout);
+  CHECK(exitCode(shipped) == 1);
+  CHECK_THAT(shipped.output, Catch::Contains("'default' ships with the atlas"));
+  CHECK(exitCode(runAtlas({"profile", "delete", "a/b", "--db", db}, kCliTimeout)) == 2);
+  const auto list = runAtlas({"profile", "list", "--db", db}, kCliTimeout);
+  REQUIRE(exitCode(list) == 0);
+  CHECK_THAT(list.output,
+             Catch::StartsWith("default: max_slope_deg 20") && !Catch::Contains("scout"));
+}

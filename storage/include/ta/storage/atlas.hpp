@@ -478,6 +478,14 @@ class Atlas {
   // kInvalid "profile" for a malformed name, kInvalid "profile.<field>" for a
   // value out of validateProfile's ranges; nothing is written then.
   Result<NamedProfile> setProfile(std::string_view name, const traverse::RoverProfile& profile);
+  // Deletes the profile `name` and returns it as it was; the costs cached
+  // for its values go too unless another stored profile has the same ones.
+  // Errors: kInvalid "profile" for a malformed name, kNotFound "profile" for
+  // one not stored, kConflict "profile" for the shipped "default" (what a
+  // request naming no profile uses); nothing is changed then.
+  Result<NamedProfile> deleteProfile(std::string_view name);
+  // How many per-submap cost grids the atlas holds cached (for tests).
+  std::size_t cachedCostGrids();
 
   // The merged cost map of the query's box for its profile: each submap
   // meeting the box gives its height grid (height_grid.hpp: of its decoded
@@ -521,6 +529,8 @@ class Atlas {
   explicit Atlas(std::unique_ptr<Impl> impl);
   // A submap's height grid for costMap (traversability.cpp).
   Result<std::shared_ptr<const traverse::HeightGrid>> loadHeights(const SubmapRecord& submap);
+  // Forgets the cached costs of every submap for these profile values.
+  void dropCachedCosts(const traverse::RoverProfile& profile);
   std::unique_ptr<Impl> impl_;
 };
 
