@@ -97,6 +97,14 @@ async function main() {
   // with the atlas under test (its `atlas push`).
   const pushEnv = { env: { ...process.env, ATLAS: args.atlas } };
   run('bash', [args.push, join(work, 'first'), url, admin], pushEnv);
+  // A second rover profile, which the page's picker must offer.
+  const careful = { max_slope_deg: 15, max_step_m: 0.15, max_roughness_m: 0.1, radius_m: 0.6, height_m: 1.2 };
+  const putCareful = await fetch(`${url}/v1/profiles/careful`, {
+    method: 'PUT',
+    headers: { Authorization: `Bearer ${admin}`, 'Content-Type': 'application/json' },
+    body: JSON.stringify(careful),
+  });
+  if (putCareful.status !== 200) throw new Error(`PUT /v1/profiles/careful: ${putCareful.status}`);
 
   // ---- the static routes over raw HTTP --------------------------------------
   const index = await rawGet(port, '/');
@@ -179,7 +187,8 @@ async function main() {
     `toggle ${toggleShown}, ${drawnCells} drawn`);
 
   // The cost-map layer, and a route planned by two clicks: two free cells the
-  // API routes between (found over HTTP first), clicked on the map.
+  // API routes between (found over HTTP first), clicked on the map; both for
+  // the profile picked, 'careful'.
   await page.check('#l-cost');
   await page.waitForFunction(() => Boolean(window.atlasViewer.map.costmap), null, { timeout: 60000 }).catch(() => {});
   const costCells = await page.evaluate(() => {
@@ -187,8 +196,20 @@ async function main() {
     return m ? m.canvas.width * m.canvas.height : 0;
   });
   check('the cost-map layer draws the cost map', costCells > 0, `${costCells} cells`);
+  const picked = await page.evaluate(() => ({
+    options: [...document.getElementById('profile').options].map((o) => o.value),
+    drawn: window.atlasViewer.map.costmap?.profile,
+  }));
+  check('the profile picker offers the atlas\'s profiles, the default drawn first',
+    picked.options.join(',') === 'default,careful' && picked.drawn === 'default',
+    JSON.stringify(picked));
+  await page.selectOption('#profile', 'careful');
+  await page.waitForFunction(() => window.atlasViewer.map.costmap?.profile === 'careful', null, { timeout: 60000 })
+    .catch(() => {});
+  check('picking a profile draws its cost map',
+    (await page.evaluate(() => window.atlasViewer.map.costmap?.profile)) === 'careful');
   const auth = { headers: { authorization: `Bearer ${operator}` } };
-  const costAnswer = await (await fetch(`${url}/v1/costmap?bbox=${bbox}&cell_m=0.5`, auth)).json();
+  const costAnswer = await (await fetch(`${url}/v1/costmap?bbox=${bbox}&cell_m=0.5&profile=careful`, auth)).json();
   const free = [];
   for (let r = 0; r < costAnswer.rows; r += 2) {
     for (let c = 0; c < costAnswer.cols; c += 2) {
@@ -201,7 +222,7 @@ async function main() {
     const a = free[(k * 7919) % free.length];
     const b = free[(k * 104729 + free.length / 2) % free.length | 0];
     if (Math.hypot(a[0] - b[0], a[1] - b[1]) < 3) continue;
-    const r = await fetch(`${url}/v1/route?from=${a.join(',')}&to=${b.join(',')}`, auth);
+    const r = await fetch(`${url}/v1/route?from=${a.join(',')}&to=${b.join(',')}&profile=careful`, auth);
     if (r.status === 200) ends = [a, b];
   }
   check('the API finds a route between two free cells', Boolean(ends), `${free.length} free cells`);
@@ -215,13 +236,33 @@ async function main() {
     await page.waitForFunction(() => (window.atlasViewer.map.route?.points || []).length >= 2, null, { timeout: 60000 }).catch(() => {});
     const planned = await page.evaluate(() => ({
       points: (window.atlasViewer.map.route?.points || []).length,
+      profile: window.atlasViewer.map.route?.profile,
       text: document.getElementById('route-info').textContent,
     }));
-    check('two clicks in route mode draw the route with its properties',
-      planned.points >= 2 && / m · slope/.test(planned.text), `${planned.points} points, "${planned.text}"`);
+    check('two clicks in route mode draw the route with its properties, for the picked profile',
+      planned.points >= 2 && / m · slope/.test(planned.text) && planned.profile === 'careful' &&
+        / · profile careful$/.test(planned.text),
+      `${planned.points} points, "${planned.text}"`);
     await page.screenshot({ path: join(args.out, 'viewer-route.png') });
     await page.click('#route-mode');
   }
+  // The picked profile deleted: the picker falls back on the default when next opened.
+  const deleted = await fetch(`${url}/v1/profiles/careful`, {
+    method: 'DELETE',
+    headers: { Authorization: `Bearer ${admin}` },
+  });
+  check('an admin deletes a profile (204)', deleted.status === 204, `status ${deleted.status}`);
+  await page.focus('#profile');
+  await page.waitForFunction(() => window.atlasViewer.map.costmap?.profile === 'default', null, { timeout: 60000 })
+    .catch(() => {});
+  const after = await page.evaluate(() => ({
+    options: [...document.getElementById('profile').options].map((o) => o.value),
+    value: document.getElementById('profile').value,
+    drawn: window.atlasViewer.map.costmap?.profile,
+  }));
+  check('a deleted profile leaves the picker, which falls back on the default',
+    after.options.join(',') === 'default' && after.value === 'default' && after.drawn === 'default',
+    JSON.stringify(after));
   await page.uncheck('#l-cost');
 
   // Click the footprint of the first submap, at its centre (nearest its pose).

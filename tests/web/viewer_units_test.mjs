@@ -8,7 +8,7 @@ import { test } from 'node:test';
 import { fileURLToPath } from 'node:url';
 
 import { classCells } from '../../web/src/cells.js';
-import { MAX_COSTMAP_CELLS, costColour, costmapCellM, routeSummary } from '../../web/src/costmap.js';
+import { MAX_COSTMAP_CELLS, costColour, costmapCellM, pickerNames, routeSummary } from '../../web/src/costmap.js';
 import { CLASS_COLOURS, CLASS_NAMES, classColour, classOf } from '../../web/src/classes.js';
 import { parseEsriAscii } from '../../web/src/dem.js';
 import { LruCache } from '../../web/src/lru.js';
@@ -239,4 +239,11 @@ test("a route's summary names its length, slope, pitch, step and unknown share",
   assert.match(line, /slope ≤ 9\.9°/);
   assert.match(line, /step ≤ 0\.05 m/);
   assert.match(line, /unknown 25 %/);
+  assert.doesNotMatch(line, /profile/);
+  assert.match(routeSummary({ length_m: 1, profile: 'scout' }), / · profile scout$/);
+});
+
+test('the profile picker lists the shipped default first, then the others by name', () => {
+  assert.deepEqual(pickerNames([]), ['default']);
+  assert.deepEqual(pickerNames(['scout', 'default', 'heavy', 'scout']), ['default', 'heavy', 'scout']);
 });

@@ -53,6 +53,13 @@ export function routeSummary(properties) {
   const f = (v, digits) => (Number.isFinite(v) ? v.toFixed(digits) : '?');
   return (
     `${f(p.length_m, 1)} m · slope ≤ ${f(p.max_slope_deg, 1)}° · pitch ≤ ${f(p.max_pitch_deg, 1)}° · ` +
-    `step ≤ ${f(p.max_step_m, 2)} m · unknown ${f(100 * (p.unknown_share ?? NaN), 0)} %`
+    `step ≤ ${f(p.max_step_m, 2)} m · unknown ${f(100 * (p.unknown_share ?? NaN), 0)} %` +
+    (typeof p.profile === 'string' ? ` · profile ${p.profile}` : '')
   );
+}
+
+// The picker's names: the shipped default first, then the atlas's other
+// profiles by name.
+export function pickerNames(profiles) {
+  return ['default', ...[...new Set(profiles)].filter((n) => n !== 'default').sort()];
 }

@@ -4,7 +4,7 @@
 import './viewer.css';
 import { ApiError, getJson, getText, listSubmaps, storeToken, storedToken } from './api.js';
 import { classCells } from './cells.js';
-import { costmapCanvas, costmapCellM, routeSummary } from './costmap.js';
+import { costmapCanvas, costmapCellM, pickerNames, routeSummary } from './costmap.js';
 import { drawHistogram } from './chart.js';
 import { hillshadeCanvas, parseEsriAscii } from './dem.js';
 import { applyClassColours, classColour, classOf } from './classes.js';
@@ -42,6 +42,8 @@ const state = {
   terrain: 'off', // off | loading | shown | error: the site's terrain from 3D Tiles
   terrainStale: true, // the atlas changed since the tiles were read
   terrainFramed: false,
+  profile: 'default', // the rover profile the cost map and routes use
+  profiles: [], // the atlas's profiles (GET /v1/profiles), by name
 };
 
 const map = new SiteMap($('map'), {
@@ -156,6 +158,22 @@ async function refreshCells() {
   map.setLayer('cells', Boolean(cells) && $('l-cells').checked);
 }
 
+// The profile picker's options, the atlas's profiles; a picked profile
+// deleted meanwhile falls back to the shipped default.
+async function refreshProfiles() {
+  const answer = await getJson('/v1/profiles');
+  state.profiles = (answer.profiles || []).map((p) => p.name);
+  const names = pickerNames(state.profiles);
+  const picker = $('profile');
+  if ([...picker.options].map((o) => o.value).join('\n') !== names.join('\n')) {
+    picker.replaceChildren(...names.map((n) => new Option(n, n)));
+  }
+  const fallBack = !state.profiles.includes(state.profile);
+  if (fallBack) state.profile = 'default';
+  picker.value = state.profile;
+  return fallBack;
+}
+
 // The cost layer over the map's extent, when it is on.
 async function refreshCostmap() {
   if (!$('l-cost').checked) return;
@@ -163,11 +181,13 @@ async function refreshCostmap() {
   const answer = await getJson('/v1/costmap', {
     bbox: [e.x0, e.y0, e.x1, e.y1].map((v) => v.toFixed(3)).join(','),
     cell_m: costmapCellM(e).toFixed(1),
+    profile: state.profile,
   });
   const canvas = costmapCanvas(answer);
   map.setCostmap(
     canvas && {
       canvas,
+      profile: answer.profile?.name,
       x0: answer.x0_m,
       y0: answer.y0_m,
       x1: answer.x0_m + answer.cols * answer.cell_m,
@@ -201,8 +221,9 @@ async function routePoint(x, y) {
     const route = await getJson('/v1/route', {
       from: from.map((v) => v.toFixed(3)).join(','),
       to: [x, y].map((v) => v.toFixed(3)).join(','),
+      profile: state.profile,
     });
-    map.setRoute({ points: route.geometry.coordinates, ends: [from, [x, y]] });
+    map.setRoute({ points: route.geometry.coordinates, ends: [from, [x, y]], profile: route.properties?.profile });
     showRoute(routeSummary(route.properties));
   } catch (err) {
     if (err instanceof ApiError && (err.status === 422 || err.status === 503)) {
@@ -236,6 +257,7 @@ async function refresh({ force }) {
     if (force || signature !== state.signature) {
       await refreshSubmaps();
       await refreshCells();
+      await refreshProfiles();
       await refreshCostmap();
       state.signature = signature;
       state.terrainStale = true;
@@ -484,6 +506,27 @@ $('l-cost').addEventListener('change', async (e) => {
     await refreshCostmap();
   } catch (err) {
     handleError(err, 'cost map');
+  }
+});
+// A route planned for another profile no longer answers for this one.
+$('profile').addEventListener('change', async (e) => {
+  state.profile = e.target.value;
+  if (routing.on) setRouting(true);
+  try {
+    await refreshCostmap();
+  } catch (err) {
+    handleError(err, 'cost map');
+  }
+});
+// Profiles made since the page loaded show when the picker is opened.
+$('profile').addEventListener('focus', async () => {
+  try {
+    if (await refreshProfiles()) {
+      if (routing.on) setRouting(true);
+      await refreshCostmap();
+    }
+  } catch (err) {
+    handleError(err, 'profiles');
   }
 });
 $('route-mode').addEventListener('click', () => setRouting(!routing.on));
