@@ -96,41 +96,58 @@ Result<CostMapAnswer> Atlas::costMap(const CostMapQuery& q) {
     return Error::tooLarge("bbox", "the box holds more than " + std::to_string(q.max_cells) +
                                        " cells of 0.1 m; ask for a smaller one");
   CostMapAnswer answer;
-  traverse::CostMapBuilder builder(window);
+  traverse::CostMapBuilder builder(window, q.profile);
+  // The submaps' costs, cached (or computed and cached) by (id, version, profile).
+  const auto costsOf =
+      [&](const SubmapRecord& s) -> Result<std::shared_ptr<const traverse::CostGrid>> {
+    const Impl::CostKey key{s.id.value, s.version, q.profile};
+    std::shared_ptr<const traverse::CostGrid> costs;
+    std::shared_ptr<const traverse::HeightGrid> heights;
+    {
+      std::lock_guard lock(impl_->traverse_mu);
+      costs = findIn(impl_->costs_lru, key);
+      if (!costs) heights = findIn(impl_->heights_lru, std::make_pair(s.id.value, s.version));
+    }
+    if (costs) return costs;
+    if (!heights) {
+      TA_ASSIGN_OR_RETURN(heights, loadHeights(s));
+      std::lock_guard lock(impl_->traverse_mu);
+      keepIn(impl_->heights_lru, impl_->heights_bytes, kHeightsCacheBytes,
+             std::make_pair(s.id.value, s.version), heights);
+    }
+    costs = std::make_shared<const traverse::CostGrid>(
+        traverse::computeCosts(*heights, q.profile, s.id.value));
+    std::lock_guard lock(impl_->traverse_mu);
+    keepIn(impl_->costs_lru, impl_->costs_bytes, kCostsCacheBytes, key, costs);
+    return costs;
+  };
+  // Two passes over the submaps (the merge's: every ceiling, then every
+  // offer); the second finds the first's costs cached. The box is grown by
+  // the footprint so the ceilings around its edges are known too.
+  const double reach_m = traverse::footprintReachM(q.profile);
   RegionQuery region;
-  region.box = Box3::of2d(q.min_x_m, q.min_y_m, q.max_x_m, q.max_y_m);
+  region.box = Box3::of2d(q.min_x_m - reach_m, q.min_y_m - reach_m, q.max_x_m + reach_m,
+                          q.max_y_m + reach_m);
   region.limit = 1000;
+  std::vector<SubmapRecord> offered;
   while (true) {
     TA_ASSIGN_OR_RETURN(const SubmapPage page, querySubmaps(region));
     for (const SubmapRecord& s : page.submaps) {
-      if (++answer.submaps > q.max_submaps)
+      if (offered.size() + 1 > q.max_submaps)
         return Error::tooLarge("bbox", "more than " + std::to_string(q.max_submaps) +
                                            " submaps meet this box; ask for a smaller one");
-      const Impl::CostKey key{s.id.value, s.version, q.profile};
-      std::shared_ptr<const traverse::CostGrid> costs;
-      std::shared_ptr<const traverse::HeightGrid> heights;
-      {
-        std::lock_guard lock(impl_->traverse_mu);
-        costs = findIn(impl_->costs_lru, key);
-        if (!costs) heights = findIn(impl_->heights_lru, std::make_pair(s.id.value, s.version));
-      }
-      if (!costs) {
-        if (!heights) {
-          TA_ASSIGN_OR_RETURN(heights, loadHeights(s));
-          std::lock_guard lock(impl_->traverse_mu);
-          keepIn(impl_->heights_lru, impl_->heights_bytes, kHeightsCacheBytes,
-                 std::make_pair(s.id.value, s.version), heights);
-        }
-        costs = std::make_shared<const traverse::CostGrid>(
-            traverse::computeCosts(*heights, q.profile, s.id.value));
-        std::lock_guard lock(impl_->traverse_mu);
-        keepIn(impl_->costs_lru, impl_->costs_bytes, kCostsCacheBytes, key, costs);
-      }
-      builder.add(*costs, s.captured_at_ms, s.id.value);
+      TA_ASSIGN_OR_RETURN(const auto costs, costsOf(s));
+      builder.addCeilings(*costs);
+      offered.push_back(s);
     }
     if (!page.next_after) break;
     region.after = page.next_after;
   }
+  for (const SubmapRecord& s : offered) {
+    TA_ASSIGN_OR_RETURN(const auto costs, costsOf(s));
+    builder.add(*costs, s.captured_at_ms, s.id.value);
+  }
+  answer.submaps = offered.size();
   answer.grid = std::move(builder).finish();
   if (q.dem_fallback) {
     TA_ASSIGN_OR_RETURN(const auto grid, dem());

@@ -151,6 +151,55 @@ TEST_CASE(
   CHECK(costsOf(both, profile).lethalCount() > 0);
 }
 
+TEST_CASE(
+    "a submap standing on what another saw overhang its floor does not speak for the cell, "
+    "whatever the order") {
+  RoverProfile profile;
+  // Over [0, 6] x [0, 4], a roof 1.2 m up over [2, 4]: one submap saw the
+  // ground under it and the roof above; another, meshed finer (the
+  // per-cell rule's choice), saw the roof from above only and took it for
+  // the floor, its edges lethal steps.
+  Mesh under = ta::height_meshes::heightfield(0, 0, 6, 4, 0.2, [](double, double) { return 0.0; });
+  ta::height_meshes::append(
+      under, ta::height_meshes::heightfield(2, 0, 4, 4, 0.25, [](double, double) { return 1.2; }));
+  const CostGrid ground = costsOf(under, profile, 11);
+  const CostGrid roofed = costsOf(
+      ta::height_meshes::heightfield(
+          0, 0, 6, 4, 0.05, [](double x, double) { return x >= 2 && x <= 4 ? 1.25 : 0.02; }),
+      profile, 12);
+  REQUIRE(cellAt(roofed, 2.05, 2.05).lethal());
+  REQUIRE_FALSE(cellAt(ground, 3.05, 2.05).lethal());
+  const GridWindow window = GridWindow::covering(0, 0, 6, 4);
+  for (const bool ground_first : {true, false}) {
+    const std::vector<const CostGrid*> grids = ground_first
+                                                   ? std::vector<const CostGrid*>{&ground, &roofed}
+                                                   : std::vector<const CostGrid*>{&roofed, &ground};
+    const std::vector<std::int64_t> ids =
+        ground_first ? std::vector<std::int64_t>{11, 12} : std::vector<std::int64_t>{12, 11};
+    const CostGrid merged = mergeCosts(window, profile, grids, ids, ids);
+    const auto at = [&](double x) {
+      const auto cell = merged.window.cellOf(x, 2.05);
+      REQUIRE(cell);
+      return merged.window.index((*cell)[0], (*cell)[1]);
+    };
+    // Under the roof, and beside it within the footprint: the view from
+    // under it, free.
+    for (const double x : {1.65, 1.95, 2.05, 3.05, 3.95, 4.35}) {
+      INFO("x " << x << (ground_first ? ", ground first" : ", roofed first"));
+      CHECK(merged.source[at(x)] == 11);
+      CHECK_FALSE(merged.cells[at(x)].lethal());
+    }
+    // Farther off both saw the ground alike, and the finer still wins.
+    CHECK(merged.source[at(1.05)] == 12);
+    CHECK(merged.source[at(5.05)] == 12);
+  }
+  // Without the first pass it is the per-cell rule alone: the roof's lethal cells win.
+  CostMapBuilder rule_only(window);
+  rule_only.add(ground, 11, 11);
+  rule_only.add(roofed, 12, 12);
+  CHECK(cellAt(std::move(rule_only).finish(), 2.05, 2.05).lethal());
+}
+
 TEST_CASE("cells no submap measured take the coarse DEM's slope, flagged as such") {
   ta::DemGrid dem;
   dem.x0_m = -5;

@@ -52,13 +52,18 @@ const HeightGrid& scanHeights(const ta::sim::RoverPose2d& pose) {
 
 // The site's cost map for `profile` from scans at `poses`.
 CostGrid siteCosts(const Poses& poses, const RoverProfile& profile) {
-  CostMapBuilder builder(
-      GridWindow::covering(0, 0, ta::sim::kSiteSizeXM - 0.01, ta::sim::kSiteSizeYM - 0.01));
+  std::vector<CostGrid> grids;
+  std::vector<const CostGrid*> each;
+  std::vector<std::int64_t> ids;
   for (std::size_t k = 0; k < poses.size(); ++k) {
     const auto id = static_cast<std::int64_t>(k + 1);
-    builder.add(computeCosts(scanHeights(poses[k]), profile, id), id, id);
+    grids.push_back(computeCosts(scanHeights(poses[k]), profile, id));
+    ids.push_back(id);
   }
-  return std::move(builder).finish();
+  for (const CostGrid& g : grids) each.push_back(&g);
+  return mergeCosts(
+      GridWindow::covering(0, 0, ta::sim::kSiteSizeXM - 0.01, ta::sim::kSiteSizeYM - 0.01), profile,
+      each, ids, ids);
 }
 
 // The polyline's points every kSampleM, both ends included.
@@ -247,4 +252,57 @@ TEST_CASE("a route off the scanned area is refused or crosses unknown ground as 
   CHECK(strict->unsafe.back().reason == "unknown");
   request.to_w = {70, 15};
   CHECK(planRoute(grid, profile, request).error().where == "route.outside");
+}
+
+TEST_CASE(
+    "an oblique scan of the tunnel hands the merge no lethal cells, and the route still goes in") {
+  RoverProfile low;
+  low.radius_m = 0.25;
+  low.max_slope_deg = 30;
+  low.height_m = 0.6;
+  // A scan 1.8 m east of the pipe's mouth sees the floor just inside it
+  // (finer than the scans from the south, so the per-cell rule's choice)
+  // but not the roof, and the inner wall as floor within the footprints.
+  Poses poses = kTunnelPoses;
+  poses.push_back({10.8, 21, 0});
+  RouteRequest request;
+  request.from_w = {9, 17};
+  request.to_w = {9, 24};
+  {
+    // The per-cell rule alone: the mouth's cells are lethal steps and
+    // roughness, and the way in is shut.
+    CostMapBuilder rule_only(
+        GridWindow::covering(0, 0, ta::sim::kSiteSizeXM - 0.01, ta::sim::kSiteSizeYM - 0.01));
+    for (std::size_t k = 0; k < poses.size(); ++k) {
+      const auto id = static_cast<std::int64_t>(k + 1);
+      rule_only.add(computeCosts(scanHeights(poses[k]), low, id), id, id);
+    }
+    const CostGrid grid = std::move(rule_only).finish();
+    const CellCost& mouth = grid.cells[grid.window.index((*grid.window.cellOf(8.95, 21.65))[0],
+                                                         (*grid.window.cellOf(8.95, 21.65))[1])];
+    CHECK(mouth.lethal());
+    CHECK(grid.source[grid.window.index((*grid.window.cellOf(8.95, 21.65))[0],
+                                        (*grid.window.cellOf(8.95, 21.65))[1])] == 3);
+    CHECK_FALSE(planRoute(grid, low, request).ok());
+  }
+  const CostGrid grid = siteCosts(poses, low);
+  const auto route = planRoute(grid, low, request);
+  INFO((route.ok() ? std::string("routed") : route.error().detail));
+  REQUIRE(route.ok());
+  std::size_t inside = 0;
+  for (const Eigen::Vector2d& p : samples(route->points_w)) {
+    for (const double side : {-1.0, 0.0, 1.0}) {
+      const auto clearance = pipeClearanceM(p + Eigen::Vector2d(side * (low.radius_m - 0.1), 0));
+      if (!clearance) continue;
+      ++inside;
+      CHECK(*clearance >= low.height_m);
+    }
+  }
+  CHECK(inside > 100);
+  requireItsOwnCheckPasses(grid, low, *route, request.unknown);
+  RoverProfile tall = low;
+  tall.height_m = 1.6;
+  const auto refused = planRoute(siteCosts(poses, tall), tall, request);
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().where == "route.lethal");
 }

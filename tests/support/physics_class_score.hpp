@@ -119,7 +119,8 @@ inline Score scorePhysicsClasses(const sim::Site& site, const std::vector<sim::R
   traverse::RoverProfile profile;  // its radius_m and wheel_m set the measures
   const traverse::GridWindow fine =
       traverse::GridWindow::covering(0, 0, sim::kSiteSizeXM - 1e-6, sim::kSiteSizeYM - 1e-6);
-  traverse::CostMapBuilder builder(fine);
+  std::vector<traverse::CostGrid> grids;
+  std::vector<std::int64_t> ids;
   Score score;
   const terrain::TerrainModel model = terrain::defaultTerrainModel().value();
   const terrain::GroundGrid ground = terrain::GroundGrid::covering(
@@ -141,11 +142,15 @@ inline Score scorePhysicsClasses(const sim::Site& site, const std::vector<sim::R
     const auto heights = traverse::rasterizeHeights(meshed->mesh, scan->scan.meta.T_WS);
     if (!heights.ok()) continue;
     const auto id = static_cast<std::int64_t>(k + 1);
-    builder.add(traverse::computeCosts(*heights, profile, id), id, id);
+    grids.push_back(traverse::computeCosts(*heights, profile, id));
+    ids.push_back(id);
     learned.add(meshed->mesh, scan->scan.meta.T_WS, id, id);
     ++score.scans;
   }
-  const traverse::CostGrid merged = std::move(builder).finish();
+  std::vector<const traverse::CostGrid*> each;
+  for (const traverse::CostGrid& g : grids) each.push_back(&g);
+  const traverse::CostGrid merged = traverse::mergeCosts(fine, profile, each, ids, ids);
+  grids.clear();
   const traverse::GridWindow coarse = traverse::GridWindow::covering(
       0, 0, sim::kSiteSizeXM - 1e-6, sim::kSiteSizeYM - 1e-6, traverse::kClassCellM);
   const traverse::PhysicsClassMap classes = traverse::classifyByPhysics(merged, coarse);

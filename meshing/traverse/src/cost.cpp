@@ -158,40 +158,129 @@ CostGrid computeCosts(const HeightGrid& heights, const RoverProfile& profile,
   return out;
 }
 
-CostMapBuilder::CostMapBuilder(const GridWindow& window) {
+CostMapBuilder::CostMapBuilder(const GridWindow& window) : CostMapBuilder(window, 0, kNoOverhang) {}
+
+CostMapBuilder::CostMapBuilder(const GridWindow& window, const RoverProfile& profile)
+    : CostMapBuilder(window, footprintReachM(profile), profile.height_m) {}
+
+CostMapBuilder::CostMapBuilder(const GridWindow& window, double reach_m, double under_m)
+    : under_m_(under_m) {
   merged_.window = window;
   merged_.cells.assign(window.cellCount(), CellCost{});
   merged_.source.assign(window.cellCount(), -1);
   captured_at_ms_.assign(window.cellCount(), 0);
+  clean_.assign(window.cellCount(), 0);
+  reach_ = static_cast<std::int64_t>(std::floor(std::max(0.0, reach_m) / window.cell_m + 1e-9));
+  ceilings_window_ = window;
+  ceilings_window_.col0 -= reach_;
+  ceilings_window_.row0 -= reach_;
+  ceilings_window_.cols += 2 * reach_;
+  ceilings_window_.rows += 2 * reach_;
+  overhang_.assign(ceilings_window_.cellCount(), 0);
+  lowest_floor_m_.assign(ceilings_window_.cellCount(), std::numeric_limits<float>::infinity());
 }
 
-void CostMapBuilder::add(const CostGrid& grid, std::int64_t captured_at_ms,
-                         std::int64_t source_id) {
-  assert(grid.window.cell_m == merged_.window.cell_m);
-  const GridWindow& m = merged_.window;
+namespace {
+
+// Calls visit(offer, local col, local row of grid, index in m) for every
+// measured cell of `grid` inside `m`.
+template <typename Visit>
+void forEachOffer(const CostGrid& grid, const GridWindow& m, Visit&& visit) {
   const GridWindow& g = grid.window;
   const std::int64_t c_lo = std::max(m.col0, g.col0),
                      c_hi = std::min(m.col0 + m.cols, g.col0 + g.cols);
   const std::int64_t r_lo = std::max(m.row0, g.row0),
                      r_hi = std::min(m.row0 + m.rows, g.row0 + g.rows);
-  for (std::int64_t r = r_lo; r < r_hi; ++r) {
+  for (std::int64_t r = r_lo; r < r_hi; ++r)
     for (std::int64_t c = c_lo; c < c_hi; ++c) {
       const CellCost& offer = grid.cells[g.index(c - g.col0, r - g.row0)];
-      if (offer.origin != CellOrigin::kMesh) continue;
-      const std::size_t i = m.index(c - m.col0, r - m.row0);
-      const terrain::CellClaim challenger{offer.claim_edge_m, captured_at_ms, source_id};
-      const terrain::CellClaim holder{merged_.cells[i].claim_edge_m, captured_at_ms_[i],
-                                      merged_.source[i]};
-      if (!terrain::winsCell(challenger, holder)) continue;
-      merged_.cells[i] = offer;
-      merged_.source[i] = source_id;
-      captured_at_ms_[i] = captured_at_ms;
+      if (offer.origin == CellOrigin::kMesh)
+        visit(offer, c - g.col0, r - g.row0, m.index(c - m.col0, r - m.row0));
     }
-  }
+}
+
+}  // namespace
+
+void CostMapBuilder::addCeilings(const CostGrid& grid) {
+  assert(grid.window.cell_m == merged_.window.cell_m);
+  assert(!adding_);
+  forEachOffer(grid, ceilings_window_,
+               [&](const CellCost& offer, std::int64_t, std::int64_t, std::size_t i) {
+                 lowest_floor_m_[i] = std::min(lowest_floor_m_[i], offer.floor_z_m);
+                 if (offer.clearance_m >= under_m_ && !std::isinf(offer.clearance_m))
+                   overhang_[i] = 1;
+               });
+}
+
+void CostMapBuilder::add(const CostGrid& grid, std::int64_t captured_at_ms,
+                         std::int64_t source_id) {
+  assert(grid.window.cell_m == merged_.window.cell_m);
+  adding_ = true;
+  const GridWindow& g = grid.window;
+  // The cells where, under an overhang some submap saw high enough to drive
+  // under, this grid's floor lies above another's: a summed-area table over
+  // its window, so each footprint is one look-up.
+  const auto stride = static_cast<std::size_t>(g.cols + 1);
+  std::vector<std::int32_t> above(stride * static_cast<std::size_t>(g.rows + 1), 0);
+  const auto at = [&](std::int64_t c, std::int64_t r) -> std::int32_t& {
+    return above[static_cast<std::size_t>(r) * stride + static_cast<std::size_t>(c)];
+  };
+  forEachOffer(grid, ceilings_window_,
+               [&](const CellCost& offer, std::int64_t c, std::int64_t r, std::size_t i) {
+                 at(c + 1, r + 1) =
+                     overhang_[i] != 0 && static_cast<double>(offer.floor_z_m) >
+                                              static_cast<double>(lowest_floor_m_[i]) + kCeilingGapM
+                         ? 1
+                         : 0;
+               });
+  for (std::int64_t r = 1; r <= g.rows; ++r)
+    for (std::int64_t c = 1; c <= g.cols; ++c)
+      at(c, r) += at(c - 1, r) + at(c, r - 1) - at(c - 1, r - 1);
+  const auto aboveIn = [&](std::int64_t c0, std::int64_t r0, std::int64_t c1, std::int64_t r1) {
+    c0 = std::max<std::int64_t>(c0, 0);
+    r0 = std::max<std::int64_t>(r0, 0);
+    c1 = std::min(c1, g.cols - 1);
+    r1 = std::min(r1, g.rows - 1);
+    return at(c1 + 1, r1 + 1) - at(c0, r1 + 1) - at(c1 + 1, r0) + at(c0, r0);
+  };
+  forEachOffer(
+      grid, merged_.window,
+      [&](const CellCost& offer, std::int64_t c, std::int64_t r, std::size_t i) {
+        if (aboveIn(c, r, c, r) > 0) return;
+        // The footprint's box: a little more than its disc, on the side of caution.
+        const bool clean = aboveIn(c - reach_, r - reach_, c + reach_, r + reach_) == 0;
+        if (!clean && clean_[i]) return;
+        if (clean == static_cast<bool>(clean_[i])) {
+          const terrain::CellClaim challenger{offer.claim_edge_m, captured_at_ms, source_id};
+          const terrain::CellClaim holder{merged_.cells[i].claim_edge_m, captured_at_ms_[i],
+                                          merged_.source[i]};
+          if (!terrain::winsCell(challenger, holder)) return;
+        }
+        merged_.cells[i] = offer;
+        merged_.source[i] = source_id;
+        captured_at_ms_[i] = captured_at_ms;
+        clean_[i] = clean ? 1 : 0;
+      });
 }
 
 CostGrid CostMapBuilder::finish() && {
   return std::move(merged_);
+}
+
+double footprintReachM(const RoverProfile& profile) {
+  return std::max(profile.radius_m, profile.wheel_m / 2);
+}
+
+CostGrid mergeCosts(const GridWindow& window, const RoverProfile& profile,
+                    const std::vector<const CostGrid*>& grids,
+                    const std::vector<std::int64_t>& captured_at_ms,
+                    const std::vector<std::int64_t>& source_ids) {
+  assert(grids.size() == captured_at_ms.size() && grids.size() == source_ids.size());
+  CostMapBuilder builder(window, profile);
+  for (const CostGrid* g : grids) builder.addCeilings(*g);
+  for (std::size_t k = 0; k < grids.size(); ++k)
+    builder.add(*grids[k], captured_at_ms[k], source_ids[k]);
+  return std::move(builder).finish();
 }
 
 std::vector<float> worstCosts(const CostGrid& grid, const GridWindow& out) {

@@ -23,10 +23,17 @@
 //
 // Merging (CostMapBuilder): several submaps' cost grids become one by the
 // per-cell rule (cell_rule.hpp) among the submaps that measured the cell —
-// every measure of a cell comes from one submap, so no step spans two.
-// Where no submap measured a cell, fillFromDem may give it the coarse DEM's
-// slope, flagged origin kDem.
-
+// every measure of a cell comes from one submap, so no step spans two — and
+// saw its floor. Under a ceiling some submap saw at least the profile's
+// height_m above its floor (a roof the rover could drive under: the
+// tunnel's), the lowest floor seen is the floor, and a submap that saw the
+// cell obliquely took a roof or a wall for it: one whose floor at such a
+// cell lies more than kCeilingGapM above another's does not speak for the
+// cell, and one whose floor is right at the cell but so wrong within the
+// footprint its measures span ranks after every submap whose footprint is
+// right. Elsewhere the lower of two floors proves nothing (a coarse view
+// cuts a rock's top, and a mesh bridges the shadow behind it), and the
+// per-cell rule alone decides.
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -99,19 +106,52 @@ CostGrid computeCosts(const HeightGrid& heights, const RoverProfile& profile,
                       std::int64_t source_id);
 
 // Merges submaps' cost grids into one over `window` (its cell_m must be
-// theirs; cells outside it are ignored), whatever order they come in.
+// theirs; cells outside it are ignored), whatever order they come in, in two
+// passes: addCeilings for every grid, then add for every grid.
 class CostMapBuilder {
  public:
+  // The per-cell rule alone.
   explicit CostMapBuilder(const GridWindow& window);
-  // Offers every known cell of `grid` (a submap captured at captured_at_ms,
-  // its id source_id) to the per-cell rule. Precondition: same cell_m.
+  // For the costs of `profile`: its footprint's reach (footprintReachM) and
+  // height_m.
+  CostMapBuilder(const GridWindow& window, const RoverProfile& profile);
+  // First pass: the lowest floor of each cell (of the window grown by the
+  // reach) and whether a ceiling at least height_m above a floor was seen
+  // there, among the grids' measured cells. Precondition: same cell_m; no
+  // add yet.
+  void addCeilings(const CostGrid& grid);
+  // Second pass: offers every measured cell of `grid` (a submap captured at
+  // captured_at_ms, its id source_id) that saw the floor (above) to the
+  // per-cell rule, those whose footprint saw it first. Precondition: same
+  // cell_m.
   void add(const CostGrid& grid, std::int64_t captured_at_ms, std::int64_t source_id);
   CostGrid finish() &&;
 
  private:
+  static constexpr double kNoOverhang = std::numeric_limits<double>::infinity();
+  CostMapBuilder(const GridWindow& window, double reach_m, double under_m);
+
   CostGrid merged_;
   std::vector<std::int64_t> captured_at_ms_;
+  std::vector<std::uint8_t> clean_;     // per cell: its holder's footprint saw the floor
+  GridWindow ceilings_window_;          // window grown by reach cells
+  std::vector<std::uint8_t> overhang_;  // per ceilings_window_ cell: a ceiling to drive under
+  std::vector<float> lowest_floor_m_;   // per ceilings_window_ cell; +inf none seen
+  std::int64_t reach_ = 0;              // cells
+  double under_m_ = kNoOverhang;        // the clearance an overhang needs
+  bool adding_ = false;
 };
+
+// How far from a cell computeCosts looks for `profile`: its footprint or
+// wheel, whichever reaches further.
+double footprintReachM(const RoverProfile& profile);
+
+// Both passes of CostMapBuilder over `grids` for `profile`, the i-th
+// captured at captured_at_ms[i] with id source_ids[i].
+CostGrid mergeCosts(const GridWindow& window, const RoverProfile& profile,
+                    const std::vector<const CostGrid*>& grids,
+                    const std::vector<std::int64_t>& captured_at_ms,
+                    const std::vector<std::int64_t>& source_ids);
 
 // The worst cost of each cell of `out` — a window of a lattice whose cell_m
 // is a whole multiple of grid's — over the known cells of `grid` whose
