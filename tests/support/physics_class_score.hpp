@@ -39,6 +39,18 @@ inline sim::SiteParams untunedSite() {
   return p;
 }
 
+// The site the classes are scored on once, after untunedSite() had been
+// looked at: its parameters fixed before any score of it was seen.
+inline sim::SiteParams freshSite() {
+  sim::SiteParams p;
+  p.seed = 20261226;
+  p.flat_rock_k = 0.035;
+  p.field_rock_k = 0.1;
+  p.hill_height_m = 2.8;
+  p.cliff_width_m = 1.3;
+  return p;
+}
+
 inline sim::SiteParams firstCheckSite() {
   sim::SiteParams p;
   p.seed = 20261224;
@@ -107,7 +119,8 @@ inline Score scorePhysicsClasses(const sim::Site& site, const std::vector<sim::R
   traverse::RoverProfile profile;  // its radius_m and wheel_m set the measures
   const traverse::GridWindow fine =
       traverse::GridWindow::covering(0, 0, sim::kSiteSizeXM - 1e-6, sim::kSiteSizeYM - 1e-6);
-  traverse::CostMapBuilder builder(fine);
+  std::vector<traverse::CostGrid> grids;
+  std::vector<std::int64_t> ids;
   Score score;
   const terrain::TerrainModel model = terrain::defaultTerrainModel().value();
   const terrain::GroundGrid ground = terrain::GroundGrid::covering(
@@ -129,11 +142,15 @@ inline Score scorePhysicsClasses(const sim::Site& site, const std::vector<sim::R
     const auto heights = traverse::rasterizeHeights(meshed->mesh, scan->scan.meta.T_WS);
     if (!heights.ok()) continue;
     const auto id = static_cast<std::int64_t>(k + 1);
-    builder.add(traverse::computeCosts(*heights, profile, id), id, id);
+    grids.push_back(traverse::computeCosts(*heights, profile, id));
+    ids.push_back(id);
     learned.add(meshed->mesh, scan->scan.meta.T_WS, id, id);
     ++score.scans;
   }
-  const traverse::CostGrid merged = std::move(builder).finish();
+  std::vector<const traverse::CostGrid*> each;
+  for (const traverse::CostGrid& g : grids) each.push_back(&g);
+  const traverse::CostGrid merged = traverse::mergeCosts(fine, profile, each, ids, ids);
+  grids.clear();
   const traverse::GridWindow coarse = traverse::GridWindow::covering(
       0, 0, sim::kSiteSizeXM - 1e-6, sim::kSiteSizeYM - 1e-6, traverse::kClassCellM);
   const traverse::PhysicsClassMap classes = traverse::classifyByPhysics(merged, coarse);
