@@ -118,7 +118,8 @@ int main(int argc, char** argv) {
   CLI::App app{"atlasd: the terrain atlas server (HTTP/JSON)"};
   app.set_version_flag("--version", "atlasd " + std::string(ta::kVersion));
   app.set_config("--config", "", "read options from a TOML/INI file (keys as the long options)");
-  app.add_option("--db", opt.db_path, "atlas file (SQLite)")
+  app.add_option("--db", opt.db_path,
+                 "atlas: a SQLite file, or a postgresql:// URL shared by several atlasd")
       ->envname("ATLASD_DB")
       ->capture_default_str();
   app.add_option("--listen", opt.listen, "HOST:PORT to listen on; port 0 picks a free port")

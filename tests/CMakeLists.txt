@@ -149,6 +149,11 @@ target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/s
 # The PostgreSQL tests' throwaway clusters start from a copy of one kept here
 # (support/pg_cluster.hpp).
 target_compile_definitions(storage_tests PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BINARY_DIR}/pg_templates")
+# The storage suite on PostgreSQL: the test cases tagged [backends] run a
+# second time with TA_TEST_BACKEND=postgresql, their atlases in databases of a
+# throwaway cluster (tests/storage/fixtures.hpp).
+catch_discover_tests(storage_tests TEST_SPEC "[backends]" TEST_PREFIX "storage_tests (postgresql): "
+  PROPERTIES TIMEOUT 600 ENVIRONMENT "TA_TEST_BACKEND=postgresql")
 
 # Tools run as child processes (the crash test kills them).
 ta_add_test_binary(tools_tests

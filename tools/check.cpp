@@ -68,7 +68,9 @@ void addCheckCommand(CLI::App& root, CommandRunner& runner) {
       "only direction (a) of the bound was ever proven for them; compact them from their raw "
       "scans). Exit 0 when sound (warnings or not), 4 when not (a damaged SQLite header or schema "
       "version included), 2 for a sound atlas at an older or newer schema version.");
-  app->add_option("--db", o->db, "The atlas file")->type_name("ATLAS")->required();
+  app->add_option("--db", o->db, "The atlas (a SQLite file or a postgresql:// URL)")
+      ->type_name("ATLAS")
+      ->required();
   app->callback([o, &runner] { runner = [o] { return runCheck(*o); }; });
 }
 

@@ -87,7 +87,7 @@ int runWorker(const WorkerOptions& o, const FlagTable& flags) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
   // A worker meshes an atlas's queue; it never makes one.
-  if (std::error_code ec; !std::filesystem::is_regular_file(o.db, ec)) {
+  if (!storage::Atlas::exists(o.db)) {
     return reportError(Error::notFound(
         "--db", "no atlas at " + o.db + " (atlasd or atlas ingest makes one; a worker does not)"));
   }

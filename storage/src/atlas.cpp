@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
 
 #include "atlas_impl.hpp"
 #include "hash.hpp"
 #include "heights.hpp"
 #include "migrations.hpp"
+#include "pg_schema.hpp"
 
 namespace ta::storage {
 namespace {
@@ -121,9 +123,9 @@ Status migrate(Database& db) {
     TA_RETURN_IF_ERROR(db.exec(m.sql, std::string("schema/") + m.name));
     TA_RETURN_IF_ERROR(db.exec("PRAGMA user_version = " + std::to_string(m.version)));
     if (m.version >= kSchemaRowSince) {
-      TA_RETURN_IF_ERROR(
-          db.exec("INSERT OR REPLACE INTO atlas_info (key, value) VALUES ('schema_version', '" +
-                  std::to_string(m.version) + "')"));
+      TA_RETURN_IF_ERROR(db.exec("INSERT INTO atlas_info (key, value) VALUES ('schema_version', '" +
+                                 std::to_string(m.version) +
+                                 "') ON CONFLICT (key) DO UPDATE SET value = excluded.value"));
     }
   }
   return tx.commit();
@@ -177,7 +179,16 @@ const std::string& Atlas::path() const {
 
 Result<int> Atlas::schemaVersion() {
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+  if (impl_->dialect == Dialect::kPostgres) {
+    return pg::schemaVersion(static_cast<pg::Database&>(r.db()));
+  }
   return userVersion(r.db());
+}
+
+bool Atlas::exists(const std::string& path) {
+  if (isPostgresUrl(path) || path == ":memory:") return true;
+  std::error_code ec;
+  return std::filesystem::is_regular_file(path, ec);
 }
 
 Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOptions& options) {
@@ -188,6 +199,7 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
   auto impl = std::make_unique<Impl>();
   impl->path = path;
   impl->memory = path == ":memory:";
+  impl->dialect = isPostgresUrl(path) ? Dialect::kPostgres : Dialect::kSqlite;
   impl->read_only = options.read_only;
   impl->max_readers = options.max_readers;
   const auto mode = options.read_only ? Database::Mode::kReadOnly
@@ -195,7 +207,9 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
                                       : Database::Mode::kReadWrite;
   TA_ASSIGN_OR_RETURN(auto db, Database::open(path, mode, options.fsync_each_commit));
   if (options.read_only) {
-    TA_ASSIGN_OR_RETURN(const int v, verifySchemaVersion(*db));
+    TA_ASSIGN_OR_RETURN(const int v, impl->dialect == Dialect::kPostgres
+                                         ? pg::schemaVersion(static_cast<pg::Database&>(*db))
+                                         : verifySchemaVersion(*db));
     // Version 0 is a database without a table: what a read-only reader of an
     // atlas finds there is damage (a file truncated to nothing), not an
     // atlas to upgrade.
@@ -211,7 +225,9 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
     }
     impl->idle_readers.push_back(std::move(db));
   } else {
-    TA_RETURN_IF_ERROR(migrate(*db));
+    TA_RETURN_IF_ERROR(impl->dialect == Dialect::kPostgres
+                           ? pg::migrate(static_cast<pg::Database&>(*db))
+                           : migrate(*db));
     TA_ASSIGN_OR_RETURN(const bool new_default, installDefaultModel(*db));
     TA_RETURN_IF_ERROR(recomputeStatistics(*impl, *db));
     // Submaps stored before schema/0012 (or whose fill was interrupted) get
@@ -236,8 +252,12 @@ Status Atlas::setSite(const SiteAnchor& s) {
   TA_RETURN_IF_ERROR(tx.begun());
   TA_ASSIGN_OR_RETURN(
       Query st,
-      w.db->prepare("INSERT OR REPLACE INTO site (id, name, body, latitude_deg, longitude_deg, "
-                    "height_m, crs, updated_at_ms) VALUES (1, ?, ?, ?, ?, ?, ?, ?)"));
+      w.db->prepare("INSERT INTO site (id, name, body, latitude_deg, longitude_deg, "
+                    "height_m, crs, updated_at_ms) VALUES (1, ?, ?, ?, ?, ?, ?, ?) "
+                    "ON CONFLICT (id) DO UPDATE SET name = excluded.name, body = excluded.body, "
+                    "latitude_deg = excluded.latitude_deg, longitude_deg = "
+                    "excluded.longitude_deg, height_m = excluded.height_m, crs = excluded.crs, "
+                    "updated_at_ms = excluded.updated_at_ms"));
   st->bind(1, s.name).bind(2, s.body).bind(3, s.latitude_deg).bind(4, s.longitude_deg);
   st->bind(5, s.height_m).bind(6, s.crs).bind(7, nowMs());
   TA_RETURN_IF_ERROR(st->run());
@@ -320,11 +340,10 @@ Result<ApiToken> Atlas::addToken(const std::string& name, Role role,
   t.created_at_ms = nowMs();
   TA_ASSIGN_OR_RETURN(
       Query st, w.db->prepare("INSERT INTO api_tokens (name, role, token_sha256, created_at_ms) "
-                              "VALUES (?, ?, ?, ?)"));
+                              "VALUES (?, ?, ?, ?) RETURNING id"));
   st->bind(1, name).bind(2, std::string_view(roleName(role))).bindBlob(3, digestView(token_sha256));
   st->bind(4, t.created_at_ms);
-  TA_RETURN_IF_ERROR(st->run());
-  t.id = sqlite3_last_insert_rowid(w.db->handle());
+  TA_ASSIGN_OR_RETURN(t.id, insertedId(st));
   TA_RETURN_IF_ERROR(tx.commit());
   return t;
 }
@@ -356,7 +375,7 @@ Status Atlas::revokeToken(const std::string& name) {
                                     "revoked_at_ms IS NULL"));
   st->bind(1, nowMs()).bind(2, name);
   TA_RETURN_IF_ERROR(st->run());
-  if (sqlite3_changes(w.db->handle()) == 0) {
+  if (st->changes() == 0) {
     return Error::notFound("token.name", "no unrevoked token named '" + name + "'");
   }
   return tx.commit();

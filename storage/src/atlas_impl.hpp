@@ -43,7 +43,10 @@ std::optional<RayHit> castDownHit(const SiteMesh& mesh, double x_m, double y_m);
 SiteMesh buildSiteMesh(const Mesh& mesh_s, const Pose& T_WS);
 
 struct Atlas::Impl {
-  std::string path;
+  std::string path;  // a SQLite path, or a postgresql:// URL
+  // Which SQL the connections speak: the few statements no one form of
+  // which both backends accept pick theirs by it.
+  Dialect dialect = Dialect::kSqlite;
   bool memory = false;  // one connection for everything
   bool read_only = false;
   std::size_t max_readers = 4;
@@ -64,6 +67,9 @@ struct Atlas::Impl {
   // on (claims_file.hpp; none for an in-memory atlas), under claims_mu.
   std::mutex claims_mu;
   std::optional<ClaimsFile> claims_held;
+  // On PostgreSQL, the advisory lock standing for ATLAS.claims, held shared
+  // by the writer connection (scans.cpp).
+  bool claims_advisory = false;
 
   std::mutex pool_mu;
   std::vector<std::unique_ptr<Database>> idle_readers;

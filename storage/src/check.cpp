@@ -70,31 +70,56 @@ Result<CheckReport> Atlas::check(const CheckProgress& progress) {
     report.issues.push_back({std::move(where), std::move(detail)});
   };
 
-  TA_ASSIGN_OR_RETURN(const auto integrity, textRows(db, "PRAGMA integrity_check"));
-  for (const auto& line : integrity) {
-    if (line != "ok") issue("sqlite", line);
+  if (db.dialect() == Dialect::kPostgres) {
+    // PostgreSQL has no integrity_check (its pages carry their own
+    // checksums, read on every access); what can go wrong beside it is an
+    // index left invalid (a failed concurrent build), and the spatial index
+    // is generated from the box columns, so a footprint that disagrees with
+    // its box means the table was written around the schema.
+    TA_ASSIGN_OR_RETURN(const auto invalid,
+                        textRows(db,
+                                 "SELECT c.relname FROM pg_index i JOIN pg_class c ON c.oid = "
+                                 "i.indexrelid JOIN pg_namespace n ON n.oid = c.relnamespace "
+                                 "WHERE n.nspname = current_schema() AND NOT i.indisvalid "
+                                 "ORDER BY c.relname"));
+    for (const auto& name : invalid) issue("postgresql", "index " + name + " is invalid");
+    TA_ASSIGN_OR_RETURN(
+        const auto misplaced,
+        idRows(db,
+               "SELECT id FROM submaps WHERE footprint_w IS NULL OR NOT footprint_w ~= "
+               "ST_MakeEnvelope(min_x_m, min_y_m, max_x_m, max_y_m) ORDER BY id"));
+    for (auto id : misplaced)
+      issue("submap " + std::to_string(id), "spatial index box does not contain its box");
+  } else {
+    TA_ASSIGN_OR_RETURN(const auto integrity, textRows(db, "PRAGMA integrity_check"));
+    for (const auto& line : integrity) {
+      if (line != "ok") issue("sqlite", line);
+    }
+    TA_ASSIGN_OR_RETURN(const auto rtree, textRows(db, "SELECT rtreecheck('submap_rtree')"));
+    for (const auto& line : rtree) {
+      if (line != "ok") issue("rtree", line);
+    }
+    TA_ASSIGN_OR_RETURN(const auto unindexed,
+                        idRows(db,
+                               "SELECT s.id FROM submaps s WHERE NOT EXISTS "
+                               "(SELECT 1 FROM submap_rtree r WHERE r.id = s.id)"));
+    for (auto id : unindexed)
+      issue("submap " + std::to_string(id), "missing from the spatial index");
+    TA_ASSIGN_OR_RETURN(const auto orphans,
+                        idRows(db,
+                               "SELECT r.id FROM submap_rtree r WHERE NOT EXISTS "
+                               "(SELECT 1 FROM submaps s WHERE s.id = r.id)"));
+    for (auto id : orphans) issue("rtree", "entry " + std::to_string(id) + " has no submap");
+    // The float32 copy must contain the exact box (SQLite rounds outward).
+    TA_ASSIGN_OR_RETURN(
+        const auto misplaced,
+        idRows(db,
+               "SELECT s.id FROM submaps s JOIN submap_rtree r ON r.id = s.id WHERE "
+               "r.min_x > s.min_x_m OR r.max_x < s.max_x_m OR r.min_y > s.min_y_m OR "
+               "r.max_y < s.max_y_m OR r.min_z > s.min_z_m OR r.max_z < s.max_z_m"));
+    for (auto id : misplaced)
+      issue("submap " + std::to_string(id), "spatial index box does not contain its box");
   }
-  TA_ASSIGN_OR_RETURN(const auto rtree, textRows(db, "SELECT rtreecheck('submap_rtree')"));
-  for (const auto& line : rtree) {
-    if (line != "ok") issue("rtree", line);
-  }
-  TA_ASSIGN_OR_RETURN(const auto unindexed,
-                      idRows(db,
-                             "SELECT s.id FROM submaps s WHERE NOT EXISTS "
-                             "(SELECT 1 FROM submap_rtree r WHERE r.id = s.id)"));
-  for (auto id : unindexed) issue("submap " + std::to_string(id), "missing from the spatial index");
-  TA_ASSIGN_OR_RETURN(const auto orphans, idRows(db,
-                                                 "SELECT r.id FROM submap_rtree r WHERE NOT EXISTS "
-                                                 "(SELECT 1 FROM submaps s WHERE s.id = r.id)"));
-  for (auto id : orphans) issue("rtree", "entry " + std::to_string(id) + " has no submap");
-  // The float32 copy must contain the exact box (SQLite rounds outward).
-  TA_ASSIGN_OR_RETURN(const auto misplaced,
-                      idRows(db,
-                             "SELECT s.id FROM submaps s JOIN submap_rtree r ON r.id = s.id WHERE "
-                             "r.min_x > s.min_x_m OR r.max_x < s.max_x_m OR r.min_y > s.min_y_m OR "
-                             "r.max_y < s.max_y_m OR r.min_z > s.min_z_m OR r.max_z < s.max_z_m"));
-  for (auto id : misplaced)
-    issue("submap " + std::to_string(id), "spatial index box does not contain its box");
   TA_ASSIGN_OR_RETURN(const auto meshless,
                       idRows(db,
                              "SELECT s.id FROM submaps s WHERE NOT EXISTS "

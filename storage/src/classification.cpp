@@ -149,8 +149,9 @@ Result<bool> installDefaultModel(Database& db) {
     }
   }
   TA_RETURN_IF_ERROR(
-      db.exec("INSERT OR REPLACE INTO atlas_info (key, value) VALUES ('default_model_revision', '" +
-              std::to_string(terrain::kDefaultModelRevision) + "')"));
+      db.exec("INSERT INTO atlas_info (key, value) VALUES ('default_model_revision', '" +
+              std::to_string(terrain::kDefaultModelRevision) +
+              "') ON CONFLICT (key) DO UPDATE SET value = excluded.value"));
   TA_RETURN_IF_ERROR(tx.commit());
   return upgraded;
 }

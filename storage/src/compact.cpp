@@ -134,9 +134,12 @@ Result<Snapshot> takeSnapshot(Atlas::Impl& impl) {
     }));
   }
   {
-    TA_ASSIGN_OR_RETURN(Query st,
-                        db.prepare("SELECT page_size * freelist_count FROM pragma_page_size, "
-                                   "pragma_freelist_count"));
+    // Free space inside the file on SQLite; PostgreSQL's dead tuples are its
+    // autovacuum's to reuse, and a VACUUM FULL's to return (vacuum below).
+    TA_ASSIGN_OR_RETURN(Query st, db.prepare(db.dialect() == Dialect::kPostgres
+                                                 ? "SELECT CAST(0 AS bigint)"
+                                                 : "SELECT page_size * freelist_count FROM "
+                                                   "pragma_page_size, pragma_freelist_count"));
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     if (row) s.free_bytes = st->columnInt(0);
   }
@@ -144,12 +147,16 @@ Result<Snapshot> takeSnapshot(Atlas::Impl& impl) {
     // The same disagreements `atlas check` reports, counted.
     TA_ASSIGN_OR_RETURN(
         Query st,
-        db.prepare("SELECT (SELECT count(*) FROM submaps s WHERE NOT EXISTS (SELECT 1 FROM "
-                   "submap_rtree r WHERE r.id = s.id)) + (SELECT count(*) FROM submap_rtree r "
-                   "WHERE NOT EXISTS (SELECT 1 FROM submaps s WHERE s.id = r.id)) + (SELECT "
-                   "count(*) FROM submaps s JOIN submap_rtree r ON r.id = s.id WHERE r.min_x > "
-                   "s.min_x_m OR r.max_x < s.max_x_m OR r.min_y > s.min_y_m OR r.max_y < "
-                   "s.max_y_m OR r.min_z > s.min_z_m OR r.max_z < s.max_z_m)"));
+        db.prepare(
+            db.dialect() == Dialect::kPostgres
+                ? "SELECT count(*) FROM submaps WHERE footprint_w IS NULL OR NOT "
+                  "footprint_w ~= ST_MakeEnvelope(min_x_m, min_y_m, max_x_m, max_y_m)"
+                : "SELECT (SELECT count(*) FROM submaps s WHERE NOT EXISTS (SELECT 1 FROM "
+                  "submap_rtree r WHERE r.id = s.id)) + (SELECT count(*) FROM submap_rtree r "
+                  "WHERE NOT EXISTS (SELECT 1 FROM submaps s WHERE s.id = r.id)) + (SELECT "
+                  "count(*) FROM submaps s JOIN submap_rtree r ON r.id = s.id WHERE r.min_x > "
+                  "s.min_x_m OR r.max_x < s.max_x_m OR r.min_y > s.min_y_m OR r.max_y < "
+                  "s.max_y_m OR r.min_z > s.min_z_m OR r.max_z < s.max_z_m)"));
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     s.index_ok = row && st->columnInt(0) == 0;
   }
@@ -596,6 +603,11 @@ Status dropRaw(Atlas::Impl& impl, const ScanId& id) {
 
 Status rebuildIndex(Atlas::Impl& impl) {
   TA_ASSIGN_OR_RETURN(auto lock, impl.writerLock());
+  // PostgreSQL's spatial index is GiST over generated columns: REINDEX
+  // rebuilds it from them (a transaction of its own).
+  if (impl.dialect == Dialect::kPostgres) {
+    return lock.db->exec("REINDEX TABLE submaps", "reindex");
+  }
   Transaction tx(*lock.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
   TA_RETURN_IF_ERROR(lock.db->exec(
@@ -607,6 +619,13 @@ Status rebuildIndex(Atlas::Impl& impl) {
 
 Status vacuum(Atlas::Impl& impl) {
   TA_ASSIGN_OR_RETURN(auto lock, impl.writerLock());
+  // PostgreSQL: VACUUM FULL rewrites each table into new files and gives the
+  // old ones back (outside a transaction, as VACUUM must run), ANALYZE
+  // refreshes the planner's statistics.
+  if (impl.dialect == Dialect::kPostgres) {
+    TA_RETURN_IF_ERROR(lock.db->exec("VACUUM (FULL, ANALYZE)", "vacuum"));
+    return {};
+  }
   // VACUUM is one transaction of its own (a kill leaves the old file or the
   // new one); the checkpoint then returns the freed pages to the file system.
   TA_RETURN_IF_ERROR(lock.db->exec("VACUUM", "vacuum"));

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "hash.hpp"
+#include "pg_database.hpp"
 
 namespace ta::storage {
 namespace {
@@ -67,60 +68,76 @@ Error sqliteError(sqlite3* db, int rc, std::string_view where) {
   }
 }
 
-Statement& Statement::bind(int i, std::int64_t v) {
+SqliteStatement& SqliteStatement::bind(int i, std::int64_t v) {
   sqlite3_bind_int64(stmt_, i, v);
   return *this;
 }
-Statement& Statement::bind(int i, double v) {
+SqliteStatement& SqliteStatement::bind(int i, double v) {
   sqlite3_bind_double(stmt_, i, v);
   return *this;
 }
-Statement& Statement::bind(int i, std::string_view text) {
+SqliteStatement& SqliteStatement::bind(int i, std::string_view text) {
   sqlite3_bind_text64(stmt_, i, text.data(), text.size(), SQLITE_TRANSIENT, SQLITE_UTF8);
   return *this;
 }
-Statement& Statement::bindBlob(int i, std::string_view bytes) {
+SqliteStatement& SqliteStatement::bindBlob(int i, std::string_view bytes) {
   sqlite3_bind_blob64(stmt_, i, bytes.data(), bytes.size(), SQLITE_TRANSIENT);
   return *this;
 }
-Statement& Statement::bindNull(int i) {
+SqliteStatement& SqliteStatement::bindNull(int i) {
   sqlite3_bind_null(stmt_, i);
   return *this;
 }
 
-Result<bool> Statement::step() {
+Result<bool> SqliteStatement::step() {
   const int rc = sqlite3_step(stmt_);
   if (rc == SQLITE_ROW) return true;
   if (rc == SQLITE_DONE) return false;
   return sqliteError(db_, rc, "sqlite");
 }
 
-Status Statement::run() {
+Status SqliteStatement::run() {
   while (true) {
     TA_ASSIGN_OR_RETURN(const bool row, step());
     if (!row) return {};
   }
 }
 
-void Statement::reset() {
+void SqliteStatement::reset() {
   sqlite3_reset(stmt_);
   sqlite3_clear_bindings(stmt_);
 }
 
-std::string Statement::columnText(int i) const {
+std::string SqliteStatement::columnText(int i) const {
   const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(stmt_, i));
   return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt_, i)))
            : std::string();
 }
 
-std::string_view Statement::columnBlob(int i) const {
+std::string_view SqliteStatement::columnBlob(int i) const {
   const void* p = sqlite3_column_blob(stmt_, i);
   const auto n = static_cast<std::size_t>(sqlite3_column_bytes(stmt_, i));
   return p ? std::string_view(static_cast<const char*>(p), n) : std::string_view();
 }
 
-Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode mode,
+bool isPostgresUrl(std::string_view where) {
+  return where.rfind("postgresql://", 0) == 0 || where.rfind("postgres://", 0) == 0;
+}
+
+Result<std::unique_ptr<Database>> Database::open(const std::string& where, Mode mode,
                                                  bool fsync_each_commit) {
+  if (isPostgresUrl(where)) {
+    auto db = pg::Database::open(where, mode, fsync_each_commit);
+    if (!db.ok()) return db.error();
+    return std::unique_ptr<Database>(std::move(db).value());
+  }
+  auto db = SqliteDatabase::open(where, mode, fsync_each_commit);
+  if (!db.ok()) return db.error();
+  return std::unique_ptr<Database>(std::move(db).value());
+}
+
+Result<std::unique_ptr<SqliteDatabase>> SqliteDatabase::open(const std::string& path, Mode mode,
+                                                             bool fsync_each_commit) {
   int flags = SQLITE_OPEN_NOMUTEX;
   switch (mode) {
     case Mode::kReadWriteCreate:
@@ -141,7 +158,7 @@ Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode m
     sqlite3_close_v2(raw);
     return e;
   }
-  std::unique_ptr<Database> db(new Database(raw, path));
+  std::unique_ptr<SqliteDatabase> db(new SqliteDatabase(raw, path));
   sqlite3_extended_result_codes(raw, 1);
   sqlite3_busy_timeout(raw, 5000);
   if (const int fn =
@@ -182,12 +199,12 @@ Result<std::unique_ptr<Database>> Database::open(const std::string& path, Mode m
   return db;
 }
 
-Database::~Database() {
+SqliteDatabase::~SqliteDatabase() {
   cache_.clear();  // statements must be finalized before the connection closes
   sqlite3_close_v2(db_);
 }
 
-Status Database::exec(const std::string& sql, std::string_view where) {
+Status SqliteDatabase::exec(const std::string& sql, std::string_view where) {
   char* message = nullptr;
   const int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &message);
   if (rc != SQLITE_OK) {
@@ -199,7 +216,7 @@ Status Database::exec(const std::string& sql, std::string_view where) {
   return {};
 }
 
-Result<Query> Database::prepare(const std::string& sql) {
+Result<Query> SqliteDatabase::prepare(const std::string& sql) {
   if (const auto it = cache_.find(sql); it != cache_.end()) {
     it->second->reset();
     return Query(it->second.get());
@@ -208,25 +225,39 @@ Result<Query> Database::prepare(const std::string& sql) {
   const int rc = sqlite3_prepare_v3(db_, sql.c_str(), static_cast<int>(sql.size()),
                                     SQLITE_PREPARE_PERSISTENT, &stmt, nullptr);
   if (rc != SQLITE_OK) return sqliteError(db_, rc, "sqlite");
-  auto [it, inserted] = cache_.emplace(sql, std::make_unique<Statement>(db_, stmt));
+  auto [it, inserted] = cache_.emplace(sql, std::make_unique<SqliteStatement>(db_, stmt));
   return Query(it->second.get());
 }
 
+Status SqliteDatabase::beginTransaction(TransactionKind kind) {
+  return exec(kind == TransactionKind::kDeferred ? "BEGIN DEFERRED" : "BEGIN IMMEDIATE");
+}
+
+Status SqliteDatabase::commitTransaction() {
+  auto s = exec("COMMIT");
+  if (!s.ok()) static_cast<void>(exec("ROLLBACK"));
+  return s;
+}
+
+void SqliteDatabase::rollbackTransaction() {
+  static_cast<void>(exec("ROLLBACK"));
+}
+
 Transaction::Transaction(Database& db, Kind kind) : db_(db) {
-  begun_ = db_.exec(kind == kImmediate ? "BEGIN IMMEDIATE" : "BEGIN DEFERRED");
+  begun_ = db_.beginTransaction(kind == kImmediate  ? TransactionKind::kImmediate
+                                : kind == kRowLocks ? TransactionKind::kRowLocks
+                                                    : TransactionKind::kDeferred);
   open_ = begun_.ok();
 }
 
 Transaction::~Transaction() {
-  if (open_) static_cast<void>(db_.exec("ROLLBACK"));
+  if (open_) db_.rollbackTransaction();
 }
 
 Status Transaction::commit() {
   if (!open_) return Error::internal("transaction", "commit without an open transaction");
   open_ = false;
-  auto s = db_.exec("COMMIT");
-  if (!s.ok()) static_cast<void>(db_.exec("ROLLBACK"));
-  return s;
+  return db_.commitTransaction();
 }
 
 }  // namespace ta::storage

@@ -1,6 +1,12 @@
 #pragma once
-// RAII over SQLite: a connection, cached prepared statements, and
-// transactions that roll back unless committed. Private to storage.
+// The storage interface over both backends: a connection, cached prepared
+// statements, and transactions that roll back unless committed. SQLite's
+// implementation is here; PostgreSQL's is pg_database.hpp. Database::open
+// chooses by the value it is given: a postgresql:// (or postgres://) URL is
+// PostgreSQL, anything else a SQLite path. Private to storage.
+//
+// The calls are virtual: beside a SQLite step (a B-tree walk) or a
+// PostgreSQL round trip an indirect call is not measurable.
 
 #include <sqlite3.h>
 
@@ -18,22 +24,29 @@
 
 namespace ta::storage {
 
+// Which SQL a connection speaks, for the few statements no form of which
+// both accept (Atlas::Impl::dialect).
+enum class Dialect { kSqlite, kPostgres };
+
+// True for a value that names a PostgreSQL database ("postgresql://..." or
+// "postgres://...").
+bool isPostgresUrl(std::string_view where);
+
 // Maps a SQLite result code to our error codes (busy, corrupt, io...).
 Error sqliteError(sqlite3* db, int rc, std::string_view where);
 
 class Statement {
  public:
-  Statement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
-  ~Statement() { sqlite3_finalize(stmt_); }
+  virtual ~Statement() = default;
   Statement(const Statement&) = delete;
   Statement& operator=(const Statement&) = delete;
 
-  // Binding indexes are 1-based, as in SQLite.
-  Statement& bind(int i, std::int64_t v);
-  Statement& bind(int i, double v);
-  Statement& bind(int i, std::string_view text);
-  Statement& bindBlob(int i, std::string_view bytes);
-  Statement& bindNull(int i);
+  // Binding indexes are 1-based, as in SQLite; an unbound parameter is NULL.
+  virtual Statement& bind(int i, std::int64_t v) = 0;
+  virtual Statement& bind(int i, double v) = 0;
+  virtual Statement& bind(int i, std::string_view text) = 0;
+  virtual Statement& bindBlob(int i, std::string_view bytes) = 0;
+  virtual Statement& bindNull(int i) = 0;
   // A value, or NULL when absent.
   template <typename T>
   Statement& bindOptional(int i, const std::optional<T>& v) {
@@ -41,24 +54,24 @@ class Statement {
   }
 
   // One step: true when a row is ready, false when done.
-  Result<bool> step();
-  // Steps to the end, for statements that return no rows.
-  Status run();
-  void reset();
-  // Rows the connection's last INSERT, UPDATE or DELETE changed (the same
-  // call as on pg::Statement, pg_database.hpp).
-  std::int64_t changes() const { return sqlite3_changes64(db_); }
+  virtual Result<bool> step() = 0;
+  // Executes to the end, for statements that return no rows.
+  virtual Status run() = 0;
+  // Drops the execution and the bindings.
+  virtual void reset() = 0;
+  // Rows the last INSERT, UPDATE or DELETE run by this statement changed.
+  virtual std::int64_t changes() const = 0;
 
-  std::int64_t columnInt(int i) const { return sqlite3_column_int64(stmt_, i); }
-  double columnDouble(int i) const { return sqlite3_column_double(stmt_, i); }
-  std::string columnText(int i) const;
+  // Columns are 0-based.
+  virtual std::int64_t columnInt(int i) const = 0;
+  virtual double columnDouble(int i) const = 0;
+  virtual std::string columnText(int i) const = 0;
   // Valid until the next step or reset.
-  std::string_view columnBlob(int i) const;
-  bool columnIsNull(int i) const { return sqlite3_column_type(stmt_, i) == SQLITE_NULL; }
+  virtual std::string_view columnBlob(int i) const = 0;
+  virtual bool columnIsNull(int i) const = 0;
 
- private:
-  sqlite3* db_;
-  sqlite3_stmt* stmt_;
+ protected:
+  Statement() = default;
 };
 
 // A cached statement in use: reset (and its bindings cleared) when it goes
@@ -112,38 +125,66 @@ Result<std::vector<T>> collectRows(Query& q, F&& f) {
   return out;
 }
 
+// Runs an INSERT ... RETURNING id to its end: the id it returned (the form
+// both backends accept for a new row's id).
+inline Result<std::int64_t> insertedId(Query& q) {
+  TA_ASSIGN_OR_RETURN(const bool row, q->step());
+  if (!row) return Error::internal("atlas", "an insert returned no id");
+  const std::int64_t id = q->columnInt(0);
+  TA_RETURN_IF_ERROR(q->run());
+  return id;
+}
+
+// The kinds of transaction (Transaction::Kind).
+enum class TransactionKind { kDeferred, kImmediate, kRowLocks };
+
 class Database {
  public:
+  // kReadWriteCreate creates a SQLite file; a PostgreSQL database must
+  // exist, and it reads as kReadWrite there.
   enum class Mode { kReadWriteCreate, kReadWrite, kReadOnly };
 
-  // Opens with WAL, synchronous=FULL (NORMAL if !fsync_each_commit), foreign
-  // keys on and a busy timeout.
-  static Result<std::unique_ptr<Database>> open(const std::string& path, Mode mode,
+  // Opens `where`: a postgresql:// URL (pg::Database::open) or a SQLite path
+  // (SqliteDatabase::open). fsync_each_commit false trades the last commits
+  // before a crash for speed, never integrity.
+  static Result<std::unique_ptr<Database>> open(const std::string& where, Mode mode,
                                                 bool fsync_each_commit = true);
-  ~Database();
+  virtual ~Database() = default;
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;
 
-  // Runs one or more statements that return no rows.
-  Status exec(const std::string& sql, std::string_view where = "sqlite");
+  virtual Dialect dialect() const = 0;
+
+  // Runs one or more statements that take no parameters and return no rows.
+  virtual Status exec(const std::string& sql, std::string_view where) = 0;
+  Status exec(const std::string& sql) {
+    return exec(sql, dialect() == Dialect::kSqlite ? "sqlite" : "postgresql");
+  }
 
   // A statement prepared once per connection and reused.
-  Result<Query> prepare(const std::string& sql);
+  virtual Result<Query> prepare(const std::string& sql) = 0;
 
-  sqlite3* handle() { return db_; }
-  const std::string& path() const { return path_; }
+  // What Transaction calls: begin, commit (rolling back when it cannot),
+  // roll back.
+  virtual Status beginTransaction(TransactionKind kind) = 0;
+  virtual Status commitTransaction() = 0;
+  virtual void rollbackTransaction() = 0;
 
- private:
-  Database(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
-  sqlite3* db_;
-  std::string path_;
-  std::unordered_map<std::string, std::unique_ptr<Statement>> cache_;
+ protected:
+  Database() = default;
 };
 
 class Transaction {
  public:
-  enum Kind { kDeferred, kImmediate };
-  // Begins; check ok() before use.
+  // kDeferred reads one snapshot; kImmediate writes (SQLite: BEGIN IMMEDIATE,
+  // the write lock now; PostgreSQL: SERIALIZABLE, a conflicting writer
+  // fails with kBusy at a statement or at commit).
+  // kRowLocks writes rows it locked itself (SELECT ... FOR UPDATE SKIP
+  // LOCKED, the queue's claims): SQLite's BEGIN IMMEDIATE, PostgreSQL's READ
+  // COMMITTED, where row locks, not a serializable snapshot, keep concurrent
+  // claimants apart.
+  enum Kind { kDeferred, kImmediate, kRowLocks };
+  // Begins; check begun() before use.
   Transaction(Database& db, Kind kind);
   ~Transaction();
   Transaction(const Transaction&) = delete;
@@ -156,6 +197,60 @@ class Transaction {
   Database& db_;
   Status begun_;
   bool open_ = false;
+};
+
+class SqliteStatement final : public Statement {
+ public:
+  SqliteStatement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
+  ~SqliteStatement() override { sqlite3_finalize(stmt_); }
+
+  SqliteStatement& bind(int i, std::int64_t v) override;
+  SqliteStatement& bind(int i, double v) override;
+  SqliteStatement& bind(int i, std::string_view text) override;
+  SqliteStatement& bindBlob(int i, std::string_view bytes) override;
+  SqliteStatement& bindNull(int i) override;
+
+  Result<bool> step() override;
+  Status run() override;
+  void reset() override;
+  // Rows the connection's last INSERT, UPDATE or DELETE changed.
+  std::int64_t changes() const override { return sqlite3_changes64(db_); }
+
+  std::int64_t columnInt(int i) const override { return sqlite3_column_int64(stmt_, i); }
+  double columnDouble(int i) const override { return sqlite3_column_double(stmt_, i); }
+  std::string columnText(int i) const override;
+  std::string_view columnBlob(int i) const override;
+  bool columnIsNull(int i) const override { return sqlite3_column_type(stmt_, i) == SQLITE_NULL; }
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* stmt_;
+};
+
+class SqliteDatabase final : public Database {
+ public:
+  // Opens with WAL, synchronous=FULL (NORMAL if !fsync_each_commit), foreign
+  // keys on and a busy timeout.
+  static Result<std::unique_ptr<SqliteDatabase>> open(const std::string& path, Mode mode,
+                                                      bool fsync_each_commit = true);
+  ~SqliteDatabase() override;
+
+  Dialect dialect() const override { return Dialect::kSqlite; }
+  using Database::exec;
+  Status exec(const std::string& sql, std::string_view where) override;
+  Result<Query> prepare(const std::string& sql) override;
+  Status beginTransaction(TransactionKind kind) override;
+  Status commitTransaction() override;
+  void rollbackTransaction() override;
+
+  sqlite3* handle() { return db_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  SqliteDatabase(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
+  sqlite3* db_;
+  std::string path_;
+  std::unordered_map<std::string, std::unique_ptr<SqliteStatement>> cache_;
 };
 
 }  // namespace ta::storage

@@ -239,10 +239,13 @@ Result<Elevation> Atlas::elevationAt(double x_m, double y_m) {
     // The newest first, so the cap drops the oldest of a crowded spot.
     TA_ASSIGN_OR_RETURN(
         Query st,
-        r.db().prepare("SELECT s.id, s.version, s.captured_at_ms, "
-                       "s.tx_m, s.ty_m, s.tz_m, s.qw, s.qx, s.qy, s.qz "
-                       "FROM submap_rtree t CROSS JOIN submaps s ON s.id = t.id "
-                       "WHERE t.min_x <= ?1 AND t.max_x >= ?1 AND t.min_y <= ?2 AND t.max_y >= ?2 "
+        r.db().prepare(std::string("SELECT s.id, s.version, s.captured_at_ms, "
+                                   "s.tx_m, s.ty_m, s.tz_m, s.qw, s.qx, s.qy, s.qz ") +
+                       (r.db().dialect() == Dialect::kPostgres
+                            ? "FROM submaps s WHERE s.footprint_w && ST_MakePoint(?1, ?2) "
+                            : "FROM submap_rtree t CROSS JOIN submaps s ON s.id = t.id "
+                              "WHERE t.min_x <= ?1 AND t.max_x >= ?1 AND t.min_y <= ?2 "
+                              "AND t.max_y >= ?2 ") +
                        "AND s.min_x_m <= ?1 AND s.max_x_m >= ?1 AND s.min_y_m <= ?2 "
                        "AND s.max_y_m >= ?2 ORDER BY s.captured_at_ms DESC, s.id DESC LIMIT ?3"));
     st->bind(1, x_m).bind(2, y_m).bind(3, static_cast<std::int64_t>(kMaxElevationCandidates));

@@ -58,7 +58,8 @@ Result<std::int64_t> Atlas::addGraphEdge(const GraphEdge& edge) {
       Query st,
       w.db->prepare(
           "INSERT INTO graph_edges (from_submap, to_submap, tx_m, ty_m, tz_m, qw, qx, qy, "
-          "qz, covariance, source, created_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"));
+          "qz, covariance, source, created_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
+          "RETURNING id"));
   const Pose& p = edge.T_from_to;
   st->bind(1, edge.from.value).bind(2, edge.to.value);
   st->bind(3, p.translation_m.x()).bind(4, p.translation_m.y()).bind(5, p.translation_m.z());
@@ -73,8 +74,7 @@ Result<std::int64_t> Atlas::addGraphEdge(const GraphEdge& edge) {
     st->bindNull(10);
   }
   st->bind(11, edge.source).bind(12, edge.created_at_ms ? edge.created_at_ms : nowMs());
-  TA_RETURN_IF_ERROR(st->run());
-  const std::int64_t id = sqlite3_last_insert_rowid(w.db->handle());
+  TA_ASSIGN_OR_RETURN(const std::int64_t id, insertedId(st));
   TA_RETURN_IF_ERROR(tx.commit());
   return id;
 }
@@ -83,7 +83,7 @@ Result<std::vector<GraphEdge>> Atlas::graphEdges(std::optional<SubmapId> submap)
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
   TA_ASSIGN_OR_RETURN(Query st,
                       r.db().prepare(std::string("SELECT ") + kEdgeColumns +
-                                     " FROM graph_edges WHERE ?1 IS NULL OR from_submap = ?1 OR "
+                                     " FROM graph_edges WHERE from_submap = ?1 OR ?1 IS NULL OR "
                                      "to_submap = ?1 ORDER BY id"));
   st->bindOptional(1, submap ? std::optional<std::int64_t>(submap->value) : std::nullopt);
   return collectRows<GraphEdge>(st, edgeFromRow);
@@ -96,8 +96,7 @@ Status Atlas::deleteGraphEdge(std::int64_t id) {
   TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("DELETE FROM graph_edges WHERE id = ?"));
   st->bind(1, id);
   TA_RETURN_IF_ERROR(st->run());
-  if (sqlite3_changes(w.db->handle()) == 0)
-    return Error::notFound("edge_id", "no edge " + std::to_string(id));
+  if (st->changes() == 0) return Error::notFound("edge_id", "no edge " + std::to_string(id));
   return tx.commit();
 }
 

@@ -56,10 +56,16 @@ Result<PackedHeights> packedHeightsOf(const Mesh& decoded_s, const Pose& T_WS) {
 
 Status writeHeights(Database& db, SubmapId id, const PackedHeights& p) {
   const Sha256Digest checksum = sha256(p.zstd);
-  TA_ASSIGN_OR_RETURN(Query st, db.prepare("INSERT OR REPLACE INTO submap_heights (submap_id, "
+  TA_ASSIGN_OR_RETURN(Query st, db.prepare("INSERT INTO submap_heights (submap_id, "
                                            "cell_m, col0, row0, cols, rows, seen_cells, "
                                            "heights_zstd, heights_sha256) VALUES (?, ?, ?, ?, ?, "
-                                           "?, ?, ?, ?)"));
+                                           "?, ?, ?, ?) ON CONFLICT (submap_id) DO UPDATE SET "
+                                           "cell_m = excluded.cell_m, col0 = excluded.col0, "
+                                           "row0 = excluded.row0, cols = excluded.cols, "
+                                           "rows = excluded.rows, seen_cells = "
+                                           "excluded.seen_cells, heights_zstd = "
+                                           "excluded.heights_zstd, heights_sha256 = "
+                                           "excluded.heights_sha256"));
   st->bind(1, id.value)
       .bind(2, p.window.cell_m)
       .bind(3, p.window.col0)

@@ -227,8 +227,9 @@ Status Atlas::setLevelMaxErrors(const std::vector<double>& max_errors_m) {
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("INSERT OR REPLACE INTO atlas_info (key, value) "
-                                              "VALUES ('level_max_errors_m', ?)"));
+  TA_ASSIGN_OR_RETURN(Query st, w.db->prepare("INSERT INTO atlas_info (key, value) "
+                                              "VALUES ('level_max_errors_m', ?) ON CONFLICT "
+                                              "(key) DO UPDATE SET value = excluded.value"));
   const std::string value = formatLevelMaxErrors(max_errors_m);
   st->bind(1, std::string_view(value));
   TA_RETURN_IF_ERROR(st->run());

@@ -134,7 +134,7 @@ Result<bool> Outbox::enqueue(const ScanId& id, const std::string& points_path,
   if (stored) return false;
   st->bind(1, id.str()).bind(2, points_path).bind(3, meta).bind(4, now_ms);
   TA_RETURN_IF_ERROR(st->run());
-  return sqlite3_changes(db_->handle()) > 0;
+  return st->changes() > 0;
 }
 
 Result<std::optional<OutboxEntry>> Outbox::nextDue(OutboxState state, std::int64_t now_ms) {
@@ -150,7 +150,7 @@ Result<std::optional<OutboxEntry>> Outbox::nextDue(OutboxState state, std::int64
 Result<std::optional<std::int64_t>> Outbox::earliestTry(std::optional<OutboxState> state) {
   TA_ASSIGN_OR_RETURN(Query st, db_->prepare("SELECT min(next_try_at_ms) FROM outbox WHERE "
                                              "state IN ('queued', 'accepted') AND "
-                                             "(?1 IS NULL OR state = ?1)"));
+                                             "(state = ?1 OR ?1 IS NULL)"));
   st->bindOptional(1,
                    state ? std::optional<std::string_view>(outboxStateName(*state)) : std::nullopt);
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
@@ -163,7 +163,7 @@ Status Outbox::changeOne(const std::string& sql, const ScanId& id, std::int64_t 
   TA_ASSIGN_OR_RETURN(Query st, db_->prepare(sql));
   st->bind(1, at_ms).bind(2, why.substr(0, 4000)).bind(3, now_ms).bind(4, id.str());
   TA_RETURN_IF_ERROR(st->run());
-  if (sqlite3_changes(db_->handle()) == 0)
+  if (st->changes() == 0)
     return Error::notFound("scan_id", "no scan " + id.str() + " in the outbox");
   return {};
 }

@@ -13,7 +13,7 @@ namespace {
 
 // Type OIDs of pg_type (catalog/pg_type.dat): fixed since PostgreSQL 7.
 constexpr Oid kBool = 16, kInt8 = 20, kInt2 = 21, kInt4 = 23, kOid = 26, kJsonb = 3802,
-              kFloat4 = 700, kFloat8 = 701, kNumeric = 1700;
+              kFloat4 = 700, kFloat8 = 701, kNumeric = 1700, kText = 25;
 
 using ResultPtr = std::unique_ptr<PGresult, void (*)(PGresult*)>;
 
@@ -94,7 +94,16 @@ void ignoreNotice(void*, const char*) {}
 }  // namespace
 
 std::string rewritePlaceholders(std::string_view sql, int* params) {
+  return rewritePlaceholders(sql, params, nullptr);
+}
+
+std::string rewritePlaceholders(std::string_view sql, int* params, std::vector<bool>* used) {
   std::string out;
+  const auto use = [&](int n) {
+    if (!used || n < 1) return;
+    if (used->size() < static_cast<std::size_t>(n)) used->resize(static_cast<std::size_t>(n));
+    (*used)[static_cast<std::size_t>(n - 1)] = true;
+  };
   out.reserve(sql.size() + 16);
   int largest = 0;
   const auto digitsAt = [&](std::size_t k) {
@@ -125,7 +134,9 @@ std::string rewritePlaceholders(std::string_view sql, int* params) {
       i = e;
     } else if (c == '$' && next >= '0' && next <= '9') {  // already PostgreSQL's form
       const std::size_t e = digitsAt(i + 1);
-      largest = std::max(largest, std::atoi(std::string(sql.substr(i + 1, e - i - 1)).c_str()));
+      const int n = std::atoi(std::string(sql.substr(i + 1, e - i - 1)).c_str());
+      largest = std::max(largest, n);
+      use(n);
       out.append(sql.substr(i, e - i));
       i = e;
     } else if (c == '$') {  // $tag$ ... $tag$, a dollar-quoted body
@@ -147,6 +158,7 @@ std::string rewritePlaceholders(std::string_view sql, int* params) {
       int n = largest + 1;
       if (e > i + 1) n = std::atoi(std::string(sql.substr(i + 1, e - i - 1)).c_str());
       largest = std::max(largest, n);
+      use(n);
       out += "$" + std::to_string(n);
       i = e;
     } else {
@@ -423,10 +435,20 @@ Result<Query> Database::prepare(const std::string& sql) {
     return Query(it->second.get());
   }
   int params = 0;
-  const std::string rewritten = rewritePlaceholders(sql, &params);
+  std::vector<bool> used;
+  const std::string rewritten = rewritePlaceholders(sql, &params, &used);
+  used.resize(static_cast<std::size_t>(params));
   const std::string name = "ta_" + std::to_string(cache_.size() + 1);
-  // No parameter types: the server infers each from where it stands.
-  ResultPtr r(PQprepare(conn_, name.c_str(), rewritten.c_str(), 0, nullptr), PQclear);
+  // The server infers each parameter's type from where it stands (type 0);
+  // one the SQL never names (SQLite numbers them freely, and a statement
+  // built in parts may skip some) is text, which it would refuse to guess.
+  std::vector<Oid> types(used.size(), 0);
+  for (std::size_t k = 0; k < used.size(); ++k) {
+    if (!used[k]) types[k] = kText;
+  }
+  ResultPtr r(PQprepare(conn_, name.c_str(), rewritten.c_str(), params,
+                        types.empty() ? nullptr : types.data()),
+              PQclear);
   if (PQresultStatus(r.get()) != PGRES_COMMAND_OK) {
     Error e = pgError(conn_, r.get(), "postgresql");
     e.detail += ": " + sql.substr(0, 200);
@@ -437,31 +459,34 @@ Result<Query> Database::prepare(const std::string& sql) {
   return Query(it->second.get());
 }
 
-// ---- Transaction -----------------------------------------------------------------
+// ---- Transactions ----------------------------------------------------------------
 
-Transaction::Transaction(Database& db, Kind kind) : db_(db) {
-  begun_ = db_.exec(kind == kImmediate ? "BEGIN ISOLATION LEVEL SERIALIZABLE"
-                                       : "BEGIN ISOLATION LEVEL REPEATABLE READ");
-  open_ = begun_.ok();
+Status Database::beginTransaction(TransactionKind kind) {
+  switch (kind) {
+    case TransactionKind::kImmediate:
+      return exec("BEGIN ISOLATION LEVEL SERIALIZABLE");
+    case TransactionKind::kRowLocks:
+      return exec("BEGIN ISOLATION LEVEL READ COMMITTED");
+    case TransactionKind::kDeferred:
+      break;
+  }
+  return exec("BEGIN ISOLATION LEVEL REPEATABLE READ");
 }
 
-Transaction::~Transaction() {
-  if (open_) static_cast<void>(db_.exec("ROLLBACK"));
+void Database::rollbackTransaction() {
+  static_cast<void>(exec("ROLLBACK"));
 }
 
-Status Transaction::commit() {
-  if (!open_) return Error::internal("transaction", "commit without an open transaction");
-  open_ = false;
-  PGconn* conn = db_.handle();
-  if (PQtransactionStatus(conn) == PQTRANS_INERROR) {
-    static_cast<void>(db_.exec("ROLLBACK"));
+Status Database::commitTransaction() {
+  if (PQtransactionStatus(conn_) == PQTRANS_INERROR) {
+    rollbackTransaction();
     return Error::internal("transaction",
                            "a statement of the transaction failed; it was rolled back");
   }
-  ResultPtr r(PQexec(conn, "COMMIT"), PQclear);
+  ResultPtr r(PQexec(conn_, "COMMIT"), PQclear);
   if (PQresultStatus(r.get()) != PGRES_COMMAND_OK) {
-    Error e = pgError(conn, r.get(), "postgresql");
-    static_cast<void>(db_.exec("ROLLBACK"));
+    Error e = pgError(conn_, r.get(), "postgresql");
+    rollbackTransaction();
     return e;
   }
   if (std::string_view(PQcmdStatus(r.get())) == "ROLLBACK") {

@@ -9,15 +9,14 @@
 // against one runs on the other; SQL keeps SQLite's `?` and `?NNN`
 // placeholders, rewritten to `$n` when a statement is prepared.
 //
-// How the Atlas is to choose its backend (not wired yet): Atlas::open reads
+// How the Atlas chooses its backend: Atlas::open (and Database::open) reads
 // its `--db` value; "postgresql://" or "postgres://" opens PostgreSQL,
 // anything else is a SQLite path (the default, unchanged). Above both sits
-// one interface: database.hpp's Database, Statement and Transaction become
-// abstract (the virtual calls cost nothing beside a round trip), the SQLite
-// and PostgreSQL classes here implement them, and Atlas::Impl keeps a
-// dialect tag for the statements that differ. Those differences, from
-// grepping storage/src (each needs one statement per dialect, or a form both
-// accept):
+// one interface, database.hpp's Database, Statement and Transaction (the
+// SQLite classes there and the PostgreSQL ones here implement it), and
+// Atlas::Impl keeps a dialect tag for the statements that differ. Those
+// differences, from grepping storage/src (each needs one statement per
+// dialect, or a form both accept):
 //   - R*Tree: submap_rtree (a virtual table filled by triggers, queried with
 //     `FROM submap_rtree r CROSS JOIN submaps s ON ...`, rebuilt by compact,
 //     checked with rtreecheck()) is, on PostgreSQL, two generated columns of
@@ -79,15 +78,21 @@
 #include <utility>
 #include <vector>
 
+#include "database.hpp"
 #include "ta/core/result.hpp"
 
 namespace ta::storage::pg {
+
+using ta::storage::Dialect;
+using ta::storage::TransactionKind;
 
 // SQL with SQLite's placeholders (`?`, `?NNN`) made PostgreSQL's (`$n`): a
 // bare `?` is one more than the largest index before it, as in SQLite.
 // Quotes ('...', "..."), comments and dollar-quoted bodies are left alone.
 // `params` is set to the number of parameters (the largest index).
 std::string rewritePlaceholders(std::string_view sql, int* params);
+// The same, setting used[n - 1] for every parameter n the SQL names.
+std::string rewritePlaceholders(std::string_view sql, int* params, std::vector<bool>* used);
 
 // A postgresql:// URL with its password (if any) replaced by "***", for
 // messages and logs.
@@ -101,47 +106,46 @@ std::string redactedUrl(std::string_view url);
 // detail is the server's message, with its SQLSTATE.
 Error pgError(PGconn* conn, const PGresult* result, std::string_view where);
 
-class Statement {
+using ta::storage::collectRows;
+using ta::storage::forEachRow;
+using ta::storage::Query;
+using ta::storage::Transaction;
+
+class Statement final : public ta::storage::Statement {
  public:
   Statement(PGconn* conn, std::string name, std::string sql, int params)
       : conn_(conn), name_(std::move(name)), sql_(std::move(sql)), params_(params) {}
-  Statement(const Statement&) = delete;
-  Statement& operator=(const Statement&) = delete;
 
   // Binding indexes are 1-based, as in SQLite; an unbound parameter is
   // NULL. Integers and reals travel as text (the server parses them into the
   // parameter's type, whatever width it inferred), blobs as binary bytea.
-  Statement& bind(int i, std::int64_t v);
-  Statement& bind(int i, double v);
-  Statement& bind(int i, std::string_view text);
-  Statement& bindBlob(int i, std::string_view bytes);
-  Statement& bindNull(int i);
-  template <typename T>
-  Statement& bindOptional(int i, const std::optional<T>& v) {
-    return v ? bind(i, *v) : bindNull(i);
-  }
+  Statement& bind(int i, std::int64_t v) override;
+  Statement& bind(int i, double v) override;
+  Statement& bind(int i, std::string_view text) override;
+  Statement& bindBlob(int i, std::string_view bytes) override;
+  Statement& bindNull(int i) override;
 
   // The first step executes the statement and holds its whole result (so
   // other statements may run on the connection while its rows are read);
   // each step then moves to the next row: true when a row is ready.
-  Result<bool> step();
+  Result<bool> step() override;
   // Executes to the end, for statements that return no rows.
-  Status run();
+  Status run() override;
   // Drops the result and the bindings.
-  void reset();
+  void reset() override;
   // Rows the last execution inserted, updated or deleted.
-  std::int64_t changes() const;
+  std::int64_t changes() const override;
 
   // Columns are 0-based. Integers, reals, numerics, booleans, text and
   // bytea are read in the form asked for (an integer column as text, a
   // numeric sum as an integer), as SQLite converts; other types (geometry)
   // are their binary form, which the SQL should cast (ST_AsText, ::text).
-  std::int64_t columnInt(int i) const;
-  double columnDouble(int i) const;
-  std::string columnText(int i) const;
+  std::int64_t columnInt(int i) const override;
+  double columnDouble(int i) const override;
+  std::string columnText(int i) const override;
   // Valid until the next step or reset.
-  std::string_view columnBlob(int i) const;
-  bool columnIsNull(int i) const;
+  std::string_view columnBlob(int i) const override;
+  bool columnIsNull(int i) const override;
 
  private:
   struct Param {
@@ -163,77 +167,37 @@ class Statement {
   int row_ = -1;
 };
 
-// A cached statement in use: reset when it goes out of scope.
-class Query {
+class Database final : public ta::storage::Database {
  public:
-  explicit Query(Statement* st) : st_(st) {}
-  ~Query() {
-    if (st_) st_->reset();
-  }
-  Query(Query&& other) noexcept : st_(std::exchange(other.st_, nullptr)) {}
-  Query& operator=(Query&&) = delete;
-  Query(const Query&) = delete;
-  Statement* operator->() const { return st_; }
-  Statement& operator*() const { return *st_; }
-
- private:
-  Statement* st_;
-};
-
-// Steps through the rows of `q`, calling f(statement) for each (until one
-// returns an error, when f returns a Status).
-template <typename F>
-Status forEachRow(Query& q, F&& f) {
-  while (true) {
-    TA_ASSIGN_OR_RETURN(const bool row, q->step());
-    if (!row) return {};
-    if constexpr (std::is_same_v<decltype(f(*q)), Status>) {
-      TA_RETURN_IF_ERROR(f(*q));
-    } else {
-      f(*q);
-    }
-  }
-}
-
-// The rows of `q`, each made into a T by f(statement).
-template <typename T, typename F>
-Result<std::vector<T>> collectRows(Query& q, F&& f) {
-  std::vector<T> out;
-  TA_RETURN_IF_ERROR(forEachRow(q, [&](Statement& st) -> Status {
-    if constexpr (std::is_same_v<std::decay_t<decltype(f(st))>, Result<T>>) {
-      TA_ASSIGN_OR_RETURN(T value, f(st));
-      out.push_back(std::move(value));
-    } else {
-      out.push_back(f(st));
-    }
-    return {};
-  }));
-  return out;
-}
-
-class Database {
- public:
-  enum class Mode { kReadWrite, kReadOnly };
-
   // Connects to `url` (postgresql://user@host:port/dbname?..., libpq's URI
   // form; host may be a Unix socket folder). kReadOnly makes every
-  // transaction read-only; !fsync_each_commit turns synchronous_commit off
-  // (a crash may lose the last commits, never corrupt: SQLite's
-  // synchronous=NORMAL). Errors: kInvalid for a value that is not such a
-  // URL, kIo when the server cannot be reached or refuses us, kBusy when it
-  // has no connection slot left.
+  // transaction read-only (kReadWriteCreate is kReadWrite: the database
+  // must exist); !fsync_each_commit turns synchronous_commit off (a crash
+  // may lose the last commits, never corrupt: SQLite's synchronous=NORMAL).
+  // Errors: kInvalid for a value that is not such a URL, kIo when the server
+  // cannot be reached or refuses us, kBusy when it has no connection slot
+  // left.
   static Result<std::unique_ptr<Database>> open(const std::string& url, Mode mode,
                                                 bool fsync_each_commit = true);
-  ~Database();
-  Database(const Database&) = delete;
-  Database& operator=(const Database&) = delete;
+  ~Database() override;
 
+  Dialect dialect() const override { return Dialect::kPostgres; }
   // Runs one or more statements (separated by ';') that take no parameters.
-  Status exec(const std::string& sql, std::string_view where = "postgresql");
+  using ta::storage::Database::exec;
+  Status exec(const std::string& sql, std::string_view where) override;
 
   // A statement prepared once per connection and reused. Errors: the
   // server's, for SQL it refuses (kInternal for a syntax error).
-  Result<Query> prepare(const std::string& sql);
+  Result<Query> prepare(const std::string& sql) override;
+
+  // kDeferred reads one snapshot (REPEATABLE READ, as a SQLite read
+  // transaction in WAL mode); kImmediate is SERIALIZABLE: a writer whose
+  // work conflicts with another's fails (kBusy) at a statement or at commit.
+  // A transaction in which a statement failed is rolled back, and commit
+  // says so (PostgreSQL answers COMMIT with ROLLBACK then).
+  Status beginTransaction(TransactionKind kind) override;
+  Status commitTransaction() override;
+  void rollbackTransaction() override;
 
   PGconn* handle() { return conn_; }
   // The URL, its password redacted.
@@ -244,29 +208,6 @@ class Database {
   PGconn* conn_;
   std::string url_;
   std::unordered_map<std::string, std::unique_ptr<Statement>> cache_;
-};
-
-class Transaction {
- public:
-  // kDeferred reads one snapshot (REPEATABLE READ, as a SQLite read
-  // transaction in WAL mode); kImmediate is SERIALIZABLE: a writer whose
-  // work conflicts with another's fails (kBusy) at a statement or at commit.
-  enum Kind { kDeferred, kImmediate };
-  // Begins; check begun() before use.
-  Transaction(Database& db, Kind kind);
-  ~Transaction();
-  Transaction(const Transaction&) = delete;
-  Transaction& operator=(const Transaction&) = delete;
-
-  const Status& begun() const { return begun_; }
-  // Commits. A transaction in which a statement failed is rolled back, and
-  // commit says so (PostgreSQL answers COMMIT with ROLLBACK then).
-  Status commit();
-
- private:
-  Database& db_;
-  Status begun_;
-  bool open_ = false;
 };
 
 }  // namespace ta::storage::pg

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <utility>
 
+#include "database.hpp"
 #include "ta/core/time.hpp"
 
 namespace ta::storage {
@@ -27,6 +28,9 @@ std::string holderOf(int fd) {
 
 Result<ProcessLock> ProcessLock::acquire(const std::string& path, const std::string& holder,
                                          const std::string& what) {
+  // A PostgreSQL atlas is shared by design: several atlasd and workers on
+  // several hosts, kept apart by the database's own locks, not a file.
+  if (isPostgresUrl(path)) return ProcessLock(-1);
   const std::string lock_path = path + ".lock";
   const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) return Error::io(what, "cannot open " + lock_path + ": " + std::strerror(errno));

@@ -62,17 +62,17 @@ Result<NamedProfile> Atlas::setProfile(std::string_view name,
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  TA_ASSIGN_OR_RETURN(Query st,
-                      w.db->prepare("INSERT INTO rover_profiles (name, max_slope_deg, max_step_m, "
-                                    "max_roughness_m, radius_m, height_m, wheel_m, version, "
-                                    "updated_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, 1, ?) "
-                                    "ON CONFLICT (name) DO UPDATE SET "
-                                    "max_slope_deg = excluded.max_slope_deg, "
-                                    "max_step_m = excluded.max_step_m, "
-                                    "max_roughness_m = excluded.max_roughness_m, "
-                                    "radius_m = excluded.radius_m, height_m = excluded.height_m, "
-                                    "wheel_m = excluded.wheel_m, version = version + 1, "
-                                    "updated_at_ms = excluded.updated_at_ms"));
+  TA_ASSIGN_OR_RETURN(
+      Query st, w.db->prepare("INSERT INTO rover_profiles (name, max_slope_deg, max_step_m, "
+                              "max_roughness_m, radius_m, height_m, wheel_m, version, "
+                              "updated_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, 1, ?) "
+                              "ON CONFLICT (name) DO UPDATE SET "
+                              "max_slope_deg = excluded.max_slope_deg, "
+                              "max_step_m = excluded.max_step_m, "
+                              "max_roughness_m = excluded.max_roughness_m, "
+                              "radius_m = excluded.radius_m, height_m = excluded.height_m, "
+                              "wheel_m = excluded.wheel_m, version = rover_profiles.version + 1, "
+                              "updated_at_ms = excluded.updated_at_ms"));
   st->bind(1, name)
       .bind(2, profile.max_slope_deg)
       .bind(3, profile.max_step_m)

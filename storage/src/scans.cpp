@@ -154,9 +154,35 @@ Error leaseLost(const ScanId& id) {
 // scans_by_status (status, id) and stops at its first row.
 constexpr const char* kOldestClaimable =
     "SELECT min(id) FROM ("
-    "SELECT id FROM (SELECT id FROM scans WHERE status = 'queued' ORDER BY id LIMIT 1) "
+    "SELECT id FROM (SELECT id FROM scans WHERE status = 'queued' ORDER BY id LIMIT 1) q "
     "UNION ALL SELECT id FROM (SELECT id FROM scans WHERE status = 'processing' AND "
-    "(lease_expires_at_ms IS NULL OR lease_expires_at_ms <= ?1) ORDER BY id LIMIT 1))";
+    "(lease_expires_at_ms IS NULL OR lease_expires_at_ms <= ?1) ORDER BY id LIMIT 1) p) c";
+
+// PostgreSQL's claim: the oldest claimable row no other claimant has locked
+// (several workers on several hosts each take a different one, none waits).
+constexpr const char* kClaimablePg =
+    "SELECT id FROM scans WHERE status = 'queued' OR (status = 'processing' AND "
+    "(lease_expires_at_ms IS NULL OR lease_expires_at_ms <= ?1)) ORDER BY id LIMIT 1 "
+    "FOR UPDATE SKIP LOCKED";
+
+// The advisory lock that stands for ATLAS.claims on PostgreSQL: every atlas
+// that claims holds it shared (on its writer connection, for as long as it is
+// open); recoverInterrupted takes it exclusive on a connection of its own to
+// learn that no claimant is alive. Its bytes spell "taClaims".
+constexpr const char* kClaimsLockKey = "8386105405722044787";
+
+// The time leases are measured in: on PostgreSQL the database's clock, which
+// every host shares (a host's clock may be off by more than a lease); on
+// SQLite, one host's, this process's.
+Result<std::int64_t> leaseClockMs(Database& db) {
+  if (db.dialect() == Dialect::kSqlite) return nowMs();
+  TA_ASSIGN_OR_RETURN(
+      Query st, db.prepare("SELECT CAST(floor(extract(epoch FROM clock_timestamp()) * 1000) AS "
+                           "bigint)"));
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return Error::internal("postgresql", "clock_timestamp() returned no row");
+  return st->columnInt(0);
+}
 
 // Fails (at ?1, now) the processing scans claimed ?2 times whose lease ended
 // by ?3.
@@ -180,6 +206,14 @@ Status validLease(std::int64_t lease_ms) {
 Status holdClaims(Atlas::Impl& impl) {
   if (impl.memory) return {};
   std::lock_guard lock(impl.claims_mu);
+  if (impl.dialect == Dialect::kPostgres) {
+    if (impl.claims_advisory) return {};
+    TA_ASSIGN_OR_RETURN(auto w, impl.writerLock());
+    TA_RETURN_IF_ERROR(w.db->exec(
+        std::string("SELECT pg_advisory_lock_shared(") + kClaimsLockKey + ")", "claims"));
+    impl.claims_advisory = true;
+    return {};
+  }
   if (impl.claims_held) return {};
   TA_ASSIGN_OR_RETURN(ClaimsFile held, ClaimsFile::share(impl.path));
   impl.claims_held.emplace(std::move(held));
@@ -236,23 +270,23 @@ Result<EnqueueOutcome> Atlas::enqueueScan(const Scan& scan, std::int64_t receive
     return EnqueueOutcome{false, std::move(existing).value()};
   }
   if (existing.error().code != ErrorCode::kNotFound) return std::move(existing).takeError();
+  std::int64_t scan_row = 0;
   {
     TA_ASSIGN_OR_RETURN(
         Query st,
         w.db->prepare("INSERT INTO scans (scan_id, rover_id, captured_at_ms, received_at_ms, "
                       "sidecar, point_count, payload_sha256, status, attempts, "
-                      "updated_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, 'queued', 0, ?)"));
+                      "updated_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, 'queued', 0, ?) RETURNING id"));
     st->bindBlob(1, scanIdBlob(scan.meta.scan_id)).bind(2, scan.meta.rover_id);
     st->bind(3, scan.meta.captured_at_ms).bind(4, received_at_ms).bind(5, sidecar);
     st->bind(6, static_cast<std::int64_t>(scan.cloud.size())).bindBlob(7, digestView(digest));
     st->bind(8, received_at_ms);
-    TA_RETURN_IF_ERROR(st->run());
+    TA_ASSIGN_OR_RETURN(scan_row, insertedId(st));
   }
   {
     TA_ASSIGN_OR_RETURN(Query st,
                         w.db->prepare("INSERT INTO scan_points (scan_row, points) VALUES (?, ?)"));
-    st->bind(1, static_cast<std::int64_t>(sqlite3_last_insert_rowid(w.db->handle())))
-        .bindBlob(2, frame);
+    st->bind(1, scan_row).bindBlob(2, frame);
     TA_RETURN_IF_ERROR(st->run());
   }
   TA_ASSIGN_OR_RETURN(ScanRecord record, findScan(*w.db, scan.meta.scan_id));
@@ -297,8 +331,9 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan(const ClaimParams& param
   if (released.empty()) {
     // An idle worker polls: a reader's look keeps it off the write lock.
     TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
+    TA_ASSIGN_OR_RETURN(const std::int64_t now, leaseClockMs(r.db()));
     TA_ASSIGN_OR_RETURN(Query st, r.db().prepare(kOldestClaimable));
-    st->bind(1, nowMs());
+    st->bind(1, now);
     TA_ASSIGN_OR_RETURN(const bool row, st->step());
     if (!row || st->columnIsNull(0)) return std::optional<ClaimedScan>();
   }
@@ -309,9 +344,10 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan(const ClaimParams& param
   RemeshParams remesh;
   {
     TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
-    Transaction tx(*w.db, Transaction::kImmediate);
+    const bool pg = w.db->dialect() == Dialect::kPostgres;
+    Transaction tx(*w.db, Transaction::kRowLocks);
     TA_RETURN_IF_ERROR(tx.begun());
-    const std::int64_t now = nowMs();
+    TA_ASSIGN_OR_RETURN(const std::int64_t now, leaseClockMs(*w.db));
     for (const Impl::Unreleased& unreleased : released) {
       TA_ASSIGN_OR_RETURN(
           Query st, w.db->prepare("UPDATE scans SET status = 'queued', claim_token = NULL, "
@@ -328,7 +364,7 @@ Result<std::optional<ClaimedScan>> Atlas::claimNextScan(const ClaimParams& param
     }
     std::int64_t row_id = 0;
     {
-      TA_ASSIGN_OR_RETURN(Query oldest, w.db->prepare(kOldestClaimable));
+      TA_ASSIGN_OR_RETURN(Query oldest, w.db->prepare(pg ? kClaimablePg : kOldestClaimable));
       oldest->bind(1, now);
       TA_ASSIGN_OR_RETURN(const bool found, oldest->step());
       if (!found || oldest->columnIsNull(0)) {
@@ -393,9 +429,10 @@ Status Atlas::renewLease(const ScanId& id, const ClaimToken& token, std::int64_t
   TA_ASSIGN_OR_RETURN(Query st,
                       w.db->prepare("UPDATE scans SET lease_expires_at_ms = ? WHERE scan_id = ? "
                                     "AND status = 'processing' AND claim_token = ?"));
-  st->bind(1, nowMs() + lease_ms).bindBlob(2, scanIdBlob(id)).bindBlob(3, tokenView(token));
+  TA_ASSIGN_OR_RETURN(const std::int64_t now, leaseClockMs(*w.db));
+  st->bind(1, now + lease_ms).bindBlob(2, scanIdBlob(id)).bindBlob(3, tokenView(token));
   TA_RETURN_IF_ERROR(st->run());
-  if (sqlite3_changes(w.db->handle()) == 0) return leaseLost(id);
+  if (st->changes() == 0) return leaseLost(id);
   return tx.commit();
 }
 
@@ -441,7 +478,7 @@ Status Atlas::failScan(const ScanId& id, const ClaimToken& token, const std::str
   st->bind(1, error.substr(0, 4000)).bind(2, nowMs()).bindBlob(3, scanIdBlob(id));
   st->bindBlob(4, tokenView(token));
   TA_RETURN_IF_ERROR(st->run());
-  if (sqlite3_changes(w.db->handle()) == 0) return leaseLost(id);
+  if (st->changes() == 0) return leaseLost(id);
   return tx.commit();
 }
 
@@ -455,7 +492,7 @@ Status Atlas::failScan(const ScanId& id, const std::string& error) {
                               "WHERE scan_id = ? AND status IN ('queued', 'processing')"));
   st->bind(1, error.substr(0, 4000)).bind(2, nowMs()).bindBlob(3, scanIdBlob(id));
   TA_RETURN_IF_ERROR(st->run());
-  if (sqlite3_changes(w.db->handle()) == 0) {
+  if (st->changes() == 0) {
     return Error::notFound("scan_id", "no queued or processing scan " + id.str());
   }
   return tx.commit();
@@ -473,7 +510,7 @@ Status Atlas::requeueScan(const ScanId& id) {
                     "AND EXISTS (SELECT 1 FROM scan_points WHERE scan_row = scans.id)"));
   st->bind(1, nowMs()).bindBlob(2, scanIdBlob(id));
   TA_RETURN_IF_ERROR(st->run());
-  if (sqlite3_changes(w.db->handle()) == 0) {
+  if (st->changes() == 0) {
     return Error::notFound("scan_id",
                            "no failed or processing scan " + id.str() + " with its points kept");
   }
@@ -491,7 +528,7 @@ Status Atlas::releaseClaim(const ScanId& id, const ClaimToken& token) {
                                 "AND status = 'processing' AND claim_token = ?"));
     st->bind(1, nowMs()).bindBlob(2, scanIdBlob(id)).bindBlob(3, tokenView(token));
     TA_RETURN_IF_ERROR(st->run());
-    if (sqlite3_changes(w.db->handle()) == 0) return leaseLost(id);
+    if (st->changes() == 0) return leaseLost(id);
     return tx.commit();
   }();
   if (!s.ok() && (s.error().code == ErrorCode::kIo || s.error().code == ErrorCode::kBusy)) {
@@ -509,15 +546,25 @@ Result<std::size_t> Atlas::recoverInterrupted(int max_attempts) {
   // Every claim is orphaned when no Atlas (in any process) holds claims on
   // the file; else only those whose lease ended.
   std::optional<ClaimsFile> alone;
+  // PostgreSQL: the claims lock exclusive, on a connection of its own (its
+  // own session's shared hold would not stand in its way), kept to the end.
+  std::unique_ptr<Database> alone_pg;
   bool all = impl_->memory;
-  if (!impl_->memory) {
+  if (impl_->dialect == Dialect::kPostgres) {
+    TA_ASSIGN_OR_RETURN(alone_pg, Database::open(impl_->path, Database::Mode::kReadWrite));
+    TA_ASSIGN_OR_RETURN(Query st,
+                        alone_pg->prepare(std::string("SELECT CAST(pg_try_advisory_lock(") +
+                                          kClaimsLockKey + ") AS integer)"));
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    all = row && st->columnInt(0) != 0;
+  } else if (!impl_->memory) {
     TA_ASSIGN_OR_RETURN(alone, ClaimsFile::tryExclusive(impl_->path));
     all = alone.has_value();
   }
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
-  const std::int64_t now = nowMs();
+  TA_ASSIGN_OR_RETURN(const std::int64_t now, leaseClockMs(*w.db));
   // "All": a lease end past any time.
   const std::int64_t ended_by = all ? INT64_MAX : now;
   {
@@ -532,7 +579,7 @@ Result<std::size_t> Atlas::recoverInterrupted(int max_attempts) {
                                     "(lease_expires_at_ms IS NULL OR lease_expires_at_ms <= ?2)"));
   st->bind(1, now).bind(2, ended_by);
   TA_RETURN_IF_ERROR(st->run());
-  const auto requeued = static_cast<std::size_t>(sqlite3_changes(w.db->handle()));
+  const auto requeued = static_cast<std::size_t>(st->changes());
   TA_RETURN_IF_ERROR(tx.commit());
   return requeued;
 }
@@ -542,7 +589,7 @@ Result<std::vector<ScanRecord>> Atlas::listScans(std::optional<ScanStatus> statu
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
   TA_ASSIGN_OR_RETURN(
       Query st, r.db().prepare(std::string("SELECT ") + kScanColumns +
-                               " FROM scans WHERE ?1 IS NULL OR status = ?1 ORDER BY id LIMIT ?2"));
+                               " FROM scans WHERE status = ?1 OR ?1 IS NULL ORDER BY id LIMIT ?2"));
   st->bindOptional(
       1, status ? std::optional<std::string_view>(scanStatusName(*status)) : std::nullopt);
   st->bind(2, static_cast<std::int64_t>(std::min<std::size_t>(limit, INT64_MAX)));
@@ -554,8 +601,8 @@ Result<ScanPage> Atlas::queryScans(const ScanQuery& query) {
   // The row id, after the record's columns, is the cursor: rows only grow.
   TA_ASSIGN_OR_RETURN(
       Query st, r.db().prepare(std::string("SELECT ") + kScanColumns +
-                               ", id FROM scans WHERE (?1 IS NULL OR status = ?1) AND "
-                               "(?2 IS NULL OR rover_id = ?2) AND id > ?3 ORDER BY id LIMIT ?4"));
+                               ", id FROM scans WHERE (status = ?1 OR ?1 IS NULL) AND "
+                               "(rover_id = ?2 OR ?2 IS NULL) AND id > ?3 ORDER BY id LIMIT ?4"));
   st->bindOptional(1, query.status ? std::optional<std::string_view>(scanStatusName(*query.status))
                                    : std::nullopt);
   st->bindOptional(
@@ -587,7 +634,7 @@ Result<std::size_t> Atlas::dropRawPoints(std::int64_t before_ms) {
                     "(SELECT id FROM scans WHERE status = 'done' AND received_at_ms < ?)"));
   st->bind(1, before_ms);
   TA_RETURN_IF_ERROR(st->run());
-  const auto n = static_cast<std::size_t>(sqlite3_changes(w.db->handle()));
+  const auto n = static_cast<std::size_t>(st->changes());
   TA_RETURN_IF_ERROR(tx.commit());
   return n;
 }

@@ -320,11 +320,16 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
     TA_RETURN_IF_ERROR(st->run());
   }
   const std::int64_t now = nowMs();
+  SubmapId id{0};
   {
+    // A new row takes the next id (leaving the column out is the form both
+    // backends number; PostgreSQL's identity refuses an explicit NULL), a
+    // replacing one the id it replaces.
     TA_ASSIGN_OR_RETURN(
         Query st,
         w.db->prepare(
-            "INSERT INTO submaps (id, scan_row, scan_id, rover_id, captured_at_ms, tx_m, ty_m, "
+            std::string("INSERT INTO submaps (") + (replaced_id ? "id, " : "") +
+            "scan_row, scan_id, rover_id, captured_at_ms, tx_m, ty_m, "
             "tz_m, "
             "qw, qx, qy, qz, pose_covariance, sensor_model, mast_height_m, hfov_deg, vfov_deg, "
             "max_range_m, " +
@@ -333,9 +338,10 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
             "vertices_full, triangles_full, vertices, triangles, target_ratio, max_error_m, "
             "achieved_ratio, measured_error_m, point_error_m, surface_error_m, version, "
             "created_at_ms, updated_at_ms, software) VALUES (" +
-            placeholders(18 + kBoxAndStatisticsColumnCount + 15) + ", ?, ?, ?, ?)"));
+            placeholders(17 + (replaced_id ? 1 : 0) + kBoxAndStatisticsColumnCount + 15) +
+            ", ?, ?, ?, ?) RETURNING id"));
     Binder b(*st);
-    replaced_id ? b(*replaced_id) : b.null();
+    if (replaced_id) b(*replaced_id);
     b(scan_row).blob(scanIdBlob(meta.scan_id))(std::string_view(meta.rover_id))(
         meta.captured_at_ms);
     bindPose(b, meta.T_WS);
@@ -350,9 +356,8 @@ Result<SubmapRecord> Atlas::storeSubmap(const SubmapSource& source,
     b(combinedError(point_error, surface_error))(point_error);
     surface_error ? b(*surface_error) : b.null();
     b(version)(now)(now)(std::string_view(source.software));
-    TA_RETURN_IF_ERROR(st->run());
+    TA_ASSIGN_OR_RETURN(id.value, insertedId(st));
   }
-  const SubmapId id{sqlite3_last_insert_rowid(w.db->handle())};
   if (source.classify) TA_RETURN_IF_ERROR(classifyStored(*impl_, *w.db, id, statistics));
   {
     TA_ASSIGN_OR_RETURN(
@@ -445,7 +450,18 @@ Result<Query> regionStatement(Database& db, const RegionQuery& q, const std::str
   // The R*Tree narrows by its float32 boxes (rounded outward), the exact
   // double columns decide. CROSS JOIN keeps the R*Tree the outer loop.
   std::string sql = "SELECT " + columns;
-  if (has_box) {
+  if (has_box && db.dialect() == Dialect::kPostgres) {
+    // PostgreSQL: the GiST index over the footprint (and over the 3D box
+    // with &&&) narrows, the same exact columns decide.
+    sql +=
+        " FROM submaps s WHERE s.id > ?1"
+        " AND s.footprint_w && ST_MakeEnvelope(?2, ?4, ?3, ?5)"
+        " AND s.max_x_m >= ?2 AND s.min_x_m <= ?3 AND s.max_y_m >= ?4 AND s.min_y_m <= ?5";
+    if (has_z)
+      sql +=
+          " AND s.box_w &&& ST_MakeLine(ST_MakePoint(?2, ?4, ?6), ST_MakePoint(?3, ?5, ?7))"
+          " AND s.max_z_m >= ?6 AND s.min_z_m <= ?7";
+  } else if (has_box) {
     sql +=
         " FROM submap_rtree r CROSS JOIN submaps s ON s.id = r.id WHERE r.id > ?1"
         " AND r.max_x >= ?2 AND r.min_x <= ?3 AND r.max_y >= ?4 AND r.min_y <= ?5"
@@ -456,8 +472,8 @@ Result<Query> regionStatement(Database& db, const RegionQuery& q, const std::str
     sql += " FROM submaps s WHERE s.id > ?1";
   }
   sql +=
-      " AND (?8 IS NULL OR s.class = ?8) AND (?9 IS NULL OR s.rover_id = ?9)"
-      " AND (?10 IS NULL OR s.captured_at_ms >= ?10) AND (?11 IS NULL OR s.captured_at_ms < ?11)"
+      " AND (s.class = ?8 OR ?8 IS NULL) AND (s.rover_id = ?9 OR ?9 IS NULL)"
+      " AND (s.captured_at_ms >= ?10 OR ?10 IS NULL) AND (s.captured_at_ms < ?11 OR ?11 IS NULL)"
       " ORDER BY s.id LIMIT ?12";
 
   TA_ASSIGN_OR_RETURN(Query st, db.prepare(sql));
@@ -674,8 +690,9 @@ Status recomputeStatistics(Atlas::Impl& impl, Database& db) {
     }
     if (last == after) {
       TA_RETURN_IF_ERROR(
-          db.exec("INSERT OR REPLACE INTO atlas_info (key, value) VALUES ('statistics_version', '" +
-                  std::to_string(kStatisticsVersion) + "')"));
+          db.exec("INSERT INTO atlas_info (key, value) VALUES ('statistics_version', '" +
+                  std::to_string(kStatisticsVersion) +
+                  "') ON CONFLICT (key) DO UPDATE SET value = excluded.value"));
       return tx.commit();
     }
     const std::int64_t now = nowMs();

@@ -52,7 +52,8 @@ storage::SubmapRecord ingest(storage::Atlas& atlas, const Scan& scan) {
 
 }  // namespace
 
-TEST_CASE("a fresh atlas gets the shipped default model as version 1, active, and it parses") {
+TEST_CASE("a fresh atlas gets the shipped default model as version 1, active, and it parses",
+          "[backends]") {
   auto atlas = test::memoryAtlas();
   auto models = atlas->listModels();
   REQUIRE(models.ok());
@@ -67,12 +68,13 @@ TEST_CASE("a fresh atlas gets the shipped default model as version 1, active, an
   CHECK((*active)->model.has_cells);
 }
 
-TEST_CASE("a model round-trips through the atlas and a bad one is refused, changing nothing") {
+TEST_CASE("a model round-trips through the atlas and a bad one is refused, changing nothing",
+          "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "atlas.db").string();
   const std::string text = slopeModel();
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     auto stored = (*atlas)->addTerrainModel(text, "test");
     REQUIRE(stored.ok());
@@ -82,7 +84,7 @@ TEST_CASE("a model round-trips through the atlas and a bad one is refused, chang
     REQUIRE_FALSE(bad.ok());
     CHECK(bad.error().where == "model.scan");
   }
-  auto atlas = storage::Atlas::open(path);
+  auto atlas = ta::test::openAtlas(path);
   REQUIRE(atlas.ok());
   CHECK((*atlas)->listModels()->size() == 2);
   auto active = (*atlas)->activeTerrainModel();
@@ -92,7 +94,7 @@ TEST_CASE("a model round-trips through the atlas and a bad one is refused, chang
   CHECK(ta::terrain::writeTerrainModel((*active)->model) == text);
 }
 
-TEST_CASE("ingest classifies each new submap with the active model") {
+TEST_CASE("ingest classifies each new submap with the active model", "[backends]") {
   auto atlas = test::memoryAtlas();
   const auto s = ingest(*atlas, test::simScan(1, 4.0, 8.0, 20.0));
   REQUIRE(s.classification);
@@ -104,7 +106,8 @@ TEST_CASE("ingest classifies each new submap with the active model") {
   CHECK(s.classification->terrain_class == TerrainClass::kFlat);
 }
 
-TEST_CASE("relabelling applies a new model to every submap and leaves unchanged ones alone") {
+TEST_CASE("relabelling applies a new model to every submap and leaves unchanged ones alone",
+          "[backends]") {
   auto atlas = test::memoryAtlas();
   const auto a = ingest(*atlas, test::simScan(1, 4.0, 8.0, 20.0));
   const auto b = ingest(*atlas, test::simScan(2, 6.0, 20.0, -10.0));
@@ -129,7 +132,7 @@ TEST_CASE("relabelling applies a new model to every submap and leaves unchanged 
   CHECK(atlas->submap(a.id)->version == a.version + 1);
 }
 
-TEST_CASE("classification after re-localization uses the new pose") {
+TEST_CASE("classification after re-localization uses the new pose", "[backends]") {
   auto atlas = test::memoryAtlas();
   REQUIRE(atlas->addTerrainModel(slopeModel(), "slope").ok());
   const auto s = ingest(*atlas, test::simScan(1, 4.0, 8.0, 20.0));
@@ -155,7 +158,8 @@ TEST_CASE("classification after re-localization uses the new pose") {
   CHECK(atlas->submap(s.id)->classification->terrain_class == TerrainClass::kFlat);
 }
 
-TEST_CASE("the class map of a region labels the pure zones and sums the areas per class") {
+TEST_CASE("the class map of a region labels the pure zones and sums the areas per class",
+          "[backends]") {
   auto atlas = test::memoryAtlas();
   ingest(*atlas, test::simScan(1, 4.0, 6.0, 20.0, 31000));
   ingest(*atlas,
@@ -206,7 +210,7 @@ TEST_CASE("the class map of a region labels the pure zones and sums the areas pe
   CHECK(after->map.classes[r * after->map.grid.cols + c] == ta::terrain::kUnobservedCell);
 }
 
-TEST_CASE("class map queries check their box, cell size and size, naming the field") {
+TEST_CASE("class map queries check their box, cell size and size, naming the field", "[backends]") {
   auto atlas = test::memoryAtlas();
   storage::ClassMapQuery q;
   CHECK(atlas->classMap(q).error().where == "bbox");
@@ -231,7 +235,7 @@ TEST_CASE(
   const std::string path = (dir.path() / "atlas.db").string();
   SubmapId id;
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     id = ingest(**atlas, test::simScan(1, 22.0, 15.0, 0.0, 3000)).id;
   }
@@ -240,7 +244,7 @@ TEST_CASE(
                 "DELETE FROM atlas_info WHERE key = 'default_model_revision'; "
                 "UPDATE submaps SET class = 'obstacles', p_flat = 0, p_hill = 0, p_obstacles = 1");
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     auto models = (*atlas)->listModels();
     REQUIRE(models.ok());
@@ -257,18 +261,18 @@ TEST_CASE(
   }
   // Once: reopened, nothing more.
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     CHECK((*atlas)->listModels()->size() == 2);
   }
   // A model the operator trained is theirs to retrain: it stays active.
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     REQUIRE((*atlas)->addTerrainModel(slopeModel(), "trained here").ok());
   }
   test::rawExec(path, "DELETE FROM atlas_info WHERE key = 'default_model_revision'");
-  auto atlas = storage::Atlas::open(path);
+  auto atlas = ta::test::openAtlas(path);
   REQUIRE(atlas.ok());
   CHECK((*atlas)->listModels()->size() == 3);
   CHECK((*atlas)->activeModel()->value().note == "trained here");

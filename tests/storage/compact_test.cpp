@@ -117,7 +117,8 @@ std::string fileBytes(const std::filesystem::path& p) {
 
 TEST_CASE(
     "compaction from the raw scan removes vertices and keeps every retained point within "
-    "max_error_m") {
+    "max_error_m",
+    "[backends]") {
   // Built at 0.5 without the surface proof; from the raw scan both
   // directions are enforced, and where the repair of direction (b) cannot
   // reach the target it keeps so many vertices that the rewrite is skipped
@@ -181,7 +182,8 @@ TEST_CASE(
 
 TEST_CASE(
     "compaction from the stored mesh keeps every original point within max_error_m and records the "
-    "error spent") {
+    "error spent",
+    "[backends]") {
   // Built at 0.5, which spends about half the bound and leaves the rest for
   // a mesh-only re-decimation to 0.75.
   auto atlas = test::memoryAtlas();
@@ -256,7 +258,8 @@ TEST_CASE(
 
 TEST_CASE(
     "a mesh-only compaction of a plane records both directions spent: the stored ones plus the "
-    "proven distances between the old and the new surface") {
+    "proven distances between the old and the new surface",
+    "[backends]") {
   auto atlas = test::memoryAtlas();
   // A 2 m x 2 m plane as a 21 x 21 grid, its own full-resolution mesh, so
   // direction (b) is proven near 0 and a re-decimation loses nothing.
@@ -319,7 +322,8 @@ TEST_CASE(
 
 TEST_CASE(
     "a mesh-only compaction refuses a one-way-only submap naming it, and a compaction from the raw "
-    "scan gives one both directions") {
+    "scan gives one both directions",
+    "[backends]") {
   auto atlas = test::memoryAtlas();
   fill(*atlas, {1000, 20'000}, 0.5);             // without the surface proof: one-way only
   REQUIRE(*atlas->dropRawPoints(10'000) == 1u);  // the first keeps only its mesh
@@ -368,7 +372,8 @@ TEST_CASE(
 
 TEST_CASE(
     "prove_one_way gives one-way submaps with a raw scan direction (b), proven on their stored "
-    "mesh, which stays as it is") {
+    "mesh, which stays as it is",
+    "[backends]") {
   auto atlas = test::memoryAtlas();
   fill(*atlas, {1000, 2000});
   // A hand-made square: its three-point raw scan is refused by the pipeline.
@@ -445,7 +450,7 @@ TEST_CASE("a dry run plans what a real run does and leaves the atlas file byte f
   test::TempDir dir;
   const auto path = dir.path() / "a.db";
   {
-    auto atlas = Atlas::open(path.string());
+    auto atlas = ta::test::openAtlas(path.string());
     REQUIRE(atlas.ok());
     fill(**atlas, {1000, 2000});
   }
@@ -458,7 +463,7 @@ TEST_CASE("a dry run plans what a real run does and leaves the atlas file byte f
   std::size_t planned = 0;
   std::int64_t would_save = 0;
   {
-    auto atlas = Atlas::open(path.string(), {.create = false, .read_only = true});
+    auto atlas = ta::test::openAtlas(path.string(), {.create = false, .read_only = true});
     REQUIRE(atlas.ok());
     auto summary = compactAtlas(**atlas, p);
     REQUIRE(summary.ok());
@@ -471,7 +476,7 @@ TEST_CASE("a dry run plans what a real run does and leaves the atlas file byte f
 
   // A real run on a read-only atlas is refused.
   {
-    auto atlas = Atlas::open(path.string(), {.create = false, .read_only = true});
+    auto atlas = ta::test::openAtlas(path.string(), {.create = false, .read_only = true});
     p.dry_run = false;
     auto refused = compactAtlas(**atlas, p);
     REQUIRE_FALSE(refused.ok());
@@ -479,7 +484,7 @@ TEST_CASE("a dry run plans what a real run does and leaves the atlas file byte f
   }
   CHECK(fileBytes(path) == original);
 
-  auto atlas = Atlas::open(path.string());
+  auto atlas = ta::test::openAtlas(path.string());
   auto summary = compactAtlas(**atlas, p);
   REQUIRE(summary.ok());
   CHECK(summary->items.size() == planned);
@@ -491,7 +496,8 @@ TEST_CASE("a dry run plans what a real run does and leaves the atlas file byte f
 }
 
 TEST_CASE(
-    "retention drops the raw points of done scans received before the cutoff, and nothing else") {
+    "retention drops the raw points of done scans received before the cutoff, and nothing else",
+    "[backends]") {
   auto atlas = test::memoryAtlas();
   fill(*atlas, {1000, 5000});
   // Queued and failed scans keep their points however old.
@@ -524,7 +530,8 @@ TEST_CASE(
 
 TEST_CASE(
     "a later scan of the same rover and place supersedes an older one, and other rovers and places "
-    "do not") {
+    "do not",
+    "[backends]") {
   auto atlas = test::memoryAtlas();
   const auto old_one = test::addSquare(*atlas, 1, test::poseAt(5, 5), 2.0, "rover-1");
   const auto new_one =
@@ -562,13 +569,13 @@ TEST_CASE("compaction rebuilds a spatial index that disagrees with the submap bo
   test::TempDir dir;
   const auto path = (dir.path() / "a.db").string();
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     test::addSquare(**atlas, 1, test::poseAt(5, 5));
     test::addSquare(**atlas, 2, test::poseAt(15, 5));
   }
   test::rawExec(path, "DELETE FROM submap_rtree WHERE id = 1");
-  auto atlas = Atlas::open(path);
+  auto atlas = ta::test::openAtlas(path);
   REQUIRE_FALSE((*atlas)->check()->ok());
   auto summary = compactAtlas(**atlas, {});
   REQUIRE(summary.ok());
@@ -581,7 +588,7 @@ TEST_CASE("compaction rebuilds a spatial index that disagrees with the submap bo
   CHECK(hit->submaps.size() == 1);
 }
 
-TEST_CASE("compaction parameters out of range are refused naming the field") {
+TEST_CASE("compaction parameters out of range are refused naming the field", "[backends]") {
   auto atlas = test::memoryAtlas();
   const auto refused = [&](const std::function<void(CompactParams&)>& set,
                            const std::string& field) {
@@ -629,7 +636,8 @@ std::size_t nearest(const std::vector<Eigen::Vector3f>& points, const Eigen::Vec
 }  // namespace
 
 TEST_CASE(
-    "a submap compacted from its raw scan keeps the scan's intensity and colour at every vertex") {
+    "a submap compacted from its raw scan keeps the scan's intensity and colour at every vertex",
+    "[backends]") {
   auto atlas = test::memoryAtlas();
   REQUIRE(atlas->setLevelMaxErrors({}).ok());
   Scan scan = test::simScan(0, 30, 6, 60, kScanPoints);
@@ -667,7 +675,8 @@ TEST_CASE(
 
 TEST_CASE(
     "a submap compacted from its stored mesh keeps the intensity and colour of the vertices it "
-    "keeps") {
+    "keeps",
+    "[backends]") {
   auto atlas = test::memoryAtlas();
   const Scan scan = test::tinyScan(5, test::poseAt(10, 10));
   REQUIRE(atlas->enqueueScan(scan, 1).ok());

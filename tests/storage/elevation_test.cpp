@@ -32,8 +32,8 @@ ta::DemGrid planeDem() {
 
 }  // namespace
 
-TEST_CASE("the coarse DEM round-trips through the atlas in tiles") {
-  auto atlas = Atlas::open(":memory:");
+TEST_CASE("the coarse DEM round-trips through the atlas in tiles", "[backends]") {
+  auto atlas = ta::test::openAtlas(":memory:");
   REQUIRE(atlas.ok());
   CHECK_FALSE((*atlas)->dem()->has_value());
   auto g = planeDem();
@@ -60,8 +60,9 @@ TEST_CASE("the coarse DEM round-trips through the atlas in tiles") {
   CHECK((*atlas)->demInfo()->value().source == "plane.asc");
 }
 
-TEST_CASE("elevation comes from the finest covering submap, then the DEM, else is unknown") {
-  auto opened = Atlas::open(":memory:");
+TEST_CASE("elevation comes from the finest covering submap, then the DEM, else is unknown",
+          "[backends]") {
+  auto opened = ta::test::openAtlas(":memory:");
   REQUIRE(opened.ok());
   Atlas& atlas = **opened;
   CHECK(atlas.elevationAt(0, 0)->source == ElevationSource::kUnknown);
@@ -95,8 +96,9 @@ TEST_CASE("elevation comes from the finest covering submap, then the DEM, else i
   CHECK(atlas.elevationAt(NAN, 0).error().where == "x");
 }
 
-TEST_CASE("on equal triangles elevation takes the latest capture, not the highest id") {
-  auto opened = Atlas::open(":memory:");
+TEST_CASE("on equal triangles elevation takes the latest capture, not the highest id",
+          "[backends]") {
+  auto opened = ta::test::openAtlas(":memory:");
   REQUIRE(opened.ok());
   Atlas& atlas = **opened;
   // Stored first, captured later (tinyScan's time grows with its number).
@@ -111,8 +113,9 @@ TEST_CASE("on equal triangles elevation takes the latest capture, not the highes
   CHECK(e->z_m == Approx(1.0).margin(1e-4));
 }
 
-TEST_CASE("elevation, the fused DEM and the class map give each cell centre to the same submap") {
-  auto opened = Atlas::open(":memory:");
+TEST_CASE("elevation, the fused DEM and the class map give each cell centre to the same submap",
+          "[backends]") {
+  auto opened = ta::test::openAtlas(":memory:");
   REQUIRE(opened.ok());
   Atlas& atlas = **opened;
   // An old fine square inside a newer coarse one, and a newer equal pair.

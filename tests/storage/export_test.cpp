@@ -31,8 +31,8 @@ float cellAt(const ta::storage::FusedDem& f, double x, double y) {
 
 }  // namespace
 
-TEST_CASE(
-    "fuseDem takes the locally finest submap, ties to the newest, then the DEM, then nodata") {
+TEST_CASE("fuseDem takes the locally finest submap, ties to the newest, then the DEM, then nodata",
+          "[backends]") {
   auto atlas = ta::test::memoryAtlas();
   // Squares lie 2 m ahead of the sensor and 0.5 m below it (fixtures.hpp).
   addSquare(*atlas, 1, poseAt(0, 0, 0.5), 4.0);  // x 2..6, y -2..2, z 0, coarse
@@ -66,7 +66,8 @@ TEST_CASE(
   CHECK(ta::storage::fuseDem(*atlas, request).error().code == ta::ErrorCode::kTooLarge);
 }
 
-TEST_CASE("exportRegionMesh merges the selected submaps in W and clips them to the box") {
+TEST_CASE("exportRegionMesh merges the selected submaps in W and clips them to the box",
+          "[backends]") {
   auto atlas = ta::test::memoryAtlas();
   addSquare(*atlas, 1, poseAt(0, 0), 4.0);
   addSquare(*atlas, 2, poseAt(10, 0), 1.0, "rover-2");
@@ -112,7 +113,8 @@ TEST_CASE("exportRegionMesh merges the selected submaps in W and clips them to t
 
 TEST_CASE(
     "a submap's intensity is exported with its vertices, in PLY and GLB, interpolated along a "
-    "clip, NaN in PLY where a submap had none") {
+    "clip, NaN in PLY where a submap had none",
+    "[backends]") {
   auto atlas = ta::test::memoryAtlas();
   const ta::Scan scan = ta::test::tinyScan(1, poseAt(0, 0));
   REQUIRE(atlas->enqueueScan(scan, 1).ok());
@@ -172,7 +174,8 @@ TEST_CASE(
 
 TEST_CASE(
     "a submap's colour is exported with its vertices at its depth, in PLY and GLB, interpolated "
-    "along a clip, widened to 16 bits beside a 16-bit submap and left out beside one without") {
+    "along a clip, widened to 16 bits beside a 16-bit submap and left out beside one without",
+    "[backends]") {
   auto atlas = ta::test::memoryAtlas();
   const ta::Scan scan = ta::test::tinyScan(1, poseAt(0, 0));
   REQUIRE(atlas->enqueueScan(scan, 1).ok());

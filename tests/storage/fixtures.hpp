@@ -8,9 +8,13 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "support/pg_cluster.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/lidar.hpp"
@@ -28,9 +32,40 @@ inline const sim::Site& site() {
   return s;
 }
 
-// A private in-memory atlas.
+// The backend the storage tests run on: SQLite, or PostgreSQL when
+// TA_TEST_BACKEND=postgresql (ctest runs the test cases tagged [backends]
+// a second time so, tests/CMakeLists.txt), on this process's throwaway
+// cluster (support/pg_cluster.hpp).
+inline bool onPostgres() {
+  const char* b = std::getenv("TA_TEST_BACKEND");
+  return b && std::string_view(b) == "postgresql";
+}
+
+// Where a test's atlas lives: `where` itself on SQLite; on PostgreSQL a
+// database of its own, fresh for every ":memory:" and the same one for
+// every use of one path (a reopen finds what was stored).
+inline std::string atlasWhere(const std::string& where) {
+  if (!onPostgres()) return where;
+  static std::map<std::string, std::string> urls;
+  static int made = 0;
+  if (where != ":memory:") {
+    if (const auto it = urls.find(where); it != urls.end()) return it->second;
+  }
+  std::string url = sharedPgCluster().createDatabase("atlas_" + std::to_string(++made));
+  if (where != ":memory:") urls[where] = url;
+  return url;
+}
+
+// Atlas::open on the test's backend (atlasWhere).
+inline Result<std::unique_ptr<storage::Atlas>> openAtlas(const std::string& where,
+                                                         const storage::OpenOptions& options = {}) {
+  return storage::Atlas::open(atlasWhere(where), options);
+}
+
+// A private atlas: in memory on SQLite, a fresh database on PostgreSQL.
 inline std::unique_ptr<storage::Atlas> memoryAtlas() {
-  auto a = storage::Atlas::open(":memory:");
+  auto a = openAtlas(":memory:");
+  INFO((a.ok() ? std::string() : a.error().message()));
   REQUIRE(a.ok());
   return std::move(a).value();
 }

@@ -176,14 +176,14 @@ TEST_CASE("a cached PostgreSQL statement runs again with new bindings, rows stre
   auto q = db->prepare("SELECT id, name FROM s WHERE id > ? ORDER BY id");
   REQUIRE(q.ok());
   (*q)->bind(1, std::int64_t{2});
-  auto rows = pg::collectRows<std::string>(*q, [](pg::Statement& st) { return st.columnText(1); });
+  auto rows = pg::collectRows<std::string>(*q, [](auto& st) { return st.columnText(1); });
   REQUIRE(rows.ok());
   CHECK(*rows == std::vector<std::string>{"n3", "n4", "n5"});
   // Another statement may run while a result is being read.
   auto outer = db->prepare("SELECT id FROM s ORDER BY id");
   REQUIRE(outer.ok());
   std::int64_t sum = 0;
-  REQUIRE(pg::forEachRow(*outer, [&](pg::Statement& st) {
+  REQUIRE(pg::forEachRow(*outer, [&](auto& st) {
             sum += countOf(*db,
                            "SELECT count(*) FROM s WHERE id <= " + std::to_string(st.columnInt(0)));
           }).ok());

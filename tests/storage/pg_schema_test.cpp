@@ -170,7 +170,7 @@ Lines pgShape(pg::Database& db, Lines* only_here) {
     auto q = prepared(db,
                       "SELECT table_name::text FROM information_schema.tables WHERE "
                       "table_schema = current_schema() AND table_type = 'BASE TABLE' ORDER BY 1");
-    REQUIRE(pg::forEachRow(q, [&](pg::Statement& st) { tables.push_back(st.columnText(0)); }).ok());
+    REQUIRE(pg::forEachRow(q, [&](auto& st) { tables.push_back(st.columnText(0)); }).ok());
   }
   for (const std::string& t : tables) {
     if (kPgOnlyTables.count(t)) {
@@ -186,7 +186,7 @@ Lines pgShape(pg::Database& db, Lines* only_here) {
                         "ORDER BY ordinal_position");
       q->bind(1, std::string_view(t));
       int position = 0;
-      REQUIRE(pg::forEachRow(q, [&](pg::Statement& st) {
+      REQUIRE(pg::forEachRow(q, [&](auto& st) {
                 const std::string name = st.columnText(0);
                 if (kPgOnlyColumns.count(t + "." + name)) {
                   only_here->insert(t + "." + name + " " + st.columnText(1));
@@ -214,7 +214,7 @@ Lines pgShape(pg::Database& db, Lines* only_here) {
                                 ", c.confdeltype::text FROM pg_constraint c WHERE c.conrelid = "
                                 "CAST(? AS regclass) AND c.contype IN ('p', 'u', 'f')");
       q->bind(1, std::string_view(t));
-      REQUIRE(pg::forEachRow(q, [&](pg::Statement& st) {
+      REQUIRE(pg::forEachRow(q, [&](auto& st) {
                 const std::string kind = st.columnText(0);
                 if (kind == "p") lines.insert("primary key " + t + " (" + st.columnText(1) + ")");
                 if (kind == "u") lines.insert("unique " + t + " (" + st.columnText(1) + ")");
@@ -239,7 +239,7 @@ Lines pgShape(pg::Database& db, Lines* only_here) {
                                 "pg_constraint c WHERE c.conindid = x.indexrelid AND c.conrelid = "
                                 "x.indrelid)");
       q->bind(1, std::string_view(t));
-      REQUIRE(pg::forEachRow(q, [&](pg::Statement& st) {
+      REQUIRE(pg::forEachRow(q, [&](auto& st) {
                 const std::string name = st.columnText(0);
                 if (kPgOnlyIndexes.count(name)) {
                   only_here->insert(name);
@@ -412,7 +412,7 @@ TEST_CASE("a submap's PostGIS footprint and 3D box follow its box columns, GiST-
                       "SELECT column_name::text, data_type::text FROM information_schema.columns "
                       "WHERE table_name = 'submaps' AND is_nullable = 'NO' AND column_default IS "
                       "NULL AND is_generated = 'NEVER' AND is_identity = 'NO'");
-    REQUIRE(pg::forEachRow(q, [&](pg::Statement& st) {
+    REQUIRE(pg::forEachRow(q, [&](auto& st) {
               const std::string name = st.columnText(0), type = st.columnText(1);
               names += (names.empty() ? "" : ", ") + name;
               const std::string v = name == "scan_id"    ? "'\\x00112233445566778899aabbccddeeff'"
@@ -449,7 +449,7 @@ TEST_CASE("a submap's PostGIS footprint and 3D box follow its box columns, GiST-
   const auto plan = [&](const std::string& where) {
     auto q = prepared(*db, "EXPLAIN SELECT id FROM submaps WHERE " + where);
     std::string text;
-    REQUIRE(pg::forEachRow(q, [&](pg::Statement& st) { text += st.columnText(0) + "\n"; }).ok());
+    REQUIRE(pg::forEachRow(q, [&](auto& st) { text += st.columnText(0) + "\n"; }).ok());
     return text;
   };
   CHECK_THAT(plan("footprint_w && ST_MakeEnvelope(11, -2, 20, 5)"),

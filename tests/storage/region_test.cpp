@@ -38,8 +38,9 @@ std::vector<SubmapId> allPages(Atlas& atlas, RegionQuery q) {
 
 }  // namespace
 
-TEST_CASE("region queries over 10,000 submaps match a brute-force filter, page by page") {
-  auto opened = Atlas::open(":memory:");
+TEST_CASE("region queries over 10,000 submaps match a brute-force filter, page by page",
+          "[backends]") {
+  auto opened = ta::test::openAtlas(":memory:");
   REQUIRE(opened.ok());
   Atlas& atlas = **opened;
   std::mt19937_64 rng(42);
@@ -91,8 +92,8 @@ TEST_CASE("region queries over 10,000 submaps match a brute-force filter, page b
   CHECK(allPages(atlas, all).size() == 10000);
 }
 
-TEST_CASE("region queries refuse bad limits and boxes") {
-  auto atlas = Atlas::open(":memory:");
+TEST_CASE("region queries refuse bad limits and boxes", "[backends]") {
+  auto atlas = ta::test::openAtlas(":memory:");
   REQUIRE(atlas.ok());
   RegionQuery q;
   q.limit = 0;
@@ -106,10 +107,11 @@ TEST_CASE("region queries refuse bad limits and boxes") {
   CHECK((*atlas)->querySubmaps(q).error().where == "bbox");
 }
 
-TEST_CASE("readers keep answering, with consistent pages, while a writer stores submaps") {
+TEST_CASE("readers keep answering, with consistent pages, while a writer stores submaps",
+          "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
-  auto opened = Atlas::open(path);
+  auto opened = ta::test::openAtlas(path);
   REQUIRE(opened.ok());
   Atlas& atlas = **opened;
   for (std::uint64_t i = 0; i < 20; ++i)
@@ -146,8 +148,9 @@ TEST_CASE("readers keep answering, with consistent pages, while a writer stores 
   CHECK(atlas.check()->ok());
 }
 
-TEST_CASE("the spatial index stays in step through inserts, pose updates and deletes") {
-  auto opened = Atlas::open(":memory:");
+TEST_CASE("the spatial index stays in step through inserts, pose updates and deletes",
+          "[backends]") {
+  auto opened = ta::test::openAtlas(":memory:");
   REQUIRE(opened.ok());
   Atlas& atlas = **opened;
   std::mt19937_64 rng(7);
@@ -175,10 +178,10 @@ TEST_CASE("the spatial index stays in step through inserts, pose updates and del
   }
 }
 
-TEST_CASE("queries are answered while one long write transaction is open") {
+TEST_CASE("queries are answered while one long write transaction is open", "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
-  auto opened = Atlas::open(path);
+  auto opened = ta::test::openAtlas(path);
   REQUIRE(opened.ok());
   Atlas& atlas = **opened;
   for (std::uint64_t i = 0; i < 10; ++i)

@@ -18,7 +18,7 @@ using storage::ScanStatus;
 namespace {
 
 std::unique_ptr<Atlas> openAtlas(const std::string& path) {
-  auto atlas = Atlas::open(path);
+  auto atlas = ta::test::openAtlas(path);
   REQUIRE(atlas.ok());
   return std::move(atlas).value();
 }
@@ -31,7 +31,8 @@ void sleepMs(int ms) {
 
 TEST_CASE(
     "a scan whose worker stopped renewing is taken by another once its lease ends, and the first "
-    "one's store, failure, give-back and renewal are refused, changing nothing") {
+    "one's store, failure, give-back and renewal are refused, changing nothing",
+    "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   auto first = openAtlas(path);
@@ -41,6 +42,7 @@ TEST_CASE(
 
   const storage::ClaimParams short_lease{300, 3};
   auto a = first->claimNextScan(short_lease);
+  INFO((a.ok() ? std::string() : a.error().message()));
   REQUIRE(a.ok());
   REQUIRE(a->has_value());
   CHECK((*a)->attempts == 1);
@@ -91,7 +93,8 @@ TEST_CASE(
 
 TEST_CASE(
     "a renewed lease keeps its scan from other claims, and a scan whose leases keep ending is "
-    "failed after max_attempts") {
+    "failed after max_attempts",
+    "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   auto first = openAtlas(path);
@@ -127,7 +130,8 @@ TEST_CASE(
 
 TEST_CASE(
     "recovery beside a live claim leaves it alone, and with no claim holder left requeues every "
-    "processing scan at once") {
+    "processing scan at once",
+    "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   auto starting = openAtlas(path);
@@ -180,7 +184,8 @@ TEST_CASE("a scan left processing before leases existed is claimable at once") {
 
 TEST_CASE(
     "a worker renews its lease while the scan meshes, so a lease shorter than the meshing never "
-    "lets another claim take it") {
+    "lets another claim take it",
+    "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   auto worker = openAtlas(path);
@@ -215,7 +220,7 @@ TEST_CASE(
   CHECK(worker->summary()->submaps == 1);
 }
 
-TEST_CASE("a lease out of range is refused before anything is claimed") {
+TEST_CASE("a lease out of range is refused before anything is claimed", "[backends]") {
   auto atlas = test::memoryAtlas();
   REQUIRE(atlas->enqueueScan(test::tinyScan(6, test::poseAt(0, 0)), 1).ok());
   for (const std::int64_t lease_ms :

@@ -12,7 +12,7 @@ using storage::ScanStatus;
 
 using test::memoryAtlas;
 
-TEST_CASE("a queued scan comes back exactly, points, intensity and metadata") {
+TEST_CASE("a queued scan comes back exactly, points, intensity and metadata", "[backends]") {
   auto atlas = memoryAtlas();
   Scan scan = test::simScan(1, 4.0, 8.0, 20.0, 3000);
   scan.cloud.intensity.assign(scan.cloud.size(), 0.25f);
@@ -39,7 +39,8 @@ TEST_CASE("a queued scan comes back exactly, points, intensity and metadata") {
 }
 
 TEST_CASE(
-    "a queued scan's colour comes back exactly at its depth, 8 or 16 bits, beside its intensity") {
+    "a queued scan's colour comes back exactly at its depth, 8 or 16 bits, beside its intensity",
+    "[backends]") {
   auto atlas = memoryAtlas();
   for (const int bits : {8, 16}) {
     INFO(bits << "-bit colour");
@@ -64,7 +65,8 @@ TEST_CASE(
 
 TEST_CASE(
     "raw points without colour keep their layout, so raw scans stored before colour read as they "
-    "did, and unknown layout flags are refused") {
+    "did, and unknown layout flags are refused",
+    "[backends]") {
   PointCloud cloud;
   cloud.points_s = {{1, 2, 3}, {4, 5, 6}};
   cloud.intensity = {7, 8};
@@ -102,7 +104,8 @@ TEST_CASE(
   CHECK(refused.error().where == "raw");
 }
 
-TEST_CASE("a scan whose colour does not fit its depth or its points is refused naming it") {
+TEST_CASE("a scan whose colour does not fit its depth or its points is refused naming it",
+          "[backends]") {
   auto atlas = memoryAtlas();
   Scan scan = test::tinyScan(1, test::poseAt(0, 0));
   scan.cloud.colour = {{0, 0, 0}, {255, 255, 255}, {256, 0, 0}};
@@ -119,7 +122,8 @@ TEST_CASE("a scan whose colour does not fit its depth or its points is refused n
 }
 
 TEST_CASE(
-    "pushing the same scan twice stores it once, the same id with other content is a conflict") {
+    "pushing the same scan twice stores it once, the same id with other content is a conflict",
+    "[backends]") {
   auto atlas = memoryAtlas();
   const Scan scan = test::tinyScan(7, test::poseAt(1, 2));
   REQUIRE(atlas->enqueueScan(scan, 10).ok());
@@ -141,7 +145,7 @@ TEST_CASE(
   CHECK(atlas->listScans(std::nullopt, 100)->size() == 1);
 }
 
-TEST_CASE("invalid scans are refused with the field named and nothing stored") {
+TEST_CASE("invalid scans are refused with the field named and nothing stored", "[backends]") {
   auto atlas = memoryAtlas();
   struct Case {
     const char* where;
@@ -167,8 +171,8 @@ TEST_CASE("invalid scans are refused with the field named and nothing stored") {
   CHECK(atlas->listScans(std::nullopt, 100)->empty());
 }
 
-TEST_CASE(
-    "workers claim scans oldest first, and failures and retries move them through the states") {
+TEST_CASE("workers claim scans oldest first, and failures and retries move them through the states",
+          "[backends]") {
   auto atlas = memoryAtlas();
   for (int i = 0; i < 3; ++i)
     REQUIRE(atlas->enqueueScan(test::tinyScan(i, test::poseAt(i, 0)), i).ok());
@@ -215,7 +219,7 @@ TEST_CASE("after a crash, processing scans are queued again until they have used
   CHECK(atlas->scanRecord(test::idOf(2))->status == ScanStatus::kQueued);
 }
 
-TEST_CASE("retention drops the raw points of done scans only") {
+TEST_CASE("retention drops the raw points of done scans only", "[backends]") {
   auto atlas = memoryAtlas();
   const Scan a = test::tinyScan(1, test::poseAt(0, 0));
   const Scan b = test::tinyScan(2, test::poseAt(5, 0));
@@ -238,13 +242,13 @@ TEST_CASE("a raw scan damaged on disk is reported corrupt and its claim fails it
   const std::string path = (dir.path() / "a.db").string();
   const Scan scan = test::simScan(3, 4.0, 8.0, 20.0, 2000);
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     REQUIRE((*atlas)->enqueueScan(scan, 1).ok());
   }
   // Flip bits inside the compressed points.
   test::flipBlobByte(path, "scan_points", "points", 1, 40);
-  auto atlas = Atlas::open(path);
+  auto atlas = ta::test::openAtlas(path);
   REQUIRE(atlas.ok());
   auto loaded = (*atlas)->loadScan(scan.meta.scan_id);
   REQUIRE_FALSE(loaded.ok());

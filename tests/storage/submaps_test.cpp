@@ -13,7 +13,8 @@ using storage::Atlas;
 
 using test::memoryAtlas;
 
-TEST_CASE("ingest meshes a queued scan into a submap whose decoded mesh keeps the bound") {
+TEST_CASE("ingest meshes a queued scan into a submap whose decoded mesh keeps the bound",
+          "[backends]") {
   auto atlas = memoryAtlas();
   const Scan scan = test::simScan(11, 24.0, 15.0, 0.0, 6000);
   REQUIRE(atlas->enqueueScan(scan, 5).ok());
@@ -77,7 +78,7 @@ TEST_CASE("ingest meshes a queued scan into a submap whose decoded mesh keeps th
   CHECK(check->submaps_checked == 1);
 }
 
-TEST_CASE("a scan the pipeline refuses is marked failed with the reason") {
+TEST_CASE("a scan the pipeline refuses is marked failed with the reason", "[backends]") {
   auto atlas = memoryAtlas();
   Scan scan = test::tinyScan(1, test::poseAt(0, 0));
   scan.cloud.points_s = {{1, 0, 0}, {2, 0, 0}, {3, 0, 0}};  // collinear in angle space
@@ -90,7 +91,8 @@ TEST_CASE("a scan the pipeline refuses is marked failed with the reason") {
   CHECK_THAT(rec->error, Catch::Contains("triangulate") || Catch::Contains("crop"));
 }
 
-TEST_CASE("a submap must come from a queued scan and must leave room for quantization") {
+TEST_CASE("a submap must come from a queued scan and must leave room for quantization",
+          "[backends]") {
   auto atlas = memoryAtlas();
   const Scan scan = test::tinyScan(1, test::poseAt(0, 0));
   auto missing = atlas->storeSubmap(test::sourceOf(scan), test::squareMeshed(1));
@@ -108,7 +110,8 @@ TEST_CASE("a submap must come from a queued scan and must leave room for quantiz
 }
 
 TEST_CASE(
-    "re-localizing a submap moves its box and statistics, bumps its version and keeps its mesh") {
+    "re-localizing a submap moves its box and statistics, bumps its version and keeps its mesh",
+    "[backends]") {
   auto atlas = memoryAtlas();
   const auto before = test::addSquare(*atlas, 1, test::poseAt(10, 10));
   CHECK(before.box_w.min_m.x() == Approx(12));
@@ -144,7 +147,8 @@ TEST_CASE(
   CHECK(atlas->check()->ok());
 }
 
-TEST_CASE("a class set on a submap is stored with its model version and bumps the version") {
+TEST_CASE("a class set on a submap is stored with its model version and bumps the version",
+          "[backends]") {
   auto atlas = memoryAtlas();
   const auto s = test::addSquare(*atlas, 1, test::poseAt(0, 0));
   CHECK_FALSE(s.classification);
@@ -164,7 +168,7 @@ TEST_CASE("a class set on a submap is stored with its model version and bumps th
   CHECK(atlas->summary()->class_counts[1] == 1);
 }
 
-TEST_CASE("deleting a submap removes it from the index and drops its graph edges") {
+TEST_CASE("deleting a submap removes it from the index and drops its graph edges", "[backends]") {
   auto atlas = memoryAtlas();
   const auto a = test::addSquare(*atlas, 1, test::poseAt(0, 0));
   const auto b = test::addSquare(*atlas, 2, test::poseAt(1, 0));
@@ -191,12 +195,12 @@ TEST_CASE("a mesh blob damaged on disk is reported corrupt with its submap id, n
   const std::string path = (dir.path() / "a.db").string();
   SubmapId id;
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
   }
   test::flipBlobByte(path, "submap_meshes", "mesh_draco", id.value, 3);
-  auto atlas = Atlas::open(path);
+  auto atlas = ta::test::openAtlas(path);
   REQUIRE(atlas.ok());
   auto mesh = (*atlas)->submapMesh(id);
   REQUIRE_FALSE(mesh.ok());
@@ -212,7 +216,7 @@ TEST_CASE("a mesh blob damaged on disk is reported corrupt with its submap id, n
   CHECK((*atlas)->submap(id).ok());
 }
 
-TEST_CASE("graph edges, the site anchor, tokens and models round-trip") {
+TEST_CASE("graph edges, the site anchor, tokens and models round-trip", "[backends]") {
   auto atlas = memoryAtlas();
   const auto a = test::addSquare(*atlas, 1, test::poseAt(0, 0));
   const auto b = test::addSquare(*atlas, 2, test::poseAt(1, 0));
@@ -321,7 +325,8 @@ storage::SubmapSource sourceFor(const Scan& scan) {
 
 TEST_CASE(
     "a submap meshed with the surface proof stores both directions: point_error_m exact on the "
-    "decoded mesh, surface_error_m the proof plus quantization") {
+    "decoded mesh, surface_error_m the proof plus quantization",
+    "[backends]") {
   auto atlas = memoryAtlas();
   const QueuedMeshed q = queueAndMesh(*atlas, 21, true);
   const double proven = q.meshed.report.decimation.surface_error_proven_m;
@@ -362,7 +367,8 @@ TEST_CASE(
 
 TEST_CASE(
     "a submap meshed without the surface proof stores surface_error_m as unknown, and atlas check "
-    "lists it as one-way only without calling the atlas corrupt") {
+    "lists it as one-way only without calling the atlas corrupt",
+    "[backends]") {
   auto atlas = memoryAtlas();
   const QueuedMeshed q = queueAndMesh(*atlas, 22, false);
   REQUIRE(q.meshed.report.decimation.surface_error_proven_m == 0);
@@ -385,7 +391,8 @@ TEST_CASE(
 
 TEST_CASE(
     "submapVersions lists every submap's id, version, creation time and box as its record has "
-    "them") {
+    "them",
+    "[backends]") {
   auto atlas = test::memoryAtlas();
   CHECK(atlas->submapVersions()->empty());
   const auto a = test::addSquare(*atlas, 1, test::poseAt(0, 0));

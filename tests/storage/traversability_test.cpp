@@ -49,7 +49,8 @@ DemGrid tiltedDem() {
 
 TEST_CASE(
     "an atlas's cost map is known and free on its submaps, unknown off them, and follows a pose "
-    "edit") {
+    "edit",
+    "[backends]") {
   auto atlas = test::memoryAtlas();
   const storage::SubmapRecord s = test::addSquare(*atlas, 1, test::poseAt(0, 0), 6.0);
   auto first = atlas->costMap(box(0, -4, 20, 4));
@@ -67,7 +68,7 @@ TEST_CASE(
   CHECK(cellAt(moved->grid, 15.05, 0.05).known());
 }
 
-TEST_CASE("an atlas's cost map refuses a bad box, one too large and a bad profile") {
+TEST_CASE("an atlas's cost map refuses a bad box, one too large and a bad profile", "[backends]") {
   auto atlas = test::memoryAtlas();
   CHECK(atlas->costMap(box(5, 0, 1, 1)).error().where == "bbox");
   CHECK(atlas->costMap(box(0, 0, 1000, 1000)).error().code == ErrorCode::kTooLarge);
@@ -76,7 +77,8 @@ TEST_CASE("an atlas's cost map refuses a bad box, one too large and a bad profil
   CHECK(atlas->costMap(q).error().where == "profile.radius_m");
 }
 
-TEST_CASE("a route across two submaps is straight, and ends off the atlas are outside") {
+TEST_CASE("a route across two submaps is straight, and ends off the atlas are outside",
+          "[backends]") {
   auto atlas = test::memoryAtlas();
   test::addSquare(*atlas, 1, test::poseAt(0, 0), 6.0);
   test::addSquare(*atlas, 2, test::poseAt(5, 0), 6.0);
@@ -104,7 +106,7 @@ TEST_CASE("a route across two submaps is straight, and ends off the atlas are ou
   CHECK(unknown->unsafe.back().reason == "unknown");
 }
 
-TEST_CASE("where no submap measured, the DEM's slope stands in, flagged as such") {
+TEST_CASE("where no submap measured, the DEM's slope stands in, flagged as such", "[backends]") {
   auto atlas = test::memoryAtlas();
   test::addSquare(*atlas, 1, test::poseAt(0, 0), 6.0);
   REQUIRE(atlas->importDem(tiltedDem(), "tilted.asc").ok());
@@ -195,7 +197,7 @@ TEST_CASE(
   const std::string path = (dir.path() / "a.db").string();
   SubmapId id{};
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0), 6.0).id;
     // The square covers [2, 8] x [-3, 3]: 60 x 60 cells, their edges on
@@ -214,7 +216,7 @@ TEST_CASE(
   }
   test::flipBlobByte(path, "submap_heights", "heights_zstd", id.value, 3);
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     auto report = (*atlas)->check();
     REQUIRE(report.ok());
@@ -229,7 +231,7 @@ TEST_CASE(
   // from the mesh, check warns, and the next open for writing stores it.
   test::rawExec(path, "DELETE FROM submap_heights");
   {
-    auto atlas = storage::Atlas::open(path, {.create = false, .read_only = true});
+    auto atlas = ta::test::openAtlas(path, {.create = false, .read_only = true});
     REQUIRE(atlas.ok());
     auto costs = (*atlas)->costMap(box(10, -4, 20, 4));
     REQUIRE(costs.ok());
@@ -240,7 +242,7 @@ TEST_CASE(
     CHECK(heightWarnings(*report) == 1);
   }
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     CHECK(heightsRow(path, id.value).first >= 119);
     auto report = (*atlas)->check();

@@ -202,8 +202,15 @@ class Atlas {
   // version (file header, atlas_info row, tables) does not agree with
   // itself, with kCorrupt; so is, read-only, an empty database (no tables:
   // there is no atlas to read). Nothing is changed on failure.
+  //
+  // `path` chooses the backend: a postgresql:// (or postgres://) URL is a
+  // PostgreSQL 15 + PostGIS database (which must exist; its schema is made
+  // or migrated as a file's is, schema/pg/), anything else a SQLite file.
   static Result<std::unique_ptr<Atlas>> open(const std::string& path,
                                              const OpenOptions& options = {});
+  // False when `path` is a SQLite file that does not exist; a PostgreSQL
+  // URL is taken to exist (opening it tells whether it does).
+  static bool exists(const std::string& path);
   ~Atlas();
   Atlas(const Atlas&) = delete;
   Atlas& operator=(const Atlas&) = delete;

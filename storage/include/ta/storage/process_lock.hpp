@@ -4,7 +4,8 @@
 // (SIGKILL included), so a restart takes it at once; the lock file names its
 // holder, for the error a second process gets. atlasd holds one on its atlas,
 // `atlas push` on its outbox. Offline `atlas` tools take none: SQLite's own
-// locking keeps them safe beside atlasd.
+// locking keeps them safe beside atlasd. A postgresql:// atlas takes none
+// either: several processes share it by design.
 
 #include <string>
 
