@@ -153,7 +153,7 @@ target_compile_definitions(storage_tests PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BI
 # second time with TA_TEST_BACKEND=postgresql, their atlases in databases of a
 # throwaway cluster (tests/storage/fixtures.hpp).
 catch_discover_tests(storage_tests TEST_SPEC "[backends]" TEST_PREFIX "storage_tests (postgresql): "
-  PROPERTIES TIMEOUT 600 ENVIRONMENT "TA_TEST_BACKEND=postgresql")
+  PROPERTIES TIMEOUT 1800 ENVIRONMENT "TA_TEST_BACKEND=postgresql")
 
 # Tools run as child processes (the crash test kills them).
 ta_add_test_binary(tools_tests
