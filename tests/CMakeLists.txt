@@ -160,10 +160,11 @@ ta_add_test_binary(tools_tests
   SOURCES tools/ingest_crash_test.cpp tools/atlas_cli_test.cpp tools/classify_cli_test.cpp
           tools/compact_cli_test.cpp tools/compact_crash_test.cpp tools/report_test.cpp
           tools/svg_plot_test.cpp tools/readers_cli_test.cpp tools/bag_cli_test.cpp
-          tools/push_cli_test.cpp tools/campaign_formats_test.cpp
-          ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
+          tools/push_cli_test.cpp tools/campaign_formats_test.cpp tools/pg_atlasd_test.cpp
+          support/pg_cluster.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
   LIBS ta_storage ta_sim SQLite::SQLite3 zstd::libzstd_shared Threads::Threads
-       OpenSSL::SSL OpenSSL::Crypto)
+       OpenSSL::SSL OpenSSL::Crypto PkgConfig::LIBPQ)
+target_compile_definitions(tools_tests PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BINARY_DIR}/pg_templates")
 # push_cli_test runs atlas push against a live atlasd behind a proxy of its own.
 target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>"
                                                TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
