@@ -148,7 +148,8 @@ ta_add_test_binary(storage_tests
 target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
 # The PostgreSQL tests' throwaway clusters start from a copy of one kept here
 # (support/pg_cluster.hpp).
-target_compile_definitions(storage_tests PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BINARY_DIR}/pg_templates")
+target_compile_definitions(storage_tests PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BINARY_DIR}/pg_templates"
+                                                 TA_TESTS_WITH_PG)
 # The storage suite on PostgreSQL: the test cases tagged [backends] run a
 # second time with TA_TEST_BACKEND=postgresql, their atlases in databases of a
 # throwaway cluster (tests/storage/fixtures.hpp).
@@ -164,7 +165,8 @@ ta_add_test_binary(tools_tests
           support/pg_cluster.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
   LIBS ta_storage ta_sim SQLite::SQLite3 zstd::libzstd_shared Threads::Threads
        OpenSSL::SSL OpenSSL::Crypto PkgConfig::LIBPQ)
-target_compile_definitions(tools_tests PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BINARY_DIR}/pg_templates")
+target_compile_definitions(tools_tests PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BINARY_DIR}/pg_templates"
+                                               TA_TESTS_WITH_PG)
 # push_cli_test runs atlas push against a live atlasd behind a proxy of its own.
 target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>"
                                                TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")

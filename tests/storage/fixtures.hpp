@@ -14,7 +14,9 @@
 #include <string_view>
 #include <vector>
 
+#ifdef TA_TESTS_WITH_PG
 #include "support/pg_cluster.hpp"
+#endif
 #include "ta/meshing/pipeline.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/lidar.hpp"
@@ -35,16 +37,24 @@ inline const sim::Site& site() {
 // The backend the storage tests run on: SQLite, or PostgreSQL when
 // TA_TEST_BACKEND=postgresql (ctest runs the test cases tagged [backends]
 // a second time so, tests/CMakeLists.txt), on this process's throwaway
-// cluster (support/pg_cluster.hpp).
+// cluster (support/pg_cluster.hpp). Only the test binaries that link the
+// cluster helper (TA_TESTS_WITH_PG, tests/CMakeLists.txt) can.
 inline bool onPostgres() {
+#ifdef TA_TESTS_WITH_PG
   const char* b = std::getenv("TA_TEST_BACKEND");
   return b && std::string_view(b) == "postgresql";
+#else
+  return false;
+#endif
 }
 
 // Where a test's atlas lives: `where` itself on SQLite; on PostgreSQL a
 // database of its own, fresh for every ":memory:" and the same one for
 // every use of one path (a reopen finds what was stored).
 inline std::string atlasWhere(const std::string& where) {
+#ifndef TA_TESTS_WITH_PG
+  return where;
+#else
   if (!onPostgres()) return where;
   static std::map<std::string, std::string> urls;
   static int made = 0;
@@ -54,6 +64,7 @@ inline std::string atlasWhere(const std::string& where) {
   std::string url = sharedPgCluster().createDatabase("atlas_" + std::to_string(++made));
   if (where != ":memory:") urls[where] = url;
   return url;
+#endif
 }
 
 // Atlas::open on the test's backend (atlasWhere).
