@@ -38,8 +38,13 @@ std::vector<SubmapId> allPages(Atlas& atlas, RegionQuery q) {
 
 }  // namespace
 
-TEST_CASE("region queries over 10,000 submaps match a brute-force filter, page by page",
-          "[backends]") {
+TEST_CASE(
+    "region queries over many submaps (10000 on SQLite, 2500 on PostgreSQL) match a brute-force "
+    "filter page by page",
+    "[backends]") {
+  // 10,000 fills SQLite's R*Tree several levels deep; PostgreSQL's GiST
+  // answers alike at 2,500, where 10,000 single-row commits take minutes.
+  const std::uint64_t n = ta::test::onPostgres() ? 2500 : 10000;
   auto opened = ta::test::openAtlas(":memory:");
   REQUIRE(opened.ok());
   Atlas& atlas = **opened;
@@ -47,7 +52,7 @@ TEST_CASE("region queries over 10,000 submaps match a brute-force filter, page b
   std::uniform_real_distribution<double> xy(0, 1000), yaw(-3.14159, 3.14159), side(0.5, 20);
   std::vector<Placed> placed;
   const char* rovers[] = {"rover-1", "rover-2", "rover-3"};
-  for (std::uint64_t i = 0; i < 10000; ++i) {
+  for (std::uint64_t i = 0; i < n; ++i) {
     const auto rec = test::addSquare(atlas, i, test::poseAt(xy(rng), xy(rng), 0.5, yaw(rng)),
                                      side(rng), rovers[i % 3]);
     std::optional<TerrainClass> c;
@@ -89,7 +94,7 @@ TEST_CASE("region queries over 10,000 submaps match a brute-force filter, page b
   // No box: everything, in id order.
   RegionQuery all;
   all.limit = 999;
-  CHECK(allPages(atlas, all).size() == 10000);
+  CHECK(allPages(atlas, all).size() == n);
 }
 
 TEST_CASE("region queries refuse bad limits and boxes", "[backends]") {

@@ -198,6 +198,10 @@ TEST_CASE(
   std::atomic<bool> meshing{true};
   std::atomic<int> looks{0}, stolen{0};
   std::thread thief([&] {
+    // Only once the worker holds the scan: a claim before it would simply
+    // win the queued scan.
+    while (meshing && other->scanRecord(scan.meta.scan_id)->status == ScanStatus::kQueued)
+      sleepMs(1);
     while (meshing) {
       auto claimed = other->claimNextScan({200, 3});
       if (claimed.ok() && claimed->has_value()) ++stolen;
