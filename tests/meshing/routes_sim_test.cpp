@@ -142,6 +142,37 @@ const Poses kRockPoses = {{42, 15, 0}, {47, 15, 0}, {52, 15, 0},
 // In front of the pipe's opening, looking in.
 const Poses kTunnelPoses = {{9, 18.5, 90}, {9, 16, 90}};
 
+// The route over the scans at `poses` into the pipe (request.to_w inside it)
+// for `low`: found, its own check passes, and the roof stands at least
+// height_m above it at every sample under the rover's centre and sides; for
+// a rover of 1.6 m, taller than the pipe's 1.5 m, it is refused for the
+// ceiling.
+void requireRouteIntoTunnel(const Poses& poses, const RoverProfile& low,
+                            const RouteRequest& request) {
+  const CostGrid grid = siteCosts(poses, low);
+  const auto route = planRoute(grid, low, request);
+  INFO((route.ok() ? std::string("routed") : route.error().detail));
+  REQUIRE(route.ok());
+  std::size_t inside = 0;
+  for (const Eigen::Vector2d& p : samples(route->points_w)) {
+    // The rover's centre and its sides, a cell short of radius_m across.
+    for (const double side : {-1.0, 0.0, 1.0}) {
+      const auto clearance = pipeClearanceM(p + Eigen::Vector2d(side * (low.radius_m - 0.1), 0));
+      if (!clearance) continue;
+      ++inside;
+      CHECK(*clearance >= low.height_m);
+    }
+  }
+  CHECK(inside > 100);
+  requireItsOwnCheckPasses(grid, low, *route, request.unknown);
+  RoverProfile tall = low;
+  tall.height_m = 1.6;
+  const auto refused = planRoute(siteCosts(poses, tall), tall, request);
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().where == "route.lethal");
+  CHECK(refused.error().detail.find("ceiling") != std::string::npos);
+}
+
 }  // namespace
 
 TEST_CASE("a route from the flat ground to the hill top goes around the cliff by the gentle side") {
@@ -200,32 +231,11 @@ TEST_CASE("a route into the closed tunnel obeys height_m") {
   low.radius_m = 0.25;
   low.max_slope_deg = 30;
   low.height_m = 0.6;
-  const CostGrid grid = siteCosts(kTunnelPoses, low);
   RouteRequest request;
   request.from_w = {9, 17};
   request.to_w = {9, 24};  // 2.5 m inside the pipe
   REQUIRE(pipeClearanceM(request.to_w));
-  const auto route = planRoute(grid, low, request);
-  REQUIRE(route.ok());
-  std::size_t inside = 0;
-  for (const Eigen::Vector2d& p : samples(route->points_w)) {
-    // The rover's centre and its sides, a cell short of radius_m across.
-    for (const double side : {-1.0, 0.0, 1.0}) {
-      const auto clearance = pipeClearanceM(p + Eigen::Vector2d(side * (low.radius_m - 0.1), 0));
-      if (!clearance) continue;
-      ++inside;
-      CHECK(*clearance >= low.height_m);
-    }
-  }
-  CHECK(inside > 100);
-  requireItsOwnCheckPasses(grid, low, *route, request.unknown);
-  // 1.5 m of pipe is too low for a rover of 1.6 m.
-  RoverProfile tall = low;
-  tall.height_m = 1.6;
-  const auto refused = planRoute(siteCosts(kTunnelPoses, tall), tall, request);
-  REQUIRE_FALSE(refused.ok());
-  CHECK(refused.error().where == "route.lethal");
-  CHECK(refused.error().detail.find("ceiling") != std::string::npos);
+  requireRouteIntoTunnel(kTunnelPoses, low, request);
 }
 
 TEST_CASE("a route off the scanned area is refused or crosses unknown ground as the request says") {
@@ -285,24 +295,5 @@ TEST_CASE(
                                         (*grid.window.cellOf(8.95, 21.65))[1])] == 3);
     CHECK_FALSE(planRoute(grid, low, request).ok());
   }
-  const CostGrid grid = siteCosts(poses, low);
-  const auto route = planRoute(grid, low, request);
-  INFO((route.ok() ? std::string("routed") : route.error().detail));
-  REQUIRE(route.ok());
-  std::size_t inside = 0;
-  for (const Eigen::Vector2d& p : samples(route->points_w)) {
-    for (const double side : {-1.0, 0.0, 1.0}) {
-      const auto clearance = pipeClearanceM(p + Eigen::Vector2d(side * (low.radius_m - 0.1), 0));
-      if (!clearance) continue;
-      ++inside;
-      CHECK(*clearance >= low.height_m);
-    }
-  }
-  CHECK(inside > 100);
-  requireItsOwnCheckPasses(grid, low, *route, request.unknown);
-  RoverProfile tall = low;
-  tall.height_m = 1.6;
-  const auto refused = planRoute(siteCosts(poses, tall), tall, request);
-  REQUIRE_FALSE(refused.ok());
-  CHECK(refused.error().where == "route.lethal");
+  requireRouteIntoTunnel(poses, low, request);
 }
