@@ -43,8 +43,8 @@ std::size_t waitForSubmaps(const std::string& url, std::size_t n) {
 }  // namespace
 
 TEST_CASE(
-    "atlasd on a postgresql:// atlas, beside a second atlasd on it, stores every pushed scan "
-    "once and atlas check passes on it") {
+    "two atlasd on one postgresql:// atlas share its queue: scans pushed to the one without mesh "
+    "workers are stored once by the other, and atlas check passes on it") {
   ta::test::TempDir dir;
   const std::string url = ta::test::sharedPgCluster().createDatabase("atlasd_pg");
   const auto scans = dir.path() / "scans";
@@ -55,11 +55,13 @@ TEST_CASE(
   const std::string token = ta::test::addToken(url, "sim-rover-1", ta::storage::Role::kRover);
 
   // No ATLAS.lock for a URL: a second process on the same atlas is welcome.
+  // The scans go to the one that meshes nothing; the other's worker takes
+  // them from the queue they share.
   ta::test::AtlasdProcess server(ta::test::kAtlasd, url, {"--mesh-workers", "1"});
   ta::test::AtlasdProcess second(ta::test::kAtlasd, url, {"--mesh-workers", "0"});
   setenv("no_proxy", "127.0.0.1,localhost", 1);
   const auto push = ta::test::runAtlas(
-      {"push", scans.string(), "--url", "http://127.0.0.1:" + std::to_string(server.port()),
+      {"push", scans.string(), "--url", "http://127.0.0.1:" + std::to_string(second.port()),
        "--token", token, "--proxy", ""},
       120s);
   INFO(push.output);
