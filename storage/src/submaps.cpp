@@ -472,8 +472,13 @@ Result<Query> regionStatement(Database& db, const RegionQuery& q, const std::str
     sql += " FROM submaps s WHERE s.id > ?1";
   }
   sql +=
-      " AND (s.class = ?8 OR ?8 IS NULL) AND (s.rover_id = ?9 OR ?9 IS NULL)"
-      " AND (s.captured_at_ms >= ?10 OR ?10 IS NULL) AND (s.captured_at_ms < ?11 OR ?11 IS NULL)"
+      // A filter left out is a NULL parameter. The casts give PostgreSQL
+      // each parameter's type where it first meets it; SQLite evaluates the
+      // constant test once, not per row, when it comes first.
+      " AND (CAST(?8 AS TEXT) IS NULL OR s.class = ?8)"
+      " AND (CAST(?9 AS TEXT) IS NULL OR s.rover_id = ?9)"
+      " AND (CAST(?10 AS BIGINT) IS NULL OR s.captured_at_ms >= ?10)"
+      " AND (CAST(?11 AS BIGINT) IS NULL OR s.captured_at_ms < ?11)"
       " ORDER BY s.id LIMIT ?12";
 
   TA_ASSIGN_OR_RETURN(Query st, db.prepare(sql));
