@@ -83,8 +83,8 @@ Result<std::vector<GraphEdge>> Atlas::graphEdges(std::optional<SubmapId> submap)
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
   TA_ASSIGN_OR_RETURN(Query st,
                       r.db().prepare(std::string("SELECT ") + kEdgeColumns +
-                                     " FROM graph_edges WHERE from_submap = ?1 OR ?1 IS NULL OR "
-                                     "to_submap = ?1 ORDER BY id"));
+                                     " FROM graph_edges WHERE CAST(?1 AS BIGINT) IS NULL OR "
+                                     "from_submap = ?1 OR to_submap = ?1 ORDER BY id"));
   st->bindOptional(1, submap ? std::optional<std::int64_t>(submap->value) : std::nullopt);
   return collectRows<GraphEdge>(st, edgeFromRow);
 }

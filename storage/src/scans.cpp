@@ -588,8 +588,10 @@ Result<std::vector<ScanRecord>> Atlas::listScans(std::optional<ScanStatus> statu
                                                  std::size_t limit) {
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
   TA_ASSIGN_OR_RETURN(
-      Query st, r.db().prepare(std::string("SELECT ") + kScanColumns +
-                               " FROM scans WHERE status = ?1 OR ?1 IS NULL ORDER BY id LIMIT ?2"));
+      Query st,
+      r.db().prepare(
+          std::string("SELECT ") + kScanColumns +
+          " FROM scans WHERE (CAST(?1 AS TEXT) IS NULL OR status = ?1) ORDER BY id LIMIT ?2"));
   st->bindOptional(
       1, status ? std::optional<std::string_view>(scanStatusName(*status)) : std::nullopt);
   st->bind(2, static_cast<std::int64_t>(std::min<std::size_t>(limit, INT64_MAX)));
@@ -600,9 +602,11 @@ Result<ScanPage> Atlas::queryScans(const ScanQuery& query) {
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
   // The row id, after the record's columns, is the cursor: rows only grow.
   TA_ASSIGN_OR_RETURN(
-      Query st, r.db().prepare(std::string("SELECT ") + kScanColumns +
-                               ", id FROM scans WHERE (status = ?1 OR ?1 IS NULL) AND "
-                               "(rover_id = ?2 OR ?2 IS NULL) AND id > ?3 ORDER BY id LIMIT ?4"));
+      Query st,
+      r.db().prepare(std::string("SELECT ") + kScanColumns +
+                     ", id FROM scans WHERE (CAST(?1 AS TEXT) IS NULL OR status = ?1) AND "
+                     "(CAST(?2 AS TEXT) IS NULL OR rover_id = ?2) AND id > ?3 "
+                     "ORDER BY id LIMIT ?4"));
   st->bindOptional(1, query.status ? std::optional<std::string_view>(scanStatusName(*query.status))
                                    : std::nullopt);
   st->bindOptional(
