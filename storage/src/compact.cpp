@@ -17,6 +17,7 @@
 #include "heights.hpp"
 #include "levels.hpp"
 #include "submap_columns.hpp"
+#include "ta/meshing/pipeline.hpp"
 #include "ta/meshing/surface_distance.hpp"
 #include "ta/meshing/surface_proof.hpp"
 #include "ta/storage/ingest.hpp"
@@ -334,6 +335,7 @@ Result<std::vector<EncodedLevel>> levelsFromMesh(Atlas& atlas, const SubmapRecor
     meshing::DecimationParams d;
     d.target_ratio = 0.999;
     d.max_error_m = meshing::kLevelDecimationShare * left;
+    d.surface_check = true;  // as meshScan's levels: direction (b) is proven next
     if (!meshing::decimate(base, level, d).ok()) continue;
     // Its vertices are among base's: their intensity and colour with them.
     carryVertexAttributes(base, level);
@@ -344,6 +346,9 @@ Result<std::vector<EncodedLevel>> levelsFromMesh(Atlas& atlas, const SubmapRecor
     auto decoded = decodeDraco(encoding->bytes, "draco");
     if (!decoded.ok()) continue;
     meshing::SurfaceProofParams proof_params;
+    // Only whether the level holds: a triangle found over its bound is not
+    // proven further for a tight figure.
+    proof_params.tighten_unproven = false;
     proof_params.bound_m = e - encoding->quantization_error_m - *w.surface_error_m;
     if (!(proof_params.bound_m > 0)) continue;
     const meshing::SurfaceProof proof = meshing::proveSurfaceBound(level, base, proof_params);
@@ -407,12 +412,21 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
   double best_over = std::numeric_limits<double>::infinity();
   double split_abs_m = 0, split_rounding_m = 0;  // of the points splits added to input
   for (int round = 0; round < 10; ++round) {
-    Mesh m = input;
     meshing::DecimationParams d;
     d.target_ratio = std::clamp(1.0 - keep / static_cast<double>(input.vertexCount()), 0.0, 0.999);
     d.max_error_m = 0.6 * (budget - q);
-    auto report = meshing::decimate(m, d);
+    // The collapse loop's check and the proof's repair, as in meshScan, with
+    // `input` the reference: direction (b) of the new surface against the
+    // stored one is enforced, not only tested. Its bound leaves room for
+    // the split points' rounding and the new encoding's quantization (at
+    // most q).
+    d.surface_check = true;
+    Mesh m;
+    auto report = meshing::decimate(input, m, d);
     if (!report.ok()) return Error::invalid("decimate", report.error().detail);
+    const double proof_bound_m = surface_budget - q - split_rounding_m;
+    if (!(proof_bound_m > 0)) break;
+    TA_RETURN_IF_ERROR(meshing::enforceSurface(input, m, *report, d, proof_bound_m));
     compactVertices(m);
     // The decimation keeps input's vertices where they were but not their
     // intensity and colour: given back by position.
@@ -433,16 +447,14 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
     // decimation keeps: input's, not A's where a split added one), whose
     // surface is A but for the float rounding of split points, plus that
     // rounding, plus the new encoding's quantization (decodedSurfaceError).
-    // Only worth proving once (a) holds.
     double over = bound.bound_m - point_budget;
     std::size_t added = 0;
     if (over <= 0) {
-      meshing::SurfaceProofParams proof_params;
-      proof_params.bound_m =
-          std::max(0.0, surface_budget - w.encoding.quantization_error_m - split_rounding_m);
-      const meshing::SurfaceProof proof = meshing::proveSurfaceBound(m, input, proof_params);
       const std::optional<double> to_old =
-          decodedSurfaceError(proof.proven_m + split_rounding_m, m, w.encoding, w.decoded);
+          report->surface_triangles_unproven == 0
+              ? decodedSurfaceError(report->surface_error_proven_m + split_rounding_m, m,
+                                    w.encoding, w.decoded)
+              : std::nullopt;
       over = to_old ? *to_old - surface_budget : std::numeric_limits<double>::infinity();
       w.point_error_m = r.point_error_m + bound.bound_m;
       if (to_old) w.surface_error_m = *r.surface_error_m + *to_old;

@@ -205,13 +205,10 @@ TEST_CASE(
                                   Catch::Contains("no gain") || Catch::Contains("left unspent"));
     rewritten += !item.skipped;
   }
-  // decimate does not hold direction (b) (issue 18: meshScan's repair
-  // does): re-decimating a stored mesh strays from it by more than what is
-  // left of the bound in that direction, and today none of these three gets
-  // through (before direction (b) was counted, all three did). The rewrite
-  // path itself is held by the plane test below; here every outcome must
-  // keep both directions.
-  static_cast<void>(rewritten);
+  // The rewrite holds direction (b) as meshScan does (the collapse loop's
+  // check, the proof's repair), so submaps get through (two of the three
+  // here); every outcome must keep both directions.
+  CHECK(rewritten >= 1);
   const auto after = allSubmaps(*atlas);
   for (std::size_t i = 0; i < after.size(); ++i) {
     const auto& a = after[i];

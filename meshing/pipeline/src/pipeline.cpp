@@ -196,16 +196,8 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
   return true;
 }
 
-// Direction (b), proven and enforced on `mesh`, decimated from `reference`
-// with `decimation` (report its DecimationReport), to proof_bound_m: where a
-// triangle is not proven, the reference triangles under it are kept as they
-// are (their vertices never removed) and the decimation runs again, until
-// all are proven; fills report's surface_error_* and repair fields. With
-// `levels`, each decimation again continues into them (decimate.hpp). (The
-// scan's mesh does not: a repair keeps every vertex of the mesh before it,
-// which would keep them in its levels too; the first decimation's levels
-// have their vertices among the repaired mesh's all the same.)
-// `refine_rounds`: SurfaceProofParams::refine_rounds of the last proof.
+}  // namespace
+
 Status enforceSurface(const Mesh& reference, Mesh& mesh, DecimationReport& report,
                       const DecimationParams& decimation, double proof_bound_m,
                       std::vector<DecimationLevel>* levels, int refine_rounds) {
@@ -263,8 +255,6 @@ Status enforceSurface(const Mesh& reference, Mesh& mesh, DecimationReport& repor
       std::chrono::duration<double>(std::chrono::steady_clock::now() - proof_start).count();
   return {};
 }
-
-}  // namespace
 
 bool levelFits(const MeshingParams& params, double max_error_m) {
   // The level's working bound must stay over the decimation's.

@@ -280,15 +280,22 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
                       {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, params.bound_m, false);
       if (results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m) continue;
       if (!params.retry_unproven) continue;
-      // Not proven: once more against every reference triangle that can
-      // hold the nearest point of a point within the bound (those within
-      // bound_m of its box), refined even past a corner found over it.
-      const TriangleResult again =
-          proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
-                      {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, params.bound_m, true,
-                      params.bound_m + params.tolerance_m);
-      if (again.bound < results[t].bound) results[t] = again;
-      if (results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m) continue;
+      // A point of it over the bound: unproven whatever a retry finds, which
+      // would only tighten its figure.
+      const bool over =
+          !params.tighten_unproven &&
+          exactDistance(results[t].found_at, reference, results[t].found + 1e-6) > params.bound_m;
+      if (!over) {
+        // Not proven: once more against every reference triangle that can
+        // hold the nearest point of a point within the bound (those within
+        // bound_m of its box), refined even past a corner found over it.
+        const TriangleResult again =
+            proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
+                        {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, params.bound_m, true,
+                        params.bound_m + params.tolerance_m);
+        if (again.bound < results[t].bound) results[t] = again;
+        if (results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m) continue;
+      }
       for (const auto c : proof.cells()) {
         const Triangle& cell = reference.triangles[c];
         restore[chunk].insert(restore[chunk].end(), cell.begin(), cell.end());

@@ -139,4 +139,20 @@ struct MeshedScan {
 // "shadow" (nothing left after the filter), "decimate", or the params field.
 Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params);
 
+// Direction (b), proven and enforced on `mesh`, decimated from `reference`
+// with `decimation` (report its DecimationReport), to proof_bound_m: where a
+// triangle is not proven, the reference triangles under it are kept as they
+// are (their vertices never removed) and the decimation runs again, until
+// all are proven (at most kMaxSurfaceRepairs times, the last keeping every
+// reference vertex); fills report's surface_error_* and repair fields. With
+// `levels`, each decimation again continues into them (decimate.hpp). (The
+// scan's mesh does not: a repair keeps every vertex of the mesh before it,
+// which would keep them in its levels too; the first decimation's levels
+// have their vertices among the repaired mesh's all the same.)
+// `refine_rounds`: SurfaceProofParams::refine_rounds of the last proof.
+// meshScan's step, and a mesh-only compaction's against the stored mesh.
+Status enforceSurface(const Mesh& reference, Mesh& mesh, DecimationReport& report,
+                      const DecimationParams& decimation, double proof_bound_m,
+                      std::vector<DecimationLevel>* levels = nullptr, int refine_rounds = 0);
+
 }  // namespace ta::meshing

@@ -68,6 +68,12 @@ struct SurfaceProofParams {
   // restore_vertices and restore_first miss it): for a caller that proves
   // such triangles against another reference anyway.
   bool retry_unproven = true;
+  // Whether the retry also runs for a triangle with a point attained over
+  // bound_m, for a tight figure. Off, for a caller that asks only whether
+  // the mesh holds (a compaction's rewrite, its levels): such a triangle's
+  // figure is its first pass's bound, an upper bound all the same, and
+  // restore_vertices holds that pass's cells.
+  bool tighten_unproven = true;
   unsigned threads = 1;  // [1, 256]; the result is the same for any count
 };
 
