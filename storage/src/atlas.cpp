@@ -233,6 +233,8 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
     // Submaps stored before schema/0012 (or whose fill was interrupted) get
     // their height grids now, once.
     TA_RETURN_IF_ERROR(fillHeights(*db));
+    db->setNoticeSink(
+        [hub = impl->notices](const std::vector<std::string>& notices) { hub->publish(notices); });
     impl->writer = std::move(db);
     auto atlas = std::unique_ptr<Atlas>(new Atlas(std::move(impl)));
     // A new shipped default re-labels every submap, as `atlas train --db` does.

@@ -12,6 +12,7 @@
 
 #include "claims_file.hpp"
 #include "database.hpp"
+#include "notice_hub.hpp"
 #include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/dem.hpp"
@@ -53,6 +54,9 @@ struct Atlas::Impl {
 
   std::mutex write_mu;  // one writer at a time
   std::unique_ptr<Database> writer;
+  // This process's listeners of what the writer commits (change_feed.hpp;
+  // SQLite's notices: PostgreSQL's come through LISTEN).
+  std::shared_ptr<NoticeHub> notices = std::make_shared<NoticeHub>();
 
   // Claims releaseClaim could not give back (the atlas could not be
   // written); claimNextScan retries them (scans.cpp).

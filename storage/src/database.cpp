@@ -1,5 +1,7 @@
 #include "database.hpp"
 
+#include <algorithm>
+#include <iterator>
 #include <optional>
 #include <string_view>
 #include <vector>
@@ -92,6 +94,9 @@ SqliteStatement& SqliteStatement::bindNull(int i) {
 Result<bool> SqliteStatement::step() {
   const int rc = sqlite3_step(stmt_);
   if (rc == SQLITE_ROW) return true;
+  // A write outside an explicit transaction has committed (or rolled back,
+  // which the rollback hook has told) once it is done.
+  owner_->deliverIfCommitted();
   if (rc == SQLITE_DONE) return false;
   return sqliteError(db_, rc, "sqlite");
 }
@@ -207,6 +212,8 @@ SqliteDatabase::~SqliteDatabase() {
 Status SqliteDatabase::exec(const std::string& sql, std::string_view where) {
   char* message = nullptr;
   const int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &message);
+  // A COMMIT, or a write outside BEGIN ... COMMIT, has made its notices true.
+  deliverIfCommitted();
   if (rc != SQLITE_OK) {
     Error e = sqliteError(db_, rc, where);
     if (message) e.detail = message;
@@ -225,7 +232,7 @@ Result<Query> SqliteDatabase::prepare(const std::string& sql) {
   const int rc = sqlite3_prepare_v3(db_, sql.c_str(), static_cast<int>(sql.size()),
                                     SQLITE_PREPARE_PERSISTENT, &stmt, nullptr);
   if (rc != SQLITE_OK) return sqliteError(db_, rc, "sqlite");
-  auto [it, inserted] = cache_.emplace(sql, std::make_unique<SqliteStatement>(db_, stmt));
+  auto [it, inserted] = cache_.emplace(sql, std::make_unique<SqliteStatement>(this, db_, stmt));
   return Query(it->second.get());
 }
 
@@ -241,6 +248,50 @@ Status SqliteDatabase::commitTransaction() {
 
 void SqliteDatabase::rollbackTransaction() {
   static_cast<void>(exec("ROLLBACK"));
+  pending_.clear();
+  pending_set_.clear();
+}
+
+void SqliteDatabase::setNoticeSink(NoticeSink sink) {
+  sink_ = std::move(sink);
+  pending_.clear();
+  pending_set_.clear();
+  sqlite3_update_hook(db_, sink_ ? &SqliteDatabase::onRowChange : nullptr, this);
+  sqlite3_rollback_hook(db_, sink_ ? &SqliteDatabase::onRollback : nullptr, this);
+}
+
+void SqliteDatabase::onRowChange(void* self, int, const char*, const char* table,
+                                 sqlite3_int64 rowid) {
+  // The tables schema/pg/0015 puts triggers on, named alike: rows of scans
+  // and submaps by id (their rowid), the others as a whole.
+  static constexpr std::string_view kByRow[] = {"scans", "submaps"};
+  static constexpr std::string_view kWhole[] = {
+      "scan_points", "submap_meshes", "submap_levels", "submap_heights", "graph_edges",   "site",
+      "dem",         "dem_tiles",     "api_tokens",    "class_models",   "rover_profiles"};
+  auto& db = *static_cast<SqliteDatabase*>(self);
+  const std::string_view name(table);
+  std::string notice;
+  if (std::find(std::begin(kByRow), std::end(kByRow), name) != std::end(kByRow)) {
+    notice = std::string(name) + ":" + std::to_string(rowid);
+  } else if (std::find(std::begin(kWhole), std::end(kWhole), name) != std::end(kWhole)) {
+    notice = std::string(name);
+  } else {
+    return;
+  }
+  if (db.pending_set_.insert(notice).second) db.pending_.push_back(std::move(notice));
+}
+
+void SqliteDatabase::onRollback(void* self) {
+  auto& db = *static_cast<SqliteDatabase*>(self);
+  db.pending_.clear();
+  db.pending_set_.clear();
+}
+
+void SqliteDatabase::deliverIfCommitted() {
+  if (pending_.empty() || !sink_ || sqlite3_get_autocommit(db_) == 0) return;
+  const auto notices = std::exchange(pending_, {});
+  pending_set_.clear();
+  sink_(notices);
 }
 
 Transaction::Transaction(Database& db, Kind kind) : db_(db) {

@@ -11,12 +11,14 @@
 #include <sqlite3.h>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <type_traits>
 #include <unordered_map>
+#include <unordered_set>
 #include <utility>
 #include <vector>
 
@@ -170,6 +172,15 @@ class Database {
   virtual Status commitTransaction() = 0;
   virtual void rollbackTransaction() = 0;
 
+  // What a committed write changed, as change notices ("scans:12",
+  // "submaps:3", "site": change_feed.hpp), for this process's listeners.
+  // SQLite's connection collects them while a transaction runs and calls
+  // `sink` once it has committed (never for one rolled back), on the
+  // committing thread. PostgreSQL's triggers send them to every listening
+  // connection (schema/pg/0015), so there this does nothing.
+  using NoticeSink = std::function<void(const std::vector<std::string>&)>;
+  virtual void setNoticeSink(NoticeSink sink) { static_cast<void>(sink); }
+
  protected:
   Database() = default;
 };
@@ -199,9 +210,12 @@ class Transaction {
   bool open_ = false;
 };
 
+class SqliteDatabase;
+
 class SqliteStatement final : public Statement {
  public:
-  SqliteStatement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
+  SqliteStatement(SqliteDatabase* owner, sqlite3* db, sqlite3_stmt* stmt)
+      : owner_(owner), db_(db), stmt_(stmt) {}
   ~SqliteStatement() override { sqlite3_finalize(stmt_); }
 
   SqliteStatement& bind(int i, std::int64_t v) override;
@@ -223,6 +237,7 @@ class SqliteStatement final : public Statement {
   bool columnIsNull(int i) const override { return sqlite3_column_type(stmt_, i) == SQLITE_NULL; }
 
  private:
+  SqliteDatabase* owner_;
   sqlite3* db_;
   sqlite3_stmt* stmt_;
 };
@@ -242,15 +257,28 @@ class SqliteDatabase final : public Database {
   Status beginTransaction(TransactionKind kind) override;
   Status commitTransaction() override;
   void rollbackTransaction() override;
+  // Collects the notices through sqlite3's update hook (the rows of the
+  // tables schema/pg/0015 watches), dropped by a rollback.
+  void setNoticeSink(NoticeSink sink) override;
 
   sqlite3* handle() { return db_; }
   const std::string& path() const { return path_; }
 
  private:
+  friend class SqliteStatement;
   SqliteDatabase(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
+  // Delivers the collected notices when no transaction is open any more
+  // (after a COMMIT, or a write outside BEGIN ... COMMIT).
+  void deliverIfCommitted();
+  static void onRowChange(void* self, int op, const char* db, const char* table,
+                          sqlite3_int64 rowid);
+  static void onRollback(void* self);
   sqlite3* db_;
   std::string path_;
   std::unordered_map<std::string, std::unique_ptr<SqliteStatement>> cache_;
+  NoticeSink sink_;
+  std::vector<std::string> pending_;             // this transaction's notices, each once
+  std::unordered_set<std::string> pending_set_;  // the same, to find one
 };
 
 }  // namespace ta::storage
