@@ -5,6 +5,7 @@
 // response through problemFor (router.cpp), so a handler never builds error
 // responses itself — except 428 (admin.cpp), an HTTP notion with no ErrorCode.
 
+#include <chrono>
 #include <optional>
 #include <string>
 #include <vector>
@@ -40,6 +41,7 @@ struct Call {
   SubmapJsonCache* submap_json = nullptr;     // the service's, for region queries
   TileCache* tiles = nullptr;                 // the service's tile cache (tile_cache.hpp)
   std::size_t tile_max_triangles = 65536;     // ServiceOptions::tile_max_triangles
+  std::chrono::milliseconds long_poll_interval{1000};  // ServiceOptions::long_poll_interval
 };
 
 using Handler = Result<Response> (*)(const Call& call);

@@ -81,6 +81,21 @@ void Metrics::countConnection(std::string_view outcome) {
   ++connections_[std::string(outcome)];
 }
 
+void Metrics::countNotice() {
+  std::lock_guard lock(mutex_);
+  ++notices_;
+}
+
+void Metrics::countWakeups(std::size_t n) {
+  std::lock_guard lock(mutex_);
+  wakeups_ += n;
+}
+
+void Metrics::setWaitingPolls(std::size_t n) {
+  std::lock_guard lock(mutex_);
+  waiting_polls_ = n;
+}
+
 std::string Metrics::render() const {
   std::lock_guard lock(mutex_);
   std::string out;
@@ -110,6 +125,18 @@ std::string Metrics::render() const {
     out +=
         "ta_http_connections_total{outcome=\"" + label(outcome) + "\"} " + std::to_string(n) + "\n";
   }
+  out +=
+      "# HELP ta_change_notices_total Change notices heard from the atlas (what any of its "
+      "writers committed).\n# TYPE ta_change_notices_total counter\nta_change_notices_total " +
+      std::to_string(notices_) + "\n";
+  out +=
+      "# HELP ta_long_poll_wakeups_total Long polls a change notice woke before their "
+      "interval.\n# TYPE ta_long_poll_wakeups_total counter\nta_long_poll_wakeups_total " +
+      std::to_string(wakeups_) + "\n";
+  out +=
+      "# HELP ta_long_polls_waiting Long polls waiting for a change now.\n# TYPE "
+      "ta_long_polls_waiting gauge\nta_long_polls_waiting " +
+      std::to_string(waiting_polls_) + "\n";
   out += "# HELP ta_ingest_scans_total Pushed scans the meshing pool finished, by outcome.\n";
   out += "# TYPE ta_ingest_scans_total counter\n";
   for (const auto& [outcome, n] : scans_) {

@@ -1,7 +1,10 @@
 // The dispatcher: one table of routes, problem+json for every error, and the
 // error code -> HTTP status table.
 
+#include <algorithm>
 #include <array>
+#include <charconv>
+#include <chrono>
 #include <exception>
 #include <optional>
 #include <string>
@@ -15,6 +18,7 @@
 #include "submap_json_cache.hpp"
 #include "ta/api/http.hpp"
 #include "ta/api/service.hpp"
+#include "ta/storage/change_feed.hpp"
 #include "tile_cache.hpp"
 
 namespace ta::api {
@@ -268,7 +272,9 @@ Response settle(Response response) {
     } else if (last) {
       return problem(500, "internal", "a deferred answer did not answer at its deadline");
     } else {
-      std::this_thread::sleep_for(deferred->interval);
+      // No sleep past the deadline: the last poll answers then.
+      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
+          deferred->interval, deferred->deadline - std::chrono::steady_clock::now()));
       response.deferred = deferred;
     }
   }
@@ -284,6 +290,32 @@ Service::Service(ServiceInfo info, storage::Atlas& atlas, ServiceOptions options
       atlas_(&atlas),
       submap_json_(std::make_shared<SubmapJsonCache>()),
       tiles_(std::make_shared<TileCache>()) {}
+
+void Service::changed(std::string_view notice) const {
+  if (options_.metrics) options_.metrics->countNotice();
+  // Memory, not correctness: every entry is keyed by what the database
+  // holds, so a changed record's entry would never be asked for again; the
+  // notice frees it now rather than when newer ones push it out.
+  if (notice == storage::kAnyChange) {
+    submap_json_->clear();
+    tiles_->clear();
+    return;
+  }
+  if (notice.rfind("submaps:", 0) == 0) {
+    std::int64_t id = 0;
+    const auto digits = notice.substr(8);
+    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), id);
+    if (ec == std::errc() && end == digits.data() + digits.size()) {
+      submap_json_->drop(SubmapId{id});
+    }
+  }
+  // A tile and the tree are made of many submaps and the site: any change
+  // to them retires the tree; tiles of other submaps keep their bytes.
+  if (notice.rfind("submaps", 0) == 0 || notice == "site" || notice == "submap_levels" ||
+      notice == "submap_meshes") {
+    tiles_->dropTree();
+  }
+}
 
 Response Service::dispatch(const Request& request, std::string_view& route_pattern,
                            bool& authenticated) const {
@@ -305,7 +337,8 @@ Response Service::dispatch(const Request& request, std::string_view& route_patte
             &options_.crop,
             submap_json_.get(),
             tiles_.get(),
-            options_.tile_max_triangles};
+            options_.tile_max_triangles,
+            options_.long_poll_interval};
   for (const auto raw : r.captures) {
     auto decoded = percentDecode(raw, "path");
     if (!decoded.ok()) return problemFor(decoded.error());

@@ -141,11 +141,14 @@ Result<Response> getScan(const Call& call) {
       mayReadRoverRecord(call, record.rover_id, Error::notFound("scan_id", "no scan " + id.str())));
   if (wait_ms == 0 || settled(record)) return jsonResponse(200, scanJson(record));
 
-  // Poll the queue's record: one indexed read per interval, and no thread
-  // held while waiting.
+  // Poll the queue's record: one indexed read when a change notice of the
+  // scans comes (it may be this one's) and one per interval for writers not
+  // heard, and no thread held while waiting.
   Response r;
   r.deferred = std::make_shared<Deferred>();
   r.deferred->deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(wait_ms);
+  r.deferred->interval = call.long_poll_interval;
+  r.deferred->topic = "scans";
   r.deferred->poll = [&atlas = call.atlas, id](bool last) -> std::optional<Response> {
     auto now = atlas.scanRecord(id);
     if (!now.ok()) return problemFor(now.error());  // e.g. deleted meanwhile

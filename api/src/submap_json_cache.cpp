@@ -23,11 +23,30 @@ void SubmapJsonCache::put(const storage::SubmapKey& key, Text text) {
   order_.push_back(key);
   bytes_ += size;
   while (bytes_ > max_bytes_ && !order_.empty()) {
-    const auto it = texts_.find(order_.front());
-    bytes_ -= it->second->size();
-    texts_.erase(it);
+    // A key dropped since (drop) is in the order still, not in the texts.
+    if (const auto it = texts_.find(order_.front()); it != texts_.end()) {
+      bytes_ -= it->second->size();
+      texts_.erase(it);
+    }
     order_.pop_front();
   }
+}
+
+void SubmapJsonCache::drop(SubmapId id) {
+  std::lock_guard lock(mu_);
+  std::erase_if(texts_, [&](const auto& entry) {
+    if (entry.first.id != id) return false;
+    bytes_ -= entry.second->size();
+    return true;
+  });
+  std::erase_if(order_, [&](const storage::SubmapKey& k) { return k.id == id; });
+}
+
+void SubmapJsonCache::clear() {
+  std::lock_guard lock(mu_);
+  texts_.clear();
+  order_.clear();
+  bytes_ = 0;
 }
 
 }  // namespace ta::api

@@ -30,6 +30,9 @@ class SubmapJsonCache {
   std::vector<Text> find(const std::vector<storage::SubmapKey>& keys) const;
   // Keeps `text` as the text of `key`.
   void put(const storage::SubmapKey& key, Text text);
+  // Forgets every text of submap `id` (a change notice named it), or all.
+  void drop(SubmapId id);
+  void clear();
 
   // 10,000 records of about 2 kB, with room.
   static constexpr std::size_t kDefaultMaxBytes = 64 << 20;

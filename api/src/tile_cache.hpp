@@ -57,6 +57,23 @@ class TileCache {
     }
   }
 
+  // Forgets the tree (a change notice named a submap or the site: the
+  // atlas's current state is another one now).
+  void dropTree() {
+    std::lock_guard lock(mutex_);
+    tree_key_.clear();
+    tree_.reset();
+  }
+  // Forgets everything.
+  void clear() {
+    std::lock_guard lock(mutex_);
+    tree_key_.clear();
+    tree_.reset();
+    lru_.clear();
+    index_.clear();
+    held_ = 0;
+  }
+
   static constexpr std::size_t kMaxBytes = std::size_t{64} << 20;
 
  private:

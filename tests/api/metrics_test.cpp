@@ -114,3 +114,17 @@ TEST_CASE("GET /metrics adds the atlas's gauges at scrape time") {
   CHECK_THAT(r.body, Catch::Contains("ta_ingest_pending_scans 0"));
   CHECK(api.service.handle({"GET", "/metrics?x=1", {}, {}}).status == 400);
 }
+
+TEST_CASE(
+    "metrics count change notices heard and the long polls they woke, and the polls waiting") {
+  api::Metrics m;
+  m.countNotice();
+  m.countNotice();
+  m.countWakeups(3);
+  m.setWaitingPolls(4);
+  const std::string text = m.render();
+  requireExpositionFormat(text);
+  CHECK_THAT(text, Catch::Contains("\nta_change_notices_total 2\n"));
+  CHECK_THAT(text, Catch::Contains("\nta_long_poll_wakeups_total 3\n"));
+  CHECK_THAT(text, Catch::Contains("\nta_long_polls_waiting 4\n"));
+}

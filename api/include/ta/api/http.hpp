@@ -31,11 +31,15 @@ struct Response;
 // An answer that is not ready yet (a long poll, e.g. waiting for a scan to
 // be meshed). The transport calls poll(false) again every `interval`, off
 // its I/O threads, until it returns a response, and poll(true) once
-// `deadline` has passed, which must answer.
+// `deadline` has passed, which must answer. A change notice that `topic`
+// covers (storage/change_feed.hpp: "scans" covers "scans:12") makes it poll
+// at once: the notice wakes, the poll's read of the database decides, and
+// the interval is the fallback for writers whose notices are not heard.
 struct Deferred {
   std::function<std::optional<Response>(bool last)> poll;
   std::chrono::steady_clock::time_point deadline;
   std::chrono::milliseconds interval{100};
+  std::string topic;  // empty: no notice wakes it
 };
 
 // A body made while it is sent, for answers too big to hold whole (a region

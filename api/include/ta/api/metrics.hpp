@@ -34,6 +34,12 @@ class Metrics {
   // closed for a newer one), "refused_address" (its address at its cap),
   // "refused_full" (no slot and none to evict).
   void countConnection(std::string_view outcome);
+  // A change notice heard (Service::changed), and long polls it woke
+  // (server's HttpServer::wake): how much the notices do for the polls.
+  void countNotice();
+  void countWakeups(std::size_t n);
+  // How many long polls wait now (a gauge the transport keeps).
+  void setWaitingPolls(std::size_t n);
 
   // The recorded series, ready to be followed by the scrape-time gauges.
   std::string render() const;
@@ -57,6 +63,9 @@ class Metrics {
   std::map<std::string, Histogram<kStageBuckets.size()>> stage_seconds_;
   std::map<std::string, std::uint64_t> scans_;
   std::map<std::string, std::uint64_t> connections_;
+  std::uint64_t notices_ = 0;
+  std::uint64_t wakeups_ = 0;
+  std::size_t waiting_polls_ = 0;
 };
 
 }  // namespace ta::api

@@ -264,6 +264,7 @@
 // rover token pushes another rover's scan. Tokens are never logged or
 // echoed: no error quotes the Authorization header.
 
+#include <chrono>
 #include <cstddef>
 #include <memory>
 #include <optional>
@@ -334,6 +335,13 @@ struct ServiceOptions {
   // 1..65536 (storage/tiles.hpp kMaxTileTriangles); fewer make a deeper
   // tree of the same atlas (tests, `atlasd --tile-max-triangles`).
   std::size_t tile_max_triangles = 65536;
+  // How often a long poll (GET /v1/scans/{id}?wait_ms=) reads the database
+  // when no change notice woke it: the fallback for writers this process
+  // does not hear (another process on a SQLite file). A notice
+  // (Service::changed, HttpServer::wake) wakes it at once, so on PostgreSQL
+  // and for this process's own writes the answer comes as the scan
+  // settles. 1..60000 ms (`atlasd --long-poll-interval-ms`).
+  std::chrono::milliseconds long_poll_interval{1000};
 };
 
 // What a request's header alone decides, before a byte of its body is read.
@@ -367,6 +375,13 @@ class Service {
   // the two) is still refused. Never throws; may touch the database (the
   // token lookup), so not on an I/O thread.
   Admission admit(const Request& header) const;
+
+  // A change notice (storage/change_feed.hpp) heard: frees the cache
+  // entries it names (a submap's JSON, the tile tree), all of them for
+  // kAnyChange, and counts it (Metrics::countNotice). Only memory: every
+  // cached answer is keyed by what the database holds and checked against
+  // it, notice or not. Thread-safe; never touches the database.
+  void changed(std::string_view notice) const;
 
  private:
   // handle() without its catch: the route, its checks, the handler's call.
