@@ -1,5 +1,6 @@
 #include "http_server.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/ip/tcp.hpp>
@@ -27,6 +28,7 @@
 #include "connection_slots.hpp"
 #include "content_coding.hpp"
 #include "http_framing.hpp"
+#include "ta/storage/change_feed.hpp"
 
 namespace ta::server {
 namespace {
@@ -140,6 +142,30 @@ struct Shared {
   std::atomic<std::uint32_t> connections{0};
   std::mutex mutex;
   std::unordered_map<ConnectionSlots::Id, std::weak_ptr<Session>> sessions;
+  // Change notices heard so far (HttpServer::wake): a poll that began
+  // before the latest one looks again at once, so a notice that came while
+  // it read the database is not lost.
+  std::atomic<std::uint64_t> notices{0};
+  // The sessions waiting on a deferred answer, with the topic that may
+  // settle it (api::Deferred::topic), under wait_mutex.
+  std::mutex wait_mutex;
+  std::unordered_map<ConnectionSlots::Id, std::pair<std::weak_ptr<Session>, std::string>> waiting;
+  api::Metrics* metrics = nullptr;  // its gauge of waiting polls, when set
+
+  void listWaiting(ConnectionSlots::Id slot, std::weak_ptr<Session> session, std::string topic) {
+    std::lock_guard lock(wait_mutex);
+    waiting[slot] = {std::move(session), std::move(topic)};
+    if (metrics) metrics->setWaitingPolls(waiting.size());
+  }
+  void unlistWaiting(ConnectionSlots::Id slot) {
+    std::lock_guard lock(wait_mutex);
+    waiting.erase(slot);
+    if (metrics) metrics->setWaitingPolls(waiting.size());
+  }
+  std::size_t waitingPolls() {
+    std::lock_guard lock(wait_mutex);
+    return waiting.size();
+  }
 };
 
 // The address of a peer without its port, IPv4-mapped IPv6 as IPv4.
@@ -206,8 +232,18 @@ class Session : public std::enable_shared_from_this<Session> {
   ~Session() {
     shared_.slots.close(slot_);
     shared_.connections.fetch_sub(1);
+    if (waiting_) shared_.unlistWaiting(slot_);
     std::lock_guard lock(shared_.mutex);
     shared_.sessions.erase(slot_);
+  }
+
+  auto executor() { return stream_.get_executor(); }
+
+  // On the strand: a notice may have settled the deferred answer this
+  // session waits on; poll it now rather than at its interval.
+  void wakeDeferred() {
+    woken_ = true;
+    poll_timer_.cancel();
   }
 
   void start() {
@@ -446,6 +482,9 @@ class Session : public std::enable_shared_from_this<Session> {
     shared_.slots.setBusy(slot_, true);
     // The api may touch the database: it runs on the request pool, and the
     // answer comes back to this connection's strand.
+    // Before the handler reads: a notice from now on makes a deferred
+    // answer look again at once.
+    notices_seen_ = shared_.notices.load();
     net::post(shared_.request_pool, [self = shared_from_this(), request, reservation]() mutable {
       api::Response response = self->shared_.service.handle(*request);
       request.reset();
@@ -462,12 +501,29 @@ class Session : public std::enable_shared_from_this<Session> {
     // The polls' answers come from the same route as the first one.
     if (!response.route.empty()) route_ = response.route;
     if (!response.deferred) {
+      if (waiting_) {
+        waiting_ = false;
+        shared_.unlistWaiting(slot_);
+      }
       shared_.slots.setBusy(slot_, false);
       return sendResponse(std::move(response));
     }
     auto deferred = std::move(response.deferred);
-    poll_timer_.expires_after(deferred->interval);
+    // A notice since the handler began to read, before this session was
+    // listed (any notice: its topic was not known yet), or one for its topic
+    // since the last poll began: look again now. The database decides; the
+    // notice only says when to ask it.
+    bool look_now = woken_;
+    if (!waiting_ && !deferred->topic.empty()) {
+      waiting_ = true;
+      shared_.listWaiting(slot_, weak_from_this(), deferred->topic);
+      look_now = look_now || shared_.notices.load() != notices_seen_;
+    }
+    // Never past the deadline, whatever the interval.
+    poll_timer_.expires_at(
+        look_now ? Clock::now() : std::min(Clock::now() + deferred->interval, deferred->deadline));
     poll_timer_.async_wait([self = shared_from_this(), deferred](beast::error_code) {
+      self->woken_ = false;
       // A shutdown answers every long poll now, with what there is.
       const bool last = self->shared_.stopping || Clock::now() >= deferred->deadline;
       net::post(self->shared_.request_pool, [self, deferred, last] {
@@ -723,10 +779,13 @@ class Session : public std::enable_shared_from_this<Session> {
   bool http11_ = true;         // the request's version takes a chunked answer
   bool accepts_gzip_ = false;  // the request's Accept-Encoding takes gzip
   bool idle_ = false;
-  bool linger_ = false;           // the answer was an error: half-close, drain, then close
-  bool pending_ = true;           // no request of it has carried a valid token yet
-  bool first_request_ = true;     // its first request's header is still to come
-  bool expect_continue_ = false;  // the request waits for 100 Continue before its body
+  bool linger_ = false;             // the answer was an error: half-close, drain, then close
+  bool pending_ = true;             // no request of it has carried a valid token yet
+  bool first_request_ = true;       // its first request's header is still to come
+  bool expect_continue_ = false;    // the request waits for 100 Continue before its body
+  bool waiting_ = false;            // listed in shared_.waiting (a deferred answer's topic)
+  bool woken_ = false;              // a notice for that topic came since its last poll began
+  std::uint64_t notices_seen_ = 0;  // shared_.notices when the handler began to read
   Clock::time_point started_ = Clock::now();
 };
 
@@ -808,6 +867,21 @@ struct HttpServer::Impl {
     for (auto& s : live) s->shutdownIfIdle();
   }
 
+  // Wakes the long polls `notice` may settle, on their strands.
+  void wake(std::string_view notice) {
+    shared.notices.fetch_add(1);
+    std::vector<std::shared_ptr<Session>> woken;
+    {
+      std::lock_guard lock(shared.wait_mutex);
+      for (auto& [slot, entry] : shared.waiting) {
+        if (!storage::noticeCovers(notice, entry.second)) continue;
+        if (auto s = entry.first.lock()) woken.push_back(std::move(s));
+      }
+    }
+    if (metrics && !woken.empty()) metrics->countWakeups(woken.size());
+    for (auto& s : woken) net::post(s->executor(), [s] { s->wakeDeferred(); });
+  }
+
   HttpServerConfig config;
   net::io_context ioc;
   net::thread_pool request_pool;
@@ -844,6 +918,7 @@ HttpServer::HttpServer(HttpServerConfig config, const api::Service& service, Acc
                        api::Metrics* metrics)
     : impl_(std::make_unique<Impl>(std::move(config), service, std::move(log))) {
   impl_->metrics = metrics;
+  impl_->shared.metrics = metrics;
 }
 
 HttpServer::~HttpServer() = default;
@@ -868,6 +943,14 @@ Result<std::uint16_t> HttpServer::start() {
   });
   impl_->doAccept();
   return acceptor.local_endpoint().port();
+}
+
+void HttpServer::wake(std::string_view notice) {
+  impl_->wake(notice);
+}
+
+std::size_t HttpServer::waitingPolls() const {
+  return impl_->shared.waitingPolls();
 }
 
 void HttpServer::stop() {

@@ -7,6 +7,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "ta/api/metrics.hpp"
@@ -89,6 +90,14 @@ class HttpServer {
 
   // Asks run() to shut down as a signal would. Thread-safe.
   void stop();
+
+  // A change notice (storage/change_feed.hpp) heard: the long polls whose
+  // topic it covers poll the database now instead of at their interval
+  // (and any poll that was reading when it came looks once more). Counted
+  // in api::Metrics::countWakeups. Thread-safe and quick: it only posts.
+  void wake(std::string_view notice);
+  // Long polls waiting now (also api::Metrics' ta_long_polls_waiting).
+  std::size_t waitingPolls() const;
 
  private:
   struct Impl;

@@ -20,6 +20,7 @@
 #include "ta/core/exit_code.hpp"
 #include "ta/core/version.hpp"
 #include "ta/storage/atlas.hpp"
+#include "ta/storage/change_feed.hpp"
 #include "ta/storage/process_lock.hpp"
 #include "ta/storage/tokens.hpp"
 
@@ -34,6 +35,7 @@ struct Options {
   ta::server::IngestConfig ingest;
   std::string log_level = "info";
   ta::api::ServiceOptions service;
+  std::uint32_t long_poll_interval_ms = 1000;  // ServiceOptions::long_poll_interval
 };
 
 // One meshing thread per two cores: queries keep the rest.
@@ -220,6 +222,13 @@ int main(int argc, char** argv) {
       ->envname("ATLASD_TILE_MAX_TRIANGLES")
       ->check(CLI::Range(1, 65536))
       ->capture_default_str();
+  app.add_option("--long-poll-interval-ms", opt.long_poll_interval_ms,
+                 "how often a long poll (GET /v1/scans/{id}?wait_ms=) reads the atlas when no "
+                 "change notice woke it: the fallback for writers not heard (other processes on "
+                 "a SQLite file)")
+      ->envname("ATLASD_LONG_POLL_INTERVAL_MS")
+      ->check(CLI::Range(1, 60000))
+      ->capture_default_str();
   opt.service.web_root = TA_DEFAULT_WEB_ROOT;
   app.add_option("--web-root", opt.service.web_root,
                  "folder of the web viewer served at / (index.html, assets/); empty serves none")
@@ -298,6 +307,7 @@ int main(int argc, char** argv) {
   opt.service.ingest = &workers;
   opt.service.crop = opt.ingest.params.meshing.crop;
   opt.service.metrics = &metrics;
+  opt.service.long_poll_interval = std::chrono::milliseconds(opt.long_poll_interval_ms);
   const ta::api::Service service({kVersion, opt.db_path}, **atlas, opt.service);
   // Never a header (Authorization stays out of every log) and never the
   // query; a token a client put in the path itself is redacted (the api
@@ -313,6 +323,14 @@ int main(int argc, char** argv) {
                      r.remote);
       },
       &metrics);
+  // What any writer of the atlas commits wakes the long polls and frees
+  // cache entries; the database still decides every answer. Declared after
+  // the server, so it stops before the server goes.
+  auto feed = ta::storage::ChangeFeed::start(**atlas, [&service, &server](std::string_view n) {
+    service.changed(n);
+    server.wake(n);
+  });
+  if (!feed.ok()) return reportError(feed.error());
   const auto port = server.start();
   if (!port.ok()) return reportError(port.error());
   // Tests and scripts read this line to learn the port.
