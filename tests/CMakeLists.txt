@@ -79,7 +79,7 @@ ta_add_test_binary(sim_tests
 
 ta_add_test_binary(api_tests
   SOURCES api/router_test.cpp api/auth_test.cpp api/submaps_test.cpp api/elevation_test.cpp api/atlas_info_test.cpp
-          api/scans_test.cpp api/multipart_test.cpp api/metrics_test.cpp
+          api/scans_test.cpp api/multipart_test.cpp api/metrics_test.cpp api/submap_json_cache_test.cpp
           api/ogc_test.cpp api/openapi_test.cpp
           api/admin_test.cpp api/classification_test.cpp api/glb_test.cpp
           api/static_files_test.cpp api/dem_test.cpp api/admission_test.cpp
@@ -115,6 +115,7 @@ ta_add_test_binary(server_tests
           server/framing_test.cpp server/connection_slots_test.cpp server/client_address_test.cpp
           server/hostile_clients_test.cpp server/slow_clients_test.cpp server/http_framing_test.cpp
           server/content_coding_test.cpp server/streaming_test.cpp server/workers_test.cpp
+          server/long_poll_test.cpp
           support/http_client.cpp
   LIBS ZLIB::ZLIB ta_server ta_storage ta_sim SQLite::SQLite3 nlohmann_json::nlohmann_json Boost::system
        Threads::Threads)
@@ -162,9 +163,9 @@ ta_add_test_binary(tools_tests
           tools/compact_cli_test.cpp tools/compact_crash_test.cpp tools/report_test.cpp
           tools/svg_plot_test.cpp tools/readers_cli_test.cpp tools/bag_cli_test.cpp
           tools/push_cli_test.cpp tools/campaign_formats_test.cpp tools/pg_atlasd_test.cpp
-          support/pg_cluster.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
+          support/pg_cluster.cpp support/http_client.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
   LIBS ta_storage ta_sim SQLite::SQLite3 zstd::libzstd_shared Threads::Threads
-       OpenSSL::SSL OpenSSL::Crypto PkgConfig::LIBPQ)
+       OpenSSL::SSL OpenSSL::Crypto PkgConfig::LIBPQ Boost::system nlohmann_json::nlohmann_json)
 target_compile_definitions(tools_tests PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BINARY_DIR}/pg_templates"
                                                TA_TESTS_WITH_PG)
 # push_cli_test runs atlas push against a live atlasd behind a proxy of its own.
@@ -172,6 +173,9 @@ target_compile_definitions(tools_tests PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atla
                                                TA_ATLASD_PATH="$<TARGET_FILE:atlasd>")
 # The report's plot writer is tested as a unit (tools/svg_plot.hpp).
 target_include_directories(tools_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools ${CMAKE_BINARY_DIR}/tools/generated)
+# The PostgreSQL tests reach the atlas's listening connections through
+# storage's own wrapper (pg_database.hpp).
+target_include_directories(tools_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/src)
 target_compile_definitions(tools_tests PRIVATE
   TA_CLASS_COLOURS_JSON="${PROJECT_SOURCE_DIR}/web/src/class_colours.json")
 add_dependencies(tools_tests atlas atlasd)
