@@ -100,11 +100,13 @@ Result<int> verifySchemaVersion(Database& db) {
   if (!shapes.ok()) return shapes.error();
   TA_ASSIGN_OR_RETURN(const std::string shape, schemaShape(db));
   if (header < 0 || shape != (*shapes)[static_cast<std::size_t>(header)]) {
-    const auto match = std::find(shapes->begin(), shapes->end(), shape);
+    // Versions whose migrations change no table (0015 on SQLite) share a
+    // shape: name the newest of them, the likeliest.
+    const auto match = std::find(shapes->rbegin(), shapes->rend(), shape);
     const std::string tables =
-        match == shapes->end()
+        match == shapes->rend()
             ? "its tables are those of no schema version this program knows"
-            : "its tables are those of version " + std::to_string(match - shapes->begin());
+            : "its tables are those of version " + std::to_string(shapes->rend() - match - 1);
     return Error::corrupt("atlas", said + " but " + tables + kRestore);
   }
   if (header >= kSchemaRowSince ? !(row && *row == std::to_string(header)) : row.has_value()) {
