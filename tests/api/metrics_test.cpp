@@ -128,3 +128,19 @@ TEST_CASE(
   CHECK_THAT(text, Catch::Contains("\nta_long_poll_wakeups_total 3\n"));
   CHECK_THAT(text, Catch::Contains("\nta_long_polls_waiting 4\n"));
 }
+
+TEST_CASE("change notices are counted and free cached answers without changing one") {
+  api::Metrics metrics;
+  api::ServiceOptions options;
+  options.metrics = &metrics;
+  test::ApiHarness api(options);
+  test::addSquare(*api.atlas, 1, test::poseAt(0, 0));
+  const auto before = api.get("/v1/submaps?bbox=-10,-10,10,10");
+  REQUIRE(before.status == 200);
+  // Named, malformed, whole-table and "anything" notices alike.
+  for (const char* n : {"submaps:1", "submaps:x", "site", "*", "scans:4"}) api.service.changed(n);
+  const auto after = api.get("/v1/submaps?bbox=-10,-10,10,10");
+  CHECK(after.status == 200);
+  CHECK(after.body == before.body);
+  CHECK_THAT(metrics.render(), Catch::Contains("\nta_change_notices_total 5\n"));
+}
