@@ -114,3 +114,33 @@ TEST_CASE("GET /metrics adds the atlas's gauges at scrape time") {
   CHECK_THAT(r.body, Catch::Contains("ta_ingest_pending_scans 0"));
   CHECK(api.service.handle({"GET", "/metrics?x=1", {}, {}}).status == 400);
 }
+
+TEST_CASE(
+    "metrics count change notices heard and the long polls they woke, and the polls waiting") {
+  api::Metrics m;
+  m.countNotice();
+  m.countNotice();
+  m.countWakeups(3);
+  m.setWaitingPolls(4);
+  const std::string text = m.render();
+  requireExpositionFormat(text);
+  CHECK_THAT(text, Catch::Contains("\nta_change_notices_total 2\n"));
+  CHECK_THAT(text, Catch::Contains("\nta_long_poll_wakeups_total 3\n"));
+  CHECK_THAT(text, Catch::Contains("\nta_long_polls_waiting 4\n"));
+}
+
+TEST_CASE("change notices are counted and free cached answers without changing one") {
+  api::Metrics metrics;
+  api::ServiceOptions options;
+  options.metrics = &metrics;
+  test::ApiHarness api(options);
+  test::addSquare(*api.atlas, 1, test::poseAt(0, 0));
+  const auto before = api.get("/v1/submaps?bbox=-10,-10,10,10");
+  REQUIRE(before.status == 200);
+  // Named, malformed, whole-table and "anything" notices alike.
+  for (const char* n : {"submaps:1", "submaps:x", "site", "*", "scans:4"}) api.service.changed(n);
+  const auto after = api.get("/v1/submaps?bbox=-10,-10,10,10");
+  CHECK(after.status == 200);
+  CHECK(after.body == before.body);
+  CHECK_THAT(metrics.render(), Catch::Contains("\nta_change_notices_total 5\n"));
+}
