@@ -271,6 +271,15 @@ Result<std::string> siteFrameWkt1(const SiteAnchor& site) {
   return wktOf(site, PJ_WKT1_GDAL);
 }
 
+Result<std::string> siteFrameProj4(const SiteAnchor& site) {
+  ContextPtr ctx = newContext();
+  if (!ctx) return Error::internal("site.crs", "cannot make a PROJ context");
+  TA_ASSIGN_OR_RETURN(PjPtr crs, siteFrameCrs(ctx.get(), site));
+  const char* text = proj_as_proj_string(ctx.get(), crs.get(), PJ_PROJ_4, nullptr);
+  if (text == nullptr) return Error::internal("site.crs", lastProjError(ctx.get()));
+  return std::string(text);
+}
+
 struct SiteTransform::Impl {
   ContextPtr ctx;
   PjPtr transform;

@@ -88,6 +88,12 @@ Result<std::string> siteFrameWkt(const SiteAnchor& site);
 // keys are made from it by GDAL either way).
 Result<std::string> siteFrameWkt1(const SiteAnchor& site);
 
+// The same as a PROJ string ("+proj=ortho +lat_0=... +lon_0=... +R=..."), for
+// clients that read only that (PostGIS's spatial_ref_sys.proj4text): it
+// drops the names and authority codes the WKT keeps. Errors: those of
+// siteFrameWkt.
+Result<std::string> siteFrameProj4(const SiteAnchor& site);
+
 // Points between W (x, y metres) and one CRS, both ways. The other CRS's
 // coordinates come in its own axis order as its authority defines it
 // (EPSG:4326 and the IAU_2015 geographic CRSs: latitude, longitude; OGC:CRS84:
