@@ -9,6 +9,7 @@
 #include "heights.hpp"
 #include "migrations.hpp"
 #include "pg_schema.hpp"
+#include "site_srs.hpp"
 
 namespace ta::storage {
 namespace {
@@ -131,6 +132,33 @@ Status migrate(Database& db) {
   return tx.commit();
 }
 
+// The site row of `db`, or nullopt while none is set.
+Result<std::optional<SiteAnchor>> readSite(Database& db) {
+  TA_ASSIGN_OR_RETURN(
+      Query st,
+      db.prepare("SELECT name, body, latitude_deg, longitude_deg, height_m, crs FROM site"));
+  TA_ASSIGN_OR_RETURN(const bool row, st->step());
+  if (!row) return std::optional<SiteAnchor>();
+  SiteAnchor s;
+  s.name = st->columnText(0);
+  s.body = st->columnText(1);
+  s.latitude_deg = st->columnDouble(2);
+  s.longitude_deg = st->columnDouble(3);
+  s.height_m = st->columnDouble(4);
+  s.crs = st->columnText(5);
+  return std::optional<SiteAnchor>(std::move(s));
+}
+
+// publishSiteSrs for the site `db` holds, in a transaction of its own.
+Result<int> publishStoredSiteSrs(Database& db) {
+  Transaction tx(db, Transaction::kRowLocks);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_ASSIGN_OR_RETURN(const auto site, readSite(db));
+  TA_ASSIGN_OR_RETURN(const int srid, publishSiteSrs(db, site));
+  TA_RETURN_IF_ERROR(tx.commit());
+  return srid;
+}
+
 }  // namespace
 
 // ---- Connections -------------------------------------------------------------
@@ -233,6 +261,9 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
     // Submaps stored before schema/0012 (or whose fill was interrupted) get
     // their height grids now, once.
     TA_RETURN_IF_ERROR(fillHeights(*db));
+    // An atlas with a site whose spatial_ref_sys row is missing (copied in,
+    // upgraded, or the row deleted) gets it back.
+    if (impl->dialect == Dialect::kPostgres) TA_RETURN_IF_ERROR(publishStoredSiteSrs(*db));
     impl->writer = std::move(db);
     auto atlas = std::unique_ptr<Atlas>(new Atlas(std::move(impl)));
     // A new shipped default re-labels every submap, as `atlas train --db` does.
@@ -248,7 +279,11 @@ Status Atlas::setSite(const SiteAnchor& s) {
   // PROJ checks the CRS against the body before anything is written.
   TA_RETURN_IF_ERROR(geo::validateSite(s));
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
-  Transaction tx(*w.db, Transaction::kImmediate);
+  const bool pg = impl_->dialect == Dialect::kPostgres;
+  // On PostgreSQL the site's spatial_ref_sys row is written in the same
+  // transaction, behind its advisory lock, which READ COMMITTED lets every
+  // statement after it see past (site_srs.hpp).
+  Transaction tx(*w.db, pg ? Transaction::kRowLocks : Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
   TA_ASSIGN_OR_RETURN(
       Query st,
@@ -261,24 +296,19 @@ Status Atlas::setSite(const SiteAnchor& s) {
   st->bind(1, s.name).bind(2, s.body).bind(3, s.latitude_deg).bind(4, s.longitude_deg);
   st->bind(5, s.height_m).bind(6, s.crs).bind(7, nowMs());
   TA_RETURN_IF_ERROR(st->run());
+  if (pg) TA_RETURN_IF_ERROR(publishSiteSrs(*w.db, s));
   return tx.commit();
 }
 
 Result<std::optional<SiteAnchor>> Atlas::site() {
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
-  TA_ASSIGN_OR_RETURN(
-      Query st,
-      r.db().prepare("SELECT name, body, latitude_deg, longitude_deg, height_m, crs FROM site"));
-  TA_ASSIGN_OR_RETURN(const bool row, st->step());
-  if (!row) return std::optional<SiteAnchor>();
-  SiteAnchor s;
-  s.name = st->columnText(0);
-  s.body = st->columnText(1);
-  s.latitude_deg = st->columnDouble(2);
-  s.longitude_deg = st->columnDouble(3);
-  s.height_m = st->columnDouble(4);
-  s.crs = st->columnText(5);
-  return std::optional<SiteAnchor>(std::move(s));
+  return readSite(r.db());
+}
+
+Result<int> Atlas::publishSiteCrs() {
+  if (impl_->dialect != Dialect::kPostgres) return 0;
+  TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
+  return publishStoredSiteSrs(*w.db);
 }
 
 // ---- Tokens --------------------------------------------------------------------

@@ -406,10 +406,11 @@ TEST_CASE(
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
   }
   // Back to version 7 as it was: 0008's triggers and columns gone, and
-  // 0009's columns, 0010's table and setting, 0011's and 0012's tables and
-  // 0013's columns.
+  // 0009's columns, 0010's table and setting, 0011's and 0012's tables,
+  // 0013's columns and 0014's view.
   test::rawExec(
       path,
+      "DROP VIEW submap_footprints;"
       "ALTER TABLE scans DROP COLUMN claim_token;"
       "ALTER TABLE scans DROP COLUMN lease_expires_at_ms;"
       "DROP TABLE submap_heights; DROP TABLE rover_profiles;"

@@ -147,6 +147,8 @@ TEST_CASE("an atlas at every earlier schema version opens, is migrated, and keep
     // 0013: a claim's token and lease end on every scan row, NULL where
     // no claim holds one.
     CHECK_THAT(columnList(path, "scans"), Catch::EndsWith("claim_token, lease_expires_at_ms"));
+    // 0014: the GIS view, one row per submap.
+    CHECK(test::rawCount(path, "SELECT count(*) FROM submap_footprints") == (has_submaps ? 1 : 0));
     // 0010: no levels until `atlas levels set` asks for them.
     CHECK((*atlas)->levelMaxErrors().value().empty());
     // 0011: the shipped "default" profile, RoverProfile's defaults.

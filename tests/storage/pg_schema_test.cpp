@@ -325,6 +325,43 @@ TEST_CASE("the PostgreSQL schema has SQLite's tables, columns, keys and indexes,
   CHECK(a.size() > 100);  // the walk saw the schema, not an empty one
 }
 
+TEST_CASE("the views have the same columns, name for name and in order, on both backends") {
+  ta::test::TempDir dir;
+  auto lite =
+      sq::Database::open((dir.path() / "atlas.db").string(), sq::Database::Mode::kReadWriteCreate);
+  REQUIRE(lite.ok());
+  for (const auto& m : ta::storage::migrations()) REQUIRE((*lite)->exec(m.sql).ok());
+  auto db = openEmptyPg("view_twins");
+  INFO(mustMigrate(*db));
+  REQUIRE(pg::migrate(*db).ok());
+  // Views are not tables: the walk above leaves them out, this one takes
+  // only them. PostgreSQL's PostGIS brings views of its own.
+  const Lines pg_own = {"geography_columns", "geometry_columns", "raster_columns",
+                        "raster_overviews"};
+  std::map<std::string, std::string> a, b;
+  {
+    auto q = prepared(**lite,
+                      "SELECT m.name, (SELECT group_concat(c.name, ', ') FROM (SELECT name FROM "
+                      "pragma_table_info(m.name) ORDER BY cid) c) FROM sqlite_schema m WHERE "
+                      "m.type = 'view' ORDER BY m.name");
+    REQUIRE(
+        sq::forEachRow(q, [&](sq::Statement& st) { a[st.columnText(0)] = st.columnText(1); }).ok());
+  }
+  {
+    auto q = prepared(*db,
+                      "SELECT table_name::text, string_agg(column_name::text, ', ' ORDER BY "
+                      "ordinal_position) FROM information_schema.columns WHERE table_schema = "
+                      "current_schema() AND table_name IN (SELECT table_name FROM "
+                      "information_schema.views WHERE table_schema = current_schema()) GROUP BY "
+                      "table_name ORDER BY 1");
+    REQUIRE(pg::forEachRow(q, [&](auto& st) {
+              if (!pg_own.count(st.columnText(0))) b[st.columnText(0)] = st.columnText(1);
+            }).ok());
+  }
+  CHECK(a.count("submap_footprints") == 1);
+  CHECK(a == b);
+}
+
 TEST_CASE("PostgreSQL migrations run once, record their version and refuse a newer atlas") {
   auto db = openEmptyPg("migrations_once");
   auto before = pg::schemaVersion(*db);

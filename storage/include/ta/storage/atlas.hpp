@@ -410,12 +410,24 @@ class Atlas {
 
   // ---- Site, DEM, graph ----------------------------------------------------
 
-  // Sets (or replaces) the site anchor in one transaction. Errors: those of
-  // geo::validateSite (kInvalid at "site.<field>": a CRS PROJ does not know
-  // or of another body among them), before anything is written.
+  // Sets (or replaces) the site anchor in one transaction. On PostgreSQL the
+  // same transaction writes the site frame W's CRS into spatial_ref_sys and
+  // gives the submap_footprints view its SRID (publishSiteCrs). Errors: those
+  // of geo::validateSite (kInvalid at "site.<field>": a CRS PROJ does not
+  // know or of another body among them), before anything is written.
   Status setSite(const SiteAnchor& site);
   // The site anchor, or nullopt while none is set.
   Result<std::optional<SiteAnchor>> site();
+  // On PostgreSQL: makes sure spatial_ref_sys holds the stored site's W (an
+  // orthographic CRS about the anchor, PROJ's WKT and PROJ string) under an
+  // SRID of 900000-998999 derived from its WKT, and that submap_footprints'
+  // geometry carries it, so QGIS and GDAL draw the footprints in place.
+  // Returns the SRID: 0 while the atlas has no site, and always on SQLite
+  // (its view holds WKT text in W; there is no spatial_ref_sys). Every open
+  // for writing and setSite do this; a tool that writes the site table by
+  // other means (`atlas copy`) calls it after. Setting the same site again
+  // reuses its row. Errors: kUnsupported on a read-only atlas; the server's.
+  Result<int> publishSiteCrs();
 
   // Replaces the coarse DEM (validated first; kInvalid names the problem).
   Status importDem(const DemGrid& grid, const std::string& source);

@@ -1,0 +1,291 @@
+// submap_footprints (schema/0014, schema/pg/0014): the submaps as GIS
+// clients read them, and on PostgreSQL the site frame's spatial_ref_sys row
+// (storage/src/site_srs.hpp) whose SRID the view's geometry carries.
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "database.hpp"
+#include "site_srs.hpp"
+#include "storage/fixtures.hpp"
+#include "support/pg_cluster.hpp"
+#include "support/temp_dir.hpp"
+#include "ta/geo/site.hpp"
+#include "ta/meshing/statistics_fields.hpp"
+
+namespace {
+
+using ta::storage::Database;
+
+std::unique_ptr<Database> rawDb(const std::string& where) {
+  auto db = Database::open(where, Database::Mode::kReadWrite);
+  INFO((db.ok() ? std::string() : db.error().message()));
+  REQUIRE(db.ok());
+  return std::move(db).value();
+}
+
+ta::storage::Query prepared(Database& db, const std::string& sql) {
+  auto q = db.prepare(sql);
+  INFO(sql << ": " << (q.ok() ? std::string() : q.error().message()));
+  REQUIRE(q.ok());
+  return std::move(q).value();
+}
+
+std::int64_t countOf(Database& db, const std::string& sql) {
+  auto q = prepared(db, sql);
+  auto row = q->step();
+  INFO(sql << ": " << (row.ok() ? std::string() : row.error().message()));
+  REQUIRE(row.ok());
+  REQUIRE(*row);
+  return q->columnInt(0);
+}
+
+// The view's columns in order, each with its declared type as the dialect
+// names it (SQLite: the column's declared type, empty for an expression;
+// PostgreSQL: information_schema's data_type).
+std::vector<std::pair<std::string, std::string>> viewColumns(Database& db) {
+  const bool pg = db.dialect() == ta::storage::Dialect::kPostgres;
+  auto q = prepared(db, pg ? "SELECT column_name::text, data_type::text FROM "
+                             "information_schema.columns WHERE table_schema = current_schema() "
+                             "AND table_name = 'submap_footprints' ORDER BY ordinal_position"
+                           : "SELECT name, type FROM pragma_table_info('submap_footprints') "
+                             "ORDER BY cid");
+  std::vector<std::pair<std::string, std::string>> out;
+  REQUIRE(ta::storage::forEachRow(q, [&](ta::storage::Statement& st) {
+            out.emplace_back(st.columnText(0), st.columnText(1));
+          }).ok());
+  return out;
+}
+
+// The numbers of a WKT text, in order.
+std::vector<double> wktNumbers(const std::string& wkt) {
+  std::vector<double> out;
+  const char* p = wkt.c_str();
+  while (*p != '\0') {
+    if ((*p >= '0' && *p <= '9') || *p == '-' || *p == '.') {
+      char* end = nullptr;
+      out.push_back(std::strtod(p, &end));
+      p = end;
+    } else {
+      ++p;
+    }
+  }
+  return out;
+}
+
+ta::geo::SiteAnchor marsSite(double latitude_deg = -4.59, double longitude_deg = 137.44) {
+  ta::geo::SiteAnchor s;
+  s.name = "Gale";
+  s.body = "Mars";
+  s.latitude_deg = latitude_deg;
+  s.longitude_deg = longitude_deg;
+  s.height_m = -4500;
+  s.crs = "IAU_2015:49900";
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "submap_footprints lists every submap with each statistic as a typed column, its class and "
+    "its footprint",
+    "[backends]") {
+  ta::test::TempDir dir;
+  const std::string where = ta::test::atlasWhere((dir.path() / "a.db").string());
+  auto atlas = ta::storage::Atlas::open(where);
+  REQUIRE(atlas.ok());
+  const auto a = ta::test::addSquare(**atlas, 1, ta::test::poseAt(3.25, -4.5), 2.0);
+  const auto b = ta::test::addSquare(**atlas, 2, ta::test::poseAt(10.1, 7.3, 0.5, 0.4), 1.5);
+  auto db = rawDb(where);
+  const bool pg = db->dialect() == ta::storage::Dialect::kPostgres;
+
+  CHECK(countOf(*db, "SELECT count(*) FROM submap_footprints") == 2);
+  const auto columns = viewColumns(*db);
+  std::map<std::string, std::string> type_of(columns.begin(), columns.end());
+  // Every scalar statistic, by the one table of their names: a statistic
+  // added to kStatisticFields without its column in both views fails here.
+  for (const auto& field : ta::meshing::kStatisticFields) {
+    const std::string name(field.name);
+    INFO("statistic " << name);
+    REQUIRE(type_of.count(name) == 1);
+    CHECK(type_of[name] == (pg ? "double precision" : "REAL"));
+  }
+  for (const char* name : {"input_points", "retained_points", "vertices_full", "triangles_full",
+                           "vertices", "triangles", "version", "captured_at_ms"}) {
+    INFO(name);
+    CHECK(type_of[name] == (pg ? "bigint" : "INTEGER"));
+  }
+  CHECK(type_of["class"] == (pg ? "text" : "TEXT"));
+  CHECK(type_of["captured_at"] == (pg ? "timestamp with time zone" : ""));
+  CHECK(type_of["footprint"] == (pg ? "USER-DEFINED" : ""));
+  CHECK(columns.front().first == "id");
+  CHECK(columns.back().first == "footprint");
+
+  for (const auto& record : {a, b}) {
+    INFO("submap " << record.id.value);
+    for (const auto& field : ta::meshing::kStatisticFields) {
+      auto q = prepared(
+          *db, "SELECT " + std::string(field.name) + " FROM submap_footprints WHERE id = ?");
+      q->bind(1, record.id.value);
+      REQUIRE(*q->step());
+      CHECK(q->columnDouble(0) == record.statistics.*field.member);
+    }
+    auto q = prepared(*db, std::string("SELECT scan_id, rover_id, version, triangles, ") +
+                               (pg ? "ST_AsText(footprint), ST_SRID(footprint)" : "footprint, 0") +
+                               " FROM submap_footprints WHERE id = ?");
+    q->bind(1, record.id.value);
+    REQUIRE(*q->step());
+    CHECK(q->columnText(0) == record.scan_id.str());
+    CHECK(q->columnText(1) == record.rover_id);
+    CHECK(q->columnInt(2) == record.version);
+    CHECK(q->columnInt(3) == static_cast<std::int64_t>(record.counts.triangles));
+    // The W box's rectangle, in ST_MakeEnvelope's ring order; SRID 0 without a site.
+    const auto& box = record.box_w;
+    const double x0 = box.min_m.x(), y0 = box.min_m.y(), x1 = box.max_m.x(), y1 = box.max_m.y();
+    const std::vector<double> ring = {x0, y0, x0, y1, x1, y1, x1, y0, x0, y0};
+    const std::string wkt = q->columnText(4);
+    CHECK_THAT(wkt, Catch::StartsWith("POLYGON(("));
+    const auto numbers = wktNumbers(wkt);
+    REQUIRE(numbers.size() == ring.size());
+    for (std::size_t i = 0; i < ring.size(); ++i) CHECK(numbers[i] == Approx(ring[i]).margin(1e-9));
+    CHECK(q->columnInt(5) == 0);
+  }
+  // SQLite's WKT gives back every double exactly.
+  if (!pg) {
+    auto q = prepared(*db, "SELECT footprint FROM submap_footprints WHERE id = ?");
+    q->bind(1, b.id.value);
+    REQUIRE(*q->step());
+    CHECK(wktNumbers(q->columnText(0)).front() == b.box_w.min_m.x());
+  }
+  // No spatial_ref_sys on SQLite: the view stays in W.
+  if (!pg) CHECK((*atlas)->publishSiteCrs().value() == 0);
+}
+
+#ifdef TA_TESTS_WITH_PG
+TEST_CASE(
+    "on PostgreSQL setting the site writes one spatial_ref_sys row of 900000-998999 from PROJ's "
+    "WKT, and submap_footprints carries its SRID") {
+  const std::string url = ta::test::sharedPgCluster().createDatabase("site_srs");
+  auto atlas = ta::storage::Atlas::open(url);
+  REQUIRE(atlas.ok());
+  ta::test::addSquare(**atlas, 1, ta::test::poseAt(1, 2));
+  auto db = rawDb(url);
+  const auto view_srid = [&] {
+    return countOf(*db,
+                   "SELECT srid FROM geometry_columns WHERE f_table_schema = current_schema() "
+                   "AND f_table_name = 'submap_footprints' AND f_geometry_column = 'footprint'");
+  };
+  const auto ours = [&] {
+    // PostGIS ships rows of its own in the range (900913): ours name W.
+    return countOf(*db,
+                   "SELECT count(*) FROM spatial_ref_sys WHERE srid BETWEEN 900000 AND 998999 AND "
+                   "srtext LIKE '%site frame W%'");
+  };
+  // No site: SRID 0, no row.
+  CHECK(view_srid() == 0);
+  CHECK((*atlas)->publishSiteCrs().value() == 0);
+  CHECK(ours() == 0);
+
+  const auto site = marsSite();
+  REQUIRE((*atlas)->setSite(site).ok());
+  const std::int64_t srid = view_srid();
+  CHECK(srid >= ta::storage::kSiteSridFirst);
+  CHECK(srid <= ta::storage::kSiteSridLast);
+  const std::string wkt = ta::geo::siteFrameWkt1(site).value();
+  CHECK(srid == ta::storage::preferredSiteSrid(wkt));
+  {
+    auto q = prepared(*db,
+                      "SELECT srtext, proj4text, auth_name IS NULL FROM spatial_ref_sys "
+                      "WHERE srid = ?");
+    q->bind(1, srid);
+    REQUIRE(*q->step());
+    CHECK(q->columnText(0) == wkt);
+    CHECK_THAT(q->columnText(0), Catch::Contains("Orthographic"));
+    CHECK_THAT(q->columnText(1), Catch::Contains("+proj=ortho") &&
+                                     Catch::Contains("+lat_0=-4.59") &&
+                                     Catch::Contains("+lon_0=137.44"));
+    CHECK(q->columnInt(2) == 1);
+  }
+  CHECK(countOf(*db, "SELECT count(*) FROM submap_footprints WHERE ST_SRID(footprint) = " +
+                         std::to_string(srid)) == 1);
+
+  // The same site again, and a reopen: the same row, no other.
+  REQUIRE((*atlas)->setSite(site).ok());
+  CHECK(view_srid() == srid);
+  CHECK(ours() == 1);
+  atlas->reset();
+  atlas = ta::storage::Atlas::open(url);
+  REQUIRE(atlas.ok());
+  CHECK((*atlas)->publishSiteCrs().value() == srid);
+  CHECK(ours() == 1);
+
+  // An atlas whose row went missing (copied in, restored without it) gets it
+  // back at the next open, as does a view left at SRID 0.
+  atlas->reset();
+  REQUIRE(db->exec("DELETE FROM spatial_ref_sys WHERE srid = " + std::to_string(srid)).ok());
+  REQUIRE(db->exec("SELECT ta_submap_footprints_srid(0)").ok());
+  CHECK(view_srid() == 0);
+  atlas = ta::storage::Atlas::open(url);
+  REQUIRE(atlas.ok());
+  CHECK(view_srid() == srid);
+  CHECK(ours() == 1);
+
+  // Another site: another row and the view follows; the first row stays.
+  const auto moved = marsSite(-4.6, 137.5);
+  REQUIRE((*atlas)->setSite(moved).ok());
+  const std::int64_t moved_srid = view_srid();
+  CHECK(moved_srid != srid);
+  CHECK(moved_srid == (*atlas)->publishSiteCrs().value());
+  CHECK(ours() == 2);
+
+  // A row of another definition at the preferred SRID is stepped past, untouched.
+  const auto third = marsSite(10, 20);
+  const int preferred = ta::storage::preferredSiteSrid(ta::geo::siteFrameWkt1(third).value());
+  REQUIRE(db->exec("INSERT INTO spatial_ref_sys (srid, auth_name, srtext) VALUES (" +
+                   std::to_string(preferred) +
+                   ", 'someone', 'LOCAL_CS[\"other\"]') ON CONFLICT "
+                   "DO NOTHING")
+              .ok());
+  REQUIRE((*atlas)->setSite(third).ok());
+  const std::int64_t third_srid = view_srid();
+  CHECK(third_srid ==
+        (preferred == ta::storage::kSiteSridLast ? ta::storage::kSiteSridFirst : preferred + 1));
+  CHECK(countOf(*db, "SELECT count(*) FROM spatial_ref_sys WHERE srid = " +
+                         std::to_string(preferred) + " AND auth_name = 'someone'") == 1);
+}
+
+TEST_CASE(
+    "on PostgreSQL an Earth site's spatial_ref_sys row takes PostGIS's W origin to the anchor") {
+  const std::string url = ta::test::sharedPgCluster().createDatabase("site_srs_earth");
+  auto atlas = ta::storage::Atlas::open(url);
+  REQUIRE(atlas.ok());
+  ta::geo::SiteAnchor yard;
+  yard.name = "CSA yard";
+  yard.body = "Earth";
+  yard.latitude_deg = 45.5186;
+  yard.longitude_deg = -73.3936;
+  yard.height_m = 30;
+  yard.crs = "EPSG:4326";
+  REQUIRE((*atlas)->setSite(yard).ok());
+  const int srid = (*atlas)->publishSiteCrs().value();
+  auto db = rawDb(url);
+  // 100 m east and 50 m north of the anchor, through ST_Transform (PostGIS
+  // reads srtext with PROJ), against geo's own transform.
+  auto q =
+      prepared(*db,
+               "SELECT ST_X(p), ST_Y(p) FROM (SELECT ST_Transform(ST_SetSRID(ST_MakePoint(100, "
+               "50), CAST(? AS integer)), 4326) AS p) t");
+  q->bind(1, std::int64_t{srid});
+  auto row = q->step();
+  INFO((row.ok() ? std::string() : row.error().message()));
+  REQUIRE(row.ok());
+  REQUIRE(*row);
+  auto transform = ta::geo::SiteTransform::create(yard, "EPSG:4326", "site");
+  REQUIRE(transform.ok());
+  const auto lat_lon = transform->fromSite({100, 50}, "site").value();
+  CHECK(q->columnDouble(0) == Approx(lat_lon.y()).margin(1e-9));  // longitude
+  CHECK(q->columnDouble(1) == Approx(lat_lon.x()).margin(1e-9));  // latitude
+}
+#endif
