@@ -188,6 +188,14 @@ target_link_libraries(tools_tests PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(tools_tests PRIVATE TA_NODE_PATH="${TA_NODE}" TA_JS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/js"
                                                TA_GDALINFO_PATH="${TA_GDALINFO}"
                                                TA_GDAL_TRANSLATE_PATH="${TA_GDAL_TRANSLATE}")
+# The PostgreSQL atlas read by GDAL's PG: driver as QGIS reads it
+# (tools/pg_gis_test.cpp): ogrinfo, ogr2ogr, and curl for atlasd's answer.
+find_program(TA_OGR2OGR ogr2ogr REQUIRED)
+find_program(TA_CURL curl REQUIRED)
+target_sources(tools_tests PRIVATE tools/pg_gis_test.cpp)
+target_compile_definitions(tools_tests PRIVATE TA_OGRINFO_PATH="${TA_OGRINFO}"
+                                               TA_OGR2OGR_PATH="${TA_OGR2OGR}"
+                                               TA_CURL_PATH="${TA_CURL}")
 target_sources(meshing_tests PRIVATE meshing/merge_test.cpp)
 
 # The web viewer end to end: a live atlasd with a simulated campaign, the page

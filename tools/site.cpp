@@ -70,6 +70,10 @@ int runSiteSet(const SiteSetOptions& o) {
   if (!atlas.ok()) return reportError(atlas.error());
   if (auto st = (*atlas)->setSite(*site); !st.ok()) return reportError(asFlag(st.error()));
   printSite(*site);
+  // On PostgreSQL, where GIS clients find W (0 on SQLite: nothing to show).
+  auto srid = (*atlas)->publishSiteCrs();
+  if (!srid.ok()) return reportError(srid.error());
+  if (*srid != 0) std::printf("srid: %d (spatial_ref_sys, the view submap_footprints)\n", *srid);
   return 0;
 }
 
