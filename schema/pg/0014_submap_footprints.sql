@@ -16,21 +16,46 @@
 -- ta_submap_footprints_srid below for each new SRID: that function holds
 -- the view's DDL, and the program only calls it.
 --
--- A later migration that drops or retypes a submaps column named here drops
--- the view first and remakes it (through a new version of the function).
+-- A GIS client filters the view by its footprint (QGIS sends footprint &&
+-- its map's box at every pan), which footprint_w's GiST index cannot answer
+-- under another SRID: with a site, an expression index of the view's very
+-- expression, submaps_footprint_site, does (at 20,000 submaps a box query
+-- takes 0.35 ms with it and 15 ms without), remade with the view. Without a
+-- site the view's footprint is footprint_w itself and its index serves.
+--
+-- Remaking the view keeps the grants made on it. An object of someone
+-- else's that depends on the view makes the remaking (a site change) fail,
+-- naming it. A later migration that drops or retypes a submaps column named
+-- here drops the view first and remakes it (through a new version of the
+-- function).
 CREATE FUNCTION ta_submap_footprints_srid(new_srid integer) RETURNS void
 LANGUAGE plpgsql AS $fn$
+DECLARE
+  geom text := CASE WHEN new_srid = 0 THEN 'footprint_w'
+                    ELSE format('ST_SetSRID(footprint_w, %1$s)::geometry(Polygon, %1$s)',
+                                new_srid) END;
+  acl aclitem[];
+  g record;
 BEGIN
   IF new_srid <> 0 AND (new_srid < 900000 OR new_srid > 998999) THEN
     RAISE EXCEPTION 'submap_footprints: SRID % is outside 0 and 900000-998999', new_srid;
   END IF;
   -- Nothing to do when the view already carries it (every open asks).
-  IF EXISTS (SELECT 1 FROM geometry_columns g WHERE g.f_table_schema = current_schema()
-             AND g.f_table_name = 'submap_footprints' AND g.f_geometry_column = 'footprint'
-             AND g.srid = new_srid) THEN
+  IF EXISTS (SELECT 1 FROM geometry_columns c WHERE c.f_table_schema = current_schema()
+             AND c.f_table_name = 'submap_footprints' AND c.f_geometry_column = 'footprint'
+             AND c.srid = new_srid)
+     AND (new_srid = 0) = (to_regclass('submaps_footprint_site') IS NULL) THEN
     RETURN;
   END IF;
-  DROP VIEW IF EXISTS submap_footprints;
+  SELECT relacl INTO acl FROM pg_class WHERE oid = to_regclass('submap_footprints');
+  -- (IF EXISTS would send a NOTICE where they do not.)
+  IF to_regclass('submap_footprints') IS NOT NULL THEN DROP VIEW submap_footprints; END IF;
+  IF to_regclass('submaps_footprint_site') IS NOT NULL THEN
+    DROP INDEX submaps_footprint_site;
+  END IF;
+  IF new_srid <> 0 THEN
+    EXECUTE format('CREATE INDEX submaps_footprint_site ON submaps USING gist ((%s))', geom);
+  END IF;
   EXECUTE format($view$
     CREATE VIEW submap_footprints AS SELECT
       s.id,
@@ -71,8 +96,15 @@ BEGIN
       s.p_hill,
       s.p_obstacles,
       s.class_model_version,
-      ST_SetSRID(s.footprint_w, %1$s)::geometry(Polygon, %1$s) AS footprint
-    FROM submaps s$view$, new_srid);
+      %s AS footprint
+    FROM submaps s$view$, geom);
+  FOR g IN SELECT a.grantee, a.privilege_type, a.is_grantable FROM aclexplode(acl) a
+           WHERE a.grantee <> a.grantor LOOP
+    EXECUTE format('GRANT %s ON submap_footprints TO %s%s', g.privilege_type,
+                   CASE WHEN g.grantee = 0 THEN 'PUBLIC'
+                        ELSE quote_ident(pg_get_userbyid(g.grantee)) END,
+                   CASE WHEN g.is_grantable THEN ' WITH GRANT OPTION' ELSE '' END);
+  END LOOP;
   -- The columns' comments, for QGIS's and psql's \d+ (SQLite's file has them inline).
   COMMENT ON VIEW submap_footprints IS
     'One row per submap for GIS clients: identity, statistics, class and footprint '

@@ -232,13 +232,37 @@ TEST_CASE(
   CHECK(view_srid() == srid);
   CHECK(ours() == 1);
 
-  // Another site: another row and the view follows; the first row stays.
+  // A box query on the view (what QGIS sends at every pan) has an index.
+  const auto plan = [&](std::int64_t in_srid) {
+    auto q = prepared(*db,
+                      "EXPLAIN SELECT id FROM submap_footprints WHERE footprint && "
+                      "ST_MakeEnvelope(0, 0, 5, 5, " +
+                          std::to_string(in_srid) + ")");
+    std::string text;
+    REQUIRE(ta::storage::forEachRow(q, [&](ta::storage::Statement& st) {
+              text += st.columnText(0) + "\n";
+            }).ok());
+    return text;
+  };
+  REQUIRE(db->exec("SET enable_seqscan = off").ok());
+  CHECK_THAT(plan(srid), Catch::Contains("submaps_footprint_site"));
+
+  // Another site: another row and the view follows, keeping the grants made
+  // on it; the first row stays.
+  REQUIRE(db->exec("DO $$ BEGIN CREATE ROLE ta_gis_reader; EXCEPTION WHEN duplicate_object THEN "
+                   "NULL; END $$")
+              .ok());
+  REQUIRE(db->exec("GRANT SELECT ON submap_footprints TO ta_gis_reader").ok());
   const auto moved = marsSite(-4.6, 137.5);
   REQUIRE((*atlas)->setSite(moved).ok());
   const std::int64_t moved_srid = view_srid();
   CHECK(moved_srid != srid);
   CHECK(moved_srid == (*atlas)->publishSiteCrs().value());
   CHECK(ours() == 2);
+  CHECK(countOf(*db,
+                "SELECT CAST(has_table_privilege('ta_gis_reader', 'submap_footprints', "
+                "'SELECT') AS integer)") == 1);
+  CHECK_THAT(plan(moved_srid), Catch::Contains("submaps_footprint_site"));
 
   // A row of another definition at the preferred SRID is stepped past, untouched.
   const auto third = marsSite(10, 20);
