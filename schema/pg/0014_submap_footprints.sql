@@ -19,9 +19,9 @@
 -- A GIS client filters the view by its footprint (QGIS sends footprint &&
 -- its map's box at every pan), which footprint_w's GiST index cannot answer
 -- under another SRID: with a site, an expression index of the view's very
--- expression, submaps_footprint_site, does (at 20,000 submaps a box query
--- takes 0.35 ms with it and 15 ms without), remade with the view. Without a
--- site the view's footprint is footprint_w itself and its index serves.
+-- expression, submaps_footprint_site, does (a box query then reads the
+-- index, not every row), remade with the view. Without a site the view's
+-- footprint is footprint_w itself and its index serves.
 --
 -- Remaking the view keeps the grants made on it. An object of someone
 -- else's that depends on the view makes the remaking (a site change) fail,

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "database.hpp"
@@ -278,6 +279,39 @@ TEST_CASE(
         (preferred == ta::storage::kSiteSridLast ? ta::storage::kSiteSridFirst : preferred + 1));
   CHECK(countOf(*db, "SELECT count(*) FROM spatial_ref_sys WHERE srid = " +
                          std::to_string(preferred) + " AND auth_name = 'someone'") == 1);
+}
+
+TEST_CASE(
+    "on PostgreSQL several processes opening an atlas whose site lacks its spatial_ref_sys row "
+    "write it once") {
+  const std::string url = ta::test::sharedPgCluster().createDatabase("site_srs_race");
+  {
+    auto atlas = ta::storage::Atlas::open(url);
+    REQUIRE(atlas.ok());
+    REQUIRE((*atlas)->setSite(marsSite()).ok());
+  }
+  auto db = rawDb(url);
+  const std::string wkt = ta::geo::siteFrameWkt1(marsSite()).value();
+  const int srid = ta::storage::preferredSiteSrid(wkt);
+  // As an `atlas copy` into a new database leaves it: the site row, no SRS row.
+  REQUIRE(db->exec("DELETE FROM spatial_ref_sys WHERE srid = " + std::to_string(srid)).ok());
+  REQUIRE(db->exec("SELECT ta_submap_footprints_srid(0)").ok());
+  std::vector<std::string> outcomes(3);
+  {
+    std::vector<std::thread> threads;
+    for (std::size_t k = 0; k < outcomes.size(); ++k) {
+      threads.emplace_back([&, k] {
+        auto atlas = ta::storage::Atlas::open(url);
+        outcomes[k] = atlas.ok() ? std::to_string((*atlas)->publishSiteCrs().value())
+                                 : atlas.error().message();
+      });
+    }
+    for (auto& t : threads) t.join();
+  }
+  const std::string want = std::to_string(srid);
+  CHECK(outcomes == std::vector<std::string>{want, want, want});
+  CHECK(countOf(*db, "SELECT count(*) FROM spatial_ref_sys WHERE srtext LIKE '%site frame W%'") ==
+        1);
 }
 
 TEST_CASE(
