@@ -16,6 +16,7 @@
 #include "support/atlasd_process.hpp"
 #include "support/pg_cluster.hpp"
 #include "support/temp_dir.hpp"
+#include "support/tokens.hpp"
 #include "ta/meshing/statistics_fields.hpp"
 #include "ta/sim/campaign.hpp"
 #include "tools/run_atlas.hpp"
@@ -80,7 +81,7 @@ std::int64_t sqlCount(const std::string& pg, const std::string& sql) {
 
 TEST_CASE(
     "GDAL reads submap_footprints from a PostgreSQL atlas: the count, the statistics as typed "
-    "fields, the site's orthographic CRS and the API's footprints") {
+    "fields, the site's orthographic CRS and the API's footprints; PUT /v1/site moves the CRS") {
   ta::test::TempDir dir;
   const std::string url = ta::test::sharedPgCluster().createDatabase("gis_footprints");
   const std::string pg = gdalPgName(url);
@@ -155,5 +156,18 @@ TEST_CASE(
       CHECK(b[i].second == Approx(a[i].second).margin(1e-9));
     }
   }
+
+  // PUT /v1/site moves the site: the view's SRS follows, a second row beside the first.
+  const std::string admin = ta::test::addToken(url, "gis-admin", ta::storage::Role::kAdmin);
+  run(TA_CURL_PATH, {"-sf", "--noproxy", "*", "-X", "PUT", "-H", "Authorization: Bearer " + admin,
+                     "-H", "Content-Type: application/json", "-d",
+                     R"({"name": "Gale", "body": "Mars", "latitude_deg": -5.25, )"
+                     R"("longitude_deg": 137.75, "height_m": -4400})",
+                     "http://127.0.0.1:" + std::to_string(server.port()) + "/v1/site"});
+  const auto moved = run(TA_OGRINFO_PATH, {"-ro", "-so", pg, "submap_footprints"});
+  INFO(moved.output);
+  CHECK_THAT(moved.output, Catch::Contains("PARAMETER[\"Latitude of natural origin\",-5.25"));
+  CHECK_THAT(moved.output, Catch::Contains("PARAMETER[\"Longitude of natural origin\",137.75"));
+  CHECK(sqlCount(pg, in_range) == 2);
   CHECK(server.stop() == 0);
 }
