@@ -262,8 +262,11 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
     // their height grids now, once.
     TA_RETURN_IF_ERROR(fillHeights(*db));
     // An atlas with a site whose spatial_ref_sys row is missing (copied in,
-    // upgraded, or the row deleted) gets it back.
-    if (impl->dialect == Dialect::kPostgres) TA_RETURN_IF_ERROR(publishStoredSiteSrs(*db));
+    // upgraded, or the row deleted) gets it back. Best effort: a role that
+    // may not write spatial_ref_sys still opens its atlas (GIS clients then
+    // see the footprints as the view last had them; setSite and
+    // publishSiteCrs report why).
+    if (impl->dialect == Dialect::kPostgres) static_cast<void>(publishStoredSiteSrs(*db));
     impl->writer = std::move(db);
     auto atlas = std::unique_ptr<Atlas>(new Atlas(std::move(impl)));
     // A new shipped default re-labels every submap, as `atlas train --db` does.

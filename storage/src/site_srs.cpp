@@ -56,7 +56,15 @@ Result<int> publishSiteSrs(Database& db, const std::optional<geo::SiteAnchor>& s
       TA_ASSIGN_OR_RETURN(Query insert, db.prepare("INSERT INTO spatial_ref_sys (srid, srtext, "
                                                    "proj4text) VALUES (?, ?, ?)"));
       insert->bind(1, std::int64_t{candidate}).bind(2, wkt).bind(3, proj4);
-      TA_RETURN_IF_ERROR(insert->run());
+      if (auto st = insert->run(); !st.ok()) {
+        // PostGIS grants only SELECT on spatial_ref_sys to everyone.
+        if (st.error().detail.find("SQLSTATE 42501") == std::string::npos) return st.error();
+        return Error::io("spatial_ref_sys",
+                         "the atlas's database role may not add the site frame's CRS to "
+                         "spatial_ref_sys (GRANT INSERT ON spatial_ref_sys TO it, or set the site "
+                         "as a role that may): " +
+                             st.error().detail);
+      }
       srid = candidate;
     }
     if (srid == 0) {

@@ -31,8 +31,11 @@ int preferredSiteSrid(std::string_view wkt);
 // COMMITTED one: kRowLocks): takes the transaction-scoped advisory lock that
 // every writer of these rows takes, finds or writes the row of `site`'s W
 // (none without a site) and gives submap_footprints its SRID. Returns it (0
-// without a site). Errors: those of geo::siteFrameWkt1; kInternal when the
-// WKT exceeds srtext's 2048 characters or the range is full; the server's.
+// without a site). Errors: those of geo::siteFrameWkt1; kIo naming the
+// GRANT to make when the role may not insert into spatial_ref_sys (PostGIS
+// grants only SELECT); kInternal when the WKT exceeds srtext's 2048
+// characters or the range is full; the server's (a dependent object of
+// someone else's on the view).
 Result<int> publishSiteSrs(Database& db, const std::optional<geo::SiteAnchor>& site);
 
 }  // namespace ta::storage

@@ -315,6 +315,39 @@ TEST_CASE(
 }
 
 TEST_CASE(
+    "on PostgreSQL a role that may not write spatial_ref_sys opens its atlas, and setting the site "
+    "fails naming the grant, changing nothing") {
+  const std::string url = ta::test::sharedPgCluster().createDatabase("site_srs_plain");
+  const auto at = url.find("postgres@/");
+  REQUIRE(at != std::string::npos);
+  const std::string dbname = url.substr(at + 10, url.find('?') - at - 10);
+  auto admin = rawDb(url);
+  REQUIRE(admin
+              ->exec("DO $$ BEGIN CREATE ROLE ta_plain LOGIN; EXCEPTION WHEN duplicate_object "
+                     "THEN NULL; END $$; ALTER DATABASE " +
+                     dbname + " OWNER TO ta_plain")
+              .ok());
+  std::string plain_url = url;
+  plain_url.replace(at, 8, "ta_plain");
+  auto atlas = ta::storage::Atlas::open(plain_url);
+  INFO((atlas.ok() ? std::string() : atlas.error().message()));
+  REQUIRE(atlas.ok());
+  const auto refused = (*atlas)->setSite(marsSite());
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().code == ta::ErrorCode::kIo);
+  CHECK(refused.error().where == "spatial_ref_sys");
+  CHECK_THAT(refused.error().detail, Catch::Contains("GRANT INSERT ON spatial_ref_sys"));
+  CHECK_FALSE((*atlas)->site().value().has_value());
+  // Reopening still works, and once granted the site is set.
+  atlas->reset();
+  atlas = ta::storage::Atlas::open(plain_url);
+  REQUIRE(atlas.ok());
+  REQUIRE(admin->exec("GRANT INSERT ON spatial_ref_sys TO ta_plain").ok());
+  REQUIRE((*atlas)->setSite(marsSite()).ok());
+  CHECK((*atlas)->publishSiteCrs().value() >= ta::storage::kSiteSridFirst);
+}
+
+TEST_CASE(
     "on PostgreSQL an Earth site's spatial_ref_sys row takes PostGIS's W origin to the anchor") {
   const std::string url = ta::test::sharedPgCluster().createDatabase("site_srs_earth");
   auto atlas = ta::storage::Atlas::open(url);

@@ -414,7 +414,8 @@ class Atlas {
   // same transaction writes the site frame W's CRS into spatial_ref_sys and
   // gives the submap_footprints view its SRID (publishSiteCrs). Errors: those
   // of geo::validateSite (kInvalid at "site.<field>": a CRS PROJ does not
-  // know or of another body among them), before anything is written.
+  // know or of another body among them), before anything is written; on
+  // PostgreSQL those of publishSiteCrs, with nothing changed.
   Status setSite(const SiteAnchor& site);
   // The site anchor, or nullopt while none is set.
   Result<std::optional<SiteAnchor>> site();
@@ -426,7 +427,10 @@ class Atlas {
   // (its view holds WKT text in W; there is no spatial_ref_sys). Every open
   // for writing and setSite do this; a tool that writes the site table by
   // other means (`atlas copy`) calls it after. Setting the same site again
-  // reuses its row. Errors: kUnsupported on a read-only atlas; the server's.
+  // reuses its row. Errors: kUnsupported on a read-only atlas; kIo naming
+  // the GRANT to make when the database role may not insert into
+  // spatial_ref_sys (setSite then changes nothing; an open goes on without
+  // it); the server's.
   Result<int> publishSiteCrs();
 
   // Replaces the coarse DEM (validated first; kInvalid names the problem).
