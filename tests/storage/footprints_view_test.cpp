@@ -315,6 +315,31 @@ TEST_CASE(
 }
 
 TEST_CASE(
+    "on PostgreSQL an atlas with a site upgraded to version 14 gets its view with the site's "
+    "SRID") {
+  const std::string url = ta::test::sharedPgCluster().createDatabase("site_srs_upgrade");
+  {
+    auto atlas = ta::storage::Atlas::open(url);
+    REQUIRE(atlas.ok());
+    ta::test::addSquare(**atlas, 1, ta::test::poseAt(1, 2));
+    REQUIRE((*atlas)->setSite(marsSite()).ok());
+  }
+  auto db = rawDb(url);
+  // Back to version 13 as it was: no view, no function, no row of W.
+  REQUIRE(db->exec("DROP VIEW submap_footprints; DROP INDEX submaps_footprint_site; "
+                   "DROP FUNCTION ta_submap_footprints_srid(integer); DELETE FROM "
+                   "spatial_ref_sys WHERE srtext LIKE '%site frame W%'; UPDATE atlas_info SET "
+                   "value = '13' WHERE key = 'schema_version'")
+              .ok());
+  auto atlas = ta::storage::Atlas::open(url);
+  REQUIRE(atlas.ok());
+  CHECK((*atlas)->schemaVersion().value() == ta::storage::Atlas::latestSchemaVersion());
+  const int srid = ta::storage::preferredSiteSrid(ta::geo::siteFrameWkt1(marsSite()).value());
+  CHECK(countOf(*db, "SELECT count(*) FROM submap_footprints WHERE ST_SRID(footprint) = " +
+                         std::to_string(srid)) == 1);
+}
+
+TEST_CASE(
     "on PostgreSQL a role that may not write spatial_ref_sys opens its atlas, and setting the site "
     "fails naming the grant, changing nothing") {
   const std::string url = ta::test::sharedPgCluster().createDatabase("site_srs_plain");
