@@ -9,8 +9,9 @@
 -- site's orthographic frame), the same column name and the same polygon:
 -- a reader that parses WKT gets the same shape from either backend.
 -- tests/storage/footprints_view_test.cpp fails when a statistic is missing.
--- A later migration that drops or retypes a column named here drops and
--- remakes the view first.
+-- A later migration that changes the view (a new statistic's column, or a
+-- column named here dropped or retyped) drops it and creates it anew, here
+-- and in the PostgreSQL twin (which says how there).
 CREATE VIEW submap_footprints AS SELECT
   s.id,                                       -- SubmapId
   lower(substr(hex(s.scan_id), 1, 8) || '-' || substr(hex(s.scan_id), 9, 4) || '-' ||

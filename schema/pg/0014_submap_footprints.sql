@@ -25,9 +25,14 @@
 --
 -- Remaking the view keeps the grants made on it. An object of someone
 -- else's that depends on the view makes the remaking (a site change) fail,
--- naming it. A later migration that drops or retypes a submaps column named
--- here drops the view first and remakes it (through a new version of the
--- function).
+-- naming it.
+--
+-- A later migration that changes the view (a new statistic's column, or a
+-- submaps column named here dropped or retyped) replaces this function
+-- (CREATE OR REPLACE FUNCTION, the new column list), then in one DO block
+-- reads the view's SRID from geometry_columns, drops the view and calls the
+-- function with that SRID (0 where there was none); the function remakes
+-- whatever is missing.
 CREATE FUNCTION ta_submap_footprints_srid(new_srid integer) RETURNS void
 LANGUAGE plpgsql AS $fn$
 DECLARE

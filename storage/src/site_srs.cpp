@@ -1,5 +1,6 @@
 #include "site_srs.hpp"
 
+#include <cstdint>
 #include <string>
 
 #include "hash.hpp"
@@ -34,9 +35,10 @@ Result<int> publishSiteSrs(Database& db, const std::optional<geo::SiteAnchor>& s
     TA_ASSIGN_OR_RETURN(const std::string wkt, geo::siteFrameWkt1(*site));
     TA_ASSIGN_OR_RETURN(const std::string proj4, geo::siteFrameProj4(*site));
     if (wkt.size() > kMaxSrsText || proj4.size() > kMaxSrsText) {
-      return Error::internal("spatial_ref_sys", "the site frame's WKT has " +
-                                                    std::to_string(wkt.size()) +
-                                                    " characters, more than srtext's 2048");
+      return Error::internal("spatial_ref_sys",
+                             "the site frame's WKT (" + std::to_string(wkt.size()) +
+                                 " characters) or PROJ string (" + std::to_string(proj4.size()) +
+                                 ") is longer than spatial_ref_sys holds (2048)");
     }
     TA_ASSIGN_OR_RETURN(Query find,
                         db.prepare("SELECT srtext FROM spatial_ref_sys WHERE srid = ?"));
