@@ -15,6 +15,7 @@
 // row each).
 
 #include <optional>
+#include <string_view>
 
 #include "database.hpp"
 #include "ta/geo/site.hpp"

@@ -3,8 +3,10 @@
 // gdal-bin), its statistics as typed fields and its footprints in the
 // site's own CRS (the spatial_ref_sys row `atlas site set` writes), equal
 // to atlasd's OGC API footprints.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -81,7 +83,8 @@ std::int64_t sqlCount(const std::string& pg, const std::string& sql) {
 
 TEST_CASE(
     "GDAL reads submap_footprints from a PostgreSQL atlas: the count, the statistics as typed "
-    "fields, the site's orthographic CRS and the API's footprints; PUT /v1/site moves the CRS") {
+    "fields, the site's orthographic CRS and the API's footprints, and PUT /v1/site moves the "
+    "CRS") {
   ta::test::TempDir dir;
   const std::string url = ta::test::sharedPgCluster().createDatabase("gis_footprints");
   const std::string pg = gdalPgName(url);
