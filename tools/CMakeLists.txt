@@ -7,6 +7,7 @@ add_executable(atlas
   ingest.cpp
   worker.cpp
   check.cpp
+  copy.cpp
   dem.cpp
   info.cpp
   site.cpp

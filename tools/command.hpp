@@ -42,6 +42,8 @@ void addIngestCommand(CLI::App& root, CommandRunner& runner);
 // `atlas worker --db ATLAS`: meshes the queue beside atlasd (tools/worker.cpp).
 void addWorkerCommand(CLI::App& root, CommandRunner& runner);
 void addCheckCommand(CLI::App& root, CommandRunner& runner);
+// `atlas copy --from ATLAS --to ATLAS` (tools/copy.cpp).
+void addCopyCommand(CLI::App& root, CommandRunner& runner);
 void addDemCommand(CLI::App& root, CommandRunner& runner);
 void addInfoCommand(CLI::App& root, CommandRunner& runner);  // tools/info.cpp
 // `atlas site set|show --db ATLAS` (tools/site.cpp).

@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   ta::tools::addWorkerCommand(app, runner);
   ta::tools::addPushCommand(app, runner);
   ta::tools::addCheckCommand(app, runner);
+  ta::tools::addCopyCommand(app, runner);
   ta::tools::addDemCommand(app, runner);
   ta::tools::addInfoCommand(app, runner);
   ta::tools::addSiteCommand(app, runner);

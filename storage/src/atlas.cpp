@@ -250,18 +250,22 @@ Status Atlas::setSite(const SiteAnchor& s) {
   TA_ASSIGN_OR_RETURN(auto w, impl_->writerLock());
   Transaction tx(*w.db, Transaction::kImmediate);
   TA_RETURN_IF_ERROR(tx.begun());
+  TA_RETURN_IF_ERROR(writeSite(*w.db, s, nowMs()));
+  return tx.commit();
+}
+
+Status writeSite(Database& db, const SiteAnchor& s, std::int64_t updated_at_ms) {
   TA_ASSIGN_OR_RETURN(
       Query st,
-      w.db->prepare("INSERT INTO site (id, name, body, latitude_deg, longitude_deg, "
-                    "height_m, crs, updated_at_ms) VALUES (1, ?, ?, ?, ?, ?, ?, ?) "
-                    "ON CONFLICT (id) DO UPDATE SET name = excluded.name, body = excluded.body, "
-                    "latitude_deg = excluded.latitude_deg, longitude_deg = "
-                    "excluded.longitude_deg, height_m = excluded.height_m, crs = excluded.crs, "
-                    "updated_at_ms = excluded.updated_at_ms"));
+      db.prepare("INSERT INTO site (id, name, body, latitude_deg, longitude_deg, "
+                 "height_m, crs, updated_at_ms) VALUES (1, ?, ?, ?, ?, ?, ?, ?) "
+                 "ON CONFLICT (id) DO UPDATE SET name = excluded.name, body = excluded.body, "
+                 "latitude_deg = excluded.latitude_deg, longitude_deg = "
+                 "excluded.longitude_deg, height_m = excluded.height_m, crs = excluded.crs, "
+                 "updated_at_ms = excluded.updated_at_ms"));
   st->bind(1, s.name).bind(2, s.body).bind(3, s.latitude_deg).bind(4, s.longitude_deg);
-  st->bind(5, s.height_m).bind(6, s.crs).bind(7, nowMs());
-  TA_RETURN_IF_ERROR(st->run());
-  return tx.commit();
+  st->bind(5, s.height_m).bind(6, s.crs).bind(7, updated_at_ms);
+  return st->run();
 }
 
 Result<std::optional<SiteAnchor>> Atlas::site() {

@@ -150,6 +150,15 @@ struct Atlas::Impl {
   Result<Writer> writerLock();
 };
 
+// What Atlas::check does (check.cpp), on `db` inside a transaction the
+// caller holds: `atlas copy` checks the copy before it commits it.
+Result<CheckReport> checkAtlasIn(Database& db, const CheckProgress& progress);
+
+// Writes the site row as Atlas::setSite does, with its time: `atlas copy`
+// writes a copied site through it, so that whatever a site brings with it on
+// a backend comes along.
+Status writeSite(Database& db, const SiteAnchor& site, std::int64_t updated_at_ms);
+
 // Shared row readers and writers (submaps.cpp).
 // The columns submapFromRow reads, in order ("s." is the submaps table), and
 // how many: a query may select more after them.

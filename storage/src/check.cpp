@@ -61,11 +61,14 @@ std::string histogramProblem(const meshing::SlopeHistogram& h, std::optional<std
 }  // namespace
 
 Result<CheckReport> Atlas::check(const CheckProgress& progress) {
-  CheckReport report;
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
-  Database& db = r.db();
-  Transaction tx(db, Transaction::kDeferred);
+  Transaction tx(r.db(), Transaction::kDeferred);
   TA_RETURN_IF_ERROR(tx.begun());
+  return checkAtlasIn(r.db(), progress);
+}
+
+Result<CheckReport> checkAtlasIn(Database& db, const CheckProgress& progress) {
+  CheckReport report;
   auto issue = [&](std::string where, std::string detail) {
     report.issues.push_back({std::move(where), std::move(detail)});
   };
