@@ -38,7 +38,9 @@ int runCopy(const CopyOptions& o) {
       });
   progress.reset();
   if (!report.ok()) return reportError(report.error());
-  for (const auto& t : report->tables) std::printf("%-16s %zu rows\n", t.table.c_str(), t.rows);
+  for (const auto& t : report->tables) {
+    std::printf("%-16s %zu row%s\n", t.table.c_str(), t.rows, t.rows == 1 ? "" : "s");
+  }
   std::printf(
       "%s: copied (%zu rows, %.1f MB); check ok (%zu submaps, %zu raw scans, %zu DEM tiles, %zu "
       "one-way only); digest equal to the source's\n",

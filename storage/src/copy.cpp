@@ -424,11 +424,8 @@ void removeSqliteFile(const std::string& path) {
 }
 
 // The copy proper, into an empty atlas at `to`.
-Result<CopyReport> copyInto(const std::string& from, const std::string& to,
-                            const CopyProgress& progress) {
-  auto source = Atlas::open(from, {.create = false, .read_only = true});
-  if (!source.ok()) return atEnd("from", source.error());
-  auto read = AtlasAccess::impl(**source).reader();
+Result<CopyReport> copyInto(Atlas& source, const std::string& to, const CopyProgress& progress) {
+  auto read = AtlasAccess::impl(source).reader();
   if (!read.ok()) return atEnd("from", read.error());
   Database& src = read->db();
   auto dest = Atlas::open(to, {.create = false});
@@ -560,8 +557,11 @@ Result<CopyReport> copyAtlas(const std::string& from, const std::string& to,
   if (!isPostgresUrl(from) && !std::filesystem::is_regular_file(from, ec)) {
     return Error::notFound("from", "no atlas file '" + from + "'");
   }
+  // The source first: a bad source leaves the destination alone.
+  auto source = Atlas::open(from, {.create = false, .read_only = true});
+  if (!source.ok()) return atEnd("from", source.error());
   TA_ASSIGN_OR_RETURN(const bool created, prepareDestination(to));
-  auto copied = copyInto(from, to, progress);
+  auto copied = copyInto(**source, to, progress);
   if (!copied.ok() && created) removeSqliteFile(to);
   return copied;
 }
