@@ -162,6 +162,7 @@ ta_add_test_binary(tools_tests
           tools/compact_cli_test.cpp tools/compact_crash_test.cpp tools/report_test.cpp
           tools/svg_plot_test.cpp tools/readers_cli_test.cpp tools/bag_cli_test.cpp
           tools/push_cli_test.cpp tools/campaign_formats_test.cpp tools/pg_atlasd_test.cpp
+          tools/copy_cli_test.cpp
           support/pg_cluster.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
   LIBS ta_storage ta_sim SQLite::SQLite3 zstd::libzstd_shared Threads::Threads
        OpenSSL::SSL OpenSSL::Crypto PkgConfig::LIBPQ)
