@@ -413,3 +413,21 @@ TEST_CASE("a damaged source is not copied: its checksum comes along and the copy
   REQUIRE_FALSE(storage::copyAtlas(source_path, url).ok());
   CHECK(everySubmap(*mustOpen(url)).empty());
 }
+
+TEST_CASE("a value the destination cannot hold as it is fails the digest, naming its table") {
+  // PostgreSQL keeps a NaN in a double column; SQLite stores it as NULL.
+  const std::string url = test::sharedPgCluster().createDatabase("copy_nan");
+  {
+    auto source = mustOpen(url);
+    test::addSquare(*source, 1, test::poseAt(0, 0));
+  }
+  REQUIRE(rawOpen(url)->exec("UPDATE submaps SET p_flat = 'NaN'").ok());
+  test::TempDir dir;
+  const std::string dest = (dir.path() / "dest.db").string();
+  auto refused = storage::copyAtlas(url, dest);
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().code == ErrorCode::kCorrupt);
+  CHECK(refused.error().where == "submaps");
+  CHECK(refused.error().detail == "the copy's rows differ from the source's; nothing was copied");
+  CHECK_FALSE(std::filesystem::exists(dest));
+}
