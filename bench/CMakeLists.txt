@@ -65,3 +65,11 @@ target_include_directories(traverse_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 # and warm, and route latency (p50, p99) on the 91-scan demo atlas.
 add_executable(route_bench route_bench.cpp)
 target_link_libraries(route_bench PRIVATE ta_storage ta_sim ta_warnings)
+
+# `atlas copy` both ways between SQLite and PostgreSQL, against a plain file
+# copy and `atlas check` of the same atlas; a throwaway cluster of its own
+# (the tests' helper, support/pg_cluster.hpp).
+add_executable(copy_bench copy_bench.cpp ${PROJECT_SOURCE_DIR}/tests/support/pg_cluster.cpp)
+target_link_libraries(copy_bench PRIVATE ta_storage ta_sim PkgConfig::LIBPQ Threads::Threads ta_warnings)
+target_include_directories(copy_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_compile_definitions(copy_bench PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BINARY_DIR}/pg_templates")
