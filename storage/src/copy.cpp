@@ -385,9 +385,11 @@ bool sameSqliteFile(const std::string& a, const std::string& b) {
 Result<bool> prepareDestination(const std::string& to) {
   const bool pg = isPostgresUrl(to);
   std::error_code ec;
+  // A file of no bytes is new unless a write-ahead log holds its pages.
   const bool new_file =
       !pg && (!std::filesystem::exists(to, ec) || (std::filesystem::is_regular_file(to, ec) &&
-                                                   std::filesystem::file_size(to, ec) == 0));
+                                                   std::filesystem::file_size(to, ec) == 0 &&
+                                                   !std::filesystem::exists(to + "-wal", ec)));
   if (!new_file) {
     if (!pg && !std::filesystem::is_regular_file(to, ec)) {
       return Error::invalid("to", "'" + to + "' is not a file");

@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <filesystem>
+#include <random>
 #include <string>
 
 #include "storage/fixtures.hpp"
@@ -65,4 +66,59 @@ TEST_CASE(
   const auto usage = runAtlas({"copy", "--from", file}, 120s);
   CHECK(usage.exit_code == 2);
   CHECK_THAT(usage.output, Catch::Contains("--to"));
+}
+
+TEST_CASE(
+    "an atlas copy killed with SIGKILL at random moments leaves the destination empty or whole, "
+    "and a retried copy completes it") {
+  ta::test::TempDir dir;
+  const std::string file = (dir.path() / "a.db").string();
+  constexpr std::size_t kSubmaps = 16;
+  {
+    auto atlas = ta::storage::Atlas::open(file);
+    REQUIRE(atlas.ok());
+    for (std::size_t i = 0; i < kSubmaps; ++i) {
+      ta::test::addSquare(**atlas, i + 1, ta::test::poseAt(3.0 * static_cast<double>(i), 0));
+    }
+  }
+  std::mt19937 rng(20261225);
+  // Early kills land in the open and the migration of the destination,
+  // later ones mid-copy or in the check before the commit.
+  std::uniform_int_distribution<int> delay_ms(5, 400);
+  for (const bool to_pg : {false, true}) {
+    int kills = 0;
+    for (int round = 0; round < 6; ++round) {
+      const std::string to =
+          to_pg ? ta::test::sharedPgCluster().createDatabase("copy_kill_" + std::to_string(round))
+                : (dir.path() / ("b" + std::to_string(round) + ".db")).string();
+      INFO(to);
+      for (int attempt = 0;; ++attempt) {
+        const auto run = runAtlas({"copy", "--from", file, "--to", to},
+                                  std::chrono::milliseconds(attempt < 3 ? delay_ms(rng) : 120'000));
+        INFO("attempt " << attempt << ": " << run.output);
+        if (run.killed) ++kills;
+        // Absent, or an atlas that passes its check holding none or all.
+        if (!to_pg && !std::filesystem::exists(to)) continue;
+        auto atlas = ta::storage::Atlas::open(to, {.create = false, .read_only = true});
+        if (!atlas.ok()) {
+          // Killed before the new atlas's first commit (its schema): the
+          // database is as it was, or the file holds nothing.
+          CHECK(run.killed);
+          continue;
+        }
+        REQUIRE(atlas.ok());
+        auto check = (*atlas)->check();
+        REQUIRE(check.ok());
+        CHECK(check->ok());
+        const auto summary = (*atlas)->summary();
+        REQUIRE(summary.ok());
+        // Whole (a kill after the commit, too) ends the round.
+        if (summary->submaps == kSubmaps) break;
+        CHECK(run.exit_code != 0);
+        CHECK(summary->submaps == 0);
+        REQUIRE(attempt < 4);
+      }
+    }
+    CHECK(kills > 0);
+  }
 }
