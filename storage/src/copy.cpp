@@ -245,8 +245,31 @@ Status copyTableRows(Database& src, Database& dst, const CopySpec& spec,
     names.push_back(c.name);
     marks.push_back("?");
   }
-  TA_ASSIGN_OR_RETURN(Query read, src.prepare("SELECT " + joinedList(reads) + " FROM " +
-                                              spec.table + " ORDER BY " + spec.key));
+  // Read in pages in key order, each from where the last ended: a
+  // PostgreSQL result is held whole in memory, and a table of raw scans
+  // may be many times its size.
+  std::vector<std::string> keys;
+  for (std::size_t at = 0, comma; at < std::strlen(spec.key); at = comma + 2) {
+    comma = std::string_view(spec.key).find(", ", at);
+    if (comma == std::string_view::npos) comma = std::strlen(spec.key);
+    keys.emplace_back(std::string_view(spec.key).substr(at, comma - at));
+  }
+  std::vector<int> key_columns;
+  std::vector<std::string> key_marks;
+  for (const auto& k : keys) {
+    const auto it = std::find_if(columns.begin(), columns.end(),
+                                 [&](const CopyColumn& c) { return c.name == k; });
+    if (it == columns.end()) return Error::internal(spec.table, "no key column " + k);
+    key_columns.push_back(static_cast<int>(it - columns.begin()));
+    key_marks.push_back("?" + std::to_string(key_marks.size() + 1));
+  }
+  const std::size_t page_rows = spec.large.empty() ? 1024 : 16;
+  const std::string select = "SELECT " + joinedList(reads) + " FROM " + spec.table;
+  const std::string order =
+      " ORDER BY " + std::string(spec.key) + " LIMIT " + std::to_string(page_rows);
+  const std::string first_page = select + order;
+  const std::string next_page =
+      select + " WHERE (" + spec.key + ") > (" + joinedList(key_marks) + ")" + order;
   TA_ASSIGN_OR_RETURN(Query insert,
                       dst.prepare("INSERT INTO " + std::string(spec.table) + " (" +
                                   joinedList(names) + ") VALUES (" + joinedList(marks) + ")"));
@@ -300,7 +323,14 @@ Status copyTableRows(Database& src, Database& dst, const CopySpec& spec,
   };
   Sha256 h;
   std::size_t rows = 0;
-  const Status walked = forEachRow(read, [&](Statement& row) -> Status {
+  // The last row's key, for the next page.
+  struct KeyValue {
+    std::int64_t i = 0;
+    double d = 0;
+    std::string t;
+  };
+  std::vector<KeyValue> last(key_columns.size());
+  auto copyRow = [&](Statement& row) -> Status {
     insert->reset();
     for (std::size_t i = 0; i < columns.size(); ++i) {
       const int at = static_cast<int>(i);
@@ -318,12 +348,40 @@ Status copyTableRows(Database& src, Database& dst, const CopySpec& spec,
                 columns[static_cast<std::size_t>(key_at)].kind);
       TA_RETURN_IF_ERROR((*restamp)->run());
     }
+    for (std::size_t k = 0; k < key_columns.size(); ++k) {
+      const int at = key_columns[k];
+      last[k] = {row.columnInt(at), row.columnDouble(at), row.columnText(at)};
+    }
     digest.rows.push_back(h.finish());
     ++rows;
     row_done();
     return {};
-  });
-  if (!walked.ok()) return Error{walked.error().code, spec.table, walked.error().message()};
+  };
+  for (bool first = true;; first = false) {
+    auto read = src.prepare(first ? first_page : next_page);
+    if (!read.ok()) return Error{read.error().code, spec.table, read.error().message()};
+    if (!first) {
+      for (std::size_t k = 0; k < key_columns.size(); ++k) {
+        const int p = static_cast<int>(k + 1);
+        switch (columns[static_cast<std::size_t>(key_columns[k])].kind) {
+          case ValueKind::kInteger:
+            (*read)->bind(p, last[k].i);
+            break;
+          case ValueKind::kReal:
+            (*read)->bind(p, last[k].d);
+            break;
+          case ValueKind::kText:
+          case ValueKind::kBlob:
+            (*read)->bind(p, std::string_view(last[k].t));
+            break;
+        }
+      }
+    }
+    const std::size_t before = rows;
+    const Status walked = forEachRow(*read, copyRow);
+    if (!walked.ok()) return Error{walked.error().code, spec.table, walked.error().message()};
+    if (rows - before < page_rows) break;
+  }
   digest.seal();
   report.tables.push_back({spec.table, rows});
   report.rows += rows;
@@ -395,7 +453,12 @@ Result<bool> prepareDestination(const std::string& to) {
       return Error::invalid("to", "'" + to + "' is not a file");
     }
     // Look first (read-only on SQLite): a destination in use is not migrated.
-    auto db = Database::open(to, pg ? Database::Mode::kReadWrite : Database::Mode::kReadOnly);
+    // A rollback journal beside a SQLite file is a first transaction that was
+    // killed (before the atlas's WAL mode): only a writer can roll it back,
+    // which restores the file as it was before.
+    const bool hot_journal = !pg && std::filesystem::exists(to + "-journal", ec);
+    auto db = Database::open(
+        to, pg || hot_journal ? Database::Mode::kReadWrite : Database::Mode::kReadOnly);
     if (!db.ok()) return atEnd("to", db.error());
     auto tables = copyableTablesIn(**db);
     if (!tables.ok()) return atEnd("to", tables.error());

@@ -73,7 +73,7 @@ TEST_CASE(
     "and a retried copy completes it") {
   ta::test::TempDir dir;
   const std::string file = (dir.path() / "a.db").string();
-  constexpr std::size_t kSubmaps = 16;
+  constexpr std::size_t kSubmaps = 20;  // more than a page of blobs (copy.cpp)
   {
     auto atlas = ta::storage::Atlas::open(file);
     REQUIRE(atlas.ok());
@@ -93,6 +93,7 @@ TEST_CASE(
                 : (dir.path() / ("b" + std::to_string(round) + ".db")).string();
       INFO(to);
       for (int attempt = 0;; ++attempt) {
+        REQUIRE(attempt < 5);
         const auto run = runAtlas({"copy", "--from", file, "--to", to},
                                   std::chrono::milliseconds(attempt < 3 ? delay_ms(rng) : 120'000));
         INFO("attempt " << attempt << ": " << run.output);
@@ -116,7 +117,6 @@ TEST_CASE(
         if (summary->submaps == kSubmaps) break;
         CHECK(run.exit_code != 0);
         CHECK(summary->submaps == 0);
-        REQUIRE(attempt < 4);
       }
     }
     CHECK(kills > 0);
