@@ -628,6 +628,11 @@ Result<CopyReport> copyAtlas(const std::string& from, const std::string& to,
   TA_ASSIGN_OR_RETURN(const bool created, prepareDestination(to));
   auto copied = copyInto(**source, to, progress);
   if (!copied.ok() && created) removeSqliteFile(to);
+  // Opened once more for writing, as atlasd would: an open completes what a
+  // backend keeps beside the atlas's tables and writes at open when it is
+  // missing (on PostgreSQL, the site's spatial_ref_sys row). Best effort:
+  // the copy is committed and checked; the next open does the same.
+  if (copied.ok() && isPostgresUrl(to)) static_cast<void>(Atlas::open(to));
   return copied;
 }
 

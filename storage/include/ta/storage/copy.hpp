@@ -62,7 +62,9 @@ using CopyProgress =
 // on its own), which a retried copy accepts, and a SQLite file this call
 // created is removed again when it fails. The destination's id counters
 // continue after the copied ids (PostgreSQL's identity sequences are moved
-// past them; SQLite's next rowid follows the largest).
+// past them; SQLite's next rowid follows the largest). A PostgreSQL copy is
+// then opened once for writing, as atlasd would open it, so that what an open
+// writes beside the tables (the site's spatial_ref_sys row) is there.
 //
 // Errors: kNotFound when `from` is a path with no file; kInvalid when `from`
 // and `to` are the same; kConflict ("to") naming the table of a destination
