@@ -269,12 +269,13 @@ TEST_CASE("copy knows every table of the schema, each after the tables it refers
 }
 
 TEST_CASE(
-    "an atlas copied SQLite to PostgreSQL to SQLite answers every query as its source, and the "
-    "copies go on from its ids") {
+    "an atlas copied SQLite to PostgreSQL to PostgreSQL to SQLite answers every query as its "
+    "source, and the copies go on from its ids") {
   test::TempDir dir;
   const std::string source_path = (dir.path() / "source.db").string();
   const std::string back_path = (dir.path() / "back.db").string();
   const std::string url = test::sharedPgCluster().createDatabase("copy_round_trip");
+  const std::string url2 = test::sharedPgCluster().createDatabase("copy_round_trip_2");
   {
     auto source = mustOpen(source_path);
     buildAtlas(*source);
@@ -293,12 +294,14 @@ TEST_CASE(
   CHECK(rows_of(*there, "submap_heights") == 3);
   CHECK(rows_of(*there, "scans") == 5);
   CHECK(rows_of(*there, "rover_profiles") == 2);
-  auto back = copyOrSay(url, back_path);
+  // PostgreSQL to PostgreSQL, then home.
+  REQUIRE(copyOrSay(url, url2).ok());
+  auto back = copyOrSay(url2, back_path);
   REQUIRE(back.ok());
   CHECK(back->rows == there->rows);
 
   auto source = mustOpen(source_path);
-  for (const std::string& where : {url, back_path}) {
+  for (const std::string& where : {url, url2, back_path}) {
     INFO(where);
     auto copied = mustOpen(where);
     requireSameAnswers(*source, *copied);
