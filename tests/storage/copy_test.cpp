@@ -417,6 +417,30 @@ TEST_CASE("a damaged source is not copied: its checksum comes along and the copy
   CHECK(everySubmap(*mustOpen(url)).empty());
 }
 
+TEST_CASE(
+    "a row whose small blobs fail their checksum is copied with its stored checksum, which the "
+    "copy's check refuses") {
+  test::TempDir dir;
+  const std::string source_path = (dir.path() / "source.db").string();
+  SubmapId id;
+  {
+    auto source = mustOpen(source_path);
+    test::addSquare(*source, 1, test::poseAt(0, 0));
+    id = test::addSquare(*source, 2, test::poseAt(5, 0)).id;
+  }
+  // The insert trigger would give the copy a checksum of the damage.
+  test::flipBlobByte(source_path, "submaps", "slope_counts", id.value, 0);
+  for (const std::string& to : {(dir.path() / "dest.db").string(),
+                                test::sharedPgCluster().createDatabase("copy_restamped")}) {
+    INFO(to);
+    auto refused = storage::copyAtlas(source_path, to);
+    REQUIRE_FALSE(refused.ok());
+    CHECK(refused.error().code == ErrorCode::kCorrupt);
+    CHECK(refused.error().where == "to");
+    CHECK(refused.error().detail.find("submap " + std::to_string(id.value)) != std::string::npos);
+  }
+}
+
 TEST_CASE("a value the destination cannot hold as it is fails the digest, naming its table") {
   // PostgreSQL keeps a NaN in a double column; SQLite stores it as NULL.
   const std::string url = test::sharedPgCluster().createDatabase("copy_nan");
