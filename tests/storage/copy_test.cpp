@@ -10,6 +10,7 @@
 
 #include "database.hpp"
 #include "fixtures.hpp"
+#include "site_srs.hpp"
 #include "support/pg_cluster.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/storage/ingest.hpp"
@@ -284,6 +285,9 @@ TEST_CASE(
   REQUIRE(there.ok());
   CHECK(there->check.ok());
   CHECK(there->check.submaps_checked == 3);
+  // The site frame's spatial_ref_sys row came with the site, and the
+  // submap_footprints view carries its SRID.
+  CHECK(mustOpen(url)->publishSiteCrs().value() >= storage::kSiteSridFirst);
   const auto rows_of = [](const storage::CopyReport& r, const std::string& table) {
     for (const auto& t : r.tables)
       if (t.table == table) return t.rows;
