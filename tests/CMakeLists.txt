@@ -162,9 +162,10 @@ ta_add_test_binary(tools_tests
           tools/compact_cli_test.cpp tools/compact_crash_test.cpp tools/report_test.cpp
           tools/svg_plot_test.cpp tools/readers_cli_test.cpp tools/bag_cli_test.cpp
           tools/push_cli_test.cpp tools/campaign_formats_test.cpp tools/pg_atlasd_test.cpp
-          support/pg_cluster.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
+          tools/pg_multiprocess_test.cpp
+          support/pg_cluster.cpp support/http_client.cpp ${PROJECT_SOURCE_DIR}/tools/svg_plot.cpp
   LIBS ta_storage ta_sim SQLite::SQLite3 zstd::libzstd_shared Threads::Threads
-       OpenSSL::SSL OpenSSL::Crypto PkgConfig::LIBPQ)
+       OpenSSL::SSL OpenSSL::Crypto PkgConfig::LIBPQ Boost::system)
 target_compile_definitions(tools_tests PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BINARY_DIR}/pg_templates"
                                                TA_TESTS_WITH_PG)
 # push_cli_test runs atlas push against a live atlasd behind a proxy of its own.

@@ -6,16 +6,15 @@
 
 #include <catch2/catch.hpp>
 #include <chrono>
-#include <condition_variable>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "storage/fixtures.hpp"
+#include "support/atlas_worker_process.hpp"
 #include "support/atlasd_process.hpp"
 #include "support/child_process.hpp"
 #include "support/http_client.hpp"
@@ -33,74 +32,7 @@ using namespace std::chrono_literals;
 using ta::test::awaitScan;
 using ta::test::kAtlasd;
 using ta::test::pushScan;
-const std::string kAtlas = TA_ATLAS_PATH;
-
-// An `atlas worker` whose log lines (stdout and stderr) a thread collects as
-// they come, for the test to wait on.
-class Worker {
- public:
-  Worker(const std::string& db, const std::vector<std::string>& extra = {})
-      : child_(kAtlas, args(db, extra), {ta::test::ChildStderr::kWithStdout, ""}), reader_([this] {
-          char buf[1024];
-          while (std::fgets(buf, sizeof buf, child_.out())) {
-            std::lock_guard lock(mu_);
-            lines_.emplace_back(buf);
-            cv_.notify_all();
-          }
-        }) {}
-  ~Worker() {
-    child_.stop(SIGKILL);
-    reader_.join();
-  }
-
-  // The first line containing `text`, waiting up to `timeout`; empty if none came.
-  std::string waitFor(const std::string& text, std::chrono::seconds timeout = 120s) {
-    std::unique_lock lock(mu_);
-    std::string found;
-    cv_.wait_for(lock, timeout, [&] {
-      for (const auto& l : lines_) {
-        if (l.find(text) != std::string::npos) {
-          found = l;
-          return true;
-        }
-      }
-      return false;
-    });
-    return found;
-  }
-  std::string log() {
-    std::lock_guard lock(mu_);
-    std::string all;
-    for (const auto& l : lines_) all += l;
-    return all;
-  }
-  // Scan ids of its "stored scan=ID" lines.
-  std::vector<std::string> stored() {
-    std::lock_guard lock(mu_);
-    std::vector<std::string> ids;
-    for (const auto& l : lines_) {
-      const auto at = l.find(" stored scan=");
-      if (at != std::string::npos) ids.push_back(l.substr(at + 13, 36));
-    }
-    return ids;
-  }
-  int stop(int sig) { return child_.stop(sig, 120s); }
-
- private:
-  static std::vector<std::string> args(const std::string& db,
-                                       const std::vector<std::string>& extra) {
-    std::vector<std::string> a = {
-        "worker",      "--db",           db, "--threads", "1", "--lease-s", "2",
-        "--no-levels", "--max-attempts", "5"};
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  }
-  ta::test::ChildProcess child_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::vector<std::string> lines_;
-  std::thread reader_;
-};
+using Worker = ta::test::AtlasWorkerProcess;
 
 }  // namespace
 
