@@ -65,3 +65,18 @@ target_include_directories(traverse_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 # and warm, and route latency (p50, p99) on the 91-scan demo atlas.
 add_executable(route_bench route_bench.cpp)
 target_link_libraries(route_bench PRIVATE ta_storage ta_sim ta_warnings)
+
+# The atlas on PostgreSQL (issue 24), each against SQLite in the same run, on
+# a throwaway cluster the program starts itself (the tests' helper,
+# tests/support/pg_cluster.cpp, its template kept in the build tree as the
+# tests keep theirs): ingest throughput of 1, 2 and 4 `atlas worker`
+# processes, and region-query latency at 10k and 100k submaps.
+foreach(bench worker_bench backends_bench)
+  add_executable(${bench} ${bench}.cpp ${PROJECT_SOURCE_DIR}/tests/support/pg_cluster.cpp)
+  target_link_libraries(${bench} PRIVATE ta_storage ta_sim PkgConfig::LIBPQ Threads::Threads
+                                         ta_warnings)
+  target_include_directories(${bench} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_compile_definitions(${bench} PRIVATE TA_PG_TEMPLATE_ROOT="${CMAKE_BINARY_DIR}/pg_templates")
+endforeach()
+target_compile_definitions(worker_bench PRIVATE TA_ATLAS_PATH="$<TARGET_FILE:atlas>")
+add_dependencies(worker_bench atlas)

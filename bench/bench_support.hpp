@@ -1,10 +1,14 @@
 #pragma once
 // What the benchmarks share: a clock, an exit on the first error naming the
-// benchmark, quantiles, and the simulated demo campaign ingested into an
-// atlas file through the real ingest (as `atlas ingest` would store it).
+// benchmark, quantiles, the simulated demo campaign ingested into an atlas
+// file through the real ingest (as `atlas ingest` would store it), and the
+// region-query benchmarks' atlas of many small submaps.
 
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -13,6 +17,7 @@
 #include <vector>
 
 #include "ta/core/result.hpp"
+#include "ta/meshing/pipeline.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/lidar.hpp"
 #include "ta/sim/site.hpp"
@@ -73,6 +78,55 @@ inline void ingestCampaign(storage::Atlas& atlas, const sim::Site& site,
     const auto out = must(storage::processNextScan(atlas, {}));
     if (!out || !out->submap) fail("scan " + std::to_string(i) + " not stored");
   }
+}
+
+// The scan id of the region atlases' submap n.
+inline ScanId boxScanId(std::uint64_t n) {
+  std::array<std::uint8_t, 16> b{};
+  for (int i = 0; i < 8; ++i) b[15 - i] = static_cast<std::uint8_t>(n >> (8 * i));
+  b[0] = 0xbe;
+  b[6] = 0x40;
+  b[8] = 0x80;
+  return ScanId(b);
+}
+
+// A submap the size of a real one's box (a 12 m square ahead of the sensor,
+// rising by relief_m across it), at a pose: queued as a tiny scan, stored
+// with one two-triangle meshed scan. Region queries read rows and the index,
+// never blobs, so the mesh size does not matter to them. Real boxes differ
+// in height and relief; boxes all in one plane would degrade the R*Tree (its
+// split heuristics compare volumes, all zero then), which no atlas of real
+// terrain does.
+inline void addBoxSubmap(storage::Atlas& atlas, std::uint64_t n, double x, double y, double yaw,
+                         double z = 0.5, double relief_m = 1.0) {
+  Scan scan;
+  scan.meta.scan_id = boxScanId(n);
+  scan.meta.rover_id = "rover-" + std::to_string(n % 3);
+  scan.meta.captured_at_ms = 1'800'000'000'000 + static_cast<std::int64_t>(n) * 180'000;
+  scan.meta.T_WS.translation_m = {x, y, z};
+  scan.meta.T_WS.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+  scan.cloud.points_s = {{2, 0, -0.5f}, {2, 1, -0.5f}, {3, 0, -0.5f}};
+  must(atlas.enqueueScan(scan, scan.meta.captured_at_ms));
+  meshing::MeshedScan m;
+  const float top = static_cast<float>(relief_m - 0.5);
+  m.mesh.vertices_s = {{2, -6, -0.5f}, {14, -6, top}, {14, 6, top}, {2, 6, -0.5f}};
+  m.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  m.full_resolution = m.mesh;
+  m.statistics.slope_histogram.counts.assign(18, 0);
+  m.statistics.slope_histogram.area_fraction.assign(18, 0.0);
+  m.statistics.slope_histogram_full = m.statistics.slope_histogram;
+  storage::SubmapSource src;
+  src.meta = scan.meta;
+  src.input_points = 3;
+  src.decimation.reserved_error_m = 0.0015;
+  src.software = benchName();
+  must(atlas.storeSubmap(src, m));
+}
+
+// Constant density: about one submap per 100 m^2, like a rover scanning
+// every few metres, over a square of side sqrt(100 n) m from the origin.
+inline double regionSide(std::size_t n) {
+  return std::sqrt(static_cast<double>(n) * 100.0);
 }
 
 }  // namespace ta::bench

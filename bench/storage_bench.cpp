@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench_support.hpp"
 #include "ta/formats/ply.hpp"
 #include "ta/sim/campaign.hpp"
 #include "ta/sim/site.hpp"
@@ -28,6 +29,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
+using ta::bench::addBoxSubmap;
+using ta::bench::regionSide;
 
 double secondsSince(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
@@ -44,57 +47,9 @@ T must(ta::Result<T> r) {
   return std::move(r).value();
 }
 
-ta::ScanId idOf(std::uint64_t n) {
-  std::array<std::uint8_t, 16> b{};
-  for (int i = 0; i < 8; ++i) b[15 - i] = static_cast<std::uint8_t>(n >> (8 * i));
-  b[0] = 0xbe;
-  b[6] = 0x40;
-  b[8] = 0x80;
-  return ta::ScanId(b);
-}
-
-// A submap the size of a real one's box (a 12 m square ahead of the sensor,
-// rising by relief_m across it), at a pose: queued as a tiny scan, stored
-// with a two-triangle mesh. Region queries read rows and the index, never
-// blobs, so the mesh size does not matter to them. Real boxes differ in
-// height and relief; boxes all in one plane would degrade the R*Tree (its
-// split heuristics compare volumes, all zero then), which no atlas of real
-// terrain does.
-void addSubmap(ta::storage::Atlas& atlas, std::uint64_t n, double x, double y, double yaw,
-               double z = 0.5, double relief_m = 1.0) {
-  ta::Scan scan;
-  scan.meta.scan_id = idOf(n);
-  scan.meta.rover_id = "rover-" + std::to_string(n % 3);
-  scan.meta.captured_at_ms = 1'800'000'000'000 + static_cast<std::int64_t>(n) * 180'000;
-  scan.meta.T_WS.translation_m = {x, y, z};
-  scan.meta.T_WS.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
-  scan.cloud.points_s = {{2, 0, -0.5f}, {2, 1, -0.5f}, {3, 0, -0.5f}};
-  must(atlas.enqueueScan(scan, scan.meta.captured_at_ms));
-  ta::meshing::MeshedScan m;
-  const float top = static_cast<float>(relief_m - 0.5);
-  m.mesh.vertices_s = {{2, -6, -0.5f}, {14, -6, top}, {14, 6, top}, {2, 6, -0.5f}};
-  m.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
-  m.full_resolution = m.mesh;
-  m.statistics.slope_histogram.counts.assign(18, 0);
-  m.statistics.slope_histogram.area_fraction.assign(18, 0.0);
-  m.statistics.slope_histogram_full = m.statistics.slope_histogram;
-  ta::storage::SubmapSource src;
-  src.meta = scan.meta;
-  src.input_points = 3;
-  src.decimation.reserved_error_m = 0.0015;
-  src.software = "storage_bench";
-  must(atlas.storeSubmap(src, m));
-}
-
 double percentile(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))];
-}
-
-// Constant density: about one submap per 100 m^2, like a rover scanning
-// every few metres, over a square of side sqrt(100 n) m from the origin.
-double regionSide(std::size_t n) {
-  return std::sqrt(static_cast<double>(n) * 100.0);
 }
 
 std::unique_ptr<ta::storage::Atlas> makeRegionAtlas(const fs::path& path, std::size_t n,
@@ -105,7 +60,7 @@ std::unique_ptr<ta::storage::Atlas> makeRegionAtlas(const fs::path& path, std::s
   std::uniform_real_distribution<double> xy(0, regionSide(n)), yaw(-3.14159, 3.14159), z(-2, 2),
       relief(0.2, 3);
   for (std::uint64_t i = 0; i < n; ++i)
-    addSubmap(*atlas, i, xy(rng), xy(rng), yaw(rng), z(rng), relief(rng));
+    addBoxSubmap(*atlas, i, xy(rng), xy(rng), yaw(rng), z(rng), relief(rng));
   return atlas;
 }
 
@@ -144,7 +99,7 @@ void insertThroughput(const fs::path& dir, bool durable, std::size_t n) {
   auto atlas = must(ta::storage::Atlas::open(path.string(), {.fsync_each_commit = durable}));
   const auto t0 = Clock::now();
   for (std::uint64_t i = 0; i < n; ++i)
-    addSubmap(*atlas, i, static_cast<double>(i % 100), static_cast<double>(i / 100), 0);
+    addBoxSubmap(*atlas, i, static_cast<double>(i % 100), static_cast<double>(i / 100), 0);
   const double s = secondsSince(t0);
   std::printf("| %s | %zu | %.0f | %.2f |\n",
               durable ? "synchronous=FULL (the queue's promise)" : "synchronous=NORMAL (bulk)", n,
@@ -240,6 +195,7 @@ void campaignBytes(const fs::path& dir, std::size_t scans) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  ta::bench::benchName() = "storage_bench";
   bool quick = false, region_only = false;
   if (argc == 4 && std::strcmp(argv[1], "--make-atlas") == 0) {
     const auto n = static_cast<std::size_t>(std::strtoull(argv[3], nullptr, 10));

@@ -205,7 +205,7 @@ void execAll(const std::string& url, const std::vector<std::string>& statements)
 
 }  // namespace
 
-PgCluster::PgCluster() {
+PgCluster::PgCluster(const PgServerSettings& settings) : settings_(settings) {
   const RunAs as = serverUser();
   removeOrphans();
   std::random_device rd;
@@ -269,11 +269,14 @@ void PgCluster::startServer() {
   const fs::path log = folder_ / "server.log";
   // The postmaster as our own child (not daemonised by pg_ctl start), so the
   // kernel stops it when the test process dies.
-  server_pid_ = spawn(as, kBin + "postgres",
-                      {"-D", data.string(), "-k", folder_.string(), "-p", kPort, "-c",
-                       "listen_addresses=", "-c", "fsync=off", "-c", "synchronous_commit=off", "-c",
-                       "full_page_writes=off", "-c", "shared_buffers=16MB"},
-                      log, true);
+  const char* durable = settings_.durable ? "on" : "off";
+  server_pid_ = spawn(
+      as, kBin + "postgres",
+      {"-D", data.string(), "-k", folder_.string(), "-p", kPort, "-c", "listen_addresses=", "-c",
+       std::string("fsync=") + durable, "-c", std::string("synchronous_commit=") + durable, "-c",
+       std::string("full_page_writes=") + durable, "-c",
+       "shared_buffers=" + settings_.shared_buffers},
+      log, true);
   const std::string probe = urlOf("postgres");
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   while (PQping(probe.c_str()) != PQPING_OK) {

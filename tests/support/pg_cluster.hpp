@@ -22,12 +22,20 @@
 
 namespace ta::test {
 
+// How the server runs. The tests' default trades durability and memory for
+// speed (a cluster that is thrown away); a benchmark asks for a server as
+// one would run it for an atlas: commits on disk, PostgreSQL's own buffers.
+struct PgServerSettings {
+  bool durable = false;  // fsync, synchronous_commit and full_page_writes on
+  std::string shared_buffers = "16MB";
+};
+
 class PgCluster {
  public:
   // Starts a cluster whose database `atlas` has PostGIS. Throws
   // std::runtime_error naming the step that failed (and the tail of the
   // server's log) when it cannot: a test that needs one fails, never skips.
-  PgCluster();
+  explicit PgCluster(const PgServerSettings& settings = {});
   // Stops the server (pg_ctl stop -m immediate) and removes its folder.
   ~PgCluster();
   PgCluster(const PgCluster&) = delete;
@@ -42,12 +50,15 @@ class PgCluster {
   std::string createDatabase(const std::string& name);
   // The folder of the Unix socket (and of the data folder, `data/`).
   const std::filesystem::path& folder() const { return folder_; }
+  // The postmaster's pid (its backends are its children).
+  pid_t serverPid() const { return server_pid_; }
 
  private:
   std::string urlOf(const std::string& database) const;
   void startServer();
   void shutdown();
 
+  PgServerSettings settings_;
   std::filesystem::path folder_;
   std::string url_;
   pid_t server_pid_ = -1;
