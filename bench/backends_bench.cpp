@@ -25,7 +25,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <random>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -104,19 +103,6 @@ void compare(ta::storage::Atlas& sqlite, ta::storage::Atlas& pg, std::size_t n, 
   std::fflush(stdout);
 }
 
-std::vector<std::size_t> sizeList(const char* text) {
-  std::vector<std::size_t> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    char* end = nullptr;
-    const unsigned long v = std::strtoul(item.c_str(), &end, 10);
-    if (item.empty() || *end || v == 0) fail("'" + std::string(text) + "' is not a list of sizes");
-    out.push_back(v);
-  }
-  return out;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -129,7 +115,7 @@ int main(int argc, char** argv) {
     if (a == "--quick") {
       sizes = {10000};
     } else if (a == "--sizes" && i + 1 < argc) {
-      sizes = sizeList(argv[++i]);
+      sizes = ta::bench::countList(argv[++i]);
     } else {
       fail("usage: backends_bench [--quick] [--sizes N,...]");
     }

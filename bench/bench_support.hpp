@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -54,6 +55,20 @@ inline void must(const Status& s) {
 }
 
 // The q-quantile of v (0 for none): the value at rank floor(q * n).
+// A comma-separated list of positive counts ("1,2,4"), or fail naming it.
+inline std::vector<std::size_t> countList(const char* text) {
+  std::vector<std::size_t> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    char* end = nullptr;
+    const unsigned long v = std::strtoul(item.c_str(), &end, 10);
+    if (item.empty() || *end || v == 0) fail("'" + std::string(text) + "' is not a list of counts");
+    out.push_back(v);
+  }
+  return out;
+}
+
 inline double quantile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());

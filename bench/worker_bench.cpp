@@ -52,19 +52,6 @@ using ta::bench::must;
 
 const std::string kAtlas = TA_ATLAS_PATH;
 
-std::vector<std::size_t> numberList(const char* text) {
-  std::vector<std::size_t> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    char* end = nullptr;
-    const unsigned long v = std::strtoul(item.c_str(), &end, 10);
-    if (item.empty() || *end || v == 0) fail("'" + std::string(text) + "' is not a list of counts");
-    out.push_back(v);
-  }
-  return out;
-}
-
 // CPU seconds of the PostgreSQL server: the postmaster, the backends it has
 // reaped (its children's times) and those still running.
 double serverCpuSeconds(pid_t postmaster) {
@@ -210,11 +197,11 @@ int main(int argc, char** argv) {
       counts = {8, 2};
       workers = {1, 2};
     } else if (a == "--points" && i + 1 < argc) {
-      points = numberList(argv[++i]);
+      points = ta::bench::countList(argv[++i]);
     } else if (a == "--scans" && i + 1 < argc) {
-      counts = numberList(argv[++i]);
+      counts = ta::bench::countList(argv[++i]);
     } else if (a == "--workers" && i + 1 < argc) {
-      workers = numberList(argv[++i]);
+      workers = ta::bench::countList(argv[++i]);
     } else {
       fail("usage: worker_bench [--quick] [--points N,...] [--scans N,...] [--workers K,...]");
     }

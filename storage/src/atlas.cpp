@@ -134,6 +134,18 @@ Status migrate(Database& db) {
   return tx.commit();
 }
 
+// publishSiteSrs for the site `db` holds, in a transaction of its own.
+Result<int> publishStoredSiteSrs(Database& db) {
+  Transaction tx(db, Transaction::kRowLocks);
+  TA_RETURN_IF_ERROR(tx.begun());
+  TA_ASSIGN_OR_RETURN(const auto site, readSite(db));
+  TA_ASSIGN_OR_RETURN(const int srid, publishSiteSrs(db, site));
+  TA_RETURN_IF_ERROR(tx.commit());
+  return srid;
+}
+
+}  // namespace
+
 // The site row of `db`, or nullopt while none is set.
 Result<std::optional<SiteAnchor>> readSite(Database& db) {
   TA_ASSIGN_OR_RETURN(
@@ -150,18 +162,6 @@ Result<std::optional<SiteAnchor>> readSite(Database& db) {
   s.crs = st->columnText(5);
   return std::optional<SiteAnchor>(std::move(s));
 }
-
-// publishSiteSrs for the site `db` holds, in a transaction of its own.
-Result<int> publishStoredSiteSrs(Database& db) {
-  Transaction tx(db, Transaction::kRowLocks);
-  TA_RETURN_IF_ERROR(tx.begun());
-  TA_ASSIGN_OR_RETURN(const auto site, readSite(db));
-  TA_ASSIGN_OR_RETURN(const int srid, publishSiteSrs(db, site));
-  TA_RETURN_IF_ERROR(tx.commit());
-  return srid;
-}
-
-}  // namespace
 
 // ---- Connections -------------------------------------------------------------
 

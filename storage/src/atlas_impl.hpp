@@ -162,6 +162,8 @@ Result<CheckReport> checkAtlasIn(Database& db, const CheckProgress& progress);
 // writes a copied site through it, so that whatever a site brings with it on
 // a backend comes along.
 Status writeSite(Database& db, const SiteAnchor& site, std::int64_t updated_at_ms);
+// The site row, or nothing when none is set.
+Result<std::optional<SiteAnchor>> readSite(Database& db);
 
 // Shared row readers and writers (submaps.cpp).
 // The columns submapFromRow reads, in order ("s." is the submaps table), and

@@ -414,20 +414,13 @@ Status moveSequences(Database& dst) {
 // The copied site written again through writeSite, which writes what a site
 // brings with it on the destination's backend.
 Status rewriteSite(Database& dst) {
-  TA_ASSIGN_OR_RETURN(Query st, dst.prepare("SELECT name, body, latitude_deg, longitude_deg, "
-                                            "height_m, crs, updated_at_ms FROM site"));
+  TA_ASSIGN_OR_RETURN(const auto site, readSite(dst));
+  if (!site) return {};
+  TA_ASSIGN_OR_RETURN(Query st, dst.prepare("SELECT updated_at_ms FROM site"));
   TA_ASSIGN_OR_RETURN(const bool row, st->step());
-  if (!row) return {};
-  SiteAnchor s;
-  s.name = st->columnText(0);
-  s.body = st->columnText(1);
-  s.latitude_deg = st->columnDouble(2);
-  s.longitude_deg = st->columnDouble(3);
-  s.height_m = st->columnDouble(4);
-  s.crs = st->columnText(5);
-  const std::int64_t updated_at_ms = st->columnInt(6);
+  const std::int64_t updated_at_ms = row ? st->columnInt(0) : 0;
   st->reset();
-  return writeSite(dst, s, updated_at_ms);
+  return writeSite(dst, *site, updated_at_ms);
 }
 
 bool sameSqliteFile(const std::string& a, const std::string& b) {

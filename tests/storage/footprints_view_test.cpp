@@ -325,9 +325,11 @@ TEST_CASE(
     REQUIRE((*atlas)->setSite(marsSite()).ok());
   }
   auto db = rawDb(url);
-  // Back to version 13 as it was: no view, no function, no row of W.
+  // Back to version 13 as it was: no view, no function, no row of W, and
+  // none of the later migrations' notice triggers (0015).
   REQUIRE(db->exec("DROP VIEW submap_footprints; DROP INDEX submaps_footprint_site; "
-                   "DROP FUNCTION ta_submap_footprints_srid(integer); DELETE FROM "
+                   "DROP FUNCTION ta_submap_footprints_srid(integer); DROP FUNCTION "
+                   "ta_notice_row() CASCADE; DROP FUNCTION ta_notice_table() CASCADE; DELETE FROM "
                    "spatial_ref_sys WHERE srtext LIKE '%site frame W%'; UPDATE atlas_info SET "
                    "value = '13' WHERE key = 'schema_version'")
               .ok());
