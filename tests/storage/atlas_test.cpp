@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <fstream>
 
+#include "fixtures.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {
@@ -30,20 +31,27 @@ void rawExec(const std::string& path, const char* sql) {
 
 }  // namespace
 
-TEST_CASE("a new atlas is created at the latest schema version") {
+TEST_CASE("a new atlas is created at the latest schema version", "[backends]") {
   ta::test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
+  CHECK(ta::storage::Atlas::latestSchemaVersion() >= 1);
   {
-    auto atlas = ta::storage::Atlas::open(path);
+    auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
     CHECK((*atlas)->schemaVersion().value() == ta::storage::Atlas::latestSchemaVersion());
   }
-  CHECK(ta::storage::Atlas::latestSchemaVersion() >= 1);
-  CHECK(rawUserVersion(path) == ta::storage::Atlas::latestSchemaVersion());
   // Reopening applies nothing twice.
-  auto again = ta::storage::Atlas::open(path);
+  auto again = ta::test::openAtlas(path);
   REQUIRE(again.ok());
   CHECK((*again)->schemaVersion().value() == ta::storage::Atlas::latestSchemaVersion());
+  CHECK((*again)->check().value().ok());
+}
+
+TEST_CASE("a new SQLite atlas keeps its schema version in the file header") {
+  ta::test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  REQUIRE(ta::storage::Atlas::open(path).ok());
+  CHECK(rawUserVersion(path) == ta::storage::Atlas::latestSchemaVersion());
 }
 
 TEST_CASE("an empty SQLite file at version 0 is migrated") {

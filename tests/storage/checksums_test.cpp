@@ -48,6 +48,21 @@ std::string freshAtlas(const test::TempDir& dir) {
 
 }  // namespace
 
+TEST_CASE("an imported DEM checks whole tile by tile and serves its heights", "[backends]") {
+  auto atlas = test::memoryAtlas();
+  REQUIRE(atlas->importDem(twoTileDem(), "two.asc").ok());
+  auto report = atlas->check();
+  REQUIRE(report.ok());
+  CHECK(report->ok());
+  CHECK(report->dem_tiles_checked == 2);
+  auto dem = atlas->dem();
+  REQUIRE(dem.ok());
+  REQUIRE(dem->has_value());
+  CHECK((*dem)->heights_m == twoTileDem().heights_m);
+  auto z = atlas->elevationAt(259.5, 0.5);
+  REQUIRE(z.ok());
+}
+
 TEST_CASE("a DEM tile with a flipped byte is refused as corrupt, naming the tile") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
@@ -301,7 +316,8 @@ TEST_CASE("atlas check reports a submap's damaged mesh blob beside its damaged r
 
 TEST_CASE(
     "a pose edit rewrites the row's checksum, so an edited submap reads back whole and still "
-    "checks") {
+    "checks",
+    "[backends]") {
   auto atlas = test::memoryAtlas();
   const auto stored = test::addSquare(*atlas, 1, test::poseAt(0, 0));
   Pose moved = test::poseAt(3, 4);

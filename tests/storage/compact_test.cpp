@@ -443,6 +443,60 @@ TEST_CASE(
   CHECK(tried == 1);
 }
 
+TEST_CASE(
+    "a dry run plans what a real run does and changes nothing, and a read-only atlas refuses a "
+    "real run",
+    "[backends]") {
+  test::TempDir dir;
+  const auto path = (dir.path() / "a.db").string();
+  {
+    auto atlas = ta::test::openAtlas(path);
+    REQUIRE(atlas.ok());
+    fill(**atlas, {1000, 2000});
+  }
+  CompactParams p;
+  p.older_than_ms = 0;
+  p.target_ratio = 0.95;
+  p.raw_retention_ms = 0;
+  p.dry_run = true;
+  // Each submap's id and version: any rewrite bumps its version.
+  const auto versions = [](Atlas& atlas) {
+    std::vector<std::pair<std::int64_t, std::int64_t>> out;
+    auto listed = atlas.submapVersions();
+    REQUIRE(listed.ok());
+    for (const auto& v : *listed) out.emplace_back(v.id.value, v.version);
+    return out;
+  };
+  std::vector<std::pair<std::int64_t, std::int64_t>> before;
+  std::size_t planned = 0;
+  {
+    auto atlas = ta::test::openAtlas(path, {.create = false, .read_only = true});
+    REQUIRE(atlas.ok());
+    before = versions(**atlas);
+    auto summary = compactAtlas(**atlas, p);
+    REQUIRE(summary.ok());
+    planned = summary->items.size();
+    CHECK(planned == 2 + 2 + 1);  // two re-decimations, two raw drops, VACUUM
+    CHECK(summary->bytes_saved > 0);
+    p.dry_run = false;
+    auto refused = compactAtlas(**atlas, p);
+    REQUIRE_FALSE(refused.ok());
+    CHECK(refused.error().code == ErrorCode::kUnsupported);
+  }
+  auto atlas = ta::test::openAtlas(path);
+  REQUIRE(atlas.ok());
+  CHECK(versions(**atlas) == before);
+  auto done = (*atlas)->listScans(ScanStatus::kDone, 10);
+  REQUIRE(done.ok());
+  CHECK(done->size() == 2);
+  for (const auto& scan : *done) CHECK(scan.points_kept);
+  auto summary = compactAtlas(**atlas, p);
+  REQUIRE(summary.ok());
+  CHECK(summary->items.size() == planned);
+  CHECK(versions(**atlas) != before);
+  CHECK((*atlas)->check()->ok());
+}
+
 TEST_CASE("a dry run plans what a real run does and leaves the atlas file byte for byte") {
   test::TempDir dir;
   const auto path = dir.path() / "a.db";

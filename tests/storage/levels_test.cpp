@@ -54,7 +54,8 @@ Scan withAttributes(Scan scan) {
 
 }  // namespace
 
-TEST_CASE("ingest stores levels at 0.05, 0.20 and 1.00 m, each within its bound both ways") {
+TEST_CASE("ingest stores levels at 0.05, 0.20 and 1.00 m, each within its bound both ways",
+          "[backends]") {
   auto atlas = levelledAtlas();
   const Scan scan = test::simScan(21, 24.0, 15.0, 0.0, 6000);
   const storage::SubmapRecord rec = ingest(*atlas, scan);
@@ -95,7 +96,8 @@ TEST_CASE("ingest stores levels at 0.05, 0.20 and 1.00 m, each within its bound 
   }
 }
 
-TEST_CASE("the coarsest level within a requested error is served, the submap's own below it") {
+TEST_CASE("the coarsest level within a requested error is served, the submap's own below it",
+          "[backends]") {
   auto atlas = levelledAtlas();
   const storage::SubmapRecord rec = ingest(*atlas, test::simScan(22, 4.0, 8.0, 20.0, 5000));
   auto levels = atlas->submapLevels(rec.id);
@@ -124,7 +126,7 @@ TEST_CASE("the coarsest level within a requested error is served, the submap's o
   CHECK(atlas->submapLevelDraco(SubmapId{999}, 0.2).error().code == ErrorCode::kNotFound);
 }
 
-TEST_CASE("the atlas's level setting is kept, checked, and followed by ingest") {
+TEST_CASE("the atlas's level setting is kept, checked, and followed by ingest", "[backends]") {
   auto atlas = test::memoryAtlas();
   CHECK(atlas->levelMaxErrors().value().empty());  // none by default
   REQUIRE(atlas->setLevelMaxErrors({0.05, 0.2, 1.0}).ok());
@@ -193,7 +195,7 @@ TEST_CASE("atlas check verifies each level's blob, and a damaged one is named") 
   CHECK((*atlas)->submapLevelDraco(id, 1.0).ok());
 }
 
-TEST_CASE("deleting a submap deletes its levels") {
+TEST_CASE("deleting a submap deletes its levels", "[backends]") {
   auto atlas = levelledAtlas();
   const storage::SubmapRecord rec = ingest(*atlas, test::simScan(27, 4.0, 8.0, 20.0, 3000));
   REQUIRE(atlas->submapLevels(rec.id).value().size() == 4);
@@ -202,7 +204,8 @@ TEST_CASE("deleting a submap deletes its levels") {
   CHECK(atlas->check().value().ok());
 }
 
-TEST_CASE("compaction from the raw scan makes the levels again and one from the mesh keeps them") {
+TEST_CASE("compaction from the raw scan makes the levels again and one from the mesh keeps them",
+          "[backends]") {
   auto atlas = levelledAtlas();
   const Scan scan = test::simScan(28, 24.0, 15.0, 0.0, 4000);
   REQUIRE(atlas->enqueueScan(scan, 1000).ok());
@@ -243,7 +246,8 @@ TEST_CASE("compaction from the raw scan makes the levels again and one from the 
 
 TEST_CASE(
     "a mesh-only compaction makes the levels a submap lacks, and their triangle-inequality "
-    "figures hold the true errors") {
+    "figures hold the true errors",
+    "[backends]") {
   auto atlas = levelledAtlas();
   // Stored without levels, as before them, at 0.5 with direction (b) proven
   // tighter than the pipeline does (it stops at the bound), so budget is left.
@@ -317,7 +321,8 @@ TEST_CASE(
 
 TEST_CASE(
     "a coloured scan's levels carry each vertex's colour and intensity, an uncoloured scan's "
-    "levels neither, with the same triangles") {
+    "levels neither, with the same triangles",
+    "[backends]") {
   const Scan plain = test::simScan(29, 24.0, 15.0, 0.0, 4000);
   const Scan coloured = withAttributes(plain);
   // The pair each input point carries: a level vertex's must be one of them.

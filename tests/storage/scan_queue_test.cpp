@@ -202,12 +202,37 @@ TEST_CASE("workers claim scans oldest first, and failures and retries move them 
   CHECK(atlas->listScans(ScanStatus::kProcessing, 10)->size() == 3);
 }
 
-TEST_CASE("after a crash, processing scans are queued again until they have used their attempts") {
-  auto atlas = memoryAtlas();
+namespace {
+
+// An atlas at `path` on the test's backend, for several handles on one atlas.
+std::unique_ptr<Atlas> atlasAt(const std::string& path) {
+  auto a = test::openAtlas(path);
+  INFO((a.ok() ? std::string() : a.error().message()));
+  REQUIRE(a.ok());
+  return std::move(a).value();
+}
+
+// A worker that claims the next scan and dies holding it: its atlas closes
+// without giving the claim back, as a killed process's would.
+storage::ClaimedScan claimAndCrash(const std::string& path) {
+  auto worker = atlasAt(path);
+  auto claimed = worker->claimNextScan();
+  REQUIRE(claimed.ok());
+  REQUIRE(claimed->has_value());
+  return std::move(**claimed);
+}
+
+}  // namespace
+
+TEST_CASE("after a crash, processing scans are queued again until they have used their attempts",
+          "[backends]") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  auto atlas = atlasAt(path);
   REQUIRE(atlas->enqueueScan(test::tinyScan(1, test::poseAt(0, 0)), 1).ok());
   REQUIRE(atlas->enqueueScan(test::tinyScan(2, test::poseAt(1, 0)), 2).ok());
   for (int i = 0; i < 3; ++i) {
-    REQUIRE(atlas->claimNextScan()->has_value());  // scan 1, "crashing" each time
+    CHECK(claimAndCrash(path).scan.meta.scan_id == test::idOf(1));
     auto recovered = atlas->recoverInterrupted(3);
     REQUIRE(recovered.ok());
     CHECK(*recovered == (i < 2 ? 1u : 0u));
@@ -217,6 +242,16 @@ TEST_CASE("after a crash, processing scans are queued again until they have used
   CHECK(gave_up->attempts == 3);
   CHECK(gave_up->error == "gave up after 3 attempts");
   CHECK(atlas->scanRecord(test::idOf(2))->status == ScanStatus::kQueued);
+}
+
+TEST_CASE("an in-memory atlas, its only handle, requeues its own processing scans on recovery") {
+  // SQLite only: no other handle can hold a claim on it (a PostgreSQL
+  // atlas's own live claims stay, as a file's do: scan_leases_test).
+  auto atlas = memoryAtlas();
+  REQUIRE(atlas->enqueueScan(test::tinyScan(1, test::poseAt(0, 0)), 1).ok());
+  REQUIRE(atlas->claimNextScan()->has_value());
+  CHECK(atlas->recoverInterrupted(3).value() == 1u);
+  CHECK(atlas->scanRecord(test::idOf(1))->status == ScanStatus::kQueued);
 }
 
 TEST_CASE("retention drops the raw points of done scans only", "[backends]") {
@@ -265,8 +300,11 @@ TEST_CASE("a raw scan damaged on disk is reported corrupt and its claim fails it
 
 TEST_CASE(
     "a remesh queues a done scan again with its parameters, which survive a crash on the way, and "
-    "refuses a scan already queued or without its points") {
-  auto atlas = memoryAtlas();
+    "refuses a scan already queued or without its points",
+    "[backends]") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  auto atlas = atlasAt(path);
   const auto stored = test::addSquare(*atlas, 1, test::poseAt(0, 0));
   storage::RemeshParams params;
   params.max_error_m = 0.02;
@@ -281,14 +319,12 @@ TEST_CASE(
   CHECK(again.error().code == ErrorCode::kConflict);
 
   // Claimed, then the process dies: the next claim has the same parameters.
-  auto first = atlas->claimNextScan();
-  REQUIRE(first.ok());
-  REQUIRE(first->has_value());
-  CHECK((*first)->remesh.max_error_m == std::optional<double>(0.02));
-  CHECK_FALSE((*first)->remesh.target_ratio);
-  REQUIRE((*first)->current_T_WS.has_value());
-  CHECK((*first)->current_T_WS->translation_m.isApprox(stored.T_WS.translation_m));
-  REQUIRE(atlas->recoverInterrupted(3).ok());
+  const storage::ClaimedScan first = claimAndCrash(path);
+  CHECK(first.remesh.max_error_m == std::optional<double>(0.02));
+  CHECK_FALSE(first.remesh.target_ratio);
+  REQUIRE(first.current_T_WS.has_value());
+  CHECK(first.current_T_WS->translation_m.isApprox(stored.T_WS.translation_m));
+  REQUIRE(atlas->recoverInterrupted(3).value() == 1u);
   auto second = atlas->claimNextScan();
   REQUIRE(second.ok());
   REQUIRE(second->has_value());

@@ -68,35 +68,44 @@ std::size_t scanPoints() {
 }  // namespace
 
 TEST_CASE(
-    "ingest stores the statistics of the decoded mesh, and a pose edit to the submap's own pose "
-    "changes no byte of its row") {
-  test::TempDir dir;
-  const std::string path = (dir.path() / "atlas.db").string();
-  auto atlas = storage::Atlas::open(path);
-  REQUIRE(atlas.ok());
-  const auto stored = ingest(**atlas, test::simScan(1, 22.0, 15.0, 0.0, scanPoints()));
-  CHECK(stored.statistics == decodedAt(**atlas, stored, stored.T_WS));
+    "ingest stores the statistics of the decoded mesh, a pose edit to the submap's own pose "
+    "changes nothing, and away and back gives the first figures to the bit",
+    "[backends]") {
+  auto atlas = test::memoryAtlas();
+  const auto stored = ingest(*atlas, test::simScan(1, 22.0, 15.0, 0.0, scanPoints()));
+  CHECK(stored.statistics == decodedAt(*atlas, stored, stored.T_WS));
 
-  const std::string before = rowBytes(path, stored.id.value);
-  auto same = (*atlas)->updateSubmapPose(stored.id, stored.T_WS, stored.version);
+  auto same = atlas->updateSubmapPose(stored.id, stored.T_WS, stored.version);
   REQUIRE(same.ok());
   CHECK(same->version == stored.version);
-  CHECK(rowBytes(path, stored.id.value) == before);
+  CHECK(same->statistics == stored.statistics);
 
   // Away and back: the figures of the first pose again, to the bit.
   Pose turned = stored.T_WS;
   turned.rotation =
       Eigen::Quaterniond(Eigen::AngleAxisd(20 * std::numbers::pi / 180, Eigen::Vector3d::UnitX())) *
       turned.rotation;
-  auto away = (*atlas)->updateSubmapPose(stored.id, turned);
+  auto away = atlas->updateSubmapPose(stored.id, turned);
   REQUIRE(away.ok());
   CHECK(away->statistics.mean_slope_deg != stored.statistics.mean_slope_deg);
-  CHECK(away->statistics == decodedAt(**atlas, stored, turned));
-  auto back = (*atlas)->updateSubmapPose(stored.id, stored.T_WS);
+  CHECK(away->statistics == decodedAt(*atlas, stored, turned));
+  auto back = atlas->updateSubmapPose(stored.id, stored.T_WS);
   REQUIRE(back.ok());
   CHECK(back->version == stored.version + 2);
   CHECK(back->statistics == stored.statistics);
   CHECK(back->classification->terrain_class == stored.classification->terrain_class);
+}
+
+TEST_CASE("a pose edit to a submap's own pose changes no byte of its SQLite row") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "atlas.db").string();
+  auto atlas = storage::Atlas::open(path);
+  REQUIRE(atlas.ok());
+  const auto stored = ingest(**atlas, test::simScan(1, 22.0, 15.0, 0.0, scanPoints()));
+  const std::string before = rowBytes(path, stored.id.value);
+  auto same = (*atlas)->updateSubmapPose(stored.id, stored.T_WS, stored.version);
+  REQUIRE(same.ok());
+  CHECK(rowBytes(path, stored.id.value) == before);
 }
 
 TEST_CASE("opening an atlas whose statistics predate the decoded-mesh rule recomputes them, once") {

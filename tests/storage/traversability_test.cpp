@@ -127,7 +127,8 @@ TEST_CASE("where no submap measured, the DEM's slope stands in, flagged as such"
   CHECK(atlas->route(q).error().where == "route.outside");
 }
 
-TEST_CASE("an atlas stores named rover profiles, each edit a new version, and refuses bad ones") {
+TEST_CASE("an atlas stores named rover profiles, each edit a new version, and refuses bad ones",
+          "[backends]") {
   auto atlas = test::memoryAtlas();
   const auto shipped = atlas->profile("default");
   REQUIRE(shipped.ok());
@@ -163,7 +164,8 @@ TEST_CASE("an atlas stores named rover profiles, each edit a new version, and re
   CHECK((*all)[1].name == "scout-2");
 }
 
-TEST_CASE("an atlas deletes a profile and its cached costs, but never the shipped default") {
+TEST_CASE("an atlas deletes a profile and its cached costs, but never the shipped default",
+          "[backends]") {
   auto atlas = test::memoryAtlas();
   test::addSquare(*atlas, 1, test::poseAt(0, 0), 6.0);
   traverse::RoverProfile scout;
