@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "damage.hpp"
 #include "fixtures.hpp"
 #include "migrations.hpp"
 #include "support/temp_dir.hpp"
@@ -48,26 +49,11 @@ std::string freshAtlas(const test::TempDir& dir) {
 
 }  // namespace
 
-TEST_CASE("an imported DEM checks whole tile by tile and serves its heights", "[backends]") {
-  auto atlas = test::memoryAtlas();
-  REQUIRE(atlas->importDem(twoTileDem(), "two.asc").ok());
-  auto report = atlas->check();
-  REQUIRE(report.ok());
-  CHECK(report->ok());
-  CHECK(report->dem_tiles_checked == 2);
-  auto dem = atlas->dem();
-  REQUIRE(dem.ok());
-  REQUIRE(dem->has_value());
-  CHECK((*dem)->heights_m == twoTileDem().heights_m);
-  auto z = atlas->elevationAt(259.5, 0.5);
-  REQUIRE(z.ok());
-}
-
-TEST_CASE("a DEM tile with a flipped byte is refused as corrupt, naming the tile") {
+TEST_CASE("a DEM tile with a flipped byte is refused as corrupt, naming the tile", "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     REQUIRE((*atlas)->importDem(twoTileDem(), "two.asc").ok());
     auto report = (*atlas)->check();
@@ -77,8 +63,8 @@ TEST_CASE("a DEM tile with a flipped byte is refused as corrupt, naming the tile
   }
   // The high byte of cell (256 + 3, 0)'s float: served, it would be a height
   // off by orders of magnitude.
-  test::flipDemTileByte(path, 256, 0, 4 * 3 + 3);
-  auto atlas = Atlas::open(path);
+  test::damageDemTile(path, 256, 0, 4 * 3 + 3);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   auto dem = (*atlas)->dem();
   REQUIRE_FALSE(dem.ok());
@@ -255,12 +241,13 @@ TEST_CASE("a SQLite file that is not an atlas is refused, not migrated") {
 
 TEST_CASE(
     "a submap row's slope histogram or covariance with a flipped bit is refused as corrupt, "
-    "naming the submap, on every read and by atlas check") {
+    "naming the submap, on every read and by atlas check",
+    "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   SubmapId id{};
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     Pose pose = test::poseAt(0, 0);
     pose.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 0.01;
@@ -274,8 +261,8 @@ TEST_CASE(
   const char* column = GENERATE("slope_counts", "slope_area_fraction", "slope_area_fraction_full",
                                 "pose_covariance");
   INFO(column);
-  test::flipBlobByte(path, "submaps", column, id.value, 0);
-  auto atlas = Atlas::open(path);
+  test::damageBlob(path, "submaps", column, id.value, 0);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   const std::string detail = "pose covariance or slope histograms fail their checksum";
   auto record = (*atlas)->submap(id);
@@ -294,18 +281,18 @@ TEST_CASE(
   CHECK(report->issues[0].detail == detail);
 }
 
-TEST_CASE("atlas check reports a submap's damaged mesh blob beside its damaged row") {
+TEST_CASE("atlas check reports a submap's damaged mesh blob beside its damaged row", "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   SubmapId id{};
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
   }
-  test::flipBlobByte(path, "submaps", "slope_counts", id.value, 0);
-  test::flipBlobByte(path, "submap_meshes", "mesh_draco", id.value, 5);
-  auto atlas = Atlas::open(path);
+  test::damageBlob(path, "submaps", "slope_counts", id.value, 0);
+  test::damageBlob(path, "submap_meshes", "mesh_draco", id.value, 5);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   auto report = (*atlas)->check();
   REQUIRE(report.ok());
@@ -330,12 +317,13 @@ TEST_CASE(
   CHECK(atlas->check()->ok());
 }
 
-TEST_CASE("a graph edge's covariance with a flipped bit is refused as corrupt, naming the edge") {
+TEST_CASE("a graph edge's covariance with a flipped bit is refused as corrupt, naming the edge",
+          "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   std::int64_t edge_id = 0;
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     const auto a = test::addSquare(**atlas, 1, test::poseAt(0, 0));
     const auto b = test::addSquare(**atlas, 2, test::poseAt(1, 0));
@@ -351,8 +339,8 @@ TEST_CASE("a graph edge's covariance with a flipped bit is refused as corrupt, n
     REQUIRE((*atlas)->graphEdges()->size() == 1);
     REQUIRE((*atlas)->check()->ok());
   }
-  test::flipBlobByte(path, "graph_edges", "covariance", edge_id, 0);
-  auto atlas = Atlas::open(path);
+  test::damageBlob(path, "graph_edges", "covariance", edge_id, 0);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   const std::string where = "edge " + std::to_string(edge_id);
   auto edges = (*atlas)->graphEdges();

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include "storage/damage.hpp"
 #include "storage/fixtures.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/storage/atlas.hpp"
@@ -230,7 +231,8 @@ TEST_CASE("class map queries check their box, cell size and size, naming the fie
 }
 
 TEST_CASE(
-    "an atlas on an older shipped default model gets today's as its next version and re-labels") {
+    "an atlas on an older shipped default model gets today's as its next version and re-labels",
+    "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "atlas.db").string();
   SubmapId id;
@@ -240,9 +242,9 @@ TEST_CASE(
     id = ingest(**atlas, test::simScan(1, 22.0, 15.0, 0.0, 3000)).id;
   }
   // As an atlas of the first revision left it: its label from that model.
-  test::rawExec(path,
-                "DELETE FROM atlas_info WHERE key = 'default_model_revision'; "
-                "UPDATE submaps SET class = 'obstacles', p_flat = 0, p_hill = 0, p_obstacles = 1");
+  test::tamper(path,
+               "DELETE FROM atlas_info WHERE key = 'default_model_revision'; "
+               "UPDATE submaps SET class = 'obstacles', p_flat = 0, p_hill = 0, p_obstacles = 1");
   {
     auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
@@ -271,7 +273,7 @@ TEST_CASE(
     REQUIRE(atlas.ok());
     REQUIRE((*atlas)->addTerrainModel(slopeModel(), "trained here").ok());
   }
-  test::rawExec(path, "DELETE FROM atlas_info WHERE key = 'default_model_revision'");
+  test::tamper(path, "DELETE FROM atlas_info WHERE key = 'default_model_revision'");
   auto atlas = ta::test::openAtlas(path);
   REQUIRE(atlas.ok());
   CHECK((*atlas)->listModels()->size() == 3);

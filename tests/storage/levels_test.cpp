@@ -5,6 +5,7 @@
 #include <set>
 #include <tuple>
 
+#include "damage.hpp"
 #include "fixtures.hpp"
 #include "support/surface_sampler.hpp"
 #include "support/temp_dir.hpp"
@@ -160,12 +161,12 @@ TEST_CASE("the atlas's level setting is kept, checked, and followed by ingest", 
   CHECK(atlas->submapLevels((*outcome)->submap->id).value().size() == 1);
 }
 
-TEST_CASE("atlas check verifies each level's blob, and a damaged one is named") {
+TEST_CASE("atlas check verifies each level's blob, and a damaged one is named", "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "levels.db").string();
   SubmapId id{0};
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     REQUIRE((*atlas)->setLevelMaxErrors({0.05, 0.2, 1.0}).ok());
     id = ingest(**atlas, test::simScan(26, 24.0, 15.0, 0.0, 3000)).id;
@@ -173,17 +174,8 @@ TEST_CASE("atlas check verifies each level's blob, and a damaged one is named") 
     REQUIRE(report.ok());
     CHECK(report->ok());
   }
-  std::int64_t rowid = 0;
-  {
-    auto db = storage::Database::open(path, storage::Database::Mode::kReadWrite);
-    REQUIRE(db.ok());
-    auto st = (*db)->prepare("SELECT rowid FROM submap_levels WHERE max_error_m = 0.2");
-    REQUIRE(st.ok());
-    REQUIRE((*st)->step().value());
-    rowid = (*st)->columnInt(0);
-  }
-  test::flipBlobByte(path, "submap_levels", "mesh_draco", rowid, 20);
-  auto atlas = storage::Atlas::open(path);
+  test::damageBlobWhere(path, "submap_levels", "mesh_draco", "max_error_m = 0.2", 20);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   auto report = (*atlas)->check();
   REQUIRE(report.ok());

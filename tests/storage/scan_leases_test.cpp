@@ -6,6 +6,7 @@
 #include <chrono>
 #include <thread>
 
+#include "damage.hpp"
 #include "fixtures.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/storage/atlas.hpp"
@@ -160,7 +161,7 @@ TEST_CASE(
   CHECK(starting->scanRecord(test::idOf(3))->status == ScanStatus::kProcessing);
 }
 
-TEST_CASE("a scan left processing before leases existed is claimable at once") {
+TEST_CASE("a scan left processing before leases existed is claimable at once", "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   auto holder = openAtlas(path);
@@ -170,9 +171,9 @@ TEST_CASE("a scan left processing before leases existed is claimable at once") {
   auto live = holder->claimNextScan();
   REQUIRE(live.ok());
   REQUIRE(live->has_value());
-  test::rawExec(path,
-                "UPDATE scans SET status = 'processing', attempts = 1, claim_token = NULL, "
-                "lease_expires_at_ms = NULL WHERE id = 2");
+  test::tamper(path,
+               "UPDATE scans SET status = 'processing', attempts = 1, claim_token = NULL, "
+               "lease_expires_at_ms = NULL WHERE id = 2");
   auto other = openAtlas(path);
   auto claimed = other->claimNextScan();
   REQUIRE(claimed.ok());

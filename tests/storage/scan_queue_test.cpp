@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 #include <cstring>
 
+#include "damage.hpp"
 #include "fixtures.hpp"
 #include "raw_points.hpp"
 #include "support/temp_dir.hpp"
@@ -272,18 +273,18 @@ TEST_CASE("retention drops the raw points of done scans only", "[backends]") {
   CHECK(atlas->scanRecord(a.meta.scan_id)->submap.has_value());
 }
 
-TEST_CASE("a raw scan damaged on disk is reported corrupt and its claim fails it") {
+TEST_CASE("a raw scan damaged on disk is reported corrupt and its claim fails it", "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   const Scan scan = test::simScan(3, 4.0, 8.0, 20.0, 2000);
   {
-    auto atlas = ta::test::openAtlas(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     REQUIRE((*atlas)->enqueueScan(scan, 1).ok());
   }
   // Flip bits inside the compressed points.
-  test::flipBlobByte(path, "scan_points", "points", 1, 40);
-  auto atlas = ta::test::openAtlas(path);
+  test::damageBlob(path, "scan_points", "points", 1, 40);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   auto loaded = (*atlas)->loadScan(scan.meta.scan_id);
   REQUIRE_FALSE(loaded.ok());

@@ -7,6 +7,7 @@
 #include <numbers>
 #include <string>
 
+#include "damage.hpp"
 #include "fixtures.hpp"
 #include "support/sanitized.hpp"
 #include "support/temp_dir.hpp"
@@ -108,21 +109,22 @@ TEST_CASE("a pose edit to a submap's own pose changes no byte of its SQLite row"
   CHECK(rowBytes(path, stored.id.value) == before);
 }
 
-TEST_CASE("opening an atlas whose statistics predate the decoded-mesh rule recomputes them, once") {
+TEST_CASE("opening an atlas whose statistics predate the decoded-mesh rule recomputes them, once",
+          "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "atlas.db").string();
   storage::SubmapRecord stored;
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     stored = ingest(**atlas, test::simScan(1, 22.0, 15.0, 0.0, scanPoints()));
   }
   // As an older build left it: figures of another mesh, no statistics version.
-  test::rawExec(path,
-                "UPDATE submaps SET mean_slope_deg = 99, total_area_m2 = 1; "
-                "DELETE FROM atlas_info WHERE key = 'statistics_version'");
+  test::tamper(path,
+               "UPDATE submaps SET mean_slope_deg = 99, total_area_m2 = 1; "
+               "DELETE FROM atlas_info WHERE key = 'statistics_version'");
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     auto now = (*atlas)->submap(stored.id);
     REQUIRE(now.ok());
@@ -132,26 +134,27 @@ TEST_CASE("opening an atlas whose statistics predate the decoded-mesh rule recom
     CHECK(now->classification->terrain_class == stored.classification->terrain_class);
   }
   // Once: with the version recorded, open leaves stored figures alone.
-  test::rawExec(path, "UPDATE submaps SET mean_slope_deg = 99");
-  auto atlas = storage::Atlas::open(path);
+  test::tamper(path, "UPDATE submaps SET mean_slope_deg = 99");
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   CHECK((*atlas)->submap(stored.id)->statistics.mean_slope_deg == 99);
 }
 
-TEST_CASE("the recompute on open leaves a row it cannot measure as it is, and the atlas opens") {
+TEST_CASE("the recompute on open leaves a row it cannot measure as it is, and the atlas opens",
+          "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "atlas.db").string();
   SubmapId id;
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0), 2.0).id;
   }
   // A bin width no histogram has (7 does not divide 90), as damage would leave it.
-  test::rawExec(path,
-                "UPDATE submaps SET slope_bin_deg = 7, mean_slope_deg = 42; "
-                "DELETE FROM atlas_info WHERE key = 'statistics_version'");
-  auto atlas = storage::Atlas::open(path);
+  test::tamper(path,
+               "UPDATE submaps SET slope_bin_deg = 7, mean_slope_deg = 42; "
+               "DELETE FROM atlas_info WHERE key = 'statistics_version'");
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   auto s = (*atlas)->submap(id);
   REQUIRE(s.ok());
@@ -163,13 +166,14 @@ TEST_CASE("the recompute on open leaves a row it cannot measure as it is, and th
 
 TEST_CASE(
     "the recompute on open leaves a row that fails its checksum as it is, recomputes the others "
-    "and opens") {
+    "and opens",
+    "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "atlas.db").string();
   SubmapId damaged, other;
   double other_slope = 0;
   {
-    auto atlas = storage::Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     damaged = test::addSquare(**atlas, 1, test::poseAt(0, 0), 2.0).id;
     const auto second = test::addSquare(**atlas, 2, test::poseAt(5, 0), 2.0);
@@ -178,11 +182,11 @@ TEST_CASE(
   }
   // Figures an older build left, then a flipped bit in the first row's
   // histogram (after the update: the checksum triggers would mend it).
-  test::rawExec(path,
-                "UPDATE submaps SET mean_slope_deg = 42; "
-                "DELETE FROM atlas_info WHERE key = 'statistics_version'");
-  test::flipBlobByte(path, "submaps", "slope_counts", damaged.value, 0);
-  auto atlas = storage::Atlas::open(path);
+  test::tamper(path,
+               "UPDATE submaps SET mean_slope_deg = 42; "
+               "DELETE FROM atlas_info WHERE key = 'statistics_version'");
+  test::damageBlob(path, "submaps", "slope_counts", damaged.value, 0);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   CHECK((*atlas)->submap(damaged).error().code == ErrorCode::kCorrupt);
   auto now = (*atlas)->submap(other);

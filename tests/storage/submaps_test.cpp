@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 #include <numbers>
 
+#include "damage.hpp"
 #include "fixtures.hpp"
 #include "support/surface_sampler.hpp"
 #include "support/temp_dir.hpp"
@@ -190,17 +191,18 @@ TEST_CASE("deleting a submap removes it from the index and drops its graph edges
   CHECK(atlas->check()->ok());
 }
 
-TEST_CASE("a mesh blob damaged on disk is reported corrupt with its submap id, never decoded") {
+TEST_CASE("a mesh blob damaged on disk is reported corrupt with its submap id, never decoded",
+          "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   SubmapId id;
   {
-    auto atlas = ta::test::openAtlas(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
   }
-  test::flipBlobByte(path, "submap_meshes", "mesh_draco", id.value, 3);
-  auto atlas = ta::test::openAtlas(path);
+  test::damageBlob(path, "submap_meshes", "mesh_draco", id.value, 3);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   auto mesh = (*atlas)->submapMesh(id);
   REQUIRE_FALSE(mesh.ok());

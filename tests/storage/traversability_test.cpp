@@ -2,6 +2,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "damage.hpp"
 #include "fixtures.hpp"
 #include "support/temp_dir.hpp"
 #include "ta/storage/atlas.hpp"
@@ -217,25 +218,19 @@ std::size_t heightWarnings(const storage::CheckReport& report) {
 }
 
 std::pair<std::int64_t, std::int64_t> heightsRow(const std::string& path, std::int64_t id) {
-  sqlite3* db = nullptr;
-  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
-  sqlite3_stmt* st = nullptr;
-  REQUIRE(sqlite3_prepare_v2(db, "SELECT col0, seen_cells FROM submap_heights WHERE submap_id = ?",
-                             -1, &st, nullptr) == SQLITE_OK);
-  sqlite3_bind_int64(st, 1, id);
-  std::pair<std::int64_t, std::int64_t> out{-1, -1};
-  if (sqlite3_step(st) == SQLITE_ROW)
-    out = {sqlite3_column_int64(st, 0), sqlite3_column_int64(st, 1)};
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return out;
+  const auto row = test::rawRow(
+      path, "SELECT col0, seen_cells FROM submap_heights WHERE submap_id = " + std::to_string(id),
+      2);
+  if (row.empty()) return {-1, -1};
+  return {row[0], row[1]};
 }
 
 }  // namespace
 
 TEST_CASE(
     "a submap's height grid is stored at ingest and moves with a pose edit, atlas check catches "
-    "its damage and open fills a missing one") {
+    "its damage and open fills a missing one",
+    "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   SubmapId id{};
@@ -257,7 +252,7 @@ TEST_CASE(
     CHECK(report->ok());
     CHECK(heightWarnings(*report) == 0);
   }
-  test::flipBlobByte(path, "submap_heights", "heights_zstd", id.value, 3);
+  test::damageBlob(path, "submap_heights", "heights_zstd", id.value, 3);
   {
     auto atlas = ta::test::openAtlas(path);
     REQUIRE(atlas.ok());
@@ -272,7 +267,7 @@ TEST_CASE(
   }
   // A submap without a row (stored before schema/0012): its cost map comes
   // from the mesh, check warns, and the next open for writing stores it.
-  test::rawExec(path, "DELETE FROM submap_heights");
+  test::tamper(path, "DELETE FROM submap_heights");
   {
     auto atlas = ta::test::openAtlas(path, {.create = false, .read_only = true});
     REQUIRE(atlas.ok());
