@@ -357,12 +357,13 @@ TEST_CASE("a graph edge's covariance with a flipped bit is refused as corrupt, n
 
 TEST_CASE(
     "a classification model whose parameters changed on disk is refused as corrupt, even when "
-    "they still parse") {
+    "they still parse",
+    "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   std::string params;
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     auto model = (*atlas)->activeModel();
     REQUIRE(model.ok());
@@ -373,17 +374,9 @@ TEST_CASE(
   // One digit of a weight becomes another: the JSON is as valid as before.
   const auto digit = params.find_first_of("123456789");
   REQUIRE(digit != std::string::npos);
-  {
-    sqlite3* db = nullptr;
-    REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
-    sqlite3_blob* blob = nullptr;
-    REQUIRE(sqlite3_blob_open(db, "main", "class_models", "params", 1, 1, &blob) == SQLITE_OK);
-    const char other = params[digit] == '1' ? '2' : '1';
-    REQUIRE(sqlite3_blob_write(blob, &other, 1, static_cast<int>(digit)) == SQLITE_OK);
-    sqlite3_blob_close(blob);
-    sqlite3_close(db);
-  }
-  auto atlas = Atlas::open(path);
+  test::damageChar(path, "class_models", "params", 1, static_cast<int>(digit),
+                   params[digit] == '1' ? '2' : '1');
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   for (const auto& failed : {(*atlas)->activeTerrainModel().error(),
                              (*atlas)->activeModel().error(), (*atlas)->listModels().error()}) {

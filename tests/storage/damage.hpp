@@ -1,9 +1,12 @@
 #pragma once
-// Disk damage on the test's backend (fixtures.hpp's atlasWhere): one byte of
-// a stored blob flipped in place, its checksum left as it was. SQLite's are
-// fixtures.hpp's raw writes; on PostgreSQL the same row is updated with the
-// checksum triggers off (session_replication_role, the throwaway cluster's
-// superuser), as they would otherwise mend the damage.
+// Raw access to an atlas on the test's backend (fixtures.hpp's atlasWhere),
+// for the cases that damage it or leave it as an older build did: a byte
+// flipped in place with its checksum left as it was, a statement run, a row
+// read back. SQLite's are fixtures.hpp's raw writes; on PostgreSQL damage is
+// an UPDATE with the triggers off (session_replication_role, as the
+// throwaway cluster's superuser), since the checksum triggers would mend it.
+
+#include <sqlite3.h>
 
 #include <catch2/catch.hpp>
 #include <cstdint>
@@ -32,19 +35,25 @@ inline void flipPgByte(const std::string& path, std::string_view table, std::str
   REQUIRE(done.ok());
 }
 
+// The column PostgreSQL keys `table`'s rows by where SQLite has a rowid:
+// the submap's id for its mesh and height grid, the scan's row for its
+// points, a model's version, else the table's id.
+inline std::string pgKey(std::string_view table) {
+  if (table == "submap_meshes" || table == "submap_heights") return "submap_id";
+  if (table == "scan_points") return "scan_row";
+  if (table == "class_models") return "version";
+  return "id";
+}
+
 }  // namespace detail
 
 // flipBlobByte on the test's backend: `rowid` is SQLite's rowid, on
-// PostgreSQL the row's key (the submap's id for its mesh and height grid,
-// the scan's row for its points, else the table's id).
+// PostgreSQL the row's key (detail::pgKey).
 inline void damageBlob(const std::string& path, const char* table, const char* column,
                        std::int64_t rowid, int offset) {
   if (!onPostgres()) return flipBlobByte(path, table, column, rowid, offset);
-  const std::string_view t(table);
-  const char* key = t == "submap_meshes" || t == "submap_heights" ? "submap_id"
-                    : t == "scan_points"                          ? "scan_row"
-                                                                  : "id";
-  detail::flipPgByte(path, t, column, std::string(key) + " = " + std::to_string(rowid), offset);
+  detail::flipPgByte(path, table, column, detail::pgKey(table) + " = " + std::to_string(rowid),
+                     offset);
 }
 
 // flipBlobByte on the test's backend for the one row of `table` that
@@ -65,6 +74,35 @@ inline void damageDemTile(const std::string& path, std::int64_t col0, std::int64
   detail::flipPgByte(path, "dem_tiles", "heights",
                      "col0 = " + std::to_string(col0) + " AND row0 = " + std::to_string(row0),
                      offset);
+}
+
+// One character of a text column changed in place to `to` (its checksum
+// left as it was), in the row of `table` whose rowid (on PostgreSQL its
+// key, detail::pgKey) is `id`:
+// damage that still parses where a flipped byte would not.
+inline void damageChar(const std::string& path, const char* table, const char* column,
+                       std::int64_t id, int offset, char to) {
+  if (onPostgres()) {
+    auto db = storage::Database::open(atlasWhere(path), storage::Database::Mode::kReadWrite);
+    REQUIRE(db.ok());
+    const std::string col(column);
+    const auto done = (*db)->exec(
+        "SET session_replication_role = replica; UPDATE " + std::string(table) + " SET " + col +
+            " = overlay(" + col + " placing '" + std::string(1, to) + "' from " +
+            std::to_string(offset + 1) + " for 1) WHERE " + detail::pgKey(table) + " = " +
+            std::to_string(id) + "; RESET session_replication_role",
+        "damage");
+    INFO((done.ok() ? std::string() : done.error().message()));
+    REQUIRE(done.ok());
+    return;
+  }
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+  sqlite3_blob* blob = nullptr;
+  REQUIRE(sqlite3_blob_open(db, "main", table, column, id, 1, &blob) == SQLITE_OK);
+  REQUIRE(sqlite3_blob_write(blob, &to, 1, offset) == SQLITE_OK);
+  sqlite3_blob_close(blob);
+  sqlite3_close(db);
 }
 
 // rawExec on the test's backend: `sql`, in words both dialects read alike,
