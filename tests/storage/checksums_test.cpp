@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "damage.hpp"
 #include "fixtures.hpp"
 #include "migrations.hpp"
 #include "support/temp_dir.hpp"
@@ -48,11 +49,11 @@ std::string freshAtlas(const test::TempDir& dir) {
 
 }  // namespace
 
-TEST_CASE("a DEM tile with a flipped byte is refused as corrupt, naming the tile") {
+TEST_CASE("a DEM tile with a flipped byte is refused as corrupt, naming the tile", "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     REQUIRE((*atlas)->importDem(twoTileDem(), "two.asc").ok());
     auto report = (*atlas)->check();
@@ -62,8 +63,8 @@ TEST_CASE("a DEM tile with a flipped byte is refused as corrupt, naming the tile
   }
   // The high byte of cell (256 + 3, 0)'s float: served, it would be a height
   // off by orders of magnitude.
-  test::flipDemTileByte(path, 256, 0, 4 * 3 + 3);
-  auto atlas = Atlas::open(path);
+  test::damageDemTile(path, 256, 0, 4 * 3 + 3);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   auto dem = (*atlas)->dem();
   REQUIRE_FALSE(dem.ok());
@@ -240,12 +241,13 @@ TEST_CASE("a SQLite file that is not an atlas is refused, not migrated") {
 
 TEST_CASE(
     "a submap row's slope histogram or covariance with a flipped bit is refused as corrupt, "
-    "naming the submap, on every read and by atlas check") {
+    "naming the submap, on every read and by atlas check",
+    "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   SubmapId id{};
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     Pose pose = test::poseAt(0, 0);
     pose.covariance = Eigen::Matrix<double, 6, 6>::Identity() * 0.01;
@@ -259,8 +261,8 @@ TEST_CASE(
   const char* column = GENERATE("slope_counts", "slope_area_fraction", "slope_area_fraction_full",
                                 "pose_covariance");
   INFO(column);
-  test::flipBlobByte(path, "submaps", column, id.value, 0);
-  auto atlas = Atlas::open(path);
+  test::damageBlob(path, "submaps", column, id.value, 0);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   const std::string detail = "pose covariance or slope histograms fail their checksum";
   auto record = (*atlas)->submap(id);
@@ -279,18 +281,18 @@ TEST_CASE(
   CHECK(report->issues[0].detail == detail);
 }
 
-TEST_CASE("atlas check reports a submap's damaged mesh blob beside its damaged row") {
+TEST_CASE("atlas check reports a submap's damaged mesh blob beside its damaged row", "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   SubmapId id{};
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     id = test::addSquare(**atlas, 1, test::poseAt(0, 0)).id;
   }
-  test::flipBlobByte(path, "submaps", "slope_counts", id.value, 0);
-  test::flipBlobByte(path, "submap_meshes", "mesh_draco", id.value, 5);
-  auto atlas = Atlas::open(path);
+  test::damageBlob(path, "submaps", "slope_counts", id.value, 0);
+  test::damageBlob(path, "submap_meshes", "mesh_draco", id.value, 5);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   auto report = (*atlas)->check();
   REQUIRE(report.ok());
@@ -301,7 +303,8 @@ TEST_CASE("atlas check reports a submap's damaged mesh blob beside its damaged r
 
 TEST_CASE(
     "a pose edit rewrites the row's checksum, so an edited submap reads back whole and still "
-    "checks") {
+    "checks",
+    "[backends]") {
   auto atlas = test::memoryAtlas();
   const auto stored = test::addSquare(*atlas, 1, test::poseAt(0, 0));
   Pose moved = test::poseAt(3, 4);
@@ -314,12 +317,13 @@ TEST_CASE(
   CHECK(atlas->check()->ok());
 }
 
-TEST_CASE("a graph edge's covariance with a flipped bit is refused as corrupt, naming the edge") {
+TEST_CASE("a graph edge's covariance with a flipped bit is refused as corrupt, naming the edge",
+          "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   std::int64_t edge_id = 0;
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     const auto a = test::addSquare(**atlas, 1, test::poseAt(0, 0));
     const auto b = test::addSquare(**atlas, 2, test::poseAt(1, 0));
@@ -335,8 +339,8 @@ TEST_CASE("a graph edge's covariance with a flipped bit is refused as corrupt, n
     REQUIRE((*atlas)->graphEdges()->size() == 1);
     REQUIRE((*atlas)->check()->ok());
   }
-  test::flipBlobByte(path, "graph_edges", "covariance", edge_id, 0);
-  auto atlas = Atlas::open(path);
+  test::damageBlob(path, "graph_edges", "covariance", edge_id, 0);
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   const std::string where = "edge " + std::to_string(edge_id);
   auto edges = (*atlas)->graphEdges();
@@ -353,12 +357,13 @@ TEST_CASE("a graph edge's covariance with a flipped bit is refused as corrupt, n
 
 TEST_CASE(
     "a classification model whose parameters changed on disk is refused as corrupt, even when "
-    "they still parse") {
+    "they still parse",
+    "[backends]") {
   test::TempDir dir;
   const std::string path = (dir.path() / "a.db").string();
   std::string params;
   {
-    auto atlas = Atlas::open(path);
+    auto atlas = test::openAtlas(path);
     REQUIRE(atlas.ok());
     auto model = (*atlas)->activeModel();
     REQUIRE(model.ok());
@@ -369,17 +374,9 @@ TEST_CASE(
   // One digit of a weight becomes another: the JSON is as valid as before.
   const auto digit = params.find_first_of("123456789");
   REQUIRE(digit != std::string::npos);
-  {
-    sqlite3* db = nullptr;
-    REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
-    sqlite3_blob* blob = nullptr;
-    REQUIRE(sqlite3_blob_open(db, "main", "class_models", "params", 1, 1, &blob) == SQLITE_OK);
-    const char other = params[digit] == '1' ? '2' : '1';
-    REQUIRE(sqlite3_blob_write(blob, &other, 1, static_cast<int>(digit)) == SQLITE_OK);
-    sqlite3_blob_close(blob);
-    sqlite3_close(db);
-  }
-  auto atlas = Atlas::open(path);
+  test::damageChar(path, "class_models", "params", 1, static_cast<int>(digit),
+                   params[digit] == '1' ? '2' : '1');
+  auto atlas = test::openAtlas(path);
   REQUIRE(atlas.ok());
   for (const auto& failed : {(*atlas)->activeTerrainModel().error(),
                              (*atlas)->activeModel().error(), (*atlas)->listModels().error()}) {
