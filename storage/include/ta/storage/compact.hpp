@@ -34,6 +34,10 @@
 //      points splits added, below), plus B's quantization error, gives
 //      d', and s + d' <= max_error_m, s the stored surface_error_m, becomes
 //      the new surface_error_m; measured_error_m is the larger of the two.
+//      The decimation holds d' as meshScan holds direction (b): the collapse
+//      loop's check, then enforceSurface (ta/meshing/pipeline.hpp), which
+//      keeps the stored vertices under an unproven triangle and decimates
+//      again, with the stored mesh as the reference.
 //      A submap whose surface_error_m is unknown ("one-way only") has no s:
 //      it is skipped, the reason naming it, unless its raw scan is kept. Decimating the
 //      stored mesh keeps its vertices within 60 % of the budget
@@ -44,8 +48,9 @@
 //      triangle they lie in, which leaves A as it is) and it runs again, up
 //      to 10 rounds. A submap still unproven then, or with less than
 //      min_budget_m left, is skipped with the reason. In practice this needs
-//      budget: a submap built at 0.5 (about half the bound spent) goes to
-//      0.75 this way, one built at 0.75 or more (12-14 mm of 15 mm spent)
+//      budget: a submap built at 0.5 with its direction (b) figure refined
+//      (`--surface-refine-rounds`; the proof alone reports about the bound)
+//      goes to 0.75 this way, one built at 0.75 or more (12-14 mm of 15 mm spent)
 //      mostly cannot go further (docs/BENCHMARKS.md).
 //    A rewrite that would not have fewer vertices and fewer bytes is skipped
 //    ("no gain": with little budget left, Draco's finer grid can cost more
