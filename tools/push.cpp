@@ -98,6 +98,8 @@ Status finishUsage(PushCommand& cmd) {
     return Error::invalid("--max-backoff-s", "must be within [0.01, 86400] s");
   if (!(o.watch_s >= 0.1 && o.watch_s <= 86400))
     return Error::invalid("--watch-s", "must be within [0.1, 86400] s");
+  if (!(o.endpoint.stall_timeout_s >= 1 && o.endpoint.stall_timeout_s <= 3600))
+    return Error::invalid("--stall-timeout-s", "must be within [1, 3600] s");
   return {};
 }
 
@@ -435,6 +437,9 @@ void addPushCommand(CLI::App& root, CommandRunner& runner) {
             "With --watch: seconds between looks at the folders");
   addNumber(*app, cmd->flags, "--max-backoff-s", "max_backoff_s", o.max_backoff_s,
             "Longest wait between tries of a scan, s (a server's Retry-After may ask for more)");
+  addNumber(*app, cmd->flags, "--stall-timeout-s", "stall_timeout_s", o.endpoint.stall_timeout_s,
+            "A transfer that moves less than a byte a second for this long is a cut link, s "
+            "(a long poll's own wait comes on top)");
   app->callback([cmd, &runner] {
     runner = runnerFor(finishUsage(*cmd), [cmd] {
       return cmd->options.status ? runStatus(cmd->options) : runPush(cmd->options);

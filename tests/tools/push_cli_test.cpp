@@ -125,7 +125,9 @@ std::unique_ptr<ChildProcess> startPush(std::vector<std::string> args) {
   // libcurl would route loopback through a proxy the environment names.
   setenv("no_proxy", "127.0.0.1,localhost", 1);
   args.insert(args.begin(), "push");
-  args.insert(args.end(), {"--proxy", "", "--max-backoff-s", "0.3"});
+  // A link that goes silent is dropped after 5 s (the default 60 s is the
+  // tests' whole deadline).
+  args.insert(args.end(), {"--proxy", "", "--max-backoff-s", "0.3", "--stall-timeout-s", "5"});
   return std::make_unique<ChildProcess>(TA_ATLAS_PATH, args);
 }
 
