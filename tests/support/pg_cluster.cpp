@@ -299,15 +299,21 @@ PgCluster::~PgCluster() {
 
 void PgCluster::shutdown() {
   if (server_pid_ > 0) {
-    try {
-      run(serverUser(), "pg_ctl stop", kBin + "pg_ctl",
-          {"stop", "-D", (folder_ / "data").string(), "-m", "immediate", "-s", "-w"},
-          folder_ / "server.log");
-    } catch (const std::exception&) {
-      kill(server_pid_, SIGKILL);  // a destructor does not throw; the folder goes anyway
-    }
+    // SIGQUIT is what `pg_ctl stop -m immediate` sends; sent here, with no
+    // fork: the shared cluster stops at exit, when a fork would run the
+    // atfork handlers of libraries already torn down (PROJ's crashed so under
+    // ASan). The postmaster exits once its backends have; SIGKILL after 10 s.
+    kill(server_pid_, SIGQUIT);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
     int status = 0;
-    waitpid(server_pid_, &status, 0);
+    while (waitpid(server_pid_, &status, WNOHANG) == 0) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        kill(server_pid_, SIGKILL);
+        waitpid(server_pid_, &status, 0);
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
     server_pid_ = -1;
   }
   // The data first and owner_pid last: a kill half way leaves a folder the
