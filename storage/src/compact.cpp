@@ -425,7 +425,11 @@ Result<Rewrite> fromMesh(Atlas& atlas, const SubmapRecord& r, const CompactParam
     auto report = meshing::decimate(input, m, d);
     if (!report.ok()) return Error::invalid("decimate", report.error().detail);
     const double proof_bound_m = surface_budget - q - split_rounding_m;
-    if (!(proof_bound_m > 0)) break;
+    if (!(proof_bound_m > 0)) {
+      return Error::invalid("bound", "the " + mm(surface_budget) +
+                                         " left of the bound in direction (b) goes to Draco's " +
+                                         mm(q) + " share; nothing is left to decimate with");
+    }
     TA_RETURN_IF_ERROR(meshing::enforceSurface(input, m, *report, d, proof_bound_m));
     compactVertices(m);
     // The decimation keeps input's vertices where they were but not their
