@@ -17,7 +17,9 @@ SANITIZE ?= 0
 BUILD_TYPE ?= RelWithDebInfo
 ifeq ($(SANITIZE),1)
   BUILD_DIR ?= build-asan
-  CMAKE_FLAGS += -DTA_SANITIZE=ON -DTA_UNITY_BUILD=OFF
+  # No benches: they are not run under the sanitizers, and the plain build
+  # already compiles each bench file on its own.
+  CMAKE_FLAGS += -DTA_SANITIZE=ON -DTA_UNITY_BUILD=OFF -DTA_BUILD_BENCH=OFF
 else
   BUILD_DIR ?= build
 endif
