@@ -499,6 +499,8 @@ bool Decimator::assignPoints(std::uint32_t v) {
     points_on_.forEach(triOf(corner), [&](std::uint32_t p) { plan_.points.push_back(p); });
   }
   plan_.assign.resize(plan_.points.size());
+  plan_.interior.resize(plan_.new_tris.size());
+  std::fill(plan_.interior.begin(), plan_.interior.end(), std::nullopt);
   for (std::size_t i = 0; i < plan_.points.size(); ++i) {
     const std::uint32_t p = plan_.points[i];
     const V3 pp = pos(p);
@@ -516,6 +518,12 @@ bool Decimator::assignPoints(std::uint32_t v) {
     double best_sq = std::numeric_limits<double>::infinity();
     if (best != kNone) {
       const NewTriangle& nt = plan_.new_tris[best];
+      auto& interior = plan_.interior[best];
+      if (!interior) interior.emplace(nt.p);
+      if (interior->within(pp, nt.p, bound_sq_)) {
+        plan_.assign[i] = nt.id;
+        continue;
+      }
       best_sq = pointTriangleDistanceSq(pp, nt.p[0], nt.p[1], nt.p[2]);
       // The collapse loop's check for direction (b) (DecimatorSeed::cone_check).
       if (cone_check_ && !(best_sq <= bound_sq_)) return false;

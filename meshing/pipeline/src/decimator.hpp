@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -18,6 +19,7 @@
 #include "decimate_queue.hpp"
 #include "decimate_seed.hpp"
 #include "large_vector.hpp"
+#include "point_triangle.hpp"
 #include "ta/core/mesh.hpp"
 
 namespace ta::meshing::detail {
@@ -202,6 +204,8 @@ class Decimator {
   struct CollapsePlan {
     std::vector<std::uint32_t> neighbours;
     std::vector<NewTriangle> new_tris;
+    // Per new triangle, its InteriorTest, set up on its first point.
+    std::vector<std::optional<InteriorTest>> interior;
     std::vector<std::uint32_t> points;
     std::vector<std::uint32_t> assign;
     Chord chord;

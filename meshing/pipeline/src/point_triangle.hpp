@@ -57,4 +57,39 @@ inline double pointTriangleDistanceSq(const Eigen::Vector3d& p, const Eigen::Vec
   return (ap - ab * v - ac * w).squaredNorm();
 }
 
+// A quick sufficient test of pointTriangleDistanceSq(p, a, b, c) <= limit_sq
+// for points whose nearest point lies inside the triangle (nearly all that a
+// decimation files on a triangle): where p's orthogonal projection falls
+// strictly inside abc, its distance is its height over the plane. Set up
+// once a triangle, then a few products a point instead of the exact
+// distance's case analysis. Never says yes where the exact distance is
+// over the limit: it answers for limits a margin (kMargin, relative) below
+// the one asked, far over both computations' rounding; where it says no,
+// the exact distance decides.
+class InteriorTest {
+ public:
+  explicit InteriorTest(const Eigen::Vector3d (&corner)[3]) {
+    n_ = (corner[1] - corner[0]).cross(corner[2] - corner[0]);
+    nn_ = n_.squaredNorm();
+    // Unnormalized: the sides' normals only give signs, and the height is
+    // compared squared against the limit times |n|^2.
+    for (int i = 0; i < 3; ++i) m_[i] = n_.cross(corner[(i + 1) % 3] - corner[i]);
+  }
+  // True only if p is within sqrt(limit_sq) of the triangle of `corner`,
+  // the corners it was set up with.
+  bool within(const Eigen::Vector3d& p, const Eigen::Vector3d (&corner)[3], double limit_sq) const {
+    const Eigen::Vector3d pa = p - corner[0];
+    if (!(m_[0].dot(pa) > 0 && m_[1].dot(p - corner[1]) > 0 && m_[2].dot(p - corner[2]) > 0))
+      return false;
+    const double h = n_.dot(pa);
+    return h * h <= limit_sq * (1.0 - kMargin) * nn_;
+  }
+
+ private:
+  static constexpr double kMargin = 1e-9;
+  Eigen::Vector3d n_;
+  Eigen::Vector3d m_[3];
+  double nn_;
+};
+
 }  // namespace ta::meshing::detail
