@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <deque>
 #include <unordered_map>
 #include <vector>
 
@@ -74,6 +75,7 @@ double levelBoundM(const LevelParams& levels, std::size_t i) {
 struct Proven {
   const Mesh* mesh;
   double error_m;
+  SurfaceReferenceIndex* index;  // of `mesh`, shared by the proofs against it
 };
 
 // Proving a coarse level against the full-resolution surface costs seconds
@@ -134,15 +136,16 @@ Mesh withTriangles(const Mesh& mesh, const std::vector<std::uint32_t>& triangles
 // full-resolution surface, so the largest figure is the level's. Fills the
 // level's surface figures and returns true when every triangle is proven
 // so, else false (nothing changed but the report's surface_proof_seconds).
-bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution, MeshLevel& level,
-                  double bound_m, unsigned threads) {
+bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
+                  SurfaceReferenceIndex& full_index, MeshLevel& level, double bound_m,
+                  unsigned threads) {
   const auto start = std::chrono::steady_clock::now();
   std::vector<Proven> references;
   for (auto it = finer.rbegin(); it != finer.rend(); ++it) {
     if (!(it->error_m > 0) || it->error_m > kViaErrorShare * bound_m) continue;
     if (verticesWithin(level.mesh, *it->mesh)) references.push_back(*it);
   }
-  references.push_back({&full_resolution, 0.0});
+  references.push_back({&full_resolution, 0.0, &full_index});
   struct Step {
     Proven via;
     bool tight;
@@ -168,7 +171,8 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
     proof_params.retry_unproven = step.tight;
     const bool whole = open.size() == level.mesh.triangles.size();
     const SurfaceProof proof = proveSurfaceBound(
-        whole ? level.mesh : withTriangles(level.mesh, open), *via.mesh, proof_params);
+        whole ? level.mesh : withTriangles(level.mesh, open), *via.mesh, proof_params, nullptr,
+        via.index);
     std::vector<std::uint32_t> still;
     bool any = false;
     for (std::size_t i = 0; i < open.size(); ++i) {
@@ -200,15 +204,19 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
 
 Status enforceSurface(const Mesh& reference, Mesh& mesh, DecimationReport& report,
                       const DecimationParams& decimation, double proof_bound_m,
-                      std::vector<DecimationLevel>* levels, int refine_rounds) {
+                      std::vector<DecimationLevel>* levels, int refine_rounds,
+                      SurfaceReferenceIndex* index) {
   SurfaceProofParams proof_params;
   proof_params.bound_m = proof_bound_m;
   proof_params.threads = decimation.threads;
   proof_params.refine_rounds = refine_rounds;
   const auto proof_start = std::chrono::steady_clock::now();
-  // A repair leaves most triangles as they were: their proofs are kept.
+  // A repair leaves most triangles as they were: their proofs are kept,
+  // and the reference's index is built once.
   SurfaceProofCache proven;
-  SurfaceProof proof = proveSurfaceBound(mesh, reference, proof_params, &proven);
+  SurfaceReferenceIndex own_index;
+  if (index == nullptr) index = &own_index;
+  SurfaceProof proof = proveSurfaceBound(mesh, reference, proof_params, &proven, index);
   std::vector<std::uint8_t> keep;
   int repairs = 0;
   const std::size_t vertices_before = report.vertices_before;
@@ -238,7 +246,7 @@ Status enforceSurface(const Mesh& reference, Mesh& mesh, DecimationReport& repor
     } else {
       TA_ASSIGN_OR_RETURN(report, decimate(reference, mesh, again, keep));
     }
-    proof = proveSurfaceBound(mesh, reference, proof_params, &proven);
+    proof = proveSurfaceBound(mesh, reference, proof_params, &proven, index);
     if (repairs > kMaxSurfaceRepairs) break;  // everything kept: the reference itself
   }
   // A repair decimates toward a target of its own: the report says whether
@@ -336,10 +344,12 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
                       decimate(out.full_resolution, out.mesh, decimation, {}, levels));
   clock.lap("decimate");
 
+  // The full-resolution surface's index, for every proof against it.
+  SurfaceReferenceIndex full_index;
   if (params.prove_surface) {
     TA_RETURN_IF_ERROR(enforceSurface(out.full_resolution, out.mesh, out.report.decimation,
                                       decimation, out.report.decimation.bound_m, nullptr,
-                                      params.surface_refine_rounds));
+                                      params.surface_refine_rounds, &full_index));
     clock.lap("surface_proof");
   }
   if (!levels.empty()) {
@@ -347,9 +357,12 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
     // close enough (the triangle inequality), what that leaves through the
     // finer ones, and the rest against the reference (proveThrough).
     std::vector<Proven> finer;
-    out.levels.reserve(levels.size());  // `finer` points into it
-    if (params.prove_surface)
-      finer.push_back({&out.mesh, out.report.decimation.surface_error_proven_m});
+    std::deque<SurfaceReferenceIndex> finer_index;  // `finer` points into it
+    out.levels.reserve(levels.size());              // and into this
+    if (params.prove_surface) {
+      finer.push_back({&out.mesh, out.report.decimation.surface_error_proven_m,
+                       &finer_index.emplace_back()});
+    }
     for (std::size_t i = 0; i < levels.size(); ++i) {
       MeshLevel& level = out.levels.emplace_back();
       level.max_error_m = params.levels.max_error_m[i];
@@ -357,16 +370,17 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
       level.report = levels[i].report;
       if (!params.prove_surface) continue;
       const double bound_m = levelBoundM(params.levels, i);
-      if (!proveThrough(finer, out.full_resolution, level, bound_m, params.threads)) {
+      if (!proveThrough(finer, out.full_resolution, full_index, level, bound_m, params.threads)) {
         DecimationParams at_level = decimation;
         at_level.max_error_m = level.report.bound_m;
         at_level.reserved_error_m = 0;
         at_level.target_ratio = params.levels.target_ratio;
         TA_RETURN_IF_ERROR(enforceSurface(out.full_resolution, level.mesh, level.report, at_level,
-                                          bound_m, nullptr, 0));
+                                          bound_m, nullptr, 0, &full_index));
         level.reference_error_m = 0;
       }
-      finer.push_back({&level.mesh, level.report.surface_error_proven_m});
+      finer.push_back(
+          {&level.mesh, level.report.surface_error_proven_m, &finer_index.emplace_back()});
     }
     clock.lap("levels");
   }

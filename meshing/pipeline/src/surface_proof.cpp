@@ -5,11 +5,13 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <array>
+#include <cassert>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <unordered_map>
 #include <vector>
 
@@ -74,7 +76,42 @@ std::size_t SurfaceProofCache::hits() const {
   return entries_ ? entries_->hits : 0;
 }
 
+struct SurfaceReferenceIndex::Parts {
+  const Mesh* of = nullptr;  // the reference it was made of
+  std::size_t vertices = 0, triangles = 0;
+  std::optional<Fans> fans;
+  std::optional<LazyBoxes> boxes;
+  double facing = 1;
+};
+
+class SurfaceReferenceIndexAccess {
+ public:
+  static SurfaceReferenceIndex::Parts& of(SurfaceReferenceIndex& index) { return *index.parts_; }
+};
+
+SurfaceReferenceIndex::SurfaceReferenceIndex() : parts_(std::make_unique<Parts>()) {}
+SurfaceReferenceIndex::~SurfaceReferenceIndex() = default;
+SurfaceReferenceIndex::SurfaceReferenceIndex(SurfaceReferenceIndex&&) noexcept = default;
+SurfaceReferenceIndex& SurfaceReferenceIndex::operator=(SurfaceReferenceIndex&&) noexcept =
+    default;
+
 namespace {
+
+// Fills `parts` for `reference`.
+void buildIndex(const Mesh& reference, unsigned threads, SurfaceReferenceIndex::Parts& parts) {
+  parts.of = &reference;
+  parts.vertices = reference.vertices_s.size();
+  parts.triangles = reference.triangles.size();
+  parts.fans.emplace(reference, threads);
+  parts.boxes.emplace(reference);
+  // The reference's winding on the sphere: the sign most of its triangles
+  // have (triangulateScan winds them all one way).
+  std::size_t negative = 0;
+  for (const auto& t : reference.triangles) {
+    negative += at(reference, t[0]).dot(at(reference, t[1]).cross(at(reference, t[2]))) < 0;
+  }
+  parts.facing = 2 * negative >= reference.triangles.size() ? -1.0 : 1.0;
+}
 
 // The provers of one proof, handed to its chunks as they start and back as
 // they end: a prover's marks span the whole reference, so one per chunk
@@ -215,7 +252,8 @@ double refineFigure(const ProofInputs& in, ProverPool& provers,
 }  // namespace
 
 SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
-                               const SurfaceProofParams& params, SurfaceProofCache* cache) {
+                               const SurfaceProofParams& params, SurfaceProofCache* cache,
+                               SurfaceReferenceIndex* index) {
   SurfaceProof out;
   const std::size_t count = final_mesh.triangles.size();
   if (count == 0) return out;
@@ -227,16 +265,15 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
     return out;
   }
   const unsigned threads = std::clamp(params.threads, 1u, 256u);
-  const Fans fans(reference, threads);
-  const LazyBoxes boxes(reference);
+  SurfaceReferenceIndex own;
+  SurfaceReferenceIndex::Parts& parts = SurfaceReferenceIndexAccess::of(index ? *index : own);
+  if (parts.of == nullptr) buildIndex(reference, threads, parts);
+  assert(parts.of == &reference && parts.vertices == reference.vertices_s.size() &&
+         parts.triangles == reference.triangles.size());
+  const Fans& fans = *parts.fans;
+  const LazyBoxes& boxes = *parts.boxes;
+  const double facing = parts.facing;
   const std::vector<std::uint32_t> ref_of = referenceVertices(final_mesh, reference, fans);
-  // The reference's winding on the sphere: the sign most of its triangles
-  // have (triangulateScan winds them all one way).
-  std::size_t negative = 0;
-  for (const auto& t : reference.triangles) {
-    negative += at(reference, t[0]).dot(at(reference, t[1]).cross(at(reference, t[2]))) < 0;
-  }
-  const double facing = 2 * negative >= reference.triangles.size() ? -1.0 : 1.0;
   out.index_bytes = fans.bytes() + 4 * ref_of.size();
 
   // The common case for every triangle at once; the overlay for the rest.

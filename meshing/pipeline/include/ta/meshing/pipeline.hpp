@@ -16,6 +16,8 @@
 
 namespace ta::meshing {
 
+class SurfaceReferenceIndex;  // surface_proof.hpp
+
 // Levels of detail with a guaranteed error (issue 22): beside the mesh at
 // decimation.max_error_m, coarser meshes at each of max_error_m, made as
 // checkpoints of one continued decimation (decimate.hpp, DecimationLevel)
@@ -149,10 +151,12 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params);
 // scan's mesh does not: a repair keeps every vertex of the mesh before it,
 // which would keep them in its levels too; the first decimation's levels
 // have their vertices among the repaired mesh's all the same.)
-// `refine_rounds`: SurfaceProofParams::refine_rounds of the last proof.
+// `refine_rounds`: SurfaceProofParams::refine_rounds of the last proof;
+// `index`: the reference's (surface_proof.hpp), made here if not yet.
 // meshScan's step, and a mesh-only compaction's against the stored mesh.
 Status enforceSurface(const Mesh& reference, Mesh& mesh, DecimationReport& report,
                       const DecimationParams& decimation, double proof_bound_m,
-                      std::vector<DecimationLevel>* levels = nullptr, int refine_rounds = 0);
+                      std::vector<DecimationLevel>* levels = nullptr, int refine_rounds = 0,
+                      SurfaceReferenceIndex* index = nullptr);
 
 }  // namespace ta::meshing

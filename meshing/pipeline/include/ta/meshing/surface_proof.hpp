@@ -131,14 +131,35 @@ class SurfaceProofCache {
   std::unique_ptr<Entries> entries_;
 };
 
+// What a proof builds of its reference alone (the triangles around each
+// vertex, the triangles' boxes, its winding): made by the first proof given
+// it and used as it is by the later ones, so that proofs of several meshes
+// against one reference (a repair's, the levels') build it once. It belongs
+// to that one reference, which must stay as it is while the index is used.
+class SurfaceReferenceIndex {
+ public:
+  SurfaceReferenceIndex();
+  ~SurfaceReferenceIndex();
+  SurfaceReferenceIndex(SurfaceReferenceIndex&&) noexcept;
+  SurfaceReferenceIndex& operator=(SurfaceReferenceIndex&&) noexcept;
+
+  struct Parts;  // surface_proof.cpp
+
+ private:
+  friend class SurfaceReferenceIndexAccess;
+  std::unique_ptr<Parts> parts_;
+};
+
 // Proves direction (b) for `final_mesh` against `reference` (both in S, with
 // their own vertex arrays). A final mesh with no triangles gives zeros; a
 // reference with no triangles makes every final triangle unproven with an
 // infinite bound. With `cache`, triangles proven before are taken from it
-// and the newly proven ones added. Deterministic: the same result for any
-// params.threads, with or without the cache.
+// and the newly proven ones added; with `index`, the reference's index is
+// taken from it (made there by the first proof). Deterministic: the same
+// result for any params.threads, with or without either.
 SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
                                const SurfaceProofParams& params,
-                               SurfaceProofCache* cache = nullptr);
+                               SurfaceProofCache* cache = nullptr,
+                               SurfaceReferenceIndex* index = nullptr);
 
 }  // namespace ta::meshing
