@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -161,21 +162,30 @@ class TriangleBoxes {
       x = (x | (x << 4)) & 0x030C30C3u;
       return (x | (x << 2)) & 0x09249249u;
     };
-    std::vector<std::uint64_t> keyed(n);
+    std::vector<std::uint32_t> code(n);
     for (std::uint32_t t = 0; t < n; ++t) {
       const auto& tri = mesh.triangles[t];
       const Eigen::Vector3f c =
           (mesh.vertices_s[tri[0]] + mesh.vertices_s[tri[1]] + mesh.vertices_s[tri[2]]) / 3.0f;
       const Eigen::Vector3f q = ((c - lo).array() * scale.array()).matrix();
-      std::uint32_t code = 0;
+      std::uint32_t key = 0;
       for (int k = 0; k < 3; ++k) {
-        code |= spread(static_cast<std::uint32_t>(std::clamp(q[k], 0.0f, 1023.0f))) << k;
+        key |= spread(static_cast<std::uint32_t>(std::clamp(q[k], 0.0f, 1023.0f))) << k;
       }
-      keyed[t] = (std::uint64_t{code} << 32) | t;
+      code[t] = key;
     }
-    std::sort(keyed.begin(), keyed.end());
+    // By code, ties in triangle order: three stable 10-bit counting passes
+    // over the 30-bit codes (a comparison sort of 62k keys cost ten times).
     order_.resize(n);
-    for (std::size_t i = 0; i < n; ++i) order_[i] = static_cast<std::uint32_t>(keyed[i]);
+    for (std::uint32_t t = 0; t < n; ++t) order_[t] = t;
+    std::vector<std::uint32_t> into(n);
+    for (int shift = 0; shift < 30; shift += 10) {
+      std::array<std::uint32_t, 1025> start{};
+      for (const auto t : order_) ++start[((code[t] >> shift) & 1023u) + 1];
+      for (std::size_t b = 1; b < start.size(); ++b) start[b] += start[b - 1];
+      for (const auto t : order_) into[start[(code[t] >> shift) & 1023u]++] = t;
+      order_.swap(into);
+    }
     const std::size_t leaves = (n + kLeaf - 1) / kLeaf;
     first_leaf_ = 1;
     while (first_leaf_ < leaves) first_leaf_ *= 2;
