@@ -135,7 +135,8 @@ class SurfaceProofCache {
 // vertex, the triangles' boxes, its winding): made by the first proof given
 // it and used as it is by the later ones, so that proofs of several meshes
 // against one reference (a repair's, the levels') build it once. It belongs
-// to that one reference, which must stay as it is while the index is used.
+// to that one reference, which must stay as it is while the index is used,
+// and to one proof at a time (the first one fills it).
 class SurfaceReferenceIndex {
  public:
   SurfaceReferenceIndex();
