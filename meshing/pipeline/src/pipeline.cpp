@@ -170,9 +170,9 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
     proof_params.max_pieces_per_triangle = step.max_pieces;
     proof_params.retry_unproven = step.tight;
     const bool whole = open.size() == level.mesh.triangles.size();
-    const SurfaceProof proof = proveSurfaceBound(
-        whole ? level.mesh : withTriangles(level.mesh, open), *via.mesh, proof_params, nullptr,
-        via.index);
+    const SurfaceProof proof =
+        proveSurfaceBound(whole ? level.mesh : withTriangles(level.mesh, open), *via.mesh,
+                          proof_params, nullptr, via.index);
     std::vector<std::uint32_t> still;
     bool any = false;
     for (std::size_t i = 0; i < open.size(); ++i) {
@@ -360,8 +360,8 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
     std::deque<SurfaceReferenceIndex> finer_index;  // `finer` points into it
     out.levels.reserve(levels.size());              // and into this
     if (params.prove_surface) {
-      finer.push_back({&out.mesh, out.report.decimation.surface_error_proven_m,
-                       &finer_index.emplace_back()});
+      finer.push_back(
+          {&out.mesh, out.report.decimation.surface_error_proven_m, &finer_index.emplace_back()});
     }
     for (std::size_t i = 0; i < levels.size(); ++i) {
       MeshLevel& level = out.levels.emplace_back();

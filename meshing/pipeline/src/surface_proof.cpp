@@ -92,8 +92,7 @@ class SurfaceReferenceIndexAccess {
 SurfaceReferenceIndex::SurfaceReferenceIndex() : parts_(std::make_unique<Parts>()) {}
 SurfaceReferenceIndex::~SurfaceReferenceIndex() = default;
 SurfaceReferenceIndex::SurfaceReferenceIndex(SurfaceReferenceIndex&&) noexcept = default;
-SurfaceReferenceIndex& SurfaceReferenceIndex::operator=(SurfaceReferenceIndex&&) noexcept =
-    default;
+SurfaceReferenceIndex& SurfaceReferenceIndex::operator=(SurfaceReferenceIndex&&) noexcept = default;
 
 namespace {
 

@@ -159,8 +159,7 @@ class SurfaceReferenceIndex {
 // taken from it (made there by the first proof). Deterministic: the same
 // result for any params.threads, with or without either.
 SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
-                               const SurfaceProofParams& params,
-                               SurfaceProofCache* cache = nullptr,
+                               const SurfaceProofParams& params, SurfaceProofCache* cache = nullptr,
                                SurfaceReferenceIndex* index = nullptr);
 
 }  // namespace ta::meshing
