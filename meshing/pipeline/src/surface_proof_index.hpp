@@ -175,7 +175,7 @@ class TriangleBoxes {
       code[t] = key;
     }
     // By code, ties in triangle order: three stable 10-bit counting passes
-    // over the 30-bit codes (a comparison sort of 62k keys cost ten times).
+    // over the 30-bit codes, cheaper than sorting 64-bit (code, id) keys.
     order_.resize(n);
     for (std::uint32_t t = 0; t < n; ++t) order_[t] = t;
     std::vector<std::uint32_t> into(n);
