@@ -264,8 +264,9 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
     return out;
   }
   const unsigned threads = std::clamp(params.threads, 1u, 256u);
-  SurfaceReferenceIndex own;
-  SurfaceReferenceIndex::Parts& parts = SurfaceReferenceIndexAccess::of(index ? *index : own);
+  std::optional<SurfaceReferenceIndex> own;  // only where the caller keeps none
+  SurfaceReferenceIndex::Parts& parts =
+      SurfaceReferenceIndexAccess::of(index ? *index : own.emplace());
   if (parts.of == nullptr) buildIndex(reference, threads, parts);
   assert(parts.of == &reference && parts.vertices == reference.vertices_s.size() &&
          parts.triangles == reference.triangles.size());
