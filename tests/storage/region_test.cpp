@@ -140,15 +140,20 @@ TEST_CASE("readers keep answering, with consistent pages, while a writer stores 
     }
   };
   std::thread r1(reader), r2(reader);
-  // Each store is its own durable transaction (fsync), the slow path.
-  for (std::uint64_t i = 20; i < 80; ++i)
+  // Each store is its own durable transaction (fsync), the slow path. The writer
+  // waits for two answers after each store, so reads interleave with writes on
+  // any machine and backend, not only where a store is slower than a query.
+  for (std::uint64_t i = 20; i < 80; ++i) {
     test::addSquare(atlas, i, test::poseAt(static_cast<double>(i), 0));
+    const int mark = reads + errors;
+    while (reads + errors < mark + 2) std::this_thread::yield();
+  }
   done = true;
   r1.join();
   r2.join();
   CHECK(errors == 0);
   CHECK(shrank == 0);
-  CHECK(reads > 10);
+  CHECK(reads >= 120);
   CHECK(atlas.summary()->submaps == 80);
   CHECK(atlas.check()->ok());
 }
