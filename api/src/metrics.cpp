@@ -172,6 +172,18 @@ Result<Response> getMetrics(const Call& call) {
   for (const auto& [status, n] : scans) {
     out += std::string("ta_atlas_scans{status=\"") + status + "\"} " + std::to_string(n) + "\n";
   }
+  const auto keys = call.atlas.regionKeyCounts();
+  out +=
+      "# HELP ta_region_queries_total Region queries (GET /v1/submaps) by where their keys came "
+      "from: the atlas's keys in memory, or the database.\n"
+      "# TYPE ta_region_queries_total counter\n";
+  out += "ta_region_queries_total{from=\"memory\"} " + std::to_string(keys.from_memory) + "\n";
+  out += "ta_region_queries_total{from=\"database\"} " + std::to_string(keys.from_database) + "\n";
+  out +=
+      "# HELP ta_region_index_reads_total Times the keys in memory were read again, after a "
+      "commit changed the atlas.\n# TYPE ta_region_index_reads_total counter\n"
+      "ta_region_index_reads_total " +
+      std::to_string(keys.index_reads) + "\n";
   // The database and its write-ahead log: what the atlas takes on disk.
   std::uintmax_t bytes = 0;
   for (const char* suffix : {"", "-wal"}) {

@@ -232,6 +232,8 @@ Result<std::unique_ptr<Atlas>> Atlas::open(const std::string& path, const OpenOp
   impl->dialect = isPostgresUrl(path) ? Dialect::kPostgres : Dialect::kSqlite;
   impl->read_only = options.read_only;
   impl->max_readers = options.max_readers;
+  if (impl->dialect == Dialect::kSqlite && !impl->memory)
+    impl->submap_keys = std::make_unique<SubmapKeyIndexCache>(path);
   const auto mode = options.read_only ? Database::Mode::kReadOnly
                     : options.create  ? Database::Mode::kReadWriteCreate
                                       : Database::Mode::kReadWrite;

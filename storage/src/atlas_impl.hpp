@@ -2,6 +2,7 @@
 // Atlas internals shared by its .cpp files: the writer connection, the reader
 // pool, and the caches of decoded data. Private to storage.
 
+#include <atomic>
 #include <functional>
 #include <list>
 #include <memory>
@@ -13,6 +14,7 @@
 #include "claims_file.hpp"
 #include "database.hpp"
 #include "notice_hub.hpp"
+#include "submap_key_index.hpp"
 #include "ta/core/time.hpp"
 #include "ta/storage/atlas.hpp"
 #include "ta/storage/dem.hpp"
@@ -77,6 +79,10 @@ struct Atlas::Impl {
 
   std::mutex pool_mu;
   std::vector<std::unique_ptr<Database>> idle_readers;
+  // Region queries' keys from memory: a SQLite file only (an in-memory
+  // atlas's one connection hears no data_version of its own commits).
+  std::unique_ptr<SubmapKeyIndexCache> submap_keys;
+  std::atomic<std::uint64_t> region_keys_from_memory{0}, region_keys_from_database{0};
 
   // Caches for elevation queries, keyed by (submap id, version) and by the
   // DEM import time.

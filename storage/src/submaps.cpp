@@ -430,23 +430,29 @@ Result<std::vector<SubmapVersion>> Atlas::submapVersions() {
 
 namespace {
 
-// The statement of a region query selecting `columns` (of "s.", the
-// submaps table), its parameters bound.
-Result<Query> regionStatement(Database& db, const RegionQuery& q, const std::string& columns) {
+// kInvalid naming the limit or the box a region query may not have.
+Status checkRegionQuery(const RegionQuery& q) {
   if (q.limit < 1 || q.limit > kMaxRegionLimit) {
     return Error::invalid("limit", "must be within 1.." + std::to_string(kMaxRegionLimit));
   }
-  const bool has_box = q.box.has_value();
-  bool has_z = false;
-  if (has_box) {
+  if (q.box) {
     const Box3& b = *q.box;
     if (std::isnan(b.min_m.sum()) || std::isnan(b.max_m.sum()) || !b.min_m.head<2>().allFinite() ||
         !b.max_m.head<2>().allFinite()) {
       return Error::invalid("bbox", "has a non-finite x or y bound");
     }
     if (b.empty()) return Error::invalid("bbox", "min is greater than max");
-    has_z = std::isfinite(b.min_m.z()) || std::isfinite(b.max_m.z());
   }
+  return {};
+}
+
+// The statement of a region query selecting `columns` (of "s.", the
+// submaps table), its parameters bound.
+Result<Query> regionStatement(Database& db, const RegionQuery& q, const std::string& columns) {
+  TA_RETURN_IF_ERROR(checkRegionQuery(q));
+  const bool has_box = q.box.has_value();
+  const bool has_z =
+      has_box && (std::isfinite(q.box->min_m.z()) || std::isfinite(q.box->max_m.z()));
   // The R*Tree narrows by its float32 boxes (rounded outward), the exact
   // double columns decide. CROSS JOIN keeps the R*Tree the outer loop.
   std::string sql = "SELECT " + columns;
@@ -525,6 +531,17 @@ Result<SubmapPage> Atlas::querySubmaps(const RegionQuery& q) {
 }
 
 Result<SubmapKeyPage> Atlas::querySubmapKeys(const RegionQuery& q) {
+  // A SQLite file's keys from memory while no commit has changed them
+  // (submap_key_index.hpp); the statement below answers the same.
+  if (impl_->submap_keys) {
+    TA_RETURN_IF_ERROR(checkRegionQuery(q));
+    TA_ASSIGN_OR_RETURN(const auto index, impl_->submap_keys->current());
+    if (index) {
+      ++impl_->region_keys_from_memory;
+      return index->query(q);
+    }
+  }
+  ++impl_->region_keys_from_database;
   TA_ASSIGN_OR_RETURN(auto r, impl_->reader());
   TA_ASSIGN_OR_RETURN(Query st, regionStatement(r.db(), q, "s.id, s.version, s.updated_at_ms"));
   SubmapKeyPage page;
@@ -538,6 +555,11 @@ Result<SubmapKeyPage> Atlas::querySubmapKeys(const RegionQuery& q) {
     page.submaps.push_back({SubmapId{st->columnInt(0)}, st->columnInt(1), st->columnInt(2)});
   }
   return page;
+}
+
+Atlas::RegionKeyCounts Atlas::regionKeyCounts() const {
+  return {impl_->region_keys_from_memory, impl_->region_keys_from_database,
+          impl_->submap_keys ? impl_->submap_keys->reads() : 0};
 }
 
 // ---- Change --------------------------------------------------------------------

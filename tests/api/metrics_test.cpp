@@ -112,6 +112,9 @@ TEST_CASE("GET /metrics adds the atlas's gauges at scrape time") {
   CHECK_THAT(r.body, Catch::Contains("ta_atlas_submaps 0"));
   CHECK_THAT(r.body, Catch::Contains("ta_atlas_scans{status=\"queued\"} 0"));
   CHECK_THAT(r.body, Catch::Contains("ta_ingest_pending_scans 0"));
+  // An in-memory atlas answers region queries from the database alone.
+  CHECK_THAT(r.body, Catch::Contains("ta_region_queries_total{from=\"memory\"} 0"));
+  CHECK_THAT(r.body, Catch::Contains("ta_region_index_reads_total 0"));
   CHECK(api.service.handle({"GET", "/metrics?x=1", {}, {}}).status == 400);
 }
 

@@ -1,5 +1,6 @@
 #include <atomic>
 #include <catch2/catch.hpp>
+#include <chrono>
 #include <random>
 #include <thread>
 
@@ -217,4 +218,121 @@ TEST_CASE("queries are answered while one long write transaction is open", "[bac
   CHECK(errors == 0);
   CHECK(during > 10);  // queries kept finishing while the import ran (~2 s; a query takes ~1 ms)
   CHECK(atlas.demInfo()->value().ncols == 3000);
+}
+
+namespace {
+
+// Every page of `q` from querySubmapKeys, each beside the page querySubmaps
+// (the database's statement) gives.
+void requireKeysMatchRecords(Atlas& atlas, RegionQuery q) {
+  for (int guard = 0; guard < 100000; ++guard) {
+    auto keys = atlas.querySubmapKeys(q);
+    auto records = atlas.querySubmaps(q);
+    REQUIRE(keys.ok());
+    REQUIRE(records.ok());
+    std::vector<storage::SubmapKey> expected;
+    for (const auto& s : records->submaps) expected.push_back({s.id, s.version, s.updated_at_ms});
+    REQUIRE(keys->submaps == expected);
+    REQUIRE(keys->next_after == records->next_after);
+    if (!keys->next_after) return;
+    q.after = keys->next_after;
+  }
+}
+
+// Asks region queries until one is answered from the keys in memory (they
+// are read again at most every few times the last read took), then checks
+// `q` page by page.
+void requireFreshKeysMatch(Atlas& atlas, const RegionQuery& q) {
+  const auto before = atlas.regionKeyCounts().from_memory;
+  for (int i = 0; i < 20000 && atlas.regionKeyCounts().from_memory == before; ++i) {
+    REQUIRE(atlas.querySubmapKeys(q).ok());
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  REQUIRE(atlas.regionKeyCounts().from_memory > before);
+  requireKeysMatchRecords(atlas, q);
+}
+
+}  // namespace
+
+TEST_CASE(
+    "region query keys from memory answer what the database does, page by page, and follow "
+    "another connection's every commit") {
+  test::TempDir dir;
+  const std::string path = (dir.path() / "a.db").string();
+  storage::OpenOptions fast;
+  fast.fsync_each_commit = false;
+  auto opened = Atlas::open(path, fast);
+  REQUIRE(opened.ok());
+  Atlas& atlas = **opened;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> xy(0, 500), yaw(-3.14159, 3.14159), side(0.5, 12);
+  const char* rovers[] = {"rover-1", "rover-2", "rover-3"};
+  std::vector<SubmapId> ids;
+  for (std::uint64_t i = 0; i < 600; ++i) {
+    // A few submaps hundreds of metres across, wider than the grid takes.
+    const double s = i % 300 == 7 ? 200.0 : side(rng);
+    const auto rec =
+        test::addSquare(atlas, i, test::poseAt(xy(rng), xy(rng), 0.5, yaw(rng)), s, rovers[i % 3]);
+    if (i % 4 != 0) {
+      storage::SubmapClass k;
+      k.terrain_class = static_cast<TerrainClass>(i % 3);
+      k.probability = {1, 0, 0};
+      REQUIRE(atlas.setSubmapClass(rec.id, k).ok());
+    }
+    ids.push_back(rec.id);
+  }
+  std::uniform_real_distribution<double> extent(0.01, 700), corner(-200, 700);
+  const auto randomQuery = [&](int trial) {
+    RegionQuery q;
+    if (trial % 9 != 8) {
+      // Large boxes, small ones, and points.
+      const double x0 = corner(rng), y0 = corner(rng);
+      const double scale = trial % 11 == 5 ? 0 : trial % 2 ? 0.05 : 1;
+      q.box = Box3::of2d(x0, y0, x0 + extent(rng) * scale, y0 + extent(rng) * scale);
+      if (trial % 3 == 1) q.box->min_m.z() = -0.4, q.box->max_m.z() = 0.2;
+      if (trial % 6 == 2) q.box->max_m.z() = -0.1;  // below the squares, the other side open
+    }
+    if (trial % 5 == 2) q.terrain_class = static_cast<TerrainClass>(trial % 3);
+    if (trial % 7 == 3) q.rover_id = trial % 2 ? rovers[trial % 3] : "rover-of-nowhere";
+    if (trial % 4 == 1) {
+      q.captured_from_ms = 1'800'000'000'000 + 100'000;
+      q.captured_to_ms = 1'800'000'000'000 + 400'000;
+    }
+    q.limit = 1 + static_cast<std::size_t>(trial * 7 % 60);
+    return q;
+  };
+  requireFreshKeysMatch(atlas, RegionQuery{});
+  for (int trial = 0; trial < 150; ++trial) {
+    INFO("trial " << trial);
+    requireKeysMatchRecords(atlas, randomQuery(trial));
+  }
+  CHECK(atlas.regionKeyCounts().from_memory > 150);
+
+  // Another connection (as another process would) adds, moves, re-labels
+  // and deletes; each commit is in the next answer from memory.
+  auto other = Atlas::open(path, fast);
+  REQUIRE(other.ok());
+  const auto reads = atlas.regionKeyCounts().index_reads;
+  RegionQuery near;
+  near.box = Box3::of2d(90, 90, 130, 130);
+  const auto added = test::addSquare(**other, 5000, test::poseAt(110, 110), 2.0, "rover-9");
+  requireFreshKeysMatch(atlas, near);
+  RegionQuery rover9;
+  rover9.rover_id = "rover-9";
+  REQUIRE(atlas.querySubmapKeys(rover9)->submaps.size() == 1);
+  REQUIRE((*other)->updateSubmapPose(added.id, test::poseAt(400, 20)).ok());
+  requireFreshKeysMatch(atlas, near);
+  near.box = Box3::of2d(390, 10, 410, 30);
+  requireKeysMatchRecords(atlas, near);
+  storage::SubmapClass hill;
+  hill.terrain_class = TerrainClass::kHill;
+  hill.probability = {0, 1, 0};
+  REQUIRE((*other)->setSubmapClass(added.id, hill).ok());
+  near.terrain_class = TerrainClass::kHill;
+  requireFreshKeysMatch(atlas, near);
+  REQUIRE((*other)->deleteSubmap(added.id).ok());
+  requireFreshKeysMatch(atlas, rover9);
+  CHECK(atlas.querySubmapKeys(rover9)->submaps.empty());
+  CHECK(atlas.regionKeyCounts().index_reads >= reads + 4);
+  for (int trial = 0; trial < 30; ++trial) requireKeysMatchRecords(atlas, randomQuery(trial));
 }

@@ -374,8 +374,16 @@ class Atlas {
   Result<SubmapPage> querySubmaps(const RegionQuery& query);
   // The page querySubmaps gives, as the keys of its records (no record is
   // read): for a caller that keeps what it made of each record by key.
-  // Errors: querySubmaps'.
+  // Errors: querySubmaps'. On a SQLite file it answers from the atlas's keys
+  // in memory, read again after any connection's commit (its data_version).
   Result<SubmapKeyPage> querySubmapKeys(const RegionQuery& query);
+  // How querySubmapKeys has answered since open: from the keys in memory, or
+  // from the database (PostgreSQL, an in-memory atlas, or while the keys are
+  // being read again), and how often it read them again.
+  struct RegionKeyCounts {
+    std::uint64_t from_memory = 0, from_database = 0, index_reads = 0;
+  };
+  RegionKeyCounts regionKeyCounts() const;
 
   // Every submap's id, version, creation time and W box, ascending id: the
   // few columns that say whether anything changed (GET /v1/tiles keys its
