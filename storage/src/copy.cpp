@@ -56,10 +56,11 @@ const std::vector<CopySpec>& copySpecs() {
 }
 
 // Tables a backend makes and fills itself: SQLite's R*Tree of the submap
-// boxes (filled by the submaps triggers) and PostGIS's spatial_ref_sys
-// (written with the site, writeSite).
+// boxes and its count of submap changes (both kept by the submaps triggers)
+// and PostGIS's spatial_ref_sys (written with the site, writeSite).
 bool derivedTable(const std::string& name) {
-  return name.rfind("submap_rtree", 0) == 0 || name == "spatial_ref_sys";
+  return name.rfind("submap_rtree", 0) == 0 || name == "submap_changes" ||
+         name == "spatial_ref_sys";
 }
 
 Error atEnd(const char* end, const Error& e) {

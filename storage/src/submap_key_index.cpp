@@ -33,8 +33,9 @@ Result<SubmapKeyIndex> SubmapKeyIndex::read(Database& db) {
       e.max[k] = row.columnDouble(7 + k);
     }
     if (!row.columnIsNull(10)) {
-      TA_ASSIGN_OR_RETURN(const TerrainClass c,
-                          parseTerrainClass(row.columnText(10), "submap " + std::to_string(e.key.id.value)));
+      TA_ASSIGN_OR_RETURN(
+          const TerrainClass c,
+          parseTerrainClass(row.columnText(10), "submap " + std::to_string(e.key.id.value)));
       e.terrain_class = static_cast<std::uint8_t>(c);
     }
     auto [it, added] = rover_of.try_emplace(row.columnText(11), index.rovers_.size());
@@ -201,6 +202,17 @@ Result<std::shared_ptr<const SubmapKeyIndex>> SubmapKeyIndexCache::current() {
     data_version = st->columnInt(0);
   }
   if (index_ && data_version == index_data_version_) return index_;
+  // Some connection committed: the scan queue, a token, or a submap.
+  std::optional<std::int64_t> changes;
+  {
+    TA_ASSIGN_OR_RETURN(Query st, watch_->prepare("SELECT n FROM submap_changes"));
+    TA_ASSIGN_OR_RETURN(const bool row, st->step());
+    if (row) changes = st->columnInt(0);
+  }
+  if (index_ && changes && changes == index_changes_) {
+    index_data_version_ = data_version;
+    return index_;
+  }
   const Clock::time_point start = Clock::now();
   if (start < next_read_) return std::shared_ptr<const SubmapKeyIndex>();
   // Read outside the lock: the queries meanwhile ask the database.
@@ -214,9 +226,11 @@ Result<std::shared_ptr<const SubmapKeyIndex>> SubmapKeyIndexCache::current() {
   reading_ = false;
   next_read_ = Clock::now() + 4 * (Clock::now() - start);
   if (!read.ok()) return read.error();
-  // Read after data_version was: what it holds is at least that new.
+  // Read after data_version and the count were: what it holds is at least
+  // that new.
   index_ = std::make_shared<const SubmapKeyIndex>(std::move(read).value());
   index_data_version_ = data_version;
+  index_changes_ = changes;
   return index_;
 }
 

@@ -3,9 +3,10 @@
 // for a SQLite atlas's region queries (Atlas::querySubmapKeys): a uniform
 // grid over their W boxes answers a 20 m box in a few thousand instructions
 // where the R*Tree and the row reads took some 150,000. It is a copy of the
-// database, never a source: it stands only while SQLite's data_version says
-// no connection, of this process or another, has committed since it was
-// read. Private to storage.
+// database, never a source: it stands while no connection, of this process
+// or another, has committed since it was read (SQLite's data_version), or
+// none of the commits since changed a submap (schema/0016's count). Private
+// to storage.
 
 #include <atomic>
 #include <chrono>
@@ -66,7 +67,8 @@ class SubmapKeyIndex {
 
 // An atlas's SubmapKeyIndex and when it holds (Atlas::Impl). One dedicated
 // connection asks SQLite's `PRAGMA data_version`, which changes whenever
-// another connection commits to the file; a new value reads the index again.
+// another connection commits to the file; after a new value, the count of
+// submap changes (schema/0016) says whether to read the index again.
 class SubmapKeyIndexCache {
  public:
   explicit SubmapKeyIndexCache(std::string path) : path_(std::move(path)) {}
@@ -85,6 +87,7 @@ class SubmapKeyIndexCache {
   std::unique_ptr<Database> watch_;  // under mu_, or the reading thread's
   std::shared_ptr<const SubmapKeyIndex> index_;
   std::int64_t index_data_version_ = 0;
+  std::optional<std::int64_t> index_changes_;  // none: no count to trust
   bool reading_ = false;
   // Reading the index again waits for this: at most about a fifth of a core
   // goes to reading while submaps keep coming.

@@ -404,9 +404,11 @@ TEST_CASE(
   }
   // Back to version 7 as it was: 0008's triggers and columns gone, and
   // 0009's columns, 0010's table and setting, 0011's and 0012's tables,
-  // 0013's columns and 0014's view.
+  // 0013's columns, 0014's view and 0016's count.
   test::rawExec(
       path,
+      "DROP TABLE submap_changes; DROP TRIGGER submap_changes_insert;"
+      "DROP TRIGGER submap_changes_update; DROP TRIGGER submap_changes_delete;"
       "DROP VIEW submap_footprints;"
       "ALTER TABLE scans DROP COLUMN claim_token;"
       "ALTER TABLE scans DROP COLUMN lease_expires_at_ms;"

@@ -243,7 +243,7 @@ TEST_CASE("copy knows every table of the schema, each after the tables it refers
   for (const auto& t : column0(*db,
                                "SELECT name FROM sqlite_schema WHERE type = 'table' AND name NOT "
                                "LIKE 'sqlite\\_%' ESCAPE '\\' AND name NOT LIKE 'submap\\_rtree%' "
-                               "ESCAPE '\\'")) {
+                               "ESCAPE '\\' AND name <> 'submap_changes'")) {
     tables.insert(t);
   }
   CHECK(tables == std::set<std::string>(known.begin(), known.end()));
@@ -256,7 +256,9 @@ TEST_CASE("copy knows every table of the schema, each after the tables it refers
       CHECK(static_cast<std::size_t>(at - known.begin()) < i);
     }
   }
-  // PostgreSQL's tables are the same (pg_schema_test.cpp) but PostGIS's own.
+  // PostgreSQL's tables are the same (pg_schema_test.cpp) but PostGIS's own;
+  // the R*Tree and the count of submap changes are SQLite's alone (derived,
+  // never copied).
   const std::string url = test::sharedPgCluster().createDatabase("copy_tables");
   mustOpen(url);
   auto pg = rawOpen(url);

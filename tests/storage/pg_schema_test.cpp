@@ -27,11 +27,13 @@ using Lines = std::set<std::string>;
 
 // What the dialects do differently on purpose, and nothing else: SQLite's
 // R*Tree (a virtual table and its shadow tables) is, on PostgreSQL, two
-// generated PostGIS columns of submaps with GiST indexes; PostGIS brings its
-// own spatial_ref_sys. Each must exist where it is said to, so that the list
-// cannot hide a renamed table.
+// generated PostGIS columns of submaps with GiST indexes; SQLite's count of
+// submap changes serves its keys in memory, which PostgreSQL does without
+// (schema/0016); PostGIS brings its own spatial_ref_sys. Each must exist where it is said to, so
+// that the list cannot hide a renamed table.
 const std::set<std::string> kSqliteOnlyTables = {"submap_rtree", "submap_rtree_node",
-                                                 "submap_rtree_parent", "submap_rtree_rowid"};
+                                                 "submap_rtree_parent", "submap_rtree_rowid",
+                                                 "submap_changes"};
 const std::set<std::string> kPgOnlyTables = {"spatial_ref_sys"};
 const std::set<std::string> kPgOnlyColumns = {"submaps.footprint_w", "submaps.box_w"};
 const std::set<std::string> kPgOnlyIndexes = {"submaps_footprint_w", "submaps_box_w"};

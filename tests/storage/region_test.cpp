@@ -312,7 +312,11 @@ TEST_CASE(
   // and deletes; each commit is in the next answer from memory.
   auto other = Atlas::open(path, fast);
   REQUIRE(other.ok());
+  // A commit that changes no submap (a scan queued) keeps them standing.
   const auto reads = atlas.regionKeyCounts().index_reads;
+  REQUIRE((*other)->enqueueScan(test::tinyScan(9000, test::poseAt(1, 1), "rover-9"), 1).ok());
+  requireFreshKeysMatch(atlas, RegionQuery{});
+  CHECK(atlas.regionKeyCounts().index_reads == reads);
   RegionQuery near;
   near.box = Box3::of2d(90, 90, 130, 130);
   const auto added = test::addSquare(**other, 5000, test::poseAt(110, 110), 2.0, "rover-9");
