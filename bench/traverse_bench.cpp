@@ -3,7 +3,8 @@
 // (tests/support/physics_class_score.hpp). Figures in docs/BENCHMARKS.md.
 //
 //   traverse_bench [--spacing-m 6] [--points 60000]
-//                  [--default-site | --first-check-site | --fresh-site] [--why]
+//                  [--default-site | --first-check-site | --fresh-site | --blind-site]
+//                  [--why]
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -13,12 +14,14 @@
 
 int main(int argc, char** argv) {
   double spacing_m = 6;
-  bool default_site = false, first_site = false, fresh_site = false, why = false;
+  bool default_site = false, first_site = false, fresh_site = false, blind_site = false,
+       why = false;
   std::size_t points = 60000;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--default-site") == 0) default_site = true;
     if (std::strcmp(argv[i], "--first-check-site") == 0) first_site = true;
     if (std::strcmp(argv[i], "--fresh-site") == 0) fresh_site = true;
+    if (std::strcmp(argv[i], "--blind-site") == 0) blind_site = true;
     if (std::strcmp(argv[i], "--why") == 0) why = true;
   }
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -30,6 +33,7 @@ int main(int argc, char** argv) {
   const auto site = ta::sim::Site::build(default_site ? ta::sim::SiteParams{}
                                          : first_site ? ta::physics_score::firstCheckSite()
                                          : fresh_site ? ta::physics_score::freshSite()
+                                         : blind_site ? ta::physics_score::blindSite()
                                                       : ta::physics_score::untunedSite());
   if (!site.ok()) {
     std::fprintf(stderr, "traverse_bench: %s\n", site.error().message().c_str());

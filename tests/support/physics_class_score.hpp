@@ -51,6 +51,19 @@ inline sim::SiteParams freshSite() {
   return p;
 }
 
+// The site the final design is scored on once: its parameters fixed
+// (another seed; rock densities, hill height and cliff unlike the other
+// sites') before any design that is to be scored on it was written.
+inline sim::SiteParams blindSite() {
+  sim::SiteParams p;
+  p.seed = 20261227;
+  p.flat_rock_k = 0.045;
+  p.field_rock_k = 0.13;
+  p.hill_height_m = 2.0;
+  p.cliff_width_m = 1.6;
+  return p;
+}
+
 inline sim::SiteParams firstCheckSite() {
   sim::SiteParams p;
   p.seed = 20261224;
