@@ -1,7 +1,9 @@
 #include "ta/traverse/classes.hpp"
 
 #include <catch2/catch.hpp>
+#include <cmath>
 
+#include "support/height_meshes.hpp"
 #include "support/physics_class_score.hpp"
 
 TEST_CASE(
@@ -54,4 +56,92 @@ TEST_CASE("a cell of steady tilt is hill and one with a wide step in it is obsta
   CHECK(map.cells[1].terrain_class == static_cast<std::int8_t>(ta::TerrainClass::kHill));
   CHECK(map.cells[1].slope_deg == Approx(5.71).margin(0.01));
   CHECK(map.cells[2].terrain_class == static_cast<std::int8_t>(ta::TerrainClass::kObstacles));
+}
+
+namespace {
+
+// A half-ellipsoid rock on flat ground: long axis along x.
+double rockHeight(double x, double y, double cx, double cy, double long_m, double wide_m,
+                  double tall_m) {
+  const double u = (x - cx) / (long_m / 2), v = (y - cy) / (wide_m / 2);
+  const double rho2 = u * u + v * v;
+  return rho2 < 1 ? tall_m * std::sqrt(1 - rho2) : 0.0;
+}
+
+ta::traverse::PhysicsClassMap classesOf(const ta::Mesh& mesh, double max_x_m) {
+  using namespace ta::traverse;
+  const auto heights = rasterizeHeights(mesh, ta::Pose::identity());
+  REQUIRE(heights.ok());
+  const CostGrid grid = computeCosts(*heights, RoverProfile{}, 1);
+  return classifyByPhysics(grid, GridWindow::covering(0, 0, max_x_m - 1e-6, 1.99, kClassCellM));
+}
+
+}  // namespace
+
+TEST_CASE("what stands out is measured at its top: where it is and how wide at half its height") {
+  using namespace ta::traverse;
+  // 0.5 m x 0.3 m, 0.2 m tall, its top at the centre of cell (21, 10).
+  const ta::Mesh mesh = ta::height_meshes::heightfield(0, 0, 4, 2, 0.02, [](double x, double y) {
+    return rockHeight(x, y, 2.15, 1.05, 0.5, 0.3, 0.2);
+  });
+  const auto heights = rasterizeHeights(mesh, ta::Pose::identity());
+  REQUIRE(heights.ok());
+  const CostGrid grid = computeCosts(*heights, RoverProfile{}, 1);
+  std::size_t flanks = 0;
+  for (std::int64_t r = 0; r < grid.window.rows; ++r)
+    for (std::int64_t c = 0; c < grid.window.cols; ++c) {
+      const CellCost& cell = grid.cells[grid.window.index(c, r)];
+      if (!(cell.rise_m > 0)) continue;
+      ++flanks;
+      INFO("cell " << c << ", " << r);
+      CHECK(grid.window.centreXM(c + cell.top_dc) == Approx(2.15));
+      CHECK(grid.window.centreYM(r + cell.top_dr) == Approx(1.05));
+      // Its narrowest chord at half height, sqrt(3)/2 of its 0.3 m width.
+      CHECK(cell.top_width_m == Approx(0.866 * 0.3).margin(0.03));
+    }
+  CHECK(flanks >= 8);
+}
+
+TEST_CASE("a rock counts in the cell of its top, not the one its flank reaches into") {
+  using ta::TerrainClass;
+  // A rock 0.6 m across whose centre lies 0.1 m east of the line x = 2.
+  const auto map =
+      classesOf(ta::height_meshes::heightfield(
+                    0, 0, 4, 2, 0.02,
+                    [](double x, double y) { return rockHeight(x, y, 2.1, 1.0, 0.6, 0.5, 0.25); }),
+                4);
+  REQUIRE(map.cells.size() == 2);
+  CHECK(map.cells[0].terrain_class == static_cast<std::int8_t>(TerrainClass::kFlat));
+  CHECK(map.cells[1].terrain_class == static_cast<std::int8_t>(TerrainClass::kObstacles));
+}
+
+TEST_CASE("a rock narrower than a 0.3 m one seen the narrow way is no obstacle, however tall") {
+  using ta::TerrainClass;
+  // 0.4 m long but 0.12 m wide (0.10 m at half height), 0.15 m tall: the
+  // step over a wheel is that of a 0.3 m rock; its width is not.
+  const auto narrow = classesOf(
+      ta::height_meshes::heightfield(
+          0, 0, 2, 2, 0.02,
+          [](double x, double y) { return rockHeight(x, y, 1.05, 1.05, 0.4, 0.12, 0.15); }),
+      2);
+  REQUIRE(narrow.cells.size() == 1);
+  CHECK(narrow.cells[0].rise_m == 0);
+  CHECK(narrow.cells[0].terrain_class == static_cast<std::int8_t>(TerrainClass::kFlat));
+  const auto wide = classesOf(
+      ta::height_meshes::heightfield(
+          0, 0, 2, 2, 0.02,
+          [](double x, double y) { return rockHeight(x, y, 1.05, 1.05, 0.4, 0.3, 0.15); }),
+      2);
+  CHECK(wide.cells[0].terrain_class == static_cast<std::int8_t>(TerrainClass::kObstacles));
+}
+
+TEST_CASE("a bowl whose walls tilt 8.5 deg is hill though its mean gradient is nil") {
+  using ta::TerrainClass;
+  const auto map = classesOf(
+      ta::height_meshes::heightfield(
+          0, 0, 2, 2, 0.05, [](double x, double y) { return 0.15 * std::hypot(x - 1, y - 1); }),
+      2);
+  REQUIRE(map.cells.size() == 1);
+  CHECK(map.cells[0].slope_deg > 5);
+  CHECK(map.cells[0].terrain_class == static_cast<std::int8_t>(TerrainClass::kHill));
 }

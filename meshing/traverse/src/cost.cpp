@@ -3,10 +3,12 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <unordered_map>
 
 #include "ta/terrain/cell_rule.hpp"
 
@@ -32,6 +34,98 @@ std::vector<Offset> discOffsets(double radius_m, double cell_m) {
       if (dx * dx + dy * dy <= radius_m * radius_m * (1 + 1e-9)) out.push_back({dc, dr, dx, dy});
     }
   return out;
+}
+
+// top_width_m (cost.hpp) of the top at (c, r).
+double narrowestWidthM(const HeightGrid& heights, std::int64_t c, std::int64_t r) {
+  const GridWindow& w = heights.window;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto seenAt = [&](std::int64_t cc, std::int64_t rr) {
+    return cc >= 0 && rr >= 0 && cc < w.cols && rr < w.rows && heights.seen(w.index(cc, rr));
+  };
+  const auto zAt = [&](std::int64_t cc, std::int64_t rr) {
+    return static_cast<double>(heights.floor_z_m[w.index(cc, rr)]);
+  };
+  const double cell_m = w.cell_m, z0 = zAt(c, r);
+  const std::vector<Offset> disc = discOffsets(kGroundRingOutM, cell_m);
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+  std::size_t ring = 0, seen = 0;
+  for (const Offset& o : disc) {
+    if (std::hypot(o.dx_m, o.dy_m) < kGroundRingInM - 1e-9) continue;
+    ++ring;
+    if (!seenAt(c + o.dc, r + o.dr)) continue;
+    const Eigen::Vector3d row(1, o.dx_m, o.dy_m);
+    ata += row * row.transpose();
+    atb += row * (zAt(c + o.dc, r + o.dr) - z0);
+    ++seen;
+  }
+  if (2 * seen < ring || seen < 3 || std::abs(ata.determinant()) < 1e-12) return nan;
+  const Eigen::Vector3d plane = ata.ldlt().solve(atb);
+  const double height = -plane[0];  // the top above the plane
+  if (!(height > 0)) return nan;
+  const auto above = [&](std::int64_t dc, std::int64_t dr) {
+    return zAt(c + dc, r + dr) - z0 -
+           (plane[0] + plane[1] * static_cast<double>(dc) * cell_m +
+            plane[2] * static_cast<double>(dr) * cell_m);
+  };
+  constexpr std::int64_t kAxes[4][2] = {{1, 0}, {0, 1}, {1, 1}, {1, -1}};
+  double narrowest = nan;
+  for (const auto& axis : kAxes) {
+    double half[2] = {nan, nan};
+    for (int side = 0; side < 2; ++side) {
+      const std::int64_t sc = side == 0 ? axis[0] : -axis[0];
+      const std::int64_t sr = side == 0 ? axis[1] : -axis[1];
+      const double step_m = std::hypot(static_cast<double>(sc), static_cast<double>(sr)) * cell_m;
+      double prev = height;
+      for (std::int64_t k = 1;; ++k) {
+        if (static_cast<double>(k) * step_m > kGroundRingOutM + 1e-9) {
+          half[side] = kGroundRingOutM;
+          break;
+        }
+        if (!seenAt(c + k * sc, r + k * sr)) break;
+        const double a = above(k * sc, k * sr);
+        if (a < height / 2) {  // crossed half height: where, linearly between the cells
+          half[side] = (static_cast<double>(k - 1) + (prev - height / 2) / (prev - a)) * step_m;
+          break;
+        }
+        prev = a;
+      }
+    }
+    const double chord = std::isnan(half[0])   ? 2 * half[1]
+                         : std::isnan(half[1]) ? 2 * half[0]
+                                               : half[0] + half[1];
+    if (!std::isnan(chord) && !(chord >= narrowest)) narrowest = chord;
+  }
+  return narrowest;
+}
+
+// The top of what stands out at (c, r) (top_dc/dr, cost.hpp): steepest
+// ascent on the floor while a higher neighbour lies within reach cells of
+// (c, r) in x and y.
+std::array<std::int64_t, 2> climbToTop(const HeightGrid& heights, std::int64_t c, std::int64_t r,
+                                       std::int64_t reach) {
+  const GridWindow& w = heights.window;
+  std::int64_t tc = c, tr = r;
+  for (;;) {
+    std::int64_t bc = tc, br = tr;
+    float bz = heights.floor_z_m[w.index(tc, tr)];
+    for (std::int64_t dr = -1; dr <= 1; ++dr)
+      for (std::int64_t dc = -1; dc <= 1; ++dc) {
+        const std::int64_t cc = tc + dc, rr = tr + dr;
+        if (cc < 0 || rr < 0 || cc >= w.cols || rr >= w.rows) continue;
+        if (std::abs(cc - c) > reach || std::abs(rr - r) > reach) continue;
+        const std::size_t j = w.index(cc, rr);
+        if (heights.seen(j) && heights.floor_z_m[j] > bz) {
+          bz = heights.floor_z_m[j];
+          bc = cc;
+          br = rr;
+        }
+      }
+    if (bc == tc && br == tr) return {tc, tr};
+    tc = bc;
+    tr = br;
+  }
 }
 
 }  // namespace
@@ -155,6 +249,19 @@ CostGrid computeCosts(const HeightGrid& heights, const RoverProfile& profile,
       out.source[i] = source_id;
     }
   }
+  const auto reach = static_cast<std::int64_t>(std::floor(profile.radius_m / w.cell_m + 1e-9));
+  std::unordered_map<std::size_t, float> width_of_top;  // few cells stand out
+  for (std::int64_t r = 0; r < w.rows; ++r)
+    for (std::int64_t c = 0; c < w.cols; ++c) {
+      CellCost& cell = out.cells[w.index(c, r)];
+      if (!(cell.rise_m > 0)) continue;
+      const auto [tc, tr] = climbToTop(heights, c, r, reach);
+      cell.top_dc = static_cast<std::int8_t>(tc - c);
+      cell.top_dr = static_cast<std::int8_t>(tr - r);
+      const auto [it, added] = width_of_top.try_emplace(w.index(tc, tr), 0.0f);
+      if (added) it->second = static_cast<float>(narrowestWidthM(heights, tc, tr));
+      cell.top_width_m = it->second;
+    }
   return out;
 }
 

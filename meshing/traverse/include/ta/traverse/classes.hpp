@@ -5,18 +5,28 @@
 //
 // Over a 2 m cell, from the 0.1 m cells of a merged cost grid (cost.hpp)
 // measured on a mesh:
-//   slope_deg   atan |mean (gradient_x, gradient_y)| of its 0.1 m cells: the
-//               tilt of the ground under the cell, in which a rock's rise and
-//               fall and the roughness's waves cancel out;
-//   rise_m      the largest rise_m (cost.hpp) of its 0.1 m cells: what stands
-//               out of the ground, wider than a cell, whose top is in the
-//               cell (the truth counts a rock where its centre is).
+//   slope_deg   the mean, over its measured 0.1 m cells, of the tilt of the
+//               quarter (1 m square) each lies in, atan |mean (gradient_x,
+//               gradient_y)| of that quarter's cells: the class's "mean
+//               slope" of the ground, in which a rock's rise and fall and
+//               the roughness's short waves cancel out within a quarter,
+//               while the opposite walls of a crater's bowl, in different
+//               quarters, do not;
+//   rise_m      the largest rise_m (cost.hpp) of the 0.1 m cells, of any
+//               2 m cell, whose top (top_dc/dr) lies in this cell and is
+//               not narrower than kObstacleNarrowestM (a width NaN does not
+//               bar it): what stands out of the ground, counted where its
+//               top is, as the truth counts a rock where its centre is.
 // Classes, first match:
 //   obstacles   rise_m >= kObstacleRiseM (0.1 m): a rock 0.3 m across
 //               standing at least a third of its width, as half-buried rocks
 //               do (Golombek & Rapp 1997: heights about half the diameter);
 //   hill        slope_deg >= kHillSlopeDeg (5 deg), the class's definition;
 //   flat        otherwise.
+// kObstacleNarrowestM: a half-ellipsoid 0.3 m long, 0.6 of that wide (the
+// simulator's rocks, tools/sim site.hpp, are 0.6 to 1.0 as wide as long), is
+// sqrt(3)/2 of its width wide at half its height: 0.156 m, seen the narrow
+// way. What is narrower is a smaller rock, however tall it stands.
 // A cell is observed when at least half its 0.1 m cells were measured on a
 // mesh; others are kUnobservedClass.
 
@@ -29,6 +39,7 @@
 namespace ta::traverse {
 
 inline constexpr double kObstacleRiseM = 0.1;
+inline constexpr double kObstacleNarrowestM = 0.8660254037844386 * 0.6 * 0.3;
 inline constexpr double kHillSlopeDeg = 5.0;
 inline constexpr double kClassCellM = 2.0;
 inline constexpr std::int8_t kUnobservedClass = -1;

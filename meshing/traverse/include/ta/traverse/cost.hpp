@@ -16,6 +16,22 @@
 //                 cell or two stands there): step_m less what the plane's
 //                 tilt makes over a wheel, |gradient| x wheel_m; else 0.
 //                 What stands out of the ground (classes.hpp).
+//   top_dc/dr     where rise_m > 0: the offset in cells to the top of what
+//                 stands out there, found by climbing the submap's floor
+//                 (to the highest of the 8 neighbours, while one is higher)
+//                 no further than radius_m from the cell in x and y, so a
+//                 rock is placed where its top is, not where its flanks are
+//   top_width_m   where rise_m > 0: the narrowest width of what stands out
+//                 at that top, at half its height: its chords along the
+//                 lattice's four axes (x, y, the diagonals) through the top,
+//                 at half the top's height above the ground, the
+//                 least-squares plane of the floor on the ring
+//                 kGroundRingInM .. kGroundRingOutM around the top. A
+//                 half-chord that runs into unseen cells is taken as long as
+//                 the other (a rock's far side lies in its shadow); one
+//                 still above half height at the ring's outer edge ends
+//                 there. NaN where the ring is less than half seen, the top
+//                 is not above its plane, or no axis has a half-chord.
 // and cost = max(slope / max_slope, step / max_step, roughness /
 // max_roughness) in [0, 1); a cell over any limit, or with clearance below
 // height_m, is lethal: cost 1, lethal_by naming the limits it breaks. Other
@@ -55,6 +71,12 @@ inline constexpr double kMinFootprintSeen = 0.5;
 // lattice's sampling, and is more than a rock of 0.2 m covers.
 inline constexpr std::size_t kMinRiseCells = 3;
 
+// The ring (radii from a top) whose floor is the ground what stands there is
+// measured from (top_width_m): clear of a rock up to 0.6 m across, twice the
+// smallest the classes count, and near enough to be the ground it stands on.
+inline constexpr double kGroundRingInM = 0.3;
+inline constexpr double kGroundRingOutM = 0.6;
+
 // Bits of CellCost::lethal_by.
 inline constexpr std::uint8_t kLethalSlope = 1;
 inline constexpr std::uint8_t kLethalStep = 2;
@@ -78,12 +100,14 @@ struct CellCost {
   float step_m = std::numeric_limits<float>::quiet_NaN();
   float clearance_m = std::numeric_limits<float>::infinity();
   float rise_m = 0;
+  float top_width_m = std::numeric_limits<float>::quiet_NaN();
   float floor_z_m = std::numeric_limits<float>::quiet_NaN();  // W metres
   // The cell's claim under the per-cell rule: its submap's mean edge length
   // over the centre (height_grid.hpp).
   float claim_edge_m = std::numeric_limits<float>::infinity();
   std::uint8_t lethal_by = 0;
   CellOrigin origin = CellOrigin::kUnknown;
+  std::int8_t top_dc = 0, top_dr = 0;  // |offset| <= radius_m / cell_m <= 50
 
   bool known() const { return origin != CellOrigin::kUnknown; }
   bool lethal() const { return lethal_by != 0; }
