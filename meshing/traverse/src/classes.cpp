@@ -40,7 +40,7 @@ PhysicsClassMap classifyByPhysics(const CostGrid& grid, const GridWindow& window
       q.gy += cell.gradient_y;
       ++q.measured;
       ++s.measured;
-      if (!(cell.rise_m > 0) || cell.top_width_m < kObstacleNarrowestM) continue;
+      if (!(cell.rise_m >= kObstacleRiseM) || cell.top_width_m < kObstacleNarrowestM) continue;
       const auto top = window.cellOf(g.centreXM(c + cell.top_dc), g.centreYM(r + cell.top_dr));
       if (!top) continue;
       Sum& t = sums[window.index((*top)[0], (*top)[1])];

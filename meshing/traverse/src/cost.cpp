@@ -37,7 +37,9 @@ std::vector<Offset> discOffsets(double radius_m, double cell_m) {
 }
 
 // top_width_m (cost.hpp) of the top at (c, r).
-double narrowestWidthM(const HeightGrid& heights, std::int64_t c, std::int64_t r) {
+// `ring`: the offsets kGroundRingInM .. kGroundRingOutM from a cell.
+double narrowestWidthM(const HeightGrid& heights, const std::vector<Offset>& ring, std::int64_t c,
+                       std::int64_t r) {
   const GridWindow& w = heights.window;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const auto seenAt = [&](std::int64_t cc, std::int64_t rr) {
@@ -47,20 +49,17 @@ double narrowestWidthM(const HeightGrid& heights, std::int64_t c, std::int64_t r
     return static_cast<double>(heights.floor_z_m[w.index(cc, rr)]);
   };
   const double cell_m = w.cell_m, z0 = zAt(c, r);
-  const std::vector<Offset> disc = discOffsets(kGroundRingOutM, cell_m);
   Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
   Eigen::Vector3d atb = Eigen::Vector3d::Zero();
-  std::size_t ring = 0, seen = 0;
-  for (const Offset& o : disc) {
-    if (std::hypot(o.dx_m, o.dy_m) < kGroundRingInM - 1e-9) continue;
-    ++ring;
+  std::size_t seen = 0;
+  for (const Offset& o : ring) {
     if (!seenAt(c + o.dc, r + o.dr)) continue;
     const Eigen::Vector3d row(1, o.dx_m, o.dy_m);
     ata += row * row.transpose();
     atb += row * (zAt(c + o.dc, r + o.dr) - z0);
     ++seen;
   }
-  if (2 * seen < ring || seen < 3 || std::abs(ata.determinant()) < 1e-12) return nan;
+  if (2 * seen < ring.size() || seen < 3 || std::abs(ata.determinant()) < 1e-12) return nan;
   const Eigen::Vector3d plane = ata.ldlt().solve(atb);
   const double height = -plane[0];  // the top above the plane
   if (!(height > 0)) return nan;
@@ -250,16 +249,19 @@ CostGrid computeCosts(const HeightGrid& heights, const RoverProfile& profile,
     }
   }
   const auto reach = static_cast<std::int64_t>(std::floor(profile.radius_m / w.cell_m + 1e-9));
-  std::unordered_map<std::size_t, float> width_of_top;  // few cells stand out
+  std::vector<Offset> ring = discOffsets(kGroundRingOutM, w.cell_m);
+  std::erase_if(ring,
+                [](const Offset& o) { return std::hypot(o.dx_m, o.dy_m) < kGroundRingInM - 1e-9; });
+  std::unordered_map<std::size_t, float> width_of_top;  // few cells rise kTopRiseM
   for (std::int64_t r = 0; r < w.rows; ++r)
     for (std::int64_t c = 0; c < w.cols; ++c) {
       CellCost& cell = out.cells[w.index(c, r)];
-      if (!(cell.rise_m > 0)) continue;
+      if (!(cell.rise_m >= kTopRiseM)) continue;
       const auto [tc, tr] = climbToTop(heights, c, r, reach);
       cell.top_dc = static_cast<std::int8_t>(tc - c);
       cell.top_dr = static_cast<std::int8_t>(tr - r);
       const auto [it, added] = width_of_top.try_emplace(w.index(tc, tr), 0.0f);
-      if (added) it->second = static_cast<float>(narrowestWidthM(heights, tc, tr));
+      if (added) it->second = static_cast<float>(narrowestWidthM(heights, ring, tc, tr));
       cell.top_width_m = it->second;
     }
   return out;

@@ -12,11 +12,12 @@
 //               the roughness's short waves cancel out within a quarter,
 //               while the opposite walls of a crater's bowl, in different
 //               quarters, do not;
-//   rise_m      the largest rise_m (cost.hpp) of the 0.1 m cells, of any
-//               2 m cell, whose top (top_dc/dr) lies in this cell and is
-//               not narrower than kObstacleNarrowestM (a width NaN does not
-//               bar it): what stands out of the ground, counted where its
-//               top is, as the truth counts a rock where its centre is.
+//   rise_m      the largest rise_m (cost.hpp) of at least kObstacleRiseM
+//               among the 0.1 m cells, of any 2 m cell, whose top
+//               (top_dc/dr) lies in this cell and is not narrower than
+//               kObstacleNarrowestM (a width NaN does not bar it); else 0:
+//               what stands out of the ground, counted where its top is, as
+//               the truth counts a rock where its centre is.
 // Classes, first match:
 //   obstacles   rise_m >= kObstacleRiseM (0.1 m): a rock 0.3 m across
 //               standing at least a third of its width, as half-buried rocks
@@ -38,7 +39,7 @@
 
 namespace ta::traverse {
 
-inline constexpr double kObstacleRiseM = 0.1;
+inline constexpr double kObstacleRiseM = kTopRiseM;
 inline constexpr double kObstacleNarrowestM = 0.8660254037844386 * 0.6 * 0.3;
 inline constexpr double kHillSlopeDeg = 5.0;
 inline constexpr double kClassCellM = 2.0;

@@ -16,16 +16,17 @@
 //                 cell or two stands there): step_m less what the plane's
 //                 tilt makes over a wheel, |gradient| x wheel_m; else 0.
 //                 What stands out of the ground (classes.hpp).
-//   top_dc/dr     where rise_m > 0: the offset in cells to the top of what
-//                 stands out there, found by climbing the submap's floor
-//                 (to the highest of the 8 neighbours, while one is higher)
-//                 no further than radius_m from the cell in x and y, so a
-//                 rock is placed where its top is, not where its flanks are
-//   top_width_m   where rise_m > 0: the narrowest width of what stands out
-//                 at that top, at half its height: its chords along the
-//                 lattice's four axes (x, y, the diagonals) through the top,
-//                 at half the top's height above the ground, the
-//                 least-squares plane of the floor on the ring
+//   top_dc/dr     where rise_m >= kTopRiseM: the offset in cells to the
+//                 top of what stands out there, found by climbing the
+//                 submap's floor (to the highest of the 8 neighbours, while
+//                 one is higher) no further than radius_m from the cell in x
+//                 and y, so a rock is placed where its top is, not where its
+//                 flanks are
+//   top_width_m   where rise_m >= kTopRiseM: the narrowest width of what
+//                 stands out at that top, at half its height: its chords
+//                 along the lattice's four axes (x, y, the diagonals)
+//                 through the top, at half the top's height above the
+//                 ground, the least-squares plane of the floor on the ring
 //                 kGroundRingInM .. kGroundRingOutM around the top. A
 //                 half-chord that runs into unseen cells is taken as long as
 //                 the other (a rock's far side lies in its shadow); one
@@ -70,6 +71,11 @@ inline constexpr double kMinFootprintSeen = 0.5;
 // about 5 cells of 0.1 m; 3 leaves room for an elongated rock and the
 // lattice's sampling, and is more than a rock of 0.2 m covers.
 inline constexpr std::size_t kMinRiseCells = 3;
+
+// The rise whose top and width are sought: the classes' obstacle rise
+// (classes.hpp); lesser ones, the ground's roughness among them, are left
+// 0 and NaN.
+inline constexpr double kTopRiseM = 0.1;
 
 // The ring (radii from a top) whose floor is the ground what stands there is
 // measured from (top_width_m): clear of a rock up to 0.6 m across, twice the
