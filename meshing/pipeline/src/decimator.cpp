@@ -322,6 +322,7 @@ void Decimator::raiseBound(double bound_m) {
   const double bound_sq = std::pow(bound_m * (1.0 - 1e-6), 2);
   assert(bound_sq >= bound_sq_);
   bound_sq_ = bound_sq;
+  raised_ = true;
   surface_sq_ = std::pow(std::max(bound_m - kSurfaceMarginM, 0.0), 2);
 }
 
@@ -429,8 +430,12 @@ bool Decimator::tryCollapse(std::uint32_t v, std::uint32_t first) {
 // Exact test of collapsing v onto u; on success leaves its plan in plan_ for
 // applyCollapse.
 bool Decimator::checkCollapse(std::uint32_t v, std::uint32_t u) {
-  return checkLink(v, u) && planTriangles(v, u) && assignPoints(v) &&
-         (edges_.empty() || checkCrossings(u)) && checkChord(v, u);
+  // Each test only answers, so their order changes nothing but the cost:
+  // the walks of the new sides and the chord first, as they refuse about
+  // as many collapses as the points do for far less than re-filing a fan's
+  // points (past the first bound, where a fan holds hundreds, 30 times less).
+  return checkLink(v, u) && planTriangles(v, u) && (edges_.empty() || checkCrossings(u)) &&
+         checkChord(v, u) && assignPoints(v);
 }
 
 // Link condition: the common neighbours of u and v are exactly the vertices
@@ -501,20 +506,27 @@ bool Decimator::assignPoints(std::uint32_t v) {
   plan_.assign.resize(plan_.points.size());
   plan_.interior.resize(plan_.new_tris.size());
   std::fill(plan_.interior.begin(), plan_.interior.end(), std::nullopt);
+  std::size_t last = kNone;
   for (std::size_t i = 0; i < plan_.points.size(); ++i) {
     const std::uint32_t p = plan_.points[i];
     const V3 pp = pos(p);
     const V3 d = dir(p);
     std::size_t best = kNone;
     // First the triangle the point projects into from the sensor: nearly
-    // always the nearest, and cheap to find.
-    for (std::size_t k = 0; k < plan_.new_tris.size(); ++k) {
-      const NewTriangle& nt = plan_.new_tris[k];
-      if (nt.edge[0].dot(d) >= 0 && nt.edge[1].dot(d) >= 0 && nt.edge[2].dot(d) >= 0) {
-        best = k;
-        break;
-      }
+    // always the nearest, and cheap to find. Past the first bound (the
+    // levels, raised_) the one the point before went to is tried first:
+    // points come a triangle at a time, hundreds a triangle there. Where a
+    // direction lies on a side two cones share, that may pick the other,
+    // as right; the mesh at the first bound keeps the plain order.
+    if (raised_ && last < plan_.new_tris.size()) {
+      const NewTriangle& nt = plan_.new_tris[last];
+      if (nt.edge[0].dot(d) >= 0 && nt.edge[1].dot(d) >= 0 && nt.edge[2].dot(d) >= 0) best = last;
     }
+    for (std::size_t k = 0; k < plan_.new_tris.size() && best == kNone; ++k) {
+      const NewTriangle& nt = plan_.new_tris[k];
+      if (nt.edge[0].dot(d) >= 0 && nt.edge[1].dot(d) >= 0 && nt.edge[2].dot(d) >= 0) best = k;
+    }
+    last = best;
     double best_sq = std::numeric_limits<double>::infinity();
     if (best != kNone) {
       const NewTriangle& nt = plan_.new_tris[best];

@@ -293,7 +293,8 @@ class Decimator {
   // proof does not refuse by a hair.
   static constexpr double kSurfaceMarginM = 1e-6;
   double surface_sq_;
-  std::size_t live_;  // DecimatorSeed::live: the per-vertex state below covers [0, live_)
+  bool raised_ = false;  // raiseBound was called: the levels' runs
+  std::size_t live_;     // DecimatorSeed::live: the per-vertex state below covers [0, live_)
   double facing_sign_ = -1.0;
   bool cone_check_ = false;         // DecimatorSeed::cone_check
   std::vector<std::uint8_t> kept_;  // per live vertex, or empty: DecimatorSeed::kept_here
