@@ -6,9 +6,11 @@
 #include <cstdint>
 #include <cstring>
 #include <deque>
+#include <functional>
 #include <unordered_map>
 #include <vector>
 
+#include "point_triangle.hpp"
 #include "ta/meshing/surface_proof.hpp"
 
 namespace ta::meshing {
@@ -125,26 +127,146 @@ Mesh withTriangles(const Mesh& mesh, const std::vector<std::uint32_t>& triangles
   return out;
 }
 
+// Where a level's triangle is not proven through the finer mesh cheaply,
+// the proof's later steps (the full-resolution surface, the tight passes)
+// cost a hundred times as much (31k: 166M instructions for 4 of the 0.05 m
+// level's 238 triangles). Putting back there one vertex of the finer mesh,
+// the one farthest from the triangle, splits it into smaller ones that the
+// cheap step proves: a local undo of the collapses that made it, for a
+// triangle or two more. Pieces left are split again, at most kSplitDepth
+// deep; a split is kept only if all its pieces prove, so the later steps
+// see only triangles as the decimation left them.
+constexpr int kSplitDepth = 3;
+constexpr std::uint32_t kNoTriangle = 0xffffffffu;
+
+// Splits triangle t of `level` (vertices at input positions, facing the
+// sensor) at a vertex x of `finer` whose ray from S's origin passes through
+// it, the farthest from it that allows: into three that share x, or, where x
+// lies by an edge, into two at x and the triangle across that edge (if
+// any) too (the edge bent through x). Every new triangle faces the sensor with the
+// decimation's margin. The triangles rewritten or appended (t first) are
+// pushed on `touched`, and those rewritten with what they were on `journal`;
+// false, and nothing changed, where no vertex allows.
+bool splitAtFarthest(Mesh& level, std::uint32_t t, const Mesh& finer,
+                     std::vector<std::uint32_t>& touched,
+                     std::vector<std::pair<std::uint32_t, Triangle>>& journal) {
+  using V3 = Eigen::Vector3d;
+  const Triangle tri = level.triangles[t];
+  const V3 p[3] = {level.vertices_s[tri[0]].cast<double>(), level.vertices_s[tri[1]].cast<double>(),
+                   level.vertices_s[tri[2]].cast<double>()};
+  V3 d[3];
+  for (int i = 0; i < 3; ++i) d[i] = p[i].normalized();
+  const double facing = d[0].dot(d[1].cross(d[2])) < 0 ? -1.0 : 1.0;
+  // The decimation's rule for a triangle of directions (planTriangles):
+  // positive with a margin, so that it cannot flip under rounding.
+  const auto faces = [&](const V3& a, const V3& b, const V3& c) {
+    const double e =
+        std::max({(a - b).squaredNorm(), (b - c).squaredNorm(), (c - a).squaredNorm()});
+    return a.dot(b.cross(c)) * facing > 1e-6 * e;
+  };
+  const auto dirOf = [&](std::uint32_t v) {
+    return level.vertices_s[v].cast<double>().normalized();
+  };
+  // The vertices of `finer` in t's cone, not its corners, farthest first.
+  std::vector<std::pair<double, std::uint32_t>> inside;
+  for (std::uint32_t v = 0; v < finer.vertices_s.size(); ++v) {
+    const Eigen::Vector3f& xf = finer.vertices_s[v];
+    if (xf == level.vertices_s[tri[0]] || xf == level.vertices_s[tri[1]] ||
+        xf == level.vertices_s[tri[2]])
+      continue;
+    const V3 x = xf.cast<double>();
+    const V3 dx = x.normalized();
+    bool in = true;
+    for (int i = 0; i < 3 && in; ++i) in = d[i].dot(d[(i + 1) % 3].cross(dx)) * facing >= 0;
+    if (in) inside.emplace_back(detail::pointTriangleDistanceSq(x, p[0], p[1], p[2]), v);
+  }
+  std::sort(inside.begin(), inside.end(), std::greater<>());
+  for (const auto& [sq, v] : inside) {
+    const V3 dx = finer.vertices_s[v].cast<double>().normalized();
+    const bool room[3] = {faces(d[0], d[1], dx), faces(d[1], d[2], dx), faces(d[2], d[0], dx)};
+    const auto x = static_cast<std::uint32_t>(level.vertices_s.size());
+    if (room[0] && room[1] && room[2]) {
+      level.vertices_s.push_back(finer.vertices_s[v]);
+      journal.emplace_back(t, tri);
+      level.triangles[t] = {tri[0], tri[1], x};
+      touched.push_back(t);
+      for (const Triangle& more : {Triangle{tri[1], tri[2], x}, Triangle{tri[2], tri[0], x}}) {
+        touched.push_back(static_cast<std::uint32_t>(level.triangles.size()));
+        level.triangles.push_back(more);
+      }
+      return true;
+    }
+    if (room[0] + room[1] + room[2] != 2) continue;  // by a corner
+    const int i = !room[0] ? 0 : !room[1] ? 1 : 2;
+    const std::uint32_t a = tri[i], b = tri[(i + 1) % 3], c = tri[(i + 2) % 3];
+    // The triangle across edge a -> b holds it as b -> a.
+    std::uint32_t n = kNoTriangle, far = 0;
+    for (std::uint32_t k = 0; k < level.triangles.size() && n == kNoTriangle; ++k) {
+      const Triangle& o = level.triangles[k];
+      for (int j = 0; j < 3; ++j) {
+        if (o[j] == b && o[(j + 1) % 3] == a) {
+          n = k;
+          far = o[(j + 2) % 3];
+        }
+      }
+    }
+    const V3 da = dirOf(a), db = dirOf(b), dc = dirOf(c);
+    if (!faces(da, dx, dc) || !faces(dx, db, dc)) continue;
+    if (n == kNoTriangle) {
+      // A boundary edge: bent through x, a vertex of the finer mesh's own
+      // boundary there (it lies by the edge, inside).
+      level.vertices_s.push_back(finer.vertices_s[v]);
+      journal.emplace_back(t, tri);
+      level.triangles[t] = {a, x, c};
+      touched.push_back(t);
+      touched.push_back(static_cast<std::uint32_t>(level.triangles.size()));
+      level.triangles.push_back({x, b, c});
+      return true;
+    }
+    const V3 df = dirOf(far);
+    if (!faces(db, dx, df) || !faces(dx, da, df)) continue;
+    level.vertices_s.push_back(finer.vertices_s[v]);
+    journal.emplace_back(t, tri);
+    journal.emplace_back(n, level.triangles[n]);
+    level.triangles[t] = {a, x, c};
+    level.triangles[n] = {b, x, far};
+    touched.push_back(t);
+    touched.push_back(n);
+    for (const Triangle& more : {Triangle{x, b, c}, Triangle{x, a, far}}) {
+      touched.push_back(static_cast<std::uint32_t>(level.triangles.size()));
+      level.triangles.push_back(more);
+    }
+    return true;
+  }
+  return false;
+}
+
 // Direction (b) of `level` to bound_m, triangle by triangle: every triangle
 // first through the coarsest of `finer` (finest first) that kViaErrorShare
-// allows, then the finer ones, then `full_resolution` itself, each without
-// the proof's tight pass and with kFirstPieces pieces; those left through
-// the same again with the tight pass and larger budgets. A
-// point of the level lies in some triangle, and that triangle's figure
-// (its proof's bound plus the error of the mesh it was proven against, 0
-// for the full-resolution surface) bounds its distance to the
-// full-resolution surface, so the largest figure is the level's. Fills the
-// level's surface figures and returns true when every triangle is proven
-// so, else false (nothing changed but the report's surface_proof_seconds).
+// allows, then the finer ones, each without the proof's tight pass and with
+// kFirstPieces pieces; those left split at vertices of that coarsest finer
+// mesh where its pieces then prove the same way (splitAtFarthest, when
+// `split`); then through `full_resolution` itself likewise; those left
+// through the same again with the tight pass and larger budgets. A point
+// of the level lies in some triangle, and that triangle's figure (its
+// proof's bound plus the error of the mesh it was proven against, 0 for
+// the full-resolution surface) bounds its distance to the full-resolution
+// surface, so the largest figure is the level's. Where a split was made,
+// direction (a) is measured again over `points` (the full-resolution
+// points), exactly, and must stay within the level's bound_m (else the
+// level is proven again as it was, without splits). Fills the level's
+// surface figures and returns true when every triangle is proven so, else
+// false (nothing changed but the report's surface_proof_seconds).
 bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
-                  SurfaceReferenceIndex& full_index, MeshLevel& level, double bound_m,
-                  unsigned threads) {
+                  SurfaceReferenceIndex& full_index, const std::vector<Eigen::Vector3f>& points,
+                  MeshLevel& level, double bound_m, unsigned threads, bool split = true) {
   const auto start = std::chrono::steady_clock::now();
   std::vector<Proven> references;
   for (auto it = finer.rbegin(); it != finer.rend(); ++it) {
     if (!(it->error_m > 0) || it->error_m > kViaErrorShare * bound_m) continue;
     if (verticesWithin(level.mesh, *it->mesh)) references.push_back(*it);
   }
+  const std::size_t via_finer = references.size();
   references.push_back({&full_resolution, 0.0, &full_index});
   struct Step {
     Proven via;
@@ -158,45 +280,125 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
         {via, true,
          via.error_m > 0 ? kViaMaxPieces : SurfaceProofParams{}.max_pieces_per_triangle});
   }
+  const Mesh as_decimated = split && via_finer > 0 ? level.mesh : Mesh{};
   std::vector<std::uint32_t> open(level.mesh.triangles.size());
   for (std::uint32_t t = 0; t < open.size(); ++t) open[t] = t;
-  double proven_m = 0, attained_m = 0, reference_error_m = 0;
-  for (const Step& step : chain) {
-    if (open.empty()) break;
+  // The level's figures, of the triangles proven so far.
+  struct Figures {
+    double proven_m = 0, attained_m = 0, reference_error_m = 0;
+    void add(const Figures& o) {
+      proven_m = std::max(proven_m, o.proven_m);
+      attained_m = std::max(attained_m, o.attained_m);
+      reference_error_m = std::max(reference_error_m, o.reference_error_m);
+    }
+  };
+  Figures level_figures;
+  // Proves the triangles of `list` by `step` into `figures`; those it does
+  // not are left.
+  const auto prove = [&](const Step& step, std::vector<std::uint32_t>& list, Figures& figures) {
     const Proven& via = step.via;
     SurfaceProofParams proof_params;
     proof_params.bound_m = bound_m - via.error_m;
     proof_params.threads = threads;
     proof_params.max_pieces_per_triangle = step.max_pieces;
     proof_params.retry_unproven = step.tight;
-    const bool whole = open.size() == level.mesh.triangles.size();
+    const bool whole = list.size() == level.mesh.triangles.size();
     const SurfaceProof proof =
-        proveSurfaceBound(whole ? level.mesh : withTriangles(level.mesh, open), *via.mesh,
+        proveSurfaceBound(whole ? level.mesh : withTriangles(level.mesh, list), *via.mesh,
                           proof_params, nullptr, via.index);
     std::vector<std::uint32_t> still;
     bool any = false;
-    for (std::size_t i = 0; i < open.size(); ++i) {
+    for (std::size_t i = 0; i < list.size(); ++i) {
       const double b = proof.triangle_bounds_m[i];
       if (b <= proof_params.bound_m) {
-        proven_m = std::max(proven_m, b + via.error_m);
+        figures.proven_m = std::max(figures.proven_m, b + via.error_m);
         any = true;
       } else {
-        still.push_back(open[i]);
+        still.push_back(list[i]);
       }
     }
     if (any) {
-      reference_error_m = std::max(reference_error_m, via.error_m);
-      attained_m = std::max(attained_m, proof.attained_m);
+      figures.reference_error_m = std::max(figures.reference_error_m, via.error_m);
+      figures.attained_m = std::max(figures.attained_m, proof.attained_m);
     }
-    open = std::move(still);
+    list = std::move(still);
+  };
+  // Splits open triangle t and proves the pieces through the coarsest finer
+  // mesh, the cheap step; pieces left are split again, up to kSplitDepth
+  // splits deep. Kept only if every piece proves: else the mesh is put back
+  // as it was and t left for the later steps.
+  std::vector<std::pair<std::uint32_t, Triangle>> journal;
+  std::vector<std::uint32_t> touched;
+  std::size_t splits = 0;
+  const Step cheap{references.front(), false, kFirstPieces};
+  const std::function<bool(std::uint32_t, int, Figures&)> settle = [&](std::uint32_t t, int depth,
+                                                                       Figures& figures) {
+    if (depth == kSplitDepth) return false;
+    touched.clear();
+    if (!splitAtFarthest(level.mesh, t, *references.front().mesh, touched, journal)) return false;
+    std::vector<std::uint32_t> pieces = touched;
+    prove(cheap, pieces, figures);
+    for (const auto u : pieces) {
+      if (!settle(u, depth + 1, figures)) return false;
+    }
+    return true;
+  };
+  for (std::size_t s = 0; s < chain.size() && !open.empty(); ++s) {
+    prove(chain[s], open, level_figures);
+    if (!split || s + 1 != via_finer) continue;
+    // Open triangles rewritten by another's split (the one across its edge)
+    // are proven with that split's pieces.
+    std::vector<std::uint8_t> is_open(level.mesh.triangles.size(), 0);
+    for (const auto t : open) is_open[t] = 1;
+    for (const auto t : open) {
+      if (!is_open[t]) continue;
+      const std::size_t vertices = level.mesh.vertices_s.size();
+      const std::size_t triangles = level.mesh.triangles.size();
+      journal.clear();
+      Figures figures;
+      if (settle(t, 0, figures)) {
+        level_figures.add(figures);
+        splits += level.mesh.vertices_s.size() - vertices;
+        for (const auto& [u, was] : journal) is_open[u] = 0;
+        is_open.resize(level.mesh.triangles.size(), 0);
+        continue;
+      }
+      for (auto it = journal.rbegin(); it != journal.rend(); ++it)
+        level.mesh.triangles[it->first] = it->second;
+      level.mesh.vertices_s.resize(vertices);
+      level.mesh.triangles.resize(triangles);
+    }
+    open.clear();
+    for (std::uint32_t t = 0; t < is_open.size(); ++t) {
+      if (is_open[t]) open.push_back(t);
+    }
   }
   level.report.surface_proof_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (splits > 0) {
+    const double measured = measureMaxError(points, level.mesh);
+    if (!(measured <= level.report.bound_m)) {
+      level.mesh = as_decimated;
+      const double seconds = level.report.surface_proof_seconds;
+      const bool proven =
+          proveThrough(finer, full_resolution, full_index, points, level, bound_m, threads, false);
+      level.report.surface_proof_seconds += seconds;
+      return proven;
+    }
+    DecimationReport& r = level.report;
+    r.measured_max_error_m = measured;
+    r.vertices_after = level.mesh.vertices_s.size();
+    r.triangles_after = level.mesh.triangles.size();
+    r.achieved_ratio =
+        1.0 - static_cast<double>(r.vertices_after) / static_cast<double>(r.vertices_before);
+    level.restored_vertices = splits;
+  }
   if (!open.empty()) return false;
-  level.report.surface_error_proven_m = proven_m;
-  level.report.surface_error_attained_m = std::min(attained_m, proven_m);
+  level.report.surface_error_proven_m = level_figures.proven_m;
+  level.report.surface_error_attained_m =
+      std::min(level_figures.attained_m, level_figures.proven_m);
   level.report.surface_triangles_unproven = 0;
-  level.reference_error_m = reference_error_m;
+  level.reference_error_m = level_figures.reference_error_m;
   return true;
 }
 
@@ -356,6 +558,16 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
     // Each level is proven through the coarsest finer mesh already proven
     // close enough (the triangle inequality), what that leaves through the
     // finer ones, and the rest against the reference (proveThrough).
+    // The points direction (a) is promised for (the vertices some
+    // full-resolution triangle uses), for a level proveThrough splits.
+    std::vector<Eigen::Vector3f> points;
+    {
+      std::vector<std::uint8_t> used(out.full_resolution.vertices_s.size(), 0);
+      for (const auto& t : out.full_resolution.triangles)
+        for (const auto v : t) used[v] = 1;
+      for (std::size_t v = 0; v < used.size(); ++v)
+        if (used[v]) points.push_back(out.full_resolution.vertices_s[v]);
+    }
     std::vector<Proven> finer;
     std::deque<SurfaceReferenceIndex> finer_index;  // `finer` points into it
     out.levels.reserve(levels.size());              // and into this
@@ -370,7 +582,8 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
       level.report = levels[i].report;
       if (!params.prove_surface) continue;
       const double bound_m = levelBoundM(params.levels, i);
-      if (!proveThrough(finer, out.full_resolution, full_index, level, bound_m, params.threads)) {
+      if (!proveThrough(finer, out.full_resolution, full_index, points, level, bound_m,
+                        params.threads)) {
         DecimationParams at_level = decimation;
         at_level.max_error_m = level.report.bound_m;
         at_level.reserved_error_m = 0;
@@ -378,6 +591,8 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
         TA_RETURN_IF_ERROR(enforceSurface(out.full_resolution, level.mesh, level.report, at_level,
                                           bound_m, nullptr, 0, &full_index));
         level.reference_error_m = 0;
+        // A repair decimates the level again: no split of it is left.
+        if (level.report.surface_repairs > 0) level.restored_vertices = 0;
       }
       finer.push_back(
           {&level.mesh, level.report.surface_error_proven_m, &finer_index.emplace_back()});

@@ -125,6 +125,11 @@ struct MeshLevel {
   // triangle inequality); surface_error_attained_m is then the largest
   // distance found to one of those meshes.
   double reference_error_m = 0;
+  // Vertices of a finer mesh put back, each splitting a triangle that the
+  // proof through that mesh did not prove cheaply (a triangle or two more
+  // each than the checkpoint held); report's measured_max_error_m and
+  // counts are then the split mesh's, measured again.
+  std::size_t restored_vertices = 0;
 };
 
 struct MeshedScan {
