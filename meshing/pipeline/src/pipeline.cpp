@@ -359,8 +359,9 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
       if (settle(t, 0, figures)) {
         level_figures.add(figures);
         splits += level.mesh.vertices_s.size() - vertices;
-        for (const auto& [u, was] : journal) is_open[u] = 0;
+        // The journal names pieces of deeper splits too: appended ones.
         is_open.resize(level.mesh.triangles.size(), 0);
+        for (const auto& [u, was] : journal) is_open[u] = 0;
         continue;
       }
       for (auto it = journal.rbegin(); it != journal.rend(); ++it)
