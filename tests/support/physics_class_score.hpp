@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "ta/meshing/pipeline.hpp"
@@ -24,54 +25,43 @@
 
 namespace ta::physics_score {
 
+// The default site but for its seed, rock densities (flat ground, the rock
+// field), hill height and cliff width.
+inline sim::SiteParams siteOf(std::uint64_t seed, double flat_rock_k, double field_rock_k,
+                              double hill_height_m, double cliff_width_m) {
+  sim::SiteParams p;
+  p.seed = seed;
+  p.flat_rock_k = flat_rock_k;
+  p.field_rock_k = field_rock_k;
+  p.hill_height_m = hill_height_m;
+  p.cliff_width_m = cliff_width_m;
+  return p;
+}
+
 // A site the classes were never looked at on while they were written: its
 // own seed, rock densities and hill shape. (The first such site, seed
 // 20261224, scored the first version of the rise measure and so is no longer
 // untouched: firstCheckSite(). The measure was then reworked on the default
 // site alone.)
 inline sim::SiteParams untunedSite() {
-  sim::SiteParams p;
-  p.seed = 20261225;
-  p.flat_rock_k = 0.025;
-  p.field_rock_k = 0.15;
-  p.hill_height_m = 2.2;
-  p.cliff_width_m = 0.8;
-  return p;
+  return siteOf(20261225, 0.025, 0.15, 2.2, 0.8);
 }
 
 // The site the classes are scored on once, after untunedSite() had been
 // looked at: its parameters fixed before any score of it was seen.
 inline sim::SiteParams freshSite() {
-  sim::SiteParams p;
-  p.seed = 20261226;
-  p.flat_rock_k = 0.035;
-  p.field_rock_k = 0.1;
-  p.hill_height_m = 2.8;
-  p.cliff_width_m = 1.3;
-  return p;
+  return siteOf(20261226, 0.035, 0.1, 2.8, 1.3);
 }
 
 // The site the final design is scored on once: its parameters fixed
 // (another seed; rock densities, hill height and cliff unlike the other
 // sites') before any design that is to be scored on it was written.
 inline sim::SiteParams blindSite() {
-  sim::SiteParams p;
-  p.seed = 20261227;
-  p.flat_rock_k = 0.045;
-  p.field_rock_k = 0.13;
-  p.hill_height_m = 2.0;
-  p.cliff_width_m = 1.6;
-  return p;
+  return siteOf(20261227, 0.045, 0.13, 2.0, 1.6);
 }
 
 inline sim::SiteParams firstCheckSite() {
-  sim::SiteParams p;
-  p.seed = 20261224;
-  p.flat_rock_k = 0.03;
-  p.field_rock_k = 0.12;
-  p.hill_height_m = 3.0;
-  p.cliff_width_m = 1.8;
-  return p;
+  return siteOf(20261224, 0.03, 0.12, 3.0, 1.8);
 }
 
 // Scan positions every spacing_m over the site, each nudged (up to 2 m) to
