@@ -248,7 +248,9 @@ CostGrid computeCosts(const HeightGrid& heights, const RoverProfile& profile,
       out.source[i] = source_id;
     }
   }
-  const auto reach = static_cast<std::int64_t>(std::floor(profile.radius_m / w.cell_m + 1e-9));
+  // Within the int8 offsets of CellCost, whatever the grid's cell.
+  const auto reach = std::min<std::int64_t>(
+      static_cast<std::int64_t>(std::floor(profile.radius_m / w.cell_m + 1e-9)), 127);
   std::vector<Offset> ring = discOffsets(kGroundRingOutM, w.cell_m);
   std::erase_if(ring,
                 [](const Offset& o) { return std::hypot(o.dx_m, o.dy_m) < kGroundRingInM - 1e-9; });
