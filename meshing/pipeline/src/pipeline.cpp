@@ -252,14 +252,13 @@ bool splitAtFarthest(Mesh& level, std::uint32_t t, const Mesh& finer,
 // proof's bound plus the error of the mesh it was proven against, 0 for
 // the full-resolution surface) bounds its distance to the full-resolution
 // surface, so the largest figure is the level's. Where a split was made,
-// direction (a) is measured again over `points` (the full-resolution
-// points), exactly, and must stay within the level's bound_m (else the
-// level is proven again as it was, without splits). Fills the level's
+// direction (a) is measured again over the full-resolution points, exactly, and must stay within
+// the level's bound_m (else the level is proven again as it was, without splits). Fills the level's
 // surface figures and returns true when every triangle is proven so, else
 // false (nothing changed but the report's surface_proof_seconds).
 bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
-                  SurfaceReferenceIndex& full_index, const std::vector<Eigen::Vector3f>& points,
-                  MeshLevel& level, double bound_m, unsigned threads, bool split = true) {
+                  SurfaceReferenceIndex& full_index, MeshLevel& level, double bound_m,
+                  unsigned threads, bool split = true) {
   const auto start = std::chrono::steady_clock::now();
   std::vector<Proven> references;
   for (auto it = finer.rbegin(); it != finer.rend(); ++it) {
@@ -377,12 +376,20 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
   level.report.surface_proof_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (splits > 0) {
+    // The points direction (a) is promised for: the vertices some
+    // full-resolution triangle uses.
+    std::vector<std::uint8_t> used(full_resolution.vertices_s.size(), 0);
+    for (const auto& t : full_resolution.triangles)
+      for (const auto v : t) used[v] = 1;
+    std::vector<Eigen::Vector3f> points;
+    for (std::size_t v = 0; v < used.size(); ++v)
+      if (used[v]) points.push_back(full_resolution.vertices_s[v]);
     const double measured = measureMaxError(points, level.mesh);
     if (!(measured <= level.report.bound_m)) {
       level.mesh = as_decimated;
       const double seconds = level.report.surface_proof_seconds;
       const bool proven =
-          proveThrough(finer, full_resolution, full_index, points, level, bound_m, threads, false);
+          proveThrough(finer, full_resolution, full_index, level, bound_m, threads, false);
       level.report.surface_proof_seconds += seconds;
       return proven;
     }
@@ -559,16 +566,6 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
     // Each level is proven through the coarsest finer mesh already proven
     // close enough (the triangle inequality), what that leaves through the
     // finer ones, and the rest against the reference (proveThrough).
-    // The points direction (a) is promised for (the vertices some
-    // full-resolution triangle uses), for a level proveThrough splits.
-    std::vector<Eigen::Vector3f> points;
-    {
-      std::vector<std::uint8_t> used(out.full_resolution.vertices_s.size(), 0);
-      for (const auto& t : out.full_resolution.triangles)
-        for (const auto v : t) used[v] = 1;
-      for (std::size_t v = 0; v < used.size(); ++v)
-        if (used[v]) points.push_back(out.full_resolution.vertices_s[v]);
-    }
     std::vector<Proven> finer;
     std::deque<SurfaceReferenceIndex> finer_index;  // `finer` points into it
     out.levels.reserve(levels.size());              // and into this
@@ -583,8 +580,7 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
       level.report = levels[i].report;
       if (!params.prove_surface) continue;
       const double bound_m = levelBoundM(params.levels, i);
-      if (!proveThrough(finer, out.full_resolution, full_index, points, level, bound_m,
-                        params.threads)) {
+      if (!proveThrough(finer, out.full_resolution, full_index, level, bound_m, params.threads)) {
         DecimationParams at_level = decimation;
         at_level.max_error_m = level.report.bound_m;
         at_level.reserved_error_m = 0;
