@@ -108,7 +108,7 @@ SubmapKeyIndex::Cells SubmapKeyIndex::cellsOf(const double* min, const double* m
 }
 
 // The region statement's tests, in its terms: the exact double columns
-// against the box (an open z side as +-1e300), then the filters.
+// against the box (its z range by regionZRange), then the filters.
 bool SubmapKeyIndex::passes(const Entry& e, const RegionQuery& q,
                             std::optional<std::uint32_t> rover) const {
   if (q.box) {
@@ -116,11 +116,8 @@ bool SubmapKeyIndex::passes(const Entry& e, const RegionQuery& q,
     for (int k = 0; k < 2; ++k) {
       if (!(e.max[k] >= b.min_m[k] && e.min[k] <= b.max_m[k])) return false;
     }
-    if (std::isfinite(b.min_m.z()) || std::isfinite(b.max_m.z())) {
-      const double z0 = std::isfinite(b.min_m.z()) ? b.min_m.z() : -1e300;
-      const double z1 = std::isfinite(b.max_m.z()) ? b.max_m.z() : 1e300;
-      if (!(e.max[2] >= z0 && e.min[2] <= z1)) return false;
-    }
+    if (const auto z = regionZRange(b); z && !(e.max[2] >= z->first && e.min[2] <= z->second))
+      return false;
   }
   if (q.terrain_class && e.terrain_class != static_cast<std::uint8_t>(*q.terrain_class))
     return false;

@@ -10,17 +10,29 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "database.hpp"
 #include "ta/storage/records.hpp"
 
 namespace ta::storage {
+
+// The z range a region query's box asks for, an open side as +-1e300 (the
+// R*Tree compares with it as with any number); none when both sides are
+// open (a 2D box). The region statement (submaps.cpp) and the index both
+// follow it.
+inline std::optional<std::pair<double, double>> regionZRange(const Box3& box) {
+  const bool low = std::isfinite(box.min_m.z()), high = std::isfinite(box.max_m.z());
+  if (!low && !high) return std::nullopt;
+  return std::pair(low ? box.min_m.z() : -1e300, high ? box.max_m.z() : 1e300);
+}
 
 class SubmapKeyIndex {
  public:

@@ -451,8 +451,8 @@ Status checkRegionQuery(const RegionQuery& q) {
 Result<Query> regionStatement(Database& db, const RegionQuery& q, const std::string& columns) {
   TA_RETURN_IF_ERROR(checkRegionQuery(q));
   const bool has_box = q.box.has_value();
-  const bool has_z =
-      has_box && (std::isfinite(q.box->min_m.z()) || std::isfinite(q.box->max_m.z()));
+  const auto z_range = has_box ? regionZRange(*q.box) : std::nullopt;
+  const bool has_z = z_range.has_value();
   // The R*Tree narrows by its float32 boxes (rounded outward), the exact
   // double columns decide. CROSS JOIN keeps the R*Tree the outer loop.
   std::string sql = "SELECT " + columns;
@@ -494,12 +494,7 @@ Result<Query> regionStatement(Database& db, const RegionQuery& q, const std::str
         .bind(3, q.box->max_m.x())
         .bind(4, q.box->min_m.y())
         .bind(5, q.box->max_m.y());
-    if (has_z) {
-      // An open side of the z range is a very large number: R*Tree
-      // comparisons with infinity are fine, but keep it explicit.
-      st->bind(6, std::isfinite(q.box->min_m.z()) ? q.box->min_m.z() : -1e300);
-      st->bind(7, std::isfinite(q.box->max_m.z()) ? q.box->max_m.z() : 1e300);
-    }
+    if (has_z) st->bind(6, z_range->first).bind(7, z_range->second);
   }
   st->bindOptional(8, q.terrain_class
                           ? std::optional<std::string_view>(terrainClassName(*q.terrain_class))
