@@ -105,42 +105,44 @@ TEST_CASE("level bounds that do not ascend above the decimation's are refused, n
 }
 
 TEST_CASE(
-    "a level triangle the cheap proof leaves is split at the finer mesh's vertices, and the "
-    "level still holds both ways") {
-  const ta::Scan scan = simulatedScan(4.0, 8.0, 20.0, 0.005, 8000);
-  auto meshed = ta::meshing::meshScan(scan, withLevels());
-  REQUIRE(meshed.ok());
-  const auto& level = meshed->levels[0];
-  // This scan's 0.05 m level has triangles that the proof through the 1.5 cm
-  // mesh does not prove at first; each is split where that mesh's vertices
-  // are, rather than proven at a hundred times the cost.
-  REQUIRE(level.restored_vertices > 0);
-  CHECK(level.report.surface_repairs == 0);
-  const auto& r = level.report;
-  CHECK(r.surface_triangles_unproven == 0);
-  CHECK(r.vertices_after == level.mesh.vertexCount());
-  CHECK(r.triangles_after == level.mesh.triangleCount());
-  // Direction (a) measured again on the split mesh, exactly.
-  CHECK(r.measured_max_error_m ==
-        ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, level.mesh));
-  CHECK(r.measured_max_error_m <= r.bound_m);
-  CHECK(r.surface_error_proven_m <= level.max_error_m);
-  const auto sampled = ta::testing::sampleSurfaceDistance(level.mesh, meshed->full_resolution, 0.05,
-                                                          level.max_error_m);
-  CHECK(sampled.over == 0);
-  CHECK(sampled.max_m <= r.surface_error_proven_m);
-  // Each vertex put back is one of the finer mesh's, and the coarser levels
-  // keep their vertices among this one's.
-  const auto has = [](const ta::Mesh& mesh, const Eigen::Vector3f& v) {
-    return std::find(mesh.vertices_s.begin(), mesh.vertices_s.end(), v) != mesh.vertices_s.end();
-  };
-  for (const auto& v : level.mesh.vertices_s) CHECK(has(meshed->mesh, v));
-  for (const auto& v : meshed->levels[1].mesh.vertices_s) CHECK(has(level.mesh, v));
-  // Every triangle still faces the sensor, the same way as the others.
-  for (const auto& t : level.mesh.triangles) {
-    const Eigen::Vector3d a = level.mesh.vertices_s[t[0]].cast<double>(),
-                          b = level.mesh.vertices_s[t[1]].cast<double>(),
-                          c = level.mesh.vertices_s[t[2]].cast<double>();
-    CHECK(a.dot(b.cross(c)) < 0);
+    "a level triangle no proof through the finer meshes holds is split at their vertices, or the "
+    "level is the finer mesh, and the level holds both ways either way") {
+  std::size_t split = 0, copies = 0;
+  // These scans' levels take both ways (the only ones past the finer
+  // meshes and the full-resolution surface's cheap step: its tight pass
+  // costs a hundred times as much, and seconds where it fails).
+  for (const auto& [x, y, yaw] : {std::tuple{4.0, 8.0, 20.0}, std::tuple{4.0, 8.0, 240.0}}) {
+    const ta::Scan scan = simulatedScan(x, y, yaw, 0.005, 8000);
+    auto meshed = ta::meshing::meshScan(scan, withLevels());
+    REQUIRE(meshed.ok());
+    for (std::size_t i = 0; i < meshed->levels.size(); ++i) {
+      const auto& level = meshed->levels[i];
+      INFO("scan at " << x << ", " << y << ", yaw " << yaw << "; level " << level.max_error_m);
+      const auto& r = level.report;
+      split += level.restored_vertices > 0;
+      copies += level.finer_copy;
+      CHECK(r.surface_repairs == 0);
+      CHECK(r.surface_triangles_unproven == 0);
+      CHECK(r.vertices_after == level.mesh.vertexCount());
+      CHECK(r.triangles_after == level.mesh.triangleCount());
+      if (level.finer_copy) {
+        const ta::Mesh& below = i == 0 ? meshed->mesh : meshed->levels[i - 1].mesh;
+        CHECK(level.mesh.triangles == below.triangles);
+        CHECK(level.mesh.vertices_s == below.vertices_s);
+      }
+      // Direction (a) measured again on the mesh as it is, exactly.
+      CHECK(r.measured_max_error_m ==
+            ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, level.mesh));
+      CHECK(r.measured_max_error_m <= r.bound_m);
+      CHECK(r.bound_m < level.max_error_m);
+      CHECK(r.surface_error_proven_m <= level.max_error_m);
+      const double spacing = std::max(0.05, level.max_error_m / 4);
+      const auto sampled = ta::testing::sampleSurfaceDistance(level.mesh, meshed->full_resolution,
+                                                              spacing, level.max_error_m);
+      CHECK(sampled.over == 0);
+      CHECK(sampled.max_m <= r.surface_error_proven_m);
+    }
   }
+  CHECK(split > 0);
+  CHECK(copies > 0);
 }

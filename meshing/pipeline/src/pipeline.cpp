@@ -72,6 +72,32 @@ double levelBoundM(const LevelParams& levels, std::size_t i) {
   return levels.max_error_m[i] * (1.0 - levels.reserved_share);
 }
 
+// A level's decimation leaves the proof through the finer mesh (the
+// level below, or the scan's mesh) room: it works to at most this share of
+// its bound less the finer mesh's. Decimated up to that difference, a
+// level's points lie as far from it as the proof has room for, and its
+// triangles there go to the tight passes (31k, from (42, 15) on the site:
+// 1.9x the ingest without levels, against 1.35x at this share).
+constexpr double kLevelViaRoom = 0.8;
+
+// Each level's decimation bound: kLevelDecimationShare of its bound, and
+// at most kLevelViaRoom of what its bound leaves over the finer mesh's,
+// where that is still over the finer level's decimation bound.
+std::vector<double> levelDecimationBounds(const MeshingParams& params) {
+  std::vector<double> out;
+  double finer_m = params.decimation.max_error_m - params.decimation.reserved_error_m;
+  double finer_decimation_m = finer_m;
+  for (std::size_t i = 0; i < params.levels.max_error_m.size(); ++i) {
+    const double bound_m = levelBoundM(params.levels, i);
+    const double share_m = bound_m * kLevelDecimationShare;
+    const double room_m = kLevelViaRoom * (bound_m - finer_m);
+    out.push_back(room_m > finer_decimation_m ? std::min(share_m, room_m) : share_m);
+    finer_m = bound_m;
+    finer_decimation_m = out.back();
+  }
+  return out;
+}
+
 // A mesh whose direction (b) is proven: every point of it within error_m
 // of the reference surface.
 struct Proven {
@@ -92,18 +118,19 @@ struct Proven {
 constexpr double kViaErrorShare = 0.5;
 
 // A level's triangles go through the proofs cheapest first. Most prove
-// through a finer mesh at once; the few that do not are the costly ones:
-// the proof's second, tight pass (every reference triangle within the
-// bound of them, refined toward a tight figure) and the full-resolution
-// surface's take a hundred times what the rest do. So every reference is
-// first tried without that pass and with few pieces a triangle
-// (kFirstPieces), and only then, for what is left, with it: through a
-// finer mesh with at most kViaMaxPieces pieces a triangle, and last the
-// full-resolution surface with the proof's whole budget (16k). Each
-// triangle's figure holds whichever reference proved it. 31k scan: the
-// levels' proofs 0.65G instructions to 0.31G (docs/BENCHMARKS.md).
+// through a finer mesh at once, with few pieces a triangle (kFirstPieces);
+// the few that do not lie over a hole of it or past its boundary, where
+// only the proof's second, tight pass (every reference triangle within the
+// bound of them) sees the nearest part, with at most kViaMaxPieces pieces.
+// Against the full-resolution surface either costs a hundred times as much
+// (its triangles are a centimetre across, the level's metres), and whether
+// a scan needs it is chance: 31k scans from three places on the site took
+// 1.4x, 10.8x and 43x the ingest without levels that way. So a level with
+// a finer mesh to go through never goes to the full-resolution surface:
+// what the finer meshes leave is split, else the level is the finer mesh
+// itself (proveThrough, meshScan).
 constexpr std::size_t kFirstPieces = 64;
-constexpr std::size_t kViaMaxPieces = 1024;
+constexpr std::size_t kViaMaxPieces = 128;
 
 // Whether every vertex of `coarse` is one of `fine`'s (the proof walks from
 // its corners' fans in the reference).
@@ -127,16 +154,13 @@ Mesh withTriangles(const Mesh& mesh, const std::vector<std::uint32_t>& triangles
   return out;
 }
 
-// Where a level's triangle is not proven through the finer mesh cheaply,
-// the proof's later steps (the full-resolution surface, the tight passes)
-// cost a hundred times as much (31k: 166M instructions for 4 of the 0.05 m
-// level's 238 triangles). Putting back there one vertex of the finer mesh,
-// the one farthest from the triangle, splits it into smaller ones that the
-// cheap step proves: a local undo of the collapses that made it, for a
-// triangle or two more. Pieces left are split again, at most kSplitDepth
-// deep; a split is kept only if all its pieces prove, so the later steps
-// see only triangles as the decimation left them.
-constexpr int kSplitDepth = 3;
+// Where no proof through the finer meshes holds a level's triangle,
+// putting back there one vertex of the finer mesh, the one farthest from
+// the triangle, splits it into smaller ones that may prove: a local undo of
+// the collapses that made it, for a triangle or two more. Pieces left are
+// split again, at most kSplitDepth deep; a split is kept only if all its
+// pieces prove.
+constexpr int kSplitDepth = 8;
 constexpr std::uint32_t kNoTriangle = 0xffffffffu;
 
 // Splits triangle t of `level` (vertices at input positions, facing the
@@ -241,45 +265,51 @@ bool splitAtFarthest(Mesh& level, std::uint32_t t, const Mesh& finer,
   return false;
 }
 
-// Direction (b) of `level` to bound_m, triangle by triangle: every triangle
-// first through the coarsest of `finer` (finest first) that kViaErrorShare
-// allows, then the finer ones, each without the proof's tight pass and with
-// kFirstPieces pieces; those left split at vertices of that coarsest finer
-// mesh where its pieces then prove the same way (splitAtFarthest, when
-// `split`); then through `full_resolution` itself likewise; those left
-// through the same again with the tight pass and larger budgets. A point
-// of the level lies in some triangle, and that triangle's figure (its
-// proof's bound plus the error of the mesh it was proven against, 0 for
-// the full-resolution surface) bounds its distance to the full-resolution
-// surface, so the largest figure is the level's. Where a split was made,
-// direction (a) is measured again over the full-resolution points, exactly, and must stay within
-// the level's bound_m (else the level is proven again as it was, without splits). Fills the level's
-// surface figures and returns true when every triangle is proven so, else
-// false (nothing changed but the report's surface_proof_seconds).
+// Direction (b) of `level` to bound_m, triangle by triangle. With finer
+// meshes to go through (those of `finer`, finest first, whose error
+// kViaErrorShare allows and that hold the level's vertices), coarsest
+// first, each without the proof's tight pass and kFirstPieces pieces, then
+// with it and kViaMaxPieces; then `full_resolution`'s cheap step; the
+// triangles left are split at the coarsest finer mesh's vertices where the
+// pieces then prove (splitAtFarthest). Without one, through
+// `full_resolution` itself, the cheap step then the tight one with the
+// proof's whole budget. A point of the level lies in some triangle, and
+// that triangle's figure (its proof's bound plus the error of the mesh it
+// was proven against, 0 for the full-resolution surface) bounds its
+// distance to the full-resolution surface, so the largest figure is the
+// level's. Where a split was made, direction (a) is measured again over
+// the full-resolution points, exactly, and must stay within bound_m (the
+// report's bound_m is raised to it where the measure passes its own).
+// Fills the level's surface figures and returns true when every triangle
+// is proven so, else false (nothing changed but the report's
+// surface_proof_seconds).
 bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
                   SurfaceReferenceIndex& full_index, MeshLevel& level, double bound_m,
-                  unsigned threads, bool split = true) {
+                  unsigned threads) {
   const auto start = std::chrono::steady_clock::now();
   std::vector<Proven> references;
   for (auto it = finer.rbegin(); it != finer.rend(); ++it) {
     if (!(it->error_m > 0) || it->error_m > kViaErrorShare * bound_m) continue;
     if (verticesWithin(level.mesh, *it->mesh)) references.push_back(*it);
   }
-  const std::size_t via_finer = references.size();
-  references.push_back({&full_resolution, 0.0, &full_index});
+  const bool via_finer = !references.empty();
+  if (!via_finer) references.push_back({&full_resolution, 0.0, &full_index});
   struct Step {
     Proven via;
     bool tight;
     std::size_t max_pieces;
   };
   std::vector<Step> chain;
-  for (const Proven& via : references) chain.push_back({via, false, kFirstPieces});
   for (const Proven& via : references) {
+    chain.push_back({via, false, kFirstPieces});
     chain.push_back(
-        {via, true,
-         via.error_m > 0 ? kViaMaxPieces : SurfaceProofParams{}.max_pieces_per_triangle});
+        {via, true, via_finer ? kViaMaxPieces : SurfaceProofParams{}.max_pieces_per_triangle});
   }
-  const Mesh as_decimated = split && via_finer > 0 ? level.mesh : Mesh{};
+  // The full-resolution surface's cheap step, for the few the finer meshes
+  // leave: a triangle on a finer mesh's boundary, past which the
+  // full-resolution surface goes on.
+  if (via_finer) chain.push_back({{&full_resolution, 0.0, &full_index}, false, kFirstPieces});
+  const Mesh as_decimated = via_finer ? level.mesh : Mesh{};
   std::vector<std::uint32_t> open(level.mesh.triangles.size());
   for (std::uint32_t t = 0; t < open.size(); ++t) open[t] = t;
   // The level's figures, of the triangles proven so far.
@@ -322,29 +352,27 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
     }
     list = std::move(still);
   };
-  // Splits open triangle t and proves the pieces through the coarsest finer
-  // mesh, the cheap step; pieces left are split again, up to kSplitDepth
-  // splits deep. Kept only if every piece proves: else the mesh is put back
-  // as it was and t left for the later steps.
+  // Splits open triangle t and proves the pieces by `step`; pieces left are
+  // split again, while `depth` allows. Kept only if every piece proves.
   std::vector<std::pair<std::uint32_t, Triangle>> journal;
   std::vector<std::uint32_t> touched;
   std::size_t splits = 0;
-  const Step cheap{references.front(), false, kFirstPieces};
-  const std::function<bool(std::uint32_t, int, Figures&)> settle = [&](std::uint32_t t, int depth,
-                                                                       Figures& figures) {
-    if (depth == kSplitDepth) return false;
-    touched.clear();
-    if (!splitAtFarthest(level.mesh, t, *references.front().mesh, touched, journal)) return false;
-    std::vector<std::uint32_t> pieces = touched;
-    prove(cheap, pieces, figures);
-    for (const auto u : pieces) {
-      if (!settle(u, depth + 1, figures)) return false;
-    }
-    return true;
-  };
-  for (std::size_t s = 0; s < chain.size() && !open.empty(); ++s) {
-    prove(chain[s], open, level_figures);
-    if (!split || s + 1 != via_finer) continue;
+  const std::function<bool(const Step&, std::uint32_t, int, Figures&)> settle =
+      [&](const Step& step, std::uint32_t t, int depth, Figures& figures) {
+        if (depth == 0) return false;
+        touched.clear();
+        if (!splitAtFarthest(level.mesh, t, *references.front().mesh, touched, journal))
+          return false;
+        std::vector<std::uint32_t> pieces = touched;
+        prove(step, pieces, figures);
+        for (const auto u : pieces) {
+          if (!settle(step, u, depth - 1, figures)) return false;
+        }
+        return true;
+      };
+  // Settles the open triangles, each by its own splits; where one does not
+  // settle, the mesh is put back as it was and the triangle stays open.
+  const auto settleOpen = [&](const Step& step, int depth) {
     // Open triangles rewritten by another's split (the one across its edge)
     // are proven with that split's pieces.
     std::vector<std::uint8_t> is_open(level.mesh.triangles.size(), 0);
@@ -355,7 +383,7 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
       const std::size_t triangles = level.mesh.triangles.size();
       journal.clear();
       Figures figures;
-      if (settle(t, 0, figures)) {
+      if (settle(step, t, depth, figures)) {
         level_figures.add(figures);
         splits += level.mesh.vertices_s.size() - vertices;
         // The journal names pieces of deeper splits too: appended ones.
@@ -372,9 +400,19 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
     for (std::uint32_t t = 0; t < is_open.size(); ++t) {
       if (is_open[t]) open.push_back(t);
     }
+  };
+  for (std::size_t s = 0; s < chain.size() && !open.empty(); ++s) {
+    prove(chain[s], open, level_figures);
   }
+  if (via_finer && !open.empty())
+    settleOpen({references.front(), true, kViaMaxPieces}, kSplitDepth);
   level.report.surface_proof_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const auto give_up = [&] {
+    if (via_finer) level.mesh = as_decimated;
+    return false;
+  };
+  if (!open.empty() || level.mesh.triangles.empty()) return give_up();
   if (splits > 0) {
     // The points direction (a) is promised for: the vertices some
     // full-resolution triangle uses.
@@ -385,23 +423,16 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
     for (std::size_t v = 0; v < used.size(); ++v)
       if (used[v]) points.push_back(full_resolution.vertices_s[v]);
     const double measured = measureMaxError(points, level.mesh);
-    if (!(measured <= level.report.bound_m)) {
-      level.mesh = as_decimated;
-      const double seconds = level.report.surface_proof_seconds;
-      const bool proven =
-          proveThrough(finer, full_resolution, full_index, level, bound_m, threads, false);
-      level.report.surface_proof_seconds += seconds;
-      return proven;
-    }
     DecimationReport& r = level.report;
+    if (!(measured <= bound_m)) return give_up();
     r.measured_max_error_m = measured;
+    r.bound_m = std::max(r.bound_m, measured > r.bound_m ? bound_m : 0.0);
     r.vertices_after = level.mesh.vertices_s.size();
     r.triangles_after = level.mesh.triangles.size();
     r.achieved_ratio =
         1.0 - static_cast<double>(r.vertices_after) / static_cast<double>(r.vertices_before);
     level.restored_vertices = splits;
   }
-  if (!open.empty()) return false;
   level.report.surface_error_proven_m = level_figures.proven_m;
   level.report.surface_error_attained_m =
       std::min(level_figures.attained_m, level_figures.proven_m);
@@ -546,8 +577,9 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
   decimation.surface_check = decimation.surface_check || params.prove_surface;
   decimation.surface_check_incidence_deg = params.shadow.max_incidence_deg;
   std::vector<DecimationLevel> levels(params.levels.max_error_m.size());
+  const std::vector<double> level_bounds = levelDecimationBounds(params);
   for (std::size_t i = 0; i < levels.size(); ++i) {
-    levels[i].bound_m = levelBoundM(params.levels, i) * kLevelDecimationShare;
+    levels[i].bound_m = level_bounds[i];
     levels[i].target_ratio = params.levels.target_ratio;
   }
   TA_ASSIGN_OR_RETURN(out.report.decimation,
@@ -581,15 +613,23 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
       if (!params.prove_surface) continue;
       const double bound_m = levelBoundM(params.levels, i);
       if (!proveThrough(finer, out.full_resolution, full_index, level, bound_m, params.threads)) {
-        DecimationParams at_level = decimation;
-        at_level.max_error_m = level.report.bound_m;
-        at_level.reserved_error_m = 0;
-        at_level.target_ratio = params.levels.target_ratio;
-        TA_RETURN_IF_ERROR(enforceSurface(out.full_resolution, level.mesh, level.report, at_level,
-                                          bound_m, nullptr, 0, &full_index));
-        level.reference_error_m = 0;
-        // A repair decimates the level again: no split of it is left.
-        if (level.report.surface_repairs > 0) level.restored_vertices = 0;
+        // The finer mesh itself, proven within its own bound, under this
+        // one: a repair against the full-resolution surface takes seconds.
+        const MeshLevel* below = i == 0 ? nullptr : &out.levels[i - 1];
+        const DecimationReport& from = below ? below->report : out.report.decimation;
+        level.mesh = below ? below->mesh : out.mesh;
+        DecimationReport& r = level.report;
+        r.measured_max_error_m = from.measured_max_error_m;
+        r.vertices_after = from.vertices_after;
+        r.triangles_after = from.triangles_after;
+        r.achieved_ratio = from.achieved_ratio;
+        r.stopped_by_bound = true;
+        r.surface_error_proven_m = from.surface_error_proven_m;
+        r.surface_error_attained_m = from.surface_error_attained_m;
+        r.surface_triangles_unproven = 0;
+        level.reference_error_m = below ? below->reference_error_m : 0;
+        level.restored_vertices = below ? below->restored_vertices : 0;
+        level.finer_copy = true;
       }
       finer.push_back(
           {&level.mesh, level.report.surface_error_proven_m, &finer_index.emplace_back()});

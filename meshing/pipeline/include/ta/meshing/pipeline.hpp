@@ -130,6 +130,10 @@ struct MeshLevel {
   // each than the checkpoint held); report's measured_max_error_m and
   // counts are then the split mesh's, measured again.
   std::size_t restored_vertices = 0;
+  // Whether the level is the finer mesh's own (the level below, or the
+  // scan's mesh), its figures and counts: where its own decimation could
+  // not be proven through the finer meshes.
+  bool finer_copy = false;
 };
 
 struct MeshedScan {
