@@ -463,3 +463,39 @@ TEST_CASE(
   CHECK(std::includes(first.unproven_triangles.begin(), first.unproven_triangles.end(),
                       both.unproven_triangles.begin(), both.unproven_triangles.end()));
 }
+
+TEST_CASE(
+    "a final triangle over a hole the walk from its corners does not see across is not proven "
+    "by the cells it reaches alone") {
+  // A 0.2 m level's triangle of this scan: three full-resolution vertices
+  // around a hole in a 7-8 m rock face, the surface's far side reached by
+  // no walk from their fans. The cells the walk found cover 56 % of one of
+  // its pieces; the proof once took them for all of it (0.137 m against
+  // 0.223 m measured).
+  const ta::Scan scan = ta::test::simulatedScan(4.0, 8.0, 240.0, 0.005, 8000);
+  auto meshed = ta::meshing::meshScan(scan, {});
+  REQUIRE(meshed.ok());
+  const Mesh& full = meshed->full_resolution;
+  Mesh one;
+  for (const Eigen::Vector3f& near :
+       {Eigen::Vector3f(8.055f, 0.100f, 0.857f), Eigen::Vector3f(7.342f, -0.366f, 0.736f),
+        Eigen::Vector3f(7.386f, 0.000f, 0.786f)}) {
+    const auto it = std::min_element(
+        full.vertices_s.begin(), full.vertices_s.end(),
+        [&](const auto& a, const auto& b) { return (a - near).norm() < (b - near).norm(); });
+    REQUIRE((*it - near).norm() < 0.001);
+    one.vertices_s.push_back(*it);
+  }
+  one.triangles = {{0, 1, 2}};
+  const auto sampled = sampleSurfaceDistance(one, full, 0.002, 0.185);
+  REQUIRE(sampled.max_m > 0.2);
+  for (const bool tight : {false, true}) {
+    INFO("tight pass " << tight);
+    SurfaceProofParams params;
+    params.bound_m = 0.185;
+    params.retry_unproven = tight;
+    const auto proof = proveSurfaceBound(one, full, params);
+    CHECK(proof.triangle_bounds_m[0] >= sampled.max_m);
+    CHECK(proof.unproven_triangles.size() == 1);
+  }
+}

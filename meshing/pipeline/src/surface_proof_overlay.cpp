@@ -255,7 +255,7 @@ void TriangleProof::region(Piece piece, int depth, std::size_t level) {
   }
   // The cells of the pool in this piece.
   bool interior = false, folded = false;
-  double cells_bound = 0;
+  double cells_bound = 0, cells_area = 0;
   Vec3 cells_worst = piece.v[0];
   const double area = polygonArea(piece.v);
   for (const std::uint32_t t : in_pool) {
@@ -277,7 +277,9 @@ void TriangleProof::region(Piece piece, int depth, std::size_t level) {
       lifted_.push_back(q * (offset_ / normal_.dot(q)));
     }
     if (lifted_.size() != poly_.size()) continue;
-    interior = interior || polygonArea(lifted_) > 1e-6 * area;
+    const double cell_area = polygonArea(lifted_);
+    cells_area += cell_area;
+    interior = interior || cell_area > 1e-6 * area;
     const auto [d, k] = cellBound(t, r);
     if (d > cells_bound) {
       cells_bound = d;
@@ -285,7 +287,14 @@ void TriangleProof::region(Piece piece, int depth, std::size_t level) {
     }
   }
   if (along) cells_bound += alongMargin(piece);
-  if (!crossed && interior && !folded) {
+  // No boundary edge met is not enough: the walk reaches only the cells it
+  // can from the corners' fans, and a hole inside the footprint whose far
+  // rim it never reached leaves part of the piece under no cell of the
+  // pool (4, 8, yaw 240: a 0.2 m level's triangle found 0.137 m from the
+  // surface, truly 0.223 m). The cells' own areas, which do not overlap,
+  // must add up to the piece's; else it is bounded as one not covered.
+  const bool covered = cells_area >= area * (1 - kCoverAreaShare);
+  if (!crossed && interior && !folded && covered) {
     if (cells_bound <= goal()) {
       raiseFound(cells_bound, cells_worst);
       return record(cells_bound, cells_worst);

@@ -20,6 +20,10 @@ inline constexpr double kInf = std::numeric_limits<double>::infinity();
 // final triangle's footprint counts as meeting it (the safe side: the
 // triangle then takes the subdivision path).
 inline constexpr double kCoverSlack = 1e-9;
+// A piece is covered by the cells under it when their areas, lifted onto
+// it, add up to all but this share of its own (the rest is rounding: a
+// real gap this thin is a few times the rounding margin across a metre).
+inline constexpr double kCoverAreaShare = 1e-7;
 // At most this many fixed-triangle candidates for one final triangle.
 inline constexpr std::size_t kMaxCandidates = 1u << 14;
 // Levels of halving of one cell over its target, at most.
