@@ -105,10 +105,10 @@ TEST_CASE("level bounds that do not ascend above the decimation's are refused, n
 }
 
 TEST_CASE(
-    "a level triangle no proof through the finer meshes holds is split at their vertices, or the "
-    "level is the finer mesh, and the level holds both ways either way") {
-  std::size_t split = 0, copies = 0;
-  // These scans' levels take both ways (the only ones past the finer
+    "a level triangle no proof through the finer meshes holds is split at their vertices, left "
+    "out, or the level is the finer mesh, and the level holds both ways each way") {
+  std::size_t split = 0, dropped = 0, copies = 0;
+  // These scans' levels take all three ways (the only ones past the finer
   // meshes and the full-resolution surface's cheap step: its tight pass
   // costs a hundred times as much, and seconds where it fails).
   for (const auto& [x, y, yaw] : {std::tuple{4.0, 8.0, 20.0}, std::tuple{4.0, 8.0, 240.0}}) {
@@ -120,6 +120,7 @@ TEST_CASE(
       INFO("scan at " << x << ", " << y << ", yaw " << yaw << "; level " << level.max_error_m);
       const auto& r = level.report;
       split += level.restored_vertices > 0;
+      dropped += level.dropped_triangles > 0;
       copies += level.finer_copy;
       CHECK(r.surface_repairs == 0);
       CHECK(r.surface_triangles_unproven == 0);
@@ -144,5 +145,6 @@ TEST_CASE(
     }
   }
   CHECK(split > 0);
+  CHECK(dropped > 0);
   CHECK(copies > 0);
 }

@@ -126,9 +126,9 @@ constexpr double kViaErrorShare = 0.5;
 // (its triangles are a centimetre across, the level's metres), and whether
 // a scan needs it is chance: 31k scans from three places on the site took
 // 1.4x, 10.8x and 43x the ingest without levels that way. So a level with
-// a finer mesh to go through never goes to the full-resolution surface:
-// what the finer meshes leave is split, else the level is the finer mesh
-// itself (proveThrough, meshScan).
+// a finer mesh to go through never goes to the full-resolution surface's
+// tight pass: what the finer meshes leave is split, then left out, else the level is
+// the finer mesh itself (proveThrough, meshScan).
 constexpr std::size_t kFirstPieces = 64;
 constexpr std::size_t kViaMaxPieces = 128;
 
@@ -161,6 +161,11 @@ Mesh withTriangles(const Mesh& mesh, const std::vector<std::uint32_t>& triangles
 // split again, at most kSplitDepth deep; a split is kept only if all its
 // pieces prove.
 constexpr int kSplitDepth = 8;
+// Triangles no step proves and no split settles, when at most this many,
+// are left out of the level where every full-resolution point still lies
+// within its bound without them: a triangle a collapse stretched over a
+// shadow hole the finer meshes keep open.
+constexpr std::size_t kMaxDropped = 8;
 constexpr std::uint32_t kNoTriangle = 0xffffffffu;
 
 // Splits triangle t of `level` (vertices at input positions, facing the
@@ -271,13 +276,15 @@ bool splitAtFarthest(Mesh& level, std::uint32_t t, const Mesh& finer,
 // first, each without the proof's tight pass and kFirstPieces pieces, then
 // with it and kViaMaxPieces; then `full_resolution`'s cheap step; the
 // triangles left are split at the coarsest finer mesh's vertices where the
-// pieces then prove (splitAtFarthest). Without one, through
+// pieces then prove (splitAtFarthest), and at most kMaxDropped left after
+// that are left out. Without one, through
 // `full_resolution` itself, the cheap step then the tight one with the
 // proof's whole budget. A point of the level lies in some triangle, and
 // that triangle's figure (its proof's bound plus the error of the mesh it
 // was proven against, 0 for the full-resolution surface) bounds its
 // distance to the full-resolution surface, so the largest figure is the
-// level's. Where a split was made, direction (a) is measured again over
+// level's. Where a split was made or a triangle left out, direction (a)
+// is measured again over
 // the full-resolution points, exactly, and must stay within bound_m (the
 // report's bound_m is raised to it where the measure passes its own).
 // Fills the level's surface figures and returns true when every triangle
@@ -404,8 +411,23 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
   for (std::size_t s = 0; s < chain.size() && !open.empty(); ++s) {
     prove(chain[s], open, level_figures);
   }
-  if (via_finer && !open.empty())
+  std::size_t dropped = 0;
+  if (via_finer && !open.empty()) {
     settleOpen({references.front(), true, kViaMaxPieces}, kSplitDepth);
+    if (open.size() <= kMaxDropped) {
+      std::vector<std::uint8_t> drop(level.mesh.triangles.size(), 0);
+      for (const auto t : open) drop[t] = 1;
+      std::vector<Triangle> kept;
+      kept.reserve(level.mesh.triangles.size() - open.size());
+      for (std::uint32_t t = 0; t < drop.size(); ++t) {
+        if (!drop[t]) kept.push_back(level.mesh.triangles[t]);
+      }
+      level.mesh.triangles = std::move(kept);
+      compactVertices(level.mesh);
+      dropped = open.size();
+      open.clear();
+    }
+  }
   level.report.surface_proof_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const auto give_up = [&] {
@@ -413,7 +435,7 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
     return false;
   };
   if (!open.empty() || level.mesh.triangles.empty()) return give_up();
-  if (splits > 0) {
+  if (splits > 0 || dropped > 0) {
     // The points direction (a) is promised for: the vertices some
     // full-resolution triangle uses.
     std::vector<std::uint8_t> used(full_resolution.vertices_s.size(), 0);
@@ -432,6 +454,7 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
     r.achieved_ratio =
         1.0 - static_cast<double>(r.vertices_after) / static_cast<double>(r.vertices_before);
     level.restored_vertices = splits;
+    level.dropped_triangles = dropped;
   }
   level.report.surface_error_proven_m = level_figures.proven_m;
   level.report.surface_error_attained_m =
@@ -629,6 +652,7 @@ Result<MeshedScan> meshScan(const Scan& scan, const MeshingParams& params) {
         r.surface_triangles_unproven = 0;
         level.reference_error_m = below ? below->reference_error_m : 0;
         level.restored_vertices = below ? below->restored_vertices : 0;
+        level.dropped_triangles = below ? below->dropped_triangles : 0;
         level.finer_copy = true;
       }
       finer.push_back(

@@ -130,6 +130,11 @@ struct MeshLevel {
   // each than the checkpoint held); report's measured_max_error_m and
   // counts are then the split mesh's, measured again.
   std::size_t restored_vertices = 0;
+  // Triangles left out: no proof through the finer meshes held them, no
+  // split settled them, and every full-resolution point lies within the
+  // level's proof bound without them (report's figures and counts are then
+  // the mesh's without them, and its bound_m that proof bound).
+  std::size_t dropped_triangles = 0;
   // Whether the level is the finer mesh's own (the level below, or the
   // scan's mesh), its figures and counts: where its own decimation could
   // not be proven through the finer meshes.
