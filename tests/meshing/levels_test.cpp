@@ -111,7 +111,8 @@ TEST_CASE(
   // These scans' levels take all three ways (the only ones past the finer
   // meshes and the full-resolution surface's cheap step: its tight pass
   // costs a hundred times as much, and seconds where it fails).
-  for (const auto& [x, y, yaw] : {std::tuple{4.0, 8.0, 20.0}, std::tuple{4.0, 8.0, 240.0}}) {
+  for (const auto& [x, y, yaw] :
+       {std::tuple{4.0, 8.0, 20.0}, std::tuple{4.0, 8.0, 240.0}, std::tuple{20.0, 25.0, 240.0}}) {
     const ta::Scan scan = simulatedScan(x, y, yaw, 0.005, 8000);
     auto meshed = ta::meshing::meshScan(scan, withLevels());
     REQUIRE(meshed.ok());
@@ -135,7 +136,9 @@ TEST_CASE(
       CHECK(r.measured_max_error_m ==
             ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, level.mesh));
       CHECK(r.measured_max_error_m <= r.bound_m);
-      CHECK(r.bound_m < level.max_error_m);
+      // Raised to the proof's bound where triangles were left out: here all
+      // of max_error_m (no share is kept for Draco outside storage).
+      CHECK(r.bound_m <= level.max_error_m);
       CHECK(r.surface_error_proven_m <= level.max_error_m);
       const double spacing = std::max(0.05, level.max_error_m / 4);
       const auto sampled = ta::testing::sampleSurfaceDistance(level.mesh, meshed->full_resolution,
