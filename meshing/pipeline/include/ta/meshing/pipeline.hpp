@@ -22,10 +22,11 @@ class SurfaceReferenceIndex;  // surface_proof.hpp
 // decimation.max_error_m, coarser meshes at each of max_error_m, made as
 // checkpoints of one continued decimation (decimate.hpp, DecimationLevel)
 // against the full-resolution points, continued from the decimation that
-// gave the mesh, and each proven and enforced for direction (b) against
-// the full-resolution surface as the mesh is (when
-// MeshingParams::prove_surface), triangle by triangle through the finer
-// proven meshes first, far cheaper (MeshLevel::reference_error_m).
+// gave the mesh, and each proven for direction (b) against the
+// full-resolution surface (when MeshingParams::prove_surface), triangle by
+// triangle through the finer proven meshes first, far cheaper
+// (MeshLevel::reference_error_m); a triangle none proves is split or left
+// out, else the level is its finer mesh (MeshLevel::finer_copy).
 struct LevelParams {
   // The levels' promises, metres, ascending, each over
   // decimation.max_error_m; empty (the default here): no levels. Storage's
