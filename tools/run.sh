@@ -49,6 +49,13 @@ case "$host" in
   127.0.0.1|localhost|"[::1]") anonymous=(--allow-anonymous-reads) ;;
 esac
 
+# An atlas makes no levels of detail unless asked (README, "Levels of
+# detail"): the demo asks for the default three before its first scan, so
+# that the tileset's inner tiles show them.
+if "$atlas" info --db "$DB" | grep -qx 'scans: 0'; then
+  "$atlas" levels set --db "$DB" --max-errors-m 0.05,0.2,1 >/dev/null
+fi
+
 "$BUILD_DIR/server/atlasd" --db "$DB" --listen "$LISTEN" "${anonymous[@]}" &
 server=$!
 # Ctrl-C reaches atlasd too (same process group); wait for its clean exit.
