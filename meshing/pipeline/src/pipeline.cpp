@@ -76,8 +76,9 @@ double levelBoundM(const LevelParams& levels, std::size_t i) {
 // level below, or the scan's mesh) room: it works to at most this share of
 // its bound less the finer mesh's. Decimated up to that difference, a
 // level's points lie as far from it as the proof has room for, and its
-// triangles there go to the tight passes (31k, from (42, 15) on the site:
-// 1.9x the ingest without levels, against 1.35x at this share).
+// triangles there go to the tight passes (31k, callgrind, levels on against
+// off: 2.60x at (42, 15) and 1.90x on the bench scan without this share,
+// 1.48x and 1.55x with it).
 constexpr double kLevelViaRoom = 0.8;
 
 // Each level's decimation bound: kLevelDecimationShare of its bound, and
@@ -122,13 +123,13 @@ constexpr double kViaErrorShare = 0.5;
 // the few that do not lie over a hole of it or past its boundary, where
 // only the proof's second, tight pass (every reference triangle within the
 // bound of them) sees the nearest part, with at most kViaMaxPieces pieces.
-// Against the full-resolution surface either costs a hundred times as much
-// (its triangles are a centimetre across, the level's metres), and whether
-// a scan needs it is chance: 31k scans from three places on the site took
-// 1.4x, 10.8x and 43x the ingest without levels that way. So a level with
-// a finer mesh to go through never goes to the full-resolution surface's
-// tight pass: what the finer meshes leave is split, then left out, else the level is
-// the finer mesh itself (proveThrough, meshScan).
+// Against the full-resolution surface that pass costs a hundred times as
+// much (its triangles are a centimetre across, the level's metres), and
+// whether a scan needs it is chance: 31k scans from three places on the
+// site took 1.4x, 10.8x and 43x the ingest without levels that way. So a
+// level with a finer mesh to go through never goes to the full-resolution
+// surface's tight pass: what the finer meshes leave is split, then left
+// out, else the level is the finer mesh itself (proveThrough, meshScan).
 constexpr std::size_t kFirstPieces = 64;
 constexpr std::size_t kViaMaxPieces = 128;
 
@@ -277,15 +278,14 @@ bool splitAtFarthest(Mesh& level, std::uint32_t t, const Mesh& finer,
 // with it and kViaMaxPieces; then `full_resolution`'s cheap step; the
 // triangles left are split at the coarsest finer mesh's vertices where the
 // pieces then prove (splitAtFarthest), and at most kMaxDropped left after
-// that are left out. Without one, through
-// `full_resolution` itself, the cheap step then the tight one with the
-// proof's whole budget. A point of the level lies in some triangle, and
-// that triangle's figure (its proof's bound plus the error of the mesh it
-// was proven against, 0 for the full-resolution surface) bounds its
-// distance to the full-resolution surface, so the largest figure is the
-// level's. Where a split was made or a triangle left out, direction (a)
-// is measured again over
-// the full-resolution points, exactly, and must stay within bound_m (the
+// that are left out. Without one, through `full_resolution` itself, the
+// cheap step then the tight one with the proof's whole budget. A point of
+// the level lies in some triangle, and that triangle's figure (its proof's
+// bound plus the error of the mesh it was proven against, 0 for the
+// full-resolution surface) bounds its distance to the full-resolution
+// surface, so the largest figure is the level's. Where a split was made or
+// a triangle left out, direction (a) is measured again over the
+// full-resolution points, exactly, and must stay within bound_m (the
 // report's bound_m is raised to it where the measure passes its own).
 // Fills the level's surface figures and returns true when every triangle
 // is proven so, else false (nothing changed but the report's
