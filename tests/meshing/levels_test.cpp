@@ -145,6 +145,18 @@ TEST_CASE(
                                                               spacing, level.max_error_m);
       CHECK(sampled.over == 0);
       CHECK(sampled.max_m <= r.surface_error_proven_m);
+      // Each vertex, put back or not, is one of the scan mesh's, and every
+      // triangle still faces the sensor, the same way as the others.
+      for (const auto& v : level.mesh.vertices_s) {
+        CHECK(std::find(meshed->mesh.vertices_s.begin(), meshed->mesh.vertices_s.end(), v) !=
+              meshed->mesh.vertices_s.end());
+      }
+      for (const auto& t : level.mesh.triangles) {
+        const Eigen::Vector3d a = level.mesh.vertices_s[t[0]].cast<double>(),
+                              b = level.mesh.vertices_s[t[1]].cast<double>(),
+                              c = level.mesh.vertices_s[t[2]].cast<double>();
+        CHECK(a.dot(b.cross(c)) < 0);
+      }
     }
   }
   CHECK(split > 0);
