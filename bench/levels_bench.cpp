@@ -183,14 +183,16 @@ int main(int argc, char** argv) {
   for (const auto& st : meshed->report.stages)
     std::printf(" %s %.3f s", st.stage.c_str(), st.seconds);
   std::printf(
-      "\n\n| level | triangles | proof s | repairs | points | attained | proven | proven through "
-      "|\n|---|---|---|---|---|---|---|---|\n");
+      "\n\n| level | triangles | proof s | vertices put back | triangles left out | points | "
+      "attained | proven | proven through |\n|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& l : meshed->levels) {
-    std::printf("| %.3g m | %zu | %.3f | %d | %.2f mm | %.2f mm | %.2f mm | %s |\n", l.max_error_m,
-                l.mesh.triangleCount(), l.report.surface_proof_seconds, l.report.surface_repairs,
-                1e3 * l.report.measured_max_error_m, 1e3 * l.report.surface_error_attained_m,
-                1e3 * l.report.surface_error_proven_m,
-                l.reference_error_m > 0 ? "a finer mesh" : "the full-resolution surface");
+    std::printf("| %.3g m | %zu | %.3f | %zu | %zu | %.2f mm | %.2f mm | %.2f mm | %s |\n",
+                l.max_error_m, l.mesh.triangleCount(), l.report.surface_proof_seconds,
+                l.restored_vertices, l.dropped_triangles, 1e3 * l.report.measured_max_error_m,
+                1e3 * l.report.surface_error_attained_m, 1e3 * l.report.surface_error_proven_m,
+                l.finer_copy              ? "none: the finer mesh itself"
+                : l.reference_error_m > 0 ? "a finer mesh"
+                                          : "the full-resolution surface");
   }
   return 0;
 }
