@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <catch2/catch.hpp>
+#include <cstdio>
 
 #include "sim/site_fixture.hpp"
 #include "support/surface_sampler.hpp"
@@ -162,4 +163,42 @@ TEST_CASE(
   CHECK(split > 0);
   CHECK(dropped > 0);
   CHECK(copies > 0);
+}
+
+// Not in `make test` (hidden: about 2 minutes): the levels of 72 scans,
+// each checked by the sampler, and how many were split, lost triangles or
+// are their finer mesh. `build/tests/meshing_tests "[.levels-survey]"`.
+TEST_CASE("every level of 72 scans across the site holds both ways, by the sampler",
+          "[.levels-survey]") {
+  std::size_t levels = 0, split = 0, dropped = 0, copies = 0, over = 0;
+  for (const double x : {4.0, 12.0, 20.0, 28.0, 36.0, 42.0}) {
+    for (const double y : {8.0, 15.0, 25.0}) {
+      for (const double yaw : {0.0, 20.0, 120.0, 240.0}) {
+        const ta::Scan scan = simulatedScan(x, y, yaw, 0.005, 8000);
+        auto meshed = ta::meshing::meshScan(scan, withLevels());
+        if (!meshed.ok()) continue;  // a pose that sees no terrain
+        for (const auto& level : meshed->levels) {
+          INFO("scan at " << x << ", " << y << ", yaw " << yaw << "; level " << level.max_error_m);
+          ++levels;
+          split += level.restored_vertices > 0;
+          dropped += level.dropped_triangles > 0;
+          copies += level.finer_copy;
+          const auto sampled = ta::testing::sampleSurfaceDistance(
+              level.mesh, meshed->full_resolution, std::max(0.05, level.max_error_m / 4),
+              level.max_error_m);
+          const double points =
+              ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, level.mesh);
+          const bool holds =
+              sampled.over == 0 && sampled.max_m <= level.report.surface_error_proven_m &&
+              points == level.report.measured_max_error_m && points <= level.max_error_m;
+          CHECK(holds);
+          over += !holds;
+        }
+      }
+    }
+  }
+  std::printf(
+      "%zu levels: %zu split, %zu with triangles left out, %zu their finer mesh, %zu over\n",
+      levels, split, dropped, copies, over);
+  CHECK(levels == 216);
 }
