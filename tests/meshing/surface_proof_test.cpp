@@ -465,6 +465,52 @@ TEST_CASE(
 }
 
 TEST_CASE(
+    "straight to the tight pass and without tight figures, the proof holds every triangle the "
+    "whole proof holds, for fewer pieces, and its figures bound the sampler's") {
+  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), grazingRequest(), grazingLidar());
+  REQUIRE(sim.ok());
+  ta::meshing::MeshingParams meshing;
+  meshing.decimation.target_ratio = 0;  // the reference alone
+  auto full = ta::meshing::meshScan(sim->scan, meshing);
+  REQUIRE(full.ok());
+  const Mesh& reference = full->full_resolution;
+  // Points only: some triangles stray over the bound.
+  Mesh decimated;
+  REQUIRE(ta::meshing::decimate(reference, decimated, ta::meshing::DecimationParams{}).ok());
+  SurfaceProofParams whole;
+  SurfaceProofParams quick;  // what a level's tight step asks
+  quick.skip_first_pass = true;
+  quick.tight_figures = false;
+  const auto a = proveSurfaceBound(decimated, reference, whole);
+  const auto b = proveSurfaceBound(decimated, reference, quick);
+  REQUIRE(a.unproven_triangles.size() >= 1);
+  REQUIRE(b.triangle_bounds_m.size() == a.triangle_bounds_m.size());
+  Mesh held;
+  held.vertices_s = decimated.vertices_s;
+  double held_bound = 0;
+  for (std::size_t t = 0; t < a.triangle_bounds_m.size(); ++t) {
+    INFO("triangle " << t);
+    if (a.triangle_bounds_m[t] <= whole.bound_m) CHECK(b.triangle_bounds_m[t] <= whole.bound_m);
+    // The sampler where the figures differ (the rest are the whole
+    // proof's, checked against it above).
+    if (b.triangle_bounds_m[t] <= whole.bound_m &&
+        b.triangle_bounds_m[t] != a.triangle_bounds_m[t]) {
+      held.triangles.push_back(decimated.triangles[t]);
+      held_bound = std::max(held_bound, b.triangle_bounds_m[t]);
+    }
+  }
+  CHECK(std::includes(a.unproven_triangles.begin(), a.unproven_triangles.end(),
+                      b.unproven_triangles.begin(), b.unproven_triangles.end()));
+  CHECK(b.pieces < a.pieces);
+  REQUIRE(held.triangles.size() >= 1);
+  const auto sampled = sampleSurfaceDistance(held, reference, 0.005);
+  INFO(held.triangles.size() << " of " << decimated.triangles.size() << " with other figures, bound "
+               << held_bound << ", sampler " << sampled.max_m << "; pieces " << b.pieces
+               << " against " << a.pieces);
+  CHECK(sampled.max_m <= held_bound);
+}
+
+TEST_CASE(
     "a final triangle over a hole the walk from its corners does not see across is not proven "
     "by the cells it reaches alone") {
   // A 0.2 m level's triangle of this scan: three full-resolution vertices

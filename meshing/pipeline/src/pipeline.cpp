@@ -119,10 +119,15 @@ struct Proven {
 constexpr double kViaErrorShare = 0.5;
 
 // A level's triangles go through the proofs cheapest first. Most prove
-// through a finer mesh at once, with few pieces a triangle (kFirstPieces);
-// the few that do not lie over a hole of it or past its boundary, where
-// only the proof's second, tight pass (every reference triangle within the
-// bound of them) sees the nearest part, with at most kViaMaxPieces pieces.
+// through a finer mesh at once, with few pieces a triangle (kFirstPieces:
+// one that does not in 8 seldom does in 64, and costs the step all 64; at
+// (35, 12), 31k, the 1.00 m level's first step took 209M instructions with
+// 64 and 80M with 8); the few that do not lie over a hole of it or past its
+// boundary, where only the proof's tight pass (every reference triangle
+// within the bound of them) sees the nearest part. They go to it at once,
+// with at most kViaMaxPieces pieces and no halving past the bound for a
+// tighter figure (skip_first_pass, tight_figures off: the same step took
+// 552M instructions with both, 107M without).
 // Against the full-resolution surface that pass costs a hundred times as
 // much (its triangles are a centimetre across, the level's metres), and
 // whether a scan needs it is chance: 31k scans from three places on the
@@ -130,7 +135,10 @@ constexpr double kViaErrorShare = 0.5;
 // level with a finer mesh to go through never goes to the full-resolution
 // surface's tight pass: what the finer meshes leave is split, then left
 // out, else the level is the finer mesh itself (proveThrough, meshScan).
-constexpr std::size_t kFirstPieces = 64;
+constexpr std::size_t kFirstPieces = 8;
+// The full-resolution surface's cheap step, for what the splits leave,
+// keeps the proof's pieces: with 8 it leaves more to be left out.
+constexpr std::size_t kFullFirstPieces = 64;
 constexpr std::size_t kViaMaxPieces = 128;
 
 // Whether every vertex of `coarse` is one of `fine`'s (the proof walks from
@@ -275,10 +283,10 @@ bool splitAtFarthest(Mesh& level, std::uint32_t t, const Mesh& finer,
 // meshes to go through (those of `finer`, finest first, whose error
 // kViaErrorShare allows and that hold the level's vertices), coarsest
 // first, each without the proof's tight pass and kFirstPieces pieces, then
-// with it and kViaMaxPieces; then `full_resolution`'s cheap step; the
-// triangles left are split at the coarsest finer mesh's vertices where the
-// pieces then prove (splitAtFarthest), and at most kMaxDropped left after
-// that are left out. Without one, through `full_resolution` itself, the
+// with it and kViaMaxPieces; the triangles left are split at the coarsest
+// finer mesh's vertices where the pieces then prove (splitAtFarthest); then
+// `full_resolution`'s cheap step; and at most kMaxDropped left after that
+// are left out. Without one, through `full_resolution` itself, the
 // cheap step then the tight one with the proof's whole budget. A point of
 // the level lies in some triangle, and that triangle's figure (its proof's
 // bound plus the error of the mesh it was proven against, 0 for the
@@ -312,10 +320,6 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
     chain.push_back(
         {via, true, via_finer ? kViaMaxPieces : SurfaceProofParams{}.max_pieces_per_triangle});
   }
-  // The full-resolution surface's cheap step, for the few the finer meshes
-  // leave: a triangle on a finer mesh's boundary, past which the
-  // full-resolution surface goes on.
-  if (via_finer) chain.push_back({{&full_resolution, 0.0, &full_index}, false, kFirstPieces});
   const Mesh as_decimated = via_finer ? level.mesh : Mesh{};
   std::vector<std::uint32_t> open(level.mesh.triangles.size());
   for (std::uint32_t t = 0; t < open.size(); ++t) open[t] = t;
@@ -338,6 +342,8 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
     proof_params.threads = threads;
     proof_params.max_pieces_per_triangle = step.max_pieces;
     proof_params.retry_unproven = step.tight;
+    proof_params.skip_first_pass = step.tight;
+    proof_params.tight_figures = false;
     const bool whole = list.size() == level.mesh.triangles.size();
     const SurfaceProof proof =
         proveSurfaceBound(whole ? level.mesh : withTriangles(level.mesh, list), *via.mesh,
@@ -414,6 +420,14 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
   std::size_t dropped = 0;
   if (via_finer && !open.empty()) {
     settleOpen({references.front(), true, kViaMaxPieces}, kSplitDepth);
+    // The full-resolution surface's cheap step, for the few the splits
+    // leave: a triangle on a finer mesh's boundary, past which the
+    // full-resolution surface goes on. After the splits, which settle most
+    // for less: a large triangle's walk there meets thousands of triangles
+    // (at (8, 30), 31k, 403M instructions for two the splits then settled
+    // for 47M).
+    if (!open.empty())
+      prove({{&full_resolution, 0.0, &full_index}, false, kFullFirstPieces}, open, level_figures);
     if (open.size() <= kMaxDropped) {
       std::vector<std::uint8_t> drop(level.mesh.triangles.size(), 0);
       for (const auto t : open) drop[t] = 1;

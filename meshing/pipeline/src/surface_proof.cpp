@@ -312,15 +312,20 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
         r.worst = r.found_at = by_corners.worst[t];
         continue;
       }
-      results[t] =
-          proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
-                      {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, params.bound_m, false);
-      if (results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m) continue;
+      const bool first_pass = !(params.skip_first_pass && params.retry_unproven);
+      if (first_pass) {
+        results[t] =
+            proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},
+                        {ref_of[tri[0]], ref_of[tri[1]], ref_of[tri[2]]}, params.bound_m, false);
+        if (results[t].bound + kSurfaceProofRoundingMarginM <= params.bound_m) continue;
+      } else {
+        results[t].bound = kInf;
+      }
       if (!params.retry_unproven) continue;
       // A point of it over the bound: unproven whatever a retry finds, which
       // would only tighten its figure.
       const bool over =
-          !params.tighten_unproven &&
+          first_pass && !params.tighten_unproven &&
           exactDistance(results[t].found_at, reference, results[t].found + 1e-6) > params.bound_m;
       if (!over) {
         // Not proven: once more against every reference triangle that can

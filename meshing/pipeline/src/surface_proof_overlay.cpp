@@ -20,7 +20,7 @@ void TriangleProof::fillRing(std::uint32_t t) {
   }
   for (const auto u : ring_ids_) {
     const Triangle& nt = ref_.triangles[u];
-    ring_.push_back({at(ref_, nt[0]), at(ref_, nt[1]), at(ref_, nt[2])});
+    ring_.add(at(ref_, nt[0]), at(ref_, nt[1]), at(ref_, nt[2]));
   }
 }
 
@@ -218,7 +218,7 @@ void TriangleProof::region(Piece piece, int depth, std::size_t level) {
   // of max_depth.
   const bool budget = depth < 2 * params_.max_depth &&
                       result_.pieces + 2 <= params_.max_pieces_per_triangle &&
-                      (tight_ || found() <= goal());
+                      ((tight_ && params_.tight_figures) || found() <= goal());
   bool crossed = false, along = false;
   std::size_t split = boundary_.size();
   out_boundary.clear();
@@ -303,7 +303,8 @@ void TriangleProof::region(Piece piece, int depth, std::size_t level) {
     // tight. Each cell against every candidate, and halves while the
     // bound is more than the tolerance over what its corners attain.
     tighten(piece, in_pool, cells_bound, cells_worst);
-    if (cells_bound > found() + params_.tolerance_m && budget) {
+    if (cells_bound > found() + params_.tolerance_m && budget &&
+        (params_.tight_figures || cells_bound > goal())) {
       result_.subdivided = true;
       for (Piece& half : bisect(piece)) {
         if (half.v.size() < 3) continue;
@@ -359,15 +360,13 @@ void TriangleProof::tighten(const Piece& piece, const std::vector<std::uint32_t>
     for (Vec3& q : poly_) q *= offset_ / normal_.dot(q);
     // Each cell against its own ring first (the piece's candidates cost
     // their count for every cell); in the tight pass, against them all
-    // where that is not enough.
+    // too where that is not enough (from the ring's figures, which pass
+    // over the far ones at once).
     fillRing(t);
     double cell = againstSet(ring_, poly_.data(), poly_.size(), nearest_);
     if (tight_ && cell > pieceGoal()) {
       widenCandidates();
-      ring_nearest_ = nearest_;
-      cell = std::min(cell, againstCandidates(poly_.data(), poly_.size(), nearest_));
-      for (std::size_t k = 0; k < nearest_.size(); ++k)
-        nearest_[k] = std::min(nearest_[k], ring_nearest_[k]);
+      cell = againstCandidatesFrom(poly_.data(), poly_.size(), nearest_, cell);
     }
     for (std::size_t k = 0; k < poly_.size(); ++k) raiseFound(nearest_[k], poly_[k]);
     // Or its corners' distances to the set plus its radius (distance to

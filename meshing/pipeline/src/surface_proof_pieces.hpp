@@ -145,12 +145,45 @@ double pieceRadius(const std::array<Vec3, 3>& p);
 // so the polygon too) when that is less.
 double polygonRadius(const std::vector<Vec3>& poly);
 
+// Fixed triangles to measure points against, each with a sphere that holds
+// it (1 nm wider than rounding can make it), so that a far one costs a
+// comparison.
+class TriangleSet {
+ public:
+  void clear() {
+    corners_.clear();
+    centre_.clear();
+    radius_.clear();
+  }
+  void add(const Vec3& a, const Vec3& b, const Vec3& c) {
+    const Vec3 centre = (a + b + c) / 3.0;
+    corners_.push_back({a, b, c});
+    centre_.push_back(centre);
+    radius_.push_back(std::sqrt(std::max({(a - centre).squaredNorm(), (b - centre).squaredNorm(),
+                                          (c - centre).squaredNorm()})) +
+                      1e-9);
+  }
+  std::size_t size() const { return corners_.size(); }
+  const std::array<Vec3, 3>& corners(std::size_t i) const { return corners_[i]; }
+  const Vec3& centre(std::size_t i) const { return centre_[i]; }
+  double radius(std::size_t i) const { return radius_[i]; }
+
+ private:
+  std::vector<std::array<Vec3, 3>> corners_;
+  std::vector<Vec3> centre_;
+  std::vector<double> radius_;
+};
+
 // The points [points, points + n) against a set of fixed triangles: into
 // `nearest`, each point's distance to the nearest of them; returned, the
 // smallest over the set of the largest point distance to one (a convex
 // piece with these corners is within it: distance to one triangle is
 // convex).
-double againstSet(const std::vector<std::array<Vec3, 3>>& set, const Vec3* points, std::size_t n,
+double againstSet(const TriangleSet& set, const Vec3* points, std::size_t n,
                   std::vector<double>& nearest);
+// The same, going on from another set's figures (`nearest` as that left
+// it, its returned value as `fixed`): the figures of the two sets as one.
+double againstSetFrom(const TriangleSet& set, const Vec3* points, std::size_t n,
+                      std::vector<double>& nearest, double fixed);
 
 }  // namespace ta::meshing::surface_index

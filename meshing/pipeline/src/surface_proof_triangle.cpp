@@ -156,10 +156,10 @@ void TriangleProof::widenCandidates() {
       }
     }
   }
-  corners_.resize(ids.size());
-  for (std::size_t i = 0; i < ids.size(); ++i) {
-    const Triangle& tri = ref_.triangles[ids[i]];
-    corners_[i] = {at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2])};
+  corners_.clear();
+  for (const std::uint32_t t : ids) {
+    const Triangle& tri = ref_.triangles[t];
+    corners_.add(at(ref_, tri[0]), at(ref_, tri[1]), at(ref_, tri[2]));
   }
 }
 
@@ -173,7 +173,7 @@ void TriangleProof::piece(const std::array<Vec3, 3>& p, int depth) {
   const double bound = std::min(fixed, corners_max + pieceRadius(p));
   const bool last = depth >= params_.max_depth ||
                     result_.pieces + 4 > params_.max_pieces_per_triangle || !(bound < kInf) ||
-                    (!tight_ && found() > goal());
+                    (!(tight_ && params_.tight_figures) && found() > goal());
   if (bound <= pieceGoal() || last) {
     if (bound > pieceGoal()) ++result_.open;
     const int k =

@@ -167,6 +167,10 @@ class TriangleProof {
   double againstCandidates(const Vec3* points, std::size_t n, std::vector<double>& nearest) const {
     return againstSet(corners_, points, n, nearest);
   }
+  double againstCandidatesFrom(const Vec3* points, std::size_t n, std::vector<double>& nearest,
+                               double fixed) const {
+    return againstSetFrom(corners_, points, n, nearest, fixed);
+  }
 
   void raiseFound(double d, const Vec3& p) {
     if (d > found_) {
@@ -247,12 +251,12 @@ class TriangleProof {
   std::deque<std::vector<std::size_t>> level_boundary_;  // region: per level, boundary_ that may
   std::vector<Vec3> poly_, scratch_, lifted_;
   std::vector<Vec3> partner_;  // per lifted_ corner in coveredBound, the point of R on its ray
-  std::vector<std::array<Vec3, 3>> ring_;  // a cell's triangle and those around its corners
+  TriangleSet ring_;           // a cell's triangle and those around its corners
   std::vector<std::uint32_t> ring_ids_;
   double cell_found_ = 0;  // cellPieces: the largest corner distance met, at cell_found_at_
   Vec3 cell_found_at_ = Vec3::Zero();
-  std::vector<double> nearest_, ring_nearest_;
-  std::vector<std::array<Vec3, 3>> corners_;
+  std::vector<double> nearest_;
+  TriangleSet corners_;
 };
 
 }  // namespace ta::meshing::surface_index

@@ -74,6 +74,17 @@ struct SurfaceProofParams {
   // figure is its first pass's bound, an upper bound all the same, and
   // restore_vertices holds that pass's cells.
   bool tighten_unproven = true;
+  // Whether the triangles go to the retry at once, without the first pass:
+  // for a caller whose triangles that pass left unproven already (a
+  // level's triangles after their cheap step), which would only repeat it.
+  // Needs retry_unproven.
+  bool skip_first_pass = false;
+  // Whether pieces are refined for a tight figure: a proven piece while its
+  // bound is over tolerance_m above what its corners attain, and in the
+  // tight pass an unproven triangle's pieces past a point found over
+  // bound_m. Off, for a caller that asks only whether each triangle holds (a
+  // level's proof): the figures are upper bounds all the same.
+  bool tight_figures = true;
   unsigned threads = 1;  // [1, 256]; the result is the same for any count
 };
 
