@@ -504,9 +504,10 @@ TEST_CASE(
   CHECK(b.pieces < a.pieces);
   REQUIRE(held.triangles.size() >= 1);
   const auto sampled = sampleSurfaceDistance(held, reference, 0.005);
-  INFO(held.triangles.size() << " of " << decimated.triangles.size() << " with other figures, bound "
-               << held_bound << ", sampler " << sampled.max_m << "; pieces " << b.pieces
-               << " against " << a.pieces);
+  INFO(held.triangles.size() << " of " << decimated.triangles.size()
+                             << " with other figures, bound " << held_bound << ", sampler "
+                             << sampled.max_m << "; pieces " << b.pieces << " against "
+                             << a.pieces);
   CHECK(sampled.max_m <= held_bound);
 }
 
