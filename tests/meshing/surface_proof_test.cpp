@@ -11,6 +11,7 @@
 #include "sim/site_fixture.hpp"
 #include "support/scenes.hpp"
 #include "support/surface_sampler.hpp"
+#include "surface_proof_pieces.hpp"
 #include "ta/meshing/decimate.hpp"
 #include "ta/meshing/pipeline.hpp"
 #include "ta/sim/campaign.hpp"
@@ -545,4 +546,57 @@ TEST_CASE(
     CHECK(proof.triangle_bounds_m[0] >= sampled.max_m);
     CHECK(proof.unproven_triangles.size() == 1);
   }
+}
+
+TEST_CASE(
+    "points against a large set of fixed triangles get, through its grid, the figures of going "
+    "through every triangle") {
+  namespace si = ta::meshing::surface_index;
+  using si::Vec3;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> across(0, 20), up(-0.3, 0.3), small(-0.4, 0.4);
+  // 3,000 triangles over 20 m x 20 m, a few decimetres each.
+  std::vector<std::array<Vec3, 3>> triangles;
+  si::TriangleSet set;
+  for (int i = 0; i < 3000; ++i) {
+    const Vec3 a(across(rng), across(rng), up(rng));
+    const Vec3 b = a + Vec3(small(rng), small(rng), 0.2 * small(rng));
+    const Vec3 c = a + Vec3(small(rng), small(rng), 0.2 * small(rng));
+    triangles.push_back({a, b, c});
+    set.add(a, b, c);
+  }
+  std::size_t lowered = 0;
+  for (int q = 0; q < 300; ++q) {
+    // A small polygon, first against three triangles of its own (as a cell
+    // against its ring), then against the set from those figures.
+    const Vec3 at(across(rng), across(rng), up(rng));
+    std::vector<Vec3> poly;
+    for (int k = 0; k < 4; ++k)
+      poly.push_back(at + 0.25 * Vec3(small(rng), small(rng), small(rng)));
+    si::TriangleSet ring;
+    for (int k = 0; k < 3; ++k) {
+      ring.add(at + Vec3(small(rng), small(rng), 0.5), at + Vec3(small(rng), small(rng), 0.5),
+               at + Vec3(small(rng), small(rng), 0.6));
+    }
+    std::vector<double> nearest;
+    const double from = si::againstSet(ring, poly.data(), poly.size(), nearest);
+    std::vector<double> expect_nearest = nearest;
+    double expect_fixed = from;
+    for (const auto& t : triangles) {
+      double far = 0;
+      for (std::size_t k = 0; k < poly.size(); ++k) {
+        const double d = si::pointTriangleDistance(poly[k], t[0], t[1], t[2]);
+        expect_nearest[k] = std::min(expect_nearest[k], d);
+        far = std::max(far, d);
+      }
+      expect_fixed = std::min(expect_fixed, far);
+    }
+    const double fixed = si::againstSetFrom(set, poly.data(), poly.size(), nearest, from);
+    INFO("query " << q);
+    CHECK(fixed == expect_fixed);
+    CHECK(nearest == expect_nearest);
+    lowered += fixed < from;
+  }
+  // The set mattered: it lowered most figures the ring left.
+  CHECK(lowered > 150);
 }

@@ -2,6 +2,7 @@
 #include "surface_proof_pieces.hpp"
 
 #include <algorithm>
+#include <ranges>
 
 namespace ta::meshing::surface_index {
 
@@ -40,6 +41,112 @@ double againstSet(const TriangleSet& set, const Vec3* points, std::size_t n,
   return againstSetFrom(set, points, n, nearest, kInf);
 }
 
+void TriangleSet::buildGrid() const {
+  grid_ready_ = true;
+  const std::size_t n = size();
+  lo_.resize(n);
+  hi_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::array<Vec3, 3>& c = corners_[i];
+    lo_[i] = c[0].cwiseMin(c[1]).cwiseMin(c[2]);
+    hi_[i] = c[0].cwiseMax(c[1]).cwiseMax(c[2]);
+  }
+  Vec3 lo = lo_[0], hi = hi_[0];
+  double side = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    lo = lo.cwiseMin(lo_[i]);
+    hi = hi.cwiseMax(hi_[i]);
+    side += (hi_[i] - lo_[i]).maxCoeff();
+  }
+  // Cells about a triangle's size, at most 8 a triangle.
+  cell_ = std::max(side / static_cast<double>(n), 1e-6);
+  const Vec3 extent = hi - lo;
+  for (;;) {
+    double cells = 1;
+    for (int a = 0; a < 3; ++a) {
+      dims_[static_cast<std::size_t>(a)] =
+          std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(extent[a] / cell_)));
+      cells *= static_cast<double>(dims_[static_cast<std::size_t>(a)]);
+    }
+    if (cells <= 8.0 * static_cast<double>(n)) break;
+    cell_ *= 1.5;
+  }
+  origin_ = lo;
+  const auto range = [&](std::size_t i, std::array<std::int64_t, 3>& from,
+                         std::array<std::int64_t, 3>& to) {
+    for (std::size_t a = 0; a < 3; ++a) {
+      from[a] = std::clamp<std::int64_t>(
+          static_cast<std::int64_t>(std::floor((lo_[i][a] - origin_[a]) / cell_)), 0, dims_[a] - 1);
+      to[a] = std::clamp<std::int64_t>(
+          static_cast<std::int64_t>(std::floor((hi_[i][a] - origin_[a]) / cell_)), 0, dims_[a] - 1);
+    }
+  };
+  const auto cellOf = [&](std::int64_t x, std::int64_t y, std::int64_t z) {
+    return static_cast<std::size_t>((z * dims_[1] + y) * dims_[0] + x);
+  };
+  offsets_.assign(static_cast<std::size_t>(dims_[0] * dims_[1] * dims_[2]) + 1, 0);
+  std::array<std::int64_t, 3> from{}, to{};
+  for (std::size_t i = 0; i < n; ++i) {
+    range(i, from, to);
+    for (auto z = from[2]; z <= to[2]; ++z)
+      for (auto y = from[1]; y <= to[1]; ++y)
+        for (auto x = from[0]; x <= to[0]; ++x) ++offsets_[cellOf(x, y, z) + 1];
+  }
+  for (std::size_t k = 1; k < offsets_.size(); ++k) offsets_[k] += offsets_[k - 1];
+  ids_.resize(offsets_.back());
+  std::vector<std::uint32_t> fill(offsets_.begin(), offsets_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    range(i, from, to);
+    for (auto z = from[2]; z <= to[2]; ++z)
+      for (auto y = from[1]; y <= to[1]; ++y)
+        for (auto x = from[0]; x <= to[0]; ++x)
+          ids_[fill[cellOf(x, y, z)]++] = static_cast<std::uint32_t>(i);
+  }
+  stamp_.assign(n, 0);
+  now_ = 0;
+}
+
+bool TriangleSet::meeting(const Vec3& lo, const Vec3& hi,
+                          const std::vector<std::uint32_t>*& out) const {
+  found_.clear();
+  out = &found_;
+  if (size() == 0) return true;
+  if (!grid_ready_) buildGrid();
+  std::array<std::int64_t, 3> from{}, to{};
+  double spanned = 1, cells = 1;
+  for (std::size_t a = 0; a < 3; ++a) {
+    const double f = std::floor((lo[a] - origin_[a]) / cell_);
+    const double t = std::floor((hi[a] - origin_[a]) / cell_);
+    if (!(f == f) || !(t == t)) return false;                      // NaN: go through all
+    if (t < 0 || f >= static_cast<double>(dims_[a])) return true;  // apart
+    from[a] = f < 0 ? 0 : static_cast<std::int64_t>(f);
+    to[a] = std::min(static_cast<std::int64_t>(t), dims_[a] - 1);
+    spanned *= static_cast<double>(to[a] - from[a] + 1);
+    cells *= static_cast<double>(dims_[a]);
+  }
+  if (spanned * 4 > cells) return false;
+  if (++now_ == 0) {
+    std::fill(stamp_.begin(), stamp_.end(), 0);
+    now_ = 1;
+  }
+  for (auto z = from[2]; z <= to[2]; ++z) {
+    for (auto y = from[1]; y <= to[1]; ++y) {
+      for (auto x = from[0]; x <= to[0]; ++x) {
+        const auto k = static_cast<std::size_t>((z * dims_[1] + y) * dims_[0] + x);
+        for (auto j = offsets_[k]; j < offsets_[k + 1]; ++j) {
+          const std::uint32_t i = ids_[j];
+          if (stamp_[i] == now_) continue;
+          stamp_[i] = now_;
+          // The cells hold a box's whole cell range: test the box itself.
+          if ((lo_[i].array() <= hi.array()).all() && (hi_[i].array() >= lo.array()).all())
+            found_.push_back(i);
+        }
+      }
+    }
+  }
+  return true;
+}
+
 double againstSetFrom(const TriangleSet& set, const Vec3* points, std::size_t n,
                       std::vector<double>& nearest, double fixed) {
   // The points' own sphere: a triangle whose sphere lies farther from it
@@ -53,36 +160,57 @@ double againstSetFrom(const TriangleSet& set, const Vec3* points, std::size_t n,
   for (std::size_t k = 0; k < n; ++k) spread = std::max(spread, (points[k] - mean).norm());
   spread += 1e-9;
   double farthest_nearest = n == 0 ? kInf : *std::max_element(nearest.begin(), nearest.end());
-  for (std::size_t i = 0; i < set.size(); ++i) {
-    const Vec3& centre = set.centre(i);
-    const double radius = set.radius(i);
-    const double gap = (mean - centre).norm() - spread - radius;
-    if (gap >= fixed && gap >= farthest_nearest) continue;
-    const std::array<Vec3, 3>& c = set.corners(i);
-    // A point's distance to c is at least its distance to c's sphere:
-    // where that cannot lower the point's nearest, and c can no longer
-    // lower `fixed`, the exact distance is not needed. The results are
-    // those of measuring all.
-    double far = 0;
-    bool over = false;  // far >= fixed already: c cannot lower it
-    bool lowered = false;
-    for (std::size_t k = 0; k < n; ++k) {
-      const double below = (points[k] - centre).norm() - radius;
-      if (!over && below >= fixed) over = true;
-      if (over && below >= nearest[k]) continue;
-      const double d = pointTriangleDistance(points[k], c[0], c[1], c[2]);
-      if (d < nearest[k]) {
-        nearest[k] = d;
-        lowered = true;
+  // Over a range of indices: one loop each, inlined.
+  const auto each = [&](const auto& indices) {
+    for (const std::size_t i : indices) {
+      const Vec3& centre = set.centre(i);
+      const double radius = set.radius(i);
+      const double gap = (mean - centre).norm() - spread - radius;
+      if (gap >= fixed && gap >= farthest_nearest) continue;
+      const std::array<Vec3, 3>& c = set.corners(i);
+      // A point's distance to c is at least its distance to c's sphere:
+      // where that cannot lower the point's nearest, and c can no longer
+      // lower `fixed`, the exact distance is not needed. The results are
+      // those of measuring all.
+      double far = 0;
+      bool over = false;  // far >= fixed already: c cannot lower it
+      bool lowered = false;
+      for (std::size_t k = 0; k < n; ++k) {
+        const double below = (points[k] - centre).norm() - radius;
+        if (!over && below >= fixed) over = true;
+        if (over && below >= nearest[k]) continue;
+        const double d = pointTriangleDistance(points[k], c[0], c[1], c[2]);
+        if (d < nearest[k]) {
+          nearest[k] = d;
+          lowered = true;
+        }
+        if (!over) {
+          far = std::max(far, d);
+          over = far >= fixed;
+        }
       }
-      if (!over) {
-        far = std::max(far, d);
-        over = far >= fixed;
-      }
+      if (!over) fixed = std::min(fixed, far);
+      if (lowered) farthest_nearest = *std::max_element(nearest.begin(), nearest.end());
     }
-    if (!over) fixed = std::min(fixed, far);
-    if (lowered) farthest_nearest = *std::max_element(nearest.begin(), nearest.end());
+  };
+  // Where the figures so far are finite, a triangle whose box lies farther
+  // than them from every point (beyond the points' box widened by them)
+  // can change neither: only those the grid finds in that box are measured.
+  const double reach = std::max(fixed, farthest_nearest);
+  if (reach < kInf && n > 0 && set.gridWorthIt()) {
+    Vec3 lo = points[0], hi = points[0];
+    for (std::size_t k = 1; k < n; ++k) {
+      lo = lo.cwiseMin(points[k]);
+      hi = hi.cwiseMax(points[k]);
+    }
+    const Vec3 widen = Vec3::Constant(reach + 1e-9);
+    const std::vector<std::uint32_t>* near = nullptr;
+    if (set.meeting(lo - widen, hi + widen, near)) {
+      each(*near);
+      return fixed;
+    }
   }
+  each(std::views::iota(std::size_t{0}, set.size()));
   return fixed;
 }
 

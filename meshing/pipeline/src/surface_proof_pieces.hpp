@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <vector>
 
@@ -147,13 +148,21 @@ double polygonRadius(const std::vector<Vec3>& poly);
 
 // Fixed triangles to measure points against, each with a sphere that holds
 // it (1 nm wider than rounding can make it), so that a far one costs a
-// comparison.
+// comparison; and, for a large set, a grid of their boxes, so that the far
+// ones cost nothing where the points' figures so far bound what matters.
 class TriangleSet {
  public:
+  // From this many triangles, and after kGridAfter queries of the set (it
+  // costs a few of them to make), a query goes through the grid.
+  static constexpr std::size_t kGridMinimum = 128;
+  static constexpr std::size_t kGridAfter = 4;
+
   void clear() {
     corners_.clear();
     centre_.clear();
     radius_.clear();
+    grid_ready_ = false;
+    queries_ = 0;
   }
   void add(const Vec3& a, const Vec3& b, const Vec3& c) {
     const Vec3 centre = (a + b + c) / 3.0;
@@ -162,16 +171,41 @@ class TriangleSet {
     radius_.push_back(std::sqrt(std::max({(a - centre).squaredNorm(), (b - centre).squaredNorm(),
                                           (c - centre).squaredNorm()})) +
                       1e-9);
+    grid_ready_ = false;
+    queries_ = 0;
   }
   std::size_t size() const { return corners_.size(); }
   const std::array<Vec3, 3>& corners(std::size_t i) const { return corners_[i]; }
   const Vec3& centre(std::size_t i) const { return centre_[i]; }
   double radius(std::size_t i) const { return radius_[i]; }
 
+  // Whether a query should go through the grid (counts the queries).
+  bool gridWorthIt() const { return size() >= kGridMinimum && ++queries_ > kGridAfter; }
+  // Into `out`, the triangles whose boxes meet the box [lo, hi], each once
+  // (a superset of those within the box's reach), valid until the next
+  // call; or false where the box spans so much of the grid that going
+  // through every triangle costs less.
+  bool meeting(const Vec3& lo, const Vec3& hi, const std::vector<std::uint32_t>*& out) const;
+
  private:
+  void buildGrid() const;
+
   std::vector<std::array<Vec3, 3>> corners_;
   std::vector<Vec3> centre_;
   std::vector<double> radius_;
+  // The grid, made at the first query after a change: cells of side cell_
+  // from origin_, dims_ of them along each axis; cell k's triangles are
+  // ids_[offsets_[k], offsets_[k + 1]). Per thread, as the set is.
+  mutable bool grid_ready_ = false;
+  mutable std::size_t queries_ = 0;
+  mutable std::vector<Vec3> lo_, hi_;  // each triangle's box
+  mutable Vec3 origin_ = Vec3::Zero();
+  mutable double cell_ = 1;
+  mutable std::array<std::int64_t, 3> dims_ = {1, 1, 1};
+  mutable std::vector<std::uint32_t> offsets_, ids_;
+  mutable std::vector<std::uint32_t> stamp_;
+  mutable std::uint32_t now_ = 0;
+  mutable std::vector<std::uint32_t> found_;
 };
 
 // The points [points, points + n) against a set of fixed triangles: into
