@@ -9,24 +9,30 @@
 namespace ta::meshing::surface_index {
 
 void TriangleProof::fillRing(std::uint32_t t) {
-  ring_.clear();
-  ring_ids_.clear();
-  ring_ids_.push_back(t);
-  for (const auto v : ref_.triangles[t]) {
-    for (const std::uint32_t* u = fans_.begin(v); u != fans_.end(v); ++u) {
-      if (std::find(ring_ids_.begin(), ring_ids_.end(), *u) == ring_ids_.end())
-        ring_ids_.push_back(*u);
+  const auto [slot, fresh] = ring_of_.try_emplace(t, static_cast<std::uint32_t>(rings_used_));
+  if (fresh) {
+    if (rings_used_ == rings_.size()) rings_.emplace_back();
+    TriangleSet& ring = rings_[rings_used_++];
+    ring.clear();
+    ring_ids_.clear();
+    ring_ids_.push_back(t);
+    for (const auto v : ref_.triangles[t]) {
+      for (const std::uint32_t* u = fans_.begin(v); u != fans_.end(v); ++u) {
+        if (std::find(ring_ids_.begin(), ring_ids_.end(), *u) == ring_ids_.end())
+          ring_ids_.push_back(*u);
+      }
+    }
+    for (const auto u : ring_ids_) {
+      const Triangle& nt = ref_.triangles[u];
+      ring.add(at(ref_, nt[0]), at(ref_, nt[1]), at(ref_, nt[2]));
     }
   }
-  for (const auto u : ring_ids_) {
-    const Triangle& nt = ref_.triangles[u];
-    ring_.add(at(ref_, nt[0]), at(ref_, nt[1]), at(ref_, nt[2]));
-  }
+  ring_ = &rings_[slot->second];
 }
 
 double TriangleProof::cellPieces(const std::vector<Vec3>& poly, int depth, double target,
                                  Vec3& worst) {
-  const double fixed = againstSet(ring_, poly.data(), poly.size(), nearest_);
+  const double fixed = againstSet(*ring_, poly.data(), poly.size(), nearest_);
   const auto top = std::max_element(nearest_.begin(), nearest_.end()) - nearest_.begin();
   const double corners_max = nearest_[static_cast<std::size_t>(top)];
   if (corners_max > cell_found_) {
@@ -363,7 +369,7 @@ void TriangleProof::tighten(const Piece& piece, const std::vector<std::uint32_t>
     // too where that is not enough (from the ring's figures, which pass
     // over the far ones at once).
     fillRing(t);
-    double cell = againstSet(ring_, poly_.data(), poly_.size(), nearest_);
+    double cell = againstSet(*ring_, poly_.data(), poly_.size(), nearest_);
     if (tight_ && cell > pieceGoal()) {
       widenCandidates();
       cell = againstCandidatesFrom(poly_.data(), poly_.size(), nearest_, cell);

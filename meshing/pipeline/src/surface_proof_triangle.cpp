@@ -12,6 +12,8 @@ TriangleResult TriangleProof::prove(const std::array<Vec3, 3>& p,
                                     const std::array<std::uint32_t, 3>& corners, double target_m,
                                     bool tight, double reach_m) {
   result_ = {};
+  ring_of_.clear();
+  rings_used_ = 0;
   found_ = 0;
   tight_ = tight;
   reach_ = reach_m;

@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -90,7 +91,8 @@ class TriangleProof {
   void walk(const Cone& cone, const std::array<std::uint32_t, 3>& corners, bool narrow);
 
   // ring_: reference triangle t and the triangles around its corners, where
-  // the nearest point of a point over t's cell most often is.
+  // the nearest point of a point over t's cell most often is (made once a
+  // final triangle).
   void fillRing(std::uint32_t t);
 
   // A bound of the convex polygon `poly` of one cell (points of the final
@@ -251,7 +253,13 @@ class TriangleProof {
   std::deque<std::vector<std::size_t>> level_boundary_;  // region: per level, boundary_ that may
   std::vector<Vec3> poly_, scratch_, lifted_;
   std::vector<Vec3> partner_;  // per lifted_ corner in coveredBound, the point of R on its ray
-  TriangleSet ring_;           // a cell's triangle and those around its corners
+  // The ring of the last fillRing; those made since the final triangle's
+  // proof began are kept (its pieces meet the same cells again), in
+  // rings_[0, rings_used_), by reference triangle in ring_of_.
+  const TriangleSet* ring_ = nullptr;
+  std::vector<TriangleSet> rings_;
+  std::size_t rings_used_ = 0;
+  std::unordered_map<std::uint32_t, std::uint32_t> ring_of_;
   std::vector<std::uint32_t> ring_ids_;
   double cell_found_ = 0;  // cellPieces: the largest corner distance met, at cell_found_at_
   Vec3 cell_found_at_ = Vec3::Zero();
