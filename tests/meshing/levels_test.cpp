@@ -57,6 +57,34 @@ TEST_CASE("levels of detail hold their bounds both ways, each coarser than the o
   }
 }
 
+TEST_CASE(
+    "a level too close to the mesh to go through it is proven against the full-resolution "
+    "surface, and holds both ways") {
+  // At 0.025 m the 1.5 cm mesh's own error is over half the level's bound:
+  // no finer mesh serves, and the proof goes to the full-resolution surface.
+  const ta::Scan scan = simulatedScan(4.0, 8.0, 20.0, 0.005, 5000);
+  ta::meshing::MeshingParams params;
+  params.levels.max_error_m = {0.025};
+  auto meshed = ta::meshing::meshScan(scan, params);
+  REQUIRE(meshed.ok());
+  REQUIRE(meshed->levels.size() == 1);
+  const auto& level = meshed->levels[0];
+  const auto& r = level.report;
+  REQUIRE(meshed->report.decimation.surface_error_proven_m > 0.5 * r.bound_m);
+  CHECK(level.reference_error_m == 0);  // against the full-resolution surface alone
+  CHECK(!level.finer_copy);
+  CHECK(r.surface_triangles_unproven == 0);
+  CHECK(r.surface_error_proven_m <= level.max_error_m);
+  CHECK(level.mesh.triangleCount() < meshed->mesh.triangleCount());
+  CHECK(ta::meshing::measureMaxError(meshed->full_resolution.vertices_s, level.mesh) <=
+        level.max_error_m);
+  // Coarse, as above: the proof is the guarantee, this a check of it.
+  const auto sampled =
+      ta::testing::sampleSurfaceDistance(level.mesh, meshed->full_resolution, 0.05, r.bound_m);
+  CHECK(sampled.over == 0);
+  CHECK(sampled.max_m <= r.surface_error_proven_m);
+}
+
 TEST_CASE("levels leave the mesh at max_error_m as it is without them") {
   const ta::Scan scan = simulatedScan(24.0, 15.0, 0.0, 0.005, 6000);
   auto plain = ta::meshing::meshScan(scan, {});

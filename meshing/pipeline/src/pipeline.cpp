@@ -136,8 +136,9 @@ constexpr double kViaErrorShare = 0.5;
 // surface's tight pass: what the finer meshes leave is split, then left
 // out, else the level is the finer mesh itself (proveThrough, meshScan).
 constexpr std::size_t kFirstPieces = 8;
-// The full-resolution surface's cheap step, for what the splits leave,
-// keeps the proof's pieces: with 8 it leaves more to be left out.
+// The full-resolution surface's cheap step (for what the splits leave, or
+// for a level without a finer mesh) keeps the proof's pieces: with 8 it
+// leaves more to be left out.
 constexpr std::size_t kFullFirstPieces = 64;
 constexpr std::size_t kViaMaxPieces = 128;
 
@@ -316,7 +317,7 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
   };
   std::vector<Step> chain;
   for (const Proven& via : references) {
-    chain.push_back({via, false, kFirstPieces});
+    chain.push_back({via, false, via_finer ? kFirstPieces : kFullFirstPieces});
     chain.push_back(
         {via, true, via_finer ? kViaMaxPieces : SurfaceProofParams{}.max_pieces_per_triangle});
   }
@@ -342,7 +343,10 @@ bool proveThrough(const std::vector<Proven>& finer, const Mesh& full_resolution,
     proof_params.threads = threads;
     proof_params.max_pieces_per_triangle = step.max_pieces;
     proof_params.retry_unproven = step.tight;
-    proof_params.skip_first_pass = step.tight;
+    // A finer mesh's tight step takes what its cheap one left; against the
+    // full-resolution surface, the tight step's first pass has the whole
+    // budget the cheap step had not.
+    proof_params.skip_first_pass = step.tight && via_finer;
     proof_params.tight_figures = false;
     const bool whole = list.size() == level.mesh.triangles.size();
     const SurfaceProof proof =
