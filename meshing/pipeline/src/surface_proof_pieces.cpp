@@ -61,7 +61,7 @@ void TriangleSet::buildGrid() const {
   // Cells about a triangle's size, at most 8 a triangle.
   cell_ = std::max(side / static_cast<double>(n), 1e-6);
   const Vec3 extent = hi - lo;
-  for (;;) {
+  while (extent.allFinite() && std::isfinite(cell_)) {
     double cells = 1;
     for (int a = 0; a < 3; ++a) {
       dims_[static_cast<std::size_t>(a)] =
@@ -71,14 +71,16 @@ void TriangleSet::buildGrid() const {
     if (cells <= 8.0 * static_cast<double>(n)) break;
     cell_ *= 1.5;
   }
+  if (!extent.allFinite() || !std::isfinite(cell_)) {  // not for finite input: one cell
+    cell_ = kInf;
+    dims_ = {1, 1, 1};
+  }
   origin_ = lo;
   const auto range = [&](std::size_t i, std::array<std::int64_t, 3>& from,
                          std::array<std::int64_t, 3>& to) {
     for (std::size_t a = 0; a < 3; ++a) {
-      from[a] = std::clamp<std::int64_t>(
-          static_cast<std::int64_t>(std::floor((lo_[i][a] - origin_[a]) / cell_)), 0, dims_[a] - 1);
-      to[a] = std::clamp<std::int64_t>(
-          static_cast<std::int64_t>(std::floor((hi_[i][a] - origin_[a]) / cell_)), 0, dims_[a] - 1);
+      from[a] = cellIndex(lo_[i][a] - origin_[a], a);
+      to[a] = cellIndex(hi_[i][a] - origin_[a], a);
     }
   };
   const auto cellOf = [&](std::int64_t x, std::int64_t y, std::int64_t z) {
@@ -117,10 +119,10 @@ bool TriangleSet::meeting(const Vec3& lo, const Vec3& hi,
   for (std::size_t a = 0; a < 3; ++a) {
     const double f = std::floor((lo[a] - origin_[a]) / cell_);
     const double t = std::floor((hi[a] - origin_[a]) / cell_);
-    if (!(f == f) || !(t == t)) return false;                      // NaN: go through all
+    if (std::isnan(f) || std::isnan(t)) return false;              // go through all
     if (t < 0 || f >= static_cast<double>(dims_[a])) return true;  // apart
-    from[a] = f < 0 ? 0 : static_cast<std::int64_t>(f);
-    to[a] = std::min(static_cast<std::int64_t>(t), dims_[a] - 1);
+    from[a] = cellIndex(lo[a] - origin_[a], a);
+    to[a] = cellIndex(hi[a] - origin_[a], a);
     spanned *= static_cast<double>(to[a] - from[a] + 1);
     cells *= static_cast<double>(dims_[a]);
   }

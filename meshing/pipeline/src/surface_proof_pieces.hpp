@@ -189,6 +189,12 @@ class TriangleSet {
 
  private:
   void buildGrid() const;
+  // The cell along axis a of an offset from origin_, clamped to the grid.
+  std::int64_t cellIndex(double offset, std::size_t a) const {
+    const double c = std::floor(offset / cell_);
+    if (!(c > 0)) return 0;  // and NaN, from an infinite cell
+    return c >= static_cast<double>(dims_[a] - 1) ? dims_[a] - 1 : static_cast<std::int64_t>(c);
+  }
 
   std::vector<std::array<Vec3, 3>> corners_;
   std::vector<Vec3> centre_;
