@@ -62,23 +62,29 @@ ta::sim::ScanRequest grazingRequest() {
   return request;
 }
 
-}  // namespace
-
-TEST_CASE(
-    "on grazing ground the collapse loop's surface check leaves the proof a small part of the "
-    "triangles the points-only decimation leaves unproven") {
+// The grazing scan's full-resolution mesh and its decimation with only the
+// points bounded, some of whose triangles stray over the bound.
+std::pair<Mesh, Mesh> grazingStrays() {
   auto sim = ta::sim::simulateScan(ta::test::defaultSite(), grazingRequest(), grazingLidar());
   REQUIRE(sim.ok());
   ta::meshing::MeshingParams meshing;
   meshing.decimation.target_ratio = 0;  // the reference alone
   auto full = ta::meshing::meshScan(sim->scan, meshing);
   REQUIRE(full.ok());
-  const Mesh& reference = full->full_resolution;
+  Mesh decimated;
+  REQUIRE(ta::meshing::decimate(full->full_resolution, decimated, ta::meshing::DecimationParams{})
+              .ok());
+  return {std::move(full->full_resolution), std::move(decimated)};
+}
 
-  ta::meshing::DecimationParams points_only;
-  Mesh one_way, checked;
-  REQUIRE(ta::meshing::decimate(reference, one_way, points_only).ok());
-  ta::meshing::DecimationParams with_check = points_only;
+}  // namespace
+
+TEST_CASE(
+    "on grazing ground the collapse loop's surface check leaves the proof a small part of the "
+    "triangles the points-only decimation leaves unproven") {
+  const auto [reference, one_way] = grazingStrays();
+  Mesh checked;
+  ta::meshing::DecimationParams with_check;
   with_check.surface_check = true;
   const auto report = ta::meshing::decimate(reference, checked, with_check);
   REQUIRE(report.ok());
@@ -436,16 +442,7 @@ TEST_CASE("meshScan refuses a negative or huge surface_refine_rounds, naming it"
 TEST_CASE(
     "without its tight pass the proof leaves unproven what the first pass does, and proves the "
     "rest with the same figures") {
-  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), grazingRequest(), grazingLidar());
-  REQUIRE(sim.ok());
-  ta::meshing::MeshingParams meshing;
-  meshing.decimation.target_ratio = 0;  // the reference alone
-  auto full = ta::meshing::meshScan(sim->scan, meshing);
-  REQUIRE(full.ok());
-  const Mesh& reference = full->full_resolution;
-  // Points only: some triangles stray over the bound.
-  Mesh decimated;
-  REQUIRE(ta::meshing::decimate(reference, decimated, ta::meshing::DecimationParams{}).ok());
+  const auto [reference, decimated] = grazingStrays();
   ta::meshing::SurfaceProofParams with_retry;
   ta::meshing::SurfaceProofParams first_only;
   first_only.retry_unproven = false;
@@ -468,16 +465,7 @@ TEST_CASE(
 TEST_CASE(
     "straight to the tight pass and without tight figures, the proof holds every triangle the "
     "whole proof holds, for fewer pieces, and its figures bound the sampler's") {
-  auto sim = ta::sim::simulateScan(ta::test::defaultSite(), grazingRequest(), grazingLidar());
-  REQUIRE(sim.ok());
-  ta::meshing::MeshingParams meshing;
-  meshing.decimation.target_ratio = 0;  // the reference alone
-  auto full = ta::meshing::meshScan(sim->scan, meshing);
-  REQUIRE(full.ok());
-  const Mesh& reference = full->full_resolution;
-  // Points only: some triangles stray over the bound.
-  Mesh decimated;
-  REQUIRE(ta::meshing::decimate(reference, decimated, ta::meshing::DecimationParams{}).ok());
+  const auto [reference, decimated] = grazingStrays();
   SurfaceProofParams whole;
   SurfaceProofParams quick;  // what a level's tight step asks
   quick.skip_first_pass = true;
