@@ -126,8 +126,9 @@ constexpr double kViaErrorShare = 0.5;
 // boundary, where only the proof's tight pass (every reference triangle
 // within the bound of them) sees the nearest part. They go to it at once,
 // with at most kViaMaxPieces pieces and no halving past the bound for a
-// tighter figure (skip_first_pass, tight_figures off: the same step took
-// 552M instructions with both, 107M without).
+// tighter figure (skip_first_pass on, tight_figures off: the same step
+// took 552M instructions with the first pass again and tight figures, 107M
+// without).
 // Against the full-resolution surface that pass costs a hundred times as
 // much (its triangles are a centimetre across, the level's metres), and
 // whether a scan needs it is chance: 31k scans from three places on the
