@@ -290,6 +290,7 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
       cache != nullptr ? &SurfaceProofCacheAccess::of(*cache) : nullptr;
   std::vector<std::uint8_t> from_cache(count, 0);
   ProverPool provers(reference, fans, boxes, facing, params);
+  const bool first_pass = !(params.skip_first_pass && params.retry_unproven);
   forEachChunk(count, kChunk, threads, [&](std::size_t chunk, std::size_t begin, std::size_t end) {
     auto prover = provers.take();
     TriangleProof& proof = *prover;
@@ -312,7 +313,6 @@ SurfaceProof proveSurfaceBound(const Mesh& final_mesh, const Mesh& reference,
         r.worst = r.found_at = by_corners.worst[t];
         continue;
       }
-      const bool first_pass = !(params.skip_first_pass && params.retry_unproven);
       if (first_pass) {
         results[t] =
             proof.prove({at(final_mesh, tri[0]), at(final_mesh, tri[1]), at(final_mesh, tri[2])},

@@ -108,25 +108,23 @@ void TriangleSet::buildGrid() const {
   now_ = 0;
 }
 
-bool TriangleSet::meeting(const Vec3& lo, const Vec3& hi,
-                          const std::vector<std::uint32_t>*& out) const {
+const std::vector<std::uint32_t>* TriangleSet::meeting(const Vec3& lo, const Vec3& hi) const {
   found_.clear();
-  out = &found_;
-  if (size() == 0) return true;
+  if (size() == 0) return &found_;
   if (!grid_ready_) buildGrid();
   std::array<std::int64_t, 3> from{}, to{};
   double spanned = 1, cells = 1;
   for (std::size_t a = 0; a < 3; ++a) {
     const double f = std::floor((lo[a] - origin_[a]) / cell_);
     const double t = std::floor((hi[a] - origin_[a]) / cell_);
-    if (std::isnan(f) || std::isnan(t)) return false;              // go through all
-    if (t < 0 || f >= static_cast<double>(dims_[a])) return true;  // apart
+    if (std::isnan(f) || std::isnan(t)) return nullptr;               // go through all
+    if (t < 0 || f >= static_cast<double>(dims_[a])) return &found_;  // apart
     from[a] = cellIndex(lo[a] - origin_[a], a);
     to[a] = cellIndex(hi[a] - origin_[a], a);
     spanned *= static_cast<double>(to[a] - from[a] + 1);
     cells *= static_cast<double>(dims_[a]);
   }
-  if (spanned * 4 > cells) return false;
+  if (spanned * 4 > cells) return nullptr;
   if (++now_ == 0) {
     std::fill(stamp_.begin(), stamp_.end(), 0);
     now_ = 1;
@@ -146,7 +144,7 @@ bool TriangleSet::meeting(const Vec3& lo, const Vec3& hi,
       }
     }
   }
-  return true;
+  return &found_;
 }
 
 double againstSetFrom(const TriangleSet& set, const Vec3* points, std::size_t n,
@@ -206,8 +204,7 @@ double againstSetFrom(const TriangleSet& set, const Vec3* points, std::size_t n,
       hi = hi.cwiseMax(points[k]);
     }
     const Vec3 widen = Vec3::Constant(reach + 1e-9);
-    const std::vector<std::uint32_t>* near = nullptr;
-    if (set.meeting(lo - widen, hi + widen, near)) {
+    if (const auto* near = set.meeting(lo - widen, hi + widen)) {
       each(*near);
       return fixed;
     }

@@ -181,11 +181,11 @@ class TriangleSet {
 
   // Whether a query should go through the grid (counts the queries).
   bool gridWorthIt() const { return size() >= kGridMinimum && ++queries_ > kGridAfter; }
-  // Into `out`, the triangles whose boxes meet the box [lo, hi], each once
-  // (a superset of those within the box's reach), valid until the next
-  // call; or false where the box spans so much of the grid that going
-  // through every triangle costs less.
-  bool meeting(const Vec3& lo, const Vec3& hi, const std::vector<std::uint32_t>*& out) const;
+  // The triangles whose boxes meet the box [lo, hi], each once (a superset
+  // of those within the box's reach), valid until the next call; or null
+  // where the box spans so much of the grid that going through every
+  // triangle costs less.
+  const std::vector<std::uint32_t>* meeting(const Vec3& lo, const Vec3& hi) const;
 
  private:
   void buildGrid() const;
